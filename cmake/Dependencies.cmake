@@ -1,0 +1,37 @@
+# Every third-party lookup of the project, in one place. Targets used downstream:
+#   Eigen3::Eigen  Ceres::ceres  flann::flann_cpp  yaml-cpp  apriltag::apriltag apriltag::apriltag-utils
+#   opencv_core opencv_imgproc opencv_calib3d opencv_imgcodecs ...  GTest::gtest_main  benchmark::benchmark
+#   legtrack_pcl (an interface target with PCL's include dirs, definitions and libraries)
+
+find_package(Eigen3 3.4 REQUIRED NO_MODULE)
+find_package(yaml-cpp REQUIRED)
+find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc calib3d imgcodecs)
+find_package(flann CONFIG REQUIRED)
+find_package(Threads REQUIRED)
+
+find_package(Ceres 2.1 REQUIRED)
+# Debian's Ceres 2.1 config points the imported target at the static libceres.a (3.3 MB in every
+# executable); use the shared library beside it.
+get_target_property(_ceres_loc Ceres::ceres IMPORTED_LOCATION_RELEASE)
+if(_ceres_loc MATCHES "\\.a$")
+  string(REGEX REPLACE "\\.a$" ".so" _ceres_so "${_ceres_loc}")
+  if(EXISTS "${_ceres_so}")
+    set_target_properties(Ceres::ceres PROPERTIES IMPORTED_LOCATION_RELEASE "${_ceres_so}")
+  endif()
+endif()
+
+# PCL without VTK: saves configure time and 45 libraries per link line.
+set(CMAKE_DISABLE_FIND_PACKAGE_VTK ON)
+find_package(PCL 1.12 REQUIRED COMPONENTS common io)
+add_library(legtrack_pcl INTERFACE)
+target_include_directories(legtrack_pcl SYSTEM INTERFACE ${PCL_INCLUDE_DIRS})
+target_compile_definitions(legtrack_pcl INTERFACE ${PCL_DEFINITIONS})
+target_link_libraries(legtrack_pcl INTERFACE ${PCL_LIBRARIES})
+
+if(LEGTRACK_BUILD_TESTS)
+  find_package(GTest REQUIRED)
+  include(GoogleTest)
+endif()
+if(LEGTRACK_BUILD_BENCH)
+  find_package(benchmark REQUIRED)
+endif()

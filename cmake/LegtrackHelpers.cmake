@@ -1,0 +1,32 @@
+# Small helpers so that every library, executable and test is declared the same way.
+#
+#   legtrack_add_library(<name> SOURCES ... [PUBLIC_DEPS ...] [PRIVATE_DEPS ...])
+#     -> static library target legtrack_<name>, alias legtrack::<name>, include root = source root
+#   legtrack_add_executable(<name> SOURCES ... [DEPS ...])      -> build/bin/<name>
+#   legtrack_add_test(<name> SOURCES ... [DEPS ...])            -> GoogleTest executable, one ctest per case
+
+function(legtrack_add_library name)
+  cmake_parse_arguments(ARG "" "" "SOURCES;PUBLIC_DEPS;PRIVATE_DEPS" ${ARGN})
+  add_library(legtrack_${name} STATIC ${ARG_SOURCES})
+  add_library(legtrack::${name} ALIAS legtrack_${name})
+  target_include_directories(legtrack_${name} PUBLIC "${PROJECT_SOURCE_DIR}")
+  target_link_libraries(legtrack_${name} PUBLIC ${ARG_PUBLIC_DEPS} PRIVATE ${ARG_PRIVATE_DEPS})
+  set_target_properties(legtrack_${name} PROPERTIES POSITION_INDEPENDENT_CODE ON)
+endfunction()
+
+function(legtrack_add_executable name)
+  cmake_parse_arguments(ARG "" "" "SOURCES;DEPS" ${ARGN})
+  add_executable(${name} ${ARG_SOURCES})
+  target_link_libraries(${name} PRIVATE ${ARG_DEPS})
+endfunction()
+
+function(legtrack_add_test name)
+  cmake_parse_arguments(ARG "" "" "SOURCES;DEPS" ${ARGN})
+  add_executable(${name} ${ARG_SOURCES})
+  target_link_libraries(${name} PRIVATE ${ARG_DEPS} GTest::gtest_main GTest::gmock)
+  set_target_properties(${name} PROPERTIES RUNTIME_OUTPUT_DIRECTORY "${CMAKE_BINARY_DIR}/tests")
+  gtest_discover_tests(${name}
+    WORKING_DIRECTORY "${CMAKE_BINARY_DIR}"
+    PROPERTIES ENVIRONMENT "LEGTRACK_DATA=${LEGTRACK_DATA_DIR};LEGTRACK_BIN=${CMAKE_BINARY_DIR}/bin"
+    DISCOVERY_TIMEOUT 60)
+endfunction()

@@ -1,0 +1,25 @@
+# Compiler, linker and cache settings shared by every target.
+
+find_program(LEGTRACK_CCACHE ccache)
+if(LEGTRACK_CCACHE AND NOT CMAKE_CXX_COMPILER_LAUNCHER)
+  set(CMAKE_CXX_COMPILER_LAUNCHER "${LEGTRACK_CCACHE}")
+endif()
+
+# lld links 4-5x faster than bfd here.
+find_program(LEGTRACK_LLD ld.lld)
+if(LEGTRACK_LLD)
+  add_link_options(-fuse-ld=lld)
+endif()
+
+add_compile_options(-Wall -Wextra -Wpedantic -Wno-sign-compare)
+if(LEGTRACK_WERROR)
+  add_compile_options(-Werror)
+endif()
+# Never -march=native: Eigen's alignment must agree with the prebuilt PCL.
+
+if(LEGTRACK_SANITIZE)
+  add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
+  add_link_options(-fsanitize=address,undefined)
+  # Without this, ASan reports a false heap overflow inside Eigen's aligned free.
+  add_compile_definitions(EIGEN_MALLOC_ALREADY_ALIGNED=1)
+endif()

@@ -1,0 +1,20 @@
+find_package(OpenSSL REQUIRED)
+
+legtrack_add_library(core
+  SOURCES
+    atomic_file.cc
+    cli.cc
+    csv.cc
+    data_dir.cc
+    error.cc
+    hash.cc
+    log.cc
+    progress.cc
+    rigid.cc
+    yaml_io.cc
+  PUBLIC_DEPS Eigen3::Eigen yaml-cpp Threads::Threads
+  PRIVATE_DEPS OpenSSL::Crypto
+)
+target_compile_definitions(legtrack_core PRIVATE
+  LEGTRACK_DEFAULT_DATA_DIR="${LEGTRACK_DATA_DIR}"
+  LEGTRACK_VERSION="${PROJECT_VERSION}")

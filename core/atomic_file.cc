@@ -1,0 +1,93 @@
+#include "core/atomic_file.h"
+
+#include <unistd.h>
+
+#include <atomic>
+#include <cerrno>
+#include <cstring>
+#include <sstream>
+
+#include "core/error.h"
+
+namespace legtrack {
+namespace {
+
+std::filesystem::path TemporaryPathFor(const std::filesystem::path& path) {
+  static std::atomic<int> counter{0};
+  std::ostringstream name;
+  name << "." << path.filename().string() << ".tmp." << ::getpid() << "." << counter++;
+  return path.parent_path() / name.str();
+}
+
+void EnsureParent(const std::filesystem::path& path) {
+  const auto parent = path.parent_path();
+  if (parent.empty()) return;
+  std::error_code ec;
+  std::filesystem::create_directories(parent, ec);
+  if (ec) {
+    ThrowInputError(parent.string(), "cannot create the output folder (" + ec.message() + ")",
+                    "Choose an output path in a folder you can write to");
+  }
+}
+
+}  // namespace
+
+void WriteFileAtomically(const std::filesystem::path& path, std::string_view contents) {
+  AtomicFileWriter writer(path, /*binary=*/true);
+  writer.stream().write(contents.data(), static_cast<std::streamsize>(contents.size()));
+  writer.Commit();
+}
+
+AtomicFileWriter::AtomicFileWriter(std::filesystem::path path, bool binary)
+    : path_(std::move(path)) {
+  EnsureParent(path_);
+  temporary_path_ = TemporaryPathFor(path_);
+  stream_.open(temporary_path_, binary ? std::ios::out | std::ios::binary : std::ios::out);
+  if (!stream_) {
+    ThrowInputError(path_.string(), std::string("cannot open for writing (") + std::strerror(errno) + ")",
+                    "Check that the folder exists and is writable");
+  }
+}
+
+AtomicFileWriter::~AtomicFileWriter() {
+  if (!committed_) {
+    if (stream_.is_open()) stream_.close();
+    std::error_code ec;
+    std::filesystem::remove(temporary_path_, ec);
+  }
+}
+
+void AtomicFileWriter::Commit() {
+  LEGTRACK_CHECK(!committed_) << "Commit() called twice for " << path_;
+  if (stream_.is_open()) {
+    stream_.flush();
+    const bool ok = static_cast<bool>(stream_);
+    stream_.close();
+    if (!ok) {
+      std::error_code ec;
+      std::filesystem::remove(temporary_path_, ec);
+      committed_ = true;
+      ThrowInputError(path_.string(), "writing failed (disk full?)", "Free space and run again");
+    }
+  }
+  std::error_code ec;
+  std::filesystem::rename(temporary_path_, path_, ec);
+  committed_ = true;
+  if (ec) {
+    std::filesystem::remove(temporary_path_, ec);
+    ThrowInputError(path_.string(), "cannot replace the file (" + ec.message() + ")");
+  }
+}
+
+std::string ReadFileToString(const std::filesystem::path& path) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) {
+    ThrowInputError(path.string(), std::string("cannot open for reading (") + std::strerror(errno) + ")",
+                    "Check the path");
+  }
+  std::ostringstream ss;
+  ss << in.rdbuf();
+  return ss.str();
+}
+
+}  // namespace legtrack

@@ -1,0 +1,144 @@
+#include "core/csv.h"
+
+#include <charconv>
+#include <cmath>
+#include <fstream>
+#include <limits>
+#include <set>
+#include <sstream>
+
+#include "core/atomic_file.h"
+#include "core/error.h"
+
+namespace legtrack {
+namespace {
+
+std::string Trim(const std::string& s) {
+  const auto b = s.find_first_not_of(" \t\r\n");
+  if (b == std::string::npos) return "";
+  const auto e = s.find_last_not_of(" \t\r\n");
+  return s.substr(b, e - b + 1);
+}
+
+std::vector<std::string> Split(const std::string& line, char delimiter) {
+  std::vector<std::string> fields;
+  std::string field;
+  std::istringstream ss(line);
+  while (std::getline(ss, field, delimiter)) fields.push_back(Trim(field));
+  if (!line.empty() && line.back() == delimiter) fields.emplace_back();
+  return fields;
+}
+
+}  // namespace
+
+int CsvTable::ColumnIndex(const std::string& name) const {
+  for (size_t i = 0; i < header.size(); ++i) {
+    if (header[i] == name) return static_cast<int>(i);
+  }
+  return -1;
+}
+
+int CsvTable::RequireColumn(const std::string& name) const {
+  const int index = ColumnIndex(name);
+  if (index < 0) {
+    std::string present;
+    for (const auto& h : header) present += (present.empty() ? "" : ", ") + h;
+    ThrowInputError(source.string(), "missing column '" + name + "' (columns present: " + present + ")",
+                    "Add the column or choose the file that has it");
+  }
+  return index;
+}
+
+std::vector<double> CsvTable::Column(const std::string& name) const {
+  const int j = RequireColumn(name);
+  std::vector<double> out;
+  out.reserve(rows.size());
+  for (const auto& row : rows) out.push_back(row[j]);
+  return out;
+}
+
+bool ParseDouble(const std::string& text, double* value) {
+  const std::string t = Trim(text);
+  if (t.empty()) return false;
+  const char* begin = t.data();
+  if (*begin == '+') ++begin;
+  const char* end = t.data() + t.size();
+  const auto result = std::from_chars(begin, end, *value);
+  return result.ec == std::errc() && result.ptr == end;
+}
+
+std::string FormatDouble(double value) {
+  if (std::isnan(value)) return "nan";
+  if (std::isinf(value)) return value > 0 ? "inf" : "-inf";
+  char buffer[64];
+  const auto result = std::to_chars(buffer, buffer + sizeof(buffer), value);
+  return std::string(buffer, result.ptr);
+}
+
+CsvTable ReadNumericCsv(const std::filesystem::path& path, const CsvReadOptions& options) {
+  std::ifstream in(path);
+  if (!in) ThrowInputError(path.string(), "cannot open the CSV file", "Check the path");
+  CsvTable table;
+  table.source = path;
+  std::string line;
+  int line_number = 0;
+  bool have_header = false;
+  while (std::getline(in, line)) {
+    ++line_number;
+    const std::string trimmed = Trim(line);
+    if (trimmed.empty()) continue;
+    if (options.comment != 0 && trimmed[0] == options.comment) continue;
+    const auto fields = Split(trimmed, options.delimiter);
+    const std::string where = path.string() + " line " + std::to_string(line_number);
+    if (!have_header) {
+      std::set<std::string> seen;
+      for (const auto& f : fields) {
+        if (f.empty()) ThrowInputError(where, "empty column name in the header");
+        if (!seen.insert(f).second) ThrowInputError(where, "column '" + f + "' appears twice in the header");
+      }
+      table.header = fields;
+      have_header = true;
+      continue;
+    }
+    if (fields.size() != table.header.size()) {
+      ThrowInputError(where, "expected " + std::to_string(table.header.size()) + " fields as in the header, found " +
+                                 std::to_string(fields.size()),
+                      "Every row needs one value per column");
+    }
+    std::vector<double> row(fields.size());
+    for (size_t j = 0; j < fields.size(); ++j) {
+      double v = 0.0;
+      const bool is_nan_text = fields[j].empty() || fields[j] == "nan" || fields[j] == "NaN" || fields[j] == "NAN";
+      if (is_nan_text && options.allow_nan) {
+        v = std::numeric_limits<double>::quiet_NaN();
+      } else if (!ParseDouble(fields[j], &v) || (std::isnan(v) && !options.allow_nan)) {
+        ThrowInputError(where + ", column " + std::to_string(j + 1) + " ('" + table.header[j] + "')",
+                        "'" + fields[j] + "' is not a number",
+                        options.allow_nan ? "" : "Missing values (empty or NaN) are not allowed in this file");
+      }
+      row[j] = v;
+    }
+    table.rows.push_back(std::move(row));
+    table.line_numbers.push_back(line_number);
+  }
+  if (!have_header) ThrowInputError(path.string(), "the CSV file is empty (no header row)");
+  return table;
+}
+
+void WriteNumericCsv(const std::filesystem::path& path, const std::vector<std::string>& header,
+                     const std::vector<std::vector<double>>& rows) {
+  std::string out;
+  for (size_t j = 0; j < header.size(); ++j) out += (j ? "," : "") + header[j];
+  out += '\n';
+  for (const auto& row : rows) {
+    LEGTRACK_CHECK(row.size() == header.size()) << "row of " << row.size() << " for " << header.size() << " columns";
+    for (size_t j = 0; j < row.size(); ++j) {
+      if (j) out += ',';
+      out += FormatDouble(row[j]);
+    }
+    out += '\n';
+  }
+  WriteFileAtomically(path, out);
+}
+
+}  // namespace legtrack

@@ -1,0 +1,1 @@
+# prior: filled in by its component

@@ -1,0 +1,2 @@
+# Tests mirror the library folders.
+add_subdirectory(core)

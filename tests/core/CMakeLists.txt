@@ -1,0 +1,6 @@
+legtrack_add_test(core_test
+  SOURCES
+    io_test.cc
+    rigid_test.cc
+  DEPS legtrack::core
+)

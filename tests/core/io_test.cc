@@ -1,0 +1,128 @@
+#include <filesystem>
+#include <fstream>
+
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+
+#include "core/atomic_file.h"
+#include "core/csv.h"
+#include "core/error.h"
+#include "core/hash.h"
+#include "core/yaml_io.h"
+
+namespace legtrack {
+namespace {
+
+using ::testing::HasSubstr;
+namespace fs = std::filesystem;
+
+fs::path TempDir(const std::string& name) {
+  const fs::path dir = fs::temp_directory_path() / ("legtrack_io_test_" + name);
+  fs::remove_all(dir);
+  fs::create_directories(dir);
+  return dir;
+}
+
+void WriteText(const fs::path& path, const std::string& text) { std::ofstream(path) << text; }
+
+template <typename F>
+std::string ErrorOf(F&& f) {
+  try {
+    f();
+  } catch (const InputError& e) {
+    return e.what();
+  }
+  return "(no error)";
+}
+
+TEST(Csv, RoundTripsDoublesExactly) {
+  const fs::path dir = TempDir("csv_roundtrip");
+  const std::vector<std::vector<double>> rows = {{0.1, -1e-300, 3.141592653589793}, {1.0 / 3.0, 2e17, -0.0}};
+  WriteNumericCsv(dir / "a.csv", {"x", "y", "z"}, rows);
+  const CsvTable t = ReadNumericCsv(dir / "a.csv");
+  ASSERT_EQ(t.header, (std::vector<std::string>{"x", "y", "z"}));
+  ASSERT_EQ(t.rows.size(), 2u);
+  for (size_t i = 0; i < rows.size(); ++i)
+    for (size_t j = 0; j < 3; ++j) EXPECT_EQ(t.rows[i][j], rows[i][j]);
+  EXPECT_EQ(t.line_numbers, (std::vector<int>{2, 3}));
+}
+
+TEST(Csv, NonNumberNamesFileLineAndColumn) {
+  const fs::path dir = TempDir("csv_bad");
+  WriteText(dir / "b.csv", "# comment\nx,knee\n1,2\n3,abc\n");
+  const std::string msg = ErrorOf([&] { ReadNumericCsv(dir / "b.csv"); });
+  EXPECT_THAT(msg, HasSubstr("b.csv line 4, column 2 ('knee')"));
+  EXPECT_THAT(msg, HasSubstr("'abc' is not a number"));
+}
+
+TEST(Csv, RaggedRowAndNanAndMissingColumnAreErrors) {
+  const fs::path dir = TempDir("csv_ragged");
+  WriteText(dir / "r.csv", "a,b\n1,2\n3\n");
+  EXPECT_THAT(ErrorOf([&] { ReadNumericCsv(dir / "r.csv"); }), HasSubstr("line 3: expected 2 fields"));
+  WriteText(dir / "n.csv", "a,b\n1,nan\n");
+  EXPECT_THAT(ErrorOf([&] { ReadNumericCsv(dir / "n.csv"); }), HasSubstr("'nan' is not a number"));
+  CsvReadOptions allow;
+  allow.allow_nan = true;
+  EXPECT_TRUE(std::isnan(ReadNumericCsv(dir / "n.csv", allow).rows[0][1]));
+  WriteText(dir / "ok.csv", "a,b\n1,2\n");
+  const CsvTable ok = ReadNumericCsv(dir / "ok.csv");
+  EXPECT_THAT(ErrorOf([&] { ok.RequireColumn("knee_angle_r"); }),
+              HasSubstr("missing column 'knee_angle_r' (columns present: a, b)"));
+}
+
+TEST(Yaml, DuplicateKeyIsRejectedWithPosition) {
+  const std::string msg = ErrorOf([] { YamlFile::Parse("a: 1\nb:\n  c: 2\n  c: 3\n", "m.yaml"); });
+  EXPECT_THAT(msg, HasSubstr("m.yaml:4:3: duplicate key 'c' (first at line 3)"));
+}
+
+TEST(Yaml, MissingKeyWrongTypeAndUnknownKeyNamePositions) {
+  const YamlFile file = YamlFile::Parse("segments:\n  thigh: {length: abc}\nextra: 1\n", "m.yaml");
+  const YamlMap root = file.RootMap();
+  const YamlMap thigh = root.Map("segments").Map("thigh");
+  EXPECT_THAT(ErrorOf([&] { thigh.Get<double>("length"); }),
+              HasSubstr("m.yaml:2:11 (key 'segments.thigh.length'): expected a number, got 'abc'"));
+  EXPECT_THAT(ErrorOf([&] { thigh.Get<double>("girth"); }), HasSubstr("missing key 'segments.thigh.girth'"));
+  EXPECT_THAT(ErrorOf([&] { root.Finish(); }), HasSubstr("m.yaml:3:1: unknown key 'extra'"));
+}
+
+TEST(Yaml, ReadsTypedValuesAndListsAndWritesNumbersExactly) {
+  YAML::Emitter out;
+  out << YAML::BeginMap << YAML::Key << "x" << YAML::Value << YamlNumber(0.1) << YAML::Key << "v" << YAML::Value;
+  EmitNumberList(out, {1.0 / 3.0, -2.5});
+  out << YAML::Key << "name" << YAML::Value << "hip" << YAML::EndMap;
+  const YamlFile file = YamlFile::Parse(out.c_str(), "w.yaml");
+  const YamlMap root = file.RootMap();
+  EXPECT_EQ(root.Get<double>("x"), 0.1);
+  EXPECT_EQ(root.GetVector("v", 2), (std::vector<double>{1.0 / 3.0, -2.5}));
+  EXPECT_EQ(root.Get<std::string>("name"), "hip");
+  EXPECT_EQ(root.GetOr<int>("missing", 7), 7);
+  EXPECT_THAT(ErrorOf([&] { root.GetVector("v", 3); }), HasSubstr("expected 3 numbers, found 2"));
+  root.Finish();
+}
+
+TEST(AtomicFile, UncommittedWriterLeavesTheOldFileAndNoTemporary) {
+  const fs::path dir = TempDir("atomic");
+  WriteFileAtomically(dir / "out.txt", "old");
+  {
+    AtomicFileWriter writer(dir / "out.txt");
+    writer.stream() << "half-written";
+  }
+  EXPECT_EQ(ReadFileToString(dir / "out.txt"), "old");
+  int files = 0;
+  for (const auto& entry : fs::directory_iterator(dir)) {
+    (void)entry;
+    ++files;
+  }
+  EXPECT_EQ(files, 1);
+  AtomicFileWriter writer(dir / "out.txt");
+  writer.stream() << "new";
+  writer.Commit();
+  EXPECT_EQ(ReadFileToString(dir / "out.txt"), "new");
+}
+
+TEST(Hash, Sha256MatchesKnownVector) {
+  EXPECT_EQ(Sha256OfBytes("abc"), "ba7816bf8f01cfea414140de5dae2223b00361a396177a9cb410ff61f20015ad");
+}
+
+}  // namespace
+}  // namespace legtrack

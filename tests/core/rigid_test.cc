@@ -1,0 +1,119 @@
+#include "core/rigid.h"
+
+#include <random>
+
+#include <gtest/gtest.h>
+
+namespace legtrack {
+namespace {
+
+Eigen::Vector3d RandomVector(std::mt19937& rng, double scale) {
+  std::uniform_real_distribution<double> u(-scale, scale);
+  return Eigen::Vector3d(u(rng), u(rng), u(rng));
+}
+
+TEST(Rigid, ExpLogSO3RoundTripsIncludingNearZeroAndNearPi) {
+  std::mt19937 rng(1);
+  for (int i = 0; i < 200; ++i) {
+    Eigen::Vector3d w = RandomVector(rng, 1.8);
+    if (i % 4 == 1) w *= 1e-9;
+    if (i % 4 == 2) w = w.normalized() * (M_PI - 1e-7);
+    const Eigen::Vector3d back = LogSO3(ExpSO3(w));
+    EXPECT_LT((back - w).norm(), 1e-9) << "w = " << w.transpose();
+    const Eigen::Matrix3d R = ExpSO3(w);
+    EXPECT_LT((R.transpose() * R - Eigen::Matrix3d::Identity()).norm(), 1e-12);
+    EXPECT_NEAR(R.determinant(), 1.0, 1e-12);
+  }
+}
+
+TEST(Rigid, ExpSO3MatchesEigenAngleAxis) {
+  std::mt19937 rng(2);
+  for (int i = 0; i < 50; ++i) {
+    const Eigen::Vector3d w = RandomVector(rng, 3.0);
+    const Eigen::Matrix3d expected = Eigen::AngleAxisd(w.norm(), w.normalized()).toRotationMatrix();
+    EXPECT_LT((ExpSO3(w) - expected).norm(), 1e-12);
+  }
+}
+
+TEST(Rigid, ExpLogSE3RoundTrips) {
+  std::mt19937 rng(3);
+  for (int i = 0; i < 200; ++i) {
+    Vector6d xi;
+    xi << RandomVector(rng, 1.7), RandomVector(rng, 3.0);  // |omega| < pi
+    if (i % 3 == 1) xi.head<3>() *= 1e-10;
+    const Vector6d back = LogSE3(ExpSE3(xi));
+    EXPECT_LT((back - xi).norm(), 1e-9);
+  }
+}
+
+TEST(Rigid, ExpSE3MatchesMatrixExponentialOfTheTwistHat) {
+  // exp of the 4x4 hat by a truncated power series with scaling and squaring.
+  std::mt19937 rng(4);
+  for (int i = 0; i < 20; ++i) {
+    Vector6d xi;
+    xi << RandomVector(rng, 2.0), RandomVector(rng, 1.0);
+    Eigen::Matrix4d hat = Eigen::Matrix4d::Zero();
+    hat.topLeftCorner<3, 3>() = Hat(xi.head<3>());
+    hat.topRightCorner<3, 1>() = xi.tail<3>();
+    const int squarings = 10;
+    const Eigen::Matrix4d a = hat / std::pow(2.0, squarings);
+    Eigen::Matrix4d sum = Eigen::Matrix4d::Identity(), term = Eigen::Matrix4d::Identity();
+    for (int k = 1; k < 20; ++k) {
+      term = term * a / k;
+      sum += term;
+    }
+    for (int k = 0; k < squarings; ++k) sum = sum * sum;
+    EXPECT_LT((ExpSE3(xi).ToMatrix() - sum).norm(), 1e-10);
+  }
+}
+
+TEST(Rigid, AdjointMovesTwistsBetweenFrames) {
+  std::mt19937 rng(5);
+  const Rigid3d T = Rigid3d::FromRotationVector(RandomVector(rng, 1.0), RandomVector(rng, 2.0));
+  Vector6d xi;
+  xi << RandomVector(rng, 0.7), RandomVector(rng, 0.5);
+  // T exp(xi) T^-1 == exp(Ad(T) xi)
+  const Rigid3d lhs = T * ExpSE3(xi) * T.Inverse();
+  const Rigid3d rhs = ExpSE3(Adjoint(T) * xi);
+  EXPECT_LT((lhs.ToMatrix() - rhs.ToMatrix()).norm(), 1e-12);
+}
+
+TEST(Rigid, LeftJacobianMatchesFiniteDifferences) {
+  std::mt19937 rng(6);
+  for (int i = 0; i < 20; ++i) {
+    const Eigen::Vector3d r = RandomVector(rng, 2.5);
+    const Eigen::Matrix3d J = LeftJacobianSO3(r);
+    const double h = 1e-6;
+    for (int k = 0; k < 3; ++k) {
+      Eigen::Vector3d dr = Eigen::Vector3d::Zero();
+      dr[k] = h;
+      // log(Exp(r + dr) Exp(r)^T) / h ~ J e_k
+      const Eigen::Vector3d plus = LogSO3(ExpSO3(r + dr) * ExpSO3(r).transpose());
+      const Eigen::Vector3d minus = LogSO3(ExpSO3(r - dr) * ExpSO3(r).transpose());
+      EXPECT_LT(((plus - minus) / (2 * h) - J.col(k)).norm(), 1e-7);
+    }
+    EXPECT_LT((LeftJacobianInverseSO3(r) * J - Eigen::Matrix3d::Identity()).norm(), 1e-10);
+  }
+}
+
+TEST(Rigid, RevoluteTwistRotatesAboutItsAxisThroughItsPoint) {
+  const Eigen::Vector3d axis(0, 0, 1), point(1, 2, 0);
+  const Rigid3d motion = ExpSE3(RevoluteTwist(axis, point) * M_PI / 2);
+  // The point on the axis stays; a point one unit along x from it goes one unit along y.
+  EXPECT_LT((motion * point - point).norm(), 1e-12);
+  EXPECT_LT((motion * Eigen::Vector3d(2, 2, 5) - Eigen::Vector3d(1, 3, 5)).norm(), 1e-12);
+}
+
+TEST(Rigid, PointJacobianLeftTwistMatchesFiniteDifferences) {
+  const Eigen::Vector3d p(0.3, -1.2, 0.8);
+  const auto J = PointJacobianLeftTwist(p);
+  for (int k = 0; k < 6; ++k) {
+    Vector6d d = Vector6d::Zero();
+    d[k] = 1e-6;
+    const Eigen::Vector3d fd = (ExpSE3(d) * p - ExpSE3(-d) * p) / 2e-6;
+    EXPECT_LT((fd - J.col(k)).norm(), 1e-8);
+  }
+}
+
+}  // namespace
+}  // namespace legtrack
