@@ -8,6 +8,7 @@ legtrack_add_library(core
     data_dir.cc
     error.cc
     hash.cc
+    joints.cc
     log.cc
     progress.cc
     rigid.cc
