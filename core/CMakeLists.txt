@@ -3,6 +3,8 @@ find_package(OpenSSL REQUIRED)
 legtrack_add_library(core
   SOURCES
     atomic_file.cc
+    camera.cc
+    camera_io.cc
     cli.cc
     csv.cc
     data_dir.cc

@@ -1,6 +1,8 @@
 legtrack_add_test(core_test
   SOURCES
+    camera_test.cc
     io_test.cc
     rigid_test.cc
-  DEPS legtrack::core
+  # OpenCV is the reference for the camera model here only; core itself is Eigen-only.
+  DEPS legtrack::core opencv_core opencv_calib3d
 )
