@@ -76,9 +76,10 @@ inline Eigen::Vector2d Distort(const Distortion& d, const Eigen::Vector2d& norma
 //
 // Method: Newton's method on F(x) = Distort(x) - x_d with the analytic 2x2 Jacobian, started at
 // x = x_d, with step halving whenever a full step does not reduce |F|. It converges quadratically
-// (3-5 iterations for lens distortions inside the image), where OpenCV's cv::undistortPoints uses a
-// fixed-point iteration that converges linearly and stops after 5 iterations by default (errors of
-// 0.01-1 px at the corners of strongly distorted images).
+// (at most 4 iterations over a 1280x960 image with ~11% barrel distortion at the corners; up to ~12
+// right next to the fold), where OpenCV's cv::undistortPoints uses a fixed-point iteration that
+// converges linearly and stops after 5 iterations by default (1.6 px error at the corners of that
+// image; see tests/core/camera_test.cc).
 struct UndistortOptions {
   // Maximum number of Newton iterations. Range >= 1. Increase only for distortions far outside the
   // usual lens range; each iteration costs one Distort with Jacobian (~20 flops).
@@ -87,7 +88,7 @@ struct UndistortOptions {
   // 1e-15 is ~1e-12 px at fx = 1000 px, a few ulps of x_d). Because rounding can keep |F| from
   // reaching that, the iteration also counts as converged at the rounding floor of double precision:
   // when the full Newton step is below 4 eps (1 + |x|), or when no step reduces |F| any more while
-  // |F| <= 64 eps max(1, |x_d|). Range > 0; larger values save at most one iteration.
+  // |F| <= 64 eps max(1, |x_d|). Range > 0; larger values typically save one iteration.
   double tolerance = 1e-15;
 };
 
