@@ -1,0 +1,157 @@
+#include "model/motion_io.h"
+
+#include <cmath>
+#include <sstream>
+
+#include "core/atomic_file.h"
+#include "core/csv.h"
+#include "core/error.h"
+
+namespace legtrack {
+namespace {
+
+constexpr double kRadToDeg = 180.0 / M_PI;
+
+std::vector<std::string> CsvHeader() {
+  std::vector<std::string> header = {"frame", "time"};
+  for (const auto& name : kRootParameterNames) header.emplace_back(name);
+  for (const auto& name : kJointNames) header.emplace_back(name);
+  return header;
+}
+
+std::string Where(const CsvTable& table, size_t row, const std::string& column) {
+  return table.source.string() + " line " + std::to_string(table.line_numbers[row]) + ", column '" + column + "'";
+}
+
+}  // namespace
+
+void WriteMotionCsv(const std::filesystem::path& path, const Motion& motion) {
+  LEGTRACK_CHECK(motion.times.size() == motion.poses.size())
+      << motion.times.size() << " times for " << motion.poses.size() << " poses";
+  std::vector<std::vector<double>> rows;
+  rows.reserve(motion.NumFrames());
+  for (size_t i = 0; i < motion.NumFrames(); ++i) {
+    const PoseParameters p = motion.poses[i].ToParameters();
+    std::vector<double> row = {static_cast<double>(motion.first_frame + static_cast<int64_t>(i)), motion.times[i]};
+    row.insert(row.end(), p.data(), p.data() + kNumPoseParameters);
+    rows.push_back(std::move(row));
+  }
+  WriteNumericCsv(path, CsvHeader(), rows);
+}
+
+Motion ReadMotionCsv(const std::filesystem::path& path) {
+  const CsvTable table = ReadNumericCsv(path);
+  const std::vector<std::string> header = CsvHeader();
+  std::vector<int> columns;
+  std::string missing;
+  for (const auto& name : header) {
+    const int c = table.ColumnIndex(name);
+    columns.push_back(c);
+    if (c < 0) missing += (missing.empty() ? "" : ", ") + name;
+  }
+  if (!missing.empty()) {
+    ThrowInputError(path.string(), "missing column(s): " + missing,
+                    "An angles CSV needs frame, time, the 6 pelvis parameters and the 12 joint angles (radians)");
+  }
+  if (table.NumRows() == 0) ThrowInputError(path.string(), "the angles CSV has a header but no rows");
+
+  Motion motion;
+  motion.times.reserve(table.NumRows());
+  motion.poses.reserve(table.NumRows());
+  double first_frame = 0.0;
+  for (size_t r = 0; r < table.NumRows(); ++r) {
+    const auto& row = table.rows[r];
+    const double frame = row[columns[0]];
+    const double time = row[columns[1]];
+    if (frame != std::floor(frame) || std::abs(frame) > 1e9) {
+      ThrowInputError(Where(table, r, "frame"), "frame number " + FormatDouble(frame) + " is not an integer");
+    }
+    if (r == 0) {
+      first_frame = frame;
+    } else if (frame != first_frame + static_cast<double>(r)) {
+      ThrowInputError(Where(table, r, "frame"),
+                      "wrong frame numbering: expected frame " + FormatDouble(first_frame + r) + ", found " +
+                          FormatDouble(frame),
+                      "Frames must be consecutive integers, one row per frame");
+    }
+    if (!std::isfinite(time)) ThrowInputError(Where(table, r, "time"), "time is not finite");
+    if (r > 0 && !(time > motion.times.back())) {
+      ThrowInputError(Where(table, r, "time"),
+                      "time " + FormatDouble(time) + " s does not increase (previous row: " +
+                          FormatDouble(motion.times.back()) + " s)",
+                      "Times must increase strictly from row to row");
+    }
+    PoseParameters p;
+    for (int k = 0; k < kNumPoseParameters; ++k) {
+      p[k] = row[columns[2 + k]];
+      if (!std::isfinite(p[k])) ThrowInputError(Where(table, r, header[2 + k]), "value is not finite");
+    }
+    motion.times.push_back(time);
+    motion.poses.push_back(LegPose::FromParameters(p));
+  }
+  motion.first_frame = static_cast<int>(first_frame);
+  if (motion.NumFrames() >= 2) {
+    motion.sample_rate = static_cast<double>(motion.NumFrames() - 1) / (motion.times.back() - motion.times.front());
+  }
+  return motion;
+}
+
+Eigen::Matrix3d OpenSimFromWorld() {
+  Eigen::Matrix3d c;
+  c << 1, 0, 0,  //
+      0, 0, 1,   //
+      0, -1, 0;
+  return c;
+}
+
+OpenSimPelvis OpenSimPelvisFromWorld(const Rigid3d& world_from_pelvis) {
+  const Eigen::Matrix3d c = OpenSimFromWorld();
+  // The same axis map on both sides: ground_from_pelvis in OpenSim's frames.
+  const Eigen::Matrix3d r = c * world_from_pelvis.rotation * c.transpose();
+  // r = Rz(a) Rx(b) Ry(g):  r(2,1) = sin b, r(0,1) = -sin a cos b, r(1,1) = cos a cos b,
+  //                         r(2,0) = -cos b sin g, r(2,2) = cos b cos g.
+  OpenSimPelvis out;
+  out.list = std::asin(std::clamp(r(2, 1), -1.0, 1.0));
+  out.tilt = std::atan2(-r(0, 1), r(1, 1));
+  out.rotation = std::atan2(-r(2, 0), r(2, 2));
+  const Eigen::Vector3d t = c * world_from_pelvis.translation;
+  out.tx = t.x(), out.ty = t.y(), out.tz = t.z();
+  return out;
+}
+
+Rigid3d WorldFromPelvisFromOpenSim(const OpenSimPelvis& p) {
+  const Eigen::Matrix3d r = (Eigen::AngleAxisd(p.tilt, Eigen::Vector3d::UnitZ()) *
+                             Eigen::AngleAxisd(p.list, Eigen::Vector3d::UnitX()) *
+                             Eigen::AngleAxisd(p.rotation, Eigen::Vector3d::UnitY()))
+                                .toRotationMatrix();
+  const Eigen::Matrix3d c = OpenSimFromWorld();
+  return Rigid3d(c.transpose() * r * c, c.transpose() * Eigen::Vector3d(p.tx, p.ty, p.tz));
+}
+
+void WriteMotionMot(const std::filesystem::path& path, const Motion& motion, const std::string& name) {
+  LEGTRACK_CHECK(motion.times.size() == motion.poses.size())
+      << motion.times.size() << " times for " << motion.poses.size() << " poses";
+  std::ostringstream out;
+  out << name << "\nversion=1\nnRows=" << motion.NumFrames() << "\nnColumns=" << 1 + kNumPoseParameters
+      << "\ninDegrees=yes\n\n"
+      << "Written by legtrack. Angles in degrees, translations in metres. Joint angles use legtrack's\n"
+      << "anatomical signs (knee flexion positive). Pelvis in OpenSim's Y-up ground, rotations\n"
+      << "Z (pelvis_tilt), X (pelvis_list), Y (pelvis_rotation), body-fixed.\n"
+      << "endheader\n"
+      << "time\tpelvis_tilt\tpelvis_list\tpelvis_rotation\tpelvis_tx\tpelvis_ty\tpelvis_tz";
+  for (const auto& joint : kJointNames) out << '\t' << joint;
+  out << '\n';
+  for (size_t i = 0; i < motion.NumFrames(); ++i) {
+    const LegPose& pose = motion.poses[i];
+    const OpenSimPelvis p = OpenSimPelvisFromWorld(pose.world_from_pelvis);
+    out << FormatDouble(motion.times[i]);
+    for (double v : {p.tilt * kRadToDeg, p.list * kRadToDeg, p.rotation * kRadToDeg, p.tx, p.ty, p.tz}) {
+      out << '\t' << FormatDouble(v);
+    }
+    for (int j = 0; j < kNumJoints; ++j) out << '\t' << FormatDouble(pose.angles[j] * kRadToDeg);
+    out << '\n';
+  }
+  WriteFileAtomically(path, out.str());
+}
+
+}  // namespace legtrack
