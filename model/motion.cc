@@ -33,18 +33,24 @@ constexpr double kForefootLeverFraction = 0.75;
 // stance 50%, end of pre-swing / toe-off 62%, end of initial swing 73%, end of mid swing 87%), and,
 // where marked "approximate", the extrema of the published mean curves as we read them (about
 // +-2 deg and +-3% of the cycle). Between the key points the curve is our periodic cubic spline.
-// Before relying on a value to better than a few degrees, compare with the source.
+// The numbers were written down from the sources' descriptions as we know them, not re-read from
+// the printed books or digitised from their figures while writing this file: before relying on a
+// value to better than a few degrees, compare with the source. The test suite also compares the
+// ranges with a real OpenSim IK recording from ../shared/data.
+// Perry & Burnfield measure the sagittal hip as the thigh against the vertical; with our mean pelvis
+// tilt of 0 (the pelvis as in upright standing) those values serve as hip angles.
 struct KeyPoint {
   double percent;
   double degrees;
 };
 
-// Sagittal hip (thigh relative to the pelvis, + flexion). Perry J, Burnfield JM, "Gait Analysis:
+// Sagittal hip (+ flexion). Perry J, Burnfield JM, "Gait Analysis:
 // Normal and Pathological Function", 2nd ed., SLACK 2010, ch. "Hip": 20 deg flexion at initial
 // contact, held through loading response, extending to neutral by the end of mid stance and to
 // 20 deg (apparent) extension at the end of terminal stance; 10 deg extension at the end of
 // pre-swing; 15 deg flexion at the end of initial swing, peak 25 deg in mid swing, back to about
-// 20 deg by the end of terminal swing. Range of motion 45 deg. (40% point: midway, ours.)
+// 20 deg by the end of terminal swing. Range of motion 45 deg. (12%: 18 deg and 40%: -10 deg are
+// ours: "held" and midway.)
 const KeyPoint kHipFlexion[] = {{0, 20},  {12, 18},  {31, 0},  {40, -10},
                                 {50, -20}, {62, -10}, {73, 15}, {87, 25}};
 // Knee flexion. Perry & Burnfield 2010, ch. "Knee": 5 deg at initial contact, 15-20 deg at the
@@ -57,8 +63,9 @@ const KeyPoint kKneeFlexion[] = {{0, 5},   {15, 18}, {40, 5},  {50, 12},
 // Ankle (+ dorsiflexion). Perry & Burnfield 2010, ch. "Ankle": neutral at initial contact, 5 deg
 // plantarflexion in loading response (6%), 5 deg dorsiflexion by the end of mid stance, 10 deg at
 // the end of terminal stance (48%), 15 deg plantarflexion at the end of pre-swing, 5 deg
-// plantarflexion at the end of initial swing, neutral from mid swing on. (15%: -2 deg, ours, so that
-// the spline does not deepen the loading-response plantarflexion beyond the published 5 deg.)
+// plantarflexion at the end of initial swing, neutral from mid swing on. (15%: -2 deg, 40%: 8 deg
+// and 55%: -3 deg are ours, roughly on the way between the named values, so that the spline keeps
+// the published extrema and their timing instead of overshooting them.)
 const KeyPoint kAnkleAngle[] = {{0, 0},   {6, -5}, {15, -2}, {31, 5}, {40, 8}, {48, 10},
                                 {55, -3}, {62, -15}, {73, -5}, {87, 0}};
 // Frontal hip (+ adduction), approximate extrema of the mean curve of Kadaba MP, Ramakrishnan HK,

@@ -48,18 +48,23 @@
 //   pelvis z   contact k (k = together, apart): z = z_k - A_k sin(pi s / t_c) (half-sine dip of a
 //              spring-mass stance); flight from contact k to m: z = z_k + v_km s - g s^2 / 2 with
 //              v_km = (z_m - z_k) / t_f + g t_f / 2 (ballistic, lands at z_m after t_f). The take-off
-//              and landing speeds of a contact are equal and opposite, so A_k = v_k t_c / pi makes z
-//              C1 across every touchdown and take-off.
+//              and landing speeds of a contact are equal and opposite (the two flights mirror each
+//              other), so A_k = v_k t_c / pi, v_k the take-off speed of contact k, makes z C1
+//              across every touchdown and take-off. The opening flight must rise (v > 0):
+//              Validate() rejects a jump_height too low for hip_abduction.
 //   z_k        planar leg at touchdown: cos(b_k) (l_t cos h_f + l_s cos(k_f - h_f)) + h_a cos P +
 //              l_f sin P, landing on the ball of the foot (l_f = forefoot lever, 0.75 of the foot
 //              length 0.152 H, Drillis & Contini via Winter Fig. 4.1; the 0.75 is our estimate).
-//   q_peak     knee K_k, hip flexion (1 - s) K_k and ankle dorsiflexion s K_k (s = ankle_share;
-//              thigh and shank tilt (1 - s) K_k and s K_k from vertical, foot flat). K_k is by
+//   q_peak     knee K_k, hip flexion (1 - r) K_k and ankle dorsiflexion r K_k (r = ankle_share;
+//              thigh and shank tilt (1 - r) K_k and r K_k from vertical, foot flat). K_k is by
 //              default derived so that the foot is flat on the floor at mid contact:
-//              cos(b_k) (l_t cos((1 - s) K_k) + l_s cos(s K_k)) + h_a = z_k - A_k (solved by
+//              cos(b_k) (l_t cos((1 - r) K_k) + l_s cos(r K_k)) + h_a = z_k - A_k (solved by
 //              bisection). An explicit knee_flexion overrides it (the feet then leave or enter the
 //              floor at mid contact).
-// The pelvis stays on the spot (x, y fixed; no pelvis rotation).
+// The pelvis stays on the spot (x, y fixed; no pelvis rotation other than the heading). With
+// amplitude_cv > 0 the amplitudes of b, hip rotation, knee, hip flexion and ankle get per-cycle,
+// per-side factors (interpolated like the walking factors); timing and pelvis heights keep their
+// nominal values, so the feet are then only approximately on the floor.
 // ---------------------------------------------------------------------------------------------------
 #pragma once
 

@@ -1,5 +1,6 @@
 #include "model/motion_io.h"
 
+#include <algorithm>
 #include <cmath>
 #include <sstream>
 

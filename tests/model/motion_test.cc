@@ -4,6 +4,8 @@
 #include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <functional>
+#include <tuple>
 #include <random>
 #include <sstream>
 #include <string>
@@ -13,6 +15,7 @@
 #include <gtest/gtest.h>
 
 #include "core/atomic_file.h"
+#include "core/data_dir.h"
 #include "core/error.h"
 #include "model/motion_io.h"
 
@@ -146,6 +149,54 @@ TEST(MotionNormativeWalking, SplineMeanIsTheIntegral) {
     for (int i = 0; i < n; ++i) sum += NormativeWalkingCurve(j).Value((i + 0.5) / n);
     EXPECT_NEAR(NormativeWalkingCurve(j).Mean(), sum / n, 1e-9);
   }
+}
+
+// A sanity check of the key points against one real recording: OpenSim's gait2354 reference IK of
+// "subject01" walking (../shared/data, read in place). One subject is not a norm, so the tolerances
+// are about two between-subject standard deviations of normal gait (knee peak SD ~5 deg).
+TEST(MotionNormativeWalking, RangesAgreeWithAReferenceIkRecording) {
+  const auto data = SharedDataDir();
+  if (!data) GTEST_SKIP() << "shared data not found at " << SharedDataDirSearched();
+  const fs::path path =
+      *data / "mocap/opensim_subject01_walk/reference_ik/gait2354_OutputReference_subject01_walk1_ik.mot";
+  if (!fs::exists(path)) GTEST_SKIP() << path << " not found";
+  std::istringstream in(ReadFileToString(path));
+  std::string line;
+  while (std::getline(in, line) && line.rfind("endheader", 0) != 0) {
+  }
+  std::getline(in, line);
+  std::vector<std::string> names;
+  {
+    std::istringstream header(line);
+    for (std::string n; header >> n;) names.push_back(n);
+  }
+  std::vector<double> lo(names.size(), 1e9), hi(names.size(), -1e9);
+  for (std::vector<double> row; std::getline(in, line); row.clear()) {
+    std::istringstream values(line);
+    for (double v; values >> v;) row.push_back(v);
+    if (row.size() != names.size()) continue;
+    for (size_t i = 0; i < row.size(); ++i) lo[i] = std::min(lo[i], row[i]), hi[i] = std::max(hi[i], row[i]);
+  }
+  auto column = [&](const std::string& name) {
+    const auto it = std::find(names.begin(), names.end(), name);
+    EXPECT_NE(it, names.end()) << name;
+    return static_cast<size_t>(it - names.begin());
+  };
+  auto ours_range = [](int leg_joint) {
+    return Find(leg_joint, 0.0, 1.0, true).degrees - Find(leg_joint, 0.0, 1.0, false).degrees;
+  };
+  const size_t knee = column("knee_angle_r");  // gait2354: flexion negative
+  EXPECT_NEAR(Find(kKneeAngleR, 0.0, 1.0, true).degrees, -lo[knee], 12.0);
+  for (const auto& [name, joint, tolerance] :
+       {std::tuple{"hip_flexion_r", kHipFlexionR, 6.0}, std::tuple{"ankle_angle_r", kAnkleAngleR, 6.0},
+        std::tuple{"hip_adduction_r", kHipAdductionR, 5.0}, std::tuple{"hip_rotation_r", kHipRotationR, 8.0}}) {
+    const size_t c = column(name);
+    EXPECT_NEAR(ours_range(joint), hi[c] - lo[c], tolerance) << name;
+  }
+  // Pelvis: arcs of tilt, obliquity (list) and rotation.
+  EXPECT_NEAR(2 * 2.0, hi[column("pelvis_tilt")] - lo[column("pelvis_tilt")], 3.0);
+  EXPECT_NEAR(2 * 4.0, hi[column("pelvis_list")] - lo[column("pelvis_list")], 3.0);
+  EXPECT_NEAR(2 * 4.0, hi[column("pelvis_rotation")] - lo[column("pelvis_rotation")], 3.0);
 }
 
 // ---- Generated walking --------------------------------------------------------------------------
