@@ -279,18 +279,16 @@ TEST(MotionWalking, SameSeedSameMotionOtherSeedOtherCycles) {
   }
   EXPECT_GT(difference, 1.0 * kDeg);
 
-  // Within one motion the strides differ: peak swing knee flexion of each stride.
+  // Within one motion the strides differ: peak swing knee flexion per window of one nominal stride
+  // (the swing peak sits mid-window, so stride-time variation does not move it across windows).
   std::vector<double> peaks;
-  double phase_start = 0.0;
-  double peak = 0.0;
-  for (size_t i = 1; i < a.NumFrames(); ++i) {
-    // Right heel strikes: the right hip flexion is back near its stride maximum; use time windows of
-    // one nominal stride instead, which is enough to separate strides for this check.
-    const double stride = 120.0 / options.walking.cadence;
-    if (a.times[i] >= phase_start + stride) {
+  const double stride = 120.0 / options.walking.cadence;
+  double window_start = 0.0, peak = 0.0;
+  for (size_t i = 0; i < a.NumFrames(); ++i) {
+    if (a.times[i] >= window_start + stride) {
       peaks.push_back(peak);
       peak = 0.0;
-      phase_start += stride;
+      window_start += stride;
     }
     peak = std::max(peak, a.poses[i].angles[kKneeAngleR]);
   }
