@@ -1,0 +1,17 @@
+# The renderer: camera-agnostic rasteriser, meshes, pictures (no OpenCV).
+legtrack_add_library(render
+  SOURCES
+    mesh.cc
+    picture.cc
+    rasterizer.cc
+  PUBLIC_DEPS legtrack::core
+)
+
+# Image conversion and PNG files, apart from the rasteriser so that its users and unit tests do not
+# load imgcodecs. opencv_core is public because image_io.h returns cv::Mat.
+legtrack_add_library(render_io
+  SOURCES
+    image_io.cc
+  PUBLIC_DEPS legtrack::render opencv_core
+  PRIVATE_DEPS opencv_imgcodecs
+)

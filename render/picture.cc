@@ -1,0 +1,177 @@
+#include "render/picture.h"
+
+#include <algorithm>
+#include <cmath>
+
+#include "core/error.h"
+
+namespace legtrack::render {
+
+Rigid3d LookAtView::CamFromWorld() const {
+  const Eigen::Vector3d forward = target - eye;
+  if (!(forward.norm() > 0.0)) ThrowInputError("LookAtView", "eye and target coincide");
+  const Eigen::Vector3d z = forward.normalized();
+  const Eigen::Vector3d x_raw = z.cross(up);  // camera x: right; y = z x x: down (against up)
+  if (!(x_raw.norm() > 1e-9 * up.norm()) || up.norm() == 0.0) {
+    ThrowInputError("LookAtView", "up is zero or parallel to the viewing direction", "Choose another up vector.");
+  }
+  const Eigen::Vector3d x = x_raw.normalized();
+  const Eigen::Vector3d y = z.cross(x);
+  Eigen::Matrix3d world_from_cam_rotation;
+  world_from_cam_rotation << x, y, z;
+  const Eigen::Matrix3d r = world_from_cam_rotation.transpose();
+  return Rigid3d(r, -(r * eye));
+}
+
+double LookAtView::FocalLength() const { return 0.5 * height / std::tan(0.5 * vertical_fov); }
+
+LookAtView FramingView(const std::vector<TriMesh>& meshes, const Eigen::Vector3d& direction_in_world, int width,
+                       int height, double fill, const Eigen::Vector3d& up, double vertical_fov) {
+  Eigen::Vector3d lo = Eigen::Vector3d::Constant(std::numeric_limits<double>::infinity());
+  Eigen::Vector3d hi = -lo;
+  for (const TriMesh& mesh : meshes) {
+    for (const Eigen::Vector3d& v : mesh.vertices) {
+      lo = lo.cwiseMin(v);
+      hi = hi.cwiseMax(v);
+    }
+  }
+  if (!(lo.array() <= hi.array()).all()) ThrowInputError("FramingView", "the meshes have no vertices");
+  if (!(direction_in_world.norm() > 0.0)) ThrowInputError("FramingView", "direction is zero");
+  if (!(fill > 0.0 && fill <= 1.0)) ThrowInputError("FramingView", "fill must be in (0, 1]");
+  LookAtView view;
+  view.width = width;
+  view.height = height;
+  view.up = up;
+  view.vertical_fov = vertical_fov;
+  view.target = 0.5 * (lo + hi);
+  const double radius = std::max(0.5 * (hi - lo).norm(), 1e-6);
+  // Half-angle of the smaller image side; the sphere's angular radius asin(r / d) must fill `fill` of it.
+  const double half_vertical = 0.5 * vertical_fov;
+  const double half_horizontal = std::atan(std::tan(half_vertical) * width / std::max(height, 1));
+  const double half_angle = std::atan(fill * std::tan(std::min(half_vertical, half_horizontal)));
+  const double distance = radius / std::sin(half_angle);
+  view.eye = view.target - distance * direction_in_world.normalized();
+  return view;
+}
+
+ImageRgb8 RenderPicture(const std::vector<TriMesh>& meshes, const LookAtView& view, const PictureOptions& options) {
+  if (view.width <= 0 || view.height <= 0) ThrowInputError("LookAtView", "picture size must be positive");
+  if (!(view.vertical_fov > 0.0 && view.vertical_fov < 3.14)) {
+    ThrowInputError("LookAtView", "vertical_fov = " + std::to_string(view.vertical_fov) + " rad, expected (0, pi)");
+  }
+  if (options.supersample < 1 || options.supersample > 8) {
+    ThrowInputError("PictureOptions", "supersample = " + std::to_string(options.supersample) + ", expected [1, 8]");
+  }
+  const int ss = options.supersample;
+  const int w = view.width * ss, h = view.height * ss;
+  const Rigid3d cam_from_world = view.CamFromWorld();
+  const double f = view.FocalLength() * ss;
+  const double cx = 0.5 * (w - 1), cy = 0.5 * (h - 1);
+
+  // Flatten all meshes into one (flat shading: unshared vertices so each triangle has its own normal).
+  std::vector<Eigen::Vector2d> pixels;
+  std::vector<double> depths;
+  std::vector<Eigen::Vector3i> triangles;
+  std::vector<int32_t> segments;
+  std::vector<Eigen::Vector3d> normals_in_cam;
+  std::vector<Eigen::Vector3d> mesh_normals;
+  auto add_vertex = [&](const Eigen::Vector3d& point_in_world, const Eigen::Vector3d& normal_in_world) {
+    const Eigen::Vector3d p = cam_from_world * point_in_world;
+    pixels.emplace_back(f * p.x() / p.z() + cx, f * p.y() / p.z() + cy);
+    depths.push_back(p.z());
+    normals_in_cam.push_back(cam_from_world.rotation * normal_in_world);
+    return static_cast<int>(depths.size()) - 1;
+  };
+  for (const TriMesh& mesh : meshes) {
+    if (!mesh.segment_ids.empty() && mesh.segment_ids.size() != mesh.triangles.size()) {
+      ThrowInputError("TriMesh", "segment_ids has " + std::to_string(mesh.segment_ids.size()) + " entries for " +
+                                     std::to_string(mesh.triangles.size()) + " triangles");
+    }
+    for (const Eigen::Vector3i& t : mesh.triangles) {
+      for (int k = 0; k < 3; ++k) {
+        if (t[k] < 0 || static_cast<size_t>(t[k]) >= mesh.vertices.size()) {
+          ThrowInputError("TriMesh", "vertex index " + std::to_string(t[k]) + " out of range");
+        }
+      }
+    }
+    if (options.smooth_normals) {
+      ComputeVertexNormals(mesh.vertices, mesh.triangles, &mesh_normals);
+      const int offset = static_cast<int>(depths.size());
+      for (size_t v = 0; v < mesh.vertices.size(); ++v) add_vertex(mesh.vertices[v], mesh_normals[v]);
+      for (const Eigen::Vector3i& t : mesh.triangles) triangles.push_back(t + Eigen::Vector3i::Constant(offset));
+    } else {
+      for (const Eigen::Vector3i& t : mesh.triangles) {
+        const Eigen::Vector3d& a = mesh.vertices[t[0]];
+        const Eigen::Vector3d& b = mesh.vertices[t[1]];
+        const Eigen::Vector3d& c = mesh.vertices[t[2]];
+        const Eigen::Vector3d n = (b - a).cross(c - a).normalized();
+        const int i = add_vertex(a, n), j = add_vertex(b, n), k = add_vertex(c, n);
+        triangles.emplace_back(i, j, k);
+      }
+    }
+    for (size_t t = 0; t < mesh.triangles.size(); ++t) {
+      segments.push_back(mesh.segment_ids.empty() ? 0 : mesh.segment_ids[t]);
+    }
+  }
+  // Points behind the eye project to garbage; the near test below skips their triangles.
+
+  RasterOptions ro;
+  ro.depth = true;
+  ro.triangle_ids = false;
+  ro.mask = false;
+  ro.shading = true;
+  ro.near = options.near;
+  ro.shading_options = options.shading;
+  Rasterizer rasterizer(ro);
+  RasterMesh rm;
+  rm.pixels = pixels;
+  rm.depths = depths;
+  rm.triangles = triangles;
+  rm.segment_ids = segments;
+  rm.normals_in_cam = normals_in_cam;
+  rasterizer.Render(rm, w, h);
+  const ImageRgb8& big = rasterizer.shaded();
+  if (ss == 1) return big;
+
+  ImageRgb8 picture(view.width, view.height);
+  const int n = ss * ss;
+  for (int y = 0; y < view.height; ++y) {
+    for (int x = 0; x < view.width; ++x) {
+      int r = 0, g = 0, b = 0;
+      for (int j = 0; j < ss; ++j) {
+        const Rgb8* row = big.Row(y * ss + j) + x * ss;
+        for (int i = 0; i < ss; ++i) {
+          r += row[i].r;
+          g += row[i].g;
+          b += row[i].b;
+        }
+      }
+      picture.At(x, y) = Rgb8{static_cast<uint8_t>((r + n / 2) / n), static_cast<uint8_t>((g + n / 2) / n),
+                              static_cast<uint8_t>((b + n / 2) / n)};
+    }
+  }
+  return picture;
+}
+
+ImageRgb8 TileImages(const std::vector<ImageRgb8>& pictures, int columns, int gap, Rgb8 gap_colour) {
+  if (columns < 1) ThrowInputError("TileImages", "columns = " + std::to_string(columns) + ", expected >= 1");
+  if (gap < 0) ThrowInputError("TileImages", "gap = " + std::to_string(gap) + ", expected >= 0");
+  if (pictures.empty()) return ImageRgb8();
+  int cell_w = 0, cell_h = 0;
+  for (const ImageRgb8& p : pictures) {
+    cell_w = std::max(cell_w, p.width);
+    cell_h = std::max(cell_h, p.height);
+  }
+  const int n = static_cast<int>(pictures.size());
+  const int cols = std::min(columns, n);
+  const int rows = (n + cols - 1) / cols;
+  ImageRgb8 out(gap + cols * (cell_w + gap), gap + rows * (cell_h + gap), gap_colour);
+  for (int i = 0; i < n; ++i) {
+    const int ox = gap + (i % cols) * (cell_w + gap), oy = gap + (i / cols) * (cell_h + gap);
+    const ImageRgb8& p = pictures[i];
+    for (int y = 0; y < p.height; ++y) std::copy(p.Row(y), p.Row(y) + p.width, out.Row(oy + y) + ox);
+  }
+  return out;
+}
+
+}  // namespace legtrack::render

@@ -1,0 +1,555 @@
+#include "render/rasterizer.h"
+
+#include <algorithm>
+#include <cmath>
+#include <sstream>
+#include <thread>
+
+#include "core/error.h"
+
+namespace legtrack::render {
+namespace {
+
+constexpr int64_t kOne = int64_t{1} << kSubpixelBits;  // one pixel in fixed-point units
+constexpr float kInfinity = std::numeric_limits<float>::infinity();
+
+// Vertex classification of the per-call pre-pass.
+enum VertexStatus : uint8_t { kVertexOk = 0, kVertexNear = 1, kVertexGuardBand = 2 };
+
+// ceil(a / 2^kSubpixelBits) and floor(...) for signed a (C++20: >> on negatives is arithmetic).
+inline int64_t CeilToPixel(int64_t a) { return (a + kOne - 1) >> kSubpixelBits; }
+inline int64_t FloorToPixel(int64_t a) { return a >> kSubpixelBits; }
+
+// Screen-space interpolation planes of one triangle: lambda_1, lambda_2 as linear functions of the
+// offset (dx, dy) from vertex 0, and the vertices' inverse depths. Shared by Render's inner loop and
+// PerspectiveBarycentric so that both give the same numbers.
+struct Planes {
+  double x0 = 0, y0 = 0;
+  double e1x = 0, e1y = 0, e2x = 0, e2y = 0;  // p1 - p0, p2 - p0
+  double a1 = 0, b1 = 0, a2 = 0, b2 = 0;      // lambda_k = a_k dx + b_k dy
+  double iz0 = 0, iz1 = 0, iz2 = 0;
+
+  bool Set(const Eigen::Vector2d& p0, const Eigen::Vector2d& p1, const Eigen::Vector2d& p2, double z0,
+           double z1, double z2) {
+    e1x = p1.x() - p0.x(), e1y = p1.y() - p0.y();
+    e2x = p2.x() - p0.x(), e2y = p2.y() - p0.y();
+    const double d = e1x * e2y - e2x * e1y;
+    if (!(d != 0.0) || !std::isfinite(d)) return false;
+    const double inv_d = 1.0 / d;
+    x0 = p0.x();
+    y0 = p0.y();
+    a1 = e2y * inv_d;
+    b1 = -e2x * inv_d;
+    a2 = -e1y * inv_d;
+    b2 = e1x * inv_d;
+    iz0 = 1.0 / z0;
+    iz1 = 1.0 / z1;
+    iz2 = 1.0 / z2;
+    return true;
+  }
+
+  // Screen-space (lambda_1, lambda_2) of the point of the triangle nearest to offset (dx, dy): a
+  // covered centre can lie up to 1/512 px outside the unsnapped triangle, and extrapolating there
+  // would move depth a long way on triangles seen edge-on (the silhouette's). Rare: edges only.
+  void NearestInside(double dx, double dy, double* l1, double* l2) const {
+    double best = std::numeric_limits<double>::infinity();
+    // Edges as (start, direction) in offsets from p0, with lambda_1, lambda_2 at start and end.
+    const double sx[3] = {0.0, e1x, e2x}, sy[3] = {0.0, e1y, e2y};
+    const double ex[3] = {e1x, e2x, 0.0}, ey[3] = {e1y, e2y, 0.0};
+    const double l1s[3] = {0, 1, 0}, l2s[3] = {0, 0, 1}, l1e[3] = {1, 0, 0}, l2e[3] = {0, 1, 0};
+    for (int k = 0; k < 3; ++k) {
+      const double ux = ex[k] - sx[k], uy = ey[k] - sy[k];
+      const double len2 = ux * ux + uy * uy;
+      const double t = len2 > 0.0 ? std::clamp(((dx - sx[k]) * ux + (dy - sy[k]) * uy) / len2, 0.0, 1.0) : 0.0;
+      const double qx = sx[k] + t * ux - dx, qy = sy[k] + t * uy - dy;
+      const double dist2 = qx * qx + qy * qy;
+      if (dist2 < best) {
+        best = dist2;
+        *l1 = (1.0 - t) * l1s[k] + t * l1e[k];
+        *l2 = (1.0 - t) * l2s[k] + t * l2e[k];
+      }
+    }
+  }
+
+  // Perspective-correct weights q_k = lambda_k / z_k at image point (x, y), taken at the nearest
+  // point of the triangle when (x, y) lies outside it; returns sum q_k = 1 / z.
+  double Evaluate(double x, double y, double* q0, double* q1, double* q2) const {
+    const double dx = x - x0, dy = y - y0;
+    double l1 = a1 * dx + b1 * dy;
+    double l2 = a2 * dx + b2 * dy;
+    if (l1 < 0.0 || l2 < 0.0 || l1 + l2 > 1.0) NearestInside(dx, dy, &l1, &l2);
+    *q0 = (1.0 - l1 - l2) * iz0;
+    *q1 = l1 * iz1;
+    *q2 = l2 * iz2;
+    return *q0 + *q1 + *q2;
+  }
+};
+
+// One directed edge a -> b of a positively oriented triangle (interior on E > 0) in fixed point.
+struct Edge {
+  int64_t step_x = 0, step_y = 0;  // change of E per pixel in x and in y
+  int64_t value = 0;               // E at the first pixel of the bounding box, minus the fill bias
+
+  void Set(int64_t ax, int64_t ay, int64_t bx, int64_t by, int64_t px, int64_t py) {
+    const int64_t dx = bx - ax, dy = by - ay;
+    // E(p) = dx (p_y - a_y) - dy (p_x - a_x) > 0 inside. A top edge (dy == 0, dx > 0: interior below
+    // it, y down) or a left edge (dy < 0: interior to its right) owns the centres lying on it; other
+    // edges do not, which is E - 1 >= 0 in integers.
+    const bool top_left = dy < 0 || (dy == 0 && dx > 0);
+    step_x = -dy * kOne;
+    step_y = dx * kOne;
+    value = dx * (py - ay) - dy * (px - ax) - (top_left ? 0 : 1);
+  }
+};
+
+void ClearRect(int x0, int y0, int x1, int y1, auto& image, const auto& value) {
+  for (int y = y0; y < y1; ++y) std::fill(image.Row(y) + x0, image.Row(y) + x1, value);
+}
+
+}  // namespace
+
+const std::vector<Rgb8> kDefaultSegmentColours = {
+    {214, 140, 92}, {92, 150, 214}, {120, 190, 110}, {210, 190, 90},
+    {170, 110, 200}, {90, 190, 190}, {220, 110, 130}, {160, 160, 160},
+};
+
+const char* CullModeToString(CullMode mode) {
+  switch (mode) {
+    case CullMode::kNone: return "none";
+    case CullMode::kBack: return "back";
+    case CullMode::kFront: return "front";
+  }
+  return "unknown";
+}
+
+CullMode StringToCullMode(const std::string& name, const std::string& where) {
+  for (CullMode mode : {CullMode::kNone, CullMode::kBack, CullMode::kFront}) {
+    if (name == CullModeToString(mode)) return mode;
+  }
+  ThrowInputError(where, "unknown cull mode '" + name + "'", "Use one of: none, back, front.");
+}
+
+std::string RasterOptions::Validate() const {
+  std::ostringstream out;
+  if (!(near > 0.0) || !std::isfinite(near)) {
+    out << "near = " << near << ": must be a finite depth > 0";
+  } else if (num_threads < 1) {
+    out << "num_threads = " << num_threads << ": must be >= 1";
+  } else if (!(shading_options.ambient >= 0.0 && shading_options.ambient <= 1.0)) {
+    out << "shading_options.ambient = " << shading_options.ambient << ": must be in [0, 1]";
+  } else if (!(shading_options.diffuse >= 0.0 && shading_options.diffuse <= 1.0)) {
+    out << "shading_options.diffuse = " << shading_options.diffuse << ": must be in [0, 1]";
+  } else if (!shading_options.light_direction_in_cam.allFinite() ||
+             shading_options.light_direction_in_cam.norm() == 0.0) {
+    out << "shading_options.light_direction_in_cam: must be finite and non-zero";
+  }
+  return out.str();
+}
+
+bool PerspectiveBarycentric(const Eigen::Vector2d& pa, const Eigen::Vector2d& pb, const Eigen::Vector2d& pc,
+                            double za, double zb, double zc, const Eigen::Vector2d& pixel,
+                            Eigen::Vector3d* barycentric) {
+  Planes planes;
+  if (!planes.Set(pa, pb, pc, za, zb, zc)) return false;
+  double q0, q1, q2;
+  const double inv_z = planes.Evaluate(pixel.x(), pixel.y(), &q0, &q1, &q2);
+  *barycentric = Eigen::Vector3d(q0, q1, q2) / inv_z;
+  return true;
+}
+
+Rasterizer::Rasterizer(const RasterOptions& options) { SetOptions(options); }
+
+void Rasterizer::SetOptions(const RasterOptions& options) {
+  const std::string problem = options.Validate();
+  if (!problem.empty()) ThrowInputError("RasterOptions", problem);
+  options_ = options;
+  needs_ids_ = options.triangle_ids || options.contour || options.shading;
+  needs_bary_ = options.barycentrics || options.shading;
+  needs_segments_ = options.segment_ids;
+  needs_depth_ = options.depth || needs_ids_ || needs_bary_ || needs_segments_;
+  // The contour and the covered-pixel test read ids when they exist; the mask is its own buffer.
+  needs_mask_ = options.mask;
+  full_clear_ = true;
+}
+
+void Rasterizer::PrepareBuffers(int width, int height) {
+  const Rgb8 background = options_.shading_options.background;
+  if (full_clear_ || width != width_ || height != height_) {
+    // Full (re)initialisation. Resize keeps the capacities, so returning to a size used before does
+    // not allocate; buffers no option needs are emptied (their accessors document that).
+    auto reset = [&](bool needed, auto& image, const auto& value) {
+      image.Resize(needed ? width : 0, needed ? height : 0, value);
+    };
+    reset(needs_depth_, depth_, kInfinity);
+    reset(needs_ids_, triangle_ids_, int32_t{-1});
+    reset(needs_bary_, barycentrics_, Eigen::Vector3f::Zero().eval());
+    reset(needs_segments_, segment_ids_, int32_t{-1});
+    reset(needs_mask_, mask_, uint8_t{0});
+    reset(options_.coverage_count, coverage_count_, uint8_t{0});
+    reset(options_.shading, shaded_, background);
+    shaded_has_image_ = false;
+    width_ = width;
+    height_ = height;
+    full_clear_ = false;
+    return;
+  }
+  // Only the rectangle the previous call touched can differ from the background.
+  const int x0 = stats_.dirty_x0, y0 = stats_.dirty_y0, x1 = stats_.dirty_x1, y1 = stats_.dirty_y1;
+  if (x0 >= x1 || y0 >= y1) return;
+  if (needs_depth_) ClearRect(x0, y0, x1, y1, depth_, kInfinity);
+  if (needs_ids_) ClearRect(x0, y0, x1, y1, triangle_ids_, int32_t{-1});
+  if (needs_bary_) ClearRect(x0, y0, x1, y1, barycentrics_, Eigen::Vector3f::Zero().eval());
+  if (needs_segments_) ClearRect(x0, y0, x1, y1, segment_ids_, int32_t{-1});
+  if (needs_mask_) ClearRect(x0, y0, x1, y1, mask_, uint8_t{0});
+  if (options_.coverage_count) ClearRect(x0, y0, x1, y1, coverage_count_, uint8_t{0});
+  if (options_.shading && !shaded_has_image_) ClearRect(x0, y0, x1, y1, shaded_, background);
+}
+
+const RasterStats& Rasterizer::Render(const RasterMesh& mesh, int width, int height,
+                                      const ImageRgb8* background) {
+  // --- Input contract (cheap next to rasterisation: one pass over indices).
+  const size_t num_vertices = mesh.pixels.size();
+  if (width < 0 || height < 0) {
+    ThrowInputError("Rasterizer::Render", "image size " + std::to_string(width) + "x" + std::to_string(height) +
+                                              " is negative");
+  }
+  if (mesh.depths.size() != num_vertices) {
+    ThrowInputError("RasterMesh", "depths has " + std::to_string(mesh.depths.size()) + " entries for " +
+                                      std::to_string(num_vertices) + " vertices");
+  }
+  if (!mesh.segment_ids.empty() && mesh.segment_ids.size() != mesh.triangles.size()) {
+    ThrowInputError("RasterMesh", "segment_ids has " + std::to_string(mesh.segment_ids.size()) +
+                                      " entries for " + std::to_string(mesh.triangles.size()) + " triangles",
+                    "Give one segment id per triangle, or none.");
+  }
+  if (options_.contour && mesh.positions.size() != num_vertices) {
+    ThrowInputError("RasterMesh", "positions has " + std::to_string(mesh.positions.size()) + " entries for " +
+                                      std::to_string(num_vertices) + " vertices",
+                    "The contour reports 3-D points: give one position per vertex.");
+  }
+  if (!mesh.normals_in_cam.empty() && mesh.normals_in_cam.size() != num_vertices) {
+    ThrowInputError("RasterMesh", "normals_in_cam has " + std::to_string(mesh.normals_in_cam.size()) +
+                                      " entries for " + std::to_string(num_vertices) + " vertices");
+  }
+  if (mesh.triangles.size() > static_cast<size_t>(std::numeric_limits<int32_t>::max())) {
+    ThrowInputError("RasterMesh", "too many triangles for int32 ids");
+  }
+  for (size_t t = 0; t < mesh.triangles.size(); ++t) {
+    const Eigen::Vector3i& tri = mesh.triangles[t];
+    for (int k = 0; k < 3; ++k) {
+      if (tri[k] < 0 || static_cast<size_t>(tri[k]) >= num_vertices) {
+        ThrowInputError("RasterMesh triangle " + std::to_string(t),
+                        "vertex index " + std::to_string(tri[k]) + " is outside [0, " +
+                            std::to_string(num_vertices) + ")");
+      }
+    }
+    if (!mesh.segment_ids.empty() && mesh.segment_ids[t] < 0) {
+      ThrowInputError("RasterMesh triangle " + std::to_string(t),
+                      "segment id " + std::to_string(mesh.segment_ids[t]) + " is negative");
+    }
+  }
+  if (background != nullptr && (background->width != width || background->height != height)) {
+    ThrowInputError("Rasterizer::Render background",
+                    "image is " + std::to_string(background->width) + "x" + std::to_string(background->height) +
+                        ", the render " + std::to_string(width) + "x" + std::to_string(height));
+  }
+
+  PrepareBuffers(width, height);
+
+  // --- Vertex pre-pass: snap to fixed point once per vertex (not once per triangle and band).
+  fixed_xy_.resize(2 * num_vertices);
+  vertex_ok_.resize(num_vertices);
+  for (size_t v = 0; v < num_vertices; ++v) {
+    const double x = mesh.pixels[v].x(), y = mesh.pixels[v].y(), z = mesh.depths[v];
+    if (!(z > options_.near) || !std::isfinite(z)) {
+      vertex_ok_[v] = kVertexNear;
+    } else if (!(std::abs(x) <= kGuardBandPixels && std::abs(y) <= kGuardBandPixels)) {
+      vertex_ok_[v] = kVertexGuardBand;  // also NaN
+    } else {
+      vertex_ok_[v] = kVertexOk;
+      fixed_xy_[2 * v] = std::llround(x * static_cast<double>(kOne));
+      fixed_xy_[2 * v + 1] = std::llround(y * static_cast<double>(kOne));
+    }
+  }
+
+  // --- Rasterise, in bands of rows.
+  const int num_bands = std::max(1, std::min(options_.num_threads, height));
+  RasterStats& stats = stats_;
+  stats = RasterStats();
+  stats.num_triangles = static_cast<int>(mesh.triangles.size());
+  int dx0 = width, dy0 = height, dx1 = 0, dy1 = 0;
+  if (width > 0 && height > 0) {
+    if (num_bands == 1) {
+      Band band;
+      RasterizeBand(mesh, 0, height, true, &band);
+      stats = band.stats;
+      dx0 = band.dirty_x0, dy0 = band.dirty_y0, dx1 = band.dirty_x1, dy1 = band.dirty_y1;
+    } else {
+      std::vector<Band>& bands = bands_;
+      bands.resize(num_bands);
+      std::vector<std::thread> threads;
+      threads.reserve(num_bands - 1);
+      for (int b = 0; b < num_bands; ++b) {
+        bands[b].y0 = static_cast<int>(static_cast<int64_t>(height) * b / num_bands);
+        bands[b].y1 = static_cast<int>(static_cast<int64_t>(height) * (b + 1) / num_bands);
+        bands[b].stats = RasterStats();
+        bands[b].drawn.assign(mesh.triangles.size(), 0);  // keeps its capacity
+      }
+      for (int b = 1; b < num_bands; ++b) {
+        threads.emplace_back([this, &mesh, &bands, b] {
+          RasterizeBand(mesh, bands[b].y0, bands[b].y1, false, &bands[b]);
+        });
+      }
+      RasterizeBand(mesh, bands[0].y0, bands[0].y1, true, &bands[0]);
+      for (std::thread& thread : threads) thread.join();
+      stats = bands[0].stats;  // the per-triangle skip counts come from band 0 only
+      stats.num_fragments = 0;
+      stats.num_covered_pixels = 0;
+      stats.num_drawn = 0;
+      for (const Band& band : bands) {
+        stats.num_fragments += band.stats.num_fragments;
+        stats.num_covered_pixels += band.stats.num_covered_pixels;
+        dx0 = std::min(dx0, band.dirty_x0);
+        dy0 = std::min(dy0, band.dirty_y0);
+        dx1 = std::max(dx1, band.dirty_x1);
+        dy1 = std::max(dy1, band.dirty_y1);
+      }
+      for (size_t t = 0; t < mesh.triangles.size(); ++t) {
+        bool drawn = false;
+        for (const Band& band : bands) drawn = drawn || band.drawn[t] != 0;
+        stats.num_drawn += drawn ? 1 : 0;
+      }
+    }
+  }
+  stats.num_triangles = static_cast<int>(mesh.triangles.size());
+  if (dx0 < dx1 && dy0 < dy1) {
+    stats.dirty_x0 = dx0, stats.dirty_y0 = dy0, stats.dirty_x1 = dx1, stats.dirty_y1 = dy1;
+  } else {
+    stats.dirty_x0 = stats.dirty_y0 = stats.dirty_x1 = stats.dirty_y1 = 0;
+  }
+
+  contour_.clear();
+  if (options_.contour) ExtractContour(mesh);
+  if (options_.shading) Shade(mesh, background);
+  return stats_;
+}
+
+void Rasterizer::RasterizeBand(const RasterMesh& mesh, int band_y0, int band_y1, bool count_stats,
+                               Band* band) {
+  RasterStats& stats = band->stats;
+  const int width = width_;
+  int dirty_x0 = width, dirty_y0 = band_y1, dirty_x1 = 0, dirty_y1 = band_y0;
+  const bool multi_band = !band->drawn.empty();
+  const int num_triangles = static_cast<int>(mesh.triangles.size());
+  const bool has_segments = !mesh.segment_ids.empty();
+
+  for (int t = 0; t < num_triangles; ++t) {
+    const Eigen::Vector3i& tri = mesh.triangles[t];
+    int v[3] = {tri[0], tri[1], tri[2]};
+    const uint8_t status = vertex_ok_[v[0]] | vertex_ok_[v[1]] | vertex_ok_[v[2]];
+    if (status != kVertexOk) {
+      if (count_stats) {
+        if (status & kVertexNear) {
+          ++stats.num_skipped_near;
+        } else {
+          ++stats.num_skipped_guard_band;
+        }
+      }
+      continue;
+    }
+    int64_t X[3], Y[3];
+    for (int k = 0; k < 3; ++k) {
+      X[k] = fixed_xy_[2 * v[k]];
+      Y[k] = fixed_xy_[2 * v[k] + 1];
+    }
+    const int64_t area2 = (X[1] - X[0]) * (Y[2] - Y[0]) - (Y[1] - Y[0]) * (X[2] - X[0]);
+    if (area2 == 0) {
+      if (count_stats) ++stats.num_degenerate;
+      continue;
+    }
+    if ((options_.cull == CullMode::kBack && area2 > 0) || (options_.cull == CullMode::kFront && area2 < 0)) {
+      if (count_stats) ++stats.num_culled;
+      continue;
+    }
+    // Orient positively (interior on E > 0); order[k] = the original corner of oriented vertex k.
+    int order[3] = {0, 1, 2};
+    if (area2 < 0) {
+      std::swap(X[1], X[2]);
+      std::swap(Y[1], Y[2]);
+      std::swap(v[1], v[2]);
+      order[1] = 2;
+      order[2] = 1;
+    }
+    // Bounding box of the pixel centres, clipped to the image and the band.
+    const int64_t min_x = std::max<int64_t>(0, CeilToPixel(std::min({X[0], X[1], X[2]})));
+    const int64_t max_x = std::min<int64_t>(width - 1, FloorToPixel(std::max({X[0], X[1], X[2]})));
+    const int64_t min_y = std::max<int64_t>(band_y0, CeilToPixel(std::min({Y[0], Y[1], Y[2]})));
+    const int64_t max_y = std::min<int64_t>(band_y1 - 1, FloorToPixel(std::max({Y[0], Y[1], Y[2]})));
+    if (min_x > max_x || min_y > max_y) continue;
+
+    // Edge k is opposite oriented vertex k, so its function is proportional to lambda_k.
+    const int64_t px = min_x * kOne, py = min_y * kOne;
+    Edge e0, e1, e2;
+    e0.Set(X[1], Y[1], X[2], Y[2], px, py);
+    e1.Set(X[2], Y[2], X[0], Y[0], px, py);
+    e2.Set(X[0], Y[0], X[1], Y[1], px, py);
+
+    Planes planes;
+    if (needs_depth_) {
+      // Interpolate from the unsnapped vertices (accurate depth); fall back to the snapped ones for
+      // slivers whose exact area is zero or of the other sign.
+      const Eigen::Vector2d& p0 = mesh.pixels[v[0]];
+      const Eigen::Vector2d& p1 = mesh.pixels[v[1]];
+      const Eigen::Vector2d& p2 = mesh.pixels[v[2]];
+      const double d = (p1.x() - p0.x()) * (p2.y() - p0.y()) - (p2.x() - p0.x()) * (p1.y() - p0.y());
+      const double z0 = mesh.depths[v[0]], z1 = mesh.depths[v[1]], z2 = mesh.depths[v[2]];
+      if (!(d > 0.0) || !planes.Set(p0, p1, p2, z0, z1, z2)) {
+        const double s = 1.0 / static_cast<double>(kOne);
+        planes.Set(Eigen::Vector2d(X[0] * s, Y[0] * s), Eigen::Vector2d(X[1] * s, Y[1] * s),
+                   Eigen::Vector2d(X[2] * s, Y[2] * s), z0, z1, z2);
+      }
+    }
+    const int32_t segment = has_segments ? mesh.segment_ids[t] : 0;
+
+    int64_t fragments = 0;
+    int covered_new = 0;
+    int64_t w0_row = e0.value, w1_row = e1.value, w2_row = e2.value;
+    for (int y = static_cast<int>(min_y); y <= max_y; ++y) {
+      int64_t w0 = w0_row, w1 = w1_row, w2 = w2_row;
+      const size_t row = static_cast<size_t>(y) * width;
+      for (int x = static_cast<int>(min_x); x <= max_x; ++x) {
+        if ((w0 | w1 | w2) >= 0) {  // all three sign bits clear: inside (with the fill rule)
+          const size_t i = row + x;
+          ++fragments;
+          if (options_.coverage_count && coverage_count_.data[i] != 255) ++coverage_count_.data[i];
+          if (needs_depth_) {
+            double q0, q1, q2;
+            const double inv_z = planes.Evaluate(x, y, &q0, &q1, &q2);
+            const float z = static_cast<float>(1.0 / inv_z);
+            float& stored = depth_.data[i];
+            if (z < stored) {  // strict: on exact ties the first triangle drawn stays
+              covered_new += stored == kInfinity ? 1 : 0;
+              stored = z;
+              if (needs_ids_) triangle_ids_.data[i] = t;
+              if (needs_segments_) segment_ids_.data[i] = segment;
+              if (needs_mask_) mask_.data[i] = 255;
+              if (needs_bary_) {
+                const double s = 1.0 / inv_z;
+                Eigen::Vector3f& b = barycentrics_.data[i];
+                b[order[0]] = static_cast<float>(q0 * s);
+                b[order[1]] = static_cast<float>(q1 * s);
+                b[order[2]] = static_cast<float>(q2 * s);
+              }
+            }
+          } else if (needs_mask_) {
+            covered_new += mask_.data[i] == 0 ? 1 : 0;
+            mask_.data[i] = 255;
+          }
+        }
+        w0 += e0.step_x;
+        w1 += e1.step_x;
+        w2 += e2.step_x;
+      }
+      w0_row += e0.step_y;
+      w1_row += e1.step_y;
+      w2_row += e2.step_y;
+    }
+    if (fragments > 0) {
+      stats.num_fragments += fragments;
+      stats.num_covered_pixels += covered_new;
+      if (multi_band) {
+        band->drawn[t] = 1;
+      } else {
+        ++stats.num_drawn;
+      }
+      dirty_x0 = std::min(dirty_x0, static_cast<int>(min_x));
+      dirty_y0 = std::min(dirty_y0, static_cast<int>(min_y));
+      dirty_x1 = std::max(dirty_x1, static_cast<int>(max_x) + 1);
+      dirty_y1 = std::max(dirty_y1, static_cast<int>(max_y) + 1);
+    }
+  }
+  band->dirty_x0 = dirty_x0, band->dirty_y0 = dirty_y0, band->dirty_x1 = dirty_x1, band->dirty_y1 = dirty_y1;
+}
+
+void Rasterizer::ExtractContour(const RasterMesh& mesh) {
+  const RasterStats& s = stats_;
+  if (s.dirty_x0 >= s.dirty_x1) return;
+  const int width = triangle_ids_.width, height = triangle_ids_.height;
+  const bool border_outside = options_.image_border_is_outside;
+  // Outside-the-image neighbours count as inside unless image_border_is_outside.
+  auto outside = [&](int x, int y) {
+    if (x < 0 || y < 0 || x >= width || y >= height) return border_outside;
+    return triangle_ids_.data[static_cast<size_t>(y) * width + x] < 0;
+  };
+  for (int y = s.dirty_y0; y < s.dirty_y1; ++y) {
+    const int32_t* ids = triangle_ids_.Row(y);
+    for (int x = s.dirty_x0; x < s.dirty_x1; ++x) {
+      const int32_t t = ids[x];
+      if (t < 0) continue;
+      const uint8_t bits = (outside(x - 1, y) ? 1 : 0) | (outside(x + 1, y) ? 2 : 0) |
+                           (outside(x, y - 1) ? 4 : 0) | (outside(x, y + 1) ? 8 : 0);
+      if (bits == 0) continue;
+      ContourPixel c;
+      c.x = x;
+      c.y = y;
+      c.triangle = t;
+      c.segment = mesh.segment_ids.empty() ? 0 : mesh.segment_ids[t];
+      c.outside_neighbours = bits;
+      const Eigen::Vector3i& tri = mesh.triangles[t];
+      if (needs_bary_) {
+        c.barycentric = barycentrics_.At(x, y).cast<double>();
+      } else if (!PerspectiveBarycentric(mesh.pixels[tri[0]], mesh.pixels[tri[1]], mesh.pixels[tri[2]],
+                                         mesh.depths[tri[0]], mesh.depths[tri[1]], mesh.depths[tri[2]],
+                                         Eigen::Vector2d(x, y), &c.barycentric)) {
+        c.barycentric = Eigen::Vector3d::Constant(1.0 / 3.0);  // unsnapped area 0: a sliver
+      }
+      c.point = c.barycentric[0] * mesh.positions[tri[0]] + c.barycentric[1] * mesh.positions[tri[1]] +
+                c.barycentric[2] * mesh.positions[tri[2]];
+      contour_.push_back(c);
+    }
+  }
+}
+
+void Rasterizer::Shade(const RasterMesh& mesh, const ImageRgb8* background) {
+  const ShadingOptions& so = options_.shading_options;
+  const std::vector<Rgb8>& palette = so.segment_colours.empty() ? kDefaultSegmentColours : so.segment_colours;
+  const Eigen::Vector3d light = so.light_direction_in_cam.normalized();
+  if (background != nullptr) {
+    std::copy(background->data.begin(), background->data.end(), shaded_.data.begin());
+    shaded_has_image_ = true;
+  } else if (shaded_has_image_) {
+    shaded_.Fill(so.background);  // the previous call's background image is everywhere
+    shaded_has_image_ = false;
+  }
+  const RasterStats& s = stats_;
+  const bool has_normals = !mesh.normals_in_cam.empty();
+  for (int y = s.dirty_y0; y < s.dirty_y1; ++y) {
+    const int32_t* ids = triangle_ids_.Row(y);
+    Rgb8* out = shaded_.Row(y);
+    for (int x = s.dirty_x0; x < s.dirty_x1; ++x) {
+      const int32_t t = ids[x];
+      if (t < 0) continue;
+      const int32_t segment = mesh.segment_ids.empty() ? 0 : mesh.segment_ids[t];
+      const Rgb8 albedo = palette[static_cast<size_t>(segment) % palette.size()];
+      double intensity = so.ambient + so.diffuse;
+      if (has_normals) {
+        const Eigen::Vector3i& tri = mesh.triangles[t];
+        const Eigen::Vector3f& b = barycentrics_.At(x, y);
+        Eigen::Vector3d n = b[0] * mesh.normals_in_cam[tri[0]] + b[1] * mesh.normals_in_cam[tri[1]] +
+                            b[2] * mesh.normals_in_cam[tri[2]];
+        // The view direction is unknown to a camera-agnostic rasteriser; +z (along the optical axis)
+        // is "away from the camera" up to the field angle.
+        if (so.two_sided && n.z() > 0.0) n = -n;
+        const double norm = n.norm();
+        const double lambert = norm > 0.0 ? std::max(0.0, n.dot(light) / norm) : 0.0;
+        intensity = so.ambient + so.diffuse * lambert;
+      }
+      auto channel = [intensity](uint8_t c) {
+        return static_cast<uint8_t>(std::clamp(std::lround(c * intensity), 0L, 255L));
+      };
+      out[x] = Rgb8{channel(albedo.r), channel(albedo.g), channel(albedo.b)};
+    }
+  }
+}
+
+}  // namespace legtrack::render

@@ -1,0 +1,231 @@
+// The project's one z-buffered triangle rasteriser: every picture of a mesh (tracker silhouettes,
+// simulated camera images, pictures for people) goes through Rasterizer::Render.
+//
+// Camera-agnostic: the caller projects each vertex with its own camera (core/camera.h's distorted
+// pinhole for the tracker and the simulator) and passes per-vertex pixel positions and camera-frame
+// depths. Triangles are drawn with straight edges between the projected vertices; under lens
+// distortion an edge's true image is slightly curved, which is below a pixel for the project's mesh
+// resolutions (edges of a few pixels) and mild distortion.
+//
+// Pixel convention (DESIGN.md, OpenCV): pixel (x, y) has its centre at the image-plane point (x, y).
+// A pixel is covered by a triangle when its centre is inside the triangle. Centres exactly on an edge
+// follow the top-left fill rule (covered when the edge is a top edge, i.e. horizontal with the
+// triangle below it in the y-down image, or a left edge), so that the pixels along an edge shared by
+// two triangles are drawn exactly once: a mesh tiling a region covers every pixel in it once.
+// Coverage is decided exactly in integer arithmetic on vertices snapped to 1/256 pixel
+// (kSubpixelBits); depth and barycentrics are interpolated from the unsnapped vertices in double.
+//
+// Depth: perspective-correct, i.e. 1/z is interpolated linearly in the image, which is exact for a
+// pinhole projection (planar triangles project to planar 1/z); the stored depth is the camera-frame z
+// (not the distance along the ray) of the surface point seen through the pixel centre.
+//
+// Near plane: a triangle with any vertex at depth <= near (or a non-finite vertex, or a vertex beyond
+// the guard band of +-kGuardBandPixels) is skipped, not clipped: the rasteriser never sees 3-D
+// geometry and cannot project a clipped vertex through the caller's camera. Callers that need
+// geometry crossing the near plane clip in 3-D before projecting. Skipped triangles are counted in
+// RasterStats.
+//
+// Orientation: with positive focal lengths, a triangle whose vertices (a, b, c) wind so that
+// (b - a) x (c - a) points towards the camera (an outward normal of a closed, outward-oriented mesh
+// facing the camera) has a negative signed area in pixel coordinates (y down). Culling (off by default)
+// uses that sign.
+//
+// Threads: one Rasterizer is not thread-safe; separate instances are independent (one per camera on
+// its own thread is the simplest way to render several views at once). Within one call, num_threads
+// > 1 splits the image into horizontal bands rendered in parallel (identical results).
+//
+// Memory: the buffers are owned by the Rasterizer and reused across calls; after the first call at a
+// given size and options no call allocates (the contour vector keeps its capacity), and only the
+// rectangle touched by the previous call is cleared back to the background.
+#pragma once
+
+#include <Eigen/Core>
+#include <cstdint>
+#include <limits>
+#include <span>
+#include <string>
+#include <vector>
+
+#include "render/image.h"
+
+namespace legtrack::render {
+
+inline constexpr int kSubpixelBits = 8;  // coverage uses vertices snapped to 1/256 px
+// Vertices must lie within +-kGuardBandPixels of the image origin (keeps the integer edge functions
+// inside int64).
+inline constexpr double kGuardBandPixels = 1 << 19;
+
+// One triangle mesh as seen by one camera. Views only: nothing is copied, the spans must stay valid
+// during Render. Vertex attributes have one entry per vertex, triangle attributes one per triangle.
+struct RasterMesh {
+  std::span<const Eigen::Vector2d> pixels;      // per vertex: projected position, pixels (see above)
+  std::span<const double> depths;               // per vertex: camera-frame z, same units as `near`
+  std::span<const Eigen::Vector3i> triangles;   // vertex indices (a, b, c)
+  std::span<const int32_t> segment_ids;         // per triangle, >= 0; empty: every triangle is 0
+  // Per vertex, in any frame (world, camera, segment): contour points are reported as the
+  // barycentric combination of these. Required when RasterOptions::contour is on, else unused.
+  std::span<const Eigen::Vector3d> positions;
+  // Per vertex unit normals in the camera frame, for shading (Lambert, interpolated per pixel).
+  // Empty: every covered pixel is shaded as if its normal faced the light (flat colour).
+  std::span<const Eigen::Vector3d> normals_in_cam;
+};
+
+enum class CullMode {
+  kNone,   // draw both sides (default; meshes need not be consistently oriented)
+  kBack,   // skip triangles whose signed pixel area is > 0 (back faces of an outward mesh)
+  kFront,  // skip triangles whose signed pixel area is < 0
+};
+const char* CullModeToString(CullMode mode);
+// Throws InputError naming `where` for an unknown name ("none", "back", "front").
+CullMode StringToCullMode(const std::string& name, const std::string& where = "cull");
+
+struct ShadingOptions {
+  // Direction from the surface towards the light, camera frame (x right, y down, z forward); need
+  // not be unit. Default: from above the camera and slightly to its left.
+  Eigen::Vector3d light_direction_in_cam{-0.3, -0.5, -1.0};
+  double ambient = 0.3;   // [0, 1]: intensity of surfaces facing away from the light
+  double diffuse = 0.7;   // [0, 1]: added intensity times max(0, n . l); ambient + diffuse <= ~1
+  // Shade both sides: normals pointing away from the camera are flipped first (for open meshes or
+  // inconsistent winding). With false the back side gets ambient light only.
+  bool two_sided = true;
+  // Albedo per segment id (id modulo size); empty uses kDefaultSegmentColours.
+  std::vector<Rgb8> segment_colours;
+  Rgb8 background{96, 96, 96};  // colour of uncovered pixels unless a background image is given
+};
+// Eight distinct, moderately saturated colours.
+extern const std::vector<Rgb8> kDefaultSegmentColours;
+
+struct RasterOptions {
+  // Buffers to fill. Each costs one write per covered pixel (barycentrics three) and a clear of the
+  // touched rectangle per call; the tracker needs only triangle_ids + contour.
+  bool depth = true;          // ImageF, camera-frame z; +infinity where uncovered
+  bool triangle_ids = true;   // ImageI32, index into RasterMesh::triangles; -1 where uncovered
+  bool barycentrics = false;  // Image<Eigen::Vector3f>, perspective-correct, see barycentrics()
+  bool segment_ids = false;   // ImageI32, segment of the visible triangle; -1 where uncovered
+  bool mask = true;           // ImageU8, 255 covered, 0 uncovered (the silhouette)
+  bool coverage_count = false;  // ImageU8, fragments per pixel before the depth test (saturates at
+                                // 255); for tests and overdraw diagnostics
+  bool contour = false;       // the occluding contour list, see ContourPixel (needs mesh positions)
+  bool shading = false;       // ImageRgb8, Lambert + ambient per ShadingOptions
+  // Whether pixels outside the image count as outside the silhouette for the contour. false
+  // (default): a silhouette cut by the image border has no contour along the border (those pixels are
+  // not on an occluding contour of the surface, and the tracker must not match them).
+  bool image_border_is_outside = false;
+
+  // Triangles with a vertex at depth <= near are skipped (see the file comment). Same units as the
+  // depths (metres for the project's cameras). > 0.
+  double near = 1e-3;
+  CullMode cull = CullMode::kNone;
+  // Threads within one call (horizontal bands, std::thread started per call, ~20-50 us each; worth
+  // it from about 1280x1024 or 20,000 triangles on). 1 = the calling thread only. >= 1.
+  int num_threads = 1;
+  ShadingOptions shading_options;
+
+  // Empty when usable, else the first problem (field, value, rule).
+  std::string Validate() const;
+};
+
+// A pixel of the occluding contour: covered, with at least one 4-neighbour uncovered.
+struct ContourPixel {
+  int x = 0, y = 0;           // pixel indices = pixel-centre coordinates
+  int32_t triangle = -1;      // visible triangle at the pixel centre
+  int32_t segment = 0;        // its segment id
+  // Perspective-correct barycentrics of the pixel centre on `triangle`, in the triangle's vertex
+  // order (a, b, c); >= 0, sum 1.
+  Eigen::Vector3d barycentric = Eigen::Vector3d::Zero();
+  // sum_i barycentric[i] * positions[vertex i]: the surface point seen through the pixel centre, in
+  // the frame of RasterMesh::positions.
+  Eigen::Vector3d point = Eigen::Vector3d::Zero();
+  // Which 4-neighbours are outside: bit 0 left (x-1), 1 right (x+1), 2 up (y-1), 3 down (y+1).
+  uint8_t outside_neighbours = 0;
+};
+
+struct RasterStats {
+  int num_triangles = 0;          // triangles given
+  int num_drawn = 0;              // triangles that covered at least one pixel centre
+  int num_skipped_near = 0;       // a vertex at depth <= near or not finite
+  int num_skipped_guard_band = 0; // a vertex beyond kGuardBandPixels
+  int num_degenerate = 0;         // zero area after snapping
+  int num_culled = 0;             // removed by CullMode
+  int64_t num_fragments = 0;      // covered pixel centres before the depth test
+  int num_covered_pixels = 0;     // pixels covered after the call (mask area)
+  // Rectangle of pixels that may differ from the background, [x0, x1) x [y0, y1); empty if x0 >= x1.
+  int dirty_x0 = 0, dirty_y0 = 0, dirty_x1 = 0, dirty_y1 = 0;
+};
+
+class Rasterizer {
+ public:
+  // Throws InputError (listing the problem) when options.Validate() is not empty.
+  explicit Rasterizer(const RasterOptions& options = {});
+
+  // Changes the options; the next Render clears every buffer in full.
+  void SetOptions(const RasterOptions& options);
+  const RasterOptions& options() const { return options_; }
+
+  // Rasterises `mesh` into a width x height image and returns the call's statistics (valid until the
+  // next call). `background`, if given, must be width x height and is copied into the shaded image
+  // (only with options.shading) instead of ShadingOptions::background.
+  // Throws InputError when the spans' sizes disagree, a vertex index is out of range, a segment id is
+  // negative, or positions are missing while the contour is requested.
+  const RasterStats& Render(const RasterMesh& mesh, int width, int height,
+                            const ImageRgb8* background = nullptr);
+
+  // Buffers of the last call, each width x height (see RasterOptions for contents). A buffer is only
+  // valid when its option is on or when another requested output needs it internally (ids and depth
+  // for the contour; barycentrics, ids and segments for shading); otherwise it is empty or stale.
+  const ImageF& depth() const { return depth_; }
+  const ImageI32& triangle_ids() const { return triangle_ids_; }
+  // Per pixel (b_a, b_b, b_c) on the visible triangle's vertices (a, b, c): the surface point is
+  // sum_i b_i X_i for the 3-D vertex positions X_i (any frame). Zero where uncovered.
+  const Image<Eigen::Vector3f>& barycentrics() const { return barycentrics_; }
+  const ImageI32& segment_ids() const { return segment_ids_; }
+  const ImageU8& mask() const { return mask_; }
+  const ImageU8& coverage_count() const { return coverage_count_; }
+  const ImageRgb8& shaded() const { return shaded_; }
+  // Contour pixels in raster order (row by row, left to right).
+  const std::vector<ContourPixel>& contour() const { return contour_; }
+  const RasterStats& stats() const { return stats_; }
+
+ private:
+  struct Band {
+    int y0 = 0, y1 = 0;
+    RasterStats stats;
+    int dirty_x0 = 0, dirty_y0 = 0, dirty_x1 = 0, dirty_y1 = 0;
+    std::vector<uint8_t> drawn;  // per triangle, multi-band calls only (a triangle spans bands)
+  };
+  void PrepareBuffers(int width, int height);
+  void RasterizeBand(const RasterMesh& mesh, int y0, int y1, bool count_stats, Band* band);
+  void ExtractContour(const RasterMesh& mesh);
+  void Shade(const RasterMesh& mesh, const ImageRgb8* background);
+
+  RasterOptions options_;
+  bool needs_depth_ = false, needs_ids_ = false, needs_bary_ = false, needs_segments_ = false;
+  bool needs_mask_ = false;
+  bool full_clear_ = true;  // options changed since the last call
+  int width_ = -1, height_ = -1;  // size of the last call
+  bool shaded_has_image_ = false;  // shaded_ holds a background image outside the dirty rectangle
+  std::vector<Band> bands_;  // num_threads > 1 only; reused
+
+  // Snapped vertices of the current call (reused across calls; see the file comment on memory).
+  std::vector<int64_t> fixed_xy_;    // 2 per vertex, units of 2^-kSubpixelBits px
+  std::vector<uint8_t> vertex_ok_;   // depth > near, finite, inside the guard band
+
+  ImageF depth_;
+  ImageI32 triangle_ids_;
+  Image<Eigen::Vector3f> barycentrics_;
+  ImageI32 segment_ids_;
+  ImageU8 mask_;
+  ImageU8 coverage_count_;
+  ImageRgb8 shaded_;
+  std::vector<ContourPixel> contour_;
+  RasterStats stats_;
+};
+
+// Perspective-correct barycentrics (vertex order a, b, c) of the image point `pixel` on the triangle
+// with projected vertices pa, pb, pc and depths za, zb, zc; clamped to the triangle (>= 0, sum 1).
+// Returns false for a degenerate (zero-area) projection. This is the interpolation Render uses.
+bool PerspectiveBarycentric(const Eigen::Vector2d& pa, const Eigen::Vector2d& pb, const Eigen::Vector2d& pc,
+                            double za, double zb, double zc, const Eigen::Vector2d& pixel,
+                            Eigen::Vector3d* barycentric);
+
+}  // namespace legtrack::render
