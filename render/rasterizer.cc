@@ -29,8 +29,9 @@ struct Planes {
   double a1 = 0, b1 = 0, a2 = 0, b2 = 0;      // lambda_k = a_k dx + b_k dy
   double iz0 = 0, iz1 = 0, iz2 = 0;
 
-  bool Set(const Eigen::Vector2d& p0, const Eigen::Vector2d& p1, const Eigen::Vector2d& p2, double z0,
-           double z1, double z2) {
+  // iz_k = 1 / z_k, the vertices' inverse depths.
+  bool Set(const Eigen::Vector2d& p0, const Eigen::Vector2d& p1, const Eigen::Vector2d& p2, double iz_0,
+           double iz_1, double iz_2) {
     e1x = p1.x() - p0.x(), e1y = p1.y() - p0.y();
     e2x = p2.x() - p0.x(), e2y = p2.y() - p0.y();
     const double d = e1x * e2y - e2x * e1y;
@@ -42,9 +43,9 @@ struct Planes {
     b1 = -e2x * inv_d;
     a2 = -e1y * inv_d;
     b2 = e1x * inv_d;
-    iz0 = 1.0 / z0;
-    iz1 = 1.0 / z1;
-    iz2 = 1.0 / z2;
+    iz0 = iz_0;
+    iz1 = iz_1;
+    iz2 = iz_2;
     return true;
   }
 
@@ -150,7 +151,7 @@ bool PerspectiveBarycentric(const Eigen::Vector2d& pa, const Eigen::Vector2d& pb
                             double za, double zb, double zc, const Eigen::Vector2d& pixel,
                             Eigen::Vector3d* barycentric) {
   Planes planes;
-  if (!planes.Set(pa, pb, pc, za, zb, zc)) return false;
+  if (!planes.Set(pa, pb, pc, 1.0 / za, 1.0 / zb, 1.0 / zc)) return false;
   double q0, q1, q2;
   const double inv_z = planes.Evaluate(pixel.x(), pixel.y(), &q0, &q1, &q2);
   *barycentric = Eigen::Vector3d(q0, q1, q2) / inv_z;
@@ -166,7 +167,7 @@ void Rasterizer::SetOptions(const RasterOptions& options) {
   needs_ids_ = options.triangle_ids || options.contour || options.shading;
   needs_bary_ = options.barycentrics || options.shading;
   needs_segments_ = options.segment_ids;
-  needs_depth_ = options.depth || needs_ids_ || needs_bary_ || needs_segments_;
+  needs_zbuffer_ = options.depth || needs_ids_ || needs_bary_ || needs_segments_;
   // The contour and the covered-pixel test read ids when they exist; the mask is its own buffer.
   needs_mask_ = options.mask;
   full_clear_ = true;
@@ -180,7 +181,8 @@ void Rasterizer::PrepareBuffers(int width, int height) {
     auto reset = [&](bool needed, auto& image, const auto& value) {
       image.Resize(needed ? width : 0, needed ? height : 0, value);
     };
-    reset(needs_depth_, depth_, kInfinity);
+    reset(needs_zbuffer_, inverse_depth_, 0.0f);
+    reset(options_.depth, depth_, kInfinity);
     reset(needs_ids_, triangle_ids_, int32_t{-1});
     reset(needs_bary_, barycentrics_, Eigen::Vector3f::Zero().eval());
     reset(needs_segments_, segment_ids_, int32_t{-1});
@@ -196,7 +198,8 @@ void Rasterizer::PrepareBuffers(int width, int height) {
   // Only the rectangle the previous call touched can differ from the background.
   const int x0 = stats_.dirty_x0, y0 = stats_.dirty_y0, x1 = stats_.dirty_x1, y1 = stats_.dirty_y1;
   if (x0 >= x1 || y0 >= y1) return;
-  if (needs_depth_) ClearRect(x0, y0, x1, y1, depth_, kInfinity);
+  if (needs_zbuffer_) ClearRect(x0, y0, x1, y1, inverse_depth_, 0.0f);
+  if (options_.depth) ClearRect(x0, y0, x1, y1, depth_, kInfinity);
   if (needs_ids_) ClearRect(x0, y0, x1, y1, triangle_ids_, int32_t{-1});
   if (needs_bary_) ClearRect(x0, y0, x1, y1, barycentrics_, Eigen::Vector3f::Zero().eval());
   if (needs_segments_) ClearRect(x0, y0, x1, y1, segment_ids_, int32_t{-1});
@@ -259,6 +262,7 @@ const RasterStats& Rasterizer::Render(const RasterMesh& mesh, int width, int hei
   // --- Vertex pre-pass: snap to fixed point once per vertex (not once per triangle and band).
   fixed_xy_.resize(2 * num_vertices);
   vertex_ok_.resize(num_vertices);
+  inverse_depths_.resize(num_vertices);
   for (size_t v = 0; v < num_vertices; ++v) {
     const double x = mesh.pixels[v].x(), y = mesh.pixels[v].y(), z = mesh.depths[v];
     if (!(z > options_.near) || !std::isfinite(z)) {
@@ -267,6 +271,7 @@ const RasterStats& Rasterizer::Render(const RasterMesh& mesh, int width, int hei
       vertex_ok_[v] = kVertexGuardBand;  // also NaN
     } else {
       vertex_ok_[v] = kVertexOk;
+      inverse_depths_[v] = 1.0 / z;
       fixed_xy_[2 * v] = std::llround(x * static_cast<double>(kOne));
       fixed_xy_[2 * v + 1] = std::llround(y * static_cast<double>(kOne));
     }
@@ -342,6 +347,19 @@ void Rasterizer::RasterizeBand(const RasterMesh& mesh, int band_y0, int band_y1,
   const bool multi_band = !band->drawn.empty();
   const int num_triangles = static_cast<int>(mesh.triangles.size());
   const bool has_segments = !mesh.segment_ids.empty();
+  // Flags and raw pointers in locals: the uint8 stores below may alias anything, which would make
+  // the compiler reload members on every fragment.
+  const bool write_depth = options_.depth, write_ids = needs_ids_, write_segments = needs_segments_;
+  const bool write_mask = needs_mask_, write_bary = needs_bary_, zbuffer = needs_zbuffer_;
+  const bool count_coverage = options_.coverage_count;
+  float* const inverse_depth = inverse_depth_.data.data();
+  float* const depth = depth_.data.data();
+  int32_t* const ids = triangle_ids_.data.data();
+  int32_t* const segments = segment_ids_.data.data();
+  uint8_t* const mask = mask_.data.data();
+  uint8_t* const coverage = coverage_count_.data.data();
+  Eigen::Vector3f* const bary = barycentrics_.data.data();
+  const CullMode cull = options_.cull;
 
   for (int t = 0; t < num_triangles; ++t) {
     const Eigen::Vector3i& tri = mesh.triangles[t];
@@ -367,7 +385,7 @@ void Rasterizer::RasterizeBand(const RasterMesh& mesh, int band_y0, int band_y1,
       if (count_stats) ++stats.num_degenerate;
       continue;
     }
-    if ((options_.cull == CullMode::kBack && area2 > 0) || (options_.cull == CullMode::kFront && area2 < 0)) {
+    if ((cull == CullMode::kBack && area2 > 0) || (cull == CullMode::kFront && area2 < 0)) {
       if (count_stats) ++stats.num_culled;
       continue;
     }
@@ -395,18 +413,18 @@ void Rasterizer::RasterizeBand(const RasterMesh& mesh, int band_y0, int band_y1,
     e2.Set(X[0], Y[0], X[1], Y[1], px, py);
 
     Planes planes;
-    if (needs_depth_) {
+    if (zbuffer) {
       // Interpolate from the unsnapped vertices (accurate depth); fall back to the snapped ones for
       // slivers whose exact area is zero or of the other sign.
       const Eigen::Vector2d& p0 = mesh.pixels[v[0]];
       const Eigen::Vector2d& p1 = mesh.pixels[v[1]];
       const Eigen::Vector2d& p2 = mesh.pixels[v[2]];
       const double d = (p1.x() - p0.x()) * (p2.y() - p0.y()) - (p2.x() - p0.x()) * (p1.y() - p0.y());
-      const double z0 = mesh.depths[v[0]], z1 = mesh.depths[v[1]], z2 = mesh.depths[v[2]];
-      if (!(d > 0.0) || !planes.Set(p0, p1, p2, z0, z1, z2)) {
+      const double iz0 = inverse_depths_[v[0]], iz1 = inverse_depths_[v[1]], iz2 = inverse_depths_[v[2]];
+      if (!(d > 0.0) || !planes.Set(p0, p1, p2, iz0, iz1, iz2)) {
         const double s = 1.0 / static_cast<double>(kOne);
         planes.Set(Eigen::Vector2d(X[0] * s, Y[0] * s), Eigen::Vector2d(X[1] * s, Y[1] * s),
-                   Eigen::Vector2d(X[2] * s, Y[2] * s), z0, z1, z2);
+                   Eigen::Vector2d(X[2] * s, Y[2] * s), iz0, iz1, iz2);
       }
     }
     const int32_t segment = has_segments ? mesh.segment_ids[t] : 0;
@@ -417,34 +435,39 @@ void Rasterizer::RasterizeBand(const RasterMesh& mesh, int band_y0, int band_y1,
     for (int y = static_cast<int>(min_y); y <= max_y; ++y) {
       int64_t w0 = w0_row, w1 = w1_row, w2 = w2_row;
       const size_t row = static_cast<size_t>(y) * width;
+      bool entered = false;
       for (int x = static_cast<int>(min_x); x <= max_x; ++x) {
         if ((w0 | w1 | w2) >= 0) {  // all three sign bits clear: inside (with the fill rule)
+          entered = true;
           const size_t i = row + x;
           ++fragments;
-          if (options_.coverage_count && coverage_count_.data[i] != 255) ++coverage_count_.data[i];
-          if (needs_depth_) {
+          if (count_coverage && coverage[i] != 255) ++coverage[i];
+          if (zbuffer) {
             double q0, q1, q2;
             const double inv_z = planes.Evaluate(x, y, &q0, &q1, &q2);
-            const float z = static_cast<float>(1.0 / inv_z);
-            float& stored = depth_.data[i];
-            if (z < stored) {  // strict: on exact ties the first triangle drawn stays
-              covered_new += stored == kInfinity ? 1 : 0;
-              stored = z;
-              if (needs_ids_) triangle_ids_.data[i] = t;
-              if (needs_segments_) segment_ids_.data[i] = segment;
-              if (needs_mask_) mask_.data[i] = 255;
-              if (needs_bary_) {
+            // The z-test on 1/z (nearer is larger) saves a division per fragment.
+            const float inv_zf = static_cast<float>(inv_z);
+            if (inv_zf > inverse_depth[i]) {  // strict: on exact ties the first triangle drawn stays
+              covered_new += inverse_depth[i] == 0.0f ? 1 : 0;
+              inverse_depth[i] = inv_zf;
+              if (write_depth) depth[i] = static_cast<float>(1.0 / inv_z);
+              if (write_ids) ids[i] = t;
+              if (write_segments) segments[i] = segment;
+              if (write_mask) mask[i] = 255;
+              if (write_bary) {
                 const double s = 1.0 / inv_z;
-                Eigen::Vector3f& b = barycentrics_.data[i];
+                Eigen::Vector3f& b = bary[i];
                 b[order[0]] = static_cast<float>(q0 * s);
                 b[order[1]] = static_cast<float>(q1 * s);
                 b[order[2]] = static_cast<float>(q2 * s);
               }
             }
-          } else if (needs_mask_) {
-            covered_new += mask_.data[i] == 0 ? 1 : 0;
-            mask_.data[i] = 255;
+          } else if (write_mask) {
+            covered_new += mask[i] == 0 ? 1 : 0;
+            mask[i] = 255;
           }
+        } else if (entered) {
+          break;  // a triangle's row span is contiguous: the rest of the row is outside
         }
         w0 += e0.step_x;
         w1 += e1.step_x;

@@ -96,9 +96,11 @@ struct ShadingOptions {
 extern const std::vector<Rgb8> kDefaultSegmentColours;
 
 struct RasterOptions {
-  // Buffers to fill. Each costs one write per covered pixel (barycentrics three) and a clear of the
-  // touched rectangle per call; the tracker needs only triangle_ids + contour.
-  bool depth = true;          // ImageF, camera-frame z; +infinity where uncovered
+  // Buffers to fill. Each costs one write per visible fragment (barycentrics three) and a clear of
+  // the touched rectangle per call; the tracker needs only triangle_ids + contour (+ mask).
+  // ImageF, camera-frame z; +infinity where uncovered. The z-test itself runs on an internal 1/z
+  // buffer whenever any z-resolved output is on, so this costs one division per visible fragment.
+  bool depth = false;
   bool triangle_ids = true;   // ImageI32, index into RasterMesh::triangles; -1 where uncovered
   bool barycentrics = false;  // Image<Eigen::Vector3f>, perspective-correct, see barycentrics()
   bool segment_ids = false;   // ImageI32, segment of the visible triangle; -1 where uncovered
@@ -199,7 +201,7 @@ class Rasterizer {
   void Shade(const RasterMesh& mesh, const ImageRgb8* background);
 
   RasterOptions options_;
-  bool needs_depth_ = false, needs_ids_ = false, needs_bary_ = false, needs_segments_ = false;
+  bool needs_zbuffer_ = false, needs_ids_ = false, needs_bary_ = false, needs_segments_ = false;
   bool needs_mask_ = false;
   bool full_clear_ = true;  // options changed since the last call
   int width_ = -1, height_ = -1;  // size of the last call
@@ -209,7 +211,9 @@ class Rasterizer {
   // Snapped vertices of the current call (reused across calls; see the file comment on memory).
   std::vector<int64_t> fixed_xy_;    // 2 per vertex, units of 2^-kSubpixelBits px
   std::vector<uint8_t> vertex_ok_;   // depth > near, finite, inside the guard band
+  std::vector<double> inverse_depths_;  // 1 / depth
 
+  ImageF inverse_depth_;  // the z-buffer: 1 / z, 0 where uncovered
   ImageF depth_;
   ImageI32 triangle_ids_;
   Image<Eigen::Vector3f> barycentrics_;

@@ -405,6 +405,7 @@ TEST(RenderRasterizer, BackFaceCullingKeepsTheVisibleSurfaceOfAClosedMesh) {
   const Pinhole camera;
   const Projected sphere(MakeIcosphere(Eigen::Vector3d(0.1, 0.0, 2.0), 0.4, 3), camera);
   RasterOptions o;
+  o.depth = true;
   Rasterizer none(o);
   o.cull = CullMode::kBack;
   Rasterizer back(o);
