@@ -35,8 +35,9 @@
 // > 1 splits the image into horizontal bands rendered in parallel (identical results).
 //
 // Memory: the buffers are owned by the Rasterizer and reused across calls; after the first call at a
-// given size and options no call allocates (the contour vector keeps its capacity), and only the
-// rectangle touched by the previous call is cleared back to the background.
+// given size and options no call allocates (the contour vector keeps its capacity; num_threads > 1
+// starts threads per call, which allocates their stacks), and only the rectangle touched by the
+// previous call is cleared back to the background.
 #pragma once
 
 #include <Eigen/Core>
@@ -118,8 +119,10 @@ struct RasterOptions {
   // depths (metres for the project's cameras). > 0.
   double near = 1e-3;
   CullMode cull = CullMode::kNone;
-  // Threads within one call (horizontal bands, std::thread started per call, ~20-50 us each; worth
-  // it from about 1280x1024 or 20,000 triangles on). 1 = the calling thread only. >= 1.
+  // Threads within one call: horizontal bands, each band set up every triangle again (cheap
+  // rejection outside the band), std::thread started per call (~20-50 us each). Worth it for large
+  // images or many fragments; for the tracker's views, one Rasterizer per camera on its own thread
+  // scales better. 1 = the calling thread only. >= 1.
   int num_threads = 1;
   ShadingOptions shading_options;
 
@@ -172,9 +175,9 @@ class Rasterizer {
   const RasterStats& Render(const RasterMesh& mesh, int width, int height,
                             const ImageRgb8* background = nullptr);
 
-  // Buffers of the last call, each width x height (see RasterOptions for contents). A buffer is only
-  // valid when its option is on or when another requested output needs it internally (ids and depth
-  // for the contour; barycentrics, ids and segments for shading); otherwise it is empty or stale.
+  // Buffers of the last call, each width x height (see RasterOptions for contents). A buffer is
+  // filled when its option is on or when another requested output needs it internally (ids for the
+  // contour; ids and barycentrics for shading); otherwise it is empty (0 x 0).
   const ImageF& depth() const { return depth_; }
   const ImageI32& triangle_ids() const { return triangle_ids_; }
   // Per pixel (b_a, b_b, b_c) on the visible triangle's vertices (a, b, c): the surface point is
