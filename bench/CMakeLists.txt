@@ -1,3 +1,3 @@
-# Google Benchmark programs, one per component.
-add_executable(camera_bench camera_bench.cc)
-target_link_libraries(camera_bench PRIVATE legtrack::core benchmark::benchmark)
+# Google Benchmark programs, one per component; scripts/bench.sh runs them all.
+legtrack_add_executable(camera_bench SOURCES camera_bench.cc DEPS legtrack::core benchmark::benchmark)
+legtrack_add_executable(render_bench SOURCES render_bench.cc DEPS legtrack::render benchmark::benchmark)
