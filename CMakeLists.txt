@@ -33,6 +33,7 @@ endif()
 
 # Libraries, lowest layer first (docs/ARCHITECTURE.md).
 add_subdirectory(core)
+add_subdirectory(calib)
 add_subdirectory(model)
 add_subdirectory(prior)
 add_subdirectory(apps)

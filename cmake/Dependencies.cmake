@@ -8,6 +8,8 @@ find_package(yaml-cpp REQUIRED)
 find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc calib3d imgcodecs)
 find_package(flann CONFIG REQUIRED)
 find_package(Threads REQUIRED)
+find_package(apriltag CONFIG REQUIRED)
+find_package(CLI11 CONFIG REQUIRED)
 
 find_package(Ceres 2.1 REQUIRED)
 # Debian's Ceres 2.1 config points the imported target at the static libceres.a (3.3 MB in every

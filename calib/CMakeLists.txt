@@ -1,0 +1,19 @@
+legtrack_add_library(calib
+  SOURCES
+    detection_run.cc
+    detections.cc
+    detector.cc
+    image_io.cc
+    synthetic_view.cc
+    tag_family.cc
+    target.cc
+    target_generator.cc
+    target_print.cc
+  PUBLIC_DEPS legtrack::core
+  PRIVATE_DEPS apriltag::apriltag apriltag::apriltag-utils opencv_core opencv_imgproc opencv_calib3d opencv_imgcodecs
+)
+
+legtrack_add_executable(legtrack-calibrate
+  SOURCES legtrack_calibrate_main.cc
+  DEPS legtrack::calib CLI11::CLI11
+)

@@ -1,0 +1,222 @@
+#include "calib/target.h"
+
+#include <Eigen/Eigenvalues>
+
+#include <cmath>
+#include <map>
+#include <sstream>
+
+#include "core/csv.h"
+#include "core/error.h"
+#include "core/yaml_io.h"
+
+namespace legtrack::calib {
+namespace {
+
+Eigen::Vector3d ToVector3(const std::vector<double>& v) { return Eigen::Vector3d(v[0], v[1], v[2]); }
+
+void EmitVector3(YAML::Emitter& out, const Eigen::Vector3d& v) {
+  EmitNumberList(out, {v.x(), v.y(), v.z()});
+}
+
+// Checks one tag's geometry; returns an empty string when fine, else the problem.
+std::string CheckTagGeometry(const TargetTag& tag, const TargetValidationOptions& options) {
+  const auto& c = tag.corners;
+  double edges[4];
+  double mean_edge = 0;
+  for (int i = 0; i < 4; ++i) {
+    edges[i] = (c[(i + 1) % 4] - c[i]).norm();
+    mean_edge += edges[i] / 4;
+  }
+  if (!(mean_edge > 0) || !std::isfinite(mean_edge)) return "corners have zero or non-finite size";
+
+  // Best-fit plane through the centroid: the normal is the eigenvector of the smallest eigenvalue.
+  const Eigen::Vector3d centroid = (c[0] + c[1] + c[2] + c[3]) / 4;
+  Eigen::Matrix3d scatter = Eigen::Matrix3d::Zero();
+  for (const auto& p : c) scatter += (p - centroid) * (p - centroid).transpose();
+  Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig(scatter);
+  const Eigen::Vector3d normal = eig.eigenvectors().col(0);
+  double worst_plane = 0;
+  for (const auto& p : c) worst_plane = std::max(worst_plane, std::abs(normal.dot(p - centroid)));
+  if (worst_plane > options.planarity_tolerance * mean_edge) {
+    std::ostringstream s;
+    s << "corners are not coplanar: a corner lies " << worst_plane << " m off the plane of the other "
+      << "corners (tolerance " << options.planarity_tolerance * mean_edge << " m)";
+    return s.str();
+  }
+  double worst_square = 0;
+  for (double e : edges) worst_square = std::max(worst_square, std::abs(e - mean_edge));
+  const double d0 = (c[2] - c[0]).norm() / std::sqrt(2.0);
+  const double d1 = (c[3] - c[1]).norm() / std::sqrt(2.0);
+  worst_square = std::max({worst_square, std::abs(d0 - mean_edge), std::abs(d1 - mean_edge)});
+  if (worst_square > options.square_tolerance * mean_edge) {
+    std::ostringstream s;
+    s << "corners do not form a square: edges " << edges[0] << ", " << edges[1] << ", " << edges[2]
+      << ", " << edges[3] << " m, diagonals/sqrt(2) " << d0 << ", " << d1 << " m";
+    return s.str();
+  }
+  return {};
+}
+
+}  // namespace
+
+int Target::FindTag(int id) const {
+  for (size_t i = 0; i < tags.size(); ++i) {
+    if (tags[i].id == id) return static_cast<int>(i);
+  }
+  return -1;
+}
+
+void ValidateTarget(const Target& target, const std::string& where,
+                    const TargetValidationOptions& options) {
+  const TagFamilyLayout layout = GetTagFamilyLayout(target.family);
+  if (target.tags.empty()) ThrowInputError(where, "the target has no tags", "List them under 'tags:'");
+  std::map<int, size_t> seen;
+  for (size_t i = 0; i < target.tags.size(); ++i) {
+    const TargetTag& tag = target.tags[i];
+    const std::string what = where + " (tags[" + std::to_string(i) + "], id " + std::to_string(tag.id) + ")";
+    if (tag.id < 0 || tag.id >= layout.num_codes) {
+      ThrowInputError(what, "id outside the family " + TagFamilyToString(target.family),
+                      "Valid ids are 0.." + std::to_string(layout.num_codes - 1));
+    }
+    if (auto [it, inserted] = seen.emplace(tag.id, i); !inserted) {
+      ThrowInputError(what, "duplicate tag id " + std::to_string(tag.id) + " (also tags[" +
+                                std::to_string(it->second) + "])",
+                      "Tag ids must be unique, or a view is ambiguous");
+    }
+    if (const std::string problem = CheckTagGeometry(tag, options); !problem.empty()) {
+      ThrowInputError(what, problem, "Check the tag's four corners");
+    }
+  }
+}
+
+Target ReadTarget(const std::filesystem::path& path) {
+  const YamlFile file = YamlFile::Load(path);
+  const YamlMap root = file.RootMap();
+  Target target;
+  const std::string family = root.Get<std::string>("family");
+  if (!StringToTagFamily(family, &target.family)) {
+    root.Fail("family", "unknown tag family '" + family + "'", "Known families: " + KnownTagFamilies());
+  }
+  target.kind = root.GetOr<std::string>("kind", "custom");
+  if (target.kind != "cube" && target.kind != "board" && target.kind != "aprilgrid" &&
+      target.kind != "custom") {
+    root.Fail("kind", "unknown target kind '" + target.kind + "'", "Use cube, board, aprilgrid or custom");
+  }
+  const TagFamilyLayout layout = GetTagFamilyLayout(target.family);
+  std::map<int, std::string> seen;  // id -> where it was first defined
+  for (const YamlMap& tag_map : root.MapList("tags")) {
+    TargetTag tag;
+    tag.id = tag_map.Get<int>("id");
+    if (tag.id < 0 || tag.id >= layout.num_codes) {
+      tag_map.Fail("id", "id " + std::to_string(tag.id) + " outside the family " + family,
+                   "Valid ids are 0.." + std::to_string(layout.num_codes - 1));
+    }
+    if (auto [it, inserted] = seen.emplace(tag.id, tag_map.Where("id")); !inserted) {
+      tag_map.Fail("id", "duplicate tag id " + std::to_string(tag.id) + " (first at " + it->second + ")",
+                   "Tag ids must be unique, or a view is ambiguous");
+    }
+    tag.face = tag_map.GetOr<std::string>("face", "");
+    if (!tag_map.Has("corners")) tag_map.Fail("", "missing key 'corners'", "Give four [x, y, z] corners");
+    const YAML::Node corners = tag_map.node()["corners"];
+    if (!corners.IsSequence() || corners.size() != 4) {
+      tag_map.Fail("corners", "expected 4 corners [[x, y, z] x 4]",
+                   "Corner order: bottom-left, bottom-right, top-right, top-left of the upright tag");
+    }
+    for (size_t k = 0; k < 4; ++k) {
+      const YAML::Node corner = corners[k];
+      bool ok = corner.IsSequence() && corner.size() == 3;
+      for (size_t j = 0; ok && j < 3; ++j) {
+        ok = corner[j].IsScalar() && ParseDouble(corner[j].Scalar(), &tag.corners[k][j]);
+      }
+      if (!ok) {
+        tag_map.Fail("corners", "corner " + std::to_string(k) + " is not three numbers [x, y, z]");
+      }
+    }
+    TargetValidationOptions validation;
+    if (const std::string problem = CheckTagGeometry(tag, validation); !problem.empty()) {
+      tag_map.Fail("corners", "tag id " + std::to_string(tag.id) + ": " + problem,
+                   "Check the tag's four corners");
+    }
+    tag_map.Finish();
+    target.tags.push_back(std::move(tag));
+  }
+  if (root.Has("faces")) {
+    for (const YamlMap& face_map : root.MapList("faces")) {
+      TargetFace face;
+      face.name = face_map.Get<std::string>("name");
+      face.image = face_map.Get<std::string>("image");
+      face.dpi = face_map.Get<double>("dpi");
+      if (!(face.dpi > 0)) face_map.Fail("dpi", "must be positive");
+      const auto size_m = face_map.GetVector("size_m", 2);
+      face.size_m = Eigen::Vector2d(size_m[0], size_m[1]);
+      const auto size_px = face_map.Get<std::vector<int>>("size_px");
+      if (size_px.size() != 2) face_map.Fail("size_px", "expected [width, height]");
+      face.size_px = Eigen::Vector2i(size_px[0], size_px[1]);
+      face.origin = ToVector3(face_map.GetVector("origin", 3));
+      face.x_axis = ToVector3(face_map.GetVector("x_axis", 3));
+      face.y_axis = ToVector3(face_map.GetVector("y_axis", 3));
+      face.corner_square_m = face_map.GetOr<double>("corner_square_m", 0.0);
+      if (face.corner_square_m < 0) face_map.Fail("corner_square_m", "must not be negative");
+      if (std::abs(face.x_axis.norm() - 1) > 1e-9 || std::abs(face.y_axis.norm() - 1) > 1e-9 ||
+          std::abs(face.x_axis.dot(face.y_axis)) > 1e-9) {
+        face_map.Fail("x_axis", "x_axis and y_axis must be orthogonal unit vectors");
+      }
+      face_map.Finish();
+      target.faces.push_back(std::move(face));
+    }
+  }
+  root.Finish();
+  ValidateTarget(target, path.string());
+  return target;
+}
+
+void WriteTarget(const std::filesystem::path& path, const Target& target) {
+  ValidateTarget(target, path.string());
+  YAML::Emitter out;
+  out << YAML::Comment(
+      "legtrack calibration target. Units: metres, target frame. Corner order (AprilTag det->p[0..3]): "
+      "bottom-left, bottom-right, top-right, top-left of the upright printed tag.");
+  out << YAML::BeginMap;
+  out << YAML::Key << "family" << YAML::Value << TagFamilyToString(target.family);
+  out << YAML::Key << "kind" << YAML::Value << target.kind;
+  out << YAML::Key << "tags" << YAML::Value << YAML::BeginSeq;
+  for (const TargetTag& tag : target.tags) {
+    out << YAML::BeginMap;
+    out << YAML::Key << "id" << YAML::Value << tag.id;
+    if (!tag.face.empty()) out << YAML::Key << "face" << YAML::Value << YAML::DoubleQuoted << tag.face;
+    out << YAML::Key << "corners" << YAML::Value << YAML::Flow << YAML::BeginSeq;
+    for (const auto& c : tag.corners) EmitVector3(out, c);
+    out << YAML::EndSeq;
+    out << YAML::EndMap;
+  }
+  out << YAML::EndSeq;
+  if (!target.faces.empty()) {
+    out << YAML::Key << "faces" << YAML::Value << YAML::BeginSeq;
+    for (const TargetFace& face : target.faces) {
+      out << YAML::BeginMap;
+      out << YAML::Key << "name" << YAML::Value << YAML::DoubleQuoted << face.name;
+      out << YAML::Key << "image" << YAML::Value << face.image;
+      out << YAML::Key << "dpi" << YAML::Value << YamlNumber(face.dpi);
+      out << YAML::Key << "size_m" << YAML::Value;
+      EmitNumberList(out, {face.size_m.x(), face.size_m.y()});
+      out << YAML::Key << "size_px" << YAML::Value << YAML::Flow << YAML::BeginSeq << face.size_px.x()
+          << face.size_px.y() << YAML::EndSeq;
+      out << YAML::Key << "origin" << YAML::Value;
+      EmitVector3(out, face.origin);
+      out << YAML::Key << "x_axis" << YAML::Value;
+      EmitVector3(out, face.x_axis);
+      out << YAML::Key << "y_axis" << YAML::Value;
+      EmitVector3(out, face.y_axis);
+      if (face.corner_square_m > 0) {
+        out << YAML::Key << "corner_square_m" << YAML::Value << YamlNumber(face.corner_square_m);
+      }
+      out << YAML::EndMap;
+    }
+    out << YAML::EndSeq;
+  }
+  out << YAML::EndMap;
+  WriteYamlAtomically(path, out);
+}
+
+}  // namespace legtrack::calib

@@ -1,0 +1,296 @@
+#include "calib/target_generator.h"
+
+#include <Eigen/Geometry>
+
+#include <algorithm>
+#include <cmath>
+#include <map>
+#include <set>
+#include <tuple>
+
+#include "core/error.h"
+
+namespace legtrack::calib {
+namespace {
+
+constexpr double kMetresPerInch = 0.0254;
+
+// Cells of quiet zone (classic families) or outer data ring (reversed border) outside the quad.
+double OuterCells(const TagFamilyLayout& layout) {
+  return (layout.total_width - layout.width_at_border) / 2.0;
+}
+
+void CheckIds(TagFamily family, int first_id, int count, const std::string& field) {
+  const TagFamilyLayout layout = GetTagFamilyLayout(family);
+  if (first_id < 0 || first_id + count > layout.num_codes) {
+    ThrowInputError(field, "ids " + std::to_string(first_id) + ".." + std::to_string(first_id + count - 1) +
+                               " do not fit the family " + TagFamilyToString(family),
+                    "It has ids 0.." + std::to_string(layout.num_codes - 1) + "; lower first_id or use fewer tags");
+  }
+}
+
+TargetFace MakeFace(const std::string& name, const std::string& image, double dpi, double width_m,
+                    double height_m, const Eigen::Vector3d& origin, const Eigen::Vector3d& x_axis,
+                    const Eigen::Vector3d& y_axis) {
+  TargetFace face;
+  face.name = name;
+  face.image = image;
+  face.dpi = dpi;
+  const double pixel = kMetresPerInch / dpi;
+  // Whole pixels covering the sheet; the stated size is that of the image, exactly.
+  face.size_px = Eigen::Vector2i(static_cast<int>(std::ceil(width_m / pixel - 1e-9)),
+                                 static_cast<int>(std::ceil(height_m / pixel - 1e-9)));
+  face.size_m = face.size_px.cast<double>() * pixel;
+  face.origin = origin;
+  face.x_axis = x_axis;
+  face.y_axis = y_axis;
+  return face;
+}
+
+// A tag whose quad's top-left corner is at sheet position (x, y) (metres), edge `size`.
+TargetTag PlaceTag(int id, const TargetFace& face, double x, double y, double size) {
+  auto at = [&](double u, double v) -> Eigen::Vector3d { return face.origin + u * face.x_axis + v * face.y_axis; };
+  TargetTag tag;
+  tag.id = id;
+  tag.face = face.name;
+  tag.corners = {at(x, y + size), at(x + size, y + size), at(x + size, y), at(x, y)};
+  return tag;
+}
+
+void CheckDpi(double dpi) {
+  if (!(dpi > 0) || !std::isfinite(dpi)) ThrowInputError("dpi", "must be positive, got " + std::to_string(dpi));
+}
+
+Target MakePlanarGrid(TagFamily family, int rows, int cols, double tag_size, double gap, double margin,
+                      double corner_square, int first_id, double dpi, const std::string& kind) {
+  Target target;
+  target.family = family;
+  target.kind = kind;
+  const double pitch = tag_size + gap;
+  const double grid_w = cols * tag_size + (cols - 1) * gap;
+  const double grid_h = rows * tag_size + (rows - 1) * gap;
+  const double border = margin + corner_square;
+  // Board frame: x right, y up, z towards the viewer; the sheet's rows run down (-y).
+  TargetFace face = MakeFace("front", "front.png", dpi, grid_w + 2 * border, grid_h + 2 * border,
+                             Eigen::Vector3d(-border, grid_h + border, 0), Eigen::Vector3d::UnitX(),
+                             -Eigen::Vector3d::UnitY());
+  face.corner_square_m = corner_square;
+  for (int row = 0; row < rows; ++row) {
+    for (int col = 0; col < cols; ++col) {
+      // Quad top-left in sheet coordinates: row 0 is the bottom row of the board.
+      const double x = border + col * pitch;
+      const double y = border + (rows - 1 - row) * pitch;
+      target.tags.push_back(PlaceTag(first_id + row * cols + col, face, x, y, tag_size));
+    }
+  }
+  target.faces.push_back(face);
+  return target;
+}
+
+}  // namespace
+
+void ValidateCubeTargetOptions(const CubeTargetOptions& o) {
+  if (!(o.edge_length > 0)) ThrowInputError("edge_length", "must be positive");
+  if (o.tags_per_face < 1) ThrowInputError("tags_per_face", "must be at least 1");
+  const double tag_size = o.edge_length / o.tags_per_face - 2 * o.margin;
+  if (!(tag_size > 0)) {
+    ThrowInputError("margin", "leaves no room for the tags (tag size " + std::to_string(tag_size) + " m)",
+                    "Use a smaller margin or fewer tags per face");
+  }
+  const TagFamilyLayout layout = GetTagFamilyLayout(o.family);
+  const double needed = OuterCells(layout) * tag_size / layout.width_at_border;
+  if (o.margin < needed - 1e-12) {
+    ThrowInputError("margin", std::to_string(o.margin) + " m is narrower than the family's quiet zone (" +
+                                  std::to_string(needed) + " m)",
+                    "Increase the margin");
+  }
+  CheckIds(o.family, o.first_id, 6 * o.tags_per_face * o.tags_per_face, "first_id");
+}
+
+void ValidateBoardTargetOptions(const BoardTargetOptions& o) {
+  if (o.rows < 1 || o.cols < 1) ThrowInputError("rows/cols", "must be at least 1");
+  if (!(o.tag_size > 0)) ThrowInputError("tag_size", "must be positive");
+  if (o.margin < 0) ThrowInputError("margin", "must not be negative");
+  const TagFamilyLayout layout = GetTagFamilyLayout(o.family);
+  const double outer = OuterCells(layout) * o.tag_size / layout.width_at_border;
+  if (o.spacing < 2 * outer - 1e-12 || o.margin < outer - 1e-12) {
+    ThrowInputError("spacing", "spacing " + std::to_string(o.spacing) + " m / margin " + std::to_string(o.margin) +
+                                   " m leave less than the family's quiet zone (" + std::to_string(outer) +
+                                   " m per tag)",
+                    "Increase them");
+  }
+  CheckIds(o.family, o.first_id, o.rows * o.cols, "first_id");
+}
+
+void ValidateAprilGridTargetOptions(const AprilGridTargetOptions& o) {
+  if (o.rows < 1 || o.cols < 1) ThrowInputError("rows/cols", "must be at least 1");
+  if (!(o.tag_size > 0)) ThrowInputError("tag_size", "must be positive");
+  if (!(o.spacing_ratio > 0 && o.spacing_ratio <= 1)) ThrowInputError("spacing_ratio", "must be in (0, 1]");
+  if (o.margin < 0) ThrowInputError("margin", "must not be negative");
+  const TagFamilyLayout layout = GetTagFamilyLayout(o.family);
+  if (o.spacing_ratio * layout.width_at_border < 2 * OuterCells(layout) - 1e-12) {
+    ThrowInputError("spacing_ratio", "gap narrower than two quiet zones of " + TagFamilyToString(o.family));
+  }
+  CheckIds(o.family, o.first_id, o.rows * o.cols, "first_id");
+}
+
+Target MakeCubeTarget(const CubeTargetOptions& o, double dpi) {
+  ValidateCubeTargetOptions(o);
+  CheckDpi(dpi);
+  Target target;
+  target.family = o.family;
+  target.kind = "cube";
+  const int n = o.tags_per_face;
+  const double e = o.edge_length;
+  const double cell = e / n;
+  const double tag_size = cell - 2 * o.margin;
+  struct FaceDef {
+    const char* name;
+    const char* image;
+    Eigen::Vector3d normal;
+    Eigen::Vector3d up;
+  };
+  const FaceDef defs[6] = {
+      {"+x", "px.png", Eigen::Vector3d::UnitX(), Eigen::Vector3d::UnitZ()},
+      {"-x", "nx.png", -Eigen::Vector3d::UnitX(), Eigen::Vector3d::UnitZ()},
+      {"+y", "py.png", Eigen::Vector3d::UnitY(), Eigen::Vector3d::UnitZ()},
+      {"-y", "ny.png", -Eigen::Vector3d::UnitY(), Eigen::Vector3d::UnitZ()},
+      {"+z", "pz.png", Eigen::Vector3d::UnitZ(), Eigen::Vector3d::UnitY()},
+      {"-z", "nz.png", -Eigen::Vector3d::UnitZ(), Eigen::Vector3d::UnitY()},
+  };
+  for (int f = 0; f < 6; ++f) {
+    const FaceDef& d = defs[f];
+    // Seen from outside: right = up x outward normal; sheet rows run down (-up).
+    const Eigen::Vector3d right = d.up.cross(d.normal);
+    const Eigen::Vector3d origin = d.normal * (e / 2) - right * (e / 2) + d.up * (e / 2);
+    TargetFace face = MakeFace(d.name, d.image, dpi, e, e, origin, right, -d.up);
+    for (int row = 0; row < n; ++row) {
+      for (int col = 0; col < n; ++col) {
+        const int id = o.first_id + f * n * n + row * n + col;
+        target.tags.push_back(PlaceTag(id, face, col * cell + o.margin, row * cell + o.margin, tag_size));
+      }
+    }
+    target.faces.push_back(face);
+  }
+  return target;
+}
+
+Target MakeBoardTarget(const BoardTargetOptions& o, double dpi) {
+  ValidateBoardTargetOptions(o);
+  CheckDpi(dpi);
+  return MakePlanarGrid(o.family, o.rows, o.cols, o.tag_size, o.spacing, o.margin, 0.0, o.first_id, dpi, "board");
+}
+
+Target MakeAprilGridTarget(const AprilGridTargetOptions& o, double dpi) {
+  ValidateAprilGridTargetOptions(o);
+  CheckDpi(dpi);
+  const double gap = o.spacing_ratio * o.tag_size;
+  return MakePlanarGrid(o.family, o.rows, o.cols, o.tag_size, gap, o.margin, gap, o.first_id, dpi, "aprilgrid");
+}
+
+FacePattern::FacePattern(const Target& target, const TargetFace& face) : face_(face) {
+  const TagFamilyLayout layout = GetTagFamilyLayout(target.family);
+  std::set<std::tuple<long, long>> square_keys;
+  for (const TargetTag& tag : target.tags) {
+    if (tag.face != face.name) continue;
+    // The quad's top-left corner is p[3]; p[3] -> p[2] runs along the sheet's x axis.
+    const Eigen::Vector3d tl = tag.corners[3] - face.origin;
+    const double x = tl.dot(face.x_axis);
+    const double y = tl.dot(face.y_axis);
+    const double size = (tag.corners[2] - tag.corners[3]).norm();
+    const Eigen::Vector3d along = (tag.corners[2] - tag.corners[3]) / size;
+    LEGTRACK_CHECK(along.dot(face.x_axis) > 1 - 1e-6 && std::abs(tl.dot(face.x_axis.cross(face.y_axis))) < 1e-6)
+        << "tag " << tag.id << " is not upright on face " << face.name;
+    const double cell = size / layout.width_at_border;
+    const double outer = OuterCells(layout) * cell;
+    tags_.push_back({x - outer, y - outer, layout.total_width * cell, layout.total_width, TagCells(target.family, tag.id)});
+    if (face.corner_square_m > 0) {
+      const double s = face.corner_square_m;
+      for (const auto& [sx, sy] : {std::pair{x - s, y - s}, std::pair{x + size, y - s},
+                                   std::pair{x - s, y + size}, std::pair{x + size, y + size}}) {
+        // Neighbouring tags share corner squares; keep each once (keys at 1e-9 m).
+        if (square_keys.emplace(std::lround(sx * 1e9), std::lround(sy * 1e9)).second) {
+          squares_.emplace_back(sx, sy, s);
+        }
+      }
+    }
+  }
+}
+
+bool FacePattern::IsBlack(double x, double y) const {
+  for (const Placement& p : tags_) {
+    const double u = (x - p.x0) / p.size, v = (y - p.y0) / p.size;
+    if (u >= 0 && u < 1 && v >= 0 && v < 1) {
+      const int cx = std::min(p.cells_across - 1, static_cast<int>(u * p.cells_across));
+      const int cy = std::min(p.cells_across - 1, static_cast<int>(v * p.cells_across));
+      return p.cells[cy * p.cells_across + cx] == 0;
+    }
+  }
+  for (const Eigen::Vector3d& s : squares_) {
+    if (x >= s.x() && x < s.x() + s.z() && y >= s.y() && y < s.y() + s.z()) return true;
+  }
+  return false;
+}
+
+GrayImage RenderFaceImage(const Target& target, const TargetFace& face) {
+  const TagFamilyLayout layout = GetTagFamilyLayout(target.family);
+  const double pixel = kMetresPerInch / face.dpi;
+  // Black rectangles in pixel-edge coordinates ([0, width] x [0, height]).
+  struct Rect {
+    double x0, y0, x1, y1;
+  };
+  std::vector<Rect> rects;
+  FacePattern pattern(target, face);
+  std::set<std::tuple<long, long>> square_keys;
+  for (const TargetTag& tag : target.tags) {
+    if (tag.face != face.name) continue;
+    const Eigen::Vector3d tl = tag.corners[3] - face.origin;
+    const double size = (tag.corners[2] - tag.corners[3]).norm();
+    const double cell = size / layout.width_at_border;
+    const double x0 = tl.dot(face.x_axis) - OuterCells(layout) * cell;
+    const double y0 = tl.dot(face.y_axis) - OuterCells(layout) * cell;
+    const std::vector<uint8_t> cells = TagCells(target.family, tag.id);
+    const int n = layout.total_width;
+    for (int cy = 0; cy < n; ++cy) {
+      for (int cx = 0; cx < n; ++cx) {
+        if (cells[cy * n + cx] != 0) continue;
+        rects.push_back({(x0 + cx * cell) / pixel, (y0 + cy * cell) / pixel, (x0 + (cx + 1) * cell) / pixel,
+                         (y0 + (cy + 1) * cell) / pixel});
+      }
+    }
+    if (face.corner_square_m > 0) {
+      const double s = face.corner_square_m;
+      const double qx = tl.dot(face.x_axis), qy = tl.dot(face.y_axis);
+      for (const auto& [sx, sy] : {std::pair{qx - s, qy - s}, std::pair{qx + size, qy - s},
+                                   std::pair{qx - s, qy + size}, std::pair{qx + size, qy + size}}) {
+        if (square_keys.emplace(std::lround(sx * 1e9), std::lround(sy * 1e9)).second) {
+          rects.push_back({sx / pixel, sy / pixel, (sx + s) / pixel, (sy + s) / pixel});
+        }
+      }
+    }
+  }
+  std::sort(rects.begin(), rects.end(), [](const Rect& a, const Rect& b) { return a.y0 < b.y0; });
+  const int width = face.size_px.x(), height = face.size_px.y();
+  GrayImage image(width, height, 255);
+  std::vector<double> black(width);
+  for (int v = 0; v < height; ++v) {
+    std::fill(black.begin(), black.end(), 0.0);
+    for (const Rect& r : rects) {
+      if (r.y0 >= v + 1) break;
+      const double cover_y = std::min<double>(r.y1, v + 1) - std::max<double>(r.y0, v);
+      if (cover_y <= 0) continue;
+      const int u0 = std::max(0, static_cast<int>(std::floor(r.x0)));
+      const int u1 = std::min(width - 1, static_cast<int>(std::ceil(r.x1)) - 1);
+      for (int u = u0; u <= u1; ++u) {
+        const double cover_x = std::min<double>(r.x1, u + 1) - std::max<double>(r.x0, u);
+        if (cover_x > 0) black[u] += cover_x * cover_y;  // rectangles never overlap: areas add
+      }
+    }
+    for (int u = 0; u < width; ++u) {
+      image.at(u, v) = static_cast<uint8_t>(std::lround(255.0 * (1.0 - std::clamp(black[u], 0.0, 1.0))));
+    }
+  }
+  return image;
+}
+
+}  // namespace legtrack::calib
