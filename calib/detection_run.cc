@@ -1,0 +1,182 @@
+#include "calib/detection_run.h"
+
+#include <algorithm>
+#include <atomic>
+#include <exception>
+#include <mutex>
+#include <optional>
+#include <sstream>
+#include <thread>
+
+#include "core/error.h"
+#include "core/hash.h"
+#include "core/log.h"
+
+namespace legtrack::calib {
+namespace {
+
+bool IsImageFile(const std::filesystem::path& path) {
+  std::string ext = path.extension().string();
+  std::transform(ext.begin(), ext.end(), ext.begin(), [](unsigned char c) { return std::tolower(c); });
+  return ext == ".png" || ext == ".jpg" || ext == ".jpeg";
+}
+
+struct Job {
+  int camera = 0;
+  std::filesystem::path image;
+  std::string relative;   // <camera>/<file>
+  std::filesystem::path cache;
+  internal::CachedImage result;
+  bool from_cache = false;
+};
+
+}  // namespace
+
+void ValidateDetectionRunOptions(const DetectionRunOptions& options) {
+  ValidateDetectorOptions(options.detector);
+  if (options.num_threads < 0) ThrowInputError("num_threads", "must be >= 0 (0 = all cores)");
+}
+
+std::string DetectionRunSummary::BriefReport() const {
+  std::ostringstream s;
+  s << "detection: " << num_cameras << " cameras, " << num_images << " images (" << num_detected << " detected, "
+    << num_cached << " from cache), " << num_tags << " tags";
+  if (num_unknown_ids > 0) s << ", " << num_unknown_ids << " detections of ids not in the target dropped";
+  return s.str();
+}
+
+Detections RunDetection(const Target& target, const std::filesystem::path& images_folder,
+                        const std::filesystem::path& out_folder, const DetectionRunOptions& options,
+                        DetectionRunSummary* summary_out) {
+  ValidateDetectionRunOptions(options);
+  std::error_code ec;
+  if (!std::filesystem::is_directory(images_folder, ec)) {
+    ThrowInputError(images_folder.string(), "images folder not found",
+                    "Expected one sub-folder of images per camera: <images>/<camera_name>/*.png|jpg");
+  }
+  DetectionRunSummary summary;
+  Detections detections;
+  detections.family = target.family;
+  detections.detector_key = DetectorOptionsKey(target.family, options.detector);
+
+  std::vector<std::filesystem::path> camera_dirs;
+  for (const auto& entry : std::filesystem::directory_iterator(images_folder)) {
+    if (entry.is_directory()) camera_dirs.push_back(entry.path());
+  }
+  std::sort(camera_dirs.begin(), camera_dirs.end());
+  std::vector<Job> jobs;
+  for (const auto& dir : camera_dirs) {
+    std::vector<std::filesystem::path> images;
+    for (const auto& entry : std::filesystem::directory_iterator(dir)) {
+      if (entry.is_regular_file() && IsImageFile(entry.path())) images.push_back(entry.path());
+    }
+    if (images.empty()) {
+      summary.warnings.push_back("camera folder " + dir.string() + " holds no .png/.jpg images: skipped");
+      continue;
+    }
+    std::sort(images.begin(), images.end());
+    CameraDetections camera;
+    camera.name = dir.filename().string();
+    for (const auto& image : images) {
+      Job job;
+      job.camera = static_cast<int>(detections.cameras.size());
+      job.image = image;
+      job.relative = camera.name + "/" + image.filename().string();
+      job.cache = out_folder / "cache" / camera.name / (image.filename().string() + ".yaml");
+      jobs.push_back(std::move(job));
+    }
+    detections.cameras.push_back(std::move(camera));
+  }
+  if (detections.cameras.empty()) {
+    ThrowInputError(images_folder.string(), "no camera folders with images",
+                    "Expected <images>/<camera_name>/*.png|jpg");
+  }
+
+  const int num_threads = std::max(1, std::min<int>(static_cast<int>(jobs.size()),
+                                                    options.num_threads > 0 ? options.num_threads
+                                                                            : static_cast<int>(std::thread::hardware_concurrency())));
+  Progress progress("detect", static_cast<int64_t>(jobs.size()), options.progress);
+  std::atomic<size_t> next{0};
+  std::atomic<bool> failed{false};
+  std::exception_ptr first_error;
+  std::mutex error_mutex;
+  auto worker = [&] {
+    std::optional<TagDetector> detector;  // built on the first image that needs it
+    while (!failed.load()) {
+      const size_t index = next.fetch_add(1);
+      if (index >= jobs.size()) break;
+      Job& job = jobs[index];
+      try {
+        const std::string sha = Sha256OfFile(job.image);
+        internal::CachedImage cached;
+        if (options.use_cache && internal::ReadCachedImage(job.cache, &cached) && cached.image_sha256 == sha &&
+            cached.detector_key == detections.detector_key) {
+          job.result = std::move(cached);
+          job.from_cache = true;
+        } else {
+          const GrayImage image = ReadGrayImage(job.image, options.jpeg_decoder);
+          if (!detector) detector.emplace(target.family, options.detector);
+          job.result.image_sha256 = sha;
+          job.result.detector_key = detections.detector_key;
+          job.result.width = image.width;
+          job.result.height = image.height;
+          job.result.tags = detector->Detect(image);
+          std::filesystem::create_directories(job.cache.parent_path());
+          internal::WriteCachedImage(job.cache, job.result);
+        }
+      } catch (...) {
+        std::lock_guard<std::mutex> lock(error_mutex);
+        if (!first_error) first_error = std::current_exception();
+        failed.store(true);
+      }
+      progress.Advance();
+    }
+  };
+  std::vector<std::thread> threads;
+  for (int i = 0; i < num_threads; ++i) threads.emplace_back(worker);
+  for (auto& t : threads) t.join();
+  progress.Finish();
+  if (first_error) std::rethrow_exception(first_error);
+
+  // Assemble per camera, in image order; every image of a camera must have the same size.
+  std::vector<std::string> first_image(detections.cameras.size());
+  for (const Job& job : jobs) {
+    CameraDetections& camera = detections.cameras[job.camera];
+    if (camera.image_width == 0) {
+      camera.image_width = job.result.width;
+      camera.image_height = job.result.height;
+      first_image[job.camera] = job.relative;
+    } else if (camera.image_width != job.result.width || camera.image_height != job.result.height) {
+      ThrowInputError(job.image.string(),
+                      "image size " + std::to_string(job.result.width) + "x" + std::to_string(job.result.height) +
+                          " differs from " + std::to_string(camera.image_width) + "x" +
+                          std::to_string(camera.image_height) + " of " + first_image[job.camera],
+                      "All images of one camera must come from that camera at one resolution");
+    }
+    FrameDetections frame;
+    frame.frame = job.image.stem().string();
+    frame.image = job.relative;
+    for (const TagDetection& tag : job.result.tags) {
+      if (!options.keep_unknown_ids && target.FindTag(tag.id) < 0) {
+        ++summary.num_unknown_ids;
+        continue;
+      }
+      frame.tags.push_back(tag);
+    }
+    summary.num_tags += static_cast<int>(frame.tags.size());
+    (job.from_cache ? summary.num_cached : summary.num_detected) += 1;
+    camera.frames.push_back(std::move(frame));
+  }
+  summary.num_cameras = static_cast<int>(detections.cameras.size());
+  summary.num_images = static_cast<int>(jobs.size());
+  if (summary.num_tags == 0) {
+    summary.warnings.push_back("no tags of the target were detected in any image (family " +
+                               TagFamilyToString(target.family) + ")");
+  }
+  WriteDetections(out_folder, detections);
+  for (const auto& w : summary.warnings) LogWarning(w);
+  if (summary_out != nullptr) *summary_out = summary;
+  return detections;
+}
+
+}  // namespace legtrack::calib

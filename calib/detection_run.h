@@ -1,0 +1,56 @@
+// Detection over a folder of camera folders, with a per-image cache.
+//
+// Input layout (DESIGN.md): `images/<camera_name>/*.png|*.jpg|*.jpeg`; every sub-folder is a camera.
+// Each image's detections are cached in `out/cache/<camera>/<image file>.yaml` together with the
+// SHA-256 of the image's bytes and the detector's option key: a rerun with the same image and options
+// reads the cache instead of detecting, a changed image or changed options detects again.
+#pragma once
+
+#include <filesystem>
+#include <string>
+#include <vector>
+
+#include "calib/detections.h"
+#include "calib/detector.h"
+#include "calib/image.h"
+#include "calib/target.h"
+#include "core/progress.h"
+
+namespace legtrack::calib {
+
+struct DetectionRunOptions {
+  DetectorOptions detector;
+  // How JPEGs are decoded (calib/image.h); the AprilTag library's decoder by default, as the upstream
+  // references were made.
+  JpegDecoder jpeg_decoder = JpegDecoder::kAprilTag;
+  // Worker threads over images; 0 = all hardware threads. Each thread owns one detector.
+  int num_threads = 0;
+  // Read per-image cache files whose image hash and detector key match. Off: detect everything
+  // (the cache is still rewritten).
+  bool use_cache = true;
+  // Keep detections of ids the target does not contain (other tags in the scene). Off by default:
+  // they are counted in the summary and dropped.
+  bool keep_unknown_ids = false;
+  ProgressOptions progress;
+};
+void ValidateDetectionRunOptions(const DetectionRunOptions& options);
+
+struct DetectionRunSummary {
+  int num_cameras = 0;
+  int num_images = 0;
+  int num_detected = 0;   // images run through the detector
+  int num_cached = 0;     // images read from the cache
+  int num_tags = 0;       // tags kept
+  int num_unknown_ids = 0;
+  std::vector<std::string> warnings;  // things a user can act on (camera without images, ...)
+  std::string BriefReport() const;
+};
+
+// Detects tags of `target.family` in every image, writes the cache and then detections.yaml/.csv to
+// `out_folder`. InputError: images folder missing or without camera folders, an unreadable image
+// (named). On error nothing but complete cache files is written.
+Detections RunDetection(const Target& target, const std::filesystem::path& images_folder,
+                        const std::filesystem::path& out_folder, const DetectionRunOptions& options,
+                        DetectionRunSummary* summary = nullptr);
+
+}  // namespace legtrack::calib
