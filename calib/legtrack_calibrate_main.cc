@@ -1,0 +1,141 @@
+// legtrack-calibrate: targets and tag detection (the calibration itself slots in as the default
+// command later: `legtrack-calibrate --target T.yaml --images DIR --out rig.yaml`).
+//
+//   legtrack-calibrate make-target cube|board|aprilgrid [options] --out TARGET.yaml
+//   legtrack-calibrate detect --target TARGET.yaml --images DIR --out DETECTIONS_DIR
+#include <CLI/CLI.hpp>
+
+#include <iostream>
+
+#include "calib/detection_run.h"
+#include "calib/target_generator.h"
+#include "core/cli.h"
+#include "core/csv.h"
+#include "core/error.h"
+#include "core/log.h"
+
+namespace {
+
+using namespace legtrack;         // NOLINT: a main file, names from two project namespaces
+using namespace legtrack::calib;  // NOLINT
+
+calib::TagFamily ParseFamily(const std::string& name) {
+  TagFamily family;
+  if (!StringToTagFamily(name, &family)) {
+    ThrowInputError("--family", "unknown tag family '" + name + "'", "Known families: " + KnownTagFamilies());
+  }
+  return family;
+}
+
+int Run(int argc, char** argv) {
+  CLI::App app{"legtrack-calibrate: calibration targets and AprilTag detection"};
+  app.require_subcommand(1);
+  bool quiet = false;
+  app.add_flag("--quiet", quiet, "Only warnings and errors");
+  app.set_version_flag("--version", VersionString());
+
+  // make-target
+  CLI::App* make = app.add_subcommand("make-target", "Write a target YAML and its printable face images");
+  make->require_subcommand(1);
+  std::string out_yaml;
+  // One family variable per kind: each kind has its own default.
+  std::string cube_family = "tag36h11", board_family = "tag36h11", grid_family = "tag36h11_border2";
+  double dpi = 300;
+  auto common = [&](CLI::App* sub, std::string& family_name) {
+    sub->add_option("--out", out_yaml, "Target YAML to write (face PNGs go beside it)")->required();
+    sub->add_option("--family", family_name, "Tag family: " + KnownTagFamilies())->capture_default_str();
+    sub->add_option("--dpi", dpi, "Print resolution of the face images, dots per inch")->capture_default_str();
+  };
+  CubeTargetOptions cube;
+  CLI::App* cube_cmd = make->add_subcommand("cube", "A cube with n x n tags on each of its six faces");
+  cube_cmd->add_option("--edge", cube.edge_length, "Edge length, metres")->capture_default_str();
+  cube_cmd->add_option("--tags-per-face", cube.tags_per_face, "n: n x n tags per face")->capture_default_str();
+  cube_cmd->add_option("--margin", cube.margin, "White space around each tag in its cell, metres")->capture_default_str();
+  cube_cmd->add_option("--first-id", cube.first_id, "Id of the first tag")->capture_default_str();
+  BoardTargetOptions board;
+  CLI::App* board_cmd = make->add_subcommand("board", "A flat board of rows x cols tags");
+  board_cmd->add_option("--rows", board.rows)->capture_default_str();
+  board_cmd->add_option("--cols", board.cols)->capture_default_str();
+  board_cmd->add_option("--tag-size", board.tag_size, "Quad edge, metres")->capture_default_str();
+  board_cmd->add_option("--spacing", board.spacing, "Gap between tags, metres")->capture_default_str();
+  board_cmd->add_option("--margin", board.margin, "Sheet margin, metres")->capture_default_str();
+  board_cmd->add_option("--first-id", board.first_id)->capture_default_str();
+  AprilGridTargetOptions grid;
+  CLI::App* grid_cmd = make->add_subcommand("aprilgrid", "A Kalibr-style AprilGrid (2-bit border, corner squares)");
+  grid_cmd->add_option("--rows", grid.rows)->capture_default_str();
+  grid_cmd->add_option("--cols", grid.cols)->capture_default_str();
+  grid_cmd->add_option("--tag-size", grid.tag_size, "Black square edge, metres")->capture_default_str();
+  grid_cmd->add_option("--spacing-ratio", grid.spacing_ratio, "Gap / tag size")->capture_default_str();
+  grid_cmd->add_option("--margin", grid.margin, "Sheet margin, metres")->capture_default_str();
+  grid_cmd->add_option("--first-id", grid.first_id)->capture_default_str();
+  common(cube_cmd, cube_family);
+  common(board_cmd, board_family);
+  common(grid_cmd, grid_family);
+
+  // detect
+  CLI::App* detect = app.add_subcommand("detect", "Detect the target's tags in <images>/<camera>/*.png|jpg");
+  std::string target_path, images_dir, out_dir, jpeg_decoder = "apriltag", refinement = "none";
+  DetectionRunOptions run;
+  detect->add_option("--target", target_path, "Target YAML")->required();
+  detect->add_option("--images", images_dir, "Folder with one sub-folder per camera")->required();
+  detect->add_option("--out", out_dir, "Detections folder (detections.yaml/.csv, cache/)")->required();
+  detect->add_option("--decimation", run.detector.decimation, "Quad search decimation (>= 1)")->capture_default_str();
+  detect->add_option("--blur", run.detector.blur, "Quad search blur sigma, pixels")->capture_default_str();
+  detect->add_option("--refine-edges", run.detector.refine_edges, "Snap edges to gradients")->capture_default_str();
+  detect->add_option("--max-hamming", run.detector.max_hamming, "Corrected bits accepted (0..2)")->capture_default_str();
+  detect->add_option("--refinement", refinement, "Corner refinement: none | edgelines")->capture_default_str();
+  detect->add_option("--jpeg-decoder", jpeg_decoder, "apriltag | opencv")->capture_default_str();
+  detect->add_option("--num-threads", run.num_threads, "Worker threads, 0 = all cores")->capture_default_str();
+  bool no_cache = false;
+  detect->add_flag("--no-cache", no_cache, "Detect every image again");
+
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    return app.exit(e);
+  }
+  SetLogQuiet(quiet);
+
+  if (make->parsed()) {
+    Target target;
+    if (cube_cmd->parsed()) {
+      cube.family = ParseFamily(cube_family);
+      target = MakeCubeTarget(cube, dpi);
+    } else if (board_cmd->parsed()) {
+      board.family = ParseFamily(board_family);
+      target = MakeBoardTarget(board, dpi);
+    } else {
+      grid.family = ParseFamily(grid_family);
+      target = MakeAprilGridTarget(grid, dpi);
+    }
+    const Target written = WriteTargetAndImages(out_yaml, target);
+    LogInfo("wrote " + out_yaml + " (" + std::to_string(written.tags.size()) + " tags of " +
+            TagFamilyToString(written.family) + ")");
+    for (const TargetFace& face : written.faces) {
+      LogInfo("  face " + face.name + ": " + face.image + ", print at " + FormatDouble(face.dpi) + " dpi = " +
+              FormatDouble(face.size_m.x() * 1000) + " x " + FormatDouble(face.size_m.y() * 1000) + " mm");
+    }
+    return 0;
+  }
+  if (detect->parsed()) {
+    if (!StringToJpegDecoder(jpeg_decoder, &run.jpeg_decoder)) {
+      ThrowInputError("--jpeg-decoder", "unknown decoder '" + jpeg_decoder + "'", "Use apriltag or opencv");
+    }
+    if (!StringToCornerRefinement(refinement, &run.detector.refinement)) {
+      ThrowInputError("--refinement", "unknown refinement '" + refinement + "'", "Use none or edgelines");
+    }
+    run.use_cache = !no_cache;
+    const Target target = ReadTarget(target_path);
+    DetectionRunSummary summary;
+    RunDetection(target, images_dir, out_dir, run, &summary);
+    LogInfo(summary.BriefReport());
+    return 0;
+  }
+  return 0;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  return legtrack::RunMain([&] { return Run(argc, argv); });
+}
