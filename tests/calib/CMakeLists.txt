@@ -1,0 +1,16 @@
+# calib_test: no image files, so no OpenCV imgcodecs (~200 shared libraries per process start, and
+# ctest starts one process per test case): --as-needed drops it, as nothing in these tests reaches
+# calib/image_io.cc. calib_image_test reads the real images in ../shared/data/calib.
+legtrack_add_test(calib_test
+  SOURCES
+    detector_test.cc
+    target_test.cc
+  DEPS legtrack::calib
+)
+target_link_options(calib_test PRIVATE "LINKER:--as-needed")
+
+legtrack_add_test(calib_image_test
+  SOURCES
+    real_data_test.cc
+  DEPS legtrack::calib opencv_core opencv_calib3d
+)

@@ -1,0 +1,175 @@
+#include <gtest/gtest.h>
+
+#include <Eigen/Geometry>
+
+#include <cmath>
+#include <filesystem>
+
+#include "calib/detections.h"
+#include "calib/detector.h"
+#include "calib/synthetic_view.h"
+#include "calib/target_generator.h"
+#include "core/error.h"
+
+namespace legtrack::calib {
+namespace {
+
+Eigen::Matrix3d Rotation(double rx, double ry, double rz) {
+  return (Eigen::AngleAxisd(rz, Eigen::Vector3d::UnitZ()) * Eigen::AngleAxisd(ry, Eigen::Vector3d::UnitY()) *
+          Eigen::AngleAxisd(rx, Eigen::Vector3d::UnitX()))
+      .toRotationMatrix();
+}
+
+struct CornerErrors {
+  Eigen::Vector2d mean = Eigen::Vector2d::Zero();  // mean of detected - true, pixels
+  double rms = 0;
+  int corners = 0;
+  int missed = 0;
+};
+
+// A 2 x 2 board of tag36h11 tags seen from several poses (tilted up to ~35 degrees, rotated in
+// plane, tags about 80 px wide, sub-pixel offsets), rendered with 8x8 supersampling.
+CornerErrors MeasureCornerErrors(const DetectorOptions& options) {
+  BoardTargetOptions bo;
+  bo.rows = 2;
+  bo.cols = 2;
+  bo.tag_size = 0.05;
+  bo.spacing = 0.02;
+  Target board = MakeBoardTarget(bo, 300);
+  TagDetector detector(board.family, options);
+  CornerErrors errors;
+  double sum_sq = 0;
+  SyntheticViewOptions render;
+  render.supersampling = 8;
+  int pose = 0;
+  for (double tilt : {0.0, 0.35, -0.6}) {
+    for (double spin : {0.1, 0.9, 2.3, -1.7}) {
+      for (double distance : {0.5}) {
+        PinholeView view;
+        view.width = 480;
+        view.height = 400;
+        view.fx = view.fy = 800;
+        view.cx = 239.5 + 0.37 * pose;  // principal point off the pixel grid, differently per pose
+        view.cy = 199.5 - 0.21 * pose;
+        ++pose;
+        // Board centre (0.06, 0.06) on the optical axis; board z (towards the viewer) to camera -z.
+        const Eigen::Matrix3d cam_from_board =
+            Rotation(M_PI + tilt, 0.5 * tilt, spin);
+        view.cam_from_target = Rigid3d(cam_from_board, Eigen::Vector3d(0, 0, distance) -
+                                                           cam_from_board * Eigen::Vector3d(0.06, 0.06, 0));
+        const GrayImage image = RenderTargetView(board, view, render);
+        const auto found = detector.Detect(image);
+        errors.missed += 4 - static_cast<int>(found.size());
+        for (const TagDetection& d : found) {
+          const int index = board.FindTag(d.id);
+          if (index < 0) continue;
+          for (int k = 0; k < 4; ++k) {
+            const Eigen::Vector2d e = d.corners[k] - ProjectToView(view, board.tags[index].corners[k]);
+            errors.mean += e;
+            sum_sq += e.squaredNorm();
+            ++errors.corners;
+          }
+        }
+      }
+    }
+  }
+  if (errors.corners > 0) {
+    errors.mean /= errors.corners;
+    errors.rms = std::sqrt(sum_sq / errors.corners);
+  }
+  return errors;
+}
+
+// With refine_edges (the default) the corners are unbiased after the -0.5 shift. Without it the
+// library's own quad fit is biased by about -0.08 px per axis and decimated pixel (measured: d = 1
+// (-0.08, -0.08) px, d = 2 (-0.13, -0.14) px): a property of its fit, not of the convention.
+TEST(TagDetector, CornerBiasIsBelowATenthOfAPixelAtDecimation1) {
+  for (bool refine : {true, false}) {
+    DetectorOptions o;
+    o.decimation = 1;
+    o.refine_edges = refine;
+    const CornerErrors e = MeasureCornerErrors(o);
+    std::cout << "decimation 1, refine_edges " << refine << ": mean bias (" << e.mean.transpose() << ") px, rms "
+              << e.rms << " px over " << e.corners << " corners\n";
+    EXPECT_EQ(e.missed, 0);
+    EXPECT_LT(e.mean.norm(), refine ? 0.1 : 0.15);
+    EXPECT_LT(e.rms, 0.3);
+  }
+}
+
+TEST(TagDetector, CornerBiasIsBelowATenthOfAPixelAtDecimation2) {
+  for (bool refine : {true, false}) {
+    DetectorOptions o;
+    o.decimation = 2;
+    o.refine_edges = refine;
+    const CornerErrors e = MeasureCornerErrors(o);
+    std::cout << "decimation 2, refine_edges " << refine << ": mean bias (" << e.mean.transpose() << ") px, rms "
+              << e.rms << " px over " << e.corners << " corners\n";
+    EXPECT_EQ(e.missed, 0);
+    EXPECT_LT(e.mean.norm(), refine ? 0.1 : 0.25) << "refine_edges " << refine;
+  }
+}
+
+TEST(TagDetector, EdgeLineRefinementDoesNotMakeCornersWorse) {
+  for (double decimation : {1.0, 2.0}) {
+    DetectorOptions plain;
+    plain.decimation = decimation;
+    DetectorOptions refined = plain;
+    refined.refinement = CornerRefinement::kEdgeLines;
+    const CornerErrors a = MeasureCornerErrors(plain);
+    const CornerErrors b = MeasureCornerErrors(refined);
+    std::cout << "decimation " << decimation << ": rms " << a.rms << " px without, " << b.rms
+              << " px with edge-line refinement; bias " << b.mean.norm() << " px\n";
+    EXPECT_LE(b.rms, a.rms * 1.05 + 0.005);
+    EXPECT_LT(b.mean.norm(), 0.1);
+  }
+}
+
+TEST(DetectorOptions, DefaultsValidateAndBadValuesNameTheField) {
+  EXPECT_NO_THROW(ValidateDetectorOptions(DetectorOptions{}));
+  DetectorOptions o;
+  o.decimation = 0.5;
+  try {
+    ValidateDetectorOptions(o);
+    FAIL();
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("decimation"), std::string::npos);
+  }
+  o = DetectorOptions{};
+  o.max_hamming = 3;
+  EXPECT_THROW(ValidateDetectorOptions(o), InputError);
+  EXPECT_NE(DetectorOptionsKey(TagFamily::kTag36h11, DetectorOptions{}),
+            DetectorOptionsKey(TagFamily::kTag36h11, o));
+}
+
+TEST(Detections, FilesRoundTripExactly) {
+  Detections d;
+  d.family = TagFamily::kTag36h11Border2;
+  d.detector_key = DetectorOptionsKey(d.family, DetectorOptions{});
+  CameraDetections cam;
+  cam.name = "cam_a";
+  cam.image_width = 1280;
+  cam.image_height = 1024;
+  FrameDetections frame;
+  frame.frame = "000017";
+  frame.image = "cam_a/000017.png";
+  TagDetection t;
+  t.id = 5;
+  t.hamming = 1;
+  t.decision_margin = 42.125;
+  t.corners = {Eigen::Vector2d(1.0 / 3, 2), Eigen::Vector2d(10.5, 2.25), Eigen::Vector2d(10.5, 12),
+               Eigen::Vector2d(0.1, 12.000001)};
+  frame.tags = {t};
+  cam.frames = {frame, FrameDetections{"000018", "cam_a/000018.png", {}}};
+  d.cameras = {cam};
+  const auto dir = std::filesystem::temp_directory_path() / ("legtrack_detections_" + std::to_string(::getpid()));
+  std::filesystem::remove_all(dir);
+  std::filesystem::create_directories(dir);
+  WriteDetections(dir, d);
+  EXPECT_EQ(ReadDetections(dir), d);
+  EXPECT_TRUE(std::filesystem::exists(dir / "detections.csv"));
+  std::filesystem::remove_all(dir);
+}
+
+}  // namespace
+}  // namespace legtrack::calib

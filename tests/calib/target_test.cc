@@ -1,0 +1,266 @@
+#include <gtest/gtest.h>
+
+#include <Eigen/Geometry>
+
+#include <filesystem>
+#include <fstream>
+
+#include "calib/detector.h"
+#include "calib/target.h"
+#include "calib/target_generator.h"
+#include "core/atomic_file.h"
+#include "core/error.h"
+
+namespace legtrack::calib {
+namespace {
+
+std::filesystem::path TempDir(const std::string& name) {
+  const auto dir = std::filesystem::temp_directory_path() / ("legtrack_calib_" + name + "_" + std::to_string(::getpid()));
+  std::filesystem::remove_all(dir);
+  std::filesystem::create_directories(dir);
+  return dir;
+}
+
+std::string ErrorOf(const std::function<void()>& f) {
+  try {
+    f();
+  } catch (const InputError& e) {
+    return e.what();
+  }
+  return "";
+}
+
+TEST(TagFamily, NamesRoundTrip) {
+  for (TagFamily f : {TagFamily::kTag36h11, TagFamily::kTag25h9, TagFamily::kTagStandard41h12,
+                      TagFamily::kTag36h11Border2}) {
+    TagFamily back;
+    ASSERT_TRUE(StringToTagFamily(TagFamilyToString(f), &back));
+    EXPECT_EQ(back, f);
+  }
+  TagFamily unused;
+  EXPECT_FALSE(StringToTagFamily("tag99h1", &unused));
+}
+
+TEST(TagFamily, Border2VariantHasTag36h11CodesInAWiderBorder) {
+  const TagFamilyLayout a = GetTagFamilyLayout(TagFamily::kTag36h11);
+  const TagFamilyLayout b = GetTagFamilyLayout(TagFamily::kTag36h11Border2);
+  EXPECT_EQ(a.num_codes, 587);
+  EXPECT_EQ(b.num_codes, 587);
+  EXPECT_EQ(a.width_at_border, 8);
+  EXPECT_EQ(b.width_at_border, 10);
+  EXPECT_EQ(b.total_width, 12);
+  // The printed border2 tag is the tag36h11 one with one more black ring inside the quiet zone.
+  for (int id : {0, 17, 586}) {
+    const auto small = TagCells(TagFamily::kTag36h11, id);
+    const auto big = TagCells(TagFamily::kTag36h11Border2, id);
+    for (int y = 0; y < 12; ++y) {
+      for (int x = 0; x < 12; ++x) {
+        uint8_t expected;
+        if (x == 0 || y == 0 || x == 11 || y == 11) expected = 255;               // quiet zone
+        else if (x == 1 || y == 1 || x == 10 || y == 10) expected = 0;            // outer black ring
+        else expected = small[(y - 1) * 10 + (x - 1)];
+        ASSERT_EQ(big[y * 12 + x], expected) << "id " << id << " cell " << x << "," << y;
+      }
+    }
+  }
+}
+
+TEST(TargetGenerator, CubeHasUniqueIdsSquareTagsAndDocumentedFrame) {
+  CubeTargetOptions o;
+  o.edge_length = 0.5;
+  o.tags_per_face = 2;
+  o.margin = 0.025;
+  const Target cube = MakeCubeTarget(o, 300);
+  ASSERT_EQ(cube.tags.size(), 24u);
+  ASSERT_EQ(cube.faces.size(), 6u);
+  EXPECT_NO_THROW(ValidateTarget(cube, "cube"));
+  for (const TargetTag& tag : cube.tags) {
+    EXPECT_NEAR((tag.corners[1] - tag.corners[0]).norm(), 0.2, 1e-12);
+  }
+  // Tag 0 is the top-left tag of "+x": its corners lie on x = +0.25, its top edge above its bottom.
+  const TargetTag& t0 = cube.tags[cube.FindTag(0)];
+  EXPECT_EQ(t0.face, "+x");
+  for (const auto& c : t0.corners) EXPECT_NEAR(c.x(), 0.25, 1e-12);
+  EXPECT_GT(t0.corners[3].z(), t0.corners[0].z());  // p3 top-left above p0 bottom-left
+  EXPECT_LT(t0.corners[0].y(), t0.corners[1].y());  // seen from +x, right is +y
+  // The bottom face (-z) faces down.
+  const TargetTag& bottom = cube.tags[cube.FindTag(20)];
+  EXPECT_EQ(bottom.face, "-z");
+  for (const auto& c : bottom.corners) EXPECT_NEAR(c.z(), -0.25, 1e-12);
+  // Corners run counter-clockwise seen from outside: (p1-p0) x (p3-p0) along the outward normal.
+  for (const TargetTag& tag : cube.tags) {
+    const Eigen::Vector3d n = (tag.corners[1] - tag.corners[0]).cross(tag.corners[3] - tag.corners[0]);
+    const Eigen::Vector3d centre = (tag.corners[0] + tag.corners[2]) / 2;
+    EXPECT_GT(n.dot(centre), 0) << "tag " << tag.id;
+  }
+}
+
+TEST(TargetGenerator, YamlRoundTripsExactly) {
+  const auto dir = TempDir("roundtrip");
+  const Target cube = MakeCubeTarget(CubeTargetOptions{}, 150);
+  WriteTarget(dir / "cube.yaml", cube);
+  EXPECT_EQ(ReadTarget(dir / "cube.yaml"), cube);
+  BoardTargetOptions bo;
+  bo.family = TagFamily::kTagStandard41h12;
+  bo.spacing = 0.035;
+  bo.margin = 0.02;
+  const Target board = MakeBoardTarget(bo, 200);
+  WriteTarget(dir / "board.yaml", board);
+  EXPECT_EQ(ReadTarget(dir / "board.yaml"), board);
+  const Target grid = MakeAprilGridTarget(AprilGridTargetOptions{}, 300);
+  WriteTarget(dir / "grid.yaml", grid);
+  const Target grid_back = ReadTarget(dir / "grid.yaml");
+  EXPECT_EQ(grid_back, grid);
+  EXPECT_EQ(grid_back.family, TagFamily::kTag36h11Border2);
+  EXPECT_GT(grid_back.faces[0].corner_square_m, 0);
+  std::filesystem::remove_all(dir);
+}
+
+// The printed face, decoded by the detector, gives the YAML's ids at the corners the DPI predicts.
+// 3x3 binomial blur: what a camera's optics do to a print (a perfectly sharp frontal AprilGrid
+// joins each corner square to its tags through one corner pixel, and the quad fit loses the tag).
+GrayImage Blur(const GrayImage& in) {
+  GrayImage out = in;
+  for (int y = 1; y + 1 < in.height; ++y) {
+    for (int x = 1; x + 1 < in.width; ++x) {
+      int sum = 0;
+      for (int j = -1; j <= 1; ++j)
+        for (int i = -1; i <= 1; ++i) sum += in.at(x + i, y + j) * (2 - std::abs(i)) * (2 - std::abs(j));
+      out.at(x, y) = static_cast<uint8_t>((sum + 8) / 16);
+    }
+  }
+  return out;
+}
+
+void ExpectPrintMatchesYaml(const Target& target, double decimation, double tolerance_px,
+                            CornerRefinement refinement = CornerRefinement::kEdgeLines, bool blur = false,
+                            int allowed_missing = 0) {
+  DetectorOptions options;
+  options.decimation = decimation;
+  options.refinement = refinement;
+  TagDetector detector(target.family, options);
+  for (const TargetFace& face : target.faces) {
+    const GrayImage image = blur ? Blur(RenderFaceImage(target, face)) : RenderFaceImage(target, face);
+    const double pixel = 0.0254 / face.dpi;
+    const auto found = detector.Detect(image);
+    int expected = 0;
+    for (const TargetTag& tag : target.tags) expected += tag.face == face.name;
+    std::string ids;
+    for (const auto& d : found) ids += std::to_string(d.id) + " ";
+    std::cout << "face " << face.name << ": found ids " << ids << "of " << expected << " tags\n";
+    ASSERT_GE(static_cast<int>(found.size()), expected - allowed_missing) << "face " << face.name;
+    ASSERT_LE(static_cast<int>(found.size()), expected) << "face " << face.name;
+    double worst = 0;
+    for (const TagDetection& d : found) {
+      const int index = target.FindTag(d.id);
+      ASSERT_GE(index, 0) << "id " << d.id;
+      ASSERT_EQ(target.tags[index].face, face.name);
+      for (int k = 0; k < 4; ++k) {
+        const Eigen::Vector3d rel = target.tags[index].corners[k] - face.origin;
+        // Sheet metres -> pixel edges (/ pixel) -> OpenCV pixel coordinates (- 0.5).
+        const Eigen::Vector2d expected_px(rel.dot(face.x_axis) / pixel - 0.5, rel.dot(face.y_axis) / pixel - 0.5);
+        worst = std::max(worst, (d.corners[k] - expected_px).norm());
+      }
+    }
+    std::cout << "face " << face.name << ": worst corner " << worst << " px from the DPI's prediction\n";
+    EXPECT_LT(worst, tolerance_px) << "face " << face.name;
+  }
+}
+
+TEST(TargetGenerator, PrintedBoardDecodesToYamlIdsAndCorners) {
+  BoardTargetOptions o;
+  o.rows = 2;
+  o.cols = 3;
+  o.tag_size = 0.02;
+  o.spacing = 0.006;
+  o.margin = 0.005;
+  o.first_id = 100;
+  ExpectPrintMatchesYaml(MakeBoardTarget(o, 254), 1.0, 0.25);
+}
+
+// The same tags without corner squares all decode; in a sharp frontal view of the grid each corner
+// square touches its tags' corners and the library's quad fit loses some tags (measured: ids 2 and 6
+// of 9 here), as SOURCES.md notes for the real Kalibr grid. Corners of the tags found must match.
+TEST(TargetGenerator, PrintedAprilGridDecodesWithTheBorder2Family) {
+  AprilGridTargetOptions o;
+  o.rows = 3;
+  o.cols = 3;
+  o.tag_size = 0.025;
+  o.margin = 0.03;
+  ExpectPrintMatchesYaml(MakeAprilGridTarget(o, 254), 2.0, 0.25, CornerRefinement::kEdgeLines, true, 2);
+}
+
+TEST(TargetGenerator, PrintedCubeFacesDecode) {
+  CubeTargetOptions o;
+  o.edge_length = 0.06;
+  o.tags_per_face = 2;
+  o.margin = 0.003;
+  o.first_id = 7;
+  ExpectPrintMatchesYaml(MakeCubeTarget(o, 200), 1.0, 0.25);
+}
+
+TEST(TargetGenerator, RejectsBadOptions) {
+  CubeTargetOptions o;
+  o.margin = 0.001;  // narrower than one cell of quiet zone (0.2 m / 8 = 0.025 m)
+  EXPECT_NE(ErrorOf([&] { MakeCubeTarget(o); }).find("margin"), std::string::npos);
+  CubeTargetOptions too_many;
+  too_many.family = TagFamily::kTag25h9;  // 35 codes
+  too_many.tags_per_face = 3;             // 54 tags
+  too_many.margin = 0.02;
+  EXPECT_NE(ErrorOf([&] { MakeCubeTarget(too_many); }).find("first_id"), std::string::npos);
+}
+
+void WriteText(const std::filesystem::path& path, const std::string& text) { std::ofstream(path) << text; }
+
+const char kTagA[] = "  - id: 3\n    corners: [[0, 0, 0], [0.1, 0, 0], [0.1, 0.1, 0], [0, 0.1, 0]]\n";
+
+TEST(TargetYaml, DuplicateIdNamesFileAndLine) {
+  const auto dir = TempDir("dup");
+  WriteText(dir / "t.yaml", std::string("family: tag36h11\ntags:\n") + kTagA +
+                                "  - id: 3\n    corners: [[1, 0, 0], [1.1, 0, 0], [1.1, 0.1, 0], [1, 0.1, 0]]\n");
+  const std::string error = ErrorOf([&] { ReadTarget(dir / "t.yaml"); });
+  EXPECT_NE(error.find("t.yaml:5:"), std::string::npos) << error;
+  EXPECT_NE(error.find("duplicate tag id 3"), std::string::npos) << error;
+  std::filesystem::remove_all(dir);
+}
+
+TEST(TargetYaml, NonPlanarCornersNameTheTag) {
+  const auto dir = TempDir("planar");
+  WriteText(dir / "t.yaml", std::string("family: tag36h11\ntags:\n") + kTagA +
+                                "  - id: 9\n    corners: [[1, 0, 0], [1.1, 0, 0], [1.1, 0.1, 0.02], [1, 0.1, 0]]\n");
+  const std::string error = ErrorOf([&] { ReadTarget(dir / "t.yaml"); });
+  EXPECT_NE(error.find("tag id 9"), std::string::npos) << error;
+  EXPECT_NE(error.find("not coplanar"), std::string::npos) << error;
+  EXPECT_NE(error.find("t.yaml:6:"), std::string::npos) << error;
+  std::filesystem::remove_all(dir);
+}
+
+TEST(TargetYaml, UnknownFamilyListsTheKnownOnes) {
+  const auto dir = TempDir("family");
+  WriteText(dir / "t.yaml", std::string("family: tag36h12\ntags:\n") + kTagA);
+  const std::string error = ErrorOf([&] { ReadTarget(dir / "t.yaml"); });
+  EXPECT_NE(error.find("unknown tag family 'tag36h12'"), std::string::npos) << error;
+  EXPECT_NE(error.find("tag36h11_border2"), std::string::npos) << error;
+  std::filesystem::remove_all(dir);
+}
+
+TEST(TargetYaml, NotASquareAndWrongCornerCountAreErrors) {
+  const auto dir = TempDir("square");
+  WriteText(dir / "a.yaml", "family: tag36h11\ntags:\n  - id: 1\n    corners: [[0, 0, 0], [0.2, 0, 0], [0.2, 0.1, 0], [0, 0.1, 0]]\n");
+  EXPECT_NE(ErrorOf([&] { ReadTarget(dir / "a.yaml"); }).find("square"), std::string::npos);
+  WriteText(dir / "b.yaml", "family: tag36h11\ntags:\n  - id: 1\n    corners: [[0, 0, 0], [0.2, 0, 0], [0.2, 0.1, 0]]\n");
+  EXPECT_NE(ErrorOf([&] { ReadTarget(dir / "b.yaml"); }).find("4 corners"), std::string::npos);
+  std::filesystem::remove_all(dir);
+}
+
+TEST(TargetYaml, WriteRefusesAnInvalidTargetAndLeavesNoFile) {
+  const auto dir = TempDir("write");
+  Target target = MakeBoardTarget(BoardTargetOptions{}, 100);
+  target.tags[1].id = target.tags[0].id;
+  EXPECT_THROW(WriteTarget(dir / "t.yaml", target), InputError);
+  EXPECT_FALSE(std::filesystem::exists(dir / "t.yaml"));
+  std::filesystem::remove_all(dir);
+}
+
+}  // namespace
+}  // namespace legtrack::calib
