@@ -1,0 +1,49 @@
+// Detection speed: images per second at 1280x1024 on a synthetic view of the reference cube
+// (0.5 m edge, 2x2 tag36h11 per face, three faces visible, ~1.6 m away), decimation 1 and 2.
+#include <benchmark/benchmark.h>
+
+#include <Eigen/Geometry>
+
+#include "calib/detector.h"
+#include "calib/synthetic_view.h"
+#include "calib/target_generator.h"
+
+namespace {
+
+using namespace legtrack::calib;  // NOLINT
+
+const GrayImage& CubeView() {
+  static const GrayImage image = [] {
+    const Target cube = MakeCubeTarget(CubeTargetOptions{}, 50);
+    PinholeView view;  // 1280x1024, f 1400 px
+    const Eigen::Vector3d eye(1.0, -1.1, 0.8), up(0, 0, 1);
+    const Eigen::Vector3d z = (-eye).normalized(), x = z.cross(up).normalized(), y = z.cross(x);
+    Eigen::Matrix3d cam_from_cube;
+    cam_from_cube << x.transpose(), y.transpose(), z.transpose();
+    view.cam_from_target = legtrack::Rigid3d(cam_from_cube, -cam_from_cube * eye);
+    SyntheticViewOptions options;
+    options.supersampling = 4;
+    return RenderTargetView(cube, view, options);
+  }();
+  return image;
+}
+
+void BM_DetectCube1280x1024(benchmark::State& state) {
+  DetectorOptions options;
+  options.decimation = static_cast<double>(state.range(0));
+  TagDetector detector(TagFamily::kTag36h11, options);
+  const GrayImage& image = CubeView();
+  size_t tags = 0;
+  for (auto _ : state) {
+    const auto found = detector.Detect(image);
+    tags = found.size();
+    benchmark::DoNotOptimize(found.data());
+  }
+  state.counters["images_per_s"] = benchmark::Counter(static_cast<double>(state.iterations()), benchmark::Counter::kIsRate);
+  state.counters["tags"] = static_cast<double>(tags);
+}
+BENCHMARK(BM_DetectCube1280x1024)->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond)->UseRealTime();
+
+}  // namespace
+
+BENCHMARK_MAIN();
