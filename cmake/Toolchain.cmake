@@ -11,6 +11,10 @@ if(LEGTRACK_LLD)
   add_link_options(-fuse-ld=lld)
 endif()
 
+# Link only the shared libraries an executable really uses: keeps OpenCV's imgcodecs (about 200
+# shared libraries, 0.2-0.3 s per process start) out of test executables that never decode an image.
+add_link_options("LINKER:--as-needed")
+
 add_compile_options(-Wall -Wextra -Wpedantic -Wno-sign-compare)
 if(LEGTRACK_WERROR)
   add_compile_options(-Werror)

@@ -1,4 +1,5 @@
 # Tests mirror the library folders.
 add_subdirectory(core)
 add_subdirectory(render)
+add_subdirectory(calib)
 add_subdirectory(model)
