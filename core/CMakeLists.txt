@@ -10,6 +10,7 @@ legtrack_add_library(core
     hash.cc
     joints.cc
     log.cc
+    opensim_storage.cc
     progress.cc
     rigid.cc
     yaml_io.cc

@@ -1,0 +1,91 @@
+#include "core/opensim_storage.h"
+
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <fstream>
+
+#include "core/data_dir.h"
+#include "core/error.h"
+
+namespace legtrack {
+namespace {
+
+using ::testing::HasSubstr;
+namespace fs = std::filesystem;
+
+fs::path TempDir(const std::string& name) {
+  const fs::path dir = fs::temp_directory_path() / ("legtrack_storage_test_" + name);
+  fs::remove_all(dir);
+  fs::create_directories(dir);
+  return dir;
+}
+
+void WriteText(const fs::path& path, const std::string& text) { std::ofstream(path) << text; }
+
+std::string ErrorOf(const fs::path& path) {
+  try {
+    ReadOpenSimStorage(path);
+  } catch (const InputError& e) {
+    return e.what();
+  }
+  return "(no error)";
+}
+
+TEST(OpenSimStorage, WrittenMotionReadsBackExactly) {
+  const fs::path dir = TempDir("roundtrip");
+  const std::vector<std::vector<double>> rows = {{0.0, 12.5, -0.1}, {1.0 / 60.0, 1.0 / 3.0, 1e-300}};
+  WriteOpenSimMotion(dir / "a.mot", "Coordinates", {"time", "knee_angle_r", "pelvis_tx"}, rows, true);
+  const OpenSimStorage s = ReadOpenSimStorage(dir / "a.mot");
+  EXPECT_EQ(s.name, "Coordinates");
+  EXPECT_TRUE(s.in_degrees);
+  EXPECT_EQ(s.HeaderValue("nRows"), "2");
+  EXPECT_EQ(s.column_labels, (std::vector<std::string>{"time", "knee_angle_r", "pelvis_tx"}));
+  EXPECT_EQ(s.rows, rows);
+  EXPECT_EQ(s.ColumnIndex("pelvis_tx"), 2);
+}
+
+TEST(OpenSimStorage, ReadsVersion3LabelsByCoordinateName) {
+  const fs::path dir = TempDir("v3");
+  WriteText(dir / "c.sto",
+            "Coordinates\ninDegrees=no\nnColumns=3\nnRows=2\nDataType=double\nversion=3\nendheader\n"
+            "time\t/jointset/hip_r/hip_flexion_r/value\t/jointset/hip_r/hip_flexion_r/speed\n"
+            "0.45\t0.39\t1.0\n0.451\t0.40\t1.1\n");
+  const OpenSimStorage s = ReadOpenSimStorage(dir / "c.sto");
+  EXPECT_FALSE(s.in_degrees);
+  EXPECT_TRUE(s.has_in_degrees_key);
+  EXPECT_EQ(s.ColumnIndex("hip_flexion_r"), 1);
+  EXPECT_EQ(OpenSimCoordinateName("/jointset/hip_r/hip_flexion_r/speed"), "");
+}
+
+TEST(OpenSimStorage, BadFilesNameTheProblemAndWhere) {
+  const fs::path dir = TempDir("bad");
+  WriteText(dir / "noend.mot", "Coordinates\nnRows=1\ntime\tknee\n0\t1\n");
+  EXPECT_THAT(ErrorOf(dir / "noend.mot"), HasSubstr("no 'endheader'"));
+  WriteText(dir / "deg.mot", "Coordinates\ninDegrees=maybe\nendheader\ntime\tknee\n0\t1\n");
+  EXPECT_THAT(ErrorOf(dir / "deg.mot"), HasSubstr("deg.mot:2"));
+  WriteText(dir / "num.mot", "Coordinates\nendheader\ntime\tknee\n0\t1\n0.1\tx\n");
+  EXPECT_THAT(ErrorOf(dir / "num.mot"), HasSubstr("num.mot line 5, column 2 ('knee')"));
+  WriteText(dir / "rows.mot", "Coordinates\nnRows=3\nendheader\ntime\tknee\n0\t1\n");
+  EXPECT_THAT(ErrorOf(dir / "rows.mot"), HasSubstr("nRows=3"));
+  WriteText(dir / "ragged.mot", "Coordinates\nendheader\ntime\tknee\n0\t1\t2\n");
+  EXPECT_THAT(ErrorOf(dir / "ragged.mot"), HasSubstr("line 4"));
+}
+
+TEST(OpenSimStorage, ReadsTheSharedReferenceFiles) {
+  const auto data = SharedDataDir();
+  if (!data) GTEST_SKIP() << "shared data not found: " << SharedDataDirSearched();
+  const OpenSimStorage gait = ReadOpenSimStorage(
+      *data / "mocap/opensim_subject01_walk/reference_ik/gait2354_OutputReference_subject01_walk1_ik.mot");
+  EXPECT_TRUE(gait.in_degrees);
+  EXPECT_EQ(gait.NumRows(), 73u);
+  EXPECT_EQ(gait.column_labels.size(), 24u);
+  const OpenSimStorage rra = ReadOpenSimStorage(*data / "mocap/rajagopal_walk_subject11/reference_ik_rra/coordinates.sto");
+  EXPECT_FALSE(rra.in_degrees);
+  EXPECT_EQ(rra.NumRows(), 1350u);
+  EXPECT_GE(rra.ColumnIndex("knee_angle_r"), 0);
+}
+
+}  // namespace
+}  // namespace legtrack
