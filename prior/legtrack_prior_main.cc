@@ -1,0 +1,107 @@
+// legtrack-prior: build, inspect, evaluate and sample the Parzen pose prior. Thin: the work is in
+// prior/prior_tool.h.
+#include <CLI/CLI.hpp>
+
+#include <iostream>
+
+#include "core/cli.h"
+#include "core/error.h"
+#include "core/log.h"
+#include "prior/prior_tool.h"
+
+namespace {
+
+int Run(int argc, char** argv) {
+  using legtrack::ThrowInputError;
+  CLI::App app{"legtrack-prior: the Parzen pose prior (Brox et al., Section 3)"};
+  app.set_version_flag("--version", legtrack::VersionString());
+  app.require_subcommand(1);
+  bool quiet = false;
+  app.add_flag("--quiet", quiet, "Print warnings and errors only");
+
+  legtrack::BuildPriorOptions build;
+  std::vector<std::string> inputs;
+  std::string out, rule = "max_nearest_neighbor";
+  CLI::App* build_cmd = app.add_subcommand("build", "Angle files (.csv, .mot, .sto) -> PRIOR.yaml + samples CSV");
+  build_cmd->add_option("files", inputs, "Angle files, one trial each")->required();
+  build_cmd->add_option("--out", out, "Prior file to write (YAML)")->required();
+  build_cmd->add_option("--rate", build.training.sample_rate, "Sample rate every input is resampled to, Hz")
+      ->capture_default_str();
+  build_cmd->add_option("--csv-rate", build.training.csv_rate,
+                        "Rate of CSV inputs without a time column, Hz (0: already at --rate)")
+      ->capture_default_str();
+  build_cmd->add_option("--joints", build.training.joints, "Joints of the prior (default: all common, free ones)")
+      ->delimiter(',');
+  build_cmd->add_option("--source-model", build.training.source_model,
+                        "Model of .mot/.sto inputs for the knee sign: auto, gait2354, gait2392, hamner, "
+                        "rajagopal, lai_uhlrich, addbiomechanics, legtrack")
+      ->capture_default_str();
+  build_cmd->add_option("--sigma-rule", rule,
+                        "max_nearest_neighbor (paper), silverman, scott, leave_one_trial_out, fixed")
+      ->capture_default_str();
+  build_cmd->add_option("--sigma", build.fixed_sigma, "Kernel width in radians (with --sigma-rule fixed)");
+
+  std::string prior_path;
+  bool no_loto = false;
+  CLI::App* info_cmd = app.add_subcommand("info", "Print N, rate, sigma by each rule, NN statistics, ranges");
+  info_cmd->add_option("prior", prior_path, "Prior file (YAML)")->required();
+  info_cmd->add_flag("--no-leave-one-trial-out", no_loto, "Skip the (slower) leave-one-trial-out rule");
+
+  std::string queries, search = "auto";
+  int threads = 1;
+  double tolerance = legtrack::ParzenPriorOptions{}.log_density_tolerance;
+  CLI::App* eval_cmd = app.add_subcommand("eval", "Query CSV -> log_density and d_<joint> CSV");
+  eval_cmd->add_option("prior", prior_path, "Prior file (YAML)")->required();
+  eval_cmd->add_option("queries", queries, "CSV with the prior's joint columns (radians)")->required();
+  eval_cmd->add_option("--out", out, "Result CSV")->required();
+  eval_cmd->add_option("--search", search, "auto, brute_force or truncated")->capture_default_str();
+  eval_cmd->add_option("--tolerance", tolerance, "Truncated search: bound on the log-density error")
+      ->capture_default_str();
+  eval_cmd->add_option("--threads", threads, "Threads for the queries")->capture_default_str();
+
+  int count = 100;
+  uint64_t seed = 1;
+  CLI::App* sample_cmd = app.add_subcommand("sample", "Draw poses from the density");
+  sample_cmd->add_option("prior", prior_path, "Prior file (YAML)")->required();
+  sample_cmd->add_option("--count", count, "Number of poses")->capture_default_str();
+  sample_cmd->add_option("--seed", seed, "Random seed")->capture_default_str();
+  sample_cmd->add_option("--out", out, "CSV to write (the prior's joint columns, radians)")->required();
+
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    return app.exit(e) == 0 ? 0 : legtrack::kExitInputError;
+  }
+  legtrack::SetLogQuiet(quiet);
+
+  if (*build_cmd) {
+    for (const auto& f : inputs) build.inputs.emplace_back(f);
+    build.out = out;
+    if (!legtrack::StringToSigmaRule(rule, &build.sigma_rule)) {
+      ThrowInputError("--sigma-rule", "'" + rule + "' is not a rule",
+                      "Use max_nearest_neighbor, silverman, scott, leave_one_trial_out or fixed");
+    }
+    const legtrack::BuildPriorSummary summary = legtrack::BuildPrior(build);
+    legtrack::LogInfo(summary.BriefReport() + "; wrote " + out);
+  } else if (*info_cmd) {
+    std::cout << legtrack::PriorInfoReport(prior_path, !no_loto);
+  } else if (*eval_cmd) {
+    legtrack::ParzenPriorOptions options;
+    if (!legtrack::StringToDensitySearch(search, &options.search)) {
+      ThrowInputError("--search", "'" + search + "' is not a search", "Use auto, brute_force or truncated");
+    }
+    options.log_density_tolerance = tolerance;
+    const int n = legtrack::EvaluatePriorCsv(prior_path, queries, out, options, threads);
+    legtrack::LogInfo("evaluated " + std::to_string(n) + " queries; wrote " + out);
+  } else if (*sample_cmd) {
+    legtrack::SamplePriorCsv(prior_path, count, seed, out);
+    legtrack::LogInfo("drew " + std::to_string(count) + " poses; wrote " + out);
+  }
+  return 0;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  return legtrack::RunMain([&] { return Run(argc, argv); });
+}

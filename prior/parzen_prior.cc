@@ -1,0 +1,400 @@
+#include "prior/parzen_prior.h"
+
+#include <flann/flann.hpp>
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <numbers>
+#include <random>
+#include <set>
+#include <sstream>
+#include <thread>
+
+#include "core/csv.h"
+#include "core/error.h"
+
+namespace legtrack {
+namespace {
+
+constexpr int kBlock = 128;
+// Kernel terms below exp(-kSkipExponent) of the running maximum are skipped in brute force.
+constexpr double kSkipExponent = 60.0;
+constexpr double kNegativeInfinity = -std::numeric_limits<double>::infinity();
+
+// Running log-sum-exp of the kernel exponents e_i = -|s_i - x|^2 / (2 sigma^2), with the weighted
+// sum of (s_i - x), all scaled by exp(-max_exponent).
+struct KernelSum {
+  double max_exponent = kNegativeInfinity;
+  double sum = 0.0;
+  std::array<double, kNumJoints> shift{};
+  int count = 0;
+  double min_squared_distance = std::numeric_limits<double>::infinity();
+
+  void Rescale(double new_max, int d) {
+    const double f = std::exp(max_exponent - new_max);  // 0 when max_exponent is -inf
+    sum *= f;
+    for (int k = 0; k < d; ++k) shift[k] *= f;
+    max_exponent = new_max;
+  }
+};
+
+// Sums kernels as FLANN's tree search reports samples inside the radius: no result list.
+class KernelSumResultSet : public flann::ResultSet<double> {
+ public:
+  KernelSumResultSet(const double* samples, int d, const double* x, double inverse_two_sigma2, double radius2,
+                     bool want_shift, KernelSum* out)
+      : samples_(samples), d_(d), x_(x), inv_(inverse_two_sigma2), radius2_(radius2), want_shift_(want_shift),
+        out_(out) {}
+  bool full() const override { return true; }
+  double worstDist() const override { return radius2_; }
+  void addPoint(double squared_distance, size_t index) override {  // FLANN's L2 is squared
+    KernelSum& s = *out_;
+    ++s.count;
+    s.min_squared_distance = std::min(s.min_squared_distance, squared_distance);
+    const double e = -squared_distance * inv_;
+    if (e > s.max_exponent) s.Rescale(e, want_shift_ ? d_ : 0);
+    const double w = std::exp(e - s.max_exponent);
+    s.sum += w;
+    if (want_shift_) {
+      const double* p = samples_ + index * static_cast<size_t>(d_);
+      for (int k = 0; k < d_; ++k) s.shift[k] += w * (p[k] - x_[k]);
+    }
+  }
+
+ private:
+  const double* samples_;
+  int d_;
+  const double* x_;
+  double inv_;
+  double radius2_;
+  bool want_shift_;
+  KernelSum* out_;
+};
+
+}  // namespace
+
+std::string DensitySearchToString(DensitySearch search) {
+  switch (search) {
+    case DensitySearch::kAuto: return "auto";
+    case DensitySearch::kBruteForce: return "brute_force";
+    case DensitySearch::kTruncated: return "truncated";
+  }
+  return "unknown";
+}
+
+bool StringToDensitySearch(const std::string& text, DensitySearch* search) {
+  for (const DensitySearch s : {DensitySearch::kAuto, DensitySearch::kBruteForce, DensitySearch::kTruncated}) {
+    if (DensitySearchToString(s) == text) {
+      *search = s;
+      return true;
+    }
+  }
+  return false;
+}
+
+void ParzenPriorOptions::Validate() const {
+  if (auto_brute_force_max_samples < 1) ThrowInputError("auto_brute_force_max_samples", "must be >= 1");
+  if (!(log_density_tolerance > 0.0 && log_density_tolerance < 1.0)) {
+    ThrowInputError("log_density_tolerance", "must be in (0, 1), got " + FormatDouble(log_density_tolerance),
+                    "The default 1e-9 matches brute force to 1e-9 in log-density");
+  }
+  if (!(radius_margin >= 0.0) || !std::isfinite(radius_margin)) {
+    ThrowInputError("radius_margin", "must be a finite number >= 0 (sigmas)");
+  }
+}
+
+void PriorRowOptions::Validate() const {
+  if (!(prior_weight >= 0.0) || !std::isfinite(prior_weight)) {
+    ThrowInputError("prior_weight", "must be a finite number >= 0, got " + FormatDouble(prior_weight));
+  }
+  if (!(step > 0.0 && step <= 1.0)) ThrowInputError("step", "must be in (0, 1], got " + FormatDouble(step));
+}
+
+std::string ModeSearchSummary::BriefReport() const {
+  std::ostringstream out;
+  out << (converged ? "converged" : "not converged") << " after " << iterations << " mean-shift steps, log p "
+      << FormatDouble(log_density) << ", |grad| " << FormatDouble(gradient_norm) << " 1/rad, last step "
+      << FormatDouble(last_step) << " rad";
+  return out.str();
+}
+
+struct ParzenPrior::Impl {
+  std::vector<std::string> joint_names;
+  std::vector<int> joint_indices;
+  Eigen::MatrixXd samples;           // d x N, column-major: sample i contiguous
+  std::vector<double> by_dimension;  // d x N row-major: coordinate k of all samples contiguous
+  int d = 0;
+  int n = 0;
+  double sigma = 0.0;
+  double inverse_two_sigma2 = 0.0;
+  double log_normalization = 0.0;
+  ParzenPriorOptions options;
+  DensitySearch search = DensitySearch::kBruteForce;
+  std::unique_ptr<flann::KDTreeSingleIndex<flann::L2<double>>> index;
+  double log_n_over_tol = 0.0;
+
+  void BruteForce(const double* x, bool want_shift, KernelSum* s) const {
+    alignas(64) double d2[kBlock];
+    alignas(64) double w[kBlock];
+    for (int start = 0; start < n; start += kBlock) {
+      const int b = std::min(kBlock, n - start);
+      for (int i = 0; i < b; ++i) d2[i] = 0.0;
+      for (int k = 0; k < d; ++k) {
+        const double* row = by_dimension.data() + static_cast<size_t>(k) * n + start;
+        const double xk = x[k];
+        for (int i = 0; i < b; ++i) {
+          const double diff = row[i] - xk;
+          d2[i] += diff * diff;
+        }
+      }
+      double block_min = d2[0];
+      for (int i = 1; i < b; ++i) block_min = std::min(block_min, d2[i]);
+      const double block_max_exponent = -block_min * inverse_two_sigma2;
+      if (block_max_exponent > s->max_exponent) s->Rescale(block_max_exponent, want_shift ? d : 0);
+      s->min_squared_distance = std::min(s->min_squared_distance, block_min);
+      const double m = s->max_exponent;
+      double block_sum = 0.0;
+      for (int i = 0; i < b; ++i) {
+        const double a = -d2[i] * inverse_two_sigma2 - m;
+        w[i] = a < -kSkipExponent ? 0.0 : std::exp(a);
+        block_sum += w[i];
+      }
+      s->sum += block_sum;
+      s->count += b;
+      if (want_shift && block_sum > 0.0) {
+        for (int k = 0; k < d; ++k) {
+          const double* row = by_dimension.data() + static_cast<size_t>(k) * n + start;
+          const double xk = x[k];
+          double acc = 0.0;
+          for (int i = 0; i < b; ++i) acc += w[i] * (row[i] - xk);
+          s->shift[k] += acc;
+        }
+      }
+    }
+  }
+
+  void RadiusSum(const double* x, double radius2, bool want_shift, KernelSum* s) const {
+    *s = KernelSum();
+    KernelSumResultSet result(samples.data(), d, x, inverse_two_sigma2, radius2, want_shift, s);
+    index->findNeighbors(result, x, flann::SearchParams(flann::FLANN_CHECKS_UNLIMITED, 0.0f, false));
+  }
+
+  // log of the omitted-to-kept weight bound B (see the header).
+  double LogTruncationBound(const KernelSum& s, double radius2) const {
+    if (s.count == 0) return std::numeric_limits<double>::infinity();
+    if (s.count >= n) return kNegativeInfinity;
+    return std::log(static_cast<double>(n - s.count)) - (radius2 - s.min_squared_distance) * inverse_two_sigma2;
+  }
+
+  void Truncated(const double* x, bool want_shift, KernelSum* s) const {
+    const double sigma2 = sigma * sigma;
+    double radius2 = sigma2 * (options.radius_margin * options.radius_margin + 2.0 * log_n_over_tol);
+    RadiusSum(x, radius2, want_shift, s);
+    const double log_tol = std::log(options.log_density_tolerance);
+    if (LogTruncationBound(*s, radius2) <= log_tol) return;
+    double min_d2 = s->min_squared_distance;
+    if (s->count == 0) {
+      // Far from the data: the nearest sample sizes the radius (1-NN fallback).
+      flann::KNNSimpleResultSet<double> nearest(1);
+      index->findNeighbors(nearest, x, flann::SearchParams(flann::FLANN_CHECKS_UNLIMITED, 0.0f, false));
+      min_d2 = nearest.worstDist();
+    }
+    // Slightly more than the bound needs, so that rounding in FLANN's distances cannot break it.
+    radius2 = min_d2 + 2.0 * sigma2 * log_n_over_tol * (1.0 + 1e-12) + 1e-300;
+    RadiusSum(x, radius2, want_shift, s);
+    LEGTRACK_CHECK(s->count > 0) << "radius search around the nearest sample found nothing";
+  }
+
+  double Evaluate(const double* x, double* shift) const {
+    KernelSum s;
+    if (search == DensitySearch::kBruteForce) {
+      BruteForce(x, shift != nullptr, &s);
+    } else {
+      Truncated(x, shift != nullptr, &s);
+    }
+    if (shift != nullptr) {
+      for (int k = 0; k < d; ++k) shift[k] = s.shift[k] / s.sum;
+    }
+    return s.max_exponent + std::log(s.sum) + log_normalization;
+  }
+};
+
+ParzenPrior::ParzenPrior(std::vector<std::string> joint_names, Eigen::MatrixXd samples, double sigma,
+                         const ParzenPriorOptions& options)
+    : impl_(std::make_unique<Impl>()) {
+  options.Validate();
+  Impl& m = *impl_;
+  if (joint_names.empty() || static_cast<int>(joint_names.size()) > kNumJoints) {
+    ThrowInputError("prior joints", "need 1 to 12 joint names, got " + std::to_string(joint_names.size()));
+  }
+  std::set<std::string> seen;
+  for (const auto& name : joint_names) {
+    const int j = JointIndexFromName(name);
+    if (j < 0) ThrowInputError("prior joints", "'" + name + "' is not a joint name", "Use DESIGN.md's names");
+    if (!seen.insert(name).second) ThrowInputError("prior joints", "'" + name + "' is listed twice");
+    m.joint_indices.push_back(j);
+  }
+  if (samples.rows() != static_cast<int>(joint_names.size())) {
+    ThrowInputError("prior samples", "have " + std::to_string(samples.rows()) + " rows for " +
+                                         std::to_string(joint_names.size()) + " joints");
+  }
+  if (samples.cols() < 1) ThrowInputError("prior samples", "the training set is empty");
+  if (!samples.allFinite()) ThrowInputError("prior samples", "contain NaN or infinite values");
+  if (!(sigma > 0.0) || !std::isfinite(sigma)) {
+    ThrowInputError("sigma", "must be a positive finite number of radians, got " + FormatDouble(sigma));
+  }
+  m.joint_names = std::move(joint_names);
+  m.samples = std::move(samples);
+  m.d = static_cast<int>(m.samples.rows());
+  m.n = static_cast<int>(m.samples.cols());
+  m.sigma = sigma;
+  m.inverse_two_sigma2 = 1.0 / (2.0 * sigma * sigma);
+  m.log_normalization = -std::log(static_cast<double>(m.n)) - 0.5 * m.d * std::log(2.0 * std::numbers::pi * sigma * sigma);
+  m.options = options;
+  m.search = options.search;
+  if (m.search == DensitySearch::kAuto) {
+    m.search = m.n <= options.auto_brute_force_max_samples ? DensitySearch::kBruteForce : DensitySearch::kTruncated;
+  }
+  m.by_dimension.resize(static_cast<size_t>(m.d) * m.n);
+  for (int i = 0; i < m.n; ++i) {
+    for (int k = 0; k < m.d; ++k) m.by_dimension[static_cast<size_t>(k) * m.n + i] = m.samples(k, i);
+  }
+  m.log_n_over_tol = std::log(static_cast<double>(m.n)) - std::log(options.log_density_tolerance);
+  if (m.search == DensitySearch::kTruncated) {
+    flann::Matrix<double> data(m.samples.data(), static_cast<size_t>(m.n), static_cast<size_t>(m.d));
+    m.index = std::make_unique<flann::KDTreeSingleIndex<flann::L2<double>>>(
+        data, flann::KDTreeSingleIndexParams(/*leaf_max_size=*/16));
+    m.index->buildIndex();
+  }
+}
+
+ParzenPrior::~ParzenPrior() = default;
+ParzenPrior::ParzenPrior(ParzenPrior&&) noexcept = default;
+ParzenPrior& ParzenPrior::operator=(ParzenPrior&&) noexcept = default;
+
+int ParzenPrior::dimension() const { return impl_->d; }
+int ParzenPrior::num_samples() const { return impl_->n; }
+double ParzenPrior::sigma() const { return impl_->sigma; }
+const std::vector<std::string>& ParzenPrior::joint_names() const { return impl_->joint_names; }
+const std::vector<int>& ParzenPrior::joint_indices() const { return impl_->joint_indices; }
+const Eigen::MatrixXd& ParzenPrior::samples() const { return impl_->samples; }
+DensitySearch ParzenPrior::search() const { return impl_->search; }
+double ParzenPrior::log_normalization() const { return impl_->log_normalization; }
+
+double ParzenPrior::LogDensity(const double* x) const { return impl_->Evaluate(x, nullptr); }
+
+double ParzenPrior::LogDensityAndGradient(const double* x, double* gradient) const {
+  if (gradient == nullptr) return impl_->Evaluate(x, nullptr);
+  const double log_p = impl_->Evaluate(x, gradient);  // shift = m - x
+  const double inv_sigma2 = 1.0 / (impl_->sigma * impl_->sigma);
+  for (int k = 0; k < impl_->d; ++k) gradient[k] *= inv_sigma2;
+  return log_p;
+}
+
+double ParzenPrior::KernelMean(const double* x, double* mean) const {
+  const double log_p = impl_->Evaluate(x, mean);
+  for (int k = 0; k < impl_->d; ++k) mean[k] += x[k];
+  return log_p;
+}
+
+double ParzenPrior::LogDensity(const JointAngles& angles) const {
+  std::array<double, kNumJoints> x;
+  for (int k = 0; k < impl_->d; ++k) x[k] = angles[impl_->joint_indices[k]];
+  return LogDensity(x.data());
+}
+
+double ParzenPrior::LogDensityAndGradient(const JointAngles& angles, JointAngles* gradient) const {
+  std::array<double, kNumJoints> x, g;
+  for (int k = 0; k < impl_->d; ++k) x[k] = angles[impl_->joint_indices[k]];
+  const double log_p = LogDensityAndGradient(x.data(), gradient ? g.data() : nullptr);
+  if (gradient != nullptr) {
+    gradient->setZero();
+    for (int k = 0; k < impl_->d; ++k) (*gradient)[impl_->joint_indices[k]] = g[k];
+  }
+  return log_p;
+}
+
+PriorRows ParzenPrior::ComputePriorRows(const JointAngles& angles, int num_correspondences,
+                                        const PriorRowOptions& options) const {
+  LEGTRACK_CHECK(num_correspondences >= 0) << num_correspondences;
+  LEGTRACK_CHECK(options.prior_weight >= 0.0 && options.step > 0.0 && options.step <= 1.0)
+      << "invalid PriorRowOptions (call Validate() where they are read)";
+  std::array<double, kNumJoints> x, shift;
+  for (int k = 0; k < impl_->d; ++k) x[k] = angles[impl_->joint_indices[k]];
+  PriorRows rows;
+  rows.log_density = impl_->Evaluate(x.data(), shift.data());  // shift = m - theta
+  rows.num_rows = impl_->d;
+  const double weight = options.prior_weight * std::sqrt(static_cast<double>(num_correspondences));
+  for (int k = 0; k < impl_->d; ++k) {
+    rows.joint[k] = impl_->joint_indices[k];
+    rows.weight[k] = weight;
+    rows.rhs[k] = weight * options.step * shift[k];
+  }
+  return rows;
+}
+
+void ParzenPrior::EvaluateBatch(const Eigen::MatrixXd& queries, Eigen::VectorXd* log_density,
+                                Eigen::MatrixXd* gradient, int num_threads) const {
+  LEGTRACK_CHECK(queries.rows() == impl_->d) << "queries have " << queries.rows() << " rows, prior " << impl_->d;
+  LEGTRACK_CHECK(log_density != nullptr && num_threads >= 1);
+  const int m = static_cast<int>(queries.cols());
+  log_density->resize(m);
+  if (gradient != nullptr) gradient->resize(impl_->d, m);
+  auto work = [&](int begin, int end) {
+    for (int q = begin; q < end; ++q) {
+      (*log_density)[q] =
+          LogDensityAndGradient(queries.col(q).data(), gradient ? gradient->col(q).data() : nullptr);
+    }
+  };
+  const int threads = std::min(num_threads, std::max(1, m));
+  if (threads == 1) {
+    work(0, m);
+    return;
+  }
+  std::vector<std::thread> pool;
+  for (int t = 0; t < threads; ++t) pool.emplace_back(work, m * t / threads, m * (t + 1) / threads);
+  for (auto& thread : pool) thread.join();
+}
+
+ModeSearchSummary ParzenPrior::FindMode(const double* start, double* mode, int max_iterations,
+                                        double tolerance) const {
+  const int d = impl_->d;
+  std::array<double, kNumJoints> x, mean;
+  std::copy(start, start + d, x.begin());
+  ModeSearchSummary summary;
+  for (summary.iterations = 0; summary.iterations < max_iterations; ++summary.iterations) {
+    KernelMean(x.data(), mean.data());
+    double step2 = 0.0;
+    for (int k = 0; k < d; ++k) step2 += (mean[k] - x[k]) * (mean[k] - x[k]);
+    x = mean;
+    summary.last_step = std::sqrt(step2);
+    if (summary.last_step < tolerance) {
+      summary.converged = true;
+      ++summary.iterations;
+      break;
+    }
+  }
+  std::array<double, kNumJoints> g;
+  summary.log_density = LogDensityAndGradient(x.data(), g.data());
+  double g2 = 0.0;
+  for (int k = 0; k < d; ++k) g2 += g[k] * g[k];
+  summary.gradient_norm = std::sqrt(g2);
+  std::copy(x.begin(), x.begin() + d, mode);
+  return summary;
+}
+
+Eigen::MatrixXd ParzenPrior::Sample(int count, uint64_t seed) const {
+  LEGTRACK_CHECK(count >= 0);
+  std::mt19937_64 rng(seed);
+  std::uniform_int_distribution<int> pick(0, impl_->n - 1);
+  std::normal_distribution<double> normal(0.0, impl_->sigma);
+  Eigen::MatrixXd out(impl_->d, count);
+  for (int c = 0; c < count; ++c) {
+    const int i = pick(rng);
+    for (int k = 0; k < impl_->d; ++k) out(k, c) = impl_->samples(k, i) + normal(rng);
+  }
+  return out;
+}
+
+}  // namespace legtrack

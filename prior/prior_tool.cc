@@ -1,0 +1,168 @@
+#include "prior/prior_tool.h"
+
+#include <algorithm>
+#include <cmath>
+#include <iomanip>
+#include <numbers>
+#include <sstream>
+
+#include "core/csv.h"
+#include "core/error.h"
+#include "core/log.h"
+#include "prior/prior_file.h"
+
+namespace legtrack {
+namespace {
+
+std::string Fixed(double value, int digits) {
+  std::ostringstream out;
+  out << std::fixed << std::setprecision(digits) << value;
+  return out.str();
+}
+
+std::string RadAndDeg(double rad) {
+  return Fixed(rad, 5) + " rad (" + Fixed(rad * 180.0 / std::numbers::pi, 3) + " deg)";
+}
+
+}  // namespace
+
+void BuildPriorOptions::Validate() const {
+  training.Validate();
+  kernel_width.Validate();
+  if (inputs.empty()) ThrowInputError("build", "no input files", "Give one or more .csv/.mot/.sto angle files");
+  if (out.empty()) ThrowInputError("--out", "no output prior file given", "Pass --out PRIOR.yaml");
+  if (sigma_rule == SigmaRule::kFixed) {
+    if (!(fixed_sigma > 0.0) || !std::isfinite(fixed_sigma)) {
+      ThrowInputError("--sigma", "must be a positive number of radians with the fixed rule");
+    }
+  } else if (fixed_sigma != 0.0) {
+    ThrowInputError("--sigma", "is given but the sigma rule is " + SigmaRuleToString(sigma_rule),
+                    "Use --sigma-rule fixed with --sigma");
+  }
+}
+
+std::string BuildPriorSummary::BriefReport() const {
+  std::ostringstream out;
+  out << "prior of " << num_samples << " samples in " << dimension << "-D from " << num_trials << " trial(s), sigma "
+      << RadAndDeg(sigma) << " (" << SigmaRuleToString(sigma_rule) << ")";
+  return out.str();
+}
+
+BuildPriorSummary BuildPrior(const BuildPriorOptions& options) {
+  options.Validate();
+  const TrainingSet set = BuildTrainingSet(options.inputs, options.training);
+  KernelWidthOptions kernel_options = options.kernel_width;
+  kernel_options.leave_one_trial_out |= options.sigma_rule == SigmaRule::kLeaveOneTrialOut;
+  BuildPriorSummary summary;
+  summary.kernel_width = ComputeKernelWidthReport(set.samples, set.trial, kernel_options);
+  summary.num_samples = set.num_samples();
+  summary.dimension = set.dimension();
+  summary.num_trials = set.num_trials();
+  summary.sigma_rule = options.sigma_rule;
+  if (options.sigma_rule == SigmaRule::kFixed) {
+    summary.sigma = options.fixed_sigma;
+  } else if (options.sigma_rule == SigmaRule::kLeaveOneTrialOut && !summary.kernel_width.leave_one_trial_out->usable) {
+    ThrowInputError("--sigma-rule leave_one_trial_out", summary.kernel_width.leave_one_trial_out->message,
+                    "Give recordings of at least 2 trials, or choose another rule");
+  } else {
+    summary.sigma = summary.kernel_width.SigmaOf(options.sigma_rule);
+  }
+  if (!summary.kernel_width.isolated_sample_warning.empty()) LogWarning(summary.kernel_width.isolated_sample_warning);
+  WritePrior(options.out, set, summary.sigma, options.sigma_rule, options.training);
+  return summary;
+}
+
+std::string PriorInfoReport(const std::filesystem::path& prior_path, bool leave_one_trial_out) {
+  const LoadedPrior prior = LoadPrior(prior_path);
+  const TrainingSet& set = prior.training_set;
+  KernelWidthOptions kernel_options;
+  kernel_options.leave_one_trial_out = leave_one_trial_out;
+  const KernelWidthReport report = ComputeKernelWidthReport(set.samples, set.trial, kernel_options);
+  std::ostringstream out;
+  out << "prior: " << prior_path.string() << "\n";
+  out << "samples: " << set.num_samples() << " (" << report.nearest_neighbor.num_distinct << " distinct) at "
+      << FormatDouble(set.sample_rate) << " Hz, " << set.num_trials() << " recording(s)\n";
+  out << "joints (" << set.dimension() << "):";
+  for (const auto& name : set.joint_names) out << " " << name;
+  out << "\n";
+  out << "sigma: " << RadAndDeg(prior.file.sigma) << " (rule " << SigmaRuleToString(prior.file.sigma_rule) << ")\n";
+  out << "sigma by rule:\n";
+  out << "  max_nearest_neighbor  " << RadAndDeg(report.max_nearest_neighbor) << "  (paper, default)\n";
+  out << "  silverman             " << RadAndDeg(report.silverman) << "\n";
+  out << "  scott                 " << RadAndDeg(report.scott) << "\n";
+  if (report.leave_one_trial_out) {
+    const auto& l = *report.leave_one_trial_out;
+    if (l.usable) {
+      out << "  leave_one_trial_out   " << RadAndDeg(l.sigma) << "  (mean held-out log-likelihood "
+          << FormatDouble(l.mean_log_likelihood) << "; " << l.message << ")\n";
+    } else {
+      out << "  leave_one_trial_out   not available: " << l.message << "\n";
+    }
+  }
+  const auto& nn = report.nearest_neighbor;
+  out << "nearest-neighbour distance (distinct samples, rad): min " << Fixed(nn.min, 5) << ", median "
+      << Fixed(nn.median, 5) << ", mean " << Fixed(nn.mean, 5) << ", p99 " << Fixed(nn.p99, 5) << ", max "
+      << Fixed(nn.max, 5) << " at sample " << nn.argmax_sample << "; max/p99 " << Fixed(nn.max_to_p99, 3) << "\n";
+  if (!report.isolated_sample_warning.empty()) out << "warning: " << report.isolated_sample_warning << "\n";
+  out << "per-joint range (deg):\n";
+  for (int k = 0; k < set.dimension(); ++k) {
+    const double lo = set.samples.row(k).minCoeff() * 180.0 / std::numbers::pi;
+    const double hi = set.samples.row(k).maxCoeff() * 180.0 / std::numbers::pi;
+    out << "  " << std::left << std::setw(18) << set.joint_names[k] << std::right << std::setw(9) << Fixed(lo, 2)
+        << " .. " << std::setw(8) << Fixed(hi, 2) << "\n";
+  }
+  out << "recordings:\n";
+  for (const auto& r : set.recordings) {
+    out << "  " << r.path << " (" << r.format << ", " << r.source_model << ", " << FormatDouble(r.source_rate)
+        << " Hz, " << r.num_samples << " samples, sha256 " << r.sha256.substr(0, 12) << ")\n";
+  }
+  return out.str();
+}
+
+int EvaluatePriorCsv(const std::filesystem::path& prior_path, const std::filesystem::path& queries_csv,
+                     const std::filesystem::path& out_csv, const ParzenPriorOptions& options, int num_threads) {
+  if (num_threads < 1) ThrowInputError("--threads", "must be >= 1");
+  const LoadedPrior loaded = LoadPrior(prior_path);
+  const CsvTable table = ReadNumericCsv(queries_csv);
+  std::vector<int> columns;
+  for (const auto& name : loaded.training_set.joint_names) columns.push_back(table.RequireColumn(name));
+  const int d = static_cast<int>(columns.size());
+  Eigen::MatrixXd queries(d, static_cast<int>(table.NumRows()));
+  for (size_t i = 0; i < table.NumRows(); ++i) {
+    for (int k = 0; k < d; ++k) {
+      const double v = table.rows[i][columns[k]];
+      if (!std::isfinite(v)) {
+        ThrowInputError(queries_csv.string() + " line " + std::to_string(table.line_numbers[i]) + ", column '" +
+                            loaded.training_set.joint_names[k] + "'",
+                        "value is not finite", "Queries must be finite joint angles in radians");
+      }
+      queries(k, static_cast<int>(i)) = v;
+    }
+  }
+  const ParzenPrior prior = MakeParzenPrior(loaded, options);
+  Eigen::VectorXd log_density;
+  Eigen::MatrixXd gradient;
+  prior.EvaluateBatch(queries, &log_density, &gradient, num_threads);
+  std::vector<std::string> header = {"log_density"};
+  for (const auto& name : loaded.training_set.joint_names) header.push_back("d_" + name);
+  std::vector<std::vector<double>> rows(queries.cols());
+  for (int q = 0; q < queries.cols(); ++q) {
+    rows[q].push_back(log_density[q]);
+    for (int k = 0; k < d; ++k) rows[q].push_back(gradient(k, q));
+  }
+  WriteNumericCsv(out_csv, header, rows);
+  return static_cast<int>(queries.cols());
+}
+
+void SamplePriorCsv(const std::filesystem::path& prior_path, int count, uint64_t seed,
+                    const std::filesystem::path& out_csv) {
+  if (count < 1) ThrowInputError("--count", "must be >= 1");
+  const LoadedPrior loaded = LoadPrior(prior_path);
+  const ParzenPrior prior = MakeParzenPrior(loaded);
+  const Eigen::MatrixXd poses = prior.Sample(count, seed);
+  std::vector<std::vector<double>> rows(count);
+  for (int c = 0; c < count; ++c) rows[c].assign(poses.col(c).data(), poses.col(c).data() + poses.rows());
+  WriteNumericCsv(out_csv, loaded.training_set.joint_names, rows);
+}
+
+}  // namespace legtrack

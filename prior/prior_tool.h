@@ -1,0 +1,55 @@
+// The library side of `legtrack-prior` (build, info, eval, sample): the executable only parses the
+// command line and calls these, so tests run the same code.
+#pragma once
+
+#include <filesystem>
+#include <string>
+#include <vector>
+
+#include "prior/kernel_width.h"
+#include "prior/parzen_prior.h"
+#include "prior/training_set.h"
+
+namespace legtrack {
+
+struct BuildPriorOptions {
+  std::vector<std::filesystem::path> inputs;  // angle files (.csv, .mot, .sto), one trial each
+  std::filesystem::path out;                  // PRIOR.yaml; samples go to <stem>.samples.csv beside it
+  TrainingSetOptions training;                // rates, joints, source model
+  // Rule that sets the prior's sigma; kFixed uses fixed_sigma.
+  SigmaRule sigma_rule = SigmaRule::kMaxNearestNeighbor;
+  // Radians (> 0), only with kFixed.
+  double fixed_sigma = 0.0;
+  KernelWidthOptions kernel_width;
+  void Validate() const;
+};
+
+struct BuildPriorSummary {
+  int num_samples = 0;
+  int dimension = 0;
+  int num_trials = 0;
+  double sigma = 0.0;
+  SigmaRule sigma_rule = SigmaRule::kMaxNearestNeighbor;
+  KernelWidthReport kernel_width;
+  std::string BriefReport() const;
+};
+
+// Reads the inputs, computes sigma, writes the prior (nothing is written when any input is bad).
+BuildPriorSummary BuildPrior(const BuildPriorOptions& options);
+
+// The text `legtrack-prior info` prints: N, rate, trials, joints, sigma of the file and by each rule,
+// nearest-neighbour statistics, per-joint ranges, and the isolated-sample warning if any.
+std::string PriorInfoReport(const std::filesystem::path& prior_path, bool leave_one_trial_out = true);
+
+// Evaluates the prior at every row of `queries_csv` (its columns must include the prior's joints,
+// radians; other columns are ignored) and writes `out_csv`: log_density, then d_<joint> for each
+// joint (1/rad), one row per query, full double precision. Returns the number of queries.
+int EvaluatePriorCsv(const std::filesystem::path& prior_path, const std::filesystem::path& queries_csv,
+                     const std::filesystem::path& out_csv, const ParzenPriorOptions& options = {},
+                     int num_threads = 1);
+
+// Writes `count` poses drawn from the prior (columns: the prior's joints, radians).
+void SamplePriorCsv(const std::filesystem::path& prior_path, int count, uint64_t seed,
+                    const std::filesystem::path& out_csv);
+
+}  // namespace legtrack

@@ -1,0 +1,415 @@
+#include "prior/training_set.h"
+
+#include <algorithm>
+#include <cmath>
+#include <map>
+#include <numbers>
+#include <set>
+
+#include "core/csv.h"
+#include "core/error.h"
+#include "core/hash.h"
+#include "core/joints.h"
+#include "core/log.h"
+#include "core/opensim_storage.h"
+
+namespace legtrack {
+namespace {
+
+constexpr double kDegree = std::numbers::pi / 180.0;
+
+std::string JoinNames(const std::vector<std::string>& names) {
+  std::string out;
+  for (const auto& n : names) out += (out.empty() ? "" : ", ") + n;
+  return out;
+}
+
+std::string Lower(std::string s) {
+  for (char& c : s) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+  return s;
+}
+
+const SourceModel* FindSourceModel(const std::string& name) {
+  for (const auto& model : SourceModelTable()) {
+    if (model.name == name) return &model;
+  }
+  return nullptr;
+}
+
+std::string KnownModelNames() {
+  std::string out = "auto";
+  for (const auto& model : SourceModelTable()) out += ", " + model.name;
+  return out;
+}
+
+void CheckIncreasingTime(const std::vector<double>& time, const std::vector<int>& lines,
+                         const std::string& file) {
+  for (size_t i = 1; i < time.size(); ++i) {
+    if (!(time[i] > time[i - 1])) {
+      ThrowInputError(file + " line " + std::to_string(lines[i]),
+                      "time " + FormatDouble(time[i]) + " does not increase (previous " +
+                          FormatDouble(time[i - 1]) + ")",
+                      "Remove repeated or unordered frames");
+    }
+  }
+}
+
+double EstimateRate(const std::vector<double>& time) {
+  if (time.size() < 2) return 0.0;
+  return static_cast<double>(time.size() - 1) / (time.back() - time.front());
+}
+
+void MarkLocked(AngleRecording* recording, double locked_range) {
+  for (int j = 0; j < kNumJoints; ++j) {
+    if (!recording->present[j] || recording->angles.empty()) continue;
+    double lo = recording->angles[0][j], hi = lo;
+    for (const auto& a : recording->angles) {
+      lo = std::min(lo, a[j]);
+      hi = std::max(hi, a[j]);
+    }
+    recording->locked[j] = (hi - lo) < locked_range;
+  }
+}
+
+AngleRecording ReadCsvRecording(const std::filesystem::path& path, const TrainingSetOptions& options) {
+  const CsvTable table = ReadNumericCsv(path);
+  AngleRecording recording;
+  recording.info.format = "csv";
+  recording.info.source_model = "csv";
+  recording.info.num_source_rows = static_cast<int>(table.NumRows());
+  recording.angles.assign(table.NumRows(), {});
+  bool any_joint = false;
+  for (int j = 0; j < kNumJoints; ++j) {
+    const int column = table.ColumnIndex(std::string(kJointNames[j]));
+    if (column < 0) continue;
+    any_joint = true;
+    recording.present[j] = true;
+    for (size_t i = 0; i < table.NumRows(); ++i) recording.angles[i][j] = table.rows[i][column];
+  }
+  if (!any_joint) {
+    ThrowInputError(path.string(), "no joint-angle column (columns present: " + JoinNames(table.header) + ")",
+                    "A training-set CSV has a header of joint names from DESIGN.md, e.g. hip_flexion_r");
+  }
+  for (size_t i = 0; i < table.NumRows(); ++i) {
+    for (size_t c = 0; c < table.header.size(); ++c) {
+      if (!std::isfinite(table.rows[i][c])) {
+        ThrowInputError(path.string() + " line " + std::to_string(table.line_numbers[i]) + ", column " +
+                            std::to_string(c + 1) + " ('" + table.header[c] + "')",
+                        "value is not finite", "Remove or fix the frame");
+      }
+    }
+  }
+  const int time_column = table.ColumnIndex("time");
+  if (time_column >= 0) {
+    for (const auto& row : table.rows) recording.time.push_back(row[time_column]);
+    CheckIncreasingTime(recording.time, table.line_numbers, path.string());
+    recording.info.source_rate = EstimateRate(recording.time);
+  } else {
+    recording.info.source_rate = options.csv_rate > 0.0 ? options.csv_rate : options.sample_rate;
+  }
+  const int trial_column = table.ColumnIndex("trial");
+  if (trial_column >= 0) {
+    for (size_t i = 0; i < table.NumRows(); ++i) {
+      const double v = table.rows[i][trial_column];
+      if (v != std::floor(v) || v < 0) {
+        ThrowInputError(path.string() + " line " + std::to_string(table.line_numbers[i]) + ", column 'trial'",
+                        "trial must be a non-negative integer, found " + FormatDouble(v));
+      }
+      recording.trial_column.push_back(static_cast<int>(v));
+    }
+  }
+  return recording;
+}
+
+AngleRecording ReadOpenSimRecording(const std::filesystem::path& path, const TrainingSetOptions& options) {
+  const OpenSimStorage storage = ReadOpenSimStorage(path);
+  AngleRecording recording;
+  recording.info.format = "opensim";
+  recording.info.num_source_rows = static_cast<int>(storage.NumRows());
+  const int time_column = storage.ColumnIndex("time");
+  if (time_column < 0) {
+    ThrowInputError(path.string(), "no 'time' column", "OpenSim motion files start with a time column");
+  }
+  const double scale = storage.in_degrees ? kDegree : 1.0;
+  recording.angles.assign(storage.NumRows(), {});
+  for (const auto& row : storage.rows) recording.time.push_back(row[time_column]);
+  CheckIncreasingTime(recording.time, storage.line_numbers, path.string());
+  recording.info.source_rate = EstimateRate(recording.time);
+  for (int j = 0; j < kNumJoints; ++j) {
+    const int column = storage.ColumnIndex(std::string(kJointNames[j]));
+    if (column < 0) continue;
+    recording.present[j] = true;
+    for (size_t i = 0; i < storage.NumRows(); ++i) recording.angles[i][j] = storage.rows[i][column] * scale;
+  }
+  // Knee sign through the model table.
+  std::string model_name = options.source_model;
+  if (model_name == "auto") {
+    std::vector<double> knee;
+    for (const int j : {kKneeAngleR, kKneeAngleL}) {
+      if (!recording.present[j]) continue;
+      for (const auto& a : recording.angles) knee.push_back(a[j]);
+    }
+    bool negative = false;
+    if (!knee.empty()) {
+      std::nth_element(knee.begin(), knee.begin() + knee.size() / 2, knee.end());
+      negative = knee[knee.size() / 2] < -5.0 * kDegree;
+    }
+    model_name = negative ? "gait2354" : "rajagopal";
+    recording.info.source_model = "auto:";
+    LogInfo(path.string() + ": knee flexion taken as " + (negative ? "negative" : "positive") +
+            " (median knee angle); pass the source model to override");
+  }
+  const SourceModel* model = FindSourceModel(model_name);
+  if (model == nullptr) {
+    ThrowInputError("source model '" + model_name + "'", "unknown", "Known: " + KnownModelNames());
+  }
+  recording.info.source_model += model->name;
+  if (model->knee_flexion_negative) {
+    for (auto& a : recording.angles) {
+      a[kKneeAngleR] = -a[kKneeAngleR];
+      a[kKneeAngleL] = -a[kKneeAngleL];
+    }
+  }
+  return recording;
+}
+
+}  // namespace
+
+const std::vector<SourceModel>& SourceModelTable() {
+  static const std::vector<SourceModel> table = {
+      {"gait2354", true, "OpenSim gait2354: knee_angle in [-120, 10] deg, negative in flexion"},
+      {"gait2392", true, "OpenSim gait2392: same knee joint as gait2354"},
+      {"hamner", true, "Hamner 2010 running model (gait2392 family): knee negative in flexion"},
+      {"rajagopal", false, "Rajagopal 2016 walker_knee: knee_angle positive in flexion"},
+      {"lai_uhlrich", false, "Lai-Uhlrich / Lai-Arnold (Rajagopal family): knee positive in flexion"},
+      {"addbiomechanics", false, "AddBiomechanics outputs (Rajagopal family models): knee positive"},
+      {"legtrack", false, "this project's own .mot exports: DESIGN.md signs"},
+  };
+  return table;
+}
+
+void TrainingSetOptions::Validate() const {
+  if (!(sample_rate > 0.0) || !std::isfinite(sample_rate)) {
+    ThrowInputError("sample_rate", "must be a positive number of Hz, got " + FormatDouble(sample_rate),
+                    "The default is 60 Hz");
+  }
+  if (!(csv_rate >= 0.0) || !std::isfinite(csv_rate)) {
+    ThrowInputError("csv_rate", "must be >= 0 Hz (0 = already at sample_rate), got " + FormatDouble(csv_rate));
+  }
+  if (!(locked_range >= 0.0)) ThrowInputError("locked_range", "must be >= 0 radians");
+  std::set<std::string> seen;
+  for (const auto& joint : joints) {
+    if (JointIndexFromName(joint) < 0) {
+      ThrowInputError("joints", "'" + joint + "' is not a joint name",
+                      "Use names from DESIGN.md, e.g. hip_flexion_r, knee_angle_l");
+    }
+    if (!seen.insert(joint).second) ThrowInputError("joints", "'" + joint + "' is listed twice");
+  }
+  if (source_model != "auto" && FindSourceModel(source_model) == nullptr) {
+    ThrowInputError("source_model", "'" + source_model + "' is unknown", "Known: " + KnownModelNames());
+  }
+}
+
+AngleRecording ReadAngleRecording(const std::filesystem::path& path, const TrainingSetOptions& options) {
+  const std::string extension = Lower(path.extension().string());
+  AngleRecording recording;
+  if (extension == ".csv") {
+    recording = ReadCsvRecording(path, options);
+  } else if (extension == ".mot" || extension == ".sto") {
+    recording = ReadOpenSimRecording(path, options);
+  } else {
+    ThrowInputError(path.string(), "unknown angle file type '" + extension + "'",
+                    "Give a training-set .csv or an OpenSim .mot/.sto file");
+  }
+  recording.info.path = path.string();
+  recording.info.sha256 = Sha256OfFile(path);
+  MarkLocked(&recording, options.locked_range);
+  return recording;
+}
+
+std::vector<std::array<double, 12>> ResampleLinear(const std::vector<double>& times,
+                                                   const std::vector<std::array<double, 12>>& values,
+                                                   double rate) {
+  LEGTRACK_CHECK(times.size() == values.size() && !times.empty() && rate > 0.0);
+  std::vector<std::array<double, 12>> out;
+  const double t0 = times.front();
+  const double span = times.back() - t0;
+  // Tolerate rounding in the last sample time (e.g. 2.37 s written as 2.3699999).
+  const int count = static_cast<int>(std::floor(span * rate + 1e-6)) + 1;
+  out.reserve(count);
+  size_t segment = 0;
+  for (int k = 0; k < count; ++k) {
+    const double t = std::min(t0 + k / rate, times.back());
+    while (segment + 2 < times.size() && times[segment + 1] < t) ++segment;
+    if (times.size() == 1) {
+      out.push_back(values[0]);
+      continue;
+    }
+    const double ta = times[segment], tb = times[segment + 1];
+    const double u = std::clamp((t - ta) / (tb - ta), 0.0, 1.0);
+    std::array<double, 12> v;
+    for (int j = 0; j < 12; ++j) v[j] = (1.0 - u) * values[segment][j] + u * values[segment + 1][j];
+    out.push_back(v);
+  }
+  return out;
+}
+
+int CountDistinctSamples(const Eigen::MatrixXd& samples) {
+  std::vector<std::vector<double>> rows(samples.cols());
+  for (int i = 0; i < samples.cols(); ++i) {
+    rows[i].assign(samples.col(i).data(), samples.col(i).data() + samples.rows());
+  }
+  std::sort(rows.begin(), rows.end());
+  return static_cast<int>(std::unique(rows.begin(), rows.end()) - rows.begin());
+}
+
+void CheckTrainingSamples(const Eigen::MatrixXd& samples, const std::string& where) {
+  if (!samples.allFinite()) {
+    ThrowInputError(where, "the training samples contain NaN or infinite values", "Remove those frames");
+  }
+  const int distinct = samples.cols() == 0 ? 0 : CountDistinctSamples(samples);
+  if (distinct < 2) {
+    ThrowInputError(where,
+                    "the training set has " + std::to_string(distinct) + " distinct sample(s) (" +
+                        std::to_string(samples.cols()) + " rows); at least 2 are needed",
+                    "The kernel width is the largest distance to the nearest other sample: give more "
+                    "frames or recordings");
+  }
+}
+
+TrainingSet BuildTrainingSet(const std::vector<std::filesystem::path>& inputs, const TrainingSetOptions& options) {
+  options.Validate();
+  if (inputs.empty()) ThrowInputError("training set", "no input files", "Give at least one angle file");
+  std::vector<AngleRecording> recordings;
+  for (const auto& path : inputs) recordings.push_back(ReadAngleRecording(path, options));
+
+  // The prior's joints.
+  std::vector<int> joints;
+  if (!options.joints.empty()) {
+    for (int j = 0; j < kNumJoints; ++j) {
+      if (std::find(options.joints.begin(), options.joints.end(), std::string(kJointNames[j])) !=
+          options.joints.end()) {
+        joints.push_back(j);
+      }
+    }
+    for (const auto& recording : recordings) {
+      for (const int j : joints) {
+        if (!recording.present[j]) {
+          std::vector<std::string> have;
+          for (int k = 0; k < kNumJoints; ++k) {
+            if (recording.present[k]) have.emplace_back(kJointNames[k]);
+          }
+          ThrowInputError(recording.info.path,
+                          "has no coordinate '" + std::string(kJointNames[j]) + "' (joint coordinates present: " +
+                              JoinNames(have) + ")",
+                          "Leave the joint out of the prior's joints or use a file that has it");
+        }
+        if (recording.locked[j]) {
+          LogWarning(recording.info.path + ": '" + std::string(kJointNames[j]) +
+                     "' is constant (locked in the model?); it still enters the prior");
+        }
+      }
+    }
+  } else {
+    for (int j = 0; j < kNumJoints; ++j) {
+      bool keep = true;
+      for (const auto& recording : recordings) {
+        if (!recording.present[j] || recording.locked[j]) {
+          if (recording.present[j]) {
+            LogInfo(recording.info.path + ": '" + std::string(kJointNames[j]) +
+                    "' is locked (constant); left out of the prior");
+          }
+          keep = false;
+        }
+      }
+      if (keep) joints.push_back(j);
+    }
+    if (joints.empty()) {
+      ThrowInputError(inputs.front().string(), "no joint coordinate is present (and free) in every input",
+                      "Name the joints, or build separate priors from files with the same coordinates");
+    }
+  }
+
+  TrainingSet set;
+  set.sample_rate = options.sample_rate;
+  for (const int j : joints) set.joint_names.emplace_back(kJointNames[j]);
+  std::vector<std::array<double, 12>> all;
+  for (auto& recording : recordings) {
+    // Group rows into trials: a CSV `trial` column splits a file.
+    std::map<int, std::vector<size_t>> groups;
+    for (size_t i = 0; i < recording.angles.size(); ++i) {
+      groups[recording.trial_column.empty() ? 0 : recording.trial_column[i]].push_back(i);
+    }
+    int first_trial = -1;
+    for (const auto& [trial_value, rows] : groups) {
+      std::vector<std::array<double, 12>> values;
+      std::vector<double> time;
+      for (const size_t i : rows) {
+        values.push_back(recording.angles[i]);
+        if (!recording.time.empty()) time.push_back(recording.time[i]);
+      }
+      if (time.empty()) {
+        const double rate = recording.info.source_rate;
+        for (size_t i = 0; i < values.size(); ++i) time.push_back(static_cast<double>(i) / rate);
+      }
+      const bool same_rate = std::abs(EstimateRate(time) - options.sample_rate) <= 1e-9 * options.sample_rate ||
+                             values.size() < 2;
+      const auto resampled = same_rate ? values : ResampleLinear(time, values, options.sample_rate);
+      RecordingInfo info = recording.info;
+      info.num_samples = static_cast<int>(resampled.size());
+      if (groups.size() > 1) info.path += "#trial=" + std::to_string(trial_value);
+      set.recordings.push_back(info);
+      const int trial_index = static_cast<int>(set.recordings.size()) - 1;
+      if (first_trial < 0) first_trial = trial_index;
+      for (const auto& v : resampled) {
+        all.push_back(v);
+        set.trial.push_back(trial_index);
+      }
+    }
+  }
+  set.samples.resize(static_cast<int>(joints.size()), static_cast<int>(all.size()));
+  for (size_t i = 0; i < all.size(); ++i) {
+    for (size_t k = 0; k < joints.size(); ++k) set.samples(static_cast<int>(k), static_cast<int>(i)) = all[i][joints[k]];
+  }
+  std::string where = inputs.front().string();
+  if (inputs.size() > 1) where += " and " + std::to_string(inputs.size() - 1) + " other file(s)";
+  CheckTrainingSamples(set.samples, where);
+  return set;
+}
+
+void WriteTrainingSetCsv(const std::filesystem::path& path, const TrainingSet& set) {
+  std::vector<std::string> header = set.joint_names;
+  header.push_back("trial");
+  std::vector<std::vector<double>> rows(set.num_samples());
+  for (int i = 0; i < set.num_samples(); ++i) {
+    rows[i].assign(set.samples.col(i).data(), set.samples.col(i).data() + set.dimension());
+    rows[i].push_back(set.trial.empty() ? 0.0 : set.trial[i]);
+  }
+  WriteNumericCsv(path, header, rows);
+}
+
+TrainingSet ReadTrainingSetCsv(const std::filesystem::path& path, const std::vector<std::string>& joint_names) {
+  const CsvTable table = ReadNumericCsv(path);
+  TrainingSet set;
+  set.joint_names = joint_names;
+  std::vector<int> columns;
+  for (const auto& name : joint_names) columns.push_back(table.RequireColumn(name));
+  const int trial_column = table.ColumnIndex("trial");
+  set.samples.resize(static_cast<int>(joint_names.size()), static_cast<int>(table.NumRows()));
+  for (size_t i = 0; i < table.NumRows(); ++i) {
+    for (size_t k = 0; k < columns.size(); ++k) {
+      const double v = table.rows[i][columns[k]];
+      if (!std::isfinite(v)) {
+        ThrowInputError(path.string() + " line " + std::to_string(table.line_numbers[i]) + ", column '" +
+                            joint_names[k] + "'",
+                        "value is not finite", "Rebuild the prior");
+      }
+      set.samples(static_cast<int>(k), static_cast<int>(i)) = v;
+    }
+    set.trial.push_back(trial_column >= 0 ? static_cast<int>(table.rows[i][trial_column]) : 0);
+  }
+  CheckTrainingSamples(set.samples, path.string());
+  return set;
+}
+
+}  // namespace legtrack

@@ -1,0 +1,115 @@
+// Training sets for the pose prior: joint-angle samples (radians, kJointNames order, possibly a
+// named subset of the 12 joints) gathered from angle files and resampled to one rate.
+//
+// Why one rate: the paper's kernel width is the largest nearest-neighbour distance, and in a time
+// series the nearest neighbour is usually the next frame, so sigma ~ peak joint speed x frame
+// interval. Mixing 100 Hz and 60 Hz recordings would make sigma a property of the slowest camera.
+//
+// Inputs:
+//   - training-set CSV: a header with joint names (radians), optional `time` (seconds) and `trial`
+//     columns; without `time` the rows are taken to be at `csv_rate`.
+//   - OpenSim .mot/.sto: degrees or radians as `inDegrees` says; names (also version-3 labels such
+//     as /jointset/hip_r/hip_flexion_r/value) and signs mapped through SourceModelTable().
+#pragma once
+
+#include <Eigen/Core>
+#include <array>
+#include <filesystem>
+#include <string>
+#include <vector>
+
+namespace legtrack {
+
+// How a foreign model's coordinates map to ours. Names are OpenSim's in every known model; only the
+// knee sign differs (gait2354, gait2392 and Hamner store knee flexion as negative).
+struct SourceModel {
+  std::string name;              // "gait2354", "rajagopal", ...
+  bool knee_flexion_negative;    // knee_angle_{r,l} is negated on reading
+  std::string note;              // where the convention comes from
+};
+// The table of known models.
+const std::vector<SourceModel>& SourceModelTable();
+
+// One input file as it went into a training set (provenance for the prior file).
+struct RecordingInfo {
+  std::string path;           // as given (relative paths stay relative)
+  std::string sha256;         // content hash of the file's bytes
+  std::string format;         // "csv" or "opensim"
+  std::string source_model;   // entry of SourceModelTable() used, "csv" for CSV inputs
+  double source_rate = 0.0;   // Hz of the file (from its time column, or csv_rate)
+  int num_source_rows = 0;
+  int num_samples = 0;        // rows after resampling
+};
+
+struct TrainingSet {
+  std::vector<std::string> joint_names;  // the prior's joints, a subset of kJointNames in that order
+  Eigen::MatrixXd samples;               // dimension x N, column i is sample i (radians)
+  std::vector<int> trial;                // N entries: index into `recordings` (leave-one-trial-out)
+  double sample_rate = 60.0;             // Hz, the rate every recording was resampled to
+  std::vector<RecordingInfo> recordings;
+
+  int dimension() const { return static_cast<int>(samples.rows()); }
+  int num_samples() const { return static_cast<int>(samples.cols()); }
+  int num_trials() const { return static_cast<int>(recordings.size()); }
+};
+
+struct TrainingSetOptions {
+  // Rate every input is resampled to, Hz (> 0). DESIGN default 60 Hz, the paper's camera rate.
+  // Change only together with the tracker's frame rate: sigma scales with the frame interval.
+  double sample_rate = 60.0;
+  // Rate of CSV inputs that have no `time` column, Hz; 0 = already at `sample_rate` (no resampling).
+  double csv_rate = 0.0;
+  // The joints of the prior (names from kJointNames). Empty = every joint that all inputs have and
+  // that is not locked (constant) in any of them.
+  std::vector<std::string> joints;
+  // Entry of SourceModelTable() for .mot/.sto inputs, or "auto": knee flexion is taken as negative
+  // when the median knee angle of the file is below -5 degrees (walking, running and jumping all
+  // spend most time in flexion). Name the model when a recording could be mostly hyperextended.
+  std::string source_model = "auto";
+  // A column whose range (max - min) is below this is reported as locked, radians (>= 0).
+  double locked_range = 1e-6;
+  // Throws InputError naming the field when a value is out of range.
+  void Validate() const;
+};
+
+// A recording's angles before resampling: time in seconds (empty for CSV without time), all 12
+// joints in our names and signs (radians); `present[j]` says whether joint j was in the file.
+struct AngleRecording {
+  RecordingInfo info;
+  std::vector<double> time;
+  std::vector<std::array<double, 12>> angles;
+  std::array<bool, 12> present{};
+  std::array<bool, 12> locked{};
+  std::vector<int> trial_column;  // CSV `trial` values per row, empty if absent
+};
+
+// Reads one angle file (format from its extension: .csv, or .mot/.sto). InputError for a missing
+// file, bad numbers (line, column), NaN/inf, unknown source model, non-increasing time.
+AngleRecording ReadAngleRecording(const std::filesystem::path& path, const TrainingSetOptions& options);
+
+// Linear interpolation of a sampled signal (times strictly increasing) onto t0 + k / rate for every
+// k with t0 + k / rate <= t_last (t0 = times.front()). Returns the values at the new times.
+std::vector<std::array<double, 12>> ResampleLinear(const std::vector<double>& times,
+                                                   const std::vector<std::array<double, 12>>& values,
+                                                   double rate);
+
+// Reads, maps, resamples and stacks the inputs (each file is one trial; a CSV with a `trial` column
+// gives one trial per distinct value). InputError when an input lacks a requested joint (naming the
+// file, the joint and what it has), when no joint is common to all inputs, or when the result has
+// fewer than 2 distinct samples.
+TrainingSet BuildTrainingSet(const std::vector<std::filesystem::path>& inputs, const TrainingSetOptions& options);
+
+// Number of distinct samples (exact equality of all coordinates).
+int CountDistinctSamples(const Eigen::MatrixXd& samples);
+
+// The samples CSV of a prior file: header joint_names + "trial", one row per sample, full precision.
+void WriteTrainingSetCsv(const std::filesystem::path& path, const TrainingSet& set);
+// Reads it back; `joint_names` are required columns, `trial` optional (all 0 when absent). Fills
+// joint_names, samples and trial; recordings and sample_rate are the caller's.
+TrainingSet ReadTrainingSetCsv(const std::filesystem::path& path, const std::vector<std::string>& joint_names);
+
+// Throws InputError naming `where` if the samples have fewer than 2 distinct rows or a non-finite
+// value (the kernel-width rule needs a nearest other sample).
+void CheckTrainingSamples(const Eigen::MatrixXd& samples, const std::string& where);
+
+}  // namespace legtrack
