@@ -1,1 +1,3 @@
-# bench: filled in by its component
+# Google Benchmark programs (build/bin) and the peer comparisons that read their exports.
+add_executable(prior_bench prior_bench.cc)
+target_link_libraries(prior_bench PRIVATE legtrack::prior benchmark::benchmark)

@@ -54,7 +54,7 @@ int Run(int argc, char** argv) {
   eval_cmd->add_option("prior", prior_path, "Prior file (YAML)")->required();
   eval_cmd->add_option("queries", queries, "CSV with the prior's joint columns (radians)")->required();
   eval_cmd->add_option("--out", out, "Result CSV")->required();
-  eval_cmd->add_option("--search", search, "auto, brute_force or truncated")->capture_default_str();
+  eval_cmd->add_option("--search", search, "auto, brute_force, truncated or block_culled")->capture_default_str();
   eval_cmd->add_option("--tolerance", tolerance, "Truncated search: bound on the log-density error")
       ->capture_default_str();
   eval_cmd->add_option("--threads", threads, "Threads for the queries")->capture_default_str();
@@ -88,7 +88,7 @@ int Run(int argc, char** argv) {
   } else if (*eval_cmd) {
     legtrack::ParzenPriorOptions options;
     if (!legtrack::StringToDensitySearch(search, &options.search)) {
-      ThrowInputError("--search", "'" + search + "' is not a search", "Use auto, brute_force or truncated");
+      ThrowInputError("--search", "'" + search + "' is not a search", "Use auto, brute_force, truncated or block_culled");
     }
     options.log_density_tolerance = tolerance;
     const int n = legtrack::EvaluatePriorCsv(prior_path, queries, out, options, threads);

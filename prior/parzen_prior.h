@@ -25,7 +25,16 @@
 //     radius search with r^2 = d_min^2 + 2 sigma^2 ln(N / tol), which guarantees B <= tol. The
 //     gradient error is then at most B (D + r) / sigma^2, D the largest sample distance from theta.
 //     FLANN allocates a 12-double scratch vector per search.
-//   - kAuto: brute force up to auto_brute_force_max_samples, truncated above (see bench/).
+//   - kBlockCulled: the samples are ordered by a median-split partition into blocks of <= 32 with
+//     bounding balls; the block nearest the query is summed first, then every block whose ball keeps
+//     all its exponents below (running max - ln(N / tol)) is skipped whole. Each skipped term is at
+//     most tol / N of the largest term, so again |log p_culled - log p| <= tol, with the same gradient
+//     bound as above. No tree search and no allocation per query.
+//   - kAuto: brute force up to auto_brute_force_max_samples, block culling above. Measured here
+//     (bench/prior_bench, 12-D walking-like data) block culling beats FLANN's radius search at every
+//     N: a ball of 8 sigma holds ~15% of 100,000 walking samples, and FLANN visits them one virtual
+//     call at a time; kTruncated stays for comparison and for data where the ball is small. Block
+//     culling is faster than brute force from a few hundred samples on (it skips far blocks).
 // All query methods are const and thread-safe: one prior serves many tracker threads.
 #pragma once
 
@@ -40,17 +49,18 @@
 
 namespace legtrack {
 
-enum class DensitySearch { kAuto, kBruteForce, kTruncated };
-std::string DensitySearchToString(DensitySearch search);  // "auto", "brute_force", "truncated"
+enum class DensitySearch { kAuto, kBruteForce, kTruncated, kBlockCulled };
+// "auto", "brute_force", "truncated", "block_culled".
+std::string DensitySearchToString(DensitySearch search);
 bool StringToDensitySearch(const std::string& text, DensitySearch* search);
 
 struct ParzenPriorOptions {
   // How queries visit the samples (see the header comment). kAuto picks by N.
   DensitySearch search = DensitySearch::kAuto;
-  // kAuto uses brute force up to this many samples (>= 1). Measured crossover on 12-D walking-like
-  // data here (bench/prior_bench): truncated search wins above a few thousand samples.
-  int auto_brute_force_max_samples = 3000;
-  // kTruncated: bound on |log p_truncated - log p| per query (> 0, < 1). Smaller costs a larger
+  // kAuto uses brute force up to this many samples (>= 1), block culling above. Measured crossover
+  // on 12-D walking-like data here (bench/prior_bench).
+  int auto_brute_force_max_samples = 256;
+  // kTruncated and kBlockCulled: bound on |log p_truncated - log p| per query (> 0, < 1). Smaller costs a larger
   // radius: r grows like sqrt(2 ln(N / tol)) sigma (about 8 sigma at N = 1e5, tol = 1e-9).
   double log_density_tolerance = 1e-9;
   // kTruncated: the first radius allows the nearest sample up to this many sigmas away without the

@@ -97,7 +97,7 @@ TEST(ParzenPrior, IntegratesToOneByImportanceSamplingIn12DFromAWiderKde) {
 
 TEST(ParzenPrior, GradientMatchesFiniteDifferences) {
   const TrainingSet set = GenerateWalkingLikeTrainingSet({.num_samples = 600});
-  for (const DensitySearch search : {DensitySearch::kBruteForce, DensitySearch::kTruncated}) {
+  for (const DensitySearch search : {DensitySearch::kBruteForce, DensitySearch::kTruncated, DensitySearch::kBlockCulled}) {
     const ParzenPrior prior(set.joint_names, set.samples, 0.08, {.search = search});
     const Eigen::MatrixXd queries = prior.Sample(10, 17);
     for (int j = 0; j < queries.cols(); ++j) {
@@ -173,7 +173,8 @@ TEST(ParzenPrior, TruncatedSearchAgreesWithBruteForceWithinTheStatedBound) {
   const TrainingSet set = GenerateWalkingLikeTrainingSet({.num_samples = 8000});
   const double sigma = ComputeNearestNeighborStatistics(set.samples).max;
   const ParzenPrior brute(set.joint_names, set.samples, sigma, {.search = DensitySearch::kBruteForce});
-  const ParzenPrior truncated(set.joint_names, set.samples, sigma, {.search = DensitySearch::kTruncated});
+  for (const DensitySearch search : {DensitySearch::kTruncated, DensitySearch::kBlockCulled}) {
+  const ParzenPrior truncated(set.joint_names, set.samples, sigma, {.search = search});
   Eigen::MatrixXd queries = brute.Sample(300, 3);
   // Queries between, near and far from the data.
   queries.rightCols(100) = RandomSamples(12, 100, 8, 0.6);
@@ -185,11 +186,12 @@ TEST(ParzenPrior, TruncatedSearchAgreesWithBruteForceWithinTheStatedBound) {
     const double scale = Eigen::Map<Eigen::VectorXd>(gb, 12).norm();
     for (int k = 0; k < 12; ++k) EXPECT_NEAR(gt[k], gb[k], 1e-7 * std::max(1.0, scale)) << "query " << j;
   }
+  }
 }
 
 TEST(ParzenPrior, FarQueriesStayFiniteWithAGradientPointingToTheData) {
   const TrainingSet set = GenerateWalkingLikeTrainingSet({.num_samples = 1000});
-  for (const DensitySearch search : {DensitySearch::kBruteForce, DensitySearch::kTruncated}) {
+  for (const DensitySearch search : {DensitySearch::kBruteForce, DensitySearch::kTruncated, DensitySearch::kBlockCulled}) {
     const ParzenPrior prior(set.joint_names, set.samples, 0.02, {.search = search});
     for (const double distance : {1.0, 10.0, 100.0}) {
       Eigen::VectorXd x = set.samples.col(0);
@@ -213,7 +215,7 @@ TEST(ParzenPrior, FarQueriesStayFiniteWithAGradientPointingToTheData) {
 
 TEST(ParzenPrior, ConcurrentQueriesGiveTheSameResultsAsSerialOnes) {
   const TrainingSet set = GenerateWalkingLikeTrainingSet({.num_samples = 5000});
-  for (const DensitySearch search : {DensitySearch::kBruteForce, DensitySearch::kTruncated}) {
+  for (const DensitySearch search : {DensitySearch::kBruteForce, DensitySearch::kTruncated, DensitySearch::kBlockCulled}) {
     const ParzenPrior prior(set.joint_names, set.samples, 0.05, {.search = search});
     const Eigen::MatrixXd queries = prior.Sample(400, 9);
     Eigen::VectorXd serial, parallel;
@@ -278,7 +280,8 @@ TEST(ParzenPrior, DefaultOptionsValidate) {
   EXPECT_NO_THROW(ParzenPriorOptions{}.Validate());
   EXPECT_NO_THROW(PriorRowOptions{}.Validate());
   EXPECT_THROW((PriorRowOptions{.step = 0.0}).Validate(), InputError);
-  for (const DensitySearch s : {DensitySearch::kAuto, DensitySearch::kBruteForce, DensitySearch::kTruncated}) {
+  for (const DensitySearch s :
+       {DensitySearch::kAuto, DensitySearch::kBruteForce, DensitySearch::kTruncated, DensitySearch::kBlockCulled}) {
     DensitySearch back;
     ASSERT_TRUE(StringToDensitySearch(DensitySearchToString(s), &back));
     EXPECT_EQ(back, s);
@@ -289,7 +292,7 @@ TEST(ParzenPrior, AutoSearchPicksBruteForceForSmallAndTruncatedForLargeSets) {
   const Eigen::MatrixXd s = RandomSamples(3, 50, 1);
   EXPECT_EQ(ParzenPrior(FirstJoints(3), s, 0.1).search(), DensitySearch::kBruteForce);
   EXPECT_EQ(ParzenPrior(FirstJoints(3), s, 0.1, {.auto_brute_force_max_samples = 10}).search(),
-            DensitySearch::kTruncated);
+            DensitySearch::kBlockCulled);
 }
 
 }  // namespace
