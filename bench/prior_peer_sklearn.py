@@ -67,7 +67,7 @@ def timed(fn, repeat=1):
 
 def our_benchmarks(bench):
     out = subprocess.run(
-        [bench, "--benchmark_filter=BM_(LogDensityAndGradient/[0-9]+/[01]|LogDensity/|Batch|Sigma)",
+        [bench, "--benchmark_filter=BM_(LogDensityAndGradient/[0-9]+/[013]|LogDensity/|Batch|Sigma)",
          "--benchmark_format=json", "--benchmark_min_time=0.3"],
         check=True, capture_output=True, text=True).stdout
     results = {}
@@ -118,7 +118,7 @@ def main():
         t_nn, (dist, _) = timed(lambda: NearestNeighbors(n_neighbors=2).fit(distinct).kneighbors(distinct))
         sk_sigma = dist[:, 1].max()
 
-        ours_single = ours[f"BM_LogDensityAndGradient/{n}/{0 if n <= 3000 else 1}"]
+        ours_culled = ours[f"BM_LogDensityAndGradient/{n}/3"]
         ours_brute = ours[f"BM_LogDensityAndGradient/{n}/0"]
         ours_trunc = ours[f"BM_LogDensityAndGradient/{n}/1"]
         ours_logd = ours[f"BM_LogDensity/{n}/2"]
@@ -129,6 +129,7 @@ def main():
             "sk_single_us": 1e6 * t_single / k, "sk_batch_us": 1e6 * t_batch / len(queries),
             "our_logd_us": 1e6 * ours_logd["cpu_s"], "our_logd_label": ours_logd["label"],
             "our_brute_us": 1e6 * ours_brute["cpu_s"], "our_trunc_us": 1e6 * ours_trunc["cpu_s"],
+            "our_culled_us": 1e6 * ours_culled["cpu_s"],
             "our_batch_us": 1e6 * ours_batch["per_item_s"], "our_batch_label": ours_batch["label"],
             "log_error": log_error, "grad_error": grad_error,
             "sk_sigma_s": t_nn, "our_sigma_s": ours_sigma["cpu_s"], "sigma_diff": abs(sk_sigma - sigma),
@@ -136,12 +137,12 @@ def main():
 
     print("\nOne thread, CPU time per query (us); 12-D walking-like data; queries drawn from the density.\n")
     print("| N | sklearn score_samples, 1/call | sklearn, batch of 1000 | ours log p, 1/call (auto) | "
-          "ours log p + grad, brute force | ours log p + grad, truncated | ours batch (auto) | "
+          "ours log p + grad: brute force | FLANN radius | block culled | ours batch (auto) | "
           "speed-up 1/call | max abs diff log p | max rel diff grad (numpy) |")
-    print("|---|---|---|---|---|---|---|---|---|---|")
+    print("|---|---|---|---|---|---|---|---|---|---|---|")
     for r in rows:
         print(f"| {r['N']:,} | {r['sk_single_us']:.1f} | {r['sk_batch_us']:.1f} | {r['our_logd_us']:.2f} "
-              f"({r['our_logd_label']}) | {r['our_brute_us']:.2f} | {r['our_trunc_us']:.2f} | "
+              f"({r['our_logd_label']}) | {r['our_brute_us']:.2f} | {r['our_trunc_us']:.2f} | {r['our_culled_us']:.2f} | "
               f"{r['our_batch_us']:.2f} ({r['our_batch_label']}) | {r['sk_single_us'] / r['our_logd_us']:.0f}x | "
               f"{r['log_error']:.1e} | {r['grad_error']:.1e} |")
     print("\nKernel width (max nearest-neighbour distance of the distinct samples), CPU seconds.\n")
