@@ -1,4 +1,6 @@
-# Google Benchmark programs, one per component; scripts/bench.sh runs them all.
+# Google Benchmark programs (build/bin), one per component; scripts/bench.sh runs them all, and the
+# peer comparison scripts here read their exports.
 legtrack_add_executable(camera_bench SOURCES camera_bench.cc DEPS legtrack::core benchmark::benchmark)
 legtrack_add_executable(render_bench SOURCES render_bench.cc DEPS legtrack::render benchmark::benchmark)
 legtrack_add_executable(calib_bench SOURCES calib_bench.cc DEPS legtrack::calib benchmark::benchmark)
+legtrack_add_executable(prior_bench SOURCES prior_bench.cc DEPS legtrack::prior benchmark::benchmark)

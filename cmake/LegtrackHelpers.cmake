@@ -27,6 +27,8 @@ function(legtrack_add_test name)
   set_target_properties(${name} PROPERTIES RUNTIME_OUTPUT_DIRECTORY "${CMAKE_BINARY_DIR}/tests")
   gtest_discover_tests(${name}
     WORKING_DIRECTORY "${CMAKE_BINARY_DIR}"
-    PROPERTIES ENVIRONMENT "LEGTRACK_DATA=${LEGTRACK_DATA_DIR};LEGTRACK_BIN=${CMAKE_BINARY_DIR}/bin"
+    # One variable only: gtest_discover_tests splits a ';' list of variables. The data folder needs
+    # none: core/data_dir.cc has LEGTRACK_DATA_DIR compiled in (LEGTRACK_DATA, if set, still wins).
+    PROPERTIES ENVIRONMENT "LEGTRACK_BIN=${CMAKE_BINARY_DIR}/bin"
     DISCOVERY_TIMEOUT 60)
 endfunction()

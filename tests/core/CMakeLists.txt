@@ -2,6 +2,7 @@ legtrack_add_test(core_test
   SOURCES
     camera_test.cc
     io_test.cc
+    opensim_storage_test.cc
     progress_test.cc
     rigid_test.cc
   # OpenCV is the reference for the camera model here only; core itself is Eigen-only.
