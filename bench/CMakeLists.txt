@@ -1,1 +1,3 @@
-# bench: filled in by its component
+# Google Benchmark programs (figures quoted in the README).
+add_executable(model_bench model_bench.cc)
+target_link_libraries(model_bench PRIVATE legtrack::model benchmark::benchmark)

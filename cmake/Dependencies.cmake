@@ -1,6 +1,7 @@
 # Every third-party lookup of the project, in one place. Targets used downstream:
 #   Eigen3::Eigen  Ceres::ceres  flann::flann_cpp  yaml-cpp  apriltag::apriltag apriltag::apriltag-utils
 #   opencv_core opencv_imgproc opencv_calib3d opencv_imgcodecs ...  GTest::gtest_main  benchmark::benchmark
+#   CLI11::CLI11
 #   legtrack_pcl (an interface target with PCL's include dirs, definitions and libraries)
 
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)
@@ -8,6 +9,7 @@ find_package(yaml-cpp REQUIRED)
 find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc calib3d imgcodecs)
 find_package(flann CONFIG REQUIRED)
 find_package(Threads REQUIRED)
+find_package(CLI11 CONFIG REQUIRED)
 
 find_package(Ceres 2.1 REQUIRED)
 # Debian's Ceres 2.1 config points the imported target at the static libceres.a (3.3 MB in every

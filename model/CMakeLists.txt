@@ -1,1 +1,20 @@
-# model: filled in by its component
+# The leg model: kinematic chain, surface mesh, markers, shape parameters, model files.
+# PCL is used by mesh_ply.cc only (PRIVATE: no PCL types in the headers).
+legtrack_add_library(model
+  SOURCES
+    anthropometry.cc
+    kinematics.cc
+    leg_model.cc
+    mesh.cc
+    mesh_ply.cc
+    model_generator.cc
+    model_io.cc
+    model_tool.cc
+  PUBLIC_DEPS legtrack::core
+  PRIVATE_DEPS legtrack_pcl
+)
+
+legtrack_add_executable(legtrack-model
+  SOURCES legtrack_model_main.cc
+  DEPS legtrack::model CLI11::CLI11
+)

@@ -1,0 +1,96 @@
+// legtrack-model: write a generic or measured leg model, or pose a model through an angles CSV.
+//   legtrack-model generic --out model.yaml
+//   legtrack-model measured --height 1.72 --mass 65 [--thigh-length 0.42 ...] --out model.yaml
+//   legtrack-model pose --model model.yaml --pose-csv angles.csv --out DIR [--every N]
+#include <CLI/CLI.hpp>
+
+#include "core/cli.h"
+#include "core/error.h"
+#include "core/log.h"
+#include "model/model_io.h"
+#include "model/model_tool.h"
+
+namespace legtrack {
+namespace {
+
+int Run(int argc, char** argv) {
+  CLI::App app{"legtrack-model: the leg model (generic, measured) and posed meshes"};
+  app.require_subcommand(1);
+  app.set_version_flag("--version", VersionString());
+  bool quiet = false;
+  bool ascii = false;
+  app.add_flag("--quiet", quiet, "Only warnings and errors");
+  app.add_flag("--ascii", ascii, "Write ASCII PLY instead of binary");
+
+  MeshGeneratorOptions mesh;
+  auto add_mesh_options = [&](CLI::App* sub) {
+    sub->add_option("--points-around", mesh.points_around, "Vertices per cross-section")->capture_default_str();
+    sub->add_option("--pelvis-rings", mesh.pelvis_rings, "Cross-sections of the pelvis")->capture_default_str();
+    sub->add_option("--thigh-rings", mesh.thigh_rings, "Cross-sections per thigh")->capture_default_str();
+    sub->add_option("--shank-rings", mesh.shank_rings, "Cross-sections per shank")->capture_default_str();
+    sub->add_option("--foot-rings", mesh.foot_rings, "Cross-sections per foot")->capture_default_str();
+  };
+
+  std::string generic_out;
+  CLI::App* generic = app.add_subcommand("generic", "Write the generic model (1.75 m, 70 kg) and its mesh");
+  generic->add_option("--out", generic_out, "Model YAML to write (the PLY mesh goes beside it)")->required();
+  add_mesh_options(generic);
+
+  AnthropometricMeasures measures;
+  std::string measured_out;
+  CLI::App* measured = app.add_subcommand("measured", "Write a model from anthropometric measures");
+  measured->add_option("--height", measures.height, "Standing height, m")->required();
+  measured->add_option("--mass", measures.mass, "Body mass, kg")->required();
+  measured->add_option("--thigh-length", measures.thigh_length, "Hip to knee joint centre, m (default 0.245 x height)");
+  measured->add_option("--shank-length", measures.shank_length, "Knee to ankle joint centre, m (default 0.246 x height)");
+  measured->add_option("--ankle-height", measures.ankle_height, "Ankle centre above the sole, m (default 0.039 x height)");
+  measured->add_option("--foot-length", measures.foot_length, "Heel to toe tip, m (default 0.152 x height)");
+  measured->add_option("--foot-breadth", measures.foot_breadth, "Foot breadth, m (default 0.055 x height)");
+  measured->add_option("--hip-width", measures.hip_width, "Distance between hip joint centres, m");
+  measured->add_option("--pelvis-girth", measures.pelvis_girth, "Hip circumference, m");
+  measured->add_option("--thigh-girth", measures.thigh_girth, "Mid-thigh circumference, m");
+  measured->add_option("--shank-girth", measures.shank_girth, "Calf circumference, m");
+  measured->add_option("--out", measured_out, "Model YAML to write (the PLY mesh goes beside it)")->required();
+  add_mesh_options(measured);
+
+  std::string model_path, csv_path, pose_out;
+  PosedMeshOptions pose_options;
+  CLI::App* pose = app.add_subcommand("pose", "Pose a model through an angles CSV and write one PLY per frame");
+  pose->add_option("--model", model_path, "Model YAML")->required()->check(CLI::ExistingFile);
+  pose->add_option("--pose-csv", csv_path, "Angles CSV (frame, time, pelvis_tx..pelvis_rz, 12 joints)")
+      ->required()
+      ->check(CLI::ExistingFile);
+  pose->add_option("--out", pose_out, "Output folder")->required();
+  pose->add_option("--every", pose_options.every, "Write every N-th frame")->capture_default_str()->check(CLI::PositiveNumber);
+
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    return app.exit(e) == 0 ? 0 : kExitInputError;
+  }
+  SetLogQuiet(quiet);
+  const PlyEncoding encoding = ascii ? PlyEncoding::kAscii : PlyEncoding::kBinary;
+
+  if (generic->parsed()) {
+    const auto mesh_path = WriteGeneratedModel(generic_out, AnthropometricMeasures{}, mesh, encoding);
+    LogInfo("wrote " + generic_out + " and " + mesh_path.string());
+  } else if (measured->parsed()) {
+    const auto mesh_path = WriteGeneratedModel(measured_out, measures, mesh, encoding);
+    LogInfo("wrote " + measured_out + " and " + mesh_path.string());
+  } else if (pose->parsed()) {
+    const LegModel model = ReadLegModel(model_path);
+    const std::vector<PoseFrame> frames = ReadAnglesCsv(csv_path);
+    if (frames.empty()) ThrowInputError(csv_path, "no frames in the angles CSV");
+    pose_options.encoding = encoding;
+    const auto written = WritePosedMeshes(model, frames, pose_out, pose_options);
+    LogInfo("wrote " + std::to_string(written.size()) + " meshes to " + pose_out);
+  }
+  return 0;
+}
+
+}  // namespace
+}  // namespace legtrack
+
+int main(int argc, char** argv) {
+  return legtrack::RunMain([&] { return legtrack::Run(argc, argv); });
+}

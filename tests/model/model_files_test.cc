@@ -1,0 +1,305 @@
+// The generated surface, PLY and YAML files of the leg model, and the legtrack-model tool functions.
+#include <filesystem>
+#include <fstream>
+#include <regex>
+#include <set>
+
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+
+#include "core/atomic_file.h"
+#include "core/csv.h"
+#include "core/error.h"
+#include "model/kinematics.h"
+#include "model/mesh.h"
+#include "model/mesh_ply.h"
+#include "model/model_generator.h"
+#include "model/model_io.h"
+#include "model/model_tool.h"
+
+namespace legtrack {
+namespace {
+
+using ::testing::HasSubstr;
+namespace fs = std::filesystem;
+
+fs::path TempDir(const std::string& name) {
+  const fs::path dir = fs::temp_directory_path() / ("legtrack_model_test_" + name);
+  fs::remove_all(dir);
+  fs::create_directories(dir);
+  return dir;
+}
+
+template <typename F>
+std::string ErrorOf(F&& f) {
+  try {
+    f();
+  } catch (const InputError& e) {
+    return e.what();
+  }
+  return "(no error)";
+}
+
+const LegModel& Model() {
+  static const LegModel model = GenerateLegModel(AnthropometricMeasures{});
+  return model;
+}
+
+TEST(ModelGenerator, DefaultMeshHasAboutFiveThousandTrianglesAndEveryVertexBound) {
+  const LegModel& model = Model();
+  EXPECT_EQ(model.num_triangles(), 4992);
+  EXPECT_EQ(model.num_vertices(), 2510);
+  EXPECT_EQ(model.num_segments(), 9);
+  EXPECT_EQ(model.num_markers(), 16);
+  for (int s : model.vertex_segment()) {
+    EXPECT_GE(s, 0);
+    EXPECT_LT(s, model.num_segments());
+  }
+}
+
+TEST(ModelGenerator, EverySegmentSurfaceIsClosedTwoManifoldAndOutwardOriented) {
+  const LegModel& model = Model();
+  int segments_with_surface = 0;
+  for (int s = 0; s < model.num_segments(); ++s) {
+    const SegmentMeshReport report = CheckSegmentMesh(model.definition().mesh, s);
+    if (report.num_vertices == 0) {
+      EXPECT_THAT(model.segment_name(s), HasSubstr("talus"));
+      continue;
+    }
+    ++segments_with_surface;
+    EXPECT_TRUE(report.IsClosedManifold()) << model.segment_name(s) << ": " << report.ToString();
+    EXPECT_EQ(report.euler_characteristic, 2) << model.segment_name(s);
+    EXPECT_GT(report.signed_volume, 1e-4) << model.segment_name(s);
+  }
+  EXPECT_EQ(segments_with_surface, 7);
+}
+
+TEST(ModelGenerator, MeshCheckFindsAHoleAndAFlippedTriangle) {
+  SurfaceMesh mesh = Model().definition().mesh;
+  SurfaceMesh holed = mesh;
+  holed.triangles.pop_back();
+  EXPECT_FALSE(CheckSegmentMesh(holed, holed.vertex_segment[holed.triangles.back()[0]]).IsClosedManifold());
+  SurfaceMesh flipped = mesh;
+  std::swap(flipped.triangles[0][1], flipped.triangles[0][2]);
+  const SegmentMeshReport report = CheckSegmentMesh(flipped, flipped.vertex_segment[flipped.triangles[0][0]]);
+  EXPECT_GT(report.num_inconsistent_edges, 0);
+  EXPECT_FALSE(report.IsClosedManifold());
+}
+
+TEST(ModelGenerator, ExplicitMeasuresAreUsedAndTheRestDerivedFromHeight) {
+  AnthropometricMeasures m;
+  m.height = 1.60;
+  m.mass = 55;
+  m.thigh_length = 0.41;
+  const LegModel model = GenerateLegModel(m);
+  LegState state(model);
+  UpdateKinematics(model, LegPose{}, &state);
+  const Eigen::Vector3d hip = state.world_from_segment(model.SegmentIndex("thigh_r")).translation;
+  const Eigen::Vector3d knee = state.world_from_segment(model.SegmentIndex("shank_r")).translation;
+  const Eigen::Vector3d ankle = state.world_from_segment(model.SegmentIndex("talus_r")).translation;
+  EXPECT_NEAR((hip - knee).norm(), 0.41, 1e-12);
+  EXPECT_NEAR((knee - ankle).norm(), 0.246 * 1.60, 1e-12);
+  EXPECT_NEAR(model.definition().standing_height, 0.41 + 0.246 * 1.6 + 0.039 * 1.6, 1e-12);
+}
+
+TEST(ModelGenerator, InvalidMeasuresAndOptionsNameTheField) {
+  AnthropometricMeasures m;
+  m.height = 3.0;
+  EXPECT_THAT(ErrorOf([&] { GenerateLegModel(m); }), HasSubstr("height"));
+  m = AnthropometricMeasures{};
+  m.shank_length = -0.2;
+  EXPECT_THAT(ErrorOf([&] { GenerateLegModel(m); }), HasSubstr("shank_length"));
+  MeshGeneratorOptions o;
+  o.points_around = 2;
+  EXPECT_THAT(ErrorOf([&] { GenerateLegModel(AnthropometricMeasures{}, o); }), HasSubstr("points_around"));
+  std::string error;
+  EXPECT_TRUE(MeshGeneratorOptions{}.IsValid(&error)) << error;
+  EXPECT_TRUE(AnthropometricMeasures{}.IsValid(&error)) << error;
+  EXPECT_TRUE(PosedMeshOptions{}.IsValid(&error)) << error;
+}
+
+TEST(MeshPly, PaletteColoursAreDistinct) {
+  std::set<std::array<unsigned char, 3>> colours;
+  for (int s = 0; s < 64; ++s) colours.insert(SegmentColour(s));
+  EXPECT_EQ(colours.size(), 64u);
+}
+
+TEST(MeshPly, BinaryAndAsciiRereadEqualToWritten) {
+  const fs::path dir = TempDir("ply");
+  const SurfaceMesh& mesh = Model().definition().mesh;
+  for (PlyEncoding encoding : {PlyEncoding::kBinary, PlyEncoding::kAscii}) {
+    const fs::path path = dir / ("mesh_" + PlyEncodingToString(encoding) + ".ply");
+    WritePlyMesh(path, mesh.vertices, mesh.triangles, mesh.vertex_segment, encoding);
+    const std::string head = ReadFileToString(path).substr(0, 400);
+    EXPECT_THAT(head, HasSubstr("element face 4992"));
+    EXPECT_THAT(head, HasSubstr("property list uchar int vertex_indices"));
+    const PlyMesh back = ReadPlyMesh(path);
+    ASSERT_EQ(back.vertices.size(), mesh.vertices.size());
+    for (size_t v = 0; v < mesh.vertices.size(); ++v) {
+      ASSERT_EQ(back.vertices[v], mesh.vertices[v]) << "vertex " << v << " " << back.vertices[v].transpose() - mesh.vertices[v].transpose();
+    }
+    EXPECT_EQ(back.vertices, mesh.vertices) << PlyEncodingToString(encoding);
+    EXPECT_EQ(back.triangles, mesh.triangles);
+    EXPECT_EQ(back.vertex_segment, mesh.vertex_segment);
+  }
+  // Without segment ids: no colours, none read back.
+  WritePlyMesh(dir / "plain.ply", mesh.vertices, mesh.triangles, {}, PlyEncoding::kBinary);
+  const PlyMesh plain = ReadPlyMesh(dir / "plain.ply");
+  EXPECT_TRUE(plain.vertex_segment.empty());
+  EXPECT_EQ(plain.triangles, mesh.triangles);
+}
+
+TEST(MeshPly, ReadsASegmentPropertyAndRejectsQuadsAndMissingFiles) {
+  const fs::path dir = TempDir("ply_foreign");
+  WriteFileAtomically(dir / "seg.ply",
+                      "ply\nformat ascii 1.0\nelement vertex 4\nproperty float x\nproperty float y\nproperty float z\n"
+                      "property int segment\nelement face 4\nproperty list uchar int vertex_indices\nend_header\n"
+                      "0 0 0 2\n1 0 0 2\n0 1 0 2\n0 0 1 2\n3 0 2 1\n3 0 1 3\n3 0 3 2\n3 1 2 3\n");
+  const PlyMesh m = ReadPlyMesh(dir / "seg.ply");
+  EXPECT_EQ(m.vertex_segment, (std::vector<int>{2, 2, 2, 2}));
+  EXPECT_EQ(m.triangles.size(), 4u);
+  WriteFileAtomically(dir / "quad.ply",
+                      "ply\nformat ascii 1.0\nelement vertex 4\nproperty float x\nproperty float y\nproperty float z\n"
+                      "element face 1\nproperty list uchar int vertex_indices\nend_header\n"
+                      "0 0 0\n1 0 0\n1 1 0\n0 1 0\n4 0 1 2 3\n");
+  EXPECT_THAT(ErrorOf([&] { ReadPlyMesh(dir / "quad.ply"); }), HasSubstr("quad.ply: face 0 has 4 vertices"));
+  EXPECT_THAT(ErrorOf([&] { ReadPlyMesh(dir / "none.ply"); }), HasSubstr("none.ply"));
+}
+
+TEST(ModelIo, WrittenModelRereadsEqualAndRewritesIdentically) {
+  const fs::path dir = TempDir("roundtrip");
+  const LegModel& model = Model();
+  const fs::path mesh_path = WriteLegModel(dir / "model.yaml", model);
+  EXPECT_EQ(mesh_path, dir / "model.ply");
+  const LegModel back = ReadLegModel(dir / "model.yaml");
+  EXPECT_TRUE(back.definition() == model.definition());
+  WriteLegModel(dir / "again.yaml", back);
+  std::string a = ReadFileToString(dir / "model.yaml"), b = ReadFileToString(dir / "again.yaml");
+  a = std::regex_replace(a, std::regex("mesh: model.ply"), "mesh: again.ply");
+  EXPECT_EQ(a, b);
+  EXPECT_EQ(ReadFileToString(dir / "model.ply"), ReadFileToString(dir / "again.ply"));
+  // ASCII meshes too.
+  WriteLegModel(dir / "ascii.yaml", model, PlyEncoding::kAscii);
+  EXPECT_TRUE(ReadLegModel(dir / "ascii.yaml").definition() == model.definition());
+}
+
+// The YAML text of the default model with one line edited.
+class BadModelYaml : public ::testing::Test {
+ protected:
+  void SetUp() override { text_ = LegModelDefinitionToYaml(Model().definition(), "m.ply"); }
+  // 1-based line of the first line containing `needle`.
+  int LineOf(const std::string& needle) const {
+    std::istringstream in(text_);
+    std::string line;
+    for (int n = 1; std::getline(in, line); ++n) {
+      if (line.find(needle) != std::string::npos) return n;
+    }
+    return -1;
+  }
+  void Replace(const std::string& from, const std::string& to) {
+    const size_t at = text_.find(from);
+    ASSERT_NE(at, std::string::npos) << from;
+    text_.replace(at, from.size(), to);
+  }
+  std::string Error() const {
+    return ErrorOf([&] { ParseLegModelDefinition(text_, "subject.yaml", nullptr); });
+  }
+  std::string text_;
+};
+
+TEST_F(BadModelYaml, TheUnmodifiedTextParses) { EXPECT_EQ(Error(), "(no error)"); }
+
+TEST_F(BadModelYaml, MissingKeyNamesFileLineAndKey) {
+  Replace("{name: knee_angle_r, axis: [0, 1, 0], ", "{name: knee_angle_r, ");
+  const int line = LineOf("name: knee_angle_r");
+  const std::string e = Error();
+  EXPECT_THAT(e, HasSubstr("subject.yaml:" + std::to_string(line) + ":"));
+  EXPECT_THAT(e, HasSubstr("missing key 'segments[2].joints[0].axis'"));
+}
+
+TEST_F(BadModelYaml, WrongTypeNamesFileLineAndKey) {
+  Replace("[0, 0, -1], length: 0.43049999999999994", "[0, 0, -1], length: long");
+  const int line = LineOf("length: long");
+  const std::string e = Error();
+  EXPECT_THAT(e, HasSubstr("subject.yaml:" + std::to_string(line) + ":"));
+  EXPECT_THAT(e, HasSubstr("segments[2].scaling.length"));
+  EXPECT_THAT(e, HasSubstr("expected a number, got 'long'"));
+}
+
+TEST_F(BadModelYaml, UnknownKeyNamesFileLineAndKey) {
+  Replace("  - name: shank_r\n", "  - name: shank_r\n    colour: red\n");
+  const int line = LineOf("colour: red");
+  const std::string e = Error();
+  EXPECT_THAT(e, HasSubstr("subject.yaml:" + std::to_string(line) + ":"));
+  EXPECT_THAT(e, HasSubstr("unknown key 'segments[2].colour'"));
+}
+
+TEST_F(BadModelYaml, NegativeLengthNamesFileLineAndKey) {
+  Replace("[0, 0, -1], length: 0.43049999999999994", "[0, 0, -1], length: -0.43");
+  const int line = LineOf("length: -0.43");
+  const std::string e = Error();
+  EXPECT_THAT(e, HasSubstr("subject.yaml:" + std::to_string(line) + ":"));
+  EXPECT_THAT(e, HasSubstr("segments[2].scaling.length"));
+  EXPECT_THAT(e, HasSubstr("must be a positive length"));
+}
+
+TEST_F(BadModelYaml, UnknownJointAndMisorderedParentAreErrors) {
+  std::string saved = text_;
+  Replace("name: knee_angle_r", "name: knee_r");
+  EXPECT_THAT(Error(), HasSubstr("unknown joint 'knee_r'"));
+  text_ = saved;
+  Replace("parent: thigh_r", "parent: foot_r");
+  EXPECT_THAT(Error(), HasSubstr("parent 'foot_r' is not a segment listed above"));
+}
+
+TEST_F(BadModelYaml, MeshFileWithoutSegmentIdsIsAnError) {
+  const fs::path dir = TempDir("bad_mesh");
+  WriteFileAtomically(dir / "m.yaml", text_);
+  const SurfaceMesh& mesh = Model().definition().mesh;
+  WritePlyMesh(dir / "m.ply", mesh.vertices, mesh.triangles, {}, PlyEncoding::kBinary);
+  EXPECT_THAT(ErrorOf([&] { ReadLegModel(dir / "m.yaml"); }), HasSubstr("no segment ids"));
+}
+
+TEST(ModelTool, PosedMeshesFollowTheAnglesCsv) {
+  const fs::path dir = TempDir("tool");
+  const LegModel& model = Model();
+  std::vector<std::string> header = {"frame", "time"};
+  for (auto n : kRootParameterNames) header.emplace_back(n);
+  for (auto n : kJointNames) header.emplace_back(n);
+  std::vector<std::vector<double>> rows;
+  for (int f = 0; f < 5; ++f) {
+    std::vector<double> row = {double(f), f / 60.0, 0.01 * f, 0.0, 0.93, 0.0, 0.0, 0.05 * f};
+    for (int j = 0; j < kNumJoints; ++j) row.push_back(j == kKneeAngleR ? 0.2 * f : 0.0);
+    rows.push_back(row);
+  }
+  WriteNumericCsv(dir / "angles.csv", header, rows);
+  const std::vector<PoseFrame> frames = ReadAnglesCsv(dir / "angles.csv");
+  ASSERT_EQ(frames.size(), 5u);
+  EXPECT_EQ(frames[3].parameters[kNumRootParameters + kKneeAngleR], 0.2 * 3);
+  PosedMeshOptions options;
+  options.every = 2;
+  const auto written = WritePosedMeshes(model, frames, dir / "out", options);
+  ASSERT_EQ(written.size(), 3u);
+  EXPECT_EQ(written[2], dir / "out" / "frame_000004.ply");
+  EXPECT_TRUE(fs::exists(dir / "out" / "pose_meshes.yaml"));
+  const PlyMesh mesh = ReadPlyMesh(written[1]);
+  LegState state(model);
+  UpdateKinematics(model, frames[2].parameters, &state);
+  PoseVertices(model, &state);
+  ASSERT_EQ(mesh.vertices.size(), state.vertices_in_world().size());
+  for (size_t v = 0; v < mesh.vertices.size(); ++v) {
+    EXPECT_LT((mesh.vertices[v] - state.vertices_in_world()[v]).norm(), 1e-6);
+  }
+  EXPECT_EQ(mesh.vertex_segment, model.vertex_segment());
+}
+
+TEST(ModelTool, AnglesCsvWithoutAJointColumnNamesIt) {
+  const fs::path dir = TempDir("tool_bad");
+  WriteNumericCsv(dir / "a.csv", {"frame", "time", "pelvis_tx"}, {{0, 0, 0}});
+  const std::string e = ErrorOf([&] { ReadAnglesCsv(dir / "a.csv"); });
+  EXPECT_THAT(e, HasSubstr("a.csv"));
+  EXPECT_THAT(e, HasSubstr("pelvis_ty"));
+}
+
+}  // namespace
+}  // namespace legtrack
