@@ -31,9 +31,11 @@ int Run(int argc, char** argv) {
     sub->add_option("--foot-rings", mesh.foot_rings, "Cross-sections per foot")->capture_default_str();
   };
 
+  std::string name;
   std::string generic_out;
   CLI::App* generic = app.add_subcommand("generic", "Write the generic model (1.75 m, 70 kg) and its mesh");
   generic->add_option("--out", generic_out, "Model YAML to write (the PLY mesh goes beside it)")->required();
+  generic->add_option("--name", name, "Model name written into the file")->default_val("generic");
   add_mesh_options(generic);
 
   AnthropometricMeasures measures;
@@ -51,6 +53,7 @@ int Run(int argc, char** argv) {
   measured->add_option("--thigh-girth", measures.thigh_girth, "Mid-thigh circumference, m");
   measured->add_option("--shank-girth", measures.shank_girth, "Calf circumference, m");
   measured->add_option("--out", measured_out, "Model YAML to write (the PLY mesh goes beside it)")->required();
+  measured->add_option("--name", name, "Model name written into the file")->default_val("measured");
   add_mesh_options(measured);
 
   std::string model_path, csv_path, pose_out;
@@ -61,7 +64,7 @@ int Run(int argc, char** argv) {
       ->required()
       ->check(CLI::ExistingFile);
   pose->add_option("--out", pose_out, "Output folder")->required();
-  pose->add_option("--every", pose_options.every, "Write every N-th frame")->capture_default_str()->check(CLI::PositiveNumber);
+  pose->add_option("--every", pose_options.every, "Write every N-th frame")->capture_default_str()->check(CLI::Range(1, 1000000));
 
   try {
     app.parse(argc, argv);
@@ -72,10 +75,10 @@ int Run(int argc, char** argv) {
   const PlyEncoding encoding = ascii ? PlyEncoding::kAscii : PlyEncoding::kBinary;
 
   if (generic->parsed()) {
-    const auto mesh_path = WriteGeneratedModel(generic_out, AnthropometricMeasures{}, mesh, encoding);
+    const auto mesh_path = WriteGeneratedModel(generic_out, name, AnthropometricMeasures{}, mesh, encoding);
     LogInfo("wrote " + generic_out + " and " + mesh_path.string());
   } else if (measured->parsed()) {
-    const auto mesh_path = WriteGeneratedModel(measured_out, measures, mesh, encoding);
+    const auto mesh_path = WriteGeneratedModel(measured_out, name, measures, mesh, encoding);
     LogInfo("wrote " + measured_out + " and " + mesh_path.string());
   } else if (pose->parsed()) {
     const LegModel model = ReadLegModel(model_path);

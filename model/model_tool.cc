@@ -80,9 +80,12 @@ std::vector<std::filesystem::path> WritePosedMeshes(const LegModel& model, const
   return written;
 }
 
-std::filesystem::path WriteGeneratedModel(const std::filesystem::path& yaml_path, const AnthropometricMeasures& measures,
+std::filesystem::path WriteGeneratedModel(const std::filesystem::path& yaml_path, const std::string& name,
+                                          const AnthropometricMeasures& measures,
                                           const MeshGeneratorOptions& mesh_options, PlyEncoding encoding) {
-  const LegModel model = GenerateLegModel(measures, mesh_options);
+  LegModelDefinition definition = GenerateLegModelDefinition(measures, mesh_options);
+  definition.name = name;
+  const LegModel model = LegModel::FromDefinition(std::move(definition), "generated model");
   return WriteLegModel(yaml_path, model, encoding);
 }
 

@@ -42,8 +42,10 @@ std::vector<std::filesystem::path> WritePosedMeshes(const LegModel& model, const
                                                     const std::filesystem::path& out_dir,
                                                     const PosedMeshOptions& options = {});
 
-// Generates a model for `measures` and writes it (YAML + PLY beside it). Returns the mesh path.
-std::filesystem::path WriteGeneratedModel(const std::filesystem::path& yaml_path, const AnthropometricMeasures& measures,
+// Generates a model named `name` for `measures` and writes it (YAML + PLY beside it). Returns the
+// mesh path.
+std::filesystem::path WriteGeneratedModel(const std::filesystem::path& yaml_path, const std::string& name,
+                                          const AnthropometricMeasures& measures,
                                           const MeshGeneratorOptions& mesh_options = {},
                                           PlyEncoding encoding = PlyEncoding::kBinary);
 

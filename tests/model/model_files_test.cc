@@ -7,7 +7,12 @@
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
+#include <sys/wait.h>
+
+#include <cstdlib>
+
 #include "core/atomic_file.h"
+#include "core/cli.h"
 #include "core/csv.h"
 #include "core/error.h"
 #include "model/kinematics.h"
@@ -299,6 +304,39 @@ TEST(ModelTool, AnglesCsvWithoutAJointColumnNamesIt) {
   const std::string e = ErrorOf([&] { ReadAnglesCsv(dir / "a.csv"); });
   EXPECT_THAT(e, HasSubstr("a.csv"));
   EXPECT_THAT(e, HasSubstr("pelvis_ty"));
+}
+
+// The executable itself, where the build put it: $LEGTRACK_BIN, else bin/ under the working
+// directory (ctest runs the tests in the build folder).
+TEST(ModelTool, CommandLineWritesModelsAndMeshesAndRejectsBadInput) {
+  const char* bin = std::getenv("LEGTRACK_BIN");
+  const fs::path exe = fs::absolute(bin ? fs::path(bin) / "legtrack-model" : fs::path("bin") / "legtrack-model");
+  if (!fs::exists(exe)) GTEST_SKIP() << exe << " not built";
+  const fs::path dir = TempDir("cli");
+  auto run = [&](const std::string& args) {
+    const int status = std::system((exe.string() + " --quiet " + args + " 2>" + (dir / "stderr.txt").string()).c_str());
+    return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+  };
+  ASSERT_EQ(run("generic --out " + (dir / "generic.yaml").string()), 0);
+  EXPECT_TRUE(ReadLegModel(dir / "generic.yaml").definition().mesh == Model().definition().mesh);
+  ASSERT_EQ(run("measured --height 1.72 --mass 65 --thigh-length 0.42 --out " + (dir / "s.yaml").string()), 0);
+  const LegModel subject = ReadLegModel(dir / "s.yaml");
+  EXPECT_EQ(subject.name(), "measured");
+  EXPECT_EQ(subject.definition().segments[1].scaling->length, 0.42);
+  std::vector<std::string> header = {"frame", "time"};
+  for (auto n : kRootParameterNames) header.emplace_back(n);
+  for (auto n : kJointNames) header.emplace_back(n);
+  std::vector<double> row(header.size(), 0.0);
+  WriteNumericCsv(dir / "a.csv", header, {row, row});
+  ASSERT_EQ(run("pose --model " + (dir / "s.yaml").string() + " --pose-csv " + (dir / "a.csv").string() + " --out " +
+                (dir / "posed").string()),
+            0);
+  EXPECT_TRUE(fs::exists(dir / "posed" / "frame_000000.ply"));
+  EXPECT_EQ(run("measured --height 3 --mass 65 --out " + (dir / "x.yaml").string()), kExitInputError);
+  EXPECT_THAT(ReadFileToString(dir / "stderr.txt"), HasSubstr("height"));
+  EXPECT_EQ(run("pose --model " + (dir / "s.yaml").string() + " --pose-csv " + (dir / "a.csv").string() +
+                " --out " + (dir / "p").string() + " --every 0"),
+            kExitInputError);
 }
 
 }  // namespace
