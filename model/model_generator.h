@@ -15,6 +15,11 @@
 // subtalar_r (0.78717961, 0.60474746, -0.12094949) in the talus frame, both OpenSim (x forward, y up,
 // z right), i.e. (x, -z, y) in ours. Left axes are mirrored (-M a) so the signs stay anatomical.
 //
+// Shape parameters (leg_model.h): pelvis length = hip joint centre distance (along y), its girth
+// scales depth and height (x, z); thigh and shank length along -z with girth = mid-thigh and calf
+// circumference; foot length along x with girth = circumference at the ball of the foot. The talus
+// is not scaled (the subtalar offset stays as generated when the foot is rescaled).
+//
 // Surfaces: closed tubes with elliptical cross-sections whose circumference follows a profile along
 // the segment (thigh tapering to the knee, calf bulge, foot flat on the floor), rounded at both ends
 // and closed by an apex vertex: each segment's surface is a closed, outward-oriented 2-manifold of
