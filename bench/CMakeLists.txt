@@ -4,3 +4,4 @@ legtrack_add_executable(camera_bench SOURCES camera_bench.cc DEPS legtrack::core
 legtrack_add_executable(render_bench SOURCES render_bench.cc DEPS legtrack::render benchmark::benchmark)
 legtrack_add_executable(calib_bench SOURCES calib_bench.cc DEPS legtrack::calib benchmark::benchmark)
 legtrack_add_executable(prior_bench SOURCES prior_bench.cc DEPS legtrack::prior benchmark::benchmark)
+legtrack_add_executable(model_bench SOURCES model_bench.cc DEPS legtrack::model benchmark::benchmark)

@@ -1,9 +1,23 @@
-# model: filled in by its component
-
-# Procedural motion (walking from normative curves, jumping jack), angles CSV and .mot output.
-legtrack_add_library(motion
+# The leg model: kinematic chain, surface mesh, markers, shape parameters, model files, and the
+# procedural motion (walking from normative curves, jumping jack) with angles CSV / .mot output.
+# PCL is used by mesh_ply.cc only (PRIVATE: no PCL types in the headers).
+legtrack_add_library(model
   SOURCES
+    anthropometry.cc
+    kinematics.cc
+    leg_model.cc
+    mesh.cc
+    mesh_ply.cc
+    model_generator.cc
+    model_io.cc
+    model_tool.cc
     motion.cc
     motion_io.cc
   PUBLIC_DEPS legtrack::core
+  PRIVATE_DEPS legtrack_pcl
+)
+
+legtrack_add_executable(legtrack-model
+  SOURCES legtrack_model_main.cc
+  DEPS legtrack::model CLI11::CLI11
 )

@@ -1,5 +1,7 @@
-legtrack_add_test(motion_test
+legtrack_add_test(model_test
   SOURCES
+    kinematics_test.cc
+    model_files_test.cc
     motion_test.cc
-  DEPS legtrack::motion
+  DEPS legtrack::model
 )
