@@ -10,14 +10,21 @@ legtrack_add_library(model
     mesh_ply.cc
     model_generator.cc
     model_io.cc
-    model_tool.cc
     motion.cc
     motion_io.cc
   PUBLIC_DEPS legtrack::core
   PRIVATE_DEPS legtrack_pcl
 )
 
+# The library side of legtrack-model: posed meshes and pictures (render_io brings OpenCV's
+# imgcodecs, so it stays out of legtrack::model and its unit tests).
+legtrack_add_library(model_tool
+  SOURCES model_tool.cc
+  PUBLIC_DEPS legtrack::model
+  PRIVATE_DEPS legtrack::render legtrack::render_io
+)
+
 legtrack_add_executable(legtrack-model
   SOURCES legtrack_model_main.cc
-  DEPS legtrack::model CLI11::CLI11
+  DEPS legtrack::model_tool CLI11::CLI11
 )

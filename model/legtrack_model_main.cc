@@ -1,7 +1,9 @@
-// legtrack-model: write a generic or measured leg model, or pose a model through an angles CSV.
+// legtrack-model: write a generic or measured leg model, or pose a model through an angles CSV or a
+// generated motion.
 //   legtrack-model generic --out model.yaml
 //   legtrack-model measured --height 1.72 --mass 65 [--thigh-length 0.42 ...] --out model.yaml
 //   legtrack-model pose --model model.yaml --pose-csv angles.csv --out DIR [--every N]
+//   legtrack-model pose --model model.yaml --motion walking [--cycles 2] --out DIR
 #include <CLI/CLI.hpp>
 
 #include "core/cli.h"
@@ -9,6 +11,7 @@
 #include "core/log.h"
 #include "model/model_io.h"
 #include "model/model_tool.h"
+#include "model/motion_io.h"
 
 namespace legtrack {
 namespace {
@@ -56,15 +59,29 @@ int Run(int argc, char** argv) {
   measured->add_option("--name", name, "Model name written into the file")->default_val("measured");
   add_mesh_options(measured);
 
-  std::string model_path, csv_path, pose_out;
+  std::string model_path, csv_path, motion_kind, pose_out;
   PosedMeshOptions pose_options;
-  CLI::App* pose = app.add_subcommand("pose", "Pose a model through an angles CSV and write one PLY per frame");
+  PosePictureOptions picture_options;
+  MotionOptions motion_options;
+  bool no_picture = false;
+  CLI::App* pose = app.add_subcommand(
+      "pose", "Pose a model through an angles CSV or a generated motion; write one PLY per frame and a picture");
   pose->add_option("--model", model_path, "Model YAML")->required()->check(CLI::ExistingFile);
-  pose->add_option("--pose-csv", csv_path, "Angles CSV (frame, time, pelvis_tx..pelvis_rz, 12 joints)")
-      ->required()
-      ->check(CLI::ExistingFile);
+  auto* csv_option = pose->add_option("--pose-csv", csv_path, "Angles CSV (frame, time, pelvis_tx..pelvis_rz, 12 joints)")
+                         ->check(CLI::ExistingFile);
+  auto* motion_option =
+      pose->add_option("--motion", motion_kind, "Generate the motion instead: walking or jumping_jack (also writes "
+                                                "angles.csv and angles.mot into --out)");
+  csv_option->excludes(motion_option);
+  pose->add_option("--cycles", motion_options.num_cycles, "Generated motion: number of cycles")->capture_default_str();
+  pose->add_option("--rate", motion_options.sample_rate, "Generated motion: frame rate, Hz")->capture_default_str();
+  pose->add_option("--speed", motion_options.walking.speed, "Generated walking: speed, m/s")->capture_default_str();
+  pose->add_option("--seed", motion_options.random_seed, "Generated motion: seed of the cycle-to-cycle variation")
+      ->capture_default_str();
   pose->add_option("--out", pose_out, "Output folder")->required();
   pose->add_option("--every", pose_options.every, "Write every N-th frame")->capture_default_str()->check(CLI::Range(1, 1000000));
+  pose->add_option("--picture-poses", picture_options.num_poses, "Poses drawn in DIR/poses.png")->capture_default_str();
+  pose->add_flag("--no-picture", no_picture, "Do not draw DIR/poses.png");
 
   try {
     app.parse(argc, argv);
@@ -82,11 +99,26 @@ int Run(int argc, char** argv) {
     LogInfo("wrote " + measured_out + " and " + mesh_path.string());
   } else if (pose->parsed()) {
     const LegModel model = ReadLegModel(model_path);
-    const std::vector<PoseFrame> frames = ReadAnglesCsv(csv_path);
-    if (frames.empty()) ThrowInputError(csv_path, "no frames in the angles CSV");
+    Motion motion;
+    if (!motion_kind.empty()) {
+      motion_options.kind = StringToMotionKind(motion_kind);
+      motion = GenerateMotionForModel(model, motion_options);
+      WriteMotionCsv(std::filesystem::path(pose_out) / "angles.csv", motion);
+      WriteMotionMot(std::filesystem::path(pose_out) / "angles.mot", motion, MotionKindToString(motion_options.kind));
+    } else if (!csv_path.empty()) {
+      motion = ReadMotionCsv(csv_path);
+    } else {
+      ThrowInputError("legtrack-model pose", "give the motion with --pose-csv FILE or --motion walking|jumping_jack");
+    }
+    if (motion.NumFrames() == 0) ThrowInputError(csv_path, "no frames in the angles CSV");
     pose_options.encoding = encoding;
-    const auto written = WritePosedMeshes(model, frames, pose_out, pose_options);
+    const auto written = WritePosedMeshes(model, motion, pose_out, pose_options);
     LogInfo("wrote " + std::to_string(written.size()) + " meshes to " + pose_out);
+    if (!no_picture) {
+      const auto png = std::filesystem::path(pose_out) / "poses.png";
+      WritePosePicture(model, motion, png, picture_options);
+      LogInfo("wrote " + png.string());
+    }
   }
   return 0;
 }

@@ -13,30 +13,11 @@
 #include "core/yaml_io.h"
 #include "model/kinematics.h"
 #include "model/model_io.h"
+#include "model/motion_io.h"
+#include "render/image_io.h"
+#include "render/picture.h"
 
 namespace legtrack {
-
-std::vector<PoseFrame> ReadAnglesCsv(const std::filesystem::path& path) {
-  const CsvTable table = ReadNumericCsv(path);
-  const int frame_column = table.RequireColumn("frame");
-  const int time_column = table.RequireColumn("time");
-  std::array<int, kNumPoseParameters> columns{};
-  for (int i = 0; i < kNumRootParameters; ++i) columns[i] = table.RequireColumn(std::string(kRootParameterNames[i]));
-  for (int j = 0; j < kNumJoints; ++j) columns[kNumRootParameters + j] = table.RequireColumn(std::string(kJointNames[j]));
-  std::vector<PoseFrame> frames(table.NumRows());
-  for (size_t r = 0; r < table.NumRows(); ++r) {
-    const std::vector<double>& row = table.rows[r];
-    const double frame = row[frame_column];
-    if (frame != std::floor(frame) || frame < 0 || frame > 1e9) {
-      ThrowInputError(path.string() + " line " + std::to_string(table.line_numbers[r]) + ", column 'frame'",
-                      "frame must be a non-negative integer, got " + FormatDouble(frame));
-    }
-    frames[r].frame = static_cast<int>(frame);
-    frames[r].time = row[time_column];
-    for (int i = 0; i < kNumPoseParameters; ++i) frames[r].parameters[i] = row[columns[i]];
-  }
-  return frames;
-}
 
 bool PosedMeshOptions::IsValid(std::string* error) const {
   if (every < 1) {
@@ -46,7 +27,7 @@ bool PosedMeshOptions::IsValid(std::string* error) const {
   return true;
 }
 
-std::vector<std::filesystem::path> WritePosedMeshes(const LegModel& model, const std::vector<PoseFrame>& frames,
+std::vector<std::filesystem::path> WritePosedMeshes(const LegModel& model, const Motion& motion,
                                                     const std::filesystem::path& out_dir,
                                                     const PosedMeshOptions& options) {
   std::string error;
@@ -54,12 +35,13 @@ std::vector<std::filesystem::path> WritePosedMeshes(const LegModel& model, const
   std::filesystem::create_directories(out_dir);
   LegState state(model);
   std::vector<std::filesystem::path> written;
-  Progress progress("posing", static_cast<int64_t>((frames.size() + options.every - 1) / options.every));
-  for (size_t i = 0; i < frames.size(); i += options.every) {
-    UpdateKinematics(model, frames[i].parameters, &state);
+  const size_t num_frames = motion.NumFrames();
+  Progress progress("posing", static_cast<int64_t>((num_frames + options.every - 1) / options.every));
+  for (size_t i = 0; i < num_frames; i += options.every) {
+    UpdateKinematics(model, motion.poses[i], &state);
     PoseVertices(model, &state);
     char name[32];
-    std::snprintf(name, sizeof name, "frame_%06d.ply", frames[i].frame);
+    std::snprintf(name, sizeof name, "frame_%06d.ply", motion.first_frame + static_cast<int>(i));
     const std::filesystem::path path = out_dir / name;
     WritePlyMesh(path, state.vertices_in_world(), model.triangles(), model.vertex_segment(), options.encoding);
     written.push_back(path);
@@ -72,7 +54,7 @@ std::vector<std::filesystem::path> WritePosedMeshes(const LegModel& model, const
   out << YAML::Key << "model" << YAML::Value << model.name();
   out << YAML::Key << "every" << YAML::Value << options.every;
   out << YAML::Key << "encoding" << YAML::Value << PlyEncodingToString(options.encoding);
-  out << YAML::Key << "frames_in" << YAML::Value << frames.size();
+  out << YAML::Key << "frames_in" << YAML::Value << num_frames;
   out << YAML::Key << "meshes_written" << YAML::Value << written.size();
   out << YAML::Key << "frame" << YAML::Value << "world (z up, floor z = 0), metres";
   out << YAML::EndMap;
@@ -87,6 +69,80 @@ std::filesystem::path WriteGeneratedModel(const std::filesystem::path& yaml_path
   definition.name = name;
   const LegModel model = LegModel::FromDefinition(std::move(definition), "generated model");
   return WriteLegModel(yaml_path, model, encoding);
+}
+
+Motion GenerateMotionForModel(const LegModel& model, MotionOptions options) {
+  options.pelvis_height = model.StandingPose().world_from_pelvis.translation.z();
+  options.joint_limits = model.joint_limits();
+  return GenerateMotion(options);
+}
+
+bool PosePictureOptions::IsValid(std::string* error) const {
+  auto fail = [&](const std::string& e) {
+    if (error) *error = e;
+    return false;
+  };
+  if (num_poses < 1 || num_poses > 64) return fail("num_poses must be in [1, 64]");
+  if (panel_width < 16 || panel_width > 4096 || panel_height < 16 || panel_height > 4096)
+    return fail("panel_width and panel_height must be in [16, 4096]");
+  if (supersample < 1 || supersample > 8) return fail("supersample must be in [1, 8]");
+  return true;
+}
+
+namespace {
+
+// The posed model as a render mesh (world frame), one segment id per triangle.
+render::TriMesh PosedTriMesh(const LegModel& model, const LegState& state) {
+  render::TriMesh mesh;
+  mesh.vertices.assign(state.vertices_in_world().begin(), state.vertices_in_world().end());
+  mesh.triangles.reserve(model.triangles().size());
+  mesh.segment_ids.reserve(model.triangles().size());
+  for (const auto& t : model.triangles()) {
+    mesh.triangles.emplace_back(t[0], t[1], t[2]);
+    mesh.segment_ids.push_back(model.vertex_segment()[t[0]]);
+  }
+  return mesh;
+}
+
+}  // namespace
+
+void WritePosePicture(const LegModel& model, const Motion& motion, const std::filesystem::path& png_path,
+                      const PosePictureOptions& options) {
+  std::string error;
+  if (!options.IsValid(&error)) ThrowInputError("pose picture options", error);
+  if (motion.NumFrames() == 0) ThrowInputError(png_path.string(), "no frames to draw");
+  const int n = std::min<int>(options.num_poses, static_cast<int>(motion.NumFrames()));
+  LegState state(model);
+  std::vector<render::TriMesh> posed;            // world frame
+  std::vector<Eigen::Vector3d> floor_offsets;     // pelvis position on the floor plane
+  render::TriMesh all_centred;                    // every pose moved to the same floor position
+  for (int k = 0; k < n; ++k) {
+    const size_t frame = n == 1 ? 0 : (motion.NumFrames() - 1) * k / (n - 1);
+    UpdateKinematics(model, motion.poses[frame], &state);
+    PoseVertices(model, &state);
+    posed.push_back(PosedTriMesh(model, state));
+    Eigen::Vector3d offset = motion.poses[frame].world_from_pelvis.translation;
+    offset.z() = 0.0;
+    floor_offsets.push_back(offset);
+    render::TriMesh centred = posed.back();
+    for (auto& v : centred.vertices) v -= offset;
+    all_centred.Append(centred);
+  }
+  render::PictureOptions picture;
+  picture.supersample = options.supersample;
+  std::vector<render::ImageRgb8> panels;
+  // Side view from the subject's right (looking along +y), then the front view (looking along -x).
+  for (const Eigen::Vector3d& direction : {Eigen::Vector3d(0, 1, 0), Eigen::Vector3d(-1, 0, 0)}) {
+    const render::LookAtView base =
+        render::FramingView({all_centred}, direction, options.panel_width, options.panel_height, 0.95);
+    for (int k = 0; k < n; ++k) {
+      render::LookAtView view = base;
+      view.eye += floor_offsets[k];
+      view.target += floor_offsets[k];
+      panels.push_back(render::RenderPicture({posed[k]}, view, picture));
+    }
+  }
+  render::WritePng(png_path, render::TileImages(panels, n));
 }
 
 }  // namespace legtrack

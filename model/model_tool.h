@@ -1,33 +1,21 @@
 // The library side of `legtrack-model` (the executable is a thin CLI over these): write a generic
-// or measured model, and pose a model through an angles CSV into per-frame PLY meshes.
+// or measured model, generate a motion fitted to a model, pose a model through a motion into
+// per-frame PLY meshes, and draw a picture of the posed model.
 #pragma once
 
 #include <filesystem>
 #include <string>
 #include <vector>
 
-#include "core/joints.h"
 #include "model/leg_model.h"
 #include "model/mesh_ply.h"
 #include "model/model_generator.h"
+#include "model/motion.h"
 
 namespace legtrack {
 
-// One row of an angles CSV (DESIGN.md "Tracking results": frame, time, the 6 root parameters
-// pelvis_tx..pelvis_rz, the 12 joints by name; other columns are ignored).
-struct PoseFrame {
-  int frame = 0;
-  double time = 0.0;  // s
-  PoseParameters parameters = PoseParameters::Zero();
-};
-
-// Reads an angles CSV. InputError naming the file, line and column for a missing column, a
-// non-number or a non-integer frame number.
-// TODO(merge): replace by the motion library's reader (model/motion.h) when it lands.
-std::vector<PoseFrame> ReadAnglesCsv(const std::filesystem::path& path);
-
 struct PosedMeshOptions {
-  // Write every N-th row of the CSV (1: all). Range >= 1.
+  // Write every N-th frame of the motion (1: all). Range >= 1.
   int every = 1;
   // PLY encoding of the meshes. Binary is ~3x smaller and faster to write.
   PlyEncoding encoding = PlyEncoding::kBinary;
@@ -38,7 +26,7 @@ struct PosedMeshOptions {
 // Writes <out_dir>/frame_<frame, 6 digits>.ply (world frame, segment colours) for every selected
 // frame, and <out_dir>/pose_meshes.yaml with the resolved options and the program version.
 // Returns the paths written (meshes only).
-std::vector<std::filesystem::path> WritePosedMeshes(const LegModel& model, const std::vector<PoseFrame>& frames,
+std::vector<std::filesystem::path> WritePosedMeshes(const LegModel& model, const Motion& motion,
                                                     const std::filesystem::path& out_dir,
                                                     const PosedMeshOptions& options = {});
 
@@ -48,5 +36,29 @@ std::filesystem::path WriteGeneratedModel(const std::filesystem::path& yaml_path
                                           const AnthropometricMeasures& measures,
                                           const MeshGeneratorOptions& mesh_options = {},
                                           PlyEncoding encoding = PlyEncoding::kBinary);
+
+// GenerateMotion for this model: the pelvis height comes from the model's standing pose (so the
+// feet of the generated motion reach the model's floor), the joint limits from the model file.
+// Other fields of `options` are used as given.
+Motion GenerateMotionForModel(const LegModel& model, MotionOptions options);
+
+struct PosePictureOptions {
+  // Number of poses drawn, evenly spaced over the motion (first and last included). Range [1, 64].
+  int num_poses = 8;
+  // Size of one panel, pixels. Two rows of panels are drawn: side view (from the subject's right)
+  // and front view. Range [16, 4096].
+  int panel_width = 240;
+  int panel_height = 360;
+  // Supersampling of the renderer (anti-aliasing), see render::PictureOptions. Range [1, 8].
+  int supersample = 2;
+
+  bool IsValid(std::string* error) const;
+};
+
+// Renders the model in `num_poses` poses of `motion` (side row above front row) and writes a PNG
+// atomically. Each panel is framed on the subject at that pose, so progression does not move it
+// out of view; the side panels share one scale, as do the front panels.
+void WritePosePicture(const LegModel& model, const Motion& motion, const std::filesystem::path& png_path,
+                      const PosePictureOptions& options = {});
 
 }  // namespace legtrack

@@ -5,3 +5,11 @@ legtrack_add_test(model_test
     motion_test.cc
   DEPS legtrack::model
 )
+
+# The tool's functions and executable (links OpenCV's imgcodecs through the picture path).
+legtrack_add_test(model_tool_test
+  SOURCES
+    model_tool_test.cc
+  DEPS legtrack::model_tool legtrack::render_io
+)
+add_dependencies(model_tool_test legtrack-model)

@@ -1,4 +1,4 @@
-// The generated surface, PLY and YAML files of the leg model, and the legtrack-model tool functions.
+// The generated surface, PLY and YAML files of the leg model.
 #include <filesystem>
 #include <fstream>
 #include <regex>
@@ -20,7 +20,6 @@
 #include "model/mesh_ply.h"
 #include "model/model_generator.h"
 #include "model/model_io.h"
-#include "model/model_tool.h"
 
 namespace legtrack {
 namespace {
@@ -120,7 +119,6 @@ TEST(ModelGenerator, InvalidMeasuresAndOptionsNameTheField) {
   std::string error;
   EXPECT_TRUE(MeshGeneratorOptions{}.IsValid(&error)) << error;
   EXPECT_TRUE(AnthropometricMeasures{}.IsValid(&error)) << error;
-  EXPECT_TRUE(PosedMeshOptions{}.IsValid(&error)) << error;
 }
 
 TEST(MeshPly, PaletteColoursAreDistinct) {
@@ -263,80 +261,6 @@ TEST_F(BadModelYaml, MeshFileWithoutSegmentIdsIsAnError) {
   const SurfaceMesh& mesh = Model().definition().mesh;
   WritePlyMesh(dir / "m.ply", mesh.vertices, mesh.triangles, {}, PlyEncoding::kBinary);
   EXPECT_THAT(ErrorOf([&] { ReadLegModel(dir / "m.yaml"); }), HasSubstr("no segment ids"));
-}
-
-TEST(ModelTool, PosedMeshesFollowTheAnglesCsv) {
-  const fs::path dir = TempDir("tool");
-  const LegModel& model = Model();
-  std::vector<std::string> header = {"frame", "time"};
-  for (auto n : kRootParameterNames) header.emplace_back(n);
-  for (auto n : kJointNames) header.emplace_back(n);
-  std::vector<std::vector<double>> rows;
-  for (int f = 0; f < 5; ++f) {
-    std::vector<double> row = {double(f), f / 60.0, 0.01 * f, 0.0, 0.93, 0.0, 0.0, 0.05 * f};
-    for (int j = 0; j < kNumJoints; ++j) row.push_back(j == kKneeAngleR ? 0.2 * f : 0.0);
-    rows.push_back(row);
-  }
-  WriteNumericCsv(dir / "angles.csv", header, rows);
-  const std::vector<PoseFrame> frames = ReadAnglesCsv(dir / "angles.csv");
-  ASSERT_EQ(frames.size(), 5u);
-  EXPECT_EQ(frames[3].parameters[kNumRootParameters + kKneeAngleR], 0.2 * 3);
-  PosedMeshOptions options;
-  options.every = 2;
-  const auto written = WritePosedMeshes(model, frames, dir / "out", options);
-  ASSERT_EQ(written.size(), 3u);
-  EXPECT_EQ(written[2], dir / "out" / "frame_000004.ply");
-  EXPECT_TRUE(fs::exists(dir / "out" / "pose_meshes.yaml"));
-  const PlyMesh mesh = ReadPlyMesh(written[1]);
-  LegState state(model);
-  UpdateKinematics(model, frames[2].parameters, &state);
-  PoseVertices(model, &state);
-  ASSERT_EQ(mesh.vertices.size(), state.vertices_in_world().size());
-  for (size_t v = 0; v < mesh.vertices.size(); ++v) {
-    EXPECT_LT((mesh.vertices[v] - state.vertices_in_world()[v]).norm(), 1e-6);
-  }
-  EXPECT_EQ(mesh.vertex_segment, model.vertex_segment());
-}
-
-TEST(ModelTool, AnglesCsvWithoutAJointColumnNamesIt) {
-  const fs::path dir = TempDir("tool_bad");
-  WriteNumericCsv(dir / "a.csv", {"frame", "time", "pelvis_tx"}, {{0, 0, 0}});
-  const std::string e = ErrorOf([&] { ReadAnglesCsv(dir / "a.csv"); });
-  EXPECT_THAT(e, HasSubstr("a.csv"));
-  EXPECT_THAT(e, HasSubstr("pelvis_ty"));
-}
-
-// The executable itself, where the build put it: $LEGTRACK_BIN, else bin/ under the working
-// directory (ctest runs the tests in the build folder).
-TEST(ModelTool, CommandLineWritesModelsAndMeshesAndRejectsBadInput) {
-  const char* bin = std::getenv("LEGTRACK_BIN");
-  const fs::path exe = fs::absolute(bin ? fs::path(bin) / "legtrack-model" : fs::path("bin") / "legtrack-model");
-  if (!fs::exists(exe)) GTEST_SKIP() << exe << " not built";
-  const fs::path dir = TempDir("cli");
-  auto run = [&](const std::string& args) {
-    const int status = std::system((exe.string() + " --quiet " + args + " 2>" + (dir / "stderr.txt").string()).c_str());
-    return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-  };
-  ASSERT_EQ(run("generic --out " + (dir / "generic.yaml").string()), 0);
-  EXPECT_TRUE(ReadLegModel(dir / "generic.yaml").definition().mesh == Model().definition().mesh);
-  ASSERT_EQ(run("measured --height 1.72 --mass 65 --thigh-length 0.42 --out " + (dir / "s.yaml").string()), 0);
-  const LegModel subject = ReadLegModel(dir / "s.yaml");
-  EXPECT_EQ(subject.name(), "measured");
-  EXPECT_EQ(subject.definition().segments[1].scaling->length, 0.42);
-  std::vector<std::string> header = {"frame", "time"};
-  for (auto n : kRootParameterNames) header.emplace_back(n);
-  for (auto n : kJointNames) header.emplace_back(n);
-  std::vector<double> row(header.size(), 0.0);
-  WriteNumericCsv(dir / "a.csv", header, {row, row});
-  ASSERT_EQ(run("pose --model " + (dir / "s.yaml").string() + " --pose-csv " + (dir / "a.csv").string() + " --out " +
-                (dir / "posed").string()),
-            0);
-  EXPECT_TRUE(fs::exists(dir / "posed" / "frame_000000.ply"));
-  EXPECT_EQ(run("measured --height 3 --mass 65 --out " + (dir / "x.yaml").string()), kExitInputError);
-  EXPECT_THAT(ReadFileToString(dir / "stderr.txt"), HasSubstr("height"));
-  EXPECT_EQ(run("pose --model " + (dir / "s.yaml").string() + " --pose-csv " + (dir / "a.csv").string() +
-                " --out " + (dir / "p").string() + " --every 0"),
-            kExitInputError);
 }
 
 }  // namespace

@@ -1,0 +1,187 @@
+// The legtrack-model tool: posed meshes from a motion, pictures, and the executable itself. A test
+// executable of its own because the picture path links OpenCV's imgcodecs.
+#include <filesystem>
+
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+
+#include <sys/wait.h>
+
+#include <cstdlib>
+
+#include "core/atomic_file.h"
+#include "core/cli.h"
+#include "core/csv.h"
+#include "core/error.h"
+#include "model/kinematics.h"
+#include "model/mesh_ply.h"
+#include "model/model_generator.h"
+#include "model/model_io.h"
+#include "model/model_tool.h"
+#include "model/motion_io.h"
+#include "render/image_io.h"
+
+namespace legtrack {
+namespace {
+
+using ::testing::HasSubstr;
+namespace fs = std::filesystem;
+
+fs::path TempDir(const std::string& name) {
+  const fs::path dir = fs::temp_directory_path() / ("legtrack_model_tool_test_" + name);
+  fs::remove_all(dir);
+  fs::create_directories(dir);
+  return dir;
+}
+
+const LegModel& Model() {
+  static const LegModel model = GenerateLegModel(AnthropometricMeasures{});
+  return model;
+}
+
+std::vector<std::string> AnglesHeader() {
+  std::vector<std::string> header = {"frame", "time"};
+  for (auto n : kRootParameterNames) header.emplace_back(n);
+  for (auto n : kJointNames) header.emplace_back(n);
+  return header;
+}
+
+TEST(ModelTool, DefaultOptionsValidateAndBadOnesAreNamed) {
+  std::string error;
+  EXPECT_TRUE(PosedMeshOptions{}.IsValid(&error)) << error;
+  EXPECT_TRUE(PosePictureOptions{}.IsValid(&error)) << error;
+  PosePictureOptions bad;
+  bad.num_poses = 0;
+  EXPECT_FALSE(bad.IsValid(&error));
+  EXPECT_THAT(error, HasSubstr("num_poses"));
+}
+
+TEST(ModelTool, PosedMeshesFollowTheAnglesCsv) {
+  const fs::path dir = TempDir("tool");
+  const LegModel& model = Model();
+  std::vector<std::vector<double>> rows;
+  for (int f = 0; f < 5; ++f) {
+    std::vector<double> row = {double(f), f / 60.0, 0.01 * f, 0.0, 0.93, 0.0, 0.0, 0.05 * f};
+    for (int j = 0; j < kNumJoints; ++j) row.push_back(j == kKneeAngleR ? 0.2 * f : 0.0);
+    rows.push_back(row);
+  }
+  WriteNumericCsv(dir / "angles.csv", AnglesHeader(), rows);
+  const Motion motion = ReadMotionCsv(dir / "angles.csv");
+  ASSERT_EQ(motion.NumFrames(), 5u);
+  EXPECT_EQ(motion.poses[3].angles[kKneeAngleR], 0.2 * 3);
+  PosedMeshOptions options;
+  options.every = 2;
+  const auto written = WritePosedMeshes(model, motion, dir / "out", options);
+  ASSERT_EQ(written.size(), 3u);
+  EXPECT_EQ(written[2], dir / "out" / "frame_000004.ply");
+  EXPECT_TRUE(fs::exists(dir / "out" / "pose_meshes.yaml"));
+  const PlyMesh mesh = ReadPlyMesh(written[1]);
+  LegState state(model);
+  UpdateKinematics(model, motion.poses[2], &state);
+  PoseVertices(model, &state);
+  ASSERT_EQ(mesh.vertices.size(), state.vertices_in_world().size());
+  for (size_t v = 0; v < mesh.vertices.size(); ++v) {
+    EXPECT_LT((mesh.vertices[v] - state.vertices_in_world()[v]).norm(), 1e-6);
+  }
+  EXPECT_EQ(mesh.vertex_segment, model.vertex_segment());
+}
+
+TEST(ModelTool, GeneratedWalkingKeepsTheModelsFeetNearTheFloor) {
+  // The motion takes its pelvis height from the model's standing pose, so over a gait cycle the
+  // lowest point of the posed surface stays within a few centimetres of the floor (z = 0).
+  MotionOptions options;
+  options.num_cycles = 1;
+  const Motion motion = GenerateMotionForModel(Model(), options);
+  ASSERT_GT(motion.NumFrames(), 30u);
+  LegState state(Model());
+  double lowest_over_cycle = 1e9, highest_lowest = -1e9;
+  for (const LegPose& pose : motion.poses) {
+    UpdateKinematics(Model(), pose, &state);
+    PoseVertices(Model(), &state);
+    double lowest = 1e9;
+    for (const auto& v : state.vertices_in_world()) lowest = std::min(lowest, v.z());
+    lowest_over_cycle = std::min(lowest_over_cycle, lowest);
+    highest_lowest = std::max(highest_lowest, lowest);
+    EXPECT_TRUE(Model().WithinLimits(pose.angles));
+  }
+  EXPECT_GT(lowest_over_cycle, -0.05);
+  EXPECT_LT(highest_lowest, 0.05);
+}
+
+TEST(ModelTool, PosePictureShowsTheSubjectInEveryPanel) {
+  const fs::path dir = TempDir("picture");
+  MotionOptions options;
+  options.num_cycles = 1;
+  const Motion motion = GenerateMotionForModel(Model(), options);
+  PosePictureOptions picture;
+  picture.num_poses = 4;
+  picture.panel_width = 80;
+  picture.panel_height = 120;
+  picture.supersample = 1;
+  WritePosePicture(Model(), motion, dir / "poses.png", picture);
+  const render::ImageRgb8 image = render::ReadPngRgb8(dir / "poses.png");
+  // 4 columns x 2 rows of 80 x 120 panels with 4 px gaps around and between them.
+  EXPECT_EQ(image.width, 4 * 80 + 5 * 4);
+  EXPECT_EQ(image.height, 2 * 120 + 3 * 4);
+  for (int row = 0; row < 2; ++row) {
+    for (int col = 0; col < 4; ++col) {
+      int subject = 0;
+      for (int y = 0; y < 120; ++y) {
+        for (int x = 0; x < 80; ++x) {
+          const render::Rgb8 p = image.At(4 + col * 84 + x, 4 + row * 124 + y);
+          const render::Rgb8 background = image.At(4 + col * 84, 4 + row * 124);
+          if (p.r != background.r || p.g != background.g || p.b != background.b) ++subject;
+        }
+      }
+      EXPECT_GT(subject, 80 * 120 / 20) << "panel row " << row << " column " << col;
+      EXPECT_LT(subject, 80 * 120 * 9 / 10) << "panel row " << row << " column " << col;
+    }
+  }
+}
+
+// The executable itself, where the build put it: $LEGTRACK_BIN, else bin/ under the working
+// directory (ctest runs the tests in the build folder).
+TEST(ModelTool, CommandLineWritesModelsAndMeshesAndRejectsBadInput) {
+  const char* bin = std::getenv("LEGTRACK_BIN");
+  const fs::path exe = fs::absolute(bin ? fs::path(bin) / "legtrack-model" : fs::path("bin") / "legtrack-model");
+  if (!fs::exists(exe)) GTEST_SKIP() << exe << " not built";
+  const fs::path dir = TempDir("cli");
+  auto run = [&](const std::string& args) {
+    const int status = std::system((exe.string() + " --quiet " + args + " 2>" + (dir / "stderr.txt").string()).c_str());
+    return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+  };
+  ASSERT_EQ(run("generic --out " + (dir / "generic.yaml").string()), 0);
+  EXPECT_TRUE(ReadLegModel(dir / "generic.yaml").definition().mesh == Model().definition().mesh);
+  ASSERT_EQ(run("measured --height 1.72 --mass 65 --thigh-length 0.42 --out " + (dir / "s.yaml").string()), 0);
+  const LegModel subject = ReadLegModel(dir / "s.yaml");
+  EXPECT_EQ(subject.name(), "measured");
+  EXPECT_EQ(subject.definition().segments[1].scaling->length, 0.42);
+  std::vector<double> row0(AnglesHeader().size(), 0.0), row1 = row0;
+  row1[0] = 1;
+  row1[1] = 1.0 / 60;
+  WriteNumericCsv(dir / "a.csv", AnglesHeader(), {row0, row1});
+  ASSERT_EQ(run("pose --model " + (dir / "s.yaml").string() + " --pose-csv " + (dir / "a.csv").string() + " --out " +
+                (dir / "posed").string()),
+            0);
+  EXPECT_TRUE(fs::exists(dir / "posed" / "frame_000000.ply"));
+  EXPECT_TRUE(fs::exists(dir / "posed" / "poses.png"));
+  ASSERT_EQ(run("pose --model " + (dir / "s.yaml").string() + " --motion jumping_jack --cycles 1 --every 10 --out " +
+                (dir / "jump").string()),
+            0);
+  const Motion jump = ReadMotionCsv(dir / "jump" / "angles.csv");
+  EXPECT_GT(jump.NumFrames(), 30u);
+  EXPECT_TRUE(fs::exists(dir / "jump" / "angles.mot"));
+  EXPECT_TRUE(fs::exists(dir / "jump" / "frame_000000.ply"));
+  EXPECT_EQ(run("measured --height 3 --mass 65 --out " + (dir / "x.yaml").string()), kExitInputError);
+  EXPECT_THAT(ReadFileToString(dir / "stderr.txt"), HasSubstr("height"));
+  EXPECT_EQ(run("pose --model " + (dir / "s.yaml").string() + " --pose-csv " + (dir / "a.csv").string() +
+                " --out " + (dir / "p").string() + " --every 0"),
+            kExitInputError);
+  EXPECT_EQ(run("pose --model " + (dir / "s.yaml").string() + " --motion running --out " + (dir / "r").string()),
+            kExitInputError);
+  EXPECT_THAT(ReadFileToString(dir / "stderr.txt"), HasSubstr("walking"));
+  EXPECT_FALSE(fs::exists(dir / "r" / "angles.csv"));
+}
+
+}  // namespace
+}  // namespace legtrack
