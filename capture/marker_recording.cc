@@ -1,0 +1,223 @@
+#include "capture/marker_recording.h"
+
+#include <algorithm>
+#include <cctype>
+#include <cmath>
+#include <limits>
+
+#include "core/error.h"
+
+namespace legtrack {
+namespace {
+
+std::string Lower(std::string text) {
+  for (char& c : text) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+  return text;
+}
+
+std::string TrimSpaces(const std::string& s) {
+  const auto b = s.find_first_not_of(" \t\r\n");
+  if (b == std::string::npos) return "";
+  const auto e = s.find_last_not_of(" \t\r\n");
+  return s.substr(b, e - b + 1);
+}
+
+const Eigen::Vector3d kMissing = Eigen::Vector3d::Constant(std::numeric_limits<double>::quiet_NaN());
+
+}  // namespace
+
+std::string UpAxisToString(UpAxis axis) {
+  switch (axis) {
+    case UpAxis::kAuto: return "auto";
+    case UpAxis::kY: return "y";
+    case UpAxis::kZ: return "z";
+  }
+  return "auto";
+}
+
+UpAxis StringToUpAxis(const std::string& text) {
+  const std::string t = Lower(TrimSpaces(text));
+  if (t == "auto") return UpAxis::kAuto;
+  if (t == "y") return UpAxis::kY;
+  if (t == "z") return UpAxis::kZ;
+  ThrowInputError("up_axis", "'" + text + "' is not an up axis", "Use auto, y or z");
+}
+
+Eigen::Matrix3d WorldFromFileAxes(UpAxis up_axis) {
+  LEGTRACK_CHECK(up_axis != UpAxis::kAuto) << "resolve the up axis before asking for its rotation";
+  if (up_axis == UpAxis::kZ) return Eigen::Matrix3d::Identity();
+  Eigen::Matrix3d world_from_file;
+  // +90 degrees about x: file y (up) -> world z, file z -> world -y.
+  world_from_file << 1, 0, 0,  //
+      0, 0, -1,                //
+      0, 1, 0;
+  return world_from_file;
+}
+
+std::string LengthUnitToString(LengthUnit unit) {
+  switch (unit) {
+    case LengthUnit::kMillimetre: return "mm";
+    case LengthUnit::kCentimetre: return "cm";
+    case LengthUnit::kMetre: return "m";
+  }
+  return "m";
+}
+
+bool StringToLengthUnit(const std::string& text, LengthUnit* unit) {
+  const std::string t = Lower(TrimSpaces(text));
+  if (t == "mm" || t == "millimeter" || t == "millimeters" || t == "millimetre" || t == "millimetres") {
+    *unit = LengthUnit::kMillimetre;
+    return true;
+  }
+  if (t == "cm" || t == "centimeter" || t == "centimeters" || t == "centimetre" || t == "centimetres") {
+    *unit = LengthUnit::kCentimetre;
+    return true;
+  }
+  if (t == "m" || t == "meter" || t == "meters" || t == "metre" || t == "metres") {
+    *unit = LengthUnit::kMetre;
+    return true;
+  }
+  return false;
+}
+
+double MetresPerUnit(LengthUnit unit) {
+  switch (unit) {
+    case LengthUnit::kMillimetre: return 0.001;
+    case LengthUnit::kCentimetre: return 0.01;
+    case LengthUnit::kMetre: return 1.0;
+  }
+  return 1.0;
+}
+
+std::string PointKindToString(PointKind kind) {
+  switch (kind) {
+    case PointKind::kMarker: return "marker";
+    case PointKind::kAngle: return "angle";
+    case PointKind::kForce: return "force";
+    case PointKind::kMoment: return "moment";
+    case PointKind::kPower: return "power";
+    case PointKind::kScalar: return "scalar";
+    case PointKind::kReaction: return "reaction";
+    case PointKind::kModeled: return "modeled";
+  }
+  return "marker";
+}
+
+PointKind StringToPointKind(const std::string& text) {
+  const std::string t = Lower(TrimSpaces(text));
+  for (PointKind kind : {PointKind::kMarker, PointKind::kAngle, PointKind::kForce, PointKind::kMoment,
+                         PointKind::kPower, PointKind::kScalar, PointKind::kReaction, PointKind::kModeled}) {
+    if (PointKindToString(kind) == t) return kind;
+  }
+  ThrowInputError("point kind", "'" + text + "' is not a point kind",
+                  "Use marker, angle, force, moment, power, scalar, reaction or modeled");
+}
+
+std::string RecordingFormatToString(RecordingFormat format) {
+  switch (format) {
+    case RecordingFormat::kUnknown: return "unknown";
+    case RecordingFormat::kTrc: return "trc";
+    case RecordingFormat::kC3d: return "c3d";
+  }
+  return "unknown";
+}
+
+bool NonMarkerPoint::IsValid(int frame) const {
+  const Eigen::Vector3d& v = values.at(frame);
+  return std::isfinite(v.x()) && std::isfinite(v.y()) && std::isfinite(v.z());
+}
+
+MarkerRecording::MarkerRecording(std::vector<std::string> marker_names, double frame_rate, int num_frames,
+                                 const std::filesystem::path& source)
+    : marker_names_(std::move(marker_names)), frame_rate_(frame_rate), source_(source) {
+  LEGTRACK_CHECK(num_frames >= 0) << "num_frames " << num_frames;
+  const std::string where = source.empty() ? std::string("marker recording") : source.string();
+  for (size_t i = 0; i < marker_names_.size(); ++i) {
+    if (marker_names_[i].empty()) {
+      ThrowInputError(where, "marker " + std::to_string(i + 1) + " has an empty name",
+                      "Every marker needs a unique name");
+    }
+    const auto [it, inserted] = index_of_name_.emplace(marker_names_[i], static_cast<int>(i));
+    if (!inserted) {
+      ThrowInputError(where,
+                      "marker name '" + marker_names_[i] + "' appears twice (markers " +
+                          std::to_string(it->second + 1) + " and " + std::to_string(i + 1) + ")",
+                      "Rename one of them; look-ups by name would be ambiguous");
+    }
+  }
+  times_.resize(num_frames);
+  frame_numbers_.resize(num_frames);
+  for (int f = 0; f < num_frames; ++f) {
+    times_[f] = frame_rate > 0 ? f / frame_rate : 0.0;
+    frame_numbers_[f] = f + 1;
+  }
+  positions_.assign(static_cast<size_t>(num_frames) * marker_names_.size(), kMissing);
+}
+
+int MarkerRecording::MarkerIndex(const std::string& name) const {
+  const auto it = index_of_name_.find(name);
+  return it == index_of_name_.end() ? -1 : it->second;
+}
+
+int MarkerRecording::RequireMarker(const std::string& name) const {
+  const int index = MarkerIndex(name);
+  if (index < 0) {
+    std::string present;
+    for (const auto& n : marker_names_) present += (present.empty() ? "" : " ") + n;
+    ThrowInputError(source_.empty() ? std::string("marker recording") : source_.string(),
+                    "no marker named '" + name + "' (markers present: " + present + ")",
+                    "Check the marker set against the recording");
+  }
+  return index;
+}
+
+size_t MarkerRecording::SampleIndex(int frame, int marker) const {
+  LEGTRACK_CHECK(frame >= 0 && frame < NumFrames()) << "frame " << frame << " of " << NumFrames();
+  LEGTRACK_CHECK(marker >= 0 && marker < NumMarkers()) << "marker " << marker << " of " << NumMarkers();
+  return static_cast<size_t>(frame) * marker_names_.size() + marker;
+}
+
+const Eigen::Vector3d& MarkerRecording::Position(int frame, int marker) const {
+  return positions_[SampleIndex(frame, marker)];
+}
+
+void MarkerRecording::SetPosition(int frame, int marker, const Eigen::Vector3d& position_in_world) {
+  const bool finite = std::isfinite(position_in_world.x()) && std::isfinite(position_in_world.y()) &&
+                      std::isfinite(position_in_world.z());
+  positions_[SampleIndex(frame, marker)] = finite ? position_in_world : kMissing;
+}
+
+void MarkerRecording::SetMissing(int frame, int marker) { positions_[SampleIndex(frame, marker)] = kMissing; }
+
+bool MarkerRecording::IsValid(int frame, int marker) const {
+  // SetPosition keeps either all three coordinates finite or all NaN.
+  return !std::isnan(positions_[SampleIndex(frame, marker)].x());
+}
+
+int MarkerRecording::NumValidFrames(int marker) const {
+  int count = 0;
+  for (int f = 0; f < NumFrames(); ++f) count += IsValid(f, marker) ? 1 : 0;
+  return count;
+}
+
+int MarkerRecording::NumMissingSamples() const {
+  int count = 0;
+  for (const auto& p : positions_) count += std::isnan(p.x()) ? 1 : 0;
+  return count;
+}
+
+std::vector<Eigen::Vector3d> MarkerRecording::Trajectory(int marker) const {
+  std::vector<Eigen::Vector3d> out;
+  out.reserve(NumFrames());
+  for (int f = 0; f < NumFrames(); ++f) out.push_back(Position(f, marker));
+  return out;
+}
+
+const NonMarkerPoint* MarkerRecording::FindNonMarkerPoint(const std::string& name) const {
+  for (const auto& p : non_marker_points_) {
+    if (p.name == name) return &p;
+  }
+  return nullptr;
+}
+
+}  // namespace legtrack
