@@ -1,0 +1,51 @@
+// Helpers shared by the capture tests: the shared data folder, temporary folders, error text.
+#pragma once
+
+#include <filesystem>
+#include <fstream>
+#include <iterator>
+#include <string>
+
+#include <gtest/gtest.h>
+
+#include "core/data_dir.h"
+#include "core/error.h"
+
+namespace legtrack::testing {
+
+// Skips the test (naming the folder looked for) when ../shared/data/mocap is absent.
+#define LEGTRACK_REQUIRE_MOCAP_DIR(var)                                                                    \
+  const auto var##_root = ::legtrack::SharedDataDir();                                                      \
+  if (!var##_root || !std::filesystem::is_directory(*var##_root / "mocap")) {                               \
+    GTEST_SKIP() << "shared data not found: " << (::legtrack::SharedDataDirSearched() / "mocap").string(); \
+  }                                                                                                         \
+  const std::filesystem::path var = *var##_root / "mocap"
+
+inline std::filesystem::path TempDir(const std::string& name) {
+  const std::filesystem::path dir = std::filesystem::temp_directory_path() / ("legtrack_capture_test_" + name);
+  std::filesystem::remove_all(dir);
+  std::filesystem::create_directories(dir);
+  return dir;
+}
+
+inline std::string ReadBytes(const std::filesystem::path& path) {
+  std::ifstream in(path, std::ios::binary);
+  return std::string(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
+}
+
+inline void WriteBytes(const std::filesystem::path& path, const std::string& bytes) {
+  std::ofstream(path, std::ios::binary) << bytes;
+}
+
+// The InputError message of f(), or "(no error)".
+template <typename F>
+std::string ErrorOf(F&& f) {
+  try {
+    f();
+  } catch (const InputError& e) {
+    return e.what();
+  }
+  return "(no error)";
+}
+
+}  // namespace legtrack::testing

@@ -1,0 +1,371 @@
+#include "capture/trc.h"
+
+#include <cmath>
+#include <filesystem>
+#include <limits>
+#include <map>
+#include <string>
+#include <vector>
+
+#include <Eigen/Dense>
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+
+#include "capture/recording_io.h"
+#include "tests/capture/test_util.h"
+
+namespace legtrack {
+namespace {
+
+using ::legtrack::testing::ErrorOf;
+using ::legtrack::testing::ReadBytes;
+using ::legtrack::testing::TempDir;
+using ::legtrack::testing::WriteBytes;
+using ::testing::HasSubstr;
+namespace fs = std::filesystem;
+
+constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+
+// What SOURCES.md states for every TRC in the shared folder (gap counts are exact counts of the
+// missing samples in the files, which SOURCES.md describes as "r_thigh5 in ~90% of frames" etc.).
+struct TrcFact {
+  const char* path;
+  int frames;
+  double rate;
+  int markers;
+  LengthUnit units;
+  double first_time;
+  double last_time;
+  int missing_samples;
+  std::map<std::string, int> missing_by_marker;
+};
+
+const std::vector<TrcFact>& TrcFacts() {
+  static const std::vector<TrcFact> facts = {
+      {"opensim_subject01_walk/subject01_walk1.trc", 151, 60, 41, LengthUnit::kMillimetre, 0.0, 2.5, 0, {}},
+      {"opensim_subject01_walk/subject01_static.trc", 300, 60, 49, LengthUnit::kMillimetre, 0.0, 4.983, 0, {}},
+      {"rajagopal_walk_subject11/motion_capture_walk.trc", 238, 100, 41, LengthUnit::kMillimetre, 0.0, 2.37, 0, {}},
+      {"rajagopal_walk_subject11/static_walk_1.trc", 287, 100, 64, LengthUnit::kMillimetre, 0.0, 2.86, 0, {}},
+      {"rajagopal_walk_subject11/static_walk_2.trc", 153, 100, 41, LengthUnit::kMillimetre, 0.0, 1.52, 0, {}},
+      {"rajagopal_run_subject/motion_capture_run.trc", 510, 100, 42, LengthUnit::kMillimetre, 0.23, 5.32, 0, {}},
+      {"rajagopal_run_subject/static_run.trc", 397, 100, 64, LengthUnit::kMillimetre, 0.0, 3.96, 0, {}},
+      {"opensim_core_c3d_walking2/std_walking2_markers.trc", 126, 250, 44, LengthUnit::kMillimetre, 0.0, 4.992, 2809,
+       {{"RASI", 62}, {"LASI", 72}, {"RLFC", 85}, {"RKJC", 85}}},
+      {"addbio_opencap_subject4/MarkerData/walking1.trc", 131, 100, 51, LengthUnit::kMetre, 0.0, 1.30, 125,
+       {{"r_thigh5", 121}, {"r_thigh3", 3}, {"L_HJC", 1}}},
+      {"addbio_opencap_subject4/MarkerData/walking2.trc", 132, 100, 51, LengthUnit::kMetre, 0.0, 1.31, 127,
+       {{"r_thigh5", 123}, {"r_thigh3", 3}, {"L_HJC", 1}}},
+      {"addbio_opencap_subject4/MarkerData/walking4.trc", 139, 100, 51, LengthUnit::kMetre, 0.0, 1.38, 130,
+       {{"r_thigh5", 127}, {"r_thigh3", 3}}},
+      {"addbio_opencap_subject4/MarkerData/walkingTS1.trc", 143, 100, 51, LengthUnit::kMetre, 0.0, 1.42, 135,
+       {{"r_thigh5", 131}, {"r_thigh3", 3}, {"L_HJC", 1}}},
+      {"addbio_opencap_subject4/MarkerData/walkingTI1.trc", 137, 100, 51, LengthUnit::kMetre, 0.0, 1.36, 134,
+       {{"r_thigh5", 127}, {"r_thigh3", 6}, {"L_HJC", 1}}},
+      {"addbio_opencap_subject4/MarkerData/walkingTO1.trc", 139, 100, 51, LengthUnit::kMetre, 0.0, 1.38, 144,
+       {{"r_thigh5", 128}, {"r_thigh3", 6}, {"L_thigh2", 4}, {"L_thigh4", 6}}},
+      {"addbio_opencap_subject4/MarkerData/DJ1.trc", 269, 100, 51, LengthUnit::kMetre, 0.0, 2.68, 4,
+       {{"r_5meta", 3}, {"r_toe", 1}}},
+      {"addbio_opencap_subject4/MarkerData/DJ2.trc", 271, 100, 51, LengthUnit::kMetre, 0.0, 2.70, 0, {}},
+      {"addbio_opencap_subject4/MarkerData/DJ3.trc", 256, 100, 51, LengthUnit::kMetre, 0.0, 2.55, 0, {}},
+      {"addbio_opencap_subject4/MarkerData/DJAsym1.trc", 250, 100, 51, LengthUnit::kMetre, 0.0, 2.49, 0, {}},
+      {"addbio_opencap_subject4/MarkerData/static1.trc", 517, 100, 55, LengthUnit::kMetre, 0.0, 5.16, 0, {}},
+  };
+  return facts;
+}
+
+TEST(Trc, EveryFileInTheSharedFolderReadsAsSourcesStates) {
+  LEGTRACK_REQUIRE_MOCAP_DIR(mocap);
+  int files_on_disk = 0;
+  for (const auto& entry : fs::recursive_directory_iterator(mocap)) {
+    files_on_disk += entry.path().extension() == ".trc" ? 1 : 0;
+  }
+  EXPECT_EQ(files_on_disk, static_cast<int>(TrcFacts().size())) << "a TRC in the shared folder has no entry here";
+  for (const auto& fact : TrcFacts()) {
+    SCOPED_TRACE(fact.path);
+    const MarkerRecording r = ReadTrc(mocap / fact.path);
+    EXPECT_EQ(r.NumFrames(), fact.frames);
+    EXPECT_EQ(r.frame_rate(), fact.rate);
+    EXPECT_EQ(r.NumMarkers(), fact.markers);
+    EXPECT_EQ(r.source_units(), fact.units);
+    EXPECT_EQ(r.source_format(), RecordingFormat::kTrc);
+    EXPECT_EQ(r.source_up_axis(), UpAxis::kY);
+    EXPECT_NEAR(r.times().front(), fact.first_time, 1e-9);
+    EXPECT_NEAR(r.times().back(), fact.last_time, 1e-9);
+    EXPECT_EQ(r.NumMissingSamples(), fact.missing_samples);
+    for (const auto& [name, missing] : fact.missing_by_marker) {
+      EXPECT_EQ(r.NumFrames() - r.NumValidFrames(r.RequireMarker(name)), missing) << name;
+    }
+    // Physically plausible in metres: every valid marker within a 10 m box.
+    for (int f = 0; f < r.NumFrames(); ++f) {
+      for (int m = 0; m < r.NumMarkers(); ++m) {
+        if (r.IsValid(f, m)) {
+          ASSERT_LT(r.Position(f, m).norm(), 10.0) << r.marker_names()[m];
+        }
+      }
+    }
+  }
+}
+
+TEST(Trc, YUpFilesBecomeZUpWithFeetNearTheFloor) {
+  LEGTRACK_REQUIRE_MOCAP_DIR(mocap);
+  // OpenSim's Y-up ground: heel markers at file y ~ 0.04-0.1 m, pelvis ~ 1 m. In our world z is up.
+  const MarkerRecording walk = ReadTrc(mocap / "opensim_subject01_walk/subject01_walk1.trc");
+  const int asis = walk.RequireMarker("R.ASIS");
+  const int heel = walk.RequireMarker("R.Heel");
+  EXPECT_NEAR(walk.Position(0, asis).z(), 1.05527502, 1e-9);  // file y 1055.27502 mm
+  EXPECT_NEAR(walk.Position(0, asis).x(), 0.61724762, 1e-9);  // file x
+  EXPECT_NEAR(walk.Position(0, asis).y(), -0.17078198, 1e-9);  // minus file z
+  for (int f = 0; f < walk.NumFrames(); ++f) {
+    EXPECT_GT(walk.Position(f, heel).z(), 0.0);
+    EXPECT_LT(walk.Position(f, heel).z(), 0.4);  // the heel rises ~0.32 m in swing
+    EXPECT_GT(walk.Position(f, asis).z(), 0.9);
+  }
+  // The right ASIS lies to the right of the left one: world y (left) is smaller.
+  EXPECT_LT(walk.Position(0, asis).y(), walk.Position(0, walk.RequireMarker("L.ASIS")).y());
+
+  // The same in a metre file (addbio): units are read, not assumed.
+  const MarkerRecording addbio = ReadTrc(mocap / "addbio_opencap_subject4/MarkerData/walking1.trc");
+  EXPECT_NEAR(addbio.Position(0, addbio.RequireMarker("C7")).z(), 1.41067, 1e-12);
+  EXPECT_NEAR(addbio.Position(0, addbio.RequireMarker("L_5meta")).z(), 0.039537, 1e-12);
+
+  // up_axis z keeps the file's axes.
+  TrcReadOptions z_up;
+  z_up.up_axis = UpAxis::kZ;
+  const MarkerRecording raw = ReadTrc(mocap / "opensim_subject01_walk/subject01_walk1.trc", z_up);
+  EXPECT_NEAR(raw.Position(0, asis).y(), 1.05527502, 1e-9);
+  EXPECT_EQ(raw.source_up_axis(), UpAxis::kZ);
+}
+
+TEST(Trc, HeaderVariantsAreRead) {
+  LEGTRACK_REQUIRE_MOCAP_DIR(mocap);
+  // Double tabs between header values and space-padded numbers (Rajagopal walk).
+  const MarkerRecording walk = ReadTrc(mocap / "rajagopal_walk_subject11/motion_capture_walk.trc");
+  EXPECT_EQ(walk.marker_names().front(), "R.Shoulder");
+  EXPECT_EQ(walk.marker_names().back(), "L.Toe");
+  // Frame numbers from the Frame# column, starting at 23 (Rajagopal run).
+  const MarkerRecording run = ReadTrc(mocap / "rajagopal_run_subject/motion_capture_run.trc");
+  EXPECT_EQ(run.frame_numbers().front(), 23);
+  EXPECT_EQ(run.frame_numbers().back(), 532);
+  EXPECT_EQ(run.metadata().at("trc.OrigDataStartFrame"), "23");
+  // Trailing tabs on every header line, a tab-only line 6, "     mm" (static_run).
+  const MarkerRecording static_run = ReadTrc(mocap / "rajagopal_run_subject/static_run.trc");
+  EXPECT_EQ(static_run.marker_names().front(), "LASI");
+  EXPECT_TRUE(static_run.HasMarker("RKJC"));
+  // Names preceded by empty cells and "NaN" gaps (OpenSim's own writer, std_walking2_markers.trc).
+  const MarkerRecording std_walk = ReadTrc(mocap / "opensim_core_c3d_walking2/std_walking2_markers.trc");
+  EXPECT_EQ(std_walk.marker_names().front(), "RTH1");
+  EXPECT_EQ(std_walk.marker_names().back(), "RKJC");
+  EXPECT_FALSE(std_walk.IsValid(0, 0));
+}
+
+MarkerRecording SmallRecording() {
+  MarkerRecording r({"A", "B.knee", "c_3"}, 120.0, 4);
+  for (int f = 0; f < 4; ++f) {
+    r.SetTime(f, 0.5 + f / 120.0);
+    r.SetFrameNumber(f, 60 + f);
+    for (int m = 0; m < 3; ++m) r.SetPosition(f, m, Eigen::Vector3d(0.1 * f + m, -1.0 / 3.0 * m, 1e-7 + f * 0.123456789));
+  }
+  r.SetMissing(1, 1);
+  r.SetPosition(2, 0, Eigen::Vector3d(1.0, kNaN, 2.0));  // partly missing -> missing
+  return r;
+}
+
+void ExpectEqualRecordings(const MarkerRecording& a, const MarkerRecording& b, double tolerance) {
+  ASSERT_EQ(a.marker_names(), b.marker_names());
+  ASSERT_EQ(a.NumFrames(), b.NumFrames());
+  EXPECT_EQ(a.frame_rate(), b.frame_rate());
+  for (int f = 0; f < a.NumFrames(); ++f) {
+    if (tolerance == 0) {
+      ASSERT_EQ(a.Time(f), b.Time(f)) << "frame " << f;
+    } else {
+      ASSERT_NEAR(a.Time(f), b.Time(f), tolerance * std::max(1.0, std::fabs(a.Time(f))));
+    }
+  }
+  EXPECT_EQ(a.frame_numbers(), b.frame_numbers());
+  for (int f = 0; f < a.NumFrames(); ++f) {
+    for (int m = 0; m < a.NumMarkers(); ++m) {
+      ASSERT_EQ(a.IsValid(f, m), b.IsValid(f, m)) << "frame " << f << " marker " << a.marker_names()[m];
+      if (!a.IsValid(f, m)) continue;
+      for (int k = 0; k < 3; ++k) {
+        if (tolerance == 0) {
+          ASSERT_EQ(a.Position(f, m)[k], b.Position(f, m)[k]) << "frame " << f << " marker " << m << " axis " << k;
+        } else {
+          ASSERT_NEAR(a.Position(f, m)[k], b.Position(f, m)[k], tolerance * std::max(1.0, std::fabs(a.Position(f, m)[k])));
+        }
+      }
+    }
+  }
+}
+
+TEST(Trc, WriteThenReadIsExactInMetres) {
+  const fs::path dir = TempDir("roundtrip");
+  const MarkerRecording original = SmallRecording();
+  EXPECT_FALSE(original.IsValid(2, 0));
+  EXPECT_EQ(original.NumMissingSamples(), 2);
+  WriteTrc(dir / "small.trc", original);
+  const MarkerRecording back = ReadTrc(dir / "small.trc");
+  ExpectEqualRecordings(original, back, 0.0);
+  EXPECT_EQ(back.source_units(), LengthUnit::kMetre);
+
+  // The header is OpenSim's 5-line layout, tab-separated.
+  const std::string text = ReadBytes(dir / "small.trc");
+  EXPECT_THAT(text, HasSubstr("PathFileType\t4\t(X/Y/Z)\tsmall.trc\n"));
+  EXPECT_THAT(text, HasSubstr("DataRate\tCameraRate\tNumFrames\tNumMarkers\tUnits\tOrigDataRate\t"
+                              "OrigDataStartFrame\tOrigNumFrames\n120\t120\t4\t3\tm\t120\t60\t4\n"));
+  EXPECT_THAT(text, HasSubstr("Frame#\tTime\tA\t\t\tB.knee\t\t\tc_3\t\t\n\t\tX1\tY1\tZ1\tX2\tY2\tZ2\tX3\tY3\tZ3\n\n"));
+}
+
+TEST(Trc, RealFilesRoundTripExactlyAndInMillimetresToAFewUlp) {
+  LEGTRACK_REQUIRE_MOCAP_DIR(mocap);
+  const fs::path dir = TempDir("roundtrip_real");
+  for (const char* name : {"addbio_opencap_subject4/MarkerData/walkingTO1.trc", "rajagopal_run_subject/motion_capture_run.trc"}) {
+    SCOPED_TRACE(name);
+    const MarkerRecording original = ReadTrc(mocap / name);
+    WriteTrc(dir / "m.trc", original);
+    ExpectEqualRecordings(original, ReadTrc(dir / "m.trc"), 0.0);
+    TrcWriteOptions mm;
+    mm.units = LengthUnit::kMillimetre;
+    WriteTrc(dir / "mm.trc", original, mm);
+    ExpectEqualRecordings(original, ReadTrc(dir / "mm.trc"), 4e-16);
+  }
+}
+
+TEST(Trc, ZUpWriteKeepsWorldAxes) {
+  const fs::path dir = TempDir("zup");
+  TrcWriteOptions options;
+  options.up_axis = UpAxis::kZ;
+  options.decimals = 6;
+  WriteTrc(dir / "z.trc", SmallRecording(), options);
+  TrcReadOptions read;
+  read.up_axis = UpAxis::kZ;
+  ExpectEqualRecordings(SmallRecording(), ReadTrc(dir / "z.trc", read), 1e-6);
+  // Read with the default (Y up) the same numbers are rotated: world z = file y.
+  const MarkerRecording rotated = ReadTrc(dir / "z.trc");
+  EXPECT_NEAR(rotated.Position(0, 2).z(), SmallRecording().Position(0, 2).y(), 1e-6);
+}
+
+TEST(Trc, ReadMarkerRecordingChoosesTheReaderByExtension) {
+  const fs::path dir = TempDir("by_extension");
+  WriteTrc(dir / "a.TRC", SmallRecording());
+  EXPECT_EQ(ReadMarkerRecording(dir / "a.TRC").NumFrames(), 4);
+  WriteBytes(dir / "a.csv", "x\n");
+  EXPECT_THAT(ErrorOf([&] { ReadMarkerRecording(dir / "a.csv"); }), HasSubstr("unknown marker file extension '.csv'"));
+}
+
+std::string SmallTrcText() {
+  return "PathFileType\t4\t(X/Y/Z)\tbad.trc\n"
+         "DataRate\tCameraRate\tNumFrames\tNumMarkers\tUnits\tOrigDataRate\tOrigDataStartFrame\tOrigNumFrames\n"
+         "100\t100\t3\t2\tmm\t100\t1\t3\n"
+         "Frame#\tTime\tA\t\t\tB\t\t\n"
+         "\t\tX1\tY1\tZ1\tX2\tY2\tZ2\n"
+         "\n"
+         "1\t0.00\t1\t2\t3\t4\t5\t6\n"
+         "2\t0.01\t1\t2\t3\t4\t5\t6\n"
+         "3\t0.02\t1\t2\t3\t4\t5\t6\n";
+}
+
+// Replaces the first occurrence of `from` (which must be present).
+void Replace(std::string* text, const std::string& from, const std::string& to) {
+  const size_t at = text->find(from);
+  ASSERT_NE(at, std::string::npos) << from;
+  text->replace(at, from.size(), to);
+}
+
+TEST(Trc, SpacesGapsAndShortRowsAreRead) {
+  const fs::path dir = TempDir("variants");
+  std::string text = SmallTrcText();
+  // Space-separated row, an empty cell, a row that leaves out the last marker.
+  Replace(&text, "1\t0.00\t1\t2\t3\t4\t5\t6", "1  0.00 1 2 3   4 5 6");
+  Replace(&text, "2\t0.01\t1\t2\t3", "2\t0.01\t1\t\t3");
+  Replace(&text, "3\t0.02\t1\t2\t3\t4\t5\t6", "3\t0.02\t1\t2\t3");
+  WriteBytes(dir / "v.trc", text);
+  const MarkerRecording r = ReadTrc(dir / "v.trc");
+  ASSERT_EQ(r.NumFrames(), 3);
+  EXPECT_TRUE(r.IsValid(0, 0));
+  EXPECT_TRUE(r.IsValid(0, 1));
+  EXPECT_NEAR(r.Position(0, 1).z(), 0.005, 1e-15);  // file y 5 mm -> world z
+  EXPECT_FALSE(r.IsValid(1, 0));
+  EXPECT_TRUE(r.IsValid(1, 1));
+  EXPECT_TRUE(r.IsValid(2, 0));
+  EXPECT_FALSE(r.IsValid(2, 1));
+  TrcReadOptions strict;
+  strict.allow_short_rows = false;
+  EXPECT_THAT(ErrorOf([&] { ReadTrc(dir / "v.trc", strict); }), HasSubstr("v.trc line 9: ragged row: 5 cells"));
+}
+
+TEST(Trc, RaggedRowNamesFileAndLine) {
+  const fs::path dir = TempDir("ragged");
+  std::string text = SmallTrcText();
+  Replace(&text, "2\t0.01\t1\t2\t3\t4\t5\t6", "2\t0.01\t1\t2\t3\t4\t5");
+  WriteBytes(dir / "ragged.trc", text);
+  const std::string error = ErrorOf([&] { ReadTrc(dir / "ragged.trc"); });
+  EXPECT_THAT(error, HasSubstr((dir / "ragged.trc").string() + " line 8: ragged row: 7 cells, expected 8"));
+  // Too many cells is ragged too.
+  text = SmallTrcText();
+  Replace(&text, "3\t0.02\t1\t2\t3\t4\t5\t6", "3\t0.02\t1\t2\t3\t4\t5\t6\t7");
+  WriteBytes(dir / "long.trc", text);
+  EXPECT_THAT(ErrorOf([&] { ReadTrc(dir / "long.trc"); }), HasSubstr("long.trc line 9: ragged row: 9 cells"));
+}
+
+TEST(Trc, UnknownUnitsNameFileAndLine) {
+  const fs::path dir = TempDir("units");
+  std::string text = SmallTrcText();
+  Replace(&text, "\tmm\t", "\tinch\t");
+  WriteBytes(dir / "inch.trc", text);
+  EXPECT_THAT(ErrorOf([&] { ReadTrc(dir / "inch.trc"); }),
+              HasSubstr((dir / "inch.trc").string() + " line 3: unknown units 'inch'"));
+  // Other units are converted.
+  text = SmallTrcText();
+  Replace(&text, "\tmm\t", "\tcm\t");
+  WriteBytes(dir / "cm.trc", text);
+  EXPECT_NEAR(ReadTrc(dir / "cm.trc").Position(0, 0).z(), 0.02, 1e-15);
+}
+
+TEST(Trc, OtherBadInputIsAClearError) {
+  const fs::path dir = TempDir("bad");
+  auto error_for = [&](const std::string& from, const std::string& to) {
+    std::string text = SmallTrcText();
+    Replace(&text, from, to);
+    WriteBytes(dir / "b.trc", text);
+    return ErrorOf([&] { ReadTrc(dir / "b.trc"); });
+  };
+  EXPECT_THAT(error_for("PathFileType", "Path"), HasSubstr("b.trc line 1: not a TRC file"));
+  EXPECT_THAT(error_for("\t2\tmm", "\t3\tmm"), HasSubstr("b.trc line 4: line 4 names 2 markers but NumMarkers"));
+  EXPECT_THAT(error_for("\tB\t", "\tA\t"), HasSubstr("marker name 'A' appears twice"));
+  EXPECT_THAT(error_for("\t5\t6\n3", "\tfive\t6\n3"), HasSubstr("b.trc line 8, column 7 (B Y): 'five' is not a number"));
+  EXPECT_THAT(error_for("100\t100\t3", "100\t100\t4"), HasSubstr("NumFrames 4 but the file has 3 data rows"));
+  EXPECT_THAT(error_for("Units\t", "Unit\t"), HasSubstr("b.trc line 2: the TRC header has no 'Units' key"));
+  EXPECT_THAT(ErrorOf([&] { ReadTrc(dir / "absent.trc"); }), HasSubstr("absent.trc"));
+}
+
+TEST(Trc, WriterRejectsBadRecordingsAndWritesNothing) {
+  const fs::path dir = TempDir("bad_write");
+  MarkerRecording tab({"with\ttab"}, 100.0, 1);
+  EXPECT_THAT(ErrorOf([&] { WriteTrc(dir / "tab.trc", tab); }), HasSubstr("cannot be written"));
+  MarkerRecording no_rate({"A"}, 0.0, 1);
+  EXPECT_THAT(ErrorOf([&] { WriteTrc(dir / "rate.trc", no_rate); }), HasSubstr("frame rate"));
+  MarkerRecording bad_time({"A"}, 100.0, 2);
+  bad_time.SetTime(1, kNaN);
+  EXPECT_THAT(ErrorOf([&] { WriteTrc(dir / "time.trc", bad_time); }), HasSubstr("non-finite time"));
+  EXPECT_TRUE(fs::is_empty(dir));
+}
+
+TEST(MarkerRecording, LooksUpByNameAndRejectsDuplicates) {
+  const MarkerRecording r = SmallRecording();
+  EXPECT_EQ(r.MarkerIndex("B.knee"), 1);
+  EXPECT_EQ(r.MarkerIndex("b.knee"), -1);  // exact names; aliases belong to the marker sets
+  EXPECT_THAT(ErrorOf([&] { r.RequireMarker("RASI"); }), HasSubstr("no marker named 'RASI' (markers present: A B.knee c_3)"));
+  EXPECT_THAT(ErrorOf([] { MarkerRecording({"A", "A"}, 1.0, 1); }), HasSubstr("appears twice"));
+  EXPECT_EQ(r.NumValidFrames(1), 3);
+  EXPECT_EQ(StringToUpAxis("Z"), UpAxis::kZ);
+  EXPECT_EQ(UpAxisToString(UpAxis::kAuto), "auto");
+  EXPECT_THAT(ErrorOf([] { StringToUpAxis("x"); }), HasSubstr("'x' is not an up axis"));
+  EXPECT_EQ(StringToPointKind(PointKindToString(PointKind::kPower)), PointKind::kPower);
+  // The Y-up rotation is proper (det +1) and maps file y to world z.
+  const Eigen::Matrix3d R = WorldFromFileAxes(UpAxis::kY);
+  EXPECT_DOUBLE_EQ(R.determinant(), 1.0);
+  EXPECT_TRUE((R * Eigen::Vector3d::UnitY()).isApprox(Eigen::Vector3d::UnitZ()));
+}
+
+}  // namespace
+}  // namespace legtrack
