@@ -10,6 +10,7 @@
 #include <optional>
 #include <vector>
 
+#include "capture/file_bytes.h"
 #include "core/atomic_file.h"
 #include "core/csv.h"
 #include "core/error.h"
@@ -323,7 +324,7 @@ C3dProcessor StringToC3dProcessor(const std::string& text) {
 }
 
 MarkerRecording ReadC3d(const std::filesystem::path& path, const C3dReadOptions& options) {
-  const std::string bytes = ReadFileToString(path);
+  const std::string bytes = capture_internal::ReadFileBytes(path);
   return ParseC3d(bytes, path, options);
 }
 
@@ -434,7 +435,13 @@ MarkerRecording ParseC3d(std::string_view bytes, const std::filesystem::path& so
   const std::optional<double> analog_rate = parameters.FirstFloat("ANALOG", "RATE");
   long analog_samples = header_analog_samples;
   if (analog_samples == 0 && analog_rate && std::isfinite(*analog_rate) && *analog_rate > 0) {
-    analog_samples = std::lround(*analog_rate / rate);
+    const double ratio = *analog_rate / rate;
+    if (!(ratio < 65536)) {
+      ThrowInputError(name, "ANALOG:RATE " + FormatDouble(*analog_rate) + " Hz over the frame rate " +
+                                FormatDouble(rate) + " Hz is not a number of samples per frame",
+                      "The file is corrupt");
+    }
+    analog_samples = std::lround(ratio);
   }
   long analog_words = header_analog_words;
   if (analog_used) {
@@ -446,6 +453,14 @@ MarkerRecording ParseC3d(std::string_view bytes, const std::filesystem::path& so
                                 std::to_string(header_analog_words),
                       "The file is inconsistent; re-export it");
     }
+  }
+
+  // A recording holds at most 2^28 frames (over 12 days at 250 Hz); more means a corrupt frame count.
+  constexpr long kMaxFrames = 1L << 28;
+  if (num_frames > kMaxFrames) {
+    ThrowInputError(name, "the file claims " + std::to_string(num_frames) + " frames (first " +
+                              std::to_string(first_frame) + ")",
+                    "The frame numbers in the header or TRIAL parameters are corrupt");
   }
 
   // The data section must hold every frame.

@@ -9,6 +9,7 @@
 #include <string_view>
 #include <vector>
 
+#include "capture/file_bytes.h"
 #include "core/atomic_file.h"
 #include "core/csv.h"
 #include "core/error.h"
@@ -101,7 +102,7 @@ std::string Where(const std::filesystem::path& path, int line) {
 }  // namespace
 
 MarkerRecording ReadTrc(const std::filesystem::path& path, const TrcReadOptions& options) {
-  const std::string text = ReadFileToString(path);
+  const std::string text = capture_internal::ReadFileBytes(path);
   LineReader lines(text);
   std::string_view line;
   std::vector<std::string_view> cells;
@@ -219,7 +220,7 @@ MarkerRecording ReadTrc(const std::filesystem::path& path, const TrcReadOptions&
       }
     }
     double frame_number = 0.0;
-    if (!ParseCell(cells[0], &frame_number) || !std::isfinite(frame_number)) {
+    if (!ParseCell(cells[0], &frame_number) || !(std::fabs(frame_number) < 2e9)) {
       ThrowInputError(Where(path, line_number) + ", column 1 (Frame#)",
                       "'" + std::string(cells[0]) + "' is not a frame number");
     }
