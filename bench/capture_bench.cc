@@ -38,6 +38,21 @@ void BM_ReadC3dWalking2(benchmark::State& state) {
 }
 BENCHMARK(BM_ReadC3dWalking2)->Unit(benchmark::kMillisecond);
 
+// Parsing only (file already in memory), walking2.c3d.
+void BM_ParseC3dWalking2(benchmark::State& state) {
+  const auto path = MocapFile("opensim_core_c3d_walking2/walking2.c3d");
+  if (path.empty()) return SkipNoData(state);
+  const std::string bytes = ReadFileToString(path);
+  int64_t frames = 0;
+  for (auto _ : state) {
+    const MarkerRecording r = ParseC3d(bytes, path);
+    frames += r.NumFrames();
+    benchmark::DoNotOptimize(r.Position(0, 0));
+  }
+  state.SetItemsProcessed(frames);
+}
+BENCHMARK(BM_ParseC3dWalking2)->Unit(benchmark::kMillisecond);
+
 // Parsing only (file already in memory), Vicon PiG trial with 193 points incl. angles.
 void BM_ParseC3dViconPiG(benchmark::State& state) {
   const auto path = MocapFile("vicon_pig_BELT_C/PiG_Motion-FlatFoot-Full.c3d");

@@ -642,5 +642,30 @@ TEST(C3dReal, WrongProcessorTypeByteIsAnError) {
   EXPECT_THAT(ErrorOf([&] { ReadC3d(patched); }), HasSubstr(patched.string()));
 }
 
+TEST(C3dReal, DamagedViconParametersGiveInputErrorsOrARecording) {
+  LEGTRACK_REQUIRE_MOCAP_DIR(mocap);
+  const std::string good = ReadBytes(mocap / "vicon_pig_flatFoot/PiG_Calibration3_FF.c3d");
+  std::mt19937 rng(2024);
+  std::uniform_int_distribution<size_t> where(0, std::min<size_t>(good.size() - 1, 512 * 18));
+  std::uniform_int_distribution<int> value(0, 255);
+  int rejected = 0;
+  for (int trial = 0; trial < 400; ++trial) {
+    std::string bad = good;
+    for (int k = 0; k < 1 + trial % 3; ++k) bad[where(rng)] = static_cast<char>(value(rng));
+    try {
+      ParseC3d(bad, "damaged.c3d");
+    } catch (const InputError& e) {
+      ++rejected;
+      EXPECT_THAT(e.what(), HasSubstr("damaged.c3d"));
+    }
+  }
+  EXPECT_GT(rejected, 0);
+  // Every truncation of the real file inside its header, parameters or data is an error.
+  for (size_t length : {size_t{0}, size_t{511}, size_t{512}, size_t{515}, size_t{2000}, size_t{9000}, good.size() / 2,
+                        good.size() - 600}) {
+    EXPECT_THAT(ErrorOf([&] { ParseC3d(good.substr(0, length), "cut.c3d"); }), HasSubstr("cut.c3d")) << length;
+  }
+}
+
 }  // namespace
 }  // namespace legtrack
