@@ -37,7 +37,7 @@ add_subdirectory(render)
 add_subdirectory(calib)
 add_subdirectory(model)
 add_subdirectory(prior)
-add_subdirectory(apps)
+add_subdirectory(capture)
 
 if(LEGTRACK_BUILD_TESTS)
   add_subdirectory(tests)
