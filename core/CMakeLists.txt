@@ -13,6 +13,8 @@ legtrack_add_library(core
     joints.cc
     log.cc
     progress.cc
+    rig.cc
+    rig_io.cc
     rigid.cc
     yaml_io.cc
   PUBLIC_DEPS Eigen3::Eigen yaml-cpp Threads::Threads

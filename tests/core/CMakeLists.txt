@@ -3,6 +3,7 @@ legtrack_add_test(core_test
     camera_test.cc
     io_test.cc
     progress_test.cc
+    rig_io_test.cc
     rigid_test.cc
   # OpenCV is the reference for the camera model here only; core itself is Eigen-only.
   DEPS legtrack::core opencv_core opencv_calib3d

@@ -1,0 +1,152 @@
+#include "core/rig_io.h"
+
+#include <filesystem>
+#include <fstream>
+
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+
+#include "core/atomic_file.h"
+#include "core/error.h"
+
+namespace legtrack {
+namespace {
+
+using ::testing::HasSubstr;
+namespace fs = std::filesystem;
+
+template <typename F>
+std::string ErrorOf(F&& f) {
+  try {
+    f();
+  } catch (const InputError& e) {
+    return e.what();
+  }
+  return "(no error)";
+}
+
+Camera MakeCamera(const std::string& name, double angle) {
+  Camera camera;
+  camera.name = name;
+  camera.width = 640;
+  camera.height = 480;
+  camera.fx = 659.2374812;
+  camera.fy = 659.2374812 * (1.0 + 1e-4);
+  camera.cx = 319.5 + 0.1 * angle;
+  camera.cy = 239.5 - 1.0 / 3.0;
+  camera.distortion = {-0.1, 0.05, 2e-4, -1e-4, 1.0 / 7.0e3};
+  camera.cam_from_world = Rigid3d::FromRotationVector(Eigen::Vector3d(0.1, angle, -0.2), Eigen::Vector3d(0.3, -1.0 / 3.0, 3.5));
+  return camera;
+}
+
+Rig MakeRig() {
+  Rig rig;
+  rig.cameras = {MakeCamera("cam1", 0.3), MakeCamera("cam2", 1.9), MakeCamera("cam3", -2.1)};
+  rig.world = {WorldFrameKind::kFloor, "cube bottom face on the floor, origin at its centre"};
+  rig.summary = {{"cam1", 0.213, 1234}, {"cam2", 1.0 / 3.0, 0}, {"cam3", 0.0, 17}};
+  return rig;
+}
+
+void ExpectSameCamera(const Camera& a, const Camera& b) {
+  EXPECT_EQ(a.name, b.name);
+  EXPECT_EQ(a.width, b.width);
+  EXPECT_EQ(a.height, b.height);
+  EXPECT_EQ(a.IntrinsicsVector(), b.IntrinsicsVector());
+  EXPECT_EQ(a.cam_from_world.rotation, b.cam_from_world.rotation);
+  EXPECT_EQ(a.cam_from_world.translation, b.cam_from_world.translation);
+}
+
+TEST(RigIo, RoundTripIsExactAndStable) {
+  const Rig rig = MakeRig();
+  const fs::path dir = fs::temp_directory_path() / "legtrack_rig_io_test";
+  fs::remove_all(dir);
+  WriteRig(dir / "rig.yaml", rig);
+  const Rig back = ReadRig(dir / "rig.yaml");
+  ASSERT_EQ(back.cameras.size(), rig.cameras.size());
+  for (size_t i = 0; i < rig.cameras.size(); ++i) ExpectSameCamera(back.cameras[i], rig.cameras[i]);
+  EXPECT_EQ(back.world, rig.world);
+  EXPECT_EQ(back.summary, rig.summary);
+  // Writing what was read gives the same bytes.
+  EXPECT_EQ(RigToYaml(back), ReadFileToString(dir / "rig.yaml"));
+}
+
+TEST(RigIo, SummaryIsOptionalAndWorldDescriptionToo) {
+  const Rig rig = ParseRig(
+      "cameras:\n"
+      "  - {name: a, image_size: [640, 480], K: [600, 600, 319.5, 239.5], dist: [0, 0, 0, 0, 0],\n"
+      "     R: [1, 0, 0, 0, 1, 0, 0, 0, 1], t: [0, 0, 2]}\n"
+      "world: {frame: target}\n",
+      "rig.yaml");
+  ASSERT_EQ(rig.cameras.size(), 1u);
+  EXPECT_EQ(rig.world.kind, WorldFrameKind::kTarget);
+  EXPECT_EQ(rig.world.description, "");
+  EXPECT_TRUE(rig.summary.empty());
+  EXPECT_EQ(rig.Find("a"), &rig.cameras[0]);
+  EXPECT_EQ(rig.Find("b"), nullptr);
+  // And without a summary the writer writes none.
+  EXPECT_THAT(RigToYaml(rig), ::testing::Not(HasSubstr("summary")));
+}
+
+
+constexpr const char* kCameraA =
+    "  - name: a\n"
+    "    image_size: [640, 480]\n"
+    "    K: [600, 600, 319.5, 239.5]\n"
+    "    dist: [0, 0, 0, 0, 0]\n"
+    "    R: [1, 0, 0, 0, 1, 0, 0, 0, 1]\n"
+    "    t: [0, 0, 2]\n";
+
+TEST(RigIo, DuplicateCameraNameNamesBothLines) {
+  const std::string text = std::string("cameras:\n") + kCameraA + kCameraA + "world: {frame: floor}\n";
+  const std::string message = ErrorOf([&] { ParseRig(text, "rig.yaml"); });
+  EXPECT_THAT(message, HasSubstr("rig.yaml:8:"));  // the second entry's name
+  EXPECT_THAT(message, HasSubstr("camera name 'a' is used twice (first at rig.yaml:2:"));
+}
+
+TEST(RigIo, BadInputNamesPositionAndWhatToDo) {
+  const std::string cameras = std::string("cameras:\n") + kCameraA;
+  EXPECT_THAT(ErrorOf([&] { ParseRig(cameras, "rig.yaml"); }), HasSubstr("missing key 'world'"));
+  EXPECT_THAT(ErrorOf([&] { ParseRig(cameras + "world: {frame: ceiling}\n", "rig.yaml"); }),
+              HasSubstr("rig.yaml:8:9 (key 'world.frame'): unknown world frame 'ceiling'. Use one of: floor"));
+  EXPECT_THAT(ErrorOf([&] { ParseRig("cameras: []\nworld: {frame: floor}\n", "rig.yaml"); }),
+              HasSubstr("the camera list is empty"));
+  EXPECT_THAT(ErrorOf([&] {
+                ParseRig(cameras + "world: {frame: floor}\nsummary:\n  b: {rms_px: 0.2, observations: 3}\n", "rig.yaml");
+              }),
+              HasSubstr("rig.yaml:10:3 (key 'summary.b'): summary for camera 'b', which is not in the camera list"));
+  EXPECT_THAT(ErrorOf([&] {
+                ParseRig(cameras + "world: {frame: floor}\nsummary:\n  a: {rms_px: -1, observations: 3}\n", "rig.yaml");
+              }),
+              HasSubstr("(key 'summary.a.rms_px'): rms_px must be a finite number >= 0"));
+  EXPECT_THAT(ErrorOf([&] {
+                ParseRig(cameras + "world: {frame: floor}\nsummary:\n  a: {rms_px: 1, observations: -3}\n", "rig.yaml");
+              }),
+              HasSubstr("observations must be >= 0"));
+  EXPECT_THAT(ErrorOf([&] { ParseRig(cameras + "world: {frame: floor}\nextra: 1\n", "rig.yaml"); }),
+              HasSubstr("rig.yaml:9:1: unknown key 'extra'"));
+  EXPECT_THAT(ErrorOf([&] { ParseRig(cameras + "world: {frame: floor, up: z}\n", "rig.yaml"); }),
+              HasSubstr("unknown key 'world.up'"));
+}
+
+TEST(Rig, ValidateFindsDuplicatesAndBadSummaries) {
+  Rig rig = MakeRig();
+  EXPECT_EQ(rig.Validate(), "");
+  EXPECT_EQ(rig.IndexOf("cam3"), 2);
+  EXPECT_EQ(rig.CameraNames(), (std::vector<std::string>{"cam1", "cam2", "cam3"}));
+  rig.cameras[2].name = "cam1";
+  EXPECT_THAT(rig.Validate(), HasSubstr("duplicate camera name 'cam1'"));
+  rig = MakeRig();
+  rig.summary.push_back({"cam1", 0.1, 1});
+  EXPECT_THAT(rig.Validate(), HasSubstr("two summary entries for camera 'cam1'"));
+  EXPECT_THAT(Rig().Validate(), HasSubstr("no cameras"));
+}
+
+TEST(Rig, WorldFrameKindStringsRoundTrip) {
+  for (WorldFrameKind kind : {WorldFrameKind::kFloor, WorldFrameKind::kTarget, WorldFrameKind::kCamera}) {
+    EXPECT_EQ(StringToWorldFrameKind(WorldFrameKindToString(kind)), kind);
+  }
+  EXPECT_THROW(StringToWorldFrameKind("up"), InputError);
+}
+
+}  // namespace
+}  // namespace legtrack
