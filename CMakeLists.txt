@@ -35,6 +35,7 @@ endif()
 add_subdirectory(core)
 add_subdirectory(model)
 add_subdirectory(prior)
+add_subdirectory(capture)
 add_subdirectory(apps)
 
 if(LEGTRACK_BUILD_TESTS)

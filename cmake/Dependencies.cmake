@@ -1,11 +1,11 @@
 # Every third-party lookup of the project, in one place. Targets used downstream:
 #   Eigen3::Eigen  Ceres::ceres  flann::flann_cpp  yaml-cpp  apriltag::apriltag apriltag::apriltag-utils
-#   opencv_core opencv_imgproc opencv_calib3d opencv_imgcodecs ...  GTest::gtest_main  benchmark::benchmark
+#   opencv_core opencv_imgproc opencv_calib3d opencv_imgcodecs opencv_videoio ...  GTest::gtest_main  benchmark::benchmark
 #   legtrack_pcl (an interface target with PCL's include dirs, definitions and libraries)
 
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)
 find_package(yaml-cpp REQUIRED)
-find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc calib3d imgcodecs)
+find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc calib3d imgcodecs videoio)
 find_package(flann CONFIG REQUIRED)
 find_package(Threads REQUIRED)
 

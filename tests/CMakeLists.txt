@@ -1,2 +1,3 @@
 # Tests mirror the library folders.
 add_subdirectory(core)
+add_subdirectory(capture)

@@ -1,0 +1,180 @@
+#include "capture/session_io.h"
+
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+#include <opencv2/core.hpp>
+#include <opencv2/videoio.hpp>
+
+#include "core/error.h"
+
+namespace legtrack {
+namespace {
+
+using ::testing::HasSubstr;
+namespace fs = std::filesystem;
+
+template <typename F>
+std::string ErrorOf(F&& f) {
+  try {
+    f();
+  } catch (const InputError& e) {
+    return e.what();
+  }
+  return "(no error)";
+}
+
+fs::path TempDir(const std::string& name) {
+  const fs::path dir = fs::temp_directory_path() / ("legtrack_session_io_test_" + name);
+  fs::remove_all(dir);
+  fs::create_directories(dir);
+  return dir;
+}
+
+// A frame that differs from every other frame and has texture, edges and smooth areas.
+ImageU8 TestFrame(int width, int height, int index) {
+  ImageU8 image(width, height, 3);
+  for (int y = 0; y < height; ++y) {
+    for (int x = 0; x < width; ++x) {
+      image.At(x, y, 0) = static_cast<std::uint8_t>((x + 3 * index) & 255);
+      image.At(x, y, 1) = static_cast<std::uint8_t>((y * 2 + index * 17) & 255);
+      image.At(x, y, 2) = ((x / 8 + y / 8 + index) % 2) ? 200 : 40;
+    }
+  }
+  return image;
+}
+
+cv::Mat AsMat(const ImageU8& image) {
+  return cv::Mat(image.height, image.width, CV_8UC(image.channels), const_cast<std::uint8_t*>(image.data.data()));
+}
+
+// Writes `count` frames with cv::VideoWriter (ffmpeg backend); false if this OpenCV cannot encode it.
+bool WriteVideo(const fs::path& path, const char* fourcc, int width, int height, int count) {
+  cv::VideoWriter writer(path.string(), cv::CAP_FFMPEG, cv::VideoWriter::fourcc(fourcc[0], fourcc[1], fourcc[2], fourcc[3]),
+                         60.0, cv::Size(width, height), true);
+  if (!writer.isOpened()) return false;
+  for (int i = 0; i < count; ++i) writer.write(AsMat(TestFrame(width, height, i)));
+  writer.release();
+  return true;
+}
+
+double MeanAbsDifference(const ImageU8& a, const ImageU8& b) {
+  double sum = 0.0;
+  for (size_t i = 0; i < a.data.size(); ++i) sum += std::abs(int(a.data[i]) - int(b.data[i]));
+  return sum / a.data.size();
+}
+
+TEST(SessionIo, PngRoundTripIsExactInEveryColourMode) {
+  const fs::path dir = TempDir("png");
+  const ImageU8 colour = TestFrame(64, 48, 3);
+  SaveImage(dir / "c.png", colour);
+  EXPECT_EQ(LoadImage(dir / "c.png"), colour);
+  EXPECT_EQ(LoadImage(dir / "c.png", ColorMode::kBgr), colour);
+  const ImageU8 gray_of_colour = LoadImage(dir / "c.png", ColorMode::kGray);
+  EXPECT_EQ(gray_of_colour.channels, 1);
+  // OpenCV's weights: 0.114 B + 0.587 G + 0.299 R.
+  const double expected = 0.114 * colour.At(5, 7, 0) + 0.587 * colour.At(5, 7, 1) + 0.299 * colour.At(5, 7, 2);
+  EXPECT_NEAR(gray_of_colour.At(5, 7), expected, 1.0);
+
+  ImageU8 gray(31, 17, 1);
+  for (size_t i = 0; i < gray.data.size(); ++i) gray.data[i] = static_cast<std::uint8_t>(i * 7);
+  SaveImage(dir / "g.png", gray);
+  EXPECT_EQ(LoadImage(dir / "g.png"), gray);
+  const ImageU8 as_bgr = LoadImage(dir / "g.png", ColorMode::kBgr);
+  EXPECT_EQ(as_bgr.channels, 3);
+  EXPECT_EQ(as_bgr.At(4, 3, 2), gray.At(4, 3));
+}
+
+TEST(SessionIo, ImageErrorsNameThePath) {
+  const fs::path dir = TempDir("errors");
+  EXPECT_THAT(ErrorOf([&] { LoadImage(dir / "absent.png"); }), HasSubstr("absent.png: no such image file"));
+  std::ofstream(dir / "junk.png") << "not a png";
+  EXPECT_THAT(ErrorOf([&] { LoadImage(dir / "junk.png"); }), HasSubstr("junk.png: cannot decode the image"));
+  EXPECT_THAT(ErrorOf([&] { SaveImage(dir / "x.unknownext", ImageU8(4, 4, 1)); }),
+              HasSubstr("cannot encode an image as '.unknownext'"));
+  EXPECT_THAT(ErrorOf([&] { VideoReader reader(dir / "absent.mkv"); }), HasSubstr("no such video file"));
+  EXPECT_THAT(ErrorOf([&] { StringToColorMode("rgb"); }), HasSubstr("Use one of: as_stored, gray, bgr"));
+}
+
+TEST(SessionIo, Ffv1VideoReadsBackFrameExactlyInOrder) {
+  const fs::path dir = TempDir("ffv1");
+  const fs::path path = dir / "cam1.mkv";
+  ASSERT_TRUE(WriteVideo(path, "FFV1", 96, 64, 7)) << "this OpenCV cannot write FFV1 .mkv";
+  EXPECT_EQ(VideoReader::CountFrames(path), 7);
+  VideoReader reader(path, ColorMode::kBgr);
+  EXPECT_NEAR(reader.FrameRate(), 60.0, 1e-6);
+  ImageU8 frame;
+  for (int i = 0; i < 7; ++i) {
+    ASSERT_TRUE(reader.Read(&frame)) << "frame " << i;
+    EXPECT_EQ(frame, TestFrame(96, 64, i)) << "frame " << i << " is not byte-identical";
+  }
+  EXPECT_FALSE(reader.Read(&frame));
+  // Seeking backwards reopens and decodes forward.
+  ASSERT_TRUE(reader.SeekTo(4));
+  ASSERT_TRUE(reader.Read(&frame));
+  EXPECT_EQ(frame, TestFrame(96, 64, 4));
+  EXPECT_FALSE(reader.SeekTo(9));
+}
+
+TEST(SessionIo, MjpgVideoReadsBackWithinJpegTolerance) {
+  const fs::path dir = TempDir("mjpg");
+  const fs::path path = dir / "cam1.avi";
+  ASSERT_TRUE(WriteVideo(path, "MJPG", 96, 64, 5)) << "this OpenCV cannot write MJPG .avi";
+  EXPECT_EQ(VideoReader::CountFrames(path), 5);
+  VideoReader reader(path);
+  ImageU8 frame;
+  for (int i = 0; i < 5; ++i) {
+    ASSERT_TRUE(reader.Read(&frame));
+    ASSERT_TRUE(frame.SameShape(TestFrame(96, 64, i)));
+    // Each frame is nearest to its own original (decode order), and close to it in absolute terms.
+    const double own = MeanAbsDifference(frame, TestFrame(96, 64, i));
+    EXPECT_LT(own, 12.0) << "frame " << i;
+    EXPECT_LT(own, MeanAbsDifference(frame, TestFrame(96, 64, (i + 1) % 5))) << "frame " << i;
+  }
+}
+
+TEST(SessionIo, LoaderServesImagesAndVideoFramesOfOneSession) {
+  const fs::path dir = TempDir("loader");
+  SessionConfig config;
+  config.frame_pattern = "{frame:04d}.png";
+  config.first_frame = 1;
+  config.cameras = {{"cam1", 0.0, {3}, "", ""}, {"cam2", 0.0, {}, "", ""}};
+  WriteSessionConfig(dir / "session.yaml", config);
+  const FramePattern pattern = FramePattern::Parse(config.frame_pattern);
+  for (int frame : {1, 2, 4, 5}) SaveImage(dir / "cam1" / pattern.Format(frame), TestFrame(96, 64, 10 + frame));
+  ASSERT_TRUE(WriteVideo(dir / "cam2.mkv", "FFV1", 96, 64, 5));
+
+  const ImageSession session = OpenImageSession(dir);
+  EXPECT_TRUE(session.summary().IsComplete()) << session.summary().FullReport();
+  EXPECT_EQ(session.camera("cam2").source, FrameSourceKind::kVideo);
+  EXPECT_EQ(session.summary().ticks_all_cameras, 4);
+
+  Rig rig;
+  for (const char* name : {"cam1", "cam2"}) {
+    Camera camera;
+    camera.name = name;
+    camera.width = 96;
+    camera.height = 64;
+    rig.cameras.push_back(camera);
+  }
+  SessionFrameLoader loader(session, ColorMode::kAsStored, &rig);
+  EXPECT_EQ(loader.Load("cam1", 4), TestFrame(96, 64, 14));
+  // Video frame n is the (n - first_frame)-th decoded frame, in any order of requests.
+  EXPECT_EQ(loader.Load("cam2", 5), TestFrame(96, 64, 4));
+  EXPECT_EQ(loader.Load("cam2", 2), TestFrame(96, 64, 1));
+  EXPECT_EQ(loader.Load("cam2", 3), TestFrame(96, 64, 2));
+  EXPECT_THAT(ErrorOf([&] { loader.Load("cam1", 3); }),
+              HasSubstr("camera 'cam1' frame 3 does not exist: it is listed as dropped in session.yaml"));
+  EXPECT_THAT(ErrorOf([&] { loader.Load("cam3", 1); }), HasSubstr("the session has no camera 'cam3'"));
+
+  rig.cameras[0].width = 640;
+  SessionFrameLoader checked(session, ColorMode::kAsStored, &rig);
+  EXPECT_THAT(ErrorOf([&] { checked.Load("cam1", 1); }),
+              HasSubstr("image is 96x64 but the rig's camera 'cam1' has image_size [640, 64]"));
+}
+
+}  // namespace
+}  // namespace legtrack
