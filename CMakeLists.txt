@@ -36,6 +36,7 @@ add_subdirectory(core)
 add_subdirectory(model)
 add_subdirectory(prior)
 add_subdirectory(capture)
+add_subdirectory(sim)
 add_subdirectory(apps)
 
 if(LEGTRACK_BUILD_TESTS)
