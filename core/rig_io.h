@@ -15,7 +15,8 @@
 //   summary:                       # optional: calibration fit per camera
 //     cam1: {rms_px: 0.21, observations: 1234}
 //
-// Numbers are written in their shortest round-trip form, so WriteRig then ReadRig gives back exactly
+// Summary entries are written (and so reread) in camera order. Numbers are written in their shortest
+// round-trip form, so WriteRig then ReadRig gives back exactly
 // the same doubles, and writing that again gives the same bytes. From Python: yaml.safe_load gives
 // plain lists and dicts; with OpenCV, K and dist map to cv::Mat rows directly.
 #pragma once
