@@ -38,6 +38,7 @@ add_subdirectory(calib)
 add_subdirectory(model)
 add_subdirectory(prior)
 add_subdirectory(capture)
+add_subdirectory(sim)
 
 if(LEGTRACK_BUILD_TESTS)
   add_subdirectory(tests)

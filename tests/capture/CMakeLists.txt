@@ -1,1 +1,14 @@
-legtrack_add_test(capture_test SOURCES trc_test.cc c3d_test.cc DEPS legtrack::capture)
+legtrack_add_test(capture_test
+  SOURCES
+    c3d_test.cc
+    session_test.cc
+    trc_test.cc
+  DEPS legtrack::capture
+)
+
+# Images and video: a separate executable, as it links OpenCV's imgcodecs/videoio.
+legtrack_add_test(capture_io_test
+  SOURCES
+    session_io_test.cc
+  DEPS legtrack::capture_io opencv_core opencv_videoio
+)
