@@ -1,0 +1,51 @@
+#!/usr/bin/env bash
+# The demo pipeline, on data the project generates itself (no external files):
+#   1. a generic leg model and a measured subject model (YAML + PLY mesh),
+#   2. the subject posed through a walking cycle and a jumping-jack cycle from the built-in motion
+#      generators: angles.csv, angles.mot (OpenSim), one PLY per frame, and a picture of the poses,
+#   3. a Parzen prior learned from three walking trials (legtrack-prior build / info),
+#   4. the prior's log-density of an unseen walking trial and of the jumping jacks (legtrack-prior eval),
+#   5. a printable AprilTag calibration cube (legtrack-calibrate make-target).
+# Until the tracking and pipeline stages land, this is what `make demo` runs.
+# Usage: scripts/demo.sh [BIN_DIR] [OUT_DIR]
+set -euo pipefail
+bin=${1:-build/bin}
+out=${2:-out/demo}
+rm -rf "$out"
+mkdir -p "$out"
+work="$out"
+step() { printf '\n== %s\n' "$*"; }
+
+step "leg models"
+"$bin/legtrack-model" generic --out "$work/models/generic.yaml"
+"$bin/legtrack-model" measured --height 1.68 --mass 61 --out "$work/models/subject.yaml"
+
+step "the subject posed through walking and jumping jacks"
+"$bin/legtrack-model" pose --model "$work/models/subject.yaml" --motion walking --cycles 2 --every 4 \
+  --out "$work/walking"
+"$bin/legtrack-model" pose --model "$work/models/subject.yaml" --motion jumping_jack --cycles 2 --every 4 \
+  --out "$work/jumping_jack"
+
+step "three more walking trials (other seeds and speeds) as training data"
+for s in 1 2 3; do
+  "$bin/legtrack-model" pose --model "$work/models/subject.yaml" --motion walking --cycles 4 --seed "$((s + 10))" \
+    --speed "1.$((1 + s))" --every 1000 --no-picture --out "$work/training/walk$s"
+done
+
+step "a Parzen prior from the training walks"
+"$bin/legtrack-prior" build --out "$work/prior/prior.yaml" \
+  "$work/training/walk1/angles.csv" "$work/training/walk2/angles.csv" "$work/training/walk3/angles.csv"
+"$bin/legtrack-prior" info "$work/prior/prior.yaml" | tee "$work/prior/info.txt"
+
+step "log-density of an unseen walking trial and of the jumping jacks under the walking prior"
+"$bin/legtrack-prior" eval "$work/prior/prior.yaml" "$work/walking/angles.csv" --out "$work/prior/eval_walking.csv"
+"$bin/legtrack-prior" eval "$work/prior/prior.yaml" "$work/jumping_jack/angles.csv" --out "$work/prior/eval_jumping_jack.csv"
+median() { tail -n +2 "$1" | cut -d, -f1 | sort -g | awk '{a[NR]=$1} END {print a[int((NR+1)/2)]}'; }
+printf 'median log-density: walking (unseen) %s, jumping jack %s\n' \
+  "$(median "$work/prior/eval_walking.csv")" "$(median "$work/prior/eval_jumping_jack.csv")" | tee "$work/prior/summary.txt"
+
+step "a printable AprilTag calibration cube"
+"$bin/legtrack-calibrate" make-target cube --edge 0.5 --tags-per-face 2 --out "$work/target/cube.yaml"
+
+step "done: results in $out"
+echo "  pictures: $out/walking/poses.png $out/jumping_jack/poses.png"
