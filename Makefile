@@ -5,6 +5,8 @@ ASAN_DIR ?= build-asan
 JOBS ?= $(shell nproc)
 OUT ?= out/demo
 CMAKE_ARGS ?=
+# ccache keys on relative paths below the checkout, so clones in other folders (CI) share its cache.
+export CCACHE_BASEDIR := $(CURDIR)
 
 .PHONY: all deps configure build test test-asan demo bench clean
 
