@@ -1,9 +1,11 @@
-# The renderer: camera-agnostic rasteriser, meshes, pictures (no OpenCV).
+# The renderer: camera-agnostic rasteriser, meshes, pictures, and the ray caster of textured planes
+# through the distorted camera (no OpenCV).
 legtrack_add_library(render
   SOURCES
     mesh.cc
     picture.cc
     rasterizer.cc
+    textured_scene.cc
   PUBLIC_DEPS legtrack::core
 )
 

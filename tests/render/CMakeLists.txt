@@ -12,3 +12,10 @@ legtrack_add_test(render_io_test
     image_io_test.cc
   DEPS legtrack::render_io
 )
+
+# The textured-plane ray caster; OpenCV (core, imgproc) only as an independent reference in the test.
+legtrack_add_test(textured_scene_test
+  SOURCES
+    textured_scene_test.cc
+  DEPS legtrack::render opencv_core opencv_imgproc
+)

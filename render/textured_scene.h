@@ -1,0 +1,277 @@
+// Exact images of textured planes through the distorted camera of core/camera.h: the sibling of the
+// triangle rasteriser (render/rasterizer.h) for scenes made of flat printed targets (the AprilTag
+// calibration cube, tag boards), an infinite floor and a background. Ray casting, not rasterising:
+// every sub-sample's ray comes from the camera's exact undistortion, so straight 3-D edges appear with
+// the lens model's true curvature and calibration can be tested against ground truth.
+//
+// Conventions (DESIGN.md):
+// - Frames and units: quad corners in the world frame, metres; cam_from_world maps world to camera
+//   (X_cam = R X_world + t). The floor is the world plane z = 0 (DESIGN.md's floor frame, z up).
+// - Pixels: OpenCV's convention, pixel (x, y) has its centre at the image point (x, y) and covers
+//   [x - 0.5, x + 0.5] x [y - 0.5, y + 0.5].
+// - Textures: the same convention in texture space. Texel (i, j) (column i, row j, row 0 first in
+//   memory) has its centre at texture coordinates (i, j) and covers [i - 0.5, i + 0.5] x
+//   [j - 0.5, j + 0.5]. A quad's corners 0, 1, 2, 3 map, in this order, to the texture's OUTER corners
+//   (-0.5, -0.5), (w - 0.5, -0.5), (w - 0.5, h - 0.5), (-0.5, h - 0.5): corner 0 is the outer corner of
+//   the first texel in memory, corner 1 the end of that row, corner 3 the start of the last row. For a
+//   parallelogram the map is affine; for a general convex planar quad it is the plane homography that
+//   takes the texture rectangle to the quad (so texels are where a printed rectangle seen under that
+//   projective map would put them). Texture values are intensities, 0 black .. 255 white.
+//
+// Image formation, per output pixel:
+//  1. Sampling: an N x N stratified grid (N = TexturedRenderOptions::samples_per_axis, default 4) of
+//     sub-pixel positions x - 0.5 + (i + 0.5) / N, y - 0.5 + (j + 0.5) / N. Each sub-sample owns the
+//     sub-cell of side 1/N around it; its ray is the camera's exact undistortion of its position
+//     (cached in a CameraRayTable).
+//  2. Texture filtering: the texture is a piecewise-constant print (nearest-texel, no bilinear blur:
+//     a tag is a binary print and must keep sharp edges). Each sub-sample integrates that print
+//     EXACTLY over its sub-cell's footprint on the plane: the sub-cell is mapped into texture space
+//     by the local Jacobian of the ray -> plane -> texture map (a parallelogram; the map's curvature
+//     within 1/N px is negligible), clipped against every texel it touches and against the texture
+//     rectangle, and the clipped areas weight the texel values. The result is an area-weighted value
+//     plus a coverage alpha (the fraction of the footprint inside the quad), so both the texel edges
+//     inside a texture and the quad's outline are anti-aliased by exact area, not quantised to the
+//     1/N^2 steps of point sampling (which would shift a straight edge by up to 1/(2N) px). Footprints
+//     spanning more than kMaxFootprintTexels texels (strong minification, e.g. the floor near the
+//     horizon) fall back to the nearest texel at the sub-sample (quads) or the texture's mean (the
+//     tiled floor); the N x N grid then does the filtering.
+//  3. Visibility: every quad and the floor hit in front of the camera (camera z > near) is a layer;
+//     layers are composited front to back with their alpha ("over"), nearest first, and what is left
+//     goes to the background. Two hits whose depths agree within coplanar_tolerance (relative) are
+//     coplanar, and then the later quad in TexturedScene::quads is in front (a decal: a tag on a cube
+//     face), and every quad is in front of the floor (a board lying on the floor).
+//  4. The pixel's radiance is the mean of its sub-samples (range [0, 1] = texture value / 255).
+//     Then, in this order and each optional: a Gaussian blur (optics PSF), lighting I = gain L + offset,
+//     gamma encoding I^(1/gamma), Gaussian sensor noise in gray levels, and rounding to 8 bits.
+//
+// Threads: rows in parallel (num_threads); the output does not depend on the thread count (every row,
+// and every pixel's noise, is computed the same way by whichever thread takes it).
+#pragma once
+
+#include <Eigen/Core>
+#include <array>
+#include <cstdint>
+#include <span>
+#include <string>
+#include <vector>
+
+#include "core/camera.h"
+#include "core/rigid.h"
+#include "render/image.h"
+
+namespace legtrack::render {
+
+inline constexpr int kDefaultSamplesPerAxis = 4;
+// Footprints touching more texels than this (in their bounding box) are not integrated exactly (see
+// the file comment, step 2). 64 texels is far beyond the footprint of a sub-sample on any tag in a
+// calibration view (there a texel spans several pixels) and bounds the cost of the exact path.
+inline constexpr int kMaxFootprintTexels = 64;
+
+// A planar textured quadrilateral: 4 corners in the world frame (metres), in order around the quad
+// (convex, planar; see ValidateTexturedScene), and its texture (texture convention in the file
+// comment). Either side of the quad is visible; seen from the back the texture appears mirrored.
+struct TexturedQuad {
+  std::array<Eigen::Vector3d, 4> corners_in_world;
+  ImageU8 texture;
+};
+
+// The infinite floor plane z = 0 of the world, tiled with a texture: world point (X, Y, 0) has
+// texture coordinates (X / texel_size - 0.5, Y / texel_size - 0.5) modulo the texture size, i.e.
+// texel (0, 0) covers [0, texel_size] x [0, texel_size]. Visible from both sides.
+struct FloorOptions {
+  bool enabled = true;
+  // The tile; empty: a 2 x 2 checkerboard of checker_dark and checker_light (MakeCheckerTexture).
+  ImageU8 texture;
+  double texel_size = 0.5;  // metres per texel, > 0 (default: 0.5 m checker squares)
+  uint8_t checker_dark = 70;
+  uint8_t checker_light = 130;
+};
+
+// Rays that hit nothing: a vertical gradient over the world elevation of the ray (the sine of its
+// angle above the floor plane, world z). sin(el) in [0, 1] blends horizon -> zenith, sin(el) in
+// [-1, 0] blends horizon -> nadir. Set all three equal for a constant background. Intensities [0, 1].
+struct BackgroundOptions {
+  double zenith = 0.80;
+  double horizon = 0.60;
+  double nadir = 0.40;
+
+  // Intensity for a unit world direction.
+  double Intensity(const Eigen::Vector3d& direction_in_world) const;
+};
+
+struct TexturedScene {
+  std::vector<TexturedQuad> quads;  // later quads are in front of earlier coplanar ones (decals)
+  FloorOptions floor;
+  BackgroundOptions background;
+};
+
+struct TexturedRenderOptions {
+  // N: the N x N stratified sub-samples per pixel (file comment, step 1). Range [1, 16]. The exact
+  // footprint filtering makes straight edges exact already at N = 1; N handles what a per-sub-sample
+  // parallelogram cannot: occlusion boundaries between non-coplanar surfaces, the horizon, strongly
+  // minified texture. Cost and ray-table memory grow as N^2.
+  int samples_per_axis = kDefaultSamplesPerAxis;
+  // Hits with camera depth z <= near (metres) are ignored. > 0.
+  double near = 1e-3;
+  // Two hits along one ray are coplanar when |z_a - z_b| <= coplanar_tolerance * max(z_a, z_b)
+  // (file comment, step 3). Range [0, 1e-3]; 1e-9 is far above rounding (1e-15) and far below a
+  // printed sheet's thickness at lab distances.
+  double coplanar_tolerance = 1e-9;
+  // A quad is rejected as non-planar when a corner lies farther than planarity_tolerance times its
+  // longest diagonal from the quad's plane (normal: the cross product of the diagonals; through the
+  // corners' centroid). Range [0, 0.1].
+  double planarity_tolerance = 1e-9;
+  // Gaussian point-spread function of the optics, standard deviation in pixels, applied to the
+  // radiance; 0 = none (pure pixel-area sampling). Range [0, 10]. A real lens blurs by ~0.5-1 px.
+  double blur_sigma = 0.0;
+  // Lighting on the radiance L in [0, 1]: I = gain * L + offset, clamped to [0, 1]. gain >= 0.
+  double gain = 1.0;
+  double offset = 0.0;
+  // Gamma encoding: output = I^(1 / gamma). 1 = linear. Range (0, 10].
+  double gamma = 1.0;
+  // Standard deviation of additive Gaussian sensor noise in output gray levels (0..255 units),
+  // added after gamma and before rounding. 0 = none. >= 0.
+  double noise_sigma = 0.0;
+  // Seed of the noise: the same seed gives the same image; each pixel's noise is drawn from a
+  // counter-based generator keyed by (random_seed, pixel index), so it does not depend on threads.
+  uint64_t random_seed = 0;
+  // Threads for the rows of one image (and of a ray table built by the render call). 1 = the
+  // calling thread only; threads are started per call (~20-50 us each). >= 1.
+  int num_threads = 1;
+
+  // Empty when usable, else the first problem (field, value, rule).
+  std::string Validate() const;
+};
+
+struct TexturedRenderStats {
+  int64_t num_samples = 0;          // sub-samples cast (width * height * N^2)
+  int64_t num_invalid_samples = 0;  // sub-samples whose undistortion failed (no ray; left out)
+  int64_t num_exact_footprints = 0; // footprints integrated by clipping (edges of the print)
+  int64_t num_fallback_footprints = 0;  // footprints beyond kMaxFootprintTexels
+  int num_quads_visible = 0;        // quads whose image bounding box meets the image
+};
+
+// The per-camera cache of sub-sample rays: the undistortion of every sub-sample position of an
+// image, the expensive part of rendering (a Newton solve per ray). Depends on the intrinsics (image
+// size, fx, fy, cx, cy, distortion) and N only, not on cam_from_world or the scene: build it once per
+// camera and render any number of scenes and poses with it. Immutable after construction, so one
+// table may serve many threads.
+//
+// Storage per pixel: the undistorted normalised point of the pixel centre (2 doubles), the 2x2
+// Jacobian d(x, y)/d(u, v) there (4 floats; used for the footprints only) and each sub-sample's
+// offset from the centre's point (2 N^2 floats; the offsets are < 1 px / f, so float keeps them to
+// ~1e-11 normalised units, ~1e-8 px). 160 bytes per pixel at N = 4: 49 MB at 640x480, 210 MB at
+// 1280x1024. A sub-sample whose undistortion does not converge (beyond the lens model's fold) has
+// no ray; it is left out of its pixel's mean (a pixel with no valid sub-sample is 0).
+class CameraRayTable {
+ public:
+  // Throws InputError when camera.Validate() fails or samples_per_axis is outside [1, 16].
+  // cam_from_world and name are ignored (kept for the error messages only).
+  explicit CameraRayTable(const Camera& camera, int samples_per_axis = kDefaultSamplesPerAxis,
+                          int num_threads = 1);
+
+  int width() const { return camera_.width; }
+  int height() const { return camera_.height; }
+  int samples_per_axis() const { return n_; }
+  int samples_per_pixel() const { return n_ * n_; }
+  // The camera the table was built for (its cam_from_world as given).
+  const Camera& camera() const { return camera_; }
+  // Whether `camera` has exactly the intrinsics and image size this table was built with.
+  bool Matches(const Camera& camera) const;
+
+  // Sub-sample s (row-major in the N x N grid: s = j N + i) of pixel (x, y): its image position and
+  // the undistorted normalised point (x_n, y_n), the camera-frame ray (x_n, y_n, 1). NaN when the
+  // undistortion failed.
+  Eigen::Vector2d SamplePixel(int x, int y, int s) const;
+  Eigen::Vector2d SampleNormalized(int x, int y, int s) const;
+
+  int64_t num_invalid_samples() const { return num_invalid_; }
+  // Largest normalised radius |(x_n, y_n)| over the valid sub-samples (the field of view's edge).
+  double max_normalized_radius() const { return max_radius_; }
+  size_t MemoryBytes() const;
+
+ private:
+  friend struct TexturedSceneInternals;  // the renderer's inner loop reads the arrays directly
+  Camera camera_;
+  int n_ = kDefaultSamplesPerAxis;
+  int64_t num_invalid_ = 0;
+  double max_radius_ = 0.0;
+  std::vector<double> centres_;   // 2 per pixel; NaN when the centre's undistortion failed
+  std::vector<float> jacobians_;  // 4 per pixel, row-major d(x_n, y_n)/d(u, v)
+  std::vector<float> offsets_;    // 2 N^2 per pixel; NaN for failed sub-samples
+};
+
+// Throws InputError naming the quad index and the problem for: a corner that is not finite; an
+// empty texture; corners that are not planar (options.planarity_tolerance); a degenerate or
+// non-convex (or self-intersecting) quad. Also checks the floor (texel_size, texture) and the
+// background intensities (finite, in [0, 1]).
+void ValidateTexturedScene(const TexturedScene& scene, const TexturedRenderOptions& options = {});
+
+// Renders `scene` seen by `camera` (its intrinsics and cam_from_world) into an 8-bit image of the
+// camera's size (file comment for the image formation). Builds a CameraRayTable for this call
+// only: when rendering several images with one camera's intrinsics, build the table once and use
+// the overload below. Throws InputError for invalid options, camera or scene.
+ImageU8 RenderTexturedScene(const Camera& camera, const TexturedScene& scene,
+                            const TexturedRenderOptions& options = {}, TexturedRenderStats* stats = nullptr);
+// As above with a cached ray table, for the camera pose cam_from_world. options.samples_per_axis must
+// equal rays.samples_per_axis() (InputError otherwise).
+ImageU8 RenderTexturedScene(const CameraRayTable& rays, const Rigid3d& cam_from_world,
+                            const TexturedScene& scene, const TexturedRenderOptions& options = {},
+                            TexturedRenderStats* stats = nullptr);
+// The radiance before lighting, gamma, noise and quantisation (step 4; blur_sigma is applied): the
+// exact area-weighted mean intensity per pixel in [0, 1]. For tests and for callers that add their
+// own sensor model.
+ImageF RenderTexturedSceneRadiance(const CameraRayTable& rays, const Rigid3d& cam_from_world,
+                                   const TexturedScene& scene, const TexturedRenderOptions& options = {},
+                                   TexturedRenderStats* stats = nullptr);
+
+// A 2 x 2 checkerboard tile: texels (0, 0) and (1, 1) dark, the others light.
+ImageU8 MakeCheckerTexture(uint8_t dark, uint8_t light);
+
+// ---------------------------------------------------------------------------------------------------
+// Tag targets (the calibration cube, boards): faces and tags as TexturedQuads.
+
+// A tag on a target: its id and its 4 corners in the target frame (metres), in the order the AprilTag
+// library returns det->p[0..3] (DESIGN.md target YAML). In the library's tag coordinates (x along the
+// bit image's columns, y along its rows, both in [-1, 1] over the black border's outer edge) these are
+// (-1, +1), (+1, +1), (+1, -1), (-1, -1): bottom-left, bottom-right, top-right, top-left of the
+// printed bit image (row 0 at the top), counter-clockwise as seen in an image (y down).
+struct TargetTag {
+  int id = 0;
+  std::array<Eigen::Vector3d, 4> corners_in_target;
+};
+
+// The printed bits of one tag: a square image of total_width x total_width texels, 0 black and 255
+// white, row 0 at the top as printed (as the AprilTag library's apriltag_to_image draws it). The
+// corners of TargetTag span the centred sub-square of width_at_border texels (the outer edge of the
+// black border, the library's family->width_at_border); texels outside it (the white ring of
+// tag36h11, the outer data bits of tagStandard41h12) extend the tag's quad beyond its corners.
+struct TagBitImage {
+  ImageU8 texels;
+  int width_at_border = 0;  // 0: the whole image (the corners are the image's outer corners)
+};
+
+// A face of a target in the target frame (4 corners, convex, planar, any winding) painted `gray`.
+struct TargetFace {
+  std::array<Eigen::Vector3d, 4> corners_in_target;
+  uint8_t gray = 255;
+};
+
+// The 6 faces of the cube [min_corner, min_corner + edge_length]^3 (target frame, metres), each
+// wound counter-clockwise when seen from outside. edge_length > 0.
+std::vector<TargetFace> AxisAlignedCubeFaces(const Eigen::Vector3d& min_corner, double edge_length,
+                                             uint8_t gray = 255);
+
+// The quads of a tag target posed at world_from_target: first one quad per face (a 1 x 1 texture of
+// its gray), then one quad per tag (tags[k] printed with images[k]), so that each tag, coplanar with
+// its face, is drawn on top of it (decals: TexturedScene's coplanar rule). A tag's quad is its corners
+// extended to the whole bit image by the tag plane's homography (exact for a square tag, and for any
+// tag whose corners are a projective image of the border square). Throws InputError (naming the tag
+// index and id) when the sizes of tags and images differ, a bit image is empty or not square,
+// width_at_border is outside [1, total_width] or has a parity different from total_width (the border
+// square must be centred on texel edges), or a tag's corners are degenerate.
+std::vector<TexturedQuad> MakeTagTargetQuads(std::span<const TargetFace> faces, std::span<const TargetTag> tags,
+                                             std::span<const TagBitImage> images,
+                                             const Rigid3d& world_from_target);
+
+}  // namespace legtrack::render
