@@ -158,6 +158,7 @@ inline int Wrap(int64_t i, int size) {
 }
 
 struct Counters {
+  int64_t fast_pixels = 0;
   int64_t exact = 0;
   int64_t fallback = 0;
   int64_t invalid = 0;
@@ -385,9 +386,77 @@ struct Layer {
   double value;
 };
 
+// Per-thread scratch of RenderRow (reused, so rows allocate nothing after the first).
+struct RowScratch {
+  std::vector<int> pixel_planes, active;
+  std::vector<Layer> layers;
+  struct Uniform {
+    int plane;
+    double value;
+    double inverse_depth[4];
+  };
+  std::vector<Uniform> uniform;
+};
+
+enum class PixelCover { kNone, kUniform, kMixed };
+
+// How `plane` covers a whole pixel, from the 4 corners (rx, ry) of its footprint in ray space
+// (slightly enlarged, see RenderRow): kNone when no sub-sample of the pixel can see it (behind the
+// near plane, or the footprint misses the texture), kUniform when every sub-sample sees it in front
+// with alpha 1 and one texel value (*value), else kMixed. Conservative: 1/z is linear in the ray
+// (x, y, 1), so its range over the convex footprint is spanned by the corners, and the homography
+// maps the footprint (all in front) to the convex hull of the corners' texture points.
+PixelCover ClassifyPixel(const PreparedPlane& plane, const double* rx, const double* ry, double near, double* value,
+                         double* inverse_depth) {
+  const Eigen::Vector3d& n = plane.normal_in_cam;
+  const double inv_near = 1.0 / near;
+  int behind = 0, too_near = 0;
+  for (int k = 0; k < 4; ++k) {
+    inverse_depth[k] = (n.x() * rx[k] + n.y() * ry[k] + n.z()) / plane.offset;
+    behind += !(inverse_depth[k] > 0.0);
+    too_near += !(inverse_depth[k] < inv_near);
+  }
+  if (behind == 4 || too_near == 4) return PixelCover::kNone;
+  if (behind > 0 || too_near > 0) return PixelCover::kMixed;
+  const Eigen::Matrix3d& H = plane.tex_from_ray;
+  double umin = std::numeric_limits<double>::infinity(), vmin = umin, umax = -umin, vmax = -umin;
+  for (int k = 0; k < 4; ++k) {
+    const double hw = H(2, 0) * rx[k] + H(2, 1) * ry[k] + H(2, 2);
+    const double u = (H(0, 0) * rx[k] + H(0, 1) * ry[k] + H(0, 2)) / hw;
+    const double v = (H(1, 0) * rx[k] + H(1, 1) * ry[k] + H(1, 2)) / hw;
+    if (!std::isfinite(u) || !std::isfinite(v)) return PixelCover::kMixed;
+    umin = std::min(umin, u);
+    umax = std::max(umax, u);
+    vmin = std::min(vmin, v);
+    vmax = std::max(vmax, v);
+  }
+  const ImageU8& tex = *plane.texture;
+  const int w = tex.width, h = tex.height;
+  if (!plane.tiled && (umax <= 0.0 || vmax <= 0.0 || umin >= w || vmin >= h)) return PixelCover::kNone;
+  if (std::abs(umin) > 1e9 || std::abs(umax) > 1e9 || std::abs(vmin) > 1e9 || std::abs(vmax) > 1e9) {
+    return PixelCover::kMixed;
+  }
+  const int64_t i0 = static_cast<int64_t>(std::floor(umin)), i1 = static_cast<int64_t>(std::floor(umax));
+  const int64_t j0 = static_cast<int64_t>(std::floor(vmin)), j1 = static_cast<int64_t>(std::floor(vmax));
+  // Spans the sub-samples could integrate exactly or not: leave them to the sub-samples.
+  if ((i1 - i0 + 1) * (j1 - j0 + 1) > 4) return PixelCover::kMixed;
+  if (!plane.tiled && (i0 < 0 || j0 < 0 || i1 >= w || j1 >= h)) return PixelCover::kMixed;
+  auto texel = [&](int64_t i, int64_t j) {
+    if (plane.tiled) return tex.data[static_cast<size_t>(Wrap(j, h)) * w + Wrap(i, w)];
+    return tex.data[static_cast<size_t>(j) * w + static_cast<size_t>(i)];
+  };
+  const uint8_t first = texel(i0, j0);
+  for (int64_t j = j0; j <= j1; ++j) {
+    for (int64_t i = i0; i <= i1; ++i) {
+      if (texel(i, j) != first) return PixelCover::kMixed;
+    }
+  }
+  *value = first * (1.0 / 255.0);
+  return PixelCover::kUniform;
+}
+
 // Renders one row of radiance.
-void RenderRow(const RenderContext& ctx, int y, std::vector<int>* pixel_planes, std::vector<Layer>* layers,
-               float* out, Counters* counters) {
+void RenderRow(const RenderContext& ctx, int y, RowScratch* scratch, float* out, Counters* counters) {
   const CameraRayTable& rays = *ctx.rays;
   const int width = rays.width();
   const int n = rays.samples_per_axis();
@@ -408,6 +477,8 @@ void RenderRow(const RenderContext& ctx, int y, std::vector<int>* pixel_planes, 
       out[x] = 0.0f;
       continue;
     }
+    std::vector<int>* pixel_planes = &scratch->pixel_planes;
+    std::vector<Layer>* layers = &scratch->layers;
     pixel_planes->clear();
     for (int p : row_planes) {
       if (x >= ctx.planes[p].x0 && x <= ctx.planes[p].x1) pixel_planes->push_back(p);
@@ -415,6 +486,58 @@ void RenderRow(const RenderContext& ctx, int y, std::vector<int>* pixel_planes, 
     const float* J = TexturedSceneInternals::Jacobian(rays, pixel);
     const double j00 = J[0], j01 = J[1], j10 = J[2], j11 = J[3];
     const float* offsets = TexturedSceneInternals::Offsets(rays, pixel);
+    bool done = false;
+    if (ctx.options.pixel_fast_path && !pixel_planes->empty()) {
+      bool all_valid = true;
+      for (int s = 0; s < samples && all_valid; ++s) all_valid = !std::isnan(offsets[2 * s]);
+      if (all_valid) {
+        // The pixel's footprint in ray space, 1% larger than the pixel so that it contains every
+        // sub-cell's footprint despite the lens map's curvature within the pixel (~1e-4 px).
+        constexpr double kHalf = 0.5 * 1.01;
+        double cx4[4], cy4[4];
+        for (int k = 0; k < 4; ++k) {
+          const double du = (k == 1 || k == 2) ? kHalf : -kHalf, dv = k >= 2 ? kHalf : -kHalf;
+          cx4[k] = centre[0] + j00 * du + j01 * dv;
+          cy4[k] = centre[1] + j10 * du + j11 * dv;
+        }
+        scratch->active.clear();
+        scratch->uniform.clear();
+        bool mixed = false;
+        for (int p : *pixel_planes) {
+          RowScratch::Uniform u;
+          u.plane = p;
+          const PixelCover cover = ClassifyPixel(ctx.planes[p], cx4, cy4, near, &u.value, u.inverse_depth);
+          if (cover == PixelCover::kNone) continue;
+          scratch->active.push_back(p);
+          if (cover == PixelCover::kMixed) mixed = true;
+          if (cover == PixelCover::kUniform) scratch->uniform.push_back(u);
+        }
+        if (!mixed && !scratch->uniform.empty()) {
+          // Every remaining plane covers the whole pixel with one value: the one in front at all four
+          // corners is in front everywhere (1/z differences are linear over the footprint).
+          for (const RowScratch::Uniform& f : scratch->uniform) {
+            bool front = true;
+            for (const RowScratch::Uniform& g : scratch->uniform) {
+              if (&f == &g) continue;
+              for (int k = 0; k < 4 && front; ++k) {
+                const Layer a{1.0 / f.inverse_depth[k], ctx.planes[f.plane].order, 1.0, 0.0};
+                const Layer b{1.0 / g.inverse_depth[k], ctx.planes[g.plane].order, 1.0, 0.0};
+                front = in_front(a, b);
+              }
+              if (!front) break;
+            }
+            if (front) {
+              done = true;
+              out[x] = static_cast<float>(f.value);
+              ++counters->fast_pixels;
+              break;
+            }
+          }
+        }
+        std::swap(*pixel_planes, scratch->active);  // planes no sub-sample can see are dropped
+      }
+    }
+    if (done) continue;
     double sum = 0.0;
     int valid = 0;
     for (int s = 0; s < samples; ++s) {
@@ -731,13 +854,11 @@ ImageF RenderTexturedSceneRadiance(const CameraRayTable& rays, const Rigid3d& ca
   const int w = rays.width(), h = rays.height();
   ImageF radiance(w, h);
   const int threads = std::max(1, std::min(options.num_threads, h));
-  std::vector<std::vector<int>> pixel_planes(threads);
-  std::vector<std::vector<Layer>> layers(threads);
+  std::vector<RowScratch> scratch(threads);
   std::vector<Counters> counters(threads);
-  ParallelRows(h, threads, [&](int t, int y) {
-    RenderRow(ctx, y, &pixel_planes[t], &layers[t], radiance.Row(y), &counters[t]);
-  });
+  ParallelRows(h, threads, [&](int t, int y) { RenderRow(ctx, y, &scratch[t], radiance.Row(y), &counters[t]); });
   for (const Counters& c : counters) {
+    st.num_uniform_pixels += c.fast_pixels;
     st.num_exact_footprints += c.exact;
     st.num_fallback_footprints += c.fallback;
     st.num_invalid_samples += c.invalid;

@@ -63,9 +63,11 @@ namespace legtrack::render {
 
 inline constexpr int kDefaultSamplesPerAxis = 4;
 // Footprints touching more texels than this (in their bounding box) are not integrated exactly (see
-// the file comment, step 2). 64 texels is far beyond the footprint of a sub-sample on any tag in a
-// calibration view (there a texel spans several pixels) and bounds the cost of the exact path.
-inline constexpr int kMaxFootprintTexels = 64;
+// the file comment, step 2). 16 texels (4 x 4) is far beyond the footprint of a sub-sample on any tag
+// in a calibration view (there a texel spans several pixels); beyond it the texture is minified by
+// more than 4 N per pixel, where the image is aliased whatever the filter, and exact clipping
+// against every texel would only cost time (the floor near the horizon).
+inline constexpr int kMaxFootprintTexels = 16;
 
 // A planar textured quadrilateral: 4 corners in the world frame (metres), in order around the quad
 // (convex, planar; see ValidateTexturedScene), and its texture (texture convention in the file
@@ -135,6 +137,12 @@ struct TexturedRenderOptions {
   // Seed of the noise: the same seed gives the same image; each pixel's noise is drawn from a
   // counter-based generator keyed by (random_seed, pixel index), so it does not depend on threads.
   uint64_t random_seed = 0;
+  // Uniform-pixel shortcut: a pixel whose whole footprint sees, in front of everything else there,
+  // one plane with a single texel value (the inside of a face, of a tag's black border, of a floor
+  // square) gets that value without casting its N^2 sub-samples. The shortcut is conservative (the
+  // footprint is bounded by its corners with a 1% margin, see textured_scene.cc), so the image is
+  // the same as without it; false casts every sub-sample (for tests and timing).
+  bool pixel_fast_path = true;
   // Threads for the rows of one image (and of a ray table built by the render call). 1 = the
   // calling thread only; threads are started per call (~20-50 us each). >= 1.
   int num_threads = 1;
@@ -149,6 +157,7 @@ struct TexturedRenderStats {
   int64_t num_exact_footprints = 0; // footprints integrated by clipping (edges of the print)
   int64_t num_fallback_footprints = 0;  // footprints beyond kMaxFootprintTexels
   int num_quads_visible = 0;        // quads whose image bounding box meets the image
+  int64_t num_uniform_pixels = 0;   // pixels taken by the uniform-pixel shortcut (pixel_fast_path)
 };
 
 // The per-camera cache of sub-sample rays: the undistortion of every sub-sample position of an

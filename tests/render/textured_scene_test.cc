@@ -468,6 +468,22 @@ TEST(TexturedScene, SameSeedGivesIdenticalImagesForAnyThreadCount) {
   EXPECT_GT(differing, static_cast<int>(a.data.size() / 4));
 }
 
+TEST(TexturedScene, UniformPixelShortcutChangesNothing) {
+  const Camera camera = MakeCamera(2, CubeCamera().cam_from_world);
+  const TexturedScene scene = CubeScene();
+  TexturedRenderOptions options;
+  const CameraRayTable rays(camera, options.samples_per_axis);
+  TexturedRenderStats fast_stats, slow_stats;
+  const ImageF fast = RenderTexturedSceneRadiance(rays, camera.cam_from_world, scene, options, &fast_stats);
+  options.pixel_fast_path = false;
+  const ImageF slow = RenderTexturedSceneRadiance(rays, camera.cam_from_world, scene, options, &slow_stats);
+  double worst = 0.0;
+  for (size_t i = 0; i < fast.data.size(); ++i) worst = std::max(worst, double(std::abs(fast.data[i] - slow.data[i])));
+  EXPECT_LT(worst, 1e-6);
+  EXPECT_GT(fast_stats.num_uniform_pixels, 640 * 480 / 2);
+  EXPECT_EQ(slow_stats.num_uniform_pixels, 0);
+}
+
 TEST(TexturedScene, TagQuadsFollowTheAprilTagCornerOrder) {
   // A tag facing the camera: the printed image appears upright, row 0 at the top (camera y down).
   const double s = 0.16;  // border square side, metres
