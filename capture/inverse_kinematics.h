@@ -1,0 +1,156 @@
+// Marker-based inverse kinematics per frame: the 18 pose parameters (pelvis pose + 12 joint angles)
+// that minimise the weighted squared distances between the model's markers and the recorded ones,
+//   min_{pose}  sum_i w_i |marker_i(pose) - measured_i|^2,   joint angles within the model's limits,
+// solved by Ceres (Levenberg-Marquardt, dense QR) with the model's analytic marker Jacobians
+// (model/kinematics.h LinearizeMarkers). Each frame starts from the previous frame's solution.
+//
+// Root parameterisation: per frame the pelvis is world_from_pelvis = [Exp(dr) R_ref | t_ref + dt] with
+// (R_ref, t_ref) the warm start and (dt, dr) the 6 root unknowns. The rotation unknown stays small, so
+// there is no singularity of a stored rotation vector near |r| = pi whatever the walking direction.
+//
+// Gaps: a missing marker simply drops out of the frame's sum. A frame is FLAGGED (its angles are
+// reported but must not be used: the convert stage leaves flagged frames out of every output that
+// feeds the prior) when a segment carries fewer valid markers than `min_markers_pelvis` (pelvis) or
+// `min_markers_per_segment` (thighs, shanks, feet; the talus has no markers and counts with its foot),
+// capped by the number of IK markers the set puts on that segment. Why these numbers: the pelvis has 6
+// free parameters and 3 non-collinear points fix a rigid body; a thigh (3 rotations about a known hip
+// centre) needs 2 points off the hip centre; a shank (1 DOF) and a foot (2 DOF) need fewer, but one
+// marker leaves the axial rotation of the chain below unobserved, so 2 is required there too.
+//
+// Units: metres, radians, seconds. Frames: world z up (capture/marker_recording.h), poses as in
+// core/joints.h. No Ceres type appears in this header.
+#pragma once
+
+#include <Eigen/Core>
+#include <memory>
+#include <span>
+#include <string>
+#include <vector>
+
+#include "capture/marker_filter.h"
+#include "capture/marker_recording.h"
+#include "core/joints.h"
+#include "model/leg_model.h"
+#include "model/motion.h"
+
+namespace legtrack {
+
+struct MarkerSet;
+
+struct InverseKinematicsOptions {
+  // Levenberg-Marquardt iterations per frame (>= 1). With the warm start a walking frame converges in
+  // 3-6; the first frame of a trial (started from the zero pose) may need 20-40.
+  int max_iterations = 50;
+  // Ceres' relative cost-change tolerance (> 0). 1e-10 leaves angle changes far below 0.001 degree.
+  double function_tolerance = 1e-7;
+  // Ceres' relative step tolerance (> 0).
+  double parameter_tolerance = 1e-7;
+  // Ceres' gradient tolerance (> 0).
+  double gradient_tolerance = 1e-12;
+  // Minimum valid markers on the pelvis for a frame not to be flagged (>= 3; see the file comment).
+  int min_markers_pelvis = 3;
+  // Minimum valid markers on each thigh, shank and foot (>= 1; default 2, see the file comment).
+  int min_markers_per_segment = 2;
+  // Keep the joint angles within the model's limits (Ceres parameter bounds). Off only for tests.
+  bool use_joint_limits = true;
+  // Joints held at their initial value (0 unless a warm start says otherwise), by name (kJointNames),
+  // e.g. subtalar_angle_r when a marker set cannot resolve it. Default: none.
+  std::vector<std::string> locked_joints;
+  // Low-pass filter applied to the markers before IK (default: zero-lag 4th-order Butterworth at
+  // 6 Hz; cutoff_hz = 0 turns it off). See capture/marker_filter.h.
+  MarkerFilterOptions filter;
+
+  // Throws InputError naming the field ("ik.max_iterations") and its rule when a value is invalid.
+  void Validate() const;
+};
+
+// One marker the IK fits: a model marker (index into model.marker()), the recording column it is
+// compared with (-1: absent in this recording) and its weight (> 0).
+struct IkMarker {
+  std::string name;
+  int model_marker = -1;
+  int recording_marker = -1;
+  double weight = 1.0;
+};
+
+struct IkFrameResult {
+  LegPose pose;
+  // True when the frame has too few markers on a segment (or the solver failed); `flag_reason` says
+  // which segment and how many markers it had.
+  bool flagged = false;
+  std::string flag_reason;
+  int num_markers = 0;       // valid markers used
+  double rms_error = 0.0;    // m, unweighted RMS distance over the valid markers
+  double max_error = 0.0;    // m
+  int max_error_marker = -1; // index into the IK markers
+  int iterations = 0;
+  bool converged = false;
+  // Distance per IK marker (m), NaN where the marker is missing in the frame.
+  std::vector<double> marker_errors;
+};
+
+// Numerical outcome of one trial (Ceres Solver::Summary style).
+struct IkSummary {
+  std::string trial;
+  int num_frames = 0;
+  int num_flagged = 0;
+  int num_not_converged = 0;   // hit max_iterations (still reported, not flagged)
+  double mean_rms_error = 0.0; // m, over unflagged frames
+  double max_rms_error = 0.0;  // m, worst unflagged frame
+  double max_error = 0.0;      // m, worst single marker in an unflagged frame
+  std::string max_error_marker;
+  double mean_iterations = 0.0;
+  double solve_seconds = 0.0;  // wall time of the solves (filtering excluded)
+  double FramesPerSecond() const { return solve_seconds > 0 ? num_frames / solve_seconds : 0.0; }
+  // At least one unflagged frame.
+  bool IsSolutionUsable() const { return num_frames > num_flagged; }
+  std::string BriefReport() const;
+};
+
+struct IkTrialResult {
+  std::vector<std::string> marker_names;  // the IK markers, in marker_errors order
+  std::vector<double> times;              // s, per frame (the recording's)
+  std::vector<IkFrameResult> frames;
+  IkSummary summary;
+  // The poses as a Motion (every frame, flagged ones included; check `frames[i].flagged`).
+  Motion ToMotion() const;
+};
+
+// A reusable per-frame solver for one model and marker list: the Ceres problem, the kinematic state
+// and every buffer are built once, so SolveFrame allocates nothing of its own (Ceres' per-solve
+// bookkeeping aside). Not thread-safe; one per thread.
+class InverseKinematics {
+ public:
+  // `markers` must name valid model markers with weight > 0. Validates the options.
+  InverseKinematics(const LegModel& model, std::vector<IkMarker> markers, const InverseKinematicsOptions& options);
+  ~InverseKinematics();
+  InverseKinematics(const InverseKinematics&) = delete;
+  InverseKinematics& operator=(const InverseKinematics&) = delete;
+
+  const std::vector<IkMarker>& markers() const;
+  // Solves one frame. `measured[i]` is IK marker i's position (m, world; NaN = missing), `initial`
+  // the warm start. The result's marker_errors has one entry per IK marker.
+  void SolveFrame(std::span<const Eigen::Vector3d> measured, const LegPose& initial, IkFrameResult* result);
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+// The IK markers of a set for a model and a recording: every set entry with UsedInIk() that the model
+// has a marker of (by name); recording_marker from the set's name/alias match (-1 when absent).
+std::vector<IkMarker> IkMarkersForRecording(const LegModel& model, const MarkerSet& set,
+                                            const MarkerRecording& recording);
+
+// A starting pose for a frame: the pelvis by a least-squares rigid fit (Kabsch) of the model's pelvis
+// markers at the zero pose to the measured ones (needs >= 3 valid pelvis markers), legs at 0.
+// False when too few pelvis markers are valid.
+bool InitialPoseFromPelvis(const LegModel& model, const std::vector<IkMarker>& markers,
+                           std::span<const Eigen::Vector3d> measured, LegPose* pose);
+
+// Filters the recording (options.filter), then solves every frame in order with the warm start; the
+// first frame, and any frame after a pelvis-flagged one, starts from InitialPoseFromPelvis.
+IkTrialResult SolveTrial(const LegModel& model, const MarkerSet& set, const MarkerRecording& recording,
+                         const InverseKinematicsOptions& options);
+
+}  // namespace legtrack
