@@ -1,0 +1,391 @@
+#include "capture/scaling.h"
+
+#include <cmath>
+#include <limits>
+#include <map>
+#include <optional>
+#include <sstream>
+
+#include "core/csv.h"
+#include "core/error.h"
+#include "core/rigid.h"
+#include "model/kinematics.h"
+
+namespace legtrack {
+
+std::string HipCentreMethodToString(HipCentreMethod method) {
+  return method == HipCentreMethod::kHarrington2007 ? "harrington2007" : "virtual_markers";
+}
+
+HipCentreMethod StringToHipCentreMethod(const std::string& text) {
+  if (text == "harrington2007") return HipCentreMethod::kHarrington2007;
+  if (text == "virtual_markers") return HipCentreMethod::kVirtualMarkers;
+  ThrowInputError("hip centre method '" + text + "'", "unknown method", "Use harrington2007 or virtual_markers");
+}
+
+void ScalingOptions::Validate() const {
+  auto fail = [](const std::string& field, const std::string& rule) { ThrowInputError("scaling." + field, rule); };
+  if (!(knee_width > 0) || knee_width > 0.3) fail("knee_width", "must be in (0, 0.3] m");
+  if (!(ankle_width > 0) || ankle_width > 0.3) fail("ankle_width", "must be in (0, 0.3] m");
+  if (!(marker_radius >= 0) || marker_radius > 0.05) fail("marker_radius", "must be in [0, 0.05] m");
+  if (!(joint_limit_margin >= 0) || joint_limit_margin > M_PI) fail("joint_limit_margin", "must be in [0, pi] rad");
+  if (!(body_mass > 10) || body_mass > 300) fail("body_mass", "must be in (10, 300] kg");
+  if (!std::isfinite(start_time) || !std::isfinite(end_time)) fail("start_time", "times must be finite");
+  std::string error;
+  if (!mesh.IsValid(&error)) fail("mesh", error);
+  static_ik.Validate();
+}
+
+std::string ScalingSummary::BriefReport() const {
+  std::ostringstream s;
+  s.setf(std::ios::fixed);
+  s.precision(1);
+  s << static_trial << " (" << marker_set << ", " << num_static_frames << " frames): hip " << hip_centre_method
+    << ", knee " << knee_centre_method << ", ankle " << ankle_centre_method << "; hip width " << 1000 * hip_width
+    << " mm, thigh r/l " << 1000 * thigh_length_r << "/" << 1000 * thigh_length_l << " mm, shank r/l "
+    << 1000 * shank_length_r << "/" << 1000 * shank_length_l << " mm; landmark fit RMS "
+    << 1000 * landmark_rms_error << " mm; static IK marker RMS " << 1000 * static_rms_error << " mm, max "
+    << 1000 * static_max_error << " mm (" << static_max_error_marker << ")";
+  for (const std::string& w : warnings) s << "\n  warning: " << w;
+  return s.str();
+}
+
+namespace {
+
+using Eigen::Matrix3d;
+using Eigen::Vector3d;
+
+constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+
+// Mean static positions of the set's markers and the frames they came from.
+struct StaticMeans {
+  std::map<std::string, Vector3d> position;  // set entry name -> mean (world, m)
+  int num_frames = 0;
+};
+
+StaticMeans MeanPositions(const MarkerRecording& trial, const MarkerSet& set, const ScalingOptions& options) {
+  const MarkerSetMatch match = MatchMarkerSet(set, trial, TrialKind::kStatic);
+  StaticMeans means;
+  std::vector<int> frames;
+  for (int f = 0; f < trial.NumFrames(); ++f) {
+    const double t = trial.Time(f);
+    if (t < options.start_time - 1e-9) continue;
+    if (options.end_time > options.start_time && t > options.end_time + 1e-9) continue;
+    frames.push_back(f);
+  }
+  if (frames.empty()) {
+    ThrowInputError(trial.source().string(), "no static frame in the time window [" + FormatDouble(options.start_time) +
+                                                 ", " + FormatDouble(options.end_time) + "] s");
+  }
+  means.num_frames = static_cast<int>(frames.size());
+  for (size_t i = 0; i < set.markers.size(); ++i) {
+    const int index = match.recording_index[i];
+    if (index < 0) continue;
+    Vector3d sum = Vector3d::Zero();
+    int n = 0;
+    for (int f : frames) {
+      if (!trial.IsValid(f, index)) continue;
+      sum += trial.Position(f, index);
+      ++n;
+    }
+    if (n > 0) means.position[set.markers[i].name] = sum / n;
+  }
+  return means;
+}
+
+Vector3d Normalized(const Vector3d& v) { return v / v.norm(); }
+// The part of v perpendicular to the unit vector axis, normalised.
+Vector3d Orthogonal(const Vector3d& v, const Vector3d& axis) { return Normalized(v - v.dot(axis) * axis); }
+// Rotation with the given z axis and y axis close to `y_hint`.
+Matrix3d FrameFromZY(const Vector3d& z, const Vector3d& y_hint) {
+  Matrix3d R;
+  const Vector3d zz = Normalized(z);
+  const Vector3d y = Orthogonal(y_hint, zz);
+  R.col(0) = y.cross(zz);
+  R.col(1) = y;
+  R.col(2) = zz;
+  return R;
+}
+
+}  // namespace
+
+SubjectScaling ScaleSubject(const MarkerRecording& static_trial, const MarkerSet& set, const ScalingOptions& options) {
+  options.Validate();
+  const std::string trial_name = static_trial.source().string();
+  const StaticMeans means = MeanPositions(static_trial, set, options);
+  ScalingSummary summary;
+  summary.static_trial = static_trial.source().filename().string();
+  summary.marker_set = set.name;
+  summary.num_static_frames = means.num_frames;
+
+  auto has = [&](const std::string& role) {
+    const std::string marker = set.Landmark(role);
+    return !marker.empty() && means.position.count(marker) > 0;
+  };
+  auto landmark = [&](const std::string& role, const std::string& purpose) -> Vector3d {
+    const std::string marker = set.Landmark(role);
+    if (marker.empty()) {
+      ThrowInputError(set.source.string(), "the marker set names no '" + role + "' landmark, needed for " + purpose);
+    }
+    const auto it = means.position.find(marker);
+    if (it == means.position.end()) {
+      ThrowInputError(trial_name, "the static trial lacks marker '" + marker + "' (landmark " + role + "), needed for " + purpose,
+                      "Use a static trial with every landmark of set '" + set.name + "' visible");
+    }
+    return it->second;
+  };
+
+  // 1. Pelvis frame.
+  const std::string hip_purpose = "the hip joint centres (pelvis frame)";
+  const Vector3d r_asis = landmark("r_asis", hip_purpose), l_asis = landmark("l_asis", hip_purpose);
+  Vector3d mid_psis;
+  if (!set.Landmark("r_psis").empty() && !set.Landmark("l_psis").empty() && (has("r_psis") || set.Landmark("sacrum").empty())) {
+    mid_psis = 0.5 * (landmark("r_psis", hip_purpose) + landmark("l_psis", hip_purpose));
+  } else {
+    mid_psis = landmark("sacrum", hip_purpose);
+  }
+  const Vector3d mid_asis = 0.5 * (r_asis + l_asis);
+  Matrix3d world_from_pelvis_frame;
+  {
+    const Vector3d y = Normalized(l_asis - r_asis);
+    const Vector3d x = Orthogonal(mid_asis - mid_psis, y);
+    world_from_pelvis_frame.col(0) = x;
+    world_from_pelvis_frame.col(1) = y;
+    world_from_pelvis_frame.col(2) = x.cross(y);
+  }
+  const Matrix3d& Rp = world_from_pelvis_frame;
+
+  // 2. Hip joint centres.
+  Vector3d hjc[2];  // 0 right, 1 left
+  if (options.hip_centre == HipCentreMethod::kHarrington2007) {
+    const double pw = 1000.0 * (l_asis - r_asis).norm();
+    const double pd = 1000.0 * (mid_asis - mid_psis).norm();
+    // Harrington et al. 2007 (mm, ISB axes: x anterior, y superior, z lateral) -> ours (x, y left, z up).
+    const double x = -0.24 * pd - 9.9, up = -0.30 * pw - 10.9, lateral = 0.33 * pw + 7.3;
+    hjc[0] = mid_asis + Rp * (Vector3d(x, -lateral, up) / 1000.0);
+    hjc[1] = mid_asis + Rp * (Vector3d(x, lateral, up) / 1000.0);
+    summary.hip_centre_method = "harrington2007";
+  } else {
+    hjc[0] = landmark("r_hip_centre", "the hip joint centres (virtual_markers method)");
+    hjc[1] = landmark("l_hip_centre", "the hip joint centres (virtual_markers method)");
+    summary.hip_centre_method = "virtual_markers";
+  }
+  const Vector3d hip_mid = 0.5 * (hjc[0] + hjc[1]);
+
+  // 3./4. Knee and ankle centres and the leg frames.
+  Vector3d kjc[2], ajc[2], heel[2], toe[2];
+  Matrix3d R_thigh[2], R_shank[2], R_foot[2];
+  std::optional<Vector3d> ankle_axis_in_world[2];  // right: lateral -> medial reversed (see below)
+  std::string knee_method, ankle_method;
+  for (int side = 0; side < 2; ++side) {
+    const std::string p = side == 0 ? "r_" : "l_";
+    const double toward_left = side == 0 ? 1.0 : -1.0;  // medial is +y for the right leg
+    const std::string knee_purpose = "the " + std::string(side == 0 ? "right" : "left") + " knee joint centre";
+    const std::string ankle_purpose = "the " + std::string(side == 0 ? "right" : "left") + " ankle joint centre";
+    Vector3d knee_axis = Rp.col(1);  // pointing left, as the model's knee axis frame
+    std::string km;
+    if (has(p + "knee_lateral") && has(p + "knee_medial")) {
+      const Vector3d lat = landmark(p + "knee_lateral", knee_purpose), med = landmark(p + "knee_medial", knee_purpose);
+      kjc[side] = 0.5 * (lat + med);
+      knee_axis = Normalized(toward_left * (med - lat));
+      km = "epicondyle midpoint";
+    } else if (options.use_virtual_joint_centres && has(p + "knee_centre")) {
+      kjc[side] = landmark(p + "knee_centre", knee_purpose);
+      if (has(p + "knee_lateral")) knee_axis = Normalized(toward_left * (kjc[side] - landmark(p + "knee_lateral", knee_purpose)));
+      km = "virtual markers";
+    } else {
+      const Vector3d lat = landmark(p + "knee_lateral", knee_purpose);
+      const Vector3d medial = toward_left * Orthogonal(toward_left * Rp.col(1), Normalized(hjc[side] - lat));
+      kjc[side] = lat + (0.5 * options.knee_width + options.marker_radius) * medial;
+      km = "lateral marker + knee width";
+    }
+    const Vector3d thigh_z = Normalized(hjc[side] - kjc[side]);
+    R_thigh[side] = FrameFromZY(thigh_z, knee_axis);
+    std::string am;
+    if (has(p + "ankle_lateral") && has(p + "ankle_medial")) {
+      const Vector3d lat = landmark(p + "ankle_lateral", ankle_purpose), med = landmark(p + "ankle_medial", ankle_purpose);
+      ajc[side] = 0.5 * (lat + med);
+      // The model's ankle axis points to the subject's right for both legs (dorsiflexion positive with
+      // the mirrored left axes, core/joints.h): lateral -> medial on the left, medial -> lateral on the right.
+      ankle_axis_in_world[side] = Normalized(side == 0 ? Vector3d(lat - med) : Vector3d(med - lat));
+      am = "malleolus midpoint";
+    } else if (options.use_virtual_joint_centres && has(p + "ankle_centre")) {
+      ajc[side] = landmark(p + "ankle_centre", ankle_purpose);
+      am = "virtual markers";
+    } else {
+      const Vector3d lat = landmark(p + "ankle_lateral", ankle_purpose);
+      const Vector3d medial = toward_left * Orthogonal(R_thigh[side].col(1), Normalized(kjc[side] - lat));
+      ajc[side] = lat + (0.5 * options.ankle_width + options.marker_radius) * medial;
+      am = "lateral marker + ankle width";
+    }
+    R_shank[side] = FrameFromZY(kjc[side] - ajc[side], R_thigh[side].col(1));
+    heel[side] = landmark(p + "heel", "the foot frame");
+    toe[side] = landmark(p + "toe", "the foot frame");
+    Vector3d forward = toe[side] - heel[side];
+    forward.z() = 0.0;
+    R_foot[side].col(0) = Normalized(forward);
+    R_foot[side].col(2) = Vector3d::UnitZ();
+    R_foot[side].col(1) = Vector3d::UnitZ().cross(R_foot[side].col(0));
+    knee_method = side == 0 ? km : (km == knee_method ? km : knee_method + " / " + km);
+    ankle_method = side == 0 ? am : (am == ankle_method ? am : ankle_method + " / " + am);
+  }
+  summary.knee_centre_method = knee_method;
+  summary.ankle_centre_method = ankle_method;
+
+  // 5. Subject model.
+  summary.hip_width = (hjc[0] - hjc[1]).norm();
+  const double lt[2] = {(hjc[0] - kjc[0]).norm(), (hjc[1] - kjc[1]).norm()};
+  const double ls[2] = {(kjc[0] - ajc[0]).norm(), (kjc[1] - ajc[1]).norm()};
+  summary.thigh_length_r = lt[0];
+  summary.thigh_length_l = lt[1];
+  summary.shank_length_r = ls[0];
+  summary.shank_length_l = ls[1];
+  AnthropometricMeasures measures;
+  measures.thigh_length = 0.5 * (lt[0] + lt[1]);
+  measures.shank_length = 0.5 * (ls[0] + ls[1]);
+  measures.hip_width = summary.hip_width;
+  measures.ankle_height = std::clamp(0.5 * (ajc[0].z() + ajc[1].z()), 0.03, 0.15);
+  const double foot = 0.5 * ((toe[0] - heel[0]).head<2>().norm() + (toe[1] - heel[1]).head<2>().norm());
+  // Hip (greater trochanter) height = 0.530 H (Drillis & Contini via Winter 2009): for the girths only.
+  measures.height = std::clamp((measures.thigh_length + measures.shank_length + measures.ankle_height) / 0.530, 1.0, 2.3);
+  measures.foot_length = std::clamp(foot, 0.5 * 0.152 * measures.height, 1.5 * 0.152 * measures.height);
+  measures.mass = options.body_mass;
+  std::string measure_error;
+  if (!measures.IsValid(&measure_error)) {
+    ThrowInputError(trial_name, "the static trial gives implausible segment measures: " + measure_error,
+                    "Check the marker set's landmarks and the trial's units");
+  }
+  LegModelDefinition def = GenerateLegModelDefinition(measures, options.mesh);
+  def.name = "subject:" + summary.static_trial;
+  auto segment_def = [&](const std::string& name) -> SegmentDefinition& {
+    for (auto& s : def.segments) {
+      if (s.name == name) return s;
+    }
+    LEGTRACK_CHECK(false) << "generated model lacks segment " << name;
+    return def.segments.front();
+  };
+  for (int side = 0; side < 2; ++side) {
+    const std::string sfx = side == 0 ? "_r" : "_l";
+    segment_def("thigh" + sfx).scaling->length = lt[side];
+    segment_def("shank" + sfx).origin_in_parent = Vector3d(0, 0, -lt[side]);
+    segment_def("shank" + sfx).scaling->length = ls[side];
+    segment_def("talus" + sfx).origin_in_parent = Vector3d(0, 0, -ls[side]);
+  }
+  def.markers.clear();
+  if (options.ankle_axis_from_malleoli) {
+    for (int side = 0; side < 2; ++side) {
+      if (!ankle_axis_in_world[side]) continue;
+      auto& joints = segment_def(side == 0 ? "talus_r" : "talus_l").joints;
+      LEGTRACK_CHECK(joints.size() == 1);
+      joints[0].axis = R_shank[side].transpose() * *ankle_axis_in_world[side];
+    }
+  }
+  for (auto& s : def.segments) {
+    for (auto& j : s.joints) {
+      j.limit.lower -= options.joint_limit_margin;
+      j.limit.upper += options.joint_limit_margin;
+    }
+  }
+
+  // Static pose: fit the model's frames to the measured ones (frame points L = 0.1 m from each origin).
+  constexpr double kAxisLength = 0.1;
+  LegModelDefinition fit_def = def;
+  struct FramePoint {
+    std::string segment;
+    Vector3d in_segment;
+  };
+  std::vector<FramePoint> frame_points;
+  const std::vector<std::string> fit_segments = {"pelvis", "thigh_r", "shank_r", "foot_r", "thigh_l", "shank_l", "foot_l"};
+  for (const std::string& seg : fit_segments) {
+    frame_points.push_back({seg, Vector3d::Zero()});
+    for (int a = 0; a < 3; ++a) frame_points.push_back({seg, kAxisLength * Vector3d::Unit(a)});
+  }
+  for (size_t i = 0; i < frame_points.size(); ++i) {
+    fit_def.markers.push_back({"frame" + std::to_string(i), frame_points[i].segment, frame_points[i].in_segment});
+  }
+  const LegModel fit_model = LegModel::FromDefinition(fit_def, "static fit model");
+  std::vector<IkMarker> fit_markers;
+  for (size_t i = 0; i < frame_points.size(); ++i) fit_markers.push_back({fit_def.markers[i].name, static_cast<int>(i), -1, 1.0});
+  InverseKinematicsOptions fit_options = options.static_ik;
+  fit_options.max_iterations = std::max(fit_options.max_iterations, 200);
+  fit_options.min_markers_per_segment = 1;
+  InverseKinematics fit(fit_model, fit_markers, fit_options);
+  auto frame_targets = [&](const std::string& seg, const Vector3d& origin, const Matrix3d& R, std::vector<Vector3d>* out) {
+    for (size_t i = 0; i < frame_points.size(); ++i) {
+      if (frame_points[i].segment == seg) (*out)[i] = origin + R * frame_points[i].in_segment;
+    }
+  };
+  std::vector<Vector3d> targets(frame_points.size(), Vector3d::Zero());
+  frame_targets("pelvis", hip_mid, Rp, &targets);
+  for (int side = 0; side < 2; ++side) {
+    const std::string sfx = side == 0 ? "_r" : "_l";
+    frame_targets("thigh" + sfx, hjc[side], R_thigh[side], &targets);
+    frame_targets("shank" + sfx, kjc[side], R_shank[side], &targets);
+  }
+  LegPose pose;
+  pose.world_from_pelvis.rotation = Rp;
+  pose.world_from_pelvis.translation = hip_mid;
+  pose.angles = fit_model.ClampToLimits(JointAngles::Zero());
+  IkFrameResult fit_result;
+  LegState fit_state(fit_model);
+  // The foot's origin (subtalar centre) hangs off the ankle: its target is where the current fit puts
+  // it, with the measured foot orientation; a few rounds settle it.
+  for (int round = 0; round < 4; ++round) {
+    UpdateKinematics(fit_model, pose, &fit_state);
+    for (int side = 0; side < 2; ++side) {
+      const std::string seg = side == 0 ? "foot_r" : "foot_l";
+      const Vector3d origin = fit_state.world_from_segment(fit_model.SegmentIndex(seg)).translation;
+      frame_targets(seg, origin, R_foot[side], &targets);
+    }
+    fit.SolveFrame(targets, pose, &fit_result);
+    pose = fit_result.pose;
+  }
+  summary.landmark_rms_error = fit_result.rms_error;
+  summary.static_angles = pose.angles;
+
+  // 6. Markers from the static pose.
+  LegModel bare = LegModel::FromDefinition(def, "subject model");
+  LegState state(bare);
+  UpdateKinematics(bare, pose, &state);
+  for (const MarkerSetEntry& e : set.markers) {
+    const int segment = bare.SegmentIndex(e.segment);
+    if (segment < 0) ThrowInputError(set.source.string(), "marker '" + e.name + "' is on segment '" + e.segment + "', which the model lacks");
+    MarkerDefinition m;
+    m.name = e.name;
+    m.segment = e.segment;
+    if (e.offset) {
+      m.offset = *e.offset;
+    } else {
+      const auto it = means.position.find(e.name);
+      if (it == means.position.end()) {
+        if (!e.is_virtual && !e.static_only) summary.warnings.push_back("marker " + e.name + " is not in the static trial: not placed, not used in IK");
+        continue;
+      }
+      m.offset = state.world_from_segment(segment).Inverse() * it->second;
+    }
+    def.markers.push_back(m);
+  }
+  SubjectScaling result{LegModel::FromDefinition(def, "subject model"), pose, summary};
+
+  // 7. Static marker errors with the final model.
+  const IkTrialResult static_ik = SolveTrial(result.model, set, static_trial, options.static_ik);
+  double sum_rms = 0;
+  int n = 0;
+  for (size_t f = 0; f < static_ik.frames.size(); ++f) {
+    const double t = static_ik.times[f];
+    if (t < options.start_time - 1e-9) continue;
+    if (options.end_time > options.start_time && t > options.end_time + 1e-9) continue;
+    const IkFrameResult& r = static_ik.frames[f];
+    if (r.flagged || !std::isfinite(r.rms_error)) continue;
+    sum_rms += r.rms_error;
+    ++n;
+    if (r.max_error > result.summary.static_max_error) {
+      result.summary.static_max_error = r.max_error;
+      result.summary.static_max_error_marker = static_ik.marker_names[r.max_error_marker];
+    }
+  }
+  result.summary.static_rms_error = n ? sum_rms / n : kNaN;
+  return result;
+}
+
+}  // namespace legtrack

@@ -1,0 +1,140 @@
+// Subject scaling from a static trial: joint centres from anatomical landmarks, segment lengths, the
+// static pose, and every marker's offset in its segment frame, giving a subject model (model/leg_model.h,
+// stored with model/model_io.h WriteLegModel) that the inverse kinematics (capture/inverse_kinematics.h)
+// runs on.
+//
+// Steps (positions are per-marker means over the static frames in the time window):
+// 1. Pelvis frame from the ASIS and PSIS (or sacrum) markers: origin mid-ASIS, y from right to left
+//    ASIS, x towards mid-ASIS from mid-PSIS made perpendicular to y, z = x cross y (up).
+// 2. Hip joint centres (HipCentreMethod):
+//    - kHarrington2007 (default): Harrington, Zavatsky, Lawson, Yuan, Theologis, "Prediction of the hip
+//      joint centre in adults, children, and patients with cerebral palsy based on magnetic resonance
+//      imaging", J Biomech 40:595-602 (2007), the regression on pelvis width PW (inter-ASIS distance)
+//      and depth PD (mid-ASIS to mid-PSIS), in mm in the ISB pelvis frame (x anterior, y superior,
+//      z lateral):  x = -0.24 PD - 9.9,  y = -0.30 PW - 10.9,  z = 0.33 PW + 7.3.
+//    - kVirtualMarkers: the lab's own hip centres, the set's r_/l_hip_centre landmarks (virtual points
+//      such as L_HJC/R_HJC in the AddBiomechanics files, RHJC in static_run.trc). InputError when the
+//      static trial lacks them.
+// 3. Knee and ankle centres: the midpoint of the lateral and medial epicondyle (malleolus) markers when
+//    both are in the static trial. Otherwise, when `use_virtual_joint_centres` is on and the set names
+//    r_/l_knee_centre (ankle_centre) present in the trial, those points; otherwise the lateral marker
+//    moved medially by half the knee (ankle) width plus the marker radius, perpendicular to the thigh
+//    (shank) axis, the Plug-in Gait construction with default widths (options below). With both
+//    malleoli the ankle axis is the inter-malleolar line (ankle_axis_from_malleoli).
+// 4. Segment frames of the static pose: thigh z from knee to hip centre, y along the knee axis (lateral
+//    to medial epicondyle for the right leg, medial to lateral for the left; without a medial marker the
+//    pelvis y axis, i.e. no hip rotation in the static pose); shank z from ankle to knee centre with the
+//    thigh's knee axis (our knee is a hinge); foot x along heel-to-toe projected on the floor with z up
+//    (the foot stands flat in a static trial). These define the zero of every angle.
+// 5. The subject model: the generated model (model/model_generator.h) with the measured hip width and
+//    per-side thigh and shank lengths (the mesh keeps the mean of both sides), ankle height from the
+//    ankle centres, foot length from heel-to-toe; its static pose fitted to the frames of step 4 by a
+//    weighted point fit (frame axes 0.1 m long and the joint centres).
+// 6. Markers: every marker of the set found in the static trial is placed at its mean static position,
+//    expressed in its segment frame at the static pose (an explicit offset in the set wins). Virtual and
+//    static-only markers are kept in the model (IK skips them).
+// 7. Report: IK on every static frame with the final model gives the static marker RMS and max error
+//    (OpenSim's scaling guideline: RMS < 1 cm, max < 2 cm).
+#pragma once
+
+#include <cmath>
+#include <filesystem>
+#include <string>
+#include <vector>
+
+#include "capture/inverse_kinematics.h"
+#include "capture/marker_recording.h"
+#include "capture/marker_set.h"
+#include "core/joints.h"
+#include "model/leg_model.h"
+#include "model/model_generator.h"
+
+namespace legtrack {
+
+enum class HipCentreMethod { kHarrington2007, kVirtualMarkers };
+// "harrington2007", "virtual_markers".
+std::string HipCentreMethodToString(HipCentreMethod method);
+// InputError listing the accepted names.
+HipCentreMethod StringToHipCentreMethod(const std::string& text);
+
+struct ScalingOptions {
+  // How the hip joint centres are found (see the file comment). Default: the Harrington et al. 2007
+  // regression, which every set with ASIS and PSIS/sacrum markers supports.
+  HipCentreMethod hip_centre = HipCentreMethod::kHarrington2007;
+  // Use the set's virtual knee/ankle centre points when medial markers are missing. Default true
+  // (they are the lab's own construction, better than default widths).
+  bool use_virtual_joint_centres = true;
+  // Static frames used: times in [start_time, end_time] (s; end_time <= start_time = to the end).
+  double start_time = 0.0;
+  double end_time = 0.0;
+  // Knee width (femoral epicondyles) and ankle width (malleoli), m, for sets without medial markers
+  // (> 0). Defaults 0.10 m and 0.07 m: typical adult values (our choice; Plug-in Gait asks the
+  // operator to measure them). Marker radius (>= 0), m: 0.007 (14 mm markers).
+  double knee_width = 0.10;
+  double ankle_width = 0.07;
+  double marker_radius = 0.007;
+  // Ankle axis along the line through the malleoli (lateral to medial, in the shank frame of the static
+  // pose) when the static trial has both, instead of the generated model's Inman/gait2354 axis: the
+  // empirical ankle axis passes just distal to the tips of both malleoli (Inman, "The Joints of the
+  // Ankle", 1976), and it follows the subject's tibial torsion, which a fixed axis in a frame built on
+  // the knee axis cannot. Default true (on the AddBiomechanics walking trials the fixed axis left the
+  // calcaneus marker 3 cm off at push-off).
+  bool ankle_axis_from_malleoli = true;
+  // Joint limits of the subject model: the generated model's (AAOS active ranges, core/joints.h)
+  // widened on both sides by this much, radians (>= 0). Default 20 deg. Why: marker IK on real data
+  // leaves the active range by the static-pose offset (the zero of the angles is the static pose,
+  // here 5-12 deg of ankle dorsiflexion away from OpenSim's zero) plus soft-tissue motion; with the
+  // AAOS 20 deg dorsiflexion limit the ankle of the AddBiomechanics walking trials sat on its bound
+  // for a third of the stance. The limits stay a guard against nonsense, not a model of the joint.
+  double joint_limit_margin = 20.0 * M_PI / 180.0;
+  // Body mass, kg, for the generated model's girths (surface only; the kinematics do not use it).
+  double body_mass = 70.0;
+  // Mesh resolution of the subject model (model/model_generator.h).
+  MeshGeneratorOptions mesh;
+  // IK used for the static pose report (filtering off by default: the frames are averaged anyway).
+  InverseKinematicsOptions static_ik = [] {
+    InverseKinematicsOptions o;
+    o.filter.cutoff_hz = 0.0;
+    return o;
+  }();
+  // Throws InputError naming the field when a value is out of range.
+  void Validate() const;
+};
+
+struct ScalingSummary {
+  std::string static_trial;
+  std::string marker_set;
+  int num_static_frames = 0;
+  std::string hip_centre_method;    // what was used, e.g. "harrington2007"
+  std::string knee_centre_method;   // "epicondyle midpoint", "virtual markers", "lateral marker + width"
+  std::string ankle_centre_method;
+  double hip_width = 0.0;           // m, between the hip centres
+  double thigh_length_r = 0.0, thigh_length_l = 0.0, shank_length_r = 0.0, shank_length_l = 0.0;  // m
+  // RMS distance (m) of the fitted static pose's frame points and joint centres from the measured ones
+  // (how well the model's joints can take the measured anatomical frames; hinge knee, oblique ankle).
+  double landmark_rms_error = 0.0;
+  // IK on every static frame with the final model: mean over frames of the per-frame RMS, and the
+  // largest single marker error (m) with its marker.
+  double static_rms_error = 0.0;
+  double static_max_error = 0.0;
+  std::string static_max_error_marker;
+  JointAngles static_angles = JointAngles::Zero();  // radians, the static pose's joint angles
+  std::vector<std::string> warnings;                // markers not placed etc.
+  // OpenSim's guideline: static RMS < 1 cm and max < 2 cm.
+  bool MeetsGuideline() const { return static_rms_error < 0.01 && static_max_error < 0.02; }
+  std::string BriefReport() const;
+};
+
+struct SubjectScaling {
+  LegModel model;
+  LegPose static_pose;
+  ScalingSummary summary;
+};
+
+// Scales a subject from a static trial of `set`. InputError naming the trial and the marker for a
+// missing landmark (ASIS, PSIS/sacrum; hip centres with kVirtualMarkers; knee/ankle lateral markers,
+// heel and toe) or a static window without frames.
+SubjectScaling ScaleSubject(const MarkerRecording& static_trial, const MarkerSet& set,
+                            const ScalingOptions& options = {});
+
+}  // namespace legtrack
