@@ -1,0 +1,390 @@
+#include "capture/convert.h"
+
+#include <yaml-cpp/yaml.h>
+
+#include <cmath>
+#include <iomanip>
+#include <limits>
+#include <map>
+#include <set>
+#include <sstream>
+
+#include "core/cli.h"
+#include "core/csv.h"
+#include "core/error.h"
+#include "core/hash.h"
+#include "core/log.h"
+#include "core/yaml_io.h"
+#include "model/model_io.h"
+#include "model/motion_io.h"
+#include "prior/prior_file.h"
+
+namespace legtrack {
+
+void ConvertOptions::Validate() const {
+  if (out_dir.empty()) ThrowInputError("convert.out_dir", "an output folder is required (--out DIR)");
+  scaling.Validate();
+  ik.Validate();
+  training.Validate();
+  kernel_width.Validate();
+  if (sigma_rule == SigmaRule::kFixed) ThrowInputError("convert.sigma_rule", "fixed sigma is not offered here", "Use legtrack-prior build --sigma-rule fixed on training.csv");
+}
+
+namespace {
+
+constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+
+// The first frame that shows every marker the static scaling needs, as a one-frame recording.
+MarkerRecording FirstCompleteFrame(const MarkerRecording& trial, const MarkerSet& set) {
+  const MarkerSetMatch match = MatchMarkerSet(set, trial, TrialKind::kDynamic);
+  std::set<std::string> needed;
+  for (const auto& [role, marker] : set.landmarks) {
+    if (role.find("medial") != std::string::npos || role.find("centre") != std::string::npos) continue;
+    needed.insert(marker);
+  }
+  int best = -1, best_count = -1;
+  for (int f = 0; f < trial.NumFrames(); ++f) {
+    bool ok = true;
+    int count = 0;
+    for (size_t i = 0; i < set.markers.size(); ++i) {
+      const int index = match.recording_index[i];
+      const bool valid = index >= 0 && trial.IsValid(f, index);
+      count += valid;
+      if (!valid && needed.count(set.markers[i].name)) ok = false;
+    }
+    if (ok && count > best_count) {
+      best = f;
+      best_count = count;
+      // Prefer the first such frame that also shows the medial markers / joint centres: keep looking
+      // only while the count can still grow.
+      if (count == match.num_matched) break;
+    }
+  }
+  if (best < 0) {
+    ThrowInputError(trial.source().string(), "no frame shows every landmark of set '" + set.name + "'",
+                    "Give a static trial with --static");
+  }
+  MarkerRecording one(trial.marker_names(), trial.frame_rate(), 1, trial.source());
+  for (int m = 0; m < trial.NumMarkers(); ++m) one.SetPosition(0, m, trial.Position(best, m));
+  one.SetTime(0, 0.0);
+  return one;
+}
+
+std::string Stem(const std::filesystem::path& p) { return p.stem().string(); }
+
+std::string Millimetres(double metres, int precision = 1) {
+  std::ostringstream s;
+  s << std::fixed << std::setprecision(precision) << 1000.0 * metres;
+  return s.str();
+}
+
+}  // namespace
+
+ConvertedTrial ConvertOneTrial(const ConvertTrial& trial, const ConvertOptions& options, const LegModel* model) {
+  ConvertedTrial out;
+  out.input = trial;
+  const MarkerRecording recording = ReadMarkerRecording(trial.trial, options.read);
+  if (options.marker_set.empty()) {
+    out.marker_set = SelectMarkerSet(BuiltinMarkerSets(), recording, TrialKind::kDynamic);
+  } else {
+    out.marker_set = LoadMarkerSet(options.marker_set);
+    const MarkerSetMatch match = MatchMarkerSet(out.marker_set, recording, TrialKind::kDynamic);
+    if (!match.complete()) SelectMarkerSet({out.marker_set}, recording, TrialKind::kDynamic);  // throws, listing
+  }
+  const LegModel* ik_model = model;
+  if (ik_model == nullptr) {
+    if (!trial.static_trial.empty()) {
+      const MarkerRecording static_trial = ReadMarkerRecording(trial.static_trial, options.read);
+      out.scaling = ScaleSubject(static_trial, out.marker_set, options.scaling);
+    } else {
+      MarkerRecording frame = FirstCompleteFrame(recording, out.marker_set);
+      out.scaling = ScaleSubject(frame, out.marker_set, options.scaling);
+      out.scaling->summary.warnings.push_back("no static trial: scaled from one frame of the trial itself");
+    }
+    ik_model = &out.scaling->model;
+  }
+  out.ik = SolveTrial(*ik_model, out.marker_set, recording, options.ik);
+  return out;
+}
+
+std::string ConvertSummary::Table() const {
+  std::ostringstream s;
+  s << std::left << std::setw(28) << "trial" << std::setw(18) << "marker set" << std::right << std::setw(7) << "frames"
+    << std::setw(8) << "flagged" << std::setw(10) << "rms mm" << std::setw(10) << "worst mm" << std::setw(9) << "max mm"
+    << std::setw(12) << "static rms" << std::setw(11) << "static max" << std::setw(9) << "samples" << std::setw(9)
+    << "frames/s" << "\n";
+  for (const ConvertTrialSummary& t : trials) {
+    s << std::left << std::setw(28) << t.trial << std::setw(18) << t.marker_set << std::right << std::setw(7)
+      << t.ik.num_frames << std::setw(8) << t.ik.num_flagged << std::setw(10) << Millimetres(t.ik.mean_rms_error)
+      << std::setw(10) << Millimetres(t.ik.max_rms_error) << std::setw(9) << Millimetres(t.ik.max_error)
+      << std::setw(12) << (t.scaling ? Millimetres(t.scaling->static_rms_error) : "-") << std::setw(11)
+      << (t.scaling ? Millimetres(t.scaling->static_max_error) : "-") << std::setw(9) << t.num_training_samples
+      << std::setw(9) << static_cast<int>(t.ik.FramesPerSecond()) << "\n";
+  }
+  s << "training samples: " << num_training_samples;
+  if (sigma > 0) s << ", sigma " << std::setprecision(6) << sigma << " rad";
+  return s.str();
+}
+
+ConvertSummary RunConvert(const std::vector<ConvertTrial>& trials, const ConvertOptions& options, const LegModel* model) {
+  options.Validate();
+  if (trials.empty()) ThrowInputError("convert", "no trial given", "Name one or more TRC/C3D trials");
+  std::set<std::string> stems;
+  for (const ConvertTrial& t : trials) {
+    if (!stems.insert(Stem(t.trial)).second) {
+      ThrowInputError(t.trial.string(), "two trials share the file stem '" + Stem(t.trial) + "' (outputs are named after it)",
+                      "Convert them into different --out folders");
+    }
+  }
+  // Everything is computed before anything is written.
+  std::vector<ConvertedTrial> converted;
+  for (const ConvertTrial& t : trials) {
+    LogInfo("converting " + t.trial.string());
+    converted.push_back(ConvertOneTrial(t, options, model));
+  }
+
+  ConvertSummary summary;
+  TrainingSet set;
+  set.sample_rate = options.training.sample_rate;
+  std::vector<int> joints;
+  if (options.training.joints.empty()) {
+    for (int j = 0; j < kNumJoints; ++j) joints.push_back(j);
+  } else {
+    for (const std::string& name : options.training.joints) joints.push_back(JointIndexFromName(name));
+  }
+  for (int j : joints) set.joint_names.emplace_back(kJointNames[j]);
+  std::vector<Eigen::VectorXd> columns;
+  for (const ConvertedTrial& c : converted) {
+    ConvertTrialSummary ts;
+    ts.trial = c.input.trial.filename().string();
+    ts.static_trial = c.input.static_trial.empty() ? "" : c.input.static_trial.filename().string();
+    ts.marker_set = c.marker_set.name;
+    if (c.scaling) ts.scaling = c.scaling->summary;
+    ts.ik = c.ik.summary;
+    // Runs of consecutive unflagged frames, each resampled on its own (no interpolation across gaps).
+    const std::string sha = Sha256OfFile(c.input.trial);
+    int run = 0;
+    for (size_t f = 0; f < c.ik.frames.size();) {
+      if (c.ik.frames[f].flagged) {
+        ++f;
+        continue;
+      }
+      size_t end = f;
+      std::vector<double> times;
+      std::vector<std::array<double, 12>> values;
+      while (end < c.ik.frames.size() && !c.ik.frames[end].flagged) {
+        times.push_back(c.ik.times[end]);
+        std::array<double, 12> a;
+        for (int j = 0; j < kNumJoints; ++j) a[j] = c.ik.frames[end].pose.angles[j];
+        values.push_back(a);
+        ++end;
+      }
+      f = end;
+      if (times.size() < 2) continue;
+      const auto resampled = ResampleLinear(times, values, set.sample_rate);
+      RecordingInfo info;
+      info.path = c.input.trial.string() + (run > 0 ? "#run=" + std::to_string(run) : "");
+      info.sha256 = sha;
+      info.format = c.input.trial.extension().string().substr(1);
+      info.source_model = "legtrack";
+      info.source_rate = c.ik.summary.num_frames > 1 ? (c.ik.times.size() - 1) / (c.ik.times.back() - c.ik.times.front()) : 0.0;
+      info.num_source_rows = static_cast<int>(times.size());
+      info.num_samples = static_cast<int>(resampled.size());
+      set.recordings.push_back(info);
+      for (const auto& r : resampled) {
+        Eigen::VectorXd v(joints.size());
+        for (size_t k = 0; k < joints.size(); ++k) v[k] = r[joints[k]];
+        columns.push_back(v);
+        set.trial.push_back(static_cast<int>(set.recordings.size()) - 1);
+      }
+      ts.num_training_samples += static_cast<int>(resampled.size());
+      ++run;
+    }
+    summary.trials.push_back(ts);
+  }
+  set.samples.resize(static_cast<Eigen::Index>(joints.size()), static_cast<Eigen::Index>(columns.size()));
+  for (size_t i = 0; i < columns.size(); ++i) set.samples.col(static_cast<Eigen::Index>(i)) = columns[i];
+  summary.num_training_samples = set.num_samples();
+  if (options.write_prior) {
+    CheckTrainingSamples(set.samples, "training set of " + std::to_string(trials.size()) + " trial(s)");
+    const KernelWidthReport report = ComputeKernelWidthReport(set.samples, set.trial, options.kernel_width);
+    summary.sigma = report.SigmaOf(options.sigma_rule);
+    if (!report.isolated_sample_warning.empty()) LogWarning(report.isolated_sample_warning);
+  }
+
+  // Write.
+  std::filesystem::create_directories(options.out_dir);
+  std::set<std::string> models_written;
+  for (const ConvertedTrial& c : converted) {
+    const std::string stem = Stem(c.input.trial);
+    Motion motion;
+    motion.sample_rate = c.ik.summary.num_frames > 1 ? (c.ik.times.size() - 1) / (c.ik.times.back() - c.ik.times.front()) : 60.0;
+    std::vector<std::vector<double>> rows;
+    std::vector<std::string> header = {"frame", "time", "flagged", "num_markers", "rms_error", "max_error"};
+    for (const std::string& m : c.ik.marker_names) header.push_back(m + "_error");
+    for (size_t f = 0; f < c.ik.frames.size(); ++f) {
+      const IkFrameResult& r = c.ik.frames[f];
+      if (!r.flagged) {
+        motion.times.push_back(c.ik.times[f]);
+        motion.poses.push_back(r.pose);
+      }
+      std::vector<double> row = {static_cast<double>(f), c.ik.times[f], r.flagged ? 1.0 : 0.0,
+                                 static_cast<double>(r.num_markers), r.flagged ? kNaN : r.rms_error,
+                                 r.flagged ? kNaN : r.max_error};
+      for (size_t i = 0; i < c.ik.marker_names.size(); ++i) row.push_back(i < r.marker_errors.size() ? r.marker_errors[i] : kNaN);
+      rows.push_back(row);
+    }
+    WriteNumericCsv(options.out_dir / (stem + "_markers.csv"), header, rows);
+    if (!motion.poses.empty()) WriteMotionMot(options.out_dir / (stem + ".mot"), motion, stem);
+    if (c.scaling) {
+      const std::string model_stem = c.input.static_trial.empty() ? stem : Stem(c.input.static_trial);
+      if (models_written.insert(model_stem).second) {
+        WriteLegModel(options.out_dir / (model_stem + "_model.yaml"), c.scaling->model);
+      }
+    }
+  }
+  if (options.write_prior) {
+    WriteTrainingSetCsv(options.out_dir / "training.csv", set);
+    WritePrior(options.out_dir / "prior.yaml", set, summary.sigma, options.sigma_rule, options.training);
+  }
+
+  // The resolved configuration and the summaries.
+  YAML::Emitter y;
+  y << YAML::BeginMap;
+  y << YAML::Key << "program" << YAML::Value << VersionString();
+  y << YAML::Key << "options" << YAML::Value << YAML::BeginMap;
+  y << YAML::Key << "marker_set" << YAML::Value << (options.marker_set.empty() ? "auto" : options.marker_set);
+  y << YAML::Key << "scaling" << YAML::Value << YAML::BeginMap;
+  y << YAML::Key << "hip_centre" << YAML::Value << HipCentreMethodToString(options.scaling.hip_centre);
+  y << YAML::Key << "use_virtual_joint_centres" << YAML::Value << options.scaling.use_virtual_joint_centres;
+  y << YAML::Key << "start_time" << YAML::Value << YamlNumber(options.scaling.start_time);
+  y << YAML::Key << "end_time" << YAML::Value << YamlNumber(options.scaling.end_time);
+  y << YAML::Key << "knee_width" << YAML::Value << YamlNumber(options.scaling.knee_width);
+  y << YAML::Key << "ankle_width" << YAML::Value << YamlNumber(options.scaling.ankle_width);
+  y << YAML::Key << "marker_radius" << YAML::Value << YamlNumber(options.scaling.marker_radius);
+  y << YAML::Key << "body_mass" << YAML::Value << YamlNumber(options.scaling.body_mass);
+  y << YAML::EndMap;
+  y << YAML::Key << "ik" << YAML::Value << YAML::BeginMap;
+  y << YAML::Key << "max_iterations" << YAML::Value << options.ik.max_iterations;
+  y << YAML::Key << "function_tolerance" << YAML::Value << YamlNumber(options.ik.function_tolerance);
+  y << YAML::Key << "parameter_tolerance" << YAML::Value << YamlNumber(options.ik.parameter_tolerance);
+  y << YAML::Key << "gradient_tolerance" << YAML::Value << YamlNumber(options.ik.gradient_tolerance);
+  y << YAML::Key << "min_markers_pelvis" << YAML::Value << options.ik.min_markers_pelvis;
+  y << YAML::Key << "min_markers_per_segment" << YAML::Value << options.ik.min_markers_per_segment;
+  y << YAML::Key << "use_joint_limits" << YAML::Value << options.ik.use_joint_limits;
+  y << YAML::Key << "locked_joints" << YAML::Value << YAML::Flow << options.ik.locked_joints;
+  y << YAML::Key << "filter_cutoff_hz" << YAML::Value << YamlNumber(options.ik.filter.cutoff_hz);
+  y << YAML::Key << "filter_min_run_frames" << YAML::Value << options.ik.filter.min_run_frames;
+  y << YAML::EndMap;
+  y << YAML::Key << "training_sample_rate" << YAML::Value << YamlNumber(options.training.sample_rate);
+  y << YAML::Key << "sigma_rule" << YAML::Value << SigmaRuleToString(options.sigma_rule);
+  y << YAML::Key << "model" << YAML::Value << (model ? model->name() : std::string("scaled from static trials"));
+  y << YAML::EndMap;
+  y << YAML::Key << "trials" << YAML::Value << YAML::BeginSeq;
+  for (size_t i = 0; i < converted.size(); ++i) {
+    const ConvertedTrial& c = converted[i];
+    const ConvertTrialSummary& t = summary.trials[i];
+    y << YAML::BeginMap;
+    y << YAML::Key << "trial" << YAML::Value << c.input.trial.string();
+    y << YAML::Key << "sha256" << YAML::Value << Sha256OfFile(c.input.trial);
+    y << YAML::Key << "static_trial" << YAML::Value << c.input.static_trial.string();
+    y << YAML::Key << "marker_set" << YAML::Value << c.marker_set.name;
+    y << YAML::Key << "marker_set_source" << YAML::Value << c.marker_set.source.string();
+    y << YAML::Key << "ik" << YAML::Value << t.ik.BriefReport();
+    if (t.scaling) y << YAML::Key << "scaling" << YAML::Value << t.scaling->BriefReport();
+    y << YAML::Key << "training_samples" << YAML::Value << t.num_training_samples;
+    y << YAML::EndMap;
+  }
+  y << YAML::EndSeq;
+  y << YAML::Key << "training_samples" << YAML::Value << summary.num_training_samples;
+  y << YAML::Key << "sigma" << YAML::Value << YamlNumber(summary.sigma);
+  y << YAML::EndMap;
+  WriteYamlAtomically(options.out_dir / "convert.yaml", y);
+  return summary;
+}
+
+namespace {
+
+// Linear interpolation of our angle j at time t over unflagged neighbours; NaN outside or across a
+// flagged frame.
+double AngleAt(const IkTrialResult& ours, int joint, double t) {
+  const auto& times = ours.times;
+  if (times.empty() || t < times.front() - 1e-9 || t > times.back() + 1e-9) return kNaN;
+  size_t hi = std::lower_bound(times.begin(), times.end(), t - 1e-9) - times.begin();
+  if (hi >= times.size()) hi = times.size() - 1;
+  if (std::abs(times[hi] - t) < 1e-9) return ours.frames[hi].flagged ? kNaN : ours.frames[hi].pose.angles[joint];
+  if (hi == 0) return kNaN;
+  const size_t lo = hi - 1;
+  if (ours.frames[lo].flagged || ours.frames[hi].flagged) return kNaN;
+  const double a = (t - times[lo]) / (times[hi] - times[lo]);
+  return (1 - a) * ours.frames[lo].pose.angles[joint] + a * ours.frames[hi].pose.angles[joint];
+}
+
+JointComparison Compare(const std::string& name, const std::vector<double>& ours, const std::vector<double>& ref) {
+  JointComparison c;
+  c.joint = name;
+  double sum = 0, sum_sq = 0;
+  int n = 0;
+  for (size_t i = 0; i < ours.size(); ++i) {
+    if (!std::isfinite(ours[i]) || !std::isfinite(ref[i])) continue;
+    const double d = ours[i] - ref[i];
+    sum += d;
+    sum_sq += d * d;
+    ++n;
+  }
+  c.num_samples = n;
+  if (n == 0) return c;
+  c.offset = sum / n;
+  c.rmse = std::sqrt(sum_sq / n);
+  c.rmse_offset_removed = std::sqrt(std::max(0.0, sum_sq / n - c.offset * c.offset));
+  return c;
+}
+
+}  // namespace
+
+std::vector<JointComparison> CompareWithStorage(const IkTrialResult& ours, const OpenSimStorage& reference,
+                                                bool knee_flexion_negative, double start_time, double end_time) {
+  const int time_column = reference.ColumnIndex("time");
+  LEGTRACK_CHECK(time_column >= 0) << reference.source.string() << " has no time column";
+  const double to_radians = reference.in_degrees ? M_PI / 180.0 : 1.0;
+  std::vector<JointComparison> out;
+  for (int j = 0; j < kNumJoints; ++j) {
+    const std::string name(kJointNames[j]);
+    const int column = reference.ColumnIndex(name);
+    if (column < 0) continue;
+    const double sign = (knee_flexion_negative && (j == kKneeAngleR || j == kKneeAngleL)) ? -1.0 : 1.0;
+    std::vector<double> a, b;
+    for (const auto& row : reference.rows) {
+      const double t = row[time_column];
+      if (t < start_time - 1e-9 || t > end_time + 1e-9) continue;
+      a.push_back(AngleAt(ours, j, t));
+      b.push_back(sign * to_radians * row[column]);
+    }
+    out.push_back(Compare(name, a, b));
+  }
+  return out;
+}
+
+std::vector<JointComparison> CompareWithPlugInGait(const IkTrialResult& ours, const MarkerRecording& recording) {
+  struct Item {
+    const char* point;
+    int joint;
+  };
+  const Item items[] = {{"RHipAngles", kHipFlexionR},  {"RKneeAngles", kKneeAngleR}, {"RAnkleAngles", kAnkleAngleR},
+                        {"LHipAngles", kHipFlexionL},  {"LKneeAngles", kKneeAngleL}, {"LAnkleAngles", kAnkleAngleL}};
+  std::vector<JointComparison> out;
+  for (const Item& item : items) {
+    const NonMarkerPoint* point = recording.FindNonMarkerPoint(item.point);
+    if (point == nullptr) point = recording.FindNonMarkerPoint(std::string(item.point) + "V");
+    if (point == nullptr) continue;
+    std::vector<double> a, b;
+    for (int f = 0; f < recording.NumFrames() && f < static_cast<int>(ours.frames.size()); ++f) {
+      a.push_back(ours.frames[f].flagged ? kNaN : ours.frames[f].pose.angles[item.joint]);
+      b.push_back(point->IsValid(f) ? point->values[f].x() * M_PI / 180.0 : kNaN);
+    }
+    out.push_back(Compare(std::string(kJointNames[item.joint]) + " (" + point->name + " X)", a, b));
+  }
+  return out;
+}
+
+}  // namespace legtrack

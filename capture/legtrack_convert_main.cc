@@ -1,0 +1,90 @@
+// legtrack-convert: marker recordings (TRC, C3D) -> joint angles (.mot), per-frame marker errors, the
+// training set and the Parzen prior. Thin: the work is in capture/convert.h.
+#include <CLI/CLI.hpp>
+
+#include <iostream>
+#include <optional>
+
+#include "capture/convert.h"
+#include "core/cli.h"
+#include "core/error.h"
+#include "core/log.h"
+#include "model/model_io.h"
+
+namespace {
+
+int Run(int argc, char** argv) {
+  CLI::App app{"legtrack-convert: marker recordings -> joint angles, training set and prior (Brox et al., Sec. 3)"};
+  app.set_version_flag("--version", legtrack::VersionString());
+  legtrack::ConvertOptions options;
+  std::string out, marker_set, model_file, hip = "harrington2007";
+  std::vector<std::string> statics, trials;
+  bool quiet = false, list_sets = false, no_prior = false;
+  app.add_option("trials", trials, "Trials (.trc, .c3d)");
+  app.add_option("--out", out, "Output folder");
+  app.add_option("--marker-set", marker_set, "Shipped marker set name or YAML file (default: found from the names)");
+  app.add_option("--static", statics,
+                 "Static trial for scaling: once for all trials, or once per trial in order (default: each trial "
+                 "scales from its own first complete frame)")
+      ->allow_extra_args(false);
+  app.add_option("--model", model_file,
+                 "Subject model with markers to use instead of scaling (legtrack model .yaml; .osim needs the "
+                 "OpenSim model reader)");
+  app.add_option("--cutoff", options.ik.filter.cutoff_hz, "Marker low-pass cut-off, Hz (0 = off)")->capture_default_str();
+  app.add_option("--rate", options.training.sample_rate, "Training-set sample rate, Hz")->capture_default_str();
+  app.add_option("--hip-centre", hip, "Hip joint centre: harrington2007 or virtual_markers")->capture_default_str();
+  app.add_option("--knee-width", options.scaling.knee_width, "Knee width for sets without medial markers, m")
+      ->capture_default_str();
+  app.add_option("--ankle-width", options.scaling.ankle_width, "Ankle width for sets without medial markers, m")
+      ->capture_default_str();
+  app.add_option("--lock", options.ik.locked_joints, "Joints held at 0 in IK, e.g. subtalar_angle_r,subtalar_angle_l")
+      ->delimiter(',');
+  app.add_flag("--no-prior", no_prior, "Write angles and marker errors only (no training.csv / prior.yaml)");
+  app.add_flag("--list-marker-sets", list_sets, "Print the shipped marker sets and exit");
+  app.add_flag("--quiet", quiet, "Print warnings and errors only");
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    return app.exit(e) == 0 ? 0 : legtrack::kExitInputError;
+  }
+  legtrack::SetLogQuiet(quiet);
+  if (list_sets) {
+    for (const legtrack::MarkerSet& s : legtrack::BuiltinMarkerSets()) std::cout << s.name << ": " << s.description << "\n";
+    return 0;
+  }
+  if (out.empty()) legtrack::ThrowInputError("--out", "an output folder is required");
+  if (trials.empty()) legtrack::ThrowInputError("command line", "no trial given", "Name one or more .trc/.c3d files");
+  if (!statics.empty() && statics.size() != 1 && statics.size() != trials.size()) {
+    legtrack::ThrowInputError("--static", "given " + std::to_string(statics.size()) + " times for " +
+                                              std::to_string(trials.size()) + " trials",
+                              "Give it once (for all trials) or once per trial, in the trials' order");
+  }
+  options.out_dir = out;
+  options.marker_set = marker_set;
+  options.scaling.hip_centre = legtrack::StringToHipCentreMethod(hip);
+  options.write_prior = !no_prior;
+  std::vector<legtrack::ConvertTrial> inputs;
+  for (size_t i = 0; i < trials.size(); ++i) {
+    legtrack::ConvertTrial t;
+    t.trial = trials[i];
+    if (!statics.empty()) t.static_trial = statics.size() == 1 ? statics[0] : statics[i];
+    inputs.push_back(t);
+  }
+  std::optional<legtrack::LegModel> model;
+  if (!model_file.empty()) {
+    const std::filesystem::path path(model_file);
+    if (path.extension() == ".osim") {
+      // The OpenSim model reader is developed separately; RunConvert takes any LegModel with markers.
+      legtrack::ThrowInputError(model_file, "reading OpenSim .osim models is not available in this build",
+                                "Convert without --model (scaling from the static trial) or pass a legtrack model .yaml");
+    }
+    model = legtrack::ReadLegModel(path);
+  }
+  const legtrack::ConvertSummary summary = legtrack::RunConvert(inputs, options, model ? &*model : nullptr);
+  std::cout << summary.Table() << std::endl;
+  return 0;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) { return legtrack::RunMain([&] { return Run(argc, argv); }); }
