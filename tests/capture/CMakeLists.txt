@@ -12,3 +12,10 @@ legtrack_add_test(capture_io_test
     session_io_test.cc
   DEPS legtrack::capture_io opencv_core opencv_videoio
 )
+
+# Marker sets, scaling, inverse kinematics and conversion (Ceres comes through legtrack::capture).
+legtrack_add_test(convert_test
+  SOURCES
+    convert_test.cc
+  DEPS legtrack::capture
+)
