@@ -7,3 +7,4 @@ legtrack_add_executable(prior_bench SOURCES prior_bench.cc DEPS legtrack::prior 
 legtrack_add_executable(model_bench SOURCES model_bench.cc DEPS legtrack::model benchmark::benchmark)
 legtrack_add_executable(capture_bench SOURCES capture_bench.cc DEPS legtrack::capture benchmark::benchmark)
 legtrack_add_executable(textured_scene_bench SOURCES textured_scene_bench.cc DEPS legtrack::render benchmark::benchmark)
+legtrack_add_executable(convert_bench SOURCES convert_bench.cc DEPS legtrack::capture benchmark::benchmark)
