@@ -12,3 +12,10 @@ legtrack_add_test(capture_io_test
     session_io_test.cc
   DEPS legtrack::capture_io opencv_core opencv_videoio
 )
+
+# OpenSim models as leg models (pugixml also in the test: its forward kinematics is independent).
+legtrack_add_test(osim_test
+  SOURCES
+    osim_model_test.cc
+  DEPS legtrack::capture legtrack::model pugixml::pugixml
+)

@@ -1,0 +1,1262 @@
+#include "capture/osim_model.h"
+
+#include <Eigen/Geometry>
+#include <Eigen/LU>
+#include <algorithm>
+#include <cmath>
+#include <cstdlib>
+#include <map>
+#include <memory>
+#include <numbers>
+#include <optional>
+#include <pugixml.hpp>
+#include <set>
+#include <sstream>
+
+#include "capture/file_bytes.h"
+#include "core/error.h"
+#include "core/joints.h"
+
+namespace legtrack {
+namespace {
+
+using Eigen::Matrix3d;
+using Eigen::Vector3d;
+
+constexpr double kDeg = std::numbers::pi / 180.0;
+
+// Ours from OpenSim's axes: (x, -z, y) (x forward, y left, z up from X forward, Y up, Z right).
+Matrix3d OursFromOpenSim() {
+  Matrix3d a;
+  a << 1, 0, 0, 0, 0, -1, 0, 1, 0;
+  return a;
+}
+
+const Matrix3d kMirror = Vector3d(1.0, -1.0, 1.0).asDiagonal();
+
+// The anatomical direction of each joint's axis on the right side, in our pelvis frame at the zero
+// pose, that gives core/joints.h's signs (a positive angle about it: thigh forward, thigh toward the
+// midline, internal rotation, knee flexion, dorsiflexion, inversion). Left: -M a.
+struct AnatomicalAxis {
+  const char* joint;  // without the side suffix
+  Vector3d right;
+};
+const AnatomicalAxis kAnatomicalAxes[] = {
+    {"hip_flexion", Vector3d(0, -1, 0)}, {"hip_adduction", Vector3d(1, 0, 0)},
+    {"hip_rotation", Vector3d(0, 0, 1)}, {"knee_angle", Vector3d(0, 1, 0)},
+    {"ankle_angle", Vector3d(0, -1, 0)}, {"subtalar_angle", Vector3d(1, 0, 0)},
+};
+
+Vector3d AnatomicalDirection(const std::string& joint) {
+  const bool left = joint.size() > 2 && joint.substr(joint.size() - 2) == "_l";
+  const std::string base = joint.substr(0, joint.size() - 2);
+  for (const auto& a : kAnatomicalAxes) {
+    if (base == a.joint) return left ? Vector3d(-(kMirror * a.right)) : a.right;
+  }
+  LEGTRACK_CHECK(false) << "no anatomical axis for " << joint;
+  return Vector3d::Zero();
+}
+
+Matrix3d BodyFixedXYZ(const Vector3d& angles) {
+  return (Eigen::AngleAxisd(angles.x(), Vector3d::UnitX()) * Eigen::AngleAxisd(angles.y(), Vector3d::UnitY()) *
+          Eigen::AngleAxisd(angles.z(), Vector3d::UnitZ()))
+      .toRotationMatrix();
+}
+
+Matrix3d AxisAngle(const Vector3d& unit_axis, double angle) {
+  return Eigen::AngleAxisd(angle, unit_axis).toRotationMatrix();
+}
+
+// ---------------------------------------------------------------------------------------------
+// The XML document with line numbers for messages.
+
+class Document {
+ public:
+  Document(const std::filesystem::path& path) : file_(path.string()) {
+    text_ = capture_internal::ReadFileBytes(path);
+    for (size_t i = 0; i < text_.size(); ++i) {
+      if (text_[i] == '\n') line_starts_.push_back(i + 1);
+    }
+    const pugi::xml_parse_result result = doc_.load_buffer(text_.data(), text_.size(), pugi::parse_default);
+    if (!result) {
+      ThrowInputError(At(result.offset), std::string("malformed XML: ") + result.description(),
+                      "Is this an OpenSim .osim file?");
+    }
+  }
+
+  const pugi::xml_document& doc() const { return doc_; }
+  const std::string& file() const { return file_; }
+
+  // "file:line:column" of a byte offset.
+  std::string At(ptrdiff_t offset) const {
+    const auto it = std::upper_bound(line_starts_.begin(), line_starts_.end(), static_cast<size_t>(offset));
+    const size_t line = static_cast<size_t>(it - line_starts_.begin());  // 0-based
+    const size_t column = static_cast<size_t>(offset) - (line == 0 ? 0 : line_starts_[line - 1]);
+    return file_ + ":" + std::to_string(line + 1) + ":" + std::to_string(column + 1);
+  }
+  int Line(const pugi::xml_node& node) const {
+    const auto it = std::upper_bound(line_starts_.begin(), line_starts_.end(), static_cast<size_t>(node.offset_debug()));
+    return static_cast<int>(it - line_starts_.begin()) + 1;
+  }
+  // "file:line (<Element name='x'>)".
+  std::string Where(const pugi::xml_node& node) const {
+    std::string s = file_ + ":" + std::to_string(Line(node)) + " (<" + node.name();
+    if (const char* name = node.attribute("name").value(); *name) s += std::string(" name='") + name + "'";
+    return s + ">)";
+  }
+
+ private:
+  std::string file_;
+  std::string text_;
+  std::vector<size_t> line_starts_{0};
+  pugi::xml_document doc_;
+};
+
+std::vector<double> ParseNumbers(const Document& d, const pugi::xml_node& node) {
+  std::vector<double> values;
+  const char* s = node.child_value();
+  char* end = nullptr;
+  while (true) {
+    while (*s == ' ' || *s == '\t' || *s == '\n' || *s == '\r') ++s;
+    if (!*s) break;
+    const double v = std::strtod(s, &end);
+    if (end == s || !std::isfinite(v)) ThrowInputError(d.Where(node), std::string("not a number list: '") + node.child_value() + "'");
+    values.push_back(v);
+    s = end;
+  }
+  return values;
+}
+
+// A required child with n numbers (n < 0: any count).
+std::vector<double> Numbers(const Document& d, const pugi::xml_node& parent, const char* child, int n) {
+  const pugi::xml_node c = parent.child(child);
+  if (!c) ThrowInputError(d.Where(parent), std::string("missing <") + child + ">");
+  std::vector<double> v = ParseNumbers(d, c);
+  if (n >= 0 && static_cast<int>(v.size()) != n) {
+    ThrowInputError(d.Where(c), "expected " + std::to_string(n) + " numbers, found " + std::to_string(v.size()));
+  }
+  return v;
+}
+
+Vector3d Vec3(const Document& d, const pugi::xml_node& parent, const char* child, bool required = true) {
+  if (!parent.child(child)) {
+    if (required) ThrowInputError(d.Where(parent), std::string("missing <") + child + ">");
+    return Vector3d::Zero();
+  }
+  const std::vector<double> v = Numbers(d, parent, child, 3);
+  return Vector3d(v[0], v[1], v[2]);
+}
+
+std::string Trimmed(const char* s) {
+  std::string t(s);
+  const size_t a = t.find_first_not_of(" \t\r\n");
+  if (a == std::string::npos) return "";
+  const size_t b = t.find_last_not_of(" \t\r\n");
+  return t.substr(a, b - a + 1);
+}
+
+// "/bodyset/femur_r", "../femur_r_offset", "femur_r" -> the last path component.
+std::string LastComponent(const std::string& path) {
+  const size_t slash = path.find_last_of('/');
+  return slash == std::string::npos ? path : path.substr(slash + 1);
+}
+
+// ---------------------------------------------------------------------------------------------
+// Functions of one coordinate.
+
+struct Function {
+  enum class Kind { kConstant, kLinear, kPolynomial, kSpline, kMultiplier };
+  Kind kind = Kind::kConstant;
+  double value = 0.0;                 // constant
+  std::vector<double> coefficients;   // linear: slope, intercept; polynomial: highest power first
+  OsimSpline spline;
+  double scale = 1.0;                 // multiplier
+  std::shared_ptr<Function> inner;    // multiplier
+
+  double Value(double x) const {
+    switch (kind) {
+      case Kind::kConstant: return value;
+      case Kind::kLinear: return coefficients[0] * x + coefficients[1];
+      case Kind::kPolynomial: {
+        double y = 0.0;
+        for (double c : coefficients) y = y * x + c;
+        return y;
+      }
+      case Kind::kSpline: return spline.Value(x);
+      case Kind::kMultiplier: return scale * inner->Value(x);
+    }
+    return 0.0;
+  }
+  // True for an affine function: slope and intercept.
+  bool Affine(double* slope, double* intercept) const {
+    switch (kind) {
+      case Kind::kConstant: *slope = 0.0; *intercept = value; return true;
+      case Kind::kLinear: *slope = coefficients[0]; *intercept = coefficients[1]; return true;
+      case Kind::kPolynomial: {
+        const size_t n = coefficients.size();
+        for (size_t i = 0; i + 2 < n; ++i) {
+          if (coefficients[i] != 0.0) return false;
+        }
+        *slope = n >= 2 ? coefficients[n - 2] : 0.0;
+        *intercept = n >= 1 ? coefficients[n - 1] : 0.0;
+        return true;
+      }
+      case Kind::kSpline: return false;
+      case Kind::kMultiplier:
+        if (!inner->Affine(slope, intercept)) return false;
+        *slope *= scale;
+        *intercept *= scale;
+        return true;
+    }
+    return false;
+  }
+};
+
+Function ParseFunction(const Document& d, const pugi::xml_node& node);
+
+// The function element of a TransformAxis or MultiplierFunction: 4.x `<SimmSpline name="function">`
+// or a `<function>` wrapper around one (3.x, and 4.x inside MultiplierFunction).
+pugi::xml_node FunctionElement(const Document& d, const pugi::xml_node& parent) {
+  for (pugi::xml_node c = parent.first_child(); c; c = c.next_sibling()) {
+    if (c.type() != pugi::node_element) continue;
+    const std::string name = c.name();
+    if (name == "coordinates" || name == "axis" || name == "scale") continue;
+    if (name == "function") {
+      for (pugi::xml_node f = c.first_child(); f; f = f.next_sibling()) {
+        if (f.type() == pugi::node_element) return f;
+      }
+      ThrowInputError(d.Where(c), "empty <function>");
+    }
+    return c;
+  }
+  ThrowInputError(d.Where(parent), "missing function", "Expected e.g. <LinearFunction> or <SimmSpline>");
+}
+
+Function ParseFunction(const Document& d, const pugi::xml_node& node) {
+  Function f;
+  const std::string type = node.name();
+  if (type == "Constant") {
+    f.kind = Function::Kind::kConstant;
+    f.value = Numbers(d, node, "value", 1)[0];
+  } else if (type == "LinearFunction") {
+    f.kind = Function::Kind::kLinear;
+    f.coefficients = Numbers(d, node, "coefficients", 2);
+  } else if (type == "PolynomialFunction") {
+    f.kind = Function::Kind::kPolynomial;
+    f.coefficients = Numbers(d, node, "coefficients", -1);
+    if (f.coefficients.empty()) ThrowInputError(d.Where(node), "no coefficients");
+  } else if (type == "SimmSpline" || type == "NaturalCubicSpline") {
+    f.kind = Function::Kind::kSpline;
+    f.spline = OsimSpline(Numbers(d, node, "x", -1), Numbers(d, node, "y", -1), d.Where(node));
+  } else if (type == "MultiplierFunction") {
+    f.kind = Function::Kind::kMultiplier;
+    f.scale = node.child("scale") ? Numbers(d, node, "scale", 1)[0] : 1.0;
+    f.inner = std::make_shared<Function>(ParseFunction(d, FunctionElement(d, node)));
+  } else {
+    ThrowInputError(d.Where(node), "function type '" + type + "' is not read",
+                    "Supported: Constant, LinearFunction, PolynomialFunction, SimmSpline, NaturalCubicSpline, "
+                    "MultiplierFunction");
+  }
+  return f;
+}
+
+// ---------------------------------------------------------------------------------------------
+// The model as read.
+
+struct TransformAxis {
+  bool rotation = true;
+  Vector3d axis = Vector3d::UnitZ();  // unit, joint parent frame
+  std::string coordinate;             // "" for a constant
+  Function function;
+};
+
+struct Coordinate {
+  std::string name;
+  std::string joint;
+  double default_value = 0.0;
+  double lower = 0.0, upper = 0.0;
+  bool locked = false;
+};
+
+struct Joint {
+  std::string name, type;
+  std::string where;  // file:line (<Type name='...'>)
+  bool read = false;  // a type we read (else only frames and names)
+  std::string parent_body, child_body;
+  Rigid3d parent_offset;  // parent body from the joint's parent frame
+  Rigid3d child_offset;   // child body from the joint's child frame
+  std::vector<TransformAxis> axes;
+  std::vector<std::string> coordinates;
+};
+
+struct Marker {
+  std::string name, body;
+  Vector3d location = Vector3d::Zero();
+};
+
+struct OsimModel {
+  std::string name;
+  int version = 0;
+  std::vector<std::string> body_order;
+  std::map<std::string, double> body_mass;
+  std::map<std::string, Joint> joints_by_child;  // child body -> joint
+  std::vector<std::string> joint_order;          // child bodies in file order
+  std::map<std::string, Coordinate> coordinates;
+  std::vector<Marker> markers;
+  bool has_constraints = false;
+
+  bool HasBody(const std::string& b) const { return body_mass.count(b) > 0; }
+};
+
+using CoordinateValues = std::map<std::string, double>;
+
+double CoordinateValue(const CoordinateValues& q, const std::string& name) {
+  const auto it = q.find(name);
+  return it == q.end() ? 0.0 : it->second;
+}
+
+// parent frame from child frame of a joint at coordinates q (others 0).
+Rigid3d JointMotion(const Joint& j, const CoordinateValues& q) {
+  Matrix3d r = Matrix3d::Identity();
+  Vector3d t = Vector3d::Zero();
+  for (const TransformAxis& a : j.axes) {
+    const double v = a.function.Value(a.coordinate.empty() ? 0.0 : CoordinateValue(q, a.coordinate));
+    if (a.rotation) {
+      r = r * AxisAngle(a.axis, v);
+    } else {
+      t += v * a.axis;
+    }
+  }
+  return Rigid3d(r, t);
+}
+
+// parent body from child body.
+Rigid3d ParentFromChild(const Joint& j, const CoordinateValues& q) {
+  return j.parent_offset * JointMotion(j, q) * j.child_offset.Inverse();
+}
+
+void ReadCoordinates(const Document& d, const pugi::xml_node& joint_node, const std::string& joint, OsimModel* m,
+                     std::vector<std::string>* names) {
+  std::vector<pugi::xml_node> nodes;
+  for (pugi::xml_node c : joint_node.child("coordinates").children("Coordinate")) nodes.push_back(c);
+  for (pugi::xml_node c : joint_node.child("CoordinateSet").child("objects").children("Coordinate")) nodes.push_back(c);
+  for (const pugi::xml_node& c : nodes) {
+    Coordinate coord;
+    coord.name = c.attribute("name").value();
+    if (coord.name.empty()) ThrowInputError(d.Where(c), "coordinate without a name");
+    coord.joint = joint;
+    if (c.child("default_value")) coord.default_value = Numbers(d, c, "default_value", 1)[0];
+    if (c.child("range")) {
+      const std::vector<double> r = Numbers(d, c, "range", 2);
+      coord.lower = r[0];
+      coord.upper = r[1];
+    }
+    coord.locked = Trimmed(c.child_value("locked")) == "true";
+    if (m->coordinates.count(coord.name)) ThrowInputError(d.Where(c), "coordinate '" + coord.name + "' defined twice");
+    m->coordinates[coord.name] = coord;
+    names->push_back(coord.name);
+  }
+}
+
+// A joint element (CustomJoint, PinJoint, ... ) of either layout. `child_body` is known in 3.x (the
+// enclosing Body).
+Joint ReadJoint(const Document& d, const pugi::xml_node& node, const std::string& child_body_3x, OsimModel* m) {
+  Joint j;
+  j.name = node.attribute("name").value();
+  j.type = node.name();
+  j.where = d.Where(node);
+  const bool layout3 = !child_body_3x.empty();
+  if (layout3) {
+    j.child_body = child_body_3x;
+    j.parent_body = Trimmed(node.child_value("parent_body"));
+    if (j.parent_body.empty()) ThrowInputError(j.where, "missing <parent_body>");
+    j.parent_offset = Rigid3d(BodyFixedXYZ(Vec3(d, node, "orientation_in_parent", false)),
+                              Vec3(d, node, "location_in_parent", false));
+    j.child_offset = Rigid3d(BodyFixedXYZ(Vec3(d, node, "orientation", false)), Vec3(d, node, "location", false));
+  } else {
+    // 4.x: sockets naming frames owned by the joint, or bodies / ground directly.
+    std::map<std::string, pugi::xml_node> frames;
+    for (pugi::xml_node f : node.child("frames").children()) {
+      if (f.type() == pugi::node_element) frames[f.attribute("name").value()] = f;
+    }
+    auto resolve = [&](const char* socket, std::string* body, Rigid3d* body_from_frame) {
+      const pugi::xml_node s = node.child(socket);
+      if (!s) ThrowInputError(j.where, std::string("missing <") + socket + ">");
+      std::string name = LastComponent(Trimmed(s.child_value()));
+      Rigid3d x;
+      for (int depth = 0; depth < 8; ++depth) {
+        const auto it = frames.find(name);
+        if (it == frames.end()) break;
+        const pugi::xml_node f = it->second;
+        x = Rigid3d(BodyFixedXYZ(Vec3(d, f, "orientation", false)), Vec3(d, f, "translation", false)) * x;
+        name = LastComponent(Trimmed(f.child_value("socket_parent")));
+        if (name.empty()) ThrowInputError(d.Where(f), "missing <socket_parent>");
+      }
+      *body = name;
+      *body_from_frame = x;
+    };
+    resolve("socket_parent_frame", &j.parent_body, &j.parent_offset);
+    resolve("socket_child_frame", &j.child_body, &j.child_offset);
+  }
+  ReadCoordinates(d, node, j.name, m, &j.coordinates);
+
+  if (j.type == "CustomJoint") {
+    j.read = true;
+    const pugi::xml_node st = node.child("SpatialTransform");
+    if (!st) ThrowInputError(j.where, "missing <SpatialTransform>");
+    const char* names[6] = {"rotation1", "rotation2", "rotation3", "translation1", "translation2", "translation3"};
+    for (int i = 0; i < 6; ++i) {
+      pugi::xml_node ta = st.find_child_by_attribute("TransformAxis", "name", names[i]);
+      if (!ta) ThrowInputError(d.Where(st), std::string("missing <TransformAxis name='") + names[i] + "'>");
+      TransformAxis a;
+      a.rotation = i < 3;
+      const Vector3d axis = Vec3(d, ta, "axis");
+      if (!(axis.norm() > 1e-9)) ThrowInputError(d.Where(ta), "zero axis");
+      a.axis = axis.normalized();
+      std::istringstream coords(ta.child_value("coordinates"));
+      std::string c;
+      std::vector<std::string> list;
+      while (coords >> c) list.push_back(c);
+      if (list.size() > 1) {
+        ThrowInputError(d.Where(ta), "a function of " + std::to_string(list.size()) + " coordinates is not read");
+      }
+      if (!list.empty()) a.coordinate = list[0];
+      a.function = ParseFunction(d, FunctionElement(d, ta));
+      j.axes.push_back(std::move(a));
+    }
+  } else if (j.type == "PinJoint") {
+    j.read = true;
+    if (j.coordinates.size() != 1) ThrowInputError(j.where, "a PinJoint needs one coordinate");
+    TransformAxis a;
+    a.rotation = true;
+    a.axis = Vector3d::UnitZ();
+    a.coordinate = j.coordinates[0];
+    a.function.kind = Function::Kind::kLinear;
+    a.function.coefficients = {1.0, 0.0};
+    j.axes.push_back(a);
+  } else if (j.type == "WeldJoint") {
+    j.read = true;
+  }
+  return j;
+}
+
+OsimModel ReadModel(const Document& d) {
+  OsimModel m;
+  const pugi::xml_node root = d.doc().child("OpenSimDocument");
+  if (!root) ThrowInputError(d.file(), "no <OpenSimDocument> element", "Is this an OpenSim .osim file?");
+  m.version = root.attribute("Version").as_int(0);
+  const pugi::xml_node model = root.child("Model");
+  if (!model) ThrowInputError(d.Where(root), "no <Model> element");
+  m.name = model.attribute("name").value();
+  m.body_mass["ground"] = 0.0;
+  for (pugi::xml_node b : model.child("BodySet").child("objects").children("Body")) {
+    const std::string name = b.attribute("name").value();
+    if (name.empty()) ThrowInputError(d.Where(b), "body without a name");
+    if (m.body_mass.count(name) && name != "ground") ThrowInputError(d.Where(b), "body '" + name + "' defined twice");
+    m.body_mass[name] = b.child("mass") ? Numbers(d, b, "mass", 1)[0] : 0.0;
+    if (name != "ground") m.body_order.push_back(name);
+    // 3.x: the joint to the parent inside the body.
+    for (pugi::xml_node jn : b.child("Joint").children()) {
+      if (jn.type() != pugi::node_element) continue;
+      Joint j = ReadJoint(d, jn, name, &m);
+      m.joint_order.push_back(j.child_body);
+      m.joints_by_child[j.child_body] = std::move(j);
+    }
+  }
+  for (pugi::xml_node jn : model.child("JointSet").child("objects").children()) {
+    if (jn.type() != pugi::node_element) continue;
+    Joint j = ReadJoint(d, jn, "", &m);
+    if (m.joints_by_child.count(j.child_body)) {
+      ThrowInputError(j.where, "body '" + j.child_body + "' is the child of two joints");
+    }
+    m.joint_order.push_back(j.child_body);
+    m.joints_by_child[j.child_body] = std::move(j);
+  }
+  for (pugi::xml_node mk : model.child("MarkerSet").child("objects").children("Marker")) {
+    Marker marker;
+    marker.name = mk.attribute("name").value();
+    std::string body = Trimmed(mk.child_value("socket_parent_frame"));
+    if (body.empty()) body = Trimmed(mk.child_value("body"));
+    marker.body = LastComponent(body);
+    if (marker.body.empty()) ThrowInputError(d.Where(mk), "marker without a body");
+    marker.location = Vec3(d, mk, "location");
+    m.markers.push_back(marker);
+  }
+  for (pugi::xml_node c : model.child("ConstraintSet").child("objects").children()) {
+    if (c.type() == pugi::node_element) m.has_constraints = true;
+  }
+  return m;
+}
+
+// ---------------------------------------------------------------------------------------------
+// Building the leg model.
+
+struct SegmentBuild {
+  std::string name, body;
+  int parent = -1;
+  // Our segment frame S: parallel to the body, origin at the joint centre, in body coordinates.
+  Vector3d origin_in_body = Vector3d::Zero();
+  Matrix3d pelvis_from_segment_rotation = Matrix3d::Identity();  // ours, zero pose
+  Vector3d origin_in_pelvis = Vector3d::Zero();                  // ours, zero pose
+  std::map<std::string, Rigid3d> body_from_welded;               // OpenSim coordinates
+};
+
+// Least-squares fixed axis (direction a, point c, in the parent segment's frame, OpenSim axes) for a
+// one-coordinate joint: target(q, p) = motion(q) p over the samples.
+struct AxisFit {
+  Vector3d axis, centre;
+  std::vector<double> proximal_deviation, distal_deviation, further_deviation;
+};
+
+AxisFit FitFixedAxis(const std::vector<double>& q_samples, const std::vector<Rigid3d>& parent_from_child,
+                     const std::vector<Vector3d>& points, const Vector3d& axis0, const Vector3d& centre0) {
+  const Rigid3d& x0 = parent_from_child[0];  // the sample at q = 0 comes first
+  const int n = static_cast<int>(q_samples.size()), np = static_cast<int>(points.size());
+  std::vector<Vector3d> rest(np);
+  for (int k = 0; k < np; ++k) rest[k] = x0 * points[k];
+  auto residuals = [&](const Vector3d& a, const Vector3d& c) {
+    Eigen::VectorXd r(3 * n * np);
+    for (int i = 0; i < n; ++i) {
+      const Matrix3d rot = AxisAngle(a, q_samples[i]);
+      for (int k = 0; k < np; ++k) {
+        r.segment<3>(3 * (i * np + k)) = c + rot * (rest[k] - c) - parent_from_child[i] * points[k];
+      }
+    }
+    return r;
+  };
+  Vector3d a = axis0.normalized(), c = centre0;
+  Eigen::VectorXd r = residuals(a, c);
+  double cost = r.squaredNorm(), lambda = 1e-6;
+  for (int iter = 0; iter < 100; ++iter) {
+    // Tangent basis of the axis; parameters (u, v, dc).
+    Vector3d e1 = a.unitOrthogonal(), e2 = a.cross(e1);
+    auto apply = [&](const Eigen::Matrix<double, 5, 1>& p, Vector3d* a2, Vector3d* c2) {
+      *a2 = (a + p[0] * e1 + p[1] * e2).normalized();
+      *c2 = c + p.tail<3>();
+    };
+    Eigen::MatrixXd J(r.size(), 5);
+    constexpr double h = 1e-7;
+    for (int k = 0; k < 5; ++k) {
+      Eigen::Matrix<double, 5, 1> p = Eigen::Matrix<double, 5, 1>::Zero();
+      p[k] = h;
+      Vector3d ap, cp, am, cm;
+      apply(p, &ap, &cp);
+      apply(-p, &am, &cm);
+      J.col(k) = (residuals(ap, cp) - residuals(am, cm)) / (2 * h);
+    }
+    const Eigen::Matrix<double, 5, 5> JtJ = J.transpose() * J;
+    const Eigen::Matrix<double, 5, 1> Jtr = J.transpose() * r;
+    bool improved = false;
+    for (int tries = 0; tries < 20 && !improved; ++tries) {
+      Eigen::Matrix<double, 5, 5> A = JtJ;
+      A.diagonal().array() += lambda * (JtJ.diagonal().array() + 1e-12);
+      const Eigen::Matrix<double, 5, 1> step = -A.ldlt().solve(Jtr);
+      Vector3d a2, c2;
+      apply(step, &a2, &c2);
+      const Eigen::VectorXd r2 = residuals(a2, c2);
+      if (r2.squaredNorm() < cost) {
+        const double gain = cost - r2.squaredNorm();
+        a = a2;
+        c = c2;
+        r = r2;
+        cost = r.squaredNorm();
+        lambda = std::max(lambda / 10, 1e-12);
+        improved = true;
+        if (gain < 1e-16 * (1 + cost)) iter = 1000;
+      } else {
+        lambda *= 10;
+      }
+    }
+    if (!improved) break;
+  }
+  // The point along the axis is free: take the one nearest the initial guess.
+  c -= (c - centre0).dot(a) * a;
+  AxisFit fit;
+  fit.axis = a;
+  fit.centre = c;
+  r = residuals(a, c);
+  for (int i = 0; i < n; ++i) {
+    fit.proximal_deviation.push_back(r.segment<3>(3 * (i * np)).norm());
+    fit.distal_deviation.push_back(np > 1 ? r.segment<3>(3 * (i * np + 1)).norm() : 0.0);
+    double further = 0.0;
+    for (int k = 2; k < np; ++k) further = std::max(further, r.segment<3>(3 * (i * np + k)).norm());
+    fit.further_deviation.push_back(further);
+  }
+  return fit;
+}
+
+double MaxOf(const std::vector<double>& v) { return v.empty() ? 0.0 : *std::max_element(v.begin(), v.end()); }
+double RmsOf(const std::vector<double>& v) {
+  double s = 0;
+  for (double x : v) s += x * x;
+  return v.empty() ? 0.0 : std::sqrt(s / v.size());
+}
+
+}  // namespace
+
+// ---------------------------------------------------------------------------------------------
+// OsimSpline.
+
+OsimSpline::OsimSpline(std::vector<double> x, std::vector<double> y, const std::string& where)
+    : x_(std::move(x)), y_(std::move(y)) {
+  const size_t n = x_.size();
+  if (n != y_.size()) {
+    ThrowInputError(where, "spline x and y differ in length (" + std::to_string(n) + " and " +
+                               std::to_string(y_.size()) + ")");
+  }
+  if (n < 2) ThrowInputError(where, "a spline needs at least 2 points");
+  for (size_t i = 0; i + 1 < n; ++i) {
+    if (!(x_[i + 1] > x_[i])) ThrowInputError(where, "spline x values must increase (x[" + std::to_string(i + 1) + "])");
+  }
+  b_.assign(n, 0.0);
+  c_.assign(n, 0.0);
+  d_.assign(n, 0.0);
+  std::vector<double> h(n - 1), slope(n - 1);
+  for (size_t i = 0; i + 1 < n; ++i) {
+    h[i] = x_[i + 1] - x_[i];
+    slope[i] = (y_[i + 1] - y_[i]) / h[i];
+  }
+  if (n == 2) {
+    b_[0] = b_[1] = slope[0];
+    return;
+  }
+  // Unknowns s_i = y''(x_i) / 6. Interior rows: continuity of the first derivative. End rows: the
+  // third derivative (s_1 - s_0) / h_0 equals that of the cubic through the first four points (6 x
+  // its third divided difference / 6), likewise at the far end; with 3 points, s_0 = s_1 = s_2.
+  Eigen::MatrixXd A = Eigen::MatrixXd::Zero(n, n);
+  Eigen::VectorXd rhs = Eigen::VectorXd::Zero(n);
+  for (size_t i = 1; i + 1 < n; ++i) {
+    A(i, i - 1) = h[i - 1];
+    A(i, i) = 2.0 * (h[i - 1] + h[i]);
+    A(i, i + 1) = h[i];
+    rhs[i] = slope[i] - slope[i - 1];
+  }
+  A(0, 0) = -h[0];
+  A(0, 1) = h[0];
+  A(n - 1, n - 2) = h[n - 2];
+  A(n - 1, n - 1) = -h[n - 2];
+  if (n > 3) {
+    // Third divided differences of the end quadruples, times h^2.
+    auto third = [&](size_t i) {  // points i..i+3
+      const double d2a = (slope[i + 1] - slope[i]) / (x_[i + 2] - x_[i]);
+      const double d2b = (slope[i + 2] - slope[i + 1]) / (x_[i + 3] - x_[i + 1]);
+      return (d2b - d2a) / (x_[i + 3] - x_[i]);
+    };
+    rhs[0] = h[0] * h[0] * third(0);
+    rhs[n - 1] = -h[n - 2] * h[n - 2] * third(n - 4);
+  }
+  const Eigen::VectorXd s = A.partialPivLu().solve(rhs);
+  for (size_t i = 0; i + 1 < n; ++i) {
+    b_[i] = slope[i] - h[i] * (s[i + 1] + 2.0 * s[i]);
+    c_[i] = 3.0 * s[i];
+    d_[i] = (s[i + 1] - s[i]) / h[i];
+  }
+  b_[n - 1] = slope[n - 2] + h[n - 2] * (s[n - 2] + 2.0 * s[n - 1]);
+  c_[n - 1] = 3.0 * s[n - 1];
+  d_[n - 1] = d_[n - 2];
+}
+
+double OsimSpline::Value(double x) const {
+  const size_t n = x_.size();
+  if (n == 0) return 0.0;
+  if (x <= x_[0]) return y_[0] + (x - x_[0]) * b_[0];
+  if (x >= x_[n - 1]) return y_[n - 1] + (x - x_[n - 1]) * b_[n - 1];
+  const size_t k = static_cast<size_t>(std::upper_bound(x_.begin(), x_.end(), x) - x_.begin()) - 1;
+  const double dx = x - x_[k];
+  return y_[k] + dx * (b_[k] + dx * (c_[k] + dx * d_[k]));
+}
+
+double OsimSpline::Derivative(double x) const {
+  const size_t n = x_.size();
+  if (n == 0) return 0.0;
+  if (x <= x_[0]) return b_[0];
+  if (x >= x_[n - 1]) return b_[n - 1];
+  const size_t k = static_cast<size_t>(std::upper_bound(x_.begin(), x_.end(), x) - x_.begin()) - 1;
+  const double dx = x - x_[k];
+  return b_[k] + dx * (2.0 * c_[k] + 3.0 * dx * d_[k]);
+}
+
+// ---------------------------------------------------------------------------------------------
+// Tables and options.
+
+std::vector<OsimJointMapping> DefaultOsimJointMappings() {
+  std::vector<OsimJointMapping> table;
+  for (auto name : kJointNames) {
+    OsimJointMapping m;
+    m.joint = std::string(name);
+    m.coordinate = std::string(name);
+    if (m.joint.rfind("knee_angle", 0) == 0) {
+      m.fit_lower = 0.0;
+      m.fit_upper = 70.0 * kDeg;
+    }
+    table.push_back(m);
+  }
+  return table;
+}
+
+std::vector<OsimSegmentMapping> DefaultOsimSegmentMappings() {
+  std::vector<OsimSegmentMapping> table = {{"pelvis", "", "pelvis", {}}};
+  for (const char* s : {"_r", "_l"}) {
+    const std::string side = s;
+    table.push_back({"thigh" + side, "pelvis", "femur" + side, {}});
+    table.push_back({"shank" + side, "thigh" + side, "tibia" + side, {}});
+    table.push_back({"talus" + side, "shank" + side, "talus" + side, {}});
+    table.push_back({"foot" + side, "talus" + side, "calcn" + side, {"toes" + side}});
+  }
+  return table;
+}
+
+bool OsimReadOptions::IsValid(std::string* error) const {
+  auto fail = [&](const std::string& message) {
+    if (error) *error = message;
+    return false;
+  };
+  if (joints.size() != static_cast<size_t>(kNumJoints)) {
+    return fail("joints: expected " + std::to_string(kNumJoints) + " entries, found " + std::to_string(joints.size()));
+  }
+  std::set<std::string> seen;
+  for (const auto& j : joints) {
+    if (JointIndexFromName(j.joint) < 0) return fail("joints: unknown joint '" + j.joint + "'");
+    if (!seen.insert(j.joint).second) return fail("joints: '" + j.joint + "' listed twice");
+    if (j.coordinate.empty()) return fail("joints['" + j.joint + "'].coordinate: empty");
+    if (j.sign < -1 || j.sign > 1) return fail("joints['" + j.joint + "'].sign: must be -1, 0 or +1");
+    if (!std::isfinite(j.fit_lower) || !std::isfinite(j.fit_upper)) return fail("joints['" + j.joint + "'].fit range: not finite");
+  }
+  if (segments.empty() || !segments[0].parent.empty()) return fail("segments: the first must be the root (no parent)");
+  std::set<std::string> names;
+  for (const auto& s : segments) {
+    if (s.segment.empty() || s.body.empty()) return fail("segments: empty segment or body name");
+    if (!s.parent.empty() && !names.count(s.parent)) {
+      return fail("segments['" + s.segment + "'].parent: '" + s.parent + "' is not listed before it");
+    }
+    if (!names.insert(s.segment).second) return fail("segments: '" + s.segment + "' listed twice");
+  }
+  if (!(fit_step > 0.0 && fit_step <= 5.0 * kDeg)) return fail("fit_step: must be in (0, 5 deg]");
+  return true;
+}
+
+std::string OsimReadSummary::BriefReport() const {
+  std::ostringstream out;
+  out << "OpenSim model " << model_name << " (" << file << ", version " << document_version << ")\n";
+  out << "  bodies read: " << bodies_read.size() << ", dropped: " << bodies_dropped.size() << "\n";
+  out << "  markers kept: " << markers_kept.size() << ", dropped: " << markers_dropped.size();
+  if (!markers_dropped.empty()) {
+    out << " (";
+    for (size_t i = 0; i < markers_dropped.size(); ++i) {
+      out << (i ? ", " : "") << markers_dropped[i].first << " on " << markers_dropped[i].second;
+    }
+    out << ")";
+  }
+  out << "\n";
+  for (const auto& j : joints) {
+    out << "  " << j.joint << " = " << (j.sign > 0 ? "+" : "-") << j.coordinate << " (" << j.osim_joint
+        << (j.exact ? ", exact" : ", fixed-axis approximation") << (j.locked ? ", locked" : "") << ")\n";
+  }
+  for (const auto& a : approximations) {
+    char line[256];
+    std::snprintf(line, sizeof(line),
+                  "  %s approximated by a fixed axis over %.0f-%.0f deg: max deviation %.2f mm at the knee, %.2f mm "
+                  "at the ankle, %.2f mm at the foot (rms %.2f / %.2f mm), axis tilt %.2f deg\n",
+                  a.joint.c_str(), a.fit_lower / kDeg, a.fit_upper / kDeg, 1e3 * a.max_proximal_deviation,
+                  1e3 * a.max_distal_deviation, 1e3 * a.max_further_deviation, 1e3 * a.rms_proximal_deviation,
+                  1e3 * a.rms_distal_deviation, a.axis_tilt / kDeg);
+    out << line;
+  }
+  for (const auto& n : notes) out << "  note: " << n << "\n";
+  return out.str();
+}
+
+// ---------------------------------------------------------------------------------------------
+// The reader.
+
+LegModelDefinition ReadOsimLegModelDefinition(const std::filesystem::path& path, const OsimReadOptions& options,
+                                              OsimReadSummary* summary_out) {
+  std::string error;
+  if (!options.IsValid(&error)) ThrowInputError("osim read options", error);
+  const Document doc(path);
+  const OsimModel m = ReadModel(doc);
+  const std::string& file = doc.file();
+  const Matrix3d A = OursFromOpenSim();
+
+  OsimReadSummary summary;
+  summary.file = file;
+  summary.model_name = m.name;
+  summary.document_version = m.version;
+
+  // Segments and their bodies.
+  const int num_segments = static_cast<int>(options.segments.size());
+  std::vector<SegmentBuild> segs(num_segments);
+  std::map<std::string, int> segment_of_body;  // body (main or welded) -> segment
+  auto segment_index = [&](const std::string& name) {
+    for (int k = 0; k < num_segments; ++k) {
+      if (options.segments[k].segment == name) return k;
+    }
+    return -1;
+  };
+  for (int k = 0; k < num_segments; ++k) {
+    const OsimSegmentMapping& sm = options.segments[k];
+    if (!m.HasBody(sm.body)) {
+      ThrowInputError(file, "missing body '" + sm.body + "' (for segment " + sm.segment + ")",
+                      "Give the body names in OsimReadOptions::segments");
+    }
+    segs[k].name = sm.segment;
+    segs[k].body = sm.body;
+    segs[k].parent = segment_index(sm.parent);
+    segment_of_body[sm.body] = k;
+    summary.bodies_read.push_back(sm.body);
+  }
+  auto joint_to = [&](const std::string& body) -> const Joint& {
+    const auto it = m.joints_by_child.find(body);
+    if (it == m.joints_by_child.end()) ThrowInputError(file, "body '" + body + "' has no joint to a parent");
+    if (!it->second.read) {
+      ThrowInputError(it->second.where, "joint '" + it->second.name + "' of type " + it->second.type + " is not read",
+                      "Supported joint types: CustomJoint, PinJoint, WeldJoint");
+    }
+    return it->second;
+  };
+  // Welded bodies: body_from_welded at zero coordinates.
+  for (int k = 0; k < num_segments; ++k) {
+    for (const std::string& w : options.segments[k].welded_bodies) {
+      if (!m.HasBody(w)) {
+        summary.notes.push_back("no body '" + w + "' to weld to " + segs[k].name);
+        continue;
+      }
+      const Joint& j = joint_to(w);
+      if (j.parent_body != segs[k].body) {
+        ThrowInputError(j.where, "body '" + w + "' hangs from '" + j.parent_body + "', expected '" + segs[k].body + "'");
+      }
+      segs[k].body_from_welded[w] = ParentFromChild(j, {});
+      segment_of_body[w] = k;
+      summary.bodies_read.push_back(w);
+      for (const std::string& c : j.coordinates) {
+        summary.coordinates_held.push_back(c);
+        summary.notes.push_back(w + " welded to " + segs[k].name + " at " + c + " = 0 (joint " + j.name + ")");
+      }
+    }
+  }
+  for (const std::string& b : m.body_order) {
+    if (!segment_of_body.count(b)) summary.bodies_dropped.push_back(b);
+  }
+
+  // Joint mapping: coordinate -> (our joint).
+  std::map<std::string, int> mapping_of_coordinate;  // coordinate -> index into options.joints
+  for (size_t i = 0; i < options.joints.size(); ++i) {
+    const OsimJointMapping& jm = options.joints[i];
+    const auto it = m.coordinates.find(jm.coordinate);
+    if (it == m.coordinates.end()) {
+      ThrowInputError(file, "missing coordinate '" + jm.coordinate + "' (for joint " + jm.joint + ")",
+                      "Map our joints to this model's coordinates in OsimReadOptions::joints");
+    }
+    if (mapping_of_coordinate.count(jm.coordinate)) {
+      ThrowInputError("osim read options", "coordinate '" + jm.coordinate + "' drives two joints");
+    }
+    mapping_of_coordinate[jm.coordinate] = static_cast<int>(i);
+  }
+
+  // Pelvis: frame origin midway between the centres of the joints of its children.
+  const int root = 0;
+  {
+    Vector3d sum = Vector3d::Zero();
+    int count = 0;
+    for (int k = 1; k < num_segments; ++k) {
+      if (segs[k].parent != root) continue;
+      const Joint& j = joint_to(segs[k].body);
+      sum += (j.parent_offset * JointMotion(j, {})).translation;
+      ++count;
+    }
+    segs[root].origin_in_body = count > 0 ? Vector3d(sum / count) : Vector3d::Zero();
+    summary.pelvis_from_opensim_pelvis = Rigid3d(A, -(A * segs[root].origin_in_body));
+  }
+
+  LegModelDefinition def;
+  def.name = m.name.empty() ? "osim" : m.name;
+  {
+    SegmentDefinition pelvis;
+    pelvis.name = segs[root].name;
+    def.segments.push_back(pelvis);
+  }
+  std::vector<OsimJointReport> reports(kNumJoints);
+  const auto literature = LiteratureJointLimits();
+  std::set<std::string> used_coordinates;
+
+  for (int k = 1; k < num_segments; ++k) {
+    SegmentBuild& s = segs[k];
+    const SegmentBuild& p = segs[s.parent];
+    const Joint& j = joint_to(s.body);
+    if (j.parent_body != p.body) {
+      ThrowInputError(j.where, "joint '" + j.name + "' connects '" + s.body + "' to '" + j.parent_body + "', expected '" +
+                                   p.body + "' (segment " + p.name + ")");
+    }
+    // Our joints on this OpenSim joint, in the order of their transform axes.
+    std::vector<std::string> mapped;
+    for (const TransformAxis& a : j.axes) {
+      if (!a.coordinate.empty() && mapping_of_coordinate.count(a.coordinate) &&
+          std::find(mapped.begin(), mapped.end(), a.coordinate) == mapped.end()) {
+        mapped.push_back(a.coordinate);
+      }
+    }
+    for (const std::string& c : j.coordinates) {
+      if (!mapping_of_coordinate.count(c)) summary.coordinates_held.push_back(c);
+    }
+    if (static_cast<int>(mapped.size()) > LegModel::kMaxJointsPerSegment) {
+      ThrowInputError(j.where, "joint '" + j.name + "' has more than 3 of our coordinates");
+    }
+    // Exact: translations constant at their (held) values; rotations constant or of slope +-1 in one
+    // mapped coordinate, each mapped coordinate in one rotation.
+    bool exact = true;
+    std::string why;
+    std::map<std::string, int> uses;
+    for (const TransformAxis& a : j.axes) {
+      const bool driven = !a.coordinate.empty() && mapping_of_coordinate.count(a.coordinate);
+      if (!driven) continue;
+      double slope = 0, intercept = 0;
+      if (!a.rotation) {
+        exact = false;
+        why = "a translation depends on " + a.coordinate;
+      } else if (!a.function.Affine(&slope, &intercept) || std::abs(std::abs(slope) - 1.0) > 1e-12) {
+        exact = false;
+        why = "a rotation is a nonlinear function of " + a.coordinate;
+      } else if (++uses[a.coordinate] > 1) {
+        exact = false;
+        why = a.coordinate + " drives two rotations";
+      }
+    }
+    const Rigid3d parent_from_body = Rigid3d(Matrix3d::Identity(), -p.origin_in_body);  // S_p from B_p
+
+    SegmentDefinition seg;
+    seg.name = s.name;
+    seg.parent = p.name;
+    Matrix3d r0;        // S_p from S_k at zero (OpenSim axes)
+    Vector3d origin;    // joint centre in S_p (OpenSim axes)
+    std::vector<std::pair<std::string, Vector3d>> joint_axes;  // coordinate, axis in S_k (OpenSim axes, sign +1)
+    std::optional<OsimAxisApproximation> approximation;
+    if (exact) {
+      // R(q) = K1 J1 K2 J2 K3 J3 = (K1 K2 K3) J1' J2' J3', J_i' about (K_i+1 .. K_3)^T a_i.
+      const CoordinateValues zero;
+      Matrix3d k_right = Matrix3d::Identity();
+      std::vector<std::pair<std::string, Vector3d>> reversed;
+      Vector3d t0 = Vector3d::Zero();
+      for (int i = static_cast<int>(j.axes.size()) - 1; i >= 0; --i) {
+        const TransformAxis& a = j.axes[i];
+        const bool driven = !a.coordinate.empty() && mapping_of_coordinate.count(a.coordinate);
+        if (!a.rotation) {
+          t0 += a.function.Value(0.0) * a.axis;  // driven translations make the joint inexact
+          continue;
+        }
+        double slope = 0, intercept = a.function.Value(0.0);
+        if (driven) a.function.Affine(&slope, &intercept);
+        if (driven) reversed.emplace_back(a.coordinate, Vector3d(k_right.transpose() * (slope * a.axis)));
+        k_right = AxisAngle(a.axis, intercept) * k_right;
+      }
+      joint_axes.assign(reversed.rbegin(), reversed.rend());
+      const Matrix3d rco = j.child_offset.rotation;
+      for (auto& ja : joint_axes) ja.second = rco * ja.second;
+      r0 = j.parent_offset.rotation * k_right * rco.transpose();
+      origin = parent_from_body * (j.parent_offset * t0);
+      s.origin_in_body = j.child_offset.translation;
+    } else {
+      if (mapped.size() != 1) {
+        ThrowInputError(j.where, "joint '" + j.name + "' is not a revolute joint about a fixed axis (" + why +
+                                     ") and has " + std::to_string(mapped.size()) + " of our coordinates",
+                        "Only one-coordinate joints are approximated by a fixed axis");
+      }
+      const OsimJointMapping& jm = options.joints[mapping_of_coordinate.at(mapped[0])];
+      if (!(jm.fit_lower < jm.fit_upper)) {
+        ThrowInputError(j.where, "joint '" + j.name + "' is not a revolute joint about a fixed axis (" + why + ")",
+                        "Give a fit range for " + jm.joint + " in OsimReadOptions::joints to approximate it");
+      }
+      auto motion = [&](double q) { return parent_from_body * ParentFromChild(j, {{mapped[0], q}}); };
+      const Rigid3d x0 = motion(0.0);
+      // Instantaneous axis at 0 for the sign.
+      constexpr double kDelta = 1e-5;
+      const Vector3d omega = LogSO3(motion(kDelta).rotation * motion(-kDelta).rotation.transpose()) / (2 * kDelta);
+      if (!(omega.norm() > 1e-3)) ThrowInputError(j.where, "joint '" + j.name + "' does not rotate with " + mapped[0]);
+      int sign = jm.sign;
+      const Vector3d expected = AnatomicalDirection(jm.joint);
+      const Vector3d omega_pelvis = p.pelvis_from_segment_rotation * (A * omega.normalized());
+      if (sign == 0) sign = omega_pelvis.dot(expected) >= 0 ? 1 : -1;
+      // Fit range in OpenSim's coordinate, clipped to its range.
+      const Coordinate& coord = m.coordinates.at(mapped[0]);
+      double lo = jm.fit_lower, hi = jm.fit_upper;
+      if (coord.upper > coord.lower) {
+        const double clo = sign > 0 ? coord.lower : -coord.upper, chi = sign > 0 ? coord.upper : -coord.lower;
+        lo = std::max(lo, std::min(clo, 0.0));
+        hi = std::min(hi, std::max(chi, 0.0));
+      }
+      std::vector<double> q_samples;
+      std::vector<Rigid3d> targets;
+      q_samples.push_back(0.0);
+      targets.push_back(x0);
+      const int steps = std::max(1, static_cast<int>(std::ceil((hi - lo) / options.fit_step)));
+      for (int i = 0; i <= steps; ++i) {
+        const double theta = lo + (hi - lo) * i / steps;
+        if (theta == 0.0) continue;
+        q_samples.push_back(sign * theta);
+        targets.push_back(motion(sign * theta));
+      }
+      // Points on the child: its joint frame origin and the centre of the joint to its child segment.
+      // Then the points further down the chain at their zero pose (the joint centres and welded
+      // body origins of the first child, its first child, ...: the subtalar centre and the toes), so
+      // that the fit weighs the tibia's rotation about its long axis as the foot sees it.
+      std::vector<Vector3d> points = {j.child_offset.translation};
+      {
+        Rigid3d body_from_descendant;
+        for (int parent = k, c = k + 1; c < num_segments; ++c) {
+          if (segs[c].parent != parent) continue;
+          const Joint& jc = joint_to(segs[c].body);
+          points.push_back(body_from_descendant * (jc.parent_offset * JointMotion(jc, {})).translation);
+          body_from_descendant = body_from_descendant * ParentFromChild(jc, {});
+          for (const auto& [w, x] : segs[c].body_from_welded) points.push_back(body_from_descendant * x.translation);
+          parent = c;
+        }
+      }
+      const Vector3d centre0 = (parent_from_body * j.parent_offset * JointMotion(j, {})).translation;
+      const AxisFit fit = FitFixedAxis(q_samples, targets, points, omega.normalized(), centre0);
+      r0 = x0.rotation;
+      origin = fit.centre;
+      s.origin_in_body = x0.Inverse() * fit.centre;
+      joint_axes = {{mapped[0], Vector3d(r0.transpose() * fit.axis)}};
+      OsimAxisApproximation ap;
+      ap.joint = jm.joint;
+      ap.osim_joint = j.name;
+      ap.fit_lower = lo;
+      ap.fit_upper = hi;
+      ap.samples = static_cast<int>(q_samples.size());
+      ap.max_proximal_deviation = MaxOf(fit.proximal_deviation);
+      ap.rms_proximal_deviation = RmsOf(fit.proximal_deviation);
+      ap.max_distal_deviation = MaxOf(fit.distal_deviation);
+      ap.rms_distal_deviation = RmsOf(fit.distal_deviation);
+      ap.max_further_deviation = MaxOf(fit.further_deviation);
+      ap.axis_tilt = std::acos(std::clamp(fit.axis.dot(omega.normalized()), -1.0, 1.0));
+      approximation = ap;
+    }
+    // Into our axes.
+    seg.origin_in_parent = A * origin;
+    const Matrix3d r0_ours = A * r0 * A.transpose();
+    seg.rotation_in_parent = LogSO3(r0_ours);
+    s.pelvis_from_segment_rotation = p.pelvis_from_segment_rotation * r0_ours;
+    s.origin_in_pelvis = p.origin_in_pelvis + p.pelvis_from_segment_rotation * seg.origin_in_parent;
+    for (const auto& [coordinate, axis_osim] : joint_axes) {
+      const OsimJointMapping& jm = options.joints[mapping_of_coordinate.at(coordinate)];
+      const Coordinate& coord = m.coordinates.at(coordinate);
+      used_coordinates.insert(coordinate);
+      const Vector3d axis = A * axis_osim;
+      const Vector3d in_pelvis = s.pelvis_from_segment_rotation * axis;
+      const Vector3d expected = AnatomicalDirection(jm.joint);
+      int sign = jm.sign;
+      if (sign == 0) {
+        const double cosine = in_pelvis.normalized().dot(expected);
+        if (std::abs(cosine) < 0.5) {
+          std::ostringstream msg;
+          msg << "the axis of " << coordinate << " (joint " << j.name << ") points along (" << in_pelvis.transpose()
+              << ") in the pelvis frame, more than 60 degrees off the anatomical direction (" << expected.transpose()
+              << ") of " << jm.joint;
+          ThrowInputError(j.where, msg.str(), "Give its sign in OsimReadOptions::joints");
+        }
+        sign = cosine > 0 ? 1 : -1;
+      }
+      JointDefinition jd;
+      jd.name = jm.joint;
+      jd.axis = sign * axis;
+      if (options.limits_from_file && coord.upper >= coord.lower && (coord.upper > coord.lower || coord.locked)) {
+        jd.limit = sign > 0 ? JointLimit{coord.lower, coord.upper} : JointLimit{-coord.upper, -coord.lower};
+      } else {
+        jd.limit = literature[JointIndexFromName(jm.joint)];
+      }
+      if (coord.locked && options.honour_locked) {
+        jd.limit = JointLimit{sign * coord.default_value, sign * coord.default_value};
+      }
+      seg.joints.push_back(jd);
+      OsimJointReport& rep = reports[JointIndexFromName(jm.joint)];
+      rep.joint = jm.joint;
+      rep.coordinate = coordinate;
+      rep.osim_joint = j.name;
+      rep.sign = sign;
+      rep.sign_from_axis = jm.sign == 0;
+      rep.exact = exact;
+      rep.locked = coord.locked;
+      rep.limit = jd.limit;
+    }
+    if (approximation) summary.approximations.push_back(*approximation);
+    def.segments.push_back(seg);
+  }
+  for (const auto& jm : options.joints) {
+    if (!used_coordinates.count(jm.coordinate)) {
+      const Coordinate& c = m.coordinates.at(jm.coordinate);
+      ThrowInputError(file, "coordinate '" + jm.coordinate + "' (for " + jm.joint + ") belongs to joint '" + c.joint +
+                                "', which is not between the segments of OsimReadOptions::segments");
+    }
+  }
+  summary.joints = reports;
+  for (const std::string& child : m.joint_order) {
+    const Joint& j = m.joints_by_child.at(child);
+    if (!segment_of_body.count(j.child_body)) {
+      summary.ignored_joints.push_back(j.name + " (" + j.type + ")");
+    }
+  }
+  if (m.has_constraints) {
+    summary.notes.push_back("constraints ignored (e.g. the patella's CoordinateCouplerConstraint of knee_angle_beta)");
+  }
+  summary.notes.push_back("the root joint is replaced by world_from_pelvis (pelvis_from_opensim_pelvis relates the frames)");
+
+  // Markers.
+  std::set<std::string> wanted(options.marker_names.begin(), options.marker_names.end());
+  std::set<std::string> found;
+  for (const Marker& mk : m.markers) {
+    const auto it = segment_of_body.find(mk.body);
+    if (!wanted.empty() && !wanted.count(mk.name)) continue;
+    found.insert(mk.name);
+    if (it == segment_of_body.end()) {
+      if (!wanted.empty()) {
+        ThrowInputError(file, "marker '" + mk.name + "' is on body '" + mk.body + "', which is not kept");
+      }
+      summary.markers_dropped.emplace_back(mk.name, mk.body);
+      continue;
+    }
+    const SegmentBuild& s = segs[it->second];
+    Vector3d in_body = mk.location;
+    if (mk.body != s.body) in_body = s.body_from_welded.at(mk.body) * in_body;
+    MarkerDefinition md;
+    md.name = mk.name;
+    md.segment = s.name;
+    md.offset = A * (in_body - s.origin_in_body);
+    def.markers.push_back(md);
+    summary.markers_kept.push_back(mk.name);
+  }
+  for (const std::string& w : wanted) {
+    if (!found.count(w)) ThrowInputError(file, "marker '" + w + "' (OsimReadOptions::marker_names) is not in the MarkerSet");
+  }
+
+  // Measures for the surface, from the joint centres at the zero pose (our pelvis frame).
+  auto centre_of = [&](const std::string& segment) {
+    const int k = segment_index(segment);
+    LEGTRACK_CHECK(k >= 0) << segment;
+    return segs[k].origin_in_pelvis;
+  };
+  auto point_of_body = [&](const std::string& segment, const Vector3d& in_body) {
+    const SegmentBuild& s = segs[segment_index(segment)];
+    return Vector3d(s.origin_in_pelvis + s.pelvis_from_segment_rotation * (A * (in_body - s.origin_in_body)));
+  };
+  struct Side {
+    Vector3d hip, knee, ankle, heel, toes;
+  };
+  Side sides[2];
+  const bool standard = segment_index("thigh_r") > 0 && segment_index("thigh_l") > 0 && segment_index("shank_r") > 0 &&
+                        segment_index("shank_l") > 0 && segment_index("talus_r") > 0 && segment_index("talus_l") > 0 &&
+                        segment_index("foot_r") > 0 && segment_index("foot_l") > 0;
+  if (!standard) {
+    ThrowInputError("osim read options", "the segments must be named as the generator's (thigh_r, shank_r, talus_r, foot_r and _l)",
+                    "The surface is generated per segment name");
+  }
+  AnthropometricMeasures measures;
+  {
+    double thigh = 0, shank = 0, ankle_height = 0, foot = 0;
+    for (int side = 0; side < 2; ++side) {
+      const std::string sx = side ? "_l" : "_r";
+      Side& sd = sides[side];
+      sd.hip = centre_of("thigh" + sx);
+      sd.knee = centre_of("shank" + sx);
+      sd.ankle = centre_of("talus" + sx);
+      const SegmentBuild& f = segs[segment_index("foot" + sx)];
+      sd.heel = point_of_body("foot" + sx, Vector3d::Zero());
+      sd.toes = sd.heel + Vector3d(0.2, 0, 0);
+      if (!f.body_from_welded.empty()) sd.toes = point_of_body("foot" + sx, f.body_from_welded.begin()->second.translation);
+      thigh += 0.5 * (sd.knee - sd.hip).norm();
+      shank += 0.5 * (sd.ankle - sd.knee).norm();
+      ankle_height += 0.5 * (sd.ankle.z() - std::min(sd.heel.z(), sd.toes.z()));
+      foot += 0.5 * 1.45 * (sd.toes - sd.heel).norm();
+    }
+    measures.thigh_length = thigh;
+    measures.shank_length = shank;
+    measures.ankle_height = ankle_height;
+    measures.foot_length = foot;
+    measures.hip_width = (sides[0].hip - sides[1].hip).norm();
+    measures.height = (thigh + shank + ankle_height) / 0.53;
+    double mass = 0;
+    for (const auto& [b, kg] : m.body_mass) mass += kg;
+    if (mass > 10.0 && mass < 300.0) {
+      measures.mass = mass;
+    } else {
+      summary.notes.push_back("body masses missing or implausible: the surface uses 70 kg");
+    }
+    std::string why_not;
+    if (!measures.IsValid(&why_not)) ThrowInputError(file, "segment lengths give invalid measures for the surface: " + why_not);
+  }
+  summary.measures = measures.Resolved();
+  const LegModelDefinition generated = GenerateLegModelDefinition(measures, options.mesh);
+  {
+    auto g_index = [&](const std::string& name) {
+      for (size_t k = 0; k < generated.segments.size(); ++k) {
+        if (generated.segments[k].name == name) return static_cast<int>(k);
+      }
+      return -1;
+    };
+    std::vector<int> ours_of_generated(generated.segments.size(), -1);
+    std::vector<Rigid3d> placement(generated.segments.size());
+    for (size_t g = 0; g < generated.segments.size(); ++g) ours_of_generated[g] = segment_index(generated.segments[g].name);
+    for (int side = 0; side < 2; ++side) {
+      const std::string sx = side ? "_l" : "_r";
+      const Side& sd = sides[side];
+      const Vector3d g_hip = generated.segments[g_index("thigh" + sx)].origin_in_parent;
+      const Vector3d g_knee = g_hip + generated.segments[g_index("shank" + sx)].origin_in_parent;
+      const Vector3d g_ankle = g_knee + generated.segments[g_index("talus" + sx)].origin_in_parent;
+      auto place = [](const Vector3d& from_origin, const Vector3d& from_dir, const Vector3d& to_origin,
+                      const Vector3d& to_dir) {
+        const Matrix3d r = Eigen::Quaterniond::FromTwoVectors(from_dir, to_dir).toRotationMatrix();
+        return Rigid3d(r, to_origin - r * from_origin);
+      };
+      placement[g_index("thigh" + sx)] = place(g_hip, g_knee - g_hip, sd.hip, sd.knee - sd.hip);
+      placement[g_index("shank" + sx)] = place(g_knee, g_ankle - g_knee, sd.knee, sd.ankle - sd.knee);
+      Vector3d forward = sd.toes - sd.heel;
+      forward.z() = 0;
+      if (forward.norm() < 1e-6) forward = Vector3d::UnitX();
+      placement[g_index("foot" + sx)] = place(g_ankle, Vector3d::UnitX(), sd.ankle, forward);
+    }
+    const auto& gm = generated.mesh;
+    double lowest = 0;
+    for (size_t i = 0; i < gm.vertices.size(); ++i) {
+      const int g = gm.vertex_segment[i];
+      const int ours = ours_of_generated[g];
+      LEGTRACK_CHECK(ours >= 0) << generated.segments[g].name;
+      const Vector3d v = placement[g] * gm.vertices[i];
+      def.mesh.vertices.push_back(v.cast<float>().cast<double>());
+      def.mesh.vertex_segment.push_back(ours);
+      if (generated.segments[g].name.rfind("foot", 0) == 0) lowest = std::min(lowest, v.z());
+    }
+    def.mesh.triangles = gm.triangles;
+    def.standing_height = -lowest;
+    // Shape parameters: reference lengths from the osim, girths from the generated surface.
+    for (size_t g = 0; g < generated.segments.size(); ++g) {
+      const int ours = ours_of_generated[g];
+      if (!generated.segments[g].scaling || ours < 0) continue;
+      SegmentScaling sc = *generated.segments[g].scaling;
+      const SegmentBuild& s = segs[ours];
+      const std::string& name = s.name;
+      const Matrix3d to_segment = s.pelvis_from_segment_rotation.transpose();
+      const int side = name.size() > 2 && name.substr(name.size() - 2) == "_l" ? 1 : 0;
+      const Side& sd = sides[side];
+      Vector3d axis;
+      if (name == "pelvis") {
+        axis = sides[1].hip - sides[0].hip;
+      } else if (name.rfind("thigh", 0) == 0) {
+        axis = sd.knee - sd.hip;
+      } else if (name.rfind("shank", 0) == 0) {
+        axis = sd.ankle - sd.knee;
+      } else {
+        axis = sd.toes - sd.heel;
+      }
+      sc.length = name.rfind("foot", 0) == 0 ? 1.45 * axis.norm() : axis.norm();
+      sc.length_axis = (to_segment * axis).normalized();
+      def.segments[ours].scaling = sc;
+    }
+  }
+  summary.notes.push_back("surface generated from the osim's segment lengths (model/model_generator.h), not bone geometry");
+  if (summary_out) *summary_out = summary;
+  return def;
+}
+
+LegModel ReadOsimLegModel(const std::filesystem::path& path, const OsimReadOptions& options, OsimReadSummary* summary) {
+  return LegModel::FromDefinition(ReadOsimLegModelDefinition(path, options, summary), path.string());
+}
+
+}  // namespace legtrack

@@ -1,0 +1,224 @@
+// OpenSim model files (.osim XML) as leg models: the bodies, joint frames and axes and marker
+// placements of the lower body of an OpenSim model, turned into our 12-joint LegModel so that IK and
+// tracking can run on the same (scaled) model as a reference result.
+//
+// What is read (pugixml). Both layouts of the files in ../shared/data/mocap and of OpenSim 3.3:
+// - 4.x (`<OpenSimDocument Version="40000">`): BodySet bodies; a JointSet whose joints name their
+//   frames by socket_parent_frame / socket_child_frame, usually PhysicalOffsetFrames owned by the
+//   joint (translation, orientation) on a body (`/bodyset/femur_r`), or a body or ground directly.
+// - 3.x (`Version="30000"`): each Body holds `<Joint><CustomJoint ...>` with parent_body,
+//   location_in_parent / orientation_in_parent (the parent frame in the parent body) and location /
+//   orientation (the child frame in the child body), coordinates in CoordinateSet.
+// Orientations are body-fixed X-Y-Z Euler angles (R = Rx(a) Ry(b) Rz(c)), OpenSim's convention.
+// Joint types read: CustomJoint (SpatialTransform rotation1..3, translation1..3), PinJoint (rotation
+// about the joint frame's z axis), WeldJoint. A CustomJoint moves its child as
+//   parent_frame_from_child_frame(q) = [R(a1, f1) R(a2, f2) R(a3, f3) | f4 a4 + f5 a5 + f6 a6]
+// (Simbody's FunctionBased mobilizer: rotations a body-fixed sequence about the unit axes, the
+// translation in the parent frame). Functions: Constant, LinearFunction (slope, intercept),
+// PolynomialFunction (highest power first), SimmSpline and NaturalCubicSpline (both OpenSim's cubic
+// spline, see OsimSpline), MultiplierFunction (scale x inner function). A joint of another type, or a
+// function of another type, on the bodies we keep: InputError naming the joint (or function), its
+// type and file:line. Joints and bodies off the lower body (torso, arms, patellae) are not read
+// beyond their names and are listed in the summary; constraints (CoordinateCouplerConstraint of the
+// patella, knee_angle_beta) are ignored, with a note.
+//
+// What is built (model/leg_model.h conventions): segments pelvis, thigh_r/l (femur), shank_r/l
+// (tibia), talus_r/l (talus), foot_r/l (calcn, with toes welded at mtp = 0), the generator's names,
+// so marker sets and tools written for generated models apply. OpenSim's other coordinates (mtp,
+// lumbar, patella, arms) are held at 0.
+// - Frames: ours are OpenSim's with axes (x, -z, y): x forward, y left, z up (the rotation of
+//   capture/marker_recording.h WorldFromFileAxes(kY) and model/motion_io.h OpenSimFromWorld()^T).
+//   Each segment frame is parallel to its OpenSim body frame (so at the zero pose the frames are as
+//   in OpenSim's default pose, not all parallel to the pelvis) with its origin at the joint centre.
+//   The pelvis frame sits midway between the two hip joint centres: OsimReadSummary::
+//   pelvis_from_opensim_pelvis relates it to OpenSim's pelvis body frame.
+// - Zero pose: all 12 of our angles 0 is OpenSim's pose with every coordinate 0 (exact, including
+//   the knee: the approximation below is exact at 0).
+// - Joints and signs (the OsimJointMapping table): each of our joints is one OpenSim coordinate
+//   (hip_flexion_r -> hip_flexion_r, ...), and our angle = sign x OpenSim's. The sign is given in the
+//   table or (sign 0, the default) found from the model: the joint's rotation axis at the zero pose
+//   (for an approximated joint, its fitted axis) must point along the anatomical direction that
+//   makes core/joints.h's signs hold (right side, pelvis frame: hip flexion -y, adduction +x,
+//   rotation +z, knee +y, ankle -y, subtalar +x; left side -M a). An axis more than 60 degrees off is
+//   an InputError asking for an explicit sign. gait2354 thus gets knee sign -1 (its knee_angle is
+//   negative in flexion), Rajagopal / Lai-Arnold +1.
+// - Exact joints: constant translations and rotations, each rotation either constant or of slope +-1
+//   in one mapped coordinate (LinearFunction), at most 3 per segment: the hips, ankles and subtalar
+//   joints of gait2354 and Rajagopal / Lai-Arnold are exact. Constant rotations between moving ones
+//   are moved into the segment's rest rotation (R K = K (K^T R K)).
+// - The knee (OpenSim: translations, and in Rajagopal / Lai-Arnold also ab/adduction and rotation,
+//   as splines or polynomials of knee_angle) is approximated by a fixed axis, because our joints are
+//   pure revolute twists: the axis direction and point that minimise the squared deviation of the
+//   tibia's knee frame origin and ankle centre from their spline-driven paths, sampled every
+//   `fit_step` over the joint's fit range (default knee flexion 0-70 deg), with the rotation angle
+//   equal to the coordinate (so the angles stay OpenSim's). Measured on the shared models (summary
+//   `approximations`; tests/capture/osim_model_test.cc prints them): max deviation over 0-70 deg
+//   gait2354 subject01 (knee_r, knee_l) 1.9 mm at the knee / 1.3 mm at the ankle; Lai-Arnold
+//   (AddBiomechanics optimized_scale_and_markers) 2.4 / 3.9 mm, manually_scaled 2.5 / 4.0 mm.
+// - Markers: every MarkerSet marker on a kept body becomes a model marker (offset in its segment
+//   frame; toes markers move to the foot at mtp = 0); markers on other bodies are listed in
+//   OsimReadSummary::markers_dropped with their body.
+// - Surface: .vtp bone geometry is not available, so the surface is model/model_generator.h's,
+//   generated from measures taken from the osim (hip width = hip centre distance, thigh = hip-knee
+//   and shank = knee-ankle centre distances, ankle height = ankle centre above the lower of the
+//   calcaneus and toes origins, foot length = 1.45 x calcaneus-to-toes origin distance (gait2354:
+//   0.179 m heel-to-MTP in a 0.26 m foot), height from the hip height as 0.53 H, mass = the sum of
+//   the body masses) and placed rigidly on our segments (thigh and shank turned onto the hip-knee /
+//   knee-ankle lines, foot turned about the vertical onto the heel-toe line and put at our ankle).
+//   It is a stand-in, not the subject's bone or skin geometry. standing_height = the pelvis height
+//   above the lowest foot vertex at the zero pose.
+// - Limits: the coordinates' ranges from the file (with the sign), or LiteratureJointLimits();
+//   locked coordinates get [value, value].
+#pragma once
+
+#include <Eigen/Core>
+#include <filesystem>
+#include <string>
+#include <vector>
+
+#include "core/rigid.h"
+#include "model/anthropometry.h"
+#include "model/leg_model.h"
+#include "model/model_generator.h"
+
+namespace legtrack {
+
+// OpenSim's cubic spline (SimmSpline and NaturalCubicSpline share it): interpolating cubic with the
+// end conditions of Forsythe, Malcolm & Moler, "Computer Methods for Mathematical Computations"
+// (1977): the third derivative at each end equals that of the cubic through the four end points, so
+// cubic data are reproduced exactly (with 3 points: a parabola; with 2: a line). Note that despite
+// its name this is not the "natural" (zero end curvature) spline. Outside [x_0, x_n-1] it extends
+// linearly with the end slopes, as OpenSim does.
+class OsimSpline {
+ public:
+  OsimSpline() = default;
+  // x strictly increasing, same size as y, at least 2 points; InputError otherwise (`where` names
+  // the element in messages).
+  OsimSpline(std::vector<double> x, std::vector<double> y, const std::string& where = "spline");
+  double Value(double x) const;
+  // d/dx (for tests and Jacobians).
+  double Derivative(double x) const;
+
+ private:
+  std::vector<double> x_, y_, b_, c_, d_;  // y + b dx + c dx^2 + d dx^3 on [x_i, x_i+1]
+};
+
+// One of our joints and the OpenSim coordinate that drives it.
+struct OsimJointMapping {
+  std::string joint;       // one of kJointNames
+  std::string coordinate;  // the OpenSim coordinate name
+  // Our angle = sign x the coordinate: +1, -1, or 0 to take the sign from the anatomical direction
+  // of the axis (see the file comment).
+  int sign = 0;
+  // Range (radians, our sign convention) over which a joint that is not an exact revolute joint is
+  // approximated by a fixed axis; empty (lower >= upper) means the joint must be exact (InputError
+  // otherwise). Clipped to the coordinate's range in the file.
+  double fit_lower = 0.0;
+  double fit_upper = 0.0;
+};
+
+// One of our segments and the OpenSim body it is made of.
+struct OsimSegmentMapping {
+  std::string segment;  // our name (pelvis first; the parent must come before the child)
+  std::string parent;   // our parent segment ("" for the pelvis)
+  std::string body;     // the OpenSim body whose joint to `parent`'s body gives this segment's joints
+  // Bodies welded to `body` at the zero value of their coordinates (toes at mtp = 0): their markers
+  // join this segment.
+  std::vector<std::string> welded_bodies;
+};
+
+// The table for gait2354 / gait2392 / Hamner / Rajagopal / Lai-Arnold style models: our names to
+// OpenSim's (same names), sign from the axes, knee approximated over 0-70 deg of flexion.
+std::vector<OsimJointMapping> DefaultOsimJointMappings();
+// pelvis <- pelvis; thigh_s <- femur_s; shank_s <- tibia_s; talus_s <- talus_s; foot_s <- calcn_s
+// with toes_s welded.
+std::vector<OsimSegmentMapping> DefaultOsimSegmentMappings();
+
+struct OsimReadOptions {
+  // Which coordinate drives which of our joints, with sign and fit range. Must name all 12 joints
+  // once each.
+  std::vector<OsimJointMapping> joints = DefaultOsimJointMappings();
+  // Which body makes which segment. Must give the 9 segments of the 12 joints' chain.
+  std::vector<OsimSegmentMapping> segments = DefaultOsimSegmentMappings();
+  // Sampling step of the fixed-axis fit (radians). (0, 5 deg]. Smaller costs time, changes little.
+  double fit_step = 0.5 * 3.14159265358979323846 / 180.0;
+  // Joint limits: the coordinate ranges of the file (true) or LiteratureJointLimits() (false; e.g.
+  // for gait2354, whose ranges are +-120 deg of hip adduction).
+  bool limits_from_file = true;
+  // Coordinates locked in the file get the limits [value, value] (true) or their range (false).
+  bool honour_locked = true;
+  // Markers to keep (by name); empty keeps every marker on a kept body. A listed marker that is not
+  // in the file, or not on a kept body, is an InputError.
+  std::vector<std::string> marker_names;
+  // The generated surface's resolution.
+  MeshGeneratorOptions mesh;
+
+  // False with a message naming the field when an option is out of range or the tables are
+  // inconsistent (unknown or repeated joint, a segment before its parent, ...).
+  bool IsValid(std::string* error) const;
+};
+
+// How one of our joints was made.
+struct OsimJointReport {
+  std::string joint;        // ours
+  std::string coordinate;   // OpenSim's
+  std::string osim_joint;   // the OpenSim joint it belongs to
+  int sign = 1;             // our angle = sign x coordinate
+  bool sign_from_axis = true;
+  bool exact = true;        // false: approximated by a fixed axis (see approximations)
+  bool locked = false;      // locked in the file
+  JointLimit limit;         // ours, radians
+};
+
+// A joint approximated by a fixed axis, and how well (deviations over the fit range, metres).
+struct OsimAxisApproximation {
+  std::string joint;       // ours (knee_angle_r, knee_angle_l)
+  std::string osim_joint;  // knee_r, walker_knee_r, ...
+  double fit_lower = 0.0;  // radians, ours
+  double fit_upper = 0.0;
+  int samples = 0;
+  // The child's proximal joint frame origin (the knee point on the tibia).
+  double max_proximal_deviation = 0.0;
+  double rms_proximal_deviation = 0.0;
+  // The child's distal joint centre (the ankle centre), if the body has a child joint.
+  double max_distal_deviation = 0.0;
+  double rms_distal_deviation = 0.0;
+  // Points further down the chain at their zero pose (the subtalar centre, the toes origin).
+  double max_further_deviation = 0.0;
+  // Angle between the fitted axis and the instantaneous rotation axis at the zero pose (radians).
+  double axis_tilt = 0.0;
+};
+
+struct OsimReadSummary {
+  std::string file;
+  std::string model_name;
+  int document_version = 0;  // OpenSimDocument Version (30000, 40000, ...)
+  std::vector<std::string> bodies_read;     // OpenSim bodies our segments are made of (with welded)
+  std::vector<std::string> bodies_dropped;  // the others (torso, arms, patellae)
+  std::vector<OsimJointReport> joints;      // kJointNames order
+  std::vector<OsimAxisApproximation> approximations;
+  std::vector<std::string> coordinates_held;   // other coordinates, held at 0 (mtp, lumbar, ...)
+  std::vector<std::string> ignored_joints;     // "name (type)" of joints off the lower body
+  std::vector<std::string> markers_kept;
+  std::vector<std::pair<std::string, std::string>> markers_dropped;  // (marker, body)
+  std::vector<std::string> notes;
+  // OpenSim's pelvis body frame to ours (x forward, y left, z up, origin midway between the hip
+  // centres): p_in_pelvis = pelvis_from_opensim_pelvis * p_in_opensim_pelvis. Rotation (x, -z, y).
+  Rigid3d pelvis_from_opensim_pelvis;
+  AnthropometricMeasures measures;  // what the surface was generated from
+
+  // A few lines for the terminal: bodies, markers kept/dropped, approximations in mm.
+  std::string BriefReport() const;
+};
+
+// Reads an .osim into a model definition (InputError naming file:line and the element on bad
+// input: malformed XML, a missing body or coordinate, a joint or function type we do not read, a
+// joint that is not revolute and has no fit range, an axis off its anatomical direction).
+LegModelDefinition ReadOsimLegModelDefinition(const std::filesystem::path& path,
+                                              const OsimReadOptions& options = {},
+                                              OsimReadSummary* summary = nullptr);
+// The same, validated into a LegModel.
+LegModel ReadOsimLegModel(const std::filesystem::path& path, const OsimReadOptions& options = {},
+                          OsimReadSummary* summary = nullptr);
+
+}  // namespace legtrack
