@@ -90,13 +90,13 @@ class Document {
   // "file:line:column" of a byte offset.
   std::string At(ptrdiff_t offset) const {
     const auto it = std::upper_bound(line_starts_.begin(), line_starts_.end(), static_cast<size_t>(offset));
-    const size_t line = static_cast<size_t>(it - line_starts_.begin());  // 0-based
-    const size_t column = static_cast<size_t>(offset) - (line == 0 ? 0 : line_starts_[line - 1]);
-    return file_ + ":" + std::to_string(line + 1) + ":" + std::to_string(column + 1);
+    const size_t line = static_cast<size_t>(it - line_starts_.begin());  // 1-based: starts <= offset
+    const size_t column = static_cast<size_t>(offset) - line_starts_[line - 1];
+    return file_ + ":" + std::to_string(line) + ":" + std::to_string(column + 1);
   }
   int Line(const pugi::xml_node& node) const {
     const auto it = std::upper_bound(line_starts_.begin(), line_starts_.end(), static_cast<size_t>(node.offset_debug()));
-    return static_cast<int>(it - line_starts_.begin()) + 1;
+    return static_cast<int>(it - line_starts_.begin());
   }
   // "file:line (<Element name='x'>)".
   std::string Where(const pugi::xml_node& node) const {

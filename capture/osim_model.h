@@ -48,13 +48,20 @@
 //   are moved into the segment's rest rotation (R K = K (K^T R K)).
 // - The knee (OpenSim: translations, and in Rajagopal / Lai-Arnold also ab/adduction and rotation,
 //   as splines or polynomials of knee_angle) is approximated by a fixed axis, because our joints are
-//   pure revolute twists: the axis direction and point that minimise the squared deviation of the
-//   tibia's knee frame origin and ankle centre from their spline-driven paths, sampled every
-//   `fit_step` over the joint's fit range (default knee flexion 0-70 deg), with the rotation angle
-//   equal to the coordinate (so the angles stay OpenSim's). Measured on the shared models (summary
-//   `approximations`; tests/capture/osim_model_test.cc prints them): max deviation over 0-70 deg
-//   gait2354 subject01 (knee_r, knee_l) 1.9 mm at the knee / 1.3 mm at the ankle; Lai-Arnold
-//   (AddBiomechanics optimized_scale_and_markers) 2.4 / 3.9 mm, manually_scaled 2.5 / 4.0 mm.
+//   pure revolute twists: the axis direction and point that minimise the squared deviation of tibia-
+//   fixed points from their spline-driven paths (the knee frame origin, the ankle centre, and the
+//   subtalar centre and toes origin carried at their zero pose), sampled every `fit_step` over the
+//   joint's fit range (default knee flexion 0-70 deg), with the rotation angle equal to the
+//   coordinate (so the angles stay OpenSim's) and exact at 0. Measured max deviation over 0-70 deg
+//   (summary `approximations`; tests/capture/osim_model_test.cc prints them), knee / ankle / foot:
+//     gait2354 subject01_simbody (planar knee: a translation only)   0.96 / 0.96 / 0.96 mm
+//     Lai-Arnold optimized_scale_and_markers (walker knee)           5.5 / 6.8 / 12.2 mm
+//     Lai-Arnold manually_scaled (walker knee)                       6.2 / 6.9 / 11.6 mm
+//   The walker knee turns the tibia about its long axis by about 14 deg over 0-70 deg of flexion
+//   (its rotation3 polynomial); no fixed axis follows that, and the fitted axis is tilted about 12
+//   deg from the flexion axis to share the error. Marker positions then differ from OpenSim's by up
+//   to 0.9 mm (gait2354) and 12 mm (Lai-Arnold) with the knee in 0-70 deg, and by < 1e-9 m with the
+//   knee straight (every other joint is exact).
 // - Markers: every MarkerSet marker on a kept body becomes a model marker (offset in its segment
 //   frame; toes markers move to the foot at mtp = 0); markers on other bodies are listed in
 //   OsimReadSummary::markers_dropped with their body.

@@ -302,5 +302,462 @@ TEST_P(SharedOsim, MarkersAndJointCentresMatchOpenSimKinematics) {
 
 INSTANTIATE_TEST_SUITE_P(Models, SharedOsim, ::testing::Values(0, 1, 2));
 
+// ---------------------------------------------------------------------------------------------
+// Our sign conventions (core/joints.h) on a built model, from the model alone.
+
+void ExpectAnatomicalSigns(const LegModel& model, const std::string& what) {
+  LegState state(model);
+  auto centre = [&](const JointAngles& a, const std::string& segment) {
+    LegPose pose;
+    pose.angles = a;
+    UpdateKinematics(model, pose, &state);
+    return state.joint_centre_in_world(model.SegmentIndex(segment));
+  };
+  // A point 5 cm below the subtalar centre and one 15 cm in front of the ankle, on the foot.
+  auto foot_point = [&](const JointAngles& a, const std::string& side, const Vector3d& from_centre_in_pelvis) {
+    const int foot = model.SegmentIndex("foot" + side);
+    const Vector3d offset = model.pelvis_from_segment_zero(foot).rotation.transpose() * from_centre_in_pelvis;
+    LegPose pose;
+    pose.angles = a;
+    UpdateKinematics(model, pose, &state);
+    return SegmentPointInWorld(model, state, foot, offset);
+  };
+  const double step = 10 * kDeg;
+  for (int side = 0; side < 2; ++side) {
+    const std::string sx = side ? "_l" : "_r";
+    const double medial = side ? -1.0 : 1.0;  // +y is medial for the right leg
+    const int o = side * 6;
+    const JointAngles zero = JointAngles::Zero();
+    JointAngles a = zero;
+    a[o + 0] = step;  // hip flexion: the knee moves forward
+    EXPECT_GT(centre(a, "shank" + sx).x(), centre(zero, "shank" + sx).x() + 0.03) << what << " hip_flexion" << sx;
+    a = zero;
+    a[o + 1] = step;  // hip adduction: the knee moves toward the midline
+    EXPECT_GT(medial * (centre(a, "shank" + sx).y() - centre(zero, "shank" + sx).y()), 0.03) << what << " hip_adduction" << sx;
+    a = zero;
+    a[o + 2] = step;  // internal rotation: the front of the foot turns medially
+    const Vector3d forward(0.15, 0, 0);
+    EXPECT_GT(medial * (foot_point(a, sx, forward).y() - foot_point(zero, sx, forward).y()), 0.01) << what << " hip_rotation" << sx;
+    a = zero;
+    a[o + 3] = step;  // knee flexion: the ankle moves backward
+    EXPECT_LT(centre(a, "talus" + sx).x(), centre(zero, "talus" + sx).x() - 0.03) << what << " knee_angle" << sx;
+    a = zero;
+    a[o + 4] = step;  // dorsiflexion: the front of the foot rises
+    EXPECT_GT(foot_point(a, sx, forward).z(), foot_point(zero, sx, forward).z() + 0.01) << what << " ankle_angle" << sx;
+    a = zero;
+    a[o + 5] = step;  // inversion: the sole turns toward the midline
+    const Vector3d below(0, 0, -0.05);
+    EXPECT_GT(medial * (foot_point(a, sx, below).y() - foot_point(zero, sx, below).y()), 0.003) << what << " subtalar_angle" << sx;
+  }
+}
+
+TEST_P(SharedOsim, JointSignsAreAnatomicalOnBothSides) {
+  LEGTRACK_REQUIRE_MOCAP_DIR(mocap);
+  ExpectAnatomicalSigns(ReadOsimLegModel(mocap / kSharedModels[GetParam()].path), kSharedModels[GetParam()].path);
+}
+
+TEST_P(SharedOsim, SurfaceIsGeneratedOnTheSegments) {
+  LEGTRACK_REQUIRE_MOCAP_DIR(mocap);
+  OsimReadSummary summary;
+  const LegModel model = ReadOsimLegModel(mocap / kSharedModels[GetParam()].path, {}, &summary);
+  std::vector<int> per_segment(model.num_segments(), 0);
+  for (int s : model.vertex_segment()) ++per_segment[s];
+  for (int k = 0; k < model.num_segments(); ++k) {
+    const bool talus = model.segment_name(k).rfind("talus", 0) == 0;
+    EXPECT_EQ(per_segment[k] > 0, !talus) << model.segment_name(k);
+  }
+  EXPECT_GT(model.definition().standing_height, 0.75);
+  EXPECT_LT(model.definition().standing_height, 1.15);
+  // Shape parameters reproduce the osim's lengths: the thigh's is the hip-knee centre distance.
+  const int thigh = model.SegmentIndex("thigh_r"), shank = model.SegmentIndex("shank_r");
+  const double hip_knee = (model.pelvis_from_segment_zero(shank).translation - model.pelvis_from_segment_zero(thigh).translation).norm();
+  EXPECT_NEAR(model.definition().segments[thigh].scaling->length, hip_knee, 1e-12);
+  // The heel markers lie within 3 cm of the generated sole's height.
+  for (int i = 0; i < model.num_markers(); ++i) {
+    if (model.marker(i).name.find("eel") == std::string::npos && model.marker(i).name.find("calc") == std::string::npos) continue;
+    LegState state(model);
+    UpdateKinematics(model, model.StandingPose(), &state);
+    EXPECT_LT(MarkerInWorld(model, state, i).z(), 0.08) << model.marker(i).name;
+  }
+}
+
+// ---------------------------------------------------------------------------------------------
+// OpenSim's spline.
+
+TEST(OsimSpline, InterpolatesTheKnotsAndReproducesCubics) {
+  const std::vector<double> x = {-2.0, -1.2, -0.3, 0.1, 0.9, 2.5};
+  auto cubic = [](double t) { return 0.3 * t * t * t - 0.7 * t * t + 0.2 * t - 0.05; };
+  std::vector<double> y;
+  for (double t : x) y.push_back(cubic(t));
+  const OsimSpline spline(x, y);
+  for (size_t i = 0; i < x.size(); ++i) EXPECT_NEAR(spline.Value(x[i]), y[i], 1e-14);
+  // The end conditions match the cubic's third derivative: cubic data come back exactly.
+  for (double t = -2.0; t <= 2.5; t += 0.01) {
+    EXPECT_NEAR(spline.Value(t), cubic(t), 1e-12) << t;
+    EXPECT_NEAR(spline.Derivative(t), 0.9 * t * t - 1.4 * t + 0.2, 1e-11) << t;
+  }
+  // Outside: linear with the end slopes.
+  EXPECT_NEAR(spline.Value(3.0), cubic(2.5) + 0.5 * spline.Derivative(2.5), 1e-12);
+  EXPECT_NEAR(spline.Value(-2.5), cubic(-2.0) - 0.5 * spline.Derivative(-2.0), 1e-12);
+}
+
+TEST(OsimSpline, GaitKneeSplineThroughItsKnotsAndSmooth) {
+  // gait2354's knee translation1 (x) knots.
+  const std::vector<double> x = {-2.0944, -1.74533, -1.39626, -1.0472, -0.698132, -0.349066, -0.174533, 0.197344, 0.337395, 0.490178, 1.52146, 2.0944};
+  const std::vector<double> y = {-0.0032, 0.00179, 0.00411, 0.0041, 0.00212, -0.001, -0.0031, -0.005227, -0.005435, -0.005574, -0.005435, -0.00525};
+  const OsimSpline spline(x, y);
+  for (size_t i = 0; i < x.size(); ++i) EXPECT_NEAR(spline.Value(x[i]), y[i], 1e-15);
+  // C1 at the interior knots.
+  for (size_t i = 1; i + 1 < x.size(); ++i) {
+    EXPECT_NEAR(spline.Derivative(x[i] - 1e-9), spline.Derivative(x[i] + 1e-9), 1e-6) << i;
+  }
+}
+
+TEST(OsimSpline, FewPointsAndBadInput) {
+  const OsimSpline line({0.0, 2.0}, {1.0, 5.0});
+  EXPECT_NEAR(line.Value(1.5), 4.0, 1e-15);
+  EXPECT_NEAR(line.Value(-1.0), -1.0, 1e-15);
+  const OsimSpline parabola({0.0, 1.0, 3.0}, {0.0, 1.0, 9.0});  // 3 points: the parabola through them
+  EXPECT_NEAR(parabola.Value(2.0), 4.0, 1e-14);
+  EXPECT_NE(ErrorOf([] { OsimSpline({0.0, 0.0, 1.0}, {1.0, 2.0, 3.0}, "f.osim:3"); }).find("f.osim:3"), std::string::npos);
+  EXPECT_NE(ErrorOf([] { OsimSpline({0.0}, {1.0}); }).find("at least 2"), std::string::npos);
+  EXPECT_NE(ErrorOf([] { OsimSpline({0.0, 1.0}, {1.0}); }).find("differ in length"), std::string::npos);
+}
+
+// ---------------------------------------------------------------------------------------------
+// Synthetic files in both layouts.
+
+struct Fn {
+  std::string kind;   // Constant, LinearFunction, MultiplierFunction, ...
+  std::string inner;  // its content
+};
+Fn Linear() { return {"LinearFunction", "<coefficients>1 0</coefficients>"}; }
+Fn Zero() { return {"Constant", "<value>0</value>"}; }
+Fn Spline(const std::string& x, const std::string& y, double scale) {
+  return {"MultiplierFunction", "<function><SimmSpline><x>" + x + "</x><y>" + y + "</y></SimmSpline></function><scale>" +
+                                    std::to_string(scale) + "</scale>"};
+}
+
+struct Axis {
+  std::string coordinate;
+  Vector3d axis;
+  Fn fn;
+};
+
+struct JointSpec {
+  std::string type, name, parent, child;
+  Vector3d parent_t = Vector3d::Zero(), parent_o = Vector3d::Zero(), child_t = Vector3d::Zero(), child_o = Vector3d::Zero();
+  std::vector<std::pair<std::string, std::pair<double, double>>> coordinates;
+  std::vector<Axis> axes;  // 6 for a CustomJoint
+};
+
+std::string V(const Vector3d& v) {
+  char b[128];
+  std::snprintf(b, sizeof(b), "%.17g %.17g %.17g", v.x(), v.y(), v.z());
+  return b;
+}
+
+JointSpec MakeJoint(const std::string& type, const std::string& name, const std::string& parent, const std::string& child) {
+  JointSpec j;
+  j.type = type;
+  j.name = name;
+  j.parent = parent;
+  j.child = child;
+  return j;
+}
+
+std::vector<JointSpec> SyntheticJoints(const std::string& knee_type) {
+  std::vector<JointSpec> joints;
+  JointSpec root = MakeJoint("CustomJoint", "ground_pelvis", "ground", "pelvis");
+  root.coordinates = {{"pelvis_tilt", {-1.5, 1.5}}, {"pelvis_ty", {-1, 2}}};
+  root.axes = {{"pelvis_tilt", Vector3d::UnitZ(), Linear()}, {"", Vector3d::UnitX(), Zero()}, {"", Vector3d::UnitY(), Zero()},
+               {"", Vector3d::UnitX(), Zero()}, {"pelvis_ty", Vector3d::UnitY(), Linear()}, {"", Vector3d::UnitZ(), Zero()}};
+  joints.push_back(root);
+  for (int side = 0; side < 2; ++side) {
+    const std::string s = side ? "_l" : "_r";
+    const double z = side ? -1.0 : 1.0;
+    auto mirror_euler = [&](const Vector3d& e) { return side ? Vector3d(-e.x(), -e.y(), e.z()) : e; };
+    JointSpec hip = MakeJoint("CustomJoint", "hip" + s, "pelvis", "femur" + s);
+    hip.parent_t = Vector3d(-0.07, -0.07, 0.085 * z);
+    hip.coordinates = {{"hip_flexion" + s, {-2, 2}}, {"hip_adduction" + s, {-1, 1}}, {"hip_rotation" + s, {-1, 1}}};
+    hip.axes = {{"hip_flexion" + s, Vector3d::UnitZ(), Linear()}, {"hip_adduction" + s, Vector3d(z, 0, 0), Linear()},
+                {"hip_rotation" + s, Vector3d(0, z, 0), Linear()}, {"", Vector3d::UnitX(), Zero()},
+                {"", Vector3d::UnitY(), Zero()}, {"", Vector3d::UnitZ(), Zero()}};
+    joints.push_back(hip);
+    JointSpec knee = MakeJoint(knee_type, "knee" + s, "femur" + s, "tibia" + s);
+    knee.coordinates = {{"knee_angle" + s, {-2.0944, 0.17453}}};
+    knee.axes = {{"knee_angle" + s, Vector3d::UnitZ(), Linear()}, {"", Vector3d::UnitY(), Zero()}, {"", Vector3d::UnitX(), Zero()},
+                 {"knee_angle" + s, Vector3d::UnitX(), Spline("-2.0944 -1.0472 -0.5236 0 0.5", "-0.003 0.004 0.002 -0.004 -0.005", 1.05)},
+                 {"knee_angle" + s, Vector3d::UnitY(), Spline("-2.0944 -1.0 0 2.0944", "-0.42 -0.405 -0.396 -0.396", 1.05)},
+                 {"", Vector3d::UnitZ(), Zero()}};
+    joints.push_back(knee);
+    JointSpec ankle = MakeJoint("PinJoint", "ankle" + s, "tibia" + s, "talus" + s);
+    ankle.parent_t = Vector3d(0, -0.43, 0);
+    ankle.parent_o = ankle.child_o = mirror_euler(Vector3d(0.175895, -0.105208, 0.0186622));
+    ankle.coordinates = {{"ankle_angle" + s, {-0.87, 0.87}}};
+    joints.push_back(ankle);
+    JointSpec subtalar = MakeJoint("PinJoint", "subtalar" + s, "talus" + s, "calcn" + s);
+    subtalar.parent_t = Vector3d(-0.0487, -0.0419, 0.0079 * z);
+    subtalar.parent_o = subtalar.child_o = mirror_euler(Vector3d(-1.76819, 0.906223, 1.8196));
+    subtalar.coordinates = {{"subtalar_angle" + s, {-0.61, 0.61}}};
+    joints.push_back(subtalar);
+    JointSpec mtp = MakeJoint("PinJoint", "mtp" + s, "calcn" + s, "toes" + s);
+    mtp.parent_t = Vector3d(0.1788, -0.002, 0.00108 * z);
+    mtp.parent_o = mtp.child_o = mirror_euler(Vector3d(-3.1416, 0.6195, 0));
+    mtp.coordinates = {{"mtp_angle" + s, {-0.78, 0.52}}};
+    joints.push_back(mtp);
+  }
+  JointSpec back = MakeJoint("BallJoint", "back", "pelvis", "torso");
+  back.parent_t = Vector3d(-0.1, 0.08, 0);
+  joints.push_back(back);
+  return joints;
+}
+
+struct MarkerSpec {
+  std::string name, body;
+  Vector3d location;
+};
+std::vector<MarkerSpec> SyntheticMarkers() {
+  std::vector<MarkerSpec> markers = {{"C7", "torso", Vector3d(-0.1, 0.4, 0)}};
+  for (int side = 0; side < 2; ++side) {
+    const std::string s = side ? "_l" : "_r", p = side ? "L." : "R.";
+    const double z = side ? -1.0 : 1.0;
+    markers.push_back({p + "ASIS", "pelvis", Vector3d(0.02, 0.0, 0.12 * z)});
+    markers.push_back({p + "Thigh", "femur" + s, Vector3d(0.02, -0.2, 0.06 * z)});
+    markers.push_back({p + "Shank", "tibia" + s, Vector3d(0.03, -0.2, 0.05 * z)});
+    markers.push_back({p + "Ankle", "tibia" + s, Vector3d(0.0, -0.43, 0.04 * z)});
+    markers.push_back({p + "Heel", "calcn" + s, Vector3d(-0.01, 0.01, 0)});
+    markers.push_back({p + "Toe", "toes" + s, Vector3d(0.05, 0.0, 0.0)});
+  }
+  return markers;
+}
+
+const char* kBodies[] = {"pelvis", "femur_r", "tibia_r", "talus_r", "calcn_r", "toes_r",
+                         "femur_l", "tibia_l", "talus_l", "calcn_l", "toes_l", "torso"};
+
+std::string FunctionXml(const Fn& f, bool layout3) {
+  if (layout3) return "<function><" + f.kind + ">" + f.inner + "</" + f.kind + "></function>";
+  return "<" + f.kind + " name=\"function\">" + f.inner + "</" + f.kind + ">";
+}
+
+std::string JointBody(const JointSpec& j, bool layout3) {
+  std::ostringstream x;
+  if (layout3) {
+    x << "<parent_body>" << j.parent << "</parent_body>\n<location_in_parent>" << V(j.parent_t)
+      << "</location_in_parent>\n<orientation_in_parent>" << V(j.parent_o) << "</orientation_in_parent>\n<location>"
+      << V(j.child_t) << "</location>\n<orientation>" << V(j.child_o) << "</orientation>\n<CoordinateSet><objects>\n";
+  } else {
+    x << "<socket_parent_frame>" << j.parent << "_offset</socket_parent_frame>\n<socket_child_frame>" << j.child
+      << "_offset</socket_child_frame>\n<coordinates>\n";
+  }
+  for (const auto& [name, range] : j.coordinates) {
+    x << "<Coordinate name=\"" << name << "\"><default_value>0</default_value><range>" << range.first << " "
+      << range.second << "</range><locked>false</locked></Coordinate>\n";
+  }
+  x << (layout3 ? "</objects></CoordinateSet>\n" : "</coordinates>\n");
+  if (!layout3) {
+    const std::string parent_path = j.parent == "ground" ? "/ground" : "/bodyset/" + j.parent;
+    x << "<frames>\n<PhysicalOffsetFrame name=\"" << j.parent << "_offset\"><socket_parent>" << parent_path
+      << "</socket_parent><translation>" << V(j.parent_t) << "</translation><orientation>" << V(j.parent_o)
+      << "</orientation></PhysicalOffsetFrame>\n<PhysicalOffsetFrame name=\"" << j.child << "_offset\"><socket_parent>/bodyset/"
+      << j.child << "</socket_parent><translation>" << V(j.child_t) << "</translation><orientation>" << V(j.child_o)
+      << "</orientation></PhysicalOffsetFrame>\n</frames>\n";
+  }
+  if (!j.axes.empty()) {
+    const char* names[6] = {"rotation1", "rotation2", "rotation3", "translation1", "translation2", "translation3"};
+    x << "<SpatialTransform>\n";
+    for (int i = 0; i < 6; ++i) {
+      x << "<TransformAxis name=\"" << names[i] << "\">\n<coordinates>" << j.axes[i].coordinate << "</coordinates>\n<axis>"
+        << V(j.axes[i].axis) << "</axis>\n" << FunctionXml(j.axes[i].fn, layout3) << "\n</TransformAxis>\n";
+    }
+    x << "</SpatialTransform>\n";
+  }
+  return x.str();
+}
+
+std::string SyntheticOsim(bool layout3, const std::string& knee_type = "CustomJoint") {
+  const auto joints = SyntheticJoints(knee_type);
+  std::ostringstream x;
+  x << "<?xml version=\"1.0\" encoding=\"UTF-8\" ?>\n<OpenSimDocument Version=\"" << (layout3 ? 30000 : 40000)
+    << "\">\n<Model name=\"synthetic\">\n<BodySet name=\"bodyset\">\n<objects>\n";
+  if (layout3) x << "<Body name=\"ground\"><mass>0</mass></Body>\n";
+  for (const char* b : kBodies) {
+    x << "<Body name=\"" << b << "\">\n<mass>6</mass>\n";
+    if (layout3) {
+      for (const auto& j : joints) {
+        if (j.child == b) x << "<Joint>\n<" << j.type << " name=\"" << j.name << "\">\n" << JointBody(j, true) << "</" << j.type << ">\n</Joint>\n";
+      }
+    }
+    x << "</Body>\n";
+  }
+  x << "</objects>\n</BodySet>\n";
+  if (!layout3) {
+    x << "<JointSet name=\"jointset\">\n<objects>\n";
+    for (const auto& j : joints) x << "<" << j.type << " name=\"" << j.name << "\">\n" << JointBody(j, false) << "</" << j.type << ">\n";
+    x << "</objects>\n</JointSet>\n";
+  }
+  x << "<MarkerSet name=\"markerset\">\n<objects>\n";
+  for (const auto& m : SyntheticMarkers()) {
+    x << "<Marker name=\"" << m.name << "\">"
+      << (layout3 ? "<body>" + m.body + "</body>" : "<socket_parent_frame>/bodyset/" + m.body + "</socket_parent_frame>")
+      << "<location>" << V(m.location) << "</location></Marker>\n";
+  }
+  x << "</objects>\n</MarkerSet>\n</Model>\n</OpenSimDocument>\n";
+  return x.str();
+}
+
+std::filesystem::path WriteSynthetic(const std::string& name, const std::string& text) {
+  const std::filesystem::path path = TempDir("osim_" + name) / (name + ".osim");
+  WriteBytes(path, text);
+  return path;
+}
+
+// 1-based line of the first occurrence of `needle`.
+int LineOf(const std::string& text, const std::string& needle) {
+  const size_t at = text.find(needle);
+  EXPECT_NE(at, std::string::npos) << needle;
+  return 1 + static_cast<int>(std::count(text.begin(), text.begin() + static_cast<ptrdiff_t>(at), '\n'));
+}
+
+TEST(OsimSynthetic, BothLayoutsGiveTheSameModelAndMatchOpenSimKinematics) {
+  const auto path4 = WriteSynthetic("layout4", SyntheticOsim(false));
+  const auto path3 = WriteSynthetic("layout3", SyntheticOsim(true));
+  OsimReadSummary summary;
+  const LegModel model = ReadOsimLegModel(path4, {}, &summary);
+  const LegModelDefinition def3 = ReadOsimLegModelDefinition(path3);
+  const LegModelDefinition& def4 = model.definition();
+  ASSERT_EQ(def3.segments.size(), def4.segments.size());
+  for (size_t k = 0; k < def4.segments.size(); ++k) {
+    EXPECT_LT((def3.segments[k].origin_in_parent - def4.segments[k].origin_in_parent).norm(), 1e-12) << k;
+    EXPECT_LT((def3.segments[k].rotation_in_parent - def4.segments[k].rotation_in_parent).norm(), 1e-12) << k;
+    ASSERT_EQ(def3.segments[k].joints.size(), def4.segments[k].joints.size());
+    for (size_t i = 0; i < def4.segments[k].joints.size(); ++i) {
+      EXPECT_LT((def3.segments[k].joints[i].axis - def4.segments[k].joints[i].axis).norm(), 1e-12);
+    }
+  }
+  ASSERT_EQ(def3.markers.size(), def4.markers.size());
+  for (size_t i = 0; i < def4.markers.size(); ++i) EXPECT_LT((def3.markers[i].offset - def4.markers[i].offset).norm(), 1e-12);
+
+  // The summary: the BallJoint off the chain is listed, not read; C7 on the torso dropped.
+  EXPECT_NE(std::find(summary.ignored_joints.begin(), summary.ignored_joints.end(), "back (BallJoint)"), summary.ignored_joints.end());
+  ASSERT_EQ(summary.markers_dropped.size(), 1u);
+  EXPECT_EQ(summary.markers_dropped[0], std::make_pair(std::string("C7"), std::string("torso")));
+  EXPECT_EQ(model.num_markers(), 12);
+  EXPECT_EQ(model.marker(model.MarkerIndex("R.Toe")).segment, "foot_r");
+  EXPECT_NE(std::find(summary.coordinates_held.begin(), summary.coordinates_held.end(), "mtp_angle_r"), summary.coordinates_held.end());
+  EXPECT_EQ(summary.joints[kKneeAngleR].sign, -1);  // gait2354-style knee: negative in flexion
+  std::printf("%s", summary.BriefReport().c_str());
+
+  const ReferenceFk fk(path4);
+  LegState state(model);
+  std::mt19937 rng(3);
+  const std::map<std::string, int> signs = {{"knee_angle_r", -1}, {"knee_angle_l", -1}};
+  for (int trial = 0; trial < 10; ++trial) {
+    const bool flexed = trial >= 5;
+    const JointAngles angles = trial == 0 ? JointAngles::Zero() : RandomAngles(&rng, flexed);
+    LegPose pose;
+    pose.angles = angles;
+    UpdateKinematics(model, pose, &state);
+    const auto q = OpenSimCoordinates(angles, signs);
+    double bound = 1e-9;
+    if (flexed) {
+      for (const auto& a : summary.approximations) bound = std::max({bound, 1.5 * a.max_distal_deviation, 1.5 * a.max_further_deviation, 1.5 * a.max_proximal_deviation});
+    }
+    for (int i = 0; i < model.num_markers(); ++i) {
+      const Vector3d theirs = summary.pelvis_from_opensim_pelvis * fk.MarkerInPelvis(model.marker(i).name, q);
+      EXPECT_LT((MarkerInWorld(model, state, i) - theirs).norm(), bound) << model.marker(i).name << " trial " << trial;
+    }
+  }
+  ExpectAnatomicalSigns(model, "synthetic");
+}
+
+TEST(OsimSynthetic, JointTypeWeDoNotReadNamesJointTypeFileAndLine) {
+  const std::string text = SyntheticOsim(false, "EllipsoidJoint");
+  const auto path = WriteSynthetic("ellipsoid", text);
+  const std::string message = ErrorOf([&] { ReadOsimLegModel(path); });
+  const std::string line = ":" + std::to_string(LineOf(text, "<EllipsoidJoint name=\"knee_r\"")) + " ";
+  EXPECT_NE(message.find("knee_r"), std::string::npos) << message;
+  EXPECT_NE(message.find("EllipsoidJoint"), std::string::npos) << message;
+  EXPECT_NE(message.find(path.string() + line), std::string::npos) << message << " expected " << line;
+}
+
+TEST(OsimSynthetic, MissingBodyIsNamed) {
+  std::string text = SyntheticOsim(false);
+  // Rename tibia_l everywhere: the model then has no body 'tibia_l'.
+  for (size_t at; (at = text.find("tibia_l")) != std::string::npos;) text.replace(at, 7, "shin_l");
+  const std::string message = ErrorOf([&] { ReadOsimLegModel(WriteSynthetic("missing_body", text)); });
+  EXPECT_NE(message.find("missing body 'tibia_l'"), std::string::npos) << message;
+  EXPECT_NE(message.find("shank_l"), std::string::npos) << message;
+}
+
+TEST(OsimSynthetic, MalformedXmlGivesTheLine) {
+  std::string text = SyntheticOsim(false);
+  const size_t at = text.find("</MarkerSet>");
+  text.replace(at, 12, "</MarkerSte>");
+  const auto path = WriteSynthetic("malformed", text);
+  const std::string message = ErrorOf([&] { ReadOsimLegModel(path); });
+  EXPECT_NE(message.find("malformed XML"), std::string::npos) << message;
+  EXPECT_NE(message.find(path.string() + ":" + std::to_string(LineOf(text, "</MarkerSte>")) + ":"), std::string::npos) << message;
+}
+
+TEST(OsimSynthetic, UnknownFunctionAndMissingCoordinateAreNamed) {
+  std::string text = SyntheticOsim(false);
+  const size_t at = text.find("<SimmSpline>");
+  text.replace(at, 12, "<GCVSpline>");
+  const size_t end = text.find("</SimmSpline>", at);
+  text.replace(end, 13, "</GCVSpline>");
+  std::string message = ErrorOf([&] { ReadOsimLegModel(WriteSynthetic("gcv", text)); });
+  EXPECT_NE(message.find("GCVSpline"), std::string::npos) << message;
+  EXPECT_NE(message.find(":" + std::to_string(LineOf(text, "<GCVSpline>")) + " "), std::string::npos) << message;
+
+  OsimReadOptions options;
+  options.joints[kSubtalarAngleR].coordinate = "subtalar_r_angle";
+  message = ErrorOf([&] { ReadOsimLegModel(WriteSynthetic("coordinate", SyntheticOsim(false)), options); });
+  EXPECT_NE(message.find("missing coordinate 'subtalar_r_angle'"), std::string::npos) << message;
+}
+
+TEST(OsimSynthetic, KneeWithoutFitRangeMustBeExact) {
+  OsimReadOptions options;
+  options.joints[kKneeAngleL].fit_upper = 0.0;
+  const std::string message = ErrorOf([&] { ReadOsimLegModel(WriteSynthetic("nofit", SyntheticOsim(false)), options); });
+  EXPECT_NE(message.find("knee_l"), std::string::npos) << message;
+  EXPECT_NE(message.find("translation depends on knee_angle_l"), std::string::npos) << message;
+}
+
+TEST(OsimSynthetic, ExplicitSignsAndMarkerFilter) {
+  const auto path = WriteSynthetic("options", SyntheticOsim(false));
+  OsimReadOptions options;
+  options.marker_names = {"R.Heel", "L.Heel"};
+  OsimReadSummary summary;
+  const LegModel model = ReadOsimLegModel(path, options, &summary);
+  EXPECT_EQ(model.num_markers(), 2);
+  // An explicit sign against the anatomy is obeyed (and reported).
+  options.joints[kAnkleAngleR].sign = -1;
+  ReadOsimLegModel(path, options, &summary);
+  EXPECT_EQ(summary.joints[kAnkleAngleR].sign, -1);
+  EXPECT_FALSE(summary.joints[kAnkleAngleR].sign_from_axis);
+  options.marker_names = {"C7"};
+  EXPECT_NE(ErrorOf([&] { ReadOsimLegModel(path, options); }).find("not kept"), std::string::npos);
+  options.marker_names = {"R.Nose"};
+  EXPECT_NE(ErrorOf([&] { ReadOsimLegModel(path, options); }).find("not in the MarkerSet"), std::string::npos);
+}
+
+TEST(OsimReadOptions, DefaultsValidateAndBadTablesDoNot) {
+  std::string error;
+  EXPECT_TRUE(OsimReadOptions{}.IsValid(&error)) << error;
+  OsimReadOptions options;
+  options.joints[3].joint = "hip_flexion_r";
+  EXPECT_FALSE(options.IsValid(&error));
+  EXPECT_NE(error.find("listed twice"), std::string::npos) << error;
+  options = OsimReadOptions{};
+  options.fit_step = 0;
+  EXPECT_FALSE(options.IsValid(&error));
+  EXPECT_NE(error.find("fit_step"), std::string::npos);
+  options = OsimReadOptions{};
+  std::swap(options.segments[1], options.segments[2]);
+  EXPECT_FALSE(options.IsValid(&error));
+  EXPECT_NE(error.find("not listed before"), std::string::npos) << error;
+}
+
 }  // namespace
 }  // namespace legtrack
