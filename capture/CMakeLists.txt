@@ -1,6 +1,7 @@
-# Marker recordings (TRC, C3D), image sessions (session.yaml and the frame index), and the conversion
-# of marker recordings into joint angles and a prior (marker sets, scaling, inverse kinematics): no
-# OpenCV. Ceres stays PRIVATE (no Ceres type in a capture header).
+# Marker recordings (TRC, C3D), image sessions (session.yaml and the frame index), OpenSim models as
+# leg models (osim_model.cc, pugixml), and the conversion of marker recordings into joint angles and a
+# prior (marker sets, scaling, inverse kinematics): no OpenCV. Ceres stays PRIVATE (no Ceres type in
+# a capture header).
 
 # The shipped marker sets (marker_sets/*.yaml) are compiled into the library, so the program finds them
 # wherever it runs; editing a set re-runs the configure step.
@@ -32,13 +33,14 @@ legtrack_add_library(capture
     marker_filter.cc
     marker_recording.cc
     marker_set.cc
+    osim_model.cc
     recording_io.cc
     scaling.cc
     session.cc
     trc.cc
     "${_builtin_cc}"
   PUBLIC_DEPS legtrack::core legtrack::model legtrack::prior
-  PRIVATE_DEPS Ceres::ceres
+  PRIVATE_DEPS Ceres::ceres pugixml::pugixml
 )
 
 # The pixels of image sessions (OpenCV imgcodecs/videoio, ~200 shared libraries at process start:

@@ -19,3 +19,10 @@ legtrack_add_test(convert_test
     convert_test.cc
   DEPS legtrack::capture
 )
+
+# OpenSim models as leg models (pugixml also in the test: its forward kinematics is independent).
+legtrack_add_test(osim_test
+  SOURCES
+    osim_model_test.cc
+  DEPS legtrack::capture legtrack::model pugixml::pugixml
+)
