@@ -1,8 +1,22 @@
+# Synthetic lab sessions: ring rigs, disturbances, scenarios, the drawn subject, the lab, markers,
+# scans and whole sessions (legtrack-simulate). PCL is used by scan.cc only (PRIVATE).
 legtrack_add_library(sim
   SOURCES
+    body.cc
     disturbances.cc
+    lab_scene.cc
+    markers.cc
     random.cc
     rig_generator.cc
-  PUBLIC_DEPS legtrack::core
-  PRIVATE_DEPS opencv_core opencv_imgproc
+    scan.cc
+    scenario.cc
+    session_simulator.cc
+  PUBLIC_DEPS legtrack::core legtrack::render legtrack::model legtrack::capture
+  PRIVATE_DEPS opencv_core opencv_imgproc legtrack::render_io legtrack::model_tool legtrack::capture_io
+               legtrack::calib legtrack_pcl
+)
+
+legtrack_add_executable(legtrack-simulate
+  SOURCES legtrack_simulate_main.cc
+  DEPS legtrack::sim CLI11::CLI11
 )

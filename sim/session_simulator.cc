@@ -1,0 +1,513 @@
+#include "sim/session_simulator.h"
+
+#include <yaml-cpp/yaml.h>
+
+#include <algorithm>
+#include <atomic>
+#include <chrono>
+#include <cmath>
+#include <exception>
+#include <mutex>
+#include <sstream>
+#include <thread>
+
+#include "calib/target_generator.h"
+#include "capture/session_io.h"
+#include "capture/trc.h"
+#include "core/atomic_file.h"
+#include "core/cli.h"
+#include "core/csv.h"
+#include "core/error.h"
+#include "core/log.h"
+#include "core/rig_io.h"
+#include "core/yaml_io.h"
+#include "model/model_io.h"
+#include "model/model_tool.h"
+#include "model/motion_io.h"
+#include "render/image_io.h"
+#include "render/picture.h"
+#include "sim/markers.h"
+#include "sim/random.h"
+#include "sim/scan.h"
+
+namespace legtrack {
+
+struct SessionScene::Workspace {
+  Workspace(const SubjectBody& body, int supersample) : state(body.model()), renderer(body, supersample) {}
+  LegState state;
+  ViewRenderer renderer;
+  std::vector<Eigen::Vector3d> vertices;
+  ImageU8 person_mask, background;
+};
+
+namespace {
+
+constexpr std::uint64_t kStreamTimeOffset = 201;
+constexpr std::uint64_t kStreamDrop = 202;
+constexpr std::uint64_t kStreamLighting = 203;
+constexpr std::uint64_t kStreamCube = 204;
+constexpr std::uint64_t kStreamLab = 205;
+constexpr double kMotionSampleRate = 240.0;  // generated motion: fine enough for linear interpolation
+
+std::string CameraList(const Rig& rig) {
+  std::string list;
+  for (const Camera& c : rig.cameras) list += (list.empty() ? "" : ", ") + c.name;
+  return list;
+}
+
+int ResolveThreads(int requested) {
+  if (requested > 0) return requested;
+  return std::max(1u, std::thread::hardware_concurrency());
+}
+
+// Runs body(i) for i in [0, n) on `threads` workers; the first exception is rethrown after all stop.
+template <typename MakeState, typename Body>
+void ParallelFor(int n, int threads, MakeState make_state, Body body) {
+  std::atomic<int> next{0};
+  std::exception_ptr failure;
+  std::mutex mutex;
+  auto worker = [&] {
+    try {
+      auto state = make_state();
+      while (true) {
+        const int i = next.fetch_add(1);
+        if (i >= n) break;
+        {
+          std::lock_guard<std::mutex> lock(mutex);
+          if (failure) break;
+        }
+        body(i, state);
+      }
+    } catch (...) {
+      std::lock_guard<std::mutex> lock(mutex);
+      if (!failure) failure = std::current_exception();
+    }
+  };
+  const int count = std::max(1, std::min(threads, n));
+  std::vector<std::thread> pool;
+  for (int t = 1; t < count; ++t) pool.emplace_back(worker);
+  worker();
+  for (auto& t : pool) t.join();
+  if (failure) std::rethrow_exception(failure);
+}
+
+double CycleDuration(const MotionOptions& o) {
+  if (o.kind == MotionKind::kJumpingJack) return 120.0 / o.jumping_jack.jump_rate;
+  if (o.walking.cadence > 0) return 120.0 / o.walking.cadence;
+  return o.walking.stride_length / o.walking.speed;
+}
+
+render::ImageU16 IdImage(const render::ImageI32& ids) {
+  render::ImageU16 out(ids.width, ids.height, 0);
+  for (size_t i = 0; i < ids.data.size(); ++i) out.data[i] = static_cast<uint16_t>(ids.data[i] + 1);
+  return out;
+}
+
+void EmitRigid(YAML::Emitter& out, const Rigid3d& t) {
+  out << YAML::Key << "R" << YAML::Value;
+  EmitNumberList(out, {t.rotation(0, 0), t.rotation(0, 1), t.rotation(0, 2), t.rotation(1, 0), t.rotation(1, 1),
+                       t.rotation(1, 2), t.rotation(2, 0), t.rotation(2, 1), t.rotation(2, 2)});
+  out << YAML::Key << "t" << YAML::Value;
+  EmitNumberList(out, {t.translation.x(), t.translation.y(), t.translation.z()});
+}
+
+// Cube poses through the volume (seeded), the last on the floor at the ring centre.
+std::vector<Rigid3d> CubePoses(const ScenarioOptions& s) {
+  std::vector<Rigid3d> poses;
+  SeededRandom random(DeriveSeed(s.random_seed, "cube", kEveryFrame, kStreamCube));
+  const Eigen::Vector3d centre(s.ring.ring_centre.x(), s.ring.ring_centre.y(), 0.0);
+  for (int k = 0; k + 1 < s.calibration.num_views; ++k) {
+    // Held by a person walking through the volume: 0.4-1.4 m high, within 0.6 m of the centre, turned
+    // about z at random and tilted up to ~35 degrees, so every camera sees two or three faces.
+    const double yaw = random.Uniform(0.0, 2.0 * M_PI);
+    const Eigen::Vector3d tilt(random.Uniform(-0.6, 0.6), random.Uniform(-0.6, 0.6), 0.0);
+    const Eigen::Matrix3d R = ExpSO3(Eigen::Vector3d(0, 0, yaw)) * ExpSO3(tilt);
+    const Eigen::Vector3d t = centre + Eigen::Vector3d(random.Uniform(-0.6, 0.6), random.Uniform(-0.6, 0.6),
+                                                       random.Uniform(0.4, 1.4));
+    poses.emplace_back(R, t);
+  }
+  const double yaw = random.Uniform(0.0, 2.0 * M_PI);
+  poses.emplace_back(ExpSO3(Eigen::Vector3d(0, 0, yaw)), centre + Eigen::Vector3d(0, 0, s.calibration.edge_length / 2));
+  return poses;
+}
+
+}  // namespace
+
+ImageU8 ToBgrImage(const render::ImageRgb8& image) {
+  ImageU8 out(image.width, image.height, 3);
+  for (size_t i = 0; i < image.data.size(); ++i) {
+    out.data[3 * i] = image.data[i].b;
+    out.data[3 * i + 1] = image.data[i].g;
+    out.data[3 * i + 2] = image.data[i].r;
+  }
+  return out;
+}
+
+render::ImageRgb8 FromBgrImage(const ImageU8& image) {
+  LEGTRACK_CHECK(image.channels == 3) << "expected a BGR image";
+  render::ImageRgb8 out(image.width, image.height);
+  for (size_t i = 0; i < out.data.size(); ++i) {
+    out.data[i] = render::Rgb8{image.data[3 * i + 2], image.data[3 * i + 1], image.data[3 * i]};
+  }
+  return out;
+}
+
+// ---- SessionScene -------------------------------------------------------------------------------
+
+SessionScene::~SessionScene() = default;
+
+SessionScene::SessionScene(const ScenarioOptions& scenario) : scenario_(scenario) {
+  const std::string problem = scenario_.Validate();
+  if (!problem.empty()) ThrowInputError("scenario '" + scenario_.name + "'", problem);
+  ScenarioOptions& s = scenario_;
+  num_threads_ = ResolveThreads(s.num_threads);
+  s.disturbances.random_seed = s.random_seed;
+
+  // Rig.
+  if (!s.rig_file.empty()) {
+    rig_ = ReadRig(s.rig_file);
+  } else {
+    RingRigOptions ring = s.ring;
+    ring.random_seed = s.random_seed;
+    s.ring.random_seed = s.random_seed;
+    rig_ = GenerateRingRig(ring);
+  }
+  auto require_camera = [&](const std::string& name, const std::string& where) {
+    if (rig_.IndexOf(name) < 0) {
+      ThrowInputError("scenario '" + s.name + "', " + where, "camera '" + name + "' is not in the rig",
+                      "The rig's cameras are: " + CameraList(rig_));
+    }
+  };
+  for (std::string& name : s.disturbances.dropout.cameras) {
+    if (name == kFirstCameraPlaceholder) name = rig_.cameras.front().name;
+    require_camera(name, "disturbances.dropout.cameras");
+  }
+  for (const auto& [name, offset] : s.timing.time_offsets) require_camera(name, "timing.time_offsets");
+  for (const auto& [name, frames] : s.timing.dropped_frames) require_camera(name, "timing.dropped_frames");
+
+  // Subject.
+  LegModelDefinition definition = GenerateLegModelDefinition(s.subject.measures, s.subject.mesh);
+  definition.name = s.subject.name;
+  subject_ = std::make_unique<LegModel>(LegModel::FromDefinition(std::move(definition), "subject"));
+  body_ = std::make_unique<SubjectBody>(*subject_, s.subject);
+  if (body_->num_triangles() >= 65535) {
+    ThrowInputError("scenario '" + s.name + "', subject.mesh",
+                    "the subject has " + std::to_string(body_->num_triangles()) +
+                        " triangles, more than 16-bit triangle id images hold (65534)",
+                    "Use fewer points_around or rings");
+  }
+
+  // Time offsets and dropped frames.
+  session_.frame_rate = s.frame_rate;
+  session_.num_frames = s.num_frames;
+  double max_offset = 0.0;
+  dropped_.assign(rig_.cameras.size(), std::vector<uint8_t>(s.num_frames, 0));
+  for (size_t c = 0; c < rig_.cameras.size(); ++c) {
+    SessionCamera camera;
+    camera.name = rig_.cameras[c].name;
+    if (c > 0 && s.timing.time_offset_sd > 0) {
+      SeededRandom random(DeriveSeed(s.random_seed, camera.name, kEveryFrame, kStreamTimeOffset));
+      camera.time_offset = random.TruncatedNormal(s.timing.time_offset_sd, 3.0);
+    }
+    if (auto it = s.timing.time_offsets.find(camera.name); it != s.timing.time_offsets.end()) camera.time_offset = it->second;
+    max_offset = std::max(max_offset, std::abs(camera.time_offset));
+    for (int f = 0; f < s.num_frames; ++f) {
+      if (s.timing.drop_probability > 0) {
+        SeededRandom random(DeriveSeed(s.random_seed, camera.name, f, kStreamDrop));
+        if (random.Uniform01() < s.timing.drop_probability) dropped_[c][f] = 1;
+      }
+    }
+    if (auto it = s.timing.dropped_frames.find(camera.name); it != s.timing.dropped_frames.end()) {
+      for (int f : it->second) dropped_[c][f] = 1;
+    }
+    for (int f = 0; f < s.num_frames; ++f) {
+      if (dropped_[c][f]) camera.dropped_frames.push_back(f);
+    }
+    session_.cameras.push_back(camera);
+  }
+  if (!(s.motion.start_time >= max_offset)) {
+    ThrowInputError("scenario '" + s.name + "', motion.start_time",
+                    "start_time " + FormatDouble(s.motion.start_time) + " s is below the largest camera time offset " +
+                        FormatDouble(max_offset) + " s: a camera would see the motion before it starts",
+                    "Raise motion.start_time");
+  }
+
+  // Motion.
+  const double session_duration = (s.num_frames - 1) / s.frame_rate + max_offset;
+  const double marker_duration = (s.num_frames - 1) / s.frame_rate;
+  if (s.motion.source == MotionSource::kFile) {
+    motion_ = ReadMotionCsv(s.motion.file);
+    motion_time_zero_ = motion_.times.front() + s.motion.start_time;
+    const double needed = motion_time_zero_ + session_duration;
+    if (needed > motion_.times.back() + 1e-9) {
+      warnings_.push_back("the motion file " + s.motion.file.string() + " ends at " + FormatDouble(motion_.times.back()) +
+                          " s, before the session's last exposure at " + FormatDouble(needed) +
+                          " s: the last pose is held");
+    }
+  } else {
+    MotionOptions o = s.motion.generator;
+    o.kind = s.motion.source == MotionSource::kJumpingJack ? MotionKind::kJumpingJack : MotionKind::kWalking;
+    o.sample_rate = kMotionSampleRate;
+    o.body_height = s.subject.measures.height;
+    o.random_seed = s.random_seed;
+    const double needed = s.motion.start_time + std::max(session_duration, marker_duration) + 0.5;
+    o.num_cycles = std::max(1, static_cast<int>(std::ceil(needed / CycleDuration(o) * 1.15)) + 1);
+    motion_ = GenerateMotionForModel(*subject_, o);
+    motion_time_zero_ = s.motion.start_time;
+  }
+
+  // Cameras that see nothing of the subject: the subject's bounding box over the session.
+  {
+    Eigen::AlignedBox3d box;
+    LegState state(*subject_);
+    std::vector<Eigen::Vector3d> vertices;
+    for (int f = 0; f < s.num_frames; f += std::max(1, s.num_frames / 20)) {
+      body_->Pose(PoseAtTime(motion_, motion_time_zero_ + f / s.frame_rate), &state, &vertices);
+      for (int v = 0; v < subject_->num_vertices(); ++v) box.extend(vertices[v]);
+    }
+    for (const std::string& name : CamerasNotSeeing(rig_, box)) {
+      warnings_.push_back("camera '" + name + "' sees nothing of the subject in any frame (its images show the empty lab)");
+    }
+  }
+
+  SeededRandom lighting(DeriveSeed(s.random_seed, "lighting", kEveryFrame, kStreamLighting));
+  lighting_phase_ = lighting.Uniform(0.0, 2.0 * M_PI);
+
+  backgrounds_.resize(rig_.cameras.size());
+  const std::uint64_t lab_seed = DeriveSeed(s.random_seed, "lab", kEveryFrame, kStreamLab);
+  ParallelFor(
+      static_cast<int>(rig_.cameras.size()), num_threads_, [] { return 0; },
+      [&](int c, int&) { backgrounds_[c] = RenderLabBackground(rig_.cameras[c], s.scene.supersample, lab_seed); });
+}
+
+Motion SessionScene::TruthMotion() const {
+  Motion truth;
+  truth.sample_rate = scenario_.frame_rate;
+  truth.first_frame = 0;
+  for (int f = 0; f < scenario_.num_frames; ++f) {
+    const double t = f / scenario_.frame_rate;
+    truth.times.push_back(t);
+    truth.poses.push_back(PoseAtTime(motion_, motion_time_zero_ + t));
+  }
+  return truth;
+}
+
+bool SessionScene::IsDropped(int camera, int frame) const { return dropped_[camera][frame] != 0; }
+
+double SessionScene::LightingGain(double t) const {
+  return 1.0 + scenario_.scene.lighting_amplitude * std::sin(2.0 * M_PI * t / scenario_.scene.lighting_period + lighting_phase_);
+}
+
+std::unique_ptr<SessionScene::Workspace> SessionScene::NewWorkspace() const {
+  return std::make_unique<Workspace>(*body_, scenario_.scene.supersample);
+}
+
+void SessionScene::RenderView(int camera, int frame, Workspace* ws, RenderedView* view, ImageU8* disturbed,
+                              DisturbanceReport* report) const {
+  const Camera& cam = rig_.cameras[camera];
+  const double t = session_.FrameTime(session_.cameras[camera], frame);
+  body_->Pose(PoseAtTime(motion_, motion_time_zero_ + t), &ws->state, &ws->vertices);
+  ws->renderer.Render(cam, ws->vertices, backgrounds_[camera], LightingGain(t), view);
+  *disturbed = ToBgrImage(view->image);
+  DisturbanceFrame df;
+  df.camera = cam.name;
+  df.frame = frame;
+  df.num_frames = scenario_.num_frames;
+  if (IsDroppedOut(scenario_.disturbances.dropout, cam.name, frame, scenario_.num_frames)) {
+    ws->person_mask = ImageU8(cam.width, cam.height, 1, 0);
+    for (size_t i = 0; i < view->coverage.data.size(); ++i) ws->person_mask.data[i] = view->coverage.data[i] ? 255 : 0;
+    ws->background = ToBgrImage(view->background);
+    df.person_mask = &ws->person_mask;
+    df.background = &ws->background;
+  }
+  *report = ApplyDisturbances(scenario_.disturbances, df, disturbed);
+}
+
+// ---- SimulateSession ----------------------------------------------------------------------------
+
+std::string SimulationSummary::BriefReport() const {
+  std::ostringstream out;
+  out << "session " << folder.string() << ": " << num_frames << " frames x " << num_cameras << " cameras, "
+      << images_written << " images, " << dropped_frames << " dropped; " << FormatDouble(std::round(seconds * 100) / 100)
+      << " s (" << FormatDouble(std::round(views_per_second * 10) / 10) << " views/s)";
+  if (!warnings.empty()) out << "; " << warnings.size() << " warning(s)";
+  return out.str();
+}
+
+namespace {
+
+void WriteSessionFiles(const SessionScene& scene, const std::filesystem::path& dir, const SimulateRunOptions& run,
+                       SimulationSummary* summary) {
+  const ScenarioOptions& s = scene.scenario();
+  const Rig& rig = scene.rig();
+  const LegModel& subject = scene.subject();
+  const SubjectBody& body = scene.body();
+  const int num_cameras = static_cast<int>(rig.cameras.size());
+  std::filesystem::create_directories(dir);
+
+  WriteFileAtomically(dir / "scenario.yaml", ScenarioToYaml(s));
+  WriteRig(dir / "rig.yaml", rig);
+  WriteSessionConfig(dir / "session.yaml", scene.session());
+
+  // Ground truth: subject, motion, segment table.
+  WriteLegModel(dir / "truth" / "subject.yaml", subject);
+  const Motion truth = scene.TruthMotion();
+  WriteMotionCsv(dir / "truth" / "angles.csv", truth);
+  WriteMotionMot(dir / "truth" / "angles.mot", truth, s.name);
+  {
+    YAML::Emitter out;
+    out << YAML::BeginMap;
+    out << YAML::Key << "program" << YAML::Value << VersionString();
+    out << YAML::Key << "encoding" << YAML::Value
+        << "segment_id and triangle_id PNGs are 16-bit: value = id + 1, 0 = background";
+    out << YAML::Key << "num_leg_triangles" << YAML::Value << body.num_leg_triangles();
+    out << YAML::Key << "num_triangles" << YAML::Value << body.num_triangles();
+    out << YAML::Key << "segments" << YAML::Value << YAML::BeginSeq;
+    for (size_t k = 0; k < body.segment_names().size(); ++k) {
+      out << YAML::Flow << YAML::BeginMap << YAML::Key << "id" << YAML::Value << k << YAML::Key << "name" << YAML::Value
+          << body.segment_names()[k] << YAML::Key << "leg_model" << YAML::Value << body.IsLegSegment(static_cast<int>(k))
+          << YAML::EndMap;
+    }
+    out << YAML::EndSeq << YAML::EndMap;
+    WriteYamlAtomically(dir / "truth" / "segments.yaml", out);
+  }
+  const Rigid3d standing_at_centre = [&] {
+    Rigid3d t = subject.StandingPose().world_from_pelvis;
+    t.translation.x() += s.ring.ring_centre.x();
+    t.translation.y() += s.ring.ring_centre.y();
+    return t;
+  }();
+  if (s.outputs.scan) {
+    WriteScanPly(dir / "truth" / "scan.ply", SimulateSurfaceScan(subject, standing_at_centre, s.scan, s.random_seed));
+  }
+  if (s.outputs.markers) {
+    WriteTrc(dir / "markers" / "static.trc", SimulateStaticTrial(subject, standing_at_centre, s.markers, s.random_seed));
+    const int samples = std::max(1, static_cast<int>(std::floor((s.num_frames - 1) / s.frame_rate * s.markers.frame_rate + 1e-9)) + 1);
+    WriteTrc(dir / "markers" / "motion.trc",
+             SimulateMarkerTrial(subject, scene.motion(), scene.motion_time_zero(), samples, s.markers, s.random_seed, "motion"));
+  }
+  if (s.outputs.calibration) {
+    calib::CubeTargetOptions cube;
+    cube.edge_length = s.calibration.edge_length;
+    cube.tags_per_face = s.calibration.tags_per_face;
+    // A tenth of a cell: exactly the tag36h11 quiet zone (one code cell of the 8-cell quad).
+    cube.margin = 0.1 * s.calibration.edge_length / s.calibration.tags_per_face;
+    calib::WriteTargetAndImages(dir / "calibration" / "cube.yaml", calib::MakeCubeTarget(cube, s.calibration.face_dpi));
+    const std::vector<Rigid3d> poses = CubePoses(s);
+    YAML::Emitter out;
+    out << YAML::BeginMap;
+    out << YAML::Key << "program" << YAML::Value << VersionString();
+    out << YAML::Key << "target" << YAML::Value << "cube.yaml";
+    out << YAML::Key << "frame" << YAML::Value << "world_from_cube: X_world = R X_cube + t (metres)";
+    out << YAML::Key << "views" << YAML::Value << YAML::BeginSeq;
+    for (size_t k = 0; k < poses.size(); ++k) {
+      out << YAML::BeginMap;
+      char name[32];
+      std::snprintf(name, sizeof name, "view_%03zu", k);
+      out << YAML::Key << "name" << YAML::Value << name;
+      out << YAML::Key << "on_floor" << YAML::Value << (k + 1 == poses.size());
+      out << YAML::Key << "world_from_cube" << YAML::Value << YAML::Flow << YAML::BeginMap;
+      EmitRigid(out, poses[k]);
+      out << YAML::EndMap << YAML::EndMap;
+    }
+    out << YAML::EndSeq << YAML::EndMap;
+    WriteYamlAtomically(dir / "calibration" / "cube_poses.yaml", out);
+  }
+
+  // The images, frames x cameras in parallel.
+  const FramePattern pattern = FramePattern::Parse(scene.session().frame_pattern);
+  const int preview_frame = s.num_frames / 2;
+  std::vector<render::ImageRgb8> preview(num_cameras);
+  std::atomic<int> written{0};
+  const int num_views = s.num_frames * num_cameras;
+  Progress progress("simulate", num_views, run.progress);
+  const auto start = std::chrono::steady_clock::now();
+  ParallelFor(
+      num_views, scene.num_threads(), [&] { return scene.NewWorkspace(); },
+      [&](int task, std::unique_ptr<SessionScene::Workspace>& ws) {
+        const int frame = task / num_cameras, c = task % num_cameras;
+        RenderedView view;
+        ImageU8 disturbed;
+        DisturbanceReport report;
+        scene.RenderView(c, frame, ws.get(), &view, &disturbed, &report);
+        const std::string& name = rig.cameras[c].name;
+        if (frame == preview_frame) preview[c] = FromBgrImage(disturbed);
+        if (!scene.IsDropped(c, frame)) {
+          const std::string file = pattern.Format(frame);
+          if (s.outputs.images) {
+            SaveImage(dir / name / file, disturbed);
+            written.fetch_add(1);
+          }
+          if (s.outputs.truth_buffers) {
+            const std::string stem = std::filesystem::path(file).stem().string();
+            const std::filesystem::path truth_dir = dir / "truth" / name;
+            render::WritePng(truth_dir / (stem + "_leg_mask.png"), view.leg_mask);
+            render::WritePng(truth_dir / (stem + "_body_mask.png"), view.body_mask);
+            render::WritePng(truth_dir / (stem + "_triangle_id.png"), IdImage(view.triangle_ids));
+            render::WritePng(truth_dir / (stem + "_segment_id.png"), IdImage(view.segment_ids));
+          }
+        }
+        progress.Advance();
+      });
+  progress.Finish();
+  summary->seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  summary->views_per_second = summary->seconds > 0 ? num_views / summary->seconds : 0.0;
+  summary->images_written = written.load();
+  if (s.outputs.preview) render::WritePng(dir / "preview.png", render::TileImages(preview, num_cameras >= 4 ? 2 : num_cameras));
+
+  int dropped = 0;
+  for (const SessionCamera& c : scene.session().cameras) dropped += static_cast<int>(c.dropped_frames.size());
+  summary->dropped_frames = dropped;
+  YAML::Emitter out;
+  out << YAML::BeginMap;
+  out << YAML::Key << "program" << YAML::Value << VersionString();
+  out << YAML::Key << "scenario" << YAML::Value << s.name;
+  out << YAML::Key << "frames" << YAML::Value << s.num_frames;
+  out << YAML::Key << "cameras" << YAML::Value << YAML::Flow << rig.CameraNames();
+  out << YAML::Key << "images_written" << YAML::Value << summary->images_written;
+  out << YAML::Key << "dropped_frames" << YAML::Value << dropped;
+  out << YAML::Key << "subject_triangles" << YAML::Value << subject.num_triangles();
+  out << YAML::Key << "drawn_triangles" << YAML::Value << body.num_triangles();
+  out << YAML::Key << "calibration_views" << YAML::Value
+      << "cube poses and target only: the cube images need the textured-quad renderer (render/), not yet available";
+  out << YAML::Key << "warnings" << YAML::Value << YAML::BeginSeq;
+  for (const std::string& w : scene.warnings()) out << w;
+  out << YAML::EndSeq << YAML::EndMap;
+  WriteYamlAtomically(dir / "simulation.yaml", out);
+}
+
+}  // namespace
+
+SimulationSummary SimulateSession(const ScenarioOptions& scenario, const std::filesystem::path& out_dir,
+                                  const SimulateRunOptions& run) {
+  if (out_dir.empty()) ThrowInputError("--out", "no output folder given");
+  if (std::filesystem::exists(out_dir) && !run.overwrite &&
+      !(std::filesystem::is_directory(out_dir) && std::filesystem::is_empty(out_dir))) {
+    ThrowInputError(out_dir.string(), "the output folder exists and is not empty", "Choose another folder or allow overwriting");
+  }
+  // Everything that can fail on input fails here, before any file is written.
+  const SessionScene scene(scenario);
+  for (const std::string& w : scene.warnings()) LogWarning(w);
+
+  SimulationSummary summary;
+  summary.folder = out_dir;
+  summary.num_frames = scene.scenario().num_frames;
+  summary.num_cameras = static_cast<int>(scene.rig().cameras.size());
+  summary.warnings = scene.warnings();
+  std::filesystem::path staging = out_dir;
+  staging += ".partial";
+  std::filesystem::remove_all(staging);
+  try {
+    WriteSessionFiles(scene, staging, run, &summary);
+    if (std::filesystem::exists(out_dir)) std::filesystem::remove_all(out_dir);
+    if (out_dir.has_parent_path()) std::filesystem::create_directories(out_dir.parent_path());
+    std::filesystem::rename(staging, out_dir);
+  } catch (...) {
+    std::error_code ignored;
+    std::filesystem::remove_all(staging, ignored);
+    throw;
+  }
+  return summary;
+}
+
+}  // namespace legtrack
