@@ -32,14 +32,6 @@
 
 namespace legtrack {
 
-struct SessionScene::Workspace {
-  Workspace(const SubjectBody& body, int supersample) : state(body.model()), renderer(body, supersample) {}
-  LegState state;
-  ViewRenderer renderer;
-  std::vector<Eigen::Vector3d> vertices;
-  ImageU8 person_mask, background;
-};
-
 namespace {
 
 constexpr std::uint64_t kStreamTimeOffset = 201;

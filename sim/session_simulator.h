@@ -111,6 +111,15 @@ class SessionScene {
   int num_threads_ = 1;
 };
 
+// Per-thread buffers of SessionScene::RenderView.
+struct SessionScene::Workspace {
+  Workspace(const SubjectBody& body, int supersample) : state(body.model()), renderer(body, supersample) {}
+  LegState state;
+  ViewRenderer renderer;
+  std::vector<Eigen::Vector3d> vertices;
+  ImageU8 person_mask, background;
+};
+
 struct SimulateRunOptions {
   // Replace an existing, non-empty output folder (otherwise that is an InputError).
   bool overwrite = false;

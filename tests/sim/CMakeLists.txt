@@ -5,3 +5,9 @@ legtrack_add_test(sim_test
     rig_generator_test.cc
   DEPS legtrack::sim
 )
+
+# Whole sessions (links imgcodecs: PNG files are what it checks).
+legtrack_add_test(simulate_test
+  SOURCES simulate_test.cc
+  DEPS legtrack::sim legtrack::render_io legtrack::capture_io legtrack::model
+)

@@ -1,0 +1,476 @@
+// Whole synthetic sessions: determinism, the ground truth against independent computations from the
+// written files (rig.yaml, truth/subject.yaml, truth/angles.csv and core's camera), the disturbance
+// fractions on the written images, and bad input.
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <map>
+#include <string>
+#include <unistd.h>
+
+#include "capture/session.h"
+#include "capture/session_io.h"
+#include "capture/trc.h"
+#include "core/atomic_file.h"
+#include "core/error.h"
+#include "core/hash.h"
+#include "core/rig_io.h"
+#include "model/kinematics.h"
+#include "model/model_generator.h"
+#include "model/model_io.h"
+#include "model/motion_io.h"
+#include "render/image_io.h"
+#include "sim/body.h"
+#include "sim/scenario.h"
+#include "sim/session_simulator.h"
+
+namespace legtrack {
+namespace {
+
+namespace fs = std::filesystem;
+
+fs::path TempDir(const std::string& name) {
+  const fs::path dir = fs::temp_directory_path() / ("legtrack_simulate_test_" + std::to_string(getpid())) / name;
+  fs::remove_all(dir);
+  fs::create_directories(dir.parent_path());
+  return dir;
+}
+
+// A fast session: the small preset with 2 cameras.
+ScenarioOptions TinyScenario(int frames = 4) {
+  ScenarioOptions s = ScenarioForPreset(ScenarioPreset::kSmall);
+  s.num_frames = frames;
+  s.ring.num_cameras = 2;
+  s.num_threads = 1;
+  s.outputs.calibration = false;
+  return s;
+}
+
+SimulateRunOptions Quiet() {
+  SimulateRunOptions run;
+  run.progress.mode = ProgressOptions::Mode::kNever;
+  return run;
+}
+
+std::map<std::string, std::string> FileHashes(const fs::path& dir) {
+  std::map<std::string, std::string> hashes;
+  for (const auto& entry : fs::recursive_directory_iterator(dir)) {
+    if (entry.is_regular_file()) hashes[fs::relative(entry.path(), dir).string()] = Sha256OfFile(entry.path());
+  }
+  return hashes;
+}
+
+std::string WithoutLine(const std::string& text, const std::string& prefix) {
+  std::string out, line;
+  std::istringstream in(text);
+  while (std::getline(in, line)) {
+    if (line.rfind(prefix, 0) != 0) out += line + "\n";
+  }
+  return out;
+}
+
+std::string ErrorOf(const std::function<void()>& f) {
+  try {
+    f();
+  } catch (const InputError& e) {
+    return e.what();
+  }
+  return "(no error)";
+}
+
+// Posed vertices of the truth model at a truth frame, from the written files only.
+std::vector<Eigen::Vector3d> PosedTruth(const LegModel& model, const Motion& truth, int frame) {
+  LegState state(model);
+  UpdateKinematics(model, truth.poses[frame], &state);
+  PoseVertices(model, &state);
+  return state.vertices_in_world();
+}
+
+TEST(Simulate, SameSeedGivesByteIdenticalSessionsWhateverTheThreadCount) {
+  ScenarioOptions s = TinyScenario(3);
+  s.outputs.calibration = true;
+  s.disturbances = ScenarioOptions::DefaultDisturbances(DisturbancePreset::kBoxes50);
+  const fs::path a = TempDir("seed_a"), b = TempDir("seed_b"), c = TempDir("seed_c");
+  SimulateSession(s, a, Quiet());
+  s.num_threads = 2;
+  SimulateSession(s, b, Quiet());
+  const auto ha = FileHashes(a), hb = FileHashes(b);
+  ASSERT_EQ(ha.size(), hb.size());
+  EXPECT_GT(ha.size(), 30u);
+  for (const auto& [file, hash] : ha) {
+    if (file == "scenario.yaml") continue;  // records num_threads
+    EXPECT_EQ(hash, hb.at(file)) << file;
+  }
+  EXPECT_EQ(WithoutLine(ReadFileToString(a / "scenario.yaml"), "num_threads"),
+            WithoutLine(ReadFileToString(b / "scenario.yaml"), "num_threads"));
+  // Another seed: other images.
+  s.random_seed = 2;
+  SimulateSession(s, c, Quiet());
+  EXPECT_NE(Sha256OfFile(a / "cam1" / "000001.png"), Sha256OfFile(c / "cam1" / "000001.png"));
+}
+
+TEST(Simulate, MasksAgreeWithTheRenderedImages) {
+  ScenarioOptions s = TinyScenario(2);
+  s.disturbances.sensor_noise.sigma = 0;
+  const fs::path dir = TempDir("masks");
+  SimulateSession(s, dir, Quiet());
+  // The lab alone, from the same scenario (deterministic): where the written image differs from it,
+  // the subject must be (up to the anti-aliased edge); where the mask is solid, the suit must be.
+  const SessionScene scene(s);
+  auto ws = scene.NewWorkspace();
+  for (int c = 0; c < 2; ++c) {
+    const std::string cam = scene.rig().cameras[c].name;
+    for (int f = 0; f < 2; ++f) {
+      RenderedView view;
+      ImageU8 disturbed;
+      DisturbanceReport report;
+      scene.RenderView(c, f, ws.get(), &view, &disturbed, &report);
+      char stem[16];
+      std::snprintf(stem, sizeof stem, "%06d", f);
+      const render::ImageRgb8 image = render::ReadPngRgb8(dir / cam / (std::string(stem) + ".png"));
+      const render::ImageU8 legs = render::ReadPngU8(dir / "truth" / cam / (std::string(stem) + "_leg_mask.png"));
+      const render::ImageU8 body = render::ReadPngU8(dir / "truth" / cam / (std::string(stem) + "_body_mask.png"));
+      int changed = 0, changed_outside = 0, solid_leg = 0, solid_leg_dark = 0;
+      for (int y = 1; y + 1 < image.height; ++y) {
+        for (int x = 1; x + 1 < image.width; ++x) {
+          bool any_body = false, all_legs = true;
+          for (int dy = -1; dy <= 1; ++dy) {
+            for (int dx = -1; dx <= 1; ++dx) {
+              any_body |= body.At(x + dx, y + dy) != 0;
+              all_legs &= legs.At(x + dx, y + dy) != 0;
+            }
+          }
+          const render::Rgb8 p = image.At(x, y), q = view.background.At(x, y);
+          const int diff = std::max({std::abs(p.r - q.r), std::abs(p.g - q.g), std::abs(p.b - q.b)});
+          if (diff > 2) {
+            ++changed;
+            if (!any_body) ++changed_outside;
+          }
+          if (all_legs) {
+            ++solid_leg;
+            if (std::max({p.r, p.g, p.b}) < 70) ++solid_leg_dark;
+          }
+        }
+      }
+      EXPECT_GT(changed, 200) << cam << " frame " << f;
+      EXPECT_EQ(changed_outside, 0) << cam << " frame " << f;
+      EXPECT_GT(solid_leg, 100);
+      EXPECT_EQ(solid_leg_dark, solid_leg) << "the suit is dark inside the leg mask";
+    }
+  }
+}
+
+TEST(Simulate, IdBuffersNameTheTruthModelsSegmentsAndTriangles) {
+  const ScenarioOptions s = TinyScenario(2);
+  const fs::path dir = TempDir("ids");
+  SimulateSession(s, dir, Quiet());
+  const Rig rig = ReadRig(dir / "rig.yaml");
+  const LegModel model = ReadLegModel(dir / "truth" / "subject.yaml");
+  const Motion truth = ReadMotionCsv(dir / "truth" / "angles.csv");
+  const int thigh_r = model.SegmentIndex("thigh_r");
+  for (int f = 0; f < 2; ++f) {
+    const std::vector<Eigen::Vector3d> vertices = PosedTruth(model, truth, f);
+    for (const Camera& cam : rig.cameras) {
+      char stem[16];
+      std::snprintf(stem, sizeof stem, "%06d", f);
+      const render::ImageU16 segments = render::ReadPngU16(dir / "truth" / cam.name / (std::string(stem) + "_segment_id.png"));
+      const render::ImageU16 triangles = render::ReadPngU16(dir / "truth" / cam.name / (std::string(stem) + "_triangle_id.png"));
+      const render::ImageU8 legs = render::ReadPngU8(dir / "truth" / cam.name / (std::string(stem) + "_leg_mask.png"));
+      int leg_pixels = 0, consistent = 0, reprojects = 0, thigh_pixels = 0;
+      for (int y = 0; y < segments.height; ++y) {
+        for (int x = 0; x < segments.width; ++x) {
+          const int segment = segments.At(x, y) - 1, triangle = triangles.At(x, y) - 1;
+          EXPECT_EQ(segment < 0, triangle < 0);
+          const bool leg = segment >= 0 && segment < model.num_segments();
+          EXPECT_EQ(leg, legs.At(x, y) != 0);
+          if (!leg) continue;
+          ++leg_pixels;
+          if (segment == thigh_r) ++thigh_pixels;
+          ASSERT_LT(triangle, model.num_triangles());
+          const auto& t = model.triangles()[triangle];
+          if (model.vertex_segment()[t[0]] == segment) ++consistent;
+          // The pixel centre lies in the projection of that triangle (through the distorted camera).
+          Eigen::Vector2d p[3];
+          for (int k = 0; k < 3; ++k) cam.Project(vertices[t[k]], &p[k]);
+          const Eigen::Vector2d q(x, y);
+          auto edge = [](const Eigen::Vector2d& a, const Eigen::Vector2d& b, const Eigen::Vector2d& c) {
+            return (b.x() - a.x()) * (c.y() - a.y()) - (b.y() - a.y()) * (c.x() - a.x());
+          };
+          const double area = edge(p[0], p[1], p[2]);
+          double inside = 1e9;
+          for (int k = 0; k < 3; ++k) {
+            const Eigen::Vector2d& a = p[k];
+            const Eigen::Vector2d& b = p[(k + 1) % 3];
+            // Signed distance of q from the edge, positive inside.
+            inside = std::min(inside, edge(a, b, q) / area * std::abs(area) / (b - a).norm());
+          }
+          if (inside > -0.05) ++reprojects;
+        }
+      }
+      EXPECT_GT(leg_pixels, 300) << cam.name;
+      EXPECT_EQ(consistent, leg_pixels) << cam.name;
+      EXPECT_GE(reprojects, 0.995 * leg_pixels) << cam.name;
+      if (cam.name == "cam1") {
+        EXPECT_GT(thigh_pixels, 20);
+      }
+    }
+  }
+}
+
+TEST(Simulate, TruthAnglesRereadEqualTheMotion) {
+  const ScenarioOptions s = TinyScenario(5);
+  const fs::path dir = TempDir("angles");
+  SimulateSession(s, dir, Quiet());
+  const Motion expected = SessionScene(s).TruthMotion();
+  const Motion read = ReadMotionCsv(dir / "truth" / "angles.csv");
+  ASSERT_EQ(read.NumFrames(), expected.NumFrames());
+  for (size_t f = 0; f < read.NumFrames(); ++f) {
+    EXPECT_EQ(read.times[f], expected.times[f]);
+    EXPECT_EQ(read.poses[f].angles, expected.poses[f].angles);
+    EXPECT_EQ(read.poses[f].world_from_pelvis.translation, expected.poses[f].world_from_pelvis.translation);
+    EXPECT_LT((read.poses[f].world_from_pelvis.rotation - expected.poses[f].world_from_pelvis.rotation).norm(), 1e-12);
+  }
+  // The motion moves: a walk, not a statue.
+  EXPECT_GT((read.poses.back().angles - read.poses.front().angles).norm(), 0.05);
+  const SessionConfig session = ReadSessionConfig(dir / "session.yaml");
+  EXPECT_EQ(session.num_frames, 5);
+  EXPECT_EQ(session.cameras.size(), 2u);
+}
+
+TEST(Simulate, MarkerTrialsRereadAndProjectOntoTheLegs) {
+  ScenarioOptions s = TinyScenario(4);
+  s.markers.frame_rate = 180;
+  s.disturbances.sensor_noise.sigma = 0;
+  const fs::path dir = TempDir("markers");
+  SimulateSession(s, dir, Quiet());
+  const LegModel model = ReadLegModel(dir / "truth" / "subject.yaml");
+  const MarkerRecording motion = ReadTrc(dir / "markers" / "motion.trc");
+  const MarkerRecording still = ReadTrc(dir / "markers" / "static.trc");
+  EXPECT_EQ(motion.NumMarkers(), model.num_markers());
+  EXPECT_EQ(still.NumMarkers(), model.num_markers());
+  EXPECT_EQ(motion.frame_rate(), 180);
+  EXPECT_EQ(still.frame_rate(), 180);
+  EXPECT_EQ(motion.NumFrames(), 10);  // 3 frame intervals at 60 Hz = 9 at 180 Hz, + 1
+  EXPECT_EQ(still.NumFrames(), 90);   // 0.5 s
+  EXPECT_EQ(motion.NumMissingSamples(), 0);
+  // Marker sample 3f is session frame f (same clock); markers sit on the skin, so most project into
+  // the leg mask (some hide behind the trunk or arms, or sit a few mm off the silhouette).
+  const Rig rig = ReadRig(dir / "rig.yaml");
+  int total = 0, inside = 0;
+  for (int f = 0; f < 4; ++f) {
+    for (const Camera& cam : rig.cameras) {
+      char stem[16];
+      std::snprintf(stem, sizeof stem, "%06d", f);
+      const render::ImageU8 legs = render::ReadPngU8(dir / "truth" / cam.name / (std::string(stem) + "_leg_mask.png"));
+      for (int m = 0; m < motion.NumMarkers(); ++m) {
+        Eigen::Vector2d pixel;
+        if (!cam.Project(motion.Position(3 * f, m), &pixel)) continue;
+        ++total;
+        const int x = static_cast<int>(std::lround(pixel.x())), y = static_cast<int>(std::lround(pixel.y()));
+        bool hit = false;
+        for (int dy = -1; dy <= 1; ++dy) {
+          for (int dx = -1; dx <= 1; ++dx) hit |= legs.Contains(x + dx, y + dy) && legs.At(x + dx, y + dy) != 0;
+        }
+        inside += hit;
+      }
+    }
+  }
+  EXPECT_GE(inside, 0.85 * total) << inside << " of " << total;
+  // Soft-tissue artefact: the static trial wobbles by a few mm, not by centimetres.
+  for (int m = 0; m < still.NumMarkers(); ++m) {
+    double spread = 0;
+    for (int k = 0; k < still.NumFrames(); ++k) spread = std::max(spread, (still.Position(k, m) - still.Position(0, m)).norm());
+    EXPECT_GT(spread, 0.0005) << still.marker_names()[m];
+    EXPECT_LT(spread, 0.02) << still.marker_names()[m];
+  }
+}
+
+TEST(Simulate, SubjectDiffersFromTheGenericTemplate) {
+  const ScenarioOptions s = TinyScenario(1);
+  const fs::path dir = TempDir("subject");
+  SimulateSession(s, dir, Quiet());
+  const LegModel subject = ReadLegModel(dir / "truth" / "subject.yaml");
+  const LegModel generic = GenerateLegModel(AnthropometricMeasures{});
+  ASSERT_EQ(subject.shape_parameter_names(), generic.shape_parameter_names());
+  const Eigen::VectorXd a = subject.reference_shape(), b = generic.reference_shape();
+  // Every thigh and shank length and girth, and the pelvis girth, differ by at least 3%.
+  for (int i = 0; i < a.size(); ++i) {
+    const std::string& name = subject.shape_parameter_names()[i];
+    if (name.rfind("thigh", 0) == 0 || name.rfind("shank", 0) == 0 || name == "pelvis.girth") {
+      EXPECT_GT(std::abs(a[i] / b[i] - 1.0), 0.03) << name << ": " << a[i] << " vs " << b[i];
+    }
+  }
+  EXPECT_NE(subject.num_triangles(), generic.num_triangles());
+  // The default subject's mesh is finer than the template's.
+  EXPECT_GT(GenerateLegModel(DefaultSubjectMeasures(), DefaultSubjectMesh()).num_triangles(), 2 * generic.num_triangles());
+}
+
+TEST(Simulate, EveryDisturbancePresetChangesTheFractionItPromises) {
+  ScenarioOptions clean = TinyScenario(4);
+  clean.ring.image_width = 160;
+  clean.ring.image_height = 120;
+  clean.outputs.truth_buffers = false;
+  clean.outputs.markers = clean.outputs.scan = false;
+  const fs::path clean_dir = TempDir("preset_clean");
+  SimulateSession(clean, clean_dir, Quiet());
+  for (DisturbancePreset preset : {DisturbancePreset::kNoise25, DisturbancePreset::kBoxes50, DisturbancePreset::kBars3,
+                                   DisturbancePreset::kDropout}) {
+    ScenarioOptions s = clean;
+    s.disturbances = ScenarioOptions::DefaultDisturbances(preset);
+    const fs::path dir = TempDir(std::string("preset_") + DisturbancePresetToString(preset));
+    SimulateSession(s, dir, Quiet());
+    const SessionScene scene(s);
+    auto ws = scene.NewWorkspace();
+    for (int c = 0; c < 2; ++c) {
+      const std::string cam = scene.rig().cameras[c].name;
+      for (int f = 0; f < 4; ++f) {
+        RenderedView view;
+        ImageU8 disturbed;
+        DisturbanceReport report;
+        scene.RenderView(c, f, ws.get(), &view, &disturbed, &report);
+        char name[16];
+        std::snprintf(name, sizeof name, "%06d.png", f);
+        const ImageU8 a = LoadImage(clean_dir / cam / name), b = LoadImage(dir / cam / name);
+        const size_t n = a.NumPixels();
+        size_t changed = 0, promised = 0, changed_unpromised = 0;
+        for (size_t i = 0; i < n; ++i) {
+          bool promise = report.noise_mask.data[i] != 0;
+          if (!report.box_mask.empty()) promise |= report.box_mask.data[i] != 0;
+          if (!report.bar_mask.empty()) promise |= report.bar_mask.data[i] != 0;
+          if (!report.dropout_mask.empty()) promise |= report.dropout_mask.data[i] != 0;
+          const bool diff = a.data[3 * i] != b.data[3 * i] || a.data[3 * i + 1] != b.data[3 * i + 1] ||
+                            a.data[3 * i + 2] != b.data[3 * i + 2];
+          changed += diff;
+          promised += promise;
+          changed_unpromised += diff && !promise;
+        }
+        const std::string what = std::string(DisturbancePresetToString(preset)) + " " + cam + " frame " + std::to_string(f);
+        // Nothing changes where no disturbance wrote, and almost everything changes where one did
+        // (a replacement value may equal the original by chance).
+        EXPECT_EQ(changed_unpromised, 0u) << what;
+        EXPECT_GE(changed, 0.97 * promised) << what;
+        // The paper's 25% noise in every preset.
+        size_t noise = 0;
+        for (uint8_t v : report.noise_mask.data) noise += v != 0;
+        EXPECT_EQ(noise, static_cast<size_t>(std::llround(0.25 * n))) << what;
+        if (preset == DisturbancePreset::kBoxes50) {
+          EXPECT_EQ(report.boxes.size(), 50u);
+        }
+        if (preset == DisturbancePreset::kBars3) {
+          EXPECT_EQ(report.bars.size(), 3u);
+          size_t bar = 0;
+          for (uint8_t v : report.bar_mask.data) bar += v != 0;
+          EXPECT_GT(bar, 0.06 * n) << what;  // 3 bars of 6% height, overlaps allowed
+        }
+        if (preset == DisturbancePreset::kDropout) {
+          // The person vanishes from the first camera in the last quarter (frame 3 of 4), only there.
+          EXPECT_EQ(report.person_removed, c == 0 && f == 3) << what;
+        }
+      }
+    }
+  }
+}
+
+TEST(Simulate, AnglesFileWithWrongJointsIsNamedAndNothingIsWritten) {
+  const fs::path dir = TempDir("bad_angles");
+  const fs::path csv = dir.parent_path() / "bad_angles.csv";
+  WriteFileAtomically(csv,
+                      "frame,time,pelvis_tx,pelvis_ty,pelvis_tz,pelvis_rx,pelvis_ry,pelvis_rz,hip_flexion_r,hip_adduction_r,"
+                      "hip_rotation_r,knee_r,ankle_angle_r,subtalar_angle_r,hip_flexion_l,hip_adduction_l,hip_rotation_l,"
+                      "knee_angle_l,ankle_angle_l,subtalar_angle_l\n"
+                      "0,0,0,0,0.9,0,0,0,0,0,0,0,0,0,0,0,0,0,0,0\n");
+  ScenarioOptions s = TinyScenario(2);
+  s.motion.source = MotionSource::kFile;
+  s.motion.file = csv;
+  const std::string error = ErrorOf([&] { SimulateSession(s, dir, Quiet()); });
+  EXPECT_NE(error.find("knee_angle_r"), std::string::npos) << error;
+  EXPECT_FALSE(fs::exists(dir));
+  EXPECT_FALSE(fs::exists(dir.string() + ".partial"));
+}
+
+TEST(Simulate, CameraThatSeesNothingOfTheSubjectIsWarnedByName) {
+  const fs::path dir = TempDir("blind_camera");
+  RingRigOptions ring;
+  ring.num_cameras = 2;
+  ring.image_width = 160;
+  ring.image_height = 120;
+  Rig rig = GenerateRingRig(ring);
+  // Turn cam2 to look straight up at the ceiling.
+  Camera& blind = rig.cameras[1];
+  const Eigen::Vector3d centre = blind.CentreInWorld();
+  blind.name = "ceiling_cam";
+  blind.cam_from_world.rotation << 1, 0, 0, 0, -1, 0, 0, 0, -1;  // z_cam = +z_world
+  blind.cam_from_world.translation = -blind.cam_from_world.rotation * centre;
+  const fs::path rig_file = dir.parent_path() / "blind_rig.yaml";
+  WriteRig(rig_file, rig);
+  ScenarioOptions s = TinyScenario(2);
+  s.rig_file = rig_file;
+  const SimulationSummary summary = SimulateSession(s, dir, Quiet());
+  ASSERT_EQ(summary.warnings.size(), 1u);
+  EXPECT_NE(summary.warnings[0].find("'ceiling_cam'"), std::string::npos) << summary.warnings[0];
+  EXPECT_NE(ReadFileToString(dir / "simulation.yaml").find("ceiling_cam"), std::string::npos);
+  EXPECT_TRUE(fs::exists(dir / "ceiling_cam" / "000001.png"));
+}
+
+TEST(Simulate, ImpossibleDisturbanceFractionIsNamedWithItsLine) {
+  const std::string text =
+      "preset: small\n"
+      "disturbances:\n"
+      "  pixel_noise: {fraction: 1.5}\n";
+  const std::string error = ErrorOf([&] { ParseScenario(text, "scenario.yaml"); });
+  EXPECT_NE(error.find("scenario.yaml:3"), std::string::npos) << error;
+  EXPECT_NE(error.find("pixel_noise.fraction"), std::string::npos) << error;
+  EXPECT_NE(error.find("1.5"), std::string::npos) << error;
+  // The same through the library: nothing written.
+  ScenarioOptions s = TinyScenario(2);
+  s.disturbances.pixel_noise.fraction = -0.1;
+  const fs::path dir = TempDir("bad_fraction");
+  EXPECT_NE(ErrorOf([&] { SimulateSession(s, dir, Quiet()); }).find("pixel_noise.fraction"), std::string::npos);
+  EXPECT_FALSE(fs::exists(dir));
+  // Unknown keys and cameras are errors too.
+  EXPECT_NE(ErrorOf([&] { ParseScenario("scene: {supersampel: 3}\n", "s.yaml"); }).find("supersampel"), std::string::npos);
+  ScenarioOptions unknown_camera = TinyScenario(2);
+  unknown_camera.timing.time_offsets["cam9"] = 0.001;
+  const std::string camera_error = ErrorOf([&] { SessionScene scene(unknown_camera); });
+  EXPECT_NE(camera_error.find("cam9"), std::string::npos) << camera_error;
+  EXPECT_NE(camera_error.find("cam1, cam2"), std::string::npos) << camera_error;
+}
+
+TEST(Simulate, ScenarioYamlRoundTripsAndPresetsValidate) {
+  for (const std::string& name : ScenarioPresetNames()) {
+    const ScenarioOptions s = ScenarioForPreset(StringToScenarioPreset(name));
+    EXPECT_EQ(s.Validate(), "") << name;
+    const std::string yaml = ScenarioToYaml(s);
+    EXPECT_EQ(ScenarioToYaml(ParseScenario(yaml, name + ".yaml")), yaml) << name;
+  }
+  EXPECT_EQ(ScenarioForPreset(ScenarioPreset::kJumping).motion.source, MotionSource::kJumpingJack);
+  EXPECT_EQ(ScenarioForPreset(ScenarioPreset::kJumping).disturbances.pixel_noise.fraction, 0.25);
+  EXPECT_EQ(ScenarioForPreset(ScenarioPreset::kBars3).disturbances.bars.count, 3);
+  const ScenarioOptions s = ParseScenario("preset: noise25\nframes: 7\ntiming: {time_offsets: {cam2: 0.004}}\n", "x.yaml");
+  EXPECT_EQ(s.num_frames, 7);
+  EXPECT_EQ(s.timing.time_offsets.at("cam2"), 0.004);
+  EXPECT_EQ(s.disturbances.pixel_noise.fraction, 0.25);
+}
+
+TEST(Simulate, TimeOffsetsAndDroppedFramesAreSimulated) {
+  ScenarioOptions s = TinyScenario(4);
+  s.timing.time_offsets["cam2"] = 0.5 / 60;  // half a frame late
+  s.timing.dropped_frames["cam1"] = {2};
+  s.outputs.truth_buffers = false;
+  const fs::path dir = TempDir("timing");
+  SimulateSession(s, dir, Quiet());
+  const ImageSession session = ImageSession::Open(dir);
+  EXPECT_FALSE(session.camera("cam1").HasFrame(2));
+  EXPECT_EQ(session.camera("cam1").dropped, std::vector<int>{2});
+  EXPECT_TRUE(session.camera("cam2").HasFrame(2));
+  EXPECT_DOUBLE_EQ(session.config().Find("cam2")->time_offset, 0.5 / 60);
+  // cam2's frame shows the motion half a frame later than cam1's would.
+  const SessionScene scene(s);
+  EXPECT_EQ(scene.session().cameras[1].time_offset, 0.5 / 60);
+}
+
+}  // namespace
+}  // namespace legtrack
