@@ -26,6 +26,7 @@
 #include "model/motion_io.h"
 #include "render/image_io.h"
 #include "render/picture.h"
+#include "render/textured_scene.h"
 #include "sim/markers.h"
 #include "sim/random.h"
 #include "sim/scan.h"
@@ -121,6 +122,32 @@ std::vector<Rigid3d> CubePoses(const ScenarioOptions& s) {
   const double yaw = random.Uniform(0.0, 2.0 * M_PI);
   poses.emplace_back(ExpSO3(Eigen::Vector3d(0, 0, yaw)), centre + Eigen::Vector3d(0, 0, s.calibration.edge_length / 2));
   return poses;
+}
+
+// The cube's faces as textures for render/textured_scene.h. The generator's layout puts every tag and
+// its quiet zone on a grid of code cells (margin = a tenth of a tag cell = one code cell of tag36h11:
+// a face is tags_per_face x 10 code cells across), so a texture of two texels per code cell, sampled
+// at texel centres from the face pattern, is the printed sheet exactly (a binary print, no blur).
+std::vector<render::TexturedQuad> CubeQuads(const calib::Target& target, const Rigid3d& world_from_cube,
+                                            int texels_across) {
+  constexpr uint8_t kBlack = 25, kWhite = 225;  // printed black and white under the lab's light
+  std::vector<render::TexturedQuad> quads;
+  for (const calib::TargetFace& face : target.faces) {
+    const calib::FacePattern pattern(target, face);
+    render::TexturedQuad quad;
+    quad.texture.Resize(texels_across, texels_across);
+    const double texel_x = face.size_m.x() / texels_across, texel_y = face.size_m.y() / texels_across;
+    for (int j = 0; j < texels_across; ++j) {
+      for (int i = 0; i < texels_across; ++i) {
+        quad.texture.At(i, j) = pattern.IsBlack((i + 0.5) * texel_x, (j + 0.5) * texel_y) ? kBlack : kWhite;
+      }
+    }
+    const Eigen::Vector3d x = face.size_m.x() * face.x_axis, y = face.size_m.y() * face.y_axis;
+    quad.corners_in_world = {world_from_cube * face.origin, world_from_cube * (face.origin + x),
+                             world_from_cube * (face.origin + x + y), world_from_cube * (face.origin + y)};
+    quads.push_back(std::move(quad));
+  }
+  return quads;
 }
 
 }  // namespace
@@ -384,8 +411,30 @@ void WriteSessionFiles(const SessionScene& scene, const std::filesystem::path& d
     cube.tags_per_face = s.calibration.tags_per_face;
     // A tenth of a cell: exactly the tag36h11 quiet zone (one code cell of the 8-cell quad).
     cube.margin = 0.1 * s.calibration.edge_length / s.calibration.tags_per_face;
-    calib::WriteTargetAndImages(dir / "calibration" / "cube.yaml", calib::MakeCubeTarget(cube, s.calibration.face_dpi));
+    const calib::Target target =
+        calib::WriteTargetAndImages(dir / "calibration" / "cube.yaml", calib::MakeCubeTarget(cube, s.calibration.face_dpi));
     const std::vector<Rigid3d> poses = CubePoses(s);
+    // The views: every camera sees every cube pose (one pose per image, the cube carried through the
+    // volume), gray 8-bit, exact area sampling through the distorted camera, sensor noise.
+    ParallelFor(
+        num_cameras, scene.num_threads(), [] { return 0; },
+        [&](int c, int&) {
+          const Camera& camera = rig.cameras[c];
+          const render::CameraRayTable rays(camera, render::kDefaultSamplesPerAxis);
+          for (size_t k = 0; k < poses.size(); ++k) {
+            render::TexturedScene cube_scene;
+            cube_scene.quads = CubeQuads(target, poses[k], 20 * s.calibration.tags_per_face);
+            cube_scene.floor.checker_dark = 95;
+            cube_scene.floor.checker_light = 140;
+            render::TexturedRenderOptions options;
+            options.noise_sigma = s.disturbances.sensor_noise.sigma;
+            options.random_seed = DeriveSeed(s.random_seed, camera.name, static_cast<std::int64_t>(k), kStreamCube + 1);
+            char name[32];
+            std::snprintf(name, sizeof name, "view_%03zu.png", k);
+            render::WritePng(dir / "calibration" / camera.name / name,
+                             render::RenderTexturedScene(rays, camera.cam_from_world, cube_scene, options));
+          }
+        });
     YAML::Emitter out;
     out << YAML::BeginMap;
     out << YAML::Key << "program" << YAML::Value << VersionString();
@@ -460,8 +509,7 @@ void WriteSessionFiles(const SessionScene& scene, const std::filesystem::path& d
   out << YAML::Key << "dropped_frames" << YAML::Value << dropped;
   out << YAML::Key << "subject_triangles" << YAML::Value << subject.num_triangles();
   out << YAML::Key << "drawn_triangles" << YAML::Value << body.num_triangles();
-  out << YAML::Key << "calibration_views" << YAML::Value
-      << "cube poses and target only: the cube images need the textured-quad renderer (render/), not yet available";
+  out << YAML::Key << "calibration_views" << YAML::Value << (s.outputs.calibration ? s.calibration.num_views : 0);
   out << YAML::Key << "warnings" << YAML::Value << YAML::BeginSeq;
   for (const std::string& w : scene.warnings()) out << w;
   out << YAML::EndSeq << YAML::EndMap;

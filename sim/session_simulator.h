@@ -23,6 +23,9 @@
 //                                 (marker time 0 = session time 0)
 //   calibration/cube.yaml + cube_<face>.png   the calibration cube (calib/ target YAML and face sheets)
 //   calibration/cube_poses.yaml   world_from_cube of every calibration view (the last lies on the floor)
+//   calibration/<camera>/view_<k, 3 digits>.png  8-bit gray image of cube pose k from that camera
+//                                 (render/textured_scene.h: exact area sampling through the distorted
+//                                 camera, a checkered floor, sensor noise of disturbances.sensor_noise)
 //
 // Time: camera c's frame i was exposed at i / frame_rate + time_offset_c (session.yaml), and shows the
 // motion at that time (interpolated, sim/body.h PoseAtTime), so offsets are real, not labels. Dropped

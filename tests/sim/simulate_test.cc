@@ -11,6 +11,11 @@
 #include <string>
 #include <unistd.h>
 
+#include <yaml-cpp/yaml.h>
+
+#include "calib/detector.h"
+#include "calib/image.h"
+#include "calib/target.h"
 #include "capture/session.h"
 #include "capture/session_io.h"
 #include "capture/trc.h"
@@ -470,6 +475,62 @@ TEST(Simulate, TimeOffsetsAndDroppedFramesAreSimulated) {
   // cam2's frame shows the motion half a frame later than cam1's would.
   const SessionScene scene(s);
   EXPECT_EQ(scene.session().cameras[1].time_offset, 0.5 / 60);
+}
+
+TEST(Simulate, CubeViewsAreDetectedWhereTheTrueRigProjectsTheCorners) {
+  ScenarioOptions s = TinyScenario(1);
+  s.ring.image_width = 640;
+  s.ring.image_height = 480;
+  s.scene.supersample = 1;
+  s.outputs.calibration = true;
+  s.outputs.truth_buffers = s.outputs.markers = s.outputs.scan = false;
+  s.calibration.num_views = 4;
+  // One tag per face (0.4 m): at 640x480 the default 2 x 2 tags are 10-45 px wide, and below ~25 px
+  // the library's corners scatter by 0.15-0.25 px whatever the renderer (measured here).
+  s.calibration.tags_per_face = 1;
+  const fs::path dir = TempDir("cube");
+  SimulateSession(s, dir, Quiet());
+  const Rig rig = ReadRig(dir / "rig.yaml");
+  const calib::Target target = calib::ReadTarget(dir / "calibration" / "cube.yaml");
+  const YAML::Node poses = YAML::LoadFile((dir / "calibration" / "cube_poses.yaml").string());
+  ASSERT_EQ(poses["views"].size(), 4u);
+  EXPECT_TRUE(poses["views"][3]["on_floor"].as<bool>());
+  calib::DetectorOptions options;
+  options.decimation = 1;
+  options.refinement = calib::CornerRefinement::kEdgeLines;
+  const calib::TagDetector detector(target.family, options);
+  double sum = 0, worst = 0;
+  int corners = 0;
+  for (const Camera& cam : rig.cameras) {
+    for (size_t k = 0; k < poses["views"].size(); ++k) {
+      const YAML::Node pose = poses["views"][k]["world_from_cube"];
+      const auto R = pose["R"].as<std::vector<double>>();
+      const auto t = pose["t"].as<std::vector<double>>();
+      Rigid3d world_from_cube;
+      world_from_cube.rotation << R[0], R[1], R[2], R[3], R[4], R[5], R[6], R[7], R[8];
+      world_from_cube.translation << t[0], t[1], t[2];
+      char name[32];
+      std::snprintf(name, sizeof name, "view_%03zu.png", k);
+      const calib::GrayImage image = calib::ReadGrayImage(dir / "calibration" / cam.name / name);
+      const auto detections = detector.Detect(image);
+      EXPECT_GE(detections.size(), 1u) << cam.name << " " << name;
+      for (const calib::TagDetection& d : detections) {
+        const int index = target.FindTag(d.id);
+        ASSERT_GE(index, 0) << "unknown id " << d.id;
+        for (int c = 0; c < 4; ++c) {
+          Eigen::Vector2d expected;
+          ASSERT_TRUE(cam.Project(world_from_cube * target.tags[index].corners[c], &expected));
+          const double error = (d.corners[c] - expected).norm();
+          sum += error;
+          worst = std::max(worst, error);
+          ++corners;
+        }
+      }
+    }
+  }
+  ASSERT_GT(corners, 40);  // 2 cameras x 4 views x 2-3 faces x 4 corners
+  std::printf("cube corners: %d, mean error %.4f px, worst %.4f px\n", corners, sum / corners, worst);
+  EXPECT_LE(sum / corners, 0.1);
 }
 
 }  // namespace
