@@ -1,16 +1,18 @@
 legtrack_add_library(calib
   SOURCES
+    calibration.cc
     detection_run.cc
     detections.cc
     detector.cc
     image_io.cc
+    synthetic_detections.cc
     synthetic_view.cc
     tag_family.cc
     target.cc
     target_generator.cc
     target_print.cc
   PUBLIC_DEPS legtrack::core
-  PRIVATE_DEPS apriltag::apriltag apriltag::apriltag-utils opencv_core opencv_imgproc opencv_calib3d opencv_imgcodecs
+  PRIVATE_DEPS Ceres::ceres apriltag::apriltag apriltag::apriltag-utils opencv_core opencv_imgproc opencv_calib3d opencv_imgcodecs
 )
 
 legtrack_add_executable(legtrack-calibrate

@@ -13,3 +13,10 @@ legtrack_add_test(calib_image_test
     real_data_test.cc
   DEPS legtrack::calib opencv_core opencv_calib3d
 )
+
+# The multi-camera calibration on synthetic detections (no images, no imgcodecs).
+legtrack_add_test(calibration_test
+  SOURCES
+    calibration_test.cc
+  DEPS legtrack::calib legtrack::sim
+)
