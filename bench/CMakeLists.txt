@@ -6,3 +6,4 @@ legtrack_add_executable(calib_bench SOURCES calib_bench.cc DEPS legtrack::calib 
 legtrack_add_executable(prior_bench SOURCES prior_bench.cc DEPS legtrack::prior benchmark::benchmark)
 legtrack_add_executable(model_bench SOURCES model_bench.cc DEPS legtrack::model benchmark::benchmark)
 legtrack_add_executable(capture_bench SOURCES capture_bench.cc DEPS legtrack::capture benchmark::benchmark)
+legtrack_add_executable(calibration_bench SOURCES calibration_bench.cc DEPS legtrack::calib legtrack::sim benchmark::benchmark)

@@ -1,6 +1,7 @@
 legtrack_add_library(calib
   SOURCES
     calibration.cc
+    calibration_io.cc
     detection_run.cc
     detections.cc
     detector.cc

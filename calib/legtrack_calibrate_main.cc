@@ -1,12 +1,15 @@
-// legtrack-calibrate: targets and tag detection (the calibration itself slots in as the default
-// command later: `legtrack-calibrate --target T.yaml --images DIR --out rig.yaml`).
+// legtrack-calibrate: multi-camera calibration (the default command), targets and tag detection.
 //
+//   legtrack-calibrate --target TARGET.yaml (--images DIR | --detections DIR) --out RIG.yaml
+//       [--fixed-intrinsics RIG_IN.yaml] [--floor-frame NAME] [--frame-rate FPS] [--estimate-k3] ...
 //   legtrack-calibrate make-target cube|board|aprilgrid [options] --out TARGET.yaml
 //   legtrack-calibrate detect --target TARGET.yaml --images DIR --out DETECTIONS_DIR
 #include <CLI/CLI.hpp>
 
+#include <cmath>
 #include <iostream>
 
+#include "calib/calibration_io.h"
 #include "calib/detection_run.h"
 #include "calib/target_generator.h"
 #include "core/cli.h"
@@ -28,8 +31,40 @@ calib::TagFamily ParseFamily(const std::string& name) {
 }
 
 int Run(int argc, char** argv) {
-  CLI::App app{"legtrack-calibrate: calibration targets and AprilTag detection"};
-  app.require_subcommand(1);
+  CLI::App app{"legtrack-calibrate: multi-camera calibration from an AprilTag target (default command), "
+               "calibration targets and tag detection"};
+  app.require_subcommand(0, 1);
+  // The calibration (no subcommand).
+  CalibrationRunInputs calib_inputs;
+  CalibrationOptions calib;
+  std::string calib_target, calib_images, calib_detections, calib_fixed, calib_out;
+  DetectionRunOptions calib_detection;
+  bool no_covariance = false, fix_tangential = false, fix_principal_point = false;
+  app.add_option("--target", calib_target, "Target YAML");
+  app.add_option("--images", calib_images, "Images: one sub-folder per camera (detected, then calibrated)");
+  app.add_option("--detections", calib_detections,
+                 "Detections folder: read when no --images, else where detections are written "
+                 "(default: beside --out)");
+  app.add_option("--fixed-intrinsics", calib_fixed, "rig.yaml whose cameras keep their intrinsics");
+  app.add_option("--out", calib_out, "rig.yaml to write (report, options, coverage PNGs beside it)");
+  app.add_option("--floor-frame", calib.world.floor_frame,
+                 "Frame in which the target stands on the floor: world = floor, z up (default: the target's "
+                 "frame in the first camera's first view)");
+  app.add_option("--reference-camera", calib.reference_camera, "Camera that roots the initialisation");
+  app.add_option("--frame-rate", calib.frame_rate, "Frames per second, for time offsets in seconds")
+      ->capture_default_str();
+  app.add_flag("--estimate-k3", calib.intrinsics.estimate_k3, "Estimate k3 (default: fixed at 0)");
+  app.add_flag("--fix-tangential", fix_tangential, "Keep p1 = p2 = 0");
+  app.add_flag("--fix-principal-point", fix_principal_point, "Keep the principal point of the initialisation");
+  app.add_option("--huber-px", calib.huber_scale_px, "Huber loss scale, pixels")->capture_default_str();
+  app.add_option("--outlier-sigmas", calib.outlier_sigmas, "Outlier threshold, robust sigmas")->capture_default_str();
+  app.add_option("--max-iterations", calib.max_iterations, "Bundle adjustment iterations per solve")
+      ->capture_default_str();
+  app.add_option("--num-threads", calib.num_threads, "Threads (solver and detection), 0 = all cores")
+      ->capture_default_str();
+  app.add_flag("--no-covariance", no_covariance, "Skip the parameter standard deviations");
+  app.add_option("--decimation", calib_detection.detector.decimation, "Detection: quad search decimation")
+      ->capture_default_str();
   bool quiet = false;
   app.add_flag("--quiet", quiet, "Only warnings and errors");
   app.set_version_flag("--version", VersionString());
@@ -116,6 +151,30 @@ int Run(int argc, char** argv) {
               FormatDouble(face.size_m.x() * 1000) + " x " + FormatDouble(face.size_m.y() * 1000) + " mm");
     }
     return 0;
+  }
+  if (!make->parsed() && !detect->parsed()) {
+    if (calib_target.empty() || calib_out.empty() || (calib_images.empty() && calib_detections.empty())) {
+      ThrowInputError("command line", "the calibration needs --target, --out and --images or --detections",
+                      "legtrack-calibrate --target T.yaml --images DIR --out rig.yaml (or a subcommand: "
+                      "make-target, detect; see --help)");
+    }
+    calib.compute_covariance = !no_covariance;
+    calib.intrinsics.estimate_tangential = !fix_tangential;
+    calib.intrinsics.estimate_principal_point = !fix_principal_point;
+    calib_detection.num_threads = calib.num_threads;
+    calib_inputs = {calib_target, calib_images, calib_detections, calib_fixed, calib_out};
+    const CalibrationResult result = RunCalibration(calib_inputs, calib, calib_detection);
+    for (const std::string& w : result.warnings) LogWarning(w);
+    LogInfo(result.summary.BriefReport());
+    for (const CameraReport& c : result.cameras) {
+      LogInfo("  " + c.camera + ": RMS " + FormatDouble(std::round(c.rms_px * 1000) / 1000) + " px over " +
+              std::to_string(c.num_observations) + " corners, " + std::to_string(c.num_posed_views) + " views");
+    }
+    LogInfo("  wand check: mean " + FormatDouble(std::round(result.wand.mean_abs_error_mm * 1000) / 1000) +
+            " mm, worst " + FormatDouble(std::round(result.wand.max_abs_error_mm * 1000) / 1000) + " mm over " +
+            std::to_string(result.wand.num_distances) + " distances");
+    LogInfo("wrote " + calib_out);
+    return result.summary.IsSolutionUsable() ? 0 : kExitFailure;
   }
   if (detect->parsed()) {
     if (!StringToJpegDecoder(jpeg_decoder, &run.jpeg_decoder)) {

@@ -20,3 +20,11 @@ legtrack_add_test(calibration_test
     calibration_test.cc
   DEPS legtrack::calib legtrack::sim
 )
+
+# The calibration's files and executable (rig.yaml, report, coverage PNGs: links imgcodecs).
+legtrack_add_test(calibration_io_test
+  SOURCES
+    calibration_io_test.cc
+  DEPS legtrack::calib legtrack::sim
+)
+add_dependencies(calibration_io_test legtrack-calibrate)
