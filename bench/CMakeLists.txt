@@ -9,3 +9,4 @@ legtrack_add_executable(capture_bench SOURCES capture_bench.cc DEPS legtrack::ca
 legtrack_add_executable(simulate_bench SOURCES simulate_bench.cc DEPS legtrack::sim benchmark::benchmark)
 legtrack_add_executable(textured_scene_bench SOURCES textured_scene_bench.cc DEPS legtrack::render benchmark::benchmark)
 legtrack_add_executable(convert_bench SOURCES convert_bench.cc DEPS legtrack::capture benchmark::benchmark)
+legtrack_add_executable(calibration_bench SOURCES calibration_bench.cc DEPS legtrack::calib legtrack::sim benchmark::benchmark)

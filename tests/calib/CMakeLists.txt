@@ -13,3 +13,18 @@ legtrack_add_test(calib_image_test
     real_data_test.cc
   DEPS legtrack::calib opencv_core opencv_calib3d
 )
+
+# The multi-camera calibration on synthetic detections (no images, no imgcodecs).
+legtrack_add_test(calibration_test
+  SOURCES
+    calibration_test.cc
+  DEPS legtrack::calib legtrack::sim
+)
+
+# The calibration's files and executable (rig.yaml, report, coverage PNGs: links imgcodecs).
+legtrack_add_test(calibration_io_test
+  SOURCES
+    calibration_io_test.cc
+  DEPS legtrack::calib legtrack::sim
+)
+add_dependencies(calibration_io_test legtrack-calibrate)
