@@ -6,6 +6,7 @@
 #include <optional>
 
 #include "capture/convert.h"
+#include "capture/osim_model.h"
 #include "core/cli.h"
 #include "core/error.h"
 #include "core/log.h"
@@ -28,8 +29,8 @@ int Run(int argc, char** argv) {
                  "scales from its own first complete frame)")
       ->allow_extra_args(false);
   app.add_option("--model", model_file,
-                 "Subject model with markers to use instead of scaling (legtrack model .yaml; .osim needs the "
-                 "OpenSim model reader)");
+                 "Subject model with markers to use instead of scaling: a legtrack model .yaml, or an OpenSim "
+                 ".osim (its joint frames, axes and markers; see capture/osim_model.h)");
   app.add_option("--cutoff", options.ik.filter.cutoff_hz, "Marker low-pass cut-off, Hz (0 = off)")->capture_default_str();
   app.add_option("--rate", options.training.sample_rate, "Training-set sample rate, Hz")->capture_default_str();
   app.add_option("--hip-centre", hip, "Hip joint centre: harrington2007 or virtual_markers")->capture_default_str();
@@ -74,11 +75,12 @@ int Run(int argc, char** argv) {
   if (!model_file.empty()) {
     const std::filesystem::path path(model_file);
     if (path.extension() == ".osim") {
-      // The OpenSim model reader is developed separately; RunConvert takes any LegModel with markers.
-      legtrack::ThrowInputError(model_file, "reading OpenSim .osim models is not available in this build",
-                                "Convert without --model (scaling from the static trial) or pass a legtrack model .yaml");
+      legtrack::OsimReadSummary osim_summary;
+      model = legtrack::ReadOsimLegModel(path, {}, &osim_summary);
+      legtrack::LogInfo(osim_summary.BriefReport());
+    } else {
+      model = legtrack::ReadLegModel(path);
     }
-    model = legtrack::ReadLegModel(path);
   }
   const legtrack::ConvertSummary summary = legtrack::RunConvert(inputs, options, model ? &*model : nullptr);
   std::cout << summary.Table() << std::endl;
