@@ -5,7 +5,11 @@
 #      generators: angles.csv, angles.mot (OpenSim), one PLY per frame, and a picture of the poses,
 #   3. a Parzen prior learned from three walking trials (legtrack-prior build / info),
 #   4. the prior's log-density of an unseen walking trial and of the jumping jacks (legtrack-prior eval),
-#   5. a printable AprilTag calibration cube (legtrack-calibrate make-target).
+#   5. a printable AprilTag calibration cube (legtrack-calibrate make-target),
+#   6. a synthetic lab session (legtrack-simulate, pipelines/demo_session.yaml): four cameras, walking,
+#      25% pixel noise, cube calibration views, marker trials, ground truth,
+#   7. the session's cameras calibrated from its cube views (legtrack-calibrate),
+#   8. the session's marker trials converted to joint angles and a prior (legtrack-convert).
 # Until the tracking and pipeline stages land, this is what `make demo` runs.
 # Usage: scripts/demo.sh [BIN_DIR] [OUT_DIR]
 set -euo pipefail
@@ -47,5 +51,18 @@ printf 'median log-density: walking (unseen) %s, jumping jack %s\n' \
 step "a printable AprilTag calibration cube"
 "$bin/legtrack-calibrate" make-target cube --edge 0.5 --tags-per-face 2 --out "$work/target/cube.yaml"
 
+step "a synthetic lab session: four cameras, walking, 25% pixel noise"
+here=$(cd "$(dirname "$0")/.." && pwd)
+"$bin/legtrack-simulate" --scenario "$here/pipelines/demo_session.yaml" --out "$work/session"
+
+step "calibrate the session's cameras from its cube views"
+"$bin/legtrack-calibrate" --target "$work/session/calibration/cube.yaml" --images "$work/session/calibration" \
+  --out "$work/calibration/rig.yaml"
+
+step "convert the session's marker trials to joint angles and a prior"
+"$bin/legtrack-convert" --out "$work/convert" --static "$work/session/markers/static.trc" \
+  "$work/session/markers/motion.trc"
+
 step "done: results in $out"
-echo "  pictures: $out/walking/poses.png $out/jumping_jack/poses.png"
+echo "  pictures: $out/walking/poses.png $out/jumping_jack/poses.png $out/session/preview.png"
+echo "  calibration: $out/calibration/rig.yaml (truth: $out/session/rig.yaml)"
