@@ -457,7 +457,13 @@ void WriteSessionFiles(const SessionScene& scene, const std::filesystem::path& d
 
   // The images, frames x cameras in parallel.
   const FramePattern pattern = FramePattern::Parse(scene.session().frame_pattern);
-  const int preview_frame = s.num_frames / 2;
+  // The middle frame; with a dropout, the middle of the dropout range, so that the picture shows it.
+  int preview_frame = s.num_frames / 2;
+  if (!s.disturbances.dropout.cameras.empty()) {
+    const int begin = static_cast<int>(std::floor(s.disturbances.dropout.begin_fraction * s.num_frames));
+    const int end = static_cast<int>(std::floor(s.disturbances.dropout.end_fraction * s.num_frames));
+    if (end > begin) preview_frame = (begin + end - 1) / 2;
+  }
   std::vector<render::ImageRgb8> preview(num_cameras);
   std::atomic<int> written{0};
   const int num_views = s.num_frames * num_cameras;
