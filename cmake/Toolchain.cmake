@@ -22,7 +22,9 @@ endif()
 # Never -march=native: Eigen's alignment must agree with the prebuilt PCL.
 
 if(LEGTRACK_SANITIZE)
-  add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
+  # -O1 (it comes after the build type's -O3, so it wins): instrumented -O3 of the Eigen-heavy code
+  # compiles several times slower on 2 cores, and -O1 is what the sanitizer manuals recommend.
+  add_compile_options(-O1 -fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
   add_link_options(-fsanitize=address,undefined)
   # Without this, ASan reports a false heap overflow inside Eigen's aligned free.
   add_compile_definitions(EIGEN_MALLOC_ALREADY_ALIGNED=1)
