@@ -18,18 +18,14 @@
 #include "core/error.h"
 #include "core/rig_io.h"
 #include "sim/rig_generator.h"
+#include "tests/test_util.h"
 
 namespace legtrack::calib {
 namespace {
 
-namespace fs = std::filesystem;
+using ::legtrack::test::TempDir;
 
-fs::path TempDir(const std::string& name) {
-  const fs::path dir = fs::temp_directory_path() / ("legtrack_calibration_io_" + name + "_" + std::to_string(::getpid()));
-  fs::remove_all(dir);
-  fs::create_directories(dir);
-  return dir;
-}
+namespace fs = std::filesystem;
 
 struct Files {
   fs::path target, detections;

@@ -16,9 +16,12 @@
 #include "core/data_dir.h"
 #include "core/error.h"
 #include "core/yaml_io.h"
+#include "tests/test_util.h"
 
 namespace legtrack::calib {
 namespace {
+
+using ::legtrack::test::TempDir;
 
 std::filesystem::path CalibData() {
   const auto dir = SharedDataDir();
@@ -168,13 +171,6 @@ TEST(RealImages, DuckietownTagsReprojectWithinHalfAPixel) {
     EXPECT_LE(all[all.size() / 2], 0.5);
     EXPECT_LE(worst, 4.0);
   }
-}
-
-std::filesystem::path TempDir(const std::string& name) {
-  const auto dir = std::filesystem::temp_directory_path() / ("legtrack_calib_" + name + "_" + std::to_string(::getpid()));
-  std::filesystem::remove_all(dir);
-  std::filesystem::create_directories(dir);
-  return dir;
 }
 
 TEST(DetectionRun, CachesPerImageAndRerunsSkipDetection) {

@@ -10,16 +10,12 @@
 #include "calib/target_generator.h"
 #include "core/atomic_file.h"
 #include "core/error.h"
+#include "tests/test_util.h"
 
 namespace legtrack::calib {
 namespace {
 
-std::filesystem::path TempDir(const std::string& name) {
-  const auto dir = std::filesystem::temp_directory_path() / ("legtrack_calib_" + name + "_" + std::to_string(::getpid()));
-  std::filesystem::remove_all(dir);
-  std::filesystem::create_directories(dir);
-  return dir;
-}
+using ::legtrack::test::TempDir;
 
 std::string ErrorOf(const std::function<void()>& f) {
   try {

@@ -15,15 +15,15 @@
 #include <gtest/gtest.h>
 
 #include "capture/trc.h"
-#include "tests/capture/test_util.h"
+#include "tests/test_util.h"
 
 namespace legtrack {
 namespace {
 
-using ::legtrack::testing::ErrorOf;
-using ::legtrack::testing::ReadBytes;
-using ::legtrack::testing::TempDir;
-using ::legtrack::testing::WriteBytes;
+using ::legtrack::test::ErrorOf;
+using ::legtrack::test::ReadBytes;
+using ::legtrack::test::TempDir;
+using ::legtrack::test::WriteBytes;
 using ::testing::HasSubstr;
 namespace fs = std::filesystem;
 

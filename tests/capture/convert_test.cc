@@ -18,13 +18,13 @@
 #include "model/kinematics.h"
 #include "model/model_generator.h"
 #include "model/motion.h"
-#include "tests/capture/test_util.h"
+#include "tests/test_util.h"
 
 namespace legtrack {
 namespace {
 
-using testing::ErrorOf;
-using testing::TempDir;
+using test::ErrorOf;
+using test::TempDir;
 
 constexpr double kDeg = M_PI / 180.0;
 
@@ -172,7 +172,6 @@ TEST(InverseKinematics, FramesWithTooFewMarkersOnASegmentAreFlagged) {
   EXPECT_NEAR(result.frames[26].pose.angles[kKneeAngleR], motion.poses[26].angles[kKneeAngleR], 0.1 * kDeg);
   EXPECT_EQ(result.summary.num_flagged, 6);
 }
-
 
 // ---- Real recordings (skip without the shared data) ----------------------------------------------
 

@@ -16,16 +16,16 @@
 
 #include "core/joints.h"
 #include "model/kinematics.h"
-#include "tests/capture/test_util.h"
+#include "tests/test_util.h"
 
 namespace legtrack {
 namespace {
 
 using Eigen::Matrix3d;
 using Eigen::Vector3d;
-using testing::ErrorOf;
-using testing::TempDir;
-using testing::WriteBytes;
+using test::ErrorOf;
+using test::TempDir;
+using test::WriteBytes;
 
 constexpr double kDeg = M_PI / 180.0;
 

@@ -10,29 +10,16 @@
 #include <opencv2/videoio.hpp>
 
 #include "core/error.h"
+#include "tests/test_util.h"
 
 namespace legtrack {
 namespace {
 
+using ::legtrack::test::TempDir;
+using ::legtrack::test::ErrorOf;
+
 using ::testing::HasSubstr;
 namespace fs = std::filesystem;
-
-template <typename F>
-std::string ErrorOf(F&& f) {
-  try {
-    f();
-  } catch (const InputError& e) {
-    return e.what();
-  }
-  return "(no error)";
-}
-
-fs::path TempDir(const std::string& name) {
-  const fs::path dir = fs::temp_directory_path() / ("legtrack_session_io_test_" + name);
-  fs::remove_all(dir);
-  fs::create_directories(dir);
-  return dir;
-}
 
 // A frame that differs from every other frame and has texture, edges and smooth areas.
 ImageU8 TestFrame(int width, int height, int index) {

@@ -9,30 +9,17 @@
 
 #include "core/atomic_file.h"
 #include "core/error.h"
+#include "tests/test_util.h"
 
 namespace legtrack {
 namespace {
 
+using ::legtrack::test::TempDir;
+using ::legtrack::test::ErrorOf;
+
 using ::testing::ElementsAre;
 using ::testing::HasSubstr;
 namespace fs = std::filesystem;
-
-template <typename F>
-std::string ErrorOf(F&& f) {
-  try {
-    f();
-  } catch (const InputError& e) {
-    return e.what();
-  }
-  return "(no error)";
-}
-
-fs::path TempDir(const std::string& name) {
-  const fs::path dir = fs::temp_directory_path() / ("legtrack_session_test_" + name);
-  fs::remove_all(dir);
-  fs::create_directories(dir);
-  return dir;
-}
 
 // Empty files named like frames: the index only lists names.
 void MakeFrames(const fs::path& folder, const FramePattern& pattern, int first, int last,

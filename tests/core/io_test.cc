@@ -9,31 +9,18 @@
 #include "core/error.h"
 #include "core/hash.h"
 #include "core/yaml_io.h"
+#include "tests/test_util.h"
 
 namespace legtrack {
 namespace {
 
+using ::legtrack::test::TempDir;
+using ::legtrack::test::ErrorOf;
+
 using ::testing::HasSubstr;
 namespace fs = std::filesystem;
 
-fs::path TempDir(const std::string& name) {
-  const fs::path dir = fs::temp_directory_path() / ("legtrack_io_test_" + name);
-  fs::remove_all(dir);
-  fs::create_directories(dir);
-  return dir;
-}
-
 void WriteText(const fs::path& path, const std::string& text) { std::ofstream(path) << text; }
-
-template <typename F>
-std::string ErrorOf(F&& f) {
-  try {
-    f();
-  } catch (const InputError& e) {
-    return e.what();
-  }
-  return "(no error)";
-}
 
 TEST(Csv, RoundTripsDoublesExactly) {
   const fs::path dir = TempDir("csv_roundtrip");

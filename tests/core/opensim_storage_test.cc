@@ -8,19 +8,15 @@
 
 #include "core/data_dir.h"
 #include "core/error.h"
+#include "tests/test_util.h"
 
 namespace legtrack {
 namespace {
 
+using ::legtrack::test::TempDir;
+
 using ::testing::HasSubstr;
 namespace fs = std::filesystem;
-
-fs::path TempDir(const std::string& name) {
-  const fs::path dir = fs::temp_directory_path() / ("legtrack_storage_test_" + name);
-  fs::remove_all(dir);
-  fs::create_directories(dir);
-  return dir;
-}
 
 void WriteText(const fs::path& path, const std::string& text) { std::ofstream(path) << text; }
 

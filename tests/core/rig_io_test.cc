@@ -8,22 +8,15 @@
 
 #include "core/atomic_file.h"
 #include "core/error.h"
+#include "tests/test_util.h"
 
 namespace legtrack {
 namespace {
 
+using ::legtrack::test::ErrorOf;
+
 using ::testing::HasSubstr;
 namespace fs = std::filesystem;
-
-template <typename F>
-std::string ErrorOf(F&& f) {
-  try {
-    f();
-  } catch (const InputError& e) {
-    return e.what();
-  }
-  return "(no error)";
-}
 
 Camera MakeCamera(const std::string& name, double angle) {
   Camera camera;
@@ -86,7 +79,6 @@ TEST(RigIo, SummaryIsOptionalAndWorldDescriptionToo) {
   // And without a summary the writer writes none.
   EXPECT_THAT(RigToYaml(rig), ::testing::Not(HasSubstr("summary")));
 }
-
 
 constexpr const char* kCameraA =
     "  - name: a\n"

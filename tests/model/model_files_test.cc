@@ -20,29 +20,16 @@
 #include "model/mesh_ply.h"
 #include "model/model_generator.h"
 #include "model/model_io.h"
+#include "tests/test_util.h"
 
 namespace legtrack {
 namespace {
 
+using ::legtrack::test::TempDir;
+using ::legtrack::test::ErrorOf;
+
 using ::testing::HasSubstr;
 namespace fs = std::filesystem;
-
-fs::path TempDir(const std::string& name) {
-  const fs::path dir = fs::temp_directory_path() / ("legtrack_model_test_" + name);
-  fs::remove_all(dir);
-  fs::create_directories(dir);
-  return dir;
-}
-
-template <typename F>
-std::string ErrorOf(F&& f) {
-  try {
-    f();
-  } catch (const InputError& e) {
-    return e.what();
-  }
-  return "(no error)";
-}
 
 const LegModel& Model() {
   static const LegModel model = GenerateLegModel(AnthropometricMeasures{});

@@ -20,19 +20,15 @@
 #include "model/model_tool.h"
 #include "model/motion_io.h"
 #include "render/image_io.h"
+#include "tests/test_util.h"
 
 namespace legtrack {
 namespace {
 
+using ::legtrack::test::TempDir;
+
 using ::testing::HasSubstr;
 namespace fs = std::filesystem;
-
-fs::path TempDir(const std::string& name) {
-  const fs::path dir = fs::temp_directory_path() / ("legtrack_model_tool_test_" + name);
-  fs::remove_all(dir);
-  fs::create_directories(dir);
-  return dir;
-}
 
 const LegModel& Model() {
   static const LegModel model = GenerateLegModel(AnthropometricMeasures{});

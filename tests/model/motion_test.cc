@@ -18,31 +18,18 @@
 #include "core/data_dir.h"
 #include "core/error.h"
 #include "model/motion_io.h"
+#include "tests/test_util.h"
 
 namespace legtrack {
 namespace {
+
+using ::legtrack::test::TempDir;
+using ::legtrack::test::ErrorOf;
 
 using ::testing::HasSubstr;
 namespace fs = std::filesystem;
 
 constexpr double kDeg = M_PI / 180.0;
-
-fs::path TempDir(const std::string& name) {
-  const fs::path dir = fs::temp_directory_path() / ("legtrack_motion_test_" + name);
-  fs::remove_all(dir);
-  fs::create_directories(dir);
-  return dir;
-}
-
-template <typename F>
-std::string ErrorOf(F&& f) {
-  try {
-    f();
-  } catch (const InputError& e) {
-    return e.what();
-  }
-  return "(no error)";
-}
 
 // Extremum of a curve over a phase window, in degrees, with its phase.
 struct Extremum {

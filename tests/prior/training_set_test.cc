@@ -17,31 +17,18 @@
 #include "prior/prior_file.h"
 #include "prior/prior_tool.h"
 #include "prior/synthetic.h"
+#include "tests/test_util.h"
 
 namespace legtrack {
 namespace {
 
+using ::legtrack::test::TempDir;
+using ::legtrack::test::ErrorOf;
+
 using ::testing::HasSubstr;
 namespace fs = std::filesystem;
 
-fs::path TempDir(const std::string& name) {
-  const fs::path dir = fs::temp_directory_path() / ("legtrack_prior_test_" + name);
-  fs::remove_all(dir);
-  fs::create_directories(dir);
-  return dir;
-}
-
 void WriteText(const fs::path& path, const std::string& text) { std::ofstream(path) << text; }
-
-template <typename F>
-std::string ErrorOf(F&& f) {
-  try {
-    f();
-  } catch (const InputError& e) {
-    return e.what();
-  }
-  return "(no error)";
-}
 
 TrainingSetOptions WithRate(double rate) {
   TrainingSetOptions options;

@@ -31,18 +31,14 @@
 #include "sim/body.h"
 #include "sim/scenario.h"
 #include "sim/session_simulator.h"
+#include "tests/test_util.h"
 
 namespace legtrack {
 namespace {
 
-namespace fs = std::filesystem;
+using ::legtrack::test::OutputPath;
 
-fs::path TempDir(const std::string& name) {
-  const fs::path dir = fs::temp_directory_path() / ("legtrack_simulate_test_" + std::to_string(getpid())) / name;
-  fs::remove_all(dir);
-  fs::create_directories(dir.parent_path());
-  return dir;
-}
+namespace fs = std::filesystem;
 
 // A fast session: the small preset with 2 cameras.
 ScenarioOptions TinyScenario(int frames = 4) {
@@ -98,7 +94,7 @@ TEST(Simulate, SameSeedGivesByteIdenticalSessionsWhateverTheThreadCount) {
   ScenarioOptions s = TinyScenario(3);
   s.outputs.calibration = true;
   s.disturbances = ScenarioOptions::DefaultDisturbances(DisturbancePreset::kBoxes50);
-  const fs::path a = TempDir("seed_a"), b = TempDir("seed_b"), c = TempDir("seed_c");
+  const fs::path a = OutputPath("seed_a"), b = OutputPath("seed_b"), c = OutputPath("seed_c");
   SimulateSession(s, a, Quiet());
   s.num_threads = 2;
   SimulateSession(s, b, Quiet());
@@ -120,7 +116,7 @@ TEST(Simulate, SameSeedGivesByteIdenticalSessionsWhateverTheThreadCount) {
 TEST(Simulate, MasksAgreeWithTheRenderedImages) {
   ScenarioOptions s = TinyScenario(2);
   s.disturbances.sensor_noise.sigma = 0;
-  const fs::path dir = TempDir("masks");
+  const fs::path dir = OutputPath("masks");
   SimulateSession(s, dir, Quiet());
   // The lab alone, from the same scenario (deterministic): where the written image differs from it,
   // the subject must be (up to the anti-aliased edge); where the mask is solid, the suit must be.
@@ -170,7 +166,7 @@ TEST(Simulate, MasksAgreeWithTheRenderedImages) {
 
 TEST(Simulate, IdBuffersNameTheTruthModelsSegmentsAndTriangles) {
   const ScenarioOptions s = TinyScenario(2);
-  const fs::path dir = TempDir("ids");
+  const fs::path dir = OutputPath("ids");
   SimulateSession(s, dir, Quiet());
   const Rig rig = ReadRig(dir / "rig.yaml");
   const LegModel model = ReadLegModel(dir / "truth" / "subject.yaml");
@@ -227,7 +223,7 @@ TEST(Simulate, IdBuffersNameTheTruthModelsSegmentsAndTriangles) {
 
 TEST(Simulate, TruthAnglesRereadEqualTheMotion) {
   const ScenarioOptions s = TinyScenario(5);
-  const fs::path dir = TempDir("angles");
+  const fs::path dir = OutputPath("angles");
   SimulateSession(s, dir, Quiet());
   const Motion expected = SessionScene(s).TruthMotion();
   const Motion read = ReadMotionCsv(dir / "truth" / "angles.csv");
@@ -249,7 +245,7 @@ TEST(Simulate, MarkerTrialsRereadAndProjectOntoTheLegs) {
   ScenarioOptions s = TinyScenario(4);
   s.markers.frame_rate = 180;
   s.disturbances.sensor_noise.sigma = 0;
-  const fs::path dir = TempDir("markers");
+  const fs::path dir = OutputPath("markers");
   SimulateSession(s, dir, Quiet());
   const LegModel model = ReadLegModel(dir / "truth" / "subject.yaml");
   const MarkerRecording motion = ReadTrc(dir / "markers" / "motion.trc");
@@ -295,7 +291,7 @@ TEST(Simulate, MarkerTrialsRereadAndProjectOntoTheLegs) {
 
 TEST(Simulate, SubjectDiffersFromTheGenericTemplate) {
   const ScenarioOptions s = TinyScenario(1);
-  const fs::path dir = TempDir("subject");
+  const fs::path dir = OutputPath("subject");
   SimulateSession(s, dir, Quiet());
   const LegModel subject = ReadLegModel(dir / "truth" / "subject.yaml");
   const LegModel generic = GenerateLegModel(AnthropometricMeasures{});
@@ -319,13 +315,13 @@ TEST(Simulate, EveryDisturbancePresetChangesTheFractionItPromises) {
   clean.ring.image_height = 120;
   clean.outputs.truth_buffers = false;
   clean.outputs.markers = clean.outputs.scan = false;
-  const fs::path clean_dir = TempDir("preset_clean");
+  const fs::path clean_dir = OutputPath("preset_clean");
   SimulateSession(clean, clean_dir, Quiet());
   for (DisturbancePreset preset : {DisturbancePreset::kNoise25, DisturbancePreset::kBoxes50, DisturbancePreset::kBars3,
                                    DisturbancePreset::kDropout}) {
     ScenarioOptions s = clean;
     s.disturbances = ScenarioOptions::DefaultDisturbances(preset);
-    const fs::path dir = TempDir(std::string("preset_") + DisturbancePresetToString(preset));
+    const fs::path dir = OutputPath(std::string("preset_") + DisturbancePresetToString(preset));
     SimulateSession(s, dir, Quiet());
     const SessionScene scene(s);
     auto ws = scene.NewWorkspace();
@@ -380,7 +376,7 @@ TEST(Simulate, EveryDisturbancePresetChangesTheFractionItPromises) {
 }
 
 TEST(Simulate, AnglesFileWithWrongJointsIsNamedAndNothingIsWritten) {
-  const fs::path dir = TempDir("bad_angles");
+  const fs::path dir = OutputPath("bad_angles");
   const fs::path csv = dir.parent_path() / "bad_angles.csv";
   WriteFileAtomically(csv,
                       "frame,time,pelvis_tx,pelvis_ty,pelvis_tz,pelvis_rx,pelvis_ry,pelvis_rz,hip_flexion_r,hip_adduction_r,"
@@ -397,7 +393,7 @@ TEST(Simulate, AnglesFileWithWrongJointsIsNamedAndNothingIsWritten) {
 }
 
 TEST(Simulate, CameraThatSeesNothingOfTheSubjectIsWarnedByName) {
-  const fs::path dir = TempDir("blind_camera");
+  const fs::path dir = OutputPath("blind_camera");
   RingRigOptions ring;
   ring.num_cameras = 2;
   ring.image_width = 160;
@@ -432,7 +428,7 @@ TEST(Simulate, ImpossibleDisturbanceFractionIsNamedWithItsLine) {
   // The same through the library: nothing written.
   ScenarioOptions s = TinyScenario(2);
   s.disturbances.pixel_noise.fraction = -0.1;
-  const fs::path dir = TempDir("bad_fraction");
+  const fs::path dir = OutputPath("bad_fraction");
   EXPECT_NE(ErrorOf([&] { SimulateSession(s, dir, Quiet()); }).find("pixel_noise.fraction"), std::string::npos);
   EXPECT_FALSE(fs::exists(dir));
   // Unknown keys and cameras are errors too.
@@ -465,7 +461,7 @@ TEST(Simulate, TimeOffsetsAndDroppedFramesAreSimulated) {
   s.timing.time_offsets["cam2"] = 0.5 / 60;  // half a frame late
   s.timing.dropped_frames["cam1"] = {2};
   s.outputs.truth_buffers = false;
-  const fs::path dir = TempDir("timing");
+  const fs::path dir = OutputPath("timing");
   SimulateSession(s, dir, Quiet());
   const ImageSession session = ImageSession::Open(dir);
   EXPECT_FALSE(session.camera("cam1").HasFrame(2));
@@ -488,7 +484,7 @@ TEST(Simulate, CubeViewsAreDetectedWhereTheTrueRigProjectsTheCorners) {
   // One tag per face (0.4 m): at 640x480 the default 2 x 2 tags are 10-45 px wide, and below ~25 px
   // the library's corners scatter by 0.15-0.25 px whatever the renderer (measured here).
   s.calibration.tags_per_face = 1;
-  const fs::path dir = TempDir("cube");
+  const fs::path dir = OutputPath("cube");
   SimulateSession(s, dir, Quiet());
   const Rig rig = ReadRig(dir / "rig.yaml");
   const calib::Target target = calib::ReadTarget(dir / "calibration" / "cube.yaml");

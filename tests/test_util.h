@@ -1,4 +1,4 @@
-// Helpers shared by the capture tests: the shared data folder, temporary folders, error text.
+// Helpers shared by the tests: the shared data folder, temporary folders, file bytes, error text.
 #pragma once
 
 #include <filesystem>
@@ -11,7 +11,7 @@
 #include "core/data_dir.h"
 #include "core/error.h"
 
-namespace legtrack::testing {
+namespace legtrack::test {
 
 // Skips the test (naming the folder looked for) when ../shared/data/mocap is absent.
 #define LEGTRACK_REQUIRE_MOCAP_DIR(var)                                                                    \
@@ -21,12 +21,23 @@ namespace legtrack::testing {
   }                                                                                                         \
   const std::filesystem::path var = *var##_root / "mocap"
 
+// A fresh, empty folder for the running test: named after the test suite, the test and `name`, so
+// test executables that ctest runs in parallel never share one.
 inline std::filesystem::path TempDir(const std::string& name) {
-  const std::filesystem::path dir = std::filesystem::temp_directory_path() / ("legtrack_capture_test_" + name);
+  const ::testing::TestInfo* info = ::testing::UnitTest::GetInstance()->current_test_info();
+  std::string owner = info ? std::string(info->test_suite_name()) + "." + info->name() : "no_test";
+  for (char& c : owner) {
+    if (c == '/') c = '_';
+  }
+  const std::filesystem::path dir = std::filesystem::temp_directory_path() / ("legtrack_test_" + owner + "_" + name);
   std::filesystem::remove_all(dir);
   std::filesystem::create_directories(dir);
   return dir;
 }
+
+// A path that does not exist yet, inside a fresh folder of the running test: for outputs a stage must
+// create itself (and must not leave behind when it fails).
+inline std::filesystem::path OutputPath(const std::string& name) { return TempDir(name) / name; }
 
 inline std::string ReadBytes(const std::filesystem::path& path) {
   std::ifstream in(path, std::ios::binary);
@@ -48,4 +59,4 @@ std::string ErrorOf(F&& f) {
   return "(no error)";
 }
 
-}  // namespace legtrack::testing
+}  // namespace legtrack::test
