@@ -177,10 +177,16 @@ OpenSimStorage ReadOpenSimStorage(const std::filesystem::path& path) {
 
 void WriteOpenSimMotion(const std::filesystem::path& path, const std::string& name,
                         const std::vector<std::string>& column_labels,
-                        const std::vector<std::vector<double>>& rows, bool in_degrees) {
+                        const std::vector<std::vector<double>>& rows, bool in_degrees,
+                        const std::string& description) {
   std::ostringstream out;
   out << name << "\nversion=1\nnRows=" << rows.size() << "\nnColumns=" << column_labels.size()
-      << "\ninDegrees=" << (in_degrees ? "yes" : "no") << "\nendheader\n";
+      << "\ninDegrees=" << (in_degrees ? "yes" : "no") << "\n";
+  if (!description.empty()) {
+    out << "\n" << description;
+    if (description.back() != '\n') out << "\n";
+  }
+  out << "endheader\n";
   for (size_t j = 0; j < column_labels.size(); ++j) out << (j ? "\t" : "") << column_labels[j];
   out << "\n";
   for (const auto& row : rows) {

@@ -50,8 +50,11 @@ OpenSimStorage ReadOpenSimStorage(const std::filesystem::path& path);
 // labels and rows, full double precision), atomically. `rows` are written as given: convert
 // rotations to degrees before calling when in_degrees is true. Every row must have labels.size()
 // values (checked).
+// `description`: free text written into the header before endheader (OpenSim ignores it), e.g. the
+// units and sign conventions; empty for none.
 void WriteOpenSimMotion(const std::filesystem::path& path, const std::string& name,
                         const std::vector<std::string>& column_labels,
-                        const std::vector<std::vector<double>>& rows, bool in_degrees);
+                        const std::vector<std::vector<double>>& rows, bool in_degrees,
+                        const std::string& description = "");
 
 }  // namespace legtrack

@@ -7,6 +7,7 @@
 #include "core/atomic_file.h"
 #include "core/csv.h"
 #include "core/error.h"
+#include "core/opensim_storage.h"
 
 namespace legtrack {
 namespace {
@@ -132,27 +133,23 @@ Rigid3d WorldFromPelvisFromOpenSim(const OpenSimPelvis& p) {
 void WriteMotionMot(const std::filesystem::path& path, const Motion& motion, const std::string& name) {
   LEGTRACK_CHECK(motion.times.size() == motion.poses.size())
       << motion.times.size() << " times for " << motion.poses.size() << " poses";
-  std::ostringstream out;
-  out << name << "\nversion=1\nnRows=" << motion.NumFrames() << "\nnColumns=" << 1 + kNumPoseParameters
-      << "\ninDegrees=yes\n\n"
-      << "Written by legtrack. Angles in degrees, translations in metres. Joint angles use legtrack's\n"
-      << "anatomical signs (knee flexion positive). Pelvis in OpenSim's Y-up ground, rotations\n"
-      << "Z (pelvis_tilt), X (pelvis_list), Y (pelvis_rotation), body-fixed.\n"
-      << "endheader\n"
-      << "time\tpelvis_tilt\tpelvis_list\tpelvis_rotation\tpelvis_tx\tpelvis_ty\tpelvis_tz";
-  for (const auto& joint : kJointNames) out << '\t' << joint;
-  out << '\n';
+  std::vector<std::string> labels = {"time",      "pelvis_tilt", "pelvis_list", "pelvis_rotation",
+                                     "pelvis_tx", "pelvis_ty",   "pelvis_tz"};
+  for (const auto& joint : kJointNames) labels.emplace_back(joint);
+  std::vector<std::vector<double>> rows;
+  rows.reserve(motion.NumFrames());
   for (size_t i = 0; i < motion.NumFrames(); ++i) {
     const LegPose& pose = motion.poses[i];
     const OpenSimPelvis p = OpenSimPelvisFromWorld(pose.world_from_pelvis);
-    out << FormatDouble(motion.times[i]);
-    for (double v : {p.tilt * kRadToDeg, p.list * kRadToDeg, p.rotation * kRadToDeg, p.tx, p.ty, p.tz}) {
-      out << '\t' << FormatDouble(v);
-    }
-    for (int j = 0; j < kNumJoints; ++j) out << '\t' << FormatDouble(pose.angles[j] * kRadToDeg);
-    out << '\n';
+    std::vector<double> row = {motion.times[i],      p.tilt * kRadToDeg, p.list * kRadToDeg, p.rotation * kRadToDeg,
+                               p.tx,                 p.ty,               p.tz};
+    for (int j = 0; j < kNumJoints; ++j) row.push_back(pose.angles[j] * kRadToDeg);
+    rows.push_back(std::move(row));
   }
-  WriteFileAtomically(path, out.str());
+  WriteOpenSimMotion(path, name, labels, rows, /*in_degrees=*/true,
+                     "Written by legtrack. Angles in degrees, translations in metres. Joint angles use legtrack's\n"
+                     "anatomical signs (knee flexion positive). Pelvis in OpenSim's Y-up ground, rotations\n"
+                     "Z (pelvis_tilt), X (pelvis_list), Y (pelvis_rotation), body-fixed.\n");
 }
 
 }  // namespace legtrack
