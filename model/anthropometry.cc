@@ -5,13 +5,7 @@
 namespace legtrack {
 namespace {
 
-// Drillis & Contini (1966) via Winter (2009), fractions of height.
-constexpr double kThighFraction = 0.530 - 0.285;
-constexpr double kShankFraction = 0.285 - 0.039;
-constexpr double kAnkleHeightFraction = 0.039;
-constexpr double kFootLengthFraction = 0.152;
-constexpr double kFootBreadthFraction = 0.055;
-constexpr double kHipBreadthFraction = 0.191;
+namespace dc = drillis_contini;
 // Hip joint centres as a fraction of the hip breadth (see the header).
 constexpr double kHipCentreFraction = 0.52;
 
@@ -54,12 +48,12 @@ AnthropometricMeasures AnthropometricMeasures::Resolved() const {
   auto fill = [](double& value, double derived) {
     if (value <= 0.0) value = derived;
   };
-  fill(r.thigh_length, kThighFraction * h);
-  fill(r.shank_length, kShankFraction * h);
-  fill(r.ankle_height, kAnkleHeightFraction * h);
-  fill(r.foot_length, kFootLengthFraction * h);
-  fill(r.foot_breadth, kFootBreadthFraction * h);
-  fill(r.hip_width, kHipCentreFraction * kHipBreadthFraction * h);
+  fill(r.thigh_length, dc::kThighLength * h);
+  fill(r.shank_length, dc::kShankLength * h);
+  fill(r.ankle_height, dc::kAnkleHeight * h);
+  fill(r.foot_length, dc::kFootLength * h);
+  fill(r.foot_breadth, dc::kFootBreadth * h);
+  fill(r.hip_width, kHipCentreFraction * dc::kHipBreadth * h);
   fill(r.pelvis_girth, kPelvisGirth * girth_scale);
   fill(r.thigh_girth, kThighGirth * girth_scale);
   fill(r.shank_girth, kShankGirth * girth_scale);

@@ -22,6 +22,20 @@
 
 namespace legtrack {
 
+// Segment landmarks as fractions of standing height H (Drillis & Contini 1966, as drawn in Winter,
+// "Biomechanics and Motor Control of Human Movement", 2009, Fig. 4.1). The generator's default
+// lengths and the motion generator's default pelvis height both come from here.
+namespace drillis_contini {
+inline constexpr double kHipHeight = 0.530;    // greater trochanter (hip joint centre) above the floor
+inline constexpr double kKneeHeight = 0.285;   // knee joint centre above the floor
+inline constexpr double kAnkleHeight = 0.039;  // ankle joint centre above the floor
+inline constexpr double kFootLength = 0.152;
+inline constexpr double kFootBreadth = 0.055;
+inline constexpr double kHipBreadth = 0.191;
+inline constexpr double kThighLength = kHipHeight - kKneeHeight;    // 0.245
+inline constexpr double kShankLength = kKneeHeight - kAnkleHeight;  // 0.246
+}  // namespace drillis_contini
+
 // Input measures. Units: metres and kilograms. Fields left at 0 are derived (see above).
 struct AnthropometricMeasures {
   // Standing height, m. Range (0.5, 2.5).

@@ -9,6 +9,7 @@
 
 #include "core/csv.h"
 #include "core/error.h"
+#include "model/anthropometry.h"
 
 namespace legtrack {
 namespace {
@@ -16,12 +17,12 @@ namespace {
 constexpr double kDeg = M_PI / 180.0;
 constexpr double kGravity = 9.80665;  // m/s^2, standard gravity
 
-// Segment ratios of body height H (Drillis & Contini 1966, as drawn in Winter 2009, Fig. 4.1).
-constexpr double kHipHeightRatio = 0.530;
-constexpr double kThighRatio = 0.245;
-constexpr double kShankRatio = 0.246;
-constexpr double kAnkleHeightRatio = 0.039;
-constexpr double kFootLengthRatio = 0.152;
+// Segment ratios of body height H: model/anthropometry.h (Drillis & Contini 1966 via Winter 2009).
+constexpr double kHipHeightRatio = drillis_contini::kHipHeight;
+constexpr double kThighRatio = drillis_contini::kThighLength;
+constexpr double kShankRatio = drillis_contini::kShankLength;
+constexpr double kAnkleHeightRatio = drillis_contini::kAnkleHeight;
+constexpr double kFootLengthRatio = drillis_contini::kFootLength;
 // Ankle to the ball of the foot as a fraction of the foot length: our estimate (the ankle sits
 // about a quarter of the foot length in front of the heel).
 constexpr double kForefootLeverFraction = 0.75;
