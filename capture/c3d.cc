@@ -10,7 +10,6 @@
 #include <optional>
 #include <vector>
 
-#include "capture/file_bytes.h"
 #include "core/atomic_file.h"
 #include "core/csv.h"
 #include "core/error.h"
@@ -324,7 +323,7 @@ C3dProcessor StringToC3dProcessor(const std::string& text) {
 }
 
 MarkerRecording ReadC3d(const std::filesystem::path& path, const C3dReadOptions& options) {
-  const std::string bytes = capture_internal::ReadFileBytes(path);
+  const std::string bytes = ReadFileToString(path);
   return ParseC3d(bytes, path, options);
 }
 

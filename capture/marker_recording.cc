@@ -6,21 +6,10 @@
 #include <limits>
 
 #include "core/error.h"
+#include "core/text.h"
 
 namespace legtrack {
 namespace {
-
-std::string Lower(std::string text) {
-  for (char& c : text) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
-  return text;
-}
-
-std::string TrimSpaces(const std::string& s) {
-  const auto b = s.find_first_not_of(" \t\r\n");
-  if (b == std::string::npos) return "";
-  const auto e = s.find_last_not_of(" \t\r\n");
-  return s.substr(b, e - b + 1);
-}
 
 const Eigen::Vector3d kMissing = Eigen::Vector3d::Constant(std::numeric_limits<double>::quiet_NaN());
 
@@ -36,7 +25,7 @@ std::string UpAxisToString(UpAxis axis) {
 }
 
 UpAxis StringToUpAxis(const std::string& text) {
-  const std::string t = Lower(TrimSpaces(text));
+  const std::string t = Lower(Trim(text));
   if (t == "auto") return UpAxis::kAuto;
   if (t == "y") return UpAxis::kY;
   if (t == "z") return UpAxis::kZ;
@@ -64,7 +53,7 @@ std::string LengthUnitToString(LengthUnit unit) {
 }
 
 bool StringToLengthUnit(const std::string& text, LengthUnit* unit) {
-  const std::string t = Lower(TrimSpaces(text));
+  const std::string t = Lower(Trim(text));
   if (t == "mm" || t == "millimeter" || t == "millimeters" || t == "millimetre" || t == "millimetres") {
     *unit = LengthUnit::kMillimetre;
     return true;
@@ -104,7 +93,7 @@ std::string PointKindToString(PointKind kind) {
 }
 
 PointKind StringToPointKind(const std::string& text) {
-  const std::string t = Lower(TrimSpaces(text));
+  const std::string t = Lower(Trim(text));
   for (PointKind kind : {PointKind::kMarker, PointKind::kAngle, PointKind::kForce, PointKind::kMoment,
                          PointKind::kPower, PointKind::kScalar, PointKind::kReaction, PointKind::kModeled}) {
     if (PointKindToString(kind) == t) return kind;

@@ -9,10 +9,10 @@
 #include <string_view>
 #include <vector>
 
-#include "capture/file_bytes.h"
 #include "core/atomic_file.h"
 #include "core/csv.h"
 #include "core/error.h"
+#include "core/text.h"
 
 namespace legtrack {
 namespace {
@@ -41,15 +41,7 @@ class LineReader {
   int line_number_ = 0;
 };
 
-bool IsSpace(char c) { return c == ' ' || c == '\t' || c == '\r' || c == '\f' || c == '\v'; }
-
-std::string_view Trim(std::string_view s) {
-  while (!s.empty() && IsSpace(s.front())) s.remove_prefix(1);
-  while (!s.empty() && IsSpace(s.back())) s.remove_suffix(1);
-  return s;
-}
-
-bool IsBlank(std::string_view s) { return Trim(s).empty(); }
+bool IsBlank(std::string_view s) { return TrimView(s).empty(); }
 
 // Splits at runs of whitespace (no empty cells).
 void SplitWords(std::string_view line, std::vector<std::string_view>* words) {
@@ -71,10 +63,10 @@ void SplitCells(std::string_view line, std::vector<std::string_view>* cells) {
     while (true) {
       const size_t tab = line.find('\t', start);
       if (tab == std::string_view::npos) {
-        cells->push_back(Trim(line.substr(start)));
+        cells->push_back(TrimView(line.substr(start)));
         break;
       }
-      cells->push_back(Trim(line.substr(start, tab - start)));
+      cells->push_back(TrimView(line.substr(start, tab - start)));
       start = tab + 1;
     }
     return;
@@ -102,17 +94,17 @@ std::string Where(const std::filesystem::path& path, int line) {
 }  // namespace
 
 MarkerRecording ReadTrc(const std::filesystem::path& path, const TrcReadOptions& options) {
-  const std::string text = capture_internal::ReadFileBytes(path);
+  const std::string text = ReadFileToString(path);
   LineReader lines(text);
   std::string_view line;
   std::vector<std::string_view> cells;
 
   // Line 1: PathFileType.
-  if (!lines.Next(&line) || Trim(line).substr(0, 12) != "PathFileType") {
+  if (!lines.Next(&line) || TrimView(line).substr(0, 12) != "PathFileType") {
     ThrowInputError(Where(path, 1), "not a TRC file: the first line must start with 'PathFileType'",
                     "Check that this is an OpenSim .trc marker file");
   }
-  const std::string header_line(Trim(line));
+  const std::string header_line(TrimView(line));
 
   // Lines 2 and 3: keys and values.
   std::vector<std::string_view> keys;
@@ -303,7 +295,7 @@ void WriteTrc(const std::filesystem::path& path, const MarkerRecording& recordin
                     "Use -1 (shortest exact) or 0..17");
   }
   for (const auto& name : recording.marker_names()) {
-    if (name.find_first_of("\t\r\n") != std::string::npos || Trim(name) != name || name.empty()) {
+    if (name.find_first_of("\t\r\n") != std::string::npos || TrimView(name) != name || name.empty()) {
       ThrowInputError(where, "marker name '" + name + "' cannot be written to a TRC file",
                       "Names must be non-empty, without tabs, newlines or surrounding spaces");
     }

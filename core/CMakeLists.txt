@@ -17,6 +17,7 @@ legtrack_add_library(core
     rig.cc
     rig_io.cc
     rigid.cc
+    text.cc
     yaml_io.cc
   PUBLIC_DEPS Eigen3::Eigen yaml-cpp Threads::Threads
   PRIVATE_DEPS OpenSSL::Crypto

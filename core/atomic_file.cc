@@ -4,7 +4,9 @@
 
 #include <atomic>
 #include <cerrno>
+#include <cstdio>
 #include <cstring>
+#include <memory>
 #include <sstream>
 
 #include "core/error.h"
@@ -80,14 +82,24 @@ void AtomicFileWriter::Commit() {
 }
 
 std::string ReadFileToString(const std::filesystem::path& path) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) {
+  // stdio in 64 KiB chunks into a reserved string: an ifstream through a stringstream cost ~10 ms
+  // per MB here, which dominated reading a C3D recording.
+  std::unique_ptr<std::FILE, int (*)(std::FILE*)> file(std::fopen(path.c_str(), "rb"), &std::fclose);
+  if (!file) {
     ThrowInputError(path.string(), std::string("cannot open for reading (") + std::strerror(errno) + ")",
                     "Check the path");
   }
-  std::ostringstream ss;
-  ss << in.rdbuf();
-  return ss.str();
+  std::string bytes;
+  std::error_code ec;
+  const auto size = std::filesystem::file_size(path, ec);
+  if (!ec) bytes.reserve(static_cast<size_t>(size));
+  char buffer[1 << 16];
+  size_t n;
+  while ((n = std::fread(buffer, 1, sizeof(buffer), file.get())) > 0) bytes.append(buffer, n);
+  if (std::ferror(file.get())) {
+    ThrowInputError(path.string(), std::string("read error (") + std::strerror(errno) + ")", "Check the file");
+  }
+  return bytes;
 }
 
 }  // namespace legtrack

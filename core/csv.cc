@@ -9,27 +9,9 @@
 
 #include "core/atomic_file.h"
 #include "core/error.h"
+#include "core/text.h"
 
 namespace legtrack {
-namespace {
-
-std::string Trim(const std::string& s) {
-  const auto b = s.find_first_not_of(" \t\r\n");
-  if (b == std::string::npos) return "";
-  const auto e = s.find_last_not_of(" \t\r\n");
-  return s.substr(b, e - b + 1);
-}
-
-std::vector<std::string> Split(const std::string& line, char delimiter) {
-  std::vector<std::string> fields;
-  std::string field;
-  std::istringstream ss(line);
-  while (std::getline(ss, field, delimiter)) fields.push_back(Trim(field));
-  if (!line.empty() && line.back() == delimiter) fields.emplace_back();
-  return fields;
-}
-
-}  // namespace
 
 int CsvTable::ColumnIndex(const std::string& name) const {
   for (size_t i = 0; i < header.size(); ++i) {
@@ -88,7 +70,7 @@ CsvTable ReadNumericCsv(const std::filesystem::path& path, const CsvReadOptions&
     const std::string trimmed = Trim(line);
     if (trimmed.empty()) continue;
     if (options.comment != 0 && trimmed[0] == options.comment) continue;
-    const auto fields = Split(trimmed, options.delimiter);
+    const auto fields = SplitTrimmed(trimmed, options.delimiter);
     const std::string where = path.string() + " line " + std::to_string(line_number);
     if (!have_header) {
       std::set<std::string> seen;

@@ -10,41 +10,9 @@
 #include "core/csv.h"
 #include "core/error.h"
 #include "core/log.h"
+#include "core/text.h"
 
 namespace legtrack {
-namespace {
-
-std::string Trim(const std::string& s) {
-  const auto b = s.find_first_not_of(" \t\r\n");
-  if (b == std::string::npos) return "";
-  const auto e = s.find_last_not_of(" \t\r\n");
-  return s.substr(b, e - b + 1);
-}
-
-// Splits on tabs when the line has any (labels may not contain tabs), else on runs of spaces.
-std::vector<std::string> SplitFields(const std::string& line) {
-  std::vector<std::string> fields;
-  if (line.find('\t') != std::string::npos) {
-    std::string field;
-    std::istringstream ss(line);
-    while (std::getline(ss, field, '\t')) {
-      const std::string t = Trim(field);
-      if (!t.empty()) fields.push_back(t);
-    }
-  } else {
-    std::istringstream ss(line);
-    std::string field;
-    while (ss >> field) fields.push_back(field);
-  }
-  return fields;
-}
-
-std::string Lower(std::string s) {
-  for (char& c : s) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
-  return s;
-}
-
-}  // namespace
 
 std::string OpenSimCoordinateName(const std::string& label) {
   if (label.empty() || label.front() != '/') return label;
@@ -120,7 +88,7 @@ OpenSimStorage ReadOpenSimStorage(const std::filesystem::path& path) {
     if (!Trim(line).empty()) break;
     line.clear();
   }
-  storage.column_labels = SplitFields(line);
+  storage.column_labels = SplitTabsOrWhitespace(line);
   if (storage.column_labels.empty()) {
     ThrowInputError(file + ":" + std::to_string(line_number), "no column labels after 'endheader'",
                     "The line after 'endheader' must name the columns (time first)");
@@ -136,7 +104,7 @@ OpenSimStorage ReadOpenSimStorage(const std::filesystem::path& path) {
   while (std::getline(in, line)) {
     ++line_number;
     if (Trim(line).empty()) continue;
-    const std::vector<std::string> fields = SplitFields(line);
+    const std::vector<std::string> fields = SplitTabsOrWhitespace(line);
     if (fields.size() != num_columns) {
       ThrowInputError(file + " line " + std::to_string(line_number),
                       "has " + std::to_string(fields.size()) + " values but the label row names " +

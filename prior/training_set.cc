@@ -12,6 +12,7 @@
 #include "core/joints.h"
 #include "core/log.h"
 #include "core/opensim_storage.h"
+#include "core/text.h"
 
 namespace legtrack {
 namespace {
@@ -22,11 +23,6 @@ std::string JoinNames(const std::vector<std::string>& names) {
   std::string out;
   for (const auto& n : names) out += (out.empty() ? "" : ", ") + n;
   return out;
-}
-
-std::string Lower(std::string s) {
-  for (char& c : s) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
-  return s;
 }
 
 const SourceModel* FindSourceModel(const std::string& name) {

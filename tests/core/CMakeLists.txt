@@ -6,6 +6,7 @@ legtrack_add_test(core_test
     progress_test.cc
     rig_io_test.cc
     rigid_test.cc
+    text_test.cc
   # OpenCV is the reference for the camera model here only; core itself is Eigen-only.
   DEPS legtrack::core opencv_core opencv_calib3d
 )
