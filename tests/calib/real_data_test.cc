@@ -5,6 +5,8 @@
 #include <opencv2/calib3d.hpp>
 #include <opencv2/core.hpp>
 
+#include <algorithm>
+#include <cmath>
 #include <cstdio>
 #include <fstream>
 #include <regex>
@@ -108,27 +110,94 @@ TEST(RealImages, KalibrAprilGridPairDecodesWithTheBorder2Family) {
   }
 }
 
-// Per-tag RMS reprojection residual of the 4 corners after an IPPE-square pose.
-std::vector<double> TagResiduals(const std::vector<TagDetection>& found, const cv::Matx33d& K, double size) {
+// The 4 corners of a square tag of side `size` in the tag's frame, in the library's corner order
+// (x right, y down as printed, z into the tag): bottom-left, bottom-right, top-right, top-left, which
+// is the order SOLVEPNP_IPPE_SQUARE wants: (-h, h), (h, h), (h, -h), (-h, -h).
+std::vector<cv::Point3d> TagCorners(double size) {
   const double h = size / 2;
-  // Library order in the tag's frame (x right, y down as printed, z into the tag): bottom-left,
-  // bottom-right, top-right, top-left; SOLVEPNP_IPPE_SQUARE wants (-h, h), (h, h), (h, -h), (-h, -h).
-  const std::vector<cv::Point3d> object = {{-h, h, 0}, {h, h, 0}, {h, -h, 0}, {-h, -h, 0}};
-  std::vector<double> residuals;
-  for (const TagDetection& d : found) {
-    std::vector<cv::Point2d> image;
-    for (const auto& c : d.corners) image.emplace_back(c.x(), c.y());
-    cv::Vec3d rvec, tvec;
-    EXPECT_TRUE(cv::solvePnP(object, image, K, cv::noArray(), rvec, tvec, false, cv::SOLVEPNP_IPPE_SQUARE));
-    std::vector<cv::Point2d> projected;
-    cv::projectPoints(object, rvec, tvec, K, cv::noArray(), projected);
-    double sum = 0;
-    for (int k = 0; k < 4; ++k) sum += cv::norm(projected[k] - image[k]) * cv::norm(projected[k] - image[k]);
-    residuals.push_back(std::sqrt(sum / 4));
-  }
-  return residuals;
+  return {{-h, h, 0}, {h, h, 0}, {h, -h, 0}, {-h, -h, 0}};
 }
 
+// RMS reprojection residual (pixels) of one tag's 4 corners under K with zero distortion, at the
+// least-squares pose: both IPPE-square solutions, each refined by Levenberg-Marquardt over the 6-DOF
+// pose, the lower kept (IPPE alone is a homography decomposition, not the least-squares pose). The
+// tag size only scales the translation, so it cannot change the residual.
+double TagResidual(const TagDetection& d, const cv::Matx33d& K, double size) {
+  const std::vector<cv::Point3d> object = TagCorners(size);
+  std::vector<cv::Point2d> image;
+  for (const auto& c : d.corners) image.emplace_back(c.x(), c.y());
+  std::vector<cv::Mat> rvecs, tvecs;
+  cv::solvePnPGeneric(object, image, K, cv::noArray(), rvecs, tvecs, false, cv::SOLVEPNP_IPPE_SQUARE);
+  EXPECT_FALSE(rvecs.empty());
+  double best = 1e300;
+  for (size_t s = 0; s < rvecs.size(); ++s) {
+    cv::solvePnPRefineLM(object, image, K, cv::noArray(), rvecs[s], tvecs[s],
+                         cv::TermCriteria(cv::TermCriteria::COUNT + cv::TermCriteria::EPS, 100, 1e-12));
+    std::vector<cv::Point2d> projected;
+    cv::projectPoints(object, rvecs[s], tvecs[s], K, cv::noArray(), projected);
+    double sum = 0;
+    for (int k = 0; k < 4; ++k) sum += std::pow(cv::norm(projected[k] - image[k]), 2);
+    best = std::min(best, std::sqrt(sum / 4));
+  }
+  return best;
+}
+
+// K with its focal lengths scaled by one factor (fx/fy ratio and principal point held, zero
+// distortion) that minimises the sum of squared corner residuals over all tags, each tag at its own
+// least-squares pose: the bundle adjustment over the factor and every tag's pose, solved as a 1-D
+// search (a scan, then golden-section) over the factor since the poses separate given it.
+cv::Matx33d RefitFocal(const std::vector<TagDetection>& tags, const cv::Matx33d& K, double size) {
+  const auto scaled = [&](double s) {
+    cv::Matx33d k = K;
+    k(0, 0) *= s;
+    k(1, 1) *= s;
+    return k;
+  };
+  const auto cost = [&](double s) {
+    double sum = 0;
+    for (const TagDetection& d : tags) sum += std::pow(TagResidual(d, scaled(s), size), 2);
+    return sum;
+  };
+  double best = 1, best_cost = cost(1);
+  for (double s = 0.4; s <= 1.6; s += 0.05) {
+    const double c = cost(s);
+    if (c < best_cost) best = s, best_cost = c;
+  }
+  const double ratio = (std::sqrt(5.0) - 1) / 2;
+  double lo = best - 0.05, hi = best + 0.05;
+  double a = hi - ratio * (hi - lo), b = lo + ratio * (hi - lo), cost_a = cost(a), cost_b = cost(b);
+  while (hi - lo > 1e-4) {
+    if (cost_a < cost_b) {
+      hi = b, b = a, cost_b = cost_a;
+      a = hi - ratio * (hi - lo), cost_a = cost(a);
+    } else {
+      lo = a, a = b, cost_a = cost_b;
+      b = lo + ratio * (hi - lo), cost_b = cost(b);
+    }
+  }
+  return scaled((lo + hi) / 2);
+}
+
+struct ResidualFigures {
+  int count = 0, over = 0;  // tags, tags above 0.5 px
+  double median = 0, worst = 0;
+};
+ResidualFigures Figures(std::vector<double> r) {
+  ResidualFigures f;
+  std::sort(r.begin(), r.end());
+  f.count = static_cast<int>(r.size());
+  f.over = static_cast<int>(r.end() - std::upper_bound(r.begin(), r.end(), 0.5));
+  f.median = r.empty() ? 0 : r[r.size() / 2];
+  f.worst = r.empty() ? 0 : r.back();
+  return f;
+}
+
+// The images are rectified (the data's SOURCES.md: zero distortion), but the K in test_info.yaml is, by Duckietown's
+// camera_info convention, the raw camera's `camera_matrix`; the rectified image has the intrinsics of
+// the `projection_matrix` P, which upstream does not give. Duckietown's default calibration has P's
+// focal 0.72-0.77 of K's. Refitting one focal length to all tags of the multiple_tags_test images
+// finds 0.66 of the given one, and drops the tags above 0.5 px from 15 of 51 to 4 (edge-line
+// refinement: 17 to 3).
 TEST(RealImages, DuckietownTagsReprojectWithinHalfAPixel) {
   REQUIRE_DATA();
   const auto dir = CalibData() / "duckietown_dt_apriltags";
@@ -138,9 +207,7 @@ TEST(RealImages, DuckietownTagsReprojectWithinHalfAPixel) {
     o.decimation = 1;  // the tags are small; upstream's settings
     o.refinement = refinement;
     TagDetector detector(TagFamily::kTag36h11, o);
-    double worst = 0, sum = 0;
-    int count = 0;
-    std::vector<double> all;
+    std::vector<double> given_all, refit_all;
     for (const char* group : {"sample_test", "multiple_tags_test"}) {
       const YamlMap m = info.RootMap().Map(group);
       const auto k = m.GetVector("K", 9);
@@ -148,28 +215,63 @@ TEST(RealImages, DuckietownTagsReprojectWithinHalfAPixel) {
       const double size = m.Get<double>("tag_size");
       std::vector<std::string> files =
           m.Has("files") ? m.Get<std::vector<std::string>>("files") : std::vector<std::string>{m.Get<std::string>("file")};
+      std::vector<TagDetection> tags;
+      std::vector<std::string> names;
       for (const auto& file : files) {
         const auto found = detector.Detect(ReadGrayImage(dir / file));
         EXPECT_GE(found.size(), 3u) << file;
-        const auto residuals = TagResiduals(found, K, size);
-        for (size_t i = 0; i < residuals.size(); ++i) {
-          const double r = residuals[i];
-          if (r > 0.5) std::cout << "  " << file << " tag " << found[i].id << ": residual " << r << " px\n";
-          all.push_back(r);
-          worst = std::max(worst, r);
-          sum += r;
-          ++count;
+        for (const auto& d : found) names.push_back(file + " tag " + std::to_string(d.id));
+        tags.insert(tags.end(), found.begin(), found.end());
+      }
+      const cv::Matx33d refit = RefitFocal(tags, K, size);
+      std::vector<double> given, refitted;
+      for (size_t i = 0; i < tags.size(); ++i) {
+        given.push_back(TagResidual(tags[i], K, size));
+        refitted.push_back(TagResidual(tags[i], refit, size));
+        if (given.back() > 0.5 || refitted.back() > 0.5) {
+          std::cout << "  " << names[i] << ": residual " << given.back() << " px (given K), " << refitted.back()
+                    << " px (refit focal)\n";
         }
       }
+      const ResidualFigures g = Figures(given), r = Figures(refitted);
+      std::cout << "refinement " << CornerRefinementToString(refinement) << ", " << group << ": " << g.count
+                << " tags; given K (f " << K(0, 0) << "): " << g.over << " above 0.5 px, median " << g.median
+                << ", worst " << g.worst << " px; refit focal " << refit(0, 0) << " (" << refit(0, 0) / K(0, 0)
+                << " of the given): " << r.over << " above 0.5 px, median " << r.median << ", worst " << r.worst
+                << " px\n";
+      if (std::string(group) == "multiple_tags_test") {
+        // The focal length of the rectified images is about 2/3 of the given (raw camera) one, and
+        // with it most of the tags that miss 0.5 px under the given K meet it.
+        EXPECT_GT(refit(0, 0) / K(0, 0), 0.6);
+        EXPECT_LT(refit(0, 0) / K(0, 0), 0.72);
+        EXPECT_LE(r.over, 4);
+        EXPECT_LE(r.median, 0.5 * g.median);
+      }
+      given_all.insert(given_all.end(), given.begin(), given.end());
+      refit_all.insert(refit_all.end(), refitted.begin(), refitted.end());
     }
-    std::cout << "refinement " << CornerRefinementToString(refinement) << ": " << count
-              << " tags, mean residual " << sum / count << " px, worst " << worst << " px\n";
-    // KNOWN GAP: the goal is every tag <= 0.5 px. Measured: the median tag meets it, but 16 of 56
-    // tags exceed it (worst 3.8 px, large tags near the image border of the rectified images), with
-    // or without refinement; unresolved whether the given K or the rectification is the cause.
-    std::sort(all.begin(), all.end());
-    EXPECT_LE(all[all.size() / 2], 0.5);
-    EXPECT_LE(worst, 4.0);
+    const ResidualFigures g = Figures(given_all), r = Figures(refit_all);
+    std::cout << "refinement " << CornerRefinementToString(refinement) << ": " << g.count << " tags; given K: "
+              << g.over << " above 0.5 px, median " << g.median << ", worst " << g.worst << " px; refit focal: "
+              << r.over << " above 0.5 px, median " << r.median << ", worst " << r.worst << " px\n";
+    // SHORTFALL: the target is every tag <= 0.5 px under the given K. Measured (least-squares pose
+    // per tag; refinement none / edgelines): 16 / 18 of 56 tags above 0.5 px, median 0.26 / 0.23 px,
+    // worst 3.57 / 3.60 px (test_image_multiple_07 tags 198 and 85, 81 and 105 px wide). Cause: the
+    // given K is the raw camera's, not the rectified images' (see above): the residual grows with the
+    // tag's size in the image, and it barely moves with our pixel convention (+0.5 px shift: < 0.001
+    // px), the tag size (not at all) or a 0.5 px bias of every edge (< 0.07 px). With the refit focal
+    // 5 / 4 tags stay above 0.5 px: test_image_multiple_07 tag 85 (2.1 px; two of its edges bow by 1.9
+    // and 0.8 px: a bent card), 07 tag 198 (0.85 px), 09 tag 22 (0.67 / 0.51 px; one edge bows by 0.6
+    // px), without refinement 09 tag 58 (0.57 px), and test_image tag 318 (0.66 / 0.62 px; all four
+    // edges bow away from the image centre by 0.14-0.46 px: left-over distortion in that corner). No
+    // single pinhole + distortion model (fx fy cx cy k1 k2 p1 p2) fitted to all tags brings every tag
+    // below 0.5 px.
+    EXPECT_LE(g.over, 18);
+    EXPECT_LE(g.median, 0.3);
+    EXPECT_LE(g.worst, 3.7);
+    EXPECT_LE(r.over, 5);
+    EXPECT_LE(r.median, 0.1);
+    EXPECT_LE(r.worst, 2.3);
   }
 }
 
