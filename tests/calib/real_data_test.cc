@@ -2,10 +2,13 @@
 // detection run over image folders.
 #include <gtest/gtest.h>
 
+#include <Eigen/Cholesky>
+
 #include <opencv2/calib3d.hpp>
 #include <opencv2/core.hpp>
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <cstdio>
 #include <fstream>
@@ -178,6 +181,97 @@ cv::Matx33d RefitFocal(const std::vector<TagDetection>& tags, const cv::Matx33d&
   return scaled((lo + hi) / 2);
 }
 
+// Pixels on the edge of a rectified image's valid region: not black, next to the black (exactly 0)
+// region connected to the image frame, which is where the remapping found no raw pixel.
+std::vector<Eigen::Vector2d> ValidRegionBoundary(const GrayImage& image) {
+  const int w = image.width, h = image.height;
+  std::vector<uint8_t> outside(static_cast<size_t>(w) * h, 0);
+  std::vector<std::pair<int, int>> stack;
+  const auto visit = [&](int x, int y) {
+    if (x < 0 || y < 0 || x >= w || y >= h || outside[y * w + x] || image.at(x, y) != 0) return;
+    outside[y * w + x] = 1;
+    stack.emplace_back(x, y);
+  };
+  for (int x = 0; x < w; ++x) visit(x, 0), visit(x, h - 1);
+  for (int y = 0; y < h; ++y) visit(0, y), visit(w - 1, y);
+  while (!stack.empty()) {
+    const auto [x, y] = stack.back();
+    stack.pop_back();
+    visit(x + 1, y), visit(x - 1, y), visit(x, y + 1), visit(x, y - 1);
+  }
+  std::vector<Eigen::Vector2d> boundary;
+  for (int y = 1; y + 1 < h; ++y) {
+    for (int x = 1; x + 1 < w; ++x) {
+      if (outside[y * w + x]) continue;
+      if (outside[y * w + x - 1] || outside[y * w + x + 1] || outside[(y - 1) * w + x] || outside[(y + 1) * w + x]) {
+        boundary.emplace_back(x, y);
+      }
+    }
+  }
+  return boundary;
+}
+
+// How a rectified image was made from a raw one with camera matrix K: its own intrinsics P (fx fy cx
+// cy) and the raw distortion D (k1 k2 p1 p2 k3, OpenCV's model). The valid region's boundary pixels,
+// taken through P^-1, D and K, must land on the raw image's border; the fit minimises a Cauchy loss
+// (scale 1 px, against scene pixels that are black too) of that distance by Levenberg-Marquardt with
+// numerical derivatives. With fix_p, P stays K (the rectified image has the given intrinsics).
+struct RectificationFit {
+  cv::Matx33d P;
+  double median_px = 0, p90_px = 0;  // distance of a mapped boundary pixel from the raw border
+};
+RectificationFit FitRectification(const std::vector<Eigen::Vector2d>& boundary, const cv::Matx33d& K, int width,
+                                  int height, bool fix_p) {
+  using Vec9 = Eigen::Matrix<double, 9, 1>;  // k1 k2 p1 p2 k3 fx fy cx cy
+  const auto distances = [&](const Vec9& q) {
+    Eigen::VectorXd d(boundary.size());
+    for (size_t i = 0; i < boundary.size(); ++i) {
+      const double x = (boundary[i].x() - q[7]) / q[5], y = (boundary[i].y() - q[8]) / q[6], r2 = x * x + y * y;
+      const double radial = 1 + q[0] * r2 + q[1] * r2 * r2 + q[4] * r2 * r2 * r2;
+      const double xd = x * radial + 2 * q[2] * x * y + q[3] * (r2 + 2 * x * x);
+      const double yd = y * radial + q[2] * (r2 + 2 * y * y) + 2 * q[3] * x * y;
+      const double u = K(0, 0) * xd + K(0, 2), v = K(1, 1) * yd + K(1, 2);
+      d[i] = std::min(
+          {std::abs(u + 0.5), std::abs(u - (width - 0.5)), std::abs(v + 0.5), std::abs(v - (height - 0.5))});
+    }
+    return d;
+  };
+  const auto cost = [](const Eigen::VectorXd& d) { return d.array().square().log1p().sum(); };
+  Vec9 q;
+  q << -0.2, 0, 0, 0, 0, K(0, 0), K(1, 1), K(0, 2), K(1, 2);
+  const int n = fix_p ? 5 : 9;
+  double lambda = 1e-3;
+  for (int iteration = 0; iteration < 200 && lambda < 1e12; ++iteration) {
+    const Eigen::VectorXd d = distances(q);
+    // Iteratively reweighted: the Cauchy loss as weighted least squares at the current distances.
+    const Eigen::VectorXd weight = (1.0 / (1.0 + d.array().square())).sqrt().matrix();
+    Eigen::MatrixXd J(d.size(), n);
+    for (int j = 0; j < n; ++j) {
+      Vec9 step = q;
+      const double e = 1e-7 * std::max(1.0, std::abs(q[j]));
+      step[j] += e;
+      J.col(j) = weight.asDiagonal() * ((distances(step) - d) / e);
+    }
+    const Eigen::MatrixXd JtJ = J.transpose() * J;
+    const Eigen::VectorXd Jtd = J.transpose() * weight.cwiseProduct(d);
+    const double current = cost(d);
+    for (; lambda < 1e12; lambda *= 10) {
+      Eigen::MatrixXd A = JtJ;
+      A.diagonal() *= 1 + lambda;
+      Vec9 next = q;
+      next.head(n) -= A.ldlt().solve(Jtd);
+      if (cost(distances(next)) < current) {
+        q = next;
+        lambda *= 0.3;
+        break;
+      }
+    }
+  }
+  Eigen::VectorXd d = distances(q);
+  std::sort(d.data(), d.data() + d.size());
+  return {cv::Matx33d(q[5], 0, q[7], 0, q[6], q[8], 0, 0, 1), d[d.size() / 2], d[d.size() * 9 / 10]};
+}
+
 struct ResidualFigures {
   int count = 0, over = 0;  // tags, tags above 0.5 px
   double median = 0, worst = 0;
@@ -192,86 +286,141 @@ ResidualFigures Figures(std::vector<double> r) {
   return f;
 }
 
-// The images are rectified (the data's SOURCES.md: zero distortion), but the K in test_info.yaml is, by Duckietown's
-// camera_info convention, the raw camera's `camera_matrix`; the rectified image has the intrinsics of
-// the `projection_matrix` P, which upstream does not give. Duckietown's default calibration has P's
-// focal 0.72-0.77 of K's. Refitting one focal length to all tags of the multiple_tags_test images
-// finds 0.66 of the given one, and drops the tags above 0.5 px from 15 of 51 to 4 (edge-line
-// refinement: 17 to 3).
+struct DuckietownGroup {
+  std::string name;
+  cv::Matx33d K;  // as given
+  double tag_size = 0;
+  std::vector<std::string> files;
+  cv::Matx33d P;  // the rectified images' intrinsics from their valid-region boundaries (median)
+};
+
+// The image groups of test_info.yaml, each with the intrinsics its images' black borders show.
+std::vector<DuckietownGroup> DuckietownGroups(const std::filesystem::path& dir) {
+  const YamlFile info = YamlFile::Load(dir / "test_info.yaml");
+  std::vector<DuckietownGroup> groups;
+  for (const char* name : {"sample_test", "multiple_tags_test"}) {
+    const YamlMap m = info.RootMap().Map(name);
+    DuckietownGroup g;
+    g.name = name;
+    const auto k = m.GetVector("K", 9);
+    g.K = cv::Matx33d(k[0], k[1], k[2], k[3], k[4], k[5], k[6], k[7], k[8]);
+    g.tag_size = m.Get<double>("tag_size");
+    g.files = m.Has("files") ? m.Get<std::vector<std::string>>("files")
+                             : std::vector<std::string>{m.Get<std::string>("file")};
+    std::array<std::vector<double>, 4> p;  // fx fy cx cy per image
+    for (const auto& file : g.files) {
+      const GrayImage image = ReadGrayImage(dir / file);
+      const auto boundary = ValidRegionBoundary(image);
+      const RectificationFit as_given = FitRectification(boundary, g.K, image.width, image.height, true);
+      const RectificationFit fit = FitRectification(boundary, g.K, image.width, image.height, false);
+      std::cout << "  " << file << ": " << boundary.size() << " boundary pixels; P = given K: median "
+                << as_given.median_px << ", 90% " << as_given.p90_px << " px off the raw border; P free: median "
+                << fit.median_px << ", 90% " << fit.p90_px << " px, fx "
+                << fit.P(0, 0) << " fy " << fit.P(1, 1) << " cx " << fit.P(0, 2) << " cy " << fit.P(1, 2) << " ("
+                << fit.P(0, 0) / g.K(0, 0) << " of the given fx)\n";
+      // No distortion maps the border onto the raw frame with P = K (90% of the boundary: 16-23 px
+      // off); with P free one does (k1 about -0.27, k2 0.05: a typical Duckiebot lens), and its focal
+      // length is 2/3 of the given one (Duckietown's default calibration: 0.72 / 0.77).
+      EXPECT_GT(as_given.median_px, 1.5) << file;
+      EXPECT_GT(as_given.p90_px, 10) << file;
+      EXPECT_LT(fit.median_px, 0.5) << file;
+      EXPECT_GT(fit.P(0, 0) / g.K(0, 0), 0.63) << file;
+      EXPECT_LT(fit.P(0, 0) / g.K(0, 0), 0.70) << file;
+      p[0].push_back(fit.P(0, 0)), p[1].push_back(fit.P(1, 1));
+      p[2].push_back(fit.P(0, 2)), p[3].push_back(fit.P(1, 2));
+    }
+    const auto median = [](std::vector<double> v) {
+      std::nth_element(v.begin(), v.begin() + v.size() / 2, v.end());
+      return v[v.size() / 2];
+    };
+    g.P = cv::Matx33d(median(p[0]), 0, median(p[2]), 0, median(p[1]), median(p[3]), 0, 0, 1);
+    groups.push_back(g);
+  }
+  return groups;
+}
+
+// The images are rectified (the data's SOURCES.md: zero distortion), but the K in test_info.yaml is,
+// by Duckietown's camera_info convention, the raw camera's `camera_matrix`; the rectified image has
+// the intrinsics of the `projection_matrix` P, which upstream does not give. Two independent
+// measurements of P agree: the black border of every image (the raw image's frame seen through the
+// rectification; DuckietownGroups) and one focal length refit to all tags of the multiple_tags_test
+// images: both 0.66 of the given focal length.
 TEST(RealImages, DuckietownTagsReprojectWithinHalfAPixel) {
   REQUIRE_DATA();
   const auto dir = CalibData() / "duckietown_dt_apriltags";
-  const YamlFile info = YamlFile::Load(dir / "test_info.yaml");
+  const std::vector<DuckietownGroup> groups = DuckietownGroups(dir);
   for (CornerRefinement refinement : {CornerRefinement::kNone, CornerRefinement::kEdgeLines}) {
     DetectorOptions o;
     o.decimation = 1;  // the tags are small; upstream's settings
     o.refinement = refinement;
     TagDetector detector(TagFamily::kTag36h11, o);
-    std::vector<double> given_all, refit_all;
-    for (const char* group : {"sample_test", "multiple_tags_test"}) {
-      const YamlMap m = info.RootMap().Map(group);
-      const auto k = m.GetVector("K", 9);
-      const cv::Matx33d K(k[0], k[1], k[2], k[3], k[4], k[5], k[6], k[7], k[8]);
-      const double size = m.Get<double>("tag_size");
-      std::vector<std::string> files =
-          m.Has("files") ? m.Get<std::vector<std::string>>("files") : std::vector<std::string>{m.Get<std::string>("file")};
+    std::vector<double> given_all, refit_all, border_all;
+    for (const DuckietownGroup& group : groups) {
       std::vector<TagDetection> tags;
       std::vector<std::string> names;
-      for (const auto& file : files) {
+      for (const auto& file : group.files) {
         const auto found = detector.Detect(ReadGrayImage(dir / file));
         EXPECT_GE(found.size(), 3u) << file;
         for (const auto& d : found) names.push_back(file + " tag " + std::to_string(d.id));
         tags.insert(tags.end(), found.begin(), found.end());
       }
-      const cv::Matx33d refit = RefitFocal(tags, K, size);
-      std::vector<double> given, refitted;
+      const cv::Matx33d refit = RefitFocal(tags, group.K, group.tag_size);
+      std::vector<double> given, refitted, border;
       for (size_t i = 0; i < tags.size(); ++i) {
-        given.push_back(TagResidual(tags[i], K, size));
-        refitted.push_back(TagResidual(tags[i], refit, size));
-        if (given.back() > 0.5 || refitted.back() > 0.5) {
+        given.push_back(TagResidual(tags[i], group.K, group.tag_size));
+        refitted.push_back(TagResidual(tags[i], refit, group.tag_size));
+        border.push_back(TagResidual(tags[i], group.P, group.tag_size));
+        if (given.back() > 0.5 || refitted.back() > 0.5 || border.back() > 0.5) {
           std::cout << "  " << names[i] << ": residual " << given.back() << " px (given K), " << refitted.back()
-                    << " px (refit focal)\n";
+                    << " px (refit focal), " << border.back() << " px (border P)\n";
         }
       }
-      const ResidualFigures g = Figures(given), r = Figures(refitted);
-      std::cout << "refinement " << CornerRefinementToString(refinement) << ", " << group << ": " << g.count
-                << " tags; given K (f " << K(0, 0) << "): " << g.over << " above 0.5 px, median " << g.median
-                << ", worst " << g.worst << " px; refit focal " << refit(0, 0) << " (" << refit(0, 0) / K(0, 0)
+      const ResidualFigures g = Figures(given), r = Figures(refitted), b = Figures(border);
+      std::cout << "refinement " << CornerRefinementToString(refinement) << ", " << group.name << ": " << g.count
+                << " tags; given K (f " << group.K(0, 0) << "): " << g.over << " above 0.5 px, median " << g.median
+                << ", worst " << g.worst << " px; refit focal " << refit(0, 0) << " (" << refit(0, 0) / group.K(0, 0)
                 << " of the given): " << r.over << " above 0.5 px, median " << r.median << ", worst " << r.worst
-                << " px\n";
-      if (std::string(group) == "multiple_tags_test") {
-        // The focal length of the rectified images is about 2/3 of the given (raw camera) one, and
-        // with it most of the tags that miss 0.5 px under the given K meet it.
-        EXPECT_GT(refit(0, 0) / K(0, 0), 0.6);
-        EXPECT_LT(refit(0, 0) / K(0, 0), 0.72);
+                << " px; border P (f " << group.P(0, 0) << "): " << b.over << " above 0.5 px, median " << b.median
+                << ", worst " << b.worst << " px\n";
+      if (group.name == "multiple_tags_test") {
+        // The tags alone (51 of them; the sample's 5 do not pin the focal length) find the border's
+        // focal length, and with it most of the tags that miss 0.5 px under the given K meet it.
+        EXPECT_NEAR(refit(0, 0) / group.P(0, 0), 1, 0.03);
         EXPECT_LE(r.over, 4);
+        EXPECT_LE(b.over, 4);
         EXPECT_LE(r.median, 0.5 * g.median);
       }
       given_all.insert(given_all.end(), given.begin(), given.end());
       refit_all.insert(refit_all.end(), refitted.begin(), refitted.end());
+      border_all.insert(border_all.end(), border.begin(), border.end());
     }
-    const ResidualFigures g = Figures(given_all), r = Figures(refit_all);
+    const ResidualFigures g = Figures(given_all), r = Figures(refit_all), b = Figures(border_all);
     std::cout << "refinement " << CornerRefinementToString(refinement) << ": " << g.count << " tags; given K: "
               << g.over << " above 0.5 px, median " << g.median << ", worst " << g.worst << " px; refit focal: "
-              << r.over << " above 0.5 px, median " << r.median << ", worst " << r.worst << " px\n";
+              << r.over << " above 0.5 px, median " << r.median << ", worst " << r.worst << " px; border P: "
+              << b.over << " above 0.5 px, median " << b.median << ", worst " << b.worst << " px\n";
     // SHORTFALL: the target is every tag <= 0.5 px under the given K. Measured (least-squares pose
     // per tag; refinement none / edgelines): 16 / 18 of 56 tags above 0.5 px, median 0.26 / 0.23 px,
     // worst 3.57 / 3.60 px (test_image_multiple_07 tags 198 and 85, 81 and 105 px wide). Cause: the
     // given K is the raw camera's, not the rectified images' (see above): the residual grows with the
     // tag's size in the image, and it barely moves with our pixel convention (+0.5 px shift: < 0.001
-    // px), the tag size (not at all) or a 0.5 px bias of every edge (< 0.07 px). With the refit focal
-    // 5 / 4 tags stay above 0.5 px: test_image_multiple_07 tag 85 (2.1 px; two of its edges bow by 1.9
-    // and 0.8 px: a bent card), 07 tag 198 (0.85 px), 09 tag 22 (0.67 / 0.51 px; one edge bows by 0.6
-    // px), without refinement 09 tag 58 (0.57 px), and test_image tag 318 (0.66 / 0.62 px; all four
-    // edges bow away from the image centre by 0.14-0.46 px: left-over distortion in that corner). No
-    // single pinhole + distortion model (fx fy cx cy k1 k2 p1 p2) fitted to all tags brings every tag
-    // below 0.5 px.
+    // px), the tag size (not at all) or a 0.5 px bias of every edge (< 0.07 px). Under the border's P
+    // 5 / 3 tags stay above 0.5 px (the refit focal: 5 / 4): test_image_multiple_07 tag 85 (2.2 px;
+    // two of its edges bow by 1.9 and 0.8 px: the card is visibly curled), 07 tag 198 (0.8 px), 09 tag
+    // 22 (0.60 / 0.45 px; a card overhanging its stand, one edge bows by 0.6 px), without refinement
+    // 09 tag 58 (0.58 px), and test_image tag 318 (0.68 / 0.63 px; dark, blurred, all four edges bow
+    // away from the image centre by 0.14-0.46 px). No single pinhole + distortion model (fx fy cx cy
+    // k1 k2 p1 p2) fitted to all tags brings every tag below 0.5 px: what is left is the tags' own
+    // shape, not the camera model.
     EXPECT_LE(g.over, 18);
     EXPECT_LE(g.median, 0.3);
     EXPECT_LE(g.worst, 3.7);
     EXPECT_LE(r.over, 5);
     EXPECT_LE(r.median, 0.1);
     EXPECT_LE(r.worst, 2.3);
+    EXPECT_LE(b.over, 5);
+    EXPECT_LE(b.median, 0.1);
+    EXPECT_LE(b.worst, 2.3);
   }
 }
 
