@@ -272,6 +272,66 @@ RectificationFit FitRectification(const std::vector<Eigen::Vector2d>& boundary, 
   return {cv::Matx33d(q[5], 0, q[7], 0, q[6], q[8], 0, 0, 1), d[d.size() / 2], d[d.size() * 9 / 10]};
 }
 
+// How far a tag departs from a plane, whatever the camera: the homography of its 4 corners predicts
+// every boundary between a black and a white cell inside it (8 x 8 cells inside the detection
+// corners for tag36h11); the RMS distance (pixels) of the mid-level crossings found along the cell
+// rows and columns from those predictions. Flat tags: 0.1-0.2 px. Tags under 30 px are skipped
+// (returns a negative value): the cells are too blurred there.
+double PlanarityRms(const GrayImage& image, const TagDetection& d) {
+  if ((d.corners[1] - d.corners[0]).norm() < 30) return -1;
+  // Cell coordinates (u right, v down, [0, 8]) of the library's corners: bottom-left, bottom-right,
+  // top-right, top-left.
+  const std::vector<cv::Point2d> cells = {{0, 8}, {8, 8}, {8, 0}, {0, 0}};
+  std::vector<cv::Point2d> pixels;
+  for (const auto& c : d.corners) pixels.emplace_back(c.x(), c.y());
+  const cv::Matx33d H(cv::findHomography(cells, pixels));
+  const auto pixel = [&](double u, double v) {
+    const cv::Vec3d p = H * cv::Vec3d(u, v, 1);
+    return Eigen::Vector2d(p[0] / p[2], p[1] / p[2]);
+  };
+  const auto sample = [&](const Eigen::Vector2d& p) {  // bilinear
+    const int x = static_cast<int>(std::floor(p.x())), y = static_cast<int>(std::floor(p.y()));
+    const double fx = p.x() - x, fy = p.y() - y;
+    return (1 - fy) * ((1 - fx) * image.at(x, y) + fx * image.at(x + 1, y)) +
+           fy * ((1 - fx) * image.at(x, y + 1) + fx * image.at(x + 1, y + 1));
+  };
+  double value[8][8], lo = 1e300, hi = -1e300;  // [v][u] at the cell centres
+  for (int v = 0; v < 8; ++v) {
+    for (int u = 0; u < 8; ++u) {
+      value[v][u] = sample(pixel(u + 0.5, v + 0.5));
+      lo = std::min(lo, value[v][u]), hi = std::max(hi, value[v][u]);
+    }
+  }
+  const double threshold = (lo + hi) / 2;
+  double sum = 0;
+  int count = 0;
+  for (int across_u = 0; across_u < 2; ++across_u) {
+    for (int j = 1; j < 8; ++j) {    // the boundary line u = j (or v = j)
+      for (int i = 0; i < 8; ++i) {  // at v = i + 0.5 (or u = i + 0.5)
+        const auto at = [&](double t) { return across_u ? pixel(j + t, i + 0.5) : pixel(i + 0.5, j + t); };
+        const bool before = (across_u ? value[i][j - 1] : value[j - 1][i]) > threshold;
+        const bool after = (across_u ? value[i][j] : value[j][i]) > threshold;
+        if (before == after) continue;
+        std::vector<double> profile;
+        for (int k = -45; k <= 45; ++k) profile.push_back(sample(at(0.01 * k)));
+        const double mid = 0.5 * (*std::min_element(profile.begin(), profile.end()) +
+                                  *std::max_element(profile.begin(), profile.end()));
+        double crossing = 1e300;  // in cells, nearest to the predicted boundary
+        for (size_t k = 0; k + 1 < profile.size(); ++k) {
+          const double a = profile[k] - mid, b = profile[k + 1] - mid;
+          if ((a < 0) == (b < 0) || a == b) continue;
+          const double t = 0.01 * (static_cast<double>(k) - 45 + a / (a - b));
+          if (std::abs(t) < std::abs(crossing)) crossing = t;
+        }
+        if (crossing > 1e299) continue;
+        sum += (at(crossing) - at(0)).squaredNorm();
+        ++count;
+      }
+    }
+  }
+  return count > 0 ? std::sqrt(sum / count) : -1;
+}
+
 struct ResidualFigures {
   int count = 0, over = 0;  // tags, tags above 0.5 px
   double median = 0, worst = 0;
@@ -355,13 +415,22 @@ TEST(RealImages, DuckietownTagsReprojectWithinHalfAPixel) {
     o.refinement = refinement;
     TagDetector detector(TagFamily::kTag36h11, o);
     std::vector<double> given_all, refit_all, border_all;
+    // Planarity above this (px) is a bent tag: flat ones measure 0.08-0.22 (09 tags 144 and 24: 0.29-0.40),
+    // the bent ones 0.47-1.6, their interior cell boundaries bowed up to 0.07-0.16 cells in the middle.
+    constexpr double kBent = 0.45;
+    int bent_over = 0, flat_over = 0, small_over = 0;
     for (const DuckietownGroup& group : groups) {
       std::vector<TagDetection> tags;
       std::vector<std::string> names;
+      std::vector<double> planarity;
       for (const auto& file : group.files) {
-        const auto found = detector.Detect(ReadGrayImage(dir / file));
+        const GrayImage image = ReadGrayImage(dir / file);
+        const auto found = detector.Detect(image);
         EXPECT_GE(found.size(), 3u) << file;
-        for (const auto& d : found) names.push_back(file + " tag " + std::to_string(d.id));
+        for (const auto& d : found) {
+          names.push_back(file + " tag " + std::to_string(d.id));
+          planarity.push_back(PlanarityRms(image, d));
+        }
         tags.insert(tags.end(), found.begin(), found.end());
       }
       const cv::Matx33d refit = RefitFocal(tags, group.K, group.tag_size);
@@ -372,7 +441,16 @@ TEST(RealImages, DuckietownTagsReprojectWithinHalfAPixel) {
         border.push_back(TagResidual(tags[i], group.P, group.tag_size));
         if (given.back() > 0.5 || refitted.back() > 0.5 || border.back() > 0.5) {
           std::cout << "  " << names[i] << ": residual " << given.back() << " px (given K), " << refitted.back()
-                    << " px (refit focal), " << border.back() << " px (border P)\n";
+                    << " px (refit focal), " << border.back() << " px (border P); planarity " << planarity[i]
+                    << " px\n";
+        }
+        // The tags that miss 0.5 px under the border P are bent, but for two: test_image tag 318
+        // (26-34 px; its 1-cell white ring has the black road mat right outside it, blurred into it)
+        // and, without refinement, test_image_multiple_09 tag 58 (24 px, too small to measure).
+        if (border.back() > 0.5) {
+          if (planarity[i] > kBent) ++bent_over;
+          else if (planarity[i] >= 0) ++flat_over;
+          else ++small_over;
         }
       }
       const ResidualFigures g = Figures(given), r = Figures(refitted), b = Figures(border);
@@ -405,13 +483,12 @@ TEST(RealImages, DuckietownTagsReprojectWithinHalfAPixel) {
     // given K is the raw camera's, not the rectified images' (see above): the residual grows with the
     // tag's size in the image, and it barely moves with our pixel convention (+0.5 px shift: < 0.001
     // px), the tag size (not at all) or a 0.5 px bias of every edge (< 0.07 px). Under the border's P
-    // 5 / 3 tags stay above 0.5 px (the refit focal: 5 / 4): test_image_multiple_07 tag 85 (2.2 px;
-    // two of its edges bow by 1.9 and 0.8 px: the card is visibly curled), 07 tag 198 (0.8 px), 09 tag
-    // 22 (0.60 / 0.45 px; a card overhanging its stand, one edge bows by 0.6 px), without refinement
-    // 09 tag 58 (0.58 px), and test_image tag 318 (0.68 / 0.63 px; dark, blurred, all four edges bow
-    // away from the image centre by 0.14-0.46 px). No single pinhole + distortion model (fx fy cx cy
-    // k1 k2 p1 p2) fitted to all tags brings every tag below 0.5 px: what is left is the tags' own
-    // shape, not the camera model.
+    // 5 / 3 tags stay above 0.5 px (the refit focal: 5 / 4), and they are not flat: 07 tag 85 (2.2 px,
+    // planarity 1.6 px, a visibly curled card), 07 tag 198 (0.8 px, planarity 0.47 px), 09 tag 22 (0.60
+    // px without refinement, planarity 0.76 px; a card overhanging its stand), but for test_image tag
+    // 318 (0.68 / 0.63 px, planarity 0.18 px: dark, blurred, a narrow white ring) and, without
+    // refinement, 09 tag 58 (0.58 px, 24 px wide). No single pinhole + distortion model (fx fy cx cy k1
+    // k2 p1 p2) fitted to all tags brings every tag below 0.5 px: what is left is the tags' own shape.
     EXPECT_LE(g.over, 18);
     EXPECT_LE(g.median, 0.3);
     EXPECT_LE(g.worst, 3.7);
@@ -419,6 +496,9 @@ TEST(RealImages, DuckietownTagsReprojectWithinHalfAPixel) {
     EXPECT_LE(r.median, 0.1);
     EXPECT_LE(r.worst, 2.3);
     EXPECT_LE(b.over, 5);
+    EXPECT_GE(bent_over, 2);
+    EXPECT_LE(flat_over, 1);
+    EXPECT_LE(small_over, 1);
     EXPECT_LE(b.median, 0.1);
     EXPECT_LE(b.worst, 2.3);
   }
