@@ -15,6 +15,7 @@
 #include <string>
 
 #include "core/csv.h"
+#include "prior/kernel_sum.h"
 #include "prior/kernel_width.h"
 #include "prior/parzen_prior.h"
 #include "prior/prior_file.h"
@@ -99,6 +100,32 @@ void BM_Batch(benchmark::State& state) {
   state.SetLabel(DensitySearchToString(prior.search()));
 }
 
+// The block kernel sum alone (prior/kernel_sum.h) with a given instruction set: range(1) 0 portable,
+// 1 AVX2 (skipped where the CPU lacks it), range(2) 1 culled / 0 all blocks; reports the share of
+// samples in the summed blocks.
+void BM_KernelSum(benchmark::State& state) {
+  const Fixture& data = Data(static_cast<int>(state.range(0)));
+  const auto set = state.range(1) == 1 ? internal::KernelInstructionSet::kAvx2 : internal::KernelInstructionSet::kPortable;
+  if (!internal::KernelInstructionSetAvailable(set)) {
+    state.SkipWithError("instruction set not available");
+    return;
+  }
+  const internal::KernelBlocks blocks(data.set.samples.data(), 12, data.set.num_samples(), data.sigma, 1e-9);
+  const bool cull = state.range(2) == 1;
+  internal::KernelSumResult result;
+  int q = 0;
+  double summed = 0.0;
+  for (auto _ : state) {
+    internal::SumKernelsWith(set, blocks.layout(), data.queries.col(q).data(), cull, true, &result);
+    benchmark::DoNotOptimize(result);
+    summed += result.blocks_summed;
+    q = (q + 1) % kNumQueries;
+  }
+  state.counters["samples_summed"] =
+      summed / state.iterations() * blocks.layout().stride / data.set.num_samples();
+  state.SetLabel(internal::KernelInstructionSetToString(set));
+}
+
 // The paper's sigma: exact max nearest-neighbour distance (FLANN KDTreeSingleIndex).
 void BM_Sigma(benchmark::State& state) {
   const Fixture& data = Data(static_cast<int>(state.range(0)));
@@ -119,6 +146,7 @@ BENCHMARK(BM_LogDensityAndGradient)
     ->ArgsProduct({{480, 1000, 2000, 10000, 100000}, {0, 1, 3}})
     ->Unit(benchmark::kMicrosecond);
 BENCHMARK(BM_LogDensity)->ArgsProduct({{480, 10000, 100000}, {2}})->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_KernelSum)->ArgsProduct({{480, 10000, 100000}, {0, 1}, {0, 1}})->Unit(benchmark::kMicrosecond);
 BENCHMARK(BM_Batch)->Arg(480)->Arg(10000)->Arg(100000)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_Sigma)->Arg(480)->Arg(10000)->Arg(100000)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_Construct)->Arg(480)->Arg(10000)->Arg(100000)->Unit(benchmark::kMillisecond);

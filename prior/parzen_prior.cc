@@ -13,15 +13,11 @@
 
 #include "core/csv.h"
 #include "core/error.h"
-#include "prior/vector_exp.h"
+#include "prior/kernel_sum.h"
 
 namespace legtrack {
 namespace {
 
-constexpr int kBlock = 128;
-// Kernel terms below exp(-kSkipExponent) of the running maximum are skipped in brute force.
-constexpr double kSkipExponent = 60.0;
-const double kSkipWeight = std::exp(-kSkipExponent);
 constexpr double kNegativeInfinity = -std::numeric_limits<double>::infinity();
 
 // Running log-sum-exp of the kernel exponents e_i = -|s_i - x|^2 / (2 sigma^2), with the weighted
@@ -126,8 +122,7 @@ std::string ModeSearchSummary::BriefReport() const {
 struct ParzenPrior::Impl {
   std::vector<std::string> joint_names;
   std::vector<int> joint_indices;
-  Eigen::MatrixXd samples;           // d x N, column-major: sample i contiguous
-  std::vector<double> by_dimension;  // d x N row-major: coordinate k of all samples contiguous
+  Eigen::MatrixXd samples;  // d x N, column-major: sample i contiguous
   int d = 0;
   int n = 0;
   double sigma = 0.0;
@@ -137,137 +132,15 @@ struct ParzenPrior::Impl {
   DensitySearch search = DensitySearch::kBruteForce;
   std::unique_ptr<flann::KDTreeSingleIndex<flann::L2<double>>> index;
   double log_n_over_tol = 0.0;
-  // kBlockCulled: by_dimension holds the samples in `permutation` order, cut into blocks.
-  std::vector<int> permutation;
-  std::vector<int> block_start, block_size;
-  std::vector<double> block_centre;  // num_blocks x d
-  std::vector<double> block_radius;
+  // kBruteForce and kBlockCulled: the samples in blocks (kernel_sum.h).
+  std::unique_ptr<internal::KernelBlocks> blocks;
 
-  void BruteForce(const double* x, bool want_shift, KernelSum* s) const {
-    for (int start = 0; start < n; start += kBlock) ProcessRange(x, start, std::min(kBlock, n - start), want_shift, s);
-  }
-
-  // Adds the kernels of samples [start, start + b) of `by_dimension` (b <= kBlock).
-  void ProcessRange(const double* x, int start, int b, bool want_shift, KernelSum* s) const {
-    alignas(64) double d2[kBlock];
-    alignas(64) double w[kBlock];
-    {
-      for (int i = 0; i < b; ++i) d2[i] = 0.0;
-      for (int k = 0; k < d; ++k) {
-        const double* row = by_dimension.data() + static_cast<size_t>(k) * n + start;
-        const double xk = x[k];
-        for (int i = 0; i < b; ++i) {
-          const double diff = row[i] - xk;
-          d2[i] += diff * diff;
-        }
-      }
-      double block_min = std::numeric_limits<double>::infinity();
-      for (int i = 0; i < b; ++i) block_min = std::min(block_min, d2[i]);
-      const double block_max_exponent = -block_min * inverse_two_sigma2;
-      if (block_max_exponent > s->max_exponent) s->Rescale(block_max_exponent, want_shift ? d : 0);
-      s->min_squared_distance = std::min(s->min_squared_distance, block_min);
-      const double m = s->max_exponent;
-      double block_sum = 0.0;
-      for (int i = 0; i < b; ++i) w[i] = std::max(-d2[i] * inverse_two_sigma2 - m, -2.0 * kSkipExponent);
-      internal::ExpInPlace(w, b);
-      for (int i = 0; i < b; ++i) {
-        if (w[i] < kSkipWeight) w[i] = 0.0;
-        block_sum += w[i];
-      }
-      s->sum += block_sum;
-      s->count += b;
-      if (want_shift && block_sum > 0.0) {
-        for (int k = 0; k < d; ++k) {
-          const double* row = by_dimension.data() + static_cast<size_t>(k) * n + start;
-          const double xk = x[k];
-          double acc = 0.0;
-          for (int i = 0; i < b; ++i) acc += w[i] * (row[i] - xk);
-          s->shift[k] += acc;
-        }
-      }
-    }
-  }
-
-  // Blocks of a spatial partition, visited nearest first; a block whose bounding ball keeps every
-  // sample's exponent below (running max + ln(tol / N)) is skipped. Each skipped term is then at most
-  // tol / N of the final largest term, so the skipped weight is at most tol x the kept weight.
-  void Culled(const double* x, bool want_shift, KernelSum* s) const {
-    const int num_blocks = static_cast<int>(block_start.size());
-    auto centre_distance = [&](int block) {
-      const double* c = block_centre.data() + static_cast<size_t>(block) * d;
-      double d2 = 0.0;
-      for (int k = 0; k < d; ++k) d2 += (c[k] - x[k]) * (c[k] - x[k]);
-      return std::sqrt(d2);
-    };
-    int first = 0;
-    double best_lower = std::numeric_limits<double>::infinity();
-    for (int block = 0; block < num_blocks; ++block) {
-      const double lower = centre_distance(block) - block_radius[block];
-      if (lower < best_lower) {
-        best_lower = lower;
-        first = block;
-      }
-    }
-    ProcessRange(x, block_start[first], block_size[first], want_shift, s);
-    for (int block = 0; block < num_blocks; ++block) {
-      if (block == first) continue;
-      const double lower = std::max(0.0, centre_distance(block) - block_radius[block]);
-      if (-lower * lower * inverse_two_sigma2 < s->max_exponent - log_n_over_tol) continue;
-      ProcessRange(x, block_start[block], block_size[block], want_shift, s);
-    }
-  }
-
-  // Orders the samples by a median-split partition (widest coordinate first) into blocks of at most
-  // kLeaf, and records each block's centre and bounding radius.
-  void BuildBlocks() {
-    constexpr int kLeaf = 32;
-    std::vector<int> order(n);
-    for (int i = 0; i < n; ++i) order[i] = i;
-    std::vector<std::pair<int, int>> stack = {{0, n}};
-    std::vector<std::pair<int, int>> leaves;
-    while (!stack.empty()) {
-      const auto [begin, end] = stack.back();
-      stack.pop_back();
-      if (end - begin <= kLeaf) {
-        leaves.emplace_back(begin, end);
-        continue;
-      }
-      int widest = 0;
-      double widest_spread = -1.0;
-      for (int k = 0; k < d; ++k) {
-        double lo = samples(k, order[begin]), hi = lo;
-        for (int i = begin; i < end; ++i) {
-          lo = std::min(lo, samples(k, order[i]));
-          hi = std::max(hi, samples(k, order[i]));
-        }
-        if (hi - lo > widest_spread) {
-          widest_spread = hi - lo;
-          widest = k;
-        }
-      }
-      const int middle = begin + (end - begin) / 2;
-      std::nth_element(order.begin() + begin, order.begin() + middle, order.begin() + end,
-                       [&](int a, int b) { return samples(widest, a) < samples(widest, b); });
-      stack.emplace_back(begin, middle);
-      stack.emplace_back(middle, end);
-    }
-    permutation = order;
-    for (const auto& [begin, end] : leaves) {
-      block_start.push_back(begin);
-      block_size.push_back(end - begin);
-      std::array<double, kNumJoints> centre{};
-      for (int i = begin; i < end; ++i)
-        for (int k = 0; k < d; ++k) centre[k] += samples(k, order[i]) / (end - begin);
-      double radius2 = 0.0;
-      for (int i = begin; i < end; ++i) {
-        double r2 = 0.0;
-        for (int k = 0; k < d; ++k) r2 += (samples(k, order[i]) - centre[k]) * (samples(k, order[i]) - centre[k]);
-        radius2 = std::max(radius2, r2);
-      }
-      block_centre.insert(block_centre.end(), centre.begin(), centre.begin() + d);
-      // Padded by a relative 1e-12 so that rounding cannot make the ball miss a sample.
-      block_radius.push_back(std::sqrt(radius2) * (1.0 + 1e-12) + 1e-300);
-    }
+  void BlockSum(const double* x, bool want_shift, KernelSum* s) const {
+    internal::KernelSumResult r;
+    internal::SumKernels(blocks->layout(), x, search == DensitySearch::kBlockCulled, want_shift, &r);
+    s->max_exponent = r.max_exponent;
+    s->sum = r.sum;
+    for (int k = 0; k < d; ++k) s->shift[k] = r.shift[k];
   }
 
   void RadiusSum(const double* x, double radius2, bool want_shift, KernelSum* s) const {
@@ -304,12 +177,10 @@ struct ParzenPrior::Impl {
 
   double Evaluate(const double* x, double* shift) const {
     KernelSum s;
-    if (search == DensitySearch::kBruteForce) {
-      BruteForce(x, shift != nullptr, &s);
-    } else if (search == DensitySearch::kBlockCulled) {
-      Culled(x, shift != nullptr, &s);
-    } else {
+    if (search == DensitySearch::kTruncated) {
       Truncated(x, shift != nullptr, &s);
+    } else {
+      BlockSum(x, shift != nullptr, &s);
     }
     if (shift != nullptr) {
       for (int k = 0; k < d; ++k) shift[k] = s.shift[k] / s.sum;
@@ -355,15 +226,8 @@ ParzenPrior::ParzenPrior(std::vector<std::string> joint_names, Eigen::MatrixXd s
     m.search = m.n <= options.auto_brute_force_max_samples ? DensitySearch::kBruteForce : DensitySearch::kBlockCulled;
   }
   m.log_n_over_tol = std::log(static_cast<double>(m.n)) - std::log(options.log_density_tolerance);
-  if (m.search == DensitySearch::kBlockCulled) {
-    m.BuildBlocks();
-  } else {
-    m.permutation.resize(m.n);
-    for (int i = 0; i < m.n; ++i) m.permutation[i] = i;
-  }
-  m.by_dimension.resize(static_cast<size_t>(m.d) * m.n);
-  for (int i = 0; i < m.n; ++i) {
-    for (int k = 0; k < m.d; ++k) m.by_dimension[static_cast<size_t>(k) * m.n + i] = m.samples(k, m.permutation[i]);
+  if (m.search != DensitySearch::kTruncated) {
+    m.blocks = std::make_unique<internal::KernelBlocks>(m.samples.data(), m.d, m.n, sigma, options.log_density_tolerance);
   }
   if (m.search == DensitySearch::kTruncated) {
     flann::Matrix<double> data(m.samples.data(), static_cast<size_t>(m.n), static_cast<size_t>(m.d));
