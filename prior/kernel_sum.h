@@ -24,7 +24,7 @@
 namespace legtrack::internal {
 
 // Samples per chunk of a block (the vector loops' unit); block strides are multiples of it.
-inline constexpr int kKernelChunk = 32;
+inline constexpr int kKernelChunk = 64;
 // The most blocks a layout may have (the per-query scratch lives on the stack: ~40 KB).
 inline constexpr int kMaxKernelBlocks = 4096;
 

@@ -181,22 +181,23 @@ void Sum(const KernelBlockLayout& layout, const double* x, bool cull, KernelSumR
     alignas(64) double mass[kMaxKernelBlocks];
     uint16_t order[kMaxKernelBlocks];
     const double inv = layout.inverse_two_sigma2;
-    for (int b = 0; b < num_blocks; ++b) bound[b] = 0.0;  // squared centre distances first
-    for (int k = 0; k < D; ++k) {
-      const double* c = layout.centre + static_cast<int64_t>(k) * num_blocks;
-      const double xk = x[k];
-      for (int b = 0; b < num_blocks; ++b) bound[b] += (c[b] - xk) * (c[b] - xk);
-    }
+    // Loops written to vectorise over blocks: lower distance bounds first, then the exponents.
     // The block first summed is the one the query is deepest in (or nearest to).
-    int best = 0;
     double best_lower = __builtin_inf();
     for (int b = 0; b < num_blocks; ++b) {
-      const double lower = __builtin_sqrt(bound[b]) * (1.0 - 1e-13) - layout.radius[b];
-      if (lower < best_lower) {
-        best_lower = lower;
-        best = b;
+      double d2 = 0.0;
+      for (int k = 0; k < D; ++k) {
+        const double diff = layout.centre[static_cast<int64_t>(k) * num_blocks + b] - x[k];
+        d2 += diff * diff;
       }
-      const double clamped = Max(0.0, lower);
+      const double lower = __builtin_sqrt(d2) * (1.0 - 1e-13) - layout.radius[b];
+      bound[b] = lower;
+      best_lower = lower < best_lower ? lower : best_lower;
+    }
+    int best = 0;
+    while (best + 1 < num_blocks && !(bound[best] <= best_lower)) ++best;  // (guarded against NaN)
+    for (int b = 0; b < num_blocks; ++b) {
+      const double clamped = Max(0.0, bound[b]);
       bound[b] = -clamped * clamped * inv;
     }
     AddBlock<D, kShift>(layout, best, x, &s);
