@@ -7,7 +7,7 @@ script then
   - times sklearn KernelDensity(kernel="gaussian", bandwidth=sigma, rtol=0, atol=0).score_samples,
     one query per call (as a tracker calls) and as one batch;
   - checks our `legtrack-prior eval` results against it (log-density) and against a numpy
-    brute-force gradient;
+    brute-force log-density and gradient (every 20th query);
   - times sklearn NearestNeighbors (2 neighbours on the distinct samples) for sigma and compares
     the value with ours;
   - runs prior_bench for our per-query and sigma times (CPU time, one thread);
@@ -110,8 +110,10 @@ def main():
         t_batch, batch = timed(lambda: kde.score_samples(queries))
         log_error = np.abs(batch - our_result[:, 0]).max()
         grad_error = 0.0
+        exact_log_error = 0.0
         for i in range(0, len(queries), max(1, len(queries) // 50)):
-            _, g = numpy_log_density_and_gradient(x_train, sigma, queries[i])
+            log_p, g = numpy_log_density_and_gradient(x_train, sigma, queries[i])
+            exact_log_error = max(exact_log_error, abs(log_p - our_result[i, 0]))
             grad_error = max(grad_error, np.abs(g - our_result[i, 1:]).max() / max(1.0, np.abs(g).max()))
 
         distinct = np.unique(x_train, axis=0)
@@ -131,20 +133,20 @@ def main():
             "our_brute_us": 1e6 * ours_brute["cpu_s"], "our_trunc_us": 1e6 * ours_trunc["cpu_s"],
             "our_culled_us": 1e6 * ours_culled["cpu_s"],
             "our_batch_us": 1e6 * ours_batch["per_item_s"], "our_batch_label": ours_batch["label"],
-            "log_error": log_error, "grad_error": grad_error,
+            "log_error": log_error, "exact_log_error": exact_log_error, "grad_error": grad_error,
             "sk_sigma_s": t_nn, "our_sigma_s": ours_sigma["cpu_s"], "sigma_diff": abs(sk_sigma - sigma),
         })
 
     print("\nOne thread, CPU time per query (us); 12-D walking-like data; queries drawn from the density.\n")
     print("| N | sklearn score_samples, 1/call | sklearn, batch of 1000 | ours log p, 1/call (auto) | "
           "ours log p + grad: brute force | FLANN radius | block culled | ours batch (auto) | "
-          "speed-up 1/call | max abs diff log p | max rel diff grad (numpy) |")
-    print("|---|---|---|---|---|---|---|---|---|---|---|")
+          "speed-up 1/call | max abs diff log p (sklearn) | max abs diff log p (numpy) | max rel diff grad (numpy) |")
+    print("|---|---|---|---|---|---|---|---|---|---|---|---|")
     for r in rows:
         print(f"| {r['N']:,} | {r['sk_single_us']:.1f} | {r['sk_batch_us']:.1f} | {r['our_logd_us']:.2f} "
               f"({r['our_logd_label']}) | {r['our_brute_us']:.2f} | {r['our_trunc_us']:.2f} | {r['our_culled_us']:.2f} | "
               f"{r['our_batch_us']:.2f} ({r['our_batch_label']}) | {r['sk_single_us'] / r['our_logd_us']:.0f}x | "
-              f"{r['log_error']:.1e} | {r['grad_error']:.1e} |")
+              f"{r['log_error']:.1e} | {r['exact_log_error']:.1e} | {r['grad_error']:.1e} |")
     print("\nKernel width (max nearest-neighbour distance of the distinct samples), CPU seconds.\n")
     print("| N | sigma (rad) | sklearn NearestNeighbors | ours (FLANN) | abs diff |")
     print("|---|---|---|---|---|")

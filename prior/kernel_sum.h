@@ -25,7 +25,7 @@ namespace legtrack::internal {
 
 // Samples per chunk of a block (the vector loops' unit); block strides are multiples of it.
 inline constexpr int kKernelChunk = 64;
-// The most blocks a layout may have (the per-query scratch lives on the stack: ~40 KB).
+// The most blocks a layout may have (the per-query scratch lives on the stack: ~72 KB).
 inline constexpr int kMaxKernelBlocks = 4096;
 
 struct KernelBlockLayout {
