@@ -159,16 +159,22 @@ TEST(KernelSum, ALooseToleranceSkipsMoreAndStillKeepsItsBound) {
 }
 
 TEST(KernelSum, BuildsAgreeWithEachOther) {
-  if (!KernelInstructionSetAvailable(KernelInstructionSet::kAvx2)) GTEST_SKIP() << "no AVX2 on this CPU";
+  const std::vector<KernelInstructionSet> sets = AvailableSets();
+  if (sets.size() < 2) GTEST_SKIP() << "only the portable build runs on this CPU";
   const TrainingSet set = GenerateWalkingLikeTrainingSet({.num_samples = 3000});
   const KernelBlocks blocks(set.samples.data(), 12, set.num_samples(), 0.04, 1e-9);
   const Eigen::MatrixXd queries = Queries(set.samples, 0.04, 50, 8);
   for (int j = 0; j < queries.cols(); ++j) {
-    KernelSumResult a, b;
+    KernelSumResult a;
     SumKernelsWith(KernelInstructionSet::kPortable, blocks.layout(), queries.col(j).data(), true, true, &a);
-    SumKernelsWith(KernelInstructionSet::kAvx2, blocks.layout(), queries.col(j).data(), true, true, &b);
-    EXPECT_EQ(a.blocks_summed, b.blocks_summed) << "query " << j;
-    EXPECT_NEAR(a.max_exponent + std::log(a.sum), b.max_exponent + std::log(b.sum), 1e-12 * std::max(1.0, std::abs(a.max_exponent)));
+    for (const auto other : sets) {
+      KernelSumResult b;
+      SumKernelsWith(other, blocks.layout(), queries.col(j).data(), true, true, &b);
+      EXPECT_EQ(a.blocks_summed, b.blocks_summed) << KernelInstructionSetToString(other) << " query " << j;
+      EXPECT_NEAR(a.max_exponent + std::log(a.sum), b.max_exponent + std::log(b.sum),
+                  1e-12 * std::max(1.0, std::abs(a.max_exponent)))
+          << KernelInstructionSetToString(other) << " query " << j;
+    }
   }
 }
 
