@@ -11,10 +11,12 @@
 // the block radius) so the rounding is about 1e-16 (r + |x - c|)^2, far below the bound below.
 //
 // Culling (cull = true). Every block has a bounding ball (c_b, r_b): no sample of b has an exponent
-// above E_b = -max(0, |x - c_b| - r_b)^2 / (2 sigma^2). The block with the largest E_b is summed
-// first; then the others are binned by E_b relative to the largest exponent found (bins one unit
-// wide) and summed nearest bin first. Before each block (after the first bin) the sum R of
-// count_b exp(E_b) over all blocks not yet summed is compared with the kernel sum A so far: once
+// above E_b = -max(0, |x - c_b| - r_b)^2 / (2 sigma^2). The block the query is deepest in (least
+// |x - c_b| - r_b) is summed first; then the others are binned by E_b relative to the largest
+// exponent found, m (bins one unit wide; the last holds everything 63 or more below m and is bounded
+// by exp(-63) per sample), by a counting sort, and summed nearest bin first. Before each block
+// after the first bin (E_b >= m - 1, always summed) the sum R of count_b exp(E_b) over all blocks
+// not yet summed (suffix sums, no cancellation) is compared with the kernel sum A so far: once
 // R <= tol A the rest is skipped. The skipped weight is then at most tol times the kept weight, so
 // |log p_culled - log p| <= log(1 + tol) <= tol.
 #pragma once
