@@ -9,6 +9,7 @@
 #include <set>
 #include <sstream>
 
+#include "core/atomic_file.h"
 #include "core/cli.h"
 #include "core/csv.h"
 #include "core/error.h"
@@ -110,17 +111,19 @@ ConvertedTrial ConvertOneTrial(const ConvertTrial& trial, const ConvertOptions& 
 std::string ConvertSummary::Table() const {
   std::ostringstream s;
   s << std::left << std::setw(28) << "trial" << std::setw(18) << "marker set" << std::right << std::setw(7) << "frames"
-    << std::setw(8) << "flagged" << std::setw(10) << "rms mm" << std::setw(10) << "worst mm" << std::setw(9) << "max mm"
+    << std::setw(8) << "flagged" << std::setw(9) << "rejected" << std::setw(10) << "rms mm" << std::setw(10) << "worst mm" << std::setw(9) << "max mm"
     << std::setw(12) << "static rms" << std::setw(11) << "static max" << std::setw(9) << "samples" << std::setw(9)
     << "frames/s" << "\n";
   for (const ConvertTrialSummary& t : trials) {
     s << std::left << std::setw(28) << t.trial << std::setw(18) << t.marker_set << std::right << std::setw(7)
-      << t.ik.num_frames << std::setw(8) << t.ik.num_flagged << std::setw(10) << Millimetres(t.ik.mean_rms_error)
+      << t.ik.num_frames << std::setw(8) << t.ik.num_flagged << std::setw(9) << t.ik.num_rejected_samples
+      << std::setw(10) << Millimetres(t.ik.mean_rms_error)
       << std::setw(10) << Millimetres(t.ik.max_rms_error) << std::setw(9) << Millimetres(t.ik.max_error)
       << std::setw(12) << (t.scaling ? Millimetres(t.scaling->static_rms_error) : "-") << std::setw(11)
       << (t.scaling ? Millimetres(t.scaling->static_max_error) : "-") << std::setw(9) << t.num_training_samples
       << std::setw(9) << static_cast<int>(t.ik.FramesPerSecond()) << "\n";
   }
+  s << "(marker errors over the markers used: rejected gap-edge samples, listed in <trial>_markers.csv, excluded)\n";
   s << "training samples: " << num_training_samples;
   if (sigma > 0) s << ", sigma " << std::setprecision(6) << sigma << " rad";
   return s.str();
@@ -219,9 +222,12 @@ ConvertSummary RunConvert(const std::vector<ConvertTrial>& trials, const Convert
     const std::string stem = Stem(c.input.trial);
     Motion motion;
     motion.sample_rate = c.ik.summary.num_frames > 1 ? (c.ik.times.size() - 1) / (c.ik.times.back() - c.ik.times.front()) : 60.0;
-    std::vector<std::vector<double>> rows;
-    std::vector<std::string> header = {"frame", "time", "flagged", "num_markers", "rms_error", "max_error"};
-    for (const std::string& m : c.ik.marker_names) header.push_back(m + "_error");
+    // The numeric columns, then `rejected`: the IK markers whose sample was rejected as a gap-edge
+    // outlier in that frame, separated by ';' (empty when none).
+    AtomicFileWriter csv(options.out_dir / (stem + "_markers.csv"));
+    csv.stream() << "frame,time,flagged,num_markers,rms_error,max_error";
+    for (const std::string& m : c.ik.marker_names) csv.stream() << ',' << m << "_error";
+    csv.stream() << ",rejected\n";
     for (size_t f = 0; f < c.ik.frames.size(); ++f) {
       const IkFrameResult& r = c.ik.frames[f];
       if (!r.flagged) {
@@ -232,9 +238,14 @@ ConvertSummary RunConvert(const std::vector<ConvertTrial>& trials, const Convert
                                  static_cast<double>(r.num_markers), r.flagged ? kNaN : r.rms_error,
                                  r.flagged ? kNaN : r.max_error};
       for (size_t i = 0; i < c.ik.marker_names.size(); ++i) row.push_back(i < r.marker_errors.size() ? r.marker_errors[i] : kNaN);
-      rows.push_back(row);
+      for (size_t i = 0; i < row.size(); ++i) csv.stream() << (i ? "," : "") << FormatDouble(row[i]);
+      csv.stream() << ',';
+      for (size_t i = 0; i < r.rejected_markers.size(); ++i) {
+        csv.stream() << (i ? ";" : "") << c.ik.marker_names[r.rejected_markers[i]];
+      }
+      csv.stream() << '\n';
     }
-    WriteNumericCsv(options.out_dir / (stem + "_markers.csv"), header, rows);
+    csv.Commit();
     if (!motion.poses.empty()) WriteMotionMot(options.out_dir / (stem + ".mot"), motion, stem);
     if (c.scaling) {
       const std::string model_stem = c.input.static_trial.empty() ? stem : Stem(c.input.static_trial);

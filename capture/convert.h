@@ -7,7 +7,10 @@
 //   DIR/<trial stem>.mot          OpenSim motion of the unflagged frames (degrees, OUR names and signs:
 //                                 knee flexion positive; the pelvis in OpenSim's Y-up ground)
 //   DIR/<trial stem>_markers.csv  per frame: frame, time, flagged, num_markers, rms_error, max_error
-//                                 (m) and one <marker>_error column per IK marker (m, nan = missing)
+//                                 (m) and one <marker>_error column per IK marker (m, nan = missing
+//                                 or rejected), then `rejected`: the markers whose sample was rejected
+//                                 as a gap-edge outlier (capture/marker_outliers.h), ';'-separated;
+//                                 the errors are over the markers used
 //   DIR/<static stem>_model.yaml  the subject model (+ .ply mesh), model/model_io.h format
 //   DIR/training.csv              the training set (prior/training_set.h CSV: joints in radians +
 //                                 trial), every trial's unflagged frames resampled to the prior's rate;

@@ -28,6 +28,7 @@ void InverseKinematicsOptions::Validate() const {
     if (JointIndexFromName(name) < 0) fail("locked_joints", "unknown joint '" + name + "'");
   }
   filter.Validate();
+  gap_outliers.Validate();
 }
 
 std::string IkSummary::BriefReport() const {
@@ -36,7 +37,8 @@ std::string IkSummary::BriefReport() const {
   s.precision(2);
   s << trial << ": " << num_frames << " frames, " << num_flagged << " flagged, " << num_not_converged
     << " not converged; marker RMS mean " << 1000 * mean_rms_error << " mm, worst frame " << 1000 * max_rms_error
-    << " mm, max " << 1000 * max_error << " mm (" << max_error_marker << "); " << mean_iterations
+    << " mm, max " << 1000 * max_error << " mm (" << max_error_marker << "); " << num_rejected_samples
+    << " gap-edge samples rejected; " << mean_iterations
     << " iterations/frame, " << static_cast<int>(FramesPerSecond()) << " frames/s";
   return s.str();
 }
@@ -338,8 +340,14 @@ bool InitialPoseFromPelvis(const LegModel& model, const std::vector<IkMarker>& m
 IkTrialResult SolveTrial(const LegModel& model, const MarkerSet& set, const MarkerRecording& recording,
                          const InverseKinematicsOptions& options) {
   options.Validate();
-  const MarkerRecording filtered = LowPassFilterMarkers(recording, options.filter);
-  std::vector<IkMarker> markers = IkMarkersForRecording(model, set, filtered);
+  std::vector<IkMarker> markers = IkMarkersForRecording(model, set, recording);
+  std::vector<int> columns;  // the IK markers' columns: only those are tested
+  for (const IkMarker& m : markers) {
+    if (m.recording_marker >= 0) columns.push_back(m.recording_marker);
+  }
+  const GapOutlierResult outliers =
+      columns.empty() ? GapOutlierResult{recording, {}, 0} : RejectGapOutliers(recording, options.gap_outliers, columns);
+  const MarkerRecording filtered = LowPassFilterMarkers(outliers.cleaned, options.filter);
   // Markers the recording lacks stay in the list (always missing) so outputs have fixed columns.
   IkTrialResult result;
   for (const IkMarker& m : markers) result.marker_names.push_back(m.name);
@@ -349,6 +357,12 @@ IkTrialResult SolveTrial(const LegModel& model, const MarkerSet& set, const Mark
     ThrowInputError(recording.source().string(), "no marker of set '" + set.name + "' is both in the model and usable in IK");
   }
   InverseKinematics ik(model, markers, options);
+  std::vector<std::vector<int>> rejected_in_frame(filtered.NumFrames());
+  for (const RejectedSample& r : outliers.rejected) {
+    for (size_t i = 0; i < markers.size(); ++i) {
+      if (markers[i].recording_marker == r.marker) rejected_in_frame[r.frame].push_back(static_cast<int>(i));
+    }
+  }
   std::vector<Eigen::Vector3d> measured(markers.size());
   result.frames.resize(filtered.NumFrames());
   LegPose warm;
@@ -369,12 +383,16 @@ IkTrialResult SolveTrial(const LegModel& model, const MarkerSet& set, const Mark
         r.flag_reason = "too few pelvis markers to start";
         r.marker_errors.assign(markers.size(), std::numeric_limits<double>::quiet_NaN());
         r.rms_error = r.max_error = std::numeric_limits<double>::quiet_NaN();
+        r.rejected_markers = rejected_in_frame[f];
+        s.num_rejected_samples += static_cast<int>(r.rejected_markers.size());
         ++s.num_flagged;
         continue;
       }
     }
     IkFrameResult& r = result.frames[f];
     ik.SolveFrame(measured, warm, &r);
+    r.rejected_markers = rejected_in_frame[f];
+    s.num_rejected_samples += static_cast<int>(r.rejected_markers.size());
     sum_iterations += r.iterations;
     if (!r.converged) ++s.num_not_converged;
     if (r.flagged) {

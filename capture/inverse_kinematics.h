@@ -28,6 +28,7 @@
 #include <vector>
 
 #include "capture/marker_filter.h"
+#include "capture/marker_outliers.h"
 #include "capture/marker_recording.h"
 #include "core/joints.h"
 #include "model/leg_model.h"
@@ -59,6 +60,9 @@ struct InverseKinematicsOptions {
   // Low-pass filter applied to the markers before IK (default: zero-lag 4th-order Butterworth at
   // 6 Hz; cutoff_hz = 0 turns it off). See capture/marker_filter.h.
   MarkerFilterOptions filter;
+  // Rejection of marker samples next to gaps that disagree with the marker's trajectory, applied
+  // before the filter (default on, 3 cm; capture/marker_outliers.h). Rejected samples count as missing.
+  GapOutlierOptions gap_outliers;
 
   // Throws InputError naming the field ("ik.max_iterations") and its rule when a value is invalid.
   void Validate() const;
@@ -85,8 +89,12 @@ struct IkFrameResult {
   int max_error_marker = -1; // index into the IK markers
   int iterations = 0;
   bool converged = false;
-  // Distance per IK marker (m), NaN where the marker is missing in the frame.
+  // Distance per IK marker (m), NaN where the marker is missing in the frame (a rejected sample is
+  // missing: its error is NaN too).
   std::vector<double> marker_errors;
+  // IK markers (indices into the IK markers) whose sample in this frame was rejected as a gap-edge
+  // outlier (SolveTrial, capture/marker_outliers.h); they are not used and not in the errors above.
+  std::vector<int> rejected_markers;
 };
 
 // Numerical outcome of one trial (Ceres Solver::Summary style).
@@ -95,10 +103,12 @@ struct IkSummary {
   int num_frames = 0;
   int num_flagged = 0;
   int num_not_converged = 0;   // hit max_iterations (still reported, not flagged)
+  // Marker errors are over the markers USED in each frame: valid samples that were not rejected.
   double mean_rms_error = 0.0; // m, over unflagged frames
   double max_rms_error = 0.0;  // m, worst unflagged frame
-  double max_error = 0.0;      // m, worst single marker in an unflagged frame
+  double max_error = 0.0;      // m, worst single used marker in an unflagged frame
   std::string max_error_marker;
+  int num_rejected_samples = 0;  // IK marker samples rejected as gap-edge outliers (all frames)
   double mean_iterations = 0.0;
   double solve_seconds = 0.0;  // wall time of the solves (filtering excluded)
   double FramesPerSecond() const { return solve_seconds > 0 ? num_frames / solve_seconds : 0.0; }
@@ -148,7 +158,7 @@ std::vector<IkMarker> IkMarkersForRecording(const LegModel& model, const MarkerS
 bool InitialPoseFromPelvis(const LegModel& model, const std::vector<IkMarker>& markers,
                            std::span<const Eigen::Vector3d> measured, LegPose* pose);
 
-// Filters the recording (options.filter), then solves every frame in order with the warm start; the
+// Rejects gap-edge outliers (options.gap_outliers), filters the recording (options.filter), then solves every frame in order with the warm start; the
 // first frame, and any frame after a pelvis-flagged one, starts from InitialPoseFromPelvis.
 IkTrialResult SolveTrial(const LegModel& model, const MarkerSet& set, const MarkerRecording& recording,
                          const InverseKinematicsOptions& options);

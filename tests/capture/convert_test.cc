@@ -285,8 +285,16 @@ TEST(ConvertReal, AddBiomechanicsDropJumpsAgainstItsIk) {
     PrintMarkerFit(c);
     const auto rows = CompareWithStorage(c.ik, ReadOpenSimStorage(dir / "IK" / (trial + "_ik.mot")), false);
     PrintComparison(trial + " vs AddBiomechanics IK, deg (report)", rows);
-    // Report-level checks: the jump is tracked (knee within 6 deg offset-removed) and not flagged.
-    EXPECT_EQ(c.ik.summary.num_flagged, 0) << trial;
+    // Report-level checks: the jump is tracked (knee within 6 deg offset-removed) and not flagged,
+    // except DJ1's frame 222: r_toe is missing there and r_5meta's sample, 6.8 cm off its trajectory
+    // next to its gap, is rejected, which leaves foot_r one marker.
+    const int expected_flagged = std::string(trial) == "DJ1" ? 1 : 0;
+    EXPECT_EQ(c.ik.summary.num_flagged, expected_flagged) << trial;
+    if (expected_flagged == 1) {
+      EXPECT_TRUE(c.ik.frames[222].flagged);
+      ASSERT_EQ(c.ik.frames[222].rejected_markers.size(), 1u);
+      EXPECT_EQ(c.ik.marker_names[c.ik.frames[222].rejected_markers[0]], "r_5meta");
+    }
     for (const char* joint : {"knee_angle_r", "knee_angle_l", "hip_flexion_r", "hip_flexion_l"}) {
       EXPECT_LE(Find(rows, joint)->rmse_offset_removed, 6.0 * kDeg) << trial << " " << joint;
     }
@@ -436,6 +444,11 @@ TEST(Convert, WritesEveryOutputForSimulatedTrials) {
   }
   EXPECT_GT(summary.sigma, 0.0);
   EXPECT_GT(summary.num_training_samples, 200);
+  std::ifstream markers_csv(dir / "out" / "walk_markers.csv");
+  std::string header;
+  std::getline(markers_csv, header);
+  EXPECT_EQ(header.substr(0, 47), "frame,time,flagged,num_markers,rms_error,max_er");
+  EXPECT_EQ(header.substr(header.size() - 9), ",rejected");  // the rejected gap-edge samples, by name
 }
 
 }  // namespace

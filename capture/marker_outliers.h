@@ -1,0 +1,62 @@
+// Rejection of marker samples next to gaps that disagree with the marker's own trajectory, before
+// filtering and inverse kinematics.
+//
+// Why: marker systems often write a stale or mislabelled sample on the frame just before or after a
+// gap. In the AddBiomechanics walking trials (addbio_opencap_subject4) the first sample of r_thigh3
+// after its gap repeats the position from before the gap (5.5-5.7 cm off the trajectory), L_thigh2
+// and L_thigh4 of walkingTO1 are 11 cm off on a gap edge; inside the IK such a sample drags its
+// segment for a frame, and the low-pass filter smears it into the neighbouring samples.
+//
+// Test: every valid sample with a missing neighbour (frame f-1 or f+1 missing; the first and last
+// frames of the recording do not count as gaps) is predicted from "support" samples of the same
+// marker that are valid and have both neighbours valid, at most `window_frames` away:
+//   - two support samples on each side: the cubic through those four (interpolation across the gap);
+//   - otherwise three on one side: the quadratic through those three (extrapolation);
+//   - otherwise the sample cannot be checked and is rejected as well (isolated samples of a marker
+//     that is mostly missing, e.g. one or two frames between two gaps without support).
+// The sample is rejected when it lies more than `threshold` from the prediction. Rejected samples
+// become gaps (the IK treats them as missing) and are reported per frame and marker.
+//
+// Default threshold 3 cm: on the shared recordings (addbio_opencap_subject4, Rajagopal walking and
+// running, OpenSim subject01) the largest third difference of any marker trajectory away from gaps,
+// i.e. the quadratic extrapolation error of genuine motion, is 2.3 cm (a toe marker at running foot
+// strike, 100 Hz), while the gap-edge artefacts above are 5.4 cm and more.
+#pragma once
+
+#include <string>
+#include <vector>
+
+#include "capture/marker_recording.h"
+
+namespace legtrack {
+
+struct GapOutlierOptions {
+  // Turn the test on (default true).
+  bool enabled = true;
+  // Largest distance (m) of a gap-edge sample from its prediction (> 0). Default 0.03 m, see above.
+  double threshold = 0.03;
+  // How far (frames, >= 3) support samples may lie from the tested sample. Default 10 (0.1 s at
+  // 100 Hz).
+  int window_frames = 10;
+  // Throws InputError naming the field ("ik.gap_outliers.threshold") when a value is out of range.
+  void Validate() const;
+};
+
+struct RejectedSample {
+  int frame = 0;
+  int marker = 0;           // column of the recording
+  double deviation = 0.0;   // m from the prediction; NaN when it could not be checked
+};
+
+struct GapOutlierResult {
+  MarkerRecording cleaned;               // the recording with the rejected samples missing
+  std::vector<RejectedSample> rejected;  // ordered by marker, then frame
+  int num_tested = 0;                    // gap-edge samples tested
+};
+
+// Tests the marker columns `columns` of the recording (empty: every column; see the file comment).
+// With `enabled` off the recording is returned as it is.
+GapOutlierResult RejectGapOutliers(const MarkerRecording& recording, const GapOutlierOptions& options,
+                                   const std::vector<int>& columns = {});
+
+}  // namespace legtrack
