@@ -305,7 +305,13 @@ SubjectScaling ScaleSubject(const MarkerRecording& static_trial, const MarkerSet
   }
   const LegModel fit_model = LegModel::FromDefinition(fit_def, "static fit model");
   std::vector<IkMarker> fit_markers;
-  for (size_t i = 0; i < frame_points.size(); ++i) fit_markers.push_back({fit_def.markers[i].name, static_cast<int>(i), -1, 1.0});
+  // The foot frame's points weigh kFootFrameWeight: they set the foot's two joint angles but must not
+  // pull the shank (see step 5 in scaling.h).
+  constexpr double kFootFrameWeight = 1e-4;
+  for (size_t i = 0; i < frame_points.size(); ++i) {
+    const bool foot = frame_points[i].segment.rfind("foot", 0) == 0;
+    fit_markers.push_back({fit_def.markers[i].name, static_cast<int>(i), -1, foot ? kFootFrameWeight : 1.0});
+  }
   InverseKinematicsOptions fit_options = options.static_ik;
   fit_options.max_iterations = std::max(fit_options.max_iterations, 200);
   fit_options.min_markers_per_segment = 1;

@@ -29,7 +29,14 @@
 // 5. The subject model: the generated model (model/model_generator.h) with the measured hip width and
 //    per-side thigh and shank lengths (the mesh keeps the mean of both sides), ankle height from the
 //    ankle centres, foot length from heel-to-toe; its static pose fitted to the frames of step 4 by a
-//    weighted point fit (frame axes 0.1 m long and the joint centres).
+//    weighted point fit (frame axes 0.1 m long and the joint centres). The fit is hierarchical: the
+//    pelvis, thigh and shank frames carry weight 1, the foot frame 1e-4, so the foot frame only sets
+//    the ankle and subtalar angles. Why: the foot hangs off the shank by two hinges (oblique ankle,
+//    subtalar), which cannot reach every measured foot orientation; with equal weights the flat-foot
+//    target pulled the shank 12 degrees forward and bent the knee 11 degrees on the AddBiomechanics
+//    static trial, which put the model's ankle 8.7 cm behind the malleoli, every shank and foot marker
+//    offset on that wrong skeleton, and halved the ankle's range of motion in walking (ankle RMSE
+//    4.3-6.5 deg against AddBiomechanics; 2.1-4.0 deg with the hierarchical fit).
 // 6. Markers: every marker of the set found in the static trial is placed at its mean static position,
 //    expressed in its segment frame at the static pose (an explicit offset in the set wins). Virtual and
 //    static-only markers are kept in the model (IK skips them).
@@ -77,15 +84,16 @@ struct ScalingOptions {
   // pose) when the static trial has both, instead of the generated model's Inman/gait2354 axis: the
   // empirical ankle axis passes just distal to the tips of both malleoli (Inman, "The Joints of the
   // Ankle", 1976), and it follows the subject's tibial torsion, which a fixed axis in a frame built on
-  // the knee axis cannot. Default true (on the AddBiomechanics walking trials the fixed axis left the
-  // calcaneus marker 3 cm off at push-off).
+  // the knee axis cannot. Default true (on the AddBiomechanics walking trials the fixed axis gives
+  // 2.5-4.4 deg ankle RMSE against AddBiomechanics' IK, the malleolar axis 1.9-4.0 deg).
   bool ankle_axis_from_malleoli = true;
   // Joint limits of the subject model: the generated model's (AAOS active ranges, core/joints.h)
   // widened on both sides by this much, radians (>= 0). Default 20 deg. Why: marker IK on real data
   // leaves the active range by the static-pose offset (the zero of the angles is the static pose,
   // here 5-12 deg of ankle dorsiflexion away from OpenSim's zero) plus soft-tissue motion; with the
   // AAOS 20 deg dorsiflexion limit the ankle of the AddBiomechanics walking trials sat on its bound
-  // for a third of the stance. The limits stay a guard against nonsense, not a model of the joint.
+  // for a third of the stance (with margin 0 the right ankle RMSE of walkingTO1 grows from 4.0 to
+  // 4.6 deg). The limits stay a guard against nonsense, not a model of the joint.
   double joint_limit_margin = 20.0 * M_PI / 180.0;
   // Body mass, kg, for the generated model's girths (surface only; the kinematics do not use it).
   double body_mass = 70.0;
