@@ -29,6 +29,7 @@ legtrack_add_library(capture
     c3d.cc
     convert.cc
     file_bytes.cc
+    functional_joint.cc
     inverse_kinematics.cc
     marker_filter.cc
     marker_outliers.cc

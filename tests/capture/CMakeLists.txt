@@ -27,3 +27,10 @@ legtrack_add_test(osim_test
     osim_model_test.cc
   DEPS legtrack::capture legtrack::model pugixml::pugixml
 )
+
+# Functional joint centres on simulated marker trials (sim/markers.h gives the known centres).
+legtrack_add_test(functional_joint_test
+  SOURCES
+    functional_joint_test.cc
+  DEPS legtrack::capture legtrack::sim
+)

@@ -1,0 +1,147 @@
+#include "capture/functional_joint.h"
+
+#include <Eigen/LU>
+#include <Eigen/SVD>
+#include <cmath>
+#include <iomanip>
+#include <limits>
+#include <sstream>
+
+#include "core/csv.h"
+#include "core/error.h"
+
+namespace legtrack {
+
+void FunctionalJointOptions::Validate() const {
+  if (min_frames < 3) ThrowInputError("functional_joint.min_frames", "must be >= 3, got " + std::to_string(min_frames));
+  if (!(min_conditioning > 0.0) || !std::isfinite(min_conditioning)) {
+    ThrowInputError("functional_joint.min_conditioning", "must be a finite number > 0, got " + FormatDouble(min_conditioning));
+  }
+}
+
+std::string FunctionalJointCentre::BriefReport() const {
+  std::ostringstream s;
+  s.setf(std::ios::fixed);
+  s.precision(2);
+  s << "SCoRE over " << num_frames << " frames: residual RMS " << 1000 * rms_residual << " mm, conditioning "
+    << std::setprecision(3) << conditioning;
+  return s.str();
+}
+
+bool FitRigidTransform(const std::vector<Eigen::Vector3d>& reference, const std::vector<Eigen::Vector3d>& measured,
+                       Eigen::Matrix3d* rotation, Eigen::Vector3d* translation) {
+  Eigen::Vector3d ca = Eigen::Vector3d::Zero(), cb = Eigen::Vector3d::Zero();
+  int n = 0;
+  for (size_t i = 0; i < reference.size() && i < measured.size(); ++i) {
+    if (!reference[i].allFinite() || !measured[i].allFinite()) continue;
+    ca += reference[i];
+    cb += measured[i];
+    ++n;
+  }
+  if (n < 3) return false;
+  ca /= n;
+  cb /= n;
+  Eigen::Matrix3d H = Eigen::Matrix3d::Zero();
+  for (size_t i = 0; i < reference.size() && i < measured.size(); ++i) {
+    if (!reference[i].allFinite() || !measured[i].allFinite()) continue;
+    H += (reference[i] - ca) * (measured[i] - cb).transpose();
+  }
+  Eigen::JacobiSVD<Eigen::Matrix3d> svd(H, Eigen::ComputeFullU | Eigen::ComputeFullV);
+  Eigen::Matrix3d D = Eigen::Matrix3d::Identity();
+  D(2, 2) = (svd.matrixV() * svd.matrixU().transpose()).determinant() < 0 ? -1.0 : 1.0;
+  *rotation = svd.matrixV() * D * svd.matrixU().transpose();
+  *translation = cb - *rotation * ca;
+  return true;
+}
+
+namespace {
+
+int CountValid(const MarkerRecording& rec, int frame, const std::vector<int>& markers) {
+  int n = 0;
+  for (int m : markers) n += rec.IsValid(frame, m) ? 1 : 0;
+  return n;
+}
+
+// The first frame with every cluster marker valid; -1 if none.
+int ReferenceFrame(const MarkerRecording& rec, const std::vector<int>& markers) {
+  for (int f = 0; f < rec.NumFrames(); ++f) {
+    if (CountValid(rec, f, markers) == static_cast<int>(markers.size())) return f;
+  }
+  return -1;
+}
+
+std::vector<Eigen::Vector3d> Positions(const MarkerRecording& rec, int frame, const std::vector<int>& markers) {
+  std::vector<Eigen::Vector3d> out;
+  for (int m : markers) out.push_back(rec.Position(frame, m));  // NaN when missing
+  return out;
+}
+
+}  // namespace
+
+FunctionalJointCentre EstimateFunctionalJointCentre(const MarkerRecording& recording, const std::vector<int>& markers_a,
+                                                    const std::vector<int>& markers_b,
+                                                    const FunctionalJointOptions& options) {
+  options.Validate();
+  const std::string source = recording.source().string();
+  for (const std::vector<int>* cluster : {&markers_a, &markers_b}) {
+    LEGTRACK_CHECK(cluster->size() >= 3) << "a SCoRE cluster needs 3 markers";
+    for (int m : *cluster) LEGTRACK_CHECK(m >= 0 && m < recording.NumMarkers()) << "marker column " << m;
+  }
+  FunctionalJointCentre out;
+  out.reference_frame_a = ReferenceFrame(recording, markers_a);
+  out.reference_frame_b = ReferenceFrame(recording, markers_b);
+  if (out.reference_frame_a < 0 || out.reference_frame_b < 0) {
+    ThrowInputError(source, "no frame shows every marker of a cluster for the functional joint centre",
+                    "Use a trial in which each segment's markers are all visible at least once");
+  }
+  const std::vector<Eigen::Vector3d> ref_a = Positions(recording, out.reference_frame_a, markers_a);
+  const std::vector<Eigen::Vector3d> ref_b = Positions(recording, out.reference_frame_b, markers_b);
+  struct Pose {
+    int frame;
+    Eigen::Matrix3d Ra, Rb;
+    Eigen::Vector3d ta, tb;
+  };
+  std::vector<Pose> poses;
+  for (int f = 0; f < recording.NumFrames(); ++f) {
+    Pose p{f, {}, {}, {}, {}};
+    if (!FitRigidTransform(ref_a, Positions(recording, f, markers_a), &p.Ra, &p.ta)) continue;
+    if (!FitRigidTransform(ref_b, Positions(recording, f, markers_b), &p.Rb, &p.tb)) continue;
+    poses.push_back(p);
+  }
+  out.num_frames = static_cast<int>(poses.size());
+  if (out.num_frames < options.min_frames) {
+    ThrowInputError(source, "only " + std::to_string(out.num_frames) + " frames show 3 markers of both segments; the functional joint centre needs " +
+                                std::to_string(options.min_frames));
+  }
+  // [R_a  -R_b] [c_a; c_b] = t_b - t_a, stacked over the frames.
+  Eigen::MatrixXd A(3 * poses.size(), 6);
+  Eigen::VectorXd b(3 * poses.size());
+  for (size_t k = 0; k < poses.size(); ++k) {
+    A.block<3, 3>(3 * k, 0) = poses[k].Ra;
+    A.block<3, 3>(3 * k, 3) = -poses[k].Rb;
+    b.segment<3>(3 * k) = poses[k].tb - poses[k].ta;
+  }
+  Eigen::JacobiSVD<Eigen::MatrixXd> svd(A, Eigen::ComputeThinU | Eigen::ComputeThinV);
+  const Eigen::VectorXd& sv = svd.singularValues();
+  out.conditioning = sv(0) > 0 ? sv(sv.size() - 1) / sv(0) : 0.0;
+  if (!(out.conditioning >= options.min_conditioning)) {
+    ThrowInputError(source, "the motion does not determine the functional joint centre (conditioning " + FormatDouble(out.conditioning) +
+                                ", below " + FormatDouble(options.min_conditioning) + ")",
+                    "Use a trial in which the joint rotates about more than one axis (e.g. a star arc or walking with turns)");
+  }
+  const Eigen::VectorXd x = svd.solve(b);
+  out.centre_in_a_reference = x.head<3>();
+  out.centre_in_b_reference = x.tail<3>();
+  out.centre_in_world.assign(recording.NumFrames(), Eigen::Vector3d::Constant(std::numeric_limits<double>::quiet_NaN()));
+  double sum_sq = 0;
+  for (const Pose& p : poses) {
+    const Eigen::Vector3d from_a = p.Ra * out.centre_in_a_reference + p.ta;
+    const Eigen::Vector3d from_b = p.Rb * out.centre_in_b_reference + p.tb;
+    out.centre_in_world[p.frame] = 0.5 * (from_a + from_b);
+    sum_sq += (from_a - from_b).squaredNorm();
+  }
+  out.rms_residual = std::sqrt(sum_sq / poses.size());
+  return out;
+}
+
+}  // namespace legtrack

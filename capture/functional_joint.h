@@ -1,0 +1,66 @@
+// Functional joint centres: the centre of rotation between two segments from their markers' motion,
+// by SCoRE (symmetrical centre of rotation estimation; Ehrig, Taylor, Duda, Heller, "A survey of
+// formal methods for determining the centre of rotation of ball joints", J Biomech 39:2798-2809,
+// 2006). For a marker set without the pelvis markers of a hip regression, or as an alternative to it.
+//
+// Each segment's marker cluster gives per frame a rigid transform from the cluster's reference shape
+// (its positions in the first frame where every cluster marker is valid) to the frame: a least-squares
+// (Kabsch) fit of the valid markers, at least 3. A ball joint's centre is one point fixed in both
+// clusters: c_a in cluster A's reference, c_b in cluster B's, with
+//   R_a(f) c_a + t_a(f) = R_b(f) c_b + t_b(f)   for every frame f.
+// SCoRE solves these 3F linear equations in the 6 unknowns (c_a, c_b) by least squares (SVD). The
+// centre in the world at frame f is the midpoint of the two sides; their distance is the residual.
+// The problem is well posed only when the joint rotates about at least two different axes: the smallest
+// singular value of the 3F x 6 system relative to the largest measures that (`conditioning`), and
+// below `min_conditioning` the result is an InputError (a hinge-like or too small motion).
+//
+// Units: metres, radians. Frames: the recording's world.
+#pragma once
+
+#include <Eigen/Core>
+#include <string>
+#include <vector>
+
+#include "capture/marker_recording.h"
+
+namespace legtrack {
+
+struct FunctionalJointOptions {
+  // Frames used: those in which both clusters have >= 3 valid markers. At least this many (>= 3).
+  // Default 30.
+  int min_frames = 30;
+  // Smallest accepted ratio of the smallest to the largest singular value of the SCoRE system (> 0).
+  // Default 0.01: on simulated walking (hip flexion -20..+30 deg, adduction +-8 deg) it is about 0.05,
+  // for a pure hinge 0.
+  double min_conditioning = 0.01;
+  // Throws InputError naming the field when a value is out of range.
+  void Validate() const;
+};
+
+struct FunctionalJointCentre {
+  // The centre in each cluster's reference shape (the positions of its markers in `reference_frame_a`
+  // / `_b`, world coordinates of that frame), m.
+  Eigen::Vector3d centre_in_a_reference = Eigen::Vector3d::Zero();
+  Eigen::Vector3d centre_in_b_reference = Eigen::Vector3d::Zero();
+  int reference_frame_a = -1, reference_frame_b = -1;
+  // Per recording frame: the centre in the world (midpoint of both sides; NaN in frames not used).
+  std::vector<Eigen::Vector3d> centre_in_world;
+  int num_frames = 0;          // frames used
+  double rms_residual = 0.0;   // m, RMS distance between the two sides over the frames used
+  double conditioning = 0.0;   // smallest / largest singular value of the system
+  std::string BriefReport() const;
+};
+
+// The SCoRE centre between the clusters `markers_a` and `markers_b` (marker columns of `recording`,
+// >= 3 each). InputError naming the recording when a cluster never has 3 valid markers, when fewer
+// than options.min_frames frames are usable, or when the motion does not determine the centre.
+FunctionalJointCentre EstimateFunctionalJointCentre(const MarkerRecording& recording, const std::vector<int>& markers_a,
+                                                    const std::vector<int>& markers_b,
+                                                    const FunctionalJointOptions& options = {});
+
+// The rigid transform (R, t) mapping the reference positions `reference` onto `measured` (Kabsch,
+// least squares, proper rotation) over the entries valid in both (finite); false when fewer than 3.
+bool FitRigidTransform(const std::vector<Eigen::Vector3d>& reference, const std::vector<Eigen::Vector3d>& measured,
+                       Eigen::Matrix3d* rotation, Eigen::Vector3d* translation);
+
+}  // namespace legtrack
