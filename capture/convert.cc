@@ -96,10 +96,10 @@ ConvertedTrial ConvertOneTrial(const ConvertTrial& trial, const ConvertOptions& 
   if (ik_model == nullptr) {
     if (!trial.static_trial.empty()) {
       const MarkerRecording static_trial = ReadMarkerRecording(trial.static_trial, options.read);
-      out.scaling = ScaleSubject(static_trial, out.marker_set, options.scaling);
+      out.scaling = ScaleSubject(static_trial, out.marker_set, options.scaling, &recording);  // functional: SCoRE over the trial
     } else {
       MarkerRecording frame = FirstCompleteFrame(recording, out.marker_set);
-      out.scaling = ScaleSubject(frame, out.marker_set, options.scaling);
+      out.scaling = ScaleSubject(frame, out.marker_set, options.scaling, &recording);
       out.scaling->summary.warnings.push_back("no static trial: scaled from one frame of the trial itself");
     }
     ik_model = &out.scaling->model;
@@ -248,7 +248,9 @@ ConvertSummary RunConvert(const std::vector<ConvertTrial>& trials, const Convert
     csv.Commit();
     if (!motion.poses.empty()) WriteMotionMot(options.out_dir / (stem + ".mot"), motion, stem);
     if (c.scaling) {
-      const std::string model_stem = c.input.static_trial.empty() ? stem : Stem(c.input.static_trial);
+      // One model per static trial, except when the hip centres come from each trial (functional).
+      const bool per_trial = c.input.static_trial.empty() || options.scaling.hip_centre == HipCentreMethod::kFunctional;
+      const std::string model_stem = per_trial ? stem : Stem(c.input.static_trial);
       if (models_written.insert(model_stem).second) {
         WriteLegModel(options.out_dir / (model_stem + "_model.yaml"), c.scaling->model);
       }

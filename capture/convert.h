@@ -11,13 +11,16 @@
 //                                 or rejected), then `rejected`: the markers whose sample was rejected
 //                                 as a gap-edge outlier (capture/marker_outliers.h), ';'-separated;
 //                                 the errors are over the markers used
-//   DIR/<static stem>_model.yaml  the subject model (+ .ply mesh), model/model_io.h format
+//   DIR/<static stem>_model.yaml  the subject model (+ .ply mesh), model/model_io.h format (named
+//                                 after the trial when scaled from it or with functional hip centres)
 //   DIR/training.csv              the training set (prior/training_set.h CSV: joints in radians +
 //                                 trial), every trial's unflagged frames resampled to the prior's rate;
 //                                 static trials never enter it
 //   DIR/prior.yaml                the prior (prior/prior_file.h) with its sigma (FLANN rule by default)
 //                                 and samples in DIR/prior.samples.csv
 //   DIR/convert.yaml              the resolved configuration, the program version and the summaries
+// With scaling.hip_centre = functional the hip centres come from SCoRE over the trial itself
+// (capture/functional_joint.h), placed into the static trial by the pelvis markers.
 // Trials sharing a static trial share its subject model. Without a static trial a trial is scaled
 // from its own first frame that shows every landmark (a fallback: the zero of the angles then depends
 // on that frame's pose, and the foot is assumed flat in it).

@@ -33,7 +33,7 @@ int Run(int argc, char** argv) {
                  ".osim (its joint frames, axes and markers; see capture/osim_model.h)");
   app.add_option("--cutoff", options.ik.filter.cutoff_hz, "Marker low-pass cut-off, Hz (0 = off)")->capture_default_str();
   app.add_option("--rate", options.training.sample_rate, "Training-set sample rate, Hz")->capture_default_str();
-  app.add_option("--hip-centre", hip, "Hip joint centre: harrington2007 or virtual_markers")->capture_default_str();
+  app.add_option("--hip-centre", hip, "Hip joint centre: harrington2007, virtual_markers or functional (SCoRE over the trial)")->capture_default_str();
   app.add_option("--knee-width", options.scaling.knee_width, "Knee width for sets without medial markers, m")
       ->capture_default_str();
   app.add_option("--ankle-width", options.scaling.ankle_width, "Ankle width for sets without medial markers, m")

@@ -14,13 +14,19 @@
 namespace legtrack {
 
 std::string HipCentreMethodToString(HipCentreMethod method) {
-  return method == HipCentreMethod::kHarrington2007 ? "harrington2007" : "virtual_markers";
+  switch (method) {
+    case HipCentreMethod::kHarrington2007: return "harrington2007";
+    case HipCentreMethod::kVirtualMarkers: return "virtual_markers";
+    case HipCentreMethod::kFunctional: return "functional";
+  }
+  return "?";
 }
 
 HipCentreMethod StringToHipCentreMethod(const std::string& text) {
   if (text == "harrington2007") return HipCentreMethod::kHarrington2007;
   if (text == "virtual_markers") return HipCentreMethod::kVirtualMarkers;
-  ThrowInputError("hip centre method '" + text + "'", "unknown method", "Use harrington2007 or virtual_markers");
+  if (text == "functional") return HipCentreMethod::kFunctional;
+  ThrowInputError("hip centre method '" + text + "'", "unknown method", "Use harrington2007, virtual_markers or functional");
 }
 
 void ScalingOptions::Validate() const {
@@ -33,6 +39,7 @@ void ScalingOptions::Validate() const {
   if (!std::isfinite(start_time) || !std::isfinite(end_time)) fail("start_time", "times must be finite");
   std::string error;
   if (!mesh.IsValid(&error)) fail("mesh", error);
+  functional.Validate();
   static_ik.Validate();
 }
 
@@ -41,7 +48,7 @@ std::string ScalingSummary::BriefReport() const {
   s.setf(std::ios::fixed);
   s.precision(1);
   s << static_trial << " (" << marker_set << ", " << num_static_frames << " frames): hip " << hip_centre_method
-    << ", knee " << knee_centre_method << ", ankle " << ankle_centre_method << "; hip width " << 1000 * hip_width
+    << (hip_centre_detail.empty() ? "" : " (" + hip_centre_detail + ")") << ", knee " << knee_centre_method << ", ankle " << ankle_centre_method << "; hip width " << 1000 * hip_width
     << " mm, thigh r/l " << 1000 * thigh_length_r << "/" << 1000 * thigh_length_l << " mm, shank r/l "
     << 1000 * shank_length_r << "/" << 1000 * shank_length_l << " mm; landmark fit RMS "
     << 1000 * landmark_rms_error << " mm; static IK marker RMS " << 1000 * static_rms_error << " mm, max "
@@ -109,7 +116,8 @@ Matrix3d FrameFromZY(const Vector3d& z, const Vector3d& y_hint) {
 
 }  // namespace
 
-SubjectScaling ScaleSubject(const MarkerRecording& static_trial, const MarkerSet& set, const ScalingOptions& options) {
+SubjectScaling ScaleSubject(const MarkerRecording& static_trial, const MarkerSet& set, const ScalingOptions& options,
+                            const MarkerRecording* functional_trial) {
   options.Validate();
   const std::string trial_name = static_trial.source().string();
   const StaticMeans means = MeanPositions(static_trial, set, options);
@@ -165,12 +173,50 @@ SubjectScaling ScaleSubject(const MarkerRecording& static_trial, const MarkerSet
     hjc[0] = mid_asis + Rp * (Vector3d(x, -lateral, up) / 1000.0);
     hjc[1] = mid_asis + Rp * (Vector3d(x, lateral, up) / 1000.0);
     summary.hip_centre_method = "harrington2007";
+  } else if (options.hip_centre == HipCentreMethod::kFunctional) {
+    if (functional_trial == nullptr) {
+      ThrowInputError(trial_name, "hip centre method 'functional' needs a motion trial", "Pass a functional (motion) trial or use harrington2007");
+    }
+    const MarkerSetMatch match = MatchMarkerSet(set, *functional_trial, TrialKind::kDynamic);
+    auto cluster = [&](const std::string& segment, bool need_static) {
+      std::vector<int> columns;
+      std::vector<Vector3d> in_static;
+      for (size_t i = 0; i < set.markers.size(); ++i) {
+        const MarkerSetEntry& e = set.markers[i];
+        if (e.segment != segment || !e.UsedInIk() || match.recording_index[i] < 0) continue;
+        const auto it = means.position.find(e.name);
+        if (need_static && it == means.position.end()) continue;
+        columns.push_back(match.recording_index[i]);
+        in_static.push_back(it == means.position.end() ? Vector3d::Constant(kNaN) : it->second);
+      }
+      if (columns.size() < 3) {
+        ThrowInputError(functional_trial->source().string(), "set '" + set.name + "' has " + std::to_string(columns.size()) + " markers on " +
+                                                                 segment + " in this trial; the functional hip centre needs 3");
+      }
+      return std::make_pair(columns, in_static);
+    };
+    const auto [pelvis_columns, pelvis_static] = cluster("pelvis", true);
+    for (int side = 0; side < 2; ++side) {
+      const auto thigh = cluster(side == 0 ? "thigh_r" : "thigh_l", false);
+      const FunctionalJointCentre c = EstimateFunctionalJointCentre(*functional_trial, pelvis_columns, thigh.first, options.functional);
+      std::vector<Vector3d> reference;
+      for (int column : pelvis_columns) reference.push_back(functional_trial->Position(c.reference_frame_a, column));
+      Matrix3d R;
+      Vector3d t;
+      LEGTRACK_CHECK(FitRigidTransform(reference, pelvis_static, &R, &t));
+      hjc[side] = R * c.centre_in_a_reference + t;
+      summary.hip_centre_detail += std::string(summary.hip_centre_detail.empty() ? "" : "; ") + (side == 0 ? "right" : "left") +
+                                   " from " + functional_trial->source().filename().string() + ": " + c.BriefReport();
+    }
+    summary.hip_centre_method = "functional";
   } else {
     hjc[0] = landmark("r_hip_centre", "the hip joint centres (virtual_markers method)");
     hjc[1] = landmark("l_hip_centre", "the hip joint centres (virtual_markers method)");
     summary.hip_centre_method = "virtual_markers";
   }
   const Vector3d hip_mid = 0.5 * (hjc[0] + hjc[1]);
+  summary.hip_centre_r = hjc[0];
+  summary.hip_centre_l = hjc[1];
 
   // 3./4. Knee and ankle centres and the leg frames.
   Vector3d kjc[2], ajc[2], heel[2], toe[2];

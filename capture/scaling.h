@@ -15,6 +15,10 @@
 //    - kVirtualMarkers: the lab's own hip centres, the set's r_/l_hip_centre landmarks (virtual points
 //      such as L_HJC/R_HJC in the AddBiomechanics files, RHJC in static_run.trc). InputError when the
 //      static trial lacks them.
+//    - kFunctional: SCoRE (capture/functional_joint.h) between the set's pelvis markers and each
+//      thigh's IK markers (3 or more each) over a motion trial passed to ScaleSubject, mapped into the
+//      static trial by the pelvis markers (rigid fit). Needs no pelvis landmark beyond the markers;
+//      on skin markers its accuracy depends on the hip's range of motion in that trial.
 // 3. Knee and ankle centres: the midpoint of the lateral and medial epicondyle (malleolus) markers when
 //    both are in the static trial. Otherwise, when `use_virtual_joint_centres` is on and the set names
 //    r_/l_knee_centre (ankle_centre) present in the trial, those points; otherwise the lateral marker
@@ -49,6 +53,7 @@
 #include <string>
 #include <vector>
 
+#include "capture/functional_joint.h"
 #include "capture/inverse_kinematics.h"
 #include "capture/marker_recording.h"
 #include "capture/marker_set.h"
@@ -58,8 +63,8 @@
 
 namespace legtrack {
 
-enum class HipCentreMethod { kHarrington2007, kVirtualMarkers };
-// "harrington2007", "virtual_markers".
+enum class HipCentreMethod { kHarrington2007, kVirtualMarkers, kFunctional };
+// "harrington2007", "virtual_markers", "functional".
 std::string HipCentreMethodToString(HipCentreMethod method);
 // InputError listing the accepted names.
 HipCentreMethod StringToHipCentreMethod(const std::string& text);
@@ -68,6 +73,8 @@ struct ScalingOptions {
   // How the hip joint centres are found (see the file comment). Default: the Harrington et al. 2007
   // regression, which every set with ASIS and PSIS/sacrum markers supports.
   HipCentreMethod hip_centre = HipCentreMethod::kHarrington2007;
+  // SCoRE settings for HipCentreMethod::kFunctional.
+  FunctionalJointOptions functional;
   // Use the set's virtual knee/ankle centre points when medial markers are missing. Default true
   // (they are the lab's own construction, better than default widths).
   bool use_virtual_joint_centres = true;
@@ -116,6 +123,8 @@ struct ScalingSummary {
   std::string hip_centre_method;    // what was used, e.g. "harrington2007"
   std::string knee_centre_method;   // "epicondyle midpoint", "virtual markers", "lateral marker + width"
   std::string ankle_centre_method;
+  std::string hip_centre_detail;    // e.g. the SCoRE fit of the functional method ("" otherwise)
+  Eigen::Vector3d hip_centre_r = Eigen::Vector3d::Zero(), hip_centre_l = Eigen::Vector3d::Zero();  // world, static trial, m
   double hip_width = 0.0;           // m, between the hip centres
   double thigh_length_r = 0.0, thigh_length_l = 0.0, shank_length_r = 0.0, shank_length_l = 0.0;  // m
   // RMS distance (m) of the fitted static pose's frame points and joint centres from the measured ones
@@ -142,7 +151,9 @@ struct SubjectScaling {
 // Scales a subject from a static trial of `set`. InputError naming the trial and the marker for a
 // missing landmark (ASIS, PSIS/sacrum; hip centres with kVirtualMarkers; knee/ankle lateral markers,
 // heel and toe) or a static window without frames.
+// `functional_trial`: the motion trial for HipCentreMethod::kFunctional (InputError when it is
+// missing for that method; unused otherwise).
 SubjectScaling ScaleSubject(const MarkerRecording& static_trial, const MarkerSet& set,
-                            const ScalingOptions& options = {});
+                            const ScalingOptions& options = {}, const MarkerRecording* functional_trial = nullptr);
 
 }  // namespace legtrack

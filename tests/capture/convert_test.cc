@@ -416,6 +416,39 @@ TEST(ConvertReal, TierAOnTheReferencesOwnScaledModel) {
   }
 }
 
+// Functional hip centres (SCoRE over a motion trial, mapped into the static trial) against the lab's
+// own hip centres (R_HJC/L_HJC virtual points of static1); the Harrington regression is 12-17 mm from
+// them. Measured: walking 45-72 mm (its hip range is too small for skin markers, as on simulated
+// trials, functional_joint_test.cc), drop jumps (hip flexion to ~97 deg) 10-32 mm.
+TEST(ConvertReal, FunctionalHipCentresFromWalkingAndDropJumps) {
+  LEGTRACK_REQUIRE_MOCAP_DIR(mocap);
+  const auto dir = mocap / "addbio_opencap_subject4/MarkerData";
+  const MarkerRecording st = ReadMarkerRecording(dir / "static1.trc");
+  const MarkerSet set = BuiltinMarkerSet("addbio_opencap");
+  ScalingOptions lab_options;
+  lab_options.hip_centre = HipCentreMethod::kVirtualMarkers;
+  const SubjectScaling lab = ScaleSubject(st, set, lab_options);
+  const SubjectScaling regression = ScaleSubject(st, set);
+  ScalingOptions functional_options;
+  functional_options.hip_centre = HipCentreMethod::kFunctional;
+  EXPECT_NE(ErrorOf([&] { ScaleSubject(st, set, functional_options); }).find("needs a motion trial"), std::string::npos);
+  const double regression_r = 1000 * (regression.summary.hip_centre_r - lab.summary.hip_centre_r).norm();
+  const double regression_l = 1000 * (regression.summary.hip_centre_l - lab.summary.hip_centre_l).norm();
+  std::printf("Harrington vs lab hip centres: right %.1f mm, left %.1f mm\n", regression_r, regression_l);
+  for (const char* trial : {"walking1", "walkingTS1", "DJ1", "DJAsym1"}) {
+    const MarkerRecording walk = ReadMarkerRecording(dir / (std::string(trial) + ".trc"));
+    const SubjectScaling functional = ScaleSubject(st, set, functional_options, &walk);
+    const double r = 1000 * (functional.summary.hip_centre_r - lab.summary.hip_centre_r).norm();
+    const double l = 1000 * (functional.summary.hip_centre_l - lab.summary.hip_centre_l).norm();
+    std::printf("SCoRE from %s vs lab hip centres: right %.1f mm, left %.1f mm (%s)\n", trial, r, l,
+                functional.summary.hip_centre_detail.c_str());
+    EXPECT_EQ(functional.summary.hip_centre_method, "functional");
+    EXPECT_LT(functional.summary.static_rms_error, 0.01);
+    const bool jump = std::string(trial).rfind("DJ", 0) == 0;
+    EXPECT_LT(std::max(r, l), jump ? 35.0 : 80.0) << trial;
+  }
+}
+
 // ---- Bad input: clear InputError, nothing written ----------------------------------------------
 
 TEST(ConvertBadInput, StaticTrialWithoutAHipMarkerNamesIt) {
