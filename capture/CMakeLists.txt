@@ -29,8 +29,10 @@ legtrack_add_library(capture
     c3d.cc
     convert.cc
     file_bytes.cc
+    functional_joint.cc
     inverse_kinematics.cc
     marker_filter.cc
+    marker_outliers.cc
     marker_recording.cc
     marker_set.cc
     osim_model.cc

@@ -15,6 +15,10 @@
 //    - kVirtualMarkers: the lab's own hip centres, the set's r_/l_hip_centre landmarks (virtual points
 //      such as L_HJC/R_HJC in the AddBiomechanics files, RHJC in static_run.trc). InputError when the
 //      static trial lacks them.
+//    - kFunctional: SCoRE (capture/functional_joint.h) between the set's pelvis markers and each
+//      thigh's IK markers (3 or more each) over a motion trial passed to ScaleSubject, mapped into the
+//      static trial by the pelvis markers (rigid fit). Needs no pelvis landmark beyond the markers;
+//      on skin markers its accuracy depends on the hip's range of motion in that trial.
 // 3. Knee and ankle centres: the midpoint of the lateral and medial epicondyle (malleolus) markers when
 //    both are in the static trial. Otherwise, when `use_virtual_joint_centres` is on and the set names
 //    r_/l_knee_centre (ankle_centre) present in the trial, those points; otherwise the lateral marker
@@ -29,7 +33,14 @@
 // 5. The subject model: the generated model (model/model_generator.h) with the measured hip width and
 //    per-side thigh and shank lengths (the mesh keeps the mean of both sides), ankle height from the
 //    ankle centres, foot length from heel-to-toe; its static pose fitted to the frames of step 4 by a
-//    weighted point fit (frame axes 0.1 m long and the joint centres).
+//    weighted point fit (frame axes 0.1 m long and the joint centres). The fit is hierarchical: the
+//    pelvis, thigh and shank frames carry weight 1, the foot frame 1e-4, so the foot frame only sets
+//    the ankle and subtalar angles. Why: the foot hangs off the shank by two hinges (oblique ankle,
+//    subtalar), which cannot reach every measured foot orientation; with equal weights the flat-foot
+//    target pulled the shank 12 degrees forward and bent the knee 11 degrees on the AddBiomechanics
+//    static trial, which put the model's ankle 8.7 cm behind the malleoli, every shank and foot marker
+//    offset on that wrong skeleton, and halved the ankle's range of motion in walking (ankle RMSE
+//    4.3-6.5 deg against AddBiomechanics; 2.1-4.0 deg with the hierarchical fit).
 // 6. Markers: every marker of the set found in the static trial is placed at its mean static position,
 //    expressed in its segment frame at the static pose (an explicit offset in the set wins). Virtual and
 //    static-only markers are kept in the model (IK skips them).
@@ -42,6 +53,7 @@
 #include <string>
 #include <vector>
 
+#include "capture/functional_joint.h"
 #include "capture/inverse_kinematics.h"
 #include "capture/marker_recording.h"
 #include "capture/marker_set.h"
@@ -51,8 +63,8 @@
 
 namespace legtrack {
 
-enum class HipCentreMethod { kHarrington2007, kVirtualMarkers };
-// "harrington2007", "virtual_markers".
+enum class HipCentreMethod { kHarrington2007, kVirtualMarkers, kFunctional };
+// "harrington2007", "virtual_markers", "functional".
 std::string HipCentreMethodToString(HipCentreMethod method);
 // InputError listing the accepted names.
 HipCentreMethod StringToHipCentreMethod(const std::string& text);
@@ -61,6 +73,8 @@ struct ScalingOptions {
   // How the hip joint centres are found (see the file comment). Default: the Harrington et al. 2007
   // regression, which every set with ASIS and PSIS/sacrum markers supports.
   HipCentreMethod hip_centre = HipCentreMethod::kHarrington2007;
+  // SCoRE settings for HipCentreMethod::kFunctional.
+  FunctionalJointOptions functional;
   // Use the set's virtual knee/ankle centre points when medial markers are missing. Default true
   // (they are the lab's own construction, better than default widths).
   bool use_virtual_joint_centres = true;
@@ -77,15 +91,16 @@ struct ScalingOptions {
   // pose) when the static trial has both, instead of the generated model's Inman/gait2354 axis: the
   // empirical ankle axis passes just distal to the tips of both malleoli (Inman, "The Joints of the
   // Ankle", 1976), and it follows the subject's tibial torsion, which a fixed axis in a frame built on
-  // the knee axis cannot. Default true (on the AddBiomechanics walking trials the fixed axis left the
-  // calcaneus marker 3 cm off at push-off).
+  // the knee axis cannot. Default true (on the AddBiomechanics walking trials the fixed axis gives
+  // 2.5-4.4 deg ankle RMSE against AddBiomechanics' IK, the malleolar axis 1.9-4.0 deg).
   bool ankle_axis_from_malleoli = true;
   // Joint limits of the subject model: the generated model's (AAOS active ranges, core/joints.h)
   // widened on both sides by this much, radians (>= 0). Default 20 deg. Why: marker IK on real data
   // leaves the active range by the static-pose offset (the zero of the angles is the static pose,
   // here 5-12 deg of ankle dorsiflexion away from OpenSim's zero) plus soft-tissue motion; with the
   // AAOS 20 deg dorsiflexion limit the ankle of the AddBiomechanics walking trials sat on its bound
-  // for a third of the stance. The limits stay a guard against nonsense, not a model of the joint.
+  // for a third of the stance (with margin 0 the right ankle RMSE of walkingTO1 grows from 4.0 to
+  // 4.6 deg). The limits stay a guard against nonsense, not a model of the joint.
   double joint_limit_margin = 20.0 * M_PI / 180.0;
   // Body mass, kg, for the generated model's girths (surface only; the kinematics do not use it).
   double body_mass = 70.0;
@@ -108,6 +123,8 @@ struct ScalingSummary {
   std::string hip_centre_method;    // what was used, e.g. "harrington2007"
   std::string knee_centre_method;   // "epicondyle midpoint", "virtual markers", "lateral marker + width"
   std::string ankle_centre_method;
+  std::string hip_centre_detail;    // e.g. the SCoRE fit of the functional method ("" otherwise)
+  Eigen::Vector3d hip_centre_r = Eigen::Vector3d::Zero(), hip_centre_l = Eigen::Vector3d::Zero();  // world, static trial, m
   double hip_width = 0.0;           // m, between the hip centres
   double thigh_length_r = 0.0, thigh_length_l = 0.0, shank_length_r = 0.0, shank_length_l = 0.0;  // m
   // RMS distance (m) of the fitted static pose's frame points and joint centres from the measured ones
@@ -134,7 +151,9 @@ struct SubjectScaling {
 // Scales a subject from a static trial of `set`. InputError naming the trial and the marker for a
 // missing landmark (ASIS, PSIS/sacrum; hip centres with kVirtualMarkers; knee/ankle lateral markers,
 // heel and toe) or a static window without frames.
+// `functional_trial`: the motion trial for HipCentreMethod::kFunctional (InputError when it is
+// missing for that method; unused otherwise).
 SubjectScaling ScaleSubject(const MarkerRecording& static_trial, const MarkerSet& set,
-                            const ScalingOptions& options = {});
+                            const ScalingOptions& options = {}, const MarkerRecording* functional_trial = nullptr);
 
 }  // namespace legtrack

@@ -17,6 +17,7 @@ legtrack_add_test(capture_io_test
 legtrack_add_test(convert_test
   SOURCES
     convert_test.cc
+    marker_outliers_test.cc
   DEPS legtrack::capture
 )
 
@@ -25,4 +26,11 @@ legtrack_add_test(osim_test
   SOURCES
     osim_model_test.cc
   DEPS legtrack::capture legtrack::model pugixml::pugixml
+)
+
+# Functional joint centres on simulated marker trials (sim/markers.h gives the known centres).
+legtrack_add_test(functional_joint_test
+  SOURCES
+    functional_joint_test.cc
+  DEPS legtrack::capture legtrack::sim
 )
