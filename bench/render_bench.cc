@@ -1,4 +1,4 @@
-// Rasteriser throughput: the tracker's per-view silhouette + ids (+ contour), and all buffers with
+// Rasteriser throughput: the tracker's per-view silhouette + ids (+ pixel or sub-pixel contour), and all buffers with
 // shading, for a closed ~5,000-triangle mesh covering about 10% of the image.
 //
 //   ninja -C build render_bench && build/bin/render_bench
@@ -58,6 +58,7 @@ void Run(benchmark::State& state, const RasterOptions& options) {
   state.counters["triangles"] = static_cast<double>(scene.mesh.triangles.size());
   state.counters["coverage"] = rasterizer.stats().num_covered_pixels / static_cast<double>(width * height);
   state.counters["contour_px"] = static_cast<double>(rasterizer.contour().size());
+  state.counters["subpixel_points"] = static_cast<double>(rasterizer.subpixel_contour().size());
 }
 
 void BM_SilhouetteIds(benchmark::State& state) {
@@ -67,6 +68,11 @@ void BM_SilhouetteIds(benchmark::State& state) {
 void BM_SilhouetteIdsContour(benchmark::State& state) {
   RasterOptions o;
   o.contour = true;
+  Run(state, o);
+}
+void BM_SilhouetteIdsSubpixelContour(benchmark::State& state) {
+  RasterOptions o;
+  o.subpixel_contour = true;
   Run(state, o);
 }
 void BM_SilhouetteIdsCullBack(benchmark::State& state) {
@@ -93,6 +99,7 @@ void BM_SilhouetteIdsThreads(benchmark::State& state) {
 #define LEGTRACK_SIZES ->Args({640, 480})->Args({1280, 1024})->Unit(benchmark::kMicrosecond)
 BENCHMARK(BM_SilhouetteIds) LEGTRACK_SIZES;
 BENCHMARK(BM_SilhouetteIdsContour) LEGTRACK_SIZES;
+BENCHMARK(BM_SilhouetteIdsSubpixelContour) LEGTRACK_SIZES;
 BENCHMARK(BM_SilhouetteIdsCullBack) LEGTRACK_SIZES;
 BENCHMARK(BM_MaskOnly) LEGTRACK_SIZES;
 BENCHMARK(BM_AllBuffersShaded) LEGTRACK_SIZES;

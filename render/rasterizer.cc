@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstring>
 #include <sstream>
 #include <thread>
 
@@ -164,7 +165,7 @@ void Rasterizer::SetOptions(const RasterOptions& options) {
   const std::string problem = options.Validate();
   if (!problem.empty()) ThrowInputError("RasterOptions", problem);
   options_ = options;
-  needs_ids_ = options.triangle_ids || options.contour || options.shading;
+  needs_ids_ = options.triangle_ids || options.contour || options.subpixel_contour || options.shading;
   needs_bary_ = options.barycentrics || options.shading;
   needs_segments_ = options.segment_ids;
   needs_zbuffer_ = options.depth || needs_ids_ || needs_bary_ || needs_segments_;
@@ -225,7 +226,7 @@ const RasterStats& Rasterizer::Render(const RasterMesh& mesh, int width, int hei
                                       " entries for " + std::to_string(mesh.triangles.size()) + " triangles",
                     "Give one segment id per triangle, or none.");
   }
-  if (options_.contour && mesh.positions.size() != num_vertices) {
+  if ((options_.contour || options_.subpixel_contour) && mesh.positions.size() != num_vertices) {
     ThrowInputError("RasterMesh", "positions has " + std::to_string(mesh.positions.size()) + " entries for " +
                                       std::to_string(num_vertices) + " vertices",
                     "The contour reports 3-D points: give one position per vertex.");
@@ -334,7 +335,9 @@ const RasterStats& Rasterizer::Render(const RasterMesh& mesh, int width, int hei
   }
 
   contour_.clear();
+  subpixel_contour_.clear();
   if (options_.contour) ExtractContour(mesh);
+  if (options_.subpixel_contour) ExtractSubpixelContour(mesh);
   if (options_.shading) Shade(mesh, background);
   return stats_;
 }
@@ -531,6 +534,219 @@ void Rasterizer::ExtractContour(const RasterMesh& mesh) {
       contour_.push_back(c);
     }
   }
+}
+
+void Rasterizer::UpdateEdgeTable(const RasterMesh& mesh) {
+  const std::span<const Eigen::Vector3i> triangles = mesh.triangles;
+  if (edge_table_triangles_.size() == triangles.size() &&
+      (triangles.empty() || std::memcmp(edge_table_triangles_.data(), triangles.data(),
+                                        triangles.size() * sizeof(Eigen::Vector3i)) == 0)) {
+    return;  // the same triangle list as last time
+  }
+  edge_table_triangles_.assign(triangles.begin(), triangles.end());
+  // Half-edges keyed by their sorted vertex pair, with the triangle and its opposite corner.
+  std::vector<std::pair<uint64_t, int64_t>> half_edges;
+  half_edges.reserve(3 * triangles.size());
+  for (size_t t = 0; t < triangles.size(); ++t) {
+    const Eigen::Vector3i& tri = triangles[t];
+    for (int k = 0; k < 3; ++k) {
+      const uint32_t a = static_cast<uint32_t>(tri[k]), b = static_cast<uint32_t>(tri[(k + 1) % 3]);
+      if (a == b) continue;  // a repeated vertex: degenerate, never drawn
+      const uint64_t key = (static_cast<uint64_t>(std::min(a, b)) << 32) | std::max(a, b);
+      half_edges.emplace_back(key, static_cast<int64_t>(t) * 3 + (k + 2) % 3);
+    }
+  }
+  std::sort(half_edges.begin(), half_edges.end());
+  edges_.clear();
+  for (size_t i = 0; i < half_edges.size();) {
+    MeshEdge edge;
+    edge.a = static_cast<int32_t>(half_edges[i].first >> 32);
+    edge.b = static_cast<int32_t>(half_edges[i].first & 0xffffffffu);
+    size_t j = i;
+    for (; j < half_edges.size() && half_edges[j].first == half_edges[i].first; ++j) {
+      if (edge.count < 2) {
+        const int64_t t = half_edges[j].second / 3;
+        edge.triangles[edge.count] = static_cast<int32_t>(t);
+        edge.opposite[edge.count] = triangles[t][static_cast<int>(half_edges[j].second % 3)];
+      }
+      ++edge.count;
+    }
+    edges_.push_back(edge);
+    i = j;
+  }
+}
+
+void Rasterizer::ExtractSubpixelContour(const RasterMesh& mesh) {
+  RasterStats& stats = stats_;
+  if (stats.dirty_x0 >= stats.dirty_x1) return;
+  UpdateEdgeTable(mesh);
+  const int width = width_, height = height_;
+
+  // Which triangles the coverage test drew from (the same tests as RasterizeBand): 0 not drawn,
+  // 1 drawn with positive signed area, 2 drawn with negative signed area (front-facing).
+  const size_t num_triangles = mesh.triangles.size();
+  triangle_drawn_.resize(num_triangles);
+  for (size_t t = 0; t < num_triangles; ++t) {
+    const Eigen::Vector3i& tri = mesh.triangles[t];
+    uint8_t drawn = 0;
+    if ((vertex_ok_[tri[0]] | vertex_ok_[tri[1]] | vertex_ok_[tri[2]]) == kVertexOk) {
+      const int64_t* p0 = &fixed_xy_[2 * tri[0]];
+      const int64_t* p1 = &fixed_xy_[2 * tri[1]];
+      const int64_t* p2 = &fixed_xy_[2 * tri[2]];
+      const int64_t area2 = (p1[0] - p0[0]) * (p2[1] - p0[1]) - (p1[1] - p0[1]) * (p2[0] - p0[0]);
+      const bool culled = (options_.cull == CullMode::kBack && area2 > 0) ||
+                          (options_.cull == CullMode::kFront && area2 < 0);
+      if (area2 != 0 && !culled) drawn = area2 > 0 ? 1 : 2;
+    }
+    triangle_drawn_[t] = drawn;
+  }
+
+  // Crossings of the candidate edges with the rows and columns of pixel centres, at covered /
+  // uncovered pairs. The coverage was decided on vertices snapped to 1/512 px, which moves an edge by
+  // up to ~0.003 px across itself: kTolerance (across the edge) admits crossings that far outside
+  // the pair's segment, i.e. kTolerance / |cos| along a row for an edge at an angle to it (capped).
+  constexpr double kTolerance = 1.0 / 256.0, kMaxAlongTolerance = 0.5;
+  const int32_t* const ids = triangle_ids_.data.data();
+  auto covered = [ids, width](int x, int y) { return ids[static_cast<size_t>(y) * width + x] >= 0; };
+  crossings_.clear();
+  int num_candidates = 0;
+  for (size_t e = 0; e < edges_.size(); ++e) {
+    const MeshEdge& edge = edges_[e];
+    const int listed = std::min(edge.count, 2);
+    int drawn = 0;
+    for (int k = 0; k < listed; ++k) drawn += triangle_drawn_[edge.triangles[k]] != 0 ? 1 : 0;
+    if (drawn == 0) continue;
+    const Eigen::Vector2d& pa = mesh.pixels[edge.a];
+    const Eigen::Vector2d& pb = mesh.pixels[edge.b];
+    const double dx = pb.x() - pa.x(), dy = pb.y() - pa.y();
+    // Side of the edge line (sign of d x (p - a)) that the drawn triangles lie on; 0: unknown
+    // (more than two triangles, or a sliver), any side accepted.
+    double side = 0.0;
+    {
+      double s[2] = {0.0, 0.0};
+      for (int k = 0; k < listed; ++k) {
+        if (triangle_drawn_[edge.triangles[k]] == 0) continue;
+        const Eigen::Vector2d& o = mesh.pixels[edge.opposite[k]];
+        s[k] = dx * (o.y() - pa.y()) - dy * (o.x() - pa.x());
+      }
+      if (s[0] * s[1] < 0.0) continue;  // a triangle on either side: inside the union
+      if (edge.count <= 2) side = s[0] != 0.0 ? s[0] : s[1];
+    }
+    ++num_candidates;
+    const double length = std::hypot(dx, dy);
+    // axis 0: crossings with rows (pairs of horizontal neighbours); axis 1: with columns.
+    for (int axis = 0; axis < 2; ++axis) {
+      const double a_along = axis == 0 ? pa.y() : pa.x(), b_along = axis == 0 ? pb.y() : pb.x();
+      const double a_across = axis == 0 ? pa.x() : pa.y();
+      const double d_along = b_along - a_along, d_across = axis == 0 ? dx : dy;
+      if (d_along == 0.0) continue;  // parallel to the rows (columns): the other axis sees it
+      const double tolerance = std::min(kMaxAlongTolerance, kTolerance * length / std::abs(d_along));
+      // The triangles' interior lies towards +across when side * (d x e_across) > 0, with
+      // d x e_x = -dy and d x e_y = dx.
+      const double towards_plus = side * (axis == 0 ? -dy : dx);
+      const int lines = axis == 0 ? height : width, cells = axis == 0 ? width : height;
+      const int first = std::max(0, static_cast<int>(std::ceil(std::min(a_along, b_along) - kTolerance)));
+      const int last =
+          std::min(lines - 1, static_cast<int>(std::floor(std::max(a_along, b_along) + kTolerance)));
+      for (int line = first; line <= last; ++line) {
+        const double u = std::clamp((line - a_along) / d_along, 0.0, 1.0);
+        const double across = a_across + u * d_across;
+        const int c_first = std::max(0, static_cast<int>(std::floor(across - tolerance)));
+        const int c_last = std::min(cells - 2, static_cast<int>(std::floor(across + tolerance)));
+        for (int c0 = c_first; c0 <= c_last; ++c0) {
+          const bool cov0 = axis == 0 ? covered(c0, line) : covered(line, c0);
+          const bool cov1 = axis == 0 ? covered(c0 + 1, line) : covered(line, c0 + 1);
+          if (cov0 == cov1) continue;
+          // The covered cell must be on the triangles' side (cov1: towards +across).
+          if ((cov1 && towards_plus < 0.0) || (cov0 && towards_plus > 0.0)) continue;
+          const int covered_cell = cov0 ? c0 : c0 + 1, uncovered_cell = cov0 ? c0 + 1 : c0;
+          // outside_neighbour: right (1) / left (0) for rows, down (3) / up (2) for columns.
+          const int direction = (axis == 0 ? 0 : 2) + (cov0 ? 1 : 0);
+          const int cx = axis == 0 ? covered_cell : line, cy = axis == 0 ? line : covered_cell;
+          Crossing crossing;
+          crossing.key = (static_cast<uint64_t>(cy) * width + cx) * 4 + direction;
+          // Signed distance from the uncovered centre towards the covered one (< 0: beyond it,
+          // within the tolerance).
+          crossing.distance = (across - uncovered_cell) * (covered_cell - uncovered_cell);
+          crossing.u = u;
+          const double clamped = std::clamp(across, static_cast<double>(c0), static_cast<double>(c0 + 1));
+          crossing.pixel = axis == 0 ? Eigen::Vector2d(clamped, line) : Eigen::Vector2d(line, clamped);
+          crossing.edge = static_cast<int32_t>(e);
+          crossings_.push_back(crossing);
+        }
+      }
+    }
+  }
+  std::sort(crossings_.begin(), crossings_.end(), [](const Crossing& a, const Crossing& b) {
+    return a.key != b.key ? a.key < b.key : a.distance < b.distance;
+  });
+
+  // One point per pair: the crossing nearest to the uncovered centre.
+  const bool has_segments = !mesh.segment_ids.empty();
+  for (size_t i = 0; i < crossings_.size(); ++i) {
+    if (i > 0 && crossings_[i].key == crossings_[i - 1].key) continue;
+    const Crossing& crossing = crossings_[i];
+    const MeshEdge& edge = edges_[crossing.edge];
+    ContourPoint point;
+    point.pixel = crossing.pixel;
+    const size_t pixel_index = crossing.key / 4;
+    point.x = static_cast<int>(pixel_index % width);
+    point.y = static_cast<int>(pixel_index / width);
+    point.outside_neighbour = static_cast<uint8_t>(crossing.key % 4);
+    point.vertex_a = edge.a;
+    point.vertex_b = edge.b;
+    // Perspective-correct: 1/z is linear along the chord.
+    const double u = crossing.u, iza = 1.0 / mesh.depths[edge.a], izb = 1.0 / mesh.depths[edge.b];
+    const double t = u * izb / ((1.0 - u) * iza + u * izb);
+    point.edge_parameter = t;
+    point.point = (1.0 - t) * mesh.positions[edge.a] + t * mesh.positions[edge.b];
+    // The triangle: visible at the covered pixel, else front-facing, else the first drawn.
+    const int32_t visible = ids[pixel_index];
+    int32_t chosen = -1;
+    for (int k = 0; k < std::min(edge.count, 2); ++k) {
+      const int32_t tri = edge.triangles[k];
+      const uint8_t drawn = triangle_drawn_[tri];
+      if (drawn == 0) continue;
+      if (tri == visible) {
+        chosen = tri;
+        break;
+      }
+      if (chosen < 0 || (drawn == 2 && triangle_drawn_[chosen] != 2)) chosen = tri;
+    }
+    point.triangle = chosen;
+    point.segment = has_segments ? mesh.segment_ids[chosen] : 0;
+    const Eigen::Vector3i& tri = mesh.triangles[chosen];
+    for (int k = 0; k < 3; ++k) {
+      point.barycentric[k] = tri[k] == edge.a ? 1.0 - t : (tri[k] == edge.b ? t : 0.0);
+    }
+    // Outward normal: perpendicular to the chord, towards the uncovered neighbour.
+    const Eigen::Vector2d chord = mesh.pixels[edge.b] - mesh.pixels[edge.a];
+    Eigen::Vector2d normal(chord.y(), -chord.x());
+    static constexpr int kOutX[4] = {-1, 1, 0, 0}, kOutY[4] = {0, 0, -1, 1};
+    if (normal.x() * kOutX[point.outside_neighbour] + normal.y() * kOutY[point.outside_neighbour] < 0.0) {
+      normal = -normal;
+    }
+    point.normal = normal.normalized();
+    subpixel_contour_.push_back(point);
+  }
+
+  // Boundary pairs of the id buffer, for the unresolved count: every pair has its covered pixel in
+  // the dirty rectangle, so both of its pixels are in that rectangle grown by one.
+  const int x0 = std::max(0, stats.dirty_x0 - 1), x1 = std::min(width - 1, stats.dirty_x1);
+  const int y0 = std::max(0, stats.dirty_y0 - 1), y1 = std::min(height - 1, stats.dirty_y1);
+  int pairs = 0;
+  for (int y = y0; y <= y1; ++y) {
+    const int32_t* row = triangle_ids_.Row(y);
+    const int32_t* below = y < y1 ? triangle_ids_.Row(y + 1) : nullptr;
+    for (int x = x0; x <= x1; ++x) {
+      const bool c = row[x] >= 0;
+      if (x < x1 && c != (row[x + 1] >= 0)) ++pairs;
+      if (below != nullptr && c != (below[x] >= 0)) ++pairs;
+    }
+  }
+  stats.num_contour_edges = num_candidates;
+  stats.num_boundary_pairs = pairs;
+  stats.num_unresolved_pairs = pairs - static_cast<int>(subpixel_contour_.size());
 }
 
 void Rasterizer::Shade(const RasterMesh& mesh, const ImageRgb8* background) {

@@ -109,6 +109,12 @@ struct RasterOptions {
   bool coverage_count = false;  // ImageU8, fragments per pixel before the depth test (saturates at
                                 // 255); for tests and overdraw diagnostics
   bool contour = false;       // the occluding contour list, see ContourPixel (needs mesh positions)
+  // The sub-pixel occluding contour, see ContourPoint (needs mesh positions; implies the id buffer).
+  // Costs an edge table per triangle list (built once per new list: O(T log T), ~1 ms for 5,000
+  // triangles, reused while the list is unchanged, which the call checks in O(T)) and per call a
+  // pass over the edges plus a pass over the dirty rectangle; about +10% on the tracker's
+  // silhouette (see bench/render_bench.cc).
+  bool subpixel_contour = false;
   bool shading = false;       // ImageRgb8, Lambert + ambient per ShadingOptions
   // Whether pixels outside the image count as outside the silhouette for the contour. false
   // (default): a silhouette cut by the image border has no contour along the border (those pixels are
@@ -145,6 +151,58 @@ struct ContourPixel {
   uint8_t outside_neighbours = 0;
 };
 
+// A point of the sub-pixel occluding contour: where the silhouette boundary crosses the segment
+// between the centres of a covered pixel and its uncovered 4-neighbour (both inside the image).
+//
+// Method. The silhouette is the union of the drawn triangles' projections (straight edges between
+// the projected vertices, as the coverage test uses), so its boundary lies on mesh edges that are
+// not interior to that union: edges with one drawn triangle (mesh borders, or a neighbour skipped at
+// the near plane, degenerate or culled), or with two drawn triangles on the same side of the edge in
+// the image (occluding edges, where the surface folds away from the camera), or with more than two.
+// Each such candidate edge is intersected with the rows and columns of pixel centres; at every pair
+// of neighbouring centres that the id buffer says is covered / uncovered, the candidate crossing
+// nearest to the uncovered centre is the boundary point (between it and the uncovered centre
+// nothing is covered, so it is on the outer boundary and visible). Self-occlusion contours inside
+// the silhouette (one leg in front of the other) and hidden occluding edges give no points.
+// Every point is exact for the straight-edge triangles to double precision (up to the 1/512 px of
+// vertex snapping that decides which centres are covered), one point per boundary pixel pair (about
+// one per pixel of contour length), and agrees with the mask by construction.
+//
+// Why not a polyline of the occluding edges clipped to visibility by the depth buffer: an occluding
+// edge has exactly the depth of the surface it bounds, so the depth test is a tie along the whole
+// silhouette, and clipping at a pixel-resolution buffer puts the ends back at pixel accuracy where
+// one part occludes another; hidden occluding edges also outnumber the visible ones on a posed
+// body. Testing against the id buffer at the pixel-centre pairs needs no depth and no tie-breaking.
+//
+// Straight-edge approximation: under lens distortion the image of a 3-D edge is slightly curved;
+// the contour (like the mask) uses the chord between the projected vertices. The chord's sagitta is
+// about L^2 / 8 times the curvature of the distorted line: for the project's meshes (silhouette
+// edges of a few pixels) and mild distortion it is below 1e-3 px; tests/render/contour_test.cc
+// measures it as the reprojection error of `point` (and against a reference drawn with curved edges).
+struct ContourPoint {
+  Eigen::Vector2d pixel = Eigen::Vector2d::Zero();   // boundary point, image coordinates (px)
+  // Unit normal of the projected edge in the image, pointing out of the silhouette (to the
+  // uncovered side).
+  Eigen::Vector2d normal = Eigen::Vector2d::Zero();
+  int x = 0, y = 0;           // the covered pixel of the pair
+  // Which 4-neighbour of (x, y) is the uncovered one: 0 left (x-1), 1 right (x+1), 2 up (y-1),
+  // 3 down (y+1) (the bit numbers of ContourPixel::outside_neighbours).
+  uint8_t outside_neighbour = 0;
+  // The mesh edge the point lies on (vertex indices; RasterMesh::pixels[vertex_a] is its start) and
+  // the point's 3-D parameter on it: point = (1 - t) X_a + t X_b for the vertex positions X. t is the
+  // perspective-correct parameter of the image point on the chord (exact for a pinhole).
+  int32_t vertex_a = -1, vertex_b = -1;
+  double edge_parameter = 0.0;
+  // A drawn triangle of that edge: the one visible at (x, y) if it is one of them, else a front-facing
+  // one (negative signed area, see the orientation note above), else the first. The point is on
+  // all of them; barycentric is in this triangle's vertex order (one coordinate 0).
+  int32_t triangle = -1;
+  int32_t segment = 0;        // its segment id
+  Eigen::Vector3d barycentric = Eigen::Vector3d::Zero();
+  // sum_i barycentric[i] * positions[vertex i] (frame of RasterMesh::positions).
+  Eigen::Vector3d point = Eigen::Vector3d::Zero();
+};
+
 struct RasterStats {
   int num_triangles = 0;          // triangles given
   int num_drawn = 0;              // triangles that covered at least one pixel centre
@@ -154,6 +212,12 @@ struct RasterStats {
   int num_culled = 0;             // removed by CullMode
   int64_t num_fragments = 0;      // covered pixel centres before the depth test
   int num_covered_pixels = 0;     // pixels covered after the call (mask area)
+  // Sub-pixel contour only: candidate edges (see ContourPoint) of this call, boundary pixel pairs
+  // (covered / uncovered 4-neighbours inside the image), and the pairs no candidate edge crossed
+  // (left without a point; expected 0, possible only within the snapping tolerance of a vertex).
+  int num_contour_edges = 0;
+  int num_boundary_pairs = 0;
+  int num_unresolved_pairs = 0;
   // Rectangle of pixels that may differ from the background, [x0, x1) x [y0, y1); empty if x0 >= x1.
   int dirty_x0 = 0, dirty_y0 = 0, dirty_x1 = 0, dirty_y1 = 0;
 };
@@ -189,6 +253,9 @@ class Rasterizer {
   const ImageRgb8& shaded() const { return shaded_; }
   // Contour pixels in raster order (row by row, left to right).
   const std::vector<ContourPixel>& contour() const { return contour_; }
+  // Sub-pixel contour points (options.subpixel_contour), ordered by covered pixel in raster order,
+  // then by outside_neighbour.
+  const std::vector<ContourPoint>& subpixel_contour() const { return subpixel_contour_; }
   const RasterStats& stats() const { return stats_; }
 
  private:
@@ -201,6 +268,8 @@ class Rasterizer {
   void PrepareBuffers(int width, int height);
   void RasterizeBand(const RasterMesh& mesh, int y0, int y1, bool count_stats, Band* band);
   void ExtractContour(const RasterMesh& mesh);
+  void UpdateEdgeTable(const RasterMesh& mesh);
+  void ExtractSubpixelContour(const RasterMesh& mesh);
   void Shade(const RasterMesh& mesh, const ImageRgb8* background);
 
   RasterOptions options_;
@@ -225,7 +294,28 @@ class Rasterizer {
   ImageU8 coverage_count_;
   ImageRgb8 shaded_;
   std::vector<ContourPixel> contour_;
+  std::vector<ContourPoint> subpixel_contour_;
   RasterStats stats_;
+
+  // Edge table of the last triangle list (sub-pixel contour): a copy of the list to detect a change,
+  // and per undirected edge its vertices, its first two triangles and their opposite vertices.
+  struct MeshEdge {
+    int32_t a = 0, b = 0;            // vertex indices, a < b
+    int32_t triangles[2] = {-1, -1};
+    int32_t opposite[2] = {-1, -1};  // the third vertex of each of those triangles
+    int32_t count = 0;               // triangles sharing the edge
+  };
+  std::vector<Eigen::Vector3i> edge_table_triangles_;
+  std::vector<MeshEdge> edges_;
+  std::vector<uint8_t> triangle_drawn_;  // per triangle: passes the vertex, area and cull tests
+  struct Crossing {
+    uint64_t key = 0;       // (covered pixel index) * 4 + outside_neighbour
+    double distance = 0.0;  // signed, from the uncovered centre towards the covered one, px
+    double u = 0.0;         // 2-D parameter on the edge chord
+    Eigen::Vector2d pixel = Eigen::Vector2d::Zero();
+    int32_t edge = -1;
+  };
+  std::vector<Crossing> crossings_;
 };
 
 // Perspective-correct barycentrics (vertex order a, b, c) of the image point `pixel` on the triangle

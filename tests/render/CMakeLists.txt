@@ -19,3 +19,11 @@ legtrack_add_test(textured_scene_test
     textured_scene_test.cc
   DEPS legtrack::render opencv_core opencv_imgproc
 )
+
+# The sub-pixel occluding contour against OpenCV's projection and filling (imgproc, calib3d), on
+# spheres and the generated leg model (model: test-only dependency, render sits below it).
+legtrack_add_test(render_contour_test
+  SOURCES
+    contour_test.cc
+  DEPS legtrack::render legtrack::model opencv_core opencv_imgproc opencv_calib3d
+)
