@@ -278,6 +278,8 @@ const RasterStats& Rasterizer::Render(const RasterMesh& mesh, int width, int hei
     }
   }
 
+  if (options_.subpixel_contour) triangle_drawn_.assign(mesh.triangles.size(), 0);
+
   // --- Rasterise, in bands of rows.
   const int num_bands = std::max(1, std::min(options_.num_threads, height));
   RasterStats& stats = stats_;
@@ -363,6 +365,9 @@ void Rasterizer::RasterizeBand(const RasterMesh& mesh, int band_y0, int band_y1,
   uint8_t* const coverage = coverage_count_.data.data();
   Eigen::Vector3f* const bary = barycentrics_.data.data();
   const CullMode cull = options_.cull;
+  // Per triangle 1 / 2 when drawn with positive / negative signed area (sub-pixel contour only; band
+  // 0 sees every triangle before the bounding-box rejection).
+  uint8_t* const drawn_flags = count_stats && options_.subpixel_contour ? triangle_drawn_.data() : nullptr;
 
   for (int t = 0; t < num_triangles; ++t) {
     const Eigen::Vector3i& tri = mesh.triangles[t];
@@ -392,6 +397,7 @@ void Rasterizer::RasterizeBand(const RasterMesh& mesh, int band_y0, int band_y1,
       if (count_stats) ++stats.num_culled;
       continue;
     }
+    if (drawn_flags != nullptr) drawn_flags[t] = area2 > 0 ? 1 : 2;
     // Orient positively (interior on E > 0); order[k] = the original corner of oriented vertex k.
     int order[3] = {0, 1, 2};
     if (area2 < 0) {
@@ -545,7 +551,12 @@ void Rasterizer::UpdateEdgeTable(const RasterMesh& mesh) {
   }
   edge_table_triangles_.assign(triangles.begin(), triangles.end());
   // Half-edges keyed by their sorted vertex pair, with the triangle and its opposite corner.
-  std::vector<std::pair<uint64_t, int64_t>> half_edges;
+  struct HalfEdge {
+    uint64_t key;
+    int32_t triangle;
+    int32_t corner;  // of the opposite vertex
+  };
+  std::vector<HalfEdge> half_edges;
   half_edges.reserve(3 * triangles.size());
   for (size_t t = 0; t < triangles.size(); ++t) {
     const Eigen::Vector3i& tri = triangles[t];
@@ -553,21 +564,22 @@ void Rasterizer::UpdateEdgeTable(const RasterMesh& mesh) {
       const uint32_t a = static_cast<uint32_t>(tri[k]), b = static_cast<uint32_t>(tri[(k + 1) % 3]);
       if (a == b) continue;  // a repeated vertex: degenerate, never drawn
       const uint64_t key = (static_cast<uint64_t>(std::min(a, b)) << 32) | std::max(a, b);
-      half_edges.emplace_back(key, static_cast<int64_t>(t) * 3 + (k + 2) % 3);
+      half_edges.push_back(HalfEdge{key, static_cast<int32_t>(t), (k + 2) % 3});
     }
   }
-  std::sort(half_edges.begin(), half_edges.end());
+  std::sort(half_edges.begin(), half_edges.end(), [](const HalfEdge& x, const HalfEdge& y) {
+    return x.key != y.key ? x.key < y.key : x.triangle < y.triangle;
+  });
   edges_.clear();
   for (size_t i = 0; i < half_edges.size();) {
     MeshEdge edge;
-    edge.a = static_cast<int32_t>(half_edges[i].first >> 32);
-    edge.b = static_cast<int32_t>(half_edges[i].first & 0xffffffffu);
+    edge.a = static_cast<int32_t>(half_edges[i].key >> 32);
+    edge.b = static_cast<int32_t>(half_edges[i].key & 0xffffffffu);
     size_t j = i;
-    for (; j < half_edges.size() && half_edges[j].first == half_edges[i].first; ++j) {
+    for (; j < half_edges.size() && half_edges[j].key == half_edges[i].key; ++j) {
       if (edge.count < 2) {
-        const int64_t t = half_edges[j].second / 3;
-        edge.triangles[edge.count] = static_cast<int32_t>(t);
-        edge.opposite[edge.count] = triangles[t][static_cast<int>(half_edges[j].second % 3)];
+        edge.triangles[edge.count] = half_edges[j].triangle;
+        edge.opposite[edge.count] = triangles[half_edges[j].triangle][half_edges[j].corner];
       }
       ++edge.count;
     }
@@ -582,24 +594,7 @@ void Rasterizer::ExtractSubpixelContour(const RasterMesh& mesh) {
   UpdateEdgeTable(mesh);
   const int width = width_, height = height_;
 
-  // Which triangles the coverage test drew from (the same tests as RasterizeBand): 0 not drawn,
-  // 1 drawn with positive signed area, 2 drawn with negative signed area (front-facing).
-  const size_t num_triangles = mesh.triangles.size();
-  triangle_drawn_.resize(num_triangles);
-  for (size_t t = 0; t < num_triangles; ++t) {
-    const Eigen::Vector3i& tri = mesh.triangles[t];
-    uint8_t drawn = 0;
-    if ((vertex_ok_[tri[0]] | vertex_ok_[tri[1]] | vertex_ok_[tri[2]]) == kVertexOk) {
-      const int64_t* p0 = &fixed_xy_[2 * tri[0]];
-      const int64_t* p1 = &fixed_xy_[2 * tri[1]];
-      const int64_t* p2 = &fixed_xy_[2 * tri[2]];
-      const int64_t area2 = (p1[0] - p0[0]) * (p2[1] - p0[1]) - (p1[1] - p0[1]) * (p2[0] - p0[0]);
-      const bool culled = (options_.cull == CullMode::kBack && area2 > 0) ||
-                          (options_.cull == CullMode::kFront && area2 < 0);
-      if (area2 != 0 && !culled) drawn = area2 > 0 ? 1 : 2;
-    }
-    triangle_drawn_[t] = drawn;
-  }
+  // triangle_drawn_ was filled by RasterizeBand (band 0 sees every triangle).
 
   // Crossings of the candidate edges with the rows and columns of pixel centres, at covered /
   // uncovered pairs. The coverage was decided on vertices snapped to 1/512 px, which moves an edge by

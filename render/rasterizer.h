@@ -307,7 +307,9 @@ class Rasterizer {
   };
   std::vector<Eigen::Vector3i> edge_table_triangles_;
   std::vector<MeshEdge> edges_;
-  std::vector<uint8_t> triangle_drawn_;  // per triangle: passes the vertex, area and cull tests
+  // Per triangle: 0 not drawn (vertex, area or cull test failed), 1 / 2 drawn with positive /
+  // negative signed area (front-facing).
+  std::vector<uint8_t> triangle_drawn_;
   struct Crossing {
     uint64_t key = 0;       // (covered pixel index) * 4 + outside_neighbour
     double distance = 0.0;  // signed, from the uncovered centre towards the covered one, px

@@ -21,8 +21,21 @@ using testing::Projected;
 RasterOptions AllBuffers() {
   RasterOptions o;
   o.depth = o.triangle_ids = o.barycentrics = o.segment_ids = o.mask = o.coverage_count = true;
-  o.contour = o.shading = true;
+  o.contour = o.subpixel_contour = o.shading = true;
   return o;
+}
+
+// Whether two renders gave the same sub-pixel contour, point by point.
+::testing::AssertionResult SameSubpixelContour(const Rasterizer& a, const Rasterizer& b) {
+  const std::vector<ContourPoint>&pa = a.subpixel_contour(), &pb = b.subpixel_contour();
+  if (pa.size() != pb.size()) return ::testing::AssertionFailure() << pa.size() << " vs " << pb.size() << " points";
+  for (size_t i = 0; i < pa.size(); ++i) {
+    if (pa[i].pixel != pb[i].pixel || pa[i].triangle != pb[i].triangle || pa[i].vertex_a != pb[i].vertex_a ||
+        pa[i].vertex_b != pb[i].vertex_b || pa[i].point != pb[i].point || pa[i].normal != pb[i].normal) {
+      return ::testing::AssertionFailure() << "point " << i << " differs";
+    }
+  }
+  return ::testing::AssertionSuccess();
 }
 
 // Brute-force reference for one pixel: nearest hit, and whether the pixel is too close to call
@@ -371,6 +384,8 @@ TEST(RenderRasterizer, ThreadsGiveIdenticalBuffers) {
   EXPECT_TRUE(one.segment_ids() == three.segment_ids());
   EXPECT_TRUE(one.shaded() == three.shaded());
   EXPECT_EQ(one.contour().size(), three.contour().size());
+  EXPECT_TRUE(SameSubpixelContour(one, three));
+  EXPECT_GT(one.subpixel_contour().size(), 500u);
   const RasterStats &s1 = one.stats(), &s3 = three.stats();
   EXPECT_EQ(s1.num_drawn, s3.num_drawn);
   EXPECT_EQ(s1.num_fragments, s3.num_fragments);
@@ -395,10 +410,70 @@ TEST(RenderRasterizer, ReusedBuffersEqualAFreshRender) {
   EXPECT_TRUE(reused.mask() == fresh.mask());
   EXPECT_TRUE(reused.coverage_count() == fresh.coverage_count());
   EXPECT_TRUE(reused.shaded() == fresh.shaded());
+  EXPECT_TRUE(SameSubpixelContour(reused, fresh));  // the edge table follows the triangle list
   // A different size, then back.
   reused.Render(small.View(), 320, 240);
   reused.Render(small.View(), 640, 480);
   EXPECT_TRUE(reused.triangle_ids() == fresh.triangle_ids());
+  EXPECT_TRUE(SameSubpixelContour(reused, fresh));
+  // The same number of triangles with other vertex indices (the vertices renumbered): the edge table
+  // must be rebuilt, not reused because the size matches.
+  TriMesh renumbered = small.mesh;
+  const int n = static_cast<int>(renumbered.vertices.size());
+  for (int v = 0; v < n; ++v) renumbered.vertices[(v * 7 + 3) % n] = small.mesh.vertices[v];  // n = 642, 7 coprime
+  for (Eigen::Vector3i& t : renumbered.triangles) {
+    for (int k = 0; k < 3; ++k) t[k] = (t[k] * 7 + 3) % n;
+  }
+  const Projected other(renumbered, camera);
+  Rasterizer fresh_other(AllBuffers());
+  reused.Render(other.View(), 640, 480);
+  fresh_other.Render(other.View(), 640, 480);
+  EXPECT_TRUE(SameSubpixelContour(reused, fresh_other));
+  EXPECT_EQ(reused.subpixel_contour().size(), fresh.subpixel_contour().size());
+}
+
+TEST(RenderContour, SubpixelPointsLieOnTheEdgesAroundAHoleOfSkippedTriangles) {
+  // A tiled square with one interior vertex in front of the near plane: the triangles around it are
+  // skipped, their neighbours' edges bound a hole, and every boundary pair (outer and hole) gets a
+  // point exactly on a mesh edge that has a drawn triangle on one side only.
+  const TriMesh tiling = TiledSquare(10.3, 12.7, 110.6, 96.2, 8, 2.0, 4);
+  std::vector<Eigen::Vector2d> pixels;
+  std::vector<double> depths;
+  for (const Eigen::Vector3d& v : tiling.vertices) {
+    pixels.emplace_back(v.x(), v.y());
+    depths.push_back(2.0 + 0.003 * v.y());
+  }
+  const int hole_vertex = 4 * 9 + 4;  // the middle of the 9 x 9 vertex grid
+  depths[hole_vertex] = 1e-4;
+  RasterOptions o;
+  o.subpixel_contour = true;
+  Rasterizer rasterizer(o);
+  RasterMesh mesh;
+  mesh.pixels = pixels;
+  mesh.depths = depths;
+  mesh.triangles = tiling.triangles;
+  mesh.positions = tiling.vertices;
+  const RasterStats& stats = rasterizer.Render(mesh, 128, 128);
+  EXPECT_GT(stats.num_skipped_near, 3);
+  EXPECT_EQ(rasterizer.triangle_ids().At(static_cast<int>(pixels[hole_vertex].x()),
+                                         static_cast<int>(pixels[hole_vertex].y())), -1);
+  EXPECT_EQ(stats.num_unresolved_pairs, 0);
+  EXPECT_EQ(static_cast<int>(rasterizer.subpixel_contour().size()), stats.num_boundary_pairs);
+  int on_hole = 0;  // the outer border is 50 px from the hole vertex, the hole's edges about 12 px
+  for (const ContourPoint& p : rasterizer.subpixel_contour()) {
+    EXPECT_LT(testing::SegmentDistance(p.pixel, pixels[p.vertex_a], pixels[p.vertex_b]), 1e-9);
+    on_hole += (p.pixel - pixels[hole_vertex]).norm() < 25.0 ? 1 : 0;
+    // The 3-D parameter is the perspective-correct one of the image point: 1/z linear along the chord.
+    const Eigen::Vector2d chord = pixels[p.vertex_b] - pixels[p.vertex_a];
+    const double u = (p.pixel - pixels[p.vertex_a]).dot(chord) / chord.squaredNorm();
+    const double za = depths[p.vertex_a], zb = depths[p.vertex_b];
+    EXPECT_NEAR(p.edge_parameter, (u / zb) / ((1.0 - u) / za + u / zb), 1e-12);
+    EXPECT_LT((p.point - ((1.0 - p.edge_parameter) * tiling.vertices[p.vertex_a] +
+                          p.edge_parameter * tiling.vertices[p.vertex_b])).norm(), 1e-12);
+  }
+  // The hole's outline is about 75 px long: about as many pairs (|dx| + |dy| per step).
+  EXPECT_GT(on_hole, 60);
+  RecordProperty("hole_points", on_hole);
 }
 
 TEST(RenderRasterizer, BackFaceCullingKeepsTheVisibleSurfaceOfAClosedMesh) {
