@@ -7,6 +7,7 @@
 #include <Eigen/Geometry>
 #include <cmath>
 #include <numbers>
+#include <utility>
 #include <vector>
 
 #include "render/mesh.h"
@@ -75,6 +76,26 @@ void BM_SilhouetteIdsSubpixelContour(benchmark::State& state) {
   o.subpixel_contour = true;
   Run(state, o);
 }
+// The same, alternating between the mesh and its mirror winding (same edges, another triangle
+// list), so that every call rebuilds the edge table: the cost of a new triangle list.
+void BM_SubpixelContourNewTriangleList(benchmark::State& state) {
+  const int width = static_cast<int>(state.range(0)), height = static_cast<int>(state.range(1));
+  const Scene scene(width, height);
+  std::vector<Eigen::Vector3i> flipped = scene.mesh.triangles;
+  for (Eigen::Vector3i& t : flipped) std::swap(t[1], t[2]);
+  RasterOptions o;
+  o.subpixel_contour = true;
+  Rasterizer rasterizer(o);
+  RasterMesh meshes[2] = {scene.View(), scene.View()};
+  meshes[1].triangles = flipped;
+  int i = 0;
+  for (auto _ : state) {
+    const RasterStats& stats = rasterizer.Render(meshes[i], width, height);
+    benchmark::DoNotOptimize(stats.num_covered_pixels);
+    i = 1 - i;
+  }
+  state.counters["subpixel_points"] = static_cast<double>(rasterizer.subpixel_contour().size());
+}
 void BM_SilhouetteIdsCullBack(benchmark::State& state) {
   RasterOptions o;
   o.cull = CullMode::kBack;
@@ -100,6 +121,7 @@ void BM_SilhouetteIdsThreads(benchmark::State& state) {
 BENCHMARK(BM_SilhouetteIds) LEGTRACK_SIZES;
 BENCHMARK(BM_SilhouetteIdsContour) LEGTRACK_SIZES;
 BENCHMARK(BM_SilhouetteIdsSubpixelContour) LEGTRACK_SIZES;
+BENCHMARK(BM_SubpixelContourNewTriangleList)->Args({640, 480})->Unit(benchmark::kMicrosecond);
 BENCHMARK(BM_SilhouetteIdsCullBack) LEGTRACK_SIZES;
 BENCHMARK(BM_MaskOnly) LEGTRACK_SIZES;
 BENCHMARK(BM_AllBuffersShaded) LEGTRACK_SIZES;

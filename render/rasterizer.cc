@@ -550,41 +550,60 @@ void Rasterizer::UpdateEdgeTable(const RasterMesh& mesh) {
     return;  // the same triangle list as last time
   }
   edge_table_triangles_.assign(triangles.begin(), triangles.end());
-  // Half-edges keyed by their sorted vertex pair, with the triangle and its opposite corner.
+  // Half-edges bucketed by their smaller vertex (a counting sort, O(T + V)), then grouped by the
+  // larger one within each bucket (a few entries: insertion sort).
   struct HalfEdge {
-    uint64_t key;
+    int32_t other;     // the larger vertex index
     int32_t triangle;
-    int32_t corner;  // of the opposite vertex
+    int32_t opposite;  // the triangle's third vertex
   };
-  std::vector<HalfEdge> half_edges;
-  half_edges.reserve(3 * triangles.size());
+  int32_t num_vertices = 0;
+  for (const Eigen::Vector3i& tri : triangles) num_vertices = std::max(num_vertices, tri.maxCoeff() + 1);
+  std::vector<int32_t> start(static_cast<size_t>(num_vertices) + 1, 0);
+  for (const Eigen::Vector3i& tri : triangles) {
+    for (int k = 0; k < 3; ++k) {
+      const int32_t a = tri[k], b = tri[(k + 1) % 3];
+      if (a != b) ++start[std::min(a, b) + 1];  // a repeated vertex: degenerate, never drawn
+    }
+  }
+  for (int32_t v = 0; v < num_vertices; ++v) start[v + 1] += start[v];
+  std::vector<HalfEdge> half_edges(start[num_vertices]);
+  std::vector<int32_t> fill(start.begin(), start.end() - 1);
   for (size_t t = 0; t < triangles.size(); ++t) {
     const Eigen::Vector3i& tri = triangles[t];
     for (int k = 0; k < 3; ++k) {
-      const uint32_t a = static_cast<uint32_t>(tri[k]), b = static_cast<uint32_t>(tri[(k + 1) % 3]);
-      if (a == b) continue;  // a repeated vertex: degenerate, never drawn
-      const uint64_t key = (static_cast<uint64_t>(std::min(a, b)) << 32) | std::max(a, b);
-      half_edges.push_back(HalfEdge{key, static_cast<int32_t>(t), (k + 2) % 3});
+      const int32_t a = tri[k], b = tri[(k + 1) % 3];
+      if (a == b) continue;
+      half_edges[fill[std::min(a, b)]++] = HalfEdge{std::max(a, b), static_cast<int32_t>(t), tri[(k + 2) % 3]};
     }
   }
-  std::sort(half_edges.begin(), half_edges.end(), [](const HalfEdge& x, const HalfEdge& y) {
-    return x.key != y.key ? x.key < y.key : x.triangle < y.triangle;
-  });
   edges_.clear();
-  for (size_t i = 0; i < half_edges.size();) {
-    MeshEdge edge;
-    edge.a = static_cast<int32_t>(half_edges[i].key >> 32);
-    edge.b = static_cast<int32_t>(half_edges[i].key & 0xffffffffu);
-    size_t j = i;
-    for (; j < half_edges.size() && half_edges[j].key == half_edges[i].key; ++j) {
-      if (edge.count < 2) {
-        edge.triangles[edge.count] = half_edges[j].triangle;
-        edge.opposite[edge.count] = triangles[half_edges[j].triangle][half_edges[j].corner];
+  for (int32_t v = 0; v < num_vertices; ++v) {
+    HalfEdge* const first = half_edges.data() + start[v];
+    HalfEdge* const last = half_edges.data() + start[v + 1];
+    for (HalfEdge* i = first + 1; i < last; ++i) {  // insertion sort by (other, triangle)
+      const HalfEdge h = *i;
+      HalfEdge* j = i;
+      for (; j > first && (j[-1].other > h.other || (j[-1].other == h.other && j[-1].triangle > h.triangle)); --j) {
+        *j = j[-1];
       }
-      ++edge.count;
+      *j = h;
     }
-    edges_.push_back(edge);
-    i = j;
+    for (HalfEdge* i = first; i < last;) {
+      MeshEdge edge;
+      edge.a = v;
+      edge.b = i->other;
+      HalfEdge* j = i;
+      for (; j < last && j->other == i->other; ++j) {
+        if (edge.count < 2) {
+          edge.triangles[edge.count] = j->triangle;
+          edge.opposite[edge.count] = j->opposite;
+        }
+        ++edge.count;
+      }
+      edges_.push_back(edge);
+      i = j;
+    }
   }
 }
 
@@ -729,15 +748,18 @@ void Rasterizer::ExtractSubpixelContour(const RasterMesh& mesh) {
   // the dirty rectangle, so both of its pixels are in that rectangle grown by one.
   const int x0 = std::max(0, stats.dirty_x0 - 1), x1 = std::min(width - 1, stats.dirty_x1);
   const int y0 = std::max(0, stats.dirty_y0 - 1), y1 = std::min(height - 1, stats.dirty_y1);
+  // Ids are >= 0 where covered, -1 elsewhere: a pair differs iff the xor of its ids is negative
+  // (branch-free loops the compiler vectorises).
   int pairs = 0;
   for (int y = y0; y <= y1; ++y) {
     const int32_t* row = triangle_ids_.Row(y);
-    const int32_t* below = y < y1 ? triangle_ids_.Row(y + 1) : nullptr;
-    for (int x = x0; x <= x1; ++x) {
-      const bool c = row[x] >= 0;
-      if (x < x1 && c != (row[x + 1] >= 0)) ++pairs;
-      if (below != nullptr && c != (below[x] >= 0)) ++pairs;
+    uint32_t row_pairs = 0;
+    for (int x = x0; x < x1; ++x) row_pairs += static_cast<uint32_t>(row[x] ^ row[x + 1]) >> 31;
+    if (y < y1) {
+      const int32_t* below = triangle_ids_.Row(y + 1);
+      for (int x = x0; x <= x1; ++x) row_pairs += static_cast<uint32_t>(row[x] ^ below[x]) >> 31;
     }
+    pairs += static_cast<int>(row_pairs);
   }
   stats.num_contour_edges = num_candidates;
   stats.num_boundary_pairs = pairs;

@@ -34,8 +34,15 @@
 // its own thread is the simplest way to render several views at once). Within one call, num_threads
 // > 1 splits the image into horizontal bands rendered in parallel (identical results).
 //
+// Occluding contour: two forms. ContourPixel lists the covered pixels on the silhouette boundary
+// (pixel accuracy: up to ~0.5 px from the true outline); ContourPoint (RasterOptions::
+// subpixel_contour) gives the exact boundary crossings between pixel centres with their surface
+// points, for matching to image edges (mean 0.016 px from an independent OpenCV projection and fill
+// of the mesh, tests/render/contour_test.cc).
+//
 // Memory: the buffers are owned by the Rasterizer and reused across calls; after the first call at a
-// given size and options no call allocates (the contour vector keeps its capacity; num_threads > 1
+// given size and options no call allocates (the contour vectors keep their capacity; the sub-pixel
+// contour's edge table is rebuilt, allocating, when the triangle list changes; num_threads > 1
 // starts threads per call, which allocates their stacks), and only the rectangle touched by the
 // previous call is cleared back to the background.
 #pragma once
@@ -110,10 +117,10 @@ struct RasterOptions {
                                 // 255); for tests and overdraw diagnostics
   bool contour = false;       // the occluding contour list, see ContourPixel (needs mesh positions)
   // The sub-pixel occluding contour, see ContourPoint (needs mesh positions; implies the id buffer).
-  // Costs an edge table per triangle list (built once per new list: O(T log T), ~1 ms for 5,000
-  // triangles, reused while the list is unchanged, which the call checks in O(T)) and per call a
-  // pass over the edges plus a pass over the dirty rectangle; about +10% on the tracker's
-  // silhouette (see bench/render_bench.cc).
+  // Costs an edge table per triangle list (built when the list differs from the last call's, which
+  // a memcmp checks: O(T + V), ~0.2 ms for 5,000 triangles) and per call a pass over the edges and
+  // one over the dirty rectangle: about +13% on the tracker's 640x480 silhouette + ids, as much as
+  // `contour` (bench/render_bench.cc).
   bool subpixel_contour = false;
   bool shading = false;       // ImageRgb8, Lambert + ambient per ShadingOptions
   // Whether pixels outside the image count as outside the silhouette for the contour. false
@@ -136,7 +143,9 @@ struct RasterOptions {
   std::string Validate() const;
 };
 
-// A pixel of the occluding contour: covered, with at least one 4-neighbour uncovered.
+// A pixel of the occluding contour: covered, with at least one 4-neighbour uncovered. Its surface
+// point is the one seen through the pixel centre, up to ~0.5 px inside the outline; ContourPoint is
+// the sub-pixel form.
 struct ContourPixel {
   int x = 0, y = 0;           // pixel indices = pixel-centre coordinates
   int32_t triangle = -1;      // visible triangle at the pixel centre
@@ -176,9 +185,17 @@ struct ContourPixel {
 //
 // Straight-edge approximation: under lens distortion the image of a 3-D edge is slightly curved;
 // the contour (like the mask) uses the chord between the projected vertices. The chord's sagitta is
-// about L^2 / 8 times the curvature of the distorted line: for the project's meshes (silhouette
-// edges of a few pixels) and mild distortion it is below 1e-3 px; tests/render/contour_test.cc
-// measures it as the reprojection error of `point` (and against a reference drawn with curved edges).
+// about L^2 / 8 times the curvature of the distorted line. tests/render/contour_test.cc measures it
+// as the distance from `pixel` to the true projection of `point` through the camera (640x480, about
+// 30 px of distortion at the corners): at most 0.003 px on a 5,120-triangle sphere (edges ~5 px),
+// 0.006 px on the generated leg model, 0.04 px on a 320-triangle sphere (edges ~20 px). Against
+// OpenCV's fill of the mesh with curved edges the mean distance is unchanged (0.016 px).
+//
+// Image border: pairs need both centres inside the image, so a silhouette cut by the border has no
+// points along it (whatever RasterOptions::image_border_is_outside says).
+//
+// Cost: see RasterOptions::subpixel_contour. For the tracker's 640x480 view of a 5,000-triangle
+// mesh about 800-1,400 points.
 struct ContourPoint {
   Eigen::Vector2d pixel = Eigen::Vector2d::Zero();   // boundary point, image coordinates (px)
   // Unit normal of the projected edge in the image, pointing out of the silhouette (to the

@@ -30,7 +30,7 @@ namespace {
 
 constexpr int kSupersample = 16;
 
-// 640x480, mild barrel distortion with some tangential part (about 6 px at the image corners).
+// 640x480, barrel distortion with a tangential part (about 30 px at the image corners).
 Camera DistortedCamera(const Rigid3d& cam_from_world = Rigid3d()) {
   Camera camera;
   camera.name = "test";
