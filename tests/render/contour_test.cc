@@ -390,6 +390,7 @@ TEST(RenderSubpixelContour, PosedLegModelWithCrossingLegsMatchesOpenCvProjection
   const ReferenceOutline curved(view.camera, view.vertices_in_world, triangles, 4);
   const ContourCheck against_straight = CheckContour(view, straight);
   const ContourCheck against_curved = CheckContour(view, curved);
+  std::printf("leg model: %d reference boundaries (outer + holes)\n", straight.num_contours());
   Report("leg_model_straight_ref", against_straight);
   Report("leg_model_curved_ref", against_curved);
   EXPECT_GT(against_straight.subpixel.count, 1000);
