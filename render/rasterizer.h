@@ -118,9 +118,9 @@ struct RasterOptions {
   bool contour = false;       // the occluding contour list, see ContourPixel (needs mesh positions)
   // The sub-pixel occluding contour, see ContourPoint (needs mesh positions; implies the id buffer).
   // Costs an edge table per triangle list (built when the list differs from the last call's, which
-  // a memcmp checks: O(T + V), ~0.2 ms for 5,000 triangles) and per call a pass over the edges and
-  // one over the dirty rectangle: about +13% on the tracker's 640x480 silhouette + ids, as much as
-  // `contour` (bench/render_bench.cc).
+  // a memcmp checks: O(T + V), ~0.1 ms for 5,000 triangles) and per call a pass over the edges and
+  // one over the dirty rectangle: about +14% on the tracker's 640x480 silhouette + ids, less than
+  // `contour` (+27%; bench/render_bench.cc, instruction counts).
   bool subpixel_contour = false;
   bool shading = false;       // ImageRgb8, Lambert + ambient per ShadingOptions
   // Whether pixels outside the image count as outside the silhouette for the contour. false
