@@ -188,8 +188,10 @@ struct ContourPixel {
 // about L^2 / 8 times the curvature of the distorted line. tests/render/contour_test.cc measures it
 // as the distance from `pixel` to the true projection of `point` through the camera (640x480, about
 // 30 px of distortion at the corners): at most 0.003 px on a 5,120-triangle sphere (edges ~5 px),
-// 0.006 px on the generated leg model, 0.04 px on a 320-triangle sphere (edges ~20 px). Against
-// OpenCV's fill of the mesh with curved edges the mean distance is unchanged (0.016 px).
+// 0.006 px on the generated leg model, 0.04 px on a 320-triangle sphere (edges ~20 px), but 0.6-1.6
+// px for random triangles with edges up to ~100 px: the approximation needs the short edges of a
+// tessellated surface. Against OpenCV's fill of the mesh with curved edges the mean distance is
+// unchanged (0.016 px).
 //
 // Image border: pairs need both centres inside the image, so a silhouette cut by the border has no
 // points along it (whatever RasterOptions::image_border_is_outside says).

@@ -10,6 +10,7 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <random>
 #include <opencv2/calib3d.hpp>
 #include <opencv2/core.hpp>
 #include <opencv2/core/eigen.hpp>
@@ -333,6 +334,36 @@ TEST(RenderSubpixelContour, SphereThroughADistortedCameraMatchesOpenCvProjection
       // Measured: 3.3e-3 px with 5,120 triangles, 0.042 px with 320.
       EXPECT_LT(against_straight.max_reprojection, subdivisions == 4 ? 0.005 : 0.06);
     }
+  }
+}
+
+TEST(RenderSubpixelContour, RandomTriangleSoupMatchesOpenCvProjection) {
+  // Mutually intersecting triangles of random winding and size (many open edges, folds, slivers,
+  // holes between them): every boundary pair still gets its point, on the union's outline.
+  for (const uint32_t seed : {1u, 2u, 3u}) {
+    std::mt19937 rng(seed);
+    std::uniform_real_distribution<double> ux(-0.5, 0.5), uy(-0.35, 0.35), uz(1.8, 3.0), ud(-0.2, 0.2);
+    std::vector<Eigen::Vector3d> vertices;
+    std::vector<Eigen::Vector3i> triangles;
+    for (int i = 0; i < 150; ++i) {
+      const Eigen::Vector3d c(ux(rng), uy(rng), uz(rng));
+      const int base = static_cast<int>(vertices.size());
+      for (int k = 0; k < 3; ++k) vertices.push_back(c + Eigen::Vector3d(ud(rng), ud(rng), ud(rng)));
+      triangles.emplace_back(base, base + 1, base + 2);
+    }
+    const View view(DistortedCamera(), vertices, triangles);
+    const ReferenceOutline reference(view.camera, vertices, triangles, 1);
+    const ContourCheck check = CheckContour(view, reference);
+    Report("soup_" + std::to_string(seed), check);
+    EXPECT_GT(reference.num_contours(), 1) << "holes";
+    EXPECT_GT(check.subpixel.count, 2000);
+    EXPECT_LE(check.subpixel.mean, 0.1);
+    // Measured 0.09-0.15 px: at holes of one pixel and thin wedges between triangles, where the
+    // 1/16 px reference is itself coarse.
+    EXPECT_LT(check.subpixel.max, 0.25);
+    // Edges up to ~100 px long here: the straight-edge approximation is no longer small (measured
+    // 0.65-1.6 px), which is why the file comment of render/rasterizer.h asks for short edges.
+    EXPECT_GT(check.max_reprojection, 0.1);
   }
 }
 
