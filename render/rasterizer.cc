@@ -643,8 +643,13 @@ void Rasterizer::ExtractSubpixelContour(const RasterMesh& mesh) {
         const Eigen::Vector2d& o = mesh.pixels[edge.opposite[k]];
         s[k] = dx * (o.y() - pa.y()) - dy * (o.x() - pa.x());
       }
-      if (s[0] * s[1] < 0.0) continue;  // a triangle on either side: inside the union
-      if (edge.count <= 2) side = s[0] != 0.0 ? s[0] : s[1];
+      if (edge.count > 2) {
+        side = 0.0;  // non-manifold: always a candidate, on either side
+      } else if (s[0] * s[1] < 0.0) {
+        continue;  // a triangle on either side: inside the union
+      } else {
+        side = s[0] != 0.0 ? s[0] : s[1];
+      }
     }
     ++num_candidates;
     const double length = std::hypot(dx, dy);

@@ -169,10 +169,12 @@ struct ContourPixel {
 // the near plane, degenerate or culled), or with two drawn triangles on the same side of the edge in
 // the image (occluding edges, where the surface folds away from the camera), or with more than two.
 // Each such candidate edge is intersected with the rows and columns of pixel centres; at every pair
-// of neighbouring centres that the id buffer says is covered / uncovered, the candidate crossing
-// nearest to the uncovered centre is the boundary point (between it and the uncovered centre
-// nothing is covered, so it is on the outer boundary and visible). Self-occlusion contours inside
-// the silhouette (one leg in front of the other) and hidden occluding edges give no points.
+// of neighbouring centres that the id buffer says is covered / uncovered, among the candidates
+// whose drawn triangles lie on the covered side, the crossing nearest to the uncovered centre is
+// the boundary point (between it and the uncovered centre nothing is covered, so it is on the
+// outline and visible). Crossings up to the snapping tolerance beyond the pair's segment count
+// (clamped onto it). Self-occlusion contours inside the silhouette (one leg in front of the other)
+// and hidden occluding edges give no points; holes in the silhouette do.
 // Every point is exact for the straight-edge triangles to double precision (up to the 1/512 px of
 // vertex snapping that decides which centres are covered), one point per boundary pixel pair (about
 // one per pixel of contour length), and agrees with the mask by construction.
@@ -233,7 +235,8 @@ struct RasterStats {
   int num_covered_pixels = 0;     // pixels covered after the call (mask area)
   // Sub-pixel contour only: candidate edges (see ContourPoint) of this call, boundary pixel pairs
   // (covered / uncovered 4-neighbours inside the image), and the pairs no candidate edge crossed
-  // (left without a point; expected 0, possible only within the snapping tolerance of a vertex).
+  // (left without a point; expected 0 (0 in every test scene), conceivable only where snapping
+  // moved a vertex across the tolerance).
   int num_contour_edges = 0;
   int num_boundary_pairs = 0;
   int num_unresolved_pairs = 0;

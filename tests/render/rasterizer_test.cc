@@ -539,6 +539,27 @@ TEST(RenderRasterizer, BadMeshesGiveInputErrors) {
   EXPECT_THROW(rasterizer.Render(RasterMesh{pixels, depths, good, {}, {}, {}}, 64, 64, &wrong_size), InputError);
 }
 
+TEST(RenderContour, SubpixelContourAroundAnEdgeSharedByThreeTriangles) {
+  // A non-manifold "book": three triangles on the edge (40.3, 20.2)-(40.6, 100.1), pages to the left,
+  // right and right again (overlapping): the shared edge is interior, the outline is the pages' rims.
+  std::vector<Eigen::Vector2d> pixels = {{40.3, 20.2}, {40.6, 100.1}, {10.2, 60.7}, {90.4, 61.3}, {70.8, 30.6}};
+  std::vector<Eigen::Vector3d> positions;
+  for (const Eigen::Vector2d& p : pixels) positions.emplace_back(p.x(), p.y(), 0.0);
+  std::vector<double> depths(pixels.size(), 2.0);
+  std::vector<Eigen::Vector3i> triangles = {{0, 1, 2}, {0, 3, 1}, {0, 4, 1}};
+  RasterOptions o;
+  o.subpixel_contour = true;
+  Rasterizer rasterizer(o);
+  const RasterStats& stats = rasterizer.Render(RasterMesh{pixels, depths, triangles, {}, positions, {}}, 128, 128);
+  EXPECT_EQ(stats.num_unresolved_pairs, 0);
+  EXPECT_EQ(static_cast<int>(rasterizer.subpixel_contour().size()), stats.num_boundary_pairs);
+  EXPECT_GT(stats.num_boundary_pairs, 200);
+  for (const ContourPoint& p : rasterizer.subpixel_contour()) {
+    EXPECT_LT(testing::SegmentDistance(p.pixel, pixels[p.vertex_a], pixels[p.vertex_b]), 1e-9);
+    EXPECT_FALSE(p.vertex_a == 0 && p.vertex_b == 1) << "the shared edge is inside the outline";
+  }
+}
+
 TEST(RenderRasterizer, LambertShadingOfAQuadFacingTheLight) {
   // A quad at z = 2 with normals towards the camera, lit head-on: albedo * (ambient + diffuse).
   std::vector<Eigen::Vector2d> pixels = {{10, 10}, {50, 10}, {50, 50}, {10, 50}};
