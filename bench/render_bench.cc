@@ -1,4 +1,4 @@
-// Rasteriser throughput: the tracker's per-view silhouette + ids (+ contour), and all buffers with
+// Rasteriser throughput: the tracker's per-view silhouette + ids (+ pixel or sub-pixel contour), and all buffers with
 // shading, for a closed ~5,000-triangle mesh covering about 10% of the image.
 //
 //   ninja -C build render_bench && build/bin/render_bench
@@ -7,6 +7,7 @@
 #include <Eigen/Geometry>
 #include <cmath>
 #include <numbers>
+#include <utility>
 #include <vector>
 
 #include "render/mesh.h"
@@ -58,6 +59,7 @@ void Run(benchmark::State& state, const RasterOptions& options) {
   state.counters["triangles"] = static_cast<double>(scene.mesh.triangles.size());
   state.counters["coverage"] = rasterizer.stats().num_covered_pixels / static_cast<double>(width * height);
   state.counters["contour_px"] = static_cast<double>(rasterizer.contour().size());
+  state.counters["subpixel_points"] = static_cast<double>(rasterizer.subpixel_contour().size());
 }
 
 void BM_SilhouetteIds(benchmark::State& state) {
@@ -68,6 +70,31 @@ void BM_SilhouetteIdsContour(benchmark::State& state) {
   RasterOptions o;
   o.contour = true;
   Run(state, o);
+}
+void BM_SilhouetteIdsSubpixelContour(benchmark::State& state) {
+  RasterOptions o;
+  o.subpixel_contour = true;
+  Run(state, o);
+}
+// The same, alternating between the mesh and its mirror winding (same edges, another triangle
+// list), so that every call rebuilds the edge table: the cost of a new triangle list.
+void BM_SubpixelContourNewTriangleList(benchmark::State& state) {
+  const int width = static_cast<int>(state.range(0)), height = static_cast<int>(state.range(1));
+  const Scene scene(width, height);
+  std::vector<Eigen::Vector3i> flipped = scene.mesh.triangles;
+  for (Eigen::Vector3i& t : flipped) std::swap(t[1], t[2]);
+  RasterOptions o;
+  o.subpixel_contour = true;
+  Rasterizer rasterizer(o);
+  RasterMesh meshes[2] = {scene.View(), scene.View()};
+  meshes[1].triangles = flipped;
+  int i = 0;
+  for (auto _ : state) {
+    const RasterStats& stats = rasterizer.Render(meshes[i], width, height);
+    benchmark::DoNotOptimize(stats.num_covered_pixels);
+    i = 1 - i;
+  }
+  state.counters["subpixel_points"] = static_cast<double>(rasterizer.subpixel_contour().size());
 }
 void BM_SilhouetteIdsCullBack(benchmark::State& state) {
   RasterOptions o;
@@ -93,6 +120,8 @@ void BM_SilhouetteIdsThreads(benchmark::State& state) {
 #define LEGTRACK_SIZES ->Args({640, 480})->Args({1280, 1024})->Unit(benchmark::kMicrosecond)
 BENCHMARK(BM_SilhouetteIds) LEGTRACK_SIZES;
 BENCHMARK(BM_SilhouetteIdsContour) LEGTRACK_SIZES;
+BENCHMARK(BM_SilhouetteIdsSubpixelContour) LEGTRACK_SIZES;
+BENCHMARK(BM_SubpixelContourNewTriangleList)->Args({640, 480})->Unit(benchmark::kMicrosecond);
 BENCHMARK(BM_SilhouetteIdsCullBack) LEGTRACK_SIZES;
 BENCHMARK(BM_MaskOnly) LEGTRACK_SIZES;
 BENCHMARK(BM_AllBuffersShaded) LEGTRACK_SIZES;
