@@ -25,6 +25,10 @@ function(legtrack_add_test name)
   add_executable(${name} ${ARG_SOURCES})
   target_link_libraries(${name} PRIVATE ${ARG_DEPS} GTest::gtest_main GTest::gmock)
   set_target_properties(${name} PROPERTIES RUNTIME_OUTPUT_DIRECTORY "${CMAKE_BINARY_DIR}/tests")
+  # Test outputs go below the build folder (tests/test_util.h TempDir): two builds (Release and
+  # sanitizer, or two checkouts) can run their suites at once without sharing folders in /tmp, and a
+  # failed test's files stay where the build is.
+  target_compile_definitions(${name} PRIVATE LEGTRACK_TEST_TMP_DIR="${CMAKE_BINARY_DIR}/test-tmp")
   gtest_discover_tests(${name}
     WORKING_DIRECTORY "${CMAKE_BINARY_DIR}"
     # One variable only: gtest_discover_tests splits a ';' list of variables. The data folder needs

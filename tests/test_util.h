@@ -21,6 +21,16 @@ namespace legtrack::test {
   }                                                                                                         \
   const std::filesystem::path var = *var##_root / "mocap"
 
+// The folder all test outputs go below: <build>/test-tmp (set by cmake/LegtrackHelpers.cmake), else
+// the system temporary folder.
+inline std::filesystem::path TestTmpRoot() {
+#ifdef LEGTRACK_TEST_TMP_DIR
+  return std::filesystem::path(LEGTRACK_TEST_TMP_DIR);
+#else
+  return std::filesystem::temp_directory_path() / "legtrack_test";
+#endif
+}
+
 // A fresh, empty folder for the running test: named after the test suite, the test and `name`, so
 // test executables that ctest runs in parallel never share one.
 inline std::filesystem::path TempDir(const std::string& name) {
@@ -29,7 +39,7 @@ inline std::filesystem::path TempDir(const std::string& name) {
   for (char& c : owner) {
     if (c == '/') c = '_';
   }
-  const std::filesystem::path dir = std::filesystem::temp_directory_path() / ("legtrack_test_" + owner + "_" + name);
+  const std::filesystem::path dir = TestTmpRoot() / (owner + "_" + name);
   std::filesystem::remove_all(dir);
   std::filesystem::create_directories(dir);
   return dir;

@@ -51,7 +51,7 @@ void ExpectSameCamera(const Camera& a, const Camera& b) {
 
 TEST(RigIo, RoundTripIsExactAndStable) {
   const Rig rig = MakeRig();
-  const fs::path dir = fs::temp_directory_path() / "legtrack_rig_io_test";
+  const fs::path dir = ::legtrack::test::TempDir("rig");
   fs::remove_all(dir);
   WriteRig(dir / "rig.yaml", rig);
   const Rig back = ReadRig(dir / "rig.yaml");

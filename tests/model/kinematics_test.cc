@@ -16,6 +16,7 @@
 #include "model/kinematics.h"
 #include "model/model_generator.h"
 #include "model/model_io.h"
+#include "tests/test_util.h"
 
 // The replaced global operator new/delete below use malloc/free on purpose.
 #pragma GCC diagnostic ignored "-Wmismatched-new-delete"
@@ -206,7 +207,7 @@ TEST(Kinematics, ShapeJacobiansOfVerticesAndMarkersMatchFiniteDifferences) {
 
 TEST(Kinematics, ZeroPosePutsJointCentresWhereTheModelFileSays) {
   const LegModel& model = Model();
-  const auto dir = std::filesystem::temp_directory_path() / "legtrack_kinematics_zero";
+  const auto dir = ::legtrack::test::TempDir("zero");
   std::filesystem::create_directories(dir);
   WriteLegModel(dir / "m.yaml", model);
   // Read the raw YAML (not through the model reader) and compose the origins.
