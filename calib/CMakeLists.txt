@@ -2,10 +2,14 @@ legtrack_add_library(calib
   SOURCES
     calibration.cc
     calibration_io.cc
+    charuco_detector.cc
+    chessboard_detector.cc
     detection_run.cc
     detections.cc
     detector.cc
     image_io.cc
+    point_detector.cc
+    point_target.cc
     synthetic_detections.cc
     synthetic_view.cc
     tag_family.cc
@@ -13,7 +17,7 @@ legtrack_add_library(calib
     target_generator.cc
     target_print.cc
   PUBLIC_DEPS legtrack::core
-  PRIVATE_DEPS Ceres::ceres apriltag::apriltag apriltag::apriltag-utils opencv_core opencv_imgproc opencv_calib3d opencv_imgcodecs
+  PRIVATE_DEPS Ceres::ceres apriltag::apriltag apriltag::apriltag-utils opencv_core opencv_imgproc opencv_calib3d opencv_imgcodecs opencv_aruco
 )
 
 legtrack_add_executable(legtrack-calibrate

@@ -27,21 +27,46 @@ namespace {
 
 constexpr double kRadToDeg = 180.0 / M_PI;
 
+// The target as identified 3-D points grouped into planar faces: a tag contributes its four
+// corners (id = tag id, corner 0..3), a chessboard / ChArUco board its points (corner -1).
+struct TargetPointInfo {
+  Eigen::Vector3d position = Eigen::Vector3d::Zero();
+  std::string face;
+  int id = 0;
+  int corner = -1;
+};
+
 // One corner observation of the prepared problem.
 struct Observation {
   int camera = 0;
   int instant = 0;
-  int tag = 0;     // index into target.tags
-  int corner = 0;  // 0..3
+  int point = 0;  // index into Prepared::points
   Eigen::Vector2d pixel = Eigen::Vector2d::Zero();
 };
 
 struct Prepared {
   std::vector<std::string> frames;
+  std::vector<TargetPointInfo> points;  // tags' corners (4 per tag, in tag order), then board points
   std::vector<Observation> observations;
-  // tags_seen[camera][instant]: number of tags of that camera at that instant.
-  std::vector<std::vector<int>> tags_seen;
+  // points_seen[camera][instant]: number of target points of that camera at that instant. The
+  // options count tags; a tag is 4 points, so thresholds compare with 4 x the option.
+  std::vector<std::vector<int>> points_seen;
 };
+
+std::vector<TargetPointInfo> TargetPoints(const Target& target) {
+  std::vector<TargetPointInfo> points;
+  for (const TargetTag& tag : target.tags) {
+    for (int k = 0; k < 4; ++k) points.push_back({tag.corners[k], tag.face, tag.id, k});
+  }
+  for (const TargetPoint& point : target.points) points.push_back({point.position, point.face, point.id, -1});
+  return points;
+}
+
+// "tag 3 corner 1" or "point 17", for messages.
+std::string PointLabel(const TargetPointInfo& point) {
+  if (point.corner < 0) return "point " + std::to_string(point.id);
+  return "tag " + std::to_string(point.id) + " corner " + std::to_string(point.corner);
+}
 
 // Indices of the observations by (camera, instant).
 std::map<std::pair<int, int>, std::vector<int>> GroupByView(const std::vector<Observation>& observations) {
@@ -60,7 +85,7 @@ std::string JoinNames(const std::vector<std::string>& names, size_t max_names = 
 }
 
 Prepared Prepare(const Target& target, const Detections& detections, std::vector<std::string>* warnings) {
-  if (detections.cameras.empty() || detections.NumTags() == 0) {
+  if (detections.cameras.empty() || (detections.NumTags() == 0 && detections.NumPoints() == 0)) {
     ThrowInputError("detections", "no detections at all (" + std::to_string(detections.cameras.size()) +
                                       " cameras, 0 tags)",
                     "Check that the images show the target and that the target YAML's family (" +
@@ -68,10 +93,13 @@ Prepared Prepare(const Target& target, const Detections& detections, std::vector
   }
   Prepared p;
   p.frames = TimeInstants(detections);
+  p.points = TargetPoints(target);
+  std::map<int, int> point_of_id;  // board point id -> index into p.points
+  for (size_t i = 4 * target.tags.size(); i < p.points.size(); ++i) point_of_id[p.points[i].id] = static_cast<int>(i);
   std::map<std::string, int> instant_of;
   for (size_t i = 0; i < p.frames.size(); ++i) instant_of[p.frames[i]] = static_cast<int>(i);
   int unknown = 0;
-  p.tags_seen.assign(detections.cameras.size(), std::vector<int>(p.frames.size(), 0));
+  p.points_seen.assign(detections.cameras.size(), std::vector<int>(p.frames.size(), 0));
   std::set<std::string> names;
   for (size_t c = 0; c < detections.cameras.size(); ++c) {
     const CameraDetections& cd = detections.cameras[c];
@@ -94,9 +122,25 @@ Prepared Prepare(const Target& target, const Detections& detections, std::vector
                           "tag id " + std::to_string(det.id) + " detected twice in one image",
                           "Two printed tags share an id, or the scene holds another copy of the target");
         }
-        ++p.tags_seen[c][instant];
+        p.points_seen[c][instant] += 4;
         ++camera_tags;
-        for (int k = 0; k < 4; ++k) p.observations.push_back({static_cast<int>(c), instant, tag, k, det.corners[k]});
+        for (int k = 0; k < 4; ++k) p.observations.push_back({static_cast<int>(c), instant, 4 * tag + k, det.corners[k]});
+      }
+      std::set<int> point_ids;
+      for (const PointDetection& det : fd.points) {
+        const auto it = point_of_id.find(det.id);
+        if (it == point_of_id.end()) {
+          ++unknown;
+          continue;
+        }
+        if (!point_ids.insert(det.id).second) {
+          ThrowInputError("detections, camera '" + cd.name + "', frame '" + fd.frame + "'",
+                          "point id " + std::to_string(det.id) + " detected twice in one image",
+                          "Detect again: a detection file lists each board corner once per image");
+        }
+        ++p.points_seen[c][instant];
+        ++camera_tags;
+        p.observations.push_back({static_cast<int>(c), instant, it->second, det.pixel});
       }
     }
     if (camera_tags == 0) {
@@ -108,13 +152,13 @@ Prepared Prepare(const Target& target, const Detections& detections, std::vector
     }
   }
   if (unknown > 0 && warnings != nullptr) {
-    warnings->push_back(std::to_string(unknown) + " detected tags have ids the target does not hold; ignored");
+    warnings->push_back(std::to_string(unknown) + " detected tags or points have ids the target does not hold; ignored");
   }
   if (warnings != nullptr) {
     std::vector<std::string> single;
     for (size_t i = 0; i < p.frames.size(); ++i) {
       int n = 0;
-      for (size_t c = 0; c < detections.cameras.size(); ++c) n += p.tags_seen[c][i] > 0;
+      for (size_t c = 0; c < detections.cameras.size(); ++c) n += p.points_seen[c][i] > 0;
       if (n == 1) single.push_back(p.frames[i]);
     }
     if (!single.empty()) {
@@ -133,11 +177,9 @@ struct FacePlane {
   Eigen::Vector3d e1, e2;
 };
 
-std::map<std::string, FacePlane> FacePlanes(const Target& target) {
+std::map<std::string, FacePlane> FacePlanes(const std::vector<TargetPointInfo>& target_points) {
   std::map<std::string, std::vector<Eigen::Vector3d>> points;
-  for (const TargetTag& tag : target.tags) {
-    for (const auto& c : tag.corners) points[tag.face].push_back(c);
-  }
+  for (const TargetPointInfo& point : target_points) points[point.face].push_back(point.position);
   std::map<std::string, FacePlane> planes;
   for (const auto& [face, pts] : points) {
     Eigen::Vector3d mean = Eigen::Vector3d::Zero();
@@ -163,14 +205,14 @@ cv::Mat DistortionMat(const Camera& c) {
 }
 
 // Per camera intrinsics from its planar face views (cv::calibrateCamera). Returns false with *why.
-bool InitializeIntrinsics(const Target& target, const Prepared& p, int camera, const CalibrationOptions& options,
+bool InitializeIntrinsics(const Prepared& p, int camera, const CalibrationOptions& options,
                           Camera* cam, int* num_views, std::string* why) {
-  const std::map<std::string, FacePlane> planes = FacePlanes(target);
+  const std::map<std::string, FacePlane> planes = FacePlanes(p.points);
   std::map<std::pair<int, std::string>, std::vector<int>> groups;  // (instant, face) -> observations
   for (size_t k = 0; k < p.observations.size(); ++k) {
     const Observation& o = p.observations[k];
     if (o.camera != camera) continue;
-    const std::string& face = target.tags[o.tag].face;
+    const std::string& face = p.points[o.point].face;
     if (planes.count(face) == 0) continue;
     groups[{o.instant, face}].push_back(static_cast<int>(k));
   }
@@ -183,7 +225,7 @@ bool InitializeIntrinsics(const Target& target, const Prepared& p, int camera, c
     std::vector<cv::Point2f> img;
     for (int k : indices) {
       const Observation& o = p.observations[k];
-      const Eigen::Vector3d d = target.tags[o.tag].corners[o.corner] - plane.origin;
+      const Eigen::Vector3d d = p.points[o.point].position - plane.origin;
       obj.emplace_back(static_cast<float>(d.dot(plane.e1)), static_cast<float>(d.dot(plane.e2)), 0.0f);
       img.emplace_back(static_cast<float>(o.pixel.x()), static_cast<float>(o.pixel.y()));
     }
@@ -243,12 +285,12 @@ Rigid3d FromRvecTvec(const cv::Mat& rvec, const cv::Mat& tvec) {
 }
 
 // cam_from_target from one view's observations; false when PnP fails or fits badly.
-bool SolveViewPose(const Target& target, const std::vector<Observation>& obs, const std::vector<int>& indices,
+bool SolveViewPose(const Prepared& p, const std::vector<Observation>& obs, const std::vector<int>& indices,
                    const Camera& cam, Rigid3d* cam_from_target) {
   std::vector<cv::Point3d> obj;
   std::vector<cv::Point2d> img;
   for (int k : indices) {
-    const Eigen::Vector3d& x = target.tags[obs[k].tag].corners[obs[k].corner];
+    const Eigen::Vector3d& x = p.points[obs[k].point].position;
     obj.emplace_back(x.x(), x.y(), x.z());
     img.emplace_back(obs[k].pixel.x(), obs[k].pixel.y());
   }
@@ -286,16 +328,15 @@ Eigen::Matrix3d ProjectToRotation(const Eigen::Matrix3d& m) {
   return r;
 }
 
-// Lowest z of the target's corners in its own frame: the plane that rests on the floor.
-double TargetFloorZ(const Target& target) {
+// Lowest z of the target's points in its own frame: the plane that rests on the floor.
+double TargetFloorZ(const Prepared& p) {
   double z = std::numeric_limits<double>::infinity();
-  for (const TargetTag& tag : target.tags)
-    for (const auto& c : tag.corners) z = std::min(z, c.z());
+  for (const TargetPointInfo& point : p.points) z = std::min(z, point.position.z());
   return z;
 }
 
 // Re-expresses `state` in the world frame of `options` and returns the defining instant.
-int ApplyWorldFrame(const Target& target, const Prepared& p, const CalibrationOptions& options,
+int ApplyWorldFrame(const Prepared& p, const CalibrationOptions& options,
                     CalibrationState* state) {
   int instant = -1;
   Rigid3d world_from_target_there;
@@ -311,10 +352,10 @@ int ApplyWorldFrame(const Target& target, const Prepared& p, const CalibrationOp
                       "No camera sees >= " + std::to_string(options.min_pnp_tags) +
                           " tags there; choose another floor frame");
     }
-    world_from_target_there = Rigid3d(Eigen::Matrix3d::Identity(), Eigen::Vector3d(0, 0, -TargetFloorZ(target)));
+    world_from_target_there = Rigid3d(Eigen::Matrix3d::Identity(), Eigen::Vector3d(0, 0, -TargetFloorZ(p)));
   } else {
     for (size_t i = 0; i < state->frames.size() && instant < 0; ++i) {
-      if (state->world_from_target[i] && p.tags_seen[0][i] >= options.min_pnp_tags) instant = static_cast<int>(i);
+      if (state->world_from_target[i] && p.points_seen[0][i] >= 4 * options.min_pnp_tags) instant = static_cast<int>(i);
     }
     for (size_t i = 0; i < state->frames.size() && instant < 0; ++i) {
       if (state->world_from_target[i]) instant = static_cast<int>(i);
@@ -431,8 +472,8 @@ std::vector<int> ConstantIntrinsics(const IntrinsicsModelOptions& o) {
 
 int NumThreads(int n) { return n > 0 ? n : static_cast<int>(std::max(1u, std::thread::hardware_concurrency())); }
 
-Eigen::Vector2d Residual(const Target& target, const Observation& o, const Parameters& params) {
-  const ReprojectionError f(target.tags[o.tag].corners[o.corner], o.pixel);
+Eigen::Vector2d Residual(const Prepared& p, const Observation& o, const Parameters& params) {
+  const ReprojectionError f(p.points[o.point].position, o.pixel);
   Eigen::Vector2d r;
   f(params.intrinsics[o.camera].data(), params.cam_from_world[o.camera].data(),
     params.world_from_target[o.instant].data(), r.data());
@@ -458,7 +499,7 @@ class BundleAdjuster {
     for (size_t k = 0; k < p_.observations.size(); ++k) {
       const Observation& o = p_.observations[k];
       if (!use[k] || !params->has_pose[o.instant]) continue;
-      problem->AddResidualBlock(ReprojectionError::Create(target_.tags[o.tag].corners[o.corner], o.pixel), &loss_,
+      problem->AddResidualBlock(ReprojectionError::Create(p_.points[o.point].position, o.pixel), &loss_,
                                 params->intrinsics[o.camera].data(), params->cam_from_world[o.camera].data(),
                                 params->world_from_target[o.instant].data());
     }
@@ -521,13 +562,13 @@ double Median(std::vector<double> v) {
 }
 
 // Per camera robust sigma of the residual coordinates: 1.4826 MAD.
-std::vector<double> RobustSigmas(const Target& target, const Prepared& p, const Parameters& params,
+std::vector<double> RobustSigmas(const Prepared& p, const Parameters& params,
                                  const std::vector<bool>& use, int num_cameras) {
   std::vector<std::vector<double>> coords(num_cameras);
   for (size_t k = 0; k < p.observations.size(); ++k) {
     const Observation& o = p.observations[k];
     if (!use[k] || !params.has_pose[o.instant]) continue;
-    const Eigen::Vector2d r = Residual(target, o, params);
+    const Eigen::Vector2d r = Residual(p, o, params);
     coords[o.camera].push_back(r.x());
     coords[o.camera].push_back(r.y());
   }
@@ -604,18 +645,18 @@ double ConvexHullCoverage(const std::vector<cv::Point2f>& points, int width, int
   return cv::contourArea(hull) / (static_cast<double>(width) * height);
 }
 
-WandCheck RunWandCheck(const Target& target, const Prepared& p, const CalibrationState& state,
+WandCheck RunWandCheck(const Prepared& p, const CalibrationState& state,
                        const std::vector<bool>& use) {
   WandCheck wand;
-  // (instant, tag, corner) -> observations.
-  std::map<std::tuple<int, int, int>, std::vector<int>> by_corner;
+  // (instant, target point) -> observations.
+  std::map<std::pair<int, int>, std::vector<int>> by_corner;
   for (size_t k = 0; k < p.observations.size(); ++k) {
     if (!use[k]) continue;
     const Observation& o = p.observations[k];
-    by_corner[{o.instant, o.tag, o.corner}].push_back(static_cast<int>(k));
+    by_corner[{o.instant, o.point}].push_back(static_cast<int>(k));
   }
   struct Point {
-    int tag, corner;
+    int point;
     Eigen::Vector3d x;
   };
   std::map<int, std::vector<Point>> per_instant;
@@ -630,17 +671,17 @@ WandCheck RunWandCheck(const Target& target, const Prepared& p, const Calibratio
       pixels.push_back(p.observations[k].pixel);
     }
     Eigen::Vector3d x;
-    if (TriangulatePoint(cameras, pixels, &x)) per_instant[std::get<0>(key)].push_back({std::get<1>(key), std::get<2>(key), x});
+    if (TriangulatePoint(cameras, pixels, &x)) per_instant[key.first].push_back({key.second, x});
   }
   double sum = 0, sum2 = 0;
   for (const auto& [instant, points] : per_instant) {
     bool used = false;
     for (size_t a = 0; a < points.size(); ++a) {
       for (size_t b = a + 1; b < points.size(); ++b) {
-        const TargetTag& ta = target.tags[points[a].tag];
-        const TargetTag& tb = target.tags[points[b].tag];
+        const TargetPointInfo& ta = p.points[points[a].point];
+        const TargetPointInfo& tb = p.points[points[b].point];
         if (ta.face == tb.face) continue;
-        const double truth = (ta.corners[points[a].corner] - tb.corners[points[b].corner]).norm();
+        const double truth = (ta.position - tb.position).norm();
         const double measured = (points[a].x - points[b].x).norm();
         const double e = (measured - truth) * 1000.0;
         ++wand.num_distances;
@@ -650,8 +691,7 @@ WandCheck RunWandCheck(const Target& target, const Prepared& p, const Calibratio
         if (std::abs(e) > wand.max_abs_error_mm) {
           wand.max_abs_error_mm = std::abs(e);
           std::ostringstream s;
-          s << "frame " << p.frames[instant] << ": tag " << ta.id << " corner " << points[a].corner << " - tag "
-            << tb.id << " corner " << points[b].corner << ", true " << FormatDouble(truth * 1000) << " mm, measured "
+          s << "frame " << p.frames[instant] << ": " << PointLabel(ta) << " - " << PointLabel(tb) << ", true " << FormatDouble(truth * 1000) << " mm, measured "
             << FormatDouble(measured * 1000) << " mm";
           wand.worst = s.str();
         }
@@ -667,13 +707,13 @@ WandCheck RunWandCheck(const Target& target, const Prepared& p, const Calibratio
 }
 
 // The target's pose at one instant from a subset of cameras (cameras fixed), started at `pose`.
-bool FitTargetPose(const Target& target, const Prepared& p, const std::vector<int>& indices, Parameters* params,
+bool FitTargetPose(const Prepared& p, const std::vector<int>& indices, Parameters* params,
                    Block6* pose) {
   ceres::Problem::Options po;
   ceres::Problem problem(po);
   for (int k : indices) {
     const Observation& o = p.observations[k];
-    problem.AddResidualBlock(ReprojectionError::Create(target.tags[o.tag].corners[o.corner], o.pixel), nullptr,
+    problem.AddResidualBlock(ReprojectionError::Create(p.points[o.point].position, o.pixel), nullptr,
                              params->intrinsics[o.camera].data(), params->cam_from_world[o.camera].data(),
                              pose->data());
     problem.SetParameterBlockConstant(params->intrinsics[o.camera].data());
@@ -688,7 +728,7 @@ bool FitTargetPose(const Target& target, const Prepared& p, const std::vector<in
   return summary.IsSolutionUsable();
 }
 
-std::vector<TimeOffsetEstimate> EstimateTimeOffsets(const Target& target, const Prepared& p,
+std::vector<TimeOffsetEstimate> EstimateTimeOffsets(const Prepared& p,
                                                     const CalibrationOptions& options, Parameters* params,
                                                     const std::vector<bool>& use,
                                                     const std::vector<std::string>& names) {
@@ -702,7 +742,7 @@ std::vector<TimeOffsetEstimate> EstimateTimeOffsets(const Target& target, const 
     std::vector<std::pair<Eigen::Vector3d, Eigen::Vector3d>> samples;  // (d, v)
     for (int i = 1; i + 1 < num_instants; ++i) {
       if (!params->has_pose[i - 1] || !params->has_pose[i + 1] || !params->has_pose[i]) continue;
-      if (p.tags_seen[c][i] < options.min_pnp_tags) continue;
+      if (p.points_seen[c][i] < 4 * options.min_pnp_tags) continue;
       std::vector<int> mine, others;
       std::set<int> other_cameras;
       for (size_t o = 0; o < names.size(); ++o) {
@@ -720,7 +760,7 @@ std::vector<TimeOffsetEstimate> EstimateTimeOffsets(const Target& target, const 
       }
       if (mine.size() < 4u * options.min_pnp_tags || others.size() < 4u * options.min_pnp_tags) continue;
       Block6 alone = params->world_from_target[i], rest = params->world_from_target[i];
-      if (!FitTargetPose(target, p, mine, params, &alone) || !FitTargetPose(target, p, others, params, &rest)) continue;
+      if (!FitTargetPose(p, mine, params, &alone) || !FitTargetPose(p, others, params, &rest)) continue;
       const Eigen::Vector3d d = Eigen::Vector3d(alone[3], alone[4], alone[5]) - Eigen::Vector3d(rest[3], rest[4], rest[5]);
       const Eigen::Vector3d v = 0.5 * (Eigen::Vector3d(params->world_from_target[i + 1][3], params->world_from_target[i + 1][4],
                                                        params->world_from_target[i + 1][5]) -
@@ -880,7 +920,7 @@ CalibrationState InitializeCalibration(const Target& target, const Detections& d
     } else {
       int views = 0;
       std::string why;
-      if (!InitializeIntrinsics(target, p, c, options, &cam, &views, &why)) {
+      if (!InitializeIntrinsics(p, c, options, &cam, &views, &why)) {
         ThrowInputError("camera '" + cd.name + "'", "cannot initialise its intrinsics: " + why,
                         "Add views in which this camera sees a cube face head-on, or give its intrinsics with "
                         "--fixed-intrinsics RIG.yaml");
@@ -895,9 +935,9 @@ CalibrationState InitializeCalibration(const Target& target, const Detections& d
                                                                    std::vector<std::optional<Rigid3d>>(num_instants));
   int failed = 0;
   for (const auto& [key, indices] : views) {
-    if (p.tags_seen[key.first][key.second] < options.min_pnp_tags) continue;
+    if (p.points_seen[key.first][key.second] < 4 * options.min_pnp_tags) continue;
     Rigid3d pose;
-    if (SolveViewPose(target, p.observations, indices, state.cameras[key.first], &pose)) {
+    if (SolveViewPose(p, p.observations, indices, state.cameras[key.first], &pose)) {
       cam_from_target[key.first][key.second] = pose;
     } else {
       ++failed;
@@ -981,7 +1021,7 @@ CalibrationState InitializeCalibration(const Target& target, const Detections& d
   for (int i = 0; i < num_instants; ++i) {
     int best = -1;
     for (int c = 0; c < num_cameras; ++c) {
-      if (cam_from_target[c][i] && (best < 0 || p.tags_seen[c][i] > p.tags_seen[best][i])) best = c;
+      if (cam_from_target[c][i] && (best < 0 || p.points_seen[c][i] > p.points_seen[best][i])) best = c;
     }
     if (best < 0) {
       ++unposed;
@@ -993,7 +1033,7 @@ CalibrationState InitializeCalibration(const Target& target, const Detections& d
     warnings->push_back(std::to_string(unposed) + " time instants have no target pose (no camera sees >= " +
                         std::to_string(options.min_pnp_tags) + " tags there): their corners are not used");
   }
-  ApplyWorldFrame(target, p, options, &state);
+  ApplyWorldFrame(p, options, &state);
   return state;
 }
 
@@ -1018,7 +1058,7 @@ CalibrationResult CalibrateFrom(const Target& target, const Detections& detectio
       state.cameras[c].SetIntrinsicsVector(given->IntrinsicsVector());
     }
   }
-  const int world_instant = ApplyWorldFrame(target, p, options, &state);
+  const int world_instant = ApplyWorldFrame(p, options, &state);
   result.world_frame_instant = p.frames[world_instant];
   result.initial = state;
 
@@ -1031,7 +1071,7 @@ CalibrationResult CalibrateFrom(const Target& target, const Detections& detectio
     for (size_t k = 0; k < p.observations.size(); ++k) {
       const Observation& o = p.observations[k];
       if (!use[k] || !prm.has_pose[o.instant] || (camera >= 0 && o.camera != camera)) continue;
-      sum += Residual(target, o, prm).squaredNorm();
+      sum += Residual(p, o, prm).squaredNorm();
       ++n;
     }
     return n > 0 ? std::sqrt(sum / n) : 0.0;
@@ -1045,12 +1085,12 @@ CalibrationResult CalibrateFrom(const Target& target, const Detections& detectio
   ceres::Solver::Summary first = adjuster.Solve(problem.get(), &params);
   result.summary.initial_cost = first.initial_cost;
   // Outlier rejection (per camera robust sigma), then the final solve.
-  const std::vector<double> sigmas = RobustSigmas(target, p, params, use, num_cameras);
+  const std::vector<double> sigmas = RobustSigmas(p, params, use, num_cameras);
   for (size_t k = 0; k < p.observations.size(); ++k) {
     const Observation& o = p.observations[k];
     if (!params.has_pose[o.instant]) continue;
     const double threshold = std::max(options.outlier_sigmas * sigmas[o.camera], options.min_outlier_px);
-    if (Residual(target, o, params).norm() > threshold) use[k] = false;
+    if (Residual(p, o, params).norm() > threshold) use[k] = false;
   }
   problem = adjuster.Build(&params, use);
   ceres::Solver::Summary final_summary = adjuster.Solve(problem.get(), &params);
@@ -1081,10 +1121,10 @@ CalibrationResult CalibrateFrom(const Target& target, const Detections& detectio
     ObservationResidual r;
     r.camera = names[o.camera];
     r.frame = p.frames[o.instant];
-    r.tag_id = target.tags[o.tag].id;
-    r.corner = o.corner;
+    r.tag_id = p.points[o.point].id;
+    r.corner = p.points[o.point].corner;
     r.observed = o.pixel;
-    r.residual = Residual(target, o, params);
+    r.residual = Residual(p, o, params);
     r.outlier = !use[k];
     result.observations.push_back(r);
     if (r.outlier) {
@@ -1107,8 +1147,8 @@ CalibrationResult CalibrateFrom(const Target& target, const Detections& detectio
     CameraReport cr;
     cr.camera = names[c];
     for (int i = 0; i < static_cast<int>(p.frames.size()); ++i) {
-      cr.num_views += p.tags_seen[c][i] > 0;
-      cr.num_posed_views += p.tags_seen[c][i] > 0 && params.has_pose[i];
+      cr.num_views += p.points_seen[c][i] > 0;
+      cr.num_posed_views += p.points_seen[c][i] > 0 && params.has_pose[i];
     }
     cr.num_observations = n_cam[c];
     cr.num_outliers = out_cam[c];
@@ -1160,8 +1200,8 @@ CalibrationResult CalibrateFrom(const Target& target, const Detections& detectio
   }
   result.summary.covariance_seconds = seconds_since(covariance_start);
   const auto diagnostics_start = std::chrono::steady_clock::now();
-  result.wand = RunWandCheck(target, p, state, use);
-  result.time_offsets = EstimateTimeOffsets(target, p, options, &params, use, names);
+  result.wand = RunWandCheck(p, state, use);
+  result.time_offsets = EstimateTimeOffsets(p, options, &params, use, names);
   for (const TimeOffsetEstimate& t : result.time_offsets) {
     if (!t.suspicious) continue;
     std::string w = "camera " + t.camera + ": likely time offset of " + FormatDouble(std::round(t.offset_frames * 100) / 100) +

@@ -10,6 +10,11 @@
 // - Time instants: frames are matched across cameras by their frame name (the image file stem), as
 //   in the detection files; `frames` is the sorted union of all cameras' frame names.
 //
+// Targets: a target is a set of identified 3-D points grouped into planar faces. A tag contributes
+// its four corners (observed together, so the tag options below count tags); a chessboard or ChArUco
+// board (calib/point_target.h) contributes its inner corners, one face. Thresholds stated in tags
+// mean 4 x as many points for a point target (min_face_tags 2 = 8 corners of one face).
+//
 // Method (calib/calibration.cc):
 // 1. Intrinsics per camera from its planar views: every (frame, cube face) with >= min_face_tags
 //    tags of one face is a planar view (the faces of a cube are not coplanar, so each face is its own
@@ -151,8 +156,8 @@ struct CalibrationState {
 struct ObservationResidual {
   std::string camera;
   std::string frame;
-  int tag_id = 0;
-  int corner = 0;                                       // 0..3, library order
+  int tag_id = 0;                                       // tag id, or the point id of a point target
+  int corner = 0;                                       // 0..3, library order; -1 for a point target
   Eigen::Vector2d observed = Eigen::Vector2d::Zero();   // pixels
   Eigen::Vector2d residual = Eigen::Vector2d::Zero();   // projected - observed, pixels
   bool outlier = false;                                 // rejected before the final solve
@@ -214,7 +219,7 @@ struct ImageReport {
 };
 
 struct TagReport {
-  int tag_id = 0;
+  int tag_id = 0;  // or the point id of a point target
   int num_observations = 0;
   double rms_px = 0;
 };

@@ -262,7 +262,14 @@ CalibrationResult RunCalibration(const CalibrationRunInputs& inputs, const Calib
   } else {
     detections = ReadDetections(inputs.detections);
   }
-  if (detections.family != target.family) {
+  const std::string target_kind = target.IsPointTarget() ? target.kind : "";
+  if (detections.point_target != target_kind) {
+    ThrowInputError(inputs.detections.string(),
+                    "detections of " + (detections.point_target.empty() ? std::string("tags") : detections.point_target) +
+                        " but the target is " + (target_kind.empty() ? std::string("a tag target") : "a " + target_kind),
+                    "Detect again with this target (legtrack-calibrate detect)");
+  }
+  if (!target.IsPointTarget() && detections.family != target.family) {
     ThrowInputError(inputs.detections.string(),
                     std::string("detections of family ") + TagFamilyToString(detections.family) +
                         " but the target is " + TagFamilyToString(target.family));

@@ -34,13 +34,19 @@ struct Job {
 
 void ValidateDetectionRunOptions(const DetectionRunOptions& options) {
   ValidateDetectorOptions(options.detector);
+  ValidatePointDetectorOptions(options.points);
   if (options.num_threads < 0) ThrowInputError("num_threads", "must be >= 0 (0 = all cores)");
 }
 
 std::string DetectionRunSummary::BriefReport() const {
   std::ostringstream s;
   s << "detection: " << num_cameras << " cameras, " << num_images << " images (" << num_detected << " detected, "
-    << num_cached << " from cache), " << num_tags << " tags";
+    << num_cached << " from cache), ";
+  if (num_points > 0 || !board_not_found.empty()) {
+    s << num_points << " board corners, board not found in " << board_not_found.size() << " images";
+  } else {
+    s << num_tags << " tags";
+  }
   if (num_unknown_ids > 0) s << ", " << num_unknown_ids << " detections of ids not in the target dropped";
   return s.str();
 }
@@ -57,7 +63,13 @@ Detections RunDetection(const Target& target, const std::filesystem::path& image
   DetectionRunSummary summary;
   Detections detections;
   detections.family = target.family;
-  detections.detector_key = DetectorOptionsKey(target.family, options.detector);
+  const bool point_target = target.IsPointTarget();
+  if (point_target) {
+    detections.point_target = target.kind;
+    detections.detector_key = PointDetectorOptionsKey(target, options.points);
+  } else {
+    detections.detector_key = DetectorOptionsKey(target.family, options.detector);
+  }
 
   std::vector<std::filesystem::path> camera_dirs;
   for (const auto& entry : std::filesystem::directory_iterator(images_folder)) {
@@ -102,6 +114,7 @@ Detections RunDetection(const Target& target, const std::filesystem::path& image
   std::mutex error_mutex;
   auto worker = [&] {
     std::optional<TagDetector> detector;  // built on the first image that needs it
+    std::optional<PointDetector> point_detector;
     while (!failed.load()) {
       const size_t index = next.fetch_add(1);
       if (index >= jobs.size()) break;
@@ -115,12 +128,17 @@ Detections RunDetection(const Target& target, const std::filesystem::path& image
           job.from_cache = true;
         } else {
           const GrayImage image = ReadGrayImage(job.image, options.jpeg_decoder);
-          if (!detector) detector.emplace(target.family, options.detector);
           job.result.image_sha256 = sha;
           job.result.detector_key = detections.detector_key;
           job.result.width = image.width;
           job.result.height = image.height;
-          job.result.tags = detector->Detect(image);
+          if (point_target) {
+            if (!point_detector) point_detector.emplace(target, options.points);
+            job.result.points = point_detector->Detect(image);
+          } else {
+            if (!detector) detector.emplace(target.family, options.detector);
+            job.result.tags = detector->Detect(image);
+          }
           std::filesystem::create_directories(job.cache.parent_path());
           internal::WriteCachedImage(job.cache, job.result);
         }
@@ -163,13 +181,24 @@ Detections RunDetection(const Target& target, const std::filesystem::path& image
       }
       frame.tags.push_back(tag);
     }
+    frame.points = job.result.points;
+    if (point_target && frame.points.empty()) summary.board_not_found.push_back(job.relative);
+    summary.num_points += static_cast<int>(frame.points.size());
     summary.num_tags += static_cast<int>(frame.tags.size());
     (job.from_cache ? summary.num_cached : summary.num_detected) += 1;
     camera.frames.push_back(std::move(frame));
   }
   summary.num_cameras = static_cast<int>(detections.cameras.size());
   summary.num_images = static_cast<int>(jobs.size());
-  if (summary.num_tags == 0) {
+  if (!summary.board_not_found.empty()) {
+    std::string list;
+    for (size_t i = 0; i < summary.board_not_found.size(); ++i) list += (i ? ", " : "") + summary.board_not_found[i];
+    summary.warnings.push_back("the " + target.kind + " was not found in " + std::to_string(summary.board_not_found.size()) +
+                               " of " + std::to_string(jobs.size()) + " images (left out of the calibration): " + list);
+  }
+  if (point_target && summary.num_points == 0) {
+    summary.warnings.push_back("no " + target.kind + " corners were detected in any image");
+  } else if (!point_target && summary.num_tags == 0) {
     summary.warnings.push_back("no tags of the target were detected in any image (family " +
                                TagFamilyToString(target.family) + ")");
   }

@@ -13,13 +13,15 @@
 #include "calib/detections.h"
 #include "calib/detector.h"
 #include "calib/image.h"
+#include "calib/point_detector.h"
 #include "calib/target.h"
 #include "core/progress.h"
 
 namespace legtrack::calib {
 
 struct DetectionRunOptions {
-  DetectorOptions detector;
+  DetectorOptions detector;           // tag targets
+  PointDetectorOptions points;        // chessboard / ChArUco targets (calib/point_detector.h)
   // How JPEGs are decoded (calib/image.h); the AprilTag library's decoder by default, as the upstream
   // references were made.
   JpegDecoder jpeg_decoder = JpegDecoder::kAprilTag;
@@ -42,11 +44,16 @@ struct DetectionRunSummary {
   int num_cached = 0;     // images read from the cache
   int num_tags = 0;       // tags kept
   int num_unknown_ids = 0;
+  int num_points = 0;     // point targets: chessboard / ChArUco corners kept
+  // Point targets: images (<camera>/<file>) in which the board was not found (a chessboard not fully
+  // found, a ChArUco board with too few corners). They stay in the detections with no points and are
+  // named in a warning.
+  std::vector<std::string> board_not_found;
   std::vector<std::string> warnings;  // things a user can act on (camera without images, ...)
   std::string BriefReport() const;
 };
 
-// Detects tags of `target.family` in every image, writes the cache and then detections.yaml/.csv to
+// Detects tags of `target.family` (or the chessboard / ChArUco corners of a point target) in every image, writes the cache and then detections.yaml/.csv to
 // `out_folder`. InputError: images folder missing or without camera folders, an unreadable image
 // (named). On error nothing but complete cache files is written.
 Detections RunDetection(const Target& target, const std::filesystem::path& images_folder,

@@ -1,5 +1,6 @@
 #include "calib/detections.h"
 
+#include <cmath>
 #include <sstream>
 
 #include "core/atomic_file.h"
@@ -51,6 +52,33 @@ std::vector<TagDetection> ParseTags(const YamlMap& parent) {
   return tags;
 }
 
+void EmitPointDetections(YAML::Emitter& out, const std::vector<PointDetection>& points) {
+  out << YAML::Key << "points" << YAML::Value << YAML::BeginSeq;
+  for (const PointDetection& p : points) {
+    out << YAML::Flow << YAML::BeginSeq << p.id << YamlNumber(p.pixel.x()) << YamlNumber(p.pixel.y()) << YAML::EndSeq;
+  }
+  out << YAML::EndSeq;
+}
+
+std::vector<PointDetection> ParsePointDetections(const YamlMap& parent) {
+  std::vector<PointDetection> points;
+  if (!parent.Has("points")) return points;
+  const YAML::Node list = parent.node()["points"];
+  if (!list.IsSequence()) parent.Fail("points", "expected a list of [id, x, y]");
+  for (size_t i = 0; i < list.size(); ++i) {
+    const YAML::Node e = list[i];
+    PointDetection p;
+    double id = 0;
+    bool ok = e.IsSequence() && e.size() == 3 && e[0].IsScalar() && ParseDouble(e[0].Scalar(), &id) &&
+              id == std::floor(id) && e[1].IsScalar() && ParseDouble(e[1].Scalar(), &p.pixel.x()) &&
+              e[2].IsScalar() && ParseDouble(e[2].Scalar(), &p.pixel.y());
+    if (!ok) parent.Fail("points", "entry " + std::to_string(i) + " is not [id, x, y]");
+    p.id = static_cast<int>(id);
+    points.push_back(p);
+  }
+  return points;
+}
+
 std::string CsvField(const std::string& text) {
   if (text.find_first_of(",\"\n") == std::string::npos) return text;
   std::string quoted = "\"";
@@ -59,6 +87,13 @@ std::string CsvField(const std::string& text) {
 }
 
 }  // namespace
+
+int Detections::NumPoints() const {
+  int n = 0;
+  for (const auto& camera : cameras)
+    for (const auto& frame : camera.frames) n += static_cast<int>(frame.points.size());
+  return n;
+}
 
 int Detections::NumTags() const {
   int n = 0;
@@ -74,12 +109,17 @@ void WriteDetections(const std::filesystem::path& folder, const Detections& dete
                        "upright tag (AprilTag det->p[0..3]).");
   out << YAML::BeginMap;
   out << YAML::Key << "format" << YAML::Value << kFormat;
-  out << YAML::Key << "family" << YAML::Value << TagFamilyToString(detections.family);
+  const bool points = !detections.point_target.empty();
+  if (points) {
+    out << YAML::Key << "target" << YAML::Value << detections.point_target;
+  } else {
+    out << YAML::Key << "family" << YAML::Value << TagFamilyToString(detections.family);
+  }
   out << YAML::Key << "detector" << YAML::Value << YAML::DoubleQuoted << detections.detector_key;
   out << YAML::Key << "pixel_convention" << YAML::Value << "opencv";
   out << YAML::Key << "cameras" << YAML::Value << YAML::BeginSeq;
   std::ostringstream csv;
-  csv << "camera,frame,tag_id,hamming,decision_margin,x0,y0,x1,y1,x2,y2,x3,y3\n";
+  csv << (points ? "camera,frame,point_id,x,y\n" : "camera,frame,tag_id,hamming,decision_margin,x0,y0,x1,y1,x2,y2,x3,y3\n");
   for (const CameraDetections& camera : detections.cameras) {
     out << YAML::BeginMap;
     out << YAML::Key << "name" << YAML::Value << camera.name;
@@ -92,7 +132,12 @@ void WriteDetections(const std::filesystem::path& folder, const Detections& dete
       out << YAML::Key << "image" << YAML::Value << frame.image;
       out << YAML::Key << "tags" << YAML::Value;
       EmitTags(out, frame.tags);
+      if (points) EmitPointDetections(out, frame.points);
       out << YAML::EndMap;
+      for (const PointDetection& p : frame.points) {
+        csv << CsvField(camera.name) << ',' << CsvField(frame.frame) << ',' << p.id << ',' << FormatDouble(p.pixel.x())
+            << ',' << FormatDouble(p.pixel.y()) << '\n';
+      }
       for (const TagDetection& t : frame.tags) {
         csv << CsvField(camera.name) << ',' << CsvField(frame.frame) << ',' << t.id << ',' << t.hamming << ','
             << FormatDouble(t.decision_margin);
@@ -117,9 +162,16 @@ Detections ReadDetections(const std::filesystem::path& folder_or_file) {
   const std::string format = root.Get<std::string>("format");
   if (format != kFormat) root.Fail("format", "unknown format '" + format + "'", std::string("Expected ") + kFormat);
   Detections detections;
-  const std::string family = root.Get<std::string>("family");
-  if (!StringToTagFamily(family, &detections.family)) {
-    root.Fail("family", "unknown tag family '" + family + "'", "Known families: " + KnownTagFamilies());
+  detections.point_target = root.GetOr<std::string>("target", "");
+  if (!detections.point_target.empty()) {
+    if (detections.point_target != "chessboard" && detections.point_target != "charuco") {
+      root.Fail("target", "unknown point target '" + detections.point_target + "'", "Use chessboard or charuco");
+    }
+  } else {
+    const std::string family = root.Get<std::string>("family");
+    if (!StringToTagFamily(family, &detections.family)) {
+      root.Fail("family", "unknown tag family '" + family + "'", "Known families: " + KnownTagFamilies());
+    }
   }
   detections.detector_key = root.GetOr<std::string>("detector", "");
   if (root.GetOr<std::string>("pixel_convention", "opencv") != "opencv") {
@@ -137,6 +189,7 @@ Detections ReadDetections(const std::filesystem::path& folder_or_file) {
       frame.frame = fm.Get<std::string>("frame");
       frame.image = fm.GetOr<std::string>("image", "");
       frame.tags = ParseTags(fm);
+      frame.points = ParsePointDetections(fm);
       fm.Finish();
       camera.frames.push_back(std::move(frame));
     }
@@ -159,6 +212,7 @@ void WriteCachedImage(const std::filesystem::path& path, const CachedImage& cach
       << YAML::EndSeq;
   out << YAML::Key << "tags" << YAML::Value;
   EmitTags(out, cached.tags);
+  if (!cached.points.empty()) EmitPointDetections(out, cached.points);
   out << YAML::EndMap;
   WriteYamlAtomically(path, out);
 }
@@ -177,6 +231,7 @@ bool ReadCachedImage(const std::filesystem::path& path, CachedImage* cached) {
     cached->width = size[0];
     cached->height = size[1];
     cached->tags = ParseTags(root);
+    cached->points = ParsePointDetections(root);
     root.Finish();
     return true;
   } catch (const InputError&) {

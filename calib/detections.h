@@ -22,6 +22,10 @@
 //           image: cam0/000001.png       # relative to the images folder
 //           tags:
 //             - {id: 3, hamming: 0, decision_margin: 61.2, corners: [[x, y], [x, y], [x, y], [x, y]]}
+// Point targets (chessboard, ChArUco: calib/point_target.h) write `target: chessboard|charuco` instead
+// of `family`, and per frame `points: [[id, x, y], ...]` (tags: []); detections.csv then holds
+//   camera,frame,point_id,x,y
+// A frame without points is an image in which the board was not found (kept, so it is named).
 // Python: yaml.safe_load(open("detections.yaml")), or pandas.read_csv("detections.csv").
 #pragma once
 
@@ -30,6 +34,7 @@
 #include <vector>
 
 #include "calib/detector.h"
+#include "calib/point_detector.h"
 #include "calib/tag_family.h"
 
 namespace legtrack::calib {
@@ -38,6 +43,7 @@ struct FrameDetections {
   std::string frame;   // image file stem: frames are matched across cameras by this name
   std::string image;   // path relative to the images folder
   std::vector<TagDetection> tags;
+  std::vector<PointDetection> points;  // point targets only, sorted by id
 
   bool operator==(const FrameDetections& other) const = default;
 };
@@ -52,11 +58,14 @@ struct CameraDetections {
 };
 
 struct Detections {
-  TagFamily family = TagFamily::kTag36h11;
+  TagFamily family = TagFamily::kTag36h11;  // tag targets
+  // Point targets: "chessboard" or "charuco" (calib/point_target.h); empty for tag targets.
+  std::string point_target;
   std::string detector_key;  // DetectorOptionsKey of the run
   std::vector<CameraDetections> cameras;  // sorted by name
 
   int NumTags() const;
+  int NumPoints() const;
   bool operator==(const Detections& other) const = default;
 };
 
@@ -72,6 +81,7 @@ struct CachedImage {
   std::string detector_key;
   int width = 0, height = 0;
   std::vector<TagDetection> tags;
+  std::vector<PointDetection> points;
 };
 void WriteCachedImage(const std::filesystem::path& path, const CachedImage& cached);
 // False when the file is missing or unreadable as a cache file (then the image is detected again).

@@ -2,7 +2,7 @@
 //
 //   legtrack-calibrate --target TARGET.yaml (--images DIR | --detections DIR) --out RIG.yaml
 //       [--fixed-intrinsics RIG_IN.yaml] [--floor-frame NAME] [--frame-rate FPS] [--estimate-k3] ...
-//   legtrack-calibrate make-target cube|board|aprilgrid [options] --out TARGET.yaml
+//   legtrack-calibrate make-target cube|board|aprilgrid|chessboard|charuco [options] --out TARGET.yaml
 //   legtrack-calibrate detect --target TARGET.yaml --images DIR --out DETECTIONS_DIR
 #include <CLI/CLI.hpp>
 
@@ -11,6 +11,7 @@
 
 #include "calib/calibration_io.h"
 #include "calib/detection_run.h"
+#include "calib/point_target.h"
 #include "calib/target_generator.h"
 #include "core/cli.h"
 #include "core/csv.h"
@@ -106,10 +107,34 @@ int Run(int argc, char** argv) {
   common(cube_cmd, cube_family);
   common(board_cmd, board_family);
   common(grid_cmd, grid_family);
+  auto point_common = [&](CLI::App* sub) {
+    sub->add_option("--out", out_yaml, "Target YAML to write (the board PNG goes beside it)")->required();
+    sub->add_option("--dpi", dpi, "Print resolution of the board image, dots per inch")->capture_default_str();
+  };
+  ChessboardTargetOptions chess;
+  CLI::App* chess_cmd = make->add_subcommand("chessboard", "A chessboard (corners identified by position)");
+  chess_cmd->add_option("--inner-corners-x", chess.inner_corners_x, "Inner corners per row (OpenCV patternSize.width)")
+      ->capture_default_str();
+  chess_cmd->add_option("--inner-corners-y", chess.inner_corners_y, "Inner corners per column (patternSize.height)")
+      ->capture_default_str();
+  chess_cmd->add_option("--square-size", chess.square_size, "Square edge, metres")->capture_default_str();
+  chess_cmd->add_option("--margin", chess.margin, "White sheet margin, metres")->capture_default_str();
+  point_common(chess_cmd);
+  CharucoTargetOptions charuco;
+  CLI::App* charuco_cmd = make->add_subcommand("charuco", "A ChArUco board (OpenCV aruco; corners with ids)");
+  charuco_cmd->add_option("--squares-x", charuco.squares_x, "Squares along x (columns)")->capture_default_str();
+  charuco_cmd->add_option("--squares-y", charuco.squares_y, "Squares along y (rows)")->capture_default_str();
+  charuco_cmd->add_option("--square-size", charuco.square_size, "Square edge, metres")->capture_default_str();
+  charuco_cmd->add_option("--marker-size", charuco.marker_size, "ArUco marker edge, metres")->capture_default_str();
+  charuco_cmd->add_option("--dictionary", charuco.dictionary, "OpenCV predefined dictionary: " + KnownArucoDictionaries())
+      ->capture_default_str();
+  charuco_cmd->add_option("--margin", charuco.margin, "White sheet margin, metres")->capture_default_str();
+  point_common(charuco_cmd);
 
   // detect
   CLI::App* detect = app.add_subcommand("detect", "Detect the target's tags in <images>/<camera>/*.png|jpg");
   std::string target_path, images_dir, out_dir, jpeg_decoder = "apriltag", refinement = "none";
+  std::string chessboard_method = "classic";
   DetectionRunOptions run;
   detect->add_option("--target", target_path, "Target YAML")->required();
   detect->add_option("--images", images_dir, "Folder with one sub-folder per camera")->required();
@@ -120,6 +145,19 @@ int Run(int argc, char** argv) {
   detect->add_option("--max-hamming", run.detector.max_hamming, "Corrected bits accepted (0..2)")->capture_default_str();
   detect->add_option("--refinement", refinement, "Corner refinement: none | edgelines")->capture_default_str();
   detect->add_option("--jpeg-decoder", jpeg_decoder, "apriltag | opencv")->capture_default_str();
+  detect->add_option("--chessboard-method", chessboard_method,
+                     "Chessboards: classic (findChessboardCorners) | sb (findChessboardCornersSB)")
+      ->capture_default_str();
+  detect->add_option("--subpix-half-window", run.points.max_subpix_half_window,
+                     "Chessboard / ChArUco: largest cornerSubPix half window, pixels")
+      ->capture_default_str();
+  bool fixed_subpix_window = false;
+  detect->add_flag("--fixed-subpix-window", fixed_subpix_window,
+                   "Always use the largest cornerSubPix window (OpenCV's calibration sample does; can pull "
+                   "edge corners off the board)");
+  detect->add_option("--min-charuco-corners", run.points.min_charuco_corners,
+                     "ChArUco: fewest corners for an image to count")
+      ->capture_default_str();
   detect->add_option("--num-threads", run.num_threads, "Worker threads, 0 = all cores")->capture_default_str();
   bool no_cache = false;
   detect->add_flag("--no-cache", no_cache, "Detect every image again");
@@ -139,13 +177,21 @@ int Run(int argc, char** argv) {
     } else if (board_cmd->parsed()) {
       board.family = ParseFamily(board_family);
       target = MakeBoardTarget(board, dpi);
+    } else if (chess_cmd->parsed()) {
+      target = MakeChessboardTarget(chess, dpi);
+    } else if (charuco_cmd->parsed()) {
+      target = MakeCharucoTarget(charuco, dpi);
     } else {
       grid.family = ParseFamily(grid_family);
       target = MakeAprilGridTarget(grid, dpi);
     }
     const Target written = WriteTargetAndImages(out_yaml, target);
-    LogInfo("wrote " + out_yaml + " (" + std::to_string(written.tags.size()) + " tags of " +
-            TagFamilyToString(written.family) + ")");
+    if (written.IsPointTarget()) {
+      LogInfo("wrote " + out_yaml + " (" + written.kind + ", " + std::to_string(written.points.size()) + " corners)");
+    } else {
+      LogInfo("wrote " + out_yaml + " (" + std::to_string(written.tags.size()) + " tags of " +
+              TagFamilyToString(written.family) + ")");
+    }
     for (const TargetFace& face : written.faces) {
       LogInfo("  face " + face.name + ": " + face.image + ", print at " + FormatDouble(face.dpi) + " dpi = " +
               FormatDouble(face.size_m.x() * 1000) + " x " + FormatDouble(face.size_m.y() * 1000) + " mm");
@@ -183,6 +229,10 @@ int Run(int argc, char** argv) {
     if (!StringToCornerRefinement(refinement, &run.detector.refinement)) {
       ThrowInputError("--refinement", "unknown refinement '" + refinement + "'", "Use none or edgelines");
     }
+    if (!StringToChessboardMethod(chessboard_method, &run.points.chessboard_method)) {
+      ThrowInputError("--chessboard-method", "unknown method '" + chessboard_method + "'", "Use classic or sb");
+    }
+    run.points.limit_subpix_window = !fixed_subpix_window;
     run.use_cache = !no_cache;
     const Target target = ReadTarget(target_path);
     DetectionRunSummary summary;

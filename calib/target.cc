@@ -69,6 +69,18 @@ int Target::FindTag(int id) const {
 
 void ValidateTarget(const Target& target, const std::string& where,
                     const TargetValidationOptions& options) {
+  if (target.IsPointTarget()) {
+    ValidatePointBoard(*target.board, where);
+    if (!target.tags.empty()) ThrowInputError(where, "a " + target.kind + " target holds no tags");
+    Target expected;
+    FillBoardPoints(*target.board, target.points.empty() ? "" : target.points[0].face, &expected);
+    if (expected.points != target.points) {
+      ThrowInputError(where, "the points do not match the board (" + std::to_string(target.points.size()) +
+                                 " points, the board has " + std::to_string(expected.points.size()) + ")",
+                      "Generate the target with legtrack-calibrate make-target");
+    }
+    return;
+  }
   const TagFamilyLayout layout = GetTagFamilyLayout(target.family);
   if (target.tags.empty()) ThrowInputError(where, "the target has no tags", "List them under 'tags:'");
   std::map<int, size_t> seen;
@@ -94,18 +106,27 @@ Target ReadTarget(const std::filesystem::path& path) {
   const YamlFile file = YamlFile::Load(path);
   const YamlMap root = file.RootMap();
   Target target;
-  const std::string family = root.Get<std::string>("family");
-  if (!StringToTagFamily(family, &target.family)) {
-    root.Fail("family", "unknown tag family '" + family + "'", "Known families: " + KnownTagFamilies());
-  }
   target.kind = root.GetOr<std::string>("kind", "custom");
   if (target.kind != "cube" && target.kind != "board" && target.kind != "aprilgrid" &&
-      target.kind != "custom") {
-    root.Fail("kind", "unknown target kind '" + target.kind + "'", "Use cube, board, aprilgrid or custom");
+      target.kind != "custom" && target.kind != "chessboard" && target.kind != "charuco") {
+    root.Fail("kind", "unknown target kind '" + target.kind + "'",
+              "Use cube, board, aprilgrid, custom, chessboard or charuco");
+  }
+  std::string family = TagFamilyToString(target.family);
+  if (target.kind == "chessboard" || target.kind == "charuco") {
+    target.board = internal::ParsePointBoard(
+        root.Map("board"), target.kind == "chessboard" ? PointBoardKind::kChessboard : PointBoardKind::kCharuco);
+    FillBoardPoints(*target.board, "front", &target);
+    if (root.Has("points")) internal::CheckListedPoints(root, target);
+  } else {
+    family = root.Get<std::string>("family");
+    if (!StringToTagFamily(family, &target.family)) {
+      root.Fail("family", "unknown tag family '" + family + "'", "Known families: " + KnownTagFamilies());
+    }
   }
   const TagFamilyLayout layout = GetTagFamilyLayout(target.family);
   std::map<int, std::string> seen;  // id -> where it was first defined
-  for (const YamlMap& tag_map : root.MapList("tags")) {
+  for (const YamlMap& tag_map : (target.IsPointTarget() ? std::vector<YamlMap>{} : root.MapList("tags"))) {
     TargetTag tag;
     tag.id = tag_map.Get<int>("id");
     if (tag.id < 0 || tag.id >= layout.num_codes) {
@@ -178,9 +199,15 @@ void WriteTarget(const std::filesystem::path& path, const Target& target) {
       "legtrack calibration target. Units: metres, target frame. Corner order (AprilTag det->p[0..3]): "
       "bottom-left, bottom-right, top-right, top-left of the upright printed tag.");
   out << YAML::BeginMap;
-  out << YAML::Key << "family" << YAML::Value << TagFamilyToString(target.family);
-  out << YAML::Key << "kind" << YAML::Value << target.kind;
-  out << YAML::Key << "tags" << YAML::Value << YAML::BeginSeq;
+  if (target.IsPointTarget()) {
+    out << YAML::Key << "kind" << YAML::Value << target.kind;
+    internal::EmitPointBoard(out, *target.board);
+    internal::EmitPoints(out, target);
+  } else {
+    out << YAML::Key << "family" << YAML::Value << TagFamilyToString(target.family);
+    out << YAML::Key << "kind" << YAML::Value << target.kind;
+  }
+  if (!target.IsPointTarget()) out << YAML::Key << "tags" << YAML::Value << YAML::BeginSeq;
   for (const TargetTag& tag : target.tags) {
     out << YAML::BeginMap;
     out << YAML::Key << "id" << YAML::Value << tag.id;
@@ -190,7 +217,7 @@ void WriteTarget(const std::filesystem::path& path, const Target& target) {
     out << YAML::EndSeq;
     out << YAML::EndMap;
   }
-  out << YAML::EndSeq;
+  if (!target.IsPointTarget()) out << YAML::EndSeq;
   if (!target.faces.empty()) {
     out << YAML::Key << "faces" << YAML::Value << YAML::BeginSeq;
     for (const TargetFace& face : target.faces) {

@@ -19,6 +19,9 @@
 //       y_axis: [x, y, z]           # target-frame direction of the image's +row direction (down)
 //       corner_square_m: 0.0264     # optional: AprilGrid corner squares (edge length)
 //
+// Chessboards and ChArUco boards (kind chessboard | charuco) have `board:` and `points:` instead of
+// `family` and `tags` (calib/point_target.h).
+//
 // Corner order is the AprilTag library's det->p[0..3] (calib/tag_family.h): bottom-left,
 // bottom-right, top-right, top-left of the upright printed tag, at the corners of the detected quad
 // (for tag36h11, the outer corners of the black border).
@@ -28,9 +31,11 @@
 
 #include <array>
 #include <filesystem>
+#include <optional>
 #include <string>
 #include <vector>
 
+#include "calib/point_target.h"
 #include "calib/tag_family.h"
 
 namespace legtrack::calib {
@@ -44,6 +49,15 @@ struct TargetTag {
   std::string face;
 
   bool operator==(const TargetTag& other) const = default;
+};
+
+// One identified point of a point target (chessboard / ChArUco corner; calib/point_target.h).
+struct TargetPoint {
+  int id = 0;
+  Eigen::Vector3d position = Eigen::Vector3d::Zero();  // target frame, metres
+  std::string face;
+
+  bool operator==(const TargetPoint& other) const = default;
 };
 
 // One printed sheet: an image whose pixel (column u, row v) (OpenCV convention, centres at integers)
@@ -66,10 +80,15 @@ struct TargetFace {
 };
 
 struct Target {
-  TagFamily family = TagFamily::kTag36h11;
-  std::string kind = "custom";  // cube | board | aprilgrid | custom
+  TagFamily family = TagFamily::kTag36h11;  // tag targets only
+  std::string kind = "custom";  // cube | board | aprilgrid | custom | chessboard | charuco
   std::vector<TargetTag> tags;
   std::vector<TargetFace> faces;
+  // Point targets (kind chessboard / charuco): the board and its points (no tags).
+  std::optional<PointBoard> board;
+  std::vector<TargetPoint> points;
+
+  bool IsPointTarget() const { return board.has_value(); }
 
   // Index into `tags` of the tag with this id, or -1.
   int FindTag(int id) const;

@@ -233,6 +233,7 @@ bool FacePattern::IsBlack(double x, double y) const {
 }
 
 GrayImage RenderFaceImage(const Target& target, const TargetFace& face) {
+  if (target.IsPointTarget()) return RenderPointBoardFace(target, face);
   const TagFamilyLayout layout = GetTagFamilyLayout(target.family);
   const double pixel = kMetresPerInch / face.dpi;
   // Black rectangles in pixel-edge coordinates ([0, width] x [0, height]).
