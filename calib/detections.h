@@ -43,7 +43,7 @@ struct FrameDetections {
   std::string frame;   // image file stem: frames are matched across cameras by this name
   std::string image;   // path relative to the images folder
   std::vector<TagDetection> tags;
-  std::vector<PointDetection> points;  // point targets only, sorted by id
+  std::vector<PointDetection> points = {};  // point targets only, sorted by id
 
   bool operator==(const FrameDetections& other) const = default;
 };

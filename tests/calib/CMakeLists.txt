@@ -4,6 +4,7 @@
 legtrack_add_test(calib_test
   SOURCES
     detector_test.cc
+    point_target_test.cc
     target_test.cc
   DEPS legtrack::calib
 )
