@@ -11,6 +11,7 @@ legtrack_add_test(calib_test
 
 legtrack_add_test(calib_image_test
   SOURCES
+    point_target_real_test.cc
     real_data_test.cc
   DEPS legtrack::calib opencv_core opencv_calib3d
 )
