@@ -33,6 +33,7 @@ enum class ChessboardMethod {
   // OpenCV's calibration sample (the chessboard reference in ../shared/data) does.
   kClassic,
   // cv::findChessboardCornersSB (sector-based, CALIB_CB_ACCURACY): more robust to blur and noise.
+  // Both methods end with the same cv::cornerSubPix refinement (below).
   kSectorBased,
 };
 std::string ChessboardMethodToString(ChessboardMethod method);  // "classic", "sb"

@@ -174,7 +174,7 @@ TEST(RealCharuco, TutorialSetAgainstOpenCvReference) {
   const Camera& c = r.rig.cameras[0];
   const Reference ref = ReadOpenCvReference(CalibData() / "opencv_charuco_5x7" / "tutorial_camera_charuco.yml");
   // SHORTFALL: target focal within 1.5% and principal point within 1.5% of f (6.8 px); measured
-  // fx 470.4 (+3.9%), fy 471.4 (+3.2%), cx 317.9 (+0.2 px), cy 261.9 (-15.8 px). Four views of a
+  // fx 470.2 (+3.9%), fy 471.2 (+3.2%), cx 317.9 (+0.2 px), cy 262.0 (-15.7 px). Four views of a
   // small board (corners cover 21% of the image) leave the intrinsics weakly determined: our
   // covariance gives sd(fx) 14.0 px (3.1%), sd(cy) 9.7 px, so the target is below one standard
   // deviation. OpenCV itself moves by as much: removing the +0.5 px offset of its interpolated
