@@ -189,6 +189,13 @@ Target MakeAprilGridTarget(const AprilGridTargetOptions& o, double dpi) {
 }
 
 FacePattern::FacePattern(const Target& target, const TargetFace& face) : face_(face) {
+  if (target.IsPointTarget()) {
+    board_ = target.board;
+    if (board_->kind == PointBoardKind::kCharuco) {
+      for (int id = 0; id < board_->NumMarkers(); ++id) marker_cells_.push_back(ArucoMarkerCells(board_->dictionary, id));
+    }
+    return;
+  }
   const TagFamilyLayout layout = GetTagFamilyLayout(target.family);
   std::set<std::tuple<long, long>> square_keys;
   for (const TargetTag& tag : target.tags) {
@@ -218,6 +225,24 @@ FacePattern::FacePattern(const Target& target, const TargetFace& face) : face_(f
 }
 
 bool FacePattern::IsBlack(double x, double y) const {
+  if (board_) {
+    // Sheet -> board coordinates (the face's axes are the board's, calib/point_target.cc).
+    const Eigen::Vector3d p = face_.origin + x * face_.x_axis + y * face_.y_axis;
+    const double s = board_->square_size;
+    const double col_f = p.x() / s, row_f = p.y() / s;
+    if (col_f < 0 || row_f < 0 || col_f >= board_->squares_x || row_f >= board_->squares_y) return false;
+    const int col = static_cast<int>(col_f), row = static_cast<int>(row_f);
+    if ((row + col) % 2 == 0) return true;
+    if (marker_cells_.empty()) return false;
+    // Marker index: white squares before this one, row by row.
+    const int id = (row * board_->squares_x + col) / 2;
+    const double m0x = col * s + (s - board_->marker_size) / 2, m0y = row * s + (s - board_->marker_size) / 2;
+    const double u = (p.x() - m0x) / board_->marker_size, v = (p.y() - m0y) / board_->marker_size;
+    if (u < 0 || u >= 1 || v < 0 || v >= 1) return false;
+    const std::vector<uint8_t>& cells = marker_cells_[id];
+    const int n = static_cast<int>(std::lround(std::sqrt(static_cast<double>(cells.size()))));
+    return cells[std::min(n - 1, static_cast<int>(v * n)) * n + std::min(n - 1, static_cast<int>(u * n))] == 0;
+  }
   for (const Placement& p : tags_) {
     const double u = (x - p.x0) / p.size, v = (y - p.y0) / p.size;
     if (u >= 0 && u < 1 && v >= 0 && v < 1) {

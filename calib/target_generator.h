@@ -70,7 +70,7 @@ Target MakeAprilGridTarget(const AprilGridTargetOptions& options, double dpi = 3
 // anti-aliasing (0 black, 255 white). Pixel (u, v) covers the sheet square of TargetFace's comment.
 GrayImage RenderFaceImage(const Target& target, const TargetFace& face);
 
-// Point sample of a face's printed pattern at sheet coordinates (metres from the sheet's top-left,
+// Point sample of a face's printed pattern (tag targets and point targets) at sheet coordinates (metres from the sheet's top-left,
 // x right, y down): true for black. Used by the synthetic renderer.
 class FacePattern {
  public:
@@ -87,6 +87,9 @@ class FacePattern {
   TargetFace face_;
   std::vector<Placement> tags_;
   std::vector<Eigen::Vector3d> squares_;  // corner squares: x0, y0, size
+  // Point targets (chessboard, ChArUco): the board and its marker cells, looked up directly.
+  std::optional<PointBoard> board_;
+  std::vector<std::vector<uint8_t>> marker_cells_;  // per marker id, (bits + 2)^2, 0 black
 };
 
 // Writes the face images beside `yaml_path` as "<stem>_<face image>", then the YAML (last, so a

@@ -13,6 +13,7 @@
 #include "calib/detections.h"
 #include "calib/point_detector.h"
 #include "calib/point_target.h"
+#include "calib/synthetic_view.h"
 #include "calib/target.h"
 #include "calib/target_generator.h"
 #include "core/error.h"
@@ -181,6 +182,40 @@ TEST(PointDetector, CharucoCornersOnThePrintAtThePixelConvention) {
   // refinement brings it to the convention. Measured: worst 0.035 px, mean < 0.001 px.
   EXPECT_LT(e.worst, 0.08);
   EXPECT_LT(e.bias.cwiseAbs().maxCoeff(), 0.01) << e.bias.transpose();
+}
+
+// Oblique views through an ideal pinhole (calib/synthetic_view.h, which samples the same printed
+// pattern): the detected corners land where the camera projects the target's points.
+TEST(PointDetector, ObliqueSyntheticViewsMatchTheProjectedPoints) {
+  for (const Target& t : {MakeChessboardTarget({}, 100), MakeCharucoTarget({}, 100)}) {
+    PinholeView view;
+    view.width = 800;
+    view.height = 600;
+    view.fx = view.fy = 800;
+    view.cx = 399.5;
+    view.cy = 299.5;
+    const Eigen::Vector3d centre = t.kind == "chessboard" ? Eigen::Vector3d(0.125, 0.0875, 0) : Eigen::Vector3d(0.1, 0.14, 0);
+    const Eigen::Matrix3d r = (Eigen::AngleAxisd(0.5, Eigen::Vector3d(1, 0.4, 0).normalized()) *
+                               Eigen::AngleAxisd(0.3, Eigen::Vector3d::UnitZ()))
+                                  .toRotationMatrix();
+    view.cam_from_target = Rigid3d(r, Eigen::Vector3d(0.02, -0.01, 0.55) - r * centre);
+    SyntheticViewOptions so;
+    so.supersampling = 4;
+    const GrayImage image = Blur(RenderTargetView(t, view, so));
+    const std::vector<PointDetection> points = PointDetector(t, {}).Detect(image);
+    ASSERT_EQ(points.size(), t.points.size()) << t.kind;
+    const int n = static_cast<int>(t.points.size());
+    double worst[2] = {0, 0};
+    for (int reversed = 0; reversed < 2; ++reversed) {
+      for (const PointDetection& p : points) {
+        const int k = reversed ? n - 1 - p.id : p.id;
+        worst[reversed] = std::max(worst[reversed], (p.pixel - ProjectToView(view, t.points[k].position)).norm());
+      }
+    }
+    // ChArUco ids are absolute; a chessboard's may run from either end.
+    const double error = t.kind == "charuco" ? worst[0] : std::min(worst[0], worst[1]);
+    EXPECT_LT(error, 0.1) << t.kind;
+  }
 }
 
 TEST(PointDetector, BoardNotFoundGivesNoPoints) {
