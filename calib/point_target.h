@@ -11,9 +11,12 @@
 // (OpenCV's ChArUco corner ids; for a chessboard the order in which cv::findChessboardCorners lists
 // the corners, row by row).
 // - Chessboard: inner corners (squares_x - 1) x (squares_y - 1), OpenCV patternSize. Its corners carry
-//   no ids: the detector identifies them by their position in a fully found board, which leaves the
-//   board's 180-degree symmetry open (the detector may start at either end). Each view's pose absorbs
-//   that, so intrinsics are unaffected; for extrinsics between cameras prefer ChArUco.
+//   no ids: the detector identifies them by their position in a fully found board, the handedness of
+//   the image and the colour of square (0, 0) (calib/chessboard_detector.cc). With an odd number of
+//   squares one way and even the other (OpenCV's 9 x 6 inner corners: 10 x 7 squares) that numbers
+//   every view alike; with both odd or both even a half turn of the board looks the same, the
+//   numbering may then run from either end, which each view's pose absorbs (intrinsics are
+//   unaffected) but extrinsics between cameras are not: use such boards for one camera only.
 // - ChArUco: an ArUco marker (edge marker_size, from an OpenCV predefined dictionary) centred in every
 //   white square, ids 0, 1, ... row by row from the top; corners carry ids, partial views count.
 //

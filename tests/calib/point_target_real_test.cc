@@ -6,6 +6,7 @@
 #include <opencv2/core.hpp>
 
 #include <algorithm>
+#include <cmath>
 
 #include "calib/calibration.h"
 #include "calib/detection_run.h"
@@ -147,6 +148,37 @@ TEST(RealChessboard, ReferenceDetectionSettingsReproduceTheReference) {
   for (const ObservationResidual& o : robust.observations) in_left02 += o.outlier && o.frame == "left02";
   EXPECT_GE(in_left02, 6);
   EXPECT_LT(std::abs(robust.rig.cameras[0].fx / ref.fx - 1), 0.006);
+  std::filesystem::remove_all(dir);
+}
+
+// Both cameras of the stereo set in one calibration (frames matched by the pair number): the
+// chessboard numbering agrees between the cameras (calib/chessboard_detector.cc), so the stereo pose
+// comes out as the helper-computed cross-check of SOURCES.md (stereoCalibrate): baseline
+// (-0.0836, 0.0010, 0.0013) m at 25 mm squares, 0.39 degrees. Measured: (-0.0832, 0.0010, -0.0002) m,
+// 0.47 degrees, RMS 0.196 / 0.193 px.
+TEST(RealChessboard, StereoPairGivesTheCrossCheckBaseline) {
+  REQUIRE_DATA();
+  const auto dir = TempDir("stereo");
+  const Target target = MakeChessboardTarget({}, 100);
+  for (const char* n : {"01", "02", "03", "04", "05", "06", "07", "08", "09", "11", "12", "13", "14"}) {
+    for (const char* side : {"left", "right"}) {
+      std::filesystem::create_directories(dir / "images" / side);
+      std::filesystem::create_symlink(CalibData() / "opencv_chessboard_stereo" / (std::string(side) + n + ".jpg"),
+                                      dir / "images" / side / (std::string(n) + ".jpg"));
+    }
+  }
+  const Detections d = RunDetection(target, dir / "images", dir / "det", QuietRun());
+  CalibrationOptions options;
+  options.intrinsics.estimate_k3 = true;
+  const CalibrationResult r = Calibrate(target, d, options);
+  ASSERT_TRUE(r.summary.IsSolutionUsable()) << r.summary.BriefReport();
+  ASSERT_EQ(r.rig.cameras.size(), 2u);
+  const Rigid3d right_from_left = r.rig.cameras[1].cam_from_world * r.rig.cameras[0].cam_from_world.Inverse();
+  EXPECT_NEAR(right_from_left.translation.x(), -0.0836, 0.0015);
+  EXPECT_NEAR(right_from_left.translation.y(), 0.0010, 0.0015);
+  EXPECT_NEAR(right_from_left.translation.z(), 0.0013, 0.003);
+  EXPECT_LT(right_from_left.RotationVector().norm() * 180 / M_PI, 1.0);
+  for (const CameraReport& c : r.cameras) EXPECT_LT(c.rms_px, 0.25) << c.camera;
   std::filesystem::remove_all(dir);
 }
 

@@ -129,32 +129,25 @@ struct FaceErrors {
   Eigen::Vector2d bias = Eigen::Vector2d::Zero();   // mean error: a convention error shows here
 };
 
-// Detects the board in its own (blurred) printed face and compares every point with where the
-// print puts it. A chessboard's ids may run from either end (its 180-degree symmetry): the error is
-// taken for the better of the two numberings.
-FaceErrors FaceError(const Target& t, const PointDetectorOptions& options) {
-  const GrayImage image = Blur(RenderFaceImage(t, t.faces[0]));
+// Detects the board in its own (blurred) printed face, upright or turned by half a turn, and
+// compares every point with where the print puts it: ids must name the right corners.
+FaceErrors FaceError(const Target& t, const PointDetectorOptions& options, bool half_turn = false) {
+  GrayImage image = Blur(RenderFaceImage(t, t.faces[0]));
+  if (half_turn) std::reverse(image.pixels.begin(), image.pixels.end());  // (x, y) -> (w-1-x, h-1-y)
   const std::vector<PointDetection> points = PointDetector(t, options).Detect(image);
-  FaceErrors best;
-  best.found = points.size();
-  best.worst = 1e300;
+  FaceErrors e;
+  e.found = points.size();
   const int n = static_cast<int>(t.points.size());
-  for (bool reversed : {false, true}) {
-    FaceErrors e;
-    for (const PointDetection& p : points) {
-      EXPECT_GE(p.id, 0);
-      EXPECT_LT(p.id, n);
-      const int k = reversed ? n - 1 - p.id : p.id;
-      const Eigen::Vector2d d = p.pixel - FacePixel(t.faces[0], t.points[k].position);
-      e.worst = std::max(e.worst, d.norm());
-      e.bias += d / static_cast<double>(points.size());
-    }
-    if (e.worst < best.worst) {
-      best.worst = e.worst;
-      best.bias = e.bias;
-    }
+  for (const PointDetection& p : points) {
+    EXPECT_GE(p.id, 0);
+    EXPECT_LT(p.id, n);
+    Eigen::Vector2d truth = FacePixel(t.faces[0], t.points[p.id].position);
+    if (half_turn) truth = Eigen::Vector2d(image.width - 1, image.height - 1) - truth;
+    const Eigen::Vector2d d = p.pixel - truth;
+    e.worst = std::max(e.worst, d.norm());
+    e.bias += d / static_cast<double>(points.size());
   }
-  return best;
+  return e;
 }
 
 TEST(PointDetector, ChessboardCornersOnThePrintAtThePixelConvention) {
@@ -162,13 +155,17 @@ TEST(PointDetector, ChessboardCornersOnThePrintAtThePixelConvention) {
   o.margin = 0.0137;  // corners at sub-pixel positions of the print
   const Target t = MakeChessboardTarget(o, 40);  // ~39 px squares
   for (ChessboardMethod method : {ChessboardMethod::kClassic, ChessboardMethod::kSectorBased}) {
-    PointDetectorOptions options;
-    options.chessboard_method = method;
-    const FaceErrors e = FaceError(t, options);
-    EXPECT_EQ(e.found, 54u) << ChessboardMethodToString(method);
-    // Measured: worst 0.045 px, mean (0.001, 0.002) px.
-    EXPECT_LT(e.worst, 0.08) << ChessboardMethodToString(method);
-    EXPECT_LT(e.bias.cwiseAbs().maxCoeff(), 0.01) << ChessboardMethodToString(method) << " " << e.bias.transpose();
+    for (bool half_turn : {false, true}) {
+      PointDetectorOptions options;
+      options.chessboard_method = method;
+      const FaceErrors e = FaceError(t, options, half_turn);
+      const std::string what = ChessboardMethodToString(method) + (half_turn ? " half turn" : " upright");
+      EXPECT_EQ(e.found, 54u) << what;
+      // Measured: worst 0.045 px, mean (0.001, 0.002) px. A numbering from the wrong end would be
+      // off by the board's size.
+      EXPECT_LT(e.worst, 0.08) << what;
+      EXPECT_LT(e.bias.cwiseAbs().maxCoeff(), 0.01) << what << " " << e.bias.transpose();
+    }
   }
 }
 
@@ -178,6 +175,9 @@ TEST(PointDetector, CharucoCornersOnThePrintAtThePixelConvention) {
   const Target t = MakeCharucoTarget(o, 60);  // ~94 px squares
   const FaceErrors e = FaceError(t, PointDetectorOptions{});
   EXPECT_EQ(e.found, 24u);
+  const FaceErrors turned = FaceError(t, PointDetectorOptions{}, true);
+  EXPECT_EQ(turned.found, 24u);
+  EXPECT_LT(turned.worst, 0.08);
   // OpenCV 4.6's interpolateCornersCharuco alone is 0.5 px off in x and y (0.71 px); the saddle
   // refinement brings it to the convention. Measured: worst 0.035 px, mean < 0.001 px.
   EXPECT_LT(e.worst, 0.08);
@@ -204,17 +204,11 @@ TEST(PointDetector, ObliqueSyntheticViewsMatchTheProjectedPoints) {
     const GrayImage image = Blur(RenderTargetView(t, view, so));
     const std::vector<PointDetection> points = PointDetector(t, {}).Detect(image);
     ASSERT_EQ(points.size(), t.points.size()) << t.kind;
-    const int n = static_cast<int>(t.points.size());
-    double worst[2] = {0, 0};
-    for (int reversed = 0; reversed < 2; ++reversed) {
-      for (const PointDetection& p : points) {
-        const int k = reversed ? n - 1 - p.id : p.id;
-        worst[reversed] = std::max(worst[reversed], (p.pixel - ProjectToView(view, t.points[k].position)).norm());
-      }
+    double worst = 0;
+    for (const PointDetection& p : points) {
+      worst = std::max(worst, (p.pixel - ProjectToView(view, t.points[p.id].position)).norm());
     }
-    // ChArUco ids are absolute; a chessboard's may run from either end.
-    const double error = t.kind == "charuco" ? worst[0] : std::min(worst[0], worst[1]);
-    EXPECT_LT(error, 0.1) << t.kind;
+    EXPECT_LT(worst, 0.1) << t.kind;
   }
 }
 
