@@ -105,7 +105,7 @@ void FillBoardPoints(const PointBoard& board, const std::string& face, Target* t
 
 Target MakeChessboardTarget(const ChessboardTargetOptions& o, double dpi) {
   if (o.inner_corners_x < 2 || o.inner_corners_y < 2) {
-    ThrowInputError("inner corners", "need >= 2 x 2 inner corners, got " + std::to_string(o.inner_corners_x) + " x " +
+    ThrowInputError("inner corners (--inner-corners-x, --inner-corners-y)", "need >= 2 x 2 inner corners, got " + std::to_string(o.inner_corners_x) + " x " +
                                          std::to_string(o.inner_corners_y));
   }
   PointBoard board;
