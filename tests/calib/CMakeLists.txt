@@ -4,12 +4,14 @@
 legtrack_add_test(calib_test
   SOURCES
     detector_test.cc
+    point_target_test.cc
     target_test.cc
   DEPS legtrack::calib
 )
 
 legtrack_add_test(calib_image_test
   SOURCES
+    point_target_real_test.cc
     real_data_test.cc
   DEPS legtrack::calib opencv_core opencv_calib3d
 )
