@@ -31,6 +31,7 @@ legtrack_add_library(capture
     file_bytes.cc
     inverse_kinematics.cc
     marker_filter.cc
+    marker_kinematics.cc
     marker_recording.cc
     marker_set.cc
     osim_model.cc

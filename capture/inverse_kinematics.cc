@@ -8,6 +8,7 @@
 #include <limits>
 #include <sstream>
 
+#include "capture/marker_kinematics.h"
 #include "capture/marker_set.h"
 #include "core/csv.h"
 #include "core/error.h"
@@ -55,8 +56,8 @@ namespace {
 // Parameter blocks: root (dt[3], dr[3]) and the 12 angles.
 class MarkerCost final : public ceres::CostFunction {
  public:
-  MarkerCost(const LegModel& model, const std::vector<int>& model_markers)
-      : model_(model), state_(model), ids_(model_markers), points_(ids_.size()), jacobians_(ids_.size()),
+  MarkerCost(std::unique_ptr<MarkerKinematics> kinematics, const std::vector<int>& model_markers)
+      : kinematics_(std::move(kinematics)), ids_(model_markers), points_(ids_.size()), jacobians_(ids_.size()),
         sqrt_weight_(ids_.size(), 0.0), measured_(ids_.size(), Eigen::Vector3d::Zero()) {
     set_num_residuals(3 * static_cast<int>(ids_.size()));
     mutable_parameter_block_sizes()->push_back(6);
@@ -89,10 +90,9 @@ class MarkerCost final : public ceres::CostFunction {
     q.segment<3>(0) = ref_.translation + dt;
     q.segment<3>(3) = r;
     q.segment<kNumJoints>(6) = Eigen::Map<const JointAngles>(parameters[1]);
-    UpdateKinematics(model_, q, &state_);
     const bool want_jacobians = jacobians != nullptr && (jacobians[0] != nullptr || jacobians[1] != nullptr);
-    LinearizeMarkers(model_, state_, ids_, RootJacobian::kStoredParameters, points_,
-                     want_jacobians ? std::span<PointPoseJacobian>(jacobians_) : std::span<PointPoseJacobian>());
+    kinematics_->LinearizeMarkers(q, ids_, points_,
+                                  want_jacobians ? std::span<PointPoseJacobian>(jacobians_) : std::span<PointPoseJacobian>());
     // d(stored r)/d(dr): Exp(r) = Exp(dr) R_ref, so J_l(r) d(r) = J_l(dr) d(dr).
     Eigen::Matrix3d dr_map = Eigen::Matrix3d::Identity();
     if (want_jacobians) dr_map = LeftJacobianInverseSO3(r) * LeftJacobianSO3(dr);
@@ -119,8 +119,7 @@ class MarkerCost final : public ceres::CostFunction {
   const std::vector<Eigen::Vector3d>& points() const { return points_; }
 
  private:
-  const LegModel& model_;
-  mutable LegState state_;
+  std::unique_ptr<MarkerKinematics> kinematics_;  // evaluated in the const Evaluate: its buffers are mutable state
   std::vector<int> ids_;
   mutable std::vector<Eigen::Vector3d> points_;
   mutable std::vector<PointPoseJacobian> jacobians_;
@@ -163,7 +162,7 @@ struct InverseKinematics::Impl {
 };
 
 InverseKinematics::InverseKinematics(const LegModel& model, std::vector<IkMarker> markers,
-                                     const InverseKinematicsOptions& options)
+                                     const InverseKinematicsOptions& options, const MarkerKinematics* kinematics)
     : impl_(std::make_unique<Impl>(model, std::move(markers), options)) {
   options.Validate();
   Impl& d = *impl_;
@@ -177,7 +176,11 @@ InverseKinematics::InverseKinematics(const LegModel& model, std::vector<IkMarker
   ceres::Problem::Options problem_options;
   problem_options.cost_function_ownership = ceres::TAKE_OWNERSHIP;
   d.problem = std::make_unique<ceres::Problem>(problem_options);
-  d.cost = new MarkerCost(model, ids);
+  if (kinematics != nullptr) {
+    LEGTRACK_CHECK(kinematics->num_markers() == model.num_markers())
+        << kinematics->Describe() << " has " << kinematics->num_markers() << " markers, the model " << model.num_markers();
+  }
+  d.cost = new MarkerCost(kinematics ? kinematics->Clone() : std::make_unique<LegModelMarkerKinematics>(model), ids);
   d.problem->AddResidualBlock(d.cost, nullptr, d.root, d.angles);
   d.locked.assign(kNumJoints, false);
   std::vector<int> locked_indices;
@@ -336,7 +339,7 @@ bool InitialPoseFromPelvis(const LegModel& model, const std::vector<IkMarker>& m
 }
 
 IkTrialResult SolveTrial(const LegModel& model, const MarkerSet& set, const MarkerRecording& recording,
-                         const InverseKinematicsOptions& options) {
+                         const InverseKinematicsOptions& options, const MarkerKinematics* kinematics) {
   options.Validate();
   const MarkerRecording filtered = LowPassFilterMarkers(recording, options.filter);
   std::vector<IkMarker> markers = IkMarkersForRecording(model, set, filtered);
@@ -348,7 +351,7 @@ IkTrialResult SolveTrial(const LegModel& model, const MarkerSet& set, const Mark
   if (markers.empty()) {
     ThrowInputError(recording.source().string(), "no marker of set '" + set.name + "' is both in the model and usable in IK");
   }
-  InverseKinematics ik(model, markers, options);
+  InverseKinematics ik(model, markers, options, kinematics);
   std::vector<Eigen::Vector3d> measured(markers.size());
   result.frames.resize(filtered.NumFrames());
   LegPose warm;

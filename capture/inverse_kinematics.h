@@ -1,8 +1,10 @@
 // Marker-based inverse kinematics per frame: the 18 pose parameters (pelvis pose + 12 joint angles)
 // that minimise the weighted squared distances between the model's markers and the recorded ones,
 //   min_{pose}  sum_i w_i |marker_i(pose) - measured_i|^2,   joint angles within the model's limits,
-// solved by Ceres (Levenberg-Marquardt, dense QR) with the model's analytic marker Jacobians
-// (model/kinematics.h LinearizeMarkers). Each frame starts from the previous frame's solution.
+// solved by Ceres (Levenberg-Marquardt, dense QR) with analytic marker Jacobians from a
+// capture/marker_kinematics.h MarkerKinematics: the model's twist chain (model/kinematics.h
+// LinearizeMarkers) by default, or e.g. the exact OpenSim chain of an .osim (capture/osim_model.h).
+// Each frame starts from the previous frame's solution.
 //
 // Root parameterisation: per frame the pelvis is world_from_pelvis = [Exp(dr) R_ref | t_ref + dt] with
 // (R_ref, t_ref) the warm start and (dt, dr) the 6 root unknowns. The rotation unknown stays small, so
@@ -36,6 +38,7 @@
 namespace legtrack {
 
 struct MarkerSet;
+class MarkerKinematics;
 
 struct InverseKinematicsOptions {
   // Levenberg-Marquardt iterations per frame (>= 1). With the warm start a walking frame converges in
@@ -121,8 +124,12 @@ struct IkTrialResult {
 // bookkeeping aside). Not thread-safe; one per thread.
 class InverseKinematics {
  public:
-  // `markers` must name valid model markers with weight > 0. Validates the options.
-  InverseKinematics(const LegModel& model, std::vector<IkMarker> markers, const InverseKinematicsOptions& options);
+  // `markers` must name valid model markers with weight > 0. Validates the options. The markers are
+  // posed by `kinematics` (cloned; capture/marker_kinematics.h, e.g. the exact OpenSim chain of an
+  // .osim) or, when null, by the model's own twist chain. The model gives the marker segments (for
+  // the gap flags), the joint limits and the pelvis markers of the starting pose in either case.
+  InverseKinematics(const LegModel& model, std::vector<IkMarker> markers, const InverseKinematicsOptions& options,
+                    const MarkerKinematics* kinematics = nullptr);
   ~InverseKinematics();
   InverseKinematics(const InverseKinematics&) = delete;
   InverseKinematics& operator=(const InverseKinematics&) = delete;
@@ -150,7 +157,8 @@ bool InitialPoseFromPelvis(const LegModel& model, const std::vector<IkMarker>& m
 
 // Filters the recording (options.filter), then solves every frame in order with the warm start; the
 // first frame, and any frame after a pelvis-flagged one, starts from InitialPoseFromPelvis.
+// `kinematics` as for InverseKinematics (null: the model's twist chain).
 IkTrialResult SolveTrial(const LegModel& model, const MarkerSet& set, const MarkerRecording& recording,
-                         const InverseKinematicsOptions& options);
+                         const InverseKinematicsOptions& options, const MarkerKinematics* kinematics = nullptr);
 
 }  // namespace legtrack

@@ -1,0 +1,62 @@
+// The kinematics the marker IK solves over: marker world positions and their 3 x 18 Jacobians for the
+// 18 pose parameters (core/joints.h PoseParameters: pelvis_tx..tz, the rotation vector pelvis_rx..rz,
+// then the 12 joint angles in kJointNames order), RootJacobian::kStoredParameters root columns.
+//
+// Two implementations:
+// - LegModelMarkerKinematics: the LegModel's revolute twist chain (model/kinematics.h
+//   LinearizeMarkers), what the tracker uses.
+// - OsimChainKinematics (capture/osim_model.h): the exact OpenSim kinematics of an .osim (each
+//   CustomJoint's SpatialTransform evaluated as OpenSim does, splines and all), with the same pelvis
+//   frame, angle signs and marker indices as the LegModel read from the same file, so that IK on an
+//   OpenSim model can be compared like with like with OpenSim's own IK.
+//
+// Marker indices are the LegModel's (model.marker(i)); both implementations of one model agree on
+// them. A MarkerKinematics object holds per-pose buffers: not thread-safe, Clone() one per thread.
+// Units: metres, radians.
+#pragma once
+
+#include <memory>
+#include <span>
+#include <string>
+
+#include <Eigen/Core>
+
+#include "core/joints.h"
+#include "model/kinematics.h"
+#include "model/leg_model.h"
+
+namespace legtrack {
+
+class MarkerKinematics {
+ public:
+  virtual ~MarkerKinematics() = default;
+  // A fresh object with its own buffers (same model).
+  virtual std::unique_ptr<MarkerKinematics> Clone() const = 0;
+  // Number of markers (marker indices are 0..num_markers()-1, the LegModel's).
+  virtual int num_markers() const = 0;
+  // A short description for summaries ("leg model twist chain", "OpenSim chain of FILE").
+  virtual std::string Describe() const = 0;
+  // World positions of markers `marker_ids` at pose `q`, and (when `J_point_pose` is not empty) their
+  // 3 x 18 Jacobians with kStoredParameters root columns. Output spans have ids.size() entries.
+  virtual void LinearizeMarkers(const PoseParameters& q, std::span<const int> marker_ids,
+                                std::span<Eigen::Vector3d> points_in_world,
+                                std::span<PointPoseJacobian> J_point_pose) = 0;
+};
+
+// The LegModel's twist chain (reference shape). Keeps a reference to `model`: it must outlive this.
+class LegModelMarkerKinematics final : public MarkerKinematics {
+ public:
+  explicit LegModelMarkerKinematics(const LegModel& model);
+  std::unique_ptr<MarkerKinematics> Clone() const override;
+  int num_markers() const override;
+  std::string Describe() const override;
+  void LinearizeMarkers(const PoseParameters& q, std::span<const int> marker_ids,
+                        std::span<Eigen::Vector3d> points_in_world,
+                        std::span<PointPoseJacobian> J_point_pose) override;
+
+ private:
+  const LegModel& model_;
+  LegState state_;
+};
+
+}  // namespace legtrack
