@@ -187,6 +187,21 @@ struct Function {
     }
     return 0.0;
   }
+  double Derivative(double x) const {
+    switch (kind) {
+      case Kind::kConstant: return 0.0;
+      case Kind::kLinear: return coefficients[0];
+      case Kind::kPolynomial: {
+        double y = 0.0;
+        const size_t n = coefficients.size();
+        for (size_t i = 0; i + 1 < n; ++i) y = y * x + static_cast<double>(n - 1 - i) * coefficients[i];
+        return y;
+      }
+      case Kind::kSpline: return spline.Derivative(x);
+      case Kind::kMultiplier: return scale * inner->Derivative(x);
+    }
+    return 0.0;
+  }
   // True for an affine function: slope and intercept.
   bool Affine(double* slope, double* intercept) const {
     switch (kind) {
@@ -595,6 +610,127 @@ double RmsOf(const std::vector<double>& v) {
 }  // namespace
 
 // ---------------------------------------------------------------------------------------------
+// The exact chain.
+
+struct OsimChainKinematics::Data {
+  std::string file;
+  Rigid3d pelvis_from_opensim_pelvis;
+  struct Axis {
+    bool rotation = true;
+    Vector3d axis = Vector3d::UnitZ();
+    int joint = -1;       // our joint driving it, -1: constant (its coordinate held)
+    double sign = 1.0;    // coordinate = sign x our angle
+    double constant = 0;  // value when joint < 0
+    Function function;
+  };
+  struct Body {
+    std::string name;
+    int parent = -1;                // index into bodies (the segment order); -1 for the pelvis
+    Rigid3d parent_offset;          // parent body from the joint's parent frame
+    Rigid3d child_offset_inverse;   // the joint's child frame from this body
+    std::vector<Axis> axes;
+    std::vector<int> own_joints;    // our joints on this body's joint
+    std::vector<int> chain_joints;  // our joints from the pelvis down to this body
+  };
+  std::vector<Body> bodies;
+  struct MarkerOnBody {
+    int body = 0;
+    Vector3d location = Vector3d::Zero();  // in the body (welded bodies' markers carried over)
+  };
+  std::vector<MarkerOnBody> markers;
+};
+
+OsimChainKinematics::OsimChainKinematics(std::shared_ptr<const Data> data)
+    : data_(std::move(data)), world_from_body_(data_->bodies.size()) {}
+
+std::unique_ptr<MarkerKinematics> OsimChainKinematics::Clone() const {
+  return std::make_unique<OsimChainKinematics>(data_);
+}
+
+int OsimChainKinematics::num_markers() const { return static_cast<int>(data_->markers.size()); }
+
+std::string OsimChainKinematics::Describe() const { return "exact OpenSim chain of " + data_->file; }
+
+void OsimChainKinematics::Update(const PoseParameters& q) {
+  const Vector3d r = q.segment<3>(3);
+  root_translation_ = q.head<3>();
+  root_left_jacobian_ = LeftJacobianSO3(r);
+  world_from_body_[0] = Rigid3d(ExpSO3(r), root_translation_) * data_->pelvis_from_opensim_pelvis;
+  for (size_t b = 1; b < data_->bodies.size(); ++b) {
+    const Data::Body& body = data_->bodies[b];
+    const Rigid3d world_from_pf = world_from_body_[body.parent] * body.parent_offset;
+    Matrix3d R = Matrix3d::Identity();
+    Vector3d t = Vector3d::Zero();
+    // Per own joint: angular velocity and translation rate in the parent frame, per unit angle.
+    Vector3d omega[LegModel::kMaxJointsPerSegment], dt[LegModel::kMaxJointsPerSegment];
+    const int num_own = static_cast<int>(body.own_joints.size());
+    for (int i = 0; i < num_own; ++i) omega[i] = dt[i] = Vector3d::Zero();
+    for (const Data::Axis& a : body.axes) {
+      double value = a.constant, rate = 0.0;
+      int own = -1;
+      if (a.joint >= 0) {
+        const double c = a.sign * q[kNumRootParameters + a.joint];
+        value = a.function.Value(c);
+        rate = a.sign * a.function.Derivative(c);
+        for (int i = 0; i < num_own; ++i) {
+          if (body.own_joints[i] == a.joint) own = i;
+        }
+      }
+      if (a.rotation) {
+        if (own >= 0) omega[own] += rate * (R * a.axis);
+        R = R * AxisAngle(a.axis, value);
+      } else {
+        t += value * a.axis;
+        if (own >= 0) dt[own] += rate * a.axis;
+      }
+    }
+    const Rigid3d world_from_cf = world_from_pf * Rigid3d(R, t);
+    world_from_body_[b] = world_from_cf * body.child_offset_inverse;
+    for (int i = 0; i < num_own; ++i) {
+      const Vector3d w = world_from_pf.rotation * omega[i];
+      Vector6d& xi = joint_twist_[body.own_joints[i]];
+      xi.head<3>() = w;
+      xi.tail<3>() = world_from_pf.rotation * dt[i] - w.cross(world_from_cf.translation);
+    }
+  }
+}
+
+void OsimChainKinematics::LinearizeMarkers(const PoseParameters& q, std::span<const int> marker_ids,
+                                           std::span<Eigen::Vector3d> points_in_world,
+                                           std::span<PointPoseJacobian> J_point_pose) {
+  Update(q);
+  LEGTRACK_CHECK(points_in_world.empty() || points_in_world.size() == marker_ids.size());
+  LEGTRACK_CHECK(J_point_pose.empty() || J_point_pose.size() == marker_ids.size());
+  for (size_t i = 0; i < marker_ids.size(); ++i) {
+    const Data::MarkerOnBody& m = data_->markers[marker_ids[i]];
+    const Vector3d p = world_from_body_[m.body] * m.location;
+    if (!points_in_world.empty()) points_in_world[i] = p;
+    if (J_point_pose.empty()) continue;
+    PointPoseJacobian& J = J_point_pose[i];
+    J.setZero();
+    J.block<3, 3>(0, 0).setIdentity();
+    J.block<3, 3>(0, 3) = -Hat(p - root_translation_) * root_left_jacobian_;
+    for (int j : data_->bodies[m.body].chain_joints) {
+      const Vector6d& xi = joint_twist_[j];
+      J.col(kNumRootParameters + j) = xi.head<3>().cross(p) + xi.tail<3>();
+    }
+  }
+}
+
+Rigid3d OsimChainKinematics::WorldFromBody(const PoseParameters& q, int segment) {
+  Update(q);
+  return world_from_body_.at(segment);
+}
+
+std::vector<Eigen::Vector3d> OsimChainKinematics::MarkersInWorld(const LegPose& pose) {
+  std::vector<int> ids(data_->markers.size());
+  for (size_t i = 0; i < ids.size(); ++i) ids[i] = static_cast<int>(i);
+  std::vector<Vector3d> points(ids.size());
+  LinearizeMarkers(pose.ToParameters(), ids, points, {});
+  return points;
+}
+
+// ---------------------------------------------------------------------------------------------
 // OsimSpline.
 
 OsimSpline::OsimSpline(std::vector<double> x, std::vector<double> y, const std::string& where)
@@ -769,8 +905,10 @@ std::string OsimReadSummary::BriefReport() const {
 // ---------------------------------------------------------------------------------------------
 // The reader.
 
-LegModelDefinition ReadOsimLegModelDefinition(const std::filesystem::path& path, const OsimReadOptions& options,
-                                              OsimReadSummary* summary_out) {
+namespace {
+
+LegModelDefinition BuildOsim(const std::filesystem::path& path, const OsimReadOptions& options,
+                             OsimReadSummary* summary_out, std::shared_ptr<OsimChainKinematics::Data>* chain_out) {
   std::string error;
   if (!options.IsValid(&error)) ThrowInputError("osim read options", error);
   const Document doc(path);
@@ -1100,6 +1238,7 @@ LegModelDefinition ReadOsimLegModelDefinition(const std::filesystem::path& path,
   summary.notes.push_back("the root joint is replaced by world_from_pelvis (pelvis_from_opensim_pelvis relates the frames)");
 
   // Markers.
+  std::vector<OsimChainKinematics::Data::MarkerOnBody> chain_markers;
   std::set<std::string> wanted(options.marker_names.begin(), options.marker_names.end());
   std::set<std::string> found;
   for (const Marker& mk : m.markers) {
@@ -1121,6 +1260,7 @@ LegModelDefinition ReadOsimLegModelDefinition(const std::filesystem::path& path,
     md.segment = s.name;
     md.offset = A * (in_body - s.origin_in_body);
     def.markers.push_back(md);
+    chain_markers.push_back({it->second, in_body});
     summary.markers_kept.push_back(mk.name);
   }
   for (const std::string& w : wanted) {
@@ -1251,8 +1391,58 @@ LegModelDefinition ReadOsimLegModelDefinition(const std::filesystem::path& path,
     }
   }
   summary.notes.push_back("surface generated from the osim's segment lengths (model/model_generator.h), not bone geometry");
+  if (chain_out) {
+    auto chain = std::make_shared<OsimChainKinematics::Data>();
+    chain->file = file;
+    chain->pelvis_from_opensim_pelvis = summary.pelvis_from_opensim_pelvis;
+    chain->markers = chain_markers;
+    chain->bodies.resize(num_segments);
+    chain->bodies[0].name = segs[0].body;
+    for (int k = 1; k < num_segments; ++k) {
+      const Joint& j = joint_to(segs[k].body);
+      OsimChainKinematics::Data::Body& b = chain->bodies[k];
+      b.name = segs[k].body;
+      b.parent = segs[k].parent;
+      b.parent_offset = j.parent_offset;
+      b.child_offset_inverse = j.child_offset.Inverse();
+      for (const TransformAxis& a : j.axes) {
+        OsimChainKinematics::Data::Axis axis;
+        axis.rotation = a.rotation;
+        axis.axis = a.axis;
+        axis.function = a.function;
+        const auto it = a.coordinate.empty() ? mapping_of_coordinate.end() : mapping_of_coordinate.find(a.coordinate);
+        if (it == mapping_of_coordinate.end()) {
+          axis.constant = a.function.Value(0.0);  // a held coordinate (or none): its value at 0
+        } else {
+          axis.joint = JointIndexFromName(options.joints[it->second].joint);
+          axis.sign = reports[axis.joint].sign;
+          if (std::find(b.own_joints.begin(), b.own_joints.end(), axis.joint) == b.own_joints.end()) {
+            b.own_joints.push_back(axis.joint);
+          }
+        }
+        b.axes.push_back(std::move(axis));
+      }
+      b.chain_joints = chain->bodies[b.parent].chain_joints;
+      for (int joint : b.own_joints) b.chain_joints.push_back(joint);
+    }
+    *chain_out = std::move(chain);
+  }
   if (summary_out) *summary_out = summary;
   return def;
+}
+
+}  // namespace
+
+LegModelDefinition ReadOsimLegModelDefinition(const std::filesystem::path& path, const OsimReadOptions& options,
+                                              OsimReadSummary* summary) {
+  return BuildOsim(path, options, summary, nullptr);
+}
+
+OsimLegModelAndChain ReadOsimLegModelAndChain(const std::filesystem::path& path, const OsimReadOptions& options,
+                                              OsimReadSummary* summary) {
+  std::shared_ptr<OsimChainKinematics::Data> chain;
+  LegModelDefinition def = BuildOsim(path, options, summary, &chain);
+  return OsimLegModelAndChain{LegModel::FromDefinition(std::move(def), path.string()), OsimChainKinematics(chain)};
 }
 
 LegModel ReadOsimLegModel(const std::filesystem::path& path, const OsimReadOptions& options, OsimReadSummary* summary) {

@@ -83,6 +83,7 @@
 #include <string>
 #include <vector>
 
+#include "capture/marker_kinematics.h"
 #include "core/rigid.h"
 #include "model/anthropometry.h"
 #include "model/leg_model.h"
@@ -218,6 +219,49 @@ struct OsimReadSummary {
   std::string BriefReport() const;
 };
 
+// The exact OpenSim kinematics of the lower body of an .osim, as a MarkerKinematics over OUR pose
+// parameters: world_from_pelvis of the LegModel's pelvis frame (OsimReadSummary::
+// pelvis_from_opensim_pelvis), our 12 angles with the LegModel's signs (coordinate = sign x angle),
+// the LegModel's marker indices. Every joint between the kept bodies is evaluated as OpenSim does
+// (CustomJoint: parent_frame_from_child_frame = [R(a1, f1(q)) R(a2, f2(q)) R(a3, f3(q)) | sum fi(q) ai],
+// PinJoint, WeldJoint), with coordinates we do not map held at 0 and welded bodies (toes) at their
+// zero pose, so the walker knee's coupled ab/adduction, rotation and translations are followed
+// exactly. Jacobian columns: for a coordinate driving rotation axes i (function fi, derivative
+// fi') and translation axes k of a joint with parent frame P and child frame C (world), the point
+// velocity is w x (p - o_C) + R_P sum_k fk' ak with w = R_P sum_i fi' R_<i ai (R_<i the rotations
+// before axis i), o_C the child frame origin: exact, as the functions' derivatives are (OsimSpline::
+// Derivative, polynomial and linear derivatives). Agrees with the LegModel of the same file to
+// < 1e-9 m whenever the knees are straight (the fixed-axis approximation is exact there).
+class OsimChainKinematics final : public MarkerKinematics {
+ public:
+  struct Data;  // the chain, immutable (capture/osim_model.cc)
+  explicit OsimChainKinematics(std::shared_ptr<const Data> data);
+  std::unique_ptr<MarkerKinematics> Clone() const override;
+  int num_markers() const override;
+  std::string Describe() const override;
+  void LinearizeMarkers(const PoseParameters& q, std::span<const int> marker_ids,
+                        std::span<Eigen::Vector3d> points_in_world,
+                        std::span<PointPoseJacobian> J_point_pose) override;
+  // The world pose of the OpenSim body of our segment `segment` (LegModel segment index) at `q`.
+  Rigid3d WorldFromBody(const PoseParameters& q, int segment);
+  // Marker positions (world) at a pose.
+  std::vector<Eigen::Vector3d> MarkersInWorld(const LegPose& pose);
+
+ private:
+  void Update(const PoseParameters& q);
+  std::shared_ptr<const Data> data_;
+  std::vector<Rigid3d> world_from_body_;
+  std::array<Vector6d, kNumJoints> joint_twist_{};  // (w, v): d p / d angle = w x p + v
+  Eigen::Vector3d root_translation_ = Eigen::Vector3d::Zero();
+  Eigen::Matrix3d root_left_jacobian_ = Eigen::Matrix3d::Identity();
+};
+
+// A LegModel and the exact chain of the same .osim (same options, same marker indices).
+struct OsimLegModelAndChain {
+  LegModel model;
+  OsimChainKinematics chain;
+};
+
 // Reads an .osim into a model definition (InputError naming file:line and the element on bad
 // input: malformed XML, a missing body or coordinate, a joint or function type we do not read, a
 // joint that is not revolute and has no fit range, an axis off its anatomical direction).
@@ -227,5 +271,8 @@ LegModelDefinition ReadOsimLegModelDefinition(const std::filesystem::path& path,
 // The same, validated into a LegModel.
 LegModel ReadOsimLegModel(const std::filesystem::path& path, const OsimReadOptions& options = {},
                           OsimReadSummary* summary = nullptr);
+// Both: the LegModel (fixed-axis knee, for tracking) and the exact chain (for IK against OpenSim).
+OsimLegModelAndChain ReadOsimLegModelAndChain(const std::filesystem::path& path, const OsimReadOptions& options = {},
+                                              OsimReadSummary* summary = nullptr);
 
 }  // namespace legtrack

@@ -300,6 +300,80 @@ TEST_P(SharedOsim, MarkersAndJointCentresMatchOpenSimKinematics) {
   EXPECT_LT(flexed_marker, 1.5 * knee_bound + 5e-4);
 }
 
+// The exact chain (OsimChainKinematics): OpenSim's kinematics to rounding at any knee angle, the
+// fixed-axis LegModel's with the knees straight, Jacobians equal to central differences.
+TEST_P(SharedOsim, ExactChainMatchesOpenSimAtAnyKneeAngle) {
+  LEGTRACK_REQUIRE_MOCAP_DIR(mocap);
+  const SharedModel& sm = kSharedModels[GetParam()];
+  const std::filesystem::path path = mocap / sm.path;
+  OsimReadSummary summary;
+  OsimLegModelAndChain read = ReadOsimLegModelAndChain(path, {}, &summary);
+  const LegModel& model = read.model;
+  OsimChainKinematics& chain = read.chain;
+  ASSERT_EQ(chain.num_markers(), model.num_markers());
+  const ReferenceFk fk(path);
+  const Rigid3d& pelvis_from_osim = summary.pelvis_from_opensim_pelvis;
+  LegState state(model);
+  std::mt19937 rng(11);
+  double flexed_vs_opensim = 0, straight_vs_legmodel = 0, flexed_vs_legmodel = 0;
+  for (int trial = 0; trial < 20; ++trial) {
+    for (bool flexed : {false, true}) {
+      LegPose pose;
+      pose.angles = RandomAngles(&rng, flexed);
+      pose.world_from_pelvis = Rigid3d(ExpSO3(Vector3d(0.3, -0.2, 2.5)), Vector3d(1.0, -0.5, 0.9));
+      const std::vector<Vector3d> exact = chain.MarkersInWorld(pose);
+      UpdateKinematics(model, pose, &state);
+      const auto q = OpenSimCoordinates(pose.angles, sm.signs);
+      for (int i = 0; i < model.num_markers(); ++i) {
+        const Vector3d theirs = pose.world_from_pelvis * (pelvis_from_osim * fk.MarkerInPelvis(model.marker(i).name, q));
+        const double legmodel = (MarkerInWorld(model, state, i) - exact[i]).norm();
+        if (flexed) {
+          flexed_vs_opensim = std::max(flexed_vs_opensim, (exact[i] - theirs).norm());
+          flexed_vs_legmodel = std::max(flexed_vs_legmodel, legmodel);
+        } else {
+          straight_vs_legmodel = std::max(straight_vs_legmodel, legmodel);
+        }
+      }
+    }
+  }
+  std::printf("  exact chain: vs OpenSim FK %.2e m (knees 0-70 deg); vs fixed-axis LegModel %.2e m (straight), "
+              "%.2f mm (flexed)\n",
+              flexed_vs_opensim, straight_vs_legmodel, 1e3 * flexed_vs_legmodel);
+  EXPECT_LT(flexed_vs_opensim, 1e-9);
+  EXPECT_LT(straight_vs_legmodel, 1e-9);
+  // The fixed axis is an approximation: the chains differ with the knee flexed (by about the fit's
+  // deviations), which is what the exact chain is for.
+  EXPECT_GT(flexed_vs_legmodel, 1e-4);
+
+  // Jacobians against central differences of the stored parameters.
+  std::vector<int> ids(model.num_markers());
+  for (int i = 0; i < model.num_markers(); ++i) ids[i] = i;
+  std::vector<Vector3d> points(ids.size()), plus(ids.size()), minus(ids.size());
+  std::vector<PointPoseJacobian> J(ids.size());
+  double worst = 0;
+  for (int trial = 0; trial < 5; ++trial) {
+    LegPose pose;
+    pose.angles = RandomAngles(&rng, true);
+    pose.world_from_pelvis = Rigid3d(ExpSO3(Vector3d(0.1, 0.4, -1.0)), Vector3d(0.2, 0.3, 1.0));
+    const PoseParameters q0 = pose.ToParameters();
+    chain.LinearizeMarkers(q0, ids, points, J);
+    constexpr double h = 1e-6;
+    for (int k = 0; k < kNumPoseParameters; ++k) {
+      PoseParameters qp = q0, qm = q0;
+      qp[k] += h;
+      qm[k] -= h;
+      chain.LinearizeMarkers(qp, ids, plus, {});
+      chain.LinearizeMarkers(qm, ids, minus, {});
+      for (size_t i = 0; i < ids.size(); ++i) {
+        const Vector3d fd = (plus[i] - minus[i]) / (2 * h);
+        worst = std::max(worst, (J[i].col(k) - fd).norm());
+      }
+    }
+  }
+  std::printf("  exact chain Jacobian vs central differences: %.2e\n", worst);
+  EXPECT_LT(worst, 1e-6);
+}
+
 INSTANTIATE_TEST_SUITE_P(Models, SharedOsim, ::testing::Values(0, 1, 2));
 
 // ---------------------------------------------------------------------------------------------
