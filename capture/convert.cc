@@ -9,6 +9,7 @@
 #include <set>
 #include <sstream>
 
+#include "capture/marker_kinematics.h"
 #include "core/cli.h"
 #include "core/csv.h"
 #include "core/error.h"
@@ -80,7 +81,9 @@ std::string Millimetres(double metres, int precision = 1) {
 
 }  // namespace
 
-ConvertedTrial ConvertOneTrial(const ConvertTrial& trial, const ConvertOptions& options, const LegModel* model) {
+ConvertedTrial ConvertOneTrial(const ConvertTrial& trial, const ConvertOptions& options, const LegModel* model,
+                               const MarkerKinematics* kinematics) {
+  LEGTRACK_CHECK(kinematics == nullptr || model != nullptr) << "marker kinematics need the model they belong to";
   ConvertedTrial out;
   out.input = trial;
   const MarkerRecording recording = ReadMarkerRecording(trial.trial, options.read);
@@ -103,7 +106,7 @@ ConvertedTrial ConvertOneTrial(const ConvertTrial& trial, const ConvertOptions& 
     }
     ik_model = &out.scaling->model;
   }
-  out.ik = SolveTrial(*ik_model, out.marker_set, recording, options.ik);
+  out.ik = SolveTrial(*ik_model, out.marker_set, recording, options.ik, kinematics);
   return out;
 }
 
@@ -126,7 +129,8 @@ std::string ConvertSummary::Table() const {
   return s.str();
 }
 
-ConvertSummary RunConvert(const std::vector<ConvertTrial>& trials, const ConvertOptions& options, const LegModel* model) {
+ConvertSummary RunConvert(const std::vector<ConvertTrial>& trials, const ConvertOptions& options, const LegModel* model,
+                          const MarkerKinematics* kinematics) {
   options.Validate();
   if (trials.empty()) ThrowInputError("convert", "no trial given", "Name one or more TRC/C3D trials");
   std::set<std::string> stems;
@@ -140,7 +144,7 @@ ConvertSummary RunConvert(const std::vector<ConvertTrial>& trials, const Convert
   std::vector<ConvertedTrial> converted;
   for (const ConvertTrial& t : trials) {
     LogInfo("converting " + t.trial.string());
-    converted.push_back(ConvertOneTrial(t, options, model));
+    converted.push_back(ConvertOneTrial(t, options, model, kinematics));
   }
 
   ConvertSummary summary;
@@ -279,6 +283,8 @@ ConvertSummary RunConvert(const std::vector<ConvertTrial>& trials, const Convert
   y << YAML::Key << "training_sample_rate" << YAML::Value << YamlNumber(options.training.sample_rate);
   y << YAML::Key << "sigma_rule" << YAML::Value << SigmaRuleToString(options.sigma_rule);
   y << YAML::Key << "model" << YAML::Value << (model ? model->name() : std::string("scaled from static trials"));
+  y << YAML::Key << "ik_kinematics" << YAML::Value
+    << (kinematics ? kinematics->Describe() : std::string("leg model twist chain"));
   y << YAML::EndMap;
   y << YAML::Key << "trials" << YAML::Value << YAML::BeginSeq;
   for (size_t i = 0; i < converted.size(); ++i) {

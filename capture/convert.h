@@ -20,7 +20,10 @@
 // on that frame's pose, and the foot is assumed flat in it).
 //
 // A LegModel with markers from elsewhere (e.g. an OpenSim model reader) can replace the scaling:
-// pass it as `model` (its marker names must be the set's entry names).
+// pass it as `model` (its marker names must be the set's entry names), and optionally `kinematics`,
+// the marker kinematics IK solves over (capture/marker_kinematics.h; e.g. the exact OpenSim chain of
+// the same .osim, capture/osim_model.h ReadOsimLegModelAndChain). Without it IK uses the model's own
+// twist chain.
 #pragma once
 
 #include <filesystem>
@@ -77,7 +80,8 @@ struct ConvertedTrial {
 
 // Reads, scales (unless `model` is given) and solves one trial. InputError for unreadable files, a
 // recording matching no set, a static trial lacking a landmark, bad options.
-ConvertedTrial ConvertOneTrial(const ConvertTrial& trial, const ConvertOptions& options, const LegModel* model = nullptr);
+ConvertedTrial ConvertOneTrial(const ConvertTrial& trial, const ConvertOptions& options, const LegModel* model = nullptr,
+                               const MarkerKinematics* kinematics = nullptr);
 
 struct ConvertTrialSummary {
   std::string trial;
@@ -98,7 +102,7 @@ struct ConvertSummary {
 
 // Converts every trial and writes the outputs listed in the file comment.
 ConvertSummary RunConvert(const std::vector<ConvertTrial>& trials, const ConvertOptions& options,
-                          const LegModel* model = nullptr);
+                          const LegModel* model = nullptr, const MarkerKinematics* kinematics = nullptr);
 
 // ---- Comparison with a reference (used by the tests and the report) ----------------------------
 

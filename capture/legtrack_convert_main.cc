@@ -30,7 +30,8 @@ int Run(int argc, char** argv) {
       ->allow_extra_args(false);
   app.add_option("--model", model_file,
                  "Subject model with markers to use instead of scaling: a legtrack model .yaml, or an OpenSim "
-                 ".osim (its joint frames, axes and markers; see capture/osim_model.h)");
+                 ".osim (its joint frames, axes and markers; IK then runs on its exact OpenSim kinematics, "
+                 "see capture/osim_model.h)");
   app.add_option("--cutoff", options.ik.filter.cutoff_hz, "Marker low-pass cut-off, Hz (0 = off)")->capture_default_str();
   app.add_option("--rate", options.training.sample_rate, "Training-set sample rate, Hz")->capture_default_str();
   app.add_option("--hip-centre", hip, "Hip joint centre: harrington2007 or virtual_markers")->capture_default_str();
@@ -72,17 +73,22 @@ int Run(int argc, char** argv) {
     inputs.push_back(t);
   }
   std::optional<legtrack::LegModel> model;
+  std::optional<legtrack::OsimChainKinematics> chain;  // an .osim: IK on its exact OpenSim kinematics
   if (!model_file.empty()) {
     const std::filesystem::path path(model_file);
     if (path.extension() == ".osim") {
       legtrack::OsimReadSummary osim_summary;
-      model = legtrack::ReadOsimLegModel(path, {}, &osim_summary);
+      legtrack::OsimLegModelAndChain read = legtrack::ReadOsimLegModelAndChain(path, {}, &osim_summary);
+      model = std::move(read.model);
+      chain = std::move(read.chain);
       legtrack::LogInfo(osim_summary.BriefReport());
+      legtrack::LogInfo("IK on the " + chain->Describe());
     } else {
       model = legtrack::ReadLegModel(path);
     }
   }
-  const legtrack::ConvertSummary summary = legtrack::RunConvert(inputs, options, model ? &*model : nullptr);
+  const legtrack::ConvertSummary summary =
+      legtrack::RunConvert(inputs, options, model ? &*model : nullptr, chain ? &*chain : nullptr);
   std::cout << summary.Table() << std::endl;
   return 0;
 }

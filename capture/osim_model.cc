@@ -633,6 +633,14 @@ struct OsimChainKinematics::Data {
     std::vector<int> chain_joints;  // our joints from the pelvis down to this body
   };
   std::vector<Body> bodies;
+  // The root joint (ground to pelvis) and the coordinate names of its axes, for poses given as
+  // OpenSim coordinates; has_root_joint false when the pelvis has no readable joint to ground.
+  bool has_root_joint = false;
+  Rigid3d root_parent_offset, root_child_offset_inverse;
+  std::vector<std::pair<std::string, Axis>> root_axes;
+  // Our joint -> its OpenSim coordinate and sign.
+  std::array<std::string, kNumJoints> coordinate_of_joint;
+  std::array<double, kNumJoints> sign_of_joint{};
   struct MarkerOnBody {
     int body = 0;
     Vector3d location = Vector3d::Zero();  // in the body (welded bodies' markers carried over)
@@ -720,6 +728,30 @@ void OsimChainKinematics::LinearizeMarkers(const PoseParameters& q, std::span<co
 Rigid3d OsimChainKinematics::WorldFromBody(const PoseParameters& q, int segment) {
   Update(q);
   return world_from_body_.at(segment);
+}
+
+LegPose OsimChainKinematics::PoseFromOpenSimCoordinates(const std::map<std::string, double>& coordinates) const {
+  auto value = [&](const std::string& name) {
+    const auto it = coordinates.find(name);
+    return it == coordinates.end() ? 0.0 : it->second;
+  };
+  LegPose pose;
+  for (int j = 0; j < kNumJoints; ++j) pose.angles[j] = data_->sign_of_joint[j] * value(data_->coordinate_of_joint[j]);
+  if (!data_->has_root_joint) ThrowInputError(data_->file, "the pelvis has no joint to ground to pose it by coordinates");
+  Matrix3d R = Matrix3d::Identity();
+  Vector3d t = Vector3d::Zero();
+  for (const auto& [name, a] : data_->root_axes) {
+    const double v = name.empty() ? a.constant : a.function.Value(value(name));
+    if (a.rotation) {
+      R = R * AxisAngle(a.axis, v);
+    } else {
+      t += v * a.axis;
+    }
+  }
+  const Rigid3d ground_from_osim_pelvis = data_->root_parent_offset * Rigid3d(R, t) * data_->root_child_offset_inverse;
+  const Rigid3d world_from_ground(OursFromOpenSim(), Vector3d::Zero());
+  pose.world_from_pelvis = world_from_ground * ground_from_osim_pelvis * data_->pelvis_from_opensim_pelvis.Inverse();
+  return pose;
 }
 
 std::vector<Eigen::Vector3d> OsimChainKinematics::MarkersInWorld(const LegPose& pose) {
@@ -1398,6 +1430,25 @@ LegModelDefinition BuildOsim(const std::filesystem::path& path, const OsimReadOp
     chain->markers = chain_markers;
     chain->bodies.resize(num_segments);
     chain->bodies[0].name = segs[0].body;
+    for (int joint = 0; joint < kNumJoints; ++joint) {
+      chain->coordinate_of_joint[joint] = reports[joint].coordinate;
+      chain->sign_of_joint[joint] = reports[joint].sign;
+    }
+    if (const auto root_joint = m.joints_by_child.find(segs[0].body);
+        root_joint != m.joints_by_child.end() && root_joint->second.read && root_joint->second.parent_body == "ground") {
+      const Joint& j = root_joint->second;
+      chain->has_root_joint = true;
+      chain->root_parent_offset = j.parent_offset;
+      chain->root_child_offset_inverse = j.child_offset.Inverse();
+      for (const TransformAxis& a : j.axes) {
+        OsimChainKinematics::Data::Axis axis;
+        axis.rotation = a.rotation;
+        axis.axis = a.axis;
+        axis.function = a.function;
+        axis.constant = a.function.Value(0.0);
+        chain->root_axes.emplace_back(a.coordinate, std::move(axis));
+      }
+    }
     for (int k = 1; k < num_segments; ++k) {
       const Joint& j = joint_to(segs[k].body);
       OsimChainKinematics::Data::Body& b = chain->bodies[k];

@@ -80,6 +80,7 @@
 
 #include <Eigen/Core>
 #include <filesystem>
+#include <map>
 #include <string>
 #include <vector>
 
@@ -244,6 +245,11 @@ class OsimChainKinematics final : public MarkerKinematics {
                         std::span<PointPoseJacobian> J_point_pose) override;
   // The world pose of the OpenSim body of our segment `segment` (LegModel segment index) at `q`.
   Rigid3d WorldFromBody(const PoseParameters& q, int segment);
+  // Our pose for OpenSim coordinate values (a row of an OpenSim IK .mot, radians and metres; absent
+  // coordinates 0): the pelvis through the file's root joint (ground_pelvis) in OpenSim's ground,
+  // turned into our world (x forward, y left, z up from OpenSim's X forward, Y up), the angles with
+  // our signs. InputError when the pelvis has no CustomJoint to ground.
+  LegPose PoseFromOpenSimCoordinates(const std::map<std::string, double>& coordinates) const;
   // Marker positions (world) at a pose.
   std::vector<Eigen::Vector3d> MarkersInWorld(const LegPose& pose);
 
