@@ -10,6 +10,7 @@
 #include <sstream>
 
 #include "capture/marker_kinematics.h"
+#include "capture/osim_model.h"
 #include "core/cli.h"
 #include "core/csv.h"
 #include "core/error.h"
@@ -93,6 +94,15 @@ ConvertedTrial ConvertOneTrial(const ConvertTrial& trial, const ConvertOptions& 
     out.marker_set = LoadMarkerSet(options.marker_set);
     const MarkerSetMatch match = MatchMarkerSet(out.marker_set, recording, TrialKind::kDynamic);
     if (!match.complete()) SelectMarkerSet({out.marker_set}, recording, TrialKind::kDynamic);  // throws, listing
+  }
+  if (!options.ik_setup.empty()) {
+    std::vector<std::string> unmatched;
+    out.marker_set = WithOsimIkWeights(out.marker_set, ReadOsimIkSetup(options.ik_setup), &unmatched);
+    if (!unmatched.empty()) {
+      std::string list;
+      for (const std::string& name : unmatched) list += (list.empty() ? "" : ", ") + name;
+      LogInfo(options.ik_setup.string() + ": tasks on markers not in set '" + out.marker_set.name + "' (not fitted): " + list);
+    }
   }
   const LegModel* ik_model = model;
   if (ik_model == nullptr) {
@@ -258,6 +268,7 @@ ConvertSummary RunConvert(const std::vector<ConvertTrial>& trials, const Convert
   y << YAML::Key << "program" << YAML::Value << VersionString();
   y << YAML::Key << "options" << YAML::Value << YAML::BeginMap;
   y << YAML::Key << "marker_set" << YAML::Value << (options.marker_set.empty() ? "auto" : options.marker_set);
+  y << YAML::Key << "ik_setup" << YAML::Value << options.ik_setup.string();
   y << YAML::Key << "scaling" << YAML::Value << YAML::BeginMap;
   y << YAML::Key << "hip_centre" << YAML::Value << HipCentreMethodToString(options.scaling.hip_centre);
   y << YAML::Key << "use_virtual_joint_centres" << YAML::Value << options.scaling.use_virtual_joint_centres;

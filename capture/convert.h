@@ -1,7 +1,8 @@
 // The library side of `legtrack-convert`: marker recordings -> marker set -> subject scaling (static
 // trial) -> inverse kinematics -> joint angles, the training set and the Parzen prior.
 //
-//   legtrack-convert --out DIR [--marker-set NAME|FILE] [--static FILE]... [--model FILE] TRIAL...
+//   legtrack-convert --out DIR [--marker-set NAME|FILE] [--static FILE]... [--model FILE]
+//                    [--ik-setup FILE.xml] TRIAL...
 //
 // writes, only after every input has been read and solved (bad input: InputError, nothing written):
 //   DIR/<trial stem>.mot          OpenSim motion of the unflagged frames (degrees, OUR names and signs:
@@ -54,6 +55,10 @@ struct ConvertOptions {
   // A shipped set's name or a YAML file; empty (default) = found from each recording's marker names
   // among the shipped sets (SelectMarkerSet).
   std::string marker_set;
+  // An OpenSim InverseKinematicsTool setup (.xml) whose IKMarkerTask weights replace the marker
+  // set's (capture/osim_model.h WithOsimIkWeights), to compare like with like with the IK that setup
+  // ran; empty (default) = the set's own weights.
+  std::filesystem::path ik_setup;
   ScalingOptions scaling;
   InverseKinematicsOptions ik;
   // Rate (default 60 Hz, the paper's camera rate) and joints of the training set; see

@@ -32,6 +32,9 @@ int Run(int argc, char** argv) {
                  "Subject model with markers to use instead of scaling: a legtrack model .yaml, or an OpenSim "
                  ".osim (its joint frames, axes and markers; IK then runs on its exact OpenSim kinematics, "
                  "see capture/osim_model.h)");
+  app.add_option("--ik-setup", options.ik_setup,
+                 "OpenSim IK setup (.xml) whose marker task weights replace the marker set's (to compare with "
+                 "the IK it ran)");
   app.add_option("--cutoff", options.ik.filter.cutoff_hz, "Marker low-pass cut-off, Hz (0 = off)")->capture_default_str();
   app.add_option("--rate", options.training.sample_rate, "Training-set sample rate, Hz")->capture_default_str();
   app.add_option("--hip-centre", hip, "Hip joint centre: harrington2007 or virtual_markers")->capture_default_str();

@@ -14,6 +14,7 @@
 #include <sstream>
 
 #include "capture/file_bytes.h"
+#include "capture/marker_set.h"
 #include "core/error.h"
 #include "core/joints.h"
 
@@ -1498,6 +1499,72 @@ OsimLegModelAndChain ReadOsimLegModelAndChain(const std::filesystem::path& path,
 
 LegModel ReadOsimLegModel(const std::filesystem::path& path, const OsimReadOptions& options, OsimReadSummary* summary) {
   return LegModel::FromDefinition(ReadOsimLegModelDefinition(path, options, summary), path.string());
+}
+
+OsimIkSetup ReadOsimIkSetup(const std::filesystem::path& path) {
+  const Document doc(path);
+  OsimIkSetup setup;
+  setup.file = doc.file();
+  pugi::xml_node root = doc.doc().child("OpenSimDocument");
+  pugi::xml_node tool = root ? root.child("InverseKinematicsTool") : doc.doc().child("InverseKinematicsTool");
+  if (!tool) ThrowInputError(doc.file(), "no <InverseKinematicsTool> element", "Is this an OpenSim IK setup file?");
+  setup.model_file = Trimmed(tool.child_value("model_file"));
+  setup.marker_file = Trimmed(tool.child_value("marker_file"));
+  if (tool.child("time_range")) {
+    const std::vector<double> range = Numbers(doc, tool, "time_range", 2);
+    setup.start_time = range[0];
+    setup.end_time = range[1];
+  }
+  const pugi::xml_node objects = tool.child("IKTaskSet").child("objects");
+  for (pugi::xml_node t = objects.first_child(); t; t = t.next_sibling()) {
+    if (t.type() != pugi::node_element) continue;
+    const std::string type = t.name();
+    const std::string name = t.attribute("name").value();
+    if (name.empty()) ThrowInputError(doc.Where(t), "task without a name");
+    const double weight = t.child("weight") ? Numbers(doc, t, "weight", 1)[0] : 1.0;
+    const bool apply = !t.child("apply") || Trimmed(t.child_value("apply")) == "true";
+    if (type == "IKMarkerTask") {
+      setup.marker_tasks.push_back({name, weight, apply});
+    } else if (type == "IKCoordinateTask") {
+      OsimIkCoordinateTask c;
+      c.name = name;
+      c.weight = weight;
+      c.apply = apply;
+      c.value_type = Trimmed(t.child_value("value_type"));
+      if (t.child("value")) c.value = Numbers(doc, t, "value", 1)[0];
+      setup.coordinate_tasks.push_back(c);
+    }
+  }
+  return setup;
+}
+
+MarkerSet WithOsimIkWeights(const MarkerSet& set, const OsimIkSetup& setup, std::vector<std::string>* unmatched) {
+  MarkerSet out = set;
+  std::vector<bool> named(out.markers.size(), false);
+  if (unmatched) unmatched->clear();
+  for (const OsimIkMarkerTask& task : setup.marker_tasks) {
+    int entry = -1;
+    for (size_t i = 0; i < out.markers.size() && entry < 0; ++i) {
+      const MarkerSetEntry& e = out.markers[i];
+      if (e.name == task.name || std::find(e.aliases.begin(), e.aliases.end(), task.name) != e.aliases.end()) {
+        entry = static_cast<int>(i);
+      }
+    }
+    if (entry < 0) {
+      if (task.apply && unmatched) unmatched->push_back(task.name);
+      continue;
+    }
+    MarkerSetEntry& e = out.markers[entry];
+    named[entry] = true;
+    if (e.static_only) continue;
+    e.weight = task.apply ? task.weight : 0.0;
+    if (task.apply && task.weight > 0) e.is_virtual = false;
+  }
+  for (size_t i = 0; i < out.markers.size(); ++i) {
+    if (!named[i] && !out.markers[i].static_only) out.markers[i].weight = 0.0;
+  }
+  out.description += " (IK weights from " + setup.file + ")";
+  return out;
 }
 
 }  // namespace legtrack

@@ -281,4 +281,42 @@ LegModel ReadOsimLegModel(const std::filesystem::path& path, const OsimReadOptio
 OsimLegModelAndChain ReadOsimLegModelAndChain(const std::filesystem::path& path, const OsimReadOptions& options = {},
                                               OsimReadSummary* summary = nullptr);
 
+// ---- OpenSim IK setups (InverseKinematicsTool XML): the marker weights a reference IK used ------
+
+struct OsimIkMarkerTask {
+  std::string name;
+  double weight = 1.0;
+  bool apply = true;
+};
+
+struct OsimIkCoordinateTask {
+  std::string name;          // OpenSim coordinate
+  double weight = 1.0;
+  bool apply = true;
+  std::string value_type;    // "default_value", "manual_value", "from_file"
+  double value = 0.0;        // for manual_value
+};
+
+struct OsimIkSetup {
+  std::string file;
+  std::string model_file;    // <model_file> as written
+  std::string marker_file;
+  std::vector<OsimIkMarkerTask> marker_tasks;
+  std::vector<OsimIkCoordinateTask> coordinate_tasks;
+  double start_time = -1e300, end_time = 1e300;  // <time_range>, when given
+};
+
+// Reads the IKTaskSet, time range and file names of an InverseKinematicsTool setup (4.x or 3.x;
+// InputError naming file:line for malformed XML, a task without a name or a non-numeric weight).
+OsimIkSetup ReadOsimIkSetup(const std::filesystem::path& path);
+
+struct MarkerSet;
+// `set` with the setup's marker weights, so that IK compares like with like with the reference: an
+// entry named by an applied task (by name or alias) gets the task's weight and takes part in IK even
+// if the set calls it virtual (the reference fitted it as a marker, e.g. AddBiomechanics' R_HJC);
+// other entries get weight 0 (static-only entries are kept as they are). `unmatched` (optional)
+// receives the applied tasks that name no entry (markers off the legs: C7, arms, ...).
+MarkerSet WithOsimIkWeights(const MarkerSet& set, const OsimIkSetup& setup,
+                            std::vector<std::string>* unmatched = nullptr);
+
 }  // namespace legtrack
