@@ -153,6 +153,48 @@ void ExpectExactRecovery(MotionKind kind) {
 TEST(InverseKinematics, RecoversEveryAngleOfSimulatedWalking) { ExpectExactRecovery(MotionKind::kWalking); }
 TEST(InverseKinematics, RecoversEveryAngleOfSimulatedJumpingJack) { ExpectExactRecovery(MotionKind::kJumpingJack); }
 
+// The same on the exact OpenSim chain of an .osim (walker knee): markers simulated by the chain from
+// known angles, IK on the chain. The fixed-axis LegModel of the same file, for contrast, cannot
+// follow the knee's coupled motion.
+TEST(InverseKinematics, ExactOpenSimChainRecoversSimulatedWalking) {
+  LEGTRACK_REQUIRE_MOCAP_DIR(mocap);
+  OsimLegModelAndChain osim =
+      ReadOsimLegModelAndChain(mocap / "addbio_opencap_subject4/Models/optimized_scale_and_markers.osim");
+  const Motion motion = NoiseFreeMotion(MotionKind::kWalking, osim.model);
+  std::vector<std::string> names;
+  for (int m = 0; m < osim.model.num_markers(); ++m) names.push_back(osim.model.marker(m).name);
+  MarkerRecording rec(names, motion.sample_rate, static_cast<int>(motion.NumFrames()), "simulated.trc");
+  double max_knee = 0;
+  for (size_t f = 0; f < motion.NumFrames(); ++f) {
+    const std::vector<Eigen::Vector3d> points = osim.chain.MarkersInWorld(motion.poses[f]);
+    for (int m = 0; m < osim.model.num_markers(); ++m) rec.SetPosition(static_cast<int>(f), m, points[m]);
+    rec.SetTime(static_cast<int>(f), motion.times[f]);
+    max_knee = std::max(max_knee, motion.poses[f].angles[kKneeAngleR]);
+  }
+  ASSERT_GT(max_knee, 40 * kDeg);
+  InverseKinematicsOptions options;
+  options.filter.cutoff_hz = 0.0;
+  const MarkerSet set = BuiltinMarkerSet("addbio_opencap");
+  double worst[2] = {0, 0};
+  IkSummary summaries[2];
+  for (int exact = 0; exact < 2; ++exact) {
+    const IkTrialResult result = SolveTrial(osim.model, set, rec, options, exact ? &osim.chain : nullptr);
+    summaries[exact] = result.summary;
+    for (size_t f = 0; f < motion.NumFrames(); ++f) {
+      ASSERT_FALSE(result.frames[f].flagged) << result.frames[f].flag_reason;
+      for (int j = 0; j < kNumJoints; ++j) {
+        worst[exact] = std::max(worst[exact], std::abs(result.frames[f].pose.angles[j] - motion.poses[f].angles[j]));
+      }
+    }
+  }
+  std::printf("walker knee, simulated walking: worst angle error %.2e deg on the exact chain (%s), %.2f deg on the "
+              "fixed-axis LegModel (marker max %.1f mm)\n",
+              worst[1] / kDeg, summaries[1].BriefReport().c_str(), worst[0] / kDeg, 1e3 * summaries[0].max_error);
+  EXPECT_LT(worst[1], 0.1 * kDeg);
+  EXPECT_LT(summaries[1].max_error, 1e-5);
+  EXPECT_GT(worst[0], 1.0 * kDeg);  // the approximation shows
+}
+
 TEST(InverseKinematics, FramesWithTooFewMarkersOnASegmentAreFlagged) {
   const LegModel model = GenerateLegModel({});
   const Motion motion = NoiseFreeMotion(MotionKind::kWalking, model);
@@ -449,7 +491,7 @@ TEST(ConvertReal, TierAOnTheReferencesOwnScaledModel) {
       PrintComparison("tier (a) " + trial + " on optimized_scale_and_markers.osim (exact chain) vs AddBiomechanics IK, deg", rows);
       // SHORTFALL: the issue asks 1 deg on every free joint (2 deg hip rotation). Measured on the exact
       // chain: hip flexion 0.6-2.6, adduction 0.8-1.7, knee 1.0-2.8, ankle 1.6-4.4, hip rotation
-      // 2.4-8.0, subtalar 6.8-13.1 deg RMSE (offset-removed: ankle 1.0-2.8, hip rotation 2.0-5.3,
+      // 2.4-8.0, subtalar 5.7-13.1 deg RMSE (offset-removed: ankle 1.0-2.8, hip rotation 2.0-5.3,
       // subtalar 4.7-9.9). The cause is the reference, not the knee approximation any more (see
       // TierAReferencePosesOnTheExactChain): AddBiomechanics' poses are not least-squares marker fits
       // of this .osim (13.5-15.1 mm marker RMS at its poses, 10.5-11.4 mm at ours), and its own shank
