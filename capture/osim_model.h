@@ -1,6 +1,13 @@
 // OpenSim model files (.osim XML) as leg models: the bodies, joint frames and axes and marker
 // placements of the lower body of an OpenSim model, turned into our 12-joint LegModel so that IK and
-// tracking can run on the same (scaled) model as a reference result.
+// tracking can run on the same (scaled) model as a reference result; and the model's EXACT OpenSim
+// kinematics (OsimChainKinematics, below: every joint's SpatialTransform evaluated as OpenSim does,
+// the walker knee's coupled rotations and translations included) for IK that is compared with
+// OpenSim's or AddBiomechanics' IK. Two kinematics of one file, then: the LegModel (pure revolute
+// twists, the knee on a fitted fixed axis; what the tracker uses) and the exact chain (what
+// ReadOsimLegModelAndChain and legtrack-convert --model FILE.osim hand to the IK). They share the
+// pelvis frame, the angle signs and the marker indices, and agree to < 1e-9 m with the knees
+// straight (tests/capture/osim_model_test.cc ExactChainMatchesOpenSimAtAnyKneeAngle).
 //
 // What is read (pugixml). Both layouts of the files in ../shared/data/mocap and of OpenSim 3.3:
 // - 4.x (`<OpenSimDocument Version="40000">`): BodySet bodies; a JointSet whose joints name their
@@ -46,9 +53,9 @@
 //   in one mapped coordinate (LinearFunction), at most 3 per segment: the hips, ankles and subtalar
 //   joints of gait2354 and Rajagopal / Lai-Arnold are exact. Constant rotations between moving ones
 //   are moved into the segment's rest rotation (R K = K (K^T R K)).
-// - The knee (OpenSim: translations, and in Rajagopal / Lai-Arnold also ab/adduction and rotation,
-//   as splines or polynomials of knee_angle) is approximated by a fixed axis, because our joints are
-//   pure revolute twists: the axis direction and point that minimise the squared deviation of tibia-
+// - In the LegModel, the knee (OpenSim: translations, and in Rajagopal / Lai-Arnold also ab/adduction
+//   and rotation, as splines or polynomials of knee_angle) is approximated by a fixed axis, because
+//   our joints are pure revolute twists (the exact chain does not approximate it): the axis direction and point that minimise the squared deviation of tibia-
 //   fixed points from their spline-driven paths (the knee frame origin, the ankle centre, and the
 //   subtalar centre and toes origin carried at their zero pose), sampled every `fit_step` over the
 //   joint's fit range (default knee flexion 0-70 deg), with the rotation angle equal to the
@@ -61,7 +68,12 @@
 //   (its rotation3 polynomial); no fixed axis follows that, and the fitted axis is tilted about 12
 //   deg from the flexion axis to share the error. Marker positions then differ from OpenSim's by up
 //   to 0.9 mm (gait2354) and 12 mm (Lai-Arnold) with the knee in 0-70 deg, and by < 1e-9 m with the
-//   knee straight (every other joint is exact).
+//   knee straight (every other joint is exact). What that costs IK, on markers simulated from known
+//   walking angles with the walker knee (tests/capture/convert_test.cc): 3.1 deg worst angle error
+//   on the fixed-axis LegModel, 4e-6 deg on the exact chain. Against AddBiomechanics' IK of the real
+//   walking trials, though, the exact chain changes the per-joint RMSE by -0.9..+1.2 deg and by
+//   nothing on average: that reference's own knee is not OpenSim's reading of the file (convert_test.cc
+//   TierAReferencePosesOnTheExactChain).
 // - Markers: every MarkerSet marker on a kept body becomes a model marker (offset in its segment
 //   frame; toes markers move to the foot at mtp = 0); markers on other bodies are listed in
 //   OsimReadSummary::markers_dropped with their body.
