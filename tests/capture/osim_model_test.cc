@@ -14,6 +14,7 @@
 #include <sstream>
 #include <string>
 
+#include "capture/marker_set.h"
 #include "core/joints.h"
 #include "model/kinematics.h"
 #include "tests/test_util.h"
@@ -814,6 +815,74 @@ TEST(OsimSynthetic, ExplicitSignsAndMarkerFilter) {
   EXPECT_NE(ErrorOf([&] { ReadOsimLegModel(path, options); }).find("not kept"), std::string::npos);
   options.marker_names = {"R.Nose"};
   EXPECT_NE(ErrorOf([&] { ReadOsimLegModel(path, options); }).find("not in the MarkerSet"), std::string::npos);
+}
+
+// ---- OpenSim IK setups ----------------------------------------------------------------------------
+
+TEST(OsimIkSetup, ReadsTasksAndTimeRangeAndAppliesTheWeightsToASet) {
+  const auto dir = TempDir("osim_ik_setup");
+  WriteBytes(dir / "setup.xml",
+             "<?xml version=\"1.0\"?>\n<OpenSimDocument Version=\"40000\">\n"
+             "  <InverseKinematicsTool name=\"walk\">\n    <model_file>m.osim</model_file>\n"
+             "    <IKTaskSet name=\"tasks\"><objects>\n"
+             "      <IKMarkerTask name=\"RASI\"><weight>10</weight><apply>true</apply></IKMarkerTask>\n"
+             "      <IKMarkerTask name=\"R.ASIS\"><weight>5</weight><apply>true</apply></IKMarkerTask>\n"
+             "      <IKMarkerTask name=\"RTHI\"><weight>2</weight><apply>false</apply></IKMarkerTask>\n"
+             "      <IKMarkerTask name=\"HJC\"><weight>1</weight><apply>true</apply></IKMarkerTask>\n"
+             "      <IKMarkerTask name=\"C7\"><weight>1</weight><apply>true</apply></IKMarkerTask>\n"
+             "      <IKCoordinateTask name=\"subtalar_angle_r\"><weight>1000</weight><apply>true</apply>"
+             "<value_type>default_value</value_type><value>0</value></IKCoordinateTask>\n"
+             "    </objects></IKTaskSet>\n    <marker_file>walk.trc</marker_file>\n"
+             "    <time_range> 0.4 1.6</time_range>\n  </InverseKinematicsTool>\n</OpenSimDocument>\n");
+  const OsimIkSetup setup = ReadOsimIkSetup(dir / "setup.xml");
+  EXPECT_EQ(setup.model_file, "m.osim");
+  EXPECT_EQ(setup.marker_file, "walk.trc");
+  EXPECT_EQ(setup.start_time, 0.4);
+  EXPECT_EQ(setup.end_time, 1.6);
+  ASSERT_EQ(setup.marker_tasks.size(), 5u);
+  EXPECT_EQ(setup.marker_tasks[0].weight, 10.0);
+  EXPECT_FALSE(setup.marker_tasks[2].apply);
+  ASSERT_EQ(setup.coordinate_tasks.size(), 1u);
+  EXPECT_EQ(setup.coordinate_tasks[0].value_type, "default_value");
+
+  MarkerSet set;
+  set.name = "test";
+  auto entry = [](const std::string& name, std::vector<std::string> aliases, bool is_virtual, bool static_only) {
+    MarkerSetEntry e;
+    e.name = name;
+    e.aliases = std::move(aliases);
+    e.segment = "pelvis";
+    e.is_virtual = is_virtual;
+    e.static_only = static_only;
+    return e;
+  };
+  set.markers = {entry("R.ASIS", {"RASI"}, false, false), entry("RTHI", {}, false, false), entry("HJC", {}, true, false),
+                 entry("LTHI", {}, false, false), entry("RKNM", {}, false, true)};
+  std::vector<std::string> unmatched;
+  const MarkerSet weighted = WithOsimIkWeights(set, setup, &unmatched);
+  EXPECT_EQ(weighted.markers[0].weight, 5.0);  // by alias RASI, then by name R.ASIS: the last task wins
+  EXPECT_EQ(weighted.markers[1].weight, 0.0);  // apply = false
+  EXPECT_EQ(weighted.markers[2].weight, 1.0);
+  EXPECT_TRUE(weighted.markers[2].UsedInIk());  // the reference fitted the virtual marker
+  EXPECT_EQ(weighted.markers[3].weight, 0.0);  // no task: not fitted by the reference
+  EXPECT_FALSE(weighted.markers[3].UsedInIk());
+  EXPECT_TRUE(weighted.markers[4].static_only);
+  EXPECT_EQ(unmatched, std::vector<std::string>{"C7"});
+}
+
+TEST(OsimIkSetup, BadInputNamesTheFileAndLine) {
+  const auto dir = TempDir("osim_ik_setup_bad");
+  WriteBytes(dir / "not_ik.xml", "<OpenSimDocument><Model/></OpenSimDocument>\n");
+  std::string error = ErrorOf([&] { ReadOsimIkSetup(dir / "not_ik.xml"); });
+  EXPECT_NE(error.find("not_ik.xml"), std::string::npos) << error;
+  EXPECT_NE(error.find("InverseKinematicsTool"), std::string::npos) << error;
+  WriteBytes(dir / "bad_weight.xml",
+             "<OpenSimDocument>\n<InverseKinematicsTool>\n<IKTaskSet><objects>\n"
+             "<IKMarkerTask name=\"A\"><weight>heavy</weight></IKMarkerTask>\n</objects></IKTaskSet>\n"
+             "</InverseKinematicsTool></OpenSimDocument>\n");
+  error = ErrorOf([&] { ReadOsimIkSetup(dir / "bad_weight.xml"); });
+  EXPECT_NE(error.find("bad_weight.xml:4"), std::string::npos) << error;
+  EXPECT_NE(error.find("heavy"), std::string::npos) << error;
 }
 
 TEST(OsimReadOptions, DefaultsValidateAndBadTablesDoNot) {
