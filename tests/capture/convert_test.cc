@@ -496,8 +496,10 @@ TEST(ConvertReal, TierAOnTheReferencesOwnScaledModel) {
       // TierAReferencePosesOnTheExactChain): AddBiomechanics' poses are not least-squares marker fits
       // of this .osim (13.5-15.1 mm marker RMS at its poses, 10.5-11.4 mm at ours), and its own shank
       // kinematics differ from OpenSim's reading of the file's walker knee (its reported shank-marker
-      // errors are 2-4 mm larger than the exact chain gives at its own poses, while its thigh-marker
-      // errors are reproduced to 0.1 mm). No IK of this model can follow it to 1 degree below the hip.
+      // errors are 3-5 mm larger than the exact chain gives at its own poses, while its thigh-marker
+      // errors are reproduced to 0.05 mm), and its pelvis differs from ours by 1.3-2.0 deg (it also
+      // fits the trunk and arm markers, through the lumbar joint). A leg-marker least-squares IK of
+      // this model's OpenSim kinematics cannot follow it to 1 degree.
       for (const JointComparison& row : rows) {
         double limit = 3.0;
         if (row.joint.rfind("ankle", 0) == 0) limit = 4.8;
@@ -565,6 +567,26 @@ TEST(ConvertReal, TierAReferencePosesOnTheExactChain) {
     const PoseMarkerFit ours = FitOfPoses(&osim.chain, osim.model, rec, c.ik.marker_names, t_ours, p_ours);
     std::printf("%s: leg-marker RMS at AddBiomechanics' poses %.2f mm, at ours %.2f mm\n", trial.c_str(), 1e3 * theirs.rms,
                 1e3 * ours.rms);
+    {
+      // The pelvis (not in CompareWithStorage): RMS rotation angle and translation between the two.
+      double angle2 = 0, dist2 = 0;
+      int n = 0;
+      for (size_t i = 0; i < t_ref.size(); ++i) {
+        const int f = static_cast<int>(std::lround(t_ref[i] * rec.frame_rate()));
+        if (f < 0 || f >= static_cast<int>(c.ik.frames.size()) || c.ik.frames[f].flagged) continue;
+        const Rigid3d& a = p_ref[i].world_from_pelvis;
+        const Rigid3d& b = c.ik.frames[f].pose.world_from_pelvis;
+        angle2 += LogSO3(a.rotation.transpose() * b.rotation).squaredNorm();
+        dist2 += (a.translation - b.translation).squaredNorm();
+        ++n;
+      }
+      std::printf("  pelvis: RMS rotation %.2f deg, translation %.1f mm between AddBiomechanics' and ours\n",
+                  std::sqrt(angle2 / n) / kDeg, 1e3 * std::sqrt(dist2 / n));
+      // Measured 1.3-2.0 deg and 3-7 mm: AddBiomechanics also fits the trunk and arm markers, which
+      // hang from the pelvis through the lumbar joint; ours fits the leg and pelvis markers only.
+      EXPECT_LT(std::sqrt(angle2 / n), 2.5 * kDeg) << trial;
+      EXPECT_LT(std::sqrt(dist2 / n), 0.01) << trial;
+    }
     // Not a least-squares fit of this model's markers: ours fits them 2.5-4 mm (RMS) closer.
     EXPECT_GT(theirs.rms - ours.rms, 0.002) << trial;
     // The time alignment (CompareWithStorage matches rows by time): a frame either way fits worse.
