@@ -29,9 +29,11 @@ legtrack_add_library(capture
     c3d.cc
     convert.cc
     file_bytes.cc
+    functional_joint.cc
     inverse_kinematics.cc
     marker_filter.cc
     marker_kinematics.cc
+    marker_outliers.cc
     marker_recording.cc
     marker_set.cc
     osim_model.cc
