@@ -32,6 +32,7 @@ legtrack_add_library(capture
     functional_joint.cc
     inverse_kinematics.cc
     marker_filter.cc
+    marker_kinematics.cc
     marker_outliers.cc
     marker_recording.cc
     marker_set.cc

@@ -9,6 +9,8 @@
 #include <set>
 #include <sstream>
 
+#include "capture/marker_kinematics.h"
+#include "capture/osim_model.h"
 #include "core/atomic_file.h"
 #include "core/cli.h"
 #include "core/csv.h"
@@ -81,7 +83,9 @@ std::string Millimetres(double metres, int precision = 1) {
 
 }  // namespace
 
-ConvertedTrial ConvertOneTrial(const ConvertTrial& trial, const ConvertOptions& options, const LegModel* model) {
+ConvertedTrial ConvertOneTrial(const ConvertTrial& trial, const ConvertOptions& options, const LegModel* model,
+                               const MarkerKinematics* kinematics) {
+  LEGTRACK_CHECK(kinematics == nullptr || model != nullptr) << "marker kinematics need the model they belong to";
   ConvertedTrial out;
   out.input = trial;
   const MarkerRecording recording = ReadMarkerRecording(trial.trial, options.read);
@@ -91,6 +95,15 @@ ConvertedTrial ConvertOneTrial(const ConvertTrial& trial, const ConvertOptions& 
     out.marker_set = LoadMarkerSet(options.marker_set);
     const MarkerSetMatch match = MatchMarkerSet(out.marker_set, recording, TrialKind::kDynamic);
     if (!match.complete()) SelectMarkerSet({out.marker_set}, recording, TrialKind::kDynamic);  // throws, listing
+  }
+  if (!options.ik_setup.empty()) {
+    std::vector<std::string> unmatched;
+    out.marker_set = WithOsimIkWeights(out.marker_set, ReadOsimIkSetup(options.ik_setup), &unmatched);
+    if (!unmatched.empty()) {
+      std::string list;
+      for (const std::string& name : unmatched) list += (list.empty() ? "" : ", ") + name;
+      LogInfo(options.ik_setup.string() + ": tasks on markers not in set '" + out.marker_set.name + "' (not fitted): " + list);
+    }
   }
   const LegModel* ik_model = model;
   if (ik_model == nullptr) {
@@ -104,7 +117,7 @@ ConvertedTrial ConvertOneTrial(const ConvertTrial& trial, const ConvertOptions& 
     }
     ik_model = &out.scaling->model;
   }
-  out.ik = SolveTrial(*ik_model, out.marker_set, recording, options.ik);
+  out.ik = SolveTrial(*ik_model, out.marker_set, recording, options.ik, kinematics);
   return out;
 }
 
@@ -129,7 +142,8 @@ std::string ConvertSummary::Table() const {
   return s.str();
 }
 
-ConvertSummary RunConvert(const std::vector<ConvertTrial>& trials, const ConvertOptions& options, const LegModel* model) {
+ConvertSummary RunConvert(const std::vector<ConvertTrial>& trials, const ConvertOptions& options, const LegModel* model,
+                          const MarkerKinematics* kinematics) {
   options.Validate();
   if (trials.empty()) ThrowInputError("convert", "no trial given", "Name one or more TRC/C3D trials");
   std::set<std::string> stems;
@@ -143,7 +157,7 @@ ConvertSummary RunConvert(const std::vector<ConvertTrial>& trials, const Convert
   std::vector<ConvertedTrial> converted;
   for (const ConvertTrial& t : trials) {
     LogInfo("converting " + t.trial.string());
-    converted.push_back(ConvertOneTrial(t, options, model));
+    converted.push_back(ConvertOneTrial(t, options, model, kinematics));
   }
 
   ConvertSummary summary;
@@ -267,6 +281,7 @@ ConvertSummary RunConvert(const std::vector<ConvertTrial>& trials, const Convert
   y << YAML::Key << "program" << YAML::Value << VersionString();
   y << YAML::Key << "options" << YAML::Value << YAML::BeginMap;
   y << YAML::Key << "marker_set" << YAML::Value << (options.marker_set.empty() ? "auto" : options.marker_set);
+  y << YAML::Key << "ik_setup" << YAML::Value << options.ik_setup.string();
   y << YAML::Key << "scaling" << YAML::Value << YAML::BeginMap;
   y << YAML::Key << "hip_centre" << YAML::Value << HipCentreMethodToString(options.scaling.hip_centre);
   y << YAML::Key << "use_virtual_joint_centres" << YAML::Value << options.scaling.use_virtual_joint_centres;
@@ -292,6 +307,8 @@ ConvertSummary RunConvert(const std::vector<ConvertTrial>& trials, const Convert
   y << YAML::Key << "training_sample_rate" << YAML::Value << YamlNumber(options.training.sample_rate);
   y << YAML::Key << "sigma_rule" << YAML::Value << SigmaRuleToString(options.sigma_rule);
   y << YAML::Key << "model" << YAML::Value << (model ? model->name() : std::string("scaled from static trials"));
+  y << YAML::Key << "ik_kinematics" << YAML::Value
+    << (kinematics ? kinematics->Describe() : std::string("leg model twist chain"));
   y << YAML::EndMap;
   y << YAML::Key << "trials" << YAML::Value << YAML::BeginSeq;
   for (size_t i = 0; i < converted.size(); ++i) {

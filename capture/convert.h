@@ -1,7 +1,8 @@
 // The library side of `legtrack-convert`: marker recordings -> marker set -> subject scaling (static
 // trial) -> inverse kinematics -> joint angles, the training set and the Parzen prior.
 //
-//   legtrack-convert --out DIR [--marker-set NAME|FILE] [--static FILE]... [--model FILE] TRIAL...
+//   legtrack-convert --out DIR [--marker-set NAME|FILE] [--static FILE]... [--model FILE]
+//                    [--ik-setup FILE.xml] TRIAL...
 //
 // writes, only after every input has been read and solved (bad input: InputError, nothing written):
 //   DIR/<trial stem>.mot          OpenSim motion of the unflagged frames (degrees, OUR names and signs:
@@ -26,7 +27,10 @@
 // on that frame's pose, and the foot is assumed flat in it).
 //
 // A LegModel with markers from elsewhere (e.g. an OpenSim model reader) can replace the scaling:
-// pass it as `model` (its marker names must be the set's entry names).
+// pass it as `model` (its marker names must be the set's entry names), and optionally `kinematics`,
+// the marker kinematics IK solves over (capture/marker_kinematics.h; e.g. the exact OpenSim chain of
+// the same .osim, capture/osim_model.h ReadOsimLegModelAndChain). Without it IK uses the model's own
+// twist chain.
 #pragma once
 
 #include <filesystem>
@@ -57,6 +61,10 @@ struct ConvertOptions {
   // A shipped set's name or a YAML file; empty (default) = found from each recording's marker names
   // among the shipped sets (SelectMarkerSet).
   std::string marker_set;
+  // An OpenSim InverseKinematicsTool setup (.xml) whose IKMarkerTask weights replace the marker
+  // set's (capture/osim_model.h WithOsimIkWeights), to compare like with like with the IK that setup
+  // ran; empty (default) = the set's own weights.
+  std::filesystem::path ik_setup;
   ScalingOptions scaling;
   InverseKinematicsOptions ik;
   // Rate (default 60 Hz, the paper's camera rate) and joints of the training set; see
@@ -83,7 +91,8 @@ struct ConvertedTrial {
 
 // Reads, scales (unless `model` is given) and solves one trial. InputError for unreadable files, a
 // recording matching no set, a static trial lacking a landmark, bad options.
-ConvertedTrial ConvertOneTrial(const ConvertTrial& trial, const ConvertOptions& options, const LegModel* model = nullptr);
+ConvertedTrial ConvertOneTrial(const ConvertTrial& trial, const ConvertOptions& options, const LegModel* model = nullptr,
+                               const MarkerKinematics* kinematics = nullptr);
 
 struct ConvertTrialSummary {
   std::string trial;
@@ -104,7 +113,7 @@ struct ConvertSummary {
 
 // Converts every trial and writes the outputs listed in the file comment.
 ConvertSummary RunConvert(const std::vector<ConvertTrial>& trials, const ConvertOptions& options,
-                          const LegModel* model = nullptr);
+                          const LegModel* model = nullptr, const MarkerKinematics* kinematics = nullptr);
 
 // ---- Comparison with a reference (used by the tests and the report) ----------------------------
 

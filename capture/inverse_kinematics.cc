@@ -8,6 +8,7 @@
 #include <limits>
 #include <sstream>
 
+#include "capture/marker_kinematics.h"
 #include "capture/marker_set.h"
 #include "core/csv.h"
 #include "core/error.h"
@@ -57,8 +58,8 @@ namespace {
 // Parameter blocks: root (dt[3], dr[3]) and the 12 angles.
 class MarkerCost final : public ceres::CostFunction {
  public:
-  MarkerCost(const LegModel& model, const std::vector<int>& model_markers)
-      : model_(model), state_(model), ids_(model_markers), points_(ids_.size()), jacobians_(ids_.size()),
+  MarkerCost(std::unique_ptr<MarkerKinematics> kinematics, const std::vector<int>& model_markers)
+      : kinematics_(std::move(kinematics)), ids_(model_markers), points_(ids_.size()), jacobians_(ids_.size()),
         sqrt_weight_(ids_.size(), 0.0), measured_(ids_.size(), Eigen::Vector3d::Zero()) {
     set_num_residuals(3 * static_cast<int>(ids_.size()));
     mutable_parameter_block_sizes()->push_back(6);
@@ -91,10 +92,9 @@ class MarkerCost final : public ceres::CostFunction {
     q.segment<3>(0) = ref_.translation + dt;
     q.segment<3>(3) = r;
     q.segment<kNumJoints>(6) = Eigen::Map<const JointAngles>(parameters[1]);
-    UpdateKinematics(model_, q, &state_);
     const bool want_jacobians = jacobians != nullptr && (jacobians[0] != nullptr || jacobians[1] != nullptr);
-    LinearizeMarkers(model_, state_, ids_, RootJacobian::kStoredParameters, points_,
-                     want_jacobians ? std::span<PointPoseJacobian>(jacobians_) : std::span<PointPoseJacobian>());
+    kinematics_->LinearizeMarkers(q, ids_, points_,
+                                  want_jacobians ? std::span<PointPoseJacobian>(jacobians_) : std::span<PointPoseJacobian>());
     // d(stored r)/d(dr): Exp(r) = Exp(dr) R_ref, so J_l(r) d(r) = J_l(dr) d(dr).
     Eigen::Matrix3d dr_map = Eigen::Matrix3d::Identity();
     if (want_jacobians) dr_map = LeftJacobianInverseSO3(r) * LeftJacobianSO3(dr);
@@ -121,8 +121,7 @@ class MarkerCost final : public ceres::CostFunction {
   const std::vector<Eigen::Vector3d>& points() const { return points_; }
 
  private:
-  const LegModel& model_;
-  mutable LegState state_;
+  std::unique_ptr<MarkerKinematics> kinematics_;  // evaluated in the const Evaluate: its buffers are mutable state
   std::vector<int> ids_;
   mutable std::vector<Eigen::Vector3d> points_;
   mutable std::vector<PointPoseJacobian> jacobians_;
@@ -165,7 +164,7 @@ struct InverseKinematics::Impl {
 };
 
 InverseKinematics::InverseKinematics(const LegModel& model, std::vector<IkMarker> markers,
-                                     const InverseKinematicsOptions& options)
+                                     const InverseKinematicsOptions& options, const MarkerKinematics* kinematics)
     : impl_(std::make_unique<Impl>(model, std::move(markers), options)) {
   options.Validate();
   Impl& d = *impl_;
@@ -179,7 +178,11 @@ InverseKinematics::InverseKinematics(const LegModel& model, std::vector<IkMarker
   ceres::Problem::Options problem_options;
   problem_options.cost_function_ownership = ceres::TAKE_OWNERSHIP;
   d.problem = std::make_unique<ceres::Problem>(problem_options);
-  d.cost = new MarkerCost(model, ids);
+  if (kinematics != nullptr) {
+    LEGTRACK_CHECK(kinematics->num_markers() == model.num_markers())
+        << kinematics->Describe() << " has " << kinematics->num_markers() << " markers, the model " << model.num_markers();
+  }
+  d.cost = new MarkerCost(kinematics ? kinematics->Clone() : std::make_unique<LegModelMarkerKinematics>(model), ids);
   d.problem->AddResidualBlock(d.cost, nullptr, d.root, d.angles);
   d.locked.assign(kNumJoints, false);
   std::vector<int> locked_indices;
@@ -338,7 +341,7 @@ bool InitialPoseFromPelvis(const LegModel& model, const std::vector<IkMarker>& m
 }
 
 IkTrialResult SolveTrial(const LegModel& model, const MarkerSet& set, const MarkerRecording& recording,
-                         const InverseKinematicsOptions& options) {
+                         const InverseKinematicsOptions& options, const MarkerKinematics* kinematics) {
   options.Validate();
   std::vector<IkMarker> markers = IkMarkersForRecording(model, set, recording);
   std::vector<int> columns;  // the IK markers' columns: only those are tested
@@ -356,7 +359,7 @@ IkTrialResult SolveTrial(const LegModel& model, const MarkerSet& set, const Mark
   if (markers.empty()) {
     ThrowInputError(recording.source().string(), "no marker of set '" + set.name + "' is both in the model and usable in IK");
   }
-  InverseKinematics ik(model, markers, options);
+  InverseKinematics ik(model, markers, options, kinematics);
   std::vector<std::vector<int>> rejected_in_frame(filtered.NumFrames());
   for (const RejectedSample& r : outliers.rejected) {
     for (size_t i = 0; i < markers.size(); ++i) {

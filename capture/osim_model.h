@@ -1,6 +1,13 @@
 // OpenSim model files (.osim XML) as leg models: the bodies, joint frames and axes and marker
 // placements of the lower body of an OpenSim model, turned into our 12-joint LegModel so that IK and
-// tracking can run on the same (scaled) model as a reference result.
+// tracking can run on the same (scaled) model as a reference result; and the model's EXACT OpenSim
+// kinematics (OsimChainKinematics, below: every joint's SpatialTransform evaluated as OpenSim does,
+// the walker knee's coupled rotations and translations included) for IK that is compared with
+// OpenSim's or AddBiomechanics' IK. Two kinematics of one file, then: the LegModel (pure revolute
+// twists, the knee on a fitted fixed axis; what the tracker uses) and the exact chain (what
+// ReadOsimLegModelAndChain and legtrack-convert --model FILE.osim hand to the IK). They share the
+// pelvis frame, the angle signs and the marker indices, and agree to < 1e-9 m with the knees
+// straight (tests/capture/osim_model_test.cc ExactChainMatchesOpenSimAtAnyKneeAngle).
 //
 // What is read (pugixml). Both layouts of the files in ../shared/data/mocap and of OpenSim 3.3:
 // - 4.x (`<OpenSimDocument Version="40000">`): BodySet bodies; a JointSet whose joints name their
@@ -46,9 +53,9 @@
 //   in one mapped coordinate (LinearFunction), at most 3 per segment: the hips, ankles and subtalar
 //   joints of gait2354 and Rajagopal / Lai-Arnold are exact. Constant rotations between moving ones
 //   are moved into the segment's rest rotation (R K = K (K^T R K)).
-// - The knee (OpenSim: translations, and in Rajagopal / Lai-Arnold also ab/adduction and rotation,
-//   as splines or polynomials of knee_angle) is approximated by a fixed axis, because our joints are
-//   pure revolute twists: the axis direction and point that minimise the squared deviation of tibia-
+// - In the LegModel, the knee (OpenSim: translations, and in Rajagopal / Lai-Arnold also ab/adduction
+//   and rotation, as splines or polynomials of knee_angle) is approximated by a fixed axis, because
+//   our joints are pure revolute twists (the exact chain does not approximate it): the axis direction and point that minimise the squared deviation of tibia-
 //   fixed points from their spline-driven paths (the knee frame origin, the ankle centre, and the
 //   subtalar centre and toes origin carried at their zero pose), sampled every `fit_step` over the
 //   joint's fit range (default knee flexion 0-70 deg), with the rotation angle equal to the
@@ -61,7 +68,12 @@
 //   (its rotation3 polynomial); no fixed axis follows that, and the fitted axis is tilted about 12
 //   deg from the flexion axis to share the error. Marker positions then differ from OpenSim's by up
 //   to 0.9 mm (gait2354) and 12 mm (Lai-Arnold) with the knee in 0-70 deg, and by < 1e-9 m with the
-//   knee straight (every other joint is exact).
+//   knee straight (every other joint is exact). What that costs IK, on markers simulated from known
+//   walking angles with the walker knee (tests/capture/convert_test.cc): 3.1 deg worst angle error
+//   on the fixed-axis LegModel, 4e-6 deg on the exact chain. Against AddBiomechanics' IK of the real
+//   walking trials, though, the exact chain changes the per-joint RMSE by -0.9..+1.2 deg and by
+//   nothing on average: that reference's own knee is not OpenSim's reading of the file (convert_test.cc
+//   TierAReferencePosesOnTheExactChain).
 // - Markers: every MarkerSet marker on a kept body becomes a model marker (offset in its segment
 //   frame; toes markers move to the foot at mtp = 0); markers on other bodies are listed in
 //   OsimReadSummary::markers_dropped with their body.
@@ -80,9 +92,11 @@
 
 #include <Eigen/Core>
 #include <filesystem>
+#include <map>
 #include <string>
 #include <vector>
 
+#include "capture/marker_kinematics.h"
 #include "core/rigid.h"
 #include "model/anthropometry.h"
 #include "model/leg_model.h"
@@ -218,6 +232,54 @@ struct OsimReadSummary {
   std::string BriefReport() const;
 };
 
+// The exact OpenSim kinematics of the lower body of an .osim, as a MarkerKinematics over OUR pose
+// parameters: world_from_pelvis of the LegModel's pelvis frame (OsimReadSummary::
+// pelvis_from_opensim_pelvis), our 12 angles with the LegModel's signs (coordinate = sign x angle),
+// the LegModel's marker indices. Every joint between the kept bodies is evaluated as OpenSim does
+// (CustomJoint: parent_frame_from_child_frame = [R(a1, f1(q)) R(a2, f2(q)) R(a3, f3(q)) | sum fi(q) ai],
+// PinJoint, WeldJoint), with coordinates we do not map held at 0 and welded bodies (toes) at their
+// zero pose, so the walker knee's coupled ab/adduction, rotation and translations are followed
+// exactly. Jacobian columns: for a coordinate driving rotation axes i (function fi, derivative
+// fi') and translation axes k of a joint with parent frame P and child frame C (world), the point
+// velocity is w x (p - o_C) + R_P sum_k fk' ak with w = R_P sum_i fi' R_<i ai (R_<i the rotations
+// before axis i), o_C the child frame origin: exact, as the functions' derivatives are (OsimSpline::
+// Derivative, polynomial and linear derivatives). Agrees with the LegModel of the same file to
+// < 1e-9 m whenever the knees are straight (the fixed-axis approximation is exact there).
+class OsimChainKinematics final : public MarkerKinematics {
+ public:
+  struct Data;  // the chain, immutable (capture/osim_model.cc)
+  explicit OsimChainKinematics(std::shared_ptr<const Data> data);
+  std::unique_ptr<MarkerKinematics> Clone() const override;
+  int num_markers() const override;
+  std::string Describe() const override;
+  void LinearizeMarkers(const PoseParameters& q, std::span<const int> marker_ids,
+                        std::span<Eigen::Vector3d> points_in_world,
+                        std::span<PointPoseJacobian> J_point_pose) override;
+  // The world pose of the OpenSim body of our segment `segment` (LegModel segment index) at `q`.
+  Rigid3d WorldFromBody(const PoseParameters& q, int segment);
+  // Our pose for OpenSim coordinate values (a row of an OpenSim IK .mot, radians and metres; absent
+  // coordinates 0): the pelvis through the file's root joint (ground_pelvis) in OpenSim's ground,
+  // turned into our world (x forward, y left, z up from OpenSim's X forward, Y up), the angles with
+  // our signs. InputError when the pelvis has no CustomJoint to ground.
+  LegPose PoseFromOpenSimCoordinates(const std::map<std::string, double>& coordinates) const;
+  // Marker positions (world) at a pose.
+  std::vector<Eigen::Vector3d> MarkersInWorld(const LegPose& pose);
+
+ private:
+  void Update(const PoseParameters& q);
+  std::shared_ptr<const Data> data_;
+  std::vector<Rigid3d> world_from_body_;
+  std::array<Vector6d, kNumJoints> joint_twist_{};  // (w, v): d p / d angle = w x p + v
+  Eigen::Vector3d root_translation_ = Eigen::Vector3d::Zero();
+  Eigen::Matrix3d root_left_jacobian_ = Eigen::Matrix3d::Identity();
+};
+
+// A LegModel and the exact chain of the same .osim (same options, same marker indices).
+struct OsimLegModelAndChain {
+  LegModel model;
+  OsimChainKinematics chain;
+};
+
 // Reads an .osim into a model definition (InputError naming file:line and the element on bad
 // input: malformed XML, a missing body or coordinate, a joint or function type we do not read, a
 // joint that is not revolute and has no fit range, an axis off its anatomical direction).
@@ -227,5 +289,46 @@ LegModelDefinition ReadOsimLegModelDefinition(const std::filesystem::path& path,
 // The same, validated into a LegModel.
 LegModel ReadOsimLegModel(const std::filesystem::path& path, const OsimReadOptions& options = {},
                           OsimReadSummary* summary = nullptr);
+// Both: the LegModel (fixed-axis knee, for tracking) and the exact chain (for IK against OpenSim).
+OsimLegModelAndChain ReadOsimLegModelAndChain(const std::filesystem::path& path, const OsimReadOptions& options = {},
+                                              OsimReadSummary* summary = nullptr);
+
+// ---- OpenSim IK setups (InverseKinematicsTool XML): the marker weights a reference IK used ------
+
+struct OsimIkMarkerTask {
+  std::string name;
+  double weight = 1.0;
+  bool apply = true;
+};
+
+struct OsimIkCoordinateTask {
+  std::string name;          // OpenSim coordinate
+  double weight = 1.0;
+  bool apply = true;
+  std::string value_type;    // "default_value", "manual_value", "from_file"
+  double value = 0.0;        // for manual_value
+};
+
+struct OsimIkSetup {
+  std::string file;
+  std::string model_file;    // <model_file> as written
+  std::string marker_file;
+  std::vector<OsimIkMarkerTask> marker_tasks;
+  std::vector<OsimIkCoordinateTask> coordinate_tasks;
+  double start_time = -1e300, end_time = 1e300;  // <time_range>, when given
+};
+
+// Reads the IKTaskSet, time range and file names of an InverseKinematicsTool setup (4.x or 3.x;
+// InputError naming file:line for malformed XML, a task without a name or a non-numeric weight).
+OsimIkSetup ReadOsimIkSetup(const std::filesystem::path& path);
+
+struct MarkerSet;
+// `set` with the setup's marker weights, so that IK compares like with like with the reference: an
+// entry named by an applied task (by name or alias) gets the task's weight and takes part in IK even
+// if the set calls it virtual (the reference fitted it as a marker, e.g. AddBiomechanics' R_HJC);
+// other entries get weight 0 (static-only entries are kept as they are). `unmatched` (optional)
+// receives the applied tasks that name no entry (markers off the legs: C7, arms, ...).
+MarkerSet WithOsimIkWeights(const MarkerSet& set, const OsimIkSetup& setup,
+                            std::vector<std::string>* unmatched = nullptr);
 
 }  // namespace legtrack

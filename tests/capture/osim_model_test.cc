@@ -14,6 +14,7 @@
 #include <sstream>
 #include <string>
 
+#include "capture/marker_set.h"
 #include "core/joints.h"
 #include "model/kinematics.h"
 #include "tests/test_util.h"
@@ -298,6 +299,80 @@ TEST_P(SharedOsim, MarkersAndJointCentresMatchOpenSimKinematics) {
   // foot markers move with the ankle angle too, hence the margin).
   EXPECT_LT(flexed_centre, 1.2 * knee_bound + 5e-4);
   EXPECT_LT(flexed_marker, 1.5 * knee_bound + 5e-4);
+}
+
+// The exact chain (OsimChainKinematics): OpenSim's kinematics to rounding at any knee angle, the
+// fixed-axis LegModel's with the knees straight, Jacobians equal to central differences.
+TEST_P(SharedOsim, ExactChainMatchesOpenSimAtAnyKneeAngle) {
+  LEGTRACK_REQUIRE_MOCAP_DIR(mocap);
+  const SharedModel& sm = kSharedModels[GetParam()];
+  const std::filesystem::path path = mocap / sm.path;
+  OsimReadSummary summary;
+  OsimLegModelAndChain read = ReadOsimLegModelAndChain(path, {}, &summary);
+  const LegModel& model = read.model;
+  OsimChainKinematics& chain = read.chain;
+  ASSERT_EQ(chain.num_markers(), model.num_markers());
+  const ReferenceFk fk(path);
+  const Rigid3d& pelvis_from_osim = summary.pelvis_from_opensim_pelvis;
+  LegState state(model);
+  std::mt19937 rng(11);
+  double flexed_vs_opensim = 0, straight_vs_legmodel = 0, flexed_vs_legmodel = 0;
+  for (int trial = 0; trial < 20; ++trial) {
+    for (bool flexed : {false, true}) {
+      LegPose pose;
+      pose.angles = RandomAngles(&rng, flexed);
+      pose.world_from_pelvis = Rigid3d(ExpSO3(Vector3d(0.3, -0.2, 2.5)), Vector3d(1.0, -0.5, 0.9));
+      const std::vector<Vector3d> exact = chain.MarkersInWorld(pose);
+      UpdateKinematics(model, pose, &state);
+      const auto q = OpenSimCoordinates(pose.angles, sm.signs);
+      for (int i = 0; i < model.num_markers(); ++i) {
+        const Vector3d theirs = pose.world_from_pelvis * (pelvis_from_osim * fk.MarkerInPelvis(model.marker(i).name, q));
+        const double legmodel = (MarkerInWorld(model, state, i) - exact[i]).norm();
+        if (flexed) {
+          flexed_vs_opensim = std::max(flexed_vs_opensim, (exact[i] - theirs).norm());
+          flexed_vs_legmodel = std::max(flexed_vs_legmodel, legmodel);
+        } else {
+          straight_vs_legmodel = std::max(straight_vs_legmodel, legmodel);
+        }
+      }
+    }
+  }
+  std::printf("  exact chain: vs OpenSim FK %.2e m (knees 0-70 deg); vs fixed-axis LegModel %.2e m (straight), "
+              "%.2f mm (flexed)\n",
+              flexed_vs_opensim, straight_vs_legmodel, 1e3 * flexed_vs_legmodel);
+  EXPECT_LT(flexed_vs_opensim, 1e-9);
+  EXPECT_LT(straight_vs_legmodel, 1e-9);
+  // The fixed axis is an approximation: the chains differ with the knee flexed (by about the fit's
+  // deviations), which is what the exact chain is for.
+  EXPECT_GT(flexed_vs_legmodel, 1e-4);
+
+  // Jacobians against central differences of the stored parameters.
+  std::vector<int> ids(model.num_markers());
+  for (int i = 0; i < model.num_markers(); ++i) ids[i] = i;
+  std::vector<Vector3d> points(ids.size()), plus(ids.size()), minus(ids.size());
+  std::vector<PointPoseJacobian> J(ids.size());
+  double worst = 0;
+  for (int trial = 0; trial < 5; ++trial) {
+    LegPose pose;
+    pose.angles = RandomAngles(&rng, true);
+    pose.world_from_pelvis = Rigid3d(ExpSO3(Vector3d(0.1, 0.4, -1.0)), Vector3d(0.2, 0.3, 1.0));
+    const PoseParameters q0 = pose.ToParameters();
+    chain.LinearizeMarkers(q0, ids, points, J);
+    constexpr double h = 1e-6;
+    for (int k = 0; k < kNumPoseParameters; ++k) {
+      PoseParameters qp = q0, qm = q0;
+      qp[k] += h;
+      qm[k] -= h;
+      chain.LinearizeMarkers(qp, ids, plus, {});
+      chain.LinearizeMarkers(qm, ids, minus, {});
+      for (size_t i = 0; i < ids.size(); ++i) {
+        const Vector3d fd = (plus[i] - minus[i]) / (2 * h);
+        worst = std::max(worst, (J[i].col(k) - fd).norm());
+      }
+    }
+  }
+  std::printf("  exact chain Jacobian vs central differences: %.2e\n", worst);
+  EXPECT_LT(worst, 1e-6);
 }
 
 INSTANTIATE_TEST_SUITE_P(Models, SharedOsim, ::testing::Values(0, 1, 2));
@@ -740,6 +815,74 @@ TEST(OsimSynthetic, ExplicitSignsAndMarkerFilter) {
   EXPECT_NE(ErrorOf([&] { ReadOsimLegModel(path, options); }).find("not kept"), std::string::npos);
   options.marker_names = {"R.Nose"};
   EXPECT_NE(ErrorOf([&] { ReadOsimLegModel(path, options); }).find("not in the MarkerSet"), std::string::npos);
+}
+
+// ---- OpenSim IK setups ----------------------------------------------------------------------------
+
+TEST(OsimIkSetup, ReadsTasksAndTimeRangeAndAppliesTheWeightsToASet) {
+  const auto dir = TempDir("osim_ik_setup");
+  WriteBytes(dir / "setup.xml",
+             "<?xml version=\"1.0\"?>\n<OpenSimDocument Version=\"40000\">\n"
+             "  <InverseKinematicsTool name=\"walk\">\n    <model_file>m.osim</model_file>\n"
+             "    <IKTaskSet name=\"tasks\"><objects>\n"
+             "      <IKMarkerTask name=\"RASI\"><weight>10</weight><apply>true</apply></IKMarkerTask>\n"
+             "      <IKMarkerTask name=\"R.ASIS\"><weight>5</weight><apply>true</apply></IKMarkerTask>\n"
+             "      <IKMarkerTask name=\"RTHI\"><weight>2</weight><apply>false</apply></IKMarkerTask>\n"
+             "      <IKMarkerTask name=\"HJC\"><weight>1</weight><apply>true</apply></IKMarkerTask>\n"
+             "      <IKMarkerTask name=\"C7\"><weight>1</weight><apply>true</apply></IKMarkerTask>\n"
+             "      <IKCoordinateTask name=\"subtalar_angle_r\"><weight>1000</weight><apply>true</apply>"
+             "<value_type>default_value</value_type><value>0</value></IKCoordinateTask>\n"
+             "    </objects></IKTaskSet>\n    <marker_file>walk.trc</marker_file>\n"
+             "    <time_range> 0.4 1.6</time_range>\n  </InverseKinematicsTool>\n</OpenSimDocument>\n");
+  const OsimIkSetup setup = ReadOsimIkSetup(dir / "setup.xml");
+  EXPECT_EQ(setup.model_file, "m.osim");
+  EXPECT_EQ(setup.marker_file, "walk.trc");
+  EXPECT_EQ(setup.start_time, 0.4);
+  EXPECT_EQ(setup.end_time, 1.6);
+  ASSERT_EQ(setup.marker_tasks.size(), 5u);
+  EXPECT_EQ(setup.marker_tasks[0].weight, 10.0);
+  EXPECT_FALSE(setup.marker_tasks[2].apply);
+  ASSERT_EQ(setup.coordinate_tasks.size(), 1u);
+  EXPECT_EQ(setup.coordinate_tasks[0].value_type, "default_value");
+
+  MarkerSet set;
+  set.name = "test";
+  auto entry = [](const std::string& name, std::vector<std::string> aliases, bool is_virtual, bool static_only) {
+    MarkerSetEntry e;
+    e.name = name;
+    e.aliases = std::move(aliases);
+    e.segment = "pelvis";
+    e.is_virtual = is_virtual;
+    e.static_only = static_only;
+    return e;
+  };
+  set.markers = {entry("R.ASIS", {"RASI"}, false, false), entry("RTHI", {}, false, false), entry("HJC", {}, true, false),
+                 entry("LTHI", {}, false, false), entry("RKNM", {}, false, true)};
+  std::vector<std::string> unmatched;
+  const MarkerSet weighted = WithOsimIkWeights(set, setup, &unmatched);
+  EXPECT_EQ(weighted.markers[0].weight, 5.0);  // by alias RASI, then by name R.ASIS: the last task wins
+  EXPECT_EQ(weighted.markers[1].weight, 0.0);  // apply = false
+  EXPECT_EQ(weighted.markers[2].weight, 1.0);
+  EXPECT_TRUE(weighted.markers[2].UsedInIk());  // the reference fitted the virtual marker
+  EXPECT_EQ(weighted.markers[3].weight, 0.0);  // no task: not fitted by the reference
+  EXPECT_FALSE(weighted.markers[3].UsedInIk());
+  EXPECT_TRUE(weighted.markers[4].static_only);
+  EXPECT_EQ(unmatched, std::vector<std::string>{"C7"});
+}
+
+TEST(OsimIkSetup, BadInputNamesTheFileAndLine) {
+  const auto dir = TempDir("osim_ik_setup_bad");
+  WriteBytes(dir / "not_ik.xml", "<OpenSimDocument><Model/></OpenSimDocument>\n");
+  std::string error = ErrorOf([&] { ReadOsimIkSetup(dir / "not_ik.xml"); });
+  EXPECT_NE(error.find("not_ik.xml"), std::string::npos) << error;
+  EXPECT_NE(error.find("InverseKinematicsTool"), std::string::npos) << error;
+  WriteBytes(dir / "bad_weight.xml",
+             "<OpenSimDocument>\n<InverseKinematicsTool>\n<IKTaskSet><objects>\n"
+             "<IKMarkerTask name=\"A\"><weight>heavy</weight></IKMarkerTask>\n</objects></IKTaskSet>\n"
+             "</InverseKinematicsTool></OpenSimDocument>\n");
+  error = ErrorOf([&] { ReadOsimIkSetup(dir / "bad_weight.xml"); });
+  EXPECT_NE(error.find("bad_weight.xml:4"), std::string::npos) << error;
+  EXPECT_NE(error.find("heavy"), std::string::npos) << error;
 }
 
 TEST(OsimReadOptions, DefaultsValidateAndBadTablesDoNot) {
