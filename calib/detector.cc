@@ -16,62 +16,135 @@ namespace {
 // Library pixel centres are at (0.5, 0.5); OpenCV's at (0, 0).
 constexpr double kLibraryToOpenCv = -0.5;
 
-// Bilinear intensity at (x, y), OpenCV convention; false outside the image.
-bool Sample(const GrayImage& image, double x, double y, double* value) {
-  const int x0 = static_cast<int>(std::floor(x)), y0 = static_cast<int>(std::floor(y));
-  if (x0 < 0 || y0 < 0 || x0 + 1 >= image.width || y0 + 1 >= image.height) return false;
-  const double fx = x - x0, fy = y - y0;
-  *value = (1 - fy) * ((1 - fx) * image.at(x0, y0) + fx * image.at(x0 + 1, y0)) +
-           fy * ((1 - fx) * image.at(x0, y0 + 1) + fx * image.at(x0 + 1, y0 + 1));
+double NormalCdf(double z) { return 0.5 * std::erfc(-z / std::sqrt(2.0)); }
+double NormalPdf(double z) { return std::exp(-0.5 * z * z) / std::sqrt(2.0 * M_PI); }
+// Antiderivatives of the normal CDF: psi1' = Phi, psi2' = psi1.
+double Psi1(double z) { return z * NormalCdf(z) + NormalPdf(z); }
+double Psi2(double z) { return 0.5 * ((z * z + 1) * NormalCdf(z) + z * NormalPdf(z)); }
+
+// The edge profile of a pixel-area-sampled, Gaussian-blurred step: the fraction of bright, at signed
+// distance x (pixels) of a pixel centre from a straight edge whose unit normal is (cos a, sin a).
+// The pixel square projects on the normal as the sum of two uniform variables of widths w1 = |cos a|
+// and w2 = |sin a|, so the profile is E[Phi((x + u + v) / sigma)] over u ~ U(+-w1/2), v ~ U(+-w2/2):
+// a closed form in the antiderivatives of Phi (w2 -> 0: a single box). `slope` = d profile / dx.
+struct EdgeProfile {
+  double w1, w2;  // w1 >= w2 >= 0, w1 >= 1/sqrt(2)
+  double Value(double x, double sigma, double* slope) const {
+    const double a = 0.5 * w1, b = 0.5 * w2;
+    if (w2 < 0.05) {
+      *slope = (NormalCdf((x + a) / sigma) - NormalCdf((x - a) / sigma)) / w1;
+      return sigma / w1 * (Psi1((x + a) / sigma) - Psi1((x - a) / sigma));
+    }
+    const double z[4] = {(x + a + b) / sigma, (x + a - b) / sigma, (x - a + b) / sigma, (x - a - b) / sigma};
+    *slope = sigma / (w1 * w2) * (Psi1(z[0]) - Psi1(z[1]) - Psi1(z[2]) + Psi1(z[3]));
+    return sigma * sigma / (w1 * w2) * (Psi2(z[0]) - Psi2(z[1]) - Psi2(z[2]) + Psi2(z[3]));
+  }
+};
+
+// One quad edge fitted to the raw pixels around it: intensity = dark + contrast * profile(n . (p - origin)
+// - offset), n = the normal rotated by `angle` (all five parameters free, Levenberg-Marquardt).
+// False when the fit fails (too few pixels, no contrast, no convergence).
+bool FitEdge(const GrayImage& image, const Eigen::Vector2d& a, const Eigen::Vector2d& b, double range,
+             Eigen::Vector2d* point, Eigen::Vector2d* direction) {
+  const Eigen::Vector2d along0 = (b - a).normalized();
+  const Eigen::Vector2d normal0(-along0.y(), along0.x());
+  const double length = (b - a).norm();
+  const Eigen::Vector2d origin = 0.5 * (a + b);
+  // The pixels whose centres lie over the middle 70% of the edge within `range` of it.
+  const double reach = 0.5 * length + range + 1;
+  const int x0 = std::max(0, static_cast<int>(std::floor(origin.x() - reach)));
+  const int x1 = std::min(image.width - 1, static_cast<int>(std::ceil(origin.x() + reach)));
+  const int y0 = std::max(0, static_cast<int>(std::floor(origin.y() - reach)));
+  const int y1 = std::min(image.height - 1, static_cast<int>(std::ceil(origin.y() + reach)));
+  std::vector<Eigen::Vector2d> offsets;
+  std::vector<double> values;
+  double dark = 0, bright = 0;
+  int num_dark = 0, num_bright = 0;
+  for (int y = y0; y <= y1; ++y) {
+    for (int x = x0; x <= x1; ++x) {
+      const Eigen::Vector2d q = Eigen::Vector2d(x, y) - origin;
+      const double t = q.dot(along0), s = q.dot(normal0);
+      if (std::abs(t) > 0.35 * length || std::abs(s) > range) continue;
+      offsets.push_back(q);
+      values.push_back(image.at(x, y));
+      if (s < -0.6 * range) dark += values.back(), ++num_dark;
+      if (s > 0.6 * range) bright += values.back(), ++num_bright;
+    }
+  }
+  if (offsets.size() < 12 || num_dark < 4 || num_bright < 4) return false;
+  dark /= num_dark, bright /= num_bright;
+  if (std::abs(bright - dark) < 20) return false;
+  // Parameters: angle (rad), offset (px), dark, contrast, sigma (px).
+  Eigen::Matrix<double, 5, 1> p;
+  p << 0, 0, dark, bright - dark, 0.5;
+  EdgeProfile profile{std::max(std::abs(normal0.x()), std::abs(normal0.y())),
+                      std::min(std::abs(normal0.x()), std::abs(normal0.y()))};
+  constexpr double kMinSigma = 0.05, kMaxSigma = 3.0;
+  auto cost_and_normal_equations = [&](const Eigen::Matrix<double, 5, 1>& q, Eigen::Matrix<double, 5, 5>* jtj,
+                                       Eigen::Matrix<double, 5, 1>* jtr) {
+    const double c = std::cos(q(0)), s = std::sin(q(0));
+    const Eigen::Vector2d n(c * normal0.x() - s * normal0.y(), s * normal0.x() + c * normal0.y());
+    const Eigen::Vector2d dn(-n.y(), n.x());
+    constexpr double kSigmaStep = 1e-4;
+    double cost = 0;
+    if (jtj) jtj->setZero(), jtr->setZero();
+    for (size_t i = 0; i < offsets.size(); ++i) {
+      const double x = n.dot(offsets[i]) - q(1);
+      double slope, unused;
+      const double f = profile.Value(x, q(4), &slope);
+      const double r = q(2) + q(3) * f - values[i];
+      cost += r * r;
+      if (!jtj) continue;
+      Eigen::Matrix<double, 5, 1> g;
+      g << q(3) * slope * dn.dot(offsets[i]), -q(3) * slope, 1.0, f,
+          q(3) * (profile.Value(x, q(4) + kSigmaStep, &unused) - f) / kSigmaStep;
+      *jtj += g * g.transpose();
+      *jtr += g * r;
+    }
+    return cost;
+  };
+  Eigen::Matrix<double, 5, 5> jtj;
+  Eigen::Matrix<double, 5, 1> jtr;
+  double cost = cost_and_normal_equations(p, &jtj, &jtr);
+  double lambda = 1e-3;
+  bool converged = false;
+  for (int iteration = 0; iteration < 50 && !converged; ++iteration) {
+    Eigen::Matrix<double, 5, 5> damped = jtj;
+    for (int k = 0; k < 5; ++k) damped(k, k) += lambda * (jtj(k, k) + 1e-9);
+    const Eigen::Matrix<double, 5, 1> step = damped.ldlt().solve(-jtr);
+    Eigen::Matrix<double, 5, 1> candidate = p + step;
+    candidate(4) = std::clamp(candidate(4), kMinSigma, kMaxSigma);
+    const double candidate_cost = cost_and_normal_equations(candidate, nullptr, nullptr);
+    if (std::isfinite(candidate_cost) && candidate_cost < cost) {
+      converged = std::abs(step(1)) < 1e-5 && std::abs(step(0)) < 1e-7;
+      p = candidate;
+      cost = cost_and_normal_equations(p, &jtj, &jtr);
+      lambda = std::max(1e-7, 0.3 * lambda);
+    } else {
+      lambda *= 10;
+      converged = lambda > 1e6;  // no further decrease: at the minimum to rounding
+    }
+  }
+  if (!std::isfinite(cost) || std::abs(p(1)) > range || std::abs(p(0)) > 0.2) return false;
+  const double c = std::cos(p(0)), s = std::sin(p(0));
+  const Eigen::Vector2d n(c * normal0.x() - s * normal0.y(), s * normal0.x() + c * normal0.y());
+  *point = origin + p(1) * n;
+  *direction = Eigen::Vector2d(-n.y(), n.x());
   return true;
 }
 
-// See CornerRefinement::kEdgeLines. Leaves the detection unchanged when an edge gives too few points.
+// See CornerRefinement::kEdgeLines. Leaves the detection unchanged when an edge cannot be fitted.
 void RefineByEdgeLines(const GrayImage& image, int width_at_border, double search_px, TagDetection* d) {
   double shortest = 1e300;
   for (int k = 0; k < 4; ++k) shortest = std::min(shortest, (d->corners[(k + 1) % 4] - d->corners[k]).norm());
-  const double range = std::min(search_px, 0.4 * shortest / width_at_border);
-  if (range < 1.0) return;  // tag too small to refine
-  constexpr double kStep = 0.125;
-  const int steps = static_cast<int>(std::floor(range / kStep));
+  // The band reaches at most to within 0.8 px (the pixel footprint and some blur) of the next code
+  // cell: inside the border cell lie the data bits, outside it the quiet zone ends.
+  const double cell = shortest / width_at_border;
+  const double range = std::min(search_px, std::max(0.4 * cell, cell - 0.8));
+  if (range < 0.8) return;  // tag too small to refine
   Eigen::Vector2d point[4], direction[4];
   for (int e = 0; e < 4; ++e) {
-    const Eigen::Vector2d a = d->corners[e], b = d->corners[(e + 1) % 4];
-    const Eigen::Vector2d along = (b - a).normalized();
-    const Eigen::Vector2d normal(-along.y(), along.x());
-    const double length = (b - a).norm();
-    std::vector<Eigen::Vector2d> points;
-    std::vector<double> profile(2 * steps + 1);
-    for (double t = 0.15 * length; t <= 0.85 * length; t += 0.5) {
-      const Eigen::Vector2d q = a + t * along;
-      bool ok = true;
-      double lo = 1e300, hi = -1e300;
-      for (int i = -steps; ok && i <= steps; ++i) {
-        const Eigen::Vector2d p = q + (i * kStep) * normal;
-        ok = Sample(image, p.x(), p.y(), &profile[i + steps]);
-        lo = std::min(lo, profile[i + steps]), hi = std::max(hi, profile[i + steps]);
-      }
-      if (!ok || hi - lo < 20) continue;
-      // The mid-level crossing nearest to the current edge estimate.
-      const double mid = 0.5 * (lo + hi);
-      double best = 1e300;
-      for (int i = 0; i + 1 < static_cast<int>(profile.size()); ++i) {
-        const double u = profile[i] - mid, v = profile[i + 1] - mid;
-        if ((u < 0) == (v < 0) || u == v) continue;
-        const double offset = (i - steps + u / (u - v)) * kStep;
-        if (std::abs(offset) < std::abs(best)) best = offset;
-      }
-      if (best < 1e299) points.push_back(q + best * normal);
-    }
-    if (points.size() < 4) return;
-    Eigen::Vector2d mean = Eigen::Vector2d::Zero();
-    for (const auto& p : points) mean += p;
-    mean /= points.size();
-    Eigen::Matrix2d scatter = Eigen::Matrix2d::Zero();
-    for (const auto& p : points) scatter += (p - mean) * (p - mean).transpose();
-    Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d> eig(scatter);
-    point[e] = mean;
-    direction[e] = eig.eigenvectors().col(1);
+    if (!FitEdge(image, d->corners[e], d->corners[(e + 1) % 4], range, &point[e], &direction[e])) return;
   }
   // Corner k is where edge k-1 (corner k-1 -> k) meets edge k (corner k -> k+1).
   std::array<Eigen::Vector2d, 4> refined;
@@ -122,7 +195,7 @@ std::string DetectorOptionsKey(TagFamily family, const DetectorOptions& o) {
     << " blur=" << FormatDouble(o.blur) << " refine_edges=" << (o.refine_edges ? 1 : 0)
     << " decode_sharpening=" << FormatDouble(o.decode_sharpening) << " max_hamming=" << o.max_hamming
     << " refinement=" << CornerRefinementToString(o.refinement)
-    << " edge_search_px=" << FormatDouble(o.edge_search_px) << " convention=opencv-v1";
+    << " edge_search_px=" << FormatDouble(o.edge_search_px) << " edge_model=area-gauss convention=opencv-v1";
   return s.str();
 }
 

@@ -21,11 +21,15 @@ namespace legtrack::calib {
 
 enum class CornerRefinement {
   kNone,       // the library's corners (quad fit, edge refinement if refine_edges)
-  // Edge-line fit: along each quad edge (its middle 70%) the bilinearly interpolated intensity profile
-  // across the edge is searched for the crossing of the local black/white mid level; a total
-  // least-squares line through those points per edge, and the corners are the intersections of
-  // neighbouring lines. Unlike cv::cornerSubPix (an L-corner under a window that must avoid the data
-  // bits: measured twice the library's corner error here) it uses the whole edge.
+  // Edge-line fit: each quad edge is fitted to the raw pixels (no interpolation) whose centres lie
+  // over its middle 70% within the search band, by Levenberg-Marquardt on five parameters (line
+  // angle and offset, dark level, contrast, blur sigma) of the image-formation model: a step
+  // integrated over the pixel square (its projection on the edge normal, a trapezoid) and blurred by
+  // a Gaussian. The corners are the intersections of neighbouring lines. Unbiased where a 50%
+  // crossing of interpolated profiles is not (up to 0.08 px on pixel-aligned edges), and unlike
+  // cv::cornerSubPix (an L-corner under a window that must avoid the data bits: measured twice the
+  // library's corner error here) it uses the whole edge. Rendered cube views (tests/sim): 0.015 px
+  // mean at 1280x1024, 0.04 px at 640x480, against 0.10 / 0.18 px for the library's corners.
   kEdgeLines,
 };
 std::string CornerRefinementToString(CornerRefinement refinement);  // "none", "edgelines"
@@ -52,8 +56,9 @@ struct DetectorOptions {
   int max_hamming = 2;
   // Optional sub-pixel refinement of the corners after the library.
   CornerRefinement refinement = CornerRefinement::kNone;
-  // Half length of the intensity profile across an edge for kEdgeLines, pixels (> 0); further
-  // limited to 0.4 of a code cell so the profile never reaches the data bits or a neighbouring tag.
+  // Half width of the band of pixels fitted across an edge for kEdgeLines, pixels (> 0); further
+  // limited to a code cell less 0.8 px (at least 0.4 of a cell) so the band never reaches the data
+  // bits or a neighbouring tag. Tags whose band would be under 0.8 px (~13 px wide) are not refined.
   double edge_search_px = 2.5;
 };
 // InputError naming the field and the rule it breaks.

@@ -128,21 +128,25 @@ std::vector<Rigid3d> CubePoses(const ScenarioOptions& s) {
 // its quiet zone on a grid of code cells (margin = a tenth of a tag cell = one code cell of tag36h11:
 // a face is tags_per_face x 10 code cells across), so a texture of two texels per code cell, sampled
 // at texel centres from the face pattern, is the printed sheet exactly (a binary print, no blur).
+// Each face is drawn edge_length x edge_length, the cube's face: the sheet's size_m is rounded up to
+// whole dots at its DPI (0.38 mm more at 40 dpi), and the part beyond the cube's edge is trimmed; a
+// texture stretched over size_m would move the texel grid off the code cells (0.07 px at the far
+// tags' edges at 1280x1024).
 std::vector<render::TexturedQuad> CubeQuads(const calib::Target& target, const Rigid3d& world_from_cube,
-                                            int texels_across) {
+                                            int texels_across, double edge_length) {
   constexpr uint8_t kBlack = 25, kWhite = 225;  // printed black and white under the lab's light
   std::vector<render::TexturedQuad> quads;
   for (const calib::TargetFace& face : target.faces) {
     const calib::FacePattern pattern(target, face);
     render::TexturedQuad quad;
     quad.texture.Resize(texels_across, texels_across);
-    const double texel_x = face.size_m.x() / texels_across, texel_y = face.size_m.y() / texels_across;
+    const double texel = edge_length / texels_across;
     for (int j = 0; j < texels_across; ++j) {
       for (int i = 0; i < texels_across; ++i) {
-        quad.texture.At(i, j) = pattern.IsBlack((i + 0.5) * texel_x, (j + 0.5) * texel_y) ? kBlack : kWhite;
+        quad.texture.At(i, j) = pattern.IsBlack((i + 0.5) * texel, (j + 0.5) * texel) ? kBlack : kWhite;
       }
     }
-    const Eigen::Vector3d x = face.size_m.x() * face.x_axis, y = face.size_m.y() * face.y_axis;
+    const Eigen::Vector3d x = edge_length * face.x_axis, y = edge_length * face.y_axis;
     quad.corners_in_world = {world_from_cube * face.origin, world_from_cube * (face.origin + x),
                              world_from_cube * (face.origin + x + y), world_from_cube * (face.origin + y)};
     quads.push_back(std::move(quad));
@@ -423,7 +427,7 @@ void WriteSessionFiles(const SessionScene& scene, const std::filesystem::path& d
           const render::CameraRayTable rays(camera, render::kDefaultSamplesPerAxis);
           for (size_t k = 0; k < poses.size(); ++k) {
             render::TexturedScene cube_scene;
-            cube_scene.quads = CubeQuads(target, poses[k], 20 * s.calibration.tags_per_face);
+            cube_scene.quads = CubeQuads(target, poses[k], 20 * s.calibration.tags_per_face, s.calibration.edge_length);
             cube_scene.floor.checker_dark = 95;
             cube_scene.floor.checker_light = 140;
             render::TexturedRenderOptions options;

@@ -473,30 +473,37 @@ TEST(Simulate, TimeOffsetsAndDroppedFramesAreSimulated) {
   EXPECT_EQ(scene.session().cameras[1].time_offset, 0.5 / 60);
 }
 
-TEST(Simulate, CubeViewsAreDetectedWhereTheTrueRigProjectsTheCorners) {
+struct CubeCornerErrors {
+  int corners = 0;
+  double mean_px = 0, worst_px = 0;
+};
+
+// Renders `num_views` cube views of the default cube (2 x 2 tags per face) at width x height for two
+// cameras, detects them at decimation 1 with the edge-line refinement and compares every corner with
+// the true rig's projection of the target's corner.
+CubeCornerErrors MeasureCubeCorners(int width, int height, int num_views, const std::string& name) {
   ScenarioOptions s = TinyScenario(1);
-  s.ring.image_width = 640;
-  s.ring.image_height = 480;
+  s.ring.image_width = width;
+  s.ring.image_height = height;
   s.scene.supersample = 1;
+  s.num_threads = 0;
   s.outputs.calibration = true;
   s.outputs.truth_buffers = s.outputs.markers = s.outputs.scan = false;
-  s.calibration.num_views = 4;
-  // One tag per face (0.4 m): at 640x480 the default 2 x 2 tags are 10-45 px wide, and below ~25 px
-  // the library's corners scatter by 0.15-0.25 px whatever the renderer (measured here).
-  s.calibration.tags_per_face = 1;
-  const fs::path dir = OutputPath("cube");
+  s.calibration.num_views = num_views;
+  s.calibration.tags_per_face = 2;  // the default cube
+  const fs::path dir = OutputPath(name);
   SimulateSession(s, dir, Quiet());
   const Rig rig = ReadRig(dir / "rig.yaml");
   const calib::Target target = calib::ReadTarget(dir / "calibration" / "cube.yaml");
   const YAML::Node poses = YAML::LoadFile((dir / "calibration" / "cube_poses.yaml").string());
-  ASSERT_EQ(poses["views"].size(), 4u);
-  EXPECT_TRUE(poses["views"][3]["on_floor"].as<bool>());
+  EXPECT_EQ(poses["views"].size(), static_cast<size_t>(num_views));
+  EXPECT_TRUE(poses["views"][num_views - 1]["on_floor"].as<bool>());
   calib::DetectorOptions options;
   options.decimation = 1;
   options.refinement = calib::CornerRefinement::kEdgeLines;
   const calib::TagDetector detector(target.family, options);
-  double sum = 0, worst = 0;
-  int corners = 0;
+  CubeCornerErrors e;
+  double sum = 0;
   for (const Camera& cam : rig.cameras) {
     for (size_t k = 0; k < poses["views"].size(); ++k) {
       const YAML::Node pose = poses["views"][k]["world_from_cube"];
@@ -505,28 +512,46 @@ TEST(Simulate, CubeViewsAreDetectedWhereTheTrueRigProjectsTheCorners) {
       Rigid3d world_from_cube;
       world_from_cube.rotation << R[0], R[1], R[2], R[3], R[4], R[5], R[6], R[7], R[8];
       world_from_cube.translation << t[0], t[1], t[2];
-      char name[32];
-      std::snprintf(name, sizeof name, "view_%03zu.png", k);
-      const calib::GrayImage image = calib::ReadGrayImage(dir / "calibration" / cam.name / name);
+      char file[32];
+      std::snprintf(file, sizeof file, "view_%03zu.png", k);
+      const calib::GrayImage image = calib::ReadGrayImage(dir / "calibration" / cam.name / file);
       const auto detections = detector.Detect(image);
-      EXPECT_GE(detections.size(), 1u) << cam.name << " " << name;
+      EXPECT_GE(detections.size(), 1u) << cam.name << " " << file;
       for (const calib::TagDetection& d : detections) {
         const int index = target.FindTag(d.id);
-        ASSERT_GE(index, 0) << "unknown id " << d.id;
+        EXPECT_GE(index, 0) << "unknown id " << d.id;
+        if (index < 0) continue;
         for (int c = 0; c < 4; ++c) {
           Eigen::Vector2d expected;
-          ASSERT_TRUE(cam.Project(world_from_cube * target.tags[index].corners[c], &expected));
+          EXPECT_TRUE(cam.Project(world_from_cube * target.tags[index].corners[c], &expected));
           const double error = (d.corners[c] - expected).norm();
           sum += error;
-          worst = std::max(worst, error);
-          ++corners;
+          e.worst_px = std::max(e.worst_px, error);
+          ++e.corners;
         }
       }
     }
   }
-  ASSERT_GT(corners, 40);  // 2 cameras x 4 views x 2-3 faces x 4 corners
-  std::printf("cube corners: %d, mean error %.4f px, worst %.4f px\n", corners, sum / corners, worst);
-  EXPECT_LE(sum / corners, 0.1);
+  e.mean_px = e.corners > 0 ? sum / e.corners : 1e9;
+  std::printf("cube corners at %dx%d (2x2 tags per face): %d, mean error %.4f px, worst %.4f px\n", width,
+              height, e.corners, e.mean_px, e.worst_px);
+  return e;
+}
+
+// The calibration issue's resolution: tags 20-90 px wide. Measured 0.015 px mean (the library's own
+// corners: 0.10 px).
+TEST(Simulate, CubeViewsAreDetectedWhereTheTrueRigProjectsTheCorners) {
+  const CubeCornerErrors e = MeasureCubeCorners(1280, 1024, 4, "cube_1280");
+  ASSERT_GT(e.corners, 100);  // 2 cameras x 4 views x 2-3 faces x 4 tags x 4 corners
+  EXPECT_LE(e.mean_px, 0.1);
+}
+
+// At 640x480 the same cube's tags are 10-45 px wide: measured 0.055 px mean (library: 0.18 px); the
+// tags below ~13 px keep the library's corners.
+TEST(Simulate, CubeViewsAt640x480AreDetectedWhereTheTrueRigProjectsTheCorners) {
+  const CubeCornerErrors e = MeasureCubeCorners(640, 480, 4, "cube_640");
+  ASSERT_GT(e.corners, 100);
+  EXPECT_LE(e.mean_px, 0.1);
 }
 
 }  // namespace
