@@ -6,6 +6,7 @@ legtrack_add_library(calib
     detections.cc
     detector.cc
     image_io.cc
+    rig_compare.cc
     synthetic_detections.cc
     synthetic_view.cc
     tag_family.cc

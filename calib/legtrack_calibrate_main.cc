@@ -4,18 +4,22 @@
 //       [--fixed-intrinsics RIG_IN.yaml] [--floor-frame NAME] [--frame-rate FPS] [--estimate-k3] ...
 //   legtrack-calibrate make-target cube|board|aprilgrid [options] --out TARGET.yaml
 //   legtrack-calibrate detect --target TARGET.yaml --images DIR --out DETECTIONS_DIR
+//   legtrack-calibrate compare REFERENCE_RIG.yaml RIG.yaml [--out REPORT.yaml] [--no-align]
 #include <CLI/CLI.hpp>
 
 #include <cmath>
+#include <cstdio>
 #include <iostream>
 
 #include "calib/calibration_io.h"
 #include "calib/detection_run.h"
+#include "calib/rig_compare.h"
 #include "calib/target_generator.h"
 #include "core/cli.h"
 #include "core/csv.h"
 #include "core/error.h"
 #include "core/log.h"
+#include "core/rig_io.h"
 
 namespace {
 
@@ -124,6 +128,16 @@ int Run(int argc, char** argv) {
   bool no_cache = false;
   detect->add_flag("--no-cache", no_cache, "Detect every image again");
 
+  // compare
+  CLI::App* compare = app.add_subcommand(
+      "compare", "Compare a calibrated rig with a reference (truth) rig after a rigid alignment (calib/rig_compare.h)");
+  std::string compare_reference, compare_estimate, compare_out;
+  bool no_align = false;
+  compare->add_option("reference", compare_reference, "Reference rig.yaml (e.g. a synthetic session's truth)")->required();
+  compare->add_option("rig", compare_estimate, "Calibrated rig.yaml")->required();
+  compare->add_option("--out", compare_out, "Report YAML to write");
+  compare->add_flag("--no-align", no_align, "Compare in the rigs' own world frames");
+
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
@@ -152,11 +166,31 @@ int Run(int argc, char** argv) {
     }
     return 0;
   }
+  if (compare->parsed()) {
+    RigComparisonOptions options;
+    options.align = !no_align;
+    const RigComparison c = CompareRigs(ReadRig(compare_reference), ReadRig(compare_estimate), options);
+    LogInfo(c.BriefReport());
+    for (const CameraComparison& cam : c.cameras) {
+      char line[300];
+      std::snprintf(line, sizeof(line),
+                    "  %s: focal %+.4f%% %+.4f%%, principal point (%+.3f, %+.3f) px, centre %.3f mm, rotation %.4f "
+                    "deg, distortion %.3f px",
+                    cam.camera.c_str(), 100 * cam.fx_rel, 100 * cam.fy_rel, cam.principal_px.x(), cam.principal_px.y(),
+                    cam.centre_mm.norm(), cam.rotation_deg, cam.distortion_px);
+      LogInfo(line);
+    }
+    if (!compare_out.empty()) {
+      WriteRigComparison(compare_out, c);
+      LogInfo("wrote " + compare_out);
+    }
+    return 0;
+  }
   if (!make->parsed() && !detect->parsed()) {
     if (calib_target.empty() || calib_out.empty() || (calib_images.empty() && calib_detections.empty())) {
       ThrowInputError("command line", "the calibration needs --target, --out and --images or --detections",
                       "legtrack-calibrate --target T.yaml --images DIR --out rig.yaml (or a subcommand: "
-                      "make-target, detect; see --help)");
+                      "make-target, detect, compare; see --help)");
     }
     calib.compute_covariance = !no_covariance;
     calib.intrinsics.estimate_tangential = !fix_tangential;

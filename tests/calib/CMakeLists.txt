@@ -28,3 +28,10 @@ legtrack_add_test(calibration_io_test
   DEPS legtrack::calib legtrack::sim
 )
 add_dependencies(calibration_io_test legtrack-calibrate)
+
+# Rig comparison (library and the executable's compare subcommand).
+legtrack_add_test(rig_compare_test
+  SOURCES rig_compare_test.cc
+  DEPS legtrack::calib legtrack::sim yaml-cpp
+)
+add_dependencies(rig_compare_test legtrack-calibrate)

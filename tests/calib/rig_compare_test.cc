@@ -1,0 +1,182 @@
+// Rig comparison (calib/rig_compare.h): known perturbations of a ring rig are reported as they were
+// made, a change of world frame is aligned away (a change of scale is not), and the executable's
+// `compare` subcommand writes the report.
+#include "calib/rig_compare.h"
+
+#include <gtest/gtest.h>
+#include <yaml-cpp/yaml.h>
+
+#include <cstdlib>
+#include <filesystem>
+#include <sys/wait.h>
+
+#include "core/error.h"
+#include "core/rig_io.h"
+#include "sim/rig_generator.h"
+#include "tests/test_util.h"
+
+namespace legtrack::calib {
+namespace {
+
+namespace fs = std::filesystem;
+
+Rig Ring(int num_cameras = 4) {
+  RingRigOptions o;
+  o.num_cameras = num_cameras;
+  o.image_width = 1280;
+  o.image_height = 1024;
+  return GenerateRingRig(o);
+}
+
+// The same cameras described in another world frame: X_new = new_from_old X_old.
+Rig InOtherWorld(const Rig& rig, const Rigid3d& new_from_old) {
+  Rig out = rig;
+  for (Camera& c : out.cameras) c.cam_from_world = c.cam_from_world * new_from_old.Inverse();
+  return out;
+}
+
+const Rigid3d kOtherWorld = Rigid3d::FromRotationVector(Eigen::Vector3d(0.3, -0.2, 1.1), Eigen::Vector3d(0.4, -2, 0.7));
+
+TEST(CompareRigs, AnotherWorldFrameIsAlignedAway) {
+  for (int n : {4, 2, 1}) {
+    const Rig truth = Ring(n);
+    const RigComparison c = CompareRigs(truth, InOtherWorld(truth, kOtherWorld));
+    ASSERT_EQ(c.cameras.size(), static_cast<size_t>(n));
+    EXPECT_TRUE(c.aligned);
+    EXPECT_NE(c.alignment.find(n >= 3 ? "kabsch" : "mean rotation"), std::string::npos) << c.alignment;
+    EXPECT_LT(c.max_centre_mm, 1e-6) << n;
+    EXPECT_LT(c.max_rotation_deg, 1e-6) << n;
+    EXPECT_EQ(c.max_focal_rel, 0);
+    EXPECT_EQ(c.max_principal_px, 0);
+    EXPECT_EQ(c.max_distortion_px, 0);
+    // The alignment is the inverse of the change of frame.
+    const Rigid3d expected = kOtherWorld.Inverse();
+    EXPECT_LT((c.reference_from_estimate.rotation - expected.rotation).norm(), 1e-9);
+    EXPECT_LT((c.reference_from_estimate.translation - expected.translation).norm(), 1e-9);
+  }
+  // Without the alignment the change of frame is what is reported.
+  const Rig truth = Ring();
+  RigComparisonOptions none;
+  none.align = false;
+  const RigComparison c = CompareRigs(truth, InOtherWorld(truth, kOtherWorld), none);
+  EXPECT_FALSE(c.aligned);
+  EXPECT_EQ(c.alignment, "none");
+  EXPECT_GT(c.max_centre_mm, 100);
+  EXPECT_NEAR(c.max_rotation_deg, kOtherWorld.RotationVector().norm() * 180 / M_PI, 1e-9);
+}
+
+TEST(CompareRigs, ReportsTheIntrinsicErrorsAndOneCamerasRotationAsMade) {
+  const Rig truth = Ring();
+  Rig est = InOtherWorld(truth, kOtherWorld);
+  Camera& cam = est.cameras[2];
+  cam.fx *= 1.001;
+  cam.fy *= 0.9995;
+  cam.cx += 0.3;
+  cam.cy -= 0.4;
+  cam.distortion.k1 += 0.001;
+  // Turn camera 2 by 0.05 degrees about its own centre: its centre stays, so the alignment (on the
+  // centres) does not move.
+  const Eigen::Vector3d centre = cam.CentreInWorld();
+  cam.cam_from_world.rotation = ExpSO3(Eigen::Vector3d(0, 0.05 * M_PI / 180, 0)) * cam.cam_from_world.rotation;
+  cam.cam_from_world.translation = -(cam.cam_from_world.rotation * centre);
+  const RigComparison c = CompareRigs(truth, est);
+  ASSERT_EQ(c.cameras.size(), 4u);
+  const CameraComparison& e = c.cameras[2];
+  EXPECT_EQ(e.camera, truth.cameras[2].name);
+  EXPECT_NEAR(e.fx_rel, 0.001, 1e-12);
+  EXPECT_NEAR(e.fy_rel, -0.0005, 1e-12);
+  EXPECT_NEAR(e.FocalRel(), 0.001, 1e-12);
+  EXPECT_NEAR(e.principal_px.x(), 0.3, 1e-9);
+  EXPECT_NEAR(e.principal_px.y(), -0.4, 1e-9);
+  EXPECT_NEAR(e.distortion(0), 0.001, 1e-12);
+  EXPECT_EQ(e.distortion(1), 0);
+  EXPECT_NEAR(e.rotation_deg, 0.05, 1e-9);
+  EXPECT_LT(e.centre_mm.norm(), 1e-6);
+  // k1 moves a point at normalised radius r by k1 r^3 (times f): at the image corner of a 1280x1024
+  // camera with f ~ 1400 px, r ~ 0.58, so ~0.2 px for dk1 = 0.001.
+  EXPECT_GT(e.distortion_px, 0.1);
+  EXPECT_LT(e.distortion_px, 0.4);
+  for (int k : {0, 1, 3}) {
+    EXPECT_LT(c.cameras[k].rotation_deg, 1e-6);
+    EXPECT_EQ(c.cameras[k].distortion_px, 0);
+  }
+  EXPECT_NEAR(c.max_focal_rel, 0.001, 1e-12);
+  EXPECT_NEAR(c.max_principal_px, 0.5, 1e-9);
+  EXPECT_NEAR(c.max_rotation_deg, 0.05, 1e-9);
+}
+
+TEST(CompareRigs, ScaleIsNotAlignedAway) {
+  const Rig truth = Ring();
+  Rig est = truth;
+  for (Camera& c : est.cameras) c.cam_from_world.translation *= 1.01;  // every centre 1% farther out
+  const RigComparison c = CompareRigs(truth, est);
+  // The centres are 3.5 m from the ring centre (and at 1.3 m height): about 1% of 3.7 m.
+  EXPECT_GT(c.max_centre_mm, 30);
+  EXPECT_LT(c.max_centre_mm, 40);
+  EXPECT_LT(c.max_rotation_deg, 1e-6);
+}
+
+TEST(CompareRigs, CamerasInOneRigOnlyAreListedAndNoCommonCameraIsAnError) {
+  const Rig truth = Ring();
+  Rig est = truth;
+  est.cameras.erase(est.cameras.begin());
+  est.cameras[0].name = "extra";
+  const RigComparison c = CompareRigs(truth, est);
+  EXPECT_EQ(c.cameras.size(), 2u);
+  ASSERT_EQ(c.only_in_reference.size(), 2u);
+  EXPECT_EQ(c.only_in_estimate, std::vector<std::string>{"extra"});
+  EXPECT_NE(c.BriefReport().find("only in the estimate: extra"), std::string::npos) << c.BriefReport();
+
+  Rig other = truth;
+  for (Camera& cam : other.cameras) cam.name += "_x";
+  const std::string message = test::ErrorOf([&] { CompareRigs(truth, other); });
+  EXPECT_NE(message.find("no camera name in both rigs"), std::string::npos) << message;
+  Rig resized = truth;
+  resized.cameras[1].width = 640;
+  const std::string size_message = test::ErrorOf([&] { CompareRigs(truth, resized); });
+  EXPECT_NE(size_message.find(truth.cameras[1].name), std::string::npos) << size_message;
+  EXPECT_NE(size_message.find("640x1024"), std::string::npos) << size_message;
+}
+
+int RunTool(const std::string& args, const fs::path& stderr_path) {
+  const char* bin = std::getenv("LEGTRACK_BIN");
+  const fs::path exe =
+      fs::absolute(bin ? fs::path(bin) / "legtrack-calibrate" : fs::path("bin") / "legtrack-calibrate");
+  if (!fs::exists(exe)) return -2;
+  const int status = std::system((exe.string() + " --quiet " + args + " 2>" + stderr_path.string()).c_str());
+  return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+}
+
+TEST(CompareRigs, ExecutableWritesTheReport) {
+  const fs::path dir = test::TempDir("compare_cli");
+  const Rig truth = Ring();
+  Rig est = InOtherWorld(truth, kOtherWorld);
+  est.cameras[1].fx *= 1.002;
+  est.cameras[1].fy *= 1.002;
+  WriteRig(dir / "truth.yaml", truth);
+  WriteRig(dir / "est.yaml", est);
+  const fs::path report = dir / "report.yaml";
+  ASSERT_EQ(RunTool("compare " + (dir / "truth.yaml").string() + " " + (dir / "est.yaml").string() + " --out " +
+                        report.string(),
+                    dir / "err.txt"),
+            0)
+      << test::ReadBytes(dir / "err.txt");
+  const YAML::Node y = YAML::LoadFile(report.string());
+  EXPECT_EQ(y["alignment"].as<std::string>(), "kabsch on 4 camera centres");
+  ASSERT_EQ(y["cameras"].size(), 4u);
+  EXPECT_EQ(y["cameras"][1]["name"].as<std::string>(), truth.cameras[1].name);
+  EXPECT_NEAR(y["cameras"][1]["focal_percent"][0].as<double>(), 0.2, 1e-9);
+  EXPECT_NEAR(y["max"]["focal_percent"].as<double>(), 0.2, 1e-9);
+  EXPECT_LT(y["max"]["centre_mm"].as<double>(), 1e-6);
+  // A missing file is an error naming it, and no report is written.
+  const fs::path none = dir / "none.yaml";
+  EXPECT_NE(RunTool("compare " + (dir / "truth.yaml").string() + " " + (dir / "missing.yaml").string() +
+                        " --out " + none.string(),
+                    dir / "err2.txt"),
+            0);
+  EXPECT_NE(test::ReadBytes(dir / "err2.txt").find("missing.yaml"), std::string::npos) << test::ReadBytes(dir / "err2.txt");
+  EXPECT_FALSE(fs::exists(none));
+}
+
+}  // namespace
+}  // namespace legtrack::calib
