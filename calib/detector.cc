@@ -16,28 +16,43 @@ namespace {
 // Library pixel centres are at (0.5, 0.5); OpenCV's at (0, 0).
 constexpr double kLibraryToOpenCv = -0.5;
 
-double NormalCdf(double z) { return 0.5 * std::erfc(-z / std::sqrt(2.0)); }
-double NormalPdf(double z) { return std::exp(-0.5 * z * z) / std::sqrt(2.0 * M_PI); }
-// Antiderivatives of the normal CDF: psi1' = Phi, psi2' = psi1.
-double Psi1(double z) { return z * NormalCdf(z) + NormalPdf(z); }
-double Psi2(double z) { return 0.5 * ((z * z + 1) * NormalCdf(z) + z * NormalPdf(z)); }
-
 // The edge profile of a pixel-area-sampled, Gaussian-blurred step: the fraction of bright, at signed
 // distance x (pixels) of a pixel centre from a straight edge whose unit normal is (cos a, sin a).
 // The pixel square projects on the normal as the sum of two uniform variables of widths w1 = |cos a|
 // and w2 = |sin a|, so the profile is E[Phi((x + u + v) / sigma)] over u ~ U(+-w1/2), v ~ U(+-w2/2):
-// a closed form in the antiderivatives of Phi (w2 -> 0: a single box). `slope` = d profile / dx.
+// with psi1 = z Phi + phi and psi2 = ((z^2 + 1) Phi + z phi) / 2 (psi2' = psi1, psi1' = Phi),
+//   profile = sigma^2 / (w1 w2) sum_k s_k psi2(z_k),  d/dx = sigma / (w1 w2) sum_k s_k psi1(z_k),
+//   d/dsigma = sigma / (w1 w2) sum_k s_k Phi(z_k),  z_k = (x +- w1/2 +- w2/2) / sigma, s_k = +-1;
+// for w2 -> 0 a single box: sigma / w1 sum_k s_k psi1(z_k), d/dx = 1 / w1 sum_k s_k Phi(z_k),
+// d/dsigma = 1 / w1 sum_k s_k phi(z_k).
 struct EdgeProfile {
   double w1, w2;  // w1 >= w2 >= 0, w1 >= 1/sqrt(2)
-  double Value(double x, double sigma, double* slope) const {
+  double Value(double x, double sigma, double* slope, double* d_sigma) const {
     const double a = 0.5 * w1, b = 0.5 * w2;
-    if (w2 < 0.05) {
-      *slope = (NormalCdf((x + a) / sigma) - NormalCdf((x - a) / sigma)) / w1;
-      return sigma / w1 * (Psi1((x + a) / sigma) - Psi1((x - a) / sigma));
+    const bool single = w2 < 0.05;
+    const int n = single ? 2 : 4;
+    const double c[4] = {a + b, a - b, -a + b, -a - b};
+    const double sign[4] = {1, -1, -1, 1};
+    const double c1[2] = {a, -a}, sign1[2] = {1, -1};
+    double value = 0, dx = 0, ds = 0;
+    for (int k = 0; k < n; ++k) {
+      const double z = (x + (single ? c1[k] : c[k])) / sigma;
+      const double cdf = 0.5 * std::erfc(-z * M_SQRT1_2);
+      const double pdf = std::exp(-0.5 * z * z) * (0.5 * M_2_SQRTPI * M_SQRT1_2);
+      const double psi1 = z * cdf + pdf;
+      const double s = single ? sign1[k] : sign[k];
+      if (single) {
+        value += s * psi1, dx += s * cdf, ds += s * pdf;
+      } else {
+        value += s * 0.5 * ((z * z + 1) * cdf + z * pdf), dx += s * psi1, ds += s * cdf;
+      }
     }
-    const double z[4] = {(x + a + b) / sigma, (x + a - b) / sigma, (x - a + b) / sigma, (x - a - b) / sigma};
-    *slope = sigma / (w1 * w2) * (Psi1(z[0]) - Psi1(z[1]) - Psi1(z[2]) + Psi1(z[3]));
-    return sigma * sigma / (w1 * w2) * (Psi2(z[0]) - Psi2(z[1]) - Psi2(z[2]) + Psi2(z[3]));
+    if (single) {
+      *slope = dx / w1, *d_sigma = ds / w1;
+      return sigma / w1 * value;
+    }
+    *slope = sigma / (w1 * w2) * dx, *d_sigma = sigma / (w1 * w2) * ds;
+    return sigma * sigma / (w1 * w2) * value;
   }
 };
 
@@ -85,26 +100,24 @@ bool FitEdge(const GrayImage& image, const Eigen::Vector2d& a, const Eigen::Vect
     const double c = std::cos(q(0)), s = std::sin(q(0));
     const Eigen::Vector2d n(c * normal0.x() - s * normal0.y(), s * normal0.x() + c * normal0.y());
     const Eigen::Vector2d dn(-n.y(), n.x());
-    constexpr double kSigmaStep = 1e-4;
     double cost = 0;
-    if (jtj) jtj->setZero(), jtr->setZero();
+    jtj->setZero(), jtr->setZero();
     for (size_t i = 0; i < offsets.size(); ++i) {
       const double x = n.dot(offsets[i]) - q(1);
-      double slope, unused;
-      const double f = profile.Value(x, q(4), &slope);
+      double slope, d_sigma;
+      const double f = profile.Value(x, q(4), &slope, &d_sigma);
       const double r = q(2) + q(3) * f - values[i];
       cost += r * r;
-      if (!jtj) continue;
       Eigen::Matrix<double, 5, 1> g;
-      g << q(3) * slope * dn.dot(offsets[i]), -q(3) * slope, 1.0, f,
-          q(3) * (profile.Value(x, q(4) + kSigmaStep, &unused) - f) / kSigmaStep;
-      *jtj += g * g.transpose();
+      g << q(3) * slope * dn.dot(offsets[i]), -q(3) * slope, 1.0, f, q(3) * d_sigma;
+      jtj->selfadjointView<Eigen::Upper>().rankUpdate(g);
       *jtr += g * r;
     }
+    *jtj = jtj->selfadjointView<Eigen::Upper>();
     return cost;
   };
-  Eigen::Matrix<double, 5, 5> jtj;
-  Eigen::Matrix<double, 5, 1> jtr;
+  Eigen::Matrix<double, 5, 5> jtj, candidate_jtj;
+  Eigen::Matrix<double, 5, 1> jtr, candidate_jtr;
   double cost = cost_and_normal_equations(p, &jtj, &jtr);
   double lambda = 1e-3;
   bool converged = false;
@@ -114,11 +127,10 @@ bool FitEdge(const GrayImage& image, const Eigen::Vector2d& a, const Eigen::Vect
     const Eigen::Matrix<double, 5, 1> step = damped.ldlt().solve(-jtr);
     Eigen::Matrix<double, 5, 1> candidate = p + step;
     candidate(4) = std::clamp(candidate(4), kMinSigma, kMaxSigma);
-    const double candidate_cost = cost_and_normal_equations(candidate, nullptr, nullptr);
+    const double candidate_cost = cost_and_normal_equations(candidate, &candidate_jtj, &candidate_jtr);
     if (std::isfinite(candidate_cost) && candidate_cost < cost) {
-      converged = std::abs(step(1)) < 1e-5 && std::abs(step(0)) < 1e-7;
-      p = candidate;
-      cost = cost_and_normal_equations(p, &jtj, &jtr);
+      converged = std::abs(step(1)) < 1e-4 && std::abs(step(0)) < 1e-6;
+      p = candidate, cost = candidate_cost, jtj = candidate_jtj, jtr = candidate_jtr;
       lambda = std::max(1e-7, 0.3 * lambda);
     } else {
       lambda *= 10;

@@ -20,15 +20,21 @@ function(legtrack_add_executable name)
   target_link_libraries(${name} PRIVATE ${ARG_DEPS})
 endfunction()
 
+# LABEL (optional): a ctest label for every test case of the executable, e.g. `heavy` (tests that
+# take minutes under the sanitizers; `make test-asan` leaves them out, `make test` runs them).
 function(legtrack_add_test name)
-  cmake_parse_arguments(ARG "" "" "SOURCES;DEPS" ${ARGN})
+  cmake_parse_arguments(ARG "" "LABEL" "SOURCES;DEPS" ${ARGN})
   add_executable(${name} ${ARG_SOURCES})
   target_link_libraries(${name} PRIVATE ${ARG_DEPS} GTest::gtest_main GTest::gmock)
   set_target_properties(${name} PROPERTIES RUNTIME_OUTPUT_DIRECTORY "${CMAKE_BINARY_DIR}/tests")
+  set(label_property "")
+  if(ARG_LABEL)
+    set(label_property LABELS ${ARG_LABEL})
+  endif()
   gtest_discover_tests(${name}
     WORKING_DIRECTORY "${CMAKE_BINARY_DIR}"
     # One variable only: gtest_discover_tests splits a ';' list of variables. The data folder needs
     # none: core/data_dir.cc has LEGTRACK_DATA_DIR compiled in (LEGTRACK_DATA, if set, still wins).
-    PROPERTIES ENVIRONMENT "LEGTRACK_BIN=${CMAKE_BINARY_DIR}/bin"
+    PROPERTIES ENVIRONMENT "LEGTRACK_BIN=${CMAKE_BINARY_DIR}/bin" ${label_property}
     DISCOVERY_TIMEOUT 60)
 endfunction()

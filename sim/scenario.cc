@@ -240,6 +240,8 @@ std::string ScenarioOptions::Validate() const {
   if (calibration.tags_per_face < 1) return Bad("calibration.tags_per_face", calibration.tags_per_face, "must be >= 1");
   if (!(calibration.face_dpi > 0 && calibration.face_dpi <= 1200))
     return Bad("calibration.face_dpi", calibration.face_dpi, "must be in (0, 1200]");
+  if (calibration.samples_per_axis < 1 || calibration.samples_per_axis > 16)
+    return Bad("calibration.samples_per_axis", calibration.samples_per_axis, "must be in [1, 16]");
   return "";
 }
 
@@ -553,6 +555,7 @@ ScenarioOptions ParseScenario(const std::string& text, const std::string& name, 
     Read(m, "edge_length", &s.calibration.edge_length);
     Read(m, "tags_per_face", &s.calibration.tags_per_face);
     Read(m, "face_dpi", &s.calibration.face_dpi);
+    Read(m, "samples_per_axis", &s.calibration.samples_per_axis);
     m.Finish();
   }
   if (root.Has("outputs")) {
@@ -785,6 +788,7 @@ std::string ScenarioToYaml(const ScenarioOptions& s) {
   Put(out, "edge_length", s.calibration.edge_length);
   PutInt(out, "tags_per_face", s.calibration.tags_per_face);
   Put(out, "face_dpi", s.calibration.face_dpi);
+  PutInt(out, "samples_per_axis", s.calibration.samples_per_axis);
   out << YAML::EndMap;
   out << YAML::Key << "outputs" << YAML::Value << YAML::BeginMap;
   PutBool(out, "images", s.outputs.images);

@@ -47,7 +47,7 @@
 //   markers: {frame_rate: 120, static_duration: 2, soft_tissue_sd: 0.002, soft_tissue_gain_sd: 0.005,
 //             noise_sd: 0.0005}
 //   scan: {num_points: 40000, noise_sd: 0.001}
-//   calibration: {num_views: 8, edge_length: 0.5, tags_per_face: 2, face_dpi: 100}
+//   calibration: {num_views: 8, edge_length: 0.5, tags_per_face: 2, face_dpi: 100, samples_per_axis: 4}
 //   outputs: {images: true, truth_buffers: true, markers: true, scan: true, calibration: true,
 //             preview: true}
 //
@@ -198,6 +198,11 @@ struct CalibrationViewOptions {
   int tags_per_face = 2;
   // Resolution of the printed face images written beside the cube YAML, dots per inch, > 0.
   double face_dpi = 100.0;
+  // Sub-samples per pixel axis of the cube views (render/textured_scene.h, N x N per pixel), in
+  // [1, 16]. The renderer integrates the print exactly over every sub-sample's footprint, so the
+  // tags' edges are exact at any N; N only anti-aliases the cube's outline against the lab and the
+  // floor. The ray table costs 32 + 8 N^2 bytes and one undistortion per sub-sample per pixel.
+  int samples_per_axis = 4;
 };
 
 struct OutputOptions {

@@ -424,13 +424,14 @@ void WriteSessionFiles(const SessionScene& scene, const std::filesystem::path& d
         num_cameras, scene.num_threads(), [] { return 0; },
         [&](int c, int&) {
           const Camera& camera = rig.cameras[c];
-          const render::CameraRayTable rays(camera, render::kDefaultSamplesPerAxis);
+          const render::CameraRayTable rays(camera, s.calibration.samples_per_axis);
           for (size_t k = 0; k < poses.size(); ++k) {
             render::TexturedScene cube_scene;
             cube_scene.quads = CubeQuads(target, poses[k], 20 * s.calibration.tags_per_face, s.calibration.edge_length);
             cube_scene.floor.checker_dark = 95;
             cube_scene.floor.checker_light = 140;
             render::TexturedRenderOptions options;
+            options.samples_per_axis = s.calibration.samples_per_axis;
             options.noise_sigma = s.disturbances.sensor_noise.sigma;
             options.random_seed = DeriveSeed(s.random_seed, camera.name, static_cast<std::int64_t>(k), kStreamCube + 1);
             char name[32];

@@ -35,3 +35,11 @@ legtrack_add_test(rig_compare_test
   DEPS legtrack::calib legtrack::sim yaml-cpp
 )
 add_dependencies(rig_compare_test legtrack-calibrate)
+
+# Issue 5's first "must show" from rendered images: sim's cube views -> detection -> calibration
+# (links imgcodecs: the views are PNG files). Slow under the sanitizers: label `heavy` (Makefile).
+legtrack_add_test(cube_end_to_end_test
+  SOURCES cube_end_to_end_test.cc
+  DEPS legtrack::calib legtrack::sim legtrack::render_io yaml-cpp
+  LABEL heavy
+)

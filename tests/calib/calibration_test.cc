@@ -9,11 +9,11 @@
 #include <gtest/gtest.h>
 
 #include <Eigen/Geometry>
-#include <Eigen/SVD>
 
 #include <cmath>
 #include <cstdio>
 
+#include "calib/rig_compare.h"
 #include "calib/synthetic_detections.h"
 #include "calib/target_generator.h"
 #include "core/error.h"
@@ -67,8 +67,8 @@ CalibrationState TruthState(const Scene& s) {
   return state;
 }
 
-// Errors of a calibrated rig against the truth after the rigid alignment (Kabsch on the camera
-// centres) of the calibrated world to the true one. Maxima over the cameras.
+// Errors of a calibrated rig against the truth after the rigid alignment of calib/rig_compare.h
+// (Kabsch on the camera centres). Maxima over the cameras.
 struct RigErrors {
   double focal_rel = 0;     // |f - f_true| / f_true, fx and fy
   double principal_px = 0;  // |c - c_true|
@@ -83,30 +83,13 @@ struct RigErrors {
 };
 
 RigErrors Compare(const std::vector<Camera>& est, const std::vector<Camera>& truth) {
-  const int n = static_cast<int>(est.size());
-  Eigen::Matrix3Xd a(3, n), b(3, n);
-  for (int c = 0; c < n; ++c) {
-    a.col(c) = est[c].CentreInWorld();
-    b.col(c) = truth[c].CentreInWorld();
-  }
-  const Eigen::Vector3d ma = a.rowwise().mean(), mb = b.rowwise().mean();
-  const Eigen::Matrix3d h = (a.colwise() - ma) * (b.colwise() - mb).transpose();
-  Eigen::JacobiSVD<Eigen::Matrix3d> svd(h, Eigen::ComputeFullU | Eigen::ComputeFullV);
-  Eigen::Matrix3d d = Eigen::Matrix3d::Identity();
-  d(2, 2) = (svd.matrixV() * svd.matrixU().transpose()).determinant() > 0 ? 1 : -1;
-  const Eigen::Matrix3d r = svd.matrixV() * d * svd.matrixU().transpose();  // true_from_est
-  const Eigen::Vector3d t = mb - r * ma;
-  RigErrors e;
-  for (int c = 0; c < n; ++c) {
-    EXPECT_EQ(est[c].name, truth[c].name);
-    e.focal_rel = std::max({e.focal_rel, std::abs(est[c].fx / truth[c].fx - 1), std::abs(est[c].fy / truth[c].fy - 1)});
-    e.principal_px = std::max(e.principal_px, Eigen::Vector2d(est[c].cx - truth[c].cx, est[c].cy - truth[c].cy).norm());
-    e.centre_mm = std::max(e.centre_mm, 1000 * (r * a.col(c) + t - b.col(c)).norm());
-    // cam_from_true = cam_from_est * est_from_true; rotation part R_est r^T.
-    const Eigen::Matrix3d dr = est[c].cam_from_world.rotation * r.transpose() * truth[c].cam_from_world.rotation.transpose();
-    e.rotation_deg = std::max(e.rotation_deg, LogSO3(dr).norm() * 180 / M_PI);
-  }
-  return e;
+  Rig a, b;
+  a.cameras = est;
+  b.cameras = truth;
+  const RigComparison c = CompareRigs(b, a);
+  EXPECT_EQ(c.cameras.size(), truth.size());
+  EXPECT_TRUE(c.only_in_reference.empty() && c.only_in_estimate.empty());
+  return {c.max_focal_rel, c.max_principal_px, c.max_centre_mm, c.max_rotation_deg};
 }
 
 TEST(Calibration, SyntheticCubeMatchesTheNoiseLimitedOptimumAndBeatsOpenCv) {
