@@ -69,6 +69,9 @@ int Run(int argc, char** argv) {
   app.add_flag("--no-covariance", no_covariance, "Skip the parameter standard deviations");
   app.add_option("--decimation", calib_detection.detector.decimation, "Detection: quad search decimation")
       ->capture_default_str();
+  std::string calib_refinement = "none";
+  app.add_option("--refinement", calib_refinement, "Detection: corner refinement, none | edgelines")
+      ->capture_default_str();
   bool quiet = false;
   app.add_flag("--quiet", quiet, "Only warnings and errors");
   app.set_version_flag("--version", VersionString());
@@ -191,6 +194,9 @@ int Run(int argc, char** argv) {
       ThrowInputError("command line", "the calibration needs --target, --out and --images or --detections",
                       "legtrack-calibrate --target T.yaml --images DIR --out rig.yaml (or a subcommand: "
                       "make-target, detect, compare; see --help)");
+    }
+    if (!StringToCornerRefinement(calib_refinement, &calib_detection.detector.refinement)) {
+      ThrowInputError("--refinement", "unknown refinement '" + calib_refinement + "'", "Use none or edgelines");
     }
     calib.compute_covariance = !no_covariance;
     calib.intrinsics.estimate_tangential = !fix_tangential;
