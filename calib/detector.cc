@@ -176,6 +176,12 @@ void RefineByEdgeLines(const GrayImage& image, int width_at_border, double searc
 
 }  // namespace
 
+namespace internal {
+double EdgeProfileValue(double x, double sigma, double w1, double w2, double* slope, double* d_sigma) {
+  return EdgeProfile{w1, w2}.Value(x, sigma, slope, d_sigma);
+}
+}  // namespace internal
+
 std::string CornerRefinementToString(CornerRefinement refinement) {
   return refinement == CornerRefinement::kNone ? "none" : "edgelines";
 }

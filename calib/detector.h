@@ -99,4 +99,12 @@ class TagDetector {
   std::unique_ptr<Impl> impl_;
 };
 
+namespace internal {
+// The edge model of CornerRefinement::kEdgeLines (exposed for its tests): the bright fraction of a
+// pixel whose centre is at signed distance x from a straight step edge, the pixel square projecting on
+// the edge normal as two boxes of widths w1 >= w2 (|cos|, |sin| of the normal's angle), blurred by a
+// Gaussian of standard deviation sigma (pixels, > 0). *slope = d/dx, *d_sigma = d/dsigma.
+double EdgeProfileValue(double x, double sigma, double w1, double w2, double* slope, double* d_sigma);
+}  // namespace internal
+
 }  // namespace legtrack::calib

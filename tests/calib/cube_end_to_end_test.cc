@@ -147,6 +147,8 @@ TEST(CubeEndToEnd, RenderedViewsCalibrateToTheNoiseLimitedOptimumAndBeatOpenCv) 
   EXPECT_LT(e_ours.max_focal_rel, 0.5 * e_cv.max_focal_rel);
   EXPECT_LT(e_ours.max_centre_mm, 0.5 * e_cv.max_centre_mm);
   EXPECT_EQ(ours.rig.world.kind, WorldFrameKind::kFloor);
+  // The 200 images take ~140 MB: kept only when something failed.
+  if (!HasFailure()) fs::remove_all(dir.parent_path());
 }
 
 }  // namespace

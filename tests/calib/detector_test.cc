@@ -122,6 +122,43 @@ TEST(TagDetector, EdgeLineRefinementDoesNotMakeCornersWorse) {
               << " px with edge-line refinement; bias " << b.mean.norm() << " px\n";
     EXPECT_LE(b.rms, a.rms * 1.05 + 0.005);
     EXPECT_LT(b.mean.norm(), 0.1);
+    // The pixel-area + Gaussian edge model fits these sharp renders: measured 0.0033 px rms.
+    EXPECT_LT(b.rms, 0.02);
+  }
+}
+
+// The edge model against brute force (the mean of a Gaussian-blurred step over a fine grid of the
+// pixel square) and its derivatives against central differences.
+TEST(TagDetector, EdgeModelIsThePixelAveragedBlurredStepAndItsDerivativesMatchDifferences) {
+  for (double angle : {0.0, 0.3, M_PI / 4}) {
+    const double w1 = std::max(std::abs(std::cos(angle)), std::abs(std::sin(angle)));
+    const double w2 = std::min(std::abs(std::cos(angle)), std::abs(std::sin(angle)));
+    for (double sigma : {0.05, 0.3, 1.2}) {
+      for (double x : {-1.3, -0.4, 0.0, 0.17, 0.6, 2.0}) {
+        double slope, d_sigma;
+        const double value = internal::EdgeProfileValue(x, sigma, w1, w2, &slope, &d_sigma);
+        constexpr int kGrid = 400;
+        double brute = 0;
+        for (int j = 0; j < kGrid; ++j) {
+          for (int i = 0; i < kGrid; ++i) {
+            const double u = (i + 0.5) / kGrid - 0.5, v = (j + 0.5) / kGrid - 0.5;
+            const double z = (x + u * std::cos(angle) + v * std::sin(angle)) / sigma;
+            brute += 0.5 * std::erfc(-z / std::sqrt(2.0));
+          }
+        }
+        brute /= kGrid * kGrid;
+        // The single-box shortcut below w2 = 0.05 and the grid's own error at sigma = 0.05.
+        EXPECT_NEAR(value, brute, 2e-3) << angle << " " << sigma << " " << x;
+        constexpr double h = 1e-6;
+        double unused_a, unused_b;
+        const double dx = (internal::EdgeProfileValue(x + h, sigma, w1, w2, &unused_a, &unused_b) -
+                           internal::EdgeProfileValue(x - h, sigma, w1, w2, &unused_a, &unused_b)) / (2 * h);
+        const double ds = (internal::EdgeProfileValue(x, sigma + h, w1, w2, &unused_a, &unused_b) -
+                           internal::EdgeProfileValue(x, sigma - h, w1, w2, &unused_a, &unused_b)) / (2 * h);
+        EXPECT_NEAR(slope, dx, 1e-6 * std::max(1.0, std::abs(dx))) << angle << " " << sigma << " " << x;
+        EXPECT_NEAR(d_sigma, ds, 1e-6 * std::max(1.0, std::abs(ds))) << angle << " " << sigma << " " << x;
+      }
+    }
   }
 }
 
