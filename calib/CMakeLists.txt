@@ -10,6 +10,7 @@ legtrack_add_library(calib
     image_io.cc
     point_detector.cc
     point_target.cc
+    rig_compare.cc
     synthetic_detections.cc
     synthetic_view.cc
     tag_family.cc

@@ -30,3 +30,18 @@ legtrack_add_test(calibration_io_test
   DEPS legtrack::calib legtrack::sim
 )
 add_dependencies(calibration_io_test legtrack-calibrate)
+
+# Rig comparison (library and the executable's compare subcommand).
+legtrack_add_test(rig_compare_test
+  SOURCES rig_compare_test.cc
+  DEPS legtrack::calib legtrack::sim yaml-cpp
+)
+add_dependencies(rig_compare_test legtrack-calibrate)
+
+# Issue 5's first "must show" from rendered images: sim's cube views -> detection -> calibration
+# (links imgcodecs: the views are PNG files). Slow under the sanitizers: label `heavy` (Makefile).
+legtrack_add_test(cube_end_to_end_test
+  SOURCES cube_end_to_end_test.cc
+  DEPS legtrack::calib legtrack::sim legtrack::render_io yaml-cpp
+  LABEL heavy
+)
