@@ -28,7 +28,6 @@ legtrack_add_library(capture
   SOURCES
     c3d.cc
     convert.cc
-    file_bytes.cc
     functional_joint.cc
     inverse_kinematics.cc
     marker_filter.cc

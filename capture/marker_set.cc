@@ -8,6 +8,7 @@
 
 #include "core/atomic_file.h"
 #include "core/error.h"
+#include "core/text.h"
 #include "core/yaml_io.h"
 
 namespace legtrack {
@@ -22,11 +23,6 @@ namespace {
 
 constexpr const char* kFormat = "legtrack_marker_set";
 constexpr int kVersion = 1;
-
-std::string Lower(std::string s) {
-  for (char& c : s) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
-  return s;
-}
 
 std::string Join(const std::vector<std::string>& names, const std::string& separator = ", ") {
   std::string out;

@@ -13,7 +13,7 @@
 #include <set>
 #include <sstream>
 
-#include "capture/file_bytes.h"
+#include "core/atomic_file.h"
 #include "capture/marker_set.h"
 #include "core/error.h"
 #include "core/joints.h"
@@ -74,7 +74,7 @@ Matrix3d AxisAngle(const Vector3d& unit_axis, double angle) {
 class Document {
  public:
   Document(const std::filesystem::path& path) : file_(path.string()) {
-    text_ = capture_internal::ReadFileBytes(path);
+    text_ = ReadFileToString(path);
     for (size_t i = 0; i < text_.size(); ++i) {
       if (text_[i] == '\n') line_starts_.push_back(i + 1);
     }
