@@ -8,7 +8,8 @@
 #   5. a printable AprilTag calibration cube (legtrack-calibrate make-target),
 #   6. a synthetic lab session (legtrack-simulate, pipelines/demo_session.yaml): four cameras, walking,
 #      25% pixel noise, cube calibration views, marker trials, ground truth,
-#   7. the session's cameras calibrated from its cube views (legtrack-calibrate),
+#   7. the session's cameras calibrated from its cube views (legtrack-calibrate) and compared with
+#      the true rig (legtrack-calibrate compare),
 #   8. the session's marker trials converted to joint angles and a prior (legtrack-convert).
 # Until the tracking and pipeline stages land, this is what `make demo` runs.
 # Usage: scripts/demo.sh [BIN_DIR] [OUT_DIR]
@@ -57,7 +58,11 @@ here=$(cd "$(dirname "$0")/.." && pwd)
 
 step "calibrate the session's cameras from its cube views"
 "$bin/legtrack-calibrate" --target "$work/session/calibration/cube.yaml" --images "$work/session/calibration" \
-  --out "$work/calibration/rig.yaml"
+  --decimation 1 --refinement edgelines --out "$work/calibration/rig.yaml"
+
+step "compare the calibrated rig with the session's true rig"
+"$bin/legtrack-calibrate" compare "$work/session/rig.yaml" "$work/calibration/rig.yaml" \
+  --out "$work/calibration/compare.yaml"
 
 step "convert the session's marker trials to joint angles and a prior"
 "$bin/legtrack-convert" --out "$work/convert" --static "$work/session/markers/static.trc" \
@@ -65,4 +70,4 @@ step "convert the session's marker trials to joint angles and a prior"
 
 step "done: results in $out"
 echo "  pictures: $out/walking/poses.png $out/jumping_jack/poses.png $out/session/preview.png"
-echo "  calibration: $out/calibration/rig.yaml (truth: $out/session/rig.yaml)"
+echo "  calibration: $out/calibration/rig.yaml (truth: $out/session/rig.yaml, comparison: $out/calibration/compare.yaml)"
