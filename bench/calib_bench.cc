@@ -1,5 +1,6 @@
 // Detection speed: images per second at 1280x1024 on a synthetic view of the reference cube
-// (0.5 m edge, 2x2 tag36h11 per face, three faces visible, ~1.6 m away), decimation 1 and 2.
+// (0.5 m edge, 2x2 tag36h11 per face, three faces visible, ~1.6 m away), decimation 1 and 2, without
+// and with the edge-line corner refinement (second argument 0 / 1).
 #include <benchmark/benchmark.h>
 
 #include <Eigen/Geometry>
@@ -31,6 +32,7 @@ const GrayImage& CubeView() {
 void BM_DetectCube1280x1024(benchmark::State& state) {
   DetectorOptions options;
   options.decimation = static_cast<double>(state.range(0));
+  options.refinement = state.range(1) ? CornerRefinement::kEdgeLines : CornerRefinement::kNone;
   TagDetector detector(TagFamily::kTag36h11, options);
   const GrayImage& image = CubeView();
   size_t tags = 0;
@@ -42,7 +44,7 @@ void BM_DetectCube1280x1024(benchmark::State& state) {
   state.counters["images_per_s"] = benchmark::Counter(static_cast<double>(state.iterations()), benchmark::Counter::kIsRate);
   state.counters["tags"] = static_cast<double>(tags);
 }
-BENCHMARK(BM_DetectCube1280x1024)->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK(BM_DetectCube1280x1024)->ArgsProduct({{1, 2}, {0, 1}})->Unit(benchmark::kMillisecond)->UseRealTime();
 
 }  // namespace
 
