@@ -26,6 +26,7 @@ constexpr double kLibraryToOpenCv = -0.5;
 // for w2 -> 0 a single box: sigma / w1 sum_k s_k psi1(z_k), d/dx = 1 / w1 sum_k s_k Phi(z_k),
 // d/dsigma = 1 / w1 sum_k s_k phi(z_k).
 struct EdgeProfile {
+  static constexpr double kSaturated = 9.0;
   double w1, w2;  // w1 >= w2 >= 0, w1 >= 1/sqrt(2)
   double Value(double x, double sigma, double* slope, double* d_sigma) const {
     const double a = 0.5 * w1, b = 0.5 * w2;
@@ -35,10 +36,17 @@ struct EdgeProfile {
     const double sign[4] = {1, -1, -1, 1};
     const double c1[2] = {a, -a}, sign1[2] = {1, -1};
     double value = 0, dx = 0, ds = 0;
+    const double inverse_sigma = 1.0 / sigma;
     for (int k = 0; k < n; ++k) {
-      const double z = (x + (single ? c1[k] : c[k])) / sigma;
-      const double cdf = 0.5 * std::erfc(-z * M_SQRT1_2);
-      const double pdf = std::exp(-0.5 * z * z) * (0.5 * M_2_SQRTPI * M_SQRT1_2);
+      const double z = (x + (single ? c1[k] : c[k])) * inverse_sigma;
+      // Beyond |z| = kSaturated the Gaussian's tails are below 1e-18: Phi is 0 or 1 and phi 0 to
+      // rounding, so the transcendental functions (most of the fit's time) are skipped.
+      if (z < -kSaturated) continue;  // every term is 0
+      double cdf = 1, pdf = 0;
+      if (z < kSaturated) {
+        cdf = 0.5 * std::erfc(-z * M_SQRT1_2);
+        pdf = std::exp(-0.5 * z * z) * (0.5 * M_2_SQRTPI * M_SQRT1_2);
+      }
       const double psi1 = z * cdf + pdf;
       const double s = single ? sign1[k] : sign[k];
       if (single) {
@@ -108,10 +116,12 @@ bool FitEdge(const GrayImage& image, const Eigen::Vector2d& a, const Eigen::Vect
       const double f = profile.Value(x, q(4), &slope, &d_sigma);
       const double r = q(2) + q(3) * f - values[i];
       cost += r * r;
-      Eigen::Matrix<double, 5, 1> g;
-      g << q(3) * slope * dn.dot(offsets[i]), -q(3) * slope, 1.0, f, q(3) * d_sigma;
-      jtj->selfadjointView<Eigen::Upper>().rankUpdate(g);
-      *jtr += g * r;
+      const double g[5] = {q(3) * slope * dn.dot(offsets[i]), -q(3) * slope, 1.0, f, q(3) * d_sigma};
+      // Upper triangle only, written out (Eigen's rank update of a 5x5 costs more than the model).
+      for (int row = 0; row < 5; ++row) {
+        for (int col = row; col < 5; ++col) (*jtj)(row, col) += g[row] * g[col];
+        (*jtr)(row) += g[row] * r;
+      }
     }
     *jtj = jtj->selfadjointView<Eigen::Upper>();
     return cost;
