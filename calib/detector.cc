@@ -28,6 +28,8 @@ constexpr double kLibraryToOpenCv = -0.5;
 struct EdgeProfile {
   static constexpr double kSaturated = 9.0;
   double w1, w2;  // w1 >= w2 >= 0, w1 >= 1/sqrt(2)
+  // |x| from which Value is 0 or 1 and its derivatives 0 (to rounding) for this sigma.
+  double SaturatedDistance(double sigma) const { return 0.5 * (w1 + w2) + kSaturated * sigma; }
   double Value(double x, double sigma, double* slope, double* d_sigma) const {
     const double a = 0.5 * w1, b = 0.5 * w2;
     const bool single = w2 < 0.05;
@@ -83,8 +85,21 @@ bool FitEdge(const GrayImage& image, const Eigen::Vector2d& a, const Eigen::Vect
   std::vector<double> values;
   double dark = 0, bright = 0;
   int num_dark = 0, num_bright = 0;
+  // The columns of row y inside the slab |(p - origin) . u| <= h, widened by a pixel (the exact test
+  // below decides): scanning only those instead of the edge's bounding square.
+  auto narrow = [&](double dy, const Eigen::Vector2d& u, double h, int* from, int* to) {
+    if (std::abs(u.x()) < 1e-9) return;
+    const double l = (-h - dy * u.y()) / u.x(), r = (h - dy * u.y()) / u.x();
+    *from = std::max(*from, static_cast<int>(std::floor(origin.x() + std::min(l, r))) - 1);
+    *to = std::min(*to, static_cast<int>(std::ceil(origin.x() + std::max(l, r))) + 1);
+  };
+  offsets.reserve(static_cast<size_t>(2 * (0.7 * length + 2) * (range + 2)));
+  values.reserve(offsets.capacity());
   for (int y = y0; y <= y1; ++y) {
-    for (int x = x0; x <= x1; ++x) {
+    int from = x0, to = x1;
+    narrow(y - origin.y(), along0, 0.35 * length, &from, &to);
+    narrow(y - origin.y(), normal0, range, &from, &to);
+    for (int x = from; x <= to; ++x) {
       const Eigen::Vector2d q = Eigen::Vector2d(x, y) - origin;
       const double t = q.dot(along0), s = q.dot(normal0);
       if (std::abs(t) > 0.35 * length || std::abs(s) > range) continue;
@@ -108,10 +123,21 @@ bool FitEdge(const GrayImage& image, const Eigen::Vector2d& a, const Eigen::Vect
     const double c = std::cos(q(0)), s = std::sin(q(0));
     const Eigen::Vector2d n(c * normal0.x() - s * normal0.y(), s * normal0.x() + c * normal0.y());
     const Eigen::Vector2d dn(-n.y(), n.x());
+    // Pixels beyond this distance are flat to rounding (every profile term saturated).
+    const double saturated_distance = profile.SaturatedDistance(q(4));
     double cost = 0;
     jtj->setZero(), jtr->setZero();
     for (size_t i = 0; i < offsets.size(); ++i) {
       const double x = n.dot(offsets[i]) - q(1);
+      if (std::abs(x) >= saturated_distance) {
+        // Flat dark or bright, gradient only in dark and contrast (the general path to rounding).
+        const double f = x > 0 ? 1.0 : 0.0;
+        const double r = q(2) + q(3) * f - values[i];
+        cost += r * r;
+        (*jtj)(2, 2) += 1, (*jtj)(2, 3) += f, (*jtj)(3, 3) += f;
+        (*jtr)(2) += r, (*jtr)(3) += f * r;
+        continue;
+      }
       double slope, d_sigma;
       const double f = profile.Value(x, q(4), &slope, &d_sigma);
       const double r = q(2) + q(3) * f - values[i];
