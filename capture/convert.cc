@@ -262,8 +262,9 @@ ConvertSummary RunConvert(const std::vector<ConvertTrial>& trials, const Convert
     csv.Commit();
     if (!motion.poses.empty()) WriteMotionMot(options.out_dir / (stem + ".mot"), motion, stem);
     if (c.scaling) {
-      // One model per static trial, except when the hip centres come from each trial (functional).
-      const bool per_trial = c.input.static_trial.empty() || options.scaling.hip_centre == HipCentreMethod::kFunctional;
+      // One model per static trial, except when the hip centres or knee axes come from each trial (functional).
+      const bool per_trial = c.input.static_trial.empty() || options.scaling.hip_centre == HipCentreMethod::kFunctional ||
+                             options.scaling.knee_axis_from_motion;
       const std::string model_stem = per_trial ? stem : Stem(c.input.static_trial);
       if (models_written.insert(model_stem).second) {
         WriteLegModel(options.out_dir / (model_stem + "_model.yaml"), c.scaling->model);

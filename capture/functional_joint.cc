@@ -1,7 +1,10 @@
 #include "capture/functional_joint.h"
 
+#include <Eigen/Eigenvalues>
+#include <Eigen/Geometry>
 #include <Eigen/LU>
 #include <Eigen/SVD>
+#include <algorithm>
 #include <cmath>
 #include <iomanip>
 #include <limits>
@@ -77,6 +80,76 @@ std::vector<Eigen::Vector3d> Positions(const MarkerRecording& rec, int frame, co
 }
 
 }  // namespace
+
+std::string FunctionalHingeAxis::BriefReport() const {
+  std::ostringstream s;
+  s.setf(std::ios::fixed);
+  s.precision(1);
+  s << "hinge axis over " << num_frames << " frames: residual RMS " << rms_residual * 180.0 / M_PI << " deg, rotation range "
+    << rotation_range * 180.0 / M_PI << " deg";
+  return s.str();
+}
+
+FunctionalHingeAxis EstimateFunctionalHingeAxis(const MarkerRecording& recording, const std::vector<int>& markers_a,
+                                                const std::vector<int>& markers_b, double min_rotation_range,
+                                                const FunctionalJointOptions& options) {
+  options.Validate();
+  LEGTRACK_CHECK(min_rotation_range > 0) << "min_rotation_range";
+  const std::string source = recording.source().string();
+  for (const std::vector<int>* cluster : {&markers_a, &markers_b}) {
+    LEGTRACK_CHECK(cluster->size() >= 3) << "a hinge-axis cluster needs 3 markers";
+    for (int m : *cluster) LEGTRACK_CHECK(m >= 0 && m < recording.NumMarkers()) << "marker column " << m;
+  }
+  FunctionalHingeAxis out;
+  out.reference_frame_a = ReferenceFrame(recording, markers_a);
+  out.reference_frame_b = ReferenceFrame(recording, markers_b);
+  if (out.reference_frame_a < 0 || out.reference_frame_b < 0) {
+    ThrowInputError(source, "no frame shows every marker of a cluster for the functional hinge axis",
+                    "Use a trial in which each segment's markers are all visible at least once");
+  }
+  const std::vector<Eigen::Vector3d> ref_a = Positions(recording, out.reference_frame_a, markers_a);
+  const std::vector<Eigen::Vector3d> ref_b = Positions(recording, out.reference_frame_b, markers_b);
+  std::vector<std::pair<Eigen::Matrix3d, Eigen::Matrix3d>> rotations;  // (R_a, R_b) per usable frame
+  for (int f = 0; f < recording.NumFrames(); ++f) {
+    Eigen::Matrix3d Ra, Rb;
+    Eigen::Vector3d ta, tb;
+    if (!FitRigidTransform(ref_a, Positions(recording, f, markers_a), &Ra, &ta)) continue;
+    if (!FitRigidTransform(ref_b, Positions(recording, f, markers_b), &Rb, &tb)) continue;
+    rotations.emplace_back(Ra, Rb);
+  }
+  out.num_frames = static_cast<int>(rotations.size());
+  if (out.num_frames < options.min_frames) {
+    ThrowInputError(source, "only " + std::to_string(out.num_frames) + " frames show 3 markers of both segments; the functional hinge axis needs " +
+                                std::to_string(options.min_frames));
+  }
+  // B's rotation relative to A, from the first usable frame: its largest angle is the range.
+  const Eigen::Matrix3d rel0 = rotations.front().first.transpose() * rotations.front().second;
+  Eigen::Matrix<double, 6, 6> normal = Eigen::Matrix<double, 6, 6>::Zero();
+  for (const auto& [Ra, Rb] : rotations) {
+    Eigen::Matrix<double, 3, 6> row;
+    row << Ra, -Rb;
+    normal += row.transpose() * row;
+    const Eigen::Matrix3d rel = Ra.transpose() * Rb;
+    out.rotation_range = std::max(out.rotation_range, Eigen::AngleAxisd(rel0.transpose() * rel).angle());
+  }
+  if (!(out.rotation_range >= min_rotation_range)) {
+    ThrowInputError(source, "the motion does not determine the functional hinge axis (rotation range " +
+                                FormatDouble(out.rotation_range * 180.0 / M_PI) + " deg, below " +
+                                FormatDouble(min_rotation_range * 180.0 / M_PI) + " deg)",
+                    "Use a trial in which the joint flexes through a larger range");
+  }
+  const Eigen::SelfAdjointEigenSolver<Eigen::Matrix<double, 6, 6>> eig(normal);
+  const Eigen::Matrix<double, 6, 1> x = eig.eigenvectors().col(0);  // smallest eigenvalue
+  out.axis_in_a_reference = x.head<3>().normalized();
+  out.axis_in_b_reference = x.tail<3>().normalized();
+  double sum_sq = 0;
+  for (const auto& [Ra, Rb] : rotations) {
+    const double c = std::clamp((Ra * out.axis_in_a_reference).dot(Rb * out.axis_in_b_reference), -1.0, 1.0);
+    sum_sq += std::pow(std::acos(c), 2);
+  }
+  out.rms_residual = std::sqrt(sum_sq / rotations.size());
+  return out;
+}
 
 FunctionalJointCentre EstimateFunctionalJointCentre(const MarkerRecording& recording, const std::vector<int>& markers_a,
                                                     const std::vector<int>& markers_b,

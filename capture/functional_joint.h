@@ -14,6 +14,14 @@
 // singular value of the 3F x 6 system relative to the largest measures that (`conditioning`), and
 // below `min_conditioning` the result is an InputError (a hinge-like or too small motion).
 //
+// Functional hinge axes (EstimateFunctionalHingeAxis) by the rotational counterpart of SCoRE: a hinge's
+// axis is one direction fixed in both clusters, n_a in A's reference and n_b in B's, with
+//   R_a(f) n_a = R_b(f) n_b   for every frame f,
+// the homogeneous 3F x 6 system [R_a(f) -R_b(f)] [n_a; n_b] = 0, solved by its smallest right singular
+// vector (the symmetrical axis estimation of Ehrig, Taylor, Duda, Heller, "A survey of formal methods
+// for determining functional joint axes", J Biomech 40:2150-2157, 2007, in its rotation-only form).
+// Frames far from the reference pose weigh most: ||(R - I) n|| grows with the rotation angle.
+//
 // Units: metres, radians. Frames: the recording's world.
 #pragma once
 
@@ -57,6 +65,30 @@ struct FunctionalJointCentre {
 FunctionalJointCentre EstimateFunctionalJointCentre(const MarkerRecording& recording, const std::vector<int>& markers_a,
                                                     const std::vector<int>& markers_b,
                                                     const FunctionalJointOptions& options = {});
+
+struct FunctionalHingeAxis {
+  // The unit axis in each cluster's reference shape (world coordinates of `reference_frame_a` / `_b`);
+  // its sign is arbitrary.
+  Eigen::Vector3d axis_in_a_reference = Eigen::Vector3d::UnitY();
+  Eigen::Vector3d axis_in_b_reference = Eigen::Vector3d::UnitY();
+  int reference_frame_a = -1, reference_frame_b = -1;
+  int num_frames = 0;         // frames used
+  // RMS over the frames used of the angle between the axis carried by cluster A and by cluster B
+  // (radians): 0 for an exact hinge, larger for off-axis motion and soft-tissue artefact.
+  double rms_residual = 0.0;
+  // Range of the rotation of B relative to A over the frames used (radians, largest angle from the
+  // reference pose): a small range leaves the axis undetermined.
+  double rotation_range = 0.0;
+  std::string BriefReport() const;
+};
+
+// The hinge axis between the clusters `markers_a` and `markers_b` (as EstimateFunctionalJointCentre).
+// InputError naming the recording when a cluster never has 3 valid markers, when fewer than
+// options.min_frames frames are usable, or when the rotation range is below `min_rotation_range`
+// (radians, > 0).
+FunctionalHingeAxis EstimateFunctionalHingeAxis(const MarkerRecording& recording, const std::vector<int>& markers_a,
+                                                const std::vector<int>& markers_b, double min_rotation_range,
+                                                const FunctionalJointOptions& options = {});
 
 // The rigid transform (R, t) mapping the reference positions `reference` onto `measured` (Kabsch,
 // least squares, proper rotation) over the entries valid in both (finite); false when fewer than 3.

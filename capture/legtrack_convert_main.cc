@@ -38,6 +38,9 @@ int Run(int argc, char** argv) {
   app.add_option("--cutoff", options.ik.filter.cutoff_hz, "Marker low-pass cut-off, Hz (0 = off)")->capture_default_str();
   app.add_option("--rate", options.training.sample_rate, "Training-set sample rate, Hz")->capture_default_str();
   app.add_option("--hip-centre", hip, "Hip joint centre: harrington2007, virtual_markers or functional (SCoRE over the trial)")->capture_default_str();
+  app.add_flag("--functional-knee-axis", options.scaling.knee_axis_from_motion,
+               "Knee axis from each trial's thigh and shank markers (functional hinge axis) instead of the "
+               "epicondyle line (needs 3 IK markers on each thigh and shank)");
   app.add_option("--knee-width", options.scaling.knee_width, "Knee width for sets without medial markers, m")
       ->capture_default_str();
   app.add_option("--ankle-width", options.scaling.ankle_width, "Ankle width for sets without medial markers, m")

@@ -35,6 +35,7 @@ void ScalingOptions::Validate() const {
   if (!(ankle_width > 0) || ankle_width > 0.3) fail("ankle_width", "must be in (0, 0.3] m");
   if (!(marker_radius >= 0) || marker_radius > 0.05) fail("marker_radius", "must be in [0, 0.05] m");
   if (!(joint_limit_margin >= 0) || joint_limit_margin > M_PI) fail("joint_limit_margin", "must be in [0, pi] rad");
+  if (!(knee_axis_min_range > 0) || knee_axis_min_range > M_PI) fail("knee_axis_min_range", "must be in (0, pi] rad");
   if (!(body_mass > 10) || body_mass > 300) fail("body_mass", "must be in (10, 300] kg");
   if (!std::isfinite(start_time) || !std::isfinite(end_time)) fail("start_time", "times must be finite");
   std::string error;
@@ -48,7 +49,7 @@ std::string ScalingSummary::BriefReport() const {
   s.setf(std::ios::fixed);
   s.precision(1);
   s << static_trial << " (" << marker_set << ", " << num_static_frames << " frames): hip " << hip_centre_method
-    << (hip_centre_detail.empty() ? "" : " (" + hip_centre_detail + ")") << ", knee " << knee_centre_method << ", ankle " << ankle_centre_method << "; hip width " << 1000 * hip_width
+    << (hip_centre_detail.empty() ? "" : " (" + hip_centre_detail + ")") << ", knee " << knee_centre_method << (knee_axis_detail.empty() ? "" : " (" + knee_axis_detail + ")") << ", ankle " << ankle_centre_method << "; hip width " << 1000 * hip_width
     << " mm, thigh r/l " << 1000 * thigh_length_r << "/" << 1000 * thigh_length_l << " mm, shank r/l "
     << 1000 * shank_length_r << "/" << 1000 * shank_length_l << " mm; landmark fit RMS "
     << 1000 * landmark_rms_error << " mm; static IK marker RMS " << 1000 * static_rms_error << " mm, max "
@@ -244,6 +245,44 @@ SubjectScaling ScaleSubject(const MarkerRecording& static_trial, const MarkerSet
       const Vector3d medial = toward_left * Orthogonal(toward_left * Rp.col(1), Normalized(hjc[side] - lat));
       kjc[side] = lat + (0.5 * options.knee_width + options.marker_radius) * medial;
       km = "lateral marker + knee width";
+    }
+    if (options.knee_axis_from_motion) {
+      if (functional_trial == nullptr) {
+        ThrowInputError(trial_name, "the functional knee axis needs a motion trial", "Pass a motion trial or turn knee_axis_from_motion off");
+      }
+      const MarkerSetMatch match = MatchMarkerSet(set, *functional_trial, TrialKind::kDynamic);
+      std::vector<int> columns[2];
+      std::vector<Vector3d> thigh_static;
+      for (size_t i = 0; i < set.markers.size(); ++i) {
+        const MarkerSetEntry& e = set.markers[i];
+        const int s = e.segment == "thigh" + std::string(side == 0 ? "_r" : "_l") ? 0 : e.segment == "shank" + std::string(side == 0 ? "_r" : "_l") ? 1 : -1;
+        if (s < 0 || !e.UsedInIk() || match.recording_index[i] < 0) continue;
+        const auto it = means.position.find(e.name);
+        if (s == 0 && it == means.position.end()) continue;  // the thigh markers map the axis into the static trial
+        columns[s].push_back(match.recording_index[i]);
+        if (s == 0) thigh_static.push_back(it->second);
+      }
+      for (int s = 0; s < 2; ++s) {
+        if (columns[s].size() < 3) {
+          ThrowInputError(functional_trial->source().string(), "set '" + set.name + "' has " + std::to_string(columns[s].size()) + " markers on " +
+                                                                   (s == 0 ? "thigh" : "shank") + (side == 0 ? "_r" : "_l") + " here; the functional knee axis needs 3");
+        }
+      }
+      const FunctionalHingeAxis a = EstimateFunctionalHingeAxis(*functional_trial, columns[0], columns[1], options.knee_axis_min_range, options.functional);
+      std::vector<Vector3d> reference;
+      for (int column : columns[0]) reference.push_back(functional_trial->Position(a.reference_frame_a, column));
+      Matrix3d R;
+      Vector3d t;
+      LEGTRACK_CHECK(FitRigidTransform(reference, thigh_static, &R, &t));
+      Vector3d axis = R * a.axis_in_a_reference;
+      if (axis.dot(knee_axis) < 0) axis = -axis;
+      std::ostringstream detail;
+      detail.setf(std::ios::fixed);
+      detail.precision(1);
+      detail << (summary.knee_axis_detail.empty() ? "" : "; ") << (side == 0 ? "right" : "left") << " functional axis "
+             << std::acos(std::clamp(axis.dot(knee_axis), -1.0, 1.0)) * 180.0 / M_PI << " deg from the epicondyle one, " << a.BriefReport();
+      summary.knee_axis_detail += detail.str();
+      knee_axis = axis;
     }
     const Vector3d thigh_z = Normalized(hjc[side] - kjc[side]);
     R_thigh[side] = FrameFromZY(thigh_z, knee_axis);

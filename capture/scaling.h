@@ -24,7 +24,8 @@
 //    r_/l_knee_centre (ankle_centre) present in the trial, those points; otherwise the lateral marker
 //    moved medially by half the knee (ankle) width plus the marker radius, perpendicular to the thigh
 //    (shank) axis, the Plug-in Gait construction with default widths (options below). With both
-//    malleoli the ankle axis is the inter-malleolar line (ankle_axis_from_malleoli).
+//    malleoli the ankle axis is the inter-malleolar line (ankle_axis_from_malleoli). With
+//    knee_axis_from_motion the knee axis is the functional hinge axis of the motion trial.
 // 4. Segment frames of the static pose: thigh z from knee to hip centre, y along the knee axis (lateral
 //    to medial epicondyle for the right leg, medial to lateral for the left; without a medial marker the
 //    pelvis y axis, i.e. no hip rotation in the static pose); shank z from ankle to knee centre with the
@@ -94,6 +95,16 @@ struct ScalingOptions {
   // the knee axis cannot. Default true (on the AddBiomechanics walking trials the fixed axis gives
   // 2.5-4.4 deg ankle RMSE against AddBiomechanics' IK, the malleolar axis 1.9-4.0 deg).
   bool ankle_axis_from_malleoli = true;
+  // Knee axis from the motion trial passed to ScaleSubject (the functional hinge axis between the
+  // thigh's and the shank's IK markers, capture/functional_joint.h EstimateFunctionalHingeAxis, mapped
+  // into the static trial by the thigh markers) instead of the epicondyle line, the knee centre kept.
+  // Default false: it needs a motion trial with 3 IK markers on each thigh and shank (Plug-in Gait has
+  // 2 on the thigh) and at least `knee_axis_min_range` of knee motion. On the gait2354 subject01 walk
+  // the functional axis is 11.2 (right) and 7.6 (left) deg off the epicondyle line, and the largest
+  // marker error of that walk falls from 40.1 to 38.0 mm with it (tests/capture/convert_test.cc).
+  bool knee_axis_from_motion = false;
+  // Smallest knee rotation range (radians) in the motion trial for the functional knee axis: 30 deg.
+  double knee_axis_min_range = 30.0 * M_PI / 180.0;
   // Joint limits of the subject model: the generated model's (AAOS active ranges, core/joints.h)
   // widened on both sides by this much, radians (>= 0). Default 20 deg. Why: marker IK on real data
   // leaves the active range by the static-pose offset (the zero of the angles is the static pose,
@@ -124,6 +135,7 @@ struct ScalingSummary {
   std::string knee_centre_method;   // "epicondyle midpoint", "virtual markers", "lateral marker + width"
   std::string ankle_centre_method;
   std::string hip_centre_detail;    // e.g. the SCoRE fit of the functional method ("" otherwise)
+  std::string knee_axis_detail;     // the functional knee axis fits ("" without knee_axis_from_motion)
   Eigen::Vector3d hip_centre_r = Eigen::Vector3d::Zero(), hip_centre_l = Eigen::Vector3d::Zero();  // world, static trial, m
   double hip_width = 0.0;           // m, between the hip centres
   double thigh_length_r = 0.0, thigh_length_l = 0.0, shank_length_r = 0.0, shank_length_l = 0.0;  // m

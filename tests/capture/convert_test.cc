@@ -273,6 +273,7 @@ TEST(ConvertReal, Subject01WalkAgainstOpenSimGait2354Reference) {
   // The reference model locks subtalar (SOURCES.md): compare like with like.
   ConvertOptions options;
   options.ik.locked_joints = {"subtalar_angle_r", "subtalar_angle_l"};
+  options.scaling.knee_axis_from_motion = true;  // the functional knee axis of the walk itself (capture/scaling.h)
   const ConvertedTrial c = Convert(dir / "subject01_walk1.trc", dir / "subject01_static.trc", options);
   PrintMarkerFit(c);
   const OpenSimStorage ref = ReadOpenSimStorage(dir / "reference_ik/gait2354_OutputReference_subject01_walk1_ik.mot");
@@ -282,11 +283,13 @@ TEST(ConvertReal, Subject01WalkAgainstOpenSimGait2354Reference) {
   EXPECT_LT(c.scaling->summary.static_rms_error, 0.01);
   EXPECT_LT(c.scaling->summary.static_max_error, 0.02);
   EXPECT_LT(c.ik.summary.max_rms_error, 0.02);
-  // SHORTFALL: OpenSim's IK guideline is max < 4 cm; measured 40.1 mm, L.Thigh.Front at t = 1.95 s
-  // (swing, outside the reference's 0.4-1.6 s window), with every left thigh and shank marker at
-  // 1-3 cm there: the hinge knee in deep flexion, not a single bad sample. It was 34 mm before the
-  // static fit stopped letting the foot pull the shank (scaling.h step 5), which improved the angles.
-  EXPECT_LT(c.ik.summary.max_error, 0.041);
+  // OpenSim's IK guideline: max < 4 cm. Measured 38.0 mm (L.Thigh.Front at t = 1.95 s, left push-off:
+  // hip extended 21 deg, knee 14 deg, no joint limit reached); 40.1 mm with the epicondyle knee axis,
+  // which is 7.6 (left) and 11.2 (right) deg off the axis the shank markers turn about. The rest is the
+  // thigh cluster moving on the femur: the three thigh markers stay rigid (within 0.5 mm) but put the
+  // hip centre 12 mm and the knee centre 15 mm away from where the pelvis and shank clusters put them
+  // at that frame, and OpenSim's own scaled model (subject01_simbody.osim) leaves 48.9 mm there.
+  EXPECT_LT(c.ik.summary.max_error, 0.040);
 }
 
 std::vector<std::string> AddBioWalkingTrials() {

@@ -119,5 +119,59 @@ TEST(FunctionalJoint, AHingeOnlyMotionIsAnError) {
   EXPECT_NE(error.find("does not determine the functional joint centre"), std::string::npos) << error;
 }
 
+// The functional hinge axis between the right thigh and shank clusters against the model's knee axis
+// (in the world at the thigh cluster's reference frame).
+double KneeAxisErrorDeg(const Motion& motion, const SimMarkerOptions& sim, FunctionalHingeAxis* axis) {
+  LegModelDefinition def = ModelWithThighCluster().definition();
+  def.markers.push_back({"RSH1", "shank_r", Eigen::Vector3d(0.06, -0.03, 0.12)});
+  def.markers.push_back({"RSH2", "shank_r", Eigen::Vector3d(0.05, -0.05, 0.24)});
+  def.markers.push_back({"RSH3", "shank_r", Eigen::Vector3d(-0.02, -0.06, 0.18)});
+  const LegModel model = LegModel::FromDefinition(def, "test model");
+  const int n = static_cast<int>(std::floor(motion.times.back() * sim.frame_rate));
+  const MarkerRecording rec = SimulateMarkerTrial(model, motion, 0.0, n, sim, 7, "motion");
+  std::vector<int> thigh, shank;
+  for (const char* m : {"RTHI", "RTH1", "RTH2", "RTH3"}) thigh.push_back(rec.RequireMarker(m));
+  for (const char* m : {"RSH1", "RSH2", "RSH3"}) shank.push_back(rec.RequireMarker(m));
+  *axis = EstimateFunctionalHingeAxis(rec, thigh, shank, 30.0 * M_PI / 180.0);
+  LegState state(model);
+  UpdateKinematics(model, PoseAtTime(motion, axis->reference_frame_a / sim.frame_rate), &state);
+  const int shank_index = model.SegmentIndex("shank_r");
+  Eigen::Vector3d truth = Eigen::Vector3d::Zero();
+  for (const SegmentDefinition& s : def.segments) {
+    if (s.name == "shank_r") truth = state.world_from_segment(shank_index).rotation * s.joints.at(0).axis;
+  }
+  return std::acos(std::min(1.0, std::abs(truth.normalized().dot(axis->axis_in_a_reference)))) * 180.0 / M_PI;
+}
+
+TEST(FunctionalJoint, HingeAxisRecoversTheKneeAxisExactlyWithoutNoise) {
+  SimMarkerOptions sim;
+  sim.soft_tissue_sd = sim.soft_tissue_gain_sd = sim.noise_sd = 0.0;
+  FunctionalHingeAxis axis;
+  const double error = KneeAxisErrorDeg(WalkingMotion(ModelWithThighCluster()), sim, &axis);
+  std::printf("noise-free walking: %s, axis error %.2e deg\n", axis.BriefReport().c_str(), error);
+  EXPECT_LT(error, 1e-6);
+  EXPECT_LT(axis.rms_residual, 1e-6);  // acos near 1: about 1e-8 of round-off
+  EXPECT_GT(axis.rotation_range, 0.5);  // walking's knee: about 60 deg
+}
+
+TEST(FunctionalJoint, HingeAxisWithMeasurementNoiseIsWithinADegree) {
+  SimMarkerOptions sim;
+  sim.soft_tissue_sd = sim.soft_tissue_gain_sd = 0.0;  // 0.5 mm white noise only
+  FunctionalHingeAxis axis;
+  const double error = KneeAxisErrorDeg(WalkingMotion(ModelWithThighCluster()), sim, &axis);
+  std::printf("walking, 0.5 mm noise: %s, axis error %.2f deg\n", axis.BriefReport().c_str(), error);
+  EXPECT_LT(error, 1.0);
+}
+
+TEST(FunctionalJoint, AHingeAxisNeedsARangeOfMotion) {
+  Motion motion = WalkingMotion(ModelWithThighCluster());
+  for (LegPose& p : motion.poses) p.angles[kKneeAngleR] = 0.1 * p.angles[kKneeAngleR];  // about 6 deg
+  SimMarkerOptions sim;
+  sim.soft_tissue_sd = sim.soft_tissue_gain_sd = sim.noise_sd = 0.0;
+  FunctionalHingeAxis axis;
+  const std::string error = test::ErrorOf([&] { KneeAxisErrorDeg(motion, sim, &axis); });
+  EXPECT_NE(error.find("does not determine the functional hinge axis"), std::string::npos) << error;
+}
+
 }  // namespace
 }  // namespace legtrack
