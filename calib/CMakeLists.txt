@@ -11,6 +11,7 @@ legtrack_add_library(calib
     point_detector.cc
     point_target.cc
     rig_compare.cc
+    sheet_raster.cc
     synthetic_detections.cc
     synthetic_view.cc
     tag_family.cc

@@ -6,7 +6,9 @@
 #include <cmath>
 #include <map>
 #include <set>
+#include <utility>
 
+#include "calib/sheet_raster.h"
 #include "calib/target.h"
 #include "core/csv.h"
 #include "core/error.h"
@@ -132,10 +134,7 @@ GrayImage RenderPointBoardFace(const Target& target, const TargetFace& face) {
   const PointBoard& b = *target.board;
   const double pixel = kMetresPerInch / face.dpi;
   // Black rectangles in board coordinates (metres), then in pixel-edge coordinates of the sheet.
-  struct Rect {
-    double x0, y0, x1, y1;
-  };
-  std::vector<Rect> rects;
+  std::vector<SheetRect> rects;
   int marker_id = 0;
   for (int row = 0; row < b.squares_y; ++row) {
     for (int col = 0; col < b.squares_x; ++col) {
@@ -160,32 +159,11 @@ GrayImage RenderPointBoardFace(const Target& target, const TargetFace& face) {
   // Board -> sheet: the face's axes are the board's x and y (MakeBoardTarget), origin at the margin.
   LEGTRACK_CHECK(face.x_axis.isApprox(Eigen::Vector3d::UnitX()) && face.y_axis.isApprox(Eigen::Vector3d::UnitY()))
       << "point-target face must be axis-aligned with the board";
-  for (Rect& r : rects) {
+  for (SheetRect& r : rects) {
     r = {(r.x0 - face.origin.x()) / pixel, (r.y0 - face.origin.y()) / pixel, (r.x1 - face.origin.x()) / pixel,
          (r.y1 - face.origin.y()) / pixel};
   }
-  std::sort(rects.begin(), rects.end(), [](const Rect& a, const Rect& c) { return a.y0 < c.y0; });
-  const int width = face.size_px.x(), height = face.size_px.y();
-  GrayImage image(width, height, 255);
-  std::vector<double> black(width);
-  for (int v = 0; v < height; ++v) {
-    std::fill(black.begin(), black.end(), 0.0);
-    for (const Rect& r : rects) {
-      if (r.y0 >= v + 1) break;
-      const double cover_y = std::min<double>(r.y1, v + 1) - std::max<double>(r.y0, v);
-      if (cover_y <= 0) continue;
-      const int u0 = std::max(0, static_cast<int>(std::floor(r.x0)));
-      const int u1 = std::min(width - 1, static_cast<int>(std::ceil(r.x1)) - 1);
-      for (int u = u0; u <= u1; ++u) {
-        const double cover_x = std::min<double>(r.x1, u + 1) - std::max<double>(r.x0, u);
-        if (cover_x > 0) black[u] += cover_x * cover_y;  // rectangles never overlap: areas add
-      }
-    }
-    for (int u = 0; u < width; ++u) {
-      image.at(u, v) = static_cast<uint8_t>(std::lround(255.0 * (1.0 - std::clamp(black[u], 0.0, 1.0))));
-    }
-  }
-  return image;
+  return RasterizeBlackRects(std::move(rects), face.size_px.x(), face.size_px.y());
 }
 
 namespace internal {

@@ -7,7 +7,9 @@
 #include <map>
 #include <set>
 #include <tuple>
+#include <utility>
 
+#include "calib/sheet_raster.h"
 #include "core/error.h"
 
 namespace legtrack::calib {
@@ -262,10 +264,7 @@ GrayImage RenderFaceImage(const Target& target, const TargetFace& face) {
   const TagFamilyLayout layout = GetTagFamilyLayout(target.family);
   const double pixel = kMetresPerInch / face.dpi;
   // Black rectangles in pixel-edge coordinates ([0, width] x [0, height]).
-  struct Rect {
-    double x0, y0, x1, y1;
-  };
-  std::vector<Rect> rects;
+  std::vector<SheetRect> rects;
   FacePattern pattern(target, face);
   std::set<std::tuple<long, long>> square_keys;
   for (const TargetTag& tag : target.tags) {
@@ -295,28 +294,7 @@ GrayImage RenderFaceImage(const Target& target, const TargetFace& face) {
       }
     }
   }
-  std::sort(rects.begin(), rects.end(), [](const Rect& a, const Rect& b) { return a.y0 < b.y0; });
-  const int width = face.size_px.x(), height = face.size_px.y();
-  GrayImage image(width, height, 255);
-  std::vector<double> black(width);
-  for (int v = 0; v < height; ++v) {
-    std::fill(black.begin(), black.end(), 0.0);
-    for (const Rect& r : rects) {
-      if (r.y0 >= v + 1) break;
-      const double cover_y = std::min<double>(r.y1, v + 1) - std::max<double>(r.y0, v);
-      if (cover_y <= 0) continue;
-      const int u0 = std::max(0, static_cast<int>(std::floor(r.x0)));
-      const int u1 = std::min(width - 1, static_cast<int>(std::ceil(r.x1)) - 1);
-      for (int u = u0; u <= u1; ++u) {
-        const double cover_x = std::min<double>(r.x1, u + 1) - std::max<double>(r.x0, u);
-        if (cover_x > 0) black[u] += cover_x * cover_y;  // rectangles never overlap: areas add
-      }
-    }
-    for (int u = 0; u < width; ++u) {
-      image.at(u, v) = static_cast<uint8_t>(std::lround(255.0 * (1.0 - std::clamp(black[u], 0.0, 1.0))));
-    }
-  }
-  return image;
+  return RasterizeBlackRects(std::move(rects), face.size_px.x(), face.size_px.y());
 }
 
 }  // namespace legtrack::calib

@@ -1,6 +1,9 @@
 // Helpers shared by the tests: the shared data folder, temporary folders, file bytes, error text.
 #pragma once
 
+#include <sys/wait.h>
+
+#include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <iterator>
@@ -56,6 +59,18 @@ inline std::string ReadBytes(const std::filesystem::path& path) {
 
 inline void WriteBytes(const std::filesystem::path& path, const std::string& bytes) {
   std::ofstream(path, std::ios::binary) << bytes;
+}
+
+// Runs the project executable `tool` from LEGTRACK_BIN (set by ctest; else bin/ below the working
+// folder) with `args`, its stderr to `stderr_path`. The exit code; -2 when the executable is missing,
+// -1 when it did not exit normally.
+inline int RunTool(const std::string& tool, const std::string& args, const std::filesystem::path& stderr_path) {
+  const char* bin = std::getenv("LEGTRACK_BIN");
+  const std::filesystem::path exe =
+      std::filesystem::absolute(bin ? std::filesystem::path(bin) / tool : std::filesystem::path("bin") / tool);
+  if (!std::filesystem::exists(exe)) return -2;
+  const int status = std::system((exe.string() + " " + args + " 2>" + stderr_path.string()).c_str());
+  return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
 }
 
 // The InputError message of f(), or "(no error)".

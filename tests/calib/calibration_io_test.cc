@@ -6,10 +6,8 @@
 #include <gtest/gtest.h>
 
 #include <cstdio>
-#include <cstdlib>
 #include <filesystem>
 #include <fstream>
-#include <sys/wait.h>
 
 #include "calib/synthetic_detections.h"
 #include "calib/target_generator.h"
@@ -57,12 +55,7 @@ Files WriteScene(const fs::path& dir, int num_poses = 25) {
 }
 
 int RunTool(const std::string& args, const fs::path& stderr_path) {
-  const char* bin = std::getenv("LEGTRACK_BIN");
-  const fs::path exe =
-      fs::absolute(bin ? fs::path(bin) / "legtrack-calibrate" : fs::path("bin") / "legtrack-calibrate");
-  if (!fs::exists(exe)) return -2;
-  const int status = std::system((exe.string() + " --quiet " + args + " 2>" + stderr_path.string()).c_str());
-  return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+  return ::legtrack::test::RunTool("legtrack-calibrate", "--quiet " + args, stderr_path);
 }
 
 TEST(CalibrationIo, LibraryEntryPointWritesEverythingFromDetectionFiles) {

@@ -6,9 +6,7 @@
 #include <gtest/gtest.h>
 #include <yaml-cpp/yaml.h>
 
-#include <cstdlib>
 #include <filesystem>
-#include <sys/wait.h>
 
 #include "core/error.h"
 #include "core/rig_io.h"
@@ -139,12 +137,7 @@ TEST(CompareRigs, CamerasInOneRigOnlyAreListedAndNoCommonCameraIsAnError) {
 }
 
 int RunTool(const std::string& args, const fs::path& stderr_path) {
-  const char* bin = std::getenv("LEGTRACK_BIN");
-  const fs::path exe =
-      fs::absolute(bin ? fs::path(bin) / "legtrack-calibrate" : fs::path("bin") / "legtrack-calibrate");
-  if (!fs::exists(exe)) return -2;
-  const int status = std::system((exe.string() + " --quiet " + args + " 2>" + stderr_path.string()).c_str());
-  return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+  return ::legtrack::test::RunTool("legtrack-calibrate", "--quiet " + args, stderr_path);
 }
 
 TEST(CompareRigs, ExecutableWritesTheReport) {
