@@ -110,7 +110,7 @@ void BM_KernelSum(benchmark::State& state) {
     state.SkipWithError("instruction set not available");
     return;
   }
-  const internal::KernelBlocks blocks(data.set.samples.data(), 12, data.set.num_samples(), data.sigma, 1e-9);
+  const internal::KernelBlocks blocks(data.set.samples.data(), data.set.dimension(), data.set.num_samples(), data.sigma, 1e-9);
   const bool cull = state.range(2) == 1;
   internal::KernelSumResult result;
   int q = 0;

@@ -307,25 +307,14 @@ bool SolveViewPose(const Prepared& p, const std::vector<Observation>& obs, const
   *cam_from_target = FromRvecTvec(rvec, tvec);
   // Sanity: in front and a plausible fit (10 px RMS: far above noise, far below a wrong pose).
   double sum = 0;
+  Camera c = cam;
+  c.cam_from_world = *cam_from_target;
   for (size_t i = 0; i < obj.size(); ++i) {
     Eigen::Vector2d pixel;
-    Camera c = cam;
-    c.cam_from_world = *cam_from_target;
     if (!c.Project(Eigen::Vector3d(obj[i].x, obj[i].y, obj[i].z), &pixel)) return false;
     sum += (pixel - Eigen::Vector2d(img[i].x, img[i].y)).squaredNorm();
   }
   return std::sqrt(sum / static_cast<double>(obj.size())) < 10.0;
-}
-
-Eigen::Matrix3d ProjectToRotation(const Eigen::Matrix3d& m) {
-  Eigen::JacobiSVD<Eigen::Matrix3d> svd(m, Eigen::ComputeFullU | Eigen::ComputeFullV);
-  Eigen::Matrix3d r = svd.matrixU() * svd.matrixV().transpose();
-  if (r.determinant() < 0) {
-    Eigen::Matrix3d u = svd.matrixU();
-    u.col(2) *= -1;
-    r = u * svd.matrixV().transpose();
-  }
-  return r;
 }
 
 // Lowest z of the target's points in its own frame: the plane that rests on the floor.
@@ -1009,7 +998,7 @@ CalibrationState InitializeCalibration(const Target& target, const Detections& d
         tsum += b_from_a.translation;
         ++n;
       }
-      const Rigid3d b_from_a(ProjectToRotation(rsum), tsum / n);
+      const Rigid3d b_from_a(NearestRotation(rsum), tsum / n);
       state.cameras[b].cam_from_world = b_from_a * state.cameras[a].cam_from_world;
       done[b] = true;
       queue.push_back(b);

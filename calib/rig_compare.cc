@@ -19,14 +19,6 @@ std::string JoinStrings(const std::vector<std::string>& parts, const std::string
   return s;
 }
 
-// The rotation nearest (Frobenius) to m, det +1.
-Eigen::Matrix3d NearestRotation(const Eigen::Matrix3d& m) {
-  Eigen::JacobiSVD<Eigen::Matrix3d> svd(m, Eigen::ComputeFullU | Eigen::ComputeFullV);
-  Eigen::Matrix3d d = Eigen::Matrix3d::Identity();
-  d(2, 2) = (svd.matrixU() * svd.matrixV().transpose()).determinant() > 0 ? 1 : -1;
-  return svd.matrixU() * d * svd.matrixV().transpose();
-}
-
 // Largest |distortion displacement difference| over a grid of the reference camera's pixels, in
 // pixels of the reference focal lengths.
 double DistortionDifferencePx(const Camera& reference, const Camera& estimate) {

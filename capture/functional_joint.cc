@@ -31,32 +31,6 @@ std::string FunctionalJointCentre::BriefReport() const {
   return s.str();
 }
 
-bool FitRigidTransform(const std::vector<Eigen::Vector3d>& reference, const std::vector<Eigen::Vector3d>& measured,
-                       Eigen::Matrix3d* rotation, Eigen::Vector3d* translation) {
-  Eigen::Vector3d ca = Eigen::Vector3d::Zero(), cb = Eigen::Vector3d::Zero();
-  int n = 0;
-  for (size_t i = 0; i < reference.size() && i < measured.size(); ++i) {
-    if (!reference[i].allFinite() || !measured[i].allFinite()) continue;
-    ca += reference[i];
-    cb += measured[i];
-    ++n;
-  }
-  if (n < 3) return false;
-  ca /= n;
-  cb /= n;
-  Eigen::Matrix3d H = Eigen::Matrix3d::Zero();
-  for (size_t i = 0; i < reference.size() && i < measured.size(); ++i) {
-    if (!reference[i].allFinite() || !measured[i].allFinite()) continue;
-    H += (reference[i] - ca) * (measured[i] - cb).transpose();
-  }
-  Eigen::JacobiSVD<Eigen::Matrix3d> svd(H, Eigen::ComputeFullU | Eigen::ComputeFullV);
-  Eigen::Matrix3d D = Eigen::Matrix3d::Identity();
-  D(2, 2) = (svd.matrixV() * svd.matrixU().transpose()).determinant() < 0 ? -1.0 : 1.0;
-  *rotation = svd.matrixV() * D * svd.matrixU().transpose();
-  *translation = cb - *rotation * ca;
-  return true;
-}
-
 namespace {
 
 int CountValid(const MarkerRecording& rec, int frame, const std::vector<int>& markers) {

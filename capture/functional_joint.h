@@ -30,6 +30,7 @@
 #include <vector>
 
 #include "capture/marker_recording.h"
+#include "core/rigid.h"  // FitRigidTransform
 
 namespace legtrack {
 
@@ -90,9 +91,5 @@ FunctionalHingeAxis EstimateFunctionalHingeAxis(const MarkerRecording& recording
                                                 const std::vector<int>& markers_b, double min_rotation_range,
                                                 const FunctionalJointOptions& options = {});
 
-// The rigid transform (R, t) mapping the reference positions `reference` onto `measured` (Kabsch,
-// least squares, proper rotation) over the entries valid in both (finite); false when fewer than 3.
-bool FitRigidTransform(const std::vector<Eigen::Vector3d>& reference, const std::vector<Eigen::Vector3d>& measured,
-                       Eigen::Matrix3d* rotation, Eigen::Vector3d* translation);
 
 }  // namespace legtrack

@@ -320,22 +320,11 @@ bool InitialPoseFromPelvis(const LegModel& model, const std::vector<IkMarker>& m
     a.push_back(model.marker(markers[i].model_marker).offset);
     b.push_back(measured[i]);
   }
-  if (a.size() < 3) return false;
-  Eigen::Vector3d ca = Eigen::Vector3d::Zero(), cb = Eigen::Vector3d::Zero();
-  for (size_t i = 0; i < a.size(); ++i) {
-    ca += a[i];
-    cb += b[i];
-  }
-  ca /= a.size();
-  cb /= b.size();
-  Eigen::Matrix3d H = Eigen::Matrix3d::Zero();
-  for (size_t i = 0; i < a.size(); ++i) H += (a[i] - ca) * (b[i] - cb).transpose();
-  Eigen::JacobiSVD<Eigen::Matrix3d> svd(H, Eigen::ComputeFullU | Eigen::ComputeFullV);
-  Eigen::Matrix3d D = Eigen::Matrix3d::Identity();
-  D(2, 2) = (svd.matrixV() * svd.matrixU().transpose()).determinant() < 0 ? -1.0 : 1.0;
-  const Eigen::Matrix3d R = svd.matrixV() * D * svd.matrixU().transpose();
+  Eigen::Matrix3d R;
+  Eigen::Vector3d t;
+  if (!FitRigidTransform(a, b, &R, &t)) return false;
   pose->world_from_pelvis.rotation = R;
-  pose->world_from_pelvis.translation = cb - R * ca;
+  pose->world_from_pelvis.translation = t;
   pose->angles = model.ClampToLimits(JointAngles::Zero());
   return true;
 }

@@ -12,6 +12,7 @@
 
 #include <Eigen/Core>
 #include <Eigen/Geometry>
+#include <vector>
 
 namespace legtrack {
 
@@ -78,5 +79,13 @@ inline Eigen::Vector3d TwistVelocity(const Vector6d& twist, const Eigen::Vector3
 
 // d(point)/d(twist) at zero twist for a left perturbation exp(xi^) * point: [-point^, I] (3x6).
 Eigen::Matrix<double, 3, 6> PointJacobianLeftTwist(const Eigen::Vector3d& point);
+
+// The rotation nearest (Frobenius norm) to `m`, with determinant +1 (SVD).
+Eigen::Matrix3d NearestRotation(const Eigen::Matrix3d& m);
+
+// The rigid transform (R, t) mapping the reference positions `reference` onto `measured` (Kabsch,
+// least squares, proper rotation) over the entries valid in both (finite); false when fewer than 3.
+bool FitRigidTransform(const std::vector<Eigen::Vector3d>& reference, const std::vector<Eigen::Vector3d>& measured,
+                       Eigen::Matrix3d* rotation, Eigen::Vector3d* translation);
 
 }  // namespace legtrack

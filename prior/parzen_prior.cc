@@ -228,8 +228,7 @@ ParzenPrior::ParzenPrior(std::vector<std::string> joint_names, Eigen::MatrixXd s
   m.log_n_over_tol = std::log(static_cast<double>(m.n)) - std::log(options.log_density_tolerance);
   if (m.search != DensitySearch::kTruncated) {
     m.blocks = std::make_unique<internal::KernelBlocks>(m.samples.data(), m.d, m.n, sigma, options.log_density_tolerance);
-  }
-  if (m.search == DensitySearch::kTruncated) {
+  } else {
     flann::Matrix<double> data(m.samples.data(), static_cast<size_t>(m.n), static_cast<size_t>(m.d));
     m.index = std::make_unique<flann::KDTreeSingleIndex<flann::L2<double>>>(
         data, flann::KDTreeSingleIndexParams(/*leaf_max_size=*/16));

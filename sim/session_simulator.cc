@@ -431,7 +431,7 @@ void WriteSessionFiles(const SessionScene& scene, const std::filesystem::path& d
             cube_scene.floor.checker_dark = 95;
             cube_scene.floor.checker_light = 140;
             render::TexturedRenderOptions options;
-            options.samples_per_axis = s.calibration.samples_per_axis;
+            options.samples_per_axis = rays.samples_per_axis();
             options.noise_sigma = s.disturbances.sensor_noise.sigma;
             options.random_seed = DeriveSeed(s.random_seed, camera.name, static_cast<std::int64_t>(k), kStreamCube + 1);
             char name[32];
