@@ -53,6 +53,52 @@ std::vector<Eigen::Vector3d> Positions(const MarkerRecording& rec, int frame, co
   return out;
 }
 
+// Both clusters' rigid motion from their reference shapes, in every frame where each has >= 3 valid
+// markers (Kabsch fits).
+struct ClusterPose {
+  int frame;
+  Eigen::Matrix3d Ra, Rb;
+  Eigen::Vector3d ta, tb;
+};
+struct ClusterMotion {
+  int reference_frame_a = -1, reference_frame_b = -1;
+  std::vector<ClusterPose> poses;
+};
+
+// The validation and per-frame cluster fits shared by the centre and the axis estimates: `what` names
+// the estimate in messages ("functional joint centre", "functional hinge axis"). InputError naming the
+// recording when a cluster never shows all its markers or fewer than options.min_frames frames fit.
+ClusterMotion FitClusterMotion(const MarkerRecording& recording, const std::vector<int>& markers_a,
+                               const std::vector<int>& markers_b, const FunctionalJointOptions& options,
+                               const std::string& what) {
+  options.Validate();
+  const std::string source = recording.source().string();
+  for (const std::vector<int>* cluster : {&markers_a, &markers_b}) {
+    LEGTRACK_CHECK(cluster->size() >= 3) << "a cluster for the " << what << " needs 3 markers";
+    for (int m : *cluster) LEGTRACK_CHECK(m >= 0 && m < recording.NumMarkers()) << "marker column " << m;
+  }
+  ClusterMotion out;
+  out.reference_frame_a = ReferenceFrame(recording, markers_a);
+  out.reference_frame_b = ReferenceFrame(recording, markers_b);
+  if (out.reference_frame_a < 0 || out.reference_frame_b < 0) {
+    ThrowInputError(source, "no frame shows every marker of a cluster for the " + what,
+                    "Use a trial in which each segment's markers are all visible at least once");
+  }
+  const std::vector<Eigen::Vector3d> ref_a = Positions(recording, out.reference_frame_a, markers_a);
+  const std::vector<Eigen::Vector3d> ref_b = Positions(recording, out.reference_frame_b, markers_b);
+  for (int f = 0; f < recording.NumFrames(); ++f) {
+    ClusterPose p{f, {}, {}, {}, {}};
+    if (!FitRigidTransform(ref_a, Positions(recording, f, markers_a), &p.Ra, &p.ta)) continue;
+    if (!FitRigidTransform(ref_b, Positions(recording, f, markers_b), &p.Rb, &p.tb)) continue;
+    out.poses.push_back(p);
+  }
+  if (static_cast<int>(out.poses.size()) < options.min_frames) {
+    ThrowInputError(source, "only " + std::to_string(out.poses.size()) + " frames show 3 markers of both segments; the " + what +
+                                " needs " + std::to_string(options.min_frames));
+  }
+  return out;
+}
+
 }  // namespace
 
 std::string FunctionalHingeAxis::BriefReport() const {
@@ -67,43 +113,21 @@ std::string FunctionalHingeAxis::BriefReport() const {
 FunctionalHingeAxis EstimateFunctionalHingeAxis(const MarkerRecording& recording, const std::vector<int>& markers_a,
                                                 const std::vector<int>& markers_b, double min_rotation_range,
                                                 const FunctionalJointOptions& options) {
-  options.Validate();
   LEGTRACK_CHECK(min_rotation_range > 0) << "min_rotation_range";
+  const ClusterMotion motion = FitClusterMotion(recording, markers_a, markers_b, options, "functional hinge axis");
   const std::string source = recording.source().string();
-  for (const std::vector<int>* cluster : {&markers_a, &markers_b}) {
-    LEGTRACK_CHECK(cluster->size() >= 3) << "a hinge-axis cluster needs 3 markers";
-    for (int m : *cluster) LEGTRACK_CHECK(m >= 0 && m < recording.NumMarkers()) << "marker column " << m;
-  }
   FunctionalHingeAxis out;
-  out.reference_frame_a = ReferenceFrame(recording, markers_a);
-  out.reference_frame_b = ReferenceFrame(recording, markers_b);
-  if (out.reference_frame_a < 0 || out.reference_frame_b < 0) {
-    ThrowInputError(source, "no frame shows every marker of a cluster for the functional hinge axis",
-                    "Use a trial in which each segment's markers are all visible at least once");
-  }
-  const std::vector<Eigen::Vector3d> ref_a = Positions(recording, out.reference_frame_a, markers_a);
-  const std::vector<Eigen::Vector3d> ref_b = Positions(recording, out.reference_frame_b, markers_b);
-  std::vector<std::pair<Eigen::Matrix3d, Eigen::Matrix3d>> rotations;  // (R_a, R_b) per usable frame
-  for (int f = 0; f < recording.NumFrames(); ++f) {
-    Eigen::Matrix3d Ra, Rb;
-    Eigen::Vector3d ta, tb;
-    if (!FitRigidTransform(ref_a, Positions(recording, f, markers_a), &Ra, &ta)) continue;
-    if (!FitRigidTransform(ref_b, Positions(recording, f, markers_b), &Rb, &tb)) continue;
-    rotations.emplace_back(Ra, Rb);
-  }
-  out.num_frames = static_cast<int>(rotations.size());
-  if (out.num_frames < options.min_frames) {
-    ThrowInputError(source, "only " + std::to_string(out.num_frames) + " frames show 3 markers of both segments; the functional hinge axis needs " +
-                                std::to_string(options.min_frames));
-  }
+  out.reference_frame_a = motion.reference_frame_a;
+  out.reference_frame_b = motion.reference_frame_b;
+  out.num_frames = static_cast<int>(motion.poses.size());
   // B's rotation relative to A, from the first usable frame: its largest angle is the range.
-  const Eigen::Matrix3d rel0 = rotations.front().first.transpose() * rotations.front().second;
+  const Eigen::Matrix3d rel0 = motion.poses.front().Ra.transpose() * motion.poses.front().Rb;
   Eigen::Matrix<double, 6, 6> normal = Eigen::Matrix<double, 6, 6>::Zero();
-  for (const auto& [Ra, Rb] : rotations) {
+  for (const ClusterPose& p : motion.poses) {
     Eigen::Matrix<double, 3, 6> row;
-    row << Ra, -Rb;
+    row << p.Ra, -p.Rb;
     normal += row.transpose() * row;
-    const Eigen::Matrix3d rel = Ra.transpose() * Rb;
+    const Eigen::Matrix3d rel = p.Ra.transpose() * p.Rb;
     out.rotation_range = std::max(out.rotation_range, Eigen::AngleAxisd(rel0.transpose() * rel).angle());
   }
   if (!(out.rotation_range >= min_rotation_range)) {
@@ -117,49 +141,24 @@ FunctionalHingeAxis EstimateFunctionalHingeAxis(const MarkerRecording& recording
   out.axis_in_a_reference = x.head<3>().normalized();
   out.axis_in_b_reference = x.tail<3>().normalized();
   double sum_sq = 0;
-  for (const auto& [Ra, Rb] : rotations) {
-    const double c = std::clamp((Ra * out.axis_in_a_reference).dot(Rb * out.axis_in_b_reference), -1.0, 1.0);
+  for (const ClusterPose& p : motion.poses) {
+    const double c = std::clamp((p.Ra * out.axis_in_a_reference).dot(p.Rb * out.axis_in_b_reference), -1.0, 1.0);
     sum_sq += std::pow(std::acos(c), 2);
   }
-  out.rms_residual = std::sqrt(sum_sq / rotations.size());
+  out.rms_residual = std::sqrt(sum_sq / motion.poses.size());
   return out;
 }
 
 FunctionalJointCentre EstimateFunctionalJointCentre(const MarkerRecording& recording, const std::vector<int>& markers_a,
                                                     const std::vector<int>& markers_b,
                                                     const FunctionalJointOptions& options) {
-  options.Validate();
+  const ClusterMotion motion = FitClusterMotion(recording, markers_a, markers_b, options, "functional joint centre");
+  const std::vector<ClusterPose>& poses = motion.poses;
   const std::string source = recording.source().string();
-  for (const std::vector<int>* cluster : {&markers_a, &markers_b}) {
-    LEGTRACK_CHECK(cluster->size() >= 3) << "a SCoRE cluster needs 3 markers";
-    for (int m : *cluster) LEGTRACK_CHECK(m >= 0 && m < recording.NumMarkers()) << "marker column " << m;
-  }
   FunctionalJointCentre out;
-  out.reference_frame_a = ReferenceFrame(recording, markers_a);
-  out.reference_frame_b = ReferenceFrame(recording, markers_b);
-  if (out.reference_frame_a < 0 || out.reference_frame_b < 0) {
-    ThrowInputError(source, "no frame shows every marker of a cluster for the functional joint centre",
-                    "Use a trial in which each segment's markers are all visible at least once");
-  }
-  const std::vector<Eigen::Vector3d> ref_a = Positions(recording, out.reference_frame_a, markers_a);
-  const std::vector<Eigen::Vector3d> ref_b = Positions(recording, out.reference_frame_b, markers_b);
-  struct Pose {
-    int frame;
-    Eigen::Matrix3d Ra, Rb;
-    Eigen::Vector3d ta, tb;
-  };
-  std::vector<Pose> poses;
-  for (int f = 0; f < recording.NumFrames(); ++f) {
-    Pose p{f, {}, {}, {}, {}};
-    if (!FitRigidTransform(ref_a, Positions(recording, f, markers_a), &p.Ra, &p.ta)) continue;
-    if (!FitRigidTransform(ref_b, Positions(recording, f, markers_b), &p.Rb, &p.tb)) continue;
-    poses.push_back(p);
-  }
+  out.reference_frame_a = motion.reference_frame_a;
+  out.reference_frame_b = motion.reference_frame_b;
   out.num_frames = static_cast<int>(poses.size());
-  if (out.num_frames < options.min_frames) {
-    ThrowInputError(source, "only " + std::to_string(out.num_frames) + " frames show 3 markers of both segments; the functional joint centre needs " +
-                                std::to_string(options.min_frames));
-  }
   // [R_a  -R_b] [c_a; c_b] = t_b - t_a, stacked over the frames.
   Eigen::MatrixXd A(3 * poses.size(), 6);
   Eigen::VectorXd b(3 * poses.size());
@@ -181,7 +180,7 @@ FunctionalJointCentre EstimateFunctionalJointCentre(const MarkerRecording& recor
   out.centre_in_b_reference = x.tail<3>();
   out.centre_in_world.assign(recording.NumFrames(), Eigen::Vector3d::Constant(std::numeric_limits<double>::quiet_NaN()));
   double sum_sq = 0;
-  for (const Pose& p : poses) {
+  for (const ClusterPose& p : poses) {
     const Eigen::Vector3d from_a = p.Ra * out.centre_in_a_reference + p.ta;
     const Eigen::Vector3d from_b = p.Rb * out.centre_in_b_reference + p.tb;
     out.centre_in_world[p.frame] = 0.5 * (from_a + from_b);

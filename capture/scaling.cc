@@ -115,6 +115,43 @@ Matrix3d FrameFromZY(const Vector3d& z, const Vector3d& y_hint) {
   return R;
 }
 
+// A segment's IK markers in the functional (motion) trial: their recording columns and static means
+// (NaN for a marker the static trial lacks; with `need_static` such markers are left out, as the
+// cluster then maps a result into the static trial).
+struct FunctionalCluster {
+  std::vector<int> columns;
+  std::vector<Vector3d> in_static;
+};
+
+FunctionalCluster ClusterInFunctionalTrial(const MarkerSet& set, const MarkerSetMatch& match, const StaticMeans& means,
+                                           const MarkerRecording& trial, const std::string& segment, bool need_static,
+                                           const std::string& purpose) {
+  FunctionalCluster cluster;
+  for (size_t i = 0; i < set.markers.size(); ++i) {
+    const MarkerSetEntry& e = set.markers[i];
+    if (e.segment != segment || !e.UsedInIk() || match.recording_index[i] < 0) continue;
+    const auto it = means.position.find(e.name);
+    if (need_static && it == means.position.end()) continue;
+    cluster.columns.push_back(match.recording_index[i]);
+    cluster.in_static.push_back(it == means.position.end() ? Vector3d::Constant(kNaN) : it->second);
+  }
+  if (cluster.columns.size() < 3) {
+    ThrowInputError(trial.source().string(), "set '" + set.name + "' has " + std::to_string(cluster.columns.size()) + " markers on " +
+                                                 segment + " in this trial; " + purpose + " needs 3");
+  }
+  return cluster;
+}
+
+// The rigid map from the functional trial's frame `frame` into the static trial by a cluster whose
+// markers are all in the static trial (and valid in that frame: a reference frame of the cluster).
+Rigid3d StaticFromFunctional(const MarkerRecording& trial, const FunctionalCluster& cluster, int frame) {
+  std::vector<Vector3d> reference;
+  for (int column : cluster.columns) reference.push_back(trial.Position(frame, column));
+  Rigid3d out;
+  LEGTRACK_CHECK(FitRigidTransform(reference, cluster.in_static, &out.rotation, &out.translation));
+  return out;
+}
+
 }  // namespace
 
 SubjectScaling ScaleSubject(const MarkerRecording& static_trial, const MarkerSet& set, const ScalingOptions& options,
@@ -164,6 +201,18 @@ SubjectScaling ScaleSubject(const MarkerRecording& static_trial, const MarkerSet
   }
   const Matrix3d& Rp = world_from_pelvis_frame;
 
+  // The motion trial's match with the set, for the functional hip centres and knee axes.
+  std::optional<MarkerSetMatch> functional_match;
+  if (options.hip_centre == HipCentreMethod::kFunctional || options.knee_axis_from_motion) {
+    if (functional_trial == nullptr) {
+      if (options.hip_centre == HipCentreMethod::kFunctional) {
+        ThrowInputError(trial_name, "hip centre method 'functional' needs a motion trial", "Pass a functional (motion) trial or use harrington2007");
+      }
+      ThrowInputError(trial_name, "the functional knee axis needs a motion trial", "Pass a motion trial or turn knee_axis_from_motion off");
+    }
+    functional_match = MatchMarkerSet(set, *functional_trial, TrialKind::kDynamic);
+  }
+
   // 2. Hip joint centres.
   Vector3d hjc[2];  // 0 right, 1 left
   if (options.hip_centre == HipCentreMethod::kHarrington2007) {
@@ -175,37 +224,13 @@ SubjectScaling ScaleSubject(const MarkerRecording& static_trial, const MarkerSet
     hjc[1] = mid_asis + Rp * (Vector3d(x, lateral, up) / 1000.0);
     summary.hip_centre_method = "harrington2007";
   } else if (options.hip_centre == HipCentreMethod::kFunctional) {
-    if (functional_trial == nullptr) {
-      ThrowInputError(trial_name, "hip centre method 'functional' needs a motion trial", "Pass a functional (motion) trial or use harrington2007");
-    }
-    const MarkerSetMatch match = MatchMarkerSet(set, *functional_trial, TrialKind::kDynamic);
-    auto cluster = [&](const std::string& segment, bool need_static) {
-      std::vector<int> columns;
-      std::vector<Vector3d> in_static;
-      for (size_t i = 0; i < set.markers.size(); ++i) {
-        const MarkerSetEntry& e = set.markers[i];
-        if (e.segment != segment || !e.UsedInIk() || match.recording_index[i] < 0) continue;
-        const auto it = means.position.find(e.name);
-        if (need_static && it == means.position.end()) continue;
-        columns.push_back(match.recording_index[i]);
-        in_static.push_back(it == means.position.end() ? Vector3d::Constant(kNaN) : it->second);
-      }
-      if (columns.size() < 3) {
-        ThrowInputError(functional_trial->source().string(), "set '" + set.name + "' has " + std::to_string(columns.size()) + " markers on " +
-                                                                 segment + " in this trial; the functional hip centre needs 3");
-      }
-      return std::make_pair(columns, in_static);
-    };
-    const auto [pelvis_columns, pelvis_static] = cluster("pelvis", true);
+    const std::string purpose = "the functional hip centre";
+    const FunctionalCluster pelvis = ClusterInFunctionalTrial(set, *functional_match, means, *functional_trial, "pelvis", true, purpose);
     for (int side = 0; side < 2; ++side) {
-      const auto thigh = cluster(side == 0 ? "thigh_r" : "thigh_l", false);
-      const FunctionalJointCentre c = EstimateFunctionalJointCentre(*functional_trial, pelvis_columns, thigh.first, options.functional);
-      std::vector<Vector3d> reference;
-      for (int column : pelvis_columns) reference.push_back(functional_trial->Position(c.reference_frame_a, column));
-      Matrix3d R;
-      Vector3d t;
-      LEGTRACK_CHECK(FitRigidTransform(reference, pelvis_static, &R, &t));
-      hjc[side] = R * c.centre_in_a_reference + t;
+      const FunctionalCluster thigh =
+          ClusterInFunctionalTrial(set, *functional_match, means, *functional_trial, side == 0 ? "thigh_r" : "thigh_l", false, purpose);
+      const FunctionalJointCentre c = EstimateFunctionalJointCentre(*functional_trial, pelvis.columns, thigh.columns, options.functional);
+      hjc[side] = StaticFromFunctional(*functional_trial, pelvis, c.reference_frame_a) * c.centre_in_a_reference;
       summary.hip_centre_detail += std::string(summary.hip_centre_detail.empty() ? "" : "; ") + (side == 0 ? "right" : "left") +
                                    " from " + functional_trial->source().filename().string() + ": " + c.BriefReport();
     }
@@ -247,33 +272,12 @@ SubjectScaling ScaleSubject(const MarkerRecording& static_trial, const MarkerSet
       km = "lateral marker + knee width";
     }
     if (options.knee_axis_from_motion) {
-      if (functional_trial == nullptr) {
-        ThrowInputError(trial_name, "the functional knee axis needs a motion trial", "Pass a motion trial or turn knee_axis_from_motion off");
-      }
-      const MarkerSetMatch match = MatchMarkerSet(set, *functional_trial, TrialKind::kDynamic);
-      std::vector<int> columns[2];
-      std::vector<Vector3d> thigh_static;
-      for (size_t i = 0; i < set.markers.size(); ++i) {
-        const MarkerSetEntry& e = set.markers[i];
-        const int s = e.segment == "thigh" + std::string(side == 0 ? "_r" : "_l") ? 0 : e.segment == "shank" + std::string(side == 0 ? "_r" : "_l") ? 1 : -1;
-        if (s < 0 || !e.UsedInIk() || match.recording_index[i] < 0) continue;
-        const auto it = means.position.find(e.name);
-        if (s == 0 && it == means.position.end()) continue;  // the thigh markers map the axis into the static trial
-        columns[s].push_back(match.recording_index[i]);
-        if (s == 0) thigh_static.push_back(it->second);
-      }
-      for (int s = 0; s < 2; ++s) {
-        if (columns[s].size() < 3) {
-          ThrowInputError(functional_trial->source().string(), "set '" + set.name + "' has " + std::to_string(columns[s].size()) + " markers on " +
-                                                                   (s == 0 ? "thigh" : "shank") + (side == 0 ? "_r" : "_l") + " here; the functional knee axis needs 3");
-        }
-      }
-      const FunctionalHingeAxis a = EstimateFunctionalHingeAxis(*functional_trial, columns[0], columns[1], options.knee_axis_min_range, options.functional);
-      std::vector<Vector3d> reference;
-      for (int column : columns[0]) reference.push_back(functional_trial->Position(a.reference_frame_a, column));
-      Matrix3d R;
-      Vector3d t;
-      LEGTRACK_CHECK(FitRigidTransform(reference, thigh_static, &R, &t));
+      const std::string purpose = "the functional knee axis";
+      const std::string sfx = side == 0 ? "_r" : "_l";
+      const FunctionalCluster thigh = ClusterInFunctionalTrial(set, *functional_match, means, *functional_trial, "thigh" + sfx, true, purpose);
+      const FunctionalCluster shank = ClusterInFunctionalTrial(set, *functional_match, means, *functional_trial, "shank" + sfx, false, purpose);
+      const FunctionalHingeAxis a = EstimateFunctionalHingeAxis(*functional_trial, thigh.columns, shank.columns, options.knee_axis_min_range, options.functional);
+      const Matrix3d R = StaticFromFunctional(*functional_trial, thigh, a.reference_frame_a).rotation;
       Vector3d axis = R * a.axis_in_a_reference;
       if (axis.dot(knee_axis) < 0) axis = -axis;
       std::ostringstream detail;
