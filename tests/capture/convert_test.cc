@@ -299,43 +299,60 @@ std::vector<std::string> AddBioWalkingTrials() {
 TEST(ConvertReal, AddBiomechanicsWalkingAgainstItsIk) {
   LEGTRACK_REQUIRE_MOCAP_DIR(mocap);
   const auto dir = mocap / "addbio_opencap_subject4";
-  for (const std::string& trial : AddBioWalkingTrials()) {
-    const ConvertedTrial c = Convert(dir / "MarkerData" / (trial + ".trc"), dir / "MarkerData/static1.trc");
-    PrintMarkerFit(c);
-    const OpenSimStorage ref = ReadOpenSimStorage(dir / "IK" / (trial + "_ik.mot"));
-    ASSERT_FALSE(ref.in_degrees);  // radians
-    const auto rows = CompareWithStorage(c.ik, ref, false);
-    PrintComparison(trial + " vs AddBiomechanics IK, deg", rows);
-    // SHORTFALL: tier (b) asks <= 3 deg on the ankle; hip flexion, knee and hip adduction meet it, the
-    // ankle reaches 1.9-3.1 deg on the left and 2.1-4.0 deg on the right (walking4 3.5, walkingTO1
-    // 4.0). Measured cause: AddBiomechanics' own foot, not ours. Against the second reference of the
-    // same trials (manual scaling, checked below) our ankle is within 0.8-1.6 deg, while the two
-    // references disagree with each other by 2.1-3.6 deg on the ankle (offset removed), most in swing
-    // where AddBiomechanics' subtalar swings to -32 deg. Asserted at what is reached.
-    ExpectTierB(rows, trial, /*sagittal_deg=*/4.0);
-    for (const char* joint : {"hip_flexion_r", "hip_flexion_l", "knee_angle_r", "knee_angle_l", "ankle_angle_l"}) {
-      EXPECT_LE(Find(rows, joint)->rmse_offset_removed, (std::string(joint) == "ankle_angle_l" ? 3.1 : 3.0) * kDeg)
-          << trial << " " << joint;
+  std::map<std::string, double> default_ankle_r;  // trial -> right ankle RMSE (offset removed) with the epicondyle knee axis
+  for (const bool functional_knee : {false, true}) {
+    ConvertOptions options;
+    options.scaling.knee_axis_from_motion = functional_knee;  // --functional-knee-axis: from each trial itself
+    const std::string how = functional_knee ? " (functional knee axis)" : "";
+    for (const std::string& trial : AddBioWalkingTrials()) {
+      const ConvertedTrial c = Convert(dir / "MarkerData" / (trial + ".trc"), dir / "MarkerData/static1.trc", options);
+      PrintMarkerFit(c);
+      const OpenSimStorage ref = ReadOpenSimStorage(dir / "IK" / (trial + "_ik.mot"));
+      ASSERT_FALSE(ref.in_degrees);  // radians
+      const auto rows = CompareWithStorage(c.ik, ref, false);
+      PrintComparison(trial + how + " vs AddBiomechanics IK, deg", rows);
+      const double ankle_r = Find(rows, "ankle_angle_r")->rmse_offset_removed;
+      // SHORTFALL: tier (b) asks <= 3 deg on the ankle; hip flexion, knee and hip adduction meet it,
+      // the left ankle nearly (1.9-3.0 deg), the right ankle reaches 2.1-4.0 deg with the epicondyle
+      // knee axis (walking1 3.1, walking2 3.1, walking4 3.5, walkingTO1 4.0) and 1.9-3.7 with the
+      // functional one (walking4 3.3, walkingTO1 3.7). Measured cause: AddBiomechanics' own scaled
+      // model, not ours (AddBiomechanicsAnkleDifferenceIsInSwingAndInItsModel): the difference sits in
+      // swing, and IK on the OpenSim-scaled model of the same subject reproduces the manual-scaling IK
+      // to 0.7 deg but differs from AddBiomechanics' by as much as ours. Against that second reference
+      // (checked below) our ankle is within 0.8-1.6 deg. Asserted at what is reached.
+      ExpectTierB(rows, trial + how, /*sagittal_deg=*/functional_knee ? 3.7 : 4.0);
+      for (const char* joint : {"hip_flexion_r", "hip_flexion_l", "knee_angle_r", "knee_angle_l", "ankle_angle_l"}) {
+        const double limit = std::string(joint) == "ankle_angle_l" && !functional_knee ? 3.1 : 3.0;
+        EXPECT_LE(Find(rows, joint)->rmse_offset_removed, limit * kDeg) << trial << how << " " << joint;
+      }
+      if (!functional_knee) {
+        default_ankle_r[trial] = ankle_r;
+      } else {
+        // The functional knee axis (12-13 deg off the epicondyle line here) brings the right ankle
+        // 0.2-0.3 deg closer on every trial (measured 3.1 -> 2.8, 3.1 -> 2.8, 3.5 -> 3.3, 2.8 -> 2.6,
+        // 2.1 -> 1.9, 4.0 -> 3.7).
+        EXPECT_LT(ankle_r, default_ankle_r.at(trial) - 0.1 * kDeg) << trial;
+      }
+      // The manual-scaling IK of the same trial (IK/<trial>_manual_scaling_ik.mot, degrees): tier (b)
+      // met on every joint, the ankle within 2 deg (measured 0.8-1.6 with either knee axis).
+      const OpenSimStorage manual = ReadOpenSimStorage(dir / "IK" / (trial + "_manual_scaling_ik.mot"));
+      ASSERT_TRUE(manual.in_degrees);
+      const auto manual_rows = CompareWithStorage(c.ik, manual, false);
+      PrintComparison(trial + how + " vs manual-scaling IK, deg", manual_rows);
+      ExpectTierB(manual_rows, trial + how + " (manual scaling)");
+      for (const char* joint : {"ankle_angle_r", "ankle_angle_l"}) {
+        EXPECT_LE(Find(manual_rows, joint)->rmse_offset_removed, 2.0 * kDeg) << trial << how << " " << joint;
+      }
+      EXPECT_LT(c.scaling->summary.static_rms_error, 0.01);
+      EXPECT_LT(c.scaling->summary.static_max_error, 0.02);
+      // OpenSim's IK guideline: per-frame RMS < 2 cm, max < 4 cm, over the markers used (gap-edge
+      // samples that disagree with their trajectory are rejected, capture/marker_outliers.h). Measured:
+      // worst frame 8.2-10.5 mm, max 18-24 mm.
+      EXPECT_LT(c.ik.summary.mean_rms_error, 0.01) << trial;
+      EXPECT_LT(c.ik.summary.max_rms_error, 0.02) << trial;
+      EXPECT_LT(c.ik.summary.max_error, 0.04) << trial;
+      EXPECT_GE(c.ik.summary.num_rejected_samples, 2) << trial;  // r_thigh3 after its gap, r_thigh5
     }
-    // The manual-scaling IK of the same trial (IK/<trial>_manual_scaling_ik.mot, degrees): tier (b)
-    // met on every joint, the ankle within 2 deg (measured 0.8-1.6).
-    const OpenSimStorage manual = ReadOpenSimStorage(dir / "IK" / (trial + "_manual_scaling_ik.mot"));
-    ASSERT_TRUE(manual.in_degrees);
-    const auto manual_rows = CompareWithStorage(c.ik, manual, false);
-    PrintComparison(trial + " vs manual-scaling IK, deg", manual_rows);
-    ExpectTierB(manual_rows, trial + " (manual scaling)");
-    for (const char* joint : {"ankle_angle_r", "ankle_angle_l"}) {
-      EXPECT_LE(Find(manual_rows, joint)->rmse_offset_removed, 2.0 * kDeg) << trial << " " << joint;
-    }
-    EXPECT_LT(c.scaling->summary.static_rms_error, 0.01);
-    EXPECT_LT(c.scaling->summary.static_max_error, 0.02);
-    // OpenSim's IK guideline: per-frame RMS < 2 cm, max < 4 cm, over the markers used (gap-edge
-    // samples that disagree with their trajectory are rejected, capture/marker_outliers.h). Measured:
-    // worst frame 8.2-10.5 mm, max 18-24 mm.
-    EXPECT_LT(c.ik.summary.mean_rms_error, 0.01) << trial;
-    EXPECT_LT(c.ik.summary.max_rms_error, 0.02) << trial;
-    EXPECT_LT(c.ik.summary.max_error, 0.04) << trial;
-    EXPECT_GE(c.ik.summary.num_rejected_samples, 2) << trial;  // r_thigh3 after its gap, r_thigh5
   }
 }
 
@@ -636,6 +653,95 @@ TEST(ConvertReal, TierAReferencePosesOnTheExactChain) {
         EXPECT_LT(at_their_poses, r.rmse - 0.0015) << trial << " " << r.marker;  // not the same shank
       }
     }
+  }
+}
+
+// The right ankle against a reference, split by gait phase: offset-removed RMS (radians) over all of
+// the reference's rows in unflagged frames of ours, over stance and over swing (the foot off the floor:
+// heel and toe markers 3 and 2 cm above their lowest height in the trial).
+struct PhaseRmse {
+  double all = 0.0, stance = 0.0, swing = 0.0;
+  double swing_fraction = 0.0;
+};
+PhaseRmse RightAnkleByPhase(const IkTrialResult& ik, const OpenSimStorage& ref, const MarkerRecording& rec) {
+  const int column = ref.ColumnIndex("ankle_angle_r");
+  const int heel = rec.MarkerIndex("r_calc"), toe = rec.MarkerIndex("r_toe");
+  double heel_min = 1e9, toe_min = 1e9;
+  for (int f = 0; f < rec.NumFrames(); ++f) {
+    if (rec.IsValid(f, heel)) heel_min = std::min(heel_min, rec.Position(f, heel).z());
+    if (rec.IsValid(f, toe)) toe_min = std::min(toe_min, rec.Position(f, toe).z());
+  }
+  std::vector<double> d;
+  std::vector<bool> swing;
+  for (size_t row = 0; row < ref.NumRows(); ++row) {
+    const int f = static_cast<int>(std::lround((ref.rows[row][0] - ik.times.front()) * rec.frame_rate()));
+    if (f < 0 || f >= static_cast<int>(ik.frames.size()) || ik.frames[f].flagged) continue;
+    if (!rec.IsValid(f, heel) || !rec.IsValid(f, toe)) continue;
+    d.push_back(ik.frames[f].pose.angles[kAnkleAngleR] - ref.rows[row][column] * (ref.in_degrees ? kDeg : 1.0));
+    swing.push_back(rec.Position(f, heel).z() > heel_min + 0.03 && rec.Position(f, toe).z() > toe_min + 0.02);
+  }
+  double mean = 0;
+  for (double x : d) mean += x / d.size();
+  double sum[2] = {0, 0};
+  int n[2] = {0, 0};
+  for (size_t i = 0; i < d.size(); ++i) {
+    sum[swing[i]] += std::pow(d[i] - mean, 2);
+    ++n[swing[i]];
+  }
+  PhaseRmse out;
+  out.all = std::sqrt((sum[0] + sum[1]) / d.size());
+  out.stance = n[0] ? std::sqrt(sum[0] / n[0]) : 0.0;
+  out.swing = n[1] ? std::sqrt(sum[1] / n[1]) : 0.0;
+  out.swing_fraction = static_cast<double>(n[1]) / d.size();
+  return out;
+}
+
+// Why the right ankle misses tier (b) against AddBiomechanics' IK (AddBiomechanicsWalkingAgainstItsIk):
+// the difference is in swing, and it follows AddBiomechanics' scaled model. Three IKs per walking
+// trial, the right ankle against AddBiomechanics' IK (AB) and the manual-scaling IK (manual):
+// - ours on our own scaling: stance 1.6-2.3 deg from AB, swing (17-19% of the rows) 3.8-8.3 deg,
+//   where AB plantarflexes up to 10 deg more (at 50-60 deg of knee flexion);
+// - ours on manually_scaled.osim (the OpenSim-scaled model of the manual IK, its exact chain, its IK
+//   setup's weights, markers unfiltered): 0.4-0.7 deg from manual, i.e. that IK is reproduced, yet
+//   2.5-3.6 deg from AB with the same swing pattern (swing 3.9-7.5 deg);
+// - ours on optimized_scale_and_markers.osim as a LegModel with its knee on a fixed axis (so without
+//   the walker knee's coupled tibial rotation): 1.0-2.0 deg from AB (swing 0.6-3.7).
+// So AB's swing ankle comes with its model's marker registration, not with its knee coupling nor
+// with our scaling. Transplanting AB's ankle axis or knee axis (relative to the shank and thigh
+// markers) into our model, lowering our ankle centre to AB's (18 mm below the malleoli) or moving the
+// subtalar centre did not bring the swing closer (measured while investigating; not asserted here).
+TEST(ConvertReal, AddBiomechanicsAnkleDifferenceIsInSwingAndInItsModel) {
+  LEGTRACK_REQUIRE_MOCAP_DIR(mocap);
+  const auto dir = mocap / "addbio_opencap_subject4";
+  const OsimLegModelAndChain manual_osim = ReadOsimLegModelAndChain(dir / "Models/manually_scaled.osim");
+  const OsimLegModelAndChain ab_osim = ReadOsimLegModelAndChain(dir / "Models/optimized_scale_and_markers.osim");
+  const ConvertOptions manual_options = TierAOptions(dir / "IK/walking1_ik_on_manually_scaled_setup.xml");
+  const ConvertOptions ab_options = TierAOptions(dir / "IK/walking1_ik_setup.xml");
+  for (const std::string& trial : AddBioWalkingTrials()) {
+    const auto trc = dir / "MarkerData" / (trial + ".trc");
+    const MarkerRecording rec = ReadMarkerRecording(trc);
+    const OpenSimStorage ab = ReadOpenSimStorage(dir / "IK" / (trial + "_ik.mot"));
+    const OpenSimStorage manual = ReadOpenSimStorage(dir / "IK" / (trial + "_manual_scaling_ik.mot"));
+    const ConvertedTrial ours = Convert(trc, dir / "MarkerData/static1.trc");
+    const ConvertedTrial on_manual = ConvertOneTrial({trc, {}}, manual_options, &manual_osim.model, &manual_osim.chain);
+    const ConvertedTrial on_ab_fixed_knee = ConvertOneTrial({trc, {}}, ab_options, &ab_osim.model);
+    const PhaseRmse ours_ab = RightAnkleByPhase(ours.ik, ab, rec);
+    const PhaseRmse manual_manual = RightAnkleByPhase(on_manual.ik, manual, rec);
+    const PhaseRmse manual_ab = RightAnkleByPhase(on_manual.ik, ab, rec);
+    const PhaseRmse fixed_ab = RightAnkleByPhase(on_ab_fixed_knee.ik, ab, rec);
+    std::printf("%s right ankle, offset-removed RMSE deg (all / stance / swing, swing %.0f%% of rows): ours vs AB "
+                "%.2f / %.2f / %.2f; manually_scaled.osim vs manual %.2f / %.2f / %.2f, vs AB %.2f / %.2f / %.2f; "
+                "AB's model with a fixed knee axis vs AB %.2f / %.2f / %.2f\n",
+                trial.c_str(), 100 * ours_ab.swing_fraction, ours_ab.all / kDeg, ours_ab.stance / kDeg, ours_ab.swing / kDeg,
+                manual_manual.all / kDeg, manual_manual.stance / kDeg, manual_manual.swing / kDeg, manual_ab.all / kDeg,
+                manual_ab.stance / kDeg, manual_ab.swing / kDeg, fixed_ab.all / kDeg, fixed_ab.stance / kDeg, fixed_ab.swing / kDeg);
+    EXPECT_GT(ours_ab.swing_fraction, 0.1) << trial;
+    EXPECT_LE(ours_ab.stance, 2.5 * kDeg) << trial;               // stance meets tier (b)
+    EXPECT_GT(ours_ab.swing, 1.8 * ours_ab.stance) << trial;       // the difference is in swing
+    EXPECT_LE(manual_manual.all, 1.0 * kDeg) << trial;             // the manual IK reproduced on its model
+    EXPECT_GT(manual_ab.all, 2.3 * kDeg) << trial;                 // ... which is as far from AB as ours
+    EXPECT_GT(manual_ab.swing, 1.3 * manual_ab.stance) << trial;
+    EXPECT_LE(fixed_ab.all, 2.2 * kDeg) << trial;                  // AB follows its model, not its knee coupling
   }
 }
 
