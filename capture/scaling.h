@@ -93,7 +93,11 @@ struct ScalingOptions {
   // empirical ankle axis passes just distal to the tips of both malleoli (Inman, "The Joints of the
   // Ankle", 1976), and it follows the subject's tibial torsion, which a fixed axis in a frame built on
   // the knee axis cannot. Default true (on the AddBiomechanics walking trials the fixed axis gives
-  // 2.5-4.4 deg ankle RMSE against AddBiomechanics' IK, the malleolar axis 1.9-4.0 deg).
+  // 2.5-4.4 deg ankle RMSE against AddBiomechanics' IK, the malleolar axis 1.9-4.0 deg). A functional
+  // ankle axis was tried and is not offered: the hinge axis between the shank and foot markers of
+  // those walking trials (EstimateFunctionalHingeAxis, 18-28 deg of range) leaves 4-5 deg of residual
+  // (the foot also turns about the subtalar axis) and its direction scatters over 44 deg between
+  // trials of one subject.
   bool ankle_axis_from_malleoli = true;
   // Knee axis from the motion trial passed to ScaleSubject (the functional hinge axis between the
   // thigh's and the shank's IK markers, capture/functional_joint.h EstimateFunctionalHingeAxis, mapped
@@ -101,7 +105,10 @@ struct ScalingOptions {
   // Default false: it needs a motion trial with 3 IK markers on each thigh and shank (Plug-in Gait has
   // 2 on the thigh) and at least `knee_axis_min_range` of knee motion. On the gait2354 subject01 walk
   // the functional axis is 11.2 (right) and 7.6 (left) deg off the epicondyle line, and the largest
-  // marker error of that walk falls from 40.1 to 38.0 mm with it (tests/capture/convert_test.cc).
+  // marker error of that walk falls from 40.1 to 38.0 mm with it; on the AddBiomechanics walking
+  // trials it is 11-13 deg off and brings every right ankle 0.2-0.3 deg closer to AddBiomechanics'
+  // IK (tests/capture/convert_test.cc), but over the drop jumps their hip flexion moves 0.2-0.4 deg
+  // away from it, hence not the default.
   bool knee_axis_from_motion = false;
   // Smallest knee rotation range (radians) in the motion trial for the functional knee axis: 30 deg.
   double knee_axis_min_range = 30.0 * M_PI / 180.0;
