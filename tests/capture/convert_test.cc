@@ -706,8 +706,11 @@ PhaseRmse RightAnkleByPhase(const IkTrialResult& ik, const OpenSimStorage& ref, 
 //   2.5-3.6 deg from AB with the same swing pattern (swing 3.9-7.5 deg);
 // - ours on optimized_scale_and_markers.osim as a LegModel with its knee on a fixed axis (so without
 //   the walker knee's coupled tibial rotation): 1.0-2.0 deg from AB (swing 0.6-3.7).
-// So AB's swing ankle comes with its model's marker registration, not with its knee coupling nor
-// with our scaling. Transplanting AB's ankle axis or knee axis (relative to the shank and thigh
+// So AB's swing ankle comes with its scaled model, not with its knee coupling nor with our scaling.
+// One property of that model that matters: its hip centres are 157 mm apart, where the manual model's
+// are 190 mm, the lab's own R_HJC/L_HJC 190 mm and our Harrington regression 184 mm; AB's model with
+// the manual model's hip centres moves our IK's right ankle 0.2-0.5 deg away from AB's IK and 0.5-0.7
+// deg towards the manual IK. Transplanting AB's ankle axis or knee axis (relative to the shank and thigh
 // markers) into our model, lowering our ankle centre to AB's (18 mm below the malleoli) or moving the
 // subtalar centre did not bring the swing closer (measured while investigating; not asserted here).
 TEST(ConvertReal, AddBiomechanicsAnkleDifferenceIsInSwingAndInItsModel) {
@@ -717,6 +720,14 @@ TEST(ConvertReal, AddBiomechanicsAnkleDifferenceIsInSwingAndInItsModel) {
   const OsimLegModelAndChain ab_osim = ReadOsimLegModelAndChain(dir / "Models/optimized_scale_and_markers.osim");
   const ConvertOptions manual_options = TierAOptions(dir / "IK/walking1_ik_on_manually_scaled_setup.xml");
   const ConvertOptions ab_options = TierAOptions(dir / "IK/walking1_ik_setup.xml");
+  // AB's model with the manual model's hip centres (157 mm apart in AB's, 190 mm in the manual one).
+  LegModelDefinition hybrid_def = ab_osim.model.definition();
+  for (size_t s = 0; s < hybrid_def.segments.size(); ++s) {
+    if (hybrid_def.segments[s].name.rfind("thigh", 0) != 0) continue;
+    ASSERT_EQ(manual_osim.model.definition().segments[s].name, hybrid_def.segments[s].name);
+    hybrid_def.segments[s].origin_in_parent = manual_osim.model.definition().segments[s].origin_in_parent;
+  }
+  const LegModel hybrid = LegModel::FromDefinition(hybrid_def, "hybrid");
   for (const std::string& trial : AddBioWalkingTrials()) {
     const auto trc = dir / "MarkerData" / (trial + ".trc");
     const MarkerRecording rec = ReadMarkerRecording(trc);
@@ -729,6 +740,11 @@ TEST(ConvertReal, AddBiomechanicsAnkleDifferenceIsInSwingAndInItsModel) {
     const PhaseRmse manual_manual = RightAnkleByPhase(on_manual.ik, manual, rec);
     const PhaseRmse manual_ab = RightAnkleByPhase(on_manual.ik, ab, rec);
     const PhaseRmse fixed_ab = RightAnkleByPhase(on_ab_fixed_knee.ik, ab, rec);
+    const ConvertedTrial on_hybrid = ConvertOneTrial({trc, {}}, ab_options, &hybrid);
+    const PhaseRmse hybrid_ab = RightAnkleByPhase(on_hybrid.ik, ab, rec), hybrid_manual = RightAnkleByPhase(on_hybrid.ik, manual, rec);
+    const PhaseRmse fixed_manual = RightAnkleByPhase(on_ab_fixed_knee.ik, manual, rec);
+    std::printf("  AB's model vs AB %.2f, vs manual %.2f; with the manual model's hip centres vs AB %.2f, vs manual %.2f\n",
+                fixed_ab.all / kDeg, fixed_manual.all / kDeg, hybrid_ab.all / kDeg, hybrid_manual.all / kDeg);
     std::printf("%s right ankle, offset-removed RMSE deg (all / stance / swing, swing %.0f%% of rows): ours vs AB "
                 "%.2f / %.2f / %.2f; manually_scaled.osim vs manual %.2f / %.2f / %.2f, vs AB %.2f / %.2f / %.2f; "
                 "AB's model with a fixed knee axis vs AB %.2f / %.2f / %.2f\n",
@@ -742,6 +758,8 @@ TEST(ConvertReal, AddBiomechanicsAnkleDifferenceIsInSwingAndInItsModel) {
     EXPECT_GT(manual_ab.all, 2.3 * kDeg) << trial;                 // ... which is as far from AB as ours
     EXPECT_GT(manual_ab.swing, 1.3 * manual_ab.stance) << trial;
     EXPECT_LE(fixed_ab.all, 2.2 * kDeg) << trial;                  // AB follows its model, not its knee coupling
+    EXPECT_GT(hybrid_ab.all, fixed_ab.all + 0.15 * kDeg) << trial;  // ... among others its narrow hips
+    EXPECT_LT(hybrid_manual.all, fixed_manual.all - 0.4 * kDeg) << trial;
   }
 }
 
