@@ -170,8 +170,8 @@ struct SubjectScaling {
 // Scales a subject from a static trial of `set`. InputError naming the trial and the marker for a
 // missing landmark (ASIS, PSIS/sacrum; hip centres with kVirtualMarkers; knee/ankle lateral markers,
 // heel and toe) or a static window without frames.
-// `functional_trial`: the motion trial for HipCentreMethod::kFunctional (InputError when it is
-// missing for that method; unused otherwise).
+// `functional_trial`: the motion trial for HipCentreMethod::kFunctional and knee_axis_from_motion
+// (InputError when it is missing for either; unused otherwise).
 SubjectScaling ScaleSubject(const MarkerRecording& static_trial, const MarkerSet& set,
                             const ScalingOptions& options = {}, const MarkerRecording* functional_trial = nullptr);
 
