@@ -106,7 +106,7 @@ struct ScalingOptions {
   // 2 on the thigh) and at least `knee_axis_min_range` of knee motion. On the gait2354 subject01 walk
   // the functional axis is 11.2 (right) and 7.6 (left) deg off the epicondyle line, and the largest
   // marker error of that walk falls from 40.1 to 38.0 mm with it; on the AddBiomechanics walking
-  // trials it is 11-13 deg off and brings every right ankle 0.2-0.3 deg closer to AddBiomechanics'
+  // trials it is 7-15 deg off and brings every right ankle 0.2-0.3 deg closer to AddBiomechanics'
   // IK (tests/capture/convert_test.cc), but over the drop jumps their hip flexion moves 0.2-0.4 deg
   // away from it, hence not the default.
   bool knee_axis_from_motion = false;

@@ -328,7 +328,7 @@ TEST(ConvertReal, AddBiomechanicsWalkingAgainstItsIk) {
       if (!functional_knee) {
         default_ankle_r[trial] = ankle_r;
       } else {
-        // The functional knee axis (12-13 deg off the epicondyle line here) brings the right ankle
+        // The functional knee axis (7-15 deg off the epicondyle line here) brings the right ankle
         // 0.2-0.3 deg closer on every trial (measured 3.1 -> 2.8, 3.1 -> 2.8, 3.5 -> 3.3, 2.8 -> 2.6,
         // 2.1 -> 1.9, 4.0 -> 3.7).
         EXPECT_LT(ankle_r, default_ankle_r.at(trial) - 0.1 * kDeg) << trial;
