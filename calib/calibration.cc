@@ -21,6 +21,7 @@
 
 #include "core/csv.h"
 #include "core/error.h"
+#include "core/text.h"
 
 namespace legtrack::calib {
 namespace {
@@ -77,11 +78,10 @@ std::map<std::pair<int, int>, std::vector<int>> GroupByView(const std::vector<Ob
   return views;
 }
 
+// The first `max_names` of `names`, and how many there are in all when that is more.
 std::string JoinNames(const std::vector<std::string>& names, size_t max_names = 12) {
-  std::string s;
-  for (size_t i = 0; i < names.size() && i < max_names; ++i) s += (i ? ", " : "") + names[i];
-  if (names.size() > max_names) s += ", ... (" + std::to_string(names.size()) + " in all)";
-  return s;
+  if (names.size() <= max_names) return Join(names);
+  return Join({names.begin(), names.begin() + max_names}) + ", ... (" + std::to_string(names.size()) + " in all)";
 }
 
 Prepared Prepare(const Target& target, const Detections& detections, std::vector<std::string>* warnings) {

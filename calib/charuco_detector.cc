@@ -11,6 +11,7 @@
 #include "calib/point_detector.h"
 #include "calib/point_target.h"
 #include "core/error.h"
+#include "core/text.h"
 
 namespace legtrack::calib {
 namespace {
@@ -48,9 +49,7 @@ bool IsKnownArucoDictionary(const std::string& name) {
 }
 
 std::string KnownArucoDictionaries() {
-  std::string s;
-  for (const auto& d : Dictionaries()) s += (s.empty() ? "" : ", ") + d.first;
-  return s;
+  return Join(Dictionaries(), ", ", [](const auto& d) { return d.first; });
 }
 
 bool ArucoDictionarySize(const std::string& name, int* marker_bits, int* num_markers) {

@@ -11,6 +11,7 @@
 #include "core/error.h"
 #include "core/hash.h"
 #include "core/log.h"
+#include "core/text.h"
 
 namespace legtrack::calib {
 namespace {
@@ -191,8 +192,7 @@ Detections RunDetection(const Target& target, const std::filesystem::path& image
   summary.num_cameras = static_cast<int>(detections.cameras.size());
   summary.num_images = static_cast<int>(jobs.size());
   if (!summary.board_not_found.empty()) {
-    std::string list;
-    for (size_t i = 0; i < summary.board_not_found.size(); ++i) list += (i ? ", " : "") + summary.board_not_found[i];
+    const std::string list = Join(summary.board_not_found);
     summary.warnings.push_back("the " + target.kind + " was not found in " + std::to_string(summary.board_not_found.size()) +
                                " of " + std::to_string(jobs.size()) + " images (left out of the calibration): " + list);
   }

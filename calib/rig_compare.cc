@@ -8,16 +8,11 @@
 
 #include "core/cli.h"
 #include "core/error.h"
+#include "core/text.h"
 #include "core/yaml_io.h"
 
 namespace legtrack::calib {
 namespace {
-
-std::string JoinStrings(const std::vector<std::string>& parts, const std::string& separator) {
-  std::string s;
-  for (size_t i = 0; i < parts.size(); ++i) s += (i ? separator : "") + parts[i];
-  return s;
-}
 
 // Largest |distortion displacement difference| over a grid of the reference camera's pixels, in
 // pixels of the reference focal lengths.
@@ -48,8 +43,8 @@ std::string RigComparison::BriefReport() const {
                 cameras.size(), alignment.c_str(), 100 * max_focal_rel, max_principal_px, max_centre_mm,
                 max_rotation_deg, max_distortion_px);
   std::string s = b;
-  if (!only_in_reference.empty()) s += "; only in the reference: " + JoinStrings(only_in_reference, ", ");
-  if (!only_in_estimate.empty()) s += "; only in the estimate: " + JoinStrings(only_in_estimate, ", ");
+  if (!only_in_reference.empty()) s += "; only in the reference: " + Join(only_in_reference);
+  if (!only_in_estimate.empty()) s += "; only in the estimate: " + Join(only_in_estimate);
   return s;
 }
 
@@ -76,8 +71,8 @@ RigComparison CompareRigs(const Rig& reference, const Rig& estimate, const RigCo
     if (reference.Find(c.name) == nullptr) out.only_in_estimate.push_back(c.name);
   }
   if (ref.empty()) {
-    ThrowInputError("rigs", "no camera name in both rigs (reference: " + JoinStrings(reference.CameraNames(), ", ") +
-                                "; estimate: " + JoinStrings(estimate.CameraNames(), ", ") + ")",
+    ThrowInputError("rigs", "no camera name in both rigs (reference: " + Join(reference.CameraNames()) +
+                                "; estimate: " + Join(estimate.CameraNames()) + ")",
                     "Compare two calibrations of the same cameras");
   }
   const int n = static_cast<int>(ref.size());

@@ -4,6 +4,7 @@
 
 #include "calib/apriltag_family_internal.h"
 #include "core/error.h"
+#include "core/text.h"
 
 extern "C" {
 #include <tag25h9.h>
@@ -41,9 +42,7 @@ bool StringToTagFamily(const std::string& name, TagFamily* family) {
 }
 
 std::string KnownTagFamilies() {
-  std::string names;
-  for (TagFamily f : kAllFamilies) names += (names.empty() ? "" : ", ") + TagFamilyToString(f);
-  return names;
+  return Join(kAllFamilies, ", ", [](TagFamily f) { return std::string(TagFamilyToString(f)); });
 }
 
 namespace internal {

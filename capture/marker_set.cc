@@ -24,12 +24,6 @@ namespace {
 constexpr const char* kFormat = "legtrack_marker_set";
 constexpr int kVersion = 1;
 
-std::string Join(const std::vector<std::string>& names, const std::string& separator = ", ") {
-  std::string out;
-  for (size_t i = 0; i < names.size(); ++i) out += (i ? separator : "") + names[i];
-  return out;
-}
-
 }  // namespace
 
 const std::vector<std::string>& MarkerSetSegmentNames() {

@@ -11,6 +11,7 @@
 #include <system_error>
 
 #include "core/atomic_file.h"
+#include "core/text.h"
 #include "core/yaml_io.h"
 
 namespace legtrack {
@@ -268,8 +269,7 @@ void WriteSessionConfig(const std::filesystem::path& path, const SessionConfig& 
 
 std::vector<std::string> CheckSessionCameras(const SessionConfig& config, const Rig& rig,
                                              const std::string& rig_name) {
-  std::string rig_names;
-  for (const Camera& camera : rig.cameras) rig_names += (rig_names.empty() ? "" : ", ") + camera.name;
+  const std::string rig_names = Join(rig.CameraNames());
   for (const SessionCamera& camera : config.cameras) {
     if (rig.Find(camera.name) == nullptr) {
       ThrowInputError(camera.where.empty() ? "session" : camera.where,
@@ -367,8 +367,7 @@ std::string SessionSummary::FullReport() const {
 const CameraFrames& ImageSession::camera(const std::string& name) const {
   const int index = CameraIndex(name);
   if (index < 0) {
-    std::string names;
-    for (const CameraFrames& c : cameras_) names += (names.empty() ? "" : ", ") + c.name;
+    const std::string names = Join(cameras_, ", ", [](const CameraFrames& c) { return c.name; });
     ThrowInputError(folder_.string(), "the session has no camera '" + name + "' (cameras: " + names + ")");
   }
   return cameras_[index];
@@ -595,7 +594,7 @@ ImageSession ImageSession::Index(const std::filesystem::path& folder, SessionCon
   // 5. Per-camera counts, and whether they differ.
   const int expected = std::max(0, summary.last_frame - summary.first_frame + 1);
   std::set<int> present_counts;
-  std::string counts;
+  std::vector<std::string> counts;  // "name present" per camera
   for (size_t c = 0; c < num_cameras; ++c) {
     const CameraFrames& frames = session.cameras_[c];
     SessionCameraSummary camera;
@@ -607,7 +606,7 @@ ImageSession ImageSession::Index(const std::filesystem::path& folder, SessionCon
     camera.missing = static_cast<int>(frames.missing.size());
     for (const MatchedFrame& match : session.matches_) camera.matched += match.frames[c] >= 0 ? 1 : 0;
     present_counts.insert(camera.present);
-    counts += (counts.empty() ? "" : ", ") + camera.name + " " + std::to_string(camera.present);
+    counts.push_back(camera.name + " " + std::to_string(camera.present));
     summary.cameras.push_back(camera);
   }
   summary.frame_counts_differ = present_counts.size() > 1;
@@ -615,7 +614,7 @@ ImageSession ImageSession::Index(const std::filesystem::path& folder, SessionCon
   std::set<int> accounted_counts;
   for (const SessionCameraSummary& camera : summary.cameras) accounted_counts.insert(camera.present + camera.dropped);
   if (accounted_counts.size() > 1) {
-    warnings.push_back("frame counts differ between cameras (" + counts + " of " + std::to_string(expected) +
+    warnings.push_back("frame counts differ between cameras (" + Join(counts) + " of " + std::to_string(expected) +
                        " frames): nothing is truncated; each tick uses the cameras that have a frame for it "
                        "(see the dropped and missing frames per camera)");
   }

@@ -23,9 +23,7 @@ int CsvTable::ColumnIndex(const std::string& name) const {
 int CsvTable::RequireColumn(const std::string& name) const {
   const int index = ColumnIndex(name);
   if (index < 0) {
-    std::string present;
-    for (const auto& h : header) present += (present.empty() ? "" : ", ") + h;
-    ThrowInputError(source.string(), "missing column '" + name + "' (columns present: " + present + ")",
+    ThrowInputError(source.string(), "missing column '" + name + "' (columns present: " + Join(header) + ")",
                     "Add the column or choose the file that has it");
   }
   return index;

@@ -56,4 +56,8 @@ std::vector<std::string> SplitTabsOrWhitespace(std::string_view line) {
   return fields;
 }
 
+std::string Join(const std::vector<std::string>& parts, std::string_view separator) {
+  return Join(parts, separator, [](const std::string& part) -> const std::string& { return part; });
+}
+
 }  // namespace legtrack

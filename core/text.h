@@ -1,6 +1,7 @@
 // Small text helpers shared by the readers of text formats (CSV, OpenSim storage, TRC, marker
-// sets, training sets): trimming, case folding and field splitting. Written by hand because the
-// standard library has none of them and they are a few lines each; no allocation beyond the result.
+// sets, training sets) and by the error messages that list names: trimming, case folding, field
+// splitting and joining. Written by hand because the standard library has none of them and they are a
+// few lines each; no allocation beyond the result.
 #pragma once
 
 #include <string>
@@ -26,5 +27,23 @@ std::vector<std::string> SplitTrimmed(std::string_view line, char delimiter);
 // Splits on tabs when the line holds any (empty fields dropped), else on runs of whitespace: the
 // layout of OpenSim storage and TRC headers, whose labels may hold spaces only when tab-separated.
 std::vector<std::string> SplitTabsOrWhitespace(std::string_view line);
+
+// `parts` with `separator` between them (none before the first or after the last): the lists of names
+// in error messages and hints. Join({"a", "", "b"}) is "a, , b"; Join({}) is "".
+std::string Join(const std::vector<std::string>& parts, std::string_view separator = ", ");
+
+// The same for the texts `text(item)` of the items of a range, e.g. the camera names of a rig:
+// Join(rig.cameras, ", ", [](const Camera& c) { return c.name; }).
+template <typename Range, typename ToText>
+std::string Join(const Range& items, std::string_view separator, ToText&& text) {
+  std::string out;
+  bool first = true;
+  for (const auto& item : items) {
+    if (!first) out += separator;
+    out += text(item);
+    first = false;
+  }
+  return out;
+}
 
 }  // namespace legtrack

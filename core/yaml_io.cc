@@ -4,6 +4,7 @@
 
 #include "core/atomic_file.h"
 #include "core/csv.h"
+#include "core/text.h"
 
 namespace legtrack {
 namespace {
@@ -209,8 +210,7 @@ void YamlMap::Finish() const {
   for (const auto& kv : node_) {
     const std::string key = kv.first.Scalar();
     if (!read_keys_->count(key)) {
-      std::string known;
-      for (const auto& k : *read_keys_) known += (known.empty() ? "" : ", ") + k;
+      const std::string known = Join(*read_keys_, ", ", [](const std::string& k) { return k; });
       const std::string path = key_path_.empty() ? key : key_path_ + "." + key;
       ThrowInputError(Position(*file_, kv.first.Mark()), "unknown key '" + path + "'",
                       known.empty() ? "Remove it" : "Known keys here: " + known);

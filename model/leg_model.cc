@@ -4,6 +4,7 @@
 #include <cmath>
 
 #include "core/error.h"
+#include "core/text.h"
 
 namespace legtrack {
 namespace {
@@ -61,9 +62,8 @@ LegModel LegModel::FromDefinition(LegModelDefinition definition, const std::stri
       const std::string jfield = field + ".joints '" + j.name + "'";
       const int index = JointIndexFromName(j.name);
       if (index < 0) {
-        std::string names;
-        for (auto n : kJointNames) names += (names.empty() ? "" : ", ") + std::string(n);
-        fail(jfield, "unknown joint name", "Use one of " + names);
+        fail(jfield, "unknown joint name",
+             "Use one of " + Join(kJointNames, ", ", [](std::string_view n) { return std::string(n); }));
       }
       if (seen[index]) fail(jfield, "joint listed twice");
       seen[index] = true;

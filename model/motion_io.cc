@@ -8,6 +8,7 @@
 #include "core/csv.h"
 #include "core/error.h"
 #include "core/opensim_storage.h"
+#include "core/text.h"
 
 namespace legtrack {
 namespace {
@@ -45,14 +46,14 @@ Motion ReadMotionCsv(const std::filesystem::path& path) {
   const CsvTable table = ReadNumericCsv(path);
   const std::vector<std::string> header = CsvHeader();
   std::vector<int> columns;
-  std::string missing;
+  std::vector<std::string> missing;
   for (const auto& name : header) {
     const int c = table.ColumnIndex(name);
     columns.push_back(c);
-    if (c < 0) missing += (missing.empty() ? "" : ", ") + name;
+    if (c < 0) missing.push_back(name);
   }
   if (!missing.empty()) {
-    ThrowInputError(path.string(), "missing column(s): " + missing,
+    ThrowInputError(path.string(), "missing column(s): " + Join(missing),
                     "An angles CSV needs frame, time, the 6 pelvis parameters and the 12 joint angles (radians)");
   }
   if (table.NumRows() == 0) ThrowInputError(path.string(), "the angles CSV has a header but no rows");

@@ -19,12 +19,6 @@ namespace {
 
 constexpr double kDegree = std::numbers::pi / 180.0;
 
-std::string JoinNames(const std::vector<std::string>& names) {
-  std::string out;
-  for (const auto& n : names) out += (out.empty() ? "" : ", ") + n;
-  return out;
-}
-
 const SourceModel* FindSourceModel(const std::string& name) {
   for (const auto& model : SourceModelTable()) {
     if (model.name == name) return &model;
@@ -33,9 +27,7 @@ const SourceModel* FindSourceModel(const std::string& name) {
 }
 
 std::string KnownModelNames() {
-  std::string out = "auto";
-  for (const auto& model : SourceModelTable()) out += ", " + model.name;
-  return out;
+  return "auto, " + Join(SourceModelTable(), ", ", [](const SourceModel& model) { return model.name; });
 }
 
 void CheckIncreasingTime(const std::vector<double>& time, const std::vector<int>& lines,
@@ -83,7 +75,7 @@ AngleRecording ReadCsvRecording(const std::filesystem::path& path, const Trainin
     for (size_t i = 0; i < table.NumRows(); ++i) recording.angles[i][j] = table.rows[i][column];
   }
   if (!any_joint) {
-    ThrowInputError(path.string(), "no joint-angle column (columns present: " + JoinNames(table.header) + ")",
+    ThrowInputError(path.string(), "no joint-angle column (columns present: " + Join(table.header) + ")",
                     "A training-set CSV has a header of joint names from DESIGN.md, e.g. hip_flexion_r");
   }
   for (size_t i = 0; i < table.NumRows(); ++i) {
@@ -297,7 +289,7 @@ TrainingSet BuildTrainingSet(const std::vector<std::filesystem::path>& inputs, c
           }
           ThrowInputError(recording.info.path,
                           "has no coordinate '" + std::string(kJointNames[j]) + "' (joint coordinates present: " +
-                              JoinNames(have) + ")",
+                              Join(have) + ")",
                           "Leave the joint out of the prior's joints or use a file that has it");
         }
         if (recording.locked[j]) {

@@ -6,6 +6,7 @@
 
 #include "core/cli.h"
 #include "core/log.h"
+#include "core/text.h"
 #include "sim/scenario.h"
 #include "sim/session_simulator.h"
 
@@ -21,9 +22,7 @@ int Run(int argc, char** argv) {
   bool overwrite = false;
   std::uint64_t seed = 0;
   auto* scenario_option = app.add_option("--scenario", scenario_path, "Scenario YAML (see sim/scenario.h)")->check(CLI::ExistingFile);
-  std::string presets;
-  for (const std::string& name : ScenarioPresetNames()) presets += (presets.empty() ? "" : ", ") + name;
-  auto* preset_option = app.add_option("--preset", preset, "Built-in scenario: " + presets);
+  auto* preset_option = app.add_option("--preset", preset, "Built-in scenario: " + Join(ScenarioPresetNames()));
   scenario_option->excludes(preset_option);
   app.add_option("--frames", overrides.num_frames, "Number of frames (overrides the scenario)");
   app.add_option("--size", overrides.image_size, "Image size WIDTHxHEIGHT of the generated rig, e.g. 640x480");

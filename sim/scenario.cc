@@ -9,6 +9,7 @@
 #include "core/cli.h"
 #include "core/csv.h"
 #include "core/error.h"
+#include "core/text.h"
 #include "core/yaml_io.h"
 
 namespace legtrack {
@@ -111,9 +112,7 @@ ScenarioPreset StringToScenarioPreset(const std::string& name, const std::string
   for (ScenarioPreset p : kAllPresets) {
     if (name == ScenarioPresetToString(p)) return p;
   }
-  std::string list;
-  for (const std::string& n : ScenarioPresetNames()) list += (list.empty() ? "" : ", ") + n;
-  ThrowInputError(where, "unknown scenario preset '" + name + "'", "Use one of: " + list);
+  ThrowInputError(where, "unknown scenario preset '" + name + "'", "Use one of: " + Join(ScenarioPresetNames()));
 }
 
 const char* MotionSourceToString(MotionSource source) {

@@ -20,6 +20,7 @@
 #include "core/error.h"
 #include "core/log.h"
 #include "core/rig_io.h"
+#include "core/text.h"
 #include "core/yaml_io.h"
 #include "model/model_io.h"
 #include "model/model_tool.h"
@@ -41,12 +42,6 @@ constexpr std::uint64_t kStreamLighting = 203;
 constexpr std::uint64_t kStreamCube = 204;
 constexpr std::uint64_t kStreamLab = 205;
 constexpr double kMotionSampleRate = 240.0;  // generated motion: fine enough for linear interpolation
-
-std::string CameraList(const Rig& rig) {
-  std::string list;
-  for (const Camera& c : rig.cameras) list += (list.empty() ? "" : ", ") + c.name;
-  return list;
-}
 
 int ResolveThreads(int requested) {
   if (requested > 0) return requested;
@@ -198,7 +193,7 @@ SessionScene::SessionScene(const ScenarioOptions& scenario) : scenario_(scenario
   auto require_camera = [&](const std::string& name, const std::string& where) {
     if (rig_.IndexOf(name) < 0) {
       ThrowInputError("scenario '" + s.name + "', " + where, "camera '" + name + "' is not in the rig",
-                      "The rig's cameras are: " + CameraList(rig_));
+                      "The rig's cameras are: " + Join(rig_.CameraNames()));
     }
   };
   for (std::string& name : s.disturbances.dropout.cameras) {

@@ -1,5 +1,10 @@
 #include "core/text.h"
 
+#include <set>
+#include <string>
+#include <utility>
+#include <vector>
+
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
@@ -28,6 +33,26 @@ TEST(Text, SplitTabsOrWhitespaceFollowsTheStorageLayout) {
   // No tabs: runs of whitespace separate.
   EXPECT_THAT(SplitTabsOrWhitespace("  0.1   2 \r"), ElementsAre("0.1", "2"));
   EXPECT_TRUE(SplitTabsOrWhitespace(" \t ").empty());
+}
+
+TEST(Text, JoinPutsTheSeparatorBetweenPartsOnly) {
+  EXPECT_EQ(Join({"hip", "knee", "ankle"}), "hip, knee, ankle");
+  EXPECT_EQ(Join({"a", "b"}, " | "), "a | b");
+  EXPECT_EQ(Join({"only"}), "only");
+  EXPECT_EQ(Join({}), "");
+  // Empty parts keep their separators, so the count of parts stays readable.
+  EXPECT_EQ(Join({"", "b", ""}, ","), ",b,");
+}
+
+TEST(Text, JoinOfARangeJoinsTheTextOfEachItem) {
+  const std::vector<std::pair<std::string, int>> cameras = {{"cam0", 3}, {"cam1", 12}};
+  EXPECT_EQ(Join(cameras, ", ", [](const auto& c) { return c.first + " " + std::to_string(c.second); }),
+            "cam0 3, cam1 12");
+  const std::set<std::string> keys = {"b", "a"};  // any range: in its own order
+  EXPECT_EQ(Join(keys, "/", [](const std::string& k) { return k; }), "a/b");
+  const char* const names[] = {"x", "y"};
+  EXPECT_EQ(Join(names, "", [](const char* n) { return std::string(n); }), "xy");
+  EXPECT_EQ(Join(std::vector<int>{}, ", ", [](int i) { return std::to_string(i); }), "");
 }
 
 }  // namespace

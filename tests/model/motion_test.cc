@@ -17,6 +17,7 @@
 #include "core/atomic_file.h"
 #include "core/data_dir.h"
 #include "core/error.h"
+#include "core/text.h"
 #include "model/motion_io.h"
 #include "tests/test_util.h"
 
@@ -543,11 +544,8 @@ std::vector<std::string> Lines(const std::string& text) {
   for (std::string line; std::getline(in, line);) lines.push_back(line);
   return lines;
 }
-std::string Join(const std::vector<std::string>& lines) {
-  std::string out;
-  for (const auto& l : lines) out += l + "\n";
-  return out;
-}
+// The lines, each ending in a newline.
+std::string JoinLines(const std::vector<std::string>& lines) { return Join(lines, "\n") + "\n"; }
 // Replaces field `column` (0-based) of line `line` (0-based).
 std::string SetField(const std::string& text, int line, int column, const std::string& value) {
   auto lines = Lines(text);
@@ -555,10 +553,8 @@ std::string SetField(const std::string& text, int line, int column, const std::s
   std::istringstream in(lines[line]);
   for (std::string f; std::getline(in, f, ',');) fields.push_back(f);
   fields[column] = value;
-  std::string joined;
-  for (size_t i = 0; i < fields.size(); ++i) joined += (i ? "," : "") + fields[i];
-  lines[line] = joined;
-  return Join(lines);
+  lines[line] = Join(fields, ",");
+  return JoinLines(lines);
 }
 
 TEST(MotionCsv, MissingJointColumnsAreNamedWithTheFile) {
@@ -568,7 +564,7 @@ TEST(MotionCsv, MissingJointColumnsAreNamedWithTheFile) {
       line = line.substr(0, line.rfind(','));
       line = line.substr(0, line.rfind(','));
     }
-    return Join(lines);
+    return JoinLines(lines);
   });
   const std::string error = ErrorOf([&] { ReadMotionCsv(path); });
   EXPECT_THAT(error, HasSubstr(path.string()));
