@@ -207,11 +207,15 @@ ImageU8 PaintBoxes(const std::vector<PixelBox>& boxes, ImageU8* image) {
   return mask;
 }
 
+DropoutFrames DropoutFrameRange(const DropoutOptions& options, int num_frames) {
+  return {static_cast<int>(std::floor(options.begin_fraction * num_frames)),
+          static_cast<int>(std::floor(options.end_fraction * num_frames))};
+}
+
 bool IsDroppedOut(const DropoutOptions& options, const std::string& camera, int frame, int num_frames) {
   if (std::find(options.cameras.begin(), options.cameras.end(), camera) == options.cameras.end()) return false;
-  const int begin = static_cast<int>(std::floor(options.begin_fraction * num_frames));
-  const int end = static_cast<int>(std::floor(options.end_fraction * num_frames));
-  return frame >= begin && frame < end;
+  const DropoutFrames range = DropoutFrameRange(options, num_frames);
+  return frame >= range.begin && frame < range.end;
 }
 
 ImageU8 RemovePerson(const ImageU8& person_mask, const ImageU8& background, ImageU8* image) {

@@ -183,6 +183,14 @@ std::vector<PixelBox> DrawBoxes(const BoxOcclusionOptions& options, int width, i
 std::vector<PixelBox> DrawBars(const BarOcclusionOptions& options, int width, int height, SeededRandom* random);
 // Paints boxes (in order, later ones on top) with their gray in every channel; returns their mask.
 ImageU8 PaintBoxes(const std::vector<PixelBox>& boxes, ImageU8* image);
+// The frames [begin, end) of a sequence of `num_frames` over which the dropout hides the person (in
+// its cameras): begin = floor(begin_fraction * num_frames), end = floor(end_fraction * num_frames).
+// Empty (begin == end) when the fractions round to the same frame.
+struct DropoutFrames {
+  int begin = 0;
+  int end = 0;
+};
+DropoutFrames DropoutFrameRange(const DropoutOptions& options, int num_frames);
 // Whether the dropout hides the person in this camera and frame.
 bool IsDroppedOut(const DropoutOptions& options, const std::string& camera, int frame, int num_frames);
 // Replaces the pixels where `person_mask` is nonzero by `background`; returns the mask of them.

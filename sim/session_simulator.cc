@@ -460,9 +460,8 @@ void WriteSessionFiles(const SessionScene& scene, const std::filesystem::path& d
   // The middle frame; with a dropout, the middle of the dropout range, so that the picture shows it.
   int preview_frame = s.num_frames / 2;
   if (!s.disturbances.dropout.cameras.empty()) {
-    const int begin = static_cast<int>(std::floor(s.disturbances.dropout.begin_fraction * s.num_frames));
-    const int end = static_cast<int>(std::floor(s.disturbances.dropout.end_fraction * s.num_frames));
-    if (end > begin) preview_frame = (begin + end - 1) / 2;
+    const DropoutFrames dropout = DropoutFrameRange(s.disturbances.dropout, s.num_frames);
+    if (dropout.end > dropout.begin) preview_frame = (dropout.begin + dropout.end - 1) / 2;
   }
   std::vector<render::ImageRgb8> preview(num_cameras);
   std::atomic<int> written{0};

@@ -213,6 +213,9 @@ TEST(Disturbances, DropoutRemovesThePersonOnlyInTheChosenCamerasAndFrames) {
   }
   EXPECT_FALSE(IsDroppedOut(options.dropout, "cam1", 29, num_frames));
   EXPECT_TRUE(IsDroppedOut(options.dropout, "cam1", 30, num_frames));
+  const DropoutFrames range = DropoutFrameRange(options.dropout, num_frames);
+  EXPECT_EQ(range.begin, 30);
+  EXPECT_EQ(range.end, 40);
   // Without a mask the dropout cannot work: an error naming the camera and frame.
   ImageU8 image = scene.image;
   try {
@@ -221,6 +224,28 @@ TEST(Disturbances, DropoutRemovesThePersonOnlyInTheChosenCamerasAndFrames) {
   } catch (const InputError& e) {
     EXPECT_THAT(e.what(), HasSubstr("camera 'cam1' frame 35: the dropout needs the person's mask"));
   }
+}
+
+TEST(Disturbances, DropoutFrameRangeFloorsBothFractions) {
+  DropoutOptions options;
+  options.begin_fraction = 0.25;
+  options.end_fraction = 0.6;
+  DropoutFrames range = DropoutFrameRange(options, 10);  // 2.5 -> 2, 6.0 -> 6
+  EXPECT_EQ(range.begin, 2);
+  EXPECT_EQ(range.end, 6);
+  range = DropoutFrameRange(options, 7);  // 1.75 -> 1, 4.2 -> 4
+  EXPECT_EQ(range.begin, 1);
+  EXPECT_EQ(range.end, 4);
+  options.cameras = {"cam1"};
+  for (int frame = 0; frame < 7; ++frame) {
+    EXPECT_EQ(IsDroppedOut(options, "cam1", frame, 7), frame >= 1 && frame < 4) << frame;
+  }
+  // Fractions that round to the same frame: an empty range, nothing dropped.
+  options.begin_fraction = 0.5;
+  options.end_fraction = 0.55;
+  range = DropoutFrameRange(options, 4);
+  EXPECT_EQ(range.begin, range.end);
+  for (int frame = 0; frame < 4; ++frame) EXPECT_FALSE(IsDroppedOut(options, "cam1", frame, 4));
 }
 
 TEST(Disturbances, MotionBlurKernelIsALineOfTheGivenLength) {
