@@ -10,6 +10,7 @@
 
 #include "prior/parzen_prior.h"
 #include "prior/synthetic.h"
+#include "tests/prior/random_samples.h"
 
 namespace legtrack::internal {
 namespace {
@@ -22,14 +23,7 @@ std::vector<KernelInstructionSet> AvailableSets() {
   return sets;
 }
 
-Eigen::MatrixXd RandomSamples(int d, int n, uint64_t seed, double scale) {
-  std::mt19937_64 rng(seed);
-  std::normal_distribution<double> normal(0.0, scale);
-  Eigen::MatrixXd s(d, n);
-  for (int i = 0; i < n; ++i)
-    for (int k = 0; k < d; ++k) s(k, i) = normal(rng);
-  return s;
-}
+using test::RandomSamples;
 
 // Independent reference in long double: log sum_i exp(e_i) and the mean shift m - x.
 struct Reference {

@@ -3,11 +3,12 @@
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
-#include <random>
+#include <limits>
 
 #include "core/error.h"
 #include "core/joints.h"
 #include "prior/synthetic.h"
+#include "tests/prior/random_samples.h"
 
 namespace legtrack {
 namespace {
@@ -15,12 +16,8 @@ namespace {
 using ::testing::HasSubstr;
 
 TEST(KernelWidth, SigmaEqualsTheExactMaximumNearestNeighbourDistanceOnRandomData) {
-  std::mt19937_64 rng(5);
-  std::normal_distribution<double> normal(0.0, 1.0);
   for (const int d : {2, 12}) {
-    Eigen::MatrixXd s(d, 700);
-    for (int i = 0; i < s.cols(); ++i)
-      for (int k = 0; k < d; ++k) s(k, i) = normal(rng);
+    Eigen::MatrixXd s = test::RandomSamples(d, 700, 5 + d, 1.0);
     // Duplicates are ignored for sigma (their NN distance would be 0, and they must not hide the
     // true neighbour of the others).
     s.col(10) = s.col(20);

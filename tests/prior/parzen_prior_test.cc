@@ -5,12 +5,12 @@
 
 #include <cmath>
 #include <numbers>
-#include <random>
 #include <thread>
 
 #include "core/error.h"
 #include "prior/kernel_width.h"
 #include "prior/synthetic.h"
+#include "tests/prior/random_samples.h"
 
 namespace legtrack {
 namespace {
@@ -21,14 +21,7 @@ std::vector<std::string> FirstJoints(int d) {
   return names;
 }
 
-Eigen::MatrixXd RandomSamples(int d, int n, uint64_t seed, double scale = 0.3) {
-  std::mt19937_64 rng(seed);
-  std::normal_distribution<double> normal(0.0, scale);
-  Eigen::MatrixXd s(d, n);
-  for (int i = 0; i < n; ++i)
-    for (int k = 0; k < d; ++k) s(k, i) = normal(rng);
-  return s;
-}
+using test::RandomSamples;
 
 // Independent reference: the normalised Gaussian mixture summed term by term in long double.
 double ReferenceLogDensity(const Eigen::MatrixXd& s, double sigma, const double* x) {
@@ -44,7 +37,7 @@ double ReferenceLogDensity(const Eigen::MatrixXd& s, double sigma, const double*
 
 TEST(ParzenPrior, LogDensityEqualsAnIndependentBruteForceSum) {
   for (const int d : {1, 5, 12}) {
-    const Eigen::MatrixXd s = RandomSamples(d, 300, 7 + d);
+    const Eigen::MatrixXd s = RandomSamples(d, 300, 7 + d, 0.3);
     const ParzenPrior prior(FirstJoints(d), s, 0.15, {.search = DensitySearch::kBruteForce});
     const Eigen::MatrixXd q = RandomSamples(d, 20, 99, 0.4);
     for (int j = 0; j < q.cols(); ++j) {
@@ -55,7 +48,7 @@ TEST(ParzenPrior, LogDensityEqualsAnIndependentBruteForceSum) {
 }
 
 TEST(ParzenPrior, SingleSampleMatchesTheClosedFormGaussianIn12D) {
-  const Eigen::MatrixXd s = RandomSamples(12, 1, 3);
+  const Eigen::MatrixXd s = RandomSamples(12, 1, 3, 0.3);
   const double sigma = 0.07;
   const ParzenPrior prior(FirstJoints(12), s, sigma);
   const Eigen::MatrixXd q = RandomSamples(12, 5, 4, 0.1);
@@ -266,7 +259,7 @@ TEST(ParzenPrior, SamplesAreReproducibleAndSpreadBySigma) {
 }
 
 TEST(ParzenPrior, BadConstructionArgumentsAreInputErrors) {
-  const Eigen::MatrixXd s = RandomSamples(2, 10, 1);
+  const Eigen::MatrixXd s = RandomSamples(2, 10, 1, 0.3);
   EXPECT_THROW(ParzenPrior(FirstJoints(2), s, 0.0), InputError);
   EXPECT_THROW(ParzenPrior({"hip_flexion_r", "elbow"}, s, 0.1), InputError);
   EXPECT_THROW(ParzenPrior(FirstJoints(3), s, 0.1), InputError);
@@ -289,7 +282,7 @@ TEST(ParzenPrior, DefaultOptionsValidate) {
 }
 
 TEST(ParzenPrior, AutoSearchPicksBruteForceForSmallAndTruncatedForLargeSets) {
-  const Eigen::MatrixXd s = RandomSamples(3, 50, 1);
+  const Eigen::MatrixXd s = RandomSamples(3, 50, 1, 0.3);
   EXPECT_EQ(ParzenPrior(FirstJoints(3), s, 0.1).search(), DensitySearch::kBruteForce);
   EXPECT_EQ(ParzenPrior(FirstJoints(3), s, 0.1, {.auto_brute_force_max_samples = 10}).search(),
             DensitySearch::kBlockCulled);
