@@ -5,10 +5,6 @@
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
-#include <sys/wait.h>
-
-#include <cstdlib>
-
 #include "core/atomic_file.h"
 #include "core/cli.h"
 #include "core/csv.h"
@@ -135,18 +131,15 @@ TEST(ModelTool, PosePictureShowsTheSubjectInEveryPanel) {
   }
 }
 
-// The executable itself, where the build put it: $LEGTRACK_BIN, else bin/ under the working
-// directory (ctest runs the tests in the build folder).
+// The executable itself (test::RunTool finds it where the build put it).
 TEST(ModelTool, CommandLineWritesModelsAndMeshesAndRejectsBadInput) {
-  const char* bin = std::getenv("LEGTRACK_BIN");
-  const fs::path exe = fs::absolute(bin ? fs::path(bin) / "legtrack-model" : fs::path("bin") / "legtrack-model");
-  if (!fs::exists(exe)) GTEST_SKIP() << exe << " not built";
   const fs::path dir = TempDir("cli");
   auto run = [&](const std::string& args) {
-    const int status = std::system((exe.string() + " --quiet " + args + " 2>" + (dir / "stderr.txt").string()).c_str());
-    return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+    return ::legtrack::test::RunTool("legtrack-model", "--quiet " + args, dir / "stderr.txt");
   };
-  ASSERT_EQ(run("generic --out " + (dir / "generic.yaml").string()), 0);
+  const int generic = run("generic --out " + (dir / "generic.yaml").string());
+  if (generic == -2) GTEST_SKIP() << "legtrack-model not built";
+  ASSERT_EQ(generic, 0);
   EXPECT_TRUE(ReadLegModel(dir / "generic.yaml").definition().mesh == Model().definition().mesh);
   ASSERT_EQ(run("measured --height 1.72 --mass 65 --thigh-length 0.42 --out " + (dir / "s.yaml").string()), 0);
   const LegModel subject = ReadLegModel(dir / "s.yaml");

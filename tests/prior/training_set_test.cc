@@ -3,11 +3,11 @@
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
-#include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <numbers>
 
+#include "core/cli.h"
 #include "core/csv.h"
 #include "core/data_dir.h"
 #include "core/error.h"
@@ -24,6 +24,7 @@ namespace {
 
 using ::legtrack::test::TempDir;
 using ::legtrack::test::ErrorOf;
+using ::legtrack::test::RunTool;
 
 using ::testing::HasSubstr;
 namespace fs = std::filesystem;
@@ -278,22 +279,18 @@ TEST(PriorTool, BuildInfoEvalAndSampleWorkTogether) {
 }
 
 TEST(PriorTool, TheExecutableExitsWithTwoOnBadInputAndWritesNothing) {
-  // LEGTRACK_BIN, else build/bin seen from ctest's working directory (the build folder).
-  const char* env = std::getenv("LEGTRACK_BIN");
-  const fs::path bin = env != nullptr ? fs::path(env) : fs::current_path() / "bin";
-  if (!fs::exists(bin / "legtrack-prior")) GTEST_SKIP() << "legtrack-prior not found in " << bin;
   const fs::path dir = TempDir("exe");
   WriteText(dir / "a.csv", "hip_flexion_r,knee_angle_r\n0.1,0.2\n0.2,oops\n");
-  const std::string exe = (fs::path(bin) / "legtrack-prior").string();
-  const std::string bad = exe + " build --out " + (dir / "prior.yaml").string() + " " + (dir / "a.csv").string() +
-                          " 2> " + (dir / "err.txt").string();
-  const int status = std::system(bad.c_str());
-  EXPECT_EQ(WEXITSTATUS(status), 2);
+  const int bad = RunTool("legtrack-prior", "build --out " + (dir / "prior.yaml").string() + " " + (dir / "a.csv").string(),
+                          dir / "err.txt");
+  if (bad == -2) GTEST_SKIP() << "legtrack-prior not built";
+  EXPECT_EQ(bad, kExitInputError);
   ExpectNothingWritten(dir);
   WriteWalkingCsv(dir / "walk.csv", 60.0, 2.0);
-  const std::string good = exe + " --quiet build --out " + (dir / "prior.yaml").string() + " " +
-                           (dir / "walk.csv").string();
-  EXPECT_EQ(WEXITSTATUS(std::system(good.c_str())), 0);
+  EXPECT_EQ(RunTool("legtrack-prior", "--quiet build --out " + (dir / "prior.yaml").string() + " " +
+                                          (dir / "walk.csv").string(),
+                    dir / "err.txt"),
+            0);
   EXPECT_TRUE(fs::exists(dir / "prior.yaml"));
   EXPECT_TRUE(fs::exists(dir / "prior.samples.csv"));
 }
