@@ -10,6 +10,7 @@
 #include "calib/synthetic_view.h"
 #include "calib/target_generator.h"
 #include "core/error.h"
+#include "tests/test_util.h"
 
 namespace legtrack::calib {
 namespace {
@@ -199,9 +200,7 @@ TEST(Detections, FilesRoundTripExactly) {
   frame.tags = {t};
   cam.frames = {frame, FrameDetections{"000018", "cam_a/000018.png", {}}};
   d.cameras = {cam};
-  const auto dir = std::filesystem::temp_directory_path() / ("legtrack_detections_" + std::to_string(::getpid()));
-  std::filesystem::remove_all(dir);
-  std::filesystem::create_directories(dir);
+  const std::filesystem::path dir = test::TempDir("detections");
   WriteDetections(dir, d);
   EXPECT_EQ(ReadDetections(dir), d);
   EXPECT_TRUE(std::filesystem::exists(dir / "detections.csv"));

@@ -6,17 +6,10 @@
 #include <random>
 
 #include "core/error.h"
+#include "tests/test_util.h"
 
 namespace legtrack::render {
 namespace {
-
-std::filesystem::path TempDir() {
-  const auto dir = std::filesystem::temp_directory_path() /
-                   ("legtrack_render_io_" + std::to_string(::testing::UnitTest::GetInstance()->random_seed()) +
-                    "_" + ::testing::UnitTest::GetInstance()->current_test_info()->name());
-  std::filesystem::create_directories(dir);
-  return dir;
-}
 
 template <typename T>
 Image<T> RandomImage(int w, int h, int max_value, uint32_t seed) {
@@ -34,7 +27,7 @@ Image<T> RandomImage(int w, int h, int max_value, uint32_t seed) {
 }
 
 TEST(RenderImageIo, PngRoundTripsAreLossless) {
-  const auto dir = TempDir();
+  const std::filesystem::path dir = test::TempDir("png");
   const ImageRgb8 rgb = RandomImage<Rgb8>(37, 23, 255, 1);
   const ImageU8 gray = RandomImage<uint8_t>(31, 17, 255, 2);
   const ImageU16 deep = RandomImage<uint16_t>(29, 19, 65535, 3);
