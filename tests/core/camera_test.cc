@@ -14,10 +14,12 @@
 #include "core/camera_io.h"
 #include "core/error.h"
 #include "core/yaml_io.h"
+#include "tests/test_util.h"
 
 namespace legtrack {
 namespace {
 
+using ::legtrack::test::ErrorOf;
 using ::testing::HasSubstr;
 
 // Realistic lens distortions for a 1280 x 960 image at fx ~ 900 px (corner at normalised radius 0.89).
@@ -492,15 +494,6 @@ TEST(Camera, ValidateNamesTheFirstProblem) {
   camera.cam_from_world.rotation(0, 1) += 1e-4;
   EXPECT_THAT(camera.Validate(), HasSubstr("R must be a rotation"));
   EXPECT_THAT(Camera{}.Validate(), HasSubstr("no name"));
-}
-
-std::string ErrorOf(const std::function<void()>& f) {
-  try {
-    f();
-  } catch (const InputError& e) {
-    return e.what();
-  }
-  return "(no error)";
 }
 
 std::string RigText(const std::vector<Camera>& cameras) {

@@ -5,16 +5,18 @@
 #include <Eigen/Geometry>
 #include <cmath>
 #include <cstdio>
-#include <functional>
 #include <opencv2/core.hpp>
 #include <opencv2/imgproc.hpp>
 #include <string>
 #include <vector>
 
 #include "core/error.h"
+#include "tests/test_util.h"
 
 namespace legtrack::render {
 namespace {
+
+using ::legtrack::test::ErrorOf;
 
 // 640x480 cameras with the lens models of the tests: none, mild (~3% barrel at the corners) and
 // strong (~18%, with tangential terms), off-centre principal point, fx != fy.
@@ -559,15 +561,6 @@ TEST(TexturedScene, RenderedCubeShowsItsTagsAndTheFloor) {
 
 // ---------------------------------------------------------------------------------------------------
 // Contracts.
-
-std::string ErrorOf(const std::function<void()>& f) {
-  try {
-    f();
-  } catch (const InputError& e) {
-    return e.what();
-  }
-  return "";
-}
 
 TEST(TexturedScene, DefaultOptionsValidate) { EXPECT_EQ(TexturedRenderOptions().Validate(), ""); }
 

@@ -8,10 +8,12 @@
 #include <gtest/gtest.h>
 
 #include "core/error.h"
+#include "tests/test_util.h"
 
 namespace legtrack {
 namespace {
 
+using ::legtrack::test::ErrorOf;
 using ::testing::HasSubstr;
 
 // A rendered-looking frame: smooth gradient background and a dark "person" rectangle, with the
@@ -218,12 +220,8 @@ TEST(Disturbances, DropoutRemovesThePersonOnlyInTheChosenCamerasAndFrames) {
   EXPECT_EQ(range.end, 40);
   // Without a mask the dropout cannot work: an error naming the camera and frame.
   ImageU8 image = scene.image;
-  try {
-    ApplyDisturbances(options, Frame("cam1", 35, num_frames), &image);
-    FAIL() << "no error";
-  } catch (const InputError& e) {
-    EXPECT_THAT(e.what(), HasSubstr("camera 'cam1' frame 35: the dropout needs the person's mask"));
-  }
+  EXPECT_THAT(ErrorOf([&] { ApplyDisturbances(options, Frame("cam1", 35, num_frames), &image); }),
+              HasSubstr("camera 'cam1' frame 35: the dropout needs the person's mask"));
 }
 
 TEST(Disturbances, DropoutFrameRangeFloorsBothFractions) {
@@ -373,12 +371,8 @@ TEST(Disturbances, PresetsMatchThePaperAndTheirNamesRoundTrip) {
   EXPECT_EQ(dropout.dropout.cameras, std::vector<std::string>{"left"});
   EXPECT_EQ(dropout.dropout.begin_fraction, 0.75);
   EXPECT_EQ(dropout.dropout.end_fraction, 1.0);
-  try {
-    StringToDisturbancePreset("jumping", "scenario.yaml:4:12");
-    FAIL();
-  } catch (const InputError& e) {
-    EXPECT_THAT(e.what(), HasSubstr("scenario.yaml:4:12: unknown disturbance preset 'jumping'. 'jumping' is a motion preset"));
-  }
+  EXPECT_THAT(ErrorOf([] { StringToDisturbancePreset("jumping", "scenario.yaml:4:12"); }),
+              HasSubstr("scenario.yaml:4:12: unknown disturbance preset 'jumping'. 'jumping' is a motion preset"));
   EXPECT_THROW(StringToDisturbancePreset("noise"), InputError);
 }
 
@@ -387,12 +381,7 @@ TEST(Disturbances, ImpossibleOptionsNameTheOptionAndTheAllowedRange) {
     DisturbanceOptions options;
     change(options);
     ImageU8 image(16, 16, 1);
-    try {
-      ApplyDisturbances(options, Frame("cam1", 0), &image);
-    } catch (const InputError& e) {
-      return std::string(e.what());
-    }
-    return std::string("(no error)");
+    return ErrorOf([&] { ApplyDisturbances(options, Frame("cam1", 0), &image); });
   };
   EXPECT_THAT(message([](DisturbanceOptions& o) { o.pixel_noise.fraction = 1.25; }),
               HasSubstr("disturbance option 'pixel_noise.fraction' = 1.25: allowed range [0, 1]"));

@@ -7,10 +7,12 @@
 
 #include "core/error.h"
 #include "core/rig_io.h"
+#include "tests/test_util.h"
 
 namespace legtrack {
 namespace {
 
+using ::legtrack::test::ErrorOf;
 using ::testing::ElementsAre;
 using ::testing::HasSubstr;
 
@@ -148,12 +150,7 @@ TEST(RingRig, BadOptionsNameTheOptionAndTheRule) {
   const auto message = [](auto change) {
     RingRigOptions options;
     change(options);
-    try {
-      GenerateRingRig(options);
-    } catch (const InputError& e) {
-      return std::string(e.what());
-    }
-    return std::string("(no error)");
+    return ErrorOf([&] { GenerateRingRig(options); });
   };
   EXPECT_THAT(message([](RingRigOptions& o) { o.num_cameras = 0; }), HasSubstr("'num_cameras' = 0: must be >= 1"));
   EXPECT_THAT(message([](RingRigOptions& o) { o.height = -1; }), HasSubstr("'height' = -1: must be > 0 m"));

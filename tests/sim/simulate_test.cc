@@ -36,6 +36,7 @@
 namespace legtrack {
 namespace {
 
+using ::legtrack::test::ErrorOf;
 using ::legtrack::test::OutputPath;
 
 namespace fs = std::filesystem;
@@ -71,15 +72,6 @@ std::string WithoutLine(const std::string& text, const std::string& prefix) {
     if (line.rfind(prefix, 0) != 0) out += line + "\n";
   }
   return out;
-}
-
-std::string ErrorOf(const std::function<void()>& f) {
-  try {
-    f();
-  } catch (const InputError& e) {
-    return e.what();
-  }
-  return "(no error)";
 }
 
 // Posed vertices of the truth model at a truth frame, from the written files only.
