@@ -24,77 +24,52 @@ void SkipNoData(benchmark::State& state) {
   state.SkipWithError(("shared data not found: " + (SharedDataDirSearched() / "mocap").string()).c_str());
 }
 
-// Whole-file read of walking2.c3d (1249 frames x 44 points, float, 12 analog channels skipped).
-void BM_ReadC3dWalking2(benchmark::State& state) {
-  const auto path = MocapFile("opensim_core_c3d_walking2/walking2.c3d");
-  if (path.empty()) return SkipNoData(state);
+// Runs `read` (() -> MarkerRecording) in the benchmark loop; items are frames read.
+template <typename Read>
+void CountFrames(benchmark::State& state, Read read) {
   int64_t frames = 0;
   for (auto _ : state) {
-    const MarkerRecording r = ReadC3d(path);
+    const MarkerRecording r = read();
     frames += r.NumFrames();
     benchmark::DoNotOptimize(r.Position(r.NumFrames() - 1, 0));
   }
   state.SetItemsProcessed(frames);
 }
-BENCHMARK(BM_ReadC3dWalking2)->Unit(benchmark::kMillisecond);
 
-// Parsing only (file already in memory), walking2.c3d.
-void BM_ParseC3dWalking2(benchmark::State& state) {
-  const auto path = MocapFile("opensim_core_c3d_walking2/walking2.c3d");
+// Whole-file read (file system and parsing) of the shared-data file `relative`.
+void BM_ReadC3d(benchmark::State& state, const char* relative) {
+  const auto path = MocapFile(relative);
+  if (path.empty()) return SkipNoData(state);
+  CountFrames(state, [&] { return ReadC3d(path); });
+}
+
+// Parsing only: the file already in memory.
+void BM_ParseC3d(benchmark::State& state, const char* relative) {
+  const auto path = MocapFile(relative);
   if (path.empty()) return SkipNoData(state);
   const std::string bytes = ReadFileToString(path);
-  int64_t frames = 0;
-  for (auto _ : state) {
-    const MarkerRecording r = ParseC3d(bytes, path);
-    frames += r.NumFrames();
-    benchmark::DoNotOptimize(r.Position(0, 0));
-  }
-  state.SetItemsProcessed(frames);
+  CountFrames(state, [&] { return ParseC3d(bytes, path); });
 }
-BENCHMARK(BM_ParseC3dWalking2)->Unit(benchmark::kMillisecond);
 
-// Parsing only (file already in memory), Vicon PiG trial with 193 points incl. angles.
-void BM_ParseC3dViconPiG(benchmark::State& state) {
-  const auto path = MocapFile("vicon_pig_BELT_C/PiG_Motion-FlatFoot-Full.c3d");
+// Whole-file read of a TRC.
+void BM_ReadTrc(benchmark::State& state, const char* relative) {
+  const auto path = MocapFile(relative);
   if (path.empty()) return SkipNoData(state);
-  const std::string bytes = ReadFileToString(path);
-  int64_t frames = 0;
-  for (auto _ : state) {
-    const MarkerRecording r = ParseC3d(bytes, path);
-    frames += r.NumFrames();
-    benchmark::DoNotOptimize(r.Position(0, 0));
-  }
-  state.SetItemsProcessed(frames);
+  CountFrames(state, [&] { return ReadTrc(path); });
 }
-BENCHMARK(BM_ParseC3dViconPiG)->Unit(benchmark::kMillisecond);
 
-// Whole-file read of a TRC: the running trial (510 frames x 42 markers, mm, Y up).
-void BM_ReadTrcRun(benchmark::State& state) {
-  const auto path = MocapFile("rajagopal_run_subject/motion_capture_run.trc");
-  if (path.empty()) return SkipNoData(state);
-  int64_t frames = 0;
-  for (auto _ : state) {
-    const MarkerRecording r = ReadTrc(path);
-    frames += r.NumFrames();
-    benchmark::DoNotOptimize(r.Position(0, 0));
-  }
-  state.SetItemsProcessed(frames);
-}
-BENCHMARK(BM_ReadTrcRun)->Unit(benchmark::kMillisecond);
-
-// Whole-file read of an AddBiomechanics static trial (517 frames x 55 markers, m).
-void BM_ReadTrcAddBioStatic(benchmark::State& state) {
-  const auto path = MocapFile("addbio_opencap_subject4/MarkerData/static1.trc");
-  if (path.empty()) return SkipNoData(state);
-  int64_t frames = 0;
-  for (auto _ : state) {
-    const MarkerRecording r = ReadTrc(path);
-    frames += r.NumFrames();
-    benchmark::DoNotOptimize(r.Position(0, 0));
-  }
-  state.SetItemsProcessed(frames);
-}
-BENCHMARK(BM_ReadTrcAddBioStatic)->Unit(benchmark::kMillisecond);
+// walking2.c3d: 1249 frames x 44 points, float, 12 analog channels skipped.
+constexpr const char* kWalking2 = "opensim_core_c3d_walking2/walking2.c3d";
+BENCHMARK_CAPTURE(BM_ReadC3d, walking2, kWalking2)->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(BM_ParseC3d, walking2, kWalking2)->Unit(benchmark::kMillisecond);
+// Vicon PiG trial with 193 points incl. angles.
+BENCHMARK_CAPTURE(BM_ParseC3d, vicon_pig, "vicon_pig_BELT_C/PiG_Motion-FlatFoot-Full.c3d")
+    ->Unit(benchmark::kMillisecond);
+// The running trial: 510 frames x 42 markers, mm, Y up.
+BENCHMARK_CAPTURE(BM_ReadTrc, run, "rajagopal_run_subject/motion_capture_run.trc")->Unit(benchmark::kMillisecond);
+// An AddBiomechanics static trial: 517 frames x 55 markers, m.
+BENCHMARK_CAPTURE(BM_ReadTrc, addbio_static, "addbio_opencap_subject4/MarkerData/static1.trc")
+    ->Unit(benchmark::kMillisecond);
 
 }  // namespace
 }  // namespace legtrack
