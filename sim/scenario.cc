@@ -3,7 +3,11 @@
 #include <yaml-cpp/yaml.h>
 
 #include <cmath>
+#include <concepts>
+#include <map>
+#include <optional>
 #include <set>
+#include <type_traits>
 
 #include "core/atomic_file.h"
 #include "core/cli.h"
@@ -33,11 +37,20 @@ template <typename T>
 void Read(const YamlMap& map, const char* key, T* value) {
   if (map.Has(key)) *value = map.Get<T>(key);
 }
-void ReadRgb(const YamlMap& map, const char* key, std::array<int, 3>* rgb) {
+void Read(const YamlMap& map, const char* key, std::array<int, 3>* rgb) {
   if (!map.Has(key)) return;
   const std::vector<int> v = map.Get<std::vector<int>>(key);
   if (v.size() != 3) map.Fail(key, "expected three values [r, g, b]");
   for (int i = 0; i < 3; ++i) (*rgb)[i] = v[i];
+}
+void Read(const YamlMap& map, const char* key, Eigen::Vector2d* v) {
+  if (map.Has(key)) *v = Eigen::Map<const Eigen::Vector2d>(map.GetVector(key, 2).data());
+}
+void Read(const YamlMap& map, const char* key, Eigen::Vector3d* v) {
+  if (map.Has(key)) *v = Eigen::Map<const Eigen::Vector3d>(map.GetVector(key, 3).data());
+}
+void Read(const YamlMap& map, const char* key, Distortion* distortion) {
+  if (map.Has(key)) *distortion = Distortion::FromVector(Eigen::Map<const Vector5d>(map.GetVector(key, 5).data()));
 }
 void ReadSeed(const YamlMap& map, const char* key, std::uint64_t* seed) {
   if (!map.Has(key)) return;
@@ -64,8 +77,177 @@ void PutRgb(YAML::Emitter& out, const char* key, const std::array<int, 3>& rgb) 
   out << YAML::Key << key << YAML::Value << YAML::Flow << YAML::BeginSeq << rgb[0] << rgb[1] << rgb[2] << YAML::EndSeq;
 }
 
+// One overload per field type of the sections below.
+void PutField(YAML::Emitter& out, const char* key, double value) { Put(out, key, value); }
+void PutField(YAML::Emitter& out, const char* key, int value) { PutInt(out, key, value); }
+void PutField(YAML::Emitter& out, const char* key, bool value) { PutBool(out, key, value); }
+void PutField(YAML::Emitter& out, const char* key, const std::vector<std::string>& names) {
+  out << YAML::Key << key << YAML::Value << YAML::Flow << names;
+}
+void PutField(YAML::Emitter& out, const char* key, const Eigen::Vector2d& v) { PutList(out, key, {v.x(), v.y()}); }
+void PutField(YAML::Emitter& out, const char* key, const Eigen::Vector3d& v) { PutList(out, key, {v.x(), v.y(), v.z()}); }
+void PutField(YAML::Emitter& out, const char* key, const Distortion& d) {
+  PutList(out, key, {d.k1, d.k2, d.p1, d.p2, d.k3});
+}
+
+// ---- sections of plain fields -------------------------------------------------------------------
+// The keys and members of the options structs whose fields are all plain values, in the order
+// ScenarioToYaml writes them: one list serves ReadSection and WriteSection. `T` is the struct, const
+// or not; `field(key, member)` is called once per field.
+
+template <typename T, typename Options>
+concept OptionsOf = std::same_as<std::remove_const_t<T>, Options>;
+
+void Fields(OptionsOf<RingRigOptions> auto& r, auto&& field) {
+  field("num_cameras", r.num_cameras);
+  field("radius", r.radius);
+  field("height", r.height);
+  field("ring_centre", r.ring_centre);
+  field("target", r.target);
+  field("first_azimuth", r.first_azimuth);
+  field("vertical_fov", r.vertical_fov);
+  field("distortion", r.distortion);
+  field("position_sigma", r.position_sigma);
+  field("angle_sigma", r.angle_sigma);
+  field("focal_sigma", r.focal_sigma);
+  field("principal_point_sigma", r.principal_point_sigma);
+  field("distortion_sigma", r.distortion_sigma);
+  field("perturbation_limit", r.perturbation_limit);
+  field("camera_names", r.camera_names);
+}
+void Fields(OptionsOf<AnthropometricMeasures> auto& m, auto&& field) {
+  field("height", m.height);
+  field("mass", m.mass);
+  field("thigh_length", m.thigh_length);
+  field("shank_length", m.shank_length);
+  field("ankle_height", m.ankle_height);
+  field("foot_length", m.foot_length);
+  field("foot_breadth", m.foot_breadth);
+  field("hip_width", m.hip_width);
+  field("pelvis_girth", m.pelvis_girth);
+  field("thigh_girth", m.thigh_girth);
+  field("shank_girth", m.shank_girth);
+}
+void Fields(OptionsOf<MeshGeneratorOptions> auto& m, auto&& field) {
+  field("points_around", m.points_around);
+  field("pelvis_rings", m.pelvis_rings);
+  field("thigh_rings", m.thigh_rings);
+  field("shank_rings", m.shank_rings);
+  field("foot_rings", m.foot_rings);
+}
+void Fields(OptionsOf<WalkingOptions> auto& w, auto&& field) {
+  field("speed", w.speed);
+  field("cadence", w.cadence);
+  field("stride_length", w.stride_length);
+  field("treadmill", w.treadmill);
+  field("vertical_excursion", w.vertical_excursion);
+  field("lateral_excursion", w.lateral_excursion);
+  field("stride_time_cv", w.stride_time_cv);
+  field("amplitude_cv", w.amplitude_cv);
+  field("offset_sd", w.offset_sd);
+}
+void Fields(OptionsOf<JumpingJackOptions> auto& j, auto&& field) {
+  field("jump_rate", j.jump_rate);
+  field("jump_height", j.jump_height);
+  field("hip_abduction", j.hip_abduction);
+  field("hip_external_rotation", j.hip_external_rotation);
+  field("knee_flexion", j.knee_flexion);
+  field("flight_knee_flexion", j.flight_knee_flexion);
+  field("flight_hip_flexion", j.flight_hip_flexion);
+  field("ankle_plantarflexion", j.ankle_plantarflexion);
+  field("ankle_share", j.ankle_share);
+  field("amplitude_cv", j.amplitude_cv);
+}
+void Fields(OptionsOf<PixelNoiseOptions> auto& o, auto&& field) {
+  field("fraction", o.fraction);
+  field("per_channel", o.per_channel);
+}
+void Fields(OptionsOf<BoxOcclusionOptions> auto& o, auto&& field) {
+  field("count", o.count);
+  field("min_size", o.min_size);
+  field("max_size", o.max_size);
+  field("min_gray", o.min_gray);
+  field("max_gray", o.max_gray);
+}
+void Fields(OptionsOf<BarOcclusionOptions> auto& o, auto&& field) {
+  field("count", o.count);
+  field("thickness", o.thickness);
+  field("min_row", o.min_row);
+  field("max_row", o.max_row);
+  field("min_gray", o.min_gray);
+  field("max_gray", o.max_gray);
+}
+void Fields(OptionsOf<DropoutOptions> auto& o, auto&& field) {
+  field("cameras", o.cameras);
+  field("begin_fraction", o.begin_fraction);
+  field("end_fraction", o.end_fraction);
+}
+void Fields(OptionsOf<MotionBlurOptions> auto& o, auto&& field) {
+  field("length_px", o.length_px);
+  field("direction", o.direction);
+}
+void Fields(OptionsOf<SensorNoiseOptions> auto& o, auto&& field) { field("sigma", o.sigma); }
+void Fields(OptionsOf<SceneOptions> auto& o, auto&& field) {
+  field("supersample", o.supersample);
+  field("lighting_amplitude", o.lighting_amplitude);
+  field("lighting_period", o.lighting_period);
+}
+void Fields(OptionsOf<SimMarkerOptions> auto& o, auto&& field) {
+  field("frame_rate", o.frame_rate);
+  field("static_duration", o.static_duration);
+  field("soft_tissue_sd", o.soft_tissue_sd);
+  field("soft_tissue_gain_sd", o.soft_tissue_gain_sd);
+  field("noise_sd", o.noise_sd);
+}
+void Fields(OptionsOf<ScanOptions> auto& o, auto&& field) {
+  field("num_points", o.num_points);
+  field("noise_sd", o.noise_sd);
+}
+void Fields(OptionsOf<CalibrationViewOptions> auto& o, auto&& field) {
+  field("num_views", o.num_views);
+  field("edge_length", o.edge_length);
+  field("tags_per_face", o.tags_per_face);
+  field("face_dpi", o.face_dpi);
+  field("samples_per_axis", o.samples_per_axis);
+}
+void Fields(OptionsOf<OutputOptions> auto& o, auto&& field) {
+  field("images", o.images);
+  field("truth_buffers", o.truth_buffers);
+  field("markers", o.markers);
+  field("scan", o.scan);
+  field("calibration", o.calibration);
+  field("preview", o.preview);
+}
+
+// The sections read so far by their dotted names ("" the root), for FailAtField.
+using Sections = std::map<std::string, YamlMap>;
+
+// Reads the section `key` of `parent`, when present, into `value`: its fields, then Finish (unknown
+// keys are errors). `path` is its dotted name. The section, for checks of the values read; nullopt
+// when it is absent.
+template <typename T>
+std::optional<YamlMap> ReadSection(const YamlMap& parent, const char* key, const std::string& path,
+                                   Sections* sections, T* value) {
+  if (!parent.Has(key)) return std::nullopt;
+  const YamlMap m = parent.Map(key);
+  sections->emplace(path, m);
+  Fields(*value, [&](const char* field, auto& member) { Read(m, field, &member); });
+  m.Finish();
+  return m;
+}
+
+// Writes `value`'s fields as the map `key`; `flow`: on one line.
+template <typename T>
+void WriteSection(YAML::Emitter& out, const char* key, const T& value, bool flow = false) {
+  out << YAML::Key << key << YAML::Value;
+  if (flow) out << YAML::Flow;
+  out << YAML::BeginMap;
+  Fields(value, [&](const char* field, const auto& member) { PutField(out, field, member); });
+  out << YAML::EndMap;
+}
+
 // The YAML section that holds a dotted field, and the key inside it, for errors with positions.
-void FailAtField(const std::map<std::string, YamlMap>& sections, const std::string& message) {
+void FailAtField(const Sections& sections, const std::string& message) {
   std::string field;
   const size_t open = message.find('\'');
   if (open != std::string::npos) {
@@ -284,7 +466,7 @@ ScenarioOptions ScenarioForPreset(ScenarioPreset preset) {
 ScenarioOptions ParseScenario(const std::string& text, const std::string& name, const std::filesystem::path& base_dir) {
   const YamlFile file = YamlFile::Parse(text, name);
   const YamlMap root = file.RootMap();
-  std::map<std::string, YamlMap> sections;
+  Sections sections;
   sections.emplace("", root);
   ScenarioOptions s;
   if (root.Has("preset")) s = ScenarioForPreset(StringToScenarioPreset(root.Get<std::string>("preset"), root.Where("preset")));
@@ -313,33 +495,7 @@ ScenarioOptions ParseScenario(const std::string& text, const std::string& name, 
       const std::filesystem::path p = rig.Get<std::string>("file");
       s.rig_file = p.empty() || p.is_absolute() ? p : base_dir / p;
     }
-    if (rig.Has("ring")) {
-      const YamlMap ring = rig.Map("ring");
-      sections.emplace("rig.ring", ring);
-      RingRigOptions& r = s.ring;
-      Read(ring, "num_cameras", &r.num_cameras);
-      Read(ring, "radius", &r.radius);
-      Read(ring, "height", &r.height);
-      if (ring.Has("ring_centre")) {
-        const auto v = ring.GetVector("ring_centre", 2);
-        r.ring_centre = Eigen::Vector2d(v[0], v[1]);
-      }
-      if (ring.Has("target")) {
-        const auto v = ring.GetVector("target", 3);
-        r.target = Eigen::Vector3d(v[0], v[1], v[2]);
-      }
-      Read(ring, "first_azimuth", &r.first_azimuth);
-      Read(ring, "vertical_fov", &r.vertical_fov);
-      if (ring.Has("distortion")) r.distortion = Distortion::FromVector(Eigen::Map<const Vector5d>(ring.GetVector("distortion", 5).data()));
-      Read(ring, "position_sigma", &r.position_sigma);
-      Read(ring, "angle_sigma", &r.angle_sigma);
-      Read(ring, "focal_sigma", &r.focal_sigma);
-      Read(ring, "principal_point_sigma", &r.principal_point_sigma);
-      Read(ring, "distortion_sigma", &r.distortion_sigma);
-      Read(ring, "perturbation_limit", &r.perturbation_limit);
-      Read(ring, "camera_names", &r.camera_names);
-      ring.Finish();
-    }
+    ReadSection(rig, "ring", "rig.ring", &sections, &s.ring);
     rig.Finish();
     if (!s.rig_file.empty() && root.Has("image_size")) {
       root.Fail("image_size", "image_size applies to the generated ring rig only", "The rig file gives every camera's size");
@@ -351,41 +507,17 @@ ScenarioOptions ParseScenario(const std::string& text, const std::string& name, 
     sections.emplace("subject", subject);
     SubjectOptions& o = s.subject;
     Read(subject, "name", &o.name);
-    if (subject.Has("anthropometry")) {
-      const YamlMap a = subject.Map("anthropometry");
-      sections.emplace("subject.anthropometry", a);
-      AnthropometricMeasures& m = o.measures;
-      Read(a, "height", &m.height);
-      Read(a, "mass", &m.mass);
-      Read(a, "thigh_length", &m.thigh_length);
-      Read(a, "shank_length", &m.shank_length);
-      Read(a, "ankle_height", &m.ankle_height);
-      Read(a, "foot_length", &m.foot_length);
-      Read(a, "foot_breadth", &m.foot_breadth);
-      Read(a, "hip_width", &m.hip_width);
-      Read(a, "pelvis_girth", &m.pelvis_girth);
-      Read(a, "thigh_girth", &m.thigh_girth);
-      Read(a, "shank_girth", &m.shank_girth);
-      a.Finish();
-      std::string e;
-      if (!m.IsValid(&e)) a.Fail("", e);
+    std::string e;
+    if (const auto a = ReadSection(subject, "anthropometry", "subject.anthropometry", &sections, &o.measures)) {
+      if (!o.measures.IsValid(&e)) a->Fail("", e);
     }
-    if (subject.Has("mesh")) {
-      const YamlMap mesh = subject.Map("mesh");
-      sections.emplace("subject.mesh", mesh);
-      Read(mesh, "points_around", &o.mesh.points_around);
-      Read(mesh, "pelvis_rings", &o.mesh.pelvis_rings);
-      Read(mesh, "thigh_rings", &o.mesh.thigh_rings);
-      Read(mesh, "shank_rings", &o.mesh.shank_rings);
-      Read(mesh, "foot_rings", &o.mesh.foot_rings);
-      mesh.Finish();
-      std::string e;
-      if (!o.mesh.IsValid(&e)) mesh.Fail("", e);
+    if (const auto mesh = ReadSection(subject, "mesh", "subject.mesh", &sections, &o.mesh)) {
+      if (!o.mesh.IsValid(&e)) mesh->Fail("", e);
     }
     Read(subject, "upper_body", &o.upper_body);
-    ReadRgb(subject, "suit_rgb", &o.suit_rgb);
-    ReadRgb(subject, "top_rgb", &o.top_rgb);
-    ReadRgb(subject, "skin_rgb", &o.skin_rgb);
+    Read(subject, "suit_rgb", &o.suit_rgb);
+    Read(subject, "top_rgb", &o.top_rgb);
+    Read(subject, "skin_rgb", &o.skin_rgb);
     Read(subject, "arm_swing_gain", &o.arm_swing_gain);
     Read(subject, "arm_raise_gain", &o.arm_raise_gain);
     Read(subject, "arm_rest_abduction", &o.arm_rest_abduction);
@@ -407,37 +539,8 @@ ScenarioOptions ParseScenario(const std::string& text, const std::string& name, 
     Read(motion, "start_x", &o.generator.start_x);
     Read(motion, "start_y", &o.generator.start_y);
     if (motion.Has("limit_policy")) o.generator.limit_policy = StringToJointLimitPolicy(motion.Get<std::string>("limit_policy"));
-    if (motion.Has("walking")) {
-      const YamlMap w = motion.Map("walking");
-      sections.emplace("motion.walking", w);
-      WalkingOptions& g = o.generator.walking;
-      Read(w, "speed", &g.speed);
-      Read(w, "cadence", &g.cadence);
-      Read(w, "stride_length", &g.stride_length);
-      Read(w, "treadmill", &g.treadmill);
-      Read(w, "vertical_excursion", &g.vertical_excursion);
-      Read(w, "lateral_excursion", &g.lateral_excursion);
-      Read(w, "stride_time_cv", &g.stride_time_cv);
-      Read(w, "amplitude_cv", &g.amplitude_cv);
-      Read(w, "offset_sd", &g.offset_sd);
-      w.Finish();
-    }
-    if (motion.Has("jumping_jack")) {
-      const YamlMap j = motion.Map("jumping_jack");
-      sections.emplace("motion.jumping_jack", j);
-      JumpingJackOptions& g = o.generator.jumping_jack;
-      Read(j, "jump_rate", &g.jump_rate);
-      Read(j, "jump_height", &g.jump_height);
-      Read(j, "hip_abduction", &g.hip_abduction);
-      Read(j, "hip_external_rotation", &g.hip_external_rotation);
-      Read(j, "knee_flexion", &g.knee_flexion);
-      Read(j, "flight_knee_flexion", &g.flight_knee_flexion);
-      Read(j, "flight_hip_flexion", &g.flight_hip_flexion);
-      Read(j, "ankle_plantarflexion", &g.ankle_plantarflexion);
-      Read(j, "ankle_share", &g.ankle_share);
-      Read(j, "amplitude_cv", &g.amplitude_cv);
-      j.Finish();
-    }
+    ReadSection(motion, "walking", "motion.walking", &sections, &o.generator.walking);
+    ReadSection(motion, "jumping_jack", "motion.jumping_jack", &sections, &o.generator.jumping_jack);
     motion.Finish();
   }
 
@@ -449,65 +552,16 @@ ScenarioOptions ParseScenario(const std::string& text, const std::string& name, 
       s.disturbances = ScenarioOptions::DefaultDisturbances(s.disturbance_preset);
     }
     DisturbanceOptions& o = s.disturbances;
-    auto sub = [&](const char* key) {
-      const YamlMap m = d.Map(key);
-      sections.emplace(std::string("disturbances.") + key, m);
-      return m;
-    };
-    if (d.Has("pixel_noise")) {
-      const YamlMap m = sub("pixel_noise");
-      Read(m, "fraction", &o.pixel_noise.fraction);
-      Read(m, "per_channel", &o.pixel_noise.per_channel);
-      m.Finish();
-    }
-    if (d.Has("boxes")) {
-      const YamlMap m = sub("boxes");
-      Read(m, "count", &o.boxes.count);
-      Read(m, "min_size", &o.boxes.min_size);
-      Read(m, "max_size", &o.boxes.max_size);
-      Read(m, "min_gray", &o.boxes.min_gray);
-      Read(m, "max_gray", &o.boxes.max_gray);
-      m.Finish();
-    }
-    if (d.Has("bars")) {
-      const YamlMap m = sub("bars");
-      Read(m, "count", &o.bars.count);
-      Read(m, "thickness", &o.bars.thickness);
-      Read(m, "min_row", &o.bars.min_row);
-      Read(m, "max_row", &o.bars.max_row);
-      Read(m, "min_gray", &o.bars.min_gray);
-      Read(m, "max_gray", &o.bars.max_gray);
-      m.Finish();
-    }
-    if (d.Has("dropout")) {
-      const YamlMap m = sub("dropout");
-      Read(m, "cameras", &o.dropout.cameras);
-      Read(m, "begin_fraction", &o.dropout.begin_fraction);
-      Read(m, "end_fraction", &o.dropout.end_fraction);
-      m.Finish();
-    }
-    if (d.Has("motion_blur")) {
-      const YamlMap m = sub("motion_blur");
-      Read(m, "length_px", &o.motion_blur.length_px);
-      Read(m, "direction", &o.motion_blur.direction);
-      m.Finish();
-    }
-    if (d.Has("sensor_noise")) {
-      const YamlMap m = sub("sensor_noise");
-      Read(m, "sigma", &o.sensor_noise.sigma);
-      m.Finish();
-    }
+    ReadSection(d, "pixel_noise", "disturbances.pixel_noise", &sections, &o.pixel_noise);
+    ReadSection(d, "boxes", "disturbances.boxes", &sections, &o.boxes);
+    ReadSection(d, "bars", "disturbances.bars", &sections, &o.bars);
+    ReadSection(d, "dropout", "disturbances.dropout", &sections, &o.dropout);
+    ReadSection(d, "motion_blur", "disturbances.motion_blur", &sections, &o.motion_blur);
+    ReadSection(d, "sensor_noise", "disturbances.sensor_noise", &sections, &o.sensor_noise);
     d.Finish();
   }
 
-  if (root.Has("scene")) {
-    const YamlMap m = root.Map("scene");
-    sections.emplace("scene", m);
-    Read(m, "supersample", &s.scene.supersample);
-    Read(m, "lighting_amplitude", &s.scene.lighting_amplitude);
-    Read(m, "lighting_period", &s.scene.lighting_period);
-    m.Finish();
-  }
+  ReadSection(root, "scene", "scene", &sections, &s.scene);
 
   if (root.Has("timing")) {
     const YamlMap m = root.Map("timing");
@@ -530,44 +584,10 @@ ScenarioOptions ParseScenario(const std::string& text, const std::string& name, 
     m.Finish();
   }
 
-  if (root.Has("markers")) {
-    const YamlMap m = root.Map("markers");
-    sections.emplace("markers", m);
-    Read(m, "frame_rate", &s.markers.frame_rate);
-    Read(m, "static_duration", &s.markers.static_duration);
-    Read(m, "soft_tissue_sd", &s.markers.soft_tissue_sd);
-    Read(m, "soft_tissue_gain_sd", &s.markers.soft_tissue_gain_sd);
-    Read(m, "noise_sd", &s.markers.noise_sd);
-    m.Finish();
-  }
-  if (root.Has("scan")) {
-    const YamlMap m = root.Map("scan");
-    sections.emplace("scan", m);
-    Read(m, "num_points", &s.scan.num_points);
-    Read(m, "noise_sd", &s.scan.noise_sd);
-    m.Finish();
-  }
-  if (root.Has("calibration")) {
-    const YamlMap m = root.Map("calibration");
-    sections.emplace("calibration", m);
-    Read(m, "num_views", &s.calibration.num_views);
-    Read(m, "edge_length", &s.calibration.edge_length);
-    Read(m, "tags_per_face", &s.calibration.tags_per_face);
-    Read(m, "face_dpi", &s.calibration.face_dpi);
-    Read(m, "samples_per_axis", &s.calibration.samples_per_axis);
-    m.Finish();
-  }
-  if (root.Has("outputs")) {
-    const YamlMap m = root.Map("outputs");
-    sections.emplace("outputs", m);
-    Read(m, "images", &s.outputs.images);
-    Read(m, "truth_buffers", &s.outputs.truth_buffers);
-    Read(m, "markers", &s.outputs.markers);
-    Read(m, "scan", &s.outputs.scan);
-    Read(m, "calibration", &s.outputs.calibration);
-    Read(m, "preview", &s.outputs.preview);
-    m.Finish();
-  }
+  ReadSection(root, "markers", "markers", &sections, &s.markers);
+  ReadSection(root, "scan", "scan", &sections, &s.scan);
+  ReadSection(root, "calibration", "calibration", &sections, &s.calibration);
+  ReadSection(root, "outputs", "outputs", &sections, &s.outputs);
   if (root.Has("program")) root.Get<std::string>("program");  // written by ScenarioToYaml; informative
   root.Finish();
 
@@ -624,24 +644,7 @@ std::string ScenarioToYaml(const ScenarioOptions& s) {
   out << YAML::Key << "rig" << YAML::Value << YAML::BeginMap;
   PutString(out, "file", s.rig_file.string());
   if (s.rig_file.empty()) {
-    const RingRigOptions& r = s.ring;
-    out << YAML::Key << "ring" << YAML::Value << YAML::BeginMap;
-    PutInt(out, "num_cameras", r.num_cameras);
-    Put(out, "radius", r.radius);
-    Put(out, "height", r.height);
-    PutList(out, "ring_centre", {r.ring_centre.x(), r.ring_centre.y()});
-    PutList(out, "target", {r.target.x(), r.target.y(), r.target.z()});
-    Put(out, "first_azimuth", r.first_azimuth);
-    Put(out, "vertical_fov", r.vertical_fov);
-    PutList(out, "distortion", {r.distortion.k1, r.distortion.k2, r.distortion.p1, r.distortion.p2, r.distortion.k3});
-    Put(out, "position_sigma", r.position_sigma);
-    Put(out, "angle_sigma", r.angle_sigma);
-    Put(out, "focal_sigma", r.focal_sigma);
-    Put(out, "principal_point_sigma", r.principal_point_sigma);
-    Put(out, "distortion_sigma", r.distortion_sigma);
-    Put(out, "perturbation_limit", r.perturbation_limit);
-    out << YAML::Key << "camera_names" << YAML::Value << YAML::Flow << r.camera_names;
-    out << YAML::EndMap;
+    WriteSection(out, "ring", s.ring);
   }
   out << YAML::EndMap;
   if (s.rig_file.empty()) {
@@ -652,26 +655,8 @@ std::string ScenarioToYaml(const ScenarioOptions& s) {
   const SubjectOptions& o = s.subject;
   out << YAML::Key << "subject" << YAML::Value << YAML::BeginMap;
   PutString(out, "name", o.name);
-  out << YAML::Key << "anthropometry" << YAML::Value << YAML::BeginMap;
-  Put(out, "height", o.measures.height);
-  Put(out, "mass", o.measures.mass);
-  Put(out, "thigh_length", o.measures.thigh_length);
-  Put(out, "shank_length", o.measures.shank_length);
-  Put(out, "ankle_height", o.measures.ankle_height);
-  Put(out, "foot_length", o.measures.foot_length);
-  Put(out, "foot_breadth", o.measures.foot_breadth);
-  Put(out, "hip_width", o.measures.hip_width);
-  Put(out, "pelvis_girth", o.measures.pelvis_girth);
-  Put(out, "thigh_girth", o.measures.thigh_girth);
-  Put(out, "shank_girth", o.measures.shank_girth);
-  out << YAML::EndMap;
-  out << YAML::Key << "mesh" << YAML::Value << YAML::BeginMap;
-  PutInt(out, "points_around", o.mesh.points_around);
-  PutInt(out, "pelvis_rings", o.mesh.pelvis_rings);
-  PutInt(out, "thigh_rings", o.mesh.thigh_rings);
-  PutInt(out, "shank_rings", o.mesh.shank_rings);
-  PutInt(out, "foot_rings", o.mesh.foot_rings);
-  out << YAML::EndMap;
+  WriteSection(out, "anthropometry", o.measures);
+  WriteSection(out, "mesh", o.mesh);
   PutBool(out, "upper_body", o.upper_body);
   PutRgb(out, "suit_rgb", o.suit_rgb);
   PutRgb(out, "top_rgb", o.top_rgb);
@@ -691,73 +676,21 @@ std::string ScenarioToYaml(const ScenarioOptions& s) {
   Put(out, "start_x", m.generator.start_x);
   Put(out, "start_y", m.generator.start_y);
   PutString(out, "limit_policy", JointLimitPolicyToString(m.generator.limit_policy));
-  const WalkingOptions& w = m.generator.walking;
-  out << YAML::Key << "walking" << YAML::Value << YAML::BeginMap;
-  Put(out, "speed", w.speed);
-  Put(out, "cadence", w.cadence);
-  Put(out, "stride_length", w.stride_length);
-  PutBool(out, "treadmill", w.treadmill);
-  Put(out, "vertical_excursion", w.vertical_excursion);
-  Put(out, "lateral_excursion", w.lateral_excursion);
-  Put(out, "stride_time_cv", w.stride_time_cv);
-  Put(out, "amplitude_cv", w.amplitude_cv);
-  Put(out, "offset_sd", w.offset_sd);
-  out << YAML::EndMap;
-  const JumpingJackOptions& j = m.generator.jumping_jack;
-  out << YAML::Key << "jumping_jack" << YAML::Value << YAML::BeginMap;
-  Put(out, "jump_rate", j.jump_rate);
-  Put(out, "jump_height", j.jump_height);
-  Put(out, "hip_abduction", j.hip_abduction);
-  Put(out, "hip_external_rotation", j.hip_external_rotation);
-  Put(out, "knee_flexion", j.knee_flexion);
-  Put(out, "flight_knee_flexion", j.flight_knee_flexion);
-  Put(out, "flight_hip_flexion", j.flight_hip_flexion);
-  Put(out, "ankle_plantarflexion", j.ankle_plantarflexion);
-  Put(out, "ankle_share", j.ankle_share);
-  Put(out, "amplitude_cv", j.amplitude_cv);
-  out << YAML::EndMap;
+  WriteSection(out, "walking", m.generator.walking);
+  WriteSection(out, "jumping_jack", m.generator.jumping_jack);
   out << YAML::EndMap;
 
   const DisturbanceOptions& d = s.disturbances;
   out << YAML::Key << "disturbances" << YAML::Value << YAML::BeginMap;
-  out << YAML::Key << "pixel_noise" << YAML::Value << YAML::Flow << YAML::BeginMap;
-  Put(out, "fraction", d.pixel_noise.fraction);
-  PutBool(out, "per_channel", d.pixel_noise.per_channel);
-  out << YAML::EndMap;
-  out << YAML::Key << "boxes" << YAML::Value << YAML::Flow << YAML::BeginMap;
-  PutInt(out, "count", d.boxes.count);
-  Put(out, "min_size", d.boxes.min_size);
-  Put(out, "max_size", d.boxes.max_size);
-  PutInt(out, "min_gray", d.boxes.min_gray);
-  PutInt(out, "max_gray", d.boxes.max_gray);
-  out << YAML::EndMap;
-  out << YAML::Key << "bars" << YAML::Value << YAML::Flow << YAML::BeginMap;
-  PutInt(out, "count", d.bars.count);
-  Put(out, "thickness", d.bars.thickness);
-  Put(out, "min_row", d.bars.min_row);
-  Put(out, "max_row", d.bars.max_row);
-  PutInt(out, "min_gray", d.bars.min_gray);
-  PutInt(out, "max_gray", d.bars.max_gray);
-  out << YAML::EndMap;
-  out << YAML::Key << "dropout" << YAML::Value << YAML::Flow << YAML::BeginMap;
-  out << YAML::Key << "cameras" << YAML::Value << YAML::Flow << d.dropout.cameras;
-  Put(out, "begin_fraction", d.dropout.begin_fraction);
-  Put(out, "end_fraction", d.dropout.end_fraction);
-  out << YAML::EndMap;
-  out << YAML::Key << "motion_blur" << YAML::Value << YAML::Flow << YAML::BeginMap;
-  Put(out, "length_px", d.motion_blur.length_px);
-  Put(out, "direction", d.motion_blur.direction);
-  out << YAML::EndMap;
-  out << YAML::Key << "sensor_noise" << YAML::Value << YAML::Flow << YAML::BeginMap;
-  Put(out, "sigma", d.sensor_noise.sigma);
-  out << YAML::EndMap;
+  WriteSection(out, "pixel_noise", d.pixel_noise, /*flow=*/true);
+  WriteSection(out, "boxes", d.boxes, /*flow=*/true);
+  WriteSection(out, "bars", d.bars, /*flow=*/true);
+  WriteSection(out, "dropout", d.dropout, /*flow=*/true);
+  WriteSection(out, "motion_blur", d.motion_blur, /*flow=*/true);
+  WriteSection(out, "sensor_noise", d.sensor_noise, /*flow=*/true);
   out << YAML::EndMap;
 
-  out << YAML::Key << "scene" << YAML::Value << YAML::BeginMap;
-  PutInt(out, "supersample", s.scene.supersample);
-  Put(out, "lighting_amplitude", s.scene.lighting_amplitude);
-  Put(out, "lighting_period", s.scene.lighting_period);
-  out << YAML::EndMap;
+  WriteSection(out, "scene", s.scene);
 
   out << YAML::Key << "timing" << YAML::Value << YAML::BeginMap;
   Put(out, "time_offset_sd", s.timing.time_offset_sd);
@@ -771,32 +704,10 @@ std::string ScenarioToYaml(const ScenarioOptions& s) {
   out << YAML::EndMap;
   out << YAML::EndMap;
 
-  out << YAML::Key << "markers" << YAML::Value << YAML::BeginMap;
-  Put(out, "frame_rate", s.markers.frame_rate);
-  Put(out, "static_duration", s.markers.static_duration);
-  Put(out, "soft_tissue_sd", s.markers.soft_tissue_sd);
-  Put(out, "soft_tissue_gain_sd", s.markers.soft_tissue_gain_sd);
-  Put(out, "noise_sd", s.markers.noise_sd);
-  out << YAML::EndMap;
-  out << YAML::Key << "scan" << YAML::Value << YAML::BeginMap;
-  PutInt(out, "num_points", s.scan.num_points);
-  Put(out, "noise_sd", s.scan.noise_sd);
-  out << YAML::EndMap;
-  out << YAML::Key << "calibration" << YAML::Value << YAML::BeginMap;
-  PutInt(out, "num_views", s.calibration.num_views);
-  Put(out, "edge_length", s.calibration.edge_length);
-  PutInt(out, "tags_per_face", s.calibration.tags_per_face);
-  Put(out, "face_dpi", s.calibration.face_dpi);
-  PutInt(out, "samples_per_axis", s.calibration.samples_per_axis);
-  out << YAML::EndMap;
-  out << YAML::Key << "outputs" << YAML::Value << YAML::BeginMap;
-  PutBool(out, "images", s.outputs.images);
-  PutBool(out, "truth_buffers", s.outputs.truth_buffers);
-  PutBool(out, "markers", s.outputs.markers);
-  PutBool(out, "scan", s.outputs.scan);
-  PutBool(out, "calibration", s.outputs.calibration);
-  PutBool(out, "preview", s.outputs.preview);
-  out << YAML::EndMap;
+  WriteSection(out, "markers", s.markers);
+  WriteSection(out, "scan", s.scan);
+  WriteSection(out, "calibration", s.calibration);
+  WriteSection(out, "outputs", s.outputs);
   out << YAML::EndMap;
   return std::string(out.c_str()) + "\n";
 }
