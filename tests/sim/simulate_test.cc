@@ -8,6 +8,8 @@
 #include <filesystem>
 #include <fstream>
 #include <map>
+#include <regex>
+#include <sstream>
 #include <string>
 #include <unistd.h>
 
@@ -446,6 +448,37 @@ TEST(Simulate, ScenarioYamlRoundTripsAndPresetsValidate) {
   EXPECT_EQ(s.num_frames, 7);
   EXPECT_EQ(s.timing.time_offsets.at("cam2"), 0.004);
   EXPECT_EQ(s.disturbances.pixel_noise.fraction, 0.25);
+}
+
+// ParseScenario and ScenarioToYaml share one list of keys: changing any single number or flag in the
+// written YAML changes the scenario read back (or is rejected as invalid); none is written and ignored.
+TEST(Simulate, EveryValueScenarioToYamlWritesIsReadBack) {
+  const std::regex value(R"(([\s\[{,:])(-?\d+(\.\d+)?(e[-+]?\d+)?|true|false)(?=[\s,\]}]))");
+  for (const std::string& name : ScenarioPresetNames()) {
+    const std::string yaml = ScenarioToYaml(ScenarioForPreset(StringToScenarioPreset(name)));
+    int values = 0, rejected = 0;
+    for (auto it = std::sregex_iterator(yaml.begin(), yaml.end(), value); it != std::sregex_iterator(); ++it, ++values) {
+      const std::string token = (*it)[2].str();
+      std::ostringstream changed;
+      changed.precision(17);
+      if (token == "true" || token == "false") {
+        changed << (token == "true" ? "false" : "true");
+      } else if (token.find_first_of(".e") == std::string::npos) {
+        changed << std::stoll(token) + 1;
+      } else {
+        changed << std::stod(token) * 0.9 + 0.001;
+      }
+      const std::string text = yaml.substr(0, it->position(2)) + changed.str() + yaml.substr(it->position(2) + token.size());
+      const std::string line = text.substr(0, text.find('\n', it->position(2))).substr(text.rfind('\n', it->position(2)) + 1);
+      try {
+        EXPECT_NE(ScenarioToYaml(ParseScenario(text, name + ".yaml")), yaml) << name << ": " << line;
+      } catch (const InputError&) {
+        ++rejected;
+      }
+    }
+    EXPECT_GT(values, 100) << name;  // every field of the written scenario
+    EXPECT_LT(rejected, values / 4) << name;
+  }
 }
 
 TEST(Simulate, TimeOffsetsAndDroppedFramesAreSimulated) {
