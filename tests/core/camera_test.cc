@@ -14,12 +14,15 @@
 #include "core/camera_io.h"
 #include "core/error.h"
 #include "core/yaml_io.h"
+#include "tests/jacobian_check.h"
 #include "tests/test_util.h"
 
 namespace legtrack {
 namespace {
 
 using ::legtrack::test::ErrorOf;
+using ::legtrack::test::ExpectJacobianNear;
+using ::legtrack::test::NumericJacobian;
 using ::testing::HasSubstr;
 
 // Realistic lens distortions for a 1280 x 960 image at fx ~ 900 px (corner at normalised radius 0.89).
@@ -52,33 +55,6 @@ Eigen::Vector3d RandomPointInView(std::mt19937& rng, const Camera& camera, doubl
   const double z = depth(rng);
   const Eigen::Vector3d in_cam(u(rng) * z, u(rng) * z * 0.75, z);
   return camera.cam_from_world.Inverse() * in_cam;
-}
-
-// Central finite differences of f: R^n -> R^m at x, step h per coordinate.
-Eigen::MatrixXd NumericJacobian(const std::function<Eigen::VectorXd(const Eigen::VectorXd&)>& f,
-                                const Eigen::VectorXd& x, const Eigen::VectorXd& h) {
-  const Eigen::VectorXd f0 = f(x);
-  Eigen::MatrixXd J(f0.size(), x.size());
-  for (int i = 0; i < x.size(); ++i) {
-    Eigen::VectorXd plus = x, minus = x;
-    plus(i) += h(i);
-    minus(i) -= h(i);
-    J.col(i) = (f(plus) - f(minus)) / (2.0 * h(i));
-  }
-  return J;
-}
-
-// The acceptance rule of the issue: |error| <= 1e-6 * max(1, |J|) per entry.
-void ExpectJacobianNear(const Eigen::MatrixXd& analytic, const Eigen::MatrixXd& numeric, const std::string& what) {
-  ASSERT_EQ(analytic.rows(), numeric.rows());
-  ASSERT_EQ(analytic.cols(), numeric.cols());
-  for (int r = 0; r < analytic.rows(); ++r) {
-    for (int c = 0; c < analytic.cols(); ++c) {
-      EXPECT_LE(std::abs(analytic(r, c) - numeric(r, c)), 1e-6 * std::max(1.0, std::abs(analytic(r, c))))
-          << what << " entry (" << r << ", " << c << "): analytic " << analytic(r, c) << ", numeric "
-          << numeric(r, c);
-    }
-  }
 }
 
 cv::Mat CameraMatrix(const Camera& camera) {

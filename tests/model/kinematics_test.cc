@@ -16,6 +16,7 @@
 #include "model/kinematics.h"
 #include "model/model_generator.h"
 #include "model/model_io.h"
+#include "tests/jacobian_check.h"
 #include "tests/test_util.h"
 
 // The replaced global operator new/delete below use malloc/free on purpose.
@@ -36,6 +37,8 @@ void operator delete(void* p, std::size_t) noexcept { std::free(p); }
 namespace legtrack {
 namespace {
 
+using ::legtrack::test::ExpectJacobianNear;
+
 const LegModel& Model() {
   static const LegModel model = GenerateLegModel(AnthropometricMeasures{});
   return model;
@@ -51,18 +54,6 @@ PoseParameters RandomPose(const LegModel& model, std::mt19937& rng) {
     p[kNumRootParameters + j] = l.lower + (l.upper - l.lower) * 0.5 * (1.0 + u(rng));
   }
   return p;
-}
-
-// Every entry within 1e-6 x max(1, |J|).
-void ExpectJacobianNear(const Eigen::MatrixXd& analytic, const Eigen::MatrixXd& numeric, const std::string& what) {
-  ASSERT_EQ(analytic.rows(), numeric.rows());
-  ASSERT_EQ(analytic.cols(), numeric.cols());
-  for (int r = 0; r < analytic.rows(); ++r) {
-    for (int c = 0; c < analytic.cols(); ++c) {
-      const double tolerance = 1e-6 * std::max(1.0, std::abs(analytic(r, c)));
-      EXPECT_NEAR(analytic(r, c), numeric(r, c), tolerance) << what << " row " << r << " column " << c;
-    }
-  }
 }
 
 // Points (vertices or markers) as a function of the parameters.
