@@ -1,5 +1,4 @@
 #include <filesystem>
-#include <fstream>
 
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
@@ -15,12 +14,11 @@ namespace legtrack {
 namespace {
 
 using ::legtrack::test::TempDir;
+using ::legtrack::test::WriteBytes;
 using ::legtrack::test::ErrorOf;
 
 using ::testing::HasSubstr;
 namespace fs = std::filesystem;
-
-void WriteText(const fs::path& path, const std::string& text) { std::ofstream(path) << text; }
 
 TEST(Csv, RoundTripsDoublesExactly) {
   const fs::path dir = TempDir("csv_roundtrip");
@@ -36,7 +34,7 @@ TEST(Csv, RoundTripsDoublesExactly) {
 
 TEST(Csv, NonNumberNamesFileLineAndColumn) {
   const fs::path dir = TempDir("csv_bad");
-  WriteText(dir / "b.csv", "# comment\nx,knee\n1,2\n3,abc\n");
+  WriteBytes(dir / "b.csv", "# comment\nx,knee\n1,2\n3,abc\n");
   const std::string msg = ErrorOf([&] { ReadNumericCsv(dir / "b.csv"); });
   EXPECT_THAT(msg, HasSubstr("b.csv line 4, column 2 ('knee')"));
   EXPECT_THAT(msg, HasSubstr("'abc' is not a number"));
@@ -44,14 +42,14 @@ TEST(Csv, NonNumberNamesFileLineAndColumn) {
 
 TEST(Csv, RaggedRowAndNanAndMissingColumnAreErrors) {
   const fs::path dir = TempDir("csv_ragged");
-  WriteText(dir / "r.csv", "a,b\n1,2\n3\n");
+  WriteBytes(dir / "r.csv", "a,b\n1,2\n3\n");
   EXPECT_THAT(ErrorOf([&] { ReadNumericCsv(dir / "r.csv"); }), HasSubstr("line 3: expected 2 fields"));
-  WriteText(dir / "n.csv", "a,b\n1,nan\n");
+  WriteBytes(dir / "n.csv", "a,b\n1,nan\n");
   EXPECT_THAT(ErrorOf([&] { ReadNumericCsv(dir / "n.csv"); }), HasSubstr("'nan' is not a number"));
   CsvReadOptions allow;
   allow.allow_nan = true;
   EXPECT_TRUE(std::isnan(ReadNumericCsv(dir / "n.csv", allow).rows[0][1]));
-  WriteText(dir / "ok.csv", "a,b\n1,2\n");
+  WriteBytes(dir / "ok.csv", "a,b\n1,2\n");
   const CsvTable ok = ReadNumericCsv(dir / "ok.csv");
   EXPECT_THAT(ErrorOf([&] { ok.RequireColumn("knee_angle_r"); }),
               HasSubstr("missing column 'knee_angle_r' (columns present: a, b)"));

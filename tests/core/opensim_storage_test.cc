@@ -4,7 +4,6 @@
 #include <gtest/gtest.h>
 
 #include <filesystem>
-#include <fstream>
 
 #include "core/data_dir.h"
 #include "core/error.h"
@@ -14,11 +13,10 @@ namespace legtrack {
 namespace {
 
 using ::legtrack::test::TempDir;
+using ::legtrack::test::WriteBytes;
 
 using ::testing::HasSubstr;
 namespace fs = std::filesystem;
-
-void WriteText(const fs::path& path, const std::string& text) { std::ofstream(path) << text; }
 
 std::string ErrorOf(const fs::path& path) {
   try {
@@ -44,7 +42,7 @@ TEST(OpenSimStorage, WrittenMotionReadsBackExactly) {
 
 TEST(OpenSimStorage, ReadsVersion3LabelsByCoordinateName) {
   const fs::path dir = TempDir("v3");
-  WriteText(dir / "c.sto",
+  WriteBytes(dir / "c.sto",
             "Coordinates\ninDegrees=no\nnColumns=3\nnRows=2\nDataType=double\nversion=3\nendheader\n"
             "time\t/jointset/hip_r/hip_flexion_r/value\t/jointset/hip_r/hip_flexion_r/speed\n"
             "0.45\t0.39\t1.0\n0.451\t0.40\t1.1\n");
@@ -57,15 +55,15 @@ TEST(OpenSimStorage, ReadsVersion3LabelsByCoordinateName) {
 
 TEST(OpenSimStorage, BadFilesNameTheProblemAndWhere) {
   const fs::path dir = TempDir("bad");
-  WriteText(dir / "noend.mot", "Coordinates\nnRows=1\ntime\tknee\n0\t1\n");
+  WriteBytes(dir / "noend.mot", "Coordinates\nnRows=1\ntime\tknee\n0\t1\n");
   EXPECT_THAT(ErrorOf(dir / "noend.mot"), HasSubstr("no 'endheader'"));
-  WriteText(dir / "deg.mot", "Coordinates\ninDegrees=maybe\nendheader\ntime\tknee\n0\t1\n");
+  WriteBytes(dir / "deg.mot", "Coordinates\ninDegrees=maybe\nendheader\ntime\tknee\n0\t1\n");
   EXPECT_THAT(ErrorOf(dir / "deg.mot"), HasSubstr("deg.mot:2"));
-  WriteText(dir / "num.mot", "Coordinates\nendheader\ntime\tknee\n0\t1\n0.1\tx\n");
+  WriteBytes(dir / "num.mot", "Coordinates\nendheader\ntime\tknee\n0\t1\n0.1\tx\n");
   EXPECT_THAT(ErrorOf(dir / "num.mot"), HasSubstr("num.mot line 5, column 2 ('knee')"));
-  WriteText(dir / "rows.mot", "Coordinates\nnRows=3\nendheader\ntime\tknee\n0\t1\n");
+  WriteBytes(dir / "rows.mot", "Coordinates\nnRows=3\nendheader\ntime\tknee\n0\t1\n");
   EXPECT_THAT(ErrorOf(dir / "rows.mot"), HasSubstr("nRows=3"));
-  WriteText(dir / "ragged.mot", "Coordinates\nendheader\ntime\tknee\n0\t1\t2\n");
+  WriteBytes(dir / "ragged.mot", "Coordinates\nendheader\ntime\tknee\n0\t1\t2\n");
   EXPECT_THAT(ErrorOf(dir / "ragged.mot"), HasSubstr("line 4"));
 }
 

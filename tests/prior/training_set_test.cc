@@ -4,7 +4,6 @@
 #include <gtest/gtest.h>
 
 #include <filesystem>
-#include <fstream>
 #include <numbers>
 
 #include "core/cli.h"
@@ -23,13 +22,12 @@ namespace legtrack {
 namespace {
 
 using ::legtrack::test::TempDir;
+using ::legtrack::test::WriteBytes;
 using ::legtrack::test::ErrorOf;
 using ::legtrack::test::RunTool;
 
 using ::testing::HasSubstr;
 namespace fs = std::filesystem;
-
-void WriteText(const fs::path& path, const std::string& text) { std::ofstream(path) << text; }
 
 TrainingSetOptions WithRate(double rate) {
   TrainingSetOptions options;
@@ -116,7 +114,7 @@ TEST(TrainingSet, CsvWithoutTimeIsTakenAtTheTargetRateUnlessTheCsvRateSaysOtherw
 
 TEST(TrainingSet, CsvWithAMissingColumnIsAnErrorAndNothingIsWritten) {
   const fs::path dir = TempDir("missing_column");
-  WriteText(dir / "a.csv", "hip_flexion_r,knee_angle_r\n0.1,0.2\n0.2,0.3\n");
+  WriteBytes(dir / "a.csv", "hip_flexion_r,knee_angle_r\n0.1,0.2\n0.2,0.3\n");
   BuildPriorOptions options = BuildOptions(dir, {dir / "a.csv"});
   options.training.joints = {"hip_flexion_r", "knee_angle_r", "ankle_angle_r"};
   const std::string message = ErrorOf([&] { BuildPrior(options); });
@@ -128,7 +126,7 @@ TEST(TrainingSet, CsvWithAMissingColumnIsAnErrorAndNothingIsWritten) {
 
 TEST(TrainingSet, ANonNumberNamesItsLineAndColumnAndNothingIsWritten) {
   const fs::path dir = TempDir("non_number");
-  WriteText(dir / "a.csv", "hip_flexion_r,knee_angle_r\n0.1,0.2\n0.2,zero\n");
+  WriteBytes(dir / "a.csv", "hip_flexion_r,knee_angle_r\n0.1,0.2\n0.2,zero\n");
   const std::string message = ErrorOf([&] { BuildPrior(BuildOptions(dir, {dir / "a.csv"})); });
   EXPECT_THAT(message, HasSubstr("a.csv line 3, column 2 ('knee_angle_r')"));
   EXPECT_THAT(message, HasSubstr("'zero' is not a number"));
@@ -137,7 +135,7 @@ TEST(TrainingSet, ANonNumberNamesItsLineAndColumnAndNothingIsWritten) {
 
 TEST(TrainingSet, NanIsAnErrorAndNothingIsWritten) {
   const fs::path dir = TempDir("nan");
-  WriteText(dir / "a.csv", "hip_flexion_r,knee_angle_r\n0.1,0.2\nnan,0.3\n0.3,0.3\n");
+  WriteBytes(dir / "a.csv", "hip_flexion_r,knee_angle_r\n0.1,0.2\nnan,0.3\n0.3,0.3\n");
   const std::string message = ErrorOf([&] { BuildPrior(BuildOptions(dir, {dir / "a.csv"})); });
   EXPECT_THAT(message, HasSubstr("a.csv line 3, column 1 ('hip_flexion_r')"));
   ExpectNothingWritten(dir);
@@ -145,7 +143,7 @@ TEST(TrainingSet, NanIsAnErrorAndNothingIsWritten) {
 
 TEST(TrainingSet, FewerThanTwoDistinctSamplesIsAnErrorAndNothingIsWritten) {
   const fs::path dir = TempDir("one_distinct");
-  WriteText(dir / "a.csv", "hip_flexion_r,knee_angle_r\n0.1,0.2\n0.1,0.2\n0.1,0.2\n");
+  WriteBytes(dir / "a.csv", "hip_flexion_r,knee_angle_r\n0.1,0.2\n0.1,0.2\n0.1,0.2\n");
   BuildPriorOptions options = BuildOptions(dir, {dir / "a.csv"});
   options.training.joints = {"hip_flexion_r", "knee_angle_r"};
   const std::string message = ErrorOf([&] { BuildPrior(options); });
@@ -238,11 +236,11 @@ TEST(PriorFile, UnknownKeysAndMismatchedSamplesAreErrorsWithPositions) {
     std::ifstream in(dir / "p.yaml");
     text.assign(std::istreambuf_iterator<char>(in), {});
   }
-  WriteText(dir / "typo.yaml", text + "sigmaa: 3\n");
+  WriteBytes(dir / "typo.yaml", text + "sigmaa: 3\n");
   EXPECT_THAT(ErrorOf([&] { LoadPrior(dir / "typo.yaml"); }), HasSubstr("sigmaa"));
   std::string wrong_count = text;
   wrong_count.replace(wrong_count.find("num_samples: 50"), 15, "num_samples: 51");
-  WriteText(dir / "count.yaml", wrong_count);
+  WriteBytes(dir / "count.yaml", wrong_count);
   const std::string message = ErrorOf([&] { LoadPrior(dir / "count.yaml"); });
   EXPECT_THAT(message, HasSubstr("count.yaml:"));
   EXPECT_THAT(message, HasSubstr("51"));
@@ -280,7 +278,7 @@ TEST(PriorTool, BuildInfoEvalAndSampleWorkTogether) {
 
 TEST(PriorTool, TheExecutableExitsWithTwoOnBadInputAndWritesNothing) {
   const fs::path dir = TempDir("exe");
-  WriteText(dir / "a.csv", "hip_flexion_r,knee_angle_r\n0.1,0.2\n0.2,oops\n");
+  WriteBytes(dir / "a.csv", "hip_flexion_r,knee_angle_r\n0.1,0.2\n0.2,oops\n");
   const int bad = RunTool("legtrack-prior", "build --out " + (dir / "prior.yaml").string() + " " + (dir / "a.csv").string(),
                           dir / "err.txt");
   if (bad == -2) GTEST_SKIP() << "legtrack-prior not built";
