@@ -35,6 +35,12 @@ int Run(int argc, char** argv) {
   app.add_option("--ik-setup", options.ik_setup,
                  "OpenSim IK setup (.xml) whose marker task weights replace the marker set's (to compare with "
                  "the IK it ran)");
+  std::string osim_reading = "opensim";
+  app.add_option("--osim-reading", osim_reading,
+                 "How an .osim model's functions are evaluated: opensim, or nimble (PolynomialFunction "
+                 "coefficients lowest power first, as AddBiomechanics' engine reads them; to compare with "
+                 "AddBiomechanics' IK, see capture/osim_model.h)")
+      ->capture_default_str();
   app.add_option("--cutoff", options.ik.filter.cutoff_hz, "Marker low-pass cut-off, Hz (0 = off)")->capture_default_str();
   app.add_option("--rate", options.training.sample_rate, "Training-set sample rate, Hz")->capture_default_str();
   app.add_option("--hip-centre", hip, "Hip joint centre: harrington2007, virtual_markers or functional (SCoRE over the trial)")->capture_default_str();
@@ -67,6 +73,10 @@ int Run(int argc, char** argv) {
                                               std::to_string(trials.size()) + " trials",
                               "Give it once (for all trials) or once per trial, in the trials' order");
   }
+  const legtrack::OsimFunctionReading reading = legtrack::StringToOsimFunctionReading(osim_reading);
+  if (reading != legtrack::OsimFunctionReading::kOpenSim && std::filesystem::path(model_file).extension() != ".osim") {
+    legtrack::ThrowInputError("--osim-reading", "applies to an .osim model only", "Give --model FILE.osim");
+  }
   options.out_dir = out;
   options.marker_set = marker_set;
   options.scaling.hip_centre = legtrack::StringToHipCentreMethod(hip);
@@ -84,7 +94,9 @@ int Run(int argc, char** argv) {
     const std::filesystem::path path(model_file);
     if (path.extension() == ".osim") {
       legtrack::OsimReadSummary osim_summary;
-      legtrack::OsimLegModelAndChain read = legtrack::ReadOsimLegModelAndChain(path, {}, &osim_summary);
+      legtrack::OsimReadOptions osim_options;
+      osim_options.function_reading = reading;
+      legtrack::OsimLegModelAndChain read = legtrack::ReadOsimLegModelAndChain(path, osim_options, &osim_summary);
       model = std::move(read.model);
       chain = std::move(read.chain);
       legtrack::LogInfo(osim_summary.BriefReport());

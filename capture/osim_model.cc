@@ -276,6 +276,23 @@ Function ParseFunction(const Document& d, const pugi::xml_node& node) {
   return f;
 }
 
+// Nimble's reading of a function (OsimFunctionReading::kNimble): polynomial coefficients taken lowest
+// power first, i.e. the list reversed in our highest-first evaluation; also inside multipliers.
+// Returns the number of polynomials changed.
+int ToNimbleReading(Function* f) {
+  if (f->kind == Function::Kind::kPolynomial) {
+    std::reverse(f->coefficients.begin(), f->coefficients.end());
+    return 1;
+  }
+  if (f->kind == Function::Kind::kMultiplier) {
+    auto inner = std::make_shared<Function>(*f->inner);  // not shared with other copies
+    const int n = ToNimbleReading(inner.get());
+    f->inner = std::move(inner);
+    return n;
+  }
+  return 0;
+}
+
 // ---------------------------------------------------------------------------------------------
 // The model as read.
 
@@ -615,6 +632,7 @@ double RmsOf(const std::vector<double>& v) {
 
 struct OsimChainKinematics::Data {
   std::string file;
+  OsimFunctionReading reading = OsimFunctionReading::kOpenSim;
   Rigid3d pelvis_from_opensim_pelvis;
   struct Axis {
     bool rotation = true;
@@ -658,7 +676,10 @@ std::unique_ptr<MarkerKinematics> OsimChainKinematics::Clone() const {
 
 int OsimChainKinematics::num_markers() const { return static_cast<int>(data_->markers.size()); }
 
-std::string OsimChainKinematics::Describe() const { return "exact OpenSim chain of " + data_->file; }
+std::string OsimChainKinematics::Describe() const {
+  return "exact OpenSim chain of " + data_->file +
+         (data_->reading == OsimFunctionReading::kNimble ? " (Nimble's function reading)" : "");
+}
 
 void OsimChainKinematics::Update(const PoseParameters& q) {
   const Vector3d r = q.segment<3>(3);
@@ -875,6 +896,16 @@ std::vector<OsimSegmentMapping> DefaultOsimSegmentMappings() {
   return table;
 }
 
+std::string OsimFunctionReadingToString(OsimFunctionReading reading) {
+  return reading == OsimFunctionReading::kNimble ? "nimble" : "opensim";
+}
+
+OsimFunctionReading StringToOsimFunctionReading(const std::string& name) {
+  if (name == "opensim") return OsimFunctionReading::kOpenSim;
+  if (name == "nimble") return OsimFunctionReading::kNimble;
+  ThrowInputError("osim function reading", "unknown reading '" + name + "'", "Use opensim or nimble");
+}
+
 bool OsimReadOptions::IsValid(std::string* error) const {
   auto fail = [&](const std::string& message) {
     if (error) *error = message;
@@ -945,7 +976,7 @@ LegModelDefinition BuildOsim(const std::filesystem::path& path, const OsimReadOp
   std::string error;
   if (!options.IsValid(&error)) ThrowInputError("osim read options", error);
   const Document doc(path);
-  const OsimModel m = ReadModel(doc);
+  OsimModel m = ReadModel(doc);
   const std::string& file = doc.file();
   const Matrix3d A = OursFromOpenSim();
 
@@ -953,6 +984,16 @@ LegModelDefinition BuildOsim(const std::filesystem::path& path, const OsimReadOp
   summary.file = file;
   summary.model_name = m.name;
   summary.document_version = m.version;
+  if (options.function_reading == OsimFunctionReading::kNimble) {
+    std::string changed;
+    for (auto& [child, joint] : m.joints_by_child) {
+      int n = 0;
+      for (TransformAxis& a : joint.axes) n += ToNimbleReading(&a.function);
+      if (n > 0) changed += (changed.empty() ? "" : ", ") + joint.name + " (" + std::to_string(n) + ")";
+    }
+    summary.notes.push_back("Nimble's function reading: PolynomialFunction coefficients taken lowest power first" +
+                            (changed.empty() ? std::string(" (no polynomial in the file)") : " on " + changed));
+  }
 
   // Segments and their bodies.
   const int num_segments = static_cast<int>(options.segments.size());
@@ -1427,6 +1468,7 @@ LegModelDefinition BuildOsim(const std::filesystem::path& path, const OsimReadOp
   if (chain_out) {
     auto chain = std::make_shared<OsimChainKinematics::Data>();
     chain->file = file;
+    chain->reading = options.function_reading;
     chain->pelvis_from_opensim_pelvis = summary.pelvis_from_opensim_pelvis;
     chain->markers = chain_markers;
     chain->bodies.resize(num_segments);

@@ -22,7 +22,8 @@
 //   parent_frame_from_child_frame(q) = [R(a1, f1) R(a2, f2) R(a3, f3) | f4 a4 + f5 a5 + f6 a6]
 // (Simbody's FunctionBased mobilizer: rotations a body-fixed sequence about the unit axes, the
 // translation in the parent frame). Functions: Constant, LinearFunction (slope, intercept),
-// PolynomialFunction (highest power first), SimmSpline and NaturalCubicSpline (both OpenSim's cubic
+// PolynomialFunction (highest power first; OsimReadOptions::function_reading kNimble takes them
+// lowest first, as AddBiomechanics' engine does), SimmSpline and NaturalCubicSpline (both OpenSim's cubic
 // spline, see OsimSpline), MultiplierFunction (scale x inner function). A joint of another type, or a
 // function of another type, on the bodies we keep: InputError naming the joint (or function), its
 // type and file:line. Joints and bodies off the lower body (torso, arms, patellae) are not read
@@ -72,8 +73,8 @@
 //   walking angles with the walker knee (tests/capture/convert_test.cc): 3.1 deg worst angle error
 //   on the fixed-axis LegModel, 4e-6 deg on the exact chain. Against AddBiomechanics' IK of the real
 //   walking trials, though, the exact chain changes the per-joint RMSE by -0.9..+1.2 deg and by
-//   nothing on average: that reference's own knee is not OpenSim's reading of the file (convert_test.cc
-//   TierAReferencePosesOnTheExactChain).
+//   nothing on average: that reference's own knee is not OpenSim's reading of the file but Nimble's
+//   (OsimFunctionReading::kNimble; convert_test.cc TierAReferencePosesOnTheExactChain).
 // - Markers: every MarkerSet marker on a kept body becomes a model marker (offset in its segment
 //   frame; toes markers move to the foot at mtp = 0); markers on other bodies are listed in
 //   OsimReadSummary::markers_dropped with their body.
@@ -155,6 +156,26 @@ std::vector<OsimJointMapping> DefaultOsimJointMappings();
 // with toes_s welded.
 std::vector<OsimSegmentMapping> DefaultOsimSegmentMappings();
 
+// How a TransformAxis function of the file is evaluated.
+enum class OsimFunctionReading {
+  // OpenSim's (default): PolynomialFunction coefficients are highest power first, as OpenSim
+  // documents and evaluates them (the file's own comment says so).
+  kOpenSim,
+  // Nimble's (keenon/nimblephysics, the engine AddBiomechanics fits with): its OpenSim parser hands
+  // the coefficients to a polynomial that takes them lowest power first (c0 + c1 x + c2 x^2 ...), the
+  // MultiplierFunction scale applied to each; every other function, axis order, offset frame and
+  // the marker placement read as OpenSim does. For the walker knee this moves the tibia at zero
+  // flexion by rotation2 = 0.6 deg and rotation3 = 1.4 deg (the highest-power coefficients become
+  // constants) and reshapes the coupled rotations and translations. AddBiomechanics' IK results are
+  // poses of this reading: its reported per-marker RMSE are reproduced to 0.05 mm on the shank
+  // markers only with it (tests/capture/convert_test.cc TierAReferencePosesOnTheExactChain). Use it
+  // to compare with AddBiomechanics, not as a model of the knee.
+  kNimble,
+};
+std::string OsimFunctionReadingToString(OsimFunctionReading reading);  // "opensim", "nimble"
+// InputError for another name.
+OsimFunctionReading StringToOsimFunctionReading(const std::string& name);
+
 struct OsimReadOptions {
   // Which coordinate drives which of our joints, with sign and fit range. Must name all 12 joints
   // once each.
@@ -173,6 +194,9 @@ struct OsimReadOptions {
   std::vector<std::string> marker_names;
   // The generated surface's resolution.
   MeshGeneratorOptions mesh;
+  // How the file's functions are evaluated (default OpenSim's; see OsimFunctionReading). Applies to
+  // the LegModel (its fixed-axis fit) and the exact chain alike; the summary notes it.
+  OsimFunctionReading function_reading = OsimFunctionReading::kOpenSim;
 
   // False with a message naming the field when an option is out of range or the tables are
   // inconsistent (unknown or repeated joint, a segment before its parent, ...).

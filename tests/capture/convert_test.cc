@@ -508,36 +508,79 @@ TEST(ConvertReal, TierAOnTheReferencesOwnScaledModel) {
       EXPECT_LE(row.rmse, limit * kDeg) << "subject01 " << row.joint;
     }
   }
-  {
-    const auto dir = mocap / "addbio_opencap_subject4";
-    const OsimLegModelAndChain osim = ReadOsimLegModelAndChain(dir / "Models/optimized_scale_and_markers.osim");
-    // The one setup AddBiomechanics wrote lists the same tasks (all weight 1) as every trial's.
-    const ConvertOptions options = TierAOptions(dir / "IK/walking1_ik_setup.xml");
-    for (const std::string& trial : AddBioWalkingTrials()) {
-      const ConvertedTrial c = ConvertOneTrial({dir / "MarkerData" / (trial + ".trc"), {}}, options, &osim.model, &osim.chain);
-      PrintMarkerFit(c);
-      const auto rows = CompareWithStorage(c.ik, ReadOpenSimStorage(dir / "IK" / (trial + "_ik.mot")), false);
-      PrintComparison("tier (a) " + trial + " on optimized_scale_and_markers.osim (exact chain) vs AddBiomechanics IK, deg", rows);
-      // SHORTFALL: the issue asks 1 deg on every free joint (2 deg hip rotation). Measured on the exact
-      // chain: hip flexion 0.6-2.6, adduction 0.8-1.8, knee 1.0-2.8, ankle 1.6-4.4, hip rotation
-      // 2.4-8.0, subtalar 5.7-13.1 deg RMSE (offset-removed: ankle 1.0-2.8, hip rotation 2.0-5.3,
-      // subtalar 4.7-9.9). The cause is the reference, not the knee approximation any more (see
-      // TierAReferencePosesOnTheExactChain): AddBiomechanics' poses are not least-squares marker fits
-      // of this .osim (13.5-15.1 mm marker RMS at its poses, 10.5-11.4 mm at ours), and its own shank
-      // kinematics differ from OpenSim's reading of the file's walker knee (its reported shank-marker
-      // errors are 3-5 mm larger than the exact chain gives at its own poses, while its thigh-marker
-      // errors are reproduced to 0.05 mm), and its pelvis differs from ours by 1.3-2.0 deg (it also
-      // fits the trunk and arm markers, through the lumbar joint). A leg-marker least-squares IK of
-      // this model's OpenSim kinematics cannot follow it to 1 degree.
-      for (const JointComparison& row : rows) {
-        double limit = 3.0;
-        if (row.joint.rfind("ankle", 0) == 0) limit = 4.8;
-        if (row.joint.rfind("hip_rotation", 0) == 0) limit = 8.5;
-        if (row.joint.rfind("subtalar", 0) == 0) limit = 14.0;
-        EXPECT_LE(row.rmse, limit * kDeg) << trial << " " << row.joint;
+  // AddBiomechanics: its walking trials and drop jumps, on the model read both ways (capture/
+  // osim_model.h OsimFunctionReading): OpenSim's reading, and Nimble's, the one AddBiomechanics' own
+  // poses belong to (TierAReferencePosesOnTheExactChain).
+  const auto dir = mocap / "addbio_opencap_subject4";
+  // The one setup AddBiomechanics wrote lists the same tasks (all weight 1) as every trial's.
+  const ConvertOptions options = TierAOptions(dir / "IK/walking1_ik_setup.xml");
+  std::vector<std::string> trials = AddBioWalkingTrials();
+  for (const char* dj : {"DJ1", "DJ2", "DJ3", "DJAsym1"}) trials.push_back(dj);
+  const char* groups[] = {"hip_flexion", "hip_adduction", "hip_rotation", "knee_angle", "ankle_angle", "subtalar_angle"};
+  // Measured RMSE ranges, [reading][walking, drop jumps][group], degrees.
+  double lo[2][2][6], hi[2][2][6];
+  for (auto* a : {&lo, &hi}) {
+    for (auto& r : *a) {
+      for (auto& w : r) {
+        for (double& v : w) v = a == &lo ? 1e9 : 0.0;
       }
     }
   }
+  // SHORTFALL: the issue asks 1 deg on every free joint (2 deg hip rotation). Reached, RMSE (deg)
+  // over the trials and sides, walking / drop jumps (printed at the end):
+  //                   OpenSim's reading          Nimble's reading
+  //   hip flexion      0.6-2.6 / 2.8-3.5          0.7-2.7 / 1.9-2.9
+  //   hip adduction    0.8-1.8 / 0.8-1.8          1.1-1.9 / 0.8-1.3
+  //   knee             1.0-2.8 / 2.0-2.7          1.0-2.4 / 1.5-2.3
+  //   ankle            1.6-4.3 / 3.8-5.6          1.3-3.8 / 1.4-2.7
+  //   hip rotation     2.4-8.0 / 4.6-7.4          2.5-8.7 / 3.5-6.3
+  //   subtalar         5.7-13.1 / 10.1-14.6       3.5-11.8 / 2.7-4.4
+  // Nimble's reading of the walker knee, the one AddBiomechanics' poses belong to, brings the ankle,
+  // subtalar and (in the drop jumps, knee flexion to ~100 deg) hip flexion and knee closer, but not
+  // hip rotation and adduction: AddBiomechanics' poses are still not least-squares fits of these leg
+  // markers (ours fit them 1.9-3.4 mm closer on that reading), and its pelvis differs from ours by
+  // 1.3-2.0 deg (it also fits the trunk and arm markers, through the lumbar joint), which moves the
+  // hip angles. A leg-marker least-squares IK does not follow it to 1 degree on either reading.
+  // Limits: the measured worst + 0.2 deg.
+  const double limit[2][2][6] = {
+      {{2.8, 2.0, 8.2, 3.0, 4.6, 13.3}, {3.7, 2.0, 7.6, 2.9, 5.8, 14.8}},
+      {{2.9, 2.1, 8.9, 2.6, 4.0, 12.0}, {3.1, 1.5, 6.5, 2.5, 2.9, 4.6}},
+  };
+  for (int k = 0; k < 2; ++k) {
+    OsimReadOptions read_options;
+    if (k == 1) read_options.function_reading = OsimFunctionReading::kNimble;
+    const OsimLegModelAndChain osim = ReadOsimLegModelAndChain(dir / "Models/optimized_scale_and_markers.osim", read_options);
+    for (const std::string& trial : trials) {
+      const int dj = trial.rfind("DJ", 0) == 0;
+      const ConvertedTrial c = ConvertOneTrial({dir / "MarkerData" / (trial + ".trc"), {}}, options, &osim.model, &osim.chain);
+      PrintMarkerFit(c);
+      const auto rows = CompareWithStorage(c.ik, ReadOpenSimStorage(dir / "IK" / (trial + "_ik.mot")), false);
+      PrintComparison("tier (a) " + trial + " on optimized_scale_and_markers.osim (" + osim.chain.Describe() +
+                          ") vs AddBiomechanics IK, deg",
+                      rows);
+      for (const JointComparison& row : rows) {
+        for (int g = 0; g < 6; ++g) {
+          if (row.joint.rfind(groups[g], 0) != 0) continue;
+          lo[k][dj][g] = std::min(lo[k][dj][g], row.rmse / kDeg);
+          hi[k][dj][g] = std::max(hi[k][dj][g], row.rmse / kDeg);
+          EXPECT_LE(row.rmse, limit[k][dj][g] * kDeg) << trial << " " << row.joint << " reading " << k;
+        }
+      }
+    }
+  }
+  for (int k = 0; k < 2; ++k) {
+    for (int dj = 0; dj < 2; ++dj) {
+      std::printf("tier (a) AddBiomechanics %s, %s, RMSE deg:", dj ? "drop jumps" : "walking",
+                  k ? "Nimble's reading" : "OpenSim's reading");
+      for (int g = 0; g < 6; ++g) std::printf(" %s %.1f-%.1f", groups[g], lo[k][dj][g], hi[k][dj][g]);
+      std::printf("\n");
+    }
+  }
+  // What Nimble's reading changes, on the worst cases (measured above): walking ankle and subtalar;
+  // drop jumps hip flexion, knee, ankle and subtalar.
+  EXPECT_LT(hi[1][0][4], hi[0][0][4] - 0.3);
+  EXPECT_LT(hi[1][0][5], hi[0][0][5] - 0.8);
+  for (int g : {0, 3, 4, 5}) EXPECT_LT(hi[1][1][g], hi[0][1][g] - 0.3) << groups[g];
 }
 
 // The comparison itself, on the exact chain: the reference poses posed through their own model
@@ -563,10 +606,19 @@ TEST(ConvertReal, TierAReferencePosesOnTheExactChain) {
     EXPECT_LT(std::abs(theirs.rms - ours.rms), 0.002);
   }
   const auto dir = mocap / "addbio_opencap_subject4";
-  OsimLegModelAndChain osim = ReadOsimLegModelAndChain(dir / "Models/optimized_scale_and_markers.osim");
   const ConvertOptions options = TierAOptions(dir / "IK/walking1_ik_setup.xml");
-  // AddBiomechanics' own per-marker RMSE (README_AddBiomechanics.txt, its worst markers, cm rounded
-  // to 0.1 mm) for thigh markers (pelvis and hip kinematics) and shank markers (through the knee).
+  // The model read both ways (capture/osim_model.h OsimFunctionReading): OpenSim's, and Nimble's
+  // (the walker knee's PolynomialFunction coefficients lowest power first).
+  OsimReadOptions nimble_options;
+  nimble_options.function_reading = OsimFunctionReading::kNimble;
+  OsimLegModelAndChain readings[2] = {
+      ReadOsimLegModelAndChain(dir / "Models/optimized_scale_and_markers.osim"),
+      ReadOsimLegModelAndChain(dir / "Models/optimized_scale_and_markers.osim", nimble_options)};
+  const char* reading_names[2] = {"OpenSim's reading", "Nimble's reading"};
+  // AddBiomechanics' own per-marker RMSE (README_AddBiomechanics.txt: each trial's five worst markers,
+  // in cm to 0.1 mm), its leg markers: thigh markers (pelvis and hip kinematics only) and shank
+  // markers (through the knee). r_thigh5 is left out where AddBiomechanics relabelled or ignored it
+  // in some frames (its log's warnings), which our raw recording does not repeat.
   struct Reported {
     const char* trial;
     const char* marker;
@@ -575,28 +627,50 @@ TEST(ConvertReal, TierAReferencePosesOnTheExactChain) {
   };
   const Reported reported[] = {
       {"walking1", "r_thigh5", 0.0234, true},   {"walking1", "L_thigh2", 0.0189, true},
-      {"walking2", "r_thigh1", 0.0188, true},   {"walking4", "r_thigh4", 0.0194, true},
-      {"walkingTS1", "r_thigh4", 0.0212, true}, {"walkingTS1", "r_thigh1", 0.0209, true},
-      {"walkingTS1", "L_thigh2", 0.0199, true}, {"walkingTI1", "L_thigh2", 0.0271, true},
-      {"walkingTO1", "r_thigh1", 0.0291, true}, {"walkingTO1", "r_thigh4", 0.0285, true},
       {"walking1", "r_sh4", 0.0227, false},     {"walking1", "r_sh3", 0.0227, false},
-      {"walking1", "L_sh2", 0.0196, false},     {"walking2", "r_sh3", 0.0222, false},
+      {"walking1", "L_sh2", 0.0196, false},     {"walking2", "r_thigh1", 0.0188, true},
+      {"walking2", "r_sh3", 0.0222, false},     {"walking2", "r_sh4", 0.0220, false},
+      {"walking2", "L_sh2", 0.0192, false},     {"walking4", "r_thigh4", 0.0194, true},
       {"walking4", "r_sh4", 0.0228, false},     {"walking4", "r_sh3", 0.0226, false},
-      {"walkingTI1", "r_sh4", 0.0238, false},   {"walkingTO1", "r_sh4", 0.0233, false},
+      {"walking4", "L_sh2", 0.0196, false},     {"walkingTS1", "r_thigh4", 0.0212, true},
+      {"walkingTS1", "r_thigh1", 0.0209, true}, {"walkingTS1", "L_thigh2", 0.0199, true},
+      {"walkingTS1", "r_sh3", 0.0203, false},   {"walkingTI1", "L_thigh2", 0.0271, true},
+      {"walkingTI1", "r_sh4", 0.0238, false},   {"walkingTI1", "L_sh2", 0.0235, false},
+      {"walkingTO1", "r_thigh1", 0.0291, true}, {"walkingTO1", "r_thigh4", 0.0285, true},
+      {"walkingTO1", "r_sh4", 0.0233, false},   {"walkingTO1", "r_sh3", 0.0231, false},
+      {"DJ1", "r_thigh4", 0.0277, true},        {"DJ1", "r_sh4", 0.0288, false},
+      {"DJ1", "r_sh3", 0.0271, false},          {"DJ2", "r_sh4", 0.0274, false},
+      {"DJ2", "r_sh3", 0.0255, false},          {"DJ2", "L_sh2", 0.0245, false},
+      {"DJ3", "r_thigh4", 0.0301, true},        {"DJ3", "r_sh4", 0.0297, false},
+      {"DJ3", "r_sh3", 0.0270, false},          {"DJAsym1", "r_sh4", 0.0266, false},
+      {"DJAsym1", "r_sh3", 0.0240, false},      {"DJAsym1", "r_thigh4", 0.0227, true},
   };
-  for (const std::string& trial : AddBioWalkingTrials()) {
-    const ConvertedTrial c = ConvertOneTrial({dir / "MarkerData" / (trial + ".trc"), {}}, options, &osim.model, &osim.chain);
+  std::vector<std::string> trials = AddBioWalkingTrials();
+  for (const char* dj : {"DJ1", "DJ2", "DJ3", "DJAsym1"}) trials.push_back(dj);
+  double worst_thigh[2] = {0, 0}, worst_shank[2] = {0, 0}, least_shank_excess = 1e9;
+  for (const std::string& trial : trials) {
+    const bool walking = trial.rfind("walking", 0) == 0;
     const MarkerRecording rec = ReadMarkerRecording(dir / "MarkerData" / (trial + ".trc"));
     const OpenSimStorage ref = ReadOpenSimStorage(dir / "IK" / (trial + "_ik.mot"));
-    std::vector<double> t_ref, t_ours;
-    std::vector<LegPose> p_ref, p_ours;
-    ReferencePoses(osim.chain, ref, &t_ref, &p_ref);
-    OurPoses(c.ik, &t_ours, &p_ours);
-    const PoseMarkerFit theirs = FitOfPoses(&osim.chain, osim.model, rec, c.ik.marker_names, t_ref, p_ref);
-    const PoseMarkerFit ours = FitOfPoses(&osim.chain, osim.model, rec, c.ik.marker_names, t_ours, p_ours);
-    std::printf("%s: leg-marker RMS at AddBiomechanics' poses %.2f mm, at ours %.2f mm\n", trial.c_str(), 1e3 * theirs.rms,
-                1e3 * ours.rms);
-    {
+    std::vector<std::string> names;
+    for (const Reported& r : reported) {
+      if (trial == r.trial) names.push_back(r.marker);
+    }
+    PoseMarkerFit per_marker[2];
+    for (int k = 0; k < 2; ++k) {
+      OsimLegModelAndChain& osim = readings[k];
+      std::vector<double> t_ref;
+      std::vector<LegPose> p_ref;
+      ReferencePoses(osim.chain, ref, &t_ref, &p_ref);
+      per_marker[k] = FitOfPoses(&osim.chain, osim.model, rec, names, t_ref, p_ref);
+      if (!walking) continue;
+      // Our IK on the same reading, and the reference's poses, against the leg markers we fit.
+      const ConvertedTrial c = ConvertOneTrial({dir / "MarkerData" / (trial + ".trc"), {}}, options, &osim.model, &osim.chain);
+      std::vector<double> t_ours;
+      std::vector<LegPose> p_ours;
+      OurPoses(c.ik, &t_ours, &p_ours);
+      const PoseMarkerFit theirs = FitOfPoses(&osim.chain, osim.model, rec, c.ik.marker_names, t_ref, p_ref);
+      const PoseMarkerFit ours = FitOfPoses(&osim.chain, osim.model, rec, c.ik.marker_names, t_ours, p_ours);
       // The pelvis (not in CompareWithStorage): RMS rotation angle and translation between the two.
       double angle2 = 0, dist2 = 0;
       int n = 0;
@@ -609,34 +683,63 @@ TEST(ConvertReal, TierAReferencePosesOnTheExactChain) {
         dist2 += (a.translation - b.translation).squaredNorm();
         ++n;
       }
-      std::printf("  pelvis: RMS rotation %.2f deg, translation %.1f mm between AddBiomechanics' and ours\n",
-                  std::sqrt(angle2 / n) / kDeg, 1e3 * std::sqrt(dist2 / n));
-      // Measured 1.3-2.0 deg and 3-7 mm: AddBiomechanics also fits the trunk and arm markers, which
-      // hang from the pelvis through the lumbar joint; ours fits the leg and pelvis markers only.
+      std::printf("%s, %s: leg-marker RMS at AddBiomechanics' poses %.2f mm, at ours %.2f mm; pelvis RMS rotation "
+                  "%.2f deg, translation %.1f mm between the two\n",
+                  trial.c_str(), reading_names[k], 1e3 * theirs.rms, 1e3 * ours.rms, std::sqrt(angle2 / n) / kDeg,
+                  1e3 * std::sqrt(dist2 / n));
+      // Measured 1.3-2.0 deg and 3-7 mm on either reading: AddBiomechanics also fits the trunk and arm
+      // markers, which hang from the pelvis through the lumbar joint; ours fits the leg and pelvis
+      // markers only.
       EXPECT_LT(std::sqrt(angle2 / n), 2.5 * kDeg) << trial;
       EXPECT_LT(std::sqrt(dist2 / n), 0.01) << trial;
-    }
-    // Not a least-squares fit of this model's markers: ours fits them 2.5-4 mm (RMS) closer.
-    EXPECT_GT(theirs.rms - ours.rms, 0.002) << trial;
-    // The time alignment (CompareWithStorage matches rows by time): a frame either way fits worse.
-    for (double shift : {-0.01, 0.01}) {
-      std::vector<double> shifted = t_ref;
-      for (double& t : shifted) t += shift;
-      const double rms = FitOfPoses(&osim.chain, osim.model, rec, c.ik.marker_names, shifted, p_ref).rms;
-      EXPECT_GT(rms, theirs.rms + 0.003) << trial << " shifted by " << shift << " s";
+      // Not a least-squares fit of these markers on either reading: ours fits them 1.9-3.8 mm (RMS)
+      // closer (OpenSim's reading 2.9-3.8, Nimble's 1.9-3.4).
+      EXPECT_GT(theirs.rms - ours.rms, 0.0018) << trial << " " << reading_names[k];
+      if (k == 0) {
+        // The time alignment (CompareWithStorage matches rows by time): a frame either way fits worse.
+        for (double shift : {-0.01, 0.01}) {
+          std::vector<double> shifted = t_ref;
+          for (double& t : shifted) t += shift;
+          const double rms = FitOfPoses(&osim.chain, osim.model, rec, c.ik.marker_names, shifted, p_ref).rms;
+          EXPECT_GT(rms, theirs.rms + 0.003) << trial << " shifted by " << shift << " s";
+        }
+      }
     }
     for (const Reported& r : reported) {
       if (trial != r.trial) continue;
-      const double at_their_poses = theirs.per_marker.at(r.marker);
-      std::printf("  %-9s AddBiomechanics reports %.1f mm, the exact chain at its poses gives %.2f mm\n", r.marker,
-                  1e3 * r.rmse, 1e3 * at_their_poses);
+      const double opensim = per_marker[0].per_marker.at(r.marker), nimble = per_marker[1].per_marker.at(r.marker);
+      std::printf("  %-10s %-9s AddBiomechanics reports %.1f mm; at its poses OpenSim's reading gives %.3f mm, "
+                  "Nimble's %.3f mm\n",
+                  trial.c_str(), r.marker, 1e3 * r.rmse, 1e3 * opensim, 1e3 * nimble);
+      for (int k = 0; k < 2; ++k) {
+        const double d = std::abs((k ? nimble : opensim) - r.rmse);
+        (r.thigh ? worst_thigh : worst_shank)[k] = std::max((r.thigh ? worst_thigh : worst_shank)[k], d);
+      }
+      if (!r.thigh && walking) least_shank_excess = std::min(least_shank_excess, r.rmse - opensim);
+      // The report rounds to 0.1 mm: agreement is within 0.05 mm plus the summing order.
       if (r.thigh) {
-        EXPECT_NEAR(at_their_poses, r.rmse, 0.0001) << trial << " " << r.marker;  // same model, same poses
+        // Thigh markers hang from the pelvis and hip alone: the same on both readings (measured
+        // within 0.049 mm).
+        EXPECT_NEAR(opensim, r.rmse, 0.00006) << trial << " " << r.marker;
+        EXPECT_NEAR(nimble, r.rmse, 0.00006) << trial << " " << r.marker;
       } else {
-        EXPECT_LT(at_their_poses, r.rmse - 0.0015) << trial << " " << r.marker;  // not the same shank
+        // Shank markers: only Nimble's reading of the knee reproduces them: walking within 0.05 mm,
+        // drop jumps (knee flexion to ~100 deg) within 0.09 mm. On OpenSim's reading the walking
+        // trials' shank markers fit 1.5-4.7 mm closer than reported, the drop jumps' up to 6.5 mm
+        // farther (and some, by chance, as reported).
+        EXPECT_NEAR(nimble, r.rmse, walking ? 0.00006 : 0.0001) << trial << " " << r.marker;
+        if (walking) {
+          EXPECT_LT(opensim, r.rmse - 0.0014) << trial << " " << r.marker;
+        }
       }
     }
   }
+  EXPECT_GT(worst_shank[0], 0.006);  // OpenSim's reading: 6.5 mm off at worst (DJ3 r_sh4)
+  std::printf("AddBiomechanics' reported per-marker RMSE at its poses, worst |difference|: thigh %.3f / %.3f mm, "
+              "shank %.3f / %.3f mm (OpenSim's / Nimble's reading); OpenSim's reading leaves every reported walking "
+              "shank marker at least %.2f mm closer\n",
+              1e3 * worst_thigh[0], 1e3 * worst_thigh[1], 1e3 * worst_shank[0], 1e3 * worst_shank[1],
+              1e3 * least_shank_excess);
 }
 
 // Functional hip centres (SCoRE over a motion trial, mapped into the static trial) against the lab's

@@ -65,7 +65,9 @@ Matrix3d Euler(const Vector3d& e) {
 
 class ReferenceFk {
  public:
-  explicit ReferenceFk(const std::filesystem::path& path) {
+  // `nimble`: PolynomialFunction coefficients lowest power first, as Nimble's math::PolynomialFunction
+  // evaluates what its OpenSim parser reads (capture/osim_model.h OsimFunctionReading::kNimble).
+  explicit ReferenceFk(const std::filesystem::path& path, bool nimble = false) : nimble_(nimble) {
     EXPECT_TRUE(doc_.load_file(path.c_str()));
     const pugi::xml_node model = doc_.child("OpenSimDocument").child("Model");
     for (pugi::xml_node j : model.child("JointSet").child("objects").children()) {
@@ -136,7 +138,7 @@ class ReferenceFk {
     const auto it = q.find(c);
     return it == q.end() ? 0.0 : it->second;
   }
-  static double Evaluate(const pugi::xml_node& f, double x) {
+  double Evaluate(const pugi::xml_node& f, double x) const {
     const std::string type = f.name();
     if (type == "Constant") return ParseList(f.child("value"))[0];
     if (type == "LinearFunction") {
@@ -146,7 +148,9 @@ class ReferenceFk {
     if (type == "PolynomialFunction") {
       const auto c = ParseList(f.child("coefficients"));
       double y = 0;
-      for (size_t i = 0; i < c.size(); ++i) y += c[i] * std::pow(x, static_cast<double>(c.size() - 1 - i));
+      for (size_t i = 0; i < c.size(); ++i) {
+        y += c[i] * std::pow(x, static_cast<double>(nimble_ ? i : c.size() - 1 - i));
+      }
       return y;
     }
     if (type == "SimmSpline" || type == "NaturalCubicSpline") {
@@ -172,6 +176,7 @@ class ReferenceFk {
     *body_from_frame = Rigid3d(Euler(ParseVec(f.child("orientation"))), ParseVec(f.child("translation")));
   }
 
+  bool nimble_ = false;
   pugi::xml_document doc_;
   std::map<std::string, pugi::xml_node> joints_;
   std::map<std::string, std::pair<std::string, Vector3d>> markers_;
@@ -376,6 +381,90 @@ TEST_P(SharedOsim, ExactChainMatchesOpenSimAtAnyKneeAngle) {
 }
 
 INSTANTIATE_TEST_SUITE_P(Models, SharedOsim, ::testing::Values(0, 1, 2));
+
+// Nimble's reading of the same file (OsimFunctionReading::kNimble): the exact chain follows the
+// reference kinematics with lowest-power-first polynomials to rounding, with its Jacobians; it moves
+// the shank (and what hangs from it) but nothing above the knee; the summary names the joints.
+TEST(OsimNimbleReading, ExactChainMatchesLowestPowerFirstPolynomials) {
+  LEGTRACK_REQUIRE_MOCAP_DIR(mocap);
+  const std::filesystem::path path = mocap / "addbio_opencap_subject4/Models/optimized_scale_and_markers.osim";
+  OsimReadOptions options;
+  options.function_reading = OsimFunctionReading::kNimble;
+  OsimReadSummary summary;
+  OsimLegModelAndChain nimble = ReadOsimLegModelAndChain(path, options, &summary);
+  OsimLegModelAndChain opensim = ReadOsimLegModelAndChain(path);
+  bool noted = false;
+  for (const std::string& n : summary.notes) {
+    noted |= n.find("Nimble") != std::string::npos && n.find("walker_knee_r (5)") != std::string::npos &&
+             n.find("walker_knee_l (5)") != std::string::npos;
+  }
+  EXPECT_TRUE(noted) << summary.BriefReport();
+  EXPECT_NE(nimble.chain.Describe().find("Nimble"), std::string::npos);
+  EXPECT_EQ(opensim.chain.Describe().find("Nimble"), std::string::npos);
+  const ReferenceFk fk(path, /*nimble=*/true), fk_opensim(path);
+  std::mt19937 rng(5);
+  double vs_reference = 0, thigh_moved = 0, shank_moved_straight = 0;
+  for (int trial = 0; trial < 20; ++trial) {
+    for (bool flexed : {false, true}) {
+      LegPose pose;
+      pose.angles = RandomAngles(&rng, flexed);
+      pose.world_from_pelvis = Rigid3d(ExpSO3(Vector3d(0.3, -0.2, 2.5)), Vector3d(1.0, -0.5, 0.9));
+      const std::vector<Vector3d> exact = nimble.chain.MarkersInWorld(pose);
+      const std::vector<Vector3d> other = opensim.chain.MarkersInWorld(pose);
+      const auto q = OpenSimCoordinates(pose.angles, {});
+      for (int i = 0; i < nimble.model.num_markers(); ++i) {
+        const std::string& name = nimble.model.marker(i).name;
+        const Vector3d theirs = pose.world_from_pelvis * (summary.pelvis_from_opensim_pelvis * fk.MarkerInPelvis(name, q));
+        vs_reference = std::max(vs_reference, (exact[i] - theirs).norm());
+        const std::string& body = fk.markers().at(name).first;
+        const double moved = (exact[i] - other[i]).norm();
+        if (body == "pelvis" || body.rfind("femur", 0) == 0) thigh_moved = std::max(thigh_moved, moved);
+        if (body.rfind("tibia", 0) == 0 && !flexed) shank_moved_straight = std::max(shank_moved_straight, moved);
+      }
+    }
+  }
+  std::printf("  Nimble's reading: vs lowest-power-first reference FK %.2e m; pelvis and thigh markers moved %.1e m, "
+              "shank markers with the knee straight up to %.1f mm\n",
+              vs_reference, thigh_moved, 1e3 * shank_moved_straight);
+  EXPECT_LT(vs_reference, 1e-9);
+  EXPECT_LT(thigh_moved, 1e-12);
+  // rotation2 = 0.0108 rad, rotation3 = 0.0252 rad at zero flexion: millimetres at the shank markers
+  // (measured up to 3.8 mm).
+  EXPECT_GT(shank_moved_straight, 0.003);
+  // The two references differ there too (r_sh3 by 1.8 mm at the zero pose).
+  const auto q0 = OpenSimCoordinates(JointAngles::Zero(), {});
+  EXPECT_GT((fk.MarkerInPelvis("r_sh3", q0) - fk_opensim.MarkerInPelvis("r_sh3", q0)).norm(), 0.001);
+
+  // Jacobians against central differences.
+  std::vector<int> ids(nimble.model.num_markers());
+  for (int i = 0; i < nimble.model.num_markers(); ++i) ids[i] = i;
+  std::vector<Vector3d> points(ids.size()), plus(ids.size()), minus(ids.size());
+  std::vector<PointPoseJacobian> J(ids.size());
+  double worst = 0;
+  for (int trial = 0; trial < 3; ++trial) {
+    LegPose pose;
+    pose.angles = RandomAngles(&rng, true);
+    const PoseParameters q = pose.ToParameters();
+    nimble.chain.LinearizeMarkers(q, ids, points, J);
+    constexpr double h = 1e-6;
+    for (int k = 0; k < kNumPoseParameters; ++k) {
+      PoseParameters qp = q, qm = q;
+      qp[k] += h;
+      qm[k] -= h;
+      nimble.chain.LinearizeMarkers(qp, ids, plus, {});
+      nimble.chain.LinearizeMarkers(qm, ids, minus, {});
+      for (size_t i = 0; i < ids.size(); ++i) worst = std::max(worst, (J[i].col(k) - (plus[i] - minus[i]) / (2 * h)).norm());
+    }
+  }
+  EXPECT_LT(worst, 1e-6);
+}
+
+TEST(OsimNimbleReading, NamesRoundTripAndOthersAreAnError) {
+  for (OsimFunctionReading r : {OsimFunctionReading::kOpenSim, OsimFunctionReading::kNimble}) {
+    EXPECT_EQ(StringToOsimFunctionReading(OsimFunctionReadingToString(r)), r);
+  }
+  EXPECT_NE(ErrorOf([] { StringToOsimFunctionReading("simbody"); }).find("opensim or nimble"), std::string::npos);
+}
 
 // ---------------------------------------------------------------------------------------------
 // Our sign conventions (core/joints.h) on a built model, from the model alone.
