@@ -1,10 +1,13 @@
-// IK speed on one core: frames per second of capture/inverse_kinematics.h over every trial of the
-// AddBiomechanics subject 4 (scaled once from static1; and on its own .osim, exact chain and fixed
-// axis). Skips without the shared data.
-//   build/bin/convert_bench --benchmark_counters_tabular=true
+// IK speed on one core: frames per second of capture/inverse_kinematics.h SolveTrial over every trial
+// of the AddBiomechanics subject 4 (scaled once from static1; and on its own .osim: exact chain on
+// OpenSim's and on Nimble's function reading, and fixed axis). What is timed is SolveTrial as
+// legtrack-convert runs it with the marker filter off: the gap-outlier test of the IK markers and
+// the per-frame solves (reading the files and scaling are not). Skips without the shared data.
+//   taskset -c 0 build/bin/convert_bench --benchmark_counters_tabular=true
 #include <benchmark/benchmark.h>
 
 #include <filesystem>
+#include <optional>
 
 #include "capture/inverse_kinematics.h"
 #include "capture/marker_set.h"
@@ -15,74 +18,71 @@
 
 namespace {
 
-void BM_InverseKinematicsAddBioSubject4(benchmark::State& state) {
-  const auto root = legtrack::SharedDataDir();
-  const auto dir = root ? *root / "mocap/addbio_opencap_subject4/MarkerData" : std::filesystem::path();
-  if (!root || !std::filesystem::is_directory(dir)) {
-    state.SkipWithError(("shared data not found: " + (legtrack::SharedDataDirSearched() / "mocap").string()).c_str());
-    return;
-  }
-  const legtrack::MarkerSet set = legtrack::BuiltinMarkerSet("addbio_opencap");
-  const legtrack::SubjectScaling subject = legtrack::ScaleSubject(legtrack::ReadMarkerRecording(dir / "static1.trc"), set);
-  std::vector<legtrack::MarkerRecording> trials;
-  for (const char* name : {"walking1", "walking2", "walking4", "walkingTS1", "walkingTI1", "walkingTO1", "DJ1", "DJ2",
-                           "DJ3", "DJAsym1"}) {
-    trials.push_back(legtrack::ReadMarkerRecording(dir / (std::string(name) + ".trc")));
-  }
-  legtrack::InverseKinematicsOptions options;
-  options.filter.cutoff_hz = 0.0;  // time the solves only
-  int64_t frames = 0;
-  double iterations = 0;
-  for (auto _ : state) {
-    for (const auto& trial : trials) {
-      const legtrack::IkTrialResult result = legtrack::SolveTrial(subject.model, set, trial, options);
-      frames += result.summary.num_frames;
-      iterations += result.summary.mean_iterations * result.summary.num_frames;
-      benchmark::DoNotOptimize(result.frames.back().pose.angles[0]);
-    }
-  }
-  state.counters["frames/s"] = benchmark::Counter(static_cast<double>(frames), benchmark::Counter::kIsRate);
-  state.counters["iterations/frame"] = iterations / static_cast<double>(frames);
-}
-BENCHMARK(BM_InverseKinematicsAddBioSubject4)->Unit(benchmark::kMillisecond)->UseRealTime();
-
-// The same trials on AddBiomechanics' scaled model, IK on its exact OpenSim chain (walker knee
-// splines and polynomials evaluated per iteration; capture/osim_model.h OsimChainKinematics) and, for
-// comparison, on the fixed-axis LegModel of the same file.
-void BM_InverseKinematicsAddBioSubject4OsimModel(benchmark::State& state) {
-  const bool exact = state.range(0) != 0;
+// The subject's folder, or empty after marking the benchmark skipped.
+std::optional<std::filesystem::path> Subject4Dir(benchmark::State& state) {
   const auto root = legtrack::SharedDataDir();
   const auto dir = root ? *root / "mocap/addbio_opencap_subject4" : std::filesystem::path();
   if (!root || !std::filesystem::is_directory(dir)) {
     state.SkipWithError(("shared data not found: " + (legtrack::SharedDataDirSearched() / "mocap").string()).c_str());
-    return;
+    return std::nullopt;
   }
-  const legtrack::MarkerSet set = legtrack::BuiltinMarkerSet("addbio_opencap");
-  const legtrack::OsimLegModelAndChain osim =
-      legtrack::ReadOsimLegModelAndChain(dir / "Models/optimized_scale_and_markers.osim");
+  return dir;
+}
+
+std::vector<legtrack::MarkerRecording> Subject4Trials(const std::filesystem::path& dir) {
   std::vector<legtrack::MarkerRecording> trials;
   for (const char* name : {"walking1", "walking2", "walking4", "walkingTS1", "walkingTI1", "walkingTO1", "DJ1", "DJ2",
                            "DJ3", "DJAsym1"}) {
     trials.push_back(legtrack::ReadMarkerRecording(dir / "MarkerData" / (std::string(name) + ".trc")));
   }
+  return trials;
+}
+
+// SolveTrial over every trial per iteration; frames/s and iterations/frame as counters.
+void TimeSolves(benchmark::State& state, const legtrack::LegModel& model, const legtrack::MarkerSet& set,
+                const std::vector<legtrack::MarkerRecording>& trials, const legtrack::MarkerKinematics* kinematics) {
   legtrack::InverseKinematicsOptions options;
   options.filter.cutoff_hz = 0.0;
   int64_t frames = 0;
   double iterations = 0;
   for (auto _ : state) {
     for (const auto& trial : trials) {
-      const legtrack::IkTrialResult result =
-          legtrack::SolveTrial(osim.model, set, trial, options, exact ? &osim.chain : nullptr);
+      const legtrack::IkTrialResult result = legtrack::SolveTrial(model, set, trial, options, kinematics);
       frames += result.summary.num_frames;
       iterations += result.summary.mean_iterations * result.summary.num_frames;
       benchmark::DoNotOptimize(result.frames.back().pose.angles[0]);
     }
   }
-  state.SetLabel(exact ? "exact OpenSim chain" : "fixed-axis LegModel");
   state.counters["frames/s"] = benchmark::Counter(static_cast<double>(frames), benchmark::Counter::kIsRate);
   state.counters["iterations/frame"] = iterations / static_cast<double>(frames);
 }
-BENCHMARK(BM_InverseKinematicsAddBioSubject4OsimModel)->Arg(1)->Arg(0)->Unit(benchmark::kMillisecond)->UseRealTime();
+
+void BM_InverseKinematicsAddBioSubject4(benchmark::State& state) {
+  const auto dir = Subject4Dir(state);
+  if (!dir) return;
+  const legtrack::MarkerSet set = legtrack::BuiltinMarkerSet("addbio_opencap");
+  const legtrack::SubjectScaling subject =
+      legtrack::ScaleSubject(legtrack::ReadMarkerRecording(*dir / "MarkerData/static1.trc"), set);
+  TimeSolves(state, subject.model, set, Subject4Trials(*dir), nullptr);
+}
+BENCHMARK(BM_InverseKinematicsAddBioSubject4)->Unit(benchmark::kMillisecond)->UseRealTime();
+
+// The same trials on AddBiomechanics' scaled model: IK on its exact chain (walker knee splines and
+// polynomials evaluated per iteration; capture/osim_model.h OsimChainKinematics) with OpenSim's (arg
+// 1) or Nimble's (arg 2) function reading, and, for comparison, on the fixed-axis LegModel (arg 0).
+void BM_InverseKinematicsAddBioSubject4OsimModel(benchmark::State& state) {
+  const auto dir = Subject4Dir(state);
+  if (!dir) return;
+  const legtrack::MarkerSet set = legtrack::BuiltinMarkerSet("addbio_opencap");
+  legtrack::OsimReadOptions read_options;
+  if (state.range(0) == 2) read_options.function_reading = legtrack::OsimFunctionReading::kNimble;
+  const legtrack::OsimLegModelAndChain osim =
+      legtrack::ReadOsimLegModelAndChain(*dir / "Models/optimized_scale_and_markers.osim", read_options);
+  const bool exact = state.range(0) != 0;
+  state.SetLabel(!exact ? "fixed-axis LegModel" : state.range(0) == 2 ? "exact chain, Nimble's reading" : "exact OpenSim chain");
+  TimeSolves(state, osim.model, set, Subject4Trials(*dir), exact ? &osim.chain : nullptr);
+}
+BENCHMARK(BM_InverseKinematicsAddBioSubject4OsimModel)->Arg(1)->Arg(2)->Arg(0)->Unit(benchmark::kMillisecond)->UseRealTime();
 
 }  // namespace
 

@@ -6,6 +6,7 @@
 #include <iomanip>
 #include <limits>
 #include <map>
+#include <optional>
 #include <set>
 #include <sstream>
 
@@ -81,10 +82,11 @@ std::string Millimetres(double metres, int precision = 1) {
   return s.str();
 }
 
-}  // namespace
-
-ConvertedTrial ConvertOneTrial(const ConvertTrial& trial, const ConvertOptions& options, const LegModel* model,
-                               const MarkerKinematics* kinematics) {
+// ConvertOneTrial with the IK setup read once by the caller (`setup`: null when none is given);
+// `logged` holds the marker sets whose unmatched setup tasks were already logged.
+ConvertedTrial ConvertTrialWithSetup(const ConvertTrial& trial, const ConvertOptions& options, const OsimIkSetup* setup,
+                                     std::set<std::string>* logged, const LegModel* model,
+                                     const MarkerKinematics* kinematics) {
   LEGTRACK_CHECK(kinematics == nullptr || model != nullptr) << "marker kinematics need the model they belong to";
   ConvertedTrial out;
   out.input = trial;
@@ -96,10 +98,10 @@ ConvertedTrial ConvertOneTrial(const ConvertTrial& trial, const ConvertOptions& 
     const MarkerSetMatch match = MatchMarkerSet(out.marker_set, recording, TrialKind::kDynamic);
     if (!match.complete()) SelectMarkerSet({out.marker_set}, recording, TrialKind::kDynamic);  // throws, listing
   }
-  if (!options.ik_setup.empty()) {
+  if (setup != nullptr) {
     std::vector<std::string> unmatched;
-    out.marker_set = WithOsimIkWeights(out.marker_set, ReadOsimIkSetup(options.ik_setup), &unmatched);
-    if (!unmatched.empty()) {
+    out.marker_set = WithOsimIkWeights(out.marker_set, *setup, &unmatched);
+    if (!unmatched.empty() && logged->insert(out.marker_set.name).second) {
       std::string list;
       for (const std::string& name : unmatched) list += (list.empty() ? "" : ", ") + name;
       LogInfo(options.ik_setup.string() + ": tasks on markers not in set '" + out.marker_set.name + "' (not fitted): " + list);
@@ -119,6 +121,16 @@ ConvertedTrial ConvertOneTrial(const ConvertTrial& trial, const ConvertOptions& 
   }
   out.ik = SolveTrial(*ik_model, out.marker_set, recording, options.ik, kinematics);
   return out;
+}
+
+}  // namespace
+
+ConvertedTrial ConvertOneTrial(const ConvertTrial& trial, const ConvertOptions& options, const LegModel* model,
+                               const MarkerKinematics* kinematics) {
+  std::optional<OsimIkSetup> setup;
+  if (!options.ik_setup.empty()) setup = ReadOsimIkSetup(options.ik_setup);
+  std::set<std::string> logged;
+  return ConvertTrialWithSetup(trial, options, setup ? &*setup : nullptr, &logged, model, kinematics);
 }
 
 std::string ConvertSummary::Table() const {
@@ -153,11 +165,14 @@ ConvertSummary RunConvert(const std::vector<ConvertTrial>& trials, const Convert
                       "Convert them into different --out folders");
     }
   }
-  // Everything is computed before anything is written.
+  // Everything is computed before anything is written. The IK setup is read once.
+  std::optional<OsimIkSetup> setup;
+  if (!options.ik_setup.empty()) setup = ReadOsimIkSetup(options.ik_setup);
+  std::set<std::string> logged;
   std::vector<ConvertedTrial> converted;
   for (const ConvertTrial& t : trials) {
     LogInfo("converting " + t.trial.string());
-    converted.push_back(ConvertOneTrial(t, options, model, kinematics));
+    converted.push_back(ConvertTrialWithSetup(t, options, setup ? &*setup : nullptr, &logged, model, kinematics));
   }
 
   ConvertSummary summary;

@@ -337,9 +337,16 @@ IkTrialResult SolveTrial(const LegModel& model, const MarkerSet& set, const Mark
   for (const IkMarker& m : markers) {
     if (m.recording_marker >= 0) columns.push_back(m.recording_marker);
   }
-  const GapOutlierResult outliers =
-      columns.empty() ? GapOutlierResult{recording, {}, 0} : RejectGapOutliers(recording, options.gap_outliers, columns);
-  const MarkerRecording filtered = LowPassFilterMarkers(outliers.cleaned, options.filter);
+  // Copies of the recording only for the steps that change it.
+  GapOutlierResult outliers;
+  const MarkerRecording* cleaned = &recording;
+  if (options.gap_outliers.enabled && !columns.empty()) {
+    outliers = RejectGapOutliers(recording, options.gap_outliers, columns);
+    cleaned = &outliers.cleaned;
+  }
+  MarkerRecording filtered_copy;
+  if (options.filter.cutoff_hz > 0.0) filtered_copy = LowPassFilterMarkers(*cleaned, options.filter);
+  const MarkerRecording& filtered = options.filter.cutoff_hz > 0.0 ? filtered_copy : *cleaned;
   // Markers the recording lacks stay in the list (always missing) so outputs have fixed columns.
   IkTrialResult result;
   for (const IkMarker& m : markers) result.marker_names.push_back(m.name);

@@ -5,6 +5,7 @@
 #include <cmath>
 #include <cstdio>
 #include <fstream>
+#include <iterator>
 #include <map>
 
 #include "capture/convert.h"
@@ -826,6 +827,35 @@ TEST(Convert, WritesEveryOutputForSimulatedTrials) {
   std::getline(markers_csv, header);
   EXPECT_EQ(header.substr(0, 47), "frame,time,flagged,num_markers,rms_error,max_er");
   EXPECT_EQ(header.substr(header.size() - 9), ",rejected");  // the rejected gap-edge samples, by name
+}
+
+// Several trials with one IK setup (on the reference's own .osim, Nimble's reading): the setup is read
+// once and its tasks on markers off the legs are logged once per marker set, not once per trial.
+TEST(ConvertReal, IkSetupIsReadOnceForAllTrials) {
+  LEGTRACK_REQUIRE_MOCAP_DIR(mocap);
+  const auto dir = mocap / "addbio_opencap_subject4";
+  OsimReadOptions read_options;
+  read_options.function_reading = OsimFunctionReading::kNimble;
+  const OsimLegModelAndChain osim = ReadOsimLegModelAndChain(dir / "Models/optimized_scale_and_markers.osim", read_options);
+  const auto out = TempDir("convert_ik_setup");
+  ConvertOptions options = TierAOptions(dir / "IK/walking1_ik_setup.xml");
+  options.out_dir = out / "out";
+  options.write_prior = false;
+  testing::internal::CaptureStderr();
+  const ConvertSummary summary = RunConvert(
+      {{dir / "MarkerData/walking1.trc", {}}, {dir / "MarkerData/walking2.trc", {}}, {dir / "MarkerData/DJ2.trc", {}}},
+      options, &osim.model, &osim.chain);
+  const std::string log = testing::internal::GetCapturedStderr();
+  size_t count = 0;
+  for (size_t at = log.find("(not fitted)"); at != std::string::npos; at = log.find("(not fitted)", at + 1)) ++count;
+  EXPECT_EQ(count, 1u) << log;
+  ASSERT_EQ(summary.trials.size(), 3u);
+  for (const char* f : {"walking1.mot", "walking2.mot", "DJ2.mot", "convert.yaml"}) {
+    EXPECT_TRUE(std::filesystem::exists(out / "out" / f)) << f;
+  }
+  std::ifstream yaml(out / "out" / "convert.yaml");
+  const std::string text((std::istreambuf_iterator<char>(yaml)), std::istreambuf_iterator<char>());
+  EXPECT_NE(text.find("Nimble's function reading"), std::string::npos);  // the kinematics, as described
 }
 
 }  // namespace
