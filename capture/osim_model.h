@@ -162,14 +162,18 @@ enum class OsimFunctionReading {
   // documents and evaluates them (the file's own comment says so).
   kOpenSim,
   // Nimble's (keenon/nimblephysics, the engine AddBiomechanics fits with): its OpenSim parser hands
-  // the coefficients to a polynomial that takes them lowest power first (c0 + c1 x + c2 x^2 ...), the
-  // MultiplierFunction scale applied to each; every other function, axis order, offset frame and
-  // the marker placement read as OpenSim does. For the walker knee this moves the tibia at zero
-  // flexion by rotation2 = 0.6 deg and rotation3 = 1.4 deg (the highest-power coefficients become
-  // constants) and reshapes the coupled rotations and translations. AddBiomechanics' IK results are
-  // poses of this reading: its reported per-marker RMSE are reproduced to 0.05 mm on the shank
-  // markers only with it (tests/capture/convert_test.cc TierAReferencePosesOnTheExactChain). Use it
-  // to compare with AddBiomechanics, not as a model of the knee.
+  // the coefficients to a polynomial that takes them lowest power first (c0 + c1 x + c2 x^2 ...),
+  // each times the MultiplierFunction scale. The rest of its reading of the parts that matter here
+  // is OpenSim's (the walker knee's rotations as Rx Rz Ry in the order of the file's axes, offset
+  // frames body-fixed XYZ, translations along the unit axes), and so is ours of them. For the walker
+  // knee this turns the tibia at zero flexion by rotation2 = 0.6 deg and rotation3 = 1.4 deg (the
+  // highest-power coefficients become constants) and reshapes the coupled rotations and
+  // translations (rotation3, the tibia's turn about its long axis: 20 deg at 68 deg of flexion, 63
+  // deg at 112; OpenSim's reading 14 and 15 deg). AddBiomechanics' IK results are poses of this
+  // reading: its reported per-marker RMSE are reproduced on the shank markers only with it, to 0.05
+  // mm (walking) and 0.09 mm (drop jumps) (tests/capture/convert_test.cc
+  // TierAReferencePosesOnTheExactChain). Use it to compare with AddBiomechanics, not as a model of
+  // the knee.
   kNimble,
 };
 std::string OsimFunctionReadingToString(OsimFunctionReading reading);  // "opensim", "nimble"

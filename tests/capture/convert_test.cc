@@ -537,7 +537,7 @@ TEST(ConvertReal, TierAOnTheReferencesOwnScaledModel) {
   //   hip rotation     2.4-8.0 / 4.6-7.4          2.5-8.7 / 3.5-6.3
   //   subtalar         5.7-13.1 / 10.1-14.6       3.5-11.8 / 2.7-4.4
   // Nimble's reading of the walker knee, the one AddBiomechanics' poses belong to, brings the ankle,
-  // subtalar and (in the drop jumps, knee flexion to ~100 deg) hip flexion and knee closer, but not
+  // subtalar and (in the drop jumps, knee flexion to 97-112 deg) hip flexion and knee closer, but not
   // hip rotation and adduction: AddBiomechanics' poses are still not least-squares fits of these leg
   // markers (ours fit them 1.9-3.4 mm closer on that reading), and its pelvis differs from ours by
   // 1.3-2.0 deg (it also fits the trunk and arm markers, through the lumbar joint), which moves the
@@ -725,7 +725,7 @@ TEST(ConvertReal, TierAReferencePosesOnTheExactChain) {
         EXPECT_NEAR(nimble, r.rmse, 0.00006) << trial << " " << r.marker;
       } else {
         // Shank markers: only Nimble's reading of the knee reproduces them: walking within 0.05 mm,
-        // drop jumps (knee flexion to ~100 deg) within 0.09 mm. On OpenSim's reading the walking
+        // drop jumps (knee flexion to 97-112 deg) within 0.09 mm. On OpenSim's reading the walking
         // trials' shank markers fit 1.5-4.7 mm closer than reported, the drop jumps' up to 6.5 mm
         // farther (and some, by chance, as reported).
         EXPECT_NEAR(nimble, r.rmse, walking ? 0.00006 : 0.0001) << trial << " " << r.marker;
@@ -827,6 +827,66 @@ TEST(Convert, WritesEveryOutputForSimulatedTrials) {
   std::getline(markers_csv, header);
   EXPECT_EQ(header.substr(0, 47), "frame,time,flagged,num_markers,rms_error,max_er");
   EXPECT_EQ(header.substr(header.size() - 9), ",rejected");  // the rejected gap-edge samples, by name
+}
+
+// The trunk markers (C7, shoulders, sternum) in tier (a) IK through a LOCKED lumbar joint (torso
+// welded to the pelvis at lumbar 0, OsimSegmentMapping::welded_bodies; our IK has no lumbar degrees
+// of freedom), Nimble's reading, walking: does the pelvis, and with it the hips, move toward
+// AddBiomechanics' (which fits them through a free lumbar joint)? Measured: no, away from it. The
+// pelvis then differs from AddBiomechanics' by 5.1-11.3 deg RMS (1.5-2.0 deg with the leg markers
+// alone) and the hip angles by 2-9 deg more: AddBiomechanics' lumbar bends and turns by +-4-6 deg
+// (SD) over a stride, which a rigid trunk hands to the pelvis. Following its pelvis through the trunk
+// needs the lumbar joint's three degrees of freedom in the IK, which ours (12 leg angles and the
+// pelvis) does not have.
+TEST(ConvertReal, TierATrunkMarkersThroughALockedLumbar) {
+  LEGTRACK_REQUIRE_MOCAP_DIR(mocap);
+  const auto dir = mocap / "addbio_opencap_subject4";
+  const ConvertOptions options = TierAOptions(dir / "IK/walking1_ik_setup.xml");
+  const OsimIkSetup setup = ReadOsimIkSetup(dir / "IK/walking1_ik_setup.xml");
+  const char* trunk[] = {"C7", "R_Shoulder", "L_Shoulder", "R_Sternum", "L_Sternum"};
+  OsimReadOptions o;
+  o.function_reading = OsimFunctionReading::kNimble;
+  OsimLegModelAndChain legs_only = ReadOsimLegModelAndChain(dir / "Models/optimized_scale_and_markers.osim", o);
+  o.segments[0].welded_bodies.push_back("torso");
+  OsimLegModelAndChain with_trunk = ReadOsimLegModelAndChain(dir / "Models/optimized_scale_and_markers.osim", o);
+  MarkerSet set = BuiltinMarkerSet("addbio_opencap");
+  for (const char* name : trunk) {
+    ASSERT_GE(with_trunk.model.MarkerIndex(name), 0) << name;
+    MarkerSetEntry e;
+    e.name = name;
+    e.segment = "pelvis";
+    set.markers.push_back(e);
+  }
+  set = WithOsimIkWeights(set, setup);
+  const MarkerSet legs_set = WithOsimIkWeights(BuiltinMarkerSet("addbio_opencap"), setup);
+  for (const std::string& trial : AddBioWalkingTrials()) {
+    const MarkerRecording rec = ReadMarkerRecording(dir / "MarkerData" / (trial + ".trc"));
+    const OpenSimStorage ref = ReadOpenSimStorage(dir / "IK" / (trial + "_ik.mot"));
+    const IkTrialResult a = SolveTrial(legs_only.model, legs_set, rec, options.ik, &legs_only.chain);
+    const IkTrialResult b = SolveTrial(with_trunk.model, set, rec, options.ik, &with_trunk.chain);
+    double pelvis[2] = {0, 0};
+    int n = 0;
+    for (size_t row = 0; row < ref.NumRows(); ++row) {
+      const LegPose theirs = legs_only.chain.PoseFromOpenSimCoordinates(CoordinatesOfRow(ref, row));
+      const int f = static_cast<int>(std::lround(ref.rows[row][0] * rec.frame_rate()));
+      if (f < 0 || f >= static_cast<int>(a.frames.size()) || a.frames[f].flagged || b.frames[f].flagged) continue;
+      pelvis[0] += LogSO3(theirs.world_from_pelvis.rotation.transpose() * a.frames[f].pose.world_from_pelvis.rotation).squaredNorm();
+      pelvis[1] += LogSO3(theirs.world_from_pelvis.rotation.transpose() * b.frames[f].pose.world_from_pelvis.rotation).squaredNorm();
+      ++n;
+    }
+    const auto rows_a = CompareWithStorage(a, ref, false), rows_b = CompareWithStorage(b, ref, false);
+    std::printf("%s: pelvis vs AddBiomechanics' RMS %.2f deg legs only, %.2f deg with the trunk (lumbar locked);", trial.c_str(),
+                std::sqrt(pelvis[0] / n) / kDeg, std::sqrt(pelvis[1] / n) / kDeg);
+    for (const char* j : {"hip_flexion_r", "hip_adduction_r", "hip_rotation_r", "hip_flexion_l", "hip_adduction_l", "hip_rotation_l"}) {
+      std::printf(" %s %.2f->%.2f", j, Find(rows_a, j)->rmse / kDeg, Find(rows_b, j)->rmse / kDeg);
+    }
+    std::printf("\n");
+    EXPECT_GT(std::sqrt(pelvis[1] / n), std::sqrt(pelvis[0] / n) + 3.0 * kDeg) << trial;
+    EXPECT_LT(std::sqrt(pelvis[0] / n), 2.5 * kDeg) << trial;
+    for (const char* j : {"hip_flexion_r", "hip_flexion_l", "hip_adduction_r", "hip_adduction_l"}) {
+      EXPECT_GT(Find(rows_b, j)->rmse, Find(rows_a, j)->rmse + 0.5 * kDeg) << trial << " " << j;
+    }
+  }
 }
 
 // Several trials with one IK setup (on the reference's own .osim, Nimble's reading): the setup is read
