@@ -2,7 +2,7 @@
 // trial) -> inverse kinematics -> joint angles, the training set and the Parzen prior.
 //
 //   legtrack-convert --out DIR [--marker-set NAME|FILE] [--static FILE]... [--model FILE]
-//                    [--ik-setup FILE.xml] TRIAL...
+//                    [--ik-setup FILE.xml] [--osim-reading opensim|nimble] TRIAL...
 //
 // writes, only after every input has been read and solved (bad input: InputError, nothing written):
 //   DIR/<trial stem>.mot          OpenSim motion of the unflagged frames (degrees, OUR names and signs:
