@@ -204,10 +204,10 @@ cv::Mat DistortionMat(const Camera& c) {
           c.distortion.k3);
 }
 
-// Per camera intrinsics from its planar face views (cv::calibrateCamera). Returns false with *why.
-bool InitializeIntrinsics(const Prepared& p, int camera, const CalibrationOptions& options,
-                          Camera* cam, int* num_views, std::string* why) {
-  const std::map<std::string, FacePlane> planes = FacePlanes(p.points);
+// Per camera intrinsics from its planar face views (cv::calibrateCamera; `planes`: FacePlanes of the
+// target's points). Returns false with *why.
+bool InitializeIntrinsics(const Prepared& p, const std::map<std::string, FacePlane>& planes, int camera,
+                          const CalibrationOptions& options, Camera* cam, int* num_views, std::string* why) {
   std::map<std::pair<int, std::string>, std::vector<int>> groups;  // (instant, face) -> observations
   for (size_t k = 0; k < p.observations.size(); ++k) {
     const Observation& o = p.observations[k];
@@ -891,6 +891,7 @@ CalibrationState InitializeCalibration(const Target& target, const Detections& d
   state.world_from_target.assign(num_instants, std::nullopt);
 
   // 1. Intrinsics.
+  const std::map<std::string, FacePlane> planes = FacePlanes(p.points);
   for (int c = 0; c < num_cameras; ++c) {
     const CameraDetections& cd = detections.cameras[c];
     Camera cam;
@@ -909,7 +910,7 @@ CalibrationState InitializeCalibration(const Target& target, const Detections& d
     } else {
       int views = 0;
       std::string why;
-      if (!InitializeIntrinsics(p, c, options, &cam, &views, &why)) {
+      if (!InitializeIntrinsics(p, planes, c, options, &cam, &views, &why)) {
         ThrowInputError("camera '" + cd.name + "'", "cannot initialise its intrinsics: " + why,
                         "Add views in which this camera sees a cube face head-on, or give its intrinsics with "
                         "--fixed-intrinsics RIG.yaml");
