@@ -61,20 +61,23 @@ bool ArucoDictionarySize(const std::string& name, int* marker_bits, int* num_mar
   return true;
 }
 
-std::vector<uint8_t> ArucoMarkerCells(const std::string& dictionary, int id) {
+ArucoMarkers ArucoMarkerCells(const std::string& dictionary, int count) {
   const cv::Ptr<cv::aruco::Dictionary> d = GetDictionary(dictionary);
-  if (id < 0 || id >= d->bytesList.rows) {
-    ThrowInputError("dictionary " + dictionary, "marker id " + std::to_string(id) + " outside 0.." +
-                                                   std::to_string(d->bytesList.rows - 1));
+  if (count < 0 || count > d->bytesList.rows) {
+    ThrowInputError("dictionary " + dictionary, std::to_string(count) + " markers asked for, it has " +
+                                                   std::to_string(d->bytesList.rows));
   }
-  const int n = d->markerSize + 2;
-  cv::Mat cells;
-  // One pixel per cell: drawMarker's own layout (1-cell black border, row 0 at the top).
-  cv::aruco::drawMarker(d, id, n, cells, 1);
-  std::vector<uint8_t> out(static_cast<size_t>(n) * n);
-  for (int r = 0; r < n; ++r)
-    for (int c = 0; c < n; ++c) out[r * n + c] = cells.at<uint8_t>(r, c) > 127 ? 1 : 0;
-  return out;
+  ArucoMarkers markers;
+  const int n = markers.side = d->markerSize + 2;
+  for (int id = 0; id < count; ++id) {
+    cv::Mat cells;
+    // One pixel per cell: drawMarker's own layout (1-cell black border, row 0 at the top).
+    cv::aruco::drawMarker(d, id, n, cells, 1);
+    std::vector<uint8_t>& out = markers.cells.emplace_back(static_cast<size_t>(n) * n);
+    for (int r = 0; r < n; ++r)
+      for (int c = 0; c < n; ++c) out[r * n + c] = cells.at<uint8_t>(r, c) > 127 ? 1 : 0;
+  }
+  return markers;
 }
 
 namespace internal {

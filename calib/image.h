@@ -11,6 +11,9 @@
 
 namespace legtrack::calib {
 
+// Print resolutions are in dots per inch; a dot at `dpi` is kMetresPerInch / dpi metres.
+constexpr double kMetresPerInch = 0.0254;
+
 struct GrayImage {
   int width = 0;
   int height = 0;

@@ -104,7 +104,7 @@ void WritePng(const std::filesystem::path& path, const GrayImage& image, double 
   if (dpi > 0) {
     // pHYs: pixels per metre in x and y, unit 1 (metre); inserted right after IHDR (8-byte
     // signature + 25-byte IHDR chunk), where the PNG specification requires it before IDAT.
-    const uint32_t ppm = static_cast<uint32_t>(std::lround(dpi / 0.0254));
+    const uint32_t ppm = static_cast<uint32_t>(std::lround(dpi / kMetresPerInch));
     std::vector<uint8_t> chunk;
     AppendBigEndian(chunk, 9);
     const size_t type_start = chunk.size();

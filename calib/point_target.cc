@@ -1,5 +1,6 @@
-// Chessboard and ChArUco targets: generators, YAML pieces and the printable face
-// (calib/point_target.h). The ArUco dictionaries (OpenCV) are in calib/charuco_detector.cc.
+// Chessboard and ChArUco targets: generators and YAML pieces (calib/point_target.h). The ArUco
+// dictionaries (OpenCV) are in calib/charuco_detector.cc; the printed face is drawn with the tag
+// targets' (calib/target_generator.h FacePattern).
 #include "calib/point_target.h"
 
 #include <algorithm>
@@ -8,7 +9,6 @@
 #include <set>
 #include <utility>
 
-#include "calib/sheet_raster.h"
 #include "calib/target.h"
 #include "core/csv.h"
 #include "core/error.h"
@@ -17,7 +17,6 @@
 namespace legtrack::calib {
 namespace {
 
-constexpr double kMetresPerInch = 0.0254;
 constexpr char kFaceName[] = "front";
 
 void CheckDpi(double dpi) {
@@ -36,12 +35,7 @@ Target MakeBoardTarget(const PointBoard& board, double margin, double dpi) {
   face.name = kFaceName;
   face.image = "front.png";
   face.dpi = dpi;
-  const double pixel = kMetresPerInch / dpi;
-  const double width = board.squares_x * board.square_size + 2 * margin;
-  const double height = board.squares_y * board.square_size + 2 * margin;
-  face.size_px = Eigen::Vector2i(static_cast<int>(std::ceil(width / pixel - 1e-9)),
-                                 static_cast<int>(std::ceil(height / pixel - 1e-9)));
-  face.size_m = face.size_px.cast<double>() * pixel;
+  face.FitPrintSize(board.squares_x * board.square_size + 2 * margin, board.squares_y * board.square_size + 2 * margin);
   face.origin = Eigen::Vector3d(-margin, -margin, 0);
   face.x_axis = Eigen::Vector3d::UnitX();
   face.y_axis = Eigen::Vector3d::UnitY();
@@ -127,43 +121,6 @@ Target MakeCharucoTarget(const CharucoTargetOptions& o, double dpi) {
   board.marker_size = o.marker_size;
   board.dictionary = o.dictionary;
   return MakeBoardTarget(board, o.margin, dpi);
-}
-
-GrayImage RenderPointBoardFace(const Target& target, const TargetFace& face) {
-  LEGTRACK_CHECK(target.IsPointTarget()) << "not a point target";
-  const PointBoard& b = *target.board;
-  const double pixel = kMetresPerInch / face.dpi;
-  // Black rectangles in board coordinates (metres), then in pixel-edge coordinates of the sheet.
-  std::vector<SheetRect> rects;
-  int marker_id = 0;
-  for (int row = 0; row < b.squares_y; ++row) {
-    for (int col = 0; col < b.squares_x; ++col) {
-      const double x0 = col * b.square_size, y0 = row * b.square_size;
-      if ((row + col) % 2 == 0) {
-        rects.push_back({x0, y0, x0 + b.square_size, y0 + b.square_size});
-        continue;
-      }
-      if (b.kind != PointBoardKind::kCharuco) continue;
-      const std::vector<uint8_t> cells = ArucoMarkerCells(b.dictionary, marker_id++);
-      const int n = static_cast<int>(std::lround(std::sqrt(static_cast<double>(cells.size()))));
-      const double m0x = x0 + (b.square_size - b.marker_size) / 2, m0y = y0 + (b.square_size - b.marker_size) / 2;
-      const double cell = b.marker_size / n;
-      for (int cy = 0; cy < n; ++cy) {
-        for (int cx = 0; cx < n; ++cx) {
-          if (cells[cy * n + cx] != 0) continue;
-          rects.push_back({m0x + cx * cell, m0y + cy * cell, m0x + (cx + 1) * cell, m0y + (cy + 1) * cell});
-        }
-      }
-    }
-  }
-  // Board -> sheet: the face's axes are the board's x and y (MakeBoardTarget), origin at the margin.
-  LEGTRACK_CHECK(face.x_axis.isApprox(Eigen::Vector3d::UnitX()) && face.y_axis.isApprox(Eigen::Vector3d::UnitY()))
-      << "point-target face must be axis-aligned with the board";
-  for (SheetRect& r : rects) {
-    r = {(r.x0 - face.origin.x()) / pixel, (r.y0 - face.origin.y()) / pixel, (r.x1 - face.origin.x()) / pixel,
-         (r.y1 - face.origin.y()) / pixel};
-  }
-  return RasterizeBlackRects(std::move(rects), face.size_px.x(), face.size_px.y());
 }
 
 namespace internal {

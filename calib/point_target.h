@@ -78,9 +78,15 @@ bool IsKnownArucoDictionary(const std::string& name);
 std::string KnownArucoDictionaries();  // comma-separated, for messages
 // Marker edge in bits (without the border) and number of markers; false for an unknown name.
 bool ArucoDictionarySize(const std::string& name, int* marker_bits, int* num_markers);
-// The marker's cells including the 1-cell black border, (bits + 2)^2 row-major, 0 black / 1 white,
-// row 0 at the marker's top (its corner 0 at the top-left). Unknown name or id: InputError.
-std::vector<uint8_t> ArucoMarkerCells(const std::string& dictionary, int id);
+// Markers 0..count-1 of one dictionary (built once for all of them).
+struct ArucoMarkers {
+  int side = 0;  // cells along an edge: the marker's bits + 2 (a 1-cell black border)
+  // Per id, side^2 cells row-major, 0 black / 1 white, row 0 at the marker's top (its corner 0 at the
+  // top-left).
+  std::vector<std::vector<uint8_t>> cells;
+};
+// InputError for an unknown name or a count beyond the dictionary's size.
+ArucoMarkers ArucoMarkerCells(const std::string& dictionary, int count);
 
 struct ChessboardTargetOptions {
   int inner_corners_x = 9;     // OpenCV patternSize.width, >= 2
@@ -104,10 +110,6 @@ Target MakeCharucoTarget(const CharucoTargetOptions& options, double dpi = 300);
 
 // The board's points (ids and positions of the comment above), on face `face`.
 void FillBoardPoints(const PointBoard& board, const std::string& face, Target* target);
-
-// The printed face of a point target with exact area-weighted anti-aliasing (calib/target_generator.h
-// RenderFaceImage calls this for point targets).
-GrayImage RenderPointBoardFace(const Target& target, const TargetFace& face);
 
 namespace internal {
 // YAML pieces used by calib/target.cc.

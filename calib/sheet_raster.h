@@ -1,4 +1,4 @@
-// Internal to calib/: the printable sheets of every target are black axis-aligned rectangles (tag
+// The printable sheets of every target are black axis-aligned rectangles (tag
 // cells, chessboard squares, ArUco cells, corner squares) on white; this draws them with exact area
 // coverage per pixel, so the print and the target YAML agree to a fraction of a dot.
 #pragma once

@@ -58,7 +58,89 @@ std::string CheckTagGeometry(const TargetTag& tag, const TargetValidationOptions
   return {};
 }
 
+// The `tags:` list of a tag target: ids within the family, unique, four coplanar square corners each.
+std::vector<TargetTag> ReadTags(const YamlMap& root, TagFamily family) {
+  const TagFamilyLayout layout = GetTagFamilyLayout(family);
+  const std::string family_name = TagFamilyToString(family);
+  std::vector<TargetTag> tags;
+  std::map<int, std::string> seen;  // id -> where it was first defined
+  for (const YamlMap& tag_map : root.MapList("tags")) {
+    TargetTag tag;
+    tag.id = tag_map.Get<int>("id");
+    if (tag.id < 0 || tag.id >= layout.num_codes) {
+      tag_map.Fail("id", "id " + std::to_string(tag.id) + " outside the family " + family_name,
+                   "Valid ids are 0.." + std::to_string(layout.num_codes - 1));
+    }
+    if (auto [it, inserted] = seen.emplace(tag.id, tag_map.Where("id")); !inserted) {
+      tag_map.Fail("id", "duplicate tag id " + std::to_string(tag.id) + " (first at " + it->second + ")",
+                   "Tag ids must be unique, or a view is ambiguous");
+    }
+    tag.face = tag_map.GetOr<std::string>("face", "");
+    if (!tag_map.Has("corners")) tag_map.Fail("", "missing key 'corners'", "Give four [x, y, z] corners");
+    const YAML::Node corners = tag_map.node()["corners"];
+    if (!corners.IsSequence() || corners.size() != 4) {
+      tag_map.Fail("corners", "expected 4 corners [[x, y, z] x 4]",
+                   "Corner order: bottom-left, bottom-right, top-right, top-left of the upright tag");
+    }
+    for (size_t k = 0; k < 4; ++k) {
+      const YAML::Node corner = corners[k];
+      bool ok = corner.IsSequence() && corner.size() == 3;
+      for (size_t j = 0; ok && j < 3; ++j) {
+        ok = corner[j].IsScalar() && ParseDouble(corner[j].Scalar(), &tag.corners[k][j]);
+      }
+      if (!ok) {
+        tag_map.Fail("corners", "corner " + std::to_string(k) + " is not three numbers [x, y, z]");
+      }
+    }
+    TargetValidationOptions validation;
+    if (const std::string problem = CheckTagGeometry(tag, validation); !problem.empty()) {
+      tag_map.Fail("corners", "tag id " + std::to_string(tag.id) + ": " + problem,
+                   "Check the tag's four corners");
+    }
+    tag_map.Finish();
+    tags.push_back(std::move(tag));
+  }
+  return tags;
+}
+
+// The optional `faces:` list (the printed sheets).
+std::vector<TargetFace> ReadFaces(const YamlMap& root) {
+  std::vector<TargetFace> faces;
+  if (!root.Has("faces")) return faces;
+  for (const YamlMap& face_map : root.MapList("faces")) {
+    TargetFace face;
+    face.name = face_map.Get<std::string>("name");
+    face.image = face_map.Get<std::string>("image");
+    face.dpi = face_map.Get<double>("dpi");
+    if (!(face.dpi > 0)) face_map.Fail("dpi", "must be positive");
+    const auto size_m = face_map.GetVector("size_m", 2);
+    face.size_m = Eigen::Vector2d(size_m[0], size_m[1]);
+    const auto size_px = face_map.Get<std::vector<int>>("size_px");
+    if (size_px.size() != 2) face_map.Fail("size_px", "expected [width, height]");
+    face.size_px = Eigen::Vector2i(size_px[0], size_px[1]);
+    face.origin = ToVector3(face_map.GetVector("origin", 3));
+    face.x_axis = ToVector3(face_map.GetVector("x_axis", 3));
+    face.y_axis = ToVector3(face_map.GetVector("y_axis", 3));
+    face.corner_square_m = face_map.GetOr<double>("corner_square_m", 0.0);
+    if (face.corner_square_m < 0) face_map.Fail("corner_square_m", "must not be negative");
+    if (std::abs(face.x_axis.norm() - 1) > 1e-9 || std::abs(face.y_axis.norm() - 1) > 1e-9 ||
+        std::abs(face.x_axis.dot(face.y_axis)) > 1e-9) {
+      face_map.Fail("x_axis", "x_axis and y_axis must be orthogonal unit vectors");
+    }
+    face_map.Finish();
+    faces.push_back(std::move(face));
+  }
+  return faces;
+}
+
 }  // namespace
+
+void TargetFace::FitPrintSize(double width_m, double height_m) {
+  const double pixel = PixelSize();
+  size_px = Eigen::Vector2i(static_cast<int>(std::ceil(width_m / pixel - 1e-9)),
+                            static_cast<int>(std::ceil(height_m / pixel - 1e-9)));
+  size_m = size_px.cast<double>() * pixel;
+}
 
 int Target::FindTag(int id) const {
   for (size_t i = 0; i < tags.size(); ++i) {
@@ -112,81 +194,19 @@ Target ReadTarget(const std::filesystem::path& path) {
     root.Fail("kind", "unknown target kind '" + target.kind + "'",
               "Use cube, board, aprilgrid, custom, chessboard or charuco");
   }
-  std::string family = TagFamilyToString(target.family);
   if (target.kind == "chessboard" || target.kind == "charuco") {
     target.board = internal::ParsePointBoard(
         root.Map("board"), target.kind == "chessboard" ? PointBoardKind::kChessboard : PointBoardKind::kCharuco);
     FillBoardPoints(*target.board, "front", &target);
     if (root.Has("points")) internal::CheckListedPoints(root, target);
   } else {
-    family = root.Get<std::string>("family");
+    const std::string family = root.Get<std::string>("family");
     if (!StringToTagFamily(family, &target.family)) {
       root.Fail("family", "unknown tag family '" + family + "'", "Known families: " + KnownTagFamilies());
     }
+    target.tags = ReadTags(root, target.family);
   }
-  const TagFamilyLayout layout = GetTagFamilyLayout(target.family);
-  std::map<int, std::string> seen;  // id -> where it was first defined
-  for (const YamlMap& tag_map : (target.IsPointTarget() ? std::vector<YamlMap>{} : root.MapList("tags"))) {
-    TargetTag tag;
-    tag.id = tag_map.Get<int>("id");
-    if (tag.id < 0 || tag.id >= layout.num_codes) {
-      tag_map.Fail("id", "id " + std::to_string(tag.id) + " outside the family " + family,
-                   "Valid ids are 0.." + std::to_string(layout.num_codes - 1));
-    }
-    if (auto [it, inserted] = seen.emplace(tag.id, tag_map.Where("id")); !inserted) {
-      tag_map.Fail("id", "duplicate tag id " + std::to_string(tag.id) + " (first at " + it->second + ")",
-                   "Tag ids must be unique, or a view is ambiguous");
-    }
-    tag.face = tag_map.GetOr<std::string>("face", "");
-    if (!tag_map.Has("corners")) tag_map.Fail("", "missing key 'corners'", "Give four [x, y, z] corners");
-    const YAML::Node corners = tag_map.node()["corners"];
-    if (!corners.IsSequence() || corners.size() != 4) {
-      tag_map.Fail("corners", "expected 4 corners [[x, y, z] x 4]",
-                   "Corner order: bottom-left, bottom-right, top-right, top-left of the upright tag");
-    }
-    for (size_t k = 0; k < 4; ++k) {
-      const YAML::Node corner = corners[k];
-      bool ok = corner.IsSequence() && corner.size() == 3;
-      for (size_t j = 0; ok && j < 3; ++j) {
-        ok = corner[j].IsScalar() && ParseDouble(corner[j].Scalar(), &tag.corners[k][j]);
-      }
-      if (!ok) {
-        tag_map.Fail("corners", "corner " + std::to_string(k) + " is not three numbers [x, y, z]");
-      }
-    }
-    TargetValidationOptions validation;
-    if (const std::string problem = CheckTagGeometry(tag, validation); !problem.empty()) {
-      tag_map.Fail("corners", "tag id " + std::to_string(tag.id) + ": " + problem,
-                   "Check the tag's four corners");
-    }
-    tag_map.Finish();
-    target.tags.push_back(std::move(tag));
-  }
-  if (root.Has("faces")) {
-    for (const YamlMap& face_map : root.MapList("faces")) {
-      TargetFace face;
-      face.name = face_map.Get<std::string>("name");
-      face.image = face_map.Get<std::string>("image");
-      face.dpi = face_map.Get<double>("dpi");
-      if (!(face.dpi > 0)) face_map.Fail("dpi", "must be positive");
-      const auto size_m = face_map.GetVector("size_m", 2);
-      face.size_m = Eigen::Vector2d(size_m[0], size_m[1]);
-      const auto size_px = face_map.Get<std::vector<int>>("size_px");
-      if (size_px.size() != 2) face_map.Fail("size_px", "expected [width, height]");
-      face.size_px = Eigen::Vector2i(size_px[0], size_px[1]);
-      face.origin = ToVector3(face_map.GetVector("origin", 3));
-      face.x_axis = ToVector3(face_map.GetVector("x_axis", 3));
-      face.y_axis = ToVector3(face_map.GetVector("y_axis", 3));
-      face.corner_square_m = face_map.GetOr<double>("corner_square_m", 0.0);
-      if (face.corner_square_m < 0) face_map.Fail("corner_square_m", "must not be negative");
-      if (std::abs(face.x_axis.norm() - 1) > 1e-9 || std::abs(face.y_axis.norm() - 1) > 1e-9 ||
-          std::abs(face.x_axis.dot(face.y_axis)) > 1e-9) {
-        face_map.Fail("x_axis", "x_axis and y_axis must be orthogonal unit vectors");
-      }
-      face_map.Finish();
-      target.faces.push_back(std::move(face));
-    }
-  }
+  target.faces = ReadFaces(root);
   root.Finish();
   ValidateTarget(target, path.string());
   return target;
@@ -206,18 +226,18 @@ void WriteTarget(const std::filesystem::path& path, const Target& target) {
   } else {
     out << YAML::Key << "family" << YAML::Value << TagFamilyToString(target.family);
     out << YAML::Key << "kind" << YAML::Value << target.kind;
-  }
-  if (!target.IsPointTarget()) out << YAML::Key << "tags" << YAML::Value << YAML::BeginSeq;
-  for (const TargetTag& tag : target.tags) {
-    out << YAML::BeginMap;
-    out << YAML::Key << "id" << YAML::Value << tag.id;
-    if (!tag.face.empty()) out << YAML::Key << "face" << YAML::Value << YAML::DoubleQuoted << tag.face;
-    out << YAML::Key << "corners" << YAML::Value << YAML::Flow << YAML::BeginSeq;
-    for (const auto& c : tag.corners) EmitVector3(out, c);
+    out << YAML::Key << "tags" << YAML::Value << YAML::BeginSeq;
+    for (const TargetTag& tag : target.tags) {
+      out << YAML::BeginMap;
+      out << YAML::Key << "id" << YAML::Value << tag.id;
+      if (!tag.face.empty()) out << YAML::Key << "face" << YAML::Value << YAML::DoubleQuoted << tag.face;
+      out << YAML::Key << "corners" << YAML::Value << YAML::Flow << YAML::BeginSeq;
+      for (const auto& c : tag.corners) EmitVector3(out, c);
+      out << YAML::EndSeq;
+      out << YAML::EndMap;
+    }
     out << YAML::EndSeq;
-    out << YAML::EndMap;
   }
-  if (!target.IsPointTarget()) out << YAML::EndSeq;
   if (!target.faces.empty()) {
     out << YAML::Key << "faces" << YAML::Value << YAML::BeginSeq;
     for (const TargetFace& face : target.faces) {

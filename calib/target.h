@@ -35,6 +35,7 @@
 #include <string>
 #include <vector>
 
+#include "calib/image.h"
 #include "calib/point_target.h"
 #include "calib/tag_family.h"
 
@@ -62,7 +63,7 @@ struct TargetPoint {
 
 // One printed sheet: an image whose pixel (column u, row v) (OpenCV convention, centres at integers)
 // covers the target-frame point origin + (u + 0.5) * pixel_size * x_axis + (v + 0.5) * pixel_size *
-// y_axis, pixel_size = 0.0254 / dpi metres.
+// y_axis, pixel_size = kMetresPerInch / dpi metres (PixelSize()).
 struct TargetFace {
   std::string name;
   std::string image;        // file name, relative to the target YAML's folder
@@ -76,6 +77,10 @@ struct TargetFace {
   // 0: none.
   double corner_square_m = 0;
 
+  double PixelSize() const { return kMetresPerInch / dpi; }  // metres per dot
+  // Sets size_px to the whole dots (at `dpi`) that cover width_m x height_m, and size_m to exactly
+  // their size (the stated size is the image's).
+  void FitPrintSize(double width_m, double height_m);
   bool operator==(const TargetFace& other) const = default;
 };
 

@@ -9,13 +9,10 @@
 #include <tuple>
 #include <utility>
 
-#include "calib/sheet_raster.h"
 #include "core/error.h"
 
 namespace legtrack::calib {
 namespace {
-
-constexpr double kMetresPerInch = 0.0254;
 
 // Cells of quiet zone (classic families) or outer data ring (reversed border) outside the quad.
 double OuterCells(const TagFamilyLayout& layout) {
@@ -38,11 +35,7 @@ TargetFace MakeFace(const std::string& name, const std::string& image, double dp
   face.name = name;
   face.image = image;
   face.dpi = dpi;
-  const double pixel = kMetresPerInch / dpi;
-  // Whole pixels covering the sheet; the stated size is that of the image, exactly.
-  face.size_px = Eigen::Vector2i(static_cast<int>(std::ceil(width_m / pixel - 1e-9)),
-                                 static_cast<int>(std::ceil(height_m / pixel - 1e-9)));
-  face.size_m = face.size_px.cast<double>() * pixel;
+  face.FitPrintSize(width_m, height_m);
   face.origin = origin;
   face.x_axis = x_axis;
   face.y_axis = y_axis;
@@ -193,9 +186,7 @@ Target MakeAprilGridTarget(const AprilGridTargetOptions& o, double dpi) {
 FacePattern::FacePattern(const Target& target, const TargetFace& face) : face_(face) {
   if (target.IsPointTarget()) {
     board_ = target.board;
-    if (board_->kind == PointBoardKind::kCharuco) {
-      for (int id = 0; id < board_->NumMarkers(); ++id) marker_cells_.push_back(ArucoMarkerCells(board_->dictionary, id));
-    }
+    if (board_->kind == PointBoardKind::kCharuco) markers_ = ArucoMarkerCells(board_->dictionary, board_->NumMarkers());
     return;
   }
   const TagFamilyLayout layout = GetTagFamilyLayout(target.family);
@@ -212,7 +203,8 @@ FacePattern::FacePattern(const Target& target, const TargetFace& face) : face_(f
         << "tag " << tag.id << " is not upright on face " << face.name;
     const double cell = size / layout.width_at_border;
     const double outer = OuterCells(layout) * cell;
-    tags_.push_back({x - outer, y - outer, layout.total_width * cell, layout.total_width, TagCells(target.family, tag.id)});
+    tags_.push_back(
+        {x - outer, y - outer, layout.total_width * cell, cell, layout.total_width, TagCells(target.family, tag.id)});
     if (face.corner_square_m > 0) {
       const double s = face.corner_square_m;
       for (const auto& [sx, sy] : {std::pair{x - s, y - s}, std::pair{x + size, y - s},
@@ -235,14 +227,14 @@ bool FacePattern::IsBlack(double x, double y) const {
     if (col_f < 0 || row_f < 0 || col_f >= board_->squares_x || row_f >= board_->squares_y) return false;
     const int col = static_cast<int>(col_f), row = static_cast<int>(row_f);
     if ((row + col) % 2 == 0) return true;
-    if (marker_cells_.empty()) return false;
+    if (markers_.cells.empty()) return false;
     // Marker index: white squares before this one, row by row.
     const int id = (row * board_->squares_x + col) / 2;
     const double m0x = col * s + (s - board_->marker_size) / 2, m0y = row * s + (s - board_->marker_size) / 2;
     const double u = (p.x() - m0x) / board_->marker_size, v = (p.y() - m0y) / board_->marker_size;
     if (u < 0 || u >= 1 || v < 0 || v >= 1) return false;
-    const std::vector<uint8_t>& cells = marker_cells_[id];
-    const int n = static_cast<int>(std::lround(std::sqrt(static_cast<double>(cells.size()))));
+    const std::vector<uint8_t>& cells = markers_.cells[id];
+    const int n = markers_.side;
     return cells[std::min(n - 1, static_cast<int>(v * n)) * n + std::min(n - 1, static_cast<int>(u * n))] == 0;
   }
   for (const Placement& p : tags_) {
@@ -259,42 +251,60 @@ bool FacePattern::IsBlack(double x, double y) const {
   return false;
 }
 
-GrayImage RenderFaceImage(const Target& target, const TargetFace& face) {
-  if (target.IsPointTarget()) return RenderPointBoardFace(target, face);
-  const TagFamilyLayout layout = GetTagFamilyLayout(target.family);
-  const double pixel = kMetresPerInch / face.dpi;
-  // Black rectangles in pixel-edge coordinates ([0, width] x [0, height]).
+std::vector<SheetRect> FacePattern::BlackRects() const {
+  const double pixel = face_.PixelSize();
   std::vector<SheetRect> rects;
-  FacePattern pattern(target, face);
-  std::set<std::tuple<long, long>> square_keys;
-  for (const TargetTag& tag : target.tags) {
-    if (tag.face != face.name) continue;
-    const Eigen::Vector3d tl = tag.corners[3] - face.origin;
-    const double size = (tag.corners[2] - tag.corners[3]).norm();
-    const double cell = size / layout.width_at_border;
-    const double x0 = tl.dot(face.x_axis) - OuterCells(layout) * cell;
-    const double y0 = tl.dot(face.y_axis) - OuterCells(layout) * cell;
-    const std::vector<uint8_t> cells = TagCells(target.family, tag.id);
-    const int n = layout.total_width;
-    for (int cy = 0; cy < n; ++cy) {
-      for (int cx = 0; cx < n; ++cx) {
-        if (cells[cy * n + cx] != 0) continue;
-        rects.push_back({(x0 + cx * cell) / pixel, (y0 + cy * cell) / pixel, (x0 + (cx + 1) * cell) / pixel,
-                         (y0 + (cy + 1) * cell) / pixel});
-      }
-    }
-    if (face.corner_square_m > 0) {
-      const double s = face.corner_square_m;
-      const double qx = tl.dot(face.x_axis), qy = tl.dot(face.y_axis);
-      for (const auto& [sx, sy] : {std::pair{qx - s, qy - s}, std::pair{qx + size, qy - s},
-                                   std::pair{qx - s, qy + size}, std::pair{qx + size, qy + size}}) {
-        if (square_keys.emplace(std::lround(sx * 1e9), std::lround(sy * 1e9)).second) {
-          rects.push_back({sx / pixel, sy / pixel, (sx + s) / pixel, (sy + s) / pixel});
+  if (board_) {
+    // Board coordinates (metres), then pixel-edge coordinates of the sheet: the face's axes are the
+    // board's x and y (calib/point_target.cc MakeBoardTarget), its origin at the margin.
+    LEGTRACK_CHECK(face_.x_axis.isApprox(Eigen::Vector3d::UnitX()) && face_.y_axis.isApprox(Eigen::Vector3d::UnitY()))
+        << "point-target face must be axis-aligned with the board";
+    const PointBoard& b = *board_;
+    int marker_id = 0;
+    for (int row = 0; row < b.squares_y; ++row) {
+      for (int col = 0; col < b.squares_x; ++col) {
+        const double x0 = col * b.square_size, y0 = row * b.square_size;
+        if ((row + col) % 2 == 0) {
+          rects.push_back({x0, y0, x0 + b.square_size, y0 + b.square_size});
+          continue;
+        }
+        if (markers_.cells.empty()) continue;
+        const std::vector<uint8_t>& cells = markers_.cells[marker_id++];
+        const int n = markers_.side;
+        const double m0x = x0 + (b.square_size - b.marker_size) / 2, m0y = y0 + (b.square_size - b.marker_size) / 2;
+        const double cell = b.marker_size / n;
+        for (int cy = 0; cy < n; ++cy) {
+          for (int cx = 0; cx < n; ++cx) {
+            if (cells[cy * n + cx] != 0) continue;
+            rects.push_back({m0x + cx * cell, m0y + cy * cell, m0x + (cx + 1) * cell, m0y + (cy + 1) * cell});
+          }
         }
       }
     }
+    for (SheetRect& r : rects) {
+      r = {(r.x0 - face_.origin.x()) / pixel, (r.y0 - face_.origin.y()) / pixel, (r.x1 - face_.origin.x()) / pixel,
+           (r.y1 - face_.origin.y()) / pixel};
+    }
+    return rects;
   }
-  return RasterizeBlackRects(std::move(rects), face.size_px.x(), face.size_px.y());
+  for (const Placement& p : tags_) {
+    const int n = p.cells_across;
+    for (int cy = 0; cy < n; ++cy) {
+      for (int cx = 0; cx < n; ++cx) {
+        if (p.cells[cy * n + cx] != 0) continue;
+        rects.push_back({(p.x0 + cx * p.cell) / pixel, (p.y0 + cy * p.cell) / pixel, (p.x0 + (cx + 1) * p.cell) / pixel,
+                         (p.y0 + (cy + 1) * p.cell) / pixel});
+      }
+    }
+  }
+  for (const Eigen::Vector3d& s : squares_) {
+    rects.push_back({s.x() / pixel, s.y() / pixel, (s.x() + s.z()) / pixel, (s.y() + s.z()) / pixel});
+  }
+  return rects;
+}
+
+GrayImage RenderFaceImage(const Target& target, const TargetFace& face) {
+  return RasterizeBlackRects(FacePattern(target, face).BlackRects(), face.size_px.x(), face.size_px.y());
 }
 
 }  // namespace legtrack::calib

@@ -20,6 +20,7 @@
 #pragma once
 
 #include "calib/image.h"
+#include "calib/sheet_raster.h"
 #include "calib/target.h"
 
 namespace legtrack::calib {
@@ -70,26 +71,31 @@ Target MakeAprilGridTarget(const AprilGridTargetOptions& options, double dpi = 3
 // anti-aliasing (0 black, 255 white). Pixel (u, v) covers the sheet square of TargetFace's comment.
 GrayImage RenderFaceImage(const Target& target, const TargetFace& face);
 
-// Point sample of a face's printed pattern (tag targets and point targets) at sheet coordinates (metres from the sheet's top-left,
-// x right, y down): true for black. Used by the synthetic renderer.
+// A face's printed pattern (tag targets and point targets): the black cells of its tags, corner
+// squares, chessboard squares and ArUco markers. Used by RenderFaceImage and the synthetic renderers.
 class FacePattern {
  public:
   FacePattern(const Target& target, const TargetFace& face);
+  // Point sample at sheet coordinates (metres from the sheet's top-left, x right, y down): true for
+  // black.
   bool IsBlack(double x, double y) const;
+  // The black cells as rectangles in the face image's pixel-edge coordinates ([0, size_px]).
+  std::vector<SheetRect> BlackRects() const;
   const TargetFace& face() const { return face_; }
 
  private:
   struct Placement {
     double x0, y0, size;  // printed tag square (quiet zone included), metres
+    double cell;          // code cell edge, metres (size / cells_across)
     int cells_across;
     std::vector<uint8_t> cells;
   };
   TargetFace face_;
   std::vector<Placement> tags_;
   std::vector<Eigen::Vector3d> squares_;  // corner squares: x0, y0, size
-  // Point targets (chessboard, ChArUco): the board and its marker cells, looked up directly.
+  // Point targets (chessboard, ChArUco): the board and its markers' cells, looked up directly.
   std::optional<PointBoard> board_;
-  std::vector<std::vector<uint8_t>> marker_cells_;  // per marker id, (bits + 2)^2, 0 black
+  ArucoMarkers markers_;  // ChArUco only
 };
 
 // Writes the face images beside `yaml_path` as "<stem>_<face image>", then the YAML (last, so a
