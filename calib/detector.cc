@@ -16,6 +16,88 @@ namespace {
 // Library pixel centres are at (0.5, 0.5); OpenCV's at (0, 0).
 constexpr double kLibraryToOpenCv = -0.5;
 
+// The standard normal's distribution function Phi(z) and density phi(z) for |z| < kRange, as piecewise
+// polynomials: on each interval of width 1/kPerUnit of |z|, the degree-kDegree interpolants of the
+// upper tail Phi(-|z|) and of phi at the Chebyshev nodes, fitted once from long-double erfc and exp.
+// Absolute error below 1.6e-16 (Phi) and 1.3e-16 (phi), against 6e-17 and 8e-17 for glibc's erfc
+// and exp in double (measured against long double: tests/calib/detector_test.cc); relative error in
+// the far tail (|z| ~ 9, Phi ~ 1e-19) about 1e-10, immaterial next to the 1-valued terms it is summed
+// with. Two degree-8 polynomials and no transcendental call: the edge fit spent most of its time in
+// erfc and exp (refined corners moved by at most 3e-11 px; the refinement costs 1.5x less CPU).
+class NormalTable {
+ public:
+  static constexpr double kRange = 9.0;
+  static constexpr int kPerUnit = 8, kDegree = 8;
+  static constexpr int kIntervals = static_cast<int>(kRange) * kPerUnit;
+
+  static const NormalTable& Get() {
+    static const NormalTable table;
+    return table;
+  }
+  // Phi(z) (returned) and phi(z) (*pdf), |z| < kRange.
+  double Cdf(double z, double* pdf) const {
+    const double a = std::abs(z);
+    const int j = std::min(kIntervals - 1, static_cast<int>(a * kPerUnit));
+    const double t = a - (j + 0.5) / kPerUnit;
+    const double* c = &coefficients_[static_cast<size_t>(j) * 2 * (kDegree + 1)];
+    // Estrin's scheme: a shorter dependency chain than Horner's (the fit is latency-bound here).
+    const double t2 = t * t, t4 = t2 * t2;
+    auto poly = [&](int f) {
+      const double* a = c + f;
+      const double low = (a[0] + a[2] * t) + t2 * (a[4] + a[6] * t);
+      const double high = (a[8] + a[10] * t) + t2 * (a[12] + a[14] * t);
+      return low + t4 * (high + t4 * a[16]);
+    };
+    static_assert(kDegree == 8, "Estrin's scheme below is written out for degree 8");
+    const double tail = poly(0);
+    *pdf = poly(1);
+    return z < 0 ? tail : 1 - tail;
+  }
+
+ private:
+  NormalTable() : coefficients_(static_cast<size_t>(kIntervals) * 2 * (kDegree + 1)) {
+    constexpr int n = kDegree + 1;
+    const long double pi = std::acos(-1.0L), half_width = 0.5L / kPerUnit;
+    auto tail = [](long double z) { return 0.5L * std::erfc(z / std::sqrt(2.0L)); };
+    auto density = [pi](long double z) { return std::exp(-0.5L * z * z) / std::sqrt(2 * pi); };
+    // Monomial coefficients of the Chebyshev polynomials T_0..T_kDegree.
+    long double chebyshev[n][n] = {};
+    chebyshev[0][0] = 1, chebyshev[1][1] = 1;
+    for (int k = 2; k < n; ++k) {
+      for (int m = 0; m < n; ++m) chebyshev[k][m] = (m > 0 ? 2 * chebyshev[k - 1][m - 1] : 0) - chebyshev[k - 2][m];
+    }
+    // The Chebyshev nodes x_i and T_k(x_i) (by the recurrence, not by cos).
+    long double node[n], at_node[n][n];
+    for (int i = 0; i < n; ++i) {
+      node[i] = std::cos(pi * (i + 0.5L) / n);
+      at_node[0][i] = 1, at_node[1][i] = node[i];
+      for (int k = 2; k < n; ++k) at_node[k][i] = 2 * node[i] * at_node[k - 1][i] - at_node[k - 2][i];
+    }
+    for (int j = 0; j < kIntervals; ++j) {
+      const long double centre = (j + 0.5L) / kPerUnit;
+      for (int f = 0; f < 2; ++f) {
+        long double values[n], series[n];
+        for (int i = 0; i < n; ++i) {
+          const long double z = centre + half_width * node[i];
+          values[i] = f == 0 ? tail(z) : density(z);
+        }
+        for (int k = 0; k < n; ++k) {
+          long double sum = 0;
+          for (int i = 0; i < n; ++i) sum += values[i] * at_node[k][i];
+          series[k] = (k == 0 ? 1 : 2) * sum / n;
+        }
+        // In t = z - centre: s = t / half_width.
+        for (int m = 0; m < n; ++m) {
+          long double b = 0;
+          for (int k = m; k < n; ++k) b += series[k] * chebyshev[k][m];
+          coefficients_[static_cast<size_t>(j) * 2 * n + 2 * m + f] = static_cast<double>(b / std::pow(half_width, m));
+        }
+      }
+    }
+  }
+  std::vector<double> coefficients_;  // per interval, per power m: tail, density
+};
+
 // The edge profile of a pixel-area-sampled, Gaussian-blurred step: the fraction of bright, at signed
 // distance x (pixels) of a pixel centre from a straight edge whose unit normal is (cos a, sin a).
 // The pixel square projects on the normal as the sum of two uniform variables of widths w1 = |cos a|
@@ -26,8 +108,9 @@ constexpr double kLibraryToOpenCv = -0.5;
 // for w2 -> 0 a single box: sigma / w1 sum_k s_k psi1(z_k), d/dx = 1 / w1 sum_k s_k Phi(z_k),
 // d/dsigma = 1 / w1 sum_k s_k phi(z_k).
 struct EdgeProfile {
-  static constexpr double kSaturated = 9.0;
+  static constexpr double kSaturated = NormalTable::kRange;
   double w1, w2;  // w1 >= w2 >= 0, w1 >= 1/sqrt(2)
+  const NormalTable& normal = NormalTable::Get();
   // |x| from which Value is 0 or 1 and its derivatives 0 (to rounding) for this sigma.
   double SaturatedDistance(double sigma) const { return 0.5 * (w1 + w2) + kSaturated * sigma; }
   double Value(double x, double sigma, double* slope, double* d_sigma) const {
@@ -45,10 +128,7 @@ struct EdgeProfile {
       // rounding, so the transcendental functions (most of the fit's time) are skipped.
       if (z < -kSaturated) continue;  // every term is 0
       double cdf = 1, pdf = 0;
-      if (z < kSaturated) {
-        cdf = 0.5 * std::erfc(-z * M_SQRT1_2);
-        pdf = std::exp(-0.5 * z * z) * (0.5 * M_2_SQRTPI * M_SQRT1_2);
-      }
+      if (z < kSaturated) cdf = normal.Cdf(z, &pdf);
       const double psi1 = z * cdf + pdf;
       const double s = single ? sign1[k] : sign[k];
       if (single) {
@@ -213,6 +293,8 @@ void RefineByEdgeLines(const GrayImage& image, int width_at_border, double searc
 }  // namespace
 
 namespace internal {
+double NormalCdf(double z, double* pdf) { return NormalTable::Get().Cdf(z, pdf); }
+
 double EdgeProfileValue(double x, double sigma, double w1, double w2, double* slope, double* d_sigma) {
   return EdgeProfile{w1, w2}.Value(x, sigma, slope, d_sigma);
 }

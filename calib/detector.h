@@ -105,6 +105,9 @@ namespace internal {
 // the edge normal as two boxes of widths w1 >= w2 (|cos|, |sin| of the normal's angle), blurred by a
 // Gaussian of standard deviation sigma (pixels, > 0). *slope = d/dx, *d_sigma = d/dsigma.
 double EdgeProfileValue(double x, double sigma, double w1, double w2, double* slope, double* d_sigma);
+// The model's standard normal distribution function Phi(z) (returned) and density (*pdf), tabulated
+// for |z| < 9 (beyond it the model takes Phi as 0 or 1 and phi as 0).
+double NormalCdf(double z, double* pdf);
 }  // namespace internal
 
 }  // namespace legtrack::calib

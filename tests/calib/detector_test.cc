@@ -162,6 +162,32 @@ TEST(TagDetector, EdgeModelIsThePixelAveragedBlurredStepAndItsDerivativesMatchDi
   }
 }
 
+// The edge model's tabulated normal distribution against long double erfc / exp: within about
+// 1.5 ulp of 1 (glibc's double erfc and exp: 6e-17 and 8e-17 over the same points). Measured 1.55e-16
+// and 1.2e-16.
+TEST(TagDetector, TabulatedNormalMatchesLongDoubleToRounding) {
+  double worst_cdf = 0, worst_pdf = 0;
+  constexpr int kPoints = 400000;
+  for (int i = 0; i < kPoints; ++i) {
+    // Irregular spacing over (-9, 9): every interval, its ends and the far tails.
+    const double z = -9 + 18.0 * (i + 0.5 * std::sin(i)) / kPoints;
+    if (!(std::abs(z) < 9)) continue;
+    double pdf = 0;
+    const double cdf = internal::NormalCdf(z, &pdf);
+    const long double zl = z;
+    const long double true_cdf = 0.5L * std::erfc(-zl / std::sqrt(2.0L));
+    const long double true_pdf = std::exp(-0.5L * zl * zl) / std::sqrt(2 * std::acos(-1.0L));
+    worst_cdf = std::max(worst_cdf, static_cast<double>(std::abs(cdf - true_cdf)));
+    worst_pdf = std::max(worst_pdf, static_cast<double>(std::abs(pdf - true_pdf)));
+    if (z < -8) {
+      EXPECT_NEAR(cdf / static_cast<double>(true_cdf), 1.0, 1e-8) << z;  // the tail keeps its digits
+    }
+  }
+  std::cout << "tabulated normal: worst absolute error Phi " << worst_cdf << ", phi " << worst_pdf << "\n";
+  EXPECT_LT(worst_cdf, 2e-16);
+  EXPECT_LT(worst_pdf, 2e-16);
+}
+
 TEST(DetectorOptions, DefaultsValidateAndBadValuesNameTheField) {
   EXPECT_NO_THROW(ValidateDetectorOptions(DetectorOptions{}));
   DetectorOptions o;
