@@ -24,6 +24,18 @@ namespace legtrack::test {
   }                                                                                                         \
   const std::filesystem::path var = *var##_root / "mocap"
 
+// ../shared/data/calib, or an empty path when the shared data is absent.
+inline std::filesystem::path CalibDataDir() {
+  const auto dir = SharedDataDir();
+  return dir ? *dir / "calib" : std::filesystem::path();
+}
+// Skips the test (naming the folder looked for) when ../shared/data/calib is absent.
+#define LEGTRACK_REQUIRE_CALIB_DIR()                                                                       \
+  if (::legtrack::test::CalibDataDir().empty() ||                                                          \
+      !std::filesystem::is_directory(::legtrack::test::CalibDataDir())) {                                  \
+    GTEST_SKIP() << "shared data not found: " << (::legtrack::SharedDataDirSearched() / "calib").string(); \
+  }
+
 // The folder all test outputs go below: <build>/test-tmp (set by cmake/LegtrackHelpers.cmake), else
 // the system temporary folder.
 inline std::filesystem::path TestTmpRoot() {

@@ -22,15 +22,6 @@ namespace {
 using ::legtrack::test::ErrorOf;
 using ::legtrack::test::TempDir;
 
-std::filesystem::path CalibData() {
-  const auto dir = SharedDataDir();
-  return dir ? *dir / "calib" : std::filesystem::path();
-}
-
-#define REQUIRE_DATA()                                                                      \
-  if (CalibData().empty() || !std::filesystem::is_directory(CalibData()))                   \
-  GTEST_SKIP() << "shared data not found: " << (SharedDataDirSearched() / "calib").string()
-
 // <dir>/images/<camera>/<file>: symbolic links to the shared files (nothing is copied).
 std::filesystem::path LinkImages(const std::filesystem::path& dir, const std::string& camera,
                                  const std::vector<std::filesystem::path>& files) {
@@ -43,7 +34,7 @@ std::filesystem::path LinkImages(const std::filesystem::path& dir, const std::st
 std::vector<std::filesystem::path> LeftChessboardImages() {
   std::vector<std::filesystem::path> files;
   for (const char* n : {"01", "02", "03", "04", "05", "06", "07", "08", "09", "11", "12", "13", "14"}) {
-    files.push_back(CalibData() / "opencv_chessboard_stereo" / (std::string("left") + n + ".jpg"));
+    files.push_back(test::CalibDataDir() / "opencv_chessboard_stereo" / (std::string("left") + n + ".jpg"));
   }
   return files;
 }
@@ -81,7 +72,7 @@ double ImageRms(const CalibrationResult& r, const std::string& frame) {
 // clean; the calibration then fits them with 0.18 px RMS but lands 0.49% below the reference focal
 // length and 1.5 px below its cy.
 TEST(RealChessboard, LeftCameraAgainstOpenCvReference) {
-  REQUIRE_DATA();
+  LEGTRACK_REQUIRE_CALIB_DIR();
   const auto dir = TempDir("chess");
   const Target target = MakeChessboardTarget({}, 100);  // 9 x 6 inner corners, 25 mm (SOURCES.md)
   DetectionRunSummary summary;
@@ -94,7 +85,7 @@ TEST(RealChessboard, LeftCameraAgainstOpenCvReference) {
   options.intrinsics.estimate_k3 = true;  // the reference's model (k1 k2 p1 p2 k3)
   const CalibrationResult r = Calibrate(target, d, options);
   ASSERT_TRUE(r.summary.IsSolutionUsable()) << r.summary.BriefReport();
-  const Reference ref = ReadOpenCvReference(CalibData() / "opencv_chessboard_stereo" / "left_intrinsics.yml");
+  const Reference ref = ReadOpenCvReference(test::CalibDataDir() / "opencv_chessboard_stereo" / "left_intrinsics.yml");
   const Camera& c = r.rig.cameras[0];
   RecordProperty("fx", std::to_string(c.fx));
   RecordProperty("cy", std::to_string(c.cy));
@@ -117,7 +108,7 @@ TEST(RealChessboard, LeftCameraAgainstOpenCvReference) {
 // bundle adjustment is OpenCV's estimate on the same corners. With our default robust loss the
 // mis-refined corners are rejected instead.
 TEST(RealChessboard, ReferenceDetectionSettingsReproduceTheReference) {
-  REQUIRE_DATA();
+  LEGTRACK_REQUIRE_CALIB_DIR();
   const auto dir = TempDir("chess_ref");
   const Target target = MakeChessboardTarget({}, 100);
   DetectionRunOptions run = QuietRun();
@@ -126,7 +117,7 @@ TEST(RealChessboard, ReferenceDetectionSettingsReproduceTheReference) {
   const Detections d = RunDetection(target, LinkImages(dir, "left", LeftChessboardImages()), dir / "det", run);
   CalibrationOptions options;
   options.intrinsics.estimate_k3 = true;
-  const Reference ref = ReadOpenCvReference(CalibData() / "opencv_chessboard_stereo" / "left_intrinsics.yml");
+  const Reference ref = ReadOpenCvReference(test::CalibDataDir() / "opencv_chessboard_stereo" / "left_intrinsics.yml");
   {
     CalibrationOptions plain = options;
     plain.huber_scale_px = 1e6;
@@ -157,13 +148,13 @@ TEST(RealChessboard, ReferenceDetectionSettingsReproduceTheReference) {
 // (-0.0836, 0.0010, 0.0013) m at 25 mm squares, 0.39 degrees. Measured: (-0.0832, 0.0010, -0.0002) m,
 // 0.47 degrees, RMS 0.196 / 0.193 px.
 TEST(RealChessboard, StereoPairGivesTheCrossCheckBaseline) {
-  REQUIRE_DATA();
+  LEGTRACK_REQUIRE_CALIB_DIR();
   const auto dir = TempDir("stereo");
   const Target target = MakeChessboardTarget({}, 100);
   for (const char* n : {"01", "02", "03", "04", "05", "06", "07", "08", "09", "11", "12", "13", "14"}) {
     for (const char* side : {"left", "right"}) {
       std::filesystem::create_directories(dir / "images" / side);
-      std::filesystem::create_symlink(CalibData() / "opencv_chessboard_stereo" / (std::string(side) + n + ".jpg"),
+      std::filesystem::create_symlink(test::CalibDataDir() / "opencv_chessboard_stereo" / (std::string(side) + n + ".jpg"),
                                       dir / "images" / side / (std::string(n) + ".jpg"));
     }
   }
@@ -186,11 +177,11 @@ TEST(RealChessboard, StereoPairGivesTheCrossCheckBaseline) {
 // fy 456.767, cx 317.703, cy 277.752. "Within 1.5%" read as: focal lengths within 1.5% of the
 // reference's, principal point within 1.5% of the reference focal length (6.8 px).
 TEST(RealCharuco, TutorialSetAgainstOpenCvReference) {
-  REQUIRE_DATA();
+  LEGTRACK_REQUIRE_CALIB_DIR();
   const auto dir = TempDir("charuco");
   const Target target = MakeCharucoTarget({}, 100);  // 5 x 7, 40 / 20 mm, DICT_6X6_250 (SOURCES.md)
   std::vector<std::filesystem::path> files;
-  for (int i = 0; i < 4; ++i) files.push_back(CalibData() / "opencv_charuco_5x7" / ("img_0" + std::to_string(i) + ".jpg"));
+  for (int i = 0; i < 4; ++i) files.push_back(test::CalibDataDir() / "opencv_charuco_5x7" / ("img_0" + std::to_string(i) + ".jpg"));
   DetectionRunSummary summary;
   const Detections d = RunDetection(target, LinkImages(dir, "cam", files), dir / "det", QuietRun(), &summary);
   ASSERT_EQ(d.cameras.size(), 1u);
@@ -204,7 +195,7 @@ TEST(RealCharuco, TutorialSetAgainstOpenCvReference) {
   const CalibrationResult r = Calibrate(target, d, options);
   ASSERT_TRUE(r.summary.IsSolutionUsable()) << r.summary.BriefReport();
   const Camera& c = r.rig.cameras[0];
-  const Reference ref = ReadOpenCvReference(CalibData() / "opencv_charuco_5x7" / "tutorial_camera_charuco.yml");
+  const Reference ref = ReadOpenCvReference(test::CalibDataDir() / "opencv_charuco_5x7" / "tutorial_camera_charuco.yml");
   // SHORTFALL: target focal within 1.5% and principal point within 1.5% of f (6.8 px); measured
   // fx 470.2 (+3.9%), fy 471.2 (+3.2%), cx 317.9 (+0.2 px), cy 262.0 (-15.7 px). Four views of a
   // small board (corners cover 21% of the image) leave the intrinsics weakly determined: our
@@ -250,13 +241,13 @@ TEST(RealCharuco, TutorialSetAgainstOpenCvReference) {
 // A board not found in an image is reported by name, and the image stays in the detections with no
 // points; a run in which the board is found nowhere ends in a clear error at the calibration.
 TEST(RealPointTargets, BoardNotFoundIsReportedByName) {
-  REQUIRE_DATA();
+  LEGTRACK_REQUIRE_CALIB_DIR();
   const auto dir = TempDir("notfound");
   const Target chess = MakeChessboardTarget({}, 100);
   const auto images = LinkImages(dir, "left",
-                                 {CalibData() / "opencv_chessboard_stereo" / "left01.jpg",
-                                  CalibData() / "opencv_chessboard_stereo" / "left03.jpg",
-                                  CalibData() / "opencv_charuco_5x7" / "img_00.jpg"});
+                                 {test::CalibDataDir() / "opencv_chessboard_stereo" / "left01.jpg",
+                                  test::CalibDataDir() / "opencv_chessboard_stereo" / "left03.jpg",
+                                  test::CalibDataDir() / "opencv_charuco_5x7" / "img_00.jpg"});
   DetectionRunSummary summary;
   const Detections d = RunDetection(chess, images, dir / "det", QuietRun(), &summary);
   ASSERT_EQ(summary.board_not_found, std::vector<std::string>{"left/img_00.jpg"});

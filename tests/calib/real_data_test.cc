@@ -28,15 +28,6 @@ namespace {
 
 using ::legtrack::test::TempDir;
 
-std::filesystem::path CalibData() {
-  const auto dir = SharedDataDir();
-  return dir ? *dir / "calib" : std::filesystem::path();
-}
-
-#define REQUIRE_DATA()                                                                      \
-  if (CalibData().empty() || !std::filesystem::is_directory(CalibData()))                   \
-  GTEST_SKIP() << "shared data not found: " << (SharedDataDirSearched() / "calib").string()
-
 // Reference lines: "id, (x0 y0), (x1 y1), (x2 y2), (x3 y3)" in the library's convention.
 std::vector<TagDetection> ReadReference(const std::filesystem::path& path) {
   std::ifstream in(path);
@@ -78,13 +69,13 @@ double WorstMatch(const std::vector<TagDetection>& reference, const std::vector<
 }
 
 TEST(RealImages, NasaPhotosMatchTheUpstreamReferenceCorners) {
-  REQUIRE_DATA();
+  LEGTRACK_REQUIRE_CALIB_DIR();
   DetectorOptions o;  // the reference's settings
   o.decimation = 1;
   o.refine_edges = false;
   TagDetector detector(TagFamily::kTag36h11, o);
   for (const char* name : {"33369213973_9d9bb4cc96_c", "34085369442_304b6bafd9_c", "34139872896_defdb2f8d9_c"}) {
-    const auto dir = CalibData() / "apriltag_nasa_swarmathon";
+    const auto dir = test::CalibDataDir() / "apriltag_nasa_swarmathon";
     const GrayImage image = ReadGrayImage(dir / (std::string(name) + ".jpg"), JpegDecoder::kAprilTag);
     const auto reference = ReadReference(dir / (std::string(name) + ".txt"));
     const auto found = detector.Detect(image);
@@ -99,13 +90,13 @@ TEST(RealImages, NasaPhotosMatchTheUpstreamReferenceCorners) {
 }
 
 TEST(RealImages, KalibrAprilGridPairDecodesWithTheBorder2Family) {
-  REQUIRE_DATA();
+  LEGTRACK_REQUIRE_CALIB_DIR();
   DetectorOptions o;
   o.decimation = 2;
   TagDetector border2(TagFamily::kTag36h11Border2, o);
   TagDetector stock(TagFamily::kTag36h11, o);
   for (const char* name : {"img000100_0_0.png", "img000100_0_1.png"}) {
-    const GrayImage image = ReadGrayImage(CalibData() / "kalibr_aprilgrid_stereo_pair" / name);
+    const GrayImage image = ReadGrayImage(test::CalibDataDir() / "kalibr_aprilgrid_stereo_pair" / name);
     const auto found = border2.Detect(image);
     std::cout << name << ": " << found.size() << " tags (stock tag36h11: " << stock.Detect(image).size() << ")\n";
     EXPECT_GE(found.size(), 20u);
@@ -406,8 +397,8 @@ std::vector<DuckietownGroup> DuckietownGroups(const std::filesystem::path& dir) 
 // rectification; DuckietownGroups) and one focal length refit to all tags of the multiple_tags_test
 // images: both 0.66 of the given focal length.
 TEST(RealImages, DuckietownTagsReprojectWithinHalfAPixel) {
-  REQUIRE_DATA();
-  const auto dir = CalibData() / "duckietown_dt_apriltags";
+  LEGTRACK_REQUIRE_CALIB_DIR();
+  const auto dir = test::CalibDataDir() / "duckietown_dt_apriltags";
   const std::vector<DuckietownGroup> groups = DuckietownGroups(dir);
   for (CornerRefinement refinement : {CornerRefinement::kNone, CornerRefinement::kEdgeLines}) {
     DetectorOptions o;
