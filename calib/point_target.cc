@@ -19,13 +19,9 @@ namespace {
 
 constexpr char kFaceName[] = "front";
 
-void CheckDpi(double dpi) {
-  if (!(dpi > 0) || !std::isfinite(dpi)) ThrowInputError("dpi", "must be positive, got " + std::to_string(dpi));
-}
-
 Target MakeBoardTarget(const PointBoard& board, double margin, double dpi) {
   ValidatePointBoard(board, "make-target " + PointBoardKindToString(board.kind));
-  CheckDpi(dpi);
+  internal::CheckDpi(dpi);
   if (!(margin >= 0) || !std::isfinite(margin)) ThrowInputError("margin", "must not be negative");
   Target target;
   target.kind = PointBoardKindToString(board.kind);

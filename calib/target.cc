@@ -135,6 +135,12 @@ std::vector<TargetFace> ReadFaces(const YamlMap& root) {
 
 }  // namespace
 
+namespace internal {
+void CheckDpi(double dpi) {
+  if (!(dpi > 0) || !std::isfinite(dpi)) ThrowInputError("dpi", "must be positive, got " + std::to_string(dpi));
+}
+}  // namespace internal
+
 void TargetFace::FitPrintSize(double width_m, double height_m) {
   const double pixel = PixelSize();
   size_px = Eigen::Vector2i(static_cast<int>(std::ceil(width_m / pixel - 1e-9)),

@@ -123,4 +123,9 @@ Target ReadTarget(const std::filesystem::path& path);
 // Target).
 void WriteTarget(const std::filesystem::path& path, const Target& target);
 
+namespace internal {
+// The generators' check of a print resolution: InputError "dpi" unless positive and finite.
+void CheckDpi(double dpi);
+}  // namespace internal
+
 }  // namespace legtrack::calib

@@ -52,10 +52,6 @@ TargetTag PlaceTag(int id, const TargetFace& face, double x, double y, double si
   return tag;
 }
 
-void CheckDpi(double dpi) {
-  if (!(dpi > 0) || !std::isfinite(dpi)) ThrowInputError("dpi", "must be positive, got " + std::to_string(dpi));
-}
-
 Target MakePlanarGrid(TagFamily family, int rows, int cols, double tag_size, double gap, double margin,
                       double corner_square, int first_id, double dpi, const std::string& kind) {
   Target target;
@@ -131,7 +127,7 @@ void ValidateAprilGridTargetOptions(const AprilGridTargetOptions& o) {
 
 Target MakeCubeTarget(const CubeTargetOptions& o, double dpi) {
   ValidateCubeTargetOptions(o);
-  CheckDpi(dpi);
+  internal::CheckDpi(dpi);
   Target target;
   target.family = o.family;
   target.kind = "cube";
@@ -172,13 +168,13 @@ Target MakeCubeTarget(const CubeTargetOptions& o, double dpi) {
 
 Target MakeBoardTarget(const BoardTargetOptions& o, double dpi) {
   ValidateBoardTargetOptions(o);
-  CheckDpi(dpi);
+  internal::CheckDpi(dpi);
   return MakePlanarGrid(o.family, o.rows, o.cols, o.tag_size, o.spacing, o.margin, 0.0, o.first_id, dpi, "board");
 }
 
 Target MakeAprilGridTarget(const AprilGridTargetOptions& o, double dpi) {
   ValidateAprilGridTargetOptions(o);
-  CheckDpi(dpi);
+  internal::CheckDpi(dpi);
   const double gap = o.spacing_ratio * o.tag_size;
   return MakePlanarGrid(o.family, o.rows, o.cols, o.tag_size, gap, o.margin, gap, o.first_id, dpi, "aprilgrid");
 }
