@@ -18,6 +18,7 @@
 #include "core/error.h"
 #include "core/hash.h"
 #include "core/log.h"
+#include "core/text.h"
 #include "core/yaml_io.h"
 #include "model/model_io.h"
 #include "model/motion_io.h"
@@ -102,9 +103,8 @@ ConvertedTrial ConvertTrialWithSetup(const ConvertTrial& trial, const ConvertOpt
     std::vector<std::string> unmatched;
     out.marker_set = WithOsimIkWeights(out.marker_set, *setup, &unmatched);
     if (!unmatched.empty() && logged->insert(out.marker_set.name).second) {
-      std::string list;
-      for (const std::string& name : unmatched) list += (list.empty() ? "" : ", ") + name;
-      LogInfo(options.ik_setup.string() + ": tasks on markers not in set '" + out.marker_set.name + "' (not fitted): " + list);
+      LogInfo(options.ik_setup.string() + ": tasks on markers not in set '" + out.marker_set.name +
+              "' (not fitted): " + Join(unmatched));
     }
   }
   const LegModel* ik_model = model;

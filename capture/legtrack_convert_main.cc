@@ -40,6 +40,7 @@ int Run(int argc, char** argv) {
                  "How an .osim model's functions are evaluated: opensim, or nimble (PolynomialFunction "
                  "coefficients lowest power first, as AddBiomechanics' engine reads them; to compare with "
                  "AddBiomechanics' IK, see capture/osim_model.h)")
+      ->check(CLI::IsMember({"opensim", "nimble"}))
       ->capture_default_str();
   app.add_option("--cutoff", options.ik.filter.cutoff_hz, "Marker low-pass cut-off, Hz (0 = off)")->capture_default_str();
   app.add_option("--rate", options.training.sample_rate, "Training-set sample rate, Hz")->capture_default_str();

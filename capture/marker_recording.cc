@@ -151,10 +151,8 @@ int MarkerRecording::MarkerIndex(const std::string& name) const {
 int MarkerRecording::RequireMarker(const std::string& name) const {
   const int index = MarkerIndex(name);
   if (index < 0) {
-    std::string present;
-    for (const auto& n : marker_names_) present += (present.empty() ? "" : " ") + n;
     ThrowInputError(source_.empty() ? std::string("marker recording") : source_.string(),
-                    "no marker named '" + name + "' (markers present: " + present + ")",
+                    "no marker named '" + name + "' (markers present: " + Join(marker_names_, " ") + ")",
                     "Check the marker set against the recording");
   }
   return index;

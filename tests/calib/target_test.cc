@@ -3,7 +3,6 @@
 #include <Eigen/Geometry>
 
 #include <filesystem>
-#include <fstream>
 
 #include "calib/detector.h"
 #include "calib/target.h"
@@ -15,16 +14,9 @@
 namespace legtrack::calib {
 namespace {
 
+using ::legtrack::test::ErrorOf;
 using ::legtrack::test::TempDir;
-
-std::string ErrorOf(const std::function<void()>& f) {
-  try {
-    f();
-  } catch (const InputError& e) {
-    return e.what();
-  }
-  return "";
-}
+using ::legtrack::test::WriteBytes;
 
 TEST(TagFamily, NamesRoundTrip) {
   for (TagFamily f : {TagFamily::kTag36h11, TagFamily::kTag25h9, TagFamily::kTagStandard41h12,
@@ -206,13 +198,11 @@ TEST(TargetGenerator, RejectsBadOptions) {
   EXPECT_NE(ErrorOf([&] { MakeCubeTarget(too_many); }).find("first_id"), std::string::npos);
 }
 
-void WriteText(const std::filesystem::path& path, const std::string& text) { std::ofstream(path) << text; }
-
 const char kTagA[] = "  - id: 3\n    corners: [[0, 0, 0], [0.1, 0, 0], [0.1, 0.1, 0], [0, 0.1, 0]]\n";
 
 TEST(TargetYaml, DuplicateIdNamesFileAndLine) {
   const auto dir = TempDir("dup");
-  WriteText(dir / "t.yaml", std::string("family: tag36h11\ntags:\n") + kTagA +
+  WriteBytes(dir / "t.yaml", std::string("family: tag36h11\ntags:\n") + kTagA +
                                 "  - id: 3\n    corners: [[1, 0, 0], [1.1, 0, 0], [1.1, 0.1, 0], [1, 0.1, 0]]\n");
   const std::string error = ErrorOf([&] { ReadTarget(dir / "t.yaml"); });
   EXPECT_NE(error.find("t.yaml:5:"), std::string::npos) << error;
@@ -222,7 +212,7 @@ TEST(TargetYaml, DuplicateIdNamesFileAndLine) {
 
 TEST(TargetYaml, NonPlanarCornersNameTheTag) {
   const auto dir = TempDir("planar");
-  WriteText(dir / "t.yaml", std::string("family: tag36h11\ntags:\n") + kTagA +
+  WriteBytes(dir / "t.yaml", std::string("family: tag36h11\ntags:\n") + kTagA +
                                 "  - id: 9\n    corners: [[1, 0, 0], [1.1, 0, 0], [1.1, 0.1, 0.02], [1, 0.1, 0]]\n");
   const std::string error = ErrorOf([&] { ReadTarget(dir / "t.yaml"); });
   EXPECT_NE(error.find("tag id 9"), std::string::npos) << error;
@@ -233,7 +223,7 @@ TEST(TargetYaml, NonPlanarCornersNameTheTag) {
 
 TEST(TargetYaml, UnknownFamilyListsTheKnownOnes) {
   const auto dir = TempDir("family");
-  WriteText(dir / "t.yaml", std::string("family: tag36h12\ntags:\n") + kTagA);
+  WriteBytes(dir / "t.yaml", std::string("family: tag36h12\ntags:\n") + kTagA);
   const std::string error = ErrorOf([&] { ReadTarget(dir / "t.yaml"); });
   EXPECT_NE(error.find("unknown tag family 'tag36h12'"), std::string::npos) << error;
   EXPECT_NE(error.find("tag36h11_border2"), std::string::npos) << error;
@@ -242,9 +232,9 @@ TEST(TargetYaml, UnknownFamilyListsTheKnownOnes) {
 
 TEST(TargetYaml, NotASquareAndWrongCornerCountAreErrors) {
   const auto dir = TempDir("square");
-  WriteText(dir / "a.yaml", "family: tag36h11\ntags:\n  - id: 1\n    corners: [[0, 0, 0], [0.2, 0, 0], [0.2, 0.1, 0], [0, 0.1, 0]]\n");
+  WriteBytes(dir / "a.yaml", "family: tag36h11\ntags:\n  - id: 1\n    corners: [[0, 0, 0], [0.2, 0, 0], [0.2, 0.1, 0], [0, 0.1, 0]]\n");
   EXPECT_NE(ErrorOf([&] { ReadTarget(dir / "a.yaml"); }).find("square"), std::string::npos);
-  WriteText(dir / "b.yaml", "family: tag36h11\ntags:\n  - id: 1\n    corners: [[0, 0, 0], [0.2, 0, 0], [0.2, 0.1, 0]]\n");
+  WriteBytes(dir / "b.yaml", "family: tag36h11\ntags:\n  - id: 1\n    corners: [[0, 0, 0], [0.2, 0, 0], [0.2, 0.1, 0]]\n");
   EXPECT_NE(ErrorOf([&] { ReadTarget(dir / "b.yaml"); }).find("4 corners"), std::string::npos);
   std::filesystem::remove_all(dir);
 }
