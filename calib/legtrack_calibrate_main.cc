@@ -5,6 +5,7 @@
 //   legtrack-calibrate make-target cube|board|aprilgrid|chessboard|charuco [options] --out TARGET.yaml
 //   legtrack-calibrate detect --target TARGET.yaml --images DIR --out DETECTIONS_DIR
 //   legtrack-calibrate compare REFERENCE_RIG.yaml RIG.yaml [--out REPORT.yaml] [--no-align]
+//                              [--detections DIR]
 #include <CLI/CLI.hpp>
 
 #include <cmath>
@@ -14,6 +15,7 @@
 #include "calib/calibration_io.h"
 #include "calib/detection_run.h"
 #include "calib/point_target.h"
+#include "calib/detections.h"
 #include "calib/rig_compare.h"
 #include "calib/target_generator.h"
 #include "core/cli.h"
@@ -172,12 +174,16 @@ int Run(int argc, char** argv) {
   // compare
   CLI::App* compare = app.add_subcommand(
       "compare", "Compare a calibrated rig with a reference (truth) rig after a rigid alignment (calib/rig_compare.h)");
-  std::string compare_reference, compare_estimate, compare_out;
+  std::string compare_reference, compare_estimate, compare_out, compare_detections;
   bool no_align = false;
   compare->add_option("reference", compare_reference, "Reference rig.yaml (e.g. a synthetic session's truth)")->required();
   compare->add_option("rig", compare_estimate, "Calibrated rig.yaml")->required();
   compare->add_option("--out", compare_out, "Report YAML to write");
   compare->add_flag("--no-align", no_align, "Compare in the rigs' own world frames");
+  compare->add_option("--detections", compare_detections,
+                      "The calibration's detection folder (or its detections.yaml; a calibration writes it "
+                      "next to rig.yaml as rig_detections): also compare the distortion over the region the "
+                      "cameras saw the target in");
 
   try {
     app.parse(argc, argv);
@@ -218,16 +224,24 @@ int Run(int argc, char** argv) {
   if (compare->parsed()) {
     RigComparisonOptions options;
     options.align = !no_align;
+    if (!compare_detections.empty()) options.observed_pixels = ObservedPixels(ReadDetections(compare_detections));
     const RigComparison c = CompareRigs(ReadRig(compare_reference), ReadRig(compare_estimate), options);
     LogInfo(c.BriefReport());
     for (const CameraComparison& cam : c.cameras) {
-      char line[300];
+      char line[400];
       std::snprintf(line, sizeof(line),
                     "  %s: focal %+.4f%% %+.4f%%, principal point (%+.3f, %+.3f) px, centre %.3f mm, rotation %.4f "
-                    "deg, distortion %.3f px",
+                    "deg, distortion %.3f px over the whole image (largest at pixel (%.1f, %.1f))",
                     cam.camera.c_str(), 100 * cam.fx_rel, 100 * cam.fy_rel, cam.principal_px.x(), cam.principal_px.y(),
-                    cam.centre_mm.norm(), cam.rotation_deg, cam.distortion_px);
-      LogInfo(line);
+                    cam.centre_mm.norm(), cam.rotation_deg, cam.distortion_px, cam.distortion_px_at.x(),
+                    cam.distortion_px_at.y());
+      std::string text = line;
+      if (cam.has_observed) {
+        std::snprintf(line, sizeof(line), ", %.3f px over the observed region (%d pixels, hull %.0f%% of the image)",
+                      cam.distortion_observed_px, cam.num_observed, 100 * cam.observed_hull_fraction);
+        text += line;
+      }
+      LogInfo(text);
     }
     if (!compare_out.empty()) {
       WriteRigComparison(compare_out, c);

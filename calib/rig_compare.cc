@@ -6,6 +6,7 @@
 #include <cmath>
 #include <cstdio>
 
+#include "calib/detections.h"
 #include "core/cli.h"
 #include "core/error.h"
 #include "core/text.h"
@@ -14,24 +15,106 @@
 namespace legtrack::calib {
 namespace {
 
-// Largest |distortion displacement difference| over a grid of the reference camera's pixels, in
-// pixels of the reference focal lengths.
-double DistortionDifferencePx(const Camera& reference, const Camera& estimate) {
+// |distortion displacement difference| at a reference pixel, in pixels of the reference focal
+// lengths; negative when the pixel does not undistort.
+double DistortionDifferenceAt(const Camera& reference, const Camera& estimate, const Eigen::Vector2d& pixel) {
+  const UndistortResult u = reference.PixelToNormalized(pixel);
+  if (!u.IsUsable()) return -1;
+  const Eigen::Vector2d diff = Distort(estimate.distortion, u.normalized) - Distort(reference.distortion, u.normalized);
+  return Eigen::Vector2d(reference.fx * diff.x(), reference.fy * diff.y()).norm();
+}
+
+// The grid of the reference camera's pixels the whole-image figure is taken on (image corners included).
+std::vector<Eigen::Vector2d> ImageGrid(const Camera& reference) {
   constexpr int kCols = 17, kRows = 13;
-  double worst = 0;
+  std::vector<Eigen::Vector2d> grid;
   for (int j = 0; j < kRows; ++j) {
     for (int i = 0; i < kCols; ++i) {
-      const Eigen::Vector2d pixel(-0.5 + reference.width * i / (kCols - 1.0), -0.5 + reference.height * j / (kRows - 1.0));
-      const UndistortResult u = reference.PixelToNormalized(pixel);
-      if (!u.IsUsable()) continue;
-      const Eigen::Vector2d diff = Distort(estimate.distortion, u.normalized) - Distort(reference.distortion, u.normalized);
-      worst = std::max(worst, Eigen::Vector2d(reference.fx * diff.x(), reference.fy * diff.y()).norm());
+      grid.emplace_back(-0.5 + reference.width * i / (kCols - 1.0), -0.5 + reference.height * j / (kRows - 1.0));
     }
   }
-  return worst;
+  return grid;
+}
+
+double Cross(const Eigen::Vector2d& o, const Eigen::Vector2d& a, const Eigen::Vector2d& b) {
+  return (a - o).x() * (b - o).y() - (a - o).y() * (b - o).x();
+}
+
+// Convex hull, counter-clockwise (Andrew's monotone chain); fewer than 3 points when degenerate.
+std::vector<Eigen::Vector2d> ConvexHull(std::vector<Eigen::Vector2d> points) {
+  std::sort(points.begin(), points.end(),
+            [](const Eigen::Vector2d& a, const Eigen::Vector2d& b) { return a.x() < b.x() || (a.x() == b.x() && a.y() < b.y()); });
+  if (points.size() < 3) return points;
+  std::vector<Eigen::Vector2d> hull(2 * points.size());
+  size_t k = 0;
+  for (size_t i = 0; i < points.size(); ++i) {
+    while (k >= 2 && Cross(hull[k - 2], hull[k - 1], points[i]) <= 0) --k;
+    hull[k++] = points[i];
+  }
+  for (size_t i = points.size() - 1, lower = k + 1; i > 0; --i) {
+    while (k >= lower && Cross(hull[k - 2], hull[k - 1], points[i - 1]) <= 0) --k;
+    hull[k++] = points[i - 1];
+  }
+  hull.resize(k - 1);
+  return hull;
+}
+
+double HullArea(const std::vector<Eigen::Vector2d>& hull) {
+  double twice = 0;
+  for (size_t i = 0; i < hull.size(); ++i) {
+    const Eigen::Vector2d& a = hull[i];
+    const Eigen::Vector2d& b = hull[(i + 1) % hull.size()];
+    twice += a.x() * b.y() - a.y() * b.x();
+  }
+  return 0.5 * std::abs(twice);
+}
+
+bool InsideHull(const std::vector<Eigen::Vector2d>& hull, const Eigen::Vector2d& p) {
+  if (hull.size() < 3) return false;
+  for (size_t i = 0; i < hull.size(); ++i) {
+    if (Cross(hull[i], hull[(i + 1) % hull.size()], p) < 0) return false;
+  }
+  return true;
+}
+
+void CompareDistortion(const Camera& r, const Camera& e, const std::vector<Eigen::Vector2d>* observed,
+                       CameraComparison* cc) {
+  const std::vector<Eigen::Vector2d> grid = ImageGrid(r);
+  for (const Eigen::Vector2d& pixel : grid) {
+    const double d = DistortionDifferenceAt(r, e, pixel);
+    if (d > cc->distortion_px) {
+      cc->distortion_px = d;
+      cc->distortion_px_at = pixel;
+    }
+  }
+  if (observed == nullptr || observed->empty()) return;
+  cc->has_observed = true;
+  cc->num_observed = static_cast<int>(observed->size());
+  const std::vector<Eigen::Vector2d> hull = ConvexHull(*observed);
+  cc->observed_hull_fraction = hull.size() >= 3 ? HullArea(hull) / (static_cast<double>(r.width) * r.height) : 0;
+  for (const Eigen::Vector2d& pixel : *observed) {
+    cc->distortion_observed_px = std::max(cc->distortion_observed_px, DistortionDifferenceAt(r, e, pixel));
+  }
+  for (const Eigen::Vector2d& pixel : grid) {
+    if (InsideHull(hull, pixel)) {
+      cc->distortion_observed_px = std::max(cc->distortion_observed_px, DistortionDifferenceAt(r, e, pixel));
+    }
+  }
 }
 
 }  // namespace
+
+std::map<std::string, std::vector<Eigen::Vector2d>> ObservedPixels(const Detections& detections) {
+  std::map<std::string, std::vector<Eigen::Vector2d>> out;
+  for (const CameraDetections& camera : detections.cameras) {
+    std::vector<Eigen::Vector2d>& pixels = out[camera.name];
+    for (const FrameDetections& frame : camera.frames) {
+      for (const TagDetection& tag : frame.tags) pixels.insert(pixels.end(), tag.corners.begin(), tag.corners.end());
+      for (const PointDetection& point : frame.points) pixels.push_back(point.pixel);
+    }
+  }
+  return out;
+}
 
 double CameraComparison::FocalRel() const { return std::max(std::abs(fx_rel), std::abs(fy_rel)); }
 
@@ -39,10 +122,18 @@ std::string RigComparison::BriefReport() const {
   char b[400];
   std::snprintf(b, sizeof(b),
                 "%zu cameras (%s): focal %.4f%%, principal point %.3f px, centre %.3f mm, rotation %.4f deg, "
-                "distortion %.3f px (worst camera each)",
+                "distortion %.3f px over the whole image",
                 cameras.size(), alignment.c_str(), 100 * max_focal_rel, max_principal_px, max_centre_mm,
                 max_rotation_deg, max_distortion_px);
   std::string s = b;
+  if (num_observed_cameras > 0) {
+    std::snprintf(b, sizeof(b), ", %.3f px over the observed region", max_distortion_observed_px);
+    s += b;
+    if (num_observed_cameras < static_cast<int>(cameras.size())) {
+      s += " (" + std::to_string(num_observed_cameras) + " cameras with observations)";
+    }
+  }
+  s += " (worst camera each)";
   if (!only_in_reference.empty()) s += "; only in the reference: " + Join(only_in_reference);
   if (!only_in_estimate.empty()) s += "; only in the estimate: " + Join(only_in_estimate);
   return s;
@@ -115,12 +206,17 @@ RigComparison CompareRigs(const Rig& reference, const Rig& estimate, const RigCo
     const Eigen::Matrix3d cam_from_ref = e.cam_from_world.rotation * ref_from_est.rotation.transpose();
     cc.rotation_deg = LogSO3(cam_from_ref * r.cam_from_world.rotation.transpose()).norm() * 180 / M_PI;
     cc.distortion = e.distortion.ToVector() - r.distortion.ToVector();
-    cc.distortion_px = DistortionDifferencePx(r, e);
+    const auto obs = options.observed_pixels.find(r.name);
+    CompareDistortion(r, e, obs == options.observed_pixels.end() ? nullptr : &obs->second, &cc);
     out.max_focal_rel = std::max(out.max_focal_rel, cc.FocalRel());
     out.max_principal_px = std::max(out.max_principal_px, cc.principal_px.norm());
     out.max_centre_mm = std::max(out.max_centre_mm, cc.centre_mm.norm());
     out.max_rotation_deg = std::max(out.max_rotation_deg, cc.rotation_deg);
     out.max_distortion_px = std::max(out.max_distortion_px, cc.distortion_px);
+    if (cc.has_observed) {
+      ++out.num_observed_cameras;
+      out.max_distortion_observed_px = std::max(out.max_distortion_observed_px, cc.distortion_observed_px);
+    }
     out.cameras.push_back(cc);
   }
   return out;
@@ -142,7 +238,10 @@ void WriteRigComparison(const std::filesystem::path& path, const RigComparison& 
   out << YAML::Key << "units" << YAML::Value
       << "focal: relative error in percent; principal_point: pixels; centre: mm (after the alignment); "
          "rotation: degrees; distortion: coefficient differences (estimate - reference) and the largest "
-         "displacement difference over the image in pixels";
+         "displacement difference in pixels over the whole image (distortion_image_px, at the pixel "
+         "distortion_image_at) and, when observations were given, over the observed region (the observed "
+         "pixels and the image inside their convex hull: distortion_observed_px; observed_hull_fraction = "
+         "hull area / image area)";
   out << YAML::Key << "cameras" << YAML::Value << YAML::BeginSeq;
   for (const CameraComparison& c : comparison.cameras) {
     out << YAML::BeginMap;
@@ -157,7 +256,14 @@ void WriteRigComparison(const std::filesystem::path& path, const RigComparison& 
     out << YAML::Key << "rotation_deg" << YAML::Value << YamlNumber(c.rotation_deg);
     out << YAML::Key << "distortion" << YAML::Value;
     EmitNumberList(out, {c.distortion(0), c.distortion(1), c.distortion(2), c.distortion(3), c.distortion(4)});
-    out << YAML::Key << "distortion_px" << YAML::Value << YamlNumber(c.distortion_px);
+    out << YAML::Key << "distortion_image_px" << YAML::Value << YamlNumber(c.distortion_px);
+    out << YAML::Key << "distortion_image_at" << YAML::Value;
+    EmitNumberList(out, {c.distortion_px_at.x(), c.distortion_px_at.y()});
+    if (c.has_observed) {
+      out << YAML::Key << "distortion_observed_px" << YAML::Value << YamlNumber(c.distortion_observed_px);
+      out << YAML::Key << "observed_pixels" << YAML::Value << c.num_observed;
+      out << YAML::Key << "observed_hull_fraction" << YAML::Value << YamlNumber(c.observed_hull_fraction);
+    }
     out << YAML::EndMap;
   }
   out << YAML::EndSeq;
@@ -166,7 +272,10 @@ void WriteRigComparison(const std::filesystem::path& path, const RigComparison& 
   out << YAML::Key << "principal_point_px" << YAML::Value << YamlNumber(comparison.max_principal_px);
   out << YAML::Key << "centre_mm" << YAML::Value << YamlNumber(comparison.max_centre_mm);
   out << YAML::Key << "rotation_deg" << YAML::Value << YamlNumber(comparison.max_rotation_deg);
-  out << YAML::Key << "distortion_px" << YAML::Value << YamlNumber(comparison.max_distortion_px);
+  out << YAML::Key << "distortion_image_px" << YAML::Value << YamlNumber(comparison.max_distortion_px);
+  if (comparison.num_observed_cameras > 0) {
+    out << YAML::Key << "distortion_observed_px" << YAML::Value << YamlNumber(comparison.max_distortion_observed_px);
+  }
   out << YAML::EndMap;
   if (!comparison.only_in_reference.empty()) {
     out << YAML::Key << "only_in_reference" << YAML::Value << YAML::Flow << comparison.only_in_reference;

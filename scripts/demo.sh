@@ -61,8 +61,11 @@ step "calibrate the session's cameras from its cube views"
   --decimation 1 --refinement edgelines --out "$work/calibration/rig.yaml"
 
 step "compare the calibrated rig with the session's true rig"
+# --detections: the distortion difference over the region the cameras saw the cube in, besides the
+# whole image (the cube's views cover about a third of each image; outside it the distortion is
+# extrapolated and can differ by pixels at the image corners).
 "$bin/legtrack-calibrate" compare "$work/session/rig.yaml" "$work/calibration/rig.yaml" \
-  --out "$work/calibration/compare.yaml"
+  --detections "$work/calibration/rig_detections" --out "$work/calibration/compare.yaml"
 
 step "convert the session's marker trials to joint angles and a prior"
 "$bin/legtrack-convert" --out "$work/convert" --static "$work/session/markers/static.trc" \

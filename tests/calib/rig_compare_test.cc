@@ -1,6 +1,7 @@
 // Rig comparison (calib/rig_compare.h): known perturbations of a ring rig are reported as they were
 // made, a change of world frame is aligned away (a change of scale is not), and the executable's
-// `compare` subcommand writes the report.
+// `compare` subcommand writes the report; a distortion difference is reported over the whole image
+// and over the region the cameras observed, as computed by hand for a k2 change.
 #include "calib/rig_compare.h"
 
 #include <gtest/gtest.h>
@@ -8,6 +9,7 @@
 
 #include <filesystem>
 
+#include "calib/detections.h"
 #include "core/error.h"
 #include "core/rig_io.h"
 #include "sim/rig_generator.h"
@@ -136,6 +138,91 @@ TEST(CompareRigs, CamerasInOneRigOnlyAreListedAndNoCommonCameraIsAnError) {
   EXPECT_NE(size_message.find("640x1024"), std::string::npos) << size_message;
 }
 
+// |displacement difference| of a change dk2 at pixel p of an undistorted camera: dk2 r^4 (x, y) in
+// normalised coordinates, times the focal lengths.
+double K2DisplacementPx(const Camera& c, double dk2, const Eigen::Vector2d& p) {
+  const Eigen::Vector2d n((p.x() - c.cx) / c.fx, (p.y() - c.cy) / c.fy);
+  const double r4 = n.squaredNorm() * n.squaredNorm();
+  return dk2 * r4 * Eigen::Vector2d(c.fx * n.x(), c.fy * n.y()).norm();
+}
+
+// A k2 error seen only in the image centre: small over the observed box, large at the image corners.
+TEST(CompareRigs, DistortionOverTheObservedRegionAndTheWholeImage) {
+  Rig truth = Ring();
+  for (Camera& cam : truth.cameras) cam.distortion = Distortion{};
+  Rig est = truth;
+  constexpr double kDk2 = 0.05;
+  est.cameras[1].distortion.k2 += kDk2;
+  const Camera& cam = truth.cameras[1];
+  // Observed: a 10 px grid over a box of 400 x 300 px around the principal point.
+  const Eigen::Vector2d lo(cam.cx - 200, cam.cy - 150), hi(cam.cx + 200, cam.cy + 150);
+  std::vector<Eigen::Vector2d> box;
+  for (double y = lo.y(); y <= hi.y() + 1e-9; y += 10) {
+    for (double x = lo.x(); x <= hi.x() + 1e-9; x += 10) box.emplace_back(x, y);
+  }
+  RigComparisonOptions options;
+  options.observed_pixels[cam.name] = box;
+  const RigComparison c = CompareRigs(truth, est, options);
+  ASSERT_EQ(c.cameras.size(), 4u);
+  const CameraComparison& e = c.cameras[1];
+  // Whole image: the largest at an image corner (the corner farthest from the principal point).
+  double corner = 0;
+  for (const Eigen::Vector2d& p : {Eigen::Vector2d(-0.5, -0.5), Eigen::Vector2d(cam.width - 0.5, -0.5),
+                                  Eigen::Vector2d(-0.5, cam.height - 0.5),
+                                  Eigen::Vector2d(cam.width - 0.5, cam.height - 0.5)}) {
+    corner = std::max(corner, K2DisplacementPx(cam, kDk2, p));
+  }
+  EXPECT_NEAR(e.distortion_px, corner, 1e-9 * corner);
+  EXPECT_NEAR(K2DisplacementPx(cam, kDk2, e.distortion_px_at), corner, 1e-9 * corner);
+  EXPECT_TRUE(e.distortion_px_at.x() == -0.5 || e.distortion_px_at.x() == cam.width - 0.5);
+  // Observed region: the largest at the box's corners, many times smaller.
+  ASSERT_TRUE(e.has_observed);
+  EXPECT_EQ(e.num_observed, static_cast<int>(box.size()));
+  double box_corner = 0;
+  for (const Eigen::Vector2d& p : {lo, hi, Eigen::Vector2d(lo.x(), hi.y()), Eigen::Vector2d(hi.x(), lo.y())}) {
+    box_corner = std::max(box_corner, K2DisplacementPx(cam, kDk2, p));
+  }
+  EXPECT_NEAR(e.distortion_observed_px, box_corner, 1e-9 * box_corner);
+  EXPECT_LT(e.distortion_observed_px, 0.2 * e.distortion_px);
+  EXPECT_NEAR(e.observed_hull_fraction, 400.0 * 300 / (cam.width * cam.height), 1e-9);
+  // Cameras without observed pixels get no observed figures; the maxima cover those with them.
+  EXPECT_FALSE(c.cameras[0].has_observed);
+  EXPECT_EQ(c.num_observed_cameras, 1);
+  EXPECT_NEAR(c.max_distortion_observed_px, e.distortion_observed_px, 1e-12);
+  EXPECT_NEAR(c.max_distortion_px, e.distortion_px, 1e-12);
+  EXPECT_NE(c.BriefReport().find("over the observed region"), std::string::npos) << c.BriefReport();
+  EXPECT_NE(c.BriefReport().find("over the whole image"), std::string::npos) << c.BriefReport();
+  // Without observations the report names only the whole image.
+  const RigComparison plain = CompareRigs(truth, est);
+  EXPECT_EQ(plain.num_observed_cameras, 0);
+  EXPECT_EQ(plain.BriefReport().find("observed"), std::string::npos) << plain.BriefReport();
+}
+
+TEST(CompareRigs, ObservedPixelsAreEveryDetectedCornerAndPoint) {
+  Detections d;
+  CameraDetections a;
+  a.name = "a";
+  FrameDetections f;
+  f.frame = "000001";
+  TagDetection tag;
+  tag.corners = {Eigen::Vector2d(1, 2), Eigen::Vector2d(3, 4), Eigen::Vector2d(5, 6), Eigen::Vector2d(7, 8)};
+  f.tags = {tag, tag};
+  a.frames = {f, f};
+  CameraDetections b;
+  b.name = "b";
+  FrameDetections g;
+  g.frame = "000001";
+  g.points = {PointDetection{0, Eigen::Vector2d(9, 10)}};
+  b.frames = {g};
+  d.cameras = {a, b};
+  const auto observed = ObservedPixels(d);
+  ASSERT_EQ(observed.size(), 2u);
+  EXPECT_EQ(observed.at("a").size(), 16u);
+  EXPECT_EQ(observed.at("a")[3], Eigen::Vector2d(7, 8));
+  ASSERT_EQ(observed.at("b").size(), 1u);
+  EXPECT_EQ(observed.at("b")[0], Eigen::Vector2d(9, 10));
+}
+
 int RunTool(const std::string& args, const fs::path& stderr_path) {
   return ::legtrack::test::RunTool("legtrack-calibrate", "--quiet " + args, stderr_path);
 }
@@ -161,6 +248,41 @@ TEST(CompareRigs, ExecutableWritesTheReport) {
   EXPECT_NEAR(y["cameras"][1]["focal_percent"][0].as<double>(), 0.2, 1e-9);
   EXPECT_NEAR(y["max"]["focal_percent"].as<double>(), 0.2, 1e-9);
   EXPECT_LT(y["max"]["centre_mm"].as<double>(), 1e-6);
+  EXPECT_EQ(y["max"]["distortion_image_px"].as<double>(), 0);
+  EXPECT_FALSE(y["max"]["distortion_observed_px"]);
+  // With the calibration's detections: the distortion over the observed region too, per camera.
+  est.cameras[1].distortion.k2 += 0.05;
+  WriteRig(dir / "est.yaml", est);
+  Detections detections;
+  CameraDetections seen;
+  seen.name = truth.cameras[1].name;
+  seen.image_width = truth.cameras[1].width;
+  seen.image_height = truth.cameras[1].height;
+  FrameDetections frame;
+  frame.frame = "000001";
+  frame.image = seen.name + "/000001.png";
+  TagDetection tag;
+  const Eigen::Vector2d c(truth.cameras[1].cx, truth.cameras[1].cy);
+  tag.corners = {c + Eigen::Vector2d(-100, 80), c + Eigen::Vector2d(100, 80), c + Eigen::Vector2d(100, -80),
+                 c + Eigen::Vector2d(-100, -80)};
+  frame.tags = {tag};
+  seen.frames = {frame};
+  detections.cameras = {seen};
+  WriteDetections(dir / "detections", detections);
+  ASSERT_EQ(RunTool("compare " + (dir / "truth.yaml").string() + " " + (dir / "est.yaml").string() + " --out " +
+                        report.string() + " --detections " + (dir / "detections").string(),
+                    dir / "err.txt"),
+            0)
+      << test::ReadBytes(dir / "err.txt");
+  const YAML::Node z = YAML::LoadFile(report.string());
+  const YAML::Node cam1 = z["cameras"][1];
+  const double image_px = cam1["distortion_image_px"].as<double>();
+  const double observed_px = cam1["distortion_observed_px"].as<double>();
+  EXPECT_EQ(cam1["observed_pixels"].as<int>(), 4);
+  EXPECT_GT(image_px, 10 * observed_px);
+  EXPECT_GT(observed_px, 0);
+  EXPECT_NEAR(z["max"]["distortion_observed_px"].as<double>(), observed_px, 1e-12);
+  EXPECT_FALSE(z["cameras"][0]["distortion_observed_px"]);
   // A missing file is an error naming it, and no report is written.
   const fs::path none = dir / "none.yaml";
   EXPECT_NE(RunTool("compare " + (dir / "truth.yaml").string() + " " + (dir / "missing.yaml").string() +
