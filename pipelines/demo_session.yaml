@@ -12,5 +12,10 @@ disturbances:
   pixel_noise: {fraction: 0.25}
 calibration:
   num_views: 30
+  # The cube carried through most of the volume (the default is its middle: 0.6 m, 0.4-1.4 m), so its
+  # views reach the image borders and the lens distortion there is measured, not extrapolated.
+  volume_half_width: 1.2
+  min_height: 0.3
+  max_height: 2.2
   edge_length: 0.5
   tags_per_face: 2

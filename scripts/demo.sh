@@ -62,8 +62,8 @@ step "calibrate the session's cameras from its cube views"
 
 step "compare the calibrated rig with the session's true rig"
 # --detections: the distortion difference over the region the cameras saw the cube in, besides the
-# whole image (the cube's views cover about a third of each image; outside it the distortion is
-# extrapolated and can differ by pixels at the image corners).
+# whole image (outside the seen region the distortion is an extrapolation: with the cube only in the
+# middle of the volume, a third of each image, it differed by up to 4.4 px at the image corners).
 "$bin/legtrack-calibrate" compare "$work/session/rig.yaml" "$work/calibration/rig.yaml" \
   --detections "$work/calibration/rig_detections" --out "$work/calibration/compare.yaml"
 

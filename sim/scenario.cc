@@ -205,6 +205,9 @@ void Fields(OptionsOf<ScanOptions> auto& o, auto&& field) {
 }
 void Fields(OptionsOf<CalibrationViewOptions> auto& o, auto&& field) {
   field("num_views", o.num_views);
+  field("volume_half_width", o.volume_half_width);
+  field("min_height", o.min_height);
+  field("max_height", o.max_height);
   field("edge_length", o.edge_length);
   field("tags_per_face", o.tags_per_face);
   field("face_dpi", o.face_dpi);
@@ -416,6 +419,12 @@ std::string ScenarioOptions::Validate() const {
   if (scan.num_points < 100) return Bad("scan.num_points", scan.num_points, "must be >= 100");
   if (!(scan.noise_sd >= 0 && scan.noise_sd <= 0.05)) return Bad("scan.noise_sd", scan.noise_sd, "must be in [0, 0.05] m");
   if (calibration.num_views < 1) return Bad("calibration.num_views", calibration.num_views, "must be >= 1");
+  if (!(calibration.volume_half_width >= 0 && calibration.volume_half_width <= 3))
+    return Bad("calibration.volume_half_width", calibration.volume_half_width, "must be in [0, 3] m");
+  if (!(calibration.min_height >= 0 && calibration.min_height <= 3))
+    return Bad("calibration.min_height", calibration.min_height, "must be in [0, 3] m");
+  if (!(calibration.max_height >= calibration.min_height && calibration.max_height <= 3))
+    return Bad("calibration.max_height", calibration.max_height, "must be in [calibration.min_height, 3] m");
   if (!(calibration.edge_length > 0 && calibration.edge_length <= 2))
     return Bad("calibration.edge_length", calibration.edge_length, "must be in (0, 2] m");
   if (calibration.tags_per_face < 1) return Bad("calibration.tags_per_face", calibration.tags_per_face, "must be >= 1");

@@ -47,7 +47,8 @@
 //   markers: {frame_rate: 120, static_duration: 2, soft_tissue_sd: 0.002, soft_tissue_gain_sd: 0.005,
 //             noise_sd: 0.0005}
 //   scan: {num_points: 40000, noise_sd: 0.001}
-//   calibration: {num_views: 8, edge_length: 0.5, tags_per_face: 2, face_dpi: 100, samples_per_axis: 4}
+//   calibration: {num_views: 8, volume_half_width: 0.6, min_height: 0.4, max_height: 1.4, edge_length: 0.5,
+//                 tags_per_face: 2, face_dpi: 100, samples_per_axis: 4}
 //   outputs: {images: true, truth_buffers: true, markers: true, scan: true, calibration: true,
 //             preview: true}
 //
@@ -193,6 +194,15 @@ struct ScanOptions {
 struct CalibrationViewOptions {
   // Cube poses through the capture volume; the last one lies on the floor (floor frame). >= 1.
   int num_views = 8;
+  // Where the cube's centre goes in the other views: within volume_half_width (m, in [0, 3]) of the
+  // ring centre along x and y, at heights in [min_height, max_height] (m, 0 <= min <= max <= 3).
+  // The defaults, 0.6 m and 0.4-1.4 m, are a person carrying the cube through the middle of the
+  // volume: it then covers about a third of each image at the ring's default field of view, and the
+  // lens distortion near the image borders is an extrapolation (calib/rig_compare.h). A larger
+  // volume reaches the image borders.
+  double volume_half_width = 0.6;
+  double min_height = 0.4;
+  double max_height = 1.4;
   // The cube (calib/target_generator.h): edge length (m, > 0), tags per face side (>= 1).
   double edge_length = 0.5;
   int tags_per_face = 2;

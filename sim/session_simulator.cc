@@ -105,13 +105,17 @@ std::vector<Rigid3d> CubePoses(const ScenarioOptions& s) {
   SeededRandom random(DeriveSeed(s.random_seed, "cube", kEveryFrame, kStreamCube));
   const Eigen::Vector3d centre(s.ring.ring_centre.x(), s.ring.ring_centre.y(), 0.0);
   for (int k = 0; k + 1 < s.calibration.num_views; ++k) {
-    // Held by a person walking through the volume: 0.4-1.4 m high, within 0.6 m of the centre, turned
-    // about z at random and tilted up to ~35 degrees, so every camera sees two or three faces.
+    // Held by a person walking through the volume (by default 0.4-1.4 m high, within 0.6 m of the
+    // centre: CalibrationViewOptions), turned about z at random and tilted up to ~35 degrees, so
+    // every camera sees two or three faces.
     const double yaw = random.Uniform(0.0, 2.0 * M_PI);
     const Eigen::Vector3d tilt(random.Uniform(-0.6, 0.6), random.Uniform(-0.6, 0.6), 0.0);
     const Eigen::Matrix3d R = ExpSO3(Eigen::Vector3d(0, 0, yaw)) * ExpSO3(tilt);
-    const Eigen::Vector3d t = centre + Eigen::Vector3d(random.Uniform(-0.6, 0.6), random.Uniform(-0.6, 0.6),
-                                                       random.Uniform(0.4, 1.4));
+    const CalibrationViewOptions& c = s.calibration;
+    const Eigen::Vector3d t =
+        centre + Eigen::Vector3d(random.Uniform(-c.volume_half_width, c.volume_half_width),
+                                 random.Uniform(-c.volume_half_width, c.volume_half_width),
+                                 random.Uniform(c.min_height, c.max_height));
     poses.emplace_back(R, t);
   }
   const double yaw = random.Uniform(0.0, 2.0 * M_PI);

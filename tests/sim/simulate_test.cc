@@ -481,6 +481,37 @@ TEST(Simulate, EveryValueScenarioToYamlWritesIsReadBack) {
   }
 }
 
+// The cube's centre stays in the volume the scenario gives (calibration.volume_half_width, min_height,
+// max_height), except the last view on the floor; an empty height range is named.
+TEST(Simulate, CubeViewsStayInTheGivenVolume) {
+  ScenarioOptions s = TinyScenario(1);
+  s.outputs.images = s.outputs.truth_buffers = s.outputs.markers = s.outputs.scan = s.outputs.preview = false;
+  s.outputs.calibration = true;
+  s.calibration.num_views = 25;
+  s.calibration.samples_per_axis = 1;
+  s.calibration.volume_half_width = 1.3;
+  s.calibration.min_height = 1.5;
+  s.calibration.max_height = 2.0;
+  const fs::path dir = OutputPath("cube_volume");
+  SimulateSession(s, dir, Quiet());
+  const YAML::Node views = YAML::LoadFile((dir / "calibration" / "cube_poses.yaml").string())["views"];
+  ASSERT_EQ(views.size(), 25u);
+  double widest = 0;
+  for (size_t k = 0; k + 1 < views.size(); ++k) {
+    const auto t = views[k]["world_from_cube"]["t"].as<std::vector<double>>();
+    const Eigen::Vector2d offset = Eigen::Vector2d(t[0], t[1]) - s.ring.ring_centre;
+    EXPECT_LE(offset.cwiseAbs().maxCoeff(), 1.3) << k;
+    EXPECT_GE(t[2], 1.5) << k;
+    EXPECT_LE(t[2], 2.0) << k;
+    widest = std::max(widest, offset.cwiseAbs().maxCoeff());
+  }
+  EXPECT_GT(widest, 0.9);  // beyond the default 0.6 m: the option is used
+  EXPECT_TRUE(views[24]["on_floor"].as<bool>());
+  s.calibration.max_height = 1.0;
+  const std::string error = ErrorOf([&] { SimulateSession(s, OutputPath("cube_volume_bad"), Quiet()); });
+  EXPECT_NE(error.find("calibration.max_height"), std::string::npos) << error;
+}
+
 TEST(Simulate, TimeOffsetsAndDroppedFramesAreSimulated) {
   ScenarioOptions s = TinyScenario(4);
   s.timing.time_offsets["cam2"] = 0.5 / 60;  // half a frame late
