@@ -21,6 +21,11 @@ const char* UndistortStatusToString(UndistortStatus status) {
 
 UndistortResult Undistort(const Distortion& d, const Eigen::Vector2d& distorted_normalized,
                           const UndistortOptions& options) {
+  return Undistort(d, distorted_normalized, distorted_normalized, options);
+}
+
+UndistortResult Undistort(const Distortion& d, const Eigen::Vector2d& distorted_normalized,
+                          const Eigen::Vector2d& start, const UndistortOptions& options) {
   LEGTRACK_CHECK(options.max_iterations >= 1 && options.tolerance > 0.0)
       << "UndistortOptions: max_iterations " << options.max_iterations << ", tolerance " << options.tolerance;
   UndistortResult result;
@@ -38,7 +43,8 @@ UndistortResult Undistort(const Distortion& d, const Eigen::Vector2d& distorted_
   // step is far below any useful progress.
   constexpr int kMaxHalvings = 40;
 
-  Eigen::Vector2d x = target;  // the usual start: distortion is a perturbation of the identity
+  // The usual start is x_d itself: distortion is a perturbation of the identity.
+  Eigen::Vector2d x = start.allFinite() ? start : target;
   Eigen::Matrix2d J;
   Eigen::Vector2d F = Distort(d, x, &J) - target;
   double f = F.norm();

@@ -124,6 +124,11 @@ struct UndistortResult {
 // distortion returns the input, converged, in 0 iterations.
 UndistortResult Undistort(const Distortion& d, const Eigen::Vector2d& distorted_normalized,
                           const UndistortOptions& options = {});
+// The same iteration started at `start` instead of x_d (same stopping rule and status): for callers
+// that know a point close to the solution, e.g. a neighbouring pixel's undistortion moved by the
+// local Jacobian (render/textured_scene.cc's ray table), where it saves most of the iterations.
+UndistortResult Undistort(const Distortion& d, const Eigen::Vector2d& distorted_normalized,
+                          const Eigen::Vector2d& start, const UndistortOptions& options = {});
 
 // An oriented line in 3-D in Pluecker coordinates: unit direction d and moment m = c x d for any point
 // c on the line (the moment does not depend on which point). Both are in the same frame (the frame the

@@ -696,18 +696,32 @@ CameraRayTable::CameraRayTable(const Camera& camera, int samples_per_axis, int n
   offsets_.resize(2 * samples * pixels);
   std::vector<int64_t> row_invalid(h, 0);
   std::vector<double> row_radius(h, 0.0);
+  // Each undistortion starts from a nearby solution moved by the local Jacobian (the pixel centre from
+  // its left neighbour's, the sub-samples from their centre's): the same Newton iteration and
+  // stopping rule as a start at the distorted point, in fewer iterations (1-2 instead of 3-6). Where
+  // such a start fails, the usual start is tried too, so no ray is lost to it.
+  auto undistort = [&camera](const Eigen::Vector2d& pixel, const Eigen::Vector2d& start) {
+    const Eigen::Vector2d distorted = camera.PixelToDistortedNormalized(pixel);
+    if (start.allFinite()) {
+      const UndistortResult warm = Undistort(camera.distortion, distorted, start);
+      if (warm.IsUsable()) return warm;
+    }
+    return Undistort(camera.distortion, distorted);
+  };
   ParallelRows(h, num_threads, [&](int, int y) {
+    Eigen::Vector2d next_centre_start(kNaN, kNaN);  // from the left neighbour; none at the row start
     for (int x = 0; x < w; ++x) {
       const size_t pixel = static_cast<size_t>(y) * w + x;
       double* centre = centres_.data() + 2 * pixel;
       float* jac = jacobians_.data() + 4 * pixel;
       float* off = offsets_.data() + 2 * samples * pixel;
-      const UndistortResult c = camera.PixelToNormalized(Eigen::Vector2d(x, y));
+      const UndistortResult c = undistort(Eigen::Vector2d(x, y), next_centre_start);
       if (!c.IsUsable()) {
         centre[0] = centre[1] = kNaN;
         std::fill(jac, jac + 4, 0.0f);
         std::fill(off, off + 2 * samples, std::numeric_limits<float>::quiet_NaN());
         row_invalid[y] += samples;
+        next_centre_start = Eigen::Vector2d(kNaN, kNaN);
         continue;
       }
       centre[0] = c.normalized.x();
@@ -721,11 +735,12 @@ CameraRayTable::CameraRayTable(const Camera& camera, int samples_per_axis, int n
       jac[1] = static_cast<float>(J(0, 1));
       jac[2] = static_cast<float>(J(1, 0));
       jac[3] = static_cast<float>(J(1, 1));
+      next_centre_start = c.normalized + J.col(0);
       for (int j = 0; j < n_; ++j) {
         for (int i = 0; i < n_; ++i) {
           const int s = j * n_ + i;
           const Eigen::Vector2d p(x - 0.5 + (i + 0.5) / n_, y - 0.5 + (j + 0.5) / n_);
-          const UndistortResult u = camera.PixelToNormalized(p);
+          const UndistortResult u = undistort(p, c.normalized + J * (p - Eigen::Vector2d(x, y)));
           if (!u.IsUsable()) {
             off[2 * s] = off[2 * s + 1] = std::numeric_limits<float>::quiet_NaN();
             ++row_invalid[y];
