@@ -4,6 +4,12 @@ find_program(LEGTRACK_CCACHE ccache)
 if(LEGTRACK_CCACHE AND NOT CMAKE_CXX_COMPILER_LAUNCHER)
   set(CMAKE_CXX_COMPILER_LAUNCHER "${LEGTRACK_CCACHE}")
 endif()
+# ccache caches translation units that use a precompiled header (LEGTRACK_PCH) only with this
+# sloppiness (its manual, "Precompiled headers"); without it they are compiled every time.
+if(CMAKE_CXX_COMPILER_LAUNCHER MATCHES "ccache$")
+  set(CMAKE_CXX_COMPILER_LAUNCHER
+      "${CMAKE_COMMAND};-E;env;CCACHE_SLOPPINESS=pch_defines,time_macros,include_file_mtime,include_file_ctime;${CMAKE_CXX_COMPILER_LAUNCHER}")
+endif()
 
 # lld links 4-5x faster than bfd here.
 find_program(LEGTRACK_LLD ld.lld)

@@ -26,3 +26,5 @@ if(CMAKE_SYSTEM_PROCESSOR MATCHES "x86_64|AMD64")
   set_source_files_properties(kernel_sum_avx2.cc PROPERTIES COMPILE_OPTIONS "-mavx2;-mfma;-fno-math-errno")
   set_source_files_properties(kernel_sum.cc PROPERTIES COMPILE_DEFINITIONS LEGTRACK_HAVE_AVX2_KERNEL=1)
 endif()
+# Their own code-generation flags would invalidate the shared precompiled header (cmake/LegtrackHelpers.cmake).
+set_source_files_properties(vector_exp.cc kernel_sum.cc kernel_sum_avx2.cc PROPERTIES SKIP_PRECOMPILE_HEADERS ON)
