@@ -1,6 +1,7 @@
 #include "calib/rig_compare.h"
 
 #include <Eigen/SVD>
+#include <opencv2/imgproc.hpp>
 
 #include <algorithm>
 #include <cmath>
@@ -40,22 +41,18 @@ double Cross(const Eigen::Vector2d& o, const Eigen::Vector2d& a, const Eigen::Ve
   return (a - o).x() * (b - o).y() - (a - o).y() * (b - o).x();
 }
 
-// Convex hull, counter-clockwise (Andrew's monotone chain); fewer than 3 points when degenerate.
-std::vector<Eigen::Vector2d> ConvexHull(std::vector<Eigen::Vector2d> points) {
-  std::sort(points.begin(), points.end(),
-            [](const Eigen::Vector2d& a, const Eigen::Vector2d& b) { return a.x() < b.x() || (a.x() == b.x() && a.y() < b.y()); });
+// Convex hull, counter-clockwise for x right and y up (the sign InsideHull's Cross expects), as the
+// original double points: OpenCV picks them (its hull works in float; the area and the inside test
+// below stay in double). Fewer than 3 points when degenerate.
+std::vector<Eigen::Vector2d> ConvexHull(const std::vector<Eigen::Vector2d>& points) {
   if (points.size() < 3) return points;
-  std::vector<Eigen::Vector2d> hull(2 * points.size());
-  size_t k = 0;
-  for (size_t i = 0; i < points.size(); ++i) {
-    while (k >= 2 && Cross(hull[k - 2], hull[k - 1], points[i]) <= 0) --k;
-    hull[k++] = points[i];
-  }
-  for (size_t i = points.size() - 1, lower = k + 1; i > 0; --i) {
-    while (k >= lower && Cross(hull[k - 2], hull[k - 1], points[i - 1]) <= 0) --k;
-    hull[k++] = points[i - 1];
-  }
-  hull.resize(k - 1);
+  std::vector<cv::Point2f> in;
+  in.reserve(points.size());
+  for (const Eigen::Vector2d& p : points) in.emplace_back(static_cast<float>(p.x()), static_cast<float>(p.y()));
+  std::vector<int> indices;
+  cv::convexHull(in, indices, /*clockwise=*/false, /*returnPoints=*/false);
+  std::vector<Eigen::Vector2d> hull;
+  for (int i : indices) hull.push_back(points[i]);
   return hull;
 }
 

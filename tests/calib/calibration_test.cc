@@ -67,29 +67,16 @@ CalibrationState TruthState(const Scene& s) {
   return state;
 }
 
-// Errors of a calibrated rig against the truth after the rigid alignment of calib/rig_compare.h
-// (Kabsch on the camera centres). Maxima over the cameras.
-struct RigErrors {
-  double focal_rel = 0;     // |f - f_true| / f_true, fx and fy
-  double principal_px = 0;  // |c - c_true|
-  double centre_mm = 0;
-  double rotation_deg = 0;
-  std::string ToString() const {
-    char b[200];
-    std::snprintf(b, sizeof(b), "focal %.4f%%, principal point %.3f px, centre %.3f mm, rotation %.4f deg",
-                  100 * focal_rel, principal_px, centre_mm, rotation_deg);
-    return b;
-  }
-};
-
-RigErrors Compare(const std::vector<Camera>& est, const std::vector<Camera>& truth) {
+// A calibrated rig against the truth after the rigid alignment of calib/rig_compare.h (Kabsch on the
+// camera centres); its max_* fields are maxima over the cameras.
+RigComparison Compare(const std::vector<Camera>& est, const std::vector<Camera>& truth) {
   Rig a, b;
   a.cameras = est;
   b.cameras = truth;
   const RigComparison c = CompareRigs(b, a);
   EXPECT_EQ(c.cameras.size(), truth.size());
   EXPECT_TRUE(c.only_in_reference.empty() && c.only_in_estimate.empty());
-  return {c.max_focal_rel, c.max_principal_px, c.max_centre_mm, c.max_rotation_deg};
+  return c;
 }
 
 TEST(Calibration, SyntheticCubeMatchesTheNoiseLimitedOptimumAndBeatsOpenCv) {
@@ -104,11 +91,11 @@ TEST(Calibration, SyntheticCubeMatchesTheNoiseLimitedOptimumAndBeatsOpenCv) {
   ASSERT_TRUE(ours.summary.IsSolutionUsable()) << ours.summary.BriefReport();
   ASSERT_TRUE(optimum.summary.IsSolutionUsable()) << optimum.summary.BriefReport();
 
-  const RigErrors e_ours = Compare(ours.rig.cameras, s.truth.cameras);
-  const RigErrors e_opt = Compare(optimum.rig.cameras, s.truth.cameras);
-  const RigErrors e_cv = Compare(ours.initial.cameras, s.truth.cameras);
-  std::printf("ours:    %s\noptimum: %s\nopencv:  %s\n%s\n", e_ours.ToString().c_str(), e_opt.ToString().c_str(),
-              e_cv.ToString().c_str(), ours.summary.BriefReport().c_str());
+  const RigComparison e_ours = Compare(ours.rig.cameras, s.truth.cameras);
+  const RigComparison e_opt = Compare(optimum.rig.cameras, s.truth.cameras);
+  const RigComparison e_cv = Compare(ours.initial.cameras, s.truth.cameras);
+  std::printf("ours:    %s\noptimum: %s\nopencv:  %s\n%s\n", e_ours.BriefReport().c_str(), e_opt.BriefReport().c_str(),
+              e_cv.BriefReport().c_str(), ours.summary.BriefReport().c_str());
   for (const auto& w : ours.warnings) std::printf("warning: %s\n", w.c_str());
   for (const auto& u : ours.uncertainty) {
     std::printf("%s sd: f %.3f %.3f px, c %.3f %.3f px, centre %.2f %.2f %.2f mm, rot %.4f %.4f %.4f deg\n",
@@ -120,18 +107,18 @@ TEST(Calibration, SyntheticCubeMatchesTheNoiseLimitedOptimumAndBeatsOpenCv) {
               ours.wand.max_abs_error_mm);
 
   // Within 1.5x of the noise-limited optimum (small absolute floors: both land in the same minimum).
-  EXPECT_LE(e_ours.focal_rel, 1.5 * e_opt.focal_rel + 2e-5);
-  EXPECT_LE(e_ours.principal_px, 1.5 * e_opt.principal_px + 0.02);
-  EXPECT_LE(e_ours.centre_mm, 1.5 * e_opt.centre_mm + 0.1);
-  EXPECT_LE(e_ours.rotation_deg, 1.5 * e_opt.rotation_deg + 0.001);
+  EXPECT_LE(e_ours.max_focal_rel, 1.5 * e_opt.max_focal_rel + 2e-5);
+  EXPECT_LE(e_ours.max_principal_px, 1.5 * e_opt.max_principal_px + 0.02);
+  EXPECT_LE(e_ours.max_centre_mm, 1.5 * e_opt.max_centre_mm + 0.1);
+  EXPECT_LE(e_ours.max_rotation_deg, 1.5 * e_opt.max_rotation_deg + 0.001);
   // The expectations: focal near 0.03 %, centres within a few mm.
-  EXPECT_LT(e_ours.focal_rel, 1e-3);
-  EXPECT_LT(e_ours.centre_mm, 5.0);
+  EXPECT_LT(e_ours.max_focal_rel, 1e-3);
+  EXPECT_LT(e_ours.max_centre_mm, 5.0);
   EXPECT_LE(ours.summary.rms_px, 0.3);
   EXPECT_NEAR(ours.summary.rms_px, 0.1 * std::sqrt(2.0), 0.03);  // 2-D noise of 0.1 px per coordinate
   // A clear margin over OpenCV's per-camera calibration.
-  EXPECT_LT(e_ours.focal_rel, 0.5 * e_cv.focal_rel);
-  EXPECT_LT(e_ours.centre_mm, 0.5 * e_cv.centre_mm);
+  EXPECT_LT(e_ours.max_focal_rel, 0.5 * e_cv.max_focal_rel);
+  EXPECT_LT(e_ours.max_centre_mm, 0.5 * e_cv.max_centre_mm);
   // The report's figures.
   ASSERT_EQ(ours.uncertainty.size(), 4u);
   for (const auto& u : ours.uncertainty) {

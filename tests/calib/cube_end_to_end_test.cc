@@ -38,9 +38,7 @@ Rig WithCameras(const std::vector<Camera>& cameras) {
 }
 
 void Print(const char* label, const RigComparison& c) {
-  std::printf("%-8s focal %.4f%%, principal point %.3f px, centre %.3f mm, rotation %.4f deg, distortion %.3f px\n",
-              label, 100 * c.max_focal_rel, c.max_principal_px, c.max_centre_mm, c.max_rotation_deg,
-              c.max_distortion_px);
+  std::printf("%-8s %s\n", label, c.BriefReport().c_str());
 }
 
 TEST(CubeEndToEnd, RenderedViewsCalibrateToTheNoiseLimitedOptimumAndBeatOpenCv) {
