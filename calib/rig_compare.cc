@@ -1,6 +1,5 @@
 #include "calib/rig_compare.h"
 
-#include <Eigen/SVD>
 #include <opencv2/imgproc.hpp>
 
 #include <algorithm>
@@ -167,26 +166,31 @@ RigComparison CompareRigs(const Rig& reference, const Rig& estimate, const RigCo
   Rigid3d ref_from_est;
   out.alignment = "none";
   if (options.align) {
-    Eigen::Matrix3Xd a(3, n), b(3, n);
+    std::vector<Eigen::Vector3d> centres_est(n), centres_ref(n);
     for (int c = 0; c < n; ++c) {
-      a.col(c) = est[c]->CentreInWorld();
-      b.col(c) = ref[c]->CentreInWorld();
+      centres_est[c] = est[c]->CentreInWorld();
+      centres_ref[c] = ref[c]->CentreInWorld();
     }
-    const Eigen::Vector3d ma = a.rowwise().mean(), mb = b.rowwise().mean();
-    const Eigen::Matrix3d h = (b.colwise() - mb) * (a.colwise() - ma).transpose();
-    Eigen::JacobiSVD<Eigen::Matrix3d> svd(h);
-    const Eigen::Vector3d sv = svd.singularValues();
-    if (n >= 3 && sv(1) > 1e-6 * std::max(sv(0), 1e-300)) {
-      ref_from_est.rotation = NearestRotation(h);
+    RigidFitSummary fit;
+    if (FitRigidTransform(centres_est, centres_ref, &ref_from_est.rotation, &ref_from_est.translation, &fit) &&
+        fit.IsSolutionUsable()) {
       out.alignment = "kabsch on " + std::to_string(n) + " camera centres";
     } else {
-      // R_ref = R_est R^T per camera: R = R_ref^T R_est, averaged.
+      // One or two cameras or collinear centres: R_ref = R_est R^T per camera, so R = R_ref^T R_est,
+      // averaged; the translation maps the centres' mean.
       Eigen::Matrix3d sum = Eigen::Matrix3d::Zero();
-      for (int c = 0; c < n; ++c) sum += ref[c]->cam_from_world.rotation.transpose() * est[c]->cam_from_world.rotation;
+      Eigen::Vector3d mean_est = Eigen::Vector3d::Zero(), mean_ref = Eigen::Vector3d::Zero();
+      for (int c = 0; c < n; ++c) {
+        sum += ref[c]->cam_from_world.rotation.transpose() * est[c]->cam_from_world.rotation;
+        mean_est += centres_est[c];
+        mean_ref += centres_ref[c];
+      }
+      mean_est /= n;
+      mean_ref /= n;
       ref_from_est.rotation = NearestRotation(sum);
+      ref_from_est.translation = mean_ref - ref_from_est.rotation * mean_est;
       out.alignment = "mean rotation of " + std::to_string(n) + " camera" + (n > 1 ? "s" : "");
     }
-    ref_from_est.translation = mb - ref_from_est.rotation * ma;
     out.aligned = true;
   }
   out.reference_from_estimate = ref_from_est;

@@ -88,12 +88,14 @@ ClusterMotion FitClusterMotion(const MarkerRecording& recording, const std::vect
   const std::vector<Eigen::Vector3d> ref_b = Positions(recording, out.reference_frame_b, markers_b);
   for (int f = 0; f < recording.NumFrames(); ++f) {
     ClusterPose p{f, {}, {}, {}, {}};
-    if (!FitRigidTransform(ref_a, Positions(recording, f, markers_a), &p.Ra, &p.ta)) continue;
-    if (!FitRigidTransform(ref_b, Positions(recording, f, markers_b), &p.Rb, &p.tb)) continue;
+    // Frames whose valid markers of a cluster are fewer than 3 or on a line do not fix its rotation.
+    RigidFitSummary fit;
+    if (!FitRigidTransform(ref_a, Positions(recording, f, markers_a), &p.Ra, &p.ta, &fit) || !fit.IsSolutionUsable()) continue;
+    if (!FitRigidTransform(ref_b, Positions(recording, f, markers_b), &p.Rb, &p.tb, &fit) || !fit.IsSolutionUsable()) continue;
     out.poses.push_back(p);
   }
   if (static_cast<int>(out.poses.size()) < options.min_frames) {
-    ThrowInputError(source, "only " + std::to_string(out.poses.size()) + " frames show 3 markers of both segments; the " + what +
+    ThrowInputError(source, "only " + std::to_string(out.poses.size()) + " frames show 3 markers (not on one line) of both segments; the " + what +
                                 " needs " + std::to_string(options.min_frames));
   }
   return out;

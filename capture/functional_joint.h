@@ -5,7 +5,7 @@
 //
 // Each segment's marker cluster gives per frame a rigid transform from the cluster's reference shape
 // (its positions in the first frame where every cluster marker is valid) to the frame: a least-squares
-// (Kabsch) fit of the valid markers, at least 3. A ball joint's centre is one point fixed in both
+// (Kabsch) fit of the valid markers, at least 3 and not on one line (RigidFitSummary). A ball joint's centre is one point fixed in both
 // clusters: c_a in cluster A's reference, c_b in cluster B's, with
 //   R_a(f) c_a + t_a(f) = R_b(f) c_b + t_b(f)   for every frame f.
 // SCoRE solves these 3F linear equations in the 6 unknowns (c_a, c_b) by least squares (SVD). The
@@ -35,7 +35,8 @@
 namespace legtrack {
 
 struct FunctionalJointOptions {
-  // Frames used: those in which both clusters have >= 3 valid markers. At least this many (>= 3).
+  // Frames used: those in which both clusters have >= 3 valid markers not on one line. At least this
+  // many (>= 3).
   // Default 30.
   int min_frames = 30;
   // Smallest accepted ratio of the smallest to the largest singular value of the SCoRE system (> 0).

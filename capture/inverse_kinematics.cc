@@ -322,7 +322,9 @@ bool InitialPoseFromPelvis(const LegModel& model, const std::vector<IkMarker>& m
   }
   Eigen::Matrix3d R;
   Eigen::Vector3d t;
-  if (!FitRigidTransform(a, b, &R, &t)) return false;
+  // Collinear markers leave the pelvis' rotation about their line to the SVD's choice: no start.
+  RigidFitSummary fit;
+  if (!FitRigidTransform(a, b, &R, &t, &fit) || !fit.IsSolutionUsable()) return false;
   pose->world_from_pelvis.rotation = R;
   pose->world_from_pelvis.translation = t;
   pose->angles = model.ClampToLimits(JointAngles::Zero());
@@ -379,7 +381,7 @@ IkTrialResult SolveTrial(const LegModel& model, const MarkerSet& set, const Mark
       if (!InitialPoseFromPelvis(model, markers, measured, &warm)) {
         IkFrameResult& r = result.frames[f];
         r.flagged = true;
-        r.flag_reason = "too few pelvis markers to start";
+        r.flag_reason = "too few pelvis markers to start (needs 3 not on one line)";
         r.marker_errors.assign(markers.size(), std::numeric_limits<double>::quiet_NaN());
         r.rms_error = r.max_error = std::numeric_limits<double>::quiet_NaN();
         r.rejected_markers = rejected_in_frame[f];

@@ -161,7 +161,8 @@ std::vector<IkMarker> IkMarkersForRecording(const LegModel& model, const MarkerS
 
 // A starting pose for a frame: the pelvis by a least-squares rigid fit (Kabsch) of the model's pelvis
 // markers at the zero pose to the measured ones (needs >= 3 valid pelvis markers), legs at 0.
-// False when too few pelvis markers are valid.
+// False when fewer than 3 pelvis markers are valid or they lie on a line (RigidFitSummary rank < 2:
+// the rotation about the line would be arbitrary).
 bool InitialPoseFromPelvis(const LegModel& model, const std::vector<IkMarker>& markers,
                            std::span<const Eigen::Vector3d> measured, LegPose* pose);
 

@@ -1,6 +1,7 @@
 #include "core/rigid.h"
 
 #include <cmath>
+#include <cstdio>
 
 #include <Eigen/SVD>
 
@@ -127,8 +128,19 @@ Eigen::Matrix3d NearestRotation(const Eigen::Matrix3d& m) {
   return svd.matrixU() * d * svd.matrixV().transpose();
 }
 
+double RigidFitSummary::Conditioning() const {
+  return singular_values(0) > 0 ? singular_values(1) / singular_values(0) : 0.0;
+}
+
+std::string RigidFitSummary::BriefReport() const {
+  char b[160];
+  std::snprintf(b, sizeof(b), "%d point pairs, rank %d (singular values %.3g, %.3g, %.3g)", num_pairs, rank,
+                singular_values(0), singular_values(1), singular_values(2));
+  return b;
+}
+
 bool FitRigidTransform(const std::vector<Eigen::Vector3d>& reference, const std::vector<Eigen::Vector3d>& measured,
-                       Eigen::Matrix3d* rotation, Eigen::Vector3d* translation) {
+                       Eigen::Matrix3d* rotation, Eigen::Vector3d* translation, RigidFitSummary* summary) {
   Eigen::Vector3d ca = Eigen::Vector3d::Zero(), cb = Eigen::Vector3d::Zero();
   int n = 0;
   for (size_t i = 0; i < reference.size() && i < measured.size(); ++i) {
@@ -137,7 +149,8 @@ bool FitRigidTransform(const std::vector<Eigen::Vector3d>& reference, const std:
     cb += measured[i];
     ++n;
   }
-  if (n < 3) return false;
+  if (summary != nullptr) *summary = RigidFitSummary{};
+  if (n == 0) return false;
   ca /= n;
   cb /= n;
   Eigen::Matrix3d H = Eigen::Matrix3d::Zero();
@@ -146,6 +159,15 @@ bool FitRigidTransform(const std::vector<Eigen::Vector3d>& reference, const std:
     H += (reference[i] - ca) * (measured[i] - cb).transpose();
   }
   Eigen::JacobiSVD<Eigen::Matrix3d> svd(H, Eigen::ComputeFullU | Eigen::ComputeFullV);
+  if (summary != nullptr) {
+    summary->num_pairs = n;
+    summary->singular_values = svd.singularValues();
+    const double largest = summary->singular_values(0);
+    for (int k = 0; k < 3; ++k) {
+      if (largest > 0 && summary->singular_values(k) > RigidFitSummary::kRankTolerance * largest) ++summary->rank;
+    }
+  }
+  if (n < 3) return false;
   Eigen::Matrix3d D = Eigen::Matrix3d::Identity();
   D(2, 2) = (svd.matrixV() * svd.matrixU().transpose()).determinant() < 0 ? -1.0 : 1.0;
   *rotation = svd.matrixV() * D * svd.matrixU().transpose();

@@ -12,6 +12,7 @@
 
 #include <Eigen/Core>
 #include <Eigen/Geometry>
+#include <string>
 #include <vector>
 
 namespace legtrack {
@@ -83,9 +84,40 @@ Eigen::Matrix<double, 3, 6> PointJacobianLeftTwist(const Eigen::Vector3d& point)
 // The rotation nearest (Frobenius norm) to `m`, with determinant +1 (SVD).
 Eigen::Matrix3d NearestRotation(const Eigen::Matrix3d& m);
 
+// How well the point pairs of a FitRigidTransform determine the transform (STYLE.md: a Summary for
+// a numerical outcome; the fit itself never throws).
+struct RigidFitSummary {
+  // A singular value of the cross-covariance counts towards `rank` when it exceeds this fraction of
+  // the largest (the rounding level of the centred coordinates' squares, not a measurement tolerance).
+  static constexpr double kRankTolerance = 1e-6;
+
+  // Pairs finite in both lists: the fit uses these (at least 3 for a transform).
+  int num_pairs = 0;
+  // Singular values of the cross-covariance H = sum_i (reference_i - mean)(measured_i - mean)^T,
+  // descending, in the points' unit squared (zero with fewer than 1 pair).
+  Eigen::Vector3d singular_values = Eigen::Vector3d::Zero();
+  // Singular values above kRankTolerance times the largest: 0 when the points of either list coincide,
+  // 1 when they lie on a line, 2 on a plane, 3 otherwise (the smaller of the two lists' ranks).
+  int rank = 0;
+
+  // The rotation is unique: at least 3 pairs and rank >= 2. With rank 1 any rotation about the
+  // points' line fits as well (the returned one is an arbitrary choice of the SVD), with rank 0 any
+  // rotation does.
+  bool IsSolutionUsable() const { return num_pairs >= 3 && rank >= 2; }
+  // Second over largest singular value, in [0, 1] (0 without pairs): near 0 the points are nearly
+  // collinear and the rotation about their line is poorly determined by noise.
+  double Conditioning() const;
+  // "N point pairs, rank R (singular values a, b, c)".
+  std::string BriefReport() const;
+};
+
 // The rigid transform (R, t) mapping the reference positions `reference` onto `measured` (Kabsch,
-// least squares, proper rotation) over the entries valid in both (finite); false when fewer than 3.
+// least squares, proper rotation: measured_i ~ R reference_i + t) over the entries valid in both
+// (finite); false when fewer than 3, leaving `rotation` and `translation` untouched. `summary`
+// (optional) receives the pair count and the degeneracy (rank) whether or not the fit succeeds:
+// true with !summary->IsSolutionUsable() means collinear or coincident points, whose rotation is
+// not determined.
 bool FitRigidTransform(const std::vector<Eigen::Vector3d>& reference, const std::vector<Eigen::Vector3d>& measured,
-                       Eigen::Matrix3d* rotation, Eigen::Vector3d* translation);
+                       Eigen::Matrix3d* rotation, Eigen::Vector3d* translation, RigidFitSummary* summary = nullptr);
 
 }  // namespace legtrack

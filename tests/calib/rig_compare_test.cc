@@ -65,6 +65,23 @@ TEST(CompareRigs, AnotherWorldFrameIsAlignedAway) {
   EXPECT_NEAR(c.max_rotation_deg, kOtherWorld.RotationVector().norm() * 180 / M_PI, 1e-9);
 }
 
+TEST(CompareRigs, CollinearCameraCentresAreAlignedByTheMeanRotation) {
+  // Three cameras of a ring moved onto one line: the centres leave the rotation about the line open
+  // (FitRigidTransform reports rank 1), so the cameras' rotations decide it.
+  Rig truth = Ring(3);
+  for (int c = 0; c < 3; ++c) {
+    Camera& cam = truth.cameras[c];
+    const Eigen::Vector3d centre(-1.0 + c, 2.0 + 0.5 * c, 1.5);
+    cam.cam_from_world.translation = -(cam.cam_from_world.rotation * centre);
+  }
+  const RigComparison c = CompareRigs(truth, InOtherWorld(truth, kOtherWorld));
+  EXPECT_EQ(c.alignment, "mean rotation of 3 cameras");
+  EXPECT_LT(c.max_centre_mm, 1e-6);
+  EXPECT_LT(c.max_rotation_deg, 1e-6);
+  EXPECT_LT((c.reference_from_estimate.rotation - kOtherWorld.Inverse().rotation).norm(), 1e-9);
+  EXPECT_LT((c.reference_from_estimate.translation - kOtherWorld.Inverse().translation).norm(), 1e-9);
+}
+
 TEST(CompareRigs, ReportsTheIntrinsicErrorsAndOneCamerasRotationAsMade) {
   const Rig truth = Ring();
   Rig est = InOtherWorld(truth, kOtherWorld);

@@ -6,6 +6,7 @@
 #include <cstdio>
 #include <fstream>
 #include <iterator>
+#include <limits>
 #include <map>
 
 #include "capture/convert.h"
@@ -215,6 +216,37 @@ TEST(InverseKinematics, FramesWithTooFewMarkersOnASegmentAreFlagged) {
   EXPECT_FALSE(result.frames[26].flagged);
   EXPECT_NEAR(result.frames[26].pose.angles[kKneeAngleR], motion.poses[26].angles[kKneeAngleR], 0.1 * kDeg);
   EXPECT_EQ(result.summary.num_flagged, 6);
+}
+
+TEST(InverseKinematics, InitialPelvisPoseNeedsThreePelvisMarkersNotOnALine) {
+  const LegModel model = GenerateLegModel({});
+  const Motion motion = NoiseFreeMotion(MotionKind::kWalking, model);
+  const MarkerRecording rec = SimulateMarkers(model, motion);
+  const std::vector<IkMarker> markers = IkMarkersForRecording(model, BuiltinMarkerSet("plug_in_gait"), rec);
+  std::vector<Eigen::Vector3d> measured;
+  std::vector<int> pelvis;  // indices into `markers`
+  for (size_t i = 0; i < markers.size(); ++i) {
+    measured.push_back(rec.Position(30, markers[i].recording_marker));
+    if (model.marker_segment(markers[i].model_marker) == 0) pelvis.push_back(static_cast<int>(i));
+  }
+  ASSERT_GE(pelvis.size(), 3u);
+  LegPose pose;
+  ASSERT_TRUE(InitialPoseFromPelvis(model, markers, measured, &pose));
+  EXPECT_LT((pose.world_from_pelvis.rotation - motion.poses[30].world_from_pelvis.rotation).norm(), 1e-9);
+  EXPECT_LT((pose.world_from_pelvis.translation - motion.poses[30].world_from_pelvis.translation).norm(), 1e-9);
+  // Three pelvis markers left, the third moved onto the line through the other two (in the model as
+  // well): the rotation about that line is open, so there is no start.
+  for (size_t k = 3; k < pelvis.size(); ++k) measured[pelvis[k]] = Eigen::Vector3d::Constant(std::numeric_limits<double>::quiet_NaN());
+  LegModelDefinition def = model.definition();
+  std::vector<Eigen::Vector3d> offsets;
+  for (int k = 0; k < 3; ++k) offsets.push_back(model.marker(markers[pelvis[k]].model_marker).offset);
+  EXPECT_TRUE(InitialPoseFromPelvis(model, markers, measured, &pose));
+  measured[pelvis[2]] = 0.5 * (measured[pelvis[0]] + measured[pelvis[1]]);
+  for (MarkerDefinition& m : def.markers) {
+    if (m.name == markers[pelvis[2]].name) m.offset = 0.5 * (offsets[0] + offsets[1]);
+  }
+  const LegModel collinear = LegModel::FromDefinition(def);
+  EXPECT_FALSE(InitialPoseFromPelvis(collinear, markers, measured, &pose));
 }
 
 // ---- Real recordings (skip without the shared data) ----------------------------------------------

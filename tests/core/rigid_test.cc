@@ -1,6 +1,8 @@
 #include "core/rigid.h"
 
+#include <limits>
 #include <random>
+#include <vector>
 
 #include <gtest/gtest.h>
 
@@ -113,6 +115,122 @@ TEST(Rigid, PointJacobianLeftTwistMatchesFiniteDifferences) {
     const Eigen::Vector3d fd = (ExpSE3(d) * p - ExpSE3(-d) * p) / 2e-6;
     EXPECT_LT((fd - J.col(k)).norm(), 1e-8);
   }
+}
+
+// Points `reference` moved by `measured_from_reference`.
+std::vector<Eigen::Vector3d> Moved(const Rigid3d& measured_from_reference, const std::vector<Eigen::Vector3d>& reference) {
+  std::vector<Eigen::Vector3d> out;
+  for (const Eigen::Vector3d& p : reference) out.push_back(measured_from_reference * p);
+  return out;
+}
+
+const Rigid3d kMotion = Rigid3d::FromRotationVector(Eigen::Vector3d(0.4, -1.1, 2.0), Eigen::Vector3d(0.3, -2.0, 1.2));
+
+TEST(FitRigidTransform, RecoversTheMotionOfGeneralAndOfPlanarPoints) {
+  std::mt19937 rng(8);
+  std::vector<Eigen::Vector3d> general, planar;
+  for (int i = 0; i < 6; ++i) {
+    general.push_back(RandomVector(rng, 0.5));
+    planar.push_back(Eigen::Vector3d(general.back().x(), general.back().y(), 0.2));
+  }
+  for (const auto* points : {&general, &planar}) {
+    const int expected_rank = points == &general ? 3 : 2;
+    Eigen::Matrix3d R;
+    Eigen::Vector3d t;
+    RigidFitSummary fit;
+    ASSERT_TRUE(FitRigidTransform(*points, Moved(kMotion, *points), &R, &t, &fit));
+    EXPECT_EQ(fit.num_pairs, 6);
+    EXPECT_EQ(fit.rank, expected_rank) << fit.BriefReport();
+    EXPECT_TRUE(fit.IsSolutionUsable());
+    EXPECT_GT(fit.Conditioning(), 0.01);
+    EXPECT_GE(fit.singular_values(0), fit.singular_values(1));
+    EXPECT_GE(fit.singular_values(1), fit.singular_values(2));
+    EXPECT_LT((R - kMotion.rotation).norm(), 1e-12) << "rank " << expected_rank;
+    EXPECT_LT((t - kMotion.translation).norm(), 1e-12) << "rank " << expected_rank;
+    // Without a summary the same fit.
+    Eigen::Matrix3d R2;
+    Eigen::Vector3d t2;
+    ASSERT_TRUE(FitRigidTransform(*points, Moved(kMotion, *points), &R2, &t2));
+    EXPECT_EQ(R2, R);
+    EXPECT_EQ(t2, t);
+  }
+}
+
+TEST(FitRigidTransform, MirroredPointsGiveAProperRotation) {
+  // A reflection fits planar points exactly; Kabsch's sign correction still returns det +1, and for
+  // points on a plane the proper rotation fits them exactly too.
+  const std::vector<Eigen::Vector3d> reference = {{0, 0, 0}, {1, 0, 0}, {0, 2, 0}, {1, 1, 0}};
+  std::vector<Eigen::Vector3d> mirrored;
+  for (const Eigen::Vector3d& p : reference) mirrored.push_back(Eigen::Vector3d(p.x(), p.y(), -p.z()));
+  Eigen::Matrix3d R;
+  Eigen::Vector3d t;
+  ASSERT_TRUE(FitRigidTransform(reference, mirrored, &R, &t));
+  EXPECT_NEAR(R.determinant(), 1.0, 1e-12);
+  for (size_t i = 0; i < reference.size(); ++i) EXPECT_LT((R * reference[i] + t - mirrored[i]).norm(), 1e-12);
+}
+
+TEST(FitRigidTransform, ReportsCollinearAndCoincidentPointsAsDegenerate) {
+  const std::vector<Eigen::Vector3d> line = {{0, 0, 0}, {0.1, 0.2, 0.3}, {0.25, 0.5, 0.75}, {-0.1, -0.2, -0.3}};
+  Eigen::Matrix3d R;
+  Eigen::Vector3d t;
+  RigidFitSummary fit;
+  ASSERT_TRUE(FitRigidTransform(line, Moved(kMotion, line), &R, &t, &fit));
+  EXPECT_EQ(fit.num_pairs, 4);
+  EXPECT_EQ(fit.rank, 1) << fit.BriefReport();
+  EXPECT_FALSE(fit.IsSolutionUsable());
+  EXPECT_LT(fit.Conditioning(), 1e-6);
+  // The points are still mapped onto each other (any rotation about the line would do).
+  for (size_t i = 0; i < line.size(); ++i) EXPECT_LT((R * line[i] + t - kMotion * line[i]).norm(), 1e-12);
+  EXPECT_NEAR(R.determinant(), 1.0, 1e-12);
+
+  const std::vector<Eigen::Vector3d> point(3, Eigen::Vector3d(0.1, 0.2, 0.3));
+  ASSERT_TRUE(FitRigidTransform(point, Moved(kMotion, point), &R, &t, &fit));
+  EXPECT_EQ(fit.rank, 0);
+  EXPECT_EQ(fit.singular_values, Eigen::Vector3d::Zero());
+  EXPECT_EQ(fit.Conditioning(), 0.0);
+  EXPECT_FALSE(fit.IsSolutionUsable());
+  EXPECT_LT((R * point[0] + t - kMotion * point[0]).norm(), 1e-12);
+
+  // General reference points onto collinear measured ones: the smaller rank counts.
+  std::mt19937 rng(9);
+  std::vector<Eigen::Vector3d> general;
+  for (int i = 0; i < 4; ++i) general.push_back(RandomVector(rng, 0.5));
+  ASSERT_TRUE(FitRigidTransform(general, line, &R, &t, &fit));
+  EXPECT_EQ(fit.rank, 1);
+  EXPECT_FALSE(fit.IsSolutionUsable());
+}
+
+TEST(FitRigidTransform, UsesOnlyPairsFiniteInBothListsAndNeedsThree) {
+  std::mt19937 rng(10);
+  std::vector<Eigen::Vector3d> reference;
+  for (int i = 0; i < 5; ++i) reference.push_back(RandomVector(rng, 0.5));
+  std::vector<Eigen::Vector3d> measured = Moved(kMotion, reference);
+  const Eigen::Vector3d nan = Eigen::Vector3d::Constant(std::numeric_limits<double>::quiet_NaN());
+  reference[1] = nan;
+  measured[3].x() = std::numeric_limits<double>::infinity();
+  Eigen::Matrix3d R;
+  Eigen::Vector3d t;
+  RigidFitSummary fit;
+  ASSERT_TRUE(FitRigidTransform(reference, measured, &R, &t, &fit));
+  EXPECT_EQ(fit.num_pairs, 3);
+  EXPECT_EQ(fit.rank, 2);  // three points span a plane
+  EXPECT_TRUE(fit.IsSolutionUsable());
+  EXPECT_LT((R - kMotion.rotation).norm(), 1e-12);
+  EXPECT_NE(fit.BriefReport().find("3 point pairs, rank 2"), std::string::npos) << fit.BriefReport();
+
+  // Two pairs: false, the outputs untouched, the summary still filled.
+  measured[0] = nan;
+  R = Eigen::Matrix3d::Constant(7.0);
+  t = Eigen::Vector3d::Constant(7.0);
+  EXPECT_FALSE(FitRigidTransform(reference, measured, &R, &t, &fit));
+  EXPECT_EQ(R, Eigen::Matrix3d::Constant(7.0));
+  EXPECT_EQ(t, Eigen::Vector3d::Constant(7.0));
+  EXPECT_EQ(fit.num_pairs, 2);
+  EXPECT_EQ(fit.rank, 1);
+  EXPECT_FALSE(fit.IsSolutionUsable());
+  EXPECT_FALSE(FitRigidTransform({}, {}, &R, &t, &fit));
+  EXPECT_EQ(fit.num_pairs, 0);
+  EXPECT_EQ(fit.rank, 0);
 }
 
 }  // namespace
