@@ -3,6 +3,7 @@
 #include <cmath>
 #include <sstream>
 
+#include "calib/point_target.h"
 #include "core/atomic_file.h"
 #include "core/csv.h"
 #include "core/error.h"
@@ -164,14 +165,10 @@ Detections ReadDetections(const std::filesystem::path& folder_or_file) {
   Detections detections;
   detections.point_target = root.GetOr<std::string>("target", "");
   if (!detections.point_target.empty()) {
-    if (detections.point_target != "chessboard" && detections.point_target != "charuco") {
-      root.Fail("target", "unknown point target '" + detections.point_target + "'", "Use chessboard or charuco");
-    }
+    StringToPointBoardKind(detections.point_target, root.Where("target"));  // validates the name
   } else {
     const std::string family = root.Get<std::string>("family");
-    if (!StringToTagFamily(family, &detections.family)) {
-      root.Fail("family", "unknown tag family '" + family + "'", "Known families: " + KnownTagFamilies());
-    }
+    detections.family = StringToTagFamily(family, root.Where("family"));
   }
   detections.detector_key = root.GetOr<std::string>("detector", "");
   if (root.GetOr<std::string>("pixel_convention", "opencv") != "opencv") {

@@ -8,6 +8,7 @@
 
 #include "calib/apriltag_family_internal.h"
 #include "core/csv.h"
+#include "core/enum_names.h"
 #include "core/error.h"
 
 namespace legtrack::calib {
@@ -300,15 +301,21 @@ double EdgeProfileValue(double x, double sigma, double w1, double w2, double* sl
 }
 }  // namespace internal
 
+namespace {
+
+constexpr EnumName<CornerRefinement> kCornerRefinementNames[] = {
+    {CornerRefinement::kNone, "none"},
+    {CornerRefinement::kEdgeLines, "edgelines"},
+};
+
+}  // namespace
+
 std::string CornerRefinementToString(CornerRefinement refinement) {
-  return refinement == CornerRefinement::kNone ? "none" : "edgelines";
+  return EnumToName(kCornerRefinementNames, refinement);
 }
 
-bool StringToCornerRefinement(const std::string& name, CornerRefinement* refinement) {
-  if (name == "none") *refinement = CornerRefinement::kNone;
-  else if (name == "edgelines") *refinement = CornerRefinement::kEdgeLines;
-  else return false;
-  return true;
+CornerRefinement StringToCornerRefinement(const std::string& name, const std::string& where) {
+  return EnumFromName(kCornerRefinementNames, name, where, "corner refinement");
 }
 
 void ValidateDetectorOptions(const DetectorOptions& o) {

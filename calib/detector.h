@@ -33,7 +33,8 @@ enum class CornerRefinement {
   kEdgeLines,
 };
 std::string CornerRefinementToString(CornerRefinement refinement);  // "none", "edgelines"
-bool StringToCornerRefinement(const std::string& name, CornerRefinement* refinement);
+// InputError naming `where`, the name and the accepted names for an unknown name.
+CornerRefinement StringToCornerRefinement(const std::string& name, const std::string& where = "refinement");
 
 struct DetectorOptions {
   // Quad search on an image subsampled by this factor (library quad_decimate), >= 1. 2 is about 3x

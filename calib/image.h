@@ -36,7 +36,8 @@ enum class JpegDecoder {
   kOpenCv,
 };
 std::string JpegDecoderToString(JpegDecoder decoder);    // "apriltag", "opencv"
-bool StringToJpegDecoder(const std::string& name, JpegDecoder* decoder);
+// InputError naming `where`, the name and the accepted names for an unknown name.
+JpegDecoder StringToJpegDecoder(const std::string& name, const std::string& where = "jpeg_decoder");
 
 // Reads .png/.jpg/.jpeg (and anything else OpenCV reads) as grey. InputError naming the path when the
 // file is missing or cannot be decoded.

@@ -10,6 +10,7 @@
 
 #include "calib/image.h"
 #include "core/atomic_file.h"
+#include "core/enum_names.h"
 #include "core/error.h"
 
 extern "C" {
@@ -19,6 +20,11 @@ extern "C" {
 
 namespace legtrack::calib {
 namespace {
+
+constexpr EnumName<JpegDecoder> kJpegDecoderNames[] = {
+    {JpegDecoder::kAprilTag, "apriltag"},
+    {JpegDecoder::kOpenCv, "opencv"},
+};
 
 bool IsJpeg(const std::filesystem::path& path) {
   std::string ext = path.extension().string();
@@ -66,15 +72,10 @@ void AppendBigEndian(std::vector<uint8_t>& out, uint32_t v) {
 
 }  // namespace
 
-std::string JpegDecoderToString(JpegDecoder decoder) {
-  return decoder == JpegDecoder::kAprilTag ? "apriltag" : "opencv";
-}
+std::string JpegDecoderToString(JpegDecoder decoder) { return EnumToName(kJpegDecoderNames, decoder); }
 
-bool StringToJpegDecoder(const std::string& name, JpegDecoder* decoder) {
-  if (name == "apriltag") *decoder = JpegDecoder::kAprilTag;
-  else if (name == "opencv") *decoder = JpegDecoder::kOpenCv;
-  else return false;
-  return true;
+JpegDecoder StringToJpegDecoder(const std::string& name, const std::string& where) {
+  return EnumFromName(kJpegDecoderNames, name, where, "JPEG decoder");
 }
 
 GrayImage ReadGrayImage(const std::filesystem::path& path, JpegDecoder jpeg_decoder) {

@@ -29,14 +29,6 @@ namespace {
 using namespace legtrack;         // NOLINT: a main file, names from two project namespaces
 using namespace legtrack::calib;  // NOLINT
 
-calib::TagFamily ParseFamily(const std::string& name) {
-  TagFamily family;
-  if (!StringToTagFamily(name, &family)) {
-    ThrowInputError("--family", "unknown tag family '" + name + "'", "Known families: " + KnownTagFamilies());
-  }
-  return family;
-}
-
 int Run(int argc, char** argv) {
   CLI::App app{"legtrack-calibrate: multi-camera calibration from an AprilTag target (default command), "
                "calibration targets and tag detection"};
@@ -195,17 +187,17 @@ int Run(int argc, char** argv) {
   if (make->parsed()) {
     Target target;
     if (cube_cmd->parsed()) {
-      cube.family = ParseFamily(cube_family);
+      cube.family = StringToTagFamily(cube_family, "--family");
       target = MakeCubeTarget(cube, dpi);
     } else if (board_cmd->parsed()) {
-      board.family = ParseFamily(board_family);
+      board.family = StringToTagFamily(board_family, "--family");
       target = MakeBoardTarget(board, dpi);
     } else if (chess_cmd->parsed()) {
       target = MakeChessboardTarget(chess, dpi);
     } else if (charuco_cmd->parsed()) {
       target = MakeCharucoTarget(charuco, dpi);
     } else {
-      grid.family = ParseFamily(grid_family);
+      grid.family = StringToTagFamily(grid_family, "--family");
       target = MakeAprilGridTarget(grid, dpi);
     }
     const Target written = WriteTargetAndImages(out_yaml, target);
@@ -255,9 +247,7 @@ int Run(int argc, char** argv) {
                       "legtrack-calibrate --target T.yaml --images DIR --out rig.yaml (or a subcommand: "
                       "make-target, detect, compare; see --help)");
     }
-    if (!StringToCornerRefinement(calib_refinement, &calib_detection.detector.refinement)) {
-      ThrowInputError("--refinement", "unknown refinement '" + calib_refinement + "'", "Use none or edgelines");
-    }
+    calib_detection.detector.refinement = StringToCornerRefinement(calib_refinement, "--refinement");
     calib.compute_covariance = !no_covariance;
     calib.intrinsics.estimate_tangential = !fix_tangential;
     calib.intrinsics.estimate_principal_point = !fix_principal_point;
@@ -277,15 +267,9 @@ int Run(int argc, char** argv) {
     return result.summary.IsSolutionUsable() ? 0 : kExitFailure;
   }
   if (detect->parsed()) {
-    if (!StringToJpegDecoder(jpeg_decoder, &run.jpeg_decoder)) {
-      ThrowInputError("--jpeg-decoder", "unknown decoder '" + jpeg_decoder + "'", "Use apriltag or opencv");
-    }
-    if (!StringToCornerRefinement(refinement, &run.detector.refinement)) {
-      ThrowInputError("--refinement", "unknown refinement '" + refinement + "'", "Use none or edgelines");
-    }
-    if (!StringToChessboardMethod(chessboard_method, &run.points.chessboard_method)) {
-      ThrowInputError("--chessboard-method", "unknown method '" + chessboard_method + "'", "Use classic or sb");
-    }
+    run.jpeg_decoder = StringToJpegDecoder(jpeg_decoder, "--jpeg-decoder");
+    run.detector.refinement = StringToCornerRefinement(refinement, "--refinement");
+    run.points.chessboard_method = StringToChessboardMethod(chessboard_method, "--chessboard-method");
     run.points.limit_subpix_window = !fixed_subpix_window;
     run.use_cache = !no_cache;
     const Target target = ReadTarget(target_path);

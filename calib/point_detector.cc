@@ -7,23 +7,24 @@
 #include <sstream>
 
 #include "core/csv.h"
+#include "core/enum_names.h"
 #include "core/error.h"
 
 namespace legtrack::calib {
 
-std::string ChessboardMethodToString(ChessboardMethod method) {
-  return method == ChessboardMethod::kClassic ? "classic" : "sb";
-}
+namespace {
 
-bool StringToChessboardMethod(const std::string& name, ChessboardMethod* method) {
-  if (name == "classic") {
-    *method = ChessboardMethod::kClassic;
-  } else if (name == "sb") {
-    *method = ChessboardMethod::kSectorBased;
-  } else {
-    return false;
-  }
-  return true;
+constexpr EnumName<ChessboardMethod> kChessboardMethodNames[] = {
+    {ChessboardMethod::kClassic, "classic"},
+    {ChessboardMethod::kSectorBased, "sb"},
+};
+
+}  // namespace
+
+std::string ChessboardMethodToString(ChessboardMethod method) { return EnumToName(kChessboardMethodNames, method); }
+
+ChessboardMethod StringToChessboardMethod(const std::string& name, const std::string& where) {
+  return EnumFromName(kChessboardMethodNames, name, where, "chessboard method");
 }
 
 void ValidatePointDetectorOptions(const PointDetectorOptions& o) {

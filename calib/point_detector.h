@@ -37,7 +37,8 @@ enum class ChessboardMethod {
   kSectorBased,
 };
 std::string ChessboardMethodToString(ChessboardMethod method);  // "classic", "sb"
-bool StringToChessboardMethod(const std::string& name, ChessboardMethod* method);
+// InputError naming `where`, the name and the accepted names for an unknown name.
+ChessboardMethod StringToChessboardMethod(const std::string& name, const std::string& where = "chessboard_method");
 
 struct PointDetectorOptions {
   ChessboardMethod chessboard_method = ChessboardMethod::kClassic;

@@ -11,6 +11,7 @@
 
 #include "calib/target.h"
 #include "core/csv.h"
+#include "core/enum_names.h"
 #include "core/error.h"
 #include "core/yaml_io.h"
 
@@ -18,6 +19,11 @@ namespace legtrack::calib {
 namespace {
 
 constexpr char kFaceName[] = "front";
+
+constexpr EnumName<PointBoardKind> kPointBoardKindNames[] = {
+    {PointBoardKind::kChessboard, "chessboard"},
+    {PointBoardKind::kCharuco, "charuco"},
+};
 
 Target MakeBoardTarget(const PointBoard& board, double margin, double dpi) {
   ValidatePointBoard(board, "make-target " + PointBoardKindToString(board.kind));
@@ -41,8 +47,10 @@ Target MakeBoardTarget(const PointBoard& board, double margin, double dpi) {
 
 }  // namespace
 
-std::string PointBoardKindToString(PointBoardKind kind) {
-  return kind == PointBoardKind::kChessboard ? "chessboard" : "charuco";
+std::string PointBoardKindToString(PointBoardKind kind) { return EnumToName(kPointBoardKindNames, kind); }
+
+PointBoardKind StringToPointBoardKind(const std::string& name, const std::string& where) {
+  return EnumFromName(kPointBoardKindNames, name, where, "point target");
 }
 
 void ValidatePointBoard(const PointBoard& b, const std::string& where) {

@@ -53,6 +53,8 @@ struct TargetFace;
 
 enum class PointBoardKind { kChessboard, kCharuco };
 std::string PointBoardKindToString(PointBoardKind kind);  // "chessboard", "charuco"
+// InputError naming `where`, the name and the accepted names for an unknown name.
+PointBoardKind StringToPointBoardKind(const std::string& name, const std::string& where = "");
 
 struct PointBoard {
   PointBoardKind kind = PointBoardKind::kChessboard;

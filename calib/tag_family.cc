@@ -3,6 +3,7 @@
 #include <cstring>
 
 #include "calib/apriltag_family_internal.h"
+#include "core/enum_names.h"
 #include "core/error.h"
 #include "core/text.h"
 
@@ -15,35 +16,26 @@ extern "C" {
 namespace legtrack::calib {
 namespace {
 
-constexpr TagFamily kAllFamilies[] = {TagFamily::kTag36h11, TagFamily::kTag25h9,
-                                      TagFamily::kTagStandard41h12, TagFamily::kTag36h11Border2};
+constexpr EnumName<TagFamily> kTagFamilyNames[] = {
+    {TagFamily::kTag36h11, "tag36h11"},
+    {TagFamily::kTag25h9, "tag25h9"},
+    {TagFamily::kTagStandard41h12, "tagStandard41h12"},
+    {TagFamily::kTag36h11Border2, "tag36h11_border2"},
+};
 
 }  // namespace
 
 std::string TagFamilyToString(TagFamily family) {
-  switch (family) {
-    case TagFamily::kTag36h11: return "tag36h11";
-    case TagFamily::kTag25h9: return "tag25h9";
-    case TagFamily::kTagStandard41h12: return "tagStandard41h12";
-    case TagFamily::kTag36h11Border2: return "tag36h11_border2";
-  }
-  LEGTRACK_CHECK(false) << "unhandled TagFamily " << static_cast<int>(family);
-  return {};
+  const char* name = EnumToName(kTagFamilyNames, family);
+  LEGTRACK_CHECK(FindEnumByName(kTagFamilyNames, name)) << "unhandled TagFamily " << static_cast<int>(family);
+  return name;
 }
 
-bool StringToTagFamily(const std::string& name, TagFamily* family) {
-  for (TagFamily f : kAllFamilies) {
-    if (TagFamilyToString(f) == name) {
-      *family = f;
-      return true;
-    }
-  }
-  return false;
+TagFamily StringToTagFamily(const std::string& name, const std::string& where) {
+  return EnumFromName(kTagFamilyNames, name, where, "tag family");
 }
 
-std::string KnownTagFamilies() {
-  return Join(kAllFamilies, ", ", [](TagFamily f) { return std::string(TagFamilyToString(f)); });
-}
+std::string KnownTagFamilies() { return EnumNameList(kTagFamilyNames); }
 
 namespace internal {
 

@@ -35,8 +35,8 @@ enum class TagFamily {
 
 // "tag36h11", "tag25h9", "tagStandard41h12", "tag36h11_border2".
 std::string TagFamilyToString(TagFamily family);
-// Inverse of TagFamilyToString; false for an unknown name.
-bool StringToTagFamily(const std::string& name, TagFamily* family);
+// Inverse of TagFamilyToString; InputError naming `where`, the name and the known families otherwise.
+TagFamily StringToTagFamily(const std::string& name, const std::string& where = "family");
 // All names, comma separated (for error messages and --help).
 std::string KnownTagFamilies();
 

@@ -201,15 +201,12 @@ Target ReadTarget(const std::filesystem::path& path) {
               "Use cube, board, aprilgrid, custom, chessboard or charuco");
   }
   if (target.kind == "chessboard" || target.kind == "charuco") {
-    target.board = internal::ParsePointBoard(
-        root.Map("board"), target.kind == "chessboard" ? PointBoardKind::kChessboard : PointBoardKind::kCharuco);
+    target.board = internal::ParsePointBoard(root.Map("board"), StringToPointBoardKind(target.kind, root.Where("kind")));
     FillBoardPoints(*target.board, "front", &target);
     if (root.Has("points")) internal::CheckListedPoints(root, target);
   } else {
     const std::string family = root.Get<std::string>("family");
-    if (!StringToTagFamily(family, &target.family)) {
-      root.Fail("family", "unknown tag family '" + family + "'", "Known families: " + KnownTagFamilies());
-    }
+    target.family = StringToTagFamily(family, root.Where("family"));
     target.tags = ReadTags(root, target.family);
   }
   target.faces = ReadFaces(root);

@@ -12,11 +12,18 @@
 
 #include "core/atomic_file.h"
 #include "core/csv.h"
+#include "core/enum_names.h"
 #include "core/error.h"
 #include "core/log.h"
 
 namespace legtrack {
 namespace {
+
+constexpr EnumName<C3dProcessor> kC3dProcessorNames[] = {
+    {C3dProcessor::kIntel, "intel"},
+    {C3dProcessor::kDec, "dec"},
+    {C3dProcessor::kMips, "mips"},
+};
 
 constexpr size_t kBlockBytes = 512;
 constexpr uint8_t kHeaderKey = 0x50;
@@ -306,20 +313,10 @@ struct TypeList {
 
 }  // namespace
 
-std::string C3dProcessorToString(C3dProcessor processor) {
-  switch (processor) {
-    case C3dProcessor::kIntel: return "intel";
-    case C3dProcessor::kDec: return "dec";
-    case C3dProcessor::kMips: return "mips";
-  }
-  return "intel";
-}
+std::string C3dProcessorToString(C3dProcessor processor) { return EnumToName(kC3dProcessorNames, processor); }
 
-C3dProcessor StringToC3dProcessor(const std::string& text) {
-  for (C3dProcessor p : {C3dProcessor::kIntel, C3dProcessor::kDec, C3dProcessor::kMips}) {
-    if (C3dProcessorToString(p) == text) return p;
-  }
-  ThrowInputError("C3D processor", "'" + text + "' is not a C3D processor type", "Use intel, dec or mips");
+C3dProcessor StringToC3dProcessor(const std::string& text, const std::string& where) {
+  return EnumFromName(kC3dProcessorNames, text, where, "C3D processor type");
 }
 
 MarkerRecording ReadC3d(const std::filesystem::path& path, const C3dReadOptions& options) {
@@ -484,8 +481,8 @@ MarkerRecording ParseC3d(std::string_view bytes, const std::filesystem::path& so
   LengthUnit units = LengthUnit::kMillimetre;
   if (units_text.empty()) {
     LogWarning(name + ": POINT:UNITS is empty or absent; reading the points as mm");
-  } else if (!StringToLengthUnit(units_text, &units)) {
-    ThrowInputError(name, "unknown POINT:UNITS '" + units_text + "'", "C3D point units must be mm, cm or m");
+  } else {
+    units = StringToLengthUnit(units_text, name + " (POINT:UNITS)");
   }
   UpAxis up = options.up_axis;
   if (up == UpAxis::kAuto) {

@@ -47,8 +47,8 @@ namespace legtrack {
 enum class C3dProcessor { kIntel = 84, kDec = 85, kMips = 86 };
 // "intel", "dec", "mips".
 std::string C3dProcessorToString(C3dProcessor processor);
-// Inverse of C3dProcessorToString; InputError otherwise.
-C3dProcessor StringToC3dProcessor(const std::string& text);
+// Inverse of C3dProcessorToString; InputError naming `where` and the accepted names otherwise.
+C3dProcessor StringToC3dProcessor(const std::string& text, const std::string& where = "");
 
 struct C3dReadOptions {
   // The lab's vertical axis. kAuto: POINT:Y_SCREEN, the axis the file says points up on screen ("+Y" or

@@ -4,8 +4,10 @@
 #include <cctype>
 #include <cmath>
 #include <limits>
+#include <optional>
 
 #include "core/error.h"
+#include "core/enum_names.h"
 #include "core/text.h"
 
 namespace legtrack {
@@ -13,23 +15,39 @@ namespace {
 
 const Eigen::Vector3d kMissing = Eigen::Vector3d::Constant(std::numeric_limits<double>::quiet_NaN());
 
-}  // namespace
+constexpr EnumName<UpAxis> kUpAxisNames[] = {{UpAxis::kAuto, "auto"}, {UpAxis::kY, "y"}, {UpAxis::kZ, "z"}};
+// The first name of each unit is the one written; the spelled-out ones are accepted when reading.
+constexpr EnumName<LengthUnit> kLengthUnitNames[] = {
+    {LengthUnit::kMillimetre, "mm", "millimetres"},
+    {LengthUnit::kCentimetre, "cm", "centimetres"},
+    {LengthUnit::kMetre, "m", "metres"},
+    {LengthUnit::kMillimetre, "millimeter"}, {LengthUnit::kMillimetre, "millimeters"},
+    {LengthUnit::kMillimetre, "millimetre"}, {LengthUnit::kMillimetre, "millimetres"},
+    {LengthUnit::kCentimetre, "centimeter"}, {LengthUnit::kCentimetre, "centimeters"},
+    {LengthUnit::kCentimetre, "centimetre"}, {LengthUnit::kCentimetre, "centimetres"},
+    {LengthUnit::kMetre, "meter"},           {LengthUnit::kMetre, "meters"},
+    {LengthUnit::kMetre, "metre"},           {LengthUnit::kMetre, "metres"},
+};
+constexpr EnumName<PointKind> kPointKindNames[] = {
+    {PointKind::kMarker, "marker"}, {PointKind::kAngle, "angle"},   {PointKind::kForce, "force"},
+    {PointKind::kMoment, "moment"}, {PointKind::kPower, "power"},   {PointKind::kScalar, "scalar"},
+    {PointKind::kReaction, "reaction"}, {PointKind::kModeled, "modeled"},
+};
 
-std::string UpAxisToString(UpAxis axis) {
-  switch (axis) {
-    case UpAxis::kAuto: return "auto";
-    case UpAxis::kY: return "y";
-    case UpAxis::kZ: return "z";
-  }
-  return "auto";
+// The tables' names are lower case; the files' values are read in any case, surrounding spaces ignored.
+template <typename Enum, size_t N>
+Enum FromNameInAnyCase(const EnumName<Enum> (&table)[N], const std::string& text, const std::string& where,
+                       const std::string& what) {
+  if (const std::optional<Enum> value = FindEnumByName(table, Lower(Trim(text)))) return *value;
+  return EnumFromName(table, text, where, what);
 }
 
-UpAxis StringToUpAxis(const std::string& text) {
-  const std::string t = Lower(Trim(text));
-  if (t == "auto") return UpAxis::kAuto;
-  if (t == "y") return UpAxis::kY;
-  if (t == "z") return UpAxis::kZ;
-  ThrowInputError("up_axis", "'" + text + "' is not an up axis", "Use auto, y or z");
+}  // namespace
+
+std::string UpAxisToString(UpAxis axis) { return EnumToName(kUpAxisNames, axis); }
+
+UpAxis StringToUpAxis(const std::string& text, const std::string& where) {
+  return FromNameInAnyCase(kUpAxisNames, text, where, "up axis");
 }
 
 Eigen::Matrix3d WorldFromFileAxes(UpAxis up_axis) {
@@ -43,30 +61,10 @@ Eigen::Matrix3d WorldFromFileAxes(UpAxis up_axis) {
   return world_from_file;
 }
 
-std::string LengthUnitToString(LengthUnit unit) {
-  switch (unit) {
-    case LengthUnit::kMillimetre: return "mm";
-    case LengthUnit::kCentimetre: return "cm";
-    case LengthUnit::kMetre: return "m";
-  }
-  return "m";
-}
+std::string LengthUnitToString(LengthUnit unit) { return EnumToName(kLengthUnitNames, unit); }
 
-bool StringToLengthUnit(const std::string& text, LengthUnit* unit) {
-  const std::string t = Lower(Trim(text));
-  if (t == "mm" || t == "millimeter" || t == "millimeters" || t == "millimetre" || t == "millimetres") {
-    *unit = LengthUnit::kMillimetre;
-    return true;
-  }
-  if (t == "cm" || t == "centimeter" || t == "centimeters" || t == "centimetre" || t == "centimetres") {
-    *unit = LengthUnit::kCentimetre;
-    return true;
-  }
-  if (t == "m" || t == "meter" || t == "meters" || t == "metre" || t == "metres") {
-    *unit = LengthUnit::kMetre;
-    return true;
-  }
-  return false;
+LengthUnit StringToLengthUnit(const std::string& text, const std::string& where) {
+  return FromNameInAnyCase(kLengthUnitNames, text, where, "units");
 }
 
 double MetresPerUnit(LengthUnit unit) {
@@ -78,28 +76,10 @@ double MetresPerUnit(LengthUnit unit) {
   return 1.0;
 }
 
-std::string PointKindToString(PointKind kind) {
-  switch (kind) {
-    case PointKind::kMarker: return "marker";
-    case PointKind::kAngle: return "angle";
-    case PointKind::kForce: return "force";
-    case PointKind::kMoment: return "moment";
-    case PointKind::kPower: return "power";
-    case PointKind::kScalar: return "scalar";
-    case PointKind::kReaction: return "reaction";
-    case PointKind::kModeled: return "modeled";
-  }
-  return "marker";
-}
+std::string PointKindToString(PointKind kind) { return EnumToName(kPointKindNames, kind); }
 
-PointKind StringToPointKind(const std::string& text) {
-  const std::string t = Lower(Trim(text));
-  for (PointKind kind : {PointKind::kMarker, PointKind::kAngle, PointKind::kForce, PointKind::kMoment,
-                         PointKind::kPower, PointKind::kScalar, PointKind::kReaction, PointKind::kModeled}) {
-    if (PointKindToString(kind) == t) return kind;
-  }
-  ThrowInputError("point kind", "'" + text + "' is not a point kind",
-                  "Use marker, angle, force, moment, power, scalar, reaction or modeled");
+PointKind StringToPointKind(const std::string& text, const std::string& where) {
+  return FromNameInAnyCase(kPointKindNames, text, where, "point kind");
 }
 
 std::string RecordingFormatToString(RecordingFormat format) {

@@ -32,8 +32,9 @@ namespace legtrack {
 enum class UpAxis { kAuto, kY, kZ };
 // "auto", "y", "z".
 std::string UpAxisToString(UpAxis axis);
-// Accepts "auto", "y", "z" (any case); anything else throws InputError naming the text.
-UpAxis StringToUpAxis(const std::string& text);
+// Accepts "auto", "y", "z" (any case, surrounding spaces ignored); anything else throws InputError
+// naming `where`, the text and the accepted names.
+UpAxis StringToUpAxis(const std::string& text, const std::string& where = "up_axis");
 
 // Rotation world_from_file for a file whose vertical axis is `up_axis` (kY or kZ; kAuto is a programming
 // error). Y up: world = (x, -z, y), a +90 degree rotation about x. Z up: identity.
@@ -44,8 +45,9 @@ enum class LengthUnit { kMillimetre, kCentimetre, kMetre };
 // "mm", "cm", "m".
 std::string LengthUnitToString(LengthUnit unit);
 // Accepts mm/millimeter(s)/millimetre(s), cm/centimeter(s)/centimetre(s), m/meter(s)/metre(s), any case,
-// surrounding spaces ignored. False for anything else (callers name the file and line in the error).
-bool StringToLengthUnit(const std::string& text, LengthUnit* unit);
+// surrounding spaces ignored. InputError for anything else, naming `where` (callers give the file and
+// line or parameter), the text and the accepted units.
+LengthUnit StringToLengthUnit(const std::string& text, const std::string& where = "units");
 // Metres per unit: 0.001, 0.01, 1.
 double MetresPerUnit(LengthUnit unit);
 
@@ -55,8 +57,8 @@ double MetresPerUnit(LengthUnit unit);
 enum class PointKind { kMarker, kAngle, kForce, kMoment, kPower, kScalar, kReaction, kModeled };
 // "marker", "angle", "force", "moment", "power", "scalar", "reaction", "modeled".
 std::string PointKindToString(PointKind kind);
-// The inverse of PointKindToString; throws InputError for anything else.
-PointKind StringToPointKind(const std::string& text);
+// The inverse of PointKindToString (any case); throws InputError naming `where` for anything else.
+PointKind StringToPointKind(const std::string& text, const std::string& where = "");
 
 // A C3D point that is not a marker, e.g. Plug-in Gait's RKneeAngles.
 // Values are exactly as stored in the file: no unit conversion and no axis change (an angle triple is not a

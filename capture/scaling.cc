@@ -7,26 +7,27 @@
 #include <sstream>
 
 #include "core/csv.h"
+#include "core/enum_names.h"
 #include "core/error.h"
 #include "core/rigid.h"
 #include "model/kinematics.h"
 
 namespace legtrack {
 
-std::string HipCentreMethodToString(HipCentreMethod method) {
-  switch (method) {
-    case HipCentreMethod::kHarrington2007: return "harrington2007";
-    case HipCentreMethod::kVirtualMarkers: return "virtual_markers";
-    case HipCentreMethod::kFunctional: return "functional";
-  }
-  return "?";
-}
+namespace {
 
-HipCentreMethod StringToHipCentreMethod(const std::string& text) {
-  if (text == "harrington2007") return HipCentreMethod::kHarrington2007;
-  if (text == "virtual_markers") return HipCentreMethod::kVirtualMarkers;
-  if (text == "functional") return HipCentreMethod::kFunctional;
-  ThrowInputError("hip centre method '" + text + "'", "unknown method", "Use harrington2007, virtual_markers or functional");
+constexpr EnumName<HipCentreMethod> kHipCentreMethodNames[] = {
+    {HipCentreMethod::kHarrington2007, "harrington2007"},
+    {HipCentreMethod::kVirtualMarkers, "virtual_markers"},
+    {HipCentreMethod::kFunctional, "functional"},
+};
+
+}  // namespace
+
+std::string HipCentreMethodToString(HipCentreMethod method) { return EnumToName(kHipCentreMethodNames, method); }
+
+HipCentreMethod StringToHipCentreMethod(const std::string& text, const std::string& where) {
+  return EnumFromName(kHipCentreMethodNames, text, where, "hip centre method");
 }
 
 void ScalingOptions::Validate() const {

@@ -67,8 +67,8 @@ namespace legtrack {
 enum class HipCentreMethod { kHarrington2007, kVirtualMarkers, kFunctional };
 // "harrington2007", "virtual_markers", "functional".
 std::string HipCentreMethodToString(HipCentreMethod method);
-// InputError listing the accepted names.
-HipCentreMethod StringToHipCentreMethod(const std::string& text);
+// InputError naming `where` (the option) and the text, listing the accepted names.
+HipCentreMethod StringToHipCentreMethod(const std::string& text, const std::string& where = "hip_centre");
 
 struct ScalingOptions {
   // How the hip joint centres are found (see the file comment). Default: the Harrington et al. 2007

@@ -9,9 +9,16 @@
 #include <system_error>
 
 #include "core/atomic_file.h"
+#include "core/enum_names.h"
 
 namespace legtrack {
 namespace {
+
+constexpr EnumName<ColorMode> kColorModeNames[] = {
+    {ColorMode::kAsStored, "as_stored"},
+    {ColorMode::kGray, "gray"},
+    {ColorMode::kBgr, "bgr"},
+};
 
 namespace fs = std::filesystem;
 
@@ -49,23 +56,10 @@ ImageU8 FromMat(const cv::Mat& input, ColorMode mode, const std::string& what) {
 
 }  // namespace
 
-const char* ColorModeToString(ColorMode mode) {
-  switch (mode) {
-    case ColorMode::kAsStored:
-      return "as_stored";
-    case ColorMode::kGray:
-      return "gray";
-    case ColorMode::kBgr:
-      return "bgr";
-  }
-  return "unknown";
-}
+const char* ColorModeToString(ColorMode mode) { return EnumToName(kColorModeNames, mode); }
 
 ColorMode StringToColorMode(const std::string& name, const std::string& where) {
-  for (ColorMode mode : {ColorMode::kAsStored, ColorMode::kGray, ColorMode::kBgr}) {
-    if (name == ColorModeToString(mode)) return mode;
-  }
-  ThrowInputError(where, "unknown colour mode '" + name + "'", "Use one of: as_stored, gray, bgr");
+  return EnumFromName(kColorModeNames, name, where, "colour mode");
 }
 
 ImageU8 LoadImage(const std::filesystem::path& path, ColorMode mode) {

@@ -143,11 +143,7 @@ MarkerRecording ReadTrc(const std::filesystem::path& path, const TrcReadOptions&
   const double header_frames = require_number("NumFrames");
   const double header_markers = require_number("NumMarkers");
   const std::string units_text = require("Units");
-  LengthUnit units;
-  if (!StringToLengthUnit(units_text, &units)) {
-    ThrowInputError(Where(path, 3), "unknown units '" + units_text + "'",
-                    "TRC Units must be mm, cm or m (or millimeters, centimeters, meters)");
-  }
+  const LengthUnit units = StringToLengthUnit(units_text, Where(path, 3) + " (Units)");
 
   // Line 4: marker names.
   if (!lines.Next(&line)) ThrowInputError(Where(path, 4), "the file ends before the marker names");

@@ -3,27 +3,23 @@
 #include <cmath>
 #include <set>
 
+#include "core/enum_names.h"
 namespace legtrack {
 
-const char* WorldFrameKindToString(WorldFrameKind kind) {
-  switch (kind) {
-    case WorldFrameKind::kFloor:
-      return "floor";
-    case WorldFrameKind::kTarget:
-      return "target";
-    case WorldFrameKind::kCamera:
-      return "camera";
-  }
-  return "unknown";
-}
+namespace {
+
+constexpr EnumName<WorldFrameKind> kWorldFrameKindNames[] = {
+    {WorldFrameKind::kFloor, "floor", "z up, floor at z = 0"},
+    {WorldFrameKind::kTarget, "target", "the calibration target's frame"},
+    {WorldFrameKind::kCamera, "camera", "the first camera's frame"},
+};
+
+}  // namespace
+
+const char* WorldFrameKindToString(WorldFrameKind kind) { return EnumToName(kWorldFrameKindNames, kind); }
 
 WorldFrameKind StringToWorldFrameKind(const std::string& name, const std::string& where) {
-  for (WorldFrameKind kind : {WorldFrameKind::kFloor, WorldFrameKind::kTarget, WorldFrameKind::kCamera}) {
-    if (name == WorldFrameKindToString(kind)) return kind;
-  }
-  ThrowInputError(where, "unknown world frame '" + name + "'",
-                  "Use one of: floor (z up, floor at z = 0), target (the calibration target's frame), "
-                  "camera (the first camera's frame)");
+  return EnumFromName(kWorldFrameKindNames, name, where, "world frame");
 }
 
 const Camera* Rig::Find(const std::string& name) const {

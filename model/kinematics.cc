@@ -1,23 +1,23 @@
 #include "model/kinematics.h"
 
 #include "core/error.h"
+#include "core/enum_names.h"
 
 namespace legtrack {
 
-std::string RootJacobianToString(RootJacobian value) {
-  switch (value) {
-    case RootJacobian::kWorldTwist:
-      return "world_twist";
-    case RootJacobian::kStoredParameters:
-      return "stored_parameters";
-  }
-  return "unknown";
-}
+namespace {
 
-RootJacobian StringToRootJacobian(const std::string& value) {
-  if (value == "world_twist") return RootJacobian::kWorldTwist;
-  if (value == "stored_parameters") return RootJacobian::kStoredParameters;
-  ThrowInputError("root jacobian '" + value + "'", "unknown value", "Use world_twist or stored_parameters");
+constexpr EnumName<RootJacobian> kRootJacobianNames[] = {
+    {RootJacobian::kWorldTwist, "world_twist"},
+    {RootJacobian::kStoredParameters, "stored_parameters"},
+};
+
+}  // namespace
+
+std::string RootJacobianToString(RootJacobian value) { return EnumToName(kRootJacobianNames, value); }
+
+RootJacobian StringToRootJacobian(const std::string& value, const std::string& where) {
+  return EnumFromName(kRootJacobianNames, value, where, "root jacobian");
 }
 
 // Read access to LegState's cache for the free functions of this file.

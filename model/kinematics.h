@@ -41,8 +41,8 @@ enum class RootJacobian {
   kStoredParameters,  // pelvis_tx..tz, pelvis_rx..rz
 };
 std::string RootJacobianToString(RootJacobian value);
-// InputError naming the accepted values for an unknown string.
-RootJacobian StringToRootJacobian(const std::string& value);
+// InputError naming `where`, the value and the accepted names for an unknown string.
+RootJacobian StringToRootJacobian(const std::string& value, const std::string& where = "");
 
 // d(point_in_world) / d(pose parameters): 3 x 18.
 using PointPoseJacobian = Eigen::Matrix<double, 3, kNumPoseParameters>;

@@ -101,7 +101,7 @@ int Run(int argc, char** argv) {
     const LegModel model = ReadLegModel(model_path);
     Motion motion;
     if (!motion_kind.empty()) {
-      motion_options.kind = StringToMotionKind(motion_kind);
+      motion_options.kind = StringToMotionKind(motion_kind, "--motion");
       motion = GenerateMotionForModel(model, motion_options);
       WriteMotionCsv(std::filesystem::path(pose_out) / "angles.csv", motion);
       WriteMotionMot(std::filesystem::path(pose_out) / "angles.mot", motion, MotionKindToString(motion_options.kind));

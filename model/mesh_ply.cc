@@ -14,10 +14,16 @@
 #include <mutex>
 
 #include "core/atomic_file.h"
+#include "core/enum_names.h"
 #include "core/error.h"
 
 namespace legtrack {
 namespace {
+
+constexpr EnumName<PlyEncoding> kPlyEncodingNames[] = {
+    {PlyEncoding::kBinary, "binary"},
+    {PlyEncoding::kAscii, "ascii"},
+};
 
 constexpr int kPaletteSize = 64;
 
@@ -90,14 +96,10 @@ bool ReadScalar(const pcl::PCLPointCloud2& cloud, const pcl::PCLPointField& fiel
 
 }  // namespace
 
-std::string PlyEncodingToString(PlyEncoding value) {
-  return value == PlyEncoding::kAscii ? "ascii" : "binary";
-}
+std::string PlyEncodingToString(PlyEncoding value) { return EnumToName(kPlyEncodingNames, value); }
 
-PlyEncoding StringToPlyEncoding(const std::string& value) {
-  if (value == "binary") return PlyEncoding::kBinary;
-  if (value == "ascii") return PlyEncoding::kAscii;
-  ThrowInputError("PLY encoding '" + value + "'", "unknown value", "Use binary or ascii");
+PlyEncoding StringToPlyEncoding(const std::string& value, const std::string& where) {
+  return EnumFromName(kPlyEncodingNames, value, where, "PLY encoding");
 }
 
 std::array<unsigned char, 3> SegmentColour(int segment) {

@@ -18,8 +18,8 @@ namespace legtrack {
 
 enum class PlyEncoding { kBinary, kAscii };
 std::string PlyEncodingToString(PlyEncoding value);
-// InputError naming the accepted values.
-PlyEncoding StringToPlyEncoding(const std::string& value);
+// InputError naming `where`, the value and the accepted names.
+PlyEncoding StringToPlyEncoding(const std::string& value, const std::string& where = "");
 
 struct PlyMesh {
   std::vector<Eigen::Vector3d> vertices;

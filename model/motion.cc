@@ -8,6 +8,7 @@
 #include <sstream>
 
 #include "core/csv.h"
+#include "core/enum_names.h"
 #include "core/error.h"
 #include "model/anthropometry.h"
 
@@ -413,36 +414,29 @@ Motion GenerateJumpingJack(const MotionOptions& options) {
 
 // ---- Enums ----------------------------------------------------------------------------------------
 
-std::string MotionKindToString(MotionKind kind) {
-  switch (kind) {
-    case MotionKind::kWalking:
-      return "walking";
-    case MotionKind::kJumpingJack:
-      return "jumping_jack";
-  }
-  return "unknown";
+namespace {
+
+constexpr EnumName<MotionKind> kMotionKindNames[] = {
+    {MotionKind::kWalking, "walking"},
+    {MotionKind::kJumpingJack, "jumping_jack"},
+};
+constexpr EnumName<JointLimitPolicy> kJointLimitPolicyNames[] = {
+    {JointLimitPolicy::kReject, "reject"},
+    {JointLimitPolicy::kClamp, "clamp"},
+};
+
+}  // namespace
+
+std::string MotionKindToString(MotionKind kind) { return EnumToName(kMotionKindNames, kind); }
+
+MotionKind StringToMotionKind(const std::string& text, const std::string& where) {
+  return EnumFromName(kMotionKindNames, text, where, "motion kind");
 }
 
-MotionKind StringToMotionKind(const std::string& text) {
-  if (text == "walking") return MotionKind::kWalking;
-  if (text == "jumping_jack") return MotionKind::kJumpingJack;
-  ThrowInputError("motion kind", "unknown motion kind '" + text + "'", "Use one of: walking, jumping_jack");
-}
+std::string JointLimitPolicyToString(JointLimitPolicy policy) { return EnumToName(kJointLimitPolicyNames, policy); }
 
-std::string JointLimitPolicyToString(JointLimitPolicy policy) {
-  switch (policy) {
-    case JointLimitPolicy::kReject:
-      return "reject";
-    case JointLimitPolicy::kClamp:
-      return "clamp";
-  }
-  return "unknown";
-}
-
-JointLimitPolicy StringToJointLimitPolicy(const std::string& text) {
-  if (text == "reject") return JointLimitPolicy::kReject;
-  if (text == "clamp") return JointLimitPolicy::kClamp;
-  ThrowInputError("joint limit policy", "unknown joint limit policy '" + text + "'", "Use one of: reject, clamp");
+JointLimitPolicy StringToJointLimitPolicy(const std::string& text, const std::string& where) {
+  return EnumFromName(kJointLimitPolicyNames, text, where, "joint limit policy");
 }
 
 // ---- Motion ---------------------------------------------------------------------------------------

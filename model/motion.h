@@ -80,14 +80,14 @@ namespace legtrack {
 enum class MotionKind { kWalking, kJumpingJack };
 // "walking", "jumping_jack".
 std::string MotionKindToString(MotionKind kind);
-// Inverse of MotionKindToString; throws InputError listing the accepted names.
-MotionKind StringToMotionKind(const std::string& text);
+// Inverse of MotionKindToString; throws InputError naming `where` and listing the accepted names.
+MotionKind StringToMotionKind(const std::string& text, const std::string& where = "");
 
 // What the generator does when a generated angle leaves its joint limit.
 enum class JointLimitPolicy { kReject, kClamp };
-// "reject", "clamp" (and the inverse, throwing InputError listing the accepted names).
+// "reject", "clamp" (and the inverse, throwing InputError naming `where` and listing the accepted names).
 std::string JointLimitPolicyToString(JointLimitPolicy policy);
-JointLimitPolicy StringToJointLimitPolicy(const std::string& text);
+JointLimitPolicy StringToJointLimitPolicy(const std::string& text, const std::string& where = "");
 
 // A sampled motion: one pose per frame. Frames are numbered first_frame, first_frame + 1, ...
 struct Motion {

@@ -10,6 +10,7 @@
 #include <sstream>
 
 #include "core/csv.h"
+#include "core/enum_names.h"
 #include "core/error.h"
 #include "prior/training_set.h"
 
@@ -76,26 +77,22 @@ double LogKernelSum(const Eigen::MatrixXd& s, const std::vector<int>& trial, int
 
 }  // namespace
 
-std::string SigmaRuleToString(SigmaRule rule) {
-  switch (rule) {
-    case SigmaRule::kMaxNearestNeighbor: return "max_nearest_neighbor";
-    case SigmaRule::kSilverman: return "silverman";
-    case SigmaRule::kScott: return "scott";
-    case SigmaRule::kLeaveOneTrialOut: return "leave_one_trial_out";
-    case SigmaRule::kFixed: return "fixed";
-  }
-  return "unknown";
-}
+namespace {
 
-bool StringToSigmaRule(const std::string& text, SigmaRule* rule) {
-  for (const SigmaRule r : {SigmaRule::kMaxNearestNeighbor, SigmaRule::kSilverman, SigmaRule::kScott,
-                            SigmaRule::kLeaveOneTrialOut, SigmaRule::kFixed}) {
-    if (SigmaRuleToString(r) == text) {
-      *rule = r;
-      return true;
-    }
-  }
-  return false;
+constexpr EnumName<SigmaRule> kSigmaRuleNames[] = {
+    {SigmaRule::kMaxNearestNeighbor, "max_nearest_neighbor"},
+    {SigmaRule::kSilverman, "silverman"},
+    {SigmaRule::kScott, "scott"},
+    {SigmaRule::kLeaveOneTrialOut, "leave_one_trial_out"},
+    {SigmaRule::kFixed, "fixed"},
+};
+
+}  // namespace
+
+std::string SigmaRuleToString(SigmaRule rule) { return EnumToName(kSigmaRuleNames, rule); }
+
+SigmaRule StringToSigmaRule(const std::string& text, const std::string& where) {
+  return EnumFromName(kSigmaRuleNames, text, where, "sigma rule");
 }
 
 NearestNeighborStatistics ComputeNearestNeighborStatistics(const Eigen::MatrixXd& samples) {

@@ -33,8 +33,8 @@ enum class SigmaRule {
   kFixed,                // given by the user
 };
 std::string SigmaRuleToString(SigmaRule rule);  // "max_nearest_neighbor", "silverman", ...
-// False when `text` names no rule.
-bool StringToSigmaRule(const std::string& text, SigmaRule* rule);
+// InputError naming `where`, the text and the accepted names when `text` names no rule.
+SigmaRule StringToSigmaRule(const std::string& text, const std::string& where = "sigma_rule");
 
 struct NearestNeighborStatistics {
   int num_samples = 0;

@@ -77,19 +77,14 @@ int Run(int argc, char** argv) {
   if (*build_cmd) {
     for (const auto& f : inputs) build.inputs.emplace_back(f);
     build.out = out;
-    if (!legtrack::StringToSigmaRule(rule, &build.sigma_rule)) {
-      ThrowInputError("--sigma-rule", "'" + rule + "' is not a rule",
-                      "Use max_nearest_neighbor, silverman, scott, leave_one_trial_out or fixed");
-    }
+    build.sigma_rule = legtrack::StringToSigmaRule(rule, "--sigma-rule");
     const legtrack::BuildPriorSummary summary = legtrack::BuildPrior(build);
     legtrack::LogInfo(summary.BriefReport() + "; wrote " + out);
   } else if (*info_cmd) {
     std::cout << legtrack::PriorInfoReport(prior_path, !no_loto);
   } else if (*eval_cmd) {
     legtrack::ParzenPriorOptions options;
-    if (!legtrack::StringToDensitySearch(search, &options.search)) {
-      ThrowInputError("--search", "'" + search + "' is not a search", "Use auto, brute_force, truncated or block_culled");
-    }
+    options.search = legtrack::StringToDensitySearch(search, "--search");
     options.log_density_tolerance = tolerance;
     const int n = legtrack::EvaluatePriorCsv(prior_path, queries, out, options, threads);
     legtrack::LogInfo("evaluated " + std::to_string(n) + " queries; wrote " + out);

@@ -12,6 +12,7 @@
 #include <thread>
 
 #include "core/csv.h"
+#include "core/enum_names.h"
 #include "core/error.h"
 #include "prior/kernel_sum.h"
 
@@ -72,25 +73,21 @@ class KernelSumResultSet : public flann::ResultSet<double> {
 
 }  // namespace
 
-std::string DensitySearchToString(DensitySearch search) {
-  switch (search) {
-    case DensitySearch::kAuto: return "auto";
-    case DensitySearch::kBruteForce: return "brute_force";
-    case DensitySearch::kTruncated: return "truncated";
-    case DensitySearch::kBlockCulled: return "block_culled";
-  }
-  return "unknown";
-}
+namespace {
 
-bool StringToDensitySearch(const std::string& text, DensitySearch* search) {
-  for (const DensitySearch s :
-       {DensitySearch::kAuto, DensitySearch::kBruteForce, DensitySearch::kTruncated, DensitySearch::kBlockCulled}) {
-    if (DensitySearchToString(s) == text) {
-      *search = s;
-      return true;
-    }
-  }
-  return false;
+constexpr EnumName<DensitySearch> kDensitySearchNames[] = {
+    {DensitySearch::kAuto, "auto"},
+    {DensitySearch::kBruteForce, "brute_force"},
+    {DensitySearch::kTruncated, "truncated"},
+    {DensitySearch::kBlockCulled, "block_culled"},
+};
+
+}  // namespace
+
+std::string DensitySearchToString(DensitySearch search) { return EnumToName(kDensitySearchNames, search); }
+
+DensitySearch StringToDensitySearch(const std::string& text, const std::string& where) {
+  return EnumFromName(kDensitySearchNames, text, where, "density search");
 }
 
 void ParzenPriorOptions::Validate() const {

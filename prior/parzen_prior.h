@@ -60,7 +60,8 @@ namespace legtrack {
 enum class DensitySearch { kAuto, kBruteForce, kTruncated, kBlockCulled };
 // "auto", "brute_force", "truncated", "block_culled".
 std::string DensitySearchToString(DensitySearch search);
-bool StringToDensitySearch(const std::string& text, DensitySearch* search);
+// InputError naming `where`, the text and the accepted names for an unknown name.
+DensitySearch StringToDensitySearch(const std::string& text, const std::string& where = "search");
 
 struct ParzenPriorOptions {
   // How queries visit the samples (see the header comment). kAuto picks by N.

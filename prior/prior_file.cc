@@ -67,10 +67,7 @@ LoadedPrior LoadPrior(const std::filesystem::path& prior_path) {
   f.sigma = root.Get<double>("sigma");
   if (!(f.sigma > 0.0)) root.Fail("sigma", "must be > 0 radians");
   const std::string rule = root.Get<std::string>("sigma_rule");
-  if (!StringToSigmaRule(rule, &f.sigma_rule)) {
-    root.Fail("sigma_rule", "'" + rule + "' is not a rule",
-              "Use max_nearest_neighbor, silverman, scott, leave_one_trial_out or fixed");
-  }
+  f.sigma_rule = StringToSigmaRule(rule, root.Where("sigma_rule"));
   f.sample_rate = root.Get<double>("sample_rate");
   if (!(f.sample_rate > 0.0)) root.Fail("sample_rate", "must be > 0 Hz");
   f.num_samples = root.Get<int>("num_samples");

@@ -7,6 +7,7 @@
 #include <thread>
 
 #include "core/error.h"
+#include "core/enum_names.h"
 
 namespace legtrack::render {
 namespace {
@@ -115,20 +116,20 @@ const std::vector<Rgb8> kDefaultSegmentColours = {
     {170, 110, 200}, {90, 190, 190}, {220, 110, 130}, {160, 160, 160},
 };
 
-const char* CullModeToString(CullMode mode) {
-  switch (mode) {
-    case CullMode::kNone: return "none";
-    case CullMode::kBack: return "back";
-    case CullMode::kFront: return "front";
-  }
-  return "unknown";
-}
+namespace {
+
+constexpr EnumName<CullMode> kCullModeNames[] = {
+    {CullMode::kNone, "none"},
+    {CullMode::kBack, "back"},
+    {CullMode::kFront, "front"},
+};
+
+}  // namespace
+
+const char* CullModeToString(CullMode mode) { return EnumToName(kCullModeNames, mode); }
 
 CullMode StringToCullMode(const std::string& name, const std::string& where) {
-  for (CullMode mode : {CullMode::kNone, CullMode::kBack, CullMode::kFront}) {
-    if (name == CullModeToString(mode)) return mode;
-  }
-  ThrowInputError(where, "unknown cull mode '" + name + "'", "Use one of: none, back, front.");
+  return EnumFromName(kCullModeNames, name, where, "cull mode");
 }
 
 std::string RasterOptions::Validate() const {

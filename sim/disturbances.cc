@@ -7,6 +7,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include "core/csv.h"
+#include "core/enum_names.h"
 #include "core/error.h"
 
 namespace legtrack {
@@ -77,31 +78,24 @@ std::string DisturbanceOptions::Validate() const {
   return "";
 }
 
-const char* DisturbancePresetToString(DisturbancePreset preset) {
-  switch (preset) {
-    case DisturbancePreset::kClean:
-      return "clean";
-    case DisturbancePreset::kNoise25:
-      return "noise25";
-    case DisturbancePreset::kBoxes50:
-      return "boxes50";
-    case DisturbancePreset::kBars3:
-      return "bars3";
-    case DisturbancePreset::kDropout:
-      return "dropout";
-  }
-  return "unknown";
-}
+namespace {
+
+constexpr EnumName<DisturbancePreset> kDisturbancePresetNames[] = {
+    {DisturbancePreset::kClean, "clean"},     {DisturbancePreset::kNoise25, "noise25"},
+    {DisturbancePreset::kBoxes50, "boxes50"}, {DisturbancePreset::kBars3, "bars3"},
+    {DisturbancePreset::kDropout, "dropout"},
+};
+
+}  // namespace
+
+const char* DisturbancePresetToString(DisturbancePreset preset) { return EnumToName(kDisturbancePresetNames, preset); }
 
 DisturbancePreset StringToDisturbancePreset(const std::string& name, const std::string& where) {
-  for (DisturbancePreset preset : {DisturbancePreset::kClean, DisturbancePreset::kNoise25, DisturbancePreset::kBoxes50,
-                                   DisturbancePreset::kBars3, DisturbancePreset::kDropout}) {
-    if (name == DisturbancePresetToString(preset)) return preset;
+  if (name == "jumping") {
+    ThrowInputError(where, "unknown disturbance preset 'jumping'",
+                    "'jumping' is a motion preset (it chooses the motion; its images use noise25)");
   }
-  const std::string hint = name == "jumping"
-                               ? "'jumping' is a motion preset (it chooses the motion; its images use noise25)"
-                               : "Use one of: clean, noise25, boxes50, bars3, dropout";
-  ThrowInputError(where, "unknown disturbance preset '" + name + "'", hint);
+  return EnumFromName(kDisturbancePresetNames, name, where, "disturbance preset");
 }
 
 DisturbanceOptions DisturbancesForPreset(DisturbancePreset preset, const std::string& first_camera) {

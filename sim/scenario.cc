@@ -12,6 +12,7 @@
 #include "core/atomic_file.h"
 #include "core/cli.h"
 #include "core/csv.h"
+#include "core/enum_names.h"
 #include "core/error.h"
 #include "core/text.h"
 #include "core/yaml_io.h"
@@ -19,9 +20,16 @@
 namespace legtrack {
 namespace {
 
-constexpr ScenarioPreset kAllPresets[] = {ScenarioPreset::kClean,   ScenarioPreset::kNoise25, ScenarioPreset::kBoxes50,
-                                          ScenarioPreset::kBars3,   ScenarioPreset::kDropout, ScenarioPreset::kJumping,
-                                          ScenarioPreset::kSmall};
+constexpr EnumName<ScenarioPreset> kScenarioPresetNames[] = {
+    {ScenarioPreset::kClean, "clean"},     {ScenarioPreset::kNoise25, "noise25"}, {ScenarioPreset::kBoxes50, "boxes50"},
+    {ScenarioPreset::kBars3, "bars3"},     {ScenarioPreset::kDropout, "dropout"}, {ScenarioPreset::kJumping, "jumping"},
+    {ScenarioPreset::kSmall, "small"},
+};
+constexpr EnumName<MotionSource> kMotionSourceNames[] = {
+    {MotionSource::kWalking, "walking"},
+    {MotionSource::kJumpingJack, "jumping_jack"},
+    {MotionSource::kFile, "file"},
+};
 
 std::string Bad(const std::string& field, const std::string& value, const std::string& rule) {
   return "scenario option '" + field + "' = " + value + ": " + rule;
@@ -274,46 +282,22 @@ void FailAtField(const Sections& sections, const std::string& message) {
 
 }  // namespace
 
-const char* ScenarioPresetToString(ScenarioPreset preset) {
-  switch (preset) {
-    case ScenarioPreset::kClean: return "clean";
-    case ScenarioPreset::kNoise25: return "noise25";
-    case ScenarioPreset::kBoxes50: return "boxes50";
-    case ScenarioPreset::kBars3: return "bars3";
-    case ScenarioPreset::kDropout: return "dropout";
-    case ScenarioPreset::kJumping: return "jumping";
-    case ScenarioPreset::kSmall: return "small";
-  }
-  return "unknown";
-}
+const char* ScenarioPresetToString(ScenarioPreset preset) { return EnumToName(kScenarioPresetNames, preset); }
 
 std::vector<std::string> ScenarioPresetNames() {
   std::vector<std::string> names;
-  for (ScenarioPreset p : kAllPresets) names.push_back(ScenarioPresetToString(p));
+  for (const EnumName<ScenarioPreset>& p : kScenarioPresetNames) names.push_back(p.name);
   return names;
 }
 
 ScenarioPreset StringToScenarioPreset(const std::string& name, const std::string& where) {
-  for (ScenarioPreset p : kAllPresets) {
-    if (name == ScenarioPresetToString(p)) return p;
-  }
-  ThrowInputError(where, "unknown scenario preset '" + name + "'", "Use one of: " + Join(ScenarioPresetNames()));
+  return EnumFromName(kScenarioPresetNames, name, where, "scenario preset");
 }
 
-const char* MotionSourceToString(MotionSource source) {
-  switch (source) {
-    case MotionSource::kWalking: return "walking";
-    case MotionSource::kJumpingJack: return "jumping_jack";
-    case MotionSource::kFile: return "file";
-  }
-  return "unknown";
-}
+const char* MotionSourceToString(MotionSource source) { return EnumToName(kMotionSourceNames, source); }
 
 MotionSource StringToMotionSource(const std::string& name, const std::string& where) {
-  for (MotionSource s : {MotionSource::kWalking, MotionSource::kJumpingJack, MotionSource::kFile}) {
-    if (name == MotionSourceToString(s)) return s;
-  }
-  ThrowInputError(where, "unknown motion source '" + name + "'", "Use one of: walking, jumping_jack, file");
+  return EnumFromName(kMotionSourceNames, name, where, "motion source");
 }
 
 AnthropometricMeasures DefaultSubjectMeasures() {
@@ -547,7 +531,9 @@ ScenarioOptions ParseScenario(const std::string& text, const std::string& name, 
     Read(motion, "heading", &o.generator.heading);
     Read(motion, "start_x", &o.generator.start_x);
     Read(motion, "start_y", &o.generator.start_y);
-    if (motion.Has("limit_policy")) o.generator.limit_policy = StringToJointLimitPolicy(motion.Get<std::string>("limit_policy"));
+    if (motion.Has("limit_policy")) {
+      o.generator.limit_policy = StringToJointLimitPolicy(motion.Get<std::string>("limit_policy"), motion.Where("limit_policy"));
+    }
     ReadSection(motion, "walking", "motion.walking", &sections, &o.generator.walking);
     ReadSection(motion, "jumping_jack", "motion.jumping_jack", &sections, &o.generator.jumping_jack);
     motion.Finish();

@@ -21,12 +21,11 @@ using ::legtrack::test::WriteBytes;
 TEST(TagFamily, NamesRoundTrip) {
   for (TagFamily f : {TagFamily::kTag36h11, TagFamily::kTag25h9, TagFamily::kTagStandard41h12,
                       TagFamily::kTag36h11Border2}) {
-    TagFamily back;
-    ASSERT_TRUE(StringToTagFamily(TagFamilyToString(f), &back));
-    EXPECT_EQ(back, f);
+    EXPECT_EQ(StringToTagFamily(TagFamilyToString(f)), f);
   }
-  TagFamily unused;
-  EXPECT_FALSE(StringToTagFamily("tag99h1", &unused));
+  EXPECT_EQ(ErrorOf([] { StringToTagFamily("tag99h1", "--family"); }),
+            "--family: unknown tag family 'tag99h1'. Use one of: tag36h11, tag25h9, tagStandard41h12, tag36h11_border2");
+  EXPECT_EQ(KnownTagFamilies(), "tag36h11, tag25h9, tagStandard41h12, tag36h11_border2");
 }
 
 TEST(TagFamily, Border2VariantHasTag36h11CodesInAWiderBorder) {

@@ -382,7 +382,7 @@ TEST(C3dSynthetic, EventsMoveOntoTheRecordingClock) {
 TEST(C3dSynthetic, InconsistentOrUnknownFieldsAreClearErrors) {
   C3dBuilder b;
   b.units = "inch";
-  EXPECT_THAT(ErrorOf([&] { Parse(b.Build()); }), HasSubstr("synthetic.c3d: unknown POINT:UNITS 'inch'"));
+  EXPECT_THAT(ErrorOf([&] { Parse(b.Build()); }), HasSubstr("synthetic.c3d (POINT:UNITS): unknown units 'inch'. Use one of: mm"));
   b.units = "m";
   EXPECT_NEAR(Parse(b.Build()).Position(0, 0).z(), 1000.0, 1e-9);
   b.labels = {"A", "A"};

@@ -313,7 +313,8 @@ TEST(Trc, UnknownUnitsNameFileAndLine) {
   Replace(&text, "\tmm\t", "\tinch\t");
   WriteBytes(dir / "inch.trc", text);
   EXPECT_THAT(ErrorOf([&] { ReadTrc(dir / "inch.trc"); }),
-              HasSubstr((dir / "inch.trc").string() + " line 3: unknown units 'inch'"));
+              HasSubstr((dir / "inch.trc").string() +
+                        " line 3 (Units): unknown units 'inch'. Use one of: mm (millimetres), cm (centimetres), m (metres)"));
   // Other units are converted.
   text = SmallTrcText();
   Replace(&text, "\tmm\t", "\tcm\t");
@@ -359,7 +360,13 @@ TEST(MarkerRecording, LooksUpByNameAndRejectsDuplicates) {
   EXPECT_EQ(r.NumValidFrames(1), 3);
   EXPECT_EQ(StringToUpAxis("Z"), UpAxis::kZ);
   EXPECT_EQ(UpAxisToString(UpAxis::kAuto), "auto");
-  EXPECT_THAT(ErrorOf([] { StringToUpAxis("x"); }), HasSubstr("'x' is not an up axis"));
+  EXPECT_EQ(StringToUpAxis(" y "), UpAxis::kY);
+  EXPECT_THAT(ErrorOf([] { StringToUpAxis("x"); }), HasSubstr("up_axis: unknown up axis 'x'. Use one of: auto, y, z"));
+  EXPECT_EQ(StringToLengthUnit(" Millimeters"), LengthUnit::kMillimetre);
+  EXPECT_EQ(StringToLengthUnit("METRES"), LengthUnit::kMetre);
+  EXPECT_EQ(LengthUnitToString(LengthUnit::kCentimetre), "cm");
+  EXPECT_EQ(StringToPointKind("Angle"), PointKind::kAngle);
+  EXPECT_THAT(ErrorOf([] { StringToPointKind("torque"); }), HasSubstr("unknown point kind 'torque'. Use one of: marker, angle"));
   EXPECT_EQ(StringToPointKind(PointKindToString(PointKind::kPower)), PointKind::kPower);
   // The Y-up rotation is proper (det +1) and maps file y to world z.
   const Eigen::Matrix3d R = WorldFromFileAxes(UpAxis::kY);

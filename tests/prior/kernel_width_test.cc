@@ -9,6 +9,7 @@
 #include "core/joints.h"
 #include "prior/synthetic.h"
 #include "tests/prior/random_samples.h"
+#include "tests/test_util.h"
 
 namespace legtrack {
 namespace {
@@ -104,12 +105,11 @@ TEST(KernelWidth, LeaveOneTrialOutNeedsTwoTrials) {
 TEST(KernelWidth, SigmaRuleNamesRoundTrip) {
   for (const SigmaRule r : {SigmaRule::kMaxNearestNeighbor, SigmaRule::kSilverman, SigmaRule::kScott,
                             SigmaRule::kLeaveOneTrialOut, SigmaRule::kFixed}) {
-    SigmaRule back;
-    ASSERT_TRUE(StringToSigmaRule(SigmaRuleToString(r), &back));
-    EXPECT_EQ(back, r);
+    EXPECT_EQ(StringToSigmaRule(SigmaRuleToString(r)), r);
   }
-  SigmaRule unused;
-  EXPECT_FALSE(StringToSigmaRule("median", &unused));
+  EXPECT_THAT(test::ErrorOf([] { StringToSigmaRule("median", "--sigma-rule"); }),
+              HasSubstr("--sigma-rule: unknown sigma rule 'median'. Use one of: max_nearest_neighbor, silverman, scott, "
+                        "leave_one_trial_out, fixed"));
   EXPECT_NO_THROW(KernelWidthOptions{}.Validate());
 }
 

@@ -11,6 +11,7 @@
 #include "prior/kernel_width.h"
 #include "prior/synthetic.h"
 #include "tests/prior/random_samples.h"
+#include "tests/test_util.h"
 
 namespace legtrack {
 namespace {
@@ -275,10 +276,10 @@ TEST(ParzenPrior, DefaultOptionsValidate) {
   EXPECT_THROW((PriorRowOptions{.step = 0.0}).Validate(), InputError);
   for (const DensitySearch s :
        {DensitySearch::kAuto, DensitySearch::kBruteForce, DensitySearch::kTruncated, DensitySearch::kBlockCulled}) {
-    DensitySearch back;
-    ASSERT_TRUE(StringToDensitySearch(DensitySearchToString(s), &back));
-    EXPECT_EQ(back, s);
+    EXPECT_EQ(StringToDensitySearch(DensitySearchToString(s)), s);
   }
+  EXPECT_THAT(test::ErrorOf([] { StringToDensitySearch("kd_tree", "--search"); }),
+              ::testing::HasSubstr("--search: unknown density search 'kd_tree'. Use one of: auto, brute_force, truncated, block_culled"));
 }
 
 TEST(ParzenPrior, AutoSearchPicksBruteForceForSmallAndTruncatedForLargeSets) {
