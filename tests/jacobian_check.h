@@ -26,14 +26,17 @@ inline Eigen::MatrixXd NumericJacobian(const std::function<Eigen::VectorXd(const
   return J;
 }
 
-// The project's acceptance rule: |analytic - numeric| <= 1e-6 * max(1, |analytic|) per entry; `what`
-// names the Jacobian in the failure message.
-inline void ExpectJacobianNear(const Eigen::MatrixXd& analytic, const Eigen::MatrixXd& numeric, const std::string& what) {
+// The project's acceptance rule: |analytic - numeric| <= tolerance * max(1, |analytic|) per entry, with
+// tolerance 1e-6 unless a test states why its function needs another (a tighter one for closed forms,
+// a looser one where the function itself is only accurate to a tolerance); `what` names the Jacobian
+// in the failure message.
+inline void ExpectJacobianNear(const Eigen::MatrixXd& analytic, const Eigen::MatrixXd& numeric, const std::string& what,
+                               double tolerance = 1e-6) {
   ASSERT_EQ(analytic.rows(), numeric.rows()) << what;
   ASSERT_EQ(analytic.cols(), numeric.cols()) << what;
   for (int r = 0; r < analytic.rows(); ++r) {
     for (int c = 0; c < analytic.cols(); ++c) {
-      EXPECT_LE(std::abs(analytic(r, c) - numeric(r, c)), 1e-6 * std::max(1.0, std::abs(analytic(r, c))))
+      EXPECT_LE(std::abs(analytic(r, c) - numeric(r, c)), tolerance * std::max(1.0, std::abs(analytic(r, c))))
           << what << " entry (" << r << ", " << c << "): analytic " << analytic(r, c) << ", numeric "
           << numeric(r, c);
     }

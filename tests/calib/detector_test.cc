@@ -10,10 +10,14 @@
 #include "calib/synthetic_view.h"
 #include "calib/target_generator.h"
 #include "core/error.h"
+#include "tests/jacobian_check.h"
 #include "tests/test_util.h"
 
 namespace legtrack::calib {
 namespace {
+
+using ::legtrack::test::ExpectJacobianNear;
+using ::legtrack::test::NumericJacobian;
 
 Eigen::Matrix3d Rotation(double rx, double ry, double rz) {
   return (Eigen::AngleAxisd(rz, Eigen::Vector3d::UnitZ()) * Eigen::AngleAxisd(ry, Eigen::Vector3d::UnitY()) *
@@ -150,14 +154,15 @@ TEST(TagDetector, EdgeModelIsThePixelAveragedBlurredStepAndItsDerivativesMatchDi
         brute /= kGrid * kGrid;
         // The single-box shortcut below w2 = 0.05 and the grid's own error at sigma = 0.05.
         EXPECT_NEAR(value, brute, 2e-3) << angle << " " << sigma << " " << x;
-        constexpr double h = 1e-6;
-        double unused_a, unused_b;
-        const double dx = (internal::EdgeProfileValue(x + h, sigma, w1, w2, &unused_a, &unused_b) -
-                           internal::EdgeProfileValue(x - h, sigma, w1, w2, &unused_a, &unused_b)) / (2 * h);
-        const double ds = (internal::EdgeProfileValue(x, sigma + h, w1, w2, &unused_a, &unused_b) -
-                           internal::EdgeProfileValue(x, sigma - h, w1, w2, &unused_a, &unused_b)) / (2 * h);
-        EXPECT_NEAR(slope, dx, 1e-6 * std::max(1.0, std::abs(dx))) << angle << " " << sigma << " " << x;
-        EXPECT_NEAR(d_sigma, ds, 1e-6 * std::max(1.0, std::abs(ds))) << angle << " " << sigma << " " << x;
+        const auto profile = [&](const Eigen::VectorXd& x_sigma) {
+          double unused_a, unused_b;
+          return Eigen::VectorXd::Constant(
+              1, internal::EdgeProfileValue(x_sigma[0], x_sigma[1], w1, w2, &unused_a, &unused_b));
+        };
+        ExpectJacobianNear(Eigen::RowVector2d(slope, d_sigma),
+                           NumericJacobian(profile, Eigen::Vector2d(x, sigma), Eigen::Vector2d::Constant(1e-6)),
+                           "edge profile (x, sigma) at angle " + std::to_string(angle) + ", sigma " +
+                               std::to_string(sigma) + ", x " + std::to_string(x));
       }
     }
   }

@@ -17,6 +17,7 @@
 #include "capture/marker_set.h"
 #include "core/joints.h"
 #include "model/kinematics.h"
+#include "tests/jacobian_check.h"
 #include "tests/test_util.h"
 
 namespace legtrack {
@@ -25,6 +26,8 @@ namespace {
 using Eigen::Matrix3d;
 using Eigen::Vector3d;
 using test::ErrorOf;
+using test::ExpectJacobianNear;
+using test::NumericJacobian;
 using test::TempDir;
 using test::WriteBytes;
 
@@ -219,6 +222,27 @@ JointAngles RandomAngles(std::mt19937* rng, bool knee_flexed) {
   return a;
 }
 
+// The markers' stacked 3N x 18 Jacobian of a kinematics at q, and the same by central differences.
+Eigen::MatrixXd StackedMarkerJacobian(MarkerKinematics& kinematics, const PoseParameters& q, const std::vector<int>& ids) {
+  std::vector<Vector3d> points(ids.size());
+  std::vector<PointPoseJacobian> J(ids.size());
+  kinematics.LinearizeMarkers(q, ids, points, J);
+  Eigen::MatrixXd out(3 * ids.size(), kNumPoseParameters);
+  for (size_t i = 0; i < ids.size(); ++i) out.middleRows<3>(3 * i) = J[i];
+  return out;
+}
+
+Eigen::MatrixXd NumericMarkerJacobian(MarkerKinematics& kinematics, const PoseParameters& q, const std::vector<int>& ids) {
+  const auto markers = [&](const Eigen::VectorXd& x) {
+    std::vector<Vector3d> points(ids.size());
+    kinematics.LinearizeMarkers(x, ids, points, {});
+    Eigen::VectorXd out(3 * ids.size());
+    for (size_t i = 0; i < ids.size(); ++i) out.segment<3>(3 * i) = points[i];
+    return out;
+  };
+  return NumericJacobian(markers, q, Eigen::VectorXd::Constant(kNumPoseParameters, 1e-6));
+}
+
 class SharedOsim : public ::testing::TestWithParam<int> {};
 
 TEST_P(SharedOsim, MarkersAndJointCentresMatchOpenSimKinematics) {
@@ -354,30 +378,17 @@ TEST_P(SharedOsim, ExactChainMatchesOpenSimAtAnyKneeAngle) {
   // Jacobians against central differences of the stored parameters.
   std::vector<int> ids(model.num_markers());
   for (int i = 0; i < model.num_markers(); ++i) ids[i] = i;
-  std::vector<Vector3d> points(ids.size()), plus(ids.size()), minus(ids.size());
-  std::vector<PointPoseJacobian> J(ids.size());
   double worst = 0;
   for (int trial = 0; trial < 5; ++trial) {
     LegPose pose;
     pose.angles = RandomAngles(&rng, true);
     pose.world_from_pelvis = Rigid3d(ExpSO3(Vector3d(0.1, 0.4, -1.0)), Vector3d(0.2, 0.3, 1.0));
-    const PoseParameters q0 = pose.ToParameters();
-    chain.LinearizeMarkers(q0, ids, points, J);
-    constexpr double h = 1e-6;
-    for (int k = 0; k < kNumPoseParameters; ++k) {
-      PoseParameters qp = q0, qm = q0;
-      qp[k] += h;
-      qm[k] -= h;
-      chain.LinearizeMarkers(qp, ids, plus, {});
-      chain.LinearizeMarkers(qm, ids, minus, {});
-      for (size_t i = 0; i < ids.size(); ++i) {
-        const Vector3d fd = (plus[i] - minus[i]) / (2 * h);
-        worst = std::max(worst, (J[i].col(k) - fd).norm());
-      }
-    }
+    const Eigen::MatrixXd J = StackedMarkerJacobian(chain, pose.ToParameters(), ids);
+    const Eigen::MatrixXd numeric = NumericMarkerJacobian(chain, pose.ToParameters(), ids);
+    ExpectJacobianNear(J, numeric, "exact chain markers");
+    worst = std::max(worst, (J - numeric).cwiseAbs().maxCoeff());
   }
-  std::printf("  exact chain Jacobian vs central differences: %.2e\n", worst);
-  EXPECT_LT(worst, 1e-6);
+  std::printf("  exact chain Jacobian vs central differences: largest entry difference %.2e\n", worst);
 }
 
 INSTANTIATE_TEST_SUITE_P(Models, SharedOsim, ::testing::Values(0, 1, 2));
@@ -438,25 +449,13 @@ TEST(OsimNimbleReading, ExactChainMatchesLowestPowerFirstPolynomials) {
   // Jacobians against central differences.
   std::vector<int> ids(nimble.model.num_markers());
   for (int i = 0; i < nimble.model.num_markers(); ++i) ids[i] = i;
-  std::vector<Vector3d> points(ids.size()), plus(ids.size()), minus(ids.size());
-  std::vector<PointPoseJacobian> J(ids.size());
-  double worst = 0;
   for (int trial = 0; trial < 3; ++trial) {
     LegPose pose;
     pose.angles = RandomAngles(&rng, true);
     const PoseParameters q = pose.ToParameters();
-    nimble.chain.LinearizeMarkers(q, ids, points, J);
-    constexpr double h = 1e-6;
-    for (int k = 0; k < kNumPoseParameters; ++k) {
-      PoseParameters qp = q, qm = q;
-      qp[k] += h;
-      qm[k] -= h;
-      nimble.chain.LinearizeMarkers(qp, ids, plus, {});
-      nimble.chain.LinearizeMarkers(qm, ids, minus, {});
-      for (size_t i = 0; i < ids.size(); ++i) worst = std::max(worst, (J[i].col(k) - (plus[i] - minus[i]) / (2 * h)).norm());
-    }
+    ExpectJacobianNear(StackedMarkerJacobian(nimble.chain, q, ids), NumericMarkerJacobian(nimble.chain, q, ids),
+                       "Nimble reading's chain markers");
   }
-  EXPECT_LT(worst, 1e-6);
 }
 
 TEST(OsimNimbleReading, NamesRoundTripAndOthersAreAnError) {

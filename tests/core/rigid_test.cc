@@ -6,8 +6,13 @@
 
 #include <gtest/gtest.h>
 
+#include "tests/jacobian_check.h"
+
 namespace legtrack {
 namespace {
+
+using ::legtrack::test::ExpectJacobianNear;
+using ::legtrack::test::NumericJacobian;
 
 Eigen::Vector3d RandomVector(std::mt19937& rng, double scale) {
   std::uniform_real_distribution<double> u(-scale, scale);
@@ -85,15 +90,12 @@ TEST(Rigid, LeftJacobianMatchesFiniteDifferences) {
   for (int i = 0; i < 20; ++i) {
     const Eigen::Vector3d r = RandomVector(rng, 2.5);
     const Eigen::Matrix3d J = LeftJacobianSO3(r);
-    const double h = 1e-6;
-    for (int k = 0; k < 3; ++k) {
-      Eigen::Vector3d dr = Eigen::Vector3d::Zero();
-      dr[k] = h;
-      // log(Exp(r + dr) Exp(r)^T) / h ~ J e_k
-      const Eigen::Vector3d plus = LogSO3(ExpSO3(r + dr) * ExpSO3(r).transpose());
-      const Eigen::Vector3d minus = LogSO3(ExpSO3(r - dr) * ExpSO3(r).transpose());
-      EXPECT_LT(((plus - minus) / (2 * h) - J.col(k)).norm(), 1e-7);
-    }
+    // log(Exp(r + dr) Exp(r)^T) ~ J dr
+    const auto left_increment = [&](const Eigen::VectorXd& dr) -> Eigen::VectorXd {
+      return LogSO3(ExpSO3(r + dr) * ExpSO3(r).transpose());
+    };
+    ExpectJacobianNear(J, NumericJacobian(left_increment, Eigen::Vector3d::Zero(), Eigen::Vector3d::Constant(1e-6)),
+                       "J_left_so3", 1e-7);
     EXPECT_LT((LeftJacobianInverseSO3(r) * J - Eigen::Matrix3d::Identity()).norm(), 1e-10);
   }
 }
@@ -108,13 +110,9 @@ TEST(Rigid, RevoluteTwistRotatesAboutItsAxisThroughItsPoint) {
 
 TEST(Rigid, PointJacobianLeftTwistMatchesFiniteDifferences) {
   const Eigen::Vector3d p(0.3, -1.2, 0.8);
-  const auto J = PointJacobianLeftTwist(p);
-  for (int k = 0; k < 6; ++k) {
-    Vector6d d = Vector6d::Zero();
-    d[k] = 1e-6;
-    const Eigen::Vector3d fd = (ExpSE3(d) * p - ExpSE3(-d) * p) / 2e-6;
-    EXPECT_LT((fd - J.col(k)).norm(), 1e-8);
-  }
+  const auto moved = [&](const Eigen::VectorXd& twist) -> Eigen::VectorXd { return ExpSE3(twist) * p; };
+  ExpectJacobianNear(PointJacobianLeftTwist(p), NumericJacobian(moved, Vector6d::Zero(), Vector6d::Constant(1e-6)),
+                     "J_point_twist", 1e-8);
 }
 
 // Points `reference` moved by `measured_from_reference`.

@@ -38,6 +38,7 @@ namespace legtrack {
 namespace {
 
 using ::legtrack::test::ExpectJacobianNear;
+using ::legtrack::test::NumericJacobian;
 
 const LegModel& Model() {
   static const LegModel model = GenerateLegModel(AnthropometricMeasures{});
@@ -87,31 +88,28 @@ std::vector<Eigen::Vector3d> PosedMarkers(const LegModel& model, const std::vect
   return out;
 }
 
-// Numeric 3N x 18 Jacobian by central differences.
+Eigen::VectorXd Flatten(const std::vector<Eigen::Vector3d>& points) {
+  Eigen::VectorXd out(3 * points.size());
+  for (size_t i = 0; i < points.size(); ++i) out.segment<3>(3 * i) = points[i];
+  return out;
+}
+
+// Numeric 3N x 18 Jacobian by central differences (step 1e-6) of the points at p perturbed by delta:
+// for kWorldTwist the root part of delta is a left world twist exp(delta_root^) world_from_pelvis,
+// otherwise every parameter is perturbed additively.
 Eigen::MatrixXd NumericPoseJacobian(const PointsFn& f, const PoseParameters& p, const Eigen::VectorXd& shape,
                                     RootJacobian root) {
-  const double h = 1e-6;
-  const size_t n = f(p, shape).size();
-  Eigen::MatrixXd J(3 * n, kNumPoseParameters);
-  for (int c = 0; c < kNumPoseParameters; ++c) {
-    PoseParameters plus = p, minus = p;
-    if (root == RootJacobian::kWorldTwist && c < kNumRootParameters) {
-      Vector6d xi = Vector6d::Zero();
-      xi[c] = h;
-      const LegPose pose = LegPose::FromParameters(p);
-      LegPose pose_plus = pose, pose_minus = pose;
-      pose_plus.world_from_pelvis = ExpSE3(xi) * pose.world_from_pelvis;
-      pose_minus.world_from_pelvis = ExpSE3(-xi) * pose.world_from_pelvis;
-      plus = pose_plus.ToParameters();
-      minus = pose_minus.ToParameters();
-    } else {
-      plus[c] += h;
-      minus[c] -= h;
+  const auto perturbed = [&](const Eigen::VectorXd& delta) {
+    PoseParameters q = p + delta;
+    if (root == RootJacobian::kWorldTwist && !delta.head<kNumRootParameters>().isZero(0.0)) {
+      LegPose pose = LegPose::FromParameters(p);
+      pose.world_from_pelvis = ExpSE3(delta.head<kNumRootParameters>()) * pose.world_from_pelvis;
+      q.head<kNumRootParameters>() = pose.ToParameters().head<kNumRootParameters>();
     }
-    const auto a = f(plus, shape), b = f(minus, shape);
-    for (size_t i = 0; i < n; ++i) J.block<3, 1>(3 * i, c) = (a[i] - b[i]) / (2 * h);
-  }
-  return J;
+    return Flatten(f(q, shape));
+  };
+  return NumericJacobian(perturbed, Eigen::VectorXd::Zero(kNumPoseParameters),
+                         Eigen::VectorXd::Constant(kNumPoseParameters, 1e-6));
 }
 
 Eigen::MatrixXd Stack(const std::vector<PointPoseJacobian>& J) {
@@ -181,17 +179,11 @@ TEST(Kinematics, ShapeJacobiansOfVerticesAndMarkersMatchFiniteDifferences) {
       Eigen::MatrixXd J(3 * ids.size(), k);
       if (pass == 0) ShapeJacobianVertices(model, state, ids, J);
       else ShapeJacobianMarkers(model, state, ids, J);
-      Eigen::MatrixXd numeric(3 * ids.size(), k);
-      const double h = 1e-6;
-      for (int c = 0; c < k; ++c) {
-        Eigen::VectorXd plus = shape, minus = shape;
-        plus[c] += h;
-        minus[c] -= h;
-        const auto a = pass == 0 ? PosedVertices(model, ids, p, plus) : PosedMarkers(model, ids, p, plus);
-        const auto b = pass == 0 ? PosedVertices(model, ids, p, minus) : PosedMarkers(model, ids, p, minus);
-        for (size_t i = 0; i < ids.size(); ++i) numeric.block<3, 1>(3 * i, c) = (a[i] - b[i]) / (2 * h);
-      }
-      ExpectJacobianNear(J, numeric, pass == 0 ? "vertex shape" : "marker shape");
+      const auto points = [&](const Eigen::VectorXd& s) {
+        return Flatten(pass == 0 ? PosedVertices(model, ids, p, s) : PosedMarkers(model, ids, p, s));
+      };
+      ExpectJacobianNear(J, NumericJacobian(points, shape, Eigen::VectorXd::Constant(k, 1e-6)),
+                         pass == 0 ? "vertex shape" : "marker shape");
     }
   }
 }

@@ -19,6 +19,7 @@
 #include "core/error.h"
 #include "core/text.h"
 #include "model/motion_io.h"
+#include "tests/jacobian_check.h"
 #include "tests/test_util.h"
 
 namespace legtrack {
@@ -26,6 +27,8 @@ namespace {
 
 using ::legtrack::test::TempDir;
 using ::legtrack::test::ErrorOf;
+using ::legtrack::test::ExpectJacobianNear;
+using ::legtrack::test::NumericJacobian;
 
 using ::testing::HasSubstr;
 namespace fs = std::filesystem;
@@ -122,10 +125,11 @@ TEST(MotionNormativeWalking, CurvesArePeriodicWithContinuousValueAndVelocity) {
       EXPECT_NEAR(curve.SecondDerivative(p - e), curve.SecondDerivative(p + e), 1e-4);
     }
     // The analytic derivative matches finite differences (so "velocity" means what it says).
+    const auto value = [&](const Eigen::VectorXd& phase) { return Eigen::VectorXd::Constant(1, curve.Value(phase[0])); };
     for (double p = 0.013; p < 1.0; p += 0.05) {
-      const double h = 1e-6;
-      const double fd = (curve.Value(p + h) - curve.Value(p - h)) / (2 * h);
-      EXPECT_NEAR(curve.Derivative(p), fd, 1e-6 * std::max(1.0, std::abs(fd)));
+      ExpectJacobianNear(Eigen::MatrixXd::Constant(1, 1, curve.Derivative(p)),
+                         NumericJacobian(value, Eigen::VectorXd::Constant(1, p), Eigen::VectorXd::Constant(1, 1e-6)),
+                         "velocity at phase " + std::to_string(p));
     }
   }
 }

@@ -10,6 +10,7 @@
 #include "core/error.h"
 #include "prior/kernel_width.h"
 #include "prior/synthetic.h"
+#include "tests/jacobian_check.h"
 #include "tests/prior/random_samples.h"
 #include "tests/test_util.h"
 
@@ -22,6 +23,8 @@ std::vector<std::string> FirstJoints(int d) {
   return names;
 }
 
+using test::ExpectJacobianNear;
+using test::NumericJacobian;
 using test::RandomSamples;
 
 // Independent reference: the normalised Gaussian mixture summed term by term in long double.
@@ -96,17 +99,12 @@ TEST(ParzenPrior, GradientMatchesFiniteDifferences) {
     const Eigen::MatrixXd queries = prior.Sample(10, 17);
     for (int j = 0; j < queries.cols(); ++j) {
       Eigen::VectorXd x = queries.col(j);
-      double g[12];
-      prior.LogDensityAndGradient(x.data(), g);
-      for (int k = 0; k < 12; ++k) {
-        const double h = 1e-6;
-        Eigen::VectorXd xp = x, xm = x;
-        xp[k] += h;
-        xm[k] -= h;
-        const double numeric = (prior.LogDensity(xp.data()) - prior.LogDensity(xm.data())) / (2 * h);
-        EXPECT_NEAR(g[k], numeric, 1e-5 * std::max(1.0, std::abs(numeric)))
-            << DensitySearchToString(search) << " query " << j << " joint " << k;
-      }
+      Eigen::RowVectorXd gradient(12);
+      prior.LogDensityAndGradient(x.data(), gradient.data());
+      const auto log_density = [&](const Eigen::VectorXd& q) { return Eigen::VectorXd::Constant(1, prior.LogDensity(q.data())); };
+      // 1e-5: the truncated and block-culled sums are exact only to log_density_tolerance (1e-9).
+      ExpectJacobianNear(gradient, NumericJacobian(log_density, x, Eigen::VectorXd::Constant(12, 1e-6)),
+                         "log-density gradient, " + DensitySearchToString(search) + " query " + std::to_string(j), 1e-5);
     }
   }
 }
