@@ -168,7 +168,8 @@ TEST(ModelTool, CommandLineWritesModelsAndMeshesAndRejectsBadInput) {
             kExitInputError);
   EXPECT_EQ(run("pose --model " + (dir / "s.yaml").string() + " --motion running --out " + (dir / "r").string()),
             kExitInputError);
-  EXPECT_THAT(ReadFileToString(dir / "stderr.txt"), HasSubstr("walking"));
+  EXPECT_THAT(ReadFileToString(dir / "stderr.txt"),
+              HasSubstr("--motion: unknown motion kind 'running'. Use one of: walking, jumping_jack"));
   EXPECT_FALSE(fs::exists(dir / "r" / "angles.csv"));
 }
 
