@@ -6,9 +6,11 @@ legtrack_add_test(render_test
   DEPS legtrack::render
 )
 
-# PNG round trips need imgcodecs: a separate executable, so render_test stays light to start.
+# PNG round trips and line charts need imgcodecs: a separate executable, so render_test stays light
+# to start.
 legtrack_add_test(render_io_test
   SOURCES
+    chart_test.cc
     image_io_test.cc
   DEPS legtrack::render_io
 )
