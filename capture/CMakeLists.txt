@@ -1,6 +1,7 @@
 # Marker recordings (TRC, C3D), image sessions (session.yaml and the frame index), OpenSim models as
 # leg models (osim_model.cc, pugixml), and the conversion of marker recordings into joint angles and a
-# prior (marker sets, scaling, inverse kinematics): no OpenCV. Ceres stays PRIVATE (no Ceres type in
+# prior (marker sets, scaling, inverse kinematics), and the specs of its pictures (render/chart.h,
+# plain data): no OpenCV. Ceres stays PRIVATE (no Ceres type in
 # a capture header).
 
 # The shipped marker sets (marker_sets/*.yaml) are compiled into the library, so the program finds them
@@ -28,6 +29,7 @@ legtrack_add_library(capture
   SOURCES
     c3d.cc
     convert.cc
+    convert_charts.cc
     functional_joint.cc
     inverse_kinematics.cc
     marker_filter.cc
@@ -41,7 +43,7 @@ legtrack_add_library(capture
     session.cc
     trc.cc
     "${_builtin_cc}"
-  PUBLIC_DEPS legtrack::core legtrack::model legtrack::prior
+  PUBLIC_DEPS legtrack::core legtrack::model legtrack::prior legtrack::render
   PRIVATE_DEPS Ceres::ceres pugixml::pugixml
 )
 
@@ -54,7 +56,8 @@ legtrack_add_library(capture_io
   PRIVATE_DEPS opencv_core opencv_imgproc opencv_imgcodecs opencv_videoio
 )
 
+# The program draws the pictures (render_io's LineChartPng, passed to RunConvert).
 legtrack_add_executable(legtrack-convert
   SOURCES legtrack_convert_main.cc
-  DEPS legtrack::capture CLI11::CLI11
+  DEPS legtrack::capture legtrack::render_io CLI11::CLI11
 )

@@ -2,6 +2,7 @@
 
 #include <yaml-cpp/yaml.h>
 
+#include <algorithm>
 #include <cmath>
 #include <iomanip>
 #include <limits>
@@ -10,6 +11,7 @@
 #include <set>
 #include <sstream>
 
+#include "capture/convert_charts.h"
 #include "capture/marker_kinematics.h"
 #include "capture/osim_model.h"
 #include "core/atomic_file.h"
@@ -32,6 +34,14 @@ void ConvertOptions::Validate() const {
   ik.Validate();
   training.Validate();
   kernel_width.Validate();
+  if (reference_model != "auto" &&
+      std::none_of(SourceModelTable().begin(), SourceModelTable().end(),
+                   [&](const SourceModel& m) { return m.name == reference_model; })) {
+    std::vector<std::string> known = {"auto"};
+    for (const SourceModel& m : SourceModelTable()) known.push_back(m.name);
+    ThrowInputError("convert.reference_model (--reference-model)", "'" + reference_model + "' is unknown",
+                    "Known: " + Join(known));
+  }
   if (sigma_rule == SigmaRule::kFixed) ThrowInputError("convert.sigma_rule", "fixed sigma is not offered here", "Use legtrack-prior build --sigma-rule fixed on training.csv");
 }
 
@@ -83,6 +93,29 @@ std::string Millimetres(double metres, int precision = 1) {
   return s.str();
 }
 
+// Reads a trial's reference into `out` (before anything is solved: a bad reference fails early).
+void ReadReference(const std::filesystem::path& path, const std::string& reference_model, ConvertedTrial* out) {
+  OpenSimStorage storage = ReadOpenSimStorage(path);  // InputError naming the file when missing or malformed
+  if (storage.ColumnIndex("time") < 0) {
+    ThrowInputError(path.string(), "no 'time' column", "Give an OpenSim motion (.mot/.sto) whose first column is time");
+  }
+  if (storage.rows.empty()) ThrowInputError(path.string(), "has no rows", "Give the reference angles of the trial");
+  bool any = false;
+  for (int j = 0; j < kNumJoints; ++j) any = any || storage.ColumnIndex(std::string(kJointNames[j])) >= 0;
+  if (!any) {
+    std::vector<std::string> ours(kJointNames.begin(), kJointNames.end());
+    ThrowInputError(path.string(),
+                    "has none of the joint columns compared (" + Join(ours) + "); its columns: " +
+                        Join(storage.column_labels),
+                    "Give the trial's OpenSim inverse kinematics output (.mot), whose coordinates carry OpenSim's "
+                    "names");
+  }
+  const SourceModel& model = ResolveSourceModel(storage, reference_model);
+  out->reference_model = model.name;
+  out->reference_knee_flexion_negative = model.knee_flexion_negative;
+  out->reference = std::move(storage);
+}
+
 // ConvertOneTrial with the IK setup read once by the caller (`setup`: null when none is given);
 // `logged` holds the marker sets whose unmatched setup tasks were already logged.
 ConvertedTrial ConvertTrialWithSetup(const ConvertTrial& trial, const ConvertOptions& options, const OsimIkSetup* setup,
@@ -91,6 +124,7 @@ ConvertedTrial ConvertTrialWithSetup(const ConvertTrial& trial, const ConvertOpt
   LEGTRACK_CHECK(kinematics == nullptr || model != nullptr) << "marker kinematics need the model they belong to";
   ConvertedTrial out;
   out.input = trial;
+  if (!trial.reference.empty()) ReadReference(trial.reference, options.reference_model, &out);
   const MarkerRecording recording = ReadMarkerRecording(trial.trial, options.read);
   if (options.marker_set.empty()) {
     out.marker_set = SelectMarkerSet(BuiltinMarkerSets(), recording, TrialKind::kDynamic);
@@ -120,6 +154,21 @@ ConvertedTrial ConvertTrialWithSetup(const ConvertTrial& trial, const ConvertOpt
     ik_model = &out.scaling->model;
   }
   out.ik = SolveTrial(*ik_model, out.marker_set, recording, options.ik, kinematics);
+  if (out.reference) {
+    out.reference_comparison = CompareWithStorage(out.ik, *out.reference, out.reference_knee_flexion_negative);
+    if (std::none_of(out.reference_comparison.begin(), out.reference_comparison.end(),
+                     [](const JointComparison& c) { return c.num_samples > 0; })) {
+      const int time_column = out.reference->ColumnIndex("time");
+      const auto& rows = out.reference->rows;
+      ThrowInputError(trial.reference.string(),
+                      "no row's time (" + FormatDouble(rows.front()[time_column]) + "-" +
+                          FormatDouble(rows.back()[time_column]) + " s) falls within an unflagged frame of " +
+                          trial.trial.string() + " (" + FormatDouble(out.ik.times.front()) + "-" +
+                          FormatDouble(out.ik.times.back()) + " s)",
+                      "Give the reference of this trial, in the trial's time (OpenSim IK keeps the marker file's "
+                      "time column)");
+    }
+  }
   return out;
 }
 
@@ -151,6 +200,39 @@ std::string ConvertSummary::Table() const {
   s << "(marker errors over the markers used: rejected gap-edge samples, listed in <trial>_markers.csv, excluded)\n";
   s << "training samples: " << num_training_samples;
   if (sigma > 0) s << ", sigma " << std::setprecision(6) << sigma << " rad";
+  for (const ConvertTrialSummary& t : trials) {
+    if (t.reference.empty()) continue;
+    s << "\n" << t.trial << " vs " << t.reference << " (knee sign of " << t.reference_model << "), deg:\n"
+      << JointComparisonTable(t.reference_comparison);
+  }
+  return s.str();
+}
+
+std::string JointComparisonCsv(const std::vector<JointComparison>& rows) {
+  std::ostringstream s;
+  s << "joint,num_rows,rmse,rmse_offset_removed,offset,max_abs_difference\n";
+  for (const JointComparison& c : rows) {
+    s << c.joint << ',' << c.num_samples << ',' << FormatDouble(c.rmse) << ',' << FormatDouble(c.rmse_offset_removed)
+      << ',' << FormatDouble(c.offset) << ',' << FormatDouble(c.max_abs_difference) << '\n';
+  }
+  return s.str();
+}
+
+std::string JointComparisonTable(const std::vector<JointComparison>& rows, const std::string& indent) {
+  constexpr double kDeg = 180.0 / M_PI;
+  std::ostringstream s;
+  s << indent << std::left << std::setw(20) << "joint" << std::right << std::setw(7) << "rows" << std::setw(9) << "rmse"
+    << std::setw(13) << "rmse-offset" << std::setw(9) << "offset" << std::setw(9) << "max |d|";
+  s << std::fixed << std::setprecision(2);
+  for (const JointComparison& c : rows) {
+    s << "\n" << indent << std::left << std::setw(20) << c.joint << std::right << std::setw(7) << c.num_samples;
+    if (c.num_samples == 0) {
+      s << std::setw(9) << "-" << std::setw(13) << "-" << std::setw(9) << "-" << std::setw(9) << "-";
+      continue;
+    }
+    s << std::setw(9) << c.rmse * kDeg << std::setw(13) << c.rmse_offset_removed * kDeg << std::setw(9)
+      << c.offset * kDeg << std::setw(9) << c.max_abs_difference * kDeg;
+  }
   return s.str();
 }
 
@@ -193,6 +275,11 @@ ConvertSummary RunConvert(const std::vector<ConvertTrial>& trials, const Convert
     ts.marker_set = c.marker_set.name;
     if (c.scaling) ts.scaling = c.scaling->summary;
     ts.ik = c.ik.summary;
+    if (c.reference) {
+      ts.reference = c.input.reference.filename().string();
+      ts.reference_model = c.reference_model;
+      ts.reference_comparison = c.reference_comparison;
+    }
     // Runs of consecutive unflagged frames, each resampled on its own (no interpolation across gaps).
     const std::string sha = Sha256OfFile(c.input.trial);
     int run = 0;
@@ -244,8 +331,19 @@ ConvertSummary RunConvert(const std::vector<ConvertTrial>& trials, const Convert
     if (!report.isolated_sample_warning.empty()) LogWarning(report.isolated_sample_warning);
   }
 
+  // The pictures, drawn before anything is written.
+  std::vector<std::pair<std::string, std::string>> pictures;  // file name, PNG bytes
+  if (options.chart_png) {
+    for (const ConvertedTrial& c : converted) {
+      const std::string stem = Stem(c.input.trial);
+      pictures.emplace_back(stem + "_angles.png", options.chart_png(TrialAnglesChart(c)));
+      pictures.emplace_back(stem + "_marker_errors.png", options.chart_png(TrialMarkerErrorChart(c)));
+    }
+  }
+
   // Write.
   std::filesystem::create_directories(options.out_dir);
+  for (const auto& [name, png] : pictures) WriteFileAtomically(options.out_dir / name, png);
   std::set<std::string> models_written;
   for (const ConvertedTrial& c : converted) {
     const std::string stem = Stem(c.input.trial);
@@ -276,6 +374,7 @@ ConvertSummary RunConvert(const std::vector<ConvertTrial>& trials, const Convert
     }
     csv.Commit();
     if (!motion.poses.empty()) WriteMotionMot(options.out_dir / (stem + ".mot"), motion, stem);
+    if (c.reference) WriteFileAtomically(options.out_dir / (stem + "_vs_reference.csv"), JointComparisonCsv(c.reference_comparison));
     if (c.scaling) {
       // One model per static trial, except when the hip centres or knee axes come from each trial (functional).
       const bool per_trial = c.input.static_trial.empty() || options.scaling.hip_centre == HipCentreMethod::kFunctional ||
@@ -322,6 +421,8 @@ ConvertSummary RunConvert(const std::vector<ConvertTrial>& trials, const Convert
   y << YAML::EndMap;
   y << YAML::Key << "training_sample_rate" << YAML::Value << YamlNumber(options.training.sample_rate);
   y << YAML::Key << "sigma_rule" << YAML::Value << SigmaRuleToString(options.sigma_rule);
+  y << YAML::Key << "reference_model" << YAML::Value << options.reference_model;
+  y << YAML::Key << "pictures" << YAML::Value << static_cast<bool>(options.chart_png);
   y << YAML::Key << "model" << YAML::Value << (model ? model->name() : std::string("scaled from static trials"));
   y << YAML::Key << "ik_kinematics" << YAML::Value
     << (kinematics ? kinematics->Describe() : std::string("leg model twist chain"));
@@ -339,6 +440,21 @@ ConvertSummary RunConvert(const std::vector<ConvertTrial>& trials, const Convert
     y << YAML::Key << "ik" << YAML::Value << t.ik.BriefReport();
     if (t.scaling) y << YAML::Key << "scaling" << YAML::Value << t.scaling->BriefReport();
     y << YAML::Key << "training_samples" << YAML::Value << t.num_training_samples;
+    if (c.reference) {
+      y << YAML::Key << "reference" << YAML::Value << YAML::BeginMap;
+      y << YAML::Key << "file" << YAML::Value << c.input.reference.string();
+      y << YAML::Key << "sha256" << YAML::Value << Sha256OfFile(c.input.reference);
+      y << YAML::Key << "knee_sign_of" << YAML::Value << c.reference_model;
+      y << YAML::Key << "comparison" << YAML::Value << YAML::BeginSeq;
+      for (const JointComparison& j : c.reference_comparison) {
+        y << YAML::Flow << YAML::BeginMap << YAML::Key << "joint" << YAML::Value << j.joint << YAML::Key << "num_rows"
+          << YAML::Value << j.num_samples << YAML::Key << "rmse" << YAML::Value << YamlNumber(j.rmse) << YAML::Key
+          << "rmse_offset_removed" << YAML::Value << YamlNumber(j.rmse_offset_removed) << YAML::Key << "offset"
+          << YAML::Value << YamlNumber(j.offset) << YAML::Key << "max_abs_difference" << YAML::Value
+          << YamlNumber(j.max_abs_difference) << YAML::EndMap;
+      }
+      y << YAML::EndSeq << YAML::EndMap;
+    }
     y << YAML::EndMap;
   }
   y << YAML::EndSeq;
@@ -374,6 +490,7 @@ JointComparison Compare(const std::string& name, const std::vector<double>& ours
   for (size_t i = 0; i < ours.size(); ++i) {
     if (!std::isfinite(ours[i]) || !std::isfinite(ref[i])) continue;
     const double d = ours[i] - ref[i];
+    c.max_abs_difference = std::max(c.max_abs_difference, std::abs(d));
     sum += d;
     sum_sq += d * d;
     ++n;

@@ -2,7 +2,8 @@
 // trial) -> inverse kinematics -> joint angles, the training set and the Parzen prior.
 //
 //   legtrack-convert --out DIR [--marker-set NAME|FILE] [--static FILE]... [--model FILE]
-//                    [--ik-setup FILE.xml] [--osim-reading opensim|nimble] TRIAL...
+//                    [--ik-setup FILE.xml] [--osim-reading opensim|nimble]
+//                    [--reference FILE.mot]... [--reference-model auto|NAME] [--no-pictures] TRIAL...
 //
 // writes, only after every input has been read and solved (bad input: InputError, nothing written):
 //   DIR/<trial stem>.mot          OpenSim motion of the unflagged frames (degrees, OUR names and signs:
@@ -19,6 +20,14 @@
 //                                 static trials never enter it
 //   DIR/prior.yaml                the prior (prior/prior_file.h) with its sigma (FLANN rule by default)
 //                                 and samples in DIR/prior.samples.csv
+//   DIR/<trial stem>_angles.png   (with ConvertOptions::chart_png) the 12 angles in degrees against
+//                                 time, a panel per joint kind, right and left in two colours, the
+//                                 reference dashed, flagged frames shaded (capture/convert_charts.h)
+//   DIR/<trial stem>_marker_errors.png  per-frame RMS and max marker error (mm) with OpenSim's IK
+//                                 guidelines (RMS 2 cm, max 4 cm) dashed, flagged frames shaded
+//   DIR/<trial stem>_vs_reference.csv  (with a reference) per joint: joint, num_rows, rmse,
+//                                 rmse_offset_removed, offset, max_abs_difference (radians; see
+//                                 JointComparison)
 //   DIR/convert.yaml              the resolved configuration, the program version and the summaries
 // With scaling.hip_centre = functional the hip centres come from SCoRE over the trial itself
 // (capture/functional_joint.h), placed into the static trial by the pelvis markers.
@@ -34,8 +43,10 @@
 #pragma once
 
 #include <filesystem>
+#include <functional>
 #include <optional>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "capture/inverse_kinematics.h"
@@ -46,13 +57,23 @@
 #include "model/leg_model.h"
 #include "prior/kernel_width.h"
 #include "prior/training_set.h"
+#include "render/chart.h"
 
 namespace legtrack {
 
 struct ConvertTrial {
+  ConvertTrial() = default;
+  ConvertTrial(std::filesystem::path trial_file, std::filesystem::path static_file = {},
+               std::filesystem::path reference_file = {})
+      : trial(std::move(trial_file)), static_trial(std::move(static_file)), reference(std::move(reference_file)) {}
+
   std::filesystem::path trial;
   // Static calibration trial for scaling; empty = scale from the trial itself (see above).
   std::filesystem::path static_trial;
+  // Reference angles of the same trial to compare with and draw (an OpenSim .mot/.sto: degrees or
+  // radians as its inDegrees says, OpenSim coordinate names, the knee sign of
+  // ConvertOptions::reference_model; rows matched by time); empty (default) = none.
+  std::filesystem::path reference;
 };
 
 struct ConvertOptions {
@@ -77,8 +98,26 @@ struct ConvertOptions {
   RecordingReadOptions read;
   // Write training.csv and prior.yaml (default true; off when only angles are wanted).
   bool write_prior = true;
+  // Knee sign of the references: an entry of prior/training_set.h SourceModelTable() (gait2354,
+  // rajagopal, legtrack, ...) or "auto" (default): negative in flexion when the file's median knee
+  // angle is below -5 degrees (ResolveSourceModel).
+  std::string reference_model = "auto";
+  // Encodes a chart as PNG bytes, for the per-trial pictures; empty (default) = no pictures. The
+  // library does not link OpenCV: legtrack-convert passes render/chart.h LineChartPng.
+  std::function<std::string(const render::LineChart&)> chart_png;
   // Throws InputError naming the first invalid field.
   void Validate() const;
+};
+
+// Per-joint agreement of our angles with a reference, over the reference's rows inside
+// [start_time, end_time] that fall within unflagged frames of ours (ours interpolated linearly).
+struct JointComparison {
+  std::string joint;
+  int num_samples = 0;
+  double rmse = 0.0;          // radians, raw
+  double offset = 0.0;        // radians, mean(ours - reference)
+  double rmse_offset_removed = 0.0;  // radians, RMS of (ours - reference - offset)
+  double max_abs_difference = 0.0;   // radians, max |ours - reference|
 };
 
 // One trial converted in memory.
@@ -87,10 +126,18 @@ struct ConvertedTrial {
   MarkerSet marker_set;
   std::optional<SubjectScaling> scaling;  // empty when a model was given
   IkTrialResult ik;
+  // With ConvertTrial::reference: the file as read, the SourceModelTable() entry that gave its knee
+  // sign, and the comparison (CompareWithStorage over all its rows; joints it lacks are left out).
+  std::optional<OpenSimStorage> reference;
+  std::string reference_model;
+  bool reference_knee_flexion_negative = false;
+  std::vector<JointComparison> reference_comparison;
 };
 
-// Reads, scales (unless `model` is given) and solves one trial. InputError for unreadable files, a
-// recording matching no set, a static trial lacking a landmark, bad options.
+// Reads, scales (unless `model` is given) and solves one trial, and compares it with its reference.
+// InputError for unreadable files, a recording matching no set, a static trial lacking a landmark, bad
+// options; a reference that is missing, has no time column, none of our joints' columns
+// (kJointNames), or no row within the trial's unflagged frames (each naming the file).
 ConvertedTrial ConvertOneTrial(const ConvertTrial& trial, const ConvertOptions& options, const LegModel* model = nullptr,
                                const MarkerKinematics* kinematics = nullptr);
 
@@ -101,13 +148,17 @@ struct ConvertTrialSummary {
   std::optional<ScalingSummary> scaling;
   IkSummary ik;
   int num_training_samples = 0;
+  std::string reference;        // file name, "" without one
+  std::string reference_model;  // SourceModelTable() entry of its knee sign
+  std::vector<JointComparison> reference_comparison;
 };
 
 struct ConvertSummary {
   std::vector<ConvertTrialSummary> trials;
   int num_training_samples = 0;
   double sigma = 0.0;  // radians (0 when no prior was written)
-  // The terminal table: one row per trial (frames, flagged, marker RMS and max in mm, static fit).
+  // The terminal table: one row per trial (frames, flagged, marker RMS and max in mm, static fit), then
+  // per trial with a reference its comparison (degrees).
   std::string Table() const;
 };
 
@@ -115,17 +166,13 @@ struct ConvertSummary {
 ConvertSummary RunConvert(const std::vector<ConvertTrial>& trials, const ConvertOptions& options,
                           const LegModel* model = nullptr, const MarkerKinematics* kinematics = nullptr);
 
-// ---- Comparison with a reference (used by the tests and the report) ----------------------------
+// ---- Comparison with a reference (convert's --reference, the tests and the report) --------------
 
-// Per-joint agreement of our angles with a reference, over the reference's rows inside
-// [start_time, end_time] that fall within unflagged frames of ours (ours interpolated linearly).
-struct JointComparison {
-  std::string joint;
-  int num_samples = 0;
-  double rmse = 0.0;          // radians, raw
-  double offset = 0.0;        // radians, mean(ours - reference)
-  double rmse_offset_removed = 0.0;  // radians, RMS of (ours - reference - offset)
-};
+// The comparison as `<stem>_vs_reference.csv` text: a header, then per joint joint, num_rows, rmse,
+// rmse_offset_removed, offset, max_abs_difference (radians).
+std::string JointComparisonCsv(const std::vector<JointComparison>& rows);
+// The comparison as a terminal table in degrees, one row per joint, lines indented by `indent`.
+std::string JointComparisonTable(const std::vector<JointComparison>& rows, const std::string& indent = "  ");
 
 // The reference as angle columns in OUR signs: `knee_flexion_negative` flips knee_angle_* (gait2354,
 // Hamner); `in_degrees` from the storage. Joints the reference lacks are skipped.

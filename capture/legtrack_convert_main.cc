@@ -1,5 +1,6 @@
-// legtrack-convert: marker recordings (TRC, C3D) -> joint angles (.mot), per-frame marker errors, the
-// training set and the Parzen prior. Thin: the work is in capture/convert.h.
+// legtrack-convert: marker recordings (TRC, C3D) -> joint angles (.mot), per-frame marker errors, their
+// pictures, a comparison with reference angles, the training set and the Parzen prior. Thin: the work
+// is in capture/convert.h; the pictures are drawn by render/chart.h (render_io).
 #include <CLI/CLI.hpp>
 
 #include <iostream>
@@ -11,6 +12,7 @@
 #include "core/error.h"
 #include "core/log.h"
 #include "model/model_io.h"
+#include "render/chart.h"
 
 namespace {
 
@@ -19,8 +21,8 @@ int Run(int argc, char** argv) {
   app.set_version_flag("--version", legtrack::VersionString());
   legtrack::ConvertOptions options;
   std::string out, marker_set, model_file, hip = "harrington2007";
-  std::vector<std::string> statics, trials;
-  bool quiet = false, list_sets = false, no_prior = false;
+  std::vector<std::string> statics, trials, references;
+  bool quiet = false, list_sets = false, no_prior = false, no_pictures = false;
   app.add_option("trials", trials, "Trials (.trc, .c3d)");
   app.add_option("--out", out, "Output folder");
   app.add_option("--marker-set", marker_set, "Shipped marker set name or YAML file (default: found from the names)");
@@ -54,6 +56,17 @@ int Run(int argc, char** argv) {
       ->capture_default_str();
   app.add_option("--lock", options.ik.locked_joints, "Joints held at 0 in IK, e.g. subtalar_angle_r,subtalar_angle_l")
       ->delimiter(',');
+  app.add_option("--reference", references,
+                 "Reference angles (OpenSim .mot/.sto, degrees or radians as its inDegrees says) of a trial: once "
+                 "per trial, in the trials' order. Drawn dashed on the angle picture and compared per joint "
+                 "(terminal table, <trial>_vs_reference.csv)")
+      ->allow_extra_args(false);
+  app.add_option("--reference-model", options.reference_model,
+                 "Knee sign of the references: auto (negative in flexion when the median knee angle is below -5 "
+                 "deg), or the model: gait2354, gait2392, hamner (negative), rajagopal, lai_uhlrich, "
+                 "addbiomechanics, legtrack (positive)")
+      ->capture_default_str();
+  app.add_flag("--no-pictures", no_pictures, "Write no <trial>_angles.png / <trial>_marker_errors.png");
   app.add_flag("--no-prior", no_prior, "Write angles and marker errors only (no training.csv / prior.yaml)");
   app.add_flag("--list-marker-sets", list_sets, "Print the shipped marker sets and exit");
   app.add_flag("--quiet", quiet, "Print warnings and errors only");
@@ -74,6 +87,12 @@ int Run(int argc, char** argv) {
                                               std::to_string(trials.size()) + " trials",
                               "Give it once (for all trials) or once per trial, in the trials' order");
   }
+  if (!references.empty() && references.size() != trials.size()) {
+    legtrack::ThrowInputError("--reference", "given " + std::to_string(references.size()) + " times for " +
+                                                 std::to_string(trials.size()) + " trials",
+                              "Give it once per trial, in the trials' order (convert trials without a reference in "
+                              "a separate run)");
+  }
   const legtrack::OsimFunctionReading reading = legtrack::StringToOsimFunctionReading(osim_reading);
   if (reading != legtrack::OsimFunctionReading::kOpenSim && std::filesystem::path(model_file).extension() != ".osim") {
     legtrack::ThrowInputError("--osim-reading", "applies to an .osim model only", "Give --model FILE.osim");
@@ -82,11 +101,13 @@ int Run(int argc, char** argv) {
   options.marker_set = marker_set;
   options.scaling.hip_centre = legtrack::StringToHipCentreMethod(hip);
   options.write_prior = !no_prior;
+  if (!no_pictures) options.chart_png = [](const legtrack::render::LineChart& chart) { return legtrack::render::LineChartPng(chart); };
   std::vector<legtrack::ConvertTrial> inputs;
   for (size_t i = 0; i < trials.size(); ++i) {
     legtrack::ConvertTrial t;
     t.trial = trials[i];
     if (!statics.empty()) t.static_trial = statics.size() == 1 ? statics[0] : statics[i];
+    if (!references.empty()) t.reference = references[i];
     inputs.push_back(t);
   }
   std::optional<legtrack::LegModel> model;

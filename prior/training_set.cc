@@ -130,27 +130,9 @@ AngleRecording ReadOpenSimRecording(const std::filesystem::path& path, const Tra
     for (size_t i = 0; i < storage.NumRows(); ++i) recording.angles[i][j] = storage.rows[i][column] * scale;
   }
   // Knee sign through the model table.
-  std::string model_name = options.source_model;
-  if (model_name == "auto") {
-    std::vector<double> knee;
-    for (const int j : {kKneeAngleR, kKneeAngleL}) {
-      if (!recording.present[j]) continue;
-      for (const auto& a : recording.angles) knee.push_back(a[j]);
-    }
-    bool negative = false;
-    if (!knee.empty()) {
-      std::nth_element(knee.begin(), knee.begin() + knee.size() / 2, knee.end());
-      negative = knee[knee.size() / 2] < -5.0 * kDegree;
-    }
-    model_name = negative ? "gait2354" : "rajagopal";
-    recording.info.source_model = "auto:";
-    LogInfo(path.string() + ": knee flexion taken as " + (negative ? "negative" : "positive") +
-            " (median knee angle); pass the source model to override");
-  }
-  const SourceModel* model = FindSourceModel(model_name);
-  if (model == nullptr) {
-    ThrowInputError("source model '" + model_name + "'", "unknown", "Known: " + KnownModelNames());
-  }
+  bool guessed = false;
+  const SourceModel* model = &ResolveSourceModel(storage, options.source_model, &guessed);
+  if (guessed) recording.info.source_model = "auto:";
   recording.info.source_model += model->name;
   if (model->knee_flexion_negative) {
     for (auto& a : recording.angles) {
@@ -162,6 +144,33 @@ AngleRecording ReadOpenSimRecording(const std::filesystem::path& path, const Tra
 }
 
 }  // namespace
+
+const SourceModel& ResolveSourceModel(const OpenSimStorage& storage, const std::string& source_model, bool* guessed) {
+  std::string model_name = source_model;
+  if (guessed != nullptr) *guessed = model_name == "auto";
+  if (model_name == "auto") {
+    const double scale = storage.in_degrees ? kDegree : 1.0;
+    std::vector<double> knee;
+    for (const int j : {kKneeAngleR, kKneeAngleL}) {
+      const int column = storage.ColumnIndex(std::string(kJointNames[j]));
+      if (column < 0) continue;
+      for (const auto& row : storage.rows) knee.push_back(row[column] * scale);
+    }
+    bool negative = false;
+    if (!knee.empty()) {
+      std::nth_element(knee.begin(), knee.begin() + knee.size() / 2, knee.end());
+      negative = knee[knee.size() / 2] < -5.0 * kDegree;
+    }
+    model_name = negative ? "gait2354" : "rajagopal";
+    LogInfo(storage.source.string() + ": knee flexion taken as " + (negative ? "negative" : "positive") +
+            " (median knee angle); pass the source model to override");
+  }
+  const SourceModel* model = FindSourceModel(model_name);
+  if (model == nullptr) {
+    ThrowInputError("source model '" + model_name + "'", "unknown", "Known: " + KnownModelNames());
+  }
+  return *model;
+}
 
 const std::vector<SourceModel>& SourceModelTable() {
   static const std::vector<SourceModel> table = {

@@ -30,6 +30,14 @@ struct SourceModel {
 // The table of known models.
 const std::vector<SourceModel>& SourceModelTable();
 
+struct OpenSimStorage;
+// The entry of SourceModelTable() named `source_model`, or for "auto" the one the storage's knee
+// columns suggest: knee flexion negative (gait2354) when the median of knee_angle_{r,l} is below
+// -5 degrees, else positive (rajagopal); logged, naming the file. `*guessed` (optional) tells whether
+// it was "auto". InputError for an unknown name, listing the known ones.
+const SourceModel& ResolveSourceModel(const OpenSimStorage& storage, const std::string& source_model,
+                                      bool* guessed = nullptr);
+
 // One input file as it went into a training set (provenance for the prior file).
 struct RecordingInfo {
   std::string path;           // as given (relative paths stay relative)

@@ -20,6 +20,7 @@ legtrack_add_test(convert_test
     marker_outliers_test.cc
   DEPS legtrack::capture
 )
+add_dependencies(convert_test legtrack-convert)  # its command-line tests run the program
 
 # OpenSim models as leg models (pugixml also in the test: its forward kinematics is independent).
 legtrack_add_test(osim_test
@@ -33,4 +34,11 @@ legtrack_add_test(functional_joint_test
   SOURCES
     functional_joint_test.cc
   DEPS legtrack::capture legtrack::sim
+)
+
+# convert's pictures (render_io draws them: imgcodecs, so apart from convert_test).
+legtrack_add_test(convert_io_test
+  SOURCES
+    convert_pictures_test.cc
+  DEPS legtrack::capture legtrack::render_io
 )

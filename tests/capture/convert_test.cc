@@ -16,10 +16,13 @@
 #include "capture/marker_set.h"
 #include "capture/scaling.h"
 #include "capture/trc.h"
+#include "core/cli.h"
 #include "core/opensim_storage.h"
+#include "core/text.h"
 #include "model/kinematics.h"
 #include "model/model_generator.h"
 #include "model/motion.h"
+#include "model/motion_io.h"
 #include "tests/test_util.h"
 
 namespace legtrack {
@@ -951,6 +954,216 @@ TEST(Convert, WritesEveryOutputForSimulatedTrials) {
   std::getline(markers_csv, header);
   EXPECT_EQ(header.substr(0, 47), "frame,time,flagged,num_markers,rms_error,max_er");
   EXPECT_EQ(header.substr(header.size() - 9), ",rejected");  // the rejected gap-edge samples, by name
+}
+
+// ---- --reference: the comparison written by RunConvert ------------------------------------------
+
+// The rows of a <stem>_vs_reference.csv.
+std::vector<JointComparison> ReadComparisonCsv(const std::filesystem::path& path) {
+  std::ifstream in(path);
+  std::string line;
+  std::getline(in, line);
+  EXPECT_EQ(line, "joint,num_rows,rmse,rmse_offset_removed,offset,max_abs_difference");
+  std::vector<JointComparison> rows;
+  while (std::getline(in, line)) {
+    const std::vector<std::string> f = SplitTrimmed(line, ',');
+    if (f.size() != 6) {
+      ADD_FAILURE() << path << ": " << line;
+      continue;
+    }
+    JointComparison c;
+    c.joint = f[0];
+    c.num_samples = std::stoi(f[1]);
+    c.rmse = std::stod(f[2]);
+    c.rmse_offset_removed = std::stod(f[3]);
+    c.offset = std::stod(f[4]);
+    c.max_abs_difference = std::stod(f[5]);
+    rows.push_back(c);
+  }
+  return rows;
+}
+
+void ExpectSameComparison(const std::vector<JointComparison>& a, const std::vector<JointComparison>& b) {
+  ASSERT_EQ(a.size(), b.size());
+  for (size_t i = 0; i < a.size(); ++i) {
+    EXPECT_EQ(a[i].joint, b[i].joint);
+    EXPECT_EQ(a[i].num_samples, b[i].num_samples) << a[i].joint;
+    EXPECT_EQ(a[i].rmse, b[i].rmse) << a[i].joint;  // the CSV's numbers read back exactly
+    EXPECT_EQ(a[i].rmse_offset_removed, b[i].rmse_offset_removed) << a[i].joint;
+    EXPECT_EQ(a[i].offset, b[i].offset) << a[i].joint;
+    EXPECT_EQ(a[i].max_abs_difference, b[i].max_abs_difference) << a[i].joint;
+  }
+}
+
+// legtrack-convert --reference on the OpenSim subject01 walk: the table and the CSV hold the figures
+// ConvertReal.Subject01WalkAgainstOpenSimGait2354Reference computes (same options), the gait2354
+// knee sign found by itself.
+TEST(ConvertReal, ReferenceComparisonOfSubject01MatchesCompareWithStorage) {
+  LEGTRACK_REQUIRE_MOCAP_DIR(mocap);
+  const auto dir = mocap / "opensim_subject01_walk";
+  const auto out = TempDir("convert_reference");
+  const auto reference = dir / "reference_ik/gait2354_OutputReference_subject01_walk1_ik.mot";
+  ConvertOptions options;
+  options.ik.locked_joints = {"subtalar_angle_r", "subtalar_angle_l"};
+  options.scaling.knee_axis_from_motion = true;
+  options.write_prior = false;
+  options.out_dir = out / "out";
+  const ConvertSummary summary =
+      RunConvert({{dir / "subject01_walk1.trc", dir / "subject01_static.trc", reference}}, options);
+  std::printf("%s\n", summary.Table().c_str());
+  // The existing comparison, computed the way the tier (b) test does.
+  const ConvertedTrial c = Convert(dir / "subject01_walk1.trc", dir / "subject01_static.trc", options);
+  const auto expected = CompareWithStorage(c.ik, ReadOpenSimStorage(reference), /*knee_flexion_negative=*/true, 0.4, 1.6);
+  ASSERT_EQ(summary.trials.size(), 1u);
+  const ConvertTrialSummary& t = summary.trials[0];
+  EXPECT_EQ(t.reference, reference.filename().string());
+  EXPECT_EQ(t.reference_model, "gait2354");  // auto: the median knee angle is negative
+  ExpectSameComparison(t.reference_comparison, expected);
+  ExpectSameComparison(ReadComparisonCsv(out / "out" / "subject01_walk1_vs_reference.csv"), expected);
+  ExpectTierB(t.reference_comparison, "subject01_walk1 via --reference");
+  // Every joint of the reference (subtalar locked in both), each over all 73 rows; max >= rmse.
+  ASSERT_EQ(t.reference_comparison.size(), 12u);
+  for (const JointComparison& j : t.reference_comparison) {
+    EXPECT_EQ(j.num_samples, 73) << j.joint;
+    EXPECT_GE(j.max_abs_difference, j.rmse) << j.joint;
+  }
+  // The terminal table names the reference and prints the figures in degrees.
+  const std::string table = summary.Table();
+  EXPECT_NE(table.find("subject01_walk1.trc vs " + reference.filename().string() + " (knee sign of gait2354)"),
+            std::string::npos);
+  const JointComparison* knee = Find(expected, "knee_angle_r");
+  char knee_row[128];
+  std::snprintf(knee_row, sizeof(knee_row), "%9.2f%13.2f%9.2f%9.2f", knee->rmse / kDeg, knee->rmse_offset_removed / kDeg,
+                knee->offset / kDeg, knee->max_abs_difference / kDeg);
+  EXPECT_NE(table.find(std::string("knee_angle_r") + std::string(20 - 12, ' ') + "     73" + knee_row), std::string::npos)
+      << table;
+  // The library alone draws no pictures (ConvertOptions::chart_png empty); convert.yaml records the reference.
+  EXPECT_FALSE(std::filesystem::exists(out / "out" / "subject01_walk1_angles.png"));
+  const std::string yaml = test::ReadBytes(out / "out" / "convert.yaml");
+  EXPECT_NE(yaml.find("knee_sign_of: gait2354"), std::string::npos);
+}
+
+// A simulated trial against its own truth, written in our signs and in gait2354's (knee negated,
+// radians): the knee sign is found either way and the comparison is exact (noise-free markers).
+TEST(Convert, ReferenceOfASimulatedTrialInEitherKneeSignMatchesTheTruth) {
+  const auto dir = TempDir("convert_reference_sim");
+  const LegModel model = GenerateLegModel({});
+  const Motion motion = NoiseFreeMotion(MotionKind::kWalking, model);
+  WriteTrc(dir / "walk.trc", SimulateMarkers(model, motion));
+  WriteMotionMot(dir / "truth.mot", motion);  // degrees, our signs
+  std::vector<std::string> labels = {"time"};
+  for (const auto& name : kJointNames) labels.emplace_back(name);
+  std::vector<std::vector<double>> rows;
+  for (size_t f = 0; f < motion.NumFrames(); ++f) {
+    std::vector<double> row = {motion.times[f]};
+    for (int j = 0; j < kNumJoints; ++j) {
+      const bool knee = j == kKneeAngleR || j == kKneeAngleL;
+      row.push_back((knee ? -1.0 : 1.0) * motion.poses[f].angles[j]);
+    }
+    rows.push_back(row);
+  }
+  WriteOpenSimMotion(dir / "truth_gait2354.mot", "Coordinates", labels, rows, /*in_degrees=*/false);
+  for (const char* file : {"truth.mot", "truth_gait2354.mot"}) {
+    ConvertOptions options;
+    options.out_dir = dir / (std::string("out_") + file);
+    options.write_prior = false;
+    options.ik.filter.cutoff_hz = 0.0;
+    options.marker_set = "plug_in_gait";
+    // IK on the generating model itself: the angles are then exact (InverseKinematics.Recovers...).
+    const ConvertSummary summary = RunConvert({{dir / "walk.trc", {}, dir / file}}, options, &model);
+    const ConvertTrialSummary& t = summary.trials[0];
+    EXPECT_EQ(t.reference_model, std::string(file) == "truth.mot" ? "rajagopal" : "gait2354") << file;
+    ASSERT_EQ(t.reference_comparison.size(), 12u);
+    for (const JointComparison& j : t.reference_comparison) {
+      EXPECT_EQ(j.num_samples, static_cast<int>(motion.NumFrames())) << file << " " << j.joint;
+      EXPECT_LT(j.max_abs_difference, 0.1 * kDeg) << file << " " << j.joint;
+    }
+  }
+  // Named explicitly, the wrong sign shows: the knee differs by twice its flexion.
+  ConvertOptions wrong;
+  wrong.out_dir = dir / "out_wrong";
+  wrong.write_prior = false;
+  wrong.ik.filter.cutoff_hz = 0.0;
+  wrong.reference_model = "rajagopal";
+  wrong.marker_set = "plug_in_gait";
+  const ConvertSummary summary = RunConvert({{dir / "walk.trc", {}, dir / "truth_gait2354.mot"}}, wrong, &model);
+  EXPECT_GT(Find(summary.trials[0].reference_comparison, "knee_angle_r")->rmse, 20 * kDeg);
+}
+
+// Bad references: a clear InputError naming the file and what to do, nothing written.
+TEST(ConvertBadInput, BadReferencesNameTheFileAndNothingIsWritten) {
+  const auto dir = TempDir("convert_bad_reference");
+  const LegModel model = GenerateLegModel({});
+  const Motion motion = NoiseFreeMotion(MotionKind::kWalking, model);
+  WriteTrc(dir / "walk.trc", SimulateMarkers(model, motion));
+  ConvertOptions options;
+  options.out_dir = dir / "out";
+  auto error_of = [&](const std::filesystem::path& reference) {
+    return ErrorOf([&] { RunConvert({{dir / "walk.trc", {}, reference}}, options); });
+  };
+  const std::string missing = error_of(dir / "no_such.mot");
+  EXPECT_NE(missing.find("no_such.mot"), std::string::npos) << missing;
+  // Not our joints: e.g. a marker or muscle file.
+  WriteOpenSimMotion(dir / "other.mot", "Coordinates", {"time", "elbow_flex_r", "pelvis_tx"}, {{0.0, 1.0, 2.0}, {0.01, 1.0, 2.0}},
+                     true);
+  const std::string other = error_of(dir / "other.mot");
+  EXPECT_NE(other.find("other.mot"), std::string::npos) << other;
+  EXPECT_NE(other.find("none of the joint columns"), std::string::npos) << other;
+  EXPECT_NE(other.find("hip_flexion_r"), std::string::npos) << other;  // what was expected
+  EXPECT_NE(other.find("elbow_flex_r"), std::string::npos) << other;   // what it has
+  EXPECT_NE(other.find("inverse kinematics output"), std::string::npos) << other;  // what to do
+  // Another trial's time.
+  WriteOpenSimMotion(dir / "late.mot", "Coordinates", {"time", "knee_angle_r"}, {{100.0, 10.0}, {100.01, 11.0}}, true);
+  const std::string late = error_of(dir / "late.mot");
+  EXPECT_NE(late.find("late.mot"), std::string::npos) << late;
+  EXPECT_NE(late.find("falls within an unflagged frame"), std::string::npos) << late;
+  // No time column.
+  WriteOpenSimMotion(dir / "untimed.mot", "Coordinates", {"frame", "knee_angle_r"}, {{0.0, 10.0}}, true);
+  const std::string untimed = error_of(dir / "untimed.mot");
+  EXPECT_NE(untimed.find("untimed.mot: no 'time' column"), std::string::npos) << untimed;
+  // An unknown knee-sign model.
+  WriteMotionMot(dir / "truth.mot", motion);
+  options.reference_model = "gait9999";
+  const std::string model_error = error_of(dir / "truth.mot");
+  EXPECT_NE(model_error.find("--reference-model"), std::string::npos) << model_error;
+  EXPECT_NE(model_error.find("gait9999"), std::string::npos) << model_error;
+  EXPECT_NE(model_error.find("gait2354"), std::string::npos) << model_error;  // the known ones
+  EXPECT_FALSE(std::filesystem::exists(dir / "out"));
+}
+
+// The command line: --reference once per trial, in order; another count is an error (exit 2,
+// nothing written).
+TEST(ConvertBadInput, ReferenceCountOtherThanTheTrialsIsRejectedByTheCommandLine) {
+  const auto dir = TempDir("convert_reference_count");
+  const LegModel model = GenerateLegModel({});
+  const Motion motion = NoiseFreeMotion(MotionKind::kWalking, model);
+  WriteTrc(dir / "walk.trc", SimulateMarkers(model, motion));
+  WriteTrc(dir / "walk2.trc", SimulateMarkers(model, motion));
+  WriteMotionMot(dir / "truth.mot", motion);
+  const std::string trials = (dir / "walk.trc").string() + " " + (dir / "walk2.trc").string();
+  const int code = test::RunTool("legtrack-convert",
+                                 "--quiet --out " + (dir / "out").string() + " --reference " + (dir / "truth.mot").string() +
+                                     " " + trials,
+                                 dir / "stderr.txt");
+  if (code == -2) GTEST_SKIP() << "legtrack-convert not built";
+  EXPECT_EQ(code, kExitInputError);
+  const std::string stderr_text = test::ReadBytes(dir / "stderr.txt");
+  EXPECT_NE(stderr_text.find("--reference: given 1 times for 2 trials"), std::string::npos) << stderr_text;
+  EXPECT_NE(stderr_text.find("once per trial"), std::string::npos) << stderr_text;
+  EXPECT_FALSE(std::filesystem::exists(dir / "out"));
+  // Once per trial: both compared, pictures and tables written.
+  ASSERT_EQ(test::RunTool("legtrack-convert",
+                          "--quiet --no-prior --cutoff 0 --out " + (dir / "out").string() + " --reference " +
+                              (dir / "truth.mot").string() + " --reference " + (dir / "truth.mot").string() + " " + trials +
+                              " > " + (dir / "stdout.txt").string(),
+                          dir / "stderr.txt"),
+            0)
+      << test::ReadBytes(dir / "stderr.txt");
+  for (const char* f : {"walk_vs_reference.csv", "walk2_vs_reference.csv", "walk_angles.png", "walk2_angles.png",
+                        "walk_marker_errors.png", "walk2_marker_errors.png"}) {
+    EXPECT_TRUE(std::filesystem::exists(dir / "out" / f)) << f;
+  }
+  EXPECT_NE(test::ReadBytes(dir / "stdout.txt").find("walk2.trc vs truth.mot (knee sign of rajagopal)"), std::string::npos);
 }
 
 // The trunk markers (C7, shoulders, sternum) in tier (a) IK through a LOCKED lumbar joint (torso

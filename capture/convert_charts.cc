@@ -1,0 +1,135 @@
+#include "capture/convert_charts.h"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <tuple>
+
+namespace legtrack {
+namespace {
+
+constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+constexpr double kToDegrees = 180.0 / M_PI;
+const render::Rgb8 kRightColour{214, 39, 40};  // red
+const render::Rgb8 kLeftColour{31, 119, 180};  // blue
+
+struct JointKind {
+  const char* title;
+  int right, left;
+};
+constexpr JointKind kJointKinds[] = {
+    {"hip flexion", kHipFlexionR, kHipFlexionL},         {"hip adduction", kHipAdductionR, kHipAdductionL},
+    {"hip rotation (internal +)", kHipRotationR, kHipRotationL}, {"knee flexion", kKneeAngleR, kKneeAngleL},
+    {"ankle dorsiflexion", kAnkleAngleR, kAnkleAngleL},  {"subtalar inversion", kSubtalarAngleR, kSubtalarAngleL},
+};
+
+render::ChartSeries Series(const std::string& label, const render::Rgb8& colour, bool dashed) {
+  render::ChartSeries s;
+  s.label = label;
+  s.colour = colour;
+  s.dashed = dashed;
+  return s;
+}
+
+// Our angle j in degrees per frame, NaN where flagged.
+render::ChartSeries OurAngle(const IkTrialResult& ik, int joint, const std::string& label, const render::Rgb8& colour) {
+  render::ChartSeries s = Series(label, colour, false);
+  for (size_t f = 0; f < ik.frames.size(); ++f) {
+    s.x.push_back(ik.times[f]);
+    s.y.push_back(ik.frames[f].flagged ? kNaN : ik.frames[f].pose.angles[joint] * kToDegrees);
+  }
+  return s;
+}
+
+}  // namespace
+
+std::vector<render::ChartShadedRange> FlaggedFrameRanges(const IkTrialResult& ik) {
+  std::vector<double> intervals;
+  for (size_t f = 1; f < ik.times.size(); ++f) intervals.push_back(ik.times[f] - ik.times[f - 1]);
+  double dt = 0.0;
+  if (!intervals.empty()) {
+    std::nth_element(intervals.begin(), intervals.begin() + intervals.size() / 2, intervals.end());
+    dt = intervals[intervals.size() / 2];
+  }
+  std::vector<render::ChartShadedRange> ranges;
+  for (size_t f = 0; f < ik.frames.size();) {
+    if (!ik.frames[f].flagged) {
+      ++f;
+      continue;
+    }
+    size_t end = f;
+    while (end + 1 < ik.frames.size() && ik.frames[end + 1].flagged) ++end;
+    ranges.push_back({ik.times[f] - 0.5 * dt, ik.times[end] + 0.5 * dt});
+    f = end + 1;
+  }
+  return ranges;
+}
+
+render::LineChart TrialAnglesChart(const ConvertedTrial& trial) {
+  render::LineChart chart;
+  chart.title = trial.input.trial.filename().string() + ": joint angles (deg)";
+  if (trial.reference) chart.title += " vs " + trial.reference->source.filename().string() + " (dashed)";
+  chart.x_label = "time (s)";
+  chart.columns = 2;
+  chart.shaded_label = "flagged frames";
+  const std::vector<render::ChartShadedRange> flagged = FlaggedFrameRanges(trial.ik);
+  int time_column = -1;
+  double to_degrees = 1.0;
+  if (trial.reference) {
+    time_column = trial.reference->ColumnIndex("time");
+    to_degrees = trial.reference->in_degrees ? 1.0 : kToDegrees;
+  }
+  for (const JointKind& kind : kJointKinds) {
+    render::ChartPanel panel;
+    panel.title = kind.title;
+    panel.y_label = "deg";
+    panel.min_y_span = 10.0;  // a locked or nearly still joint stays a flat line, not magnified noise
+    panel.shaded = flagged;
+    panel.series.push_back(OurAngle(trial.ik, kind.right, "right", kRightColour));
+    panel.series.push_back(OurAngle(trial.ik, kind.left, "left", kLeftColour));
+    if (trial.reference && time_column >= 0) {
+      for (const auto& [joint, label, colour] :
+           {std::tuple{kind.right, "right, reference", kRightColour}, std::tuple{kind.left, "left, reference", kLeftColour}}) {
+        const int column = trial.reference->ColumnIndex(std::string(kJointNames[joint]));
+        if (column < 0) continue;
+        const bool knee = joint == kKneeAngleR || joint == kKneeAngleL;
+        const double sign = knee && trial.reference_knee_flexion_negative ? -1.0 : 1.0;
+        render::ChartSeries s = Series(label, colour, true);
+        for (const auto& row : trial.reference->rows) {
+          s.x.push_back(row[time_column]);
+          s.y.push_back(sign * to_degrees * row[column]);
+        }
+        panel.series.push_back(std::move(s));
+      }
+    }
+    chart.panels.push_back(std::move(panel));
+  }
+  return chart;
+}
+
+render::LineChart TrialMarkerErrorChart(const ConvertedTrial& trial) {
+  render::LineChart chart;
+  chart.title = trial.input.trial.filename().string() + ": marker errors (mm), markers used by IK";
+  chart.x_label = "time (s)";
+  chart.shaded_label = "flagged frames";
+  render::ChartPanel panel;
+  panel.y_label = "mm";
+  panel.y_include = {0.0};
+  panel.shaded = FlaggedFrameRanges(trial.ik);
+  render::ChartSeries rms = Series("RMS", kLeftColour, false), max = Series("max", kRightColour, false);
+  for (size_t f = 0; f < trial.ik.frames.size(); ++f) {
+    const IkFrameResult& r = trial.ik.frames[f];
+    rms.x.push_back(trial.ik.times[f]);
+    max.x.push_back(trial.ik.times[f]);
+    rms.y.push_back(r.flagged ? kNaN : 1000.0 * r.rms_error);
+    max.y.push_back(r.flagged ? kNaN : 1000.0 * r.max_error);
+  }
+  panel.series = {rms, max};
+  // OpenSim's IK guidelines (OpenSim documentation, "Getting Started with Inverse Kinematics").
+  panel.horizontal_lines.push_back({20.0, "RMS guideline 2 cm", kLeftColour, true, 1});
+  panel.horizontal_lines.push_back({40.0, "max guideline 4 cm", kRightColour, true, 1});
+  chart.panels.push_back(std::move(panel));
+  return chart;
+}
+
+}  // namespace legtrack

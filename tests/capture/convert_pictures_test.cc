@@ -1,0 +1,127 @@
+// legtrack-convert's pictures (capture/convert_charts.h drawn by render/chart.h): both PNGs written
+// and decodable for a simulated trial with flagged frames and a reference, what they show (the chart
+// specs), and the shading of the flagged frames in the picture itself.
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+#include "capture/convert.h"
+#include "capture/convert_charts.h"
+#include "capture/trc.h"
+#include "model/kinematics.h"
+#include "model/model_generator.h"
+#include "model/motion.h"
+#include "model/motion_io.h"
+#include "render/chart.h"
+#include "render/image_io.h"
+#include "tests/test_util.h"
+
+namespace legtrack {
+namespace {
+
+using test::TempDir;
+
+// Simulated walking markers of the generated model, with the pelvis markers missing in frames 20-25
+// (flagged by IK).
+MarkerRecording WalkWithAGap(const LegModel& model, Motion* motion) {
+  MotionOptions options;
+  options.kind = MotionKind::kWalking;
+  options.num_cycles = 2;
+  options.pelvis_height = model.definition().standing_height;
+  options.joint_limits = model.joint_limits();
+  options.limit_policy = JointLimitPolicy::kClamp;
+  *motion = GenerateMotion(options);
+  std::vector<std::string> names;
+  for (int m = 0; m < model.num_markers(); ++m) names.push_back(model.marker(m).name);
+  MarkerRecording rec(names, motion->sample_rate, static_cast<int>(motion->NumFrames()), "walk.trc");
+  LegState state(model);
+  for (size_t f = 0; f < motion->NumFrames(); ++f) {
+    UpdateKinematics(model, motion->poses[f], &state);
+    for (int m = 0; m < model.num_markers(); ++m) rec.SetPosition(static_cast<int>(f), m, MarkerInWorld(model, state, m));
+    rec.SetTime(static_cast<int>(f), motion->times[f]);
+  }
+  for (int f = 20; f <= 25; ++f) {
+    rec.SetMissing(f, rec.MarkerIndex("RASI"));
+    rec.SetMissing(f, rec.MarkerIndex("LASI"));
+  }
+  return rec;
+}
+
+TEST(ConvertPictures, BothPicturesAreWrittenAndShowTheTrial) {
+  const auto dir = TempDir("convert_pictures");
+  const LegModel model = GenerateLegModel({});
+  Motion motion;
+  WriteTrc(dir / "walk.trc", WalkWithAGap(model, &motion));
+  WriteMotionMot(dir / "truth.mot", motion);
+  ConvertOptions options;
+  options.out_dir = dir / "out";
+  options.write_prior = false;
+  options.chart_png = [](const render::LineChart& chart) { return render::LineChartPng(chart); };
+  const ConvertTrial trial(dir / "walk.trc", {}, dir / "truth.mot");
+  const ConvertSummary summary = RunConvert({trial}, options);
+  ASSERT_EQ(summary.trials[0].ik.num_flagged, 6);
+
+  // What the pictures show, from the same conversion in memory.
+  const ConvertedTrial c = ConvertOneTrial(trial, options);
+  const render::LineChart angles = TrialAnglesChart(c);
+  ASSERT_EQ(angles.panels.size(), 6u);
+  EXPECT_NE(angles.title.find("walk.trc"), std::string::npos);
+  EXPECT_NE(angles.title.find("truth.mot"), std::string::npos);
+  const std::vector<std::string> titles = {"hip flexion", "hip adduction", "hip rotation", "knee flexion",
+                                           "ankle dorsiflexion", "subtalar"};
+  const double dt = c.ik.times[1] - c.ik.times[0];
+  for (size_t p = 0; p < 6; ++p) {
+    const render::ChartPanel& panel = angles.panels[p];
+    EXPECT_EQ(panel.title.rfind(titles[p], 0), 0u) << panel.title;
+    ASSERT_EQ(panel.series.size(), 4u);  // right, left, and the reference's two, dashed
+    EXPECT_FALSE(panel.series[0].dashed);
+    EXPECT_TRUE(panel.series[2].dashed);
+    EXPECT_EQ(panel.series[0].colour, panel.series[2].colour);
+    EXPECT_FALSE(panel.series[0].colour == panel.series[1].colour);
+    ASSERT_EQ(panel.shaded.size(), 1u);  // frames 20-25
+    EXPECT_NEAR(panel.shaded[0].x_begin, c.ik.times[20] - 0.5 * dt, 1e-9);
+    EXPECT_NEAR(panel.shaded[0].x_end, c.ik.times[25] + 0.5 * dt, 1e-9);
+    EXPECT_TRUE(std::isnan(panel.series[0].y[22]));  // flagged: no value
+  }
+  // Degrees: the knee panel's right series at frame 40 is the IK angle in degrees.
+  EXPECT_NEAR(angles.panels[3].series[0].y[40], c.ik.frames[40].pose.angles[kKneeAngleR] * 180 / M_PI, 1e-9);
+  EXPECT_NEAR(angles.panels[3].series[2].y[40], motion.poses[40].angles[kKneeAngleR] * 180 / M_PI, 1e-6);
+  const render::LineChart errors = TrialMarkerErrorChart(c);
+  ASSERT_EQ(errors.panels.size(), 1u);
+  ASSERT_EQ(errors.panels[0].horizontal_lines.size(), 2u);
+  EXPECT_EQ(errors.panels[0].horizontal_lines[0].y, 20.0);  // OpenSim: RMS < 2 cm
+  EXPECT_EQ(errors.panels[0].horizontal_lines[1].y, 40.0);  // max < 4 cm
+  EXPECT_TRUE(errors.panels[0].horizontal_lines[0].dashed);
+  EXPECT_NEAR(errors.panels[0].series[1].y[40], 1000 * c.ik.frames[40].max_error, 1e-9);
+
+  // The files: decodable PNGs of the charts' size, exactly the charts drawn.
+  const render::ImageRgb8 angles_png = render::ReadPngRgb8(dir / "out" / "walk_angles.png");
+  const render::ImageRgb8 errors_png = render::ReadPngRgb8(dir / "out" / "walk_marker_errors.png");
+  const render::ChartLayout layout = render::LayOutChart(angles);
+  EXPECT_EQ(angles_png.width, 1200);
+  EXPECT_EQ(angles_png.width, layout.width);
+  EXPECT_EQ(angles_png.height, layout.height);
+  EXPECT_EQ(errors_png.width, 1200);
+  EXPECT_EQ(errors_png.height, render::LayOutChart(errors).height);
+  EXPECT_EQ(angles_png, render::DrawLineChart(angles));
+  EXPECT_EQ(errors_png, render::DrawLineChart(errors));
+  // The flagged frames are shaded across the plot area, other times are not.
+  const render::ChartOptions defaults;
+  auto shaded_fraction = [&](const render::ImageRgb8& image, const render::ChartPanelLayout& p, double t) {
+    const int x = static_cast<int>(std::lround(p.XToPixel(t)));
+    int shaded = 0;
+    for (int y = p.plot_top + 1; y < p.plot_bottom; ++y) shaded += image.At(x, y) == defaults.shade_colour;
+    return static_cast<double>(shaded) / (p.plot_bottom - p.plot_top - 1);
+  };
+  for (size_t p = 0; p < 6; ++p) {
+    EXPECT_GT(shaded_fraction(angles_png, layout.panels[p], c.ik.times[22] + 0.3 * dt), 0.7) << p;
+    EXPECT_EQ(shaded_fraction(angles_png, layout.panels[p], c.ik.times[60] + 0.3 * dt), 0.0) << p;
+  }
+  const render::ChartPanelLayout errors_panel = render::LayOutChart(errors).panels[0];
+  EXPECT_GT(shaded_fraction(errors_png, errors_panel, c.ik.times[22]), 0.7);
+  EXPECT_DOUBLE_EQ(errors_panel.y_min, 0.0);
+  EXPECT_GT(errors_panel.y_max, 40.0);  // the max guideline inside the frame, not on it
+}
+
+}  // namespace
+}  // namespace legtrack
