@@ -374,7 +374,9 @@ ConvertSummary RunConvert(const std::vector<ConvertTrial>& trials, const Convert
     }
     csv.Commit();
     if (!motion.poses.empty()) WriteMotionMot(options.out_dir / (stem + ".mot"), motion, stem);
-    if (c.reference) WriteFileAtomically(options.out_dir / (stem + "_vs_reference.csv"), JointComparisonCsv(c.reference_comparison));
+    if (c.reference) {
+      WriteFileAtomically(options.out_dir / (stem + "_vs_reference.csv"), JointComparisonCsv(c.reference_comparison));
+    }
     if (c.scaling) {
       // One model per static trial, except when the hip centres or knee axes come from each trial (functional).
       const bool per_trial = c.input.static_trial.empty() || options.scaling.hip_centre == HipCentreMethod::kFunctional ||

@@ -18,9 +18,12 @@ struct JointKind {
   int right, left;
 };
 constexpr JointKind kJointKinds[] = {
-    {"hip flexion", kHipFlexionR, kHipFlexionL},         {"hip adduction", kHipAdductionR, kHipAdductionL},
-    {"hip rotation (internal +)", kHipRotationR, kHipRotationL}, {"knee flexion", kKneeAngleR, kKneeAngleL},
-    {"ankle dorsiflexion", kAnkleAngleR, kAnkleAngleL},  {"subtalar inversion", kSubtalarAngleR, kSubtalarAngleL},
+    {"hip flexion", kHipFlexionR, kHipFlexionL},
+    {"hip adduction", kHipAdductionR, kHipAdductionL},
+    {"hip rotation (internal +)", kHipRotationR, kHipRotationL},
+    {"knee flexion", kKneeAngleR, kKneeAngleL},
+    {"ankle dorsiflexion", kAnkleAngleR, kAnkleAngleL},
+    {"subtalar inversion", kSubtalarAngleR, kSubtalarAngleL},
 };
 
 render::ChartSeries Series(const std::string& label, const render::Rgb8& colour, bool dashed) {
@@ -88,8 +91,8 @@ render::LineChart TrialAnglesChart(const ConvertedTrial& trial) {
     panel.series.push_back(OurAngle(trial.ik, kind.right, "right", kRightColour));
     panel.series.push_back(OurAngle(trial.ik, kind.left, "left", kLeftColour));
     if (trial.reference && time_column >= 0) {
-      for (const auto& [joint, label, colour] :
-           {std::tuple{kind.right, "right, reference", kRightColour}, std::tuple{kind.left, "left, reference", kLeftColour}}) {
+      for (const auto& [joint, label, colour] : {std::tuple{kind.right, "right, reference", kRightColour},
+                                                 std::tuple{kind.left, "left, reference", kLeftColour}}) {
         const int column = trial.reference->ColumnIndex(std::string(kJointNames[joint]));
         if (column < 0) continue;
         const bool knee = joint == kKneeAngleR || joint == kKneeAngleL;

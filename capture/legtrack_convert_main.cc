@@ -101,7 +101,9 @@ int Run(int argc, char** argv) {
   options.marker_set = marker_set;
   options.scaling.hip_centre = legtrack::StringToHipCentreMethod(hip);
   options.write_prior = !no_prior;
-  if (!no_pictures) options.chart_png = [](const legtrack::render::LineChart& chart) { return legtrack::render::LineChartPng(chart); };
+  if (!no_pictures) {
+    options.chart_png = [](const legtrack::render::LineChart& chart) { return legtrack::render::LineChartPng(chart); };
+  }
   std::vector<legtrack::ConvertTrial> inputs;
   for (size_t i = 0; i < trials.size(); ++i) {
     legtrack::ConvertTrial t;

@@ -163,7 +163,8 @@ const SourceModel& ResolveSourceModel(const OpenSimStorage& storage, const std::
     }
     model_name = negative ? "gait2354" : "rajagopal";
     LogInfo(storage.source.string() + ": knee flexion taken as " + (negative ? "negative" : "positive") +
-            " (median knee angle); pass the source model to override");
+            " (median knee angle); name the model to override (legtrack-prior --source-model, "
+            "legtrack-convert --reference-model)");
   }
   const SourceModel* model = FindSourceModel(model_name);
   if (model == nullptr) {

@@ -3,10 +3,12 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <sstream>
 #include <opencv2/core.hpp>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
+#include "core/csv.h"
 #include "core/error.h"
 #include "render/image_io.h"
 
@@ -46,8 +48,8 @@ void CheckRange(double lo, double hi, const std::string& where, const char* lo_n
   }
   if (!has_lo) return;
   if (!std::isfinite(lo) || !std::isfinite(hi) || !(lo < hi)) {
-    ThrowInputError(where, std::string(lo_name) + " = " + std::to_string(lo) + ", " + hi_name + " = " +
-                               std::to_string(hi) + ": expected finite values with " + lo_name + " < " + hi_name);
+    ThrowInputError(where, std::string(lo_name) + " = " + FormatDouble(lo) + ", " + hi_name + " = " +
+                               FormatDouble(hi) + ": expected finite values with " + lo_name + " < " + hi_name);
   }
 }
 
@@ -61,7 +63,7 @@ void ValidateChart(const LineChart& chart) {
     const ChartPanel& panel = chart.panels[p];
     CheckRange(panel.y_min, panel.y_max, PanelName(chart, p), "y_min", "y_max");
     if (!(panel.min_y_span >= 0) || !std::isfinite(panel.min_y_span)) {
-      ThrowInputError(PanelName(chart, p), "min_y_span " + std::to_string(panel.min_y_span) + ", expected >= 0");
+      ThrowInputError(PanelName(chart, p), "min_y_span " + FormatDouble(panel.min_y_span) + ", expected >= 0");
     }
     for (const double v : panel.y_include) {
       if (!std::isfinite(v)) ThrowInputError(PanelName(chart, p), "a y_include value is not finite");
@@ -85,9 +87,10 @@ void ValidateChart(const LineChart& chart) {
     }
     for (const ChartShadedRange& r : panel.shaded) {
       if (!std::isfinite(r.x_begin) || !std::isfinite(r.x_end) || r.x_begin > r.x_end) {
-        ThrowInputError(PanelName(chart, p) + ", shaded range",
-                        "[" + std::to_string(r.x_begin) + ", " + std::to_string(r.x_end) +
-                            "]: expected finite x_begin <= x_end");
+        std::ostringstream problem;
+        problem << "[" << FormatDouble(r.x_begin) << ", " << FormatDouble(r.x_end)
+                << "]: expected finite x_begin <= x_end";
+        ThrowInputError(PanelName(chart, p) + ", shaded range", problem.str());
       }
     }
   }
@@ -124,7 +127,8 @@ int PlaceLegend(const LineChart& chart, const ChartOptions& options, int top, st
     any_shade = any_shade || !panel.shaded.empty();
     for (const ChartSeries& s : panel.series) {
       if (s.label.empty()) continue;
-      if (std::any_of(entries->begin(), entries->end(), [&](const LegendEntry& e) { return e.label == s.label; })) continue;
+      if (std::any_of(entries->begin(), entries->end(), [&](const LegendEntry& e) { return e.label == s.label; }))
+        continue;
       LegendEntry e;
       e.label = s.label;
       e.colour = s.colour;
@@ -164,7 +168,8 @@ int HeaderHeight(const LineChart& chart, const ChartOptions& options) {
 
 void ChartOptions::Validate() const {
   if (width < 200) ThrowInputError("chart options width", std::to_string(width) + " px, expected >= 200");
-  if (panel_height < 100) ThrowInputError("chart options panel_height", std::to_string(panel_height) + " px, expected >= 100");
+  if (panel_height < 100)
+    ThrowInputError("chart options panel_height", std::to_string(panel_height) + " px, expected >= 100");
   if (max_ticks < 2) ThrowInputError("chart options max_ticks", std::to_string(max_ticks) + ", expected >= 2");
   if (!(font_scale > 0) || !std::isfinite(font_scale)) ThrowInputError("chart options font_scale", "expected > 0");
   if (dash_length < 1 || dash_gap < 1) ThrowInputError("chart options dash_length / dash_gap", "expected >= 1 px");
@@ -211,7 +216,7 @@ double ChartPanelLayout::YToPixel(double y) const {
 }
 
 Rgb8 ChartColour(int index) {
-  static const Rgb8 palette[10] = {{31, 119, 180}, {214, 39, 40},  {44, 160, 44},  {255, 127, 14}, {148, 103, 189},
+  static const Rgb8 palette[10] = {{31, 119, 180}, {214, 39, 40},   {44, 160, 44},   {255, 127, 14}, {148, 103, 189},
                                    {140, 86, 75},  {227, 119, 194}, {127, 127, 127}, {188, 189, 34}, {23, 190, 207}};
   return palette[((index % 10) + 10) % 10];
 }
@@ -256,7 +261,8 @@ ChartLayout LayOutChart(const LineChart& chart, const ChartOptions& options) {
   const int panel_title_height = Measure("Ag", kPanelTitleScale * options.font_scale).height;
   const int label_height = Measure("Ag", options.font_scale).height;
   int last_x_label_half = 0;
-  if (!x_ticks.empty()) last_x_label_half = Measure(FormatChartTick(x_ticks.back(), x_step), options.font_scale).width / 2;
+  if (!x_ticks.empty())
+    last_x_label_half = Measure(FormatChartTick(x_ticks.back(), x_step), options.font_scale).width / 2;
   // First the y ranges and the widest tick label per panel; panels of one column share the widest
   // left margin so that their plot areas line up.
   std::vector<int> tick_label_width(chart.panels.size(), 0);
@@ -304,7 +310,9 @@ ChartLayout LayOutChart(const LineChart& chart, const ChartOptions& options) {
           lines_clear = true;
           for (const ChartHorizontalLine& h : panel.horizontal_lines) {
             if (std::abs(h.y - wide_hi) < 1e-9 * step) wide_hi += step;
-            if (std::abs(h.y - wide_lo) < 1e-9 * step && !std::count(panel.y_include.begin(), panel.y_include.end(), h.y)) wide_lo -= step;
+            if (std::abs(h.y - wide_lo) < 1e-9 * step &&
+                !std::count(panel.y_include.begin(), panel.y_include.end(), h.y))
+              wide_lo -= step;
           }
         }
         if (wide_lo == lo && wide_hi == hi) break;
@@ -317,11 +325,12 @@ ChartLayout LayOutChart(const LineChart& chart, const ChartOptions& options) {
     pl.y_ticks = NiceTicks(pl.y_min, pl.y_max, options.max_ticks);
     const double y_step = NiceTickStep(pl.y_min, pl.y_max, options.max_ticks);
     for (const double t : pl.y_ticks) {
-      tick_label_width[p] = std::max(tick_label_width[p], Measure(FormatChartTick(t, y_step), options.font_scale).width);
+      tick_label_width[p] =
+          std::max(tick_label_width[p], Measure(FormatChartTick(t, y_step), options.font_scale).width);
     }
     const int column = static_cast<int>(p) % chart.columns;
-    column_margin[column] = std::max(column_margin[column], (panel.y_label.empty() ? 0 : label_height + 12) +
-                                                                tick_label_width[p] + kTickLength + 6);
+    column_margin[column] = std::max(
+        column_margin[column], (panel.y_label.empty() ? 0 : label_height + 12) + tick_label_width[p] + kTickLength + 6);
     layout.panels.push_back(pl);
   }
   for (size_t p = 0; p < chart.panels.size(); ++p) {
@@ -352,7 +361,8 @@ namespace {
 void DrawPolyline(cv::Mat& image, const std::vector<cv::Point2d>& points, const cv::Scalar& colour, int thickness,
                   bool dashed, const ChartOptions& options, double* phase) {
   auto segment = [&](const cv::Point2d& a, const cv::Point2d& b) {
-    cv::line(image, cv::Point(static_cast<int>(std::lround(a.x * kSubPixel)), static_cast<int>(std::lround(a.y * kSubPixel))),
+    cv::line(image,
+             cv::Point(static_cast<int>(std::lround(a.x * kSubPixel)), static_cast<int>(std::lround(a.y * kSubPixel))),
              cv::Point(static_cast<int>(std::lround(b.x * kSubPixel)), static_cast<int>(std::lround(b.y * kSubPixel))),
              colour, thickness, cv::LINE_AA, kShift);
   };
@@ -416,7 +426,8 @@ cv::Mat DrawChartBgr(const LineChart& chart, const ChartOptions& options) {
   for (size_t p = 0; p < chart.panels.size(); ++p) {
     const ChartPanel& panel = chart.panels[p];
     const ChartPanelLayout& pl = layout.panels[p];
-    const cv::Rect plot_rect(pl.plot_left, pl.plot_top, pl.plot_right - pl.plot_left + 1, pl.plot_bottom - pl.plot_top + 1);
+    const cv::Rect plot_rect(pl.plot_left, pl.plot_top, pl.plot_right - pl.plot_left + 1,
+                             pl.plot_bottom - pl.plot_top + 1);
     cv::Mat plot = image(plot_rect);  // drawing here clips to the plot area
     const cv::Point2d origin(pl.plot_left, pl.plot_top);
     // Shaded ranges, whole pixels whose centre lies inside [x_begin, x_end] (at least one pixel wide).
@@ -445,8 +456,8 @@ cv::Mat DrawChartBgr(const LineChart& chart, const ChartOptions& options) {
                    options, &phase);
       if (!h.label.empty()) {
         const TextSize size = Measure(h.label, s);
-        PutText(plot, h.label, cv::Point(plot.cols - size.width - 6, static_cast<int>(std::lround(y)) - h.thickness - 4), s,
-                h.colour);
+        PutText(plot, h.label,
+                cv::Point(plot.cols - size.width - 6, static_cast<int>(std::lround(y)) - h.thickness - 4), s, h.colour);
       }
     }
     for (const ChartSeries& series : panel.series) {
@@ -471,7 +482,8 @@ cv::Mat DrawChartBgr(const LineChart& chart, const ChartOptions& options) {
     const double x_step = NiceTickStep(pl.x_min, pl.x_max, options.max_ticks);
     for (const double t : pl.x_ticks) {
       const int x = static_cast<int>(std::lround(pl.XToPixel(t)));
-      cv::line(image, cv::Point(x, pl.plot_bottom), cv::Point(x, pl.plot_bottom + kTickLength), Bgr(options.axis_colour), 1);
+      cv::line(image, cv::Point(x, pl.plot_bottom), cv::Point(x, pl.plot_bottom + kTickLength),
+               Bgr(options.axis_colour), 1);
       const std::string text = FormatChartTick(t, x_step);
       const TextSize size = Measure(text, s);
       PutText(image, text, cv::Point(x - size.width / 2, pl.plot_bottom + kTickLength + 6 + tick_text.height), s,
@@ -481,7 +493,8 @@ cv::Mat DrawChartBgr(const LineChart& chart, const ChartOptions& options) {
     int widest = 0;
     for (const double t : pl.y_ticks) {
       const int y = static_cast<int>(std::lround(pl.YToPixel(t)));
-      cv::line(image, cv::Point(pl.plot_left - kTickLength, y), cv::Point(pl.plot_left, y), Bgr(options.axis_colour), 1);
+      cv::line(image, cv::Point(pl.plot_left - kTickLength, y), cv::Point(pl.plot_left, y), Bgr(options.axis_colour),
+               1);
       const std::string text = FormatChartTick(t, y_step);
       const TextSize size = Measure(text, s);
       widest = std::max(widest, size.width);
@@ -493,8 +506,10 @@ cv::Mat DrawChartBgr(const LineChart& chart, const ChartOptions& options) {
     if (!panel.y_label.empty()) {
       const int label_height = Measure("Ag", s).height;
       const int cell_left = static_cast<int>(p) % chart.columns * options.width / chart.columns;
-      PutVerticalText(image, panel.y_label, std::min(cell_left + 10 + label_height / 2, pl.plot_left - kTickLength - 10 - widest - label_height / 2),
-                      (pl.plot_top + pl.plot_bottom) / 2, s, options);
+      PutVerticalText(
+          image, panel.y_label,
+          std::min(cell_left + 10 + label_height / 2, pl.plot_left - kTickLength - 10 - widest - label_height / 2),
+          (pl.plot_top + pl.plot_bottom) / 2, s, options);
     }
     if (!chart.x_label.empty()) {
       const TextSize size = Measure(chart.x_label, s);
@@ -522,7 +537,9 @@ cv::Mat DrawChartBgr(const LineChart& chart, const ChartOptions& options) {
       ChartOptions swatch = options;
       swatch.dash_length = 6;
       swatch.dash_gap = 4;
-      DrawPolyline(image, {{static_cast<double>(e.x), static_cast<double>(mid)}, {static_cast<double>(e.x + kSwatchWidth), static_cast<double>(mid)}},
+      DrawPolyline(image,
+                   {{static_cast<double>(e.x), static_cast<double>(mid)},
+                    {static_cast<double>(e.x + kSwatchWidth), static_cast<double>(mid)}},
                    Bgr(e.colour), e.thickness, e.dashed, swatch, &phase);
     }
     PutText(image, e.label, cv::Point(e.x + kSwatchWidth + 6, mid + text_height / 2), s, options.axis_colour);

@@ -25,7 +25,7 @@ namespace legtrack::render {
 // One polyline. Points with a non-finite x or y are skipped and break the line (no segment is drawn
 // across them): NaN marks "no value" (a flagged frame, a missing marker).
 struct ChartSeries {
-  std::string label;  // legend text; empty = not in the legend
+  std::string label;         // legend text; empty = not in the legend
   std::vector<double> x, y;  // same length
   Rgb8 colour{31, 119, 180};
   bool dashed = false;
@@ -65,8 +65,8 @@ struct ChartPanel {
 };
 
 struct LineChart {
-  std::string title;    // centred at the top; empty = no title row
-  std::string x_label;  // below every panel of the bottom row
+  std::string title;               // centred at the top; empty = no title row
+  std::string x_label;             // below every panel of the bottom row
   std::vector<ChartPanel> panels;  // at least one; filled row by row
   int columns = 1;                 // panels per row, >= 1
   // Legend text of the shaded ranges (a grey swatch in the legend); empty = not in the legend.
@@ -78,13 +78,13 @@ struct LineChart {
 };
 
 struct ChartOptions {
-  int width = 1200;        // picture width, pixels (>= 200)
-  int panel_height = 300;  // height of one grid cell, pixels (>= 100)
-  int max_ticks = 8;       // at most this many ticks per axis (>= 2); steps are 1, 2 or 5 x 10^k
+  int width = 1200;         // picture width, pixels (>= 200)
+  int panel_height = 300;   // height of one grid cell, pixels (>= 100)
+  int max_ticks = 8;        // at most this many ticks per axis (>= 2); steps are 1, 2 or 5 x 10^k
   double font_scale = 0.5;  // OpenCV Hershey simplex scale of tick labels; titles 1.4x (> 0)
   Rgb8 background{255, 255, 255};
-  Rgb8 axis_colour{0, 0, 0};      // plot frame, ticks, text
-  Rgb8 grid_colour{225, 225, 225};  // grid lines at the ticks
+  Rgb8 axis_colour{0, 0, 0};         // plot frame, ticks, text
+  Rgb8 grid_colour{225, 225, 225};   // grid lines at the ticks
   Rgb8 shade_colour{215, 215, 215};  // shaded ranges
   bool grid = true;
   int dash_length = 10;  // pixels along the line, drawn then skipped (dashed series and lines)
@@ -116,9 +116,9 @@ struct ChartPanelLayout {
 };
 
 struct ChartLayout {
-  int width = 0, height = 0;  // the picture
+  int width = 0, height = 0;              // the picture
   int legend_top = 0, legend_height = 0;  // the legend strip (height 0: no legend entry)
-  std::vector<ChartPanelLayout> panels;  // one per chart panel, same order
+  std::vector<ChartPanelLayout> panels;   // one per chart panel, same order
 };
 
 // The layout of `chart`. InputError naming the chart (its title), the panel and the series for a bad

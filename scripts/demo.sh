@@ -10,7 +10,8 @@
 #      25% pixel noise, cube calibration views, marker trials, ground truth,
 #   7. the session's cameras calibrated from its cube views (legtrack-calibrate) and compared with
 #      the true rig (legtrack-calibrate compare),
-#   8. the session's marker trials converted to joint angles and a prior (legtrack-convert).
+#   8. the session's marker trials converted to joint angles and a prior (legtrack-convert), compared
+#      with the session's true angles (--reference), with pictures of the angles and marker errors.
 # Until the tracking and pipeline stages land, this is what `make demo` runs.
 # Usage: scripts/demo.sh [BIN_DIR] [OUT_DIR]
 set -euo pipefail
@@ -67,10 +68,11 @@ step "compare the calibrated rig with the session's true rig"
 "$bin/legtrack-calibrate" compare "$work/session/rig.yaml" "$work/calibration/rig.yaml" \
   --detections "$work/calibration/rig_detections" --out "$work/calibration/compare.yaml"
 
-step "convert the session's marker trials to joint angles and a prior"
+step "convert the session's marker trials to joint angles and a prior, against the true angles"
 "$bin/legtrack-convert" --out "$work/convert" --static "$work/session/markers/static.trc" \
-  "$work/session/markers/motion.trc"
+  --reference "$work/session/truth/angles.mot" --reference-model legtrack "$work/session/markers/motion.trc"
 
 step "done: results in $out"
 echo "  pictures: $out/walking/poses.png $out/jumping_jack/poses.png $out/session/preview.png"
+echo "            $out/convert/motion_angles.png $out/convert/motion_marker_errors.png"
 echo "  calibration: $out/calibration/rig.yaml (truth: $out/session/rig.yaml, comparison: $out/calibration/compare.yaml)"

@@ -37,7 +37,8 @@ MarkerRecording WalkWithAGap(const LegModel& model, Motion* motion) {
   LegState state(model);
   for (size_t f = 0; f < motion->NumFrames(); ++f) {
     UpdateKinematics(model, motion->poses[f], &state);
-    for (int m = 0; m < model.num_markers(); ++m) rec.SetPosition(static_cast<int>(f), m, MarkerInWorld(model, state, m));
+    for (int m = 0; m < model.num_markers(); ++m)
+      rec.SetPosition(static_cast<int>(f), m, MarkerInWorld(model, state, m));
     rec.SetTime(static_cast<int>(f), motion->times[f]);
   }
   for (int f = 20; f <= 25; ++f) {
@@ -67,8 +68,8 @@ TEST(ConvertPictures, BothPicturesAreWrittenAndShowTheTrial) {
   ASSERT_EQ(angles.panels.size(), 6u);
   EXPECT_NE(angles.title.find("walk.trc"), std::string::npos);
   EXPECT_NE(angles.title.find("truth.mot"), std::string::npos);
-  const std::vector<std::string> titles = {"hip flexion", "hip adduction", "hip rotation", "knee flexion",
-                                           "ankle dorsiflexion", "subtalar"};
+  const std::vector<std::string> titles = {"hip flexion",  "hip adduction",      "hip rotation",
+                                           "knee flexion", "ankle dorsiflexion", "subtalar"};
   const double dt = c.ik.times[1] - c.ik.times[0];
   for (size_t p = 0; p < 6; ++p) {
     const render::ChartPanel& panel = angles.panels[p];

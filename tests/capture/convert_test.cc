@@ -1013,7 +1013,8 @@ TEST(ConvertReal, ReferenceComparisonOfSubject01MatchesCompareWithStorage) {
   std::printf("%s\n", summary.Table().c_str());
   // The existing comparison, computed the way the tier (b) test does.
   const ConvertedTrial c = Convert(dir / "subject01_walk1.trc", dir / "subject01_static.trc", options);
-  const auto expected = CompareWithStorage(c.ik, ReadOpenSimStorage(reference), /*knee_flexion_negative=*/true, 0.4, 1.6);
+  const auto expected =
+      CompareWithStorage(c.ik, ReadOpenSimStorage(reference), /*knee_flexion_negative=*/true, 0.4, 1.6);
   ASSERT_EQ(summary.trials.size(), 1u);
   const ConvertTrialSummary& t = summary.trials[0];
   EXPECT_EQ(t.reference, reference.filename().string());
@@ -1033,10 +1034,10 @@ TEST(ConvertReal, ReferenceComparisonOfSubject01MatchesCompareWithStorage) {
             std::string::npos);
   const JointComparison* knee = Find(expected, "knee_angle_r");
   char knee_row[128];
-  std::snprintf(knee_row, sizeof(knee_row), "%9.2f%13.2f%9.2f%9.2f", knee->rmse / kDeg, knee->rmse_offset_removed / kDeg,
-                knee->offset / kDeg, knee->max_abs_difference / kDeg);
-  EXPECT_NE(table.find(std::string("knee_angle_r") + std::string(20 - 12, ' ') + "     73" + knee_row), std::string::npos)
-      << table;
+  std::snprintf(knee_row, sizeof(knee_row), "%9.2f%13.2f%9.2f%9.2f", knee->rmse / kDeg,
+                knee->rmse_offset_removed / kDeg, knee->offset / kDeg, knee->max_abs_difference / kDeg);
+  const std::string knee_line = "knee_angle_r" + std::string(20 - 12, ' ') + "     73" + knee_row;
+  EXPECT_NE(table.find(knee_line), std::string::npos) << table;
   // The library alone draws no pictures (ConvertOptions::chart_png empty); convert.yaml records the reference.
   EXPECT_FALSE(std::filesystem::exists(out / "out" / "subject01_walk1_angles.png"));
   const std::string yaml = test::ReadBytes(out / "out" / "convert.yaml");
@@ -1104,8 +1105,8 @@ TEST(ConvertBadInput, BadReferencesNameTheFileAndNothingIsWritten) {
   const std::string missing = error_of(dir / "no_such.mot");
   EXPECT_NE(missing.find("no_such.mot"), std::string::npos) << missing;
   // Not our joints: e.g. a marker or muscle file.
-  WriteOpenSimMotion(dir / "other.mot", "Coordinates", {"time", "elbow_flex_r", "pelvis_tx"}, {{0.0, 1.0, 2.0}, {0.01, 1.0, 2.0}},
-                     true);
+  WriteOpenSimMotion(dir / "other.mot", "Coordinates", {"time", "elbow_flex_r", "pelvis_tx"},
+                     {{0.0, 1.0, 2.0}, {0.01, 1.0, 2.0}}, true);
   const std::string other = error_of(dir / "other.mot");
   EXPECT_NE(other.find("other.mot"), std::string::npos) << other;
   EXPECT_NE(other.find("none of the joint columns"), std::string::npos) << other;
@@ -1141,10 +1142,10 @@ TEST(ConvertBadInput, ReferenceCountOtherThanTheTrialsIsRejectedByTheCommandLine
   WriteTrc(dir / "walk2.trc", SimulateMarkers(model, motion));
   WriteMotionMot(dir / "truth.mot", motion);
   const std::string trials = (dir / "walk.trc").string() + " " + (dir / "walk2.trc").string();
-  const int code = test::RunTool("legtrack-convert",
-                                 "--quiet --out " + (dir / "out").string() + " --reference " + (dir / "truth.mot").string() +
-                                     " " + trials,
-                                 dir / "stderr.txt");
+  const std::string reference = " --reference " + (dir / "truth.mot").string();
+  const int code =
+      test::RunTool("legtrack-convert", "--quiet --out " + (dir / "out").string() + reference + " " + trials,
+                    dir / "stderr.txt");
   if (code == -2) GTEST_SKIP() << "legtrack-convert not built";
   EXPECT_EQ(code, kExitInputError);
   const std::string stderr_text = test::ReadBytes(dir / "stderr.txt");
@@ -1153,9 +1154,8 @@ TEST(ConvertBadInput, ReferenceCountOtherThanTheTrialsIsRejectedByTheCommandLine
   EXPECT_FALSE(std::filesystem::exists(dir / "out"));
   // Once per trial: both compared, pictures and tables written.
   ASSERT_EQ(test::RunTool("legtrack-convert",
-                          "--quiet --no-prior --cutoff 0 --out " + (dir / "out").string() + " --reference " +
-                              (dir / "truth.mot").string() + " --reference " + (dir / "truth.mot").string() + " " + trials +
-                              " > " + (dir / "stdout.txt").string(),
+                          "--quiet --no-prior --cutoff 0 --out " + (dir / "out").string() + reference + reference + " " +
+                              trials + " > " + (dir / "stdout.txt").string(),
                           dir / "stderr.txt"),
             0)
       << test::ReadBytes(dir / "stderr.txt");
@@ -1163,7 +1163,8 @@ TEST(ConvertBadInput, ReferenceCountOtherThanTheTrialsIsRejectedByTheCommandLine
                         "walk_marker_errors.png", "walk2_marker_errors.png"}) {
     EXPECT_TRUE(std::filesystem::exists(dir / "out" / f)) << f;
   }
-  EXPECT_NE(test::ReadBytes(dir / "stdout.txt").find("walk2.trc vs truth.mot (knee sign of rajagopal)"), std::string::npos);
+  const std::string stdout_text = test::ReadBytes(dir / "stdout.txt");
+  EXPECT_NE(stdout_text.find("walk2.trc vs truth.mot (knee sign of rajagopal)"), std::string::npos) << stdout_text;
 }
 
 // The trunk markers (C7, shoulders, sternum) in tier (a) IK through a LOCKED lumbar joint (torso

@@ -233,7 +233,7 @@ TEST(Chart, DashedLinesAlternateDashesAndGaps) {
 TEST(Chart, NonFiniteValuesBreakTheLine) {
   LineChart chart = FixedChart();
   chart.panels[0].series.push_back(Line({0, 2, 4, 6, 8, 10}, {5, 5, 5, kNaN, 5, 5}, kRed));
-  chart.panels[0].series.push_back(Line({}, {}, kBlue));  // empty: nothing drawn, no error
+  chart.panels[0].series.push_back(Line({}, {}, kBlue));                   // empty: nothing drawn, no error
   chart.panels[0].series.push_back(Line({1, kNaN, 3}, {8, 8, 8}, kBlue));  // a NaN x breaks it too
   const ChartOptions options = NoGrid();
   const ChartPanelLayout p = LayOutChart(chart, options).panels[0];
