@@ -1,6 +1,7 @@
 legtrack_add_library(calib
   SOURCES
     calibration.cc
+    calibration_uncertainty.cc
     calibration_io.cc
     charuco_detector.cc
     chessboard_detector.cc

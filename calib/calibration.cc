@@ -602,6 +602,7 @@ std::vector<CameraUncertainty> ComputeUncertainty(ceres::Problem* problem, Param
     cp *= variance;
     CameraUncertainty& u = out[c];
     u.valid = true;
+    u.intrinsics_covariance = ci;
     u.fx_px = std::sqrt(std::max(0.0, ci(0, 0)));
     u.fy_px = std::sqrt(std::max(0.0, ci(1, 1)));
     u.cx_px = std::sqrt(std::max(0.0, ci(2, 2)));
@@ -798,7 +799,13 @@ std::string CalibrationSummary::BriefReport() const {
   s << "calibration: " << CalibrationTerminationToString(termination) << ", " << iterations << " iterations, cost "
     << FormatDouble(initial_cost) << " -> " << FormatDouble(final_cost) << ", RMS " << FormatDouble(initial_rms_px)
     << " -> " << FormatDouble(rms_px) << " px over " << num_observations << " corners, " << num_outliers
-    << " outliers rejected, " << num_cameras << " cameras, " << num_instants << " instants, solve "
+    << " outliers rejected, " << num_cameras << " cameras, " << num_instants << " instants, ";
+  if (!max_pixel_sigma_camera.empty()) {
+    s << "pixel sd from the intrinsics up to " << FormatDouble(std::round(max_pixel_sigma_px * 1000) / 1000)
+      << " px over the whole image (" << max_pixel_sigma_camera << "), "
+      << FormatDouble(std::round(max_pixel_sigma_observed_px * 1000) / 1000) << " px over the observed regions, ";
+  }
+  s << "solve "
     << FormatDouble(std::round(solve_seconds * 1000) / 1000) << " s (initialisation "
     << FormatDouble(std::round(initialization_seconds * 1000) / 1000) << " s, covariance "
     << FormatDouble(std::round(covariance_seconds * 1000) / 1000) << " s, diagnostics "
@@ -830,6 +837,7 @@ void ValidateCalibrationOptions(const CalibrationOptions& o) {
   if (!(o.min_time_offset_frames > 0)) fail("min_time_offset_frames", "must be > 0");
   if (o.min_views_warning < 1) fail("min_views_warning", "must be >= 1");
   if (!(o.min_coverage_warning >= 0 && o.min_coverage_warning <= 1)) fail("min_coverage_warning", "must be in [0, 1]");
+  ValidatePixelUncertaintyOptions(o.pixel_uncertainty);
 }
 
 std::vector<std::string> TimeInstants(const Detections& detections) {
@@ -1103,10 +1111,12 @@ CalibrationResult CalibrateFrom(const Target& target, const Detections& detectio
   std::map<std::pair<int, int>, std::pair<double, int>> per_image;
   std::map<int, std::pair<double, int>> per_tag;
   std::vector<std::vector<cv::Point2f>> points(num_cameras);
+  std::vector<std::vector<Eigen::Vector2d>> pixels(num_cameras);
   double sum_all = 0;
   for (size_t k = 0; k < p.observations.size(); ++k) {
     const Observation& o = p.observations[k];
     points[o.camera].emplace_back(static_cast<float>(o.pixel.x()), static_cast<float>(o.pixel.y()));
+    pixels[o.camera].push_back(o.pixel);
     if (!params.has_pose[o.instant]) continue;
     ObservationResidual r;
     r.camera = names[o.camera];
@@ -1187,6 +1197,23 @@ CalibrationResult CalibrateFrom(const Target& target, const Detections& detectio
     const double variance = m > n ? 2.0 * final_summary.final_cost / (m - n) : 1.0;
     result.uncertainty =
         ComputeUncertainty(problem.get(), &params, names, variance, NumThreads(options.num_threads));
+    for (int c = 0; c < num_cameras; ++c) {
+      const CameraUncertainty& u = result.uncertainty[c];
+      CameraPixelUncertainty pu =
+          u.valid ? ComputePixelUncertainty(state.cameras[c], u.intrinsics_covariance, pixels[c], options.pixel_uncertainty)
+                  : CameraPixelUncertainty{};
+      pu.camera = names[c];
+      const std::string warning = PixelUncertaintyWarning(pu, options.pixel_uncertainty);
+      if (!warning.empty()) result.warnings.push_back(warning);
+      if (pu.valid && pu.max_image_px > result.summary.max_pixel_sigma_px) {
+        result.summary.max_pixel_sigma_px = pu.max_image_px;
+        result.summary.max_pixel_sigma_camera = pu.camera;
+      }
+      if (pu.valid) {
+        result.summary.max_pixel_sigma_observed_px = std::max(result.summary.max_pixel_sigma_observed_px, pu.max_observed_px);
+      }
+      result.pixel_uncertainty.push_back(std::move(pu));
+    }
   }
   result.summary.covariance_seconds = seconds_since(covariance_start);
   const auto diagnostics_start = std::chrono::steady_clock::now();

@@ -34,8 +34,10 @@
 //    corners. Gauge: the target pose of the world-defining instant is held constant (it *is* the
 //    world frame), so every camera, the reference one included, has an uncertainty in that frame.
 //    Scale comes from the target's known geometry.
-// 6. Diagnostics: covariance of every camera's parameters (ceres::Covariance), the known-distance
-//    ("wand") check, time-offset suspicion, coverage and warnings.
+// 6. Diagnostics: covariance of every camera's parameters (ceres::Covariance) and, from its
+//    intrinsics' block, the standard deviation of the projected pixel over the image
+//    (calib/calibration_uncertainty.h), the known-distance ("wand") check, time-offset suspicion,
+//    coverage and warnings.
 #pragma once
 
 #include <Eigen/Core>
@@ -44,6 +46,7 @@
 #include <string>
 #include <vector>
 
+#include "calib/calibration_uncertainty.h"
 #include "calib/detections.h"
 #include "calib/target.h"
 #include "core/rig.h"
@@ -140,7 +143,18 @@ struct CalibrationOptions {
   // Warnings: fewer time instants than this with a target pose seen by a camera (>= 1).
   int min_views_warning = 10;
   // Warnings: corners cover less than this fraction of the image area (convex hull), in [0, 1].
-  double min_coverage_warning = 0.3;
+  // Default 0.5, from measured coverages (CameraReport::coverage): the demo session with the cube in
+  // the middle of the volume covers 30-34 % of each image and its distortion is 4.4 px off the
+  // truth at the image corners (the earlier default 0.3 let it pass), the synthetic ring rig with
+  // the same volume 35-36 %, OpenCV's real chessboard stereo set 46 % (its left camera's corners
+  // extrapolated: pixel sd 4x the observed region's) and the real ChArUco set 21 %, against 62-76 %
+  // for the demo session with the cube carried through the volume and 75-79 % for the synthetic rig
+  // likewise, where the distortion is measured to the image borders. A hull fraction cannot tell
+  // where the unseen part is; the pixel standard deviation's warning (pixel_uncertainty) can.
+  double min_coverage_warning = 0.5;
+  // The projected pixel's standard deviation from the intrinsics' covariance, over the image, and
+  // its warning (calib/calibration_uncertainty.h). Needs compute_covariance.
+  PixelUncertaintyOptions pixel_uncertainty;
 };
 // InputError naming the field and the rule for a bad option.
 void ValidateCalibrationOptions(const CalibrationOptions& options);
@@ -173,6 +187,10 @@ struct CameraUncertainty {
   Vector5d distortion = Vector5d::Zero();  // k1 k2 p1 p2 k3 (dimensionless)
   Eigen::Vector3d centre_mm = Eigen::Vector3d::Zero();    // camera centre in world, per world axis
   Eigen::Vector3d rotation_deg = Eigen::Vector3d::Zero(); // per axis of cam_from_world's rotation vector
+  // The full covariance of the intrinsics (fx fy cx cy k1 k2 p1 p2 k3, Camera::IntrinsicsVector
+  // order; pixels^2 and products with the dimensionless coefficients), whose diagonal's square roots
+  // are the figures above; zero rows and columns for fixed parameters.
+  Matrix9d intrinsics_covariance = Matrix9d::Zero();
 };
 
 // Known-distance ("wand") check: every pair of corners on different target faces triangulated at the
@@ -248,10 +266,16 @@ struct CalibrationSummary {
   double covariance_seconds = 0;
   double diagnostics_seconds = 0;     // wand check and time-offset estimates
   double total_seconds = 0;
+  // The projected pixel's standard deviation from the intrinsics (CameraPixelUncertainty), largest
+  // over the cameras with a covariance: over the whole image, with the camera it is in, and over
+  // the observed regions. 0 when no covariance was computed.
+  double max_pixel_sigma_px = 0;
+  std::string max_pixel_sigma_camera;
+  double max_pixel_sigma_observed_px = 0;
 
   // Converged or stopped at the iteration limit, with a finite RMS.
   bool IsSolutionUsable() const;
-  // One line: termination, iterations, cost, RMS, outliers, time.
+  // One line: termination, iterations, cost, RMS, outliers, pixel standard deviations, time.
   std::string BriefReport() const;
 };
 
@@ -265,6 +289,7 @@ struct CalibrationResult {
   std::vector<ImageReport> images;
   std::vector<TagReport> tags;
   std::vector<CameraUncertainty> uncertainty;       // per camera (empty when not computed)
+  std::vector<CameraPixelUncertainty> pixel_uncertainty;  // per camera (empty when not computed)
   WandCheck wand;
   std::vector<TimeOffsetEstimate> time_offsets;     // per camera
   std::vector<std::string> warnings;                // things a user can act on

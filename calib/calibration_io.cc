@@ -5,6 +5,9 @@
 
 #include <algorithm>
 #include <cmath>
+#include <iomanip>
+#include <limits>
+#include <sstream>
 
 #include "core/atomic_file.h"
 #include "core/cli.h"
@@ -56,6 +59,153 @@ void WriteCoverage(const fs::path& path, const Camera& camera, const Calibration
   WriteFileAtomically(path, std::string_view(reinterpret_cast<const char*>(png.data()), png.size()));
 }
 
+// The iso-lines drawn: the multiples of a step of 1, 2 or 5 x 10^k px that give 4-10 lines between
+// the grid's smallest and largest value.
+std::vector<double> ContourLevels(double lo, double hi) {
+  std::vector<double> levels;
+  if (!(hi > lo)) return levels;
+  const double base = std::pow(10.0, std::floor(std::log10((hi - lo) / 4)));
+  double step = base;
+  for (double m : {5.0, 2.0, 1.0}) {
+    if ((hi - lo) / (m * base) >= 4) {
+      step = m * base;
+      break;
+    }
+  }
+  for (double level = std::ceil(lo / step) * step; level < hi; level += step) {
+    if (level > lo) levels.push_back(level);
+  }
+  return levels;
+}
+
+std::string Short(double x) {
+  std::ostringstream s;
+  s << std::setprecision(x < 0.1 ? 1 : 2) << x;
+  return s.str();
+}
+
+// The pixel uncertainty map (calibration_io.h).
+void WriteUncertaintyMap(const fs::path& path, const Camera& camera, const CameraPixelUncertainty& u,
+                         const CalibrationResult& result, const CalibrationOptions& options) {
+  const int w = camera.width, h = camera.height;
+  // sigma_px at every pixel, bilinear between the grid's pixels (NaN where a grid pixel has none).
+  cv::Mat sigma(h, w, CV_64F);
+  double lo = std::numeric_limits<double>::infinity(), hi = 0;
+  for (double v : u.grid_px) {
+    if (!std::isfinite(v)) continue;
+    lo = std::min(lo, v);
+    hi = std::max(hi, v);
+  }
+  for (int y = 0; y < h; ++y) {
+    const double gy = y * (u.grid_rows - 1.0) / std::max(1, h - 1);
+    const int r0 = std::min(static_cast<int>(gy), u.grid_rows - 2);
+    const double fy = gy - r0;
+    for (int x = 0; x < w; ++x) {
+      const double gx = x * (u.grid_cols - 1.0) / std::max(1, w - 1);
+      const int c0 = std::min(static_cast<int>(gx), u.grid_cols - 2);
+      const double fx = gx - c0;
+      auto g = [&](int c, int r) { return u.grid_px[static_cast<size_t>(r) * u.grid_cols + c]; };
+      sigma.at<double>(y, x) = (1 - fy) * ((1 - fx) * g(c0, r0) + fx * g(c0 + 1, r0)) +
+                               fy * ((1 - fx) * g(c0, r0 + 1) + fx * g(c0 + 1, r0 + 1));
+    }
+  }
+  // Colour: green 0, yellow at the warning level, red at twice it (the largest value without an
+  // observed region), dimmed so the lines and corners stand out.
+  const double level_px = PixelUncertaintyWarningLevel(u, options.pixel_uncertainty);
+  const double threshold = std::isfinite(level_px) ? level_px : 0.0;
+  const double top = threshold > 0 ? 2 * threshold : std::max(1e-6, hi);
+  const std::vector<double> regular = ContourLevels(lo, hi);
+  std::vector<double> levels = regular;
+  if (threshold > lo && threshold < hi) {
+    levels.push_back(threshold);
+    std::sort(levels.begin(), levels.end());
+  }
+  auto band = [&](double v) {
+    int b = 0;
+    for (double level : levels) b += v >= level;
+    return b;
+  };
+  cv::Mat image(h, w, CV_8UC3);
+  cv::Mat bands(h, w, CV_32S);
+  for (int y = 0; y < h; ++y) {
+    for (int x = 0; x < w; ++x) {
+      const double v = sigma.at<double>(y, x);
+      if (!std::isfinite(v)) {
+        image.at<cv::Vec3b>(y, x) = cv::Vec3b(60, 60, 60);
+        bands.at<int>(y, x) = -1;
+        continue;
+      }
+      const cv::Scalar c = Colour(v / top);
+      image.at<cv::Vec3b>(y, x) = cv::Vec3b(static_cast<uchar>(0.7 * c[0]), static_cast<uchar>(0.7 * c[1]),
+                                            static_cast<uchar>(0.7 * c[2]));
+      bands.at<int>(y, x) = band(v);
+    }
+  }
+  // Iso-lines: pixels whose band differs from the right or lower neighbour's; the threshold's in white.
+  for (int y = 0; y + 1 < h; ++y) {
+    for (int x = 0; x + 1 < w; ++x) {
+      const int b = bands.at<int>(y, x);
+      const int other = bands.at<int>(y, x + 1) != b ? bands.at<int>(y, x + 1) : bands.at<int>(y + 1, x);
+      if (other == b || b < 0 || other < 0) continue;
+      const double level = levels[std::min(b, other)];
+      image.at<cv::Vec3b>(y, x) = std::abs(level - threshold) < 1e-12 ? cv::Vec3b(255, 255, 255) : cv::Vec3b(170, 170, 170);
+    }
+  }
+  const double font = std::clamp(w / 1600.0, 0.35, 0.6);
+  // Each level's label where its line crosses the diagonal from the top-left corner to the centre.
+  for (size_t i = 0; i < levels.size(); ++i) {
+    for (int k = 0; k + 1 < 1000; ++k) {
+      const int x0 = static_cast<int>(k / 2000.0 * (w - 1)), y0 = static_cast<int>(k / 2000.0 * (h - 1));
+      const int x1 = static_cast<int>((k + 1) / 2000.0 * (w - 1)), y1 = static_cast<int>((k + 1) / 2000.0 * (h - 1));
+      const int b0 = bands.at<int>(y0, x0), b1 = bands.at<int>(y1, x1);
+      if (b0 < 0 || b1 < 0 || (b0 > static_cast<int>(i)) == (b1 > static_cast<int>(i))) continue;
+      cv::putText(image, Short(levels[i]), cv::Point(x1 + 3, y1 - 3), cv::FONT_HERSHEY_SIMPLEX, font,
+                  cv::Scalar(255, 255, 255), 1, cv::LINE_AA);
+      break;
+    }
+  }
+  // The observed region: its corners and their convex hull.
+  std::vector<cv::Point> corners, hull;
+  for (const auto& o : result.observations) {
+    if (o.camera != camera.name) continue;
+    const cv::Point p(static_cast<int>(std::lround(o.observed.x())), static_cast<int>(std::lround(o.observed.y())));
+    corners.push_back(p);
+    cv::circle(image, p, 1, cv::Scalar(200, 200, 200), cv::FILLED);
+  }
+  if (corners.size() >= 3) {
+    cv::convexHull(corners, hull);
+    cv::polylines(image, hull, true, cv::Scalar(255, 255, 0), 2, cv::LINE_AA);
+  }
+  const cv::Point at(static_cast<int>(std::lround(u.max_image_at.x())), static_cast<int>(std::lround(u.max_image_at.y())));
+  cv::circle(image, at, 12, cv::Scalar(255, 0, 255), 2, cv::LINE_AA);
+  if (u.has_observed) {
+    const cv::Point oat(static_cast<int>(std::lround(u.max_observed_at.x())),
+                        static_cast<int>(std::lround(u.max_observed_at.y())));
+    cv::drawMarker(image, oat, cv::Scalar(255, 255, 0), cv::MARKER_CROSS, 16, 2);
+  }
+  // Streams, not chains of std::string operator+ (GCC 12 warns falsely on those).
+  std::ostringstream first, second, third;
+  first << camera.name << ": pixel sd (intrinsics' covariance), green 0";
+  if (threshold > 0) {
+    first << ", yellow " << Short(threshold) << " px = warning level, red " << Short(top);
+  } else {
+    first << ", red " << Short(top) << " px";
+  }
+  second << "lines every " << Short(regular.size() >= 2 ? regular[1] - regular[0] : hi - lo)
+         << " px (white: warning level); cyan: hull of the corners (dots)";
+  third << "max " << Short(u.max_image_px) << " px at the " << u.max_image_where << " (magenta)";
+  if (u.has_observed) third << ", " << Short(u.max_observed_px) << " px in the hull (cyan +)";
+  const std::vector<std::string> legend = {first.str(), second.str(), third.str()};
+  for (size_t i = 0; i < legend.size(); ++i) {
+    const cv::Point org(8, static_cast<int>((i + 1) * 40 * font + 6));
+    cv::putText(image, legend[i], org, cv::FONT_HERSHEY_SIMPLEX, font, cv::Scalar(0, 0, 0), 3, cv::LINE_AA);
+    cv::putText(image, legend[i], org, cv::FONT_HERSHEY_SIMPLEX, font, cv::Scalar(255, 255, 255), 1, cv::LINE_AA);
+  }
+  std::vector<uchar> png;
+  LEGTRACK_CHECK(cv::imencode(".png", image, png)) << "PNG encoding failed for " << path;
+  WriteFileAtomically(path, std::string_view(reinterpret_cast<const char*>(png.data()), png.size()));
+}
+
 }  // namespace
 
 std::string CalibrationReportYaml(const CalibrationResult& r, const CalibrationOptions& options) {
@@ -78,6 +228,13 @@ std::string CalibrationReportYaml(const CalibrationResult& r, const CalibrationO
   out << YAML::Key << "cameras" << YAML::Value << s.num_cameras;
   out << YAML::Key << "instants" << YAML::Value << s.num_instants;
   out << YAML::Key << "world_frame_instant" << YAML::Value << r.world_frame_instant;
+  if (!s.max_pixel_sigma_camera.empty()) {
+    out << YAML::Key << "pixel_standard_deviation" << YAML::Value << YAML::Flow << YAML::BeginMap;
+    out << YAML::Key << "max_image_px" << YAML::Value << YamlNumber(Round(s.max_pixel_sigma_px));
+    out << YAML::Key << "camera" << YAML::Value << s.max_pixel_sigma_camera;
+    out << YAML::Key << "max_observed_px" << YAML::Value << YamlNumber(Round(s.max_pixel_sigma_observed_px));
+    out << YAML::EndMap;
+  }
   out << YAML::Key << "seconds" << YAML::Value << YAML::Flow << YAML::BeginMap;
   out << YAML::Key << "initialization" << YAML::Value << YamlNumber(Round(s.initialization_seconds, 1e3));
   out << YAML::Key << "solve" << YAML::Value << YamlNumber(Round(s.solve_seconds, 1e3));
@@ -116,6 +273,23 @@ std::string CalibrationReportYaml(const CalibrationResult& r, const CalibrationO
       EmitNumberList(out, {Round(u.centre_mm.x()), Round(u.centre_mm.y()), Round(u.centre_mm.z())});
       out << YAML::Key << "rotation_deg";
       EmitNumberList(out, {Round(u.rotation_deg.x()), Round(u.rotation_deg.y()), Round(u.rotation_deg.z())});
+      out << YAML::EndMap;
+    }
+    if (c < r.pixel_uncertainty.size() && r.pixel_uncertainty[c].valid) {
+      const CameraPixelUncertainty& u = r.pixel_uncertainty[c];
+      out << YAML::Key << "pixel_standard_deviation" << YAML::Value << YAML::BeginMap;
+      out << YAML::Key << "max_image_px" << YAML::Value << YamlNumber(Round(u.max_image_px));
+      out << YAML::Key << "max_image_at_px";
+      EmitNumberList(out, {Round(u.max_image_at.x()), Round(u.max_image_at.y())});
+      out << YAML::Key << "max_image_where" << YAML::Value << u.max_image_where;
+      if (u.has_observed) {
+        out << YAML::Key << "max_observed_px" << YAML::Value << YamlNumber(Round(u.max_observed_px));
+        out << YAML::Key << "max_observed_at_px";
+        EmitNumberList(out, {Round(u.max_observed_at.x()), Round(u.max_observed_at.y())});
+        out << YAML::Key << "max_observed_where" << YAML::Value << u.max_observed_where;
+        out << YAML::Key << "observed_hull_fraction" << YAML::Value << YamlNumber(Round(u.observed_hull_fraction, 1e4));
+      }
+      out << YAML::Key << "principal_point_px" << YAML::Value << YamlNumber(Round(u.principal_point_px));
       out << YAML::EndMap;
     }
     out << YAML::EndMap;
@@ -226,6 +400,13 @@ std::string CalibrationOptionsYaml(const CalibrationOptions& o, const Calibratio
   out << YAML::Key << "min_time_offset_frames" << YAML::Value << YamlNumber(o.min_time_offset_frames);
   out << YAML::Key << "min_views_warning" << YAML::Value << o.min_views_warning;
   out << YAML::Key << "min_coverage_warning" << YAML::Value << YamlNumber(o.min_coverage_warning);
+  out << YAML::Key << "pixel_uncertainty" << YAML::Value << YAML::BeginMap;
+  out << YAML::Key << "grid_cols" << YAML::Value << o.pixel_uncertainty.grid_cols;
+  out << YAML::Key << "grid_rows" << YAML::Value << o.pixel_uncertainty.grid_rows;
+  out << YAML::Key << "max_extrapolation_ratio" << YAML::Value << YamlNumber(o.pixel_uncertainty.max_extrapolation_ratio);
+  out << YAML::Key << "min_extrapolation_px" << YAML::Value << YamlNumber(o.pixel_uncertainty.min_extrapolation_px);
+  out << YAML::Key << "warn" << YAML::Value << o.pixel_uncertainty.warn;
+  out << YAML::EndMap;
   out << YAML::EndMap;
   return std::string(out.c_str()) + "\n";
 }
@@ -237,6 +418,11 @@ void WriteCalibrationOutputs(const CalibrationResult& result, const CalibrationO
   WriteFileAtomically(Beside(rig, "_options.yaml"), CalibrationOptionsYaml(options, inputs));
   for (const Camera& camera : result.rig.cameras) {
     WriteCoverage(Beside(rig, "_coverage_" + camera.name + ".png"), camera, result);
+    for (const CameraPixelUncertainty& u : result.pixel_uncertainty) {
+      if (u.camera == camera.name && u.valid) {
+        WriteUncertaintyMap(Beside(rig, "_uncertainty_" + camera.name + ".png"), camera, u, result, options);
+      }
+    }
   }
   WriteRig(rig, result.rig);  // last: its presence means the run completed
 }

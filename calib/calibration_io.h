@@ -4,10 +4,24 @@
 //
 // Beside RIG.yaml (stem S = the file name without .yaml):
 //   S_report.yaml          summary, per camera / image / tag RMS, worst observations, rejected
-//                          outliers, standard deviations, wand check, time offsets, warnings
+//                          outliers, standard deviations, wand check, time offsets, warnings;
+//                          the projected pixel's standard deviation from the intrinsics
+//                          (calib/calibration_uncertainty.h): summary.pixel_standard_deviation
+//                          {max_image_px, camera, max_observed_px} and per camera
+//                          pixel_standard_deviation {max_image_px, max_image_at_px [u, v],
+//                          max_image_where, max_observed_px, max_observed_at_px, max_observed_where,
+//                          observed_hull_fraction, principal_point_px} (when the covariance is computed)
 //   S_options.yaml         the resolved options, the inputs and the program version
 //   S_coverage_<cam>.png   where the camera's corners fell, coloured by residual (green 0 px,
 //                          yellow 2 sigma_robust, red >= 4); outliers as red crosses
+//   S_uncertainty_<cam>.png the pixel standard deviation from the intrinsics over the image (when
+//                          the covariance is computed): colour green 0, yellow at the camera's
+//                          warning level (PixelUncertaintyWarningLevel), red at twice it; iso-lines
+//                          at 1, 2, 5 x 10^k px and at the warning level (labelled on the diagonal
+//                          from the top-left corner, the warning level's in white); the detected
+//                          corners as grey
+//                          dots with their convex hull in cyan; the largest value over the image
+//                          circled in magenta, over the hull marked by a cyan cross
 //   S_detections/          detections.yaml/.csv and cache (when run on images without --detections)
 // Every file is written atomically; rig.yaml last, so its presence means the run completed.
 #pragma once

@@ -37,6 +37,59 @@ calib::TagFamily ParseFamily(const std::string& name) {
   return family;
 }
 
+// The detector options, defined once for the `detect` subcommand and the one-step calibration from
+// images (the default command), which detect the same way.
+struct DetectionCli {
+  DetectionRunOptions run;
+  std::string refinement = "none", jpeg_decoder = "apriltag", chessboard_method = "classic";
+  bool fixed_subpix_window = false, no_cache = false;
+
+  // `num_threads`: whether the options get their own --num-threads (the calibration shares its own).
+  void AddTo(CLI::App* app, bool num_threads) {
+    app->add_option("--decimation", run.detector.decimation, "Tags: quad search decimation (>= 1)")
+        ->capture_default_str();
+    app->add_option("--blur", run.detector.blur, "Tags: quad search blur sigma, pixels")->capture_default_str();
+    app->add_option("--refine-edges", run.detector.refine_edges, "Tags: snap edges to gradients")->capture_default_str();
+    app->add_option("--max-hamming", run.detector.max_hamming, "Tags: corrected bits accepted (0..2)")
+        ->capture_default_str();
+    app->add_option("--refinement", refinement, "Tags: corner refinement, none | edgelines")->capture_default_str();
+    app->add_option("--jpeg-decoder", jpeg_decoder, "apriltag | opencv")->capture_default_str();
+    app->add_option("--chessboard-method", chessboard_method,
+                    "Chessboards: classic (findChessboardCorners) | sb (findChessboardCornersSB)")
+        ->capture_default_str();
+    app->add_option("--subpix-half-window", run.points.max_subpix_half_window,
+                    "Chessboard / ChArUco: largest cornerSubPix half window, pixels")
+        ->capture_default_str();
+    app->add_flag("--fixed-subpix-window", fixed_subpix_window,
+                  "Chessboard / ChArUco: always use the largest cornerSubPix window (OpenCV's calibration sample "
+                  "does; can pull edge corners off the board)");
+    app->add_option("--min-charuco-corners", run.points.min_charuco_corners,
+                    "ChArUco: fewest corners for an image to count")
+        ->capture_default_str();
+    app->add_flag("--no-cache", no_cache, "Detect every image again (ignore the detection cache)");
+    if (num_threads) {
+      app->add_option("--num-threads", run.num_threads, "Worker threads, 0 = all cores")->capture_default_str();
+    }
+  }
+
+  // The options with the parsed names resolved; InputError naming the flag for an unknown name.
+  DetectionRunOptions Resolve() const {
+    DetectionRunOptions out = run;
+    if (!StringToJpegDecoder(jpeg_decoder, &out.jpeg_decoder)) {
+      ThrowInputError("--jpeg-decoder", "unknown decoder '" + jpeg_decoder + "'", "Use apriltag or opencv");
+    }
+    if (!StringToCornerRefinement(refinement, &out.detector.refinement)) {
+      ThrowInputError("--refinement", "unknown refinement '" + refinement + "'", "Use none or edgelines");
+    }
+    if (!StringToChessboardMethod(chessboard_method, &out.points.chessboard_method)) {
+      ThrowInputError("--chessboard-method", "unknown method '" + chessboard_method + "'", "Use classic or sb");
+    }
+    out.points.limit_subpix_window = !fixed_subpix_window;
+    out.use_cache = !no_cache;
+    return out;
+  }
+};
+
 int Run(int argc, char** argv) {
   CLI::App app{"legtrack-calibrate: multi-camera calibration from an AprilTag target (default command), "
                "calibration targets and tag detection"};
@@ -45,7 +98,7 @@ int Run(int argc, char** argv) {
   CalibrationRunInputs calib_inputs;
   CalibrationOptions calib;
   std::string calib_target, calib_images, calib_detections, calib_fixed, calib_out;
-  DetectionRunOptions calib_detection;
+  DetectionCli calib_detection;
   bool no_covariance = false, fix_tangential = false, fix_principal_point = false;
   app.add_option("--target", calib_target, "Target YAML");
   app.add_option("--images", calib_images, "Images: one sub-folder per camera (detected, then calibrated)");
@@ -69,12 +122,19 @@ int Run(int argc, char** argv) {
       ->capture_default_str();
   app.add_option("--num-threads", calib.num_threads, "Threads (solver and detection), 0 = all cores")
       ->capture_default_str();
-  app.add_flag("--no-covariance", no_covariance, "Skip the parameter standard deviations");
-  app.add_option("--decimation", calib_detection.detector.decimation, "Detection: quad search decimation")
+  app.add_flag("--no-covariance", no_covariance, "Skip the parameter and pixel standard deviations");
+  app.add_option("--min-coverage-warning", calib.min_coverage_warning,
+                 "Warn when a camera's corners cover less than this fraction of its image (convex hull)")
       ->capture_default_str();
-  std::string calib_refinement = "none";
-  app.add_option("--refinement", calib_refinement, "Detection: corner refinement, none | edgelines")
+  app.add_option("--extrapolation-ratio", calib.pixel_uncertainty.max_extrapolation_ratio,
+                 "Warn when a camera's pixel standard deviation from its intrinsics somewhere in its image exceeds "
+                 "this multiple of its largest over the region the target was seen in (and by "
+                 "--extrapolation-px)")
       ->capture_default_str();
+  app.add_option("--extrapolation-px", calib.pixel_uncertainty.min_extrapolation_px,
+                 "... and by more than this many pixels")
+      ->capture_default_str();
+  calib_detection.AddTo(&app, /*num_threads=*/false);  // detection from --images, as `detect` does
   bool quiet = false;
   app.add_flag("--quiet", quiet, "Only warnings and errors");
   app.set_version_flag("--version", VersionString());
@@ -142,34 +202,12 @@ int Run(int argc, char** argv) {
 
   // detect
   CLI::App* detect = app.add_subcommand("detect", "Detect the target's tags in <images>/<camera>/*.png|jpg");
-  std::string target_path, images_dir, out_dir, jpeg_decoder = "apriltag", refinement = "none";
-  std::string chessboard_method = "classic";
-  DetectionRunOptions run;
+  std::string target_path, images_dir, out_dir;
+  DetectionCli detect_options;
   detect->add_option("--target", target_path, "Target YAML")->required();
   detect->add_option("--images", images_dir, "Folder with one sub-folder per camera")->required();
   detect->add_option("--out", out_dir, "Detections folder (detections.yaml/.csv, cache/)")->required();
-  detect->add_option("--decimation", run.detector.decimation, "Quad search decimation (>= 1)")->capture_default_str();
-  detect->add_option("--blur", run.detector.blur, "Quad search blur sigma, pixels")->capture_default_str();
-  detect->add_option("--refine-edges", run.detector.refine_edges, "Snap edges to gradients")->capture_default_str();
-  detect->add_option("--max-hamming", run.detector.max_hamming, "Corrected bits accepted (0..2)")->capture_default_str();
-  detect->add_option("--refinement", refinement, "Corner refinement: none | edgelines")->capture_default_str();
-  detect->add_option("--jpeg-decoder", jpeg_decoder, "apriltag | opencv")->capture_default_str();
-  detect->add_option("--chessboard-method", chessboard_method,
-                     "Chessboards: classic (findChessboardCorners) | sb (findChessboardCornersSB)")
-      ->capture_default_str();
-  detect->add_option("--subpix-half-window", run.points.max_subpix_half_window,
-                     "Chessboard / ChArUco: largest cornerSubPix half window, pixels")
-      ->capture_default_str();
-  bool fixed_subpix_window = false;
-  detect->add_flag("--fixed-subpix-window", fixed_subpix_window,
-                   "Always use the largest cornerSubPix window (OpenCV's calibration sample does; can pull "
-                   "edge corners off the board)");
-  detect->add_option("--min-charuco-corners", run.points.min_charuco_corners,
-                     "ChArUco: fewest corners for an image to count")
-      ->capture_default_str();
-  detect->add_option("--num-threads", run.num_threads, "Worker threads, 0 = all cores")->capture_default_str();
-  bool no_cache = false;
-  detect->add_flag("--no-cache", no_cache, "Detect every image again");
+  detect_options.AddTo(detect, /*num_threads=*/true);
 
   // compare
   CLI::App* compare = app.add_subcommand(
@@ -255,21 +293,21 @@ int Run(int argc, char** argv) {
                       "legtrack-calibrate --target T.yaml --images DIR --out rig.yaml (or a subcommand: "
                       "make-target, detect, compare; see --help)");
     }
-    if (!StringToCornerRefinement(calib_refinement, &calib_detection.detector.refinement)) {
-      ThrowInputError("--refinement", "unknown refinement '" + calib_refinement + "'", "Use none or edgelines");
-    }
+    DetectionRunOptions detection = calib_detection.Resolve();
+    detection.num_threads = calib.num_threads;
     calib.compute_covariance = !no_covariance;
     calib.intrinsics.estimate_tangential = !fix_tangential;
     calib.intrinsics.estimate_principal_point = !fix_principal_point;
-    calib_detection.num_threads = calib.num_threads;
     calib_inputs = {calib_target, calib_images, calib_detections, calib_fixed, calib_out};
-    const CalibrationResult result = RunCalibration(calib_inputs, calib, calib_detection);
+    const CalibrationResult result = RunCalibration(calib_inputs, calib, detection);
     for (const std::string& w : result.warnings) LogWarning(w);
     LogInfo(result.summary.BriefReport());
     for (const CameraReport& c : result.cameras) {
       LogInfo("  " + c.camera + ": RMS " + FormatDouble(std::round(c.rms_px * 1000) / 1000) + " px over " +
-              std::to_string(c.num_observations) + " corners, " + std::to_string(c.num_posed_views) + " views");
+              std::to_string(c.num_observations) + " corners, " + std::to_string(c.num_posed_views) +
+              " views, coverage " + FormatDouble(std::round(c.coverage * 1000) / 10) + " %");
     }
+    for (const CameraPixelUncertainty& u : result.pixel_uncertainty) LogInfo("  " + u.BriefReport());
     LogInfo("  wand check: mean " + FormatDouble(std::round(result.wand.mean_abs_error_mm * 1000) / 1000) +
             " mm, worst " + FormatDouble(std::round(result.wand.max_abs_error_mm * 1000) / 1000) + " mm over " +
             std::to_string(result.wand.num_distances) + " distances");
@@ -277,17 +315,7 @@ int Run(int argc, char** argv) {
     return result.summary.IsSolutionUsable() ? 0 : kExitFailure;
   }
   if (detect->parsed()) {
-    if (!StringToJpegDecoder(jpeg_decoder, &run.jpeg_decoder)) {
-      ThrowInputError("--jpeg-decoder", "unknown decoder '" + jpeg_decoder + "'", "Use apriltag or opencv");
-    }
-    if (!StringToCornerRefinement(refinement, &run.detector.refinement)) {
-      ThrowInputError("--refinement", "unknown refinement '" + refinement + "'", "Use none or edgelines");
-    }
-    if (!StringToChessboardMethod(chessboard_method, &run.points.chessboard_method)) {
-      ThrowInputError("--chessboard-method", "unknown method '" + chessboard_method + "'", "Use classic or sb");
-    }
-    run.points.limit_subpix_window = !fixed_subpix_window;
-    run.use_cache = !no_cache;
+    const DetectionRunOptions run = detect_options.Resolve();
     const Target target = ReadTarget(target_path);
     DetectionRunSummary summary;
     RunDetection(target, images_dir, out_dir, run, &summary);

@@ -23,11 +23,12 @@ legtrack_add_test(calibration_test
   DEPS legtrack::calib legtrack::sim
 )
 
-# The calibration's files and executable (rig.yaml, report, coverage PNGs: links imgcodecs).
+# The calibration's files and executable (rig.yaml, report read back, coverage and uncertainty PNGs: links
+# imgcodecs; the one-step calibration of the real chessboard images in ../shared/data/calib).
 legtrack_add_test(calibration_io_test
   SOURCES
     calibration_io_test.cc
-  DEPS legtrack::calib legtrack::sim
+  DEPS legtrack::calib legtrack::sim yaml-cpp
 )
 add_dependencies(calibration_io_test legtrack-calibrate)
 

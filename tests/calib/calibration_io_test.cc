@@ -4,6 +4,7 @@
 #include "calib/calibration_io.h"
 
 #include <gtest/gtest.h>
+#include <yaml-cpp/yaml.h>
 
 #include <cstdio>
 #include <filesystem>
@@ -88,7 +89,39 @@ TEST(CalibrationIo, LibraryEntryPointWritesEverythingFromDetectionFiles) {
   const std::string opts = ReadFileToString(dir / "out" / "rig_options.yaml");
   EXPECT_NE(opts.find(VersionString()), std::string::npos);
   EXPECT_NE(opts.find("floor_frame: 000000"), std::string::npos) << opts;
-  for (const Camera& c : back.cameras) EXPECT_TRUE(fs::exists(dir / "out" / ("rig_coverage_" + c.name + ".png")));
+  for (const Camera& c : back.cameras) {
+    EXPECT_TRUE(fs::exists(dir / "out" / ("rig_coverage_" + c.name + ".png")));
+    EXPECT_TRUE(fs::exists(dir / "out" / ("rig_uncertainty_" + c.name + ".png")));
+  }
+  for (const char* key : {"max_extrapolation_ratio:", "min_extrapolation_px:", "grid_cols:", "grid_rows:"}) {
+    EXPECT_NE(opts.find(key), std::string::npos) << key;
+  }
+
+  // The pixel standard deviations read back from the report equal the result's (to its 1e-6 rounding).
+  const YAML::Node root = YAML::Load(report);
+  const YAML::Node summary = root["summary"]["pixel_standard_deviation"];
+  ASSERT_TRUE(summary.IsMap()) << report.substr(0, 2000);
+  EXPECT_NEAR(summary["max_image_px"].as<double>(), result.summary.max_pixel_sigma_px, 1e-6);
+  EXPECT_NEAR(summary["max_observed_px"].as<double>(), result.summary.max_pixel_sigma_observed_px, 1e-6);
+  EXPECT_EQ(summary["camera"].as<std::string>(), result.summary.max_pixel_sigma_camera);
+  ASSERT_EQ(root["cameras"].size(), result.pixel_uncertainty.size());
+  for (size_t c = 0; c < result.pixel_uncertainty.size(); ++c) {
+    const CameraPixelUncertainty& u = result.pixel_uncertainty[c];
+    ASSERT_TRUE(u.valid && u.has_observed);
+    const YAML::Node n = root["cameras"][c]["pixel_standard_deviation"];
+    ASSERT_TRUE(n.IsMap()) << u.camera;
+    EXPECT_NEAR(n["max_image_px"].as<double>(), u.max_image_px, 1e-6);
+    EXPECT_NEAR(n["max_image_at_px"][0].as<double>(), u.max_image_at.x(), 1e-6);
+    EXPECT_NEAR(n["max_image_at_px"][1].as<double>(), u.max_image_at.y(), 1e-6);
+    EXPECT_EQ(n["max_image_where"].as<std::string>(), u.max_image_where);
+    EXPECT_NEAR(n["max_observed_px"].as<double>(), u.max_observed_px, 1e-6);
+    EXPECT_NEAR(n["max_observed_at_px"][0].as<double>(), u.max_observed_at.x(), 1e-6);
+    EXPECT_NEAR(n["max_observed_at_px"][1].as<double>(), u.max_observed_at.y(), 1e-6);
+    EXPECT_EQ(n["max_observed_where"].as<std::string>(), u.max_observed_where);
+    EXPECT_NEAR(n["observed_hull_fraction"].as<double>(), u.observed_hull_fraction, 1e-4);
+    EXPECT_NEAR(n["principal_point_px"].as<double>(), u.principal_point_px, 1e-6);
+    EXPECT_GT(u.max_image_px, 0);
+  }
 }
 
 TEST(CalibrationIo, ExecutableCalibratesAndRefusesBadInputWithoutWriting) {
@@ -154,6 +187,48 @@ TEST(CalibrationIo, ExecutableCalibratesAndRefusesBadInputWithoutWriting) {
   EXPECT_FALSE(fs::exists(dir / "bad")) << "nothing half-written";
   // Missing arguments.
   EXPECT_EQ(RunTool("--target " + f.target.string(), err), kExitInputError);
+}
+
+TEST(CalibrationIo, OneStepCalibrationTakesTheDetectStepsPointTargetOptions) {
+  // Five pairs of the real OpenCV chessboard stereo set, calibrated from their images in one step with the point
+  // detector's options of `detect`; the detection files record them.
+  LEGTRACK_REQUIRE_CALIB_DIR();
+  const fs::path dir = TempDir("one_step");
+  for (const char* side : {"left", "right"}) {
+    fs::create_directories(dir / "images" / side);
+    for (const char* n : {"01", "02", "03", "04", "05"}) {  // 5 views each: enough, and sb is slow
+      fs::create_symlink(::legtrack::test::CalibDataDir() / "opencv_chessboard_stereo" / (std::string(side) + n + ".jpg"),
+                         dir / "images" / side / (std::string(n) + ".jpg"));
+    }
+  }
+  const fs::path err = dir / "stderr.txt";
+  const std::string target = (dir / "chess.yaml").string();
+  const int made = RunTool("make-target chessboard --inner-corners-x 9 --inner-corners-y 6 --square-size 0.025 --out " +
+                               target,
+                           err);
+  if (made == -2) GTEST_SKIP() << "legtrack-calibrate not built";
+  ASSERT_EQ(made, 0) << ReadFileToString(err);
+  const std::string common = "--target " + target + " --images " + (dir / "images").string() + " --no-covariance";
+  ASSERT_EQ(RunTool(common + " --chessboard-method sb --subpix-half-window 5 --fixed-subpix-window --out " +
+                        (dir / "cal" / "rig.yaml").string(),
+                    err),
+            0)
+      << ReadFileToString(err);
+  const std::string detections = ReadFileToString(dir / "cal" / "rig_detections" / "detections.yaml");
+  EXPECT_NE(detections.find("method=sb"), std::string::npos) << detections.substr(0, 600);
+  EXPECT_NE(detections.find("subpix_half_window=5"), std::string::npos) << detections.substr(0, 600);
+  EXPECT_EQ(ReadRig(dir / "cal" / "rig.yaml").cameras.size(), 2u);
+  // A bad name is refused by both commands alike, naming the flag, before anything is written.
+  EXPECT_EQ(RunTool(common + " --chessboard-method nope --out " + (dir / "bad" / "rig.yaml").string(), err),
+            kExitInputError);
+  const std::string one_step = ReadFileToString(err);
+  EXPECT_NE(one_step.find("--chessboard-method"), std::string::npos) << one_step;
+  EXPECT_EQ(RunTool("detect --target " + target + " --images " + (dir / "images").string() +
+                        " --chessboard-method nope --out " + (dir / "bad").string(),
+                    err),
+            kExitInputError);
+  EXPECT_EQ(ReadFileToString(err), one_step);
+  EXPECT_FALSE(fs::exists(dir / "bad"));
 }
 
 }  // namespace

@@ -8,16 +8,19 @@
 
 #include <gtest/gtest.h>
 
+#include <Eigen/Eigenvalues>
 #include <Eigen/Geometry>
 
 #include <cmath>
 #include <cstdio>
+#include <random>
 
 #include "calib/rig_compare.h"
 #include "calib/synthetic_detections.h"
 #include "calib/target_generator.h"
 #include "core/error.h"
 #include "sim/rig_generator.h"
+#include "tests/test_util.h"
 
 namespace legtrack::calib {
 namespace {
@@ -30,7 +33,8 @@ struct Scene {
   Detections detections;
 };
 
-Scene MakeScene(int num_poses = 50, double noise_px = 0.1, std::uint64_t seed = 1) {
+Scene MakeScene(int num_poses = 50, double noise_px = 0.1, std::uint64_t seed = 1,
+                const RandomPosesOptions* poses = nullptr) {
   Scene s;
   s.target = MakeCubeTarget(CubeTargetOptions{});
   RingRigOptions ro;
@@ -40,7 +44,7 @@ Scene MakeScene(int num_poses = 50, double noise_px = 0.1, std::uint64_t seed = 
   s.truth = GenerateRingRig(ro);
   std::sort(s.truth.cameras.begin(), s.truth.cameras.end(),
             [](const Camera& a, const Camera& b) { return a.name < b.name; });
-  RandomPosesOptions po;
+  RandomPosesOptions po = poses != nullptr ? *poses : RandomPosesOptions{};
   po.num_poses = num_poses;
   po.random_seed = seed + 6;
   s.poses = RandomTargetPoses(po);
@@ -303,6 +307,180 @@ TEST(Calibration, TriangulatesThroughDistortedCameras) {
   ASSERT_TRUE(TriangulatePoint(cams, pixels, &y));
   EXPECT_LT((y - x).norm(), 1e-9);
   EXPECT_FALSE(TriangulatePoint({cams[0]}, {pixels[0]}, &y));
+}
+
+// ---------------------------------------------------------------------------------------------------
+// The projected pixel's standard deviation from the intrinsics' covariance
+// (calib/calibration_uncertainty.h).
+
+// The cube's poses kept in a box of +-half_width (x, y) and the given heights: 0.15 m and 0.85-1.15 m
+// keep it in the middle of every ring camera's image, 1.2 m and 0.3-2.2 m (the demo session's
+// volume) carry it to the image borders.
+RandomPosesOptions PoseBox(double half_width, double min_height, double max_height) {
+  RandomPosesOptions po;
+  po.min_position = Eigen::Vector3d(-half_width, -half_width, min_height);
+  po.max_position = Eigen::Vector3d(half_width, half_width, max_height);
+  po.first_on_floor = false;
+  return po;
+}
+
+bool HasWarning(const CalibrationResult& r, const std::string& camera, const std::string& text) {
+  for (const std::string& w : r.warnings) {
+    if (w.find("camera " + camera + ":") != std::string::npos && w.find(text) != std::string::npos) return true;
+  }
+  return false;
+}
+
+const char* const kExtrapolated = "move the target into the image corners";
+
+TEST(PixelUncertainty, FirstOrderSigmaAgreesWithAMonteCarloOfTheIntrinsics) {
+  // A calibration whose extrapolation is large (the cube in the image centre): the most nonlinear
+  // case for the first-order propagation (k1 k2 multiply fx, and r^4 grows fast).
+  const RandomPosesOptions box = PoseBox(0.15, 0.85, 1.15);
+  const Scene s = MakeScene(40, 0.1, 3, &box);
+  const CalibrationResult r = Calibrate(s.target, s.detections, CalibrationOptions{});
+  ASSERT_TRUE(r.summary.IsSolutionUsable());
+  ASSERT_EQ(r.uncertainty.size(), 4u);
+  std::mt19937_64 rng(11);
+  std::normal_distribution<double> normal;
+  for (int c : {0, 2}) {
+    const Camera& camera = r.rig.cameras[c];
+    const Matrix9d& cov = r.uncertainty[c].intrinsics_covariance;
+    ASSERT_TRUE(r.uncertainty[c].valid);
+    // Its diagonal are the reported standard deviations.
+    EXPECT_NEAR(std::sqrt(cov(0, 0)), r.uncertainty[c].fx_px, 1e-12);
+    EXPECT_NEAR(std::sqrt(cov(5, 5)), r.uncertainty[c].distortion(1), 1e-15);
+    // Intrinsics drawn from N(estimate, cov): cov = V D V^T, sample = estimate + V sqrt(D) z.
+    Eigen::SelfAdjointEigenSolver<Matrix9d> eig(cov);
+    const Matrix9d root = eig.eigenvectors() * eig.eigenvalues().cwiseMax(0.0).cwiseSqrt().asDiagonal();
+    const int n = 4000;
+    std::vector<Camera> samples(n, camera);
+    for (Camera& sample : samples) {
+      Vector9d z;
+      for (int i = 0; i < 9; ++i) z(i) = normal(rng);
+      sample.SetIntrinsicsVector(camera.IntrinsicsVector() + root * z);
+    }
+    const double w = camera.width - 1.0, h = camera.height - 1.0;
+    for (const Eigen::Vector2d& pixel :
+         {Eigen::Vector2d(0, 0), Eigen::Vector2d(w, h), Eigen::Vector2d(w, 0), Eigen::Vector2d(0.5 * w, 0),
+          Eigen::Vector2d(0, 0.5 * h), Eigen::Vector2d(0.5 * w, 0.5 * h), Eigen::Vector2d(0.3 * w, 0.6 * h)}) {
+      double sigma = 0;
+      Eigen::Matrix2d pixel_cov;
+      ASSERT_TRUE(PixelSigma(camera, cov, pixel, &sigma, &pixel_cov));
+      // The pixel's ray (fixed), projected through every drawn camera.
+      const UndistortResult ray = camera.PixelToNormalized(pixel);
+      ASSERT_TRUE(ray.IsUsable());
+      const Eigen::Vector3d point(ray.normalized.x(), ray.normalized.y(), 1.0);
+      double sum2 = 0;
+      Eigen::Matrix2d mc_cov = Eigen::Matrix2d::Zero();
+      for (const Camera& sample : samples) {
+        Eigen::Vector2d p;
+        ASSERT_TRUE(sample.ProjectPointInCam(point, &p));
+        const Eigen::Vector2d d = p - pixel;
+        sum2 += d.squaredNorm();
+        mc_cov += d * d.transpose();
+      }
+      const double mc = std::sqrt(sum2 / n);
+      mc_cov /= n;
+      std::printf("%s pixel (%6.1f, %6.1f): first order %.4f px, Monte-Carlo %.4f px (%+.1f %%)\n",
+                  camera.name.c_str(), pixel.x(), pixel.y(), sigma, mc, 100 * (sigma / mc - 1));
+      EXPECT_NEAR(sigma, mc, 0.1 * mc) << camera.name << " at " << pixel.transpose();
+      EXPECT_NEAR(pixel_cov(0, 0), mc_cov(0, 0), 0.2 * mc_cov(0, 0));  // variances: 2 x the relative error
+      EXPECT_NEAR(pixel_cov(1, 1), mc_cov(1, 1), 0.2 * mc_cov(1, 1));
+    }
+  }
+}
+
+TEST(PixelUncertainty, WarnsForATargetOnlyInTheImageCentreNotForOneCoveringTheImage) {
+  CalibrationOptions options;
+  options.min_coverage_warning = 0.3;  // the old default, to show the coverage warning staying quiet
+  const RandomPosesOptions centre_box = PoseBox(0.15, 0.85, 1.15);
+  const RandomPosesOptions middle_box = PoseBox(0.6, 0.4, 1.4);  // the simulator's default volume
+  const RandomPosesOptions wide_box = PoseBox(1.2, 0.3, 2.2);    // the demo's volume
+  const Scene centre = MakeScene(40, 0.1, 3, &centre_box);
+  const Scene middle = MakeScene(40, 0.1, 4, &middle_box);
+  const Scene wide = MakeScene(60, 0.1, 5, &wide_box);
+  const CalibrationResult rc = Calibrate(centre.target, centre.detections, options);
+  const CalibrationResult rm = Calibrate(middle.target, middle.detections, options);
+  const CalibrationResult rw = Calibrate(wide.target, wide.detections, options);
+  for (const CalibrationResult* r : {&rc, &rm, &rw}) {
+    ASSERT_TRUE(r->summary.IsSolutionUsable());
+    ASSERT_EQ(r->pixel_uncertainty.size(), 4u);
+    std::printf("%s\n", r->summary.BriefReport().c_str());
+    for (size_t c = 0; c < 4; ++c) {
+      std::printf("  coverage %.3f, %s\n", r->cameras[c].coverage, r->pixel_uncertainty[c].BriefReport().c_str());
+    }
+    for (const std::string& w : r->warnings) std::printf("  warning: %s\n", w.c_str());
+  }
+  for (size_t c = 0; c < 4; ++c) {
+    const std::string name = rc.cameras[c].camera;
+    // Centre only: the image corners are an extrapolation, several times the observed region's figure.
+    const CameraPixelUncertainty& uc = rc.pixel_uncertainty[c];
+    EXPECT_TRUE(uc.valid && uc.has_observed);
+    EXPECT_GT(uc.max_image_px, 3 * uc.max_observed_px) << name;
+    EXPECT_NE(uc.max_image_where.find("corner"), std::string::npos) << uc.max_image_where;
+    EXPECT_TRUE(HasWarning(rc, name, kExtrapolated)) << name;
+    EXPECT_TRUE(HasWarning(rc, name, uc.max_image_where)) << name;
+    // The simulator's default volume (the demo's failure): the coverage passes the old 0.3, the pixel
+    // warning fires.
+    const CameraPixelUncertainty& um = rm.pixel_uncertainty[c];
+    EXPECT_GE(rm.cameras[c].coverage, 0.3) << name;
+    EXPECT_FALSE(HasWarning(rm, name, "corners cover only")) << name;
+    EXPECT_TRUE(HasWarning(rm, name, kExtrapolated)) << name;
+    EXPECT_GT(um.max_image_px, options.pixel_uncertainty.max_extrapolation_ratio * um.max_observed_px) << name;
+    // Covering the image: no warning, the whole image within 1.5 x the observed region.
+    const CameraPixelUncertainty& uw = rw.pixel_uncertainty[c];
+    EXPECT_FALSE(HasWarning(rw, name, kExtrapolated)) << name;
+    EXPECT_LT(uw.max_image_px, options.pixel_uncertainty.max_extrapolation_ratio * uw.max_observed_px) << name;
+    EXPECT_LT(uw.max_image_px, uc.max_image_px) << name;
+    // The summary's maxima.
+    EXPECT_GE(rc.summary.max_pixel_sigma_px, uc.max_image_px);
+    EXPECT_GE(rc.summary.max_pixel_sigma_observed_px, uc.max_observed_px);
+  }
+  // Switched off: figures without the warning.
+  CalibrationOptions quiet = options;
+  quiet.pixel_uncertainty.warn = false;
+  const CalibrationResult rq = Calibrate(centre.target, centre.detections, quiet);
+  EXPECT_FALSE(HasWarning(rq, rq.cameras[0].camera, kExtrapolated));
+  EXPECT_NEAR(rq.pixel_uncertainty[0].max_image_px, rc.pixel_uncertainty[0].max_image_px, 1e-9);
+  // No covariance: no figures.
+  CalibrationOptions no_cov = options;
+  no_cov.compute_covariance = false;
+  EXPECT_TRUE(Calibrate(centre.target, centre.detections, no_cov).pixel_uncertainty.empty());
+}
+
+TEST(PixelUncertainty, RegionNamesAndBadOptions) {
+  EXPECT_EQ(ImageRegionName(Eigen::Vector2d(0, 0), 640, 480), "top-left corner");
+  EXPECT_EQ(ImageRegionName(Eigen::Vector2d(639, 479), 640, 480), "bottom-right corner");
+  EXPECT_EQ(ImageRegionName(Eigen::Vector2d(320, 0), 640, 480), "top edge");
+  EXPECT_EQ(ImageRegionName(Eigen::Vector2d(0, 240), 640, 480), "left edge");
+  EXPECT_EQ(ImageRegionName(Eigen::Vector2d(319.5, 239.5), 640, 480), "centre");
+  EXPECT_EQ(ImageRegionName(Eigen::Vector2d(639, 0), 640, 480), "top-right corner");
+  CalibrationOptions bad;
+  bad.pixel_uncertainty.grid_cols = 1;
+  EXPECT_NE(::legtrack::test::ErrorOf([&] { ValidateCalibrationOptions(bad); }).find("grid_cols"), std::string::npos);
+  bad = CalibrationOptions{};
+  bad.pixel_uncertainty.max_extrapolation_ratio = 1.0;
+  EXPECT_NE(::legtrack::test::ErrorOf([&] { ValidateCalibrationOptions(bad); }).find("max_extrapolation_ratio"), std::string::npos);
+  // A covariance of the principal point alone: the same sigma everywhere, sqrt(var_cx + var_cy).
+  Camera camera;
+  camera.name = "c";
+  camera.width = 640;
+  camera.height = 480;
+  camera.fx = camera.fy = 500;
+  camera.cx = 320;
+  camera.cy = 240;
+  camera.distortion = {-0.1, 0.05, 0, 0, 0};
+  Matrix9d cov = Matrix9d::Zero();
+  cov(2, 2) = 0.09;
+  cov(3, 3) = 0.16;
+  const CameraPixelUncertainty u = ComputePixelUncertainty(camera, cov, {{100, 100}, {500, 100}, {300, 400}});
+  ASSERT_TRUE(u.valid && u.has_observed);
+  EXPECT_NEAR(u.max_image_px, 0.5, 1e-9);
+  EXPECT_NEAR(u.max_observed_px, 0.5, 1e-9);
+  EXPECT_NEAR(u.principal_point_px, 0.5, 1e-9);
+  EXPECT_NEAR(u.observed_hull_fraction, 0.5 * 400 * 300 / (640.0 * 480), 1e-6);
+  EXPECT_EQ(PixelUncertaintyWarning(u, PixelUncertaintyOptions{}), "");
 }
 
 }  // namespace
