@@ -170,6 +170,40 @@ TEST(RealChessboard, StereoPairGivesTheCrossCheckBaseline) {
   EXPECT_NEAR(right_from_left.translation.z(), 0.0013, 0.003);
   EXPECT_LT(right_from_left.RotationVector().norm() * 180 / M_PI, 1.0);
   for (const CameraReport& c : r.cameras) EXPECT_LT(c.rms_px, 0.25) << c.camera;
+
+  // The pixel standard deviation from the intrinsics (calib/calibration_uncertainty.h) over the set's
+  // 46 % of each image, with the default model (k3 fixed) and with k3: the measurements behind the
+  // warning's and the coverage warning's defaults.
+  const CalibrationResult plain = Calibrate(target, d, CalibrationOptions{});
+  ASSERT_TRUE(plain.summary.IsSolutionUsable());
+  for (const CalibrationResult* result : {&plain, &r}) {
+    for (size_t c = 0; c < 2; ++c) {
+      const CameraPixelUncertainty& u = result->pixel_uncertainty[c];
+      ASSERT_TRUE(u.valid && u.has_observed);
+      std::printf("%s: coverage %.3f, %s (ratio %.2f)\n", result == &r ? "with k3" : "k3 fixed", result->cameras[c].coverage,
+                  u.BriefReport().c_str(), u.max_image_px / u.max_observed_px);
+      EXPECT_GT(result->cameras[c].coverage, 0.4);
+      EXPECT_LT(result->cameras[c].coverage, 0.5);  // under the coverage warning's default
+      // The principal point's floor: what keeps an absolute pixel threshold from working.
+      EXPECT_GT(u.principal_point_px, 0.5);
+      EXPECT_LT(u.principal_point_px, 0.7);
+    }
+    for (const std::string& w : result->warnings) std::printf("  warning: %s\n", w.c_str());
+  }
+  auto warns = [](const CalibrationResult& result, const std::string& camera) {
+    for (const std::string& w : result.warnings)
+      if (w.find("camera " + camera + ": its projection is uncertain") != std::string::npos) return true;
+    return false;
+  };
+  // Left: the bottom-left corner extrapolated (4x the observed region's figure); right: within 1.5x.
+  EXPECT_GT(plain.pixel_uncertainty[0].max_image_px, 3 * plain.pixel_uncertainty[0].max_observed_px);
+  EXPECT_EQ(plain.pixel_uncertainty[0].max_image_where, "bottom-left corner");
+  EXPECT_TRUE(warns(plain, "left"));
+  EXPECT_FALSE(warns(plain, "right"));
+  // k3 extrapolates faster still (r^7): both cameras warn.
+  EXPECT_TRUE(warns(r, "left"));
+  EXPECT_TRUE(warns(r, "right"));
+  EXPECT_GT(r.pixel_uncertainty[0].max_image_px, plain.pixel_uncertainty[0].max_image_px);
   std::filesystem::remove_all(dir);
 }
 
