@@ -2,6 +2,7 @@
 //
 //   legtrack-calibrate --target TARGET.yaml (--images DIR | --detections DIR) --out RIG.yaml
 //       [--fixed-intrinsics RIG_IN.yaml] [--floor-frame NAME] [--frame-rate FPS] [--estimate-k3] ...
+//       [the detector options of detect, for --images: --chessboard-method, --decimation, ...]
 //   legtrack-calibrate make-target cube|board|aprilgrid|chessboard|charuco [options] --out TARGET.yaml
 //   legtrack-calibrate detect --target TARGET.yaml --images DIR --out DETECTIONS_DIR
 //   legtrack-calibrate compare REFERENCE_RIG.yaml RIG.yaml [--out REPORT.yaml] [--no-align]
