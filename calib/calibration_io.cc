@@ -109,8 +109,8 @@ void WriteUncertaintyMap(const fs::path& path, const Camera& camera, const Camer
                                fy * ((1 - fx) * g(c0, r0 + 1) + fx * g(c0 + 1, r0 + 1));
     }
   }
-  // Colour: green 0, yellow at the warning level, red at twice it (the largest value without an
-  // observed region), dimmed so the lines and corners stand out.
+  // Colour: green at the smallest value, yellow at the warning level, red at twice it (green 0 to red at
+  // the largest value without an observed region), dimmed so the lines and corners stand out.
   const double level_px = PixelUncertaintyWarningLevel(u, options.pixel_uncertainty);
   const double threshold = std::isfinite(level_px) ? level_px : 0.0;
   const double top = threshold > 0 ? 2 * threshold : std::max(1e-6, hi);
@@ -135,7 +135,11 @@ void WriteUncertaintyMap(const fs::path& path, const Camera& camera, const Camer
         bands.at<int>(y, x) = -1;
         continue;
       }
-      const cv::Scalar c = Colour(v / top);
+      // Green at the image's smallest value, yellow at the warning level, red at twice it.
+      const double t = threshold > lo ? (v < threshold ? 0.5 * (v - lo) / (threshold - lo)
+                                                       : 0.5 + 0.5 * (v - threshold) / (top - threshold))
+                                      : v / top;
+      const cv::Scalar c = Colour(t);
       image.at<cv::Vec3b>(y, x) = cv::Vec3b(static_cast<uchar>(0.7 * c[0]), static_cast<uchar>(0.7 * c[1]),
                                             static_cast<uchar>(0.7 * c[2]));
       bands.at<int>(y, x) = band(v);
@@ -152,11 +156,12 @@ void WriteUncertaintyMap(const fs::path& path, const Camera& camera, const Camer
     }
   }
   const double font = std::clamp(w / 1600.0, 0.35, 0.6);
-  // Each level's label where its line crosses the diagonal from the top-left corner to the centre.
+  // Each level's label where its line crosses the diagonal from the bottom-right corner to the centre.
   for (size_t i = 0; i < levels.size(); ++i) {
     for (int k = 0; k + 1 < 1000; ++k) {
-      const int x0 = static_cast<int>(k / 2000.0 * (w - 1)), y0 = static_cast<int>(k / 2000.0 * (h - 1));
-      const int x1 = static_cast<int>((k + 1) / 2000.0 * (w - 1)), y1 = static_cast<int>((k + 1) / 2000.0 * (h - 1));
+      const int x0 = static_cast<int>((1 - k / 2000.0) * (w - 1)), y0 = static_cast<int>((1 - k / 2000.0) * (h - 1));
+      const int x1 = static_cast<int>((1 - (k + 1) / 2000.0) * (w - 1));
+      const int y1 = static_cast<int>((1 - (k + 1) / 2000.0) * (h - 1));
       const int b0 = bands.at<int>(y0, x0), b1 = bands.at<int>(y1, x1);
       if (b0 < 0 || b1 < 0 || (b0 > static_cast<int>(i)) == (b1 > static_cast<int>(i))) continue;
       cv::putText(image, Short(levels[i]), cv::Point(x1 + 3, y1 - 3), cv::FONT_HERSHEY_SIMPLEX, font,
@@ -185,7 +190,7 @@ void WriteUncertaintyMap(const fs::path& path, const Camera& camera, const Camer
   }
   // Streams, not chains of std::string operator+ (GCC 12 warns falsely on those).
   std::ostringstream first, second, third;
-  first << camera.name << ": pixel sd (intrinsics' covariance), green 0";
+  first << camera.name << ": pixel sd (intrinsics' covariance), green " << Short(threshold > lo ? lo : 0.0);
   if (threshold > 0) {
     first << ", yellow " << Short(threshold) << " px = warning level, red " << Short(top);
   } else {

@@ -15,10 +15,11 @@
 //   S_coverage_<cam>.png   where the camera's corners fell, coloured by residual (green 0 px,
 //                          yellow 2 sigma_robust, red >= 4); outliers as red crosses
 //   S_uncertainty_<cam>.png the pixel standard deviation from the intrinsics over the image (when
-//                          the covariance is computed): colour green 0, yellow at the camera's
-//                          warning level (PixelUncertaintyWarningLevel), red at twice it; iso-lines
-//                          at 1, 2, 5 x 10^k px and at the warning level (labelled on the diagonal
-//                          from the top-left corner, the warning level's in white); the detected
+//                          the covariance is computed): colour green at the image's smallest value,
+//                          yellow at the camera's warning level (PixelUncertaintyWarningLevel), red
+//                          at twice it; iso-lines every 1, 2 or 5 x 10^k px (4-10 of them) and at
+//                          the warning level (labelled on the diagonal from the bottom-right corner,
+//                          the warning level's in white); the detected
 //                          corners as grey
 //                          dots with their convex hull in cyan; the largest value over the image
 //                          circled in magenta, over the hull marked by a cyan cross
