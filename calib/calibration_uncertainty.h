@@ -15,7 +15,7 @@
 // The tests check it against a Monte-Carlo of intrinsics drawn from Sigma_theta.
 //
 // What it shows: near the principal point sigma_px is the focal length's and principal point's
-// uncertainty; towards the image borders the distortion coefficients' grows with r^3 .. r^5, and
+// uncertainty; towards the image borders the distortion coefficients' grows with r^3 .. r^7 (k1 .. k3), and
 // where no corner was seen (the image corners, when the target stayed in the middle of the views)
 // the fitted polynomial is an extrapolation whose uncertainty the covariance states. The camera's
 // pose is left out: its uncertainty is common to all pixels and partly trades off against cx, cy
@@ -38,8 +38,9 @@ struct PixelUncertaintyOptions {
   // The grid over the whole image at which sigma_px is evaluated: grid_cols x grid_rows pixels,
   // evenly spaced from pixel 0 to width - 1 (height - 1), so the four image corners are grid points.
   // >= 2 each. Default 33 x 25: every 20 px at 640x480, every 40 px at 1280x1024; sigma_px is a
-  // smooth low-order function of the pixel, so the maximum on this grid is the image's within a
-  // few per cent.
+  // smooth low-order function of the pixel whose maximum lay on the image border (at a corner, or
+  // mid-edge for the 4-view ChArUco set) in every calibration measured, and the border's pixels
+  // are sampled every grid spacing, the corners exactly.
   int grid_cols = 33;
   int grid_rows = 25;
   // Warning (CalibrationResult::warnings): a camera whose sigma_px over the whole image exceeds
