@@ -30,14 +30,6 @@ namespace {
 using namespace legtrack;         // NOLINT: a main file, names from two project namespaces
 using namespace legtrack::calib;  // NOLINT
 
-calib::TagFamily ParseFamily(const std::string& name) {
-  TagFamily family;
-  if (!StringToTagFamily(name, &family)) {
-    ThrowInputError("--family", "unknown tag family '" + name + "'", "Known families: " + KnownTagFamilies());
-  }
-  return family;
-}
-
 // The detector options, defined once for the `detect` subcommand and the one-step calibration from
 // images (the default command), which detect the same way.
 struct DetectionCli {
@@ -76,15 +68,9 @@ struct DetectionCli {
   // The options with the parsed names resolved; InputError naming the flag for an unknown name.
   DetectionRunOptions Resolve() const {
     DetectionRunOptions out = run;
-    if (!StringToJpegDecoder(jpeg_decoder, &out.jpeg_decoder)) {
-      ThrowInputError("--jpeg-decoder", "unknown decoder '" + jpeg_decoder + "'", "Use apriltag or opencv");
-    }
-    if (!StringToCornerRefinement(refinement, &out.detector.refinement)) {
-      ThrowInputError("--refinement", "unknown refinement '" + refinement + "'", "Use none or edgelines");
-    }
-    if (!StringToChessboardMethod(chessboard_method, &out.points.chessboard_method)) {
-      ThrowInputError("--chessboard-method", "unknown method '" + chessboard_method + "'", "Use classic or sb");
-    }
+    out.jpeg_decoder = StringToJpegDecoder(jpeg_decoder, "--jpeg-decoder");
+    out.detector.refinement = StringToCornerRefinement(refinement, "--refinement");
+    out.points.chessboard_method = StringToChessboardMethod(chessboard_method, "--chessboard-method");
     out.points.limit_subpix_window = !fixed_subpix_window;
     out.use_cache = !no_cache;
     return out;
@@ -234,17 +220,17 @@ int Run(int argc, char** argv) {
   if (make->parsed()) {
     Target target;
     if (cube_cmd->parsed()) {
-      cube.family = ParseFamily(cube_family);
+      cube.family = StringToTagFamily(cube_family, "--family");
       target = MakeCubeTarget(cube, dpi);
     } else if (board_cmd->parsed()) {
-      board.family = ParseFamily(board_family);
+      board.family = StringToTagFamily(board_family, "--family");
       target = MakeBoardTarget(board, dpi);
     } else if (chess_cmd->parsed()) {
       target = MakeChessboardTarget(chess, dpi);
     } else if (charuco_cmd->parsed()) {
       target = MakeCharucoTarget(charuco, dpi);
     } else {
-      grid.family = ParseFamily(grid_family);
+      grid.family = StringToTagFamily(grid_family, "--family");
       target = MakeAprilGridTarget(grid, dpi);
     }
     const Target written = WriteTargetAndImages(out_yaml, target);
