@@ -146,12 +146,52 @@ FunctionalHingeAxis EstimateFunctionalHingeAxis(const MarkerRecording& recording
     sum_sq += std::pow(std::acos(c), 2);
   }
   out.rms_residual = std::sqrt(sum_sq / motion.poses.size());
+  // A point of the axis: the SCoRE system [R_a -R_b][c_a; c_b] = t_b - t_a in unknowns relative to
+  // m, the midpoint of the reference centroids, solved without its smallest singular direction.
+  const auto centroid = [&](int frame, const std::vector<int>& markers) {
+    Eigen::Vector3d sum = Eigen::Vector3d::Zero();
+    for (int m : markers) sum += recording.Position(frame, m);
+    return Eigen::Vector3d(sum / markers.size());
+  };
+  const Eigen::Vector3d mid =
+      0.5 * (centroid(motion.reference_frame_a, markers_a) + centroid(motion.reference_frame_b, markers_b));
+  Eigen::MatrixXd A(3 * motion.poses.size(), 6);
+  Eigen::VectorXd b(3 * motion.poses.size());
+  for (size_t k = 0; k < motion.poses.size(); ++k) {
+    const ClusterPose& p = motion.poses[k];
+    A.block<3, 3>(3 * k, 0) = p.Ra;
+    A.block<3, 3>(3 * k, 3) = -p.Rb;
+    b.segment<3>(3 * k) = p.tb - p.ta - (p.Ra - p.Rb) * mid;
+  }
+  const Eigen::JacobiSVD<Eigen::MatrixXd> svd(A, Eigen::ComputeThinU | Eigen::ComputeThinV);
+  Eigen::Matrix<double, 6, 1> p = Eigen::Matrix<double, 6, 1>::Zero();
+  for (int i = 0; i < 5; ++i) {
+    p += svd.matrixV().col(i) * (svd.matrixU().col(i).dot(b) / svd.singularValues()(i));
+  }
+  out.point_in_a_reference = mid + p.head<3>();
+  out.point_in_b_reference = mid + p.tail<3>();
+  const Eigen::Vector3d nan = Eigen::Vector3d::Constant(std::numeric_limits<double>::quiet_NaN());
+  out.point_in_world.assign(recording.NumFrames(), nan);
+  out.axis_in_world.assign(recording.NumFrames(), nan);
+  double point_sq = 0;
+  for (const ClusterPose& p : motion.poses) {
+    const Eigen::Vector3d from_a = p.Ra * out.point_in_a_reference + p.ta;
+    const Eigen::Vector3d from_b = p.Rb * out.point_in_b_reference + p.tb;
+    out.point_in_world[p.frame] = 0.5 * (from_a + from_b);
+    point_sq += (from_a - from_b).squaredNorm();
+    const Eigen::Vector3d na = p.Ra * out.axis_in_a_reference;
+    Eigen::Vector3d nb = p.Rb * out.axis_in_b_reference;
+    if (na.dot(nb) < 0) nb = -nb;
+    out.axis_in_world[p.frame] = (na + nb).normalized();
+  }
+  out.point_rms_residual = std::sqrt(point_sq / motion.poses.size());
   return out;
 }
 
 FunctionalJointCentre EstimateFunctionalJointCentre(const MarkerRecording& recording, const std::vector<int>& markers_a,
                                                     const std::vector<int>& markers_b,
-                                                    const FunctionalJointOptions& options) {
+                                                    const FunctionalJointOptions& options,
+                                                    const FunctionalJointPrior* prior) {
   const ClusterMotion motion = FitClusterMotion(recording, markers_a, markers_b, options, "functional joint centre");
   const std::vector<ClusterPose>& poses = motion.poses;
   const std::string source = recording.source().string();
@@ -159,13 +199,35 @@ FunctionalJointCentre EstimateFunctionalJointCentre(const MarkerRecording& recor
   out.reference_frame_a = motion.reference_frame_a;
   out.reference_frame_b = motion.reference_frame_b;
   out.num_frames = static_cast<int>(poses.size());
-  // [R_a  -R_b] [c_a; c_b] = t_b - t_a, stacked over the frames.
-  Eigen::MatrixXd A(3 * poses.size(), 6);
-  Eigen::VectorXd b(3 * poses.size());
+  // [R_a  -R_b] [c_a; c_b] = t_b - t_a, stacked over the frames (and the prior's rows below).
+  const bool regularised = prior != nullptr && prior->weight > 0;
+  if (prior != nullptr) {
+    LEGTRACK_CHECK(prior->weight >= 0) << "prior weight";
+    LEGTRACK_CHECK(static_cast<int>(prior->centre_in_world.size()) == recording.NumFrames()) << "prior frames";
+  }
+  const int prior_rows = regularised ? 6 : 0;
+  Eigen::MatrixXd A = Eigen::MatrixXd::Zero(3 * poses.size() + prior_rows, 6);
+  Eigen::VectorXd b = Eigen::VectorXd::Zero(3 * poses.size() + prior_rows);
   for (size_t k = 0; k < poses.size(); ++k) {
     A.block<3, 3>(3 * k, 0) = poses[k].Ra;
     A.block<3, 3>(3 * k, 3) = -poses[k].Rb;
     b.segment<3>(3 * k) = poses[k].tb - poses[k].ta;
+  }
+  if (regularised) {
+    Eigen::Vector3d sum_a = Eigen::Vector3d::Zero(), sum_b = Eigen::Vector3d::Zero();
+    int n = 0;
+    for (const ClusterPose& p : poses) {
+      const Eigen::Vector3d& c = prior->centre_in_world[p.frame];
+      if (!c.allFinite()) continue;
+      sum_a += p.Ra.transpose() * (c - p.ta);
+      sum_b += p.Rb.transpose() * (c - p.tb);
+      ++n;
+    }
+    if (n == 0) ThrowInputError(source, "the prior of the functional joint centre has no value in the frames used");
+    const double s = std::sqrt(prior->weight * poses.size());
+    A.bottomRows<6>() = s * Eigen::Matrix<double, 6, 6>::Identity();
+    b.segment<3>(3 * poses.size()) = s * sum_a / n;
+    b.segment<3>(3 * poses.size() + 3) = s * sum_b / n;
   }
   Eigen::JacobiSVD<Eigen::MatrixXd> svd(A, Eigen::ComputeThinU | Eigen::ComputeThinV);
   const Eigen::VectorXd& sv = svd.singularValues();

@@ -60,19 +60,44 @@ struct FunctionalJointCentre {
   std::string BriefReport() const;
 };
 
+// A prior for the SCoRE centre (EstimateFunctionalJointCentre): a guess of the centre in the world per
+// recording frame (NaN where none; e.g. a model's joint centre at a first IK), carried into each
+// cluster's reference as the mean over the frames used, and a weight: the SCoRE normal equations get
+// weight x (number of frames used) x identity toward it (Tikhonov). Walking flexes the hip about
+// one axis mostly, which leaves the centre's position along that axis weakly determined
+// (conditioning 0.03-0.05): a weight of 0.01 holds the guess there, and pulls the better determined
+// directions too, by about a fifth of the guess' offset there on hinge-like walking (+-25 deg of
+// flexion; tests/capture/functional_joint_test.cc APriorHoldsTheCentreAlongAHinge).
+struct FunctionalJointPrior {
+  std::vector<Eigen::Vector3d> centre_in_world;
+  double weight = 0.01;  // >= 0
+};
+
 // The SCoRE centre between the clusters `markers_a` and `markers_b` (marker columns of `recording`,
-// >= 3 each). InputError naming the recording when a cluster never has 3 valid markers, when fewer
+// >= 3 each). With a prior, the conditioning test applies to the regularised system. InputError naming the recording when a cluster never has 3 valid markers, when fewer
 // than options.min_frames frames are usable, or when the motion does not determine the centre.
 FunctionalJointCentre EstimateFunctionalJointCentre(const MarkerRecording& recording, const std::vector<int>& markers_a,
                                                     const std::vector<int>& markers_b,
-                                                    const FunctionalJointOptions& options = {});
+                                                    const FunctionalJointOptions& options = {},
+                                                    const FunctionalJointPrior* prior = nullptr);
 
 struct FunctionalHingeAxis {
   // The unit axis in each cluster's reference shape (world coordinates of `reference_frame_a` / `_b`);
   // its sign is arbitrary.
   Eigen::Vector3d axis_in_a_reference = Eigen::Vector3d::UnitY();
   Eigen::Vector3d axis_in_b_reference = Eigen::Vector3d::UnitY();
+  // A point of the axis in each reference: the SCoRE equations (EstimateFunctionalJointCentre) solved
+  // by least squares without their null direction (the axis, along which a hinge's centre is
+  // undetermined), the solution nearest the midpoint of the two clusters' reference centroids.
+  Eigen::Vector3d point_in_a_reference = Eigen::Vector3d::Zero();
+  Eigen::Vector3d point_in_b_reference = Eigen::Vector3d::Zero();
   int reference_frame_a = -1, reference_frame_b = -1;
+  // Per recording frame, the axis in the world: a point (midpoint of the two clusters' copies) and
+  // the unit direction (mean of the two copies, sign of cluster A's); NaN in frames not used.
+  std::vector<Eigen::Vector3d> point_in_world;
+  std::vector<Eigen::Vector3d> axis_in_world;
+  // RMS distance between the two clusters' copies of the axis point over the frames used (m).
+  double point_rms_residual = 0.0;
   int num_frames = 0;         // frames used
   // RMS over the frames used of the angle between the axis carried by cluster A and by cluster B
   // (radians): 0 for an exact hinge, larger for off-axis motion and soft-tissue artefact.

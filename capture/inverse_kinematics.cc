@@ -30,6 +30,19 @@ void InverseKinematicsOptions::Validate() const {
   }
   filter.Validate();
   gap_outliers.Validate();
+  joint_targets.Validate();
+}
+
+void FunctionalJointTargetOptions::Validate() const {
+  auto fail = [](const std::string& field, const std::string& rule) { ThrowInputError("ik.joint_targets." + field, rule); };
+  for (const auto& [name, w] : {std::pair<const char*, double>{"hip_centre_weight", hip_centre_weight},
+                                {"knee_axis_weight", knee_axis_weight},
+                                {"ankle_centre_weight", ankle_centre_weight}}) {
+    if (!(w >= 0.0) || !std::isfinite(w)) fail(name, "must be a finite number >= 0, got " + FormatDouble(w));
+  }
+  if (!(min_knee_rotation_range > 0.0)) fail("min_knee_rotation_range", "must be > 0");
+  if (!(prior_weight >= 0.0) || !std::isfinite(prior_weight)) fail("prior_weight", "must be a finite number >= 0");
+  estimate.Validate();
 }
 
 std::string IkSummary::BriefReport() const {
@@ -41,6 +54,13 @@ std::string IkSummary::BriefReport() const {
     << " mm, max " << 1000 * max_error << " mm (" << max_error_marker << "); " << num_rejected_samples
     << " gap-edge samples rejected; " << mean_iterations
     << " iterations/frame, " << static_cast<int>(FramesPerSecond()) << " frames/s";
+  if (!joint_target_names.empty()) {
+    s.precision(1);
+    s << "; joint centres from their targets (RMS):";
+    for (size_t k = 0; k < joint_target_names.size() && k < joint_target_rms.size(); ++k) {
+      s << " " << joint_target_names[k] << " " << 1000 * joint_target_rms[k] << " mm";
+    }
+  }
   return s.str();
 }
 
@@ -130,6 +150,69 @@ class MarkerCost final : public ceres::CostFunction {
   Rigid3d ref_;
 };
 
+// Residuals 3 x K: sqrt(w_k) P_k (centre_k(pose) - point_k) for the K target joints (zero rows for a
+// joint without a target this frame), P_k = I or I - a a^T (JointCentreTarget). Same parameter
+// blocks and root parameterisation as MarkerCost.
+class JointCentreCost final : public ceres::CostFunction {
+ public:
+  JointCentreCost(std::unique_ptr<MarkerKinematics> kinematics, const std::vector<int>& segments)
+      : kinematics_(std::move(kinematics)), segments_(segments), centres_(segments.size()), jacobians_(segments.size()),
+        targets_(segments.size()) {
+    set_num_residuals(3 * static_cast<int>(segments_.size()));
+    mutable_parameter_block_sizes()->push_back(6);
+    mutable_parameter_block_sizes()->push_back(kNumJoints);
+  }
+  void SetReference(const Rigid3d& world_from_pelvis_ref) { ref_ = world_from_pelvis_ref; }
+  void SetTarget(int k, const JointCentreTarget& t) {
+    targets_[k] = t;
+    const double sw = std::sqrt(std::max(0.0, t.weight));
+    projection_[k] = sw * (t.axis.squaredNorm() > 0 ? Eigen::Matrix3d(Eigen::Matrix3d::Identity() - t.axis * t.axis.transpose())
+                                                    : Eigen::Matrix3d::Identity());
+  }
+  void Resize() { projection_.assign(segments_.size(), Eigen::Matrix3d::Zero()); }
+  const std::vector<Eigen::Vector3d>& centres() const { return centres_; }
+
+  bool Evaluate(double const* const* parameters, double* residuals, double** jacobians) const override {
+    const Eigen::Map<const Eigen::Vector3d> dt(parameters[0]), dr(parameters[0] + 3);
+    const Eigen::Matrix3d rotation = ExpSO3(dr) * ref_.rotation;
+    PoseParameters q;
+    const Eigen::Vector3d r = LogSO3(rotation);
+    q.segment<3>(0) = ref_.translation + dt;
+    q.segment<3>(3) = r;
+    q.segment<kNumJoints>(6) = Eigen::Map<const JointAngles>(parameters[1]);
+    const bool want_jacobians = jacobians != nullptr && (jacobians[0] != nullptr || jacobians[1] != nullptr);
+    kinematics_->LinearizeJointCentres(q, segments_, centres_,
+                                       want_jacobians ? std::span<PointPoseJacobian>(jacobians_) : std::span<PointPoseJacobian>());
+    Eigen::Matrix3d dr_map = Eigen::Matrix3d::Identity();
+    if (want_jacobians) dr_map = LeftJacobianInverseSO3(r) * LeftJacobianSO3(dr);
+    for (size_t k = 0; k < segments_.size(); ++k) {
+      const Eigen::Matrix3d& P = projection_[k];
+      Eigen::Map<Eigen::Vector3d>(residuals + 3 * k) = P * (centres_[k] - targets_[k].point);
+      if (!want_jacobians) continue;
+      const PointPoseJacobian& J = jacobians_[k];
+      if (jacobians[0] != nullptr) {
+        Eigen::Map<Eigen::Matrix<double, 3, 6, Eigen::RowMajor>> Jr(jacobians[0] + 18 * k);
+        Jr.leftCols<3>() = P * J.leftCols<3>();
+        Jr.rightCols<3>() = P * J.block<3, 3>(0, 3) * dr_map;
+      }
+      if (jacobians[1] != nullptr) {
+        Eigen::Map<Eigen::Matrix<double, 3, kNumJoints, Eigen::RowMajor>> Ja(jacobians[1] + 3 * kNumJoints * k);
+        Ja = P * J.rightCols<kNumJoints>();
+      }
+    }
+    return true;
+  }
+
+ private:
+  std::unique_ptr<MarkerKinematics> kinematics_;
+  std::vector<int> segments_;
+  mutable std::vector<Eigen::Vector3d> centres_;
+  mutable std::vector<PointPoseJacobian> jacobians_;
+  std::vector<JointCentreTarget> targets_;
+  std::vector<Eigen::Matrix3d> projection_;
+  Rigid3d ref_;
+};
+
 // The segment a marker's count goes to (talus markers count with the foot below it).
 int CountingSegment(const LegModel& model, int segment) {
   const std::string& name = model.segment_name(segment);
@@ -141,6 +224,94 @@ int CountingSegment(const LegModel& model, int segment) {
   return segment;
 }
 
+// The functional joint targets of a trial (FunctionalJointTargetOptions): target segments, per frame
+// one JointCentreTarget per segment, and a line per joint for the summary.
+struct TrialJointTargets {
+  std::vector<int> segments;
+  std::vector<std::string> names;
+  std::vector<std::vector<JointCentreTarget>> per_frame;  // [frame][target]
+  std::vector<std::string> report;
+};
+
+TrialJointTargets EstimateTrialJointTargets(const LegModel& model, const std::vector<IkMarker>& markers,
+                                            const MarkerRecording& recording, const FunctionalJointTargetOptions& options,
+                                            const IkTrialResult& first_pass, MarkerKinematics* kinematics) {
+  TrialJointTargets out;
+  // The model's joint centre of `segment` in every frame of the first pass (NaN where flagged).
+  auto model_centres = [&](int segment) {
+    std::vector<Eigen::Vector3d> c(recording.NumFrames(), Eigen::Vector3d::Constant(std::numeric_limits<double>::quiet_NaN()));
+    const int seg[1] = {segment};
+    for (int f = 0; f < recording.NumFrames(); ++f) {
+      if (first_pass.frames[f].flagged) continue;
+      kinematics->LinearizeJointCentres(first_pass.frames[f].pose.ToParameters(), seg, std::span<Eigen::Vector3d>(&c[f], 1), {});
+    }
+    return c;
+  };
+  // Clusters: the recording columns of the IK markers on each segment.
+  std::vector<std::vector<int>> cluster(model.num_segments());
+  for (const IkMarker& m : markers) {
+    if (m.recording_marker >= 0) cluster[model.marker_segment(m.model_marker)].push_back(m.recording_marker);
+  }
+  const int pelvis = 0;
+  auto add = [&](const std::string& joint, const std::string& child, int proximal, int distal, double weight, bool axis) {
+    if (!(weight > 0)) return;
+    const int seg = model.SegmentIndex(child);
+    if (seg <= 0 || proximal < 0 || distal < 0) {
+      out.report.push_back(joint + ": none (the model has no segment " + child + ")");
+      return;
+    }
+    if (cluster[proximal].size() < 3 || cluster[distal].size() < 3) {
+      out.report.push_back(joint + ": none (" + model.segment_name(proximal) + " has " + std::to_string(cluster[proximal].size()) +
+                           " markers, " + model.segment_name(distal) + " " + std::to_string(cluster[distal].size()) + "; 3 each needed)");
+      return;
+    }
+    std::vector<JointCentreTarget> targets(recording.NumFrames());
+    try {
+      if (axis) {
+        const FunctionalHingeAxis a = EstimateFunctionalHingeAxis(recording, cluster[proximal], cluster[distal],
+                                                                  options.min_knee_rotation_range, options.estimate);
+        for (int f = 0; f < recording.NumFrames(); ++f) {
+          if (!a.point_in_world[f].allFinite()) continue;
+          targets[f] = JointCentreTarget{a.point_in_world[f], a.axis_in_world[f], weight};
+        }
+        std::ostringstream line;
+        line.setf(std::ios::fixed);
+        line.precision(1);
+        line << joint << " axis: " << a.BriefReport() << ", axis point residual RMS " << 1000 * a.point_rms_residual << " mm";
+        out.report.push_back(line.str());
+      } else {
+        FunctionalJointPrior prior;
+        prior.centre_in_world = model_centres(seg);
+        prior.weight = options.prior_weight;
+        const FunctionalJointCentre c =
+            EstimateFunctionalJointCentre(recording, cluster[proximal], cluster[distal], options.estimate, &prior);
+        for (int f = 0; f < recording.NumFrames(); ++f) {
+          if (!c.centre_in_world[f].allFinite()) continue;
+          targets[f] = JointCentreTarget{c.centre_in_world[f], Eigen::Vector3d::Zero(), weight};
+        }
+        out.report.push_back(joint + " centre: " + c.BriefReport());
+      }
+    } catch (const InputError& e) {
+      out.report.push_back(joint + ": none (" + e.what() + ")");
+      return;
+    }
+    out.segments.push_back(seg);
+    out.names.push_back(joint);
+    for (int f = 0; f < recording.NumFrames(); ++f) {
+      if (out.per_frame.size() < static_cast<size_t>(recording.NumFrames())) out.per_frame.resize(recording.NumFrames());
+      out.per_frame[f].push_back(targets[f]);
+    }
+  };
+  for (const char* side : {"_r", "_l"}) {
+    const std::string s(side);
+    const int thigh = model.SegmentIndex("thigh" + s), shank = model.SegmentIndex("shank" + s), foot = model.SegmentIndex("foot" + s);
+    add("hip" + s, "thigh" + s, pelvis, thigh, options.hip_centre_weight, false);
+    add("knee" + s, "shank" + s, thigh, shank, options.knee_axis_weight, true);
+    add("ankle" + s, "talus" + s, shank, foot, options.ankle_centre_weight, false);
+  }
+  return out;
+}
+
 }  // namespace
 
 struct InverseKinematics::Impl {
@@ -148,6 +319,9 @@ struct InverseKinematics::Impl {
   std::vector<IkMarker> markers;
   InverseKinematicsOptions options;
   MarkerCost* cost = nullptr;  // owned by problem
+  JointCentreCost* centre_cost = nullptr;  // owned by problem; null without target segments
+  std::vector<int> target_segments;
+  std::vector<bool> excluded;  // per IK marker: seen, not fitted
   std::unique_ptr<ceres::Problem> problem;
   double root[6] = {0, 0, 0, 0, 0, 0};
   double angles[kNumJoints] = {};
@@ -158,13 +332,15 @@ struct InverseKinematics::Impl {
   std::vector<int> defined_per_segment, required_per_segment, valid_per_segment;
   std::vector<bool> locked;
   std::vector<double> residuals;  // 3 x markers, for the final evaluation
+  std::vector<double> centre_residuals;  // 3 x target segments, for the final evaluation
 
   Impl(const LegModel& m, std::vector<IkMarker> mk, const InverseKinematicsOptions& o)
       : model(m), markers(std::move(mk)), options(o) {}
 };
 
 InverseKinematics::InverseKinematics(const LegModel& model, std::vector<IkMarker> markers,
-                                     const InverseKinematicsOptions& options, const MarkerKinematics* kinematics)
+                                     const InverseKinematicsOptions& options, const MarkerKinematics* kinematics,
+                                     std::vector<int> target_segments)
     : impl_(std::make_unique<Impl>(model, std::move(markers), options)) {
   options.Validate();
   Impl& d = *impl_;
@@ -184,6 +360,20 @@ InverseKinematics::InverseKinematics(const LegModel& model, std::vector<IkMarker
   }
   d.cost = new MarkerCost(kinematics ? kinematics->Clone() : std::make_unique<LegModelMarkerKinematics>(model), ids);
   d.problem->AddResidualBlock(d.cost, nullptr, d.root, d.angles);
+  d.target_segments = std::move(target_segments);
+  if (!d.target_segments.empty()) {
+    for (int seg : d.target_segments) LEGTRACK_CHECK(seg > 0 && seg < model.num_segments()) << "target segment " << seg;
+    d.centre_cost = new JointCentreCost(kinematics ? kinematics->Clone() : std::make_unique<LegModelMarkerKinematics>(model),
+                                        d.target_segments);
+    d.centre_cost->Resize();
+    d.problem->AddResidualBlock(d.centre_cost, nullptr, d.root, d.angles);
+  }
+  d.excluded.assign(d.markers.size(), false);
+  for (size_t i = 0; i < d.markers.size(); ++i) {
+    for (const std::string& name : options.excluded_markers) {
+      if (d.markers[i].name == name) d.excluded[i] = true;
+    }
+  }
   d.locked.assign(kNumJoints, false);
   std::vector<int> locked_indices;
   for (const std::string& name : options.locked_joints) {
@@ -230,16 +420,30 @@ InverseKinematics::~InverseKinematics() = default;
 
 const std::vector<IkMarker>& InverseKinematics::markers() const { return impl_->markers; }
 
+const std::vector<Eigen::Vector3d>& InverseKinematics::joint_centres() const {
+  static const std::vector<Eigen::Vector3d> kNone;
+  return impl_->centre_cost ? impl_->centre_cost->centres() : kNone;
+}
+
 void InverseKinematics::SolveFrame(std::span<const Eigen::Vector3d> measured, const LegPose& initial,
-                                   IkFrameResult* result) {
+                                   IkFrameResult* result, std::span<const JointCentreTarget> targets) {
   Impl& d = *impl_;
   const int n = static_cast<int>(d.markers.size());
   LEGTRACK_CHECK(static_cast<int>(measured.size()) == n);
+  LEGTRACK_CHECK(targets.empty() || targets.size() == d.target_segments.size())
+      << targets.size() << " joint targets for " << d.target_segments.size() << " target segments";
+  if (d.centre_cost != nullptr) {
+    for (size_t k = 0; k < d.target_segments.size(); ++k) {
+      d.centre_cost->SetTarget(static_cast<int>(k), targets.empty() ? JointCentreTarget{} : targets[k]);
+    }
+    d.centre_cost->SetReference(initial.world_from_pelvis);
+  }
   std::fill(d.valid_per_segment.begin(), d.valid_per_segment.end(), 0);
   int num_valid = 0;
   for (int i = 0; i < n; ++i) {
     const bool valid = measured[i].allFinite();
-    d.cost->SetMeasured(i, valid ? measured[i] : Eigen::Vector3d::Zero(), valid ? std::sqrt(d.markers[i].weight) : 0.0);
+    d.cost->SetMeasured(i, valid ? measured[i] : Eigen::Vector3d::Zero(),
+                        valid && !d.excluded[i] ? std::sqrt(d.markers[i].weight) : 0.0);
     if (valid) {
       ++num_valid;
       ++d.valid_per_segment[d.marker_count_segment[i]];
@@ -275,6 +479,10 @@ void InverseKinematics::SolveFrame(std::span<const Eigen::Vector3d> measured, co
   // Marker positions at the solution (one more evaluation; cheap next to the solve).
   const double* params[2] = {d.root, d.angles};
   d.cost->Evaluate(params, d.residuals.data(), nullptr);
+  if (d.centre_cost != nullptr) {
+    d.centre_residuals.resize(3 * d.target_segments.size());
+    d.centre_cost->Evaluate(params, d.centre_residuals.data(), nullptr);
+  }
   result->marker_errors.resize(n);
   double sum_sq = 0, max_error = 0;
   int max_marker = -1, count = 0;
@@ -329,6 +537,87 @@ bool InitialPoseFromPelvis(const LegModel& model, const std::vector<IkMarker>& m
   return true;
 }
 
+namespace {
+
+// The frames of a trial in order with the warm start (see SolveTrial), into `result` (its marker
+// names, times and summary.trial already set). `targets`: the joint targets (empty: none).
+void SolveFramesInOrder(const LegModel& model, const std::vector<IkMarker>& markers, const MarkerRecording& filtered,
+                        const InverseKinematicsOptions& options, const MarkerKinematics* kinematics,
+                        const TrialJointTargets& targets, const std::vector<std::vector<int>>& rejected_in_frame,
+                        IkTrialResult* result) {
+  InverseKinematics ik(model, markers, options, kinematics, targets.segments);
+  std::vector<double> target_sum_sq(targets.segments.size(), 0.0);
+  std::vector<int> target_count(targets.segments.size(), 0);
+  std::vector<Eigen::Vector3d> measured(markers.size());
+  result->frames.assign(filtered.NumFrames(), IkFrameResult{});
+  LegPose warm;
+  bool have_warm = false;
+  const auto t0 = std::chrono::steady_clock::now();
+  double sum_rms = 0, sum_iterations = 0;
+  int unflagged = 0;
+  IkSummary& s = result->summary;
+  for (int f = 0; f < filtered.NumFrames(); ++f) {
+    for (size_t i = 0; i < markers.size(); ++i) {
+      measured[i] = markers[i].recording_marker >= 0 ? filtered.Position(f, markers[i].recording_marker)
+                                                     : Eigen::Vector3d::Constant(std::numeric_limits<double>::quiet_NaN());
+    }
+    if (!have_warm) {
+      if (!InitialPoseFromPelvis(model, markers, measured, &warm)) {
+        IkFrameResult& r = result->frames[f];
+        r.flagged = true;
+        r.flag_reason = "too few pelvis markers to start";
+        r.marker_errors.assign(markers.size(), std::numeric_limits<double>::quiet_NaN());
+        r.rms_error = r.max_error = std::numeric_limits<double>::quiet_NaN();
+        r.rejected_markers = rejected_in_frame[f];
+        s.num_rejected_samples += static_cast<int>(r.rejected_markers.size());
+        ++s.num_flagged;
+        continue;
+      }
+    }
+    IkFrameResult& r = result->frames[f];
+    const std::span<const JointCentreTarget> frame_targets =
+        targets.segments.empty() ? std::span<const JointCentreTarget>() : std::span<const JointCentreTarget>(targets.per_frame[f]);
+    ik.SolveFrame(measured, warm, &r, frame_targets);
+    r.rejected_markers = rejected_in_frame[f];
+    s.num_rejected_samples += static_cast<int>(r.rejected_markers.size());
+    sum_iterations += r.iterations;
+    if (!r.converged) ++s.num_not_converged;
+    if (r.flagged) {
+      ++s.num_flagged;
+      // A frame without the pelvis restarts from the pelvis markers; otherwise keep the last good pose.
+      if (r.flag_reason.rfind("pelvis", 0) == 0) have_warm = false;
+      continue;
+    }
+    for (size_t k = 0; k < frame_targets.size(); ++k) {
+      if (!(frame_targets[k].weight > 0)) continue;
+      Eigen::Vector3d d = ik.joint_centres()[k] - frame_targets[k].point;
+      if (frame_targets[k].axis.squaredNorm() > 0) d -= d.dot(frame_targets[k].axis) * frame_targets[k].axis;
+      target_sum_sq[k] += d.squaredNorm();
+      ++target_count[k];
+    }
+    warm = r.pose;
+    have_warm = true;
+    ++unflagged;
+    sum_rms += r.rms_error;
+    s.max_rms_error = std::max(s.max_rms_error, r.rms_error);
+    if (r.max_error > s.max_error) {
+      s.max_error = r.max_error;
+      s.max_error_marker = markers[r.max_error_marker].name + " @ t=" + FormatDouble(result->times[f]);
+    }
+  }
+  s.solve_seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  s.num_frames = filtered.NumFrames();
+  s.mean_rms_error = unflagged ? sum_rms / unflagged : 0.0;
+  s.mean_iterations = s.num_frames ? sum_iterations / s.num_frames : 0.0;
+  s.joint_target_names = targets.names;
+  s.joint_target_rms.clear();
+  for (size_t k = 0; k < target_sum_sq.size(); ++k) {
+    s.joint_target_rms.push_back(target_count[k] ? std::sqrt(target_sum_sq[k] / target_count[k]) : 0.0);
+  }
+}
+
+}  // namespace
+
 IkTrialResult SolveTrial(const LegModel& model, const MarkerSet& set, const MarkerRecording& recording,
                          const InverseKinematicsOptions& options, const MarkerKinematics* kinematics) {
   options.Validate();
@@ -355,65 +644,27 @@ IkTrialResult SolveTrial(const LegModel& model, const MarkerSet& set, const Mark
   if (markers.empty()) {
     ThrowInputError(recording.source().string(), "no marker of set '" + set.name + "' is both in the model and usable in IK");
   }
-  InverseKinematics ik(model, markers, options, kinematics);
   std::vector<std::vector<int>> rejected_in_frame(filtered.NumFrames());
   for (const RejectedSample& r : outliers.rejected) {
     for (size_t i = 0; i < markers.size(); ++i) {
       if (markers[i].recording_marker == r.marker) rejected_in_frame[r.frame].push_back(static_cast<int>(i));
     }
   }
-  std::vector<Eigen::Vector3d> measured(markers.size());
-  result.frames.resize(filtered.NumFrames());
-  LegPose warm;
-  bool have_warm = false;
-  const auto t0 = std::chrono::steady_clock::now();
-  double sum_rms = 0, sum_iterations = 0;
-  int unflagged = 0;
-  IkSummary& s = result.summary;
-  for (int f = 0; f < filtered.NumFrames(); ++f) {
-    for (size_t i = 0; i < markers.size(); ++i) {
-      measured[i] = markers[i].recording_marker >= 0 ? filtered.Position(f, markers[i].recording_marker)
-                                                     : Eigen::Vector3d::Constant(std::numeric_limits<double>::quiet_NaN());
-    }
-    if (!have_warm) {
-      if (!InitialPoseFromPelvis(model, markers, measured, &warm)) {
-        IkFrameResult& r = result.frames[f];
-        r.flagged = true;
-        r.flag_reason = "too few pelvis markers to start";
-        r.marker_errors.assign(markers.size(), std::numeric_limits<double>::quiet_NaN());
-        r.rms_error = r.max_error = std::numeric_limits<double>::quiet_NaN();
-        r.rejected_markers = rejected_in_frame[f];
-        s.num_rejected_samples += static_cast<int>(r.rejected_markers.size());
-        ++s.num_flagged;
-        continue;
-      }
-    }
-    IkFrameResult& r = result.frames[f];
-    ik.SolveFrame(measured, warm, &r);
-    r.rejected_markers = rejected_in_frame[f];
-    s.num_rejected_samples += static_cast<int>(r.rejected_markers.size());
-    sum_iterations += r.iterations;
-    if (!r.converged) ++s.num_not_converged;
-    if (r.flagged) {
-      ++s.num_flagged;
-      // A frame without the pelvis restarts from the pelvis markers; otherwise keep the last good pose.
-      if (r.flag_reason.rfind("pelvis", 0) == 0) have_warm = false;
-      continue;
-    }
-    warm = r.pose;
-    have_warm = true;
-    ++unflagged;
-    sum_rms += r.rms_error;
-    s.max_rms_error = std::max(s.max_rms_error, r.rms_error);
-    if (r.max_error > s.max_error) {
-      s.max_error = r.max_error;
-      s.max_error_marker = markers[r.max_error_marker].name + " @ t=" + FormatDouble(result.times[f]);
-    }
+  if (!options.joint_targets.enabled) {
+    SolveFramesInOrder(model, markers, filtered, options, kinematics, {}, rejected_in_frame, &result);
+    return result;
   }
-  s.solve_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-  s.num_frames = filtered.NumFrames();
-  s.mean_rms_error = unflagged ? sum_rms / unflagged : 0.0;
-  s.mean_iterations = s.num_frames ? sum_iterations / s.num_frames : 0.0;
+  // With joint targets: a first pass without them gives the model's joint centres, the priors of the
+  // centre estimates (FunctionalJointPrior); the second pass fits with the targets.
+  IkTrialResult first = result;
+  SolveFramesInOrder(model, markers, filtered, options, kinematics, {}, rejected_in_frame, &first);
+  const std::unique_ptr<MarkerKinematics> kin =
+      kinematics ? kinematics->Clone() : std::make_unique<LegModelMarkerKinematics>(model);
+  const TrialJointTargets targets =
+      EstimateTrialJointTargets(model, markers, filtered, options.joint_targets, first, kin.get());
+  result.summary.solve_seconds = first.summary.solve_seconds;
+  result.summary.joint_targets = targets.report;
+  SolveFramesInOrder(model, markers, filtered, options, kinematics, targets, rejected_in_frame, &result);
   return result;
 }
 

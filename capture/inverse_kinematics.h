@@ -1,6 +1,7 @@
 // Marker-based inverse kinematics per frame: the 18 pose parameters (pelvis pose + 12 joint angles)
 // that minimise the weighted squared distances between the model's markers and the recorded ones,
 //   min_{pose}  sum_i w_i |marker_i(pose) - measured_i|^2,   joint angles within the model's limits,
+// optionally plus functional joint centre / axis terms (FunctionalJointTargetOptions, below),
 // solved by Ceres (Levenberg-Marquardt, dense QR) with analytic marker Jacobians from a
 // capture/marker_kinematics.h MarkerKinematics: the model's twist chain (model/kinematics.h
 // LinearizeMarkers) by default, or e.g. the exact OpenSim chain of an .osim (capture/osim_model.h).
@@ -29,6 +30,7 @@
 #include <string>
 #include <vector>
 
+#include "capture/functional_joint.h"
 #include "capture/marker_filter.h"
 #include "capture/marker_outliers.h"
 #include "capture/marker_recording.h"
@@ -40,6 +42,50 @@ namespace legtrack {
 
 struct MarkerSet;
 class MarkerKinematics;
+
+// Functional joint targets (opt-in; the joint terms of AddBiomechanics' IK, see below): SolveTrial
+// estimates joint centres and axes from the trial's own markers and adds, per frame, residuals that
+// pull the model's joint centres (MarkerKinematics::LinearizeJointCentres) onto them:
+//   hip:  sqrt(w_hip) (hip_centre(pose) - c_hip(f)),  c_hip the SCoRE centre of the pelvis and thigh
+//         clusters (capture/functional_joint.h EstimateFunctionalJointCentre) in frame f;
+//   knee: sqrt(w_knee) (I - a a^T)(knee_centre(pose) - p_knee(f)), the knee centre's distance from the
+//         functional hinge axis of the thigh and shank clusters (EstimateFunctionalHingeAxis: its
+//         direction a(f) and a point p_knee(f) on it, both carried by the clusters);
+//   ankle: sqrt(w_ankle) (ankle_centre(pose) - c_ankle(f)), the SCoRE centre of the shank and foot
+//         clusters (the talocrural and subtalar axes together; off by default).
+// Residuals are in metres like the markers', so a weight of 1 counts a joint centre like a marker of
+// weight 1. Clusters: the IK markers the model puts on each segment (>= 3 needed; a joint whose
+// clusters are too small, or whose motion does not determine the estimate, gets no term and is
+// listed in IkSummary::joint_targets). Per frame a term exists where both clusters fit (>= 3 valid
+// markers each).
+//
+// Where this comes from: AddBiomechanics (keenon/nimblephysics dart/biomechanics/MarkerFitter.cpp,
+// computeJointIKDiff and fitTrajectory) solves its per-frame IK over the markers plus, for every joint
+// with markers on its two bodies, w_j (c_j - p_j) (a sphere-fit joint centre) or w_a times the
+// component of (c_a - p_j) perpendicular to a cylinder-fit axis, with weights from the fits' losses
+// (capped at 1); in its final fine-tuning pass only the markers the model file calls anatomical
+// (<fixed>true</fixed>) are fitted, the tracking clusters enter only through the joint fits
+// (`excluded_markers` below does that part). This is the same structure on our own estimates (SCoRE
+// and the rotational axis fit, not its sphere and cylinder fits), not a copy of its numbers.
+// Weights (defaults 0.3, 0.3, 0): AddBiomechanics caps its own at 1, but its targets start from its
+// own IK and stay there where the motion does not determine them, ours do not; among 0.03 / 0.1 / 0.3
+// / 1 on its walking trials and drop jumps (tests/capture/convert_test.cc
+// TierAWithAddBiomechanicsJointTerms) 0.3 came closest to its poses overall, 1 moved them away.
+struct FunctionalJointTargetOptions {
+  bool enabled = false;
+  double hip_centre_weight = 0.3;    // >= 0
+  double knee_axis_weight = 0.3;     // >= 0
+  double ankle_centre_weight = 0.0;  // >= 0
+  // Smallest knee flexion range over the trial for its axis to be used (radians, > 0; default 20 deg).
+  double min_knee_rotation_range = 20.0 * 3.14159265358979323846 / 180.0;
+  // Weight of the prior of the centre estimates (capture/functional_joint.h FunctionalJointPrior):
+  // the model's joint centres at a first pass of the IK without targets (so the option costs a second
+  // pass). >= 0; 0: plain SCoRE.
+  double prior_weight = 0.01;
+  // Frames and conditioning the estimates need (capture/functional_joint.h).
+  FunctionalJointOptions estimate;
+  void Validate() const;
+};
 
 struct InverseKinematicsOptions {
   // Levenberg-Marquardt iterations per frame (>= 1). With the warm start a walking frame converges in
@@ -60,6 +106,13 @@ struct InverseKinematicsOptions {
   // Joints held at their initial value (0 unless a warm start says otherwise), by name (kJointNames),
   // e.g. subtalar_angle_r when a marker set cannot resolve it. Default: none.
   std::vector<std::string> locked_joints;
+  // Markers (by name) seen but not fitted: they keep their place in the outputs and their errors are
+  // reported, they count for the gap flags and they feed the functional joint estimates, but they
+  // have no residual in the fit (e.g. AddBiomechanics' tracking markers, see
+  // FunctionalJointTargetOptions). A name no IK marker has is ignored. Default: none.
+  std::vector<std::string> excluded_markers;
+  // Functional joint centre / axis terms (default off).
+  FunctionalJointTargetOptions joint_targets;
   // Low-pass filter applied to the markers before IK (default: zero-lag 4th-order Butterworth at
   // 6 Hz; cutoff_hz = 0 turns it off). See capture/marker_filter.h.
   MarkerFilterOptions filter;
@@ -69,6 +122,15 @@ struct InverseKinematicsOptions {
 
   // Throws InputError naming the field ("ik.max_iterations") and its rule when a value is invalid.
   void Validate() const;
+};
+
+// A target for a model joint centre in one frame (see FunctionalJointTargetOptions): the residual
+// sqrt(weight) P (centre(pose) - point), P = I for a point target, I - a a^T for an axis target (the
+// centre's distance from the line through `point` along the unit `axis`).
+struct JointCentreTarget {
+  Eigen::Vector3d point = Eigen::Vector3d::Zero();  // world, m
+  Eigen::Vector3d axis = Eigen::Vector3d::Zero();   // unit for an axis target, zero for a point target
+  double weight = 0.0;                              // 0: no target this frame
 };
 
 // One marker the IK fits: a model marker (index into model.marker()), the recording column it is
@@ -114,6 +176,13 @@ struct IkSummary {
   int num_rejected_samples = 0;  // IK marker samples rejected as gap-edge outliers (all frames)
   double mean_iterations = 0.0;
   double solve_seconds = 0.0;  // wall time of the solves (filtering excluded)
+  // With joint targets on: one line per joint ("hip_r centre: SCoRE over 131 frames: residual RMS ..."
+  // or why it has none); the joints that got targets; and per such joint the RMS distance (m) of the
+  // model's joint centre from its target at the solution (for an axis, from the line), over the
+  // unflagged frames with a target. solve_seconds then counts both passes (the prior's and the fit).
+  std::vector<std::string> joint_targets;
+  std::vector<std::string> joint_target_names;
+  std::vector<double> joint_target_rms;
   double FramesPerSecond() const { return solve_seconds > 0 ? num_frames / solve_seconds : 0.0; }
   // At least one unflagged frame.
   bool IsSolutionUsable() const { return num_frames > num_flagged; }
@@ -138,8 +207,10 @@ class InverseKinematics {
   // posed by `kinematics` (cloned; capture/marker_kinematics.h, e.g. the exact OpenSim chain of an
   // .osim) or, when null, by the model's own twist chain. The model gives the marker segments (for
   // the gap flags), the joint limits and the pelvis markers of the starting pose in either case.
+  // `target_segments`: the joints (by child segment, LegModel indices) that SolveFrame may be given
+  // JointCentreTarget for, in that order.
   InverseKinematics(const LegModel& model, std::vector<IkMarker> markers, const InverseKinematicsOptions& options,
-                    const MarkerKinematics* kinematics = nullptr);
+                    const MarkerKinematics* kinematics = nullptr, std::vector<int> target_segments = {});
   ~InverseKinematics();
   InverseKinematics(const InverseKinematics&) = delete;
   InverseKinematics& operator=(const InverseKinematics&) = delete;
@@ -147,7 +218,11 @@ class InverseKinematics {
   const std::vector<IkMarker>& markers() const;
   // Solves one frame. `measured[i]` is IK marker i's position (m, world; NaN = missing), `initial`
   // the warm start. The result's marker_errors has one entry per IK marker.
-  void SolveFrame(std::span<const Eigen::Vector3d> measured, const LegPose& initial, IkFrameResult* result);
+  // `targets`: empty, or one per target segment (weight 0 where a joint has none this frame).
+  void SolveFrame(std::span<const Eigen::Vector3d> measured, const LegPose& initial, IkFrameResult* result,
+                  std::span<const JointCentreTarget> targets = {});
+  // The model's joint centres of the target segments at the last solution (world, m).
+  const std::vector<Eigen::Vector3d>& joint_centres() const;
 
  private:
   struct Impl;

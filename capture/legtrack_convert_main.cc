@@ -42,6 +42,11 @@ int Run(int argc, char** argv) {
                  "AddBiomechanics' IK, see capture/osim_model.h)")
       ->check(CLI::IsMember({"opensim", "nimble"}))
       ->capture_default_str();
+  bool addbio_ik = false;
+  app.add_flag("--addbio-ik", addbio_ik,
+               "AddBiomechanics' IK terms (with --model FILE.osim): fit only the markers the file calls "
+               "anatomical (<fixed>true</fixed>), plus functional hip centres and knee axes from each trial "
+               "(capture/inverse_kinematics.h FunctionalJointTargetOptions)");
   app.add_option("--cutoff", options.ik.filter.cutoff_hz, "Marker low-pass cut-off, Hz (0 = off)")->capture_default_str();
   app.add_option("--rate", options.training.sample_rate, "Training-set sample rate, Hz")->capture_default_str();
   app.add_option("--hip-centre", hip, "Hip joint centre: harrington2007, virtual_markers or functional (SCoRE over the trial)")->capture_default_str();
@@ -74,6 +79,9 @@ int Run(int argc, char** argv) {
                                               std::to_string(trials.size()) + " trials",
                               "Give it once (for all trials) or once per trial, in the trials' order");
   }
+  if (addbio_ik && std::filesystem::path(model_file).extension() != ".osim") {
+    legtrack::ThrowInputError("--addbio-ik", "needs an .osim model (its anatomical / tracking markers)", "Give --model FILE.osim");
+  }
   const legtrack::OsimFunctionReading reading = legtrack::StringToOsimFunctionReading(osim_reading);
   if (reading != legtrack::OsimFunctionReading::kOpenSim && std::filesystem::path(model_file).extension() != ".osim") {
     legtrack::ThrowInputError("--osim-reading", "applies to an .osim model only", "Give --model FILE.osim");
@@ -102,6 +110,10 @@ int Run(int argc, char** argv) {
       chain = std::move(read.chain);
       legtrack::LogInfo(osim_summary.BriefReport());
       legtrack::LogInfo("IK on the " + chain->Describe());
+      if (addbio_ik) {
+        options.ik.excluded_markers = osim_summary.markers_not_fixed;
+        options.ik.joint_targets.enabled = true;
+      }
     } else {
       model = legtrack::ReadLegModel(path);
     }

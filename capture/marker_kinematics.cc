@@ -1,5 +1,7 @@
 #include "capture/marker_kinematics.h"
 
+#include "core/error.h"
+
 namespace legtrack {
 
 LegModelMarkerKinematics::LegModelMarkerKinematics(const LegModel& model) : model_(model), state_(model) {}
@@ -18,6 +20,23 @@ void LegModelMarkerKinematics::LinearizeMarkers(const PoseParameters& q, std::sp
   UpdateKinematics(model_, q, &state_);
   legtrack::LinearizeMarkers(model_, state_, marker_ids, RootJacobian::kStoredParameters, points_in_world,
                              J_point_pose);
+}
+
+void LegModelMarkerKinematics::LinearizeJointCentres(const PoseParameters& q, std::span<const int> segments,
+                                                     std::span<Eigen::Vector3d> centres_in_world,
+                                                     std::span<PointPoseJacobian> J_point_pose) {
+  LEGTRACK_CHECK(centres_in_world.empty() || centres_in_world.size() == segments.size());
+  LEGTRACK_CHECK(J_point_pose.empty() || J_point_pose.size() == segments.size());
+  UpdateKinematics(model_, q, &state_);
+  for (size_t i = 0; i < segments.size(); ++i) {
+    LEGTRACK_CHECK(segments[i] > 0 && segments[i] < model_.num_segments()) << "segment " << segments[i];
+    Eigen::Vector3d p;
+    PointPoseJacobian J;
+    LinearizeSegmentPoint(model_, state_, segments[i], Eigen::Vector3d::Zero(), RootJacobian::kStoredParameters, &p,
+                          J_point_pose.empty() ? nullptr : &J);
+    if (!centres_in_world.empty()) centres_in_world[i] = p;
+    if (!J_point_pose.empty()) J_point_pose[i] = J;
+  }
 }
 
 }  // namespace legtrack

@@ -41,6 +41,13 @@ class MarkerKinematics {
   virtual void LinearizeMarkers(const PoseParameters& q, std::span<const int> marker_ids,
                                 std::span<Eigen::Vector3d> points_in_world,
                                 std::span<PointPoseJacobian> J_point_pose) = 0;
+  // The same for joint centres: the centre of the joint between each segment of `segments` (LegModel
+  // segment indices, not the pelvis) and its parent, i.e. the origin of the joint's child frame, the
+  // point a functional joint centre estimates (for OpenSim's walker knee, the knee frame origin that
+  // moves with its coupled translations).
+  virtual void LinearizeJointCentres(const PoseParameters& q, std::span<const int> segments,
+                                     std::span<Eigen::Vector3d> centres_in_world,
+                                     std::span<PointPoseJacobian> J_point_pose) = 0;
 };
 
 // The LegModel's twist chain (reference shape). Keeps a reference to `model`: it must outlive this.
@@ -53,6 +60,12 @@ class LegModelMarkerKinematics final : public MarkerKinematics {
   void LinearizeMarkers(const PoseParameters& q, std::span<const int> marker_ids,
                         std::span<Eigen::Vector3d> points_in_world,
                         std::span<PointPoseJacobian> J_point_pose) override;
+  // The segment frame origins (the LegModel puts each segment's origin at its proximal joint centre;
+  // for a knee read from an .osim and approximated by a fixed axis, a point of that axis, not
+  // OpenSim's knee frame origin).
+  void LinearizeJointCentres(const PoseParameters& q, std::span<const int> segments,
+                             std::span<Eigen::Vector3d> centres_in_world,
+                             std::span<PointPoseJacobian> J_point_pose) override;
 
  private:
   const LegModel& model_;

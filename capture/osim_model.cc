@@ -325,6 +325,7 @@ struct Joint {
 struct Marker {
   std::string name, body;
   Vector3d location = Vector3d::Zero();
+  bool fixed = true;  // <fixed>; absent: true (OpenSim's default is false, but a file that omits it says nothing)
 };
 
 struct OsimModel {
@@ -513,6 +514,8 @@ OsimModel ReadModel(const Document& d) {
     marker.body = LastComponent(body);
     if (marker.body.empty()) ThrowInputError(d.Where(mk), "marker without a body");
     marker.location = Vec3(d, mk, "location");
+    const std::string fixed = Trimmed(mk.child_value("fixed"));
+    marker.fixed = !(fixed == "false" || fixed == "0");
     m.markers.push_back(marker);
   }
   for (pugi::xml_node c : model.child("ConstraintSet").child("objects").children()) {
@@ -725,6 +728,19 @@ void OsimChainKinematics::Update(const PoseParameters& q) {
   }
 }
 
+void OsimChainKinematics::LinearizePoint(int body, const Vector3d& location, Vector3d* point, PointPoseJacobian* J) const {
+  const Vector3d p = world_from_body_[body] * location;
+  *point = p;
+  if (J == nullptr) return;
+  J->setZero();
+  J->block<3, 3>(0, 0).setIdentity();
+  J->block<3, 3>(0, 3) = -Hat(p - root_translation_) * root_left_jacobian_;
+  for (int j : data_->bodies[body].chain_joints) {
+    const Vector6d& xi = joint_twist_[j];
+    J->col(kNumRootParameters + j) = xi.head<3>().cross(p) + xi.tail<3>();
+  }
+}
+
 void OsimChainKinematics::LinearizeMarkers(const PoseParameters& q, std::span<const int> marker_ids,
                                            std::span<Eigen::Vector3d> points_in_world,
                                            std::span<PointPoseJacobian> J_point_pose) {
@@ -733,17 +749,25 @@ void OsimChainKinematics::LinearizeMarkers(const PoseParameters& q, std::span<co
   LEGTRACK_CHECK(J_point_pose.empty() || J_point_pose.size() == marker_ids.size());
   for (size_t i = 0; i < marker_ids.size(); ++i) {
     const Data::MarkerOnBody& m = data_->markers[marker_ids[i]];
-    const Vector3d p = world_from_body_[m.body] * m.location;
+    Vector3d p;
+    LinearizePoint(m.body, m.location, &p, J_point_pose.empty() ? nullptr : &J_point_pose[i]);
     if (!points_in_world.empty()) points_in_world[i] = p;
-    if (J_point_pose.empty()) continue;
-    PointPoseJacobian& J = J_point_pose[i];
-    J.setZero();
-    J.block<3, 3>(0, 0).setIdentity();
-    J.block<3, 3>(0, 3) = -Hat(p - root_translation_) * root_left_jacobian_;
-    for (int j : data_->bodies[m.body].chain_joints) {
-      const Vector6d& xi = joint_twist_[j];
-      J.col(kNumRootParameters + j) = xi.head<3>().cross(p) + xi.tail<3>();
-    }
+  }
+}
+
+void OsimChainKinematics::LinearizeJointCentres(const PoseParameters& q, std::span<const int> segments,
+                                                std::span<Eigen::Vector3d> centres_in_world,
+                                                std::span<PointPoseJacobian> J_point_pose) {
+  Update(q);
+  LEGTRACK_CHECK(centres_in_world.empty() || centres_in_world.size() == segments.size());
+  LEGTRACK_CHECK(J_point_pose.empty() || J_point_pose.size() == segments.size());
+  for (size_t i = 0; i < segments.size(); ++i) {
+    LEGTRACK_CHECK(segments[i] > 0 && segments[i] < static_cast<int>(data_->bodies.size())) << "segment " << segments[i];
+    // The child frame origin in the body: child_offset_inverse maps body coordinates to the child frame.
+    const Vector3d location = data_->bodies[segments[i]].child_offset_inverse.Inverse().translation;
+    Vector3d p;
+    LinearizePoint(segments[i], location, &p, J_point_pose.empty() ? nullptr : &J_point_pose[i]);
+    if (!centres_in_world.empty()) centres_in_world[i] = p;
   }
 }
 
@@ -1336,6 +1360,7 @@ LegModelDefinition BuildOsim(const std::filesystem::path& path, const OsimReadOp
     def.markers.push_back(md);
     chain_markers.push_back({it->second, in_body});
     summary.markers_kept.push_back(mk.name);
+    if (!mk.fixed) summary.markers_not_fixed.push_back(mk.name);
   }
   for (const std::string& w : wanted) {
     if (!found.count(w)) ThrowInputError(file, "marker '" + w + "' (OsimReadOptions::marker_names) is not in the MarkerSet");

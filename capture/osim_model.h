@@ -250,6 +250,10 @@ struct OsimReadSummary {
   std::vector<std::string> ignored_joints;     // "name (type)" of joints off the lower body
   std::vector<std::string> markers_kept;
   std::vector<std::pair<std::string, std::string>> markers_dropped;  // (marker, body)
+  // Kept markers whose <fixed> is false. AddBiomechanics writes its tracking markers (clusters, the
+  // lab's hip centres) so and its anatomical ones <fixed>true</fixed>; its final IK fits only the
+  // latter (capture/inverse_kinematics.h FunctionalJointTargetOptions).
+  std::vector<std::string> markers_not_fixed;
   std::vector<std::string> notes;
   // OpenSim's pelvis body frame to ours (x forward, y left, z up, origin midway between the hip
   // centres): p_in_pelvis = pelvis_from_opensim_pelvis * p_in_opensim_pelvis. Rotation (x, -z, y).
@@ -283,6 +287,11 @@ class OsimChainKinematics final : public MarkerKinematics {
   void LinearizeMarkers(const PoseParameters& q, std::span<const int> marker_ids,
                         std::span<Eigen::Vector3d> points_in_world,
                         std::span<PointPoseJacobian> J_point_pose) override;
+  // The origin of each segment's OpenSim joint child frame (the hip, walker-knee, ankle and subtalar
+  // centres: what Nimble's getJointWorldPositions gives), with the same exact Jacobians.
+  void LinearizeJointCentres(const PoseParameters& q, std::span<const int> segments,
+                             std::span<Eigen::Vector3d> centres_in_world,
+                             std::span<PointPoseJacobian> J_point_pose) override;
   // The world pose of the OpenSim body of our segment `segment` (LegModel segment index) at `q`.
   Rigid3d WorldFromBody(const PoseParameters& q, int segment);
   // Our pose for OpenSim coordinate values (a row of an OpenSim IK .mot, radians and metres; absent
@@ -295,6 +304,8 @@ class OsimChainKinematics final : public MarkerKinematics {
 
  private:
   void Update(const PoseParameters& q);
+  // A point fixed in body `body` (its coordinates `location`), posed at the last Update, and its Jacobian.
+  void LinearizePoint(int body, const Eigen::Vector3d& location, Eigen::Vector3d* point, PointPoseJacobian* J) const;
   std::shared_ptr<const Data> data_;
   std::vector<Rigid3d> world_from_body_;
   std::array<Vector6d, kNumJoints> joint_twist_{};  // (w, v): d p / d angle = w x p + v

@@ -196,6 +196,58 @@ TEST(InverseKinematics, ExactOpenSimChainRecoversSimulatedWalking) {
   EXPECT_GT(worst[0], 1.0 * kDeg);  // the approximation shows
 }
 
+// The joint terms (FunctionalJointTargetOptions) on noise-free markers simulated by the exact chain,
+// with the model file's tracking markers left out of the fit as AddBiomechanics does: the SCoRE hip
+// centres of rigid clusters are the model's hip centres, so the fit still recovers the angles; the
+// walker knee is no hinge, so its functional axis misses the knee centre's path by millimetres and
+// pulls the angles off by a measured amount.
+TEST(InverseKinematics, JointTermsOnSimulatedMarkersOfTheExactChain) {
+  LEGTRACK_REQUIRE_MOCAP_DIR(mocap);
+  OsimReadSummary summary;
+  OsimLegModelAndChain osim =
+      ReadOsimLegModelAndChain(mocap / "addbio_opencap_subject4/Models/optimized_scale_and_markers.osim", {}, &summary);
+  EXPECT_EQ(summary.markers_not_fixed.size(), 18u);  // R/L_HJC, the thigh and shank clusters
+  const Motion motion = NoiseFreeMotion(MotionKind::kWalking, osim.model);
+  std::vector<std::string> names;
+  for (int m = 0; m < osim.model.num_markers(); ++m) names.push_back(osim.model.marker(m).name);
+  MarkerRecording rec(names, motion.sample_rate, static_cast<int>(motion.NumFrames()), "simulated.trc");
+  for (size_t f = 0; f < motion.NumFrames(); ++f) {
+    const std::vector<Eigen::Vector3d> points = osim.chain.MarkersInWorld(motion.poses[f]);
+    for (int m = 0; m < osim.model.num_markers(); ++m) rec.SetPosition(static_cast<int>(f), m, points[m]);
+    rec.SetTime(static_cast<int>(f), motion.times[f]);
+  }
+  InverseKinematicsOptions options;
+  options.filter.cutoff_hz = 0.0;
+  options.excluded_markers = summary.markers_not_fixed;
+  options.joint_targets.enabled = true;
+  const MarkerSet set = BuiltinMarkerSet("addbio_opencap");
+  double worst[2] = {0, 0};
+  for (int knee = 0; knee < 2; ++knee) {
+    options.joint_targets.knee_axis_weight = knee ? 0.3 : 0.0;
+    const IkTrialResult result = SolveTrial(osim.model, set, rec, options, &osim.chain);
+    for (const std::string& line : result.summary.joint_targets) std::printf("  %s\n", line.c_str());
+    ASSERT_EQ(result.summary.joint_target_names.size(), knee ? 4u : 2u);
+    for (size_t k = 0; k < result.summary.joint_target_names.size(); ++k) {
+      std::printf("  %s: model centre %.3f mm from its target\n", result.summary.joint_target_names[k].c_str(),
+                  1e3 * result.summary.joint_target_rms[k]);
+      if (knee == 0) EXPECT_LT(result.summary.joint_target_rms[k], 1e-6);  // hip centres met
+    }
+    for (size_t f = 0; f < motion.NumFrames(); ++f) {
+      ASSERT_FALSE(result.frames[f].flagged) << result.frames[f].flag_reason;
+      for (int j = 0; j < kNumJoints; ++j) {
+        worst[knee] = std::max(worst[knee], std::abs(result.frames[f].pose.angles[j] - motion.poses[f].angles[j]));
+      }
+    }
+    std::printf("joint terms, simulated walking on the walker knee, %s: worst angle error %.2e deg (%s)\n",
+                knee ? "hip centres + knee axes (0.3)" : "hip centres", worst[knee] / kDeg, result.summary.BriefReport().c_str());
+  }
+  EXPECT_LT(worst[0], 0.01 * kDeg);
+  // Measured 0.32 deg: the knee centre lies 3.7 mm (RMS) off the functional axis of the walker knee,
+  // whose term pulls the angles (and the hip centres by 0.1 mm) towards it.
+  EXPECT_LT(worst[1], 0.5 * kDeg);
+  EXPECT_GT(worst[1], worst[0]);
+}
+
 TEST(InverseKinematics, FramesWithTooFewMarkersOnASegmentAreFlagged) {
   const LegModel model = GenerateLegModel({});
   const Motion motion = NoiseFreeMotion(MotionKind::kWalking, model);
@@ -599,6 +651,88 @@ TEST(ConvertReal, TierAOnTheReferencesOwnScaledModel) {
   EXPECT_LT(hi[1][0][4], hi[0][0][4] - 0.3);
   EXPECT_LT(hi[1][0][5], hi[0][0][5] - 0.8);
   for (int g : {0, 3, 4, 5}) EXPECT_LT(hi[1][1][g], hi[0][1][g] - 0.3) << groups[g];
+}
+
+// AddBiomechanics' own IK terms (capture/inverse_kinematics.h FunctionalJointTargetOptions,
+// legtrack-convert --addbio-ik): only the markers its model file calls anatomical are fitted
+// (excluded_markers = the <fixed>false</fixed> ones), (1) alone and (2) with the functional hip
+// centre and knee axis terms, Nimble's reading of the model, against AddBiomechanics' *_ik.mot.
+TEST(ConvertReal, TierAWithAddBiomechanicsJointTerms) {
+  LEGTRACK_REQUIRE_MOCAP_DIR(mocap);
+  const auto dir = mocap / "addbio_opencap_subject4";
+  OsimReadOptions read_options;
+  read_options.function_reading = OsimFunctionReading::kNimble;
+  OsimReadSummary summary;
+  const OsimLegModelAndChain osim =
+      ReadOsimLegModelAndChain(dir / "Models/optimized_scale_and_markers.osim", read_options, &summary);
+  std::vector<std::string> trials = AddBioWalkingTrials();
+  for (const char* dj : {"DJ1", "DJ2", "DJ3", "DJAsym1"}) trials.push_back(dj);
+  const char* groups[] = {"hip_flexion", "hip_adduction", "hip_rotation", "knee_angle", "ankle_angle", "subtalar_angle"};
+  // RMSE ranges, [configuration][walking, drop jumps][group], degrees.
+  double lo[2][2][6], hi[2][2][6];
+  for (int k = 0; k < 2; ++k) {
+    for (int dj = 0; dj < 2; ++dj) {
+      for (int g = 0; g < 6; ++g) lo[k][dj][g] = 1e9, hi[k][dj][g] = 0;
+    }
+  }
+  // SHORTFALL: the issue asks 1 deg on every free joint (2 deg hip rotation). Reached, RMSE (deg)
+  // over the trials and sides, walking / drop jumps (printed at the end), against the leg-marker
+  // least-squares fit of TierAOnTheReferencesOwnScaledModel (Nimble's reading):
+  //                   all markers             anatomical only         + hip centres, knee axes
+  //   hip flexion      0.7-2.7 / 1.9-2.9      1.9-3.4 / 1.8-3.0       0.8-1.3 / 1.9-3.2
+  //   hip adduction    1.1-1.9 / 0.8-1.3      0.4-1.0 / 0.6-0.8       0.6-0.9 / 0.6-0.9
+  //   hip rotation     2.5-8.7 / 3.5-6.3      1.0-4.5 / 0.7-2.4       1.0-3.5 / 1.0-3.1
+  //   knee             1.0-2.4 / 1.5-2.3      0.7-1.7 / 1.5-1.9       0.5-1.8 / 1.4-1.9
+  //   ankle            1.3-3.8 / 1.4-2.7      0.8-2.5 / 1.3-2.9       0.7-1.8 / 1.5-3.0
+  //   subtalar         3.5-11.8 / 2.7-4.4     1.7-7.2 / 1.0-3.7       1.7-5.6 / 1.3-4.2
+  // Leaving the tracking markers out is what brings hip rotation, adduction, knee and subtalar
+  // closer (AddBiomechanicsPosesFitTheirAnatomicalMarkers); the joint terms then bring walking hip
+  // flexion (which the 4 pelvis markers alone leave to the trunk markers AddBiomechanics also fits)
+  // and ankle closer. What remains: our SCoRE / axis estimates are not its sphere / cylinder fits
+  // (started from its own IK), its IK stops early (damped least squares, loss change < 1e-6) and
+  // fits the whole body. Limits: the measured worst + 0.2 deg.
+  const double limit[2][2][6] = {
+      {{3.6, 1.2, 4.7, 1.9, 2.7, 7.4}, {3.2, 1.0, 2.6, 2.1, 3.1, 3.9}},
+      {{1.5, 1.1, 3.7, 2.0, 2.0, 5.8}, {3.4, 1.1, 3.3, 2.1, 3.2, 4.4}},
+  };
+  for (int k = 0; k < 2; ++k) {
+    ConvertOptions options = TierAOptions(dir / "IK/walking1_ik_setup.xml");
+    options.ik.excluded_markers = summary.markers_not_fixed;
+    options.ik.joint_targets.enabled = k == 1;
+    for (const std::string& trial : trials) {
+      const int dj = trial.rfind("DJ", 0) == 0;
+      const ConvertedTrial c = ConvertOneTrial({dir / "MarkerData" / (trial + ".trc"), {}}, options, &osim.model, &osim.chain);
+      for (const std::string& line : c.ik.summary.joint_targets) std::printf("  %s\n", line.c_str());
+      for (size_t t = 0; t < c.ik.summary.joint_target_names.size(); ++t) {
+        std::printf("  %s: model centre %.1f mm (RMS) from its target\n", c.ik.summary.joint_target_names[t].c_str(),
+                    1e3 * c.ik.summary.joint_target_rms[t]);
+      }
+      if (k == 1) EXPECT_EQ(c.ik.summary.joint_target_names.size(), 4u) << trial;  // both hips and knees
+      PrintMarkerFit(c);
+      const auto rows = CompareWithStorage(c.ik, ReadOpenSimStorage(dir / "IK" / (trial + "_ik.mot")), false);
+      PrintComparison("tier (a) " + trial + (k ? " anatomical markers + joint terms" : " anatomical markers only") +
+                          " vs AddBiomechanics IK, deg",
+                      rows);
+      for (const JointComparison& row : rows) {
+        for (int g = 0; g < 6; ++g) {
+          if (row.joint.rfind(groups[g], 0) != 0) continue;
+          lo[k][dj][g] = std::min(lo[k][dj][g], row.rmse / kDeg);
+          hi[k][dj][g] = std::max(hi[k][dj][g], row.rmse / kDeg);
+          EXPECT_LE(row.rmse, limit[k][dj][g] * kDeg) << trial << " " << row.joint << " configuration " << k;
+        }
+      }
+    }
+  }
+  for (int k = 0; k < 2; ++k) {
+    for (int dj = 0; dj < 2; ++dj) {
+      std::printf("tier (a) AddBiomechanics %s, %s, RMSE deg:", dj ? "drop jumps" : "walking",
+                  k ? "anatomical markers + joint terms" : "anatomical markers only");
+      for (int g = 0; g < 6; ++g) std::printf(" %s %.1f-%.1f", groups[g], lo[k][dj][g], hi[k][dj][g]);
+      std::printf("\n");
+    }
+  }
+  // The joint terms' gain on the worst walking trial: hip flexion, hip rotation, ankle, subtalar.
+  for (int g : {0, 2, 4, 5}) EXPECT_LT(hi[1][0][g], hi[0][0][g] - 0.3) << groups[g];
 }
 
 // The comparison itself, on the exact chain: the reference poses posed through their own model
@@ -1043,4 +1177,100 @@ TEST(ConvertReal, IkSetupIsReadOnceForAllTrials) {
 }
 
 }  // namespace
+namespace {
+
+// From AddBiomechanics' own poses (Nimble's reading), Gauss-Newton on `joints` only, everything else
+// held, over the markers of `segments` (unit weights, as its IK setup), leaving out `left_out`
+// markers: the RMS shift of each joint over the frames (radians).
+std::vector<double> ConditionalShift(OsimLegModelAndChain& osim, const MarkerRecording& rec, const std::vector<double>& t_ref,
+                                     const std::vector<LegPose>& p_ref, const std::vector<std::string>& joint_names,
+                                     const std::vector<std::string>& segments, const std::vector<std::string>& left_out) {
+  std::vector<int> joints;
+  for (const std::string& j : joint_names) joints.push_back(JointIndexFromName(j));
+  std::vector<int> ids, columns;
+  for (int m = 0; m < osim.model.num_markers(); ++m) {
+    const std::string& name = osim.model.marker(m).name;
+    if (std::find(segments.begin(), segments.end(), osim.model.segment_name(osim.model.marker_segment(m))) == segments.end()) continue;
+    if (std::find(left_out.begin(), left_out.end(), name) != left_out.end() || rec.MarkerIndex(name) < 0) continue;
+    ids.push_back(m);
+    columns.push_back(rec.MarkerIndex(name));
+  }
+  const int nj = static_cast<int>(joints.size());
+  std::vector<double> sum_sq(nj, 0.0);
+  std::vector<Eigen::Vector3d> points(ids.size());
+  std::vector<PointPoseJacobian> J(ids.size());
+  int n = 0;
+  for (size_t p = 0; p < p_ref.size(); ++p) {
+    const int f = static_cast<int>(std::lround(t_ref[p] * rec.frame_rate()));
+    if (f < 0 || f >= rec.NumFrames()) continue;
+    LegPose pose = p_ref[p];
+    for (int it = 0; it < 15; ++it) {
+      osim.chain.LinearizeMarkers(pose.ToParameters(), ids, points, J);
+      Eigen::MatrixXd A = Eigen::MatrixXd::Zero(nj, nj);
+      Eigen::VectorXd b = Eigen::VectorXd::Zero(nj);
+      for (size_t i = 0; i < ids.size(); ++i) {
+        if (!rec.IsValid(f, columns[i])) continue;
+        Eigen::MatrixXd Jj(3, nj);
+        for (int k = 0; k < nj; ++k) Jj.col(k) = J[i].col(kNumRootParameters + joints[k]);
+        A += Jj.transpose() * Jj;
+        b += Jj.transpose() * (points[i] - rec.Position(f, columns[i]));
+      }
+      const Eigen::VectorXd dx = -A.ldlt().solve(b);
+      for (int k = 0; k < nj; ++k) pose.angles[joints[k]] += dx[k];
+    }
+    for (int k = 0; k < nj; ++k) sum_sq[k] += std::pow(pose.angles[joints[k]] - p_ref[p].angles[joints[k]], 2);
+    ++n;
+  }
+  for (double& v : sum_sq) v = std::sqrt(v / n);
+  return sum_sq;
+}
+
+}  // namespace
+
+// AddBiomechanics' walking poses are least-squares fits of the markers its model calls anatomical
+// (<fixed>true</fixed>), not of all markers: re-fitting the knee, ankle and subtalar joints alone
+// from its poses on the shank and foot markers leaves them where they are with the anatomical ones
+// (r_ankle and the three foot markers), and moves them with the tracking clusters added. At the hip
+// the anatomical markers alone (one on the femur) do not hold them: its joint-centre terms do
+// (FunctionalJointTargetOptions, TierAWithAddBiomechanicsJointTerms).
+TEST(ConvertReal, AddBiomechanicsPosesFitTheirAnatomicalMarkers) {
+  LEGTRACK_REQUIRE_MOCAP_DIR(mocap);
+  const auto dir = mocap / "addbio_opencap_subject4";
+  OsimReadOptions nimble_options;
+  nimble_options.function_reading = OsimFunctionReading::kNimble;
+  OsimReadSummary summary;
+  OsimLegModelAndChain osim = ReadOsimLegModelAndChain(dir / "Models/optimized_scale_and_markers.osim", nimble_options, &summary);
+  double worst_anatomical = 0, least_all = 1e9, worst_hip_anatomical = 0;
+  for (const std::string& trial : AddBioWalkingTrials()) {
+    const MarkerRecording rec = ReadMarkerRecording(dir / "MarkerData" / (trial + ".trc"));
+    std::vector<double> t_ref;
+    std::vector<LegPose> p_ref;
+    ReferencePoses(osim.chain, ReadOpenSimStorage(dir / "IK" / (trial + "_ik.mot")), &t_ref, &p_ref);
+    for (const std::string side : {"_r", "_l"}) {
+      const std::vector<std::string> distal = {"knee_angle" + side, "ankle_angle" + side, "subtalar_angle" + side};
+      const std::vector<std::string> segs = {"shank" + side, "foot" + side};
+      const std::vector<double> anatomical = ConditionalShift(osim, rec, t_ref, p_ref, distal, segs, summary.markers_not_fixed);
+      const std::vector<double> all = ConditionalShift(osim, rec, t_ref, p_ref, distal, segs, {});
+      const std::vector<std::string> leg = {"hip_flexion" + side, "hip_adduction" + side, "hip_rotation" + side,
+                                            distal[0], distal[1], distal[2]};
+      const std::vector<double> hip =
+          ConditionalShift(osim, rec, t_ref, p_ref, leg, {"thigh" + side, "shank" + side, "foot" + side}, summary.markers_not_fixed);
+      std::printf("%s%s re-fit shift RMS (deg), knee/ankle/subtalar: anatomical markers %.2f %.2f %.2f, all %.2f %.2f %.2f; "
+                  "hip to subtalar on anatomical markers: hip rotation %.2f, subtalar %.2f\n",
+                  trial.c_str(), side.c_str(), anatomical[0] / kDeg, anatomical[1] / kDeg, anatomical[2] / kDeg, all[0] / kDeg,
+                  all[1] / kDeg, all[2] / kDeg, hip[2] / kDeg, hip[5] / kDeg);
+      for (double v : anatomical) worst_anatomical = std::max(worst_anatomical, v);
+      least_all = std::min(least_all, std::max(all[0], all[1]));
+      worst_hip_anatomical = std::max(worst_hip_anatomical, hip[2]);
+    }
+  }
+  std::printf("worst shift on anatomical markers %.2f deg; least knee/ankle shift with all markers %.2f deg; worst hip "
+              "rotation shift on anatomical markers %.2f deg\n",
+              worst_anatomical / kDeg, least_all / kDeg, worst_hip_anatomical / kDeg);
+  EXPECT_LT(worst_anatomical, 0.2 * kDeg);      // measured 0.01-0.08 deg, 0.13 once (walkingTS1 left knee)
+  EXPECT_GT(least_all, 0.3 * kDeg);             // measured 0.49-0.97 deg (knee or ankle)
+  EXPECT_GT(worst_hip_anatomical, 0.5 * kDeg);  // measured 0.6-4.8 deg: the hip needs more than its markers
+}
+
 }  // namespace legtrack
+

@@ -119,9 +119,59 @@ TEST(FunctionalJoint, AHingeOnlyMotionIsAnError) {
   EXPECT_NE(error.find("does not determine the functional joint centre"), std::string::npos) << error;
 }
 
+// A prior (FunctionalJointPrior) at the true centre makes the hinge-only motion's centre determined,
+// and the estimate is the truth; a prior elsewhere moves it along the hinge axis freely and across it
+// by a fraction of its offset.
+TEST(FunctionalJoint, APriorHoldsTheCentreAlongAHinge) {
+  const LegModel model = ModelWithThighCluster();
+  Motion motion = WalkingMotion(model);
+  for (LegPose& p : motion.poses) {
+    const double flexion = p.angles[kHipFlexionR];
+    p.angles.setZero();
+    p.angles[kHipFlexionR] = flexion;
+  }
+  SimMarkerOptions sim;
+  sim.soft_tissue_sd = sim.soft_tissue_gain_sd = sim.noise_sd = 0.0;
+  const int n = static_cast<int>(std::floor(motion.times.back() * sim.frame_rate));
+  const MarkerRecording rec = SimulateMarkerTrial(model, motion, 0.0, n, sim, 7, "motion");
+  std::vector<int> pelvis, thigh;
+  for (const char* m : {"RASI", "LASI", "RPSI", "LPSI"}) pelvis.push_back(rec.RequireMarker(m));
+  for (const char* m : {"RTHI", "RTH1", "RTH2", "RTH3"}) thigh.push_back(rec.RequireMarker(m));
+  LegState state(model);
+  std::vector<Eigen::Vector3d> truth(rec.NumFrames());
+  FunctionalJointPrior at_truth, shifted;
+  for (int f = 0; f < rec.NumFrames(); ++f) {
+    UpdateKinematics(model, PoseAtTime(motion, f / sim.frame_rate), &state);
+    truth[f] = state.world_from_segment(model.SegmentIndex("thigh_r")).translation;
+    at_truth.centre_in_world.push_back(truth[f]);
+    // 3 cm along the pelvis' y axis (the flexion axis) and 1 cm forward.
+    shifted.centre_in_world.push_back(truth[f] + state.world_from_segment(0).rotation * Eigen::Vector3d(0.01, 0.03, 0.0));
+  }
+  double worst_truth = 0, worst_off_axis = 0;
+  const FunctionalJointCentre a = EstimateFunctionalJointCentre(rec, pelvis, thigh, {}, &at_truth);
+  const FunctionalJointCentre b = EstimateFunctionalJointCentre(rec, pelvis, thigh, {}, &shifted);
+  for (int f = 0; f < rec.NumFrames(); ++f) {
+    if (!a.centre_in_world[f].allFinite()) continue;
+    worst_truth = std::max(worst_truth, (a.centre_in_world[f] - truth[f]).norm());
+    UpdateKinematics(model, PoseAtTime(motion, f / sim.frame_rate), &state);
+    const Eigen::Vector3d y = state.world_from_segment(0).rotation.col(1);
+    Eigen::Vector3d d = b.centre_in_world[f] - truth[f];
+    d -= d.dot(y) * y;
+    worst_off_axis = std::max(worst_off_axis, d.norm());
+  }
+  std::printf("hinge-only hip with a prior: %s; at the truth %.2e m; prior 3 cm along and 1 cm off the axis: %.2e m off\n",
+              a.BriefReport().c_str(), worst_truth, worst_off_axis);
+  EXPECT_LT(worst_truth, 1e-9);
+  // The motion holds the forward centimetre against the prior, not fully: measured 2.1 mm (weight 0.01
+  // against walking's +-25 deg of flexion).
+  EXPECT_LT(worst_off_axis, 3e-3);
+  EXPECT_GT(worst_off_axis, 1e-4);
+}
+
 // The functional hinge axis between the right thigh and shank clusters against the model's knee axis
 // (in the world at the thigh cluster's reference frame).
-double KneeAxisErrorDeg(const Motion& motion, const SimMarkerOptions& sim, FunctionalHingeAxis* axis) {
+double KneeAxisErrorDeg(const Motion& motion, const SimMarkerOptions& sim, FunctionalHingeAxis* axis,
+                        double* max_point_distance = nullptr) {
   LegModelDefinition def = ModelWithThighCluster().definition();
   def.markers.push_back({"RSH1", "shank_r", Eigen::Vector3d(0.06, -0.03, 0.12)});
   def.markers.push_back({"RSH2", "shank_r", Eigen::Vector3d(0.05, -0.05, 0.24)});
@@ -140,6 +190,23 @@ double KneeAxisErrorDeg(const Motion& motion, const SimMarkerOptions& sim, Funct
   for (const SegmentDefinition& s : def.segments) {
     if (s.name == "shank_r") truth = state.world_from_segment(shank_index).rotation * s.joints.at(0).axis;
   }
+  if (max_point_distance != nullptr) {
+    // The per-frame axis point's distance from the model's knee axis (through the shank origin).
+    *max_point_distance = 0;
+    Eigen::Vector3d axis_in_shank = Eigen::Vector3d::UnitY();
+    for (const SegmentDefinition& s : def.segments) {
+      if (s.name == "shank_r") axis_in_shank = s.joints.at(0).axis.normalized();
+    }
+    for (int f = 0; f < rec.NumFrames(); ++f) {
+      if (!axis->point_in_world[f].allFinite()) continue;
+      UpdateKinematics(model, PoseAtTime(motion, f / sim.frame_rate), &state);
+      const Rigid3d& shank = state.world_from_segment(shank_index);
+      const Eigen::Vector3d a = shank.rotation * axis_in_shank;
+      Eigen::Vector3d d = axis->point_in_world[f] - shank.translation;
+      d -= d.dot(a) * a;
+      *max_point_distance = std::max(*max_point_distance, d.norm());
+    }
+  }
   return std::acos(std::min(1.0, std::abs(truth.normalized().dot(axis->axis_in_a_reference)))) * 180.0 / M_PI;
 }
 
@@ -147,9 +214,13 @@ TEST(FunctionalJoint, HingeAxisRecoversTheKneeAxisExactlyWithoutNoise) {
   SimMarkerOptions sim;
   sim.soft_tissue_sd = sim.soft_tissue_gain_sd = sim.noise_sd = 0.0;
   FunctionalHingeAxis axis;
-  const double error = KneeAxisErrorDeg(WalkingMotion(ModelWithThighCluster()), sim, &axis);
-  std::printf("noise-free walking: %s, axis error %.2e deg\n", axis.BriefReport().c_str(), error);
+  double point_distance = 0;
+  const double error = KneeAxisErrorDeg(WalkingMotion(ModelWithThighCluster()), sim, &axis, &point_distance);
+  std::printf("noise-free walking: %s, axis error %.2e deg, axis point off the axis by %.2e m\n", axis.BriefReport().c_str(),
+              error, point_distance);
   EXPECT_LT(error, 1e-6);
+  EXPECT_LT(point_distance, 1e-6);
+  EXPECT_LT(axis.point_rms_residual, 1e-6);
   EXPECT_LT(axis.rms_residual, 1e-6);  // acos near 1: about 1e-8 of round-off
   EXPECT_GT(axis.rotation_range, 0.5);  // walking's knee: about 60 deg
 }

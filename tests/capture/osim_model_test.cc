@@ -14,6 +14,7 @@
 #include <sstream>
 #include <string>
 
+#include "capture/marker_kinematics.h"
 #include "capture/marker_set.h"
 #include "core/joints.h"
 #include "model/kinematics.h"
@@ -378,6 +379,53 @@ TEST_P(SharedOsim, ExactChainMatchesOpenSimAtAnyKneeAngle) {
   }
   std::printf("  exact chain Jacobian vs central differences: %.2e\n", worst);
   EXPECT_LT(worst, 1e-6);
+
+  // Joint centres (the joint child frame origins) and their Jacobians, on the exact chain and on the
+  // LegModel's twist chain: against central differences, and the two agree with the knees straight
+  // at the exact joints (hips, ankles, subtalar joints).
+  std::vector<int> segments;
+  for (int s = 1; s < model.num_segments(); ++s) segments.push_back(s);
+  LegModelMarkerKinematics twist(model);
+  double worst_centre[2] = {0, 0}, straight_gap = 0;
+  for (int trial = 0; trial < 5; ++trial) {
+    LegPose pose;
+    pose.angles = RandomAngles(&rng, true);
+    if (trial == 0) pose.angles[kKneeAngleR] = pose.angles[kKneeAngleL] = 0.0;
+    pose.world_from_pelvis = Rigid3d(ExpSO3(Vector3d(-0.3, 0.2, 2.0)), Vector3d(-0.4, 0.1, 0.9));
+    const PoseParameters q0 = pose.ToParameters();
+    for (int k = 0; k < 2; ++k) {
+      MarkerKinematics& kin = k == 0 ? static_cast<MarkerKinematics&>(chain) : twist;
+      std::vector<Vector3d> c(segments.size()), cp(segments.size()), cm(segments.size());
+      std::vector<PointPoseJacobian> Jc(segments.size());
+      kin.LinearizeJointCentres(q0, segments, c, Jc);
+      if (trial == 0 && k == 1) {
+        std::vector<Vector3d> exact(segments.size());
+        chain.LinearizeJointCentres(q0, segments, exact, {});
+        for (size_t i = 0; i < segments.size(); ++i) {
+          // The LegModel's shank origin is a point of its fitted knee axis, not the OpenSim knee frame's.
+          if (model.segment_name(segments[i]).rfind("shank", 0) == 0) continue;
+          straight_gap = std::max(straight_gap, (exact[i] - c[i]).norm());
+        }
+      }
+      constexpr double h = 1e-6;
+      for (int p = 0; p < kNumPoseParameters; ++p) {
+        PoseParameters qp = q0, qm = q0;
+        qp[p] += h;
+        qm[p] -= h;
+        kin.LinearizeJointCentres(qp, segments, cp, {});
+        kin.LinearizeJointCentres(qm, segments, cm, {});
+        for (size_t i = 0; i < segments.size(); ++i) {
+          worst_centre[k] = std::max(worst_centre[k], (Jc[i].col(p) - (cp[i] - cm[i]) / (2 * h)).norm());
+        }
+      }
+    }
+  }
+  std::printf("  joint centre Jacobians vs central differences: exact chain %.2e, twist chain %.2e; the two chains' "
+              "hip/ankle/subtalar centres with the knees straight differ by %.2e m\n",
+              worst_centre[0], worst_centre[1], straight_gap);
+  EXPECT_LT(worst_centre[0], 1e-6);
+  EXPECT_LT(worst_centre[1], 1e-6);
+  EXPECT_LT(straight_gap, 1e-9);
 }
 
 INSTANTIATE_TEST_SUITE_P(Models, SharedOsim, ::testing::Values(0, 1, 2));
