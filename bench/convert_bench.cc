@@ -40,8 +40,8 @@ std::vector<legtrack::MarkerRecording> Subject4Trials(const std::filesystem::pat
 
 // SolveTrial over every trial per iteration; frames/s and iterations/frame as counters.
 void TimeSolves(benchmark::State& state, const legtrack::LegModel& model, const legtrack::MarkerSet& set,
-                const std::vector<legtrack::MarkerRecording>& trials, const legtrack::MarkerKinematics* kinematics) {
-  legtrack::InverseKinematicsOptions options;
+                const std::vector<legtrack::MarkerRecording>& trials, const legtrack::MarkerKinematics* kinematics,
+                legtrack::InverseKinematicsOptions options = {}) {
   options.filter.cutoff_hz = 0.0;
   int64_t frames = 0;
   double iterations = 0;
@@ -70,19 +70,36 @@ BENCHMARK(BM_InverseKinematicsAddBioSubject4)->Unit(benchmark::kMillisecond)->Us
 // The same trials on AddBiomechanics' scaled model: IK on its exact chain (walker knee splines and
 // polynomials evaluated per iteration; capture/osim_model.h OsimChainKinematics) with OpenSim's (arg
 // 1) or Nimble's (arg 2) function reading, and, for comparison, on the fixed-axis LegModel (arg 0).
+// Arg 3: Nimble's reading with AddBiomechanics' IK terms (legtrack-convert --addbio-ik: tracking
+// markers not fitted, functional hip centres and knee axes; two IK passes and the estimates, timed).
 void BM_InverseKinematicsAddBioSubject4OsimModel(benchmark::State& state) {
   const auto dir = Subject4Dir(state);
   if (!dir) return;
   const legtrack::MarkerSet set = legtrack::BuiltinMarkerSet("addbio_opencap");
   legtrack::OsimReadOptions read_options;
-  if (state.range(0) == 2) read_options.function_reading = legtrack::OsimFunctionReading::kNimble;
+  if (state.range(0) >= 2) read_options.function_reading = legtrack::OsimFunctionReading::kNimble;
+  legtrack::OsimReadSummary summary;
   const legtrack::OsimLegModelAndChain osim =
-      legtrack::ReadOsimLegModelAndChain(*dir / "Models/optimized_scale_and_markers.osim", read_options);
+      legtrack::ReadOsimLegModelAndChain(*dir / "Models/optimized_scale_and_markers.osim", read_options, &summary);
   const bool exact = state.range(0) != 0;
-  state.SetLabel(!exact ? "fixed-axis LegModel" : state.range(0) == 2 ? "exact chain, Nimble's reading" : "exact OpenSim chain");
-  TimeSolves(state, osim.model, set, Subject4Trials(*dir), exact ? &osim.chain : nullptr);
+  legtrack::InverseKinematicsOptions options;
+  if (state.range(0) == 3) {
+    options.excluded_markers = summary.markers_not_fixed;
+    options.joint_targets.enabled = true;
+  }
+  state.SetLabel(!exact                  ? "fixed-axis LegModel"
+                 : state.range(0) == 3 ? "exact chain, Nimble's reading, AddBiomechanics' IK terms"
+                 : state.range(0) == 2 ? "exact chain, Nimble's reading"
+                                       : "exact OpenSim chain");
+  TimeSolves(state, osim.model, set, Subject4Trials(*dir), exact ? &osim.chain : nullptr, options);
 }
-BENCHMARK(BM_InverseKinematicsAddBioSubject4OsimModel)->Arg(1)->Arg(2)->Arg(0)->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK(BM_InverseKinematicsAddBioSubject4OsimModel)
+    ->Arg(1)
+    ->Arg(2)
+    ->Arg(3)
+    ->Arg(0)
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime();
 
 }  // namespace
 
