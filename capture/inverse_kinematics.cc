@@ -157,7 +157,7 @@ class JointCentreCost final : public ceres::CostFunction {
  public:
   JointCentreCost(std::unique_ptr<MarkerKinematics> kinematics, const std::vector<int>& segments)
       : kinematics_(std::move(kinematics)), segments_(segments), centres_(segments.size()), jacobians_(segments.size()),
-        targets_(segments.size()) {
+        targets_(segments.size()), projection_(segments.size(), Eigen::Matrix3d::Zero()) {
     set_num_residuals(3 * static_cast<int>(segments_.size()));
     mutable_parameter_block_sizes()->push_back(6);
     mutable_parameter_block_sizes()->push_back(kNumJoints);
@@ -169,7 +169,6 @@ class JointCentreCost final : public ceres::CostFunction {
     projection_[k] = sw * (t.axis.squaredNorm() > 0 ? Eigen::Matrix3d(Eigen::Matrix3d::Identity() - t.axis * t.axis.transpose())
                                                     : Eigen::Matrix3d::Identity());
   }
-  void Resize() { projection_.assign(segments_.size(), Eigen::Matrix3d::Zero()); }
   const std::vector<Eigen::Vector3d>& centres() const { return centres_; }
 
   bool Evaluate(double const* const* parameters, double* residuals, double** jacobians) const override {
@@ -365,7 +364,6 @@ InverseKinematics::InverseKinematics(const LegModel& model, std::vector<IkMarker
     for (int seg : d.target_segments) LEGTRACK_CHECK(seg > 0 && seg < model.num_segments()) << "target segment " << seg;
     d.centre_cost = new JointCentreCost(kinematics ? kinematics->Clone() : std::make_unique<LegModelMarkerKinematics>(model),
                                         d.target_segments);
-    d.centre_cost->Resize();
     d.problem->AddResidualBlock(d.centre_cost, nullptr, d.root, d.angles);
   }
   d.excluded.assign(d.markers.size(), false);

@@ -47,7 +47,10 @@ class MarkerKinematics;
 // estimates joint centres and axes from the trial's own markers and adds, per frame, residuals that
 // pull the model's joint centres (MarkerKinematics::LinearizeJointCentres) onto them:
 //   hip:  sqrt(w_hip) (hip_centre(pose) - c_hip(f)),  c_hip the SCoRE centre of the pelvis and thigh
-//         clusters (capture/functional_joint.h EstimateFunctionalJointCentre) in frame f;
+//         clusters (capture/functional_joint.h EstimateFunctionalJointCentre) in frame f, with the
+//         model's hip centre at a first IK pass without targets as its prior (`prior_weight`):
+//         walking leaves plain SCoRE's centre free along the flexion axis, where it lands 4-6 cm
+//         from the model's on these trials;
 //   knee: sqrt(w_knee) (I - a a^T)(knee_centre(pose) - p_knee(f)), the knee centre's distance from the
 //         functional hinge axis of the thigh and shank clusters (EstimateFunctionalHingeAxis: its
 //         direction a(f) and a point p_knee(f) on it, both carried by the clusters);
@@ -68,9 +71,10 @@ class MarkerKinematics;
 // (`excluded_markers` below does that part). This is the same structure on our own estimates (SCoRE
 // and the rotational axis fit, not its sphere and cylinder fits), not a copy of its numbers.
 // Weights (defaults 0.3, 0.3, 0): AddBiomechanics caps its own at 1, but its targets start from its
-// own IK and stay there where the motion does not determine them, ours do not; among 0.03 / 0.1 / 0.3
-// / 1 on its walking trials and drop jumps (tests/capture/convert_test.cc
-// TierAWithAddBiomechanicsJointTerms) 0.3 came closest to its poses overall, 1 moved them away.
+// own IK and stay there where the motion does not determine them, ours do not; among 0.03 / 0.1 /
+// 0.3 / 1 (hip and knee) on its walking trials and drop jumps (tests/capture/convert_test.cc
+// TierAWithAddBiomechanicsJointTerms) 0.3 came closest to its poses overall, 1 moved them away;
+// an ankle term (0.1) changed nothing. The weights were chosen against that reference.
 struct FunctionalJointTargetOptions {
   bool enabled = false;
   double hip_centre_weight = 0.3;    // >= 0

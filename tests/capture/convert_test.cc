@@ -230,7 +230,9 @@ TEST(InverseKinematics, JointTermsOnSimulatedMarkersOfTheExactChain) {
     for (size_t k = 0; k < result.summary.joint_target_names.size(); ++k) {
       std::printf("  %s: model centre %.3f mm from its target\n", result.summary.joint_target_names[k].c_str(),
                   1e3 * result.summary.joint_target_rms[k]);
-      if (knee == 0) EXPECT_LT(result.summary.joint_target_rms[k], 1e-6);  // hip centres met
+      if (knee == 0) {
+        EXPECT_LT(result.summary.joint_target_rms[k], 1e-6);  // hip centres met
+      }
     }
     for (size_t f = 0; f < motion.NumFrames(); ++f) {
       ASSERT_FALSE(result.frames[f].flagged) << result.frames[f].flag_reason;
@@ -707,7 +709,9 @@ TEST(ConvertReal, TierAWithAddBiomechanicsJointTerms) {
         std::printf("  %s: model centre %.1f mm (RMS) from its target\n", c.ik.summary.joint_target_names[t].c_str(),
                     1e3 * c.ik.summary.joint_target_rms[t]);
       }
-      if (k == 1) EXPECT_EQ(c.ik.summary.joint_target_names.size(), 4u) << trial;  // both hips and knees
+      if (k == 1) {
+        EXPECT_EQ(c.ik.summary.joint_target_names.size(), 4u) << trial;  // both hips and knees
+      }
       PrintMarkerFit(c);
       const auto rows = CompareWithStorage(c.ik, ReadOpenSimStorage(dir / "IK" / (trial + "_ik.mot")), false);
       PrintComparison("tier (a) " + trial + (k ? " anatomical markers + joint terms" : " anatomical markers only") +
