@@ -542,7 +542,7 @@ namespace {
 void SolveFramesInOrder(const LegModel& model, const std::vector<IkMarker>& markers, const MarkerRecording& filtered,
                         const InverseKinematicsOptions& options, const MarkerKinematics* kinematics,
                         const TrialJointTargets& targets, const std::vector<std::vector<int>>& rejected_in_frame,
-                        IkTrialResult* result) {
+                        IkTrialResult* result, const IkTrialResult* start = nullptr) {
   InverseKinematics ik(model, markers, options, kinematics, targets.segments);
   std::vector<double> target_sum_sq(targets.segments.size(), 0.0);
   std::vector<int> target_count(targets.segments.size(), 0);
@@ -575,7 +575,9 @@ void SolveFramesInOrder(const LegModel& model, const std::vector<IkMarker>& mark
     IkFrameResult& r = result->frames[f];
     const std::span<const JointCentreTarget> frame_targets =
         targets.segments.empty() ? std::span<const JointCentreTarget>() : std::span<const JointCentreTarget>(targets.per_frame[f]);
-    ik.SolveFrame(measured, warm, &r, frame_targets);
+    // A first pass's unflagged pose is a closer start than the last frame's.
+    const bool from_start = start != nullptr && !start->frames[f].flagged;
+    ik.SolveFrame(measured, from_start ? start->frames[f].pose : warm, &r, frame_targets);
     r.rejected_markers = rejected_in_frame[f];
     s.num_rejected_samples += static_cast<int>(r.rejected_markers.size());
     sum_iterations += r.iterations;
@@ -662,7 +664,7 @@ IkTrialResult SolveTrial(const LegModel& model, const MarkerSet& set, const Mark
       EstimateTrialJointTargets(model, markers, filtered, options.joint_targets, first, kin.get());
   result.summary.solve_seconds = first.summary.solve_seconds;
   result.summary.joint_targets = targets.report;
-  SolveFramesInOrder(model, markers, filtered, options, kinematics, targets, rejected_in_frame, &result);
+  SolveFramesInOrder(model, markers, filtered, options, kinematics, targets, rejected_in_frame, &result, &first);
   return result;
 }
 

@@ -84,7 +84,8 @@ struct FunctionalJointTargetOptions {
   double min_knee_rotation_range = 20.0 * 3.14159265358979323846 / 180.0;
   // Weight of the prior of the centre estimates (capture/functional_joint.h FunctionalJointPrior):
   // the model's joint centres at a first pass of the IK without targets (so the option costs a second
-  // pass). >= 0; 0: plain SCoRE.
+  // pass, whose frames start from the first pass' poses: 1,820 frames/s on one core against 4,620
+  // without the option, bench/convert_bench.cc). >= 0; 0: plain SCoRE.
   double prior_weight = 0.01;
   // Frames and conditioning the estimates need (capture/functional_joint.h).
   FunctionalJointOptions estimate;
@@ -245,8 +246,10 @@ bool InitialPoseFromPelvis(const LegModel& model, const std::vector<IkMarker>& m
                            std::span<const Eigen::Vector3d> measured, LegPose* pose);
 
 // Rejects gap-edge outliers (options.gap_outliers), filters the recording (options.filter), then solves every frame in order with the warm start; the
-// first frame, and any frame after a pelvis-flagged one, starts from InitialPoseFromPelvis.
-// `kinematics` as for InverseKinematics (null: the model's twist chain).
+// first frame, and any frame after a pelvis-flagged one, starts from InitialPoseFromPelvis. With
+// options.joint_targets on: a first pass so, the joint estimates (with its joint centres as priors),
+// then a second pass with the targets, each frame started from the first pass' pose where that
+// frame was not flagged. `kinematics` as for InverseKinematics (null: the model's twist chain).
 IkTrialResult SolveTrial(const LegModel& model, const MarkerSet& set, const MarkerRecording& recording,
                          const InverseKinematicsOptions& options, const MarkerKinematics* kinematics = nullptr);
 

@@ -681,12 +681,12 @@ TEST(ConvertReal, TierAWithAddBiomechanicsJointTerms) {
   // over the trials and sides, walking / drop jumps (printed at the end), against the leg-marker
   // least-squares fit of TierAOnTheReferencesOwnScaledModel (Nimble's reading):
   //                   all markers             anatomical only         + hip centres, knee axes
-  //   hip flexion      0.7-2.7 / 1.9-2.9      1.9-3.4 / 1.8-3.0       0.8-1.3 / 1.9-3.2
+  //   hip flexion      0.7-2.7 / 1.9-2.9      1.9-3.4 / 1.8-3.0       0.8-1.4 / 1.9-2.9
   //   hip adduction    1.1-1.9 / 0.8-1.3      0.4-1.0 / 0.6-0.8       0.6-0.9 / 0.6-0.9
-  //   hip rotation     2.5-8.7 / 3.5-6.3      1.0-4.5 / 0.7-2.4       1.0-3.5 / 1.0-3.1
-  //   knee             1.0-2.4 / 1.5-2.3      0.7-1.7 / 1.5-1.9       0.5-1.8 / 1.4-1.9
-  //   ankle            1.3-3.8 / 1.4-2.7      0.8-2.5 / 1.3-2.9       0.7-1.8 / 1.5-3.0
-  //   subtalar         3.5-11.8 / 2.7-4.4     1.7-7.2 / 1.0-3.7       1.7-5.6 / 1.3-4.2
+  //   hip rotation     2.5-8.7 / 3.5-6.3      1.0-4.5 / 0.7-2.4       1.0-3.5 / 0.9-3.0
+  //   knee             1.0-2.4 / 1.5-2.3      0.7-1.7 / 1.5-1.9       0.5-1.8 / 1.5-1.9
+  //   ankle            1.3-3.8 / 1.4-2.7      0.8-2.5 / 1.3-2.9       0.7-1.8 / 1.5-2.9
+  //   subtalar         3.5-11.8 / 2.7-4.4     1.7-7.2 / 1.0-3.7       1.7-5.6 / 1.4-4.2
   // Leaving the tracking markers out is what brings hip rotation, adduction, knee and subtalar
   // closer (AddBiomechanicsPosesFitTheirAnatomicalMarkers); the joint terms then bring walking hip
   // flexion (which the 4 pelvis markers alone leave to the trunk markers AddBiomechanics also fits)
