@@ -633,6 +633,23 @@ MarkerRecording ParseC3d(std::string_view bytes, const std::filesystem::path& so
     if (!s.empty()) manufacturer += (manufacturer.empty() ? "" : " ") + s;
   }
   if (!manufacturer.empty()) metadata["manufacturer"] = manufacturer;
+  // The subject's knee and ankle widths as Plug-in Gait keeps them (PROCESSING group, millimetres).
+  // Nexus writes 0 for a width the operator did not enter; values outside 20-300 mm are not widths
+  // of an adult or child joint and are left out with a note.
+  const struct {
+    const char* parameter;
+    const char* name;
+  } widths[] = {{"RKNEEWIDTH", "knee_width_r"}, {"LKNEEWIDTH", "knee_width_l"},  // names upper case
+                {"RANKLEWIDTH", "ankle_width_r"}, {"LANKLEWIDTH", "ankle_width_l"}};
+  for (const auto& w : widths) {
+    const std::optional<double> mm = parameters.FirstFloat("PROCESSING", w.parameter);
+    if (!mm || *mm == 0.0) continue;
+    if (std::isfinite(*mm) && *mm >= 20.0 && *mm <= 300.0) {
+      recording.set_subject_measurement(w.name, *mm / 1000.0);
+    } else {
+      metadata[std::string("c3d.ignored.PROCESSING:") + w.parameter] = FormatDouble(*mm) + " (not a width in mm)";
+    }
+  }
   const std::string subjects = parameters.String("SUBJECTS", "NAMES");
   if (!subjects.empty()) metadata["subjects"] = subjects;
   return recording;

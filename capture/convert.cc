@@ -406,6 +406,7 @@ ConvertSummary RunConvert(const std::vector<ConvertTrial>& trials, const Convert
   y << YAML::Key << "end_time" << YAML::Value << YamlNumber(options.scaling.end_time);
   y << YAML::Key << "knee_width" << YAML::Value << YamlNumber(options.scaling.knee_width);
   y << YAML::Key << "ankle_width" << YAML::Value << YamlNumber(options.scaling.ankle_width);
+  y << YAML::Key << "widths_from_static_trial" << YAML::Value << options.scaling.widths_from_static_trial;
   y << YAML::Key << "marker_radius" << YAML::Value << YamlNumber(options.scaling.marker_radius);
   y << YAML::Key << "body_mass" << YAML::Value << YamlNumber(options.scaling.body_mass);
   y << YAML::EndMap;

@@ -50,10 +50,17 @@ int Run(int argc, char** argv) {
   app.add_flag("--functional-knee-axis", options.scaling.knee_axis_from_motion,
                "Knee axis from each trial's thigh and shank markers (functional hinge axis) instead of the "
                "epicondyle line (needs 3 IK markers on each thigh and shank)");
-  app.add_option("--knee-width", options.scaling.knee_width, "Knee width for sets without medial markers, m")
+  app.add_option("--knee-width", options.scaling.knee_width,
+                 "Knee width for sets without medial markers, m, where the static trial does not carry the "
+                 "subject's (a C3D's PROCESSING:RKneeWidth / LKneeWidth)")
       ->capture_default_str();
-  app.add_option("--ankle-width", options.scaling.ankle_width, "Ankle width for sets without medial markers, m")
+  app.add_option("--ankle-width", options.scaling.ankle_width,
+                 "Ankle width for sets without medial markers, m, where the static trial does not carry the "
+                 "subject's (PROCESSING:RAnkleWidth / LAnkleWidth)")
       ->capture_default_str();
+  bool default_widths = false;
+  app.add_flag("--ignore-measured-widths", default_widths,
+               "Use --knee-width / --ankle-width even where the static trial carries measured widths");
   app.add_option("--lock", options.ik.locked_joints, "Joints held at 0 in IK, e.g. subtalar_angle_r,subtalar_angle_l")
       ->delimiter(',');
   app.add_option("--reference", references,
@@ -76,6 +83,7 @@ int Run(int argc, char** argv) {
     return app.exit(e) == 0 ? 0 : legtrack::kExitInputError;
   }
   legtrack::SetLogQuiet(quiet);
+  options.scaling.widths_from_static_trial = !default_widths;
   if (list_sets) {
     for (const legtrack::MarkerSet& s : legtrack::BuiltinMarkerSets()) std::cout << s.name << ": " << s.description << "\n";
     return 0;

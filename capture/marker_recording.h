@@ -161,6 +161,12 @@ class MarkerRecording {
     skipped_analog_rate_ = rate_hz;
   }
 
+  // The subject's measurements the file carries, metres, by our names: "knee_width_r",
+  // "knee_width_l", "ankle_width_r", "ankle_width_l" (from a C3D's PROCESSING group, where Plug-in Gait
+  // keeps the operator's measured widths). Empty when the file has none.
+  const std::map<std::string, double>& subject_measurements() const { return subject_measurements_; }
+  void set_subject_measurement(const std::string& name, double metres) { subject_measurements_[name] = metres; }
+
   // Free-form facts about the file for reports, e.g. "c3d.processor" = "intel", "c3d.storage" = "float",
   // "manufacturer" = "Vicon Nexus 1.4.116.45512", "subjects" = "BELT_C", "trc.header_name" = ...
   const std::map<std::string, std::string>& metadata() const { return metadata_; }
@@ -185,6 +191,7 @@ class MarkerRecording {
   int skipped_analog_channels_ = 0;
   double skipped_analog_rate_ = 0.0;
   std::map<std::string, std::string> metadata_;
+  std::map<std::string, double> subject_measurements_;
 };
 
 }  // namespace legtrack

@@ -104,6 +104,20 @@ StaticMeans MeanPositions(const MarkerRecording& trial, const MarkerSet& set, co
 Vector3d Normalized(const Vector3d& v) { return v / v.norm(); }
 // The part of v perpendicular to the unit vector axis, normalised.
 Vector3d Orthogonal(const Vector3d& v, const Vector3d& axis) { return Normalized(v - v.dot(axis) * axis); }
+
+// A knee or ankle width for one side: the static trial's measured one (ScalingOptions::
+// widths_from_static_trial) or the default, and which it was (" (measured)" or " (default)").
+struct MeasuredWidth {
+  double metres = 0.0;
+  std::string origin;
+};
+MeasuredWidth Width(const MarkerRecording& static_trial, const ScalingOptions& options, const std::string& what,
+                    int side, double default_width) {
+  const auto& measured = static_trial.subject_measurements();
+  const auto it = measured.find(what + (side == 0 ? "_r" : "_l"));
+  if (options.widths_from_static_trial && it != measured.end()) return {it->second, " (measured)"};
+  return {default_width, " (default)"};
+}
 // Rotation with the given z axis and y axis close to `y_hint`.
 Matrix3d FrameFromZY(const Vector3d& z, const Vector3d& y_hint) {
   Matrix3d R;
@@ -267,9 +281,10 @@ SubjectScaling ScaleSubject(const MarkerRecording& static_trial, const MarkerSet
       km = "virtual markers";
     } else {
       const Vector3d lat = landmark(p + "knee_lateral", knee_purpose);
-      const Vector3d medial = toward_left * Orthogonal(toward_left * Rp.col(1), Normalized(hjc[side] - lat));
-      kjc[side] = lat + (0.5 * options.knee_width + options.marker_radius) * medial;
-      km = "lateral marker + knee width";
+      const Vector3d medial = toward_left * Orthogonal(Rp.col(1), Normalized(hjc[side] - lat));
+      const MeasuredWidth width = Width(static_trial, options, "knee_width", side, options.knee_width);
+      kjc[side] = lat + (0.5 * width.metres + options.marker_radius) * medial;
+      km = "lateral marker + knee width" + width.origin;
     }
     if (options.knee_axis_from_motion) {
       const std::string purpose = "the functional knee axis";
@@ -304,8 +319,9 @@ SubjectScaling ScaleSubject(const MarkerRecording& static_trial, const MarkerSet
     } else {
       const Vector3d lat = landmark(p + "ankle_lateral", ankle_purpose);
       const Vector3d medial = toward_left * Orthogonal(R_thigh[side].col(1), Normalized(kjc[side] - lat));
-      ajc[side] = lat + (0.5 * options.ankle_width + options.marker_radius) * medial;
-      am = "lateral marker + ankle width";
+      const MeasuredWidth width = Width(static_trial, options, "ankle_width", side, options.ankle_width);
+      ajc[side] = lat + (0.5 * width.metres + options.marker_radius) * medial;
+      am = "lateral marker + ankle width" + width.origin;
     }
     R_shank[side] = FrameFromZY(kjc[side] - ajc[side], R_thigh[side].col(1));
     heel[side] = landmark(p + "heel", "the foot frame");

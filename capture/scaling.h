@@ -23,7 +23,9 @@
 //    both are in the static trial. Otherwise, when `use_virtual_joint_centres` is on and the set names
 //    r_/l_knee_centre (ankle_centre) present in the trial, those points; otherwise the lateral marker
 //    moved medially by half the knee (ankle) width plus the marker radius, perpendicular to the thigh
-//    (shank) axis, the Plug-in Gait construction with default widths (options below). With both
+//    (shank) axis, the Plug-in Gait construction, with the subject's widths from the static trial
+//    where it carries them (a C3D's PROCESSING:RKneeWidth etc., widths_from_static_trial) and the
+//    default widths otherwise (options below). With both
 //    malleoli the ankle axis is the inter-malleolar line (ankle_axis_from_malleoli). With
 //    knee_axis_from_motion the knee axis is the functional hinge axis of the motion trial.
 // 4. Segment frames of the static pose: thigh z from knee to hip centre, y along the knee axis (lateral
@@ -87,6 +89,11 @@ struct ScalingOptions {
   // operator to measure them). Marker radius (>= 0), m: 0.007 (14 mm markers).
   double knee_width = 0.10;
   double ankle_width = 0.07;
+  // Take each side's knee and ankle width from the static trial when it carries them
+  // (MarkerRecording::subject_measurements: Plug-in Gait's measured widths in a C3D) instead of
+  // knee_width / ankle_width. Default true: the operator measured them on this subject. On the Vicon
+  // ScalingSummary::knee_centre_method / ankle_centre_method say which widths were used.
+  bool widths_from_static_trial = true;
   double marker_radius = 0.007;
   // Ankle axis along the line through the malleoli (lateral to medial, in the shank frame of the static
   // pose) when the static trial has both, instead of the generated model's Inman/gait2354 axis: the

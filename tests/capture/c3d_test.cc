@@ -530,6 +530,14 @@ TEST(C3dReal, ViconPlugInGaitFullBodyWalk) {
   EXPECT_EQ(r.frame_numbers().back(), 462);
   EXPECT_EQ(r.NumMarkers() + static_cast<int>(r.non_marker_points().size()), 193);
   EXPECT_EQ(r.metadata().at("subjects"), "BELT_C");
+  // Plug-in Gait's measured widths (PROCESSING group, mm) as the subject's measurements in metres.
+  for (const char* name : {"knee_width_r", "knee_width_l", "ankle_width_r", "ankle_width_l"}) {
+    ASSERT_TRUE(r.subject_measurements().count(name)) << name;
+    std::printf("%s %.1f mm\n", name, 1e3 * r.subject_measurements().at(name));
+    const bool knee = std::string(name).rfind("knee", 0) == 0;
+    EXPECT_GT(r.subject_measurements().at(name), knee ? 0.06 : 0.04) << name;
+    EXPECT_LT(r.subject_measurements().at(name), knee ? 0.15 : 0.12) << name;
+  }
   EXPECT_THAT(r.metadata().at("manufacturer"), HasSubstr("Vicon Nexus 1.4"));
   for (const char* name : {"LFHD", "RFHD", "LBHD", "RBHD", "C7", "T10", "CLAV", "STRN", "RBAK", "LSHO", "LELB",
                            "LWRA", "LWRB", "LFIN", "RSHO", "RELB", "RWRA", "RWRB", "RFIN", "PELO", "LFEO", "CentreOfMass"}) {

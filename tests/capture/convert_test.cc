@@ -425,7 +425,8 @@ TEST(ConvertReal, ViconTrialsAgainstPlugInGaitAngles) {
     for (const JointComparison& row : rows) {
       // Report-level bound: PiG uses Euler angles of its own segment frames and a chord-based knee
       // centre from measured widths; we use default widths.
-      // Measured: 0.8-2.7 deg (2.7 right ankle, BELT_C); bound set just above it.
+      // Measured: 0.8-2.8 deg (2.8 right ankle, BELT_C; the knee and ankle centres from the lateral
+      // markers and the widths measured in the lab, PROCESSING:RKneeWidth etc.); bound set just above it.
       EXPECT_LE(row.rmse_offset_removed, 3.0 * kDeg) << trial << " " << row.joint;
     }
   }
@@ -904,6 +905,69 @@ TEST(ConvertReal, FunctionalHipCentresFromWalkingAndDropJumps) {
 }
 
 // ---- Bad input: clear InputError, nothing written ----------------------------------------------
+
+// Scaling with lateral knee and ankle markers only (Plug-in Gait: the centres placed medially of the
+// lateral marker by half the knee / ankle width) on a symmetric generated subject standing in its zero
+// pose: both sides' centres where the model has them, mirror images of each other. (The left knee
+// centre was once put laterally of its marker, 12 cm off, which turned the left hip 17 deg into
+// abduction and the left subtalar joint 14 deg on the demo's simulated session.)
+TEST(Scaling, LateralMarkerAndWidthCentresAreMedialOnBothSides) {
+  const LegModel truth = GenerateLegModel({});
+  Motion standing;
+  standing.sample_rate = 100.0;
+  for (int f = 0; f < 20; ++f) {
+    LegPose pose;
+    pose.world_from_pelvis.translation = Eigen::Vector3d(0.2, -0.1, truth.definition().standing_height);
+    standing.times.push_back(f / standing.sample_rate);
+    standing.poses.push_back(pose);
+  }
+  const MarkerRecording st = SimulateMarkers(truth, standing);
+  ScalingOptions options;
+  options.knee_width = 0.0;  // set from the generated model below
+  LegState true_state(truth);
+  UpdateKinematics(truth, standing.poses[0], &true_state);
+  // The generated subject's own knee and ankle widths: twice the lateral marker's distance from the
+  // joint centre, less the marker radius on each side.
+  const auto width = [&](const char* marker, const char* segment) {
+    const Eigen::Vector3d centre = true_state.world_from_segment(truth.SegmentIndex(segment)).translation;
+    const Eigen::Vector3d lateral = MarkerInWorld(truth, true_state, truth.MarkerIndex(marker));
+    return 2.0 * (std::abs((lateral - centre).y()) - options.marker_radius);
+  };
+  options.knee_width = width("RKNE", "shank_r");
+  options.ankle_width = width("RANK", "talus_r");
+  const SubjectScaling scaled = ScaleSubject(st, BuiltinMarkerSet("plug_in_gait"), options);
+  EXPECT_EQ(scaled.summary.knee_centre_method, "lateral marker + knee width (default)");
+  LegState state(scaled.model);
+  UpdateKinematics(scaled.model, scaled.static_pose, &state);
+  const auto centre = [](const LegModel& model, const LegState& s, const char* segment) {
+    return s.world_from_segment(model.SegmentIndex(segment)).translation;
+  };
+  for (const char* segment : {"shank_r", "shank_l", "talus_r", "talus_l"}) {
+    const Eigen::Vector3d ours = centre(scaled.model, state, segment), theirs = centre(truth, true_state, segment);
+    const Eigen::Vector3d d = 1e3 * (ours - theirs);
+    std::printf("%s origin in the static pose: (%+.1f, %+.1f, %+.1f) mm from the generated model's\n", segment, d.x(), d.y(), d.z());
+    if (std::string(segment).rfind("shank", 0) == 0) {
+      // The knee centre: medial-lateral within 1.1 mm (measured), 5.7-6.5 mm low (the lateral marker's
+      // height on the thigh surface).
+      EXPECT_LT(std::abs(d.y()), 2.0) << segment;
+      EXPECT_LT(d.norm(), 10.0) << segment;
+    } else {
+      // The ankle centre is placed right too, but the scaled model's straight shank on a hinge knee
+      // cannot take the generated leg's frontal-plane angle between thigh and shank: the static pose
+      // fit leaves its talus 17 mm lateral on both sides (measured).
+      EXPECT_LT(d.norm(), 25.0) << segment;
+    }
+  }
+  const double y_mid = standing.poses[0].world_from_pelvis.translation.y();
+  for (const char* side : {"shank", "talus"}) {
+    const Eigen::Vector3d r = centre(scaled.model, state, (std::string(side) + "_r").c_str());
+    const Eigen::Vector3d l = centre(scaled.model, state, (std::string(side) + "_l").c_str());
+    const double tolerance = std::string(side) == "shank" ? 0.001 : 0.003;  // measured 0.2 / 2.1 mm
+    EXPECT_NEAR(r.y() - y_mid, -(l.y() - y_mid), tolerance) << side;
+    EXPECT_NEAR(r.x(), l.x(), tolerance) << side;
+    EXPECT_NEAR(r.z(), l.z(), tolerance) << side;
+  }
+}
 
 TEST(ConvertBadInput, StaticTrialWithoutAHipMarkerNamesIt) {
   const LegModel model = GenerateLegModel({});
