@@ -74,6 +74,36 @@ Motion IkTrialResult::ToMotion() const {
 
 namespace {
 
+// The root parameterisation shared by the costs (see the file comment of the header): the stored
+// pose parameters for the parameter blocks (root delta dt, dr; the 12 angles) about the warm start
+// `ref`, and with `dr_map` (when not null) d(stored r)/d(dr): Exp(r) = Exp(dr) R_ref, so
+// J_l(r) d(r) = J_l(dr) d(dr).
+PoseParameters StoredParameters(const Rigid3d& ref, double const* const* parameters, Eigen::Matrix3d* dr_map) {
+  const Eigen::Map<const Eigen::Vector3d> dt(parameters[0]), dr(parameters[0] + 3);
+  PoseParameters q;
+  const Eigen::Vector3d r = LogSO3(ExpSO3(dr) * ref.rotation);
+  q.segment<3>(0) = ref.translation + dt;
+  q.segment<3>(3) = r;
+  q.segment<kNumJoints>(6) = Eigen::Map<const JointAngles>(parameters[1]);
+  if (dr_map != nullptr) *dr_map = LeftJacobianInverseSO3(r) * LeftJacobianSO3(dr);
+  return q;
+}
+
+// Rows 3 row_block .. 3 row_block + 2 of both parameter blocks' Jacobians for a residual
+// M x (point - target), from the point's 3 x 18 Jacobian over the stored parameters.
+void WriteResidualJacobian(const Eigen::Matrix3d& M, const PointPoseJacobian& J, const Eigen::Matrix3d& dr_map,
+                           int row_block, double** jacobians) {
+  if (jacobians[0] != nullptr) {
+    Eigen::Map<Eigen::Matrix<double, 3, 6, Eigen::RowMajor>> Jr(jacobians[0] + 18 * row_block);
+    Jr.leftCols<3>() = M * J.leftCols<3>();
+    Jr.rightCols<3>() = M * J.block<3, 3>(0, 3) * dr_map;
+  }
+  if (jacobians[1] != nullptr) {
+    Eigen::Map<Eigen::Matrix<double, 3, kNumJoints, Eigen::RowMajor>> Ja(jacobians[1] + 3 * kNumJoints * row_block);
+    Ja = M * J.rightCols<kNumJoints>();
+  }
+}
+
 // Residuals 3 x M: sqrt(w_i) (marker_i(pose) - measured_i), zero rows for missing markers.
 // Parameter blocks: root (dt[3], dr[3]) and the 12 angles.
 class MarkerCost final : public ceres::CostFunction {
@@ -105,34 +135,16 @@ class MarkerCost final : public ceres::CostFunction {
   }
 
   bool Evaluate(double const* const* parameters, double* residuals, double** jacobians) const override {
-    const Eigen::Map<const Eigen::Vector3d> dt(parameters[0]), dr(parameters[0] + 3);
-    const Eigen::Matrix3d rotation = ExpSO3(dr) * ref_.rotation;
-    PoseParameters q;
-    const Eigen::Vector3d r = LogSO3(rotation);
-    q.segment<3>(0) = ref_.translation + dt;
-    q.segment<3>(3) = r;
-    q.segment<kNumJoints>(6) = Eigen::Map<const JointAngles>(parameters[1]);
     const bool want_jacobians = jacobians != nullptr && (jacobians[0] != nullptr || jacobians[1] != nullptr);
+    Eigen::Matrix3d dr_map = Eigen::Matrix3d::Identity();
+    const PoseParameters q = StoredParameters(ref_, parameters, want_jacobians ? &dr_map : nullptr);
     kinematics_->LinearizeMarkers(q, ids_, points_,
                                   want_jacobians ? std::span<PointPoseJacobian>(jacobians_) : std::span<PointPoseJacobian>());
-    // d(stored r)/d(dr): Exp(r) = Exp(dr) R_ref, so J_l(r) d(r) = J_l(dr) d(dr).
-    Eigen::Matrix3d dr_map = Eigen::Matrix3d::Identity();
-    if (want_jacobians) dr_map = LeftJacobianInverseSO3(r) * LeftJacobianSO3(dr);
     const int n = static_cast<int>(ids_.size());
     for (int i = 0; i < n; ++i) {
       const double w = sqrt_weight_[i];
       Eigen::Map<Eigen::Vector3d>(residuals + 3 * i) = w * (points_[i] - measured_[i]);
-      if (!want_jacobians) continue;
-      const PointPoseJacobian& J = jacobians_[i];
-      if (jacobians[0] != nullptr) {
-        Eigen::Map<Eigen::Matrix<double, 3, 6, Eigen::RowMajor>> Jr(jacobians[0] + 18 * i);
-        Jr.leftCols<3>() = w * J.leftCols<3>();
-        Jr.rightCols<3>() = w * J.block<3, 3>(0, 3) * dr_map;
-      }
-      if (jacobians[1] != nullptr) {
-        Eigen::Map<Eigen::Matrix<double, 3, kNumJoints, Eigen::RowMajor>> Ja(jacobians[1] + 3 * kNumJoints * i);
-        Ja = w * J.rightCols<kNumJoints>();
-      }
+      if (want_jacobians) WriteResidualJacobian(w * Eigen::Matrix3d::Identity(), jacobians_[i], dr_map, i, jacobians);
     }
     return true;
   }
@@ -172,32 +184,15 @@ class JointCentreCost final : public ceres::CostFunction {
   const std::vector<Eigen::Vector3d>& centres() const { return centres_; }
 
   bool Evaluate(double const* const* parameters, double* residuals, double** jacobians) const override {
-    const Eigen::Map<const Eigen::Vector3d> dt(parameters[0]), dr(parameters[0] + 3);
-    const Eigen::Matrix3d rotation = ExpSO3(dr) * ref_.rotation;
-    PoseParameters q;
-    const Eigen::Vector3d r = LogSO3(rotation);
-    q.segment<3>(0) = ref_.translation + dt;
-    q.segment<3>(3) = r;
-    q.segment<kNumJoints>(6) = Eigen::Map<const JointAngles>(parameters[1]);
     const bool want_jacobians = jacobians != nullptr && (jacobians[0] != nullptr || jacobians[1] != nullptr);
+    Eigen::Matrix3d dr_map = Eigen::Matrix3d::Identity();
+    const PoseParameters q = StoredParameters(ref_, parameters, want_jacobians ? &dr_map : nullptr);
     kinematics_->LinearizeJointCentres(q, segments_, centres_,
                                        want_jacobians ? std::span<PointPoseJacobian>(jacobians_) : std::span<PointPoseJacobian>());
-    Eigen::Matrix3d dr_map = Eigen::Matrix3d::Identity();
-    if (want_jacobians) dr_map = LeftJacobianInverseSO3(r) * LeftJacobianSO3(dr);
     for (size_t k = 0; k < segments_.size(); ++k) {
       const Eigen::Matrix3d& P = projection_[k];
       Eigen::Map<Eigen::Vector3d>(residuals + 3 * k) = P * (centres_[k] - targets_[k].point);
-      if (!want_jacobians) continue;
-      const PointPoseJacobian& J = jacobians_[k];
-      if (jacobians[0] != nullptr) {
-        Eigen::Map<Eigen::Matrix<double, 3, 6, Eigen::RowMajor>> Jr(jacobians[0] + 18 * k);
-        Jr.leftCols<3>() = P * J.leftCols<3>();
-        Jr.rightCols<3>() = P * J.block<3, 3>(0, 3) * dr_map;
-      }
-      if (jacobians[1] != nullptr) {
-        Eigen::Map<Eigen::Matrix<double, 3, kNumJoints, Eigen::RowMajor>> Ja(jacobians[1] + 3 * kNumJoints * k);
-        Ja = P * J.rightCols<kNumJoints>();
-      }
+      if (want_jacobians) WriteResidualJacobian(P, jacobians_[k], dr_map, static_cast<int>(k), jacobians);
     }
     return true;
   }
