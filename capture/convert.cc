@@ -419,6 +419,14 @@ ConvertSummary RunConvert(const std::vector<ConvertTrial>& trials, const Convert
   y << YAML::Key << "min_markers_per_segment" << YAML::Value << options.ik.min_markers_per_segment;
   y << YAML::Key << "use_joint_limits" << YAML::Value << options.ik.use_joint_limits;
   y << YAML::Key << "locked_joints" << YAML::Value << YAML::Flow << options.ik.locked_joints;
+  y << YAML::Key << "excluded_markers" << YAML::Value << YAML::Flow << options.ik.excluded_markers;
+  y << YAML::Key << "joint_targets" << YAML::Value << YAML::BeginMap;
+  y << YAML::Key << "enabled" << YAML::Value << options.ik.joint_targets.enabled;
+  y << YAML::Key << "hip_centre_weight" << YAML::Value << YamlNumber(options.ik.joint_targets.hip_centre_weight);
+  y << YAML::Key << "knee_axis_weight" << YAML::Value << YamlNumber(options.ik.joint_targets.knee_axis_weight);
+  y << YAML::Key << "ankle_centre_weight" << YAML::Value << YamlNumber(options.ik.joint_targets.ankle_centre_weight);
+  y << YAML::Key << "prior_weight" << YAML::Value << YamlNumber(options.ik.joint_targets.prior_weight);
+  y << YAML::EndMap;
   y << YAML::Key << "filter_cutoff_hz" << YAML::Value << YamlNumber(options.ik.filter.cutoff_hz);
   y << YAML::Key << "filter_min_run_frames" << YAML::Value << options.ik.filter.min_run_frames;
   y << YAML::EndMap;

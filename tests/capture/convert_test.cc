@@ -1183,6 +1183,12 @@ TEST(Convert, WritesEveryOutputForSimulatedTrials) {
   }
   EXPECT_GT(summary.sigma, 0.0);
   EXPECT_GT(summary.num_training_samples, 200);
+  // convert.yaml records the options that shape the angles, the IK's joint terms and widths included.
+  const std::string yaml = test::ReadBytes(dir / "out" / "convert.yaml");
+  for (const char* key : {"widths_from_static_trial: true", "excluded_markers: []", "joint_targets:", "enabled: false",
+                          "hip_centre_weight: 0.3"}) {
+    EXPECT_NE(yaml.find(key), std::string::npos) << key << "\n" << yaml;
+  }
   std::ifstream markers_csv(dir / "out" / "walk_markers.csv");
   std::string header;
   std::getline(markers_csv, header);

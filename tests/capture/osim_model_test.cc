@@ -406,7 +406,7 @@ TEST_P(SharedOsim, ExactChainMatchesOpenSimAtAnyKneeAngle) {
     const PoseParameters q0 = pose.ToParameters();
     for (int k = 0; k < 2; ++k) {
       MarkerKinematics& kin = k == 0 ? static_cast<MarkerKinematics&>(chain) : twist;
-      std::vector<Vector3d> c(segments.size()), cp(segments.size()), cm(segments.size());
+      std::vector<Vector3d> c(segments.size());
       std::vector<PointPoseJacobian> Jc(segments.size());
       kin.LinearizeJointCentres(q0, segments, c, Jc);
       if (trial == 0 && k == 1) {
@@ -418,24 +418,24 @@ TEST_P(SharedOsim, ExactChainMatchesOpenSimAtAnyKneeAngle) {
           straight_gap = std::max(straight_gap, (exact[i] - c[i]).norm());
         }
       }
-      constexpr double h = 1e-6;
-      for (int p = 0; p < kNumPoseParameters; ++p) {
-        PoseParameters qp = q0, qm = q0;
-        qp[p] += h;
-        qm[p] -= h;
-        kin.LinearizeJointCentres(qp, segments, cp, {});
-        kin.LinearizeJointCentres(qm, segments, cm, {});
-        for (size_t i = 0; i < segments.size(); ++i) {
-          worst_centre[k] = std::max(worst_centre[k], (Jc[i].col(p) - (cp[i] - cm[i]) / (2 * h)).norm());
-        }
-      }
+      Eigen::MatrixXd J(3 * segments.size(), kNumPoseParameters);
+      for (size_t i = 0; i < segments.size(); ++i) J.middleRows<3>(3 * i) = Jc[i];
+      const auto centres = [&](const Eigen::VectorXd& x) {
+        std::vector<Vector3d> points(segments.size());
+        kin.LinearizeJointCentres(x, segments, points, {});
+        Eigen::VectorXd out(3 * segments.size());
+        for (size_t i = 0; i < segments.size(); ++i) out.segment<3>(3 * i) = points[i];
+        return out;
+      };
+      const Eigen::MatrixXd numeric = NumericJacobian(centres, q0, Eigen::VectorXd::Constant(kNumPoseParameters, 1e-6));
+      ExpectJacobianNear(J, numeric, k == 0 ? "exact chain joint centres" : "twist chain joint centres");
+      worst_centre[k] = std::max(worst_centre[k], (J - numeric).cwiseAbs().maxCoeff());
     }
   }
-  std::printf("  joint centre Jacobians vs central differences: exact chain %.2e, twist chain %.2e; the two chains' "
+  std::printf("  joint centre Jacobians vs central differences, largest entry difference: exact chain %.2e, twist "
+              "chain %.2e; the two chains' "
               "hip/ankle/subtalar centres with the knees straight differ by %.2e m\n",
               worst_centre[0], worst_centre[1], straight_gap);
-  EXPECT_LT(worst_centre[0], 1e-6);
-  EXPECT_LT(worst_centre[1], 1e-6);
   EXPECT_LT(straight_gap, 1e-9);
 }
 
