@@ -597,6 +597,41 @@ ConvertOptions TierAOptions(const std::filesystem::path& ik_setup) {
   return options;
 }
 
+// Tier (a) RMSE ranges over trials and sides, [configuration][walking, drop jumps][joint group],
+// degrees; every row checked against its configuration's limit as it is added.
+struct TierARanges {
+  static constexpr const char* kGroups[6] = {"hip_flexion", "hip_adduction", "hip_rotation",
+                                             "knee_angle",  "ankle_angle",   "subtalar_angle"};
+  double lo[2][2][6], hi[2][2][6];
+  TierARanges() {
+    for (int k = 0; k < 2; ++k) {
+      for (int dj = 0; dj < 2; ++dj) {
+        for (int g = 0; g < 6; ++g) lo[k][dj][g] = 1e9, hi[k][dj][g] = 0.0;
+      }
+    }
+  }
+  void Add(const std::vector<JointComparison>& rows, int k, int dj, const double (&limit)[2][2][6],
+           const std::string& what) {
+    for (const JointComparison& row : rows) {
+      for (int g = 0; g < 6; ++g) {
+        if (row.joint.rfind(kGroups[g], 0) != 0) continue;
+        lo[k][dj][g] = std::min(lo[k][dj][g], row.rmse / kDeg);
+        hi[k][dj][g] = std::max(hi[k][dj][g], row.rmse / kDeg);
+        EXPECT_LE(row.rmse, limit[k][dj][g] * kDeg) << what << " " << row.joint << " configuration " << k;
+      }
+    }
+  }
+  void Print(const char* const configurations[2]) const {
+    for (int k = 0; k < 2; ++k) {
+      for (int dj = 0; dj < 2; ++dj) {
+        std::printf("tier (a) AddBiomechanics %s, %s, RMSE deg:", dj ? "drop jumps" : "walking", configurations[k]);
+        for (int g = 0; g < 6; ++g) std::printf(" %s %.1f-%.1f", kGroups[g], lo[k][dj][g], hi[k][dj][g]);
+        std::printf("\n");
+      }
+    }
+  }
+};
+
 TEST(ConvertReal, TierAOnTheReferencesOwnScaledModel) {
   LEGTRACK_REQUIRE_MOCAP_DIR(mocap);
   {
@@ -624,16 +659,9 @@ TEST(ConvertReal, TierAOnTheReferencesOwnScaledModel) {
   const ConvertOptions options = TierAOptions(dir / "IK/walking1_ik_setup.xml");
   std::vector<std::string> trials = AddBioWalkingTrials();
   for (const char* dj : {"DJ1", "DJ2", "DJ3", "DJAsym1"}) trials.push_back(dj);
-  const char* groups[] = {"hip_flexion", "hip_adduction", "hip_rotation", "knee_angle", "ankle_angle", "subtalar_angle"};
-  // Measured RMSE ranges, [reading][walking, drop jumps][group], degrees.
-  double lo[2][2][6], hi[2][2][6];
-  for (auto* a : {&lo, &hi}) {
-    for (auto& r : *a) {
-      for (auto& w : r) {
-        for (double& v : w) v = a == &lo ? 1e9 : 0.0;
-      }
-    }
-  }
+  const auto& groups = TierARanges::kGroups;
+  TierARanges ranges;  // [reading][walking, drop jumps][group]
+  auto& hi = ranges.hi;
   // SHORTFALL: the issue asks 1 deg on every free joint (2 deg hip rotation). Reached, RMSE (deg)
   // over the trials and sides, walking / drop jumps (printed at the end):
   //                   OpenSim's reading          Nimble's reading
@@ -666,24 +694,11 @@ TEST(ConvertReal, TierAOnTheReferencesOwnScaledModel) {
       PrintComparison("tier (a) " + trial + " on optimized_scale_and_markers.osim (" + osim.chain.Describe() +
                           ") vs AddBiomechanics IK, deg",
                       rows);
-      for (const JointComparison& row : rows) {
-        for (int g = 0; g < 6; ++g) {
-          if (row.joint.rfind(groups[g], 0) != 0) continue;
-          lo[k][dj][g] = std::min(lo[k][dj][g], row.rmse / kDeg);
-          hi[k][dj][g] = std::max(hi[k][dj][g], row.rmse / kDeg);
-          EXPECT_LE(row.rmse, limit[k][dj][g] * kDeg) << trial << " " << row.joint << " reading " << k;
-        }
-      }
+      ranges.Add(rows, k, dj, limit, trial);
     }
   }
-  for (int k = 0; k < 2; ++k) {
-    for (int dj = 0; dj < 2; ++dj) {
-      std::printf("tier (a) AddBiomechanics %s, %s, RMSE deg:", dj ? "drop jumps" : "walking",
-                  k ? "Nimble's reading" : "OpenSim's reading");
-      for (int g = 0; g < 6; ++g) std::printf(" %s %.1f-%.1f", groups[g], lo[k][dj][g], hi[k][dj][g]);
-      std::printf("\n");
-    }
-  }
+  const char* readings[2] = {"OpenSim's reading", "Nimble's reading"};
+  ranges.Print(readings);
   // What Nimble's reading changes, on the worst cases (measured above): walking ankle and subtalar;
   // drop jumps hip flexion, knee, ankle and subtalar.
   EXPECT_LT(hi[1][0][4], hi[0][0][4] - 0.3);
@@ -705,14 +720,9 @@ TEST(ConvertReal, TierAWithAddBiomechanicsJointTerms) {
       ReadOsimLegModelAndChain(dir / "Models/optimized_scale_and_markers.osim", read_options, &summary);
   std::vector<std::string> trials = AddBioWalkingTrials();
   for (const char* dj : {"DJ1", "DJ2", "DJ3", "DJAsym1"}) trials.push_back(dj);
-  const char* groups[] = {"hip_flexion", "hip_adduction", "hip_rotation", "knee_angle", "ankle_angle", "subtalar_angle"};
-  // RMSE ranges, [configuration][walking, drop jumps][group], degrees.
-  double lo[2][2][6], hi[2][2][6];
-  for (int k = 0; k < 2; ++k) {
-    for (int dj = 0; dj < 2; ++dj) {
-      for (int g = 0; g < 6; ++g) lo[k][dj][g] = 1e9, hi[k][dj][g] = 0;
-    }
-  }
+  const auto& groups = TierARanges::kGroups;
+  TierARanges ranges;  // [configuration][walking, drop jumps][group]
+  auto& hi = ranges.hi;
   // SHORTFALL: the issue asks 1 deg on every free joint (2 deg hip rotation). Reached, RMSE (deg)
   // over the trials and sides, walking / drop jumps (printed at the end), against the leg-marker
   // least-squares fit of TierAOnTheReferencesOwnScaledModel (Nimble's reading):
@@ -753,24 +763,11 @@ TEST(ConvertReal, TierAWithAddBiomechanicsJointTerms) {
       PrintComparison("tier (a) " + trial + (k ? " anatomical markers + joint terms" : " anatomical markers only") +
                           " vs AddBiomechanics IK, deg",
                       rows);
-      for (const JointComparison& row : rows) {
-        for (int g = 0; g < 6; ++g) {
-          if (row.joint.rfind(groups[g], 0) != 0) continue;
-          lo[k][dj][g] = std::min(lo[k][dj][g], row.rmse / kDeg);
-          hi[k][dj][g] = std::max(hi[k][dj][g], row.rmse / kDeg);
-          EXPECT_LE(row.rmse, limit[k][dj][g] * kDeg) << trial << " " << row.joint << " configuration " << k;
-        }
-      }
+      ranges.Add(rows, k, dj, limit, trial);
     }
   }
-  for (int k = 0; k < 2; ++k) {
-    for (int dj = 0; dj < 2; ++dj) {
-      std::printf("tier (a) AddBiomechanics %s, %s, RMSE deg:", dj ? "drop jumps" : "walking",
-                  k ? "anatomical markers + joint terms" : "anatomical markers only");
-      for (int g = 0; g < 6; ++g) std::printf(" %s %.1f-%.1f", groups[g], lo[k][dj][g], hi[k][dj][g]);
-      std::printf("\n");
-    }
-  }
+  const char* configurations[2] = {"anatomical markers only", "anatomical markers + joint terms"};
+  ranges.Print(configurations);
   // The joint terms' gain on the worst walking trial: hip flexion, hip rotation, ankle, subtalar.
   for (int g : {0, 2, 4, 5}) EXPECT_LT(hi[1][0][g], hi[0][0][g] - 0.3) << groups[g];
 }
