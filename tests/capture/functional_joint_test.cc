@@ -105,14 +105,19 @@ TEST(FunctionalJoint, SoftTissueArtefactBiasesScoreOnWalking) {
   EXPECT_LT(r.pelvis_error, 0.035);
 }
 
-TEST(FunctionalJoint, AHingeOnlyMotionIsAnError) {
-  const LegModel model = ModelWithThighCluster();
-  Motion motion = WalkingMotion(model);
+// `motion` with every angle but right hip flexion at 0: the thigh turns about one axis only.
+Motion HipFlexionOnly(Motion motion) {
   for (LegPose& p : motion.poses) {
     const double flexion = p.angles[kHipFlexionR];
     p.angles.setZero();
     p.angles[kHipFlexionR] = flexion;
   }
+  return motion;
+}
+
+TEST(FunctionalJoint, AHingeOnlyMotionIsAnError) {
+  const LegModel model = ModelWithThighCluster();
+  const Motion motion = HipFlexionOnly(WalkingMotion(model));
   SimMarkerOptions sim;
   sim.soft_tissue_sd = sim.soft_tissue_gain_sd = sim.noise_sd = 0.0;
   const std::string error = test::ErrorOf([&] { Estimate(model, motion, sim); });
@@ -124,12 +129,7 @@ TEST(FunctionalJoint, AHingeOnlyMotionIsAnError) {
 // by a fraction of its offset.
 TEST(FunctionalJoint, APriorHoldsTheCentreAlongAHinge) {
   const LegModel model = ModelWithThighCluster();
-  Motion motion = WalkingMotion(model);
-  for (LegPose& p : motion.poses) {
-    const double flexion = p.angles[kHipFlexionR];
-    p.angles.setZero();
-    p.angles[kHipFlexionR] = flexion;
-  }
+  const Motion motion = HipFlexionOnly(WalkingMotion(model));
   SimMarkerOptions sim;
   sim.soft_tissue_sd = sim.soft_tissue_gain_sd = sim.noise_sd = 0.0;
   const int n = static_cast<int>(std::floor(motion.times.back() * sim.frame_rate));
