@@ -536,6 +536,9 @@ namespace {
 
 // The frames of a trial in order with the warm start (see SolveTrial), into `result` (its marker
 // names, times and summary.trial already set). `targets`: the joint targets (empty: none).
+// Relative cost change and step at which the first pass of SolveTrial with joint targets stops.
+constexpr double kFirstPassFunctionTolerance = 1e-4;
+
 void SolveFramesInOrder(const LegModel& model, const std::vector<IkMarker>& markers, const MarkerRecording& filtered,
                         const InverseKinematicsOptions& options, const MarkerKinematics* kinematics,
                         const TrialJointTargets& targets, const std::vector<std::vector<int>>& rejected_in_frame,
@@ -653,8 +656,13 @@ IkTrialResult SolveTrial(const LegModel& model, const MarkerSet& set, const Mark
   }
   // With joint targets: a first pass without them gives the model's joint centres, the priors of the
   // centre estimates (FunctionalJointPrior); the second pass fits with the targets.
+  // The first pass only places the model's joint centres for the priors (a prior's weight is small,
+  // FunctionalJointTargetOptions::prior_weight): a coarser stop than the final fit's serves.
   IkTrialResult first = result;
-  SolveFramesInOrder(model, markers, filtered, options, kinematics, {}, rejected_in_frame, &first);
+  InverseKinematicsOptions first_options = options;
+  first_options.function_tolerance = std::max(options.function_tolerance, kFirstPassFunctionTolerance);
+  first_options.parameter_tolerance = std::max(options.parameter_tolerance, kFirstPassFunctionTolerance);
+  SolveFramesInOrder(model, markers, filtered, first_options, kinematics, {}, rejected_in_frame, &first);
   const std::unique_ptr<MarkerKinematics> kin =
       kinematics ? kinematics->Clone() : std::make_unique<LegModelMarkerKinematics>(model);
   const TrialJointTargets targets =

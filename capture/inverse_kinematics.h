@@ -83,9 +83,11 @@ struct FunctionalJointTargetOptions {
   // Smallest knee flexion range over the trial for its axis to be used (radians, > 0; default 20 deg).
   double min_knee_rotation_range = 20.0 * 3.14159265358979323846 / 180.0;
   // Weight of the prior of the centre estimates (capture/functional_joint.h FunctionalJointPrior):
-  // the model's joint centres at a first pass of the IK without targets (so the option costs a second
-  // pass, whose frames start from the first pass' poses: 1,820 frames/s on one core against 4,620
-  // without the option, bench/convert_bench.cc). >= 0; 0: plain SCoRE.
+  // the model's joint centres at a first pass of the IK without targets, stopped coarser (relative
+  // cost change and step 1e-4; the tier (a) figures do not move). So the option costs that pass and
+  // a second one whose frames start from the first pass' poses: 1,590 frames/s on one core against
+  // 2,950 without the option in the same run (1.86x the time; 2.64x with the first pass at the final
+  // tolerances), bench/convert_bench.cc. >= 0; 0: plain SCoRE.
   double prior_weight = 0.01;
   // Frames and conditioning the estimates need (capture/functional_joint.h).
   FunctionalJointOptions estimate;
