@@ -20,6 +20,7 @@
 #include "calib/target_generator.h"
 #include "core/error.h"
 #include "sim/rig_generator.h"
+#include "tests/calib/rig_expectations.h"
 #include "tests/test_util.h"
 
 namespace legtrack::calib {
@@ -110,19 +111,8 @@ TEST(Calibration, SyntheticCubeMatchesTheNoiseLimitedOptimumAndBeatsOpenCv) {
               ours.wand.num_distances, ours.wand.num_instants, ours.wand.mean_abs_error_mm, ours.wand.rms_error_mm,
               ours.wand.max_abs_error_mm);
 
-  // Within 1.5x of the noise-limited optimum (small absolute floors: both land in the same minimum).
-  EXPECT_LE(e_ours.max_focal_rel, 1.5 * e_opt.max_focal_rel + 2e-5);
-  EXPECT_LE(e_ours.max_principal_px, 1.5 * e_opt.max_principal_px + 0.02);
-  EXPECT_LE(e_ours.max_centre_mm, 1.5 * e_opt.max_centre_mm + 0.1);
-  EXPECT_LE(e_ours.max_rotation_deg, 1.5 * e_opt.max_rotation_deg + 0.001);
-  // The expectations: focal near 0.03 %, centres within a few mm.
-  EXPECT_LT(e_ours.max_focal_rel, 1e-3);
-  EXPECT_LT(e_ours.max_centre_mm, 5.0);
-  EXPECT_LE(ours.summary.rms_px, 0.3);
+  test::ExpectNearNoiseLimitedOptimum(e_ours, e_opt, e_cv, ours.summary.rms_px);
   EXPECT_NEAR(ours.summary.rms_px, 0.1 * std::sqrt(2.0), 0.03);  // 2-D noise of 0.1 px per coordinate
-  // A clear margin over OpenCV's per-camera calibration.
-  EXPECT_LT(e_ours.max_focal_rel, 0.5 * e_cv.max_focal_rel);
-  EXPECT_LT(e_ours.max_centre_mm, 0.5 * e_cv.max_centre_mm);
   // The report's figures.
   ASSERT_EQ(ours.uncertainty.size(), 4u);
   for (const auto& u : ours.uncertainty) {

@@ -20,6 +20,7 @@
 #include "core/rig_io.h"
 #include "sim/scenario.h"
 #include "sim/session_simulator.h"
+#include "tests/calib/rig_expectations.h"
 #include "tests/test_util.h"
 
 namespace legtrack::calib {
@@ -132,18 +133,7 @@ TEST(CubeEndToEnd, RenderedViewsCalibrateToTheNoiseLimitedOptimumAndBeatOpenCv) 
 
   // Enough of the cube seen: ~2.5 faces x 4 tags per view and camera.
   EXPECT_GT(detections.NumTags(), 200 * 6);
-  // Within 1.5x of the noise-limited optimum (small absolute floors: both land in the same minimum).
-  EXPECT_LE(e_ours.max_focal_rel, 1.5 * e_opt.max_focal_rel + 2e-5);
-  EXPECT_LE(e_ours.max_principal_px, 1.5 * e_opt.max_principal_px + 0.02);
-  EXPECT_LE(e_ours.max_centre_mm, 1.5 * e_opt.max_centre_mm + 0.1);
-  EXPECT_LE(e_ours.max_rotation_deg, 1.5 * e_opt.max_rotation_deg + 0.001);
-  // The expectations: focal near 0.03 %, centres within a few mm, RMS per point <= 0.3 px.
-  EXPECT_LT(e_ours.max_focal_rel, 1e-3);
-  EXPECT_LT(e_ours.max_centre_mm, 5.0);
-  EXPECT_LE(ours.summary.rms_px, 0.3);
-  // A clear margin over OpenCV's per-camera calibration.
-  EXPECT_LT(e_ours.max_focal_rel, 0.5 * e_cv.max_focal_rel);
-  EXPECT_LT(e_ours.max_centre_mm, 0.5 * e_cv.max_centre_mm);
+  test::ExpectNearNoiseLimitedOptimum(e_ours, e_opt, e_cv, ours.summary.rms_px);
   EXPECT_EQ(ours.rig.world.kind, WorldFrameKind::kFloor);
   // The 200 images take ~140 MB: kept only when something failed.
   if (!HasFailure()) fs::remove_all(dir.parent_path());

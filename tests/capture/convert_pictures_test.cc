@@ -14,6 +14,7 @@
 #include "model/motion_io.h"
 #include "render/chart.h"
 #include "render/image_io.h"
+#include "tests/capture/simulated_trials.h"
 #include "tests/test_util.h"
 
 namespace legtrack {
@@ -24,23 +25,8 @@ using test::TempDir;
 // Simulated walking markers of the generated model, with the pelvis markers missing in frames 20-25
 // (flagged by IK).
 MarkerRecording WalkWithAGap(const LegModel& model, Motion* motion) {
-  MotionOptions options;
-  options.kind = MotionKind::kWalking;
-  options.num_cycles = 2;
-  options.pelvis_height = model.definition().standing_height;
-  options.joint_limits = model.joint_limits();
-  options.limit_policy = JointLimitPolicy::kClamp;
-  *motion = GenerateMotion(options);
-  std::vector<std::string> names;
-  for (int m = 0; m < model.num_markers(); ++m) names.push_back(model.marker(m).name);
-  MarkerRecording rec(names, motion->sample_rate, static_cast<int>(motion->NumFrames()), "walk.trc");
-  LegState state(model);
-  for (size_t f = 0; f < motion->NumFrames(); ++f) {
-    UpdateKinematics(model, motion->poses[f], &state);
-    for (int m = 0; m < model.num_markers(); ++m)
-      rec.SetPosition(static_cast<int>(f), m, MarkerInWorld(model, state, m));
-    rec.SetTime(static_cast<int>(f), motion->times[f]);
-  }
+  *motion = test::NoiseFreeMotion(MotionKind::kWalking, model);
+  MarkerRecording rec = test::SimulateMarkers(model, *motion, "walk.trc");
   for (int f = 20; f <= 25; ++f) {
     rec.SetMissing(f, rec.MarkerIndex("RASI"));
     rec.SetMissing(f, rec.MarkerIndex("LASI"));

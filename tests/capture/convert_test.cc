@@ -24,6 +24,7 @@
 #include "model/model_generator.h"
 #include "model/motion.h"
 #include "model/motion_io.h"
+#include "tests/capture/simulated_trials.h"
 #include "tests/test_util.h"
 
 namespace legtrack {
@@ -34,29 +35,8 @@ using test::TempDir;
 
 constexpr double kDeg = M_PI / 180.0;
 
-// Markers of `model` at every pose of `motion`, as a recording with the model's marker names.
-MarkerRecording SimulateMarkers(const LegModel& model, const Motion& motion) {
-  std::vector<std::string> names;
-  for (int m = 0; m < model.num_markers(); ++m) names.push_back(model.marker(m).name);
-  MarkerRecording rec(names, motion.sample_rate, static_cast<int>(motion.NumFrames()), "simulated.trc");
-  LegState state(model);
-  for (size_t f = 0; f < motion.NumFrames(); ++f) {
-    UpdateKinematics(model, motion.poses[f], &state);
-    for (int m = 0; m < model.num_markers(); ++m) rec.SetPosition(static_cast<int>(f), m, MarkerInWorld(model, state, m));
-    rec.SetTime(static_cast<int>(f), motion.times[f]);
-  }
-  return rec;
-}
-
-Motion NoiseFreeMotion(MotionKind kind, const LegModel& model) {
-  MotionOptions options;
-  options.kind = kind;
-  options.num_cycles = 2;
-  options.pelvis_height = model.definition().standing_height;
-  options.joint_limits = model.joint_limits();
-  options.limit_policy = JointLimitPolicy::kClamp;
-  return GenerateMotion(options);
-}
+using test::NoiseFreeMotion;
+using test::SimulateMarkers;
 
 // ---- Marker sets ---------------------------------------------------------------------------------
 

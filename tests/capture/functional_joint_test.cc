@@ -12,6 +12,7 @@
 #include "model/motion.h"
 #include "sim/body.h"
 #include "sim/markers.h"
+#include "tests/capture/simulated_trials.h"
 #include "tests/test_util.h"
 
 namespace legtrack {
@@ -27,15 +28,7 @@ LegModel ModelWithThighCluster() {
   return LegModel::FromDefinition(def, "test model");
 }
 
-Motion WalkingMotion(const LegModel& model) {
-  MotionOptions options;
-  options.kind = MotionKind::kWalking;
-  options.num_cycles = 2;
-  options.pelvis_height = model.definition().standing_height;
-  options.joint_limits = model.joint_limits();
-  options.limit_policy = JointLimitPolicy::kClamp;
-  return GenerateMotion(options);
-}
+Motion WalkingMotion(const LegModel& model) { return test::NoiseFreeMotion(MotionKind::kWalking, model); }
 
 struct Result {
   FunctionalJointCentre score;
