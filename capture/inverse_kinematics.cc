@@ -90,9 +90,11 @@ PoseParameters StoredParameters(const Rigid3d& ref, double const* const* paramet
 }
 
 // Rows 3 row_block .. 3 row_block + 2 of both parameter blocks' Jacobians for a residual
-// M x (point - target), from the point's 3 x 18 Jacobian over the stored parameters.
-void WriteResidualJacobian(const Eigen::Matrix3d& M, const PointPoseJacobian& J, const Eigen::Matrix3d& dr_map,
-                           int row_block, double** jacobians) {
+// M (point - target), from the point's 3 x 18 Jacobian over the stored parameters. M is a 3 x 3 matrix
+// or a scalar (a marker's square-root weight: no matrix product on the markers' hot path).
+template <typename Scale>
+void WriteResidualJacobian(const Scale& M, const PointPoseJacobian& J, const Eigen::Matrix3d& dr_map, int row_block,
+                           double** jacobians) {
   if (jacobians[0] != nullptr) {
     Eigen::Map<Eigen::Matrix<double, 3, 6, Eigen::RowMajor>> Jr(jacobians[0] + 18 * row_block);
     Jr.leftCols<3>() = M * J.leftCols<3>();
@@ -144,7 +146,7 @@ class MarkerCost final : public ceres::CostFunction {
     for (int i = 0; i < n; ++i) {
       const double w = sqrt_weight_[i];
       Eigen::Map<Eigen::Vector3d>(residuals + 3 * i) = w * (points_[i] - measured_[i]);
-      if (want_jacobians) WriteResidualJacobian(w * Eigen::Matrix3d::Identity(), jacobians_[i], dr_map, i, jacobians);
+      if (want_jacobians) WriteResidualJacobian(w, jacobians_[i], dr_map, i, jacobians);
     }
     return true;
   }
