@@ -12,9 +12,10 @@
 namespace {
 
 using namespace legtrack::calib;  // NOLINT
+using legtrack::ImageU8;
 
-const GrayImage& CubeView() {
-  static const GrayImage image = [] {
+const ImageU8& CubeView() {
+  static const ImageU8 image = [] {
     const Target cube = MakeCubeTarget(CubeTargetOptions{}, 50);
     PinholeView view;  // 1280x1024, f 1400 px
     const Eigen::Vector3d eye(1.0, -1.1, 0.8), up(0, 0, 1);
@@ -34,7 +35,7 @@ void BM_DetectCube1280x1024(benchmark::State& state) {
   options.decimation = static_cast<double>(state.range(0));
   options.refinement = state.range(1) ? CornerRefinement::kEdgeLines : CornerRefinement::kNone;
   TagDetector detector(TagFamily::kTag36h11, options);
-  const GrayImage& image = CubeView();
+  const ImageU8& image = CubeView();
   size_t tags = 0;
   for (auto _ : state) {
     const auto found = detector.Detect(image);

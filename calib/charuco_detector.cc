@@ -123,8 +123,8 @@ std::shared_ptr<const CharucoState> MakeCharucoState(const Target& target) {
 }
 
 std::vector<PointDetection> DetectCharuco(const CharucoState& state, const PointDetectorOptions& options,
-                                          const GrayImage& image) {
-  const cv::Mat gray(image.height, image.width, CV_8UC1, const_cast<uint8_t*>(image.pixels.data()));
+                                          const ImageU8& image) {
+  const cv::Mat gray(image.height, image.width, CV_8UC1, const_cast<uint8_t*>(image.data.data()));
   std::vector<std::vector<cv::Point2f>> marker_corners, rejected;
   std::vector<int> marker_ids;
   const cv::Ptr<cv::aruco::DetectorParameters> params = cv::aruco::DetectorParameters::create();

@@ -50,8 +50,8 @@ void CanonicalOrder(const cv::Mat& gray, const cv::Size& pattern, std::vector<cv
 }  // namespace
 
 std::vector<PointDetection> DetectChessboard(const PointBoard& board, const PointDetectorOptions& options,
-                                             const GrayImage& image) {
-  const cv::Mat gray(image.height, image.width, CV_8UC1, const_cast<uint8_t*>(image.pixels.data()));
+                                             const ImageU8& image) {
+  const cv::Mat gray(image.height, image.width, CV_8UC1, const_cast<uint8_t*>(image.data.data()));
   const cv::Size pattern(board.InnerCornersX(), board.InnerCornersY());
   std::vector<cv::Point2f> corners;
   bool found = false;

@@ -128,7 +128,7 @@ Detections RunDetection(const Target& target, const std::filesystem::path& image
           job.result = std::move(cached);
           job.from_cache = true;
         } else {
-          const GrayImage image = ReadGrayImage(job.image, options.jpeg_decoder);
+          const ImageU8 image = ReadGrayImage(job.image, options.jpeg_decoder);
           job.result.image_sha256 = sha;
           job.result.detector_key = detections.detector_key;
           job.result.width = image.width;

@@ -150,7 +150,7 @@ struct EdgeProfile {
 // One quad edge fitted to the raw pixels around it: intensity = dark + contrast * profile(n . (p - origin)
 // - offset), n = the normal rotated by `angle` (all five parameters free, Levenberg-Marquardt).
 // False when the fit fails (too few pixels, no contrast, no convergence).
-bool FitEdge(const GrayImage& image, const Eigen::Vector2d& a, const Eigen::Vector2d& b, double range,
+bool FitEdge(const ImageU8& image, const Eigen::Vector2d& a, const Eigen::Vector2d& b, double range,
              Eigen::Vector2d* point, Eigen::Vector2d* direction) {
   const Eigen::Vector2d along0 = (b - a).normalized();
   const Eigen::Vector2d normal0(-along0.y(), along0.x());
@@ -185,7 +185,7 @@ bool FitEdge(const GrayImage& image, const Eigen::Vector2d& a, const Eigen::Vect
       const double t = q.dot(along0), s = q.dot(normal0);
       if (std::abs(t) > 0.35 * length || std::abs(s) > range) continue;
       offsets.push_back(q);
-      values.push_back(image.at(x, y));
+      values.push_back(image.At(x, y));
       if (s < -0.6 * range) dark += values.back(), ++num_dark;
       if (s > 0.6 * range) bright += values.back(), ++num_bright;
     }
@@ -263,7 +263,7 @@ bool FitEdge(const GrayImage& image, const Eigen::Vector2d& a, const Eigen::Vect
 }
 
 // See CornerRefinement::kEdgeLines. Leaves the detection unchanged when an edge cannot be fitted.
-void RefineByEdgeLines(const GrayImage& image, int width_at_border, double search_px, TagDetection* d) {
+void RefineByEdgeLines(const ImageU8& image, int width_at_border, double search_px, TagDetection* d) {
   double shortest = 1e300;
   for (int k = 0; k < 4; ++k) shortest = std::min(shortest, (d->corners[(k + 1) % 4] - d->corners[k]).norm());
   // The band reaches at most to within 0.8 px (the pixel footprint and some blur) of the next code
@@ -367,12 +367,11 @@ TagDetector::~TagDetector() {
   if (impl_ && impl_->detector != nullptr) apriltag_detector_destroy(impl_->detector);
 }
 
-std::vector<TagDetection> TagDetector::Detect(const GrayImage& image) const {
-  LEGTRACK_CHECK(image.width > 0 && image.height > 0 &&
-                 image.pixels.size() == static_cast<size_t>(image.width) * image.height)
-      << "bad image " << image.width << "x" << image.height;
+std::vector<TagDetection> TagDetector::Detect(const ImageU8& image) const {
+  LEGTRACK_CHECK(image.width > 0 && image.height > 0 && image.channels == 1 && image.IsValid())
+      << "bad image " << image.width << "x" << image.height << "x" << image.channels << " (expected gray)";
   // The library reads through `stride` and never writes the input.
-  image_u8_t im{image.width, image.height, image.width, const_cast<uint8_t*>(image.pixels.data())};
+  image_u8_t im{image.width, image.height, image.width, const_cast<uint8_t*>(image.data.data())};
   zarray_t* found = apriltag_detector_detect(impl_->detector, &im);
   std::vector<TagDetection> detections;
   detections.reserve(zarray_size(found));

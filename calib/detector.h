@@ -87,8 +87,9 @@ class TagDetector {
   TagDetector(const TagDetector&) = delete;
   TagDetector& operator=(const TagDetector&) = delete;
 
-  // Detections sorted by id (then by first corner), corners in OpenCV's convention.
-  std::vector<TagDetection> Detect(const GrayImage& image) const;
+  // Detections sorted by id (then by first corner), corners in OpenCV's convention. `image` is gray
+  // (one channel); aborts otherwise (a programming error).
+  std::vector<TagDetection> Detect(const ImageU8& image) const;
 
   TagFamily family() const { return family_; }
   const DetectorOptions& options() const { return options_; }

@@ -33,17 +33,17 @@ bool IsJpeg(const std::filesystem::path& path) {
 }
 
 // Baseline JPEG through the AprilTag library's decoder; empty image when it cannot decode.
-GrayImage ReadWithPjpeg(const std::filesystem::path& path) {
+ImageU8 ReadWithPjpeg(const std::filesystem::path& path) {
   int error = 0;
   pjpeg_t* jpeg = pjpeg_create_from_file(path.c_str(), 0, &error);
   if (jpeg == nullptr) return {};
-  GrayImage image;
+  ImageU8 image;
   if (error == 0) {
     image_u8_t* u8 = pjpeg_to_u8_baseline(jpeg);
     if (u8 != nullptr) {
-      image = GrayImage(u8->width, u8->height);
+      image = ImageU8(u8->width, u8->height);
       for (int y = 0; y < u8->height; ++y) {
-        std::memcpy(&image.at(0, y), u8->buf + static_cast<size_t>(y) * u8->stride, u8->width);
+        std::memcpy(&image.At(0, y), u8->buf + static_cast<size_t>(y) * u8->stride, u8->width);
       }
       image_u8_destroy(u8);
     }
@@ -78,13 +78,13 @@ JpegDecoder StringToJpegDecoder(const std::string& name, const std::string& wher
   return EnumFromName(kJpegDecoderNames, name, where, "JPEG decoder");
 }
 
-GrayImage ReadGrayImage(const std::filesystem::path& path, JpegDecoder jpeg_decoder) {
+ImageU8 ReadGrayImage(const std::filesystem::path& path, JpegDecoder jpeg_decoder) {
   std::error_code ec;
   if (!std::filesystem::is_regular_file(path, ec)) {
     ThrowInputError(path.string(), "image file not found or not a regular file");
   }
   if (jpeg_decoder == JpegDecoder::kAprilTag && IsJpeg(path)) {
-    GrayImage image = ReadWithPjpeg(path);
+    ImageU8 image = ReadWithPjpeg(path);
     if (!image.empty()) return image;
   }
   cv::Mat mat = cv::imread(path.string(), cv::IMREAD_GRAYSCALE);
@@ -92,14 +92,14 @@ GrayImage ReadGrayImage(const std::filesystem::path& path, JpegDecoder jpeg_deco
     ThrowInputError(path.string(), "cannot decode the image",
                     "Is it a readable PNG or JPEG? Remove or replace the file");
   }
-  GrayImage image(mat.cols, mat.rows);
-  for (int y = 0; y < mat.rows; ++y) std::memcpy(&image.at(0, y), mat.ptr<uint8_t>(y), mat.cols);
+  ImageU8 image(mat.cols, mat.rows);
+  for (int y = 0; y < mat.rows; ++y) std::memcpy(&image.At(0, y), mat.ptr<uint8_t>(y), mat.cols);
   return image;
 }
 
-void WritePng(const std::filesystem::path& path, const GrayImage& image, double dpi) {
-  LEGTRACK_CHECK(!image.empty()) << "empty image for " << path;
-  const cv::Mat mat(image.height, image.width, CV_8UC1, const_cast<uint8_t*>(image.pixels.data()));
+void WritePng(const std::filesystem::path& path, const ImageU8& image, double dpi) {
+  LEGTRACK_CHECK(!image.empty() && image.channels == 1) << "empty or not a gray image for " << path;
+  const cv::Mat mat(image.height, image.width, CV_8UC1, const_cast<uint8_t*>(image.data.data()));
   std::vector<uint8_t> png;
   LEGTRACK_CHECK(cv::imencode(".png", mat, png)) << "PNG encoding failed for " << path;
   if (dpi > 0) {

@@ -66,7 +66,9 @@ PointDetector::PointDetector(const Target& target, const PointDetectorOptions& o
 
 PointDetector::~PointDetector() = default;
 
-std::vector<PointDetection> PointDetector::Detect(const GrayImage& image) const {
+std::vector<PointDetection> PointDetector::Detect(const ImageU8& image) const {
+  LEGTRACK_CHECK(image.channels == 1 && image.IsValid())
+      << "bad image " << image.width << "x" << image.height << "x" << image.channels << " (expected gray)";
   std::vector<PointDetection> points =
       impl_->board.kind == PointBoardKind::kChessboard
           ? internal::DetectChessboard(impl_->board, impl_->options, image)

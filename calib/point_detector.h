@@ -69,8 +69,9 @@ class PointDetector {
   PointDetector& operator=(const PointDetector&) = delete;
 
   // Points sorted by id. Chessboard: all points or none (a board not fully found gives nothing);
-  // ChArUco: the interpolated corners, none when fewer than min_charuco_corners.
-  std::vector<PointDetection> Detect(const GrayImage& image) const;
+  // ChArUco: the interpolated corners, none when fewer than min_charuco_corners. `image` is gray (one
+  // channel); aborts otherwise (a programming error).
+  std::vector<PointDetection> Detect(const ImageU8& image) const;
 
  private:
   struct Impl;
@@ -80,11 +81,11 @@ class PointDetector {
 namespace internal {
 // The two detectors (chessboard_detector.cc, charuco_detector.cc).
 std::vector<PointDetection> DetectChessboard(const PointBoard& board, const PointDetectorOptions& options,
-                                             const GrayImage& image);
+                                             const ImageU8& image);
 struct CharucoState;
 std::shared_ptr<const CharucoState> MakeCharucoState(const Target& target);
 std::vector<PointDetection> DetectCharuco(const CharucoState& state, const PointDetectorOptions& options,
-                                          const GrayImage& image);
+                                          const ImageU8& image);
 // Half-size of the cornerSubPix window for corners whose closest neighbours are `spacing_px` apart
 // (max_subpix_half_window when limit_subpix_window is off).
 int SubPixHalfWindow(double spacing_px, const PointDetectorOptions& options);

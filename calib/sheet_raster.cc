@@ -6,9 +6,9 @@
 
 namespace legtrack::calib {
 
-GrayImage RasterizeBlackRects(std::vector<SheetRect> rects, int width, int height) {
+ImageU8 RasterizeBlackRects(std::vector<SheetRect> rects, int width, int height) {
   std::sort(rects.begin(), rects.end(), [](const SheetRect& a, const SheetRect& b) { return a.y0 < b.y0; });
-  GrayImage image(width, height, 255);
+  ImageU8 image(width, height, 1, 255);
   std::vector<double> black(width);
   for (int v = 0; v < height; ++v) {
     std::fill(black.begin(), black.end(), 0.0);
@@ -24,7 +24,7 @@ GrayImage RasterizeBlackRects(std::vector<SheetRect> rects, int width, int heigh
       }
     }
     for (int u = 0; u < width; ++u) {
-      image.at(u, v) = static_cast<uint8_t>(std::lround(255.0 * (1.0 - std::clamp(black[u], 0.0, 1.0))));
+      image.At(u, v) = static_cast<uint8_t>(std::lround(255.0 * (1.0 - std::clamp(black[u], 0.0, 1.0))));
     }
   }
   return image;

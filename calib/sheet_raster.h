@@ -16,6 +16,6 @@ struct SheetRect {
 
 // White sheet with the rectangles in black, each pixel's gray the uncovered share of its area.
 // The rectangles must not overlap (their areas add).
-GrayImage RasterizeBlackRects(std::vector<SheetRect> rects, int width, int height);
+ImageU8 RasterizeBlackRects(std::vector<SheetRect> rects, int width, int height);
 
 }  // namespace legtrack::calib

@@ -15,7 +15,7 @@ Eigen::Vector2d ProjectToView(const PinholeView& view, const Eigen::Vector3d& po
   return Eigen::Vector2d(view.fx * p.x() / p.z() + view.cx, view.fy * p.y() / p.z() + view.cy);
 }
 
-GrayImage RenderTargetView(const Target& target, const PinholeView& view, const SyntheticViewOptions& options) {
+ImageU8 RenderTargetView(const Target& target, const PinholeView& view, const SyntheticViewOptions& options) {
   LEGTRACK_CHECK(options.supersampling >= 1) << "supersampling " << options.supersampling;
   LEGTRACK_CHECK(!target.faces.empty()) << "target without faces";
   Eigen::Matrix3d K;
@@ -54,7 +54,7 @@ GrayImage RenderTargetView(const Target& target, const PinholeView& view, const 
     faces.push_back(std::move(vf));
   }
 
-  GrayImage image(view.width, view.height, options.background);
+  ImageU8 image(view.width, view.height, 1, options.background);
   const int s = options.supersampling;
   const double inv = 1.0 / (s * s);
   for (const VisibleFace& f : faces) {
@@ -76,8 +76,8 @@ GrayImage RenderTargetView(const Target& target, const PinholeView& view, const 
         if (hits == 0) continue;
         // Samples of this pixel outside the face keep the colour already there (background or a
         // neighbouring face drawn earlier), weighted by their share.
-        const double value = sum * inv + image.at(x, y) * (1.0 - hits * inv);
-        image.at(x, y) = static_cast<uint8_t>(std::lround(std::clamp(value, 0.0, 255.0)));
+        const double value = sum * inv + image.At(x, y) * (1.0 - hits * inv);
+        image.At(x, y) = static_cast<uint8_t>(std::lround(std::clamp(value, 0.0, 255.0)));
       }
     }
   }

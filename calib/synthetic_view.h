@@ -32,7 +32,7 @@ struct SyntheticViewOptions {
 
 // Renders every face of `target` (faces must be filled, as the generators do) that faces the camera.
 // Faces are assumed not to occlude each other (true for a convex cube and for a board).
-GrayImage RenderTargetView(const Target& target, const PinholeView& view, const SyntheticViewOptions& options = {});
+ImageU8 RenderTargetView(const Target& target, const PinholeView& view, const SyntheticViewOptions& options = {});
 
 // Pixel (OpenCV convention) of a target-frame point.
 Eigen::Vector2d ProjectToView(const PinholeView& view, const Eigen::Vector3d& point_in_target);

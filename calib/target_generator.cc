@@ -299,7 +299,7 @@ std::vector<SheetRect> FacePattern::BlackRects() const {
   return rects;
 }
 
-GrayImage RenderFaceImage(const Target& target, const TargetFace& face) {
+ImageU8 RenderFaceImage(const Target& target, const TargetFace& face) {
   return RasterizeBlackRects(FacePattern(target, face).BlackRects(), face.size_px.x(), face.size_px.y());
 }
 

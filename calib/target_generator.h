@@ -69,7 +69,7 @@ Target MakeAprilGridTarget(const AprilGridTargetOptions& options, double dpi = 3
 
 // The printed image of one face, drawn from the target's tags on that face with exact area-weighted
 // anti-aliasing (0 black, 255 white). Pixel (u, v) covers the sheet square of TargetFace's comment.
-GrayImage RenderFaceImage(const Target& target, const TargetFace& face);
+ImageU8 RenderFaceImage(const Target& target, const TargetFace& face);
 
 // A face's printed pattern (tag targets and point targets): the black cells of its tags, corner
 // squares, chessboard squares and ArUco markers. Used by RenderFaceImage and the synthetic renderers.

@@ -62,7 +62,7 @@ CornerErrors MeasureCornerErrors(const DetectorOptions& options) {
             Rotation(M_PI + tilt, 0.5 * tilt, spin);
         view.cam_from_target = Rigid3d(cam_from_board, Eigen::Vector3d(0, 0, distance) -
                                                            cam_from_board * Eigen::Vector3d(0.06, 0.06, 0));
-        const GrayImage image = RenderTargetView(board, view, render);
+        const ImageU8 image = RenderTargetView(board, view, render);
         const auto found = detector.Detect(image);
         errors.missed += 4 - static_cast<int>(found.size());
         for (const TagDetection& d : found) {

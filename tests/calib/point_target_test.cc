@@ -98,26 +98,26 @@ TEST(PointTarget, WrongDictionaryIsAClearInputError) {
 
 // Gaussian blur (sigma 1 px, like a sharp camera's point spread): on the unblurred print, whose
 // edges are one pixel wide, cornerSubPix has a position-dependent error of up to ~0.1 px (zero mean).
-GrayImage Blur(const GrayImage& in) {
+ImageU8 Blur(const ImageU8& in) {
   const int r = 4;
   std::vector<double> k(2 * r + 1);
   double sum = 0;
   for (int i = -r; i <= r; ++i) sum += k[i + r] = std::exp(-0.5 * i * i);
   for (double& x : k) x /= sum;
-  std::vector<double> rows(in.pixels.size());
+  std::vector<double> rows(in.data.size());
   for (int y = 0; y < in.height; ++y) {
     for (int x = 0; x < in.width; ++x) {
       double a = 0;
-      for (int i = -r; i <= r; ++i) a += k[i + r] * in.at(std::clamp(x + i, 0, in.width - 1), y);
+      for (int i = -r; i <= r; ++i) a += k[i + r] * in.At(std::clamp(x + i, 0, in.width - 1), y);
       rows[static_cast<size_t>(y) * in.width + x] = a;
     }
   }
-  GrayImage out(in.width, in.height);
+  ImageU8 out(in.width, in.height);
   for (int y = 0; y < in.height; ++y) {
     for (int x = 0; x < in.width; ++x) {
       double a = 0;
       for (int i = -r; i <= r; ++i) a += k[i + r] * rows[static_cast<size_t>(std::clamp(y + i, 0, in.height - 1)) * in.width + x];
-      out.at(x, y) = static_cast<uint8_t>(std::lround(a));
+      out.At(x, y) = static_cast<uint8_t>(std::lround(a));
     }
   }
   return out;
@@ -132,8 +132,8 @@ struct FaceErrors {
 // Detects the board in its own (blurred) printed face, upright or turned by half a turn, and
 // compares every point with where the print puts it: ids must name the right corners.
 FaceErrors FaceError(const Target& t, const PointDetectorOptions& options, bool half_turn = false) {
-  GrayImage image = Blur(RenderFaceImage(t, t.faces[0]));
-  if (half_turn) std::reverse(image.pixels.begin(), image.pixels.end());  // (x, y) -> (w-1-x, h-1-y)
+  ImageU8 image = Blur(RenderFaceImage(t, t.faces[0]));
+  if (half_turn) std::reverse(image.data.begin(), image.data.end());  // (x, y) -> (w-1-x, h-1-y)
   const std::vector<PointDetection> points = PointDetector(t, options).Detect(image);
   FaceErrors e;
   e.found = points.size();
@@ -201,7 +201,7 @@ TEST(PointDetector, ObliqueSyntheticViewsMatchTheProjectedPoints) {
     view.cam_from_target = Rigid3d(r, Eigen::Vector3d(0.02, -0.01, 0.55) - r * centre);
     SyntheticViewOptions so;
     so.supersampling = 4;
-    const GrayImage image = Blur(RenderTargetView(t, view, so));
+    const ImageU8 image = Blur(RenderTargetView(t, view, so));
     const std::vector<PointDetection> points = PointDetector(t, {}).Detect(image);
     ASSERT_EQ(points.size(), t.points.size()) << t.kind;
     double worst = 0;
@@ -218,7 +218,7 @@ TEST(PointDetector, BoardNotFoundGivesNoPoints) {
   // Each detector on the other board's print, and on a blank image.
   EXPECT_TRUE(PointDetector(chess, {}).Detect(RenderFaceImage(charuco, charuco.faces[0])).empty());
   EXPECT_TRUE(PointDetector(charuco, {}).Detect(RenderFaceImage(chess, chess.faces[0])).empty());
-  EXPECT_TRUE(PointDetector(chess, {}).Detect(GrayImage(320, 240, 200)).empty());
+  EXPECT_TRUE(PointDetector(chess, {}).Detect(ImageU8(320, 240, 1, 200)).empty());
   // Another 9 x 6 chessboard is not "found" as an 8 x 6 one.
   ChessboardTargetOptions other;
   other.inner_corners_x = 8;

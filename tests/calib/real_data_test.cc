@@ -76,7 +76,7 @@ TEST(RealImages, NasaPhotosMatchTheUpstreamReferenceCorners) {
   TagDetector detector(TagFamily::kTag36h11, o);
   for (const char* name : {"33369213973_9d9bb4cc96_c", "34085369442_304b6bafd9_c", "34139872896_defdb2f8d9_c"}) {
     const auto dir = test::CalibDataDir() / "apriltag_nasa_swarmathon";
-    const GrayImage image = ReadGrayImage(dir / (std::string(name) + ".jpg"), JpegDecoder::kAprilTag);
+    const ImageU8 image = ReadGrayImage(dir / (std::string(name) + ".jpg"), JpegDecoder::kAprilTag);
     const auto reference = ReadReference(dir / (std::string(name) + ".txt"));
     const auto found = detector.Detect(image);
     int matched = 0;
@@ -96,7 +96,7 @@ TEST(RealImages, KalibrAprilGridPairDecodesWithTheBorder2Family) {
   TagDetector border2(TagFamily::kTag36h11Border2, o);
   TagDetector stock(TagFamily::kTag36h11, o);
   for (const char* name : {"img000100_0_0.png", "img000100_0_1.png"}) {
-    const GrayImage image = ReadGrayImage(test::CalibDataDir() / "kalibr_aprilgrid_stereo_pair" / name);
+    const ImageU8 image = ReadGrayImage(test::CalibDataDir() / "kalibr_aprilgrid_stereo_pair" / name);
     const auto found = border2.Detect(image);
     std::cout << name << ": " << found.size() << " tags (stock tag36h11: " << stock.Detect(image).size() << ")\n";
     EXPECT_GE(found.size(), 20u);
@@ -174,12 +174,12 @@ cv::Matx33d RefitFocal(const std::vector<TagDetection>& tags, const cv::Matx33d&
 
 // Pixels on the edge of a rectified image's valid region: not black, next to the black (exactly 0)
 // region connected to the image frame, which is where the remapping found no raw pixel.
-std::vector<Eigen::Vector2d> ValidRegionBoundary(const GrayImage& image) {
+std::vector<Eigen::Vector2d> ValidRegionBoundary(const ImageU8& image) {
   const int w = image.width, h = image.height;
   std::vector<uint8_t> outside(static_cast<size_t>(w) * h, 0);
   std::vector<std::pair<int, int>> stack;
   const auto visit = [&](int x, int y) {
-    if (x < 0 || y < 0 || x >= w || y >= h || outside[y * w + x] || image.at(x, y) != 0) return;
+    if (x < 0 || y < 0 || x >= w || y >= h || outside[y * w + x] || image.At(x, y) != 0) return;
     outside[y * w + x] = 1;
     stack.emplace_back(x, y);
   };
@@ -268,7 +268,7 @@ RectificationFit FitRectification(const std::vector<Eigen::Vector2d>& boundary, 
 // corners for tag36h11); the RMS distance (pixels) of the mid-level crossings found along the cell
 // rows and columns from those predictions. Flat tags: 0.1-0.2 px. Tags under 30 px are skipped
 // (returns a negative value): the cells are too blurred there.
-double PlanarityRms(const GrayImage& image, const TagDetection& d) {
+double PlanarityRms(const ImageU8& image, const TagDetection& d) {
   if ((d.corners[1] - d.corners[0]).norm() < 30) return -1;
   // Cell coordinates (u right, v down, [0, 8]) of the library's corners: bottom-left, bottom-right,
   // top-right, top-left.
@@ -283,8 +283,8 @@ double PlanarityRms(const GrayImage& image, const TagDetection& d) {
   const auto sample = [&](const Eigen::Vector2d& p) {  // bilinear
     const int x = static_cast<int>(std::floor(p.x())), y = static_cast<int>(std::floor(p.y()));
     const double fx = p.x() - x, fy = p.y() - y;
-    return (1 - fy) * ((1 - fx) * image.at(x, y) + fx * image.at(x + 1, y)) +
-           fy * ((1 - fx) * image.at(x, y + 1) + fx * image.at(x + 1, y + 1));
+    return (1 - fy) * ((1 - fx) * image.At(x, y) + fx * image.At(x + 1, y)) +
+           fy * ((1 - fx) * image.At(x, y + 1) + fx * image.At(x + 1, y + 1));
   };
   double value[8][8], lo = 1e300, hi = -1e300;  // [v][u] at the cell centres
   for (int v = 0; v < 8; ++v) {
@@ -360,7 +360,7 @@ std::vector<DuckietownGroup> DuckietownGroups(const std::filesystem::path& dir) 
                              : std::vector<std::string>{m.Get<std::string>("file")};
     std::array<std::vector<double>, 4> p;  // fx fy cx cy per image
     for (const auto& file : g.files) {
-      const GrayImage image = ReadGrayImage(dir / file);
+      const ImageU8 image = ReadGrayImage(dir / file);
       const auto boundary = ValidRegionBoundary(image);
       const RectificationFit as_given = FitRectification(boundary, g.K, image.width, image.height, true);
       const RectificationFit fit = FitRectification(boundary, g.K, image.width, image.height, false);
@@ -415,7 +415,7 @@ TEST(RealImages, DuckietownTagsReprojectWithinHalfAPixel) {
       std::vector<std::string> names;
       std::vector<double> planarity;
       for (const auto& file : group.files) {
-        const GrayImage image = ReadGrayImage(dir / file);
+        const ImageU8 image = ReadGrayImage(dir / file);
         const auto found = detector.Detect(image);
         EXPECT_GE(found.size(), 3u) << file;
         for (const auto& d : found) {
@@ -507,7 +507,7 @@ TEST(DetectionRun, CachesPerImageAndRerunsSkipDetection) {
   bo.spacing = 0.006;
   bo.margin = 0.005;
   const Target board = WriteTargetAndImages(dir / "board.yaml", MakeBoardTarget(bo, 254));
-  const GrayImage face = ReadGrayImage(dir / board.faces[0].image);
+  const ImageU8 face = ReadGrayImage(dir / board.faces[0].image);
   for (const char* camera : {"cam_a", "cam_b"}) {
     for (const char* frame : {"000001.png", "000002.png"}) WritePng(dir / "images" / camera / frame, face);
   }

@@ -106,14 +106,14 @@ TEST(TargetGenerator, YamlRoundTripsExactly) {
 // The printed face, decoded by the detector, gives the YAML's ids at the corners the DPI predicts.
 // 3x3 binomial blur: what a camera's optics do to a print (a perfectly sharp frontal AprilGrid
 // joins each corner square to its tags through one corner pixel, and the quad fit loses the tag).
-GrayImage Blur(const GrayImage& in) {
-  GrayImage out = in;
+ImageU8 Blur(const ImageU8& in) {
+  ImageU8 out = in;
   for (int y = 1; y + 1 < in.height; ++y) {
     for (int x = 1; x + 1 < in.width; ++x) {
       int sum = 0;
       for (int j = -1; j <= 1; ++j)
-        for (int i = -1; i <= 1; ++i) sum += in.at(x + i, y + j) * (2 - std::abs(i)) * (2 - std::abs(j));
-      out.at(x, y) = static_cast<uint8_t>((sum + 8) / 16);
+        for (int i = -1; i <= 1; ++i) sum += in.At(x + i, y + j) * (2 - std::abs(i)) * (2 - std::abs(j));
+      out.At(x, y) = static_cast<uint8_t>((sum + 8) / 16);
     }
   }
   return out;
@@ -127,7 +127,7 @@ void ExpectPrintMatchesYaml(const Target& target, double decimation, double tole
   options.refinement = refinement;
   TagDetector detector(target.family, options);
   for (const TargetFace& face : target.faces) {
-    const GrayImage image = blur ? Blur(RenderFaceImage(target, face)) : RenderFaceImage(target, face);
+    const ImageU8 image = blur ? Blur(RenderFaceImage(target, face)) : RenderFaceImage(target, face);
     const double pixel = 0.0254 / face.dpi;
     const auto found = detector.Detect(image);
     int expected = 0;

@@ -570,7 +570,7 @@ CubeCornerErrors MeasureCubeCorners(int width, int height, int num_views, const 
       world_from_cube.translation << t[0], t[1], t[2];
       char file[32];
       std::snprintf(file, sizeof file, "view_%03zu.png", k);
-      const calib::GrayImage image = calib::ReadGrayImage(dir / "calibration" / cam.name / file);
+      const ImageU8 image = calib::ReadGrayImage(dir / "calibration" / cam.name / file);
       const auto detections = detector.Detect(image);
       EXPECT_GE(detections.size(), 1u) << cam.name << " " << file;
       for (const calib::TagDetection& d : detections) {
