@@ -52,7 +52,7 @@ struct CubeView {
           // det->p order: bottom-left, bottom-right, top-right, top-left of the print (rows along v).
           tags.push_back({static_cast<int>(tags.size()), {o + tag * v, o + tag * u + tag * v, o + tag * u, o}});
           TagBitImage bits;
-          bits.texels = ImageU8(10, 10, 255);
+          bits.texels = ImageU8(10, 10, 1, 255);
           for (int y = 1; y < 9; ++y)
             for (int x = 1; x < 9; ++x)
               bits.texels.At(x, y) = (x == 1 || x == 8 || y == 1 || y == 8 || random() % 2) ? 0 : 255;

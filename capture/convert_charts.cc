@@ -10,8 +10,8 @@ namespace {
 
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 constexpr double kToDegrees = 180.0 / M_PI;
-const render::Rgb8 kRightColour{214, 39, 40};  // red
-const render::Rgb8 kLeftColour{31, 119, 180};  // blue
+const Bgr8 kRightColour = Bgr8::FromRgb(214, 39, 40);  // red
+const Bgr8 kLeftColour = Bgr8::FromRgb(31, 119, 180);  // blue
 
 struct JointKind {
   const char* title;
@@ -26,7 +26,7 @@ constexpr JointKind kJointKinds[] = {
     {"subtalar inversion", kSubtalarAngleR, kSubtalarAngleL},
 };
 
-render::ChartSeries Series(const std::string& label, const render::Rgb8& colour, bool dashed) {
+render::ChartSeries Series(const std::string& label, const Bgr8& colour, bool dashed) {
   render::ChartSeries s;
   s.label = label;
   s.colour = colour;
@@ -35,7 +35,7 @@ render::ChartSeries Series(const std::string& label, const render::Rgb8& colour,
 }
 
 // Our angle j in degrees per frame, NaN where flagged.
-render::ChartSeries OurAngle(const IkTrialResult& ik, int joint, const std::string& label, const render::Rgb8& colour) {
+render::ChartSeries OurAngle(const IkTrialResult& ik, int joint, const std::string& label, const Bgr8& colour) {
   render::ChartSeries s = Series(label, colour, false);
   for (size_t f = 0; f < ik.frames.size(); ++f) {
     s.x.push_back(ik.times[f]);

@@ -130,7 +130,7 @@ void WritePosePicture(const LegModel& model, const Motion& motion, const std::fi
   }
   render::PictureOptions picture;
   picture.supersample = options.supersample;
-  std::vector<render::ImageRgb8> panels;
+  std::vector<ImageU8> panels;
   // Side view from the subject's right (looking along +y), then the front view (looking along -x).
   for (const Eigen::Vector3d& direction : {Eigen::Vector3d(0, 1, 0), Eigen::Vector3d(-1, 0, 0)}) {
     const render::LookAtView base =

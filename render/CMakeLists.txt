@@ -9,13 +9,13 @@ legtrack_add_library(render
   PUBLIC_DEPS legtrack::core
 )
 
-# Image conversion and PNG files, and line charts (chart.h: the spec is plain data, drawing uses
-# imgproc's antialiased lines and text), apart from the rasteriser so that its users and unit tests do
-# not load imgcodecs. opencv_core is public because image_io.h returns cv::Mat.
+# PNG files, and line charts (chart.h: the spec is plain data, drawing uses imgproc's antialiased
+# lines and text), apart from the rasteriser so that its users and unit tests do not load imgcodecs.
+# OpenCV is private: the headers show core/image.h images only.
 legtrack_add_library(render_io
   SOURCES
     chart.cc
     image_io.cc
-  PUBLIC_DEPS legtrack::render opencv_core
-  PRIVATE_DEPS opencv_imgcodecs opencv_imgproc
+  PUBLIC_DEPS legtrack::render
+  PRIVATE_DEPS opencv_core opencv_imgcodecs opencv_imgproc
 )

@@ -33,7 +33,7 @@ TextSize Measure(const std::string& text, double scale, int thickness = 1) {
   return {size.width, size.height, baseline};
 }
 
-cv::Scalar Bgr(const Rgb8& c) { return cv::Scalar(c.b, c.g, c.r); }
+cv::Scalar Bgr(const Bgr8& c) { return cv::Scalar(c.b, c.g, c.r); }
 
 std::string ChartName(const LineChart& chart) { return "chart '" + chart.title + "'"; }
 std::string PanelName(const LineChart& chart, size_t p) {
@@ -110,7 +110,7 @@ void WidenDegenerate(double* lo, double* hi) {
 
 struct LegendEntry {
   std::string label;
-  Rgb8 colour;
+  Bgr8 colour;
   bool dashed = false;
   bool shade = false;
   int thickness = 2;
@@ -215,9 +215,12 @@ double ChartPanelLayout::YToPixel(double y) const {
   return plot_bottom - (y - y_min) / (y_max - y_min) * (plot_bottom - plot_top);
 }
 
-Rgb8 ChartColour(int index) {
-  static const Rgb8 palette[10] = {{31, 119, 180}, {214, 39, 40},   {44, 160, 44},   {255, 127, 14}, {148, 103, 189},
-                                   {140, 86, 75},  {227, 119, 194}, {127, 127, 127}, {188, 189, 34}, {23, 190, 207}};
+Bgr8 ChartColour(int index) {
+  static const Bgr8 palette[10] = {
+      Bgr8::FromRgb(31, 119, 180), Bgr8::FromRgb(214, 39, 40),   Bgr8::FromRgb(44, 160, 44),
+      Bgr8::FromRgb(255, 127, 14), Bgr8::FromRgb(148, 103, 189), Bgr8::FromRgb(140, 86, 75),
+      Bgr8::FromRgb(227, 119, 194), Bgr8::FromRgb(127, 127, 127), Bgr8::FromRgb(188, 189, 34),
+      Bgr8::FromRgb(23, 190, 207)};
   return palette[((index % 10) + 10) % 10];
 }
 
@@ -393,7 +396,7 @@ void DrawPolyline(cv::Mat& image, const std::vector<cv::Point2d>& points, const 
   }
 }
 
-void PutText(cv::Mat& image, const std::string& text, cv::Point bottom_left, double scale, const Rgb8& colour,
+void PutText(cv::Mat& image, const std::string& text, cv::Point bottom_left, double scale, const Bgr8& colour,
              int thickness = 1) {
   if (!text.empty()) cv::putText(image, text, bottom_left, kFont, scale, Bgr(colour), thickness, cv::LINE_AA);
 }
@@ -549,8 +552,13 @@ cv::Mat DrawChartBgr(const LineChart& chart, const ChartOptions& options) {
 
 }  // namespace
 
-ImageRgb8 DrawLineChart(const LineChart& chart, const ChartOptions& options) {
-  return ImageRgb8FromCvMat(DrawChartBgr(chart, options));
+ImageU8 DrawLineChart(const LineChart& chart, const ChartOptions& options) {
+  const cv::Mat drawn = DrawChartBgr(chart, options);
+  LEGTRACK_CHECK(drawn.type() == CV_8UC3) << "chart drawing type " << drawn.type();
+  ImageU8 image(drawn.cols, drawn.rows, 3);
+  cv::Mat header(image.height, image.width, CV_8UC3, image.data.data());
+  drawn.copyTo(header);  // same size and type: copies into image.data
+  return image;
 }
 
 std::string LineChartPng(const LineChart& chart, const ChartOptions& options) {

@@ -10,7 +10,7 @@
 // Geometry: the picture is `options.width` pixels wide; panels fill a grid of `columns` columns, each
 // cell `options.panel_height` pixels high, below the chart title and the legend strip. Inside a cell
 // the plot area (where data goes) leaves room for the panel title, the tick labels and the axis labels.
-// Pixel coordinates follow render/image.h (pixel centres at integers, y down). All panels share the x
+// Pixel coordinates follow core/image.h (pixel centres at integers, y down). All panels share the x
 // range; each panel has its own y range.
 #pragma once
 
@@ -18,7 +18,7 @@
 #include <string>
 #include <vector>
 
-#include "render/image.h"
+#include "core/image.h"
 
 namespace legtrack::render {
 
@@ -27,7 +27,7 @@ namespace legtrack::render {
 struct ChartSeries {
   std::string label;         // legend text; empty = not in the legend
   std::vector<double> x, y;  // same length
-  Rgb8 colour{31, 119, 180};
+  Bgr8 colour = Bgr8::FromRgb(31, 119, 180);
   bool dashed = false;
   int thickness = 2;  // pixels, >= 1
 };
@@ -36,7 +36,7 @@ struct ChartSeries {
 struct ChartHorizontalLine {
   double y = 0.0;
   std::string label;  // drawn above the line at the right end of the plot area; empty = none
-  Rgb8 colour{90, 90, 90};
+  Bgr8 colour = Bgr8::FromRgb(90, 90, 90);
   bool dashed = true;
   int thickness = 1;
 };
@@ -82,10 +82,10 @@ struct ChartOptions {
   int panel_height = 300;   // height of one grid cell, pixels (>= 100)
   int max_ticks = 8;        // at most this many ticks per axis (>= 2); steps are 1, 2 or 5 x 10^k
   double font_scale = 0.5;  // OpenCV Hershey simplex scale of tick labels; titles 1.4x (> 0)
-  Rgb8 background{255, 255, 255};
-  Rgb8 axis_colour{0, 0, 0};         // plot frame, ticks, text
-  Rgb8 grid_colour{225, 225, 225};   // grid lines at the ticks
-  Rgb8 shade_colour{215, 215, 215};  // shaded ranges
+  Bgr8 background = Bgr8::FromRgb(255, 255, 255);
+  Bgr8 axis_colour = Bgr8::FromRgb(0, 0, 0);         // plot frame, ticks, text
+  Bgr8 grid_colour = Bgr8::FromRgb(225, 225, 225);   // grid lines at the ticks
+  Bgr8 shade_colour = Bgr8::FromRgb(215, 215, 215);  // shaded ranges
   bool grid = true;
   int dash_length = 10;  // pixels along the line, drawn then skipped (dashed series and lines)
   int dash_gap = 7;
@@ -127,13 +127,13 @@ struct ChartLayout {
 ChartLayout LayOutChart(const LineChart& chart, const ChartOptions& options = {});
 
 // Palette for series (Tableau 10): index modulo 10.
-Rgb8 ChartColour(int index);
+Bgr8 ChartColour(int index);
 
 // The picture of `chart`: LayOutChart's size, the background, per panel the shaded ranges, the grid,
 // the horizontal lines, the series (antialiased, clipped to the plot area), the frame, ticks and
 // labels; the title and the legend (one entry per distinct series label, in first-seen order, then
-// the shaded ranges' label). InputError as LayOutChart.
-ImageRgb8 DrawLineChart(const LineChart& chart, const ChartOptions& options = {});
+// the shaded ranges' label). 3 channels (BGR). InputError as LayOutChart.
+ImageU8 DrawLineChart(const LineChart& chart, const ChartOptions& options = {});
 
 // DrawLineChart encoded as a PNG file's bytes (to write with core/atomic_file.h among other outputs).
 std::string LineChartPng(const LineChart& chart, const ChartOptions& options = {});

@@ -1,6 +1,7 @@
 #include "render/image_io.h"
 
 #include <cstring>
+#include <type_traits>
 #include <opencv2/core.hpp>
 #include <opencv2/imgcodecs.hpp>
 #include <string>
@@ -12,24 +13,17 @@
 namespace legtrack::render {
 namespace {
 
+// The OpenCV type of an image's values and channels.
 template <typename T>
-cv::Mat ToMat(const Image<T>& image, int type) {
-  cv::Mat mat(image.height, image.width, type);
-  for (int y = 0; y < image.height; ++y) {
-    std::memcpy(mat.ptr(y), image.Row(y), sizeof(T) * image.width);
-  }
-  return mat;
+int CvType(int channels) {
+  if constexpr (std::is_same_v<T, uint8_t>) return CV_8UC(channels);
+  if constexpr (std::is_same_v<T, uint16_t>) return CV_16UC(channels);
 }
 
+// A cv::Mat header over the image's pixels (no copy; the encoder only reads them).
 template <typename T>
-Image<T> FromMat(const cv::Mat& mat, int type, const char* what) {
-  if (mat.type() != type) {
-    ThrowInputError(what, "matrix type " + std::to_string(mat.type()) + " (" + std::to_string(mat.channels()) +
-                              " channels), expected type " + std::to_string(type));
-  }
-  Image<T> image(mat.cols, mat.rows);
-  for (int y = 0; y < mat.rows; ++y) std::memcpy(image.Row(y), mat.ptr(y), sizeof(T) * mat.cols);
-  return image;
+cv::Mat MatHeader(const Image<T>& image) {
+  return cv::Mat(image.height, image.width, CvType<T>(image.channels), const_cast<T*>(image.data.data()));
 }
 
 void WriteMatPng(const std::filesystem::path& path, const cv::Mat& mat, int compression) {
@@ -45,66 +39,35 @@ void WriteMatPng(const std::filesystem::path& path, const cv::Mat& mat, int comp
   WriteFileAtomically(path, std::string_view(reinterpret_cast<const char*>(bytes.data()), bytes.size()));
 }
 
-cv::Mat ReadMat(const std::filesystem::path& path, int flags, int expected_type, const char* expected) {
+// Decodes the file and copies it into an image of `channels` channels of T.
+template <typename T>
+Image<T> ReadImage(const std::filesystem::path& path, int channels, const char* expected) {
   const std::string bytes = ReadFileToString(path);  // throws InputError naming the path
   const cv::Mat raw(1, static_cast<int>(bytes.size()), CV_8UC1, const_cast<char*>(bytes.data()));
-  cv::Mat mat = cv::imdecode(raw, flags);
+  const cv::Mat mat = cv::imdecode(raw, cv::IMREAD_UNCHANGED);
   if (mat.empty()) ThrowInputError(path.string(), "not a decodable image");
-  if (mat.type() != expected_type) {
+  if (mat.type() != CvType<T>(channels)) {
     ThrowInputError(path.string(),
                     "image has " + std::to_string(mat.channels()) + " channel(s) of " +
                         std::to_string(8 * mat.elemSize1()) + " bits, expected " + expected);
   }
-  return mat;
-}
-
-// RGB <-> BGR by hand: cv::cvtColor lives in imgproc, which this library does not otherwise need.
-void SwapRedBlue(cv::Mat* mat) {
-  for (int y = 0; y < mat->rows; ++y) {
-    uchar* p = mat->ptr(y);
-    for (int x = 0; x < mat->cols; ++x, p += 3) std::swap(p[0], p[2]);
-  }
+  Image<T> image(mat.cols, mat.rows, channels);
+  cv::Mat header = MatHeader(image);
+  mat.copyTo(header);  // same size and type: copies into image.data, no reallocation
+  return image;
 }
 
 }  // namespace
 
-cv::Mat ToCvMat(const ImageRgb8& image) {
-  static_assert(sizeof(Rgb8) == 3);
-  cv::Mat bgr = ToMat(image, CV_8UC3);
-  SwapRedBlue(&bgr);
-  return bgr;
-}
-cv::Mat ToCvMat(const ImageU8& image) { return ToMat(image, CV_8UC1); }
-cv::Mat ToCvMat(const ImageU16& image) { return ToMat(image, CV_16UC1); }
-cv::Mat ToCvMat(const ImageF& image) { return ToMat(image, CV_32FC1); }
-cv::Mat ToCvMat(const ImageI32& image) { return ToMat(image, CV_32SC1); }
-
-ImageRgb8 ImageRgb8FromCvMat(const cv::Mat& mat) {
-  ImageRgb8 image = FromMat<Rgb8>(mat, CV_8UC3, "ImageRgb8FromCvMat");
-  for (Rgb8& p : image.data) std::swap(p.r, p.b);
-  return image;
-}
-ImageU8 ImageU8FromCvMat(const cv::Mat& mat) { return FromMat<uint8_t>(mat, CV_8UC1, "ImageU8FromCvMat"); }
-ImageU16 ImageU16FromCvMat(const cv::Mat& mat) { return FromMat<uint16_t>(mat, CV_16UC1, "ImageU16FromCvMat"); }
-
-void WritePng(const std::filesystem::path& path, const ImageRgb8& image, int compression) {
-  WriteMatPng(path, ToCvMat(image), compression);
-}
 void WritePng(const std::filesystem::path& path, const ImageU8& image, int compression) {
-  WriteMatPng(path, ToCvMat(image), compression);
+  WriteMatPng(path, MatHeader(image), compression);
 }
 void WritePng(const std::filesystem::path& path, const ImageU16& image, int compression) {
-  WriteMatPng(path, ToCvMat(image), compression);
+  WriteMatPng(path, MatHeader(image), compression);
 }
 
-ImageRgb8 ReadPngRgb8(const std::filesystem::path& path) {
-  return ImageRgb8FromCvMat(ReadMat(path, cv::IMREAD_UNCHANGED, CV_8UC3, "3 channels of 8 bits"));
-}
-ImageU8 ReadPngU8(const std::filesystem::path& path) {
-  return ImageU8FromCvMat(ReadMat(path, cv::IMREAD_UNCHANGED, CV_8UC1, "1 channel of 8 bits"));
-}
-ImageU16 ReadPngU16(const std::filesystem::path& path) {
-  return ImageU16FromCvMat(ReadMat(path, cv::IMREAD_UNCHANGED, CV_16UC1, "1 channel of 16 bits"));
-}
+ImageU8 ReadPngBgr8(const std::filesystem::path& path) { return ReadImage<uint8_t>(path, 3, "3 channels of 8 bits"); }
+ImageU8 ReadPngU8(const std::filesystem::path& path) { return ReadImage<uint8_t>(path, 1, "1 channel of 8 bits"); }
+ImageU16 ReadPngU16(const std::filesystem::path& path) { return ReadImage<uint16_t>(path, 1, "1 channel of 16 bits"); }
 
 }  // namespace legtrack::render

@@ -54,7 +54,7 @@ LookAtView FramingView(const std::vector<TriMesh>& meshes, const Eigen::Vector3d
   return view;
 }
 
-ImageRgb8 RenderPicture(const std::vector<TriMesh>& meshes, const LookAtView& view, const PictureOptions& options) {
+ImageU8 RenderPicture(const std::vector<TriMesh>& meshes, const LookAtView& view, const PictureOptions& options) {
   if (view.width <= 0 || view.height <= 0) ThrowInputError("LookAtView", "picture size must be positive");
   if (!(view.vertical_fov > 0.0 && view.vertical_fov < 3.14)) {
     ThrowInputError("LookAtView", "vertical_fov = " + std::to_string(view.vertical_fov) + " rad, expected (0, pi)");
@@ -130,46 +130,43 @@ ImageRgb8 RenderPicture(const std::vector<TriMesh>& meshes, const LookAtView& vi
   rm.segment_ids = segments;
   rm.normals_in_cam = normals_in_cam;
   rasterizer.Render(rm, w, h);
-  const ImageRgb8& big = rasterizer.shaded();
+  const ImageU8& big = rasterizer.shaded();
   if (ss == 1) return big;
 
-  ImageRgb8 picture(view.width, view.height);
+  ImageU8 picture(view.width, view.height, 3);
   const int n = ss * ss;
   for (int y = 0; y < view.height; ++y) {
     for (int x = 0; x < view.width; ++x) {
-      int r = 0, g = 0, b = 0;
+      int sum[3] = {0, 0, 0};  // B, G, R
       for (int j = 0; j < ss; ++j) {
-        const Rgb8* row = big.Row(y * ss + j) + x * ss;
-        for (int i = 0; i < ss; ++i) {
-          r += row[i].r;
-          g += row[i].g;
-          b += row[i].b;
-        }
+        const uint8_t* row = big.Pixel(x * ss, y * ss + j);
+        for (int i = 0; i < 3 * ss; ++i) sum[i % 3] += row[i];
       }
-      picture.At(x, y) = Rgb8{static_cast<uint8_t>((r + n / 2) / n), static_cast<uint8_t>((g + n / 2) / n),
-                              static_cast<uint8_t>((b + n / 2) / n)};
+      uint8_t* out = picture.Pixel(x, y);
+      for (int c = 0; c < 3; ++c) out[c] = static_cast<uint8_t>((sum[c] + n / 2) / n);
     }
   }
   return picture;
 }
 
-ImageRgb8 TileImages(const std::vector<ImageRgb8>& pictures, int columns, int gap, Rgb8 gap_colour) {
+ImageU8 TileImages(const std::vector<ImageU8>& pictures, int columns, int gap, Bgr8 gap_colour) {
   if (columns < 1) ThrowInputError("TileImages", "columns = " + std::to_string(columns) + ", expected >= 1");
   if (gap < 0) ThrowInputError("TileImages", "gap = " + std::to_string(gap) + ", expected >= 0");
-  if (pictures.empty()) return ImageRgb8();
+  if (pictures.empty()) return ImageU8();
   int cell_w = 0, cell_h = 0;
-  for (const ImageRgb8& p : pictures) {
+  for (const ImageU8& p : pictures) {
     cell_w = std::max(cell_w, p.width);
     cell_h = std::max(cell_h, p.height);
   }
   const int n = static_cast<int>(pictures.size());
   const int cols = std::min(columns, n);
   const int rows = (n + cols - 1) / cols;
-  ImageRgb8 out(gap + cols * (cell_w + gap), gap + rows * (cell_h + gap), gap_colour);
+  ImageU8 out = MakeBgrImage(gap + cols * (cell_w + gap), gap + rows * (cell_h + gap), gap_colour);
   for (int i = 0; i < n; ++i) {
     const int ox = gap + (i % cols) * (cell_w + gap), oy = gap + (i / cols) * (cell_h + gap);
-    const ImageRgb8& p = pictures[i];
-    for (int y = 0; y < p.height; ++y) std::copy(p.Row(y), p.Row(y) + p.width, out.Row(oy + y) + ox);
+    const ImageU8& p = pictures[i];
+    LEGTRACK_CHECK(p.channels == 3) << "TileImages: picture " << i << " is not BGR";
+    for (int y = 0; y < p.height; ++y) std::copy(p.Row(y), p.Row(y) + p.Stride(), out.Pixel(ox, oy + y));
   }
   return out;
 }

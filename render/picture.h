@@ -11,7 +11,7 @@
 #include <vector>
 
 #include "core/rigid.h"
-#include "render/image.h"
+#include "core/image.h"
 #include "render/mesh.h"
 #include "render/rasterizer.h"
 
@@ -51,14 +51,15 @@ struct PictureOptions {
 
 // Shaded picture of `meshes` (vertices in world, metres) seen from `view`; every mesh keeps its
 // segment ids, which pick colours from options.shading.segment_colours. Allocates per call: for
-// pictures, not for per-frame loops (those use a Rasterizer directly).
-ImageRgb8 RenderPicture(const std::vector<TriMesh>& meshes, const LookAtView& view,
-                        const PictureOptions& options = {});
+// pictures, not for per-frame loops (those use a Rasterizer directly). 3 channels (BGR).
+ImageU8 RenderPicture(const std::vector<TriMesh>& meshes, const LookAtView& view,
+                      const PictureOptions& options = {});
 
 // Tiles pictures row by row, `columns` per row, with `gap` pixels of `gap_colour` between and around
 // them. Pictures of different sizes are placed in cells of the largest width and height, top-left
-// aligned. columns >= 1; an empty list gives an empty image.
-ImageRgb8 TileImages(const std::vector<ImageRgb8>& pictures, int columns, int gap = 4,
-                     Rgb8 gap_colour = Rgb8{255, 255, 255});
+// aligned. Every picture has 3 channels (BGR), as the result. columns >= 1; an empty list gives an
+// empty image.
+ImageU8 TileImages(const std::vector<ImageU8>& pictures, int columns, int gap = 4,
+                   Bgr8 gap_colour = Bgr8::FromRgb(255, 255, 255));
 
 }  // namespace legtrack::render

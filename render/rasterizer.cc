@@ -5,6 +5,7 @@
 #include <cstring>
 #include <sstream>
 #include <thread>
+#include <type_traits>
 
 #include "core/error.h"
 #include "core/enum_names.h"
@@ -105,15 +106,24 @@ struct Edge {
   }
 };
 
-void ClearRect(int x0, int y0, int x1, int y1, auto& image, const auto& value) {
-  for (int y = y0; y < y1; ++y) std::fill(image.Row(y) + x0, image.Row(y) + x1, value);
+// Sets every channel of the pixels x0 <= x < x1, y0 <= y < y1 to `value`.
+template <typename T>
+void ClearRect(int x0, int y0, int x1, int y1, Image<T>& image, std::type_identity_t<T> value) {
+  for (int y = y0; y < y1; ++y) std::fill(image.Pixel(x0, y), image.Pixel(x1, y), value);
+}
+
+void ClearRectBgr(int x0, int y0, int x1, int y1, ImageU8& image, const Bgr8& colour) {
+  for (int y = y0; y < y1; ++y) {
+    for (int x = x0; x < x1; ++x) image.SetBgr(x, y, colour);
+  }
 }
 
 }  // namespace
 
-const std::vector<Rgb8> kDefaultSegmentColours = {
-    {214, 140, 92}, {92, 150, 214}, {120, 190, 110}, {210, 190, 90},
-    {170, 110, 200}, {90, 190, 190}, {220, 110, 130}, {160, 160, 160},
+const std::vector<Bgr8> kDefaultSegmentColours = {
+    Bgr8::FromRgb(214, 140, 92),  Bgr8::FromRgb(92, 150, 214),  Bgr8::FromRgb(120, 190, 110),
+    Bgr8::FromRgb(210, 190, 90),  Bgr8::FromRgb(170, 110, 200), Bgr8::FromRgb(90, 190, 190),
+    Bgr8::FromRgb(220, 110, 130), Bgr8::FromRgb(160, 160, 160),
 };
 
 namespace {
@@ -176,21 +186,22 @@ void Rasterizer::SetOptions(const RasterOptions& options) {
 }
 
 void Rasterizer::PrepareBuffers(int width, int height) {
-  const Rgb8 background = options_.shading_options.background;
+  const Bgr8 background = options_.shading_options.background;
   if (full_clear_ || width != width_ || height != height_) {
     // Full (re)initialisation. Resize keeps the capacities, so returning to a size used before does
     // not allocate; buffers no option needs are emptied (their accessors document that).
-    auto reset = [&](bool needed, auto& image, const auto& value) {
-      image.Resize(needed ? width : 0, needed ? height : 0, value);
+    auto reset = [&](bool needed, auto& image, int channels, const auto& value) {
+      image.Resize(needed ? width : 0, needed ? height : 0, channels, value);
     };
-    reset(needs_zbuffer_, inverse_depth_, 0.0f);
-    reset(options_.depth, depth_, kInfinity);
-    reset(needs_ids_, triangle_ids_, int32_t{-1});
-    reset(needs_bary_, barycentrics_, Eigen::Vector3f::Zero().eval());
-    reset(needs_segments_, segment_ids_, int32_t{-1});
-    reset(needs_mask_, mask_, uint8_t{0});
-    reset(options_.coverage_count, coverage_count_, uint8_t{0});
-    reset(options_.shading, shaded_, background);
+    reset(needs_zbuffer_, inverse_depth_, 1, 0.0f);
+    reset(options_.depth, depth_, 1, kInfinity);
+    reset(needs_ids_, triangle_ids_, 1, int32_t{-1});
+    reset(needs_bary_, barycentrics_, 3, 0.0f);
+    reset(needs_segments_, segment_ids_, 1, int32_t{-1});
+    reset(needs_mask_, mask_, 1, uint8_t{0});
+    reset(options_.coverage_count, coverage_count_, 1, uint8_t{0});
+    reset(options_.shading, shaded_, 3, uint8_t{0});
+    if (options_.shading) shaded_.FillBgr(background);
     shaded_has_image_ = false;
     width_ = width;
     height_ = height;
@@ -203,15 +214,15 @@ void Rasterizer::PrepareBuffers(int width, int height) {
   if (needs_zbuffer_) ClearRect(x0, y0, x1, y1, inverse_depth_, 0.0f);
   if (options_.depth) ClearRect(x0, y0, x1, y1, depth_, kInfinity);
   if (needs_ids_) ClearRect(x0, y0, x1, y1, triangle_ids_, int32_t{-1});
-  if (needs_bary_) ClearRect(x0, y0, x1, y1, barycentrics_, Eigen::Vector3f::Zero().eval());
+  if (needs_bary_) ClearRect(x0, y0, x1, y1, barycentrics_, 0.0f);
   if (needs_segments_) ClearRect(x0, y0, x1, y1, segment_ids_, int32_t{-1});
   if (needs_mask_) ClearRect(x0, y0, x1, y1, mask_, uint8_t{0});
   if (options_.coverage_count) ClearRect(x0, y0, x1, y1, coverage_count_, uint8_t{0});
-  if (options_.shading && !shaded_has_image_) ClearRect(x0, y0, x1, y1, shaded_, background);
+  if (options_.shading && !shaded_has_image_) ClearRectBgr(x0, y0, x1, y1, shaded_, background);
 }
 
 const RasterStats& Rasterizer::Render(const RasterMesh& mesh, int width, int height,
-                                      const ImageRgb8* background) {
+                                      const ImageU8* background) {
   // --- Input contract (cheap next to rasterisation: one pass over indices).
   const size_t num_vertices = mesh.pixels.size();
   if (width < 0 || height < 0) {
@@ -253,10 +264,12 @@ const RasterStats& Rasterizer::Render(const RasterMesh& mesh, int width, int hei
                       "segment id " + std::to_string(mesh.segment_ids[t]) + " is negative");
     }
   }
-  if (background != nullptr && (background->width != width || background->height != height)) {
+  if (background != nullptr &&
+      (background->width != width || background->height != height || background->channels != 3)) {
     ThrowInputError("Rasterizer::Render background",
                     "image is " + std::to_string(background->width) + "x" + std::to_string(background->height) +
-                        ", the render " + std::to_string(width) + "x" + std::to_string(height));
+                        "x" + std::to_string(background->channels) + ", the render " + std::to_string(width) +
+                        "x" + std::to_string(height) + "x3 (BGR)");
   }
 
   PrepareBuffers(width, height);
@@ -364,7 +377,7 @@ void Rasterizer::RasterizeBand(const RasterMesh& mesh, int band_y0, int band_y1,
   int32_t* const segments = segment_ids_.data.data();
   uint8_t* const mask = mask_.data.data();
   uint8_t* const coverage = coverage_count_.data.data();
-  Eigen::Vector3f* const bary = barycentrics_.data.data();
+  float* const bary = barycentrics_.data.data();  // 3 per pixel
   const CullMode cull = options_.cull;
   // Per triangle 1 / 2 when drawn with positive / negative signed area (sub-pixel contour only; band
   // 0 sees every triangle before the bounding-box rejection).
@@ -466,7 +479,7 @@ void Rasterizer::RasterizeBand(const RasterMesh& mesh, int band_y0, int band_y1,
               if (write_mask) mask[i] = 255;
               if (write_bary) {
                 const double s = 1.0 / inv_z;
-                Eigen::Vector3f& b = bary[i];
+                float* const b = bary + 3 * i;
                 b[order[0]] = static_cast<float>(q0 * s);
                 b[order[1]] = static_cast<float>(q1 * s);
                 b[order[2]] = static_cast<float>(q2 * s);
@@ -530,7 +543,7 @@ void Rasterizer::ExtractContour(const RasterMesh& mesh) {
       c.outside_neighbours = bits;
       const Eigen::Vector3i& tri = mesh.triangles[t];
       if (needs_bary_) {
-        c.barycentric = barycentrics_.At(x, y).cast<double>();
+        c.barycentric = Eigen::Map<const Eigen::Vector3f>(barycentrics_.Pixel(x, y)).cast<double>();
       } else if (!PerspectiveBarycentric(mesh.pixels[tri[0]], mesh.pixels[tri[1]], mesh.pixels[tri[2]],
                                          mesh.depths[tri[0]], mesh.depths[tri[1]], mesh.depths[tri[2]],
                                          Eigen::Vector2d(x, y), &c.barycentric)) {
@@ -772,31 +785,31 @@ void Rasterizer::ExtractSubpixelContour(const RasterMesh& mesh) {
   stats.num_unresolved_pairs = pairs - static_cast<int>(subpixel_contour_.size());
 }
 
-void Rasterizer::Shade(const RasterMesh& mesh, const ImageRgb8* background) {
+void Rasterizer::Shade(const RasterMesh& mesh, const ImageU8* background) {
   const ShadingOptions& so = options_.shading_options;
-  const std::vector<Rgb8>& palette = so.segment_colours.empty() ? kDefaultSegmentColours : so.segment_colours;
+  const std::vector<Bgr8>& palette = so.segment_colours.empty() ? kDefaultSegmentColours : so.segment_colours;
   const Eigen::Vector3d light = so.light_direction_in_cam.normalized();
   if (background != nullptr) {
     std::copy(background->data.begin(), background->data.end(), shaded_.data.begin());
     shaded_has_image_ = true;
   } else if (shaded_has_image_) {
-    shaded_.Fill(so.background);  // the previous call's background image is everywhere
+    shaded_.FillBgr(so.background);  // the previous call's background image is everywhere
     shaded_has_image_ = false;
   }
   const RasterStats& s = stats_;
   const bool has_normals = !mesh.normals_in_cam.empty();
   for (int y = s.dirty_y0; y < s.dirty_y1; ++y) {
     const int32_t* ids = triangle_ids_.Row(y);
-    Rgb8* out = shaded_.Row(y);
+    uint8_t* out = shaded_.Row(y);  // B, G, R per pixel
     for (int x = s.dirty_x0; x < s.dirty_x1; ++x) {
       const int32_t t = ids[x];
       if (t < 0) continue;
       const int32_t segment = mesh.segment_ids.empty() ? 0 : mesh.segment_ids[t];
-      const Rgb8 albedo = palette[static_cast<size_t>(segment) % palette.size()];
+      const Bgr8 albedo = palette[static_cast<size_t>(segment) % palette.size()];
       double intensity = so.ambient + so.diffuse;
       if (has_normals) {
         const Eigen::Vector3i& tri = mesh.triangles[t];
-        const Eigen::Vector3f& b = barycentrics_.At(x, y);
+        const float* b = barycentrics_.Pixel(x, y);
         Eigen::Vector3d n = b[0] * mesh.normals_in_cam[tri[0]] + b[1] * mesh.normals_in_cam[tri[1]] +
                             b[2] * mesh.normals_in_cam[tri[2]];
         // The view direction is unknown to a camera-agnostic rasteriser; +z (along the optical axis)
@@ -809,7 +822,9 @@ void Rasterizer::Shade(const RasterMesh& mesh, const ImageRgb8* background) {
       auto channel = [intensity](uint8_t c) {
         return static_cast<uint8_t>(std::clamp(std::lround(c * intensity), 0L, 255L));
       };
-      out[x] = Rgb8{channel(albedo.r), channel(albedo.g), channel(albedo.b)};
+      out[3 * x] = channel(albedo.b);
+      out[3 * x + 1] = channel(albedo.g);
+      out[3 * x + 2] = channel(albedo.r);
     }
   }
 }

@@ -54,7 +54,7 @@
 #include <string>
 #include <vector>
 
-#include "render/image.h"
+#include "core/image.h"
 
 namespace legtrack::render {
 
@@ -97,11 +97,11 @@ struct ShadingOptions {
   // inconsistent winding). With false the back side gets ambient light only.
   bool two_sided = true;
   // Albedo per segment id (id modulo size); empty uses kDefaultSegmentColours.
-  std::vector<Rgb8> segment_colours;
-  Rgb8 background{96, 96, 96};  // colour of uncovered pixels unless a background image is given
+  std::vector<Bgr8> segment_colours;
+  Bgr8 background = Bgr8::FromRgb(96, 96, 96);  // colour of uncovered pixels unless a background image is given
 };
 // Eight distinct, moderately saturated colours.
-extern const std::vector<Rgb8> kDefaultSegmentColours;
+extern const std::vector<Bgr8> kDefaultSegmentColours;
 
 struct RasterOptions {
   // Buffers to fill. Each costs one write per visible fragment (barycentrics three) and a clear of
@@ -110,7 +110,7 @@ struct RasterOptions {
   // buffer whenever any z-resolved output is on, so this costs one division per visible fragment.
   bool depth = false;
   bool triangle_ids = true;   // ImageI32, index into RasterMesh::triangles; -1 where uncovered
-  bool barycentrics = false;  // Image<Eigen::Vector3f>, perspective-correct, see barycentrics()
+  bool barycentrics = false;  // ImageF of 3 channels, perspective-correct, see barycentrics()
   bool segment_ids = false;   // ImageI32, segment of the visible triangle; -1 where uncovered
   bool mask = true;           // ImageU8, 255 covered, 0 uncovered (the silhouette)
   bool coverage_count = false;  // ImageU8, fragments per pixel before the depth test (saturates at
@@ -122,7 +122,7 @@ struct RasterOptions {
   // one over the dirty rectangle: about +14% on the tracker's 640x480 silhouette + ids, less than
   // `contour` (+27%; bench/render_bench.cc, instruction counts).
   bool subpixel_contour = false;
-  bool shading = false;       // ImageRgb8, Lambert + ambient per ShadingOptions
+  bool shading = false;       // ImageU8 of 3 channels (BGR), Lambert + ambient per ShadingOptions
   // Whether pixels outside the image count as outside the silhouette for the contour. false
   // (default): a silhouette cut by the image border has no contour along the border (those pixels are
   // not on an occluding contour of the surface, and the tracker must not match them).
@@ -254,25 +254,26 @@ class Rasterizer {
   const RasterOptions& options() const { return options_; }
 
   // Rasterises `mesh` into a width x height image and returns the call's statistics (valid until the
-  // next call). `background`, if given, must be width x height and is copied into the shaded image
-  // (only with options.shading) instead of ShadingOptions::background.
+  // next call). `background`, if given, must be width x height x 3 (BGR) and is copied into the shaded
+  // image (only with options.shading) instead of ShadingOptions::background.
   // Throws InputError when the spans' sizes disagree, a vertex index is out of range, a segment id is
   // negative, or positions are missing while the contour is requested.
   const RasterStats& Render(const RasterMesh& mesh, int width, int height,
-                            const ImageRgb8* background = nullptr);
+                            const ImageU8* background = nullptr);
 
   // Buffers of the last call, each width x height (see RasterOptions for contents). A buffer is
   // filled when its option is on or when another requested output needs it internally (ids for the
   // contour; ids and barycentrics for shading); otherwise it is empty (0 x 0).
   const ImageF& depth() const { return depth_; }
   const ImageI32& triangle_ids() const { return triangle_ids_; }
-  // Per pixel (b_a, b_b, b_c) on the visible triangle's vertices (a, b, c): the surface point is
-  // sum_i b_i X_i for the 3-D vertex positions X_i (any frame). Zero where uncovered.
-  const Image<Eigen::Vector3f>& barycentrics() const { return barycentrics_; }
+  // Per pixel the 3 channels (b_a, b_b, b_c) on the visible triangle's vertices (a, b, c): the surface
+  // point is sum_i b_i X_i for the 3-D vertex positions X_i (any frame). Zero where uncovered.
+  // Eigen::Map<const Eigen::Vector3f>(barycentrics().Pixel(x, y)) reads one as a vector.
+  const ImageF& barycentrics() const { return barycentrics_; }
   const ImageI32& segment_ids() const { return segment_ids_; }
   const ImageU8& mask() const { return mask_; }
   const ImageU8& coverage_count() const { return coverage_count_; }
-  const ImageRgb8& shaded() const { return shaded_; }
+  const ImageU8& shaded() const { return shaded_; }  // 3 channels, BGR
   // Contour pixels in raster order (row by row, left to right).
   const std::vector<ContourPixel>& contour() const { return contour_; }
   // Sub-pixel contour points (options.subpixel_contour), ordered by covered pixel in raster order,
@@ -292,7 +293,7 @@ class Rasterizer {
   void ExtractContour(const RasterMesh& mesh);
   void UpdateEdgeTable(const RasterMesh& mesh);
   void ExtractSubpixelContour(const RasterMesh& mesh);
-  void Shade(const RasterMesh& mesh, const ImageRgb8* background);
+  void Shade(const RasterMesh& mesh, const ImageU8* background);
 
   RasterOptions options_;
   bool needs_zbuffer_ = false, needs_ids_ = false, needs_bary_ = false, needs_segments_ = false;
@@ -310,11 +311,11 @@ class Rasterizer {
   ImageF inverse_depth_;  // the z-buffer: 1 / z, 0 where uncovered
   ImageF depth_;
   ImageI32 triangle_ids_;
-  Image<Eigen::Vector3f> barycentrics_;
+  ImageF barycentrics_;  // 3 channels
   ImageI32 segment_ids_;
   ImageU8 mask_;
   ImageU8 coverage_count_;
-  ImageRgb8 shaded_;
+  ImageU8 shaded_;  // 3 channels
   std::vector<ContourPixel> contour_;
   std::vector<ContourPoint> subpixel_contour_;
   RasterStats stats_;

@@ -915,7 +915,7 @@ ImageU8 RenderTexturedScene(const Camera& camera, const TexturedScene& scene, co
 }
 
 ImageU8 MakeCheckerTexture(uint8_t dark, uint8_t light) {
-  ImageU8 t(2, 2, light);
+  ImageU8 t(2, 2, 1, light);
   t.At(0, 0) = dark;
   t.At(1, 1) = dark;
   return t;
@@ -951,7 +951,7 @@ std::vector<TexturedQuad> MakeTagTargetQuads(std::span<const TargetFace> faces, 
   for (const TargetFace& face : faces) {
     TexturedQuad quad;
     for (int k = 0; k < 4; ++k) quad.corners_in_world[k] = world_from_target * face.corners_in_target[k];
-    quad.texture = ImageU8(1, 1, face.gray);
+    quad.texture = ImageU8(1, 1, 1, face.gray);
     quads.push_back(std::move(quad));
   }
   for (size_t t = 0; t < tags.size(); ++t) {

@@ -57,7 +57,7 @@
 
 #include "core/camera.h"
 #include "core/rigid.h"
-#include "render/image.h"
+#include "core/image.h"
 
 namespace legtrack::render {
 

@@ -155,10 +155,10 @@ struct Lab {
 
 }  // namespace
 
-ImageRgbF RenderLabBackground(const Camera& camera, int supersample, std::uint64_t seed) {
+ImageF RenderLabBackground(const Camera& camera, int supersample, std::uint64_t seed) {
   LEGTRACK_CHECK(supersample >= 1) << supersample;
   const Lab lab(seed);
-  ImageRgbF image(camera.width, camera.height, Eigen::Vector3f::Zero());
+  ImageF image(camera.width, camera.height, 3, 0.0f);
   const int s = supersample;
   for (int y = 0; y < camera.height; ++y) {
     for (int x = 0; x < camera.width; ++x) {
@@ -174,7 +174,7 @@ ImageRgbF RenderLabBackground(const Camera& camera, int supersample, std::uint64
           }
         }
       }
-      image.At(x, y) = (sum / (s * s)).cast<float>();
+      Eigen::Map<Eigen::Vector3f>(image.Pixel(x, y)) = (sum / (s * s)).cast<float>();
     }
   }
   return image;
@@ -191,19 +191,19 @@ ViewRenderer::ViewRenderer(const SubjectBody& body, int supersample) : body_(bod
   options.cull = render::CullMode::kBack;
   options.shading_options.ambient = 0.55;
   options.shading_options.diffuse = 0.45;
-  options.shading_options.background = render::Rgb8{0, 0, 0};
+  options.shading_options.background = Bgr8::FromRgb(0, 0, 0);
   for (const auto& rgb : body.segment_albedo()) {
     options.shading_options.segment_colours.push_back(
-        render::Rgb8{static_cast<uint8_t>(rgb[0]), static_cast<uint8_t>(rgb[1]), static_cast<uint8_t>(rgb[2])});
+        Bgr8::FromRgb(static_cast<uint8_t>(rgb[0]), static_cast<uint8_t>(rgb[1]), static_cast<uint8_t>(rgb[2])));
   }
   rasterizer_.SetOptions(options);
 }
 
-void ViewRenderer::Render(const Camera& camera, const std::vector<Eigen::Vector3d>& vertices, const ImageRgbF& background,
+void ViewRenderer::Render(const Camera& camera, const std::vector<Eigen::Vector3d>& vertices, const ImageF& background,
                           double gain, RenderedView* view) {
   const int s = supersample_;
   const int w = camera.width, h = camera.height;
-  LEGTRACK_CHECK(background.width == w && background.height == h) << "background size";
+  LEGTRACK_CHECK(background.width == w && background.height == h && background.channels == 3) << "background size";
   const size_t n = vertices.size();
   pixels_.resize(n);
   depths_.resize(n);
@@ -229,25 +229,25 @@ void ViewRenderer::Render(const Camera& camera, const std::vector<Eigen::Vector3
   mesh.segment_ids = body_.triangle_segments();
   mesh.normals_in_cam = normals_cam_;
   const render::RasterStats& stats = rasterizer_.Render(mesh, w * s, h * s);
-  const render::ImageU8& fine_mask = rasterizer_.mask();
-  const render::ImageRgb8& shaded = rasterizer_.shaded();
-  const render::ImageI32& fine_triangles = rasterizer_.triangle_ids();
-  const render::ImageI32& fine_segments = rasterizer_.segment_ids();
+  const ImageU8& fine_mask = rasterizer_.mask();
+  const ImageU8& shaded = rasterizer_.shaded();
+  const ImageI32& fine_triangles = rasterizer_.triangle_ids();
+  const ImageI32& fine_segments = rasterizer_.segment_ids();
 
   auto to8 = [](double v) { return static_cast<uint8_t>(std::clamp(std::lround(v), 0L, 255L)); };
-  view->image.Resize(w, h);
-  view->background.Resize(w, h);
-  view->coverage.Resize(w, h, 0);
-  view->leg_mask.Resize(w, h, 0);
-  view->body_mask.Resize(w, h, 0);
-  view->triangle_ids.Resize(w, h, -1);
-  view->segment_ids.Resize(w, h, -1);
+  view->image.Resize(w, h, 3);
+  view->background.Resize(w, h, 3);
+  view->coverage.Resize(w, h, 1, 0);
+  view->leg_mask.Resize(w, h, 1, 0);
+  view->body_mask.Resize(w, h, 1, 0);
+  view->triangle_ids.Resize(w, h, 1, -1);
+  view->segment_ids.Resize(w, h, 1, -1);
   for (int y = 0; y < h; ++y) {
     for (int x = 0; x < w; ++x) {
-      const Eigen::Vector3f& b = background.At(x, y);
-      const render::Rgb8 lit{to8(gain * b.x()), to8(gain * b.y()), to8(gain * b.z())};
-      view->background.At(x, y) = lit;
-      view->image.At(x, y) = lit;
+      const Eigen::Map<const Eigen::Vector3f> b(background.Pixel(x, y));
+      const Bgr8 lit = Bgr8::FromRgb(to8(gain * b.x()), to8(gain * b.y()), to8(gain * b.z()));
+      view->background.SetBgr(x, y, lit);
+      view->image.SetBgr(x, y, lit);
     }
   }
   if (stats.dirty_x0 >= stats.dirty_x1 || stats.dirty_y0 >= stats.dirty_y1) return;
@@ -264,17 +264,17 @@ void ViewRenderer::Render(const Camera& camera, const std::vector<Eigen::Vector3
         for (int i = 0; i < s; ++i) {
           const int fx = x * s + i;
           if (fine_mask.At(fx, fy) != 0) {
-            const render::Rgb8& c = shaded.At(fx, fy);
+            const Bgr8 c = shaded.Bgr(fx, fy);
             sum += Eigen::Vector3d(c.r, c.g, c.b);
             ++covered;
           }
         }
       }
       if (covered == 0) continue;
-      const Eigen::Vector3f& b = background.At(x, y);
+      const Eigen::Map<const Eigen::Vector3f> b(background.Pixel(x, y));
       sum += static_cast<double>(s * s - covered) * b.cast<double>();
       sum *= gain / (s * s);
-      view->image.At(x, y) = render::Rgb8{to8(sum.x()), to8(sum.y()), to8(sum.z())};
+      view->image.SetBgr(x, y, Bgr8::FromRgb(to8(sum.x()), to8(sum.y()), to8(sum.z())));
       view->coverage.At(x, y) = to8(255.0 * covered / (s * s));
       const int triangle = fine_triangles.At(x * s + half, y * s + half);
       if (triangle >= 0) {

@@ -29,29 +29,27 @@
 #include <vector>
 
 #include "core/camera.h"
-#include "render/image.h"
+#include "core/image.h"
 #include "render/rasterizer.h"
 #include "sim/body.h"
 
 namespace legtrack {
 
-// Linear RGB intensities, 0..255 scale (not yet rounded), row-major.
-using ImageRgbF = render::Image<Eigen::Vector3f>;
-
 // The lab as `camera` sees it: per pixel the mean of supersample^2 rays (supersample >= 1).
 // `seed` varies the tile tones and the wall rectangles (the same seed gives the same lab from every
-// camera: it is one room). Image of the camera's size.
-ImageRgbF RenderLabBackground(const Camera& camera, int supersample, std::uint64_t seed);
+// camera: it is one room). Image of the camera's size, 3 float channels: the linear intensities
+// (r, g, b) on the 0..255 scale, not yet rounded (Eigen::Map<const Eigen::Vector3f>(image.Pixel(x, y))).
+ImageF RenderLabBackground(const Camera& camera, int supersample, std::uint64_t seed);
 
 // One rendered view of the subject in the lab, before the disturbances.
 struct RenderedView {
-  render::ImageRgb8 image;       // lab + subject, lit with the frame's gain, rounded
-  render::ImageRgb8 background;  // the lab alone, same gain (dropout draws the person away with it)
-  render::ImageU8 coverage;      // samples covered by the subject per pixel, scaled to 0..255 (soft mask)
-  render::ImageU8 leg_mask;      // 255 where the pixel centre sees a leg-model triangle, else 0
-  render::ImageU8 body_mask;     // 255 where the pixel centre sees any subject triangle (legs, trunk, arms)
-  render::ImageI32 triangle_ids; // SubjectBody triangle id at the pixel centre, -1 background
-  render::ImageI32 segment_ids;  // SubjectBody segment id at the pixel centre, -1 background
+  ImageU8 image;         // BGR: lab + subject, lit with the frame's gain, rounded
+  ImageU8 background;    // BGR: the lab alone, same gain (dropout draws the person away with it)
+  ImageU8 coverage;      // samples covered by the subject per pixel, scaled to 0..255 (soft mask)
+  ImageU8 leg_mask;      // 255 where the pixel centre sees a leg-model triangle, else 0
+  ImageU8 body_mask;     // 255 where the pixel centre sees any subject triangle (legs, trunk, arms)
+  ImageI32 triangle_ids; // SubjectBody triangle id at the pixel centre, -1 background
+  ImageI32 segment_ids;  // SubjectBody segment id at the pixel centre, -1 background
 };
 
 // Renders views of one SubjectBody; one instance per thread (it owns a Rasterizer and buffers).
@@ -62,7 +60,7 @@ class ViewRenderer {
 
   // `vertices_in_world`: SubjectBody::Pose output; `background`: RenderLabBackground for this camera
   // (uncovered samples take its pixel's value); `gain`: global lighting factor (> 0).
-  void Render(const Camera& camera, const std::vector<Eigen::Vector3d>& vertices_in_world, const ImageRgbF& background,
+  void Render(const Camera& camera, const std::vector<Eigen::Vector3d>& vertices_in_world, const ImageF& background,
               double gain, RenderedView* view);
 
  private:

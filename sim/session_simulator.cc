@@ -85,8 +85,8 @@ double CycleDuration(const MotionOptions& o) {
   return o.walking.stride_length / o.walking.speed;
 }
 
-render::ImageU16 IdImage(const render::ImageI32& ids) {
-  render::ImageU16 out(ids.width, ids.height, 0);
+ImageU16 IdImage(const ImageI32& ids) {
+  ImageU16 out(ids.width, ids.height, 1, 0);
   for (size_t i = 0; i < ids.data.size(); ++i) out.data[i] = static_cast<uint16_t>(ids.data[i] + 1);
   return out;
 }
@@ -138,7 +138,7 @@ std::vector<render::TexturedQuad> CubeQuads(const calib::Target& target, const R
   for (const calib::TargetFace& face : target.faces) {
     const calib::FacePattern pattern(target, face);
     render::TexturedQuad quad;
-    quad.texture.Resize(texels_across, texels_across);
+    quad.texture.Resize(texels_across, texels_across, 1);
     const double texel = edge_length / texels_across;
     for (int j = 0; j < texels_across; ++j) {
       for (int i = 0; i < texels_across; ++i) {
@@ -154,25 +154,6 @@ std::vector<render::TexturedQuad> CubeQuads(const calib::Target& target, const R
 }
 
 }  // namespace
-
-ImageU8 ToBgrImage(const render::ImageRgb8& image) {
-  ImageU8 out(image.width, image.height, 3);
-  for (size_t i = 0; i < image.data.size(); ++i) {
-    out.data[3 * i] = image.data[i].b;
-    out.data[3 * i + 1] = image.data[i].g;
-    out.data[3 * i + 2] = image.data[i].r;
-  }
-  return out;
-}
-
-render::ImageRgb8 FromBgrImage(const ImageU8& image) {
-  LEGTRACK_CHECK(image.channels == 3) << "expected a BGR image";
-  render::ImageRgb8 out(image.width, image.height);
-  for (size_t i = 0; i < out.data.size(); ++i) {
-    out.data[i] = render::Rgb8{image.data[3 * i + 2], image.data[3 * i + 1], image.data[3 * i]};
-  }
-  return out;
-}
 
 // ---- SessionScene -------------------------------------------------------------------------------
 
@@ -330,7 +311,7 @@ void SessionScene::RenderView(int camera, int frame, Workspace* ws, RenderedView
   const double t = session_.FrameTime(session_.cameras[camera], frame);
   body_->Pose(PoseAtTime(motion_, motion_time_zero_ + t), &ws->state, &ws->vertices);
   ws->renderer.Render(cam, ws->vertices, backgrounds_[camera], LightingGain(t), view);
-  *disturbed = ToBgrImage(view->image);
+  *disturbed = view->image;
   DisturbanceFrame df;
   df.camera = cam.name;
   df.frame = frame;
@@ -338,9 +319,8 @@ void SessionScene::RenderView(int camera, int frame, Workspace* ws, RenderedView
   if (IsDroppedOut(scenario_.disturbances.dropout, cam.name, frame, scenario_.num_frames)) {
     ws->person_mask = ImageU8(cam.width, cam.height, 1, 0);
     for (size_t i = 0; i < view->coverage.data.size(); ++i) ws->person_mask.data[i] = view->coverage.data[i] ? 255 : 0;
-    ws->background = ToBgrImage(view->background);
     df.person_mask = &ws->person_mask;
-    df.background = &ws->background;
+    df.background = &view->background;
   }
   *report = ApplyDisturbances(scenario_.disturbances, df, disturbed);
 }
@@ -467,7 +447,7 @@ void WriteSessionFiles(const SessionScene& scene, const std::filesystem::path& d
     const DropoutFrames dropout = DropoutFrameRange(s.disturbances.dropout, s.num_frames);
     if (dropout.end > dropout.begin) preview_frame = (dropout.begin + dropout.end - 1) / 2;
   }
-  std::vector<render::ImageRgb8> preview(num_cameras);
+  std::vector<ImageU8> preview(num_cameras);
   std::atomic<int> written{0};
   const int num_views = s.num_frames * num_cameras;
   Progress progress("simulate", num_views, run.progress);
@@ -481,7 +461,7 @@ void WriteSessionFiles(const SessionScene& scene, const std::filesystem::path& d
         DisturbanceReport report;
         scene.RenderView(c, frame, ws.get(), &view, &disturbed, &report);
         const std::string& name = rig.cameras[c].name;
-        if (frame == preview_frame) preview[c] = FromBgrImage(disturbed);
+        if (frame == preview_frame) preview[c] = disturbed;
         if (!scene.IsDropped(c, frame)) {
           const std::string file = pattern.Format(frame);
           if (s.outputs.images) {

@@ -108,7 +108,7 @@ class SessionScene {
   double motion_time_zero_ = 0.0;
   SessionConfig session_;
   std::vector<std::vector<uint8_t>> dropped_;  // [camera][frame]
-  std::vector<ImageRgbF> backgrounds_;
+  std::vector<ImageF> backgrounds_;
   std::vector<std::string> warnings_;
   double lighting_phase_ = 0.0;
   int num_threads_ = 1;
@@ -120,7 +120,7 @@ struct SessionScene::Workspace {
   LegState state;
   ViewRenderer renderer;
   std::vector<Eigen::Vector3d> vertices;
-  ImageU8 person_mask, background;
+  ImageU8 person_mask;
 };
 
 struct SimulateRunOptions {
@@ -145,9 +145,5 @@ struct SimulationSummary {
 // Writes the session of `scenario` into `out_dir` (layout in the file comment).
 SimulationSummary SimulateSession(const ScenarioOptions& scenario, const std::filesystem::path& out_dir,
                                   const SimulateRunOptions& run = {});
-
-// Converts between the renderer's RGB and core's 8-bit BGR images.
-ImageU8 ToBgrImage(const render::ImageRgb8& image);
-render::ImageRgb8 FromBgrImage(const ImageU8& image);
 
 }  // namespace legtrack

@@ -82,8 +82,8 @@ TEST(ConvertPictures, BothPicturesAreWrittenAndShowTheTrial) {
   EXPECT_NEAR(errors.panels[0].series[1].y[40], 1000 * c.ik.frames[40].max_error, 1e-9);
 
   // The files: decodable PNGs of the charts' size, exactly the charts drawn.
-  const render::ImageRgb8 angles_png = render::ReadPngRgb8(dir / "out" / "walk_angles.png");
-  const render::ImageRgb8 errors_png = render::ReadPngRgb8(dir / "out" / "walk_marker_errors.png");
+  const ImageU8 angles_png = render::ReadPngBgr8(dir / "out" / "walk_angles.png");
+  const ImageU8 errors_png = render::ReadPngBgr8(dir / "out" / "walk_marker_errors.png");
   const render::ChartLayout layout = render::LayOutChart(angles);
   EXPECT_EQ(angles_png.width, 1200);
   EXPECT_EQ(angles_png.width, layout.width);
@@ -94,10 +94,10 @@ TEST(ConvertPictures, BothPicturesAreWrittenAndShowTheTrial) {
   EXPECT_EQ(errors_png, render::DrawLineChart(errors));
   // The flagged frames are shaded across the plot area, other times are not.
   const render::ChartOptions defaults;
-  auto shaded_fraction = [&](const render::ImageRgb8& image, const render::ChartPanelLayout& p, double t) {
+  auto shaded_fraction = [&](const ImageU8& image, const render::ChartPanelLayout& p, double t) {
     const int x = static_cast<int>(std::lround(p.XToPixel(t)));
     int shaded = 0;
-    for (int y = p.plot_top + 1; y < p.plot_bottom; ++y) shaded += image.At(x, y) == defaults.shade_colour;
+    for (int y = p.plot_top + 1; y < p.plot_bottom; ++y) shaded += image.Bgr(x, y) == defaults.shade_colour;
     return static_cast<double>(shaded) / (p.plot_bottom - p.plot_top - 1);
   };
   for (size_t p = 0; p < 6; ++p) {

@@ -111,7 +111,7 @@ TEST(ModelTool, PosePictureShowsTheSubjectInEveryPanel) {
   picture.panel_height = 120;
   picture.supersample = 1;
   WritePosePicture(Model(), motion, dir / "poses.png", picture);
-  const render::ImageRgb8 image = render::ReadPngRgb8(dir / "poses.png");
+  const ImageU8 image = render::ReadPngBgr8(dir / "poses.png");
   // 4 columns x 2 rows of 80 x 120 panels with 4 px gaps around and between them.
   EXPECT_EQ(image.width, 4 * 80 + 5 * 4);
   EXPECT_EQ(image.height, 2 * 120 + 3 * 4);
@@ -120,8 +120,8 @@ TEST(ModelTool, PosePictureShowsTheSubjectInEveryPanel) {
       int subject = 0;
       for (int y = 0; y < 120; ++y) {
         for (int x = 0; x < 80; ++x) {
-          const render::Rgb8 p = image.At(4 + col * 84 + x, 4 + row * 124 + y);
-          const render::Rgb8 background = image.At(4 + col * 84, 4 + row * 124);
+          const Bgr8 p = image.Bgr(4 + col * 84 + x, 4 + row * 124 + y);
+          const Bgr8 background = image.Bgr(4 + col * 84, 4 + row * 124);
           if (p.r != background.r || p.g != background.g || p.b != background.b) ++subject;
         }
       }

@@ -7,12 +7,12 @@ legtrack_add_test(render_test
 )
 
 # PNG round trips and line charts need imgcodecs: a separate executable, so render_test stays light
-# to start.
+# to start (OpenCV's imread: the reference reader of the PNG test).
 legtrack_add_test(render_io_test
   SOURCES
     chart_test.cc
     image_io_test.cc
-  DEPS legtrack::render_io
+  DEPS legtrack::render_io opencv_core opencv_imgcodecs
 )
 
 # The textured-plane ray caster; OpenCV (core, imgproc) only as an independent reference in the test.

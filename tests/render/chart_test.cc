@@ -17,20 +17,20 @@ namespace {
 using test::ErrorOf;
 
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
-const Rgb8 kRed{220, 0, 0};
-const Rgb8 kBlue{0, 0, 220};
-const Rgb8 kWhite{255, 255, 255};
+const Bgr8 kRed = Bgr8::FromRgb(220, 0, 0);
+const Bgr8 kBlue = Bgr8::FromRgb(0, 0, 220);
+const Bgr8 kWhite = Bgr8::FromRgb(255, 255, 255);
 
-int ColourDistance(const Rgb8& a, const Rgb8& b) {
+int ColourDistance(const Bgr8& a, const Bgr8& b) {
   return std::abs(a.r - b.r) + std::abs(a.g - b.g) + std::abs(a.b - b.b);
 }
-bool Near(const Rgb8& a, const Rgb8& b, int tolerance = 60) { return ColourDistance(a, b) <= tolerance; }
+bool Near(const Bgr8& a, const Bgr8& b, int tolerance = 60) { return ColourDistance(a, b) <= tolerance; }
 
-Rgb8 PixelAt(const ImageRgb8& image, double x, double y) {
-  return image.At(static_cast<int>(std::lround(x)), static_cast<int>(std::lround(y)));
+Bgr8 PixelAt(const ImageU8& image, double x, double y) {
+  return image.Bgr(static_cast<int>(std::lround(x)), static_cast<int>(std::lround(y)));
 }
 
-ChartSeries Line(const std::vector<double>& x, const std::vector<double>& y, const Rgb8& colour, bool dashed = false,
+ChartSeries Line(const std::vector<double>& x, const std::vector<double>& y, const Bgr8& colour, bool dashed = false,
                  const std::string& label = "") {
   ChartSeries s;
   s.x = x;
@@ -134,7 +134,7 @@ TEST(Chart, SeriesPixelsLandWhereTheAxisMappingSays) {
   chart.panels[0].series.push_back(Line({0, 2, 4, 6, 8, 10}, {0, 2, 4, 6, 8, 10}, kBlue));
   const ChartOptions options = NoGrid();
   const ChartLayout layout = LayOutChart(chart, options);
-  const ImageRgb8 image = DrawLineChart(chart, options);
+  const ImageU8 image = DrawLineChart(chart, options);
   ASSERT_EQ(image.width, layout.width);
   ASSERT_EQ(image.height, layout.height);
   EXPECT_EQ(image.width, options.width);
@@ -155,9 +155,9 @@ TEST(Chart, SeriesPixelsLandWhereTheAxisMappingSays) {
   // Clipped to the plot area: nothing of the data outside the frame.
   LineChart outside = FixedChart();
   outside.panels[0].series.push_back(Line({-5, 15}, {12, 12}, kRed));  // above the y range
-  const ImageRgb8 clipped = DrawLineChart(outside, options);
+  const ImageU8 clipped = DrawLineChart(outside, options);
   const int row = static_cast<int>(std::lround(p.YToPixel(12)));
-  for (int x = 0; x < clipped.width; ++x) EXPECT_FALSE(Near(clipped.At(x, row), kRed, 100)) << x;
+  for (int x = 0; x < clipped.width; ++x) EXPECT_FALSE(Near(clipped.Bgr(x, row), kRed, 100)) << x;
 }
 
 TEST(Chart, ShadedRangesFillTheirXIntervalBehindTheData) {
@@ -168,7 +168,7 @@ TEST(Chart, ShadedRangesFillTheirXIntervalBehindTheData) {
   chart.panels[0].series.push_back(Line({0, 10}, {5, 5}, kRed));
   ChartOptions options = NoGrid();
   const ChartLayout layout = LayOutChart(chart, options);
-  const ImageRgb8 image = DrawLineChart(chart, options);
+  const ImageU8 image = DrawLineChart(chart, options);
   const ChartPanelLayout& p = layout.panels[0];
   for (double y : {1.0, 8.0, 9.5}) {
     EXPECT_EQ(PixelAt(image, p.XToPixel(3.0), p.YToPixel(y)), options.shade_colour) << y;
@@ -182,16 +182,16 @@ TEST(Chart, ShadedRangesFillTheirXIntervalBehindTheData) {
   ASSERT_GT(layout.legend_height, 0);
   int shade_pixels = 0;
   for (int y = layout.legend_top; y < layout.legend_top + layout.legend_height; ++y) {
-    for (int x = 0; x < image.width; ++x) shade_pixels += image.At(x, y) == options.shade_colour;
+    for (int x = 0; x < image.width; ++x) shade_pixels += image.Bgr(x, y) == options.shade_colour;
   }
   EXPECT_GT(shade_pixels, 100);
 }
 
 // Runs of pixels along a row of the plot area: (coloured, length) pairs.
-std::vector<std::pair<bool, int>> Runs(const ImageRgb8& image, int row, int x0, int x1, const Rgb8& colour) {
+std::vector<std::pair<bool, int>> Runs(const ImageU8& image, int row, int x0, int x1, const Bgr8& colour) {
   std::vector<std::pair<bool, int>> runs;
   for (int x = x0; x <= x1; ++x) {
-    const bool on = Near(image.At(x, row), colour, 150);
+    const bool on = Near(image.Bgr(x, row), colour, 150);
     if (runs.empty() || runs.back().first != on) runs.push_back({on, 0});
     ++runs.back().second;
   }
@@ -210,7 +210,7 @@ TEST(Chart, DashedLinesAlternateDashesAndGaps) {
   const auto solid_runs = Runs(DrawLineChart(solid, options), row, x0, x1, kRed);
   ASSERT_EQ(solid_runs.size(), 1u);
   EXPECT_TRUE(solid_runs[0].first);
-  const ImageRgb8 image = DrawLineChart(dashed, options);
+  const ImageU8 image = DrawLineChart(dashed, options);
   const auto runs = Runs(image, row, x0, x1, kRed);
   const double period = options.dash_length + options.dash_gap;
   const int expected_dashes = static_cast<int>((x1 - x0) / period);
@@ -237,7 +237,7 @@ TEST(Chart, NonFiniteValuesBreakTheLine) {
   chart.panels[0].series.push_back(Line({1, kNaN, 3}, {8, 8, 8}, kBlue));  // a NaN x breaks it too
   const ChartOptions options = NoGrid();
   const ChartPanelLayout p = LayOutChart(chart, options).panels[0];
-  const ImageRgb8 image = DrawLineChart(chart, options);
+  const ImageU8 image = DrawLineChart(chart, options);
   EXPECT_TRUE(Near(PixelAt(image, p.XToPixel(1), p.YToPixel(5)), kRed));
   EXPECT_TRUE(Near(PixelAt(image, p.XToPixel(3), p.YToPixel(5)), kRed));
   EXPECT_TRUE(Near(PixelAt(image, p.XToPixel(9), p.YToPixel(5)), kRed));
@@ -268,12 +268,12 @@ TEST(Chart, GridOfPanelsTitleLegendAndPng) {
   EXPECT_EQ(layout.panels[2].plot_left, layout.panels[0].plot_left);
   EXPECT_DOUBLE_EQ(layout.panels[5].y_max, 50.0);  // each panel its own y range
   EXPECT_DOUBLE_EQ(layout.panels[0].y_max, 5.0);
-  const ImageRgb8 image = DrawLineChart(chart, options);
+  const ImageU8 image = DrawLineChart(chart, options);
   // Two legend entries (one per distinct label), both colours in the strip.
   int colour_pixels[2] = {0, 0};
   for (int y = layout.legend_top; y < layout.legend_top + layout.legend_height; ++y) {
     for (int x = 0; x < image.width; ++x) {
-      for (int c = 0; c < 2; ++c) colour_pixels[c] += Near(image.At(x, y), ChartColour(c), 30);
+      for (int c = 0; c < 2; ++c) colour_pixels[c] += Near(image.Bgr(x, y), ChartColour(c), 30);
     }
   }
   EXPECT_GT(colour_pixels[0], 20);
@@ -281,13 +281,13 @@ TEST(Chart, GridOfPanelsTitleLegendAndPng) {
   // Text: dark pixels in the title row.
   int dark = 0;
   for (int y = 0; y < layout.legend_top; ++y) {
-    for (int x = 0; x < image.width; ++x) dark += image.At(x, y).r < 100;
+    for (int x = 0; x < image.width; ++x) dark += image.Bgr(x, y).r < 100;
   }
   EXPECT_GT(dark, 50);
   // PNG bytes decode to the same picture.
   const auto dir = test::TempDir("chart_png");
   WriteFileAtomically(dir / "chart.png", LineChartPng(chart, options));
-  EXPECT_EQ(ReadPngRgb8(dir / "chart.png"), image);
+  EXPECT_EQ(ReadPngBgr8(dir / "chart.png"), image);
 }
 
 TEST(Chart, BadSpecsAreClearErrors) {

@@ -26,14 +26,14 @@ TEST(RenderPicture, FramedCapsuleFillsThePictureWithoutTouchingTheBorder) {
   const std::vector<TriMesh> meshes = {capsule};
   const LookAtView view = FramingView(meshes, Eigen::Vector3d(1, 1, -0.3), 200, 150, 0.9);
   PictureOptions options;
-  options.shading.background = Rgb8{255, 255, 255};
-  const ImageRgb8 picture = RenderPicture(meshes, view, options);
+  options.shading.background = Bgr8::FromRgb(255, 255, 255);
+  const ImageU8 picture = RenderPicture(meshes, view, options);
   ASSERT_EQ(picture.width, 200);
   ASSERT_EQ(picture.height, 150);
   int covered = 0, border_covered = 0;
   for (int y = 0; y < 150; ++y) {
     for (int x = 0; x < 200; ++x) {
-      const bool c = !(picture.At(x, y) == Rgb8{255, 255, 255});
+      const bool c = !(picture.Bgr(x, y) == Bgr8::FromRgb(255, 255, 255));
       covered += c;
       border_covered += c && (x == 0 || y == 0 || x == 199 || y == 149);
     }
@@ -41,21 +41,22 @@ TEST(RenderPicture, FramedCapsuleFillsThePictureWithoutTouchingTheBorder) {
   EXPECT_GT(covered, 150 * 150 / 20);
   EXPECT_EQ(border_covered, 0);
   // The capsule's middle is shaded (not background, not black).
-  const Rgb8 centre = picture.At(100, 75);
-  EXPECT_FALSE(centre == (Rgb8{255, 255, 255}));
+  const Bgr8 centre = picture.Bgr(100, 75);
+  EXPECT_FALSE(centre == (Bgr8::FromRgb(255, 255, 255)));
   EXPECT_GT(centre.r + centre.g + centre.b, 100);
 }
 
 TEST(RenderPicture, TilesAreLaidOutRowByRow) {
-  const ImageRgb8 a(10, 8, Rgb8{1, 0, 0}), b(6, 4, Rgb8{0, 1, 0}), c(10, 8, Rgb8{0, 0, 1});
-  const ImageRgb8 tiled = TileImages({a, b, c}, 2, 2, Rgb8{9, 9, 9});
+  const ImageU8 a = MakeBgrImage(10, 8, Bgr8::FromRgb(1, 0, 0)), b = MakeBgrImage(6, 4, Bgr8::FromRgb(0, 1, 0)),
+                c = MakeBgrImage(10, 8, Bgr8::FromRgb(0, 0, 1));
+  const ImageU8 tiled = TileImages({a, b, c}, 2, 2, Bgr8::FromRgb(9, 9, 9));
   EXPECT_EQ(tiled.width, 2 + 2 * (10 + 2));
   EXPECT_EQ(tiled.height, 2 + 2 * (8 + 2));
-  EXPECT_EQ(tiled.At(2, 2), (Rgb8{1, 0, 0}));
-  EXPECT_EQ(tiled.At(14, 2), (Rgb8{0, 1, 0}));
-  EXPECT_EQ(tiled.At(14 + 7, 2), (Rgb8{9, 9, 9}));  // outside the smaller picture
-  EXPECT_EQ(tiled.At(2, 12), (Rgb8{0, 0, 1}));
-  EXPECT_EQ(tiled.At(0, 0), (Rgb8{9, 9, 9}));
+  EXPECT_EQ(tiled.Bgr(2, 2), (Bgr8::FromRgb(1, 0, 0)));
+  EXPECT_EQ(tiled.Bgr(14, 2), (Bgr8::FromRgb(0, 1, 0)));
+  EXPECT_EQ(tiled.Bgr(14 + 7, 2), (Bgr8::FromRgb(9, 9, 9)));  // outside the smaller picture
+  EXPECT_EQ(tiled.Bgr(2, 12), (Bgr8::FromRgb(0, 0, 1)));
+  EXPECT_EQ(tiled.Bgr(0, 0), (Bgr8::FromRgb(9, 9, 9)));
   EXPECT_TRUE(TileImages({}, 3).empty());
   EXPECT_THROW(TileImages({a}, 0), InputError);
 }

@@ -127,7 +127,7 @@ TEST(RenderRasterizer, IdsDepthAndBarycentricsMatchBruteForceRayCasting) {
       EXPECT_EQ(rasterizer.segment_ids().At(x, y), scene.mesh.segment_ids[id]);
       // The barycentrics reconstruct the ray's hit point.
       const Eigen::Vector3i& f = scene.mesh.triangles[id];
-      const Eigen::Vector3f b = rasterizer.barycentrics().At(x, y);
+      const Eigen::Vector3f b = Eigen::Map<const Eigen::Vector3f>(rasterizer.barycentrics().Pixel(x, y));
       EXPECT_NEAR(b.sum(), 1.0f, 1e-5f);
       const Eigen::Vector3d point = b[0] * scene.mesh.vertices[f[0]] + b[1] * scene.mesh.vertices[f[1]] +
                                     b[2] * scene.mesh.vertices[f[2]];
@@ -398,7 +398,7 @@ TEST(RenderRasterizer, ReusedBuffersEqualAFreshRender) {
   const Pinhole camera;
   const Projected big(testing::MakeOcclusionScene(200, 5), camera);
   const Projected small(MakeIcosphere(Eigen::Vector3d(0.1, 0.0, 3.0), 0.2, 3), camera);
-  ImageRgb8 background(640, 480, Rgb8{1, 2, 3});
+  ImageU8 background = MakeBgrImage(640, 480, Bgr8::FromRgb(1, 2, 3));
   Rasterizer reused(AllBuffers()), fresh(AllBuffers());
   reused.Render(big.View(), 640, 480, &background);  // a background image, then none
   reused.Render(small.View(), 640, 480);
@@ -535,7 +535,7 @@ TEST(RenderRasterizer, BadMeshesGiveInputErrors) {
   o.contour = true;
   Rasterizer with_contour(o);
   EXPECT_THROW(with_contour.Render(RasterMesh{pixels, depths, good, {}, {}, {}}, 64, 64), InputError);
-  ImageRgb8 wrong_size(10, 10);
+  ImageU8 wrong_size(10, 10, 3);
   EXPECT_THROW(rasterizer.Render(RasterMesh{pixels, depths, good, {}, {}, {}}, 64, 64, &wrong_size), InputError);
 }
 
@@ -572,19 +572,19 @@ TEST(RenderRasterizer, LambertShadingOfAQuadFacingTheLight) {
   o.shading_options.light_direction_in_cam = Eigen::Vector3d(0, 0, -1);
   o.shading_options.ambient = 0.2;
   o.shading_options.diffuse = 0.6;
-  o.shading_options.segment_colours = {Rgb8{200, 100, 50}, Rgb8{10, 20, 250}};
-  o.shading_options.background = Rgb8{7, 8, 9};
+  o.shading_options.segment_colours = {Bgr8::FromRgb(200, 100, 50), Bgr8::FromRgb(10, 20, 250)};
+  o.shading_options.background = Bgr8::FromRgb(7, 8, 9);
   Rasterizer rasterizer(o);
   rasterizer.Render(RasterMesh{pixels, depths, triangles, segments, {}, normals}, 64, 64);
-  EXPECT_EQ(rasterizer.shaded().At(40, 20), (Rgb8{160, 80, 40}));
-  EXPECT_EQ(rasterizer.shaded().At(20, 40), (Rgb8{8, 16, 200}));
-  EXPECT_EQ(rasterizer.shaded().At(60, 60), (Rgb8{7, 8, 9}));
+  EXPECT_EQ(rasterizer.shaded().Bgr(40, 20), (Bgr8::FromRgb(160, 80, 40)));
+  EXPECT_EQ(rasterizer.shaded().Bgr(20, 40), (Bgr8::FromRgb(8, 16, 200)));
+  EXPECT_EQ(rasterizer.shaded().Bgr(60, 60), (Bgr8::FromRgb(7, 8, 9)));
   // Tilted normals 60 degrees away from the light: half the diffuse part.
   std::vector<Eigen::Vector3d> tilted(4, Eigen::Vector3d(std::sin(M_PI / 3), 0, -std::cos(M_PI / 3)));
-  ImageRgb8 background(64, 64, Rgb8{1, 1, 1});
+  ImageU8 background = MakeBgrImage(64, 64, Bgr8::FromRgb(1, 1, 1));
   rasterizer.Render(RasterMesh{pixels, depths, triangles, segments, {}, tilted}, 64, 64, &background);
-  EXPECT_EQ(rasterizer.shaded().At(40, 20), (Rgb8{100, 50, 25}));
-  EXPECT_EQ(rasterizer.shaded().At(60, 60), (Rgb8{1, 1, 1}));
+  EXPECT_EQ(rasterizer.shaded().Bgr(40, 20), (Bgr8::FromRgb(100, 50, 25)));
+  EXPECT_EQ(rasterizer.shaded().Bgr(60, 60), (Bgr8::FromRgb(1, 1, 1)));
 }
 
 }  // namespace

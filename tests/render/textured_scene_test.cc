@@ -38,7 +38,7 @@ Camera MakeCamera(int distortion_level, const Rigid3d& cam_from_world = Rigid3d:
 TexturedQuad UniformQuad(const std::array<Eigen::Vector3d, 4>& corners, uint8_t gray) {
   TexturedQuad q;
   q.corners_in_world = corners;
-  q.texture = ImageU8(1, 1, gray);
+  q.texture = ImageU8(1, 1, 1, gray);
   return q;
 }
 
@@ -164,7 +164,7 @@ TEST_P(SquareEdges, LieWhereTheCameraProjectsTheTrueEdges) {
     // 8 x 8 texels, the central 4 x 4 black: the black square spans [0.25, 0.75] of the face.
     TexturedQuad q;
     q.corners_in_world = face;
-    q.texture = ImageU8(8, 8, 255);
+    q.texture = ImageU8(8, 8, 1, 255);
     for (int j = 2; j < 6; ++j)
       for (int i = 2; i < 6; ++i) q.texture.At(i, j) = 0;
     scene.quads.push_back(q);
@@ -341,7 +341,7 @@ TEST(TexturedScene, FloorIsVisibleBelowTheHorizonOnly) {
   const Camera camera = MakeCamera(2, Rigid3d(R, -(R * centre)));
   TexturedScene scene = EmptyScene(0.8);
   scene.floor.enabled = true;
-  scene.floor.texture = ImageU8(1, 1, 40);
+  scene.floor.texture = ImageU8(1, 1, 1, 40);
   const ImageU8 image = RenderTexturedScene(camera, scene);
   int below = 0, above = 0, between = 0;
   for (int y = 0; y < camera.height; ++y) {
@@ -421,7 +421,7 @@ TexturedScene CubeScene() {
     auto at = [&](double a, double b) { return Eigen::Vector3d(c[0] + a * (c[1] - c[0]) + b * (c[3] - c[0])); };
     tags.push_back({f, {at(0.2, 0.2), at(0.8, 0.2), at(0.8, 0.8), at(0.2, 0.8)}});
     TagBitImage bits;
-    bits.texels = ImageU8(10, 10, 255);
+    bits.texels = ImageU8(10, 10, 1, 255);
     for (int j = 1; j < 9; ++j)
       for (int i = 1; i < 9; ++i) bits.texels.At(i, j) = ((i * 7 + j * 3 + f) % 5 < 2 || i == 1 || i == 8 || j == 1 || j == 8) ? 0 : 255;
     bits.width_at_border = 8;
@@ -495,7 +495,7 @@ TEST(TexturedScene, TagQuadsFollowTheAprilTagCornerOrder) {
   tag.corners_in_target = {Eigen::Vector3d(-s / 2, s / 2, z), Eigen::Vector3d(s / 2, s / 2, z),
                            Eigen::Vector3d(s / 2, -s / 2, z), Eigen::Vector3d(-s / 2, -s / 2, z)};
   TagBitImage bits;
-  bits.texels = ImageU8(10, 10, 255);
+  bits.texels = ImageU8(10, 10, 1, 255);
   for (int j = 1; j < 9; ++j)
     for (int i = 1; i < 9; ++i) bits.texels.At(i, j) = 0;
   bits.texels.At(2, 2) = 255;  // one white bit: top-left of the data area
@@ -604,7 +604,7 @@ TEST(TexturedScene, BadInputIsAnInputErrorNamingTheQuadAndTheProblem) {
 
   TargetTag tag;
   TagBitImage bits;
-  bits.texels = ImageU8(10, 8, 0);
+  bits.texels = ImageU8(10, 8, 1, 0);
   tag.id = 17;
   tag.corners_in_target = Square(Eigen::Vector3d(0, 0, 2), ex, ey, 0.1);
   message = ErrorOf([&] { MakeTagTargetQuads({}, std::span(&tag, 1), std::span(&bits, 1), Rigid3d()); });

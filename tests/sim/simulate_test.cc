@@ -125,9 +125,9 @@ TEST(Simulate, MasksAgreeWithTheRenderedImages) {
       scene.RenderView(c, f, ws.get(), &view, &disturbed, &report);
       char stem[16];
       std::snprintf(stem, sizeof stem, "%06d", f);
-      const render::ImageRgb8 image = render::ReadPngRgb8(dir / cam / (std::string(stem) + ".png"));
-      const render::ImageU8 legs = render::ReadPngU8(dir / "truth" / cam / (std::string(stem) + "_leg_mask.png"));
-      const render::ImageU8 body = render::ReadPngU8(dir / "truth" / cam / (std::string(stem) + "_body_mask.png"));
+      const ImageU8 image = render::ReadPngBgr8(dir / cam / (std::string(stem) + ".png"));
+      const ImageU8 legs = render::ReadPngU8(dir / "truth" / cam / (std::string(stem) + "_leg_mask.png"));
+      const ImageU8 body = render::ReadPngU8(dir / "truth" / cam / (std::string(stem) + "_body_mask.png"));
       int changed = 0, changed_outside = 0, solid_leg = 0, solid_leg_dark = 0;
       for (int y = 1; y + 1 < image.height; ++y) {
         for (int x = 1; x + 1 < image.width; ++x) {
@@ -138,7 +138,7 @@ TEST(Simulate, MasksAgreeWithTheRenderedImages) {
               all_legs &= legs.At(x + dx, y + dy) != 0;
             }
           }
-          const render::Rgb8 p = image.At(x, y), q = view.background.At(x, y);
+          const Bgr8 p = image.Bgr(x, y), q = view.background.Bgr(x, y);
           const int diff = std::max({std::abs(p.r - q.r), std::abs(p.g - q.g), std::abs(p.b - q.b)});
           if (diff > 2) {
             ++changed;
@@ -171,9 +171,9 @@ TEST(Simulate, IdBuffersNameTheTruthModelsSegmentsAndTriangles) {
     for (const Camera& cam : rig.cameras) {
       char stem[16];
       std::snprintf(stem, sizeof stem, "%06d", f);
-      const render::ImageU16 segments = render::ReadPngU16(dir / "truth" / cam.name / (std::string(stem) + "_segment_id.png"));
-      const render::ImageU16 triangles = render::ReadPngU16(dir / "truth" / cam.name / (std::string(stem) + "_triangle_id.png"));
-      const render::ImageU8 legs = render::ReadPngU8(dir / "truth" / cam.name / (std::string(stem) + "_leg_mask.png"));
+      const ImageU16 segments = render::ReadPngU16(dir / "truth" / cam.name / (std::string(stem) + "_segment_id.png"));
+      const ImageU16 triangles = render::ReadPngU16(dir / "truth" / cam.name / (std::string(stem) + "_triangle_id.png"));
+      const ImageU8 legs = render::ReadPngU8(dir / "truth" / cam.name / (std::string(stem) + "_leg_mask.png"));
       int leg_pixels = 0, consistent = 0, reprojects = 0, thigh_pixels = 0;
       for (int y = 0; y < segments.height; ++y) {
         for (int x = 0; x < segments.width; ++x) {
@@ -259,7 +259,7 @@ TEST(Simulate, MarkerTrialsRereadAndProjectOntoTheLegs) {
     for (const Camera& cam : rig.cameras) {
       char stem[16];
       std::snprintf(stem, sizeof stem, "%06d", f);
-      const render::ImageU8 legs = render::ReadPngU8(dir / "truth" / cam.name / (std::string(stem) + "_leg_mask.png"));
+      const ImageU8 legs = render::ReadPngU8(dir / "truth" / cam.name / (std::string(stem) + "_leg_mask.png"));
       for (int m = 0; m < motion.NumMarkers(); ++m) {
         Eigen::Vector2d pixel;
         if (!cam.Project(motion.Position(3 * f, m), &pixel)) continue;
