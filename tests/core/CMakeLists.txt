@@ -2,6 +2,7 @@ legtrack_add_test(core_test
   SOURCES
     camera_test.cc
     enum_names_test.cc
+    image_test.cc
     io_test.cc
     opensim_storage_test.cc
     progress_test.cc
