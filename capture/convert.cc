@@ -186,6 +186,7 @@ std::string ConvertSummary::Table() const {
   std::ostringstream s;
   s << std::left << std::setw(28) << "trial" << std::setw(18) << "marker set" << std::right << std::setw(7) << "frames"
     << std::setw(8) << "flagged" << std::setw(9) << "rejected" << std::setw(10) << "rms mm" << std::setw(10) << "worst mm" << std::setw(9) << "max mm"
+    << std::setw(10) << "excl rms" << std::setw(10) << "excl max"
     << std::setw(12) << "static rms" << std::setw(11) << "static max" << std::setw(9) << "samples" << std::setw(9)
     << "frames/s" << "\n";
   for (const ConvertTrialSummary& t : trials) {
@@ -193,11 +194,14 @@ std::string ConvertSummary::Table() const {
       << t.ik.num_frames << std::setw(8) << t.ik.num_flagged << std::setw(9) << t.ik.num_rejected_samples
       << std::setw(10) << Millimetres(t.ik.mean_rms_error)
       << std::setw(10) << Millimetres(t.ik.max_rms_error) << std::setw(9) << Millimetres(t.ik.max_error)
+      << std::setw(10) << (t.ik.num_excluded_markers ? Millimetres(t.ik.excluded_mean_rms_error) : "-")
+      << std::setw(10) << (t.ik.num_excluded_markers ? Millimetres(t.ik.excluded_max_error) : "-")
       << std::setw(12) << (t.scaling ? Millimetres(t.scaling->static_rms_error) : "-") << std::setw(11)
       << (t.scaling ? Millimetres(t.scaling->static_max_error) : "-") << std::setw(9) << t.num_training_samples
       << std::setw(9) << static_cast<int>(t.ik.FramesPerSecond()) << "\n";
   }
-  s << "(marker errors over the markers used: rejected gap-edge samples, listed in <trial>_markers.csv, excluded)\n";
+  s << "(marker errors over the markers fitted: rejected gap-edge samples, listed in <trial>_markers.csv, left out;\n"
+       " excl: the markers excluded from the fit (seen, not fitted), their errors apart)\n";
   s << "training samples: " << num_training_samples;
   if (sigma > 0) s << ", sigma " << std::setprecision(6) << sigma << " rad";
   for (const ConvertTrialSummary& t : trials) {
@@ -352,8 +356,11 @@ ConvertSummary RunConvert(const std::vector<ConvertTrial>& trials, const Convert
     // The numeric columns, then `rejected`: the IK markers whose sample was rejected as a gap-edge
     // outlier in that frame, separated by ';' (empty when none).
     AtomicFileWriter csv(options.out_dir / (stem + "_markers.csv"));
-    csv.stream() << "frame,time,flagged,num_markers,rms_error,max_error";
-    for (const std::string& m : c.ik.marker_names) csv.stream() << ',' << m << "_error";
+    csv.stream() << "frame,time,flagged,num_markers,rms_error,max_error,excluded_rms_error,excluded_max_error";
+    for (size_t i = 0; i < c.ik.marker_names.size(); ++i) {
+      const bool excluded = i < c.ik.marker_excluded.size() && c.ik.marker_excluded[i];
+      csv.stream() << ',' << c.ik.marker_names[i] << (excluded ? "_excluded_error" : "_error");
+    }
     csv.stream() << ",rejected\n";
     for (size_t f = 0; f < c.ik.frames.size(); ++f) {
       const IkFrameResult& r = c.ik.frames[f];
@@ -363,7 +370,8 @@ ConvertSummary RunConvert(const std::vector<ConvertTrial>& trials, const Convert
       }
       std::vector<double> row = {static_cast<double>(f), c.ik.times[f], r.flagged ? 1.0 : 0.0,
                                  static_cast<double>(r.num_markers), r.flagged ? kNaN : r.rms_error,
-                                 r.flagged ? kNaN : r.max_error};
+                                 r.flagged ? kNaN : r.max_error, r.flagged ? kNaN : r.excluded_rms_error,
+                                 r.flagged ? kNaN : r.excluded_max_error};
       for (size_t i = 0; i < c.ik.marker_names.size(); ++i) row.push_back(i < r.marker_errors.size() ? r.marker_errors[i] : kNaN);
       for (size_t i = 0; i < row.size(); ++i) csv.stream() << (i ? "," : "") << FormatDouble(row[i]);
       csv.stream() << ',';

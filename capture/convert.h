@@ -9,10 +9,14 @@
 //   DIR/<trial stem>.mot          OpenSim motion of the unflagged frames (degrees, OUR names and signs:
 //                                 knee flexion positive; the pelvis in OpenSim's Y-up ground)
 //   DIR/<trial stem>_markers.csv  per frame: frame, time, flagged, num_markers, rms_error, max_error
-//                                 (m) and one <marker>_error column per IK marker (m, nan = missing
-//                                 or rejected), then `rejected`: the markers whose sample was rejected
-//                                 as a gap-edge outlier (capture/marker_outliers.h), ';'-separated;
-//                                 the errors are over the markers used
+//                                 (m; the fit's quality: over the markers fitted), excluded_rms_error,
+//                                 excluded_max_error (m; over the markers excluded from the fit,
+//                                 InverseKinematicsOptions::excluded_markers, nan when none), one
+//                                 column per IK marker: <marker>_error, or <marker>_excluded_error for
+//                                 an excluded one (m, nan = missing or rejected), then `rejected`: the
+//                                 markers whose sample was rejected as a gap-edge outlier
+//                                 (capture/marker_outliers.h), ';'-separated; num_markers and the
+//                                 errors are over the markers used (valid, not rejected)
 //   DIR/<static stem>_model.yaml  the subject model (+ .ply mesh), model/model_io.h format (named
 //                                 after the trial when scaled from it or with functional hip centres)
 //   DIR/training.csv              the training set (prior/training_set.h CSV: joints in radians +
@@ -23,8 +27,10 @@
 //   DIR/<trial stem>_angles.png   (with ConvertOptions::chart_png) the 12 angles in degrees against
 //                                 time, a panel per joint kind, right and left in two colours, the
 //                                 reference dashed, flagged frames shaded (capture/convert_charts.h)
-//   DIR/<trial stem>_marker_errors.png  per-frame RMS and max marker error (mm) with OpenSim's IK
-//                                 guidelines (RMS 2 cm, max 4 cm) dashed, flagged frames shaded
+//   DIR/<trial stem>_marker_errors.png  per-frame RMS and max marker error (mm) of the fitted markers
+//                                 with OpenSim's IK guidelines (RMS 2 cm, max 4 cm) dashed, flagged
+//                                 frames shaded; with excluded markers their RMS and max in a second
+//                                 panel
 //   DIR/<trial stem>_vs_reference.csv  (with a reference) per joint: joint, num_rows, rmse,
 //                                 rmse_offset_removed, offset, max_abs_difference (radians; see
 //                                 JointComparison)
@@ -157,7 +163,8 @@ struct ConvertSummary {
   std::vector<ConvertTrialSummary> trials;
   int num_training_samples = 0;
   double sigma = 0.0;  // radians (0 when no prior was written)
-  // The terminal table: one row per trial (frames, flagged, marker RMS and max in mm, static fit), then
+  // The terminal table: one row per trial (frames, flagged, marker RMS and max in mm of the fitted
+  // markers, of the excluded ones apart, static fit), then
   // per trial with a reference its comparison (degrees).
   std::string Table() const;
 };

@@ -111,27 +111,37 @@ render::LineChart TrialAnglesChart(const ConvertedTrial& trial) {
 }
 
 render::LineChart TrialMarkerErrorChart(const ConvertedTrial& trial) {
+  const bool any_excluded = trial.ik.summary.num_excluded_markers > 0;
   render::LineChart chart;
-  chart.title = trial.input.trial.filename().string() + ": marker errors (mm), markers used by IK";
+  chart.title = trial.input.trial.filename().string() + ": marker errors (mm)" + (any_excluded ? "" : ", markers fitted by IK");
   chart.x_label = "time (s)";
   chart.shaded_label = "flagged frames";
-  render::ChartPanel panel;
-  panel.y_label = "mm";
-  panel.y_include = {0.0};
-  panel.shaded = FlaggedFrameRanges(trial.ik);
-  render::ChartSeries rms = Series("RMS", kLeftColour, false), max = Series("max", kRightColour, false);
-  for (size_t f = 0; f < trial.ik.frames.size(); ++f) {
-    const IkFrameResult& r = trial.ik.frames[f];
-    rms.x.push_back(trial.ik.times[f]);
-    max.x.push_back(trial.ik.times[f]);
-    rms.y.push_back(r.flagged ? kNaN : 1000.0 * r.rms_error);
-    max.y.push_back(r.flagged ? kNaN : 1000.0 * r.max_error);
-  }
-  panel.series = {rms, max};
+  // One panel of a frame's RMS and max: the fitted markers' (excluded = false) or the excluded ones'.
+  auto error_panel = [&](bool excluded) {
+    render::ChartPanel panel;
+    panel.y_label = "mm";
+    panel.y_include = {0.0};
+    panel.shaded = FlaggedFrameRanges(trial.ik);
+    if (any_excluded) {
+      panel.title = excluded ? "markers excluded from the fit (seen, not fitted)" : "markers fitted";
+    }
+    render::ChartSeries rms = Series("RMS", kLeftColour, false), max = Series("max", kRightColour, false);
+    for (size_t f = 0; f < trial.ik.frames.size(); ++f) {
+      const IkFrameResult& r = trial.ik.frames[f];
+      rms.x.push_back(trial.ik.times[f]);
+      max.x.push_back(trial.ik.times[f]);
+      rms.y.push_back(r.flagged ? kNaN : 1000.0 * (excluded ? r.excluded_rms_error : r.rms_error));
+      max.y.push_back(r.flagged ? kNaN : 1000.0 * (excluded ? r.excluded_max_error : r.max_error));
+    }
+    panel.series = {rms, max};
+    return panel;
+  };
+  render::ChartPanel fitted = error_panel(false);
   // OpenSim's IK guidelines (OpenSim documentation, "Getting Started with Inverse Kinematics").
-  panel.horizontal_lines.push_back({20.0, "RMS guideline 2 cm", kLeftColour, true, 1});
-  panel.horizontal_lines.push_back({40.0, "max guideline 4 cm", kRightColour, true, 1});
-  chart.panels.push_back(std::move(panel));
+  fitted.horizontal_lines.push_back({20.0, "RMS guideline 2 cm", kLeftColour, true, 1});
+  fitted.horizontal_lines.push_back({40.0, "max guideline 4 cm", kRightColour, true, 1});
+  chart.panels.push_back(std::move(fitted));
+  if (any_excluded) chart.panels.push_back(error_panel(true));
   return chart;
 }
 

@@ -13,8 +13,10 @@ namespace legtrack {
 // frames NaN and shaded (each frame's half interval either side). Title: the trial's file name.
 render::LineChart TrialAnglesChart(const ConvertedTrial& trial);
 
-// The per-frame RMS and max marker error (mm) over the markers IK used, with OpenSim's IK guidelines
-// (RMS 2 cm, max 4 cm) dashed in the same colours, flagged frames shaded.
+// The per-frame RMS and max marker error (mm) over the markers IK fitted, with OpenSim's IK
+// guidelines (RMS 2 cm, max 4 cm) dashed in the same colours, flagged frames shaded. With markers
+// excluded from the fit (InverseKinematicsOptions::excluded_markers) a second panel below shows
+// their RMS and max (no guideline: they are not fitted), and each panel's title says which it is.
 render::LineChart TrialMarkerErrorChart(const ConvertedTrial& trial);
 
 // The shaded x-ranges of runs of flagged frames: [t_first - dt/2, t_last + dt/2], dt the median frame

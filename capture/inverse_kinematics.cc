@@ -3,6 +3,7 @@
 #include <ceres/ceres.h>
 
 #include <Eigen/SVD>
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <limits>
@@ -51,7 +52,13 @@ std::string IkSummary::BriefReport() const {
   s.precision(2);
   s << trial << ": " << num_frames << " frames, " << num_flagged << " flagged, " << num_not_converged
     << " not converged; marker RMS mean " << 1000 * mean_rms_error << " mm, worst frame " << 1000 * max_rms_error
-    << " mm, max " << 1000 * max_error << " mm (" << max_error_marker << "); " << num_rejected_samples
+    << " mm, max " << 1000 * max_error << " mm (" << max_error_marker << ")";
+  if (num_excluded_markers > 0) {
+    s << " over the fitted markers; the " << num_excluded_markers << " excluded (not fitted) markers: RMS mean "
+      << 1000 * excluded_mean_rms_error << " mm, max " << 1000 * excluded_max_error << " mm ("
+      << excluded_max_error_marker << ")";
+  }
+  s << "; " << num_rejected_samples
     << " gap-edge samples rejected; " << mean_iterations
     << " iterations/frame, " << static_cast<int>(FramesPerSecond()) << " frames/s";
   if (!joint_target_names.empty()) {
@@ -478,27 +485,34 @@ void InverseKinematics::SolveFrame(std::span<const Eigen::Vector3d> measured, co
     d.centre_residuals.resize(3 * d.target_segments.size());
     d.centre_cost->Evaluate(params, d.centre_residuals.data(), nullptr);
   }
+  // The errors: the fitted markers' (k = 0) and the excluded ones' (k = 1) apart.
   result->marker_errors.resize(n);
-  double sum_sq = 0, max_error = 0;
-  int max_marker = -1, count = 0;
+  constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+  double sum_sq[2] = {0, 0}, max_error[2] = {0, 0};
+  int max_marker[2] = {-1, -1}, count[2] = {0, 0};
   for (int i = 0; i < n; ++i) {
     if (!measured[i].allFinite()) {
-      result->marker_errors[i] = std::numeric_limits<double>::quiet_NaN();
+      result->marker_errors[i] = kNaN;
       continue;
     }
     const double e = (d.cost->points()[i] - measured[i]).norm();
     result->marker_errors[i] = e;
-    sum_sq += e * e;
-    ++count;
-    if (e > max_error) {
-      max_error = e;
-      max_marker = i;
+    const int k = d.excluded[i] ? 1 : 0;
+    sum_sq[k] += e * e;
+    ++count[k];
+    if (e > max_error[k]) {
+      max_error[k] = e;
+      max_marker[k] = i;
     }
   }
-  result->num_markers = count;
-  result->rms_error = count ? std::sqrt(sum_sq / count) : std::numeric_limits<double>::quiet_NaN();
-  result->max_error = max_error;
-  result->max_error_marker = max_marker;
+  result->num_markers = count[0];
+  result->rms_error = count[0] ? std::sqrt(sum_sq[0] / count[0]) : kNaN;
+  result->max_error = max_error[0];
+  result->max_error_marker = max_marker[0];
+  result->num_excluded_markers = count[1];
+  result->excluded_rms_error = count[1] ? std::sqrt(sum_sq[1] / count[1]) : kNaN;
+  result->excluded_max_error = count[1] ? max_error[1] : kNaN;
+  result->excluded_max_error_marker = max_marker[1];
 }
 
 std::vector<IkMarker> IkMarkersForRecording(const LegModel& model, const MarkerSet& set,
@@ -553,8 +567,8 @@ void SolveFramesInOrder(const LegModel& model, const std::vector<IkMarker>& mark
   LegPose warm;
   bool have_warm = false;
   const auto t0 = std::chrono::steady_clock::now();
-  double sum_rms = 0, sum_iterations = 0;
-  int unflagged = 0;
+  double sum_rms = 0, sum_iterations = 0, sum_excluded_rms = 0;
+  int unflagged = 0, excluded_frames = 0;
   IkSummary& s = result->summary;
   for (int f = 0; f < filtered.NumFrames(); ++f) {
     for (size_t i = 0; i < markers.size(); ++i) {
@@ -606,7 +620,16 @@ void SolveFramesInOrder(const LegModel& model, const std::vector<IkMarker>& mark
       s.max_error = r.max_error;
       s.max_error_marker = markers[r.max_error_marker].name + " @ t=" + FormatDouble(result->times[f]);
     }
+    if (r.num_excluded_markers > 0) {
+      sum_excluded_rms += r.excluded_rms_error;
+      ++excluded_frames;
+      if (r.excluded_max_error > s.excluded_max_error) {
+        s.excluded_max_error = r.excluded_max_error;
+        s.excluded_max_error_marker = markers[r.excluded_max_error_marker].name + " @ t=" + FormatDouble(result->times[f]);
+      }
+    }
   }
+  s.excluded_mean_rms_error = excluded_frames ? sum_excluded_rms / excluded_frames : 0.0;
   s.solve_seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   s.num_frames = filtered.NumFrames();
   s.mean_rms_error = unflagged ? sum_rms / unflagged : 0.0;
@@ -640,7 +663,12 @@ IkTrialResult SolveTrial(const LegModel& model, const MarkerSet& set, const Mark
   const MarkerRecording& filtered = options.filter.cutoff_hz > 0.0 ? filtered_copy : *cleaned;
   // Markers the recording lacks stay in the list (always missing) so outputs have fixed columns.
   IkTrialResult result;
-  for (const IkMarker& m : markers) result.marker_names.push_back(m.name);
+  for (const IkMarker& m : markers) {
+    result.marker_names.push_back(m.name);
+    const auto& excluded = options.excluded_markers;
+    result.marker_excluded.push_back(std::find(excluded.begin(), excluded.end(), m.name) != excluded.end());
+    result.summary.num_excluded_markers += result.marker_excluded.back() ? 1 : 0;
+  }
   result.times = filtered.times();
   result.summary.trial = recording.source().filename().string();
   if (markers.empty()) {

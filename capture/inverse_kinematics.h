@@ -25,6 +25,7 @@
 #pragma once
 
 #include <Eigen/Core>
+#include <limits>
 #include <memory>
 #include <span>
 #include <string>
@@ -114,9 +115,10 @@ struct InverseKinematicsOptions {
   // e.g. subtalar_angle_r when a marker set cannot resolve it. Default: none.
   std::vector<std::string> locked_joints;
   // Markers (by name) seen but not fitted: they keep their place in the outputs and their errors are
-  // reported, they count for the gap flags and they feed the functional joint estimates, but they
-  // have no residual in the fit (e.g. AddBiomechanics' tracking markers, see
-  // FunctionalJointTargetOptions). A name no IK marker has is ignored. Default: none.
+  // reported (apart from the fitted markers': IkFrameResult::excluded_rms_error), they count for the
+  // gap flags and they feed the functional joint estimates, but they have no residual in the fit
+  // (e.g. AddBiomechanics' tracking markers, see FunctionalJointTargetOptions). A name no IK marker
+  // has is ignored. Default: none.
   std::vector<std::string> excluded_markers;
   // Functional joint centre / axis terms (default off).
   FunctionalJointTargetOptions joint_targets;
@@ -155,10 +157,18 @@ struct IkFrameResult {
   // which segment and how many markers it had.
   bool flagged = false;
   std::string flag_reason;
-  int num_markers = 0;       // valid markers used
-  double rms_error = 0.0;    // m, unweighted RMS distance over the valid markers
+  // The fit's quality: over the FITTED markers (valid, not excluded; InverseKinematicsOptions::
+  // excluded_markers).
+  int num_markers = 0;       // valid fitted markers
+  double rms_error = 0.0;    // m, unweighted RMS distance over the valid fitted markers
   double max_error = 0.0;    // m
   int max_error_marker = -1; // index into the IK markers
+  // The same over the valid EXCLUDED markers (seen, not fitted): how far the fit leaves them, not a
+  // measure of the fit. NaN / -1 when none is valid in the frame (or none is excluded).
+  int num_excluded_markers = 0;
+  double excluded_rms_error = std::numeric_limits<double>::quiet_NaN();  // m
+  double excluded_max_error = std::numeric_limits<double>::quiet_NaN();  // m
+  int excluded_max_error_marker = -1;  // index into the IK markers
   int iterations = 0;
   bool converged = false;
   // Distance per IK marker (m), NaN where the marker is missing in the frame (a rejected sample is
@@ -175,11 +185,18 @@ struct IkSummary {
   int num_frames = 0;
   int num_flagged = 0;
   int num_not_converged = 0;   // hit max_iterations (still reported, not flagged)
-  // Marker errors are over the markers USED in each frame: valid samples that were not rejected.
+  // Marker errors are over the markers FITTED in each frame: valid samples that were not rejected,
+  // of markers not excluded (InverseKinematicsOptions::excluded_markers).
   double mean_rms_error = 0.0; // m, over unflagged frames
   double max_rms_error = 0.0;  // m, worst unflagged frame
-  double max_error = 0.0;      // m, worst single used marker in an unflagged frame
+  double max_error = 0.0;      // m, worst single fitted marker in an unflagged frame
   std::string max_error_marker;
+  // The excluded markers' errors, apart (0 / empty when no marker is excluded): the number of IK
+  // markers excluded, the mean over unflagged frames of their per-frame RMS and the worst one.
+  int num_excluded_markers = 0;
+  double excluded_mean_rms_error = 0.0;  // m
+  double excluded_max_error = 0.0;       // m
+  std::string excluded_max_error_marker;
   int num_rejected_samples = 0;  // IK marker samples rejected as gap-edge outliers (all frames)
   double mean_iterations = 0.0;
   double solve_seconds = 0.0;  // wall time of the solves (filtering excluded)
@@ -198,6 +215,7 @@ struct IkSummary {
 
 struct IkTrialResult {
   std::vector<std::string> marker_names;  // the IK markers, in marker_errors order
+  std::vector<bool> marker_excluded;      // per IK marker: excluded from the fit (seen, not fitted)
   std::vector<double> times;              // s, per frame (the recording's)
   std::vector<IkFrameResult> frames;
   IkSummary summary;

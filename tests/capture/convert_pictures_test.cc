@@ -110,5 +110,31 @@ TEST(ConvertPictures, BothPicturesAreWrittenAndShowTheTrial) {
   EXPECT_GT(errors_panel.y_max, 40.0);  // the max guideline inside the frame, not on it
 }
 
+// With a marker excluded from the fit the marker error picture has a second panel, the excluded
+// markers' errors: one pelvis marker 2 cm off its place shows there, not in the fit's panel.
+TEST(ConvertPictures, ExcludedMarkersHaveTheirOwnPanel) {
+  const auto dir = TempDir("convert_pictures_excluded");
+  const LegModel model = GenerateLegModel({});
+  MarkerRecording rec = test::SimulateMarkers(model, test::NoiseFreeMotion(MotionKind::kWalking, model), "walk.trc");
+  test::ShiftMarker(&rec, "LPSI", Eigen::Vector3d(0.0, 0.0, 0.02));
+  WriteTrc(dir / "walk.trc", rec);
+  ConvertOptions options;
+  options.ik.filter.cutoff_hz = 0.0;
+  options.marker_set = "plug_in_gait";
+  options.ik.excluded_markers = {"LPSI"};
+  const ConvertedTrial c = ConvertOneTrial({dir / "walk.trc", {}}, options, &model);
+  const render::LineChart errors = TrialMarkerErrorChart(c);
+  ASSERT_EQ(errors.panels.size(), 2u);
+  EXPECT_EQ(errors.panels[0].title, "markers fitted");
+  EXPECT_EQ(errors.panels[1].title.rfind("markers excluded from the fit", 0), 0u) << errors.panels[1].title;
+  EXPECT_EQ(errors.panels[0].horizontal_lines.size(), 2u);  // the guidelines are for the fit
+  EXPECT_TRUE(errors.panels[1].horizontal_lines.empty());
+  for (int s = 0; s < 2; ++s) {  // RMS, max
+    EXPECT_LT(errors.panels[0].series[s].y[40], 0.01);
+    EXPECT_NEAR(errors.panels[1].series[s].y[40], 20.0, 0.01);
+  }
+  EXPECT_EQ(render::LayOutChart(errors).panels.size(), 2u);  // it lays out
+}
+
 }  // namespace
 }  // namespace legtrack

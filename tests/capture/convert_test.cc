@@ -2,6 +2,7 @@
 // markers, the real recordings against their trusted references (tier b), marker fit, bad input.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <fstream>
@@ -1171,6 +1172,64 @@ TEST(Convert, WritesEveryOutputForSimulatedTrials) {
   std::getline(markers_csv, header);
   EXPECT_EQ(header.substr(0, 47), "frame,time,flagged,num_markers,rms_error,max_er");
   EXPECT_EQ(header.substr(header.size() - 9), ",rejected");  // the rejected gap-edge samples, by name
+}
+
+// Markers excluded from the fit (InverseKinematicsOptions::excluded_markers) are reported apart: one
+// pelvis marker moved 2 cm off its model place in every frame and excluded, the fitted markers still
+// meet the model exactly (noise-free, the generating model), so the fit's RMS and max are ~0 and the
+// 2 cm shows only in the excluded markers' figures, in the summary, the table and the CSV.
+TEST(Convert, ExcludedMarkersAreReportedApartFromTheFit) {
+  const auto dir = TempDir("convert_excluded");
+  const LegModel model = GenerateLegModel({});
+  MarkerRecording rec = SimulateMarkers(model, NoiseFreeMotion(MotionKind::kWalking, model), "walk.trc");
+  test::ShiftMarker(&rec, "LPSI", Eigen::Vector3d(0.0, 0.0, 0.02));
+  WriteTrc(dir / "walk.trc", rec);
+  ConvertOptions options;
+  options.out_dir = dir / "out";
+  options.write_prior = false;
+  options.ik.filter.cutoff_hz = 0.0;
+  options.marker_set = "plug_in_gait";
+  options.ik.excluded_markers = {"LPSI"};
+  const ConvertSummary summary = RunConvert({{dir / "walk.trc", {}}}, options, &model);
+  const IkSummary& ik = summary.trials[0].ik;
+  std::printf("%s\n%s\n", ik.BriefReport().c_str(), summary.Table().c_str());
+  EXPECT_EQ(ik.num_flagged, 0);
+  EXPECT_EQ(ik.num_excluded_markers, 1);
+  EXPECT_LT(ik.mean_rms_error, 1e-5);  // the fit: the fitted markers only
+  EXPECT_LT(ik.max_error, 1e-5);
+  EXPECT_NEAR(ik.excluded_mean_rms_error, 0.02, 1e-5);
+  EXPECT_NEAR(ik.excluded_max_error, 0.02, 1e-5);
+  EXPECT_EQ(ik.excluded_max_error_marker.rfind("LPSI @ t=", 0), 0u) << ik.excluded_max_error_marker;
+  EXPECT_NE(ik.BriefReport().find("1 excluded (not fitted) markers: RMS mean 20.00 mm, max 20.00 mm (LPSI"),
+            std::string::npos)
+      << ik.BriefReport();
+  EXPECT_NE(summary.Table().find("excl max"), std::string::npos);
+  // The CSV: the fit's columns, the excluded markers' columns, LPSI's own column named as excluded.
+  std::ifstream csv(dir / "out" / "walk_markers.csv");
+  std::string line;
+  std::getline(csv, line);
+  const std::vector<std::string> header = SplitTrimmed(line, ',');
+  ASSERT_GE(header.size(), 8u);
+  EXPECT_EQ(header[4], "rms_error");
+  EXPECT_EQ(header[6], "excluded_rms_error");
+  EXPECT_EQ(header[7], "excluded_max_error");
+  const auto column = [&](const std::string& name) { return std::find(header.begin(), header.end(), name) - header.begin(); };
+  const size_t lpsi_column = column("LPSI_excluded_error");
+  ASSERT_LT(lpsi_column, header.size()) << line;
+  EXPECT_EQ(static_cast<size_t>(column("LPSI_error")), header.size());
+  ASSERT_LT(static_cast<size_t>(column("RPSI_error")), header.size()) << line;
+  int rows = 0;
+  while (std::getline(csv, line)) {
+    const std::vector<std::string> f = SplitTrimmed(line, ',');
+    ASSERT_EQ(f.size(), header.size()) << line;
+    EXPECT_LT(std::stod(f[4]), 1e-5) << line;
+    EXPECT_LT(std::stod(f[5]), 1e-5) << line;
+    EXPECT_NEAR(std::stod(f[6]), 0.02, 1e-5) << line;
+    EXPECT_NEAR(std::stod(f[7]), 0.02, 1e-5) << line;
+    EXPECT_NEAR(std::stod(f[lpsi_column]), 0.02, 1e-5) << line;
+    ++rows;
+  }
+  EXPECT_EQ(rows, rec.NumFrames());
 }
 
 // ---- --reference: the comparison written by RunConvert ------------------------------------------

@@ -38,4 +38,10 @@ inline MarkerRecording SimulateMarkers(const LegModel& model, const Motion& moti
   return rec;
 }
 
+// Moves marker `name` of `rec` by `shift` (world, m) in every frame: a marker off its model place.
+inline void ShiftMarker(MarkerRecording* rec, const std::string& name, const Eigen::Vector3d& shift) {
+  const int m = rec->MarkerIndex(name);
+  for (int f = 0; f < rec->NumFrames(); ++f) rec->SetPosition(f, m, rec->Position(f, m) + shift);
+}
+
 }  // namespace legtrack::test
