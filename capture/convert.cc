@@ -172,6 +172,109 @@ ConvertedTrial ConvertTrialWithSetup(const ConvertTrial& trial, const ConvertOpt
   return out;
 }
 
+
+// The IK options as a YAML map (convert.yaml; the dynamic trials' and the static trial's alike).
+void EmitIkOptions(const InverseKinematicsOptions& ik, YAML::Emitter* out) {
+  YAML::Emitter& y = *out;
+  y << YAML::BeginMap;
+  y << YAML::Key << "max_iterations" << YAML::Value << ik.max_iterations;
+  y << YAML::Key << "function_tolerance" << YAML::Value << YamlNumber(ik.function_tolerance);
+  y << YAML::Key << "parameter_tolerance" << YAML::Value << YamlNumber(ik.parameter_tolerance);
+  y << YAML::Key << "gradient_tolerance" << YAML::Value << YamlNumber(ik.gradient_tolerance);
+  y << YAML::Key << "min_markers_pelvis" << YAML::Value << ik.min_markers_pelvis;
+  y << YAML::Key << "min_markers_per_segment" << YAML::Value << ik.min_markers_per_segment;
+  y << YAML::Key << "use_joint_limits" << YAML::Value << ik.use_joint_limits;
+  y << YAML::Key << "locked_joints" << YAML::Value << YAML::Flow << ik.locked_joints;
+  y << YAML::Key << "excluded_markers" << YAML::Value << YAML::Flow << ik.excluded_markers;
+  const FunctionalJointTargetOptions& t = ik.joint_targets;
+  y << YAML::Key << "joint_targets" << YAML::Value << YAML::BeginMap;
+  y << YAML::Key << "enabled" << YAML::Value << t.enabled;
+  y << YAML::Key << "hip_centre_weight" << YAML::Value << YamlNumber(t.hip_centre_weight);
+  y << YAML::Key << "knee_axis_weight" << YAML::Value << YamlNumber(t.knee_axis_weight);
+  y << YAML::Key << "ankle_centre_weight" << YAML::Value << YamlNumber(t.ankle_centre_weight);
+  y << YAML::Key << "min_knee_rotation_range" << YAML::Value << YamlNumber(t.min_knee_rotation_range);
+  y << YAML::Key << "prior_weight" << YAML::Value << YamlNumber(t.prior_weight);
+  y << YAML::Key << "estimate_min_frames" << YAML::Value << t.estimate.min_frames;
+  y << YAML::Key << "estimate_min_conditioning" << YAML::Value << YamlNumber(t.estimate.min_conditioning);
+  y << YAML::EndMap;
+  y << YAML::Key << "filter_cutoff_hz" << YAML::Value << YamlNumber(ik.filter.cutoff_hz);
+  y << YAML::Key << "filter_min_run_frames" << YAML::Value << ik.filter.min_run_frames;
+  y << YAML::Key << "gap_outliers" << YAML::Value << YAML::BeginMap;
+  y << YAML::Key << "enabled" << YAML::Value << ik.gap_outliers.enabled;
+  y << YAML::Key << "threshold" << YAML::Value << YamlNumber(ik.gap_outliers.threshold);
+  y << YAML::Key << "window_frames" << YAML::Value << ik.gap_outliers.window_frames;
+  y << YAML::EndMap;
+  y << YAML::EndMap;
+}
+
+// The resolved options of a RunConvert as the `options` map of convert.yaml: every option that
+// changes the angles, the training set or the prior (not the subject mesh's resolution, which
+// changes only the .ply), and the model and IK kinematics given.
+void EmitConvertOptions(const ConvertOptions& options, const LegModel* model, const MarkerKinematics* kinematics,
+                        YAML::Emitter* out) {
+  YAML::Emitter& y = *out;
+  y << YAML::BeginMap;
+  y << YAML::Key << "marker_set" << YAML::Value << (options.marker_set.empty() ? "auto" : options.marker_set);
+  y << YAML::Key << "ik_setup" << YAML::Value << options.ik_setup.string();
+  if (!options.ik_setup.empty()) y << YAML::Key << "ik_setup_sha256" << YAML::Value << Sha256OfFile(options.ik_setup);
+  y << YAML::Key << "read" << YAML::Value << YAML::BeginMap;
+  y << YAML::Key << "trc_up_axis" << YAML::Value << UpAxisToString(options.read.trc.up_axis);
+  y << YAML::Key << "trc_allow_short_rows" << YAML::Value << options.read.trc.allow_short_rows;
+  y << YAML::Key << "trc_require_header_frame_count" << YAML::Value << options.read.trc.require_header_frame_count;
+  y << YAML::Key << "c3d_up_axis" << YAML::Value << UpAxisToString(options.read.c3d.up_axis);
+  y << YAML::EndMap;
+  const ScalingOptions& sc = options.scaling;
+  y << YAML::Key << "scaling" << YAML::Value << YAML::BeginMap;
+  y << YAML::Key << "hip_centre" << YAML::Value << HipCentreMethodToString(sc.hip_centre);
+  y << YAML::Key << "functional_min_frames" << YAML::Value << sc.functional.min_frames;
+  y << YAML::Key << "functional_min_conditioning" << YAML::Value << YamlNumber(sc.functional.min_conditioning);
+  y << YAML::Key << "use_virtual_joint_centres" << YAML::Value << sc.use_virtual_joint_centres;
+  y << YAML::Key << "start_time" << YAML::Value << YamlNumber(sc.start_time);
+  y << YAML::Key << "end_time" << YAML::Value << YamlNumber(sc.end_time);
+  y << YAML::Key << "knee_width" << YAML::Value << YamlNumber(sc.knee_width);
+  y << YAML::Key << "ankle_width" << YAML::Value << YamlNumber(sc.ankle_width);
+  y << YAML::Key << "widths_from_static_trial" << YAML::Value << sc.widths_from_static_trial;
+  y << YAML::Key << "marker_radius" << YAML::Value << YamlNumber(sc.marker_radius);
+  y << YAML::Key << "ankle_axis_from_malleoli" << YAML::Value << sc.ankle_axis_from_malleoli;
+  y << YAML::Key << "knee_axis_from_motion" << YAML::Value << sc.knee_axis_from_motion;
+  y << YAML::Key << "knee_axis_min_range" << YAML::Value << YamlNumber(sc.knee_axis_min_range);
+  y << YAML::Key << "joint_limit_margin" << YAML::Value << YamlNumber(sc.joint_limit_margin);
+  y << YAML::Key << "body_mass" << YAML::Value << YamlNumber(sc.body_mass);
+  y << YAML::Key << "static_ik" << YAML::Value;
+  EmitIkOptions(sc.static_ik, &y);
+  y << YAML::EndMap;
+  y << YAML::Key << "ik" << YAML::Value;
+  EmitIkOptions(options.ik, &y);
+  y << YAML::Key << "training_sample_rate" << YAML::Value << YamlNumber(options.training.sample_rate);
+  y << YAML::Key << "training_joints" << YAML::Value << YAML::Flow << options.training.joints;
+  y << YAML::Key << "training_locked_range" << YAML::Value << YamlNumber(options.training.locked_range);
+  y << YAML::Key << "sigma_rule" << YAML::Value << SigmaRuleToString(options.sigma_rule);
+  y << YAML::Key << "kernel_width" << YAML::Value << YAML::BeginMap;
+  y << YAML::Key << "leave_one_trial_out" << YAML::Value << options.kernel_width.leave_one_trial_out;
+  y << YAML::Key << "max_evaluation_samples" << YAML::Value
+    << options.kernel_width.leave_one_trial_out_options.max_evaluation_samples;
+  y << YAML::Key << "random_seed" << YAML::Value << options.kernel_width.leave_one_trial_out_options.random_seed;
+  y << YAML::Key << "relative_tolerance" << YAML::Value
+    << YamlNumber(options.kernel_width.leave_one_trial_out_options.relative_tolerance);
+  y << YAML::Key << "isolated_ratio_threshold" << YAML::Value << YamlNumber(options.kernel_width.isolated_ratio_threshold);
+  y << YAML::EndMap;
+  y << YAML::Key << "write_prior" << YAML::Value << options.write_prior;
+  y << YAML::Key << "reference_model" << YAML::Value << options.reference_model;
+  y << YAML::Key << "pictures" << YAML::Value << static_cast<bool>(options.chart_png);
+  y << YAML::Key << "model" << YAML::Value << (model ? model->name() : std::string("scaled from static trials"));
+  y << YAML::Key << "ik_kinematics" << YAML::Value
+    << (kinematics ? kinematics->Describe() : std::string("leg model twist chain"));
+  // An .osim's chain: the file and how its functions were read (they change the angles).
+  if (const auto* osim = dynamic_cast<const OsimChainKinematics*>(kinematics)) {
+    y << YAML::Key << "osim" << YAML::Value << YAML::BeginMap;
+    y << YAML::Key << "file" << YAML::Value << osim->file();
+    y << YAML::Key << "sha256" << YAML::Value << Sha256OfFile(osim->file());
+    y << YAML::Key << "function_reading" << YAML::Value << OsimFunctionReadingToString(osim->function_reading());
+    y << YAML::EndMap;
+  }
+  y << YAML::EndMap;
+}
+
 }  // namespace
 
 ConvertedTrial ConvertOneTrial(const ConvertTrial& trial, const ConvertOptions& options, const LegModel* model,
@@ -404,48 +507,8 @@ ConvertSummary RunConvert(const std::vector<ConvertTrial>& trials, const Convert
   YAML::Emitter y;
   y << YAML::BeginMap;
   y << YAML::Key << "program" << YAML::Value << VersionString();
-  y << YAML::Key << "options" << YAML::Value << YAML::BeginMap;
-  y << YAML::Key << "marker_set" << YAML::Value << (options.marker_set.empty() ? "auto" : options.marker_set);
-  y << YAML::Key << "ik_setup" << YAML::Value << options.ik_setup.string();
-  y << YAML::Key << "scaling" << YAML::Value << YAML::BeginMap;
-  y << YAML::Key << "hip_centre" << YAML::Value << HipCentreMethodToString(options.scaling.hip_centre);
-  y << YAML::Key << "use_virtual_joint_centres" << YAML::Value << options.scaling.use_virtual_joint_centres;
-  y << YAML::Key << "start_time" << YAML::Value << YamlNumber(options.scaling.start_time);
-  y << YAML::Key << "end_time" << YAML::Value << YamlNumber(options.scaling.end_time);
-  y << YAML::Key << "knee_width" << YAML::Value << YamlNumber(options.scaling.knee_width);
-  y << YAML::Key << "ankle_width" << YAML::Value << YamlNumber(options.scaling.ankle_width);
-  y << YAML::Key << "widths_from_static_trial" << YAML::Value << options.scaling.widths_from_static_trial;
-  y << YAML::Key << "marker_radius" << YAML::Value << YamlNumber(options.scaling.marker_radius);
-  y << YAML::Key << "body_mass" << YAML::Value << YamlNumber(options.scaling.body_mass);
-  y << YAML::EndMap;
-  y << YAML::Key << "ik" << YAML::Value << YAML::BeginMap;
-  y << YAML::Key << "max_iterations" << YAML::Value << options.ik.max_iterations;
-  y << YAML::Key << "function_tolerance" << YAML::Value << YamlNumber(options.ik.function_tolerance);
-  y << YAML::Key << "parameter_tolerance" << YAML::Value << YamlNumber(options.ik.parameter_tolerance);
-  y << YAML::Key << "gradient_tolerance" << YAML::Value << YamlNumber(options.ik.gradient_tolerance);
-  y << YAML::Key << "min_markers_pelvis" << YAML::Value << options.ik.min_markers_pelvis;
-  y << YAML::Key << "min_markers_per_segment" << YAML::Value << options.ik.min_markers_per_segment;
-  y << YAML::Key << "use_joint_limits" << YAML::Value << options.ik.use_joint_limits;
-  y << YAML::Key << "locked_joints" << YAML::Value << YAML::Flow << options.ik.locked_joints;
-  y << YAML::Key << "excluded_markers" << YAML::Value << YAML::Flow << options.ik.excluded_markers;
-  y << YAML::Key << "joint_targets" << YAML::Value << YAML::BeginMap;
-  y << YAML::Key << "enabled" << YAML::Value << options.ik.joint_targets.enabled;
-  y << YAML::Key << "hip_centre_weight" << YAML::Value << YamlNumber(options.ik.joint_targets.hip_centre_weight);
-  y << YAML::Key << "knee_axis_weight" << YAML::Value << YamlNumber(options.ik.joint_targets.knee_axis_weight);
-  y << YAML::Key << "ankle_centre_weight" << YAML::Value << YamlNumber(options.ik.joint_targets.ankle_centre_weight);
-  y << YAML::Key << "prior_weight" << YAML::Value << YamlNumber(options.ik.joint_targets.prior_weight);
-  y << YAML::EndMap;
-  y << YAML::Key << "filter_cutoff_hz" << YAML::Value << YamlNumber(options.ik.filter.cutoff_hz);
-  y << YAML::Key << "filter_min_run_frames" << YAML::Value << options.ik.filter.min_run_frames;
-  y << YAML::EndMap;
-  y << YAML::Key << "training_sample_rate" << YAML::Value << YamlNumber(options.training.sample_rate);
-  y << YAML::Key << "sigma_rule" << YAML::Value << SigmaRuleToString(options.sigma_rule);
-  y << YAML::Key << "reference_model" << YAML::Value << options.reference_model;
-  y << YAML::Key << "pictures" << YAML::Value << static_cast<bool>(options.chart_png);
-  y << YAML::Key << "model" << YAML::Value << (model ? model->name() : std::string("scaled from static trials"));
-  y << YAML::Key << "ik_kinematics" << YAML::Value
-    << (kinematics ? kinematics->Describe() : std::string("leg model twist chain"));
-  y << YAML::EndMap;
+  y << YAML::Key << "options" << YAML::Value;
+  EmitConvertOptions(options, model, kinematics, &y);
   y << YAML::Key << "trials" << YAML::Value << YAML::BeginSeq;
   for (size_t i = 0; i < converted.size(); ++i) {
     const ConvertedTrial& c = converted[i];

@@ -34,7 +34,10 @@
 //   DIR/<trial stem>_vs_reference.csv  (with a reference) per joint: joint, num_rows, rmse,
 //                                 rmse_offset_removed, offset, max_abs_difference (radians; see
 //                                 JointComparison)
-//   DIR/convert.yaml              the resolved configuration, the program version and the summaries
+//   DIR/convert.yaml              the resolved configuration (every option that changes the results,
+//                                 the static trial's IK options included; the model, the IK
+//                                 kinematics and, for an .osim chain, its file, SHA-256 and function
+//                                 reading), the program version and the summaries
 // With scaling.hip_centre = functional the hip centres come from SCoRE over the trial itself
 // (capture/functional_joint.h), placed into the static trial by the pelvis markers.
 // Trials sharing a static trial share its subject model. Without a static trial a trial is scaled

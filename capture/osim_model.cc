@@ -679,6 +679,10 @@ std::unique_ptr<MarkerKinematics> OsimChainKinematics::Clone() const {
 
 int OsimChainKinematics::num_markers() const { return static_cast<int>(data_->markers.size()); }
 
+const std::string& OsimChainKinematics::file() const { return data_->file; }
+
+OsimFunctionReading OsimChainKinematics::function_reading() const { return data_->reading; }
+
 std::string OsimChainKinematics::Describe() const {
   return "exact OpenSim chain of " + data_->file +
          (data_->reading == OsimFunctionReading::kNimble ? " (Nimble's function reading)" : "");

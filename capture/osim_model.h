@@ -284,6 +284,9 @@ class OsimChainKinematics final : public MarkerKinematics {
   std::unique_ptr<MarkerKinematics> Clone() const override;
   int num_markers() const override;
   std::string Describe() const override;
+  // The .osim it was read from and how its functions were read (for run records).
+  const std::string& file() const;
+  OsimFunctionReading function_reading() const;
   void LinearizeMarkers(const PoseParameters& q, std::span<const int> marker_ids,
                         std::span<Eigen::Vector3d> points_in_world,
                         std::span<PointPoseJacobian> J_point_pose) override;

@@ -10,6 +10,8 @@
 #include <limits>
 #include <map>
 
+#include <yaml-cpp/yaml.h>
+
 #include "capture/convert.h"
 #include "capture/osim_model.h"
 #include "capture/inverse_kinematics.h"
@@ -19,6 +21,7 @@
 #include "capture/scaling.h"
 #include "capture/trc.h"
 #include "core/cli.h"
+#include "core/hash.h"
 #include "core/opensim_storage.h"
 #include "core/text.h"
 #include "model/kinematics.h"
@@ -1174,6 +1177,133 @@ TEST(Convert, WritesEveryOutputForSimulatedTrials) {
   EXPECT_EQ(header.substr(header.size() - 9), ",rejected");  // the rejected gap-edge samples, by name
 }
 
+// convert.yaml records every option that changes the results: each set to a value other than its
+// default, the run's record parsed back gives the same values (the dynamic IK's and the static
+// trial's IK alike).
+TEST(Convert, RunRecordGivesBackEveryOptionThatChangesResults) {
+  const auto dir = TempDir("convert_record");
+  const LegModel model = GenerateLegModel({});
+  WriteTrc(dir / "walk.trc", SimulateMarkers(model, NoiseFreeMotion(MotionKind::kWalking, model)));
+  ConvertOptions o;
+  o.out_dir = dir / "out";
+  o.marker_set = "plug_in_gait";
+  o.read.trc.up_axis = UpAxis::kZ;
+  o.read.trc.allow_short_rows = false;
+  o.read.c3d.up_axis = UpAxis::kY;
+  ScalingOptions& sc = o.scaling;
+  sc.hip_centre = HipCentreMethod::kVirtualMarkers;
+  sc.functional.min_frames = 31;
+  sc.functional.min_conditioning = 0.02;
+  sc.use_virtual_joint_centres = false;
+  sc.end_time = 0.5;
+  sc.knee_width = 0.11;
+  sc.ankle_width = 0.08;
+  sc.widths_from_static_trial = false;
+  sc.marker_radius = 0.008;
+  sc.ankle_axis_from_malleoli = false;
+  sc.knee_axis_from_motion = true;
+  sc.knee_axis_min_range = 0.6;
+  sc.joint_limit_margin = 0.3;
+  sc.body_mass = 71.5;
+  sc.static_ik.max_iterations = 40;
+  sc.static_ik.excluded_markers = {"LTOE"};
+  InverseKinematicsOptions& ik = o.ik;
+  ik.max_iterations = 45;
+  ik.function_tolerance = 2e-7;
+  ik.parameter_tolerance = 3e-7;
+  ik.gradient_tolerance = 4e-12;
+  ik.min_markers_pelvis = 4;
+  ik.min_markers_per_segment = 1;
+  ik.use_joint_limits = false;
+  ik.locked_joints = {"subtalar_angle_r"};
+  ik.excluded_markers = {"LPSI"};
+  ik.joint_targets.hip_centre_weight = 0.25;
+  ik.joint_targets.knee_axis_weight = 0.35;
+  ik.joint_targets.ankle_centre_weight = 0.05;
+  ik.joint_targets.min_knee_rotation_range = 0.4;
+  ik.joint_targets.prior_weight = 0.02;
+  ik.joint_targets.estimate.min_frames = 32;
+  ik.joint_targets.estimate.min_conditioning = 0.03;
+  ik.filter.cutoff_hz = 8.0;
+  ik.filter.min_run_frames = 14;
+  ik.gap_outliers.enabled = false;
+  ik.gap_outliers.threshold = 0.04;
+  ik.gap_outliers.window_frames = 11;
+  o.training.sample_rate = 50.0;
+  o.training.joints = {"hip_flexion_r", "knee_angle_r"};
+  o.training.locked_range = 2e-6;
+  o.sigma_rule = SigmaRule::kSilverman;
+  o.kernel_width.leave_one_trial_out_options.max_evaluation_samples = 300;
+  o.kernel_width.leave_one_trial_out_options.random_seed = 7;
+  o.kernel_width.leave_one_trial_out_options.relative_tolerance = 2e-3;
+  o.kernel_width.isolated_ratio_threshold = 2.5;
+  o.reference_model = "gait2354";
+  RunConvert({{dir / "walk.trc", {}}}, o, &model);
+  const YAML::Node root = YAML::LoadFile((dir / "out" / "convert.yaml").string())["options"];
+  const YAML::Node read = root["read"], s = root["scaling"];
+  EXPECT_EQ(root["marker_set"].as<std::string>(), "plug_in_gait");
+  EXPECT_EQ(read["trc_up_axis"].as<std::string>(), UpAxisToString(UpAxis::kZ));
+  EXPECT_FALSE(read["trc_allow_short_rows"].as<bool>());
+  EXPECT_TRUE(read["trc_require_header_frame_count"].as<bool>());
+  EXPECT_EQ(read["c3d_up_axis"].as<std::string>(), UpAxisToString(UpAxis::kY));
+  EXPECT_EQ(StringToHipCentreMethod(s["hip_centre"].as<std::string>()), sc.hip_centre);
+  EXPECT_EQ(s["functional_min_frames"].as<int>(), 31);
+  EXPECT_EQ(s["functional_min_conditioning"].as<double>(), 0.02);
+  EXPECT_FALSE(s["use_virtual_joint_centres"].as<bool>());
+  EXPECT_EQ(s["start_time"].as<double>(), 0.0);
+  EXPECT_EQ(s["end_time"].as<double>(), 0.5);
+  EXPECT_EQ(s["knee_width"].as<double>(), 0.11);
+  EXPECT_EQ(s["ankle_width"].as<double>(), 0.08);
+  EXPECT_FALSE(s["widths_from_static_trial"].as<bool>());
+  EXPECT_EQ(s["marker_radius"].as<double>(), 0.008);
+  EXPECT_FALSE(s["ankle_axis_from_malleoli"].as<bool>());
+  EXPECT_TRUE(s["knee_axis_from_motion"].as<bool>());
+  EXPECT_EQ(s["knee_axis_min_range"].as<double>(), 0.6);
+  EXPECT_EQ(s["joint_limit_margin"].as<double>(), 0.3);
+  EXPECT_EQ(s["body_mass"].as<double>(), 71.5);
+  EXPECT_EQ(s["static_ik"]["max_iterations"].as<int>(), 40);
+  EXPECT_EQ(s["static_ik"]["excluded_markers"].as<std::vector<std::string>>(), sc.static_ik.excluded_markers);
+  EXPECT_EQ(s["static_ik"]["filter_cutoff_hz"].as<double>(), 0.0);
+  const YAML::Node i = root["ik"], t = i["joint_targets"], g = i["gap_outliers"];
+  EXPECT_EQ(i["max_iterations"].as<int>(), 45);
+  EXPECT_EQ(i["function_tolerance"].as<double>(), 2e-7);
+  EXPECT_EQ(i["parameter_tolerance"].as<double>(), 3e-7);
+  EXPECT_EQ(i["gradient_tolerance"].as<double>(), 4e-12);
+  EXPECT_EQ(i["min_markers_pelvis"].as<int>(), 4);
+  EXPECT_EQ(i["min_markers_per_segment"].as<int>(), 1);
+  EXPECT_FALSE(i["use_joint_limits"].as<bool>());
+  EXPECT_EQ(i["locked_joints"].as<std::vector<std::string>>(), ik.locked_joints);
+  EXPECT_EQ(i["excluded_markers"].as<std::vector<std::string>>(), ik.excluded_markers);
+  EXPECT_FALSE(t["enabled"].as<bool>());
+  EXPECT_EQ(t["hip_centre_weight"].as<double>(), 0.25);
+  EXPECT_EQ(t["knee_axis_weight"].as<double>(), 0.35);
+  EXPECT_EQ(t["ankle_centre_weight"].as<double>(), 0.05);
+  EXPECT_EQ(t["min_knee_rotation_range"].as<double>(), 0.4);
+  EXPECT_EQ(t["prior_weight"].as<double>(), 0.02);
+  EXPECT_EQ(t["estimate_min_frames"].as<int>(), 32);
+  EXPECT_EQ(t["estimate_min_conditioning"].as<double>(), 0.03);
+  EXPECT_EQ(i["filter_cutoff_hz"].as<double>(), 8.0);
+  EXPECT_EQ(i["filter_min_run_frames"].as<int>(), 14);
+  EXPECT_FALSE(g["enabled"].as<bool>());
+  EXPECT_EQ(g["threshold"].as<double>(), 0.04);
+  EXPECT_EQ(g["window_frames"].as<int>(), 11);
+  EXPECT_EQ(root["training_sample_rate"].as<double>(), 50.0);
+  EXPECT_EQ(root["training_joints"].as<std::vector<std::string>>(), o.training.joints);
+  EXPECT_EQ(root["training_locked_range"].as<double>(), 2e-6);
+  EXPECT_EQ(root["sigma_rule"].as<std::string>(), SigmaRuleToString(SigmaRule::kSilverman));
+  const YAML::Node k = root["kernel_width"];
+  EXPECT_FALSE(k["leave_one_trial_out"].as<bool>());
+  EXPECT_EQ(k["max_evaluation_samples"].as<int>(), 300);
+  EXPECT_EQ(k["random_seed"].as<int>(), 7);
+  EXPECT_EQ(k["relative_tolerance"].as<double>(), 2e-3);
+  EXPECT_EQ(k["isolated_ratio_threshold"].as<double>(), 2.5);
+  EXPECT_TRUE(root["write_prior"].as<bool>());
+  EXPECT_EQ(root["reference_model"].as<std::string>(), "gait2354");
+  EXPECT_EQ(root["model"].as<std::string>(), model.name());
+  EXPECT_EQ(root["ik_kinematics"].as<std::string>(), "leg model twist chain");
+  EXPECT_FALSE(root["osim"]);  // no .osim chain given
+}
+
 // Markers excluded from the fit (InverseKinematicsOptions::excluded_markers) are reported apart: one
 // pelvis marker moved 2 cm off its model place in every frame and excluded, the fitted markers still
 // meet the model exactly (noise-free, the generating model), so the fit's RMS and max are ~0 and the
@@ -1530,6 +1660,10 @@ TEST(ConvertReal, IkSetupIsReadOnceForAllTrials) {
   std::ifstream yaml(out / "out" / "convert.yaml");
   const std::string text((std::istreambuf_iterator<char>(yaml)), std::istreambuf_iterator<char>());
   EXPECT_NE(text.find("Nimble's function reading"), std::string::npos);  // the kinematics, as described
+  const YAML::Node osim_record = YAML::Load(text)["options"]["osim"];  // and the .osim read, by field
+  ASSERT_TRUE(osim_record) << text;
+  EXPECT_EQ(osim_record["function_reading"].as<std::string>(), "nimble");
+  EXPECT_EQ(osim_record["sha256"].as<std::string>(), Sha256OfFile(osim_record["file"].as<std::string>()));
 }
 
 }  // namespace
