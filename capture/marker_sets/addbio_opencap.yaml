@@ -27,6 +27,23 @@ markers:
   - {name: L.ASIS, aliases: [LASI], segment: pelvis, weight: 1}
   - {name: r.PSIS, aliases: [RPSI], segment: pelvis, weight: 1}
   - {name: L.PSIS, aliases: [LPSI], segment: pelvis, weight: 1}
+  # R_HJC / L_HJC (and the *_reg variants) are hip centres the lab computed from the pelvis markers.
+  # A hip centre is both a point fixed in the pelvis and the femur's origin; which segment carries the
+  # marker matters only where the model's hip centre is not the marker itself. On these recordings
+  # R_HJC and L_HJC keep their distances to the four pelvis markers better than those keep theirs to
+  # each other (largest standard deviation over the frames 2.2-3.1 mm against 3.6-5.9 mm; walking1/2,
+  # DJ1/3), not those to the thigh markers (smallest 4.1-7.4 mm): they move with the pelvis. So here
+  # they are pelvis points:
+  #   scaling: with hip_centre virtual_markers the hip centre IS this point, on either segment the
+  #     same place at every pose; with harrington2007 / functional the model keeps the lab's point
+  #     where the recording has it, rigid with the pelvis. On the femur it would sit |lab centre - our
+  #     centre| off the joint (2.1 cm in AddBiomechanics' optimized_scale_and_markers.osim, which puts
+  #     it on femur_r/l, <fixed>false</fixed>, placed by its own fit) and swing with every hip angle,
+  #     which the recorded point does not.
+  #   IK: weight 0 and virtual: never fitted either way (on thigh_r / thigh_l every figure of the
+  #     ConvertReal tests in tests/capture/convert_test.cc stays as it is; AddBioHipCentresMoveWithThePelvis
+  #     there checks the rigidity above). A .osim model brings its own marker placement (the
+  #     femur's), the set's segment is not used for it.
   - {name: R_HJC, segment: pelvis, weight: 0, virtual: true}
   - {name: L_HJC, segment: pelvis, weight: 0, virtual: true}
   - {name: R_HJC_reg, segment: pelvis, weight: 0, virtual: true}

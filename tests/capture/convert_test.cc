@@ -430,6 +430,53 @@ TEST(ConvertReal, AddBiomechanicsWalkingAgainstItsIk) {
   }
 }
 
+// The lab's hip centres (R_HJC, L_HJC) move with the pelvis: their distances to the pelvis markers
+// vary about as little as the pelvis markers' own, their distances to the thigh markers several
+// times more; so the shipped set puts them on the pelvis (capture/marker_sets/addbio_opencap.yaml),
+// not on the femur as AddBiomechanics' model file does.
+TEST(ConvertReal, AddBioHipCentresMoveWithThePelvis) {
+  LEGTRACK_REQUIRE_MOCAP_DIR(mocap);
+  const MarkerSet set = BuiltinMarkerSet("addbio_opencap");
+  for (const MarkerSetEntry& e : set.markers) {
+    if (e.name.find("HJC") != std::string::npos) EXPECT_EQ(e.segment, "pelvis") << e.name;
+  }
+  // The standard deviation over the frames (m) of the distance between two markers.
+  auto distance_spread = [](const MarkerRecording& rec, const std::string& a, const std::string& b) {
+    const int ia = rec.MarkerIndex(a), ib = rec.MarkerIndex(b);
+    double sum = 0, sum_sq = 0;
+    int n = 0;
+    for (int f = 0; f < rec.NumFrames(); ++f) {
+      if (!rec.IsValid(f, ia) || !rec.IsValid(f, ib)) continue;
+      const double d = (rec.Position(f, ia) - rec.Position(f, ib)).norm();
+      sum += d;
+      sum_sq += d * d;
+      ++n;
+    }
+    EXPECT_GT(n, 100) << a << " " << b;
+    return std::sqrt(std::max(0.0, sum_sq / n - (sum / n) * (sum / n)));
+  };
+  const std::vector<std::string> pelvis = {"r.ASIS", "L.ASIS", "r.PSIS", "L.PSIS"};
+  for (const char* trial : {"walking1", "walking2", "DJ1", "DJ3"}) {
+    const MarkerRecording rec = ReadMarkerRecording(mocap / "addbio_opencap_subject4/MarkerData" / (std::string(trial) + ".trc"));
+    double pelvis_own = 0;  // the largest spread among the pelvis markers themselves
+    for (size_t i = 0; i < pelvis.size(); ++i) {
+      for (size_t j = i + 1; j < pelvis.size(); ++j) pelvis_own = std::max(pelvis_own, distance_spread(rec, pelvis[i], pelvis[j]));
+    }
+    for (const bool right : {true, false}) {
+      const std::string hjc = right ? "R_HJC" : "L_HJC", p = right ? "r_" : "L_";
+      double to_pelvis = 0, to_thigh = 1e9;
+      for (const std::string& m : pelvis) to_pelvis = std::max(to_pelvis, distance_spread(rec, hjc, m));
+      for (const std::string& m : {p + "thigh1", p + "thigh2", p + "thigh3", p + "thigh4", p + "knee"}) {
+        to_thigh = std::min(to_thigh, distance_spread(rec, hjc, m));
+      }
+      std::printf("%s %s: distance spread to the pelvis markers <= %.1f mm (theirs <= %.1f mm), to the thigh's >= %.1f mm\n",
+                  trial, hjc.c_str(), 1e3 * to_pelvis, 1e3 * pelvis_own, 1e3 * to_thigh);
+      EXPECT_LT(to_pelvis, pelvis_own) << trial << " " << hjc;  // measured 2.2-3.1 mm against 3.6-5.9 mm
+      EXPECT_GT(to_thigh, 1.3 * to_pelvis) << trial << " " << hjc;  // measured 4.1-7.4 mm
+    }
+  }
+}
+
 TEST(ConvertReal, AddBiomechanicsDropJumpsAgainstItsIk) {
   LEGTRACK_REQUIRE_MOCAP_DIR(mocap);
   const auto dir = mocap / "addbio_opencap_subject4";
