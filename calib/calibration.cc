@@ -20,6 +20,7 @@
 #include <thread>
 
 #include "core/csv.h"
+#include "core/enum_names.h"
 #include "core/error.h"
 #include "core/text.h"
 
@@ -778,16 +779,19 @@ std::vector<TimeOffsetEstimate> EstimateTimeOffsets(const Prepared& p,
 
 }  // namespace
 
+namespace {
+constexpr EnumName<CalibrationTermination> kCalibrationTerminationNames[] = {
+    {CalibrationTermination::kConverged, "converged"},
+    {CalibrationTermination::kNoConvergence, "no_convergence"},
+    {CalibrationTermination::kFailure, "failure"}};
+}  // namespace
+
 const char* CalibrationTerminationToString(CalibrationTermination termination) {
-  switch (termination) {
-    case CalibrationTermination::kConverged:
-      return "converged";
-    case CalibrationTermination::kNoConvergence:
-      return "no_convergence";
-    case CalibrationTermination::kFailure:
-      return "failure";
-  }
-  return "unknown";
+  return EnumToName(kCalibrationTerminationNames, termination);
+}
+
+CalibrationTermination StringToCalibrationTermination(const std::string& name, const std::string& where) {
+  return EnumFromName(kCalibrationTerminationNames, name, where, "calibration termination");
 }
 
 bool CalibrationSummary::IsSolutionUsable() const {

@@ -248,6 +248,9 @@ enum class CalibrationTermination {
   kFailure,           // Ceres failed; the result is the initialisation
 };
 const char* CalibrationTerminationToString(CalibrationTermination termination);
+// InputError naming `where`, listing the valid names, for another name.
+CalibrationTermination StringToCalibrationTermination(const std::string& name,
+                                                      const std::string& where = "calibration termination");
 
 struct CalibrationSummary {
   CalibrationTermination termination = CalibrationTermination::kFailure;

@@ -109,7 +109,7 @@ int Run(int argc, char** argv) {
   if (addbio_ik && std::filesystem::path(model_file).extension() != ".osim") {
     legtrack::ThrowInputError("--addbio-ik", "needs an .osim model (its anatomical / tracking markers)", "Give --model FILE.osim");
   }
-  const legtrack::OsimFunctionReading reading = legtrack::StringToOsimFunctionReading(osim_reading);
+  const legtrack::OsimFunctionReading reading = legtrack::StringToOsimFunctionReading(osim_reading, "--osim-reading");
   if (reading != legtrack::OsimFunctionReading::kOpenSim && std::filesystem::path(model_file).extension() != ".osim") {
     legtrack::ThrowInputError("--osim-reading", "applies to an .osim model only", "Give --model FILE.osim");
   }

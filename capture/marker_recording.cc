@@ -82,13 +82,15 @@ PointKind StringToPointKind(const std::string& text, const std::string& where) {
   return FromNameInAnyCase(kPointKindNames, text, where, "point kind");
 }
 
-std::string RecordingFormatToString(RecordingFormat format) {
-  switch (format) {
-    case RecordingFormat::kUnknown: return "unknown";
-    case RecordingFormat::kTrc: return "trc";
-    case RecordingFormat::kC3d: return "c3d";
-  }
-  return "unknown";
+namespace {
+constexpr EnumName<RecordingFormat> kRecordingFormatNames[] = {
+    {RecordingFormat::kUnknown, "unknown"}, {RecordingFormat::kTrc, "trc"}, {RecordingFormat::kC3d, "c3d"}};
+}  // namespace
+
+std::string RecordingFormatToString(RecordingFormat format) { return EnumToName(kRecordingFormatNames, format); }
+
+RecordingFormat StringToRecordingFormat(const std::string& name, const std::string& where) {
+  return EnumFromName(kRecordingFormatNames, name, where, "recording format");
 }
 
 bool NonMarkerPoint::IsValid(int frame) const {

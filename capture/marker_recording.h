@@ -88,6 +88,8 @@ struct RecordingEvent {
 enum class RecordingFormat { kUnknown, kTrc, kC3d };
 // "unknown", "trc", "c3d".
 std::string RecordingFormatToString(RecordingFormat format);
+// InputError naming `where`, listing the valid names, for another name.
+RecordingFormat StringToRecordingFormat(const std::string& name, const std::string& where = "recording format");
 
 class MarkerRecording {
  public:

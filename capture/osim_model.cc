@@ -15,6 +15,7 @@
 
 #include "core/atomic_file.h"
 #include "capture/marker_set.h"
+#include "core/enum_names.h"
 #include "core/error.h"
 #include "core/joints.h"
 
@@ -924,14 +925,18 @@ std::vector<OsimSegmentMapping> DefaultOsimSegmentMappings() {
   return table;
 }
 
+namespace {
+constexpr EnumName<OsimFunctionReading> kOsimFunctionReadingNames[] = {
+    {OsimFunctionReading::kOpenSim, "opensim", "PolynomialFunction highest power first"},
+    {OsimFunctionReading::kNimble, "nimble", "lowest power first, as AddBiomechanics"}};
+}  // namespace
+
 std::string OsimFunctionReadingToString(OsimFunctionReading reading) {
-  return reading == OsimFunctionReading::kNimble ? "nimble" : "opensim";
+  return EnumToName(kOsimFunctionReadingNames, reading);
 }
 
-OsimFunctionReading StringToOsimFunctionReading(const std::string& name) {
-  if (name == "opensim") return OsimFunctionReading::kOpenSim;
-  if (name == "nimble") return OsimFunctionReading::kNimble;
-  ThrowInputError("osim function reading", "unknown reading '" + name + "'", "Use opensim or nimble");
+OsimFunctionReading StringToOsimFunctionReading(const std::string& name, const std::string& where) {
+  return EnumFromName(kOsimFunctionReadingNames, name, where, "function reading");
 }
 
 bool OsimReadOptions::IsValid(std::string* error) const {

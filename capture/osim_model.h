@@ -177,8 +177,9 @@ enum class OsimFunctionReading {
   kNimble,
 };
 std::string OsimFunctionReadingToString(OsimFunctionReading reading);  // "opensim", "nimble"
-// InputError for another name.
-OsimFunctionReading StringToOsimFunctionReading(const std::string& name);
+// InputError naming `where`, listing the valid names, for another name.
+OsimFunctionReading StringToOsimFunctionReading(const std::string& name,
+                                                const std::string& where = "osim function reading");
 
 struct OsimReadOptions {
   // Which coordinate drives which of our joints, with sign and fit range. Must name all 12 joints

@@ -11,6 +11,7 @@
 #include <system_error>
 
 #include "core/atomic_file.h"
+#include "core/enum_names.h"
 #include "core/text.h"
 #include "core/yaml_io.h"
 
@@ -292,14 +293,15 @@ std::vector<std::string> CheckSessionCameras(const SessionConfig& config, const 
 // ---------------------------------------------------------------------------------------------------
 // Index
 
-const char* FrameSourceKindToString(FrameSourceKind kind) {
-  switch (kind) {
-    case FrameSourceKind::kImages:
-      return "images";
-    case FrameSourceKind::kVideo:
-      return "video";
-  }
-  return "unknown";
+namespace {
+constexpr EnumName<FrameSourceKind> kFrameSourceKindNames[] = {{FrameSourceKind::kImages, "images"},
+                                                               {FrameSourceKind::kVideo, "video"}};
+}  // namespace
+
+const char* FrameSourceKindToString(FrameSourceKind kind) { return EnumToName(kFrameSourceKindNames, kind); }
+
+FrameSourceKind StringToFrameSourceKind(const std::string& name, const std::string& where) {
+  return EnumFromName(kFrameSourceKindNames, name, where, "frame source kind");
 }
 
 bool CameraFrames::HasFrame(int frame) const { return std::binary_search(present.begin(), present.end(), frame); }

@@ -137,6 +137,8 @@ enum class FrameSourceKind {
   kVideo,   // "video": one video file, decoded in order
 };
 const char* FrameSourceKindToString(FrameSourceKind kind);
+// InputError naming `where`, listing the valid names, for another name.
+FrameSourceKind StringToFrameSourceKind(const std::string& name, const std::string& where = "frame source kind");
 
 // What one camera has on disk, in frame numbers. Every frame number of the expected range is in
 // exactly one of `present`, `dropped` or `missing`.

@@ -3,20 +3,21 @@
 #include <algorithm>
 #include <sstream>
 
+#include "core/enum_names.h"
 #include "core/error.h"
 
 namespace legtrack {
 
-const char* UndistortStatusToString(UndistortStatus status) {
-  switch (status) {
-    case UndistortStatus::kConverged:
-      return "converged";
-    case UndistortStatus::kNotConverged:
-      return "not_converged";
-    case UndistortStatus::kBeyondFold:
-      return "beyond_fold";
-  }
-  return "unknown";
+namespace {
+constexpr EnumName<UndistortStatus> kUndistortStatusNames[] = {{UndistortStatus::kConverged, "converged"},
+                                                               {UndistortStatus::kNotConverged, "not_converged"},
+                                                               {UndistortStatus::kBeyondFold, "beyond_fold"}};
+}  // namespace
+
+const char* UndistortStatusToString(UndistortStatus status) { return EnumToName(kUndistortStatusNames, status); }
+
+UndistortStatus StringToUndistortStatus(const std::string& name, const std::string& where) {
+  return EnumFromName(kUndistortStatusNames, name, where, "undistort status");
 }
 
 UndistortResult Undistort(const Distortion& d, const Eigen::Vector2d& distorted_normalized,

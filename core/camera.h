@@ -109,6 +109,8 @@ enum class UndistortStatus {
   kBeyondFold,
 };
 const char* UndistortStatusToString(UndistortStatus status);
+// InputError naming `where`, listing the valid names, for another name.
+UndistortStatus StringToUndistortStatus(const std::string& name, const std::string& where = "undistort status");
 
 struct UndistortResult {
   Eigen::Vector2d normalized = Eigen::Vector2d::Zero();  // undistorted normalised point (x, y)

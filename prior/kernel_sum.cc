@@ -9,6 +9,7 @@
 #include <cstdint>
 #include <utility>
 
+#include "core/enum_names.h"
 #include "core/error.h"
 
 namespace legtrack::internal {
@@ -20,8 +21,15 @@ void SumKernels(const KernelBlockLayout& layout, const double* x, bool cull, boo
 }
 #endif
 
-const char* KernelInstructionSetToString(KernelInstructionSet set) {
-  return set == KernelInstructionSet::kAvx2 ? "avx2" : "portable";
+namespace {
+constexpr EnumName<KernelInstructionSet> kKernelInstructionSetNames[] = {{KernelInstructionSet::kPortable, "portable"},
+                                                                         {KernelInstructionSet::kAvx2, "avx2"}};
+}  // namespace
+
+const char* KernelInstructionSetToString(KernelInstructionSet set) { return EnumToName(kKernelInstructionSetNames, set); }
+
+KernelInstructionSet StringToKernelInstructionSet(const std::string& name, const std::string& where) {
+  return EnumFromName(kKernelInstructionSetNames, name, where, "kernel instruction set");
 }
 
 bool KernelInstructionSetAvailable(KernelInstructionSet set) {

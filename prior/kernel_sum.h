@@ -21,6 +21,7 @@
 // |log p_culled - log p| <= log(1 + tol) <= tol.
 #pragma once
 
+#include <string>
 #include <vector>
 
 namespace legtrack::internal {
@@ -54,6 +55,9 @@ struct KernelSumResult {
 enum class KernelInstructionSet { kPortable, kAvx2 };
 // "portable", "avx2".
 const char* KernelInstructionSetToString(KernelInstructionSet set);
+// InputError naming `where`, listing the valid names, for another name.
+KernelInstructionSet StringToKernelInstructionSet(const std::string& name,
+                                                  const std::string& where = "kernel instruction set");
 // Whether this build has `set` and this CPU runs it.
 bool KernelInstructionSetAvailable(KernelInstructionSet set);
 // The best available one (what SumKernels uses).

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 
+#include "core/enum_names.h"
 #include "core/error.h"
 #include "core/rigid.h"
 #include "render/mesh.h"
@@ -17,19 +18,20 @@ Eigen::Matrix3d RotY(double a) { return ExpSO3(Eigen::Vector3d(0, a, 0)); }
 
 }  // namespace
 
-const char* UpperBodyPartToString(UpperBodyPart part) {
-  switch (part) {
-    case UpperBodyPart::kTrunk: return "trunk";
-    case UpperBodyPart::kNeck: return "neck";
-    case UpperBodyPart::kHead: return "head";
-    case UpperBodyPart::kUpperArmR: return "upper_arm_r";
-    case UpperBodyPart::kForearmR: return "forearm_r";
-    case UpperBodyPart::kHandR: return "hand_r";
-    case UpperBodyPart::kUpperArmL: return "upper_arm_l";
-    case UpperBodyPart::kForearmL: return "forearm_l";
-    case UpperBodyPart::kHandL: return "hand_l";
-  }
-  return "unknown";
+namespace {
+constexpr EnumName<UpperBodyPart> kUpperBodyPartNames[] = {
+    {UpperBodyPart::kTrunk, "trunk"},         {UpperBodyPart::kNeck, "neck"},
+    {UpperBodyPart::kHead, "head"},           {UpperBodyPart::kUpperArmR, "upper_arm_r"},
+    {UpperBodyPart::kForearmR, "forearm_r"},  {UpperBodyPart::kHandR, "hand_r"},
+    {UpperBodyPart::kUpperArmL, "upper_arm_l"}, {UpperBodyPart::kForearmL, "forearm_l"},
+    {UpperBodyPart::kHandL, "hand_l"},
+};
+}  // namespace
+
+const char* UpperBodyPartToString(UpperBodyPart part) { return EnumToName(kUpperBodyPartNames, part); }
+
+UpperBodyPart StringToUpperBodyPart(const std::string& name, const std::string& where) {
+  return EnumFromName(kUpperBodyPartNames, name, where, "upper body part");
 }
 
 void ArmPoseFromLegs(const SubjectOptions& o, const JointAngles& a, ArmPose* right, ArmPose* left) {

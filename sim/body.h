@@ -34,6 +34,8 @@ enum class UpperBodyPart : int {
 inline constexpr int kNumUpperBodyParts = 9;
 // "trunk", "neck", "head", "upper_arm_r", "forearm_r", "hand_r", "upper_arm_l", "forearm_l", "hand_l".
 const char* UpperBodyPartToString(UpperBodyPart part);
+// InputError naming `where`, listing the valid names, for another name.
+UpperBodyPart StringToUpperBodyPart(const std::string& name, const std::string& where = "upper body part");
 
 // Arm angles of one side, radians. Rest (all 0): hanging straight down. Shoulder flexion moves the
 // hand forward (+x), abduction away from the body (sideways), elbow flexion bends the forearm forward.

@@ -6,8 +6,10 @@
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <initializer_list>
 #include <iterator>
 #include <string>
+#include <vector>
 
 #include <gtest/gtest.h>
 
@@ -94,6 +96,23 @@ std::string ErrorOf(F&& f) {
     return e.what();
   }
   return "(no error)";
+}
+
+// An enum's pair of string converters (core/enum_names.h): every value's name parses back to it, the
+// names differ, and an unknown name is an InputError naming `where` and listing every valid name.
+template <typename Enum, typename ToString, typename FromString>
+void ExpectEnumNamesRoundTrip(std::initializer_list<Enum> values, ToString to_string, FromString from_string) {
+  const std::string error = ErrorOf([&] { from_string("no_such_name", "the field"); });
+  EXPECT_EQ(error.rfind("the field: unknown ", 0), 0u) << error;
+  EXPECT_NE(error.find("'no_such_name'. Use one of: "), std::string::npos) << error;
+  std::vector<std::string> names;
+  for (Enum v : values) {
+    const std::string name = to_string(v);
+    EXPECT_EQ(from_string(name, "the field"), v) << name;
+    EXPECT_NE(error.find(name), std::string::npos) << name << " not listed in: " << error;
+    for (const std::string& other : names) EXPECT_NE(name, other);
+    names.push_back(name);
+  }
 }
 
 }  // namespace legtrack::test

@@ -473,5 +473,11 @@ TEST(PixelUncertainty, RegionNamesAndBadOptions) {
   EXPECT_EQ(PixelUncertaintyWarning(u, PixelUncertaintyOptions{}), "");
 }
 
+TEST(Calibration, TerminationNamesRoundTrip) {
+  test::ExpectEnumNamesRoundTrip({CalibrationTermination::kConverged, CalibrationTermination::kNoConvergence,
+                                  CalibrationTermination::kFailure},
+                                 CalibrationTerminationToString, StringToCalibrationTermination);
+}
+
 }  // namespace
 }  // namespace legtrack::calib

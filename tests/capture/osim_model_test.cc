@@ -507,10 +507,9 @@ TEST(OsimNimbleReading, ExactChainMatchesLowestPowerFirstPolynomials) {
 }
 
 TEST(OsimNimbleReading, NamesRoundTripAndOthersAreAnError) {
-  for (OsimFunctionReading r : {OsimFunctionReading::kOpenSim, OsimFunctionReading::kNimble}) {
-    EXPECT_EQ(StringToOsimFunctionReading(OsimFunctionReadingToString(r)), r);
-  }
-  EXPECT_NE(ErrorOf([] { StringToOsimFunctionReading("simbody"); }).find("opensim or nimble"), std::string::npos);
+  test::ExpectEnumNamesRoundTrip({OsimFunctionReading::kOpenSim, OsimFunctionReading::kNimble},
+                                 OsimFunctionReadingToString, StringToOsimFunctionReading);
+  EXPECT_NE(ErrorOf([] { StringToOsimFunctionReading("simbody"); }).find("Use one of: opensim"), std::string::npos);
 }
 
 // ---------------------------------------------------------------------------------------------

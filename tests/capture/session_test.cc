@@ -312,5 +312,10 @@ TEST(FormatFrameRanges, CompressesRunsAndCapsTheList) {
   EXPECT_EQ(FormatFrameRanges({1, 3, 5, 7, 8}, 2), "1, 3, ... (3 more frames in 2 ranges)");
 }
 
+TEST(Session, FrameSourceKindNamesRoundTrip) {
+  test::ExpectEnumNamesRoundTrip({FrameSourceKind::kImages, FrameSourceKind::kVideo}, FrameSourceKindToString,
+                                 StringToFrameSourceKind);
+}
+
 }  // namespace
 }  // namespace legtrack

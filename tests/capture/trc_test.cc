@@ -374,5 +374,10 @@ TEST(MarkerRecording, LooksUpByNameAndRejectsDuplicates) {
   EXPECT_TRUE((R * Eigen::Vector3d::UnitY()).isApprox(Eigen::Vector3d::UnitZ()));
 }
 
+TEST(Recording, FormatNamesRoundTrip) {
+  test::ExpectEnumNamesRoundTrip({RecordingFormat::kUnknown, RecordingFormat::kTrc, RecordingFormat::kC3d},
+                                 RecordingFormatToString, StringToRecordingFormat);
+}
+
 }  // namespace
 }  // namespace legtrack

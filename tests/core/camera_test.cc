@@ -539,5 +539,10 @@ TEST(CameraYaml, BadEntriesNameFileLineAndKey) {
   EXPECT_NEAR(read(rounded).cam_from_world.rotation(0, 0), 0.8660254, 0);
 }
 
+TEST(Camera, UndistortStatusNamesRoundTrip) {
+  test::ExpectEnumNamesRoundTrip({UndistortStatus::kConverged, UndistortStatus::kNotConverged, UndistortStatus::kBeyondFold},
+                                 UndistortStatusToString, StringToUndistortStatus);
+}
+
 }  // namespace
 }  // namespace legtrack

@@ -11,6 +11,7 @@
 #include "prior/parzen_prior.h"
 #include "prior/synthetic.h"
 #include "tests/prior/random_samples.h"
+#include "tests/test_util.h"
 
 namespace legtrack::internal {
 namespace {
@@ -234,6 +235,11 @@ TEST(KernelSum, FarQueriesThroughThePriorStayFiniteAndPointToTheData) {
       EXPECT_GT(gradient.dot(home) / (gradient.norm() * home.norm()), 0.99) << n << " " << distance;
     }
   }
+}
+
+TEST(KernelSum, InstructionSetNamesRoundTrip) {
+  test::ExpectEnumNamesRoundTrip({KernelInstructionSet::kPortable, KernelInstructionSet::kAvx2},
+                                 KernelInstructionSetToString, StringToKernelInstructionSet);
 }
 
 }  // namespace

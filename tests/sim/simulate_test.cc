@@ -610,5 +610,12 @@ TEST(Simulate, CubeViewsAt640x480AreDetectedWhereTheTrueRigProjectsTheCorners) {
   EXPECT_LE(e.mean_px, 0.1);
 }
 
+TEST(Body, UpperBodyPartNamesRoundTrip) {
+  test::ExpectEnumNamesRoundTrip({UpperBodyPart::kTrunk, UpperBodyPart::kNeck, UpperBodyPart::kHead, UpperBodyPart::kUpperArmR,
+                                  UpperBodyPart::kForearmR, UpperBodyPart::kHandR, UpperBodyPart::kUpperArmL,
+                                  UpperBodyPart::kForearmL, UpperBodyPart::kHandL},
+                                 UpperBodyPartToString, StringToUpperBodyPart);
+}
+
 }  // namespace
 }  // namespace legtrack
