@@ -5,6 +5,8 @@
 
 #include <cmath>
 #include <cstdio>
+#include <initializer_list>
+#include <vector>
 
 #include "capture/functional_joint.h"
 #include "model/kinematics.h"
@@ -28,6 +30,22 @@ LegModel ModelWithThighCluster() {
   return LegModel::FromDefinition(def, "test model");
 }
 
+// The model's markers along `motion` by the simulator (sim/markers.h, options `sim`, seed 7), every
+// frame of the motion's span at sim.frame_rate.
+MarkerRecording SimulateTrial(const LegModel& model, const Motion& motion, const SimMarkerOptions& sim) {
+  const int n = static_cast<int>(std::floor(motion.times.back() * sim.frame_rate));
+  return SimulateMarkerTrial(model, motion, 0.0, n, sim, 7, "motion");
+}
+
+// The recording columns of `names` (a cluster).
+std::vector<int> Columns(const MarkerRecording& rec, std::initializer_list<const char*> names) {
+  std::vector<int> columns;
+  for (const char* m : names) columns.push_back(rec.RequireMarker(m));
+  return columns;
+}
+constexpr std::initializer_list<const char*> kPelvisCluster = {"RASI", "LASI", "RPSI", "LPSI"};
+constexpr std::initializer_list<const char*> kThighCluster = {"RTHI", "RTH1", "RTH2", "RTH3"};
+
 Motion WalkingMotion(const LegModel& model) { return test::NoiseFreeMotion(MotionKind::kWalking, model); }
 
 struct Result {
@@ -37,11 +55,8 @@ struct Result {
 };
 
 Result Estimate(const LegModel& model, const Motion& motion, const SimMarkerOptions& sim) {
-  const int n = static_cast<int>(std::floor(motion.times.back() * sim.frame_rate));
-  const MarkerRecording rec = SimulateMarkerTrial(model, motion, 0.0, n, sim, 7, "motion");
-  std::vector<int> pelvis, thigh;
-  for (const char* m : {"RASI", "LASI", "RPSI", "LPSI"}) pelvis.push_back(rec.RequireMarker(m));
-  for (const char* m : {"RTHI", "RTH1", "RTH2", "RTH3"}) thigh.push_back(rec.RequireMarker(m));
+  const MarkerRecording rec = SimulateTrial(model, motion, sim);
+  const std::vector<int> pelvis = Columns(rec, kPelvisCluster), thigh = Columns(rec, kThighCluster);
   Result r{EstimateFunctionalJointCentre(rec, pelvis, thigh), 0.0, 0.0};
   std::vector<Eigen::Vector3d> ref_a;
   for (int m : pelvis) ref_a.push_back(rec.Position(r.score.reference_frame_a, m));
@@ -125,11 +140,8 @@ TEST(FunctionalJoint, APriorHoldsTheCentreAlongAHinge) {
   const Motion motion = HipFlexionOnly(WalkingMotion(model));
   SimMarkerOptions sim;
   sim.soft_tissue_sd = sim.soft_tissue_gain_sd = sim.noise_sd = 0.0;
-  const int n = static_cast<int>(std::floor(motion.times.back() * sim.frame_rate));
-  const MarkerRecording rec = SimulateMarkerTrial(model, motion, 0.0, n, sim, 7, "motion");
-  std::vector<int> pelvis, thigh;
-  for (const char* m : {"RASI", "LASI", "RPSI", "LPSI"}) pelvis.push_back(rec.RequireMarker(m));
-  for (const char* m : {"RTHI", "RTH1", "RTH2", "RTH3"}) thigh.push_back(rec.RequireMarker(m));
+  const MarkerRecording rec = SimulateTrial(model, motion, sim);
+  const std::vector<int> pelvis = Columns(rec, kPelvisCluster), thigh = Columns(rec, kThighCluster);
   LegState state(model);
   std::vector<Eigen::Vector3d> truth(rec.NumFrames());
   FunctionalJointPrior at_truth, shifted;
@@ -170,11 +182,8 @@ double KneeAxisErrorDeg(const Motion& motion, const SimMarkerOptions& sim, Funct
   def.markers.push_back({"RSH2", "shank_r", Eigen::Vector3d(0.05, -0.05, 0.24)});
   def.markers.push_back({"RSH3", "shank_r", Eigen::Vector3d(-0.02, -0.06, 0.18)});
   const LegModel model = LegModel::FromDefinition(def, "test model");
-  const int n = static_cast<int>(std::floor(motion.times.back() * sim.frame_rate));
-  const MarkerRecording rec = SimulateMarkerTrial(model, motion, 0.0, n, sim, 7, "motion");
-  std::vector<int> thigh, shank;
-  for (const char* m : {"RTHI", "RTH1", "RTH2", "RTH3"}) thigh.push_back(rec.RequireMarker(m));
-  for (const char* m : {"RSH1", "RSH2", "RSH3"}) shank.push_back(rec.RequireMarker(m));
+  const MarkerRecording rec = SimulateTrial(model, motion, sim);
+  const std::vector<int> thigh = Columns(rec, kThighCluster), shank = Columns(rec, {"RSH1", "RSH2", "RSH3"});
   *axis = EstimateFunctionalHingeAxis(rec, thigh, shank, 30.0 * M_PI / 180.0);
   LegState state(model);
   UpdateKinematics(model, PoseAtTime(motion, axis->reference_frame_a / sim.frame_rate), &state);
