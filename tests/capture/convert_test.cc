@@ -2,12 +2,15 @@
 // markers, the real recordings against their trusted references (tier b), marker fit, bad input.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <fstream>
 #include <iterator>
 #include <limits>
 #include <map>
+
+#include <yaml-cpp/yaml.h>
 
 #include "capture/convert.h"
 #include "capture/osim_model.h"
@@ -18,6 +21,7 @@
 #include "capture/scaling.h"
 #include "capture/trc.h"
 #include "core/cli.h"
+#include "core/hash.h"
 #include "core/opensim_storage.h"
 #include "core/text.h"
 #include "model/kinematics.h"
@@ -422,6 +426,53 @@ TEST(ConvertReal, AddBiomechanicsWalkingAgainstItsIk) {
       EXPECT_LT(c.ik.summary.max_rms_error, 0.02) << trial;
       EXPECT_LT(c.ik.summary.max_error, 0.04) << trial;
       EXPECT_GE(c.ik.summary.num_rejected_samples, 2) << trial;  // r_thigh3 after its gap, r_thigh5
+    }
+  }
+}
+
+// The lab's hip centres (R_HJC, L_HJC) move with the pelvis: their distances to the pelvis markers
+// vary about as little as the pelvis markers' own, their distances to the thigh markers several
+// times more; so the shipped set puts them on the pelvis (capture/marker_sets/addbio_opencap.yaml),
+// not on the femur as AddBiomechanics' model file does.
+TEST(ConvertReal, AddBioHipCentresMoveWithThePelvis) {
+  LEGTRACK_REQUIRE_MOCAP_DIR(mocap);
+  const MarkerSet set = BuiltinMarkerSet("addbio_opencap");
+  for (const MarkerSetEntry& e : set.markers) {
+    if (e.name.find("HJC") != std::string::npos) EXPECT_EQ(e.segment, "pelvis") << e.name;
+  }
+  // The standard deviation over the frames (m) of the distance between two markers.
+  auto distance_spread = [](const MarkerRecording& rec, const std::string& a, const std::string& b) {
+    const int ia = rec.MarkerIndex(a), ib = rec.MarkerIndex(b);
+    double sum = 0, sum_sq = 0;
+    int n = 0;
+    for (int f = 0; f < rec.NumFrames(); ++f) {
+      if (!rec.IsValid(f, ia) || !rec.IsValid(f, ib)) continue;
+      const double d = (rec.Position(f, ia) - rec.Position(f, ib)).norm();
+      sum += d;
+      sum_sq += d * d;
+      ++n;
+    }
+    EXPECT_GT(n, 100) << a << " " << b;
+    return std::sqrt(std::max(0.0, sum_sq / n - (sum / n) * (sum / n)));
+  };
+  const std::vector<std::string> pelvis = {"r.ASIS", "L.ASIS", "r.PSIS", "L.PSIS"};
+  for (const char* trial : {"walking1", "walking2", "DJ1", "DJ3"}) {
+    const MarkerRecording rec = ReadMarkerRecording(mocap / "addbio_opencap_subject4/MarkerData" / (std::string(trial) + ".trc"));
+    double pelvis_own = 0;  // the largest spread among the pelvis markers themselves
+    for (size_t i = 0; i < pelvis.size(); ++i) {
+      for (size_t j = i + 1; j < pelvis.size(); ++j) pelvis_own = std::max(pelvis_own, distance_spread(rec, pelvis[i], pelvis[j]));
+    }
+    for (const bool right : {true, false}) {
+      const std::string hjc = right ? "R_HJC" : "L_HJC", p = right ? "r_" : "L_";
+      double to_pelvis = 0, to_thigh = 1e9;
+      for (const std::string& m : pelvis) to_pelvis = std::max(to_pelvis, distance_spread(rec, hjc, m));
+      for (const std::string& m : {p + "thigh1", p + "thigh2", p + "thigh3", p + "thigh4", p + "knee"}) {
+        to_thigh = std::min(to_thigh, distance_spread(rec, hjc, m));
+      }
+      std::printf("%s %s: distance spread to the pelvis markers <= %.1f mm (theirs <= %.1f mm), to the thigh's >= %.1f mm\n",
+                  trial, hjc.c_str(), 1e3 * to_pelvis, 1e3 * pelvis_own, 1e3 * to_thigh);
+      EXPECT_LT(to_pelvis, pelvis_own) << trial << " " << hjc;  // measured 2.2-3.1 mm against 3.6-5.9 mm
+      EXPECT_GT(to_thigh, 1.3 * to_pelvis) << trial << " " << hjc;  // measured 4.1-7.4 mm
     }
   }
 }
@@ -1173,6 +1224,191 @@ TEST(Convert, WritesEveryOutputForSimulatedTrials) {
   EXPECT_EQ(header.substr(header.size() - 9), ",rejected");  // the rejected gap-edge samples, by name
 }
 
+// convert.yaml records every option that changes the results: each set to a value other than its
+// default, the run's record parsed back gives the same values (the dynamic IK's and the static
+// trial's IK alike).
+TEST(Convert, RunRecordGivesBackEveryOptionThatChangesResults) {
+  const auto dir = TempDir("convert_record");
+  const LegModel model = GenerateLegModel({});
+  WriteTrc(dir / "walk.trc", SimulateMarkers(model, NoiseFreeMotion(MotionKind::kWalking, model)));
+  ConvertOptions o;
+  o.out_dir = dir / "out";
+  o.marker_set = "plug_in_gait";
+  o.read.trc.up_axis = UpAxis::kZ;
+  o.read.trc.allow_short_rows = false;
+  o.read.c3d.up_axis = UpAxis::kY;
+  ScalingOptions& sc = o.scaling;
+  sc.hip_centre = HipCentreMethod::kVirtualMarkers;
+  sc.functional.min_frames = 31;
+  sc.functional.min_conditioning = 0.02;
+  sc.use_virtual_joint_centres = false;
+  sc.end_time = 0.5;
+  sc.knee_width = 0.11;
+  sc.ankle_width = 0.08;
+  sc.widths_from_static_trial = false;
+  sc.marker_radius = 0.008;
+  sc.ankle_axis_from_malleoli = false;
+  sc.knee_axis_from_motion = true;
+  sc.knee_axis_min_range = 0.6;
+  sc.joint_limit_margin = 0.3;
+  sc.body_mass = 71.5;
+  sc.static_ik.max_iterations = 40;
+  sc.static_ik.excluded_markers = {"LTOE"};
+  InverseKinematicsOptions& ik = o.ik;
+  ik.max_iterations = 45;
+  ik.function_tolerance = 2e-7;
+  ik.parameter_tolerance = 3e-7;
+  ik.gradient_tolerance = 4e-12;
+  ik.min_markers_pelvis = 4;
+  ik.min_markers_per_segment = 1;
+  ik.use_joint_limits = false;
+  ik.locked_joints = {"subtalar_angle_r"};
+  ik.excluded_markers = {"LPSI"};
+  ik.joint_targets.hip_centre_weight = 0.25;
+  ik.joint_targets.knee_axis_weight = 0.35;
+  ik.joint_targets.ankle_centre_weight = 0.05;
+  ik.joint_targets.min_knee_rotation_range = 0.4;
+  ik.joint_targets.prior_weight = 0.02;
+  ik.joint_targets.estimate.min_frames = 32;
+  ik.joint_targets.estimate.min_conditioning = 0.03;
+  ik.filter.cutoff_hz = 8.0;
+  ik.filter.min_run_frames = 14;
+  ik.gap_outliers.enabled = false;
+  ik.gap_outliers.threshold = 0.04;
+  ik.gap_outliers.window_frames = 11;
+  o.training.sample_rate = 50.0;
+  o.training.joints = {"hip_flexion_r", "knee_angle_r"};
+  o.training.locked_range = 2e-6;
+  o.sigma_rule = SigmaRule::kSilverman;
+  o.kernel_width.leave_one_trial_out_options.max_evaluation_samples = 300;
+  o.kernel_width.leave_one_trial_out_options.random_seed = 7;
+  o.kernel_width.leave_one_trial_out_options.relative_tolerance = 2e-3;
+  o.kernel_width.isolated_ratio_threshold = 2.5;
+  o.reference_model = "gait2354";
+  RunConvert({{dir / "walk.trc", {}}}, o, &model);
+  const YAML::Node root = YAML::LoadFile((dir / "out" / "convert.yaml").string())["options"];
+  const YAML::Node read = root["read"], s = root["scaling"];
+  EXPECT_EQ(root["marker_set"].as<std::string>(), "plug_in_gait");
+  EXPECT_EQ(read["trc_up_axis"].as<std::string>(), UpAxisToString(UpAxis::kZ));
+  EXPECT_FALSE(read["trc_allow_short_rows"].as<bool>());
+  EXPECT_TRUE(read["trc_require_header_frame_count"].as<bool>());
+  EXPECT_EQ(read["c3d_up_axis"].as<std::string>(), UpAxisToString(UpAxis::kY));
+  EXPECT_EQ(StringToHipCentreMethod(s["hip_centre"].as<std::string>()), sc.hip_centre);
+  EXPECT_EQ(s["functional_min_frames"].as<int>(), 31);
+  EXPECT_EQ(s["functional_min_conditioning"].as<double>(), 0.02);
+  EXPECT_FALSE(s["use_virtual_joint_centres"].as<bool>());
+  EXPECT_EQ(s["start_time"].as<double>(), 0.0);
+  EXPECT_EQ(s["end_time"].as<double>(), 0.5);
+  EXPECT_EQ(s["knee_width"].as<double>(), 0.11);
+  EXPECT_EQ(s["ankle_width"].as<double>(), 0.08);
+  EXPECT_FALSE(s["widths_from_static_trial"].as<bool>());
+  EXPECT_EQ(s["marker_radius"].as<double>(), 0.008);
+  EXPECT_FALSE(s["ankle_axis_from_malleoli"].as<bool>());
+  EXPECT_TRUE(s["knee_axis_from_motion"].as<bool>());
+  EXPECT_EQ(s["knee_axis_min_range"].as<double>(), 0.6);
+  EXPECT_EQ(s["joint_limit_margin"].as<double>(), 0.3);
+  EXPECT_EQ(s["body_mass"].as<double>(), 71.5);
+  EXPECT_EQ(s["static_ik"]["max_iterations"].as<int>(), 40);
+  EXPECT_EQ(s["static_ik"]["excluded_markers"].as<std::vector<std::string>>(), sc.static_ik.excluded_markers);
+  EXPECT_EQ(s["static_ik"]["filter_cutoff_hz"].as<double>(), 0.0);
+  const YAML::Node i = root["ik"], t = i["joint_targets"], g = i["gap_outliers"];
+  EXPECT_EQ(i["max_iterations"].as<int>(), 45);
+  EXPECT_EQ(i["function_tolerance"].as<double>(), 2e-7);
+  EXPECT_EQ(i["parameter_tolerance"].as<double>(), 3e-7);
+  EXPECT_EQ(i["gradient_tolerance"].as<double>(), 4e-12);
+  EXPECT_EQ(i["min_markers_pelvis"].as<int>(), 4);
+  EXPECT_EQ(i["min_markers_per_segment"].as<int>(), 1);
+  EXPECT_FALSE(i["use_joint_limits"].as<bool>());
+  EXPECT_EQ(i["locked_joints"].as<std::vector<std::string>>(), ik.locked_joints);
+  EXPECT_EQ(i["excluded_markers"].as<std::vector<std::string>>(), ik.excluded_markers);
+  EXPECT_FALSE(t["enabled"].as<bool>());
+  EXPECT_EQ(t["hip_centre_weight"].as<double>(), 0.25);
+  EXPECT_EQ(t["knee_axis_weight"].as<double>(), 0.35);
+  EXPECT_EQ(t["ankle_centre_weight"].as<double>(), 0.05);
+  EXPECT_EQ(t["min_knee_rotation_range"].as<double>(), 0.4);
+  EXPECT_EQ(t["prior_weight"].as<double>(), 0.02);
+  EXPECT_EQ(t["estimate_min_frames"].as<int>(), 32);
+  EXPECT_EQ(t["estimate_min_conditioning"].as<double>(), 0.03);
+  EXPECT_EQ(i["filter_cutoff_hz"].as<double>(), 8.0);
+  EXPECT_EQ(i["filter_min_run_frames"].as<int>(), 14);
+  EXPECT_FALSE(g["enabled"].as<bool>());
+  EXPECT_EQ(g["threshold"].as<double>(), 0.04);
+  EXPECT_EQ(g["window_frames"].as<int>(), 11);
+  EXPECT_EQ(root["training_sample_rate"].as<double>(), 50.0);
+  EXPECT_EQ(root["training_joints"].as<std::vector<std::string>>(), o.training.joints);
+  EXPECT_EQ(root["training_locked_range"].as<double>(), 2e-6);
+  EXPECT_EQ(root["sigma_rule"].as<std::string>(), SigmaRuleToString(SigmaRule::kSilverman));
+  const YAML::Node k = root["kernel_width"];
+  EXPECT_FALSE(k["leave_one_trial_out"].as<bool>());
+  EXPECT_EQ(k["max_evaluation_samples"].as<int>(), 300);
+  EXPECT_EQ(k["random_seed"].as<int>(), 7);
+  EXPECT_EQ(k["relative_tolerance"].as<double>(), 2e-3);
+  EXPECT_EQ(k["isolated_ratio_threshold"].as<double>(), 2.5);
+  EXPECT_TRUE(root["write_prior"].as<bool>());
+  EXPECT_EQ(root["reference_model"].as<std::string>(), "gait2354");
+  EXPECT_EQ(root["model"].as<std::string>(), model.name());
+  EXPECT_EQ(root["ik_kinematics"].as<std::string>(), "leg model twist chain");
+  EXPECT_FALSE(root["osim"]);  // no .osim chain given
+}
+
+// Markers excluded from the fit (InverseKinematicsOptions::excluded_markers) are reported apart: one
+// pelvis marker moved 2 cm off its model place in every frame and excluded, the fitted markers still
+// meet the model exactly (noise-free, the generating model), so the fit's RMS and max are ~0 and the
+// 2 cm shows only in the excluded markers' figures, in the summary, the table and the CSV.
+TEST(Convert, ExcludedMarkersAreReportedApartFromTheFit) {
+  const auto dir = TempDir("convert_excluded");
+  const LegModel model = GenerateLegModel({});
+  MarkerRecording rec = SimulateMarkers(model, NoiseFreeMotion(MotionKind::kWalking, model), "walk.trc");
+  test::ShiftMarker(&rec, "LPSI", Eigen::Vector3d(0.0, 0.0, 0.02));
+  WriteTrc(dir / "walk.trc", rec);
+  ConvertOptions options;
+  options.out_dir = dir / "out";
+  options.write_prior = false;
+  options.ik.filter.cutoff_hz = 0.0;
+  options.marker_set = "plug_in_gait";
+  options.ik.excluded_markers = {"LPSI"};
+  const ConvertSummary summary = RunConvert({{dir / "walk.trc", {}}}, options, &model);
+  const IkSummary& ik = summary.trials[0].ik;
+  std::printf("%s\n%s\n", ik.BriefReport().c_str(), summary.Table().c_str());
+  EXPECT_EQ(ik.num_flagged, 0);
+  EXPECT_EQ(ik.num_excluded_markers, 1);
+  EXPECT_LT(ik.mean_rms_error, 1e-5);  // the fit: the fitted markers only
+  EXPECT_LT(ik.max_error, 1e-5);
+  EXPECT_NEAR(ik.excluded_mean_rms_error, 0.02, 1e-5);
+  EXPECT_NEAR(ik.excluded_max_error, 0.02, 1e-5);
+  EXPECT_EQ(ik.excluded_max_error_marker.rfind("LPSI @ t=", 0), 0u) << ik.excluded_max_error_marker;
+  EXPECT_NE(ik.BriefReport().find("1 excluded (not fitted) markers: RMS mean 20.00 mm, max 20.00 mm (LPSI"),
+            std::string::npos)
+      << ik.BriefReport();
+  EXPECT_NE(summary.Table().find("excl max"), std::string::npos);
+  // The CSV: the fit's columns, the excluded markers' columns, LPSI's own column named as excluded.
+  std::ifstream csv(dir / "out" / "walk_markers.csv");
+  std::string line;
+  std::getline(csv, line);
+  const std::vector<std::string> header = SplitTrimmed(line, ',');
+  ASSERT_GE(header.size(), 8u);
+  EXPECT_EQ(header[4], "rms_error");
+  EXPECT_EQ(header[6], "excluded_rms_error");
+  EXPECT_EQ(header[7], "excluded_max_error");
+  const auto column = [&](const std::string& name) { return std::find(header.begin(), header.end(), name) - header.begin(); };
+  const size_t lpsi_column = column("LPSI_excluded_error");
+  ASSERT_LT(lpsi_column, header.size()) << line;
+  EXPECT_EQ(static_cast<size_t>(column("LPSI_error")), header.size());
+  ASSERT_LT(static_cast<size_t>(column("RPSI_error")), header.size()) << line;
+  int rows = 0;
+  while (std::getline(csv, line)) {
+    const std::vector<std::string> f = SplitTrimmed(line, ',');
+    ASSERT_EQ(f.size(), header.size()) << line;
+    EXPECT_LT(std::stod(f[4]), 1e-5) << line;
+    EXPECT_LT(std::stod(f[5]), 1e-5) << line;
+    EXPECT_NEAR(std::stod(f[6]), 0.02, 1e-5) << line;
+    EXPECT_NEAR(std::stod(f[7]), 0.02, 1e-5) << line;
+    EXPECT_NEAR(std::stod(f[lpsi_column]), 0.02, 1e-5) << line;
+    ++rows;
+  }
+  EXPECT_EQ(rows, rec.NumFrames());
+}
+
 // ---- --reference: the comparison written by RunConvert ------------------------------------------
 
 // The rows of a <stem>_vs_reference.csv.
@@ -1471,6 +1707,10 @@ TEST(ConvertReal, IkSetupIsReadOnceForAllTrials) {
   std::ifstream yaml(out / "out" / "convert.yaml");
   const std::string text((std::istreambuf_iterator<char>(yaml)), std::istreambuf_iterator<char>());
   EXPECT_NE(text.find("Nimble's function reading"), std::string::npos);  // the kinematics, as described
+  const YAML::Node osim_record = YAML::Load(text)["options"]["osim"];  // and the .osim read, by field
+  ASSERT_TRUE(osim_record) << text;
+  EXPECT_EQ(osim_record["function_reading"].as<std::string>(), "nimble");
+  EXPECT_EQ(osim_record["sha256"].as<std::string>(), Sha256OfFile(osim_record["file"].as<std::string>()));
 }
 
 }  // namespace
