@@ -31,6 +31,7 @@ legtrack_add_library(capture
     convert.cc
     convert_charts.cc
     functional_joint.cc
+    joint_fit.cc
     inverse_kinematics.cc
     marker_filter.cc
     marker_kinematics.cc

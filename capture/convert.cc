@@ -422,6 +422,7 @@ ConvertSummary RunConvert(const std::vector<ConvertTrial>& trials, const Convert
   y << YAML::Key << "excluded_markers" << YAML::Value << YAML::Flow << options.ik.excluded_markers;
   y << YAML::Key << "joint_targets" << YAML::Value << YAML::BeginMap;
   y << YAML::Key << "enabled" << YAML::Value << options.ik.joint_targets.enabled;
+  y << YAML::Key << "estimator" << YAML::Value << JointTargetEstimatorToString(options.ik.joint_targets.estimator);
   y << YAML::Key << "hip_centre_weight" << YAML::Value << YamlNumber(options.ik.joint_targets.hip_centre_weight);
   y << YAML::Key << "knee_axis_weight" << YAML::Value << YamlNumber(options.ik.joint_targets.knee_axis_weight);
   y << YAML::Key << "ankle_centre_weight" << YAML::Value << YamlNumber(options.ik.joint_targets.ankle_centre_weight);

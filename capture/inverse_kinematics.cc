@@ -4,6 +4,7 @@
 
 #include <Eigen/SVD>
 #include <chrono>
+#include <functional>
 #include <cmath>
 #include <limits>
 #include <sstream>
@@ -11,6 +12,7 @@
 #include "capture/marker_kinematics.h"
 #include "capture/marker_set.h"
 #include "core/csv.h"
+#include "core/enum_names.h"
 #include "core/error.h"
 #include "core/rigid.h"
 #include "model/kinematics.h"
@@ -33,6 +35,21 @@ void InverseKinematicsOptions::Validate() const {
   joint_targets.Validate();
 }
 
+namespace {
+constexpr EnumName<JointTargetEstimator> kJointTargetEstimatorNames[] = {
+    {JointTargetEstimator::kFunctional, "functional", "SCoRE hip centres, hinge knee axes"},
+    {JointTargetEstimator::kSphereCylinder, "sphere_cylinder", "AddBiomechanics' sphere / cylinder fits"},
+};
+}  // namespace
+
+std::string JointTargetEstimatorToString(JointTargetEstimator estimator) {
+  return EnumToName(kJointTargetEstimatorNames, estimator);
+}
+
+JointTargetEstimator StringToJointTargetEstimator(const std::string& name, const std::string& where) {
+  return EnumFromName(kJointTargetEstimatorNames, name, where, "joint target estimator");
+}
+
 void FunctionalJointTargetOptions::Validate() const {
   auto fail = [](const std::string& field, const std::string& rule) { ThrowInputError("ik.joint_targets." + field, rule); };
   for (const auto& [name, w] : {std::pair<const char*, double>{"hip_centre_weight", hip_centre_weight},
@@ -43,6 +60,7 @@ void FunctionalJointTargetOptions::Validate() const {
   if (!(min_knee_rotation_range > 0.0)) fail("min_knee_rotation_range", "must be > 0");
   if (!(prior_weight >= 0.0) || !std::isfinite(prior_weight)) fail("prior_weight", "must be a finite number >= 0");
   estimate.Validate();
+  fit.Validate();
 }
 
 std::string IkSummary::BriefReport() const {
@@ -229,6 +247,72 @@ struct TrialJointTargets {
   std::vector<std::string> report;
 };
 
+// One joint's AddBiomechanics term (JointTargetEstimator::kSphereCylinder): the sphere fit of the
+// markers on its parent and child segments and the cylinder fit, both from the first pass' joint
+// centres, and the one term the losses choose (capture/joint_fit.h). A joint qualifies as in
+// AddBiomechanics: markers on both segments, 3 in all. The cylinder's initial direction per frame is
+// the rotational hinge axis of the two clusters (EstimateFunctionalHingeAxis, 3 markers on each);
+// without it the joint has the sphere only.
+void AddSphereCylinderTarget(const std::string& joint, int parent, int child, const std::vector<std::vector<int>>& cluster,
+                             const MarkerRecording& recording, const FunctionalJointTargetOptions& options,
+                             const std::function<std::vector<Eigen::Vector3d>(int)>& model_centres, TrialJointTargets* out) {
+  if (parent < 0 || child < 0) return;
+  const std::vector<int>& a = cluster[parent];
+  const std::vector<int>& b = cluster[child];
+  if (a.empty() || b.empty() || a.size() + b.size() < 3) {
+    out->report.push_back(joint + ": none (" + std::to_string(a.size()) + " + " + std::to_string(b.size()) +
+                          " markers on its segments; 1 on each and 3 in all needed)");
+    return;
+  }
+  std::vector<int> markers = a;
+  markers.insert(markers.end(), b.begin(), b.end());
+  const std::vector<Eigen::Vector3d> start = model_centres(child);
+  std::ostringstream line;
+  line << joint << ": ";
+  try {
+    const SphereFit sphere = FitJointCentreSphere(recording, markers, start, options.fit);
+    line << sphere.BriefReport();
+    double cylinder_loss = std::numeric_limits<double>::infinity();
+    CylinderFit cylinder;
+    if (a.size() >= 3 && b.size() >= 3) {
+      try {
+        const FunctionalHingeAxis hinge =
+            EstimateFunctionalHingeAxis(recording, a, b, options.min_knee_rotation_range, options.estimate);
+        cylinder = FitJointAxisCylinder(recording, markers, start, hinge.axis_in_world, sphere.centre_in_world, options.fit);
+        cylinder_loss = cylinder.loss;
+        line << "; " << cylinder.BriefReport();
+      } catch (const InputError& e) {
+        line << "; no cylinder (" << e.what() << ")";
+      }
+    }
+    const double variability = JointMarkerVariability(recording, markers);
+    const JointFitWeights w = JointFitWeightsFromLosses(sphere.loss, cylinder_loss, variability, options.fit);
+    std::ostringstream term;
+    term.precision(3);
+    term << "; variability " << variability << "; term: " << (w.cylinder > 0 ? "axis, weight " : "centre, weight ")
+         << (w.cylinder > 0 ? w.cylinder : w.sphere);
+    line << term.str();
+    std::vector<JointCentreTarget> targets(recording.NumFrames());
+    for (int f = 0; f < recording.NumFrames(); ++f) {
+      // The residual is w (c_model - c), ours sqrt(weight) P (c_model - c): weight = w^2.
+      if (w.cylinder > 0) {
+        if (cylinder.point_in_world[f].allFinite()) {
+          targets[f] = JointCentreTarget{cylinder.point_in_world[f], cylinder.axis_in_world[f], w.cylinder * w.cylinder};
+        }
+      } else if (sphere.centre_in_world[f].allFinite()) {
+        targets[f] = JointCentreTarget{sphere.centre_in_world[f], Eigen::Vector3d::Zero(), w.sphere * w.sphere};
+      }
+    }
+    out->segments.push_back(child);
+    out->names.push_back(joint);
+    out->per_frame.resize(recording.NumFrames());
+    for (int f = 0; f < recording.NumFrames(); ++f) out->per_frame[f].push_back(targets[f]);
+  } catch (const InputError& e) {
+    line << "none (" << e.what() << ")";
+  }
+  out->report.push_back(line.str());
+}
+
 TrialJointTargets EstimateTrialJointTargets(const LegModel& model, const std::vector<IkMarker>& markers,
                                             const MarkerRecording& recording, const FunctionalJointTargetOptions& options,
                                             const IkTrialResult& first_pass, MarkerKinematics* kinematics) {
@@ -298,6 +382,18 @@ TrialJointTargets EstimateTrialJointTargets(const LegModel& model, const std::ve
       out.per_frame[f].push_back(targets[f]);
     }
   };
+  if (options.estimator == JointTargetEstimator::kSphereCylinder) {
+    for (const char* side : {"_r", "_l"}) {
+      const std::string s(side);
+      const int thigh = model.SegmentIndex("thigh" + s), shank = model.SegmentIndex("shank" + s);
+      const int talus = model.SegmentIndex("talus" + s), foot = model.SegmentIndex("foot" + s);
+      AddSphereCylinderTarget("hip" + s, pelvis, thigh, cluster, recording, options, model_centres, &out);
+      AddSphereCylinderTarget("knee" + s, thigh, shank, cluster, recording, options, model_centres, &out);
+      AddSphereCylinderTarget("ankle" + s, shank, talus, cluster, recording, options, model_centres, &out);
+      AddSphereCylinderTarget("subtalar" + s, talus, foot, cluster, recording, options, model_centres, &out);
+    }
+    return out;
+  }
   for (const char* side : {"_r", "_l"}) {
     const std::string s(side);
     const int thigh = model.SegmentIndex("thigh" + s), shank = model.SegmentIndex("shank" + s), foot = model.SegmentIndex("foot" + s);

@@ -31,6 +31,7 @@
 #include <vector>
 
 #include "capture/functional_joint.h"
+#include "capture/joint_fit.h"
 #include "capture/marker_filter.h"
 #include "capture/marker_outliers.h"
 #include "capture/marker_recording.h"
@@ -75,8 +76,25 @@ class MarkerKinematics;
 // 0.3 / 1 (hip and knee) on its walking trials and drop jumps (tests/capture/convert_test.cc
 // TierAWithAddBiomechanicsJointTerms) 0.3 came closest to its poses overall, 1 moved them away;
 // an ankle term (0.1) changed nothing. The weights were chosen against that reference.
+// Which estimates give the joint targets (FunctionalJointTargetOptions::estimator).
+enum class JointTargetEstimator {
+  // "functional" (default): SCoRE hip centres with the first pass' prior and rotational knee hinge
+  // axes (capture/functional_joint.h), the fixed weights below.
+  kFunctional,
+  // "sphere_cylinder": AddBiomechanics' sphere and cylinder fits started from the first pass, one
+  // term per joint with its weight from the fits' losses (capture/joint_fit.h; see below).
+  kSphereCylinder,
+};
+std::string JointTargetEstimatorToString(JointTargetEstimator estimator);  // "functional", "sphere_cylinder"
+// InputError naming `where` for another name.
+JointTargetEstimator StringToJointTargetEstimator(const std::string& name,
+                                                  const std::string& where = "ik.joint_targets.estimator");
+
 struct FunctionalJointTargetOptions {
   bool enabled = false;
+  JointTargetEstimator estimator = JointTargetEstimator::kSphereCylinder;
+  // The sphere / cylinder fits and their weights (estimator kSphereCylinder; AddBiomechanics' values).
+  SphereCylinderFitOptions fit;
   double hip_centre_weight = 0.3;    // >= 0
   double knee_axis_weight = 0.3;     // >= 0
   double ankle_centre_weight = 0.0;  // >= 0

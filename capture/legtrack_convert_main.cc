@@ -49,6 +49,13 @@ int Run(int argc, char** argv) {
                "AddBiomechanics' IK terms (with --model FILE.osim): fit only the markers the file calls "
                "anatomical (<fixed>true</fixed>), plus functional hip centres and knee axes from each trial "
                "(capture/inverse_kinematics.h FunctionalJointTargetOptions)");
+  std::string joint_targets = "sphere_cylinder";
+  app.add_option("--joint-targets", joint_targets,
+                 "With --addbio-ik, where the joint terms come from: functional (SCoRE hip centres, hinge knee "
+                 "axes, fixed weights) or sphere_cylinder (AddBiomechanics' sphere and cylinder fits from a "
+                 "first IK, weights from their losses; capture/joint_fit.h)")
+      ->check(CLI::IsMember({"functional", "sphere_cylinder"}))
+      ->capture_default_str();
   app.add_option("--cutoff", options.ik.filter.cutoff_hz, "Marker low-pass cut-off, Hz (0 = off)")->capture_default_str();
   app.add_option("--rate", options.training.sample_rate, "Training-set sample rate, Hz")->capture_default_str();
   app.add_option("--hip-centre", hip, "Hip joint centre: harrington2007, virtual_markers or functional (SCoRE over the trial)")->capture_default_str();
@@ -144,6 +151,7 @@ int Run(int argc, char** argv) {
       if (addbio_ik) {
         options.ik.excluded_markers = osim_summary.markers_not_fixed;
         options.ik.joint_targets.enabled = true;
+        options.ik.joint_targets.estimator = legtrack::StringToJointTargetEstimator(joint_targets, "--joint-targets");
       }
     } else {
       model = legtrack::ReadLegModel(path);

@@ -36,6 +36,13 @@ legtrack_add_test(functional_joint_test
   DEPS legtrack::capture legtrack::sim
 )
 
+# AddBiomechanics' sphere / cylinder joint fits on simulated marker trials.
+legtrack_add_test(joint_fit_test
+  SOURCES
+    joint_fit_test.cc
+  DEPS legtrack::capture legtrack::model
+)
+
 # convert's pictures (render_io draws them: imgcodecs, so apart from convert_test).
 legtrack_add_test(convert_io_test
   SOURCES

@@ -204,6 +204,7 @@ TEST(InverseKinematics, JointTermsOnSimulatedMarkersOfTheExactChain) {
   options.filter.cutoff_hz = 0.0;
   options.excluded_markers = summary.markers_not_fixed;
   options.joint_targets.enabled = true;
+  options.joint_targets.estimator = JointTargetEstimator::kFunctional;
   const MarkerSet set = BuiltinMarkerSet("addbio_opencap");
   double worst[2] = {0, 0};
   for (int knee = 0; knee < 2; ++knee) {
@@ -232,6 +233,30 @@ TEST(InverseKinematics, JointTermsOnSimulatedMarkersOfTheExactChain) {
   // whose term pulls the angles (and the hip centres by 0.1 mm) towards it.
   EXPECT_LT(worst[1], 0.5 * kDeg);
   EXPECT_GT(worst[1], worst[0]);
+  // AddBiomechanics' sphere / cylinder fits (from the first pass, which recovers the motion here):
+  // 500 steps from the true centres leave the targets off them by the fits' smoothing and the
+  // walker knee's departure from a hinge, measured below.
+  options.joint_targets.estimator = JointTargetEstimator::kSphereCylinder;
+  const IkTrialResult result = SolveTrial(osim.model, set, rec, options, &osim.chain);
+  for (const std::string& line : result.summary.joint_targets) std::printf("  %s\n", line.c_str());
+  ASSERT_EQ(result.summary.joint_target_names.size(), 4u);
+  double worst_fit = 0;
+  for (size_t f = 0; f < motion.NumFrames(); ++f) {
+    ASSERT_FALSE(result.frames[f].flagged) << result.frames[f].flag_reason;
+    for (int j = 0; j < kNumJoints; ++j) {
+      worst_fit = std::max(worst_fit, std::abs(result.frames[f].pose.angles[j] - motion.poses[f].angles[j]));
+    }
+  }
+  std::printf("sphere / cylinder joint terms, simulated walking: worst angle error %.3f deg (%s)\n", worst_fit / kDeg,
+              result.summary.BriefReport().c_str());
+  // Measured 1.05 deg, the model's knee centres 5-6 mm (RMS) from their lines and the hips' 3-4 mm:
+  // on a noise-free trial the method's own bias. The lines start on the true centres (the first
+  // pass is exact here) and move off them within the 500 steps: neither joint is a hinge (the walker
+  // knee's centre translates, the hip is a ball joint), so no line fits their markers exactly, and
+  // the loss choosing the axis term (the sphere's carries its smoothing of the walking centre) does
+  // not say where the centre is.
+  EXPECT_LT(worst_fit, 1.3 * kDeg);
+  EXPECT_GT(worst_fit, worst[0]);
 }
 
 TEST(InverseKinematics, FramesWithTooFewMarkersOnASegmentAreFlagged) {
@@ -582,16 +607,19 @@ ConvertOptions TierAOptions(const std::filesystem::path& ik_setup) {
 struct TierARanges {
   static constexpr const char* kGroups[6] = {"hip_flexion", "hip_adduction", "hip_rotation",
                                              "knee_angle",  "ankle_angle",   "subtalar_angle"};
-  double lo[2][2][6], hi[2][2][6];
+  static constexpr int kMaxConfigurations = 3;
+  double lo[kMaxConfigurations][2][6], hi[kMaxConfigurations][2][6];
   TierARanges() {
-    for (int k = 0; k < 2; ++k) {
+    for (int k = 0; k < kMaxConfigurations; ++k) {
       for (int dj = 0; dj < 2; ++dj) {
         for (int g = 0; g < 6; ++g) lo[k][dj][g] = 1e9, hi[k][dj][g] = 0.0;
       }
     }
   }
-  void Add(const std::vector<JointComparison>& rows, int k, int dj, const double (&limit)[2][2][6],
+  template <int K>
+  void Add(const std::vector<JointComparison>& rows, int k, int dj, const double (&limit)[K][2][6],
            const std::string& what) {
+    static_assert(K <= kMaxConfigurations);
     for (const JointComparison& row : rows) {
       for (int g = 0; g < 6; ++g) {
         if (row.joint.rfind(kGroups[g], 0) != 0) continue;
@@ -601,8 +629,10 @@ struct TierARanges {
       }
     }
   }
-  void Print(const char* const configurations[2]) const {
-    for (int k = 0; k < 2; ++k) {
+  template <int K>
+  void Print(const char* const (&configurations)[K]) const {
+    static_assert(K <= kMaxConfigurations);
+    for (int k = 0; k < K; ++k) {
       for (int dj = 0; dj < 2; ++dj) {
         std::printf("tier (a) AddBiomechanics %s, %s, RMSE deg:", dj ? "drop jumps" : "walking", configurations[k]);
         for (int g = 0; g < 6; ++g) std::printf(" %s %.1f-%.1f", kGroups[g], lo[k][dj][g], hi[k][dj][g]);
@@ -706,27 +736,34 @@ TEST(ConvertReal, TierAWithAddBiomechanicsJointTerms) {
   // SHORTFALL: the issue asks 1 deg on every free joint (2 deg hip rotation). Reached, RMSE (deg)
   // over the trials and sides, walking / drop jumps (printed at the end), against the leg-marker
   // least-squares fit of TierAOnTheReferencesOwnScaledModel (Nimble's reading):
-  //                   all markers             anatomical only         + hip centres, knee axes
-  //   hip flexion      0.7-2.7 / 1.9-2.9      1.9-3.4 / 1.8-3.0       0.8-1.4 / 1.9-2.9
-  //   hip adduction    1.1-1.9 / 0.8-1.3      0.4-1.0 / 0.6-0.8       0.6-0.9 / 0.6-0.9
-  //   hip rotation     2.5-8.7 / 3.5-6.3      1.0-4.5 / 0.7-2.4       1.0-3.5 / 0.9-3.0
-  //   knee             1.0-2.4 / 1.5-2.3      0.7-1.7 / 1.5-1.9       0.5-1.8 / 1.5-1.9
-  //   ankle            1.3-3.8 / 1.4-2.7      0.8-2.5 / 1.3-2.9       0.7-1.8 / 1.5-2.9
-  //   subtalar         3.5-11.8 / 2.7-4.4     1.7-7.2 / 1.0-3.7       1.7-5.6 / 1.4-4.2
+  //                 all markers          anatomical only      + SCoRE hip centres,   + sphere / cylinder
+  //                                                           hinge knee axes        fits (its method)
+  //   hip flexion    0.7-2.7 / 1.9-2.9   1.9-3.4 / 1.8-3.0    0.8-1.4 / 1.9-2.9      0.8-2.2 / 1.8-2.9
+  //   hip adduction  1.1-1.9 / 0.8-1.3   0.4-1.0 / 0.6-0.8    0.6-0.9 / 0.6-0.9      0.5-0.9 / 0.6-0.8
+  //   hip rotation   2.5-8.7 / 3.5-6.3   1.0-4.5 / 0.7-2.4    1.0-3.5 / 0.9-3.0      0.5-3.1 / 0.7-2.3
+  //   knee           1.0-2.4 / 1.5-2.3   0.7-1.7 / 1.5-1.9    0.5-1.8 / 1.4-1.9      0.4-0.9 / 1.3-1.9
+  //   ankle          1.3-3.8 / 1.4-2.7   0.8-2.5 / 1.3-2.9    0.7-1.8 / 1.5-2.9      0.5-1.4 / 1.3-2.7
+  //   subtalar       3.5-11.8 / 2.7-4.4  1.7-7.2 / 1.0-3.7    1.7-5.6 / 1.4-4.2      0.9-4.8 / 0.9-3.0
   // Leaving the tracking markers out is what brings hip rotation, adduction, knee and subtalar
   // closer (AddBiomechanicsPosesFitTheirAnatomicalMarkers); the joint terms then bring walking hip
   // flexion (which the 4 pelvis markers alone leave to the trunk markers AddBiomechanics also fits)
-  // and ankle closer. What remains: our SCoRE / axis estimates are not its sphere / cylinder fits
-  // (started from its own IK), its IK stops early (damped least squares, loss change < 1e-6) and
-  // fits the whole body. Limits: the measured worst + 0.2 deg.
-  const double limit[2][2][6] = {
+  // and ankle closer. Its own sphere / cylinder fits from the first pass (every hip and knee takes
+  // the axis term at its cap, 0.5) bring the walking knee within 1 deg and hip rotation, ankle and
+  // subtalar closer again, walking hip flexion a little further on some trials. What remains: its
+  // IK fits the whole body (the pelvis with the trunk and arm markers through a free lumbar joint),
+  // and its stop (damped least squares, loss change < 1e-6) is not Ceres' (stopping our IK earlier,
+  // relative cost change 1e-4 / 1e-3 / 1e-2, moved these by up to 0.2 / 0.5 / 2.3 deg, mostly away).
+  // Limits: the measured worst + 0.2 deg.
+  const double limit[3][2][6] = {
       {{3.6, 1.2, 4.7, 1.9, 2.7, 7.4}, {3.2, 1.0, 2.6, 2.1, 3.1, 3.9}},
       {{1.5, 1.1, 3.7, 2.0, 2.0, 5.8}, {3.4, 1.1, 3.3, 2.1, 3.2, 4.4}},
+      {{2.4, 1.1, 3.3, 1.2, 1.7, 5.1}, {3.1, 1.1, 2.6, 2.2, 2.9, 3.2}},
   };
-  for (int k = 0; k < 2; ++k) {
+  for (int k = 0; k < 3; ++k) {
     ConvertOptions options = TierAOptions(dir / "IK/walking1_ik_setup.xml");
     options.ik.excluded_markers = summary.markers_not_fixed;
-    options.ik.joint_targets.enabled = k == 1;
+    options.ik.joint_targets.enabled = k >= 1;
+    options.ik.joint_targets.estimator = k == 2 ? JointTargetEstimator::kSphereCylinder : JointTargetEstimator::kFunctional;
     for (const std::string& trial : trials) {
       const int dj = trial.rfind("DJ", 0) == 0;
       const ConvertedTrial c = ConvertOneTrial({dir / "MarkerData" / (trial + ".trc"), {}}, options, &osim.model, &osim.chain);
@@ -735,21 +772,28 @@ TEST(ConvertReal, TierAWithAddBiomechanicsJointTerms) {
         std::printf("  %s: model centre %.1f mm (RMS) from its target\n", c.ik.summary.joint_target_names[t].c_str(),
                     1e3 * c.ik.summary.joint_target_rms[t]);
       }
-      if (k == 1) {
+      if (k >= 1) {
         EXPECT_EQ(c.ik.summary.joint_target_names.size(), 4u) << trial;  // both hips and knees
       }
       PrintMarkerFit(c);
       const auto rows = CompareWithStorage(c.ik, ReadOpenSimStorage(dir / "IK" / (trial + "_ik.mot")), false);
-      PrintComparison("tier (a) " + trial + (k ? " anatomical markers + joint terms" : " anatomical markers only") +
+      const char* what[3] = {" anatomical markers only", " anatomical markers + joint terms",
+                             " anatomical markers + sphere / cylinder joint terms"};
+      PrintComparison("tier (a) " + trial + what[k] +
                           " vs AddBiomechanics IK, deg",
                       rows);
       ranges.Add(rows, k, dj, limit, trial);
     }
   }
-  const char* configurations[2] = {"anatomical markers only", "anatomical markers + joint terms"};
+  const char* configurations[3] = {"anatomical markers only", "anatomical markers + joint terms",
+                                   "anatomical markers + sphere / cylinder joint terms"};
   ranges.Print(configurations);
   // The joint terms' gain on the worst walking trial: hip flexion, hip rotation, ankle, subtalar.
   for (int g : {0, 2, 4, 5}) EXPECT_LT(hi[1][0][g], hi[0][0][g] - 0.3) << groups[g];
+  // The sphere / cylinder fits' gain over those on the worst walking trial: hip rotation, knee,
+  // ankle, subtalar (the knee by 0.9 deg).
+  for (int g : {2, 3, 4, 5}) EXPECT_LT(hi[2][0][g], hi[1][0][g] - 0.2) << groups[g];
+  EXPECT_LT(hi[2][0][3], 1.0);
 }
 
 // The comparison itself, on the exact chain: the reference poses posed through their own model
