@@ -71,7 +71,8 @@ BENCHMARK(BM_InverseKinematicsAddBioSubject4)->Unit(benchmark::kMillisecond)->Us
 // polynomials evaluated per iteration; capture/osim_model.h OsimChainKinematics) with OpenSim's (arg
 // 1) or Nimble's (arg 2) function reading, and, for comparison, on the fixed-axis LegModel (arg 0).
 // Arg 3: Nimble's reading with AddBiomechanics' IK terms (legtrack-convert --addbio-ik: tracking
-// markers not fitted, functional hip centres and knee axes; two IK passes and the estimates, timed).
+// markers not fitted, its sphere / cylinder joint fits; two IK passes and the fits, timed); arg 4 the
+// same with our functional estimates instead (--joint-targets functional).
 void BM_InverseKinematicsAddBioSubject4OsimModel(benchmark::State& state) {
   const auto dir = Subject4Dir(state);
   if (!dir) return;
@@ -83,12 +84,15 @@ void BM_InverseKinematicsAddBioSubject4OsimModel(benchmark::State& state) {
       legtrack::ReadOsimLegModelAndChain(*dir / "Models/optimized_scale_and_markers.osim", read_options, &summary);
   const bool exact = state.range(0) != 0;
   legtrack::InverseKinematicsOptions options;
-  if (state.range(0) == 3) {
+  if (state.range(0) >= 3) {
     options.excluded_markers = summary.markers_not_fixed;
     options.joint_targets.enabled = true;
+    options.joint_targets.estimator = state.range(0) == 3 ? legtrack::JointTargetEstimator::kSphereCylinder
+                                                          : legtrack::JointTargetEstimator::kFunctional;
   }
   state.SetLabel(!exact                  ? "fixed-axis LegModel"
-                 : state.range(0) == 3 ? "exact chain, Nimble's reading, AddBiomechanics' IK terms"
+                 : state.range(0) == 4 ? "exact chain, Nimble's reading, AddBiomechanics' IK terms, functional estimates"
+                 : state.range(0) == 3 ? "exact chain, Nimble's reading, AddBiomechanics' IK terms, sphere / cylinder fits"
                  : state.range(0) == 2 ? "exact chain, Nimble's reading"
                                        : "exact OpenSim chain");
   TimeSolves(state, osim.model, set, Subject4Trials(*dir), exact ? &osim.chain : nullptr, options);
@@ -97,6 +101,7 @@ BENCHMARK(BM_InverseKinematicsAddBioSubject4OsimModel)
     ->Arg(1)
     ->Arg(2)
     ->Arg(3)
+    ->Arg(4)
     ->Arg(0)
     ->Unit(benchmark::kMillisecond)
     ->UseRealTime();

@@ -45,44 +45,72 @@ struct MarkerSet;
 class MarkerKinematics;
 
 // Functional joint targets (opt-in; the joint terms of AddBiomechanics' IK, see below): SolveTrial
-// estimates joint centres and axes from the trial's own markers and adds, per frame, residuals that
-// pull the model's joint centres (MarkerKinematics::LinearizeJointCentres) onto them:
+// runs a first IK pass without them, estimates joint centres and axes from the trial's own markers
+// and that pass, and fits again with, per frame, residuals that pull the model's joint centres
+// (MarkerKinematics::LinearizeJointCentres) onto them: sqrt(weight) P (centre(pose) - target), P = I
+// for a centre, I - a a^T for an axis (the centre's distance from the line). Residuals are in metres
+// like the markers', so a weight of 1 counts a joint centre like a marker of weight 1. Two estimators
+// (`estimator`); a joint that gets no term is listed with the reason in IkSummary::joint_targets.
+//
+// What AddBiomechanics does (keenon/nimblephysics dart/biomechanics/MarkerFitter.cpp; read, not
+// copied): (1) an initial IK on the anatomical markers only (the model file's <fixed>true</fixed>
+// markers; the tracking clusters are left out); (2) for every joint that is not welded and not the
+// root, with markers on its parent and child bodies (through welded joints), at least one on each
+// and 3 in all, a sphere fit and a cylinder fit of ALL those markers (tracking ones too) in the
+// world, one centre / line per frame, started at the model's joint centre at the initial IK's
+// poses (SphereFitJointCenterProblem, CylinderFitJointAxisProblem; the losses, smoothing terms and
+// the 500 fixed adaptive-gradient steps are in capture/joint_fit.h); on this model that is the hips
+// and knees (and lumbar, arms), not the ankle or subtalar: the talus carries no marker;
+// (3) computeJointConfidences: per joint ONE term, the cylinder's when its loss per frame is below 5x
+// the sphere's, with weight min(0.5, 0.001 / loss), else the sphere's, min(1, 0.01 / loss); these
+// weights multiply the residual (ours: weight = w^2); (4) the final IK (fitTrajectory) on the
+// anatomical markers plus those terms, frame by frame from the previous frame's pose, by damped least
+// squares (J^T J + 0.01 I, a step length grown 1.1x while the loss falls and halved when it rises,
+// joint limits by clamping) that stops when the loss (squared metres, markers and joint terms)
+// falls by less than 1e-6 in a step, then tightens with gradient steps, 500 steps at most; no term
+// pulls a frame towards the previous one (computeJointIKDiff, math::solveIK).
+//
+// Ours:
+// - kSphereCylinder (default): steps (1)-(3) as above for the hips, knees, ankles and subtalar
+//   joints of the leg model (the ankles and subtalar get none where the talus has no markers),
+//   from our first pass (the IK markers less `excluded_markers`, which takes the tracking markers
+//   out as AddBiomechanics does; stopped at a relative cost change of 1e-4), with
+//   capture/joint_fit.h's fits. Differences: the cylinder's initial direction per frame is the
+//   rotational hinge axis of the two clusters (EstimateFunctionalHingeAxis, 3 markers on each;
+//   without it the joint has the sphere only), where AddBiomechanics takes the log map of the
+//   joint's rotation in its parent frame; the final fit is our Ceres IK (Levenberg-Marquardt to the
+//   tolerances of InverseKinematicsOptions), not its damped least squares and stop: stopping ours
+//   earlier (relative cost change 1e-4, 1e-3, 1e-2) moved no angle closer to its poses
+//   (tests/capture/convert_test.cc TierAWithAddBiomechanicsJointTerms). On its walking trials and
+//   drop jumps every hip and knee takes the axis term at the 0.5 cap.
+// - kFunctional: our own estimates with fixed weights:
 //   hip:  sqrt(w_hip) (hip_centre(pose) - c_hip(f)),  c_hip the SCoRE centre of the pelvis and thigh
 //         clusters (capture/functional_joint.h EstimateFunctionalJointCentre) in frame f, with the
-//         model's hip centre at a first IK pass without targets as its prior (`prior_weight`):
-//         walking leaves plain SCoRE's centre free along the flexion axis, where it lands 4-6 cm
-//         from the model's on these trials;
+//         model's hip centre at the first pass as its prior (`prior_weight`): walking leaves plain
+//         SCoRE's centre free along the flexion axis, where it lands 4-6 cm from the model's on these
+//         trials;
 //   knee: sqrt(w_knee) (I - a a^T)(knee_centre(pose) - p_knee(f)), the knee centre's distance from the
 //         functional hinge axis of the thigh and shank clusters (EstimateFunctionalHingeAxis: its
 //         direction a(f) and a point p_knee(f) on it, both carried by the clusters);
 //   ankle: sqrt(w_ankle) (ankle_centre(pose) - c_ankle(f)), the SCoRE centre of the shank and foot
 //         clusters (the talocrural and subtalar axes together; off by default).
-// Residuals are in metres like the markers', so a weight of 1 counts a joint centre like a marker of
-// weight 1. Clusters: the IK markers the model puts on each segment (>= 3 needed; a joint whose
-// clusters are too small, or whose motion does not determine the estimate, gets no term and is
-// listed in IkSummary::joint_targets). Per frame a term exists where both clusters fit (>= 3 valid
-// markers each).
+//   Clusters: the IK markers the model puts on each segment (>= 3 needed). Per frame a term exists
+//   where both clusters fit (>= 3 valid markers each). Weights (defaults 0.3, 0.3, 0; unused by
+//   kSphereCylinder): AddBiomechanics caps its own at 1, but its targets start from its own IK and
+//   stay there where the motion does not determine them, ours do not; among 0.03 / 0.1 / 0.3 / 1
+//   (hip and knee) on its walking trials and drop jumps 0.3 came closest to its poses overall, 1
+//   moved them away; an ankle term (0.1) changed nothing. These weights were chosen against that
+//   reference.
+// Tier (a) against AddBiomechanics' IK, walking (RMSE over trials and sides): knee 0.4-0.9 deg with
+// kSphereCylinder, 0.5-1.8 with kFunctional; the other joints in the README.
 //
-// Where this comes from: AddBiomechanics (keenon/nimblephysics dart/biomechanics/MarkerFitter.cpp,
-// computeJointIKDiff and fitTrajectory) solves its per-frame IK over the markers plus, for every joint
-// with markers on its two bodies, w_j (c_j - p_j) (a sphere-fit joint centre) or w_a times the
-// component of (c_a - p_j) perpendicular to a cylinder-fit axis, with weights from the fits' losses
-// (capped at 1); in its final fine-tuning pass only the markers the model file calls anatomical
-// (<fixed>true</fixed>) are fitted, the tracking clusters enter only through the joint fits
-// (`excluded_markers` below does that part). This is the same structure on our own estimates (SCoRE
-// and the rotational axis fit, not its sphere and cylinder fits), not a copy of its numbers.
-// Weights (defaults 0.3, 0.3, 0): AddBiomechanics caps its own at 1, but its targets start from its
-// own IK and stay there where the motion does not determine them, ours do not; among 0.03 / 0.1 /
-// 0.3 / 1 (hip and knee) on its walking trials and drop jumps (tests/capture/convert_test.cc
-// TierAWithAddBiomechanicsJointTerms) 0.3 came closest to its poses overall, 1 moved them away;
-// an ankle term (0.1) changed nothing. The weights were chosen against that reference.
 // Which estimates give the joint targets (FunctionalJointTargetOptions::estimator).
 enum class JointTargetEstimator {
-  // "functional" (default): SCoRE hip centres with the first pass' prior and rotational knee hinge
-  // axes (capture/functional_joint.h), the fixed weights below.
+  // "functional": SCoRE hip centres with the first pass' prior and rotational knee hinge axes
+  // (capture/functional_joint.h), the fixed weights below.
   kFunctional,
-  // "sphere_cylinder": AddBiomechanics' sphere and cylinder fits started from the first pass, one
-  // term per joint with its weight from the fits' losses (capture/joint_fit.h; see below).
+  // "sphere_cylinder" (default): AddBiomechanics' sphere and cylinder fits started from the first
+  // pass, one term per joint with its weight from the fits' losses (capture/joint_fit.h).
   kSphereCylinder,
 };
 std::string JointTargetEstimatorToString(JointTargetEstimator estimator);  // "functional", "sphere_cylinder"

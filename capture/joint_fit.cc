@@ -56,6 +56,12 @@ struct FitData {
   std::vector<int> marker_slot;                       // per given marker: index in `markers` or -1
   std::vector<std::vector<Eigen::Vector3d>> position;  // [t][j]
   std::vector<std::vector<bool>> observed;             // [t][j]
+  // The observed (t, j) pairs in frame order, for the loss and gradient loops.
+  struct Observation {
+    int t, j;
+    Eigen::Vector3d position;
+  };
+  std::vector<Observation> observations;
 };
 
 FitData GatherFitData(const MarkerRecording& recording, const std::vector<int>& markers, const std::vector<bool>& use,
@@ -89,6 +95,7 @@ FitData GatherFitData(const MarkerRecording& recording, const std::vector<int>& 
       if (!recording.IsValid(d.frames[t], d.markers[j])) continue;
       d.position[t][j] = recording.Position(d.frames[t], d.markers[j]);
       d.observed[t][j] = true;
+      d.observations.push_back({t, static_cast<int>(j), d.position[t][j]});
     }
   }
   return d;
@@ -149,33 +156,28 @@ SphereFit FitJointCentreSphere(const MarkerRecording& recording, const std::vect
   const double s = options.sphere_smoothing;
   auto loss_of = [&](const Eigen::VectorXd& v) {
     double loss = 0.0;
-    for (int t = 0; t < T; ++t) {
-      const Eigen::Vector3d c = v.segment<3>(N + 3 * t);
-      if (d.linked[t]) loss += s * (c - v.segment<3>(N + 3 * (t - 1))).squaredNorm();
-      for (int j = 0; j < N; ++j) {
-        if (!d.observed[t][j]) continue;
-        const double diff = v(j) * v(j) - (c - d.position[t][j]).squaredNorm();
-        loss += diff * diff;
-      }
+    for (int t = 1; t < T; ++t) {
+      if (d.linked[t]) loss += s * (v.segment<3>(N + 3 * t) - v.segment<3>(N + 3 * (t - 1))).squaredNorm();
+    }
+    for (const FitData::Observation& o : d.observations) {
+      const double diff = v(o.j) * v(o.j) - (v.segment<3>(N + 3 * o.t) - o.position).squaredNorm();
+      loss += diff * diff;
     }
     return loss;
   };
   auto gradient_of = [&](const Eigen::VectorXd& v) {
     Eigen::VectorXd g = Eigen::VectorXd::Zero(v.size());
-    for (int t = 0; t < T; ++t) {
-      const Eigen::Vector3d c = v.segment<3>(N + 3 * t);
-      if (d.linked[t]) {
-        const Eigen::Vector3d step = 2 * s * (c - v.segment<3>(N + 3 * (t - 1)));
-        g.segment<3>(N + 3 * t) += step;
-        g.segment<3>(N + 3 * (t - 1)) -= step;
-      }
-      for (int j = 0; j < N; ++j) {
-        if (!d.observed[t][j]) continue;
-        const Eigen::Vector3d r = c - d.position[t][j];
-        const double diff = v(j) * v(j) - r.squaredNorm();
-        g(j) += 4 * diff * v(j);
-        g.segment<3>(N + 3 * t) += -4 * diff * r;
-      }
+    for (int t = 1; t < T; ++t) {
+      if (!d.linked[t]) continue;
+      const Eigen::Vector3d step = 2 * s * (v.segment<3>(N + 3 * t) - v.segment<3>(N + 3 * (t - 1)));
+      g.segment<3>(N + 3 * t) += step;
+      g.segment<3>(N + 3 * (t - 1)) -= step;
+    }
+    for (const FitData::Observation& o : d.observations) {
+      const Eigen::Vector3d r = v.segment<3>(N + 3 * o.t) - o.position;
+      const double diff = v(o.j) * v(o.j) - r.squaredNorm();
+      g(o.j) += 4 * diff * v(o.j);
+      g.segment<3>(N + 3 * o.t) += -4 * diff * r;
     }
     return g;
   };
@@ -241,14 +243,13 @@ CylinderFit FitJointAxisCylinder(const MarkerRecording& recording, const std::ve
         loss += sp * (p - v.segment<3>(L + 6 * (t - 1))).squaredNorm();
         loss += sa * (a - v.segment<3>(L + 6 * (t - 1) + 3)).squaredNorm();
       }
-      for (int j = 0; j < N; ++j) {
-        if (!d.observed[t][j]) continue;
-        const Eigen::Vector3d r = p - d.position[t][j];
-        const double along = r.dot(a);
-        const double perp = v(j) * v(j) - (r.squaredNorm() - along * along);
-        const double par = v(N + j) * v(N + j) - along * along;
-        loss += perp * perp + par * par;
-      }
+    }
+    for (const FitData::Observation& o : d.observations) {
+      const Eigen::Vector3d r = v.segment<3>(L + 6 * o.t) - o.position;
+      const double along = r.dot(v.segment<3>(L + 6 * o.t + 3));
+      const double perp = v(o.j) * v(o.j) - (r.squaredNorm() - along * along);
+      const double par = v(N + o.j) * v(N + o.j) - along * along;
+      loss += perp * perp + par * par;
     }
     return loss;
   };
@@ -265,18 +266,18 @@ CylinderFit FitJointAxisCylinder(const MarkerRecording& recording, const std::ve
         g.segment<3>(L + 6 * t + 3) += da;
         g.segment<3>(L + 6 * (t - 1) + 3) -= da;
       }
-      for (int j = 0; j < N; ++j) {
-        if (!d.observed[t][j]) continue;
-        const Eigen::Vector3d r = p - d.position[t][j];
-        const double along = r.dot(a);
-        const double perp = v(j) * v(j) - (r.squaredNorm() - along * along);
-        const double par = v(N + j) * v(N + j) - along * along;
-        g(j) += 4 * perp * v(j);
-        g(N + j) += 4 * par * v(N + j);
-        // d(perp distance^2)/dr = 2 (r - along a), d(along^2)/dr = 2 along a; d/da: -2 along r, 2 along r.
-        g.segment<3>(L + 6 * t) += -4 * perp * (r - along * a) - 4 * par * along * a;
-        g.segment<3>(L + 6 * t + 3) += 4 * perp * along * r - 4 * par * along * r;
-      }
+    }
+    for (const FitData::Observation& o : d.observations) {
+      const Eigen::Vector3d a = v.segment<3>(L + 6 * o.t + 3);
+      const Eigen::Vector3d r = v.segment<3>(L + 6 * o.t) - o.position;
+      const double along = r.dot(a);
+      const double perp = v(o.j) * v(o.j) - (r.squaredNorm() - along * along);
+      const double par = v(N + o.j) * v(N + o.j) - along * along;
+      g(o.j) += 4 * perp * v(o.j);
+      g(N + o.j) += 4 * par * v(N + o.j);
+      // d(perp distance^2)/dr = 2 (r - along a), d(along^2)/dr = 2 along a; d/da: -2 along r, 2 along r.
+      g.segment<3>(L + 6 * o.t) += -4 * perp * (r - along * a) - 4 * par * along * a;
+      g.segment<3>(L + 6 * o.t + 3) += 4 * (perp - par) * along * r;
     }
     // The directions stay unit: only their gradient perpendicular to them moves them.
     for (int t = 0; t < T; ++t) {
