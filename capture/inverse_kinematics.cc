@@ -250,12 +250,12 @@ struct TrialJointTargets {
 // One joint's AddBiomechanics term (JointTargetEstimator::kSphereCylinder): the sphere fit of the
 // markers on its parent and child segments and the cylinder fit, both from the first pass' joint
 // centres, and the one term the losses choose (capture/joint_fit.h). A joint qualifies as in
-// AddBiomechanics: markers on both segments, 3 in all. The cylinder's initial direction per frame is
-// the rotational hinge axis of the two clusters (EstimateFunctionalHingeAxis, 3 markers on each);
-// without it the joint has the sphere only.
+// AddBiomechanics: markers on both segments, 3 in all. The cylinder starts on the first pass' joint
+// rotation axes (`model_axes`).
 void AddSphereCylinderTarget(const std::string& joint, int parent, int child, const std::vector<std::vector<int>>& cluster,
                              const MarkerRecording& recording, const FunctionalJointTargetOptions& options,
-                             const std::function<std::vector<Eigen::Vector3d>(int)>& model_centres, TrialJointTargets* out) {
+                             const std::function<std::vector<Eigen::Vector3d>(int)>& model_centres,
+                             const std::function<std::vector<Eigen::Vector3d>(int)>& model_axes, TrialJointTargets* out) {
   if (parent < 0 || child < 0) return;
   const std::vector<int>& a = cluster[parent];
   const std::vector<int>& b = cluster[child];
@@ -274,16 +274,12 @@ void AddSphereCylinderTarget(const std::string& joint, int parent, int child, co
     line << sphere.BriefReport();
     double cylinder_loss = std::numeric_limits<double>::infinity();
     CylinderFit cylinder;
-    if (a.size() >= 3 && b.size() >= 3) {
-      try {
-        const FunctionalHingeAxis hinge =
-            EstimateFunctionalHingeAxis(recording, a, b, options.min_knee_rotation_range, options.estimate);
-        cylinder = FitJointAxisCylinder(recording, markers, start, hinge.axis_in_world, sphere.centre_in_world, options.fit);
-        cylinder_loss = cylinder.loss;
-        line << "; " << cylinder.BriefReport();
-      } catch (const InputError& e) {
-        line << "; no cylinder (" << e.what() << ")";
-      }
+    try {
+      cylinder = FitJointAxisCylinder(recording, markers, start, model_axes(child), sphere.centre_in_world, options.fit);
+      cylinder_loss = cylinder.loss;
+      line << "; " << cylinder.BriefReport();
+    } catch (const InputError& e) {
+      line << "; no cylinder (" << e.what() << ")";
     }
     const double variability = JointMarkerVariability(recording, markers);
     const JointFitWeights w = JointFitWeightsFromLosses(sphere.loss, cylinder_loss, variability, options.fit);
@@ -326,6 +322,43 @@ TrialJointTargets EstimateTrialJointTargets(const LegModel& model, const std::ve
       kinematics->LinearizeJointCentres(first_pass.frames[f].pose.ToParameters(), seg, std::span<Eigen::Vector3d>(&c[f], 1), {});
     }
     return c;
+  };
+  // The rotation axis of the joint above `segment` in every frame of the first pass, in the world: the
+  // axis of the rotation its own angles give the segment (the segment posed against the same pose with
+  // those angles at 0; on the leg model, whose rotations approximate an .osim chain's). Below 0.1 rad
+  // (AddBiomechanics' threshold) the previous frame's axis, and before the first such frame the
+  // first one's; signs kept continuous. NaN where flagged or where no frame has one.
+  auto model_axes = [&](int segment) {
+    const Eigen::Vector3d nan = Eigen::Vector3d::Constant(std::numeric_limits<double>::quiet_NaN());
+    std::vector<Eigen::Vector3d> axes(recording.NumFrames(), nan);
+    LegState posed(model), rest(model);
+    Eigen::Vector3d previous = nan;
+    std::vector<int> waiting;  // frames before the first usable axis
+    for (int f = 0; f < recording.NumFrames(); ++f) {
+      if (first_pass.frames[f].flagged) continue;
+      LegPose pose = first_pass.frames[f].pose;
+      UpdateKinematics(model, pose, &posed);
+      for (int j = 0; j < kNumJoints; ++j) {
+        if (model.joint_segment(j) == segment) pose.angles[j] = 0.0;
+      }
+      UpdateKinematics(model, pose, &rest);
+      const Eigen::AngleAxisd turn(posed.world_from_segment(segment).rotation * rest.world_from_segment(segment).rotation.transpose());
+      Eigen::Vector3d axis = previous;
+      if (turn.angle() >= 0.1) {
+        axis = turn.axis();
+        if (previous.allFinite() && axis.dot(previous) < 0) axis = -axis;
+      }
+      if (!axis.allFinite()) {
+        waiting.push_back(f);
+        continue;
+      }
+      if (!previous.allFinite()) {
+        for (int w : waiting) axes[w] = axis;
+        waiting.clear();
+      }
+      axes[f] = previous = axis;
+    }
+    return axes;
   };
   // Clusters: the recording columns of the IK markers on each segment.
   std::vector<std::vector<int>> cluster(model.num_segments());
@@ -387,10 +420,10 @@ TrialJointTargets EstimateTrialJointTargets(const LegModel& model, const std::ve
       const std::string s(side);
       const int thigh = model.SegmentIndex("thigh" + s), shank = model.SegmentIndex("shank" + s);
       const int talus = model.SegmentIndex("talus" + s), foot = model.SegmentIndex("foot" + s);
-      AddSphereCylinderTarget("hip" + s, pelvis, thigh, cluster, recording, options, model_centres, &out);
-      AddSphereCylinderTarget("knee" + s, thigh, shank, cluster, recording, options, model_centres, &out);
-      AddSphereCylinderTarget("ankle" + s, shank, talus, cluster, recording, options, model_centres, &out);
-      AddSphereCylinderTarget("subtalar" + s, talus, foot, cluster, recording, options, model_centres, &out);
+      AddSphereCylinderTarget("hip" + s, pelvis, thigh, cluster, recording, options, model_centres, model_axes, &out);
+      AddSphereCylinderTarget("knee" + s, thigh, shank, cluster, recording, options, model_centres, model_axes, &out);
+      AddSphereCylinderTarget("ankle" + s, shank, talus, cluster, recording, options, model_centres, model_axes, &out);
+      AddSphereCylinderTarget("subtalar" + s, talus, foot, cluster, recording, options, model_centres, model_axes, &out);
     }
     return out;
   }

@@ -75,14 +75,19 @@ class MarkerKinematics;
 //   joints of the leg model (the ankles and subtalar get none where the talus has no markers),
 //   from our first pass (the IK markers less `excluded_markers`, which takes the tracking markers
 //   out as AddBiomechanics does; stopped at a relative cost change of 1e-4), with
-//   capture/joint_fit.h's fits. Differences: the cylinder's initial direction per frame is the
-//   rotational hinge axis of the two clusters (EstimateFunctionalHingeAxis, 3 markers on each;
-//   without it the joint has the sphere only), where AddBiomechanics takes the log map of the
-//   joint's rotation in its parent frame; the final fit is our Ceres IK (Levenberg-Marquardt to the
+//   capture/joint_fit.h's fits; the cylinder starts, as AddBiomechanics', on the axis of the
+//   rotation the joint's own angles give its child at the first pass (below 0.1 rad the previous
+//   frame's axis). Differences: that axis is taken in the world (AddBiomechanics hands the log map's
+//   parent-frame coordinates to the fit as world coordinates) and from the leg model's rotations
+//   (an .osim chain's approximated); the first frames before one turns 0.1 rad take the first such
+//   axis (AddBiomechanics: the x axis); the final fit is our Ceres IK (Levenberg-Marquardt to the
 //   tolerances of InverseKinematicsOptions), not its damped least squares and stop: stopping ours
 //   earlier (relative cost change 1e-4, 1e-3, 1e-2) moved no angle closer to its poses
 //   (tests/capture/convert_test.cc TierAWithAddBiomechanicsJointTerms). On its walking trials and
-//   drop jumps every hip and knee takes the axis term at the 0.5 cap.
+//   drop jumps every hip takes the centre term at the cap, 1, the knees the axis (0.5) on 11 of
+//   20 trial sides, else the centre (1). Starting the cylinders on the clusters' rotational hinge
+//   axes (EstimateFunctionalHingeAxis) instead made every joint take the axis and moved tier (a)
+//   by up to 1.7 deg (closer on the walking knee, further on hip rotation, ankle, subtalar).
 // - kFunctional: our own estimates with fixed weights:
 //   hip:  sqrt(w_hip) (hip_centre(pose) - c_hip(f)),  c_hip the SCoRE centre of the pelvis and thigh
 //         clusters (capture/functional_joint.h EstimateFunctionalJointCentre) in frame f, with the
@@ -101,8 +106,9 @@ class MarkerKinematics;
 //   (hip and knee) on its walking trials and drop jumps 0.3 came closest to its poses overall, 1
 //   moved them away; an ankle term (0.1) changed nothing. These weights were chosen against that
 //   reference.
-// Tier (a) against AddBiomechanics' IK, walking (RMSE over trials and sides): knee 0.4-0.9 deg with
-// kSphereCylinder, 0.5-1.8 with kFunctional; the other joints in the README.
+// Tier (a) against AddBiomechanics' IK, walking (RMSE over trials and sides): ankle 0.4-0.9 deg and
+// hip rotation 0.6-1.9 with kSphereCylinder, 0.7-1.8 and 1.0-3.5 with kFunctional; the rest in the
+// README.
 //
 // Which estimates give the joint targets (FunctionalJointTargetOptions::estimator).
 enum class JointTargetEstimator {
@@ -126,7 +132,8 @@ struct FunctionalJointTargetOptions {
   double hip_centre_weight = 0.3;    // >= 0
   double knee_axis_weight = 0.3;     // >= 0
   double ankle_centre_weight = 0.0;  // >= 0
-  // Smallest knee flexion range over the trial for its axis to be used (radians, > 0; default 20 deg).
+  // Smallest knee flexion range over the trial for its axis to be used (radians, > 0; default 20 deg;
+  // kFunctional).
   double min_knee_rotation_range = 20.0 * 3.14159265358979323846 / 180.0;
   // Weight of the prior of the centre estimates (capture/functional_joint.h FunctionalJointPrior):
   // the model's joint centres at a first pass of the IK without targets, stopped coarser (relative

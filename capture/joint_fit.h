@@ -32,9 +32,10 @@
 //
 // Differences from AddBiomechanics, on purpose: the cylinder's initial direction is given in the world
 // by the caller (AddBiomechanics takes the log map of the joint's rotation relative to its parent
-// frame, in that frame's coordinates, as a world direction); frames without a first-IK pose (flagged)
-// are left out, and smoothing links only consecutive frames that are both in; the keep-centre term
-// counts every frame (AddBiomechanics skips the first).
+// frame, in that frame's coordinates, as a world direction; capture/inverse_kinematics.cc passes the
+// same axis in the world); frames without a first-IK pose (flagged) are left out, and smoothing
+// links only consecutive frames that are both in; the keep-centre term counts every frame
+// (AddBiomechanics skips the first).
 //
 // Units: metres. Frames: the recording's world.
 #pragma once

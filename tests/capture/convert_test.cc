@@ -249,13 +249,12 @@ TEST(InverseKinematics, JointTermsOnSimulatedMarkersOfTheExactChain) {
   }
   std::printf("sphere / cylinder joint terms, simulated walking: worst angle error %.3f deg (%s)\n", worst_fit / kDeg,
               result.summary.BriefReport().c_str());
-  // Measured 1.05 deg, the model's knee centres 5-6 mm (RMS) from their lines and the hips' 3-4 mm:
-  // on a noise-free trial the method's own bias. The lines start on the true centres (the first
-  // pass is exact here) and move off them within the 500 steps: neither joint is a hinge (the walker
-  // knee's centre translates, the hip is a ball joint), so no line fits their markers exactly, and
-  // the loss choosing the axis term (the sphere's carries its smoothing of the walking centre) does
-  // not say where the centre is.
-  EXPECT_LT(worst_fit, 1.3 * kDeg);
+  // Measured 1.43 deg, the model's hip centres 0.6 mm (RMS) from their sphere centres and the knee
+  // centres 5-6 mm from their lines: on a noise-free trial the method's own bias. The fits start on
+  // the true centres (the first pass is exact here) and move off them within the 500 steps: the
+  // sphere's smoothing holds back the walking centre, and the walker knee is no hinge (its centre
+  // translates), so no line fits its markers exactly, yet its loss is the lower and takes the term.
+  EXPECT_LT(worst_fit, 1.6 * kDeg);
   EXPECT_GT(worst_fit, worst[0]);
 }
 
@@ -738,18 +737,22 @@ TEST(ConvertReal, TierAWithAddBiomechanicsJointTerms) {
   // least-squares fit of TierAOnTheReferencesOwnScaledModel (Nimble's reading):
   //                 all markers          anatomical only      + SCoRE hip centres,   + sphere / cylinder
   //                                                           hinge knee axes        fits (its method)
-  //   hip flexion    0.7-2.7 / 1.9-2.9   1.9-3.4 / 1.8-3.0    0.8-1.4 / 1.9-2.9      0.8-2.2 / 1.8-2.9
-  //   hip adduction  1.1-1.9 / 0.8-1.3   0.4-1.0 / 0.6-0.8    0.6-0.9 / 0.6-0.9      0.5-0.9 / 0.6-0.8
-  //   hip rotation   2.5-8.7 / 3.5-6.3   1.0-4.5 / 0.7-2.4    1.0-3.5 / 0.9-3.0      0.5-3.1 / 0.7-2.3
-  //   knee           1.0-2.4 / 1.5-2.3   0.7-1.7 / 1.5-1.9    0.5-1.8 / 1.4-1.9      0.4-0.9 / 1.3-1.9
-  //   ankle          1.3-3.8 / 1.4-2.7   0.8-2.5 / 1.3-2.9    0.7-1.8 / 1.5-2.9      0.5-1.4 / 1.3-2.7
-  //   subtalar       3.5-11.8 / 2.7-4.4  1.7-7.2 / 1.0-3.7    1.7-5.6 / 1.4-4.2      0.9-4.8 / 0.9-3.0
+  //   hip flexion    0.7-2.7 / 1.9-2.9   1.9-3.4 / 1.8-3.0    0.8-1.4 / 1.9-2.9      0.7-2.1 / 1.7-2.6
+  //   hip adduction  1.1-1.9 / 0.8-1.3   0.4-1.0 / 0.6-0.8    0.6-0.9 / 0.6-0.9      0.6-1.1 / 0.4-0.7
+  //   hip rotation   2.5-8.7 / 3.5-6.3   1.0-4.5 / 0.7-2.4    1.0-3.5 / 0.9-3.0      0.6-1.9 / 0.8-3.0
+  //   knee           1.0-2.4 / 1.5-2.3   0.7-1.7 / 1.5-1.9    0.5-1.8 / 1.4-1.9      0.3-1.1 / 1.3-2.0
+  //   ankle          1.3-3.8 / 1.4-2.7   0.8-2.5 / 1.3-2.9    0.7-1.8 / 1.5-2.9      0.4-0.9 / 1.3-2.4
+  //   subtalar       3.5-11.8 / 2.7-4.4  1.7-7.2 / 1.0-3.7    1.7-5.6 / 1.4-4.2      1.1-3.1 / 0.8-3.8
   // Leaving the tracking markers out is what brings hip rotation, adduction, knee and subtalar
   // closer (AddBiomechanicsPosesFitTheirAnatomicalMarkers); the joint terms then bring walking hip
   // flexion (which the 4 pelvis markers alone leave to the trunk markers AddBiomechanics also fits)
-  // and ankle closer. Its own sphere / cylinder fits from the first pass (every hip and knee takes
-  // the axis term at its cap, 0.5) bring the walking knee within 1 deg and hip rotation, ankle and
-  // subtalar closer again, walking hip flexion a little further on some trials. What remains: its
+  // and ankle closer. Its own sphere / cylinder fits from the first pass (every hip takes the centre
+  // term at its cap, 1; the knees the axis, 0.5, on 11 of 20 trial sides, else the centre, 1) bring
+  // the walking ankle within 1 deg and hip rotation within 2, knee and subtalar closer again, walking
+  // hip flexion a little further on some trials, the drop jumps' hip rotation and subtalar no
+  // closer. (With the cylinders started on the clusters' hinge axes instead of the first pass' joint
+  // rotation axes, every joint took the axis: walking knee 0.4-0.9 but hip rotation 0.5-3.1, ankle
+  // 0.5-1.4, subtalar 0.9-4.8.) What remains: its
   // IK fits the whole body (the pelvis with the trunk and arm markers through a free lumbar joint),
   // and its stop (damped least squares, loss change < 1e-6) is not Ceres' (stopping our IK earlier,
   // relative cost change 1e-4 / 1e-3 / 1e-2, moved these by up to 0.2 / 0.5 / 2.3 deg, mostly away).
@@ -757,7 +760,7 @@ TEST(ConvertReal, TierAWithAddBiomechanicsJointTerms) {
   const double limit[3][2][6] = {
       {{3.6, 1.2, 4.7, 1.9, 2.7, 7.4}, {3.2, 1.0, 2.6, 2.1, 3.1, 3.9}},
       {{1.5, 1.1, 3.7, 2.0, 2.0, 5.8}, {3.4, 1.1, 3.3, 2.1, 3.2, 4.4}},
-      {{2.4, 1.1, 3.3, 1.2, 1.7, 5.1}, {3.1, 1.1, 2.6, 2.2, 2.9, 3.2}},
+      {{2.4, 1.3, 2.2, 1.3, 1.2, 3.3}, {2.9, 0.9, 3.2, 2.2, 2.6, 4.1}},
   };
   for (int k = 0; k < 3; ++k) {
     ConvertOptions options = TierAOptions(dir / "IK/walking1_ik_setup.xml");
@@ -791,9 +794,10 @@ TEST(ConvertReal, TierAWithAddBiomechanicsJointTerms) {
   // The joint terms' gain on the worst walking trial: hip flexion, hip rotation, ankle, subtalar.
   for (int g : {0, 2, 4, 5}) EXPECT_LT(hi[1][0][g], hi[0][0][g] - 0.3) << groups[g];
   // The sphere / cylinder fits' gain over those on the worst walking trial: hip rotation, knee,
-  // ankle, subtalar (the knee by 0.9 deg).
-  for (int g : {2, 3, 4, 5}) EXPECT_LT(hi[2][0][g], hi[1][0][g] - 0.2) << groups[g];
-  EXPECT_LT(hi[2][0][3], 1.0);
+  // ankle, subtalar; walking ankle and hip rotation reach the 1 and 2 deg.
+  for (int g : {2, 3, 4, 5}) EXPECT_LT(hi[2][0][g], hi[1][0][g] - 0.5) << groups[g];
+  EXPECT_LT(hi[2][0][4], 1.0);
+  EXPECT_LT(hi[2][0][2], 2.0);
 }
 
 // The comparison itself, on the exact chain: the reference poses posed through their own model
