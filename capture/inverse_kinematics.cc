@@ -268,7 +268,7 @@ void AddSphereCylinderTarget(const std::string& joint, int parent, int child, co
   markers.insert(markers.end(), b.begin(), b.end());
   const std::vector<Eigen::Vector3d> start = model_centres(child);
   std::ostringstream line;
-  line << joint << ": ";
+  line << joint << " (" << markers.size() << " markers): ";
   try {
     const SphereFit sphere = FitJointCentreSphere(recording, markers, start, options.fit);
     line << sphere.BriefReport();
@@ -309,7 +309,24 @@ void AddSphereCylinderTarget(const std::string& joint, int parent, int child, co
   out->report.push_back(line.str());
 }
 
+// The markers the sphere / cylinder fits see: as AddBiomechanics', every marker the model and the
+// recording both have (the IK markers, and those the set leaves out of IK, e.g. a lab's hip centre
+// marker that the model file places on the femur), static-only ones aside.
+std::vector<IkMarker> JointFitMarkers(const LegModel& model, const MarkerSet& set, const MarkerRecording& recording,
+                                      const std::vector<IkMarker>& ik_markers) {
+  std::vector<IkMarker> out = ik_markers;
+  const MarkerSetMatch match = MatchMarkerSet(set, recording, TrialKind::kDynamic);
+  for (size_t i = 0; i < set.markers.size(); ++i) {
+    const MarkerSetEntry& e = set.markers[i];
+    if (e.UsedInIk() || e.static_only || match.recording_index[i] < 0) continue;
+    const int model_marker = model.MarkerIndex(e.name);
+    if (model_marker >= 0) out.push_back(IkMarker{e.name, model_marker, match.recording_index[i], 1.0});
+  }
+  return out;
+}
+
 TrialJointTargets EstimateTrialJointTargets(const LegModel& model, const std::vector<IkMarker>& markers,
+                                            const std::vector<IkMarker>& joint_fit_markers,
                                             const MarkerRecording& recording, const FunctionalJointTargetOptions& options,
                                             const IkTrialResult& first_pass, MarkerKinematics* kinematics) {
   TrialJointTargets out;
@@ -416,6 +433,10 @@ TrialJointTargets EstimateTrialJointTargets(const LegModel& model, const std::ve
     }
   };
   if (options.estimator == JointTargetEstimator::kSphereCylinder) {
+    for (std::vector<int>& c : cluster) c.clear();
+    for (const IkMarker& m : joint_fit_markers) {
+      if (m.recording_marker >= 0) cluster[model.marker_segment(m.model_marker)].push_back(m.recording_marker);
+    }
     for (const char* side : {"_r", "_l"}) {
       const std::string s(side);
       const int thigh = model.SegmentIndex("thigh" + s), shank = model.SegmentIndex("shank" + s);
@@ -797,7 +818,8 @@ IkTrialResult SolveTrial(const LegModel& model, const MarkerSet& set, const Mark
   const std::unique_ptr<MarkerKinematics> kin =
       kinematics ? kinematics->Clone() : std::make_unique<LegModelMarkerKinematics>(model);
   const TrialJointTargets targets =
-      EstimateTrialJointTargets(model, markers, filtered, options.joint_targets, first, kin.get());
+      EstimateTrialJointTargets(model, markers, JointFitMarkers(model, set, filtered, markers), filtered,
+                                options.joint_targets, first, kin.get());
   result.summary.solve_seconds = first.summary.solve_seconds;
   result.summary.joint_targets = targets.report;
   SolveFramesInOrder(model, markers, filtered, options, kinematics, targets, rejected_in_frame, &result, &first);

@@ -258,6 +258,19 @@ TEST(InverseKinematics, JointTermsOnSimulatedMarkersOfTheExactChain) {
   EXPECT_GT(worst_fit, worst[0]);
 }
 
+TEST(InverseKinematics, JointTargetEstimatorNames) {
+  for (JointTargetEstimator e : {JointTargetEstimator::kFunctional, JointTargetEstimator::kSphereCylinder}) {
+    EXPECT_EQ(StringToJointTargetEstimator(JointTargetEstimatorToString(e)), e);
+  }
+  EXPECT_EQ(JointTargetEstimatorToString(JointTargetEstimator::kSphereCylinder), "sphere_cylinder");
+  const std::string error = test::ErrorOf([] { StringToJointTargetEstimator("score", "--joint-targets"); });
+  EXPECT_NE(error.find("--joint-targets"), std::string::npos) << error;
+  EXPECT_NE(error.find("functional"), std::string::npos) << error;
+  InverseKinematicsOptions options;
+  options.joint_targets.fit.iterations = 0;
+  EXPECT_NE(test::ErrorOf([&] { options.Validate(); }).find("joint_fit.iterations"), std::string::npos);
+}
+
 TEST(InverseKinematics, FramesWithTooFewMarkersOnASegmentAreFlagged) {
   const LegModel model = GenerateLegModel({});
   const Motion motion = NoiseFreeMotion(MotionKind::kWalking, model);
@@ -1211,7 +1224,7 @@ TEST(Convert, WritesEveryOutputForSimulatedTrials) {
   // convert.yaml records the options that shape the angles, the IK's joint terms and widths included.
   const std::string yaml = test::ReadBytes(dir / "out" / "convert.yaml");
   for (const char* key : {"widths_from_static_trial: true", "excluded_markers: []", "joint_targets:", "enabled: false",
-                          "hip_centre_weight: 0.3"}) {
+                          "estimator: sphere_cylinder", "hip_centre_weight: 0.3"}) {
     EXPECT_NE(yaml.find(key), std::string::npos) << key << "\n" << yaml;
   }
   std::ifstream markers_csv(dir / "out" / "walk_markers.csv");
