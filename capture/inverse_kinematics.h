@@ -75,7 +75,9 @@ class MarkerKinematics;
 //   joints of the leg model (the ankles and subtalar get none where the talus has no markers),
 //   from our first pass (the IK markers less `excluded_markers`, which takes the tracking markers
 //   out as AddBiomechanics does; stopped at a relative cost change of 1e-4), with
-//   capture/joint_fit.h's fits; the cylinder starts, as AddBiomechanics', on the axis of the
+//   capture/joint_fit.h's fits over every marker the model and the recording share on the two
+//   segments (the set's markers kept out of IK too, e.g. the lab's hip centres, which the model
+//   file places on the femur); the cylinder starts, as AddBiomechanics', on the axis of the
 //   rotation the joint's own angles give its child at the first pass (below 0.1 rad the previous
 //   frame's axis). Differences: that axis is taken in the world (AddBiomechanics hands the log map's
 //   parent-frame coordinates to the fit as world coordinates) and from the leg model's rotations
