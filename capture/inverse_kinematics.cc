@@ -5,6 +5,7 @@
 #include <Eigen/SVD>
 #include <algorithm>
 #include <chrono>
+#include <functional>
 #include <cmath>
 #include <limits>
 #include <sstream>
@@ -12,6 +13,7 @@
 #include "capture/marker_kinematics.h"
 #include "capture/marker_set.h"
 #include "core/csv.h"
+#include "core/enum_names.h"
 #include "core/error.h"
 #include "core/rigid.h"
 #include "model/kinematics.h"
@@ -34,6 +36,21 @@ void InverseKinematicsOptions::Validate() const {
   joint_targets.Validate();
 }
 
+namespace {
+constexpr EnumName<JointTargetEstimator> kJointTargetEstimatorNames[] = {
+    {JointTargetEstimator::kFunctional, "functional", "SCoRE hip centres, hinge knee axes"},
+    {JointTargetEstimator::kSphereCylinder, "sphere_cylinder", "AddBiomechanics' sphere / cylinder fits"},
+};
+}  // namespace
+
+std::string JointTargetEstimatorToString(JointTargetEstimator estimator) {
+  return EnumToName(kJointTargetEstimatorNames, estimator);
+}
+
+JointTargetEstimator StringToJointTargetEstimator(const std::string& name, const std::string& where) {
+  return EnumFromName(kJointTargetEstimatorNames, name, where, "joint target estimator");
+}
+
 void FunctionalJointTargetOptions::Validate() const {
   auto fail = [](const std::string& field, const std::string& rule) { ThrowInputError("ik.joint_targets." + field, rule); };
   for (const auto& [name, w] : {std::pair<const char*, double>{"hip_centre_weight", hip_centre_weight},
@@ -44,6 +61,7 @@ void FunctionalJointTargetOptions::Validate() const {
   if (!(min_knee_rotation_range > 0.0)) fail("min_knee_rotation_range", "must be > 0");
   if (!(prior_weight >= 0.0) || !std::isfinite(prior_weight)) fail("prior_weight", "must be a finite number >= 0");
   estimate.Validate();
+  fit.Validate();
 }
 
 std::string IkSummary::BriefReport() const {
@@ -236,7 +254,86 @@ struct TrialJointTargets {
   std::vector<std::string> report;
 };
 
+// One joint's AddBiomechanics term (JointTargetEstimator::kSphereCylinder): the sphere fit of the
+// markers on its parent and child segments and the cylinder fit, both from the first pass' joint
+// centres, and the one term the losses choose (capture/joint_fit.h). A joint qualifies as in
+// AddBiomechanics: markers on both segments, 3 in all. The cylinder starts on the first pass' joint
+// rotation axes (`model_axes`).
+void AddSphereCylinderTarget(const std::string& joint, int parent, int child, const std::vector<std::vector<int>>& cluster,
+                             const MarkerRecording& recording, const FunctionalJointTargetOptions& options,
+                             const std::function<std::vector<Eigen::Vector3d>(int)>& model_centres,
+                             const std::function<std::vector<Eigen::Vector3d>(int)>& model_axes, TrialJointTargets* out) {
+  if (parent < 0 || child < 0) return;
+  const std::vector<int>& a = cluster[parent];
+  const std::vector<int>& b = cluster[child];
+  if (a.empty() || b.empty() || a.size() + b.size() < 3) {
+    out->report.push_back(joint + ": none (" + std::to_string(a.size()) + " + " + std::to_string(b.size()) +
+                          " markers on its segments; 1 on each and 3 in all needed)");
+    return;
+  }
+  std::vector<int> markers = a;
+  markers.insert(markers.end(), b.begin(), b.end());
+  const std::vector<Eigen::Vector3d> start = model_centres(child);
+  std::ostringstream line;
+  line << joint << " (" << markers.size() << " markers): ";
+  try {
+    const SphereFit sphere = FitJointCentreSphere(recording, markers, start, options.fit);
+    line << sphere.BriefReport();
+    double cylinder_loss = std::numeric_limits<double>::infinity();
+    CylinderFit cylinder;
+    try {
+      cylinder = FitJointAxisCylinder(recording, markers, start, model_axes(child), sphere.centre_in_world, options.fit);
+      cylinder_loss = cylinder.loss;
+      line << "; " << cylinder.BriefReport();
+    } catch (const InputError& e) {
+      line << "; no cylinder (" << e.what() << ")";
+    }
+    const double variability = JointMarkerVariability(recording, markers);
+    const JointFitWeights w = JointFitWeightsFromLosses(sphere.loss, cylinder_loss, variability, options.fit);
+    std::ostringstream term;
+    term.precision(3);
+    term << "; variability " << variability << "; term: " << (w.cylinder > 0 ? "axis, weight " : "centre, weight ")
+         << (w.cylinder > 0 ? w.cylinder : w.sphere);
+    line << term.str();
+    std::vector<JointCentreTarget> targets(recording.NumFrames());
+    for (int f = 0; f < recording.NumFrames(); ++f) {
+      // The residual is w (c_model - c), ours sqrt(weight) P (c_model - c): weight = w^2.
+      if (w.cylinder > 0) {
+        if (cylinder.point_in_world[f].allFinite()) {
+          targets[f] = JointCentreTarget{cylinder.point_in_world[f], cylinder.axis_in_world[f], w.cylinder * w.cylinder};
+        }
+      } else if (sphere.centre_in_world[f].allFinite()) {
+        targets[f] = JointCentreTarget{sphere.centre_in_world[f], Eigen::Vector3d::Zero(), w.sphere * w.sphere};
+      }
+    }
+    out->segments.push_back(child);
+    out->names.push_back(joint);
+    out->per_frame.resize(recording.NumFrames());
+    for (int f = 0; f < recording.NumFrames(); ++f) out->per_frame[f].push_back(targets[f]);
+  } catch (const InputError& e) {
+    line << "none (" << e.what() << ")";
+  }
+  out->report.push_back(line.str());
+}
+
+// The markers the sphere / cylinder fits see: as AddBiomechanics', every marker the model and the
+// recording both have (the IK markers, and those the set leaves out of IK, e.g. a lab's hip centre
+// marker that the model file places on the femur), static-only ones aside.
+std::vector<IkMarker> JointFitMarkers(const LegModel& model, const MarkerSet& set, const MarkerRecording& recording,
+                                      const std::vector<IkMarker>& ik_markers) {
+  std::vector<IkMarker> out = ik_markers;
+  const MarkerSetMatch match = MatchMarkerSet(set, recording, TrialKind::kDynamic);
+  for (size_t i = 0; i < set.markers.size(); ++i) {
+    const MarkerSetEntry& e = set.markers[i];
+    if (e.UsedInIk() || e.static_only || match.recording_index[i] < 0) continue;
+    const int model_marker = model.MarkerIndex(e.name);
+    if (model_marker >= 0) out.push_back(IkMarker{e.name, model_marker, match.recording_index[i], 1.0});
+  }
+  return out;
+}
+
 TrialJointTargets EstimateTrialJointTargets(const LegModel& model, const std::vector<IkMarker>& markers,
+                                            const std::vector<IkMarker>& joint_fit_markers,
                                             const MarkerRecording& recording, const FunctionalJointTargetOptions& options,
                                             const IkTrialResult& first_pass, MarkerKinematics* kinematics) {
   TrialJointTargets out;
@@ -249,6 +346,43 @@ TrialJointTargets EstimateTrialJointTargets(const LegModel& model, const std::ve
       kinematics->LinearizeJointCentres(first_pass.frames[f].pose.ToParameters(), seg, std::span<Eigen::Vector3d>(&c[f], 1), {});
     }
     return c;
+  };
+  // The rotation axis of the joint above `segment` in every frame of the first pass, in the world: the
+  // axis of the rotation its own angles give the segment (the segment posed against the same pose with
+  // those angles at 0; on the leg model, whose rotations approximate an .osim chain's). Below 0.1 rad
+  // (AddBiomechanics' threshold) the previous frame's axis, and before the first such frame the
+  // first one's; signs kept continuous. NaN where flagged or where no frame has one.
+  auto model_axes = [&](int segment) {
+    const Eigen::Vector3d nan = Eigen::Vector3d::Constant(std::numeric_limits<double>::quiet_NaN());
+    std::vector<Eigen::Vector3d> axes(recording.NumFrames(), nan);
+    LegState posed(model), rest(model);
+    Eigen::Vector3d previous = nan;
+    std::vector<int> waiting;  // frames before the first usable axis
+    for (int f = 0; f < recording.NumFrames(); ++f) {
+      if (first_pass.frames[f].flagged) continue;
+      LegPose pose = first_pass.frames[f].pose;
+      UpdateKinematics(model, pose, &posed);
+      for (int j = 0; j < kNumJoints; ++j) {
+        if (model.joint_segment(j) == segment) pose.angles[j] = 0.0;
+      }
+      UpdateKinematics(model, pose, &rest);
+      const Eigen::AngleAxisd turn(posed.world_from_segment(segment).rotation * rest.world_from_segment(segment).rotation.transpose());
+      Eigen::Vector3d axis = previous;
+      if (turn.angle() >= 0.1) {
+        axis = turn.axis();
+        if (previous.allFinite() && axis.dot(previous) < 0) axis = -axis;
+      }
+      if (!axis.allFinite()) {
+        waiting.push_back(f);
+        continue;
+      }
+      if (!previous.allFinite()) {
+        for (int w : waiting) axes[w] = axis;
+        waiting.clear();
+      }
+      axes[f] = previous = axis;
+    }
+    return axes;
   };
   // Clusters: the recording columns of the IK markers on each segment.
   std::vector<std::vector<int>> cluster(model.num_segments());
@@ -305,6 +439,22 @@ TrialJointTargets EstimateTrialJointTargets(const LegModel& model, const std::ve
       out.per_frame[f].push_back(targets[f]);
     }
   };
+  if (options.estimator == JointTargetEstimator::kSphereCylinder) {
+    for (std::vector<int>& c : cluster) c.clear();
+    for (const IkMarker& m : joint_fit_markers) {
+      if (m.recording_marker >= 0) cluster[model.marker_segment(m.model_marker)].push_back(m.recording_marker);
+    }
+    for (const char* side : {"_r", "_l"}) {
+      const std::string s(side);
+      const int thigh = model.SegmentIndex("thigh" + s), shank = model.SegmentIndex("shank" + s);
+      const int talus = model.SegmentIndex("talus" + s), foot = model.SegmentIndex("foot" + s);
+      AddSphereCylinderTarget("hip" + s, pelvis, thigh, cluster, recording, options, model_centres, model_axes, &out);
+      AddSphereCylinderTarget("knee" + s, thigh, shank, cluster, recording, options, model_centres, model_axes, &out);
+      AddSphereCylinderTarget("ankle" + s, shank, talus, cluster, recording, options, model_centres, model_axes, &out);
+      AddSphereCylinderTarget("subtalar" + s, talus, foot, cluster, recording, options, model_centres, model_axes, &out);
+    }
+    return out;
+  }
   for (const char* side : {"_r", "_l"}) {
     const std::string s(side);
     const int thigh = model.SegmentIndex("thigh" + s), shank = model.SegmentIndex("shank" + s), foot = model.SegmentIndex("foot" + s);
@@ -696,7 +846,8 @@ IkTrialResult SolveTrial(const LegModel& model, const MarkerSet& set, const Mark
   const std::unique_ptr<MarkerKinematics> kin =
       kinematics ? kinematics->Clone() : std::make_unique<LegModelMarkerKinematics>(model);
   const TrialJointTargets targets =
-      EstimateTrialJointTargets(model, markers, filtered, options.joint_targets, first, kin.get());
+      EstimateTrialJointTargets(model, markers, JointFitMarkers(model, set, filtered, markers), filtered,
+                                options.joint_targets, first, kin.get());
   result.summary.solve_seconds = first.summary.solve_seconds;
   result.summary.joint_targets = targets.report;
   SolveFramesInOrder(model, markers, filtered, options, kinematics, targets, rejected_in_frame, &result, &first);

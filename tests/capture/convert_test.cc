@@ -208,6 +208,7 @@ TEST(InverseKinematics, JointTermsOnSimulatedMarkersOfTheExactChain) {
   options.filter.cutoff_hz = 0.0;
   options.excluded_markers = summary.markers_not_fixed;
   options.joint_targets.enabled = true;
+  options.joint_targets.estimator = JointTargetEstimator::kFunctional;
   const MarkerSet set = BuiltinMarkerSet("addbio_opencap");
   double worst[2] = {0, 0};
   for (int knee = 0; knee < 2; ++knee) {
@@ -236,6 +237,42 @@ TEST(InverseKinematics, JointTermsOnSimulatedMarkersOfTheExactChain) {
   // whose term pulls the angles (and the hip centres by 0.1 mm) towards it.
   EXPECT_LT(worst[1], 0.5 * kDeg);
   EXPECT_GT(worst[1], worst[0]);
+  // AddBiomechanics' sphere / cylinder fits (from the first pass, which recovers the motion here):
+  // 500 steps from the true centres leave the targets off them by the fits' smoothing and the
+  // walker knee's departure from a hinge, measured below.
+  options.joint_targets.estimator = JointTargetEstimator::kSphereCylinder;
+  const IkTrialResult result = SolveTrial(osim.model, set, rec, options, &osim.chain);
+  for (const std::string& line : result.summary.joint_targets) std::printf("  %s\n", line.c_str());
+  ASSERT_EQ(result.summary.joint_target_names.size(), 4u);
+  double worst_fit = 0;
+  for (size_t f = 0; f < motion.NumFrames(); ++f) {
+    ASSERT_FALSE(result.frames[f].flagged) << result.frames[f].flag_reason;
+    for (int j = 0; j < kNumJoints; ++j) {
+      worst_fit = std::max(worst_fit, std::abs(result.frames[f].pose.angles[j] - motion.poses[f].angles[j]));
+    }
+  }
+  std::printf("sphere / cylinder joint terms, simulated walking: worst angle error %.3f deg (%s)\n", worst_fit / kDeg,
+              result.summary.BriefReport().c_str());
+  // Measured 1.43 deg, the model's hip centres 0.6 mm (RMS) from their sphere centres and the knee
+  // centres 5-6 mm from their lines: on a noise-free trial the method's own bias. The fits start on
+  // the true centres (the first pass is exact here) and move off them within the 500 steps: the
+  // sphere's smoothing holds back the walking centre, and the walker knee is no hinge (its centre
+  // translates), so no line fits its markers exactly, yet its loss is the lower and takes the term.
+  EXPECT_LT(worst_fit, 1.6 * kDeg);
+  EXPECT_GT(worst_fit, worst[0]);
+}
+
+TEST(InverseKinematics, JointTargetEstimatorNames) {
+  for (JointTargetEstimator e : {JointTargetEstimator::kFunctional, JointTargetEstimator::kSphereCylinder}) {
+    EXPECT_EQ(StringToJointTargetEstimator(JointTargetEstimatorToString(e)), e);
+  }
+  EXPECT_EQ(JointTargetEstimatorToString(JointTargetEstimator::kSphereCylinder), "sphere_cylinder");
+  const std::string error = test::ErrorOf([] { StringToJointTargetEstimator("score", "--joint-targets"); });
+  EXPECT_NE(error.find("--joint-targets"), std::string::npos) << error;
+  EXPECT_NE(error.find("functional"), std::string::npos) << error;
+  InverseKinematicsOptions options;
+  options.joint_targets.fit.iterations = 0;
+  EXPECT_NE(test::ErrorOf([&] { options.Validate(); }).find("joint_fit.iterations"), std::string::npos);
 }
 
 TEST(InverseKinematics, FramesWithTooFewMarkersOnASegmentAreFlagged) {
@@ -633,16 +670,19 @@ ConvertOptions TierAOptions(const std::filesystem::path& ik_setup) {
 struct TierARanges {
   static constexpr const char* kGroups[6] = {"hip_flexion", "hip_adduction", "hip_rotation",
                                              "knee_angle",  "ankle_angle",   "subtalar_angle"};
-  double lo[2][2][6], hi[2][2][6];
+  static constexpr int kMaxConfigurations = 3;
+  double lo[kMaxConfigurations][2][6], hi[kMaxConfigurations][2][6];
   TierARanges() {
-    for (int k = 0; k < 2; ++k) {
+    for (int k = 0; k < kMaxConfigurations; ++k) {
       for (int dj = 0; dj < 2; ++dj) {
         for (int g = 0; g < 6; ++g) lo[k][dj][g] = 1e9, hi[k][dj][g] = 0.0;
       }
     }
   }
-  void Add(const std::vector<JointComparison>& rows, int k, int dj, const double (&limit)[2][2][6],
+  template <int K>
+  void Add(const std::vector<JointComparison>& rows, int k, int dj, const double (&limit)[K][2][6],
            const std::string& what) {
+    static_assert(K <= kMaxConfigurations);
     for (const JointComparison& row : rows) {
       for (int g = 0; g < 6; ++g) {
         if (row.joint.rfind(kGroups[g], 0) != 0) continue;
@@ -652,8 +692,10 @@ struct TierARanges {
       }
     }
   }
-  void Print(const char* const configurations[2]) const {
-    for (int k = 0; k < 2; ++k) {
+  template <int K>
+  void Print(const char* const (&configurations)[K]) const {
+    static_assert(K <= kMaxConfigurations);
+    for (int k = 0; k < K; ++k) {
       for (int dj = 0; dj < 2; ++dj) {
         std::printf("tier (a) AddBiomechanics %s, %s, RMSE deg:", dj ? "drop jumps" : "walking", configurations[k]);
         for (int g = 0; g < 6; ++g) std::printf(" %s %.1f-%.1f", kGroups[g], lo[k][dj][g], hi[k][dj][g]);
@@ -757,27 +799,38 @@ TEST(ConvertReal, TierAWithAddBiomechanicsJointTerms) {
   // SHORTFALL: the issue asks 1 deg on every free joint (2 deg hip rotation). Reached, RMSE (deg)
   // over the trials and sides, walking / drop jumps (printed at the end), against the leg-marker
   // least-squares fit of TierAOnTheReferencesOwnScaledModel (Nimble's reading):
-  //                   all markers             anatomical only         + hip centres, knee axes
-  //   hip flexion      0.7-2.7 / 1.9-2.9      1.9-3.4 / 1.8-3.0       0.8-1.4 / 1.9-2.9
-  //   hip adduction    1.1-1.9 / 0.8-1.3      0.4-1.0 / 0.6-0.8       0.6-0.9 / 0.6-0.9
-  //   hip rotation     2.5-8.7 / 3.5-6.3      1.0-4.5 / 0.7-2.4       1.0-3.5 / 0.9-3.0
-  //   knee             1.0-2.4 / 1.5-2.3      0.7-1.7 / 1.5-1.9       0.5-1.8 / 1.5-1.9
-  //   ankle            1.3-3.8 / 1.4-2.7      0.8-2.5 / 1.3-2.9       0.7-1.8 / 1.5-2.9
-  //   subtalar         3.5-11.8 / 2.7-4.4     1.7-7.2 / 1.0-3.7       1.7-5.6 / 1.4-4.2
+  //                 all markers          anatomical only      + SCoRE hip centres,   + sphere / cylinder
+  //                                                           hinge knee axes        fits (its method)
+  //   hip flexion    0.7-2.7 / 1.9-2.9   1.9-3.4 / 1.8-3.0    0.8-1.4 / 1.9-2.9      0.7-2.1 / 1.7-2.6
+  //   hip adduction  1.1-1.9 / 0.8-1.3   0.4-1.0 / 0.6-0.8    0.6-0.9 / 0.6-0.9      0.6-1.1 / 0.4-0.7
+  //   hip rotation   2.5-8.7 / 3.5-6.3   1.0-4.5 / 0.7-2.4    1.0-3.5 / 0.9-3.0      0.6-1.9 / 0.8-3.0
+  //   knee           1.0-2.4 / 1.5-2.3   0.7-1.7 / 1.5-1.9    0.5-1.8 / 1.4-1.9      0.3-1.1 / 1.3-2.0
+  //   ankle          1.3-3.8 / 1.4-2.7   0.8-2.5 / 1.3-2.9    0.7-1.8 / 1.5-2.9      0.4-0.9 / 1.3-2.4
+  //   subtalar       3.5-11.8 / 2.7-4.4  1.7-7.2 / 1.0-3.7    1.7-5.6 / 1.4-4.2      1.1-3.1 / 0.8-3.8
   // Leaving the tracking markers out is what brings hip rotation, adduction, knee and subtalar
   // closer (AddBiomechanicsPosesFitTheirAnatomicalMarkers); the joint terms then bring walking hip
   // flexion (which the 4 pelvis markers alone leave to the trunk markers AddBiomechanics also fits)
-  // and ankle closer. What remains: our SCoRE / axis estimates are not its sphere / cylinder fits
-  // (started from its own IK), its IK stops early (damped least squares, loss change < 1e-6) and
-  // fits the whole body. Limits: the measured worst + 0.2 deg.
-  const double limit[2][2][6] = {
+  // and ankle closer. Its own sphere / cylinder fits from the first pass (every hip takes the centre
+  // term at its cap, 1; the knees the axis, 0.5, on 11 of 20 trial sides, else the centre, 1) bring
+  // the walking ankle within 1 deg and hip rotation within 2, knee and subtalar closer again, walking
+  // hip flexion a little further on some trials, the drop jumps' hip rotation and subtalar no
+  // closer. (With the cylinders started on the clusters' hinge axes instead of the first pass' joint
+  // rotation axes, every joint took the axis: walking knee 0.4-0.9 but hip rotation 0.5-3.1, ankle
+  // 0.5-1.4, subtalar 0.9-4.8.) What remains: its
+  // IK fits the whole body (the pelvis with the trunk and arm markers through a free lumbar joint),
+  // and its stop (damped least squares, loss change < 1e-6) is not Ceres' (stopping our IK earlier,
+  // relative cost change 1e-4 / 1e-3 / 1e-2, moved these by up to 0.2 / 0.5 / 2.3 deg, mostly away).
+  // Limits: the measured worst + 0.2 deg.
+  const double limit[3][2][6] = {
       {{3.6, 1.2, 4.7, 1.9, 2.7, 7.4}, {3.2, 1.0, 2.6, 2.1, 3.1, 3.9}},
       {{1.5, 1.1, 3.7, 2.0, 2.0, 5.8}, {3.4, 1.1, 3.3, 2.1, 3.2, 4.4}},
+      {{2.4, 1.3, 2.2, 1.3, 1.2, 3.3}, {2.9, 0.9, 3.2, 2.2, 2.6, 4.1}},
   };
-  for (int k = 0; k < 2; ++k) {
+  for (int k = 0; k < 3; ++k) {
     ConvertOptions options = TierAOptions(dir / "IK/walking1_ik_setup.xml");
     options.ik.excluded_markers = summary.markers_not_fixed;
-    options.ik.joint_targets.enabled = k == 1;
+    options.ik.joint_targets.enabled = k >= 1;
+    options.ik.joint_targets.estimator = k == 2 ? JointTargetEstimator::kSphereCylinder : JointTargetEstimator::kFunctional;
     for (const std::string& trial : trials) {
       const int dj = trial.rfind("DJ", 0) == 0;
       const ConvertedTrial c = ConvertOneTrial({dir / "MarkerData" / (trial + ".trc"), {}}, options, &osim.model, &osim.chain);
@@ -786,21 +839,29 @@ TEST(ConvertReal, TierAWithAddBiomechanicsJointTerms) {
         std::printf("  %s: model centre %.1f mm (RMS) from its target\n", c.ik.summary.joint_target_names[t].c_str(),
                     1e3 * c.ik.summary.joint_target_rms[t]);
       }
-      if (k == 1) {
+      if (k >= 1) {
         EXPECT_EQ(c.ik.summary.joint_target_names.size(), 4u) << trial;  // both hips and knees
       }
       PrintMarkerFit(c);
       const auto rows = CompareWithStorage(c.ik, ReadOpenSimStorage(dir / "IK" / (trial + "_ik.mot")), false);
-      PrintComparison("tier (a) " + trial + (k ? " anatomical markers + joint terms" : " anatomical markers only") +
+      const char* what[3] = {" anatomical markers only", " anatomical markers + joint terms",
+                             " anatomical markers + sphere / cylinder joint terms"};
+      PrintComparison("tier (a) " + trial + what[k] +
                           " vs AddBiomechanics IK, deg",
                       rows);
       ranges.Add(rows, k, dj, limit, trial);
     }
   }
-  const char* configurations[2] = {"anatomical markers only", "anatomical markers + joint terms"};
+  const char* configurations[3] = {"anatomical markers only", "anatomical markers + joint terms",
+                                   "anatomical markers + sphere / cylinder joint terms"};
   ranges.Print(configurations);
   // The joint terms' gain on the worst walking trial: hip flexion, hip rotation, ankle, subtalar.
   for (int g : {0, 2, 4, 5}) EXPECT_LT(hi[1][0][g], hi[0][0][g] - 0.3) << groups[g];
+  // The sphere / cylinder fits' gain over those on the worst walking trial: hip rotation, knee,
+  // ankle, subtalar; walking ankle and hip rotation reach the issue's 1 and 2 deg.
+  for (int g : {2, 3, 4, 5}) EXPECT_LT(hi[2][0][g], hi[1][0][g] - 0.5) << groups[g];
+  EXPECT_LT(hi[2][0][4], 1.0);
+  EXPECT_LT(hi[2][0][2], 2.0);
 }
 
 // The comparison itself, on the exact chain: the reference poses posed through their own model
@@ -1214,7 +1275,7 @@ TEST(Convert, WritesEveryOutputForSimulatedTrials) {
   // convert.yaml records the options that shape the angles, the IK's joint terms and widths included.
   const std::string yaml = test::ReadBytes(dir / "out" / "convert.yaml");
   for (const char* key : {"widths_from_static_trial: true", "excluded_markers: []", "joint_targets:", "enabled: false",
-                          "hip_centre_weight: 0.3"}) {
+                          "estimator: sphere_cylinder", "hip_centre_weight: 0.3"}) {
     EXPECT_NE(yaml.find(key), std::string::npos) << key << "\n" << yaml;
   }
   std::ifstream markers_csv(dir / "out" / "walk_markers.csv");
@@ -1264,6 +1325,17 @@ TEST(Convert, RunRecordGivesBackEveryOptionThatChangesResults) {
   ik.use_joint_limits = false;
   ik.locked_joints = {"subtalar_angle_r"};
   ik.excluded_markers = {"LPSI"};
+  ik.joint_targets.estimator = JointTargetEstimator::kFunctional;
+  ik.joint_targets.fit.iterations = 321;
+  ik.joint_targets.fit.sphere_smoothing = 0.2;
+  ik.joint_targets.fit.cylinder_keep_centre = 0.02;
+  ik.joint_targets.fit.cylinder_axis_smoothing = 1.5;
+  ik.joint_targets.fit.cylinder_point_smoothing = 0.25;
+  ik.joint_targets.fit.sphere_score = 0.03;
+  ik.joint_targets.fit.cylinder_score = 0.004;
+  ik.joint_targets.fit.max_sphere_weight = 0.9;
+  ik.joint_targets.fit.max_cylinder_weight = 0.45;
+  ik.joint_targets.fit.min_variability = 2.5;
   ik.joint_targets.hip_centre_weight = 0.25;
   ik.joint_targets.knee_axis_weight = 0.35;
   ik.joint_targets.ankle_centre_weight = 0.05;
@@ -1322,6 +1394,18 @@ TEST(Convert, RunRecordGivesBackEveryOptionThatChangesResults) {
   EXPECT_EQ(i["locked_joints"].as<std::vector<std::string>>(), ik.locked_joints);
   EXPECT_EQ(i["excluded_markers"].as<std::vector<std::string>>(), ik.excluded_markers);
   EXPECT_FALSE(t["enabled"].as<bool>());
+  EXPECT_EQ(StringToJointTargetEstimator(t["estimator"].as<std::string>(), "estimator"), JointTargetEstimator::kFunctional);
+  const YAML::Node fit = t["fit"];
+  EXPECT_EQ(fit["iterations"].as<int>(), 321);
+  EXPECT_EQ(fit["sphere_smoothing"].as<double>(), 0.2);
+  EXPECT_EQ(fit["cylinder_keep_centre"].as<double>(), 0.02);
+  EXPECT_EQ(fit["cylinder_axis_smoothing"].as<double>(), 1.5);
+  EXPECT_EQ(fit["cylinder_point_smoothing"].as<double>(), 0.25);
+  EXPECT_EQ(fit["sphere_score"].as<double>(), 0.03);
+  EXPECT_EQ(fit["cylinder_score"].as<double>(), 0.004);
+  EXPECT_EQ(fit["max_sphere_weight"].as<double>(), 0.9);
+  EXPECT_EQ(fit["max_cylinder_weight"].as<double>(), 0.45);
+  EXPECT_EQ(fit["min_variability"].as<double>(), 2.5);
   EXPECT_EQ(t["hip_centre_weight"].as<double>(), 0.25);
   EXPECT_EQ(t["knee_axis_weight"].as<double>(), 0.35);
   EXPECT_EQ(t["ankle_centre_weight"].as<double>(), 0.05);
