@@ -356,6 +356,7 @@ InverseKinematics::InverseKinematics(const LegModel& model, std::vector<IkMarker
   }
   d.cost = new MarkerCost(kinematics ? kinematics->Clone() : std::make_unique<LegModelMarkerKinematics>(model), ids);
   d.problem->AddResidualBlock(d.cost, nullptr, d.root, d.angles);
+  if (options.lock_pelvis) d.problem->SetParameterBlockConstant(d.root);
   d.target_segments = std::move(target_segments);
   if (!d.target_segments.empty()) {
     for (int seg : d.target_segments) LEGTRACK_CHECK(seg > 0 && seg < model.num_segments()) << "target segment " << seg;
@@ -621,8 +622,17 @@ void SolveFramesInOrder(const LegModel& model, const std::vector<IkMarker>& mark
 }  // namespace
 
 IkTrialResult SolveTrial(const LegModel& model, const MarkerSet& set, const MarkerRecording& recording,
-                         const InverseKinematicsOptions& options, const MarkerKinematics* kinematics) {
+                         const InverseKinematicsOptions& options, const MarkerKinematics* kinematics,
+                         const std::vector<LegPose>* start_poses) {
   options.Validate();
+  IkTrialResult given_start;  // start_poses as a pass' result
+  if (start_poses != nullptr) {
+    LEGTRACK_CHECK(static_cast<int>(start_poses->size()) == recording.NumFrames())
+        << start_poses->size() << " start poses for " << recording.NumFrames() << " frames";
+    given_start.frames.resize(start_poses->size());
+    for (size_t f = 0; f < start_poses->size(); ++f) given_start.frames[f].pose = (*start_poses)[f];
+  }
+  const IkTrialResult* start = start_poses != nullptr ? &given_start : nullptr;
   std::vector<IkMarker> markers = IkMarkersForRecording(model, set, recording);
   std::vector<int> columns;  // the IK markers' columns: only those are tested
   for (const IkMarker& m : markers) {
@@ -653,7 +663,7 @@ IkTrialResult SolveTrial(const LegModel& model, const MarkerSet& set, const Mark
     }
   }
   if (!options.joint_targets.enabled) {
-    SolveFramesInOrder(model, markers, filtered, options, kinematics, {}, rejected_in_frame, &result);
+    SolveFramesInOrder(model, markers, filtered, options, kinematics, {}, rejected_in_frame, &result, start);
     return result;
   }
   // With joint targets: a first pass without them gives the model's joint centres, the priors of the
@@ -664,7 +674,7 @@ IkTrialResult SolveTrial(const LegModel& model, const MarkerSet& set, const Mark
   InverseKinematicsOptions first_options = options;
   first_options.function_tolerance = std::max(options.function_tolerance, kFirstPassFunctionTolerance);
   first_options.parameter_tolerance = std::max(options.parameter_tolerance, kFirstPassFunctionTolerance);
-  SolveFramesInOrder(model, markers, filtered, first_options, kinematics, {}, rejected_in_frame, &first);
+  SolveFramesInOrder(model, markers, filtered, first_options, kinematics, {}, rejected_in_frame, &first, start);
   const std::unique_ptr<MarkerKinematics> kin =
       kinematics ? kinematics->Clone() : std::make_unique<LegModelMarkerKinematics>(model);
   const TrialJointTargets targets =

@@ -113,6 +113,10 @@ struct InverseKinematicsOptions {
   // Joints held at their initial value (0 unless a warm start says otherwise), by name (kJointNames),
   // e.g. subtalar_angle_r when a marker set cannot resolve it. Default: none.
   std::vector<std::string> locked_joints;
+  // Hold the pelvis pose at each frame's starting pose (SolveTrial's `start_poses`, or the warm
+  // start): only the joint angles are solved. For conditional fits, e.g. how much of the leg angles'
+  // difference from a reference is its pelvis (tests/capture/convert_test.cc). Default off.
+  bool lock_pelvis = false;
   // Markers (by name) seen but not fitted: they keep their place in the outputs and their errors are
   // reported, they count for the gap flags and they feed the functional joint estimates, but they
   // have no residual in the fit (e.g. AddBiomechanics' tracking markers, see
@@ -253,7 +257,10 @@ bool InitialPoseFromPelvis(const LegModel& model, const std::vector<IkMarker>& m
 // options.joint_targets on: a first pass so, the joint estimates (with its joint centres as priors),
 // then a second pass with the targets, each frame started from the first pass' pose where that
 // frame was not flagged. `kinematics` as for InverseKinematics (null: the model's twist chain).
+// `start_poses` (optional, one per recording frame): every frame (of both passes) starts from its
+// pose there instead of the last frame's solution (with options.lock_pelvis: the pelvis held there).
 IkTrialResult SolveTrial(const LegModel& model, const MarkerSet& set, const MarkerRecording& recording,
-                         const InverseKinematicsOptions& options, const MarkerKinematics* kinematics = nullptr);
+                         const InverseKinematicsOptions& options, const MarkerKinematics* kinematics = nullptr,
+                         const std::vector<LegPose>* start_poses = nullptr);
 
 }  // namespace legtrack

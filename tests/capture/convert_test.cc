@@ -1444,6 +1444,78 @@ TEST(ConvertReal, TierATrunkMarkersThroughALockedLumbar) {
   }
 }
 
+// How much of the leg angles' difference from AddBiomechanics' IK is its pelvis? The --addbio-ik fit
+// (anatomical markers, functional hip centres and knee axes, Nimble's reading) with the pelvis held
+// at AddBiomechanics' pose in every frame (InverseKinematicsOptions::lock_pelvis, each frame started
+// from its pose), against the same fit with the pelvis free (started from its pose too, so only the
+// held pelvis differs).
+TEST(ConvertReal, TierAWithAddBiomechanicsPelvisHeld) {
+  LEGTRACK_REQUIRE_MOCAP_DIR(mocap);
+  const auto dir = mocap / "addbio_opencap_subject4";
+  OsimReadOptions read_options;
+  read_options.function_reading = OsimFunctionReading::kNimble;
+  OsimReadSummary summary;
+  OsimLegModelAndChain osim = ReadOsimLegModelAndChain(dir / "Models/optimized_scale_and_markers.osim", read_options, &summary);
+  const OsimIkSetup setup = ReadOsimIkSetup(dir / "IK/walking1_ik_setup.xml");
+  const MarkerSet set = WithOsimIkWeights(BuiltinMarkerSet("addbio_opencap"), setup);
+  InverseKinematicsOptions options = TierAOptions(dir / "IK/walking1_ik_setup.xml").ik;
+  options.excluded_markers = summary.markers_not_fixed;
+  options.joint_targets.enabled = true;
+  std::vector<std::string> trials = AddBioWalkingTrials();
+  for (const char* dj : {"DJ1", "DJ2", "DJ3", "DJAsym1"}) trials.push_back(dj);
+  TierARanges ranges;  // [pelvis free, held][walking, drop jumps][group]
+  auto& hi = ranges.hi;
+  // Measured, RMSE (deg) over the trials and sides, walking / drop jumps:
+  //                   pelvis free            pelvis held at AddBiomechanics'
+  //   hip flexion      0.8-1.3 / 1.5-2.0      0.2-0.7 / 0.1-0.5
+  //   hip adduction    0.6-0.9 / 0.6-0.8      0.1-0.5 / 0.1-0.4
+  //   hip rotation     1.0-3.5 / 0.9-2.8      0.5-3.4 / 0.4-2.6
+  //   knee             0.5-1.8 / 1.3-1.8      0.3-1.3 / 0.2-0.9
+  //   ankle            0.7-1.8 / 1.2-2.1      0.4-1.6 / 0.4-1.7
+  //   subtalar         1.7-5.6 / 1.3-4.2      0.9-5.3 / 0.5-3.9
+  // The pelvis is the lever for hip flexion, adduction and knee (all within 1 deg with its pelvis),
+  // not for hip rotation and subtalar (worst: walkingTI1, 3.4 and 5.3 deg with its pelvis). Limits:
+  // the measured worst + 0.2 deg.
+  const double limit[2][2][6] = {
+      {{1.5, 1.1, 3.7, 2.0, 2.0, 5.8}, {2.2, 1.0, 3.0, 2.0, 2.3, 4.4}},
+      {{0.9, 0.7, 3.6, 1.5, 1.8, 5.5}, {0.7, 0.6, 2.8, 1.1, 1.9, 4.1}},
+  };
+  for (const std::string& trial : trials) {
+    const int dj = trial.rfind("DJ", 0) == 0;
+    const MarkerRecording rec = ReadMarkerRecording(dir / "MarkerData" / (trial + ".trc"));
+    const OpenSimStorage ref = ReadOpenSimStorage(dir / "IK" / (trial + "_ik.mot"));
+    std::vector<double> t_ref;
+    std::vector<LegPose> p_ref;
+    ReferencePoses(osim.chain, ref, &t_ref, &p_ref);
+    // Each frame's start: the reference row nearest in time.
+    std::vector<LegPose> start(rec.NumFrames());
+    for (int f = 0; f < rec.NumFrames(); ++f) {
+      size_t best = 0;
+      for (size_t p = 1; p < t_ref.size(); ++p) {
+        if (std::abs(t_ref[p] - rec.times()[f]) < std::abs(t_ref[best] - rec.times()[f])) best = p;
+      }
+      start[f] = p_ref[best];
+    }
+    for (int k = 0; k < 2; ++k) {
+      InverseKinematicsOptions o = options;
+      o.lock_pelvis = k == 1;
+      const IkTrialResult ik = SolveTrial(osim.model, set, rec, o, &osim.chain, &start);
+      std::printf("ik: %s\n", ik.summary.BriefReport().c_str());
+      const auto rows = CompareWithStorage(ik, ref, false);
+      PrintComparison("tier (a) " + trial + (k ? " --addbio-ik, pelvis held at AddBiomechanics'" : " --addbio-ik, pelvis free") +
+                          " vs AddBiomechanics IK, deg",
+                      rows);
+      ranges.Add(rows, k, dj, limit, trial);
+    }
+  }
+  const char* configurations[2] = {"pelvis free", "pelvis held at AddBiomechanics'"};
+  ranges.Print(configurations);
+  // Its pelvis' gain on the worst trial: hip flexion, adduction and knee, walking and drop jumps.
+  for (int dj = 0; dj < 2; ++dj) {
+    for (int g : {0, 1, 3}) EXPECT_LT(hi[1][dj][g], hi[0][dj][g] - 0.3) << TierARanges::kGroups[g] << " " << dj;
+  }
+}
+
 // Several trials with one IK setup (on the reference's own .osim, Nimble's reading): the setup is read
 // once and its tasks on markers off the legs are logged once per marker set, not once per trial.
 TEST(ConvertReal, IkSetupIsReadOnceForAllTrials) {
