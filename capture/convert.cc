@@ -133,6 +133,19 @@ ConvertedTrial ConvertTrialWithSetup(const ConvertTrial& trial, const ConvertOpt
     const MarkerSetMatch match = MatchMarkerSet(out.marker_set, recording, TrialKind::kDynamic);
     if (!match.complete()) SelectMarkerSet({out.marker_set}, recording, TrialKind::kDynamic);  // throws, listing
   }
+  if (!options.added_set_markers.empty()) {
+    if (model == nullptr) ThrowInputError("added_set_markers", "need a given model (--model) to place them");
+    for (const std::string& name : options.added_set_markers) {
+      const int m = model->MarkerIndex(name);
+      if (m < 0) ThrowInputError("added_set_markers", "the model has no marker '" + name + "'");
+      if (out.marker_set.EntryIndex(name) >= 0) continue;
+      MarkerSetEntry e;
+      e.name = name;
+      e.segment = model->segment_name(model->marker_segment(m));
+      e.optional = true;
+      out.marker_set.markers.push_back(e);
+    }
+  }
   if (setup != nullptr) {
     std::vector<std::string> unmatched;
     out.marker_set = WithOsimIkWeights(out.marker_set, *setup, &unmatched);
@@ -348,6 +361,7 @@ ConvertSummary RunConvert(const std::vector<ConvertTrial>& trials, const Convert
   for (const ConvertedTrial& c : converted) {
     const std::string stem = Stem(c.input.trial);
     Motion motion;
+    std::vector<std::vector<double>> extra;  // the extra coordinates of the unflagged frames
     motion.sample_rate = c.ik.summary.num_frames > 1 ? (c.ik.times.size() - 1) / (c.ik.times.back() - c.ik.times.front()) : 60.0;
     // The numeric columns, then `rejected`: the IK markers whose sample was rejected as a gap-edge
     // outlier in that frame, separated by ';' (empty when none).
@@ -360,6 +374,7 @@ ConvertSummary RunConvert(const std::vector<ConvertTrial>& trials, const Convert
       if (!r.flagged) {
         motion.times.push_back(c.ik.times[f]);
         motion.poses.push_back(r.pose);
+        extra.push_back(r.extra_coordinates);
       }
       std::vector<double> row = {static_cast<double>(f), c.ik.times[f], r.flagged ? 1.0 : 0.0,
                                  static_cast<double>(r.num_markers), r.flagged ? kNaN : r.rms_error,
@@ -373,7 +388,9 @@ ConvertSummary RunConvert(const std::vector<ConvertTrial>& trials, const Convert
       csv.stream() << '\n';
     }
     csv.Commit();
-    if (!motion.poses.empty()) WriteMotionMot(options.out_dir / (stem + ".mot"), motion, stem);
+    if (!motion.poses.empty()) {
+      WriteMotionMot(options.out_dir / (stem + ".mot"), motion, stem, c.ik.extra_coordinate_names, extra);
+    }
     if (c.reference) {
       WriteFileAtomically(options.out_dir / (stem + "_vs_reference.csv"), JointComparisonCsv(c.reference_comparison));
     }

@@ -86,6 +86,11 @@ struct ConvertOptions {
   // set's (capture/osim_model.h WithOsimIkWeights), to compare like with like with the IK that setup
   // ran; empty (default) = the set's own weights.
   std::filesystem::path ik_setup;
+  // Model markers (by name) added to the marker set, on the segment the given model carries them,
+  // optional, before the setup's weights apply: e.g. an .osim's trunk markers with a free lumbar
+  // joint (OsimReadSummary::markers_on_extra_bodies, legtrack-convert --free-lumbar). Needs a given
+  // model; a name the model lacks is an InputError. Default: none.
+  std::vector<std::string> added_set_markers;
   ScalingOptions scaling;
   InverseKinematicsOptions ik;
   // Rate (default 60 Hz, the paper's camera rate) and joints of the training set; see

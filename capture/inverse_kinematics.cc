@@ -6,6 +6,7 @@
 #include <chrono>
 #include <cmath>
 #include <limits>
+#include <algorithm>
 #include <sstream>
 
 #include "capture/marker_kinematics.h"
@@ -107,16 +108,20 @@ void WriteResidualJacobian(const Scale& M, const PointPoseJacobian& J, const Eig
 }
 
 // Residuals 3 x M: sqrt(w_i) (marker_i(pose) - measured_i), zero rows for missing markers.
-// Parameter blocks: root (dt[3], dr[3]) and the 12 angles.
+// Parameter blocks: root (dt[3], dr[3]) and the 12 angles, and when the kinematics has extra
+// coordinates (MarkerKinematics::num_extra_coordinates) a third block of those.
 class MarkerCost final : public ceres::CostFunction {
  public:
   MarkerCost(std::unique_ptr<MarkerKinematics> kinematics, const std::vector<int>& model_markers)
       : kinematics_(std::move(kinematics)), ids_(model_markers), points_(ids_.size()), jacobians_(ids_.size()),
-        sqrt_weight_(ids_.size(), 0.0), measured_(ids_.size(), Eigen::Vector3d::Zero()) {
+        sqrt_weight_(ids_.size(), 0.0), measured_(ids_.size(), Eigen::Vector3d::Zero()),
+        num_extra_(kinematics_->num_extra_coordinates()) {
     set_num_residuals(3 * static_cast<int>(ids_.size()));
     mutable_parameter_block_sizes()->push_back(6);
     mutable_parameter_block_sizes()->push_back(kNumJoints);
+    if (num_extra_ > 0) mutable_parameter_block_sizes()->push_back(num_extra_);
   }
+  int num_extra() const { return num_extra_; }
 
   // Per frame: the warm start and the measured markers (weight 0 = missing).
   void SetReference(const Rigid3d& world_from_pelvis_ref) { ref_ = world_from_pelvis_ref; }
@@ -140,13 +145,23 @@ class MarkerCost final : public ceres::CostFunction {
     const bool want_jacobians = jacobians != nullptr && (jacobians[0] != nullptr || jacobians[1] != nullptr);
     Eigen::Matrix3d dr_map = Eigen::Matrix3d::Identity();
     const PoseParameters q = StoredParameters(ref_, parameters, want_jacobians ? &dr_map : nullptr);
-    kinematics_->LinearizeMarkers(q, ids_, points_,
-                                  want_jacobians ? std::span<PointPoseJacobian>(jacobians_) : std::span<PointPoseJacobian>());
     const int n = static_cast<int>(ids_.size());
+    const std::span<PointPoseJacobian> J = want_jacobians ? std::span<PointPoseJacobian>(jacobians_) : std::span<PointPoseJacobian>();
+    double* J_extra = num_extra_ > 0 && jacobians != nullptr ? jacobians[2] : nullptr;
+    if (num_extra_ == 0) {
+      kinematics_->LinearizeMarkers(q, ids_, points_, J);
+    } else {
+      // The extra block's rows are the markers' 3 x num_extra Jacobians as the kinematics writes them.
+      kinematics_->LinearizeMarkersWithExtra(q, std::span<const double>(parameters[2], num_extra_), ids_, points_, J,
+                                             J_extra ? std::span<double>(J_extra, 3 * n * num_extra_) : std::span<double>());
+    }
     for (int i = 0; i < n; ++i) {
       const double w = sqrt_weight_[i];
       Eigen::Map<Eigen::Vector3d>(residuals + 3 * i) = w * (points_[i] - measured_[i]);
       if (want_jacobians) WriteResidualJacobian(w, jacobians_[i], dr_map, i, jacobians);
+      if (J_extra != nullptr) {
+        for (int k = 0; k < 3 * num_extra_; ++k) J_extra[3 * num_extra_ * i + k] *= w;
+      }
     }
     return true;
   }
@@ -162,6 +177,7 @@ class MarkerCost final : public ceres::CostFunction {
   std::vector<double> sqrt_weight_;
   std::vector<Eigen::Vector3d> measured_;
   Rigid3d ref_;
+  int num_extra_ = 0;
 };
 
 // Residuals 3 x K: sqrt(w_k) P_k (centre_k(pose) - point_k) for the K target joints (zero rows for a
@@ -321,6 +337,8 @@ struct InverseKinematics::Impl {
   std::unique_ptr<ceres::Problem> problem;
   double root[6] = {0, 0, 0, 0, 0, 0};
   double angles[kNumJoints] = {};
+  std::vector<double> extra;  // the extra coordinates' block (sized once: Ceres keeps its address)
+  std::vector<JointLimit> extra_limits;
   ceres::Solver::Options solver_options;
   ceres::Solver::Summary solver_summary;
   // Per segment: index for counting, how many IK markers the set puts there, and the requirement.
@@ -355,7 +373,21 @@ InverseKinematics::InverseKinematics(const LegModel& model, std::vector<IkMarker
         << kinematics->Describe() << " has " << kinematics->num_markers() << " markers, the model " << model.num_markers();
   }
   d.cost = new MarkerCost(kinematics ? kinematics->Clone() : std::make_unique<LegModelMarkerKinematics>(model), ids);
-  d.problem->AddResidualBlock(d.cost, nullptr, d.root, d.angles);
+  if (d.cost->num_extra() > 0) {
+    const MarkerKinematics& k = *kinematics;  // only an explicit kinematics has extra coordinates
+    d.extra.assign(d.cost->num_extra(), 0.0);
+    d.extra_limits = k.extra_coordinate_limits();
+    LEGTRACK_CHECK(d.extra_limits.size() == d.extra.size());
+    d.problem->AddResidualBlock(d.cost, nullptr, d.root, d.angles, d.extra.data());
+    if (options.use_joint_limits) {
+      for (size_t e = 0; e < d.extra.size(); ++e) {
+        d.problem->SetParameterLowerBound(d.extra.data(), static_cast<int>(e), d.extra_limits[e].lower);
+        d.problem->SetParameterUpperBound(d.extra.data(), static_cast<int>(e), d.extra_limits[e].upper);
+      }
+    }
+  } else {
+    d.problem->AddResidualBlock(d.cost, nullptr, d.root, d.angles);
+  }
   if (options.lock_pelvis) d.problem->SetParameterBlockConstant(d.root);
   d.target_segments = std::move(target_segments);
   if (!d.target_segments.empty()) {
@@ -421,8 +453,11 @@ const std::vector<Eigen::Vector3d>& InverseKinematics::joint_centres() const {
   return impl_->centre_cost ? impl_->centre_cost->centres() : kNone;
 }
 
+int InverseKinematics::num_extra_coordinates() const { return static_cast<int>(impl_->extra.size()); }
+
 void InverseKinematics::SolveFrame(std::span<const Eigen::Vector3d> measured, const LegPose& initial,
-                                   IkFrameResult* result, std::span<const JointCentreTarget> targets) {
+                                   IkFrameResult* result, std::span<const JointCentreTarget> targets,
+                                   std::span<const double> initial_extra) {
   Impl& d = *impl_;
   const int n = static_cast<int>(d.markers.size());
   LEGTRACK_CHECK(static_cast<int>(measured.size()) == n);
@@ -459,6 +494,12 @@ void InverseKinematics::SolveFrame(std::span<const Eigen::Vector3d> measured, co
   std::fill(d.root, d.root + 6, 0.0);
   const JointAngles start = d.options.use_joint_limits ? d.model.ClampToLimits(initial.angles) : initial.angles;
   for (int j = 0; j < kNumJoints; ++j) d.angles[j] = start[j];
+  LEGTRACK_CHECK(initial_extra.empty() || initial_extra.size() == d.extra.size())
+      << initial_extra.size() << " extra coordinates for " << d.extra.size();
+  for (size_t e = 0; e < d.extra.size(); ++e) {
+    const double v = initial_extra.empty() ? 0.0 : initial_extra[e];
+    d.extra[e] = d.options.use_joint_limits ? std::clamp(v, d.extra_limits[e].lower, d.extra_limits[e].upper) : v;
+  }
   if (num_valid >= 3) {
     ceres::Solve(d.solver_options, d.problem.get(), &d.solver_summary);
     result->iterations = static_cast<int>(d.solver_summary.iterations.size()) - 1;
@@ -472,8 +513,9 @@ void InverseKinematics::SolveFrame(std::span<const Eigen::Vector3d> measured, co
     result->converged = false;
   }
   result->pose = d.cost->PoseOf(d.root, d.angles);
+  result->extra_coordinates = d.extra;
   // Marker positions at the solution (one more evaluation; cheap next to the solve).
-  const double* params[2] = {d.root, d.angles};
+  const double* params[3] = {d.root, d.angles, d.extra.data()};
   d.cost->Evaluate(params, d.residuals.data(), nullptr);
   if (d.centre_cost != nullptr) {
     d.centre_residuals.resize(3 * d.target_segments.size());
@@ -552,6 +594,7 @@ void SolveFramesInOrder(const LegModel& model, const std::vector<IkMarker>& mark
   std::vector<Eigen::Vector3d> measured(markers.size());
   result->frames.assign(filtered.NumFrames(), IkFrameResult{});
   LegPose warm;
+  std::vector<double> warm_extra(ik.num_extra_coordinates(), 0.0);
   bool have_warm = false;
   const auto t0 = std::chrono::steady_clock::now();
   double sum_rms = 0, sum_iterations = 0;
@@ -563,6 +606,7 @@ void SolveFramesInOrder(const LegModel& model, const std::vector<IkMarker>& mark
                                                      : Eigen::Vector3d::Constant(std::numeric_limits<double>::quiet_NaN());
     }
     if (!have_warm) {
+      std::fill(warm_extra.begin(), warm_extra.end(), 0.0);
       if (!InitialPoseFromPelvis(model, markers, measured, &warm)) {
         IkFrameResult& r = result->frames[f];
         r.flagged = true;
@@ -580,7 +624,9 @@ void SolveFramesInOrder(const LegModel& model, const std::vector<IkMarker>& mark
         targets.segments.empty() ? std::span<const JointCentreTarget>() : std::span<const JointCentreTarget>(targets.per_frame[f]);
     // A first pass's unflagged pose is a closer start than the last frame's.
     const bool from_start = start != nullptr && !start->frames[f].flagged;
-    ik.SolveFrame(measured, from_start ? start->frames[f].pose : warm, &r, frame_targets);
+    const bool extra_from_start = from_start && start->frames[f].extra_coordinates.size() == warm_extra.size();
+    ik.SolveFrame(measured, from_start ? start->frames[f].pose : warm, &r, frame_targets,
+                  extra_from_start ? start->frames[f].extra_coordinates : warm_extra);
     r.rejected_markers = rejected_in_frame[f];
     s.num_rejected_samples += static_cast<int>(r.rejected_markers.size());
     sum_iterations += r.iterations;
@@ -599,6 +645,7 @@ void SolveFramesInOrder(const LegModel& model, const std::vector<IkMarker>& mark
       ++target_count[k];
     }
     warm = r.pose;
+    warm_extra = r.extra_coordinates;
     have_warm = true;
     ++unflagged;
     sum_rms += r.rms_error;
@@ -651,6 +698,7 @@ IkTrialResult SolveTrial(const LegModel& model, const MarkerSet& set, const Mark
   // Markers the recording lacks stay in the list (always missing) so outputs have fixed columns.
   IkTrialResult result;
   for (const IkMarker& m : markers) result.marker_names.push_back(m.name);
+  if (kinematics != nullptr) result.extra_coordinate_names = kinematics->extra_coordinate_names();
   result.times = filtered.times();
   result.summary.trial = recording.source().filename().string();
   if (markers.empty()) {

@@ -171,6 +171,10 @@ struct IkFrameResult {
   // IK markers (indices into the IK markers) whose sample in this frame was rejected as a gap-edge
   // outlier (SolveTrial, capture/marker_outliers.h); they are not used and not in the errors above.
   std::vector<int> rejected_markers;
+  // The kinematics' extra coordinates at the solution (MarkerKinematics::num_extra_coordinates, e.g.
+  // the lumbar joint; OpenSim's values, radians), empty without. Nuisance parameters of the fit:
+  // not part of the pose.
+  std::vector<double> extra_coordinates;
 };
 
 // Numerical outcome of one trial (Ceres Solver::Summary style).
@@ -202,6 +206,7 @@ struct IkSummary {
 
 struct IkTrialResult {
   std::vector<std::string> marker_names;  // the IK markers, in marker_errors order
+  std::vector<std::string> extra_coordinate_names;  // the kinematics', in extra_coordinates order
   std::vector<double> times;              // s, per frame (the recording's)
   std::vector<IkFrameResult> frames;
   IkSummary summary;
@@ -230,8 +235,11 @@ class InverseKinematics {
   // Solves one frame. `measured[i]` is IK marker i's position (m, world; NaN = missing), `initial`
   // the warm start. The result's marker_errors has one entry per IK marker.
   // `targets`: empty, or one per target segment (weight 0 where a joint has none this frame).
+  // `initial_extra`: the extra coordinates' start (empty: 0), when the kinematics has them.
   void SolveFrame(std::span<const Eigen::Vector3d> measured, const LegPose& initial, IkFrameResult* result,
-                  std::span<const JointCentreTarget> targets = {});
+                  std::span<const JointCentreTarget> targets = {}, std::span<const double> initial_extra = {});
+  // The kinematics' extra coordinates, solved with the pose (0 without).
+  int num_extra_coordinates() const;
   // The model's joint centres of the target segments at the last solution (world, m).
   const std::vector<Eigen::Vector3d>& joint_centres() const;
 

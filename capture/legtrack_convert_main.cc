@@ -49,6 +49,11 @@ int Run(int argc, char** argv) {
                "AddBiomechanics' IK terms (with --model FILE.osim): fit only the markers the file calls "
                "anatomical (<fixed>true</fixed>), plus functional hip centres and knee axes from each trial "
                "(capture/inverse_kinematics.h FunctionalJointTargetOptions)");
+  bool free_lumbar = false;
+  app.add_flag("--free-lumbar", free_lumbar,
+               "Whole-body IK of the trunk (with --model FILE.osim): the torso's markers fitted through free "
+               "lumbar_extension / bending / rotation coordinates, written to the .mot beside our angles; the "
+               "training set and the tracker's model are unchanged (capture/osim_model.h WithFreeLumbar)");
   app.add_option("--cutoff", options.ik.filter.cutoff_hz, "Marker low-pass cut-off, Hz (0 = off)")->capture_default_str();
   app.add_option("--rate", options.training.sample_rate, "Training-set sample rate, Hz")->capture_default_str();
   app.add_option("--hip-centre", hip, "Hip joint centre: harrington2007, virtual_markers or functional (SCoRE over the trial)")->capture_default_str();
@@ -106,6 +111,9 @@ int Run(int argc, char** argv) {
                               "Give it once per trial, in the trials' order (convert trials without a reference in "
                               "a separate run)");
   }
+  if (free_lumbar && std::filesystem::path(model_file).extension() != ".osim") {
+    legtrack::ThrowInputError("--free-lumbar", "needs an .osim model (its torso and lumbar joint)", "Give --model FILE.osim");
+  }
   if (addbio_ik && std::filesystem::path(model_file).extension() != ".osim") {
     legtrack::ThrowInputError("--addbio-ik", "needs an .osim model (its anatomical / tracking markers)", "Give --model FILE.osim");
   }
@@ -136,11 +144,13 @@ int Run(int argc, char** argv) {
       legtrack::OsimReadSummary osim_summary;
       legtrack::OsimReadOptions osim_options;
       osim_options.function_reading = reading;
+      if (free_lumbar) osim_options = legtrack::WithFreeLumbar(osim_options);
       legtrack::OsimLegModelAndChain read = legtrack::ReadOsimLegModelAndChain(path, osim_options, &osim_summary);
       model = std::move(read.model);
       chain = std::move(read.chain);
       legtrack::LogInfo(osim_summary.BriefReport());
       legtrack::LogInfo("IK on the " + chain->Describe());
+      if (free_lumbar) options.added_set_markers = osim_summary.markers_on_extra_bodies;
       if (addbio_ik) {
         options.ik.excluded_markers = osim_summary.markers_not_fixed;
         options.ik.joint_targets.enabled = true;

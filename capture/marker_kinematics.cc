@@ -4,6 +4,18 @@
 
 namespace legtrack {
 
+const std::vector<std::string>& MarkerKinematics::extra_coordinate_names() const {
+  static const std::vector<std::string> kNone;
+  return kNone;
+}
+
+void MarkerKinematics::LinearizeMarkersWithExtra(const PoseParameters& q, std::span<const double> extra,
+                                                 std::span<const int> marker_ids, std::span<Eigen::Vector3d> points_in_world,
+                                                 std::span<PointPoseJacobian> J_point_pose, std::span<double> J_point_extra) {
+  LEGTRACK_CHECK(extra.empty() && J_point_extra.empty()) << Describe() << " has no extra coordinates";
+  LinearizeMarkers(q, marker_ids, points_in_world, J_point_pose);
+}
+
 LegModelMarkerKinematics::LegModelMarkerKinematics(const LegModel& model) : model_(model), state_(model) {}
 
 std::unique_ptr<MarkerKinematics> LegModelMarkerKinematics::Clone() const {

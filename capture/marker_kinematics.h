@@ -18,6 +18,7 @@
 #include <memory>
 #include <span>
 #include <string>
+#include <vector>
 
 #include <Eigen/Core>
 
@@ -48,6 +49,21 @@ class MarkerKinematics {
   virtual void LinearizeJointCentres(const PoseParameters& q, std::span<const int> segments,
                                      std::span<Eigen::Vector3d> centres_in_world,
                                      std::span<PointPoseJacobian> J_point_pose) = 0;
+
+  // Extra coordinates: coordinates of the kinematics beyond the 18 pose parameters, nuisance
+  // parameters of a conversion's IK (e.g. an .osim's lumbar joint carrying the trunk markers,
+  // capture/osim_model.h OsimReadOptions::extra_coordinates); never part of a pose. None by default;
+  // LinearizeMarkers and LinearizeJointCentres hold them at 0.
+  virtual int num_extra_coordinates() const { return 0; }
+  virtual const std::vector<std::string>& extra_coordinate_names() const;
+  virtual std::vector<JointLimit> extra_coordinate_limits() const { return {}; }
+  // LinearizeMarkers with the extra coordinates at `extra` (num_extra_coordinates() values), and
+  // (when `J_point_extra` is not empty) their Jacobian: marker i's 3 x num_extra_coordinates() block
+  // row-major from J_point_extra[3 i num_extra_coordinates()]. The default (no extra coordinates)
+  // checks that `extra` is empty and calls LinearizeMarkers.
+  virtual void LinearizeMarkersWithExtra(const PoseParameters& q, std::span<const double> extra,
+                                         std::span<const int> marker_ids, std::span<Eigen::Vector3d> points_in_world,
+                                         std::span<PointPoseJacobian> J_point_pose, std::span<double> J_point_extra);
 };
 
 // The LegModel's twist chain (reference shape). Keeps a reference to `model`: it must outlive this.

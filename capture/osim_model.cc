@@ -640,7 +640,8 @@ struct OsimChainKinematics::Data {
   struct Axis {
     bool rotation = true;
     Vector3d axis = Vector3d::UnitZ();
-    int joint = -1;       // our joint driving it, -1: constant (its coordinate held)
+    int joint = -1;       // our joint driving it, -1: constant (its coordinate held) or extra
+    int extra = -1;       // the extra coordinate driving it (OsimReadOptions::extra_coordinates), -1: none
     double sign = 1.0;    // coordinate = sign x our angle
     double constant = 0;  // value when joint < 0
     Function function;
@@ -653,8 +654,13 @@ struct OsimChainKinematics::Data {
     std::vector<Axis> axes;
     std::vector<int> own_joints;    // our joints on this body's joint
     std::vector<int> chain_joints;  // our joints from the pelvis down to this body
+    std::vector<int> own_extra;     // extra coordinates on this body's joint
+    std::vector<int> chain_extra;   // extra coordinates from the pelvis down to this body
   };
+  // The segments' bodies (LegModel segment order), then the free welded bodies (parent: a segment).
   std::vector<Body> bodies;
+  std::vector<std::string> extra_names;
+  std::vector<JointLimit> extra_limits;
   // The root joint (ground to pelvis) and the coordinate names of its axes, for poses given as
   // OpenSim coordinates; has_root_joint false when the pelvis has no readable joint to ground.
   bool has_root_joint = false;
@@ -671,7 +677,7 @@ struct OsimChainKinematics::Data {
 };
 
 OsimChainKinematics::OsimChainKinematics(std::shared_ptr<const Data> data)
-    : data_(std::move(data)), world_from_body_(data_->bodies.size()) {}
+    : data_(std::move(data)), world_from_body_(data_->bodies.size()), extra_twist_(data_->extra_names.size()) {}
 
 std::unique_ptr<MarkerKinematics> OsimChainKinematics::Clone() const {
   return std::make_unique<OsimChainKinematics>(data_);
@@ -684,7 +690,13 @@ std::string OsimChainKinematics::Describe() const {
          (data_->reading == OsimFunctionReading::kNimble ? " (Nimble's function reading)" : "");
 }
 
-void OsimChainKinematics::Update(const PoseParameters& q) {
+int OsimChainKinematics::num_extra_coordinates() const { return static_cast<int>(data_->extra_names.size()); }
+const std::vector<std::string>& OsimChainKinematics::extra_coordinate_names() const { return data_->extra_names; }
+std::vector<JointLimit> OsimChainKinematics::extra_coordinate_limits() const { return data_->extra_limits; }
+
+void OsimChainKinematics::Update(const PoseParameters& q, std::span<const double> extra) {
+  LEGTRACK_CHECK(extra.empty() || extra.size() == data_->extra_names.size())
+      << extra.size() << " extra coordinates for " << data_->extra_names.size();
   const Vector3d r = q.segment<3>(3);
   root_translation_ = q.head<3>();
   root_left_jacobian_ = LeftJacobianSO3(r);
@@ -695,9 +707,13 @@ void OsimChainKinematics::Update(const PoseParameters& q) {
     Matrix3d R = Matrix3d::Identity();
     Vector3d t = Vector3d::Zero();
     // Per own joint: angular velocity and translation rate in the parent frame, per unit angle.
-    Vector3d omega[LegModel::kMaxJointsPerSegment], dt[LegModel::kMaxJointsPerSegment];
     const int num_own = static_cast<int>(body.own_joints.size());
-    for (int i = 0; i < num_own; ++i) omega[i] = dt[i] = Vector3d::Zero();
+    // Own extra coordinates after the own joints (a body has one or the other in practice).
+    constexpr int kMaxOwn = 6;
+    const int num_extra = static_cast<int>(body.own_extra.size());
+    LEGTRACK_CHECK(num_own + num_extra <= kMaxOwn);
+    Vector3d omega[kMaxOwn], dt[kMaxOwn];
+    for (int i = 0; i < num_own + num_extra; ++i) omega[i] = dt[i] = Vector3d::Zero();
     for (const Data::Axis& a : body.axes) {
       double value = a.constant, rate = 0.0;
       int own = -1;
@@ -707,6 +723,13 @@ void OsimChainKinematics::Update(const PoseParameters& q) {
         rate = a.sign * a.function.Derivative(c);
         for (int i = 0; i < num_own; ++i) {
           if (body.own_joints[i] == a.joint) own = i;
+        }
+      } else if (a.extra >= 0) {
+        const double c = extra.empty() ? 0.0 : extra[a.extra];
+        value = a.function.Value(c);
+        rate = a.function.Derivative(c);
+        for (int i = 0; i < num_extra; ++i) {
+          if (body.own_extra[i] == a.extra) own = num_own + i;
         }
       }
       if (a.rotation) {
@@ -719,18 +742,28 @@ void OsimChainKinematics::Update(const PoseParameters& q) {
     }
     const Rigid3d world_from_cf = world_from_pf * Rigid3d(R, t);
     world_from_body_[b] = world_from_cf * body.child_offset_inverse;
-    for (int i = 0; i < num_own; ++i) {
+    for (int i = 0; i < num_own + num_extra; ++i) {
       const Vector3d w = world_from_pf.rotation * omega[i];
-      Vector6d& xi = joint_twist_[body.own_joints[i]];
+      Vector6d& xi = i < num_own ? joint_twist_[body.own_joints[i]] : extra_twist_[body.own_extra[i - num_own]];
       xi.head<3>() = w;
       xi.tail<3>() = world_from_pf.rotation * dt[i] - w.cross(world_from_cf.translation);
     }
   }
 }
 
-void OsimChainKinematics::LinearizePoint(int body, const Vector3d& location, Vector3d* point, PointPoseJacobian* J) const {
+void OsimChainKinematics::LinearizePoint(int body, const Vector3d& location, Vector3d* point, PointPoseJacobian* J,
+                                         double* J_extra) const {
   const Vector3d p = world_from_body_[body] * location;
   *point = p;
+  if (J_extra != nullptr) {
+    const int n = num_extra_coordinates();
+    Eigen::Map<Eigen::Matrix<double, 3, Eigen::Dynamic, Eigen::RowMajor>> Je(J_extra, 3, n);
+    Je.setZero();
+    for (int k : data_->bodies[body].chain_extra) {
+      const Vector6d& xi = extra_twist_[k];
+      Je.col(k) = xi.head<3>().cross(p) + xi.tail<3>();
+    }
+  }
   if (J == nullptr) return;
   J->setZero();
   J->block<3, 3>(0, 0).setIdentity();
@@ -753,6 +786,33 @@ void OsimChainKinematics::LinearizeMarkers(const PoseParameters& q, std::span<co
     LinearizePoint(m.body, m.location, &p, J_point_pose.empty() ? nullptr : &J_point_pose[i]);
     if (!points_in_world.empty()) points_in_world[i] = p;
   }
+}
+
+void OsimChainKinematics::LinearizeMarkersWithExtra(const PoseParameters& q, std::span<const double> extra,
+                                                    std::span<const int> marker_ids, std::span<Eigen::Vector3d> points_in_world,
+                                                    std::span<PointPoseJacobian> J_point_pose, std::span<double> J_point_extra) {
+  const int n = num_extra_coordinates();
+  LEGTRACK_CHECK(static_cast<int>(extra.size()) == n) << extra.size() << " extra coordinates for " << n;
+  Update(q, extra);
+  LEGTRACK_CHECK(points_in_world.empty() || points_in_world.size() == marker_ids.size());
+  LEGTRACK_CHECK(J_point_pose.empty() || J_point_pose.size() == marker_ids.size());
+  LEGTRACK_CHECK(J_point_extra.empty() || J_point_extra.size() == 3 * n * marker_ids.size());
+  for (size_t i = 0; i < marker_ids.size(); ++i) {
+    const Data::MarkerOnBody& m = data_->markers[marker_ids[i]];
+    Vector3d p;
+    LinearizePoint(m.body, m.location, &p, J_point_pose.empty() ? nullptr : &J_point_pose[i],
+                   J_point_extra.empty() ? nullptr : J_point_extra.data() + 3 * n * i);
+    if (!points_in_world.empty()) points_in_world[i] = p;
+  }
+}
+
+std::vector<double> OsimChainKinematics::ExtraFromOpenSimCoordinates(const std::map<std::string, double>& coordinates) const {
+  std::vector<double> out;
+  for (const std::string& name : data_->extra_names) {
+    const auto it = coordinates.find(name);
+    out.push_back(it == coordinates.end() ? 0.0 : it->second);
+  }
+  return out;
 }
 
 void OsimChainKinematics::LinearizeJointCentres(const PoseParameters& q, std::span<const int> segments,
@@ -800,11 +860,12 @@ LegPose OsimChainKinematics::PoseFromOpenSimCoordinates(const std::map<std::stri
   return pose;
 }
 
-std::vector<Eigen::Vector3d> OsimChainKinematics::MarkersInWorld(const LegPose& pose) {
+std::vector<Eigen::Vector3d> OsimChainKinematics::MarkersInWorld(const LegPose& pose, std::span<const double> extra) {
   std::vector<int> ids(data_->markers.size());
   for (size_t i = 0; i < ids.size(); ++i) ids[i] = static_cast<int>(i);
   std::vector<Vector3d> points(ids.size());
-  LinearizeMarkers(pose.ToParameters(), ids, points, {});
+  const std::vector<double> zeros(extra.empty() ? data_->extra_names.size() : 0, 0.0);
+  LinearizeMarkersWithExtra(pose.ToParameters(), extra.empty() ? std::span<const double>(zeros) : extra, ids, points, {}, {});
   return points;
 }
 
@@ -918,6 +979,20 @@ std::vector<OsimSegmentMapping> DefaultOsimSegmentMappings() {
     table.push_back({"foot" + side, "talus" + side, "calcn" + side, {"toes" + side}});
   }
   return table;
+}
+
+OsimReadOptions WithFreeLumbar(OsimReadOptions options) {
+  for (OsimSegmentMapping& s : options.segments) {
+    if (s.parent.empty() && std::find(s.welded_bodies.begin(), s.welded_bodies.end(), "torso") == s.welded_bodies.end()) {
+      s.welded_bodies.push_back("torso");
+    }
+  }
+  for (const char* c : {"lumbar_extension", "lumbar_bending", "lumbar_rotation"}) {
+    if (std::find(options.extra_coordinates.begin(), options.extra_coordinates.end(), c) == options.extra_coordinates.end()) {
+      options.extra_coordinates.push_back(c);
+    }
+  }
+  return options;
 }
 
 std::string OsimFunctionReadingToString(OsimFunctionReading reading) {
@@ -1050,7 +1125,10 @@ LegModelDefinition BuildOsim(const std::filesystem::path& path, const OsimReadOp
     }
     return it->second;
   };
-  // Welded bodies: body_from_welded at zero coordinates.
+  // Welded bodies: body_from_welded at zero coordinates. Those whose joint has an extra coordinate
+  // (OsimReadOptions::extra_coordinates) stay free in the exact chain: (body, segment).
+  std::vector<std::pair<std::string, int>> free_welded;
+  std::set<std::string> extra_found;
   for (int k = 0; k < num_segments; ++k) {
     for (const std::string& w : options.segments[k].welded_bodies) {
       if (!m.HasBody(w)) {
@@ -1064,12 +1142,28 @@ LegModelDefinition BuildOsim(const std::filesystem::path& path, const OsimReadOp
       segs[k].body_from_welded[w] = ParentFromChild(j, {});
       segment_of_body[w] = k;
       summary.bodies_read.push_back(w);
+      bool is_free = false;
       for (const std::string& c : j.coordinates) {
+        if (std::find(options.extra_coordinates.begin(), options.extra_coordinates.end(), c) != options.extra_coordinates.end()) {
+          is_free = true;
+          extra_found.insert(c);
+          summary.notes.push_back(w + " welded to " + segs[k].name + " at " + c + " = 0 in the leg model, " + c +
+                                  " free in the exact chain (joint " + j.name + ")");
+          continue;
+        }
         summary.coordinates_held.push_back(c);
         summary.notes.push_back(w + " welded to " + segs[k].name + " at " + c + " = 0 (joint " + j.name + ")");
       }
+      if (is_free) free_welded.emplace_back(w, k);
     }
   }
+  for (const std::string& c : options.extra_coordinates) {
+    if (!extra_found.count(c)) {
+      ThrowInputError(file, "extra coordinate '" + c + "' is not a coordinate of a welded body's joint",
+                      "Weld the body it moves to a segment (OsimReadOptions::segments welded_bodies), or leave it out");
+    }
+  }
+  summary.extra_coordinates = options.extra_coordinates;
   for (const std::string& b : m.body_order) {
     if (!segment_of_body.count(b)) summary.bodies_dropped.push_back(b);
   }
@@ -1358,7 +1452,16 @@ LegModelDefinition BuildOsim(const std::filesystem::path& path, const OsimReadOp
     md.segment = s.name;
     md.offset = A * (in_body - s.origin_in_body);
     def.markers.push_back(md);
-    chain_markers.push_back({it->second, in_body});
+    int free_body = -1;  // index among free_welded
+    for (size_t f = 0; f < free_welded.size(); ++f) {
+      if (free_welded[f].first == mk.body) free_body = static_cast<int>(f);
+    }
+    if (free_body >= 0) {
+      chain_markers.push_back({num_segments + free_body, mk.location});
+      summary.markers_on_extra_bodies.push_back(mk.name);
+    } else {
+      chain_markers.push_back({it->second, in_body});
+    }
     summary.markers_kept.push_back(mk.name);
     if (!mk.fixed) summary.markers_not_fixed.push_back(mk.name);
   }
@@ -1543,6 +1646,38 @@ LegModelDefinition BuildOsim(const std::filesystem::path& path, const OsimReadOp
       }
       b.chain_joints = chain->bodies[b.parent].chain_joints;
       for (int joint : b.own_joints) b.chain_joints.push_back(joint);
+    }
+    // The free welded bodies, driven by the extra coordinates.
+    chain->extra_names = options.extra_coordinates;
+    for (const std::string& c : options.extra_coordinates) {
+      const Coordinate& coord = m.coordinates.at(c);
+      chain->extra_limits.push_back(coord.upper > coord.lower ? JointLimit{coord.lower, coord.upper} : JointLimit{-M_PI, M_PI});
+    }
+    for (const auto& [w, k] : free_welded) {
+      const Joint& j = joint_to(w);
+      OsimChainKinematics::Data::Body b;
+      b.name = w;
+      b.parent = k;
+      b.parent_offset = j.parent_offset;
+      b.child_offset_inverse = j.child_offset.Inverse();
+      for (const TransformAxis& a : j.axes) {
+        OsimChainKinematics::Data::Axis axis;
+        axis.rotation = a.rotation;
+        axis.axis = a.axis;
+        axis.function = a.function;
+        const auto e = std::find(options.extra_coordinates.begin(), options.extra_coordinates.end(), a.coordinate);
+        if (a.coordinate.empty() || e == options.extra_coordinates.end()) {
+          axis.constant = a.function.Value(0.0);
+        } else {
+          axis.extra = static_cast<int>(e - options.extra_coordinates.begin());
+          if (std::find(b.own_extra.begin(), b.own_extra.end(), axis.extra) == b.own_extra.end()) b.own_extra.push_back(axis.extra);
+        }
+        b.axes.push_back(std::move(axis));
+      }
+      b.chain_joints = chain->bodies[k].chain_joints;
+      b.chain_extra = chain->bodies[k].chain_extra;
+      for (int e : b.own_extra) b.chain_extra.push_back(e);
+      chain->bodies.push_back(std::move(b));
     }
     *chain_out = std::move(chain);
   }

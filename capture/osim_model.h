@@ -201,11 +201,26 @@ struct OsimReadOptions {
   // How the file's functions are evaluated (default OpenSim's; see OsimFunctionReading). Applies to
   // the LegModel (its fixed-axis fit) and the exact chain alike; the summary notes it.
   OsimFunctionReading function_reading = OsimFunctionReading::kOpenSim;
+  // Coordinates of welded bodies' joints that the EXACT chain keeps free (its extra coordinates,
+  // MarkerKinematics::num_extra_coordinates, in this order), e.g. lumbar_extension, lumbar_bending,
+  // lumbar_rotation with the torso welded to the pelvis (WithFreeLumbar): the welded body
+  // then moves with them in the chain, its markers with it. The LegModel still welds it at 0 (its
+  // markers are the segment's there), so the tracker's model is unchanged. A listed coordinate that
+  // no welded body's joint has is an InputError. Default: none.
+  std::vector<std::string> extra_coordinates;
 
   // False with a message naming the field when an option is out of range or the tables are
   // inconsistent (unknown or repeated joint, a segment before its parent, ...).
   bool IsValid(std::string* error) const;
 };
+
+// `options` with the trunk (body `torso`) welded to the pelvis and the lumbar coordinates
+// (lumbar_extension, lumbar_bending, lumbar_rotation: the gait2354 / gait2392 / Rajagopal /
+// Lai-Arnold names) as extra coordinates: the LegModel is unchanged but for the trunk markers
+// (pelvis markers there, at lumbar 0), the exact chain moves the trunk with them, so IK can fit the
+// trunk markers through a free lumbar joint, as AddBiomechanics' whole-body IK does
+// (legtrack-convert --free-lumbar).
+OsimReadOptions WithFreeLumbar(OsimReadOptions options);
 
 // How one of our joints was made.
 struct OsimJointReport {
@@ -247,6 +262,7 @@ struct OsimReadSummary {
   std::vector<OsimJointReport> joints;      // kJointNames order
   std::vector<OsimAxisApproximation> approximations;
   std::vector<std::string> coordinates_held;   // other coordinates, held at 0 (mtp, lumbar, ...)
+  std::vector<std::string> extra_coordinates;  // free in the exact chain (OsimReadOptions::extra_coordinates)
   std::vector<std::string> ignored_joints;     // "name (type)" of joints off the lower body
   std::vector<std::string> markers_kept;
   std::vector<std::pair<std::string, std::string>> markers_dropped;  // (marker, body)
@@ -254,6 +270,8 @@ struct OsimReadSummary {
   // lab's hip centres) so and its anatomical ones <fixed>true</fixed>; its final IK fits only the
   // latter (capture/inverse_kinematics.h FunctionalJointTargetOptions).
   std::vector<std::string> markers_not_fixed;
+  // Kept markers on bodies the extra coordinates move (the trunk's with WithFreeLumbar).
+  std::vector<std::string> markers_on_extra_bodies;
   std::vector<std::string> notes;
   // OpenSim's pelvis body frame to ours (x forward, y left, z up, origin midway between the hip
   // centres): p_in_pelvis = pelvis_from_opensim_pelvis * p_in_opensim_pelvis. Rotation (x, -z, y).
@@ -287,6 +305,17 @@ class OsimChainKinematics final : public MarkerKinematics {
   void LinearizeMarkers(const PoseParameters& q, std::span<const int> marker_ids,
                         std::span<Eigen::Vector3d> points_in_world,
                         std::span<PointPoseJacobian> J_point_pose) override;
+  // Extra coordinates (OsimReadOptions::extra_coordinates): OpenSim's values (no sign change), the
+  // file's ranges as limits (or +-pi without one). Their Jacobian columns are exact like the
+  // others': the same twist construction on the welded body's joint.
+  int num_extra_coordinates() const override;
+  const std::vector<std::string>& extra_coordinate_names() const override;
+  std::vector<JointLimit> extra_coordinate_limits() const override;
+  void LinearizeMarkersWithExtra(const PoseParameters& q, std::span<const double> extra, std::span<const int> marker_ids,
+                                 std::span<Eigen::Vector3d> points_in_world, std::span<PointPoseJacobian> J_point_pose,
+                                 std::span<double> J_point_extra) override;
+  // The extra coordinates of a row of OpenSim coordinates (absent ones 0), in extra_coordinate_names() order.
+  std::vector<double> ExtraFromOpenSimCoordinates(const std::map<std::string, double>& coordinates) const;
   // The origin of each segment's OpenSim joint child frame (the hip, walker-knee, ankle and subtalar
   // centres: what Nimble's getJointWorldPositions gives), with the same exact Jacobians.
   void LinearizeJointCentres(const PoseParameters& q, std::span<const int> segments,
@@ -299,16 +328,19 @@ class OsimChainKinematics final : public MarkerKinematics {
   // turned into our world (x forward, y left, z up from OpenSim's X forward, Y up), the angles with
   // our signs. InputError when the pelvis has no CustomJoint to ground.
   LegPose PoseFromOpenSimCoordinates(const std::map<std::string, double>& coordinates) const;
-  // Marker positions (world) at a pose.
-  std::vector<Eigen::Vector3d> MarkersInWorld(const LegPose& pose);
+  // Marker positions (world) at a pose (extra coordinates, when the chain has them: `extra`, or 0).
+  std::vector<Eigen::Vector3d> MarkersInWorld(const LegPose& pose, std::span<const double> extra = {});
 
  private:
-  void Update(const PoseParameters& q);
-  // A point fixed in body `body` (its coordinates `location`), posed at the last Update, and its Jacobian.
-  void LinearizePoint(int body, const Eigen::Vector3d& location, Eigen::Vector3d* point, PointPoseJacobian* J) const;
+  void Update(const PoseParameters& q, std::span<const double> extra = {});
+  // A point fixed in body `body` (its coordinates `location`), posed at the last Update, and its
+  // Jacobian (and, when `J_extra` is not null, its 3 x num_extra row-major extra columns).
+  void LinearizePoint(int body, const Eigen::Vector3d& location, Eigen::Vector3d* point, PointPoseJacobian* J,
+                      double* J_extra = nullptr) const;
   std::shared_ptr<const Data> data_;
   std::vector<Rigid3d> world_from_body_;
   std::array<Vector6d, kNumJoints> joint_twist_{};  // (w, v): d p / d angle = w x p + v
+  std::vector<Vector6d> extra_twist_;               // the same per extra coordinate
   Eigen::Vector3d root_translation_ = Eigen::Vector3d::Zero();
   Eigen::Matrix3d root_left_jacobian_ = Eigen::Matrix3d::Identity();
 };

@@ -131,12 +131,16 @@ Rigid3d WorldFromPelvisFromOpenSim(const OpenSimPelvis& p) {
   return Rigid3d(c.transpose() * r * c, c.transpose() * Eigen::Vector3d(p.tx, p.ty, p.tz));
 }
 
-void WriteMotionMot(const std::filesystem::path& path, const Motion& motion, const std::string& name) {
+void WriteMotionMot(const std::filesystem::path& path, const Motion& motion, const std::string& name,
+                    const std::vector<std::string>& extra_names, const std::vector<std::vector<double>>& extra_values) {
   LEGTRACK_CHECK(motion.times.size() == motion.poses.size())
       << motion.times.size() << " times for " << motion.poses.size() << " poses";
+  LEGTRACK_CHECK(extra_names.empty() || extra_values.size() == motion.poses.size())
+      << extra_values.size() << " rows of extra columns for " << motion.poses.size() << " poses";
   std::vector<std::string> labels = {"time",      "pelvis_tilt", "pelvis_list", "pelvis_rotation",
                                      "pelvis_tx", "pelvis_ty",   "pelvis_tz"};
   for (const auto& joint : kJointNames) labels.emplace_back(joint);
+  for (const std::string& extra : extra_names) labels.push_back(extra);
   std::vector<std::vector<double>> rows;
   rows.reserve(motion.NumFrames());
   for (size_t i = 0; i < motion.NumFrames(); ++i) {
@@ -145,6 +149,10 @@ void WriteMotionMot(const std::filesystem::path& path, const Motion& motion, con
     std::vector<double> row = {motion.times[i],      p.tilt * kRadToDeg, p.list * kRadToDeg, p.rotation * kRadToDeg,
                                p.tx,                 p.ty,               p.tz};
     for (int j = 0; j < kNumJoints; ++j) row.push_back(pose.angles[j] * kRadToDeg);
+    for (size_t e = 0; e < extra_names.size(); ++e) {
+      LEGTRACK_CHECK(extra_values[i].size() == extra_names.size()) << "row " << i << " of the extra columns";
+      row.push_back(extra_values[i][e] * kRadToDeg);
+    }
     rows.push_back(std::move(row));
   }
   WriteOpenSimMotion(path, name, labels, rows, /*in_degrees=*/true,

@@ -50,6 +50,10 @@ OpenSimPelvis OpenSimPelvisFromWorld(const Rigid3d& world_from_pelvis);
 Rigid3d WorldFromPelvisFromOpenSim(const OpenSimPelvis& pelvis);
 
 // Writes the motion as an OpenSim .mot, atomically. `name` is the Storage name on the first line.
-void WriteMotionMot(const std::filesystem::path& path, const Motion& motion, const std::string& name = "legtrack");
+// `extra_names` / `extra_values` (optional): further columns after the joints, e.g. an IK's lumbar
+// coordinates (OpenSim's names and values; radians, written in degrees), one row of values per pose.
+void WriteMotionMot(const std::filesystem::path& path, const Motion& motion, const std::string& name = "legtrack",
+                    const std::vector<std::string>& extra_names = {},
+                    const std::vector<std::vector<double>>& extra_values = {});
 
 }  // namespace legtrack

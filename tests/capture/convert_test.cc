@@ -1516,6 +1516,139 @@ TEST(ConvertReal, TierAWithAddBiomechanicsPelvisHeld) {
   }
 }
 
+// Whole-body IK of the trunk (legtrack-convert --addbio-ik --osim-reading nimble --free-lumbar): the
+// --addbio-ik fit plus the torso's anatomical markers (C7, shoulders, sternum) through free lumbar
+// coordinates (capture/osim_model.h WithFreeLumbar), as AddBiomechanics fits them, against its IK.
+TEST(ConvertReal, TierAWithAFreeLumbar) {
+  LEGTRACK_REQUIRE_MOCAP_DIR(mocap);
+  const auto dir = mocap / "addbio_opencap_subject4";
+  OsimReadOptions read_options;
+  read_options.function_reading = OsimFunctionReading::kNimble;
+  OsimReadSummary legs_summary, summary;
+  const OsimLegModelAndChain legs = ReadOsimLegModelAndChain(dir / "Models/optimized_scale_and_markers.osim", read_options, &legs_summary);
+  const OsimLegModelAndChain osim =
+      ReadOsimLegModelAndChain(dir / "Models/optimized_scale_and_markers.osim", WithFreeLumbar(read_options), &summary);
+  EXPECT_EQ(summary.markers_on_extra_bodies,
+            (std::vector<std::string>{"C7", "R_Shoulder", "L_Shoulder", "R_Sternum", "L_Sternum"}));
+  ASSERT_EQ(osim.chain.num_extra_coordinates(), 3);
+  std::vector<std::string> trials = AddBioWalkingTrials();
+  for (const char* dj : {"DJ1", "DJ2", "DJ3", "DJAsym1"}) trials.push_back(dj);
+  TierARanges ranges;  // [legs only, free lumbar][walking, drop jumps][group]
+  auto& hi = ranges.hi;
+  // SHORTFALL: the issue asks 1 deg on every free joint (2 deg hip rotation). Reached, RMSE (deg)
+  // over the trials and sides, walking / drop jumps (printed at the end):
+  //                   --addbio-ik            --addbio-ik --free-lumbar
+  //   hip flexion      0.8-1.4 / 1.9-2.9      0.8-1.6 / 1.0-1.6
+  //   hip adduction    0.6-0.9 / 0.6-0.9      0.5-1.1 / 0.6-0.9
+  //   hip rotation     1.0-3.5 / 0.9-3.0      1.0-3.4 / 0.8-3.0
+  //   knee             0.5-1.8 / 1.4-1.9      0.6-1.7 / 0.6-1.3
+  //   ankle            0.7-1.8 / 1.5-2.9      0.6-1.7 / 0.9-2.8
+  //   subtalar         1.7-5.6 / 1.4-4.2      1.6-5.7 / 1.1-4.5
+  // The pelvis against AddBiomechanics' (RMS of the rotation between them): drop jumps 2.5-2.9 deg
+  // -> 1.2-1.5, walking 0.8-1.8 -> 0.7-1.0; the lumbar coordinates within 0.4-1.6 deg (walking) and
+  // 0.9-2.4 deg (drop jumps) of its own. The free lumbar is the lever of the drop jumps' hip
+  // flexion and knee (TierAWithAddBiomechanicsPelvisHeld: with its pelvis they come within 1 deg);
+  // what remains of the walking trials' pelvis (a hip flexion offset of about -1.2 deg) it does not
+  // move, nor hip rotation and subtalar, which its pelvis does not bring within reach either.
+  // Limits: the measured worst + 0.2 deg.
+  const double limit[2][2][6] = {
+      {{1.6, 1.1, 3.7, 2.0, 2.0, 5.8}, {3.1, 1.1, 3.2, 2.1, 3.1, 4.4}},
+      {{1.8, 1.3, 3.6, 1.9, 1.9, 5.9}, {1.8, 1.1, 3.2, 1.5, 3.0, 4.7}},
+  };
+  // Pelvis RMS (rad), [walking, drop jumps]: the best trial without the lumbar, the worst with it.
+  double best_legs_only_pelvis[2] = {1e9, 1e9}, worst_free_lumbar_pelvis[2] = {0, 0};
+  for (const std::string& trial : trials) {
+    const int dj = trial.rfind("DJ", 0) == 0;
+    const OpenSimStorage ref = ReadOpenSimStorage(dir / "IK" / (trial + "_ik.mot"));
+    for (int k = 0; k < 2; ++k) {
+      ConvertOptions options = TierAOptions(dir / "IK/walking1_ik_setup.xml");
+      options.ik.excluded_markers = k ? summary.markers_not_fixed : legs_summary.markers_not_fixed;
+      options.ik.joint_targets.enabled = true;
+      if (k == 1) options.added_set_markers = summary.markers_on_extra_bodies;
+      const OsimLegModelAndChain& m = k ? osim : legs;
+      const ConvertedTrial c = ConvertOneTrial({dir / "MarkerData" / (trial + ".trc"), {}}, options, &m.model, &m.chain);
+      PrintMarkerFit(c);
+      // The pelvis and (with the lumbar free) the lumbar coordinates against AddBiomechanics'.
+      double pelvis = 0, lumbar[3] = {0, 0, 0};
+      int n = 0;
+      for (size_t row = 0; row < ref.NumRows(); ++row) {
+        const auto coordinates = CoordinatesOfRow(ref, row);
+        const LegPose theirs = m.chain.PoseFromOpenSimCoordinates(coordinates);
+        const int f = static_cast<int>(std::lround(ref.rows[row][0] * 100.0));
+        if (f < 0 || f >= static_cast<int>(c.ik.frames.size()) || c.ik.frames[f].flagged) continue;
+        pelvis += LogSO3(theirs.world_from_pelvis.rotation.transpose() * c.ik.frames[f].pose.world_from_pelvis.rotation).squaredNorm();
+        if (k == 1) {
+          const std::vector<double> e = m.chain.ExtraFromOpenSimCoordinates(coordinates);
+          for (int i = 0; i < 3; ++i) lumbar[i] += std::pow(c.ik.frames[f].extra_coordinates[i] - e[i], 2);
+        }
+        ++n;
+      }
+      std::printf("%s %s: pelvis vs AddBiomechanics' RMS %.2f deg; lumbar extension / bending / rotation RMSE %.2f %.2f %.2f deg\n",
+                  trial.c_str(), k ? "free lumbar" : "legs only", std::sqrt(pelvis / n) / kDeg, std::sqrt(lumbar[0] / n) / kDeg,
+                  std::sqrt(lumbar[1] / n) / kDeg, std::sqrt(lumbar[2] / n) / kDeg);
+      if (k == 1) {
+        for (int i = 0; i < 3; ++i) EXPECT_LT(std::sqrt(lumbar[i] / n), 2.6 * kDeg) << trial << " lumbar " << i;  // 0.4-2.4
+        worst_free_lumbar_pelvis[dj] = std::max(worst_free_lumbar_pelvis[dj], std::sqrt(pelvis / n));
+      } else {
+        best_legs_only_pelvis[dj] = std::min(best_legs_only_pelvis[dj], std::sqrt(pelvis / n));
+      }
+      const auto rows = CompareWithStorage(c.ik, ref, false);
+      PrintComparison("tier (a) " + trial + (k ? " --addbio-ik --free-lumbar" : " --addbio-ik") + " vs AddBiomechanics IK, deg", rows);
+      ranges.Add(rows, k, dj, limit, trial);
+    }
+  }
+  const char* configurations[2] = {"--addbio-ik", "--addbio-ik --free-lumbar"};
+  ranges.Print(configurations);
+  // Drop jumps: every trial's pelvis with the lumbar free closer than the closest without (1.5 < 2.5 deg).
+  EXPECT_LT(worst_free_lumbar_pelvis[1], best_legs_only_pelvis[1] - 0.8 * kDeg);
+  // The free lumbar's gain on the worst drop jump: hip flexion and knee.
+  for (int g : {0, 3}) EXPECT_LT(hi[1][1][g], hi[0][1][g] - 0.5) << TierARanges::kGroups[g];
+}
+
+// The lumbar coordinates of a free-lumbar IK are written to the .mot after our angles (degrees), equal
+// to the IK's; the training set is the 12 leg angles as ever.
+TEST(ConvertReal, FreeLumbarCoordinatesAreWrittenToTheMot) {
+  LEGTRACK_REQUIRE_MOCAP_DIR(mocap);
+  const auto dir = mocap / "addbio_opencap_subject4";
+  OsimReadOptions read_options;
+  read_options.function_reading = OsimFunctionReading::kNimble;
+  OsimReadSummary summary;
+  const OsimLegModelAndChain osim =
+      ReadOsimLegModelAndChain(dir / "Models/optimized_scale_and_markers.osim", WithFreeLumbar(read_options), &summary);
+  const auto out = TempDir("convert_free_lumbar");
+  ConvertOptions options = TierAOptions(dir / "IK/walking1_ik_setup.xml");
+  options.out_dir = out / "out";
+  options.added_set_markers = summary.markers_on_extra_bodies;
+  const ConvertTrial trial{dir / "MarkerData/walking1.trc", {}};
+  const ConvertSummary written = RunConvert({trial}, options, &osim.model, &osim.chain);
+  ASSERT_EQ(written.trials.size(), 1u);
+  const ConvertedTrial c = ConvertOneTrial(trial, options, &osim.model, &osim.chain);
+  ASSERT_EQ(c.ik.extra_coordinate_names, (std::vector<std::string>{"lumbar_extension", "lumbar_bending", "lumbar_rotation"}));
+  const OpenSimStorage mot = ReadOpenSimStorage(out / "out" / "walking1.mot");
+  ASSERT_TRUE(mot.in_degrees);
+  size_t row = 0;
+  double largest = 0;
+  for (size_t f = 0; f < c.ik.frames.size(); ++f) {
+    if (c.ik.frames[f].flagged) continue;
+    ASSERT_LT(row, mot.NumRows());
+    for (int e = 0; e < 3; ++e) {
+      const int column = mot.ColumnIndex(c.ik.extra_coordinate_names[e]);
+      ASSERT_GE(column, 0);
+      const double written_value = mot.rows[row][column];
+      EXPECT_NEAR(written_value, c.ik.frames[f].extra_coordinates[e] / kDeg, 1e-6);
+      largest = std::max(largest, std::abs(written_value));
+    }
+    ++row;
+  }
+  EXPECT_EQ(row, mot.NumRows());
+  EXPECT_GT(largest, 1.0);  // the trunk does move (degrees)
+  std::ifstream training(out / "out" / "training.csv");
+  std::string header;
+  ASSERT_TRUE(std::getline(training, header));
+  EXPECT_NE(header.find("knee_angle_r"), std::string::npos) << header;
+  EXPECT_EQ(header.find("lumbar"), std::string::npos) << header;
+}
+
 // Several trials with one IK setup (on the reference's own .osim, Nimble's reading): the setup is read
 // once and its tasks on markers off the legs are logged once per marker set, not once per trial.
 TEST(ConvertReal, IkSetupIsReadOnceForAllTrials) {

@@ -439,6 +439,74 @@ TEST_P(SharedOsim, ExactChainMatchesOpenSimAtAnyKneeAngle) {
   EXPECT_LT(straight_gap, 1e-9);
 }
 
+// With a free lumbar joint (WithFreeLumbar): the trunk markers move with the lumbar coordinates as
+// OpenSim's kinematics moves them, the leg model is the legs-only one plus the trunk markers on the
+// pelvis, and the extra coordinates' Jacobian columns (and the 18 others) equal central differences.
+TEST_P(SharedOsim, FreeLumbarMovesTheTrunkAsOpenSimDoes) {
+  LEGTRACK_REQUIRE_MOCAP_DIR(mocap);
+  const SharedModel& sm = kSharedModels[GetParam()];
+  const std::filesystem::path path = mocap / sm.path;
+  OsimReadSummary summary;
+  OsimLegModelAndChain read = ReadOsimLegModelAndChain(path, WithFreeLumbar({}), &summary);
+  OsimChainKinematics& chain = read.chain;
+  ASSERT_EQ(chain.num_extra_coordinates(), 3);
+  EXPECT_EQ(chain.extra_coordinate_names(), (std::vector<std::string>{"lumbar_extension", "lumbar_bending", "lumbar_rotation"}));
+  ASSERT_FALSE(summary.markers_on_extra_bodies.empty());
+  const LegModel legs_only = ReadOsimLegModel(path);
+  EXPECT_EQ(read.model.num_markers(), legs_only.num_markers() + static_cast<int>(summary.markers_on_extra_bodies.size()));
+  const ReferenceFk fk(path);
+  std::mt19937 rng(3);
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  std::vector<int> ids(read.model.num_markers());
+  for (int i = 0; i < read.model.num_markers(); ++i) ids[i] = i;
+  double worst_position = 0, worst_jacobian = 0;
+  for (int trial = 0; trial < 5; ++trial) {
+    LegPose pose;
+    pose.angles = RandomAngles(&rng, true);
+    pose.world_from_pelvis = Rigid3d(ExpSO3(Vector3d(0.1, 0.4, -1.0)), Vector3d(0.2, 0.3, 1.0));
+    const std::vector<double> lumbar = {20 * kDeg * u(rng), 15 * kDeg * u(rng), 15 * kDeg * u(rng)};
+    auto q = OpenSimCoordinates(pose.angles, sm.signs);
+    for (int e = 0; e < 3; ++e) q[chain.extra_coordinate_names()[e]] = lumbar[e];
+    const std::vector<Vector3d> ours = chain.MarkersInWorld(pose, lumbar);
+    for (int i = 0; i < read.model.num_markers(); ++i) {
+      const Vector3d theirs =
+          pose.world_from_pelvis * (summary.pelvis_from_opensim_pelvis * fk.MarkerInPelvis(read.model.marker(i).name, q));
+      worst_position = std::max(worst_position, (ours[i] - theirs).norm());
+    }
+    // Jacobians over the 18 pose parameters and the 3 extra coordinates together.
+    std::vector<Vector3d> points(ids.size());
+    std::vector<PointPoseJacobian> J(ids.size());
+    std::vector<double> J_extra(3 * 3 * ids.size());
+    chain.LinearizeMarkersWithExtra(pose.ToParameters(), lumbar, ids, points, J, J_extra);
+    Eigen::MatrixXd analytic(3 * ids.size(), kNumPoseParameters + 3);
+    for (size_t i = 0; i < ids.size(); ++i) {
+      analytic.block<3, kNumPoseParameters>(3 * i, 0) = J[i];
+      analytic.block<3, 3>(3 * i, kNumPoseParameters) =
+          Eigen::Map<const Eigen::Matrix<double, 3, 3, Eigen::RowMajor>>(J_extra.data() + 9 * i);
+    }
+    const auto markers = [&](const Eigen::VectorXd& x) {
+      std::vector<Vector3d> p(ids.size());
+      const std::vector<double> extra(x.data() + kNumPoseParameters, x.data() + kNumPoseParameters + 3);
+      chain.LinearizeMarkersWithExtra(x.head<kNumPoseParameters>(), extra, ids, p, {}, {});
+      Eigen::VectorXd out(3 * ids.size());
+      for (size_t i = 0; i < ids.size(); ++i) out.segment<3>(3 * i) = p[i];
+      return out;
+    };
+    Eigen::VectorXd x(kNumPoseParameters + 3);
+    x << pose.ToParameters(), lumbar[0], lumbar[1], lumbar[2];
+    const Eigen::MatrixXd numeric = NumericJacobian(markers, x, Eigen::VectorXd::Constant(x.size(), 1e-6));
+    ExpectJacobianNear(analytic, numeric, "exact chain markers with the lumbar free");
+    worst_jacobian = std::max(worst_jacobian, (analytic - numeric).cwiseAbs().maxCoeff());
+    // The trunk markers do move with the lumbar coordinates.
+    const std::vector<Vector3d> straight = chain.MarkersInWorld(pose);
+    const int c7 = read.model.MarkerIndex(summary.markers_on_extra_bodies.front());
+    EXPECT_GT((ours[c7] - straight[c7]).norm(), 1e-3);
+  }
+  std::printf("  free lumbar: markers vs OpenSim FK %.2e m, Jacobian vs central differences %.2e\n", worst_position,
+              worst_jacobian);
+  EXPECT_LT(worst_position, 1e-9);
+}
+
 INSTANTIATE_TEST_SUITE_P(Models, SharedOsim, ::testing::Values(0, 1, 2));
 
 // Nimble's reading of the same file (OsimFunctionReading::kNimble): the exact chain follows the
