@@ -259,10 +259,12 @@ TrialJointTargets EstimateTrialJointTargets(const LegModel& model, const std::ve
     }
     return c;
   };
-  // Clusters: the recording columns of the IK markers on each segment.
+  // Clusters: the recording columns of the IK markers on each segment (not those the extra
+  // coordinates move: the trunk is no part of the pelvis' rigid cluster).
   std::vector<std::vector<int>> cluster(model.num_segments());
   for (const IkMarker& m : markers) {
-    if (m.recording_marker >= 0) cluster[model.marker_segment(m.model_marker)].push_back(m.recording_marker);
+    if (m.recording_marker < 0 || kinematics->MarkerMovesWithExtra(m.model_marker)) continue;
+    cluster[model.marker_segment(m.model_marker)].push_back(m.recording_marker);
   }
   const int pelvis = 0;
   auto add = [&](const std::string& joint, const std::string& child, int proximal, int distal, double weight, bool axis) {
@@ -432,6 +434,11 @@ InverseKinematics::InverseKinematics(const LegModel& model, std::vector<IkMarker
   d.marker_count_segment.resize(d.markers.size());
   d.defined_per_segment.assign(model.num_segments(), 0);
   for (size_t i = 0; i < d.markers.size(); ++i) {
+    // A marker moved by the kinematics' extra coordinates (trunk, arms) counts for no segment.
+    if (kinematics != nullptr && kinematics->MarkerMovesWithExtra(d.markers[i].model_marker)) {
+      d.marker_count_segment[i] = -1;
+      continue;
+    }
     d.marker_count_segment[i] = CountingSegment(model, model.marker_segment(d.markers[i].model_marker));
     ++d.defined_per_segment[d.marker_count_segment[i]];
   }
@@ -477,7 +484,7 @@ void InverseKinematics::SolveFrame(std::span<const Eigen::Vector3d> measured, co
                         valid && !d.excluded[i] ? std::sqrt(d.markers[i].weight) : 0.0);
     if (valid) {
       ++num_valid;
-      ++d.valid_per_segment[d.marker_count_segment[i]];
+      if (d.marker_count_segment[i] >= 0) ++d.valid_per_segment[d.marker_count_segment[i]];
     }
   }
   result->flagged = false;
@@ -607,7 +614,14 @@ void SolveFramesInOrder(const LegModel& model, const std::vector<IkMarker>& mark
     }
     if (!have_warm) {
       std::fill(warm_extra.begin(), warm_extra.end(), 0.0);
-      if (!InitialPoseFromPelvis(model, markers, measured, &warm)) {
+      // The pelvis markers proper: those the extra coordinates move (the trunk's) left out.
+      std::vector<Eigen::Vector3d> pelvis_measured = measured;
+      for (size_t i = 0; i < markers.size(); ++i) {
+        if (kinematics != nullptr && kinematics->MarkerMovesWithExtra(markers[i].model_marker)) {
+          pelvis_measured[i] = Eigen::Vector3d::Constant(std::numeric_limits<double>::quiet_NaN());
+        }
+      }
+      if (!InitialPoseFromPelvis(model, markers, pelvis_measured, &warm)) {
         IkFrameResult& r = result->frames[f];
         r.flagged = true;
         r.flag_reason = "too few pelvis markers to start (needs 3 not on one line)";

@@ -57,6 +57,13 @@ class MarkerKinematics {
   virtual int num_extra_coordinates() const { return 0; }
   virtual const std::vector<std::string>& extra_coordinate_names() const;
   virtual std::vector<JointLimit> extra_coordinate_limits() const { return {}; }
+  // True when marker `marker` moves with an extra coordinate (a trunk or arm marker): its LegModel
+  // segment carries it at the extra coordinates' zero only, so the IK neither counts it for the gap
+  // flags nor uses it for the starting pelvis pose.
+  virtual bool MarkerMovesWithExtra(int marker) const {
+    (void)marker;
+    return false;
+  }
   // LinearizeMarkers with the extra coordinates at `extra` (num_extra_coordinates() values), and
   // (when `J_point_extra` is not empty) their Jacobian: marker i's 3 x num_extra_coordinates() block
   // row-major from J_point_extra[3 i num_extra_coordinates()]. The default (no extra coordinates)

@@ -693,6 +693,9 @@ std::string OsimChainKinematics::Describe() const {
 int OsimChainKinematics::num_extra_coordinates() const { return static_cast<int>(data_->extra_names.size()); }
 const std::vector<std::string>& OsimChainKinematics::extra_coordinate_names() const { return data_->extra_names; }
 std::vector<JointLimit> OsimChainKinematics::extra_coordinate_limits() const { return data_->extra_limits; }
+bool OsimChainKinematics::MarkerMovesWithExtra(int marker) const {
+  return !data_->bodies[data_->markers.at(marker).body].chain_extra.empty();
+}
 
 void OsimChainKinematics::Update(const PoseParameters& q, std::span<const double> extra) {
   LEGTRACK_CHECK(extra.empty() || extra.size() == data_->extra_names.size())
@@ -995,6 +998,28 @@ OsimReadOptions WithFreeLumbar(OsimReadOptions options) {
   return options;
 }
 
+OsimReadOptions WithFreeArms(OsimReadOptions options) {
+  options = WithFreeLumbar(std::move(options));
+  for (OsimSegmentMapping& s : options.segments) {
+    if (!s.parent.empty()) continue;
+    for (const char* side : {"_r", "_l"}) {
+      for (const char* body : {"humerus", "ulna", "radius"}) {
+        const std::string name = std::string(body) + side;
+        if (std::find(s.welded_bodies.begin(), s.welded_bodies.end(), name) == s.welded_bodies.end()) s.welded_bodies.push_back(name);
+      }
+    }
+  }
+  for (const char* side : {"_r", "_l"}) {
+    for (const char* c : {"arm_flex", "arm_add", "arm_rot", "elbow_flex", "pro_sup"}) {
+      const std::string name = std::string(c) + side;
+      if (std::find(options.extra_coordinates.begin(), options.extra_coordinates.end(), name) == options.extra_coordinates.end()) {
+        options.extra_coordinates.push_back(name);
+      }
+    }
+  }
+  return options;
+}
+
 std::string OsimFunctionReadingToString(OsimFunctionReading reading) {
   return reading == OsimFunctionReading::kNimble ? "nimble" : "opensim";
 }
@@ -1125,9 +1150,15 @@ LegModelDefinition BuildOsim(const std::filesystem::path& path, const OsimReadOp
     }
     return it->second;
   };
-  // Welded bodies: body_from_welded at zero coordinates. Those whose joint has an extra coordinate
-  // (OsimReadOptions::extra_coordinates) stay free in the exact chain: (body, segment).
-  std::vector<std::pair<std::string, int>> free_welded;
+  // Welded bodies (on the segment's body or on a body welded to it before): body_from_welded at zero
+  // coordinates. Those whose joint has an extra coordinate (OsimReadOptions::extra_coordinates), and
+  // those hanging from such a body, stay free in the exact chain.
+  struct FreeWelded {
+    std::string body;
+    int segment = 0;
+    int parent_free = -1;  // index into free_welded of its parent, -1: fixed to the segment
+  };
+  std::vector<FreeWelded> free_welded;
   std::set<std::string> extra_found;
   for (int k = 0; k < num_segments; ++k) {
     for (const std::string& w : options.segments[k].welded_bodies) {
@@ -1136,13 +1167,20 @@ LegModelDefinition BuildOsim(const std::filesystem::path& path, const OsimReadOp
         continue;
       }
       const Joint& j = joint_to(w);
-      if (j.parent_body != segs[k].body) {
-        ThrowInputError(j.where, "body '" + w + "' hangs from '" + j.parent_body + "', expected '" + segs[k].body + "'");
+      const bool on_segment_body = j.parent_body == segs[k].body;
+      if (!on_segment_body && !segs[k].body_from_welded.count(j.parent_body)) {
+        ThrowInputError(j.where, "body '" + w + "' hangs from '" + j.parent_body + "', expected '" + segs[k].body +
+                                     "' or a body welded to it before");
       }
-      segs[k].body_from_welded[w] = ParentFromChild(j, {});
+      segs[k].body_from_welded[w] =
+          (on_segment_body ? Rigid3d() : segs[k].body_from_welded.at(j.parent_body)) * ParentFromChild(j, {});
       segment_of_body[w] = k;
       summary.bodies_read.push_back(w);
-      bool is_free = false;
+      int parent_free = -1;
+      for (size_t f = 0; f < free_welded.size(); ++f) {
+        if (free_welded[f].body == j.parent_body) parent_free = static_cast<int>(f);
+      }
+      bool is_free = parent_free >= 0;
       for (const std::string& c : j.coordinates) {
         if (std::find(options.extra_coordinates.begin(), options.extra_coordinates.end(), c) != options.extra_coordinates.end()) {
           is_free = true;
@@ -1154,7 +1192,7 @@ LegModelDefinition BuildOsim(const std::filesystem::path& path, const OsimReadOp
         summary.coordinates_held.push_back(c);
         summary.notes.push_back(w + " welded to " + segs[k].name + " at " + c + " = 0 (joint " + j.name + ")");
       }
-      if (is_free) free_welded.emplace_back(w, k);
+      if (is_free) free_welded.push_back({w, k, parent_free});
     }
   }
   for (const std::string& c : options.extra_coordinates) {
@@ -1454,7 +1492,7 @@ LegModelDefinition BuildOsim(const std::filesystem::path& path, const OsimReadOp
     def.markers.push_back(md);
     int free_body = -1;  // index among free_welded
     for (size_t f = 0; f < free_welded.size(); ++f) {
-      if (free_welded[f].first == mk.body) free_body = static_cast<int>(f);
+      if (free_welded[f].body == mk.body) free_body = static_cast<int>(f);
     }
     if (free_body >= 0) {
       chain_markers.push_back({num_segments + free_body, mk.location});
@@ -1653,12 +1691,19 @@ LegModelDefinition BuildOsim(const std::filesystem::path& path, const OsimReadOp
       const Coordinate& coord = m.coordinates.at(c);
       chain->extra_limits.push_back(coord.upper > coord.lower ? JointLimit{coord.lower, coord.upper} : JointLimit{-M_PI, M_PI});
     }
-    for (const auto& [w, k] : free_welded) {
-      const Joint& j = joint_to(w);
+    for (const FreeWelded& fw : free_welded) {
+      const Joint& j = joint_to(fw.body);
       OsimChainKinematics::Data::Body b;
-      b.name = w;
-      b.parent = k;
-      b.parent_offset = j.parent_offset;
+      b.name = fw.body;
+      if (fw.parent_free >= 0) {
+        b.parent = num_segments + fw.parent_free;
+        b.parent_offset = j.parent_offset;
+      } else {
+        b.parent = fw.segment;
+        b.parent_offset = j.parent_body == segs[fw.segment].body
+                              ? j.parent_offset
+                              : segs[fw.segment].body_from_welded.at(j.parent_body) * j.parent_offset;
+      }
       b.child_offset_inverse = j.child_offset.Inverse();
       for (const TransformAxis& a : j.axes) {
         OsimChainKinematics::Data::Axis axis;
@@ -1674,8 +1719,8 @@ LegModelDefinition BuildOsim(const std::filesystem::path& path, const OsimReadOp
         }
         b.axes.push_back(std::move(axis));
       }
-      b.chain_joints = chain->bodies[k].chain_joints;
-      b.chain_extra = chain->bodies[k].chain_extra;
+      b.chain_joints = chain->bodies[b.parent].chain_joints;
+      b.chain_extra = chain->bodies[b.parent].chain_extra;
       for (int e : b.own_extra) b.chain_extra.push_back(e);
       chain->bodies.push_back(std::move(b));
     }

@@ -221,6 +221,11 @@ struct OsimReadOptions {
 // trunk markers through a free lumbar joint, as AddBiomechanics' whole-body IK does
 // (legtrack-convert --free-lumbar).
 OsimReadOptions WithFreeLumbar(OsimReadOptions options);
+// WithFreeLumbar and the arms: humerus, ulna and radius of each side welded (to the torso, in the
+// LegModel at 0) and free in the exact chain through arm_flex, arm_add, arm_rot, elbow_flex and
+// pro_sup (Rajagopal / Lai-Arnold names; a model without them is an InputError), so the elbow and
+// wrist markers are fitted too (legtrack-convert --free-arms).
+OsimReadOptions WithFreeArms(OsimReadOptions options);
 
 // How one of our joints was made.
 struct OsimJointReport {
@@ -311,6 +316,7 @@ class OsimChainKinematics final : public MarkerKinematics {
   int num_extra_coordinates() const override;
   const std::vector<std::string>& extra_coordinate_names() const override;
   std::vector<JointLimit> extra_coordinate_limits() const override;
+  bool MarkerMovesWithExtra(int marker) const override;
   void LinearizeMarkersWithExtra(const PoseParameters& q, std::span<const double> extra, std::span<const int> marker_ids,
                                  std::span<Eigen::Vector3d> points_in_world, std::span<PointPoseJacobian> J_point_pose,
                                  std::span<double> J_point_extra) override;

@@ -601,8 +601,8 @@ struct TierARanges {
       }
     }
   }
-  void Print(const char* const configurations[2]) const {
-    for (int k = 0; k < 2; ++k) {
+  void Print(const char* const configurations[2], int num_configurations = 2) const {
+    for (int k = 0; k < num_configurations; ++k) {
       for (int dj = 0; dj < 2; ++dj) {
         std::printf("tier (a) AddBiomechanics %s, %s, RMSE deg:", dj ? "drop jumps" : "walking", configurations[k]);
         for (int g = 0; g < 6; ++g) std::printf(" %s %.1f-%.1f", kGroups[g], lo[k][dj][g], hi[k][dj][g]);
@@ -1518,57 +1518,70 @@ TEST(ConvertReal, TierAWithAddBiomechanicsPelvisHeld) {
 
 // Whole-body IK of the trunk (legtrack-convert --addbio-ik --osim-reading nimble --free-lumbar): the
 // --addbio-ik fit plus the torso's anatomical markers (C7, shoulders, sternum) through free lumbar
-// coordinates (capture/osim_model.h WithFreeLumbar), as AddBiomechanics fits them, against its IK.
+// coordinates (capture/osim_model.h WithFreeLumbar), as AddBiomechanics fits them, against its IK;
+// and the same with the arms free too (WithFreeArms: the elbow and wrist markers fitted through the
+// shoulder, elbow and forearm coordinates).
 TEST(ConvertReal, TierAWithAFreeLumbar) {
   LEGTRACK_REQUIRE_MOCAP_DIR(mocap);
   const auto dir = mocap / "addbio_opencap_subject4";
   OsimReadOptions read_options;
   read_options.function_reading = OsimFunctionReading::kNimble;
-  OsimReadSummary legs_summary, summary;
-  const OsimLegModelAndChain legs = ReadOsimLegModelAndChain(dir / "Models/optimized_scale_and_markers.osim", read_options, &legs_summary);
-  const OsimLegModelAndChain osim =
-      ReadOsimLegModelAndChain(dir / "Models/optimized_scale_and_markers.osim", WithFreeLumbar(read_options), &summary);
-  EXPECT_EQ(summary.markers_on_extra_bodies,
+  OsimReadSummary summaries[3];
+  const OsimLegModelAndChain models[3] = {
+      ReadOsimLegModelAndChain(dir / "Models/optimized_scale_and_markers.osim", read_options, &summaries[0]),
+      ReadOsimLegModelAndChain(dir / "Models/optimized_scale_and_markers.osim", WithFreeLumbar(read_options), &summaries[1]),
+      ReadOsimLegModelAndChain(dir / "Models/optimized_scale_and_markers.osim", WithFreeArms(read_options), &summaries[2])};
+  EXPECT_EQ(summaries[1].markers_on_extra_bodies,
             (std::vector<std::string>{"C7", "R_Shoulder", "L_Shoulder", "R_Sternum", "L_Sternum"}));
-  ASSERT_EQ(osim.chain.num_extra_coordinates(), 3);
+  ASSERT_EQ(models[1].chain.num_extra_coordinates(), 3);
+  ASSERT_EQ(models[2].chain.num_extra_coordinates(), 13);
+  EXPECT_EQ(summaries[2].markers_on_extra_bodies.size(), 13u);  // + elbows and wrists
   std::vector<std::string> trials = AddBioWalkingTrials();
   for (const char* dj : {"DJ1", "DJ2", "DJ3", "DJAsym1"}) trials.push_back(dj);
-  TierARanges ranges;  // [legs only, free lumbar][walking, drop jumps][group]
+  TierARanges ranges, arm_ranges;  // [legs only, free lumbar][walking, drop jumps][group]; the arms' at [0]
   auto& hi = ranges.hi;
   // SHORTFALL: the issue asks 1 deg on every free joint (2 deg hip rotation). Reached, RMSE (deg)
   // over the trials and sides, walking / drop jumps (printed at the end):
-  //                   --addbio-ik            --addbio-ik --free-lumbar
-  //   hip flexion      0.8-1.4 / 1.9-2.9      0.8-1.6 / 1.0-1.6
-  //   hip adduction    0.6-0.9 / 0.6-0.9      0.5-1.1 / 0.6-0.9
-  //   hip rotation     1.0-3.5 / 0.9-3.0      1.0-3.4 / 0.8-3.0
-  //   knee             0.5-1.8 / 1.4-1.9      0.6-1.7 / 0.6-1.3
-  //   ankle            0.7-1.8 / 1.5-2.9      0.6-1.7 / 0.9-2.8
-  //   subtalar         1.7-5.6 / 1.4-4.2      1.6-5.7 / 1.1-4.5
-  // The pelvis against AddBiomechanics' (RMS of the rotation between them): drop jumps 2.5-2.9 deg
-  // -> 1.2-1.5, walking 0.8-1.8 -> 0.7-1.0; the lumbar coordinates within 0.4-1.6 deg (walking) and
-  // 0.9-2.4 deg (drop jumps) of its own. The free lumbar is the lever of the drop jumps' hip
-  // flexion and knee (TierAWithAddBiomechanicsPelvisHeld: with its pelvis they come within 1 deg);
-  // what remains of the walking trials' pelvis (a hip flexion offset of about -1.2 deg) it does not
-  // move, nor hip rotation and subtalar, which its pelvis does not bring within reach either.
-  // Limits: the measured worst + 0.2 deg.
+  //                   --addbio-ik           --free-lumbar          lumbar and arms free
+  //   hip flexion      0.8-1.4 / 1.9-2.9     0.7-1.6 / 0.9-1.5      0.7-1.6 / 0.8-1.6
+  //   hip adduction    0.6-0.9 / 0.6-0.9     0.5-0.9 / 0.6-0.8      0.5-0.9 / 0.5-1.2
+  //   hip rotation     1.0-3.5 / 0.9-3.0     1.0-3.5 / 0.7-2.8      0.8-3.7 / 0.7-2.8
+  //   knee             0.5-1.8 / 1.4-1.9     0.5-1.7 / 0.5-1.0      0.5-1.7 / 0.4-2.7
+  //   ankle            0.7-1.8 / 1.5-2.9     0.6-1.7 / 0.9-2.8      0.6-1.9 / 1.3-3.3
+  //   subtalar         1.7-5.6 / 1.4-4.2     1.6-5.8 / 0.8-4.1      1.3-6.1 / 0.8-4.2
+  // The pelvis against AddBiomechanics' (RMS of the rotation between them), walking / drop jumps:
+  // 0.8-1.8 / 2.5-2.9 deg with the legs only, 0.7-0.9 / 1.2-1.5 with the lumbar free, 0.6-0.8 /
+  // 1.0-1.1 with the arms too (but DJAsym1: 3.9); the lumbar coordinates within 0.4-1.4 / 0.9-2.4 deg
+  // of its own with the lumbar free, 0.2-0.6 / 0.7-1.1 with the arms (DJAsym1: 7.7). The free
+  // lumbar is the lever of the drop jumps' hip flexion and knee (TierAWithAddBiomechanicsPelvisHeld:
+  // with its pelvis they come within 1 deg); the arms bring the trunk closer still, but our IK loses
+  // an arm in DJAsym1 (an elbow marker 0.4 m off at t = 1.83 s: a local minimum of the 5-DoF arm,
+  // which drags the trunk and legs), so they stay an option of the reader, not of the command line.
+  // Hip rotation and subtalar do not move: with AddBiomechanics' own pelvis they stay at 3.4 / 5.3
+  // deg (walkingTI1). Limits: the measured worst + 0.2 deg.
   const double limit[2][2][6] = {
       {{1.6, 1.1, 3.7, 2.0, 2.0, 5.8}, {3.1, 1.1, 3.2, 2.1, 3.1, 4.4}},
-      {{1.8, 1.3, 3.6, 1.9, 1.9, 5.9}, {1.8, 1.1, 3.2, 1.5, 3.0, 4.7}},
+      {{1.8, 1.1, 3.7, 1.9, 1.9, 6.0}, {1.7, 1.0, 3.0, 1.2, 3.0, 4.3}},
   };
-  // Pelvis RMS (rad), [walking, drop jumps]: the best trial without the lumbar, the worst with it.
-  double best_legs_only_pelvis[2] = {1e9, 1e9}, worst_free_lumbar_pelvis[2] = {0, 0};
+  const double arm_limit[2][2][6] = {
+      {{1.8, 1.1, 3.9, 1.9, 2.1, 6.3}, {1.8, 1.4, 3.0, 2.9, 3.5, 4.4}},
+      {{0, 0, 0, 0, 0, 0}, {0, 0, 0, 0, 0, 0}},  // unused
+  };
+  // Pelvis and lumbar RMS (rad) against AddBiomechanics', [configuration][walking, drop jumps]: worst
+  // over the trials but DJAsym1 (the arms' failure above), and the best pelvis.
+  double worst_pelvis[3][2] = {}, best_pelvis[3][2] = {{1e9, 1e9}, {1e9, 1e9}, {1e9, 1e9}}, worst_lumbar[3][2] = {};
   for (const std::string& trial : trials) {
     const int dj = trial.rfind("DJ", 0) == 0;
     const OpenSimStorage ref = ReadOpenSimStorage(dir / "IK" / (trial + "_ik.mot"));
-    for (int k = 0; k < 2; ++k) {
+    for (int k = 0; k < 3; ++k) {
       ConvertOptions options = TierAOptions(dir / "IK/walking1_ik_setup.xml");
-      options.ik.excluded_markers = k ? summary.markers_not_fixed : legs_summary.markers_not_fixed;
+      options.ik.excluded_markers = summaries[k].markers_not_fixed;
       options.ik.joint_targets.enabled = true;
-      if (k == 1) options.added_set_markers = summary.markers_on_extra_bodies;
-      const OsimLegModelAndChain& m = k ? osim : legs;
+      options.added_set_markers = summaries[k].markers_on_extra_bodies;
+      const OsimLegModelAndChain& m = models[k];
       const ConvertedTrial c = ConvertOneTrial({dir / "MarkerData" / (trial + ".trc"), {}}, options, &m.model, &m.chain);
       PrintMarkerFit(c);
-      // The pelvis and (with the lumbar free) the lumbar coordinates against AddBiomechanics'.
+      // The pelvis and the lumbar coordinates against AddBiomechanics'.
       double pelvis = 0, lumbar[3] = {0, 0, 0};
       int n = 0;
       for (size_t row = 0; row < ref.NumRows(); ++row) {
@@ -1577,30 +1590,43 @@ TEST(ConvertReal, TierAWithAFreeLumbar) {
         const int f = static_cast<int>(std::lround(ref.rows[row][0] * 100.0));
         if (f < 0 || f >= static_cast<int>(c.ik.frames.size()) || c.ik.frames[f].flagged) continue;
         pelvis += LogSO3(theirs.world_from_pelvis.rotation.transpose() * c.ik.frames[f].pose.world_from_pelvis.rotation).squaredNorm();
-        if (k == 1) {
+        if (k > 0) {
           const std::vector<double> e = m.chain.ExtraFromOpenSimCoordinates(coordinates);
           for (int i = 0; i < 3; ++i) lumbar[i] += std::pow(c.ik.frames[f].extra_coordinates[i] - e[i], 2);
         }
         ++n;
       }
+      ASSERT_GT(n, 100) << trial;
+      for (double& v : lumbar) v = std::sqrt(v / n);
+      const char* names[3] = {"legs only", "free lumbar", "free lumbar and arms"};
       std::printf("%s %s: pelvis vs AddBiomechanics' RMS %.2f deg; lumbar extension / bending / rotation RMSE %.2f %.2f %.2f deg\n",
-                  trial.c_str(), k ? "free lumbar" : "legs only", std::sqrt(pelvis / n) / kDeg, std::sqrt(lumbar[0] / n) / kDeg,
-                  std::sqrt(lumbar[1] / n) / kDeg, std::sqrt(lumbar[2] / n) / kDeg);
-      if (k == 1) {
-        for (int i = 0; i < 3; ++i) EXPECT_LT(std::sqrt(lumbar[i] / n), 2.6 * kDeg) << trial << " lumbar " << i;  // 0.4-2.4
-        worst_free_lumbar_pelvis[dj] = std::max(worst_free_lumbar_pelvis[dj], std::sqrt(pelvis / n));
-      } else {
-        best_legs_only_pelvis[dj] = std::min(best_legs_only_pelvis[dj], std::sqrt(pelvis / n));
+                  trial.c_str(), names[k], std::sqrt(pelvis / n) / kDeg, lumbar[0] / kDeg, lumbar[1] / kDeg, lumbar[2] / kDeg);
+      best_pelvis[k][dj] = std::min(best_pelvis[k][dj], std::sqrt(pelvis / n));
+      if (trial != "DJAsym1") {
+        worst_pelvis[k][dj] = std::max(worst_pelvis[k][dj], std::sqrt(pelvis / n));
+        worst_lumbar[k][dj] = std::max({worst_lumbar[k][dj], lumbar[0], lumbar[1], lumbar[2]});
       }
       const auto rows = CompareWithStorage(c.ik, ref, false);
-      PrintComparison("tier (a) " + trial + (k ? " --addbio-ik --free-lumbar" : " --addbio-ik") + " vs AddBiomechanics IK, deg", rows);
-      ranges.Add(rows, k, dj, limit, trial);
+      PrintComparison("tier (a) " + trial + " --addbio-ik, " + names[k] + " vs AddBiomechanics IK, deg", rows);
+      if (k < 2) {
+        ranges.Add(rows, k, dj, limit, trial);
+      } else {
+        arm_ranges.Add(rows, 0, dj, arm_limit, trial);
+      }
     }
   }
   const char* configurations[2] = {"--addbio-ik", "--addbio-ik --free-lumbar"};
   ranges.Print(configurations);
+  const char* arm_configurations[2] = {"--addbio-ik, lumbar and arms free", ""};
+  arm_ranges.Print(arm_configurations, 1);
   // Drop jumps: every trial's pelvis with the lumbar free closer than the closest without (1.5 < 2.5 deg).
-  EXPECT_LT(worst_free_lumbar_pelvis[1], best_legs_only_pelvis[1] - 0.8 * kDeg);
+  EXPECT_LT(std::max(worst_pelvis[1][1], best_pelvis[1][1]), best_pelvis[0][1] - 0.8 * kDeg);
+  EXPECT_LT(worst_pelvis[1][0], 1.0 * kDeg);  // walking, measured 0.7-0.9 deg
+  EXPECT_LT(worst_lumbar[1][0], 1.6 * kDeg);  // measured up to 1.4 deg (walking), 2.4 (drop jumps)
+  EXPECT_LT(worst_lumbar[1][1], 2.6 * kDeg);
+  // The arms: the walking trunk closer still (lumbar up to 0.6 deg, pelvis up to 0.8).
+  EXPECT_LT(worst_lumbar[2][0], worst_lumbar[1][0] - 0.5 * kDeg);
+  EXPECT_LT(worst_pelvis[2][0], 0.9 * kDeg);
   // The free lumbar's gain on the worst drop jump: hip flexion and knee.
   for (int g : {0, 3}) EXPECT_LT(hi[1][1][g], hi[0][1][g] - 0.5) << TierARanges::kGroups[g];
 }

@@ -439,18 +439,23 @@ TEST_P(SharedOsim, ExactChainMatchesOpenSimAtAnyKneeAngle) {
   EXPECT_LT(straight_gap, 1e-9);
 }
 
-// With a free lumbar joint (WithFreeLumbar): the trunk markers move with the lumbar coordinates as
-// OpenSim's kinematics moves them, the leg model is the legs-only one plus the trunk markers on the
+// With a free lumbar joint (WithFreeLumbar; WithFreeArms where the model has arms): the trunk and
+// arm markers move with the extra coordinates as OpenSim's kinematics moves them (nested bodies:
+// torso, humerus, ulna, radius), the leg model is the legs-only one plus those markers on the
 // pelvis, and the extra coordinates' Jacobian columns (and the 18 others) equal central differences.
 TEST_P(SharedOsim, FreeLumbarMovesTheTrunkAsOpenSimDoes) {
   LEGTRACK_REQUIRE_MOCAP_DIR(mocap);
   const SharedModel& sm = kSharedModels[GetParam()];
   const std::filesystem::path path = mocap / sm.path;
   OsimReadSummary summary;
-  OsimLegModelAndChain read = ReadOsimLegModelAndChain(path, WithFreeLumbar({}), &summary);
+  // gait2354 has no arms: the lumbar only; the Lai-Arnold models: the arms too (13 extra coordinates).
+  const bool arms = GetParam() != 0;
+  OsimLegModelAndChain read = ReadOsimLegModelAndChain(path, arms ? WithFreeArms({}) : WithFreeLumbar({}), &summary);
   OsimChainKinematics& chain = read.chain;
-  ASSERT_EQ(chain.num_extra_coordinates(), 3);
-  EXPECT_EQ(chain.extra_coordinate_names(), (std::vector<std::string>{"lumbar_extension", "lumbar_bending", "lumbar_rotation"}));
+  const int ne = chain.num_extra_coordinates();
+  ASSERT_EQ(ne, arms ? 13 : 3);
+  EXPECT_EQ(std::vector<std::string>(chain.extra_coordinate_names().begin(), chain.extra_coordinate_names().begin() + 3),
+            (std::vector<std::string>{"lumbar_extension", "lumbar_bending", "lumbar_rotation"}));
   ASSERT_FALSE(summary.markers_on_extra_bodies.empty());
   const LegModel legs_only = ReadOsimLegModel(path);
   EXPECT_EQ(read.model.num_markers(), legs_only.num_markers() + static_cast<int>(summary.markers_on_extra_bodies.size()));
@@ -464,9 +469,10 @@ TEST_P(SharedOsim, FreeLumbarMovesTheTrunkAsOpenSimDoes) {
     LegPose pose;
     pose.angles = RandomAngles(&rng, true);
     pose.world_from_pelvis = Rigid3d(ExpSO3(Vector3d(0.1, 0.4, -1.0)), Vector3d(0.2, 0.3, 1.0));
-    const std::vector<double> lumbar = {20 * kDeg * u(rng), 15 * kDeg * u(rng), 15 * kDeg * u(rng)};
+    std::vector<double> lumbar(ne);  // the lumbar +-15-20 deg, the arms 0.2-0.8 rad (within every range)
+    for (int e = 0; e < ne; ++e) lumbar[e] = e < 3 ? (e ? 15 : 20) * kDeg * u(rng) : 0.5 + 0.3 * u(rng);
     auto q = OpenSimCoordinates(pose.angles, sm.signs);
-    for (int e = 0; e < 3; ++e) q[chain.extra_coordinate_names()[e]] = lumbar[e];
+    for (int e = 0; e < ne; ++e) q[chain.extra_coordinate_names()[e]] = lumbar[e];
     const std::vector<Vector3d> ours = chain.MarkersInWorld(pose, lumbar);
     for (int i = 0; i < read.model.num_markers(); ++i) {
       const Vector3d theirs =
@@ -476,24 +482,25 @@ TEST_P(SharedOsim, FreeLumbarMovesTheTrunkAsOpenSimDoes) {
     // Jacobians over the 18 pose parameters and the 3 extra coordinates together.
     std::vector<Vector3d> points(ids.size());
     std::vector<PointPoseJacobian> J(ids.size());
-    std::vector<double> J_extra(3 * 3 * ids.size());
+    std::vector<double> J_extra(3 * ne * ids.size());
     chain.LinearizeMarkersWithExtra(pose.ToParameters(), lumbar, ids, points, J, J_extra);
-    Eigen::MatrixXd analytic(3 * ids.size(), kNumPoseParameters + 3);
+    Eigen::MatrixXd analytic(3 * ids.size(), kNumPoseParameters + ne);
     for (size_t i = 0; i < ids.size(); ++i) {
       analytic.block<3, kNumPoseParameters>(3 * i, 0) = J[i];
-      analytic.block<3, 3>(3 * i, kNumPoseParameters) =
-          Eigen::Map<const Eigen::Matrix<double, 3, 3, Eigen::RowMajor>>(J_extra.data() + 9 * i);
+      analytic.block(3 * i, kNumPoseParameters, 3, ne) =
+          Eigen::Map<const Eigen::Matrix<double, 3, Eigen::Dynamic, Eigen::RowMajor>>(J_extra.data() + 3 * ne * i, 3, ne);
     }
     const auto markers = [&](const Eigen::VectorXd& x) {
       std::vector<Vector3d> p(ids.size());
-      const std::vector<double> extra(x.data() + kNumPoseParameters, x.data() + kNumPoseParameters + 3);
+      const std::vector<double> extra(x.data() + kNumPoseParameters, x.data() + kNumPoseParameters + ne);
       chain.LinearizeMarkersWithExtra(x.head<kNumPoseParameters>(), extra, ids, p, {}, {});
       Eigen::VectorXd out(3 * ids.size());
       for (size_t i = 0; i < ids.size(); ++i) out.segment<3>(3 * i) = p[i];
       return out;
     };
-    Eigen::VectorXd x(kNumPoseParameters + 3);
-    x << pose.ToParameters(), lumbar[0], lumbar[1], lumbar[2];
+    Eigen::VectorXd x(kNumPoseParameters + ne);
+    x.head<kNumPoseParameters>() = pose.ToParameters();
+    for (int e = 0; e < ne; ++e) x[kNumPoseParameters + e] = lumbar[e];
     const Eigen::MatrixXd numeric = NumericJacobian(markers, x, Eigen::VectorXd::Constant(x.size(), 1e-6));
     ExpectJacobianNear(analytic, numeric, "exact chain markers with the lumbar free");
     worst_jacobian = std::max(worst_jacobian, (analytic - numeric).cwiseAbs().maxCoeff());
