@@ -72,22 +72,33 @@ BENCHMARK(BM_InverseKinematicsAddBioSubject4)->Unit(benchmark::kMillisecond)->Us
 // 1) or Nimble's (arg 2) function reading, and, for comparison, on the fixed-axis LegModel (arg 0).
 // Arg 3: Nimble's reading with AddBiomechanics' IK terms (legtrack-convert --addbio-ik: tracking
 // markers not fitted, functional hip centres and knee axes; two IK passes and the estimates, timed).
+// Arg 4: arg 3 with the trunk markers through a free lumbar joint (legtrack-convert --free-lumbar:
+// three extra coordinates, capture/osim_model.h WithFreeLumbar).
 void BM_InverseKinematicsAddBioSubject4OsimModel(benchmark::State& state) {
   const auto dir = Subject4Dir(state);
   if (!dir) return;
-  const legtrack::MarkerSet set = legtrack::BuiltinMarkerSet("addbio_opencap");
+  legtrack::MarkerSet set = legtrack::BuiltinMarkerSet("addbio_opencap");
   legtrack::OsimReadOptions read_options;
   if (state.range(0) >= 2) read_options.function_reading = legtrack::OsimFunctionReading::kNimble;
+  if (state.range(0) == 4) read_options = legtrack::WithFreeLumbar(read_options);
   legtrack::OsimReadSummary summary;
   const legtrack::OsimLegModelAndChain osim =
       legtrack::ReadOsimLegModelAndChain(*dir / "Models/optimized_scale_and_markers.osim", read_options, &summary);
+  for (const std::string& name : summary.markers_on_extra_bodies) {  // as ConvertOptions::added_set_markers
+    legtrack::MarkerSetEntry e;
+    e.name = name;
+    e.segment = osim.model.segment_name(osim.model.marker_segment(osim.model.MarkerIndex(name)));
+    e.optional = true;
+    set.markers.push_back(e);
+  }
   const bool exact = state.range(0) != 0;
   legtrack::InverseKinematicsOptions options;
-  if (state.range(0) == 3) {
+  if (state.range(0) >= 3) {
     options.excluded_markers = summary.markers_not_fixed;
     options.joint_targets.enabled = true;
   }
   state.SetLabel(!exact                  ? "fixed-axis LegModel"
+                 : state.range(0) == 4 ? "exact chain, Nimble's reading, AddBiomechanics' IK terms, free lumbar"
                  : state.range(0) == 3 ? "exact chain, Nimble's reading, AddBiomechanics' IK terms"
                  : state.range(0) == 2 ? "exact chain, Nimble's reading"
                                        : "exact OpenSim chain");
@@ -97,6 +108,7 @@ BENCHMARK(BM_InverseKinematicsAddBioSubject4OsimModel)
     ->Arg(1)
     ->Arg(2)
     ->Arg(3)
+    ->Arg(4)
     ->Arg(0)
     ->Unit(benchmark::kMillisecond)
     ->UseRealTime();

@@ -7,6 +7,12 @@
 // LinearizeMarkers) by default, or e.g. the exact OpenSim chain of an .osim (capture/osim_model.h).
 // Each frame starts from the previous frame's solution.
 //
+// Extra coordinates: when the kinematics has them (MarkerKinematics::num_extra_coordinates, e.g. the
+// lumbar joint of an .osim read with capture/osim_model.h WithFreeLumbar), they are solved with the
+// pose as a third parameter block (bounded by their ranges with use_joint_limits, warm-started from
+// the previous frame) and reported per frame (IkFrameResult::extra_coordinates). Markers they move
+// (MarkerMovesWithExtra) count for no segment's gap flag and not for the starting pelvis fit.
+//
 // Root parameterisation: per frame the pelvis is world_from_pelvis = [Exp(dr) R_ref | t_ref + dt] with
 // (R_ref, t_ref) the warm start and (dt, dr) the 6 root unknowns. The rotation unknown stays small, so
 // there is no singularity of a stored rotation vector near |r| = pi whatever the walking direction.
@@ -57,7 +63,8 @@ class MarkerKinematics;
 //   ankle: sqrt(w_ankle) (ankle_centre(pose) - c_ankle(f)), the SCoRE centre of the shank and foot
 //         clusters (the talocrural and subtalar axes together; off by default).
 // Residuals are in metres like the markers', so a weight of 1 counts a joint centre like a marker of
-// weight 1. Clusters: the IK markers the model puts on each segment (>= 3 needed; a joint whose
+// weight 1. Clusters: the IK markers the model puts on each segment, but those extra coordinates
+// move (MarkerKinematics::MarkerMovesWithExtra: the trunk) (>= 3 needed; a joint whose
 // clusters are too small, or whose motion does not determine the estimate, gets no term and is
 // listed in IkSummary::joint_targets). Per frame a term exists where both clusters fit (>= 3 valid
 // markers each).

@@ -27,13 +27,15 @@
 // spline, see OsimSpline), MultiplierFunction (scale x inner function). A joint of another type, or a
 // function of another type, on the bodies we keep: InputError naming the joint (or function), its
 // type and file:line. Joints and bodies off the lower body (torso, arms, patellae) are not read
-// beyond their names and are listed in the summary; constraints (CoordinateCouplerConstraint of the
+// beyond their names and are listed in the summary, unless welded to a segment (OsimSegmentMapping::
+// welded_bodies; with OsimReadOptions::extra_coordinates, free in the exact chain: WithFreeLumbar); constraints (CoordinateCouplerConstraint of the
 // patella, knee_angle_beta) are ignored, with a note.
 //
 // What is built (model/leg_model.h conventions): segments pelvis, thigh_r/l (femur), shank_r/l
 // (tibia), talus_r/l (talus), foot_r/l (calcn, with toes welded at mtp = 0), the generator's names,
 // so marker sets and tools written for generated models apply. OpenSim's other coordinates (mtp,
-// lumbar, patella, arms) are held at 0.
+// lumbar, patella, arms) are held at 0 (in the exact chain, free where OsimReadOptions::
+// extra_coordinates says so).
 // - Frames: ours are OpenSim's with axes (x, -z, y): x forward, y left, z up (the rotation of
 //   capture/marker_recording.h WorldFromFileAxes(kY) and model/motion_io.h OpenSimFromWorld()^T).
 //   Each segment frame is parallel to its OpenSim body frame (so at the zero pose the frames are as
@@ -144,8 +146,9 @@ struct OsimSegmentMapping {
   std::string segment;  // our name (pelvis first; the parent must come before the child)
   std::string parent;   // our parent segment ("" for the pelvis)
   std::string body;     // the OpenSim body whose joint to `parent`'s body gives this segment's joints
-  // Bodies welded to `body` at the zero value of their coordinates (toes at mtp = 0): their markers
-  // join this segment.
+  // Bodies welded to `body` (or to a body listed before them) at the zero value of their coordinates
+  // (toes at mtp = 0; the torso and arms with WithFreeLumbar / WithFreeArms): their markers join this
+  // segment.
   std::vector<std::string> welded_bodies;
 };
 

@@ -516,6 +516,20 @@ TEST_P(SharedOsim, FreeLumbarMovesTheTrunkAsOpenSimDoes) {
 
 INSTANTIATE_TEST_SUITE_P(Models, SharedOsim, ::testing::Values(0, 1, 2));
 
+// An extra coordinate that no welded body's joint has is an error naming it (the torso not welded;
+// or no such coordinate, as gait2354's arms).
+TEST(OsimBadInput, ExtraCoordinateOfNoWeldedBodyIsAnError) {
+  LEGTRACK_REQUIRE_MOCAP_DIR(mocap);
+  OsimReadOptions options;
+  options.extra_coordinates = {"lumbar_extension"};
+  const auto path = mocap / "addbio_opencap_subject4/Models/optimized_scale_and_markers.osim";
+  const std::string error = ErrorOf([&] { ReadOsimLegModelAndChain(path, options); });
+  EXPECT_NE(error.find("extra coordinate 'lumbar_extension'"), std::string::npos) << error;
+  EXPECT_NE(error.find("optimized_scale_and_markers.osim"), std::string::npos) << error;
+  const std::string gait = ErrorOf([&] { ReadOsimLegModelAndChain(mocap / kSharedModels[0].path, WithFreeArms({})); });
+  EXPECT_NE(gait.find("extra coordinate 'arm_flex_r'"), std::string::npos) << gait;  // gait2354 has no arms
+}
+
 // Nimble's reading of the same file (OsimFunctionReading::kNimble): the exact chain follows the
 // reference kinematics with lowest-power-first polynomials to rounding, with its Jacobians; it moves
 // the shank (and what hangs from it) but nothing above the knee; the summary names the joints.
