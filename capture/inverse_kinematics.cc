@@ -3,10 +3,10 @@
 #include <ceres/ceres.h>
 
 #include <Eigen/SVD>
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <limits>
-#include <algorithm>
 #include <sstream>
 
 #include "capture/marker_kinematics.h"

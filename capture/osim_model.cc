@@ -657,7 +657,8 @@ struct OsimChainKinematics::Data {
     std::vector<int> own_extra;     // extra coordinates on this body's joint
     std::vector<int> chain_extra;   // extra coordinates from the pelvis down to this body
   };
-  // The segments' bodies (LegModel segment order), then the free welded bodies (parent: a segment).
+  // The segments' bodies (LegModel segment order), then the free welded bodies (parent: a segment or
+  // a free welded body before it).
   std::vector<Body> bodies;
   std::vector<std::string> extra_names;
   std::vector<JointLimit> extra_limits;

@@ -1385,14 +1385,13 @@ TEST(ConvertBadInput, ReferenceCountOtherThanTheTrialsIsRejectedByTheCommandLine
 }
 
 // The trunk markers (C7, shoulders, sternum) in tier (a) IK through a LOCKED lumbar joint (torso
-// welded to the pelvis at lumbar 0, OsimSegmentMapping::welded_bodies; our IK has no lumbar degrees
-// of freedom), Nimble's reading, walking: does the pelvis, and with it the hips, move toward
+// welded to the pelvis at lumbar 0, OsimSegmentMapping::welded_bodies, no extra coordinates),
+// Nimble's reading, walking: does the pelvis, and with it the hips, move toward
 // AddBiomechanics' (which fits them through a free lumbar joint)? Measured: no, away from it. The
 // pelvis then differs from AddBiomechanics' by 5.1-11.3 deg RMS (1.5-2.0 deg with the leg markers
 // alone) and the hip angles by 2-9 deg more: AddBiomechanics' lumbar bends and turns by +-4-6 deg
 // (SD) over a stride, which a rigid trunk hands to the pelvis. Following its pelvis through the trunk
-// needs the lumbar joint's three degrees of freedom in the IK, which ours (12 leg angles and the
-// pelvis) does not have.
+// needs the lumbar joint's three degrees of freedom in the IK: TierAWithAFreeLumbar.
 TEST(ConvertReal, TierATrunkMarkersThroughALockedLumbar) {
   LEGTRACK_REQUIRE_MOCAP_DIR(mocap);
   const auto dir = mocap / "addbio_opencap_subject4";
