@@ -73,24 +73,35 @@ BENCHMARK(BM_InverseKinematicsAddBioSubject4)->Unit(benchmark::kMillisecond)->Us
 // Arg 3: Nimble's reading with AddBiomechanics' IK terms (legtrack-convert --addbio-ik: tracking
 // markers not fitted, its sphere / cylinder joint fits; two IK passes and the fits, timed); arg 4 the
 // same with our functional estimates instead (--joint-targets functional).
+// Arg 5: arg 3 with the trunk markers through a free lumbar joint (legtrack-convert --free-lumbar:
+// three extra coordinates, capture/osim_model.h WithFreeLumbar).
 void BM_InverseKinematicsAddBioSubject4OsimModel(benchmark::State& state) {
   const auto dir = Subject4Dir(state);
   if (!dir) return;
-  const legtrack::MarkerSet set = legtrack::BuiltinMarkerSet("addbio_opencap");
+  legtrack::MarkerSet set = legtrack::BuiltinMarkerSet("addbio_opencap");
   legtrack::OsimReadOptions read_options;
   if (state.range(0) >= 2) read_options.function_reading = legtrack::OsimFunctionReading::kNimble;
+  if (state.range(0) == 5) read_options = legtrack::WithFreeLumbar(read_options);
   legtrack::OsimReadSummary summary;
   const legtrack::OsimLegModelAndChain osim =
       legtrack::ReadOsimLegModelAndChain(*dir / "Models/optimized_scale_and_markers.osim", read_options, &summary);
+  for (const std::string& name : summary.markers_on_extra_bodies) {  // as ConvertOptions::added_set_markers
+    legtrack::MarkerSetEntry e;
+    e.name = name;
+    e.segment = osim.model.segment_name(osim.model.marker_segment(osim.model.MarkerIndex(name)));
+    e.optional = true;
+    set.markers.push_back(e);
+  }
   const bool exact = state.range(0) != 0;
   legtrack::InverseKinematicsOptions options;
   if (state.range(0) >= 3) {
     options.excluded_markers = summary.markers_not_fixed;
     options.joint_targets.enabled = true;
-    options.joint_targets.estimator = state.range(0) == 3 ? legtrack::JointTargetEstimator::kSphereCylinder
+    options.joint_targets.estimator = state.range(0) != 4 ? legtrack::JointTargetEstimator::kSphereCylinder
                                                           : legtrack::JointTargetEstimator::kFunctional;
   }
   state.SetLabel(!exact                  ? "fixed-axis LegModel"
+                 : state.range(0) == 5 ? "exact chain, Nimble's reading, AddBiomechanics' IK terms, sphere / cylinder fits, free lumbar"
                  : state.range(0) == 4 ? "exact chain, Nimble's reading, AddBiomechanics' IK terms, functional estimates"
                  : state.range(0) == 3 ? "exact chain, Nimble's reading, AddBiomechanics' IK terms, sphere / cylinder fits"
                  : state.range(0) == 2 ? "exact chain, Nimble's reading"
@@ -102,6 +113,7 @@ BENCHMARK(BM_InverseKinematicsAddBioSubject4OsimModel)
     ->Arg(2)
     ->Arg(3)
     ->Arg(4)
+    ->Arg(5)
     ->Arg(0)
     ->Unit(benchmark::kMillisecond)
     ->UseRealTime();

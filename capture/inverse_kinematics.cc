@@ -132,16 +132,20 @@ void WriteResidualJacobian(const Scale& M, const PointPoseJacobian& J, const Eig
 }
 
 // Residuals 3 x M: sqrt(w_i) (marker_i(pose) - measured_i), zero rows for missing markers.
-// Parameter blocks: root (dt[3], dr[3]) and the 12 angles.
+// Parameter blocks: root (dt[3], dr[3]) and the 12 angles, and when the kinematics has extra
+// coordinates (MarkerKinematics::num_extra_coordinates) a third block of those.
 class MarkerCost final : public ceres::CostFunction {
  public:
   MarkerCost(std::unique_ptr<MarkerKinematics> kinematics, const std::vector<int>& model_markers)
       : kinematics_(std::move(kinematics)), ids_(model_markers), points_(ids_.size()), jacobians_(ids_.size()),
-        sqrt_weight_(ids_.size(), 0.0), measured_(ids_.size(), Eigen::Vector3d::Zero()) {
+        sqrt_weight_(ids_.size(), 0.0), measured_(ids_.size(), Eigen::Vector3d::Zero()),
+        num_extra_(kinematics_->num_extra_coordinates()) {
     set_num_residuals(3 * static_cast<int>(ids_.size()));
     mutable_parameter_block_sizes()->push_back(6);
     mutable_parameter_block_sizes()->push_back(kNumJoints);
+    if (num_extra_ > 0) mutable_parameter_block_sizes()->push_back(num_extra_);
   }
+  int num_extra() const { return num_extra_; }
 
   // Per frame: the warm start and the measured markers (weight 0 = missing).
   void SetReference(const Rigid3d& world_from_pelvis_ref) { ref_ = world_from_pelvis_ref; }
@@ -165,13 +169,23 @@ class MarkerCost final : public ceres::CostFunction {
     const bool want_jacobians = jacobians != nullptr && (jacobians[0] != nullptr || jacobians[1] != nullptr);
     Eigen::Matrix3d dr_map = Eigen::Matrix3d::Identity();
     const PoseParameters q = StoredParameters(ref_, parameters, want_jacobians ? &dr_map : nullptr);
-    kinematics_->LinearizeMarkers(q, ids_, points_,
-                                  want_jacobians ? std::span<PointPoseJacobian>(jacobians_) : std::span<PointPoseJacobian>());
     const int n = static_cast<int>(ids_.size());
+    const std::span<PointPoseJacobian> J = want_jacobians ? std::span<PointPoseJacobian>(jacobians_) : std::span<PointPoseJacobian>();
+    double* J_extra = num_extra_ > 0 && jacobians != nullptr ? jacobians[2] : nullptr;
+    if (num_extra_ == 0) {
+      kinematics_->LinearizeMarkers(q, ids_, points_, J);
+    } else {
+      // The extra block's rows are the markers' 3 x num_extra Jacobians as the kinematics writes them.
+      kinematics_->LinearizeMarkersWithExtra(q, std::span<const double>(parameters[2], num_extra_), ids_, points_, J,
+                                             J_extra ? std::span<double>(J_extra, 3 * n * num_extra_) : std::span<double>());
+    }
     for (int i = 0; i < n; ++i) {
       const double w = sqrt_weight_[i];
       Eigen::Map<Eigen::Vector3d>(residuals + 3 * i) = w * (points_[i] - measured_[i]);
       if (want_jacobians) WriteResidualJacobian(w, jacobians_[i], dr_map, i, jacobians);
+      if (J_extra != nullptr) {
+        for (int k = 0; k < 3 * num_extra_; ++k) J_extra[3 * num_extra_ * i + k] *= w;
+      }
     }
     return true;
   }
@@ -187,6 +201,7 @@ class MarkerCost final : public ceres::CostFunction {
   std::vector<double> sqrt_weight_;
   std::vector<Eigen::Vector3d> measured_;
   Rigid3d ref_;
+  int num_extra_ = 0;
 };
 
 // Residuals 3 x K: sqrt(w_k) P_k (centre_k(pose) - point_k) for the K target joints (zero rows for a
@@ -384,10 +399,12 @@ TrialJointTargets EstimateTrialJointTargets(const LegModel& model, const std::ve
     }
     return axes;
   };
-  // Clusters: the recording columns of the IK markers on each segment.
+  // Clusters: the recording columns of the IK markers on each segment (not those the extra
+  // coordinates move: the trunk is no part of the pelvis' rigid cluster).
   std::vector<std::vector<int>> cluster(model.num_segments());
   for (const IkMarker& m : markers) {
-    if (m.recording_marker >= 0) cluster[model.marker_segment(m.model_marker)].push_back(m.recording_marker);
+    if (m.recording_marker < 0 || kinematics->MarkerMovesWithExtra(m.model_marker)) continue;
+    cluster[model.marker_segment(m.model_marker)].push_back(m.recording_marker);
   }
   const int pelvis = 0;
   auto add = [&](const std::string& joint, const std::string& child, int proximal, int distal, double weight, bool axis) {
@@ -478,6 +495,8 @@ struct InverseKinematics::Impl {
   std::unique_ptr<ceres::Problem> problem;
   double root[6] = {0, 0, 0, 0, 0, 0};
   double angles[kNumJoints] = {};
+  std::vector<double> extra;  // the extra coordinates' block (sized once: Ceres keeps its address)
+  std::vector<JointLimit> extra_limits;
   ceres::Solver::Options solver_options;
   ceres::Solver::Summary solver_summary;
   // Per segment: index for counting, how many IK markers the set puts there, and the requirement.
@@ -512,7 +531,22 @@ InverseKinematics::InverseKinematics(const LegModel& model, std::vector<IkMarker
         << kinematics->Describe() << " has " << kinematics->num_markers() << " markers, the model " << model.num_markers();
   }
   d.cost = new MarkerCost(kinematics ? kinematics->Clone() : std::make_unique<LegModelMarkerKinematics>(model), ids);
-  d.problem->AddResidualBlock(d.cost, nullptr, d.root, d.angles);
+  if (d.cost->num_extra() > 0) {
+    const MarkerKinematics& k = *kinematics;  // only an explicit kinematics has extra coordinates
+    d.extra.assign(d.cost->num_extra(), 0.0);
+    d.extra_limits = k.extra_coordinate_limits();
+    LEGTRACK_CHECK(d.extra_limits.size() == d.extra.size());
+    d.problem->AddResidualBlock(d.cost, nullptr, d.root, d.angles, d.extra.data());
+    if (options.use_joint_limits) {
+      for (size_t e = 0; e < d.extra.size(); ++e) {
+        d.problem->SetParameterLowerBound(d.extra.data(), static_cast<int>(e), d.extra_limits[e].lower);
+        d.problem->SetParameterUpperBound(d.extra.data(), static_cast<int>(e), d.extra_limits[e].upper);
+      }
+    }
+  } else {
+    d.problem->AddResidualBlock(d.cost, nullptr, d.root, d.angles);
+  }
+  if (options.lock_pelvis) d.problem->SetParameterBlockConstant(d.root);
   d.target_segments = std::move(target_segments);
   if (!d.target_segments.empty()) {
     for (int seg : d.target_segments) LEGTRACK_CHECK(seg > 0 && seg < model.num_segments()) << "target segment " << seg;
@@ -556,6 +590,11 @@ InverseKinematics::InverseKinematics(const LegModel& model, std::vector<IkMarker
   d.marker_count_segment.resize(d.markers.size());
   d.defined_per_segment.assign(model.num_segments(), 0);
   for (size_t i = 0; i < d.markers.size(); ++i) {
+    // A marker moved by the kinematics' extra coordinates (trunk, arms) counts for no segment.
+    if (kinematics != nullptr && kinematics->MarkerMovesWithExtra(d.markers[i].model_marker)) {
+      d.marker_count_segment[i] = -1;
+      continue;
+    }
     d.marker_count_segment[i] = CountingSegment(model, model.marker_segment(d.markers[i].model_marker));
     ++d.defined_per_segment[d.marker_count_segment[i]];
   }
@@ -577,8 +616,11 @@ const std::vector<Eigen::Vector3d>& InverseKinematics::joint_centres() const {
   return impl_->centre_cost ? impl_->centre_cost->centres() : kNone;
 }
 
+int InverseKinematics::num_extra_coordinates() const { return static_cast<int>(impl_->extra.size()); }
+
 void InverseKinematics::SolveFrame(std::span<const Eigen::Vector3d> measured, const LegPose& initial,
-                                   IkFrameResult* result, std::span<const JointCentreTarget> targets) {
+                                   IkFrameResult* result, std::span<const JointCentreTarget> targets,
+                                   std::span<const double> initial_extra) {
   Impl& d = *impl_;
   const int n = static_cast<int>(d.markers.size());
   LEGTRACK_CHECK(static_cast<int>(measured.size()) == n);
@@ -598,7 +640,7 @@ void InverseKinematics::SolveFrame(std::span<const Eigen::Vector3d> measured, co
                         valid && !d.excluded[i] ? std::sqrt(d.markers[i].weight) : 0.0);
     if (valid) {
       ++num_valid;
-      ++d.valid_per_segment[d.marker_count_segment[i]];
+      if (d.marker_count_segment[i] >= 0) ++d.valid_per_segment[d.marker_count_segment[i]];
     }
   }
   result->flagged = false;
@@ -615,6 +657,12 @@ void InverseKinematics::SolveFrame(std::span<const Eigen::Vector3d> measured, co
   std::fill(d.root, d.root + 6, 0.0);
   const JointAngles start = d.options.use_joint_limits ? d.model.ClampToLimits(initial.angles) : initial.angles;
   for (int j = 0; j < kNumJoints; ++j) d.angles[j] = start[j];
+  LEGTRACK_CHECK(initial_extra.empty() || initial_extra.size() == d.extra.size())
+      << initial_extra.size() << " extra coordinates for " << d.extra.size();
+  for (size_t e = 0; e < d.extra.size(); ++e) {
+    const double v = initial_extra.empty() ? 0.0 : initial_extra[e];
+    d.extra[e] = d.options.use_joint_limits ? std::clamp(v, d.extra_limits[e].lower, d.extra_limits[e].upper) : v;
+  }
   if (num_valid >= 3) {
     ceres::Solve(d.solver_options, d.problem.get(), &d.solver_summary);
     result->iterations = static_cast<int>(d.solver_summary.iterations.size()) - 1;
@@ -628,8 +676,9 @@ void InverseKinematics::SolveFrame(std::span<const Eigen::Vector3d> measured, co
     result->converged = false;
   }
   result->pose = d.cost->PoseOf(d.root, d.angles);
+  result->extra_coordinates = d.extra;
   // Marker positions at the solution (one more evaluation; cheap next to the solve).
-  const double* params[2] = {d.root, d.angles};
+  const double* params[3] = {d.root, d.angles, d.extra.data()};
   d.cost->Evaluate(params, d.residuals.data(), nullptr);
   if (d.centre_cost != nullptr) {
     d.centre_residuals.resize(3 * d.target_segments.size());
@@ -715,6 +764,7 @@ void SolveFramesInOrder(const LegModel& model, const std::vector<IkMarker>& mark
   std::vector<Eigen::Vector3d> measured(markers.size());
   result->frames.assign(filtered.NumFrames(), IkFrameResult{});
   LegPose warm;
+  std::vector<double> warm_extra(ik.num_extra_coordinates(), 0.0);
   bool have_warm = false;
   const auto t0 = std::chrono::steady_clock::now();
   double sum_rms = 0, sum_iterations = 0, sum_excluded_rms = 0;
@@ -726,7 +776,15 @@ void SolveFramesInOrder(const LegModel& model, const std::vector<IkMarker>& mark
                                                      : Eigen::Vector3d::Constant(std::numeric_limits<double>::quiet_NaN());
     }
     if (!have_warm) {
-      if (!InitialPoseFromPelvis(model, markers, measured, &warm)) {
+      std::fill(warm_extra.begin(), warm_extra.end(), 0.0);
+      // The pelvis markers proper: those the extra coordinates move (the trunk's) left out.
+      std::vector<Eigen::Vector3d> pelvis_measured = measured;
+      for (size_t i = 0; i < markers.size(); ++i) {
+        if (kinematics != nullptr && kinematics->MarkerMovesWithExtra(markers[i].model_marker)) {
+          pelvis_measured[i] = Eigen::Vector3d::Constant(std::numeric_limits<double>::quiet_NaN());
+        }
+      }
+      if (!InitialPoseFromPelvis(model, markers, pelvis_measured, &warm)) {
         IkFrameResult& r = result->frames[f];
         r.flagged = true;
         r.flag_reason = "too few pelvis markers to start (needs 3 not on one line)";
@@ -743,7 +801,9 @@ void SolveFramesInOrder(const LegModel& model, const std::vector<IkMarker>& mark
         targets.segments.empty() ? std::span<const JointCentreTarget>() : std::span<const JointCentreTarget>(targets.per_frame[f]);
     // A first pass's unflagged pose is a closer start than the last frame's.
     const bool from_start = start != nullptr && !start->frames[f].flagged;
-    ik.SolveFrame(measured, from_start ? start->frames[f].pose : warm, &r, frame_targets);
+    const bool extra_from_start = from_start && start->frames[f].extra_coordinates.size() == warm_extra.size();
+    ik.SolveFrame(measured, from_start ? start->frames[f].pose : warm, &r, frame_targets,
+                  extra_from_start ? start->frames[f].extra_coordinates : warm_extra);
     r.rejected_markers = rejected_in_frame[f];
     s.num_rejected_samples += static_cast<int>(r.rejected_markers.size());
     sum_iterations += r.iterations;
@@ -762,6 +822,7 @@ void SolveFramesInOrder(const LegModel& model, const std::vector<IkMarker>& mark
       ++target_count[k];
     }
     warm = r.pose;
+    warm_extra = r.extra_coordinates;
     have_warm = true;
     ++unflagged;
     sum_rms += r.rms_error;
@@ -794,8 +855,17 @@ void SolveFramesInOrder(const LegModel& model, const std::vector<IkMarker>& mark
 }  // namespace
 
 IkTrialResult SolveTrial(const LegModel& model, const MarkerSet& set, const MarkerRecording& recording,
-                         const InverseKinematicsOptions& options, const MarkerKinematics* kinematics) {
+                         const InverseKinematicsOptions& options, const MarkerKinematics* kinematics,
+                         const std::vector<LegPose>* start_poses) {
   options.Validate();
+  IkTrialResult given_start;  // start_poses as a pass' result
+  if (start_poses != nullptr) {
+    LEGTRACK_CHECK(static_cast<int>(start_poses->size()) == recording.NumFrames())
+        << start_poses->size() << " start poses for " << recording.NumFrames() << " frames";
+    given_start.frames.resize(start_poses->size());
+    for (size_t f = 0; f < start_poses->size(); ++f) given_start.frames[f].pose = (*start_poses)[f];
+  }
+  const IkTrialResult* start = start_poses != nullptr ? &given_start : nullptr;
   std::vector<IkMarker> markers = IkMarkersForRecording(model, set, recording);
   std::vector<int> columns;  // the IK markers' columns: only those are tested
   for (const IkMarker& m : markers) {
@@ -819,6 +889,7 @@ IkTrialResult SolveTrial(const LegModel& model, const MarkerSet& set, const Mark
     result.marker_excluded.push_back(std::find(excluded.begin(), excluded.end(), m.name) != excluded.end());
     result.summary.num_excluded_markers += result.marker_excluded.back() ? 1 : 0;
   }
+  if (kinematics != nullptr) result.extra_coordinate_names = kinematics->extra_coordinate_names();
   result.times = filtered.times();
   result.summary.trial = recording.source().filename().string();
   if (markers.empty()) {
@@ -831,7 +902,7 @@ IkTrialResult SolveTrial(const LegModel& model, const MarkerSet& set, const Mark
     }
   }
   if (!options.joint_targets.enabled) {
-    SolveFramesInOrder(model, markers, filtered, options, kinematics, {}, rejected_in_frame, &result);
+    SolveFramesInOrder(model, markers, filtered, options, kinematics, {}, rejected_in_frame, &result, start);
     return result;
   }
   // With joint targets: a first pass without them gives the model's joint centres, the priors of the
@@ -842,7 +913,7 @@ IkTrialResult SolveTrial(const LegModel& model, const MarkerSet& set, const Mark
   InverseKinematicsOptions first_options = options;
   first_options.function_tolerance = std::max(options.function_tolerance, kFirstPassFunctionTolerance);
   first_options.parameter_tolerance = std::max(options.parameter_tolerance, kFirstPassFunctionTolerance);
-  SolveFramesInOrder(model, markers, filtered, first_options, kinematics, {}, rejected_in_frame, &first);
+  SolveFramesInOrder(model, markers, filtered, first_options, kinematics, {}, rejected_in_frame, &first, start);
   const std::unique_ptr<MarkerKinematics> kin =
       kinematics ? kinematics->Clone() : std::make_unique<LegModelMarkerKinematics>(model);
   const TrialJointTargets targets =

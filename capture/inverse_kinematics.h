@@ -7,6 +7,12 @@
 // LinearizeMarkers) by default, or e.g. the exact OpenSim chain of an .osim (capture/osim_model.h).
 // Each frame starts from the previous frame's solution.
 //
+// Extra coordinates: when the kinematics has them (MarkerKinematics::num_extra_coordinates, e.g. the
+// lumbar joint of an .osim read with capture/osim_model.h WithFreeLumbar), they are solved with the
+// pose as a third parameter block (bounded by their ranges with use_joint_limits, warm-started from
+// the previous frame) and reported per frame (IkFrameResult::extra_coordinates). Markers they move
+// (MarkerMovesWithExtra) count for no segment's gap flag and not for the starting pelvis fit.
+//
 // Root parameterisation: per frame the pelvis is world_from_pelvis = [Exp(dr) R_ref | t_ref + dt] with
 // (R_ref, t_ref) the warm start and (dt, dr) the 6 root unknowns. The rotation unknown stays small, so
 // there is no singularity of a stored rotation vector near |r| = pi whatever the walking direction.
@@ -102,8 +108,9 @@ class MarkerKinematics;
 //         direction a(f) and a point p_knee(f) on it, both carried by the clusters);
 //   ankle: sqrt(w_ankle) (ankle_centre(pose) - c_ankle(f)), the SCoRE centre of the shank and foot
 //         clusters (the talocrural and subtalar axes together; off by default).
-//   Clusters: the IK markers the model puts on each segment (>= 3 needed). Per frame a term exists
-//   where both clusters fit (>= 3 valid markers each). Weights (defaults 0.3, 0.3, 0; unused by
+//   Clusters: the IK markers the model puts on each segment, but those extra coordinates move
+//   (MarkerKinematics::MarkerMovesWithExtra: the trunk) (>= 3 needed). Per frame a term exists where
+//   both clusters fit (>= 3 valid markers each). Weights (defaults 0.3, 0.3, 0; unused by
 //   kSphereCylinder): AddBiomechanics caps its own at 1, but its targets start from its own IK and
 //   stay there where the motion does not determine them, ours do not; among 0.03 / 0.1 / 0.3 / 1
 //   (hip and knee) on its walking trials and drop jumps 0.3 came closest to its poses overall, 1
@@ -170,6 +177,10 @@ struct InverseKinematicsOptions {
   // Joints held at their initial value (0 unless a warm start says otherwise), by name (kJointNames),
   // e.g. subtalar_angle_r when a marker set cannot resolve it. Default: none.
   std::vector<std::string> locked_joints;
+  // Hold the pelvis pose at each frame's starting pose (SolveTrial's `start_poses`, or the warm
+  // start): only the joint angles are solved. For conditional fits, e.g. how much of the leg angles'
+  // difference from a reference is its pelvis (tests/capture/convert_test.cc). Default off.
+  bool lock_pelvis = false;
   // Markers (by name) seen but not fitted: they keep their place in the outputs and their errors are
   // reported (apart from the fitted markers': IkFrameResult::excluded_rms_error), they count for the
   // gap flags and they feed the functional joint estimates, but they have no residual in the fit
@@ -233,6 +244,10 @@ struct IkFrameResult {
   // IK markers (indices into the IK markers) whose sample in this frame was rejected as a gap-edge
   // outlier (SolveTrial, capture/marker_outliers.h); they are not used and not in the errors above.
   std::vector<int> rejected_markers;
+  // The kinematics' extra coordinates at the solution (MarkerKinematics::num_extra_coordinates, e.g.
+  // the lumbar joint; OpenSim's values, radians), empty without. Nuisance parameters of the fit:
+  // not part of the pose.
+  std::vector<double> extra_coordinates;
 };
 
 // Numerical outcome of one trial (Ceres Solver::Summary style).
@@ -272,6 +287,7 @@ struct IkSummary {
 struct IkTrialResult {
   std::vector<std::string> marker_names;  // the IK markers, in marker_errors order
   std::vector<bool> marker_excluded;      // per IK marker: excluded from the fit (seen, not fitted)
+  std::vector<std::string> extra_coordinate_names;  // the kinematics', in extra_coordinates order
   std::vector<double> times;              // s, per frame (the recording's)
   std::vector<IkFrameResult> frames;
   IkSummary summary;
@@ -300,8 +316,11 @@ class InverseKinematics {
   // Solves one frame. `measured[i]` is IK marker i's position (m, world; NaN = missing), `initial`
   // the warm start. The result's marker_errors has one entry per IK marker.
   // `targets`: empty, or one per target segment (weight 0 where a joint has none this frame).
+  // `initial_extra`: the extra coordinates' start (empty: 0), when the kinematics has them.
   void SolveFrame(std::span<const Eigen::Vector3d> measured, const LegPose& initial, IkFrameResult* result,
-                  std::span<const JointCentreTarget> targets = {});
+                  std::span<const JointCentreTarget> targets = {}, std::span<const double> initial_extra = {});
+  // The kinematics' extra coordinates, solved with the pose (0 without).
+  int num_extra_coordinates() const;
   // The model's joint centres of the target segments at the last solution (world, m).
   const std::vector<Eigen::Vector3d>& joint_centres() const;
 
@@ -327,7 +346,10 @@ bool InitialPoseFromPelvis(const LegModel& model, const std::vector<IkMarker>& m
 // options.joint_targets on: a first pass so, the joint estimates (with its joint centres as priors),
 // then a second pass with the targets, each frame started from the first pass' pose where that
 // frame was not flagged. `kinematics` as for InverseKinematics (null: the model's twist chain).
+// `start_poses` (optional, one per recording frame): every frame (of both passes) starts from its
+// pose there instead of the last frame's solution (with options.lock_pelvis: the pelvis held there).
 IkTrialResult SolveTrial(const LegModel& model, const MarkerSet& set, const MarkerRecording& recording,
-                         const InverseKinematicsOptions& options, const MarkerKinematics* kinematics = nullptr);
+                         const InverseKinematicsOptions& options, const MarkerKinematics* kinematics = nullptr,
+                         const std::vector<LegPose>* start_poses = nullptr);
 
 }  // namespace legtrack

@@ -1705,14 +1705,13 @@ TEST(ConvertBadInput, ReferenceCountOtherThanTheTrialsIsRejectedByTheCommandLine
 }
 
 // The trunk markers (C7, shoulders, sternum) in tier (a) IK through a LOCKED lumbar joint (torso
-// welded to the pelvis at lumbar 0, OsimSegmentMapping::welded_bodies; our IK has no lumbar degrees
-// of freedom), Nimble's reading, walking: does the pelvis, and with it the hips, move toward
+// welded to the pelvis at lumbar 0, OsimSegmentMapping::welded_bodies, no extra coordinates),
+// Nimble's reading, walking: does the pelvis, and with it the hips, move toward
 // AddBiomechanics' (which fits them through a free lumbar joint)? Measured: no, away from it. The
 // pelvis then differs from AddBiomechanics' by 5.1-11.3 deg RMS (1.5-2.0 deg with the leg markers
 // alone) and the hip angles by 2-9 deg more: AddBiomechanics' lumbar bends and turns by +-4-6 deg
 // (SD) over a stride, which a rigid trunk hands to the pelvis. Following its pelvis through the trunk
-// needs the lumbar joint's three degrees of freedom in the IK, which ours (12 leg angles and the
-// pelvis) does not have.
+// needs the lumbar joint's three degrees of freedom in the IK: TierAWithAFreeLumbar.
 TEST(ConvertReal, TierATrunkMarkersThroughALockedLumbar) {
   LEGTRACK_REQUIRE_MOCAP_DIR(mocap);
   const auto dir = mocap / "addbio_opencap_subject4";
@@ -1762,6 +1761,240 @@ TEST(ConvertReal, TierATrunkMarkersThroughALockedLumbar) {
       EXPECT_GT(Find(rows_b, j)->rmse, Find(rows_a, j)->rmse + 0.5 * kDeg) << trial << " " << j;
     }
   }
+}
+
+// How much of the leg angles' difference from AddBiomechanics' IK is its pelvis? The --addbio-ik fit
+// (anatomical markers, functional hip centres and knee axes, Nimble's reading) with the pelvis held
+// at AddBiomechanics' pose in every frame (InverseKinematicsOptions::lock_pelvis, each frame started
+// from its pose), against the same fit with the pelvis free (started from its pose too, so only the
+// held pelvis differs).
+TEST(ConvertReal, TierAWithAddBiomechanicsPelvisHeld) {
+  LEGTRACK_REQUIRE_MOCAP_DIR(mocap);
+  const auto dir = mocap / "addbio_opencap_subject4";
+  OsimReadOptions read_options;
+  read_options.function_reading = OsimFunctionReading::kNimble;
+  OsimReadSummary summary;
+  OsimLegModelAndChain osim = ReadOsimLegModelAndChain(dir / "Models/optimized_scale_and_markers.osim", read_options, &summary);
+  const OsimIkSetup setup = ReadOsimIkSetup(dir / "IK/walking1_ik_setup.xml");
+  const MarkerSet set = WithOsimIkWeights(BuiltinMarkerSet("addbio_opencap"), setup);
+  InverseKinematicsOptions options = TierAOptions(dir / "IK/walking1_ik_setup.xml").ik;
+  options.excluded_markers = summary.markers_not_fixed;
+  options.joint_targets.enabled = true;
+  std::vector<std::string> trials = AddBioWalkingTrials();
+  for (const char* dj : {"DJ1", "DJ2", "DJ3", "DJAsym1"}) trials.push_back(dj);
+  TierARanges ranges;  // [pelvis free, held][walking, drop jumps][group]
+  auto& hi = ranges.hi;
+  // Measured, RMSE (deg) over the trials and sides, walking / drop jumps:
+  //                   pelvis free            pelvis held at AddBiomechanics'
+  //   hip flexion      0.8-1.3 / 1.5-2.0      0.2-0.7 / 0.1-0.5
+  //   hip adduction    0.6-0.9 / 0.6-0.8      0.1-0.5 / 0.1-0.4
+  //   hip rotation     1.0-3.5 / 0.9-2.8      0.5-3.4 / 0.4-2.6
+  //   knee             0.5-1.8 / 1.3-1.8      0.3-1.3 / 0.2-0.9
+  //   ankle            0.7-1.8 / 1.2-2.1      0.4-1.6 / 0.4-1.7
+  //   subtalar         1.7-5.6 / 1.3-4.2      0.9-5.3 / 0.5-3.9
+  // The pelvis is the lever for hip flexion, adduction and knee (all within 1 deg with its pelvis),
+  // not for hip rotation and subtalar (worst: walkingTI1, 3.4 and 5.3 deg with its pelvis). Limits:
+  // the measured worst + 0.2 deg.
+  const double limit[2][2][6] = {
+      {{1.5, 1.1, 3.7, 2.0, 2.0, 5.8}, {2.2, 1.0, 3.0, 2.0, 2.3, 4.4}},
+      {{0.9, 0.7, 3.6, 1.5, 1.8, 5.5}, {0.7, 0.6, 2.8, 1.1, 1.9, 4.1}},
+  };
+  for (const std::string& trial : trials) {
+    const int dj = trial.rfind("DJ", 0) == 0;
+    const MarkerRecording rec = ReadMarkerRecording(dir / "MarkerData" / (trial + ".trc"));
+    const OpenSimStorage ref = ReadOpenSimStorage(dir / "IK" / (trial + "_ik.mot"));
+    std::vector<double> t_ref;
+    std::vector<LegPose> p_ref;
+    ReferencePoses(osim.chain, ref, &t_ref, &p_ref);
+    // Each frame's start: the reference row nearest in time.
+    std::vector<LegPose> start(rec.NumFrames());
+    for (int f = 0; f < rec.NumFrames(); ++f) {
+      size_t best = 0;
+      for (size_t p = 1; p < t_ref.size(); ++p) {
+        if (std::abs(t_ref[p] - rec.times()[f]) < std::abs(t_ref[best] - rec.times()[f])) best = p;
+      }
+      start[f] = p_ref[best];
+    }
+    for (int k = 0; k < 2; ++k) {
+      InverseKinematicsOptions o = options;
+      o.lock_pelvis = k == 1;
+      const IkTrialResult ik = SolveTrial(osim.model, set, rec, o, &osim.chain, &start);
+      std::printf("ik: %s\n", ik.summary.BriefReport().c_str());
+      const auto rows = CompareWithStorage(ik, ref, false);
+      PrintComparison("tier (a) " + trial + (k ? " --addbio-ik, pelvis held at AddBiomechanics'" : " --addbio-ik, pelvis free") +
+                          " vs AddBiomechanics IK, deg",
+                      rows);
+      ranges.Add(rows, k, dj, limit, trial);
+    }
+  }
+  const char* configurations[2] = {"pelvis free", "pelvis held at AddBiomechanics'"};
+  ranges.Print(configurations);
+  // Its pelvis' gain on the worst trial: hip flexion, adduction and knee, walking and drop jumps.
+  for (int dj = 0; dj < 2; ++dj) {
+    for (int g : {0, 1, 3}) EXPECT_LT(hi[1][dj][g], hi[0][dj][g] - 0.3) << TierARanges::kGroups[g] << " " << dj;
+  }
+}
+
+// Whole-body IK of the trunk (legtrack-convert --addbio-ik --osim-reading nimble --free-lumbar): the
+// --addbio-ik fit plus the torso's anatomical markers (C7, shoulders, sternum) through free lumbar
+// coordinates (capture/osim_model.h WithFreeLumbar), as AddBiomechanics fits them, against its IK;
+// and the same with the arms free too (WithFreeArms: the elbow and wrist markers fitted through the
+// shoulder, elbow and forearm coordinates).
+TEST(ConvertReal, TierAWithAFreeLumbar) {
+  LEGTRACK_REQUIRE_MOCAP_DIR(mocap);
+  const auto dir = mocap / "addbio_opencap_subject4";
+  OsimReadOptions read_options;
+  read_options.function_reading = OsimFunctionReading::kNimble;
+  OsimReadSummary summaries[3];
+  const OsimLegModelAndChain models[3] = {
+      ReadOsimLegModelAndChain(dir / "Models/optimized_scale_and_markers.osim", read_options, &summaries[0]),
+      ReadOsimLegModelAndChain(dir / "Models/optimized_scale_and_markers.osim", WithFreeLumbar(read_options), &summaries[1]),
+      ReadOsimLegModelAndChain(dir / "Models/optimized_scale_and_markers.osim", WithFreeArms(read_options), &summaries[2])};
+  EXPECT_EQ(summaries[1].markers_on_extra_bodies,
+            (std::vector<std::string>{"C7", "R_Shoulder", "L_Shoulder", "R_Sternum", "L_Sternum"}));
+  ASSERT_EQ(models[1].chain.num_extra_coordinates(), 3);
+  ASSERT_EQ(models[2].chain.num_extra_coordinates(), 13);
+  EXPECT_EQ(summaries[2].markers_on_extra_bodies.size(), 13u);  // + elbows and wrists
+  std::vector<std::string> trials = AddBioWalkingTrials();
+  for (const char* dj : {"DJ1", "DJ2", "DJ3", "DJAsym1"}) trials.push_back(dj);
+  TierARanges ranges, arm_ranges;  // [legs only, free lumbar][walking, drop jumps][group]; the arms' at [0]
+  auto& hi = ranges.hi;
+  // SHORTFALL: the issue asks 1 deg on every free joint (2 deg hip rotation). Reached, RMSE (deg)
+  // over the trials and sides, walking / drop jumps (printed at the end):
+  //                   --addbio-ik           --free-lumbar          lumbar and arms free
+  //   hip flexion      0.8-1.4 / 1.9-2.9     0.7-1.6 / 0.9-1.5      0.7-1.6 / 0.8-1.6
+  //   hip adduction    0.6-0.9 / 0.6-0.9     0.5-0.9 / 0.6-0.8      0.5-0.9 / 0.5-1.2
+  //   hip rotation     1.0-3.5 / 0.9-3.0     1.0-3.5 / 0.7-2.8      0.8-3.7 / 0.7-2.8
+  //   knee             0.5-1.8 / 1.4-1.9     0.5-1.7 / 0.5-1.0      0.5-1.7 / 0.4-2.7
+  //   ankle            0.7-1.8 / 1.5-2.9     0.6-1.7 / 0.9-2.8      0.6-1.9 / 1.3-3.3
+  //   subtalar         1.7-5.6 / 1.4-4.2     1.6-5.8 / 0.8-4.1      1.3-6.1 / 0.8-4.2
+  // The pelvis against AddBiomechanics' (RMS of the rotation between them), walking / drop jumps:
+  // 0.8-1.8 / 2.5-2.9 deg with the legs only, 0.7-0.9 / 1.2-1.5 with the lumbar free, 0.6-0.8 /
+  // 1.0-1.1 with the arms too (but DJAsym1: 3.9); the lumbar coordinates within 0.4-1.4 / 0.9-2.4 deg
+  // of its own with the lumbar free, 0.2-0.6 / 0.7-1.1 with the arms (DJAsym1: 7.7). The free
+  // lumbar is the lever of the drop jumps' hip flexion and knee (TierAWithAddBiomechanicsPelvisHeld:
+  // with its pelvis they come within 1 deg); the arms bring the trunk closer still, but our IK loses
+  // an arm in DJAsym1 (an elbow marker 0.4 m off at t = 1.83 s: a local minimum of the 5-DoF arm,
+  // which drags the trunk and legs), so they stay an option of the reader, not of the command line.
+  // Hip rotation and subtalar do not move: with AddBiomechanics' own pelvis they stay at 3.4 / 5.3
+  // deg (walkingTI1). Limits: the measured worst + 0.2 deg.
+  const double limit[2][2][6] = {
+      {{1.6, 1.1, 3.7, 2.0, 2.0, 5.8}, {3.1, 1.1, 3.2, 2.1, 3.1, 4.4}},
+      {{1.8, 1.1, 3.7, 1.9, 1.9, 6.0}, {1.7, 1.0, 3.0, 1.2, 3.0, 4.3}},
+  };
+  const double arm_limit[1][2][6] = {
+      {{1.8, 1.1, 3.9, 1.9, 2.1, 6.3}, {1.8, 1.4, 3.0, 2.9, 3.5, 4.4}},
+  };
+  // Pelvis and lumbar RMS (rad) against AddBiomechanics', [configuration][walking, drop jumps]: worst
+  // over the trials but DJAsym1 (the arms' failure above), and the best pelvis.
+  double worst_pelvis[3][2] = {}, best_pelvis[3][2] = {{1e9, 1e9}, {1e9, 1e9}, {1e9, 1e9}}, worst_lumbar[3][2] = {};
+  for (const std::string& trial : trials) {
+    const int dj = trial.rfind("DJ", 0) == 0;
+    const OpenSimStorage ref = ReadOpenSimStorage(dir / "IK" / (trial + "_ik.mot"));
+    for (int k = 0; k < 3; ++k) {
+      ConvertOptions options = TierAOptions(dir / "IK/walking1_ik_setup.xml");
+      options.ik.excluded_markers = summaries[k].markers_not_fixed;
+      options.ik.joint_targets.enabled = true;
+      options.added_set_markers = summaries[k].markers_on_extra_bodies;
+      const OsimLegModelAndChain& m = models[k];
+      const ConvertedTrial c = ConvertOneTrial({dir / "MarkerData" / (trial + ".trc"), {}}, options, &m.model, &m.chain);
+      PrintMarkerFit(c);
+      // The pelvis and the lumbar coordinates against AddBiomechanics'.
+      double pelvis = 0, lumbar[3] = {0, 0, 0};
+      int n = 0;
+      for (size_t row = 0; row < ref.NumRows(); ++row) {
+        const auto coordinates = CoordinatesOfRow(ref, row);
+        const LegPose theirs = m.chain.PoseFromOpenSimCoordinates(coordinates);
+        const int f = static_cast<int>(std::lround(ref.rows[row][0] * 100.0));
+        if (f < 0 || f >= static_cast<int>(c.ik.frames.size()) || c.ik.frames[f].flagged) continue;
+        pelvis += LogSO3(theirs.world_from_pelvis.rotation.transpose() * c.ik.frames[f].pose.world_from_pelvis.rotation).squaredNorm();
+        if (k > 0) {
+          const std::vector<double> e = m.chain.ExtraFromOpenSimCoordinates(coordinates);
+          for (int i = 0; i < 3; ++i) lumbar[i] += std::pow(c.ik.frames[f].extra_coordinates[i] - e[i], 2);
+        }
+        ++n;
+      }
+      ASSERT_GT(n, 100) << trial;
+      for (double& v : lumbar) v = std::sqrt(v / n);
+      const char* names[3] = {"legs only", "free lumbar", "free lumbar and arms"};
+      std::printf("%s %s: pelvis vs AddBiomechanics' RMS %.2f deg; lumbar extension / bending / rotation RMSE %.2f %.2f %.2f deg\n",
+                  trial.c_str(), names[k], std::sqrt(pelvis / n) / kDeg, lumbar[0] / kDeg, lumbar[1] / kDeg, lumbar[2] / kDeg);
+      best_pelvis[k][dj] = std::min(best_pelvis[k][dj], std::sqrt(pelvis / n));
+      if (trial != "DJAsym1") {
+        worst_pelvis[k][dj] = std::max(worst_pelvis[k][dj], std::sqrt(pelvis / n));
+        worst_lumbar[k][dj] = std::max({worst_lumbar[k][dj], lumbar[0], lumbar[1], lumbar[2]});
+      }
+      const auto rows = CompareWithStorage(c.ik, ref, false);
+      PrintComparison("tier (a) " + trial + " --addbio-ik, " + names[k] + " vs AddBiomechanics IK, deg", rows);
+      if (k < 2) {
+        ranges.Add(rows, k, dj, limit, trial);
+      } else {
+        arm_ranges.Add(rows, 0, dj, arm_limit, trial);
+      }
+    }
+  }
+  const char* configurations[2] = {"--addbio-ik", "--addbio-ik --free-lumbar"};
+  ranges.Print(configurations);
+  const char* arm_configurations[1] = {"--addbio-ik, lumbar and arms free"};
+  arm_ranges.Print(arm_configurations);
+  // Drop jumps: every trial's pelvis with the lumbar free closer than the closest without (1.5 < 2.5 deg).
+  EXPECT_LT(std::max(worst_pelvis[1][1], best_pelvis[1][1]), best_pelvis[0][1] - 0.8 * kDeg);
+  EXPECT_LT(worst_pelvis[1][0], 1.0 * kDeg);  // walking, measured 0.7-0.9 deg
+  EXPECT_LT(worst_lumbar[1][0], 1.6 * kDeg);  // measured up to 1.4 deg (walking), 2.4 (drop jumps)
+  EXPECT_LT(worst_lumbar[1][1], 2.6 * kDeg);
+  // The arms: the walking trunk closer still (lumbar up to 0.6 deg, pelvis up to 0.8).
+  EXPECT_LT(worst_lumbar[2][0], worst_lumbar[1][0] - 0.5 * kDeg);
+  EXPECT_LT(worst_pelvis[2][0], 0.9 * kDeg);
+  // The free lumbar's gain on the worst drop jump: hip flexion and knee.
+  for (int g : {0, 3}) EXPECT_LT(hi[1][1][g], hi[0][1][g] - 0.5) << TierARanges::kGroups[g];
+}
+
+// The lumbar coordinates of a free-lumbar IK are written to the .mot after our angles (degrees), equal
+// to the IK's; the training set is the 12 leg angles as ever.
+TEST(ConvertReal, FreeLumbarCoordinatesAreWrittenToTheMot) {
+  LEGTRACK_REQUIRE_MOCAP_DIR(mocap);
+  const auto dir = mocap / "addbio_opencap_subject4";
+  OsimReadOptions read_options;
+  read_options.function_reading = OsimFunctionReading::kNimble;
+  OsimReadSummary summary;
+  const OsimLegModelAndChain osim =
+      ReadOsimLegModelAndChain(dir / "Models/optimized_scale_and_markers.osim", WithFreeLumbar(read_options), &summary);
+  const auto out = TempDir("convert_free_lumbar");
+  ConvertOptions options = TierAOptions(dir / "IK/walking1_ik_setup.xml");
+  options.out_dir = out / "out";
+  options.added_set_markers = summary.markers_on_extra_bodies;
+  const ConvertTrial trial{dir / "MarkerData/walking1.trc", {}};
+  const ConvertSummary written = RunConvert({trial}, options, &osim.model, &osim.chain);
+  ASSERT_EQ(written.trials.size(), 1u);
+  const ConvertedTrial c = ConvertOneTrial(trial, options, &osim.model, &osim.chain);
+  ASSERT_EQ(c.ik.extra_coordinate_names, (std::vector<std::string>{"lumbar_extension", "lumbar_bending", "lumbar_rotation"}));
+  const OpenSimStorage mot = ReadOpenSimStorage(out / "out" / "walking1.mot");
+  ASSERT_TRUE(mot.in_degrees);
+  size_t row = 0;
+  double largest = 0;
+  for (size_t f = 0; f < c.ik.frames.size(); ++f) {
+    if (c.ik.frames[f].flagged) continue;
+    ASSERT_LT(row, mot.NumRows());
+    for (int e = 0; e < 3; ++e) {
+      const int column = mot.ColumnIndex(c.ik.extra_coordinate_names[e]);
+      ASSERT_GE(column, 0);
+      const double written_value = mot.rows[row][column];
+      EXPECT_NEAR(written_value, c.ik.frames[f].extra_coordinates[e] / kDeg, 1e-6);
+      largest = std::max(largest, std::abs(written_value));
+    }
+    ++row;
+  }
+  EXPECT_EQ(row, mot.NumRows());
+  EXPECT_GT(largest, 1.0);  // the trunk does move (degrees)
+  std::ifstream training(out / "out" / "training.csv");
+  std::string header;
+  ASSERT_TRUE(std::getline(training, header));
+  EXPECT_NE(header.find("knee_angle_r"), std::string::npos) << header;
+  EXPECT_EQ(header.find("lumbar"), std::string::npos) << header;
+  // The run record says which coordinates were free and which markers were added to the set.
+  const YAML::Node record = YAML::LoadFile((out / "out" / "convert.yaml").string())["options"];
+  EXPECT_EQ(record["osim"]["extra_coordinates"].as<std::vector<std::string>>(), c.ik.extra_coordinate_names);
+  EXPECT_EQ(record["added_set_markers"].as<std::vector<std::string>>(), summary.markers_on_extra_bodies);
 }
 
 // Several trials with one IK setup (on the reference's own .osim, Nimble's reading): the setup is read

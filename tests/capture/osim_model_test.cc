@@ -439,7 +439,96 @@ TEST_P(SharedOsim, ExactChainMatchesOpenSimAtAnyKneeAngle) {
   EXPECT_LT(straight_gap, 1e-9);
 }
 
+// With a free lumbar joint (WithFreeLumbar; WithFreeArms where the model has arms): the trunk and
+// arm markers move with the extra coordinates as OpenSim's kinematics moves them (nested bodies:
+// torso, humerus, ulna, radius), the leg model is the legs-only one plus those markers on the
+// pelvis, and the extra coordinates' Jacobian columns (and the 18 others) equal central differences.
+TEST_P(SharedOsim, FreeLumbarMovesTheTrunkAsOpenSimDoes) {
+  LEGTRACK_REQUIRE_MOCAP_DIR(mocap);
+  const SharedModel& sm = kSharedModels[GetParam()];
+  const std::filesystem::path path = mocap / sm.path;
+  OsimReadSummary summary;
+  // gait2354 has no arms: the lumbar only; the Lai-Arnold models: the arms too (13 extra coordinates).
+  const bool arms = GetParam() != 0;
+  OsimLegModelAndChain read = ReadOsimLegModelAndChain(path, arms ? WithFreeArms({}) : WithFreeLumbar({}), &summary);
+  OsimChainKinematics& chain = read.chain;
+  const int ne = chain.num_extra_coordinates();
+  ASSERT_EQ(ne, arms ? 13 : 3);
+  EXPECT_EQ(std::vector<std::string>(chain.extra_coordinate_names().begin(), chain.extra_coordinate_names().begin() + 3),
+            (std::vector<std::string>{"lumbar_extension", "lumbar_bending", "lumbar_rotation"}));
+  ASSERT_FALSE(summary.markers_on_extra_bodies.empty());
+  const LegModel legs_only = ReadOsimLegModel(path);
+  EXPECT_EQ(read.model.num_markers(), legs_only.num_markers() + static_cast<int>(summary.markers_on_extra_bodies.size()));
+  const ReferenceFk fk(path);
+  std::mt19937 rng(3);
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  std::vector<int> ids(read.model.num_markers());
+  for (int i = 0; i < read.model.num_markers(); ++i) ids[i] = i;
+  double worst_position = 0, worst_jacobian = 0;
+  for (int trial = 0; trial < 5; ++trial) {
+    LegPose pose;
+    pose.angles = RandomAngles(&rng, true);
+    pose.world_from_pelvis = Rigid3d(ExpSO3(Vector3d(0.1, 0.4, -1.0)), Vector3d(0.2, 0.3, 1.0));
+    std::vector<double> lumbar(ne);  // the lumbar +-15-20 deg, the arms 0.2-0.8 rad (within every range)
+    for (int e = 0; e < ne; ++e) lumbar[e] = e < 3 ? (e ? 15 : 20) * kDeg * u(rng) : 0.5 + 0.3 * u(rng);
+    auto q = OpenSimCoordinates(pose.angles, sm.signs);
+    for (int e = 0; e < ne; ++e) q[chain.extra_coordinate_names()[e]] = lumbar[e];
+    const std::vector<Vector3d> ours = chain.MarkersInWorld(pose, lumbar);
+    for (int i = 0; i < read.model.num_markers(); ++i) {
+      const Vector3d theirs =
+          pose.world_from_pelvis * (summary.pelvis_from_opensim_pelvis * fk.MarkerInPelvis(read.model.marker(i).name, q));
+      worst_position = std::max(worst_position, (ours[i] - theirs).norm());
+    }
+    // Jacobians over the 18 pose parameters and the 3 extra coordinates together.
+    std::vector<Vector3d> points(ids.size());
+    std::vector<PointPoseJacobian> J(ids.size());
+    std::vector<double> J_extra(3 * ne * ids.size());
+    chain.LinearizeMarkersWithExtra(pose.ToParameters(), lumbar, ids, points, J, J_extra);
+    Eigen::MatrixXd analytic(3 * ids.size(), kNumPoseParameters + ne);
+    for (size_t i = 0; i < ids.size(); ++i) {
+      analytic.block<3, kNumPoseParameters>(3 * i, 0) = J[i];
+      analytic.block(3 * i, kNumPoseParameters, 3, ne) =
+          Eigen::Map<const Eigen::Matrix<double, 3, Eigen::Dynamic, Eigen::RowMajor>>(J_extra.data() + 3 * ne * i, 3, ne);
+    }
+    const auto markers = [&](const Eigen::VectorXd& x) {
+      std::vector<Vector3d> p(ids.size());
+      const std::vector<double> extra(x.data() + kNumPoseParameters, x.data() + kNumPoseParameters + ne);
+      chain.LinearizeMarkersWithExtra(x.head<kNumPoseParameters>(), extra, ids, p, {}, {});
+      Eigen::VectorXd out(3 * ids.size());
+      for (size_t i = 0; i < ids.size(); ++i) out.segment<3>(3 * i) = p[i];
+      return out;
+    };
+    Eigen::VectorXd x(kNumPoseParameters + ne);
+    x.head<kNumPoseParameters>() = pose.ToParameters();
+    for (int e = 0; e < ne; ++e) x[kNumPoseParameters + e] = lumbar[e];
+    const Eigen::MatrixXd numeric = NumericJacobian(markers, x, Eigen::VectorXd::Constant(x.size(), 1e-6));
+    ExpectJacobianNear(analytic, numeric, "exact chain markers with the lumbar free");
+    worst_jacobian = std::max(worst_jacobian, (analytic - numeric).cwiseAbs().maxCoeff());
+    // The trunk markers do move with the lumbar coordinates.
+    const std::vector<Vector3d> straight = chain.MarkersInWorld(pose);
+    const int c7 = read.model.MarkerIndex(summary.markers_on_extra_bodies.front());
+    EXPECT_GT((ours[c7] - straight[c7]).norm(), 1e-3);
+  }
+  std::printf("  free lumbar: markers vs OpenSim FK %.2e m, Jacobian vs central differences %.2e\n", worst_position,
+              worst_jacobian);
+  EXPECT_LT(worst_position, 1e-9);
+}
+
 INSTANTIATE_TEST_SUITE_P(Models, SharedOsim, ::testing::Values(0, 1, 2));
+
+// An extra coordinate that no welded body's joint has is an error naming it (the torso not welded;
+// or no such coordinate, as gait2354's arms).
+TEST(OsimBadInput, ExtraCoordinateOfNoWeldedBodyIsAnError) {
+  LEGTRACK_REQUIRE_MOCAP_DIR(mocap);
+  OsimReadOptions options;
+  options.extra_coordinates = {"lumbar_extension"};
+  const auto path = mocap / "addbio_opencap_subject4/Models/optimized_scale_and_markers.osim";
+  const std::string error = ErrorOf([&] { ReadOsimLegModelAndChain(path, options); });
+  EXPECT_NE(error.find("extra coordinate 'lumbar_extension'"), std::string::npos) << error;
+  EXPECT_NE(error.find("optimized_scale_and_markers.osim"), std::string::npos) << error;
+  const std::string gait = ErrorOf([&] { ReadOsimLegModelAndChain(mocap / kSharedModels[0].path, WithFreeArms({})); });
+  EXPECT_NE(gait.find("extra coordinate 'arm_flex_r'"), std::string::npos) << gait;  // gait2354 has no arms
+}
 
 // Nimble's reading of the same file (OsimFunctionReading::kNimble): the exact chain follows the
 // reference kinematics with lowest-power-first polynomials to rounding, with its Jacobians; it moves
