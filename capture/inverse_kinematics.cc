@@ -459,7 +459,9 @@ TrialJointTargets EstimateTrialJointTargets(const LegModel& model, const std::ve
   if (options.estimator == JointTargetEstimator::kSphereCylinder) {
     for (std::vector<int>& c : cluster) c.clear();
     for (const IkMarker& m : joint_fit_markers) {
-      if (m.recording_marker >= 0) cluster[model.marker_segment(m.model_marker)].push_back(m.recording_marker);
+      // Not the markers extra coordinates move (the trunk): they keep no distance to the hip centre.
+      if (m.recording_marker < 0 || kinematics->MarkerMovesWithExtra(m.model_marker)) continue;
+      cluster[model.marker_segment(m.model_marker)].push_back(m.recording_marker);
     }
     for (const char* side : {"_r", "_l"}) {
       const std::string s(side);

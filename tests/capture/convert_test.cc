@@ -1784,20 +1784,22 @@ TEST(ConvertReal, TierAWithAddBiomechanicsPelvisHeld) {
   for (const char* dj : {"DJ1", "DJ2", "DJ3", "DJAsym1"}) trials.push_back(dj);
   TierARanges ranges;  // [pelvis free, held][walking, drop jumps][group]
   auto& hi = ranges.hi;
-  // Measured, RMSE (deg) over the trials and sides, walking / drop jumps:
+  // Measured with the default joint terms (AddBiomechanics' sphere / cylinder fits), RMSE (deg) over
+  // the trials and sides, walking / drop jumps:
   //                   pelvis free            pelvis held at AddBiomechanics'
-  //   hip flexion      0.8-1.3 / 1.5-2.0      0.2-0.7 / 0.1-0.5
-  //   hip adduction    0.6-0.9 / 0.6-0.8      0.1-0.5 / 0.1-0.4
-  //   hip rotation     1.0-3.5 / 0.9-2.8      0.5-3.4 / 0.4-2.6
-  //   knee             0.5-1.8 / 1.3-1.8      0.3-1.3 / 0.2-0.9
-  //   ankle            0.7-1.8 / 1.2-2.1      0.4-1.6 / 0.4-1.7
-  //   subtalar         1.7-5.6 / 1.3-4.2      0.9-5.3 / 0.5-3.9
-  // The pelvis is the lever for hip flexion, adduction and knee (all within 1 deg with its pelvis),
-  // not for hip rotation and subtalar (worst: walkingTI1, 3.4 and 5.3 deg with its pelvis). Limits:
-  // the measured worst + 0.2 deg.
+  //   hip flexion      0.7-2.1 / 1.5-1.8      0.1-0.3 / 0.0-0.3
+  //   hip adduction    0.6-1.0 / 0.3-0.6      0.0-0.2 / 0.1-0.5
+  //   hip rotation     0.7-1.9 / 0.5-2.8      0.5-1.4 / 0.3-2.6
+  //   knee             0.3-1.1 / 1.2-1.9      0.2-0.6 / 0.1-0.6
+  //   ankle            0.4-1.0 / 0.9-1.6      0.3-0.7 / 0.3-1.1
+  //   subtalar         1.1-3.0 / 0.8-3.7      0.8-2.0 / 0.4-3.7
+  // The pelvis is the lever for hip flexion and knee (within 0.6 deg with its pelvis) and the
+  // walking adduction; with its pelvis every walking joint but subtalar meets the 1 / 2 deg aim.
+  // (With our SCoRE / hinge estimates, --joint-targets functional, held: hip rotation 0.5-3.4 and
+  // subtalar 0.9-5.3.) Limits: the measured worst + 0.2 deg.
   const double limit[2][2][6] = {
-      {{1.5, 1.1, 3.7, 2.0, 2.0, 5.8}, {2.2, 1.0, 3.0, 2.0, 2.3, 4.4}},
-      {{0.9, 0.7, 3.6, 1.5, 1.8, 5.5}, {0.7, 0.6, 2.8, 1.1, 1.9, 4.1}},
+      {{2.3, 1.2, 2.1, 1.3, 1.2, 3.2}, {2.0, 0.8, 3.0, 2.1, 1.8, 3.9}},
+      {{0.5, 0.4, 1.6, 0.8, 0.9, 2.2}, {0.5, 0.7, 2.8, 0.8, 1.3, 3.9}},
   };
   for (const std::string& trial : trials) {
     const int dj = trial.rfind("DJ", 0) == 0;
@@ -1829,9 +1831,9 @@ TEST(ConvertReal, TierAWithAddBiomechanicsPelvisHeld) {
   }
   const char* configurations[2] = {"pelvis free", "pelvis held at AddBiomechanics'"};
   ranges.Print(configurations);
-  // Its pelvis' gain on the worst trial: hip flexion, adduction and knee, walking and drop jumps.
+  // Its pelvis' gain on the worst trial: hip flexion and knee, walking and drop jumps.
   for (int dj = 0; dj < 2; ++dj) {
-    for (int g : {0, 1, 3}) EXPECT_LT(hi[1][dj][g], hi[0][dj][g] - 0.3) << TierARanges::kGroups[g] << " " << dj;
+    for (int g : {0, 3}) EXPECT_LT(hi[1][dj][g], hi[0][dj][g] - 0.3) << TierARanges::kGroups[g] << " " << dj;
   }
 }
 
@@ -1859,31 +1861,31 @@ TEST(ConvertReal, TierAWithAFreeLumbar) {
   for (const char* dj : {"DJ1", "DJ2", "DJ3", "DJAsym1"}) trials.push_back(dj);
   TierARanges ranges, arm_ranges;  // [legs only, free lumbar][walking, drop jumps][group]; the arms' at [0]
   auto& hi = ranges.hi;
-  // SHORTFALL: the issue asks 1 deg on every free joint (2 deg hip rotation). Reached, RMSE (deg)
-  // over the trials and sides, walking / drop jumps (printed at the end):
+  // SHORTFALL: the issue asks 1 deg on every free joint (2 deg hip rotation). Reached with the
+  // default joint terms (AddBiomechanics' sphere / cylinder fits), RMSE (deg) over the trials and
+  // sides, walking / drop jumps (printed at the end):
   //                   --addbio-ik           --free-lumbar          lumbar and arms free
-  //   hip flexion      0.8-1.4 / 1.9-2.9     0.7-1.6 / 0.9-1.5      0.7-1.6 / 0.8-1.6
-  //   hip adduction    0.6-0.9 / 0.6-0.9     0.5-0.9 / 0.6-0.8      0.5-0.9 / 0.5-1.2
-  //   hip rotation     1.0-3.5 / 0.9-3.0     1.0-3.5 / 0.7-2.8      0.8-3.7 / 0.7-2.8
-  //   knee             0.5-1.8 / 1.4-1.9     0.5-1.7 / 0.5-1.0      0.5-1.7 / 0.4-2.7
-  //   ankle            0.7-1.8 / 1.5-2.9     0.6-1.7 / 0.9-2.8      0.6-1.9 / 1.3-3.3
-  //   subtalar         1.7-5.6 / 1.4-4.2     1.6-5.8 / 0.8-4.1      1.3-6.1 / 0.8-4.2
-  // The pelvis against AddBiomechanics' (RMS of the rotation between them), walking / drop jumps:
-  // 0.8-1.8 / 2.5-2.9 deg with the legs only, 0.7-0.9 / 1.2-1.5 with the lumbar free, 0.6-0.8 /
-  // 1.0-1.1 with the arms too (but DJAsym1: 3.9); the lumbar coordinates within 0.4-1.4 / 0.9-2.4 deg
-  // of its own with the lumbar free, 0.2-0.6 / 0.7-1.1 with the arms (DJAsym1: 7.7). The free
-  // lumbar is the lever of the drop jumps' hip flexion and knee (TierAWithAddBiomechanicsPelvisHeld:
-  // with its pelvis they come within 1 deg); the arms bring the trunk closer still, but our IK loses
-  // an arm in DJAsym1 (an elbow marker 0.4 m off at t = 1.83 s: a local minimum of the 5-DoF arm,
-  // which drags the trunk and legs), so they stay an option of the reader, not of the command line.
-  // Hip rotation and subtalar do not move: with AddBiomechanics' own pelvis they stay at 3.4 / 5.3
-  // deg (walkingTI1). Limits: the measured worst + 0.2 deg.
+  //   hip flexion      0.7-2.1 / 1.7-2.6     0.4-1.1 / 0.8-1.3      0.3-0.8 / 0.7-1.6
+  //   hip adduction    0.6-1.1 / 0.4-0.7     0.4-0.7 / 0.3-0.6      0.2-0.4 / 0.3-1.2
+  //   hip rotation     0.6-1.9 / 0.8-3.0     0.7-2.0 / 0.6-2.4      0.7-2.0 / 0.5-2.3
+  //   knee             0.3-1.1 / 1.3-2.0     0.3-1.0 / 0.5-0.8      0.3-1.0 / 0.3-2.8
+  //   ankle            0.4-0.9 / 1.3-2.4     0.4-0.9 / 0.7-2.7      0.4-0.9 / 1.0-3.2
+  //   subtalar         1.1-3.1 / 0.8-3.8     1.1-3.2 / 0.4-3.2      1.1-3.0 / 0.4-3.6
+  // With the free lumbar, walking meets the aim on hip flexion (but one trial side at 1.1), hip
+  // adduction, knee and ankle, the drop jumps on hip adduction and knee; hip rotation reaches 2.0 /
+  // 2.4 and subtalar 3.2 / 3.2. The pelvis against AddBiomechanics' (RMS of the rotation between
+  // them), walking / drop jumps: 1.0-2.4 / 2.4-2.7 deg with the legs only, 0.6-1.1 / 1.0-1.2 with the
+  // lumbar free, 0.3-0.5 / 0.8-0.9 with the arms too (but DJAsym1: 3.8); the lumbar coordinates
+  // within 0.3-1.6 / 0.7-2.4 deg of its own with the lumbar free, 0.1-0.5 / 0.6-1.0 with the arms
+  // (DJAsym1: 7.6). The arms bring the trunk closer still, but our IK loses an arm in DJAsym1 (an
+  // elbow marker 0.4 m off: a local minimum of the 5-DoF arm, which drags the trunk and legs), so
+  // they stay an option of the reader, not of the command line. Limits: the measured worst + 0.2 deg.
   const double limit[2][2][6] = {
-      {{1.6, 1.1, 3.7, 2.0, 2.0, 5.8}, {3.1, 1.1, 3.2, 2.1, 3.1, 4.4}},
-      {{1.8, 1.1, 3.7, 1.9, 1.9, 6.0}, {1.7, 1.0, 3.0, 1.2, 3.0, 4.3}},
+      {{2.3, 1.3, 2.1, 1.3, 1.1, 3.3}, {2.8, 0.9, 3.2, 2.2, 2.6, 4.0}},
+      {{1.3, 0.9, 2.2, 1.2, 1.1, 3.4}, {1.5, 0.8, 2.6, 1.0, 2.9, 3.4}},
   };
   const double arm_limit[1][2][6] = {
-      {{1.8, 1.1, 3.9, 1.9, 2.1, 6.3}, {1.8, 1.4, 3.0, 2.9, 3.5, 4.4}},
+      {{1.0, 0.6, 2.2, 1.2, 1.1, 3.2}, {1.8, 1.4, 2.5, 3.0, 3.4, 3.8}},
   };
   // Pelvis and lumbar RMS (rad) against AddBiomechanics', [configuration][walking, drop jumps]: worst
   // over the trials but DJAsym1 (the arms' failure above), and the best pelvis.
@@ -1939,12 +1941,12 @@ TEST(ConvertReal, TierAWithAFreeLumbar) {
   arm_ranges.Print(arm_configurations);
   // Drop jumps: every trial's pelvis with the lumbar free closer than the closest without (1.5 < 2.5 deg).
   EXPECT_LT(std::max(worst_pelvis[1][1], best_pelvis[1][1]), best_pelvis[0][1] - 0.8 * kDeg);
-  EXPECT_LT(worst_pelvis[1][0], 1.0 * kDeg);  // walking, measured 0.7-0.9 deg
-  EXPECT_LT(worst_lumbar[1][0], 1.6 * kDeg);  // measured up to 1.4 deg (walking), 2.4 (drop jumps)
+  EXPECT_LT(worst_pelvis[1][0], 1.3 * kDeg);  // walking, measured 0.56-1.13 deg
+  EXPECT_LT(worst_lumbar[1][0], 1.8 * kDeg);  // measured up to 1.62 deg (walking), 2.35 (drop jumps)
   EXPECT_LT(worst_lumbar[1][1], 2.6 * kDeg);
-  // The arms: the walking trunk closer still (lumbar up to 0.6 deg, pelvis up to 0.8).
+  // The arms: the walking trunk closer still (lumbar up to 0.46 deg, pelvis up to 0.51).
   EXPECT_LT(worst_lumbar[2][0], worst_lumbar[1][0] - 0.5 * kDeg);
-  EXPECT_LT(worst_pelvis[2][0], 0.9 * kDeg);
+  EXPECT_LT(worst_pelvis[2][0], 0.7 * kDeg);  // measured 0.26-0.51 deg
   // The free lumbar's gain on the worst drop jump: hip flexion and knee.
   for (int g : {0, 3}) EXPECT_LT(hi[1][1][g], hi[0][1][g] - 0.5) << TierARanges::kGroups[g];
 }
