@@ -1668,6 +1668,15 @@ LegModelDefinition BuildOsim(const std::filesystem::path& path, const OsimReadOp
         chain->root_axes.emplace_back(a.coordinate, std::move(axis));
       }
     }
+    // A joint's transform axis in the chain, driven by no coordinate yet (held at its value at 0).
+    auto chain_axis = [](const TransformAxis& a) {
+      OsimChainKinematics::Data::Axis axis;
+      axis.rotation = a.rotation;
+      axis.axis = a.axis;
+      axis.function = a.function;
+      axis.constant = a.function.Value(0.0);
+      return axis;
+    };
     for (int k = 1; k < num_segments; ++k) {
       const Joint& j = joint_to(segs[k].body);
       OsimChainKinematics::Data::Body& b = chain->bodies[k];
@@ -1676,14 +1685,10 @@ LegModelDefinition BuildOsim(const std::filesystem::path& path, const OsimReadOp
       b.parent_offset = j.parent_offset;
       b.child_offset_inverse = j.child_offset.Inverse();
       for (const TransformAxis& a : j.axes) {
-        OsimChainKinematics::Data::Axis axis;
-        axis.rotation = a.rotation;
-        axis.axis = a.axis;
-        axis.function = a.function;
+        OsimChainKinematics::Data::Axis axis = chain_axis(a);
         const auto it = a.coordinate.empty() ? mapping_of_coordinate.end() : mapping_of_coordinate.find(a.coordinate);
-        if (it == mapping_of_coordinate.end()) {
-          axis.constant = a.function.Value(0.0);  // a held coordinate (or none): its value at 0
-        } else {
+        if (it != mapping_of_coordinate.end()) {
+          axis.constant = 0.0;
           axis.joint = JointIndexFromName(options.joints[it->second].joint);
           axis.sign = reports[axis.joint].sign;
           if (std::find(b.own_joints.begin(), b.own_joints.end(), axis.joint) == b.own_joints.end()) {
@@ -1716,14 +1721,10 @@ LegModelDefinition BuildOsim(const std::filesystem::path& path, const OsimReadOp
       }
       b.child_offset_inverse = j.child_offset.Inverse();
       for (const TransformAxis& a : j.axes) {
-        OsimChainKinematics::Data::Axis axis;
-        axis.rotation = a.rotation;
-        axis.axis = a.axis;
-        axis.function = a.function;
+        OsimChainKinematics::Data::Axis axis = chain_axis(a);
         const auto e = std::find(options.extra_coordinates.begin(), options.extra_coordinates.end(), a.coordinate);
-        if (a.coordinate.empty() || e == options.extra_coordinates.end()) {
-          axis.constant = a.function.Value(0.0);
-        } else {
+        if (!a.coordinate.empty() && e != options.extra_coordinates.end()) {
+          axis.constant = 0.0;
           axis.extra = static_cast<int>(e - options.extra_coordinates.begin());
           if (std::find(b.own_extra.begin(), b.own_extra.end(), axis.extra) == b.own_extra.end()) b.own_extra.push_back(axis.extra);
         }

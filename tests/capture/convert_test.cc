@@ -403,6 +403,16 @@ TEST(ConvertReal, Subject01WalkAgainstOpenSimGait2354Reference) {
   EXPECT_LT(c.ik.summary.max_error, 0.040);
 }
 
+// AddBiomechanics' scaled model of subject 4 (`dir`: its folder) on Nimble's reading of its functions,
+// the reading its poses belong to; `free` adds extra coordinates (e.g. WithFreeLumbar).
+OsimLegModelAndChain ReadAddBioModel(const std::filesystem::path& dir, OsimReadSummary* summary = nullptr,
+                                     OsimReadOptions (*free)(OsimReadOptions) = nullptr) {
+  OsimReadOptions read_options;
+  read_options.function_reading = OsimFunctionReading::kNimble;
+  if (free != nullptr) read_options = free(read_options);
+  return ReadOsimLegModelAndChain(dir / "Models/optimized_scale_and_markers.osim", read_options, summary);
+}
+
 std::vector<std::string> AddBioWalkingTrials() {
   return {"walking1", "walking2", "walking4", "walkingTS1", "walkingTI1", "walkingTO1"};
 }
@@ -786,11 +796,8 @@ TEST(ConvertReal, TierAOnTheReferencesOwnScaledModel) {
 TEST(ConvertReal, TierAWithAddBiomechanicsJointTerms) {
   LEGTRACK_REQUIRE_MOCAP_DIR(mocap);
   const auto dir = mocap / "addbio_opencap_subject4";
-  OsimReadOptions read_options;
-  read_options.function_reading = OsimFunctionReading::kNimble;
   OsimReadSummary summary;
-  const OsimLegModelAndChain osim =
-      ReadOsimLegModelAndChain(dir / "Models/optimized_scale_and_markers.osim", read_options, &summary);
+  const OsimLegModelAndChain osim = ReadAddBioModel(dir, &summary);
   std::vector<std::string> trials = AddBioWalkingTrials();
   for (const char* dj : {"DJ1", "DJ2", "DJ3", "DJAsym1"}) trials.push_back(dj);
   const auto& groups = TierARanges::kGroups;
@@ -1771,10 +1778,8 @@ TEST(ConvertReal, TierATrunkMarkersThroughALockedLumbar) {
 TEST(ConvertReal, TierAWithAddBiomechanicsPelvisHeld) {
   LEGTRACK_REQUIRE_MOCAP_DIR(mocap);
   const auto dir = mocap / "addbio_opencap_subject4";
-  OsimReadOptions read_options;
-  read_options.function_reading = OsimFunctionReading::kNimble;
   OsimReadSummary summary;
-  OsimLegModelAndChain osim = ReadOsimLegModelAndChain(dir / "Models/optimized_scale_and_markers.osim", read_options, &summary);
+  OsimLegModelAndChain osim = ReadAddBioModel(dir, &summary);
   const OsimIkSetup setup = ReadOsimIkSetup(dir / "IK/walking1_ik_setup.xml");
   const MarkerSet set = WithOsimIkWeights(BuiltinMarkerSet("addbio_opencap"), setup);
   InverseKinematicsOptions options = TierAOptions(dir / "IK/walking1_ik_setup.xml").ik;
@@ -1845,13 +1850,10 @@ TEST(ConvertReal, TierAWithAddBiomechanicsPelvisHeld) {
 TEST(ConvertReal, TierAWithAFreeLumbar) {
   LEGTRACK_REQUIRE_MOCAP_DIR(mocap);
   const auto dir = mocap / "addbio_opencap_subject4";
-  OsimReadOptions read_options;
-  read_options.function_reading = OsimFunctionReading::kNimble;
   OsimReadSummary summaries[3];
-  const OsimLegModelAndChain models[3] = {
-      ReadOsimLegModelAndChain(dir / "Models/optimized_scale_and_markers.osim", read_options, &summaries[0]),
-      ReadOsimLegModelAndChain(dir / "Models/optimized_scale_and_markers.osim", WithFreeLumbar(read_options), &summaries[1]),
-      ReadOsimLegModelAndChain(dir / "Models/optimized_scale_and_markers.osim", WithFreeArms(read_options), &summaries[2])};
+  const OsimLegModelAndChain models[3] = {ReadAddBioModel(dir, &summaries[0]),
+                                          ReadAddBioModel(dir, &summaries[1], WithFreeLumbar),
+                                          ReadAddBioModel(dir, &summaries[2], WithFreeArms)};
   EXPECT_EQ(summaries[1].markers_on_extra_bodies,
             (std::vector<std::string>{"C7", "R_Shoulder", "L_Shoulder", "R_Sternum", "L_Sternum"}));
   ASSERT_EQ(models[1].chain.num_extra_coordinates(), 3);
@@ -1956,11 +1958,8 @@ TEST(ConvertReal, TierAWithAFreeLumbar) {
 TEST(ConvertReal, FreeLumbarCoordinatesAreWrittenToTheMot) {
   LEGTRACK_REQUIRE_MOCAP_DIR(mocap);
   const auto dir = mocap / "addbio_opencap_subject4";
-  OsimReadOptions read_options;
-  read_options.function_reading = OsimFunctionReading::kNimble;
   OsimReadSummary summary;
-  const OsimLegModelAndChain osim =
-      ReadOsimLegModelAndChain(dir / "Models/optimized_scale_and_markers.osim", WithFreeLumbar(read_options), &summary);
+  const OsimLegModelAndChain osim = ReadAddBioModel(dir, &summary, WithFreeLumbar);
   const auto out = TempDir("convert_free_lumbar");
   ConvertOptions options = TierAOptions(dir / "IK/walking1_ik_setup.xml");
   options.out_dir = out / "out";
@@ -2004,9 +2003,7 @@ TEST(ConvertReal, FreeLumbarCoordinatesAreWrittenToTheMot) {
 TEST(ConvertReal, IkSetupIsReadOnceForAllTrials) {
   LEGTRACK_REQUIRE_MOCAP_DIR(mocap);
   const auto dir = mocap / "addbio_opencap_subject4";
-  OsimReadOptions read_options;
-  read_options.function_reading = OsimFunctionReading::kNimble;
-  const OsimLegModelAndChain osim = ReadOsimLegModelAndChain(dir / "Models/optimized_scale_and_markers.osim", read_options);
+  const OsimLegModelAndChain osim = ReadAddBioModel(dir);
   const auto out = TempDir("convert_ik_setup");
   ConvertOptions options = TierAOptions(dir / "IK/walking1_ik_setup.xml");
   options.out_dir = out / "out";
@@ -2092,10 +2089,8 @@ std::vector<double> ConditionalShift(OsimLegModelAndChain& osim, const MarkerRec
 TEST(ConvertReal, AddBiomechanicsPosesFitTheirAnatomicalMarkers) {
   LEGTRACK_REQUIRE_MOCAP_DIR(mocap);
   const auto dir = mocap / "addbio_opencap_subject4";
-  OsimReadOptions nimble_options;
-  nimble_options.function_reading = OsimFunctionReading::kNimble;
   OsimReadSummary summary;
-  OsimLegModelAndChain osim = ReadOsimLegModelAndChain(dir / "Models/optimized_scale_and_markers.osim", nimble_options, &summary);
+  OsimLegModelAndChain osim = ReadAddBioModel(dir, &summary);
   double worst_anatomical = 0, least_all = 1e9, worst_hip_anatomical = 0;
   for (const std::string& trial : AddBioWalkingTrials()) {
     const MarkerRecording rec = ReadMarkerRecording(dir / "MarkerData" / (trial + ".trc"));
