@@ -399,10 +399,13 @@ TrialJointTargets EstimateTrialJointTargets(const LegModel& model, const std::ve
     }
     return axes;
   };
-  // Clusters: the recording columns of the IK markers on each segment (not those the extra
-  // coordinates move: the trunk is no part of the pelvis' rigid cluster).
+  // Clusters: the recording columns of the estimator's markers on each segment (the IK markers for
+  // ours, every marker the model and recording share for the sphere / cylinder fits), not those the
+  // extra coordinates move: the trunk is no part of the pelvis' rigid cluster and keeps no distance
+  // to the hip centre.
   std::vector<std::vector<int>> cluster(model.num_segments());
-  for (const IkMarker& m : markers) {
+  const bool sphere_cylinder = options.estimator == JointTargetEstimator::kSphereCylinder;
+  for (const IkMarker& m : sphere_cylinder ? joint_fit_markers : markers) {
     if (m.recording_marker < 0 || kinematics->MarkerMovesWithExtra(m.model_marker)) continue;
     cluster[model.marker_segment(m.model_marker)].push_back(m.recording_marker);
   }
@@ -456,13 +459,7 @@ TrialJointTargets EstimateTrialJointTargets(const LegModel& model, const std::ve
       out.per_frame[f].push_back(targets[f]);
     }
   };
-  if (options.estimator == JointTargetEstimator::kSphereCylinder) {
-    for (std::vector<int>& c : cluster) c.clear();
-    for (const IkMarker& m : joint_fit_markers) {
-      // Not the markers extra coordinates move (the trunk): they keep no distance to the hip centre.
-      if (m.recording_marker < 0 || kinematics->MarkerMovesWithExtra(m.model_marker)) continue;
-      cluster[model.marker_segment(m.model_marker)].push_back(m.recording_marker);
-    }
+  if (sphere_cylinder) {
     for (const char* side : {"_r", "_l"}) {
       const std::string s(side);
       const int thigh = model.SegmentIndex("thigh" + s), shank = model.SegmentIndex("shank" + s);
