@@ -19,8 +19,8 @@ legtrack_add_library(calib
     target.cc
     target_generator.cc
     target_print.cc
-  PUBLIC_DEPS legtrack::core
-  PRIVATE_DEPS Ceres::ceres apriltag::apriltag apriltag::apriltag-utils opencv_core opencv_imgproc opencv_calib3d opencv_imgcodecs opencv_aruco
+  PUBLIC_DEPS legtrack::core legtrack::core_io  # calib/image.h includes core/image_file.h
+  PRIVATE_DEPS Ceres::ceres apriltag::apriltag apriltag::apriltag-utils opencv_core opencv_imgproc opencv_calib3d opencv_aruco
 )
 
 legtrack_add_executable(legtrack-calibrate

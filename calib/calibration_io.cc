@@ -1,6 +1,5 @@
 #include "calib/calibration_io.h"
 
-#include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
 #include <algorithm>
@@ -12,6 +11,7 @@
 #include "core/atomic_file.h"
 #include "core/cli.h"
 #include "core/error.h"
+#include "core/image_file.h"
 #include "core/log.h"
 #include "core/rig_io.h"
 #include "core/yaml_io.h"
@@ -35,7 +35,8 @@ cv::Scalar Colour(double t) {
 }
 
 void WriteCoverage(const fs::path& path, const Camera& camera, const CalibrationResult& result) {
-  cv::Mat image(camera.height, camera.width, CV_8UC3, cv::Scalar(40, 40, 40));
+  ImageU8 picture = MakeBgrImage(camera.width, camera.height, Bgr8::Gray(40));
+  cv::Mat image(picture.height, picture.width, CV_8UC3, picture.data.data());  // drawn into `picture`
   std::vector<double> norms;
   for (const auto& o : result.observations)
     if (o.camera == camera.name && !o.outlier) norms.push_back(o.Norm());
@@ -54,9 +55,7 @@ void WriteCoverage(const fs::path& path, const Camera& camera, const Calibration
   cv::putText(image, camera.name + ": corners coloured by residual, green 0, yellow 2 sigma, red 4 sigma = " +
                          std::to_string(4 * sigma).substr(0, 5) + " px; x = outlier",
               cv::Point(10, 25), cv::FONT_HERSHEY_SIMPLEX, 0.6, cv::Scalar(255, 255, 255), 1, cv::LINE_AA);
-  std::vector<uchar> png;
-  LEGTRACK_CHECK(cv::imencode(".png", image, png)) << "PNG encoding failed for " << path;
-  WriteFileAtomically(path, std::string_view(reinterpret_cast<const char*>(png.data()), png.size()));
+  WritePng(path, picture, {.compression = kPngOpenCvDefault});
 }
 
 // The iso-lines drawn: the multiples of a step of 1, 2 or 5 x 10^k px that give 4-10 lines between
@@ -125,7 +124,8 @@ void WriteUncertaintyMap(const fs::path& path, const Camera& camera, const Camer
     for (double level : levels) b += v >= level;
     return b;
   };
-  cv::Mat image(h, w, CV_8UC3);
+  ImageU8 picture(w, h, 3);
+  cv::Mat image(h, w, CV_8UC3, picture.data.data());  // drawn into `picture`
   cv::Mat bands(h, w, CV_32S);
   for (int y = 0; y < h; ++y) {
     for (int x = 0; x < w; ++x) {
@@ -206,9 +206,7 @@ void WriteUncertaintyMap(const fs::path& path, const Camera& camera, const Camer
     cv::putText(image, legend[i], org, cv::FONT_HERSHEY_SIMPLEX, font, cv::Scalar(0, 0, 0), 3, cv::LINE_AA);
     cv::putText(image, legend[i], org, cv::FONT_HERSHEY_SIMPLEX, font, cv::Scalar(255, 255, 255), 1, cv::LINE_AA);
   }
-  std::vector<uchar> png;
-  LEGTRACK_CHECK(cv::imencode(".png", image, png)) << "PNG encoding failed for " << path;
-  WriteFileAtomically(path, std::string_view(reinterpret_cast<const char*>(png.data()), png.size()));
+  WritePng(path, picture, {.compression = kPngOpenCvDefault});
 }
 
 }  // namespace

@@ -1,17 +1,12 @@
-// Image files. The only translation unit of calib/ that uses OpenCV's imgcodecs (it loads ~200 shared
-// libraries at process start), so executables that never read or write images do not pay for it.
-#include <opencv2/core.hpp>
-#include <opencv2/imgcodecs.hpp>
-
+// Gray photos for the detectors: the AprilTag library's JPEG decoder, or core/image_file.h (the only
+// path of calib/ to OpenCV's imgcodecs, which loads ~200 shared libraries at process start, so
+// executables that never read or write images do not pay for it).
 #include <algorithm>
-#include <array>
-#include <cmath>
+#include <cctype>
 #include <cstring>
 
 #include "calib/image.h"
-#include "core/atomic_file.h"
 #include "core/enum_names.h"
-#include "core/error.h"
 
 extern "C" {
 #include <common/image_u8.h>
@@ -52,24 +47,6 @@ ImageU8 ReadWithPjpeg(const std::filesystem::path& path) {
   return image;
 }
 
-uint32_t Crc32(const uint8_t* data, size_t size, uint32_t crc = 0xffffffffu) {
-  static const std::array<uint32_t, 256> table = [] {
-    std::array<uint32_t, 256> t{};
-    for (uint32_t n = 0; n < 256; ++n) {
-      uint32_t c = n;
-      for (int k = 0; k < 8; ++k) c = (c & 1) ? 0xedb88320u ^ (c >> 1) : c >> 1;
-      t[n] = c;
-    }
-    return t;
-  }();
-  for (size_t i = 0; i < size; ++i) crc = table[(crc ^ data[i]) & 0xff] ^ (crc >> 8);
-  return crc;
-}
-
-void AppendBigEndian(std::vector<uint8_t>& out, uint32_t v) {
-  for (int shift = 24; shift >= 0; shift -= 8) out.push_back(static_cast<uint8_t>(v >> shift));
-}
-
 }  // namespace
 
 std::string JpegDecoderToString(JpegDecoder decoder) { return EnumToName(kJpegDecoderNames, decoder); }
@@ -79,44 +56,11 @@ JpegDecoder StringToJpegDecoder(const std::string& name, const std::string& wher
 }
 
 ImageU8 ReadGrayImage(const std::filesystem::path& path, JpegDecoder jpeg_decoder) {
-  std::error_code ec;
-  if (!std::filesystem::is_regular_file(path, ec)) {
-    ThrowInputError(path.string(), "image file not found or not a regular file");
-  }
   if (jpeg_decoder == JpegDecoder::kAprilTag && IsJpeg(path)) {
     ImageU8 image = ReadWithPjpeg(path);
     if (!image.empty()) return image;
   }
-  cv::Mat mat = cv::imread(path.string(), cv::IMREAD_GRAYSCALE);
-  if (mat.empty() || mat.type() != CV_8UC1) {
-    ThrowInputError(path.string(), "cannot decode the image",
-                    "Is it a readable PNG or JPEG? Remove or replace the file");
-  }
-  ImageU8 image(mat.cols, mat.rows);
-  for (int y = 0; y < mat.rows; ++y) std::memcpy(&image.At(0, y), mat.ptr<uint8_t>(y), mat.cols);
-  return image;
-}
-
-void WritePng(const std::filesystem::path& path, const ImageU8& image, double dpi) {
-  LEGTRACK_CHECK(!image.empty() && image.channels == 1) << "empty or not a gray image for " << path;
-  const cv::Mat mat(image.height, image.width, CV_8UC1, const_cast<uint8_t*>(image.data.data()));
-  std::vector<uint8_t> png;
-  LEGTRACK_CHECK(cv::imencode(".png", mat, png)) << "PNG encoding failed for " << path;
-  if (dpi > 0) {
-    // pHYs: pixels per metre in x and y, unit 1 (metre); inserted right after IHDR (8-byte
-    // signature + 25-byte IHDR chunk), where the PNG specification requires it before IDAT.
-    const uint32_t ppm = static_cast<uint32_t>(std::lround(dpi / kMetresPerInch));
-    std::vector<uint8_t> chunk;
-    AppendBigEndian(chunk, 9);
-    const size_t type_start = chunk.size();
-    for (char c : std::string("pHYs")) chunk.push_back(static_cast<uint8_t>(c));
-    AppendBigEndian(chunk, ppm);
-    AppendBigEndian(chunk, ppm);
-    chunk.push_back(1);
-    AppendBigEndian(chunk, Crc32(chunk.data() + type_start, chunk.size() - type_start) ^ 0xffffffffu);
-    png.insert(png.begin() + 33, chunk.begin(), chunk.end());
-  }
-  WriteFileAtomically(path, std::string_view(reinterpret_cast<const char*>(png.data()), png.size()));
+  return ReadImageU8(path, ColorMode::kGray);  // InputError naming the path when missing or undecodable
 }
 
 }  // namespace legtrack::calib

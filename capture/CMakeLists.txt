@@ -48,13 +48,13 @@ legtrack_add_library(capture
   PRIVATE_DEPS Ceres::ceres pugixml::pugixml
 )
 
-# The pixels of image sessions (OpenCV imgcodecs/videoio, ~200 shared libraries at process start:
-# only where pixels are needed).
+# The pixels of image sessions (OpenCV videoio, and imgcodecs through core_io: ~200 shared libraries at
+# process start, only where pixels are needed).
 legtrack_add_library(capture_io
   SOURCES
     session_io.cc
-  PUBLIC_DEPS legtrack::capture
-  PRIVATE_DEPS opencv_core opencv_imgproc opencv_imgcodecs opencv_videoio
+  PUBLIC_DEPS legtrack::capture legtrack::core_io
+  PRIVATE_DEPS opencv_core opencv_videoio
 )
 
 # The program draws the pictures (render_io's LineChartPng, passed to RunConvert).

@@ -3,94 +3,29 @@
 #include <algorithm>
 #include <cstring>
 #include <opencv2/core.hpp>
-#include <opencv2/imgcodecs.hpp>
-#include <opencv2/imgproc.hpp>
 #include <opencv2/videoio.hpp>
 #include <system_error>
+#include <utility>
 
-#include "core/atomic_file.h"
-#include "core/enum_names.h"
+#include "core/error.h"
 
 namespace legtrack {
 namespace {
 
-constexpr EnumName<ColorMode> kColorModeNames[] = {
-    {ColorMode::kAsStored, "as_stored"},
-    {ColorMode::kGray, "gray"},
-    {ColorMode::kBgr, "bgr"},
-};
-
 namespace fs = std::filesystem;
 
-// Converts an 8-bit (or 16-bit) OpenCV image of 1, 3 or 4 channels to ImageU8 in `mode`.
-ImageU8 FromMat(const cv::Mat& input, ColorMode mode, const std::string& what) {
-  cv::Mat mat = input;
-  if (mat.depth() == CV_16U) {
-    mat.convertTo(mat, CV_8U, 1.0 / 257.0);
-  } else if (mat.depth() != CV_8U) {
-    ThrowInputError(what, "unsupported pixel depth (OpenCV depth " + std::to_string(mat.depth()) + ")",
-                    "Store frames as 8-bit (or 16-bit) gray or colour images");
+// A decoded video frame (8 bits, 1 or 3 channels: the ffmpeg backend gives BGR) in `mode`.
+ImageU8 FromFrame(const cv::Mat& frame, ColorMode mode, const std::string& what) {
+  if (frame.type() != CV_8UC3 && frame.type() != CV_8UC1) {
+    ThrowInputError(what, "unsupported decoded frame (OpenCV type " + std::to_string(frame.type()) + ")",
+                    "Store frames as 8-bit gray or colour video, or as image files");
   }
-  const int channels = mat.channels();
-  cv::Mat converted;
-  const bool want_gray = mode == ColorMode::kGray || (mode == ColorMode::kAsStored && channels == 1);
-  if (want_gray) {
-    if (channels == 1) {
-      converted = mat;
-    } else {
-      cv::cvtColor(mat, converted, channels == 4 ? cv::COLOR_BGRA2GRAY : cv::COLOR_BGR2GRAY);
-    }
-  } else {
-    if (channels == 3) {
-      converted = mat;
-    } else {
-      cv::cvtColor(mat, converted, channels == 4 ? cv::COLOR_BGRA2BGR : cv::COLOR_GRAY2BGR);
-    }
-  }
-  ImageU8 image(converted.cols, converted.rows, converted.channels());
-  for (int y = 0; y < converted.rows; ++y) {
-    std::memcpy(image.Row(y), converted.ptr<std::uint8_t>(y), image.Stride());
-  }
-  return image;
+  ImageU8 image(frame.cols, frame.rows, frame.channels());
+  for (int y = 0; y < frame.rows; ++y) std::memcpy(image.Row(y), frame.ptr<std::uint8_t>(y), image.Stride());
+  return ConvertColor(std::move(image), mode);
 }
 
 }  // namespace
-
-const char* ColorModeToString(ColorMode mode) { return EnumToName(kColorModeNames, mode); }
-
-ColorMode StringToColorMode(const std::string& name, const std::string& where) {
-  return EnumFromName(kColorModeNames, name, where, "colour mode");
-}
-
-ImageU8 LoadImage(const std::filesystem::path& path, ColorMode mode) {
-  std::error_code ec;
-  if (!fs::is_regular_file(path, ec)) ThrowInputError(path.string(), "no such image file");
-  const cv::Mat mat = cv::imread(path.string(), cv::IMREAD_UNCHANGED);
-  if (mat.empty()) {
-    ThrowInputError(path.string(), "cannot decode the image", "Is it a PNG, JPEG, PGM/PPM, BMP or TIFF file?");
-  }
-  return FromMat(mat, mode, path.string());
-}
-
-void SaveImage(const std::filesystem::path& path, const ImageU8& image) {
-  LEGTRACK_CHECK(image.IsValid()) << "saving an invalid image to " << path;
-  const cv::Mat mat(image.height, image.width, CV_8UC(image.channels), const_cast<std::uint8_t*>(image.data.data()));
-  std::vector<int> params;
-  std::string extension = path.extension().string();
-  std::transform(extension.begin(), extension.end(), extension.begin(), [](unsigned char c) { return std::tolower(c); });
-  if (extension == ".jpg" || extension == ".jpeg") params = {cv::IMWRITE_JPEG_QUALITY, 95};
-  std::vector<std::uint8_t> bytes;
-  bool ok = false;
-  try {
-    ok = !extension.empty() && cv::imencode(extension, mat, bytes, params);
-  } catch (const cv::Exception&) {
-    ok = false;
-  }
-  if (!ok) {
-    ThrowInputError(path.string(), "cannot encode an image as '" + extension + "'", "Use .png (lossless) or .jpg");
-  }
-  WriteFileAtomically(path, std::string_view(reinterpret_cast<const char*>(bytes.data()), bytes.size()));
-}
 
 // ---------------------------------------------------------------------------------------------------
 // VideoReader
@@ -118,7 +53,7 @@ void VideoReader::Open() {
 
 bool VideoReader::Read(ImageU8* image) {
   if (!impl_->capture.read(impl_->frame) || impl_->frame.empty()) return false;
-  *image = FromMat(impl_->frame, mode_, path_.string() + " frame " + std::to_string(position_));
+  *image = FromFrame(impl_->frame, mode_, path_.string() + " frame " + std::to_string(position_));
   ++position_;
   return true;
 }
@@ -173,7 +108,7 @@ ImageU8 SessionFrameLoader::Load(const std::string& camera_name, int frame) {
   if (frames.source == FrameSourceKind::kImages) {
     const fs::path path = session_.FramePath(camera_name, frame);
     source = path.string();
-    image = LoadImage(path, mode_);
+    image = ReadImageU8(path, mode_);
   } else {
     std::unique_ptr<VideoReader>& reader = videos_[camera_name];
     if (!reader) reader = std::make_unique<VideoReader>(frames.location, mode_);

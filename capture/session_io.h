@@ -1,7 +1,7 @@
-// Pixels of image sessions: loading and saving frame images, decoding videos, and a loader that
-// serves any (camera, frame) of an ImageSession. Target legtrack::session_io, which links OpenCV's
-// imgcodecs and videoio (about 200 shared libraries at process start): link it only where pixels are
-// needed, the index in capture/session.h does not need it.
+// Pixels of image sessions: decoding videos, and a loader that serves any (camera, frame) of an
+// ImageSession (frame image files through core/image_file.h). Target legtrack::capture_io, which links
+// OpenCV's imgcodecs and videoio (about 200 shared libraries at process start): link it only where
+// pixels are needed, the index in capture/session.h does not need it.
 //
 // Video is decoded by cv::VideoCapture with the ffmpeg backend (cv::CAP_FFMPEG), strictly in order:
 // the k-th decoded frame is frame first_frame + k of the session. The ffmpeg backend reads MJPG
@@ -16,26 +16,12 @@
 
 #include "capture/session.h"
 #include "core/image.h"
+#include "core/image_file.h"
 
 namespace legtrack {
 
-enum class ColorMode {
-  kAsStored,  // "as_stored": gray files give 1 channel, colour files 3 (BGR); alpha is dropped
-  kGray,      // "gray": always 1 channel (OpenCV's BGR -> gray weights)
-  kBgr,       // "bgr": always 3 channels
-};
-const char* ColorModeToString(ColorMode mode);
-ColorMode StringToColorMode(const std::string& name, const std::string& where = "");
-
-// Reads an 8-bit image file (PNG, JPEG, PGM/PPM, BMP, TIFF: whatever imgcodecs reads). InputError
-// naming the path when the file is missing or cannot be decoded; 16-bit files are scaled to 8 bits
-// (value / 257), so a 16-bit image is an error only if it is unreadable.
-ImageU8 LoadImage(const std::filesystem::path& path, ColorMode mode = ColorMode::kAsStored);
-// Writes an image atomically; the format follows the extension (.png lossless, .jpg quality 95).
-// InputError naming the path on an extension OpenCV cannot encode or an unwritable folder.
-void SaveImage(const std::filesystem::path& path, const ImageU8& image);
-
-// Sequential decoding of one video file (ffmpeg backend).
+// Sequential decoding of one video file (ffmpeg backend), in a core/image_file.h ColorMode (gray from
+// the decoded BGR frame by core/image_file.h ConvertColor).
 class VideoReader {
  public:
   // InputError naming the path when the file does not exist or ffmpeg cannot open it.
@@ -82,9 +68,9 @@ class SessionFrameLoader {
                      const Rig* rig = nullptr);
   ~SessionFrameLoader();
 
-  // Frame `frame` (a frame number, as in CameraFrames::present) of camera `camera`. InputError when
-  // the camera has no such frame (naming the camera, the frame and why: dropped, missing, outside the
-  // range) or the file cannot be read.
+  // Frame `frame` (a frame number, as in CameraFrames::present) of camera `camera`: image files by
+  // core/image_file.h ReadImageU8. InputError when the camera has no such frame (naming the camera,
+  // the frame and why: dropped, missing, outside the range) or the file cannot be read.
   ImageU8 Load(const std::string& camera, int frame);
 
  private:

@@ -25,3 +25,13 @@ legtrack_add_library(core
 target_compile_definitions(legtrack_core PRIVATE
   LEGTRACK_DEFAULT_DATA_DIR="${LEGTRACK_DATA_DIR}"
   LEGTRACK_VERSION="${PROJECT_VERSION}")
+
+# Image files (core/image_file.h): OpenCV's imgcodecs loads about 200 shared libraries at process
+# start, so apart from legtrack::core; link it only where pixels meet files. OpenCV is private: the
+# header shows core/image.h images only.
+legtrack_add_library(core_io
+  SOURCES
+    image_file.cc
+  PUBLIC_DEPS legtrack::core
+  PRIVATE_DEPS opencv_core opencv_imgcodecs opencv_imgproc
+)

@@ -16,12 +16,12 @@ legtrack_add_library(model
   PRIVATE_DEPS legtrack_pcl
 )
 
-# The library side of legtrack-model: posed meshes and pictures (render_io brings OpenCV's
+# The library side of legtrack-model: posed meshes and pictures (core_io brings OpenCV's
 # imgcodecs, so it stays out of legtrack::model and its unit tests).
 legtrack_add_library(model_tool
   SOURCES model_tool.cc
   PUBLIC_DEPS legtrack::model
-  PRIVATE_DEPS legtrack::render legtrack::render_io
+  PRIVATE_DEPS legtrack::render legtrack::core_io
 )
 
 legtrack_add_executable(legtrack-model

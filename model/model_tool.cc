@@ -8,13 +8,13 @@
 #include "core/cli.h"
 #include "core/csv.h"
 #include "core/error.h"
+#include "core/image_file.h"
 #include "core/log.h"
 #include "core/progress.h"
 #include "core/yaml_io.h"
 #include "model/kinematics.h"
 #include "model/model_io.h"
 #include "model/motion_io.h"
-#include "render/image_io.h"
 #include "render/picture.h"
 
 namespace legtrack {
@@ -142,7 +142,7 @@ void WritePosePicture(const LegModel& model, const Motion& motion, const std::fi
       panels.push_back(render::RenderPicture({posed[k]}, view, picture));
     }
   }
-  render::WritePng(png_path, render::TileImages(panels, n));
+  WritePng(png_path, render::TileImages(panels, n));
 }
 
 }  // namespace legtrack

@@ -9,13 +9,12 @@ legtrack_add_library(render
   PUBLIC_DEPS legtrack::core
 )
 
-# PNG files, and line charts (chart.h: the spec is plain data, drawing uses imgproc's antialiased
-# lines and text), apart from the rasteriser so that its users and unit tests do not load imgcodecs.
-# OpenCV is private: the headers show core/image.h images only.
+# Line charts (chart.h: the spec is plain data, drawing uses imgproc's antialiased lines and text, the
+# PNG encoding core/image_file.h), apart from the rasteriser so that its users and unit tests do not
+# load imgcodecs. OpenCV is private: the headers show core/image.h images only.
 legtrack_add_library(render_io
   SOURCES
     chart.cc
-    image_io.cc
   PUBLIC_DEPS legtrack::render
-  PRIVATE_DEPS opencv_core opencv_imgcodecs opencv_imgproc
+  PRIVATE_DEPS legtrack::core_io opencv_core opencv_imgproc
 )

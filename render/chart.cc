@@ -5,12 +5,11 @@
 #include <cstdio>
 #include <sstream>
 #include <opencv2/core.hpp>
-#include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
 #include "core/csv.h"
 #include "core/error.h"
-#include "render/image_io.h"
+#include "core/image_file.h"
 
 namespace legtrack::render {
 namespace {
@@ -562,12 +561,7 @@ ImageU8 DrawLineChart(const LineChart& chart, const ChartOptions& options) {
 }
 
 std::string LineChartPng(const LineChart& chart, const ChartOptions& options) {
-  const cv::Mat image = DrawChartBgr(chart, options);
-  std::vector<uchar> bytes;
-  if (!cv::imencode(".png", image, bytes, {cv::IMWRITE_PNG_COMPRESSION, 6})) {
-    ThrowInputError(ChartName(chart), "could not encode the picture as PNG");
-  }
-  return std::string(reinterpret_cast<const char*>(bytes.data()), bytes.size());
+  return EncodePng(DrawLineChart(chart, options), {.compression = 6}, ChartName(chart));
 }
 
 }  // namespace legtrack::render

@@ -12,7 +12,7 @@ legtrack_add_library(sim
     scenario.cc
     session_simulator.cc
   PUBLIC_DEPS legtrack::core legtrack::render legtrack::model legtrack::capture
-  PRIVATE_DEPS opencv_core opencv_imgproc legtrack::render_io legtrack::model_tool legtrack::capture_io
+  PRIVATE_DEPS opencv_core opencv_imgproc legtrack::core_io legtrack::model_tool
                legtrack::calib legtrack_pcl
 )
 

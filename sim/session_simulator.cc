@@ -12,12 +12,12 @@
 #include <thread>
 
 #include "calib/target_generator.h"
-#include "capture/session_io.h"
 #include "capture/trc.h"
 #include "core/atomic_file.h"
 #include "core/cli.h"
 #include "core/csv.h"
 #include "core/error.h"
+#include "core/image_file.h"
 #include "core/log.h"
 #include "core/rig_io.h"
 #include "core/text.h"
@@ -25,7 +25,6 @@
 #include "model/model_io.h"
 #include "model/model_tool.h"
 #include "model/motion_io.h"
-#include "render/image_io.h"
 #include "render/picture.h"
 #include "render/textured_scene.h"
 #include "sim/markers.h"
@@ -415,7 +414,7 @@ void WriteSessionFiles(const SessionScene& scene, const std::filesystem::path& d
             options.random_seed = DeriveSeed(s.random_seed, camera.name, static_cast<std::int64_t>(k), kStreamCube + 1);
             char name[32];
             std::snprintf(name, sizeof name, "view_%03zu.png", k);
-            render::WritePng(dir / "calibration" / camera.name / name,
+            WritePng(dir / "calibration" / camera.name / name,
                              render::RenderTexturedScene(rays, camera.cam_from_world, cube_scene, options));
           }
         });
@@ -465,16 +464,16 @@ void WriteSessionFiles(const SessionScene& scene, const std::filesystem::path& d
         if (!scene.IsDropped(c, frame)) {
           const std::string file = pattern.Format(frame);
           if (s.outputs.images) {
-            SaveImage(dir / name / file, disturbed);
+            WriteImage(dir / name / file, disturbed);
             written.fetch_add(1);
           }
           if (s.outputs.truth_buffers) {
             const std::string stem = std::filesystem::path(file).stem().string();
             const std::filesystem::path truth_dir = dir / "truth" / name;
-            render::WritePng(truth_dir / (stem + "_leg_mask.png"), view.leg_mask);
-            render::WritePng(truth_dir / (stem + "_body_mask.png"), view.body_mask);
-            render::WritePng(truth_dir / (stem + "_triangle_id.png"), IdImage(view.triangle_ids));
-            render::WritePng(truth_dir / (stem + "_segment_id.png"), IdImage(view.segment_ids));
+            WritePng(truth_dir / (stem + "_leg_mask.png"), view.leg_mask);
+            WritePng(truth_dir / (stem + "_body_mask.png"), view.body_mask);
+            WritePng(truth_dir / (stem + "_triangle_id.png"), IdImage(view.triangle_ids));
+            WritePng(truth_dir / (stem + "_segment_id.png"), IdImage(view.segment_ids));
           }
         }
         progress.Advance();
@@ -483,7 +482,7 @@ void WriteSessionFiles(const SessionScene& scene, const std::filesystem::path& d
   summary->seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   summary->views_per_second = summary->seconds > 0 ? num_views / summary->seconds : 0.0;
   summary->images_written = written.load();
-  if (s.outputs.preview) render::WritePng(dir / "preview.png", render::TileImages(preview, num_cameras >= 4 ? 2 : num_cameras));
+  if (s.outputs.preview) WritePng(dir / "preview.png", render::TileImages(preview, num_cameras >= 4 ? 2 : num_cameras));
 
   int dropped = 0;
   for (const SessionCamera& c : scene.session().cameras) dropped += static_cast<int>(c.dropped_frames.size());

@@ -508,6 +508,8 @@ TEST(DetectionRun, CachesPerImageAndRerunsSkipDetection) {
   bo.margin = 0.005;
   const Target board = WriteTargetAndImages(dir / "board.yaml", MakeBoardTarget(bo, 254));
   const ImageU8 face = ReadGrayImage(dir / board.faces[0].image);
+  // The printable face states its resolution (pHYs), so it prints at its size at 100% scale.
+  EXPECT_NEAR(ReadPngDpi(dir / board.faces[0].image), board.faces[0].dpi, 0.5 * kMetresPerInch);
   for (const char* camera : {"cam_a", "cam_b"}) {
     for (const char* frame : {"000001.png", "000002.png"}) WritePng(dir / "images" / camera / frame, face);
   }

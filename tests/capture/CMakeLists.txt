@@ -43,9 +43,10 @@ legtrack_add_test(joint_fit_test
   DEPS legtrack::capture legtrack::model
 )
 
-# convert's pictures (render_io draws them: imgcodecs, so apart from convert_test).
+# convert's pictures (render_io draws them, core_io reads them back: imgcodecs, so apart from
+# convert_test).
 legtrack_add_test(convert_io_test
   SOURCES
     convert_pictures_test.cc
-  DEPS legtrack::capture legtrack::render_io
+  DEPS legtrack::capture legtrack::render_io legtrack::core_io
 )

@@ -8,12 +8,12 @@
 #include "capture/convert.h"
 #include "capture/convert_charts.h"
 #include "capture/trc.h"
+#include "core/image_file.h"
 #include "model/kinematics.h"
 #include "model/model_generator.h"
 #include "model/motion.h"
 #include "model/motion_io.h"
 #include "render/chart.h"
-#include "render/image_io.h"
 #include "tests/capture/simulated_trials.h"
 #include "tests/test_util.h"
 
@@ -82,8 +82,8 @@ TEST(ConvertPictures, BothPicturesAreWrittenAndShowTheTrial) {
   EXPECT_NEAR(errors.panels[0].series[1].y[40], 1000 * c.ik.frames[40].max_error, 1e-9);
 
   // The files: decodable PNGs of the charts' size, exactly the charts drawn.
-  const ImageU8 angles_png = render::ReadPngBgr8(dir / "out" / "walk_angles.png");
-  const ImageU8 errors_png = render::ReadPngBgr8(dir / "out" / "walk_marker_errors.png");
+  const ImageU8 angles_png = ReadStoredImageU8(dir / "out" / "walk_angles.png", 3);
+  const ImageU8 errors_png = ReadStoredImageU8(dir / "out" / "walk_marker_errors.png", 3);
   const render::ChartLayout layout = render::LayOutChart(angles);
   EXPECT_EQ(angles_png.width, 1200);
   EXPECT_EQ(angles_png.width, layout.width);

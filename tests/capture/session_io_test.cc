@@ -10,6 +10,7 @@
 #include <opencv2/videoio.hpp>
 
 #include "core/error.h"
+#include "core/image_file.h"
 #include "tests/test_util.h"
 
 namespace legtrack {
@@ -54,36 +55,9 @@ double MeanAbsDifference(const ImageU8& a, const ImageU8& b) {
   return sum / a.data.size();
 }
 
-TEST(SessionIo, PngRoundTripIsExactInEveryColourMode) {
-  const fs::path dir = TempDir("png");
-  const ImageU8 colour = TestFrame(64, 48, 3);
-  SaveImage(dir / "c.png", colour);
-  EXPECT_EQ(LoadImage(dir / "c.png"), colour);
-  EXPECT_EQ(LoadImage(dir / "c.png", ColorMode::kBgr), colour);
-  const ImageU8 gray_of_colour = LoadImage(dir / "c.png", ColorMode::kGray);
-  EXPECT_EQ(gray_of_colour.channels, 1);
-  // OpenCV's weights: 0.114 B + 0.587 G + 0.299 R.
-  const double expected = 0.114 * colour.At(5, 7, 0) + 0.587 * colour.At(5, 7, 1) + 0.299 * colour.At(5, 7, 2);
-  EXPECT_NEAR(gray_of_colour.At(5, 7), expected, 1.0);
-
-  ImageU8 gray(31, 17, 1);
-  for (size_t i = 0; i < gray.data.size(); ++i) gray.data[i] = static_cast<std::uint8_t>(i * 7);
-  SaveImage(dir / "g.png", gray);
-  EXPECT_EQ(LoadImage(dir / "g.png"), gray);
-  const ImageU8 as_bgr = LoadImage(dir / "g.png", ColorMode::kBgr);
-  EXPECT_EQ(as_bgr.channels, 3);
-  EXPECT_EQ(as_bgr.At(4, 3, 2), gray.At(4, 3));
-}
-
-TEST(SessionIo, ImageErrorsNameThePath) {
+TEST(SessionIo, VideoErrorsNameThePath) {
   const fs::path dir = TempDir("errors");
-  EXPECT_THAT(ErrorOf([&] { LoadImage(dir / "absent.png"); }), HasSubstr("absent.png: no such image file"));
-  std::ofstream(dir / "junk.png") << "not a png";
-  EXPECT_THAT(ErrorOf([&] { LoadImage(dir / "junk.png"); }), HasSubstr("junk.png: cannot decode the image"));
-  EXPECT_THAT(ErrorOf([&] { SaveImage(dir / "x.unknownext", ImageU8(4, 4, 1)); }),
-              HasSubstr("cannot encode an image as '.unknownext'"));
-  EXPECT_THAT(ErrorOf([&] { VideoReader reader(dir / "absent.mkv"); }), HasSubstr("no such video file"));
-  EXPECT_THAT(ErrorOf([&] { StringToColorMode("rgb"); }), HasSubstr("Use one of: as_stored, gray, bgr"));
+  EXPECT_THAT(ErrorOf([&] { VideoReader reader(dir / "absent.mkv"); }), HasSubstr("absent.mkv: no such video file"));
 }
 
 TEST(SessionIo, Ffv1VideoReadsBackFrameExactlyInOrder) {
@@ -104,6 +78,11 @@ TEST(SessionIo, Ffv1VideoReadsBackFrameExactlyInOrder) {
   ASSERT_TRUE(reader.Read(&frame));
   EXPECT_EQ(frame, TestFrame(96, 64, 4));
   EXPECT_FALSE(reader.SeekTo(9));
+  // Gray: the decoded colours through core/image_file.h ConvertColor (OpenCV's weights).
+  VideoReader gray_reader(path, ColorMode::kGray);
+  ASSERT_TRUE(gray_reader.SeekTo(2));
+  ASSERT_TRUE(gray_reader.Read(&frame));
+  EXPECT_EQ(frame, ConvertColor(TestFrame(96, 64, 2), ColorMode::kGray));
 }
 
 TEST(SessionIo, MjpgVideoReadsBackWithinJpegTolerance) {
@@ -131,7 +110,7 @@ TEST(SessionIo, LoaderServesImagesAndVideoFramesOfOneSession) {
   config.cameras = {{"cam1", 0.0, {3}, "", ""}, {"cam2", 0.0, {}, "", ""}};
   WriteSessionConfig(dir / "session.yaml", config);
   const FramePattern pattern = FramePattern::Parse(config.frame_pattern);
-  for (int frame : {1, 2, 4, 5}) SaveImage(dir / "cam1" / pattern.Format(frame), TestFrame(96, 64, 10 + frame));
+  for (int frame : {1, 2, 4, 5}) WriteImage(dir / "cam1" / pattern.Format(frame), TestFrame(96, 64, 10 + frame));
   ASSERT_TRUE(WriteVideo(dir / "cam2.mkv", "FFV1", 96, 64, 5));
 
   const ImageSession session = OpenImageSession(dir);

@@ -12,3 +12,11 @@ legtrack_add_test(core_test
   # OpenCV is the reference for the camera model here only; core itself is Eigen-only.
   DEPS legtrack::core opencv_core opencv_calib3d
 )
+
+# Image files (core/image_file.h): links imgcodecs, so apart from core_test (OpenCV's imread /
+# imencode are the independent reference of the files' layout and headers).
+legtrack_add_test(core_io_test
+  SOURCES
+    image_file_test.cc
+  DEPS legtrack::core_io opencv_core opencv_imgcodecs
+)

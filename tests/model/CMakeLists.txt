@@ -10,6 +10,6 @@ legtrack_add_test(model_test
 legtrack_add_test(model_tool_test
   SOURCES
     model_tool_test.cc
-  DEPS legtrack::model_tool legtrack::render_io
+  DEPS legtrack::model_tool legtrack::core_io
 )
 add_dependencies(model_tool_test legtrack-model)

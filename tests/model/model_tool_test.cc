@@ -9,13 +9,13 @@
 #include "core/cli.h"
 #include "core/csv.h"
 #include "core/error.h"
+#include "core/image_file.h"
 #include "model/kinematics.h"
 #include "model/mesh_ply.h"
 #include "model/model_generator.h"
 #include "model/model_io.h"
 #include "model/model_tool.h"
 #include "model/motion_io.h"
-#include "render/image_io.h"
 #include "tests/test_util.h"
 
 namespace legtrack {
@@ -111,7 +111,7 @@ TEST(ModelTool, PosePictureShowsTheSubjectInEveryPanel) {
   picture.panel_height = 120;
   picture.supersample = 1;
   WritePosePicture(Model(), motion, dir / "poses.png", picture);
-  const ImageU8 image = render::ReadPngBgr8(dir / "poses.png");
+  const ImageU8 image = ReadStoredImageU8(dir / "poses.png", 3);
   // 4 columns x 2 rows of 80 x 120 panels with 4 px gaps around and between them.
   EXPECT_EQ(image.width, 4 * 80 + 5 * 4);
   EXPECT_EQ(image.height, 2 * 120 + 3 * 4);

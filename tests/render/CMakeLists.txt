@@ -6,13 +6,12 @@ legtrack_add_test(render_test
   DEPS legtrack::render
 )
 
-# PNG round trips and line charts need imgcodecs: a separate executable, so render_test stays light
-# to start (OpenCV's imread: the reference reader of the PNG test).
+# Line charts need imgcodecs (drawn, encoded, read back through core_io): a separate executable, so
+# render_test stays light to start.
 legtrack_add_test(render_io_test
   SOURCES
     chart_test.cc
-    image_io_test.cc
-  DEPS legtrack::render_io opencv_core opencv_imgcodecs
+  DEPS legtrack::render_io legtrack::core_io
 )
 
 # The textured-plane ray caster; OpenCV (core, imgproc) only as an independent reference in the test.

@@ -8,7 +8,7 @@
 #include <limits>
 
 #include "core/atomic_file.h"
-#include "render/image_io.h"
+#include "core/image_file.h"
 #include "tests/test_util.h"
 
 namespace legtrack::render {
@@ -287,7 +287,7 @@ TEST(Chart, GridOfPanelsTitleLegendAndPng) {
   // PNG bytes decode to the same picture.
   const auto dir = test::TempDir("chart_png");
   WriteFileAtomically(dir / "chart.png", LineChartPng(chart, options));
-  EXPECT_EQ(ReadPngBgr8(dir / "chart.png"), image);
+  EXPECT_EQ(ReadStoredImageU8(dir / "chart.png", 3), image);
 }
 
 TEST(Chart, BadSpecsAreClearErrors) {

@@ -9,5 +9,5 @@ legtrack_add_test(sim_test
 # Whole sessions (links imgcodecs: PNG files are what it checks).
 legtrack_add_test(simulate_test
   SOURCES simulate_test.cc
-  DEPS legtrack::sim legtrack::render_io legtrack::capture_io legtrack::model legtrack::calib yaml-cpp
+  DEPS legtrack::sim legtrack::core_io legtrack::model legtrack::calib yaml-cpp
 )

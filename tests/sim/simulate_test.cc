@@ -19,17 +19,16 @@
 #include "calib/image.h"
 #include "calib/target.h"
 #include "capture/session.h"
-#include "capture/session_io.h"
 #include "capture/trc.h"
 #include "core/atomic_file.h"
 #include "core/error.h"
 #include "core/hash.h"
+#include "core/image_file.h"
 #include "core/rig_io.h"
 #include "model/kinematics.h"
 #include "model/model_generator.h"
 #include "model/model_io.h"
 #include "model/motion_io.h"
-#include "render/image_io.h"
 #include "sim/body.h"
 #include "sim/scenario.h"
 #include "sim/session_simulator.h"
@@ -125,9 +124,9 @@ TEST(Simulate, MasksAgreeWithTheRenderedImages) {
       scene.RenderView(c, f, ws.get(), &view, &disturbed, &report);
       char stem[16];
       std::snprintf(stem, sizeof stem, "%06d", f);
-      const ImageU8 image = render::ReadPngBgr8(dir / cam / (std::string(stem) + ".png"));
-      const ImageU8 legs = render::ReadPngU8(dir / "truth" / cam / (std::string(stem) + "_leg_mask.png"));
-      const ImageU8 body = render::ReadPngU8(dir / "truth" / cam / (std::string(stem) + "_body_mask.png"));
+      const ImageU8 image = ReadStoredImageU8(dir / cam / (std::string(stem) + ".png"), 3);
+      const ImageU8 legs = ReadStoredImageU8(dir / "truth" / cam / (std::string(stem) + "_leg_mask.png"), 1);
+      const ImageU8 body = ReadStoredImageU8(dir / "truth" / cam / (std::string(stem) + "_body_mask.png"), 1);
       int changed = 0, changed_outside = 0, solid_leg = 0, solid_leg_dark = 0;
       for (int y = 1; y + 1 < image.height; ++y) {
         for (int x = 1; x + 1 < image.width; ++x) {
@@ -171,9 +170,9 @@ TEST(Simulate, IdBuffersNameTheTruthModelsSegmentsAndTriangles) {
     for (const Camera& cam : rig.cameras) {
       char stem[16];
       std::snprintf(stem, sizeof stem, "%06d", f);
-      const ImageU16 segments = render::ReadPngU16(dir / "truth" / cam.name / (std::string(stem) + "_segment_id.png"));
-      const ImageU16 triangles = render::ReadPngU16(dir / "truth" / cam.name / (std::string(stem) + "_triangle_id.png"));
-      const ImageU8 legs = render::ReadPngU8(dir / "truth" / cam.name / (std::string(stem) + "_leg_mask.png"));
+      const ImageU16 segments = ReadStoredImageU16(dir / "truth" / cam.name / (std::string(stem) + "_segment_id.png"));
+      const ImageU16 triangles = ReadStoredImageU16(dir / "truth" / cam.name / (std::string(stem) + "_triangle_id.png"));
+      const ImageU8 legs = ReadStoredImageU8(dir / "truth" / cam.name / (std::string(stem) + "_leg_mask.png"), 1);
       int leg_pixels = 0, consistent = 0, reprojects = 0, thigh_pixels = 0;
       for (int y = 0; y < segments.height; ++y) {
         for (int x = 0; x < segments.width; ++x) {
@@ -259,7 +258,7 @@ TEST(Simulate, MarkerTrialsRereadAndProjectOntoTheLegs) {
     for (const Camera& cam : rig.cameras) {
       char stem[16];
       std::snprintf(stem, sizeof stem, "%06d", f);
-      const ImageU8 legs = render::ReadPngU8(dir / "truth" / cam.name / (std::string(stem) + "_leg_mask.png"));
+      const ImageU8 legs = ReadStoredImageU8(dir / "truth" / cam.name / (std::string(stem) + "_leg_mask.png"), 1);
       for (int m = 0; m < motion.NumMarkers(); ++m) {
         Eigen::Vector2d pixel;
         if (!cam.Project(motion.Position(3 * f, m), &pixel)) continue;
@@ -328,7 +327,7 @@ TEST(Simulate, EveryDisturbancePresetChangesTheFractionItPromises) {
         scene.RenderView(c, f, ws.get(), &view, &disturbed, &report);
         char name[16];
         std::snprintf(name, sizeof name, "%06d.png", f);
-        const ImageU8 a = LoadImage(clean_dir / cam / name), b = LoadImage(dir / cam / name);
+        const ImageU8 a = ReadImageU8(clean_dir / cam / name), b = ReadImageU8(dir / cam / name);
         const size_t n = a.NumPixels();
         size_t changed = 0, promised = 0, changed_unpromised = 0;
         for (size_t i = 0; i < n; ++i) {

@@ -1,0 +1,278 @@
+// Image files through OpenCV's imgcodecs: the only translation unit of the project that encodes or
+// decodes image files, but for the AprilTag library's JPEG decoder of calib/image_io.cc.
+#include "core/image_file.h"
+
+#include <opencv2/core.hpp>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include <algorithm>
+#include <array>
+#include <cctype>
+#include <cmath>
+#include <cstdint>
+#include <cstring>
+#include <string_view>
+#include <system_error>
+#include <type_traits>
+#include <vector>
+
+#include "core/atomic_file.h"
+#include "core/enum_names.h"
+#include "core/error.h"
+
+namespace legtrack {
+namespace {
+
+namespace fs = std::filesystem;
+
+constexpr EnumName<ColorMode> kColorModeNames[] = {
+    {ColorMode::kAsStored, "as_stored"},
+    {ColorMode::kGray, "gray"},
+    {ColorMode::kBgr, "bgr"},
+};
+
+constexpr char kPngSignature[] = "\x89PNG\r\n\x1a\n";  // 8 bytes
+constexpr size_t kPngSignatureSize = 8;
+
+// The OpenCV type of an image's values and channels.
+template <typename T>
+int CvType(int channels) {
+  static_assert(std::is_same_v<T, std::uint8_t> || std::is_same_v<T, std::uint16_t>);
+  if constexpr (std::is_same_v<T, std::uint8_t>) {
+    return CV_8UC(channels);
+  } else {
+    return CV_16UC(channels);
+  }
+}
+
+// A cv::Mat header over the image's pixels (no copy; encoders only read them).
+template <typename T>
+cv::Mat MatHeader(const Image<T>& image) {
+  return cv::Mat(image.height, image.width, CvType<T>(image.channels), const_cast<T*>(image.data.data()));
+}
+
+// An image of the Mat's size, channels and type T, holding a copy of its pixels.
+template <typename T>
+Image<T> ImageOfMat(const cv::Mat& mat) {
+  LEGTRACK_CHECK(mat.type() == CvType<T>(mat.channels())) << "Mat type " << mat.type();
+  Image<T> image(mat.cols, mat.rows, mat.channels());
+  cv::Mat header = MatHeader(image);
+  mat.copyTo(header);  // same size and type: copies into image.data, no reallocation
+  return image;
+}
+
+std::string DescribeMat(const cv::Mat& mat) {
+  return std::to_string(mat.channels()) + " channel(s) of " + std::to_string(8 * mat.elemSize1()) + " bits";
+}
+
+// The file's decoded pixels with imdecode `flags`; InputError naming the path when the file is missing
+// or is not a complete image.
+cv::Mat DecodeFile(const fs::path& path, int flags) {
+  std::error_code ec;
+  if (!fs::is_regular_file(path, ec)) ThrowInputError(path.string(), "no such image file", "Check the path");
+  const std::string bytes = ReadFileToString(path);  // throws InputError naming the path
+  cv::Mat mat;
+  if (!bytes.empty()) {
+    const cv::Mat raw(1, static_cast<int>(bytes.size()), CV_8UC1, const_cast<char*>(bytes.data()));
+    try {
+      mat = cv::imdecode(raw, flags);
+    } catch (const cv::Exception&) {
+      mat.release();
+    }
+  }
+  if (mat.empty()) {
+    ThrowInputError(path.string(), "cannot decode the image (not an image file, or truncated)",
+                    "Is it a complete PNG, JPEG, PGM/PPM, BMP or TIFF file? Replace or regenerate it");
+  }
+  return mat;
+}
+
+template <typename T>
+Image<T> ReadStored(const fs::path& path, int channels) {
+  LEGTRACK_CHECK(channels == 1 || channels == 3) << "reading " << path << " into " << channels << " channels";
+  const cv::Mat mat = DecodeFile(path, cv::IMREAD_UNCHANGED);
+  if (mat.type() != CvType<T>(channels)) {
+    ThrowInputError(path.string(),
+                    "the image has " + DescribeMat(mat) + ", expected " + std::to_string(channels) +
+                        " channel(s) of " + std::to_string(8 * sizeof(T)) + " bits",
+                    "Read a file written for this purpose (no conversion is made)");
+  }
+  return ImageOfMat<T>(mat);
+}
+
+uint32_t Crc32(const uint8_t* data, size_t size) {
+  static const std::array<uint32_t, 256> table = [] {
+    std::array<uint32_t, 256> t{};
+    for (uint32_t n = 0; n < 256; ++n) {
+      uint32_t c = n;
+      for (int k = 0; k < 8; ++k) c = (c & 1) ? 0xedb88320u ^ (c >> 1) : c >> 1;
+      t[n] = c;
+    }
+    return t;
+  }();
+  uint32_t crc = 0xffffffffu;
+  for (size_t i = 0; i < size; ++i) crc = table[(crc ^ data[i]) & 0xff] ^ (crc >> 8);
+  return crc ^ 0xffffffffu;
+}
+
+void AppendBigEndian(std::string& out, uint32_t v) {
+  for (int shift = 24; shift >= 0; shift -= 8) out.push_back(static_cast<char>(v >> shift));
+}
+
+uint32_t BigEndianAt(std::string_view bytes, size_t offset) {
+  uint32_t v = 0;
+  for (size_t i = 0; i < 4; ++i) v = (v << 8) | static_cast<uint8_t>(bytes[offset + i]);
+  return v;
+}
+
+// The pHYs chunk stating `dpi` in pixels per metre (unit 1: metre), for both axes.
+std::string PhysChunk(double dpi) {
+  const uint32_t ppm = static_cast<uint32_t>(std::lround(dpi / kMetresPerInch));
+  std::string chunk;
+  AppendBigEndian(chunk, 9);
+  chunk += "pHYs";
+  AppendBigEndian(chunk, ppm);
+  AppendBigEndian(chunk, ppm);
+  chunk.push_back(1);
+  AppendBigEndian(chunk, Crc32(reinterpret_cast<const uint8_t*>(chunk.data()) + 4, chunk.size() - 4));
+  return chunk;
+}
+
+std::string EncodeMatPng(const cv::Mat& mat, const PngOptions& options, const std::string& where) {
+  if (options.compression != kPngOpenCvDefault && (options.compression < 0 || options.compression > 9)) {
+    ThrowInputError(where, "PNG compression " + std::to_string(options.compression) + ", expected 0-9");
+  }
+  if (!(options.dpi >= 0) || !std::isfinite(options.dpi)) {
+    ThrowInputError(where, "PNG resolution " + std::to_string(options.dpi) + " dpi, expected a positive value or 0 (none)");
+  }
+  std::vector<int> params;
+  if (options.compression != kPngOpenCvDefault) params = {cv::IMWRITE_PNG_COMPRESSION, options.compression};
+  std::vector<uchar> bytes;
+  if (mat.empty() || !cv::imencode(".png", mat, bytes, params)) {
+    ThrowInputError(where, "could not encode a " + std::to_string(mat.cols) + "x" + std::to_string(mat.rows) +
+                               " image as PNG");
+  }
+  std::string png(reinterpret_cast<const char*>(bytes.data()), bytes.size());
+  if (options.dpi > 0) {
+    // Right after IHDR (8-byte signature + 25-byte IHDR chunk): the PNG specification wants pHYs
+    // before IDAT.
+    png.insert(kPngSignatureSize + 25, PhysChunk(options.dpi));
+  }
+  return png;
+}
+
+std::string LowerExtension(const fs::path& path) {
+  std::string extension = path.extension().string();
+  std::transform(extension.begin(), extension.end(), extension.begin(), [](unsigned char c) { return std::tolower(c); });
+  return extension;
+}
+
+}  // namespace
+
+const char* ColorModeToString(ColorMode mode) { return EnumToName(kColorModeNames, mode); }
+
+ColorMode StringToColorMode(const std::string& name, const std::string& where) {
+  return EnumFromName(kColorModeNames, name, where, "colour mode");
+}
+
+// ---------------------------------------------------------------------------------------------------
+// Reading
+
+ImageU8 ReadImageU8(const fs::path& path, ColorMode mode) {
+  // Gray through the codec (a JPEG's luma as stored, not rounded through RGB); the EXIF orientation
+  // is never applied (IMREAD_UNCHANGED does not either): the pixels are the sensor's.
+  const int flags = mode == ColorMode::kGray ? cv::IMREAD_GRAYSCALE | cv::IMREAD_ANYDEPTH | cv::IMREAD_IGNORE_ORIENTATION
+                                             : cv::IMREAD_UNCHANGED;
+  cv::Mat mat = DecodeFile(path, flags);
+  if (mat.depth() == CV_16U) {
+    mat.convertTo(mat, CV_8U, 1.0 / 257.0);
+  } else if (mat.depth() != CV_8U) {
+    ThrowInputError(path.string(), "unsupported pixel depth (" + DescribeMat(mat) + ")",
+                    "Store images as 8-bit (or 16-bit) gray or colour files");
+  }
+  if (mat.channels() == 4) {
+    cv::cvtColor(mat, mat, mode == ColorMode::kGray ? cv::COLOR_BGRA2GRAY : cv::COLOR_BGRA2BGR);
+  } else if (mat.channels() == 2) {
+    ThrowInputError(path.string(), "the image has " + DescribeMat(mat) + " (gray with alpha)",
+                    "Store images as gray or colour files");
+  }
+  return ConvertColor(ImageOfMat<std::uint8_t>(mat), mode);
+}
+
+ImageU8 ReadStoredImageU8(const fs::path& path, int channels) { return ReadStored<std::uint8_t>(path, channels); }
+ImageU16 ReadStoredImageU16(const fs::path& path, int channels) { return ReadStored<std::uint16_t>(path, channels); }
+
+double ReadPngDpi(const fs::path& path) {
+  const std::string bytes = ReadFileToString(path);  // throws InputError naming the path
+  if (bytes.size() < kPngSignatureSize || bytes.compare(0, kPngSignatureSize, kPngSignature, kPngSignatureSize) != 0) {
+    ThrowInputError(path.string(), "not a PNG file (no PNG signature)", "Give a .png file");
+  }
+  // Chunks: 4-byte length, 4-byte type, data, 4-byte CRC; pHYs comes before the first IDAT.
+  for (size_t at = kPngSignatureSize; at + 12 <= bytes.size();) {
+    const uint32_t length = BigEndianAt(bytes, at);
+    const std::string_view type(bytes.data() + at + 4, 4);
+    if (type == "IDAT" || type == "IEND") break;
+    if (type == "pHYs" && length == 9 && at + 8 + 9 <= bytes.size()) {
+      const uint32_t x_pixels_per_unit = BigEndianAt(bytes, at + 8);
+      const bool metres = bytes[at + 16] == 1;
+      return metres ? x_pixels_per_unit * kMetresPerInch : 0.0;
+    }
+    at += 12 + static_cast<size_t>(length);
+  }
+  return 0.0;
+}
+
+// ---------------------------------------------------------------------------------------------------
+// Writing
+
+std::string EncodePng(const ImageU8& image, const PngOptions& options, const std::string& where) {
+  return EncodeMatPng(MatHeader(image), options, where);
+}
+std::string EncodePng(const ImageU16& image, const PngOptions& options, const std::string& where) {
+  return EncodeMatPng(MatHeader(image), options, where);
+}
+
+void WritePng(const fs::path& path, const ImageU8& image, const PngOptions& options) {
+  WriteFileAtomically(path, EncodePng(image, options, path.string()));
+}
+void WritePng(const fs::path& path, const ImageU16& image, const PngOptions& options) {
+  WriteFileAtomically(path, EncodePng(image, options, path.string()));
+}
+
+void WriteImage(const fs::path& path, const ImageU8& image) {
+  LEGTRACK_CHECK(image.IsValid()) << "writing an invalid image to " << path;
+  const std::string extension = LowerExtension(path);
+  if (extension == ".png") {
+    WritePng(path, image, {.compression = kPngOpenCvDefault});
+    return;
+  }
+  std::vector<int> params;
+  if (extension == ".jpg" || extension == ".jpeg") params = {cv::IMWRITE_JPEG_QUALITY, 95};
+  std::vector<uchar> bytes;
+  bool ok = false;
+  try {
+    ok = !extension.empty() && !image.empty() && cv::imencode(extension, MatHeader(image), bytes, params);
+  } catch (const cv::Exception&) {
+    ok = false;
+  }
+  if (!ok) {
+    ThrowInputError(path.string(), "cannot encode an image as '" + extension + "'", "Use .png (lossless) or .jpg");
+  }
+  WriteFileAtomically(path, std::string_view(reinterpret_cast<const char*>(bytes.data()), bytes.size()));
+}
+
+// ---------------------------------------------------------------------------------------------------
+// Conversion
+
+ImageU8 ConvertColor(ImageU8 image, ColorMode mode) {
+  LEGTRACK_CHECK(image.IsValid()) << "converting an invalid image";
+  const int wanted = mode == ColorMode::kGray ? 1 : mode == ColorMode::kBgr ? 3 : image.channels;
+  if (wanted == image.channels) return image;
+  ImageU8 converted(image.width, image.height, wanted);
+  cv::Mat header = MatHeader(converted);
+  cv::cvtColor(MatHeader(image), header, wanted == 1 ? cv::COLOR_BGR2GRAY : cv::COLOR_GRAY2BGR);
+  return converted;
+}
+
+}  // namespace legtrack
