@@ -11,29 +11,18 @@
 
 #include "core/error.h"
 #include "core/image_file.h"
+#include "tests/test_images.h"
 #include "tests/test_util.h"
 
 namespace legtrack {
 namespace {
 
 using ::legtrack::test::TempDir;
+using ::legtrack::test::TexturedFrame;
 using ::legtrack::test::ErrorOf;
 
 using ::testing::HasSubstr;
 namespace fs = std::filesystem;
-
-// A frame that differs from every other frame and has texture, edges and smooth areas.
-ImageU8 TestFrame(int width, int height, int index) {
-  ImageU8 image(width, height, 3);
-  for (int y = 0; y < height; ++y) {
-    for (int x = 0; x < width; ++x) {
-      image.At(x, y, 0) = static_cast<std::uint8_t>((x + 3 * index) & 255);
-      image.At(x, y, 1) = static_cast<std::uint8_t>((y * 2 + index * 17) & 255);
-      image.At(x, y, 2) = ((x / 8 + y / 8 + index) % 2) ? 200 : 40;
-    }
-  }
-  return image;
-}
 
 cv::Mat AsMat(const ImageU8& image) {
   return cv::Mat(image.height, image.width, CV_8UC(image.channels), const_cast<std::uint8_t*>(image.data.data()));
@@ -44,7 +33,7 @@ bool WriteVideo(const fs::path& path, const char* fourcc, int width, int height,
   cv::VideoWriter writer(path.string(), cv::CAP_FFMPEG, cv::VideoWriter::fourcc(fourcc[0], fourcc[1], fourcc[2], fourcc[3]),
                          60.0, cv::Size(width, height), true);
   if (!writer.isOpened()) return false;
-  for (int i = 0; i < count; ++i) writer.write(AsMat(TestFrame(width, height, i)));
+  for (int i = 0; i < count; ++i) writer.write(AsMat(TexturedFrame(width, height, i)));
   writer.release();
   return true;
 }
@@ -70,19 +59,19 @@ TEST(SessionIo, Ffv1VideoReadsBackFrameExactlyInOrder) {
   ImageU8 frame;
   for (int i = 0; i < 7; ++i) {
     ASSERT_TRUE(reader.Read(&frame)) << "frame " << i;
-    EXPECT_EQ(frame, TestFrame(96, 64, i)) << "frame " << i << " is not byte-identical";
+    EXPECT_EQ(frame, TexturedFrame(96, 64, i)) << "frame " << i << " is not byte-identical";
   }
   EXPECT_FALSE(reader.Read(&frame));
   // Seeking backwards reopens and decodes forward.
   ASSERT_TRUE(reader.SeekTo(4));
   ASSERT_TRUE(reader.Read(&frame));
-  EXPECT_EQ(frame, TestFrame(96, 64, 4));
+  EXPECT_EQ(frame, TexturedFrame(96, 64, 4));
   EXPECT_FALSE(reader.SeekTo(9));
   // Gray: the decoded colours through core/image_file.h ConvertColor (OpenCV's weights).
   VideoReader gray_reader(path, ColorMode::kGray);
   ASSERT_TRUE(gray_reader.SeekTo(2));
   ASSERT_TRUE(gray_reader.Read(&frame));
-  EXPECT_EQ(frame, ConvertColor(TestFrame(96, 64, 2), ColorMode::kGray));
+  EXPECT_EQ(frame, ConvertColor(TexturedFrame(96, 64, 2), ColorMode::kGray));
 }
 
 TEST(SessionIo, MjpgVideoReadsBackWithinJpegTolerance) {
@@ -94,11 +83,11 @@ TEST(SessionIo, MjpgVideoReadsBackWithinJpegTolerance) {
   ImageU8 frame;
   for (int i = 0; i < 5; ++i) {
     ASSERT_TRUE(reader.Read(&frame));
-    ASSERT_TRUE(frame.SameShape(TestFrame(96, 64, i)));
+    ASSERT_TRUE(frame.SameShape(TexturedFrame(96, 64, i)));
     // Each frame is nearest to its own original (decode order), and close to it in absolute terms.
-    const double own = MeanAbsDifference(frame, TestFrame(96, 64, i));
+    const double own = MeanAbsDifference(frame, TexturedFrame(96, 64, i));
     EXPECT_LT(own, 12.0) << "frame " << i;
-    EXPECT_LT(own, MeanAbsDifference(frame, TestFrame(96, 64, (i + 1) % 5))) << "frame " << i;
+    EXPECT_LT(own, MeanAbsDifference(frame, TexturedFrame(96, 64, (i + 1) % 5))) << "frame " << i;
   }
 }
 
@@ -110,7 +99,7 @@ TEST(SessionIo, LoaderServesImagesAndVideoFramesOfOneSession) {
   config.cameras = {{"cam1", 0.0, {3}, "", ""}, {"cam2", 0.0, {}, "", ""}};
   WriteSessionConfig(dir / "session.yaml", config);
   const FramePattern pattern = FramePattern::Parse(config.frame_pattern);
-  for (int frame : {1, 2, 4, 5}) WriteImage(dir / "cam1" / pattern.Format(frame), TestFrame(96, 64, 10 + frame));
+  for (int frame : {1, 2, 4, 5}) WriteImage(dir / "cam1" / pattern.Format(frame), TexturedFrame(96, 64, 10 + frame));
   ASSERT_TRUE(WriteVideo(dir / "cam2.mkv", "FFV1", 96, 64, 5));
 
   const ImageSession session = OpenImageSession(dir);
@@ -127,11 +116,11 @@ TEST(SessionIo, LoaderServesImagesAndVideoFramesOfOneSession) {
     rig.cameras.push_back(camera);
   }
   SessionFrameLoader loader(session, ColorMode::kAsStored, &rig);
-  EXPECT_EQ(loader.Load("cam1", 4), TestFrame(96, 64, 14));
+  EXPECT_EQ(loader.Load("cam1", 4), TexturedFrame(96, 64, 14));
   // Video frame n is the (n - first_frame)-th decoded frame, in any order of requests.
-  EXPECT_EQ(loader.Load("cam2", 5), TestFrame(96, 64, 4));
-  EXPECT_EQ(loader.Load("cam2", 2), TestFrame(96, 64, 1));
-  EXPECT_EQ(loader.Load("cam2", 3), TestFrame(96, 64, 2));
+  EXPECT_EQ(loader.Load("cam2", 5), TexturedFrame(96, 64, 4));
+  EXPECT_EQ(loader.Load("cam2", 2), TexturedFrame(96, 64, 1));
+  EXPECT_EQ(loader.Load("cam2", 3), TexturedFrame(96, 64, 2));
   EXPECT_THAT(ErrorOf([&] { loader.Load("cam1", 3); }),
               HasSubstr("camera 'cam1' frame 3 does not exist: it is listed as dropped in session.yaml"));
   EXPECT_THAT(ErrorOf([&] { loader.Load("cam3", 1); }), HasSubstr("the session has no camera 'cam3'"));

@@ -12,6 +12,7 @@
 #include <vector>
 
 #include "core/error.h"
+#include "tests/test_images.h"
 #include "tests/test_util.h"
 
 namespace legtrack {
@@ -21,6 +22,7 @@ namespace fs = std::filesystem;
 using ::legtrack::test::ErrorOf;
 using ::legtrack::test::ReadBytes;
 using ::legtrack::test::TempDir;
+using ::legtrack::test::TexturedFrame;
 using ::legtrack::test::WriteBytes;
 using ::testing::HasSubstr;
 
@@ -30,19 +32,6 @@ Image<T> RandomImage(int w, int h, int channels, int max_value, uint32_t seed) {
   std::uniform_int_distribution<int> u(0, max_value);
   Image<T> image(w, h, channels);
   for (T& p : image.data) p = static_cast<T>(u(rng));
-  return image;
-}
-
-// A colour frame with texture, edges and smooth areas (JPEG-friendly).
-ImageU8 TestFrame(int width, int height, int index) {
-  ImageU8 image(width, height, 3);
-  for (int y = 0; y < height; ++y) {
-    for (int x = 0; x < width; ++x) {
-      image.At(x, y, 0) = static_cast<std::uint8_t>((x + 3 * index) & 255);
-      image.At(x, y, 1) = static_cast<std::uint8_t>((y * 2 + index * 17) & 255);
-      image.At(x, y, 2) = ((x / 8 + y / 8 + index) % 2) ? 200 : 40;
-    }
-  }
   return image;
 }
 
@@ -98,7 +87,7 @@ TEST(ImageFile, PngRoundTripsAreLosslessForEveryDepthChannelCountAndCompression)
 // and the calibration pictures use its encoder without a level, the other PNGs a zlib level. A change
 // here changes every simulated session's files.
 TEST(ImageFile, PngBytesAreOpenCvsEncodings) {
-  const ImageU8 frame = TestFrame(64, 48, 3);
+  const ImageU8 frame = TexturedFrame(64, 48, 3);
   EXPECT_EQ(EncodePng(frame, {.compression = kPngOpenCvDefault}, "frame"), OpenCvPng(AsMat(frame), {}));
   EXPECT_EQ(EncodePng(frame, {}, "frame"), OpenCvPng(AsMat(frame), {cv::IMWRITE_PNG_COMPRESSION, 1}));
   EXPECT_EQ(EncodePng(frame, {.compression = 6}, "frame"), OpenCvPng(AsMat(frame), {cv::IMWRITE_PNG_COMPRESSION, 6}));
@@ -129,7 +118,7 @@ TEST(ImageFile, PngIsBgrAndRowMajorForOpenCv) {
 
 TEST(ImageFile, ColourModesConvertGrayAndColour) {
   const fs::path dir = TempDir("colour_modes");
-  const ImageU8 colour = TestFrame(64, 48, 3);
+  const ImageU8 colour = TexturedFrame(64, 48, 3);
   WriteImage(dir / "c.png", colour);
   EXPECT_EQ(ReadImageU8(dir / "c.png", ColorMode::kBgr), colour);
   const ImageU8 gray_of_colour = ReadImageU8(dir / "c.png", ColorMode::kGray);
@@ -175,7 +164,7 @@ TEST(ImageFile, ColourModesConvertGrayAndColour) {
 
 TEST(ImageFile, JpegIsWrittenAtQuality95AndReadInEveryMode) {
   const fs::path dir = TempDir("jpeg");
-  const ImageU8 colour = TestFrame(64, 48, 5);
+  const ImageU8 colour = TexturedFrame(64, 48, 5);
   WriteImage(dir / "c.jpg", colour);
   std::vector<uchar> expected;
   ASSERT_TRUE(cv::imencode(".jpg", AsMat(colour), expected, {cv::IMWRITE_JPEG_QUALITY, 95}));
