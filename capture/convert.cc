@@ -203,6 +203,7 @@ void EmitIkOptions(const InverseKinematicsOptions& ik, YAML::Emitter* out) {
   y << YAML::Key << "joint_targets" << YAML::Value << YAML::BeginMap;
   y << YAML::Key << "enabled" << YAML::Value << t.enabled;
   y << YAML::Key << "estimator" << YAML::Value << JointTargetEstimatorToString(t.estimator);
+  y << YAML::Key << "cylinder_start" << YAML::Value << CylinderStartAxisToString(t.cylinder_start);
   y << YAML::Key << "fit" << YAML::Value << YAML::BeginMap;
   y << YAML::Key << "iterations" << YAML::Value << t.fit.iterations;
   y << YAML::Key << "sphere_smoothing" << YAML::Value << YamlNumber(t.fit.sphere_smoothing);

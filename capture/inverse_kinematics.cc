@@ -12,6 +12,7 @@
 
 #include "capture/marker_kinematics.h"
 #include "capture/marker_set.h"
+#include "capture/osim_model.h"
 #include "core/csv.h"
 #include "core/enum_names.h"
 #include "core/error.h"
@@ -41,7 +42,18 @@ constexpr EnumName<JointTargetEstimator> kJointTargetEstimatorNames[] = {
     {JointTargetEstimator::kFunctional, "functional", "SCoRE hip centres, hinge knee axes"},
     {JointTargetEstimator::kSphereCylinder, "sphere_cylinder", "AddBiomechanics' sphere / cylinder fits"},
 };
+constexpr EnumName<CylinderStartAxis> kCylinderStartAxisNames[] = {
+    {CylinderStartAxis::kWorld, "world", "the joint's rotation axis in the world"},
+    {CylinderStartAxis::kParentCoordinates, "parent_coordinates",
+     "AddBiomechanics': the axis' parent-body coordinates as ground coordinates"},
+};
 }  // namespace
+
+std::string CylinderStartAxisToString(CylinderStartAxis axis) { return EnumToName(kCylinderStartAxisNames, axis); }
+
+CylinderStartAxis StringToCylinderStartAxis(const std::string& name, const std::string& where) {
+  return EnumFromName(kCylinderStartAxisNames, name, where, "cylinder start axis");
+}
 
 std::string JointTargetEstimatorToString(JointTargetEstimator estimator) {
   return EnumToName(kJointTargetEstimatorNames, estimator);
@@ -367,26 +379,48 @@ TrialJointTargets EstimateTrialJointTargets(const LegModel& model, const std::ve
   // those angles at 0; on the leg model, whose rotations approximate an .osim chain's). Below 0.1 rad
   // (AddBiomechanics' threshold) the previous frame's axis, and before the first such frame the
   // first one's; signs kept continuous. NaN where flagged or where no frame has one.
+  // With CylinderStartAxis::kParentCoordinates, AddBiomechanics' direction instead: the axis of the
+  // child body's rotation relative to its parent body, its parent-body coordinates read as OpenSim
+  // ground coordinates (see the enum), OpenSim's x axis before the first usable frame.
+  const bool parent_coordinates = options.cylinder_start == CylinderStartAxis::kParentCoordinates;
+  OsimChainKinematics* const chain = dynamic_cast<OsimChainKinematics*>(kinematics);
+  const Eigen::Matrix3d world_from_ground = WorldFromFileAxes(UpAxis::kY);
   auto model_axes = [&](int segment) {
     const Eigen::Vector3d nan = Eigen::Vector3d::Constant(std::numeric_limits<double>::quiet_NaN());
     std::vector<Eigen::Vector3d> axes(recording.NumFrames(), nan);
     LegState posed(model), rest(model);
-    Eigen::Vector3d previous = nan;
+    Eigen::Vector3d previous = parent_coordinates ? Eigen::Vector3d(world_from_ground * Eigen::Vector3d::UnitX()) : nan;
     std::vector<int> waiting;  // frames before the first usable axis
+    bool any_frame = false;
+    const int parent = model.segment_parent(segment);
     for (int f = 0; f < recording.NumFrames(); ++f) {
       if (first_pass.frames[f].flagged) continue;
       LegPose pose = first_pass.frames[f].pose;
       UpdateKinematics(model, pose, &posed);
-      for (int j = 0; j < kNumJoints; ++j) {
-        if (model.joint_segment(j) == segment) pose.angles[j] = 0.0;
+      Eigen::AngleAxisd turn;
+      if (parent_coordinates) {
+        Eigen::Matrix3d world_from_parent = posed.world_from_segment(parent).rotation;
+        Eigen::Matrix3d world_from_child = posed.world_from_segment(segment).rotation;
+        if (chain != nullptr) {
+          const PoseParameters q = pose.ToParameters();
+          world_from_parent = chain->WorldFromBody(q, parent).rotation;
+          world_from_child = chain->WorldFromBody(q, segment).rotation;
+        }
+        turn = Eigen::AngleAxisd(world_from_parent.transpose() * world_from_child);
+      } else {
+        for (int j = 0; j < kNumJoints; ++j) {
+          if (model.joint_segment(j) == segment) pose.angles[j] = 0.0;
+        }
+        UpdateKinematics(model, pose, &rest);
+        turn = Eigen::AngleAxisd(posed.world_from_segment(segment).rotation * rest.world_from_segment(segment).rotation.transpose());
       }
-      UpdateKinematics(model, pose, &rest);
-      const Eigen::AngleAxisd turn(posed.world_from_segment(segment).rotation * rest.world_from_segment(segment).rotation.transpose());
       Eigen::Vector3d axis = previous;
       if (turn.angle() >= 0.1) {
-        axis = turn.axis();
-        if (previous.allFinite() && axis.dot(previous) < 0) axis = -axis;
+        axis = parent_coordinates ? Eigen::Vector3d(world_from_ground * turn.axis()) : turn.axis();
+        // (AddBiomechanics keeps the first frame's sign as it comes, x axis or not.)
+        if (previous.allFinite() && (!parent_coordinates || any_frame) && axis.dot(previous) < 0) axis = -axis;
       }
+      any_frame = true;
       if (!axis.allFinite()) {
         waiting.push_back(f);
         continue;

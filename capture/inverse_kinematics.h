@@ -134,9 +134,32 @@ std::string JointTargetEstimatorToString(JointTargetEstimator estimator);  // "f
 JointTargetEstimator StringToJointTargetEstimator(const std::string& name,
                                                   const std::string& where = "ik.joint_targets.estimator");
 
+// Where the cylinder fits' initial directions come from (kSphereCylinder): the axis of the rotation a
+// joint gives its child at the first pass, per frame (below 0.1 rad turned, AddBiomechanics'
+// threshold: the previous frame's axis; signs kept continuous). It differs in which coordinates.
+enum class CylinderStartAxis {
+  // "world": the axis in the world, the direction the joint turns about (before the first frame
+  // that turns 0.1 rad, the first such frame's axis).
+  kWorld,
+  // "parent_coordinates": AddBiomechanics' start (nimblephysics CylinderFitJointAxisProblem): the log
+  // map of the child body's rotation relative to its parent body (DART's Joint::getRelativeTransform,
+  // offset frames included), its coordinates in the PARENT BODY frame handed to the fit as OpenSim
+  // ground coordinates (here turned into our world by capture/marker_recording.h WorldFromFileAxes(kY));
+  // before the first frame that turns 0.1 rad, OpenSim's x axis. The body frames are the exact chain's
+  // (OsimChainKinematics::WorldFromBody) when the IK runs on one, else the leg model's segment frames
+  // (parallel to the OpenSim bodies for a model read from an .osim).
+  kParentCoordinates,
+};
+std::string CylinderStartAxisToString(CylinderStartAxis axis);  // "world", "parent_coordinates"
+// InputError naming `where` for another name.
+CylinderStartAxis StringToCylinderStartAxis(const std::string& name,
+                                            const std::string& where = "ik.joint_targets.cylinder_start");
+
 struct FunctionalJointTargetOptions {
   bool enabled = false;
   JointTargetEstimator estimator = JointTargetEstimator::kSphereCylinder;
+  // The cylinder fits' initial directions (kSphereCylinder; default kParentCoordinates, AddBiomechanics').
+  CylinderStartAxis cylinder_start = CylinderStartAxis::kParentCoordinates;
   // The sphere / cylinder fits and their weights (estimator kSphereCylinder; AddBiomechanics' values).
   SphereCylinderFitOptions fit;
   double hip_centre_weight = 0.3;    // >= 0
