@@ -273,6 +273,15 @@ TEST(InverseKinematics, JointTargetEstimatorNames) {
   InverseKinematicsOptions options;
   options.joint_targets.fit.iterations = 0;
   EXPECT_NE(test::ErrorOf([&] { options.Validate(); }).find("joint_fit.iterations"), std::string::npos);
+  // The cylinder fits' start: AddBiomechanics' by default.
+  EXPECT_EQ(options.joint_targets.cylinder_start, CylinderStartAxis::kParentCoordinates);
+  for (CylinderStartAxis a : {CylinderStartAxis::kWorld, CylinderStartAxis::kParentCoordinates}) {
+    EXPECT_EQ(StringToCylinderStartAxis(CylinderStartAxisToString(a)), a);
+  }
+  EXPECT_EQ(CylinderStartAxisToString(CylinderStartAxis::kParentCoordinates), "parent_coordinates");
+  const std::string start_error = test::ErrorOf([] { StringToCylinderStartAxis("parent"); });
+  EXPECT_NE(start_error.find("ik.joint_targets.cylinder_start"), std::string::npos) << start_error;
+  EXPECT_NE(start_error.find("world"), std::string::npos) << start_error;
 }
 
 TEST(InverseKinematics, FramesWithTooFewMarkersOnASegmentAreFlagged) {
@@ -808,22 +817,24 @@ TEST(ConvertReal, TierAWithAddBiomechanicsJointTerms) {
   // least-squares fit of TierAOnTheReferencesOwnScaledModel (Nimble's reading):
   //                 all markers          anatomical only      + SCoRE hip centres,   + sphere / cylinder
   //                                                           hinge knee axes        fits (its method)
-  //   hip flexion    0.7-2.7 / 1.9-2.9   1.9-3.4 / 1.8-3.0    0.8-1.4 / 1.9-2.9      0.7-2.1 / 1.7-2.6
-  //   hip adduction  1.1-1.9 / 0.8-1.3   0.4-1.0 / 0.6-0.8    0.6-0.9 / 0.6-0.9      0.6-1.1 / 0.4-0.7
-  //   hip rotation   2.5-8.7 / 3.5-6.3   1.0-4.5 / 0.7-2.4    1.0-3.5 / 0.9-3.0      0.6-1.9 / 0.8-3.0
-  //   knee           1.0-2.4 / 1.5-2.3   0.7-1.7 / 1.5-1.9    0.5-1.8 / 1.4-1.9      0.3-1.1 / 1.3-2.0
-  //   ankle          1.3-3.8 / 1.4-2.7   0.8-2.5 / 1.3-2.9    0.7-1.8 / 1.5-2.9      0.4-0.9 / 1.3-2.4
-  //   subtalar       3.5-11.8 / 2.7-4.4  1.7-7.2 / 1.0-3.7    1.7-5.6 / 1.4-4.2      1.1-3.1 / 0.8-3.8
+  //   hip flexion    0.7-2.7 / 1.9-2.9   1.9-3.4 / 1.8-3.0    0.8-1.4 / 1.9-2.9      0.6-2.1 / 1.7-2.6
+  //   hip adduction  1.1-1.9 / 0.8-1.3   0.4-1.0 / 0.6-0.8    0.6-0.9 / 0.6-0.9      0.5-1.1 / 0.4-0.6
+  //   hip rotation   2.5-8.7 / 3.5-6.3   1.0-4.5 / 0.7-2.4    1.0-3.5 / 0.9-3.0      0.4-1.0 / 0.6-1.6
+  //   knee           1.0-2.4 / 1.5-2.3   0.7-1.7 / 1.5-1.9    0.5-1.8 / 1.4-1.9      0.3-0.7 / 1.3-1.8
+  //   ankle          1.3-3.8 / 1.4-2.7   0.8-2.5 / 1.3-2.9    0.7-1.8 / 1.5-2.9      0.3-0.9 / 1.3-2.4
+  //   subtalar       3.5-11.8 / 2.7-4.4  1.7-7.2 / 1.0-3.7    1.7-5.6 / 1.4-4.2      0.7-1.8 / 0.8-1.9
   // Leaving the tracking markers out is what brings hip rotation, adduction, knee and subtalar
   // closer (AddBiomechanicsPosesFitTheirAnatomicalMarkers); the joint terms then bring walking hip
   // flexion (which the 4 pelvis markers alone leave to the trunk markers AddBiomechanics also fits)
   // and ankle closer. Its own sphere / cylinder fits from the first pass (every hip takes the centre
   // term at its cap, 1; the knees the axis, 0.5, on 11 of 20 trial sides, else the centre, 1) bring
-  // the walking ankle within 1 deg and hip rotation within 2, knee and subtalar closer again, walking
-  // hip flexion a little further on some trials, the drop jumps' hip rotation and subtalar no
-  // closer. (With the cylinders started on the clusters' hinge axes instead of the first pass' joint
-  // rotation axes, every joint took the axis: walking knee 0.4-0.9 but hip rotation 0.5-3.1, ankle
-  // 0.5-1.4, subtalar 0.9-4.8.) What remains: its
+  // the walking ankle, knee and hip rotation within 1 deg and subtalar within 1.8, walking hip
+  // flexion a little further on some trials. Where the cylinders start decides that: started, as
+  // AddBiomechanics', on the first pass' joint rotation axes in the parent body's coordinates read as
+  // ground coordinates (CylinderStartAxis::kParentCoordinates); started on the same axes in the world
+  // (kWorld) walking hip rotation was 0.6-1.9, knee 0.3-1.1, subtalar 1.1-3.1 and the drop jumps' hip
+  // rotation 0.8-3.0, subtalar 0.8-3.8; started on the clusters' hinge axes, every joint took the
+  // axis: walking knee 0.4-0.9 but hip rotation 0.5-3.1, ankle 0.5-1.4, subtalar 0.9-4.8. What remains: its
   // IK fits the whole body (the pelvis with the trunk and arm markers through a free lumbar joint),
   // and its stop (damped least squares, loss change < 1e-6) is not Ceres' (stopping our IK earlier,
   // relative cost change 1e-4 / 1e-3 / 1e-2, moved these by up to 0.2 / 0.5 / 2.3 deg, mostly away).
@@ -831,7 +842,7 @@ TEST(ConvertReal, TierAWithAddBiomechanicsJointTerms) {
   const double limit[3][2][6] = {
       {{3.6, 1.2, 4.7, 1.9, 2.7, 7.4}, {3.2, 1.0, 2.6, 2.1, 3.1, 3.9}},
       {{1.5, 1.1, 3.7, 2.0, 2.0, 5.8}, {3.4, 1.1, 3.3, 2.1, 3.2, 4.4}},
-      {{2.4, 1.3, 2.2, 1.3, 1.2, 3.3}, {2.9, 0.9, 3.2, 2.2, 2.6, 4.1}},
+      {{2.3, 1.3, 1.2, 0.9, 1.1, 2.0}, {2.8, 0.8, 1.8, 2.0, 2.6, 2.1}},
   };
   for (int k = 0; k < 3; ++k) {
     ConvertOptions options = TierAOptions(dir / "IK/walking1_ik_setup.xml");
@@ -865,9 +876,10 @@ TEST(ConvertReal, TierAWithAddBiomechanicsJointTerms) {
   // The joint terms' gain on the worst walking trial: hip flexion, hip rotation, ankle, subtalar.
   for (int g : {0, 2, 4, 5}) EXPECT_LT(hi[1][0][g], hi[0][0][g] - 0.3) << groups[g];
   // The sphere / cylinder fits' gain over those on the worst walking trial: hip rotation, knee,
-  // ankle, subtalar; walking ankle and hip rotation reach the 1 and 2 deg.
+  // ankle, subtalar; walking ankle, knee and hip rotation reach the 1 and 2 deg.
   for (int g : {2, 3, 4, 5}) EXPECT_LT(hi[2][0][g], hi[1][0][g] - 0.5) << groups[g];
   EXPECT_LT(hi[2][0][4], 1.0);
+  EXPECT_LT(hi[2][0][3], 1.0);
   EXPECT_LT(hi[2][0][2], 2.0);
 }
 
@@ -1333,6 +1345,7 @@ TEST(Convert, RunRecordGivesBackEveryOptionThatChangesResults) {
   ik.locked_joints = {"subtalar_angle_r"};
   ik.excluded_markers = {"LPSI"};
   ik.joint_targets.estimator = JointTargetEstimator::kFunctional;
+  ik.joint_targets.cylinder_start = CylinderStartAxis::kWorld;
   ik.joint_targets.fit.iterations = 321;
   ik.joint_targets.fit.sphere_smoothing = 0.2;
   ik.joint_targets.fit.cylinder_keep_centre = 0.02;
@@ -1402,6 +1415,7 @@ TEST(Convert, RunRecordGivesBackEveryOptionThatChangesResults) {
   EXPECT_EQ(i["excluded_markers"].as<std::vector<std::string>>(), ik.excluded_markers);
   EXPECT_FALSE(t["enabled"].as<bool>());
   EXPECT_EQ(StringToJointTargetEstimator(t["estimator"].as<std::string>(), "estimator"), JointTargetEstimator::kFunctional);
+  EXPECT_EQ(StringToCylinderStartAxis(t["cylinder_start"].as<std::string>()), CylinderStartAxis::kWorld);
   const YAML::Node fit = t["fit"];
   EXPECT_EQ(fit["iterations"].as<int>(), 321);
   EXPECT_EQ(fit["sphere_smoothing"].as<double>(), 0.2);
@@ -1792,19 +1806,22 @@ TEST(ConvertReal, TierAWithAddBiomechanicsPelvisHeld) {
   // Measured with the default joint terms (AddBiomechanics' sphere / cylinder fits), RMSE (deg) over
   // the trials and sides, walking / drop jumps:
   //                   pelvis free            pelvis held at AddBiomechanics'
-  //   hip flexion      0.7-2.1 / 1.5-1.8      0.1-0.3 / 0.0-0.3
-  //   hip adduction    0.6-1.0 / 0.3-0.6      0.0-0.2 / 0.1-0.5
-  //   hip rotation     0.7-1.9 / 0.5-2.8      0.5-1.4 / 0.3-2.6
-  //   knee             0.3-1.1 / 1.2-1.9      0.2-0.6 / 0.1-0.6
-  //   ankle            0.4-1.0 / 0.9-1.6      0.3-0.7 / 0.3-1.1
-  //   subtalar         1.1-3.0 / 0.8-3.7      0.8-2.0 / 0.4-3.7
-  // The pelvis is the lever for hip flexion and knee (within 0.6 deg with its pelvis) and the
-  // walking adduction; with its pelvis every walking joint but subtalar meets the 1 / 2 deg aim.
+  //   hip flexion      0.6-2.1 / 1.5-1.8      0.0-0.1 / 0.0-0.2
+  //   hip adduction    0.5-1.1 / 0.3-0.6      0.0-0.1 / 0.0-0.4
+  //   hip rotation     0.4-2.6 / 0.5-1.0      0.2-0.8 / 0.2-1.8
+  //   knee             0.3-0.8 / 1.2-1.8      0.1-0.2 / 0.0-0.3
+  //   ankle            0.3-0.9 / 0.9-1.3      0.1-0.4 / 0.3-0.8
+  //   subtalar         0.7-3.5 / 0.8-1.3      0.4-1.2 / 0.2-2.7
+  // The pelvis is the lever for hip flexion and knee (within 0.2 deg with its pelvis) and the
+  // walking adduction; with its pelvis every walking joint meets the 1 / 2 deg aim but subtalar
+  // (1.2). Pelvis free, the worst walking hip rotation and subtalar are walkingTI1's left side (2.6,
+  // 3.5; 0.8 and 1.2 from our own first pass, TierAWithAFreeLumbar): started from AddBiomechanics'
+  // poses the first pass, and with it the sphere / cylinder fits, land elsewhere.
   // (With our SCoRE / hinge estimates, --joint-targets functional, held: hip rotation 0.5-3.4 and
   // subtalar 0.9-5.3.) Limits: the measured worst + 0.2 deg.
   const double limit[2][2][6] = {
-      {{2.3, 1.2, 2.1, 1.3, 1.2, 3.2}, {2.0, 0.8, 3.0, 2.1, 1.8, 3.9}},
-      {{0.5, 0.4, 1.6, 0.8, 0.9, 2.2}, {0.5, 0.7, 2.8, 0.8, 1.3, 3.9}},
+      {{2.3, 1.3, 2.8, 1.0, 1.1, 3.7}, {2.0, 0.8, 1.2, 2.0, 1.5, 1.5}},
+      {{0.3, 0.3, 1.0, 0.4, 0.6, 1.4}, {0.4, 0.6, 2.0, 0.5, 1.0, 2.9}},
   };
   for (const std::string& trial : trials) {
     const int dj = trial.rfind("DJ", 0) == 0;
@@ -1867,27 +1884,30 @@ TEST(ConvertReal, TierAWithAFreeLumbar) {
   // default joint terms (AddBiomechanics' sphere / cylinder fits), RMSE (deg) over the trials and
   // sides, walking / drop jumps (printed at the end):
   //                   --addbio-ik           --free-lumbar          lumbar and arms free
-  //   hip flexion      0.7-2.1 / 1.7-2.6     0.4-1.1 / 0.8-1.3      0.3-0.8 / 0.7-1.6
-  //   hip adduction    0.6-1.1 / 0.4-0.7     0.4-0.7 / 0.3-0.6      0.2-0.4 / 0.3-1.2
-  //   hip rotation     0.6-1.9 / 0.8-3.0     0.7-2.0 / 0.6-2.4      0.7-2.0 / 0.5-2.3
-  //   knee             0.3-1.1 / 1.3-2.0     0.3-1.0 / 0.5-0.8      0.3-1.0 / 0.3-2.8
-  //   ankle            0.4-0.9 / 1.3-2.4     0.4-0.9 / 0.7-2.7      0.4-0.9 / 1.0-3.2
-  //   subtalar         1.1-3.1 / 0.8-3.8     1.1-3.2 / 0.4-3.2      1.1-3.0 / 0.4-3.6
-  // With the free lumbar, walking meets the aim on hip flexion (but one trial side at 1.1), hip
-  // adduction, knee and ankle, the drop jumps on hip adduction and knee; hip rotation reaches 2.0 /
-  // 2.4 and subtalar 3.2 / 3.2. The pelvis against AddBiomechanics' (RMS of the rotation between
+  //   hip flexion      0.6-2.1 / 1.7-2.6     0.3-0.9 / 0.8-1.3      0.2-0.6 / 0.6-1.6
+  //   hip adduction    0.5-1.1 / 0.4-0.6     0.4-0.7 / 0.3-0.5      0.2-0.3 / 0.3-1.1
+  //   hip rotation     0.4-1.0 / 0.6-1.6     0.4-0.9 / 0.3-0.9      0.3-1.3 / 0.3-1.5
+  //   knee             0.3-0.7 / 1.3-1.8     0.2-0.5 / 0.4-0.6      0.2-0.4 / 0.2-2.7
+  //   ankle            0.3-0.9 / 1.3-2.4     0.2-0.5 / 0.7-2.2      0.2-0.9 / 0.9-3.2
+  //   subtalar         0.7-1.8 / 0.8-1.9     0.6-1.6 / 0.4-0.8      0.5-2.2 / 0.3-3.2
+  // (With the cylinder fits started on the joints' rotation axes in the world, CylinderStartAxis::
+  // kWorld, instead of AddBiomechanics' parent-body coordinates, the free lumbar's walking hip
+  // rotation was 0.7-2.0 and subtalar 1.1-3.2, drop jumps 0.6-2.4 and 0.4-3.2.)
+  // With the free lumbar, walking meets the aim on every joint but subtalar (walkingTS1 both sides
+  // and walkingTI1 right, 1.5-1.6), the drop jumps on all but hip flexion (1.3) and ankle (2.2,
+  // DJ1). The pelvis against AddBiomechanics' (RMS of the rotation between
   // them), walking / drop jumps: 1.0-2.4 / 2.4-2.7 deg with the legs only, 0.6-1.1 / 1.0-1.2 with the
   // lumbar free, 0.3-0.5 / 0.8-0.9 with the arms too (but DJAsym1: 3.8); the lumbar coordinates
-  // within 0.3-1.6 / 0.7-2.4 deg of its own with the lumbar free, 0.1-0.5 / 0.6-1.0 with the arms
+  // within 0.3-1.7 / 0.7-2.3 deg of its own with the lumbar free, 0.1-0.5 / 0.6-1.0 with the arms
   // (DJAsym1: 7.6). The arms bring the trunk closer still, but our IK loses an arm in DJAsym1 (an
   // elbow marker 0.4 m off: a local minimum of the 5-DoF arm, which drags the trunk and legs), so
   // they stay an option of the reader, not of the command line. Limits: the measured worst + 0.2 deg.
   const double limit[2][2][6] = {
-      {{2.3, 1.3, 2.1, 1.3, 1.1, 3.3}, {2.8, 0.9, 3.2, 2.2, 2.6, 4.0}},
-      {{1.3, 0.9, 2.2, 1.2, 1.1, 3.4}, {1.5, 0.8, 2.6, 1.0, 2.9, 3.4}},
+      {{2.3, 1.3, 1.2, 0.9, 1.1, 2.0}, {2.8, 0.8, 1.8, 2.0, 2.6, 2.1}},
+      {{1.1, 0.9, 1.1, 0.7, 0.7, 1.8}, {1.5, 0.7, 1.1, 0.8, 2.4, 1.0}},
   };
   const double arm_limit[1][2][6] = {
-      {{1.0, 0.6, 2.2, 1.2, 1.1, 3.2}, {1.8, 1.4, 2.5, 3.0, 3.4, 3.8}},
+      {{0.8, 0.5, 1.5, 0.6, 1.1, 2.4}, {1.8, 1.3, 1.7, 2.9, 3.4, 3.4}},
   };
   // Pelvis and lumbar RMS (rad) against AddBiomechanics', [configuration][walking, drop jumps]: worst
   // over the trials but DJAsym1 (the arms' failure above), and the best pelvis.
