@@ -85,11 +85,10 @@ class MarkerKinematics;
 //   capture/joint_fit.h's fits over every marker the model and the recording share on the two
 //   segments (the set's markers kept out of IK too, e.g. the lab's hip centres, which the model
 //   file places on the femur); the cylinder starts, as AddBiomechanics', on the axis of the
-//   rotation the joint's own angles give its child at the first pass (below 0.1 rad the previous
-//   frame's axis). Differences: that axis is taken in the world (AddBiomechanics hands the log map's
-//   parent-frame coordinates to the fit as world coordinates) and from the leg model's rotations
-//   (an .osim chain's approximated); the first frames before one turns 0.1 rad take the first such
-//   axis (AddBiomechanics: the x axis); the final fit is our Ceres IK (Levenberg-Marquardt to the
+//   child body's rotation relative to its parent body at the first pass, its parent-body
+//   coordinates read as ground coordinates (below 0.1 rad the previous frame's axis, OpenSim's x
+//   axis at the start; `cylinder_start`, CylinderStartAxis below, the body frames the exact .osim
+//   chain's). Differences: the final fit is our Ceres IK (Levenberg-Marquardt to the
 //   tolerances of InverseKinematicsOptions), not its damped least squares and stop: stopping ours
 //   earlier (relative cost change 1e-4, 1e-3, 1e-2) moved no angle closer to its poses
 //   (tests/capture/convert_test.cc TierAWithAddBiomechanicsJointTerms). On its walking trials and
@@ -116,9 +115,16 @@ class MarkerKinematics;
 //   (hip and knee) on its walking trials and drop jumps 0.3 came closest to its poses overall, 1
 //   moved them away; an ankle term (0.1) changed nothing. These weights were chosen against that
 //   reference.
-// Tier (a) against AddBiomechanics' IK, walking (RMSE over trials and sides): ankle 0.4-0.9 deg and
-// hip rotation 0.6-1.9 with kSphereCylinder, 0.7-1.8 and 1.0-3.5 with kFunctional; the rest in the
-// README.
+// Tier (a) against AddBiomechanics' IK, walking (RMSE over trials and sides): ankle 0.3-0.9 deg and
+// hip rotation 0.4-1.0 with kSphereCylinder (0.4-0.9 and 0.6-1.9 with the cylinders started in the
+// world, CylinderStartAxis::kWorld), 0.7-1.8 and 1.0-3.5 with kFunctional; the rest in the README.
+// What else AddBiomechanics does that we do not (nimblephysics MarkerFitter.cpp as read): with more
+// trials than it fits together (5 of subject 4's 24) it fits the five with the most marker motion as
+// one scaling problem and each other trial alone; in the older version its first IK, and so the
+// fits' starts, ran on its first scaling estimate, and the joint terms' kinds and weights came from
+// the merged trials for every trial; in the newer one each other trial's first IK runs on the final
+// model, as ours. Forcing every knee to the axis term, or every knee to the centre term, moved walking
+// hip rotation to 2.8 / 5.0 deg (free lumbar): the per-trial choice is the closer.
 //
 // Which estimates give the joint targets (FunctionalJointTargetOptions::estimator).
 enum class JointTargetEstimator {

@@ -30,12 +30,19 @@
 // the sphere's; with V < 3 (markers that hardly move relative to each other) no axis and
 // w_s = min(0.1, 0.001 / L_s). They multiply the residual (w (c_model - c)), as in AddBiomechanics.
 //
-// Differences from AddBiomechanics, on purpose: the cylinder's initial direction is given in the world
-// by the caller (AddBiomechanics takes the log map of the joint's rotation relative to its parent
-// frame, in that frame's coordinates, as a world direction; capture/inverse_kinematics.cc passes the
-// same axis in the world); frames without a first-IK pose (flagged) are left out, and smoothing
-// links only consecutive frames that are both in; the keep-centre term counts every frame
-// (AddBiomechanics skips the first).
+// The cylinder's initial direction is given by the caller. AddBiomechanics (nimblephysics
+// CylinderFitJointAxisProblem) takes the log map of the joint's relative rotation (DART's
+// Joint::getRelativeTransform: the child body in the parent body's frame, offset frames included),
+// its coordinates in the PARENT BODY's frame, as a ground direction; below 0.1 rad the previous
+// frame's, OpenSim's x axis at the start. That is not the joint's axis in the world (it is off by the
+// parent body's orientation), yet the fits do not converge in 500 steps and their result depends on
+// the start: capture/inverse_kinematics.h CylinderStartAxis reproduces it (the default) or passes the
+// axis in the world; AddBiomechanics' start brought tier (a) against its IK closest (walking hip
+// rotation 0.4-0.9 deg against 0.7-2.0 from the world axis, subtalar 0.6-1.6 against 1.1-3.2, with
+// the free lumbar; tests/capture/convert_test.cc TierAWithAFreeLumbar).
+// Differences from AddBiomechanics, on purpose: frames without a first-IK pose (flagged) are left
+// out, and smoothing links only consecutive frames that are both in; the keep-centre term counts
+// every frame (AddBiomechanics skips the first).
 //
 // Units: metres. Frames: the recording's world.
 #pragma once
