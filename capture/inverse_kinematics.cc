@@ -398,6 +398,11 @@ TrialJointTargets EstimateTrialJointTargets(const LegModel& model, const std::ve
       LegPose pose = first_pass.frames[f].pose;
       UpdateKinematics(model, pose, &posed);
       Eigen::AngleAxisd turn;
+      // The parent-coordinates axis as a direction in our world: OpenSim body coordinates are ground
+      // coordinates to AddBiomechanics, world_from_ground turns them into ours; the leg model's
+      // segment frames carry OpenSim's body axes already relabelled as ours (x, -z, y), so its
+      // parent-segment coordinates are that direction as they are.
+      Eigen::Matrix3d world_from_parent_coordinates = Eigen::Matrix3d::Identity();
       if (parent_coordinates) {
         Eigen::Matrix3d world_from_parent = posed.world_from_segment(parent).rotation;
         Eigen::Matrix3d world_from_child = posed.world_from_segment(segment).rotation;
@@ -405,6 +410,7 @@ TrialJointTargets EstimateTrialJointTargets(const LegModel& model, const std::ve
           const PoseParameters q = pose.ToParameters();
           world_from_parent = chain->WorldFromBody(q, parent).rotation;
           world_from_child = chain->WorldFromBody(q, segment).rotation;
+          world_from_parent_coordinates = world_from_ground;
         }
         turn = Eigen::AngleAxisd(world_from_parent.transpose() * world_from_child);
       } else {
@@ -416,7 +422,7 @@ TrialJointTargets EstimateTrialJointTargets(const LegModel& model, const std::ve
       }
       Eigen::Vector3d axis = previous;
       if (turn.angle() >= 0.1) {
-        axis = parent_coordinates ? Eigen::Vector3d(world_from_ground * turn.axis()) : turn.axis();
+        axis = parent_coordinates ? Eigen::Vector3d(world_from_parent_coordinates * turn.axis()) : turn.axis();
         // (AddBiomechanics keeps the first frame's sign as it comes, x axis or not.)
         if (previous.allFinite() && (!parent_coordinates || any_frame) && axis.dot(previous) < 0) axis = -axis;
       }

@@ -153,7 +153,10 @@ enum class CylinderStartAxis {
   // ground coordinates (here turned into our world by capture/marker_recording.h WorldFromFileAxes(kY));
   // before the first frame that turns 0.1 rad, OpenSim's x axis. The body frames are the exact chain's
   // (OsimChainKinematics::WorldFromBody) when the IK runs on one, else the leg model's segment frames
-  // (parallel to the OpenSim bodies for a model read from an .osim).
+  // (for a model read from an .osim, OpenSim's body frames with their axes relabelled as ours, so
+  // their coordinates are taken as world ones as they are; the walker knee's fixed-axis approximation
+  // turns the knee's start by about 10 deg, and on it walking subtalar in tier (a) reached 3.4 deg
+  // against 1.6 on the exact chain).
   kParentCoordinates,
 };
 std::string CylinderStartAxisToString(CylinderStartAxis axis);  // "world", "parent_coordinates"

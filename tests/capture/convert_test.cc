@@ -253,12 +253,15 @@ TEST(InverseKinematics, JointTermsOnSimulatedMarkersOfTheExactChain) {
   }
   std::printf("sphere / cylinder joint terms, simulated walking: worst angle error %.3f deg (%s)\n", worst_fit / kDeg,
               result.summary.BriefReport().c_str());
-  // Measured 1.43 deg, the model's hip centres 0.6 mm (RMS) from their sphere centres and the knee
-  // centres 5-6 mm from their lines: on a noise-free trial the method's own bias. The fits start on
+  // Measured 1.76 deg, the model's hip centres 0.6 mm (RMS) from their sphere centres and the knee
+  // centres 7-8 mm from their lines: on a noise-free trial the method's own bias. The fits start on
   // the true centres (the first pass is exact here) and move off them within the 500 steps: the
   // sphere's smoothing holds back the walking centre, and the walker knee is no hinge (its centre
   // translates), so no line fits its markers exactly, yet its loss is the lower and takes the term.
-  EXPECT_LT(worst_fit, 1.6 * kDeg);
+  // The cylinders start, as AddBiomechanics', on the knee's axis in femur coordinates read as
+  // ground ones, off its world axis by the femur's turn: started on the world axis (CylinderStartAxis
+  // ::kWorld) the bias was 1.43 deg, knee centres 5-6 mm from their lines.
+  EXPECT_LT(worst_fit, 1.9 * kDeg);
   EXPECT_GT(worst_fit, worst[0]);
 }
 
@@ -2144,4 +2147,3 @@ TEST(ConvertReal, AddBiomechanicsPosesFitTheirAnatomicalMarkers) {
 }
 
 }  // namespace legtrack
-
