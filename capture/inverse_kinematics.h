@@ -85,11 +85,10 @@ class MarkerKinematics;
 //   capture/joint_fit.h's fits over every marker the model and the recording share on the two
 //   segments (the set's markers kept out of IK too, e.g. the lab's hip centres, which the model
 //   file places on the femur); the cylinder starts, as AddBiomechanics', on the axis of the
-//   rotation the joint's own angles give its child at the first pass (below 0.1 rad the previous
-//   frame's axis). Differences: that axis is taken in the world (AddBiomechanics hands the log map's
-//   parent-frame coordinates to the fit as world coordinates) and from the leg model's rotations
-//   (an .osim chain's approximated); the first frames before one turns 0.1 rad take the first such
-//   axis (AddBiomechanics: the x axis); the final fit is our Ceres IK (Levenberg-Marquardt to the
+//   child body's rotation relative to its parent body at the first pass, its parent-body
+//   coordinates read as ground coordinates (below 0.1 rad the previous frame's axis, OpenSim's x
+//   axis at the start; `cylinder_start`, CylinderStartAxis below, the body frames the exact .osim
+//   chain's). Differences: the final fit is our Ceres IK (Levenberg-Marquardt to the
 //   tolerances of InverseKinematicsOptions), not its damped least squares and stop: stopping ours
 //   earlier (relative cost change 1e-4, 1e-3, 1e-2) moved no angle closer to its poses
 //   (tests/capture/convert_test.cc TierAWithAddBiomechanicsJointTerms). On its walking trials and
@@ -116,9 +115,16 @@ class MarkerKinematics;
 //   (hip and knee) on its walking trials and drop jumps 0.3 came closest to its poses overall, 1
 //   moved them away; an ankle term (0.1) changed nothing. These weights were chosen against that
 //   reference.
-// Tier (a) against AddBiomechanics' IK, walking (RMSE over trials and sides): ankle 0.4-0.9 deg and
-// hip rotation 0.6-1.9 with kSphereCylinder, 0.7-1.8 and 1.0-3.5 with kFunctional; the rest in the
-// README.
+// Tier (a) against AddBiomechanics' IK, walking (RMSE over trials and sides): ankle 0.3-0.9 deg and
+// hip rotation 0.4-1.0 with kSphereCylinder (0.4-0.9 and 0.6-1.9 with the cylinders started in the
+// world, CylinderStartAxis::kWorld), 0.7-1.8 and 1.0-3.5 with kFunctional; the rest in the README.
+// What else AddBiomechanics does that we do not (nimblephysics MarkerFitter.cpp as read): with more
+// trials than it fits together (5 of subject 4's 24) it fits the five with the most marker motion as
+// one scaling problem and each other trial alone; in the older version its first IK, and so the
+// fits' starts, ran on its first scaling estimate, and the joint terms' kinds and weights came from
+// the merged trials for every trial; in the newer one each other trial's first IK runs on the final
+// model, as ours. Forcing every knee to the axis term, or every knee to the centre term, moved walking
+// hip rotation to 2.8 / 5.0 deg (free lumbar): the per-trial choice is the closer.
 //
 // Which estimates give the joint targets (FunctionalJointTargetOptions::estimator).
 enum class JointTargetEstimator {
@@ -134,9 +140,35 @@ std::string JointTargetEstimatorToString(JointTargetEstimator estimator);  // "f
 JointTargetEstimator StringToJointTargetEstimator(const std::string& name,
                                                   const std::string& where = "ik.joint_targets.estimator");
 
+// Where the cylinder fits' initial directions come from (kSphereCylinder): the axis of the rotation a
+// joint gives its child at the first pass, per frame (below 0.1 rad turned, AddBiomechanics'
+// threshold: the previous frame's axis; signs kept continuous). It differs in which coordinates.
+enum class CylinderStartAxis {
+  // "world": the axis in the world, the direction the joint turns about (before the first frame
+  // that turns 0.1 rad, the first such frame's axis).
+  kWorld,
+  // "parent_coordinates": AddBiomechanics' start (nimblephysics CylinderFitJointAxisProblem): the log
+  // map of the child body's rotation relative to its parent body (DART's Joint::getRelativeTransform,
+  // offset frames included), its coordinates in the PARENT BODY frame handed to the fit as OpenSim
+  // ground coordinates (here turned into our world by capture/marker_recording.h WorldFromFileAxes(kY));
+  // before the first frame that turns 0.1 rad, OpenSim's x axis. The body frames are the exact chain's
+  // (OsimChainKinematics::WorldFromBody) when the IK runs on one, else the leg model's segment frames
+  // (for a model read from an .osim, OpenSim's body frames with their axes relabelled as ours, so
+  // their coordinates are taken as world ones as they are; the walker knee's fixed-axis approximation
+  // turns the knee's start by about 10 deg, and on it walking subtalar in tier (a) reached 3.4 deg
+  // against 1.6 on the exact chain).
+  kParentCoordinates,
+};
+std::string CylinderStartAxisToString(CylinderStartAxis axis);  // "world", "parent_coordinates"
+// InputError naming `where` for another name.
+CylinderStartAxis StringToCylinderStartAxis(const std::string& name,
+                                            const std::string& where = "ik.joint_targets.cylinder_start");
+
 struct FunctionalJointTargetOptions {
   bool enabled = false;
   JointTargetEstimator estimator = JointTargetEstimator::kSphereCylinder;
+  // The cylinder fits' initial directions (kSphereCylinder; default kParentCoordinates, AddBiomechanics').
+  CylinderStartAxis cylinder_start = CylinderStartAxis::kParentCoordinates;
   // The sphere / cylinder fits and their weights (estimator kSphereCylinder; AddBiomechanics' values).
   SphereCylinderFitOptions fit;
   double hip_centre_weight = 0.3;    // >= 0
