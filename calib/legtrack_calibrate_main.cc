@@ -24,6 +24,7 @@
 #include "core/error.h"
 #include "core/log.h"
 #include "core/rig_io.h"
+#include "core/text.h"
 
 namespace {
 
@@ -291,8 +292,8 @@ int Run(int argc, char** argv) {
     LogInfo(result.summary.BriefReport());
     for (const CameraReport& c : result.cameras) {
       LogInfo("  " + c.camera + ": RMS " + FormatDouble(std::round(c.rms_px * 1000) / 1000) + " px over " +
-              std::to_string(c.num_observations) + " corners, " + std::to_string(c.num_posed_views) +
-              " views, coverage " + FormatDouble(std::round(c.coverage * 1000) / 10) + " %");
+              CountOf(c.num_observations, "corner") + ", " + CountOf(c.num_posed_views, "view") +
+              ", coverage " + FormatDouble(std::round(c.coverage * 1000) / 10) + " %");
     }
     for (const CameraPixelUncertainty& u : result.pixel_uncertainty) LogInfo("  " + u.BriefReport());
     LogInfo("  wand check: mean " + FormatDouble(std::round(result.wand.mean_abs_error_mm * 1000) / 1000) +

@@ -117,16 +117,16 @@ double CameraComparison::FocalRel() const { return std::max(std::abs(fx_rel), st
 std::string RigComparison::BriefReport() const {
   char b[400];
   std::snprintf(b, sizeof(b),
-                "%zu cameras (%s): focal %.4f%%, principal point %.3f px, centre %.3f mm, rotation %.4f deg, "
+                "%s (%s): focal %.4f%%, principal point %.3f px, centre %.3f mm, rotation %.4f deg, "
                 "distortion %.3f px over the whole image",
-                cameras.size(), alignment.c_str(), 100 * max_focal_rel, max_principal_px, max_centre_mm,
-                max_rotation_deg, max_distortion_px);
+                CountOf(static_cast<long long>(cameras.size()), "camera").c_str(), alignment.c_str(), 100 * max_focal_rel,
+                max_principal_px, max_centre_mm, max_rotation_deg, max_distortion_px);
   std::string s = b;
   if (num_observed_cameras > 0) {
     std::snprintf(b, sizeof(b), ", %.3f px over the observed region", max_distortion_observed_px);
     s += b;
     if (num_observed_cameras < static_cast<int>(cameras.size())) {
-      s += " (" + std::to_string(num_observed_cameras) + " cameras with observations)";
+      s += " (" + CountOf(num_observed_cameras, "camera") + " with observations)";
     }
   }
   s += " (worst camera each)";

@@ -15,6 +15,7 @@
 #include "core/enum_names.h"
 #include "core/error.h"
 #include "core/log.h"
+#include "core/text.h"
 
 namespace legtrack {
 namespace {
@@ -381,7 +382,7 @@ MarkerRecording ParseC3d(std::string_view bytes, const std::filesystem::path& so
   const long num_points = parameters.FirstUnsigned("POINT", "USED").value_or(header_points);
   if (num_points != header_points) {
     ThrowInputError(name, "POINT:USED is " + std::to_string(num_points) + " but the header says " +
-                              std::to_string(header_points) + " points per frame",
+                              CountOf(header_points, "point") + " per frame",
                     "The file is inconsistent; re-export it");
   }
   const double scale = parameters.FirstFloat("POINT", "SCALE").value_or(header_scale);
@@ -468,10 +469,11 @@ MarkerRecording ParseC3d(std::string_view bytes, const std::filesystem::path& so
     const size_t complete = available / frame_bytes;
     if (static_cast<size_t>(num_frames) > complete) {
       reader.Fail(data_offset + complete * frame_bytes,
-                  "truncated C3D file: " + std::to_string(num_frames) + " frames of " + std::to_string(frame_bytes) +
+                  "truncated C3D file: " + CountOf(num_frames, "frame") + " of " + std::to_string(frame_bytes) +
                       " bytes from byte offset " + std::to_string(data_offset) + " need " +
                       std::to_string(data_offset + num_frames * frame_bytes) + " bytes, but the file has " +
-                      std::to_string(bytes.size()) + " (" + std::to_string(complete) + " complete frames)",
+                      std::to_string(bytes.size()) + " (" + CountOf(static_cast<long long>(complete), "complete frame") +
+                      ")",
                   "The file is probably cut short; copy it again from its source");
     }
   }
@@ -516,7 +518,7 @@ MarkerRecording ParseC3d(std::string_view bytes, const std::filesystem::path& so
     }
   }
   if (unnamed > 0) {
-    LogWarning(name + ": " + std::to_string(unnamed) + " points have no label; named POINT<n> (1-based)");
+    LogWarning(name + ": " + CountOf(unnamed, "point has", "points have") + " no label; named POINT<n> (1-based)");
   }
 
   // Which points are not markers.

@@ -16,6 +16,7 @@
 #include "core/enum_names.h"
 #include "core/error.h"
 #include "core/rigid.h"
+#include "core/text.h"
 #include "model/kinematics.h"
 
 namespace legtrack {
@@ -72,12 +73,11 @@ std::string IkSummary::BriefReport() const {
     << " not converged; marker RMS mean " << 1000 * mean_rms_error << " mm, worst frame " << 1000 * max_rms_error
     << " mm, max " << 1000 * max_error << " mm (" << max_error_marker << ")";
   if (num_excluded_markers > 0) {
-    s << " over the fitted markers; the " << num_excluded_markers << " excluded (not fitted) markers: RMS mean "
+    s << " over the fitted markers; the " << CountOf(num_excluded_markers, "excluded (not fitted) marker") << ": RMS mean "
       << 1000 * excluded_mean_rms_error << " mm, max " << 1000 * excluded_max_error << " mm ("
       << excluded_max_error_marker << ")";
   }
-  s << "; " << num_rejected_samples
-    << " gap-edge samples rejected; " << mean_iterations
+  s << "; " << CountOf(num_rejected_samples, "gap-edge sample") << " rejected; " << mean_iterations
     << " iterations/frame, " << static_cast<int>(FramesPerSecond()) << " frames/s";
   if (!joint_target_names.empty()) {
     s.precision(1);

@@ -10,6 +10,7 @@
 #include "core/enum_names.h"
 #include "core/error.h"
 #include "core/rigid.h"
+#include "core/text.h"
 #include "model/kinematics.h"
 
 namespace legtrack {
@@ -49,7 +50,7 @@ std::string ScalingSummary::BriefReport() const {
   std::ostringstream s;
   s.setf(std::ios::fixed);
   s.precision(1);
-  s << static_trial << " (" << marker_set << ", " << num_static_frames << " frames): hip " << hip_centre_method
+  s << static_trial << " (" << marker_set << ", " << CountOf(num_static_frames, "frame") << "): hip " << hip_centre_method
     << (hip_centre_detail.empty() ? "" : " (" + hip_centre_detail + ")") << ", knee " << knee_centre_method << (knee_axis_detail.empty() ? "" : " (" + knee_axis_detail + ")") << ", ankle " << ankle_centre_method << "; hip width " << 1000 * hip_width
     << " mm, thigh r/l " << 1000 * thigh_length_r << "/" << 1000 * thigh_length_l << " mm, shank r/l "
     << 1000 * shank_length_r << "/" << 1000 * shank_length_l << " mm; landmark fit RMS "

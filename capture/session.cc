@@ -348,9 +348,9 @@ std::string FormatFrameRanges(const std::vector<int>& frames, int max_items) {
 std::string SessionSummary::BriefReport() const {
   std::ostringstream out;
   const int expected = last_frame >= first_frame ? last_frame - first_frame + 1 : 0;
-  out << "session: frames " << first_frame << "-" << last_frame << " (" << expected << "), " << cameras.size()
-      << " cameras, " << ticks_all_cameras << " of " << num_ticks << " ticks with every camera";
-  if (!warnings.empty()) out << ", " << warnings.size() << (warnings.size() == 1 ? " warning" : " warnings");
+  out << "session: frames " << first_frame << "-" << last_frame << " (" << expected << "), "
+      << CountOf(static_cast<long long>(cameras.size()), "camera") << ", " << ticks_all_cameras << " of " << num_ticks << " ticks with every camera";
+  if (!warnings.empty()) out << ", " << CountOf(static_cast<long long>(warnings.size()), "warning");
   return out.str();
 }
 

@@ -174,7 +174,7 @@ MarkerRecording ReadTrc(const std::filesystem::path& path, const TrcReadOptions&
   if (static_cast<int>(cells.size()) != 3 * num_markers) {
     ThrowInputError(Where(path, 5),
                     "expected " + std::to_string(3 * num_markers) + " coordinate labels (X1 Y1 Z1 ...) for " +
-                        std::to_string(num_markers) + " markers, found " + std::to_string(cells.size()));
+                        CountOf(num_markers, "marker") + ", found " + std::to_string(cells.size()));
   }
 
   // Data rows.
@@ -195,14 +195,14 @@ MarkerRecording ReadTrc(const std::filesystem::path& path, const TrcReadOptions&
     if (n > expected_cells) {
       ThrowInputError(Where(path, line_number),
                       "ragged row: " + std::to_string(n) + " cells, expected " + std::to_string(expected_cells) +
-                          " (Frame#, Time and X Y Z for each of " + std::to_string(num_markers) + " markers)");
+                          " (Frame#, Time and X Y Z for each of " + CountOf(num_markers, "marker") + ")");
     }
     if (n < expected_cells) {
       const bool at_marker_boundary = n >= 2 && (n - 2) % 3 == 0;
       if (!at_marker_boundary || !options.allow_short_rows) {
         ThrowInputError(Where(path, line_number),
                         "ragged row: " + std::to_string(n) + " cells, expected " + std::to_string(expected_cells) +
-                            " (Frame#, Time and X Y Z for each of " + std::to_string(num_markers) + " markers)",
+                            " (Frame#, Time and X Y Z for each of " + CountOf(num_markers, "marker") + ")",
                         at_marker_boundary ? "Set allow_short_rows to read the markers left out as missing"
                                            : "A marker's X Y Z triple is cut short");
       }
@@ -233,7 +233,7 @@ MarkerRecording ReadTrc(const std::filesystem::path& path, const TrcReadOptions&
   if (options.require_header_frame_count && static_cast<double>(num_frames) != header_frames) {
     ThrowInputError(path.string(),
                     "the header says NumFrames " + require("NumFrames") + " but the file has " +
-                        std::to_string(num_frames) + " data rows",
+                        CountOf(num_frames, "data row"),
                     "A short file is usually a truncated copy; set require_header_frame_count to false to "
                     "read it anyway");
   }

@@ -1,6 +1,6 @@
 // Small text helpers shared by the readers of text formats (CSV, OpenSim storage, TRC, marker
-// sets, training sets) and by the error messages that list names: trimming, case folding, field
-// splitting and joining. Written by hand because the standard library has none of them and they are a
+// sets, training sets) and by the messages that list names or count things: trimming, case folding,
+// field splitting, joining and counted nouns. Written by hand because the standard library has none of them and they are a
 // few lines each; no allocation beyond the result.
 #pragma once
 
@@ -45,5 +45,10 @@ std::string Join(const Range& items, std::string_view separator, ToText&& text) 
   }
   return out;
 }
+
+// `count` and the noun in the number it takes, for the counts of terminal lines and error messages:
+// CountOf(1, "marker") is "1 marker", CountOf(0, "marker") and CountOf(2, "marker") are "0 markers"
+// and "2 markers"; `plural` where adding "s" is wrong (CountOf(n, "axis", "axes")).
+std::string CountOf(long long count, std::string_view singular, std::string_view plural = {});
 
 }  // namespace legtrack

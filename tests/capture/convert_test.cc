@@ -1468,7 +1468,7 @@ TEST(Convert, ExcludedMarkersAreReportedApartFromTheFit) {
   EXPECT_NEAR(ik.excluded_mean_rms_error, 0.02, 1e-5);
   EXPECT_NEAR(ik.excluded_max_error, 0.02, 1e-5);
   EXPECT_EQ(ik.excluded_max_error_marker.rfind("LPSI @ t=", 0), 0u) << ik.excluded_max_error_marker;
-  EXPECT_NE(ik.BriefReport().find("1 excluded (not fitted) markers: RMS mean 20.00 mm, max 20.00 mm (LPSI"),
+  EXPECT_NE(ik.BriefReport().find("1 excluded (not fitted) marker: RMS mean 20.00 mm, max 20.00 mm (LPSI"),
             std::string::npos)
       << ik.BriefReport();
   EXPECT_NE(summary.Table().find("excl max"), std::string::npos);

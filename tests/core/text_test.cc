@@ -55,5 +55,14 @@ TEST(Text, JoinOfARangeJoinsTheTextOfEachItem) {
   EXPECT_EQ(Join(std::vector<int>{}, ", ", [](int i) { return std::to_string(i); }), "");
 }
 
+TEST(Text, CountOfPutsTheNounInTheNumberOfItsCount) {
+  EXPECT_EQ(CountOf(1, "marker"), "1 marker");
+  EXPECT_EQ(CountOf(0, "marker"), "0 markers");
+  EXPECT_EQ(CountOf(2, "excluded (not fitted) marker"), "2 excluded (not fitted) markers");
+  EXPECT_EQ(CountOf(-1, "frame"), "-1 frames");
+  EXPECT_EQ(CountOf(1, "axis", "axes"), "1 axis");
+  EXPECT_EQ(CountOf(3, "axis", "axes"), "3 axes");
+}
+
 }  // namespace
 }  // namespace legtrack
