@@ -70,10 +70,10 @@ BENCHMARK(BM_InverseKinematicsAddBioSubject4)->Unit(benchmark::kMillisecond)->Us
 // The same trials on AddBiomechanics' scaled model: IK on its exact chain (walker knee splines and
 // polynomials evaluated per iteration; capture/osim_model.h OsimChainKinematics) with OpenSim's (arg
 // 1) or Nimble's (arg 2) function reading, and, for comparison, on the fixed-axis LegModel (arg 0).
-// Arg 3: Nimble's reading with AddBiomechanics' IK terms (legtrack-convert --addbio-ik: tracking
+// Arg 3: Nimble's reading with AddBiomechanics' IK terms (legtrack-convert --addbio-ik --lock-lumbar: tracking
 // markers not fitted, its sphere / cylinder joint fits; two IK passes and the fits, timed); arg 4 the
 // same with our functional estimates instead (--joint-targets functional).
-// Arg 5: arg 3 with the trunk markers through a free lumbar joint (legtrack-convert --free-lumbar:
+// Arg 5: arg 3 with the trunk markers through a free lumbar joint (legtrack-convert --addbio-ik's default:
 // three extra coordinates, capture/osim_model.h WithFreeLumbar).
 void BM_InverseKinematicsAddBioSubject4OsimModel(benchmark::State& state) {
   const auto dir = Subject4Dir(state);

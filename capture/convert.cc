@@ -28,6 +28,10 @@
 
 namespace legtrack {
 
+std::string LumbarChoice::BriefReport() const {
+  return std::string("lumbar joint ") + (free ? "free" : "locked") + ": " + reason;
+}
+
 void ConvertOptions::Validate() const {
   if (out_dir.empty()) ThrowInputError("convert.out_dir", "an output folder is required (--out DIR)");
   scaling.Validate();
@@ -300,6 +304,15 @@ void EmitConvertOptions(const ConvertOptions& options, const LegModel* model, co
     y << YAML::Key << "extra_coordinates" << YAML::Value << YAML::Flow << osim->extra_coordinate_names();
     y << YAML::EndMap;
   }
+  y << YAML::Key << "lumbar" << YAML::Value;
+  if (options.lumbar) {
+    y << YAML::BeginMap;
+    y << YAML::Key << "free" << YAML::Value << options.lumbar->free;
+    y << YAML::Key << "reason" << YAML::Value << options.lumbar->reason;
+    y << YAML::EndMap;
+  } else {
+    y << YAML::Null;
+  }
   y << YAML::EndMap;
 }
 
@@ -343,6 +356,45 @@ std::string ConvertSummary::Table() const {
   return s.str();
 }
 
+LumbarChoice ChooseAddBioLumbar(const OsimReadSummary& summary, const std::vector<ConvertTrial>& trials,
+                                const RecordingReadOptions& read) {
+  LumbarChoice choice;
+  if (!HasFreeableLumbar(summary)) {
+    choice.reason = "--addbio-ik default, but " + summary.file + " has no lumbar joint to free (a body 'torso' with " +
+                    Join(std::vector<std::string>(std::begin(kLumbarCoordinateNames), std::end(kLumbarCoordinateNames))) +
+                    ")";
+    return choice;
+  }
+  const std::vector<std::string> torso = TorsoMarkers(summary);
+  for (const ConvertTrial& t : trials) {
+    const MarkerRecording rec = ReadMarkerRecording(t.trial, read);
+    std::vector<std::string> recorded;
+    for (const std::string& name : torso) {
+      const int column = rec.MarkerIndex(name);
+      if (column < 0) continue;
+      for (int f = 0; f < rec.NumFrames(); ++f) {
+        if (rec.IsValid(f, column)) {
+          recorded.push_back(name);
+          break;
+        }
+      }
+    }
+    if (static_cast<int>(recorded.size()) < kMinTorsoMarkers) {
+      choice.reason = "--addbio-ik default, but " + t.trial.filename().string() + " records " +
+                      (recorded.empty() ? std::string("none") : Join(recorded)) + " of the model's torso markers (" +
+                      (torso.empty() ? std::string("none") : Join(torso)) + "; " + std::to_string(kMinTorsoMarkers) +
+                      " needed to fit the trunk)";
+      return choice;
+    }
+  }
+  choice.free = true;
+  choice.reason = "--addbio-ik default (AddBiomechanics fits the whole body): the model has " +
+                  Join(std::vector<std::string>(std::begin(kLumbarCoordinateNames), std::end(kLumbarCoordinateNames))) +
+                  " and every trial records at least " + std::to_string(kMinTorsoMarkers) + " of its torso markers (" + Join(torso) +
+                  "); --lock-lumbar keeps it locked";
+  return choice;
+}
+
 std::string JointComparisonCsv(const std::vector<JointComparison>& rows) {
   std::ostringstream s;
   s << "joint,num_rows,rmse,rmse_offset_removed,offset,max_abs_difference\n";
@@ -381,6 +433,13 @@ ConvertSummary RunConvert(const std::vector<ConvertTrial>& trials, const Convert
       ThrowInputError(t.trial.string(), "two trials share the file stem '" + Stem(t.trial) + "' (outputs are named after it)",
                       "Convert them into different --out folders");
     }
+  }
+  if (options.lumbar) {
+    const std::vector<std::string> extra = kinematics ? kinematics->extra_coordinate_names() : std::vector<std::string>{};
+    const bool lumbar_free = std::find(extra.begin(), extra.end(), kLumbarCoordinateNames[0]) != extra.end();
+    LEGTRACK_CHECK(lumbar_free == options.lumbar->free)
+        << "ConvertOptions::lumbar says " << options.lumbar->BriefReport() << ", the IK kinematics' extra coordinates are ["
+        << Join(extra) << "]";
   }
   // Everything is computed before anything is written. The IK setup is read once.
   std::optional<OsimIkSetup> setup;

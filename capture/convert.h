@@ -3,6 +3,8 @@
 //
 //   legtrack-convert --out DIR [--marker-set NAME|FILE] [--static FILE]... [--model FILE]
 //                    [--ik-setup FILE.xml] [--osim-reading opensim|nimble]
+//                    [--addbio-ik [--joint-targets functional|sphere_cylinder] [--lock-lumbar]]
+//                    [--free-lumbar]
 //                    [--reference FILE.mot]... [--reference-model auto|NAME] [--no-pictures] TRIAL...
 //
 // writes, only after every input has been read and solved (bad input: InputError, nothing written):
@@ -36,8 +38,10 @@
 //                                 JointComparison)
 //   DIR/convert.yaml              the resolved configuration (every option that changes the results,
 //                                 the static trial's IK options included; the model, the IK
-//                                 kinematics and, for an .osim chain, its file, SHA-256 and function
-//                                 reading), the program version and the summaries
+//                                 kinematics and, for an .osim chain, its file, SHA-256, function
+//                                 reading and extra coordinates; `lumbar`: whether the lumbar joint
+//                                 was free and why, ConvertOptions::lumbar), the program version and
+//                                 the summaries
 // With scaling.hip_centre = functional the hip centres come from SCoRE over the trial itself
 // (capture/functional_joint.h), placed into the static trial by the pelvis markers.
 // Trials sharing a static trial share its subject model. Without a static trial a trial is scaled
@@ -70,6 +74,8 @@
 
 namespace legtrack {
 
+struct OsimReadSummary;  // capture/osim_model.h
+
 struct ConvertTrial {
   ConvertTrial() = default;
   ConvertTrial(std::filesystem::path trial_file, std::filesystem::path static_file = {},
@@ -83,6 +89,16 @@ struct ConvertTrial {
   // radians as its inDegrees says, OpenSim coordinate names, the knee sign of
   // ConvertOptions::reference_model; rows matched by time); empty (default) = none.
   std::filesystem::path reference;
+};
+
+// Whether IK frees the lumbar joint of an .osim model (its coordinates extra coordinates of the exact
+// chain, capture/osim_model.h WithFreeLumbar, the torso's markers fitted through them) and why: what
+// legtrack-convert chose from --addbio-ik, --free-lumbar and --lock-lumbar (ChooseAddBioLumbar).
+struct LumbarChoice {
+  bool free = false;
+  std::string reason;  // one line: the flag, or what the model and the trials have
+  // "lumbar joint free: <reason>" or "lumbar joint locked: <reason>", for the terminal.
+  std::string BriefReport() const;
 };
 
 struct ConvertOptions {
@@ -100,6 +116,11 @@ struct ConvertOptions {
   // joint (OsimReadSummary::markers_on_extra_bodies, legtrack-convert --free-lumbar). Needs a given
   // model; a name the model lacks is an InputError. Default: none.
   std::vector<std::string> added_set_markers;
+  // The lumbar joint of the given .osim chain as its caller chose it, for the run record
+  // (convert.yaml `lumbar`: free, reason); the chain passed to RunConvert is what frees it, and
+  // RunConvert checks the two agree (free exactly when the kinematics' extra coordinates include
+  // lumbar_extension). Empty (default): not recorded (no choice made, e.g. no .osim).
+  std::optional<LumbarChoice> lumbar;
   ScalingOptions scaling;
   InverseKinematicsOptions ik;
   // Rate (default 60 Hz, the paper's camera rate) and joints of the training set; see
@@ -180,6 +201,20 @@ struct ConvertSummary {
 // Converts every trial and writes the outputs listed in the file comment.
 ConvertSummary RunConvert(const std::vector<ConvertTrial>& trials, const ConvertOptions& options,
                           const LegModel* model = nullptr, const MarkerKinematics* kinematics = nullptr);
+
+// ---- The lumbar joint with --addbio-ik -----------------------------------------------------------
+
+// legtrack-convert --addbio-ik's default for the lumbar joint (--free-lumbar and --lock-lumbar
+// override it). AddBiomechanics' IK fits the whole body, the trunk through a free lumbar joint, so
+// the lumbar joint is free when the model has one to free (HasFreeableLumbar of `summary`, the model
+// read WITHOUT WithFreeLumbar) and every trial records at least `kMinTorsoMarkers` of the model's
+// torso markers (TorsoMarkers; recorded: a column of that name with a valid sample), else locked; the
+// reason names the markers or what is missing (the model's lumbar joint, or the first trial short of
+// torso markers and the ones it has). Reads the trials (`read`); unreadable ones are InputErrors as
+// in RunConvert.
+inline constexpr int kMinTorsoMarkers = 2;  // 3 lumbar rotations about its centre: 2 points off it, as a thigh's
+LumbarChoice ChooseAddBioLumbar(const OsimReadSummary& summary, const std::vector<ConvertTrial>& trials,
+                                const RecordingReadOptions& read = {});
 
 // ---- Comparison with a reference (convert's --reference, the tests and the report) --------------
 

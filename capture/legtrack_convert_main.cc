@@ -45,10 +45,14 @@ int Run(int argc, char** argv) {
       ->check(CLI::IsMember({"opensim", "nimble"}))
       ->capture_default_str();
   bool addbio_ik = false;
-  app.add_flag("--addbio-ik", addbio_ik,
-               "AddBiomechanics' IK terms (with --model FILE.osim): fit only the markers the file calls "
-               "anatomical (<fixed>true</fixed>), plus functional hip centres and knee axes from each trial "
-               "(capture/inverse_kinematics.h FunctionalJointTargetOptions)");
+  CLI::Option* addbio_flag =
+      app.add_flag("--addbio-ik", addbio_ik,
+                   "AddBiomechanics' IK (with --model FILE.osim): fit only the markers the file calls "
+                   "anatomical (<fixed>true</fixed>), plus joint centre and axis terms from each trial "
+                   "(capture/inverse_kinematics.h FunctionalJointTargetOptions), and the trunk through a free "
+                   "lumbar joint as --free-lumbar does, when the model has one and every trial records at least 2 "
+                   "of its torso markers (else the lumbar stays locked; the terminal and convert.yaml say which "
+                   "and why)");
   std::string joint_targets = "sphere_cylinder";
   app.add_option("--joint-targets", joint_targets,
                  "With --addbio-ik, where the joint terms come from: functional (SCoRE hip centres, hinge knee "
@@ -56,11 +60,18 @@ int Run(int argc, char** argv) {
                  "first IK, weights from their losses; capture/joint_fit.h)")
       ->check(CLI::IsMember({"functional", "sphere_cylinder"}))
       ->capture_default_str();
-  bool free_lumbar = false;
-  app.add_flag("--free-lumbar", free_lumbar,
-               "Whole-body IK of the trunk (with --model FILE.osim): the torso's markers fitted through free "
-               "lumbar_extension / bending / rotation coordinates, written to the .mot beside our angles; the "
-               "training set and the tracker's model are unchanged (capture/osim_model.h WithFreeLumbar)");
+  bool free_lumbar = false, lock_lumbar = false;
+  CLI::Option* free_flag =
+      app.add_flag("--free-lumbar", free_lumbar,
+                   "Whole-body IK of the trunk (with --model FILE.osim; --addbio-ik does it by default): the "
+                   "torso's markers fitted through free lumbar_extension / bending / rotation coordinates, written "
+                   "to the .mot beside our angles; the training set and the tracker's model are unchanged "
+                   "(capture/osim_model.h WithFreeLumbar)");
+  app.add_flag("--lock-lumbar", lock_lumbar,
+               "With --addbio-ik: keep the lumbar joint locked (the torso welded to the pelvis at lumbar 0, its "
+               "markers not fitted), legs-only IK")
+      ->needs(addbio_flag)
+      ->excludes(free_flag);
   app.add_option("--cutoff", options.ik.filter.cutoff_hz, "Marker low-pass cut-off, Hz (0 = off)")->capture_default_str();
   app.add_option("--rate", options.training.sample_rate, "Training-set sample rate, Hz")->capture_default_str();
   app.add_option("--hip-centre", hip, "Hip joint centre: harrington2007, virtual_markers or functional (SCoRE over the trial)")->capture_default_str();
@@ -151,13 +162,29 @@ int Run(int argc, char** argv) {
       legtrack::OsimReadSummary osim_summary;
       legtrack::OsimReadOptions osim_options;
       osim_options.function_reading = reading;
-      if (free_lumbar) osim_options = legtrack::WithFreeLumbar(osim_options);
-      legtrack::OsimLegModelAndChain read = legtrack::ReadOsimLegModelAndChain(path, osim_options, &osim_summary);
-      model = std::move(read.model);
-      chain = std::move(read.chain);
+      // The lumbar joint: --free-lumbar, --lock-lumbar, or --addbio-ik's default (ChooseAddBioLumbar,
+      // from the model read with the lumbar locked, read again with it free).
+      legtrack::LumbarChoice lumbar;
+      lumbar.free = free_lumbar;
+      lumbar.reason = free_lumbar ? "--free-lumbar"
+                      : addbio_ik ? "--lock-lumbar (the torso welded to the pelvis at lumbar 0)"
+                                  : "no --addbio-ik or --free-lumbar";
+      std::optional<legtrack::OsimLegModelAndChain> read;
+      read.emplace(legtrack::ReadOsimLegModelAndChain(
+          path, free_lumbar ? legtrack::WithFreeLumbar(osim_options) : osim_options, &osim_summary));
+      if (addbio_ik && !free_lumbar && !lock_lumbar) {
+        lumbar = legtrack::ChooseAddBioLumbar(osim_summary, inputs, options.read);
+        if (lumbar.free) {
+          read.emplace(legtrack::ReadOsimLegModelAndChain(path, legtrack::WithFreeLumbar(osim_options), &osim_summary));
+        }
+      }
+      model = std::move(read->model);
+      chain = std::move(read->chain);
       legtrack::LogInfo(osim_summary.BriefReport());
       legtrack::LogInfo("IK on the " + chain->Describe());
-      if (free_lumbar) options.added_set_markers = osim_summary.markers_on_extra_bodies;
+      if (addbio_ik || free_lumbar) legtrack::LogInfo(lumbar.BriefReport());
+      options.lumbar = lumbar;
+      if (lumbar.free) options.added_set_markers = osim_summary.markers_on_extra_bodies;
       if (addbio_ik) {
         options.ik.excluded_markers = osim_summary.markers_not_fixed;
         options.ik.joint_targets.enabled = true;

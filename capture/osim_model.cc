@@ -996,12 +996,31 @@ OsimReadOptions WithFreeLumbar(OsimReadOptions options) {
       s.welded_bodies.push_back("torso");
     }
   }
-  for (const char* c : {"lumbar_extension", "lumbar_bending", "lumbar_rotation"}) {
+  for (const char* c : kLumbarCoordinateNames) {
     if (std::find(options.extra_coordinates.begin(), options.extra_coordinates.end(), c) == options.extra_coordinates.end()) {
       options.extra_coordinates.push_back(c);
     }
   }
   return options;
+}
+
+bool HasFreeableLumbar(const OsimReadSummary& summary) {
+  const auto has = [](const std::vector<std::string>& names, const std::string& name) {
+    return std::find(names.begin(), names.end(), name) != names.end();
+  };
+  if (!has(summary.bodies_dropped, "torso")) return false;
+  for (const char* c : kLumbarCoordinateNames) {
+    if (!has(summary.ignored_coordinates, c)) return false;
+  }
+  return true;
+}
+
+std::vector<std::string> TorsoMarkers(const OsimReadSummary& summary) {
+  std::vector<std::string> names;
+  for (const auto& [marker, body] : summary.markers_dropped) {
+    if (body == "torso") names.push_back(marker);
+  }
+  return names;
 }
 
 OsimReadOptions WithFreeArms(OsimReadOptions options) {
@@ -1470,6 +1489,7 @@ LegModelDefinition BuildOsim(const std::filesystem::path& path, const OsimReadOp
     const Joint& j = m.joints_by_child.at(child);
     if (!segment_of_body.count(j.child_body)) {
       summary.ignored_joints.push_back(j.name + " (" + j.type + ")");
+      summary.ignored_coordinates.insert(summary.ignored_coordinates.end(), j.coordinates.begin(), j.coordinates.end());
     }
   }
   if (m.has_constraints) {

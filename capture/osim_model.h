@@ -225,6 +225,8 @@ struct OsimReadOptions {
 // trunk markers through a free lumbar joint, as AddBiomechanics' whole-body IK does
 // (legtrack-convert --free-lumbar).
 OsimReadOptions WithFreeLumbar(OsimReadOptions options);
+// The lumbar coordinates WithFreeLumbar frees, in its (the extra coordinates') order.
+inline constexpr const char* kLumbarCoordinateNames[3] = {"lumbar_extension", "lumbar_bending", "lumbar_rotation"};
 // WithFreeLumbar and the arms: humerus, ulna and radius of each side welded (to the torso, in the
 // LegModel at 0) and free in the exact chain through arm_flex, arm_add, arm_rot, elbow_flex and
 // pro_sup (Rajagopal / Lai-Arnold names; a model without them is an InputError), so the elbow and
@@ -273,6 +275,7 @@ struct OsimReadSummary {
   std::vector<std::string> coordinates_held;   // other coordinates, held at 0 (mtp, lumbar, ...)
   std::vector<std::string> extra_coordinates;  // free in the exact chain (OsimReadOptions::extra_coordinates)
   std::vector<std::string> ignored_joints;     // "name (type)" of joints off the lower body
+  std::vector<std::string> ignored_coordinates;  // their coordinates (lumbar_extension, arm_flex_r, ...), file order
   std::vector<std::string> markers_kept;
   std::vector<std::pair<std::string, std::string>> markers_dropped;  // (marker, body)
   // Kept markers whose <fixed> is false. AddBiomechanics writes its tracking markers (clusters, the
@@ -290,6 +293,13 @@ struct OsimReadSummary {
   // A few lines for the terminal: bodies, markers kept/dropped, approximations in mm.
   std::string BriefReport() const;
 };
+
+// Whether WithFreeLumbar applies to the file `summary` was read from without it: the body `torso`
+// dropped and the three lumbar coordinates among the ignored joints'.
+bool HasFreeableLumbar(const OsimReadSummary& summary);
+// The file's markers on the torso (OsimReadSummary::markers_dropped on body `torso`), those
+// WithFreeLumbar would add (markers_on_extra_bodies), from a summary read without it.
+std::vector<std::string> TorsoMarkers(const OsimReadSummary& summary);
 
 // The exact OpenSim kinematics of the lower body of an .osim, as a MarkerKinematics over OUR pose
 // parameters: world_from_pelvis of the LegModel's pelvis frame (OsimReadSummary::

@@ -790,7 +790,7 @@ TEST(ConvertReal, TierAOnTheReferencesOwnScaledModel) {
 }
 
 // AddBiomechanics' own IK terms (capture/inverse_kinematics.h FunctionalJointTargetOptions,
-// legtrack-convert --addbio-ik): only the markers its model file calls anatomical are fitted
+// legtrack-convert --addbio-ik --lock-lumbar): only the markers its model file calls anatomical are fitted
 // (excluded_markers = the <fixed>false</fixed> ones), (1) alone and (2) with the functional hip
 // centre and knee axis terms, Nimble's reading of the model, against AddBiomechanics' *_ik.mot.
 TEST(ConvertReal, TierAWithAddBiomechanicsJointTerms) {
@@ -1364,6 +1364,7 @@ TEST(Convert, RunRecordGivesBackEveryOptionThatChangesResults) {
   o.kernel_width.leave_one_trial_out_options.relative_tolerance = 2e-3;
   o.kernel_width.isolated_ratio_threshold = 2.5;
   o.reference_model = "gait2354";
+  o.lumbar = LumbarChoice{false, "the lumbar as chosen"};  // locked: the model's own chain has no extra coordinates
   RunConvert({{dir / "walk.trc", {}}}, o, &model);
   const YAML::Node root = YAML::LoadFile((dir / "out" / "convert.yaml").string())["options"];
   const YAML::Node read = root["read"], s = root["scaling"];
@@ -1440,6 +1441,8 @@ TEST(Convert, RunRecordGivesBackEveryOptionThatChangesResults) {
   EXPECT_EQ(root["model"].as<std::string>(), model.name());
   EXPECT_EQ(root["ik_kinematics"].as<std::string>(), "leg model twist chain");
   EXPECT_FALSE(root["osim"]);  // no .osim chain given
+  EXPECT_FALSE(root["lumbar"]["free"].as<bool>());
+  EXPECT_EQ(root["lumbar"]["reason"].as<std::string>(), "the lumbar as chosen");
 }
 
 // Markers excluded from the fit (InverseKinematicsOptions::excluded_markers) are reported apart: one
@@ -1842,7 +1845,7 @@ TEST(ConvertReal, TierAWithAddBiomechanicsPelvisHeld) {
   }
 }
 
-// Whole-body IK of the trunk (legtrack-convert --addbio-ik --osim-reading nimble --free-lumbar): the
+// Whole-body IK of the trunk (legtrack-convert --addbio-ik --osim-reading nimble, its default): the
 // --addbio-ik fit plus the torso's anatomical markers (C7, shoulders, sternum) through free lumbar
 // coordinates (capture/osim_model.h WithFreeLumbar), as AddBiomechanics fits them, against its IK;
 // and the same with the arms free too (WithFreeArms: the elbow and wrist markers fitted through the
@@ -1937,7 +1940,7 @@ TEST(ConvertReal, TierAWithAFreeLumbar) {
       }
     }
   }
-  const char* configurations[2] = {"--addbio-ik", "--addbio-ik --free-lumbar"};
+  const char* configurations[2] = {"--addbio-ik --lock-lumbar", "--addbio-ik (free lumbar)"};
   ranges.Print(configurations);
   const char* arm_configurations[1] = {"--addbio-ik, lumbar and arms free"};
   arm_ranges.Print(arm_configurations);
@@ -1996,6 +1999,100 @@ TEST(ConvertReal, FreeLumbarCoordinatesAreWrittenToTheMot) {
   const YAML::Node record = YAML::LoadFile((out / "out" / "convert.yaml").string())["options"];
   EXPECT_EQ(record["osim"]["extra_coordinates"].as<std::vector<std::string>>(), c.ik.extra_coordinate_names);
   EXPECT_EQ(record["added_set_markers"].as<std::vector<std::string>>(), summary.markers_on_extra_bodies);
+}
+
+// --addbio-ik frees the lumbar joint by default (AddBiomechanics fits the whole body) when the model
+// has one and every trial records at least 2 of its torso markers; otherwise it stays locked, the
+// reason naming what is missing.
+TEST(ConvertReal, AddBioIkFreesTheLumbarWhenTheModelAndTheTrialsHaveATorso) {
+  LEGTRACK_REQUIRE_MOCAP_DIR(mocap);
+  const auto dir = mocap / "addbio_opencap_subject4";
+  OsimReadSummary summary;
+  ReadAddBioModel(dir, &summary);
+  ASSERT_TRUE(HasFreeableLumbar(summary));
+  const std::vector<std::string> torso = {"C7", "R_Shoulder", "L_Shoulder", "R_Sternum", "L_Sternum"};
+  EXPECT_EQ(TorsoMarkers(summary), torso);
+  const LumbarChoice free = ChooseAddBioLumbar(summary, {{dir / "MarkerData/walking1.trc"}, {dir / "MarkerData/DJ2.trc"}});
+  EXPECT_TRUE(free.free) << free.reason;
+  EXPECT_NE(free.BriefReport().find("lumbar joint free: --addbio-ik default"), std::string::npos) << free.BriefReport();
+  EXPECT_NE(free.reason.find("C7, R_Shoulder, L_Shoulder, R_Sternum, L_Sternum"), std::string::npos) << free.reason;
+  // A second trial with only C7 of the torso: locked, naming it.
+  const auto out = TempDir("convert_addbio_lumbar");
+  MarkerRecording rec = ReadMarkerRecording(dir / "MarkerData/walking2.trc");
+  for (const std::string& name : torso) {
+    if (name == "C7") continue;
+    for (int f = 0; f < rec.NumFrames(); ++f) rec.SetMissing(f, rec.RequireMarker(name));
+  }
+  WriteTrc(out / "walking2_no_trunk.trc", rec);
+  const LumbarChoice locked = ChooseAddBioLumbar(summary, {{dir / "MarkerData/walking1.trc"}, {out / "walking2_no_trunk.trc"}});
+  EXPECT_FALSE(locked.free);
+  EXPECT_NE(locked.BriefReport().find("lumbar joint locked: --addbio-ik default, but walking2_no_trunk.trc records C7 of"),
+            std::string::npos)
+      << locked.BriefReport();
+  // A model without the lumbar coordinates: locked.
+  OsimReadSummary no_lumbar = summary;
+  no_lumbar.ignored_coordinates.erase(
+      std::find(no_lumbar.ignored_coordinates.begin(), no_lumbar.ignored_coordinates.end(), "lumbar_bending"));
+  EXPECT_FALSE(HasFreeableLumbar(no_lumbar));
+  const LumbarChoice no_joint = ChooseAddBioLumbar(no_lumbar, {{dir / "MarkerData/walking1.trc"}});
+  EXPECT_FALSE(no_joint.free);
+  EXPECT_NE(no_joint.reason.find("has no lumbar joint to free"), std::string::npos) << no_joint.reason;
+}
+
+// The command line: `--addbio-ik` alone is the whole-body IK of `--addbio-ik --free-lumbar` (the
+// lumbar coordinates free, the torso markers fitted, both in convert.yaml and the .mot) and says so;
+// `--lock-lumbar` keeps the legs-only IK (here with the functional joint terms, the cheaper
+// estimator); it needs --addbio-ik and excludes --free-lumbar.
+TEST(ConvertReal, AddBioIkCommandLineFreesTheLumbarUnlessLocked) {
+  LEGTRACK_REQUIRE_MOCAP_DIR(mocap);
+  const auto dir = mocap / "addbio_opencap_subject4";
+  OsimReadSummary free_summary;
+  ReadAddBioModel(dir, &free_summary, WithFreeLumbar);
+  const auto tmp = TempDir("convert_addbio_cli");
+  const std::string common = "--no-prior --no-pictures --cutoff 0 --model " +
+                             (dir / "Models/optimized_scale_and_markers.osim").string() +
+                             " --osim-reading nimble --marker-set addbio_opencap --ik-setup " +
+                             (dir / "IK/walking1_ik_setup.xml").string() + " " + (dir / "MarkerData/walking1.trc").string();
+  const std::vector<std::string> lumbar(std::begin(kLumbarCoordinateNames), std::end(kLumbarCoordinateNames));
+  for (const bool lock : {false, true}) {
+    const auto out = tmp / (lock ? "locked" : "default");
+    const int code = test::RunTool("legtrack-convert",
+                                   "--out " + out.string() + " --addbio-ik" + (lock ? " --lock-lumbar --joint-targets functional " : " ") + common +
+                                       " > " + (tmp / "stdout.txt").string(),
+                                   tmp / "stderr.txt");
+    if (code == -2) GTEST_SKIP() << "legtrack-convert not built";
+    const std::string log = test::ReadBytes(tmp / "stderr.txt");
+    ASSERT_EQ(code, 0) << log;
+    EXPECT_NE(log.find(lock ? "lumbar joint locked: --lock-lumbar" : "lumbar joint free: --addbio-ik default"),
+              std::string::npos)
+        << log;
+    const YAML::Node record = YAML::LoadFile((out / "convert.yaml").string())["options"];
+    EXPECT_EQ(record["lumbar"]["free"].as<bool>(), !lock);
+    EXPECT_NE(record["lumbar"]["reason"].as<std::string>().find(lock ? "--lock-lumbar" : "--addbio-ik default"),
+              std::string::npos);
+    EXPECT_EQ(record["osim"]["extra_coordinates"].as<std::vector<std::string>>(), lock ? std::vector<std::string>{} : lumbar);
+    EXPECT_EQ(record["added_set_markers"].as<std::vector<std::string>>(),
+              lock ? std::vector<std::string>{} : free_summary.markers_on_extra_bodies);
+    EXPECT_EQ(record["ik"]["joint_targets"]["enabled"].as<bool>(), true);
+    EXPECT_EQ(record["ik"]["joint_targets"]["estimator"].as<std::string>(), lock ? "functional" : "sphere_cylinder");
+    EXPECT_EQ(ReadOpenSimStorage(out / "walking1.mot").ColumnIndex("lumbar_extension") >= 0, !lock);
+  }
+  // --lock-lumbar needs --addbio-ik and excludes --free-lumbar; nothing is written.
+  for (const char* flags : {"--lock-lumbar", "--addbio-ik --lock-lumbar --free-lumbar"}) {
+    const auto out = tmp / "refused";
+    EXPECT_EQ(test::RunTool("legtrack-convert", "--out " + out.string() + " " + flags + " " + common, tmp / "stderr.txt"),
+              kExitInputError)
+        << flags;
+    const std::string log = test::ReadBytes(tmp / "stderr.txt");
+    if (std::string(flags) == "--lock-lumbar") {
+      EXPECT_NE(log.find("--lock-lumbar requires --addbio-ik"), std::string::npos) << log;
+    } else {
+      EXPECT_TRUE(log.find("--lock-lumbar excludes --free-lumbar") != std::string::npos ||
+                  log.find("--free-lumbar excludes --lock-lumbar") != std::string::npos)
+          << log;
+    }
+    EXPECT_FALSE(std::filesystem::exists(out));
+  }
 }
 
 // Several trials with one IK setup (on the reference's own .osim, Nimble's reading): the setup is read
