@@ -29,12 +29,47 @@ test: build
 # The same tests under AddressSanitizer + UndefinedBehaviorSanitizer (no benchmarks), except those
 # labelled `heavy` (legtrack_add_test LABEL): the end-to-end cube calibration renders and detects 200
 # images at 1280x1024, about a minute in Release and several times that under the sanitizers; `make
-# test` runs it. Run it sanitized on its own with `cd $(ASAN_DIR) && ctest -L heavy`. Also left out
-# (ASAN_EXCLUDE, a ctest -E regex over single test cases of executables that are otherwise quick):
-# the tier (a) free-lumbar comparison, 10 s in Release and 220 s sanitized (30 IK runs with the
-# joint fits); its code paths stay sanitized through ConvertReal.FreeLumbarCoordinatesAreWrittenToTheMot
-# and the osim_test free-lumbar Jacobian checks.
-ASAN_EXCLUDE ?= ^ConvertReal\.TierAWithAFreeLumbar$$
+# test` runs it. Run it sanitized on its own with `cd $(ASAN_DIR) && ctest -L heavy`.
+# Also left out: single test cases of executables that are otherwise quick (ASAN_SKIP, joined into
+# ASAN_EXCLUDE, a ctest -E regex), each the slow repetition of code paths that a faster test named
+# beside it keeps sanitized (times: sanitized, the fresh-clone CI run; `make test` runs them all).
+# - 220 s (10 s in Release): 30 IK runs with the joint fits, the lumbar free; covered by
+#   ConvertReal.FreeLumbarCoordinatesAreWrittenToTheMot, ConvertReal.AddBioIkCommandLineFreesTheLumbarUnlessLocked
+#   and the osim_test free-lumbar Jacobian checks.
+ASAN_SKIP += ConvertReal.TierAWithAFreeLumbar
+# - 80 s: 30 IK runs, anatomical markers, both joint-target estimators, on the real trials; covered by
+#   InverseKinematics.JointTermsOnSimulatedMarkersOfTheExactChain (both estimators on the exact chain)
+#   and ConvertReal.AddBioIkCommandLineFreesTheLumbarUnlessLocked (the sphere / cylinder fits on a real trial).
+ASAN_SKIP += ConvertReal.TierAWithAddBiomechanicsJointTerms
+# - 68 s: 20 IK runs with the joint fits, the pelvis held at the reference's; covered by
+#   InverseKinematics.HeldPelvisStaysAtEachFramesStartPose (lock_pelvis, start poses) and the tests above.
+ASAN_SKIP += ConvertReal.TierAWithAddBiomechanicsPelvisHeld
+# - 57 s: the cube views rendered and detected at 1280x1024; covered by the same check at 640x480,
+#   Simulate.CubeViewsAt640x480AreDetectedWhereTheTrueRigProjectsTheCorners.
+ASAN_SKIP += Simulate.CubeViewsAreDetectedWhereTheTrueRigProjectsTheCorners
+# - 35 s: 4 calibrations and their pixel uncertainty and warnings; covered by
+#   PixelUncertainty.FirstOrderSigmaAgreesWithAMonteCarloOfTheIntrinsics (the same centre-only scene
+#   calibrated, warnings included) and PixelUncertainty.RegionNamesAndBadOptions.
+ASAN_SKIP += PixelUncertainty.WarnsForATargetOnlyInTheImageCentreNotForOneCoveringTheImage
+# - 32 s: edge-line refinement at decimation 1 and 2; covered by the cube views at 640x480 above
+#   (edge lines, decimation 1), TargetGenerator.PrintedAprilGridDecodesWithTheBorder2Family (edge
+#   lines, decimation 2) and TagDetector.CornerBiasIsBelowATenthOfAPixelAtDecimation1.
+ASAN_SKIP += TagDetector.EdgeLineRefinementDoesNotMakeCornersWorse
+# - 21 s: the library's corners at decimation 2; covered by the decimation-1 case (refine_edges on and
+#   off) and TargetGenerator.PrintedAprilGridDecodesWithTheBorder2Family (decimation 2).
+ASAN_SKIP += TagDetector.CornerBiasIsBelowATenthOfAPixelAtDecimation2
+# - 22 s: three sessions (1 and 2 threads, another seed) compared; covered by the cube views at
+#   640x480 above (a session on every core), Simulate.EveryDisturbancePresetChangesTheFractionItPromises
+#   (boxes50) and TexturedScene.SameSeedGivesIdenticalImagesForAnyThreadCount.
+ASAN_SKIP += Simulate.SameSeedGivesByteIdenticalSessionsWhateverTheThreadCount
+# - 22 s: two calibrations of the synthetic cube (ours and from the truth), compared with OpenCV's;
+#   covered by CalibrationIo.LibraryEntryPointWritesEverythingFromDetectionFiles (floor frame, wand
+#   check, covariance), Calibration.NoiseFreeTruthHasZeroResidual (started at the truth) and
+#   Calibration.RejectsAndReportsOutliers.
+ASAN_SKIP += Calibration.SyntheticCubeMatchesTheNoiseLimitedOptimumAndBeatsOpenCv
+empty :=
+space := $(empty) $(empty)
+ASAN_EXCLUDE ?= ^($(subst $(space),|,$(subst .,\.,$(strip $(ASAN_SKIP)))))$$
 test-asan: deps
 	cmake -S . -B $(ASAN_DIR) -G Ninja -DCMAKE_BUILD_TYPE=Release -DLEGTRACK_SANITIZE=ON -DLEGTRACK_BUILD_BENCH=OFF
 	cmake --build $(ASAN_DIR) -j $(JOBS)

@@ -142,6 +142,41 @@ void ExpectExactRecovery(MotionKind kind) {
 TEST(InverseKinematics, RecoversEveryAngleOfSimulatedWalking) { ExpectExactRecovery(MotionKind::kWalking); }
 TEST(InverseKinematics, RecoversEveryAngleOfSimulatedJumpingJack) { ExpectExactRecovery(MotionKind::kJumpingJack); }
 
+// lock_pelvis with start poses (SolveTrial's start_poses): every frame's pelvis stays where its start
+// puts it and only the angles are solved. Started on the true poses, the angles are recovered; with
+// the held pelvis 1 cm off, it stays there and the markers no longer fit exactly.
+TEST(InverseKinematics, HeldPelvisStaysAtEachFramesStartPose) {
+  const LegModel model = GenerateLegModel({});
+  const Motion motion = NoiseFreeMotion(MotionKind::kWalking, model);
+  const MarkerRecording rec = SimulateMarkers(model, motion);
+  InverseKinematicsOptions options;
+  options.filter.cutoff_hz = 0.0;
+  options.lock_pelvis = true;
+  for (const double shift : {0.0, 0.01}) {
+    std::vector<LegPose> start = motion.poses;
+    for (LegPose& p : start) p.world_from_pelvis.translation.x() += shift;
+    const IkTrialResult result = SolveTrial(model, BuiltinMarkerSet("plug_in_gait"), rec, options, nullptr, &start);
+    ASSERT_EQ(result.frames.size(), motion.NumFrames());
+    double worst_pelvis = 0, worst_angle = 0;
+    for (size_t f = 0; f < motion.NumFrames(); ++f) {
+      ASSERT_FALSE(result.frames[f].flagged) << result.frames[f].flag_reason;
+      const Rigid3d& held = result.frames[f].pose.world_from_pelvis;
+      worst_pelvis = std::max({worst_pelvis, (held.translation - start[f].world_from_pelvis.translation).norm(),
+                               (held.rotation - start[f].world_from_pelvis.rotation).norm()});
+      for (int j = 0; j < kNumJoints; ++j) {
+        worst_angle = std::max(worst_angle, std::abs(result.frames[f].pose.angles[j] - motion.poses[f].angles[j]));
+      }
+    }
+    EXPECT_LT(worst_pelvis, 1e-12) << shift;
+    if (shift == 0.0) {
+      EXPECT_LT(worst_angle, 0.1 * kDeg);
+      EXPECT_LT(result.summary.max_error, 1e-5);
+    } else {
+      EXPECT_GT(result.summary.mean_rms_error, 1e-3) << result.summary.BriefReport();  // the pelvis markers 1 cm off
+    }
+  }
+}
+
 // The same on the exact OpenSim chain of an .osim (walker knee): markers simulated by the chain from
 // known angles, IK on the chain. The fixed-axis LegModel of the same file, for contrast, cannot
 // follow the knee's coupled motion.
