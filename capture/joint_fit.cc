@@ -51,17 +51,16 @@ const Eigen::Vector3d kNaN3 = Eigen::Vector3d::Constant(std::numeric_limits<doub
 // smoothing), and per marker and used frame its position and whether it was observed.
 struct FitData {
   std::vector<int> frames;
-  std::vector<bool> linked;
+  std::vector<char> linked;
   std::vector<int> markers;                           // recording columns, observed at least once
   std::vector<int> marker_slot;                       // per given marker: index in `markers` or -1
   std::vector<std::vector<Eigen::Vector3d>> position;  // [t][j]
   std::vector<std::vector<bool>> observed;             // [t][j]
-  // The observed (t, j) pairs in frame order, for the loss and gradient loops.
-  struct Observation {
-    int t, j;
-    Eigen::Vector3d position;
-  };
-  std::vector<Observation> observations;
+  // The observed (t, j) pairs in frame order, for the loss and gradient loops: frame t's are
+  // [frame_begin[t], frame_begin[t + 1]), each a marker slot and its position.
+  std::vector<int> frame_begin;
+  std::vector<int> observation_marker;
+  std::vector<Eigen::Vector3d> observation_position;
 };
 
 FitData GatherFitData(const MarkerRecording& recording, const std::vector<int>& markers, const std::vector<bool>& use,
@@ -90,43 +89,142 @@ FitData GatherFitData(const MarkerRecording& recording, const std::vector<int>& 
   const int T = static_cast<int>(d.frames.size());
   d.position.assign(T, std::vector<Eigen::Vector3d>(d.markers.size(), Eigen::Vector3d::Zero()));
   d.observed.assign(T, std::vector<bool>(d.markers.size(), false));
+  d.frame_begin.assign(1, 0);
   for (int t = 0; t < T; ++t) {
     for (size_t j = 0; j < d.markers.size(); ++j) {
       if (!recording.IsValid(d.frames[t], d.markers[j])) continue;
       d.position[t][j] = recording.Position(d.frames[t], d.markers[j]);
       d.observed[t][j] = true;
-      d.observations.push_back({t, static_cast<int>(j), d.position[t][j]});
+      d.observation_marker.push_back(static_cast<int>(j));
+      d.observation_position.push_back(d.position[t][j]);
     }
+    d.frame_begin.push_back(static_cast<int>(d.observation_marker.size()));
   }
   return d;
 }
 
-// AddBiomechanics' per-coordinate adaptive gradient descent (see the header). `accumulate_always`:
-// the squared gradients are summed on every step (cylinder), else on accepted steps only (sphere).
-// `normalise` is applied to every trial point (the cylinder's unit directions). Returns the loss.
-double AdaptiveGradientDescent(Eigen::VectorXd* x, const std::function<double(const Eigen::VectorXd&)>& loss_of,
-                               const std::function<Eigen::VectorXd(const Eigen::VectorXd&)>& gradient_of,
-                               const std::function<void(Eigen::VectorXd*)>& normalise, double accum_start,
-                               bool accumulate_always, int iterations) {
+// AddBiomechanics' per-coordinate adaptive gradient descent (see the header). `loss_and_gradient(v,
+// g)` returns the loss at v and writes its gradient to g (sized as v). `accumulate_always`: the
+// squared gradients are summed on every step (cylinder), else on accepted steps only (sphere).
+// `normalise(v)` is applied to every trial point (the cylinder's unit directions). Each step costs
+// one evaluation of loss and gradient together (the gradient of a rejected trial goes unused) and no
+// allocation. Returns the loss; `initial_loss` gets the loss at the start.
+template <typename LossAndGradient, typename Normalise>
+double AdaptiveGradientDescent(Eigen::VectorXd* x, const LossAndGradient& loss_and_gradient, const Normalise& normalise,
+                               double accum_start, bool accumulate_always, int iterations, double* initial_loss) {
+  const Eigen::Index n = x->size();
   double lr = 1.0;
-  Eigen::VectorXd accum = Eigen::VectorXd::Constant(x->size(), accum_start);
-  double loss = loss_of(*x);
-  Eigen::VectorXd g = gradient_of(*x);
+  Eigen::VectorXd accum = Eigen::VectorXd::Constant(n, accum_start);
+  Eigen::VectorXd next_accum(n), trial(n), g(n), trial_g(n);
+  double loss = loss_and_gradient(*x, &g);
+  *initial_loss = loss;
   for (int i = 0; i < iterations; ++i) {
-    Eigen::VectorXd next_accum = accum + g.cwiseProduct(g);
+    next_accum = accum + g.cwiseProduct(g);
     if (accumulate_always) accum = next_accum;
-    Eigen::VectorXd trial = *x - lr * g.cwiseQuotient(next_accum);
-    if (normalise) normalise(&trial);
-    const double trial_loss = loss_of(trial);
+    trial = *x - lr * g.cwiseQuotient(next_accum);
+    normalise(&trial);
+    const double trial_loss = loss_and_gradient(trial, &trial_g);
     if (trial_loss < loss) {
-      *x = trial;
+      x->swap(trial);
+      g.swap(trial_g);
       loss = trial_loss;
-      accum = next_accum;
+      accum.swap(next_accum);
       lr *= 1.1;
-      g = gradient_of(*x);
     } else {
       lr *= 0.5;
     }
+  }
+  return loss;
+}
+
+// The sphere fit's loss at v = [radii (N), centres (3T)] (see the header), its gradient into g.
+double SphereLossAndGradient(const FitData& d, double s, const Eigen::VectorXd& v, Eigen::VectorXd* gradient) {
+  const int T = static_cast<int>(d.frames.size()), N = static_cast<int>(d.markers.size());
+  const double* radius = v.data();
+  double* g = gradient->data();
+  gradient->setZero();
+  using Map3 = Eigen::Map<Eigen::Vector3d>;
+  using ConstMap3 = Eigen::Map<const Eigen::Vector3d>;
+  double loss = 0.0;
+  for (int t = 1; t < T; ++t) {
+    if (!d.linked[t]) continue;
+    const Eigen::Vector3d diff = ConstMap3(radius + N + 3 * t) - ConstMap3(radius + N + 3 * (t - 1));
+    loss += s * diff.squaredNorm();
+    const Eigen::Vector3d step = 2 * s * diff;
+    Map3(g + N + 3 * t) += step;
+    Map3(g + N + 3 * (t - 1)) -= step;
+  }
+  const int* marker = d.observation_marker.data();
+  const Eigen::Vector3d* position = d.observation_position.data();
+  for (int t = 0; t < T; ++t) {
+    const Eigen::Vector3d c = ConstMap3(radius + N + 3 * t);
+    Eigen::Vector3d gc = Map3(g + N + 3 * t);
+    for (int o = d.frame_begin[t]; o < d.frame_begin[t + 1]; ++o) {
+      const int j = marker[o];
+      const double rj = radius[j];
+      const Eigen::Vector3d r = c - position[o];
+      const double diff = rj * rj - r.squaredNorm();
+      loss += diff * diff;
+      g[j] += 4 * diff * rj;
+      gc += -4 * diff * r;
+    }
+    Map3(g + N + 3 * t) = gc;
+  }
+  return loss;
+}
+
+// The cylinder fit's loss at v = [perpendicular radii (N), parallel radii (N), lines (6T)] (see the
+// header), its gradient into g, with the directions' parts perpendicular to the directions.
+double CylinderLossAndGradient(const FitData& d, const std::vector<Eigen::Vector3d>& keep_centre, double k, double sa,
+                               double sp, const Eigen::VectorXd& v, Eigen::VectorXd* gradient) {
+  const int T = static_cast<int>(d.frames.size()), N = static_cast<int>(d.markers.size()), L = 2 * N;
+  const double* x = v.data();
+  double* g = gradient->data();
+  gradient->setZero();
+  using Map3 = Eigen::Map<Eigen::Vector3d>;
+  using ConstMap3 = Eigen::Map<const Eigen::Vector3d>;
+  double loss = 0.0;
+  for (int t = 0; t < T; ++t) {
+    const ConstMap3 p(x + L + 6 * t), a(x + L + 6 * t + 3);
+    const Eigen::Vector3d kept = p - keep_centre[d.frames[t]];
+    loss += k * kept.squaredNorm();
+    Map3(g + L + 6 * t) += 2 * k * kept;
+    if (d.linked[t]) {
+      const Eigen::Vector3d dp = p - ConstMap3(x + L + 6 * (t - 1));
+      const Eigen::Vector3d da = a - ConstMap3(x + L + 6 * (t - 1) + 3);
+      loss += sp * dp.squaredNorm();
+      loss += sa * da.squaredNorm();
+      const Eigen::Vector3d gp = 2 * sp * dp, ga = 2 * sa * da;
+      Map3(g + L + 6 * t) += gp;
+      Map3(g + L + 6 * (t - 1)) -= gp;
+      Map3(g + L + 6 * t + 3) += ga;
+      Map3(g + L + 6 * (t - 1) + 3) -= ga;
+    }
+  }
+  const int* marker = d.observation_marker.data();
+  const Eigen::Vector3d* position = d.observation_position.data();
+  for (int t = 0; t < T; ++t) {
+    const Eigen::Vector3d p = ConstMap3(x + L + 6 * t), a = ConstMap3(x + L + 6 * t + 3);
+    Eigen::Vector3d gp = Map3(g + L + 6 * t), ga = Map3(g + L + 6 * t + 3);
+    for (int o = d.frame_begin[t]; o < d.frame_begin[t + 1]; ++o) {
+      const int j = marker[o];
+      const double rp = x[j], ra = x[N + j];
+      const Eigen::Vector3d r = p - position[o];
+      const double along = r.dot(a);
+      const double perp = rp * rp - (r.squaredNorm() - along * along);
+      const double par = ra * ra - along * along;
+      loss += perp * perp + par * par;
+      g[j] += 4 * perp * rp;
+      g[N + j] += 4 * par * ra;
+      // d(perp distance^2)/dr = 2 (r - along a), d(along^2)/dr = 2 along a; d/da: -2 along r, 2 along r.
+      gp += -4 * perp * (r - along * a) - 4 * par * along * a;
+      ga += 4 * (perp - par) * along * r;
+    }
+    // The directions stay unit: only their gradient perpendicular to them moves them.
+    const Eigen::Vector3d unit = a.normalized();
+    ga -= unit * unit.dot(ga);
+    Map3(g + L + 6 * t) = gp;
+    Map3(g + L + 6 * t + 3) = ga;
   }
   return loss;
 }
@@ -154,37 +252,14 @@ SphereFit FitJointCentreSphere(const MarkerRecording& recording, const std::vect
   }
   for (int j = 0; j < N; ++j) x(j) /= std::max(1, count[j]);
   const double s = options.sphere_smoothing;
-  auto loss_of = [&](const Eigen::VectorXd& v) {
-    double loss = 0.0;
-    for (int t = 1; t < T; ++t) {
-      if (d.linked[t]) loss += s * (v.segment<3>(N + 3 * t) - v.segment<3>(N + 3 * (t - 1))).squaredNorm();
-    }
-    for (const FitData::Observation& o : d.observations) {
-      const double diff = v(o.j) * v(o.j) - (v.segment<3>(N + 3 * o.t) - o.position).squaredNorm();
-      loss += diff * diff;
-    }
-    return loss;
-  };
-  auto gradient_of = [&](const Eigen::VectorXd& v) {
-    Eigen::VectorXd g = Eigen::VectorXd::Zero(v.size());
-    for (int t = 1; t < T; ++t) {
-      if (!d.linked[t]) continue;
-      const Eigen::Vector3d step = 2 * s * (v.segment<3>(N + 3 * t) - v.segment<3>(N + 3 * (t - 1)));
-      g.segment<3>(N + 3 * t) += step;
-      g.segment<3>(N + 3 * (t - 1)) -= step;
-    }
-    for (const FitData::Observation& o : d.observations) {
-      const Eigen::Vector3d r = v.segment<3>(N + 3 * o.t) - o.position;
-      const double diff = v(o.j) * v(o.j) - r.squaredNorm();
-      g(o.j) += 4 * diff * v(o.j);
-      g.segment<3>(N + 3 * o.t) += -4 * diff * r;
-    }
-    return g;
-  };
+  auto loss_and_gradient = [&](const Eigen::VectorXd& v, Eigen::VectorXd* g) { return SphereLossAndGradient(d, s, v, g); };
   SphereFit out;
   out.num_frames = T;
-  out.initial_loss = loss_of(x) / std::max(1, T);
-  out.loss = AdaptiveGradientDescent(&x, loss_of, gradient_of, nullptr, 1.0, false, options.iterations) / std::max(1, T);
+  double initial_loss = 0.0;
+  out.loss = AdaptiveGradientDescent(&x, loss_and_gradient, [](Eigen::VectorXd*) {}, 1.0, false, options.iterations,
+                                     &initial_loss) /
+             std::max(1, T);
+  out.initial_loss = initial_loss / std::max(1, T);
   out.centre_in_world.assign(recording.NumFrames(), kNaN3);
   for (int t = 0; t < T; ++t) out.centre_in_world[d.frames[t]] = x.segment<3>(N + 3 * t);
   out.radii.assign(markers.size(), std::numeric_limits<double>::quiet_NaN());
@@ -234,65 +309,18 @@ CylinderFit FitJointAxisCylinder(const MarkerRecording& recording, const std::ve
     x(N + j) /= std::max(1, count[j]);
   }
   const double k = options.cylinder_keep_centre, sa = options.cylinder_axis_smoothing, sp = options.cylinder_point_smoothing;
-  auto loss_of = [&](const Eigen::VectorXd& v) {
-    double loss = 0.0;
-    for (int t = 0; t < T; ++t) {
-      const Eigen::Vector3d p = v.segment<3>(L + 6 * t), a = v.segment<3>(L + 6 * t + 3);
-      loss += k * (p - keep_centre[d.frames[t]]).squaredNorm();
-      if (d.linked[t]) {
-        loss += sp * (p - v.segment<3>(L + 6 * (t - 1))).squaredNorm();
-        loss += sa * (a - v.segment<3>(L + 6 * (t - 1) + 3)).squaredNorm();
-      }
-    }
-    for (const FitData::Observation& o : d.observations) {
-      const Eigen::Vector3d r = v.segment<3>(L + 6 * o.t) - o.position;
-      const double along = r.dot(v.segment<3>(L + 6 * o.t + 3));
-      const double perp = v(o.j) * v(o.j) - (r.squaredNorm() - along * along);
-      const double par = v(N + o.j) * v(N + o.j) - along * along;
-      loss += perp * perp + par * par;
-    }
-    return loss;
-  };
-  auto gradient_of = [&](const Eigen::VectorXd& v) {
-    Eigen::VectorXd g = Eigen::VectorXd::Zero(v.size());
-    for (int t = 0; t < T; ++t) {
-      const Eigen::Vector3d p = v.segment<3>(L + 6 * t), a = v.segment<3>(L + 6 * t + 3);
-      g.segment<3>(L + 6 * t) += 2 * k * (p - keep_centre[d.frames[t]]);
-      if (d.linked[t]) {
-        const Eigen::Vector3d dp = 2 * sp * (p - v.segment<3>(L + 6 * (t - 1)));
-        const Eigen::Vector3d da = 2 * sa * (a - v.segment<3>(L + 6 * (t - 1) + 3));
-        g.segment<3>(L + 6 * t) += dp;
-        g.segment<3>(L + 6 * (t - 1)) -= dp;
-        g.segment<3>(L + 6 * t + 3) += da;
-        g.segment<3>(L + 6 * (t - 1) + 3) -= da;
-      }
-    }
-    for (const FitData::Observation& o : d.observations) {
-      const Eigen::Vector3d a = v.segment<3>(L + 6 * o.t + 3);
-      const Eigen::Vector3d r = v.segment<3>(L + 6 * o.t) - o.position;
-      const double along = r.dot(a);
-      const double perp = v(o.j) * v(o.j) - (r.squaredNorm() - along * along);
-      const double par = v(N + o.j) * v(N + o.j) - along * along;
-      g(o.j) += 4 * perp * v(o.j);
-      g(N + o.j) += 4 * par * v(N + o.j);
-      // d(perp distance^2)/dr = 2 (r - along a), d(along^2)/dr = 2 along a; d/da: -2 along r, 2 along r.
-      g.segment<3>(L + 6 * o.t) += -4 * perp * (r - along * a) - 4 * par * along * a;
-      g.segment<3>(L + 6 * o.t + 3) += 4 * (perp - par) * along * r;
-    }
-    // The directions stay unit: only their gradient perpendicular to them moves them.
-    for (int t = 0; t < T; ++t) {
-      const Eigen::Vector3d a = v.segment<3>(L + 6 * t + 3).normalized();
-      g.segment<3>(L + 6 * t + 3) -= a * a.dot(g.segment<3>(L + 6 * t + 3));
-    }
-    return g;
+  auto loss_and_gradient = [&](const Eigen::VectorXd& v, Eigen::VectorXd* g) {
+    return CylinderLossAndGradient(d, keep_centre, k, sa, sp, v, g);
   };
   auto normalise = [&](Eigen::VectorXd* v) {
     for (int t = 0; t < T; ++t) v->segment<3>(L + 6 * t + 3).normalize();
   };
   CylinderFit out;
   out.num_frames = T;
-  out.initial_loss = loss_of(x) / std::max(1, T);
-  out.loss = AdaptiveGradientDescent(&x, loss_of, gradient_of, normalise, 0.001, true, options.iterations) / std::max(1, T);
+  double initial_loss = 0.0;
+  out.loss = AdaptiveGradientDescent(&x, loss_and_gradient, normalise, 0.001, true, options.iterations, &initial_loss) /
+             std::max(1, T);
+  out.initial_loss = initial_loss / std::max(1, T);
   out.point_in_world.assign(F, kNaN3);
   out.axis_in_world.assign(F, kNaN3);
   for (int t = 0; t < T; ++t) {
