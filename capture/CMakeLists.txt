@@ -48,6 +48,13 @@ legtrack_add_library(capture
   PRIVATE_DEPS Ceres::ceres pugixml::pugixml
 )
 
+# The sphere / cylinder fits' step loops vectorise their square roots (whose values are IEEE's
+# either way) only without errno; the flag differs from the precompiled header's, so that file
+# goes without it.
+if(CMAKE_CXX_COMPILER_ID MATCHES "GNU|Clang")
+  set_source_files_properties(joint_fit.cc PROPERTIES COMPILE_OPTIONS "-fno-math-errno;-ffp-contract=off" SKIP_PRECOMPILE_HEADERS ON)
+endif()
+
 # The pixels of image sessions (OpenCV imgcodecs/videoio, ~200 shared libraries at process start:
 # only where pixels are needed).
 legtrack_add_library(capture_io

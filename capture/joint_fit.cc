@@ -57,10 +57,12 @@ struct FitData {
   std::vector<std::vector<Eigen::Vector3d>> position;  // [t][j]
   std::vector<std::vector<bool>> observed;             // [t][j]
   // The observed (t, j) pairs in frame order, for the loss and gradient loops: frame t's are
-  // [frame_begin[t], frame_begin[t + 1]), each a marker slot and its position.
+  // [frame_begin[t], frame_begin[t + 1]), in marker order, each its marker slot and position
+  // (coordinates apart).
   std::vector<int> frame_begin;
   std::vector<int> observation_marker;
-  std::vector<Eigen::Vector3d> observation_position;
+  std::vector<double> observation_x, observation_y, observation_z;
+  int max_per_frame = 0;  // most observations in a frame
 };
 
 FitData GatherFitData(const MarkerRecording& recording, const std::vector<int>& markers, const std::vector<bool>& use,
@@ -96,11 +98,270 @@ FitData GatherFitData(const MarkerRecording& recording, const std::vector<int>& 
       d.position[t][j] = recording.Position(d.frames[t], d.markers[j]);
       d.observed[t][j] = true;
       d.observation_marker.push_back(static_cast<int>(j));
-      d.observation_position.push_back(d.position[t][j]);
+      d.observation_x.push_back(d.position[t][j].x());
+      d.observation_y.push_back(d.position[t][j].y());
+      d.observation_z.push_back(d.position[t][j].z());
     }
     d.frame_begin.push_back(static_cast<int>(d.observation_marker.size()));
+    d.max_per_frame = std::max(d.max_per_frame, d.frame_begin[t + 1] - d.frame_begin[t]);
   }
   return d;
+}
+
+// The loss and gradient loops in two stages per chunk of frames: first every observation's own terms
+// (elementwise, vectorised across observations: on x86-64 also compiled for AVX2, chosen at run
+// time; no FMA, so every lane rounds as the scalar code does), then the sums over observations in
+// observation order, in the order the plain loop forms them: the results do not depend on the stage
+// split or on the instruction set.
+#if defined(__GNUC__) && !defined(__clang__) && defined(__x86_64__) && !defined(__SANITIZE_ADDRESS__)
+#define LEGTRACK_FIT_KERNEL __attribute__((target_clones("avx512f", "avx2", "default")))
+#else
+#define LEGTRACK_FIT_KERNEL
+#endif
+
+// One step's squared-gradient sums next = accum + g^2 and trial point x - lr g / next.
+LEGTRACK_FIT_KERNEL
+void AdaptiveStep(int n, double lr, const double* __restrict x, const double* __restrict g,
+                  const double* __restrict accum, double* __restrict next_accum, double* __restrict trial) {
+  for (int i = 0; i < n; ++i) {
+    const double a = accum[i] + g[i] * g[i];
+    next_accum[i] = a;
+    trial[i] = x[i] - lr * (g[i] / a);
+  }
+}
+
+// Directions (x, y, z apart, n of them) scaled to unit length where not 0, as Eigen's normalize().
+LEGTRACK_FIT_KERNEL
+void NormaliseDirections(int n, double* __restrict x, double* __restrict y, double* __restrict z) {
+  for (int t = 0; t < n; ++t) {
+    const double squared = (x[t] * x[t] + y[t] * y[t]) + z[t] * z[t];
+    const double norm = squared > 0 ? std::sqrt(squared) : 1.0;  // x / 1 is x
+    x[t] /= norm;
+    y[t] /= norm;
+    z[t] /= norm;
+  }
+}
+
+// The gradients (gx, gy, gz) of n directions (x, y, z) less their parts along the directions:
+// g - u (u.g) with u the unit direction (as Eigen's normalized()).
+LEGTRACK_FIT_KERNEL
+void ProjectOffDirections(int n, const double* __restrict x, const double* __restrict y, const double* __restrict z,
+                          double* __restrict gx, double* __restrict gy, double* __restrict gz) {
+  for (int t = 0; t < n; ++t) {
+    const double squared = (x[t] * x[t] + y[t] * y[t]) + z[t] * z[t];
+    const double norm = squared > 0 ? std::sqrt(squared) : 1.0;
+    const double ux = x[t] / norm, uy = y[t] / norm, uz = z[t] / norm;
+    const double along = (ux * gx[t] + uy * gy[t]) + uz * gz[t];
+    gx[t] -= ux * along;
+    gy[t] -= uy * along;
+    gz[t] -= uz * along;
+  }
+}
+
+// The radii of frame t's observations: `radius` itself where the frame sees every marker (the
+// observations are in marker order), else gathered into `gathered`.
+inline const double* FrameRadii(const FitData& d, int t, const double* radius, double* gathered) {
+  const int begin = d.frame_begin[t], n = d.frame_begin[t + 1] - begin;
+  if (n == static_cast<int>(d.markers.size())) return radius;
+  for (int i = 0; i < n; ++i) gathered[i] = radius[d.observation_marker[begin + i]];
+  return gathered;
+}
+
+// The sphere's terms of frame t's n observations at centre c, radii r (per observation): with
+// r = c - m and diff = r_j^2 - |r|^2, the term diff^2, radius gradient 4 diff r_j and centre
+// gradient -4 diff r.
+LEGTRACK_FIT_KERNEL
+void SphereObservationTerms(int n, double cx, double cy, double cz, const double* __restrict mx,
+                            const double* __restrict my, const double* __restrict mz, const double* __restrict radius,
+                            double* __restrict term, double* __restrict radius_gradient, double* __restrict gx,
+                            double* __restrict gy, double* __restrict gz) {
+  for (int o = 0; o < n; ++o) {
+    const double rj = radius[o];
+    const double rx = cx - mx[o], ry = cy - my[o], rz = cz - mz[o];
+    const double diff = rj * rj - ((rx * rx + ry * ry) + rz * rz);
+    term[o] = diff * diff;
+    radius_gradient[o] = 4 * diff * rj;
+    const double w = -4 * diff;
+    gx[o] = w * rx;
+    gy[o] = w * ry;
+    gz[o] = w * rz;
+  }
+}
+
+// The cylinder's terms of frame t's n observations on the line (p, a), radii rp, ra (per
+// observation): with r = p - m, along = r.a, perp = rp_j^2 - (|r|^2 - along^2),
+// par = ra_j^2 - along^2: the term perp^2 + par^2, radius gradients 4 perp rp_j and 4 par ra_j,
+// point gradient -4 perp (r - along a) - 4 par along a, direction gradient 4 (perp - par) along r.
+LEGTRACK_FIT_KERNEL
+void CylinderObservationTerms(int n, double p0, double p1, double p2, double a0, double a1, double a2,
+                              const double* __restrict mx,
+                              const double* __restrict my, const double* __restrict mz,
+                              const double* __restrict perpendicular_radius, const double* __restrict parallel_radius,
+                              double* __restrict term, double* __restrict perpendicular_gradient,
+                              double* __restrict parallel_gradient, double* __restrict px, double* __restrict py,
+                              double* __restrict pz, double* __restrict ax, double* __restrict ay, double* __restrict az) {
+  for (int o = 0; o < n; ++o) {
+    const double rp = perpendicular_radius[o], ra = parallel_radius[o];
+    const double rx = p0 - mx[o], ry = p1 - my[o], rz = p2 - mz[o];
+    const double along = (rx * a0 + ry * a1) + rz * a2;
+    const double perp = rp * rp - (((rx * rx + ry * ry) + rz * rz) - along * along);
+    const double par = ra * ra - along * along;
+    term[o] = perp * perp + par * par;
+    perpendicular_gradient[o] = 4 * perp * rp;
+    parallel_gradient[o] = 4 * par * ra;
+    // d(perp distance^2)/dr = 2 (r - along a), d(along^2)/dr = 2 along a; d/da: -2 along r, 2 along r.
+    const double wp = -4 * perp, wa = 4 * par * along;
+    px[o] = wp * (rx - along * a0) - wa * a0;
+    py[o] = wp * (ry - along * a1) - wa * a1;
+    pz[o] = wp * (rz - along * a2) - wa * a2;
+    const double wd = 4 * (perp - par) * along;
+    ax[o] = wd * rx;
+    ay[o] = wd * ry;
+    az[o] = wd * rz;
+  }
+}
+
+// The sums of frame t's n observation terms, each in observation order: `loss` plus the terms
+// (none when null) returned, the vector terms (x, y, z) added to gradient[0], gradient[stride] and
+// gradient[2 stride].
+inline double AddFrameTerms(int n, const double* __restrict term, const double* __restrict x, const double* __restrict y,
+                            const double* __restrict z, double loss, double* __restrict gradient, int stride = 1) {
+  double gx = gradient[0], gy = gradient[stride], gz = gradient[2 * stride];
+  if (term != nullptr) {
+    for (int i = 0; i < n; ++i) {
+      loss += term[i];
+      gx += x[i];
+      gy += y[i];
+      gz += z[i];
+    }
+  } else {
+    for (int i = 0; i < n; ++i) {
+      gx += x[i];
+      gy += y[i];
+      gz += z[i];
+    }
+  }
+  gradient[0] = gx;
+  gradient[stride] = gy;
+  gradient[2 * stride] = gz;
+  return loss;
+}
+
+// Frame t's per-observation radius gradients added to the radii's (gradient[slot]).
+inline void AddRadiusGradients(const FitData& d, int t, const double* __restrict terms, double* __restrict gradient) {
+  const int begin = d.frame_begin[t], n = d.frame_begin[t + 1] - begin;
+  if (n == static_cast<int>(d.markers.size())) {
+    for (int i = 0; i < n; ++i) gradient[i] += terms[i];
+  } else {
+    for (int i = 0; i < n; ++i) gradient[d.observation_marker[begin + i]] += terms[i];
+  }
+}
+
+// Scratch for the observation terms of one frame.
+struct FrameTerms {
+  explicit FrameTerms(const FitData& d, int arrays) : size(d.max_per_frame), data(arrays * size) {}
+  double* operator[](int i) { return data.data() + static_cast<size_t>(i) * size; }
+  size_t size;
+  std::vector<double> data;
+};
+
+// The sphere fit's loss at v = [radii (N), centres (3T)] (see the header), its gradient into g.
+double SphereLossAndGradient(const FitData& d, double s, const Eigen::VectorXd& v, Eigen::VectorXd* gradient,
+                             FrameTerms* scratch) {
+  const int T = static_cast<int>(d.frames.size()), N = static_cast<int>(d.markers.size());
+  const double* radius = v.data();
+  double* g = gradient->data();
+  gradient->setZero();
+  using Map3 = Eigen::Map<Eigen::Vector3d>;
+  using ConstMap3 = Eigen::Map<const Eigen::Vector3d>;
+  double loss = 0.0;
+  for (int t = 1; t < T; ++t) {
+    if (!d.linked[t]) continue;
+    const Eigen::Vector3d diff = ConstMap3(radius + N + 3 * t) - ConstMap3(radius + N + 3 * (t - 1));
+    loss += s * diff.squaredNorm();
+    const Eigen::Vector3d step = 2 * s * diff;
+    Map3(g + N + 3 * t) += step;
+    Map3(g + N + 3 * (t - 1)) -= step;
+  }
+  double *term = (*scratch)[0], *radius_gradient = (*scratch)[1], *gx = (*scratch)[2], *gy = (*scratch)[3],
+         *gz = (*scratch)[4], *radii = (*scratch)[5];
+  for (int t = 0; t < T; ++t) {
+    const int begin = d.frame_begin[t], n = d.frame_begin[t + 1] - begin;
+    const double* c = radius + N + 3 * t;
+    SphereObservationTerms(n, c[0], c[1], c[2], d.observation_x.data() + begin, d.observation_y.data() + begin,
+                           d.observation_z.data() + begin, FrameRadii(d, t, radius, radii), term, radius_gradient, gx,
+                           gy, gz);
+    loss = AddFrameTerms(n, term, gx, gy, gz, loss, g + N + 3 * t);
+    AddRadiusGradients(d, t, radius_gradient, g);
+  }
+  return loss;
+}
+
+// The cylinder's lines in v = [perpendicular radii (N), parallel radii (N), points (3T), directions
+// (3T)], coordinates apart (x of every frame, then y, then z): point t is (p[t], p[T + t],
+// p[2T + t]) with p = v + 2N, direction t likewise with v + 2N + 3T.
+struct Lines {
+  const double* p;
+  int T;
+  Eigen::Vector3d point(int t) const { return Eigen::Vector3d(p[t], p[T + t], p[2 * T + t]); }
+  Eigen::Vector3d axis(int t) const { return Eigen::Vector3d(p[3 * T + t], p[4 * T + t], p[5 * T + t]); }
+};
+// Adds `v` to the gradient of coordinates (first[t], first[T + t], first[2T + t]).
+inline void AddAt(double* first, int T, int t, const Eigen::Vector3d& v) {
+  first[t] += v(0);
+  first[T + t] += v(1);
+  first[2 * T + t] += v(2);
+}
+
+// The cylinder fit's loss at v (see Lines, and the header), its gradient into g, with the
+// directions' parts perpendicular to the directions.
+double CylinderLossAndGradient(const FitData& d, const std::vector<Eigen::Vector3d>& keep_centre, double k, double sa,
+                               double sp, const Eigen::VectorXd& v, Eigen::VectorXd* gradient, FrameTerms* scratch) {
+  const int T = static_cast<int>(d.frames.size()), N = static_cast<int>(d.markers.size()), L = 2 * N;
+  const double* x = v.data();
+  double* g = gradient->data();
+  gradient->setZero();
+  const Lines lines{x + L, T};
+  double* const gp = g + L;          // point gradients
+  double* const ga = g + L + 3 * T;  // direction gradients
+  double loss = 0.0;
+  for (int t = 0; t < T; ++t) {
+    const Eigen::Vector3d p = lines.point(t), a = lines.axis(t);
+    const Eigen::Vector3d kept = p - keep_centre[d.frames[t]];
+    loss += k * kept.squaredNorm();
+    AddAt(gp, T, t, 2 * k * kept);
+    if (d.linked[t]) {
+      const Eigen::Vector3d dp = p - lines.point(t - 1);
+      const Eigen::Vector3d da = a - lines.axis(t - 1);
+      loss += sp * dp.squaredNorm();
+      loss += sa * da.squaredNorm();
+      const Eigen::Vector3d step_p = 2 * sp * dp, step_a = 2 * sa * da;
+      AddAt(gp, T, t, step_p);
+      AddAt(gp, T, t - 1, -step_p);
+      AddAt(ga, T, t, step_a);
+      AddAt(ga, T, t - 1, -step_a);
+    }
+  }
+  double *term = (*scratch)[0], *perpendicular_gradient = (*scratch)[1], *parallel_gradient = (*scratch)[2],
+         *px = (*scratch)[3], *py = (*scratch)[4], *pz = (*scratch)[5], *ax = (*scratch)[6], *ay = (*scratch)[7],
+         *az = (*scratch)[8], *perpendicular_radii = (*scratch)[9], *parallel_radii = (*scratch)[10];
+  for (int t = 0; t < T; ++t) {
+    const int begin = d.frame_begin[t], n = d.frame_begin[t + 1] - begin;
+    const double* p = x + L;
+    CylinderObservationTerms(n, p[t], p[T + t], p[2 * T + t], p[3 * T + t], p[4 * T + t], p[5 * T + t],
+                             d.observation_x.data() + begin, d.observation_y.data() + begin,
+                             d.observation_z.data() + begin, FrameRadii(d, t, x, perpendicular_radii),
+                             FrameRadii(d, t, x + N, parallel_radii), term, perpendicular_gradient, parallel_gradient,
+                             px, py, pz, ax, ay, az);
+    loss = AddFrameTerms(n, term, px, py, pz, loss, gp + t, T);
+    loss = AddFrameTerms(n, nullptr, ax, ay, az, loss, ga + t, T);
+    AddRadiusGradients(d, t, perpendicular_gradient, g);
+    AddRadiusGradients(d, t, parallel_gradient, g + N);
+  }
+  // The directions stay unit: only their gradient perpendicular to them moves them.
+  const double* a = x + L + 3 * T;
+  ProjectOffDirections(T, a, a + T, a + 2 * T, ga, ga + T, ga + 2 * T);
+  return loss;
 }
 
 // AddBiomechanics' per-coordinate adaptive gradient descent (see the header). `loss_and_gradient(v,
@@ -119,112 +380,19 @@ double AdaptiveGradientDescent(Eigen::VectorXd* x, const LossAndGradient& loss_a
   double loss = loss_and_gradient(*x, &g);
   *initial_loss = loss;
   for (int i = 0; i < iterations; ++i) {
-    next_accum = accum + g.cwiseProduct(g);
-    if (accumulate_always) accum = next_accum;
-    trial = *x - lr * g.cwiseQuotient(next_accum);
+    AdaptiveStep(static_cast<int>(n), lr, x->data(), g.data(), accum.data(), next_accum.data(), trial.data());
+    if (accumulate_always) accum.swap(next_accum);
     normalise(&trial);
     const double trial_loss = loss_and_gradient(trial, &trial_g);
     if (trial_loss < loss) {
       x->swap(trial);
       g.swap(trial_g);
       loss = trial_loss;
-      accum.swap(next_accum);
+      if (!accumulate_always) accum.swap(next_accum);
       lr *= 1.1;
     } else {
       lr *= 0.5;
     }
-  }
-  return loss;
-}
-
-// The sphere fit's loss at v = [radii (N), centres (3T)] (see the header), its gradient into g.
-double SphereLossAndGradient(const FitData& d, double s, const Eigen::VectorXd& v, Eigen::VectorXd* gradient) {
-  const int T = static_cast<int>(d.frames.size()), N = static_cast<int>(d.markers.size());
-  const double* radius = v.data();
-  double* g = gradient->data();
-  gradient->setZero();
-  using Map3 = Eigen::Map<Eigen::Vector3d>;
-  using ConstMap3 = Eigen::Map<const Eigen::Vector3d>;
-  double loss = 0.0;
-  for (int t = 1; t < T; ++t) {
-    if (!d.linked[t]) continue;
-    const Eigen::Vector3d diff = ConstMap3(radius + N + 3 * t) - ConstMap3(radius + N + 3 * (t - 1));
-    loss += s * diff.squaredNorm();
-    const Eigen::Vector3d step = 2 * s * diff;
-    Map3(g + N + 3 * t) += step;
-    Map3(g + N + 3 * (t - 1)) -= step;
-  }
-  const int* marker = d.observation_marker.data();
-  const Eigen::Vector3d* position = d.observation_position.data();
-  for (int t = 0; t < T; ++t) {
-    const Eigen::Vector3d c = ConstMap3(radius + N + 3 * t);
-    Eigen::Vector3d gc = Map3(g + N + 3 * t);
-    for (int o = d.frame_begin[t]; o < d.frame_begin[t + 1]; ++o) {
-      const int j = marker[o];
-      const double rj = radius[j];
-      const Eigen::Vector3d r = c - position[o];
-      const double diff = rj * rj - r.squaredNorm();
-      loss += diff * diff;
-      g[j] += 4 * diff * rj;
-      gc += -4 * diff * r;
-    }
-    Map3(g + N + 3 * t) = gc;
-  }
-  return loss;
-}
-
-// The cylinder fit's loss at v = [perpendicular radii (N), parallel radii (N), lines (6T)] (see the
-// header), its gradient into g, with the directions' parts perpendicular to the directions.
-double CylinderLossAndGradient(const FitData& d, const std::vector<Eigen::Vector3d>& keep_centre, double k, double sa,
-                               double sp, const Eigen::VectorXd& v, Eigen::VectorXd* gradient) {
-  const int T = static_cast<int>(d.frames.size()), N = static_cast<int>(d.markers.size()), L = 2 * N;
-  const double* x = v.data();
-  double* g = gradient->data();
-  gradient->setZero();
-  using Map3 = Eigen::Map<Eigen::Vector3d>;
-  using ConstMap3 = Eigen::Map<const Eigen::Vector3d>;
-  double loss = 0.0;
-  for (int t = 0; t < T; ++t) {
-    const ConstMap3 p(x + L + 6 * t), a(x + L + 6 * t + 3);
-    const Eigen::Vector3d kept = p - keep_centre[d.frames[t]];
-    loss += k * kept.squaredNorm();
-    Map3(g + L + 6 * t) += 2 * k * kept;
-    if (d.linked[t]) {
-      const Eigen::Vector3d dp = p - ConstMap3(x + L + 6 * (t - 1));
-      const Eigen::Vector3d da = a - ConstMap3(x + L + 6 * (t - 1) + 3);
-      loss += sp * dp.squaredNorm();
-      loss += sa * da.squaredNorm();
-      const Eigen::Vector3d gp = 2 * sp * dp, ga = 2 * sa * da;
-      Map3(g + L + 6 * t) += gp;
-      Map3(g + L + 6 * (t - 1)) -= gp;
-      Map3(g + L + 6 * t + 3) += ga;
-      Map3(g + L + 6 * (t - 1) + 3) -= ga;
-    }
-  }
-  const int* marker = d.observation_marker.data();
-  const Eigen::Vector3d* position = d.observation_position.data();
-  for (int t = 0; t < T; ++t) {
-    const Eigen::Vector3d p = ConstMap3(x + L + 6 * t), a = ConstMap3(x + L + 6 * t + 3);
-    Eigen::Vector3d gp = Map3(g + L + 6 * t), ga = Map3(g + L + 6 * t + 3);
-    for (int o = d.frame_begin[t]; o < d.frame_begin[t + 1]; ++o) {
-      const int j = marker[o];
-      const double rp = x[j], ra = x[N + j];
-      const Eigen::Vector3d r = p - position[o];
-      const double along = r.dot(a);
-      const double perp = rp * rp - (r.squaredNorm() - along * along);
-      const double par = ra * ra - along * along;
-      loss += perp * perp + par * par;
-      g[j] += 4 * perp * rp;
-      g[N + j] += 4 * par * ra;
-      // d(perp distance^2)/dr = 2 (r - along a), d(along^2)/dr = 2 along a; d/da: -2 along r, 2 along r.
-      gp += -4 * perp * (r - along * a) - 4 * par * along * a;
-      ga += 4 * (perp - par) * along * r;
-    }
-    // The directions stay unit: only their gradient perpendicular to them moves them.
-    const Eigen::Vector3d unit = a.normalized();
-    ga -= unit * unit.dot(ga);
-    Map3(g + L + 6 * t) = gp;
-    Map3(g + L + 6 * t + 3) = ga;
   }
   return loss;
 }
@@ -252,7 +420,10 @@ SphereFit FitJointCentreSphere(const MarkerRecording& recording, const std::vect
   }
   for (int j = 0; j < N; ++j) x(j) /= std::max(1, count[j]);
   const double s = options.sphere_smoothing;
-  auto loss_and_gradient = [&](const Eigen::VectorXd& v, Eigen::VectorXd* g) { return SphereLossAndGradient(d, s, v, g); };
+  FrameTerms scratch(d, 6);
+  auto loss_and_gradient = [&](const Eigen::VectorXd& v, Eigen::VectorXd* g) {
+    return SphereLossAndGradient(d, s, v, g, &scratch);
+  };
   SphereFit out;
   out.num_frames = T;
   double initial_loss = 0.0;
@@ -284,17 +455,21 @@ CylinderFit FitJointAxisCylinder(const MarkerRecording& recording, const std::ve
   }
   const FitData d = GatherFitData(recording, markers, use, 2, "cylinder-fit joint axis");
   const int T = static_cast<int>(d.frames.size()), N = static_cast<int>(d.markers.size());
-  // x = [perpendicular radii (N), parallel radii (N), lines (6T: point, unit direction)].
+  // x = [perpendicular radii (N), parallel radii (N), points (3T), unit directions (3T)] (Lines).
   const int L = 2 * N;
   Eigen::VectorXd x = Eigen::VectorXd::Zero(L + 6 * T);
   std::vector<int> count(N, 0);
+  Eigen::Vector3d previous_axis = Eigen::Vector3d::Zero();
   for (int t = 0; t < T; ++t) {
     const Eigen::Vector3d p = initial_point[d.frames[t]];
     Eigen::Vector3d a = initial_axis[d.frames[t]].normalized();
     // A line's direction has no sign: keep each frame's nearer the one before.
-    if (t > 0 && a.dot(x.segment<3>(L + 6 * (t - 1) + 3)) < 0) a = -a;
-    x.segment<3>(L + 6 * t) = p;
-    x.segment<3>(L + 6 * t + 3) = a;
+    if (t > 0 && a.dot(previous_axis) < 0) a = -a;
+    previous_axis = a;
+    for (int c = 0; c < 3; ++c) {
+      x(L + c * T + t) = p(c);
+      x(L + (3 + c) * T + t) = a(c);
+    }
     for (int j = 0; j < N; ++j) {
       if (!d.observed[t][j]) continue;
       const Eigen::Vector3d r = p - d.position[t][j];
@@ -309,11 +484,13 @@ CylinderFit FitJointAxisCylinder(const MarkerRecording& recording, const std::ve
     x(N + j) /= std::max(1, count[j]);
   }
   const double k = options.cylinder_keep_centre, sa = options.cylinder_axis_smoothing, sp = options.cylinder_point_smoothing;
+  FrameTerms scratch(d, 11);
   auto loss_and_gradient = [&](const Eigen::VectorXd& v, Eigen::VectorXd* g) {
-    return CylinderLossAndGradient(d, keep_centre, k, sa, sp, v, g);
+    return CylinderLossAndGradient(d, keep_centre, k, sa, sp, v, g, &scratch);
   };
   auto normalise = [&](Eigen::VectorXd* v) {
-    for (int t = 0; t < T; ++t) v->segment<3>(L + 6 * t + 3).normalize();
+    double* a = v->data() + L + 3 * T;
+    NormaliseDirections(T, a, a + T, a + 2 * T);
   };
   CylinderFit out;
   out.num_frames = T;
@@ -323,9 +500,10 @@ CylinderFit FitJointAxisCylinder(const MarkerRecording& recording, const std::ve
   out.initial_loss = initial_loss / std::max(1, T);
   out.point_in_world.assign(F, kNaN3);
   out.axis_in_world.assign(F, kNaN3);
+  const Lines lines{x.data() + L, T};
   for (int t = 0; t < T; ++t) {
-    out.point_in_world[d.frames[t]] = x.segment<3>(L + 6 * t);
-    out.axis_in_world[d.frames[t]] = x.segment<3>(L + 6 * t + 3);
+    out.point_in_world[d.frames[t]] = lines.point(t);
+    out.axis_in_world[d.frames[t]] = lines.axis(t);
   }
   out.perpendicular_radii.assign(markers.size(), std::numeric_limits<double>::quiet_NaN());
   out.parallel_radii = out.perpendicular_radii;
