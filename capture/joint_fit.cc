@@ -56,14 +56,18 @@ struct FitData {
   std::vector<int> marker_slot;                       // per given marker: index in `markers` or -1
   std::vector<std::vector<Eigen::Vector3d>> position;  // [t][j]
   std::vector<std::vector<bool>> observed;             // [t][j]
-  // The observed (t, j) pairs in frame order, for the loss and gradient loops: frame t's are
-  // [frame_begin[t], frame_begin[t + 1]), in marker order, each its marker slot and position
-  // (coordinates apart).
-  std::vector<int> frame_begin;
+  // The observed (t, j) pairs in frame order, for the loss and gradient loops: frame t's
+  // frame_count[t] from frame_begin[t] on, in marker order, each its marker slot and position
+  // (coordinates apart); each frame's run padded to a multiple of kObservationLanes (slot 0 at the
+  // origin) so that the vectorised terms need no scalar remainder.
+  std::vector<int> frame_begin, frame_count;
   std::vector<int> observation_marker;
   std::vector<double> observation_x, observation_y, observation_z;
-  int max_per_frame = 0;  // most observations in a frame
+  int max_per_frame = 0;  // the longest padded run
 };
+
+constexpr int kObservationLanes = 8;
+int PaddedCount(int n) { return (n + kObservationLanes - 1) / kObservationLanes * kObservationLanes; }
 
 FitData GatherFitData(const MarkerRecording& recording, const std::vector<int>& markers, const std::vector<bool>& use,
                       int min_markers, const std::string& what) {
@@ -91,8 +95,8 @@ FitData GatherFitData(const MarkerRecording& recording, const std::vector<int>& 
   const int T = static_cast<int>(d.frames.size());
   d.position.assign(T, std::vector<Eigen::Vector3d>(d.markers.size(), Eigen::Vector3d::Zero()));
   d.observed.assign(T, std::vector<bool>(d.markers.size(), false));
-  d.frame_begin.assign(1, 0);
   for (int t = 0; t < T; ++t) {
+    d.frame_begin.push_back(static_cast<int>(d.observation_marker.size()));
     for (size_t j = 0; j < d.markers.size(); ++j) {
       if (!recording.IsValid(d.frames[t], d.markers[j])) continue;
       d.position[t][j] = recording.Position(d.frames[t], d.markers[j]);
@@ -102,8 +106,15 @@ FitData GatherFitData(const MarkerRecording& recording, const std::vector<int>& 
       d.observation_y.push_back(d.position[t][j].y());
       d.observation_z.push_back(d.position[t][j].z());
     }
-    d.frame_begin.push_back(static_cast<int>(d.observation_marker.size()));
-    d.max_per_frame = std::max(d.max_per_frame, d.frame_begin[t + 1] - d.frame_begin[t]);
+    d.frame_count.push_back(static_cast<int>(d.observation_marker.size()) - d.frame_begin[t]);
+    const int padded = PaddedCount(d.frame_count[t]);
+    for (int i = d.frame_count[t]; i < padded; ++i) {
+      d.observation_marker.push_back(0);
+      d.observation_x.push_back(0.0);
+      d.observation_y.push_back(0.0);
+      d.observation_z.push_back(0.0);
+    }
+    d.max_per_frame = std::max(d.max_per_frame, padded);
   }
   return d;
 }
@@ -158,13 +169,19 @@ void ProjectOffDirections(int n, const double* __restrict x, const double* __res
   }
 }
 
-// The radii of frame t's observations: `radius` itself where the frame sees every marker (the
-// observations are in marker order), else gathered into `gathered`.
-inline const double* FrameRadii(const FitData& d, int t, const double* radius, double* gathered) {
-  const int begin = d.frame_begin[t], n = d.frame_begin[t + 1] - begin;
-  if (n == static_cast<int>(d.markers.size())) return radius;
-  for (int i = 0; i < n; ++i) gathered[i] = radius[d.observation_marker[begin + i]];
+// The radii of frame t's observations (its padded run): `all` (every marker's radius in slot
+// order, padded) where the frame sees every marker, else gathered from `radius` into `gathered`.
+inline const double* FrameRadii(const FitData& d, int t, const double* radius, const double* all, double* gathered) {
+  const int begin = d.frame_begin[t], n = d.frame_count[t];
+  if (n == static_cast<int>(d.markers.size())) return all;
+  for (int i = 0; i < PaddedCount(n); ++i) gathered[i] = radius[d.observation_marker[begin + i]];
   return gathered;
+}
+
+// The N radii from `radius` into `all`, padded with zeros (FrameRadii).
+inline void CopyRadii(int N, const double* radius, double* all, int size) {
+  std::copy(radius, radius + N, all);
+  std::fill(all + N, all + size, 0.0);
 }
 
 // The sphere's terms of frame t's n observations at centre c, radii r (per observation): with
@@ -249,7 +266,7 @@ inline double AddFrameTerms(int n, const double* __restrict term, const double* 
 
 // Frame t's per-observation radius gradients added to the radii's (gradient[slot]).
 inline void AddRadiusGradients(const FitData& d, int t, const double* __restrict terms, double* __restrict gradient) {
-  const int begin = d.frame_begin[t], n = d.frame_begin[t + 1] - begin;
+  const int begin = d.frame_begin[t], n = d.frame_count[t];
   if (n == static_cast<int>(d.markers.size())) {
     for (int i = 0; i < n; ++i) gradient[i] += terms[i];
   } else {
@@ -259,7 +276,8 @@ inline void AddRadiusGradients(const FitData& d, int t, const double* __restrict
 
 // Scratch for the observation terms of one frame.
 struct FrameTerms {
-  explicit FrameTerms(const FitData& d, int arrays) : size(d.max_per_frame), data(arrays * size) {}
+  explicit FrameTerms(const FitData& d, int arrays)
+      : size(std::max(d.max_per_frame, PaddedCount(static_cast<int>(d.markers.size())))), data(arrays * size) {}
   double* operator[](int i) { return data.data() + static_cast<size_t>(i) * size; }
   size_t size;
   std::vector<double> data;
@@ -284,13 +302,14 @@ double SphereLossAndGradient(const FitData& d, double s, const Eigen::VectorXd& 
     Map3(g + N + 3 * (t - 1)) -= step;
   }
   double *term = (*scratch)[0], *radius_gradient = (*scratch)[1], *gx = (*scratch)[2], *gy = (*scratch)[3],
-         *gz = (*scratch)[4], *radii = (*scratch)[5];
+         *gz = (*scratch)[4], *radii = (*scratch)[5], *all_radii = (*scratch)[6];
+  CopyRadii(N, radius, all_radii, static_cast<int>(scratch->size));
   for (int t = 0; t < T; ++t) {
-    const int begin = d.frame_begin[t], n = d.frame_begin[t + 1] - begin;
+    const int begin = d.frame_begin[t], n = d.frame_count[t];
     const double* c = radius + N + 3 * t;
-    SphereObservationTerms(n, c[0], c[1], c[2], d.observation_x.data() + begin, d.observation_y.data() + begin,
-                           d.observation_z.data() + begin, FrameRadii(d, t, radius, radii), term, radius_gradient, gx,
-                           gy, gz);
+    SphereObservationTerms(PaddedCount(n), c[0], c[1], c[2], d.observation_x.data() + begin,
+                           d.observation_y.data() + begin, d.observation_z.data() + begin,
+                           FrameRadii(d, t, radius, all_radii, radii), term, radius_gradient, gx, gy, gz);
     loss = AddFrameTerms(n, term, gx, gy, gz, loss, g + N + 3 * t);
     AddRadiusGradients(d, t, radius_gradient, g);
   }
@@ -344,15 +363,18 @@ double CylinderLossAndGradient(const FitData& d, const std::vector<Eigen::Vector
   }
   double *term = (*scratch)[0], *perpendicular_gradient = (*scratch)[1], *parallel_gradient = (*scratch)[2],
          *px = (*scratch)[3], *py = (*scratch)[4], *pz = (*scratch)[5], *ax = (*scratch)[6], *ay = (*scratch)[7],
-         *az = (*scratch)[8], *perpendicular_radii = (*scratch)[9], *parallel_radii = (*scratch)[10];
+         *az = (*scratch)[8], *perpendicular_radii = (*scratch)[9], *parallel_radii = (*scratch)[10],
+         *all_perpendicular = (*scratch)[11], *all_parallel = (*scratch)[12];
+  CopyRadii(N, x, all_perpendicular, static_cast<int>(scratch->size));
+  CopyRadii(N, x + N, all_parallel, static_cast<int>(scratch->size));
   for (int t = 0; t < T; ++t) {
-    const int begin = d.frame_begin[t], n = d.frame_begin[t + 1] - begin;
+    const int begin = d.frame_begin[t], n = d.frame_count[t];
     const double* p = x + L;
-    CylinderObservationTerms(n, p[t], p[T + t], p[2 * T + t], p[3 * T + t], p[4 * T + t], p[5 * T + t],
+    CylinderObservationTerms(PaddedCount(n), p[t], p[T + t], p[2 * T + t], p[3 * T + t], p[4 * T + t], p[5 * T + t],
                              d.observation_x.data() + begin, d.observation_y.data() + begin,
-                             d.observation_z.data() + begin, FrameRadii(d, t, x, perpendicular_radii),
-                             FrameRadii(d, t, x + N, parallel_radii), term, perpendicular_gradient, parallel_gradient,
-                             px, py, pz, ax, ay, az);
+                             d.observation_z.data() + begin, FrameRadii(d, t, x, all_perpendicular, perpendicular_radii),
+                             FrameRadii(d, t, x + N, all_parallel, parallel_radii), term, perpendicular_gradient,
+                             parallel_gradient, px, py, pz, ax, ay, az);
     loss = AddFrameTerms(n, term, px, py, pz, loss, gp + t, T);
     loss = AddFrameTerms(n, nullptr, ax, ay, az, loss, ga + t, T);
     AddRadiusGradients(d, t, perpendicular_gradient, g);
@@ -420,7 +442,7 @@ SphereFit FitJointCentreSphere(const MarkerRecording& recording, const std::vect
   }
   for (int j = 0; j < N; ++j) x(j) /= std::max(1, count[j]);
   const double s = options.sphere_smoothing;
-  FrameTerms scratch(d, 6);
+  FrameTerms scratch(d, 7);
   auto loss_and_gradient = [&](const Eigen::VectorXd& v, Eigen::VectorXd* g) {
     return SphereLossAndGradient(d, s, v, g, &scratch);
   };
@@ -484,7 +506,7 @@ CylinderFit FitJointAxisCylinder(const MarkerRecording& recording, const std::ve
     x(N + j) /= std::max(1, count[j]);
   }
   const double k = options.cylinder_keep_centre, sa = options.cylinder_axis_smoothing, sp = options.cylinder_point_smoothing;
-  FrameTerms scratch(d, 11);
+  FrameTerms scratch(d, 13);
   auto loss_and_gradient = [&](const Eigen::VectorXd& v, Eigen::VectorXd* g) {
     return CylinderLossAndGradient(d, keep_centre, k, sa, sp, v, g, &scratch);
   };
