@@ -577,7 +577,11 @@ InverseKinematics::InverseKinematics(const LegModel& model, std::vector<IkMarker
   ceres::Solver::Options& so = d.solver_options;
   so.minimizer_type = ceres::TRUST_REGION;
   so.trust_region_strategy_type = ceres::LEVENBERG_MARQUARDT;
-  so.linear_solver_type = ceres::DENSE_QR;
+  // The normal equations by dense Cholesky (the ~24-27 parameters against 3 rows per marker): in
+  // one run over the AddBiomechanics subject 4 trials about a fifth less CPU time than dense QR
+  // with the same iterations per frame and poses equal to 3e-12 (rad, m); the systems are far
+  // from singular (the damping keeps them definite).
+  so.linear_solver_type = ceres::DENSE_NORMAL_CHOLESKY;
   so.max_num_iterations = options.max_iterations;
   so.function_tolerance = options.function_tolerance;
   so.parameter_tolerance = options.parameter_tolerance;

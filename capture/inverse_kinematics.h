@@ -2,7 +2,7 @@
 // that minimise the weighted squared distances between the model's markers and the recorded ones,
 //   min_{pose}  sum_i w_i |marker_i(pose) - measured_i|^2,   joint angles within the model's limits,
 // optionally plus functional joint centre / axis terms (FunctionalJointTargetOptions, below),
-// solved by Ceres (Levenberg-Marquardt, dense QR) with analytic marker Jacobians from a
+// solved by Ceres (Levenberg-Marquardt, dense normal-equation Cholesky) with analytic marker Jacobians from a
 // capture/marker_kinematics.h MarkerKinematics: the model's twist chain (model/kinematics.h
 // LinearizeMarkers) by default, or e.g. the exact OpenSim chain of an .osim (capture/osim_model.h).
 // Each frame starts from the previous frame's solution.
