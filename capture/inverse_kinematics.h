@@ -2,7 +2,7 @@
 // that minimise the weighted squared distances between the model's markers and the recorded ones,
 //   min_{pose}  sum_i w_i |marker_i(pose) - measured_i|^2,   joint angles within the model's limits,
 // optionally plus functional joint centre / axis terms (FunctionalJointTargetOptions, below),
-// solved by Ceres (Levenberg-Marquardt, dense QR) with analytic marker Jacobians from a
+// solved by Ceres (Levenberg-Marquardt, dense normal-equation Cholesky) with analytic marker Jacobians from a
 // capture/marker_kinematics.h MarkerKinematics: the model's twist chain (model/kinematics.h
 // LinearizeMarkers) by default, or e.g. the exact OpenSim chain of an .osim (capture/osim_model.h).
 // Each frame starts from the previous frame's solution.
@@ -180,9 +180,9 @@ struct FunctionalJointTargetOptions {
   // Weight of the prior of the centre estimates (capture/functional_joint.h FunctionalJointPrior):
   // the model's joint centres at a first pass of the IK without targets, stopped coarser (relative
   // cost change and step 1e-4; the tier (a) figures do not move). So the option costs that pass and
-  // a second one whose frames start from the first pass' poses, plus the estimates: 2,110 frames/s
-  // CPU on one core with kFunctional, 1,340 with kSphereCylinder (its 8 fits of 500 steps a trial),
-  // against 4,390 without the option in the same run (2.1x / 3.3x the time), bench/convert_bench.cc
+  // a second one whose frames start from the first pass' poses, plus the estimates: 2,720 frames/s
+  // on one core with kFunctional, 1,880 with kSphereCylinder (its 8 fits of 500 steps a trial),
+  // against 5,730 without the option in the same run (2.1x / 3.0x the time), bench/convert_bench.cc
   // OsimModel/[234]. kFunctional only. >= 0; 0: plain SCoRE.
   double prior_weight = 0.01;
   // Frames and conditioning the estimates need (capture/functional_joint.h).
