@@ -204,6 +204,7 @@ class MarkerCost final : public ceres::CostFunction {
 
   // Marker positions of the last evaluation.
   const std::vector<Eigen::Vector3d>& points() const { return points_; }
+  MarkerKinematics* kinematics() const { return kinematics_.get(); }
 
  private:
   std::unique_ptr<MarkerKinematics> kinematics_;  // evaluated in the const Evaluate: its buffers are mutable state
@@ -221,8 +222,10 @@ class MarkerCost final : public ceres::CostFunction {
 // blocks and root parameterisation as MarkerCost.
 class JointCentreCost final : public ceres::CostFunction {
  public:
-  JointCentreCost(std::unique_ptr<MarkerKinematics> kinematics, const std::vector<int>& segments)
-      : kinematics_(std::move(kinematics)), segments_(segments), centres_(segments.size()), jacobians_(segments.size()),
+  // `kinematics` is the marker cost's (not owned): Ceres evaluates the two at the same point one after
+  // the other, and the kinematics poses its chain once for both (OsimChainKinematics::Update).
+  JointCentreCost(MarkerKinematics* kinematics, const std::vector<int>& segments)
+      : kinematics_(kinematics), segments_(segments), centres_(segments.size()), jacobians_(segments.size()),
         targets_(segments.size()), projection_(segments.size(), Eigen::Matrix3d::Zero()) {
     set_num_residuals(3 * static_cast<int>(segments_.size()));
     mutable_parameter_block_sizes()->push_back(6);
@@ -252,7 +255,7 @@ class JointCentreCost final : public ceres::CostFunction {
   }
 
  private:
-  std::unique_ptr<MarkerKinematics> kinematics_;
+  MarkerKinematics* kinematics_;  // not owned
   std::vector<int> segments_;
   mutable std::vector<Eigen::Vector3d> centres_;
   mutable std::vector<PointPoseJacobian> jacobians_;
@@ -531,6 +534,12 @@ struct InverseKinematics::Impl {
   JointCentreCost* centre_cost = nullptr;  // owned by problem; null without target segments
   std::vector<int> target_segments;
   std::vector<bool> excluded;  // per IK marker: seen, not fitted
+  // Per IK marker its row in `cost` (fitted) or in `excluded_ids` (excluded): the excluded markers
+  // are posed once after the solve instead of adding zero rows to every evaluation.
+  std::vector<int> cost_row;
+  std::vector<int> excluded_ids;  // model markers
+  std::unique_ptr<MarkerKinematics> excluded_kinematics;  // null without excluded markers
+  std::vector<Eigen::Vector3d> excluded_points;
   std::unique_ptr<ceres::Problem> problem;
   double root[6] = {0, 0, 0, 0, 0, 0};
   double angles[kNumJoints] = {};
@@ -555,13 +564,22 @@ InverseKinematics::InverseKinematics(const LegModel& model, std::vector<IkMarker
     : impl_(std::make_unique<Impl>(model, std::move(markers), options)) {
   options.Validate();
   Impl& d = *impl_;
+  d.excluded.assign(d.markers.size(), false);
+  for (size_t i = 0; i < d.markers.size(); ++i) {
+    for (const std::string& name : options.excluded_markers) {
+      if (d.markers[i].name == name) d.excluded[i] = true;
+    }
+  }
   std::vector<int> ids;
-  for (const IkMarker& m : d.markers) {
+  for (size_t i = 0; i < d.markers.size(); ++i) {
+    const IkMarker& m = d.markers[i];
     LEGTRACK_CHECK(m.model_marker >= 0 && m.model_marker < model.num_markers()) << "IK marker " << m.name;
     LEGTRACK_CHECK(m.weight > 0) << "IK marker " << m.name;
-    ids.push_back(m.model_marker);
+    std::vector<int>& list = d.excluded[i] ? d.excluded_ids : ids;
+    d.cost_row.push_back(static_cast<int>(list.size()));
+    list.push_back(m.model_marker);
   }
-  LEGTRACK_CHECK(!ids.empty());
+  LEGTRACK_CHECK(!ids.empty()) << "every IK marker is excluded from the fit";
   ceres::Problem::Options problem_options;
   problem_options.cost_function_ownership = ceres::TAKE_OWNERSHIP;
   d.problem = std::make_unique<ceres::Problem>(problem_options);
@@ -589,15 +607,12 @@ InverseKinematics::InverseKinematics(const LegModel& model, std::vector<IkMarker
   d.target_segments = std::move(target_segments);
   if (!d.target_segments.empty()) {
     for (int seg : d.target_segments) LEGTRACK_CHECK(seg > 0 && seg < model.num_segments()) << "target segment " << seg;
-    d.centre_cost = new JointCentreCost(kinematics ? kinematics->Clone() : std::make_unique<LegModelMarkerKinematics>(model),
-                                        d.target_segments);
+    d.centre_cost = new JointCentreCost(d.cost->kinematics(), d.target_segments);
     d.problem->AddResidualBlock(d.centre_cost, nullptr, d.root, d.angles);
   }
-  d.excluded.assign(d.markers.size(), false);
-  for (size_t i = 0; i < d.markers.size(); ++i) {
-    for (const std::string& name : options.excluded_markers) {
-      if (d.markers[i].name == name) d.excluded[i] = true;
-    }
+  if (!d.excluded_ids.empty()) {
+    d.excluded_kinematics = kinematics ? kinematics->Clone() : std::make_unique<LegModelMarkerKinematics>(model);
+    d.excluded_points.resize(d.excluded_ids.size());
   }
   d.locked.assign(kNumJoints, false);
   std::vector<int> locked_indices;
@@ -647,7 +662,7 @@ InverseKinematics::InverseKinematics(const LegModel& model, std::vector<IkMarker
     d.required_per_segment[s] = std::min(want, d.defined_per_segment[s]);
   }
   d.valid_per_segment.assign(model.num_segments(), 0);
-  d.residuals.resize(3 * d.markers.size());
+  d.residuals.resize(3 * ids.size());
 }
 
 InverseKinematics::~InverseKinematics() = default;
@@ -679,8 +694,9 @@ void InverseKinematics::SolveFrame(std::span<const Eigen::Vector3d> measured, co
   int num_valid = 0;
   for (int i = 0; i < n; ++i) {
     const bool valid = measured[i].allFinite();
-    d.cost->SetMeasured(i, valid ? measured[i] : Eigen::Vector3d::Zero(),
-                        valid && !d.excluded[i] ? std::sqrt(d.markers[i].weight) : 0.0);
+    if (!d.excluded[i]) {
+      d.cost->SetMeasured(d.cost_row[i], valid ? measured[i] : Eigen::Vector3d::Zero(), valid ? std::sqrt(d.markers[i].weight) : 0.0);
+    }
     if (valid) {
       ++num_valid;
       if (d.marker_count_segment[i] >= 0) ++d.valid_per_segment[d.marker_count_segment[i]];
@@ -727,6 +743,14 @@ void InverseKinematics::SolveFrame(std::span<const Eigen::Vector3d> measured, co
     d.centre_residuals.resize(3 * d.target_segments.size());
     d.centre_cost->Evaluate(params, d.centre_residuals.data(), nullptr);
   }
+  if (d.excluded_kinematics != nullptr) {
+    const PoseParameters q = StoredParameters(d.cost->reference(), params, nullptr);
+    if (d.extra.empty()) {
+      d.excluded_kinematics->LinearizeMarkers(q, d.excluded_ids, d.excluded_points, {});
+    } else {
+      d.excluded_kinematics->LinearizeMarkersWithExtra(q, d.extra, d.excluded_ids, d.excluded_points, {}, {});
+    }
+  }
   // The errors: the fitted markers' (k = 0) and the excluded ones' (k = 1) apart.
   result->marker_errors.resize(n);
   constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
@@ -737,7 +761,8 @@ void InverseKinematics::SolveFrame(std::span<const Eigen::Vector3d> measured, co
       result->marker_errors[i] = kNaN;
       continue;
     }
-    const double e = (d.cost->points()[i] - measured[i]).norm();
+    const Eigen::Vector3d& posed = d.excluded[i] ? d.excluded_points[d.cost_row[i]] : d.cost->points()[d.cost_row[i]];
+    const double e = (posed - measured[i]).norm();
     result->marker_errors[i] = e;
     const int k = d.excluded[i] ? 1 : 0;
     sum_sq[k] += e * e;

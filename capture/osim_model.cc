@@ -703,9 +703,19 @@ bool OsimChainKinematics::MarkerMovesWithExtra(int marker) const {
   return !data_->bodies[data_->markers.at(marker).body].chain_extra.empty();
 }
 
-void OsimChainKinematics::Update(const PoseParameters& q, std::span<const double> extra) {
+void OsimChainKinematics::Update(const PoseParameters& q, std::span<const double> extra, std::span<const int> only_bodies) {
   LEGTRACK_CHECK(extra.empty() || extra.size() == data_->extra_names.size())
       << extra.size() << " extra coordinates for " << data_->extra_names.size();
+  if (posed_ && q == posed_q_) {
+    bool same = std::equal(extra.begin(), extra.end(), posed_extra_.begin(), posed_extra_.end());
+    if (!same && !only_bodies.empty()) {
+      same = std::all_of(only_bodies.begin(), only_bodies.end(), [&](int b) { return data_->bodies.at(b).chain_extra.empty(); });
+    }
+    if (same) return;
+  }
+  posed_ = true;
+  posed_q_ = q;
+  posed_extra_.assign(extra.begin(), extra.end());
   const Vector3d r = q.segment<3>(3);
   root_translation_ = q.head<3>();
   root_left_jacobian_ = LeftJacobianSO3(r);
@@ -827,7 +837,7 @@ std::vector<double> OsimChainKinematics::ExtraFromOpenSimCoordinates(const std::
 void OsimChainKinematics::LinearizeJointCentres(const PoseParameters& q, std::span<const int> segments,
                                                 std::span<Eigen::Vector3d> centres_in_world,
                                                 std::span<PointPoseJacobian> J_point_pose) {
-  Update(q);
+  Update(q, {}, segments);
   LEGTRACK_CHECK(centres_in_world.empty() || centres_in_world.size() == segments.size());
   LEGTRACK_CHECK(J_point_pose.empty() || J_point_pose.size() == segments.size());
   for (size_t i = 0; i < segments.size(); ++i) {

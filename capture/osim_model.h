@@ -355,13 +355,21 @@ class OsimChainKinematics final : public MarkerKinematics {
   std::vector<Eigen::Vector3d> MarkersInWorld(const LegPose& pose, std::span<const double> extra = {});
 
  private:
-  void Update(const PoseParameters& q, std::span<const double> extra = {});
+  // Poses every body at q (extra coordinates `extra`, or 0 when empty). Remembers the last
+  // parameters: called again with the same ones (bit for bit) it does nothing, so that the IK's
+  // marker and joint-centre costs, evaluated one after the other at the same point, pose the chain
+  // once. `only_bodies` (optional): the caller reads only these bodies, so an update with other
+  // extra coordinates serves when none of them lies below an extra coordinate.
+  void Update(const PoseParameters& q, std::span<const double> extra = {}, std::span<const int> only_bodies = {});
   // A point fixed in body `body` (its coordinates `location`), posed at the last Update, and its
   // Jacobian (and, when `J_extra` is not null, its 3 x num_extra row-major extra columns).
   void LinearizePoint(int body, const Eigen::Vector3d& location, Eigen::Vector3d* point, PointPoseJacobian* J,
                       double* J_extra = nullptr) const;
   std::shared_ptr<const Data> data_;
   std::vector<Rigid3d> world_from_body_;
+  bool posed_ = false;                 // world_from_body_ etc. hold the pose of posed_q_, posed_extra_
+  PoseParameters posed_q_;
+  std::vector<double> posed_extra_;    // as given to Update (empty: 0)
   std::array<Vector6d, kNumJoints> joint_twist_{};  // (w, v): d p / d angle = w x p + v
   std::vector<Vector6d> extra_twist_;               // the same per extra coordinate
   Eigen::Vector3d root_translation_ = Eigen::Vector3d::Zero();

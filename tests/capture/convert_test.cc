@@ -532,7 +532,9 @@ TEST(ConvertReal, AddBioHipCentresMoveWithThePelvis) {
   LEGTRACK_REQUIRE_MOCAP_DIR(mocap);
   const MarkerSet set = BuiltinMarkerSet("addbio_opencap");
   for (const MarkerSetEntry& e : set.markers) {
-    if (e.name.find("HJC") != std::string::npos) EXPECT_EQ(e.segment, "pelvis") << e.name;
+    if (e.name.find("HJC") != std::string::npos) {
+      EXPECT_EQ(e.segment, "pelvis") << e.name;
+    }
   }
   // The standard deviation over the frames (m) of the distance between two markers.
   auto distance_spread = [](const MarkerRecording& rec, const std::string& a, const std::string& b) {
@@ -740,6 +742,10 @@ struct TierARanges {
   void Add(const std::vector<JointComparison>& rows, int k, int dj, const double (&limit)[K][2][6],
            const std::string& what) {
     static_assert(K <= kMaxConfigurations);
+    if (k < 0 || k >= K) {
+      ADD_FAILURE() << what << ": configuration " << k << " has no limits (" << K << " given)";
+      return;
+    }
     for (const JointComparison& row : rows) {
       for (int g = 0; g < 6; ++g) {
         if (row.joint.rfind(kGroups[g], 0) != 0) continue;

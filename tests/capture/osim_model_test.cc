@@ -514,6 +514,54 @@ TEST_P(SharedOsim, FreeLumbarMovesTheTrunkAsOpenSimDoes) {
   EXPECT_LT(worst_position, 1e-9);
 }
 
+// The chain poses itself once per parameter vector (OsimChainKinematics::Update remembers the
+// last): interleaved calls at the same and at other parameters, with and without the extra
+// coordinates, give exactly what a chain fresh for each call gives.
+TEST_P(SharedOsim, RememberedPoseServesOnlyTheSameParameters) {
+  LEGTRACK_REQUIRE_MOCAP_DIR(mocap);
+  const std::filesystem::path path = mocap / kSharedModels[GetParam()].path;
+  const OsimLegModelAndChain read = ReadOsimLegModelAndChain(path, WithFreeLumbar({}));
+  OsimChainKinematics chain = read.chain;
+  const int ne = chain.num_extra_coordinates();
+  std::vector<int> ids(read.model.num_markers());
+  for (int i = 0; i < read.model.num_markers(); ++i) ids[i] = i;
+  const int segments[] = {read.model.SegmentIndex("thigh_r"), read.model.SegmentIndex("shank_l")};
+  std::mt19937 rng(5);
+  LegPose a, b;
+  a.angles = RandomAngles(&rng, true);
+  b.angles = RandomAngles(&rng, true);
+  a.world_from_pelvis = Rigid3d(ExpSO3(Vector3d(0.1, 0.2, -0.5)), Vector3d(0.2, 0.3, 1.0));
+  b.world_from_pelvis = a.world_from_pelvis;
+  const std::vector<double> bent(ne, 0.2), straight(ne, 0.0);
+  auto markers = [&](OsimChainKinematics& k, const LegPose& pose, const std::vector<double>& extra) {
+    std::vector<Vector3d> p(ids.size());
+    std::vector<PointPoseJacobian> J(ids.size());
+    k.LinearizeMarkersWithExtra(pose.ToParameters(), extra, ids, p, J, {});
+    return std::make_pair(p, J);
+  };
+  auto centres = [&](OsimChainKinematics& k, const LegPose& pose) {
+    std::vector<Vector3d> c(2);
+    std::vector<PointPoseJacobian> J(2);
+    k.LinearizeJointCentres(pose.ToParameters(), segments, c, J);
+    return std::make_pair(c, J);
+  };
+  auto fresh = [&] { return read.chain; };  // a copy that has posed nothing since it was read
+  // Markers with the trunk bent, then joint centres and a body at the same pose, then the markers
+  // with the trunk straight and at another pose, then back.
+  EXPECT_EQ(markers(chain, a, bent), ([&] { auto k = fresh(); return markers(k, a, bent); })());
+  EXPECT_EQ(centres(chain, a), ([&] { auto k = fresh(); return centres(k, a); })());
+  const Rigid3d thigh = chain.WorldFromBody(a.ToParameters(), segments[0]);
+  OsimChainKinematics k0 = fresh();
+  const Rigid3d thigh_fresh = k0.WorldFromBody(a.ToParameters(), segments[0]);
+  EXPECT_EQ(thigh.rotation, thigh_fresh.rotation);
+  EXPECT_EQ(thigh.translation, thigh_fresh.translation);
+  EXPECT_EQ(markers(chain, a, straight), ([&] { auto k = fresh(); return markers(k, a, straight); })());
+  EXPECT_EQ(markers(chain, b, bent), ([&] { auto k = fresh(); return markers(k, b, bent); })());
+  EXPECT_EQ(centres(chain, a), ([&] { auto k = fresh(); return centres(k, a); })());
+  EXPECT_EQ(markers(chain, a, bent), ([&] { auto k = fresh(); return markers(k, a, bent); })());
+  EXPECT_NE(markers(chain, a, bent).first, markers(chain, a, straight).first);  // the trunk markers moved
+}
+
 INSTANTIATE_TEST_SUITE_P(Models, SharedOsim, ::testing::Values(0, 1, 2));
 
 // An extra coordinate that no welded body's joint has is an error naming it (the torso not welded;
