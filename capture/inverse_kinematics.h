@@ -180,10 +180,10 @@ struct FunctionalJointTargetOptions {
   // Weight of the prior of the centre estimates (capture/functional_joint.h FunctionalJointPrior):
   // the model's joint centres at a first pass of the IK without targets, stopped coarser (relative
   // cost change and step 1e-4; the tier (a) figures do not move). So the option costs that pass and
-  // a second one whose frames start from the first pass' poses, plus the estimates: 2,720 frames/s
-  // on one core with kFunctional, 1,880 with kSphereCylinder (its 8 fits of 500 steps a trial),
-  // against 5,730 without the option in the same run (2.1x / 3.0x the time), bench/convert_bench.cc
-  // OsimModel/[234]. kFunctional only. >= 0; 0: plain SCoRE.
+  // a second one whose frames start from the first pass' poses, plus the estimates: 3,550 frames/s
+  // on one core with kFunctional, 2,570 with kSphereCylinder (its 8 fits of 500 steps a trial),
+  // against 6,000 without the option (1.7x / 2.3x the time), bench/convert_bench.cc
+  // OsimModel/[234] (README speed table). kFunctional only. >= 0; 0: plain SCoRE.
   double prior_weight = 0.01;
   // Frames and conditioning the estimates need (capture/functional_joint.h).
   FunctionalJointOptions estimate;
