@@ -1930,7 +1930,7 @@ TEST(ConvertReal, TierAWithAFreeLumbar) {
   // SHORTFALL: the issue asks 1 deg on every free joint (2 deg hip rotation). Reached with the
   // default joint terms (AddBiomechanics' sphere / cylinder fits), RMSE (deg) over the trials and
   // sides, walking / drop jumps (printed at the end):
-  //                   --addbio-ik           --free-lumbar          lumbar and arms free
+  //                   --lock-lumbar         lumbar free (default)  lumbar and arms free
   //   hip flexion      0.6-2.1 / 1.7-2.6     0.3-0.9 / 0.8-1.3      0.2-0.6 / 0.6-1.6
   //   hip adduction    0.5-1.1 / 0.4-0.6     0.4-0.7 / 0.3-0.5      0.2-0.3 / 0.3-1.1
   //   hip rotation     0.4-1.0 / 0.6-1.6     0.4-0.9 / 0.3-0.9      0.3-1.3 / 0.3-1.5
