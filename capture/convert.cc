@@ -360,10 +360,11 @@ std::string ConvertSummary::Table() const {
 LumbarChoice ChooseAddBioLumbar(const OsimReadSummary& summary, const std::vector<ConvertTrial>& trials,
                                 const RecordingReadOptions& read) {
   LumbarChoice choice;
+  const std::string lumbar_coordinates =
+      Join(std::vector<std::string>(std::begin(kLumbarCoordinateNames), std::end(kLumbarCoordinateNames)));
   if (!HasFreeableLumbar(summary)) {
     choice.reason = "--addbio-ik default, but " + summary.file + " has no lumbar joint to free (a body 'torso' with " +
-                    Join(std::vector<std::string>(std::begin(kLumbarCoordinateNames), std::end(kLumbarCoordinateNames))) +
-                    ")";
+                    lumbar_coordinates + ")";
     return choice;
   }
   const std::vector<std::string> torso = TorsoMarkers(summary);
@@ -372,13 +373,7 @@ LumbarChoice ChooseAddBioLumbar(const OsimReadSummary& summary, const std::vecto
     std::vector<std::string> recorded;
     for (const std::string& name : torso) {
       const int column = rec.MarkerIndex(name);
-      if (column < 0) continue;
-      for (int f = 0; f < rec.NumFrames(); ++f) {
-        if (rec.IsValid(f, column)) {
-          recorded.push_back(name);
-          break;
-        }
-      }
+      if (column >= 0 && rec.NumValidFrames(column) > 0) recorded.push_back(name);
     }
     if (static_cast<int>(recorded.size()) < kMinTorsoMarkers) {
       choice.reason = "--addbio-ik default, but " + t.trial.filename().string() + " records " +
@@ -389,8 +384,7 @@ LumbarChoice ChooseAddBioLumbar(const OsimReadSummary& summary, const std::vecto
     }
   }
   choice.free = true;
-  choice.reason = "--addbio-ik default (AddBiomechanics fits the whole body): the model has " +
-                  Join(std::vector<std::string>(std::begin(kLumbarCoordinateNames), std::end(kLumbarCoordinateNames))) +
+  choice.reason = "--addbio-ik default (AddBiomechanics fits the whole body): the model has " + lumbar_coordinates +
                   " and every trial records at least " + std::to_string(kMinTorsoMarkers) + " of its torso markers (" + Join(torso) +
                   "); --lock-lumbar keeps it locked";
   return choice;

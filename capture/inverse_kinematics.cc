@@ -399,24 +399,21 @@ TrialJointTargets EstimateTrialJointTargets(const LegModel& model, const std::ve
     for (int f = 0; f < recording.NumFrames(); ++f) {
       if (first_pass.frames[f].flagged) continue;
       LegPose pose = first_pass.frames[f].pose;
-      UpdateKinematics(model, pose, &posed);
       Eigen::AngleAxisd turn;
       // The parent-coordinates axis as a direction in our world: OpenSim body coordinates are ground
       // coordinates to AddBiomechanics, world_from_ground turns them into ours; the leg model's
       // segment frames carry OpenSim's body axes already relabelled as ours (x, -z, y), so its
       // parent-segment coordinates are that direction as they are.
       Eigen::Matrix3d world_from_parent_coordinates = Eigen::Matrix3d::Identity();
-      if (parent_coordinates) {
-        Eigen::Matrix3d world_from_parent = posed.world_from_segment(parent).rotation;
-        Eigen::Matrix3d world_from_child = posed.world_from_segment(segment).rotation;
-        if (chain != nullptr) {
-          const PoseParameters q = pose.ToParameters();
-          world_from_parent = chain->WorldFromBody(q, parent).rotation;
-          world_from_child = chain->WorldFromBody(q, segment).rotation;
-          world_from_parent_coordinates = world_from_ground;
-        }
-        turn = Eigen::AngleAxisd(world_from_parent.transpose() * world_from_child);
+      if (parent_coordinates && chain != nullptr) {
+        const PoseParameters q = pose.ToParameters();
+        world_from_parent_coordinates = world_from_ground;
+        turn = Eigen::AngleAxisd(chain->WorldFromBody(q, parent).rotation.transpose() * chain->WorldFromBody(q, segment).rotation);
+      } else if (parent_coordinates) {
+        UpdateKinematics(model, pose, &posed);
+        turn = Eigen::AngleAxisd(posed.world_from_segment(parent).rotation.transpose() * posed.world_from_segment(segment).rotation);
       } else {
+        UpdateKinematics(model, pose, &posed);
         for (int j = 0; j < kNumJoints; ++j) {
           if (model.joint_segment(j) == segment) pose.angles[j] = 0.0;
         }
@@ -537,8 +534,7 @@ struct InverseKinematics::Impl {
   // Per IK marker its row in `cost` (fitted) or in `excluded_ids` (excluded): the excluded markers
   // are posed once after the solve instead of adding zero rows to every evaluation.
   std::vector<int> cost_row;
-  std::vector<int> excluded_ids;  // model markers
-  std::unique_ptr<MarkerKinematics> excluded_kinematics;  // null without excluded markers
+  std::vector<int> excluded_ids;  // model markers, posed by the marker cost's kinematics
   std::vector<Eigen::Vector3d> excluded_points;
   std::unique_ptr<ceres::Problem> problem;
   double root[6] = {0, 0, 0, 0, 0, 0};
@@ -610,10 +606,7 @@ InverseKinematics::InverseKinematics(const LegModel& model, std::vector<IkMarker
     d.centre_cost = new JointCentreCost(d.cost->kinematics(), d.target_segments);
     d.problem->AddResidualBlock(d.centre_cost, nullptr, d.root, d.angles);
   }
-  if (!d.excluded_ids.empty()) {
-    d.excluded_kinematics = kinematics ? kinematics->Clone() : std::make_unique<LegModelMarkerKinematics>(model);
-    d.excluded_points.resize(d.excluded_ids.size());
-  }
+  d.excluded_points.resize(d.excluded_ids.size());
   d.locked.assign(kNumJoints, false);
   std::vector<int> locked_indices;
   for (const std::string& name : options.locked_joints) {
@@ -743,12 +736,14 @@ void InverseKinematics::SolveFrame(std::span<const Eigen::Vector3d> measured, co
     d.centre_residuals.resize(3 * d.target_segments.size());
     d.centre_cost->Evaluate(params, d.centre_residuals.data(), nullptr);
   }
-  if (d.excluded_kinematics != nullptr) {
+  if (!d.excluded_ids.empty()) {
+    // The marker cost's kinematics was just posed at this point (the chain poses itself once).
+    MarkerKinematics& k = *d.cost->kinematics();
     const PoseParameters q = StoredParameters(d.cost->reference(), params, nullptr);
     if (d.extra.empty()) {
-      d.excluded_kinematics->LinearizeMarkers(q, d.excluded_ids, d.excluded_points, {});
+      k.LinearizeMarkers(q, d.excluded_ids, d.excluded_points, {});
     } else {
-      d.excluded_kinematics->LinearizeMarkersWithExtra(q, d.extra, d.excluded_ids, d.excluded_points, {}, {});
+      k.LinearizeMarkersWithExtra(q, d.extra, d.excluded_ids, d.excluded_points, {}, {});
     }
   }
   // The errors: the fitted markers' (k = 0) and the excluded ones' (k = 1) apart.
