@@ -20,6 +20,7 @@
 #include "core/atomic_file.h"
 #include "core/enum_names.h"
 #include "core/error.h"
+#include "core/text.h"
 
 namespace legtrack {
 namespace {
@@ -162,12 +163,6 @@ std::string EncodeMatPng(const cv::Mat& mat, const PngOptions& options, const st
   return png;
 }
 
-std::string LowerExtension(const fs::path& path) {
-  std::string extension = path.extension().string();
-  std::transform(extension.begin(), extension.end(), extension.begin(), [](unsigned char c) { return std::tolower(c); });
-  return extension;
-}
-
 }  // namespace
 
 const char* ColorModeToString(ColorMode mode) { return EnumToName(kColorModeNames, mode); }
@@ -242,7 +237,7 @@ void WritePng(const fs::path& path, const ImageU16& image, const PngOptions& opt
 
 void WriteImage(const fs::path& path, const ImageU8& image) {
   LEGTRACK_CHECK(image.IsValid()) << "writing an invalid image to " << path;
-  const std::string extension = LowerExtension(path);
+  const std::string extension = Lower(path.extension().string());
   if (extension == ".png") {
     WritePng(path, image, {.compression = kPngOpenCvDefault});
     return;
