@@ -252,6 +252,29 @@ TEST(Trc, ReadMarkerRecordingChoosesTheReaderByExtension) {
   EXPECT_THAT(ErrorOf([&] { ReadMarkerRecording(dir / "a.csv"); }), HasSubstr("unknown marker file extension '.csv'"));
 }
 
+// The files a gait lab's folder holds besides the recordings: each mistaken for a trial is named with
+// where it belongs instead.
+TEST(Trc, ReadMarkerRecordingSaysWhereOtherLabFilesGo) {
+  const fs::path dir = TempDir("other_files");
+  const std::string folder = ErrorOf([&] { ReadMarkerRecording(dir); });
+  EXPECT_THAT(folder, HasSubstr(dir.string() + ": is a folder, not a marker recording"));
+  EXPECT_THAT(folder, HasSubstr((dir / "*.trc").string()));
+  for (const char* name : {"walk_ik.mot", "walk_ik.sto"}) {
+    WriteBytes(dir / name, "x\n");
+    const std::string error = ErrorOf([&] { ReadMarkerRecording(dir / name); });
+    EXPECT_THAT(error, HasSubstr((dir / name).string() + ": unknown marker file extension")) << name;
+    EXPECT_THAT(error, HasSubstr("OpenSim motion (joint angles), not markers")) << name;
+    EXPECT_THAT(error, HasSubstr("--reference")) << name;
+  }
+  for (const char* name : {"subject.osim", "subject.yaml"}) {
+    WriteBytes(dir / name, "x\n");
+    EXPECT_THAT(ErrorOf([&] { ReadMarkerRecording(dir / name); }), HasSubstr("give it to legtrack-convert with --model"))
+        << name;
+  }
+  WriteBytes(dir / "setup.xml", "x\n");
+  EXPECT_THAT(ErrorOf([&] { ReadMarkerRecording(dir / "setup.xml"); }), HasSubstr("--ik-setup"));
+}
+
 std::string SmallTrcText() {
   return "PathFileType\t4\t(X/Y/Z)\tbad.trc\n"
          "DataRate\tCameraRate\tNumFrames\tNumMarkers\tUnits\tOrigDataRate\tOrigDataStartFrame\tOrigNumFrames\n"
