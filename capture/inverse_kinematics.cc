@@ -958,6 +958,22 @@ IkTrialResult SolveTrial(const LegModel& model, const MarkerSet& set, const Mark
   if (markers.empty()) {
     ThrowInputError(recording.source().string(), "no marker of set '" + set.name + "' is both in the model and usable in IK");
   }
+  // Every frame starts from the pelvis markers (InitialPoseFromPelvis needs 3): with fewer in both the
+  // model and the recording, e.g. a model of another marker set, every frame would be flagged.
+  std::vector<std::string> pelvis_markers;
+  for (const IkMarker& m : markers) {
+    if (m.recording_marker < 0 || model.marker_segment(m.model_marker) != 0) continue;
+    if (kinematics != nullptr && kinematics->MarkerMovesWithExtra(m.model_marker)) continue;
+    pelvis_markers.push_back(m.name);
+  }
+  if (pelvis_markers.size() < 3) {
+    ThrowInputError(recording.source().string(),
+                    "the model and the recording share fewer than 3 of the pelvis markers of set '" + set.name +
+                        "' (shared: " + (pelvis_markers.empty() ? std::string("none") : Join(pelvis_markers)) +
+                        "); IK needs 3 to place the pelvis, so no frame could be solved",
+                    "Give a model (--model) whose markers carry this recording's marker names, or scale one from the "
+                    "subject's static trial (--static) instead");
+  }
   std::vector<std::vector<int>> rejected_in_frame(filtered.NumFrames());
   for (const RejectedSample& r : outliers.rejected) {
     for (size_t i = 0; i < markers.size(); ++i) {

@@ -23,12 +23,21 @@ int Run(int argc, char** argv) {
   std::string out, marker_set, model_file, hip = "harrington2007";
   std::vector<std::string> statics, trials, references;
   bool quiet = false, list_sets = false, no_prior = false, no_pictures = false;
-  app.add_option("trials", trials, "Trials (.trc, .c3d)");
-  app.add_option("--out", out, "Output folder");
-  app.add_option("--marker-set", marker_set, "Shipped marker set name or YAML file (default: found from the names)");
+  app.footer(
+      "Writes into --out, per trial: <trial>.mot (joint angles in degrees for OpenSim, knee flexion positive as in "
+      "Rajagopal-family models), <trial>_markers.csv (per-frame marker errors, metres), <trial>_angles.png and "
+      "<trial>_marker_errors.png, with --reference <trial>_vs_reference.csv (radians); the scaled subject "
+      "<static or trial>_model.yaml / .ply (none with --model); for all trials training.csv (joint angles, radians, "
+      "at --rate), prior.yaml and convert.yaml (the options as resolved). Example: legtrack-convert --out out/s1 "
+      "--static s1_static.trc s1_walk1.trc s1_walk2.trc");
+  app.add_option("trials", trials, "Trials (.trc, .c3d), one or more");
+  app.add_option("--out", out, "Output folder (required; created if missing)");
+  app.add_option("--marker-set", marker_set,
+                 "Shipped marker set name (--list-marker-sets prints them) or YAML file (default: found from the "
+                 "trial's marker names)");
   app.add_option("--static", statics,
                  "Static trial for scaling: once for all trials, or once per trial in order (default: each trial "
-                 "scales from its own first complete frame)")
+                 "scales from its own first frame showing every landmark; a static trial fits better)")
       ->allow_extra_args(false);
   app.add_option("--model", model_file,
                  "Subject model with markers to use instead of scaling: a legtrack model .yaml, or an OpenSim "
@@ -72,9 +81,10 @@ int Run(int argc, char** argv) {
                "markers not fitted), legs-only IK")
       ->needs(addbio_flag)
       ->excludes(free_flag);
-  app.add_option("--cutoff", options.ik.filter.cutoff_hz, "Marker low-pass cut-off, Hz (0 = off)")->capture_default_str();
-  app.add_option("--rate", options.training.sample_rate, "Training-set sample rate, Hz")->capture_default_str();
-  app.add_option("--hip-centre", hip, "Hip joint centre: harrington2007, virtual_markers or functional (SCoRE over the trial)")->capture_default_str();
+  app.add_option("--cutoff", options.ik.filter.cutoff_hz, "Marker low-pass cut-off (zero-lag), Hz (0 = off; 10-15 for running and jumps)")->capture_default_str();
+  app.add_option("--rate", options.training.sample_rate, "Sample rate of training.csv and the prior: every trial is resampled to it, Hz")->capture_default_str();
+  app.add_option("--hip-centre", hip, "Hip joint centre: harrington2007 (regression on the pelvis markers), virtual_markers (the lab's "
+                 "hip-centre markers in the static trial, e.g. R_HJC / L_HJC) or functional (SCoRE over the trial)")->capture_default_str();
   app.add_flag("--functional-knee-axis", options.scaling.knee_axis_from_motion,
                "Knee axis from each trial's thigh and shank markers (functional hinge axis) instead of the "
                "epicondyle line (needs 3 IK markers on each thigh and shank)");
@@ -89,7 +99,8 @@ int Run(int argc, char** argv) {
   bool default_widths = false;
   app.add_flag("--ignore-measured-widths", default_widths,
                "Use --knee-width / --ankle-width even where the static trial carries measured widths");
-  app.add_option("--lock", options.ik.locked_joints, "Joints held at 0 in IK, e.g. subtalar_angle_r,subtalar_angle_l")
+  app.add_option("--lock", options.ik.locked_joints, "Joints held at 0 in IK, comma-separated, e.g. subtalar_angle_r,subtalar_angle_l (names: "
+                 "hip_flexion, hip_adduction, hip_rotation, knee_angle, ankle_angle, subtalar_angle with _r / _l)")
       ->delimiter(',');
   app.add_option("--reference", references,
                  "Reference angles (OpenSim .mot/.sto, degrees or radians as its inDegrees says) of a trial: once "
@@ -116,7 +127,11 @@ int Run(int argc, char** argv) {
     for (const legtrack::MarkerSet& s : legtrack::BuiltinMarkerSets()) std::cout << s.name << ": " << s.description << "\n";
     return 0;
   }
-  if (out.empty()) legtrack::ThrowInputError("--out", "an output folder is required");
+  if (out.empty()) {
+    legtrack::ThrowInputError("--out", "an output folder is required",
+                              "Give --out DIR, e.g. --out out/subject1 (the angles, marker errors, pictures and prior go "
+                              "there; see --help)");
+  }
   if (trials.empty()) legtrack::ThrowInputError("command line", "no trial given", "Name one or more .trc/.c3d files");
   if (!statics.empty() && statics.size() != 1 && statics.size() != trials.size()) {
     legtrack::ThrowInputError("--static", "given " + std::to_string(statics.size()) + " times for " +

@@ -29,6 +29,7 @@
 #include "model/motion.h"
 #include "model/motion_io.h"
 #include "tests/capture/simulated_trials.h"
+#include "tests/cli_help.h"
 #include "tests/test_util.h"
 
 namespace legtrack {
@@ -1770,6 +1771,55 @@ TEST(ConvertBadInput, ReferenceCountOtherThanTheTrialsIsRejectedByTheCommandLine
   }
   const std::string stdout_text = test::ReadBytes(dir / "stdout.txt");
   EXPECT_NE(stdout_text.find("walk2.trc vs truth.mot (knee sign of rajagopal)"), std::string::npos) << stdout_text;
+}
+
+// A new user's first run: --help describes every option and the outputs; a missing --out or a file
+// of the wrong kind given as a trial says what to give instead (exit 2, nothing written).
+TEST(ConvertBadInput, HelpDescribesEveryOptionAndFirstMistakesSayWhatToDo) {
+  const auto dir = TempDir("convert_first_run");
+  const std::string help = test::ToolStdout("legtrack-convert", "--help", dir);
+  if (help.empty() && !std::filesystem::exists(dir / "legtrack-convert_stderr.txt")) {
+    GTEST_SKIP() << "legtrack-convert not built";
+  }
+  EXPECT_EQ(test::OptionsWithoutDescription(help), std::vector<std::string>{}) << help;
+  EXPECT_NE(help.find("Writes into --out, per trial: <trial>.mot"), std::string::npos) << help;
+  const LegModel model = GenerateLegModel({});
+  const Motion motion = NoiseFreeMotion(MotionKind::kWalking, model);
+  WriteTrc(dir / "walk.trc", SimulateMarkers(model, motion));
+  WriteMotionMot(dir / "walk_ik.mot", motion);
+  const auto error_of = [&](const std::string& args) {
+    EXPECT_EQ(test::RunTool("legtrack-convert", "--quiet " + args, dir / "stderr.txt"), kExitInputError) << args;
+    return test::ReadBytes(dir / "stderr.txt");
+  };
+  const std::string no_out = error_of((dir / "walk.trc").string());
+  EXPECT_NE(no_out.find("--out: an output folder is required. Give --out DIR"), std::string::npos) << no_out;
+  const std::string mot = error_of("--out " + (dir / "out").string() + " " + (dir / "walk_ik.mot").string());
+  EXPECT_NE(mot.find("OpenSim motion (joint angles), not markers"), std::string::npos) << mot;
+  const std::string folder = error_of("--out " + (dir / "out").string() + " " + dir.string());
+  EXPECT_NE(folder.find(dir.string() + ": is a folder, not a marker recording"), std::string::npos) << folder;
+  EXPECT_FALSE(std::filesystem::exists(dir / "out"));
+}
+
+// A model of another marker set (AddBiomechanics' subject model) given with a gait2354 recording: no
+// frame could be posed, and the error says so instead of a run with every frame flagged.
+TEST(ConvertReal, AModelOfAnotherMarkerSetIsNamedNotEveryFrameFlagged) {
+  LEGTRACK_REQUIRE_MOCAP_DIR(mocap);
+  const auto tmp = TempDir("convert_other_set_model");
+  const auto trial = mocap / "opensim_subject01_walk/subject01_walk1.trc";
+  const int code = test::RunTool("legtrack-convert",
+                                 "--quiet --no-prior --no-pictures --out " + (tmp / "out").string() + " --model " +
+                                     (mocap / "addbio_opencap_subject4/Models/optimized_scale_and_markers.osim").string() +
+                                     " " + trial.string(),
+                                 tmp / "stderr.txt");
+  if (code == -2) GTEST_SKIP() << "legtrack-convert not built";
+  EXPECT_EQ(code, kExitInputError);
+  const std::string log = test::ReadBytes(tmp / "stderr.txt");
+  EXPECT_NE(log.find(trial.string() + ": the model and the recording share fewer than 3 of the pelvis markers of set "
+                                      "'gait2354' (shared: "),
+            std::string::npos)
+      << log;
+  EXPECT_NE(log.find("Give a model (--model) whose markers carry this recording's marker names"), std::string::npos) << log;
+  EXPECT_FALSE(std::filesystem::exists(tmp / "out"));
 }
 
 // The trunk markers (C7, shoulders, sternum) in tier (a) IK through a LOCKED lumbar joint (torso
