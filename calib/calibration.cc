@@ -16,6 +16,7 @@
 #include <map>
 #include <numeric>
 #include <set>
+#include <iomanip>
 #include <sstream>
 #include <thread>
 
@@ -799,10 +800,16 @@ bool CalibrationSummary::IsSolutionUsable() const {
 }
 
 std::string CalibrationSummary::BriefReport() const {
+  // Costs and RMS to 4 significant digits on the terminal (the report YAML keeps every digit).
+  auto significant = [](double x) {
+    std::ostringstream t;
+    t << std::setprecision(4) << x;
+    return t.str();
+  };
   std::ostringstream s;
   s << "calibration: " << CalibrationTerminationToString(termination) << ", " << iterations << " iterations, cost "
-    << FormatDouble(initial_cost) << " -> " << FormatDouble(final_cost) << ", RMS " << FormatDouble(initial_rms_px)
-    << " -> " << FormatDouble(rms_px) << " px over " << num_observations << " corners, " << num_outliers
+    << significant(initial_cost) << " -> " << significant(final_cost) << ", RMS " << significant(initial_rms_px)
+    << " -> " << significant(rms_px) << " px over " << num_observations << " corners, " << num_outliers
     << " outliers rejected, " << num_cameras << " cameras, " << num_instants << " instants, ";
   if (!max_pixel_sigma_camera.empty()) {
     s << "pixel sd from the intrinsics up to " << FormatDouble(std::round(max_pixel_sigma_px * 1000) / 1000)

@@ -101,8 +101,19 @@ Detections RunDetection(const Target& target, const std::filesystem::path& image
     detections.cameras.push_back(std::move(camera));
   }
   if (detections.cameras.empty()) {
-    ThrowInputError(images_folder.string(), "no camera folders with images",
-                    "Expected <images>/<camera_name>/*.png|jpg");
+    // Images straight in the folder are the usual mistake with a single camera.
+    std::vector<std::filesystem::path> loose;
+    for (const auto& entry : std::filesystem::directory_iterator(images_folder)) {
+      if (entry.is_regular_file() && IsImageFile(entry.path())) loose.push_back(entry.path().filename());
+    }
+    std::sort(loose.begin(), loose.end());
+    ThrowInputError(images_folder.string(),
+                    loose.empty() ? std::string("no camera folders with images")
+                                  : "no camera folders with images; its images (e.g. " + loose.front().string() +
+                                        ") lie in the folder itself",
+                    loose.empty() ? std::string("Expected <images>/<camera_name>/*.png|jpg")
+                                  : "Move each camera's images into a sub-folder named after the camera, "
+                                    "<images>/<camera_name>/*.png|jpg (one camera too: <images>/cam1/)");
   }
 
   const int num_threads = std::max(1, std::min<int>(static_cast<int>(jobs.size()),

@@ -40,14 +40,19 @@ struct DetectionCli {
 
   // `num_threads`: whether the options get their own --num-threads (the calibration shares its own).
   void AddTo(CLI::App* app, bool num_threads) {
-    app->add_option("--decimation", run.detector.decimation, "Tags: quad search decimation (>= 1)")
+    app->add_option("--decimation", run.detector.decimation,
+                    "Tags: quad search decimation (>= 1): 2 is faster, 1 finds smaller tags (on the demo's 640x480 "
+                    "cube views 855 tags against 583 at 2)")
         ->capture_default_str();
     app->add_option("--blur", run.detector.blur, "Tags: quad search blur sigma, pixels")->capture_default_str();
     app->add_option("--refine-edges", run.detector.refine_edges, "Tags: snap edges to gradients")->capture_default_str();
-    app->add_option("--max-hamming", run.detector.max_hamming, "Tags: corrected bits accepted (0..2)")
+    app->add_option("--max-hamming", run.detector.max_hamming, "Tags: corrected bits accepted (0..2; fewer: fewer false tags, more missed)")
         ->capture_default_str();
-    app->add_option("--refinement", refinement, "Tags: corner refinement, none | edgelines")->capture_default_str();
-    app->add_option("--jpeg-decoder", jpeg_decoder, "apriltag | opencv")->capture_default_str();
+    app->add_option("--refinement", refinement, "Tags: corner refinement, none (the library's corners) | edgelines (sub-pixel corners "
+                    "from each tag's four edge lines: more accurate, slower)")->capture_default_str();
+    app->add_option("--jpeg-decoder", jpeg_decoder,
+                    "How JPEG images are decoded: apriltag (the tag library's own decoder, as its reference "
+                    "detections were made) | opencv")->capture_default_str();
     app->add_option("--chessboard-method", chessboard_method,
                     "Chessboards: classic (findChessboardCorners) | sb (findChessboardCornersSB)")
         ->capture_default_str();
@@ -79,8 +84,10 @@ struct DetectionCli {
 };
 
 int Run(int argc, char** argv) {
-  CLI::App app{"legtrack-calibrate: multi-camera calibration from an AprilTag target (default command), "
-               "calibration targets and tag detection"};
+  CLI::App app{"legtrack-calibrate: multi-camera calibration from views of a target (AprilTag cube, board or grid, "
+               "chessboard, ChArUco). Default command: --target TARGET.yaml --images DIR --out rig.yaml; "
+               "subcommands: make-target (describe and print a target), detect (detections only), compare (a rig "
+               "against a reference)"};
   app.require_subcommand(0, 1);
   // The calibration (no subcommand).
   CalibrationRunInputs calib_inputs;
@@ -88,18 +95,20 @@ int Run(int argc, char** argv) {
   std::string calib_target, calib_images, calib_detections, calib_fixed, calib_out;
   DetectionCli calib_detection;
   bool no_covariance = false, fix_tangential = false, fix_principal_point = false;
-  app.add_option("--target", calib_target, "Target YAML");
-  app.add_option("--images", calib_images, "Images: one sub-folder per camera (detected, then calibrated)");
+  app.add_option("--target", calib_target, "Target YAML, as make-target writes it (required)");
+  app.add_option("--images", calib_images, "Images: one sub-folder per camera, <images>/<camera>/*.png|jpg; images of one instant share a "
+                 "file name across the cameras (detected, then calibrated)");
   app.add_option("--detections", calib_detections,
                  "Detections folder: read when no --images, else where detections are written "
-                 "(default: beside --out)");
+                 "(default: <rig>_detections beside --out)");
   app.add_option("--fixed-intrinsics", calib_fixed, "rig.yaml whose cameras keep their intrinsics");
-  app.add_option("--out", calib_out, "rig.yaml to write (report, options, coverage PNGs beside it)");
+  app.add_option("--out", calib_out, "rig.yaml to write (required): the cameras' intrinsics and poses; beside it <rig>_report.yaml, "
+                 "<rig>_options.yaml and per camera <rig>_coverage_<camera>.png and <rig>_uncertainty_<camera>.png");
   app.add_option("--floor-frame", calib.world.floor_frame,
                  "Frame in which the target stands on the floor: world = floor, z up (default: the target's "
                  "frame in the first camera's first view)");
-  app.add_option("--reference-camera", calib.reference_camera, "Camera that roots the initialisation");
-  app.add_option("--frame-rate", calib.frame_rate, "Frames per second, for time offsets in seconds")
+  app.add_option("--reference-camera", calib.reference_camera, "Camera that roots the initialisation (default: the first camera in name order)");
+  app.add_option("--frame-rate", calib.frame_rate, "Frames per second, to report cameras' time offsets in seconds (0: in frames only)")
       ->capture_default_str();
   app.add_flag("--estimate-k3", calib.intrinsics.estimate_k3, "Estimate k3 (default: fixed at 0)");
   app.add_flag("--fix-tangential", fix_tangential, "Keep p1 = p2 = 0");
@@ -147,20 +156,21 @@ int Run(int argc, char** argv) {
   cube_cmd->add_option("--first-id", cube.first_id, "Id of the first tag")->capture_default_str();
   BoardTargetOptions board;
   CLI::App* board_cmd = make->add_subcommand("board", "A flat board of rows x cols tags");
-  board_cmd->add_option("--rows", board.rows)->capture_default_str();
-  board_cmd->add_option("--cols", board.cols)->capture_default_str();
+  board_cmd->add_option("--rows", board.rows, "Tag rows")->capture_default_str();
+  board_cmd->add_option("--cols", board.cols, "Tag columns")->capture_default_str();
   board_cmd->add_option("--tag-size", board.tag_size, "Quad edge, metres")->capture_default_str();
   board_cmd->add_option("--spacing", board.spacing, "Gap between tags, metres")->capture_default_str();
   board_cmd->add_option("--margin", board.margin, "Sheet margin, metres")->capture_default_str();
-  board_cmd->add_option("--first-id", board.first_id)->capture_default_str();
+  board_cmd->add_option("--first-id", board.first_id, "Id of the first tag (bottom-left; ids run along the rows)")
+      ->capture_default_str();
   AprilGridTargetOptions grid;
   CLI::App* grid_cmd = make->add_subcommand("aprilgrid", "A Kalibr-style AprilGrid (2-bit border, corner squares)");
-  grid_cmd->add_option("--rows", grid.rows)->capture_default_str();
-  grid_cmd->add_option("--cols", grid.cols)->capture_default_str();
+  grid_cmd->add_option("--rows", grid.rows, "Tag rows (Kalibr tagRows)")->capture_default_str();
+  grid_cmd->add_option("--cols", grid.cols, "Tag columns (Kalibr tagCols)")->capture_default_str();
   grid_cmd->add_option("--tag-size", grid.tag_size, "Black square edge, metres")->capture_default_str();
   grid_cmd->add_option("--spacing-ratio", grid.spacing_ratio, "Gap / tag size")->capture_default_str();
   grid_cmd->add_option("--margin", grid.margin, "Sheet margin, metres")->capture_default_str();
-  grid_cmd->add_option("--first-id", grid.first_id)->capture_default_str();
+  grid_cmd->add_option("--first-id", grid.first_id, "Id of the first tag")->capture_default_str();
   common(cube_cmd, cube_family);
   common(board_cmd, board_family);
   common(grid_cmd, grid_family);
@@ -189,10 +199,10 @@ int Run(int argc, char** argv) {
   point_common(charuco_cmd);
 
   // detect
-  CLI::App* detect = app.add_subcommand("detect", "Detect the target's tags in <images>/<camera>/*.png|jpg");
+  CLI::App* detect = app.add_subcommand("detect", "Detect the target (tags, chessboard or ChArUco corners) in <images>/<camera>/*.png|jpg");
   std::string target_path, images_dir, out_dir;
   DetectionCli detect_options;
-  detect->add_option("--target", target_path, "Target YAML")->required();
+  detect->add_option("--target", target_path, "Target YAML, as make-target writes it")->required();
   detect->add_option("--images", images_dir, "Folder with one sub-folder per camera")->required();
   detect->add_option("--out", out_dir, "Detections folder (detections.yaml/.csv, cache/)")->required();
   detect_options.AddTo(detect, /*num_threads=*/true);
@@ -204,17 +214,23 @@ int Run(int argc, char** argv) {
   bool no_align = false;
   compare->add_option("reference", compare_reference, "Reference rig.yaml (e.g. a synthetic session's truth)")->required();
   compare->add_option("rig", compare_estimate, "Calibrated rig.yaml")->required();
-  compare->add_option("--out", compare_out, "Report YAML to write");
+  compare->add_option("--out", compare_out, "Report YAML to write (default: the terminal only)");
   compare->add_flag("--no-align", no_align, "Compare in the rigs' own world frames");
   compare->add_option("--detections", compare_detections,
                       "The calibration's detection folder (or its detections.yaml; a calibration writes it "
                       "next to rig.yaml as rig_detections): also compare the distortion over the region the "
                       "cameras saw the target in");
 
+  // --quiet also after a subcommand, where a user types it last (the calibration's other options stay
+  // the default command's: a subcommand given one of them says so).
+  for (CLI::App* sub : {cube_cmd, board_cmd, grid_cmd, chess_cmd, charuco_cmd, detect, compare}) {
+    sub->add_flag("--quiet", quiet, "Only warnings and errors");
+  }
+
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
-    return app.exit(e);
+    return app.exit(e) == 0 ? 0 : kExitInputError;  // --help and --version exit 0, mistakes as bad input
   }
   SetLogQuiet(quiet);
 
@@ -242,8 +258,10 @@ int Run(int argc, char** argv) {
               TagFamilyToString(written.family) + ")");
     }
     for (const TargetFace& face : written.faces) {
+      // The printed size to 0.1 mm (a ruler's reading; the YAML keeps the exact figure).
       LogInfo("  face " + face.name + ": " + face.image + ", print at " + FormatDouble(face.dpi) + " dpi = " +
-              FormatDouble(face.size_m.x() * 1000) + " x " + FormatDouble(face.size_m.y() * 1000) + " mm");
+              FormatDouble(std::round(face.size_m.x() * 1e4) / 10) + " x " +
+              FormatDouble(std::round(face.size_m.y() * 1e4) / 10) + " mm (check with a ruler after printing)");
     }
     return 0;
   }

@@ -17,6 +17,7 @@
 #include "core/error.h"
 #include "core/rig_io.h"
 #include "sim/rig_generator.h"
+#include "tests/cli_help.h"
 #include "tests/test_util.h"
 
 namespace legtrack::calib {
@@ -229,6 +230,72 @@ TEST(CalibrationIo, OneStepCalibrationTakesTheDetectStepsPointTargetOptions) {
             kExitInputError);
   EXPECT_EQ(ReadFileToString(err), one_step);
   EXPECT_FALSE(fs::exists(dir / "bad"));
+}
+
+// The terminal line is read by people: costs and RMS to 4 significant digits, not 17.
+TEST(CalibrationIo, BriefReportShowsCostsAndRmsToFourSignificantDigits) {
+  CalibrationSummary s;
+  s.iterations = 19;
+  s.initial_cost = 1948.7575504795404;
+  s.final_cost = 9.49761227564709;
+  s.initial_rms_px = 1.464966498947032;
+  s.rms_px = 0.07485526753060147;
+  const std::string report = s.BriefReport();
+  EXPECT_NE(report.find("19 iterations, cost 1949 -> 9.498, RMS 1.465 -> 0.07486 px over "), std::string::npos)
+      << report;
+}
+
+// A new user reads --help first: every option of every command says what it does.
+TEST(CalibrationIo, EveryOptionOfEveryCommandIsDescribedInItsHelp) {
+  const fs::path dir = TempDir("help");
+  for (const char* command : {"", "make-target cube", "make-target board", "make-target aprilgrid",
+                              "make-target chessboard", "make-target charuco", "detect", "compare"}) {
+    const std::string help = ::legtrack::test::ToolStdout("legtrack-calibrate", std::string(command) + " --help", dir);
+    if (help.empty() && !fs::exists(dir / "legtrack-calibrate_stderr.txt")) GTEST_SKIP() << "legtrack-calibrate not built";
+    ASSERT_NE(help.find("--out"), std::string::npos) << command << ":\n" << help;
+    EXPECT_EQ(::legtrack::test::OptionsWithoutDescription(help), std::vector<std::string>{}) << command << ":\n" << help;
+  }
+}
+
+// Command-line mistakes are bad input (exit code 2, as the README promises), and --quiet may follow a
+// subcommand.
+TEST(CalibrationIo, CommandLineMistakesExitWithTwoAndQuietMayFollowASubcommand) {
+  const fs::path dir = TempDir("cli");
+  const fs::path err = dir / "stderr.txt";
+  const int code = ::legtrack::test::RunTool("legtrack-calibrate", "--targt cube.yaml", err);
+  if (code == -2) GTEST_SKIP() << "legtrack-calibrate not built";
+  EXPECT_EQ(code, kExitInputError) << ReadFileToString(err);
+  EXPECT_EQ(::legtrack::test::RunTool("legtrack-calibrate", "make-target cube", err), kExitInputError);
+  EXPECT_NE(ReadFileToString(err).find("--out is required"), std::string::npos) << ReadFileToString(err);
+  EXPECT_EQ(::legtrack::test::RunTool("legtrack-calibrate", "make-target cube --quiet --out " +
+                                                              (dir / "cube.yaml").string(),
+                                      err),
+            0)
+      << ReadFileToString(err);
+  EXPECT_TRUE(fs::exists(dir / "cube.yaml"));
+  EXPECT_EQ(ReadFileToString(err), "");
+  // Without --quiet: each face's printed size to 0.1 mm (the default cube: 0.5 m edges at 300 dpi).
+  EXPECT_EQ(::legtrack::test::RunTool("legtrack-calibrate", "make-target cube --out " + (dir / "c2" / "cube.yaml").string(),
+                                      err),
+            0);
+  EXPECT_NE(ReadFileToString(err).find("cube_px.png, print at 300 dpi = 500 x 500 mm"), std::string::npos)
+      << ReadFileToString(err);
+  // Images straight in the --images folder (one camera, no camera sub-folder): the error says where to move them.
+  ASSERT_EQ(::legtrack::test::RunTool("legtrack-calibrate", "make-target chessboard --quiet --out " +
+                                                              (dir / "flat" / "chess.yaml").string(),
+                                      err),
+            0);
+  EXPECT_EQ(::legtrack::test::RunTool("legtrack-calibrate", "detect --target " + (dir / "flat" / "chess.yaml").string() +
+                                                              " --images " + (dir / "flat").string() + " --out " +
+                                                              (dir / "det").string(),
+                                      err),
+            kExitInputError);
+  const std::string flat = ReadFileToString(err);
+  EXPECT_NE(flat.find((dir / "flat").string() + ": no camera folders with images; its images (e.g. chess_front.png) lie in "
+                                                "the folder itself. Move each camera's images into a sub-folder"),
+            std::string::npos)
+      << flat;
+  EXPECT_FALSE(fs::exists(dir / "det"));
 }
 
 }  // namespace
