@@ -19,6 +19,8 @@ namespace {
 int Run(int argc, char** argv) {
   CLI::App app{"legtrack-model: the leg model (generic, measured) and posed meshes"};
   app.require_subcommand(1);
+  // The tool's own flags (--quiet ...) also after the subcommand, where a user types them last.
+  app.fallthrough();
   app.set_version_flag("--version", VersionString());
   bool quiet = false;
   bool ascii = false;

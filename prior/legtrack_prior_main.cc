@@ -16,6 +16,8 @@ int Run(int argc, char** argv) {
   CLI::App app{"legtrack-prior: the Parzen pose prior (Brox et al., Section 3)"};
   app.set_version_flag("--version", legtrack::VersionString());
   app.require_subcommand(1);
+  // The tool's own flags (--quiet ...) also after the subcommand, where a user types them last.
+  app.fallthrough();
   bool quiet = false;
   app.add_flag("--quiet", quiet, "Print warnings and errors only");
 

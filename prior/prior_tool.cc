@@ -9,6 +9,7 @@
 #include "core/csv.h"
 #include "core/error.h"
 #include "core/log.h"
+#include "core/text.h"
 #include "prior/prior_file.h"
 
 namespace legtrack {
@@ -113,8 +114,9 @@ std::string PriorInfoReport(const std::filesystem::path& prior_path, bool leave_
   }
   out << "recordings:\n";
   for (const auto& r : set.recordings) {
-    out << "  " << r.path << " (" << r.format << ", " << r.source_model << ", " << FormatDouble(r.source_rate)
-        << " Hz, " << r.num_samples << " samples, sha256 " << r.sha256.substr(0, 12) << ")\n";
+    // The rate to 0.001 Hz (a rate from a time column is 59.99999999999999 Hz in full).
+    out << "  " << r.path << " (" << r.format << ", " << r.source_model << ", "
+        << FormatDouble(std::round(r.source_rate * 1000) / 1000) << " Hz, " << r.num_samples << " samples, sha256 " << r.sha256.substr(0, 12) << ")\n";
   }
   return out.str();
 }
@@ -122,6 +124,12 @@ std::string PriorInfoReport(const std::filesystem::path& prior_path, bool leave_
 int EvaluatePriorCsv(const std::filesystem::path& prior_path, const std::filesystem::path& queries_csv,
                      const std::filesystem::path& out_csv, const ParzenPriorOptions& options, int num_threads) {
   if (num_threads < 1) ThrowInputError("--threads", "must be >= 1");
+  const std::string extension = Lower(queries_csv.extension().string());
+  if (extension == ".mot" || extension == ".sto") {
+    ThrowInputError(queries_csv.string(), "is an OpenSim motion file; eval reads a CSV of the prior's joint columns in radians",
+                    "Give the training.csv legtrack-convert writes beside the .mot (its trials' angles in radians, at --rate), "
+                    "or an angles.csv of legtrack-model pose");
+  }
   const LoadedPrior loaded = LoadPrior(prior_path);
   const CsvTable table = ReadNumericCsv(queries_csv);
   std::vector<int> columns;

@@ -16,6 +16,7 @@
 #include "model/model_io.h"
 #include "model/model_tool.h"
 #include "model/motion_io.h"
+#include "tests/cli_help.h"
 #include "tests/test_util.h"
 
 namespace legtrack {
@@ -171,6 +172,23 @@ TEST(ModelTool, CommandLineWritesModelsAndMeshesAndRejectsBadInput) {
   EXPECT_THAT(ReadFileToString(dir / "stderr.txt"),
               HasSubstr("--motion: unknown motion kind 'running'. Use one of: walking, jumping_jack"));
   EXPECT_FALSE(fs::exists(dir / "r" / "angles.csv"));
+}
+
+// --help describes every option, and the tool's flags (--quiet, --ascii) also follow a subcommand.
+TEST(ModelTool, HelpDescribesEveryOptionAndToolFlagsMayFollowTheSubcommand) {
+  const fs::path dir = TempDir("help");
+  for (const char* command : {"", "generic", "measured", "pose"}) {
+    const std::string help = ::legtrack::test::ToolStdout("legtrack-model", std::string(command) + " --help", dir);
+    if (help.empty() && !fs::exists(dir / "legtrack-model_stderr.txt")) GTEST_SKIP() << "legtrack-model not built";
+    ASSERT_THAT(help, HasSubstr("--help")) << command;
+    EXPECT_EQ(::legtrack::test::OptionsWithoutDescription(help), std::vector<std::string>{}) << command << ":\n" << help;
+  }
+  ASSERT_EQ(::legtrack::test::RunTool("legtrack-model", "generic --out " + (dir / "g.yaml").string() + " --ascii --quiet",
+                                      dir / "stderr.txt"),
+            0)
+      << ReadFileToString(dir / "stderr.txt");
+  EXPECT_EQ(ReadFileToString(dir / "stderr.txt"), "");
+  EXPECT_EQ(ReadFileToString(dir / "g.ply").rfind("ply\nformat ascii", 0), 0u);
 }
 
 }  // namespace

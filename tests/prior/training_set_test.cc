@@ -16,6 +16,7 @@
 #include "prior/prior_file.h"
 #include "prior/prior_tool.h"
 #include "prior/synthetic.h"
+#include "tests/cli_help.h"
 #include "tests/test_util.h"
 
 namespace legtrack {
@@ -24,6 +25,7 @@ namespace {
 using ::legtrack::test::TempDir;
 using ::legtrack::test::WriteBytes;
 using ::legtrack::test::ErrorOf;
+using ::legtrack::test::ReadBytes;
 using ::legtrack::test::RunTool;
 
 using ::testing::HasSubstr;
@@ -259,6 +261,7 @@ TEST(PriorTool, BuildInfoEvalAndSampleWorkTogether) {
   EXPECT_THAT(info, HasSubstr("silverman"));
   EXPECT_THAT(info, HasSubstr("leave_one_trial_out"));
   EXPECT_THAT(info, HasSubstr("knee_angle_r"));
+  EXPECT_THAT(info, HasSubstr(", 100 Hz, "));  // the recording's rate, not 99.99999999999999
 
   SamplePriorCsv(dir / "prior.yaml", 25, 3, dir / "queries.csv");
   EXPECT_EQ(EvaluatePriorCsv(dir / "prior.yaml", dir / "queries.csv", dir / "result.csv"), 25);
@@ -291,6 +294,45 @@ TEST(PriorTool, TheExecutableExitsWithTwoOnBadInputAndWritesNothing) {
             0);
   EXPECT_TRUE(fs::exists(dir / "prior.yaml"));
   EXPECT_TRUE(fs::exists(dir / "prior.samples.csv"));
+}
+
+// --quiet is the tool's flag, yet users type it after the subcommand too.
+TEST(PriorTool, QuietIsAcceptedAfterTheSubcommand) {
+  const fs::path dir = TempDir("quiet_last");
+  WriteWalkingCsv(dir / "walk.csv", 60.0, 2.0);
+  const int code = RunTool("legtrack-prior", "build --quiet --out " + (dir / "prior.yaml").string() + " " +
+                                                 (dir / "walk.csv").string(),
+                           dir / "err.txt");
+  if (code == -2) GTEST_SKIP() << "legtrack-prior not built";
+  EXPECT_EQ(code, 0) << ReadBytes(dir / "err.txt");
+  EXPECT_TRUE(fs::exists(dir / "prior.yaml"));
+  EXPECT_EQ(ReadBytes(dir / "err.txt"), "");  // quiet: no info lines
+  EXPECT_EQ(RunTool("legtrack-prior", "build --no-such-flag --out " + (dir / "p2.yaml").string() + " " +
+                                          (dir / "walk.csv").string(),
+                    dir / "err.txt"),
+            kExitInputError);
+}
+
+TEST(PriorTool, HelpDescribesEveryOption) {
+  const fs::path dir = TempDir("help");
+  for (const char* command : {"", "build", "info", "eval", "sample"}) {
+    const std::string help = ::legtrack::test::ToolStdout("legtrack-prior", std::string(command) + " --help", dir);
+    if (help.empty() && !fs::exists(dir / "legtrack-prior_stderr.txt")) GTEST_SKIP() << "legtrack-prior not built";
+    ASSERT_THAT(help, HasSubstr("--help")) << command;
+    EXPECT_EQ(::legtrack::test::OptionsWithoutDescription(help), std::vector<std::string>{}) << command << ":\n" << help;
+  }
+}
+
+// legtrack-convert writes a .mot beside the training.csv; eval takes the CSV and says so for the .mot.
+TEST(PriorTool, EvalOfAnOpenSimMotionNamesTheCsvToGive) {
+  const fs::path dir = TempDir("eval_mot");
+  WriteWalkingCsv(dir / "walk.csv", 60.0, 2.0);
+  BuildPrior(BuildOptions(dir, {dir / "walk.csv"}));
+  WriteBytes(dir / "walk1.mot", "walk1\nversion=1\nendheader\ntime\tknee_angle_r\n0\t10\n");
+  const std::string error = ErrorOf([&] { EvaluatePriorCsv(dir / "prior.yaml", dir / "walk1.mot", dir / "out.csv"); });
+  EXPECT_THAT(error, HasSubstr((dir / "walk1.mot").string() + ": is an OpenSim motion file"));
+  EXPECT_THAT(error, HasSubstr("Give the training.csv legtrack-convert writes"));
+  EXPECT_FALSE(fs::exists(dir / "out.csv"));
 }
 
 }  // namespace
