@@ -52,9 +52,22 @@ void WriteCoverage(const fs::path& path, const Camera& camera, const Calibration
       cv::circle(image, p, 4, Colour(o.Norm() / (4 * sigma)), cv::FILLED, cv::LINE_AA);
     }
   }
-  cv::putText(image, camera.name + ": corners coloured by residual, green 0, yellow 2 sigma, red 4 sigma = " +
-                         std::to_string(4 * sigma).substr(0, 5) + " px; x = outlier",
-              cv::Point(10, 25), cv::FONT_HERSHEY_SIMPLEX, 0.6, cv::Scalar(255, 255, 255), 1, cv::LINE_AA);
+  // The legend in two lines, white on a dark outline over the dots, its font shrunk until the longer
+  // line fits the image (at 640 pixels wide one line did not).
+  const std::vector<std::string> legend = {
+      camera.name + ": corners coloured by residual (pixels)",
+      "green 0, yellow 2 sigma, red 4 sigma = " + std::to_string(4 * sigma).substr(0, 5) + " px; x = rejected outlier"};
+  double font = std::clamp(camera.width / 1600.0, 0.35, 0.6);
+  for (const std::string& line : legend) {
+    int baseline = 0;
+    const int width = cv::getTextSize(line, cv::FONT_HERSHEY_SIMPLEX, font, 1, &baseline).width;
+    if (width > camera.width - 16) font *= (camera.width - 16.0) / width;
+  }
+  for (size_t i = 0; i < legend.size(); ++i) {
+    const cv::Point org(8, static_cast<int>((i + 1) * 40 * font + 6));
+    cv::putText(image, legend[i], org, cv::FONT_HERSHEY_SIMPLEX, font, cv::Scalar(0, 0, 0), 3, cv::LINE_AA);
+    cv::putText(image, legend[i], org, cv::FONT_HERSHEY_SIMPLEX, font, cv::Scalar(255, 255, 255), 1, cv::LINE_AA);
+  }
   WritePng(path, picture, {.compression = kPngOpenCvDefault});
 }
 

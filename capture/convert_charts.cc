@@ -44,6 +44,18 @@ render::ChartSeries OurAngle(const IkTrialResult& ik, int joint, const std::stri
   return s;
 }
 
+// Whether the joint is exactly 0 in every solved frame: held there (--lock), as IK never lands on
+// exactly 0 by itself; false when no frame was solved.
+bool HeldAtZero(const IkTrialResult& ik, int joint) {
+  bool any = false;
+  for (const IkFrameResult& frame : ik.frames) {
+    if (frame.flagged) continue;
+    if (frame.pose.angles[joint] != 0.0) return false;
+    any = true;
+  }
+  return any;
+}
+
 }  // namespace
 
 std::vector<render::ChartShadedRange> FlaggedFrameRanges(const IkTrialResult& ik) {
@@ -85,6 +97,13 @@ render::LineChart TrialAnglesChart(const ConvertedTrial& trial) {
   for (const JointKind& kind : kJointKinds) {
     render::ChartPanel panel;
     panel.title = kind.title;
+    // A flat line at 0 reads as a failed fit unless the title says the joint was held there.
+    const bool right_held = HeldAtZero(trial.ik, kind.right), left_held = HeldAtZero(trial.ik, kind.left);
+    if (right_held && left_held) {
+      panel.title += " (held at 0)";
+    } else if (right_held || left_held) {
+      panel.title += right_held ? " (right held at 0)" : " (left held at 0)";
+    }
     panel.y_label = "deg";
     panel.min_y_span = 10.0;  // a locked or nearly still joint stays a flat line, not magnified noise
     panel.shaded = flagged;

@@ -10,7 +10,9 @@ namespace legtrack {
 // The 12 joint angles in degrees against time (s): six panels (hip flexion, hip adduction, hip
 // rotation, knee flexion, ankle dorsiflexion, subtalar; 2 columns), right and left in two colours,
 // with a reference (ConvertedTrial::reference, in our signs) dashed in the same colours, flagged
-// frames NaN and shaded (each frame's half interval either side). Title: the trial's file name.
+// frames NaN and shaded (each frame's half interval either side). Title: the trial's file name. A
+// panel whose joint is exactly 0 in every solved frame (held by InverseKinematicsOptions::locked_joints)
+// says so in its title: "(held at 0)", or "(right held at 0)" / "(left held at 0)" for one side.
 render::LineChart TrialAnglesChart(const ConvertedTrial& trial);
 
 // The per-frame RMS and max marker error (mm) over the markers IK fitted, with OpenSim's IK

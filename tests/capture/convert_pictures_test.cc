@@ -136,5 +136,24 @@ TEST(ConvertPictures, ExcludedMarkersHaveTheirOwnPanel) {
   EXPECT_EQ(render::LayOutChart(errors).panels.size(), 2u);  // it lays out
 }
 
+// A joint held at 0 (--lock) is a flat line: its panel's title says it was held, a free joint's does not.
+TEST(ConvertPictures, LockedJointsAreNamedHeldInTheirPanelTitle) {
+  const auto dir = TempDir("convert_pictures_locked");
+  const LegModel model = GenerateLegModel({});
+  WriteTrc(dir / "walk.trc", test::SimulateMarkers(model, test::NoiseFreeMotion(MotionKind::kWalking, model), "walk.trc"));
+  ConvertOptions options;
+  options.marker_set = "plug_in_gait";
+  options.ik.locked_joints = {"subtalar_angle_r", "subtalar_angle_l", "hip_rotation_l"};
+  const ConvertedTrial c = ConvertOneTrial({dir / "walk.trc", {}}, options, &model);
+  const render::LineChart angles = TrialAnglesChart(c);
+  ASSERT_EQ(angles.panels.size(), 6u);
+  EXPECT_EQ(angles.panels[0].title, "hip flexion");
+  EXPECT_EQ(angles.panels[2].title, "hip rotation (internal +) (left held at 0)");
+  EXPECT_EQ(angles.panels[3].title, "knee flexion");
+  EXPECT_EQ(angles.panels[5].title, "subtalar inversion (held at 0)");
+  EXPECT_EQ(angles.panels[5].series[0].y[40], 0.0);
+  EXPECT_NE(angles.panels[4].series[0].y[40], 0.0);
+}
+
 }  // namespace
 }  // namespace legtrack
