@@ -62,6 +62,7 @@ MarkerRecording FirstCompleteFrame(const MarkerRecording& trial, const MarkerSet
     needed.insert(marker);
   }
   int best = -1, best_count = -1;
+  std::set<std::string> seen;  // the needed landmarks valid in some frame, for the error below
   for (int f = 0; f < trial.NumFrames(); ++f) {
     bool ok = true;
     int count = 0;
@@ -70,6 +71,7 @@ MarkerRecording FirstCompleteFrame(const MarkerRecording& trial, const MarkerSet
       const bool valid = index >= 0 && trial.IsValid(f, index);
       count += valid;
       if (!valid && needed.count(set.markers[i].name)) ok = false;
+      if (valid && needed.count(set.markers[i].name)) seen.insert(set.markers[i].name);
     }
     if (ok && count > best_count) {
       best = f;
@@ -80,7 +82,16 @@ MarkerRecording FirstCompleteFrame(const MarkerRecording& trial, const MarkerSet
     }
   }
   if (best < 0) {
-    ThrowInputError(trial.source().string(), "no frame shows every landmark of set '" + set.name + "'",
+    // Which landmarks: those the trial never shows (often the static-only ones, e.g. epicondyles).
+    std::vector<std::string> never;
+    for (const std::string& marker : needed) {
+      if (!seen.count(marker)) never.push_back(marker);
+    }
+    ThrowInputError(trial.source().string(),
+                    "no frame shows every landmark of set '" + set.name + "' (" +
+                        (never.empty() ? std::string("each is seen, but never all in one frame")
+                                       : "never in this trial: " + Join(never)) +
+                        ")",
                     "Give a static trial with --static");
   }
   MarkerRecording one(trial.marker_names(), trial.frame_rate(), 1, trial.source());

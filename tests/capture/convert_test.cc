@@ -1822,6 +1822,22 @@ TEST(ConvertReal, AModelOfAnotherMarkerSetIsNamedNotEveryFrameFlagged) {
   EXPECT_FALSE(std::filesystem::exists(tmp / "out"));
 }
 
+// A walking trial without --static whose set's knee and ankle landmarks are in the static trial only:
+// the error names the landmarks the trial never shows.
+TEST(ConvertReal, ATrialWithoutItsStaticLandmarksNamesThem) {
+  LEGTRACK_REQUIRE_MOCAP_DIR(mocap);
+  ConvertOptions options;
+  options.out_dir = TempDir("convert_no_static") / "out";
+  const auto trial = mocap / "opensim_subject01_walk/subject01_walk1.trc";
+  const std::string error = ErrorOf([&] { ConvertOneTrial({trial, {}}, options); });
+  EXPECT_NE(error.find(trial.string() + ": no frame shows every landmark of set 'gait2354' (never in this trial: "),
+            std::string::npos)
+      << error;
+  EXPECT_NE(error.find("R.Knee.Lat"), std::string::npos) << error;
+  EXPECT_EQ(error.find("R.ASIS"), std::string::npos) << error;  // the pelvis markers are in the trial
+  EXPECT_NE(error.find("Give a static trial with --static"), std::string::npos) << error;
+}
+
 // The trunk markers (C7, shoulders, sternum) in tier (a) IK through a LOCKED lumbar joint (torso
 // welded to the pelvis at lumbar 0, OsimSegmentMapping::welded_bodies, no extra coordinates),
 // Nimble's reading, walking: does the pelvis, and with it the hips, move toward
