@@ -124,7 +124,18 @@ class MarkerKinematics;
 // fits' starts, ran on its first scaling estimate, and the joint terms' kinds and weights came from
 // the merged trials for every trial; in the newer one each other trial's first IK runs on the final
 // model, as ours. Forcing every knee to the axis term, or every knee to the centre term, moved walking
-// hip rotation to 2.8 / 5.0 deg (free lumbar): the per-trial choice is the closer.
+// hip rotation to 2.8 / 5.0 deg (free lumbar): the per-trial choice is the closer. Fitting the
+// spheres / cylinders over all six walking trials at once (their kinds and weights with them) moved
+// walking subtalar to 3.2 deg and hip rotation to 2.5 (each trial alone: 1.6 / 0.9;
+// tests/capture/convert_test.cc TierAJointFitsOverAllWalkingTrialsAtOnceAreFurther); a first pass
+// over every marker (the tracking ones too) to 7.2 / 4.7; leaving the first frame out of the
+// cylinder's keep-centre term, as AddBiomechanics does, changed no figure by 0.1 deg. The newer
+// source's last step (MarkerFitter::smoothOutIK) discards its AccelerationSmoother's result, so it
+// does not smooth the poses, and indeed ours shifted or averaged over frames come no closer to them
+// (TierASubtalarDifferenceIsTheShanksAxialTurn). What the walking subtalar shortfall is: the shank's
+// turn about its long axis (ours against AddBiomechanics' follows the subtalar difference with
+// correlation 1.00, in stance), which the anatomical markers hardly see; both feet are
+// least-squares fits of the foot markers given their shank (same test).
 //
 // Which estimates give the joint targets (FunctionalJointTargetOptions::estimator).
 enum class JointTargetEstimator {

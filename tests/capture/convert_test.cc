@@ -17,6 +17,7 @@
 #include "capture/inverse_kinematics.h"
 #include "capture/recording_io.h"
 #include "capture/marker_filter.h"
+#include "capture/marker_outliers.h"
 #include "capture/marker_set.h"
 #include "capture/scaling.h"
 #include "capture/trc.h"
@@ -2282,6 +2283,266 @@ TEST(ConvertReal, AddBiomechanicsPosesFitTheirAnatomicalMarkers) {
   EXPECT_LT(worst_anatomical, 0.2 * kDeg);      // measured 0.01-0.08 deg, 0.13 once (walkingTS1 left knee)
   EXPECT_GT(least_all, 0.3 * kDeg);             // measured 0.49-0.97 deg (knee or ankle)
   EXPECT_GT(worst_hip_anatomical, 0.5 * kDeg);  // measured 0.6-4.8 deg: the hip needs more than its markers
+}
+
+namespace {
+
+// A series of per-frame values: mean, SD, RMS, and the correlation of two series of the same frames.
+struct Series {
+  std::vector<double> x;
+  void Add(double v) { x.push_back(v); }
+  double Mean() const {
+    double m = 0;
+    for (double v : x) m += v;
+    return x.empty() ? 0.0 : m / x.size();
+  }
+  double Rms() const {
+    double s = 0;
+    for (double v : x) s += v * v;
+    return x.empty() ? 0.0 : std::sqrt(s / x.size());
+  }
+};
+double Correlation(const Series& a, const Series& b) {
+  const double ma = a.Mean(), mb = b.Mean();
+  double ab = 0, aa = 0, bb = 0;
+  for (size_t i = 0; i < a.x.size(); ++i) {
+    ab += (a.x[i] - ma) * (b.x[i] - mb);
+    aa += (a.x[i] - ma) * (a.x[i] - ma);
+    bb += (b.x[i] - mb) * (b.x[i] - mb);
+  }
+  return aa > 0 && bb > 0 ? ab / std::sqrt(aa * bb) : 0.0;
+}
+
+// From `pose`, Gauss-Newton on `joints` only (everything else held) over the valid markers `names`
+// of frame f (unit weights, 20 steps); the marker RMS before (m) into *rms_before.
+LegPose RefitJoints(OsimChainKinematics& chain, const LegModel& model, const MarkerRecording& rec, int f, LegPose pose,
+                    const std::vector<int>& joints, const std::vector<std::string>& names, double* rms_before) {
+  std::vector<int> ids, columns;
+  for (const std::string& n : names) {
+    const int r = rec.MarkerIndex(n);
+    if (model.MarkerIndex(n) < 0 || r < 0 || !rec.IsValid(f, r)) continue;
+    ids.push_back(model.MarkerIndex(n));
+    columns.push_back(r);
+  }
+  const int nj = static_cast<int>(joints.size());
+  std::vector<Eigen::Vector3d> points(ids.size());
+  std::vector<PointPoseJacobian> J(ids.size());
+  for (int it = 0; it < 20; ++it) {
+    chain.LinearizeMarkers(pose.ToParameters(), ids, points, J);
+    Eigen::MatrixXd A = Eigen::MatrixXd::Zero(nj, nj);
+    Eigen::VectorXd b = Eigen::VectorXd::Zero(nj);
+    double cost = 0;
+    for (size_t i = 0; i < ids.size(); ++i) {
+      Eigen::MatrixXd Jj(3, nj);
+      for (int k = 0; k < nj; ++k) Jj.col(k) = J[i].col(kNumRootParameters + joints[k]);
+      const Eigen::Vector3d e = points[i] - rec.Position(f, columns[i]);
+      A += Jj.transpose() * Jj;
+      b += Jj.transpose() * e;
+      cost += e.squaredNorm();
+    }
+    if (it == 0) *rms_before = ids.empty() ? 0.0 : std::sqrt(cost / ids.size());
+    const Eigen::VectorXd dx = -A.ldlt().solve(b);
+    for (int k = 0; k < nj; ++k) pose.angles[joints[k]] += dx[k];
+  }
+  return pose;
+}
+
+// The free-lumbar --addbio-ik fit of TierAWithAFreeLumbar (its model `m`, read WithFreeLumbar) as
+// SolveTrial arguments: the marker set with the torso markers and the IK setup's weights, the options.
+MarkerSet FreeLumbarAddBioSet(const OsimLegModelAndChain& m, const OsimReadSummary& summary, const OsimIkSetup& setup) {
+  MarkerSet set = BuiltinMarkerSet("addbio_opencap");
+  for (const std::string& name : summary.markers_on_extra_bodies) {
+    MarkerSetEntry e;
+    e.name = name;
+    e.segment = m.model.segment_name(m.model.marker_segment(m.model.MarkerIndex(name)));
+    e.optional = true;
+    set.markers.push_back(e);
+  }
+  return WithOsimIkWeights(set, setup);
+}
+
+}  // namespace
+
+// Where the walking subtalar shortfall of TierAWithAFreeLumbar comes from (the trial sides over 1
+// deg: walkingTS1 both sides, walkingTI1 right). Per frame, ours minus AddBiomechanics':
+// - it is dynamic and in stance: RMS 1.7-1.8 deg with the foot down, 0.2-0.4 in swing (feet off the
+//   floor as in RightAnkleByPhase); mean 0.6 / -0.3 / 1.2 deg;
+// - it is the shank's turn about its long axis: the subtalar difference follows the difference of
+//   the tibia's rotation about its own y axis (ours against AddBiomechanics', in its tibia frame)
+//   with |correlation| 1.00, and the hip rotation difference with -0.94 to -0.98; the tibia's other
+//   axes differ by under 0.2 deg;
+// - both feet are least-squares fits of the three anatomical foot markers (calc, toe, 5meta) given
+//   their shank: re-fitting ankle and subtalar alone on them moves ours by 0.00-0.01 deg and
+//   AddBiomechanics' by 0.03-0.41 deg, and the foot markers fit ours no worse (RMS 7.5 / 7.3 / 8.2 mm
+//   ours, 7.6 / 7.5 / 8.1 theirs), nor the ankle marker (7.9 / 7.0 / 11.0 against 8.1 / 7.2 / 10.6);
+// - it is neither a lag nor a smoothing of ours: shifting our subtalar by 1 frame either way or
+//   averaging it over 3 or 5 frames brings it no closer (by at most 0.06 deg).
+// So the subtalar shortfall is the shank's axial rotation, a direction the anatomical markers hardly
+// see (the one shank marker, the lateral malleolus, moves 0.6 mm per degree about the tibia's axis):
+// it is set by the hip-centre and knee-axis terms (TierAWithAddBiomechanicsJointTerms) and the knee
+// marker, i.e. by where the sphere / cylinder fits land, not by the foot.
+TEST(ConvertReal, TierASubtalarDifferenceIsTheShanksAxialTurn) {
+  LEGTRACK_REQUIRE_MOCAP_DIR(mocap);
+  const auto dir = mocap / "addbio_opencap_subject4";
+  OsimReadSummary summary;
+  OsimLegModelAndChain m = ReadAddBioModel(dir, &summary, WithFreeLumbar);
+  const MarkerSet set = FreeLumbarAddBioSet(m, summary, ReadOsimIkSetup(dir / "IK/walking1_ik_setup.xml"));
+  InverseKinematicsOptions options = TierAOptions(dir / "IK/walking1_ik_setup.xml").ik;
+  options.excluded_markers = summary.markers_not_fixed;
+  options.joint_targets.enabled = true;
+  const std::pair<const char*, bool> sides[] = {{"walkingTS1", true}, {"walkingTS1", false}, {"walkingTI1", true}};
+  std::string solved;
+  IkTrialResult ik;
+  for (const auto& [trial_name, right] : sides) {
+    const std::string trial = trial_name;
+    const MarkerRecording rec = ReadMarkerRecording(dir / "MarkerData" / (trial + ".trc"));
+    const OpenSimStorage ref = ReadOpenSimStorage(dir / "IK" / (trial + "_ik.mot"));
+    if (trial != solved) ik = SolveTrial(m.model, set, rec, options, &m.chain), solved = trial;
+    const int hr = right ? kHipRotationR : kHipRotationL, an = right ? kAnkleAngleR : kAnkleAngleL;
+    const int st = right ? kSubtalarAngleR : kSubtalarAngleL;
+    const int shank = m.model.SegmentIndex(right ? "shank_r" : "shank_l");
+    const std::string p = right ? "r_" : "L_";
+    const std::vector<std::string> foot = {p + "toe", p + "5meta", p + "calc"}, ankle = {p + "ankle"};
+    const int heel = rec.MarkerIndex(p + "calc"), toe = rec.MarkerIndex(p + "toe");
+    double heel_min = 1e9, toe_min = 1e9;
+    for (int f = 0; f < rec.NumFrames(); ++f) {
+      if (rec.IsValid(f, heel)) heel_min = std::min(heel_min, rec.Position(f, heel).z());
+      if (rec.IsValid(f, toe)) toe_min = std::min(toe_min, rec.Position(f, toe).z());
+    }
+    Series d_subtalar, d_hip_rotation, d_tibia[3], stance, swing, refit_ours, refit_theirs, foot_ours, foot_theirs,
+        ankle_ours, ankle_theirs;
+    std::vector<double> ours_st(ik.frames.size()), theirs_st(ik.frames.size(), NAN);
+    for (size_t f = 0; f < ik.frames.size(); ++f) ours_st[f] = ik.frames[f].pose.angles[st];
+    for (size_t row = 0; row < ref.NumRows(); ++row) {
+      const LegPose theirs = m.chain.PoseFromOpenSimCoordinates(CoordinatesOfRow(ref, row));
+      const int f = static_cast<int>(std::lround(ref.rows[row][0] * rec.frame_rate()));
+      if (f < 0 || f >= static_cast<int>(ik.frames.size()) || ik.frames[f].flagged) continue;
+      const LegPose& ours = ik.frames[f].pose;
+      theirs_st[f] = theirs.angles[st];
+      const double d = (ours.angles[st] - theirs.angles[st]) / kDeg;
+      d_subtalar.Add(d);
+      d_hip_rotation.Add((ours.angles[hr] - theirs.angles[hr]) / kDeg);
+      const Eigen::Matrix3d tibia_ours = m.chain.WorldFromBody(ours.ToParameters(), shank).rotation;
+      const Eigen::Matrix3d tibia_theirs = m.chain.WorldFromBody(theirs.ToParameters(), shank).rotation;
+      const Eigen::Vector3d turn = LogSO3(tibia_theirs.transpose() * tibia_ours) / kDeg;  // in their tibia frame
+      for (int i = 0; i < 3; ++i) d_tibia[i].Add(turn[i]);
+      const bool in_swing = rec.IsValid(f, heel) && rec.IsValid(f, toe) && rec.Position(f, heel).z() > heel_min + 0.03 &&
+                            rec.Position(f, toe).z() > toe_min + 0.02;
+      (in_swing ? swing : stance).Add(d);
+      double rms = 0;
+      refit_ours.Add((RefitJoints(m.chain, m.model, rec, f, ours, {an, st}, foot, &rms).angles[st] - ours.angles[st]) / kDeg);
+      foot_ours.Add(rms * 1000);
+      refit_theirs.Add((RefitJoints(m.chain, m.model, rec, f, theirs, {an, st}, foot, &rms).angles[st] - theirs.angles[st]) / kDeg);
+      foot_theirs.Add(rms * 1000);
+      RefitJoints(m.chain, m.model, rec, f, ours, {}, ankle, &rms);
+      ankle_ours.Add(rms * 1000);
+      RefitJoints(m.chain, m.model, rec, f, theirs, {}, ankle, &rms);
+      ankle_theirs.Add(rms * 1000);
+    }
+    // Ours shifted by `lag` frames, or averaged over `window` frames, against theirs: RMS (deg).
+    auto shifted = [&](int lag, int window) {
+      double sum = 0;
+      int n = 0;
+      for (int f = 8; f + 8 < static_cast<int>(ours_st.size()); ++f) {
+        if (std::isnan(theirs_st[f])) continue;
+        double a = 0;
+        for (int k = -window / 2; k <= window / 2; ++k) a += ours_st[f - lag + k] / window;
+        sum += std::pow(a - theirs_st[f], 2);
+        ++n;
+      }
+      return std::sqrt(sum / n) / kDeg;
+    };
+    const double base = shifted(0, 1);
+    const double best_other = std::min({shifted(-1, 1), shifted(1, 1), shifted(0, 3), shifted(0, 5)});
+    const std::string what = trial + (right ? " right" : " left");
+    std::printf("%s subtalar ours - AddBiomechanics': RMS %.2f deg (mean %.2f), stance %.2f, swing %.2f; correlation with "
+                "the tibia's turn about x / y / z %.2f / %.2f / %.2f (RMS %.2f / %.2f / %.2f deg), with hip rotation's "
+                "difference %.2f; foot-only re-fit moves ours %.2f, theirs %.2f deg; foot markers RMS %.2f / %.2f mm, "
+                "ankle marker %.2f / %.2f mm (ours / theirs); shifted or averaged, best %.2f against %.2f\n",
+                what.c_str(), d_subtalar.Rms(), d_subtalar.Mean(), stance.Rms(), swing.Rms(), Correlation(d_subtalar, d_tibia[0]),
+                Correlation(d_subtalar, d_tibia[1]), Correlation(d_subtalar, d_tibia[2]), d_tibia[0].Rms(), d_tibia[1].Rms(),
+                d_tibia[2].Rms(), Correlation(d_subtalar, d_hip_rotation), refit_ours.Rms(), refit_theirs.Rms(),
+                foot_ours.Mean(), foot_theirs.Mean(), ankle_ours.Mean(), ankle_theirs.Mean(), best_other, base);
+    EXPECT_GT(d_subtalar.Rms(), 1.2) << what;  // the shortfall this test explains (measured 1.5-1.6)
+    EXPECT_GT(stance.Rms(), 3.0 * swing.Rms()) << what;
+    EXPECT_GT(std::abs(Correlation(d_subtalar, d_tibia[1])), 0.97) << what;
+    EXPECT_LT(Correlation(d_subtalar, d_hip_rotation), -0.9) << what;
+    EXPECT_LT(std::max(d_tibia[0].Rms(), d_tibia[2].Rms()), 0.4) << what;
+    EXPECT_LT(refit_ours.Rms(), 0.05) << what;
+    EXPECT_LT(refit_theirs.Rms(), 0.6) << what;
+    EXPECT_LT(foot_ours.Mean(), foot_theirs.Mean() + 0.3) << what;
+    EXPECT_LT(ankle_ours.Mean(), ankle_theirs.Mean() + 0.6) << what;
+    EXPECT_GT(best_other, base - 0.1) << what;
+  }
+}
+
+// AddBiomechanics fits several trials at once (the five with the most marker motion). Our sphere /
+// cylinder fits over all six walking trials at once (one recording of the six, an all-missing frame
+// between them so that no smoothing term links two trials; the joint terms' kinds and weights then
+// come from all six) instead of each trial alone: every trial's first and final IK are as before,
+// only the joint targets differ (gap-edge outliers rejected per trial as before). Measured: further
+// from AddBiomechanics' IK, worst walking side (deg, all six / each alone) hip flexion 0.99 / 0.85,
+// adduction 0.87 / 0.71, hip rotation 2.46 / 0.89, knee 1.31 / 0.53, ankle 1.02 / 0.50, subtalar
+// 3.18 / 1.60; so the fits stay per trial.
+TEST(ConvertReal, TierAJointFitsOverAllWalkingTrialsAtOnceAreFurther) {
+  LEGTRACK_REQUIRE_MOCAP_DIR(mocap);
+  const auto dir = mocap / "addbio_opencap_subject4";
+  OsimReadSummary summary;
+  OsimLegModelAndChain m = ReadAddBioModel(dir, &summary, WithFreeLumbar);
+  const MarkerSet set = FreeLumbarAddBioSet(m, summary, ReadOsimIkSetup(dir / "IK/walking1_ik_setup.xml"));
+  InverseKinematicsOptions options = TierAOptions(dir / "IK/walking1_ik_setup.xml").ik;
+  options.excluded_markers = summary.markers_not_fixed;
+  options.joint_targets.enabled = true;
+  const std::vector<std::string> trials = AddBioWalkingTrials();
+  std::vector<MarkerRecording> recs;
+  // Each trial's gap-edge outliers rejected as SolveTrial would alone (every column tested; the
+  // markers off the set are not used), so that the recording of all six needs no rejection of its own.
+  std::vector<int> rejected;
+  for (const std::string& t : trials) {
+    GapOutlierResult cleaned = RejectGapOutliers(ReadMarkerRecording(dir / "MarkerData" / (t + ".trc")), options.gap_outliers);
+    rejected.push_back(static_cast<int>(cleaned.rejected.size()));
+    recs.push_back(std::move(cleaned.cleaned));
+  }
+  const std::vector<std::string>& names = recs[0].marker_names();
+  std::vector<int> begin;
+  int total = 0;
+  for (const MarkerRecording& r : recs) begin.push_back(total), total += r.NumFrames() + 1;
+  MarkerRecording all(names, recs[0].frame_rate(), total);
+  for (size_t i = 0; i < recs.size(); ++i) {
+    for (int f = 0; f <= recs[i].NumFrames(); ++f) all.SetTime(begin[i] + f, (begin[i] + f) / recs[0].frame_rate());
+    for (int f = 0; f < recs[i].NumFrames(); ++f) {
+      for (size_t k = 0; k < names.size(); ++k) {
+        const int c = recs[i].MarkerIndex(names[k]);
+        if (c >= 0 && recs[i].IsValid(f, c)) all.SetPosition(begin[i] + f, static_cast<int>(k), recs[i].Position(f, c));
+      }
+    }
+  }
+  InverseKinematicsOptions joint_options = options;
+  joint_options.gap_outliers.enabled = false;  // done per trial; a trial's first and last frames are no gap edges
+  const IkTrialResult joint = SolveTrial(m.model, set, all, joint_options, &m.chain);
+  EXPECT_EQ(joint.summary.num_flagged, static_cast<int>(trials.size()));  // the frames between the trials
+  double worst[2][6] = {};  // [all at once, each alone][group]
+  for (size_t i = 0; i < recs.size(); ++i) {
+    IkTrialResult part = joint;
+    part.frames.assign(joint.frames.begin() + begin[i], joint.frames.begin() + begin[i] + recs[i].NumFrames());
+    part.times = recs[i].times();
+    const IkTrialResult alone = SolveTrial(m.model, set, recs[i], joint_options, &m.chain);
+    const OpenSimStorage ref = ReadOpenSimStorage(dir / "IK" / (trials[i] + "_ik.mot"));
+    const auto rows = CompareWithStorage(part, ref, false), rows_alone = CompareWithStorage(alone, ref, false);
+    PrintComparison("tier (a) " + trials[i] + " --addbio-ik, fits over all walking trials vs AddBiomechanics IK, deg", rows);
+    for (int k = 0; k < 2; ++k) {
+      for (const JointComparison& row : k ? rows_alone : rows) {
+        for (int g = 0; g < 6; ++g) {
+          if (row.joint.rfind(TierARanges::kGroups[g], 0) == 0) worst[k][g] = std::max(worst[k][g], row.rmse / kDeg);
+        }
+      }
+    }
+  }
+  std::printf("tier (a) AddBiomechanics walking, worst RMSE deg, fits over all walking trials / each trial alone:");
+  for (int g = 0; g < 6; ++g) std::printf(" %s %.2f / %.2f", TierARanges::kGroups[g], worst[0][g], worst[1][g]);
+  std::printf("\n");
+  EXPECT_LT(worst[1][5], 1.8);  // each alone: TierAWithAFreeLumbar's figure
+  for (int g : {2, 3, 4, 5}) EXPECT_GT(worst[0][g], worst[1][g] + 0.3) << TierARanges::kGroups[g];
 }
 
 }  // namespace legtrack
