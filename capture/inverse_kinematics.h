@@ -135,7 +135,9 @@ class MarkerKinematics;
 // (TierASubtalarDifferenceIsTheShanksAxialTurn). What the walking subtalar shortfall is: the shank's
 // turn about its long axis (ours against AddBiomechanics' follows the subtalar difference with
 // correlation 1.00, in stance), which the anatomical markers hardly see; both feet are
-// least-squares fits of the foot markers given their shank (same test).
+// least-squares fits of the foot markers given their shank (same test). The knee terms set that
+// turn: the three short sides' knees take the axis term, and the centre term instead moves them to
+// 5.3-7.7 deg; other caps than AddBiomechanics' (0.5 axis, 1 centre) bring no side-wide gain.
 //
 // Which estimates give the joint targets (FunctionalJointTargetOptions::estimator).
 enum class JointTargetEstimator {

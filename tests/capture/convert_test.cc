@@ -2380,7 +2380,13 @@ MarkerSet FreeLumbarAddBioSet(const OsimLegModelAndChain& m, const OsimReadSumma
 // So the subtalar shortfall is the shank's axial rotation, a direction the anatomical markers hardly
 // see (the one shank marker, the lateral malleolus, moves 0.6 mm per degree about the tibia's axis):
 // it is set by the hip-centre and knee-axis terms (TierAWithAddBiomechanicsJointTerms) and the knee
-// marker, i.e. by where the sphere / cylinder fits land, not by the foot.
+// marker, i.e. by where the sphere / cylinder fits land, not by the foot. All three sides' knees take
+// the axis term (weight 0.5, the cap; walkingTI1's left knee, at 1.2 deg, the centre); given the
+// centre term instead they reach 5.3-7.7 deg. Measured while investigating (not asserted): the caps
+// of the weights, AddBiomechanics' 0.5 (axis) and 1 (centre), are no worse than others for these
+// three sides together (RMS walkingTS1 right / left / walkingTI1 right, deg: axis cap 0.25: 2.4 /
+// 1.4 / 1.6, 0.35: 2.0 / 1.3 / 1.3, 0.5: 1.6 / 1.5 / 1.5, 0.7: 1.9 / 2.1 / 2.2, 1: 2.7 / 3.1 / 2.9;
+// centre cap 0.5: 1.8 / 1.6 / 1.9, 2: 1.4 / 1.8 / 1.1).
 TEST(ConvertReal, TierASubtalarDifferenceIsTheShanksAxialTurn) {
   LEGTRACK_REQUIRE_MOCAP_DIR(mocap);
   const auto dir = mocap / "addbio_opencap_subject4";
