@@ -170,7 +170,21 @@ ConvertedTrial ConvertTrialWithSetup(const ConvertTrial& trial, const ConvertOpt
     }
     ik_model = &out.scaling->model;
   }
-  out.ik = SolveTrial(*ik_model, out.marker_set, recording, options.ik, kinematics);
+  InverseKinematicsOptions ik_options = options.ik;
+  if (options.exclude_tracking_markers) {
+    const size_t before = ik_options.excluded_markers.size();
+    for (const MarkerSetEntry& e : out.marker_set.markers) {
+      if (e.tracking) ik_options.excluded_markers.push_back(e.name);
+    }
+    if (ik_options.excluded_markers.size() == before) {
+      ThrowInputError("marker set '" + out.marker_set.name + "' (" + out.marker_set.source.string() + ")",
+                      "marks no tracking marker, so there is nothing to leave out of the fit "
+                      "(exclude_tracking_markers, legtrack-convert --addbio-ik without --model)",
+                      "Mark the cluster markers `tracking: true` in the set's YAML (capture/marker_set.h), or "
+                      "give --model FILE.osim, whose <fixed>false</fixed> markers are the tracking ones");
+    }
+  }
+  out.ik = SolveTrial(*ik_model, out.marker_set, recording, ik_options, kinematics);
   if (out.reference) {
     out.reference_comparison = CompareWithStorage(out.ik, *out.reference, out.reference_knee_flexion_negative);
     if (std::none_of(out.reference_comparison.begin(), out.reference_comparison.end(),
@@ -276,6 +290,7 @@ void EmitConvertOptions(const ConvertOptions& options, const LegModel* model, co
   y << YAML::EndMap;
   y << YAML::Key << "ik" << YAML::Value;
   EmitIkOptions(options.ik, &y);
+  y << YAML::Key << "exclude_tracking_markers" << YAML::Value << options.exclude_tracking_markers;
   y << YAML::Key << "training_sample_rate" << YAML::Value << YamlNumber(options.training.sample_rate);
   y << YAML::Key << "training_joints" << YAML::Value << YAML::Flow << options.training.joints;
   y << YAML::Key << "training_locked_range" << YAML::Value << YamlNumber(options.training.locked_range);

@@ -123,6 +123,14 @@ struct ConvertOptions {
   std::optional<LumbarChoice> lumbar;
   ScalingOptions scaling;
   InverseKinematicsOptions ik;
+  // Leave the marker set's tracking markers (MarkerSetEntry::tracking: the thigh and shank clusters)
+  // out of the fit, added to ik.excluded_markers for each trial's set: AddBiomechanics' IK on our own
+  // scaling (legtrack-convert --addbio-ik without --model, which also turns ik.joint_targets on). A
+  // set that marks no tracking marker is an InputError naming it. Default false. On the
+  // AddBiomechanics walking trials, with the joint terms and the functional knee axis, it brings tier
+  // (b) against AddBiomechanics' IK within 3 deg on every joint but one right ankle (3.05 deg;
+  // README, tests/capture/convert_test.cc AddBiomechanicsWalkingAgainstItsIk).
+  bool exclude_tracking_markers = false;
   // Rate (default 60 Hz, the paper's camera rate) and joints of the training set; see
   // prior/training_set.h. `source_model` and `csv_rate` are unused here.
   TrainingSetOptions training;

@@ -47,12 +47,13 @@ int Run(int argc, char** argv) {
   bool addbio_ik = false;
   CLI::Option* addbio_flag =
       app.add_flag("--addbio-ik", addbio_ik,
-                   "AddBiomechanics' IK (with --model FILE.osim): fit only the markers the file calls "
-                   "anatomical (<fixed>true</fixed>), plus joint centre and axis terms from each trial "
-                   "(capture/inverse_kinematics.h FunctionalJointTargetOptions), and the trunk through a free "
-                   "lumbar joint as --free-lumbar does, when the model has one and every trial records at least 2 "
-                   "of its torso markers (else the lumbar stays locked; the terminal and convert.yaml say which "
-                   "and why)");
+                   "AddBiomechanics' IK: fit only the anatomical markers, plus joint centre and axis terms from "
+                   "each trial (capture/inverse_kinematics.h FunctionalJointTargetOptions). With --model "
+                   "FILE.osim the anatomical markers are those the file calls so (<fixed>true</fixed>) and the "
+                   "trunk is fitted through a free lumbar joint as --free-lumbar does, when the model has one and "
+                   "every trial records at least 2 of its torso markers (else the lumbar stays locked; the "
+                   "terminal and convert.yaml say which and why). Without --model (our own scaling) the marker "
+                   "set's `tracking: true` markers are left out of the fit (capture/marker_set.h)");
   std::string joint_targets = "sphere_cylinder";
   app.add_option("--joint-targets", joint_targets,
                  "With --addbio-ik, where the joint terms come from: functional (SCoRE hip centres, hinge knee "
@@ -132,8 +133,15 @@ int Run(int argc, char** argv) {
   if (free_lumbar && std::filesystem::path(model_file).extension() != ".osim") {
     legtrack::ThrowInputError("--free-lumbar", "needs an .osim model (its torso and lumbar joint)", "Give --model FILE.osim");
   }
-  if (addbio_ik && std::filesystem::path(model_file).extension() != ".osim") {
-    legtrack::ThrowInputError("--addbio-ik", "needs an .osim model (its anatomical / tracking markers)", "Give --model FILE.osim");
+  if (addbio_ik && !model_file.empty() && std::filesystem::path(model_file).extension() != ".osim") {
+    legtrack::ThrowInputError("--addbio-ik", "needs an .osim model (its anatomical / tracking markers) or none",
+                              "Give --model FILE.osim, or leave --model out to scale from the static trial (the "
+                              "marker set's tracking markers are then left out of the fit)");
+  }
+  if (addbio_ik && model_file.empty()) {
+    options.exclude_tracking_markers = true;
+    options.ik.joint_targets.enabled = true;
+    options.ik.joint_targets.estimator = legtrack::StringToJointTargetEstimator(joint_targets, "--joint-targets");
   }
   const legtrack::OsimFunctionReading reading = legtrack::StringToOsimFunctionReading(osim_reading, "--osim-reading");
   if (reading != legtrack::OsimFunctionReading::kOpenSim && std::filesystem::path(model_file).extension() != ".osim") {

@@ -99,6 +99,7 @@ MarkerSet ParseMarkerSet(const std::string& text, const std::string& where) {
     e.static_only = m.GetOr<bool>("static_only", false);
     e.is_virtual = m.GetOr<bool>("virtual", false);
     e.optional = m.GetOr<bool>("optional", false);
+    e.tracking = m.GetOr<bool>("tracking", false);
     m.Finish();
     std::vector<std::string> all = e.aliases;
     all.insert(all.begin(), e.name);
@@ -166,6 +167,7 @@ std::string MarkerSetToYaml(const MarkerSet& set) {
     if (e.static_only) out << YAML::Key << "static_only" << YAML::Value << true;
     if (e.is_virtual) out << YAML::Key << "virtual" << YAML::Value << true;
     if (e.optional) out << YAML::Key << "optional" << YAML::Value << true;
+    if (e.tracking) out << YAML::Key << "tracking" << YAML::Value << true;
     out << YAML::EndMap;
   }
   out << YAML::EndSeq << YAML::EndMap;

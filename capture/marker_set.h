@@ -23,6 +23,11 @@
 //       virtual: false              # true: a point computed by the lab (joint centre), not a marker:
 //                                   #   used as a landmark if named there, never in IK
 //       optional: false             # true: a recording may lack it and still match the set
+//       tracking: false             # true: a tracking-cluster marker (thigh / shank plates on soft
+//                                   #   tissue), not an anatomical landmark; fitted like any other
+//                                   #   unless ConvertOptions::exclude_tracking_markers (legtrack-convert
+//                                   #   --addbio-ik without --model) leaves it out of the fit, as
+//                                   #   AddBiomechanics leaves its model file's <fixed>false</fixed> ones
 //
 // Matching a recording (MatchMarkerSet): every marker that is not optional, static_only or virtual
 // must be present under its name or an alias (static trials: the landmarks too). A recording that
@@ -51,6 +56,8 @@ struct MarkerSetEntry {
   bool static_only = false;
   bool is_virtual = false;
   bool optional = false;
+  // A tracking-cluster marker, not an anatomical one (see the file comment). Default false.
+  bool tracking = false;
 
   // True when the marker takes part in IK on dynamic trials.
   bool UsedInIk() const { return !static_only && !is_virtual && weight > 0.0; }

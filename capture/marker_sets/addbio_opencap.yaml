@@ -48,31 +48,35 @@ markers:
   - {name: L_HJC, segment: pelvis, weight: 0, virtual: true}
   - {name: R_HJC_reg, segment: pelvis, weight: 0, virtual: true}
   - {name: L_HJC_reg, segment: pelvis, weight: 0, virtual: true}
-  - {name: r_thigh1, segment: thigh_r, weight: 1}
-  - {name: r_thigh2, segment: thigh_r, weight: 1}
-  - {name: r_thigh3, segment: thigh_r, weight: 1}
-  - {name: r_thigh4, segment: thigh_r, weight: 1}
-  - {name: r_thigh5, segment: thigh_r, weight: 1, optional: true}
+  # The thigh and shank clusters are tracking markers (tracking: true), as AddBiomechanics' model file
+  # optimized_scale_and_markers.osim marks them (<fixed>false</fixed>); the knee and ankle markers, the
+  # pelvis and the foot markers are anatomical (<fixed>true</fixed>). legtrack-convert --addbio-ik
+  # without --model leaves the tracking ones out of the fit (ConvertOptions::exclude_tracking_markers).
+  - {name: r_thigh1, segment: thigh_r, weight: 1, tracking: true}
+  - {name: r_thigh2, segment: thigh_r, weight: 1, tracking: true}
+  - {name: r_thigh3, segment: thigh_r, weight: 1, tracking: true}
+  - {name: r_thigh4, segment: thigh_r, weight: 1, tracking: true}
+  - {name: r_thigh5, segment: thigh_r, weight: 1, optional: true, tracking: true}
   - {name: r_knee, segment: thigh_r, weight: 1}
   - {name: r_mknee, segment: thigh_r, weight: 1, static_only: true}
-  - {name: r_sh2, segment: shank_r, weight: 1}
-  - {name: r_sh3, segment: shank_r, weight: 1}
-  - {name: r_sh4, segment: shank_r, weight: 1}
-  - {name: r_shank_antsup, segment: shank_r, weight: 1}
+  - {name: r_sh2, segment: shank_r, weight: 1, tracking: true}
+  - {name: r_sh3, segment: shank_r, weight: 1, tracking: true}
+  - {name: r_sh4, segment: shank_r, weight: 1, tracking: true}
+  - {name: r_shank_antsup, segment: shank_r, weight: 1, tracking: true}
   - {name: r_ankle, segment: shank_r, weight: 1}
   - {name: r_mankle, segment: shank_r, weight: 1, static_only: true}
   - {name: r_calc, segment: foot_r, weight: 1}
   - {name: r_5meta, segment: foot_r, weight: 1}
   - {name: r_toe, segment: foot_r, weight: 1}
-  - {name: L_thigh1, segment: thigh_l, weight: 1}
-  - {name: L_thigh2, segment: thigh_l, weight: 1}
-  - {name: L_thigh3, segment: thigh_l, weight: 1}
-  - {name: L_thigh4, segment: thigh_l, weight: 1}
+  - {name: L_thigh1, segment: thigh_l, weight: 1, tracking: true}
+  - {name: L_thigh2, segment: thigh_l, weight: 1, tracking: true}
+  - {name: L_thigh3, segment: thigh_l, weight: 1, tracking: true}
+  - {name: L_thigh4, segment: thigh_l, weight: 1, tracking: true}
   - {name: L_knee, segment: thigh_l, weight: 1}
   - {name: L_mknee, segment: thigh_l, weight: 1, static_only: true}
-  - {name: L_sh2, segment: shank_l, weight: 1}
-  - {name: L_sh3, segment: shank_l, weight: 1}
-  - {name: L_shank_antsup, segment: shank_l, weight: 1}
+  - {name: L_sh2, segment: shank_l, weight: 1, tracking: true}
+  - {name: L_sh3, segment: shank_l, weight: 1, tracking: true}
+  - {name: L_shank_antsup, segment: shank_l, weight: 1, tracking: true}
   - {name: L_ankle, segment: shank_l, weight: 1}
   - {name: L_mankle, segment: shank_l, weight: 1, static_only: true}
   - {name: L_calc, segment: foot_l, weight: 1}
