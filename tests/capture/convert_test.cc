@@ -631,29 +631,100 @@ TEST(ConvertReal, AddBioHipCentresMoveWithThePelvis) {
   }
 }
 
+// The largest change of a storage column between two consecutive rows (degrees for a degrees file).
+double LargestStep(const OpenSimStorage& storage, const std::string& column, double* at_time) {
+  const int c = storage.ColumnIndex(column);
+  double largest = 0.0;
+  for (size_t row = 1; row < storage.NumRows(); ++row) {
+    const double step = std::abs(storage.rows[row][c] - storage.rows[row - 1][c]);
+    if (step > largest) largest = step, *at_time = storage.rows[row][0];
+  }
+  return largest;
+}
+
+// Tier (b) on the drop jumps (knee to ~115 deg, hip flexion to ~97): offset-removed RMSE and offsets
+// against AddBiomechanics' IK (every frame) and the manual-scaling IK (the central ~1 s), with our IK
+// and with AddBiomechanics' IK terms on our scaling and the functional knee axis (the walking trials'
+// closest configuration, AddBiomechanicsWalkingAgainstItsIk).
 TEST(ConvertReal, AddBiomechanicsDropJumpsAgainstItsIk) {
   LEGTRACK_REQUIRE_MOCAP_DIR(mocap);
   const auto dir = mocap / "addbio_opencap_subject4";
-  ConvertOptions options;
-  options.ik.filter.cutoff_hz = 12.0;  // landings: more bandwidth than walking
-  for (const std::string trial : {"DJ1", "DJ2", "DJ3", "DJAsym1"}) {
-    const ConvertedTrial c = Convert(dir / "MarkerData" / (trial + ".trc"), dir / "MarkerData/static1.trc", options);
-    PrintMarkerFit(c);
-    const auto rows = CompareWithStorage(c.ik, ReadOpenSimStorage(dir / "IK" / (trial + "_ik.mot")), false);
-    PrintComparison(trial + " vs AddBiomechanics IK, deg (report)", rows);
-    // Report-level checks: the jump is tracked (knee within 6 deg offset-removed) and not flagged,
-    // except DJ1's frame 222: r_toe is missing there and r_5meta's sample, 6.8 cm off its trajectory
-    // next to its gap, is rejected, which leaves foot_r one marker.
-    const int expected_flagged = std::string(trial) == "DJ1" ? 1 : 0;
-    EXPECT_EQ(c.ik.summary.num_flagged, expected_flagged) << trial;
-    if (expected_flagged == 1) {
-      EXPECT_TRUE(c.ik.frames[222].flagged);
-      ASSERT_EQ(c.ik.frames[222].rejected_markers.size(), 1u);
-      EXPECT_EQ(c.ik.marker_names[c.ik.frames[222].rejected_markers[0]], "r_5meta");
+  // The two references disagree with each other by more than the tier (b) limits on the drop jumps
+  // (measured, offset-removed, manual against AddBiomechanics: right ankle 5.2-6.4 deg, right knee
+  // 3.2-3.6, hip flexion 2.6-2.9 on DJ1-3), and DJAsym1's manual-scaling IK jumps: pelvis tilt 20.8
+  // deg and hip flexion 19.9 deg between two rows 10 ms apart (t = 1.72 s), a jump of the solution.
+  double at = 0.0;
+  const OpenSimStorage asym_manual = ReadOpenSimStorage(dir / "IK/DJAsym1_manual_scaling_ik.mot");
+  EXPECT_GT(LargestStep(asym_manual, "pelvis_tilt", &at), 15.0);
+  EXPECT_NEAR(at, 1.72, 0.006);
+  for (const bool addbio_terms : {false, true}) {
+    ConvertOptions options;
+    options.ik.filter.cutoff_hz = 12.0;  // landings: more bandwidth than walking
+    options.scaling.knee_axis_from_motion = addbio_terms;
+    options.exclude_tracking_markers = addbio_terms;
+    options.ik.joint_targets.enabled = addbio_terms;
+    const std::string how = addbio_terms ? " (functional knee axis, AddBiomechanics' IK terms)" : " (our IK)";
+    // SHORTFALL: tier (b) asks <= 3 deg offset-removed for hip flexion, knee and ankle and <= 5 deg
+    // for hip adduction. Limits below: 3 / 5 where met, else the worst measured + 0.2 deg. Measured
+    // against AddBiomechanics' IK, our IK / with its terms: hip flexion r 2.2-3.2 / 2.3-3.0, l 2.3-3.0
+    // / 2.6-3.1; knee r 3.0-3.4 / 3.1-3.5 (short), l 2.1-2.4 / 2.4; ankle r 5.8-6.5 / 5.7-6.3 (short),
+    // l 3.7-4.7 / 4.0-4.5 (short); hip adduction 1.2-2.4 / 1.3-2.1. Against the manual-scaling IK
+    // everything is met but DJAsym1's hip flexion (5.6-5.7 deg: its reference's jump above).
+    const std::map<std::string, double> ab_limit =
+        addbio_terms ? std::map<std::string, double>{{"hip_flexion_r", 3.2}, {"hip_flexion_l", 3.3}, {"knee_angle_r", 3.7},
+                                                     {"knee_angle_l", 3.0}, {"ankle_angle_r", 6.5}, {"ankle_angle_l", 4.7}}
+                     : std::map<std::string, double>{{"hip_flexion_r", 3.4}, {"hip_flexion_l", 3.2}, {"knee_angle_r", 3.6},
+                                                     {"knee_angle_l", 3.0}, {"ankle_angle_r", 6.7}, {"ankle_angle_l", 4.9}};
+    TierBRanges against_ab, against_manual;
+    for (const std::string trial : {"DJ1", "DJ2", "DJ3", "DJAsym1"}) {
+      const ConvertedTrial c = Convert(dir / "MarkerData" / (trial + ".trc"), dir / "MarkerData/static1.trc", options);
+      PrintMarkerFit(c);
+      const auto rows = CompareWithStorage(c.ik, ReadOpenSimStorage(dir / "IK" / (trial + "_ik.mot")), false);
+      PrintComparison(trial + how + " vs AddBiomechanics IK, deg", rows);
+      against_ab.Add(rows);
+      for (const auto& [joint, limit] : ab_limit) {
+        const JointComparison* row = Find(rows, joint);
+        ASSERT_NE(row, nullptr) << joint;
+        EXPECT_GT(row->num_samples, 200) << trial << " " << joint;  // every frame of the trial
+        EXPECT_LE(row->rmse_offset_removed, limit * kDeg) << trial << how << " " << joint;
+      }
+      for (const char* joint : {"hip_adduction_r", "hip_adduction_l"}) {
+        EXPECT_LE(Find(rows, joint)->rmse_offset_removed, 5.0 * kDeg) << trial << how << " " << joint;
+      }
+      const OpenSimStorage manual = ReadOpenSimStorage(dir / "IK" / (trial + "_manual_scaling_ik.mot"));
+      const auto manual_rows = CompareWithStorage(c.ik, manual, false);
+      PrintComparison(trial + how + " vs manual-scaling IK, deg", manual_rows);
+      against_manual.Add(manual_rows);
+      const bool jump = trial == "DJAsym1";
+      std::vector<JointComparison> checked = manual_rows;  // DJAsym1: its hip flexion apart (the jump)
+      if (jump) {
+        for (const char* joint : {"hip_flexion_r", "hip_flexion_l"}) {
+          const double rmse = Find(manual_rows, joint)->rmse_offset_removed;
+          EXPECT_GT(rmse, 4.0 * kDeg) << joint;  // the reference's jump shows
+          EXPECT_LE(rmse, 5.9 * kDeg) << joint;  // SHORTFALL: 3 deg asked; measured 5.3-5.7
+        }
+        checked.erase(std::remove_if(checked.begin(), checked.end(),
+                                     [](const JointComparison& c) { return c.joint.rfind("hip_flexion", 0) == 0; }),
+                      checked.end());
+        for (const char* joint : {"knee_angle_r", "knee_angle_l", "ankle_angle_r", "ankle_angle_l"}) {
+          EXPECT_LE(Find(checked, joint)->rmse_offset_removed, 3.0 * kDeg) << trial << how << " " << joint;
+        }
+      } else {
+        ExpectTierB(checked, trial + how + " (manual scaling)");
+      }
+      // The jump is tracked and not flagged, except DJ1's frame 222: r_toe is missing there and
+      // r_5meta's sample, 6.8 cm off its trajectory next to its gap, is rejected, which leaves
+      // foot_r one marker.
+      const int expected_flagged = trial == "DJ1" ? 1 : 0;
+      EXPECT_EQ(c.ik.summary.num_flagged, expected_flagged) << trial;
+      if (expected_flagged == 1) {
+        EXPECT_TRUE(c.ik.frames[222].flagged);
+        ASSERT_EQ(c.ik.frames[222].rejected_markers.size(), 1u);
+        EXPECT_EQ(c.ik.marker_names[c.ik.frames[222].rejected_markers[0]], "r_5meta");
+      }
     }
-    for (const char* joint : {"knee_angle_r", "knee_angle_l", "hip_flexion_r", "hip_flexion_l"}) {
-      EXPECT_LE(Find(rows, joint)->rmse_offset_removed, 6.0 * kDeg) << trial << " " << joint;
-    }
+    against_ab.Print("AddBiomechanics drop jumps" + how + " vs AddBiomechanics' IK");
+    against_manual.Print("AddBiomechanics drop jumps" + how + " vs the manual-scaling IK");
   }
 }
 
