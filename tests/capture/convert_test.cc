@@ -23,6 +23,7 @@
 #include "core/cli.h"
 #include "core/hash.h"
 #include "core/opensim_storage.h"
+#include "core/rigid.h"
 #include "core/text.h"
 #include "model/kinematics.h"
 #include "model/model_generator.h"
@@ -740,16 +741,98 @@ TEST(ConvertReal, RajagopalWalkAgainstIkPlusRra) {
   EXPECT_LE(Find(rows, "knee_angle_r")->rmse_offset_removed, 5.0 * kDeg);
 }
 
+// The mean position (world, m) of a marker over the recording's valid frames.
+Eigen::Vector3d MeanPosition(const MarkerRecording& rec, const std::string& name) {
+  const int m = rec.MarkerIndex(name);
+  EXPECT_GE(m, 0) << name;
+  Eigen::Vector3d sum = Eigen::Vector3d::Zero();
+  int n = 0;
+  for (int f = 0; m >= 0 && f < rec.NumFrames(); ++f) {
+    if (rec.IsValid(f, m)) sum += rec.Position(f, m), ++n;
+  }
+  return n ? Eigen::Vector3d(sum / n) : Eigen::Vector3d::Constant(std::numeric_limits<double>::quiet_NaN());
+}
+
+// The running trial has no reference IK. Its static trial carries the lab's own joint centres (RHJC
+// LHJC RKJC LKJC RAJC LAJC, virtual points), which serve as the reference of our scaling: our scaled
+// hip, knee and ankle centres in the static pose against them. The running trial does not carry them;
+// carried into each running frame by their segment's cluster (a rigid fit of the pelvis, thigh or
+// shank markers from the static trial to the frame, core/rigid.h), they are compared with our IK's
+// joint centres too, and the IK marker fit is reported.
 TEST(ConvertReal, RajagopalRunMarkerFit) {
   LEGTRACK_REQUIRE_MOCAP_DIR(mocap);
   const auto dir = mocap / "rajagopal_run_subject";
   ConvertOptions options;
   options.ik.filter.cutoff_hz = 12.0;
   const ConvertedTrial c = Convert(dir / "motion_capture_run.trc", dir / "static_run.trc", options);
-  PrintMarkerFit(c);  // no reference exists: marker errors only
+  PrintMarkerFit(c);
   EXPECT_LT(c.scaling->summary.static_rms_error, 0.01);
-  EXPECT_LT(c.ik.summary.mean_rms_error, 0.02);
+  EXPECT_LT(c.scaling->summary.static_max_error, 0.02);
+  // OpenSim's IK guideline (RMS < 2 cm per frame, max < 4 cm). Measured: mean 11.4 mm, worst frame
+  // 16.9 mm, max 39.0 mm (RTH1 at t = 2.04 s).
+  EXPECT_LT(c.ik.summary.mean_rms_error, 0.012);
+  EXPECT_LT(c.ik.summary.max_rms_error, 0.018);
+  EXPECT_LT(c.ik.summary.max_error, 0.040);
   EXPECT_EQ(c.ik.summary.num_flagged, 0);
+
+  const MarkerRecording st = ReadMarkerRecording(dir / "static_run.trc");
+  const MarkerRecording run = ReadMarkerRecording(dir / "motion_capture_run.trc");
+  const LegModel& model = c.scaling->model;
+  LegState state(model);
+  UpdateKinematics(model, c.scaling->static_pose, &state);
+  struct Centre {
+    const char* lab;       // the lab's virtual point
+    const char* segment;   // our segment whose origin is that joint's centre
+    std::vector<const char*> cluster;  // the markers that carry the lab's point into the running frames
+    double static_limit;   // mm
+    double run_limit;      // mm, RMS over the running frames
+  };
+  const std::vector<const char*> pelvis = {"RASI", "LASI", "RPSI", "LPSI"};
+  // Limits: the measured distance + 2 mm. Measured, static / RMS over the run (max): hip r 28.4 / 24.0
+  // (28.8), l 17.5 / 17.7 (24.7) mm, the Harrington regression against the lab's centres (with
+  // --hip-centre virtual_markers ours are the lab's); knee r 0.0 / 13.6 (26.3), l 0.0 / 14.3 (26.5):
+  // the lab's knee centres are the condyles' midpoints, as ours; ankle r 0.5 / 6.2 (14.0), l 0.5 /
+  // 7.7 (13.8). Over the run the difference is where our IK puts the segment against where its
+  // cluster alone puts it (the thigh cluster moves on the femur most).
+  const Centre centres[] = {
+      {"RHJC", "thigh_r", pelvis, 30.4, 26.0},
+      {"LHJC", "thigh_l", pelvis, 19.5, 19.7},
+      {"RKJC", "shank_r", {"RTH1", "RTH2", "RTH3"}, 2.0, 15.6},
+      {"LKJC", "shank_l", {"LTH1", "LTH2", "LTH3"}, 2.0, 16.3},
+      {"RAJC", "talus_r", {"RTB1", "RTB2", "RTB3"}, 2.5, 8.2},
+      {"LAJC", "talus_l", {"LTB1", "LTB2", "LTB3"}, 2.5, 9.7}};
+  for (const Centre& centre : centres) {
+    EXPECT_LT(run.MarkerIndex(centre.lab), 0) << centre.lab;  // not in the running trial
+    const Eigen::Vector3d lab = MeanPosition(st, centre.lab);
+    const int segment = model.SegmentIndex(centre.segment);
+    const double static_mm = 1e3 * (state.world_from_segment(segment).translation - lab).norm();
+    // The lab's point in the cluster's static positions, carried into every running frame.
+    std::vector<Eigen::Vector3d> reference;
+    for (const char* m : centre.cluster) reference.push_back(MeanPosition(st, m));
+    double sum_sq = 0, largest = 0;
+    int n = 0;
+    LegState frame_state(model);
+    for (int f = 0; f < run.NumFrames(); ++f) {
+      if (c.ik.frames[f].flagged) continue;
+      std::vector<Eigen::Vector3d> measured;
+      for (const char* m : centre.cluster) measured.push_back(run.Position(f, run.MarkerIndex(m)));
+      Eigen::Matrix3d rotation;
+      Eigen::Vector3d translation;
+      RigidFitSummary fit;
+      if (!FitRigidTransform(reference, measured, &rotation, &translation, &fit) || !fit.IsSolutionUsable()) continue;
+      const Eigen::Vector3d carried = rotation * lab + translation;
+      UpdateKinematics(model, c.ik.frames[f].pose, &frame_state);
+      const double d = (frame_state.world_from_segment(segment).translation - carried).norm();
+      sum_sq += d * d, largest = std::max(largest, d), ++n;
+    }
+    const double run_mm = n ? 1e3 * std::sqrt(sum_sq / n) : 0.0;
+    std::printf("%s: our scaled centre %.1f mm from the lab's in the static trial; over the run, from the lab's "
+                "carried by %s..., RMS %.1f mm, max %.1f mm (%d frames)\n",
+                centre.lab, static_mm, centre.cluster[0], run_mm, 1e3 * largest, n);
+    EXPECT_EQ(n, run.NumFrames()) << centre.lab;
+    EXPECT_LE(static_mm, centre.static_limit) << centre.lab;
+    EXPECT_LE(run_mm, centre.run_limit) << centre.lab;
+  }
 }
 
 TEST(ConvertReal, ViconTrialsAgainstPlugInGaitAngles) {
