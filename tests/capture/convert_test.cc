@@ -1405,6 +1405,79 @@ TEST(ConvertReal, AddBiomechanicsAnkleDifferenceIsInSwingAndInItsModel) {
   }
 }
 
+// The world direction of a segment's first joint axis at the state's pose (model/leg_model.h: the
+// axis in the frame reached after the segment's rotation_in_parent from its parent's frame).
+Eigen::Vector3d FirstJointAxisInWorld(const LegModel& model, const LegState& state, const std::string& segment) {
+  const SegmentDefinition& def = model.definition().segments[model.SegmentIndex(segment)];
+  const int parent = model.SegmentIndex(def.parent);
+  return (state.world_from_segment(parent).rotation * ExpSO3(def.rotation_in_parent) * def.joints.at(0).axis).normalized();
+}
+
+// Our scaled ankle and subtalar axes against AddBiomechanics' model's, both in the static trial
+// (ours at our static pose, its at its IK of static1, IK/static1_ik.mot, the middle row), and what
+// its axes do to our IK: our scaled model with its ankle and subtalar axes put in (their world
+// directions at the static pose, each joint's centre kept) against AddBiomechanics' IK of the
+// walking trials, the right ankle by gait phase as in AddBiomechanicsAnkleDifferenceIsInSwingAndInItsModel.
+TEST(ConvertReal, AddBiomechanicsAnkleAxesAgainstOurScaling) {
+  LEGTRACK_REQUIRE_MOCAP_DIR(mocap);
+  const auto dir = mocap / "addbio_opencap_subject4";
+  const SubjectScaling ours = ScaleSubject(ReadMarkerRecording(dir / "MarkerData/static1.trc"), BuiltinMarkerSet("addbio_opencap"));
+  OsimLegModelAndChain ab = ReadAddBioModel(dir);
+  const OpenSimStorage ab_static = ReadOpenSimStorage(dir / "IK/static1_ik.mot");
+  const LegPose ab_pose = ab.chain.PoseFromOpenSimCoordinates(CoordinatesOfRow(ab_static, ab_static.NumRows() / 2));
+  LegState our_state(ours.model), ab_state(ab.model);
+  UpdateKinematics(ours.model, ours.static_pose, &our_state);
+  UpdateKinematics(ab.model, ab_pose, &ab_state);
+  LegModelDefinition def = ours.model.definition();
+  std::map<std::string, double> measured_angles;
+  for (const char* segment : {"talus_r", "talus_l", "foot_r", "foot_l"}) {
+    const Eigen::Vector3d a_ours = FirstJointAxisInWorld(ours.model, our_state, segment);
+    const Eigen::Vector3d a_ab = FirstJointAxisInWorld(ab.model, ab_state, segment);
+    const double angle = std::acos(std::clamp(a_ours.dot(a_ab), -1.0, 1.0)) / kDeg;
+    const int s = ours.model.SegmentIndex(segment);
+    const Eigen::Vector3d centre_mm = 1e3 * (our_state.world_from_segment(s).translation -
+                                             ab_state.world_from_segment(ab.model.SegmentIndex(segment)).translation);
+    std::printf("%s axis: ours %.1f deg from AddBiomechanics' model's in the static trial; centre ours - its "
+                "(%+.1f, %+.1f, %+.1f) mm (world: x forward, y left, z up)\n",
+                segment, angle, centre_mm.x(), centre_mm.y(), centre_mm.z());
+    // Its axis in our model: the same world direction at our static pose.
+    SegmentDefinition& sd = def.segments[s];
+    const int parent = ours.model.SegmentIndex(sd.parent);
+    const Eigen::Matrix3d world_from_joint_frame = our_state.world_from_segment(parent).rotation * ExpSO3(sd.rotation_in_parent);
+    sd.joints[0].axis = world_from_joint_frame.transpose() * a_ab;
+    measured_angles[segment] = angle;
+  }
+  const LegModel with_its_axes = LegModel::FromDefinition(def, "ours with AddBiomechanics' ankle and subtalar axes");
+  ConvertOptions options;
+  options.out_dir = "unused";
+  for (const std::string& trial : AddBioWalkingTrials()) {
+    const auto trc = dir / "MarkerData" / (trial + ".trc");
+    const MarkerRecording rec = ReadMarkerRecording(trc);
+    const OpenSimStorage ref = ReadOpenSimStorage(dir / "IK" / (trial + "_ik.mot"));
+    const ConvertedTrial base = ConvertOneTrial({trc, {}}, options, &ours.model);
+    const ConvertedTrial moved = ConvertOneTrial({trc, {}}, options, &with_its_axes);
+    const PhaseRmse b = RightAnkleByPhase(base.ik, ref, rec), m = RightAnkleByPhase(moved.ik, ref, rec);
+    const auto rows = CompareWithStorage(moved.ik, ref, false);
+    std::printf("%s right ankle vs AddBiomechanics' IK, offset-removed RMSE deg (all / stance / swing): our axes "
+                "%.2f / %.2f / %.2f, its axes %.2f / %.2f / %.2f; left ankle with its axes %.2f\n",
+                trial.c_str(), b.all / kDeg, b.stance / kDeg, b.swing / kDeg, m.all / kDeg, m.stance / kDeg,
+                m.swing / kDeg, Find(rows, "ankle_angle_l")->rmse_offset_removed / kDeg);
+    // Its axes move our right ankle further from its IK, in stance and in swing (measured: all 0.3-0.7
+    // deg further, swing 0.6-1.2): the 18-20 deg between the ankle axes is not what its swing ankle
+    // comes from.
+    EXPECT_GT(m.all, b.all + 0.2 * kDeg) << trial;
+    EXPECT_GT(m.swing, b.swing) << trial;
+  }
+  // Measured: ankle (talus) axes 20.1 (right) and 18.0 (left) deg apart, subtalar (foot) 3.2 and 5.7;
+  // our ankle centres 26 mm above its (the malleoli's midpoint against its model's), our subtalar
+  // centres 40 mm above.
+  for (const char* segment : {"talus_r", "talus_l"}) {
+    EXPECT_GT(measured_angles[segment], 15.0) << segment;
+    EXPECT_LT(measured_angles[segment], 23.0) << segment;
+  }
+  for (const char* segment : {"foot_r", "foot_l"}) EXPECT_LT(measured_angles[segment], 7.0) << segment;
+}
+
 // Functional hip centres (SCoRE over a motion trial, mapped into the static trial) against the lab's
 // own hip centres (R_HJC/L_HJC virtual points of static1); the Harrington regression is 12-17 mm from
 // them. Measured: walking 45-72 mm (its hip range is too small for skin markers, as on simulated
