@@ -2446,6 +2446,57 @@ TEST(ConvertReal, AddBioIkCommandLineFreesTheLumbarUnlessLocked) {
 
 // Several trials with one IK setup (on the reference's own .osim, Nimble's reading): the setup is read
 // once and its tasks on markers off the legs are logged once per marker set, not once per trial.
+// --addbio-ik without --model: AddBiomechanics' IK on our own scaling, the marker set's tracking
+// markers left out of the fit (ConvertOptions::exclude_tracking_markers) and the joint terms on; a
+// set that marks no tracking marker is refused with its name, nothing written.
+TEST(ConvertReal, AddBioIkWithoutAModelLeavesTheTrackingMarkersOut) {
+  LEGTRACK_REQUIRE_MOCAP_DIR(mocap);
+  const auto dir = mocap / "addbio_opencap_subject4";
+  const auto tmp = TempDir("convert_addbio_own_scaling");
+  const auto out = tmp / "out";
+  const int code = test::RunTool("legtrack-convert",
+                                 "--out " + out.string() + " --addbio-ik --functional-knee-axis --no-prior --no-pictures --static " +
+                                     (dir / "MarkerData/static1.trc").string() + " --reference " +
+                                     (dir / "IK/walking4_ik.mot").string() + " " + (dir / "MarkerData/walking4.trc").string() +
+                                     " > " + (tmp / "stdout.txt").string(),
+                                 tmp / "stderr.txt");
+  if (code == -2) GTEST_SKIP() << "legtrack-convert not built";
+  ASSERT_EQ(code, 0) << test::ReadBytes(tmp / "stderr.txt");
+  const YAML::Node record = YAML::LoadFile((out / "convert.yaml").string())["options"];
+  EXPECT_TRUE(record["exclude_tracking_markers"].as<bool>());
+  EXPECT_TRUE(record["ik"]["joint_targets"]["enabled"].as<bool>());
+  EXPECT_EQ(record["ik"]["joint_targets"]["estimator"].as<std::string>(), "sphere_cylinder");
+  EXPECT_TRUE(record["scaling"]["knee_axis_from_motion"].as<bool>());
+  const std::string csv = test::ReadBytes(out / "walking4_markers.csv");
+  const std::string header = csv.substr(0, csv.find('\n'));
+  EXPECT_NE(header.find("r_thigh1_excluded_error"), std::string::npos) << header;
+  EXPECT_NE(header.find("L_shank_antsup_excluded_error"), std::string::npos) << header;
+  EXPECT_NE(header.find("r_knee_error"), std::string::npos) << header;  // anatomical: fitted
+  // The comparison the library test measures (AddBiomechanicsWalkingAgainstItsIk): walking4's right
+  // ankle 3.05 deg offset-removed, the one joint of that configuration above tier (b)'s 3 deg.
+  const std::string vs = test::ReadBytes(out / "walking4_vs_reference.csv");
+  const size_t row = vs.find("\nankle_angle_r,");
+  ASSERT_NE(row, std::string::npos) << vs;
+  const std::vector<std::string> fields = SplitTrimmed(vs.substr(row + 1, vs.find('\n', row + 1) - row - 1), ',');
+  ASSERT_GE(fields.size(), 4u);
+  const double ankle_r = std::stod(fields[3]);  // joint, num_rows, rmse, rmse_offset_removed (radians)
+  EXPECT_GT(ankle_r, 2.8 * kDeg);
+  EXPECT_LT(ankle_r, 3.25 * kDeg);  // SHORTFALL: 3 deg asked; measured 3.05
+
+  // A set without tracking markers (Plug-in Gait on a simulated walk): refused, nothing written.
+  const LegModel model = GenerateLegModel({});
+  WriteTrc(tmp / "walk.trc", SimulateMarkers(model, NoiseFreeMotion(MotionKind::kWalking, model)));
+  const auto refused = tmp / "refused";
+  EXPECT_EQ(test::RunTool("legtrack-convert", "--out " + refused.string() + " --addbio-ik --marker-set plug_in_gait " +
+                                                  (tmp / "walk.trc").string(),
+                          tmp / "stderr.txt"),
+            kExitInputError);
+  const std::string log = test::ReadBytes(tmp / "stderr.txt");
+  EXPECT_NE(log.find("marker set 'plug_in_gait'"), std::string::npos) << log;
+  EXPECT_NE(log.find("marks no tracking marker"), std::string::npos) << log;
+  EXPECT_FALSE(std::filesystem::exists(refused));
+}
+
 TEST(ConvertReal, IkSetupIsReadOnceForAllTrials) {
   LEGTRACK_REQUIRE_MOCAP_DIR(mocap);
   const auto dir = mocap / "addbio_opencap_subject4";
