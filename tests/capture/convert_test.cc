@@ -652,8 +652,33 @@ TEST(ConvertReal, AddBiomechanicsDropJumpsAgainstItsIk) {
   const auto dir = mocap / "addbio_opencap_subject4";
   // The two references disagree with each other by more than the tier (b) limits on the drop jumps
   // (measured, offset-removed, manual against AddBiomechanics: right ankle 5.2-6.4 deg, right knee
-  // 3.2-3.6, hip flexion 2.6-2.9 on DJ1-3), and DJAsym1's manual-scaling IK jumps: pelvis tilt 20.8
+  // 3.2-3.6, right hip flexion 2.8-2.9 on DJ1-3, below), and DJAsym1's manual-scaling IK jumps: pelvis tilt 20.8
   // deg and hip flexion 19.9 deg between two rows 10 ms apart (t = 1.72 s), a jump of the solution.
+  for (const char* trial : {"DJ1", "DJ2", "DJ3"}) {
+    const OpenSimStorage ab = ReadOpenSimStorage(dir / "IK" / (std::string(trial) + "_ik.mot"));
+    const OpenSimStorage manual = ReadOpenSimStorage(dir / "IK" / (std::string(trial) + "_manual_scaling_ik.mot"));
+    const auto spread = [&](const std::string& column) {  // offset-removed RMS (deg) of manual - AB, rows matched by time
+      const int a = ab.ColumnIndex(column), m = manual.ColumnIndex(column);
+      std::map<long, double> ab_by_time;  // centiseconds -> degrees
+      for (const auto& row : ab.rows) ab_by_time[std::lround(100 * row[0])] = row[a] / kDeg;
+      std::vector<double> d;
+      for (const auto& row : manual.rows) {
+        const auto it = ab_by_time.find(std::lround(100 * row[0]));
+        if (it != ab_by_time.end()) d.push_back(row[m] - it->second);
+      }
+      double mean = 0, sum_sq = 0;
+      for (double x : d) mean += x / d.size();
+      for (double x : d) sum_sq += (x - mean) * (x - mean);
+      EXPECT_GT(d.size(), 100u) << trial << " " << column;
+      return std::sqrt(sum_sq / d.size());
+    };
+    const double ankle = spread("ankle_angle_r"), knee = spread("knee_angle_r"), hip = spread("hip_flexion_r");
+    std::printf("%s manual-scaling IK vs AddBiomechanics' IK, offset-removed deg: right ankle %.1f, knee %.1f, hip flexion %.1f\n",
+                trial, ankle, knee, hip);
+    EXPECT_GT(ankle, 5.0) << trial;  // measured 5.2-6.4
+    EXPECT_GT(knee, 3.0) << trial;   // 3.2-3.6
+    EXPECT_GT(hip, 2.5) << trial;    // 2.8-2.9
+  }
   double at = 0.0;
   const OpenSimStorage asym_manual = ReadOpenSimStorage(dir / "IK/DJAsym1_manual_scaling_ik.mot");
   EXPECT_GT(LargestStep(asym_manual, "pelvis_tilt", &at), 15.0);
