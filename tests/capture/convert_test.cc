@@ -652,8 +652,9 @@ TEST(ConvertReal, AddBiomechanicsDropJumpsAgainstItsIk) {
   const auto dir = mocap / "addbio_opencap_subject4";
   // The two references disagree with each other by more than the tier (b) limits on the drop jumps
   // (measured, offset-removed, manual against AddBiomechanics: right ankle 5.2-6.4 deg, right knee
-  // 3.2-3.6, right hip flexion 2.8-2.9 on DJ1-3, below), and DJAsym1's manual-scaling IK jumps: pelvis tilt 20.8
-  // deg and hip flexion 19.9 deg between two rows 10 ms apart (t = 1.72 s), a jump of the solution.
+  // 3.2-3.6, right hip flexion 2.8-2.9 on DJ1-3, below), and DJAsym1's manual-scaling IK jumps:
+  // pelvis tilt 20.8 deg and hip flexion 19.9 deg between two rows 10 ms apart (t = 1.72 s), a jump
+  // of the solution.
   for (const char* trial : {"DJ1", "DJ2", "DJ3"}) {
     const OpenSimStorage ab = ReadOpenSimStorage(dir / "IK" / (std::string(trial) + "_ik.mot"));
     const OpenSimStorage manual = ReadOpenSimStorage(dir / "IK" / (std::string(trial) + "_manual_scaling_ik.mot"));
