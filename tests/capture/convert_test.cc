@@ -1380,7 +1380,9 @@ PhaseRmse RightAnkleByPhase(const IkTrialResult& ik, const OpenSimStorage& ref, 
 // the manual model's hip centres moves our IK's right ankle 0.2-0.5 deg away from AB's IK and 0.5-0.7
 // deg towards the manual IK. Transplanting AB's ankle axis or knee axis (relative to the shank and thigh
 // markers) into our model, lowering our ankle centre to AB's (18 mm below the malleoli) or moving the
-// subtalar centre did not bring the swing closer (measured while investigating; not asserted here).
+// subtalar centre did not bring the swing closer (measured while investigating; not asserted here; its
+// ankle and subtalar axes put into our model by their world directions in the static trial move the
+// right ankle further from its IK: AddBiomechanicsAnkleAxesAgainstOurScaling, asserted).
 TEST(ConvertReal, AddBiomechanicsAnkleDifferenceIsInSwingAndInItsModel) {
   LEGTRACK_REQUIRE_MOCAP_DIR(mocap);
   const auto dir = mocap / "addbio_opencap_subject4";
