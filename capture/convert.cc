@@ -97,8 +97,8 @@ std::string Millimetres(double metres, int precision = 1) {
   return s.str();
 }
 
-// Reads a trial's reference into `out` (before anything is solved: a bad reference fails early).
-void ReadReference(const std::filesystem::path& path, const std::string& reference_model, ConvertedTrial* out) {
+// Reads and checks a trial's reference (before anything is solved: a bad reference fails early).
+OpenSimStorage ReadReference(const std::filesystem::path& path) {
   OpenSimStorage storage = ReadOpenSimStorage(path);  // InputError naming the file when missing or malformed
   if (storage.ColumnIndex("time") < 0) {
     ThrowInputError(path.string(), "no 'time' column", "Give an OpenSim motion (.mot/.sto) whose first column is time");
@@ -114,22 +114,27 @@ void ReadReference(const std::filesystem::path& path, const std::string& referen
                     "Give the trial's OpenSim inverse kinematics output (.mot), whose coordinates carry OpenSim's "
                     "names");
   }
-  const SourceModel& model = ResolveSourceModel(storage, reference_model);
-  out->reference_model = model.name;
-  out->reference_knee_flexion_negative = model.knee_flexion_negative;
-  out->reference = std::move(storage);
+  return storage;
 }
 
 // ConvertOneTrial with the IK setup read once by the caller (`setup`: null when none is given);
 // `logged` holds the marker sets whose unmatched setup tasks were already logged.
-ConvertedTrial ConvertTrialWithSetup(const ConvertTrial& trial, const ConvertOptions& options, const OsimIkSetup* setup,
-                                     std::set<std::string>* logged, const LegModel* model,
+ConvertedTrial ConvertTrialWithSetup(const ConvertTrialInput& input, const ConvertOptions& options,
+                                     const OsimIkSetup* setup, std::set<std::string>* logged, const LegModel* model,
                                      const MarkerKinematics* kinematics) {
   LEGTRACK_CHECK(kinematics == nullptr || model != nullptr) << "marker kinematics need the model they belong to";
+  const ConvertTrial& trial = input.files;
+  LEGTRACK_CHECK(trial.reference.empty() == !input.reference && trial.static_trial.empty() == !input.static_recording)
+      << trial.trial.string() << ": the files read do not match the files named";
   ConvertedTrial out;
   out.input = trial;
-  if (!trial.reference.empty()) ReadReference(trial.reference, options.reference_model, &out);
-  const MarkerRecording recording = ReadMarkerRecording(trial.trial, options.read);
+  if (input.reference) {
+    const SourceModel& source = ResolveSourceModel(*input.reference, options.reference_model);
+    out.reference_model = source.name;
+    out.reference_knee_flexion_negative = source.knee_flexion_negative;
+    out.reference = *input.reference;
+  }
+  const MarkerRecording& recording = input.recording;
   if (options.marker_set.empty()) {
     out.marker_set = SelectMarkerSet(BuiltinMarkerSets(), recording, TrialKind::kDynamic);
   } else {
@@ -160,9 +165,8 @@ ConvertedTrial ConvertTrialWithSetup(const ConvertTrial& trial, const ConvertOpt
   }
   const LegModel* ik_model = model;
   if (ik_model == nullptr) {
-    if (!trial.static_trial.empty()) {
-      const MarkerRecording static_trial = ReadMarkerRecording(trial.static_trial, options.read);
-      out.scaling = ScaleSubject(static_trial, out.marker_set, options.scaling, &recording);  // functional: SCoRE over the trial
+    if (input.static_recording) {
+      out.scaling = ScaleSubject(*input.static_recording, out.marker_set, options.scaling, &recording);  // functional: SCoRE over the trial
     } else {
       MarkerRecording frame = FirstCompleteFrame(recording, out.marker_set);
       out.scaling = ScaleSubject(frame, out.marker_set, options.scaling, &recording);
@@ -241,13 +245,13 @@ void EmitIkOptions(const InverseKinematicsOptions& ik, YAML::Emitter* out) {
 // The resolved options of a RunConvert as the `options` map of convert.yaml: every option that
 // changes the angles, the training set or the prior (not the subject mesh's resolution, which
 // changes only the .ply), and the model and IK kinematics given.
-void EmitConvertOptions(const ConvertOptions& options, const LegModel* model, const MarkerKinematics* kinematics,
-                        YAML::Emitter* out) {
+void EmitConvertOptions(const ConvertOptions& options, const OsimIkSetup* setup, const LegModel* model,
+                        const MarkerKinematics* kinematics, YAML::Emitter* out) {
   YAML::Emitter& y = *out;
   y << YAML::BeginMap;
   y << YAML::Key << "marker_set" << YAML::Value << (options.marker_set.empty() ? "auto" : options.marker_set);
   y << YAML::Key << "ik_setup" << YAML::Value << options.ik_setup.string();
-  if (!options.ik_setup.empty()) y << YAML::Key << "ik_setup_sha256" << YAML::Value << Sha256OfFile(options.ik_setup);
+  if (setup != nullptr) y << YAML::Key << "ik_setup_sha256" << YAML::Value << setup->sha256;
   y << YAML::Key << "read" << YAML::Value << YAML::BeginMap;
   y << YAML::Key << "trc_up_axis" << YAML::Value << UpAxisToString(options.read.trc.up_axis);
   y << YAML::Key << "trc_allow_short_rows" << YAML::Value << options.read.trc.allow_short_rows;
@@ -300,7 +304,7 @@ void EmitConvertOptions(const ConvertOptions& options, const LegModel* model, co
   if (const auto* osim = dynamic_cast<const OsimChainKinematics*>(kinematics)) {
     y << YAML::Key << "osim" << YAML::Value << YAML::BeginMap;
     y << YAML::Key << "file" << YAML::Value << osim->file();
-    y << YAML::Key << "sha256" << YAML::Value << Sha256OfFile(osim->file());
+    y << YAML::Key << "sha256" << YAML::Value << osim->sha256();
     y << YAML::Key << "function_reading" << YAML::Value << OsimFunctionReadingToString(osim->function_reading());
     y << YAML::Key << "extra_coordinates" << YAML::Value << YAML::Flow << osim->extra_coordinate_names();
     y << YAML::EndMap;
@@ -319,12 +323,41 @@ void EmitConvertOptions(const ConvertOptions& options, const LegModel* model, co
 
 }  // namespace
 
-ConvertedTrial ConvertOneTrial(const ConvertTrial& trial, const ConvertOptions& options, const LegModel* model,
+std::vector<ConvertTrialInput> ReadConvertTrials(const std::vector<ConvertTrial>& trials,
+                                                 const RecordingReadOptions& read) {
+  std::vector<ConvertTrialInput> inputs;
+  std::map<std::filesystem::path, std::shared_ptr<const MarkerRecording>> statics;  // each static trial read once
+  for (const ConvertTrial& t : trials) {
+    ConvertTrialInput in;
+    in.files = t;
+    if (!t.reference.empty()) {
+      in.reference = ReadReference(t.reference);
+      in.reference_sha256 = Sha256OfFile(t.reference);
+    }
+    in.recording = ReadMarkerRecording(t.trial, read);
+    in.sha256 = Sha256OfFile(t.trial);
+    if (!t.static_trial.empty()) {
+      std::shared_ptr<const MarkerRecording>& shared = statics[t.static_trial.lexically_normal()];
+      if (!shared) shared = std::make_shared<const MarkerRecording>(ReadMarkerRecording(t.static_trial, read));
+      in.static_recording = shared;
+    }
+    inputs.push_back(std::move(in));
+  }
+  return inputs;
+}
+
+ConvertedTrial ConvertOneTrial(const ConvertTrialInput& trial, const ConvertOptions& options, const LegModel* model,
                                const MarkerKinematics* kinematics) {
   std::optional<OsimIkSetup> setup;
   if (!options.ik_setup.empty()) setup = ReadOsimIkSetup(options.ik_setup);
   std::set<std::string> logged;
   return ConvertTrialWithSetup(trial, options, setup ? &*setup : nullptr, &logged, model, kinematics);
+}
+
+ConvertedTrial ConvertOneTrial(const ConvertTrial& trial, const ConvertOptions& options, const LegModel* model,
+                               const MarkerKinematics* kinematics) {
+  const std::vector<ConvertTrialInput> input = ReadConvertTrials({trial}, options.read);
+  return ConvertOneTrial(input.front(), options, model, kinematics);
 }
 
 std::string ConvertSummary::Table() const {
@@ -357,8 +390,7 @@ std::string ConvertSummary::Table() const {
   return s.str();
 }
 
-LumbarChoice ChooseAddBioLumbar(const OsimReadSummary& summary, const std::vector<ConvertTrial>& trials,
-                                const RecordingReadOptions& read) {
+LumbarChoice ChooseAddBioLumbar(const OsimReadSummary& summary, const std::vector<ConvertTrialInput>& trials) {
   LumbarChoice choice;
   const std::string lumbar_coordinates =
       Join(std::vector<std::string>(std::begin(kLumbarCoordinateNames), std::end(kLumbarCoordinateNames)));
@@ -368,15 +400,15 @@ LumbarChoice ChooseAddBioLumbar(const OsimReadSummary& summary, const std::vecto
     return choice;
   }
   const std::vector<std::string> torso = TorsoMarkers(summary);
-  for (const ConvertTrial& t : trials) {
-    const MarkerRecording rec = ReadMarkerRecording(t.trial, read);
+  for (const ConvertTrialInput& t : trials) {
+    const MarkerRecording& rec = t.recording;
     std::vector<std::string> recorded;
     for (const std::string& name : torso) {
       const int column = rec.MarkerIndex(name);
       if (column >= 0 && rec.NumValidFrames(column) > 0) recorded.push_back(name);
     }
     if (static_cast<int>(recorded.size()) < kMinTorsoMarkers) {
-      choice.reason = "--addbio-ik default, but " + t.trial.filename().string() + " records " +
+      choice.reason = "--addbio-ik default, but " + t.files.trial.filename().string() + " records " +
                       (recorded.empty() ? std::string("none") : Join(recorded)) + " of the model's torso markers (" +
                       (torso.empty() ? std::string("none") : Join(torso)) + "; " + std::to_string(kMinTorsoMarkers) +
                       " needed to fit the trunk)";
@@ -418,8 +450,10 @@ std::string JointComparisonTable(const std::vector<JointComparison>& rows, const
   return s.str();
 }
 
-ConvertSummary RunConvert(const std::vector<ConvertTrial>& trials, const ConvertOptions& options, const LegModel* model,
-                          const MarkerKinematics* kinematics) {
+namespace {
+
+// RunConvert's checks of the options and the trials' names, before anything is read.
+void CheckConvertRun(const std::vector<ConvertTrial>& trials, const ConvertOptions& options) {
   options.Validate();
   if (trials.empty()) ThrowInputError("convert", "no trial given", "Name one or more TRC/C3D trials");
   std::set<std::string> stems;
@@ -429,6 +463,21 @@ ConvertSummary RunConvert(const std::vector<ConvertTrial>& trials, const Convert
                       "Convert them into different --out folders");
     }
   }
+}
+
+}  // namespace
+
+ConvertSummary RunConvert(const std::vector<ConvertTrial>& trials, const ConvertOptions& options, const LegModel* model,
+                          const MarkerKinematics* kinematics) {
+  CheckConvertRun(trials, options);  // before reading
+  return RunConvert(ReadConvertTrials(trials, options.read), options, model, kinematics);
+}
+
+ConvertSummary RunConvert(const std::vector<ConvertTrialInput>& inputs, const ConvertOptions& options,
+                          const LegModel* model, const MarkerKinematics* kinematics) {
+  std::vector<ConvertTrial> trials;
+  for (const ConvertTrialInput& in : inputs) trials.push_back(in.files);
+  CheckConvertRun(trials, options);
   if (options.lumbar) {
     const std::vector<std::string> extra = kinematics ? kinematics->extra_coordinate_names() : std::vector<std::string>{};
     const bool lumbar_free = std::find(extra.begin(), extra.end(), kLumbarCoordinateNames[0]) != extra.end();
@@ -441,8 +490,8 @@ ConvertSummary RunConvert(const std::vector<ConvertTrial>& trials, const Convert
   if (!options.ik_setup.empty()) setup = ReadOsimIkSetup(options.ik_setup);
   std::set<std::string> logged;
   std::vector<ConvertedTrial> converted;
-  for (const ConvertTrial& t : trials) {
-    LogInfo("converting " + t.trial.string());
+  for (const ConvertTrialInput& t : inputs) {
+    LogInfo("converting " + t.files.trial.string());
     converted.push_back(ConvertTrialWithSetup(t, options, setup ? &*setup : nullptr, &logged, model, kinematics));
   }
 
@@ -457,7 +506,8 @@ ConvertSummary RunConvert(const std::vector<ConvertTrial>& trials, const Convert
   }
   for (int j : joints) set.joint_names.emplace_back(kJointNames[j]);
   std::vector<Eigen::VectorXd> columns;
-  for (const ConvertedTrial& c : converted) {
+  for (size_t i = 0; i < converted.size(); ++i) {
+    const ConvertedTrial& c = converted[i];
     ConvertTrialSummary ts;
     ts.trial = c.input.trial.filename().string();
     ts.static_trial = c.input.static_trial.empty() ? "" : c.input.static_trial.filename().string();
@@ -470,7 +520,7 @@ ConvertSummary RunConvert(const std::vector<ConvertTrial>& trials, const Convert
       ts.reference_comparison = c.reference_comparison;
     }
     // Runs of consecutive unflagged frames, each resampled on its own (no interpolation across gaps).
-    const std::string sha = Sha256OfFile(c.input.trial);
+    const std::string& sha = inputs[i].sha256;
     int run = 0;
     for (size_t f = 0; f < c.ik.frames.size();) {
       if (c.ik.frames[f].flagged) {
@@ -594,14 +644,14 @@ ConvertSummary RunConvert(const std::vector<ConvertTrial>& trials, const Convert
   y << YAML::BeginMap;
   y << YAML::Key << "program" << YAML::Value << VersionString();
   y << YAML::Key << "options" << YAML::Value;
-  EmitConvertOptions(options, model, kinematics, &y);
+  EmitConvertOptions(options, setup ? &*setup : nullptr, model, kinematics, &y);
   y << YAML::Key << "trials" << YAML::Value << YAML::BeginSeq;
   for (size_t i = 0; i < converted.size(); ++i) {
     const ConvertedTrial& c = converted[i];
     const ConvertTrialSummary& t = summary.trials[i];
     y << YAML::BeginMap;
     y << YAML::Key << "trial" << YAML::Value << c.input.trial.string();
-    y << YAML::Key << "sha256" << YAML::Value << Sha256OfFile(c.input.trial);
+    y << YAML::Key << "sha256" << YAML::Value << inputs[i].sha256;
     y << YAML::Key << "static_trial" << YAML::Value << c.input.static_trial.string();
     y << YAML::Key << "marker_set" << YAML::Value << c.marker_set.name;
     y << YAML::Key << "marker_set_source" << YAML::Value << c.marker_set.source.string();
@@ -611,7 +661,7 @@ ConvertSummary RunConvert(const std::vector<ConvertTrial>& trials, const Convert
     if (c.reference) {
       y << YAML::Key << "reference" << YAML::Value << YAML::BeginMap;
       y << YAML::Key << "file" << YAML::Value << c.input.reference.string();
-      y << YAML::Key << "sha256" << YAML::Value << Sha256OfFile(c.input.reference);
+      y << YAML::Key << "sha256" << YAML::Value << inputs[i].reference_sha256;
       y << YAML::Key << "knee_sign_of" << YAML::Value << c.reference_model;
       y << YAML::Key << "comparison" << YAML::Value << YAML::BeginSeq;
       for (const JointComparison& j : c.reference_comparison) {

@@ -57,6 +57,7 @@
 
 #include <filesystem>
 #include <functional>
+#include <memory>
 #include <optional>
 #include <string>
 #include <utility>
@@ -169,10 +170,34 @@ struct ConvertedTrial {
   std::vector<JointComparison> reference_comparison;
 };
 
-// Reads, scales (unless `model` is given) and solves one trial, and compares it with its reference.
-// InputError for unreadable files, a recording matching no set, a static trial lacking a landmark, bad
-// options; a reference that is missing, has no time column, none of our joints' columns
-// (kJointNames), or no row within the trial's unflagged frames (each naming the file).
+// A trial's files as read (ReadConvertTrials), what the conversion works on: a caller that looks at
+// the recordings before converting them (ChooseAddBioLumbar) hands these on, and no file is read twice.
+struct ConvertTrialInput {
+  ConvertTrialInput() = default;  // not an aggregate: `{{trial, static}}` stays a ConvertTrial list
+  ConvertTrial files;
+  MarkerRecording recording;
+  // The static trial's recording, one object for all the trials naming the same file; null without one.
+  std::shared_ptr<const MarkerRecording> static_recording;
+  // The reference as read (it has a time column, rows and one of our joints' columns); empty without one.
+  std::optional<OpenSimStorage> reference;
+  // SHA-256 of the trial's and the reference's bytes when read, for the run record (convert.yaml,
+  // training.csv): RunConvert reads none of these files itself.
+  std::string sha256;
+  std::string reference_sha256;
+};
+
+// Reads every trial's files, each file once (a static trial shared by several trials is read once).
+// InputError for unreadable files; a reference that is missing, has no time column, no rows or none
+// of our joints' columns (kJointNames), each naming the file.
+std::vector<ConvertTrialInput> ReadConvertTrials(const std::vector<ConvertTrial>& trials,
+                                                 const RecordingReadOptions& read = {});
+
+// Scales (unless `model` is given) and solves one trial, and compares it with its reference.
+// InputError for a recording matching no set, a static trial lacking a landmark, bad options, a
+// reference with no row within the trial's unflagged frames.
+ConvertedTrial ConvertOneTrial(const ConvertTrialInput& trial, const ConvertOptions& options,
+                               const LegModel* model = nullptr, const MarkerKinematics* kinematics = nullptr);
+// The same from the files (ReadConvertTrials with options.read, then the above).
 ConvertedTrial ConvertOneTrial(const ConvertTrial& trial, const ConvertOptions& options, const LegModel* model = nullptr,
                                const MarkerKinematics* kinematics = nullptr);
 
@@ -199,6 +224,9 @@ struct ConvertSummary {
 };
 
 // Converts every trial and writes the outputs listed in the file comment.
+ConvertSummary RunConvert(const std::vector<ConvertTrialInput>& trials, const ConvertOptions& options,
+                          const LegModel* model = nullptr, const MarkerKinematics* kinematics = nullptr);
+// The same from the files: ReadConvertTrials(trials, options.read), then the above.
 ConvertSummary RunConvert(const std::vector<ConvertTrial>& trials, const ConvertOptions& options,
                           const LegModel* model = nullptr, const MarkerKinematics* kinematics = nullptr);
 
@@ -210,11 +238,9 @@ ConvertSummary RunConvert(const std::vector<ConvertTrial>& trials, const Convert
 // read WITHOUT WithFreeLumbar) and every trial records at least `kMinTorsoMarkers` of the model's
 // torso markers (TorsoMarkers; recorded: a column of that name with a valid sample), else locked; the
 // reason names the markers or what is missing (the model's lumbar joint, or the first trial short of
-// torso markers and the ones it has). Reads the trials (`read`); unreadable ones are InputErrors as
-// in RunConvert.
+// torso markers and the ones it has). `trials`: as read for RunConvert (ReadConvertTrials).
 inline constexpr int kMinTorsoMarkers = 2;  // 3 lumbar rotations about its centre: 2 points off it, as a thigh's
-LumbarChoice ChooseAddBioLumbar(const OsimReadSummary& summary, const std::vector<ConvertTrial>& trials,
-                                const RecordingReadOptions& read = {});
+LumbarChoice ChooseAddBioLumbar(const OsimReadSummary& summary, const std::vector<ConvertTrialInput>& trials);
 
 // ---- Comparison with a reference (convert's --reference, the tests and the report) --------------
 

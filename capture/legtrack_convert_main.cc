@@ -8,6 +8,7 @@
 
 #include "capture/convert.h"
 #include "capture/osim_model.h"
+#include "core/atomic_file.h"
 #include "core/cli.h"
 #include "core/error.h"
 #include "core/log.h"
@@ -154,6 +155,10 @@ int Run(int argc, char** argv) {
     if (!references.empty()) t.reference = references[i];
     inputs.push_back(t);
   }
+  // Every file is read once: the trials here (ChooseAddBioLumbar looks at them before RunConvert
+  // converts them), the .osim's text below (built with the lumbar locked, then with it free).
+  options.Validate();  // bad options before any file is read, as RunConvert does
+  const std::vector<legtrack::ConvertTrialInput> read_inputs = legtrack::ReadConvertTrials(inputs, options.read);
   std::optional<legtrack::LegModel> model;
   std::optional<legtrack::OsimChainKinematics> chain;  // an .osim: IK on its exact OpenSim kinematics
   if (!model_file.empty()) {
@@ -163,19 +168,21 @@ int Run(int argc, char** argv) {
       legtrack::OsimReadOptions osim_options;
       osim_options.function_reading = reading;
       // The lumbar joint: --free-lumbar, --lock-lumbar, or --addbio-ik's default (ChooseAddBioLumbar,
-      // from the model read with the lumbar locked, read again with it free).
+      // from the model built with the lumbar locked, built again with it free).
       legtrack::LumbarChoice lumbar;
       lumbar.free = free_lumbar;
       lumbar.reason = free_lumbar ? "--free-lumbar"
                       : addbio_ik ? "--lock-lumbar (the torso welded to the pelvis at lumbar 0)"
                                   : "no --addbio-ik or --free-lumbar";
+      const std::string osim_text = legtrack::ReadFileToString(path);
       std::optional<legtrack::OsimLegModelAndChain> read;
       read.emplace(legtrack::ReadOsimLegModelAndChain(
-          path, free_lumbar ? legtrack::WithFreeLumbar(osim_options) : osim_options, &osim_summary));
+          path, osim_text, free_lumbar ? legtrack::WithFreeLumbar(osim_options) : osim_options, &osim_summary));
       if (addbio_ik && !free_lumbar && !lock_lumbar) {
-        lumbar = legtrack::ChooseAddBioLumbar(osim_summary, inputs, options.read);
+        lumbar = legtrack::ChooseAddBioLumbar(osim_summary, read_inputs);
         if (lumbar.free) {
-          read.emplace(legtrack::ReadOsimLegModelAndChain(path, legtrack::WithFreeLumbar(osim_options), &osim_summary));
+          read.emplace(
+              legtrack::ReadOsimLegModelAndChain(path, osim_text, legtrack::WithFreeLumbar(osim_options), &osim_summary));
         }
       }
       model = std::move(read->model);
@@ -195,7 +202,7 @@ int Run(int argc, char** argv) {
     }
   }
   const legtrack::ConvertSummary summary =
-      legtrack::RunConvert(inputs, options, model ? &*model : nullptr, chain ? &*chain : nullptr);
+      legtrack::RunConvert(read_inputs, options, model ? &*model : nullptr, chain ? &*chain : nullptr);
   std::cout << summary.Table() << std::endl;
   return 0;
 }

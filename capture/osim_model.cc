@@ -17,6 +17,7 @@
 #include "capture/marker_set.h"
 #include "core/enum_names.h"
 #include "core/error.h"
+#include "core/hash.h"
 #include "core/joints.h"
 
 namespace legtrack {
@@ -74,8 +75,9 @@ Matrix3d AxisAngle(const Vector3d& unit_axis, double angle) {
 
 class Document {
  public:
-  Document(const std::filesystem::path& path) : file_(path.string()) {
-    text_ = ReadFileToString(path);
+  Document(const std::filesystem::path& path) : Document(path, ReadFileToString(path)) {}
+  // The file's text already read (`path` names it in messages).
+  Document(const std::filesystem::path& path, std::string text) : file_(path.string()), text_(std::move(text)) {
     for (size_t i = 0; i < text_.size(); ++i) {
       if (text_[i] == '\n') line_starts_.push_back(i + 1);
     }
@@ -88,6 +90,7 @@ class Document {
 
   const pugi::xml_document& doc() const { return doc_; }
   const std::string& file() const { return file_; }
+  const std::string& text() const { return text_; }
 
   // "file:line:column" of a byte offset.
   std::string At(ptrdiff_t offset) const {
@@ -636,6 +639,7 @@ double RmsOf(const std::vector<double>& v) {
 
 struct OsimChainKinematics::Data {
   std::string file;
+  std::string sha256;  // of the file's bytes as read
   OsimFunctionReading reading = OsimFunctionReading::kOpenSim;
   Rigid3d pelvis_from_opensim_pelvis;
   struct Axis {
@@ -688,6 +692,8 @@ std::unique_ptr<MarkerKinematics> OsimChainKinematics::Clone() const {
 int OsimChainKinematics::num_markers() const { return static_cast<int>(data_->markers.size()); }
 
 const std::string& OsimChainKinematics::file() const { return data_->file; }
+
+const std::string& OsimChainKinematics::sha256() const { return data_->sha256; }
 
 OsimFunctionReading OsimChainKinematics::function_reading() const { return data_->reading; }
 
@@ -1134,11 +1140,10 @@ std::string OsimReadSummary::BriefReport() const {
 
 namespace {
 
-LegModelDefinition BuildOsim(const std::filesystem::path& path, const OsimReadOptions& options,
-                             OsimReadSummary* summary_out, std::shared_ptr<OsimChainKinematics::Data>* chain_out) {
+LegModelDefinition BuildOsim(const Document& doc, const OsimReadOptions& options, OsimReadSummary* summary_out,
+                             std::shared_ptr<OsimChainKinematics::Data>* chain_out) {
   std::string error;
   if (!options.IsValid(&error)) ThrowInputError("osim read options", error);
-  const Document doc(path);
   OsimModel m = ReadModel(doc);
   const std::string& file = doc.file();
   const Matrix3d A = OursFromOpenSim();
@@ -1674,6 +1679,7 @@ LegModelDefinition BuildOsim(const std::filesystem::path& path, const OsimReadOp
   if (chain_out) {
     auto chain = std::make_shared<OsimChainKinematics::Data>();
     chain->file = file;
+    chain->sha256 = Sha256OfBytes(doc.text());
     chain->reading = options.function_reading;
     chain->pelvis_from_opensim_pelvis = summary.pelvis_from_opensim_pelvis;
     chain->markers = chain_markers;
@@ -1775,13 +1781,18 @@ LegModelDefinition BuildOsim(const std::filesystem::path& path, const OsimReadOp
 
 LegModelDefinition ReadOsimLegModelDefinition(const std::filesystem::path& path, const OsimReadOptions& options,
                                               OsimReadSummary* summary) {
-  return BuildOsim(path, options, summary, nullptr);
+  return BuildOsim(Document(path), options, summary, nullptr);
 }
 
 OsimLegModelAndChain ReadOsimLegModelAndChain(const std::filesystem::path& path, const OsimReadOptions& options,
                                               OsimReadSummary* summary) {
+  return ReadOsimLegModelAndChain(path, ReadFileToString(path), options, summary);
+}
+
+OsimLegModelAndChain ReadOsimLegModelAndChain(const std::filesystem::path& path, std::string text,
+                                              const OsimReadOptions& options, OsimReadSummary* summary) {
   std::shared_ptr<OsimChainKinematics::Data> chain;
-  LegModelDefinition def = BuildOsim(path, options, summary, &chain);
+  LegModelDefinition def = BuildOsim(Document(path, std::move(text)), options, summary, &chain);
   return OsimLegModelAndChain{LegModel::FromDefinition(std::move(def), path.string()), OsimChainKinematics(chain)};
 }
 
@@ -1793,6 +1804,7 @@ OsimIkSetup ReadOsimIkSetup(const std::filesystem::path& path) {
   const Document doc(path);
   OsimIkSetup setup;
   setup.file = doc.file();
+  setup.sha256 = Sha256OfBytes(doc.text());
   pugi::xml_node root = doc.doc().child("OpenSimDocument");
   pugi::xml_node tool = root ? root.child("InverseKinematicsTool") : doc.doc().child("InverseKinematicsTool");
   if (!tool) ThrowInputError(doc.file(), "no <InverseKinematicsTool> element", "Is this an OpenSim IK setup file?");

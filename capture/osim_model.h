@@ -323,6 +323,7 @@ class OsimChainKinematics final : public MarkerKinematics {
   std::string Describe() const override;
   // The .osim it was read from and how its functions were read (for run records).
   const std::string& file() const;
+  const std::string& sha256() const;  // SHA-256 of the file's bytes as read
   OsimFunctionReading function_reading() const;
   void LinearizeMarkers(const PoseParameters& q, std::span<const int> marker_ids,
                         std::span<Eigen::Vector3d> points_in_world,
@@ -394,6 +395,10 @@ LegModel ReadOsimLegModel(const std::filesystem::path& path, const OsimReadOptio
 // Both: the LegModel (fixed-axis knee, for tracking) and the exact chain (for IK against OpenSim).
 OsimLegModelAndChain ReadOsimLegModelAndChain(const std::filesystem::path& path, const OsimReadOptions& options = {},
                                               OsimReadSummary* summary = nullptr);
+// The same from the file's text, already read (`path` names it in messages and the results): to
+// build one file with different options (e.g. WithFreeLumbar or not) reading it once.
+OsimLegModelAndChain ReadOsimLegModelAndChain(const std::filesystem::path& path, std::string text,
+                                              const OsimReadOptions& options = {}, OsimReadSummary* summary = nullptr);
 
 // ---- OpenSim IK setups (InverseKinematicsTool XML): the marker weights a reference IK used ------
 
@@ -413,6 +418,7 @@ struct OsimIkCoordinateTask {
 
 struct OsimIkSetup {
   std::string file;
+  std::string sha256;        // of the file's bytes as read
   std::string model_file;    // <model_file> as written
   std::string marker_file;
   std::vector<OsimIkMarkerTask> marker_tasks;

@@ -9,6 +9,7 @@
 #include <iterator>
 #include <limits>
 #include <map>
+#include <regex>
 
 #include <yaml-cpp/yaml.h>
 
@@ -1348,6 +1349,64 @@ TEST(Convert, WritesEveryOutputForSimulatedTrials) {
   EXPECT_EQ(header.substr(header.size() - 9), ",rejected");  // the rejected gap-edge samples, by name
 }
 
+// Each file is read once. ReadConvertTrials reads the trials, the references and a static trial
+// shared by two trials (once: one recording for both), with their SHA-256; RunConvert on what it read
+// reads none of them again (they are gone when it runs) and writes, byte for byte, what RunConvert on
+// the paths writes; ConvertOneTrial likewise.
+TEST(Convert, TrialsReadOnceGiveWhatThePathsGive) {
+  const auto dir = TempDir("convert_read_once");
+  const LegModel model = GenerateLegModel({});
+  const Motion walk = NoiseFreeMotion(MotionKind::kWalking, model);
+  Motion standing = walk;
+  standing.poses.resize(10);
+  standing.times.resize(10);
+  const auto files = dir / "files";
+  std::filesystem::create_directories(files);
+  WriteTrc(files / "static.trc", SimulateMarkers(model, standing));
+  WriteTrc(files / "walk.trc", SimulateMarkers(model, walk));
+  WriteTrc(files / "jack.trc", SimulateMarkers(model, NoiseFreeMotion(MotionKind::kJumpingJack, model)));
+  WriteMotionMot(files / "truth.mot", walk);
+  const std::vector<ConvertTrial> trials = {{files / "walk.trc", files / "static.trc", files / "truth.mot"},
+                                            {files / "jack.trc", files / "static.trc"}};
+  ConvertOptions options;
+  options.out_dir = dir / "by_path";
+  const ConvertSummary by_path = RunConvert(trials, options);
+  const ConvertedTrial one_by_path = ConvertOneTrial(trials[0], options);
+
+  const std::vector<ConvertTrialInput> inputs = ReadConvertTrials(trials, options.read);
+  ASSERT_EQ(inputs.size(), 2u);
+  ASSERT_TRUE(inputs[0].static_recording && inputs[0].reference && !inputs[1].reference);
+  EXPECT_EQ(inputs[0].static_recording.get(), inputs[1].static_recording.get());  // read once for both
+  EXPECT_EQ(inputs[0].static_recording->NumFrames(), 10);
+  EXPECT_EQ(inputs[1].recording.NumFrames(), ReadMarkerRecording(files / "jack.trc").NumFrames());
+  EXPECT_EQ(inputs[0].sha256, Sha256OfFile(files / "walk.trc"));
+  EXPECT_EQ(inputs[0].reference_sha256, Sha256OfFile(files / "truth.mot"));
+  std::filesystem::remove_all(files);  // nothing is read from here on
+  options.out_dir = dir / "by_input";
+  const ConvertSummary by_input = RunConvert(inputs, options);
+  const ConvertedTrial one_by_input = ConvertOneTrial(inputs[0], options);
+  // Byte for byte, but for the IK's speed (convert.yaml's summaries say it).
+  const auto without_speed = [](const std::string& text) {
+    return std::regex_replace(text, std::regex("[0-9]+ frames/s"), "- frames/s");
+  };
+  int compared = 0;
+  for (const auto& entry : std::filesystem::directory_iterator(dir / "by_path")) {
+    const auto name = entry.path().filename();
+    ASSERT_TRUE(std::filesystem::exists(dir / "by_input" / name)) << name;
+    EXPECT_EQ(without_speed(test::ReadBytes(dir / "by_input" / name)), without_speed(test::ReadBytes(entry.path())))
+        << name;
+    ++compared;
+  }
+  EXPECT_NE(test::ReadBytes(dir / "by_path" / "convert.yaml").find(" frames/s"), std::string::npos);
+  EXPECT_EQ(compared, 11);  // 2 x (.mot, _markers.csv), _vs_reference.csv, static_model.yaml/.ply, training,
+                            // prior.yaml, prior.samples.csv, convert.yaml
+  ASSERT_EQ(one_by_input.ik.frames.size(), one_by_path.ik.frames.size());
+  for (size_t f = 0; f < one_by_path.ik.frames.size(); ++f) {
+    EXPECT_TRUE(one_by_input.ik.frames[f].pose.angles == one_by_path.ik.frames[f].pose.angles) << f;
+  }
+  EXPECT_EQ(one_by_input.reference_model, one_by_path.reference_model);
+}
+
 // convert.yaml records every option that changes the results: each set to a value other than its
 // default, the run's record parsed back gives the same values (the dynamic IK's and the static
 // trial's IK alike).
@@ -2076,19 +2135,21 @@ TEST(ConvertReal, AddBioIkFreesTheLumbarWhenTheModelAndTheTrialsHaveATorso) {
   ASSERT_TRUE(HasFreeableLumbar(summary));
   const std::vector<std::string> torso = {"C7", "R_Shoulder", "L_Shoulder", "R_Sternum", "L_Sternum"};
   EXPECT_EQ(TorsoMarkers(summary), torso);
-  const LumbarChoice free = ChooseAddBioLumbar(summary, {{dir / "MarkerData/walking1.trc"}, {dir / "MarkerData/DJ2.trc"}});
+  std::vector<ConvertTrialInput> trials =
+      ReadConvertTrials({{dir / "MarkerData/walking1.trc"}, {dir / "MarkerData/DJ2.trc"}});
+  const LumbarChoice free = ChooseAddBioLumbar(summary, trials);
   EXPECT_TRUE(free.free) << free.reason;
   EXPECT_NE(free.BriefReport().find("lumbar joint free: --addbio-ik default"), std::string::npos) << free.BriefReport();
   EXPECT_NE(free.reason.find("C7, R_Shoulder, L_Shoulder, R_Sternum, L_Sternum"), std::string::npos) << free.reason;
-  // A second trial with only C7 of the torso: locked, naming it.
-  const auto out = TempDir("convert_addbio_lumbar");
-  MarkerRecording rec = ReadMarkerRecording(dir / "MarkerData/walking2.trc");
+  // A second trial with only C7 of the torso: locked, naming it. (The choice looks at the recordings
+  // handed to it, as read for RunConvert, not at the files.)
+  MarkerRecording& rec = trials[1].recording;
   for (const std::string& name : torso) {
     if (name == "C7") continue;
     for (int f = 0; f < rec.NumFrames(); ++f) rec.SetMissing(f, rec.RequireMarker(name));
   }
-  WriteTrc(out / "walking2_no_trunk.trc", rec);
-  const LumbarChoice locked = ChooseAddBioLumbar(summary, {{dir / "MarkerData/walking1.trc"}, {out / "walking2_no_trunk.trc"}});
+  trials[1].files.trial = "walking2_no_trunk.trc";
+  const LumbarChoice locked = ChooseAddBioLumbar(summary, trials);
   EXPECT_FALSE(locked.free);
   EXPECT_NE(locked.BriefReport().find("lumbar joint locked: --addbio-ik default, but walking2_no_trunk.trc records C7 of"),
             std::string::npos)
@@ -2098,7 +2159,7 @@ TEST(ConvertReal, AddBioIkFreesTheLumbarWhenTheModelAndTheTrialsHaveATorso) {
   no_lumbar.ignored_coordinates.erase(
       std::find(no_lumbar.ignored_coordinates.begin(), no_lumbar.ignored_coordinates.end(), "lumbar_bending"));
   EXPECT_FALSE(HasFreeableLumbar(no_lumbar));
-  const LumbarChoice no_joint = ChooseAddBioLumbar(no_lumbar, {{dir / "MarkerData/walking1.trc"}});
+  const LumbarChoice no_joint = ChooseAddBioLumbar(no_lumbar, {trials[0]});
   EXPECT_FALSE(no_joint.free);
   EXPECT_NE(no_joint.reason.find("has no lumbar joint to free"), std::string::npos) << no_joint.reason;
 }
@@ -2188,6 +2249,9 @@ TEST(ConvertReal, IkSetupIsReadOnceForAllTrials) {
   ASSERT_TRUE(osim_record) << text;
   EXPECT_EQ(osim_record["function_reading"].as<std::string>(), "nimble");
   EXPECT_EQ(osim_record["sha256"].as<std::string>(), Sha256OfFile(osim_record["file"].as<std::string>()));
+  // The setup's hash is of the bytes read.
+  EXPECT_EQ(YAML::Load(text)["options"]["ik_setup_sha256"].as<std::string>(),
+            Sha256OfFile(dir / "IK/walking1_ik_setup.xml"));
 }
 
 }  // namespace

@@ -16,6 +16,8 @@
 
 #include "capture/marker_kinematics.h"
 #include "capture/marker_set.h"
+#include "core/atomic_file.h"
+#include "core/hash.h"
 #include "core/joints.h"
 #include "model/kinematics.h"
 #include "tests/jacobian_check.h"
@@ -581,6 +583,41 @@ TEST(OsimBadInput, ExtraCoordinateOfNoWeldedBodyIsAnError) {
 // Nimble's reading of the same file (OsimFunctionReading::kNimble): the exact chain follows the
 // reference kinematics with lowest-power-first polynomials to rounding, with its Jacobians; it moves
 // the shank (and what hangs from it) but nothing above the knee; the summary names the joints.
+// legtrack-convert --addbio-ik reads the .osim's text once and builds it with the lumbar locked and
+// free: each build from the text is the path's (markers, chain, summary), names the path, and the
+// chain's SHA-256 is the file's; a malformed text names the path and line.
+TEST(OsimRead, TextReadOnceBuildsWhatThePathBuilds) {
+  LEGTRACK_REQUIRE_MOCAP_DIR(mocap);
+  const std::filesystem::path path = mocap / "addbio_opencap_subject4/Models/optimized_scale_and_markers.osim";
+  const std::string text = ReadFileToString(path);
+  for (const bool free : {false, true}) {
+    const OsimReadOptions options = free ? WithFreeLumbar({}) : OsimReadOptions{};
+    OsimReadSummary from_path_summary, from_text_summary;
+    OsimLegModelAndChain from_path = ReadOsimLegModelAndChain(path, options, &from_path_summary);
+    OsimLegModelAndChain from_text = ReadOsimLegModelAndChain(path, text, options, &from_text_summary);
+    EXPECT_EQ(from_text_summary.BriefReport(), from_path_summary.BriefReport());
+    EXPECT_EQ(from_text_summary.markers_on_extra_bodies, from_path_summary.markers_on_extra_bodies);
+    EXPECT_EQ(from_text.chain.file(), path.string());
+    EXPECT_EQ(from_text.chain.sha256(), Sha256OfFile(path));
+    EXPECT_EQ(from_path.chain.sha256(), Sha256OfFile(path));
+    EXPECT_EQ(from_text.chain.Describe(), from_path.chain.Describe());
+    EXPECT_EQ(from_text.chain.extra_coordinate_names(), from_path.chain.extra_coordinate_names());
+    ASSERT_EQ(from_text.model.num_markers(), from_path.model.num_markers());
+    std::mt19937 rng(5);
+    LegPose pose;
+    pose.angles = RandomAngles(&rng, true);
+    const std::vector<double> extra(from_text.chain.num_extra_coordinates(), 0.1);
+    const std::vector<Vector3d> a = from_text.chain.MarkersInWorld(pose, extra);
+    const std::vector<Vector3d> b = from_path.chain.MarkersInWorld(pose, extra);
+    for (int m = 0; m < from_path.model.num_markers(); ++m) {
+      EXPECT_EQ(from_text.model.marker(m).name, from_path.model.marker(m).name);
+      EXPECT_EQ(a[m], b[m]) << from_path.model.marker(m).name;
+    }
+  }
+  const std::string error = test::ErrorOf([&] { ReadOsimLegModelAndChain(path, "<OpenSimDocument>\n<Model"); });
+  EXPECT_NE(error.find(path.string() + ":2"), std::string::npos) << error;
+}
+
 TEST(OsimNimbleReading, ExactChainMatchesLowestPowerFirstPolynomials) {
   LEGTRACK_REQUIRE_MOCAP_DIR(mocap);
   const std::filesystem::path path = mocap / "addbio_opencap_subject4/Models/optimized_scale_and_markers.osim";
