@@ -87,8 +87,8 @@ std::string JoinNames(const std::vector<std::string>& names, size_t max_names = 
 
 Prepared Prepare(const Target& target, const Detections& detections, std::vector<std::string>* warnings) {
   if (detections.cameras.empty() || (detections.NumTags() == 0 && detections.NumPoints() == 0)) {
-    ThrowInputError("detections", "no detections at all (" + std::to_string(detections.cameras.size()) +
-                                      " cameras, 0 tags)",
+    ThrowInputError("detections", "no detections at all (" + CountOf(static_cast<long long>(detections.cameras.size()), "camera") +
+                                      ", 0 tags)",
                     "Check that the images show the target and that the target YAML's family (" +
                         std::string(TagFamilyToString(target.family)) + ") matches the printed tags");
   }
@@ -146,8 +146,7 @@ Prepared Prepare(const Target& target, const Detections& detections, std::vector
     }
     if (camera_tags == 0) {
       ThrowInputError("detections, camera '" + cd.name + "'",
-                      "no detections of the target's tags in any of its " + std::to_string(cd.frames.size()) +
-                          " frames",
+                      "no detections of the target's tags in any of its " + CountOf(static_cast<long long>(cd.frames.size()), "frame"),
                       "Every camera of the rig must see the target; check its images, or leave the camera's "
                       "folder out of the run");
     }
@@ -246,8 +245,8 @@ bool InitializeIntrinsics(const Prepared& p, const std::map<std::string, FacePla
     image_points = std::move(img_kept);
   }
   if (*num_views < options.min_planar_views) {
-    *why = std::to_string(*num_views) + " planar views (images with >= " + std::to_string(options.min_face_tags) +
-           " tags of one face), needs >= " + std::to_string(options.min_planar_views);
+    *why = CountOf(*num_views, "planar view") + " (images with >= " + CountOf(options.min_face_tags, "tag") +
+           " of one face), needs >= " + std::to_string(options.min_planar_views);
     return false;
   }
   int flags = 0;
@@ -339,8 +338,8 @@ int ApplyWorldFrame(const Prepared& p, const CalibrationOptions& options,
     instant = static_cast<int>(it - state->frames.begin());
     if (!state->world_from_target[instant]) {
       ThrowInputError("--floor-frame", "frame '" + options.world.floor_frame + "' gives no pose of the target",
-                      "No camera sees >= " + std::to_string(options.min_pnp_tags) +
-                          " tags there; choose another floor frame");
+                      "No camera sees >= " + CountOf(options.min_pnp_tags, "tag") +
+                          " there; choose another floor frame");
     }
     world_from_target_there = Rigid3d(Eigen::Matrix3d::Identity(), Eigen::Vector3d(0, 0, -TargetFloorZ(p)));
   } else {
@@ -800,10 +799,10 @@ bool CalibrationSummary::IsSolutionUsable() const {
 
 std::string CalibrationSummary::BriefReport() const {
   std::ostringstream s;
-  s << "calibration: " << CalibrationTerminationToString(termination) << ", " << iterations << " iterations, cost "
+  s << "calibration: " << CalibrationTerminationToString(termination) << ", " << CountOf(iterations, "iteration") << ", cost "
     << FormatDouble(initial_cost) << " -> " << FormatDouble(final_cost) << ", RMS " << FormatDouble(initial_rms_px)
-    << " -> " << FormatDouble(rms_px) << " px over " << num_observations << " corners, " << num_outliers
-    << " outliers rejected, " << num_cameras << " cameras, " << num_instants << " instants, ";
+    << " -> " << FormatDouble(rms_px) << " px over " << CountOf(num_observations, "corner") << ", " << CountOf(num_outliers, "outlier")
+    << " rejected, " << CountOf(num_cameras, "camera") << ", " << CountOf(num_instants, "instant") << ", ";
   if (!max_pixel_sigma_camera.empty()) {
     s << "pixel sd from the intrinsics up to " << FormatDouble(std::round(max_pixel_sigma_px * 1000) / 1000)
       << " px over the whole image (" << max_pixel_sigma_camera << "), "
@@ -946,7 +945,7 @@ CalibrationState InitializeCalibration(const Target& target, const Detections& d
     }
   }
   if (failed > 0 && warnings != nullptr) {
-    warnings->push_back(std::to_string(failed) + " views gave no plausible PnP pose (left out of the initialisation)");
+    warnings->push_back(CountOf(failed, "view") + " gave no plausible PnP pose (left out of the initialisation)");
   }
 
   // 3. Camera graph and spanning tree.
@@ -989,7 +988,7 @@ CalibrationState InitializeCalibration(const Target& target, const Detections& d
                     "the cameras form " + std::to_string(groups.size()) +
                         " groups that share no time instant with a target pose: " + list,
                     "Add views in which the target is seen by cameras of different groups at the same time "
-                    "(each camera needs >= " + std::to_string(options.min_pnp_tags) + " tags of it)");
+                    "(each camera needs >= " + CountOf(options.min_pnp_tags, "tag") + " of it)");
   }
   // Breadth-first from the reference: cam_from_world with world = the reference camera's frame.
   std::vector<bool> done(num_cameras, false);
@@ -1032,8 +1031,8 @@ CalibrationState InitializeCalibration(const Target& target, const Detections& d
     state.world_from_target[i] = state.cameras[best].cam_from_world.Inverse() * *cam_from_target[best][i];
   }
   if (unposed > 0 && warnings != nullptr) {
-    warnings->push_back(std::to_string(unposed) + " time instants have no target pose (no camera sees >= " +
-                        std::to_string(options.min_pnp_tags) + " tags there): their corners are not used");
+    warnings->push_back(CountOf(unposed, "time instant") + (unposed == 1 ? " has" : " have") +
+                        " no target pose (no camera sees >= " + CountOf(options.min_pnp_tags, "tag") + " there): their corners are not used");
   }
   ApplyWorldFrame(p, options, &state);
   return state;
@@ -1166,8 +1165,8 @@ CalibrationResult CalibrateFrom(const Target& target, const Detections& detectio
       result.warnings.push_back("camera " + cr.camera +
                                 " saw the target only once: its pose rests on one view; add views");
     } else if (cr.num_posed_views < options.min_views_warning) {
-      result.warnings.push_back("camera " + cr.camera + ": only " + std::to_string(cr.num_posed_views) +
-                                " views with a target pose (want >= " + std::to_string(options.min_views_warning) +
+      result.warnings.push_back("camera " + cr.camera + ": only " + CountOf(cr.num_posed_views, "view") +
+                                " with a target pose (want >= " + std::to_string(options.min_views_warning) +
                                 "): add views");
     }
     if (cr.coverage < options.min_coverage_warning) {
@@ -1187,7 +1186,7 @@ CalibrationResult CalibrateFrom(const Target& target, const Detections& detectio
   result.summary.num_cameras = num_cameras;
   for (bool b : params.has_pose) result.summary.num_instants += b;
   if (total_out > 0) {
-    result.warnings.push_back(std::to_string(total_out) + " corners rejected as outliers (listed in the report)");
+    result.warnings.push_back(CountOf(total_out, "corner") + " rejected as outliers (listed in the report)");
   }
 
   // Uncertainty: residual variance from the fit (sum r^2 / (m - n)), as Ceres assumes unit variance.

@@ -63,7 +63,7 @@ bool ArucoDictionarySize(const std::string& name, int* marker_bits, int* num_mar
 ArucoMarkers ArucoMarkerCells(const std::string& dictionary, int count) {
   const cv::Ptr<cv::aruco::Dictionary> d = GetDictionary(dictionary);
   if (count < 0 || count > d->bytesList.rows) {
-    ThrowInputError("dictionary " + dictionary, std::to_string(count) + " markers asked for, it has " +
+    ThrowInputError("dictionary " + dictionary, CountOf(count, "marker") + " asked for, it has " +
                                                    std::to_string(d->bytesList.rows));
   }
   ArucoMarkers markers;

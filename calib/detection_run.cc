@@ -41,14 +41,14 @@ void ValidateDetectionRunOptions(const DetectionRunOptions& options) {
 
 std::string DetectionRunSummary::BriefReport() const {
   std::ostringstream s;
-  s << "detection: " << num_cameras << " cameras, " << num_images << " images (" << num_detected << " detected, "
+  s << "detection: " << CountOf(num_cameras, "camera") << ", " << CountOf(num_images, "image") << " (" << num_detected << " detected, "
     << num_cached << " from cache), ";
   if (num_points > 0 || !board_not_found.empty()) {
-    s << num_points << " board corners, board not found in " << board_not_found.size() << " images";
+    s << CountOf(num_points, "board corner") << ", board not found in " << CountOf(static_cast<long long>(board_not_found.size()), "image");
   } else {
-    s << num_tags << " tags";
+    s << CountOf(num_tags, "tag");
   }
-  if (num_unknown_ids > 0) s << ", " << num_unknown_ids << " detections of ids not in the target dropped";
+  if (num_unknown_ids > 0) s << ", " << CountOf(num_unknown_ids, "detection") << " of ids not in the target dropped";
   return s.str();
 }
 
@@ -194,7 +194,7 @@ Detections RunDetection(const Target& target, const std::filesystem::path& image
   if (!summary.board_not_found.empty()) {
     const std::string list = Join(summary.board_not_found);
     summary.warnings.push_back("the " + target.kind + " was not found in " + std::to_string(summary.board_not_found.size()) +
-                               " of " + std::to_string(jobs.size()) + " images (left out of the calibration): " + list);
+                               " of " + CountOf(static_cast<long long>(jobs.size()), "image") + " (left out of the calibration): " + list);
   }
   if (point_target && summary.num_points == 0) {
     summary.warnings.push_back("no " + target.kind + " corners were detected in any image");

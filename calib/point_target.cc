@@ -14,6 +14,7 @@
 #include "core/enum_names.h"
 #include "core/error.h"
 #include "core/yaml_io.h"
+#include "core/text.h"
 
 namespace legtrack::calib {
 namespace {
@@ -84,7 +85,7 @@ void ValidatePointBoard(const PointBoard& b, const std::string& where) {
   }
   if (b.NumMarkers() > count) {
     ThrowInputError(where + " (board.dictionary)",
-                    b.dictionary + " has " + std::to_string(count) + " markers, the board needs " +
+                    b.dictionary + " has " + CountOf(count, "marker") + ", the board needs " +
                         std::to_string(b.NumMarkers()),
                     "Use a larger dictionary (e.g. DICT_6X6_250) or fewer squares");
   }
@@ -194,7 +195,7 @@ void CheckListedPoints(const YamlMap& root, const Target& target) {
     m.Finish();
   }
   if (listed.size() != target.points.size()) {
-    root.Fail("points", std::to_string(listed.size()) + " points listed, the board has " +
+    root.Fail("points", CountOf(static_cast<long long>(listed.size()), "point") + " listed, the board has " +
                             std::to_string(target.points.size()),
               "List every point or none");
   }

@@ -9,6 +9,7 @@
 #include "core/csv.h"
 #include "core/error.h"
 #include "core/yaml_io.h"
+#include "core/text.h"
 
 namespace legtrack::calib {
 namespace {
@@ -163,8 +164,8 @@ void ValidateTarget(const Target& target, const std::string& where,
     Target expected;
     FillBoardPoints(*target.board, target.points.empty() ? "" : target.points[0].face, &expected);
     if (expected.points != target.points) {
-      ThrowInputError(where, "the points do not match the board (" + std::to_string(target.points.size()) +
-                                 " points, the board has " + std::to_string(expected.points.size()) + ")",
+      ThrowInputError(where, "the points do not match the board (" + CountOf(static_cast<long long>(target.points.size()), "point") +
+                                 ", the board has " + std::to_string(expected.points.size()) + ")",
                       "Generate the target with legtrack-calibrate make-target");
     }
     return;

@@ -444,9 +444,9 @@ MarkerRecording ParseC3d(std::string_view bytes, const std::filesystem::path& so
   if (analog_used) {
     analog_words = *analog_used * analog_samples;
     if (analog_words != header_analog_words) {
-      ThrowInputError(name, "ANALOG:USED " + std::to_string(*analog_used) + " x " + std::to_string(analog_samples) +
-                                " samples per frame = " + std::to_string(analog_words) +
-                                " analog words per frame, but the header says " +
+      ThrowInputError(name, "ANALOG:USED " + std::to_string(*analog_used) + " x " + CountOf(analog_samples, "sample") +
+                                " per frame = " + CountOf(analog_words, "analog word") +
+                                " per frame, but the header says " +
                                 std::to_string(header_analog_words),
                       "The file is inconsistent; re-export it");
     }

@@ -12,6 +12,7 @@
 
 #include "core/csv.h"
 #include "core/error.h"
+#include "core/text.h"
 
 namespace legtrack {
 
@@ -26,7 +27,7 @@ std::string FunctionalJointCentre::BriefReport() const {
   std::ostringstream s;
   s.setf(std::ios::fixed);
   s.precision(2);
-  s << "SCoRE over " << num_frames << " frames: residual RMS " << 1000 * rms_residual << " mm, conditioning "
+  s << "SCoRE over " << CountOf(num_frames, "frame") << ": residual RMS " << 1000 * rms_residual << " mm, conditioning "
     << std::setprecision(3) << conditioning;
   return s.str();
 }
@@ -95,7 +96,7 @@ ClusterMotion FitClusterMotion(const MarkerRecording& recording, const std::vect
     out.poses.push_back(p);
   }
   if (static_cast<int>(out.poses.size()) < options.min_frames) {
-    ThrowInputError(source, "only " + std::to_string(out.poses.size()) + " frames show 3 markers (not on one line) of both segments; the " + what +
+    ThrowInputError(source, "only " + CountOf(static_cast<long long>(out.poses.size()), "frame") + (out.poses.size() == 1 ? " shows" : " show") + " 3 markers (not on one line) of both segments; the " + what +
                                 " needs " + std::to_string(options.min_frames));
   }
   return out;
@@ -107,7 +108,7 @@ std::string FunctionalHingeAxis::BriefReport() const {
   std::ostringstream s;
   s.setf(std::ios::fixed);
   s.precision(1);
-  s << "hinge axis over " << num_frames << " frames: residual RMS " << rms_residual * 180.0 / M_PI << " deg, rotation range "
+  s << "hinge axis over " << CountOf(num_frames, "frame") << ": residual RMS " << rms_residual * 180.0 / M_PI << " deg, rotation range "
     << rotation_range * 180.0 / M_PI << " deg";
   return s.str();
 }

@@ -81,7 +81,7 @@ std::string IkSummary::BriefReport() const {
   std::ostringstream s;
   s.setf(std::ios::fixed);
   s.precision(2);
-  s << trial << ": " << num_frames << " frames, " << num_flagged << " flagged, " << num_not_converged
+  s << trial << ": " << CountOf(num_frames, "frame") << ", " << num_flagged << " flagged, " << num_not_converged
     << " not converged; marker RMS mean " << 1000 * mean_rms_error << " mm, worst frame " << 1000 * max_rms_error
     << " mm, max " << 1000 * max_error << " mm (" << max_error_marker << ")";
   if (num_excluded_markers > 0) {
@@ -297,15 +297,15 @@ void AddSphereCylinderTarget(const std::string& joint, int parent, int child, co
   const std::vector<int>& a = cluster[parent];
   const std::vector<int>& b = cluster[child];
   if (a.empty() || b.empty() || a.size() + b.size() < 3) {
-    out->report.push_back(joint + ": none (" + std::to_string(a.size()) + " + " + std::to_string(b.size()) +
-                          " markers on its segments; 1 on each and 3 in all needed)");
+    out->report.push_back(joint + ": none (" + CountOf(static_cast<long long>(a.size()), "marker") + " on its parent, " +
+                          CountOf(static_cast<long long>(b.size()), "marker") + " on its child; 1 on each and 3 in all needed)");
     return;
   }
   std::vector<int> markers = a;
   markers.insert(markers.end(), b.begin(), b.end());
   const std::vector<Eigen::Vector3d> start = model_centres(child);
   std::ostringstream line;
-  line << joint << " (" << markers.size() << " markers): ";
+  line << joint << " (" << CountOf(static_cast<long long>(markers.size()), "marker") << "): ";
   try {
     const SphereFit sphere = FitJointCentreSphere(recording, markers, start, options.fit);
     line << sphere.BriefReport();
@@ -458,8 +458,8 @@ TrialJointTargets EstimateTrialJointTargets(const LegModel& model, const std::ve
       return;
     }
     if (cluster[proximal].size() < 3 || cluster[distal].size() < 3) {
-      out.report.push_back(joint + ": none (" + model.segment_name(proximal) + " has " + std::to_string(cluster[proximal].size()) +
-                           " markers, " + model.segment_name(distal) + " " + std::to_string(cluster[distal].size()) + "; 3 each needed)");
+      out.report.push_back(joint + ": none (" + model.segment_name(proximal) + " has " + CountOf(static_cast<long long>(cluster[proximal].size()), "marker") +
+                           ", " + model.segment_name(distal) + " " + CountOf(static_cast<long long>(cluster[distal].size()), "marker") + "; 3 each needed)");
       return;
     }
     std::vector<JointCentreTarget> targets(recording.NumFrames());
@@ -702,7 +702,7 @@ void InverseKinematics::SolveFrame(std::span<const Eigen::Vector3d> measured, co
       result->flagged = true;
       if (!result->flag_reason.empty()) result->flag_reason += "; ";
       result->flag_reason += d.model.segment_name(s) + " has " + std::to_string(d.valid_per_segment[s]) +
-                             " of the " + std::to_string(d.required_per_segment[s]) + " markers needed";
+                             " of the " + CountOf(d.required_per_segment[s], "marker") + " needed";
     }
   }
   d.cost->SetReference(initial.world_from_pelvis);

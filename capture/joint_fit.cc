@@ -8,6 +8,7 @@
 
 #include "core/csv.h"
 #include "core/error.h"
+#include "core/text.h"
 
 namespace legtrack {
 
@@ -32,14 +33,14 @@ void SphereCylinderFitOptions::Validate() const {
 std::string SphereFit::BriefReport() const {
   std::ostringstream s;
   s.precision(3);
-  s << "sphere fit over " << num_frames << " frames: loss per frame " << initial_loss << " -> " << loss << " m^4";
+  s << "sphere fit over " << CountOf(num_frames, "frame") << ": loss per frame " << initial_loss << " -> " << loss << " m^4";
   return s.str();
 }
 
 std::string CylinderFit::BriefReport() const {
   std::ostringstream s;
   s.precision(3);
-  s << "cylinder fit over " << num_frames << " frames: loss per frame " << initial_loss << " -> " << loss << " m^4";
+  s << "cylinder fit over " << CountOf(num_frames, "frame") << ": loss per frame " << initial_loss << " -> " << loss << " m^4";
   return s.str();
 }
 
@@ -88,8 +89,8 @@ FitData GatherFitData(const MarkerRecording& recording, const std::vector<int>& 
     d.markers.push_back(m);
   }
   if (static_cast<int>(d.markers.size()) < min_markers) {
-    ThrowInputError(recording.source().string(), "the " + what + " needs " + std::to_string(min_markers) +
-                                                     " markers observed in the frames used, got " +
+    ThrowInputError(recording.source().string(), "the " + what + " needs " + CountOf(min_markers, "marker") +
+                                                     " observed in the frames used, got " +
                                                      std::to_string(d.markers.size()));
   }
   const int T = static_cast<int>(d.frames.size());

@@ -14,6 +14,7 @@
 #include "core/log.h"
 #include "model/model_io.h"
 #include "render/chart.h"
+#include "core/text.h"
 
 namespace {
 
@@ -120,13 +121,13 @@ int Run(int argc, char** argv) {
   if (out.empty()) legtrack::ThrowInputError("--out", "an output folder is required");
   if (trials.empty()) legtrack::ThrowInputError("command line", "no trial given", "Name one or more .trc/.c3d files");
   if (!statics.empty() && statics.size() != 1 && statics.size() != trials.size()) {
-    legtrack::ThrowInputError("--static", "given " + std::to_string(statics.size()) + " times for " +
-                                              std::to_string(trials.size()) + " trials",
+    legtrack::ThrowInputError("--static", "given " + legtrack::CountOf(static_cast<long long>(statics.size()), "time") + " for " +
+                                              legtrack::CountOf(static_cast<long long>(trials.size()), "trial"),
                               "Give it once (for all trials) or once per trial, in the trials' order");
   }
   if (!references.empty() && references.size() != trials.size()) {
-    legtrack::ThrowInputError("--reference", "given " + std::to_string(references.size()) + " times for " +
-                                                 std::to_string(trials.size()) + " trials",
+    legtrack::ThrowInputError("--reference", "given " + legtrack::CountOf(static_cast<long long>(references.size()), "time") + " for " +
+                                                 legtrack::CountOf(static_cast<long long>(trials.size()), "trial"),
                               "Give it once per trial, in the trials' order (convert trials without a reference in "
                               "a separate run)");
   }

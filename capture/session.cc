@@ -359,8 +359,8 @@ std::string SessionSummary::FullReport() const {
   out << BriefReport() << "\n";
   for (const SessionCameraSummary& camera : cameras) {
     out << "  " << camera.name << " (" << FrameSourceKindToString(camera.source) << "): " << camera.present
-        << " of " << camera.expected << " frames present, " << camera.dropped << " dropped, " << camera.missing
-        << " missing, in " << camera.matched << " ticks\n";
+        << " of " << CountOf(camera.expected, "frame") << " present, " << camera.dropped << " dropped, " << camera.missing
+        << " missing, in " << CountOf(camera.matched, "tick") << "\n";
   }
   for (const std::string& warning : warnings) out << "warning: " << warning << "\n";
   return out.str();
@@ -528,8 +528,8 @@ ImageSession ImageSession::Index(const std::filesystem::path& folder, SessionCon
     const std::string location = frames.location.string();
     if (frames.present.empty() && frames.outside_range.empty()) {
       if (frames.ignored_files > 0) {
-        warnings.push_back("camera '" + frames.name + "': none of the " + std::to_string(frames.ignored_files) +
-                           " files in " + location + " is named like '" + cfg.frame_pattern + "' (e.g. " +
+        warnings.push_back("camera '" + frames.name + "': none of the " + CountOf(frames.ignored_files, "file") +
+                           " in " + location + " is named like '" + cfg.frame_pattern + "' (e.g. " +
                            Quote(frames.ignored_example) + "): fix frame_pattern in session.yaml or rename the files");
       } else {
         warnings.push_back("camera '" + frames.name + "' has no frames in " + location +
@@ -537,8 +537,8 @@ ImageSession ImageSession::Index(const std::filesystem::path& folder, SessionCon
       }
     }
     if (!frames.missing.empty()) {
-      warnings.push_back("camera '" + frames.name + "': " + std::to_string(frames.missing.size()) +
-                         " frames missing from " + location + " and not listed in its dropped_frames (" +
+      warnings.push_back("camera '" + frames.name + "': " + CountOf(static_cast<long long>(frames.missing.size()), "frame") +
+                         " missing from " + location + " and not listed in its dropped_frames (" +
                          FormatFrameRanges(frames.missing) + "): restore the files, or list them under "
                          "dropped_frames in session.yaml if the camera did not record them; those ticks are "
                          "tracked without '" + frames.name + "'");
@@ -554,9 +554,10 @@ ImageSession ImageSession::Index(const std::filesystem::path& folder, SessionCon
                              ? "raise num_frames to " + std::to_string(last_found - cfg.first_frame + 1) +
                                    " to use them"
                              : "check first_frame and num_frames in session.yaml";
-      warnings.push_back("camera '" + frames.name + "': " + std::to_string(frames.outside_range.size()) +
-                         " frames outside the session's range " + std::to_string(summary.first_frame) + "-" +
-                         std::to_string(summary.last_frame) + " are not used (" +
+      warnings.push_back("camera '" + frames.name + "': " + CountOf(static_cast<long long>(frames.outside_range.size()), "frame") +
+                         " outside the session's range " + std::to_string(summary.first_frame) + "-" +
+                         std::to_string(summary.last_frame) + (frames.outside_range.size() == 1 ? " is" : " are") +
+                         " not used (" +
                          FormatFrameRanges(frames.outside_range) + "): " + hint);
     }
     if (!frames.synchronised) {
@@ -616,8 +617,8 @@ ImageSession ImageSession::Index(const std::filesystem::path& folder, SessionCon
   std::set<int> accounted_counts;
   for (const SessionCameraSummary& camera : summary.cameras) accounted_counts.insert(camera.present + camera.dropped);
   if (accounted_counts.size() > 1) {
-    warnings.push_back("frame counts differ between cameras (" + Join(counts) + " of " + std::to_string(expected) +
-                       " frames): nothing is truncated; each tick uses the cameras that have a frame for it "
+    warnings.push_back("frame counts differ between cameras (" + Join(counts) + " of " + CountOf(expected, "frame") +
+                       "): nothing is truncated; each tick uses the cameras that have a frame for it "
                        "(see the dropped and missing frames per camera)");
   }
   return session;

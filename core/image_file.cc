@@ -64,7 +64,7 @@ Image<T> ImageOfMat(const cv::Mat& mat) {
 }
 
 std::string DescribeMat(const cv::Mat& mat) {
-  return std::to_string(mat.channels()) + " channel(s) of " + std::to_string(8 * mat.elemSize1()) + " bits";
+  return CountOf(mat.channels(), "channel") + " of " + std::to_string(8 * mat.elemSize1()) + " bits";
 }
 
 // The file's decoded pixels with imdecode `flags`; InputError naming the path when the file is missing
@@ -95,8 +95,8 @@ Image<T> ReadStored(const fs::path& path, int channels) {
   const cv::Mat mat = DecodeFile(path, cv::IMREAD_UNCHANGED);
   if (mat.type() != CvType<T>(channels)) {
     ThrowInputError(path.string(),
-                    "the image has " + DescribeMat(mat) + ", expected " + std::to_string(channels) +
-                        " channel(s) of " + std::to_string(8 * sizeof(T)) + " bits",
+                    "the image has " + DescribeMat(mat) + ", expected " + CountOf(channels, "channel") +
+                        " of " + std::to_string(8 * sizeof(T)) + " bits",
                     "Read a file written for this purpose (no conversion is made)");
   }
   return ImageOfMat<T>(mat);

@@ -13,6 +13,7 @@
 #include "core/enum_names.h"
 #include "core/error.h"
 #include "prior/training_set.h"
+#include "core/text.h"
 
 namespace legtrack {
 namespace {
@@ -231,7 +232,7 @@ LeaveOneTrialOutResult LeaveOneTrialOutSigma(const Eigen::MatrixXd& samples, con
   result.mean_log_likelihood = std::max(f1, f2);
   result.usable = true;
   std::ostringstream message;
-  message << "held-out points " << eval.size() << " over " << trials_present << " trials, searched sigma in ["
+  message << "held-out points " << eval.size() << " over " << CountOf(trials_present, "trial") << ", searched sigma in ["
           << FormatDouble(std::exp(lo)) << ", " << FormatDouble(std::exp(hi)) << "] rad";
   if (result.at_bracket_edge) message << "; optimum at the edge of the search range";
   result.message = message.str();

@@ -8,6 +8,7 @@
 #include "core/error.h"
 #include "core/log.h"
 #include "prior/prior_tool.h"
+#include "core/text.h"
 
 namespace {
 
@@ -87,10 +88,10 @@ int Run(int argc, char** argv) {
     options.search = legtrack::StringToDensitySearch(search, "--search");
     options.log_density_tolerance = tolerance;
     const int n = legtrack::EvaluatePriorCsv(prior_path, queries, out, options, threads);
-    legtrack::LogInfo("evaluated " + std::to_string(n) + " queries; wrote " + out);
+    legtrack::LogInfo("evaluated " + legtrack::CountOf(n, "query", "queries") + "; wrote " + out);
   } else if (*sample_cmd) {
     legtrack::SamplePriorCsv(prior_path, count, seed, out);
-    legtrack::LogInfo("drew " + std::to_string(count) + " poses; wrote " + out);
+    legtrack::LogInfo("drew " + legtrack::CountOf(count, "pose") + "; wrote " + out);
   }
   return 0;
 }

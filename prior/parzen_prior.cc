@@ -15,6 +15,7 @@
 #include "core/enum_names.h"
 #include "core/error.h"
 #include "prior/kernel_sum.h"
+#include "core/text.h"
 
 namespace legtrack {
 namespace {
@@ -202,8 +203,8 @@ ParzenPrior::ParzenPrior(std::vector<std::string> joint_names, Eigen::MatrixXd s
     m.joint_indices.push_back(j);
   }
   if (samples.rows() != static_cast<int>(joint_names.size())) {
-    ThrowInputError("prior samples", "have " + std::to_string(samples.rows()) + " rows for " +
-                                         std::to_string(joint_names.size()) + " joints");
+    ThrowInputError("prior samples", "have " + CountOf(samples.rows(), "row") + " for " +
+                                         CountOf(static_cast<long long>(joint_names.size()), "joint"));
   }
   if (samples.cols() < 1) ThrowInputError("prior samples", "the training set is empty");
   if (!samples.allFinite()) ThrowInputError("prior samples", "contain NaN or infinite values");

@@ -6,6 +6,7 @@
 #include "core/error.h"
 #include "core/joints.h"
 #include "core/yaml_io.h"
+#include "core/text.h"
 
 namespace legtrack {
 
@@ -100,13 +101,14 @@ LoadedPrior LoadPrior(const std::filesystem::path& prior_path) {
   if (loaded.training_set.num_samples() != f.num_samples) {
     root.Fail("num_samples",
               "says " + std::to_string(f.num_samples) + " but " + samples_path.string() + " has " +
-                  std::to_string(loaded.training_set.num_samples()) + " rows",
+                  CountOf(loaded.training_set.num_samples(), "row"),
               "The samples file does not belong to this prior; rebuild it");
   }
   for (const int t : loaded.training_set.trial) {
     if (t < 0 || (!f.recordings.empty() && t >= static_cast<int>(f.recordings.size()))) {
       root.Fail("recordings", "the samples name trial " + std::to_string(t) + " but " +
-                                  std::to_string(f.recordings.size()) + " recordings are listed");
+                                  CountOf(static_cast<long long>(f.recordings.size()), "recording") +
+                                  (f.recordings.size() == 1 ? " is" : " are") + " listed");
     }
   }
   loaded.training_set.sample_rate = f.sample_rate;

@@ -10,6 +10,7 @@
 #include "core/error.h"
 #include "core/log.h"
 #include "prior/prior_file.h"
+#include "core/text.h"
 
 namespace legtrack {
 namespace {
@@ -43,7 +44,7 @@ void BuildPriorOptions::Validate() const {
 
 std::string BuildPriorSummary::BriefReport() const {
   std::ostringstream out;
-  out << "prior of " << num_samples << " samples in " << dimension << "-D from " << num_trials << " trial(s), sigma "
+  out << "prior of " << CountOf(num_samples, "sample") << " in " << dimension << "-D from " << CountOf(num_trials, "trial") << ", sigma "
       << RadAndDeg(sigma) << " (" << SigmaRuleToString(sigma_rule) << ")";
   return out.str();
 }
@@ -81,7 +82,7 @@ std::string PriorInfoReport(const std::filesystem::path& prior_path, bool leave_
   std::ostringstream out;
   out << "prior: " << prior_path.string() << "\n";
   out << "samples: " << set.num_samples() << " (" << report.nearest_neighbor.num_distinct << " distinct) at "
-      << FormatDouble(set.sample_rate) << " Hz, " << set.num_trials() << " recording(s)\n";
+      << FormatDouble(set.sample_rate) << " Hz, " << CountOf(set.num_trials(), "recording") << "\n";
   out << "joints (" << set.dimension() << "):";
   for (const auto& name : set.joint_names) out << " " << name;
   out << "\n";
@@ -114,7 +115,7 @@ std::string PriorInfoReport(const std::filesystem::path& prior_path, bool leave_
   out << "recordings:\n";
   for (const auto& r : set.recordings) {
     out << "  " << r.path << " (" << r.format << ", " << r.source_model << ", " << FormatDouble(r.source_rate)
-        << " Hz, " << r.num_samples << " samples, sha256 " << r.sha256.substr(0, 12) << ")\n";
+        << " Hz, " << CountOf(r.num_samples, "sample") << ", sha256 " << r.sha256.substr(0, 12) << ")\n";
   }
   return out.str();
 }

@@ -268,8 +268,8 @@ void CheckTrainingSamples(const Eigen::MatrixXd& samples, const std::string& whe
   const int distinct = samples.cols() == 0 ? 0 : CountDistinctSamples(samples);
   if (distinct < 2) {
     ThrowInputError(where,
-                    "the training set has " + std::to_string(distinct) + " distinct sample(s) (" +
-                        std::to_string(samples.cols()) + " rows); at least 2 are needed",
+                    "the training set has " + CountOf(distinct, "distinct sample") + " (" +
+                        CountOf(samples.cols(), "row") + "); at least 2 are needed",
                     "The kernel width is the largest distance to the nearest other sample: give more "
                     "frames or recordings");
   }
@@ -370,7 +370,7 @@ TrainingSet BuildTrainingSet(const std::vector<std::filesystem::path>& inputs, c
     for (size_t k = 0; k < joints.size(); ++k) set.samples(static_cast<int>(k), static_cast<int>(i)) = all[i][joints[k]];
   }
   std::string where = inputs.front().string();
-  if (inputs.size() > 1) where += " and " + std::to_string(inputs.size() - 1) + " other file(s)";
+  if (inputs.size() > 1) where += " and " + CountOf(static_cast<long long>(inputs.size() - 1), "other file");
   CheckTrainingSamples(set.samples, where);
   return set;
 }

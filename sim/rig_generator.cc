@@ -7,6 +7,7 @@
 #include "core/csv.h"
 #include "core/error.h"
 #include "sim/random.h"
+#include "core/text.h"
 
 namespace legtrack {
 namespace {
@@ -120,8 +121,8 @@ std::string RingRigOptions::Validate() const {
   }
   if (!camera_names.empty()) {
     if (static_cast<int>(camera_names.size()) != num_cameras) {
-      return "ring rig option 'camera_names' has " + std::to_string(camera_names.size()) + " names for " +
-             std::to_string(num_cameras) + " cameras";
+      return "ring rig option 'camera_names' has " + CountOf(static_cast<long long>(camera_names.size()), "name") + " for " +
+             CountOf(num_cameras, "camera");
     }
     std::set<std::string> seen;
     for (const std::string& name : camera_names) {
@@ -141,7 +142,7 @@ Rig GenerateRingRig(const RingRigOptions& options) {
   Rig rig;
   rig.world.kind = WorldFrameKind::kFloor;
   std::ostringstream description;
-  description << "generated ring rig: z up, floor at z = 0; " << options.num_cameras << " cameras on a ring of radius "
+  description << "generated ring rig: z up, floor at z = 0; " << CountOf(options.num_cameras, "camera") << " on a ring of radius "
               << FormatDouble(options.radius) << " m at height " << FormatDouble(options.height)
               << " m around (" << FormatDouble(options.ring_centre.x()) << ", "
               << FormatDouble(options.ring_centre.y()) << "), random_seed " << options.random_seed;

@@ -328,10 +328,10 @@ void SessionScene::RenderView(int camera, int frame, Workspace* ws, RenderedView
 
 std::string SimulationSummary::BriefReport() const {
   std::ostringstream out;
-  out << "session " << folder.string() << ": " << num_frames << " frames x " << num_cameras << " cameras, "
-      << images_written << " images, " << dropped_frames << " dropped; " << FormatDouble(std::round(seconds * 100) / 100)
+  out << "session " << folder.string() << ": " << CountOf(num_frames, "frame") << " x " << CountOf(num_cameras, "camera")
+      << ", " << CountOf(images_written, "image") << ", " << dropped_frames << " dropped; " << FormatDouble(std::round(seconds * 100) / 100)
       << " s (" << FormatDouble(std::round(views_per_second * 10) / 10) << " views/s)";
-  if (!warnings.empty()) out << "; " << warnings.size() << " warning(s)";
+  if (!warnings.empty()) out << "; " << CountOf(static_cast<long long>(warnings.size()), "warning");
   return out.str();
 }
 

@@ -1813,7 +1813,7 @@ TEST(ConvertBadInput, ReferenceCountOtherThanTheTrialsIsRejectedByTheCommandLine
   if (code == -2) GTEST_SKIP() << "legtrack-convert not built";
   EXPECT_EQ(code, kExitInputError);
   const std::string stderr_text = test::ReadBytes(dir / "stderr.txt");
-  EXPECT_NE(stderr_text.find("--reference: given 1 times for 2 trials"), std::string::npos) << stderr_text;
+  EXPECT_NE(stderr_text.find("--reference: given 1 time for 2 trials"), std::string::npos) << stderr_text;
   EXPECT_NE(stderr_text.find("once per trial"), std::string::npos) << stderr_text;
   EXPECT_FALSE(std::filesystem::exists(dir / "out"));
   // Once per trial: both compared, pictures and tables written.

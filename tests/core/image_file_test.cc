@@ -223,11 +223,11 @@ TEST(ImageFile, UnreadableFilesAreErrorsNamingTheFile) {
   WritePng(dir / "colour.png", RandomImage<uint8_t>(5, 4, 3, 255, 1));
   WritePng(dir / "deep.png", RandomImage<uint16_t>(5, 4, 1, 65535, 2));
   EXPECT_THAT(ErrorOf([&] { ReadStoredImageU8(dir / "colour.png", 1); }),
-              HasSubstr("colour.png: the image has 3 channel(s) of 8 bits, expected 1 channel(s) of 8 bits"));
+              HasSubstr("colour.png: the image has 3 channels of 8 bits, expected 1 channel of 8 bits"));
   EXPECT_THAT(ErrorOf([&] { ReadStoredImageU8(dir / "deep.png", 1); }),
-              HasSubstr("deep.png: the image has 1 channel(s) of 16 bits, expected 1 channel(s) of 8 bits"));
+              HasSubstr("deep.png: the image has 1 channel of 16 bits, expected 1 channel of 8 bits"));
   EXPECT_THAT(ErrorOf([&] { ReadStoredImageU16(dir / "colour.png"); }),
-              HasSubstr("colour.png: the image has 3 channel(s) of 8 bits, expected 1 channel(s) of 16 bits"));
+              HasSubstr("colour.png: the image has 3 channels of 8 bits, expected 1 channel of 16 bits"));
   fs::remove_all(dir);
 }
 

@@ -147,7 +147,7 @@ TEST(TrainingSet, FewerThanTwoDistinctSamplesIsAnErrorAndNothingIsWritten) {
   BuildPriorOptions options = BuildOptions(dir, {dir / "a.csv"});
   options.training.joints = {"hip_flexion_r", "knee_angle_r"};
   const std::string message = ErrorOf([&] { BuildPrior(options); });
-  EXPECT_THAT(message, HasSubstr("1 distinct sample(s) (3 rows)"));
+  EXPECT_THAT(message, HasSubstr("1 distinct sample (3 rows)"));
   EXPECT_THAT(message, HasSubstr("at least 2"));
   ExpectNothingWritten(dir);
 }
