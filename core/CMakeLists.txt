@@ -28,10 +28,10 @@ target_compile_definitions(legtrack_core PRIVATE
 
 # Image files (core/image_file.h): OpenCV's imgcodecs loads about 200 shared libraries at process
 # start, so apart from legtrack::core; link it only where pixels meet files. OpenCV is private: the
-# header shows core/image.h images only.
+# header shows core/image.h images only. zlib (crc32, for the PNG pHYs chunk) is private too.
 legtrack_add_library(core_io
   SOURCES
     image_file.cc
   PUBLIC_DEPS legtrack::core
-  PRIVATE_DEPS opencv_core opencv_imgcodecs opencv_imgproc
+  PRIVATE_DEPS opencv_core opencv_imgcodecs opencv_imgproc ZLIB::ZLIB
 )

@@ -5,9 +5,9 @@
 #include <opencv2/core.hpp>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
+#include <zlib.h>
 
 #include <algorithm>
-#include <array>
 #include <cctype>
 #include <cmath>
 #include <cstdint>
@@ -102,21 +102,6 @@ Image<T> ReadStored(const fs::path& path, int channels) {
   return ImageOfMat<T>(mat);
 }
 
-uint32_t Crc32(const uint8_t* data, size_t size) {
-  static const std::array<uint32_t, 256> table = [] {
-    std::array<uint32_t, 256> t{};
-    for (uint32_t n = 0; n < 256; ++n) {
-      uint32_t c = n;
-      for (int k = 0; k < 8; ++k) c = (c & 1) ? 0xedb88320u ^ (c >> 1) : c >> 1;
-      t[n] = c;
-    }
-    return t;
-  }();
-  uint32_t crc = 0xffffffffu;
-  for (size_t i = 0; i < size; ++i) crc = table[(crc ^ data[i]) & 0xff] ^ (crc >> 8);
-  return crc ^ 0xffffffffu;
-}
-
 void AppendBigEndian(std::string& out, uint32_t v) {
   for (int shift = 24; shift >= 0; shift -= 8) out.push_back(static_cast<char>(v >> shift));
 }
@@ -136,7 +121,9 @@ std::string PhysChunk(double dpi) {
   AppendBigEndian(chunk, ppm);
   AppendBigEndian(chunk, ppm);
   chunk.push_back(1);
-  AppendBigEndian(chunk, Crc32(reinterpret_cast<const uint8_t*>(chunk.data()) + 4, chunk.size() - 4));
+  // The chunk's CRC-32 (PNG's, zlib's) over its type and data.
+  AppendBigEndian(chunk, static_cast<uint32_t>(crc32(0L, reinterpret_cast<const Bytef*>(chunk.data()) + 4,
+                                                     static_cast<uInt>(chunk.size() - 4))));
   return chunk;
 }
 

@@ -190,7 +190,8 @@ TEST(ImageFile, DpiIsWrittenAsPhysAndReadBack) {
   EXPECT_NEAR(ReadPngDpi(dir / "face600.png"), 600.0, 0.5 * kMetresPerInch);
   EXPECT_EQ(ReadPngDpi(dir / "plain.png"), 0.0);
   // The chunk itself, right after IHDR: length 9, "pHYs", 11811 px/m in x and y, unit 1 (metre), and
-  // its CRC-32 (computed independently with zlib: 0x78a53f76).
+  // its CRC-32, 0x78a53f76 (Python's zlib.crc32 of type and data; the bytes the hand-written CRC
+  // table wrote before zlib's crc32 replaced it).
   const std::string bytes = ReadBytes(dir / "face300.png");
   const std::string expected_chunk("\x00\x00\x00\x09pHYs\x00\x00\x2e\x23\x00\x00\x2e\x23\x01\x78\xa5\x3f\x76", 21);
   EXPECT_EQ(bytes.substr(33, 21), expected_chunk);
