@@ -161,7 +161,7 @@ TEST(RingRig, BadOptionsNameTheOptionAndTheRule) {
   EXPECT_THAT(message([](RingRigOptions& o) { o.target = Eigen::Vector3d(3.4, 0, 0.9); }),
               HasSubstr("well inside the ring"));
   EXPECT_THAT(message([](RingRigOptions& o) { o.camera_names = {"a", "b", "a", "c"}; }), HasSubstr("'a' is used twice"));
-  EXPECT_THAT(message([](RingRigOptions& o) { o.camera_names = {"a"}; }), HasSubstr("1 names for 4 cameras"));
+  EXPECT_THAT(message([](RingRigOptions& o) { o.camera_names = {"a"}; }), HasSubstr("has 1 name for 4 cameras"));
   RingRigOptions named;
   named.num_cameras = 2;
   named.camera_names = {"left", "right"};
