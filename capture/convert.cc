@@ -117,11 +117,12 @@ OpenSimStorage ReadReference(const std::filesystem::path& path) {
   return storage;
 }
 
-// ConvertOneTrial with the IK setup read once by the caller (`setup`: null when none is given);
-// `logged` holds the marker sets whose unmatched setup tasks were already logged.
+// ConvertOneTrial with the IK setup and ConvertOptions::marker_set read once by the caller (`setup`,
+// `given_set`: null when none is given); `logged` holds the marker sets whose unmatched setup tasks
+// were already logged.
 ConvertedTrial ConvertTrialWithSetup(const ConvertTrialInput& input, const ConvertOptions& options,
-                                     const OsimIkSetup* setup, std::set<std::string>* logged, const LegModel* model,
-                                     const MarkerKinematics* kinematics) {
+                                     const OsimIkSetup* setup, const MarkerSet* given_set, std::set<std::string>* logged,
+                                     const LegModel* model, const MarkerKinematics* kinematics) {
   LEGTRACK_CHECK(kinematics == nullptr || model != nullptr) << "marker kinematics need the model they belong to";
   const ConvertTrial& trial = input.files;
   LEGTRACK_CHECK(trial.reference.empty() == !input.reference && trial.static_trial.empty() == !input.static_recording)
@@ -135,10 +136,11 @@ ConvertedTrial ConvertTrialWithSetup(const ConvertTrialInput& input, const Conve
     out.reference = *input.reference;
   }
   const MarkerRecording& recording = input.recording;
-  if (options.marker_set.empty()) {
+  LEGTRACK_CHECK(options.marker_set.empty() == (given_set == nullptr)) << "the marker set named is not the one given";
+  if (given_set == nullptr) {
     out.marker_set = SelectMarkerSet(BuiltinMarkerSets(), recording, TrialKind::kDynamic);
   } else {
-    out.marker_set = LoadMarkerSet(options.marker_set);
+    out.marker_set = *given_set;
     const MarkerSetMatch match = MatchMarkerSet(out.marker_set, recording, TrialKind::kDynamic);
     if (!match.complete()) SelectMarkerSet({out.marker_set}, recording, TrialKind::kDynamic);  // throws, listing
   }
@@ -350,8 +352,11 @@ ConvertedTrial ConvertOneTrial(const ConvertTrialInput& trial, const ConvertOpti
                                const MarkerKinematics* kinematics) {
   std::optional<OsimIkSetup> setup;
   if (!options.ik_setup.empty()) setup = ReadOsimIkSetup(options.ik_setup);
+  std::optional<MarkerSet> given_set;
+  if (!options.marker_set.empty()) given_set = LoadMarkerSet(options.marker_set);
   std::set<std::string> logged;
-  return ConvertTrialWithSetup(trial, options, setup ? &*setup : nullptr, &logged, model, kinematics);
+  return ConvertTrialWithSetup(trial, options, setup ? &*setup : nullptr, given_set ? &*given_set : nullptr, &logged,
+                               model, kinematics);
 }
 
 ConvertedTrial ConvertOneTrial(const ConvertTrial& trial, const ConvertOptions& options, const LegModel* model,
@@ -485,14 +490,17 @@ ConvertSummary RunConvert(const std::vector<ConvertTrialInput>& inputs, const Co
         << "ConvertOptions::lumbar says " << options.lumbar->BriefReport() << ", the IK kinematics' extra coordinates are ["
         << Join(extra) << "]";
   }
-  // Everything is computed before anything is written. The IK setup is read once.
+  // Everything is computed before anything is written. The IK setup and the marker set are read once.
   std::optional<OsimIkSetup> setup;
   if (!options.ik_setup.empty()) setup = ReadOsimIkSetup(options.ik_setup);
+  std::optional<MarkerSet> given_set;
+  if (!options.marker_set.empty()) given_set = LoadMarkerSet(options.marker_set);
   std::set<std::string> logged;
   std::vector<ConvertedTrial> converted;
   for (const ConvertTrialInput& t : inputs) {
     LogInfo("converting " + t.files.trial.string());
-    converted.push_back(ConvertTrialWithSetup(t, options, setup ? &*setup : nullptr, &logged, model, kinematics));
+    converted.push_back(ConvertTrialWithSetup(t, options, setup ? &*setup : nullptr, given_set ? &*given_set : nullptr,
+                                              &logged, model, kinematics));
   }
 
   ConvertSummary summary;
