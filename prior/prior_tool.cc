@@ -44,7 +44,7 @@ void BuildPriorOptions::Validate() const {
 
 std::string BuildPriorSummary::BriefReport() const {
   std::ostringstream out;
-  out << "prior of " << num_samples << " samples in " << dimension << "-D from " << num_trials << " trial(s), sigma "
+  out << "prior of " << CountOf(num_samples, "sample") << " in " << dimension << "-D from " << CountOf(num_trials, "trial") << ", sigma "
       << RadAndDeg(sigma) << " (" << SigmaRuleToString(sigma_rule) << ")";
   return out.str();
 }
@@ -82,7 +82,7 @@ std::string PriorInfoReport(const std::filesystem::path& prior_path, bool leave_
   std::ostringstream out;
   out << "prior: " << prior_path.string() << "\n";
   out << "samples: " << set.num_samples() << " (" << report.nearest_neighbor.num_distinct << " distinct) at "
-      << FormatDouble(set.sample_rate) << " Hz, " << set.num_trials() << " recording(s)\n";
+      << FormatDouble(set.sample_rate) << " Hz, " << CountOf(set.num_trials(), "recording") << "\n";
   out << "joints (" << set.dimension() << "):";
   for (const auto& name : set.joint_names) out << " " << name;
   out << "\n";
@@ -116,7 +116,8 @@ std::string PriorInfoReport(const std::filesystem::path& prior_path, bool leave_
   for (const auto& r : set.recordings) {
     // The rate to 0.001 Hz (a rate from a time column is 59.99999999999999 Hz in full).
     out << "  " << r.path << " (" << r.format << ", " << r.source_model << ", "
-        << FormatDouble(std::round(r.source_rate * 1000) / 1000) << " Hz, " << r.num_samples << " samples, sha256 " << r.sha256.substr(0, 12) << ")\n";
+        << FormatDouble(std::round(r.source_rate * 1000) / 1000) << " Hz, " << CountOf(r.num_samples, "sample")
+        << ", sha256 " << r.sha256.substr(0, 12) << ")\n";
   }
   return out.str();
 }

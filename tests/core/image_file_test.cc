@@ -190,7 +190,8 @@ TEST(ImageFile, DpiIsWrittenAsPhysAndReadBack) {
   EXPECT_NEAR(ReadPngDpi(dir / "face600.png"), 600.0, 0.5 * kMetresPerInch);
   EXPECT_EQ(ReadPngDpi(dir / "plain.png"), 0.0);
   // The chunk itself, right after IHDR: length 9, "pHYs", 11811 px/m in x and y, unit 1 (metre), and
-  // its CRC-32 (computed independently with zlib: 0x78a53f76).
+  // its CRC-32, 0x78a53f76 (Python's zlib.crc32 of type and data; the bytes the hand-written CRC
+  // table wrote before zlib's crc32 replaced it).
   const std::string bytes = ReadBytes(dir / "face300.png");
   const std::string expected_chunk("\x00\x00\x00\x09pHYs\x00\x00\x2e\x23\x00\x00\x2e\x23\x01\x78\xa5\x3f\x76", 21);
   EXPECT_EQ(bytes.substr(33, 21), expected_chunk);
@@ -223,11 +224,11 @@ TEST(ImageFile, UnreadableFilesAreErrorsNamingTheFile) {
   WritePng(dir / "colour.png", RandomImage<uint8_t>(5, 4, 3, 255, 1));
   WritePng(dir / "deep.png", RandomImage<uint16_t>(5, 4, 1, 65535, 2));
   EXPECT_THAT(ErrorOf([&] { ReadStoredImageU8(dir / "colour.png", 1); }),
-              HasSubstr("colour.png: the image has 3 channel(s) of 8 bits, expected 1 channel(s) of 8 bits"));
+              HasSubstr("colour.png: the image has 3 channels of 8 bits, expected 1 channel of 8 bits"));
   EXPECT_THAT(ErrorOf([&] { ReadStoredImageU8(dir / "deep.png", 1); }),
-              HasSubstr("deep.png: the image has 1 channel(s) of 16 bits, expected 1 channel(s) of 8 bits"));
+              HasSubstr("deep.png: the image has 1 channel of 16 bits, expected 1 channel of 8 bits"));
   EXPECT_THAT(ErrorOf([&] { ReadStoredImageU16(dir / "colour.png"); }),
-              HasSubstr("colour.png: the image has 3 channel(s) of 8 bits, expected 1 channel(s) of 16 bits"));
+              HasSubstr("colour.png: the image has 3 channels of 8 bits, expected 1 channel of 16 bits"));
   fs::remove_all(dir);
 }
 
