@@ -2855,6 +2855,23 @@ MarkerSet FreeLumbarAddBioSet(const OsimLegModelAndChain& m, const OsimReadSumma
   return WithOsimIkWeights(set, setup);
 }
 
+// The whole free-lumbar --addbio-ik configuration of TierAWithAFreeLumbar on the AddBiomechanics
+// subject: its model read WithFreeLumbar, the marker set above, the anatomical markers only and the
+// sphere / cylinder joint terms.
+struct FreeLumbarAddBioFit {
+  explicit FreeLumbarAddBioFit(const std::filesystem::path& dir)
+      : m(ReadAddBioModel(dir, &summary, WithFreeLumbar)),
+        set(FreeLumbarAddBioSet(m, summary, ReadOsimIkSetup(dir / "IK/walking1_ik_setup.xml"))),
+        options(TierAOptions(dir / "IK/walking1_ik_setup.xml").ik) {
+    options.excluded_markers = summary.markers_not_fixed;
+    options.joint_targets.enabled = true;
+  }
+  OsimReadSummary summary;  // first: filled while `m` is read
+  OsimLegModelAndChain m;
+  MarkerSet set;
+  InverseKinematicsOptions options;
+};
+
 }  // namespace
 
 // Where the walking subtalar shortfall of TierAWithAFreeLumbar comes from (the trial sides over 1
@@ -2884,12 +2901,8 @@ MarkerSet FreeLumbarAddBioSet(const OsimLegModelAndChain& m, const OsimReadSumma
 TEST(ConvertReal, TierASubtalarDifferenceIsTheShanksAxialTurn) {
   LEGTRACK_REQUIRE_MOCAP_DIR(mocap);
   const auto dir = mocap / "addbio_opencap_subject4";
-  OsimReadSummary summary;
-  OsimLegModelAndChain m = ReadAddBioModel(dir, &summary, WithFreeLumbar);
-  const MarkerSet set = FreeLumbarAddBioSet(m, summary, ReadOsimIkSetup(dir / "IK/walking1_ik_setup.xml"));
-  InverseKinematicsOptions options = TierAOptions(dir / "IK/walking1_ik_setup.xml").ik;
-  options.excluded_markers = summary.markers_not_fixed;
-  options.joint_targets.enabled = true;
+  FreeLumbarAddBioFit fit(dir);
+  auto& [summary, m, set, options] = fit;
   const std::pair<const char*, bool> sides[] = {{"walkingTS1", true}, {"walkingTS1", false}, {"walkingTI1", true}};
   std::string solved;
   IkTrialResult ik;
@@ -2987,12 +3000,8 @@ TEST(ConvertReal, TierASubtalarDifferenceIsTheShanksAxialTurn) {
 TEST(ConvertReal, TierAJointFitsOverAllWalkingTrialsAtOnceAreFurther) {
   LEGTRACK_REQUIRE_MOCAP_DIR(mocap);
   const auto dir = mocap / "addbio_opencap_subject4";
-  OsimReadSummary summary;
-  OsimLegModelAndChain m = ReadAddBioModel(dir, &summary, WithFreeLumbar);
-  const MarkerSet set = FreeLumbarAddBioSet(m, summary, ReadOsimIkSetup(dir / "IK/walking1_ik_setup.xml"));
-  InverseKinematicsOptions options = TierAOptions(dir / "IK/walking1_ik_setup.xml").ik;
-  options.excluded_markers = summary.markers_not_fixed;
-  options.joint_targets.enabled = true;
+  FreeLumbarAddBioFit fit(dir);
+  auto& [summary, m, set, options] = fit;
   const std::vector<std::string> trials = AddBioWalkingTrials();
   std::vector<MarkerRecording> recs;
   // Each trial's gap-edge outliers rejected as SolveTrial would alone (every column tested; the
