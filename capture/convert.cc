@@ -1,5 +1,6 @@
 #include "capture/convert.h"
 
+#include <Eigen/Core>
 #include <yaml-cpp/yaml.h>
 
 #include <algorithm>
@@ -128,6 +129,28 @@ OpenSimStorage ReadReference(const std::filesystem::path& path) {
   return storage;
 }
 
+// A trial none of whose set's markers moves further than this (the diagonal of its box over the
+// trial) is reported as looking static: a standing trial moves its markers by millimetres (body sway),
+// a step of walking moves a foot by more than 0.5 m, and a treadmill trial's feet as much.
+constexpr double kStaticLookingExtent = 0.05;  // m
+
+// The largest such diagonal over the set's markers in the recording (0 when none is valid twice).
+double LargestMarkerExtent(const MarkerRecording& recording, const MarkerSet& set) {
+  double largest = 0;
+  for (const MarkerSetEntry& e : set.markers) {
+    const int column = recording.MarkerIndex(e.name);
+    if (column < 0) continue;
+    Eigen::Vector3d lo = Eigen::Vector3d::Constant(std::numeric_limits<double>::infinity()), hi = -lo;
+    for (int f = 0; f < recording.NumFrames(); ++f) {
+      if (!recording.IsValid(f, column)) continue;
+      lo = lo.cwiseMin(recording.Position(f, column));
+      hi = hi.cwiseMax(recording.Position(f, column));
+    }
+    if ((hi.array() >= lo.array()).all()) largest = std::max(largest, (hi - lo).norm());
+  }
+  return largest;
+}
+
 // ConvertOneTrial with the IK setup and ConvertOptions::marker_set read once by the caller (`setup`,
 // `given_set`: null when none is given); `logged` holds the marker sets whose unmatched setup tasks
 // were already logged.
@@ -154,6 +177,14 @@ ConvertedTrial ConvertTrialWithSetup(const ConvertTrialInput& input, const Conve
     out.marker_set = *given_set;
     const MarkerSetMatch match = MatchMarkerSet(out.marker_set, recording, TrialKind::kDynamic);
     if (!match.complete()) SelectMarkerSet({out.marker_set}, recording, TrialKind::kDynamic);  // throws, listing
+  }
+  if (recording.NumFrames() > 1) {
+    const double extent = LargestMarkerExtent(recording, out.marker_set);
+    if (extent < kStaticLookingExtent) {
+      LogWarning(trial.trial.string() + ": none of its markers moves more than " + Millimetres(extent) + " mm over its " +
+                 CountOf(recording.NumFrames(), "frame") + ": it looks like a static (standing) trial. A static trial "
+                 "belongs to --static; converted as a trial it teaches the prior the standing pose only");
+    }
   }
   if (!options.added_set_markers.empty()) {
     if (model == nullptr) ThrowInputError("added_set_markers", "need a given model (--model) to place them");

@@ -788,6 +788,24 @@ Eigen::Vector3d MeanPosition(const MarkerRecording& rec, const std::string& name
 // carried into each running frame by their segment's cluster (a rigid fit of the pelvis, thigh or
 // shank markers from the static trial to the frame, core/rigid.h), they are compared with our IK's
 // joint centres too, and the IK marker fit is reported.
+// A static trial given as a trial converts (a standing pose is a pose) but says it looks static,
+// since its angles would teach the prior the standing pose only; a walk does not.
+TEST(ConvertReal, StaticTrialGivenAsATrialIsReportedAsLookingStatic) {
+  LEGTRACK_REQUIRE_MOCAP_DIR(mocap);
+  const auto dir = mocap / "addbio_opencap_subject4/MarkerData";
+  testing::internal::CaptureStderr();
+  const ConvertedTrial standing = Convert(dir / "static1.trc", dir / "static1.trc");
+  std::string log = testing::internal::GetCapturedStderr();
+  EXPECT_EQ(standing.ik.summary.num_flagged, 0);
+  EXPECT_NE(log.find("static1.trc: none of its markers moves more than "), std::string::npos) << log;
+  EXPECT_NE(log.find("it looks like a static (standing) trial. A static trial belongs to --static"), std::string::npos)
+      << log;
+  testing::internal::CaptureStderr();
+  Convert(dir / "walking1.trc", dir / "static1.trc");
+  log = testing::internal::GetCapturedStderr();
+  EXPECT_EQ(log.find("looks like a static"), std::string::npos) << log;
+}
+
 TEST(ConvertReal, RajagopalRunMarkerFit) {
   LEGTRACK_REQUIRE_MOCAP_DIR(mocap);
   const auto dir = mocap / "rajagopal_run_subject";
