@@ -430,18 +430,22 @@ std::string ConvertSummary::Table() const {
     << std::setw(12) << "static rms" << std::setw(11) << "static max" << std::setw(9) << "samples" << std::setw(9)
     << "frames/s" << "\n";
   for (const ConvertTrialSummary& t : trials) {
+    // The static columns for a --static trial only: scaled from the trial's own first complete frame,
+    // the fit of that one frame says nothing (its summary stays in convert.yaml).
+    const bool static_fit = t.scaling && !t.static_trial.empty();
     s << std::left << std::setw(28) << t.trial << std::setw(18) << t.marker_set << std::right << std::setw(7)
       << t.ik.num_frames << std::setw(8) << t.ik.num_flagged << std::setw(9) << t.ik.num_rejected_samples
       << std::setw(10) << Millimetres(t.ik.mean_rms_error)
       << std::setw(10) << Millimetres(t.ik.max_rms_error) << std::setw(9) << Millimetres(t.ik.max_error)
       << std::setw(10) << (t.ik.num_excluded_markers ? Millimetres(t.ik.excluded_mean_rms_error) : "-")
       << std::setw(10) << (t.ik.num_excluded_markers ? Millimetres(t.ik.excluded_max_error) : "-")
-      << std::setw(12) << (t.scaling ? Millimetres(t.scaling->static_rms_error) : "-") << std::setw(11)
-      << (t.scaling ? Millimetres(t.scaling->static_max_error) : "-") << std::setw(9) << t.num_training_samples
+      << std::setw(12) << (static_fit ? Millimetres(t.scaling->static_rms_error) : "-") << std::setw(11)
+      << (static_fit ? Millimetres(t.scaling->static_max_error) : "-") << std::setw(9) << t.num_training_samples
       << std::setw(9) << static_cast<int>(t.ik.FramesPerSecond()) << "\n";
   }
   s << "(marker errors over the markers fitted: rejected gap-edge samples, listed in <trial>_markers.csv, left out;\n"
-       " excl: the markers excluded from the fit (seen, not fitted), their errors apart)\n";
+       " excl: the markers excluded from the fit (seen, not fitted), their errors apart; static: the --static\n"
+       " trial's fit; samples: the trial's rows of the training set, at the training rate)\n";
   s << "training samples: " << num_training_samples;
   if (sigma > 0) s << ", sigma " << std::setprecision(6) << sigma << " rad";
   for (const ConvertTrialSummary& t : trials) {

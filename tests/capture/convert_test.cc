@@ -806,6 +806,32 @@ TEST(ConvertReal, StaticTrialGivenAsATrialIsReportedAsLookingStatic) {
   EXPECT_EQ(log.find("looks like a static"), std::string::npos) << log;
 }
 
+// The table's static columns are the --static trial's fit; a trial scaled from its own first
+// complete frame shows "-" there (the fit of that one frame says nothing).
+TEST(ConvertSummaryTable, StaticColumnsOnlyForAStaticTrial) {
+  ConvertSummary summary;
+  ConvertTrialSummary with_static, own_frame;
+  with_static.trial = "walk1.trc";
+  with_static.static_trial = "static.trc";
+  with_static.scaling = ScalingSummary{};
+  with_static.scaling->static_rms_error = 0.0042;
+  with_static.scaling->static_max_error = 0.0117;
+  own_frame = with_static;
+  own_frame.trial = "walk2.trc";
+  own_frame.static_trial.clear();
+  summary.trials = {with_static, own_frame};
+  const std::string table = summary.Table();
+  const auto row = [&](const std::string& trial) {
+    const size_t at = table.find("\n" + trial);
+    return at == std::string::npos ? std::string() : table.substr(at + 1, table.find('\n', at + 1) - at - 1);
+  };
+  EXPECT_NE(row("walk1.trc").find("4.2       11.7"), std::string::npos) << table;
+  EXPECT_EQ(row("walk2.trc").find("4.2"), std::string::npos) << table;
+  EXPECT_NE(row("walk2.trc").find("-          -"), std::string::npos) << table;
+  EXPECT_NE(table.find("static: the --static\n trial's fit; samples: the trial's rows of the training set"), std::string::npos)
+      << table;
+}
+
 TEST(ConvertReal, RajagopalRunMarkerFit) {
   LEGTRACK_REQUIRE_MOCAP_DIR(mocap);
   const auto dir = mocap / "rajagopal_run_subject";
