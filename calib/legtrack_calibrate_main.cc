@@ -230,6 +230,13 @@ int Run(int argc, char** argv) {
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
+    if (make->parsed() && make->get_subcommands().empty() && dynamic_cast<const CLI::RequiredError*>(&e) != nullptr) {
+      // CLI11 says only "A subcommand is required": name the kinds.
+      std::cerr << "error: make-target needs the kind of target: cube, board, aprilgrid, chessboard or charuco (e.g. "
+                   "legtrack-calibrate make-target cube --out target/cube.yaml; a kind's options: make-target KIND "
+                   "--help)\n";
+      return kExitInputError;
+    }
     return app.exit(e) == 0 ? 0 : kExitInputError;  // --help and --version exit 0, mistakes as bad input
   }
   SetLogQuiet(quiet);

@@ -267,6 +267,12 @@ TEST(CalibrationIo, CommandLineMistakesExitWithTwoAndQuietMayFollowASubcommand) 
   EXPECT_EQ(code, kExitInputError) << ReadFileToString(err);
   EXPECT_EQ(::legtrack::test::RunTool("legtrack-calibrate", "make-target cube", err), kExitInputError);
   EXPECT_NE(ReadFileToString(err).find("--out is required"), std::string::npos) << ReadFileToString(err);
+  // make-target without its kind names the kinds (CLI11 alone: "A subcommand is required").
+  EXPECT_EQ(::legtrack::test::RunTool("legtrack-calibrate", "make-target", err), kExitInputError);
+  EXPECT_NE(ReadFileToString(err).find("make-target needs the kind of target: cube, board, aprilgrid, chessboard or "
+                                       "charuco"),
+            std::string::npos)
+      << ReadFileToString(err);
   EXPECT_EQ(::legtrack::test::RunTool("legtrack-calibrate", "make-target cube --quiet --out " +
                                                               (dir / "cube.yaml").string(),
                                       err),
