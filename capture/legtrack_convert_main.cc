@@ -155,10 +155,12 @@ int Run(int argc, char** argv) {
                               "Give --model FILE.osim, or leave --model out to scale from the static trial (the "
                               "marker set's tracking markers are then left out of the fit)");
   }
-  if (addbio_ik && model_file.empty()) {
-    options.exclude_tracking_markers = true;
+  if (addbio_ik) {
     options.ik.joint_targets.enabled = true;
     options.ik.joint_targets.estimator = legtrack::StringToJointTargetEstimator(joint_targets, "--joint-targets");
+    // The markers left out of the fit: with an .osim its <fixed>false</fixed> ones (below), without a
+    // model the marker set's tracking ones.
+    options.exclude_tracking_markers = model_file.empty();
   }
   const legtrack::OsimFunctionReading reading = legtrack::StringToOsimFunctionReading(osim_reading, "--osim-reading");
   if (reading != legtrack::OsimFunctionReading::kOpenSim && std::filesystem::path(model_file).extension() != ".osim") {
@@ -216,11 +218,7 @@ int Run(int argc, char** argv) {
       if (addbio_ik || free_lumbar) legtrack::LogInfo(lumbar.BriefReport());
       options.lumbar = lumbar;
       if (lumbar.free) options.added_set_markers = osim_summary.markers_on_extra_bodies;
-      if (addbio_ik) {
-        options.ik.excluded_markers = osim_summary.markers_not_fixed;
-        options.ik.joint_targets.enabled = true;
-        options.ik.joint_targets.estimator = legtrack::StringToJointTargetEstimator(joint_targets, "--joint-targets");
-      }
+      if (addbio_ik) options.ik.excluded_markers = osim_summary.markers_not_fixed;
     } else {
       model = legtrack::ReadLegModel(path);
     }

@@ -2192,7 +2192,7 @@ TEST(ConvertBadInput, ReferenceCountOtherThanTheTrialsIsRejectedByTheCommandLine
 
 // A new user's first run: --help describes every option and the outputs; a missing --out or a file
 // of the wrong kind given as a trial says what to give instead (exit 2, nothing written).
-TEST(ConvertBadInput, HelpDescribesEveryOptionAndFirstMistakesSayWhatToDo) {
+TEST(ConvertBadInput, HelpDescribesEveryOptionAndFirstMistakesNameTheRemedy) {
   const auto dir = TempDir("convert_first_run");
   const std::string help = test::ToolStdout("legtrack-convert", "--help", dir);
   if (help.empty() && !std::filesystem::exists(dir / "legtrack-convert_stderr.txt")) {
