@@ -62,7 +62,9 @@ struct C3dReadOptions {
 // Reads a C3D file (see above). Positions become metres in the world frame (z up).
 MarkerRecording ReadC3d(const std::filesystem::path& path, const C3dReadOptions& options = {});
 
-// The same from bytes in memory; `source` names the data in messages and becomes recording.source().
+// The same from bytes in memory (ReadC3d reads the file once and calls this), e.g. to hash the very
+// bytes parsed; `source` names the data in messages (file and byte offset) and becomes
+// recording.source().
 MarkerRecording ParseC3d(std::string_view bytes, const std::filesystem::path& source,
                          const C3dReadOptions& options = {});
 

@@ -109,9 +109,12 @@ std::string Millimetres(double metres, int precision = 1) {
   return s.str();
 }
 
-// Reads and checks a trial's reference (before anything is solved: a bad reference fails early).
-OpenSimStorage ReadReference(const std::filesystem::path& path) {
-  OpenSimStorage storage = ReadOpenSimStorage(path);  // InputError naming the file when missing or malformed
+// Reads and checks a trial's reference (before anything is solved: a bad reference fails early), the
+// file read once: `sha256` receives the SHA-256 of the text parsed.
+OpenSimStorage ReadReference(const std::filesystem::path& path, std::string* sha256) {
+  const std::string text = ReadFileToString(path);  // InputError naming the file when missing
+  *sha256 = Sha256OfBytes(text);
+  OpenSimStorage storage = ParseOpenSimStorage(text, path);  // InputError naming the file when malformed
   if (storage.ColumnIndex("time") < 0) {
     ThrowInputError(path.string(), "no 'time' column", "Give an OpenSim motion (.mot/.sto) whose first column is time");
   }
@@ -385,20 +388,26 @@ void EmitConvertOptions(const ConvertOptions& options, const OsimIkSetup* setup,
 std::vector<ConvertTrialInput> ReadConvertTrials(const std::vector<ConvertTrial>& trials,
                                                  const RecordingReadOptions& read) {
   std::vector<ConvertTrialInput> inputs;
-  std::map<std::filesystem::path, std::shared_ptr<const MarkerRecording>> statics;  // each static trial read once
+  // Each static trial read once, with the SHA-256 of the bytes parsed.
+  struct StaticRead {
+    std::shared_ptr<const MarkerRecording> recording;
+    std::string sha256;
+  };
+  std::map<std::filesystem::path, StaticRead> statics;
   for (const ConvertTrial& t : trials) {
     ConvertTrialInput in;
     in.files = t;
-    if (!t.reference.empty()) {
-      in.reference = ReadReference(t.reference);
-      in.reference_sha256 = Sha256OfFile(t.reference);
-    }
-    in.recording = ReadMarkerRecording(t.trial, read);
-    in.sha256 = Sha256OfFile(t.trial);
+    // Every hash is of the bytes the reader parsed (no second read of the file).
+    if (!t.reference.empty()) in.reference = ReadReference(t.reference, &in.reference_sha256);
+    in.recording = ReadMarkerRecording(t.trial, read, &in.sha256);
     if (!t.static_trial.empty()) {
-      std::shared_ptr<const MarkerRecording>& shared = statics[t.static_trial.lexically_normal()];
-      if (!shared) shared = std::make_shared<const MarkerRecording>(ReadMarkerRecording(t.static_trial, read));
-      in.static_recording = shared;
+      StaticRead& shared = statics[t.static_trial.lexically_normal()];
+      if (!shared.recording) {
+        shared.recording =
+            std::make_shared<const MarkerRecording>(ReadMarkerRecording(t.static_trial, read, &shared.sha256));
+      }
+      in.static_recording = shared.recording;
+      in.static_sha256 = shared.sha256;
     }
     inputs.push_back(std::move(in));
   }
@@ -722,6 +731,7 @@ ConvertSummary RunConvert(const std::vector<ConvertTrialInput>& inputs, const Co
     y << YAML::Key << "trial" << YAML::Value << c.input.trial.string();
     y << YAML::Key << "sha256" << YAML::Value << inputs[i].sha256;
     y << YAML::Key << "static_trial" << YAML::Value << c.input.static_trial.string();
+    y << YAML::Key << "static_sha256" << YAML::Value << inputs[i].static_sha256;
     y << YAML::Key << "marker_set" << YAML::Value << c.marker_set.name;
     y << YAML::Key << "marker_set_source" << YAML::Value << c.marker_set.source.string();
     y << YAML::Key << "ik" << YAML::Value << t.ik.BriefReport();

@@ -41,7 +41,9 @@
 //                                 kinematics and, for an .osim chain, its file, SHA-256, function
 //                                 reading and extra coordinates; `lumbar`: whether the lumbar joint
 //                                 was free and why, ConvertOptions::lumbar), the program version and
-//                                 the summaries
+//                                 the summaries; per trial the SHA-256 of the trial (`sha256`), its
+//                                 static trial (`static_sha256`, "" without one) and its reference,
+//                                 each of the bytes parsed (every input file is read once)
 // With scaling.hip_centre = functional the hip centres come from SCoRE over the trial itself
 // (capture/functional_joint.h), placed into the static trial by the pelvis markers.
 // Trials sharing a static trial share its subject model. Without a static trial a trial is scaled
@@ -188,10 +190,12 @@ struct ConvertTrialInput {
   std::shared_ptr<const MarkerRecording> static_recording;
   // The reference as read (it has a time column, rows and one of our joints' columns); empty without one.
   std::optional<OpenSimStorage> reference;
-  // SHA-256 of the trial's and the reference's bytes when read, for the run record (convert.yaml,
-  // training.csv): RunConvert reads none of these files itself.
+  // SHA-256 of the trial's, the reference's and the static trial's bytes, the very bytes parsed (each file
+  // is read once), for the run record (convert.yaml, training.csv): RunConvert reads none of these files
+  // itself. Empty without a reference or static trial.
   std::string sha256;
   std::string reference_sha256;
+  std::string static_sha256;
 };
 
 // Reads every trial's files, each file once (a static trial shared by several trials is read once).

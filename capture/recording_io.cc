@@ -3,22 +3,22 @@
 #include <string>
 #include <system_error>
 
+#include "core/atomic_file.h"
 #include "core/error.h"
+#include "core/hash.h"
 #include "core/text.h"
 
 namespace legtrack {
+namespace {
 
-MarkerRecording ReadMarkerRecording(const std::filesystem::path& path, const RecordingReadOptions& options) {
-  std::error_code ec;
-  if (std::filesystem::is_directory(path, ec)) {
-    ThrowInputError(path.string(), "is a folder, not a marker recording",
-                    "Name the trial files themselves (e.g. " + (path / "*.trc").string() + " or " +
-                        (path / "*.c3d").string() + ")");
-  }
+enum class RecordingFileKind { kTrc, kC3d };
+
+// The format of a marker file by its extension; InputError naming the file (with where the other files
+// of a gait lab's folder belong) otherwise.
+RecordingFileKind KindOfRecordingFile(const std::filesystem::path& path) {
   const std::string extension = Lower(path.extension().string());
-  if (extension == ".trc") return ReadTrc(path, options.trc);
-  if (extension == ".c3d") return ReadC3d(path, options.c3d);
-  // The other files of a gait lab's folder, each with where it belongs instead.
+  if (extension == ".trc") return RecordingFileKind::kTrc;
+  if (extension == ".c3d") return RecordingFileKind::kC3d;
   std::string hint = "Marker recordings must be .trc or .c3d files";
   if (extension == ".mot" || extension == ".sto") {
     hint = "This looks like an OpenSim motion (joint angles), not markers: give it to legtrack-convert with "
@@ -29,6 +29,32 @@ MarkerRecording ReadMarkerRecording(const std::filesystem::path& path, const Rec
     hint = "This looks like an OpenSim setup file: give an IK setup to legtrack-convert with --ik-setup";
   }
   ThrowInputError(path.string(), "unknown marker file extension '" + path.extension().string() + "'", hint);
+}
+
+MarkerRecording Parse(RecordingFileKind kind, std::string_view bytes, const std::filesystem::path& source,
+                      const RecordingReadOptions& options) {
+  return kind == RecordingFileKind::kTrc ? ParseTrc(bytes, source, options.trc) : ParseC3d(bytes, source, options.c3d);
+}
+
+}  // namespace
+
+MarkerRecording ReadMarkerRecording(const std::filesystem::path& path, const RecordingReadOptions& options,
+                                    std::string* sha256) {
+  std::error_code ec;
+  if (std::filesystem::is_directory(path, ec)) {
+    ThrowInputError(path.string(), "is a folder, not a marker recording",
+                    "Name the trial files themselves (e.g. " + (path / "*.trc").string() + " or " +
+                        (path / "*.c3d").string() + ")");
+  }
+  const RecordingFileKind kind = KindOfRecordingFile(path);
+  const std::string bytes = ReadFileToString(path);  // the only read of the file
+  if (sha256 != nullptr) *sha256 = Sha256OfBytes(bytes);
+  return Parse(kind, bytes, path, options);
+}
+
+MarkerRecording ParseMarkerRecording(std::string_view bytes, const std::filesystem::path& source,
+                                     const RecordingReadOptions& options) {
+  return Parse(KindOfRecordingFile(source), bytes, source, options);
 }
 
 }  // namespace legtrack

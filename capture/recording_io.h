@@ -2,6 +2,8 @@
 #pragma once
 
 #include <filesystem>
+#include <string>
+#include <string_view>
 
 #include "capture/c3d.h"
 #include "capture/marker_recording.h"
@@ -14,7 +16,15 @@ struct RecordingReadOptions {
   C3dReadOptions c3d;
 };
 
-// ReadTrc or ReadC3d by extension; any other extension is an InputError naming the file.
-MarkerRecording ReadMarkerRecording(const std::filesystem::path& path, const RecordingReadOptions& options = {});
+// ReadTrc or ReadC3d by extension; any other extension (or a folder) is an InputError naming the file,
+// before anything is read. The file is read once; `sha256`, when given, receives the SHA-256 of the bytes
+// parsed (core/hash.h), so a run record's hash describes what was read even if the file changes after.
+MarkerRecording ReadMarkerRecording(const std::filesystem::path& path, const RecordingReadOptions& options = {},
+                                    std::string* sha256 = nullptr);
+
+// The same from a file's bytes already read: ParseTrc or ParseC3d by the extension of `source`, which
+// names the data in messages and becomes recording.source(). An unknown extension is an InputError.
+MarkerRecording ParseMarkerRecording(std::string_view bytes, const std::filesystem::path& source,
+                                     const RecordingReadOptions& options = {});
 
 }  // namespace legtrack

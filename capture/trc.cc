@@ -94,24 +94,27 @@ std::string Where(const std::filesystem::path& path, int line) {
 }  // namespace
 
 MarkerRecording ReadTrc(const std::filesystem::path& path, const TrcReadOptions& options) {
-  const std::string text = ReadFileToString(path);
+  return ParseTrc(ReadFileToString(path), path, options);
+}
+
+MarkerRecording ParseTrc(std::string_view text, const std::filesystem::path& source, const TrcReadOptions& options) {
   LineReader lines(text);
   std::string_view line;
   std::vector<std::string_view> cells;
 
   // Line 1: PathFileType.
   if (!lines.Next(&line) || TrimView(line).substr(0, 12) != "PathFileType") {
-    ThrowInputError(Where(path, 1), "not a TRC file: the first line must start with 'PathFileType'",
+    ThrowInputError(Where(source, 1), "not a TRC file: the first line must start with 'PathFileType'",
                     "Check that this is an OpenSim .trc marker file");
   }
   const std::string header_line(TrimView(line));
 
   // Lines 2 and 3: keys and values.
   std::vector<std::string_view> keys;
-  if (!lines.Next(&line)) ThrowInputError(Where(path, 2), "the file ends inside the TRC header");
+  if (!lines.Next(&line)) ThrowInputError(Where(source, 2), "the file ends inside the TRC header");
   SplitWords(line, &keys);
   const std::vector<std::string> key_strings(keys.begin(), keys.end());
-  if (!lines.Next(&line)) ThrowInputError(Where(path, 3), "the file ends inside the TRC header");
+  if (!lines.Next(&line)) ThrowInputError(Where(source, 3), "the file ends inside the TRC header");
   std::vector<std::string_view> values;
   SplitWords(line, &values);
   std::map<std::string, std::string> header;
@@ -121,11 +124,11 @@ MarkerRecording ReadTrc(const std::filesystem::path& path, const TrcReadOptions&
   auto require = [&](const std::string& key) -> std::string {
     const auto it = header.find(key);
     if (it == header.end()) {
-      ThrowInputError(Where(path, 2), "the TRC header has no '" + key + "' key",
+      ThrowInputError(Where(source, 2), "the TRC header has no '" + key + "' key",
                       "Line 2 must name DataRate, NumFrames, NumMarkers and Units");
     }
     if (it->second.empty()) {
-      ThrowInputError(Where(path, 3), "the TRC header gives no value for '" + key + "'",
+      ThrowInputError(Where(source, 3), "the TRC header gives no value for '" + key + "'",
                       "Line 3 needs one value per key on line 2");
     }
     return it->second;
@@ -134,19 +137,19 @@ MarkerRecording ReadTrc(const std::filesystem::path& path, const TrcReadOptions&
     double v = 0.0;
     const std::string text_value = require(key);
     if (!ParseDouble(text_value, &v) || !std::isfinite(v)) {
-      ThrowInputError(Where(path, 3), key + " '" + text_value + "' is not a number");
+      ThrowInputError(Where(source, 3), key + " '" + text_value + "' is not a number");
     }
     return v;
   };
   const double rate = require_number("DataRate");
-  if (!(rate > 0)) ThrowInputError(Where(path, 3), "DataRate must be positive, found " + require("DataRate"));
+  if (!(rate > 0)) ThrowInputError(Where(source, 3), "DataRate must be positive, found " + require("DataRate"));
   const double header_frames = require_number("NumFrames");
   const double header_markers = require_number("NumMarkers");
   const std::string units_text = require("Units");
-  const LengthUnit units = StringToLengthUnit(units_text, Where(path, 3) + " (Units)");
+  const LengthUnit units = StringToLengthUnit(units_text, Where(source, 3) + " (Units)");
 
   // Line 4: marker names.
-  if (!lines.Next(&line)) ThrowInputError(Where(path, 4), "the file ends before the marker names");
+  if (!lines.Next(&line)) ThrowInputError(Where(source, 4), "the file ends before the marker names");
   SplitCells(line, &cells);
   std::vector<std::string> names;
   {
@@ -155,13 +158,13 @@ MarkerRecording ReadTrc(const std::filesystem::path& path, const TrcReadOptions&
       if (!c.empty()) non_empty.push_back(c);
     }
     if (non_empty.size() < 2 || non_empty[0] != "Frame#" || non_empty[1] != "Time") {
-      ThrowInputError(Where(path, 4), "expected 'Frame#' and 'Time' followed by the marker names",
+      ThrowInputError(Where(source, 4), "expected 'Frame#' and 'Time' followed by the marker names",
                       "Line 4 of a TRC file names the columns");
     }
     for (size_t i = 2; i < non_empty.size(); ++i) names.emplace_back(non_empty[i]);
   }
   if (static_cast<double>(names.size()) != header_markers) {
-    ThrowInputError(Where(path, 4),
+    ThrowInputError(Where(source, 4),
                     "line 4 names " + CountOf(static_cast<long long>(names.size()), "marker") + " but NumMarkers on line 3 is " +
                         require("NumMarkers"),
                     "The header and the name row disagree");
@@ -169,10 +172,10 @@ MarkerRecording ReadTrc(const std::filesystem::path& path, const TrcReadOptions&
   const int num_markers = static_cast<int>(names.size());
 
   // Line 5: X1 Y1 Z1 ... (counted only).
-  if (!lines.Next(&line)) ThrowInputError(Where(path, 5), "the file ends before the X/Y/Z labels");
+  if (!lines.Next(&line)) ThrowInputError(Where(source, 5), "the file ends before the X/Y/Z labels");
   SplitWords(line, &cells);
   if (static_cast<int>(cells.size()) != 3 * num_markers) {
-    ThrowInputError(Where(path, 5),
+    ThrowInputError(Where(source, 5),
                     "expected " + std::to_string(3 * num_markers) + " coordinate labels (X1 Y1 Z1 ...) for " +
                         CountOf(num_markers, "marker") + ", found " + std::to_string(cells.size()));
   }
@@ -193,14 +196,14 @@ MarkerRecording ReadTrc(const std::filesystem::path& path, const TrcReadOptions&
     size_t n = cells.size();
     while (n > expected_cells && cells[n - 1].empty()) --n;
     if (n > expected_cells) {
-      ThrowInputError(Where(path, line_number),
+      ThrowInputError(Where(source, line_number),
                       "ragged row: " + std::to_string(n) + " cells, expected " + std::to_string(expected_cells) +
                           " (Frame#, Time and X Y Z for each of " + CountOf(num_markers, "marker") + ")");
     }
     if (n < expected_cells) {
       const bool at_marker_boundary = n >= 2 && (n - 2) % 3 == 0;
       if (!at_marker_boundary || !options.allow_short_rows) {
-        ThrowInputError(Where(path, line_number),
+        ThrowInputError(Where(source, line_number),
                         "ragged row: " + std::to_string(n) + " cells, expected " + std::to_string(expected_cells) +
                             " (Frame#, Time and X Y Z for each of " + CountOf(num_markers, "marker") + ")",
                         at_marker_boundary ? "Set allow_short_rows to read the markers left out as missing"
@@ -209,12 +212,12 @@ MarkerRecording ReadTrc(const std::filesystem::path& path, const TrcReadOptions&
     }
     double frame_number = 0.0;
     if (!ParseCell(cells[0], &frame_number) || !(std::fabs(frame_number) < 2e9)) {
-      ThrowInputError(Where(path, line_number) + ", column 1 (Frame#)",
+      ThrowInputError(Where(source, line_number) + ", column 1 (Frame#)",
                       "'" + std::string(cells[0]) + "' is not a frame number");
     }
     double time = 0.0;
     if (!ParseCell(cells[1], &time) || !std::isfinite(time)) {
-      ThrowInputError(Where(path, line_number) + ", column 2 (Time)", "'" + std::string(cells[1]) + "' is not a time");
+      ThrowInputError(Where(source, line_number) + ", column 2 (Time)", "'" + std::string(cells[1]) + "' is not a time");
     }
     frame_numbers.push_back(static_cast<int>(std::lround(frame_number)));
     times.push_back(time);
@@ -222,7 +225,7 @@ MarkerRecording ReadTrc(const std::filesystem::path& path, const TrcReadOptions&
       double v = kNaN;
       if (j < n && !ParseCell(cells[j], &v)) {
         const int marker = static_cast<int>((j - 2) / 3);
-        ThrowInputError(Where(path, line_number) + ", column " + std::to_string(j + 1) + " (" + names[marker] + " " +
+        ThrowInputError(Where(source, line_number) + ", column " + std::to_string(j + 1) + " (" + names[marker] + " " +
                             "XYZ"[(j - 2) % 3] + ")",
                         "'" + std::string(cells[j]) + "' is not a number");
       }
@@ -231,7 +234,7 @@ MarkerRecording ReadTrc(const std::filesystem::path& path, const TrcReadOptions&
   }
   const int num_frames = static_cast<int>(times.size());
   if (options.require_header_frame_count && static_cast<double>(num_frames) != header_frames) {
-    ThrowInputError(path.string(),
+    ThrowInputError(source.string(),
                     "the header says NumFrames " + require("NumFrames") + " but the file has " +
                         CountOf(num_frames, "data row"),
                     "A short file is usually a truncated copy; set require_header_frame_count to false to "
@@ -242,7 +245,7 @@ MarkerRecording ReadTrc(const std::filesystem::path& path, const TrcReadOptions&
   const Eigen::Matrix3d world_from_file = WorldFromFileAxes(up);
   const double scale = MetresPerUnit(units);
 
-  MarkerRecording recording(names, rate, num_frames, path);
+  MarkerRecording recording(names, rate, num_frames, source);
   recording.set_source_format(RecordingFormat::kTrc);
   recording.set_source_units(units);
   recording.set_source_up_axis(up);

@@ -20,6 +20,7 @@
 #pragma once
 
 #include <filesystem>
+#include <string_view>
 
 #include "capture/marker_recording.h"
 
@@ -41,6 +42,12 @@ struct TrcReadOptions {
 // Reads a TRC file. Positions become metres in the world frame (z up) as marker_recording.h describes.
 // Times and frame numbers are taken from the Time and Frame# columns.
 MarkerRecording ReadTrc(const std::filesystem::path& path, const TrcReadOptions& options = {});
+
+// The same from a file's text already read (ReadTrc reads the file once and calls this), e.g. to hash
+// the very bytes parsed; `source` names the data in messages (file and line) and becomes
+// recording.source().
+MarkerRecording ParseTrc(std::string_view text, const std::filesystem::path& source,
+                         const TrcReadOptions& options = {});
 
 struct TrcWriteOptions {
   // Units written in the header and used for the numbers. Metres (the default) round-trip exactly through

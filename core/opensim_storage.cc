@@ -1,8 +1,8 @@
 #include "core/opensim_storage.h"
 
+#include <algorithm>
 #include <cctype>
 #include <cmath>
-#include <fstream>
 #include <set>
 #include <sstream>
 
@@ -41,16 +41,45 @@ std::string OpenSimStorage::HeaderValue(const std::string& key) const {
   return "";
 }
 
+namespace {
+
+// The lines of a whole text as std::getline gives them (no '\n'; a '\r' before it is kept, Trim and
+// SplitTabsOrWhitespace drop it; no empty last line after a final '\n').
+class Lines {
+ public:
+  explicit Lines(std::string_view text) : text_(text) {}
+  // The next line into `line`; false (and `line` empty) at the end.
+  bool Next(std::string_view* line) {
+    if (pos_ >= text_.size()) {
+      *line = {};
+      return false;
+    }
+    const size_t end = std::min(text_.find('\n', pos_), text_.size());
+    *line = text_.substr(pos_, end - pos_);
+    pos_ = end + 1;
+    return true;
+  }
+
+ private:
+  std::string_view text_;
+  size_t pos_ = 0;
+};
+
+}  // namespace
+
 OpenSimStorage ReadOpenSimStorage(const std::filesystem::path& path) {
-  std::ifstream in(path);
-  if (!in) ThrowInputError(path.string(), "cannot open the OpenSim storage file", "Check the path");
+  return ParseOpenSimStorage(ReadFileToString(path), path);  // InputError naming the path if unreadable
+}
+
+OpenSimStorage ParseOpenSimStorage(std::string_view text, const std::filesystem::path& source) {
+  Lines in(text);
   OpenSimStorage storage;
-  storage.source = path;
-  const std::string file = path.string();
-  std::string line;
+  storage.source = source;
+  const std::string file = source.string();
+  std::string_view line;
   int line_number = 0;
   bool end_header = false;
-  while (std::getline(in, line)) {
+  while (in.Next(&line)) {
     ++line_number;
     const std::string t = Trim(line);
     if (t == "endheader") {
@@ -83,10 +112,9 @@ OpenSimStorage ReadOpenSimStorage(const std::filesystem::path& path) {
                     "Is this an OpenSim .mot/.sto file? The header must end with a line 'endheader'");
   }
   // Label row: the first non-empty line after endheader.
-  while (std::getline(in, line)) {
+  while (in.Next(&line)) {
     ++line_number;
-    if (!Trim(line).empty()) break;
-    line.clear();
+    if (!TrimView(line).empty()) break;
   }
   storage.column_labels = SplitTabsOrWhitespace(line);
   if (storage.column_labels.empty()) {
@@ -101,9 +129,9 @@ OpenSimStorage ReadOpenSimStorage(const std::filesystem::path& path) {
     }
   }
   const size_t num_columns = storage.column_labels.size();
-  while (std::getline(in, line)) {
+  while (in.Next(&line)) {
     ++line_number;
-    if (Trim(line).empty()) continue;
+    if (TrimView(line).empty()) continue;
     const std::vector<std::string> fields = SplitTabsOrWhitespace(line);
     if (fields.size() != num_columns) {
       ThrowInputError(file + " line " + std::to_string(line_number),

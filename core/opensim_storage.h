@@ -10,6 +10,7 @@
 
 #include <filesystem>
 #include <string>
+#include <string_view>
 #include <utility>
 #include <vector>
 
@@ -45,6 +46,9 @@ std::string OpenSimCoordinateName(const std::string& label);
 // values differs from the number of labels, a value that is not a number (NaN/empty cells too), and
 // nRows that disagrees with the table (a truncated file). An nColumns mismatch only warns.
 OpenSimStorage ReadOpenSimStorage(const std::filesystem::path& path);
+// The same from a file's text already read (ReadOpenSimStorage reads the file once and calls this), e.g.
+// to hash the very bytes parsed; `source` names the data in messages and becomes storage.source.
+OpenSimStorage ParseOpenSimStorage(std::string_view text, const std::filesystem::path& source);
 
 // Writes an OpenSim .mot (version=1 header with nRows, nColumns, inDegrees, endheader, tab-separated
 // labels and rows, full double precision), atomically. `rows` are written as given: convert
