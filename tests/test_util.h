@@ -1,13 +1,16 @@
 // Helpers shared by the tests: the shared data folder, temporary folders, file bytes, error text.
 #pragma once
 
+#include <sys/inotify.h>
 #include <sys/wait.h>
+#include <unistd.h>
 
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <initializer_list>
 #include <iterator>
+#include <map>
 #include <string>
 #include <vector>
 
@@ -86,6 +89,54 @@ inline int RunTool(const std::string& tool, const std::string& args, const std::
   const int status = std::system((exe.string() + " " + args + " 2>" + stderr_path.string()).c_str());
   return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
 }
+
+// Counts how often each of some files is opened (by anyone; Linux inotify IN_OPEN), e.g. to check that a
+// reader reads each input once. Looking at a file's metadata (stat, file_size) is not an open.
+class FileOpenCounter {
+ public:
+  explicit FileOpenCounter(const std::vector<std::filesystem::path>& files)
+      : fd_(inotify_init1(IN_NONBLOCK | IN_CLOEXEC)) {
+    for (const auto& file : files) {
+      // The closes too: inotify merges identical events queued back to back, so two opens are told
+      // apart only by the close between them.
+      const int watch = fd_ >= 0 ? inotify_add_watch(fd_, file.c_str(), IN_OPEN | IN_CLOSE) : -1;
+      if (watch < 0) ok_ = false;
+      watch_of_[file.lexically_normal()] = watch;
+    }
+    ok_ = ok_ && fd_ >= 0;
+  }
+  ~FileOpenCounter() {
+    if (fd_ >= 0) close(fd_);
+  }
+  FileOpenCounter(const FileOpenCounter&) = delete;
+  FileOpenCounter& operator=(const FileOpenCounter&) = delete;
+
+  // False when inotify is not available (the counts are then meaningless).
+  bool ok() const { return ok_; }
+  // How often `file` (one of those given) was opened since construction.
+  int Opens(const std::filesystem::path& file) {
+    Drain();
+    return opens_[watch_of_.at(file.lexically_normal())];
+  }
+
+ private:
+  void Drain() {
+    alignas(inotify_event) char buffer[4096];
+    ssize_t n;
+    while (fd_ >= 0 && (n = read(fd_, buffer, sizeof(buffer))) > 0) {
+      for (char* p = buffer; p < buffer + n;) {
+        const auto* event = reinterpret_cast<const inotify_event*>(p);
+        if (event->mask & IN_OPEN) ++opens_[event->wd];
+        p += sizeof(inotify_event) + event->len;
+      }
+    }
+  }
+
+  int fd_;
+  bool ok_ = true;
+  std::map<std::filesystem::path, int> watch_of_;
+  std::map<int, int> opens_;
+};
 
 // The InputError message of f(), or "(no error)".
 template <typename F>

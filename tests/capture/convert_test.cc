@@ -1709,9 +1709,10 @@ TEST(Convert, WritesEveryOutputForSimulatedTrials) {
 }
 
 // Each file is read once. ReadConvertTrials reads the trials, the references and a static trial
-// shared by two trials (once: one recording for both), with their SHA-256; RunConvert on what it read
-// reads none of them again (they are gone when it runs) and writes, byte for byte, what RunConvert on
-// the paths writes; ConvertOneTrial likewise.
+// shared by two trials (once: one recording for both), with their SHA-256 (each file opened once: the
+// hash is of the bytes parsed); RunConvert on what it read reads none of them again (they are gone
+// when it runs) and writes, byte for byte, what RunConvert on the paths writes, the hashes in
+// convert.yaml included; ConvertOneTrial likewise.
 TEST(Convert, TrialsReadOnceGiveWhatThePathsGive) {
   const auto dir = TempDir("convert_read_once");
   const LegModel model = GenerateLegModel({});
@@ -1732,17 +1733,41 @@ TEST(Convert, TrialsReadOnceGiveWhatThePathsGive) {
   const ConvertSummary by_path = RunConvert(trials, options);
   const ConvertedTrial one_by_path = ConvertOneTrial(trials[0], options);
 
+  const int jack_frames = ReadMarkerRecording(files / "jack.trc").NumFrames();
+  const std::vector<std::filesystem::path> read_files = {files / "walk.trc", files / "static.trc", files / "truth.mot",
+                                                         files / "jack.trc"};
+  test::FileOpenCounter opens(read_files);
   const std::vector<ConvertTrialInput> inputs = ReadConvertTrials(trials, options.read);
+  if (opens.ok()) {
+    for (const auto& file : read_files) EXPECT_EQ(opens.Opens(file), 1) << file;  // the static one too
+  } else {
+    ADD_FAILURE() << "inotify unavailable: the count of opens is not checked";
+  }
   ASSERT_EQ(inputs.size(), 2u);
   ASSERT_TRUE(inputs[0].static_recording && inputs[0].reference && !inputs[1].reference);
   EXPECT_EQ(inputs[0].static_recording.get(), inputs[1].static_recording.get());  // read once for both
   EXPECT_EQ(inputs[0].static_recording->NumFrames(), 10);
-  EXPECT_EQ(inputs[1].recording.NumFrames(), ReadMarkerRecording(files / "jack.trc").NumFrames());
+  EXPECT_EQ(inputs[1].recording.NumFrames(), jack_frames);
+  // Sha256OfFile: core/hash's own read of the file, checked against a known vector in io_test.
   EXPECT_EQ(inputs[0].sha256, Sha256OfFile(files / "walk.trc"));
+  EXPECT_EQ(inputs[1].sha256, Sha256OfFile(files / "jack.trc"));
   EXPECT_EQ(inputs[0].reference_sha256, Sha256OfFile(files / "truth.mot"));
+  const std::string static_sha256 = Sha256OfFile(files / "static.trc");
+  EXPECT_EQ(inputs[0].static_sha256, static_sha256);
+  EXPECT_EQ(inputs[1].static_sha256, static_sha256);
+  EXPECT_NE(inputs[0].sha256, inputs[1].sha256);
   std::filesystem::remove_all(files);  // nothing is read from here on
   options.out_dir = dir / "by_input";
   const ConvertSummary by_input = RunConvert(inputs, options);
+  // convert.yaml names each trial's static trial and its hash.
+  const YAML::Node record = YAML::LoadFile((dir / "by_input" / "convert.yaml").string())["trials"];
+  ASSERT_EQ(record.size(), 2u);
+  for (size_t i = 0; i < 2; ++i) {
+    EXPECT_EQ(record[i]["static_trial"].as<std::string>(), (files / "static.trc").string());
+    EXPECT_EQ(record[i]["static_sha256"].as<std::string>(), static_sha256);
+    EXPECT_EQ(record[i]["sha256"].as<std::string>(), inputs[i].sha256);
+  }
+  EXPECT_EQ(record[0]["reference"]["sha256"].as<std::string>(), inputs[0].reference_sha256);
   const ConvertedTrial one_by_input = ConvertOneTrial(inputs[0], options);
   // Byte for byte, but for the IK's speed (convert.yaml's summaries say it).
   const auto without_speed = [](const std::string& text) {
@@ -2065,6 +2090,16 @@ TEST(ConvertReal, ReferenceComparisonOfSubject01MatchesCompareWithStorage) {
   EXPECT_FALSE(std::filesystem::exists(out / "out" / "subject01_walk1_angles.png"));
   const std::string yaml = test::ReadBytes(out / "out" / "convert.yaml");
   EXPECT_NE(yaml.find("knee_sign_of: gait2354"), std::string::npos);
+  // It records the SHA-256 of the trial, its static trial and its reference: those SOURCES.md lists
+  // ("sha256 (first 16 hex)", computed where the files were fetched), whole as Sha256OfFile gives them.
+  const YAML::Node record = YAML::Load(yaml)["trials"][0];
+  EXPECT_EQ(record["sha256"].as<std::string>().substr(0, 16), "b7ff1d0fee39a6b0");
+  EXPECT_EQ(record["sha256"].as<std::string>(), Sha256OfFile(dir / "subject01_walk1.trc"));
+  EXPECT_EQ(record["static_trial"].as<std::string>(), (dir / "subject01_static.trc").string());
+  EXPECT_EQ(record["static_sha256"].as<std::string>().substr(0, 16), "8e55e20f0f468df9");
+  EXPECT_EQ(record["static_sha256"].as<std::string>(), Sha256OfFile(dir / "subject01_static.trc"));
+  EXPECT_EQ(record["reference"]["sha256"].as<std::string>().substr(0, 16), "00eeb2e669b9a054");
+  EXPECT_EQ(record["reference"]["sha256"].as<std::string>(), Sha256OfFile(reference));
 }
 
 // A simulated trial against its own truth, written in our signs and in gait2354's (knee negated,

@@ -1,6 +1,7 @@
 #include "capture/trc.h"
 
 #include <cmath>
+#include <cstring>
 #include <filesystem>
 #include <limits>
 #include <map>
@@ -12,12 +13,14 @@
 #include <gtest/gtest.h>
 
 #include "capture/recording_io.h"
+#include "core/hash.h"
 #include "tests/test_util.h"
 
 namespace legtrack {
 namespace {
 
 using ::legtrack::test::ErrorOf;
+using ::legtrack::test::FileOpenCounter;
 using ::legtrack::test::ReadBytes;
 using ::legtrack::test::TempDir;
 using ::legtrack::test::WriteBytes;
@@ -360,6 +363,122 @@ TEST(Trc, OtherBadInputIsAClearError) {
   EXPECT_THAT(error_for("100\t100\t3", "100\t100\t4"), HasSubstr("NumFrames 4 but the file has 3 data rows"));
   EXPECT_THAT(error_for("Units\t", "Unit\t"), HasSubstr("b.trc line 2: the TRC header has no 'Units' key"));
   EXPECT_THAT(ErrorOf([&] { ReadTrc(dir / "absent.trc"); }), HasSubstr("absent.trc"));
+}
+
+// ParseTrc (the text already read) gives the same messages as ReadTrc, naming the source it is given
+// with the line: what ReadTrc says of a file, ParseTrc says of the same text.
+TEST(Trc, TextReaderNamesTheSourceAndLineInErrors) {
+  std::string ragged = SmallTrcText();
+  Replace(&ragged, "2\t0.01\t1\t2\t3\t4\t5\t6", "2\t0.01\t1\t2\t3\t4\t5");
+  EXPECT_THAT(ErrorOf([&] { ParseTrc(ragged, "lab/ragged.trc"); }),
+              HasSubstr("lab/ragged.trc line 8: ragged row: 7 cells, expected 8"));
+  std::string not_trc = SmallTrcText();
+  Replace(&not_trc, "PathFileType", "Path");
+  EXPECT_THAT(ErrorOf([&] { ParseTrc(not_trc, "b.trc"); }), HasSubstr("b.trc line 1: not a TRC file"));
+  EXPECT_THAT(ErrorOf([&] { ParseMarkerRecording(ragged, "lab/ragged.trc"); }),
+              HasSubstr("lab/ragged.trc line 8: ragged row"));
+  EXPECT_THAT(ErrorOf([&] { ParseMarkerRecording(SmallTrcText(), "lab/walk.csv"); }),
+              HasSubstr("lab/walk.csv: unknown marker file extension '.csv'"));
+  const MarkerRecording r = ParseTrc(SmallTrcText(), "lab/small.trc");
+  EXPECT_EQ(r.source(), fs::path("lab/small.trc"));
+  EXPECT_EQ(r.NumFrames(), 3);
+}
+
+// ReadMarkerRecording's SHA-256 is of the bytes parsed: for a fixed text, the digest `sha256sum` (GNU
+// coreutils) prints for those bytes; the file is opened once.
+TEST(Trc, ReadMarkerRecordingHashesTheBytesItParsed) {
+  const fs::path dir = TempDir("hash");
+  WriteBytes(dir / "small.trc", SmallTrcText());
+  FileOpenCounter opens({dir / "small.trc"});
+  std::string sha256;
+  const MarkerRecording r = ReadMarkerRecording(dir / "small.trc", {}, &sha256);
+  EXPECT_EQ(r.NumFrames(), 3);
+  // printf '<SmallTrcText()>' | sha256sum
+  EXPECT_EQ(sha256, "0ecdc40b5efc914818db7f0795b012971e4dae7dda224f5fbbc6a039bbd4d96f");
+  ASSERT_TRUE(opens.ok()) << "inotify unavailable: the count of opens cannot be checked";
+  EXPECT_EQ(opens.Opens(dir / "small.trc"), 1);
+}
+
+// Every field of two recordings, numbers bit for bit (NaN where a sample is missing included).
+void ExpectIdenticalRecordings(const MarkerRecording& a, const MarkerRecording& b) {
+  const auto same_bits = [](double x, double y) { return std::memcmp(&x, &y, sizeof(double)) == 0; };
+  ASSERT_EQ(a.marker_names(), b.marker_names());
+  ASSERT_EQ(a.NumFrames(), b.NumFrames());
+  EXPECT_TRUE(same_bits(a.frame_rate(), b.frame_rate()));
+  EXPECT_EQ(a.frame_numbers(), b.frame_numbers());
+  int differing = 0;
+  for (int f = 0; f < a.NumFrames(); ++f) {
+    differing += !same_bits(a.Time(f), b.Time(f));
+    for (int m = 0; m < a.NumMarkers(); ++m) {
+      differing += a.IsValid(f, m) != b.IsValid(f, m);
+      for (int k = 0; k < 3; ++k) differing += !same_bits(a.Position(f, m)[k], b.Position(f, m)[k]);
+    }
+  }
+  EXPECT_EQ(differing, 0);
+  ASSERT_EQ(a.non_marker_points().size(), b.non_marker_points().size());
+  for (size_t i = 0; i < a.non_marker_points().size(); ++i) {
+    const NonMarkerPoint& p = a.non_marker_points()[i];
+    const NonMarkerPoint& q = b.non_marker_points()[i];
+    EXPECT_EQ(p.name, q.name);
+    EXPECT_EQ(p.kind, q.kind);
+    EXPECT_EQ(p.units, q.units);
+    ASSERT_EQ(p.values.size(), q.values.size()) << p.name;
+    for (size_t f = 0; f < p.values.size(); ++f) {
+      for (int k = 0; k < 3; ++k) EXPECT_TRUE(same_bits(p.values[f][k], q.values[f][k])) << p.name << " " << f;
+    }
+  }
+  ASSERT_EQ(a.events().size(), b.events().size());
+  for (size_t i = 0; i < a.events().size(); ++i) {
+    EXPECT_EQ(a.events()[i].label, b.events()[i].label);
+    EXPECT_EQ(a.events()[i].context, b.events()[i].context);
+    EXPECT_TRUE(same_bits(a.events()[i].time, b.events()[i].time));
+  }
+  EXPECT_EQ(a.source(), b.source());
+  EXPECT_EQ(a.source_format(), b.source_format());
+  EXPECT_EQ(a.source_units(), b.source_units());
+  EXPECT_EQ(a.source_up_axis(), b.source_up_axis());
+  EXPECT_EQ(a.skipped_analog_channels(), b.skipped_analog_channels());
+  EXPECT_TRUE(same_bits(a.skipped_analog_rate(), b.skipped_analog_rate()));
+  EXPECT_EQ(a.metadata(), b.metadata());
+  EXPECT_EQ(a.subject_measurements(), b.subject_measurements());
+}
+
+// The readers from bytes give, on real files of ../shared/data/mocap (a TRC, a C3D with gaps and one
+// with angles and events), exactly the recordings the readers from paths give; the SHA-256
+// ReadMarkerRecording gives is the file's: the prefix SOURCES.md lists for it (computed where the file
+// was fetched) and Sha256OfFile's.
+TEST(Trc, BytesReadersGiveWhatThePathReadersGiveOnRealFiles) {
+  LEGTRACK_REQUIRE_MOCAP_DIR(mocap);
+  struct File {
+    const char* path;
+    const char* sha256_prefix;  // SOURCES.md, "sha256 (first 16 hex)"
+  };
+  for (const File& file : {File{"opensim_subject01_walk/subject01_walk1.trc", "b7ff1d0fee39a6b0"},
+                           File{"opensim_core_c3d_walking2/walking2.c3d", "8a901aef848b2a11"},
+                           File{"vicon_pig_flatFoot/PiG_Motion3_FF.c3d", "b1a6acb79aa4911a"}}) {
+    SCOPED_TRACE(file.path);
+    const fs::path path = mocap / file.path;
+    const std::string bytes = ReadBytes(path);
+    std::string sha256;
+    const MarkerRecording by_path = ReadMarkerRecording(path, {}, &sha256);
+    EXPECT_EQ(sha256.substr(0, 16), file.sha256_prefix);
+    EXPECT_EQ(sha256, Sha256OfFile(path));
+    ExpectIdenticalRecordings(by_path, ParseMarkerRecording(bytes, path));
+    if (path.extension() == ".trc") {
+      ExpectIdenticalRecordings(ReadTrc(path), ParseTrc(bytes, path));
+    } else {
+      ExpectIdenticalRecordings(ReadC3d(path), ParseC3d(bytes, path));
+      // A truncated copy in memory: the message names the source and the byte offset.
+      const std::string error = ErrorOf([&] { ParseMarkerRecording(bytes.substr(0, bytes.size() - 5000), "cut.c3d"); });
+      EXPECT_THAT(error, HasSubstr("cut.c3d byte offset "));
+      EXPECT_THAT(error, HasSubstr("truncated C3D file"));
+    }
+  }
+  // The C3D one has what a TRC lacks, so the comparison covers it.
+  const MarkerRecording pig = ReadC3d(mocap / "vicon_pig_flatFoot/PiG_Motion3_FF.c3d");
+  EXPECT_FALSE(pig.non_marker_points().empty());
+  EXPECT_FALSE(pig.events().empty());
+  EXPECT_GT(ReadC3d(mocap / "opensim_core_c3d_walking2/walking2.c3d").NumMissingSamples(), 0);
 }
 
 TEST(Trc, WriterRejectsBadRecordingsAndWritesNothing) {

@@ -67,6 +67,65 @@ TEST(OpenSimStorage, BadFilesNameTheProblemAndWhere) {
   EXPECT_THAT(ErrorOf(dir / "ragged.mot"), HasSubstr("line 4"));
 }
 
+// Every field of two storages alike (the numbers bit for bit: operator== on doubles, no NaN here).
+void ExpectSameStorage(const OpenSimStorage& a, const OpenSimStorage& b) {
+  EXPECT_EQ(a.source, b.source);
+  EXPECT_EQ(a.name, b.name);
+  EXPECT_EQ(a.header_entries, b.header_entries);
+  EXPECT_EQ(a.in_degrees, b.in_degrees);
+  EXPECT_EQ(a.has_in_degrees_key, b.has_in_degrees_key);
+  EXPECT_EQ(a.column_labels, b.column_labels);
+  EXPECT_EQ(a.rows, b.rows);
+  EXPECT_EQ(a.line_numbers, b.line_numbers);
+}
+
+// ParseOpenSimStorage (the text already read) reads lines as the file reader always did: CRLF line ends,
+// blank lines after endheader and between rows, a last row without a newline; its messages name the
+// source it is given with the line.
+TEST(OpenSimStorage, TextReaderReadsLinesAndNamesTheSource) {
+  const std::string text =
+      "Coordinates\r\nversion=1\r\nnRows=2\r\ninDegrees=yes\r\nfree text\r\nendheader\r\n\r\n"
+      "time\tknee_angle_r\r\n0\t1.5\r\n\r\n0.01\t-2";
+  const OpenSimStorage s = ParseOpenSimStorage(text, "lab/a.mot");
+  EXPECT_EQ(s.source, fs::path("lab/a.mot"));
+  EXPECT_EQ(s.name, "Coordinates");
+  EXPECT_EQ(s.header_entries, (std::vector<std::pair<std::string, std::string>>{
+                                  {"version", "1"}, {"nRows", "2"}, {"inDegrees", "yes"}}));
+  EXPECT_TRUE(s.in_degrees);
+  EXPECT_EQ(s.column_labels, (std::vector<std::string>{"time", "knee_angle_r"}));
+  EXPECT_EQ(s.rows, (std::vector<std::vector<double>>{{0.0, 1.5}, {0.01, -2.0}}));
+  EXPECT_EQ(s.line_numbers, (std::vector<int>{9, 11}));
+  const fs::path dir = TempDir("text");
+  WriteBytes(dir / "a.mot", text);
+  OpenSimStorage from_file = ReadOpenSimStorage(dir / "a.mot");
+  EXPECT_EQ(from_file.source, dir / "a.mot");
+  from_file.source = s.source;
+  ExpectSameStorage(from_file, s);
+  const auto error_of_text = [](const std::string& bad) {
+    return test::ErrorOf([&] { ParseOpenSimStorage(bad, "lab/b.mot"); });
+  };
+  EXPECT_THAT(error_of_text("Coordinates\nendheader\ntime\tknee\n0\t1\n0.1\tx\n"),
+              HasSubstr("lab/b.mot line 5, column 2 ('knee'): 'x' is not a number"));
+  EXPECT_THAT(error_of_text("Coordinates\nendheader\ntime\tknee\n0\t1\t2\n"), HasSubstr("lab/b.mot line 4"));
+  EXPECT_THAT(error_of_text("Coordinates\ninDegrees=maybe\nendheader\n"), HasSubstr("lab/b.mot:2"));
+  EXPECT_THAT(error_of_text("Coordinates\nendheader\n\n"), HasSubstr("lab/b.mot:3: no column labels"));
+  EXPECT_THAT(error_of_text(""), HasSubstr("lab/b.mot: no 'endheader'"));
+}
+
+// On the shared reference files the text reader gives what the file reader gives.
+TEST(OpenSimStorage, TextReaderGivesWhatTheFileReaderGivesOnSharedFiles) {
+  const auto data = SharedDataDir();
+  if (!data) GTEST_SKIP() << "shared data not found: " << SharedDataDirSearched();
+  for (const char* relative : {"mocap/opensim_subject01_walk/reference_ik/gait2354_OutputReference_subject01_walk1_ik.mot",
+                               "mocap/rajagopal_walk_subject11/reference_ik_rra/coordinates.sto"}) {
+    SCOPED_TRACE(relative);
+    const fs::path path = *data / relative;
+    const OpenSimStorage by_path = ReadOpenSimStorage(path);
+    EXPECT_GT(by_path.NumRows(), 70u);
+    ExpectSameStorage(ParseOpenSimStorage(test::ReadBytes(path), path), by_path);
+  }
+}
+
 TEST(OpenSimStorage, ReadsTheSharedReferenceFiles) {
   const auto data = SharedDataDir();
   if (!data) GTEST_SKIP() << "shared data not found: " << SharedDataDirSearched();
