@@ -88,7 +88,7 @@ std::string JoinNames(const std::vector<std::string>& names, size_t max_names = 
 
 Prepared Prepare(const Target& target, const Detections& detections, std::vector<std::string>* warnings) {
   if (detections.cameras.empty() || (detections.NumTags() == 0 && detections.NumPoints() == 0)) {
-    ThrowInputError("detections", "no detections at all (" + CountOf(static_cast<long long>(detections.cameras.size()), "camera") +
+    ThrowInputError("detections", "no detections at all (" + CountOf(detections.cameras.size(), "camera") +
                                       ", 0 tags)",
                     "Check that the images show the target and that the target YAML's family (" +
                         std::string(TagFamilyToString(target.family)) + ") matches the printed tags");
@@ -147,7 +147,7 @@ Prepared Prepare(const Target& target, const Detections& detections, std::vector
     }
     if (camera_tags == 0) {
       ThrowInputError("detections, camera '" + cd.name + "'",
-                      "no detections of the target's tags in any of its " + CountOf(static_cast<long long>(cd.frames.size()), "frame"),
+                      "no detections of the target's tags in any of its " + CountOf(cd.frames.size(), "frame"),
                       "Every camera of the rig must see the target; check its images, or leave the camera's "
                       "folder out of the run");
     }

@@ -44,7 +44,7 @@ std::string DetectionRunSummary::BriefReport() const {
   s << "detection: " << CountOf(num_cameras, "camera") << ", " << CountOf(num_images, "image") << " (" << num_detected << " detected, "
     << num_cached << " from cache), ";
   if (num_points > 0 || !board_not_found.empty()) {
-    s << CountOf(num_points, "board corner") << ", board not found in " << CountOf(static_cast<long long>(board_not_found.size()), "image");
+    s << CountOf(num_points, "board corner") << ", board not found in " << CountOf(board_not_found.size(), "image");
   } else {
     s << CountOf(num_tags, "tag");
   }
@@ -205,7 +205,7 @@ Detections RunDetection(const Target& target, const std::filesystem::path& image
   if (!summary.board_not_found.empty()) {
     const std::string list = Join(summary.board_not_found);
     summary.warnings.push_back("the " + target.kind + " was not found in " + std::to_string(summary.board_not_found.size()) +
-                               " of " + CountOf(static_cast<long long>(jobs.size()), "image") + " (left out of the calibration): " + list);
+                               " of " + CountOf(jobs.size(), "image") + " (left out of the calibration): " + list);
   }
   if (point_target && summary.num_points == 0) {
     summary.warnings.push_back("no " + target.kind + " corners were detected in any image");

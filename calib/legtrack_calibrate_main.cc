@@ -259,9 +259,9 @@ int Run(int argc, char** argv) {
     }
     const Target written = WriteTargetAndImages(out_yaml, target);
     if (written.IsPointTarget()) {
-      LogInfo("wrote " + out_yaml + " (" + written.kind + ", " + CountOf(static_cast<long long>(written.points.size()), "corner") + ")");
+      LogInfo("wrote " + out_yaml + " (" + written.kind + ", " + CountOf(written.points.size(), "corner") + ")");
     } else {
-      LogInfo("wrote " + out_yaml + " (" + CountOf(static_cast<long long>(written.tags.size()), "tag") + " of " +
+      LogInfo("wrote " + out_yaml + " (" + CountOf(written.tags.size(), "tag") + " of " +
               TagFamilyToString(written.family) + ")");
     }
     for (const TargetFace& face : written.faces) {

@@ -195,7 +195,7 @@ void CheckListedPoints(const YamlMap& root, const Target& target) {
     m.Finish();
   }
   if (listed.size() != target.points.size()) {
-    root.Fail("points", CountOf(static_cast<long long>(listed.size()), "point") + " listed, the board has " +
+    root.Fail("points", CountOf(listed.size(), "point") + " listed, the board has " +
                             std::to_string(target.points.size()),
               "List every point or none");
   }

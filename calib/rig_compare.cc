@@ -119,7 +119,7 @@ std::string RigComparison::BriefReport() const {
   std::snprintf(b, sizeof(b),
                 "%s (%s): focal %.4f%%, principal point %.3f px, centre %.3f mm, rotation %.4f deg, "
                 "distortion %.3f px over the whole image",
-                CountOf(static_cast<long long>(cameras.size()), "camera").c_str(), alignment.c_str(), 100 * max_focal_rel,
+                CountOf(cameras.size(), "camera").c_str(), alignment.c_str(), 100 * max_focal_rel,
                 max_principal_px, max_centre_mm, max_rotation_deg, max_distortion_px);
   std::string s = b;
   if (num_observed_cameras > 0) {

@@ -164,7 +164,7 @@ void ValidateTarget(const Target& target, const std::string& where,
     Target expected;
     FillBoardPoints(*target.board, target.points.empty() ? "" : target.points[0].face, &expected);
     if (expected.points != target.points) {
-      ThrowInputError(where, "the points do not match the board (" + CountOf(static_cast<long long>(target.points.size()), "point") +
+      ThrowInputError(where, "the points do not match the board (" + CountOf(target.points.size(), "point") +
                                  ", the board has " + std::to_string(expected.points.size()) + ")",
                       "Generate the target with legtrack-calibrate make-target");
     }

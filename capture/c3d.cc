@@ -472,7 +472,7 @@ MarkerRecording ParseC3d(std::string_view bytes, const std::filesystem::path& so
                   "truncated C3D file: " + CountOf(num_frames, "frame") + " of " + std::to_string(frame_bytes) +
                       " bytes from byte offset " + std::to_string(data_offset) + " need " +
                       std::to_string(data_offset + num_frames * frame_bytes) + " bytes, but the file has " +
-                      std::to_string(bytes.size()) + " (" + CountOf(static_cast<long long>(complete), "complete frame") +
+                      std::to_string(bytes.size()) + " (" + CountOf(complete, "complete frame") +
                       ")",
                   "The file is probably cut short; copy it again from its source");
     }

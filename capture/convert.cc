@@ -633,7 +633,7 @@ ConvertSummary RunConvert(const std::vector<ConvertTrialInput>& inputs, const Co
   for (size_t i = 0; i < columns.size(); ++i) set.samples.col(static_cast<Eigen::Index>(i)) = columns[i];
   summary.num_training_samples = set.num_samples();
   if (options.write_prior) {
-    CheckTrainingSamples(set.samples, "training set of " + CountOf(static_cast<long long>(trials.size()), "trial"));
+    CheckTrainingSamples(set.samples, "training set of " + CountOf(trials.size(), "trial"));
     const KernelWidthReport report = ComputeKernelWidthReport(set.samples, set.trial, options.kernel_width);
     summary.sigma = report.SigmaOf(options.sigma_rule);
     if (!report.isolated_sample_warning.empty()) LogWarning(report.isolated_sample_warning);

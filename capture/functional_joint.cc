@@ -96,7 +96,7 @@ ClusterMotion FitClusterMotion(const MarkerRecording& recording, const std::vect
     out.poses.push_back(p);
   }
   if (static_cast<int>(out.poses.size()) < options.min_frames) {
-    ThrowInputError(source, "only " + CountOf(static_cast<long long>(out.poses.size()), "frame") + (out.poses.size() == 1 ? " shows" : " show") + " 3 markers (not on one line) of both segments; the " + what +
+    ThrowInputError(source, "only " + CountOf(out.poses.size(), "frame") + (out.poses.size() == 1 ? " shows" : " show") + " 3 markers (not on one line) of both segments; the " + what +
                                 " needs " + std::to_string(options.min_frames));
   }
   return out;

@@ -297,15 +297,15 @@ void AddSphereCylinderTarget(const std::string& joint, int parent, int child, co
   const std::vector<int>& a = cluster[parent];
   const std::vector<int>& b = cluster[child];
   if (a.empty() || b.empty() || a.size() + b.size() < 3) {
-    out->report.push_back(joint + ": none (" + CountOf(static_cast<long long>(a.size()), "marker") + " on its parent, " +
-                          CountOf(static_cast<long long>(b.size()), "marker") + " on its child; 1 on each and 3 in all needed)");
+    out->report.push_back(joint + ": none (" + CountOf(a.size(), "marker") + " on its parent, " +
+                          CountOf(b.size(), "marker") + " on its child; 1 on each and 3 in all needed)");
     return;
   }
   std::vector<int> markers = a;
   markers.insert(markers.end(), b.begin(), b.end());
   const std::vector<Eigen::Vector3d> start = model_centres(child);
   std::ostringstream line;
-  line << joint << " (" << CountOf(static_cast<long long>(markers.size()), "marker") << "): ";
+  line << joint << " (" << CountOf(markers.size(), "marker") << "): ";
   try {
     const SphereFit sphere = FitJointCentreSphere(recording, markers, start, options.fit);
     line << sphere.BriefReport();
@@ -458,8 +458,8 @@ TrialJointTargets EstimateTrialJointTargets(const LegModel& model, const std::ve
       return;
     }
     if (cluster[proximal].size() < 3 || cluster[distal].size() < 3) {
-      out.report.push_back(joint + ": none (" + model.segment_name(proximal) + " has " + CountOf(static_cast<long long>(cluster[proximal].size()), "marker") +
-                           ", " + model.segment_name(distal) + " " + CountOf(static_cast<long long>(cluster[distal].size()), "marker") + "; 3 each needed)");
+      out.report.push_back(joint + ": none (" + model.segment_name(proximal) + " has " + CountOf(cluster[proximal].size(), "marker") +
+                           ", " + model.segment_name(distal) + " " + CountOf(cluster[distal].size(), "marker") + "; 3 each needed)");
       return;
     }
     std::vector<JointCentreTarget> targets(recording.NumFrames());

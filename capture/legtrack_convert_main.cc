@@ -137,13 +137,13 @@ int Run(int argc, char** argv) {
   }
   if (trials.empty()) legtrack::ThrowInputError("command line", "no trial given", "Name one or more .trc/.c3d files");
   if (!statics.empty() && statics.size() != 1 && statics.size() != trials.size()) {
-    legtrack::ThrowInputError("--static", "given " + legtrack::CountOf(static_cast<long long>(statics.size()), "time") + " for " +
-                                              legtrack::CountOf(static_cast<long long>(trials.size()), "trial"),
+    legtrack::ThrowInputError("--static", "given " + legtrack::CountOf(statics.size(), "time") + " for " +
+                                              legtrack::CountOf(trials.size(), "trial"),
                               "Give it once (for all trials) or once per trial, in the trials' order");
   }
   if (!references.empty() && references.size() != trials.size()) {
-    legtrack::ThrowInputError("--reference", "given " + legtrack::CountOf(static_cast<long long>(references.size()), "time") + " for " +
-                                                 legtrack::CountOf(static_cast<long long>(trials.size()), "trial"),
+    legtrack::ThrowInputError("--reference", "given " + legtrack::CountOf(references.size(), "time") + " for " +
+                                                 legtrack::CountOf(trials.size(), "trial"),
                               "Give it once per trial, in the trials' order (convert trials without a reference in "
                               "a separate run)");
   }

@@ -152,7 +152,7 @@ FunctionalCluster ClusterInFunctionalTrial(const MarkerSet& set, const MarkerSet
     cluster.in_static.push_back(it == means.position.end() ? Vector3d::Constant(kNaN) : it->second);
   }
   if (cluster.columns.size() < 3) {
-    ThrowInputError(trial.source().string(), "set '" + set.name + "' has " + CountOf(static_cast<long long>(cluster.columns.size()), "marker") + " on " +
+    ThrowInputError(trial.source().string(), "set '" + set.name + "' has " + CountOf(cluster.columns.size(), "marker") + " on " +
                                                  segment + " in this trial; " + purpose + " needs 3");
   }
   return cluster;

@@ -349,8 +349,8 @@ std::string SessionSummary::BriefReport() const {
   std::ostringstream out;
   const int expected = last_frame >= first_frame ? last_frame - first_frame + 1 : 0;
   out << "session: frames " << first_frame << "-" << last_frame << " (" << expected << "), "
-      << CountOf(static_cast<long long>(cameras.size()), "camera") << ", " << ticks_all_cameras << " of " << num_ticks << " ticks with every camera";
-  if (!warnings.empty()) out << ", " << CountOf(static_cast<long long>(warnings.size()), "warning");
+      << CountOf(cameras.size(), "camera") << ", " << ticks_all_cameras << " of " << num_ticks << " ticks with every camera";
+  if (!warnings.empty()) out << ", " << CountOf(warnings.size(), "warning");
   return out.str();
 }
 
@@ -537,7 +537,7 @@ ImageSession ImageSession::Index(const std::filesystem::path& folder, SessionCon
       }
     }
     if (!frames.missing.empty()) {
-      warnings.push_back("camera '" + frames.name + "': " + CountOf(static_cast<long long>(frames.missing.size()), "frame") +
+      warnings.push_back("camera '" + frames.name + "': " + CountOf(frames.missing.size(), "frame") +
                          " missing from " + location + " and not listed in its dropped_frames (" +
                          FormatFrameRanges(frames.missing) + "): restore the files, or list them under "
                          "dropped_frames in session.yaml if the camera did not record them; those ticks are "
@@ -554,7 +554,7 @@ ImageSession ImageSession::Index(const std::filesystem::path& folder, SessionCon
                              ? "raise num_frames to " + std::to_string(last_found - cfg.first_frame + 1) +
                                    " to use them"
                              : "check first_frame and num_frames in session.yaml";
-      warnings.push_back("camera '" + frames.name + "': " + CountOf(static_cast<long long>(frames.outside_range.size()), "frame") +
+      warnings.push_back("camera '" + frames.name + "': " + CountOf(frames.outside_range.size(), "frame") +
                          " outside the session's range " + std::to_string(summary.first_frame) + "-" +
                          std::to_string(summary.last_frame) + (frames.outside_range.size() == 1 ? " is" : " are") +
                          " not used (" +

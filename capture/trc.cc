@@ -162,7 +162,7 @@ MarkerRecording ReadTrc(const std::filesystem::path& path, const TrcReadOptions&
   }
   if (static_cast<double>(names.size()) != header_markers) {
     ThrowInputError(Where(path, 4),
-                    "line 4 names " + CountOf(static_cast<long long>(names.size()), "marker") + " but NumMarkers on line 3 is " +
+                    "line 4 names " + CountOf(names.size(), "marker") + " but NumMarkers on line 3 is " +
                         require("NumMarkers"),
                     "The header and the name row disagree");
   }

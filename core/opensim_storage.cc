@@ -107,8 +107,8 @@ OpenSimStorage ReadOpenSimStorage(const std::filesystem::path& path) {
     const std::vector<std::string> fields = SplitTabsOrWhitespace(line);
     if (fields.size() != num_columns) {
       ThrowInputError(file + " line " + std::to_string(line_number),
-                      "has " + CountOf(static_cast<long long>(fields.size()), "value") + " but the label row names " +
-                          CountOf(static_cast<long long>(num_columns), "column"),
+                      "has " + CountOf(fields.size(), "value") + " but the label row names " +
+                          CountOf(num_columns, "column"),
                       "Check for a truncated or ragged row");
     }
     std::vector<double> row(num_columns);
@@ -138,7 +138,7 @@ OpenSimStorage ReadOpenSimStorage(const std::filesystem::path& path) {
   const std::string declared_columns = storage.HeaderValue("nColumns");
   if (!declared_columns.empty() && declared_columns != std::to_string(num_columns)) {
     LogWarning(file + ": header says nColumns=" + declared_columns + " but the label row has " +
-               CountOf(static_cast<long long>(num_columns), "column") + "; using the label row");
+               CountOf(num_columns, "column") + "; using the label row");
   }
   return storage;
 }

@@ -1,6 +1,7 @@
 #include "core/text.h"
 
 #include <cctype>
+#include <utility>
 
 namespace legtrack {
 
@@ -60,11 +61,15 @@ std::string Join(const std::vector<std::string>& parts, std::string_view separat
   return Join(parts, separator, [](const std::string& part) -> const std::string& { return part; });
 }
 
-std::string CountOf(long long count, std::string_view singular, std::string_view plural) {
-  std::string out = std::to_string(count) + " ";
-  if (count == 1) return out.append(singular);
+namespace text_internal {
+
+std::string CountOfNumber(std::string number, bool one, std::string_view singular, std::string_view plural) {
+  std::string out = std::move(number) + " ";
+  if (one) return out.append(singular);
   if (plural.empty()) return out.append(singular).append("s");
   return out.append(plural);
 }
+
+}  // namespace text_internal
 
 }  // namespace legtrack

@@ -6,6 +6,7 @@
 
 #include <string>
 #include <string_view>
+#include <type_traits>
 #include <vector>
 
 namespace legtrack {
@@ -49,6 +50,18 @@ std::string Join(const Range& items, std::string_view separator, ToText&& text) 
 // `count` and the noun in the number it takes, for the counts of terminal lines and error messages:
 // CountOf(1, "marker") is "1 marker", CountOf(0, "marker") and CountOf(2, "marker") are "0 markers"
 // and "2 markers"; `plural` where adding "s" is wrong (CountOf(n, "axis", "axes")).
-std::string CountOf(long long count, std::string_view singular, std::string_view plural = {});
+// Takes any integer type (int, size_t, Eigen::Index, ...), so container sizes need no cast.
+template <typename Integer, typename = std::enable_if_t<std::is_integral_v<Integer> && !std::is_same_v<Integer, bool>>>
+std::string CountOf(Integer count, std::string_view singular, std::string_view plural = {});
+
+namespace text_internal {
+// CountOf's body: `number` is the count in decimal, `one` whether it is 1.
+std::string CountOfNumber(std::string number, bool one, std::string_view singular, std::string_view plural);
+}  // namespace text_internal
+
+template <typename Integer, typename>
+std::string CountOf(Integer count, std::string_view singular, std::string_view plural) {
+  return text_internal::CountOfNumber(std::to_string(count), count == 1, singular, plural);
+}
 
 }  // namespace legtrack

@@ -204,7 +204,7 @@ ParzenPrior::ParzenPrior(std::vector<std::string> joint_names, Eigen::MatrixXd s
   }
   if (samples.rows() != static_cast<int>(joint_names.size())) {
     ThrowInputError("prior samples", "have " + CountOf(samples.rows(), "row") + " for " +
-                                         CountOf(static_cast<long long>(joint_names.size()), "joint"));
+                                         CountOf(joint_names.size(), "joint"));
   }
   if (samples.cols() < 1) ThrowInputError("prior samples", "the training set is empty");
   if (!samples.allFinite()) ThrowInputError("prior samples", "contain NaN or infinite values");

@@ -107,7 +107,7 @@ LoadedPrior LoadPrior(const std::filesystem::path& prior_path) {
   for (const int t : loaded.training_set.trial) {
     if (t < 0 || (!f.recordings.empty() && t >= static_cast<int>(f.recordings.size()))) {
       root.Fail("recordings", "the samples name trial " + std::to_string(t) + " but " +
-                                  CountOf(static_cast<long long>(f.recordings.size()), "recording") +
+                                  CountOf(f.recordings.size(), "recording") +
                                   (f.recordings.size() == 1 ? " is" : " are") + " listed");
     }
   }

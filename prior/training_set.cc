@@ -370,7 +370,7 @@ TrainingSet BuildTrainingSet(const std::vector<std::filesystem::path>& inputs, c
     for (size_t k = 0; k < joints.size(); ++k) set.samples(static_cast<int>(k), static_cast<int>(i)) = all[i][joints[k]];
   }
   std::string where = inputs.front().string();
-  if (inputs.size() > 1) where += " and " + CountOf(static_cast<long long>(inputs.size() - 1), "other file");
+  if (inputs.size() > 1) where += " and " + CountOf(inputs.size() - 1, "other file");
   CheckTrainingSamples(set.samples, where);
   return set;
 }

@@ -121,7 +121,7 @@ std::string RingRigOptions::Validate() const {
   }
   if (!camera_names.empty()) {
     if (static_cast<int>(camera_names.size()) != num_cameras) {
-      return "ring rig option 'camera_names' has " + CountOf(static_cast<long long>(camera_names.size()), "name") + " for " +
+      return "ring rig option 'camera_names' has " + CountOf(camera_names.size(), "name") + " for " +
              CountOf(num_cameras, "camera");
     }
     std::set<std::string> seen;

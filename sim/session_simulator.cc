@@ -331,7 +331,7 @@ std::string SimulationSummary::BriefReport() const {
   out << "session " << folder.string() << ": " << CountOf(num_frames, "frame") << " x " << CountOf(num_cameras, "camera")
       << ", " << CountOf(images_written, "image") << ", " << dropped_frames << " dropped; " << FormatDouble(std::round(seconds * 100) / 100)
       << " s (" << FormatDouble(std::round(views_per_second * 10) / 10) << " views/s)";
-  if (!warnings.empty()) out << "; " << CountOf(static_cast<long long>(warnings.size()), "warning");
+  if (!warnings.empty()) out << "; " << CountOf(warnings.size(), "warning");
   return out.str();
 }
 

@@ -1,5 +1,6 @@
 #include "core/text.h"
 
+#include <cstddef>
 #include <set>
 #include <string>
 #include <utility>
@@ -62,6 +63,18 @@ TEST(Text, CountOfPutsTheNounInTheNumberOfItsCount) {
   EXPECT_EQ(CountOf(-1, "frame"), "-1 frames");
   EXPECT_EQ(CountOf(1, "axis", "axes"), "1 axis");
   EXPECT_EQ(CountOf(3, "axis", "axes"), "3 axes");
+}
+
+// Container sizes and other integer types need no cast; an unsigned count prints as itself, also
+// beyond the range of long long.
+TEST(Text, CountOfTakesEveryIntegerType) {
+  const std::vector<int> one = {7};
+  EXPECT_EQ(CountOf(one.size(), "marker"), "1 marker");
+  EXPECT_EQ(CountOf(std::vector<int>(3).size(), "frame"), "3 frames");
+  EXPECT_EQ(CountOf(std::ptrdiff_t{1}, "row"), "1 row");
+  EXPECT_EQ(CountOf(static_cast<unsigned char>(2), "tag"), "2 tags");
+  EXPECT_EQ(CountOf(18446744073709551615ull, "sample"), "18446744073709551615 samples");
+  EXPECT_EQ(CountOf(-9223372036854775807ll - 1, "frame"), "-9223372036854775808 frames");
 }
 
 }  // namespace
