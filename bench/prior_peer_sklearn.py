@@ -29,9 +29,11 @@ SIZES = (480, 10000, 100000)
 
 
 def read_csv(path, drop=()):
+    # Our CSVs may start with '#' comment lines (a prior's samples: "# legtrack training set: ...").
     with open(path) as f:
-        header = f.readline().strip().split(",")
-    data = np.loadtxt(path, delimiter=",", skiprows=1, ndmin=2)
+        lines = [line for line in f if not line.lstrip().startswith("#")]
+    header = lines[0].strip().split(",")
+    data = np.loadtxt(lines[1:], delimiter=",", ndmin=2)
     keep = [i for i, h in enumerate(header) if h not in drop]
     return [header[i] for i in keep], data[:, keep]
 

@@ -21,9 +21,10 @@
 //                                 errors are over the markers used (valid, not rejected)
 //   DIR/<static stem>_model.yaml  the subject model (+ .ply mesh), model/model_io.h format (named
 //                                 after the trial when scaled from it or with functional hip centres)
-//   DIR/training.csv              the training set (prior/training_set.h CSV: joints in radians +
-//                                 trial), every trial's unflagged frames resampled to the prior's rate;
-//                                 static trials never enter it
+//   DIR/training.csv              the training set (prior/training_set.h CSV: a "# legtrack training
+//                                 set" comment line, joints in radians + trial), every trial's
+//                                 unflagged frames resampled to the prior's rate; static trials never
+//                                 enter it
 //   DIR/prior.yaml                the prior (prior/prior_file.h) with its sigma (FLANN rule by default)
 //                                 and samples in DIR/prior.samples.csv
 //   DIR/<trial stem>_angles.png   (with ConvertOptions::chart_png) the 12 angles in degrees against
@@ -143,8 +144,8 @@ struct ConvertOptions {
   // Write training.csv and prior.yaml (default true; off when only angles are wanted).
   bool write_prior = true;
   // Knee sign of the references: an entry of prior/training_set.h SourceModelTable() (gait2354,
-  // rajagopal, legtrack, ...) or "auto" (default): negative in flexion when the file's median knee
-  // angle is below -5 degrees (ResolveSourceModel).
+  // rajagopal, legtrack, ...) or "auto" (default): legtrack's own .mot by its header, otherwise
+  // negative in flexion when the file's median knee angle is below -5 degrees (ResolveSourceModel).
   std::string reference_model = "auto";
   // Encodes a chart as PNG bytes, for the per-trial pictures; empty (default) = no pictures. The
   // library does not link OpenCV: legtrack-convert passes render/chart.h LineChartPng.

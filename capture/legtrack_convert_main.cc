@@ -111,8 +111,8 @@ int Run(int argc, char** argv) {
                  "(terminal table, <trial>_vs_reference.csv)")
       ->allow_extra_args(false);
   app.add_option("--reference-model", options.reference_model,
-                 "Knee sign of the references: auto (negative in flexion when the median knee angle is below -5 "
-                 "deg), or the model: gait2354, gait2392, hamner (negative), rajagopal, lai_uhlrich, "
+                 "Knee sign of the references: auto (legtrack's own .mot by its header, otherwise negative in "
+                 "flexion when the median knee angle is below -5 deg), or the model: gait2354, gait2392, hamner (negative), rajagopal, lai_uhlrich, "
                  "addbiomechanics, legtrack (positive)")
       ->capture_default_str();
   app.add_flag("--no-pictures", no_pictures, "Write no <trial>_angles.png / <trial>_marker_errors.png");

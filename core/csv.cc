@@ -67,7 +67,10 @@ CsvTable ReadNumericCsv(const std::filesystem::path& path, const CsvReadOptions&
     ++line_number;
     const std::string trimmed = Trim(line);
     if (trimmed.empty()) continue;
-    if (options.comment != 0 && trimmed[0] == options.comment) continue;
+    if (options.comment != 0 && trimmed[0] == options.comment) {
+      if (!have_header) table.comments.push_back(Trim(std::string_view(trimmed).substr(1)));
+      continue;
+    }
     const auto fields = SplitTrimmed(trimmed, options.delimiter);
     const std::string where = path.string() + " line " + std::to_string(line_number);
     if (!have_header) {
@@ -106,8 +109,12 @@ CsvTable ReadNumericCsv(const std::filesystem::path& path, const CsvReadOptions&
 }
 
 void WriteNumericCsv(const std::filesystem::path& path, const std::vector<std::string>& header,
-                     const std::vector<std::vector<double>>& rows) {
+                     const std::vector<std::vector<double>>& rows, const std::vector<std::string>& comments) {
   std::string out;
+  for (const std::string& comment : comments) {
+    LEGTRACK_CHECK(comment.find('\n') == std::string::npos) << "a CSV comment spans lines: " << comment;
+    out += "# " + comment + '\n';
+  }
   for (size_t j = 0; j < header.size(); ++j) out += (j ? "," : "") + header[j];
   out += '\n';
   for (const auto& row : rows) {

@@ -21,6 +21,9 @@ struct CsvReadOptions {
 struct CsvTable {
   std::filesystem::path source;    // file it was read from (for messages)
   std::vector<std::string> header;
+  // The comment lines before the header, in order, without the comment character, trimmed (e.g. a
+  // writer's note of what the file is; WriteNumericCsv `comments`).
+  std::vector<std::string> comments;
   std::vector<std::vector<double>> rows;
   std::vector<int> line_numbers;   // 1-based file line of each row (for messages)
 
@@ -38,9 +41,11 @@ struct CsvTable {
 // fields (line number), a cell that is not a number (line, column number and name, the text).
 CsvTable ReadNumericCsv(const std::filesystem::path& path, const CsvReadOptions& options = {});
 
-// Writes header + rows atomically, each number in its shortest exact (round-trip) form.
+// Writes header + rows atomically, each number in its shortest exact (round-trip) form. `comments`
+// (optional, one line each, no newline in them) go before the header as "# <text>" lines, which
+// ReadNumericCsv keeps in CsvTable::comments (pandas: read_csv(..., comment='#')).
 void WriteNumericCsv(const std::filesystem::path& path, const std::vector<std::string>& header,
-                     const std::vector<std::vector<double>>& rows);
+                     const std::vector<std::vector<double>>& rows, const std::vector<std::string>& comments = {});
 
 // Shortest decimal text that reads back to exactly `value` ("nan", "inf", "-inf" for non-finite).
 std::string FormatDouble(double value);

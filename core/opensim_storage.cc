@@ -41,6 +41,13 @@ std::string OpenSimStorage::HeaderValue(const std::string& key) const {
   return "";
 }
 
+bool OpenSimStorage::WrittenByLegtrack() const {
+  for (const std::string& line : header_text) {
+    if (line.compare(0, kLegtrackMotionMarker.size(), kLegtrackMotionMarker) == 0) return true;
+  }
+  return false;
+}
+
 OpenSimStorage ReadOpenSimStorage(const std::filesystem::path& path) {
   std::ifstream in(path);
   if (!in) ThrowInputError(path.string(), "cannot open the OpenSim storage file", "Check the path");
@@ -61,11 +68,18 @@ OpenSimStorage ReadOpenSimStorage(const std::filesystem::path& path) {
       storage.name = t;
       continue;
     }
+    if (t.empty()) continue;
     const auto eq = t.find('=');
-    if (eq == std::string::npos) continue;  // free text in old headers
+    if (eq == std::string::npos) {  // free text (old headers, legtrack's description)
+      storage.header_text.push_back(t);
+      continue;
+    }
     const std::string key = Trim(t.substr(0, eq));
     const std::string value = Trim(t.substr(eq + 1));
-    if (key.empty() || key.find(' ') != std::string::npos) continue;
+    if (key.empty() || key.find(' ') != std::string::npos) {
+      storage.header_text.push_back(t);
+      continue;
+    }
     storage.header_entries.emplace_back(key, value);
     if (key == "inDegrees") {
       const std::string v = Lower(value);

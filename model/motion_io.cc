@@ -155,8 +155,11 @@ void WriteMotionMot(const std::filesystem::path& path, const Motion& motion, con
     }
     rows.push_back(std::move(row));
   }
+  // The description starts with the marker by which readers know our names and signs
+  // (OpenSimStorage::WrittenByLegtrack); the text is the same as before the marker was named.
   WriteOpenSimMotion(path, name, labels, rows, /*in_degrees=*/true,
-                     "Written by legtrack. Angles in degrees, translations in metres. Joint angles use legtrack's\n"
+                     std::string(kLegtrackMotionMarker) +
+                         " Angles in degrees, translations in metres. Joint angles use legtrack's\n"
                      "anatomical signs (knee flexion positive). Pelvis in OpenSim's Y-up ground, rotations\n"
                      "Z (pelvis_tilt), X (pelvis_list), Y (pelvis_rotation), body-fixed.\n");
 }

@@ -36,8 +36,9 @@ int Run(int argc, char** argv) {
   build_cmd->add_option("--joints", build.training.joints, "Joints of the prior (default: all common, free ones)")
       ->delimiter(',');
   build_cmd->add_option("--source-model", build.training.source_model,
-                        "Model of .mot/.sto inputs for the knee sign: auto, gait2354, gait2392, hamner, "
-                        "rajagopal, lai_uhlrich, addbiomechanics, legtrack")
+                        "Model of .mot/.sto inputs for the knee sign: auto (legtrack's own files by their header, "
+                        "others by the median knee angle), gait2354, gait2392, hamner, rajagopal, lai_uhlrich, "
+                        "addbiomechanics, legtrack")
       ->capture_default_str();
   build_cmd->add_option("--sigma-rule", rule,
                         "max_nearest_neighbor (paper), silverman, scott, leave_one_trial_out, fixed")

@@ -25,6 +25,36 @@ std::string RadAndDeg(double rad) {
   return Fixed(rad, 5) + " rad (" + Fixed(rad * 180.0 / std::numbers::pi, 3) + " deg)";
 }
 
+// What a recording was and whose names and signs its angles came in, for `info`:
+// "OpenSim motion, knee sign of rajagopal (guessed from the knee angles)", "training-set CSV written
+// by legtrack", "training-set CSV of unknown origin (read as legtrack's names and signs)".
+std::string DescribeRecordingSource(const RecordingInfo& r) {
+  std::string format = r.format;
+  if (r.format == "csv") {
+    format = "training-set CSV";
+  } else if (r.format == "opensim") {
+    format = "OpenSim motion";
+  } else if (r.format == "trc" || r.format == "c3d") {
+    format = std::string(r.format == "trc" ? "TRC" : "C3D") + " markers";  // legtrack-convert's trials: angles from our IK
+  } else if (r.format.empty()) {
+    format = "format not recorded";
+  }
+  const std::string guessed_prefix = "auto:";
+  if (r.source_model == "legtrack") {
+    if (r.format == "trc" || r.format == "c3d") return format + " converted by legtrack";
+    if (r.format == "synthetic") return "synthetic, legtrack's names and signs";
+    return format + " written by legtrack";
+  }
+  if (r.source_model == "unknown" || r.source_model == "csv" || r.source_model.empty()) {
+    // "csv": prior files from before the CSV's origin was recorded.
+    return format + " of unknown origin (read as legtrack's names and signs)";
+  }
+  if (r.source_model.compare(0, guessed_prefix.size(), guessed_prefix) == 0) {
+    return format + ", knee sign of " + r.source_model.substr(guessed_prefix.size()) + " (guessed from the knee angles)";
+  }
+  return format + ", knee sign of " + r.source_model + " (named)";
+}
+
 }  // namespace
 
 void BuildPriorOptions::Validate() const {
@@ -115,9 +145,10 @@ std::string PriorInfoReport(const std::filesystem::path& prior_path, bool leave_
   out << "recordings:\n";
   for (const auto& r : set.recordings) {
     // The rate to 0.001 Hz (a rate from a time column is 59.99999999999999 Hz in full).
-    out << "  " << r.path << " (" << r.format << ", " << r.source_model << ", "
-        << FormatDouble(std::round(r.source_rate * 1000) / 1000) << " Hz, " << CountOf(r.num_samples, "sample")
-        << ", sha256 " << r.sha256.substr(0, 12) << ")\n";
+    out << "  " << r.path << ": " << DescribeRecordingSource(r) << "; "
+        << FormatDouble(std::round(r.source_rate * 1000) / 1000) << " Hz, " << CountOf(r.num_samples, "sample");
+    if (!r.sha256.empty()) out << ", sha256 " << r.sha256.substr(0, 12);
+    out << "\n";
   }
   return out.str();
 }

@@ -63,7 +63,10 @@ AngleRecording ReadCsvRecording(const std::filesystem::path& path, const Trainin
   const CsvTable table = ReadNumericCsv(path);
   AngleRecording recording;
   recording.info.format = "csv";
-  recording.info.source_model = "csv";
+  const bool ours = std::any_of(table.comments.begin(), table.comments.end(), [](const std::string& comment) {
+    return comment.compare(0, kLegtrackTrainingSetMarker.size(), kLegtrackTrainingSetMarker) == 0;
+  });
+  recording.info.source_model = ours ? "legtrack" : "unknown";
   recording.info.num_source_rows = static_cast<int>(table.NumRows());
   recording.angles.assign(table.NumRows(), {});
   bool any_joint = false;
@@ -147,8 +150,11 @@ AngleRecording ReadOpenSimRecording(const std::filesystem::path& path, const Tra
 
 const SourceModel& ResolveSourceModel(const OpenSimStorage& storage, const std::string& source_model, bool* guessed) {
   std::string model_name = source_model;
-  if (guessed != nullptr) *guessed = model_name == "auto";
-  if (model_name == "auto") {
+  const bool ours = storage.WrittenByLegtrack();
+  if (guessed != nullptr) *guessed = model_name == "auto" && !ours;
+  if (model_name == "auto" && ours) {
+    model_name = "legtrack";  // the header says so: our names and signs, nothing to guess
+  } else if (model_name == "auto") {
     const double scale = storage.in_degrees ? kDegree : 1.0;
     std::vector<double> knee;
     for (const int j : {kKneeAngleR, kKneeAngleL}) {
@@ -169,6 +175,11 @@ const SourceModel& ResolveSourceModel(const OpenSimStorage& storage, const std::
   const SourceModel* model = FindSourceModel(model_name);
   if (model == nullptr) {
     ThrowInputError("source model '" + model_name + "'", "unknown", "Known: " + KnownModelNames());
+  }
+  if (ours && model->knee_flexion_negative) {
+    LogWarning(storage.source.string() + ": the header says legtrack wrote it (knee flexion positive), yet " +
+               model->name + " was named: the knee angles are negated. Leave the source model at auto for "
+               "legtrack's files");
   }
   return *model;
 }
@@ -383,7 +394,10 @@ void WriteTrainingSetCsv(const std::filesystem::path& path, const TrainingSet& s
     rows[i].assign(set.samples.col(i).data(), set.samples.col(i).data() + set.dimension());
     rows[i].push_back(set.trial.empty() ? 0.0 : set.trial[i]);
   }
-  WriteNumericCsv(path, header, rows);
+  WriteNumericCsv(path, header, rows,
+                  {std::string(kLegtrackTrainingSetMarker) +
+                   ": joint angles in radians, legtrack's names and signs (knee flexion positive), " +
+                   FormatDouble(set.sample_rate) + " Hz; trial = index of the recording in the prior file"});
 }
 
 TrainingSet ReadTrainingSetCsv(const std::filesystem::path& path, const std::vector<std::string>& joint_names) {

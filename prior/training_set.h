@@ -6,8 +6,9 @@
 // interval. Mixing 100 Hz and 60 Hz recordings would make sigma a property of the slowest camera.
 //
 // Inputs:
-//   - training-set CSV: a header with joint names (radians), optional `time` (seconds) and `trial`
-//     columns; without `time` the rows are taken to be at `csv_rate`.
+//   - training-set CSV: a header with joint names (radians, our names and signs), optional `time`
+//     (seconds) and `trial` columns; without `time` the rows are taken to be at `csv_rate`. Comment
+//     lines ('#') may precede the header; legtrack's own start with kLegtrackTrainingSetMarker.
 //   - OpenSim .mot/.sto: degrees or radians as `inDegrees` says; names (also version-3 labels such
 //     as /jointset/hip_r/hip_flexion_r/value) and signs mapped through SourceModelTable().
 #pragma once
@@ -16,6 +17,7 @@
 #include <array>
 #include <filesystem>
 #include <string>
+#include <string_view>
 #include <vector>
 
 namespace legtrack {
@@ -31,10 +33,12 @@ struct SourceModel {
 const std::vector<SourceModel>& SourceModelTable();
 
 struct OpenSimStorage;
-// The entry of SourceModelTable() named `source_model`, or for "auto" the one the storage's knee
+// The entry of SourceModelTable() named `source_model`, or for "auto": "legtrack" when the header
+// says legtrack wrote the file (OpenSimStorage::WrittenByLegtrack), else the one the storage's knee
 // columns suggest: knee flexion negative (gait2354) when the median of knee_angle_{r,l} is below
 // -5 degrees, else positive (rajagopal); logged, naming the file. `*guessed` (optional) tells whether
-// it was "auto". InputError for an unknown name, listing the known ones.
+// the knee columns decided. A named model whose knee sign contradicts legtrack's header is used and
+// warned about. InputError for an unknown name, listing the known ones.
 const SourceModel& ResolveSourceModel(const OpenSimStorage& storage, const std::string& source_model,
                                       bool* guessed = nullptr);
 
@@ -42,8 +46,13 @@ const SourceModel& ResolveSourceModel(const OpenSimStorage& storage, const std::
 struct RecordingInfo {
   std::string path;           // as given (relative paths stay relative)
   std::string sha256;         // content hash of the file's bytes
-  std::string format;         // "csv" or "opensim"
-  std::string source_model;   // entry of SourceModelTable() used, "csv" for CSV inputs
+  std::string format;         // "csv" or "opensim" (legtrack-convert: the marker file's "trc", "c3d")
+  // Whose names and signs the angles came in. .mot/.sto: the entry of SourceModelTable() used,
+  // "auto:<name>" when guessed from the knee angles (ResolveSourceModel). CSV (always read as
+  // legtrack's names and signs): "legtrack" when its comment says legtrack wrote it
+  // (kLegtrackTrainingSetMarker), else "unknown". Prior files written before this distinction say
+  // "csv" for either.
+  std::string source_model;
   double source_rate = 0.0;   // Hz of the file (from its time column, or csv_rate)
   int num_source_rows = 0;
   int num_samples = 0;        // rows after resampling
@@ -70,8 +79,9 @@ struct TrainingSetOptions {
   // The joints of the prior (names from kJointNames). Empty = every joint that all inputs have and
   // that is not locked (constant) in any of them.
   std::vector<std::string> joints;
-  // Entry of SourceModelTable() for .mot/.sto inputs, or "auto": knee flexion is taken as negative
-  // when the median knee angle of the file is below -5 degrees (walking, running and jumping all
+  // Entry of SourceModelTable() for .mot/.sto inputs, or "auto": "legtrack" for the files legtrack
+  // wrote (their header says so), otherwise knee flexion is taken as negative when the median knee
+  // angle of the file is below -5 degrees (walking, running and jumping all
   // spend most time in flexion). Name the model when a recording could be mostly hyperextended.
   std::string source_model = "auto";
   // A column whose range (max - min) is below this is reported as locked, radians (>= 0).
@@ -110,7 +120,13 @@ TrainingSet BuildTrainingSet(const std::vector<std::filesystem::path>& inputs, c
 // Number of distinct samples (exact equality of all coordinates).
 int CountDistinctSamples(const Eigen::MatrixXd& samples);
 
-// The samples CSV of a prior file: header joint_names + "trial", one row per sample, full precision.
+// The first comment of the training-set CSVs legtrack writes (WriteTrainingSetCsv): a CSV whose
+// comment before the header starts with it is recorded as source_model "legtrack".
+inline constexpr std::string_view kLegtrackTrainingSetMarker = "legtrack training set";
+
+// The samples CSV of a prior file and legtrack-convert's training.csv: the comment line
+// "# legtrack training set: ..." (kLegtrackTrainingSetMarker, the units, signs and rate), the header
+// joint_names + "trial", one row per sample, full precision.
 void WriteTrainingSetCsv(const std::filesystem::path& path, const TrainingSet& set);
 // Reads it back; `joint_names` are required columns, `trial` optional (all 0 when absent). Fills
 // joint_names, samples and trial; recordings and sample_rate are the caller's.

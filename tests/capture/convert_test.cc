@@ -23,6 +23,7 @@
 #include "capture/scaling.h"
 #include "capture/trc.h"
 #include "core/cli.h"
+#include "core/csv.h"
 #include "core/hash.h"
 #include "core/opensim_storage.h"
 #include "core/rigid.h"
@@ -31,6 +32,7 @@
 #include "model/model_generator.h"
 #include "model/motion.h"
 #include "model/motion_io.h"
+#include "prior/training_set.h"
 #include "tests/capture/simulated_trials.h"
 #include "tests/cli_help.h"
 #include "tests/test_util.h"
@@ -1695,6 +1697,12 @@ TEST(Convert, WritesEveryOutputForSimulatedTrials) {
   }
   EXPECT_GT(summary.sigma, 0.0);
   EXPECT_GT(summary.num_training_samples, 200);
+  // The files say legtrack wrote them: read back for a prior, training.csv and the .mot are taken in
+  // our names and signs without a guess, and the recordings say so.
+  const TrainingSet again = BuildTrainingSet({dir / "out" / "training.csv", dir / "out" / "walk.mot"}, {});
+  ASSERT_EQ(again.num_trials(), 3);  // training.csv's two trials, walk.mot
+  for (const RecordingInfo& r : again.recordings) EXPECT_EQ(r.source_model, "legtrack") << r.path;
+  EXPECT_EQ(again.recordings[0].path, (dir / "out" / "training.csv").string() + "#trial=0");
   // convert.yaml records the options that shape the angles, the IK's joint terms and widths included.
   const std::string yaml = test::ReadBytes(dir / "out" / "convert.yaml");
   for (const char* key : {"widths_from_static_trial: true", "excluded_markers: []", "joint_targets:", "enabled: false",
@@ -2096,7 +2104,8 @@ TEST(Convert, ReferenceOfASimulatedTrialInEitherKneeSignMatchesTheTruth) {
     // IK on the generating model itself: the angles are then exact (InverseKinematics.Recovers...).
     const ConvertSummary summary = RunConvert({{dir / "walk.trc", {}, dir / file}}, options, &model);
     const ConvertTrialSummary& t = summary.trials[0];
-    EXPECT_EQ(t.reference_model, std::string(file) == "truth.mot" ? "rajagopal" : "gait2354") << file;
+    // truth.mot's header says legtrack wrote it; the other is guessed from its knee angles.
+    EXPECT_EQ(t.reference_model, std::string(file) == "truth.mot" ? "legtrack" : "gait2354") << file;
     ASSERT_EQ(t.reference_comparison.size(), 12u);
     for (const JointComparison& j : t.reference_comparison) {
       EXPECT_EQ(j.num_samples, static_cast<int>(motion.NumFrames())) << file << " " << j.joint;
@@ -2187,7 +2196,8 @@ TEST(ConvertBadInput, ReferenceCountOtherThanTheTrialsIsRejectedByTheCommandLine
     EXPECT_TRUE(std::filesystem::exists(dir / "out" / f)) << f;
   }
   const std::string stdout_text = test::ReadBytes(dir / "stdout.txt");
-  EXPECT_NE(stdout_text.find("walk2.trc vs truth.mot (knee sign of rajagopal)"), std::string::npos) << stdout_text;
+  // truth.mot is legtrack's (WriteMotionMot): its header says so, no knee-sign guess.
+  EXPECT_NE(stdout_text.find("walk2.trc vs truth.mot (knee sign of legtrack)"), std::string::npos) << stdout_text;
 }
 
 // A new user's first run: --help describes every option and the outputs; a missing --out or a file
@@ -2537,9 +2547,7 @@ TEST(ConvertReal, FreeLumbarCoordinatesAreWrittenToTheMot) {
   }
   EXPECT_EQ(row, mot.NumRows());
   EXPECT_GT(largest, 1.0);  // the trunk does move (degrees)
-  std::ifstream training(out / "out" / "training.csv");
-  std::string header;
-  ASSERT_TRUE(std::getline(training, header));
+  const std::string header = Join(ReadNumericCsv(out / "out" / "training.csv").header);
   EXPECT_NE(header.find("knee_angle_r"), std::string::npos) << header;
   EXPECT_EQ(header.find("lumbar"), std::string::npos) << header;
   // The run record says which coordinates were free and which markers were added to the set.

@@ -32,6 +32,21 @@ TEST(Csv, RoundTripsDoublesExactly) {
   EXPECT_EQ(t.line_numbers, (std::vector<int>{2, 3}));
 }
 
+// Comments written before the header come back in CsvTable::comments; one after the header is
+// skipped but not kept, and the line numbers count the comment lines.
+TEST(Csv, CommentsBeforeTheHeaderAreKept) {
+  const fs::path dir = TempDir("csv_comments");
+  WriteNumericCsv(dir / "a.csv", {"x"}, {{1.5}}, {"what this is", "second note"});
+  const CsvTable t = ReadNumericCsv(dir / "a.csv");
+  EXPECT_EQ(t.comments, (std::vector<std::string>{"what this is", "second note"}));
+  EXPECT_EQ(t.header, (std::vector<std::string>{"x"}));
+  EXPECT_EQ(t.line_numbers, (std::vector<int>{4}));
+  WriteBytes(dir / "b.csv", "  #  spaced\nx\n# after the header\n2\n");
+  const CsvTable b = ReadNumericCsv(dir / "b.csv");
+  EXPECT_EQ(b.comments, (std::vector<std::string>{"spaced"}));
+  EXPECT_EQ(b.rows, (std::vector<std::vector<double>>{{2.0}}));
+}
+
 TEST(Csv, NonNumberNamesFileLineAndColumn) {
   const fs::path dir = TempDir("csv_bad");
   WriteBytes(dir / "b.csv", "# comment\nx,knee\n1,2\n3,abc\n");

@@ -40,6 +40,22 @@ TEST(OpenSimStorage, WrittenMotionReadsBackExactly) {
   EXPECT_EQ(s.ColumnIndex("pelvis_tx"), 2);
 }
 
+// The header's free text is kept apart from its key=value lines; a line starting with the marker
+// says legtrack wrote the file.
+TEST(OpenSimStorage, FreeHeaderTextIsKeptAndTheLegtrackMarkerFound) {
+  const fs::path dir = TempDir("header_text");
+  WriteOpenSimMotion(dir / "a.mot", "walk", {"time", "knee_angle_r"}, {{0.0, 1.0}}, true,
+                     "Units are degrees.\nnot a key = 3\n");
+  const OpenSimStorage a = ReadOpenSimStorage(dir / "a.mot");
+  EXPECT_EQ(a.header_text, (std::vector<std::string>{"Units are degrees.", "not a key = 3"}));
+  EXPECT_EQ(a.HeaderValue("inDegrees"), "yes");
+  EXPECT_FALSE(a.WrittenByLegtrack());
+  WriteOpenSimMotion(dir / "b.mot", "walk", {"time", "knee_angle_r"}, {{0.0, 1.0}}, true,
+                     std::string(kLegtrackMotionMarker) + " Angles in degrees.");
+  EXPECT_TRUE(ReadOpenSimStorage(dir / "b.mot").WrittenByLegtrack());
+  EXPECT_EQ(ReadOpenSimStorage(dir / "b.mot").header_entries.size(), 4u);  // version, nRows, nColumns, inDegrees
+}
+
 TEST(OpenSimStorage, ReadsVersion3LabelsByCoordinateName) {
   const fs::path dir = TempDir("v3");
   WriteBytes(dir / "c.sto",

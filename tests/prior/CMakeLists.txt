@@ -4,7 +4,8 @@ legtrack_add_test(prior_test
     kernel_width_test.cc
     parzen_prior_test.cc
     training_set_test.cc
-  DEPS legtrack::prior
+  # model: legtrack's own .mot files (model/motion_io.h) as training inputs.
+  DEPS legtrack::prior legtrack::model
 )
 # The end-to-end test runs the executable.
 add_dependencies(prior_test legtrack-prior)

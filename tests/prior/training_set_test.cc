@@ -12,6 +12,8 @@
 #include "core/error.h"
 #include "core/joints.h"
 #include "core/opensim_storage.h"
+#include "model/motion.h"
+#include "model/motion_io.h"
 #include "prior/kernel_width.h"
 #include "prior/prior_file.h"
 #include "prior/prior_tool.h"
@@ -29,6 +31,7 @@ using ::legtrack::test::ReadBytes;
 using ::legtrack::test::RunTool;
 
 using ::testing::HasSubstr;
+using ::testing::Not;
 namespace fs = std::filesystem;
 
 TrainingSetOptions WithRate(double rate) {
@@ -185,6 +188,130 @@ TEST(TrainingSet, MotInDegreesWithNegativeKneeMapsToRadiansAndPositiveFlexion) {
   EXPECT_THROW(BuildTrainingSet({dir / "a.mot"}, WithModel("gait9999")), InputError);
 }
 
+// The largest difference between a recording's knee_angle_r and the motion's, radians.
+double KneeDifference(const AngleRecording& recording, const Motion& motion, double sign) {
+  double largest = 0.0;
+  for (size_t i = 0; i < motion.NumFrames(); ++i) {
+    largest = std::max(largest, std::abs(recording.angles[i][kKneeAngleR] - sign * motion.poses[i].angles[kKneeAngleR]));
+  }
+  return largest;
+}
+
+// The same table as `mot` without its header text: what another program's .mot of the motion holds.
+void WriteWithoutHeaderText(const fs::path& mot, const fs::path& out) {
+  const OpenSimStorage storage = ReadOpenSimStorage(mot);
+  WriteOpenSimMotion(out, storage.name, storage.column_labels, storage.rows, storage.in_degrees);
+}
+
+// A .mot legtrack wrote (WriteMotionMot, as legtrack-convert and legtrack-model pose do) says so in
+// its header: it is read in our signs and labelled "legtrack", no guess, even where the guess would
+// be wrong. The same table from another program is guessed as before.
+TEST(TrainingSet, LegtrackMotIsReadInOurSignsWithoutAGuess) {
+  const fs::path dir = TempDir("legtrack_mot");
+  MotionOptions options;
+  options.num_cycles = 1;
+  Motion walk = GenerateMotion(options);
+  WriteMotionMot(dir / "walk.mot", walk);
+  const AngleRecording ours = ReadAngleRecording(dir / "walk.mot", {});
+  EXPECT_EQ(ours.info.format, "opensim");
+  EXPECT_EQ(ours.info.source_model, "legtrack");
+  EXPECT_LT(KneeDifference(ours, walk, 1.0), 1e-12);
+  WriteWithoutHeaderText(dir / "walk.mot", dir / "walk_other.mot");
+  const AngleRecording other = ReadAngleRecording(dir / "walk_other.mot", {});
+  EXPECT_EQ(other.info.source_model, "auto:rajagopal");  // walking: the median knee angle is flexed
+  EXPECT_LT(KneeDifference(other, walk, 1.0), 1e-12);
+
+  // Knees hyperextended throughout (median below -5 degrees): the guess would take them as gait2354's
+  // flexion and negate them; the header keeps them as written.
+  Motion hyper = walk;
+  for (LegPose& pose : hyper.poses) {
+    for (const int knee : {kKneeAngleR, kKneeAngleL}) pose.angles[knee] = -0.2 - 0.1 * pose.angles[knee];
+  }
+  WriteMotionMot(dir / "hyper.mot", hyper);
+  const AngleRecording hyper_ours = ReadAngleRecording(dir / "hyper.mot", {});
+  EXPECT_EQ(hyper_ours.info.source_model, "legtrack");
+  EXPECT_LT(KneeDifference(hyper_ours, hyper, 1.0), 1e-12);
+  WriteWithoutHeaderText(dir / "hyper.mot", dir / "hyper_other.mot");
+  const AngleRecording hyper_other = ReadAngleRecording(dir / "hyper_other.mot", {});
+  EXPECT_EQ(hyper_other.info.source_model, "auto:gait2354");
+  EXPECT_LT(KneeDifference(hyper_other, hyper, -1.0), 1e-12);
+  // A model named on the command line still wins over the header.
+  const AngleRecording named = ReadAngleRecording(dir / "hyper.mot", WithModel("gait2354"));
+  EXPECT_EQ(named.info.source_model, "gait2354");
+  EXPECT_LT(KneeDifference(named, hyper, -1.0), 1e-12);
+}
+
+// The header the writer has put in every .mot so far, as bytes: files written before the marker
+// was named keep being recognised. The knee is hyperextended, so a guess would negate it.
+TEST(TrainingSet, MotHeaderOfEarlierLegtrackVersionsIsRecognised) {
+  const fs::path dir = TempDir("legtrack_mot_bytes");
+  WriteBytes(dir / "old.mot",
+             "walk\nversion=1\nnRows=3\nnColumns=3\ninDegrees=yes\n\n"
+             "Written by legtrack. Angles in degrees, translations in metres. Joint angles use legtrack's\n"
+             "anatomical signs (knee flexion positive). Pelvis in OpenSim's Y-up ground, rotations\n"
+             "Z (pelvis_tilt), X (pelvis_list), Y (pelvis_rotation), body-fixed.\n"
+             "endheader\ntime\thip_flexion_r\tknee_angle_r\n0\t10\t-20\n0.01\t12\t-25\n0.02\t14\t-30\n");
+  const OpenSimStorage storage = ReadOpenSimStorage(dir / "old.mot");
+  EXPECT_TRUE(storage.WrittenByLegtrack());
+  ASSERT_EQ(storage.header_text.size(), 3u);
+  EXPECT_EQ(storage.header_text[2], "Z (pelvis_tilt), X (pelvis_list), Y (pelvis_rotation), body-fixed.");
+  EXPECT_EQ(storage.HeaderValue("nRows"), "3");
+  const AngleRecording recording = ReadAngleRecording(dir / "old.mot", {});
+  EXPECT_EQ(recording.info.source_model, "legtrack");
+  EXPECT_NEAR(recording.angles[0][kKneeAngleR], -20.0 * std::numbers::pi / 180.0, 1e-15);
+  // Free text that only mentions legtrack is not the marker.
+  WriteBytes(dir / "mention.mot",
+             "Coordinates\nversion=1\ninDegrees=yes\nConverted from legtrack. Written by legtrack.\n"
+             "endheader\ntime\tknee_angle_r\n0\t-20\n0.01\t-25\n");
+  EXPECT_FALSE(ReadOpenSimStorage(dir / "mention.mot").WrittenByLegtrack());
+  EXPECT_EQ(ReadAngleRecording(dir / "mention.mot", {}).info.source_model, "auto:gait2354");
+}
+
+// A training-set CSV legtrack wrote (WriteTrainingSetCsv: legtrack-convert's training.csv, a prior's
+// samples) is labelled "legtrack" from its comment line, any other CSV "unknown"; the labels go into
+// prior.yaml and `info` says what each recording was.
+TEST(PriorTool, RecordingSourcesCarryThroughThePriorFileAndInfo) {
+  const fs::path dir = TempDir("sources");
+  WriteWalkingCsv(dir / "walk.csv", 100.0, 2.0);
+  const TrainingSet walk = BuildTrainingSet({dir / "walk.csv"}, {});
+  WriteTrainingSetCsv(dir / "training.csv", walk);
+  const CsvTable written = ReadNumericCsv(dir / "training.csv");
+  ASSERT_EQ(written.comments.size(), 1u);
+  EXPECT_EQ(written.comments[0],
+            "legtrack training set: joint angles in radians, legtrack's names and signs (knee flexion positive), 60 Hz; "
+            "trial = index of the recording in the prior file");
+  MotionOptions motion_options;
+  motion_options.num_cycles = 2;
+  const Motion motion = GenerateMotion(motion_options);
+  WriteMotionMot(dir / "ours.mot", motion);
+  WriteWithoutHeaderText(dir / "ours.mot", dir / "other.mot");
+  BuildPrior(BuildOptions(dir, {dir / "walk.csv", dir / "training.csv", dir / "ours.mot", dir / "other.mot"}));
+
+  const LoadedPrior prior = LoadPrior(dir / "prior.yaml");
+  ASSERT_EQ(prior.file.recordings.size(), 4u);
+  std::vector<std::string> sources;
+  for (const RecordingInfo& r : prior.file.recordings) sources.push_back(r.format + " " + r.source_model);
+  EXPECT_EQ(sources, (std::vector<std::string>{"csv unknown", "csv legtrack", "opensim legtrack", "opensim auto:rajagopal"}));
+  const std::string info = PriorInfoReport(dir / "prior.yaml");
+  EXPECT_THAT(info, HasSubstr((dir / "walk.csv").string() +
+                              ": training-set CSV of unknown origin (read as legtrack's names and signs); 100 Hz, " +
+                              std::to_string(walk.num_samples()) + " samples, sha256 "));
+  EXPECT_THAT(info, HasSubstr((dir / "training.csv").string() + ": training-set CSV written by legtrack; 60 Hz, "));
+  EXPECT_THAT(info, HasSubstr((dir / "ours.mot").string() + ": OpenSim motion written by legtrack; 60 Hz, "));
+  EXPECT_THAT(info, HasSubstr((dir / "other.mot").string() +
+                              ": OpenSim motion, knee sign of rajagopal (guessed from the knee angles); 60 Hz, "));
+  EXPECT_THAT(info, Not(HasSubstr("(csv, csv")));
+
+  // A prior file from before the CSV's origin was recorded says "csv"; info reads it as unknown.
+  std::string text = ReadBytes(dir / "prior.yaml");
+  const std::string unknown = "source_model: unknown";
+  ASSERT_NE(text.find(unknown), std::string::npos) << text;
+  text.replace(text.find(unknown), unknown.size(), "source_model: csv");
+  WriteBytes(dir / "old.yaml", text);
+  EXPECT_THAT(PriorInfoReport(dir / "old.yaml"),
+              HasSubstr((dir / "walk.csv").string() + ": training-set CSV of unknown origin"));
+}
+
 TEST(TrainingSet, RealReferencesFromTwoModelFamiliesAgreeOnKneeFlexionSign) {
   const auto data = SharedDataDir();
   if (!data) GTEST_SKIP() << "shared data not found: " << SharedDataDirSearched();
@@ -261,7 +388,7 @@ TEST(PriorTool, BuildInfoEvalAndSampleWorkTogether) {
   EXPECT_THAT(info, HasSubstr("silverman"));
   EXPECT_THAT(info, HasSubstr("leave_one_trial_out"));
   EXPECT_THAT(info, HasSubstr("knee_angle_r"));
-  EXPECT_THAT(info, HasSubstr(", 100 Hz, "));  // the recording's rate, not 99.99999999999999
+  EXPECT_THAT(info, HasSubstr("; 100 Hz, "));  // the recording's rate, not 99.99999999999999
 
   SamplePriorCsv(dir / "prior.yaml", 25, 3, dir / "queries.csv");
   EXPECT_EQ(EvaluatePriorCsv(dir / "prior.yaml", dir / "queries.csv", dir / "result.csv"), 25);
