@@ -111,8 +111,8 @@ int Run(int argc, char** argv) {
                  "(terminal table, <trial>_vs_reference.csv)")
       ->allow_extra_args(false);
   app.add_option("--reference-model", options.reference_model,
-                 "Knee sign of the references: auto (negative in flexion when the median knee angle is below -5 "
-                 "deg), or the model: gait2354, gait2392, hamner (negative), rajagopal, lai_uhlrich, "
+                 "Knee sign of the references: auto (legtrack's own .mot by its header, otherwise negative in "
+                 "flexion when the median knee angle is below -5 deg), or the model: gait2354, gait2392, hamner (negative), rajagopal, lai_uhlrich, "
                  "addbiomechanics, legtrack (positive)")
       ->capture_default_str();
   app.add_flag("--no-pictures", no_pictures, "Write no <trial>_angles.png / <trial>_marker_errors.png");
@@ -137,13 +137,13 @@ int Run(int argc, char** argv) {
   }
   if (trials.empty()) legtrack::ThrowInputError("command line", "no trial given", "Name one or more .trc/.c3d files");
   if (!statics.empty() && statics.size() != 1 && statics.size() != trials.size()) {
-    legtrack::ThrowInputError("--static", "given " + legtrack::CountOf(static_cast<long long>(statics.size()), "time") + " for " +
-                                              legtrack::CountOf(static_cast<long long>(trials.size()), "trial"),
+    legtrack::ThrowInputError("--static", "given " + legtrack::CountOf(statics.size(), "time") + " for " +
+                                              legtrack::CountOf(trials.size(), "trial"),
                               "Give it once (for all trials) or once per trial, in the trials' order");
   }
   if (!references.empty() && references.size() != trials.size()) {
-    legtrack::ThrowInputError("--reference", "given " + legtrack::CountOf(static_cast<long long>(references.size()), "time") + " for " +
-                                                 legtrack::CountOf(static_cast<long long>(trials.size()), "trial"),
+    legtrack::ThrowInputError("--reference", "given " + legtrack::CountOf(references.size(), "time") + " for " +
+                                                 legtrack::CountOf(trials.size(), "trial"),
                               "Give it once per trial, in the trials' order (convert trials without a reference in "
                               "a separate run)");
   }

@@ -165,7 +165,7 @@ MarkerRecording ParseTrc(std::string_view text, const std::filesystem::path& sou
   }
   if (static_cast<double>(names.size()) != header_markers) {
     ThrowInputError(Where(source, 4),
-                    "line 4 names " + CountOf(static_cast<long long>(names.size()), "marker") + " but NumMarkers on line 3 is " +
+                    "line 4 names " + CountOf(names.size(), "marker") + " but NumMarkers on line 3 is " +
                         require("NumMarkers"),
                     "The header and the name row disagree");
   }

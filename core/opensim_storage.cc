@@ -41,6 +41,13 @@ std::string OpenSimStorage::HeaderValue(const std::string& key) const {
   return "";
 }
 
+bool OpenSimStorage::WrittenByLegtrack() const {
+  for (const std::string& line : header_text) {
+    if (line.compare(0, kLegtrackMotionMarker.size(), kLegtrackMotionMarker) == 0) return true;
+  }
+  return false;
+}
+
 namespace {
 
 // The lines of a whole text as std::getline gives them (no '\n'; a '\r' before it is kept, Trim and
@@ -90,11 +97,18 @@ OpenSimStorage ParseOpenSimStorage(std::string_view text, const std::filesystem:
       storage.name = t;
       continue;
     }
+    if (t.empty()) continue;
     const auto eq = t.find('=');
-    if (eq == std::string::npos) continue;  // free text in old headers
+    if (eq == std::string::npos) {  // free text (old headers, legtrack's description)
+      storage.header_text.push_back(t);
+      continue;
+    }
     const std::string key = Trim(t.substr(0, eq));
     const std::string value = Trim(t.substr(eq + 1));
-    if (key.empty() || key.find(' ') != std::string::npos) continue;
+    if (key.empty() || key.find(' ') != std::string::npos) {
+      storage.header_text.push_back(t);
+      continue;
+    }
     storage.header_entries.emplace_back(key, value);
     if (key == "inDegrees") {
       const std::string v = Lower(value);
@@ -135,8 +149,8 @@ OpenSimStorage ParseOpenSimStorage(std::string_view text, const std::filesystem:
     const std::vector<std::string> fields = SplitTabsOrWhitespace(line);
     if (fields.size() != num_columns) {
       ThrowInputError(file + " line " + std::to_string(line_number),
-                      "has " + CountOf(static_cast<long long>(fields.size()), "value") + " but the label row names " +
-                          CountOf(static_cast<long long>(num_columns), "column"),
+                      "has " + CountOf(fields.size(), "value") + " but the label row names " +
+                          CountOf(num_columns, "column"),
                       "Check for a truncated or ragged row");
     }
     std::vector<double> row(num_columns);
@@ -166,7 +180,7 @@ OpenSimStorage ParseOpenSimStorage(std::string_view text, const std::filesystem:
   const std::string declared_columns = storage.HeaderValue("nColumns");
   if (!declared_columns.empty() && declared_columns != std::to_string(num_columns)) {
     LogWarning(file + ": header says nColumns=" + declared_columns + " but the label row has " +
-               CountOf(static_cast<long long>(num_columns), "column") + "; using the label row");
+               CountOf(num_columns, "column") + "; using the label row");
   }
   return storage;
 }
