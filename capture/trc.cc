@@ -19,28 +19,6 @@ namespace {
 
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 
-// Walks the lines of a whole file, keeping the 1-based line number; strips a trailing '\r'.
-class LineReader {
- public:
-  explicit LineReader(std::string_view text) : text_(text) {}
-  bool Next(std::string_view* line) {
-    if (pos_ >= text_.size()) return false;
-    const size_t end = text_.find('\n', pos_);
-    const size_t stop = end == std::string_view::npos ? text_.size() : end;
-    *line = text_.substr(pos_, stop - pos_);
-    if (!line->empty() && line->back() == '\r') line->remove_suffix(1);
-    pos_ = stop + 1;
-    ++line_number_;
-    return true;
-  }
-  int line_number() const { return line_number_; }
-
- private:
-  std::string_view text_;
-  size_t pos_ = 0;
-  int line_number_ = 0;
-};
-
 bool IsBlank(std::string_view s) { return TrimView(s).empty(); }
 
 // Splits at runs of whitespace (no empty cells).
@@ -98,7 +76,7 @@ MarkerRecording ReadTrc(const std::filesystem::path& path, const TrcReadOptions&
 }
 
 MarkerRecording ParseTrc(std::string_view text, const std::filesystem::path& source, const TrcReadOptions& options) {
-  LineReader lines(text);
+  TextLines lines(text);
   std::string_view line;
   std::vector<std::string_view> cells;
 

@@ -56,15 +56,17 @@ std::string FormatDouble(double value) {
 }
 
 CsvTable ReadNumericCsv(const std::filesystem::path& path, const CsvReadOptions& options) {
-  std::ifstream in(path);
-  if (!in) ThrowInputError(path.string(), "cannot open the CSV file", "Check the path");
+  return ParseNumericCsv(ReadFileToString(path), path, options);  // InputError naming the path if unreadable
+}
+
+CsvTable ParseNumericCsv(std::string_view text, const std::filesystem::path& source, const CsvReadOptions& options) {
   CsvTable table;
-  table.source = path;
-  std::string line;
-  int line_number = 0;
+  table.source = source;
+  TextLines lines(text);
   bool have_header = false;
-  while (std::getline(in, line)) {
-    ++line_number;
+  std::string_view line;
+  while (lines.Next(&line)) {
+    const int line_number = lines.line_number();
     const std::string trimmed = Trim(line);
     if (trimmed.empty()) continue;
     if (options.comment != 0 && trimmed[0] == options.comment) {
@@ -72,7 +74,7 @@ CsvTable ReadNumericCsv(const std::filesystem::path& path, const CsvReadOptions&
       continue;
     }
     const auto fields = SplitTrimmed(trimmed, options.delimiter);
-    const std::string where = path.string() + " line " + std::to_string(line_number);
+    const std::string where = source.string() + " line " + std::to_string(line_number);
     if (!have_header) {
       std::set<std::string> seen;
       for (const auto& f : fields) {
@@ -104,7 +106,7 @@ CsvTable ReadNumericCsv(const std::filesystem::path& path, const CsvReadOptions&
     table.rows.push_back(std::move(row));
     table.line_numbers.push_back(line_number);
   }
-  if (!have_header) ThrowInputError(path.string(), "the CSV file is empty (no header row)");
+  if (!have_header) ThrowInputError(source.string(), "the CSV file is empty (no header row)");
   return table;
 }
 

@@ -4,6 +4,7 @@
 
 #include <filesystem>
 #include <string>
+#include <string_view>
 #include <vector>
 
 namespace legtrack {
@@ -40,6 +41,9 @@ struct CsvTable {
 // Errors (InputError): unreadable file, empty file, duplicate column, a row with the wrong number of
 // fields (line number), a cell that is not a number (line, column number and name, the text).
 CsvTable ReadNumericCsv(const std::filesystem::path& path, const CsvReadOptions& options = {});
+// The same for a file's text already read (e.g. to hash the bytes parsed); messages name `source`.
+CsvTable ParseNumericCsv(std::string_view text, const std::filesystem::path& source,
+                         const CsvReadOptions& options = {});
 
 // Writes header + rows atomically, each number in its shortest exact (round-trip) form. `comments`
 // (optional, one line each, no newline in them) go before the header as "# <text>" lines, which

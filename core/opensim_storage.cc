@@ -48,38 +48,12 @@ bool OpenSimStorage::WrittenByLegtrack() const {
   return false;
 }
 
-namespace {
-
-// The lines of a whole text as std::getline gives them (no '\n'; a '\r' before it is kept, Trim and
-// SplitTabsOrWhitespace drop it; no empty last line after a final '\n').
-class Lines {
- public:
-  explicit Lines(std::string_view text) : text_(text) {}
-  // The next line into `line`; false (and `line` empty) at the end.
-  bool Next(std::string_view* line) {
-    if (pos_ >= text_.size()) {
-      *line = {};
-      return false;
-    }
-    const size_t end = std::min(text_.find('\n', pos_), text_.size());
-    *line = text_.substr(pos_, end - pos_);
-    pos_ = end + 1;
-    return true;
-  }
-
- private:
-  std::string_view text_;
-  size_t pos_ = 0;
-};
-
-}  // namespace
-
 OpenSimStorage ReadOpenSimStorage(const std::filesystem::path& path) {
   return ParseOpenSimStorage(ReadFileToString(path), path);  // InputError naming the path if unreadable
 }
 
 OpenSimStorage ParseOpenSimStorage(std::string_view text, const std::filesystem::path& source) {
-  Lines in(text);
+  TextLines in(text);
   OpenSimStorage storage;
   storage.source = source;
   const std::string file = source.string();

@@ -29,6 +29,31 @@ std::vector<std::string> SplitTrimmed(std::string_view line, char delimiter);
 // layout of OpenSim storage and TRC headers, whose labels may hold spaces only when tab-separated.
 std::vector<std::string> SplitTabsOrWhitespace(std::string_view line);
 
+// Walks the lines of a whole text (a file read once, so that its hash and its parse see the same bytes),
+// keeping the 1-based number of the line last returned: no '\n', a '\r' before it dropped, no empty last
+// line after a final '\n' (std::getline's lines, '\r' stripped). Views into `text`, which must outlive it.
+class TextLines {
+ public:
+  explicit TextLines(std::string_view text) : text_(text) {}
+  // The next line into `line`; false at the end.
+  bool Next(std::string_view* line) {
+    if (pos_ >= text_.size()) return false;
+    const size_t end = text_.find('\n', pos_);
+    const size_t stop = end == std::string_view::npos ? text_.size() : end;
+    *line = text_.substr(pos_, stop - pos_);
+    if (!line->empty() && line->back() == '\r') line->remove_suffix(1);
+    pos_ = stop + 1;
+    ++line_number_;
+    return true;
+  }
+  int line_number() const { return line_number_; }
+
+ private:
+  std::string_view text_;
+  size_t pos_ = 0;
+  int line_number_ = 0;
+};
+
 // `parts` with `separator` between them (none before the first or after the last): the lists of names
 // in error messages and hints. Join({"a", "", "b"}) is "a, , b"; Join({}) is "".
 std::string Join(const std::vector<std::string>& parts, std::string_view separator = ", ");

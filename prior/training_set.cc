@@ -6,6 +6,7 @@
 #include <numbers>
 #include <set>
 
+#include "core/atomic_file.h"
 #include "core/csv.h"
 #include "core/error.h"
 #include "core/hash.h"
@@ -59,8 +60,9 @@ void MarkLocked(AngleRecording* recording, double locked_range) {
   }
 }
 
-AngleRecording ReadCsvRecording(const std::filesystem::path& path, const TrainingSetOptions& options) {
-  const CsvTable table = ReadNumericCsv(path);
+AngleRecording ReadCsvRecording(std::string_view text, const std::filesystem::path& path,
+                                const TrainingSetOptions& options) {
+  const CsvTable table = ParseNumericCsv(text, path);
   AngleRecording recording;
   recording.info.format = "csv";
   const bool ours = std::any_of(table.comments.begin(), table.comments.end(), [](const std::string& comment) {
@@ -112,8 +114,9 @@ AngleRecording ReadCsvRecording(const std::filesystem::path& path, const Trainin
   return recording;
 }
 
-AngleRecording ReadOpenSimRecording(const std::filesystem::path& path, const TrainingSetOptions& options) {
-  const OpenSimStorage storage = ReadOpenSimStorage(path);
+AngleRecording ReadOpenSimRecording(std::string_view text, const std::filesystem::path& path,
+                                    const TrainingSetOptions& options) {
+  const OpenSimStorage storage = ParseOpenSimStorage(text, path);
   AngleRecording recording;
   recording.info.format = "opensim";
   recording.info.num_source_rows = static_cast<int>(storage.NumRows());
@@ -221,17 +224,16 @@ void TrainingSetOptions::Validate() const {
 
 AngleRecording ReadAngleRecording(const std::filesystem::path& path, const TrainingSetOptions& options) {
   const std::string extension = Lower(path.extension().string());
-  AngleRecording recording;
-  if (extension == ".csv") {
-    recording = ReadCsvRecording(path, options);
-  } else if (extension == ".mot" || extension == ".sto") {
-    recording = ReadOpenSimRecording(path, options);
-  } else {
+  const bool csv = extension == ".csv";
+  if (!csv && extension != ".mot" && extension != ".sto") {
     ThrowInputError(path.string(), "unknown angle file type '" + extension + "'",
                     "Give a training-set .csv or an OpenSim .mot/.sto file");
   }
+  // The file read once: the recorded SHA-256 is of the bytes parsed.
+  const std::string text = ReadFileToString(path);
+  AngleRecording recording = csv ? ReadCsvRecording(text, path, options) : ReadOpenSimRecording(text, path, options);
   recording.info.path = path.string();
-  recording.info.sha256 = Sha256OfFile(path);
+  recording.info.sha256 = Sha256OfBytes(text);
   MarkLocked(&recording, options.locked_range);
   return recording;
 }

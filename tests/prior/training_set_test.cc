@@ -10,6 +10,7 @@
 #include "core/csv.h"
 #include "core/data_dir.h"
 #include "core/error.h"
+#include "core/hash.h"
 #include "core/joints.h"
 #include "core/opensim_storage.h"
 #include "model/motion.h"
@@ -94,6 +95,24 @@ TEST(TrainingSet, ResamplingA100HzRecordingTo60HzGivesTheSameSigmaAsRecordingAt6
   // Not resampled, the 100 Hz recording would give a sigma about 0.6 times as large.
   const TrainingSet raw = BuildTrainingSet({dir / "at100.csv"}, WithRate(100.0));
   EXPECT_LT(ComputeNearestNeighborStatistics(raw.samples).max / sigma_direct, 0.7);
+}
+
+TEST(TrainingSet, EachInputIsReadOnceAndItsHashIsOfTheBytesParsed) {
+  const fs::path dir = TempDir("read_once");
+  WriteWalkingCsv(dir / "walk.csv", 60.0, 1.0);
+  MotionOptions options;
+  options.num_cycles = 1;
+  WriteMotionMot(dir / "walk.mot", GenerateMotion(options));
+  const std::vector<fs::path> inputs = {dir / "walk.csv", dir / "walk.mot"};
+  test::FileOpenCounter opens(inputs);
+  ASSERT_TRUE(opens.ok()) << "inotify is needed to count the opens";
+  const TrainingSet set = BuildTrainingSet(inputs, {});
+  ASSERT_EQ(set.num_trials(), 2);
+  for (int i = 0; i < 2; ++i) {
+    EXPECT_EQ(opens.Opens(inputs[i]), 1) << inputs[i];
+    // Sha256OfBytes of the file's bytes read here (its own vector is checked in io_test).
+    EXPECT_EQ(set.recordings[i].sha256, Sha256OfBytes(ReadBytes(inputs[i]))) << inputs[i];
+  }
 }
 
 TEST(TrainingSet, ResampleLinearInterpolatesOntoTheTargetTimes) {
