@@ -30,6 +30,7 @@ legtrack_add_library(capture
     c3d.cc
     convert.cc
     convert_charts.cc
+    flag_reasons.cc
     functional_joint.cc
     joint_fit.cc
     inverse_kinematics.cc

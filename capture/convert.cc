@@ -252,6 +252,17 @@ ConvertedTrial ConvertTrialWithSetup(const ConvertTrialInput& input, const Conve
 }
 
 
+// Runs of frames as two keys of the current map: frame_ranges and time_ranges, [first, last] each.
+void EmitFrameRuns(const FrameRuns& runs, YAML::Emitter* out) {
+  YAML::Emitter& y = *out;
+  y << YAML::Key << "frame_ranges" << YAML::Value << YAML::Flow << YAML::BeginSeq;
+  for (const auto& [first, last] : runs.frames) y << YAML::Flow << YAML::BeginSeq << first << last << YAML::EndSeq;
+  y << YAML::EndSeq;
+  y << YAML::Key << "time_ranges" << YAML::Value << YAML::Flow << YAML::BeginSeq;
+  for (const auto& [first, last] : runs.times) y << YAML::Flow << YAML::BeginSeq << YamlNumber(first) << YamlNumber(last) << YAML::EndSeq;
+  y << YAML::EndSeq;
+}
+
 // The IK options as a YAML map (convert.yaml; the dynamic trials' and the static trial's alike).
 void EmitIkOptions(const InverseKinematicsOptions& ik, YAML::Emitter* out) {
   YAML::Emitter& y = *out;
@@ -446,6 +457,14 @@ std::string ConvertSummary::Table() const {
   s << "(marker errors over the markers fitted: rejected gap-edge samples, listed in <trial>_markers.csv, left out;\n"
        " excl: the markers excluded from the fit (seen, not fitted), their errors apart; static: the --static\n"
        " trial's fit; samples: the trial's rows of the training set, at the training rate)\n";
+  bool any_flagged = false;
+  for (const ConvertTrialSummary& t : trials) {
+    const std::string why = t.flag_reasons.BriefReport();
+    if (why.empty()) continue;
+    if (!any_flagged) s << "why flagged (flagged frames stay out of the .mot and the training set; all reasons in convert.yaml):\n";
+    any_flagged = true;
+    s << "  " << why << "\n";
+  }
   s << "training samples: " << num_training_samples;
   if (sigma > 0) s << ", sigma " << std::setprecision(6) << sigma << " rad";
   for (const ConvertTrialSummary& t : trials) {
@@ -583,6 +602,8 @@ ConvertSummary RunConvert(const std::vector<ConvertTrialInput>& inputs, const Co
     ts.marker_set = c.marker_set.name;
     if (c.scaling) ts.scaling = c.scaling->summary;
     ts.ik = c.ik.summary;
+    ts.flag_reasons = SummarizeFlagReasons(c.ik);
+    ts.flag_reasons.trial = ts.trial;
     if (c.reference) {
       ts.reference = c.input.reference.filename().string();
       ts.reference_model = c.reference_model;
@@ -726,6 +747,39 @@ ConvertSummary RunConvert(const std::vector<ConvertTrialInput>& inputs, const Co
     y << YAML::Key << "marker_set_source" << YAML::Value << c.marker_set.source.string();
     y << YAML::Key << "ik" << YAML::Value << t.ik.BriefReport();
     if (t.scaling) y << YAML::Key << "scaling" << YAML::Value << t.scaling->BriefReport();
+    const FlagReasonSummary& why = t.flag_reasons;
+    y << YAML::Key << "flagged" << YAML::Value << YAML::BeginMap;
+    y << YAML::Key << "frames" << YAML::Value << why.num_flagged;
+    y << YAML::Key << "no_marker_seen" << YAML::Value << why.num_no_markers;
+    y << YAML::Key << "partly_in_view" << YAML::Value << why.num_partly_in_view;
+    y << YAML::Key << "other" << YAML::Value << why.num_other;
+    y << YAML::Key << "out_of_view" << YAML::Value << YAML::BeginMap;
+    EmitFrameRuns(why.out_of_view, &y);
+    y << YAML::EndMap;
+    y << YAML::EndMap;
+    y << YAML::Key << "flag_reasons" << YAML::Value << YAML::BeginSeq;
+    for (const FlagReasonGroup& g : t.flag_reasons.groups) {
+      y << YAML::BeginMap;
+      y << YAML::Key << "reason" << YAML::Value << g.Reason();
+      y << YAML::Key << "kind" << YAML::Value << IkFlagCauseKindToString(g.kind);
+      if (!g.segment.empty()) {
+        y << YAML::Key << "segment" << YAML::Value << g.segment;
+        y << YAML::Key << "markers_seen" << YAML::Value << g.num_seen;
+        y << YAML::Key << "markers_needed" << YAML::Value << g.num_needed;
+      }
+      if (!g.solver_message.empty()) y << YAML::Key << "solver_message" << YAML::Value << g.solver_message;
+      y << YAML::Key << "frames" << YAML::Value << g.num_frames;
+      y << YAML::Key << "missing" << YAML::Value << YAML::BeginSeq;
+      for (const FlagReasonGroup::Marker& m : g.missing) {
+        y << YAML::Flow << YAML::BeginMap << YAML::Key << "marker" << YAML::Value << m.name << YAML::Key << "frames"
+          << YAML::Value << m.frames << YAML::Key << "gap_frames" << YAML::Value << m.gap_frames << YAML::EndMap;
+      }
+      y << YAML::EndSeq;
+      EmitFrameRuns(g.runs, &y);
+      y << YAML::Key << "remedy" << YAML::Value << g.Remedy();
+      y << YAML::EndMap;
+    }
+    y << YAML::EndSeq;
     y << YAML::Key << "training_samples" << YAML::Value << t.num_training_samples;
     if (c.reference) {
       y << YAML::Key << "reference" << YAML::Value << YAML::BeginMap;

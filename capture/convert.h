@@ -41,7 +41,11 @@
 //                                 kinematics and, for an .osim chain, its file, SHA-256, function
 //                                 reading and extra coordinates; `lumbar`: whether the lumbar joint
 //                                 was free and why, ConvertOptions::lumbar), the program version and
-//                                 the summaries
+//                                 the summaries; per trial `flag_reasons`: why its frames were
+//                                 flagged (capture/flag_reasons.h), a list of groups, most frames
+//                                 first: reason, kind, segment, markers_seen, markers_needed,
+//                                 frames, missing (per marker: frames, gap_frames), frame_ranges, time_ranges
+//                                 ([first, last], frames and s), remedy
 // With scaling.hip_centre = functional the hip centres come from SCoRE over the trial itself
 // (capture/functional_joint.h), placed into the static trial by the pelvis markers.
 // Trials sharing a static trial share its subject model. Without a static trial a trial is scaled
@@ -63,6 +67,7 @@
 #include <utility>
 #include <vector>
 
+#include "capture/flag_reasons.h"
 #include "capture/inverse_kinematics.h"
 #include "capture/marker_set.h"
 #include "capture/recording_io.h"
@@ -215,6 +220,7 @@ struct ConvertTrialSummary {
   std::string marker_set;
   std::optional<ScalingSummary> scaling;
   IkSummary ik;
+  FlagReasonSummary flag_reasons;  // why its frames were flagged (capture/flag_reasons.h)
   int num_training_samples = 0;
   std::string reference;        // file name, "" without one
   std::string reference_model;  // SourceModelTable() entry of its knee sign
@@ -226,8 +232,10 @@ struct ConvertSummary {
   int num_training_samples = 0;
   double sigma = 0.0;  // radians (0 when no prior was written)
   // The terminal table: one row per trial (frames, flagged, marker RMS and max in mm of the fitted
-  // markers, of the excluded ones apart, static fit), then
-  // per trial with a reference its comparison (degrees).
+  // markers, of the excluded ones apart, static fit), its footnote, then under "why flagged:" a line
+  // per trial with flagged frames (FlagReasonSummary::BriefReport: the top 3 reasons, their frames and
+  // what to do; nothing when no frame is flagged), then per trial with a reference its comparison
+  // (degrees).
   std::string Table() const;
 };
 

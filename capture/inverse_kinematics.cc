@@ -77,6 +77,39 @@ void FunctionalJointTargetOptions::Validate() const {
   fit.Validate();
 }
 
+std::string IkFlagCause::ToString() const {
+  const std::string missed = missing.empty() ? std::string() : " (missing " + Join(missing) + ")";
+  switch (kind) {
+    case Kind::kNoMarkers:
+      return "no marker of the set seen";
+    case Kind::kSegmentMarkers:
+      return segment + " has " + std::to_string(num_seen) + " of the " + CountOf(num_needed, "marker") + " needed" + missed;
+    case Kind::kPelvisStart:
+      if (num_seen < num_needed) {
+        return segment + " has " + std::to_string(num_seen) + " of the " + CountOf(num_needed, "marker") +
+               " needed to place it" + missed;
+      }
+      return segment + " markers seen (" + std::to_string(num_seen) + ") lie on one line: it cannot be placed" + missed;
+    case Kind::kSolver:
+      return "solver: " + solver_message;
+  }
+  return "";
+}
+
+namespace {
+constexpr EnumName<IkFlagCause::Kind> kFlagCauseKindNames[] = {
+    {IkFlagCause::Kind::kNoMarkers, "no_markers"},
+    {IkFlagCause::Kind::kSegmentMarkers, "segment_markers"},
+    {IkFlagCause::Kind::kPelvisStart, "pelvis_start"},
+    {IkFlagCause::Kind::kSolver, "solver"},
+};
+}  // namespace
+
+std::string IkFlagCauseKindToString(IkFlagCause::Kind kind) { return EnumToName(kFlagCauseKindNames, kind); }
+IkFlagCause::Kind StringToIkFlagCauseKind(const std::string& name, const std::string& where) {
+  return EnumFromName(kFlagCauseKindNames, name, where, "flag cause kind");
+}
+
 std::string IkSummary::BriefReport() const {
   std::ostringstream s;
   s.setf(std::ios::fixed);
@@ -669,6 +702,35 @@ const std::vector<Eigen::Vector3d>& InverseKinematics::joint_centres() const {
 
 int InverseKinematics::num_extra_coordinates() const { return static_cast<int>(impl_->extra.size()); }
 
+std::vector<IkFlagCause> InverseKinematics::MarkerShortfalls(std::span<const Eigen::Vector3d> measured) const {
+  const Impl& d = *impl_;
+  LEGTRACK_CHECK(measured.size() == d.markers.size());
+  std::vector<IkFlagCause> causes;
+  if (std::none_of(measured.begin(), measured.end(), [](const Eigen::Vector3d& p) { return p.allFinite(); })) {
+    IkFlagCause none;
+    none.kind = IkFlagCause::Kind::kNoMarkers;
+    causes.push_back(none);
+    return causes;
+  }
+  std::vector<int> valid(d.model.num_segments(), 0);
+  for (size_t i = 0; i < d.markers.size(); ++i) {
+    if (d.marker_count_segment[i] >= 0 && measured[i].allFinite()) ++valid[d.marker_count_segment[i]];
+  }
+  for (int s = 0; s < d.model.num_segments(); ++s) {
+    if (valid[s] >= d.required_per_segment[s]) continue;
+    IkFlagCause cause;
+    cause.kind = IkFlagCause::Kind::kSegmentMarkers;
+    cause.segment = d.model.segment_name(s);
+    cause.num_seen = valid[s];
+    cause.num_needed = d.required_per_segment[s];
+    for (size_t i = 0; i < d.markers.size(); ++i) {
+      if (d.marker_count_segment[i] == s && !measured[i].allFinite()) cause.missing.push_back(d.markers[i].name);
+    }
+    causes.push_back(std::move(cause));
+  }
+  return causes;
+}
+
 void InverseKinematics::SolveFrame(std::span<const Eigen::Vector3d> measured, const LegPose& initial,
                                    IkFrameResult* result, std::span<const JointCentreTarget> targets,
                                    std::span<const double> initial_extra) {
@@ -695,14 +757,11 @@ void InverseKinematics::SolveFrame(std::span<const Eigen::Vector3d> measured, co
       if (d.marker_count_segment[i] >= 0) ++d.valid_per_segment[d.marker_count_segment[i]];
     }
   }
-  result->flagged = false;
-  result->flag_reason.clear();
+  result->flag_causes.clear();
   for (int s = 0; s < d.model.num_segments(); ++s) {
     if (d.valid_per_segment[s] < d.required_per_segment[s]) {
-      result->flagged = true;
-      if (!result->flag_reason.empty()) result->flag_reason += "; ";
-      result->flag_reason += d.model.segment_name(s) + " has " + std::to_string(d.valid_per_segment[s]) +
-                             " of the " + CountOf(d.required_per_segment[s], "marker") + " needed";
+      result->flag_causes = MarkerShortfalls(measured);  // allocates: a flagged frame only
+      break;
     }
   }
   d.cost->SetReference(initial.world_from_pelvis);
@@ -720,13 +779,18 @@ void InverseKinematics::SolveFrame(std::span<const Eigen::Vector3d> measured, co
     result->iterations = static_cast<int>(d.solver_summary.iterations.size()) - 1;
     result->converged = d.solver_summary.termination_type == ceres::CONVERGENCE;
     if (!d.solver_summary.IsSolutionUsable()) {
-      result->flagged = true;
-      result->flag_reason += (result->flag_reason.empty() ? "" : "; ") + std::string("solver: ") + d.solver_summary.message;
+      IkFlagCause cause;
+      cause.kind = IkFlagCause::Kind::kSolver;
+      cause.solver_message = d.solver_summary.message;
+      result->flag_causes.push_back(cause);
     }
   } else {
     result->iterations = 0;
     result->converged = false;
   }
+  result->flagged = !result->flag_causes.empty();
+  result->flag_reason.clear();
+  if (result->flagged) result->flag_reason = Join(result->flag_causes, "; ", [](const IkFlagCause& c) { return c.ToString(); });
   result->pose = d.cost->PoseOf(d.root, d.angles);
   result->extra_coordinates = d.extra;
   // Marker positions at the solution (one more evaluation; cheap next to the solve).
@@ -850,7 +914,28 @@ void SolveFramesInOrder(const LegModel& model, const std::vector<IkMarker>& mark
       if (!InitialPoseFromPelvis(model, markers, pelvis_measured, &warm)) {
         IkFrameResult& r = result->frames[f];
         r.flagged = true;
-        r.flag_reason = "too few pelvis markers to start (needs 3 not on one line)";
+        // Why: the gap flags as SolveFrame would set them, and the start itself unless the pelvis is short already.
+        r.flag_causes = ik.MarkerShortfalls(measured);
+        const bool pelvis_listed = std::any_of(r.flag_causes.begin(), r.flag_causes.end(), [&](const IkFlagCause& c) {
+          return c.kind == IkFlagCause::Kind::kNoMarkers || c.segment == model.segment_name(0);
+        });
+        if (!pelvis_listed) {
+          IkFlagCause start;
+          start.kind = IkFlagCause::Kind::kPelvisStart;
+          start.segment = model.segment_name(0);
+          start.num_needed = 3;
+          for (size_t i = 0; i < markers.size(); ++i) {
+            if (model.marker_segment(markers[i].model_marker) != 0) continue;
+            if (kinematics != nullptr && kinematics->MarkerMovesWithExtra(markers[i].model_marker)) continue;
+            if (pelvis_measured[i].allFinite()) {
+              ++start.num_seen;
+            } else {
+              start.missing.push_back(markers[i].name);
+            }
+          }
+          r.flag_causes.insert(r.flag_causes.begin(), std::move(start));
+        }
+        r.flag_reason = Join(r.flag_causes, "; ", [](const IkFlagCause& c) { return c.ToString(); });
         r.marker_errors.assign(markers.size(), std::numeric_limits<double>::quiet_NaN());
         r.rms_error = r.max_error = std::numeric_limits<double>::quiet_NaN();
         r.rejected_markers = rejected_in_frame[f];
@@ -874,7 +959,11 @@ void SolveFramesInOrder(const LegModel& model, const std::vector<IkMarker>& mark
     if (r.flagged) {
       ++s.num_flagged;
       // A frame without the pelvis restarts from the pelvis markers; otherwise keep the last good pose.
-      if (r.flag_reason.rfind("pelvis", 0) == 0) have_warm = false;
+      if (std::any_of(r.flag_causes.begin(), r.flag_causes.end(), [&](const IkFlagCause& c) {
+            return c.kind == IkFlagCause::Kind::kNoMarkers || c.segment == model.segment_name(0);
+          })) {
+        have_warm = false;
+      }
       continue;
     }
     for (size_t k = 0; k < frame_targets.size(); ++k) {
@@ -955,6 +1044,15 @@ IkTrialResult SolveTrial(const LegModel& model, const MarkerSet& set, const Mark
   if (kinematics != nullptr) result.extra_coordinate_names = kinematics->extra_coordinate_names();
   result.times = filtered.times();
   result.summary.trial = recording.source().filename().string();
+  for (const IkMarker& m : markers) {
+    std::pair<int, int> span{-1, -1};
+    for (int f = 0; m.recording_marker >= 0 && f < filtered.NumFrames(); ++f) {
+      if (!filtered.IsValid(f, m.recording_marker)) continue;
+      if (span.first < 0) span.first = f;
+      span.second = f;
+    }
+    result.marker_valid_span.push_back(span);
+  }
   if (markers.empty()) {
     ThrowInputError(recording.source().string(), "no marker of set '" + set.name + "' is both in the model and usable in IK");
   }

@@ -35,6 +35,7 @@
 #include <memory>
 #include <span>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "capture/functional_joint.h"
@@ -263,12 +264,46 @@ struct IkMarker {
   double weight = 1.0;
 };
 
+// One reason why a frame was flagged (IkFrameResult::flag_causes).
+struct IkFlagCause {
+  enum class Kind {
+    // No IK marker is valid in the frame (the subject is out of view): no segment cause is listed.
+    kNoMarkers,
+    // A segment carries fewer valid markers than needed (the gap flags of the file comment).
+    kSegmentMarkers,
+    // The pelvis cannot be placed to start the frame from (InitialPoseFromPelvis): fewer than 3 of its
+    // markers are valid, or they lie on one line. Listed only when the pelvis has no kSegmentMarkers
+    // cause already.
+    kPelvisStart,
+    // The solver returned no usable solution.
+    kSolver,
+  };
+  Kind kind = Kind::kSegmentMarkers;
+  std::string segment;  // kSegmentMarkers, kPelvisStart: the model's segment name; else empty
+  int num_seen = 0;     // valid markers on the segment in the frame
+  int num_needed = 0;   // markers it needs
+  // The segment's IK markers not valid in the frame (missing, or rejected as gap-edge outliers), in
+  // IK marker order.
+  std::vector<std::string> missing;
+  std::string solver_message;  // kSolver: Ceres' message
+  // One line: "foot_r has 1 of the 2 markers needed (missing RHEE, RTOE)", "no marker of the set
+  // seen", "pelvis markers seen (3) lie on one line: it cannot be placed", "solver: <message>".
+  std::string ToString() const;
+};
+// "no_markers", "segment_markers", "pelvis_start", "solver" (convert.yaml); InputError naming `where`
+// for another name.
+std::string IkFlagCauseKindToString(IkFlagCause::Kind kind);
+IkFlagCause::Kind StringToIkFlagCauseKind(const std::string& name, const std::string& where = "flag cause kind");
+
 struct IkFrameResult {
   LegPose pose;
-  // True when the frame has too few markers on a segment (or the solver failed); `flag_reason` says
-  // which segment and how many markers it had.
+  // True when the frame has too few markers on a segment, or the pelvis cannot be placed to start
+  // from, or the solver failed: `flag_causes` says why (which segment, how many markers it had and
+  // needed, which were missing), `flag_reason` is the same as one line (the causes' ToString joined
+  // by "; "). Both empty when the frame is not flagged.
   bool flagged = false;
   std::string flag_reason;
+  std::vector<IkFlagCause> flag_causes;
   // The fit's quality: over the FITTED markers (valid, not excluded; InverseKinematicsOptions::
   // excluded_markers).
   int num_markers = 0;       // valid fitted markers
@@ -332,6 +367,10 @@ struct IkSummary {
 struct IkTrialResult {
   std::vector<std::string> marker_names;  // the IK markers, in marker_errors order
   std::vector<bool> marker_excluded;      // per IK marker: excluded from the fit (seen, not fitted)
+  // Per IK marker: its first and last frame with a valid sample as the IK saw it (gap-edge outliers
+  // rejected), {-1, -1} when it has none. A marker missing between them is in a gap; before or after
+  // them it is not in view yet or any more (capture/flag_reasons.h tells the two apart).
+  std::vector<std::pair<int, int>> marker_valid_span;
   std::vector<std::string> extra_coordinate_names;  // the kinematics', in extra_coordinates order
   std::vector<double> times;              // s, per frame (the recording's)
   std::vector<IkFrameResult> frames;
@@ -359,11 +398,16 @@ class InverseKinematics {
 
   const std::vector<IkMarker>& markers() const;
   // Solves one frame. `measured[i]` is IK marker i's position (m, world; NaN = missing), `initial`
-  // the warm start. The result's marker_errors has one entry per IK marker.
+  // the warm start. The result's marker_errors has one entry per IK marker. A flagged frame's causes
+  // are the only allocations (MarkerShortfalls, and a solver failure).
   // `targets`: empty, or one per target segment (weight 0 where a joint has none this frame).
   // `initial_extra`: the extra coordinates' start (empty: 0), when the kinematics has them.
   void SolveFrame(std::span<const Eigen::Vector3d> measured, const LegPose& initial, IkFrameResult* result,
                   std::span<const JointCentreTarget> targets = {}, std::span<const double> initial_extra = {});
+  // The gap flags of one frame as SolveFrame sets them (`measured` as there): a kNoMarkers cause when
+  // no IK marker is valid, else a kSegmentMarkers cause per segment short of markers (segment order);
+  // empty when every segment has enough.
+  std::vector<IkFlagCause> MarkerShortfalls(std::span<const Eigen::Vector3d> measured) const;
   // The kinematics' extra coordinates, solved with the pose (0 without).
   int num_extra_coordinates() const;
   // The model's joint centres of the target segments at the last solution (world, m).

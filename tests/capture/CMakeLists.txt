@@ -17,6 +17,7 @@ legtrack_add_test(capture_io_test
 legtrack_add_test(convert_test
   SOURCES
     convert_test.cc
+    flag_reasons_test.cc
     marker_outliers_test.cc
   DEPS legtrack::capture
 )

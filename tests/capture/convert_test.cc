@@ -340,7 +340,8 @@ TEST(InverseKinematics, FramesWithTooFewMarkersOnASegmentAreFlagged) {
   options.filter.cutoff_hz = 0.0;
   const IkTrialResult result = SolveTrial(model, BuiltinMarkerSet("plug_in_gait"), rec, options);
   EXPECT_TRUE(result.frames[10].flagged);
-  EXPECT_NE(result.frames[10].flag_reason.find("foot_r has 1 of the 2"), std::string::npos) << result.frames[10].flag_reason;
+  EXPECT_EQ(result.frames[10].flag_reason, "foot_r has 1 of the 2 markers needed (missing RHEE)");
+  EXPECT_EQ(result.frames[22].flag_reason, "pelvis has 2 of the 3 markers needed (missing RASI, LASI)");
   for (int f = 20; f < 25; ++f) EXPECT_TRUE(result.frames[f].flagged);
   EXPECT_FALSE(result.frames[11].flagged);
   EXPECT_FALSE(result.frames[26].flagged);
