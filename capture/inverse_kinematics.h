@@ -25,6 +25,9 @@
 // free parameters and 3 non-collinear points fix a rigid body; a thigh (3 rotations about a known hip
 // centre) needs 2 points off the hip centre; a shank (1 DOF) and a foot (2 DOF) need fewer, but one
 // marker leaves the axial rotation of the chain below unobserved, so 2 is required there too.
+// A flagged frame says why (IkFrameResult::flag_causes: which segment, how many markers it had and
+// needed, which were missing; or that no marker was seen, or that the pelvis could not be placed);
+// capture/flag_reasons.h groups them per trial for people.
 //
 // Units: metres, radians, seconds. Frames: world z up (capture/marker_recording.h), poses as in
 // core/joints.h. No Ceres type appears in this header.

@@ -17,11 +17,12 @@ legtrack_add_library(model
 )
 
 # The library side of legtrack-model: posed meshes and pictures (core_io brings OpenCV's
-# imgcodecs, so it stays out of legtrack::model and its unit tests).
+# imgcodecs, render_io the legend's text through imgproc, so they stay out of legtrack::model and its
+# unit tests).
 legtrack_add_library(model_tool
   SOURCES model_tool.cc
   PUBLIC_DEPS legtrack::model
-  PRIVATE_DEPS legtrack::render legtrack::core_io
+  PRIVATE_DEPS legtrack::render legtrack::render_io legtrack::core_io
 )
 
 legtrack_add_executable(legtrack-model

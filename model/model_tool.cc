@@ -2,6 +2,7 @@
 
 #include <yaml-cpp/yaml.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 
@@ -15,6 +16,7 @@
 #include "model/kinematics.h"
 #include "model/model_io.h"
 #include "model/motion_io.h"
+#include "render/chart.h"
 #include "render/picture.h"
 
 namespace legtrack {
@@ -104,6 +106,33 @@ render::TriMesh PosedTriMesh(const LegModel& model, const LegState& state) {
   return mesh;
 }
 
+// Per segment: +1 on the right leg (the right hip's segment and its descendants), -1 on the left, 0 else.
+std::vector<int> SegmentSides(const LegModel& model) {
+  const int right_hip = model.joint_segment(kHipFlexionR), left_hip = model.joint_segment(kHipFlexionL);
+  std::vector<int> side(model.num_segments(), 0);
+  for (int s = 0; s < model.num_segments(); ++s) {
+    for (int k = s; k >= 0; k = model.segment_parent(k)) {
+      if (k == right_hip || k == left_hip) {
+        side[s] = k == right_hip ? 1 : -1;
+        break;
+      }
+    }
+  }
+  return side;
+}
+
+// The panels and the legend strip under them, on the gap colour, as wide as the wider.
+ImageU8 StackUnder(const ImageU8& top, const ImageU8& bottom, Bgr8 background) {
+  ImageU8 out = MakeBgrImage(std::max(top.width, bottom.width), top.height + bottom.height, background);
+  for (int y = 0; y < top.height; ++y) {
+    for (int x = 0; x < top.width; ++x) out.SetBgr(x, y, top.Bgr(x, y));
+  }
+  for (int y = 0; y < bottom.height; ++y) {
+    for (int x = 0; x < bottom.width; ++x) out.SetBgr(x, top.height + y, bottom.Bgr(x, y));
+  }
+  return out;
+}
+
 }  // namespace
 
 void WritePosePicture(const LegModel& model, const Motion& motion, const std::filesystem::path& png_path,
@@ -130,6 +159,14 @@ void WritePosePicture(const LegModel& model, const Motion& motion, const std::fi
   }
   render::PictureOptions picture;
   picture.supersample = options.supersample;
+  const std::vector<int> side = SegmentSides(model);
+  bool drawn[3] = {false, false, false};  // left, body, right: whether the mesh has triangles there
+  for (int s = 0; s < model.num_segments(); ++s) {
+    picture.shading.segment_colours.push_back(side[s] > 0 ? kPoseRightLegColour
+                                              : side[s] < 0 ? kPoseLeftLegColour
+                                                            : kPoseBodyColour);
+  }
+  for (const auto& t : model.triangles()) drawn[side[model.vertex_segment()[t[0]]] + 1] = true;
   std::vector<ImageU8> panels;
   // Side view from the subject's right (looking along +y), then the front view (looking along -x).
   for (const Eigen::Vector3d& direction : {Eigen::Vector3d(0, 1, 0), Eigen::Vector3d(-1, 0, 0)}) {
@@ -142,7 +179,27 @@ void WritePosePicture(const LegModel& model, const Motion& motion, const std::fi
       panels.push_back(render::RenderPicture({posed[k]}, view, picture));
     }
   }
-  WritePng(png_path, render::TileImages(panels, n));
+  const Bgr8 gap_colour = Bgr8::FromRgb(255, 255, 255);
+  ImageU8 image = render::TileImages(panels, n, 4, gap_colour);
+  if (options.legend) {
+    std::vector<render::LegendItem> items;
+    if (drawn[2]) items.push_back({"right leg", kPoseRightLegColour});
+    if (drawn[0]) items.push_back({"left leg", kPoseLeftLegColour});
+    if (drawn[1]) items.push_back({"pelvis", kPoseBodyColour});
+    for (const char* note : {"top row: from the right", "bottom row: from the front"}) {
+      render::LegendItem item;
+      item.label = note;
+      item.swatch = false;
+      items.push_back(item);
+    }
+    render::LegendStripOptions legend;
+    // Labels in proportion to the panels (0.5 at the default 240 x 360 px), readable at the smallest.
+    legend.font_scale =
+        std::clamp(0.5 * std::min(options.panel_height / 360.0, options.panel_width / 240.0), 0.35, 2.0);
+    legend.background = gap_colour;
+    image = StackUnder(image, render::DrawLegendStrip(items, image.width, legend), gap_colour);
+  }
+  WritePng(png_path, image);
 }
 
 }  // namespace legtrack

@@ -7,6 +7,7 @@
 #include <string>
 #include <vector>
 
+#include "core/image.h"
 #include "model/leg_model.h"
 #include "model/mesh_ply.h"
 #include "model/model_generator.h"
@@ -51,13 +52,23 @@ struct PosePictureOptions {
   int panel_height = 360;
   // Supersampling of the renderer (anti-aliasing), see render::PictureOptions. Range [1, 8].
   int supersample = 2;
+  // A legend strip under the panels (default on): which colour is the right leg, the left leg and the
+  // pelvis, and which row is which view; widened to the legend at sizes narrower than it.
+  bool legend = true;
 
   bool IsValid(std::string* error) const;
 };
 
+inline constexpr Bgr8 kPoseRightLegColour = Bgr8::FromRgb(214, 39, 40);   // red
+inline constexpr Bgr8 kPoseLeftLegColour = Bgr8::FromRgb(31, 119, 180);   // blue
+inline constexpr Bgr8 kPoseBodyColour = Bgr8::FromRgb(170, 170, 170);     // grey
+
 // Renders the model in `num_poses` poses of `motion` (side row above front row) and writes a PNG
 // atomically. Each panel is framed on the subject at that pose, so progression does not move it
-// out of view; the side panels share one scale, as do the front panels.
+// out of view; the side panels share one scale, as do the front panels. The right leg (the segments
+// from the right hip down) is drawn in kPoseRightLegColour, the left leg in kPoseLeftLegColour, the
+// rest (the pelvis) in kPoseBodyColour, the colours of legtrack-convert's right and left angle curves;
+// with options.legend the legend strip names them (its labels scale with the panels).
 void WritePosePicture(const LegModel& model, const Motion& motion, const std::filesystem::path& png_path,
                       const PosePictureOptions& options = {});
 

@@ -113,9 +113,9 @@ TEST(ModelTool, PosePictureShowsTheSubjectInEveryPanel) {
   picture.supersample = 1;
   WritePosePicture(Model(), motion, dir / "poses.png", picture);
   const ImageU8 image = ReadStoredImageU8(dir / "poses.png", 3);
-  // 4 columns x 2 rows of 80 x 120 panels with 4 px gaps around and between them.
+  // 4 columns x 2 rows of 80 x 120 panels with 4 px gaps around and between them, the legend below.
   EXPECT_EQ(image.width, 4 * 80 + 5 * 4);
-  EXPECT_EQ(image.height, 2 * 120 + 3 * 4);
+  EXPECT_GT(image.height, 2 * 120 + 3 * 4);
   for (int row = 0; row < 2; ++row) {
     for (int col = 0; col < 4; ++col) {
       int subject = 0;
@@ -130,6 +130,104 @@ TEST(ModelTool, PosePictureShowsTheSubjectInEveryPanel) {
       EXPECT_LT(subject, 80 * 120 * 9 / 10) << "panel row " << row << " column " << col;
     }
   }
+}
+
+// Pixels of `image` in the rectangle [x0, x1) x [y0, y1) equal to `colour`.
+int CountColour(const ImageU8& image, Bgr8 colour, int x0, int y0, int x1, int y1) {
+  int n = 0;
+  for (int y = y0; y < y1; ++y) {
+    for (int x = x0; x < x1; ++x) n += image.Bgr(x, y) == colour;
+  }
+  return n;
+}
+
+TEST(ModelTool, PosePictureLegendNamesTheLegColoursAndFitsAtEverySize) {
+  const fs::path dir = TempDir("legend");
+  MotionOptions motion_options;
+  motion_options.num_cycles = 1;
+  const Motion motion = GenerateMotionForModel(Model(), motion_options);
+  struct Size {
+    int poses, width, height;
+  };
+  // The smallest panels the options allow (the legend is wider than the picture), the test's usual
+  // ones, and large ones (larger labels).
+  for (const Size size : {Size{1, 16, 16}, Size{4, 80, 120}, Size{1, 400, 1200}}) {
+    SCOPED_TRACE(std::to_string(size.poses) + " poses of " + std::to_string(size.width) + " x " +
+                 std::to_string(size.height));
+    PosePictureOptions picture;
+    picture.num_poses = size.poses;
+    picture.panel_width = size.width;
+    picture.panel_height = size.height;
+    picture.supersample = 1;
+    picture.legend = false;
+    WritePosePicture(Model(), motion, dir / "without.png", picture);
+    picture.legend = true;
+    WritePosePicture(Model(), motion, dir / "with.png", picture);
+    const ImageU8 without = ReadStoredImageU8(dir / "without.png", 3);
+    const ImageU8 with = ReadStoredImageU8(dir / "with.png", 3);
+    const int tiles_width = size.poses * size.width + (size.poses + 1) * 4, tiles_height = 2 * size.height + 3 * 4;
+    ASSERT_EQ(without.width, tiles_width);
+    ASSERT_EQ(without.height, tiles_height);
+    ASSERT_GE(with.width, tiles_width);
+    ASSERT_GT(with.height, tiles_height);
+    // The panels are the same; the legend is all below them.
+    EXPECT_EQ(CountColour(with, Bgr8::FromRgb(255, 255, 255), 0, 0, tiles_width, tiles_height),
+              CountColour(without, Bgr8::FromRgb(255, 255, 255), 0, 0, tiles_width, tiles_height));
+    int differing = 0;
+    for (int y = 0; y < tiles_height; ++y) {
+      for (int x = 0; x < tiles_width; ++x) differing += !(with.Bgr(x, y) == without.Bgr(x, y));
+    }
+    EXPECT_EQ(differing, 0);
+    // Under them: a swatch of each leg colour and the pelvis' (at least 6 x 6 pixels), and the labels' ink.
+    for (const Bgr8 colour : {kPoseRightLegColour, kPoseLeftLegColour, kPoseBodyColour}) {
+      EXPECT_GE(CountColour(with, colour, 0, tiles_height, with.width, with.height), 36)
+          << int(colour.r) << "," << int(colour.g) << "," << int(colour.b);
+    }
+    int ink = 0;
+    for (int y = tiles_height; y < with.height; ++y) {
+      for (int x = 0; x < with.width; ++x) {
+        const Bgr8 p = with.Bgr(x, y);
+        ink += p.r < 100 && p.g < 100 && p.b < 100;
+      }
+    }
+    EXPECT_GT(ink, 4 * size.height / 16 + 20);  // labels grow with the panels
+    // Nothing cut off: the last column and the last row are the margin.
+    EXPECT_EQ(CountColour(with, Bgr8::FromRgb(255, 255, 255), with.width - 1, 0, with.width, with.height), with.height);
+    EXPECT_EQ(CountColour(with, Bgr8::FromRgb(255, 255, 255), 0, with.height - 1, with.width, with.height), with.width);
+  }
+}
+
+TEST(ModelTool, PosePictureColoursTheRightLegRedAndTheLeftBlue) {
+  const fs::path dir = TempDir("sides");
+  MotionOptions motion_options;
+  motion_options.num_cycles = 1;
+  const Motion motion = GenerateMotionForModel(Model(), motion_options);
+  PosePictureOptions picture;
+  picture.num_poses = 1;
+  picture.panel_width = 160;
+  picture.panel_height = 240;
+  picture.supersample = 1;
+  picture.legend = false;
+  WritePosePicture(Model(), motion, dir / "poses.png", picture);
+  const ImageU8 image = ReadStoredImageU8(dir / "poses.png", 3);
+  // The front view (second row) looks at the subject's front: its right leg on the image's left.
+  double red_x = 0, blue_x = 0;
+  int red = 0, blue = 0;
+  for (int y = 4 + 240 + 4; y < 4 + 2 * 240 + 4; ++y) {
+    for (int x = 4; x < 4 + 160; ++x) {
+      const Bgr8 p = image.Bgr(x, y);
+      if (p.r > 2 * p.g && p.r > 2 * p.b && p.r > 30) {
+        red_x += x;
+        ++red;
+      } else if (p.b > p.r + 40 && p.b > p.g) {
+        blue_x += x;
+        ++blue;
+      }
+    }
+  }
+  ASSERT_GT(red, 200);
+  ASSERT_GT(blue, 200);
+  EXPECT_LT(red_x / red + 10, blue_x / blue);
 }
 
 // The executable itself (test::RunTool finds it where the build put it).
