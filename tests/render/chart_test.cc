@@ -323,5 +323,42 @@ TEST(Chart, BadSpecsAreClearErrors) {
   EXPECT_NE(e2.find("fewer columns"), std::string::npos) << e2;
 }
 
+// ---- Legend strips --------------------------------------------------------------------------------
+
+int CountExactly(const ImageU8& image, const Bgr8& colour) {
+  int n = 0;
+  for (int y = 0; y < image.height; ++y) {
+    for (int x = 0; x < image.width; ++x) n += image.Bgr(x, y) == colour;
+  }
+  return n;
+}
+
+TEST(LegendStrip, ItemsWrapIntoRowsAndTheStripWidensForTheWidestItem) {
+  const std::vector<LegendItem> items = {{"right", kRed}, {"left", kBlue}, {"a note on the rows", {}, false}};
+  const ImageU8 wide = DrawLegendStrip(items, 1000);
+  EXPECT_EQ(wide.width, 1000);
+  const ImageU8 narrow = DrawLegendStrip(items, 60);  // narrower than "a note on the rows"
+  EXPECT_GT(narrow.width, 60);
+  EXPECT_LT(narrow.width, 300);
+  EXPECT_GT(narrow.height, wide.height + wide.height / 2);  // two rows or more against one
+  for (const ImageU8* strip : {&wide, &narrow}) {
+    EXPECT_GE(CountExactly(*strip, kRed), 36);  // the swatches, at least 6 x 6
+    EXPECT_GE(CountExactly(*strip, kBlue), 36);
+    // The margin: the edges are background.
+    int edge = 0;
+    for (int x = 0; x < strip->width; ++x) edge += !(strip->Bgr(x, 0) == kWhite) + !(strip->Bgr(x, strip->height - 1) == kWhite);
+    for (int y = 0; y < strip->height; ++y) edge += !(strip->Bgr(0, y) == kWhite) + !(strip->Bgr(strip->width - 1, y) == kWhite);
+    EXPECT_EQ(edge, 0);
+  }
+  // Larger labels, a taller strip.
+  LegendStripOptions big;
+  big.font_scale = 1.5;
+  EXPECT_GT(DrawLegendStrip(items, 1000, big).height, 2 * wide.height);
+  EXPECT_EQ(DrawLegendStrip({}, 100).width, 0);
+  big.font_scale = 0;
+  EXPECT_NE(ErrorOf([&] { DrawLegendStrip(items, 100, big); }).find("legend.font_scale"), std::string::npos);
+  EXPECT_NE(ErrorOf([&] { DrawLegendStrip(items, 0); }).find("legend width"), std::string::npos);
+}
+
 }  // namespace
 }  // namespace legtrack::render
