@@ -82,7 +82,8 @@ bool IsActionable(const FlagReasonGroup& g) {
       if (g.num_seen >= g.num_needed) return true;  // on a line
       [[fallthrough]];
     case IkFlagCause::Kind::kSegmentMarkers:
-      return g.missing.empty() || g.HasGaps();
+      return g.missing.empty() || g.HasGaps() ||
+             std::any_of(g.missing.begin(), g.missing.end(), [](const FlagReasonGroup::Marker& m) { return !m.recorded; });
     case IkFlagCause::Kind::kSolver:
       return true;
   }
@@ -116,7 +117,17 @@ std::string FlagReasonGroup::Remedy() const {
       [[fallthrough]];
     case IkFlagCause::Kind::kSegmentMarkers:
       if (missing.empty()) return "put more markers on " + segment;
-      if (!gaps) return "not in view yet or any more: nothing to fix";
+      if (!gaps) {
+        std::vector<std::string> never;
+        for (const Marker& m : missing) {
+          if (!m.recorded) never.push_back(m.name);
+        }
+        if (!never.empty()) {
+          return Join(never) + " never recorded: give a marker set with the recording's markers on " + segment +
+                 " (--marker-set FILE)";
+        }
+        return "not in view yet or any more: nothing to fix";
+      }
       return "gap-fill " + MarkerList(missing, false, true) + (edges ? " (the others not in view yet or any more)" : "");
     case IkFlagCause::Kind::kSolver:
       return "the solver found no usable pose: report the trial";
@@ -172,25 +183,24 @@ FlagReasonSummary SummarizeFlagReasons(const IkTrialResult& ik) {
   std::vector<std::map<std::string, std::pair<int, int>>> missing_counts;  // per group: frames, gap frames
   std::map<std::string, size_t> marker_order;  // IK marker order, for ties
   for (size_t i = 0; i < ik.marker_names.size(); ++i) marker_order.emplace(ik.marker_names[i], i);
-  // A marker missing at `frame` inside its valid span: a gap.
-  auto in_gap = [&](const std::string& marker, int frame) {
+  // A marker's valid span ({-1, -1}: never recorded, or not known).
+  auto span_of = [&](const std::string& marker) {
     const auto order = marker_order.find(marker);
-    if (order == marker_order.end() || order->second >= ik.marker_valid_span.size()) return false;
-    const auto [first, last] = ik.marker_valid_span[order->second];
-    return first >= 0 && frame > first && frame < last;
+    if (order == marker_order.end() || order->second >= ik.marker_valid_span.size()) return std::make_pair(-1, -1);
+    return ik.marker_valid_span[order->second];
   };
-  static const IkFlagCause kNoCause = [] {
+  const IkFlagCause kNoCause = [] {
     IkFlagCause c;
     c.kind = IkFlagCause::Kind::kSolver;
     c.solver_message = "no cause recorded";
     return c;
   }();
+  const std::vector<IkFlagCause> none = {kNoCause};
   for (size_t f = 0; f < ik.frames.size(); ++f) {
     const IkFrameResult& frame = ik.frames[f];
     if (!frame.flagged) continue;
     ++out.num_flagged;
     const int frame_index = static_cast<int>(f);
-    const std::vector<IkFlagCause> none = {kNoCause};
     const std::vector<IkFlagCause>& causes = frame.flag_causes.empty() ? none : frame.flag_causes;
     const bool no_markers = std::any_of(causes.begin(), causes.end(),
                                         [](const IkFlagCause& c) { return c.kind == IkFlagCause::Kind::kNoMarkers; });
@@ -217,9 +227,10 @@ FlagReasonSummary SummarizeFlagReasons(const IkTrialResult& ik) {
       for (const std::string& m : c.missing) {
         std::pair<int, int>& counts = missing_counts[it->second][m];  // frames, gap frames
         ++counts.first;
-        const bool gap = in_gap(m, frame_index);
+        const auto [first, last] = span_of(m);
+        const bool gap = first >= 0 && frame_index > first && frame_index < last;
         counts.second += gap;
-        if (gap) all_out_of_view = false;
+        if (gap || first < 0) all_out_of_view = false;
       }
     }
     if (no_markers) {
@@ -236,7 +247,9 @@ FlagReasonSummary SummarizeFlagReasons(const IkTrialResult& ik) {
   for (size_t g = 0; g < out.groups.size(); ++g) {
     if (timed) AddTimes(ik.times, &out.groups[g].runs);
     auto& missing = out.groups[g].missing;
-    for (const auto& [name, counts] : missing_counts[g]) missing.push_back({name, counts.first, counts.second});
+    for (const auto& [name, counts] : missing_counts[g]) {
+      missing.push_back({name, counts.first, counts.second, span_of(name).first >= 0});
+    }
     auto order = [&](const std::string& name) {
       const auto it = marker_order.find(name);
       return it == marker_order.end() ? marker_order.size() : it->second;

@@ -39,6 +39,7 @@ struct FlagReasonGroup {
     int frames = 0;      // of the group's frames, those missing it
     int gap_frames = 0;  // of those, the ones inside its valid span (IkTrialResult::marker_valid_span):
                          // a gap to fill; the rest are before its first or after its last sample
+    bool recorded = true;  // false: no valid sample in the whole trial (absent from the recording)
   };
   std::vector<Marker> missing;
 
@@ -47,9 +48,11 @@ struct FlagReasonGroup {
   // Whether any of its missing markers is missing in a gap (a frame to win back by gap filling).
   bool HasGaps() const;
   // What to do, one clause: for no marker seen "out of view: nothing to fix"; for a segment short of
-  // markers "gap-fill LCAL, LMT1" (the markers with gap frames, most first), "not in view yet or any
-  // more: nothing to fix" (no gap frames), both when it has both; "put a pelvis
-  // marker off the line of the others"; "report the trial" for the solver.
+  // markers "gap-fill LCAL, LMT1" (the markers with gap frames, most first; "(the others not in view
+  // yet or any more)" when it also has those), "not in view yet or any more: nothing to fix" (no gap
+  // frames), or for markers the trial never records "RTH2 never recorded: give a marker set with the
+  // recording's markers on thigh_r (--marker-set FILE)"; "put a pelvis marker off the line of the
+  // others"; "report the trial" for the solver.
   std::string Remedy() const;
 };
 
@@ -60,7 +63,8 @@ struct FlagReasonSummary {
   // The flagged frames in three classes, which add up to num_flagged:
   int num_no_markers = 0;   // no marker of the set seen (the subject out of view)
   // Markers seen, but every marker missing on a short segment is before its first or after its last
-  // sample (IkTrialResult::marker_valid_span): the subject partly in view, entering or leaving.
+  // sample (IkTrialResult::marker_valid_span; a marker never recorded does not count as such): the
+  // subject partly in view, entering or leaving.
   int num_partly_in_view = 0;
   int num_other = 0;  // the rest: a marker missing in a gap, a pelvis on a line, the solver
   FrameRuns out_of_view;  // the frames of the first two classes

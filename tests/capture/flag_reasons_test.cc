@@ -154,6 +154,57 @@ TEST(FlagReasons, GroupsCountTheFramesPerSegmentAndShortfallMostFrequentFirst) {
   EXPECT_TRUE(one.ends_with("gap-fill LHEE (the others not in view yet or any more); 1 more reason in convert.yaml")) << one;
 }
 
+TEST(FlagReasons, AMarkerNeverRecordedIsNeitherAGapNorOutOfView) {
+  const LegModel model = GenerateLegModel({});
+  const Motion motion = test::NoiseFreeMotion(MotionKind::kWalking, model);
+  MarkerRecording recording = test::SimulateMarkers(model, motion, "no_rkne.trc");
+  for (int f = 0; f < recording.NumFrames(); ++f) recording.SetMissing(f, recording.MarkerIndex("RKNE"));
+  InverseKinematicsOptions options;
+  options.filter.cutoff_hz = 0.0;
+  const IkTrialResult ik = SolveTrial(model, BuiltinMarkerSet("plug_in_gait"), recording, options);
+  const FlagReasonSummary why = SummarizeFlagReasons(ik);
+  EXPECT_EQ(why.num_flagged, recording.NumFrames());
+  EXPECT_EQ(why.num_other, recording.NumFrames());
+  EXPECT_EQ(why.num_partly_in_view, 0);
+  ASSERT_EQ(why.groups.size(), 1u);
+  EXPECT_EQ(why.groups[0].Reason(), "thigh_r has 1 of the 2 markers needed");
+  ASSERT_EQ(why.groups[0].missing.size(), 1u);
+  EXPECT_FALSE(why.groups[0].missing[0].recorded);
+  EXPECT_EQ(why.groups[0].Remedy(),
+            "RKNE never recorded: give a marker set with the recording's markers on thigh_r (--marker-set FILE)");
+  EXPECT_NE(why.BriefReport().find("): RKNE never recorded"), std::string::npos) << why.BriefReport();
+}
+
+TEST(FlagReasons, APelvisOnALineCannotStartTheFrame) {
+  const LegModel model = GenerateLegModel({});
+  const Motion motion = test::NoiseFreeMotion(MotionKind::kWalking, model);
+  MarkerRecording recording = test::SimulateMarkers(model, motion, "line.trc");
+  // Frame 0, where the IK starts from the pelvis markers: RPSI between the ASIS, LPSI missing.
+  const int rasi = recording.MarkerIndex("RASI"), lasi = recording.MarkerIndex("LASI");
+  recording.SetPosition(0, recording.MarkerIndex("RPSI"), 0.5 * (recording.Position(0, rasi) + recording.Position(0, lasi)));
+  recording.SetMissing(0, recording.MarkerIndex("LPSI"));
+  InverseKinematicsOptions options;
+  options.filter.cutoff_hz = 0.0;
+  options.gap_outliers.enabled = false;  // the moved sample stays
+  const IkTrialResult ik = SolveTrial(model, BuiltinMarkerSet("plug_in_gait"), recording, options);
+  ASSERT_TRUE(ik.frames[0].flagged);
+  EXPECT_EQ(ik.frames[0].flag_reason, "pelvis markers seen (3) lie on one line: it cannot be placed (missing LPSI)");
+  ASSERT_EQ(ik.frames[0].flag_causes.size(), 1u);
+  EXPECT_EQ(ik.frames[0].flag_causes[0].kind, IkFlagCause::Kind::kPelvisStart);
+  EXPECT_FALSE(ik.frames[1].flagged) << ik.frames[1].flag_reason;
+  const FlagReasonSummary why = SummarizeFlagReasons(ik);
+  ASSERT_EQ(why.groups.size(), 1u);
+  EXPECT_EQ(why.groups[0].Remedy(), "put a pelvis marker off the line of the others");
+  EXPECT_EQ(why.num_other, 1);
+}
+
+TEST(FlagReasons, CauseKindNamesRoundTrip) {
+  test::ExpectEnumNamesRoundTrip({IkFlagCause::Kind::kNoMarkers, IkFlagCause::Kind::kSegmentMarkers,
+                                  IkFlagCause::Kind::kPelvisStart, IkFlagCause::Kind::kSolver},
+                                 IkFlagCauseKindToString, StringToIkFlagCauseKind);
+  EXPECT_EQ(IkFlagCauseKindToString(IkFlagCause::Kind::kSegmentMarkers), "segment_markers");
+}
+
 TEST(FlagReasons, TheTableSaysWhyOnlyForTrialsWithFlaggedFrames) {
   const GappedTrial trial;
   const IkTrialResult ik = SolveGapped(trial);
