@@ -435,7 +435,13 @@ ConvertedTrial ConvertOneTrial(const ConvertTrial& trial, const ConvertOptions& 
 
 std::string ConvertSummary::Table() const {
   std::ostringstream s;
-  s << std::left << std::setw(28) << "trial" << std::setw(18) << "marker set" << std::right << std::setw(7) << "frames"
+  // The name columns as wide as their longest entry and a space (at least 28 and 18).
+  int trial_width = 28, set_width = 18;
+  for (const ConvertTrialSummary& t : trials) {
+    trial_width = std::max(trial_width, static_cast<int>(t.trial.size()) + 1);
+    set_width = std::max(set_width, static_cast<int>(t.marker_set.size()) + 1);
+  }
+  s << std::left << std::setw(trial_width) << "trial" << std::setw(set_width) << "marker set" << std::right << std::setw(7) << "frames"
     << std::setw(8) << "flagged" << std::setw(9) << "rejected" << std::setw(10) << "rms mm" << std::setw(10) << "worst mm" << std::setw(9) << "max mm"
     << std::setw(10) << "excl rms" << std::setw(10) << "excl max"
     << std::setw(12) << "static rms" << std::setw(11) << "static max" << std::setw(9) << "samples" << std::setw(9)
@@ -444,7 +450,7 @@ std::string ConvertSummary::Table() const {
     // The static columns for a --static trial only: scaled from the trial's own first complete frame,
     // the fit of that one frame says nothing (its summary stays in convert.yaml).
     const bool static_fit = t.scaling && !t.static_trial.empty();
-    s << std::left << std::setw(28) << t.trial << std::setw(18) << t.marker_set << std::right << std::setw(7)
+    s << std::left << std::setw(trial_width) << t.trial << std::setw(set_width) << t.marker_set << std::right << std::setw(7)
       << t.ik.num_frames << std::setw(8) << t.ik.num_flagged << std::setw(9) << t.ik.num_rejected_samples
       << std::setw(10) << Millimetres(t.ik.mean_rms_error)
       << std::setw(10) << Millimetres(t.ik.max_rms_error) << std::setw(9) << Millimetres(t.ik.max_error)

@@ -235,6 +235,10 @@ TEST(FlagReasons, TheTableSaysWhyOnlyForTrialsWithFlaggedFrames) {
   EXPECT_EQ(both.find("clean.trc:"), std::string::npos) << both;
   summary.trials.erase(summary.trials.begin());
   EXPECT_EQ(summary.Table().find("why flagged"), std::string::npos) << summary.Table();
+  // A trial name longer than its column still stands apart from the marker set.
+  summary.trials[0].trial = "PiG_Motion-FlatFoot-Full.c3d";  // 28 characters
+  summary.trials[0].marker_set = "plug_in_gait";
+  EXPECT_NE(summary.Table().find("\nPiG_Motion-FlatFoot-Full.c3d plug_in_gait"), std::string::npos) << summary.Table();
 }
 
 // One row of <trial>_markers.csv: the numeric columns by name.
