@@ -255,6 +255,17 @@ ConvertedTrial ConvertTrialWithSetup(const ConvertTrialInput& input, const Conve
 }
 
 
+// Runs of frames as two keys of the current map: frame_ranges and time_ranges, [first, last] each.
+void EmitFrameRuns(const FrameRuns& runs, YAML::Emitter* out) {
+  YAML::Emitter& y = *out;
+  y << YAML::Key << "frame_ranges" << YAML::Value << YAML::Flow << YAML::BeginSeq;
+  for (const auto& [first, last] : runs.frames) y << YAML::Flow << YAML::BeginSeq << first << last << YAML::EndSeq;
+  y << YAML::EndSeq;
+  y << YAML::Key << "time_ranges" << YAML::Value << YAML::Flow << YAML::BeginSeq;
+  for (const auto& [first, last] : runs.times) y << YAML::Flow << YAML::BeginSeq << YamlNumber(first) << YamlNumber(last) << YAML::EndSeq;
+  y << YAML::EndSeq;
+}
+
 // The IK options as a YAML map (convert.yaml; the dynamic trials' and the static trial's alike).
 void EmitIkOptions(const InverseKinematicsOptions& ik, YAML::Emitter* out) {
   YAML::Emitter& y = *out;
@@ -433,7 +444,13 @@ ConvertedTrial ConvertOneTrial(const ConvertTrial& trial, const ConvertOptions& 
 
 std::string ConvertSummary::Table() const {
   std::ostringstream s;
-  s << std::left << std::setw(28) << "trial" << std::setw(18) << "marker set" << std::right << std::setw(7) << "frames"
+  // The name columns as wide as their longest entry and a space (at least 28 and 18).
+  int trial_width = 28, set_width = 18;
+  for (const ConvertTrialSummary& t : trials) {
+    trial_width = std::max(trial_width, static_cast<int>(t.trial.size()) + 1);
+    set_width = std::max(set_width, static_cast<int>(t.marker_set.size()) + 1);
+  }
+  s << std::left << std::setw(trial_width) << "trial" << std::setw(set_width) << "marker set" << std::right << std::setw(7) << "frames"
     << std::setw(8) << "flagged" << std::setw(9) << "rejected" << std::setw(10) << "rms mm" << std::setw(10) << "worst mm" << std::setw(9) << "max mm"
     << std::setw(10) << "excl rms" << std::setw(10) << "excl max"
     << std::setw(12) << "static rms" << std::setw(11) << "static max" << std::setw(9) << "samples" << std::setw(9)
@@ -442,7 +459,7 @@ std::string ConvertSummary::Table() const {
     // The static columns for a --static trial only: scaled from the trial's own first complete frame,
     // the fit of that one frame says nothing (its summary stays in convert.yaml).
     const bool static_fit = t.scaling && !t.static_trial.empty();
-    s << std::left << std::setw(28) << t.trial << std::setw(18) << t.marker_set << std::right << std::setw(7)
+    s << std::left << std::setw(trial_width) << t.trial << std::setw(set_width) << t.marker_set << std::right << std::setw(7)
       << t.ik.num_frames << std::setw(8) << t.ik.num_flagged << std::setw(9) << t.ik.num_rejected_samples
       << std::setw(10) << Millimetres(t.ik.mean_rms_error)
       << std::setw(10) << Millimetres(t.ik.max_rms_error) << std::setw(9) << Millimetres(t.ik.max_error)
@@ -455,6 +472,14 @@ std::string ConvertSummary::Table() const {
   s << "(marker errors over the markers fitted: rejected gap-edge samples, listed in <trial>_markers.csv, left out;\n"
        " excl: the markers excluded from the fit (seen, not fitted), their errors apart; static: the --static\n"
        " trial's fit; samples: the trial's rows of the training set, at the training rate)\n";
+  bool any_flagged = false;
+  for (const ConvertTrialSummary& t : trials) {
+    const std::string why = t.flag_reasons.BriefReport();
+    if (why.empty()) continue;
+    if (!any_flagged) s << "why flagged (flagged frames stay out of the .mot and the training set; all reasons in convert.yaml):\n";
+    any_flagged = true;
+    s << "  " << why << "\n";
+  }
   s << "training samples: " << num_training_samples;
   if (sigma > 0) s << ", sigma " << std::setprecision(6) << sigma << " rad";
   for (const ConvertTrialSummary& t : trials) {
@@ -592,6 +617,8 @@ ConvertSummary RunConvert(const std::vector<ConvertTrialInput>& inputs, const Co
     ts.marker_set = c.marker_set.name;
     if (c.scaling) ts.scaling = c.scaling->summary;
     ts.ik = c.ik.summary;
+    ts.flag_reasons = SummarizeFlagReasons(c.ik);
+    ts.flag_reasons.trial = ts.trial;
     if (c.reference) {
       ts.reference = c.input.reference.filename().string();
       ts.reference_model = c.reference_model;
@@ -736,6 +763,39 @@ ConvertSummary RunConvert(const std::vector<ConvertTrialInput>& inputs, const Co
     y << YAML::Key << "marker_set_source" << YAML::Value << c.marker_set.source.string();
     y << YAML::Key << "ik" << YAML::Value << t.ik.BriefReport();
     if (t.scaling) y << YAML::Key << "scaling" << YAML::Value << t.scaling->BriefReport();
+    const FlagReasonSummary& why = t.flag_reasons;
+    y << YAML::Key << "flagged" << YAML::Value << YAML::BeginMap;
+    y << YAML::Key << "frames" << YAML::Value << why.num_flagged;
+    y << YAML::Key << "no_marker_seen" << YAML::Value << why.num_no_markers;
+    y << YAML::Key << "partly_in_view" << YAML::Value << why.num_partly_in_view;
+    y << YAML::Key << "other" << YAML::Value << why.num_other;
+    y << YAML::Key << "out_of_view" << YAML::Value << YAML::BeginMap;
+    EmitFrameRuns(why.out_of_view, &y);
+    y << YAML::EndMap;
+    y << YAML::EndMap;
+    y << YAML::Key << "flag_reasons" << YAML::Value << YAML::BeginSeq;
+    for (const FlagReasonGroup& g : t.flag_reasons.groups) {
+      y << YAML::BeginMap;
+      y << YAML::Key << "reason" << YAML::Value << g.Reason();
+      y << YAML::Key << "kind" << YAML::Value << IkFlagCauseKindToString(g.kind);
+      if (!g.segment.empty()) {
+        y << YAML::Key << "segment" << YAML::Value << g.segment;
+        y << YAML::Key << "markers_seen" << YAML::Value << g.num_seen;
+        y << YAML::Key << "markers_needed" << YAML::Value << g.num_needed;
+      }
+      if (!g.solver_message.empty()) y << YAML::Key << "solver_message" << YAML::Value << g.solver_message;
+      y << YAML::Key << "frames" << YAML::Value << g.num_frames;
+      y << YAML::Key << "missing" << YAML::Value << YAML::BeginSeq;
+      for (const FlagReasonGroup::Marker& m : g.missing) {
+        y << YAML::Flow << YAML::BeginMap << YAML::Key << "marker" << YAML::Value << m.name << YAML::Key << "frames"
+          << YAML::Value << m.frames << YAML::Key << "gap_frames" << YAML::Value << m.gap_frames << YAML::EndMap;
+      }
+      y << YAML::EndSeq;
+      EmitFrameRuns(g.runs, &y);
+      y << YAML::Key << "remedy" << YAML::Value << g.Remedy();
+      y << YAML::EndMap;
+    }
+    y << YAML::EndSeq;
     y << YAML::Key << "training_samples" << YAML::Value << t.num_training_samples;
     if (c.reference) {
       y << YAML::Key << "reference" << YAML::Value << YAML::BeginMap;
