@@ -31,7 +31,7 @@ int Run(int argc, char** argv) {
   build_cmd->add_option("--rate", build.training.sample_rate, "Sample rate every input is resampled to, Hz")
       ->capture_default_str();
   build_cmd->add_option("--csv-rate", build.training.csv_rate,
-                        "Rate of CSV inputs without a time column, Hz (0: already at --rate)")
+                        "Rate of CSV inputs without a time column, Hz (0: the rate in legtrack's own header line, e.g. training.csv's, else already at --rate)")
       ->capture_default_str();
   build_cmd->add_option("--joints", build.training.joints, "Joints of the prior (default: all common, free ones)")
       ->delimiter(',');

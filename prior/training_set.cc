@@ -60,6 +60,20 @@ void MarkLocked(AngleRecording* recording, double locked_range) {
   }
 }
 
+// The rate a legtrack training-set comment states ("<marker>: ..., 60 Hz; ..."), 0 when none does.
+double StatedRate(const std::vector<std::string>& comments) {
+  for (const std::string& comment : comments) {
+    if (comment.compare(0, kLegtrackTrainingSetMarker.size(), kLegtrackTrainingSetMarker) != 0) continue;
+    const size_t hz = comment.find(" Hz");
+    if (hz == std::string::npos) continue;
+    size_t start = hz;
+    while (start > 0 && comment[start - 1] != ' ') --start;
+    double rate = 0.0;
+    if (ParseDouble(comment.substr(start, hz - start), &rate) && rate > 0.0 && std::isfinite(rate)) return rate;
+  }
+  return 0.0;
+}
+
 AngleRecording ReadCsvRecording(std::string_view text, const std::filesystem::path& path,
                                 const TrainingSetOptions& options) {
   const CsvTable table = ParseNumericCsv(text, path);
@@ -98,7 +112,18 @@ AngleRecording ReadCsvRecording(std::string_view text, const std::filesystem::pa
     CheckIncreasingTime(recording.time, table.line_numbers, path.string());
     recording.info.source_rate = EstimateRate(recording.time);
   } else {
-    recording.info.source_rate = options.csv_rate > 0.0 ? options.csv_rate : options.sample_rate;
+    // legtrack's own CSVs state their rate in the marker comment ("..., 60 Hz; ..."): a training.csv
+    // written at --rate 100 and read at 60 Hz would otherwise give a sigma 0.6 times too small.
+    const double stated_rate = ours ? StatedRate(table.comments) : 0.0;
+    if (options.csv_rate > 0.0) {
+      recording.info.source_rate = options.csv_rate;
+      if (stated_rate > 0.0 && std::abs(stated_rate - options.csv_rate) > 1e-9 * stated_rate) {
+        LogWarning(path.string() + ": its header says " + FormatDouble(stated_rate) + " Hz, read at csv_rate " +
+                   FormatDouble(options.csv_rate) + " Hz as asked (leave csv_rate out to use the header's rate)");
+      }
+    } else {
+      recording.info.source_rate = stated_rate > 0.0 ? stated_rate : options.sample_rate;
+    }
   }
   const int trial_column = table.ColumnIndex("trial");
   if (trial_column >= 0) {

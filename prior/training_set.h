@@ -7,8 +7,9 @@
 //
 // Inputs:
 //   - training-set CSV: a header with joint names (radians, our names and signs), optional `time`
-//     (seconds) and `trial` columns; without `time` the rows are taken to be at `csv_rate`. Comment
-//     lines ('#') may precede the header; legtrack's own start with kLegtrackTrainingSetMarker.
+//     (seconds) and `trial` columns; without `time` the rows are taken to be at `csv_rate`, else at
+//     the rate legtrack's own comment line states, else at `sample_rate`. Comment lines ('#') may
+//     precede the header; legtrack's own start with kLegtrackTrainingSetMarker.
 //   - OpenSim .mot/.sto: degrees or radians as `inDegrees` says; names (also version-3 labels such
 //     as /jointset/hip_r/hip_flexion_r/value) and signs mapped through SourceModelTable().
 #pragma once
@@ -74,7 +75,8 @@ struct TrainingSetOptions {
   // Rate every input is resampled to, Hz (> 0). DESIGN default 60 Hz, the paper's camera rate.
   // Change only together with the tracker's frame rate: sigma scales with the frame interval.
   double sample_rate = 60.0;
-  // Rate of CSV inputs that have no `time` column, Hz; 0 = already at `sample_rate` (no resampling).
+  // Rate of CSV inputs that have no `time` column, Hz; 0 = the rate legtrack's comment line states
+  // (training.csv, a prior's samples CSV), else already at `sample_rate` (no resampling).
   double csv_rate = 0.0;
   // The joints of the prior (names from kJointNames). Empty = every joint that all inputs have and
   // that is not locked (constant) in any of them.

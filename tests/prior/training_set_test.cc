@@ -136,6 +136,30 @@ TEST(TrainingSet, CsvWithoutTimeIsTakenAtTheTargetRateUnlessTheCsvRateSaysOtherw
   EXPECT_EQ(BuildTrainingSet({dir / "a.csv"}, WithCsvRate(100.0)).num_samples(), 61);
 }
 
+// legtrack's own training-set CSV has no time column but states its rate in its comment line: one
+// written at 100 Hz (legtrack-convert --rate 100) is resampled to the build's 60 Hz, not read as 60 Hz.
+TEST(TrainingSet, LegtrackCsvWithoutTimeIsReadAtTheRateItsHeaderStates) {
+  const fs::path dir = TempDir("stated_rate");
+  WriteWalkingCsv(dir / "walk.csv", 100.0, 2.0);
+  const TrainingSet at100 = BuildTrainingSet({dir / "walk.csv"}, WithRate(100.0));
+  ASSERT_EQ(at100.num_samples(), 201);
+  WriteTrainingSetCsv(dir / "training.csv", at100);
+  const TrainingSet resampled = BuildTrainingSet({dir / "training.csv"}, {});
+  EXPECT_EQ(resampled.recordings[0].source_rate, 100.0);
+  EXPECT_EQ(resampled.num_samples(), 121);  // 2 s at 60 Hz
+  EXPECT_EQ(resampled.num_samples(), BuildTrainingSet({dir / "walk.csv"}, {}).num_samples());
+  // An explicit csv_rate wins, with a warning naming both rates.
+  testing::internal::CaptureStderr();
+  const TrainingSet as_asked = BuildTrainingSet({dir / "training.csv"}, WithCsvRate(60.0));
+  const std::string warning = testing::internal::GetCapturedStderr();
+  EXPECT_EQ(as_asked.num_samples(), 201);
+  EXPECT_THAT(warning, HasSubstr("training.csv: its header says 100 Hz, read at csv_rate 60 Hz as asked"));
+  // A CSV without legtrack's line is taken at sample_rate as before.
+  const CsvTable written = ReadNumericCsv(dir / "training.csv");
+  WriteNumericCsv(dir / "plain.csv", written.header, written.rows);
+  EXPECT_EQ(BuildTrainingSet({dir / "plain.csv"}, {}).num_samples(), 201);
+}
+
 TEST(TrainingSet, CsvWithAMissingColumnIsAnErrorAndNothingIsWritten) {
   const fs::path dir = TempDir("missing_column");
   WriteBytes(dir / "a.csv", "hip_flexion_r,knee_angle_r\n0.1,0.2\n0.2,0.3\n");
