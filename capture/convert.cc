@@ -777,13 +777,13 @@ ConvertSummary RunConvert(const std::vector<ConvertTrialInput>& inputs, const Co
     for (const FlagReasonGroup& g : t.flag_reasons.groups) {
       y << YAML::BeginMap;
       y << YAML::Key << "reason" << YAML::Value << g.Reason();
-      y << YAML::Key << "kind" << YAML::Value << IkFlagCauseKindToString(g.kind);
-      if (!g.segment.empty()) {
-        y << YAML::Key << "segment" << YAML::Value << g.segment;
-        y << YAML::Key << "markers_seen" << YAML::Value << g.num_seen;
-        y << YAML::Key << "markers_needed" << YAML::Value << g.num_needed;
+      y << YAML::Key << "kind" << YAML::Value << IkFlagCauseKindToString(g.cause.kind);
+      if (!g.cause.segment.empty()) {
+        y << YAML::Key << "segment" << YAML::Value << g.cause.segment;
+        y << YAML::Key << "markers_seen" << YAML::Value << g.cause.num_seen;
+        y << YAML::Key << "markers_needed" << YAML::Value << g.cause.num_needed;
       }
-      if (!g.solver_message.empty()) y << YAML::Key << "solver_message" << YAML::Value << g.solver_message;
+      if (!g.cause.solver_message.empty()) y << YAML::Key << "solver_message" << YAML::Value << g.cause.solver_message;
       y << YAML::Key << "frames" << YAML::Value << g.num_frames;
       y << YAML::Key << "missing" << YAML::Value << YAML::BeginSeq;
       for (const FlagReasonGroup::Marker& m : g.missing) {

@@ -75,11 +75,11 @@ void AddTimes(const std::vector<double>& times, FrameRuns* runs) {
 
 // Whether a cause is a marker shortfall whose group names something to do.
 bool IsActionable(const FlagReasonGroup& g) {
-  switch (g.kind) {
+  switch (g.cause.kind) {
     case IkFlagCause::Kind::kNoMarkers:
       return false;
     case IkFlagCause::Kind::kPelvisStart:
-      if (g.num_seen >= g.num_needed) return true;  // on a line
+      if (g.cause.num_seen >= g.cause.num_needed) return true;  // on a line
       [[fallthrough]];
     case IkFlagCause::Kind::kSegmentMarkers:
       return g.missing.empty() || g.HasGaps() ||
@@ -93,12 +93,6 @@ bool IsActionable(const FlagReasonGroup& g) {
 }  // namespace
 
 std::string FlagReasonGroup::Reason() const {
-  IkFlagCause cause;
-  cause.kind = kind;
-  cause.segment = segment;
-  cause.num_seen = num_seen;
-  cause.num_needed = num_needed;
-  cause.solver_message = solver_message;
   return cause.ToString();  // `missing` empty: no marker list
 }
 
@@ -109,21 +103,21 @@ bool FlagReasonGroup::HasGaps() const {
 std::string FlagReasonGroup::Remedy() const {
   const bool gaps = HasGaps();
   const bool edges = std::any_of(missing.begin(), missing.end(), [](const Marker& m) { return m.gap_frames < m.frames; });
-  switch (kind) {
+  switch (cause.kind) {
     case IkFlagCause::Kind::kNoMarkers:
       return "out of view: nothing to fix";
     case IkFlagCause::Kind::kPelvisStart:
-      if (num_seen >= num_needed) return "put a " + segment + " marker off the line of the others";
+      if (cause.num_seen >= cause.num_needed) return "put a " + cause.segment + " marker off the line of the others";
       [[fallthrough]];
     case IkFlagCause::Kind::kSegmentMarkers:
-      if (missing.empty()) return "put more markers on " + segment;
+      if (missing.empty()) return "put more markers on " + cause.segment;
       if (!gaps) {
         std::vector<std::string> never;
         for (const Marker& m : missing) {
           if (!m.recorded) never.push_back(m.name);
         }
         if (!never.empty()) {
-          return Join(never) + " never recorded: give a marker set with the recording's markers on " + segment +
+          return Join(never) + " never recorded: give a marker set with the recording's markers on " + cause.segment +
                  " (--marker-set FILE)";
         }
         return "not in view yet or any more: nothing to fix";
@@ -165,7 +159,7 @@ std::string FlagReasonSummary::BriefReport(int max_groups) const {
     // Nothing to do: say which segments were short most often.
     std::vector<std::string> top;
     for (const FlagReasonGroup& g : groups) {
-      if (g.kind == IkFlagCause::Kind::kNoMarkers || top.size() == 2) continue;
+      if (g.cause.kind == IkFlagCause::Kind::kNoMarkers || top.size() == 2) continue;
       top.push_back(g.Reason() + " (" + (top.empty() ? CountOf(g.num_frames, "frame") : std::to_string(g.num_frames)) + ")");
     }
     if (!top.empty()) s << "; most often short: " << Join(top);
@@ -210,12 +204,9 @@ FlagReasonSummary SummarizeFlagReasons(const IkTrialResult& ik) {
       auto [it, added] = index.emplace(key, out.groups.size());
       if (added) {
         FlagReasonGroup g;
-        g.kind = c.kind;
-        g.segment = c.segment;
-        g.num_seen = c.num_seen;
-        g.num_needed = c.num_needed;
-        g.solver_message = c.solver_message;
-        out.groups.push_back(g);
+        g.cause = c;
+        g.cause.missing.clear();
+        out.groups.push_back(std::move(g));
         missing_counts.emplace_back();
       }
       FlagReasonGroup& g = out.groups[it->second];

@@ -25,12 +25,8 @@ struct FrameRuns {
 };
 
 struct FlagReasonGroup {
-  // What the group's frames share (IkFlagCause's fields but `missing`).
-  IkFlagCause::Kind kind = IkFlagCause::Kind::kSegmentMarkers;
-  std::string segment;
-  int num_seen = 0;
-  int num_needed = 0;
-  std::string solver_message;
+  // What the group's frames share: their cause with `missing` left empty (the markers are below).
+  IkFlagCause cause;
   int num_frames = 0;
   FrameRuns runs;  // the group's frames
   // The markers missing in the group's frames, most often missing first (ties in IK marker order).

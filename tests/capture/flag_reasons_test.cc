@@ -105,10 +105,10 @@ TEST(FlagReasons, GroupsCountTheFramesPerSegmentAndShortfallMostFrequentFirst) {
 
   const FlagReasonGroup& foot = why.groups[0];  // 12 frames
   EXPECT_EQ(foot.Reason(), "foot_l has 1 of the 2 markers needed");
-  EXPECT_EQ(foot.kind, IkFlagCause::Kind::kSegmentMarkers);
-  EXPECT_EQ(foot.segment, "foot_l");
-  EXPECT_EQ(foot.num_seen, 1);
-  EXPECT_EQ(foot.num_needed, 2);
+  EXPECT_EQ(foot.cause.kind, IkFlagCause::Kind::kSegmentMarkers);
+  EXPECT_EQ(foot.cause.segment, "foot_l");
+  EXPECT_EQ(foot.cause.num_seen, 1);
+  EXPECT_EQ(foot.cause.num_needed, 2);
   EXPECT_EQ(foot.num_frames, 12);
   EXPECT_EQ(foot.runs.frames, (Runs{{0, 4}, {50, 56}}));
   ASSERT_EQ(foot.missing.size(), 2u);
@@ -293,7 +293,7 @@ TEST(FlagReasonsReal, Walking2IsFlaggedWhereTheSubjectIsOutOfViewAndTheCsvAgrees
   ASSERT_EQ(why.groups.size(), 16u);
   for (const FlagReasonGroup& g : why.groups) {
     EXPECT_FALSE(g.HasGaps()) << g.Reason();
-    EXPECT_NE(g.kind, IkFlagCause::Kind::kSolver) << g.Reason();
+    EXPECT_NE(g.cause.kind, IkFlagCause::Kind::kSolver) << g.Reason();
   }
   EXPECT_EQ(why.groups[0].Reason(), "shank_r has 0 of the 2 markers needed");
   EXPECT_EQ(why.groups[0].num_frames, 281);
