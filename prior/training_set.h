@@ -54,7 +54,8 @@ struct RecordingInfo {
   // (kLegtrackTrainingSetMarker), else "unknown". Prior files written before this distinction say
   // "csv" for either.
   std::string source_model;
-  double source_rate = 0.0;   // Hz of the file (from its time column, or csv_rate)
+  double source_rate = 0.0;   // Hz of the file (its time column, else csv_rate, else the rate its
+                              // legtrack comment line states, else sample_rate)
   int num_source_rows = 0;
   int num_samples = 0;        // rows after resampling
 };

@@ -143,6 +143,7 @@ TEST(FlagReasons, GroupsCountTheFramesPerSegmentAndShortfallMostFrequentFirst) {
     s << std::fixed << std::setprecision(2) << trial.recording.Time(f);
     return s.str();
   };
+  EXPECT_EQ(t(30) + "-" + t(39), "0.50-0.65");  // the README's example (60 Hz)
   EXPECT_EQ(why.BriefReport(),
             "gapped.trc: 25 of " + std::to_string(trial.recording.NumFrames()) +
                 " frames flagged: 8 out of view (3 with no marker seen, 5 partly in view; t " + t(0) + "-" + t(4) + ", " +
