@@ -101,16 +101,28 @@ TEST(ModelTool, GeneratedWalkingKeepsTheModelsFeetNearTheFloor) {
   EXPECT_LT(highest_lowest, 0.05);
 }
 
-TEST(ModelTool, PosePictureShowsTheSubjectInEveryPanel) {
-  const fs::path dir = TempDir("picture");
+// One walking cycle of the test's model, for the pose pictures.
+Motion OneWalkingCycle() {
   MotionOptions options;
   options.num_cycles = 1;
-  const Motion motion = GenerateMotionForModel(Model(), options);
+  return GenerateMotionForModel(Model(), options);
+}
+
+// Picture options of `poses` panels of width x height px, not supersampled (fast), legend as given.
+PosePictureOptions SmallPicture(int poses, int width, int height, bool legend = true) {
   PosePictureOptions picture;
-  picture.num_poses = 4;
-  picture.panel_width = 80;
-  picture.panel_height = 120;
+  picture.num_poses = poses;
+  picture.panel_width = width;
+  picture.panel_height = height;
   picture.supersample = 1;
+  picture.legend = legend;
+  return picture;
+}
+
+TEST(ModelTool, PosePictureShowsTheSubjectInEveryPanel) {
+  const fs::path dir = TempDir("picture");
+  const Motion motion = OneWalkingCycle();
+  const PosePictureOptions picture = SmallPicture(4, 80, 120);
   WritePosePicture(Model(), motion, dir / "poses.png", picture);
   const ImageU8 image = ReadStoredImageU8(dir / "poses.png", 3);
   // 4 columns x 2 rows of 80 x 120 panels with 4 px gaps around and between them, the legend below.
@@ -143,9 +155,7 @@ int CountColour(const ImageU8& image, Bgr8 colour, int x0, int y0, int x1, int y
 
 TEST(ModelTool, PosePictureLegendNamesTheLegColoursAndFitsAtEverySize) {
   const fs::path dir = TempDir("legend");
-  MotionOptions motion_options;
-  motion_options.num_cycles = 1;
-  const Motion motion = GenerateMotionForModel(Model(), motion_options);
+  const Motion motion = OneWalkingCycle();
   struct Size {
     int poses, width, height;
   };
@@ -154,12 +164,7 @@ TEST(ModelTool, PosePictureLegendNamesTheLegColoursAndFitsAtEverySize) {
   for (const Size size : {Size{1, 16, 16}, Size{4, 80, 120}, Size{1, 400, 1200}}) {
     SCOPED_TRACE(std::to_string(size.poses) + " poses of " + std::to_string(size.width) + " x " +
                  std::to_string(size.height));
-    PosePictureOptions picture;
-    picture.num_poses = size.poses;
-    picture.panel_width = size.width;
-    picture.panel_height = size.height;
-    picture.supersample = 1;
-    picture.legend = false;
+    PosePictureOptions picture = SmallPicture(size.poses, size.width, size.height, /*legend=*/false);
     WritePosePicture(Model(), motion, dir / "without.png", picture);
     picture.legend = true;
     WritePosePicture(Model(), motion, dir / "with.png", picture);
@@ -199,15 +204,8 @@ TEST(ModelTool, PosePictureLegendNamesTheLegColoursAndFitsAtEverySize) {
 
 TEST(ModelTool, PosePictureColoursTheRightLegRedAndTheLeftBlue) {
   const fs::path dir = TempDir("sides");
-  MotionOptions motion_options;
-  motion_options.num_cycles = 1;
-  const Motion motion = GenerateMotionForModel(Model(), motion_options);
-  PosePictureOptions picture;
-  picture.num_poses = 1;
-  picture.panel_width = 160;
-  picture.panel_height = 240;
-  picture.supersample = 1;
-  picture.legend = false;
+  const Motion motion = OneWalkingCycle();
+  const PosePictureOptions picture = SmallPicture(1, 160, 240, /*legend=*/false);
   WritePosePicture(Model(), motion, dir / "poses.png", picture);
   const ImageU8 image = ReadStoredImageU8(dir / "poses.png", 3);
   // The front view (second row) looks at the subject's front: its right leg on the image's left.
