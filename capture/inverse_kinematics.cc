@@ -96,6 +96,16 @@ std::string IkFlagCause::ToString() const {
   return "";
 }
 
+std::string IkFrameResult::FlagReason() const {
+  return Join(flag_causes, "; ", [](const IkFlagCause& c) { return c.ToString(); });
+}
+
+bool IkFrameResult::LacksPelvis(const std::string& pelvis) const {
+  return std::any_of(flag_causes.begin(), flag_causes.end(), [&](const IkFlagCause& c) {
+    return c.kind == IkFlagCause::Kind::kNoMarkers || c.segment == pelvis;
+  });
+}
+
 namespace {
 constexpr EnumName<IkFlagCause::Kind> kFlagCauseKindNames[] = {
     {IkFlagCause::Kind::kNoMarkers, "no_markers"},
@@ -789,8 +799,6 @@ void InverseKinematics::SolveFrame(std::span<const Eigen::Vector3d> measured, co
     result->converged = false;
   }
   result->flagged = !result->flag_causes.empty();
-  result->flag_reason.clear();
-  if (result->flagged) result->flag_reason = Join(result->flag_causes, "; ", [](const IkFlagCause& c) { return c.ToString(); });
   result->pose = d.cost->PoseOf(d.root, d.angles);
   result->extra_coordinates = d.extra;
   // Marker positions at the solution (one more evaluation; cheap next to the solve).
@@ -916,10 +924,7 @@ void SolveFramesInOrder(const LegModel& model, const std::vector<IkMarker>& mark
         r.flagged = true;
         // Why: the gap flags as SolveFrame would set them, and the start itself unless the pelvis is short already.
         r.flag_causes = ik.MarkerShortfalls(measured);
-        const bool pelvis_listed = std::any_of(r.flag_causes.begin(), r.flag_causes.end(), [&](const IkFlagCause& c) {
-          return c.kind == IkFlagCause::Kind::kNoMarkers || c.segment == model.segment_name(0);
-        });
-        if (!pelvis_listed) {
+        if (!r.LacksPelvis(model.segment_name(0))) {
           IkFlagCause start;
           start.kind = IkFlagCause::Kind::kPelvisStart;
           start.segment = model.segment_name(0);
@@ -935,7 +940,6 @@ void SolveFramesInOrder(const LegModel& model, const std::vector<IkMarker>& mark
           }
           r.flag_causes.insert(r.flag_causes.begin(), std::move(start));
         }
-        r.flag_reason = Join(r.flag_causes, "; ", [](const IkFlagCause& c) { return c.ToString(); });
         r.marker_errors.assign(markers.size(), std::numeric_limits<double>::quiet_NaN());
         r.rms_error = r.max_error = std::numeric_limits<double>::quiet_NaN();
         r.rejected_markers = rejected_in_frame[f];
@@ -959,11 +963,7 @@ void SolveFramesInOrder(const LegModel& model, const std::vector<IkMarker>& mark
     if (r.flagged) {
       ++s.num_flagged;
       // A frame without the pelvis restarts from the pelvis markers; otherwise keep the last good pose.
-      if (std::any_of(r.flag_causes.begin(), r.flag_causes.end(), [&](const IkFlagCause& c) {
-            return c.kind == IkFlagCause::Kind::kNoMarkers || c.segment == model.segment_name(0);
-          })) {
-        have_warm = false;
-      }
+      if (r.LacksPelvis(model.segment_name(0))) have_warm = false;
       continue;
     }
     for (size_t k = 0; k < frame_targets.size(); ++k) {

@@ -302,11 +302,14 @@ struct IkFrameResult {
   LegPose pose;
   // True when the frame has too few markers on a segment, or the pelvis cannot be placed to start
   // from, or the solver failed: `flag_causes` says why (which segment, how many markers it had and
-  // needed, which were missing), `flag_reason` is the same as one line (the causes' ToString joined
-  // by "; "). Both empty when the frame is not flagged.
+  // needed, which were missing); FlagReason() is the same as one line. Empty when not flagged.
   bool flagged = false;
-  std::string flag_reason;
   std::vector<IkFlagCause> flag_causes;
+  // The causes' ToString joined by "; " ("" when not flagged).
+  std::string FlagReason() const;
+  // Whether the frame lacks the pelvis (no marker seen, or a pelvis cause): the next frame then
+  // starts from the pelvis markers rather than from this frame's pose. `pelvis`: the root segment's name.
+  bool LacksPelvis(const std::string& pelvis) const;
   // The fit's quality: over the FITTED markers (valid, not excluded; InverseKinematicsOptions::
   // excluded_markers).
   int num_markers = 0;       // valid fitted markers

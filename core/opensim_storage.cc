@@ -43,7 +43,7 @@ std::string OpenSimStorage::HeaderValue(const std::string& key) const {
 
 bool OpenSimStorage::WrittenByLegtrack() const {
   for (const std::string& line : header_text) {
-    if (line.compare(0, kLegtrackMotionMarker.size(), kLegtrackMotionMarker) == 0) return true;
+    if (line.starts_with(kLegtrackMotionMarker)) return true;
   }
   return false;
 }
@@ -58,16 +58,14 @@ OpenSimStorage ParseOpenSimStorage(std::string_view text, const std::filesystem:
   storage.source = source;
   const std::string file = source.string();
   std::string_view line;
-  int line_number = 0;
   bool end_header = false;
   while (in.Next(&line)) {
-    ++line_number;
     const std::string t = Trim(line);
     if (t == "endheader") {
       end_header = true;
       break;
     }
-    if (line_number == 1 && t.find('=') == std::string::npos) {
+    if (in.line_number() == 1 && t.find('=') == std::string::npos) {
       storage.name = t;
       continue;
     }
@@ -87,7 +85,7 @@ OpenSimStorage ParseOpenSimStorage(std::string_view text, const std::filesystem:
     if (key == "inDegrees") {
       const std::string v = Lower(value);
       if (v != "yes" && v != "no") {
-        ThrowInputError(file + ":" + std::to_string(line_number),
+        ThrowInputError(file + ":" + std::to_string(in.line_number()),
                         "inDegrees is '" + value + "', expected yes or no",
                         "Fix the header line; OpenSim writes inDegrees=yes or inDegrees=no");
       }
@@ -101,28 +99,26 @@ OpenSimStorage ParseOpenSimStorage(std::string_view text, const std::filesystem:
   }
   // Label row: the first non-empty line after endheader.
   while (in.Next(&line)) {
-    ++line_number;
     if (!TrimView(line).empty()) break;
   }
   storage.column_labels = SplitTabsOrWhitespace(line);
   if (storage.column_labels.empty()) {
-    ThrowInputError(file + ":" + std::to_string(line_number), "no column labels after 'endheader'",
+    ThrowInputError(file + ":" + std::to_string(in.line_number()), "no column labels after 'endheader'",
                     "The line after 'endheader' must name the columns (time first)");
   }
   std::set<std::string> seen;
   for (const auto& label : storage.column_labels) {
     if (!seen.insert(label).second) {
-      ThrowInputError(file + ":" + std::to_string(line_number), "duplicate column label '" + label + "'",
+      ThrowInputError(file + ":" + std::to_string(in.line_number()), "duplicate column label '" + label + "'",
                       "Each column must have a unique label");
     }
   }
   const size_t num_columns = storage.column_labels.size();
   while (in.Next(&line)) {
-    ++line_number;
     if (TrimView(line).empty()) continue;
     const std::vector<std::string> fields = SplitTabsOrWhitespace(line);
     if (fields.size() != num_columns) {
-      ThrowInputError(file + " line " + std::to_string(line_number),
+      ThrowInputError(file + " line " + std::to_string(in.line_number()),
                       "has " + CountOf(fields.size(), "value") + " but the label row names " +
                           CountOf(num_columns, "column"),
                       "Check for a truncated or ragged row");
@@ -130,13 +126,13 @@ OpenSimStorage ParseOpenSimStorage(std::string_view text, const std::filesystem:
     std::vector<double> row(num_columns);
     for (size_t j = 0; j < num_columns; ++j) {
       if (!ParseDouble(fields[j], &row[j]) || std::isnan(row[j])) {
-        ThrowInputError(file + " line " + std::to_string(line_number) + ", column " + std::to_string(j + 1) +
+        ThrowInputError(file + " line " + std::to_string(in.line_number()) + ", column " + std::to_string(j + 1) +
                             " ('" + storage.column_labels[j] + "')",
                         "'" + fields[j] + "' is not a number", "Every value after the label row must be a number");
       }
     }
     storage.rows.push_back(std::move(row));
-    storage.line_numbers.push_back(line_number);
+    storage.line_numbers.push_back(in.line_number());
   }
   auto check_count = [&](const char* key, size_t actual) {
     const std::string text = storage.HeaderValue(key);

@@ -60,18 +60,22 @@ void MarkLocked(AngleRecording* recording, double locked_range) {
   }
 }
 
-// The rate a legtrack training-set comment states ("<marker>: ..., 60 Hz; ..."), 0 when none does.
-double StatedRate(const std::vector<std::string>& comments) {
+// legtrack's own comment line among a CSV's comments (it starts with kLegtrackTrainingSetMarker), or null.
+const std::string* LegtrackComment(const std::vector<std::string>& comments) {
   for (const std::string& comment : comments) {
-    if (comment.compare(0, kLegtrackTrainingSetMarker.size(), kLegtrackTrainingSetMarker) != 0) continue;
-    const size_t hz = comment.find(" Hz");
-    if (hz == std::string::npos) continue;
-    size_t start = hz;
-    while (start > 0 && comment[start - 1] != ' ') --start;
-    double rate = 0.0;
-    if (ParseDouble(comment.substr(start, hz - start), &rate) && rate > 0.0 && std::isfinite(rate)) return rate;
+    if (comment.starts_with(kLegtrackTrainingSetMarker)) return &comment;
   }
-  return 0.0;
+  return nullptr;
+}
+
+// The rate legtrack's comment line states ("<marker>: ..., 60 Hz; ..."), 0 when it states none.
+double StatedRate(const std::string& comment) {
+  const size_t hz = comment.find(" Hz");
+  if (hz == std::string::npos) return 0.0;
+  size_t start = hz;
+  while (start > 0 && comment[start - 1] != ' ') --start;
+  double rate = 0.0;
+  return ParseDouble(comment.substr(start, hz - start), &rate) && rate > 0.0 && std::isfinite(rate) ? rate : 0.0;
 }
 
 AngleRecording ReadCsvRecording(std::string_view text, const std::filesystem::path& path,
@@ -79,10 +83,8 @@ AngleRecording ReadCsvRecording(std::string_view text, const std::filesystem::pa
   const CsvTable table = ParseNumericCsv(text, path);
   AngleRecording recording;
   recording.info.format = "csv";
-  const bool ours = std::any_of(table.comments.begin(), table.comments.end(), [](const std::string& comment) {
-    return comment.compare(0, kLegtrackTrainingSetMarker.size(), kLegtrackTrainingSetMarker) == 0;
-  });
-  recording.info.source_model = ours ? "legtrack" : "unknown";
+  const std::string* ours = LegtrackComment(table.comments);
+  recording.info.source_model = ours != nullptr ? "legtrack" : "unknown";
   recording.info.num_source_rows = static_cast<int>(table.NumRows());
   recording.angles.assign(table.NumRows(), {});
   bool any_joint = false;
@@ -114,7 +116,7 @@ AngleRecording ReadCsvRecording(std::string_view text, const std::filesystem::pa
   } else {
     // legtrack's own CSVs state their rate in the marker comment ("..., 60 Hz; ..."): a training.csv
     // written at --rate 100 and read at 60 Hz would otherwise give a sigma 0.6 times too small.
-    const double stated_rate = ours ? StatedRate(table.comments) : 0.0;
+    const double stated_rate = ours != nullptr ? StatedRate(*ours) : 0.0;
     if (options.csv_rate > 0.0) {
       recording.info.source_rate = options.csv_rate;
       if (stated_rate > 0.0 && std::abs(stated_rate - options.csv_rate) > 1e-9 * stated_rate) {

@@ -131,7 +131,7 @@ void ExpectExactRecovery(MotionKind kind) {
   double worst = 0;
   std::string worst_joint;
   for (size_t f = 0; f < motion.NumFrames(); ++f) {
-    ASSERT_FALSE(result.frames[f].flagged) << result.frames[f].flag_reason;
+    ASSERT_FALSE(result.frames[f].flagged) << result.frames[f].FlagReason();
     for (int j = 0; j < kNumJoints; ++j) {
       const double e = std::abs(result.frames[f].pose.angles[j] - motion.poses[f].angles[j]);
       if (e > worst) {
@@ -166,7 +166,7 @@ TEST(InverseKinematics, HeldPelvisStaysAtEachFramesStartPose) {
     ASSERT_EQ(result.frames.size(), motion.NumFrames());
     double worst_pelvis = 0, worst_angle = 0;
     for (size_t f = 0; f < motion.NumFrames(); ++f) {
-      ASSERT_FALSE(result.frames[f].flagged) << result.frames[f].flag_reason;
+      ASSERT_FALSE(result.frames[f].flagged) << result.frames[f].FlagReason();
       const Rigid3d& held = result.frames[f].pose.world_from_pelvis;
       worst_pelvis = std::max({worst_pelvis, (held.translation - start[f].world_from_pelvis.translation).norm(),
                                (held.rotation - start[f].world_from_pelvis.rotation).norm()});
@@ -212,7 +212,7 @@ TEST(InverseKinematics, ExactOpenSimChainRecoversSimulatedWalking) {
     const IkTrialResult result = SolveTrial(osim.model, set, rec, options, exact ? &osim.chain : nullptr);
     summaries[exact] = result.summary;
     for (size_t f = 0; f < motion.NumFrames(); ++f) {
-      ASSERT_FALSE(result.frames[f].flagged) << result.frames[f].flag_reason;
+      ASSERT_FALSE(result.frames[f].flagged) << result.frames[f].FlagReason();
       for (int j = 0; j < kNumJoints; ++j) {
         worst[exact] = std::max(worst[exact], std::abs(result.frames[f].pose.angles[j] - motion.poses[f].angles[j]));
       }
@@ -266,7 +266,7 @@ TEST(InverseKinematics, JointTermsOnSimulatedMarkersOfTheExactChain) {
       }
     }
     for (size_t f = 0; f < motion.NumFrames(); ++f) {
-      ASSERT_FALSE(result.frames[f].flagged) << result.frames[f].flag_reason;
+      ASSERT_FALSE(result.frames[f].flagged) << result.frames[f].FlagReason();
       for (int j = 0; j < kNumJoints; ++j) {
         worst[knee] = std::max(worst[knee], std::abs(result.frames[f].pose.angles[j] - motion.poses[f].angles[j]));
       }
@@ -288,7 +288,7 @@ TEST(InverseKinematics, JointTermsOnSimulatedMarkersOfTheExactChain) {
   ASSERT_EQ(result.summary.joint_target_names.size(), 4u);
   double worst_fit = 0;
   for (size_t f = 0; f < motion.NumFrames(); ++f) {
-    ASSERT_FALSE(result.frames[f].flagged) << result.frames[f].flag_reason;
+    ASSERT_FALSE(result.frames[f].flagged) << result.frames[f].FlagReason();
     for (int j = 0; j < kNumJoints; ++j) {
       worst_fit = std::max(worst_fit, std::abs(result.frames[f].pose.angles[j] - motion.poses[f].angles[j]));
     }
@@ -342,8 +342,8 @@ TEST(InverseKinematics, FramesWithTooFewMarkersOnASegmentAreFlagged) {
   options.filter.cutoff_hz = 0.0;
   const IkTrialResult result = SolveTrial(model, BuiltinMarkerSet("plug_in_gait"), rec, options);
   EXPECT_TRUE(result.frames[10].flagged);
-  EXPECT_EQ(result.frames[10].flag_reason, "foot_r has 1 of the 2 markers needed (missing RHEE)");
-  EXPECT_EQ(result.frames[22].flag_reason, "pelvis has 2 of the 3 markers needed (missing RASI, LASI)");
+  EXPECT_EQ(result.frames[10].FlagReason(), "foot_r has 1 of the 2 markers needed (missing RHEE)");
+  EXPECT_EQ(result.frames[22].FlagReason(), "pelvis has 2 of the 3 markers needed (missing RASI, LASI)");
   for (int f = 20; f < 25; ++f) EXPECT_TRUE(result.frames[f].flagged);
   EXPECT_FALSE(result.frames[11].flagged);
   EXPECT_FALSE(result.frames[26].flagged);

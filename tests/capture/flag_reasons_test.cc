@@ -65,11 +65,11 @@ TEST(FlagReasons, EachFlaggedFrameSaysWhichSegmentHowManyMarkersAndWhichAreMissi
   for (int f = 50; f < 57; ++f) expected.insert(f);
   for (int f = 70; f < 73; ++f) expected.insert(f);
   for (int f = 0; f < static_cast<int>(ik.frames.size()); ++f) {
-    EXPECT_EQ(ik.frames[f].flagged, expected.count(f) == 1) << "frame " << f << ": " << ik.frames[f].flag_reason;
+    EXPECT_EQ(ik.frames[f].flagged, expected.count(f) == 1) << "frame " << f << ": " << ik.frames[f].FlagReason();
     EXPECT_EQ(ik.frames[f].flag_causes.empty(), !ik.frames[f].flagged) << "frame " << f;
   }
-  EXPECT_EQ(ik.frames[2].flag_reason, "foot_l has 1 of the 2 markers needed (missing LTOE)");
-  EXPECT_EQ(ik.frames[35].flag_reason, "thigh_r has 0 of the 2 markers needed (missing RTHI, RKNE)");
+  EXPECT_EQ(ik.frames[2].FlagReason(), "foot_l has 1 of the 2 markers needed (missing LTOE)");
+  EXPECT_EQ(ik.frames[35].FlagReason(), "thigh_r has 0 of the 2 markers needed (missing RTHI, RKNE)");
   ASSERT_EQ(ik.frames[35].flag_causes.size(), 1u);
   const IkFlagCause& thigh = ik.frames[35].flag_causes[0];
   EXPECT_EQ(thigh.kind, IkFlagCause::Kind::kSegmentMarkers);
@@ -77,9 +77,9 @@ TEST(FlagReasons, EachFlaggedFrameSaysWhichSegmentHowManyMarkersAndWhichAreMissi
   EXPECT_EQ(thigh.num_seen, 0);
   EXPECT_EQ(thigh.num_needed, 2);
   EXPECT_EQ(thigh.missing, (std::vector<std::string>{"RTHI", "RKNE"}));
-  EXPECT_EQ(ik.frames[53].flag_reason, "foot_l has 1 of the 2 markers needed (missing LHEE)");
+  EXPECT_EQ(ik.frames[53].FlagReason(), "foot_l has 1 of the 2 markers needed (missing LHEE)");
   // Nothing seen: one cause, not one per segment; the next frame starts again from the pelvis markers.
-  EXPECT_EQ(ik.frames[71].flag_reason, "no marker of the set seen");
+  EXPECT_EQ(ik.frames[71].FlagReason(), "no marker of the set seen");
   ASSERT_EQ(ik.frames[71].flag_causes.size(), 1u);
   EXPECT_EQ(ik.frames[71].flag_causes[0].kind, IkFlagCause::Kind::kNoMarkers);
   EXPECT_NEAR(ik.frames[73].pose.angles[kKneeAngleR], trial.motion.poses[73].angles[kKneeAngleR], 0.1 * kDeg);
@@ -189,10 +189,10 @@ TEST(FlagReasons, APelvisOnALineCannotStartTheFrame) {
   options.gap_outliers.enabled = false;  // the moved sample stays
   const IkTrialResult ik = SolveTrial(model, BuiltinMarkerSet("plug_in_gait"), recording, options);
   ASSERT_TRUE(ik.frames[0].flagged);
-  EXPECT_EQ(ik.frames[0].flag_reason, "pelvis markers seen (3) lie on one line: it cannot be placed (missing LPSI)");
+  EXPECT_EQ(ik.frames[0].FlagReason(), "pelvis markers seen (3) lie on one line: it cannot be placed (missing LPSI)");
   ASSERT_EQ(ik.frames[0].flag_causes.size(), 1u);
   EXPECT_EQ(ik.frames[0].flag_causes[0].kind, IkFlagCause::Kind::kPelvisStart);
-  EXPECT_FALSE(ik.frames[1].flagged) << ik.frames[1].flag_reason;
+  EXPECT_FALSE(ik.frames[1].flagged) << ik.frames[1].FlagReason();
   const FlagReasonSummary why = SummarizeFlagReasons(ik);
   ASSERT_EQ(why.groups.size(), 1u);
   EXPECT_EQ(why.groups[0].Remedy(), "put a pelvis marker off the line of the others");
