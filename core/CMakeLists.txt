@@ -3,6 +3,7 @@ find_package(OpenSSL REQUIRED)
 legtrack_add_library(core
   SOURCES
     atomic_file.cc
+    output_transaction.cc
     camera.cc
     camera_io.cc
     cli.cc

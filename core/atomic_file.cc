@@ -10,6 +10,7 @@
 #include <sstream>
 
 #include "core/error.h"
+#include "core/output_transaction.h"
 
 namespace legtrack {
 namespace {
@@ -42,6 +43,11 @@ void WriteFileAtomically(const std::filesystem::path& path, std::string_view con
 
 AtomicFileWriter::AtomicFileWriter(std::filesystem::path path, bool binary)
     : path_(std::move(path)) {
+  std::error_code ec;
+  if (std::filesystem::is_directory(path_, ec)) {
+    ThrowInputError(path_.string(), "is a folder, where a file is to be written",
+                    "Give a file path (nothing was written), or move the folder away");
+  }
   EnsureParent(path_);
   temporary_path_ = TemporaryPathFor(path_);
   stream_.open(temporary_path_, binary ? std::ios::out | std::ios::binary : std::ios::out);
@@ -62,22 +68,41 @@ AtomicFileWriter::~AtomicFileWriter() {
 void AtomicFileWriter::Commit() {
   LEGTRACK_CHECK(!committed_) << "Commit() called twice for " << path_;
   if (stream_.is_open()) {
+    errno = 0;
     stream_.flush();
-    const bool ok = static_cast<bool>(stream_);
+    bool ok = static_cast<bool>(stream_);
     stream_.close();
+    ok = ok && static_cast<bool>(stream_);
     if (!ok) {
+      const int error = errno;
       std::error_code ec;
       std::filesystem::remove(temporary_path_, ec);
       committed_ = true;
-      ThrowInputError(path_.string(), "writing failed (disk full?)", "Free space and run again");
+      ThrowInputError(path_.string(),
+                      std::string("writing failed (") + (error != 0 ? std::strerror(error) : "disk full?") + ")",
+                      "Free space and run again");
     }
+  } else {
+    // Written by a library to temporary_path(): it must be there, whole (the writer checked its status).
+    std::error_code ec;
+    if (!std::filesystem::is_regular_file(temporary_path_, ec)) {
+      committed_ = true;
+      ThrowInputError(path_.string(), "the file was not written", "Free space and run again");
+    }
+  }
+  if (OutputTransaction* transaction = OutputTransaction::Current()) {
+    transaction->Defer(temporary_path_, path_);
+    committed_ = true;
+    return;
   }
   std::error_code ec;
   std::filesystem::rename(temporary_path_, path_, ec);
   committed_ = true;
   if (ec) {
+    const std::string reason = ec.message();
     std::filesystem::remove(temporary_path_, ec);
-    ThrowInputError(path_.string(), "cannot replace the file (" + ec.message() + ")");
+    ThrowInputError(path_.string(), "cannot replace the file (" + reason + ")",
+                    "Check the folder's permissions and free space");
   }
 }
 

@@ -1,13 +1,16 @@
 // Helpers shared by the tests: the shared data folder, temporary folders, file bytes, error text.
 #pragma once
 
+#include <sched.h>
 #include <sys/inotify.h>
+#include <sys/mount.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <functional>
 #include <initializer_list>
 #include <iterator>
 #include <map>
@@ -88,6 +91,26 @@ inline int RunTool(const std::string& tool, const std::string& args, const std::
   if (!std::filesystem::exists(exe)) return -2;
   const int status = std::system((exe.string() + " " + args + " 2>" + stderr_path.string()).c_str());
   return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+}
+
+// Runs fn() in a child process that alone sees `mount_point` (an existing folder) as a fresh tmpfs of
+// `size_bytes`, read-only when `read_only`: a full disk or a read-only file system for the code and
+// the tools it starts. Returns fn()'s result (0-255), -1 when the child did not exit normally, and
+// kNoMount when this machine does not let the test mount (not root, no mount namespaces): skip then.
+constexpr int kNoMount = -77;
+inline int RunWithSmallFilesystem(const std::filesystem::path& mount_point, size_t size_bytes, bool read_only,
+                                  const std::function<int()>& fn) {
+  const pid_t child = fork();
+  if (child < 0) return -1;
+  if (child == 0) {
+    if (unshare(CLONE_NEWNS) != 0 || mount(nullptr, "/", nullptr, MS_REC | MS_PRIVATE, nullptr) != 0) _exit(200);
+    const std::string options = "size=" + std::to_string(size_bytes);
+    if (mount("tmpfs", mount_point.c_str(), "tmpfs", read_only ? MS_RDONLY : 0, options.c_str()) != 0) _exit(200);
+    _exit(fn() & 0xff);
+  }
+  int status = 0;
+  if (waitpid(child, &status, 0) != child || !WIFEXITED(status)) return -1;
+  return WEXITSTATUS(status) == 200 ? kNoMount : WEXITSTATUS(status);
 }
 
 // Counts how often each of some files is opened (by anyone; Linux inotify IN_OPEN), e.g. to check that a

@@ -5,6 +5,7 @@ legtrack_add_test(core_test
     image_test.cc
     io_test.cc
     opensim_storage_test.cc
+    output_transaction_test.cc
     progress_test.cc
     rig_io_test.cc
     rigid_test.cc
