@@ -68,18 +68,20 @@ AtomicFileWriter::~AtomicFileWriter() {
 void AtomicFileWriter::Commit() {
   LEGTRACK_CHECK(!committed_) << "Commit() called twice for " << path_;
   if (stream_.is_open()) {
-    errno = 0;
     stream_.flush();
     bool ok = static_cast<bool>(stream_);
     stream_.close();
     ok = ok && static_cast<bool>(stream_);
     if (!ok) {
+      // The stream keeps no error code; errno holds the failed write's unless something since set it,
+      // so only the causes a write can have are named.
       const int error = errno;
+      const bool write_error = error == ENOSPC || error == EDQUOT || error == EIO || error == EFBIG || error == EROFS;
       std::error_code ec;
       std::filesystem::remove(temporary_path_, ec);
       committed_ = true;
       ThrowInputError(path_.string(),
-                      std::string("writing failed (") + (error != 0 ? std::strerror(error) : "disk full?") + ")",
+                      std::string("writing failed (") + (write_error ? std::strerror(error) : "disk full?") + ")",
                       "Free space and run again");
     }
   } else {
