@@ -4,6 +4,7 @@ legtrack_add_library(core
   SOURCES
     atomic_file.cc
     output_transaction.cc
+    parallel.cc
     camera.cc
     camera_io.cc
     cli.cc
@@ -21,7 +22,7 @@ legtrack_add_library(core
     text.cc
     yaml_io.cc
   PUBLIC_DEPS Eigen3::Eigen yaml-cpp Threads::Threads
-  PRIVATE_DEPS OpenSSL::Crypto
+  PRIVATE_DEPS OpenSSL::Crypto TBB::tbb
 )
 target_compile_definitions(legtrack_core PRIVATE
   LEGTRACK_DEFAULT_DATA_DIR="${LEGTRACK_DATA_DIR}"

@@ -4,11 +4,11 @@
 #include <cmath>
 #include <cstring>
 #include <sstream>
-#include <thread>
 #include <type_traits>
 
-#include "core/error.h"
 #include "core/enum_names.h"
+#include "core/error.h"
+#include "core/parallel.h"
 
 namespace legtrack::render {
 namespace {
@@ -309,21 +309,16 @@ const RasterStats& Rasterizer::Render(const RasterMesh& mesh, int width, int hei
     } else {
       std::vector<Band>& bands = bands_;
       bands.resize(num_bands);
-      std::vector<std::thread> threads;
-      threads.reserve(num_bands - 1);
       for (int b = 0; b < num_bands; ++b) {
         bands[b].y0 = static_cast<int>(static_cast<int64_t>(height) * b / num_bands);
         bands[b].y1 = static_cast<int>(static_cast<int64_t>(height) * (b + 1) / num_bands);
         bands[b].stats = RasterStats();
         bands[b].drawn.assign(mesh.triangles.size(), 0);  // keeps its capacity
       }
-      for (int b = 1; b < num_bands; ++b) {
-        threads.emplace_back([this, &mesh, &bands, b] {
-          RasterizeBand(mesh, bands[b].y0, bands[b].y1, false, &bands[b]);
-        });
-      }
-      RasterizeBand(mesh, bands[0].y0, bands[0].y1, true, &bands[0]);
-      for (std::thread& thread : threads) thread.join();
+      ParallelFor(
+          0, num_bands,
+          [&](int64_t b) { RasterizeBand(mesh, bands[b].y0, bands[b].y1, b == 0, &bands[b]); },
+          {.num_threads = num_bands});
       stats = bands[0].stats;  // the per-triangle skip counts come from band 0 only
       stats.num_fragments = 0;
       stats.num_covered_pixels = 0;

@@ -133,7 +133,7 @@ struct RasterOptions {
   double near = 1e-3;
   CullMode cull = CullMode::kNone;
   // Threads within one call: horizontal bands, each band set up every triangle again (cheap
-  // rejection outside the band), std::thread started per call (~20-50 us each). Worth it for large
+  // rejection outside the band), on the project's pool (core/parallel.h). Worth it for large
   // images or many fragments; for the tracker's views, one Rasterizer per camera on its own thread
   // scales better. 1 = the calling thread only. >= 1.
   int num_threads = 1;

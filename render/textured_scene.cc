@@ -7,9 +7,9 @@
 #include <limits>
 #include <numbers>
 #include <sstream>
-#include <thread>
 
 #include "core/error.h"
+#include "core/parallel.h"
 
 namespace legtrack::render {
 
@@ -32,19 +32,7 @@ constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 template <typename Body>
 void ParallelRows(int rows, int num_threads, Body&& body) {
   const int threads = std::max(1, std::min(num_threads, rows));
-  if (threads == 1) {
-    for (int r = 0; r < rows; ++r) body(0, r);
-    return;
-  }
-  std::atomic<int> next{0};
-  auto worker = [&](int thread_index) {
-    for (int r = next.fetch_add(1); r < rows; r = next.fetch_add(1)) body(thread_index, r);
-  };
-  std::vector<std::thread> pool;
-  pool.reserve(threads - 1);
-  for (int t = 1; t < threads; ++t) pool.emplace_back(worker, t);
-  worker(0);
-  for (std::thread& t : pool) t.join();
+  ParallelFor(0, rows, [&](int64_t r) { body(WorkerIndex(), static_cast<int>(r)); }, {.num_threads = threads});
 }
 
 // Homography H with H (src_k, 1) ~ (dst_k, 1) for 4 point pairs (DLT with Hartley normalisation).

@@ -6,6 +6,7 @@ legtrack_add_test(core_test
     io_test.cc
     opensim_storage_test.cc
     output_transaction_test.cc
+    parallel_test.cc
     progress_test.cc
     rig_io_test.cc
     rigid_test.cc
