@@ -30,6 +30,21 @@ tbb::task_arena& ArenaFor(int threads) {
   return *arena;
 }
 
+// The innermost loop's worker index of this thread (WorkerIndex()), set around every body call, so
+// that a serial loop nested in a parallel one counts its own workers (0), not the outer loop's.
+thread_local int t_worker_index = 0;
+
+class ScopedWorkerIndex {
+ public:
+  explicit ScopedWorkerIndex(int index) : saved_(t_worker_index) { t_worker_index = index; }
+  ~ScopedWorkerIndex() { t_worker_index = saved_; }
+  ScopedWorkerIndex(const ScopedWorkerIndex&) = delete;
+  ScopedWorkerIndex& operator=(const ScopedWorkerIndex&) = delete;
+
+ private:
+  int saved_;
+};
+
 }  // namespace
 
 int DefaultThreadCount() {
@@ -47,6 +62,7 @@ void ParallelForRanges(int64_t begin, int64_t end, FunctionRef<void(int64_t, int
   const int threads = ThreadsFor(options);
   const int64_t grain = std::max<int64_t>(1, options.grain);
   if (threads == 1 || end - begin <= grain) {
+    const ScopedWorkerIndex index(0);
     body(begin, end);
     return;
   }
@@ -56,7 +72,13 @@ void ParallelForRanges(int64_t begin, int64_t end, FunctionRef<void(int64_t, int
   const int64_t chunks = (end - begin + grain - 1) / grain;
   ArenaFor(threads).execute([&] {
     tbb::parallel_for(tbb::blocked_range<int64_t>(0, chunks, 1), [&](const tbb::blocked_range<int64_t>& r) {
-      for (int64_t c = r.begin(); c < r.end(); ++c) body(begin + c * grain, std::min(end, begin + (c + 1) * grain));
+      // Isolated: a thread waiting inside a nested loop of this chunk's body must not pick up another
+      // chunk of this loop, which would run two bodies at once with one WorkerIndex() (and so one
+      // scratch space) on the same thread.
+      tbb::this_task_arena::isolate([&] {
+        const ScopedWorkerIndex index(std::max(0, tbb::this_task_arena::current_thread_index()));
+        for (int64_t c = r.begin(); c < r.end(); ++c) body(begin + c * grain, std::min(end, begin + (c + 1) * grain));
+      });
     });
   });
 }
@@ -73,9 +95,6 @@ void ParallelFor(int64_t begin, int64_t end, FunctionRef<void(int64_t)> body,
 
 int MaxWorkers(const ParallelOptions& options) { return std::clamp(ThreadsFor(options), 1, 256); }
 
-int WorkerIndex() {
-  const int index = tbb::this_task_arena::current_thread_index();
-  return index == tbb::task_arena::not_initialized ? 0 : index;
-}
+int WorkerIndex() { return t_worker_index; }
 
 }  // namespace legtrack

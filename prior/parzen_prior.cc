@@ -9,11 +9,11 @@
 #include <random>
 #include <set>
 #include <sstream>
-#include <thread>
 
 #include "core/csv.h"
 #include "core/enum_names.h"
 #include "core/error.h"
+#include "core/parallel.h"
 #include "prior/kernel_sum.h"
 #include "core/text.h"
 
@@ -306,20 +306,13 @@ void ParzenPrior::EvaluateBatch(const Eigen::MatrixXd& queries, Eigen::VectorXd*
   const int m = static_cast<int>(queries.cols());
   log_density->resize(m);
   if (gradient != nullptr) gradient->resize(impl_->d, m);
-  auto work = [&](int begin, int end) {
-    for (int q = begin; q < end; ++q) {
+  auto work = [&](int64_t begin, int64_t end) {
+    for (int64_t q = begin; q < end; ++q) {
       (*log_density)[q] =
           LogDensityAndGradient(queries.col(q).data(), gradient ? gradient->col(q).data() : nullptr);
     }
   };
-  const int threads = std::min(num_threads, std::max(1, m));
-  if (threads == 1) {
-    work(0, m);
-    return;
-  }
-  std::vector<std::thread> pool;
-  for (int t = 0; t < threads; ++t) pool.emplace_back(work, m * t / threads, m * (t + 1) / threads);
-  for (auto& thread : pool) thread.join();
+  ParallelForRanges(0, m, work, {.num_threads = std::min(num_threads, std::max(1, m))});
 }
 
 ModeSearchSummary ParzenPrior::FindMode(const double* start, double* mode, int max_iterations,

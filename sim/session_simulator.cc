@@ -6,10 +6,8 @@
 #include <atomic>
 #include <chrono>
 #include <cmath>
-#include <exception>
-#include <mutex>
 #include <sstream>
-#include <thread>
+#include <optional>
 
 #include "calib/target_generator.h"
 #include "capture/trc.h"
@@ -19,6 +17,7 @@
 #include "core/error.h"
 #include "core/image_file.h"
 #include "core/log.h"
+#include "core/parallel.h"
 #include "core/rig_io.h"
 #include "core/text.h"
 #include "core/yaml_io.h"
@@ -42,40 +41,24 @@ constexpr std::uint64_t kStreamCube = 204;
 constexpr std::uint64_t kStreamLab = 205;
 constexpr double kMotionSampleRate = 240.0;  // generated motion: fine enough for linear interpolation
 
-int ResolveThreads(int requested) {
-  if (requested > 0) return requested;
-  return std::max(1u, std::thread::hardware_concurrency());
-}
+int ResolveThreads(int requested) { return requested > 0 ? requested : DefaultThreadCount(); }
 
-// Runs body(i) for i in [0, n) on `threads` workers; the first exception is rethrown after all stop.
+// Runs body(i, state) for i in [0, n) on the project's pool (core/parallel.h) with `threads`
+// threads; each worker makes its state (scratch buffers) with make_state() at its first item. The
+// first exception is rethrown here.
 template <typename MakeState, typename Body>
 void ParallelFor(int n, int threads, MakeState make_state, Body body) {
-  std::atomic<int> next{0};
-  std::exception_ptr failure;
-  std::mutex mutex;
-  auto worker = [&] {
-    try {
-      auto state = make_state();
-      while (true) {
-        const int i = next.fetch_add(1);
-        if (i >= n) break;
-        {
-          std::lock_guard<std::mutex> lock(mutex);
-          if (failure) break;
-        }
-        body(i, state);
-      }
-    } catch (...) {
-      std::lock_guard<std::mutex> lock(mutex);
-      if (!failure) failure = std::current_exception();
-    }
-  };
-  const int count = std::max(1, std::min(threads, n));
-  std::vector<std::thread> pool;
-  for (int t = 1; t < count; ++t) pool.emplace_back(worker);
-  worker();
-  for (auto& t : pool) t.join();
-  if (failure) std::rethrow_exception(failure);
+  using State = decltype(make_state());
+  const ParallelOptions options{.num_threads = std::max(1, threads)};
+  std::vector<std::optional<State>> states(MaxWorkers(options));
+  legtrack::ParallelFor(
+      0, n,
+      [&](int64_t i) {
+        std::optional<State>& state = states[WorkerIndex()];
+        if (!state) state.emplace(make_state());
+        body(static_cast<int>(i), *state);
+      },
+      options);
 }
 
 double CycleDuration(const MotionOptions& o) {

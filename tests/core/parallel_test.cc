@@ -93,6 +93,40 @@ TEST(ParallelFor, WorkerIndexIsBelowMaxWorkersAndFixedWithinABody) {
   EXPECT_EQ(WorkerIndex(), 0) << "outside a loop";
 }
 
+// Per-worker scratch indexed by WorkerIndex() stays private to one body at a time even when the
+// body runs a nested loop (the simulator renders views in parallel, each with parallel rows).
+TEST(ParallelFor, NestedLoopsNeverShareAWorkersScratchBetweenTwoBodies) {
+  const ParallelOptions outer{.num_threads = 2};
+  std::vector<std::atomic<int>> busy(MaxWorkers(outer));
+  std::atomic<int> overlaps{0};
+  std::atomic<int64_t> inner_items{0};
+  ParallelFor(
+      0, 64,
+      [&](int64_t) {
+        const int w = WorkerIndex();
+        if (busy[w].fetch_add(1) != 0) ++overlaps;
+        ParallelFor(0, 100, [&](int64_t) { ++inner_items; }, {.num_threads = 2});
+        busy[w].fetch_sub(1);
+      },
+      outer);
+  EXPECT_EQ(overlaps.load(), 0);
+  EXPECT_EQ(inner_items.load(), 6400);
+}
+
+// A serial loop inside a parallel one counts its own workers: its scratch has one entry.
+TEST(ParallelFor, ASerialLoopNestedInAParallelOneSeesWorkerZero) {
+  std::atomic<int> bad{0};
+  ParallelFor(
+      0, 200,
+      [&](int64_t) {
+        const int outer = WorkerIndex();
+        ParallelFor(0, 3, [&](int64_t) { bad += WorkerIndex() != 0; }, {.num_threads = 1});
+        bad += WorkerIndex() != outer;
+      },
+      {.num_threads = 2});
+  EXPECT_EQ(bad.load(), 0);
+}
+
 TEST(ParallelFor, TheEnvironmentSetsTheDefaultThreadCount) {
   const char* old = std::getenv("LEGTRACK_THREADS");
   const std::string saved = old ? old : "";
