@@ -14,9 +14,8 @@
 //     pixel (barycentrics, linear RGB radiance), in the order the producer documents.
 //   - A mask is a one-channel ImageU8 where nonzero means "in" (producers write 255).
 //
-// OpenCV stays out of public headers: a .cc file that needs OpenCV puts a cv::Mat header over the data,
-// `cv::Mat(image.height, image.width, CV_8UC(image.channels), image.data.data())` (CV_32FC for
-// float, CV_16UC for uint16_t, CV_32SC for int32_t), with no copy.
+// OpenCV stays out of public headers: a .cc file that needs OpenCV puts a cv::Mat header over the data
+// with core/cv_view.h CvView(image), with no copy.
 #pragma once
 
 #include <cassert>

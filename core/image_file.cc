@@ -18,6 +18,7 @@
 #include <vector>
 
 #include "core/atomic_file.h"
+#include "core/cv_view.h"
 #include "core/enum_names.h"
 #include "core/error.h"
 #include "core/text.h"
@@ -36,29 +37,12 @@ constexpr EnumName<ColorMode> kColorModeNames[] = {
 constexpr char kPngSignature[] = "\x89PNG\r\n\x1a\n";  // 8 bytes
 constexpr size_t kPngSignatureSize = 8;
 
-// The OpenCV type of an image's values and channels.
-template <typename T>
-int CvType(int channels) {
-  static_assert(std::is_same_v<T, std::uint8_t> || std::is_same_v<T, std::uint16_t>);
-  if constexpr (std::is_same_v<T, std::uint8_t>) {
-    return CV_8UC(channels);
-  } else {
-    return CV_16UC(channels);
-  }
-}
-
-// A cv::Mat header over the image's pixels (no copy; encoders only read them).
-template <typename T>
-cv::Mat MatHeader(const Image<T>& image) {
-  return cv::Mat(image.height, image.width, CvType<T>(image.channels), const_cast<T*>(image.data.data()));
-}
-
 // An image of the Mat's size, channels and type T, holding a copy of its pixels.
 template <typename T>
 Image<T> ImageOfMat(const cv::Mat& mat) {
-  LEGTRACK_CHECK(mat.type() == CvType<T>(mat.channels())) << "Mat type " << mat.type();
+  LEGTRACK_CHECK(mat.type() == CvTypeOf<T>(mat.channels())) << "Mat type " << mat.type();
   Image<T> image(mat.cols, mat.rows, mat.channels());
-  cv::Mat header = MatHeader(image);
+  cv::Mat header = CvView(image);
   mat.copyTo(header);  // same size and type: copies into image.data, no reallocation
   return image;
 }
@@ -93,7 +77,7 @@ template <typename T>
 Image<T> ReadStored(const fs::path& path, int channels) {
   LEGTRACK_CHECK(channels == 1 || channels == 3) << "reading " << path << " into " << channels << " channels";
   const cv::Mat mat = DecodeFile(path, cv::IMREAD_UNCHANGED);
-  if (mat.type() != CvType<T>(channels)) {
+  if (mat.type() != CvTypeOf<T>(channels)) {
     ThrowInputError(path.string(),
                     "the image has " + DescribeMat(mat) + ", expected " + CountOf(channels, "channel") +
                         " of " + std::to_string(8 * sizeof(T)) + " bits",
@@ -209,10 +193,10 @@ double ReadPngDpi(const fs::path& path) {
 // Writing
 
 std::string EncodePng(const ImageU8& image, const PngOptions& options, const std::string& where) {
-  return EncodeMatPng(MatHeader(image), options, where);
+  return EncodeMatPng(CvView(image), options, where);
 }
 std::string EncodePng(const ImageU16& image, const PngOptions& options, const std::string& where) {
-  return EncodeMatPng(MatHeader(image), options, where);
+  return EncodeMatPng(CvView(image), options, where);
 }
 
 void WritePng(const fs::path& path, const ImageU8& image, const PngOptions& options) {
@@ -234,7 +218,7 @@ void WriteImage(const fs::path& path, const ImageU8& image) {
   std::vector<uchar> bytes;
   bool ok = false;
   try {
-    ok = !extension.empty() && !image.empty() && cv::imencode(extension, MatHeader(image), bytes, params);
+    ok = !extension.empty() && !image.empty() && cv::imencode(extension, CvView(image), bytes, params);
   } catch (const cv::Exception&) {
     ok = false;
   }
@@ -252,8 +236,8 @@ ImageU8 ConvertColor(ImageU8 image, ColorMode mode) {
   const int wanted = mode == ColorMode::kGray ? 1 : mode == ColorMode::kBgr ? 3 : image.channels;
   if (wanted == image.channels) return image;
   ImageU8 converted(image.width, image.height, wanted);
-  cv::Mat header = MatHeader(converted);
-  cv::cvtColor(MatHeader(image), header, wanted == 1 ? cv::COLOR_BGR2GRAY : cv::COLOR_GRAY2BGR);
+  cv::Mat header = CvView(converted);
+  cv::cvtColor(CvView(image), header, wanted == 1 ? cv::COLOR_BGR2GRAY : cv::COLOR_GRAY2BGR);
   return converted;
 }
 

@@ -8,6 +8,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include "core/csv.h"
+#include "core/cv_view.h"
 #include "core/error.h"
 #include "core/image_file.h"
 
@@ -555,7 +556,7 @@ ImageU8 DrawLineChart(const LineChart& chart, const ChartOptions& options) {
   const cv::Mat drawn = DrawChartBgr(chart, options);
   LEGTRACK_CHECK(drawn.type() == CV_8UC3) << "chart drawing type " << drawn.type();
   ImageU8 image(drawn.cols, drawn.rows, 3);
-  cv::Mat header(image.height, image.width, CV_8UC3, image.data.data());
+  cv::Mat header = CvView(image);
   drawn.copyTo(header);  // same size and type: copies into image.data
   return image;
 }
@@ -618,7 +619,7 @@ ImageU8 DrawLegendStrip(const std::vector<LegendItem>& items, int width, const L
     PutText(image, items[i].label, cv::Point(left, top + ag.height), scale, options.text_colour, thickness);
   }
   ImageU8 out(strip_width, height, 3);
-  cv::Mat view(height, strip_width, CV_8UC3, out.data.data());
+  cv::Mat view = CvView(out);
   image.copyTo(view);
   return out;
 }
