@@ -8,7 +8,7 @@ CMAKE_ARGS ?=
 # ccache keys on relative paths below the checkout, so clones in other folders (CI) share its cache.
 export CCACHE_BASEDIR := $(CURDIR)
 
-.PHONY: all deps configure build test test-asan demo bench clean
+.PHONY: all deps configure build test test-fast test-asan demo bench clean
 
 all: build
 
@@ -25,6 +25,11 @@ build: configure
 
 test: build
 	cd $(BUILD_DIR) && ctest --output-on-failure -j $(JOBS)
+
+# The fast loop while editing: only the cases labelled `unit` (library code on data the test makes
+# itself; no tool runs, no shared data, no whole sessions). Labels: cmake/LegtrackHelpers.cmake.
+test-fast: build
+	cd $(BUILD_DIR) && ctest --output-on-failure -j $(JOBS) -L '^unit$$'
 
 # The same tests under AddressSanitizer + UndefinedBehaviorSanitizer (no benchmarks), except those
 # labelled `heavy` (legtrack_add_test LABEL): the end-to-end cube calibration renders and detects 200

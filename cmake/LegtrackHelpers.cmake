@@ -60,10 +60,39 @@ function(legtrack_add_executable name)
   target_link_libraries(${name} PRIVATE ${ARG_DEPS})
 endfunction()
 
-# LABEL (optional): a ctest label for every test case of the executable, e.g. `heavy` (tests that
-# take minutes under the sanitizers; `make test-asan` leaves them out, `make test` runs them).
+# Every test case carries one ctest label, and a timeout from it (a hang fails, it never blocks CI):
+#   unit       the default: library code on data the test makes itself; `make test-fast` runs these
+#   e2e        runs a built tool, or writes a whole session or calibration through the library
+#   real_data  reads ../shared/data (skipped, naming the folder, where it is absent)
+#   heavy      minutes under the sanitizers; `make test-asan` leaves them out
+# LABEL: the label of every case of the executable (default unit). E2E / REAL_DATA: GoogleTest
+# filters ("Suite.*:Suite.Case") of the cases that are e2e / real_data instead (real_data wins).
+# Each case sees its label in LEGTRACK_TEST_LABEL: tests/test_util.h fails a unit case that runs a
+# tool, and any case not labelled real_data that reads the shared data, so the lists stay true.
+set(LEGTRACK_TEST_TIMEOUT_SCALE 1 CACHE STRING "Multiplies every test's timeout (the sanitizer build sets 4)")
+if(LEGTRACK_SANITIZE)
+  set_property(CACHE LEGTRACK_TEST_TIMEOUT_SCALE PROPERTY VALUE 4)
+endif()
+set(_legtrack_timeout_unit 120)
+set(_legtrack_timeout_e2e 300)
+set(_legtrack_timeout_real_data 600)
+set(_legtrack_timeout_heavy 1200)
+
+function(_legtrack_discover name label filter)
+  math(EXPR timeout "${_legtrack_timeout_${label}} * ${LEGTRACK_TEST_TIMEOUT_SCALE}")
+  gtest_discover_tests(${name}
+    WORKING_DIRECTORY "${CMAKE_BINARY_DIR}"
+    TEST_FILTER "${filter}"
+    # One variable in ENVIRONMENT only: gtest_discover_tests splits a ';' list. The data folder needs
+    # none: core/data_dir.cc has LEGTRACK_DATA_DIR compiled in (LEGTRACK_DATA, if set, still wins).
+    PROPERTIES ENVIRONMENT "LEGTRACK_BIN=${CMAKE_BINARY_DIR}/bin"
+               ENVIRONMENT_MODIFICATION "LEGTRACK_TEST_LABEL=set:${label}"
+               LABELS ${label} TIMEOUT ${timeout}
+    DISCOVERY_TIMEOUT 60)
+endfunction()
+
 function(legtrack_add_test name)
-  cmake_parse_arguments(ARG "" "LABEL" "SOURCES;DEPS" ${ARGN})
+  cmake_parse_arguments(ARG "" "LABEL;E2E;REAL_DATA" "SOURCES;DEPS" ${ARGN})
   add_executable(${name} ${ARG_SOURCES})
   target_link_libraries(${name} PRIVATE ${ARG_DEPS} GTest::gtest_main GTest::gmock)
   _legtrack_use_pch(${name} test)
@@ -72,14 +101,27 @@ function(legtrack_add_test name)
   # sanitizer, or two checkouts) can run their suites at once without sharing folders in /tmp, and a
   # failed test's files stay where the build is.
   target_compile_definitions(${name} PRIVATE LEGTRACK_TEST_TMP_DIR="${CMAKE_BINARY_DIR}/test-tmp")
-  set(label_property "")
+  set(label unit)
   if(ARG_LABEL)
-    set(label_property LABELS ${ARG_LABEL})
+    set(label ${ARG_LABEL})
   endif()
-  gtest_discover_tests(${name}
-    WORKING_DIRECTORY "${CMAKE_BINARY_DIR}"
-    # One variable only: gtest_discover_tests splits a ';' list of variables. The data folder needs
-    # none: core/data_dir.cc has LEGTRACK_DATA_DIR compiled in (LEGTRACK_DATA, if set, still wins).
-    PROPERTIES ENVIRONMENT "LEGTRACK_BIN=${CMAKE_BINARY_DIR}/bin" ${label_property}
-    DISCOVERY_TIMEOUT 60)
+  if(NOT ARG_E2E AND NOT ARG_REAL_DATA)
+    _legtrack_discover(${name} ${label} "*")
+    return()
+  endif()
+  set(special "")
+  if(ARG_REAL_DATA)
+    _legtrack_discover(${name} real_data "${ARG_REAL_DATA}")
+    set(special "${ARG_REAL_DATA}")
+  endif()
+  if(ARG_E2E)
+    if(ARG_REAL_DATA)
+      _legtrack_discover(${name} e2e "${ARG_E2E}-${ARG_REAL_DATA}")
+      set(special "${ARG_E2E}:${ARG_REAL_DATA}")
+    else()
+      _legtrack_discover(${name} e2e "${ARG_E2E}")
+      set(special "${ARG_E2E}")
+    endif()
+  endif()
+  _legtrack_discover(${name} ${label} "*-${special}")
 endfunction()

@@ -24,8 +24,30 @@
 
 namespace legtrack::test {
 
+// The running case's ctest label (cmake/LegtrackHelpers.cmake), or "" when run outside ctest.
+inline std::string TestLabel() {
+  const char* label = std::getenv("LEGTRACK_TEST_LABEL");
+  return label ? label : "";
+}
+
+// Fails the running case when ctest runs it under another label than one of `allowed`: a case that
+// reads the shared data must be listed in its executable's REAL_DATA filter, one that runs a tool in
+// E2E (or REAL_DATA), so that `ctest -L unit` (`make test-fast`) needs neither.
+inline void ExpectLabel(std::initializer_list<const char*> allowed, const char* why) {
+  const std::string label = TestLabel();
+  if (label.empty()) return;
+  for (const char* a : allowed) {
+    if (label == a) return;
+  }
+  const ::testing::TestInfo* info = ::testing::UnitTest::GetInstance()->current_test_info();
+  ADD_FAILURE() << (info ? std::string(info->test_suite_name()) + "." + info->name() : std::string("this test"))
+                << " " << why << " but is labelled '" << label
+                << "': add it to the E2E or REAL_DATA filter of its legtrack_add_test in tests/*/CMakeLists.txt";
+}
+
 // Skips the test (naming the folder looked for) when ../shared/data/mocap is absent.
 #define LEGTRACK_REQUIRE_MOCAP_DIR(var)                                                                    \
+  ::legtrack::test::ExpectLabel({"real_data", "heavy"}, "reads the shared data");                             \
   const auto var##_root = ::legtrack::SharedDataDir();                                                      \
   if (!var##_root || !std::filesystem::is_directory(*var##_root / "mocap")) {                               \
     GTEST_SKIP() << "shared data not found: " << (::legtrack::SharedDataDirSearched() / "mocap").string(); \
@@ -34,6 +56,7 @@ namespace legtrack::test {
 
 // ../shared/data/calib, or an empty path when the shared data is absent.
 inline std::filesystem::path CalibDataDir() {
+  ExpectLabel({"real_data", "heavy"}, "reads the shared data");
   const auto dir = SharedDataDir();
   return dir ? *dir / "calib" : std::filesystem::path();
 }
@@ -85,6 +108,7 @@ inline void WriteBytes(const std::filesystem::path& path, const std::string& byt
 // folder) with `args`, its stderr to `stderr_path`. The exit code; -2 when the executable is missing,
 // -1 when it did not exit normally.
 inline int RunTool(const std::string& tool, const std::string& args, const std::filesystem::path& stderr_path) {
+  ExpectLabel({"e2e", "real_data", "heavy"}, "runs a tool");
   const char* bin = std::getenv("LEGTRACK_BIN");
   const std::filesystem::path exe =
       std::filesystem::absolute(bin ? std::filesystem::path(bin) / tool : std::filesystem::path("bin") / tool);

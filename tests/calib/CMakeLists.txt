@@ -14,6 +14,7 @@ legtrack_add_test(calib_image_test
     point_target_real_test.cc
     real_data_test.cc
   DEPS legtrack::calib opencv_core opencv_calib3d
+  REAL_DATA "RealChessboard.*:RealCharuco.*:RealPointTargets.*:RealImages.*"
 )
 
 # The multi-camera calibration on synthetic detections (no images, no imgcodecs).
@@ -29,6 +30,8 @@ legtrack_add_test(calibration_io_test
   SOURCES
     calibration_io_test.cc
   DEPS legtrack::calib legtrack::sim yaml-cpp
+  E2E "CalibrationIo.*"
+  REAL_DATA "CalibrationIo.OneStepCalibrationTakesTheDetectStepsPointTargetOptions"
 )
 add_dependencies(calibration_io_test legtrack-calibrate)
 
@@ -36,6 +39,7 @@ add_dependencies(calibration_io_test legtrack-calibrate)
 legtrack_add_test(rig_compare_test
   SOURCES rig_compare_test.cc
   DEPS legtrack::calib legtrack::sim yaml-cpp
+  E2E "CompareRigs.ObservedPixelsAreEveryDetectedCornerAndPoint:CompareRigs.ExecutableWritesTheReport"
 )
 add_dependencies(rig_compare_test legtrack-calibrate)
 

@@ -4,6 +4,7 @@ legtrack_add_test(capture_test
     session_test.cc
     trc_test.cc
   DEPS legtrack::capture
+  REAL_DATA "C3dReal.*:Trc.EveryFileInTheSharedFolderReadsAsSourcesStates:Trc.YUpFilesBecomeZUpWithFeetNearTheFloor:Trc.HeaderVariantsAreRead:Trc.RealFilesRoundTripExactlyAndInMillimetresToAFewUlp:Trc.BytesReadersGiveWhatThePathReadersGiveOnRealFiles"
 )
 
 # Images and video: a separate executable, as it links OpenCV's imgcodecs/videoio.
@@ -20,6 +21,8 @@ legtrack_add_test(convert_test
     flag_reasons_test.cc
     marker_outliers_test.cc
   DEPS legtrack::capture
+  E2E "ConvertBadInput.*"
+  REAL_DATA "ConvertReal.*:FlagReasonsReal.*:InverseKinematics.ExactOpenSimChainRecoversSimulatedWalking:InverseKinematics.JointTermsOnSimulatedMarkersOfTheExactChain:GapOutliers.AddBiomechanicsWalkingGapEdges"
 )
 add_dependencies(convert_test legtrack-convert)  # its command-line tests run the program
 
@@ -28,6 +31,7 @@ legtrack_add_test(osim_test
   SOURCES
     osim_model_test.cc
   DEPS legtrack::capture legtrack::model pugixml::pugixml
+  REAL_DATA "OsimBadInput.ExtraCoordinateOfNoWeldedBodyIsAnError:OsimRead.TextReadOnceBuildsWhatThePathBuilds:OsimNimbleReading.ExactChainMatchesLowestPowerFirstPolynomials:Models/SharedOsim.*"
 )
 
 # Functional joint centres on simulated marker trials (sim/markers.h gives the known centres).

@@ -13,6 +13,7 @@ legtrack_add_test(core_test
     text_test.cc
   # OpenCV is the reference for the camera model here only; core itself is Eigen-only.
   DEPS legtrack::core opencv_core opencv_calib3d
+  REAL_DATA "OpenSimStorage.TextReaderGivesWhatTheFileReaderGivesOnSharedFiles:OpenSimStorage.ReadsTheSharedReferenceFiles"
 )
 
 # Image files (core/image_file.h): links imgcodecs, so apart from core_test (OpenCV's imread /

@@ -4,6 +4,7 @@ legtrack_add_test(model_test
     model_files_test.cc
     motion_test.cc
   DEPS legtrack::model
+  REAL_DATA "MotionNormativeWalking.RangesAgreeWithAReferenceIkRecording"
 )
 
 # The tool's functions and executable (links OpenCV's imgcodecs through the picture path).
@@ -11,5 +12,6 @@ legtrack_add_test(model_tool_test
   SOURCES
     model_tool_test.cc
   DEPS legtrack::model_tool legtrack::core_io
+  E2E "ModelTool.CommandLineWritesModelsAndMeshesAndRejectsBadInput:ModelTool.HelpDescribesEveryOptionAndToolFlagsMayFollowTheSubcommand"
 )
 add_dependencies(model_tool_test legtrack-model)

@@ -10,4 +10,5 @@ legtrack_add_test(sim_test
 legtrack_add_test(simulate_test
   SOURCES simulate_test.cc
   DEPS legtrack::sim legtrack::core_io legtrack::model legtrack::calib yaml-cpp
+  E2E "Simulate.*"
 )
