@@ -568,6 +568,8 @@ MarkerRecording ParseC3d(std::string_view bytes, const std::filesystem::path& so
 
   MarkerRecording recording(marker_names, rate, static_cast<int>(num_frames), source);
   for (long f = 0; f < num_frames; ++f) recording.SetFrameNumber(static_cast<int>(f), static_cast<int>(first_frame + f));
+  long non_finite = 0;  // samples whose residual says valid but whose coordinates are not finite
+  std::string first_non_finite;
   for (long f = 0; f < num_frames; ++f) {
     const size_t frame_offset = data_offset + static_cast<size_t>(f) * frame_bytes;
     for (long i = 0; i < num_points; ++i) {
@@ -583,7 +585,12 @@ MarkerRecording ParseC3d(std::string_view bytes, const std::filesystem::path& so
         p = Eigen::Vector3d(reader.I16Unchecked(o), reader.I16Unchecked(o + 2), reader.I16Unchecked(o + 4)) * scale;
         valid = reader.I16Unchecked(o + 6) >= 0;
       }
-      valid = valid && p.allFinite();
+      if (valid && !p.allFinite()) {
+        // A residual that says "valid" with an infinite or NaN coordinate: a broken sample, not a gap.
+        if (non_finite == 0) first_non_finite = labels[i] + " in frame " + std::to_string(first_frame + f);
+        ++non_finite;
+        valid = false;
+      }
       if (marker_slot[i] >= 0) {
         if (valid) recording.SetPosition(static_cast<int>(f), marker_slot[i], world_from_file * (p * metres_per_unit));
       } else {
@@ -593,6 +600,10 @@ MarkerRecording ParseC3d(std::string_view bytes, const std::filesystem::path& so
     }
   }
   recording.mutable_non_marker_points() = std::move(others);
+  if (non_finite > 0) {
+    LogWarning(name + ": " + CountOf(non_finite, "point sample") + " marked valid with an infinite or NaN coordinate (first: " +
+               first_non_finite + ") read as gaps: the file is damaged there");
+  }
 
   // Events on the recording's clock.
   {

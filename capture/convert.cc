@@ -21,6 +21,7 @@
 #include "core/error.h"
 #include "core/hash.h"
 #include "core/log.h"
+#include "core/output_transaction.h"
 #include "core/text.h"
 #include "core/yaml_io.h"
 #include "model/model_io.h"
@@ -154,6 +155,138 @@ double LargestMarkerExtent(const MarkerRecording& recording, const MarkerSet& se
   return largest;
 }
 
+// A person's marker set in one frame spans (the diagonal of the box around the set's markers seen in
+// that frame) about 1 m standing with a lower-body set (pelvis to toes), 0.5 m for a small child, 2-2.5
+// m with the arms raised: a recording whose typical frame spans less than kMinBodyExtent or more than
+// kMaxBodyExtent is in another unit than it says (a factor of 10 or more: metres labelled mm, mm
+// labelled m, cm labelled mm, ...).
+constexpr double kMinBodyExtent = 0.25;  // m
+constexpr double kMaxBodyExtent = 4.0;   // m
+constexpr double kBodyExtentQuantile = 0.9;  // of the frames: robust to frames with part of the body out of view
+
+// The kBodyExtentQuantile quantile over frames (with at least 3 of the set's markers valid) of the
+// frame's extent; 0 with no such frame. `frames` receives how many frames counted.
+double TypicalFrameExtent(const MarkerRecording& recording, const MarkerSet& set, int* frames) {
+  std::vector<int> columns;
+  for (const MarkerSetEntry& e : set.markers) {
+    const int column = recording.MarkerIndex(e.name);
+    if (column >= 0) columns.push_back(column);
+  }
+  std::vector<double> extents;
+  for (int f = 0; f < recording.NumFrames(); ++f) {
+    Eigen::Vector3d lo = Eigen::Vector3d::Constant(std::numeric_limits<double>::infinity()), hi = -lo;
+    int valid = 0;
+    for (const int column : columns) {
+      if (!recording.IsValid(f, column)) continue;
+      lo = lo.cwiseMin(recording.Position(f, column));
+      hi = hi.cwiseMax(recording.Position(f, column));
+      ++valid;
+    }
+    if (valid >= 3) extents.push_back((hi - lo).norm());
+  }
+  *frames = static_cast<int>(extents.size());
+  if (extents.empty()) return 0.0;
+  const size_t k = std::min(extents.size() - 1, static_cast<size_t>(kBodyExtentQuantile * extents.size()));
+  std::nth_element(extents.begin(), extents.begin() + static_cast<std::ptrdiff_t>(k), extents.end());
+  return extents[k];
+}
+
+std::string Metres(double metres) {
+  std::ostringstream s;
+  if (metres < 0.1) {
+    s << std::fixed << std::setprecision(2) << 1000.0 * metres << " mm";
+  } else {
+    s << std::fixed << std::setprecision(2) << metres << " m";
+  }
+  return s.str();
+}
+
+// InputError when the recording's markers of `set` are far too small or too large for a person in
+// the unit the file states (kMinBodyExtent, kMaxBodyExtent), naming what was measured, the unit the
+// numbers are probably in and where the file states its unit.
+void CheckBodySize(const MarkerRecording& recording, const MarkerSet& set) {
+  int frames = 0;
+  const double extent = TypicalFrameExtent(recording, set, &frames);
+  if (frames == 0 || (extent >= kMinBodyExtent && extent <= kMaxBodyExtent)) return;
+  const LengthUnit stated = recording.source_units();
+  // The unit that puts the extent nearest 1 m within the plausible range, if one does.
+  std::optional<LengthUnit> likely;
+  double best = std::numeric_limits<double>::infinity();
+  for (const LengthUnit u : {LengthUnit::kMillimetre, LengthUnit::kCentimetre, LengthUnit::kMetre}) {
+    const double scaled = extent * MetresPerUnit(u) / MetresPerUnit(stated);
+    if (u == stated || scaled < kMinBodyExtent || scaled > kMaxBodyExtent) continue;
+    if (std::abs(std::log(scaled)) < best) {
+      best = std::abs(std::log(scaled));
+      likely = u;
+    }
+  }
+  const std::string unit = LengthUnitToString(stated);
+  const bool trc = recording.source_format() == RecordingFormat::kTrc;
+  const bool c3d = recording.source_format() == RecordingFormat::kC3d;
+  const std::string where_stated = trc ? "Units " + unit + " on line 3" : c3d ? "POINT:UNITS " + unit : "units " + unit;
+  std::string problem = "the markers of set '" + set.name + "' span " + Metres(extent) +
+                        " in a typical frame (the diagonal of the box around them, " +
+                        std::to_string(static_cast<int>(100 * kBodyExtentQuantile)) + "th percentile over " +
+                        CountOf(frames, "frame") + ", read in the file's " + where_stated + "), where a person's markers span " +
+                        Metres(kMinBodyExtent) + " to " + Metres(kMaxBodyExtent) + ": the stated unit is probably wrong";
+  std::string hint;
+  if (likely) {
+    const std::string right = LengthUnitToString(*likely);
+    problem += " (in " + right + " they span " + Metres(extent * MetresPerUnit(*likely) / MetresPerUnit(stated)) + ")";
+    hint = trc   ? "If the numbers are in " + right + ", change Units on line 3 of the file from " + unit + " to " + right
+           : c3d ? "If the numbers are in " + right + ", correct the file's POINT:UNITS (" + unit + ") to " + right
+                 : "Give the recording in " + right;
+  } else {
+    hint = "Check the file's unit and that its markers are a person's";
+  }
+  ThrowInputError(recording.source().string(), problem, hint);
+}
+
+// The knee sign of a reference. ConvertOptions::reference_model named, or "auto" on a file legtrack
+// wrote: the SourceModelTable() entry (ResolveSourceModel). "auto" on another program's file: negative
+// in flexion when the median knee angle is below kAutoKneeNegative (ResolveSourceModel's rule,
+// prior/training_set.h), labelled by what was measured rather than by a model's name (a Hamner file is
+// no gait2354 one), and logged naming convert's own option.
+constexpr double kAutoKneeNegative = -5.0 * M_PI / 180.0;
+
+struct ReferenceKneeSign {
+  bool negative = false;
+  std::string label;  // for the table and convert.yaml: "<model>", or "auto: negative in flexion, ..."
+};
+
+ReferenceKneeSign ResolveReferenceKneeSign(const OpenSimStorage& reference, const std::string& reference_model) {
+  ReferenceKneeSign out;
+  if (reference_model != "auto" || reference.WrittenByLegtrack()) {
+    const SourceModel& source = ResolveSourceModel(reference, reference_model);  // logs nothing for these
+    out.label = source.name;
+    out.negative = source.knee_flexion_negative;
+    return out;
+  }
+  const double scale = reference.in_degrees ? M_PI / 180.0 : 1.0;
+  std::vector<double> knee;
+  for (const int j : {kKneeAngleR, kKneeAngleL}) {
+    const int column = reference.ColumnIndex(std::string(kJointNames[j]));
+    if (column < 0) continue;
+    for (const auto& row : reference.rows) {
+      if (std::isfinite(row[column])) knee.push_back(row[column] * scale);
+    }
+  }
+  if (knee.empty()) {
+    out.label = "auto: no knee column";
+    return out;
+  }
+  std::nth_element(knee.begin(), knee.begin() + static_cast<std::ptrdiff_t>(knee.size() / 2), knee.end());
+  const double median = knee[knee.size() / 2];
+  out.negative = median < kAutoKneeNegative;
+  std::ostringstream degrees;
+  degrees << std::fixed << std::setprecision(1) << median * 180.0 / M_PI;
+  const std::string sign = out.negative ? "negative" : "positive";
+  out.label = "auto: " + sign + " in flexion, median knee angle " + degrees.str() + " deg";
+  LogInfo(reference.source.string() + ": knee flexion taken as " + sign + " (median knee angle " + degrees.str() +
+          " deg); name the reference's model with --reference-model to override");
+  return out;
+}
+
 // ConvertOneTrial with the IK setup and ConvertOptions::marker_set read once by the caller (`setup`,
 // `given_set`: null when none is given); `logged` holds the marker sets whose unmatched setup tasks
 // were already logged.
@@ -167,9 +300,9 @@ ConvertedTrial ConvertTrialWithSetup(const ConvertTrialInput& input, const Conve
   ConvertedTrial out;
   out.input = trial;
   if (input.reference) {
-    const SourceModel& source = ResolveSourceModel(*input.reference, options.reference_model);
-    out.reference_model = source.name;
-    out.reference_knee_flexion_negative = source.knee_flexion_negative;
+    const ReferenceKneeSign sign = ResolveReferenceKneeSign(*input.reference, options.reference_model);
+    out.reference_model = sign.label;
+    out.reference_knee_flexion_negative = sign.negative;
     out.reference = *input.reference;
   }
   const MarkerRecording& recording = input.recording;
@@ -181,6 +314,8 @@ ConvertedTrial ConvertTrialWithSetup(const ConvertTrialInput& input, const Conve
     const MarkerSetMatch match = MatchMarkerSet(out.marker_set, recording, TrialKind::kDynamic);
     if (!match.complete()) SelectMarkerSet({out.marker_set}, recording, TrialKind::kDynamic);  // throws, listing
   }
+  CheckBodySize(recording, out.marker_set);  // before the static-looking note: a wrong unit looks static
+  if (input.static_recording) CheckBodySize(*input.static_recording, out.marker_set);
   if (recording.NumFrames() > 1) {
     const double extent = LargestMarkerExtent(recording, out.marker_set);
     if (extent < kStaticLookingExtent) {
@@ -236,6 +371,13 @@ ConvertedTrial ConvertTrialWithSetup(const ConvertTrialInput& input, const Conve
     }
   }
   out.ik = SolveTrial(*ik_model, out.marker_set, recording, ik_options, kinematics);
+  if (out.ik.summary.num_frames > 0 && out.ik.summary.num_flagged == out.ik.summary.num_frames) {
+    // Nothing to write for it: say why here, not with a run that exits 0 (nor as a reference's fault).
+    FlagReasonSummary why = SummarizeFlagReasons(out.ik);
+    why.trial = trial.trial.filename().string();
+    ThrowInputError(trial.trial.string(), "no frame could be solved (" + why.BriefReport(2) + ")",
+                    "Nothing was written. Remove the cause named and run again");
+  }
   if (out.reference) {
     out.reference_comparison = CompareWithStorage(out.ik, *out.reference, out.reference_knee_flexion_negative);
     if (std::none_of(out.reference_comparison.begin(), out.reference_comparison.end(),
@@ -246,7 +388,12 @@ ConvertedTrial ConvertTrialWithSetup(const ConvertTrialInput& input, const Conve
                       "no row's time (" + FormatDouble(rows.front()[time_column]) + "-" +
                           FormatDouble(rows.back()[time_column]) + " s) falls within an unflagged frame of " +
                           trial.trial.string() + " (" + FormatDouble(out.ik.times.front()) + "-" +
-                          FormatDouble(out.ik.times.back()) + " s)",
+                          FormatDouble(out.ik.times.back()) + " s" +
+                          (out.ik.summary.num_flagged > 0
+                               ? ", " + std::to_string(out.ik.summary.num_flagged) + " of its " +
+                                     CountOf(out.ik.summary.num_frames, "frame") + " flagged"
+                               : std::string()) +
+                          ")",
                       "Give the reference of this trial, in the trial's time (OpenSim IK keeps the marker file's "
                       "time column)");
     }
@@ -466,12 +613,14 @@ std::string ConvertSummary::Table() const {
       << std::setw(10) << (t.ik.num_excluded_markers ? Millimetres(t.ik.excluded_mean_rms_error) : "-")
       << std::setw(10) << (t.ik.num_excluded_markers ? Millimetres(t.ik.excluded_max_error) : "-")
       << std::setw(12) << (static_fit ? Millimetres(t.scaling->static_rms_error) : "-") << std::setw(11)
-      << (static_fit ? Millimetres(t.scaling->static_max_error) : "-") << std::setw(9) << t.num_training_samples
+      << (static_fit ? Millimetres(t.scaling->static_max_error) : "-") << std::setw(9)
+      << (prior_written ? std::to_string(t.num_training_samples) : std::string("-"))
       << std::setw(9) << static_cast<int>(t.ik.FramesPerSecond()) << "\n";
   }
   s << "(marker errors over the markers fitted: rejected gap-edge samples, listed in <trial>_markers.csv, left out;\n"
        " excl: the markers excluded from the fit (seen, not fitted), their errors apart; static: the --static\n"
-       " trial's fit; samples: the trial's rows of the training set, at the training rate)\n";
+       " trial's fit; samples: the trial's rows of the training set, at the training rate" +
+           std::string(prior_written ? "" : ", none without a prior") + ")\n";
   bool any_flagged = false;
   for (const ConvertTrialSummary& t : trials) {
     const std::string why = t.flag_reasons.BriefReport();
@@ -480,11 +629,17 @@ std::string ConvertSummary::Table() const {
     any_flagged = true;
     s << "  " << why << "\n";
   }
-  s << "training samples: " << num_training_samples;
-  if (sigma > 0) s << ", sigma " << std::setprecision(6) << sigma << " rad";
+  if (prior_written) {
+    s << "training samples: " << num_training_samples;
+    if (sigma > 0) s << ", sigma " << std::setprecision(6) << sigma << " rad";
+  } else {
+    s << "no training set or prior written (--no-prior)";
+  }
   for (const ConvertTrialSummary& t : trials) {
     if (t.reference.empty()) continue;
-    s << "\n" << t.trial << " vs " << t.reference << " (knee sign of " << t.reference_model << "), deg:\n"
+    const bool guessed = t.reference_model.rfind("auto", 0) == 0;
+    s << "\n" << t.trial << " vs " << t.reference << " (knee sign " << (guessed ? "" : "of ") << t.reference_model
+      << "), deg:\n"
       << JointComparisonTable(t.reference_comparison);
   }
   return s.str();
@@ -555,6 +710,7 @@ namespace {
 // RunConvert's checks of the options and the trials' names, before anything is read.
 void CheckConvertRun(const std::vector<ConvertTrial>& trials, const ConvertOptions& options) {
   options.Validate();
+  CheckOutputFolder(options.out_dir, "--out");  // a file there, or a read-only place: before any work
   if (trials.empty()) ThrowInputError("convert", "no trial given", "Name one or more TRC/C3D trials");
   std::set<std::string> stems;
   for (const ConvertTrial& t : trials) {
@@ -668,6 +824,7 @@ ConvertSummary RunConvert(const std::vector<ConvertTrialInput>& inputs, const Co
   set.samples.resize(static_cast<Eigen::Index>(joints.size()), static_cast<Eigen::Index>(columns.size()));
   for (size_t i = 0; i < columns.size(); ++i) set.samples.col(static_cast<Eigen::Index>(i)) = columns[i];
   summary.num_training_samples = set.num_samples();
+  summary.prior_written = options.write_prior;
   if (options.write_prior) {
     CheckTrainingSamples(set.samples, "training set of " + CountOf(trials.size(), "trial"));
     const KernelWidthReport report = ComputeKernelWidthReport(set.samples, set.trial, options.kernel_width);
@@ -685,8 +842,22 @@ ConvertSummary RunConvert(const std::vector<ConvertTrialInput>& inputs, const Co
     }
   }
 
-  // Write.
+  // Write: every file through one transaction, renamed into place together at its Commit() (none on a
+  // failure, e.g. a full disk or a folder where a file goes); a folder made here is removed again then
+  // when it is left empty.
+  std::error_code ec;
+  const bool out_existed = std::filesystem::exists(options.out_dir, ec);
+  struct RemoveIfMadeAndEmpty {
+    const std::filesystem::path& dir;
+    bool made;
+    bool done = false;
+    ~RemoveIfMadeAndEmpty() {
+      std::error_code e;
+      if (made && !done && std::filesystem::is_empty(dir, e)) std::filesystem::remove(dir, e);
+    }
+  } made_folder{options.out_dir, !out_existed};
   std::filesystem::create_directories(options.out_dir);
+  OutputTransaction transaction;  // destroyed before made_folder: the temporaries go first
   for (const auto& [name, png] : pictures) WriteFileAtomically(options.out_dir / name, png);
   std::set<std::string> models_written;
   for (const ConvertedTrial& c : converted) {
@@ -819,6 +990,8 @@ ConvertSummary RunConvert(const std::vector<ConvertTrialInput>& inputs, const Co
   y << YAML::Key << "sigma" << YAML::Value << YamlNumber(summary.sigma);
   y << YAML::EndMap;
   WriteYamlAtomically(options.out_dir / "convert.yaml", y);
+  transaction.Commit();
+  made_folder.done = true;
   return summary;
 }
 

@@ -179,8 +179,10 @@ struct ConvertedTrial {
   MarkerSet marker_set;
   std::optional<SubjectScaling> scaling;  // empty when a model was given
   IkTrialResult ik;
-  // With ConvertTrial::reference: the file as read, the SourceModelTable() entry that gave its knee
-  // sign, and the comparison (CompareWithStorage over all its rows; joints it lacks are left out).
+  // With ConvertTrial::reference: the file as read, its knee sign's label (the SourceModelTable()
+  // entry named or legtrack's own header; with "auto" on another program's file what decided, e.g.
+  // "auto: negative in flexion, median knee angle -31.2 deg", not a model's name), and the
+  // comparison (CompareWithStorage over all its rows; joints it lacks are left out).
   std::optional<OpenSimStorage> reference;
   std::string reference_model;
   bool reference_knee_flexion_negative = false;
@@ -229,7 +231,7 @@ struct ConvertTrialSummary {
   FlagReasonSummary flag_reasons;  // why its frames were flagged (capture/flag_reasons.h)
   int num_training_samples = 0;
   std::string reference;        // file name, "" without one
-  std::string reference_model;  // SourceModelTable() entry of its knee sign
+  std::string reference_model;  // its knee sign's label (ConvertedTrial::reference_model)
   std::vector<JointComparison> reference_comparison;
 };
 
@@ -237,6 +239,9 @@ struct ConvertSummary {
   std::vector<ConvertTrialSummary> trials;
   int num_training_samples = 0;
   double sigma = 0.0;  // radians (0 when no prior was written)
+  // Whether training.csv and prior.yaml were written (ConvertOptions::write_prior); without them the
+  // table shows no training samples.
+  bool prior_written = true;
   // The terminal table: one row per trial (frames, flagged, marker RMS and max in mm of the fitted
   // markers, of the excluded ones apart, static fit), its footnote, then under "why flagged:" a line
   // per trial with flagged frames (FlagReasonSummary::BriefReport: the top 3 reasons, their frames and

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <limits>
 #include <tuple>
 
@@ -44,16 +45,25 @@ render::ChartSeries OurAngle(const IkTrialResult& ik, int joint, const std::stri
   return s;
 }
 
-// Whether the joint is exactly 0 in every solved frame: held there (--lock), as IK never lands on
-// exactly 0 by itself; false when no frame was solved.
-bool HeldAtZero(const IkTrialResult& ik, int joint) {
-  bool any = false;
+// Whether the joint has exactly one value in every solved frame, into `value`: held there (--lock at
+// 0, a coordinate the model locks at its value), as IK never lands on one value twice by itself;
+// false when no frame was solved.
+bool HeldConstant(const IkTrialResult& ik, int joint, double* value) {
+  int solved = 0;
   for (const IkFrameResult& frame : ik.frames) {
     if (frame.flagged) continue;
-    if (frame.pose.angles[joint] != 0.0) return false;
-    any = true;
+    if (solved > 0 && frame.pose.angles[joint] != *value) return false;
+    *value = frame.pose.angles[joint];
+    ++solved;
   }
-  return any;
+  return solved >= 2 || (solved == 1 && *value == 0.0);  // one solved frame: exactly 0 only
+}
+
+std::string HeldText(double value) {
+  if (value == 0.0) return "held at 0";
+  char text[48];
+  std::snprintf(text, sizeof(text), "held at %.1f deg", value * kToDegrees);
+  return text;
 }
 
 }  // namespace
@@ -98,11 +108,15 @@ render::LineChart TrialAnglesChart(const ConvertedTrial& trial) {
     render::ChartPanel panel;
     panel.title = kind.title;
     // A flat line at 0 reads as a failed fit unless the title says the joint was held there.
-    const bool right_held = HeldAtZero(trial.ik, kind.right), left_held = HeldAtZero(trial.ik, kind.left);
-    if (right_held && left_held) {
-      panel.title += " (held at 0)";
+    double right_value = 0.0, left_value = 0.0;
+    const bool right_held = HeldConstant(trial.ik, kind.right, &right_value);
+    const bool left_held = HeldConstant(trial.ik, kind.left, &left_value);
+    if (right_held && left_held && HeldText(right_value) == HeldText(left_value)) {
+      panel.title += " (" + HeldText(right_value) + ")";
+    } else if (right_held && left_held) {
+      panel.title += " (right " + HeldText(right_value) + ", left " + HeldText(left_value) + ")";
     } else if (right_held || left_held) {
-      panel.title += right_held ? " (right held at 0)" : " (left held at 0)";
+      panel.title += right_held ? " (right " + HeldText(right_value) + ")" : " (left " + HeldText(left_value) + ")";
     }
     panel.y_label = "deg";
     panel.min_y_span = 10.0;  // a locked or nearly still joint stays a flat line, not magnified noise

@@ -11,8 +11,9 @@ namespace legtrack {
 // rotation, knee flexion, ankle dorsiflexion, subtalar; 2 columns), right and left in two colours,
 // with a reference (ConvertedTrial::reference, in our signs) dashed in the same colours, flagged
 // frames NaN and shaded (each frame's half interval either side). Title: the trial's file name. A
-// panel whose joint is exactly 0 in every solved frame (held by InverseKinematicsOptions::locked_joints)
-// says so in its title: "(held at 0)", or "(right held at 0)" / "(left held at 0)" for one side.
+// panel whose joint has one value in every solved frame (held by InverseKinematicsOptions::locked_joints
+// at 0, or locked by the model at its value) says so in its title: "(held at 0)", "(held at 5.0 deg)",
+// or "(right held at 0)" / "(left held at 0)" for one side.
 render::LineChart TrialAnglesChart(const ConvertedTrial& trial);
 
 // The per-frame RMS and max marker error (mm) over the markers IK fitted, with OpenSim's IK

@@ -564,6 +564,23 @@ TrialJointTargets EstimateTrialJointTargets(const LegModel& model, const std::ve
   return out;
 }
 
+// Why the solver gave no usable pose, in one line of our own: Ceres' message runs over several lines
+// and names parameter blocks by their address.
+std::string SolverFailureReason(const ceres::Solver::Summary& summary) {
+  const std::string& m = summary.message;
+  if (m.find("bound") != std::string::npos || m.find("feasib") != std::string::npos) {
+    return "a joint's limits leave no room for a pose (a lower bound not below its upper bound, or the start "
+           "outside them)";
+  }
+  if (m.find("valuation") != std::string::npos || m.find("finite") != std::string::npos ||
+      m.find("NaN") != std::string::npos) {
+    return "the marker cost could not be evaluated (a non-finite value)";
+  }
+  const int iterations = std::max(0, static_cast<int>(summary.iterations.size()) - 1);
+  return "no usable pose after " + CountOf(iterations, "iteration") + " (" +
+         Lower(ceres::TerminationTypeToString(summary.termination_type)) + ")";
+}
+
 }  // namespace
 
 struct InverseKinematics::Impl {
@@ -589,7 +606,8 @@ struct InverseKinematics::Impl {
   // Per segment: index for counting, how many IK markers the set puts there, and the requirement.
   std::vector<int> marker_count_segment;
   std::vector<int> defined_per_segment, required_per_segment, valid_per_segment;
-  std::vector<bool> locked;
+  std::vector<bool> locked;        // held constant: locked_joints or locked by the model
+  std::vector<bool> model_locked;  // locked by the model (equal limits): held at that value
   std::vector<double> residuals;  // 3 x markers, for the final evaluation
   std::vector<double> centre_residuals;  // 3 x target segments, for the final evaluation
 
@@ -650,17 +668,30 @@ InverseKinematics::InverseKinematics(const LegModel& model, std::vector<IkMarker
     d.problem->AddResidualBlock(d.centre_cost, nullptr, d.root, d.angles);
   }
   d.excluded_points.resize(d.excluded_ids.size());
+  // Held joints: those named in locked_joints, and those the model locks (a limit with equal bounds,
+  // e.g. a coordinate locked in an .osim), held at that value. A held joint gets no bounds: Ceres
+  // takes equal bounds as an infeasible problem.
   d.locked.assign(kNumJoints, false);
-  std::vector<int> locked_indices;
-  for (const std::string& name : options.locked_joints) {
-    d.locked[JointIndexFromName(name)] = true;
-    locked_indices.push_back(JointIndexFromName(name));
+  d.model_locked.assign(kNumJoints, false);
+  for (const std::string& name : options.locked_joints) d.locked[JointIndexFromName(name)] = true;
+  for (int j = 0; j < kNumJoints; ++j) {
+    const JointLimit& limit = model.joint_limits()[j];
+    LEGTRACK_CHECK(limit.lower <= limit.upper)
+        << model.name() << ": " << kJointNames[j] << " limits [" << limit.lower << ", " << limit.upper << "]";
+    if (limit.lower == limit.upper) d.locked[j] = d.model_locked[j] = true;
   }
-  if (!locked_indices.empty()) {
+  std::vector<int> locked_indices;
+  for (int j = 0; j < kNumJoints; ++j) {
+    if (d.locked[j]) locked_indices.push_back(j);
+  }
+  if (static_cast<int>(locked_indices.size()) == kNumJoints) {
+    d.problem->SetParameterBlockConstant(d.angles);
+  } else if (!locked_indices.empty()) {
     d.problem->SetManifold(d.angles, new ceres::SubsetManifold(kNumJoints, locked_indices));
   }
   if (options.use_joint_limits) {
     for (int j = 0; j < kNumJoints; ++j) {
+      if (d.locked[j]) continue;
       d.problem->SetParameterLowerBound(d.angles, j, model.joint_limits()[j].lower);
       d.problem->SetParameterUpperBound(d.angles, j, model.joint_limits()[j].upper);
     }
@@ -777,7 +808,7 @@ void InverseKinematics::SolveFrame(std::span<const Eigen::Vector3d> measured, co
   d.cost->SetReference(initial.world_from_pelvis);
   std::fill(d.root, d.root + 6, 0.0);
   const JointAngles start = d.options.use_joint_limits ? d.model.ClampToLimits(initial.angles) : initial.angles;
-  for (int j = 0; j < kNumJoints; ++j) d.angles[j] = start[j];
+  for (int j = 0; j < kNumJoints; ++j) d.angles[j] = d.model_locked[j] ? d.model.joint_limits()[j].lower : start[j];
   LEGTRACK_CHECK(initial_extra.empty() || initial_extra.size() == d.extra.size())
       << initial_extra.size() << " extra coordinates for " << d.extra.size();
   for (size_t e = 0; e < d.extra.size(); ++e) {
@@ -791,7 +822,7 @@ void InverseKinematics::SolveFrame(std::span<const Eigen::Vector3d> measured, co
     if (!d.solver_summary.IsSolutionUsable()) {
       IkFlagCause cause;
       cause.kind = IkFlagCause::Kind::kSolver;
-      cause.solver_message = d.solver_summary.message;
+      cause.solver_message = SolverFailureReason(d.solver_summary);
       result->flag_causes.push_back(cause);
     }
   } else {

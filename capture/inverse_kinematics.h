@@ -222,9 +222,12 @@ struct InverseKinematicsOptions {
   // Minimum valid markers on each thigh, shank and foot (>= 1; default 2, see the file comment).
   int min_markers_per_segment = 2;
   // Keep the joint angles within the model's limits (Ceres parameter bounds). Off only for tests.
+  // A joint whose limits are equal (lower == upper: locked by the model, e.g. an .osim coordinate
+  // with <locked>true</locked>, capture/osim_model.h) is held at that value whatever this says.
   bool use_joint_limits = true;
   // Joints held at their initial value (0 unless a warm start says otherwise), by name (kJointNames),
-  // e.g. subtalar_angle_r when a marker set cannot resolve it. Default: none.
+  // e.g. subtalar_angle_r when a marker set cannot resolve it. Default: none. (Joints the model
+  // locks are held at their locked value without being named here.)
   std::vector<std::string> locked_joints;
   // Hold the pelvis pose at each frame's starting pose (SolveTrial's `start_poses`, or the warm
   // start): only the joint angles are solved. For conditional fits, e.g. how much of the leg angles'
@@ -288,7 +291,7 @@ struct IkFlagCause {
   // The segment's IK markers not valid in the frame (missing, or rejected as gap-edge outliers), in
   // IK marker order.
   std::vector<std::string> missing;
-  std::string solver_message;  // kSolver: Ceres' message
+  std::string solver_message;  // kSolver: why, one line in our words (not Ceres' own text)
   // One line: "foot_r has 1 of the 2 markers needed (missing RHEE, RTOE)", "no marker of the set
   // seen", "pelvis markers seen (3) lie on one line: it cannot be placed", "solver: <message>".
   std::string ToString() const;

@@ -12,6 +12,7 @@
 #include "core/cli.h"
 #include "core/error.h"
 #include "core/log.h"
+#include "core/output_transaction.h"
 #include "model/model_io.h"
 #include "render/chart.h"
 #include "core/text.h"
@@ -184,6 +185,7 @@ int Run(int argc, char** argv) {
   // Every file is read once: the trials here (ChooseAddBioLumbar looks at them before RunConvert
   // converts them), the .osim's text below (built with the lumbar locked, then with it free).
   options.Validate();  // bad options before any file is read, as RunConvert does
+  legtrack::CheckOutputFolder(options.out_dir, "--out");  // a file there or a read-only place: before any work
   const std::vector<legtrack::ConvertTrialInput> read_inputs = legtrack::ReadConvertTrials(inputs, options.read);
   std::optional<legtrack::LegModel> model;
   std::optional<legtrack::OsimChainKinematics> chain;  // an .osim: IK on its exact OpenSim kinematics

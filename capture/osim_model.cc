@@ -4,6 +4,7 @@
 #include <Eigen/LU>
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <cstdlib>
 #include <map>
 #include <memory>
@@ -1119,7 +1120,15 @@ std::string OsimReadSummary::BriefReport() const {
   out << "\n";
   for (const auto& j : joints) {
     out << "  " << j.joint << " = " << (j.sign > 0 ? "+" : "-") << j.coordinate << " (" << j.osim_joint
-        << (j.exact ? ", exact" : ", fixed-axis approximation") << (j.locked ? ", locked" : "") << ")\n";
+        << (j.exact ? ", exact" : ", fixed-axis approximation");
+    if (j.locked && j.limit.lower == j.limit.upper) {
+      char value[32];
+      std::snprintf(value, sizeof(value), "%.2f", j.limit.lower / kDeg);
+      out << ", locked in the file: held at " << value << " deg";
+    } else if (j.locked) {
+      out << ", locked in the file, free here";
+    }
+    out << ")\n";
   }
   for (const auto& a : approximations) {
     char line[256];

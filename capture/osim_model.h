@@ -90,7 +90,8 @@
 //   It is a stand-in, not the subject's bone or skin geometry. standing_height = the pelvis height
 //   above the lowest foot vertex at the zero pose.
 // - Limits: the coordinates' ranges from the file (with the sign), or LiteratureJointLimits();
-//   locked coordinates get [value, value].
+//   locked coordinates get [value, value] (their default_value), and IK holds a joint with equal
+//   limits at that value (capture/inverse_kinematics.h), as OpenSim does a locked coordinate.
 #pragma once
 
 #include <Eigen/Core>
@@ -195,7 +196,8 @@ struct OsimReadOptions {
   // Joint limits: the coordinate ranges of the file (true) or LiteratureJointLimits() (false; e.g.
   // for gait2354, whose ranges are +-120 deg of hip adduction).
   bool limits_from_file = true;
-  // Coordinates locked in the file get the limits [value, value] (true) or their range (false).
+  // Coordinates locked in the file get the limits [value, value], their default_value, which IK holds
+  // them at (true), or their range, free in IK (false).
   bool honour_locked = true;
   // Markers to keep (by name); empty keeps every marker on a kept body. A listed marker that is not
   // in the file, or not on a kept body, is an InputError.

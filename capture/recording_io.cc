@@ -33,7 +33,18 @@ RecordingFileKind KindOfRecordingFile(const std::filesystem::path& path) {
 
 MarkerRecording Parse(RecordingFileKind kind, std::string_view bytes, const std::filesystem::path& source,
                       const RecordingReadOptions& options) {
-  return kind == RecordingFileKind::kTrc ? ParseTrc(bytes, source, options.trc) : ParseC3d(bytes, source, options.c3d);
+  MarkerRecording recording =
+      kind == RecordingFileKind::kTrc ? ParseTrc(bytes, source, options.trc) : ParseC3d(bytes, source, options.c3d);
+  if (recording.NumFrames() == 0) {
+    // Said here, not later as markers that match no marker set.
+    ThrowInputError(source.string(),
+                    kind == RecordingFileKind::kTrc
+                        ? "has no frames: no data row follows the header (NumFrames " +
+                              recording.metadata().at("trc.NumFrames") + ")"
+                        : "has no frames (its frame range is empty)",
+                    "Export the trial again with its frames (a marker recording needs at least one)");
+  }
+  return recording;
 }
 
 }  // namespace

@@ -19,6 +19,8 @@ struct RecordingReadOptions {
 // ReadTrc or ReadC3d by extension; any other extension (or a folder) is an InputError naming the file,
 // before anything is read. The file is read once; `sha256`, when given, receives the SHA-256 of the bytes
 // parsed (core/hash.h), so a run record's hash describes what was read even if the file changes after.
+// A file without frames (a TRC without data rows, a C3D with an empty frame range) is an InputError
+// saying so.
 MarkerRecording ReadMarkerRecording(const std::filesystem::path& path, const RecordingReadOptions& options = {},
                                     std::string* sha256 = nullptr);
 

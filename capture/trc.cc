@@ -162,6 +162,7 @@ MarkerRecording ParseTrc(std::string_view text, const std::filesystem::path& sou
   const size_t expected_cells = 2 + 3 * static_cast<size_t>(num_markers);
   std::vector<double> times;
   std::vector<int> frame_numbers;
+  std::vector<int> line_numbers;  // of each data row, for the time order's message
   std::vector<double> coordinates;  // frame-major, 3 per marker, file units and axes
   const int reserve = header_frames > 0 && header_frames < 1e7 ? static_cast<int>(header_frames) : 0;
   times.reserve(reserve);
@@ -197,15 +198,28 @@ MarkerRecording ParseTrc(std::string_view text, const std::filesystem::path& sou
     if (!ParseCell(cells[1], &time) || !std::isfinite(time)) {
       ThrowInputError(Where(source, line_number) + ", column 2 (Time)", "'" + std::string(cells[1]) + "' is not a time");
     }
+    if (!times.empty() && !(time > times.back())) {
+      ThrowInputError(Where(source, line_number) + ", column 2 (Time)",
+                      "time " + std::string(cells[1]) + " s does not follow the time " + FormatDouble(times.back()) +
+                          " s of line " + std::to_string(line_numbers.back()) + " (" +
+                          (time == times.back() ? "repeated" : "running backwards") + ")",
+                      "The Time column must increase from row to row: the rows may be out of order, or two "
+                      "recordings pasted together");
+    }
+    line_numbers.push_back(line_number);
     frame_numbers.push_back(static_cast<int>(std::lround(frame_number)));
     times.push_back(time);
     for (size_t j = 2; j < expected_cells; ++j) {
       double v = kNaN;
-      if (j < n && !ParseCell(cells[j], &v)) {
+      const bool number = j >= n || ParseCell(cells[j], &v);
+      if (!number || std::isinf(v)) {
         const int marker = static_cast<int>((j - 2) / 3);
         ThrowInputError(Where(source, line_number) + ", column " + std::to_string(j + 1) + " (" + names[marker] + " " +
                             "XYZ"[(j - 2) % 3] + ")",
-                        "'" + std::string(cells[j]) + "' is not a number");
+                        "'" + std::string(cells[j]) + "' is not " + (number ? "a finite coordinate" : "a number"),
+                        number ? "A TRC marks a gap with an empty cell or NaN; an infinite value is a broken export "
+                                 "(write NaN there if the sample is missing)"
+                               : "");
       }
       coordinates.push_back(v);
     }

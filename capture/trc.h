@@ -16,7 +16,9 @@
 // Errors (InputError naming the file and the 1-based line): not a TRC header, a missing key, unknown units,
 // NumMarkers that disagrees with the names on line 4 or the X/Y/Z labels on line 5, duplicate marker
 // names, a row with more cells than 2 + 3 x markers or that stops inside a marker's triple ("ragged"), a
-// cell that is not a number (line and column), and (by default) a row count that disagrees with NumFrames.
+// cell that is not a number or is infinite ("inf": a TRC's gap is empty or NaN; line, column and
+// marker), a time that does not increase from the row before (repeated or running backwards: both
+// lines and times), and (by default) a row count that disagrees with NumFrames.
 #pragma once
 
 #include <filesystem>

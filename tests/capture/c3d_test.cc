@@ -14,6 +14,7 @@
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
+#include "capture/recording_io.h"
 #include "capture/trc.h"
 #include "tests/test_util.h"
 
@@ -394,6 +395,34 @@ TEST(C3dSynthetic, InconsistentOrUnknownFieldsAreClearErrors) {
   std::string bytes = analog.Build();
   bytes[4] = 5;  // header word 3 (little-endian low byte)
   EXPECT_THAT(ErrorOf([&] { Parse(bytes); }), HasSubstr("analog words per frame, but the header says 5"));
+}
+
+// A C3D without frames says so where the recording is read (it used to read as markers that match no
+// marker set).
+TEST(C3dSynthetic, FileWithoutFramesSaysSo) {
+  C3dBuilder b;
+  b.num_frames = 0;
+  EXPECT_THAT(ErrorOf([&] { ParseMarkerRecording(b.Build(), "lab/empty.c3d"); }),
+              HasSubstr("lab/empty.c3d: has no frames (its frame range is empty)"));
+}
+
+// A sample whose residual says valid but whose coordinates are infinite is read as a gap, and counted
+// in a warning naming the first (marker and frame), not dropped without a word.
+TEST(C3dSynthetic, InfiniteSampleMarkedValidIsAGapWithAWarning) {
+  C3dBuilder b;
+  b.sample = [](int f, int p) {
+    C3dBuilder::Sample s{10.0 * p + f, 1.0, 1000.0, true};
+    if (p == 1 && f >= 1) s.y = std::numeric_limits<double>::infinity();
+    return s;
+  };
+  testing::internal::CaptureStderr();
+  const MarkerRecording r = Parse(b.Build());
+  const std::string log = testing::internal::GetCapturedStderr();
+  EXPECT_TRUE(r.IsValid(0, 1));
+  EXPECT_FALSE(r.IsValid(1, 1));
+  EXPECT_FALSE(r.IsValid(2, 1));
+  EXPECT_THAT(log, HasSubstr("synthetic.c3d: 2 point samples marked valid with an infinite or NaN coordinate (first: B in "
+                             "frame 2) read as gaps"));
 }
 
 // ---------------------------------------------------------------------------------------------------------

@@ -365,6 +365,48 @@ TEST(Trc, OtherBadInputIsAClearError) {
   EXPECT_THAT(ErrorOf([&] { ReadTrc(dir / "absent.trc"); }), HasSubstr("absent.trc"));
 }
 
+// An infinite coordinate is no gap (a TRC's gap is an empty cell or NaN): an error naming the file,
+// line, column and marker, where it used to be dropped without a word. NaN stays a gap.
+TEST(Trc, InfiniteCoordinateIsNamedNotDropped) {
+  for (const char* inf : {"inf", "-inf", "Infinity", "+INF"}) {
+    std::string text = SmallTrcText();
+    Replace(&text, "2\t0.01\t1\t2\t3\t4\t5\t6", std::string("2\t0.01\t1\t2\t3\t4\t") + inf + "\t6");
+    const std::string error = ErrorOf([&] { ParseTrc(text, "lab/inf.trc"); });
+    EXPECT_THAT(error, HasSubstr(std::string("lab/inf.trc line 8, column 7 (B Y): '") + inf +
+                                 "' is not a finite coordinate"));
+    EXPECT_THAT(error, HasSubstr("empty cell or NaN")) << inf;
+  }
+  std::string text = SmallTrcText();
+  Replace(&text, "2\t0.01\t1\t2\t3\t4\t5\t6", "2\t0.01\t1\t2\t3\t4\tNaN\t6");
+  EXPECT_FALSE(ParseTrc(text, "nan.trc").IsValid(1, 1));
+}
+
+// Time that repeats or runs backwards is an error naming the line and both times (and the line of the
+// earlier one), not a recording whose frames are out of order.
+TEST(Trc, TimeThatRepeatsOrRunsBackwardsNamesTheLinesAndTimes) {
+  std::string back = SmallTrcText();
+  Replace(&back, "3\t0.02\t", "3\t0.005\t");
+  EXPECT_THAT(ErrorOf([&] { ParseTrc(back, "lab/back.trc"); }),
+              HasSubstr("lab/back.trc line 9, column 2 (Time): time 0.005 s does not follow the time 0.01 s of line 8 "
+                        "(running backwards)"));
+  std::string repeated = SmallTrcText();
+  Replace(&repeated, "2\t0.01\t", "2\t0.00\t");
+  EXPECT_THAT(ErrorOf([&] { ParseTrc(repeated, "lab/repeated.trc"); }),
+              HasSubstr("lab/repeated.trc line 8, column 2 (Time): time 0.00 s does not follow the time 0 s of line 7 "
+                        "(repeated)"));
+}
+
+// A file without frames says so (it used to read as a recording whose markers matched no marker set).
+TEST(Trc, FileWithoutFramesSaysSo) {
+  const fs::path dir = TempDir("no_frames");
+  std::string text = SmallTrcText();
+  Replace(&text, "100\t100\t3\t2", "100\t100\t0\t2");
+  text = text.substr(0, text.find("1\t0.00"));
+  WriteBytes(dir / "empty.trc", text);
+  EXPECT_THAT(ErrorOf([&] { ReadMarkerRecording(dir / "empty.trc"); }),
+              HasSubstr((dir / "empty.trc").string() + ": has no frames: no data row follows the header (NumFrames 0)"));
+}
+
 // ParseTrc (the text already read) gives the same messages as ReadTrc, naming the source it is given
 // with the line: what ReadTrc says of a file, ParseTrc says of the same text.
 TEST(Trc, TextReaderNamesTheSourceAndLineInErrors) {
