@@ -120,6 +120,17 @@ OpenSimStorage ReadReference(const std::filesystem::path& path, std::string* sha
     ThrowInputError(path.string(), "no 'time' column", "Give an OpenSim motion (.mot/.sto) whose first column is time");
   }
   if (storage.rows.empty()) ThrowInputError(path.string(), "has no rows", "Give the reference angles of the trial");
+  const int time_column = storage.ColumnIndex("time");
+  for (size_t i = 1; i < storage.rows.size(); ++i) {
+    const double before = storage.rows[i - 1][time_column], now = storage.rows[i][time_column];
+    if (now > before) continue;
+    const bool lines = storage.line_numbers.size() == storage.rows.size();
+    ThrowInputError(path.string() + (lines ? " line " + std::to_string(storage.line_numbers[i]) : std::string()),
+                    "time " + FormatDouble(now) + " s does not follow the time " + FormatDouble(before) + " s of " +
+                        (lines ? "line " + std::to_string(storage.line_numbers[i - 1]) : std::string("the row before")) +
+                        " (" + (now == before ? "repeated" : "running backwards") + ")",
+                    "The time column must increase from row to row");
+  }
   bool any = false;
   for (int j = 0; j < kNumJoints; ++j) any = any || storage.ColumnIndex(std::string(kJointNames[j])) >= 0;
   if (!any) {

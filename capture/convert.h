@@ -7,7 +7,11 @@
 //                    [--free-lumbar]
 //                    [--reference FILE.mot]... [--reference-model auto|NAME] [--no-pictures] TRIAL...
 //
-// writes, only after every input has been read and solved (bad input: InputError, nothing written):
+// writes, only after every input has been read and solved (bad input: InputError, nothing written;
+// a trial none of whose frames could be solved, or whose markers are far too small or large for a
+// person in its file's stated unit, is bad input), all through one OutputTransaction
+// (core/output_transaction.h: a failure midway, e.g. a full disk, changes no file; --out is checked
+// with CheckOutputFolder before anything is read):
 //   DIR/<trial stem>.mot          OpenSim motion of the unflagged frames (degrees, OUR names and signs:
 //                                 knee flexion positive; the pelvis in OpenSim's Y-up ground)
 //   DIR/<trial stem>_markers.csv  per frame: frame, time, flagged, num_markers, rms_error, max_error
@@ -214,8 +218,11 @@ std::vector<ConvertTrialInput> ReadConvertTrials(const std::vector<ConvertTrial>
                                                  const RecordingReadOptions& read = {});
 
 // Scales (unless `model` is given) and solves one trial, and compares it with its reference.
-// InputError for a recording matching no set, a static trial lacking a landmark, bad options, a
-// reference with no row within the trial's unflagged frames.
+// InputError for a recording matching no set, markers far too small or large for a person in the
+// recording's stated unit (the trial's or its static trial's: the 90th percentile over frames of the
+// diagonal of the box around the set's markers outside 0.25-4 m, naming the unit that fits), a static
+// trial lacking a landmark, bad options, no frame solved (naming why, FlagReasonSummary), a reference
+// with no row within the trial's unflagged frames.
 ConvertedTrial ConvertOneTrial(const ConvertTrialInput& trial, const ConvertOptions& options,
                                const LegModel* model = nullptr, const MarkerKinematics* kinematics = nullptr);
 // The same from the files (ReadConvertTrials with options.read, then the above).

@@ -573,7 +573,7 @@ std::string SolverFailureReason(const ceres::Solver::Summary& summary) {
            "outside them)";
   }
   if (m.find("valuation") != std::string::npos || m.find("finite") != std::string::npos ||
-      m.find("NaN") != std::string::npos) {
+      m.find("NaN") != std::string::npos || m.find("invalid step") != std::string::npos) {
     return "the marker cost could not be evaluated (a non-finite value)";
   }
   const int iterations = std::max(0, static_cast<int>(summary.iterations.size()) - 1);

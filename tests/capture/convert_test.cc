@@ -14,6 +14,7 @@
 #include <yaml-cpp/yaml.h>
 
 #include "capture/convert.h"
+#include "capture/convert_charts.h"
 #include "capture/osim_model.h"
 #include "capture/inverse_kinematics.h"
 #include "capture/recording_io.h"
@@ -2194,6 +2195,13 @@ TEST(ConvertBadInput, BadReferencesNameTheFileAndNothingIsWritten) {
   const std::string late = error_of(dir / "late.mot");
   EXPECT_NE(late.find("late.mot"), std::string::npos) << late;
   EXPECT_NE(late.find("falls within an unflagged frame"), std::string::npos) << late;
+  // Time running backwards: the line and both times.
+  WriteOpenSimMotion(dir / "backwards.mot", "Coordinates", {"time", "knee_angle_r"}, {{0.0, 10.0}, {0.5, 11.0}, {0.25, 12.0}},
+                     true);
+  const std::string backwards = error_of(dir / "backwards.mot");
+  EXPECT_NE(backwards.find("backwards.mot line "), std::string::npos) << backwards;
+  EXPECT_NE(backwards.find(": time 0.25 s does not follow the time 0.5 s of line "), std::string::npos) << backwards;
+  EXPECT_NE(backwards.find("(running backwards)"), std::string::npos) << backwards;
   // No time column.
   WriteOpenSimMotion(dir / "untimed.mot", "Coordinates", {"frame", "knee_angle_r"}, {{0.0, 10.0}}, true);
   const std::string untimed = error_of(dir / "untimed.mot");
@@ -3237,6 +3245,11 @@ TEST(ConvertReal, LockedOsimCoordinatesAreHeldAtTheirDefaultValue) {
   std::printf("locked subtalar vs free: %d / %d frames compared, worst other joint %.2f / %.2f deg (right / left)\n",
               compared[0], compared[1], worst[0] / kDeg, worst[1] / kDeg);
   EXPECT_GT(compared[0] + compared[1], 10);
+  // The angle picture says what is held, and at what.
+  char left_title[96];
+  std::snprintf(left_title, sizeof(left_title), "subtalar inversion (right held at 0, left held at %.1f deg)",
+                held_left / kDeg);
+  EXPECT_EQ(TrialAnglesChart(ours).panels[5].title, left_title);
   EXPECT_LT(std::max(worst[0], worst[1]), 2.0 * kDeg);  // measured 0.72 / 1.38 deg over 21 / 26 frames
   // The command line, with and without --lock: exit 0, every frame in the .mot, subtalar held.
   for (const std::string lock : {"", " --lock subtalar_angle_r"}) {
@@ -3313,6 +3326,7 @@ TEST(InverseKinematics, SolverFailureIsOneLineInOurWords) {
   EXPECT_EQ(reason.rfind("solver: ", 0), 0u) << reason;
   EXPECT_EQ(reason.find('\n'), std::string::npos) << reason;
   EXPECT_EQ(reason.find("0x"), std::string::npos) << reason;
+  EXPECT_EQ(reason, "solver: the marker cost could not be evaluated (a non-finite value)");  // not Ceres' text
   EXPECT_FALSE(result.frames[1].flagged);
 }
 
