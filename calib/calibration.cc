@@ -37,6 +37,7 @@ struct TargetPointInfo {
   std::string face;
   int id = 0;
   int corner = -1;
+  int plane = 0;  // FindTargetPlanes' group: the planar views of the intrinsics' initialisation
 };
 
 // One corner observation of the prepared problem.
@@ -57,11 +58,13 @@ struct Prepared {
 };
 
 std::vector<TargetPointInfo> TargetPoints(const Target& target) {
+  const TargetPlanes planes = FindTargetPlanes(target);
   std::vector<TargetPointInfo> points;
-  for (const TargetTag& tag : target.tags) {
-    for (int k = 0; k < 4; ++k) points.push_back({tag.corners[k], tag.face, tag.id, k});
+  for (size_t i = 0; i < target.tags.size(); ++i) {
+    const TargetTag& tag = target.tags[i];
+    for (int k = 0; k < 4; ++k) points.push_back({tag.corners[k], tag.face, tag.id, k, planes.plane_of_tag[i]});
   }
-  for (const TargetPoint& point : target.points) points.push_back({point.position, point.face, point.id, -1});
+  for (const TargetPoint& point : target.points) points.push_back({point.position, point.face, point.id, -1, 0});
   return points;
 }
 
@@ -172,16 +175,17 @@ Prepared Prepare(const Target& target, const Detections& detections, std::vector
   return p;
 }
 
-// A plane frame per face group: tags grouped by their face name, each group's corners in 2-D.
+// A plane frame per planar group of the target (FindTargetPlanes: by geometry, not face names), each
+// group's corners in 2-D.
 struct FacePlane {
   Eigen::Vector3d origin;
   Eigen::Vector3d e1, e2;
 };
 
-std::map<std::string, FacePlane> FacePlanes(const std::vector<TargetPointInfo>& target_points) {
-  std::map<std::string, std::vector<Eigen::Vector3d>> points;
-  for (const TargetPointInfo& point : target_points) points[point.face].push_back(point.position);
-  std::map<std::string, FacePlane> planes;
+std::map<int, FacePlane> FacePlanes(const std::vector<TargetPointInfo>& target_points) {
+  std::map<int, std::vector<Eigen::Vector3d>> points;
+  for (const TargetPointInfo& point : target_points) points[point.plane].push_back(point.position);
+  std::map<int, FacePlane> planes;
   for (const auto& [face, pts] : points) {
     Eigen::Vector3d mean = Eigen::Vector3d::Zero();
     for (const auto& x : pts) mean += x;
@@ -190,8 +194,8 @@ std::map<std::string, FacePlane> FacePlanes(const std::vector<TargetPointInfo>& 
     for (size_t i = 0; i < pts.size(); ++i) a.row(i) = (pts[i] - mean).transpose();
     Eigen::JacobiSVD<Eigen::MatrixXd> svd(a, Eigen::ComputeThinV);
     const Eigen::VectorXd s = svd.singularValues();
-    // Not planar: no planar views from this group (a custom target without face names).
-    if (s(2) > 1e-6 * std::max(1e-9, s(0))) continue;
+    // Not planar (a board's points off their plane): no planar views from this group.
+    if (s(2) > 1e-2 * std::max(1e-9, s(0))) continue;
     planes[face] = {mean, svd.matrixV().col(0), svd.matrixV().col(1)};
   }
   return planes;
@@ -207,15 +211,15 @@ cv::Mat DistortionMat(const Camera& c) {
 
 // Per camera intrinsics from its planar face views (cv::calibrateCamera; `planes`: FacePlanes of the
 // target's points). Returns false with *why.
-bool InitializeIntrinsics(const Prepared& p, const std::map<std::string, FacePlane>& planes, int camera,
+bool InitializeIntrinsics(const Prepared& p, const std::map<int, FacePlane>& planes, int camera,
                           const CalibrationOptions& options, Camera* cam, int* num_views, std::string* why) {
-  std::map<std::pair<int, std::string>, std::vector<int>> groups;  // (instant, face) -> observations
+  std::map<std::pair<int, int>, std::vector<int>> groups;  // (instant, plane) -> observations
   for (size_t k = 0; k < p.observations.size(); ++k) {
     const Observation& o = p.observations[k];
     if (o.camera != camera) continue;
-    const std::string& face = p.points[o.point].face;
-    if (planes.count(face) == 0) continue;
-    groups[{o.instant, face}].push_back(static_cast<int>(k));
+    const int plane = p.points[o.point].plane;
+    if (planes.count(plane) == 0) continue;
+    groups[{o.instant, plane}].push_back(static_cast<int>(k));
   }
   std::vector<std::vector<cv::Point3f>> object_points;
   std::vector<std::vector<cv::Point2f>> image_points;
@@ -247,7 +251,7 @@ bool InitializeIntrinsics(const Prepared& p, const std::map<std::string, FacePla
   }
   if (*num_views < options.min_planar_views) {
     *why = CountOf(*num_views, "planar view") + " (images with >= " + CountOf(options.min_face_tags, "tag") +
-           " of one face), needs >= " + std::to_string(options.min_planar_views);
+           " of one plane of the target), needs >= " + std::to_string(options.min_planar_views);
     return false;
   }
   int flags = 0;
@@ -671,7 +675,7 @@ WandCheck RunWandCheck(const Prepared& p, const CalibrationState& state,
       for (size_t b = a + 1; b < points.size(); ++b) {
         const TargetPointInfo& ta = p.points[points[a].point];
         const TargetPointInfo& tb = p.points[points[b].point];
-        if (ta.face == tb.face) continue;
+        if (ta.plane == tb.plane) continue;  // different planes of the target, as for its faces
         const double truth = (ta.position - tb.position).norm();
         const double measured = (points[a].x - points[b].x).norm();
         const double e = (measured - truth) * 1000.0;
@@ -693,6 +697,14 @@ WandCheck RunWandCheck(const Prepared& p, const CalibrationState& state,
   if (wand.num_distances > 0) {
     wand.mean_abs_error_mm = sum / wand.num_distances;
     wand.rms_error_mm = std::sqrt(sum2 / wand.num_distances);
+  } else {
+    std::set<int> planes;
+    for (const TargetPointInfo& point : p.points) planes.insert(point.plane);
+    wand.not_applicable = planes.size() <= 1
+                              ? "the target is flat: the check measures distances between corners on different "
+                                "planes of the target (the faces of a cube)"
+                              : "no two corners on different planes of the target were triangulated at one instant "
+                                "(each needs >= 2 cameras seeing it)";
   }
   return wand;
 }
@@ -777,6 +789,84 @@ std::vector<TimeOffsetEstimate> EstimateTimeOffsets(const Prepared& p,
   return out;
 }
 
+std::string Fixed(double x, int digits) {
+  std::ostringstream s;
+  s << std::fixed << std::setprecision(digits) << x;
+  return s.str();
+}
+
+// IntrinsicsPlausibilityOptions' checks of one estimated camera: warnings, and the reasons it cannot be
+// right (*unusable).
+void CheckPlausibility(const Camera& cam, const Camera& initial, const CameraUncertainty* u,
+                       const std::vector<cv::Point2f>& observed, const IntrinsicsPlausibilityOptions& o,
+                       std::vector<std::string>* warnings, std::vector<std::string>* unusable) {
+  const std::string name = "camera " + cam.name;
+  const std::string size = std::to_string(cam.width) + "x" + std::to_string(cam.height);
+  const std::string fix_hint =
+      "add views (the target at several distances and tilts, over the whole image, and moved about far "
+      "more), or keep the principal point at the image centre's estimate (--fix-principal-point) or the "
+      "intrinsics from another calibration (--fixed-intrinsics RIG.yaml)";
+  auto not_usable = [&](const std::string& w) {
+    warnings->push_back(w);
+    unusable->push_back(w);
+  };
+  if (!(cam.cx >= -0.5 && cam.cx <= cam.width - 0.5 && cam.cy >= -0.5 && cam.cy <= cam.height - 0.5)) {
+    not_usable(name + ": its principal point (" + Fixed(cam.cx, 1) + ", " + Fixed(cam.cy, 1) +
+               ") px lies outside its " + size + " image: these views do not determine its intrinsics; " + fix_hint);
+  }
+  const double fx_change = cam.fx / initial.fx - 1, fy_change = cam.fy / initial.fy - 1;
+  if (std::abs(fx_change) > o.max_focal_change || std::abs(fy_change) > o.max_focal_change) {
+    warnings->push_back(name + ": its focal length moved from (" + Fixed(initial.fx, 1) + ", " + Fixed(initial.fy, 1) +
+                        ") px at the initialisation to (" + Fixed(cam.fx, 1) + ", " + Fixed(cam.fy, 1) + ") px (" +
+                        Fixed(100 * fx_change, 0) + " %, " + Fixed(100 * fy_change, 0) + " %; warning beyond " +
+                        Fixed(100 * o.max_focal_change, 0) + " %): the views may not determine it; " + fix_hint);
+  }
+  if (u != nullptr && u->valid) {
+    const double f_sd = std::max(u->fx_px / cam.fx, u->fy_px / cam.fy);
+    if (f_sd > o.max_focal_sd_fraction) {
+      not_usable(name + ": its focal length is undetermined: standard deviation " + Fixed(u->fx_px, 1) + ", " +
+                 Fixed(u->fy_px, 1) + " px = " + Fixed(100 * f_sd, 1) + " % of it (limit " +
+                 Fixed(100 * o.max_focal_sd_fraction, 1) + " %); " + fix_hint);
+    }
+    const double c_sd = std::max(u->cx_px / cam.width, u->cy_px / cam.height);
+    if (c_sd > o.max_principal_point_sd_fraction) {
+      not_usable(name + ": its principal point is undetermined: standard deviation " + Fixed(u->cx_px, 1) + ", " +
+                 Fixed(u->cy_px, 1) + " px = " + Fixed(100 * c_sd, 1) + " % of the image size (limit " +
+                 Fixed(100 * o.max_principal_point_sd_fraction, 1) + " %); " + fix_hint);
+    }
+  }
+  // The distortion's inverse over the image.
+  std::vector<cv::Point2f> hull;
+  if (observed.size() >= 3) cv::convexHull(observed, hull);
+  int inside = 0, outside = 0, checked = 0;
+  Eigen::Vector2d first_inside, first_outside;
+  for (int row = 0; row < o.check_rows; ++row) {
+    for (int col = 0; col < o.check_cols; ++col) {
+      const Eigen::Vector2d p(col * (cam.width - 1.0) / (o.check_cols - 1), row * (cam.height - 1.0) / (o.check_rows - 1));
+      ++checked;
+      if (cam.PixelToNormalized(p).IsUsable()) continue;
+      const bool in = hull.size() >= 3 && cv::pointPolygonTest(hull, cv::Point2f(static_cast<float>(p.x()),
+                                                                                  static_cast<float>(p.y())), false) >= 0;
+      if (in && inside++ == 0) first_inside = p;
+      if (!in && outside++ == 0) first_outside = p;
+    }
+  }
+  auto at = [&](const Eigen::Vector2d& p) {
+    return "pixel (" + Fixed(p.x(), 0) + ", " + Fixed(p.y(), 0) + "), " + ImageRegionName(p, cam.width, cam.height);
+  };
+  if (inside > 0) {
+    not_usable(name + ": its lens distortion cannot be inverted at " + std::to_string(inside) + " of " +
+               CountOf(checked, "pixel") + " checked inside the region the target was seen in (e.g. " + at(first_inside) +
+               "): the fitted distortion folds over; calibrate without k3 (no --estimate-k3), " + fix_hint);
+  }
+  if (outside > 0) {
+    warnings->push_back(name + ": its lens distortion cannot be inverted at " + std::to_string(outside) + " of " +
+                        CountOf(checked, "pixel") + " checked outside the region the target was seen in (e.g. " +
+                        at(first_outside) + "): no ray can be traced from there; move the target into that part of "
+                        "the image and calibrate again, or calibrate without k3 (no --estimate-k3)");
+  }
+}
+
 }  // namespace
 
 namespace {
@@ -795,7 +885,8 @@ CalibrationTermination StringToCalibrationTermination(const std::string& name, c
 }
 
 bool CalibrationSummary::IsSolutionUsable() const {
-  return termination != CalibrationTermination::kFailure && std::isfinite(rms_px) && num_observations > 0;
+  return termination != CalibrationTermination::kFailure && std::isfinite(rms_px) && num_observations > 0 &&
+         unusable_because.empty();
 }
 
 std::string CalibrationSummary::BriefReport() const {
@@ -848,7 +939,32 @@ void ValidateCalibrationOptions(const CalibrationOptions& o) {
   if (!(o.min_time_offset_frames > 0)) fail("min_time_offset_frames", "must be > 0");
   if (o.min_views_warning < 1) fail("min_views_warning", "must be >= 1");
   if (!(o.min_coverage_warning >= 0 && o.min_coverage_warning <= 1)) fail("min_coverage_warning", "must be in [0, 1]");
+  if (!(o.plausibility.max_focal_change > 0)) fail("plausibility.max_focal_change", "must be > 0");
+  if (!(o.plausibility.max_focal_sd_fraction > 0)) fail("plausibility.max_focal_sd_fraction", "must be > 0");
+  if (!(o.plausibility.max_principal_point_sd_fraction > 0)) {
+    fail("plausibility.max_principal_point_sd_fraction", "must be > 0");
+  }
+  if (o.plausibility.check_cols < 2 || o.plausibility.check_rows < 2) {
+    fail("plausibility.check_cols/check_rows", "must be >= 2");
+  }
   ValidatePixelUncertaintyOptions(o.pixel_uncertainty);
+}
+
+void CheckTargetPlanes(const Target& target, const std::string& where, int min_face_tags) {
+  if (target.IsPointTarget()) return;  // one flat board
+  const TargetPlanes planes = FindTargetPlanes(target);
+  const int largest = planes.tags_in_plane.empty()
+                          ? 0
+                          : *std::max_element(planes.tags_in_plane.begin(), planes.tags_in_plane.end());
+  if (largest >= min_face_tags) return;
+  ThrowInputError(where,
+                  "no plane of the target holds >= " + CountOf(min_face_tags, "tag") + ": its " +
+                      CountOf(target.tags.size(), "tag") + " lie in " + CountOf(planes.num_planes, "plane") +
+                      " (at most " + CountOf(largest, "tag") + " in one), so no view of it is a planar view for the "
+                      "intrinsics' initialisation",
+                  "Check the tags' corners in the target file (tags of one flat face share a plane), use a target "
+                  "with flat faces of several tags (a cube, a board), or give every camera's intrinsics with "
+                  "--fixed-intrinsics RIG.yaml");
 }
 
 std::vector<std::string> TimeInstants(const Detections& detections) {
@@ -910,7 +1026,12 @@ CalibrationState InitializeCalibration(const Target& target, const Detections& d
   state.world_from_target.assign(num_instants, std::nullopt);
 
   // 1. Intrinsics.
-  const std::map<std::string, FacePlane> planes = FacePlanes(p.points);
+  bool all_fixed = true;
+  for (const CameraDetections& cd : detections.cameras) {
+    all_fixed = all_fixed && fixed_intrinsics != nullptr && fixed_intrinsics->Find(cd.name) != nullptr;
+  }
+  if (!all_fixed) CheckTargetPlanes(target, "target", options.min_face_tags);
+  const std::map<int, FacePlane> planes = FacePlanes(p.points);
   for (int c = 0; c < num_cameras; ++c) {
     const CameraDetections& cd = detections.cameras[c];
     Camera cam;
@@ -931,8 +1052,9 @@ CalibrationState InitializeCalibration(const Target& target, const Detections& d
       std::string why;
       if (!InitializeIntrinsics(p, planes, c, options, &cam, &views, &why)) {
         ThrowInputError("camera '" + cd.name + "'", "cannot initialise its intrinsics: " + why,
-                        "Add views in which this camera sees a cube face head-on, or give its intrinsics with "
-                        "--fixed-intrinsics RIG.yaml");
+                        "Add views in which this camera sees a face of the target (>= " +
+                            CountOf(options.min_face_tags, "tag") + " of one plane) head-on, or give its "
+                            "intrinsics with --fixed-intrinsics RIG.yaml");
       }
     }
     state.cameras.push_back(cam);
@@ -1177,11 +1299,19 @@ CalibrationResult CalibrateFrom(const Target& target, const Detections& detectio
                                 " with a target pose (want >= " + std::to_string(options.min_views_warning) +
                                 "): add views");
     }
+    const bool distortion_estimated =
+        !fixed[c] && (options.intrinsics.estimate_radial || options.intrinsics.estimate_tangential ||
+                      options.intrinsics.estimate_k3);
     if (cr.coverage < options.min_coverage_warning) {
-      result.warnings.push_back("camera " + cr.camera + ": corners cover only " +
-                                FormatDouble(std::round(cr.coverage * 1000) / 10) +
-                                "% of the image (convex hull): move the target towards the image's edges and "
-                                "corners, where the distortion is otherwise guessed");
+      result.warnings.push_back(
+          "camera " + cr.camera + ": corners cover only " + FormatDouble(std::round(cr.coverage * 1000) / 10) +
+          "% of the image (convex hull): " +
+          (distortion_estimated ? std::string("move the target towards the image's edges and corners, where the "
+                                              "distortion is otherwise guessed")
+                                : std::string("its distortion is not estimated here (") +
+                                      (fixed[c] ? "fixed intrinsics" : "fixed by the options") +
+                                      "), so only its pose rests on these views; fine if that distortion was "
+                                      "measured over the whole image"));
     }
   }
   for (const auto& [key, v] : per_image) {
@@ -1227,6 +1357,14 @@ CalibrationResult CalibrateFrom(const Target& target, const Detections& detectio
     }
   }
   result.summary.covariance_seconds = seconds_since(covariance_start);
+  if (result.summary.termination != CalibrationTermination::kFailure) {
+    for (int c = 0; c < num_cameras; ++c) {
+      if (fixed[c]) continue;
+      const CameraUncertainty* u = c < static_cast<int>(result.uncertainty.size()) ? &result.uncertainty[c] : nullptr;
+      CheckPlausibility(state.cameras[c], result.initial.cameras[c], u, points[c], options.plausibility,
+                        &result.warnings, &result.summary.unusable_because);
+    }
+  }
   const auto diagnostics_start = std::chrono::steady_clock::now();
   result.wand = RunWandCheck(p, state, use);
   result.time_offsets = EstimateTimeOffsets(p, options, &params, use, names);

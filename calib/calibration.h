@@ -16,9 +16,10 @@
 // mean 4 x as many points for a point target (min_face_tags 2 = 8 corners of one face).
 //
 // Method (calib/calibration.cc):
-// 1. Intrinsics per camera from its planar views: every (frame, cube face) with >= min_face_tags
-//    tags of one face is a planar view (the faces of a cube are not coplanar, so each face is its own
-//    plane), run through cv::calibrateCamera (Zhang's homography initialisation and OpenCV's own
+// 1. Intrinsics per camera from its planar views: every (frame, plane of the target) with >=
+//    min_face_tags tags of one plane is a planar view (planes found from the tags' corners, not their
+//    face names: calib/target.h FindTargetPlanes; a cube's faces are six planes), run through
+//    cv::calibrateCamera (Zhang's homography initialisation and OpenCV's own
 //    refinement). Cameras whose intrinsics are given (`fixed_intrinsics`) keep them.
 // 2. Per view (camera, frame) the target's pose by cv::solvePnP over all its corners.
 // 3. A camera graph: an edge between two cameras for every time instant both have a PnP pose at;
@@ -81,8 +82,37 @@ struct WorldFrameOptions {
   std::string floor_frame;
 };
 
+// Checks of every estimated camera's intrinsics after the solve (cameras with fixed intrinsics are not
+// checked). Each failed check is a warning saying what to do; those marked "not usable" also make
+// CalibrationSummary::IsSolutionUsable() false (`usable: false` in the report, exit code 1), as the
+// result cannot be right. Too little motion of the target (e.g. a hand-held board barely moved in
+// front of a stereo pair) leaves the focal length and the principal point undetermined: the solver
+// then wanders off to e.g. twice the true focal length with the principal point far outside the image.
+struct IntrinsicsPlausibilityOptions {
+  // Not usable: the principal point outside the image (always checked: a lens's axis meets its
+  // sensor).
+  // Warning: fx or fy moved from the initialisation (OpenCV's calibrateCamera on the planar views,
+  // or CalibrateFrom's start) by more than this fraction of it. > 0; default 0.25: a well-posed
+  // calibration moves it by < 1 % (the synthetic ring rig: < 0.1 %).
+  double max_focal_change = 0.25;
+  // Not usable: the standard deviation of fx or fy (covariance of the final solve) above this
+  // fraction of it. > 0; default 0.05. Measured: < 0.5 % on the synthetic ring rig and cube, ~1 %
+  // on OpenCV's real 4-view ChArUco set; an unobservable hand-held stereo sequence: tens of %.
+  double max_focal_sd_fraction = 0.05;
+  // Not usable: the standard deviation of cx (cy) above this fraction of the image width (height).
+  // > 0; default 0.05 (32 px at 640 wide).
+  double max_principal_point_sd_fraction = 0.05;
+  // The lens distortion must be invertible (core/camera.h Undistort converges) at every pixel of a
+  // check_cols x check_rows grid over the image (borders and corners included; >= 2 each): not
+  // usable where a failing pixel lies inside the region the target was seen in (the fitted
+  // distortion folds over there), a warning where it lies outside it only (an extrapolation).
+  int check_cols = 17;
+  int check_rows = 13;
+};
+
 struct CalibrationOptions {
   IntrinsicsModelOptions intrinsics;
+  IntrinsicsPlausibilityOptions plausibility;
   WorldFrameOptions world;
   // Camera whose frame starts the spanning tree of the initialisation. Empty (default): the first
   // camera in name order. Only the initialisation depends on it.
@@ -196,6 +226,9 @@ struct CameraUncertainty {
 // Known-distance ("wand") check: every pair of corners on different target faces triangulated at the
 // same instant (each from all cameras seeing it, >= 2), their distance against the target's truth.
 struct WandCheck {
+  // Why the check does not apply (empty when it does): a flat target has no corners on different
+  // faces, or no such pair was triangulated.
+  std::string not_applicable;
   int num_distances = 0;
   int num_instants = 0;       // instants that contributed
   double mean_abs_error_mm = 0;
@@ -276,7 +309,11 @@ struct CalibrationSummary {
   std::string max_pixel_sigma_camera;
   double max_pixel_sigma_observed_px = 0;
 
-  // Converged or stopped at the iteration limit, with a finite RMS.
+  // Why the result cannot be right though the solver converged (IntrinsicsPlausibilityOptions), one
+  // line each (also among the warnings); empty when none.
+  std::vector<std::string> unusable_because;
+
+  // Converged or stopped at the iteration limit, with a finite RMS, and no unusable_because.
   bool IsSolutionUsable() const;
   // One line: termination, iterations, cost, RMS, outliers, pixel standard deviations, time.
   std::string BriefReport() const;
@@ -320,6 +357,12 @@ CalibrationState InitializeCalibration(const Target& target, const Detections& d
 CalibrationResult CalibrateFrom(const Target& target, const Detections& detections,
                                 const CalibrationOptions& options, const CalibrationState& initial,
                                 const Rig* fixed_intrinsics = nullptr);
+
+// InputError naming `where` (the target file) when no plane of a tag target holds >= min_face_tags tags
+// (calib/target.h FindTargetPlanes): then no image can be a planar view for the intrinsics'
+// initialisation, whatever the images show. Calibrate checks it unless every camera's intrinsics are
+// fixed.
+void CheckTargetPlanes(const Target& target, const std::string& where, int min_face_tags);
 
 // Sorted union of the cameras' frame names.
 std::vector<std::string> TimeInstants(const Detections& detections);

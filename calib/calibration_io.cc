@@ -13,6 +13,7 @@
 #include "core/error.h"
 #include "core/image_file.h"
 #include "core/log.h"
+#include "core/output_transaction.h"
 #include "core/rig_io.h"
 #include "core/yaml_io.h"
 
@@ -233,6 +234,11 @@ std::string CalibrationReportYaml(const CalibrationResult& r, const CalibrationO
   out << YAML::Key << "summary" << YAML::Value << YAML::BeginMap;
   out << YAML::Key << "termination" << YAML::Value << CalibrationTerminationToString(s.termination);
   out << YAML::Key << "usable" << YAML::Value << s.IsSolutionUsable();
+  if (!s.unusable_because.empty()) {
+    out << YAML::Key << "unusable_because" << YAML::Value << YAML::BeginSeq;
+    for (const std::string& why : s.unusable_because) out << why;
+    out << YAML::EndSeq;
+  }
   out << YAML::Key << "message" << YAML::Value << s.message;
   out << YAML::Key << "iterations" << YAML::Value << s.iterations;
   out << YAML::Key << "initial_cost" << YAML::Value << YamlNumber(s.initial_cost);
@@ -314,6 +320,7 @@ std::string CalibrationReportYaml(const CalibrationResult& r, const CalibrationO
 
   const WandCheck& w = r.wand;
   out << YAML::Key << "wand_check" << YAML::Value << YAML::BeginMap;
+  if (!w.not_applicable.empty()) out << YAML::Key << "not_applicable" << YAML::Value << w.not_applicable;
   out << YAML::Key << "distances" << YAML::Value << w.num_distances;
   out << YAML::Key << "instants" << YAML::Value << w.num_instants;
   out << YAML::Key << "mean_abs_error_mm" << YAML::Value << YamlNumber(Round(w.mean_abs_error_mm));
@@ -396,6 +403,14 @@ std::string CalibrationOptionsYaml(const CalibrationOptions& o, const Calibratio
   out << YAML::Key << "estimate_radial" << YAML::Value << o.intrinsics.estimate_radial;
   out << YAML::Key << "estimate_principal_point" << YAML::Value << o.intrinsics.estimate_principal_point;
   out << YAML::EndMap;
+  out << YAML::Key << "plausibility" << YAML::Value << YAML::BeginMap;
+  out << YAML::Key << "max_focal_change" << YAML::Value << YamlNumber(o.plausibility.max_focal_change);
+  out << YAML::Key << "max_focal_sd_fraction" << YAML::Value << YamlNumber(o.plausibility.max_focal_sd_fraction);
+  out << YAML::Key << "max_principal_point_sd_fraction" << YAML::Value
+      << YamlNumber(o.plausibility.max_principal_point_sd_fraction);
+  out << YAML::Key << "check_cols" << YAML::Value << o.plausibility.check_cols;
+  out << YAML::Key << "check_rows" << YAML::Value << o.plausibility.check_rows;
+  out << YAML::EndMap;
   out << YAML::Key << "floor_frame" << YAML::Value << o.world.floor_frame;
   out << YAML::Key << "reference_camera" << YAML::Value << o.reference_camera;
   out << YAML::Key << "min_face_tags" << YAML::Value << o.min_face_tags;
@@ -440,7 +455,7 @@ void WriteCalibrationOutputs(const CalibrationResult& result, const CalibrationO
       }
     }
   }
-  WriteRig(rig, result.rig);  // last: its presence means the run completed
+  WriteRig(rig, result.rig);
 }
 
 CalibrationResult RunCalibration(const CalibrationRunInputs& inputs, const CalibrationOptions& options,
@@ -450,13 +465,17 @@ CalibrationResult RunCalibration(const CalibrationRunInputs& inputs, const Calib
   if (inputs.images.empty() && inputs.detections.empty()) {
     ThrowInputError("--images/--detections", "neither given", "Give the images folder, a detections folder, or both");
   }
+  CheckOutputFile(inputs.out, "--out");
   const Target target = ReadTarget(inputs.target);
+  // Without --fixed-intrinsics every camera's intrinsics need the target's planar views.
+  if (inputs.fixed_intrinsics.empty()) CheckTargetPlanes(target, inputs.target.string(), options.min_face_tags);
   std::optional<Rig> fixed;
   if (!inputs.fixed_intrinsics.empty()) fixed = ReadRig(inputs.fixed_intrinsics);
   Detections detections;
   CalibrationRunInputs resolved = inputs;
   if (!inputs.images.empty()) {
     if (resolved.detections.empty()) resolved.detections = Beside(inputs.out, "_detections");
+    CheckOutputFolder(resolved.detections, "--detections");
     DetectionRunSummary summary;
     detections = RunDetection(target, inputs.images, resolved.detections, detection_options, &summary);
     LogInfo(summary.BriefReport());
@@ -477,7 +496,11 @@ CalibrationResult RunCalibration(const CalibrationRunInputs& inputs, const Calib
                         " but the target is " + TagFamilyToString(target.family));
   }
   CalibrationResult result = Calibrate(target, detections, options, fixed ? &*fixed : nullptr);
+  // The rig, its report, options and pictures together or not at all (a folder at a destination, a
+  // full disk: none of them is left).
+  OutputTransaction transaction;
   WriteCalibrationOutputs(result, options, resolved);
+  transaction.Commit();
   return result;
 }
 

@@ -24,7 +24,8 @@
 //                          dots with their convex hull in cyan; the largest value over the image
 //                          circled in magenta, over the hull marked by a cyan cross
 //   S_detections/          detections.yaml/.csv and cache (when run on images without --detections)
-// Every file is written atomically; rig.yaml last, so its presence means the run completed.
+// The files are written together (core/output_transaction.h): a run that fails (a folder at one of
+// the paths, a full disk) leaves none of them, and earlier files of the same names as they were.
 #pragma once
 
 #include <filesystem>
@@ -54,8 +55,9 @@ void WriteCalibrationOutputs(const CalibrationResult& result, const CalibrationO
                              const CalibrationRunInputs& inputs);
 
 // The whole run: detection (images given) or reading detection files, calibration, outputs.
-// InputError: target, images or detections missing/unreadable, the calibration's errors; nothing is
-// written but detection cache files before the calibration has succeeded.
+// InputError: target, images or detections missing/unreadable, an output path that cannot be written
+// (checked first), the calibration's errors. The detection step (with images) writes its folder (cache,
+// detections files); the calibration's files appear only when all of them are written.
 CalibrationResult RunCalibration(const CalibrationRunInputs& inputs, const CalibrationOptions& options,
                                  const DetectionRunOptions& detection_options = {});
 

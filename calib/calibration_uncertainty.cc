@@ -79,7 +79,10 @@ CameraPixelUncertainty ComputePixelUncertainty(const Camera& camera, const Matri
   u.grid_cols = options.grid_cols;
   u.grid_rows = options.grid_rows;
   u.grid_px.assign(static_cast<size_t>(u.grid_cols) * u.grid_rows, std::numeric_limits<double>::quiet_NaN());
-  if (!intrinsics_covariance.allFinite()) return u;
+  if (!intrinsics_covariance.allFinite()) {
+    u.why_not_valid = "no covariance (not finite)";
+    return u;
+  }
   auto sigma_at = [&](const Eigen::Vector2d& p) {
     double s = 0;
     return PixelSigma(camera, intrinsics_covariance, p, &s) ? s : std::numeric_limits<double>::quiet_NaN();
@@ -94,7 +97,11 @@ CameraPixelUncertainty ComputePixelUncertainty(const Camera& camera, const Matri
       image.Offer(s, p);
     }
   }
-  if (image.sigma < 0) return u;  // the distortion folds everywhere: nothing to say
+  if (image.sigma < 0) {  // the distortion folds everywhere: nothing to say
+    u.why_not_valid = "the lens distortion cannot be inverted at any of the " + std::to_string(u.grid_px.size()) +
+                      " grid pixels, so no pixel has a ray to carry the covariance";
+    return u;
+  }
   u.valid = true;
   u.max_image_px = image.sigma;
   u.max_image_at = image.at;
@@ -141,7 +148,7 @@ CameraPixelUncertainty ComputePixelUncertainty(const Camera& camera, const Matri
 }
 
 std::string CameraPixelUncertainty::BriefReport() const {
-  if (!valid) return camera + ": pixel standard deviation not available (no covariance)";
+  if (!valid) return camera + ": pixel standard deviation not available (" + why_not_valid + ")";
   std::ostringstream s;
   s << camera << ": pixel standard deviation from the intrinsics up to " << Px(max_image_px) << " px over the whole image (at "
     << max_image_where << ", pixel (" << Px(max_image_at.x(), 10) << ", " << Px(max_image_at.y(), 10) << "))";

@@ -78,7 +78,10 @@ void ValidatePixelUncertaintyOptions(const PixelUncertaintyOptions& options);
 // One camera's sigma_px (file comment) over the whole image and over the region it saw the target in.
 struct CameraPixelUncertainty {
   std::string camera;
-  bool valid = false;  // false: no covariance (not computed, rank-deficient); the figures are 0
+  bool valid = false;  // false: see why_not_valid; the figures are 0
+  // Why not valid, for messages: "no covariance" (not computed, rank-deficient), or that the distortion
+  // cannot be inverted at any pixel of the grid (no ray to propagate the covariance along).
+  std::string why_not_valid = "no covariance";
   int width = 0, height = 0;
   // Over the whole image: the largest sigma_px on the grid, the grid pixel where it is and the
   // image region that pixel is in (ImageRegionName: "top-left corner", "left edge", "centre", ...).

@@ -10,6 +10,7 @@
 
 #include "core/error.h"
 #include "core/hash.h"
+#include "core/output_transaction.h"
 #include "core/log.h"
 #include "core/text.h"
 
@@ -61,6 +62,7 @@ Detections RunDetection(const Target& target, const std::filesystem::path& image
     ThrowInputError(images_folder.string(), "images folder not found",
                     "Expected one sub-folder of images per camera: <images>/<camera_name>/*.png|jpg");
   }
+  CheckOutputFolder(out_folder, "detections folder");
   DetectionRunSummary summary;
   Detections detections;
   detections.family = target.family;
@@ -77,6 +79,18 @@ Detections RunDetection(const Target& target, const std::filesystem::path& image
     if (entry.is_directory()) camera_dirs.push_back(entry.path());
   }
   std::sort(camera_dirs.begin(), camera_dirs.end());
+  // The same folder twice (a symbolic link to another camera's folder) would calibrate as two cameras.
+  for (size_t a = 0; a < camera_dirs.size(); ++a) {
+    for (size_t b = a + 1; b < camera_dirs.size(); ++b) {
+      std::error_code ea, eb;
+      const auto ca = std::filesystem::canonical(camera_dirs[a], ea), cb = std::filesystem::canonical(camera_dirs[b], eb);
+      if (!ea && !eb && ca == cb) {
+        ThrowInputError(camera_dirs[b].string(),
+                        "is the same folder as " + camera_dirs[a].string() + " (both are " + ca.string() + ")",
+                        "Each camera folder must hold its own camera's images: remove the link");
+      }
+    }
+  }
   std::vector<Job> jobs;
   for (const auto& dir : camera_dirs) {
     std::vector<std::filesystem::path> images;
@@ -168,6 +182,20 @@ Detections RunDetection(const Target& target, const std::filesystem::path& image
   progress.Finish();
   if (first_error) std::rethrow_exception(first_error);
 
+  // A copy of another camera's folder: every image file the same, by name and bytes.
+  std::vector<std::vector<std::pair<std::string, std::string>>> files(detections.cameras.size());
+  for (const Job& job : jobs) files[job.camera].emplace_back(job.image.filename().string(), job.result.image_sha256);
+  for (size_t a = 0; a < files.size(); ++a) {
+    for (size_t b = a + 1; b < files.size(); ++b) {
+      if (files[a] != files[b]) continue;
+      ThrowInputError((images_folder / detections.cameras[b].name).string(),
+                      "holds the same " + CountOf(files[a].size(), "image") + " as " +
+                          (images_folder / detections.cameras[a].name).string() + ", byte for byte (cameras '" +
+                          detections.cameras[a].name + "' and '" + detections.cameras[b].name + "')",
+                      "Each camera folder must hold its own camera's images: one of them is a copy; remove it");
+    }
+  }
+
   // Assemble per camera, in image order; every image of a camera must have the same size.
   std::vector<std::string> first_image(detections.cameras.size());
   for (const Job& job : jobs) {
@@ -213,7 +241,11 @@ Detections RunDetection(const Target& target, const std::filesystem::path& image
     summary.warnings.push_back("no tags of the target were detected in any image (family " +
                                TagFamilyToString(target.family) + ")");
   }
-  WriteDetections(out_folder, detections);
+  {
+    OutputTransaction transaction;  // detections.yaml and .csv together (or with an enclosing run's files)
+    WriteDetections(out_folder, detections);
+    transaction.Commit();
+  }
   for (const auto& w : summary.warnings) LogWarning(w);
   if (summary_out != nullptr) *summary_out = summary;
   return detections;

@@ -23,6 +23,7 @@
 #include "core/csv.h"
 #include "core/error.h"
 #include "core/log.h"
+#include "core/output_transaction.h"
 #include "core/rig_io.h"
 #include "core/text.h"
 
@@ -273,6 +274,7 @@ int Run(int argc, char** argv) {
     return 0;
   }
   if (compare->parsed()) {
+    if (!compare_out.empty()) CheckOutputFile(compare_out, "--out");
     RigComparisonOptions options;
     options.align = !no_align;
     if (!compare_detections.empty()) options.observed_pixels = ObservedPixels(ReadDetections(compare_detections));
@@ -321,11 +323,21 @@ int Run(int argc, char** argv) {
               ", coverage " + FormatDouble(std::round(c.coverage * 1000) / 10) + " %");
     }
     for (const CameraPixelUncertainty& u : result.pixel_uncertainty) LogInfo("  " + u.BriefReport());
-    LogInfo("  wand check: mean " + FormatDouble(std::round(result.wand.mean_abs_error_mm * 1000) / 1000) +
-            " mm, worst " + FormatDouble(std::round(result.wand.max_abs_error_mm * 1000) / 1000) + " mm over " +
-            std::to_string(result.wand.num_distances) + " distances");
+    if (result.wand.num_distances > 0) {
+      LogInfo("  wand check: mean " + FormatDouble(std::round(result.wand.mean_abs_error_mm * 1000) / 1000) +
+              " mm, worst " + FormatDouble(std::round(result.wand.max_abs_error_mm * 1000) / 1000) + " mm over " +
+              CountOf(result.wand.num_distances, "distance"));
+    } else {
+      LogInfo("  wand check: does not apply (" + result.wand.not_applicable + ")");
+    }
     LogInfo("wrote " + calib_out);
-    return result.summary.IsSolutionUsable() ? 0 : kExitFailure;
+    if (!result.summary.IsSolutionUsable()) {
+      LogWarning("the calibration is not usable (usable: false in the report)" +
+                 std::string(result.summary.unusable_because.empty() ? ": the solver failed"
+                                                                     : ": see the warnings above"));
+      return kExitFailure;
+    }
+    return 0;
   }
   if (detect->parsed()) {
     const DetectionRunOptions run = detect_options.Resolve();

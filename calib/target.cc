@@ -144,9 +144,59 @@ void CheckDpi(double dpi) {
 
 void TargetFace::FitPrintSize(double width_m, double height_m) {
   const double pixel = PixelSize();
+  // Far beyond any printable sheet (CheckPrintCost states the cost); here only no integer overflow.
+  if (!(width_m / pixel < 1e9 && height_m / pixel < 1e9)) {
+    ThrowInputError("dpi", "a sheet of " + FormatDouble(width_m) + " x " + FormatDouble(height_m) + " m at " +
+                               FormatDouble(dpi) + " dpi would be more than 1e9 pixels wide",
+                    "Is --dpi a slip (3000 for 300)? Office printers print 300-1200 dpi");
+  }
   size_px = Eigen::Vector2i(static_cast<int>(std::ceil(width_m / pixel - 1e-9)),
                             static_cast<int>(std::ceil(height_m / pixel - 1e-9)));
   size_m = size_px.cast<double>() * pixel;
+}
+
+TargetPlanes FindTargetPlanes(const Target& target, const TargetValidationOptions& options) {
+  TargetPlanes planes;
+  if (target.IsPointTarget()) {
+    planes.num_planes = target.points.empty() ? 0 : 1;
+    if (planes.num_planes == 1) planes.tags_in_plane.push_back(0);
+    return planes;
+  }
+  struct Plane {
+    std::vector<Eigen::Vector3d> points;
+    Eigen::Vector3d centroid, normal;
+    void Fit() {
+      centroid = Eigen::Vector3d::Zero();
+      for (const auto& p : points) centroid += p;
+      centroid /= static_cast<double>(points.size());
+      Eigen::Matrix3d scatter = Eigen::Matrix3d::Zero();
+      for (const auto& p : points) scatter += (p - centroid) * (p - centroid).transpose();
+      normal = Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(scatter).eigenvectors().col(0);
+    }
+  };
+  std::vector<Plane> groups;
+  for (const TargetTag& tag : target.tags) {
+    double edge = 0;
+    for (int k = 0; k < 4; ++k) edge += (tag.corners[(k + 1) % 4] - tag.corners[k]).norm() / 4;
+    const double tolerance = options.coplanar_tolerance * edge;
+    int found = -1;
+    for (size_t g = 0; g < groups.size() && found < 0; ++g) {
+      bool in = true;
+      for (const auto& c : tag.corners) in = in && std::abs(groups[g].normal.dot(c - groups[g].centroid)) <= tolerance;
+      if (in) found = static_cast<int>(g);
+    }
+    if (found < 0) {
+      found = static_cast<int>(groups.size());
+      groups.emplace_back();
+      planes.tags_in_plane.push_back(0);
+    }
+    for (const auto& c : tag.corners) groups[found].points.push_back(c);
+    groups[found].Fit();
+    planes.plane_of_tag.push_back(found);
+    ++planes.tags_in_plane[found];
+  }
+  planes.num_planes = static_cast<int>(groups.size());
+  return planes;
 }
 
 int Target::FindTag(int id) const {
@@ -187,6 +237,30 @@ void ValidateTarget(const Target& target, const std::string& where,
     }
     if (const std::string problem = CheckTagGeometry(tag, options); !problem.empty()) {
       ThrowInputError(what, problem, "Check the tag's four corners");
+    }
+  }
+  // Face names against the geometry: one name, one plane.
+  const TargetPlanes planes = FindTargetPlanes(target, options);
+  std::map<std::string, size_t> first_of_face;  // face name -> its first tag
+  std::map<int, size_t> named_of_plane;          // plane -> its first named tag
+  for (size_t i = 0; i < target.tags.size(); ++i) {
+    const TargetTag& tag = target.tags[i];
+    if (tag.face.empty()) continue;
+    const int plane = planes.plane_of_tag[i];
+    const auto [face_it, new_face] = first_of_face.emplace(tag.face, i);
+    if (!new_face && planes.plane_of_tag[face_it->second] != plane) {
+      const TargetTag& other = target.tags[face_it->second];
+      ThrowInputError(where, "face '" + tag.face + "' is not flat: its tags " + std::to_string(other.id) + " and " +
+                                 std::to_string(tag.id) + " lie in different planes",
+                      "A face is one flat sheet: check these tags' corners, or give tags on different planes "
+                      "different face names (or none: tags are grouped by their geometry)");
+    }
+    const auto [plane_it, new_plane] = named_of_plane.emplace(plane, i);
+    const TargetTag& first = target.tags[plane_it->second];
+    if (!new_plane && first.face != tag.face) {
+      ThrowInputError(where, "faces '" + first.face + "' and '" + tag.face + "' lie in one plane (tags " +
+                                 std::to_string(first.id) + " and " + std::to_string(tag.id) + ")",
+                      "Give the tags of one flat sheet one face name, or check these tags' corners");
     }
   }
 }

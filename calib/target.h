@@ -106,11 +106,30 @@ struct TargetValidationOptions {
   double planarity_tolerance = 1e-3;
   // Largest deviation of an edge or diagonal/sqrt(2) from the tag's mean edge length.
   double square_tolerance = 1e-3;
+  // Two tags lie in one plane (TargetPlanes) when every corner of the one lies within this distance
+  // of the plane fitted to the corners of the other (and of the tags already grouped with it). 1 %
+  // of a 4 cm tag is 0.4 mm: far above the rounding of any written YAML, far below the offset of a
+  // neighbouring cube face (a whole tag edge and more).
+  double coplanar_tolerance = 1e-2;
 };
+
+// The target's tags grouped by geometry into planes: tags whose corners are coplanar (within
+// coplanar_tolerance) form one group, whatever their face names. plane_of_tag[i] is the group of
+// target.tags[i], groups numbered in the order of their first tag; a point target's points form one
+// group (a board is flat).
+struct TargetPlanes {
+  std::vector<int> plane_of_tag;
+  int num_planes = 0;
+  // Tags per group.
+  std::vector<int> tags_in_plane;
+};
+TargetPlanes FindTargetPlanes(const Target& target, const TargetValidationOptions& options = {});
 
 // Throws InputError naming `where` (e.g. the file) and the tag when: the family is unknown to the
 // range of ids (id outside 0 .. num_codes-1), an id repeats, a tag's corners are not coplanar, or
-// they do not form a square (edges and diagonals inconsistent, or zero size).
+// they do not form a square (edges and diagonals inconsistent, or zero size); and, for the face
+// names (optional; checked against FindTargetPlanes), naming the tag ids: a named face whose tags are
+// not in one plane, or two face names on one plane.
 void ValidateTarget(const Target& target, const std::string& where,
                     const TargetValidationOptions& options = {});
 

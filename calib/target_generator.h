@@ -98,8 +98,17 @@ class FacePattern {
   ArucoMarkers markers_;  // ChArUco only
 };
 
-// Writes the face images beside `yaml_path` as "<stem>_<face image>", then the YAML (last, so a
-// failure never leaves a YAML naming missing images). Returns the target as written.
+// The most pixels the face images of one target may have in all: 1e9 (1 GB of 8-bit pixels, about
+// a minute of drawing), i.e. a 0.5 m cube at up to ~600 dpi, an A0 sheet at ~1200 dpi. The usual
+// cause of more is a slip in --dpi (3000 for 300).
+inline constexpr double kMaxPrintPixels = 1e9;
+// InputError "dpi" saying what printing the target's faces would cost (pixels, memory) when it is more
+// than kMaxPrintPixels.
+void CheckPrintCost(const Target& target);
+
+// Writes the face images beside `yaml_path` as "<stem>_<face image>" and the YAML, together (an
+// OutputTransaction: a failure leaves none of them). The output path and CheckPrintCost are checked
+// first. Returns the target as written.
 Target WriteTargetAndImages(const std::filesystem::path& yaml_path, const Target& target);
 
 }  // namespace legtrack::calib

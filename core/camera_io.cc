@@ -1,5 +1,6 @@
 #include "core/camera_io.h"
 
+#include <algorithm>
 #include <cmath>
 #include <sstream>
 #include <vector>
@@ -8,6 +9,16 @@ namespace legtrack {
 namespace {
 
 constexpr double kRotationTolerance = 1e-6;
+// Plausible focal lengths relative to the image's larger side: 0.01 x (a field of view of ~178
+// degrees) .. 1000 x (~0.06 degrees, a long telephoto on a small sensor). Beyond: a slip (units,
+// an exponent), not a lens.
+constexpr double kMinFocalPerSide = 0.01;
+constexpr double kMaxFocalPerSide = 1000.0;
+// Image sides up to this many pixels (larger than any camera sensor).
+constexpr int kMaxImageSide = 100000;
+// The principal point within this many image sizes of the image (a lens's axis meets its sensor; a
+// shifted crop of a larger image still lies near it).
+constexpr double kPrincipalPointImages = 1.0;
 
 std::string FormatNumber(double value) { return YamlNumber(value); }
 
@@ -30,6 +41,11 @@ Camera ReadCamera(const YamlMap& entry) {
     entry.Fail("image_size", "image size must be positive, got [" + std::to_string(size[0]) + ", " +
                                  std::to_string(size[1]) + "]");
   }
+  if (size[0] > kMaxImageSide || size[1] > kMaxImageSide) {
+    entry.Fail("image_size", "image size [" + std::to_string(size[0]) + ", " + std::to_string(size[1]) +
+                                 "] is larger than any camera's (at most " + std::to_string(kMaxImageSide) + " a side)",
+               "image_size is [width, height] in pixels");
+  }
   camera.width = size[0];
   camera.height = size[1];
 
@@ -39,7 +55,23 @@ Camera ReadCamera(const YamlMap& entry) {
                         ", fy = " + FormatNumber(K[1]),
                "K is [fx, fy, cx, cy] in pixels");
   }
+  const double side = std::max(size[0], size[1]);
+  for (int i = 0; i < 2; ++i) {
+    if (K[i] < kMinFocalPerSide * side || K[i] > kMaxFocalPerSide * side) {
+      entry.Fail("K", std::string(i == 0 ? "fx" : "fy") + " = " + FormatNumber(K[i]) +
+                          " px is implausible for a " + std::to_string(size[0]) + "x" + std::to_string(size[1]) +
+                          " image (expected " + FormatNumber(kMinFocalPerSide * side) + " .. " +
+                          FormatNumber(kMaxFocalPerSide * side) + " px)",
+                 "K is [fx, fy, cx, cy] in pixels (not millimetres, not normalised); check the value's exponent");
+    }
+  }
   if (!std::isfinite(K[2]) || !std::isfinite(K[3])) entry.Fail("K", "the principal point must be finite");
+  if (std::abs(K[2] - 0.5 * size[0]) > (0.5 + kPrincipalPointImages) * size[0] ||
+      std::abs(K[3] - 0.5 * size[1]) > (0.5 + kPrincipalPointImages) * size[1]) {
+    entry.Fail("K", "principal point (" + FormatNumber(K[2]) + ", " + FormatNumber(K[3]) + ") px lies far outside the " +
+                        std::to_string(size[0]) + "x" + std::to_string(size[1]) + " image",
+               "K is [fx, fy, cx, cy] in pixels; a lens's principal point lies near the image centre");
+  }
   camera.fx = K[0];
   camera.fy = K[1];
   camera.cx = K[2];

@@ -20,8 +20,10 @@
 namespace legtrack {
 
 // Reads one camera mapping. InputError (file:line:column and key) on a missing, mistyped or unknown
-// key, a wrong list length, an empty name or one with '/' (names are folder names in sessions),
-// non-positive image size or focal lengths, or an R that is not orthonormal with det +1 within 1e-6.
+// key, a wrong list length, an empty name or one with '/' (names are folder names in sessions), an
+// image size not in 1 .. 100000, focal lengths not finite within 0.01 .. 1000 x the image's larger
+// side, a principal point not finite or more than an image size outside the image, non-finite
+// distortion or t, or an R that is not orthonormal with det +1 within 1e-6.
 // R is used as written (not re-orthonormalised), so files this program writes reread exactly.
 Camera ReadCamera(const YamlMap& entry);
 

@@ -13,6 +13,12 @@ namespace {
 Rig ReadRigFromFile(const YamlFile& file) {
   const YamlMap root = file.RootMap();
   Rig rig;
+  if (!root.Has("cameras") && (root.Has("tags") || root.Has("family") || root.Has("board") || root.Has("points"))) {
+    ThrowInputError(file.name(), "this looks like a calibration target file (it has `" +
+                                     std::string(root.Has("tags") ? "tags" : root.Has("family") ? "family" : "board") +
+                                     ":`, no `cameras:`), not a rig",
+                    "Give the rig.yaml a calibration wrote (legtrack-calibrate --out), not its target");
+  }
 
   const std::vector<YamlMap> entries = root.MapList("cameras");
   if (entries.empty()) {

@@ -31,7 +31,8 @@ namespace legtrack {
 // Reads rig.yaml. InputError naming file:line:column and key on: a syntax error, a duplicate key, a
 // missing `cameras` or `world`, an empty camera list, any camera error of ReadCamera, a camera name
 // used twice (both lines named), an unknown world frame, a summary entry for a camera not in the
-// list, a negative rms_px or observation count, and any unknown key.
+// list, a negative rms_px or observation count, and any unknown key; a calibration target file
+// (`tags:`/`family:`, no `cameras:`) is named as such.
 Rig ReadRig(const std::filesystem::path& path);
 // The same from text; `name` stands for the file name in messages.
 Rig ParseRig(const std::string& text, const std::string& name);

@@ -6,6 +6,7 @@
 #include <gtest/gtest.h>
 #include <yaml-cpp/yaml.h>
 
+#include <algorithm>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
@@ -15,6 +16,7 @@
 #include "core/atomic_file.h"
 #include "core/cli.h"
 #include "core/error.h"
+#include "core/image_file.h"
 #include "core/rig_io.h"
 #include "sim/rig_generator.h"
 #include "tests/cli_help.h"
@@ -23,6 +25,7 @@
 namespace legtrack::calib {
 namespace {
 
+using ::legtrack::test::ErrorOf;
 using ::legtrack::test::TempDir;
 
 namespace fs = std::filesystem;
@@ -230,6 +233,194 @@ TEST(CalibrationIo, OneStepCalibrationTakesTheDetectStepsPointTargetOptions) {
             kExitInputError);
   EXPECT_EQ(ReadFileToString(err), one_step);
   EXPECT_FALSE(fs::exists(dir / "bad"));
+}
+
+// The names in a folder, hidden ones included (temporaries of a failed write would show).
+std::vector<std::string> Names(const fs::path& dir) {
+  std::vector<std::string> names;
+  for (const auto& entry : fs::directory_iterator(dir)) names.push_back(entry.path().filename().string());
+  std::sort(names.begin(), names.end());
+  return names;
+}
+
+CalibrationRunInputs Inputs(const Files& f, const fs::path& out) {
+  CalibrationRunInputs in;
+  in.target = f.target;
+  in.detections = f.detections;
+  in.out = out;
+  return in;
+}
+
+// Issue 16: a folder where one of the run's files goes (the rig itself: named before the work starts;
+// the report: found when the files are committed) leaves no file of the run, and the message names it.
+TEST(CalibrationIo, AFolderAtAnOutputPathLeavesNoFileOfTheRun) {
+  const fs::path dir = TempDir("folder_at_out");
+  const Files f = WriteScene(dir, 12);
+  CalibrationOptions options;
+  options.compute_covariance = false;
+  fs::create_directories(dir / "a" / "rig.yaml");
+  const std::string at_rig = ErrorOf([&] { RunCalibration(Inputs(f, dir / "a" / "rig.yaml"), options); });
+  EXPECT_NE(at_rig.find((dir / "a" / "rig.yaml").string() + ": is a folder, where a file is to be written"),
+            std::string::npos)
+      << at_rig;
+  EXPECT_EQ(Names(dir / "a"), std::vector<std::string>{"rig.yaml"});
+  EXPECT_TRUE(fs::is_empty(dir / "a" / "rig.yaml"));
+  fs::create_directories(dir / "b" / "rig_report.yaml");
+  const std::string at_report = ErrorOf([&] { RunCalibration(Inputs(f, dir / "b" / "rig.yaml"), options); });
+  EXPECT_NE(at_report.find("rig_report.yaml: is a folder, where a file is to be written"), std::string::npos)
+      << at_report;
+  EXPECT_EQ(Names(dir / "b"), std::vector<std::string>{"rig_report.yaml"});
+}
+
+// Issue 16: the disk fills while the run's files are written: the message names the file and the cause,
+// and none of the files is left (not the report and pictures without the rig).
+TEST(CalibrationIo, AFullDiskLeavesNoFileOfTheRun) {
+  const fs::path dir = TempDir("full_disk");
+  const Files f = WriteScene(dir, 12);
+  fs::create_directories(dir / "out");
+  const int code = test::RunWithSmallFilesystem(dir / "out", 48 * 1024, /*read_only=*/false, [&] {
+    CalibrationOptions options;
+    options.num_threads = 1;
+    const std::string error = ErrorOf([&] { RunCalibration(Inputs(f, dir / "out" / "rig.yaml"), options); });
+    if (error.find("No space left on device") == std::string::npos) {
+      std::fprintf(stderr, "%s\n", error.c_str());
+      return 1;
+    }
+    return fs::is_empty(dir / "out") ? 0 : 2;
+  });
+  if (code == test::kNoMount) GTEST_SKIP() << "this machine does not let the test mount a small file system";
+  EXPECT_EQ(code, 0) << "1: the message, 2: a file was left";
+}
+
+// Issue 16: output locations that cannot be written are named with the project's message (exit 2, not
+// "unexpected failure" with raw file-system text) before any work, for every command.
+TEST(CalibrationIo, UnwritableOutputLocationsAreNamedBeforeAnyWork) {
+  const fs::path dir = TempDir("unwritable");
+  const Files f = WriteScene(dir, 6);
+  const fs::path err = dir / "stderr.txt";
+  WriteFileAtomically(dir / "a_file", "x");
+  fs::create_directories(dir / "a_folder");
+  fs::create_directories(dir / "images" / "cam1");
+  WritePng(dir / "images" / "cam1" / "000000.png", MakeBgrImage(8, 8, Bgr8::Gray(128)));
+  const std::string target = " --target " + f.target.string();
+  struct Case {
+    std::string args, message;
+  };
+  const std::vector<Case> cases = {
+      {"detect" + target + " --images " + (dir / "images").string() + " --out " + (dir / "a_file").string(),
+       (dir / "a_file").string() + ": is a file, where a folder is to be written"},
+      {"detect" + target + " --images " + (dir / "images").string() + " --out " + (dir / "a_file" / "det").string(),
+       (dir / "a_file").string() + " is a file, not a folder"},
+      {target + " --detections " + f.detections.string() + " --out " + (dir / "a_folder").string(),
+       "--out " + (dir / "a_folder").string() + ": is a folder, where a file is to be written"},
+      {target + " --detections " + f.detections.string() + " --out " + (dir / "a_file" / "rig.yaml").string(),
+       (dir / "a_file").string() + " is a file, not a folder"},
+      {"make-target cube --out " + (dir / "a_folder").string(), ": is a folder, where a file is to be written"},
+      {"compare " + f.target.string() + " " + f.target.string() + " --out " + (dir / "a_folder").string(),
+       ": is a folder, where a file is to be written"},
+  };
+  for (const Case& c : cases) {
+    const int code = RunTool(c.args, err);
+    if (code == -2) GTEST_SKIP() << "legtrack-calibrate not built";
+    const std::string message = ReadFileToString(err);
+    EXPECT_EQ(code, kExitInputError) << c.args << "\n" << message;
+    EXPECT_NE(message.find(c.message), std::string::npos) << c.args << "\n" << message;
+    EXPECT_EQ(message.find("unexpected failure"), std::string::npos) << message;
+  }
+  EXPECT_TRUE(fs::is_empty(dir / "a_folder"));
+  // A read-only file system.
+  fs::create_directories(dir / "ro");
+  const int code = test::RunWithSmallFilesystem(dir / "ro", 64 * 1024, /*read_only=*/true, [&] {
+    const int detect = RunTool("detect" + target + " --images " + (dir / "images").string() + " --out " +
+                                   (dir / "ro" / "det").string(),
+                               err);
+    if (detect != kExitInputError || ReadFileToString(err).find("Read-only file system") == std::string::npos) return 1;
+    const int calibrate =
+        RunTool(target + " --detections " + f.detections.string() + " --out " + (dir / "ro" / "rig.yaml").string(), err);
+    if (calibrate != kExitInputError || ReadFileToString(err).find("Read-only file system") == std::string::npos) return 2;
+    return 0;
+  });
+  if (code == test::kNoMount) GTEST_SKIP() << "this machine does not let the test mount a small file system";
+  EXPECT_EQ(code, 0) << "1: detect, 2: calibrate";
+}
+
+// Issue 16: a .jpg that is not a JPEG aborted the tag library's decoder (exit 134); now the file is named,
+// exit 2.
+TEST(CalibrationIo, AJpgThatIsNotAJpegIsNamedNotACrash) {
+  const fs::path dir = TempDir("not_jpeg");
+  const Files f = WriteScene(dir, 1);
+  const fs::path err = dir / "stderr.txt";
+  fs::create_directories(dir / "images" / "cam1");
+  WriteFileAtomically(dir / "images" / "cam1" / "000000.jpg", "this is not a JPEG, just text\n");
+  const int code = RunTool("detect --target " + f.target.string() + " --images " + (dir / "images").string() +
+                               " --out " + (dir / "det").string(),
+                           err);
+  if (code == -2) GTEST_SKIP() << "legtrack-calibrate not built";
+  EXPECT_EQ(code, kExitInputError) << ReadFileToString(err);
+  EXPECT_NE(ReadFileToString(err).find((dir / "images" / "cam1" / "000000.jpg").string() +
+                                       ": not a readable JPEG file: it does not start with the JPEG start-of-image "
+                                       "marker FF D8"),
+            std::string::npos)
+      << ReadFileToString(err);
+  // The one-step calibration alike.
+  EXPECT_EQ(RunTool("--target " + f.target.string() + " --images " + (dir / "images").string() + " --out " +
+                        (dir / "cal" / "rig.yaml").string(),
+                    err),
+            kExitInputError)
+      << ReadFileToString(err);
+  EXPECT_NE(ReadFileToString(err).find("000000.jpg: not a readable JPEG file"), std::string::npos);
+  EXPECT_FALSE(fs::exists(dir / "cal" / "rig.yaml"));
+}
+
+// Issue 16: one camera folder given twice (a symbolic link, or a copy) is refused, naming both.
+TEST(CalibrationIo, TheSameCameraFolderTwiceIsRefusedNamingBoth) {
+  const fs::path dir = TempDir("same_camera");
+  const Files f = WriteScene(dir, 1);
+  const fs::path err = dir / "stderr.txt";
+  fs::create_directories(dir / "link" / "cam1");
+  for (const char* frame : {"000000.png", "000001.png"}) {
+    WritePng(dir / "link" / "cam1" / frame, MakeBgrImage(16, 12, Bgr8::Gray(frame[5] == '0' ? 100 : 200)));
+  }
+  fs::create_directory_symlink(dir / "link" / "cam1", dir / "link" / "cam2");
+  const std::string target = "detect --target " + f.target.string() + " --out " + (dir / "det").string();
+  const int code = RunTool(target + " --images " + (dir / "link").string(), err);
+  if (code == -2) GTEST_SKIP() << "legtrack-calibrate not built";
+  EXPECT_EQ(code, kExitInputError);
+  const std::string link = ReadFileToString(err);
+  EXPECT_NE(link.find((dir / "link" / "cam2").string() + ": is the same folder as " + (dir / "link" / "cam1").string()),
+            std::string::npos)
+      << link;
+  fs::create_directories(dir / "copy");
+  fs::copy(dir / "link" / "cam1", dir / "copy" / "left");
+  fs::copy(dir / "link" / "cam1", dir / "copy" / "right");
+  EXPECT_EQ(RunTool(target + " --images " + (dir / "copy").string(), err), kExitInputError);
+  const std::string copy = ReadFileToString(err);
+  EXPECT_NE(copy.find((dir / "copy" / "right").string() + ": holds the same 2 images as " +
+                      (dir / "copy" / "left").string() + ", byte for byte"),
+            std::string::npos)
+      << copy;
+  EXPECT_FALSE(fs::exists(dir / "det" / "detections.yaml"));
+}
+
+// Issue 16: make-target with a slip in --dpi (3000 for 300) ran for minutes into gigabytes, 1e6 ended in
+// bad_alloc; now the cost is stated up front and nothing is written.
+TEST(CalibrationIo, AnOversizedPrintIsRefusedUpFrontWithItsCost) {
+  const fs::path dir = TempDir("dpi");
+  const fs::path err = dir / "stderr.txt";
+  for (const char* dpi : {"3000", "1e6", "1e30"}) {
+    const int code = RunTool("make-target cube --dpi " + std::string(dpi) + " --out " + (dir / "cube.yaml").string(), err);
+    if (code == -2) GTEST_SKIP() << "legtrack-calibrate not built";
+    const std::string message = ReadFileToString(err);
+    EXPECT_EQ(code, kExitInputError) << dpi << ": " << message;
+    EXPECT_NE(message.find("error: dpi: "), std::string::npos) << message;
+    EXPECT_NE(message.find("Is --dpi a slip"), std::string::npos) << message;
+  }
+  const int code = RunTool("make-target cube --dpi 3000 --out " + (dir / "cube.yaml").string(), err);
+  EXPECT_NE(ReadFileToString(err).find("printing at 3000 dpi would draw 6 face images of 59056 x 59056 pixels (the "
+                                       "first), 20.93 gigapixels in all"),
+            std::string::npos)
+      << code << ReadFileToString(err);
+  EXPECT_EQ(Names(dir), std::vector<std::string>{"stderr.txt"});
 }
 
 // The terminal line is read by people: costs and RMS to 4 significant digits, not 17.

@@ -26,6 +26,8 @@
 namespace legtrack::calib {
 namespace {
 
+bool HasWarning(const CalibrationResult& r, const std::string& camera, const std::string& text);
+
 struct Scene {
   Target target;
   Rig truth;  // cameras in name order (the detections' order)
@@ -112,6 +114,13 @@ TEST(Calibration, SyntheticCubeMatchesTheNoiseLimitedOptimumAndBeatsOpenCv) {
               ours.wand.max_abs_error_mm);
 
   test::ExpectNearNoiseLimitedOptimum(e_ours, e_opt, e_cv, ours.summary.rms_px);
+  // A well-posed calibration: none of the plausibility checks (issue 16) fires.
+  EXPECT_TRUE(ours.summary.unusable_because.empty());
+  for (const std::string& w : ours.warnings) {
+    for (const char* check : {"principal point", "focal length", "cannot be inverted", "undetermined"}) {
+      EXPECT_EQ(w.find(check), std::string::npos) << w;
+    }
+  }
   EXPECT_NEAR(ours.summary.rms_px, 0.1 * std::sqrt(2.0), 0.03);  // 2-D noise of 0.1 px per coordinate
   // The report's figures.
   ASSERT_EQ(ours.uncertainty.size(), 4u);
@@ -174,8 +183,15 @@ TEST(Calibration, FixedIntrinsicsAreKept) {
   fixed.cameras = {s.truth.cameras[2]};
   CalibrationOptions options;
   options.compute_covariance = false;
+  options.min_coverage_warning = 1;  // every camera warns about its coverage
   const CalibrationResult r = Calibrate(s.target, s.detections, options, &fixed);
   EXPECT_EQ(r.rig.cameras[2].IntrinsicsVector(), s.truth.cameras[2].IntrinsicsVector());
+  // Issue 16: the coverage warning of a camera with fixed intrinsics does not say its distortion is
+  // guessed (it is not estimated); an estimated camera's still does.
+  const std::string fixed_name = s.truth.cameras[2].name, free_name = s.truth.cameras[1].name;
+  EXPECT_TRUE(HasWarning(r, fixed_name, "so only its pose rests on these views"));
+  EXPECT_FALSE(HasWarning(r, fixed_name, "otherwise guessed"));
+  EXPECT_TRUE(HasWarning(r, free_name, "otherwise guessed"));
   EXPECT_NE(r.rig.cameras[1].IntrinsicsVector(), s.truth.cameras[1].IntrinsicsVector());
   Rig wrong_size = fixed;
   wrong_size.cameras[0].width = 640;
@@ -280,6 +296,116 @@ TEST(Calibration, FramesSeenByOneCameraAreReportedNotDropped) {
   bool used = false;
   for (const auto& o : r.observations) used |= o.frame == "solo" && !o.outlier;
   EXPECT_TRUE(used);
+}
+
+// Issue 16: the cube's YAML without `face:` names (optional in the target contract) calibrates to the same
+// figures as with them: the planar views of the initialisation come from the tags' geometry.
+TEST(Calibration, ACubeWithoutFaceNamesCalibratesToTheSameFigures) {
+  const Scene s = MakeScene(20);
+  Target unnamed = s.target;
+  for (TargetTag& tag : unnamed.tags) tag.face.clear();
+  unnamed.faces.clear();
+  const TargetPlanes planes = FindTargetPlanes(unnamed);
+  EXPECT_EQ(planes.num_planes, 6);
+  EXPECT_EQ(planes.tags_in_plane, std::vector<int>(6, 4));
+  CalibrationOptions options;
+  options.world.floor_frame = s.frames[0];
+  const CalibrationResult named = Calibrate(s.target, s.detections, options);
+  const CalibrationResult bare = Calibrate(unnamed, s.detections, options);
+  ASSERT_TRUE(bare.summary.IsSolutionUsable()) << bare.summary.BriefReport();
+  ASSERT_EQ(bare.rig.cameras.size(), named.rig.cameras.size());
+  for (size_t c = 0; c < named.rig.cameras.size(); ++c) {
+    EXPECT_EQ(bare.initial.cameras[c].IntrinsicsVector(), named.initial.cameras[c].IntrinsicsVector());
+    EXPECT_EQ(bare.rig.cameras[c].IntrinsicsVector(), named.rig.cameras[c].IntrinsicsVector());
+    EXPECT_EQ(bare.rig.cameras[c].cam_from_world.translation, named.rig.cameras[c].cam_from_world.translation);
+  }
+  EXPECT_EQ(bare.summary.rms_px, named.summary.rms_px);
+  EXPECT_EQ(bare.wand.num_distances, named.wand.num_distances);
+  EXPECT_GT(bare.wand.num_distances, 100);
+  EXPECT_EQ(bare.wand.mean_abs_error_mm, named.wand.mean_abs_error_mm);
+}
+
+// Issue 16: a target on which no plane holds min_face_tags tags cannot initialise any camera's intrinsics:
+// the message is about the target, not the images.
+TEST(Calibration, ATargetWithoutAPlaneOfTwoTagsIsATargetError) {
+  CubeTargetOptions one;
+  one.tags_per_face = 1;
+  one.margin = 0.05;
+  const Target target = MakeCubeTarget(one);
+  const Scene s = MakeScene(10);
+  const Detections det = MakeSyntheticDetections(target, s.truth, s.frames, s.poses);
+  CalibrationOptions options;
+  options.compute_covariance = false;
+  const std::string message = test::ErrorOf([&] { Calibrate(target, det, options); });
+  EXPECT_EQ(message.rfind("target: no plane of the target holds >= 2 tags: its 6 tags lie in 6 planes (at most 1 tag "
+                          "in one)",
+                          0),
+            0u)
+      << message;
+  EXPECT_EQ(message.find("Add views"), std::string::npos) << message;
+  EXPECT_EQ(test::ErrorOf([&] { CheckTargetPlanes(target, "one.yaml", 2); }).rfind("one.yaml: no plane", 0), 0u);
+  EXPECT_EQ(test::ErrorOf([&] { CheckTargetPlanes(target, "one.yaml", 1); }), "(no error)");
+  // With every camera's intrinsics given it calibrates (the planes are needed for the intrinsics only).
+  EXPECT_EQ(test::ErrorOf([&] { Calibrate(target, det, options, &s.truth); }), "(no error)");
+}
+
+// Issue 16: an unobservable calibration (a stereo pair, 30 frames over 1.5 s of a hand-held AprilGrid barely
+// moved, free intrinsics) is not reported as usable: it warns, says what to do, and `usable` is false.
+TEST(Calibration, AnUnobservableHandHeldStereoSequenceIsNotUsable) {
+  const Target grid = MakeAprilGridTarget(AprilGridTargetOptions{});
+  Rig rig;
+  for (int i = 0; i < 2; ++i) {
+    Camera cam;
+    cam.name = i == 0 ? "left" : "right";
+    cam.width = 752;
+    cam.height = 480;
+    cam.fx = cam.fy = 460;
+    cam.cx = 376;
+    cam.cy = 240;
+    cam.distortion = {-0.28, 0.07, 0, 0, 0};
+    cam.cam_from_world = Rigid3d(Eigen::Matrix3d::Identity(), Eigen::Vector3d(-0.11 * i, 0, 0));
+    rig.cameras.push_back(cam);
+  }
+  // The grid 1.2 m in front, facing the cameras (its z towards them), centred, wobbling by a few mm and
+  // a few tenths of a degree (a hand holding it still).
+  std::mt19937 random(5);
+  std::normal_distribution<double> wobble(0.0, 1.0);
+  std::vector<std::string> frames;
+  std::vector<Rigid3d> poses;
+  for (int i = 0; i < 30; ++i) {
+    char name[16];
+    std::snprintf(name, sizeof(name), "%06d", i);
+    frames.push_back(name);
+    const Eigen::Matrix3d r = (Eigen::AngleAxisd(M_PI, Eigen::Vector3d::UnitX()) *
+                               Eigen::AngleAxisd(0.005 * wobble(random), Eigen::Vector3d::UnitX()) *
+                               Eigen::AngleAxisd(0.005 * wobble(random), Eigen::Vector3d::UnitY()) *
+                               Eigen::AngleAxisd(0.005 * wobble(random), Eigen::Vector3d::UnitZ()))
+                                  .toRotationMatrix();
+    const Eigen::Vector3d t(-0.35 + 0.004 * wobble(random), 0.35 + 0.004 * wobble(random), 1.2 + 0.004 * wobble(random));
+    poses.emplace_back(r, t);
+  }
+  SyntheticDetectionOptions so;
+  so.noise_sigma_px = 0.2;
+  const Detections det = MakeSyntheticDetections(grid, rig, frames, poses, so);
+  ASSERT_EQ(det.cameras.size(), 2u);
+  CalibrationOptions options;
+  const CalibrationResult r = Calibrate(grid, det, options);
+  std::printf("%s\n", r.summary.BriefReport().c_str());
+  for (const Camera& c : r.rig.cameras) std::printf("%s: f %.1f %.1f c %.1f %.1f\n", c.name.c_str(), c.fx, c.fy, c.cx, c.cy);
+  for (const auto& u : r.uncertainty) std::printf("%s sd: f %.2f %.2f c %.2f %.2f\n", u.camera.c_str(), u.fx_px, u.fy_px, u.cx_px, u.cy_px);
+  for (const std::string& w : r.warnings) std::printf("warning: %s\n", w.c_str());
+  EXPECT_FALSE(r.summary.IsSolutionUsable());
+  ASSERT_FALSE(r.summary.unusable_because.empty());
+  bool undetermined = false;
+  for (const std::string& why : r.summary.unusable_because) {
+    undetermined |= why.find("undetermined") != std::string::npos || why.find("outside its") != std::string::npos;
+    EXPECT_NE(why.find("add views"), std::string::npos) << why;
+    EXPECT_NE(why.find("--fix-principal-point"), std::string::npos) << why;
+    EXPECT_NE(std::find(r.warnings.begin(), r.warnings.end(), why), r.warnings.end()) << why;
+  }
+  EXPECT_TRUE(undetermined);
+  EXPECT_FALSE(r.wand.not_applicable.empty());  // a flat target has no wand check
+  EXPECT_NE(r.wand.not_applicable.find("the target is flat"), std::string::npos) << r.wand.not_applicable;
 }
 
 TEST(Calibration, TriangulatesThroughDistortedCameras) {
@@ -437,6 +563,26 @@ TEST(PixelUncertainty, WarnsForATargetOnlyInTheImageCentreNotForOneCoveringTheIm
   CalibrationOptions no_cov = options;
   no_cov.compute_covariance = false;
   EXPECT_TRUE(Calibrate(centre.target, centre.detections, no_cov).pixel_uncertainty.empty());
+}
+
+// Issue 16: where the distortion cannot be inverted anywhere on the grid the message says so, not "no
+// covariance" (the covariance exists).
+TEST(PixelUncertainty, ADistortionThatCannotBeInvertedIsNamedNotAMissingCovariance) {
+  Camera cam;
+  cam.name = "folded";
+  cam.width = 640;
+  cam.height = 480;
+  cam.fx = cam.fy = 500;
+  cam.cx = -5000;  // every pixel beyond the fold of k1 = -1 (r_d at most 0.385)
+  cam.cy = 240;
+  cam.distortion = {-1, 0, 0, 0, 0};
+  const CameraPixelUncertainty u = ComputePixelUncertainty(cam, Matrix9d::Identity(), {});
+  EXPECT_FALSE(u.valid);
+  EXPECT_NE(u.BriefReport().find("the lens distortion cannot be inverted at any of the 825 grid pixels"),
+            std::string::npos)
+      << u.BriefReport();
+  EXPECT_EQ(u.BriefReport().find("no covariance"), std::string::npos) << u.BriefReport();
+  EXPECT_NE(CameraPixelUncertainty{}.BriefReport().find("(no covariance)"), std::string::npos);
 }
 
 TEST(PixelUncertainty, RegionNamesAndBadOptions) {

@@ -18,6 +18,7 @@
 #include "calib/detector.h"
 #include "calib/image.h"
 #include "calib/target_generator.h"
+#include "core/atomic_file.h"
 #include "core/data_dir.h"
 #include "core/error.h"
 #include "core/yaml_io.h"
@@ -26,7 +27,9 @@
 namespace legtrack::calib {
 namespace {
 
+using ::legtrack::test::ErrorOf;
 using ::legtrack::test::TempDir;
+using ::legtrack::test::WriteBytes;
 
 // Reference lines: "id, (x0 y0), (x1 y1), (x2 y2), (x3 y3)" in the library's convention.
 std::vector<TagDetection> ReadReference(const std::filesystem::path& path) {
@@ -495,6 +498,55 @@ TEST(RealImages, DuckietownTagsReprojectWithinHalfAPixel) {
     EXPECT_LE(small_over, 1);
     EXPECT_LE(b.median, 0.1);
     EXPECT_LE(b.worst, 2.3);
+  }
+}
+
+// Issue 16: JPEG bytes are checked before the tag library's decoder sees them (it asserts, aborting the
+// program, on a file that is not a JPEG): the file and the problem are named; a real JPEG still reads.
+TEST(ReadGrayImage, AMalformedJpegIsNamedBeforeAnyDecoderSeesIt) {
+  const auto dir = TempDir("jpeg");
+  ImageU8 picture(64, 48);
+  for (int y = 0; y < 48; ++y)
+    for (int x = 0; x < 64; ++x) picture.At(x, y) = static_cast<uint8_t>(x * 4);
+  WriteImage(dir / "good.jpg", picture);
+  const std::string good = ReadFileToString(dir / "good.jpg");
+  const internal::JpegStructure ok = internal::CheckJpegStructure(good);
+  EXPECT_EQ(ok.verdict, internal::JpegStructure::kOk) << ok.problem;
+  EXPECT_TRUE(ok.baseline);
+  EXPECT_EQ(ok.width, 64);
+  EXPECT_EQ(ok.height, 48);
+  for (JpegDecoder decoder : {JpegDecoder::kAprilTag, JpegDecoder::kOpenCv}) {
+    const ImageU8 back = ReadGrayImage(dir / "good.jpg", decoder);
+    EXPECT_EQ(back.width, 64);
+    EXPECT_NEAR(back.At(40, 20), 160, 4);
+  }
+  // A PNG named .jpg is read as the PNG it is.
+  WritePng(dir / "png.jpg", picture);
+  EXPECT_EQ(ReadGrayImage(dir / "png.jpg").At(40, 20), 160);
+
+  struct Case {
+    std::string name, bytes, message;
+  };
+  const size_t sof = good.find("\xFF\xC0");
+  ASSERT_NE(sof, std::string::npos);
+  std::string no_components = good;
+  no_components[sof + 9] = 0;  // the SOF's component count
+  const std::vector<Case> cases = {
+      {"text.jpg", "just some text\n", "does not start with the JPEG start-of-image marker FF D8 (its first bytes: 6A 75"},
+      {"empty.jpg", "", "the file is empty"},
+      {"soi.jpg", "\xFF\xD8", "the file ends before its end-of-image marker"},
+      {"garbage.jpg", std::string("\xFF\xD8", 2) + std::string(200, '\x11'), "no marker where a segment should start (byte 2)"},
+      {"cut.jpg", good.substr(0, good.size() - 10), "the file ends inside its image data"},
+      {"no_components.jpg", no_components, "its frame header (SOF) has 0 colour components"},
+      {"no_frame.jpg", std::string("\xFF\xD8\xFF\xD9", 4), "the end-of-image marker comes before any frame header"},
+  };
+  for (const Case& c : cases) {
+    WriteBytes(dir / c.name, c.bytes);
+    for (JpegDecoder decoder : {JpegDecoder::kAprilTag, JpegDecoder::kOpenCv}) {
+      const std::string error = ErrorOf([&] { ReadGrayImage(dir / c.name, decoder); });
+      EXPECT_EQ(error.rfind((dir / c.name).string() + ": not a readable JPEG file: ", 0), 0u) << c.name << ": " << error;
+      EXPECT_NE(error.find(c.message), std::string::npos) << c.name << ": " << error;
+    }
   }
 }
 

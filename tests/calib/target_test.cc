@@ -238,6 +238,35 @@ TEST(TargetYaml, NotASquareAndWrongCornerCountAreErrors) {
   std::filesystem::remove_all(dir);
 }
 
+// Issue 16: face names are optional, and where given they must agree with the geometry: a named face whose
+// tags lie in different planes, or two names on one plane, is an error naming the file and the tag ids.
+TEST(TargetYaml, FaceNamesMustAgreeWithTheTagsPlanes) {
+  const auto dir = TempDir("faces");
+  const std::string tag_b = "  - id: 4\n    corners: [[0.2, 0, 0], [0.3, 0, 0], [0.3, 0.1, 0], [0.2, 0.1, 0]]\n";
+  const std::string tag_side = "  - id: 5\n    corners: [[0.4, 0, 0], [0.4, 0, 0.1], [0.4, 0.1, 0.1], [0.4, 0.1, 0]]\n";
+  auto named = [](std::string tag, const std::string& face) { return tag.insert(tag.find("\n") + 1, "    face: " + face + "\n"); };
+  WriteBytes(dir / "ok.yaml", "family: tag36h11\ntags:\n" + named(kTagA, "front") + tag_b + named(tag_side, "side"));
+  const Target ok = ReadTarget(dir / "ok.yaml");
+  const TargetPlanes planes = FindTargetPlanes(ok);
+  EXPECT_EQ(planes.num_planes, 2);
+  EXPECT_EQ(planes.plane_of_tag, (std::vector<int>{0, 0, 1}));
+  WriteBytes(dir / "bent.yaml", "family: tag36h11\ntags:\n" + named(kTagA, "front") + named(tag_side, "front"));
+  EXPECT_EQ(ErrorOf([&] { ReadTarget(dir / "bent.yaml"); }),
+            (dir / "bent.yaml").string() + ": face 'front' is not flat: its tags 3 and 5 lie in different planes. A face "
+                                           "is one flat sheet: check these tags' corners, or give tags on different planes "
+                                           "different face names (or none: tags are grouped by their geometry)");
+  WriteBytes(dir / "two.yaml", "family: tag36h11\ntags:\n" + named(kTagA, "front") + named(tag_b, "back"));
+  EXPECT_NE(ErrorOf([&] { ReadTarget(dir / "two.yaml"); })
+                .find((dir / "two.yaml").string() + ": faces 'front' and 'back' lie in one plane (tags 3 and 4)"),
+            std::string::npos);
+  // The generated targets agree with their names.
+  for (const Target& t : {MakeCubeTarget(CubeTargetOptions{}), MakeAprilGridTarget(AprilGridTargetOptions{})}) {
+    EXPECT_EQ(ErrorOf([&] { ValidateTarget(t, "generated"); }), "(no error)");
+  }
+  EXPECT_EQ(FindTargetPlanes(MakeAprilGridTarget(AprilGridTargetOptions{})).num_planes, 1);
+  std::filesystem::remove_all(dir);
+}
+
 TEST(TargetYaml, WriteRefusesAnInvalidTargetAndLeavesNoFile) {
   const auto dir = TempDir("write");
   Target target = MakeBoardTarget(BoardTargetOptions{}, 100);

@@ -120,6 +120,47 @@ TEST(RigIo, BadInputNamesPositionAndWhatToDo) {
               HasSubstr("unknown key 'world.up'"));
 }
 
+// Issue 16: a focal length of 1e300 (or in millimetres), an image size, a principal point or a
+// rotation no camera has are named with the field's position; so is every implausible field.
+TEST(RigIo, ImplausibleCameraFieldsAreNamedWithTheirPosition) {
+  auto with = [](const std::string& from, const std::string& to) {
+    std::string camera = kCameraA;
+    const size_t at = camera.find(from);
+    EXPECT_NE(at, std::string::npos) << from;
+    camera.replace(at, from.size(), to);
+    return "cameras:\n" + camera + "world: {frame: floor}\n";
+  };
+  EXPECT_EQ(ErrorOf([&] { ParseRig(with("K: [600, 600", "K: [600, 600"), "rig.yaml"); }), "(no error)");
+  const std::string huge = ErrorOf([&] { ParseRig(with("K: [600, 600", "K: [1e300, 600"), "rig.yaml"); });
+  EXPECT_THAT(huge, HasSubstr("rig.yaml:4:"));
+  EXPECT_THAT(huge, HasSubstr("fx = 1e+300 px is implausible for a 640x480 image (expected 6.4 .. 640000 px)"));
+  EXPECT_THAT(ErrorOf([&] { ParseRig(with("K: [600, 600", "K: [600, 0.004"), "rig.yaml"); }),
+              HasSubstr("fy = 0.004 px is implausible"));
+  EXPECT_THAT(ErrorOf([&] { ParseRig(with("319.5, 239.5", "1e6, 239.5"), "rig.yaml"); }),
+              HasSubstr("principal point (1e+06, 239.5) px lies far outside the 640x480 image"));
+  EXPECT_THAT(ErrorOf([&] { ParseRig(with("319.5, 239.5", "nan, 239.5"), "rig.yaml"); }),
+              HasSubstr("rig.yaml:4:"));
+  EXPECT_THAT(ErrorOf([&] { ParseRig(with("[640, 480]", "[640, 0]"), "rig.yaml"); }),
+              HasSubstr("rig.yaml:3:"));
+  EXPECT_THAT(ErrorOf([&] { ParseRig(with("[640, 480]", "[6400000, 480]"), "rig.yaml"); }),
+              HasSubstr("larger than any camera's"));
+  EXPECT_THAT(ErrorOf([&] { ParseRig(with("R: [1, 0, 0", "R: [2, 0, 0"), "rig.yaml"); }),
+              HasSubstr("rig.yaml:6:"));
+  EXPECT_THAT(ErrorOf([&] { ParseRig(with("t: [0, 0, 2]", "t: [0, .inf, 2]"), "rig.yaml"); }),
+              HasSubstr("rig.yaml:7:"));
+}
+
+// Issue 16: a target YAML given where a rig is expected says so, not "missing key 'cameras'".
+TEST(RigIo, ATargetFileIsNamedAsSuchNotAsARigMissingCameras) {
+  const std::string message = ErrorOf([&] {
+    ParseRig("family: tag36h11\nkind: cube\ntags:\n  - id: 0\n    corners: [[0, 0, 0], [1, 0, 0], [1, 1, 0], [0, 1, 0]]\n",
+             "cube.yaml");
+  });
+  EXPECT_THAT(message, HasSubstr("cube.yaml: this looks like a calibration target file (it has `tags:`, no "
+                                 "`cameras:`), not a rig"));
+  EXPECT_THAT(message, ::testing::Not(HasSubstr("missing key")));
+}
+
 TEST(Rig, ValidateFindsDuplicatesAndBadSummaries) {
   Rig rig = MakeRig();
   EXPECT_EQ(rig.Validate(), "");
