@@ -804,7 +804,7 @@ void CheckPlausibility(const Camera& cam, const Camera& initial, const CameraUnc
   const std::string size = std::to_string(cam.width) + "x" + std::to_string(cam.height);
   const std::string fix_hint =
       "add views (the target at several distances and tilts, over the whole image, and moved about far "
-      "more), or keep the principal point at the image centre's estimate (--fix-principal-point) or the "
+      "more), or keep the principal point of the initialisation (--fix-principal-point) or the "
       "intrinsics from another calibration (--fixed-intrinsics RIG.yaml)";
   auto not_usable = [&](const std::string& w) {
     warnings->push_back(w);

@@ -92,12 +92,14 @@ struct IntrinsicsPlausibilityOptions {
   // Not usable: the principal point outside the image (always checked: a lens's axis meets its
   // sensor).
   // Warning: fx or fy moved from the initialisation (OpenCV's calibrateCamera on the planar views,
-  // or CalibrateFrom's start) by more than this fraction of it. > 0; default 0.25: a well-posed
-  // calibration moves it by < 1 % (the synthetic ring rig: < 0.1 %).
+  // or CalibrateFrom's start) by more than this fraction of it. > 0; default 0.25: well-posed
+  // calibrations start close (the tests' synthetic ring rig and OpenCV's real chessboard and ChArUco
+  // sets do not warn); the tests' hand-held stereo case moves by 62 %.
   double max_focal_change = 0.25;
   // Not usable: the standard deviation of fx or fy (covariance of the final solve) above this
-  // fraction of it. > 0; default 0.05. Measured: < 0.5 % on the synthetic ring rig and cube, ~1 %
-  // on OpenCV's real 4-view ChArUco set; an unobservable hand-held stereo sequence: tens of %.
+  // fraction of it. > 0; default 0.05. Measured: < 0.4 % on the synthetic ring rig's cube calibration
+  // (its test: sd < 5 px at f = 1400 px), OpenCV's real chessboard and 4-view ChArUco sets pass; the
+  // tests' unobservable hand-held stereo sequence: 56 %.
   double max_focal_sd_fraction = 0.05;
   // Not usable: the standard deviation of cx (cy) above this fraction of the image width (height).
   // > 0; default 0.05 (32 px at 640 wide).

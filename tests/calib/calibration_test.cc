@@ -314,15 +314,19 @@ TEST(Calibration, ACubeWithoutFaceNamesCalibratesToTheSameFigures) {
   const CalibrationResult bare = Calibrate(unnamed, s.detections, options);
   ASSERT_TRUE(bare.summary.IsSolutionUsable()) << bare.summary.BriefReport();
   ASSERT_EQ(bare.rig.cameras.size(), named.rig.cameras.size());
+  // The same planar views and the same solve: equal to the last digits that multi-threaded sums vary in
+  // (OpenCV's and Ceres' threads add in varying order: ~1e-9 relative between two runs of either).
+  auto same = [](const Vector9d& a, const Vector9d& b) { return ((a - b).array().abs() <= 1e-7 * (1 + b.array().abs())).all(); };
   for (size_t c = 0; c < named.rig.cameras.size(); ++c) {
-    EXPECT_EQ(bare.initial.cameras[c].IntrinsicsVector(), named.initial.cameras[c].IntrinsicsVector());
-    EXPECT_EQ(bare.rig.cameras[c].IntrinsicsVector(), named.rig.cameras[c].IntrinsicsVector());
-    EXPECT_EQ(bare.rig.cameras[c].cam_from_world.translation, named.rig.cameras[c].cam_from_world.translation);
+    EXPECT_TRUE(same(bare.initial.cameras[c].IntrinsicsVector(), named.initial.cameras[c].IntrinsicsVector())) << c;
+    EXPECT_TRUE(same(bare.rig.cameras[c].IntrinsicsVector(), named.rig.cameras[c].IntrinsicsVector())) << c;
+    EXPECT_LT((bare.rig.cameras[c].cam_from_world.translation - named.rig.cameras[c].cam_from_world.translation).norm(), 1e-8);
   }
-  EXPECT_EQ(bare.summary.rms_px, named.summary.rms_px);
+  EXPECT_NEAR(bare.summary.rms_px, named.summary.rms_px, 1e-9);
+  EXPECT_EQ(bare.summary.num_observations, named.summary.num_observations);
   EXPECT_EQ(bare.wand.num_distances, named.wand.num_distances);
   EXPECT_GT(bare.wand.num_distances, 100);
-  EXPECT_EQ(bare.wand.mean_abs_error_mm, named.wand.mean_abs_error_mm);
+  EXPECT_NEAR(bare.wand.mean_abs_error_mm, named.wand.mean_abs_error_mm, 1e-6);
 }
 
 // Issue 16: a target on which no plane holds min_face_tags tags cannot initialise any camera's intrinsics:

@@ -562,8 +562,14 @@ TEST(DetectionRun, CachesPerImageAndRerunsSkipDetection) {
   const ImageU8 face = ReadGrayImage(dir / board.faces[0].image);
   // The printable face states its resolution (pHYs), so it prints at its size at 100% scale.
   EXPECT_NEAR(ReadPngDpi(dir / board.faces[0].image), board.faces[0].dpi, 0.5 * kMetresPerInch);
+  // Two cameras' images must differ (the same images twice are refused as a copied folder): one
+  // margin pixel of cam_b's.
+  ImageU8 other = face;
+  other.At(0, 0) = 200;
   for (const char* camera : {"cam_a", "cam_b"}) {
-    for (const char* frame : {"000001.png", "000002.png"}) WritePng(dir / "images" / camera / frame, face);
+    for (const char* frame : {"000001.png", "000002.png"}) {
+      WritePng(dir / "images" / camera / frame, std::string(camera) == "cam_a" ? face : other);
+    }
   }
   DetectionRunOptions options;
   options.detector.decimation = 1;

@@ -10,6 +10,7 @@
 #include <filesystem>
 
 #include "calib/detections.h"
+#include "core/cli.h"
 #include "core/error.h"
 #include "core/rig_io.h"
 #include "sim/rig_generator.h"
@@ -242,6 +243,28 @@ TEST(CompareRigs, ObservedPixelsAreEveryDetectedCornerAndPoint) {
 
 int RunTool(const std::string& args, const fs::path& stderr_path) {
   return ::legtrack::test::RunTool("legtrack-calibrate", "--quiet " + args, stderr_path);
+}
+
+// Issue 16: a rig with a focal length of 1e300 was compared without complaint; now the file, its line
+// and the field are named (exit 2), and no report is written.
+TEST(CompareRigs, AnImplausibleRigIsNamedNotCompared) {
+  const fs::path dir = test::TempDir("compare_implausible");
+  const Rig truth = Ring();
+  WriteRig(dir / "truth.yaml", truth);
+  std::string text = test::ReadBytes(dir / "truth.yaml");
+  const size_t k = text.find("K: [");
+  ASSERT_NE(k, std::string::npos);
+  text.replace(k, text.find(',', k) - k, "K: [1e300");
+  test::WriteBytes(dir / "huge.yaml", text);
+  const int code = RunTool("compare " + (dir / "truth.yaml").string() + " " + (dir / "huge.yaml").string() + " --out " +
+                               (dir / "report.yaml").string(),
+                           dir / "err.txt");
+  if (code == -2) GTEST_SKIP() << "legtrack-calibrate not built";
+  EXPECT_EQ(code, kExitInputError);
+  const std::string error = test::ReadBytes(dir / "err.txt");
+  EXPECT_NE(error.find((dir / "huge.yaml").string() + ":"), std::string::npos) << error;
+  EXPECT_NE(error.find("(key 'cameras[0].K'): fx = 1e+300 px is implausible"), std::string::npos) << error;
+  EXPECT_FALSE(fs::exists(dir / "report.yaml"));
 }
 
 TEST(CompareRigs, ExecutableWritesTheReport) {
