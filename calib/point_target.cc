@@ -67,6 +67,17 @@ void ValidatePointBoard(const PointBoard& b, const std::string& where) {
   if (!(b.square_size > 0) || !std::isfinite(b.square_size)) {
     ThrowInputError(where + " (board.square_size)", "must be a positive length in metres");
   }
+  // Bounded before its points are listed: 1e10 corners took minutes and all the memory. OpenCV's
+  // detectors find boards of a few dozen squares a side; 1000 is far beyond any printed one.
+  constexpr int kMaxSquares = 1000;
+  if (b.squares_x > kMaxSquares || b.squares_y > kMaxSquares) {
+    ThrowInputError(where + " (board.squares)",
+                    std::to_string(b.squares_x) + " x " + std::to_string(b.squares_y) + " squares (" +
+                        std::to_string(static_cast<long long>(b.squares_x - 1) * (b.squares_y - 1)) +
+                        " corners) is more than any board can be printed with (at most " + std::to_string(kMaxSquares) +
+                        " squares a side)",
+                    "Check the counts (inner corners, or squares, per side): a slip of an extra digit?");
+  }
   if (b.kind == PointBoardKind::kChessboard) {
     if (b.marker_size != 0 || !b.dictionary.empty()) {
       ThrowInputError(where + " (board)", "a chessboard has no markers (marker_size, dictionary)",

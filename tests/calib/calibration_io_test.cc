@@ -420,6 +420,14 @@ TEST(CalibrationIo, AnOversizedPrintIsRefusedUpFrontWithItsCost) {
                                        "first), 20.93 gigapixels in all"),
             std::string::npos)
       << code << ReadFileToString(err);
+  // A chessboard of 1e10 corners (an extra digit or two) listed its points for minutes.
+  EXPECT_EQ(RunTool("make-target chessboard --inner-corners-x 100000 --inner-corners-y 100000 --out " +
+                        (dir / "chess.yaml").string(),
+                    err),
+            kExitInputError);
+  EXPECT_NE(ReadFileToString(err).find("100001 x 100001 squares (10000000000 corners) is more than any board"),
+            std::string::npos)
+      << ReadFileToString(err);
   EXPECT_EQ(Names(dir), std::vector<std::string>{"stderr.txt"});
 }
 

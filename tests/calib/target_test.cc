@@ -267,6 +267,16 @@ TEST(TargetYaml, FaceNamesMustAgreeWithTheTagsPlanes) {
   std::filesystem::remove_all(dir);
 }
 
+// Issue 16 (the same pattern as a target given as a rig): a rig given as the target says so.
+TEST(TargetYaml, ARigGivenAsTheTargetIsNamedAsSuch) {
+  const auto dir = TempDir("rig_as_target");
+  WriteBytes(dir / "rig.yaml", "cameras:\n  - name: a\nworld: {frame: floor}\n");
+  EXPECT_EQ(ErrorOf([&] { ReadTarget(dir / "rig.yaml"); }).rfind(
+                (dir / "rig.yaml").string() + ": this looks like a rig or detections file (it has `cameras:`", 0),
+            0u);
+  std::filesystem::remove_all(dir);
+}
+
 TEST(TargetYaml, WriteRefusesAnInvalidTargetAndLeavesNoFile) {
   const auto dir = TempDir("write");
   Target target = MakeBoardTarget(BoardTargetOptions{}, 100);
