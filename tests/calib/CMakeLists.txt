@@ -39,7 +39,7 @@ add_dependencies(calibration_io_test legtrack-calibrate)
 legtrack_add_test(rig_compare_test
   SOURCES rig_compare_test.cc
   DEPS legtrack::calib legtrack::sim yaml-cpp
-  E2E "CompareRigs.ObservedPixelsAreEveryDetectedCornerAndPoint:CompareRigs.ExecutableWritesTheReport"
+  E2E "CompareRigs.ObservedPixelsAreEveryDetectedCornerAndPoint:CompareRigs.ExecutableWritesTheReport:CompareRigs.AnImplausibleRigIsNamedNotCompared"
 )
 add_dependencies(rig_compare_test legtrack-calibrate)
 
