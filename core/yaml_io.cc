@@ -1,5 +1,6 @@
 #include "core/yaml_io.h"
 
+#include <cstdio>
 #include <map>
 
 #include "core/atomic_file.h"
@@ -32,6 +33,46 @@ void CheckDuplicateKeys(const YAML::Node& node, const std::string& file) {
   }
 }
 
+// Length of the UTF-8 sequence starting at text[i] (1 to 4), or 0 when it is not valid UTF-8.
+size_t Utf8SequenceLength(const std::string& text, size_t i) {
+  const auto byte = [&](size_t k) { return static_cast<unsigned char>(text[k]); };
+  const unsigned char b = byte(i);
+  size_t n = 0;
+  if (b < 0x80) return 1;
+  if (b >= 0xC2 && b <= 0xDF) n = 2;
+  else if (b >= 0xE0 && b <= 0xEF) n = 3;
+  else if (b >= 0xF0 && b <= 0xF4) n = 4;
+  else return 0;
+  if (i + n > text.size()) return 0;
+  for (size_t k = 1; k < n; ++k) {
+    if ((byte(i + k) & 0xC0) != 0x80) return 0;
+  }
+  // Overlong forms, surrogates and code points beyond U+10FFFF.
+  if (n == 3 && ((b == 0xE0 && byte(i + 1) < 0xA0) || (b == 0xED && byte(i + 1) > 0x9F))) return 0;
+  if (n == 4 && ((b == 0xF0 && byte(i + 1) < 0x90) || (b == 0xF4 && byte(i + 1) > 0x8F))) return 0;
+  return n;
+}
+
+// A file of binary bytes (an image, a video, a compressed or a UTF-16 file) given where a YAML file is
+// expected: named before the YAML parser reports an "unknown escape character" in it.
+void CheckTextFile(const std::string& text, const std::string& name) {
+  int line = 1;
+  for (size_t i = 0; i < text.size();) {
+    const unsigned char b = static_cast<unsigned char>(text[i]);
+    const size_t n = Utf8SequenceLength(text, i);
+    const bool control = b < 0x20 && b != '\n' && b != '\r' && b != '\t';
+    if (n == 0 || control || b == 0x7F) {
+      char hex[8];
+      std::snprintf(hex, sizeof hex, "0x%02X", b);
+      ThrowInputError(name + ":" + std::to_string(line),
+                      std::string("this is not a text (YAML) file: byte ") + hex + " at offset " + std::to_string(i) +
+                          (b == 0 ? " (a NUL byte)" : n == 0 ? " is not UTF-8 text" : " (a control character)"),
+                      "Give the YAML file itself (a text file, UTF-8), not an image, video, archive or other binary file");
+    }
+    if (b == '\n') ++line;
+    i += n;
+  }
+}
 
 }  // namespace
 
@@ -42,6 +83,7 @@ YamlFile YamlFile::Load(const std::filesystem::path& path) {
 YamlFile YamlFile::Parse(const std::string& text, const std::string& name) {
   YamlFile file;
   file.name_ = std::make_shared<const std::string>(name);
+  CheckTextFile(text, name);
   try {
     file.root_ = YAML::Load(text);
   } catch (const YAML::ParserException& e) {

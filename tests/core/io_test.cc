@@ -8,6 +8,7 @@
 #include "core/error.h"
 #include "core/hash.h"
 #include "core/yaml_io.h"
+#include "core/yaml_kind.h"
 #include "tests/test_util.h"
 
 namespace legtrack {
@@ -18,6 +19,7 @@ using ::legtrack::test::WriteBytes;
 using ::legtrack::test::ErrorOf;
 
 using ::testing::HasSubstr;
+using ::testing::Not;
 namespace fs = std::filesystem;
 
 TEST(Csv, RoundTripsDoublesExactly) {
@@ -98,6 +100,39 @@ TEST(Yaml, ReadsTypedValuesAndListsAndWritesNumbersExactly) {
   EXPECT_EQ(root.GetOr<int>("missing", 7), 7);
   EXPECT_THAT(ErrorOf([&] { root.GetVector("v", 3); }), HasSubstr("expected 3 numbers, found 2"));
   root.Finish();
+}
+
+// Binary bytes given as YAML (an image, a UTF-16 file): named as not a text file, with the line and
+// the byte, before the YAML parser's "unknown escape character".
+TEST(Yaml, ABinaryFileIsNamedAsNotText) {
+  const fs::path dir = TempDir("yaml_binary");
+  WriteBytes(dir / "picture.yaml", std::string("\x89PNG\r\n\x1a\n\0\0\0\rIHDR\"\\\x9c", 20));
+  const std::string png = ErrorOf([&] { YamlFile::Load(dir / "picture.yaml"); });
+  EXPECT_THAT(png, HasSubstr((dir / "picture.yaml").string() + ":1: this is not a text (YAML) file: byte 0x89 at offset 0"));
+  EXPECT_THAT(png, Not(HasSubstr("escape")));
+  EXPECT_THAT(ErrorOf([&] { YamlFile::Parse(std::string("a: 1\nb: \0\n", 10), "n.yaml"); }),
+              HasSubstr("n.yaml:2: this is not a text (YAML) file: byte 0x00 at offset 8 (a NUL byte)"));
+  EXPECT_THAT(ErrorOf([&] { YamlFile::Parse("a: \xff\xfe\n", "latin.yaml"); }),
+              HasSubstr("latin.yaml:1: this is not a text (YAML) file: byte 0xFF at offset 3 is not UTF-8 text"));
+  // UTF-8 text (a byte-order mark, accents, tabs, CRLF) is text.
+  const YamlFile text = YamlFile::Parse("\xef\xbb\xbfname: M\xc3\xbcller\r\nnote:\t\"\xe2\x82\xac\"\r\n", "utf8.yaml");
+  EXPECT_EQ(text.RootMap().Get<std::string>("name"), "M\xc3\xbcller");
+}
+
+// The wrong kind of legtrack file is named for what it is.
+TEST(Yaml, TheKindOfALegtrackFileIsToldByItsKeys) {
+  auto kind = [](const std::string& text) { return GuessLegtrackYamlKind(YAML::Load(text)).kind; };
+  EXPECT_EQ(kind("family: tag36h11\ntags: []\n"), "a calibration target file");
+  EXPECT_EQ(kind("cameras: []\nworld: {}\n"), "a rig file");
+  EXPECT_EQ(kind("format: legtrack_leg_model\nversion: 1\n"), "a leg model file");
+  EXPECT_EQ(kind("samples: p.samples.csv\njoint_names: [knee_angle_r]\nsigma: 0.1\n"), "a pose prior file");
+  EXPECT_EQ(kind("frame_rate: 60\nframe_pattern: x\ncameras: []\n"), "a session file (session.yaml)");
+  EXPECT_EQ(kind("preset: small\nframes: 3\n"), "a scenario file");
+  EXPECT_EQ(kind("a: 1\n"), "");
+  const YamlFile target = YamlFile::Parse("family: tag36h11\ntags: []\n", "cube.yaml");
+  EXPECT_EQ(ErrorOf([&] { RejectOtherLegtrackKind(target, "a rig file", "Give the rig"); }),
+            "cube.yaml: this is a calibration target file (it has 'family:' and 'tags:'), not a rig file. Give the rig");
+  EXPECT_EQ(ErrorOf([&] { RejectOtherLegtrackKind(target, "a calibration target file", ""); }), "(no error)");
 }
 
 TEST(AtomicFile, UncommittedWriterLeavesTheOldFileAndNoTemporary) {
