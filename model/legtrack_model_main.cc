@@ -9,6 +9,7 @@
 #include "core/cli.h"
 #include "core/error.h"
 #include "core/log.h"
+#include "core/output_transaction.h"
 #include "model/model_io.h"
 #include "model/model_tool.h"
 #include "model/motion_io.h"
@@ -75,11 +76,13 @@ int Run(int argc, char** argv) {
       pose->add_option("--motion", motion_kind, "Generate the motion instead: walking or jumping_jack (also writes "
                                                 "angles.csv and angles.mot into --out)");
   csv_option->excludes(motion_option);
-  pose->add_option("--cycles", motion_options.num_cycles, "Generated motion: number of cycles")->capture_default_str();
-  pose->add_option("--rate", motion_options.sample_rate, "Generated motion: frame rate, Hz")->capture_default_str();
-  pose->add_option("--speed", motion_options.walking.speed, "Generated walking: speed, m/s")->capture_default_str();
-  pose->add_option("--seed", motion_options.random_seed, "Generated motion: seed of the cycle-to-cycle variation")
-      ->capture_default_str();
+  const std::vector<CLI::Option*> generator_options = {
+      pose->add_option("--cycles", motion_options.num_cycles, "Generated motion: number of cycles")->capture_default_str(),
+      pose->add_option("--rate", motion_options.sample_rate, "Generated motion: frame rate, Hz")->capture_default_str(),
+      pose->add_option("--speed", motion_options.walking.speed, "Generated walking: speed, m/s")->capture_default_str(),
+      pose->add_option("--seed", motion_options.random_seed, "Generated motion: seed of the cycle-to-cycle variation")
+          ->capture_default_str()};
+  for (CLI::Option* option : generator_options) option->excludes(csv_option);
   pose->add_option("--out", pose_out, "Output folder")->required();
   pose->add_option("--every", pose_options.every, "Write every N-th frame")->capture_default_str()->check(CLI::Range(1, 1000000));
   pose->add_option("--picture-poses", picture_options.num_poses, "Poses drawn in DIR/poses.png")->capture_default_str();
@@ -100,27 +103,33 @@ int Run(int argc, char** argv) {
     const auto mesh_path = WriteGeneratedModel(measured_out, name, measures, mesh, encoding);
     LogInfo("wrote " + measured_out + " and " + mesh_path.string());
   } else if (pose->parsed()) {
+    // Every option validated before anything is read or written.
+    PoseFolderOptions folder;
+    folder.meshes = pose_options;
+    folder.meshes.encoding = encoding;
+    folder.picture = !no_picture;
+    folder.picture_options = picture_options;
+    std::string error;
+    if (folder.picture && !picture_options.IsValid(&error)) ThrowInputError("--picture-poses", error);
+    if (!folder.IsValid(&error)) ThrowInputError("legtrack-model pose", error);
+    if (!motion_kind.empty()) {
+      motion_options.kind = StringToMotionKind(motion_kind, "--motion");
+    } else if (csv_path.empty()) {
+      ThrowInputError("legtrack-model pose", "give the motion with --pose-csv FILE or --motion walking|jumping_jack");
+    }
+    CheckOutputFolder(pose_out, "--out");
     const LegModel model = ReadLegModel(model_path);
     Motion motion;
     if (!motion_kind.empty()) {
-      motion_options.kind = StringToMotionKind(motion_kind, "--motion");
       motion = GenerateMotionForModel(model, motion_options);
-      WriteMotionCsv(std::filesystem::path(pose_out) / "angles.csv", motion);
-      WriteMotionMot(std::filesystem::path(pose_out) / "angles.mot", motion, MotionKindToString(motion_options.kind));
-    } else if (!csv_path.empty()) {
-      motion = ReadMotionCsv(csv_path);
+      folder.write_motion = true;
+      folder.motion_name = MotionKindToString(motion_options.kind);
     } else {
-      ThrowInputError("legtrack-model pose", "give the motion with --pose-csv FILE or --motion walking|jumping_jack");
+      motion = ReadMotionCsv(csv_path);
     }
-    if (motion.NumFrames() == 0) ThrowInputError(csv_path, "no frames in the angles CSV");
-    pose_options.encoding = encoding;
-    const auto written = WritePosedMeshes(model, motion, pose_out, pose_options);
-    LogInfo("wrote " + std::to_string(written.size()) + " meshes to " + pose_out);
-    if (!no_picture) {
-      const auto png = std::filesystem::path(pose_out) / "poses.png";
-      WritePosePicture(model, motion, png, picture_options);
-      LogInfo("wrote " + png.string());
-    }
+    const auto written = WritePoseFolder(model, motion, pose_out, folder);
+    LogInfo("wrote " + std::to_string(written.size()) + " meshes" + (folder.picture ? " and poses.png" : "") +
+            " to " + pose_out);
   }
   return 0;
 }

@@ -8,7 +8,9 @@
 #include <pcl/io/ply_io.h>
 #include <pcl/point_types.h>
 
+#include <bit>
 #include <cmath>
+#include <cstdio>
 #include <cstring>
 #include <map>
 #include <mutex>
@@ -94,6 +96,19 @@ bool ReadScalar(const pcl::PCLPointCloud2& cloud, const pcl::PCLPointField& fiel
   }
 }
 
+// The header of the files WritePlyMesh writes.
+std::string PlyHeader(PlyEncoding encoding, size_t num_vertices, size_t num_triangles, bool segment_colours) {
+  std::string header = "ply\nformat ";
+  header += encoding == PlyEncoding::kBinary ? "binary_little_endian 1.0\n" : "ascii 1.0\n";
+  header += "comment legtrack leg model mesh: metres, vertex colour = segment (model/mesh_ply.h)\n";
+  header += "element vertex " + std::to_string(num_vertices) + "\n";
+  header += "property float x\nproperty float y\nproperty float z\n";
+  if (segment_colours) header += "property uchar red\nproperty uchar green\nproperty uchar blue\n";
+  header += "element face " + std::to_string(num_triangles) + "\n";
+  header += "property list uchar int vertex_indices\nend_header\n";
+  return header;
+}
+
 }  // namespace
 
 std::string PlyEncodingToString(PlyEncoding value) { return EnumToName(kPlyEncodingNames, value); }
@@ -125,43 +140,56 @@ std::array<unsigned char, 3> SegmentColour(int segment) {
   return {byte(r), byte(g), byte(b)};
 }
 
+size_t PlyMeshBinaryBytes(size_t num_vertices, size_t num_triangles, bool segment_colours) {
+  return PlyHeader(PlyEncoding::kBinary, num_vertices, num_triangles, segment_colours).size() +
+         num_vertices * (3 * sizeof(float) + (segment_colours ? 3 : 0)) +
+         num_triangles * (1 + 3 * sizeof(int32_t));
+}
+
 void WritePlyMesh(const std::filesystem::path& path, std::span<const Eigen::Vector3d> vertices,
                   std::span<const std::array<int, 3>> triangles, std::span<const int> vertex_segment,
                   PlyEncoding encoding) {
-  QuietPcl();
   LEGTRACK_CHECK(vertex_segment.empty() || vertex_segment.size() == vertices.size());
   LEGTRACK_CHECK(!vertices.empty()) << "cannot write an empty mesh to " << path;
-  pcl::PolygonMesh mesh;
-  if (vertex_segment.empty()) {
-    pcl::PointCloud<pcl::PointXYZ> cloud;
-    cloud.resize(vertices.size());
-    for (size_t i = 0; i < vertices.size(); ++i) {
-      cloud[i].getVector3fMap() = vertices[i].cast<float>();
-    }
-    pcl::toPCLPointCloud2(cloud, mesh.cloud);
-  } else {
-    pcl::PointCloud<pcl::PointXYZRGB> cloud;
-    cloud.resize(vertices.size());
-    for (size_t i = 0; i < vertices.size(); ++i) {
-      cloud[i].getVector3fMap() = vertices[i].cast<float>();
-      const auto c = SegmentColour(vertex_segment[i]);
-      cloud[i].r = c[0];
-      cloud[i].g = c[1];
-      cloud[i].b = c[2];
-    }
-    pcl::toPCLPointCloud2(cloud, mesh.cloud);
-  }
-  mesh.polygons.resize(triangles.size());
-  for (size_t t = 0; t < triangles.size(); ++t) {
-    mesh.polygons[t].vertices = {static_cast<pcl::index_t>(triangles[t][0]), static_cast<pcl::index_t>(triangles[t][1]),
-                                 static_cast<pcl::index_t>(triangles[t][2])};
-  }
-  if (path.has_parent_path()) std::filesystem::create_directories(path.parent_path());
+  const bool colours = !vertex_segment.empty();
+  // Written here, not through PCL: PCL's writer does not check its stream, so a full disk left a
+  // truncated mesh under a valid header. AtomicFileWriter checks every byte reached the file (and
+  // names this file when not), and the reader (PCL) reads what this writes.
   AtomicFileWriter writer(path, /*binary=*/true);
-  const std::string temporary = writer.temporary_path().string();
-  const int status = encoding == PlyEncoding::kBinary ? pcl::io::savePLYFileBinary(temporary, mesh)
-                                                      : pcl::io::savePLYFile(temporary, mesh, 9);
-  if (status != 0) ThrowInputError(path.string(), "cannot write the PLY mesh (PCL status " + std::to_string(status) + ")");
+  std::ostream& out = writer.stream();
+  out << PlyHeader(encoding, vertices.size(), triangles.size(), colours);
+  if (encoding == PlyEncoding::kBinary) {
+    static_assert(std::endian::native == std::endian::little, "the PLY files are binary_little_endian");
+    std::string buffer;
+    buffer.reserve(vertices.size() * 15 + triangles.size() * 13);
+    auto put = [&buffer](const auto& value) {
+      buffer.append(reinterpret_cast<const char*>(&value), sizeof(value));
+    };
+    for (size_t i = 0; i < vertices.size(); ++i) {
+      for (int axis = 0; axis < 3; ++axis) put(static_cast<float>(vertices[i][axis]));
+      if (colours) {
+        for (unsigned char c : SegmentColour(vertex_segment[i])) put(c);
+      }
+    }
+    for (const auto& t : triangles) {
+      put(static_cast<unsigned char>(3));
+      for (int c = 0; c < 3; ++c) put(static_cast<int32_t>(t[c]));
+    }
+    out.write(buffer.data(), static_cast<std::streamsize>(buffer.size()));
+  } else {
+    char line[160];
+    for (size_t i = 0; i < vertices.size(); ++i) {
+      // Nine significant digits: every float rereads exactly.
+      int n = std::snprintf(line, sizeof line, "%.9g %.9g %.9g", static_cast<float>(vertices[i].x()),
+                            static_cast<float>(vertices[i].y()), static_cast<float>(vertices[i].z()));
+      if (colours) {
+        const auto c = SegmentColour(vertex_segment[i]);
+        n += std::snprintf(line + n, sizeof line - n, " %d %d %d", c[0], c[1], c[2]);
+      }
+      out << line << "\n";
+    }
+    for (const auto& t : triangles) out << "3 " << t[0] << " " << t[1] << " " << t[2] << "\n";
+  }
   writer.Commit();
 }
 

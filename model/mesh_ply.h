@@ -1,4 +1,4 @@
-// Triangle meshes as PLY files (read and written through PCL; PCL stays inside mesh_ply.cc).
+// Triangle meshes as PLY files (read through PCL, written here; PCL stays inside mesh_ply.cc).
 //
 // Written files hold `element vertex` with float x, y, z and uchar red, green, blue, and
 // `element face` with `list uchar int vertex_indices`: MeshLab and Blender open them. The colour
@@ -32,10 +32,14 @@ struct PlyMesh {
 std::array<unsigned char, 3> SegmentColour(int segment);
 
 // Writes atomically. `vertex_segment` is empty or one id in [0, 64) per vertex (empty: all grey,
-// read back as no ids). Throws InputError when the file cannot be written.
+// read back as no ids). Throws InputError naming `path` when the file cannot be written whole (a
+// full disk included): then no file is left at `path` (nor its temporary).
 void WritePlyMesh(const std::filesystem::path& path, std::span<const Eigen::Vector3d> vertices,
                   std::span<const std::array<int, 3>> triangles, std::span<const int> vertex_segment,
                   PlyEncoding encoding = PlyEncoding::kBinary);
+
+// The size in bytes of the binary file WritePlyMesh writes (the ASCII one is at most about 3 times it).
+size_t PlyMeshBinaryBytes(size_t num_vertices, size_t num_triangles, bool segment_colours);
 
 // Reads a PLY mesh (ASCII or binary; faces must be triangles). InputError naming the file for an
 // unreadable file, a non-triangle face or an index out of range. Colours outside the palette (a

@@ -5,7 +5,10 @@
 #include "core/atomic_file.h"
 #include "core/cli.h"
 #include "core/error.h"
+#include "core/joint_plausibility.h"
+#include "core/output_transaction.h"
 #include "core/yaml_io.h"
+#include "core/yaml_kind.h"
 
 namespace legtrack {
 namespace {
@@ -62,6 +65,8 @@ void EmitVector3(YAML::Emitter& out, const char* key, const Eigen::Vector3d& v) 
 LegModelDefinition ParseLegModelDefinition(const std::string& text, const std::string& name,
                                            std::string* mesh_file) {
   const YamlFile file = YamlFile::Parse(text, name);
+  RejectOtherLegtrackKind(file, "a leg model file",
+                          "Give a leg model YAML (legtrack-model generic or measured writes one)");
   const YamlMap root = file.RootMap();
   if (root.Get<std::string>("format") != kFormat) {
     root.Fail("format", std::string("expected '") + kFormat + "'", "Is this a leg model file?");
@@ -110,6 +115,14 @@ LegModelDefinition ParseLegModelDefinition(const std::string& text, const std::s
         if (std::abs(joint.axis.norm() - 1.0) >= 1e-3) j.Fail("axis", "the axis must be a unit vector");
         const std::vector<double> limits = j.GetVector("limits", 2);
         if (!(limits[0] <= limits[1])) j.Fail("limits", "expected [lower, upper] with lower <= upper (radians)");
+        for (const double limit : limits) {
+          if (!(std::abs(limit) <= kMaxPlausibleJointAngle)) {
+            j.Fail("limits", "limit " + YamlNumber(limit) + " of '" + joint.name + "' is " + FormatDegrees(limit) +
+                                 " read as radians, and no leg joint turns beyond 180 degrees",
+                   std::abs(limit) <= 360.0 ? "The limits are probably in degrees: convert them to radians (x pi/180)"
+                                            : "Joint limits are radians, within [-3.1416, 3.1416]");
+          }
+        }
         joint.limit = {limits[0], limits[1]};
         j.Finish();
         seg.joints.push_back(joint);
@@ -242,10 +255,18 @@ std::filesystem::path WriteLegModel(const std::filesystem::path& yaml_path, cons
                                     PlyEncoding encoding) {
   std::filesystem::path mesh_path = yaml_path;
   mesh_path.replace_extension(".ply");
-  LEGTRACK_CHECK(mesh_path != yaml_path) << "the model file must not end in .ply: " << yaml_path;
+  if (mesh_path == yaml_path) {
+    ThrowInputError(yaml_path.string(), "the model file ends in .ply, the name of its mesh beside it",
+                    "Name the model file .yaml (the mesh is written beside it as .ply)");
+  }
+  // Both paths checked before either is written; both files renamed into place together (or none).
+  CheckOutputFile(yaml_path, "the model file");
+  CheckOutputFile(mesh_path, "the model's mesh");
+  OutputTransaction transaction;
   const LegModelDefinition& def = model.definition();
   WritePlyMesh(mesh_path, def.mesh.vertices, def.mesh.triangles, def.mesh.vertex_segment, encoding);
   WriteFileAtomically(yaml_path, LegModelDefinitionToYaml(def, mesh_path.filename().string()));
+  transaction.Commit();
   return mesh_path;
 }
 

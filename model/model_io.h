@@ -44,8 +44,10 @@ LegModelDefinition ReadLegModelDefinition(const std::filesystem::path& yaml_path
 LegModelDefinition ParseLegModelDefinition(const std::string& text, const std::string& name,
                                            std::string* mesh_file);
 
-// Writes the YAML to `yaml_path` and the mesh to the same path with extension .ply (both
-// atomically); returns the mesh path. Reading them back gives an equal definition.
+// Writes the YAML to `yaml_path` and the mesh to the same path with extension .ply, together (one
+// OutputTransaction: a failure, e.g. a full disk, leaves neither changed; the error names the file
+// that failed); returns the mesh path. Reading them back gives an equal definition. InputError before
+// writing for a path that is a folder or cannot be written, and for a `yaml_path` ending in .ply.
 std::filesystem::path WriteLegModel(const std::filesystem::path& yaml_path, const LegModel& model,
                                     PlyEncoding encoding = PlyEncoding::kBinary);
 // The YAML text of a definition, naming `mesh_file` as its mesh.

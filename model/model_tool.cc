@@ -11,7 +11,9 @@
 #include "core/error.h"
 #include "core/image_file.h"
 #include "core/log.h"
+#include "core/output_transaction.h"
 #include "core/progress.h"
+#include "core/text.h"
 #include "core/yaml_io.h"
 #include "model/kinematics.h"
 #include "model/model_io.h"
@@ -29,12 +31,13 @@ bool PosedMeshOptions::IsValid(std::string* error) const {
   return true;
 }
 
-std::vector<std::filesystem::path> WritePosedMeshes(const LegModel& model, const Motion& motion,
-                                                    const std::filesystem::path& out_dir,
-                                                    const PosedMeshOptions& options) {
-  std::string error;
-  if (!options.IsValid(&error)) ThrowInputError("posed mesh options", error);
-  std::filesystem::create_directories(out_dir);
+namespace {
+
+// The meshes and pose_meshes.yaml into `dir` (the staging folder); the paths they will have in `out_dir`.
+std::vector<std::filesystem::path> WriteMeshesInto(const LegModel& model, const Motion& motion,
+                                                   const std::filesystem::path& dir,
+                                                   const std::filesystem::path& out_dir,
+                                                   const PosedMeshOptions& options) {
   LegState state(model);
   std::vector<std::filesystem::path> written;
   const size_t num_frames = motion.NumFrames();
@@ -44,9 +47,8 @@ std::vector<std::filesystem::path> WritePosedMeshes(const LegModel& model, const
     PoseVertices(model, &state);
     char name[32];
     std::snprintf(name, sizeof name, "frame_%06d.ply", motion.first_frame + static_cast<int>(i));
-    const std::filesystem::path path = out_dir / name;
-    WritePlyMesh(path, state.vertices_in_world(), model.triangles(), model.vertex_segment(), options.encoding);
-    written.push_back(path);
+    WritePlyMesh(dir / name, state.vertices_in_world(), model.triangles(), model.vertex_segment(), options.encoding);
+    written.push_back(out_dir / name);
     progress.Advance();
   }
   progress.Finish();
@@ -60,8 +62,75 @@ std::vector<std::filesystem::path> WritePosedMeshes(const LegModel& model, const
   out << YAML::Key << "meshes_written" << YAML::Value << written.size();
   out << YAML::Key << "frame" << YAML::Value << "world (z up, floor z = 0), metres";
   out << YAML::EndMap;
-  WriteYamlAtomically(out_dir / "pose_meshes.yaml", out);
+  WriteYamlAtomically(dir / "pose_meshes.yaml", out);
   return written;
+}
+
+// The nearest existing folder at or above `path`.
+std::filesystem::path NearestExistingFolder(std::filesystem::path path) {
+  path = std::filesystem::absolute(path);
+  std::error_code ec;
+  while (!std::filesystem::is_directory(path, ec) && path.has_parent_path() && path != path.parent_path()) {
+    path = path.parent_path();
+  }
+  return path;
+}
+
+// Refuses, before writing, a folder of meshes larger than the free space where it goes.
+void CheckPoseFolderFits(const LegModel& model, const Motion& motion, const std::filesystem::path& out_dir,
+                         const PosedMeshOptions& options) {
+  const size_t meshes = (motion.NumFrames() + options.every - 1) / options.every;
+  const double mesh_bytes = static_cast<double>(PlyMeshBinaryBytes(model.num_vertices(), model.triangles().size(),
+                                                                    !model.vertex_segment().empty())) *
+                            (options.encoding == PlyEncoding::kAscii ? 2.5 : 1.0);
+  const double needed = meshes * mesh_bytes;
+  std::error_code ec;
+  const std::filesystem::path folder = NearestExistingFolder(out_dir);
+  const std::filesystem::space_info space = std::filesystem::space(folder, ec);
+  if (ec || static_cast<double>(space.available) >= needed) return;
+  ThrowInputError(out_dir.string(),
+                  CountOf(meshes, "mesh", "meshes") + " of " + std::to_string(std::llround(mesh_bytes / 1e3)) +
+                      " kB need about " + FormatDouble(std::round(needed / 1e5) / 10) + " MB, but " + folder.string() +
+                      " has " + FormatDouble(std::round(space.available / 1e5) / 10) + " MB free",
+                  "Free space, choose another folder, or write fewer meshes (--every N)");
+}
+
+}  // namespace
+
+bool PoseFolderOptions::IsValid(std::string* error) const {
+  if (!meshes.IsValid(error)) return false;
+  if (picture && !picture_options.IsValid(error)) return false;
+  return true;
+}
+
+std::vector<std::filesystem::path> WritePoseFolder(const LegModel& model, const Motion& motion,
+                                                   const std::filesystem::path& out_dir,
+                                                   const PoseFolderOptions& options) {
+  std::string error;
+  if (!options.IsValid(&error)) ThrowInputError("pose options", error);
+  if (motion.NumFrames() == 0) ThrowInputError(out_dir.string(), "the motion has no frames to pose");
+  CheckPoseFolderFits(model, motion, out_dir, options.meshes);
+  // Staged as a whole: a failed or killed run leaves no frames under out_dir, and a rerun replaces an
+  // earlier run's folder instead of leaving its stale frames beside the new ones.
+  StagedOutputFolder staged(out_dir, /*replace=*/true, "legtrack-model");
+  const std::filesystem::path& dir = staged.staging();
+  if (options.write_motion) {
+    WriteMotionCsv(dir / "angles.csv", motion);
+    WriteMotionMot(dir / "angles.mot", motion, options.motion_name);
+  }
+  std::vector<std::filesystem::path> written = WriteMeshesInto(model, motion, dir, out_dir, options.meshes);
+  if (options.picture) WritePosePicture(model, motion, dir / "poses.png", options.picture_options);
+  staged.Commit();
+  return written;
+}
+
+std::vector<std::filesystem::path> WritePosedMeshes(const LegModel& model, const Motion& motion,
+                                                    const std::filesystem::path& out_dir,
+                                                    const PosedMeshOptions& options) {
+  PoseFolderOptions folder;
+  folder.meshes = options;
+  folder.picture = false;
+  return WritePoseFolder(model, motion, out_dir, folder);
 }
 
 std::filesystem::path WriteGeneratedModel(const std::filesystem::path& yaml_path, const std::string& name,

@@ -25,11 +25,24 @@ struct PosedMeshOptions {
 };
 
 // Writes <out_dir>/frame_<frame, 6 digits>.ply (world frame, segment colours) for every selected
-// frame, and <out_dir>/pose_meshes.yaml with the resolved options and the program version.
-// Returns the paths written (meshes only).
+// frame, and <out_dir>/pose_meshes.yaml with the resolved options and the program version: a
+// WritePoseFolder without picture. Returns the paths written (meshes only).
 std::vector<std::filesystem::path> WritePosedMeshes(const LegModel& model, const Motion& motion,
                                                     const std::filesystem::path& out_dir,
                                                     const PosedMeshOptions& options = {});
+
+struct PoseFolderOptions;  // below
+
+// Writes the folder of `legtrack-model pose` whole or not at all: the meshes and pose_meshes.yaml (as
+// WritePosedMeshes), angles.csv and angles.mot of the motion when options.write_motion, poses.png
+// when options.picture. Every option is validated and the meshes' size checked against the free space
+// before anything is written; the folder is staged (core/output_transaction.h StagedOutputFolder:
+// "<out_dir>.partial", renamed at the end), so a failed or killed run leaves nothing under out_dir,
+// and an earlier run's folder is replaced whole (no stale frames). A folder holding files this
+// program did not write is refused (InputError), never changed. Returns the meshes' final paths.
+std::vector<std::filesystem::path> WritePoseFolder(const LegModel& model, const Motion& motion,
+                                                   const std::filesystem::path& out_dir,
+                                                   const PoseFolderOptions& options);
 
 // Generates a model named `name` for `measures` and writes it (YAML + PLY beside it). Returns the
 // mesh path.
@@ -55,6 +68,18 @@ struct PosePictureOptions {
   // A legend strip under the panels (default on): which colour is the right leg, the left leg and the
   // pelvis, and which row is which view; widened to the legend at sizes narrower than it.
   bool legend = true;
+
+  bool IsValid(std::string* error) const;
+};
+
+struct PoseFolderOptions {
+  PosedMeshOptions meshes;
+  // Also write the motion as angles.csv and angles.mot (`motion_name` names the .mot's Storage).
+  bool write_motion = false;
+  std::string motion_name = "legtrack";
+  // Draw poses.png (default on) with these options.
+  bool picture = true;
+  PosePictureOptions picture_options;
 
   bool IsValid(std::string* error) const;
 };

@@ -10,6 +10,7 @@
 #include "core/csv.h"
 #include "core/enum_names.h"
 #include "core/error.h"
+#include "core/text.h"
 #include "model/anthropometry.h"
 
 namespace legtrack {
@@ -542,6 +543,19 @@ void MotionOptions::Validate() const {
     Require(0.5 * kGravity * flight * flight > drop, "motion.jumping_jack.jump_height", j.jump_height,
             "too low for hip_abduction: the legs-apart landing is " + FormatDouble(drop) +
                 " m lower, so the opening jump would not rise; raise jump_height or lower hip_abduction");
+  }
+  // The size of the request, before any of it is allocated: 100000 cycles at 10000 Hz would be a
+  // billion frames (hundreds of GB), an out-of-memory failure after minutes.
+  const double cycle = kind == MotionKind::kJumpingJack ? 120.0 / j.jump_rate : 120.0 / cadence;
+  const double frames = num_cycles * cycle * sample_rate;
+  if (frames > kMaxGeneratedFrames) {
+    const double megabytes = frames * (sizeof(LegPose) + sizeof(double)) / 1e6;
+    ThrowInputError("motion.num_cycles",
+                    CountOf(num_cycles, "cycle") + " of " + FormatDouble(std::round(cycle * 1000) / 1000) + " s at " +
+                        FormatDouble(sample_rate) + " Hz are " + std::to_string(std::llround(frames)) + " frames (" +
+                        std::to_string(std::llround(megabytes)) + " MB of poses, more as meshes); at most " +
+                        std::to_string(std::llround(kMaxGeneratedFrames)) + " frames are generated",
+                    "Ask for fewer cycles or a lower frame rate");
   }
 }
 

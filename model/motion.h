@@ -207,10 +207,15 @@ struct MotionOptions {
   JumpingJackOptions jumping_jack;
 
   // Throws InputError naming the first invalid field ("motion.walking.speed"), its value and range.
+  // Also refuses a request of more than kMaxGeneratedFrames frames (num_cycles x cycle time x
+  // sample_rate), saying what it would cost.
   void Validate() const;
   // pelvis_height, or its default from body_height.
   double ResolvedPelvisHeight() const;
 };
+
+// The most frames GenerateMotion makes (about 200 MB of poses).
+inline constexpr double kMaxGeneratedFrames = 1e6;
 
 // Generates the motion the options describe. Validates the options first; throws InputError when
 // an angle leaves its limit under JointLimitPolicy::kReject. Frames at t = i / sample_rate for

@@ -7,6 +7,7 @@
 #include "core/atomic_file.h"
 #include "core/csv.h"
 #include "core/error.h"
+#include "core/joint_plausibility.h"
 #include "core/opensim_storage.h"
 #include "core/text.h"
 
@@ -14,6 +15,8 @@ namespace legtrack {
 namespace {
 
 constexpr double kRadToDeg = 180.0 / M_PI;
+// Farther from the origin than this (metres), a pelvis position is not a position in metres.
+constexpr double kMaxPlausiblePelvisPosition = 1e6;
 
 std::vector<std::string> CsvHeader() {
   std::vector<std::string> header = {"frame", "time"};
@@ -88,6 +91,29 @@ Motion ReadMotionCsv(const std::filesystem::path& path) {
     for (int k = 0; k < kNumPoseParameters; ++k) {
       p[k] = row[columns[2 + k]];
       if (!std::isfinite(p[k])) ThrowInputError(Where(table, r, header[2 + k]), "value is not finite");
+    }
+    // Plausible values: a file in degrees (or millimetres), or a value such as 1e300, is named here,
+    // not posed into a mesh far outside any picture.
+    for (int k = 0; k < 3; ++k) {
+      if (!(std::abs(p[k]) <= kMaxPlausiblePelvisPosition)) {
+        ThrowInputError(Where(table, r, header[2 + k]),
+                        header[2 + k] + " is " + FormatDouble(p[k]) + " m, more than " +
+                            FormatDouble(kMaxPlausiblePelvisPosition / 1000) + " km from the origin",
+                        "Positions are metres: check the column and the file's units");
+      }
+    }
+    for (int k = 3; k < kNumRootParameters; ++k) {
+      if (!(std::abs(p[k]) <= 2 * M_PI)) {
+        ThrowInputError(Where(table, r, header[2 + k]),
+                        header[2 + k] + " is " + FormatDouble(p[k]) + ", beyond a whole turn (" + FormatDegrees(p[k]) +
+                            " read as radians)",
+                        "The pelvis rotation is a rotation vector in radians; the file is probably in degrees: "
+                        "convert it (x pi/180)");
+      }
+    }
+    for (int j = 0; j < kNumJoints; ++j) {
+      CheckPlausibleJointAngle(Where(table, r, header[2 + kNumRootParameters + j]), kJointNames[j],
+                               p[kNumRootParameters + j]);
     }
     motion.times.push_back(time);
     motion.poses.push_back(LegPose::FromParameters(p));

@@ -28,8 +28,10 @@ void WriteMotionCsv(const std::filesystem::path& path, const Motion& motion);
 
 // Reads angles.csv. Throws InputError naming the file (and line, column where there is one) for: a
 // missing frame/time/pelvis/joint column (all missing names listed), a value that is not a number
-// (NaN included), a frame number that is not an integer or not the previous one plus 1, a time that
-// does not increase strictly, a file without rows. sample_rate is estimated from the frames and times
+// (NaN included), an implausible value (a joint angle beyond 180 degrees, e.g. a file in degrees:
+// CheckPlausibleJointAngle; a pelvis rotation beyond a whole turn; a position beyond 1000 km), a
+// frame number that is not an integer or not the previous one plus 1, a time that does not increase
+// strictly, a file without rows. sample_rate is estimated from the frames and times
 // ((last frame - first frame) / (last time - first time); 60 Hz for a single frame).
 Motion ReadMotionCsv(const std::filesystem::path& path);
 

@@ -4,9 +4,12 @@
 
 #include "core/cli.h"
 #include "core/error.h"
+#include "core/csv.h"
+#include "core/joint_plausibility.h"
 #include "core/joints.h"
 #include "core/yaml_io.h"
 #include "core/text.h"
+#include "core/yaml_kind.h"
 
 namespace legtrack {
 
@@ -55,6 +58,7 @@ void WritePrior(const std::filesystem::path& prior_path, const TrainingSet& set,
 
 LoadedPrior LoadPrior(const std::filesystem::path& prior_path) {
   const YamlFile yaml = YamlFile::Load(prior_path);
+  RejectOtherLegtrackKind(yaml, "a pose prior file", "Give the PRIOR.yaml that legtrack-prior build writes");
   const YamlMap root = yaml.RootMap();
   LoadedPrior loaded;
   loaded.path = prior_path;
@@ -67,6 +71,10 @@ LoadedPrior LoadPrior(const std::filesystem::path& prior_path) {
   if (f.joint_names.empty()) root.Fail("joint_names", "is empty");
   f.sigma = root.Get<double>("sigma");
   if (!(f.sigma > 0.0)) root.Fail("sigma", "must be > 0 radians");
+  if (!(f.sigma <= kMaxPlausibleJointAngle)) {
+    root.Fail("sigma", FormatDouble(f.sigma) + " is " + FormatDegrees(f.sigma) + " read as radians, wider than half a turn",
+              "The prior was built from angles in degrees, or edited: rebuild it from angles in radians");
+  }
   const std::string rule = root.Get<std::string>("sigma_rule");
   f.sigma_rule = StringToSigmaRule(rule, root.Where("sigma_rule"));
   f.sample_rate = root.Get<double>("sample_rate");

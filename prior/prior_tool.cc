@@ -8,7 +8,9 @@
 
 #include "core/csv.h"
 #include "core/error.h"
+#include "core/joint_plausibility.h"
 #include "core/log.h"
+#include "core/output_transaction.h"
 #include "core/text.h"
 #include "prior/prior_file.h"
 
@@ -55,6 +57,18 @@ std::string DescribeRecordingSource(const RecordingInfo& r) {
   return format + ", knee sign of " + r.source_model + " (named)";
 }
 
+// A kernel wider than half a turn smooths every pose into every other: the inputs were angles in
+// degrees read as radians (caught at reading for values beyond 180 degrees), or far too few.
+void CheckPlausibleSigma(double sigma, const BuildPriorOptions& options) {
+  if (sigma <= kMaxPlausibleJointAngle) return;
+  std::string inputs = options.inputs.front().string();
+  if (options.inputs.size() > 1) inputs += " and " + CountOf(options.inputs.size() - 1, "other file");
+  ThrowInputError(inputs, "the kernel width sigma would be " + RadAndDeg(sigma) +
+                              ", wider than half a turn: no pose prior is that vague",
+                  "Check that the angles are radians (a file in degrees gives a sigma 57 times too large), "
+                  "and give more frames");
+}
+
 }  // namespace
 
 void BuildPriorOptions::Validate() const {
@@ -65,6 +79,11 @@ void BuildPriorOptions::Validate() const {
   if (sigma_rule == SigmaRule::kFixed) {
     if (!(fixed_sigma > 0.0) || !std::isfinite(fixed_sigma)) {
       ThrowInputError("--sigma", "must be a positive number of radians with the fixed rule");
+    }
+    if (fixed_sigma > kMaxPlausibleJointAngle / 2) {
+      ThrowInputError("--sigma", FormatDouble(fixed_sigma) + " is " + FormatDegrees(fixed_sigma) +
+                                     " read as radians, wider than a quarter turn",
+                      "Give sigma in radians (0.1 rad is 5.7 degrees)");
     }
   } else if (fixed_sigma != 0.0) {
     ThrowInputError("--sigma", "is given but the sigma rule is " + SigmaRuleToString(sigma_rule),
@@ -81,6 +100,9 @@ std::string BuildPriorSummary::BriefReport() const {
 
 BuildPriorSummary BuildPrior(const BuildPriorOptions& options) {
   options.Validate();
+  // Both outputs checked before minutes of work, and written together (nothing changes on failure).
+  CheckOutputFile(options.out, "--out");
+  CheckOutputFile(DefaultSamplesPath(options.out), "the prior's samples file");
   const TrainingSet set = BuildTrainingSet(options.inputs, options.training);
   KernelWidthOptions kernel_options = options.kernel_width;
   kernel_options.leave_one_trial_out |= options.sigma_rule == SigmaRule::kLeaveOneTrialOut;
@@ -99,7 +121,10 @@ BuildPriorSummary BuildPrior(const BuildPriorOptions& options) {
     summary.sigma = summary.kernel_width.SigmaOf(options.sigma_rule);
   }
   if (!summary.kernel_width.isolated_sample_warning.empty()) LogWarning(summary.kernel_width.isolated_sample_warning);
+  CheckPlausibleSigma(summary.sigma, options);
+  OutputTransaction transaction;
   WritePrior(options.out, set, summary.sigma, options.sigma_rule, options.training);
+  transaction.Commit();
   return summary;
 }
 
@@ -162,6 +187,7 @@ int EvaluatePriorCsv(const std::filesystem::path& prior_path, const std::filesys
                     "Give the training.csv legtrack-convert writes beside the .mot (its trials' angles in radians, at --rate), "
                     "or an angles.csv of legtrack-model pose");
   }
+  CheckOutputFile(out_csv, "--out");
   const LoadedPrior loaded = LoadPrior(prior_path);
   const CsvTable table = ReadNumericCsv(queries_csv);
   std::vector<int> columns;
@@ -176,6 +202,9 @@ int EvaluatePriorCsv(const std::filesystem::path& prior_path, const std::filesys
                             loaded.training_set.joint_names[k] + "'",
                         "value is not finite", "Queries must be finite joint angles in radians");
       }
+      CheckPlausibleJointAngle(queries_csv.string() + " line " + std::to_string(table.line_numbers[i]) +
+                                   ", column '" + loaded.training_set.joint_names[k] + "'",
+                               loaded.training_set.joint_names[k], v);
       queries(k, static_cast<int>(i)) = v;
     }
   }
@@ -198,6 +227,18 @@ void SamplePriorCsv(const std::filesystem::path& prior_path, int count, uint64_t
                     const std::filesystem::path& out_csv) {
   if (count < 1) ThrowInputError("--count", "must be >= 1");
   const LoadedPrior loaded = LoadPrior(prior_path);
+  if (count > kMaxSampledPoses) {
+    // What the request would cost: the poses in memory twice (matrix and rows) and the CSV text.
+    const double d = loaded.training_set.dimension();
+    const double memory_gb = count * (2 * d * sizeof(double) + sizeof(std::vector<double>)) / 1e9;
+    const double csv_gb = count * d * 22 / 1e9;
+    ThrowInputError("--count " + std::to_string(count),
+                    CountOf(count, "pose") + " of " + CountOf(loaded.training_set.dimension(), "joint") +
+                        " would take about " + Fixed(memory_gb, 1) + " GB of memory and " + Fixed(csv_gb, 1) +
+                        " GB of CSV; at most " + CountOf(kMaxSampledPoses, "pose") + " are drawn in one run",
+                    "Ask for fewer, or run again with other --seed values and join the files");
+  }
+  CheckOutputFile(out_csv, "--out");
   const ParzenPrior prior = MakeParzenPrior(loaded);
   const Eigen::MatrixXd poses = prior.Sample(count, seed);
   std::vector<std::vector<double>> rows(count);

@@ -34,7 +34,9 @@ struct BuildPriorSummary {
   std::string BriefReport() const;
 };
 
-// Reads the inputs, computes sigma, writes the prior (nothing is written when any input is bad).
+// Checks the output paths, reads the inputs, computes sigma, writes the prior and its samples
+// together (one OutputTransaction: nothing is written, or replaced, when an input is bad, a sigma
+// beyond half a turn comes out (angles in degrees?), or a write fails).
 BuildPriorSummary BuildPrior(const BuildPriorOptions& options);
 
 // The text `legtrack-prior info` prints: N, rate, trials, joints, sigma of the file and by each rule,
@@ -48,7 +50,11 @@ int EvaluatePriorCsv(const std::filesystem::path& prior_path, const std::filesys
                      const std::filesystem::path& out_csv, const ParzenPriorOptions& options = {},
                      int num_threads = 1);
 
-// Writes `count` poses drawn from the prior (columns: the prior's joints, radians).
+// The most poses SamplePriorCsv draws in one run (about 200 MB of memory, 260 MB of CSV for 12 joints).
+inline constexpr int kMaxSampledPoses = 1000000;
+
+// Writes `count` poses drawn from the prior (columns: the prior's joints, radians). InputError for a
+// count outside [1, kMaxSampledPoses], saying what the request would cost.
 void SamplePriorCsv(const std::filesystem::path& prior_path, int count, uint64_t seed,
                     const std::filesystem::path& out_csv);
 

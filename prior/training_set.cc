@@ -10,6 +10,7 @@
 #include "core/csv.h"
 #include "core/error.h"
 #include "core/hash.h"
+#include "core/joint_plausibility.h"
 #include "core/joints.h"
 #include "core/log.h"
 #include "core/opensim_storage.h"
@@ -108,6 +109,15 @@ AngleRecording ReadCsvRecording(std::string_view text, const std::filesystem::pa
       }
     }
   }
+  for (int j = 0; j < kNumJoints; ++j) {
+    const int column = table.ColumnIndex(std::string(kJointNames[j]));
+    for (size_t i = 0; column >= 0 && i < table.NumRows(); ++i) {
+      CheckPlausibleJointAngle(path.string() + " line " + std::to_string(table.line_numbers[i]) + ", column '" +
+                                   std::string(kJointNames[j]) + "'",
+                               kJointNames[j], table.rows[i][column],
+                               "give the OpenSim .mot with inDegrees=yes instead (a training-set CSV is radians)");
+    }
+  }
   const int time_column = table.ColumnIndex("time");
   if (time_column >= 0) {
     for (const auto& row : table.rows) recording.time.push_back(row[time_column]);
@@ -160,7 +170,17 @@ AngleRecording ReadOpenSimRecording(std::string_view text, const std::filesystem
     const int column = storage.ColumnIndex(std::string(kJointNames[j]));
     if (column < 0) continue;
     recording.present[j] = true;
-    for (size_t i = 0; i < storage.NumRows(); ++i) recording.angles[i][j] = storage.rows[i][column] * scale;
+    for (size_t i = 0; i < storage.NumRows(); ++i) {
+      recording.angles[i][j] = storage.rows[i][column] * scale;
+      CheckPlausibleJointAngle(
+          path.string() + " line " + std::to_string(storage.line_numbers[i]) + ", column '" +
+              std::string(kJointNames[j]) + "'",
+          kJointNames[j], recording.angles[i][j],
+          storage.in_degrees ? ""
+                             : std::string(storage.has_in_degrees_key ? "its header says inDegrees=no"
+                                                                      : "its header has no inDegrees line (radians)") +
+                                   ": write inDegrees=yes there if the values are degrees");
+    }
   }
   // Knee sign through the model table.
   bool guessed = false;
@@ -445,6 +465,9 @@ TrainingSet ReadTrainingSetCsv(const std::filesystem::path& path, const std::vec
                             joint_names[k] + "'",
                         "value is not finite", "Rebuild the prior");
       }
+      CheckPlausibleJointAngle(path.string() + " line " + std::to_string(table.line_numbers[i]) + ", column '" +
+                                   joint_names[k] + "'",
+                               joint_names[k], v, "rebuild the prior from angles in radians");
       set.samples(static_cast<int>(k), static_cast<int>(i)) = v;
     }
     set.trial.push_back(trial_column >= 0 ? static_cast<int>(table.rows[i][trial_column]) : 0);

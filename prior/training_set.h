@@ -105,7 +105,9 @@ struct AngleRecording {
 };
 
 // Reads one angle file (format from its extension: .csv, or .mot/.sto). InputError for a missing
-// file, bad numbers (line, column), NaN/inf, unknown source model, non-increasing time.
+// file, bad numbers (line, column), NaN/inf, a joint angle beyond 180 degrees (a file in degrees read
+// as radians, or a value such as 1e300: CheckPlausibleJointAngle), unknown source model,
+// non-increasing time.
 AngleRecording ReadAngleRecording(const std::filesystem::path& path, const TrainingSetOptions& options);
 
 // Linear interpolation of a sampled signal (times strictly increasing) onto t0 + k / rate for every

@@ -29,6 +29,7 @@ using ::legtrack::test::TempDir;
 using ::legtrack::test::ErrorOf;
 
 using ::testing::HasSubstr;
+using ::testing::Not;
 namespace fs = std::filesystem;
 
 const LegModel& Model() {
@@ -112,6 +113,56 @@ TEST(MeshPly, PaletteColoursAreDistinct) {
   std::set<std::array<unsigned char, 3>> colours;
   for (int s = 0; s < 64; ++s) colours.insert(SegmentColour(s));
   EXPECT_EQ(colours.size(), 64u);
+}
+
+// A full disk while the mesh is written: PCL's writer left a truncated mesh with a valid header and no
+// error. Now the error names the mesh and nothing is left.
+TEST(MeshPly, AFullDiskIsNamedAndLeavesNoMesh) {
+  const fs::path dir = TempDir("ply_full");
+  const SurfaceMesh& mesh = Model().definition().mesh;
+  ASSERT_GT(PlyMeshBinaryBytes(mesh.vertices.size(), mesh.triangles.size(), true), 64u * 1024);
+  const int code = test::RunWithSmallFilesystem(dir, 64 * 1024, /*read_only=*/false, [&] {
+    const std::string error = ErrorOf([&] {
+      WritePlyMesh(dir / "mesh.ply", mesh.vertices, mesh.triangles, mesh.vertex_segment, PlyEncoding::kBinary);
+    });
+    if (error.find((dir / "mesh.ply").string() + ": writing failed") == std::string::npos) return 1;
+    return fs::is_empty(dir) ? 0 : 2;
+  });
+  if (code == test::kNoMount) GTEST_SKIP() << "this machine does not let the test mount a small file system";
+  EXPECT_EQ(code, 0) << "1: the message, 2: a file was left";
+}
+
+// The whole model (YAML + mesh) on a full disk: the mesh is named, and neither file is left.
+TEST(ModelIo, AFullDiskLeavesNeitherTheModelNorItsMesh) {
+  const fs::path dir = TempDir("model_full");
+  const int code = test::RunWithSmallFilesystem(dir, 64 * 1024, /*read_only=*/false, [&] {
+    const std::string error = ErrorOf([&] { WriteLegModel(dir / "model.yaml", Model()); });
+    if (error.find((dir / "model.ply").string() + ": writing failed") == std::string::npos) return 1;
+    return fs::is_empty(dir) ? 0 : 2;
+  });
+  if (code == test::kNoMount) GTEST_SKIP() << "this machine does not let the test mount a small file system";
+  EXPECT_EQ(code, 0) << "1: the message, 2: a file was left";
+}
+
+// The model path an existing folder: nothing written (the mesh used to be written first); a model
+// path ending in .ply is an error, not an abort.
+TEST(ModelIo, ABadModelPathIsNamedBeforeAnythingIsWritten) {
+  const fs::path dir = TempDir("model_folder");
+  fs::create_directories(dir / "model.yaml");
+  EXPECT_THAT(ErrorOf([&] { WriteLegModel(dir / "model.yaml", Model()); }),
+              HasSubstr((dir / "model.yaml").string() + ": is a folder"));
+  EXPECT_FALSE(fs::exists(dir / "model.ply"));
+  EXPECT_THAT(ErrorOf([&] { WriteLegModel(dir / "model.ply", Model()); }), HasSubstr("ends in .ply"));
+  EXPECT_FALSE(fs::exists(dir / "model.ply"));
+}
+
+// Another legtrack file given as a model says what it is, not "missing key 'format'. Add it".
+TEST(ModelIo, ATargetFileGivenAsAModelIsNamedAsATargetFile) {
+  const std::string error = ErrorOf([&] {
+    ParseLegModelDefinition("family: tag36h11\ntag_size: 0.1\ntags:\n  - {id: 0, corners: []}\n", "cube.yaml", nullptr);
+  });
+  EXPECT_THAT(error, HasSubstr("cube.yaml: this is a calibration target file (it has 'family:' and 'tags:'), not a leg model file"));
+  EXPECT_THAT(error, Not(HasSubstr("Add it")));
 }
 
 TEST(MeshPly, BinaryAndAsciiRereadEqualToWritten) {
@@ -240,6 +291,15 @@ TEST_F(BadModelYaml, UnknownJointAndMisorderedParentAreErrors) {
   text_ = saved;
   Replace("parent: thigh_r", "parent: foot_r");
   EXPECT_THAT(Error(), HasSubstr("parent 'foot_r' is not a segment listed above"));
+}
+
+TEST_F(BadModelYaml, JointLimitsInDegreesAreNamed) {
+  Replace("{name: knee_angle_r, axis: [0, 1, 0], limits: [", "{name: knee_angle_r, axis: [0, 1, 0], limits: [-10, 135], old: [");
+  const int line = LineOf("limits: [-10, 135]");
+  const std::string e = Error();
+  EXPECT_THAT(e, HasSubstr("subject.yaml:" + std::to_string(line) + ":"));
+  EXPECT_THAT(e, HasSubstr("limit -10 of 'knee_angle_r' is -573 degrees read as radians"));
+  EXPECT_THAT(e, HasSubstr("probably in degrees"));
 }
 
 TEST_F(BadModelYaml, MeshFileWithoutSegmentIdsIsAnError) {

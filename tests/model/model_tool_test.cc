@@ -22,6 +22,7 @@
 namespace legtrack {
 namespace {
 
+using ::legtrack::test::ErrorOf;
 using ::legtrack::test::TempDir;
 
 using ::testing::HasSubstr;
@@ -228,6 +229,60 @@ TEST(ModelTool, PosePictureColoursTheRightLegRedAndTheLeftBlue) {
   EXPECT_LT(red_x / red + 10, blue_x / blue);
 }
 
+// A rerun into the same folder replaced nothing: the earlier run's frames stayed beside the new ones.
+// Now the folder is replaced whole; a folder holding a user's files is refused and left as it was.
+TEST(ModelTool, APoseRerunReplacesTheEarlierFramesAndAUsersFolderIsRefused) {
+  const fs::path dir = TempDir("rerun");
+  const Motion motion = OneWalkingCycle();
+  PosedMeshOptions options;
+  options.every = 10;
+  ASSERT_GE(WritePosedMeshes(Model(), motion, dir / "out", options).size(), 4u);
+  EXPECT_TRUE(fs::exists(dir / "out" / "frame_000010.ply"));
+  options.every = 20;
+  const auto written = WritePosedMeshes(Model(), motion, dir / "out", options);
+  std::vector<fs::path> meshes;
+  for (const auto& entry : fs::directory_iterator(dir / "out")) {
+    if (entry.path().extension() == ".ply") meshes.push_back(entry.path());
+  }
+  EXPECT_EQ(meshes.size(), written.size());
+  EXPECT_FALSE(fs::exists(dir / "out" / "frame_000010.ply")) << "a stale frame of the earlier run";
+  EXPECT_FALSE(fs::exists(dir / "out.partial"));
+
+  fs::create_directories(dir / "mine");
+  WriteFileAtomically(dir / "mine" / "notes.txt", "x");
+  EXPECT_THAT(ErrorOf([&] { WritePosedMeshes(Model(), motion, dir / "mine", options); }),
+              HasSubstr("holds files this program did not write"));
+  EXPECT_EQ(ReadFileToString(dir / "mine" / "notes.txt"), "x");
+  EXPECT_FALSE(fs::exists(dir / "mine" / "frame_000000.ply"));
+}
+
+// A run that fails midway (here the disk fills at the picture, after the meshes) leaves no frames
+// under the output folder; a request larger than the free space is refused before writing.
+TEST(ModelTool, AFailedPoseRunLeavesNothingAndATooLargeOneIsRefusedUpFront) {
+  const fs::path dir = TempDir("pose_full");
+  Motion motion = OneWalkingCycle();
+  motion.poses.resize(3);
+  motion.times.resize(3);
+  const size_t mesh_pages =
+      (PlyMeshBinaryBytes(Model().num_vertices(), Model().triangles().size(), true) + 4095) / 4096;
+  // Room for the staging marker, the 3 meshes and pose_meshes.yaml, and one page more: not the picture.
+  const int code = test::RunWithSmallFilesystem(dir, (3 * mesh_pages + 3) * 4096, /*read_only=*/false, [&] {
+    PoseFolderOptions options;
+    const std::string error = ErrorOf([&] { WritePoseFolder(Model(), motion, dir / "out", options); });
+    if (error.find("poses.png: writing failed") == std::string::npos) return 1;
+    if (!fs::is_empty(dir)) return 2;
+    motion = OneWalkingCycle();
+    const std::string refused = ErrorOf([&] { WritePoseFolder(Model(), motion, dir / "out", options); });
+    if (refused.find((dir / "out").string() + ": " + std::to_string(motion.NumFrames()) + " meshes of ") == std::string::npos ||
+        refused.find("MB free") == std::string::npos) {
+      return 3;
+    }
+    return fs::is_empty(dir) ? 0 : 4;
+  });
+  if (code == test::kNoMount) GTEST_SKIP() << "this machine does not let the test mount a small file system";
+  EXPECT_EQ(code, 0) << "1: the failure's message, 2: files left, 3: the refusal's message, 4: files left";
+}
+
 // The executable itself (test::RunTool finds it where the build put it).
 TEST(ModelTool, CommandLineWritesModelsAndMeshesAndRejectsBadInput) {
   const fs::path dir = TempDir("cli");
@@ -268,6 +323,39 @@ TEST(ModelTool, CommandLineWritesModelsAndMeshesAndRejectsBadInput) {
   EXPECT_THAT(ReadFileToString(dir / "stderr.txt"),
               HasSubstr("--motion: unknown motion kind 'running'. Use one of: walking, jumping_jack"));
   EXPECT_FALSE(fs::exists(dir / "r" / "angles.csv"));
+}
+
+// Every option is checked before anything is written (a bad --picture-poses came after the meshes),
+// and a full disk names the mesh and leaves neither the model nor its mesh.
+TEST(ModelTool, TheToolValidatesBeforeWritingAndAFullDiskLeavesNothing) {
+  const fs::path dir = TempDir("cli_bad");
+  auto run = [&](const std::string& args) {
+    return ::legtrack::test::RunTool("legtrack-model", "--quiet " + args, dir / "stderr.txt");
+  };
+  const int bad_picture = run("generic --out " + (dir / "m.yaml").string());
+  if (bad_picture == -2) GTEST_SKIP() << "legtrack-model not built";
+  ASSERT_EQ(bad_picture, 0);
+  EXPECT_EQ(run("pose --model " + (dir / "m.yaml").string() + " --motion walking --cycles 1 --picture-poses 0 --out " +
+                (dir / "p").string()),
+            kExitInputError);
+  EXPECT_THAT(ReadFileToString(dir / "stderr.txt"), HasSubstr("--picture-poses: num_poses must be in [1, 64]"));
+  EXPECT_FALSE(fs::exists(dir / "p"));
+  EXPECT_FALSE(fs::exists(dir / "p.partial"));
+  // A model path ending in .ply aborted (a check failure); a folder at --out wrote the mesh first.
+  EXPECT_EQ(run("generic --out " + (dir / "model.ply").string()), kExitInputError);
+  EXPECT_THAT(ReadFileToString(dir / "stderr.txt"), HasSubstr("ends in .ply"));
+  fs::create_directories(dir / "folder.yaml");
+  EXPECT_EQ(run("generic --out " + (dir / "folder.yaml").string()), kExitInputError);
+  EXPECT_FALSE(fs::exists(dir / "folder.ply"));
+
+  const fs::path small = TempDir("cli_full");
+  const int code = test::RunWithSmallFilesystem(small, 64 * 1024, /*read_only=*/false, [&] {
+    if (run("measured --height 1.7 --mass 60 --out " + (small / "s.yaml").string()) != kExitInputError) return 1;
+    if (ReadFileToString(dir / "stderr.txt").find((small / "s.ply").string() + ": writing failed") == std::string::npos) return 2;
+    return fs::is_empty(small) ? 0 : 3;
+  });
+  if (code == test::kNoMount) GTEST_SKIP() << "this machine does not let the test mount a small file system";
+  EXPECT_EQ(code, 0) << "1: the exit code, 2: the message, 3: a file was left";
 }
 
 // --help describes every option, and the tool's flags (--quiet, --ascii) also follow a subcommand.

@@ -407,6 +407,21 @@ TEST(MotionOptions, InvalidFieldsAreNamed) {
   EXPECT_THAT(ErrorOf([&] { options.Validate(); }), HasSubstr("too low for hip_abduction"));
 }
 
+// A request of a billion frames is refused up front with what it would cost, not after minutes of
+// allocation ending in bad_alloc.
+TEST(MotionOptions, AHugeRequestIsRefusedWithItsCost) {
+  MotionOptions options;
+  options.num_cycles = 100000;
+  options.sample_rate = 10000.0;
+  const std::string error = ErrorOf([&] { GenerateMotion(options); });
+  EXPECT_THAT(error, HasSubstr("motion.num_cycles: 100000 cycles of 1.062 s at 10000 Hz are 1061946903 frames ("));
+  EXPECT_THAT(error, HasSubstr("MB of poses"));
+  EXPECT_THAT(error, HasSubstr("at most 1000000 frames are generated"));
+  options.num_cycles = 100;
+  options.sample_rate = 60.0;
+  EXPECT_EQ(ErrorOf([&] { options.Validate(); }), "(no error)");
+}
+
 TEST(MotionEnums, RoundTripThroughStrings) {
   for (MotionKind kind : {MotionKind::kWalking, MotionKind::kJumpingJack}) {
     EXPECT_EQ(StringToMotionKind(MotionKindToString(kind)), kind);
@@ -594,6 +609,23 @@ TEST(MotionCsv, WrongFrameNumberingIsRejected) {
   EXPECT_THAT(ErrorOf([&] { ReadMotionCsv(skipped); }), HasSubstr(skipped.string() + " line 4, column 'frame'"));
   const fs::path fractional = EditedCsv("frame2", [](std::string text) { return SetField(text, 1, 0, "0.5"); });
   EXPECT_THAT(ErrorOf([&] { ReadMotionCsv(fractional); }), HasSubstr("is not an integer"));
+}
+
+// Angles in degrees where radians are expected, and values such as 1e300, are named with the value
+// and the likely cause instead of being posed.
+TEST(MotionCsv, ImplausibleAnglesAndPositionsAreNamedWithTheLikelyCause) {
+  const fs::path degrees = EditedCsv("degrees", [](std::string text) { return SetField(text, 2, 8, "75.3"); });
+  const std::string error = ErrorOf([&] { ReadMotionCsv(degrees); });
+  EXPECT_THAT(error, HasSubstr(degrees.string() + " line 3, column 'hip_flexion_r': hip_flexion_r reaches 75.3: that is "
+                               "4,314 degrees read as radians"));
+  EXPECT_THAT(error, HasSubstr("probably in degrees: convert it to radians"));
+  const fs::path huge = EditedCsv("huge", [](std::string text) { return SetField(text, 1, 11, "1e300"); });
+  EXPECT_THAT(ErrorOf([&] { ReadMotionCsv(huge); }),
+              HasSubstr(huge.string() + " line 2, column 'knee_angle_r': knee_angle_r reaches 1e+300"));
+  const fs::path far = EditedCsv("far", [](std::string text) { return SetField(text, 1, 2, "1e300"); });
+  EXPECT_THAT(ErrorOf([&] { ReadMotionCsv(far); }), HasSubstr(far.string() + " line 2, column 'pelvis_tx': pelvis_tx is 1e+300 m"));
+  const fs::path turned = EditedCsv("turned", [](std::string text) { return SetField(text, 1, 7, "90"); });
+  EXPECT_THAT(ErrorOf([&] { ReadMotionCsv(turned); }), HasSubstr("column 'pelvis_rz': pelvis_rz is 90, beyond a whole turn"));
 }
 
 TEST(MotionOpenSimPelvis, AxesMapAsDocumented) {

@@ -418,6 +418,91 @@ TEST(PriorFile, UnknownKeysAndMismatchedSamplesAreErrorsWithPositions) {
   EXPECT_THAT(message, HasSubstr("51"));
 }
 
+// Angles in degrees where radians are expected gave a prior of sigma 313 degrees; now the file, the
+// line, the value and the likely cause are named, and nothing is written. 1e300 the same.
+TEST(TrainingSet, AnglesInDegreesAndAbsurdValuesAreNamedAndNothingIsWritten) {
+  const fs::path dir = TempDir("degrees");
+  WriteBytes(dir / "a.csv", "hip_flexion_r,knee_angle_r\n10.5,20\n40.2,75.3\n30,60\n");
+  std::string message = ErrorOf([&] { BuildPrior(BuildOptions(dir, {dir / "a.csv"})); });
+  EXPECT_THAT(message, HasSubstr("a.csv line 2, column 'hip_flexion_r': hip_flexion_r reaches 10.5: that is 602 degrees "
+                                 "read as radians, and no leg joint turns beyond 180 degrees"));
+  EXPECT_THAT(message, HasSubstr("The file is probably in degrees: convert it to radians"));
+  ExpectNothingWritten(dir);
+  WriteBytes(dir / "b.csv", "hip_flexion_r,knee_angle_r\n0.1,0.2\n0.2,1e300\n0.3,0.3\n");
+  message = ErrorOf([&] { BuildPrior(BuildOptions(dir, {dir / "b.csv"})); });
+  EXPECT_THAT(message, HasSubstr("b.csv line 3, column 'knee_angle_r': knee_angle_r reaches 1e+300"));
+  EXPECT_THAT(message, HasSubstr("not a joint angle in radians"));
+  ExpectNothingWritten(dir);
+  // A .mot in degrees whose header says radians (inDegrees=no).
+  WriteOpenSimMotion(dir / "c.mot", "Coordinates", {"time", "hip_flexion_r", "knee_angle_r"},
+                     {{0.0, 10.0, 20.0}, {0.1, 12.0, 25.0}, {0.2, 14.0, 30.0}}, false);
+  message = ErrorOf([&] { BuildPrior(BuildOptions(dir, {dir / "c.mot"})); });
+  EXPECT_THAT(message, HasSubstr("c.mot line "));
+  EXPECT_THAT(message, HasSubstr("hip_flexion_r reaches 10: that is 573 degrees read as radians"));
+  EXPECT_THAT(message, HasSubstr("inDegrees=no: write inDegrees=yes there if the values are degrees"));
+  ExpectNothingWritten(dir);
+  // A fixed sigma in degrees.
+  WriteWalkingCsv(dir / "walk.csv", 60.0, 1.0);
+  BuildPriorOptions options = BuildOptions(dir, {dir / "walk.csv"});
+  options.sigma_rule = SigmaRule::kFixed;
+  options.fixed_sigma = 5.0;
+  EXPECT_THAT(ErrorOf([&] { BuildPrior(options); }), HasSubstr("--sigma: 5 is 286 degrees read as radians"));
+  ExpectNothingWritten(dir);
+}
+
+// The prior's YAML path an existing folder: the samples CSV used to be written, then the YAML failed.
+TEST(PriorTool, AFolderAtTheOutputIsNamedAndNothingIsWritten) {
+  const fs::path dir = TempDir("out_folder");
+  WriteWalkingCsv(dir / "walk.csv", 60.0, 1.0);
+  fs::create_directories(dir / "prior.yaml");
+  const std::string message = ErrorOf([&] { BuildPrior(BuildOptions(dir, {dir / "walk.csv"})); });
+  EXPECT_THAT(message, HasSubstr((dir / "prior.yaml").string() + ": is a folder"));
+  EXPECT_THAT(message, Not(HasSubstr("Success")));
+  EXPECT_FALSE(fs::exists(dir / "prior.samples.csv"));
+  EXPECT_TRUE(fs::is_empty(dir / "prior.yaml"));
+}
+
+// The same on a full disk: neither file is left (the YAML without its samples, or the samples alone).
+TEST(PriorTool, AFullDiskLeavesNeitherThePriorNorItsSamples) {
+  const fs::path inputs = TempDir("full_inputs");
+  WriteWalkingCsv(inputs / "walk.csv", 60.0, 30.0);
+  const fs::path dir = TempDir("full");
+  const int code = test::RunWithSmallFilesystem(dir, 64 * 1024, /*read_only=*/false, [&] {
+    const std::string message = ErrorOf([&] { BuildPrior(BuildOptions(dir, {inputs / "walk.csv"})); });
+    if (message.find("writing failed") == std::string::npos) return 1;
+    return fs::is_empty(dir) ? 0 : 2;
+  });
+  if (code == test::kNoMount) GTEST_SKIP() << "this machine does not let the test mount a small file system";
+  EXPECT_EQ(code, 0) << "1: the message, 2: a file was left";
+}
+
+TEST(PriorTool, EvalOfAnglesInDegreesAndAHugeSampleCountAreRefused) {
+  const fs::path dir = TempDir("eval_degrees");
+  WriteWalkingCsv(dir / "walk.csv", 60.0, 2.0);
+  BuildPriorOptions options = BuildOptions(dir, {dir / "walk.csv"});
+  options.training.joints = {"hip_flexion_r", "knee_angle_r"};
+  BuildPrior(options);
+  WriteBytes(dir / "q.csv", "hip_flexion_r,knee_angle_r\n0.1,0.2\n25,60\n");
+  EXPECT_THAT(ErrorOf([&] { EvaluatePriorCsv(dir / "prior.yaml", dir / "q.csv", dir / "r.csv"); }),
+              HasSubstr("q.csv line 3, column 'hip_flexion_r': hip_flexion_r reaches 25: that is 1,432 degrees"));
+  EXPECT_FALSE(fs::exists(dir / "r.csv"));
+  // 2e9 poses ended in bad_alloc; refused at once with what they would cost.
+  const std::string message = ErrorOf([&] { SamplePriorCsv(dir / "prior.yaml", 2000000000, 1, dir / "s.csv"); });
+  EXPECT_THAT(message, HasSubstr("--count 2000000000: 2000000000 poses of 2 joints would take about "));
+  EXPECT_THAT(message, HasSubstr("GB of memory and 88.0 GB of CSV; at most 1000000 poses are drawn in one run"));
+  EXPECT_FALSE(fs::exists(dir / "s.csv"));
+}
+
+// Another legtrack file given as the prior says what it is.
+TEST(PriorFile, ATargetOrModelGivenAsThePriorIsNamedForWhatItIs) {
+  const fs::path dir = TempDir("wrong_kind");
+  WriteBytes(dir / "cube.yaml", "family: tag36h11\ntags: []\n");
+  EXPECT_THAT(ErrorOf([&] { LoadPrior(dir / "cube.yaml"); }),
+              HasSubstr("cube.yaml: this is a calibration target file (it has 'family:' and 'tags:'), not a pose prior file"));
+  WriteBytes(dir / "model.yaml", "format: legtrack_leg_model\nversion: 1\n");
+  EXPECT_THAT(ErrorOf([&] { LoadPrior(dir / "model.yaml"); }), HasSubstr("this is a leg model file"));
+}
+
 TEST(PriorTool, BuildInfoEvalAndSampleWorkTogether) {
   const fs::path dir = TempDir("tool");
   WriteWalkingCsv(dir / "walk.csv", 100.0, 3.0);
