@@ -6,6 +6,7 @@
 #include <cmath>
 #include <cstdio>
 
+#include "core/atomic_file.h"
 #include "core/cli.h"
 #include "core/csv.h"
 #include "core/error.h"
@@ -95,6 +96,35 @@ void CheckPoseFolderFits(const LegModel& model, const Motion& motion, const std:
                   "Free space, choose another folder, or write fewer meshes (--every N)");
 }
 
+// Pose folders written before StagedOutputFolder marked its folders hold no marker file. Such a folder
+// is taken for ours (and replaced) only when it is unmistakably one and nothing else: its
+// pose_meshes.yaml says legtrack wrote it, and every entry is a file `pose` writes (frame_<6 digits>.ply,
+// pose_meshes.yaml, angles.csv, angles.mot, poses.png). A user's file beside them makes it the user's
+// folder, refused as any other. Without this, every earlier pose folder would have to be deleted by
+// hand before a rerun into it.
+bool IsPoseFolderOfAnEarlierVersion(const std::filesystem::path& dir) {
+  std::error_code ec;
+  if (!std::filesystem::is_regular_file(dir / "pose_meshes.yaml", ec)) return false;
+  try {
+    const YAML::Node summary = YAML::LoadFile((dir / "pose_meshes.yaml").string());
+    if (!summary.IsMap() || !summary["program"] || !summary["meshes_written"] ||
+        summary["program"].as<std::string>().rfind("legtrack ", 0) != 0) {
+      return false;
+    }
+  } catch (const YAML::Exception&) {
+    return false;
+  }
+  for (const auto& entry : std::filesystem::directory_iterator(dir, ec)) {
+    const std::string name = entry.path().filename().string();
+    const bool frame = name.size() == 16 && name.starts_with("frame_") && name.ends_with(".ply") &&
+                       std::all_of(name.begin() + 6, name.begin() + 12, [](char c) { return c >= '0' && c <= '9'; });
+    if (!frame && name != "pose_meshes.yaml" && name != "angles.csv" && name != "angles.mot" && name != "poses.png") {
+      return false;
+    }
+  }
+  return !ec;
+}
+
 }  // namespace
 
 bool PoseFolderOptions::IsValid(std::string* error) const {
@@ -112,6 +142,9 @@ std::vector<std::filesystem::path> WritePoseFolder(const LegModel& model, const 
   CheckPoseFolderFits(model, motion, out_dir, options.meshes);
   // Staged as a whole: a failed or killed run leaves no frames under out_dir, and a rerun replaces an
   // earlier run's folder instead of leaving its stale frames beside the new ones.
+  if (!IsOurOutputFolder(out_dir) && IsPoseFolderOfAnEarlierVersion(out_dir)) {
+    WriteFileAtomically(out_dir / kOutputFolderMarker, "written by legtrack-model (an earlier version)\n");
+  }
   StagedOutputFolder staged(out_dir, /*replace=*/true, "legtrack-model");
   const std::filesystem::path& dir = staged.staging();
   if (options.write_motion) {

@@ -1,5 +1,5 @@
 # Synthetic lab sessions: ring rigs, disturbances, scenarios, the drawn subject, the lab, markers,
-# scans and whole sessions (legtrack-simulate). PCL is used by scan.cc only (PRIVATE).
+# scans and whole sessions (legtrack-simulate).
 legtrack_add_library(sim
   SOURCES
     body.cc
@@ -13,7 +13,7 @@ legtrack_add_library(sim
     session_simulator.cc
   PUBLIC_DEPS legtrack::core legtrack::render legtrack::model legtrack::capture
   PRIVATE_DEPS opencv_core opencv_imgproc legtrack::core_io legtrack::model_tool
-               legtrack::calib legtrack_pcl
+               legtrack::calib
 )
 
 legtrack_add_executable(legtrack-simulate

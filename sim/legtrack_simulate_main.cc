@@ -24,10 +24,11 @@ int Run(int argc, char** argv) {
   auto* scenario_option = app.add_option("--scenario", scenario_path, "Scenario YAML (see sim/scenario.h)")->check(CLI::ExistingFile);
   auto* preset_option = app.add_option("--preset", preset, "Built-in scenario: " + Join(ScenarioPresetNames()));
   scenario_option->excludes(preset_option);
-  app.add_option("--frames", overrides.num_frames, "Number of frames (overrides the scenario)");
+  int frames = 0, threads = 0;
+  auto* frames_option = app.add_option("--frames", frames, "Number of frames (overrides the scenario)");
   app.add_option("--size", overrides.image_size, "Image size WIDTHxHEIGHT of the generated rig, e.g. 640x480");
   auto* seed_option = app.add_option("--seed", seed, "Random seed (overrides the scenario)");
-  app.add_option("--threads", overrides.num_threads, "Worker threads (0: all cores)");
+  auto* threads_option = app.add_option("--threads", threads, "Worker threads (0: all cores)");
   app.add_option("--out", out, "Session folder to write")->required();
   app.add_flag("--overwrite", overwrite, "Replace an existing session folder");
   app.add_flag("--quiet", quiet, "Only warnings and errors");
@@ -40,6 +41,9 @@ int Run(int argc, char** argv) {
   if (scenario_path.empty() && preset.empty()) ThrowInputError("command line", "give --scenario FILE or --preset NAME");
   ScenarioOptions scenario = scenario_path.empty() ? ScenarioForPreset(StringToScenarioPreset(preset, "--preset"))
                                                    : ReadScenario(scenario_path);
+  // Given values are checked, not taken for "unset": --frames 0 is an error, not the scenario's frames.
+  if (frames_option->count() > 0) overrides.num_frames = frames;
+  if (threads_option->count() > 0) overrides.num_threads = threads;
   overrides.has_seed = seed_option->count() > 0;
   overrides.random_seed = seed;
   ApplyOverrides(overrides, &scenario);

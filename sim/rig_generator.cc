@@ -18,6 +18,10 @@ constexpr std::uint64_t kStreamRigPerturbation = 0x726967;  // "rig"
 std::string Bad(const std::string& option, double value, const std::string& rule) {
   return "ring rig option '" + option + "' = " + FormatDouble(value) + ": " + rule;
 }
+// Whole numbers in full (FormatDouble would write 100000 as 1e+05).
+std::string Bad(const std::string& option, int value, const std::string& rule) {
+  return "ring rig option '" + option + "' = " + std::to_string(value) + ": " + rule;
+}
 
 // cam_from_world rotation of a camera at `centre` looking at `target`, x to the right of the image
 // and y down, with the world's z up in the image (no roll).
@@ -68,6 +72,7 @@ bool RayHitsBox(const Ray3d& ray, const Eigen::AlignedBox3d& box) {
 
 std::string RingRigOptions::Validate() const {
   if (num_cameras < 1) return Bad("num_cameras", num_cameras, "must be >= 1");
+  if (num_cameras > 64) return Bad("num_cameras", num_cameras, "must be at most 64");
   if (!(radius > 0.0) || !std::isfinite(radius)) return Bad("radius", radius, "must be a finite distance > 0 m");
   if (!(height > 0.0) || !std::isfinite(height)) {
     return Bad("height", height, "must be > 0 m: the cameras stand above the floor (z = 0)");
@@ -76,8 +81,8 @@ std::string RingRigOptions::Validate() const {
   if (!target.allFinite()) return "ring rig option 'target' must be finite";
   if (target.z() < 0.0) return Bad("target.z", target.z(), "must be >= 0 m: the target is above the floor");
   if (!std::isfinite(first_azimuth)) return Bad("first_azimuth", first_azimuth, "must be finite (radians)");
-  if (image_width <= 0) return Bad("image_width", image_width, "must be > 0 px (e.g. 640 or 1280)");
-  if (image_height <= 0) return Bad("image_height", image_height, "must be > 0 px (e.g. 480 or 1024)");
+  if (image_width < 16 || image_width > 8192) return Bad("image_width", image_width, "must be in [16, 8192] px (e.g. 640 or 1280)");
+  if (image_height < 16 || image_height > 8192) return Bad("image_height", image_height, "must be in [16, 8192] px (e.g. 480 or 1024)");
   if (!(vertical_fov > 0.0 && vertical_fov < 2.6)) {
     return Bad("vertical_fov", vertical_fov, "must be in (0, 2.6) radians (0.698 = 40 degrees)");
   }

@@ -18,7 +18,7 @@
 namespace legtrack {
 
 struct RingRigOptions {
-  // Number of cameras, >= 1 (the paper used 4).
+  // Number of cameras, in [1, 64] (the paper used 4).
   int num_cameras = 4;
   // Horizontal distance of every camera from the ring centre, metres, > 0. 3.5 m leaves a walking
   // volume of about 1.5 m across at the centre (see vertical_fov).
@@ -38,7 +38,7 @@ struct RingRigOptions {
   // diagonals, so none has a pure side view of a walk along x (one leg hides the other) or a pure
   // frontal one (knee flexion is hard to see).
   double first_azimuth = 0.7853981633974483;
-  // Image size in pixels, > 0. The sizes are 640x480 (default) and 1280x1024.
+  // Image size in pixels, each side in [16, 8192]. The sizes are 640x480 (default) and 1280x1024.
   int image_width = 640;
   int image_height = 480;
   // Vertical field of view, radians, in (0, 2.6) (0.6981 = 40 degrees). fy = fx = (image_height / 2)

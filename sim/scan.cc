@@ -1,11 +1,7 @@
 #include "sim/scan.h"
 
-#include <pcl/console/print.h>
-#include <pcl/io/ply_io.h>
-#include <pcl/point_cloud.h>
-#include <pcl/point_types.h>
-
 #include <algorithm>
+#include <bit>
 #include <cmath>
 
 #include "core/atomic_file.h"
@@ -58,20 +54,24 @@ std::vector<ScanPoint> SimulateSurfaceScan(const LegModel& model, const Rigid3d&
 }
 
 void WriteScanPly(const std::filesystem::path& path, const std::vector<ScanPoint>& points) {
-  pcl::console::setVerbosityLevel(pcl::console::L_ERROR);
-  pcl::PointCloud<pcl::PointXYZINormal> cloud;
-  cloud.resize(points.size());
-  for (size_t i = 0; i < points.size(); ++i) {
-    cloud[i].getVector3fMap() = points[i].position.cast<float>();
-    cloud[i].getNormalVector3fMap() = points[i].normal.cast<float>();
-    cloud[i].intensity = static_cast<float>(points[i].segment);
-    cloud[i].curvature = 0.0f;
+  // Written here, not through PCL: PCL's writer does not check its stream, so a full disk left a
+  // truncated scan under a valid header. AtomicFileWriter checks that every byte reached the file.
+  static_assert(std::endian::native == std::endian::little, "the PLY file is binary_little_endian");
+  std::string bytes = "ply\nformat binary_little_endian 1.0\ncomment legtrack simulated surface scan: metres, "
+                      "intensity = leg model segment index\nelement vertex " + std::to_string(points.size()) + "\n";
+  for (const char* name : {"x", "y", "z", "intensity", "normal_x", "normal_y", "normal_z", "curvature"}) {
+    bytes += std::string("property float ") + name + "\n";
   }
-  if (path.has_parent_path()) std::filesystem::create_directories(path.parent_path());
-  AtomicFileWriter writer(path, /*binary=*/true);
-  const int status = pcl::io::savePLYFileBinary(writer.temporary_path().string(), cloud);
-  if (status != 0) ThrowInputError(path.string(), "cannot write the scan PLY (PCL status " + std::to_string(status) + ")");
-  writer.Commit();
+  bytes += "end_header\n";
+  bytes.reserve(bytes.size() + points.size() * 8 * sizeof(float));
+  for (const ScanPoint& point : points) {
+    const float values[8] = {static_cast<float>(point.position.x()), static_cast<float>(point.position.y()),
+                             static_cast<float>(point.position.z()), static_cast<float>(point.segment),
+                             static_cast<float>(point.normal.x()),   static_cast<float>(point.normal.y()),
+                             static_cast<float>(point.normal.z()),   0.0f};
+    bytes.append(reinterpret_cast<const char*>(values), sizeof(values));
+  }
+  WriteFileAtomically(path, bytes);
 }
 
 }  // namespace legtrack

@@ -32,8 +32,8 @@ std::vector<ScanPoint> SimulateSurfaceScan(const LegModel& model, const Rigid3d&
                                            const ScanOptions& options, std::uint64_t random_seed);
 
 // Binary little-endian PLY of pcl::PointXYZINormal (float x y z, intensity = the segment index,
-// normal_x normal_y normal_z, curvature 0), written through PCL (pcl::io::savePLYFileBinary),
-// atomically. InputError naming the path on failure.
+// normal_x normal_y normal_z, curvature 0; PCL reads it as that point type), written atomically.
+// InputError naming the path when it cannot be written whole (a full disk included).
 void WriteScanPly(const std::filesystem::path& path, const std::vector<ScanPoint>& points);
 
 }  // namespace legtrack

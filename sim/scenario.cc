@@ -16,6 +16,7 @@
 #include "core/error.h"
 #include "core/text.h"
 #include "core/yaml_io.h"
+#include "core/yaml_kind.h"
 
 namespace legtrack {
 namespace {
@@ -36,6 +37,10 @@ std::string Bad(const std::string& field, const std::string& value, const std::s
 }
 std::string Bad(const std::string& field, double value, const std::string& rule) {
   return Bad(field, FormatDouble(value), rule);
+}
+// Whole numbers in full (FormatDouble would write 2000000000 as 2e+09).
+std::string Bad(const std::string& field, int value, const std::string& rule) {
+  return Bad(field, std::to_string(value), rule);
 }
 bool Finite(double v) { return std::isfinite(v); }
 
@@ -334,9 +339,24 @@ DisturbanceOptions ScenarioOptions::DefaultDisturbances(DisturbancePreset preset
 }
 
 std::string ScenarioOptions::Validate() const {
-  if (num_threads < 0) return Bad("num_threads", num_threads, "must be >= 0 (0: all cores)");
+  if (num_threads < 0 || num_threads > 1024) return Bad("num_threads", num_threads, "must be in [0, 1024] (0: all cores)");
   if (num_frames < 1) return Bad("frames", num_frames, "must be >= 1");
   if (!(frame_rate > 0) || !Finite(frame_rate)) return Bad("frame_rate", frame_rate, "must be a finite rate > 0 Hz");
+  // Sizes bounded before anything is allocated (a slip such as 2000000000 frames ended in bad_alloc).
+  if (num_frames > kMaxSessionFrames) {
+    return Bad("frames", num_frames,
+               "at most " + std::to_string(kMaxSessionFrames) + " frames are simulated (the request is " +
+                   FormatDouble(std::round(num_frames / frame_rate / 36.0) / 100) + " hours at " +
+                   FormatDouble(frame_rate) + " Hz, about " +
+                   std::to_string(std::llround(static_cast<double>(num_frames) * ring.num_cameras * ring.image_width *
+                                               ring.image_height * 9 / 1e9)) +
+                   " GB of images and truth buffers before compression with the generated rig)");
+  }
+  if (num_frames / frame_rate > kMaxSessionSeconds) {
+    return Bad("frame_rate", frame_rate,
+               "the " + std::to_string(num_frames) + " frames last " + FormatDouble(num_frames / frame_rate) +
+                   " s at this rate; at most " + FormatDouble(kMaxSessionSeconds) + " s are simulated");
+  }
   if (rig_file.empty()) {
     std::string e = ring.Validate();
     if (!e.empty()) {
@@ -364,8 +384,8 @@ std::string ScenarioOptions::Validate() const {
     return Bad("subject.elbow_flexion", subject.elbow_flexion, "must be in [0, 2] rad");
   if (motion.source == MotionSource::kFile && motion.file.empty())
     return Bad("motion.file", "\"\"", "motion.source is 'file': name the angles CSV");
-  if (!(motion.start_time >= 0) || !Finite(motion.start_time))
-    return Bad("motion.start_time", motion.start_time, "must be >= 0 s");
+  if (!(motion.start_time >= 0) || !(motion.start_time <= kMaxSessionSeconds))
+    return Bad("motion.start_time", motion.start_time, "must be in [0, " + FormatDouble(kMaxSessionSeconds) + "] s");
   e = disturbances.Validate();
   if (!e.empty()) {
     const size_t q = e.find('\'');
@@ -390,19 +410,21 @@ std::string ScenarioOptions::Validate() const {
         return Bad("timing.dropped_frames", f, "camera " + camera + ": frame outside 0.." + std::to_string(num_frames - 1));
     }
   }
-  if (!(markers.frame_rate > 0) || !Finite(markers.frame_rate))
-    return Bad("markers.frame_rate", markers.frame_rate, "must be > 0 Hz");
-  if (!(markers.static_duration > 0) || !Finite(markers.static_duration))
-    return Bad("markers.static_duration", markers.static_duration, "must be > 0 s");
+  if (!(markers.frame_rate > 0) || !(markers.frame_rate <= 1000))
+    return Bad("markers.frame_rate", markers.frame_rate, "must be in (0, 1000] Hz");
+  if (!(markers.static_duration > 0) || !(markers.static_duration <= 600))
+    return Bad("markers.static_duration", markers.static_duration, "must be in (0, 600] s");
   if (!(markers.soft_tissue_sd >= 0 && markers.soft_tissue_sd <= 0.05))
     return Bad("markers.soft_tissue_sd", markers.soft_tissue_sd, "must be in [0, 0.05] m");
   if (!(markers.soft_tissue_gain_sd >= 0 && markers.soft_tissue_gain_sd <= 0.05))
     return Bad("markers.soft_tissue_gain_sd", markers.soft_tissue_gain_sd, "must be in [0, 0.05] m/rad");
   if (!(markers.noise_sd >= 0 && markers.noise_sd <= 0.05))
     return Bad("markers.noise_sd", markers.noise_sd, "must be in [0, 0.05] m");
-  if (scan.num_points < 100) return Bad("scan.num_points", scan.num_points, "must be >= 100");
+  if (scan.num_points < 100 || scan.num_points > 10000000)
+    return Bad("scan.num_points", scan.num_points, "must be in [100, 10000000]");
   if (!(scan.noise_sd >= 0 && scan.noise_sd <= 0.05)) return Bad("scan.noise_sd", scan.noise_sd, "must be in [0, 0.05] m");
-  if (calibration.num_views < 1) return Bad("calibration.num_views", calibration.num_views, "must be >= 1");
+  if (calibration.num_views < 1 || calibration.num_views > 1000)
+    return Bad("calibration.num_views", calibration.num_views, "must be in [1, 1000]");
   if (!(calibration.volume_half_width >= 0 && calibration.volume_half_width <= 3))
     return Bad("calibration.volume_half_width", calibration.volume_half_width, "must be in [0, 3] m");
   if (!(calibration.min_height >= 0 && calibration.min_height <= 3))
@@ -411,7 +433,8 @@ std::string ScenarioOptions::Validate() const {
     return Bad("calibration.max_height", calibration.max_height, "must be in [calibration.min_height, 3] m");
   if (!(calibration.edge_length > 0 && calibration.edge_length <= 2))
     return Bad("calibration.edge_length", calibration.edge_length, "must be in (0, 2] m");
-  if (calibration.tags_per_face < 1) return Bad("calibration.tags_per_face", calibration.tags_per_face, "must be >= 1");
+  if (calibration.tags_per_face < 1 || calibration.tags_per_face > 20)
+    return Bad("calibration.tags_per_face", calibration.tags_per_face, "must be in [1, 20]");
   if (!(calibration.face_dpi > 0 && calibration.face_dpi <= 1200))
     return Bad("calibration.face_dpi", calibration.face_dpi, "must be in (0, 1200]");
   if (calibration.samples_per_axis < 1 || calibration.samples_per_axis > 16)
@@ -458,6 +481,8 @@ ScenarioOptions ScenarioForPreset(ScenarioPreset preset) {
 
 ScenarioOptions ParseScenario(const std::string& text, const std::string& name, const std::filesystem::path& base_dir) {
   const YamlFile file = YamlFile::Parse(text, name);
+  RejectOtherLegtrackKind(file, "a scenario file",
+                          "Give a scenario YAML (sim/scenario.h; legtrack-simulate writes the one it used as scenario.yaml)");
   const YamlMap root = file.RootMap();
   Sections sections;
   sections.emplace("", root);
@@ -470,7 +495,9 @@ ScenarioOptions ParseScenario(const std::string& text, const std::string& name, 
   Read(root, "frame_rate", &s.frame_rate);
   if (root.Has("duration")) {
     const double duration = root.Get<double>("duration");
-    if (!(duration > 0) || !Finite(duration)) root.Fail("duration", "duration must be > 0 s, got " + FormatDouble(duration));
+    if (!(duration > 0) || !(duration <= kMaxSessionSeconds)) {
+      root.Fail("duration", "duration must be in (0, " + FormatDouble(kMaxSessionSeconds) + "] s, got " + FormatDouble(duration));
+    }
     if (!(s.frame_rate > 0)) root.Fail("frame_rate", "frame_rate must be > 0 Hz");
     s.num_frames = std::max(1, static_cast<int>(std::lround(duration * s.frame_rate)));
   }
@@ -597,9 +624,12 @@ ScenarioOptions ReadScenario(const std::filesystem::path& path) {
 }
 
 void ApplyOverrides(const ScenarioOverrides& o, ScenarioOptions* s) {
-  if (o.num_frames != 0) {
-    if (o.num_frames < 0) ThrowInputError("--frames", "frames must be >= 1, got " + std::to_string(o.num_frames));
-    s->num_frames = o.num_frames;
+  if (o.num_frames) {
+    if (*o.num_frames < 1 || *o.num_frames > kMaxSessionFrames) {
+      ThrowInputError("--frames", std::to_string(*o.num_frames) + " is out of range",
+                      "Give a number of frames in [1, " + std::to_string(kMaxSessionFrames) + "]");
+    }
+    s->num_frames = *o.num_frames;
   }
   if (!o.image_size.empty()) {
     if (!s->rig_file.empty()) ThrowInputError("--size", "the scenario uses a rig file, which gives every camera's size");
@@ -619,7 +649,13 @@ void ApplyOverrides(const ScenarioOverrides& o, ScenarioOptions* s) {
     s->ring.image_height = h;
   }
   if (o.has_seed) s->random_seed = o.random_seed;
-  if (o.num_threads >= 0) s->num_threads = o.num_threads;
+  if (o.num_threads) {
+    if (*o.num_threads < 0 || *o.num_threads > 1024) {
+      ThrowInputError("--threads", std::to_string(*o.num_threads) + " is out of range",
+                      "Give a number of worker threads in [0, 1024] (0: all cores)");
+    }
+    s->num_threads = *o.num_threads;
+  }
   const std::string problem = s->Validate();
   if (!problem.empty()) ThrowInputError("scenario '" + s->name + "' with the command-line overrides", problem);
 }

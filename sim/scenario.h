@@ -58,6 +58,7 @@
 #include <array>
 #include <cstdint>
 #include <filesystem>
+#include <optional>
 #include <map>
 #include <string>
 #include <vector>
@@ -224,6 +225,11 @@ struct OutputOptions {
   bool preview = true;        // preview.png (contact sheet of one frame)
 };
 
+// The largest session simulated: frames, and seconds of session time (the generated motion behind
+// it is sampled at 240 Hz; model/motion.h kMaxGeneratedFrames).
+inline constexpr int kMaxSessionFrames = 100000;
+inline constexpr double kMaxSessionSeconds = 1200.0;
+
 struct ScenarioOptions {
   std::string name = "clean";
   // Seed of every random draw of the session (see the file comment). Same seed and options:
@@ -232,7 +238,8 @@ struct ScenarioOptions {
   // Worker threads for rendering (frames x cameras in parallel). 0: std::thread::hardware_concurrency.
   // Results do not depend on it. >= 0.
   int num_threads = 0;
-  // Session frames (ticks), >= 1, at frame_rate Hz (> 0).
+  // Session frames (ticks), in [1, kMaxSessionFrames], at frame_rate Hz (> 0), lasting at most
+  // kMaxSessionSeconds.
   int num_frames = 120;
   double frame_rate = 60.0;
 
@@ -275,14 +282,14 @@ ScenarioOptions ParseScenario(const std::string& text, const std::string& name,
                               const std::filesystem::path& base_dir = {});
 // Command-line overrides of a scenario (legtrack-simulate). Unset fields leave the scenario alone.
 struct ScenarioOverrides {
-  int num_frames = 0;         // > 0: frames
-  std::string image_size;     // "WxH", e.g. "640x480": the generated ring's image size
-  bool has_seed = false;      // random_seed given
+  std::optional<int> num_frames;   // frames, in [1, kMaxSessionFrames]
+  std::string image_size;          // "WxH", e.g. "640x480": the generated ring's image size
+  bool has_seed = false;           // random_seed given
   std::uint64_t random_seed = 0;
-  int num_threads = -1;       // >= 0: num_threads
+  std::optional<int> num_threads;  // num_threads, in [0, 1024]
 };
 // Applies the overrides and validates the result. InputError naming the flag (--frames, --size,
-// --threads) for a bad value, and --size with a rig file.
+// --threads) for a value out of range (--frames 0 included), and --size with a rig file.
 void ApplyOverrides(const ScenarioOverrides& overrides, ScenarioOptions* scenario);
 
 // The resolved scenario as YAML (every field, in the layout above; no preset key: it is resolved),

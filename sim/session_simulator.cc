@@ -8,6 +8,7 @@
 #include <cmath>
 #include <exception>
 #include <mutex>
+#include <set>
 #include <sstream>
 #include <thread>
 
@@ -19,6 +20,7 @@
 #include "core/error.h"
 #include "core/image_file.h"
 #include "core/log.h"
+#include "core/output_transaction.h"
 #include "core/rig_io.h"
 #include "core/text.h"
 #include "core/yaml_io.h"
@@ -186,6 +188,23 @@ SessionScene::SessionScene(const ScenarioOptions& scenario) : scenario_(scenario
   }
   for (const auto& [name, offset] : s.timing.time_offsets) require_camera(name, "timing.time_offsets");
   for (const auto& [name, frames] : s.timing.dropped_frames) require_camera(name, "timing.dropped_frames");
+
+  // The request's size, before anything is allocated or rendered.
+  {
+    double pixels = 0.0;
+    for (const Camera& camera : rig_.cameras) pixels += static_cast<double>(camera.width) * camera.height;
+    const double views = static_cast<double>(s.num_frames) * rig_.cameras.size();
+    if (views > kMaxSessionViews) {
+      const double bytes_per_pixel = (s.outputs.images ? 3 : 0) + (s.outputs.truth_buffers ? 6 : 0);
+      ThrowInputError("scenario '" + s.name + "'",
+                      CountOf(s.num_frames, "frame") + " x " + CountOf(rig_.cameras.size(), "camera") + " are " +
+                          std::to_string(std::llround(views)) + " views to render, about " +
+                          std::to_string(std::llround(pixels * s.num_frames * bytes_per_pixel / 1e9)) +
+                          " GB of images and truth buffers before compression; at most " +
+                          std::to_string(std::llround(kMaxSessionViews)) + " views are simulated",
+                      "Simulate fewer frames (--frames) or cameras");
+    }
+  }
 
   // Subject.
   LegModelDefinition definition = GenerateLegModelDefinition(s.subject.measures, s.subject.mesh);
@@ -506,13 +525,64 @@ void WriteSessionFiles(const SessionScene& scene, const std::filesystem::path& d
 
 }  // namespace
 
+namespace {
+
+constexpr const char* kTool = "legtrack-simulate";
+
+// Sessions written before StagedOutputFolder marked its folders hold no marker file. Such a folder is
+// taken for ours (and may be replaced with --overwrite) only when it is unmistakably a simulated
+// session and nothing else: its simulation.yaml (which only this program writes; a recorded session
+// has a session.yaml and a rig.yaml too, but no simulation.yaml) says legtrack wrote it, and every
+// entry in it is one the simulator writes (its camera folders named in simulation.yaml). A user's
+// file beside them makes it the user's folder, and it is refused as any other. Without this, every
+// session simulated before would have to be deleted by hand before a rerun with --overwrite.
+bool IsSessionOfAnEarlierVersion(const std::filesystem::path& dir) {
+  std::error_code ec;
+  if (!std::filesystem::is_regular_file(dir / "simulation.yaml", ec) ||
+      !std::filesystem::is_regular_file(dir / "session.yaml", ec)) {
+    return false;
+  }
+  std::set<std::string> known = {"scenario.yaml", "simulation.yaml", "session.yaml", "rig.yaml",
+                                 "preview.png",   "truth",           "markers",      "calibration"};
+  try {
+    const YAML::Node summary = YAML::LoadFile((dir / "simulation.yaml").string());
+    if (!summary.IsMap() || !summary["program"] || summary["program"].as<std::string>().rfind("legtrack ", 0) != 0 ||
+        !summary["images_written"] || !summary["cameras"] || !summary["cameras"].IsSequence()) {
+      return false;
+    }
+    for (const auto& camera : summary["cameras"]) known.insert(camera.as<std::string>());
+  } catch (const YAML::Exception&) {
+    return false;
+  }
+  for (const auto& entry : std::filesystem::directory_iterator(dir, ec)) {
+    if (!known.count(entry.path().filename().string())) return false;
+  }
+  return !ec;
+}
+
+// The output folder's checks, before any work and without writing: not a file, writable, and when it
+// exists and is not empty, a session of ours that --overwrite allows to replace.
+void CheckSessionOutput(const std::filesystem::path& out_dir, const SimulateRunOptions& run) {
+  if (out_dir.empty()) ThrowInputError("--out", "no output folder given");
+  CheckOutputFolder(out_dir, "--out");
+  std::error_code ec;
+  if (!std::filesystem::exists(out_dir, ec) || std::filesystem::is_empty(out_dir, ec)) return;
+  if (!IsOurOutputFolder(out_dir) && !IsSessionOfAnEarlierVersion(out_dir)) {
+    ThrowInputError(out_dir.string(), "the output folder exists and holds files this program did not write",
+                    "Choose another folder (nothing in it was changed; --overwrite replaces only a session "
+                    "legtrack-simulate wrote)");
+  }
+  if (!run.overwrite) {
+    ThrowInputError(out_dir.string(), "the output folder holds an earlier session",
+                    "Choose another folder, or pass --overwrite to replace it");
+  }
+}
+
+}  // namespace
+
 SimulationSummary SimulateSession(const ScenarioOptions& scenario, const std::filesystem::path& out_dir,
                                   const SimulateRunOptions& run) {
-  if (out_dir.empty()) ThrowInputError("--out", "no output folder given");
-  if (std::filesystem::exists(out_dir) && !run.overwrite &&
-      !(std::filesystem::is_directory(out_dir) && std::filesystem::is_empty(out_dir))) {
-    ThrowInputError(out_dir.string(), "the output folder exists and is not empty", "Choose another folder or allow overwriting");
-  }
+  CheckSessionOutput(out_dir, run);
   // Everything that can fail on input fails here, before any file is written.
   const SessionScene scene(scenario);
   for (const std::string& w : scene.warnings()) LogWarning(w);
@@ -522,19 +592,15 @@ SimulationSummary SimulateSession(const ScenarioOptions& scenario, const std::fi
   summary.num_frames = scene.scenario().num_frames;
   summary.num_cameras = static_cast<int>(scene.rig().cameras.size());
   summary.warnings = scene.warnings();
-  std::filesystem::path staging = out_dir;
-  staging += ".partial";
-  std::filesystem::remove_all(staging);
-  try {
-    WriteSessionFiles(scene, staging, run, &summary);
-    if (std::filesystem::exists(out_dir)) std::filesystem::remove_all(out_dir);
-    if (out_dir.has_parent_path()) std::filesystem::create_directories(out_dir.parent_path());
-    std::filesystem::rename(staging, out_dir);
-  } catch (...) {
-    std::error_code ignored;
-    std::filesystem::remove_all(staging, ignored);
-    throw;
+  if (run.overwrite && !IsOurOutputFolder(out_dir) && IsSessionOfAnEarlierVersion(out_dir)) {
+    // Adopt an earlier version's session (see IsSessionOfAnEarlierVersion), so that it is replaced.
+    WriteFileAtomically(out_dir / kOutputFolderMarker, std::string("written by ") + kTool + " (an earlier version)\n");
   }
+  // "<out>.partial", renamed to <out> when complete; removed on failure. An existing <out> is replaced
+  // only when it is a session this program wrote (and --overwrite allows it).
+  StagedOutputFolder staged(out_dir, run.overwrite, kTool);
+  WriteSessionFiles(scene, staged.staging(), run, &summary);
+  staged.Commit();
   return summary;
 }
 

@@ -31,9 +31,13 @@
 // motion at that time (interpolated, sim/body.h PoseAtTime), so offsets are real, not labels. Dropped
 // frames are rendered for nothing: their files are absent, as session.yaml says.
 //
-// Atomicity: everything is validated (scenario, rig, motion file, camera names) before anything is
-// written; the session is written into "<out>.partial" and renamed to <out> when complete, so a
-// failure never leaves a half-written session under the asked name (the partial folder is removed).
+// Atomicity: everything is validated (scenario, rig, motion file, camera names, the output folder)
+// before anything is written; the session is written into "<out>.partial" (core/output_transaction.h
+// StagedOutputFolder) and renamed to <out> when complete, so a failure never leaves a half-written
+// session under the asked name (the partial folder is removed). An existing <out> is replaced only
+// with --overwrite and only when it is a session this program wrote (its .legtrack-output marker, or a
+// session of an earlier version: simulation.yaml and only the simulator's files); a folder holding a
+// user's files, or a file, is never deleted.
 //
 // Threads and determinism: frames x cameras are rendered by num_threads workers; each view's random
 // draws come from generators seeded by (random_seed, camera, frame), so the files are byte-identical
@@ -60,6 +64,9 @@
 
 namespace legtrack {
 
+// The most views (frames x cameras) a session renders.
+inline constexpr double kMaxSessionViews = 1e6;
+
 // A resolved scenario ready to render: rig, subject, motion, offsets, drops and backgrounds. No file is
 // written. Thread-safe for RenderView with one Workspace per thread.
 class SessionScene {
@@ -67,7 +74,8 @@ class SessionScene {
   // Resolves and validates everything. InputError for: a scenario that fails Validate, an unreadable
   // rig or motion file (e.g. an angles CSV missing joint columns: ReadMotionCsv names them), a camera
   // named in timing or dropout that the rig lacks (naming it and listing the rig's), a subject mesh
-  // with more triangles than 16-bit ids hold. Cameras that see nothing of the subject are warnings().
+  // with more triangles than 16-bit ids hold, more than kMaxSessionViews views (saying what they would
+  // cost). Cameras that see nothing of the subject are warnings().
   // Renders the lab background of every camera (num_threads in parallel).
   explicit SessionScene(const ScenarioOptions& scenario);
   ~SessionScene();
@@ -124,7 +132,8 @@ struct SessionScene::Workspace {
 };
 
 struct SimulateRunOptions {
-  // Replace an existing, non-empty output folder (otherwise that is an InputError).
+  // Replace an existing session folder this program wrote (otherwise that is an InputError). A folder
+  // holding anything else, or a file, is an InputError either way.
   bool overwrite = false;
   ProgressOptions progress;
 };

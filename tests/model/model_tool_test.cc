@@ -10,6 +10,7 @@
 #include "core/csv.h"
 #include "core/error.h"
 #include "core/image_file.h"
+#include "core/output_transaction.h"
 #include "model/kinematics.h"
 #include "model/mesh_ply.h"
 #include "model/model_generator.h"
@@ -247,6 +248,15 @@ TEST(ModelTool, APoseRerunReplacesTheEarlierFramesAndAUsersFolderIsRefused) {
   EXPECT_EQ(meshes.size(), written.size());
   EXPECT_FALSE(fs::exists(dir / "out" / "frame_000010.ply")) << "a stale frame of the earlier run";
   EXPECT_FALSE(fs::exists(dir / "out.partial"));
+  // A folder of an earlier version (no marker) is ours too; with a user's file in it, it is not.
+  fs::remove(dir / "out" / kOutputFolderMarker);
+  options.every = 30;
+  EXPECT_EQ(WritePosedMeshes(Model(), motion, dir / "out", options).size(), (motion.NumFrames() + 29) / 30);
+  fs::remove(dir / "out" / kOutputFolderMarker);
+  WriteFileAtomically(dir / "out" / "notes.txt", "x");
+  EXPECT_THAT(ErrorOf([&] { WritePosedMeshes(Model(), motion, dir / "out", options); }),
+              HasSubstr("holds files this program did not write"));
+  EXPECT_TRUE(fs::exists(dir / "out" / "notes.txt"));
 
   fs::create_directories(dir / "mine");
   WriteFileAtomically(dir / "mine" / "notes.txt", "x");

@@ -11,3 +11,5 @@ legtrack_add_test(simulate_test
   SOURCES simulate_test.cc
   DEPS legtrack::sim legtrack::core_io legtrack::model legtrack::calib yaml-cpp
 )
+# The command-line tests run the executable.
+add_dependencies(simulate_test legtrack-simulate)

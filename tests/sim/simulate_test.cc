@@ -1,6 +1,7 @@
 // Whole synthetic sessions: determinism, the ground truth against independent computations from the
 // written files (rig.yaml, truth/subject.yaml, truth/angles.csv and core's camera), the disturbance
 // fractions on the written images, and bad input.
+#include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -21,15 +22,18 @@
 #include "capture/session.h"
 #include "capture/trc.h"
 #include "core/atomic_file.h"
+#include "core/cli.h"
 #include "core/error.h"
 #include "core/hash.h"
 #include "core/image_file.h"
+#include "core/output_transaction.h"
 #include "core/rig_io.h"
 #include "model/kinematics.h"
 #include "model/model_generator.h"
 #include "model/model_io.h"
 #include "model/motion_io.h"
 #include "sim/body.h"
+#include "sim/scan.h"
 #include "sim/scenario.h"
 #include "sim/session_simulator.h"
 #include "tests/test_util.h"
@@ -383,6 +387,126 @@ TEST(Simulate, AnglesFileWithWrongJointsIsNamedAndNothingIsWritten) {
   EXPECT_NE(error.find("knee_angle_r"), std::string::npos) << error;
   EXPECT_FALSE(fs::exists(dir));
   EXPECT_FALSE(fs::exists(dir.string() + ".partial"));
+}
+
+// --overwrite deleted whatever was at --out (a folder of a user's files, a regular file). Now it
+// replaces only a session this program wrote; sessions of earlier versions (simulation.yaml and only
+// the simulator's files, no marker) count as ours.
+TEST(Simulate, OverwriteReplacesOnlyASessionThisProgramWrote) {
+  const fs::path out = OutputPath("overwrite");
+  const fs::path dir = out.parent_path();
+  SimulateRunOptions run = Quiet();
+  run.overwrite = true;
+  SimulateSession(TinyScenario(1), out, run);
+  EXPECT_TRUE(IsOurOutputFolder(out));
+  EXPECT_THAT(ErrorOf([&] { SimulateSession(TinyScenario(1), out, Quiet()); }),
+              ::testing::HasSubstr("holds an earlier session"));
+  SimulateSession(TinyScenario(2), out, run);
+  EXPECT_TRUE(fs::exists(out / "cam1" / "000001.png"));
+  // A session of an earlier version: no marker.
+  fs::remove(out / kOutputFolderMarker);
+  SimulateSession(TinyScenario(1), out, run);
+  EXPECT_FALSE(fs::exists(out / "cam1" / "000001.png")) << "the earlier session was replaced whole";
+  EXPECT_TRUE(IsOurOutputFolder(out));
+
+  // A user's file beside an earlier version's session, a user's folder, a user's file: never deleted.
+  fs::remove(out / kOutputFolderMarker);
+  WriteFileAtomically(out / "notes.txt", "mine");
+  const std::string beside = ErrorOf([&] { SimulateSession(TinyScenario(1), out, run); });
+  EXPECT_THAT(beside, ::testing::HasSubstr(out.string() + ": the output folder exists and holds files this program did not write"));
+  EXPECT_EQ(ReadFileToString(out / "notes.txt"), "mine");
+  fs::create_directories(dir / "thesis");
+  WriteFileAtomically(dir / "thesis" / "main.tex", "x");
+  EXPECT_THAT(ErrorOf([&] { SimulateSession(TinyScenario(1), dir / "thesis", run); }),
+              ::testing::HasSubstr("holds files this program did not write"));
+  EXPECT_EQ(ReadFileToString(dir / "thesis" / "main.tex"), "x");
+  WriteFileAtomically(dir / "file.txt", "y");
+  EXPECT_THAT(ErrorOf([&] { SimulateSession(TinyScenario(1), dir / "file.txt", run); }),
+              ::testing::HasSubstr("is a file, where a folder is to be written"));
+  EXPECT_EQ(ReadFileToString(dir / "file.txt"), "y");
+  // A "<out>.partial" that is not ours is not removed either.
+  fs::create_directories(dir / "new.partial");
+  WriteFileAtomically(dir / "new.partial" / "keep.txt", "z");
+  EXPECT_THAT(ErrorOf([&] { SimulateSession(TinyScenario(1), dir / "new", run); }),
+              ::testing::HasSubstr("was not made by this program"));
+  EXPECT_EQ(ReadFileToString(dir / "new.partial" / "keep.txt"), "z");
+  EXPECT_FALSE(fs::exists(dir / "new"));
+}
+
+// --frames 0 was ignored (the scenario's frames simulated); an output path that is a file or on a
+// read-only file system ended in "unexpected failure" (exit 1). Each is a located message, exit 2,
+// before any work.
+TEST(Simulate, TheToolRefusesBadOverridesAndOutputPathsWithExitTwo) {
+  const fs::path dir = test::TempDir("tool");
+  auto run = [&](const std::string& args) { return test::RunTool("legtrack-simulate", "--quiet " + args, dir / "err.txt"); };
+  const int frames = run("--preset small --frames 0 --out " + (dir / "s").string());
+  if (frames == -2) GTEST_SKIP() << "legtrack-simulate not built";
+  EXPECT_EQ(frames, kExitInputError);
+  EXPECT_THAT(ReadFileToString(dir / "err.txt"), ::testing::HasSubstr("--frames: 0 is out of range"));
+  EXPECT_EQ(run("--preset small --frames -3 --out " + (dir / "s").string()), kExitInputError);
+  EXPECT_EQ(run("--preset small --threads -1 --out " + (dir / "s").string()), kExitInputError);
+  EXPECT_THAT(ReadFileToString(dir / "err.txt"), ::testing::HasSubstr("--threads: -1 is out of range"));
+  EXPECT_FALSE(fs::exists(dir / "s"));
+  WriteFileAtomically(dir / "file", "data");
+  EXPECT_EQ(run("--preset small --overwrite --out " + (dir / "file").string()), kExitInputError);
+  EXPECT_THAT(ReadFileToString(dir / "err.txt"),
+              ::testing::HasSubstr("--out " + (dir / "file").string() + ": is a file, where a folder is to be written"));
+  EXPECT_EQ(ReadFileToString(dir / "file"), "data");
+  const fs::path readonly = test::TempDir("readonly");
+  const int code = test::RunWithSmallFilesystem(readonly, 64 * 1024, /*read_only=*/true, [&] {
+    if (run("--preset small --out " + (readonly / "s").string()) != kExitInputError) return 1;
+    return ReadFileToString(dir / "err.txt").find("Read-only file system") == std::string::npos ? 2 : 0;
+  });
+  if (code == test::kNoMount) GTEST_SKIP() << "this machine does not let the test mount a small file system";
+  EXPECT_EQ(code, 0) << "1: the exit code, 2: the message";
+}
+
+// Sizes are bounded before anything is allocated or rendered, with what the request would cost.
+TEST(Simulate, HugeRequestsAreRefusedWithTheirCost) {
+  ScenarioOptions s = TinyScenario(2);
+  ScenarioOverrides overrides;
+  overrides.num_frames = 2000000000;
+  EXPECT_THAT(ErrorOf([&] { ApplyOverrides(overrides, &s); }),
+              ::testing::HasSubstr("--frames: 2000000000 is out of range. Give a number of frames in [1, 100000]"));
+  s.num_frames = 2000000000;
+  EXPECT_THAT(s.Validate(), ::testing::HasSubstr("scenario option 'frames' = 2000000000: at most 100000 frames are simulated "
+                                                 "(the request is 9259.26 hours at 60 Hz, about "));
+  EXPECT_THAT(ErrorOf([&] { ParseScenario("preset: small\nframes: 2000000000\n", "big.yaml"); }),
+              ::testing::HasSubstr("big.yaml:2:"));
+  s = TinyScenario(2);
+  s.ring.image_width = 100000;
+  EXPECT_THAT(s.Validate(), ::testing::HasSubstr("image_width' = 100000: must be in [16, 8192] px"));
+  s = TinyScenario(2);
+  s.scan.num_points = 2000000000;
+  EXPECT_THAT(s.Validate(), ::testing::HasSubstr("scan.num_points"));
+  s = TinyScenario(100000);
+  s.frame_rate = 100;
+  s.ring.num_cameras = 64;
+  const std::string views = ErrorOf([&] { SessionScene scene(s); });
+  EXPECT_THAT(views, ::testing::HasSubstr("100000 frames x 64 cameras are 6400000 views to render, about "));
+  EXPECT_THAT(views, ::testing::HasSubstr("at most 1000000 views are simulated"));
+}
+
+// Another legtrack file given as the scenario says what it is (a model file: not "unknown key 'format'").
+TEST(Simulate, AModelFileGivenAsTheScenarioIsNamedAsAModel) {
+  EXPECT_THAT(ErrorOf([&] { ParseScenario("format: legtrack_leg_model\nversion: 1\nsegments: []\n", "m.yaml"); }),
+              ::testing::HasSubstr("m.yaml: this is a leg model file (format: legtrack_leg_model), not a scenario file"));
+}
+
+// The scan on a full disk: named, nothing left (PCL's writer left a truncated file without error).
+TEST(Simulate, AScanOnAFullDiskIsNamedAndLeavesNoFile) {
+  const fs::path dir = test::TempDir("scan_full");
+  const LegModel model = GenerateLegModel(AnthropometricMeasures{});
+  ScanOptions options;
+  const std::vector<ScanPoint> points = SimulateSurfaceScan(model, model.StandingPose().world_from_pelvis, options, 1);
+  ASSERT_GT(points.size() * 32, 64u * 1024);
+  const int code = test::RunWithSmallFilesystem(dir, 64 * 1024, /*read_only=*/false, [&] {
+    const std::string error = ErrorOf([&] { WriteScanPly(dir / "scan.ply", points); });
+    if (error.find((dir / "scan.ply").string() + ": writing failed") == std::string::npos) return 1;
+    return fs::is_empty(dir) ? 0 : 2;
+  });
+  if (code == test::kNoMount) GTEST_SKIP() << "this machine does not let the test mount a small file system";
+  EXPECT_EQ(code, 0) << "1: the message, 2: a file was left";
 }
 
 TEST(Simulate, CameraThatSeesNothingOfTheSubjectIsWarnedByName) {
