@@ -23,7 +23,9 @@ class YamlMap;
 
 class YamlFile {
  public:
-  // Parses a file; InputError on unreadable file, syntax error (with position) or duplicate key.
+  // Parses a file; InputError on unreadable file, a file that is not text (a NUL or control byte,
+  // invalid UTF-8: "this is not a text (YAML) file", with its line and offset), syntax error (with
+  // position) or duplicate key. (core/yaml_kind.h tells the wrong kind of legtrack file.)
   static YamlFile Load(const std::filesystem::path& path);
   // Parses text; `name` stands for the file name in messages.
   static YamlFile Parse(const std::string& text, const std::string& name);
