@@ -180,7 +180,7 @@ std::string PriorInfoReport(const std::filesystem::path& prior_path, bool leave_
 
 int EvaluatePriorCsv(const std::filesystem::path& prior_path, const std::filesystem::path& queries_csv,
                      const std::filesystem::path& out_csv, const ParzenPriorOptions& options, int num_threads) {
-  if (num_threads < 1) ThrowInputError("--threads", "must be >= 1");
+  if (num_threads < 1 || num_threads > 1024) ThrowInputError("--threads", std::to_string(num_threads) + " is out of range", "Give 1 to 1024 threads");
   const std::string extension = Lower(queries_csv.extension().string());
   if (extension == ".mot" || extension == ".sto") {
     ThrowInputError(queries_csv.string(), "is an OpenSim motion file; eval reads a CSV of the prior's joint columns in radians",

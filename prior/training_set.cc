@@ -248,8 +248,8 @@ const std::vector<SourceModel>& SourceModelTable() {
 }
 
 void TrainingSetOptions::Validate() const {
-  if (!(sample_rate > 0.0) || !std::isfinite(sample_rate)) {
-    ThrowInputError("sample_rate", "must be a positive number of Hz, got " + FormatDouble(sample_rate),
+  if (!(sample_rate > 0.0) || !(sample_rate <= 10000.0)) {
+    ThrowInputError("sample_rate", "must be a rate in (0, 10000] Hz, got " + FormatDouble(sample_rate),
                     "The default is 60 Hz");
   }
   if (!(csv_rate >= 0.0) || !std::isfinite(csv_rate)) {
@@ -412,6 +412,16 @@ TrainingSet BuildTrainingSet(const std::vector<std::filesystem::path>& inputs, c
       }
       const bool same_rate = std::abs(EstimateRate(time) - options.sample_rate) <= 1e-9 * options.sample_rate ||
                              values.size() < 2;
+      // The size of the result, before it is allocated (a --rate of 1e9 ended in bad_alloc).
+      const double count = same_rate ? values.size() : std::floor((time.back() - time.front()) * options.sample_rate) + 1;
+      if (static_cast<double>(all.size()) + count > kMaxTrainingSamples) {
+        ThrowInputError(recording.info.path,
+                        "resampled to " + FormatDouble(options.sample_rate) + " Hz the training set would hold " +
+                            std::to_string(std::llround(static_cast<double>(all.size()) + count)) + " samples (" +
+                            std::to_string(std::llround((all.size() + count) * 12 * 8 / 1e6)) +
+                            " MB); at most " + std::to_string(kMaxTrainingSamples) + " are used",
+                        "Resample to a lower rate (--rate, 60 Hz by default), or give fewer recordings");
+      }
       const auto resampled = same_rate ? values : ResampleLinear(time, values, options.sample_rate);
       RecordingInfo info = recording.info;
       info.num_samples = static_cast<int>(resampled.size());

@@ -73,7 +73,7 @@ struct TrainingSet {
 };
 
 struct TrainingSetOptions {
-  // Rate every input is resampled to, Hz (> 0). DESIGN default 60 Hz, the paper's camera rate.
+  // Rate every input is resampled to, Hz, in (0, 10000]. DESIGN default 60 Hz, the paper's camera rate.
   // Change only together with the tracker's frame rate: sigma scales with the frame interval.
   double sample_rate = 60.0;
   // Rate of CSV inputs that have no `time` column, Hz; 0 = the rate legtrack's comment line states
@@ -115,6 +115,9 @@ AngleRecording ReadAngleRecording(const std::filesystem::path& path, const Train
 std::vector<std::array<double, 12>> ResampleLinear(const std::vector<double>& times,
                                                    const std::vector<std::array<double, 12>>& values,
                                                    double rate);
+
+// The most samples a training set holds (every joint of 5 million samples is 480 MB).
+inline constexpr int kMaxTrainingSamples = 5000000;
 
 // Reads, maps, resamples and stacks the inputs (each file is one trial; a CSV with a `trial` column
 // gives one trial per distinct value). InputError when an input lacks a requested joint (naming the

@@ -418,6 +418,21 @@ TEST(PriorFile, UnknownKeysAndMismatchedSamplesAreErrorsWithPositions) {
   EXPECT_THAT(message, HasSubstr("51"));
 }
 
+// A resampling rate of 1e9 Hz ended in bad_alloc; the rate is bounded, and so is the training set's
+// size, both refused with what they would cost before anything is allocated.
+TEST(TrainingSet, AHugeResamplingIsRefusedWithItsCost) {
+  const fs::path dir = TempDir("huge_rate");
+  WriteWalkingCsv(dir / "walk.csv", 60.0, 520.0);
+  BuildPriorOptions options = BuildOptions(dir, {dir / "walk.csv"});
+  options.training.sample_rate = 1e9;
+  EXPECT_THAT(ErrorOf([&] { BuildPrior(options); }), HasSubstr("sample_rate: must be a rate in (0, 10000] Hz, got 1e+09"));
+  options.training.sample_rate = 10000.0;
+  EXPECT_THAT(ErrorOf([&] { BuildPrior(options); }),
+              HasSubstr("walk.csv: resampled to 10000 Hz the training set would hold 5200001 samples (499 MB); at most "
+                        "5000000 are used"));
+  ExpectNothingWritten(dir);
+}
+
 // Angles in degrees where radians are expected gave a prior of sigma 313 degrees; now the file, the
 // line, the value and the likely cause are named, and nothing is written. 1e300 the same.
 TEST(TrainingSet, AnglesInDegreesAndAbsurdValuesAreNamedAndNothingIsWritten) {
