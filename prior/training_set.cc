@@ -10,6 +10,7 @@
 #include "core/csv.h"
 #include "core/error.h"
 #include "core/hash.h"
+#include "core/joint_plausibility.h"
 #include "core/joints.h"
 #include "core/log.h"
 #include "core/opensim_storage.h"
@@ -108,6 +109,15 @@ AngleRecording ReadCsvRecording(std::string_view text, const std::filesystem::pa
       }
     }
   }
+  for (int j = 0; j < kNumJoints; ++j) {
+    const int column = table.ColumnIndex(std::string(kJointNames[j]));
+    for (size_t i = 0; column >= 0 && i < table.NumRows(); ++i) {
+      CheckPlausibleJointAngle(path.string() + " line " + std::to_string(table.line_numbers[i]) + ", column '" +
+                                   std::string(kJointNames[j]) + "'",
+                               kJointNames[j], table.rows[i][column],
+                               "give the OpenSim .mot with inDegrees=yes instead (a training-set CSV is radians)");
+    }
+  }
   const int time_column = table.ColumnIndex("time");
   if (time_column >= 0) {
     for (const auto& row : table.rows) recording.time.push_back(row[time_column]);
@@ -160,7 +170,17 @@ AngleRecording ReadOpenSimRecording(std::string_view text, const std::filesystem
     const int column = storage.ColumnIndex(std::string(kJointNames[j]));
     if (column < 0) continue;
     recording.present[j] = true;
-    for (size_t i = 0; i < storage.NumRows(); ++i) recording.angles[i][j] = storage.rows[i][column] * scale;
+    for (size_t i = 0; i < storage.NumRows(); ++i) {
+      recording.angles[i][j] = storage.rows[i][column] * scale;
+      CheckPlausibleJointAngle(
+          path.string() + " line " + std::to_string(storage.line_numbers[i]) + ", column '" +
+              std::string(kJointNames[j]) + "'",
+          kJointNames[j], recording.angles[i][j],
+          storage.in_degrees ? ""
+                             : std::string(storage.has_in_degrees_key ? "its header says inDegrees=no"
+                                                                      : "its header has no inDegrees line (radians)") +
+                                   ": write inDegrees=yes there if the values are degrees");
+    }
   }
   // Knee sign through the model table.
   bool guessed = false;
@@ -228,8 +248,8 @@ const std::vector<SourceModel>& SourceModelTable() {
 }
 
 void TrainingSetOptions::Validate() const {
-  if (!(sample_rate > 0.0) || !std::isfinite(sample_rate)) {
-    ThrowInputError("sample_rate", "must be a positive number of Hz, got " + FormatDouble(sample_rate),
+  if (!(sample_rate > 0.0) || !(sample_rate <= 10000.0)) {
+    ThrowInputError("sample_rate", "must be a rate in (0, 10000] Hz, got " + FormatDouble(sample_rate),
                     "The default is 60 Hz");
   }
   if (!(csv_rate >= 0.0) || !std::isfinite(csv_rate)) {
@@ -392,6 +412,16 @@ TrainingSet BuildTrainingSet(const std::vector<std::filesystem::path>& inputs, c
       }
       const bool same_rate = std::abs(EstimateRate(time) - options.sample_rate) <= 1e-9 * options.sample_rate ||
                              values.size() < 2;
+      // The size of the result, before it is allocated (a --rate of 1e9 ended in bad_alloc).
+      const double count = same_rate ? values.size() : std::floor((time.back() - time.front()) * options.sample_rate) + 1;
+      if (static_cast<double>(all.size()) + count > kMaxTrainingSamples) {
+        ThrowInputError(recording.info.path,
+                        "resampled to " + FormatDouble(options.sample_rate) + " Hz the training set would hold " +
+                            std::to_string(std::llround(static_cast<double>(all.size()) + count)) + " samples (" +
+                            std::to_string(std::llround((all.size() + count) * 12 * 8 / 1e6)) +
+                            " MB); at most " + std::to_string(kMaxTrainingSamples) + " are used",
+                        "Resample to a lower rate (--rate, 60 Hz by default), or give fewer recordings");
+      }
       const auto resampled = same_rate ? values : ResampleLinear(time, values, options.sample_rate);
       RecordingInfo info = recording.info;
       info.num_samples = static_cast<int>(resampled.size());
@@ -445,6 +475,9 @@ TrainingSet ReadTrainingSetCsv(const std::filesystem::path& path, const std::vec
                             joint_names[k] + "'",
                         "value is not finite", "Rebuild the prior");
       }
+      CheckPlausibleJointAngle(path.string() + " line " + std::to_string(table.line_numbers[i]) + ", column '" +
+                                   joint_names[k] + "'",
+                               joint_names[k], v, "rebuild the prior from angles in radians");
       set.samples(static_cast<int>(k), static_cast<int>(i)) = v;
     }
     set.trial.push_back(trial_column >= 0 ? static_cast<int>(table.rows[i][trial_column]) : 0);

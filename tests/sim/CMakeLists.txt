@@ -12,3 +12,5 @@ legtrack_add_test(simulate_test
   DEPS legtrack::sim legtrack::core_io legtrack::model legtrack::calib yaml-cpp
   E2E "Simulate.*"
 )
+# The command-line tests run the executable.
+add_dependencies(simulate_test legtrack-simulate)
