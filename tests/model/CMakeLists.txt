@@ -12,6 +12,6 @@ legtrack_add_test(model_tool_test
   SOURCES
     model_tool_test.cc
   DEPS legtrack::model_tool legtrack::core_io
-  E2E "ModelTool.CommandLineWritesModelsAndMeshesAndRejectsBadInput:ModelTool.HelpDescribesEveryOptionAndToolFlagsMayFollowTheSubcommand"
+  E2E "ModelTool.CommandLineWritesModelsAndMeshesAndRejectsBadInput:ModelTool.HelpDescribesEveryOptionAndToolFlagsMayFollowTheSubcommand:ModelTool.TheToolValidatesBeforeWritingAndAFullDiskLeavesNothing"
 )
 add_dependencies(model_tool_test legtrack-model)
