@@ -18,11 +18,11 @@
 #include <set>
 #include <iomanip>
 #include <sstream>
-#include <thread>
 
 #include "core/csv.h"
 #include "core/enum_names.h"
 #include "core/error.h"
+#include "core/parallel.h"
 #include "core/text.h"
 
 namespace legtrack::calib {
@@ -464,7 +464,7 @@ std::vector<int> ConstantIntrinsics(const IntrinsicsModelOptions& o) {
   return constant;
 }
 
-int NumThreads(int n) { return n > 0 ? n : static_cast<int>(std::max(1u, std::thread::hardware_concurrency())); }
+int NumThreads(int n) { return n > 0 ? n : DefaultThreadCount(); }
 
 Eigen::Vector2d Residual(const Prepared& p, const Observation& o, const Parameters& params) {
   const ReprojectionError f(p.points[o.point].position, o.pixel);

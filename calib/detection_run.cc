@@ -1,17 +1,14 @@
 #include "calib/detection_run.h"
 
 #include <algorithm>
-#include <atomic>
-#include <exception>
-#include <mutex>
 #include <optional>
 #include <sstream>
-#include <thread>
 
 #include "core/error.h"
 #include "core/hash.h"
-#include "core/output_transaction.h"
 #include "core/log.h"
+#include "core/output_transaction.h"
+#include "core/parallel.h"
 #include "core/text.h"
 
 namespace legtrack::calib {
@@ -130,22 +127,15 @@ Detections RunDetection(const Target& target, const std::filesystem::path& image
                                     "<images>/<camera_name>/*.png|jpg (one camera too: <images>/cam1/)");
   }
 
-  const int num_threads = std::max(1, std::min<int>(static_cast<int>(jobs.size()),
-                                                    options.num_threads > 0 ? options.num_threads
-                                                                            : static_cast<int>(std::thread::hardware_concurrency())));
+  const ParallelOptions parallel{.num_threads = options.num_threads > 0 ? options.num_threads : DefaultThreadCount()};
   Progress progress("detect", static_cast<int64_t>(jobs.size()), options.progress);
-  std::atomic<size_t> next{0};
-  std::atomic<bool> failed{false};
-  std::exception_ptr first_error;
-  std::mutex error_mutex;
-  auto worker = [&] {
-    std::optional<TagDetector> detector;  // built on the first image that needs it
-    std::optional<PointDetector> point_detector;
-    while (!failed.load()) {
-      const size_t index = next.fetch_add(1);
-      if (index >= jobs.size()) break;
-      Job& job = jobs[index];
-      try {
+  // Detectors per worker, each built on the first image of that worker that needs it.
+  std::vector<std::optional<TagDetector>> detectors(MaxWorkers(parallel));
+  std::vector<std::optional<PointDetector>> point_detectors(MaxWorkers(parallel));
+  ParallelFor(
+      0, static_cast<int64_t>(jobs.size()),
+      [&](int64_t index) {
+        Job& job = jobs[index];
         const std::string sha = Sha256OfFile(job.image);
         internal::CachedImage cached;
         if (options.use_cache && internal::ReadCachedImage(job.cache, &cached) && cached.image_sha256 == sha &&
@@ -159,28 +149,21 @@ Detections RunDetection(const Target& target, const std::filesystem::path& image
           job.result.width = image.width;
           job.result.height = image.height;
           if (point_target) {
+            std::optional<PointDetector>& point_detector = point_detectors[WorkerIndex()];
             if (!point_detector) point_detector.emplace(target, options.points);
             job.result.points = point_detector->Detect(image);
           } else {
+            std::optional<TagDetector>& detector = detectors[WorkerIndex()];
             if (!detector) detector.emplace(target.family, options.detector);
             job.result.tags = detector->Detect(image);
           }
           std::filesystem::create_directories(job.cache.parent_path());
           internal::WriteCachedImage(job.cache, job.result);
         }
-      } catch (...) {
-        std::lock_guard<std::mutex> lock(error_mutex);
-        if (!first_error) first_error = std::current_exception();
-        failed.store(true);
-      }
-      progress.Advance();
-    }
-  };
-  std::vector<std::thread> threads;
-  for (int i = 0; i < num_threads; ++i) threads.emplace_back(worker);
-  for (auto& t : threads) t.join();
+        progress.Advance();
+      },
+      parallel);
   progress.Finish();
-  if (first_error) std::rethrow_exception(first_error);
 
   // A copy of another camera's folder: every image file the same, by name and bytes.
   std::vector<std::vector<std::pair<std::string, std::string>>> files(detections.cameras.size());

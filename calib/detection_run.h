@@ -25,7 +25,8 @@ struct DetectionRunOptions {
   // How JPEGs are decoded (calib/image.h); the AprilTag library's decoder by default, as the upstream
   // references were made.
   JpegDecoder jpeg_decoder = JpegDecoder::kAprilTag;
-  // Worker threads over images; 0 = all hardware threads. Each thread owns one detector.
+  // Worker threads over images; 0 = core/parallel.h DefaultThreadCount() (LEGTRACK_THREADS, else
+  // every core). Each worker owns one detector.
   int num_threads = 0;
   // Read per-image cache files whose image hash and detector key match. Off: detect everything
   // (the cache is still rewritten).
