@@ -235,7 +235,8 @@ struct ScenarioOptions {
   // Seed of every random draw of the session (see the file comment). Same seed and options:
   // byte-identical session files, whatever num_threads.
   std::uint64_t random_seed = 1;
-  // Worker threads for rendering (frames x cameras in parallel). 0: std::thread::hardware_concurrency.
+  // Worker threads for rendering (frames x cameras in parallel). 0: core/parallel.h DefaultThreadCount()
+  // (LEGTRACK_THREADS, else every core).
   // Results do not depend on it. >= 0.
   int num_threads = 0;
   // Session frames (ticks), in [1, kMaxSessionFrames], at frame_rate Hz (> 0), lasting at most
