@@ -9,6 +9,7 @@
 #include "core/csv.h"
 #include "core/error.h"
 #include "core/yaml_io.h"
+#include "core/yaml_kind.h"
 #include "core/text.h"
 
 namespace legtrack::calib {
@@ -268,11 +269,7 @@ void ValidateTarget(const Target& target, const std::string& where,
 Target ReadTarget(const std::filesystem::path& path) {
   const YamlFile file = YamlFile::Load(path);
   const YamlMap root = file.RootMap();
-  if (root.Has("cameras") && !root.Has("tags") && !root.Has("board")) {
-    ThrowInputError(path.string(), "this looks like a rig or detections file (it has `cameras:`, no `tags:` or "
-                                   "`board:`), not a calibration target",
-                    "Give the target YAML that legtrack-calibrate make-target wrote");
-  }
+  RejectOtherLegtrackKind(file, "a calibration target file", "Give the target YAML that legtrack-calibrate make-target wrote");
   Target target;
   target.kind = root.GetOr<std::string>("kind", "custom");
   if (target.kind != "cube" && target.kind != "board" && target.kind != "aprilgrid" &&

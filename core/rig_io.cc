@@ -6,6 +6,7 @@
 #include "core/atomic_file.h"
 #include "core/camera_io.h"
 #include "core/yaml_io.h"
+#include "core/yaml_kind.h"
 
 namespace legtrack {
 namespace {
@@ -13,12 +14,7 @@ namespace {
 Rig ReadRigFromFile(const YamlFile& file) {
   const YamlMap root = file.RootMap();
   Rig rig;
-  if (!root.Has("cameras") && (root.Has("tags") || root.Has("family") || root.Has("board") || root.Has("points"))) {
-    ThrowInputError(file.name(), "this looks like a calibration target file (it has `" +
-                                     std::string(root.Has("tags") ? "tags" : root.Has("family") ? "family" : "board") +
-                                     ":`, no `cameras:`), not a rig",
-                    "Give the rig.yaml a calibration wrote (legtrack-calibrate --out), not its target");
-  }
+  RejectOtherLegtrackKind(file, "a rig file", "Give the rig.yaml a calibration wrote (legtrack-calibrate --out)");
 
   const std::vector<YamlMap> entries = root.MapList("cameras");
   if (entries.empty()) {

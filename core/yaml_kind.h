@@ -27,6 +27,9 @@ inline LegtrackYamlKind GuessLegtrackYamlKind(const YAML::Node& root) {
     return has(key) && root[key].IsScalar() ? root[key].Scalar() : std::string();
   };
   if (scalar("format") == "legtrack_leg_model") return {"a leg model file", "format: legtrack_leg_model"};
+  if (scalar("format").rfind("legtrack-detections", 0) == 0) {
+    return {"a detections file", "format: " + scalar("format")};
+  }
   if (has("family") && has("tags")) return {"a calibration target file", "it has 'family:' and 'tags:'"};
   if (has("kind") && has("board")) return {"a calibration target file", "it has 'kind:' and 'board:'"};
   if (has("joint_names") && has("sigma") && has("samples")) {

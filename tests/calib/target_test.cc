@@ -272,7 +272,7 @@ TEST(TargetYaml, ARigGivenAsTheTargetIsNamedAsSuch) {
   const auto dir = TempDir("rig_as_target");
   WriteBytes(dir / "rig.yaml", "cameras:\n  - name: a\nworld: {frame: floor}\n");
   EXPECT_EQ(ErrorOf([&] { ReadTarget(dir / "rig.yaml"); }).rfind(
-                (dir / "rig.yaml").string() + ": this looks like a rig or detections file (it has `cameras:`", 0),
+                (dir / "rig.yaml").string() + ": this is a rig file (it has 'cameras:'), not a calibration target file", 0),
             0u);
   std::filesystem::remove_all(dir);
 }

@@ -156,8 +156,8 @@ TEST(RigIo, ATargetFileIsNamedAsSuchNotAsARigMissingCameras) {
     ParseRig("family: tag36h11\nkind: cube\ntags:\n  - id: 0\n    corners: [[0, 0, 0], [1, 0, 0], [1, 1, 0], [0, 1, 0]]\n",
              "cube.yaml");
   });
-  EXPECT_THAT(message, HasSubstr("cube.yaml: this looks like a calibration target file (it has `tags:`, no "
-                                 "`cameras:`), not a rig"));
+  EXPECT_THAT(message, HasSubstr("cube.yaml: this is a calibration target file (it has 'family:' and 'tags:'), "
+                                 "not a rig file"));
   EXPECT_THAT(message, ::testing::Not(HasSubstr("missing key")));
 }
 
