@@ -255,10 +255,9 @@ void CheckBodySize(const MarkerRecording& recording, const MarkerSet& set) {
 
 // The knee sign of a reference. ConvertOptions::reference_model named, or "auto" on a file legtrack
 // wrote: the SourceModelTable() entry (ResolveSourceModel). "auto" on another program's file: negative
-// in flexion when the median knee angle is below kAutoKneeNegative (ResolveSourceModel's rule,
+// in flexion when the median knee angle is below -5 degrees (GuessKneeSign, ResolveSourceModel's rule,
 // prior/training_set.h), labelled by what was measured rather than by a model's name (a Hamner file is
 // no gait2354 one), and logged naming convert's own option.
-constexpr double kAutoKneeNegative = -5.0 * M_PI / 180.0;
 
 struct ReferenceKneeSign {
   bool negative = false;
@@ -273,22 +272,13 @@ ReferenceKneeSign ResolveReferenceKneeSign(const OpenSimStorage& reference, cons
     out.negative = source.knee_flexion_negative;
     return out;
   }
-  const double scale = reference.in_degrees ? M_PI / 180.0 : 1.0;
-  std::vector<double> knee;
-  for (const int j : {kKneeAngleR, kKneeAngleL}) {
-    const int column = reference.ColumnIndex(std::string(kJointNames[j]));
-    if (column < 0) continue;
-    for (const auto& row : reference.rows) {
-      if (std::isfinite(row[column])) knee.push_back(row[column] * scale);
-    }
-  }
-  if (knee.empty()) {
+  const std::optional<KneeSignGuess> guess = GuessKneeSign(reference);
+  if (!guess) {
     out.label = "auto: no knee column";
     return out;
   }
-  std::nth_element(knee.begin(), knee.begin() + static_cast<std::ptrdiff_t>(knee.size() / 2), knee.end());
-  const double median = knee[knee.size() / 2];
-  out.negative = median < kAutoKneeNegative;
+  const double median = guess->median_knee;
+  out.negative = guess->negative;
   std::ostringstream degrees;
   degrees << std::fixed << std::setprecision(1) << median * 180.0 / M_PI;
   const std::string sign = out.negative ? "negative" : "positive";

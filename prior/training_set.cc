@@ -198,6 +198,24 @@ AngleRecording ReadOpenSimRecording(std::string_view text, const std::filesystem
 
 }  // namespace
 
+std::optional<KneeSignGuess> GuessKneeSign(const OpenSimStorage& storage) {
+  const double scale = storage.in_degrees ? kDegree : 1.0;
+  std::vector<double> knee;
+  for (const int j : {kKneeAngleR, kKneeAngleL}) {
+    const int column = storage.ColumnIndex(std::string(kJointNames[j]));
+    if (column < 0) continue;
+    for (const auto& row : storage.rows) {
+      if (std::isfinite(row[column])) knee.push_back(row[column] * scale);
+    }
+  }
+  if (knee.empty()) return std::nullopt;
+  std::nth_element(knee.begin(), knee.begin() + static_cast<std::ptrdiff_t>(knee.size() / 2), knee.end());
+  KneeSignGuess guess;
+  guess.median_knee = knee[knee.size() / 2];
+  guess.negative = guess.median_knee < -5.0 * kDegree;
+  return guess;
+}
+
 const SourceModel& ResolveSourceModel(const OpenSimStorage& storage, const std::string& source_model, bool* guessed) {
   std::string model_name = source_model;
   const bool ours = storage.WrittenByLegtrack();
@@ -205,22 +223,11 @@ const SourceModel& ResolveSourceModel(const OpenSimStorage& storage, const std::
   if (model_name == "auto" && ours) {
     model_name = "legtrack";  // the header says so: our names and signs, nothing to guess
   } else if (model_name == "auto") {
-    const double scale = storage.in_degrees ? kDegree : 1.0;
-    std::vector<double> knee;
-    for (const int j : {kKneeAngleR, kKneeAngleL}) {
-      const int column = storage.ColumnIndex(std::string(kJointNames[j]));
-      if (column < 0) continue;
-      for (const auto& row : storage.rows) knee.push_back(row[column] * scale);
-    }
-    bool negative = false;
-    if (!knee.empty()) {
-      std::nth_element(knee.begin(), knee.begin() + knee.size() / 2, knee.end());
-      negative = knee[knee.size() / 2] < -5.0 * kDegree;
-    }
+    const std::optional<KneeSignGuess> guess = GuessKneeSign(storage);
+    const bool negative = guess && guess->negative;
     model_name = negative ? "gait2354" : "rajagopal";
     LogInfo(storage.source.string() + ": knee flexion taken as " + (negative ? "negative" : "positive") +
-            " (median knee angle); name the model to override (legtrack-prior --source-model, "
-            "legtrack-convert --reference-model)");
+            " (median knee angle); name the model with --source-model to override");
   }
   const SourceModel* model = FindSourceModel(model_name);
   if (model == nullptr) {

@@ -17,6 +17,7 @@
 #include <Eigen/Core>
 #include <array>
 #include <filesystem>
+#include <optional>
 #include <string>
 #include <string_view>
 #include <vector>
@@ -34,6 +35,15 @@ struct SourceModel {
 const std::vector<SourceModel>& SourceModelTable();
 
 struct OpenSimStorage;
+// What the knee columns of a file of unknown model say about its knee sign: the median of the finite
+// knee_angle_{r,l} samples (radians) and whether it is below -5 degrees (knee flexion negative, as
+// gait2354 stores it). Empty when the file has no knee column.
+struct KneeSignGuess {
+  double median_knee = 0.0;
+  bool negative = false;
+};
+std::optional<KneeSignGuess> GuessKneeSign(const OpenSimStorage& storage);
+
 // The entry of SourceModelTable() named `source_model`, or for "auto": "legtrack" when the header
 // says legtrack wrote the file (OpenSimStorage::WrittenByLegtrack), else the one the storage's knee
 // columns suggest: knee flexion negative (gait2354) when the median of knee_angle_{r,l} is below
