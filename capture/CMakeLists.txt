@@ -1,8 +1,5 @@
-# Marker recordings (TRC, C3D), image sessions (session.yaml and the frame index), OpenSim models as
-# leg models (osim_model.cc, pugixml), and the conversion of marker recordings into joint angles and a
-# prior (marker sets, scaling, inverse kinematics), and the specs of its pictures (render/chart.h,
-# plain data): no OpenCV. Ceres stays PRIVATE (no Ceres type in
-# a capture header).
+# Marker recordings, image sessions, OpenSim models, inverse kinematics and the convert stage: no
+# OpenCV but in capture_io (below).
 
 # The shipped marker sets (marker_sets/*.yaml) are compiled into the library, so the program finds them
 # wherever it runs; editing a set re-runs the configure step.
@@ -25,28 +22,59 @@ endforeach()
 string(APPEND _builtin_text "  };\n  return texts;\n}\n}  // namespace legtrack::internal\n")
 file(CONFIGURE OUTPUT "${_builtin_cc}" CONTENT "${_builtin_text}" @ONLY)
 
-legtrack_add_library(capture
+# One target per concern, each with only the dependencies it uses (lowest first):
+#   markers   marker recordings (TRC, C3D), their filtering and gap-edge outliers, marker sets: core only
+#   session   image sessions: session.yaml and the frame index matched by time: core only
+#   osim      OpenSim models as leg models and as their exact kinematics, the marker kinematics
+#             interface the IK solves over: model, markers (pugixml private)
+#   ik        scaling, functional joints, AddBiomechanics' joint fits, inverse kinematics, why frames
+#             are flagged: osim (Ceres private: no Ceres type in a header)
+#   convert   the conversion of recordings to angles and a prior, its pictures' chart specs: ik, prior,
+#             render (the chart spec only, no OpenCV)
+# so that a reader of a TRC or a session.yaml (the tracker) links neither Ceres nor the IK.
+legtrack_add_library(markers
   SOURCES
     c3d.cc
-    convert.cc
-    convert_charts.cc
-    flag_reasons.cc
-    functional_joint.cc
-    joint_fit.cc
-    inverse_kinematics.cc
     marker_filter.cc
-    marker_kinematics.cc
     marker_outliers.cc
     marker_recording.cc
     marker_set.cc
-    osim_model.cc
     recording_io.cc
-    scaling.cc
-    session.cc
     trc.cc
     "${_builtin_cc}"
-  PUBLIC_DEPS legtrack::core legtrack::model legtrack::prior legtrack::render
-  PRIVATE_DEPS Ceres::ceres pugixml::pugixml
+  PUBLIC_DEPS legtrack::core
+)
+
+legtrack_add_library(session
+  SOURCES
+    session.cc
+  PUBLIC_DEPS legtrack::core
+)
+
+legtrack_add_library(osim
+  SOURCES
+    marker_kinematics.cc
+    osim_model.cc
+  PUBLIC_DEPS legtrack::model legtrack::markers
+  PRIVATE_DEPS pugixml::pugixml
+)
+
+legtrack_add_library(ik
+  SOURCES
+    flag_reasons.cc
+    functional_joint.cc
+    inverse_kinematics.cc
+    joint_fit.cc
+    scaling.cc
+  PUBLIC_DEPS legtrack::osim
+  PRIVATE_DEPS Ceres::ceres
+)
+
+legtrack_add_library(convert
+  SOURCES
+    convert.cc
+    convert_charts.cc
+  PUBLIC_DEPS legtrack::ik legtrack::prior legtrack::render
 )
 
 # The sphere / cylinder fits' step loops vectorise their square roots (whose values are IEEE's
@@ -61,12 +89,12 @@ endif()
 legtrack_add_library(capture_io
   SOURCES
     session_io.cc
-  PUBLIC_DEPS legtrack::capture legtrack::core_io
+  PUBLIC_DEPS legtrack::session legtrack::core_io
   PRIVATE_DEPS opencv_core opencv_videoio
 )
 
 # The program draws the pictures (render_io's LineChartPng, passed to RunConvert).
 legtrack_add_executable(legtrack-convert
   SOURCES legtrack_convert_main.cc
-  DEPS legtrack::capture legtrack::render_io CLI11::CLI11
+  DEPS legtrack::convert legtrack::render_io CLI11::CLI11
 )

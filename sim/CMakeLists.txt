@@ -11,7 +11,7 @@ legtrack_add_library(sim
     scan.cc
     scenario.cc
     session_simulator.cc
-  PUBLIC_DEPS legtrack::core legtrack::render legtrack::model legtrack::capture
+  PUBLIC_DEPS legtrack::core legtrack::render legtrack::model legtrack::markers legtrack::session
   PRIVATE_DEPS opencv_core opencv_imgproc legtrack::core_io legtrack::model_tool
                legtrack::calib
 )

@@ -3,7 +3,7 @@ legtrack_add_test(capture_test
     c3d_test.cc
     session_test.cc
     trc_test.cc
-  DEPS legtrack::capture
+  DEPS legtrack::markers legtrack::session
   REAL_DATA "C3dReal.*:Trc.EveryFileInTheSharedFolderReadsAsSourcesStates:Trc.YUpFilesBecomeZUpWithFeetNearTheFloor:Trc.HeaderVariantsAreRead:Trc.RealFilesRoundTripExactlyAndInMillimetresToAFewUlp:Trc.BytesReadersGiveWhatThePathReadersGiveOnRealFiles"
 )
 
@@ -14,13 +14,13 @@ legtrack_add_test(capture_io_test
   DEPS legtrack::capture_io opencv_core opencv_videoio
 )
 
-# Marker sets, scaling, inverse kinematics and conversion (Ceres comes through legtrack::capture).
+# Marker sets, scaling, inverse kinematics and conversion.
 legtrack_add_test(convert_test
   SOURCES
     convert_test.cc
     flag_reasons_test.cc
     marker_outliers_test.cc
-  DEPS legtrack::capture
+  DEPS legtrack::convert
   E2E "ConvertBadInput.*"
   REAL_DATA "ConvertReal.*:FlagReasonsReal.*:InverseKinematics.ExactOpenSimChainRecoversSimulatedWalking:InverseKinematics.JointTermsOnSimulatedMarkersOfTheExactChain:GapOutliers.AddBiomechanicsWalkingGapEdges"
 )
@@ -30,7 +30,7 @@ add_dependencies(convert_test legtrack-convert)  # its command-line tests run th
 legtrack_add_test(osim_test
   SOURCES
     osim_model_test.cc
-  DEPS legtrack::capture legtrack::model pugixml::pugixml
+  DEPS legtrack::osim legtrack::model pugixml::pugixml
   REAL_DATA "OsimBadInput.ExtraCoordinateOfNoWeldedBodyIsAnError:OsimRead.TextReadOnceBuildsWhatThePathBuilds:OsimNimbleReading.ExactChainMatchesLowestPowerFirstPolynomials:Models/SharedOsim.*"
 )
 
@@ -38,14 +38,14 @@ legtrack_add_test(osim_test
 legtrack_add_test(functional_joint_test
   SOURCES
     functional_joint_test.cc
-  DEPS legtrack::capture legtrack::sim
+  DEPS legtrack::ik legtrack::sim
 )
 
 # AddBiomechanics' sphere / cylinder joint fits on simulated marker trials.
 legtrack_add_test(joint_fit_test
   SOURCES
     joint_fit_test.cc
-  DEPS legtrack::capture legtrack::model
+  DEPS legtrack::ik legtrack::model
 )
 
 # convert's pictures (render_io draws them, core_io reads them back: imgcodecs, so apart from
@@ -53,5 +53,5 @@ legtrack_add_test(joint_fit_test
 legtrack_add_test(convert_io_test
   SOURCES
     convert_pictures_test.cc
-  DEPS legtrack::capture legtrack::render_io legtrack::core_io
+  DEPS legtrack::convert legtrack::render_io legtrack::core_io
 )
