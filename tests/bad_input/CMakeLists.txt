@@ -1,0 +1,15 @@
+# The bad-input suite (issue 16): the five tools run on bad input, full and read-only disks, and
+# killed midway. Links only legtrack::core (no OpenCV: ctest starts one process per case).
+legtrack_add_test(bad_input_test
+  SOURCES
+    bad_input_test.cc
+    cases_calibrate.cc
+    cases_convert.cc
+    cases_model_prior.cc
+    cases_simulate.cc
+    commands.cc
+    harness.cc
+    known_failures.cc
+  DEPS legtrack::core
+)
+add_dependencies(bad_input_test legtrack-calibrate legtrack-convert legtrack-model legtrack-prior legtrack-simulate)
