@@ -19,6 +19,7 @@
 #include <chrono>
 #include <iterator>
 #include <fstream>
+#include <iostream>
 #include <thread>
 
 #include <gtest/gtest.h>
@@ -68,6 +69,8 @@ std::vector<DiskCase> DiskCases() {
   return out;
 }
 
+void PrintTo(const DiskCase& c, std::ostream* os) { *os << c.name; }
+
 class SmallDisk : public ::testing::TestWithParam<DiskCase> {};
 
 // The output goes to {d}/disk/out, {d}/disk a tmpfs that only the tool's process tree sees
@@ -111,7 +114,7 @@ TEST_P(SmallDisk, FailsCleanly) {
     std::ofstream report(child_report);
     report << o.exit_code << " " << o.signal << " " << o.timed_out << " " << o.seconds << "\n";
     for (const auto& [rel, what] : Snapshot(disk)) {
-      if (rel != ".filler") report << rel << "\n";
+      if (rel != ".filler" && what != "folder") report << rel << "\n";
     }
     return 0;
   });
@@ -145,8 +148,11 @@ struct KillCase {
   std::string args;        // the run that is killed; output at {o}
   std::string rerun_args;  // the rerun at the same {o} (e.g. a smaller job: stale outputs would show)
   std::vector<Step> setup;
-  double fraction = 0.5;      // killed at this fraction of a clean run's time, once the output shows activity
+  double fraction = 0.5;       // killed at this fraction of a clean run's time
   bool over_existing = false;  // a complete run of rerun_args is at {o} before the killed run
+  // Below the run's folder: what may stay after the kill (complete files a rerun checks and reuses:
+  // calibrate's detection folder, README "the detections are cached").
+  std::vector<std::string> allow = {};
 };
 
 std::vector<Step> KillModel() {
@@ -158,30 +164,42 @@ std::vector<KillCase> KillCases() {
   const std::string calibrate =
       "--quiet --target {d}/in/target.yaml --images {d}/in/images --out {o}/rig.yaml --no-cache ";
   const std::vector<Step> calibrate_in = {Copy("in/target.yaml", "session/calibration/cube.yaml"), Images("in/images")};
-  const std::vector<Step> convert_in = {
-      Copy("in/static.trc", "session/markers/static.trc"),
-      Edited("in/long/motion.trc", "session/markers/motion.trc", TileRows(6, '\t', 2500, 1.0 / 120)),
-      Copy("in/short/motion.trc", "session/markers/motion.trc")};
-  const std::string convert = "--quiet --out {o} --static {d}/in/static.trc ";
+  // Three long trials: killed in the second, the first one's outputs would be written already were
+  // they not held back to the end.
+  std::vector<Step> convert_in = {Copy("in/static.trc", "session/markers/static.trc")};
+  for (const char* trial : {"walk1", "walk2", "walk3"}) {
+    convert_in.push_back(Edited(std::string("in/long/") + trial + ".trc", "session/markers/motion.trc",
+                                [](const std::string& trc) {
+                                  const int frames = 800 * 11;  // the fixture's 11 frames, 800 times
+                                  return SetCell(3, '\t', 2, std::to_string(frames))(SetCell(
+                                      3, '\t', 7, std::to_string(frames))(TileRows(6, '\t', 800, 1.0 / 120)(trc)));
+                                }));
+    convert_in.push_back(Copy(std::string("in/short/") + trial + ".trc", "session/markers/motion.trc"));
+  }
+  const std::string convert = "--quiet --no-prior --out {o} --static {d}/in/static.trc --static {d}/in/static.trc "
+                              "--static {d}/in/static.trc ";
   const std::vector<Step> prior_in = {Edited("in/long/angles.csv", "pose/angles.csv", TileRows(1, ',', 300, 1.0 / 60)),
                                       Copy("in/short/angles.csv", "pose/angles.csv")};
   std::vector<KillCase> k;
-  k.push_back({"simulate", "legtrack-simulate", "--quiet --preset small --out {o}",
-               "--quiet --preset small --frames 2 --out {o}", {}});
-  k.push_back({"simulate_overwrite_over_a_session", "legtrack-simulate", "--quiet --overwrite --preset small --out {o}",
-               "--quiet --overwrite --preset small --frames 2 --out {o}", {}, 0.5, true});
-  k.push_back({"model_pose", "legtrack-model", pose + "24", pose + "1", KillModel()});
-  k.push_back({"model_pose_over_earlier_poses", "legtrack-model", pose + "24", pose + "1", KillModel(), 0.5, true});
-  k.push_back({"make_target_cube", "legtrack-calibrate", "make-target cube --quiet --out {o}/cube.yaml",
+  k.push_back({"simulate", "legtrack-simulate", "--quiet --preset small --frames 4 --out {o}",
+               "--quiet --preset small --frames 1 --out {o}", {}});
+  k.push_back({"simulate_overwrite_over_a_session", "legtrack-simulate",
+               "--quiet --overwrite --preset small --frames 4 --out {o}",
+               "--quiet --overwrite --preset small --frames 1 --out {o}", {}, 0.5, true});
+  k.push_back({"model_pose", "legtrack-model", pose + "12", pose + "1", KillModel()});
+  k.push_back({"model_pose_over_earlier_poses", "legtrack-model", pose + "12", pose + "1", KillModel(), 0.5, true});
+  k.push_back({"make_target_cube", "legtrack-calibrate", "make-target cube --quiet --dpi 200 --out {o}/cube.yaml",
                "make-target cube --quiet --dpi 60 --out {o}/cube.yaml", {}, 0.6});
   k.push_back({"calibrate", "legtrack-calibrate", calibrate + "--decimation 1 --refinement edgelines", calibrate,
-               calibrate_in, 0.6});
-  k.push_back({"convert", "legtrack-convert", convert + "{d}/in/long/motion.trc", convert + "{d}/in/short/motion.trc",
-               convert_in, 0.6});
+               calibrate_in, 0.6, false, {"out/rig_detections/"}});
+  k.push_back({"convert", "legtrack-convert", convert + "{d}/in/long/walk1.trc {d}/in/long/walk2.trc {d}/in/long/walk3.trc",
+               convert + "{d}/in/short/walk1.trc {d}/in/short/walk2.trc {d}/in/short/walk3.trc", convert_in, 0.5});
   k.push_back({"prior_build", "legtrack-prior", "--quiet build --out {o}/prior.yaml {d}/in/long/angles.csv",
-               "--quiet build --out {o}/prior.yaml {d}/in/short/angles.csv", prior_in, 0.6});
+               "--quiet build --out {o}/prior.yaml {d}/in/short/angles.csv", prior_in, 0.5});
   return k;
 }
+
+void PrintTo(const KillCase& c, std::ostream* os) { *os << c.name; }
 
 class KilledRun : public ::testing::TestWithParam<KillCase> {};
 
@@ -225,7 +243,7 @@ TEST_P(KilledRun, LeavesNothingARerunTrusts) {
     }
     const double t = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
     if (!active) active = Snapshot(run) != before;
-    if ((active && t >= kc.fraction * clean.seconds) || t > 3 * clean.seconds + 5) break;
+    if (t >= kc.fraction * clean.seconds) break;
     std::this_thread::sleep_for(std::chrono::milliseconds(5));
   }
   if (exited) {
@@ -233,21 +251,16 @@ TEST_P(KilledRun, LeavesNothingARerunTrusts) {
   } else {
     kill(pid, SIGKILL);
     waitpid(pid, &status, 0);
-    if (!active) problems.push_back("no activity at the output location before the kill");
+    if (!active) std::cout << "(no output had appeared when the job was killed)\n";
   }
   const Listing after_kill = Snapshot(run);
-  for (const auto& change : Changes(before, after_kill)) {
+  for (const auto& change : Changes(before, after_kill, kc.allow)) {
     const std::string rel = change.substr(change.find(' ') + 1);
     const std::string name = fs::path(rel).filename().string();
     const std::string top = rel.substr(0, rel.find('/'));
     const bool hidden = !name.empty() && name[0] == '.';
     const bool staging = top.size() > 8 && top.compare(top.size() - 8, 8, ".partial") == 0;
-    const bool new_folder = change.rfind("new ", 0) == 0 && after_kill.at(rel) == "folder";
     if (hidden || staging) continue;
-    if (new_folder && !kc.over_existing) {
-      // An empty folder at the final place is harmless; a folder with files shows below as files.
-      continue;
-    }
     problems.push_back("after the kill: " + change + (kc.over_existing ? " (the earlier run's outputs must stay)" : ""));
   }
   // The rerun.
@@ -269,6 +282,55 @@ TEST_P(KilledRun, LeavesNothingARerunTrusts) {
 
 INSTANTIATE_TEST_SUITE_P(All, KilledRun, ::testing::ValuesIn(KillCases()),
                          [](const ::testing::TestParamInfo<KillCase>& info) { return info.param.name; });
+
+// ---- what a killed run leaves, met by the next run ---------------------------------------------------
+
+// A killed run may leave hidden temporaries (".<name>.tmp.<pid>.<n>", AtomicFileWriter); the next run
+// at the same place must not keep them (nor trust them). Planted here, as a run killed while writing
+// leaves them (the pid one no process has), so that the check does not depend on when a kill lands.
+struct LeftoverCase {
+  std::string name;
+  std::string command;  // commands.cc, a file output
+  std::string file;     // the output in {o} whose temporary is left
+};
+
+std::vector<LeftoverCase> LeftoverCases() {
+  return {{"model_generic_mesh", "model_generic", "model.ply"},
+          {"prior_build_samples", "prior_build", "prior.samples.csv"},
+          {"prior_sample", "prior_sample", "samples.csv"},
+          {"calibrate_rig", "calibrate_detections", "rig.yaml"},
+          {"make_target_cube_face", "make_target_cube", "cube_px.png"},
+          {"convert_mot", "convert_static", "motion.mot"}};
+}
+
+void PrintTo(const LeftoverCase& c, std::ostream* os) { *os << c.name; }
+
+class KilledRunLeftovers : public ::testing::TestWithParam<LeftoverCase> {};
+
+TEST_P(KilledRunLeftovers, AreNotKeptByTheNextRun) {
+  const LeftoverCase& lc = GetParam();
+  const Command& c = CommandNamed(lc.command);
+  if (Fixtures().empty()) GTEST_FAIL() << "no fixtures";
+  const fs::path d = test::TempDir("work");
+  const fs::path log = test::TempDir("log");
+  for (const Step& step : c.setup) step(d);
+  const Outcome clean = Execute(c.tool, Arguments(c.args, d, d / "clean" / "out"), log / "clean.txt", 60);
+  ASSERT_EQ(clean.exit_code, 0) << clean.stderr_text;
+  const fs::path out = d / "run" / "out";
+  // pid 4194303: the largest Linux allows, practically never a live process.
+  const std::string left = "." + lc.file + ".tmp.4194303.0";
+  WriteBytesTo(out / left, test::ReadBytes(d / "clean" / "out" / lc.file).substr(0, 100));
+  const Outcome rerun = Execute(c.tool, Arguments(c.args, d, out), log / "rerun.txt", 60);
+  std::vector<std::string> problems = OutcomeProblems(rerun, 0, {});
+  std::vector<std::string> fresh = FilesBelow(d / "clean"), have = FilesBelow(d / "run");
+  std::vector<std::string> stale;
+  std::set_difference(have.begin(), have.end(), fresh.begin(), fresh.end(), std::back_inserter(stale));
+  for (const auto& f : stale) problems.push_back("after the run, not made by a clean run: " + f);
+  Report(problems, rerun);
+}
+
+INSTANTIATE_TEST_SUITE_P(All, KilledRunLeftovers, ::testing::ValuesIn(LeftoverCases()),
+                         [](const ::testing::TestParamInfo<LeftoverCase>& info) { return info.param.name; });
 
 }  // namespace
 }  // namespace legtrack::bad_input

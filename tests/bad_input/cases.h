@@ -35,6 +35,13 @@ inline Case NewCase(std::string name, std::string tool, std::string args, std::v
   return c;
 }
 
+// `first` and then `rest`: a case's file first among the substrings it expects.
+inline std::vector<std::string> Prepend(std::string first, const std::vector<std::string>& rest) {
+  std::vector<std::string> all = {std::move(first)};
+  all.insert(all.end(), rest.begin(), rest.end());
+  return all;
+}
+
 // gtest prints a parameter by this (the case's name, not its bytes).
 inline void PrintTo(const Case& c, std::ostream* os) { *os << c.name; }
 

@@ -49,10 +49,11 @@ std::vector<Case> CalibrateCases() {
   v.push_back(K("jpg_garbage_after_a_jpeg_signature", kCalibrate,
                 With(CalIn(), {Write("in/images/cam1/view_010.jpg", std::string("\xff\xd8\xff\xe0", 4) + Garbage(2000))}),
                 {jpg}));
+  // A camera whose only image is a truncated JPEG (shared data: a real one, cut).
   v.push_back(K("jpg_truncated", kCalibrate,
-                With(CalIn(), {CopyShared("in/images/cam1/view_010.jpg", "calib/opencv_chessboard_stereo/left01.jpg",
+                With(CalIn(), {CopyShared("in/images/cam5/view_000.jpg", "calib/opencv_chessboard_stereo/left01.jpg",
                                           Truncate(0.3))}),
-                {jpg}));
+                {"{d}/in/images/cam5/view_000.jpg"}));
   v.push_back(K("png_that_is_text", kCalibrate,
                 With(CalIn(), {Write("in/images/cam3/view_001.png", "not an image\n")}), {"{d}/in/images/cam3/view_001.png"}));
   v.push_back(K("png_of_another_size_in_a_camera", kCalibrate,
@@ -123,7 +124,7 @@ std::vector<Case> CalibrateCases() {
   // Targets that cannot be.
   const std::string target = "{d}/in/target.yaml";
   auto target_edit = [&](const std::string& name, Edit edit, std::vector<std::string> expect) {
-    expect.insert(expect.begin(), target);
+    expect = Prepend(target, expect);
     v.push_back(K("target_" + name, kFromDetections,
                   {Edited("in/target.yaml", "session/calibration/cube.yaml", edit), Copy("in/det", "cal/rig_detections")},
                   expect));
@@ -199,7 +200,7 @@ std::vector<Case> CalibrateCases() {
   v.push_back(K("make_target_kind_unknown", "make-target sphere --out {o}/t.yaml", {}, {"sphere OR cube, board"}));
   // compare: rigs with impossible values (issue 16: focal length 1e300 was compared without complaint).
   auto rig_edit = [&](const std::string& name, Edit edit, std::vector<std::string> expect) {
-    expect.insert(expect.begin(), "{d}/in/rig.yaml");
+    expect = Prepend("{d}/in/rig.yaml", expect);
     v.push_back(K("compare_rig_" + name, kCompare,
                   {Copy("in/reference.yaml", "session/rig.yaml"), Edited("in/rig.yaml", "cal/rig.yaml", edit)}, expect));
   };

@@ -1,7 +1,11 @@
 // legtrack-convert on bad input: marker recordings mislabelled, out of range, out of order, empty;
 // marker sets, references and options that do not fit.
 #include <cmath>
+#include <cstdlib>
 #include <sstream>
+#include <string>
+
+#include <gtest/gtest.h>
 
 #include "tests/bad_input/cases.h"
 
@@ -29,29 +33,29 @@ Case K(std::string name, std::string args, std::vector<Step> setup, std::vector<
 }
 
 // Field `index` (0-based) of the TRC's third line (DataRate CameraRate NumFrames NumMarkers Units ...).
-Edit TrcHeader(int index, std::string value) {
-  return [index, value](const std::string& text) {
-    std::istringstream in(text);
-    std::string out, line;
-    for (int n = 1; std::getline(in, line); ++n) {
-      if (n == 3) {
-        std::vector<std::string> cells;
-        std::string cell;
-        std::istringstream fields(line);
-        while (std::getline(fields, cell, '\t')) cells.push_back(cell);
-        cells[index] = value;
-        line.clear();
-        for (size_t i = 0; i < cells.size(); ++i) line += (i ? "\t" : "") + cells[i];
-      }
-      out += line + "\n";
-    }
-    return out;
-  };
-}
+Edit TrcHeader(int index, std::string value) { return SetCell(3, '\t', index, value); }
 
 // One data cell of a TRC (data row `row` from 0, column `col` from 0: 0 frame, 1 time, 2.. X Y Z).
 Edit TrcCell(int row, int col, std::string value) {
   return MapCells(6, '\t', 0, [=](int r, int c, const std::string& cell) { return r == row && c == col ? value : cell; });
+}
+
+// The offset of the data of the C3D parameter `name` (int16 or its first word), or npos.
+size_t C3dParameterData(const std::string& bytes, const std::string& name) {
+  for (size_t at = bytes.find(name, 512); at != std::string::npos; at = bytes.find(name, at + 1)) {
+    const int length = static_cast<signed char>(bytes[at - 2]);
+    if (std::abs(length) != static_cast<int>(name.size())) continue;
+    const size_t type = at + name.size() + 2;  // after the 2-byte offset to the next record
+    const int dims = static_cast<unsigned char>(bytes[type + 1]);
+    return type + 2 + dims;
+  }
+  ADD_FAILURE() << "no C3D parameter " << name;
+  return std::string::npos;
+}
+void SetC3dWord(std::string* bytes, size_t at, unsigned value) {
+  if (at == std::string::npos || at + 2 > bytes->size()) return;
+  (*bytes)[at] = static_cast<char>(value & 0xff);
+  (*bytes)[at + 1] = static_cast<char>((value >> 8) & 0xff);
 }
 
 Edit ScaleCoordinates(double factor) {
@@ -69,7 +73,7 @@ std::vector<Case> ConvertCases() {
   std::vector<Case> v;
   auto motion = [&](const std::string& name, Edit edit, std::vector<std::string> expect,
                     std::vector<std::string> forbid = {}) {
-    expect.insert(expect.begin(), kMotion);
+    expect = Prepend(kMotion, expect);
     v.push_back(K("trc_" + name, kConvert,
                   {Copy("in/static.trc", "session/markers/static.trc"),
                    Edited("in/motion.trc", "session/markers/motion.trc", edit)},
@@ -104,7 +108,8 @@ std::vector<Case> ConvertCases() {
   motion("zero_frames", [](const std::string& t) { return TrcHeader(2, "0")(KeepLines(6)(t)); }, {"frame"},
          {"match no marker set"});
   motion("header_only", KeepLines(5), {}, {"match no marker set"});
-  motion("num_frames_more_than_the_rows", TrcHeader(2, "40"), {"NumFrames"});
+  // The hint must be something the user can do (not a library option the tool does not offer).
+  motion("num_frames_more_than_the_rows", TrcHeader(2, "40"), {"NumFrames"}, {"require_header_frame_count"});
   motion("num_markers_wrong", TrcHeader(3, "15"), {"NumMarkers"});
   motion("data_rate_zero", TrcHeader(0, "0"), {"DataRate"});
   motion("data_rate_negative", TrcHeader(0, "-120"), {"DataRate"});
@@ -136,12 +141,13 @@ std::vector<Case> ConvertCases() {
                 {CopyShared("in/trial.c3d", c3d, Truncate(0.5))}, {"{d}/in/trial.c3d"}));
   v.push_back(K("c3d_zero_frames", "--quiet --no-pictures --out {o} {d}/in/trial.c3d",
                 {CopyShared("in/trial.c3d", c3d, [](const std::string& bytes) {
-                  // Header words 4 and 5 (1-based): first and last frame; last = first - 1.
+                  // No frame: the header's last frame one before its first, POINT:FRAMES 0 and
+                  // TRIAL:ACTUAL_END_FIELD one before ACTUAL_START_FIELD (Intel byte order, as this file).
                   std::string out = bytes;
                   const unsigned first = static_cast<unsigned char>(out[6]) | (static_cast<unsigned char>(out[7]) << 8);
-                  const unsigned last = first - 1;
-                  out[8] = static_cast<char>(last & 0xff);
-                  out[9] = static_cast<char>((last >> 8) & 0xff);
+                  SetC3dWord(&out, 8, first - 1);
+                  SetC3dWord(&out, C3dParameterData(out, "FRAMES"), 0);
+                  SetC3dWord(&out, C3dParameterData(out, "ACTUAL_END_FIELD"), first - 1);
                   return out;
                 })},
                 {"{d}/in/trial.c3d", "frame"}, {"match no marker set"}));
@@ -174,7 +180,7 @@ std::vector<Case> ConvertCases() {
   // References.
   const std::string with_reference = kConvert + " --reference {d}/in/reference.mot";
   auto reference = [&](const std::string& name, Edit edit, std::vector<std::string> expect) {
-    expect.insert(expect.begin(), "{d}/in/reference.mot");
+    expect = Prepend("{d}/in/reference.mot", expect);
     v.push_back(K("reference_" + name, with_reference,
                   With(TrcIn(), {Edited("in/reference.mot", "session/truth/angles.mot", edit)}), expect));
   };

@@ -142,7 +142,7 @@ std::vector<Case> ModelCases() {
   // pose --pose-csv: angles that cannot be (issue 16: degrees and 1e300 passed).
   const std::string pose_csv = "--quiet pose --model {d}/in/model.yaml --pose-csv {d}/in/angles.csv --every 20 --out {o}";
   auto angles = [&](const std::string& name, Edit edit, std::vector<std::string> expect) {
-    expect.insert(expect.begin(), "{d}/in/angles.csv");
+    expect = Prepend("{d}/in/angles.csv", expect);
     v.push_back(K("pose_csv_" + name, tool, pose_csv, With(ModelIn(), {Edited("in/angles.csv", "pose/angles.csv", edit)}),
                   expect));
   };
@@ -163,7 +163,7 @@ std::vector<Case> ModelCases() {
   angles("semicolons_for_commas", ReplaceAll(",", ";"), {});
   // Model files that cannot be.
   auto model = [&](const std::string& name, Edit edit, std::vector<std::string> expect) {
-    expect.insert(expect.begin(), "{d}/in/model.yaml");
+    expect = Prepend("{d}/in/model.yaml", expect);
     v.push_back(K("pose_model_" + name, tool, pose + "--motion walking --cycles 1 --every 20",
                   {Edited("in/model.yaml", "model/model.yaml", edit), Copy("in/model.ply", "model/model.ply")}, expect));
   };
@@ -186,7 +186,7 @@ std::vector<Case> PriorCases() {
   const char* tool = "legtrack-prior";
   const std::string build = "--quiet build --out {o}/prior.yaml {d}/in/a.csv";
   auto input = [&](const std::string& name, Edit edit, std::vector<std::string> expect) {
-    expect.insert(expect.begin(), "{d}/in/a.csv");
+    expect = Prepend("{d}/in/a.csv", expect);
     v.push_back(K("build_" + name, tool, build, {Edited("in/a.csv", "pose/angles.csv", edit)}, expect));
   };
   // Issue 16: degrees where radians are expected passed (sigma 313 degrees); 1e300 passed into a prior.
@@ -232,7 +232,7 @@ std::vector<Case> PriorCases() {
   };
   const std::string info = "--quiet info {d}/in/prior.yaml";
   auto prior_edit = [&](const std::string& name, Edit edit, std::vector<std::string> expect) {
-    expect.insert(expect.begin(), "{d}/in/prior.yaml");
+    expect = Prepend("{d}/in/prior.yaml", expect);
     prior("info_prior_" + name, info,
           {Edited("in/prior.yaml", "prior/prior.yaml", edit), Copy("in/prior.samples.csv", "prior/prior.samples.csv")},
           expect);
@@ -267,7 +267,7 @@ std::vector<Case> PriorCases() {
   // eval (issue 16: queries in degrees passed).
   const std::string eval = "--quiet eval {d}/in/prior.yaml {d}/in/q.csv --out {o}/eval.csv";
   auto query = [&](const std::string& name, Edit edit, std::vector<std::string> expect) {
-    expect.insert(expect.begin(), "{d}/in/q.csv");
+    expect = Prepend("{d}/in/q.csv", expect);
     v.push_back(K("eval_queries_" + name, tool, eval, With(PriorIn(), {Edited("in/q.csv", "pose/angles.csv", edit)}),
                   expect));
   };

@@ -53,7 +53,7 @@ std::vector<Case> SimulateCases() {
                 {Copy("session", "session")}, {"{d}/session", "overwrit"}));
   // Scenario files.
   auto scenario = [&](const std::string& name, const std::string& extra, std::vector<std::string> expect) {
-    expect.insert(expect.begin(), "{d}/in/s.yaml");
+    expect = Prepend("{d}/in/s.yaml", expect);
     Case c = K("scenario_" + name, "--quiet --scenario {d}/in/s.yaml --out {o}", {Write("in/s.yaml", kScenarioBase + extra)},
                expect);
     c.timeout = 20;

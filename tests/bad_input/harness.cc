@@ -251,6 +251,21 @@ Edit KeepLines(int n) {
   };
 }
 
+Edit SetCell(int line, char sep, int index, std::string value) {
+  return [=](const std::string& in) {
+    std::vector<std::string> lines = SplitLines(in);
+    if (line < 1 || line > static_cast<int>(lines.size())) {
+      ADD_FAILURE() << "edit: no line " << line;
+      return in;
+    }
+    std::vector<std::string> cells = SplitCells(lines[line - 1], sep);
+    if (index >= static_cast<int>(cells.size())) ADD_FAILURE() << "edit: line " << line << " has no cell " << index;
+    else cells[index] = value;
+    lines[line - 1] = JoinCells(cells, sep);
+    return JoinLines(lines);
+  };
+}
+
 Edit Truncate(double fraction) {
   return [fraction](const std::string& in) {
     size_t cut = static_cast<size_t>(fraction * in.size());
@@ -435,8 +450,12 @@ std::vector<std::string> Changes(const Listing& before, const Listing& after, co
   for (const auto& [rel, what] : after) {
     if (is_allowed(rel)) continue;
     const auto it = before.find(rel);
-    if (it == before.end()) out.push_back("new " + rel);
-    else if (it->second != what) out.push_back("changed " + rel);
+    // A new folder is no output by itself (a file in it is listed on its own).
+    if (it == before.end()) {
+      if (what != "folder") out.push_back("new " + rel);
+    } else if (it->second != what) {
+      out.push_back("changed " + rel);
+    }
   }
   for (const auto& [rel, what] : before) {
     if (!after.count(rel) && !is_allowed(rel)) out.push_back("removed " + rel);

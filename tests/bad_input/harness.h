@@ -42,6 +42,8 @@ using Step = std::function<void(const fs::path& dir)>;
 using Edit = std::function<std::string(const std::string&)>;
 
 Step Write(std::string rel, std::string bytes);
+// Writes `bytes` to `path`, its folders created.
+void WriteBytesTo(const fs::path& path, const std::string& bytes);
 // A fixture file or folder (relative to Fixtures()) copied to `rel`.
 Step Copy(std::string rel, std::string fixture);
 // A fixture file copied with its bytes changed by `edit`.
@@ -60,6 +62,8 @@ Edit ReplaceAll(std::string from, std::string to);
 // Lines (1-based) [first, last] replaced by `text` (without a newline; "" drops them).
 Edit ReplaceLines(int first, int last, std::string text);
 Edit KeepLines(int n);
+// Cell `index` (0-based, split at `sep`) of line `line` (1-based) set to `value`.
+Edit SetCell(int line, char sep, int index, std::string value);
 // The first `fraction` of the bytes, cut inside a line (a half-written last line).
 Edit Truncate(double fraction);
 // Every data cell (after `header_lines`, split at `sep`) from column `first_col` (0-based) on mapped
@@ -101,7 +105,8 @@ Outcome Execute(const std::string& tool, const std::vector<std::string>& argv, c
 // Every entry below `dir` (relative path -> type, size, modification time), symlinks not followed.
 using Listing = std::map<std::string, std::string>;
 Listing Snapshot(const fs::path& dir);
-// What changed between two listings: "new a/b", "changed a", "removed c"; `allowed` prefixes skipped.
+// What changed between two listings: "new a/b", "changed a", "removed c"; `allowed` prefixes skipped,
+// and new folders (the files in them are listed).
 std::vector<std::string> Changes(const Listing& before, const Listing& after,
                                  const std::vector<std::string>& allowed = {});
 // The relative paths of the regular files below `dir`, sorted.
