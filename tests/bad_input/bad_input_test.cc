@@ -8,8 +8,11 @@
 //                   truncated, another kind of file
 //   OutputLocation  the output a file, a folder, under a file; a second output a folder
 //   SmallDisk       the output on a read-only file system, a full one, one that fills midway
-//   KilledRun       a run killed midway: nothing under the final names, and a rerun leaves only
-//                   fresh outputs
+//   KilledRun       a run killed (SIGKILL) midway: nothing under the final names, and a rerun leaves
+//                   only fresh outputs
+//   KilledRunLeftovers  the hidden temporary a killed run leaves, met by the next run
+// Inputs are made by the tools themselves once per build folder (harness.h Fixtures), copied and
+// modified into each case's own folder.
 // Cases known to fail on today's code are listed, with their defect, in known_failures.cc; they still
 // fail (the list explains, it does not hide).
 #include <signal.h>
@@ -17,9 +20,9 @@
 
 #include <algorithm>
 #include <chrono>
-#include <iterator>
 #include <fstream>
 #include <iostream>
+#include <iterator>
 #include <thread>
 
 #include <gtest/gtest.h>
@@ -148,11 +151,14 @@ struct KillCase {
   std::string args;        // the run that is killed; output at {o}
   std::string rerun_args;  // the rerun at the same {o} (e.g. a smaller job: stale outputs would show)
   std::vector<Step> setup;
-  double fraction = 0.5;       // killed at this fraction of a clean run's time
+  double fraction = 0.5;       // killed at this fraction of a clean run's time (see at_first_output)
   bool over_existing = false;  // a complete run of rerun_args is at {o} before the killed run
   // Below the run's folder: what may stay after the kill (complete files a rerun checks and reuses:
   // calibrate's detection folder, README "the detections are cached").
   std::vector<std::string> allow = {};
+  // Killed as soon as anything appears at the output (its writing phase) instead: for jobs that write
+  // everything at their end.
+  bool at_first_output = false;
 };
 
 std::vector<Step> KillModel() {
@@ -189,13 +195,14 @@ std::vector<KillCase> KillCases() {
   k.push_back({"model_pose", "legtrack-model", pose + "12", pose + "1", KillModel()});
   k.push_back({"model_pose_over_earlier_poses", "legtrack-model", pose + "12", pose + "1", KillModel(), 0.5, true});
   k.push_back({"make_target_cube", "legtrack-calibrate", "make-target cube --quiet --dpi 200 --out {o}/cube.yaml",
-               "make-target cube --quiet --dpi 60 --out {o}/cube.yaml", {}, 0.6});
+               "make-target cube --quiet --dpi 60 --out {o}/cube.yaml", {}, 0, false, {}, /*at_first_output=*/true});
   k.push_back({"calibrate", "legtrack-calibrate", calibrate + "--decimation 1 --refinement edgelines", calibrate,
-               calibrate_in, 0.6, false, {"out/rig_detections/"}});
+               calibrate_in, 0.5, false, {"out/rig_detections/"}});
   k.push_back({"convert", "legtrack-convert", convert + "{d}/in/long/walk1.trc {d}/in/long/walk2.trc {d}/in/long/walk3.trc",
-               convert + "{d}/in/short/walk1.trc {d}/in/short/walk2.trc {d}/in/short/walk3.trc", convert_in, 0.5});
+               convert + "{d}/in/short/walk1.trc {d}/in/short/walk2.trc {d}/in/short/walk3.trc", convert_in, 0, false,
+               {}, /*at_first_output=*/true});
   k.push_back({"prior_build", "legtrack-prior", "--quiet build --out {o}/prior.yaml {d}/in/long/angles.csv",
-               "--quiet build --out {o}/prior.yaml {d}/in/short/angles.csv", prior_in, 0.5});
+               "--quiet build --out {o}/prior.yaml {d}/in/short/angles.csv", prior_in, 0.4});
   return k;
 }
 
@@ -243,7 +250,8 @@ TEST_P(KilledRun, LeavesNothingARerunTrusts) {
     }
     const double t = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
     if (!active) active = Snapshot(run) != before;
-    if (t >= kc.fraction * clean.seconds) break;
+    if (kc.at_first_output ? active : t >= kc.fraction * clean.seconds) break;
+    if (t > 3 * clean.seconds + 5) break;
     std::this_thread::sleep_for(std::chrono::milliseconds(5));
   }
   if (exited) {
