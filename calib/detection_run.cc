@@ -1,16 +1,14 @@
 #include "calib/detection_run.h"
 
 #include <algorithm>
-#include <atomic>
-#include <exception>
-#include <mutex>
 #include <optional>
 #include <sstream>
-#include <thread>
 
 #include "core/error.h"
 #include "core/hash.h"
 #include "core/log.h"
+#include "core/output_transaction.h"
+#include "core/parallel.h"
 #include "core/text.h"
 
 namespace legtrack::calib {
@@ -61,6 +59,7 @@ Detections RunDetection(const Target& target, const std::filesystem::path& image
     ThrowInputError(images_folder.string(), "images folder not found",
                     "Expected one sub-folder of images per camera: <images>/<camera_name>/*.png|jpg");
   }
+  CheckOutputFolder(out_folder, "detections folder");
   DetectionRunSummary summary;
   Detections detections;
   detections.family = target.family;
@@ -77,6 +76,18 @@ Detections RunDetection(const Target& target, const std::filesystem::path& image
     if (entry.is_directory()) camera_dirs.push_back(entry.path());
   }
   std::sort(camera_dirs.begin(), camera_dirs.end());
+  // The same folder twice (a symbolic link to another camera's folder) would calibrate as two cameras.
+  for (size_t a = 0; a < camera_dirs.size(); ++a) {
+    for (size_t b = a + 1; b < camera_dirs.size(); ++b) {
+      std::error_code ea, eb;
+      const auto ca = std::filesystem::canonical(camera_dirs[a], ea), cb = std::filesystem::canonical(camera_dirs[b], eb);
+      if (!ea && !eb && ca == cb) {
+        ThrowInputError(camera_dirs[b].string(),
+                        "is the same folder as " + camera_dirs[a].string() + " (both are " + ca.string() + ")",
+                        "Each camera folder must hold its own camera's images: remove the link");
+      }
+    }
+  }
   std::vector<Job> jobs;
   for (const auto& dir : camera_dirs) {
     std::vector<std::filesystem::path> images;
@@ -116,22 +127,15 @@ Detections RunDetection(const Target& target, const std::filesystem::path& image
                                     "<images>/<camera_name>/*.png|jpg (one camera too: <images>/cam1/)");
   }
 
-  const int num_threads = std::max(1, std::min<int>(static_cast<int>(jobs.size()),
-                                                    options.num_threads > 0 ? options.num_threads
-                                                                            : static_cast<int>(std::thread::hardware_concurrency())));
+  const ParallelOptions parallel{.num_threads = options.num_threads > 0 ? options.num_threads : DefaultThreadCount()};
   Progress progress("detect", static_cast<int64_t>(jobs.size()), options.progress);
-  std::atomic<size_t> next{0};
-  std::atomic<bool> failed{false};
-  std::exception_ptr first_error;
-  std::mutex error_mutex;
-  auto worker = [&] {
-    std::optional<TagDetector> detector;  // built on the first image that needs it
-    std::optional<PointDetector> point_detector;
-    while (!failed.load()) {
-      const size_t index = next.fetch_add(1);
-      if (index >= jobs.size()) break;
-      Job& job = jobs[index];
-      try {
+  // Detectors per worker, each built on the first image of that worker that needs it.
+  std::vector<std::optional<TagDetector>> detectors(MaxWorkers(parallel));
+  std::vector<std::optional<PointDetector>> point_detectors(MaxWorkers(parallel));
+  ParallelFor(
+      0, static_cast<int64_t>(jobs.size()),
+      [&](int64_t index) {
+        Job& job = jobs[index];
         const std::string sha = Sha256OfFile(job.image);
         internal::CachedImage cached;
         if (options.use_cache && internal::ReadCachedImage(job.cache, &cached) && cached.image_sha256 == sha &&
@@ -145,28 +149,35 @@ Detections RunDetection(const Target& target, const std::filesystem::path& image
           job.result.width = image.width;
           job.result.height = image.height;
           if (point_target) {
+            std::optional<PointDetector>& point_detector = point_detectors[WorkerIndex()];
             if (!point_detector) point_detector.emplace(target, options.points);
             job.result.points = point_detector->Detect(image);
           } else {
+            std::optional<TagDetector>& detector = detectors[WorkerIndex()];
             if (!detector) detector.emplace(target.family, options.detector);
             job.result.tags = detector->Detect(image);
           }
           std::filesystem::create_directories(job.cache.parent_path());
           internal::WriteCachedImage(job.cache, job.result);
         }
-      } catch (...) {
-        std::lock_guard<std::mutex> lock(error_mutex);
-        if (!first_error) first_error = std::current_exception();
-        failed.store(true);
-      }
-      progress.Advance();
-    }
-  };
-  std::vector<std::thread> threads;
-  for (int i = 0; i < num_threads; ++i) threads.emplace_back(worker);
-  for (auto& t : threads) t.join();
+        progress.Advance();
+      },
+      parallel);
   progress.Finish();
-  if (first_error) std::rethrow_exception(first_error);
+
+  // A copy of another camera's folder: every image file the same, by name and bytes.
+  std::vector<std::vector<std::pair<std::string, std::string>>> files(detections.cameras.size());
+  for (const Job& job : jobs) files[job.camera].emplace_back(job.image.filename().string(), job.result.image_sha256);
+  for (size_t a = 0; a < files.size(); ++a) {
+    for (size_t b = a + 1; b < files.size(); ++b) {
+      if (files[a] != files[b]) continue;
+      ThrowInputError((images_folder / detections.cameras[b].name).string(),
+                      "holds the same " + CountOf(files[a].size(), "image") + " as " +
+                          (images_folder / detections.cameras[a].name).string() + ", byte for byte (cameras '" +
+                          detections.cameras[a].name + "' and '" + detections.cameras[b].name + "')",
+                      "Each camera folder must hold its own camera's images: one of them is a copy; remove it");
+    }
+  }
 
   // Assemble per camera, in image order; every image of a camera must have the same size.
   std::vector<std::string> first_image(detections.cameras.size());
@@ -213,7 +224,11 @@ Detections RunDetection(const Target& target, const std::filesystem::path& image
     summary.warnings.push_back("no tags of the target were detected in any image (family " +
                                TagFamilyToString(target.family) + ")");
   }
-  WriteDetections(out_folder, detections);
+  {
+    OutputTransaction transaction;  // detections.yaml and .csv together (or with an enclosing run's files)
+    WriteDetections(out_folder, detections);
+    transaction.Commit();
+  }
   for (const auto& w : summary.warnings) LogWarning(w);
   if (summary_out != nullptr) *summary_out = summary;
   return detections;

@@ -7,7 +7,11 @@
 //                    [--free-lumbar]
 //                    [--reference FILE.mot]... [--reference-model auto|NAME] [--no-pictures] TRIAL...
 //
-// writes, only after every input has been read and solved (bad input: InputError, nothing written):
+// writes, only after every input has been read and solved (bad input: InputError, nothing written;
+// a trial none of whose frames could be solved, or whose markers are far too small or large for a
+// person in its file's stated unit, is bad input), all through one OutputTransaction
+// (core/output_transaction.h: a failure midway, e.g. a full disk, changes no file; --out is checked
+// with CheckOutputFolder before anything is read):
 //   DIR/<trial stem>.mot          OpenSim motion of the unflagged frames (degrees, OUR names and signs:
 //                                 knee flexion positive; the pelvis in OpenSim's Y-up ground)
 //   DIR/<trial stem>_markers.csv  per frame: frame, time, flagged, num_markers, rms_error, max_error
@@ -179,8 +183,10 @@ struct ConvertedTrial {
   MarkerSet marker_set;
   std::optional<SubjectScaling> scaling;  // empty when a model was given
   IkTrialResult ik;
-  // With ConvertTrial::reference: the file as read, the SourceModelTable() entry that gave its knee
-  // sign, and the comparison (CompareWithStorage over all its rows; joints it lacks are left out).
+  // With ConvertTrial::reference: the file as read, its knee sign's label (the SourceModelTable()
+  // entry named or legtrack's own header; with "auto" on another program's file what decided, e.g.
+  // "auto: negative in flexion, median knee angle -31.2 deg", not a model's name), and the
+  // comparison (CompareWithStorage over all its rows; joints it lacks are left out).
   std::optional<OpenSimStorage> reference;
   std::string reference_model;
   bool reference_knee_flexion_negative = false;
@@ -212,8 +218,11 @@ std::vector<ConvertTrialInput> ReadConvertTrials(const std::vector<ConvertTrial>
                                                  const RecordingReadOptions& read = {});
 
 // Scales (unless `model` is given) and solves one trial, and compares it with its reference.
-// InputError for a recording matching no set, a static trial lacking a landmark, bad options, a
-// reference with no row within the trial's unflagged frames.
+// InputError for a recording matching no set, markers far too small or large for a person in the
+// recording's stated unit (the trial's or its static trial's: the 90th percentile over frames of the
+// diagonal of the box around the set's markers outside 0.25-4 m, naming the unit that fits), a static
+// trial lacking a landmark, bad options, no frame solved (naming why, FlagReasonSummary), a reference
+// with no row within the trial's unflagged frames.
 ConvertedTrial ConvertOneTrial(const ConvertTrialInput& trial, const ConvertOptions& options,
                                const LegModel* model = nullptr, const MarkerKinematics* kinematics = nullptr);
 // The same from the files (ReadConvertTrials with options.read, then the above).
@@ -229,7 +238,7 @@ struct ConvertTrialSummary {
   FlagReasonSummary flag_reasons;  // why its frames were flagged (capture/flag_reasons.h)
   int num_training_samples = 0;
   std::string reference;        // file name, "" without one
-  std::string reference_model;  // SourceModelTable() entry of its knee sign
+  std::string reference_model;  // its knee sign's label (ConvertedTrial::reference_model)
   std::vector<JointComparison> reference_comparison;
 };
 
@@ -237,6 +246,9 @@ struct ConvertSummary {
   std::vector<ConvertTrialSummary> trials;
   int num_training_samples = 0;
   double sigma = 0.0;  // radians (0 when no prior was written)
+  // Whether training.csv and prior.yaml were written (ConvertOptions::write_prior); without them the
+  // table shows no training samples.
+  bool prior_written = true;
   // The terminal table: one row per trial (frames, flagged, marker RMS and max in mm of the fitted
   // markers, of the excluded ones apart, static fit), its footnote, then under "why flagged:" a line
   // per trial with flagged frames (FlagReasonSummary::BriefReport: the top 3 reasons, their frames and

@@ -6,6 +6,7 @@
 #include "core/atomic_file.h"
 #include "core/camera_io.h"
 #include "core/yaml_io.h"
+#include "core/yaml_kind.h"
 
 namespace legtrack {
 namespace {
@@ -13,6 +14,7 @@ namespace {
 Rig ReadRigFromFile(const YamlFile& file) {
   const YamlMap root = file.RootMap();
   Rig rig;
+  RejectOtherLegtrackKind(file, "a rig file", "Give the rig.yaml a calibration wrote (legtrack-calibrate --out)");
 
   const std::vector<YamlMap> entries = root.MapList("cameras");
   if (entries.empty()) {

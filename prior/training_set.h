@@ -17,6 +17,7 @@
 #include <Eigen/Core>
 #include <array>
 #include <filesystem>
+#include <optional>
 #include <string>
 #include <string_view>
 #include <vector>
@@ -34,6 +35,15 @@ struct SourceModel {
 const std::vector<SourceModel>& SourceModelTable();
 
 struct OpenSimStorage;
+// What the knee columns of a file of unknown model say about its knee sign: the median of the finite
+// knee_angle_{r,l} samples (radians) and whether it is below -5 degrees (knee flexion negative, as
+// gait2354 stores it). Empty when the file has no knee column.
+struct KneeSignGuess {
+  double median_knee = 0.0;
+  bool negative = false;
+};
+std::optional<KneeSignGuess> GuessKneeSign(const OpenSimStorage& storage);
+
 // The entry of SourceModelTable() named `source_model`, or for "auto": "legtrack" when the header
 // says legtrack wrote the file (OpenSimStorage::WrittenByLegtrack), else the one the storage's knee
 // columns suggest: knee flexion negative (gait2354) when the median of knee_angle_{r,l} is below
@@ -73,7 +83,7 @@ struct TrainingSet {
 };
 
 struct TrainingSetOptions {
-  // Rate every input is resampled to, Hz (> 0). DESIGN default 60 Hz, the paper's camera rate.
+  // Rate every input is resampled to, Hz, in (0, 10000]. DESIGN default 60 Hz, the paper's camera rate.
   // Change only together with the tracker's frame rate: sigma scales with the frame interval.
   double sample_rate = 60.0;
   // Rate of CSV inputs that have no `time` column, Hz; 0 = the rate legtrack's comment line states
@@ -105,7 +115,9 @@ struct AngleRecording {
 };
 
 // Reads one angle file (format from its extension: .csv, or .mot/.sto). InputError for a missing
-// file, bad numbers (line, column), NaN/inf, unknown source model, non-increasing time.
+// file, bad numbers (line, column), NaN/inf, a joint angle beyond 180 degrees (a file in degrees read
+// as radians, or a value such as 1e300: CheckPlausibleJointAngle), unknown source model,
+// non-increasing time.
 AngleRecording ReadAngleRecording(const std::filesystem::path& path, const TrainingSetOptions& options);
 
 // Linear interpolation of a sampled signal (times strictly increasing) onto t0 + k / rate for every
@@ -113,6 +125,9 @@ AngleRecording ReadAngleRecording(const std::filesystem::path& path, const Train
 std::vector<std::array<double, 12>> ResampleLinear(const std::vector<double>& times,
                                                    const std::vector<std::array<double, 12>>& values,
                                                    double rate);
+
+// The most samples a training set holds (every joint of 5 million samples is 480 MB).
+inline constexpr int kMaxTrainingSamples = 5000000;
 
 // Reads, maps, resamples and stacks the inputs (each file is one trial; a CSV with a `trial` column
 // gives one trial per distinct value). InputError when an input lacks a requested joint (naming the

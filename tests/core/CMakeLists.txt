@@ -6,12 +6,14 @@ legtrack_add_test(core_test
     io_test.cc
     opensim_storage_test.cc
     output_transaction_test.cc
+    parallel_test.cc
     progress_test.cc
     rig_io_test.cc
     rigid_test.cc
     text_test.cc
   # OpenCV is the reference for the camera model here only; core itself is Eigen-only.
   DEPS legtrack::core opencv_core opencv_calib3d
+  REAL_DATA "OpenSimStorage.TextReaderGivesWhatTheFileReaderGivesOnSharedFiles:OpenSimStorage.ReadsTheSharedReferenceFiles"
 )
 
 # Image files (core/image_file.h): links imgcodecs, so apart from core_test (OpenCV's imread /
