@@ -44,8 +44,12 @@ std::vector<Case> CalibrateCases() {
   v.push_back(K("jpg_that_is_not_a_jpeg_opencv_decoder", kCalibrate + " --jpeg-decoder opencv",
                 With(CalIn(), {Write("in/images/cam1/view_010.jpg", "this is not a JPEG\n")}), {jpg}));
   v.push_back(K("jpg_that_is_empty", kCalibrate, With(CalIn(), {Write("in/images/cam1/view_010.jpg", "")}), {jpg}));
-  v.push_back(K("jpg_that_is_a_png", kDetect,
-                With(CalIn(), {Copy("in/images/cam1/view_010.jpg", "session/calibration/cam1/view_000.png")}), {jpg}));
+  // A PNG named .jpg is read by its content (no error).
+  Case png_named_jpg = K("jpg_that_holds_a_png_is_read_by_its_content", kDetect,
+                         With(CalIn(), {Copy("in/images/cam1/view_010.jpg", "session/calibration/cam1/view_000.png")}),
+                         {});
+  png_named_jpg.exit = 0;
+  v.push_back(png_named_jpg);
   v.push_back(K("jpg_garbage_after_a_jpeg_signature", kCalibrate,
                 With(CalIn(), {Write("in/images/cam1/view_010.jpg", std::string("\xff\xd8\xff\xe0", 4) + Garbage(2000))}),
                 {jpg}));

@@ -13,6 +13,7 @@ namespace legtrack::bad_input {
 
 Step CopyShared(std::string rel, std::string shared, Edit edit) {
   return [rel, shared, edit](const fs::path& d) {
+    test::ExpectLabel({"real_data", "heavy"}, "reads the shared data");
     const auto root = SharedDataDir();
     if (!root || !fs::exists(*root / shared)) throw SkipCase{"shared data not found: " + shared};
     std::string bytes = test::ReadBytes(*root / shared);

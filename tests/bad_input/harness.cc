@@ -364,6 +364,7 @@ std::vector<std::string> Arguments(const std::string& args, const fs::path& d, c
 }
 
 pid_t Start(const std::string& tool, const std::vector<std::string>& argv, const fs::path& stderr_path) {
+  test::ExpectLabel({"e2e", "real_data", "heavy"}, "runs a tool");
   const std::string exe = ToolPath(tool).string();
   const pid_t pid = fork();
   if (pid != 0) return pid;
@@ -412,6 +413,7 @@ Outcome Wait(pid_t pid, double timeout_s, const fs::path& stderr_path) {
 
 Outcome Execute(const std::string& tool, const std::vector<std::string>& argv, const fs::path& stderr_path,
             double timeout_s) {
+  test::ExpectLabel({"e2e", "real_data", "heavy"}, "runs a tool");
   if (!fs::exists(ToolPath(tool))) {
     Outcome o;
     o.exit_code = -2;
