@@ -471,6 +471,9 @@ CalibrationResult RunCalibration(const CalibrationRunInputs& inputs, const Calib
   if (inputs.fixed_intrinsics.empty()) CheckTargetPlanes(target, inputs.target.string(), options.min_face_tags);
   std::optional<Rig> fixed;
   if (!inputs.fixed_intrinsics.empty()) fixed = ReadRig(inputs.fixed_intrinsics);
+  // The detection cache, detections, rig, report, options and pictures together or not at all (a
+  // folder at a destination, an image that cannot be read, a full disk: none of them is left).
+  OutputTransaction transaction;
   Detections detections;
   CalibrationRunInputs resolved = inputs;
   if (!inputs.images.empty()) {
@@ -496,9 +499,6 @@ CalibrationResult RunCalibration(const CalibrationRunInputs& inputs, const Calib
                         " but the target is " + TagFamilyToString(target.family));
   }
   CalibrationResult result = Calibrate(target, detections, options, fixed ? &*fixed : nullptr);
-  // The rig, its report, options and pictures together or not at all (a folder at a destination, a
-  // full disk: none of them is left).
-  OutputTransaction transaction;
   WriteCalibrationOutputs(result, options, resolved);
   transaction.Commit();
   return result;

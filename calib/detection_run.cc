@@ -60,6 +60,9 @@ Detections RunDetection(const Target& target, const std::filesystem::path& image
                     "Expected one sub-folder of images per camera: <images>/<camera_name>/*.png|jpg");
   }
   CheckOutputFolder(out_folder, "detections folder");
+  // The per-image cache files, detections.yaml and .csv together at the end (or with an enclosing
+  // run's files): a run that fails on its tenth image leaves no cache entry of the first nine.
+  OutputTransaction transaction;
   DetectionRunSummary summary;
   Detections detections;
   detections.family = target.family;
@@ -224,11 +227,8 @@ Detections RunDetection(const Target& target, const std::filesystem::path& image
     summary.warnings.push_back("no tags of the target were detected in any image (family " +
                                TagFamilyToString(target.family) + ")");
   }
-  {
-    OutputTransaction transaction;  // detections.yaml and .csv together (or with an enclosing run's files)
-    WriteDetections(out_folder, detections);
-    transaction.Commit();
-  }
+  WriteDetections(out_folder, detections);
+  transaction.Commit();
   for (const auto& w : summary.warnings) LogWarning(w);
   if (summary_out != nullptr) *summary_out = summary;
   return detections;

@@ -8,6 +8,7 @@
 #include "core/csv.h"
 #include "core/error.h"
 #include "core/yaml_io.h"
+#include "core/yaml_kind.h"
 
 namespace legtrack::calib {
 namespace {
@@ -159,6 +160,8 @@ Detections ReadDetections(const std::filesystem::path& folder_or_file) {
                                          ? folder_or_file / "detections.yaml"
                                          : folder_or_file;
   const YamlFile file = YamlFile::Load(path);
+  RejectOtherLegtrackKind(file, "a detections file",
+                          "Give the detections folder (or its detections.yaml) that legtrack-calibrate detect wrote");
   const YamlMap root = file.RootMap();
   const std::string format = root.Get<std::string>("format");
   if (format != kFormat) root.Fail("format", "unknown format '" + format + "'", std::string("Expected ") + kFormat);

@@ -322,7 +322,12 @@ void ValidateDetectorOptions(const DetectorOptions& o) {
   if (!(o.decimation >= 1) || !std::isfinite(o.decimation)) {
     ThrowInputError("detector.decimation", "must be >= 1, got " + FormatDouble(o.decimation));
   }
-  if (!std::isfinite(o.blur)) ThrowInputError("detector.blur", "must be finite");
+  // Negative sharpens (the AprilTag library's quad_sigma); beyond 20 px the kernel would be wider than
+  // the tags it is meant to find, and slow.
+  if (!(std::abs(o.blur) <= 20.0)) {
+    ThrowInputError("detector.blur (--blur)", "must be within [-20, 20] pixels, got " + FormatDouble(o.blur),
+                    "Noisy images want about 0.8; 0 is none, negative sharpens");
+  }
   if (!(o.decode_sharpening >= 0)) ThrowInputError("detector.decode_sharpening", "must be >= 0");
   if (o.threads < 1) ThrowInputError("detector.threads", "must be >= 1, got " + std::to_string(o.threads));
   if (o.max_hamming < 0 || o.max_hamming > 2) {

@@ -9,6 +9,7 @@
 #include <tuple>
 #include <utility>
 
+#include "core/csv.h"
 #include "core/error.h"
 
 namespace legtrack::calib {
@@ -82,6 +83,11 @@ Target MakePlanarGrid(TagFamily family, int rows, int cols, double tag_size, dou
 
 void ValidateCubeTargetOptions(const CubeTargetOptions& o) {
   if (!(o.edge_length > 0)) ThrowInputError("edge_length", "must be positive");
+  // A cube is carried through the capture volume by hand: an edge beyond 3 m is a slip of the unit.
+  if (!(o.edge_length <= 3.0)) {
+    ThrowInputError("edge_length (--edge)", "a cube of " + FormatDouble(o.edge_length) + " m edge cannot be carried",
+                    "Give the edge in metres (e.g. 0.3 for 300 mm); at most 3 m");
+  }
   if (o.tags_per_face < 1) ThrowInputError("tags_per_face", "must be at least 1");
   const double tag_size = o.edge_length / o.tags_per_face - 2 * o.margin;
   if (!(tag_size > 0)) {

@@ -1,10 +1,12 @@
 #include "core/atomic_file.h"
 
+#include <signal.h>
 #include <unistd.h>
 
 #include <atomic>
 #include <cerrno>
 #include <cstdio>
+#include <cstdlib>
 #include <cstring>
 #include <memory>
 #include <sstream>
@@ -20,6 +22,28 @@ std::filesystem::path TemporaryPathFor(const std::filesystem::path& path) {
   std::ostringstream name;
   name << "." << path.filename().string() << ".tmp." << ::getpid() << "." << counter++;
   return path.parent_path() / name.str();
+}
+
+// Removes the temporaries of `path` that a killed run left (".<name>.tmp.<pid>.<n>" of a process that
+// no longer runs): a rerun at the same place keeps nothing of the run that was killed. Another live
+// process's temporary is left alone.
+void RemoveStaleTemporaries(const std::filesystem::path& path) {
+  const std::filesystem::path parent = path.parent_path().empty() ? std::filesystem::path(".") : path.parent_path();
+  const std::string prefix = "." + path.filename().string() + ".tmp.";
+  std::error_code ec;
+  for (std::filesystem::directory_iterator it(parent, ec), end; !ec && it != end; it.increment(ec)) {
+    const std::string name = it->path().filename().string();
+    if (name.rfind(prefix, 0) != 0) continue;
+    const std::string rest = name.substr(prefix.size());  // "<pid>.<n>"
+    const size_t dot = rest.find('.');
+    if (dot == std::string::npos || dot == 0) continue;
+    char* end_pid = nullptr;
+    const long pid = std::strtol(rest.c_str(), &end_pid, 10);
+    if (end_pid != rest.c_str() + dot || pid <= 0) continue;
+    if (pid == ::getpid() || ::kill(static_cast<pid_t>(pid), 0) == 0 || errno != ESRCH) continue;
+    std::error_code ignored;
+    std::filesystem::remove(it->path(), ignored);
+  }
 }
 
 void EnsureParent(const std::filesystem::path& path) {
@@ -49,6 +73,7 @@ AtomicFileWriter::AtomicFileWriter(std::filesystem::path path, bool binary)
                     "Give a file path (nothing was written), or move the folder away");
   }
   EnsureParent(path_);
+  RemoveStaleTemporaries(path_);
   temporary_path_ = TemporaryPathFor(path_);
   stream_.open(temporary_path_, binary ? std::ios::out | std::ios::binary : std::ios::out);
   if (!stream_) {

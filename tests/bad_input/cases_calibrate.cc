@@ -98,7 +98,7 @@ std::vector<Case> CalibrateCases() {
       {"num_threads_negative", "--num-threads -1"},     {"frame_rate_negative", "--frame-rate -30"},
       {"frame_rate_nan", "--frame-rate nan"},           {"min_coverage_warning_above_1", "--min-coverage-warning 2"},
       {"extrapolation_ratio_zero", "--extrapolation-ratio 0"}, {"extrapolation_px_negative", "--extrapolation-px -1"},
-      {"blur_negative", "--blur -1"},                   {"subpix_half_window_zero", "--subpix-half-window 0"},
+      {"blur_huge", "--blur 1e9"},                      {"subpix_half_window_zero", "--subpix-half-window 0"},
       {"min_charuco_corners_zero", "--min-charuco-corners 0"}, {"refine_edges_not_a_boolean", "--refine-edges maybe"},
   };
   // The message may name the option or the field it sets (--huber-px: huber_scale_px).

@@ -15,41 +15,6 @@ struct Defect {
 };
 
 const Defect kDefects[] = {
-    {"calibrate, detect (fix-calib): the detection cache (<rig>_detections/cache/<camera>/<image>.yaml, "
-     "detect's <out>/cache) is written as each image is detected, before every input is checked, so a "
-     "run that then fails (an image that is not an image, cut short, of another size; a camera folder "
-     "given twice; a second output that is a folder; a full disk) leaves it under the output, exit 2 "
-     "(README: nothing is written on an error)",
-     {"All/CorruptInput.FailsCleanly/calibrate_detect_view_004_png_empty",
-      "All/CorruptInput.FailsCleanly/calibrate_detect_view_004_png_garbage",
-      "All/CorruptInput.FailsCleanly/calibrate_detect_view_004_png_truncated",
-      "All/CorruptInput.FailsCleanly/calibrate_images_view_004_png_empty",
-      "All/CorruptInput.FailsCleanly/calibrate_images_view_004_png_garbage",
-      "All/CorruptInput.FailsCleanly/calibrate_images_view_004_png_truncated",
-      "All/OutputLocation.FailsCleanly/calibrate_images_second_output_is_a_folder",
-      "All/SmallDisk.FailsCleanly/calibrate_detect_fills_midway",
-      "All/SmallDisk.FailsCleanly/calibrate_images_fills_midway",
-      "Calibrate/BadInput.FailsCleanly/jpg_garbage_after_a_jpeg_signature",
-      "Calibrate/BadInput.FailsCleanly/jpg_that_is_empty",
-      "Calibrate/BadInput.FailsCleanly/jpg_that_is_not_a_jpeg",
-      "Calibrate/BadInput.FailsCleanly/jpg_that_is_not_a_jpeg_detect",
-      "Calibrate/BadInput.FailsCleanly/jpg_that_is_not_a_jpeg_opencv_decoder",
-      "Calibrate/BadInput.FailsCleanly/jpg_truncated",
-      "Calibrate/BadInput.FailsCleanly/png_of_another_size_in_a_camera",
-      "Calibrate/BadInput.FailsCleanly/png_that_is_text",
-      "Calibrate/BadInput.FailsCleanly/same_camera_folder_twice_as_a_copy"}},
-    {"calibrate (fix-calib): --blur -1 is accepted (exit 0); the other detector options are "
-     "range-checked",
-     {"Calibrate/BadInput.FailsCleanly/option_blur_negative"}},
-    {"calibrate make-target cube --edge 1000 (fix-calib): the message blames the margin (\"0.025 m is "
-     "narrower than the family's quiet zone (62.49 m). Increase the margin\"), not the edge",
-     {"Calibrate/BadInput.FailsCleanly/make_target_cube_edge_1000_m"}},
-    {"calibrate, compare (fix-calib): a target or rig YAML given as detections.yaml gets \"missing key "
-     "'format'. Add it\", not \"this is a target/rig file, not detections\"",
-     {"All/CorruptInput.FailsCleanly/calibrate_compare_detections_detections_yaml_is_a_rig_file",
-      "All/CorruptInput.FailsCleanly/calibrate_compare_detections_detections_yaml_is_a_target_file",
-      "All/CorruptInput.FailsCleanly/calibrate_detections_detections_yaml_is_a_rig_file",
-      "All/CorruptInput.FailsCleanly/calibrate_detections_detections_yaml_is_a_target_file"}},
     {"convert (fix-convert): 1e300 in a TRC cell is accepted (exit 0, Ceres' own log lines on stderr)",
      {"Convert/BadInput.FailsCleanly/trc_value_1e300"}},
     {"convert (fix-convert): the NumFrames-mismatch message says \"set require_header_frame_count to "
@@ -71,16 +36,6 @@ const Defect kDefects[] = {
       "Model/BadInput.FailsCleanly/measured_foot_length_1_m",
       "Model/BadInput.FailsCleanly/measured_hip_width_wider_than_tall",
       "Model/BadInput.FailsCleanly/measured_thigh_length_longer_than_the_body"}},
-    {"core (AtomicFileWriter): the hidden temporary .<name>.tmp.<pid>.<n> of a killed run is never "
-     "removed: the next run at the same place succeeds and leaves it beside the fresh outputs",
-     {"All/KilledRun.LeavesNothingARerunTrusts/convert",
-      "All/KilledRun.LeavesNothingARerunTrusts/make_target_cube",
-      "All/KilledRunLeftovers.AreNotKeptByTheNextRun/calibrate_rig",
-      "All/KilledRunLeftovers.AreNotKeptByTheNextRun/convert_mot",
-      "All/KilledRunLeftovers.AreNotKeptByTheNextRun/make_target_cube_face",
-      "All/KilledRunLeftovers.AreNotKeptByTheNextRun/model_generic_mesh",
-      "All/KilledRunLeftovers.AreNotKeptByTheNextRun/prior_build_samples",
-      "All/KilledRunLeftovers.AreNotKeptByTheNextRun/prior_sample"}},
 };
 
 }  // namespace

@@ -123,6 +123,21 @@ TEST(AtomicFile, AReadOnlyFileSystemIsNamedBeforeAnythingIsWritten) {
   EXPECT_EQ(code, 0) << "1: the check's message, 2: the writer's";
 }
 
+// A killed run's hidden temporary (its process gone) is removed by the next write of the same file;
+// one of a process that still runs is left alone.
+TEST(AtomicFile, AKilledRunsTemporaryIsRemovedByTheNextWrite) {
+  const fs::path dir = TempDir("stale");
+  const pid_t child = fork();
+  if (child == 0) _exit(0);
+  waitpid(child, nullptr, 0);  // a pid that no longer runs
+  const std::string stale = ".rig.yaml.tmp." + std::to_string(child) + ".0";
+  const std::string live = ".rig.yaml.tmp." + std::to_string(getppid()) + ".3";
+  WriteBytes(dir / stale, "half");
+  WriteBytes(dir / live, "someone else's");
+  WriteFileAtomically(dir / "rig.yaml", "rig\n");
+  EXPECT_EQ(Names(dir), (std::vector<std::string>{live, "rig.yaml"}));
+}
+
 TEST(CheckOutputFile, FolderFileParentAndReadOnlyAreNamed) {
   const fs::path dir = TempDir("check");
   fs::create_directories(dir / "folder");
