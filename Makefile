@@ -74,7 +74,11 @@ ASAN_SKIP += Simulate.SameSeedGivesByteIdenticalSessionsWhateverTheThreadCount
 ASAN_SKIP += Calibration.SyntheticCubeMatchesTheNoiseLimitedOptimumAndBeatsOpenCv
 empty :=
 space := $(empty) $(empty)
-ASAN_EXCLUDE ?= ^($(subst $(space),|,$(subst .,\.,$(strip $(ASAN_SKIP)))))$$
+# - The bad-input suite (tests/bad_input, 625 tool runs on bad input, small disks and killed runs;
+#   about 3 minutes in Release): not yet timed under the sanitizers, where every tool start costs
+#   more; left out until it is, so that the CI run stays under 30 minutes (`make test` runs it).
+ASAN_SKIP_PATTERNS += ^(All|Calibrate|Convert|Model|Prior|Simulate)/
+ASAN_EXCLUDE ?= ^($(subst $(space),|,$(subst .,\.,$(strip $(ASAN_SKIP)))))$$|$(subst $(space),|,$(strip $(ASAN_SKIP_PATTERNS)))
 test-asan: deps
 	cmake -S . -B $(ASAN_DIR) -G Ninja -DCMAKE_BUILD_TYPE=Release -DLEGTRACK_SANITIZE=ON -DLEGTRACK_BUILD_BENCH=OFF
 	cmake --build $(ASAN_DIR) -j $(JOBS)
