@@ -1,6 +1,7 @@
 #include "model/anthropometry.h"
 
 #include <cmath>
+#include <cstdio>
 
 namespace legtrack {
 namespace {
@@ -15,6 +16,35 @@ constexpr double kReferenceMass = 70.0;
 constexpr double kPelvisGirth = 0.96;
 constexpr double kThighGirth = 0.52;
 constexpr double kShankGirth = 0.37;
+
+// Plausibility of measured lengths against the height H. Each bound is a generous multiple of the
+// Drillis & Contini proportion (Winter 2009, table 4.1; see the header): a measured segment must lie
+// within [0.5, 2] x its proportion of H (e.g. thigh 0.1225-0.49 H, ankle height 0.0195-0.078 H, hip
+// width 0.0497-0.199 H). The factors are our choice, far wider than adults depart from these means,
+// so that only a slip (a value in cm or inches, a wrong field) falls outside. The hip height they add up to
+// (thigh + shank + ankle height, resolved) must lie within [0.7, 1.3] x 0.530 H, and the foot must be
+// longer than broad.
+constexpr double kLowFactor = 0.5;
+constexpr double kHighFactor = 2.0;
+constexpr double kHipHeightLowFactor = 0.7;
+constexpr double kHipHeightHighFactor = 1.3;
+
+std::string Metres(double value) {
+  char text[32];
+  std::snprintf(text, sizeof text, "%.4g m", value);
+  return text;
+}
+
+// The likely slip behind a length above its bound.
+std::string SlipHint(double value, double low, double high) {
+  if (value / 100.0 >= low && value / 100.0 <= high) {
+    return "; it looks like centimetres: give metres (" + Metres(value / 100.0) + ")";
+  }
+  if (value * 0.0254 >= low && value * 0.0254 <= high) {
+    return "; it looks like inches: give metres (" + Metres(value * 0.0254) + ")";
+  }
+  return "; a value in cm or inches, or the wrong measure? Give metres, or leave it out (0) to derive it";
+}
 
 }  // namespace
 
@@ -31,8 +61,48 @@ bool AnthropometricMeasures::IsValid(std::string* error) const {
       {"pelvis_girth", pelvis_girth}, {"thigh_girth", thigh_girth},   {"shank_girth", shank_girth},
   };
   for (const auto& [name, value] : optional) {
-    if (!(value >= 0.0 && value < 3.0)) {
+    // A length too long for the height gets the plausibility message below (cm or inches?).
+    const bool girth = std::string(name).find("girth") != std::string::npos;
+    if (!(value >= 0.0 && std::isfinite(value) && (value < 3.0 || !girth))) {
       return fail(std::string(name) + " must be 0 (derived) or a positive length below 3 m");
+    }
+  }
+  const double h = height;
+  const struct {
+    const char* name;
+    double value;
+    double proportion;
+  } lengths[] = {
+      {"thigh_length", thigh_length, dc::kThighLength},   {"shank_length", shank_length, dc::kShankLength},
+      {"ankle_height", ankle_height, dc::kAnkleHeight},   {"foot_length", foot_length, dc::kFootLength},
+      {"foot_breadth", foot_breadth, dc::kFootBreadth},   {"hip_width", hip_width, kHipCentreFraction * dc::kHipBreadth},
+  };
+  for (const auto& l : lengths) {
+    if (l.value == 0.0) continue;
+    const double low = kLowFactor * l.proportion * h, high = kHighFactor * l.proportion * h;
+    if (l.value < low || l.value > high) {
+      char rule[160];
+      std::snprintf(rule, sizeof rule, "[%g, %g] x %.4g x height %.4g m", kLowFactor, kHighFactor, l.proportion, h);
+      return fail(std::string(l.name) + " = " + Metres(l.value) + " is " + (l.value < low ? "below " : "above ") +
+                  Metres(l.value < low ? low : high) + ", implausible for the height (expected " + Metres(low) +
+                  " to " + Metres(high) + ": " + rule + ", Drillis & Contini proportions)" +
+                  (l.value > high ? SlipHint(l.value, low, high) : "; check the measure (metres)"));
+    }
+  }
+  {
+    const AnthropometricMeasures r = Resolved();
+    const double hip_height = r.thigh_length + r.shank_length + r.ankle_height;
+    const double low = kHipHeightLowFactor * dc::kHipHeight * h, high = kHipHeightHighFactor * dc::kHipHeight * h;
+    if (hip_height < low || hip_height > high) {
+      return fail("thigh_length + shank_length + ankle_height = " + Metres(hip_height) + " (the hip height; " +
+                  "derived ones at their proportion of the height) is " + (hip_height < low ? "below " : "above ") +
+                  Metres(hip_height < low ? low : high) + ", implausible for the height " + Metres(h) +
+                  " (expected " + Metres(low) + " to " + Metres(high) + ": [0.7, 1.3] x 0.530 x height)" +
+                  "; check the segment lengths, or the height");
+    }
+    if (r.foot_breadth >= r.foot_length) {
+      return fail("foot_breadth " + Metres(r.foot_breadth) + " is not below foot_length " + Metres(r.foot_length) +
+                  " (derived ones at their proportion of the height); were the two swapped?");
     }
   }
   if (thigh_girth > 0 && pelvis_girth > 0 && thigh_girth >= pelvis_girth) {

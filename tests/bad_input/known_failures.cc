@@ -65,12 +65,6 @@ const Defect kDefects[] = {
     {"convert (fix-convert): a target YAML given as --marker-set gets \"missing key 'format'. Add it\", "
      "not \"this is a target file, not a marker set\"",
      {"Convert/BadInput.FailsCleanly/marker_set_file_is_a_target"}},
-    {"model measured (fix-tools): segment measures impossible for the height are accepted (exit 0): "
-     "--thigh-length 2, --foot-length 1, --hip-width 2, --ankle-height 0.9 on a 1.7 m subject",
-     {"Model/BadInput.FailsCleanly/measured_ankle_height_above_the_knee",
-      "Model/BadInput.FailsCleanly/measured_foot_length_1_m",
-      "Model/BadInput.FailsCleanly/measured_hip_width_wider_than_tall",
-      "Model/BadInput.FailsCleanly/measured_thigh_length_longer_than_the_body"}},
     {"core (AtomicFileWriter): the hidden temporary .<name>.tmp.<pid>.<n> of a killed run is never "
      "removed: the next run at the same place succeeds and leaves it beside the fresh outputs",
      {"All/KilledRun.LeavesNothingARerunTrusts/convert",

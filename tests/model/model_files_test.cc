@@ -28,6 +28,7 @@ namespace {
 using ::legtrack::test::TempDir;
 using ::legtrack::test::ErrorOf;
 
+using ::testing::AllOf;
 using ::testing::HasSubstr;
 using ::testing::Not;
 namespace fs = std::filesystem;
@@ -107,6 +108,60 @@ TEST(ModelGenerator, InvalidMeasuresAndOptionsNameTheField) {
   std::string error;
   EXPECT_TRUE(MeshGeneratorOptions{}.IsValid(&error)) << error;
   EXPECT_TRUE(AnthropometricMeasures{}.IsValid(&error)) << error;
+}
+
+// Each plausibility bound of a measured length against the height (anthropometry.cc): the error
+// names the field, the value and the bound, and a value that is a length in cm or inches says so.
+TEST(Anthropometry, MeasuresImplausibleForTheHeightAreRejectedNamingFieldValueAndBound) {
+  auto error_of = [](auto change) {
+    AnthropometricMeasures m;
+    m.height = 1.7;
+    m.mass = 65;
+    change(m);
+    std::string error;
+    return m.IsValid(&error) ? std::string("valid") : error;
+  };
+  using M = AnthropometricMeasures;
+  // Upper bounds, 2 x the proportion (the four bad-input cases, then the others).
+  EXPECT_THAT(error_of([](M& m) { m.thigh_length = 2; }), AllOf(HasSubstr("thigh_length = 2 m"), HasSubstr("above 0.833 m"), HasSubstr("cm or inches")));
+  EXPECT_THAT(error_of([](M& m) { m.foot_length = 1; }), AllOf(HasSubstr("foot_length = 1 m"), HasSubstr("above 0.5168 m")));
+  EXPECT_THAT(error_of([](M& m) { m.hip_width = 2; }), AllOf(HasSubstr("hip_width = 2 m"), HasSubstr("above 0.3377 m")));
+  EXPECT_THAT(error_of([](M& m) { m.ankle_height = 0.9; }), AllOf(HasSubstr("ankle_height = 0.9 m"), HasSubstr("above 0.1326 m")));
+  EXPECT_THAT(error_of([](M& m) { m.shank_length = 0.9; }), AllOf(HasSubstr("shank_length"), HasSubstr("above 0.8364 m")));
+  EXPECT_THAT(error_of([](M& m) { m.foot_breadth = 0.2; }), AllOf(HasSubstr("foot_breadth"), HasSubstr("above 0.187 m")));
+  // Lower bounds, 0.5 x the proportion.
+  EXPECT_THAT(error_of([](M& m) { m.thigh_length = 0.2; }), AllOf(HasSubstr("thigh_length = 0.2 m"), HasSubstr("below 0.2083 m")));
+  EXPECT_THAT(error_of([](M& m) { m.shank_length = 0.2; }), AllOf(HasSubstr("shank_length"), HasSubstr("below 0.2091 m")));
+  EXPECT_THAT(error_of([](M& m) { m.ankle_height = 0.03; }), AllOf(HasSubstr("ankle_height"), HasSubstr("below 0.03315 m")));
+  EXPECT_THAT(error_of([](M& m) { m.foot_length = 0.12; }), AllOf(HasSubstr("foot_length"), HasSubstr("below 0.1292 m")));
+  EXPECT_THAT(error_of([](M& m) { m.foot_breadth = 0.04; }), AllOf(HasSubstr("foot_breadth"), HasSubstr("below 0.04675 m")));
+  EXPECT_THAT(error_of([](M& m) { m.hip_width = 0.08; }), AllOf(HasSubstr("hip_width"), HasSubstr("below 0.08442 m")));
+  // The likely slip: centimetres, inches.
+  EXPECT_THAT(error_of([](M& m) { m.thigh_length = 42; }), HasSubstr("looks like centimetres: give metres (0.42 m)"));
+  EXPECT_THAT(error_of([](M& m) { m.thigh_length = 16.5; }), HasSubstr("looks like inches: give metres (0.4191 m)"));
+  // Against each other: the hip height they add up to, the foot's breadth against its length.
+  EXPECT_THAT(error_of([](M& m) { m.thigh_length = m.shank_length = 0.8; }),
+              AllOf(HasSubstr("thigh_length + shank_length + ankle_height = 1.666 m"), HasSubstr("above 1.171 m")));
+  EXPECT_THAT(error_of([](M& m) { m.thigh_length = m.shank_length = 0.22; }),
+              AllOf(HasSubstr("thigh_length + shank_length + ankle_height = 0.5063 m"), HasSubstr("below 0.6307 m")));
+  EXPECT_THAT(error_of([](M& m) {
+                m.foot_length = 0.15;
+                m.foot_breadth = 0.16;
+              }),
+              HasSubstr("foot_breadth 0.16 m is not below foot_length 0.15 m"));
+  // Long-legged measures of a short and of a tall adult are accepted.
+  EXPECT_EQ(error_of([](M& m) {
+              m.height = 1.5;
+              m.thigh_length = 0.40, m.shank_length = 0.38, m.ankle_height = 0.07;
+              m.foot_length = 0.24, m.foot_breadth = 0.09, m.hip_width = 0.2;
+            }),
+            "valid");
+  EXPECT_EQ(error_of([](M& m) {
+              m.height = 2.0;
+              m.thigh_length = 0.5, m.shank_length = 0.5, m.ankle_height = 0.08;
+              m.foot_length = 0.3, m.foot_breadth = 0.11, m.hip_width = 0.18;
+            }),
+            "valid");
 }
 
 TEST(MeshPly, PaletteColoursAreDistinct) {
