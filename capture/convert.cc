@@ -735,6 +735,17 @@ ConvertSummary RunConvert(const std::vector<ConvertTrialInput>& inputs, const Co
   std::vector<ConvertTrial> trials;
   for (const ConvertTrialInput& in : inputs) trials.push_back(in.files);
   CheckConvertRun(trials, options);
+  for (const ConvertTrialInput& t : inputs) {  // the low-pass cut-off against each trial's rate, before any IK
+    const double rate = t.recording.frame_rate();
+    if (options.ik.filter.cutoff_hz > 0.0 && !(options.ik.filter.cutoff_hz < 0.5 * rate)) {
+      ThrowInputError(t.files.trial.string(),
+                      "the marker low-pass cut-off (--cutoff) " + FormatDouble(options.ik.filter.cutoff_hz) +
+                          " Hz is not below half this trial's frame rate of " + FormatDouble(rate) + " Hz (" +
+                          FormatDouble(0.5 * rate) + " Hz)",
+                      "Give --cutoff well below " + FormatDouble(0.5 * rate) +
+                          " Hz (6-15 Hz for walking and running) or 0 to turn filtering off");
+    }
+  }
   if (options.lumbar) {
     const std::vector<std::string> extra = kinematics ? kinematics->extra_coordinate_names() : std::vector<std::string>{};
     const bool lumbar_free = std::find(extra.begin(), extra.end(), kLumbarCoordinateNames[0]) != extra.end();

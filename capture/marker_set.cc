@@ -10,6 +10,7 @@
 #include "core/error.h"
 #include "core/text.h"
 #include "core/yaml_io.h"
+#include "core/yaml_kind.h"
 
 namespace legtrack {
 
@@ -60,6 +61,7 @@ std::string MarkerSet::Landmark(const std::string& role) const {
 
 MarkerSet ParseMarkerSet(const std::string& text, const std::string& where) {
   const YamlFile file = YamlFile::Parse(text, where);
+  RejectOtherLegtrackKind(file, "a marker set file", "Give a marker set (format: legtrack_marker_set) to --marker-set");
   const YamlMap root = file.RootMap();
   const std::string format = root.Get<std::string>("format");
   if (format != kFormat) root.Fail("format", "expected '" + std::string(kFormat) + "', got '" + format + "'");

@@ -1,5 +1,6 @@
 #include "capture/trc.h"
 
+#include <algorithm>
 #include <charconv>
 #include <cmath>
 #include <cstdio>
@@ -18,6 +19,12 @@ namespace legtrack {
 namespace {
 
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+// A marker coordinate farther than this from the origin (after the unit is applied) is no position in a
+// capture volume but a broken value.
+constexpr double kMaxPlausibleCoordinateMetres = 1e4;
+// DataRate may differ by this fraction from the rate of the Time column (1 / its median step, or the
+// rows over the time span: times rounded to the millisecond make single steps uneven).
+constexpr double kRateTolerance = 0.05;
 
 bool IsBlank(std::string_view s) { return TrimView(s).empty(); }
 
@@ -160,6 +167,7 @@ MarkerRecording ParseTrc(std::string_view text, const std::filesystem::path& sou
 
   // Data rows.
   const size_t expected_cells = 2 + 3 * static_cast<size_t>(num_markers);
+  const double scale = MetresPerUnit(units);
   std::vector<double> times;
   std::vector<int> frame_numbers;
   std::vector<int> line_numbers;  // of each data row, for the time order's message
@@ -221,6 +229,16 @@ MarkerRecording ParseTrc(std::string_view text, const std::filesystem::path& sou
                                  "(write NaN there if the sample is missing)"
                                : "");
       }
+      if (std::fabs(v * scale) > kMaxPlausibleCoordinateMetres) {
+        const int marker = static_cast<int>((j - 2) / 3);
+        ThrowInputError(Where(source, line_number) + ", column " + std::to_string(j + 1) + " (" + names[marker] + " " +
+                            "XYZ"[(j - 2) % 3] + ")",
+                        "coordinate '" + std::string(cells[j]) + "' (" + units_text + ") is " + FormatDouble(v * scale) +
+                            " m, beyond +-" + FormatDouble(kMaxPlausibleCoordinateMetres) +
+                            " m: not a marker position",
+                        "Check the Units on line 3 and this cell (a broken export); write NaN there if the sample "
+                        "is missing");
+      }
       coordinates.push_back(v);
     }
   }
@@ -229,13 +247,29 @@ MarkerRecording ParseTrc(std::string_view text, const std::filesystem::path& sou
     ThrowInputError(source.string(),
                     "the header says NumFrames " + require("NumFrames") + " but the file has " +
                         CountOf(num_frames, "data row"),
-                    "A short file is usually a truncated copy; set require_header_frame_count to false to "
-                    "read it anyway");
+                    "A short file is usually a truncated copy: export it again; if the rows are all there, "
+                    "correct NumFrames on line 3 to " + std::to_string(num_frames));
+  }
+  // DataRate against the Time column (the median step is robust to a few dropped rows).
+  if (num_frames >= 3) {
+    std::vector<double> steps;
+    steps.reserve(num_frames - 1);
+    for (int f = 1; f < num_frames; ++f) steps.push_back(times[f] - times[f - 1]);
+    std::nth_element(steps.begin(), steps.begin() + steps.size() / 2, steps.end());
+    const double time_rate = 1.0 / steps[steps.size() / 2];
+    const double span_rate = (num_frames - 1) / (times.back() - times.front());  // robust to rounded times
+    if (std::fabs(time_rate / rate - 1.0) > kRateTolerance && std::fabs(span_rate / rate - 1.0) > kRateTolerance) {
+      ThrowInputError(Where(source, 3) + " (DataRate)",
+                      "DataRate " + require("DataRate") + " Hz contradicts the Time column: its rows (lines " +
+                          std::to_string(line_numbers.front()) + " to " + std::to_string(line_numbers.back()) +
+                          ") are a median " + FormatDouble(steps[steps.size() / 2]) + " s apart, i.e. " +
+                          FormatDouble(time_rate) + " Hz",
+                      "Correct DataRate on line 3 (or the Time column), or export the file again");
+    }
   }
 
   const UpAxis up = options.up_axis == UpAxis::kAuto ? UpAxis::kY : options.up_axis;
   const Eigen::Matrix3d world_from_file = WorldFromFileAxes(up);
-  const double scale = MetresPerUnit(units);
 
   MarkerRecording recording(names, rate, num_frames, source);
   recording.set_source_format(RecordingFormat::kTrc);

@@ -27,6 +27,7 @@ inline LegtrackYamlKind GuessLegtrackYamlKind(const YAML::Node& root) {
     return has(key) && root[key].IsScalar() ? root[key].Scalar() : std::string();
   };
   if (scalar("format") == "legtrack_leg_model") return {"a leg model file", "format: legtrack_leg_model"};
+  if (scalar("format") == "legtrack_marker_set") return {"a marker set file", "format: legtrack_marker_set"};
   if (scalar("format").rfind("legtrack-detections", 0) == 0) {
     return {"a detections file", "format: " + scalar("format")};
   }

@@ -50,21 +50,6 @@ const Defect kDefects[] = {
       "All/CorruptInput.FailsCleanly/calibrate_compare_detections_detections_yaml_is_a_target_file",
       "All/CorruptInput.FailsCleanly/calibrate_detections_detections_yaml_is_a_rig_file",
       "All/CorruptInput.FailsCleanly/calibrate_detections_detections_yaml_is_a_target_file"}},
-    {"convert (fix-convert): 1e300 in a TRC cell is accepted (exit 0, Ceres' own log lines on stderr)",
-     {"Convert/BadInput.FailsCleanly/trc_value_1e300"}},
-    {"convert (fix-convert): the NumFrames-mismatch message says \"set require_header_frame_count to "
-     "false\", a reader option the tool does not offer",
-     {"Convert/BadInput.FailsCleanly/trc_num_frames_more_than_the_rows"}},
-    {"convert (fix-convert; not in the issue): a TRC whose DataRate (30, 1e9) contradicts its time "
-     "column (rows 1/120 s apart) is accepted, exit 0",
-     {"Convert/BadInput.FailsCleanly/trc_data_rate_1e9",
-      "Convert/BadInput.FailsCleanly/trc_data_rate_not_the_times"}},
-    {"convert (fix-convert; not in the issue): --cutoff 100 on a 120 Hz trial (above Nyquist) is "
-     "accepted, exit 0",
-     {"Convert/BadInput.FailsCleanly/option_cutoff_above_nyquist"}},
-    {"convert (fix-convert): a target YAML given as --marker-set gets \"missing key 'format'. Add it\", "
-     "not \"this is a target file, not a marker set\"",
-     {"Convert/BadInput.FailsCleanly/marker_set_file_is_a_target"}},
     {"model measured (fix-tools): segment measures impossible for the height are accepted (exit 0): "
      "--thigh-length 2, --foot-length 1, --hip-width 2, --ankle-height 0.9 on a 1.7 m subject",
      {"Model/BadInput.FailsCleanly/measured_ankle_height_above_the_knee",

@@ -81,6 +81,16 @@ TEST(MarkerSet, UnknownSegmentIsAnErrorWithFileLineAndColumn) {
   EXPECT_NE(error.find("thigh_r"), std::string::npos) << error;  // the hint lists the known segments
 }
 
+// Another kind of legtrack file given as a marker set says what it is, not "missing key 'format'. Add it".
+TEST(MarkerSet, CalibrationTargetFileIsNamedAsSuch) {
+  const std::string error =
+      ErrorOf([&] { ParseMarkerSet("family: tag36h11\ntags: []\n", "lab/cube.yaml"); });
+  EXPECT_NE(error.find("lab/cube.yaml"), std::string::npos) << error;
+  EXPECT_NE(error.find("this is a calibration target file"), std::string::npos) << error;
+  EXPECT_NE(error.find("not a marker set file"), std::string::npos) << error;
+  EXPECT_EQ(error.find("Add it"), std::string::npos) << error;
+}
+
 TEST(MarkerSet, AliasesMatchAndCaseIsIgnored) {
   const MarkerSet set = BuiltinMarkerSet("plug_in_gait");
   std::vector<std::string> names;

@@ -25,6 +25,7 @@ using ::legtrack::test::ReadBytes;
 using ::legtrack::test::TempDir;
 using ::legtrack::test::WriteBytes;
 using ::testing::HasSubstr;
+using ::testing::Not;
 namespace fs = std::filesystem;
 
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
@@ -379,6 +380,44 @@ TEST(Trc, InfiniteCoordinateIsNamedNotDropped) {
   std::string text = SmallTrcText();
   Replace(&text, "2\t0.01\t1\t2\t3\t4\t5\t6", "2\t0.01\t1\t2\t3\t4\tNaN\t6");
   EXPECT_FALSE(ParseTrc(text, "nan.trc").IsValid(1, 1));
+}
+
+// A coordinate beyond 1e4 m once the unit is applied is no marker position: an error naming the file,
+// line, column, marker and value (1e300 used to reach the IK); 9e6 mm (9 km) is still read.
+TEST(Trc, ImplausibleCoordinateIsNamed) {
+  for (const char* value : {"1e300", "-1e300", "1.1e7"}) {
+    std::string text = SmallTrcText();
+    Replace(&text, "2\t0.01\t1\t2\t3\t4\t5\t6", std::string("2\t0.01\t1\t2\t3\t4\t") + value + "\t6");
+    EXPECT_THAT(ErrorOf([&] { ParseTrc(text, "lab/far.trc"); }),
+                HasSubstr(std::string("lab/far.trc line 8, column 7 (B Y): coordinate '") + value + "' (mm) is"));
+  }
+  std::string text = SmallTrcText();
+  Replace(&text, "2\t0.01\t1\t2\t3\t4\t5\t6", "2\t0.01\t1\t2\t3\t4\t9e6\t6");
+  EXPECT_NEAR(ParseTrc(text, "near.trc").Position(1, 1).z(), 9000.0, 1e-9);
+}
+
+// NumFrames that disagrees with the rows names what the user can do, not a reader option the tools do
+// not offer; a DataRate that contradicts the Time column is an error naming both rates.
+TEST(Trc, HeaderThatContradictsTheRowsSaysWhatToDo) {
+  std::string frames = SmallTrcText();
+  Replace(&frames, "100\t100\t3", "100\t100\t4");
+  const std::string frames_error = ErrorOf([&] { ParseTrc(frames, "lab/frames.trc"); });
+  EXPECT_THAT(frames_error, HasSubstr("correct NumFrames on line 3 to 3"));
+  EXPECT_THAT(frames_error, Not(HasSubstr("require_header_frame_count")));
+  for (const char* rate : {"30", "1e9"}) {
+    std::string text = SmallTrcText();
+    Replace(&text, "100\t100\t3", std::string(rate) + "\t100\t3");
+    const std::string error = ErrorOf([&] { ParseTrc(text, "lab/rate.trc"); });
+    EXPECT_THAT(error, HasSubstr(std::string("lab/rate.trc line 3 (DataRate): DataRate ") + rate +
+                                 " Hz contradicts the Time column: its rows (lines 7 to 9) are a median 0.01"));
+    EXPECT_THAT(error, HasSubstr("i.e. 100 Hz"));
+  }
+  // Times rounded to the millisecond (120 Hz: steps of 8 and 9 ms) still agree with DataRate 120.
+  std::string rounded = SmallTrcText();
+  Replace(&rounded, "100\t100\t3", "120\t120\t3");
+  Replace(&rounded, "2\t0.01\t", "2\t0.008\t");
+  Replace(&rounded, "3\t0.02\t", "3\t0.017\t");
+  EXPECT_EQ(ParseTrc(rounded, "rounded.trc").NumFrames(), 3);
 }
 
 // Time that repeats or runs backwards is an error naming the line and both times (and the line of the
