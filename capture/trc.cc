@@ -1,6 +1,5 @@
 #include "capture/trc.h"
 
-#include <algorithm>
 #include <charconv>
 #include <cmath>
 #include <cstdio>
@@ -22,9 +21,6 @@ constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 // A marker coordinate farther than this from the origin (after the unit is applied) is no position in a
 // capture volume but a broken value.
 constexpr double kMaxPlausibleCoordinateMetres = 1e4;
-// DataRate may differ by this fraction from the rate of the Time column (1 / its median step, or the
-// rows over the time span: times rounded to the millisecond make single steps uneven).
-constexpr double kRateTolerance = 0.05;
 
 bool IsBlank(std::string_view s) { return TrimView(s).empty(); }
 
@@ -250,24 +246,6 @@ MarkerRecording ParseTrc(std::string_view text, const std::filesystem::path& sou
                     "A short file is usually a truncated copy: export it again; if the rows are all there, "
                     "correct NumFrames on line 3 to " + std::to_string(num_frames));
   }
-  // DataRate against the Time column (the median step is robust to a few dropped rows).
-  if (num_frames >= 3) {
-    std::vector<double> steps;
-    steps.reserve(num_frames - 1);
-    for (int f = 1; f < num_frames; ++f) steps.push_back(times[f] - times[f - 1]);
-    std::nth_element(steps.begin(), steps.begin() + steps.size() / 2, steps.end());
-    const double time_rate = 1.0 / steps[steps.size() / 2];
-    const double span_rate = (num_frames - 1) / (times.back() - times.front());  // robust to rounded times
-    if (std::fabs(time_rate / rate - 1.0) > kRateTolerance && std::fabs(span_rate / rate - 1.0) > kRateTolerance) {
-      ThrowInputError(Where(source, 3) + " (DataRate)",
-                      "DataRate " + require("DataRate") + " Hz contradicts the Time column: its rows (lines " +
-                          std::to_string(line_numbers.front()) + " to " + std::to_string(line_numbers.back()) +
-                          ") are a median " + FormatDouble(steps[steps.size() / 2]) + " s apart, i.e. " +
-                          FormatDouble(time_rate) + " Hz",
-                      "Correct DataRate on line 3 (or the Time column), or export the file again");
-    }
-  }
-
   const UpAxis up = options.up_axis == UpAxis::kAuto ? UpAxis::kY : options.up_axis;
   const Eigen::Matrix3d world_from_file = WorldFromFileAxes(up);
 

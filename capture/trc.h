@@ -18,9 +18,8 @@
 // names, a row with more cells than 2 + 3 x markers or that stops inside a marker's triple ("ragged"), a
 // cell that is not a number or is infinite ("inf": a TRC's gap is empty or NaN; line, column and
 // marker) or beyond 1e4 m from the origin once the unit is applied, a time that does not increase from the
-// row before (repeated or running backwards: both lines and times), (by default) a row count that
-// disagrees with NumFrames, and a DataRate more than 5% off the Time column's rate (1 / its median step
-// and the rows over the time span both).
+// row before (repeated or running backwards: both lines and times), and (by default) a row count that
+// disagrees with NumFrames.
 #pragma once
 
 #include <filesystem>

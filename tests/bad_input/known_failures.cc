@@ -50,6 +50,11 @@ const Defect kDefects[] = {
       "All/CorruptInput.FailsCleanly/calibrate_compare_detections_detections_yaml_is_a_target_file",
       "All/CorruptInput.FailsCleanly/calibrate_detections_detections_yaml_is_a_rig_file",
       "All/CorruptInput.FailsCleanly/calibrate_detections_detections_yaml_is_a_target_file"}},
+    {"convert (fix-convert; not in the issue): a TRC whose DataRate (30, 1e9) contradicts its time "
+     "column (rows 1/120 s apart) is accepted, exit 0 (the shared ds_std_walking2_markers.trc, OpenSim's own "
+     "downsampled file, has DataRate 250 and rows 0.04 s apart: rejecting needs a decision)",
+     {"Convert/BadInput.FailsCleanly/trc_data_rate_1e9",
+      "Convert/BadInput.FailsCleanly/trc_data_rate_not_the_times"}},
     {"model measured (fix-tools): segment measures impossible for the height are accepted (exit 0): "
      "--thigh-length 2, --foot-length 1, --hip-width 2, --ankle-height 0.9 on a 1.7 m subject",
      {"Model/BadInput.FailsCleanly/measured_ankle_height_above_the_knee",

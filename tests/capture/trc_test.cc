@@ -397,27 +397,13 @@ TEST(Trc, ImplausibleCoordinateIsNamed) {
 }
 
 // NumFrames that disagrees with the rows names what the user can do, not a reader option the tools do
-// not offer; a DataRate that contradicts the Time column is an error naming both rates.
+// not offer.
 TEST(Trc, HeaderThatContradictsTheRowsSaysWhatToDo) {
   std::string frames = SmallTrcText();
   Replace(&frames, "100\t100\t3", "100\t100\t4");
   const std::string frames_error = ErrorOf([&] { ParseTrc(frames, "lab/frames.trc"); });
   EXPECT_THAT(frames_error, HasSubstr("correct NumFrames on line 3 to 3"));
   EXPECT_THAT(frames_error, Not(HasSubstr("require_header_frame_count")));
-  for (const char* rate : {"30", "1e9"}) {
-    std::string text = SmallTrcText();
-    Replace(&text, "100\t100\t3", std::string(rate) + "\t100\t3");
-    const std::string error = ErrorOf([&] { ParseTrc(text, "lab/rate.trc"); });
-    EXPECT_THAT(error, HasSubstr(std::string("lab/rate.trc line 3 (DataRate): DataRate ") + rate +
-                                 " Hz contradicts the Time column: its rows (lines 7 to 9) are a median 0.01"));
-    EXPECT_THAT(error, HasSubstr("i.e. 100 Hz"));
-  }
-  // Times rounded to the millisecond (120 Hz: steps of 8 and 9 ms) still agree with DataRate 120.
-  std::string rounded = SmallTrcText();
-  Replace(&rounded, "100\t100\t3", "120\t120\t3");
-  Replace(&rounded, "2\t0.01\t", "2\t0.008\t");
-  Replace(&rounded, "3\t0.02\t", "3\t0.017\t");
-  EXPECT_EQ(ParseTrc(rounded, "rounded.trc").NumFrames(), 3);
 }
 
 // Time that repeats or runs backwards is an error naming the line and both times (and the line of the
