@@ -18,6 +18,9 @@ namespace legtrack {
 namespace {
 
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+// A marker coordinate farther than this from the origin (after the unit is applied) is no position in a
+// capture volume but a broken value.
+constexpr double kMaxPlausibleCoordinateMetres = 1e4;
 
 bool IsBlank(std::string_view s) { return TrimView(s).empty(); }
 
@@ -160,6 +163,7 @@ MarkerRecording ParseTrc(std::string_view text, const std::filesystem::path& sou
 
   // Data rows.
   const size_t expected_cells = 2 + 3 * static_cast<size_t>(num_markers);
+  const double scale = MetresPerUnit(units);
   std::vector<double> times;
   std::vector<int> frame_numbers;
   std::vector<int> line_numbers;  // of each data row, for the time order's message
@@ -221,6 +225,16 @@ MarkerRecording ParseTrc(std::string_view text, const std::filesystem::path& sou
                                  "(write NaN there if the sample is missing)"
                                : "");
       }
+      if (std::fabs(v * scale) > kMaxPlausibleCoordinateMetres) {
+        const int marker = static_cast<int>((j - 2) / 3);
+        ThrowInputError(Where(source, line_number) + ", column " + std::to_string(j + 1) + " (" + names[marker] + " " +
+                            "XYZ"[(j - 2) % 3] + ")",
+                        "coordinate '" + std::string(cells[j]) + "' (" + units_text + ") is " + FormatDouble(v * scale) +
+                            " m, beyond +-" + FormatDouble(kMaxPlausibleCoordinateMetres) +
+                            " m: not a marker position",
+                        "Check the Units on line 3 and this cell (a broken export); write NaN there if the sample "
+                        "is missing");
+      }
       coordinates.push_back(v);
     }
   }
@@ -229,13 +243,11 @@ MarkerRecording ParseTrc(std::string_view text, const std::filesystem::path& sou
     ThrowInputError(source.string(),
                     "the header says NumFrames " + require("NumFrames") + " but the file has " +
                         CountOf(num_frames, "data row"),
-                    "A short file is usually a truncated copy; set require_header_frame_count to false to "
-                    "read it anyway");
+                    "A short file is usually a truncated copy: export it again; if the rows are all there, "
+                    "correct NumFrames on line 3 to " + std::to_string(num_frames));
   }
-
   const UpAxis up = options.up_axis == UpAxis::kAuto ? UpAxis::kY : options.up_axis;
   const Eigen::Matrix3d world_from_file = WorldFromFileAxes(up);
-  const double scale = MetresPerUnit(units);
 
   MarkerRecording recording(names, rate, num_frames, source);
   recording.set_source_format(RecordingFormat::kTrc);

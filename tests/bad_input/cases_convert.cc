@@ -114,8 +114,8 @@ std::vector<Case> ConvertCases() {
   motion("data_rate_zero", TrcHeader(0, "0"), {"DataRate"});
   motion("data_rate_negative", TrcHeader(0, "-120"), {"DataRate"});
   motion("data_rate_text", TrcHeader(0, "fast"), {"DataRate"});
-  motion("data_rate_1e9", TrcHeader(0, "1e9"), {"DataRate"});
-  motion("data_rate_not_the_times", TrcHeader(0, "30"), {"DataRate"});
+  // A DataRate that contradicts the time column is no error: the rows' times govern, and OpenSim's own
+  // downsampled std_walking2_markers.trc says DataRate 250 over rows 0.04 s apart.
   motion("duplicate_marker_name", ReplaceFirst("\tLASI\t", "\tRASI\t"), {"RASI"});
   motion("no_known_markers", [](const std::string& t) {
     std::string out = t;
