@@ -77,4 +77,4 @@ echo "  pictures: $out/walking/poses.png $out/jumping_jack/poses.png $out/sessio
 echo "            $out/convert/motion_angles.png $out/convert/motion_marker_errors.png"
 echo "  calibration: $out/calibration/rig.yaml (truth: $out/session/rig.yaml, comparison: $out/calibration/compare.yaml)"
 echo "  joint angles for OpenSim: $out/convert/motion.mot (degrees; files otherwise in metres and radians)"
-echo "  next, your own data: README.md, section \"Your own data, step by step\""
+echo "  next, your own data: docs/USER_GUIDE.md, section \"Your own data, step by step\""

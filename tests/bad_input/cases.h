@@ -14,10 +14,10 @@ namespace legtrack::bad_input {
 struct Case {
   std::string name = {};  // readable, [A-Za-z0-9_]
   std::string tool = {};  // e.g. "legtrack-model"
-  std::string args = {};  // placeholders {d} (the case's folder) and {o} (the output location)
+  std::string args = {};  // path fields {d} (the case's folder) and {o} (the output location)
   std::vector<Step> setup = {};  // the files the case writes first (inputs under {d}/in)
   int exit = 2;
-  std::vector<std::string> expect = {};  // substrings of stderr (placeholders replaced): the file, the place
+  std::vector<std::string> expect = {};  // substrings of stderr ({d}, {o} filled in): the file, the place
   std::vector<std::string> forbid = {};  // substrings stderr must not have (besides the harness's own list)
   std::string o = "{d}/out";        // the output location ({o})
   // Paths (relative to {d}, prefixes) that may appear or change; everything else below {d} must be as

@@ -3,7 +3,7 @@
 // case makes (exit code, no crash or hang, the message's file and place, nothing left at the output).
 //
 // A case is data (bad_input_test.cc has the tables): the tool, its arguments, the steps that write
-// its input files, the exit code and the stderr substrings expected. Placeholders in arguments and
+// its input files, the exit code and the stderr substrings expected. Path fields ({d}, {o}) in arguments and
 // expected text: {d} the case's folder (inputs under {d}/in), {o} the output location of the case
 // (normally {d}/out).
 #pragma once
@@ -89,7 +89,7 @@ struct Outcome {
 };
 
 // Splits `args` at spaces into arguments (no shell: a path with a space is one argument when the
-// placeholder that holds it is a whole argument), {d} and {o} replaced.
+// path field that holds it is a whole argument), {d} and {o} replaced.
 std::vector<std::string> Arguments(const std::string& args, const fs::path& d, const fs::path& o);
 std::string Expand(std::string text, const fs::path& d, const fs::path& o);
 // Starts the project executable `tool` (LEGTRACK_BIN, as test::RunTool) with `argv`, stderr to
