@@ -147,12 +147,17 @@ void CheckOutputFolder(const fs::path& path, const std::string& what) {
   CheckWritableAncestor(fs::exists(path, ec) ? path / "x" : path, what);
 }
 
-StagedOutputFolder::StagedOutputFolder(fs::path out, bool replace, std::string tool)
-    : out_(std::move(out)), tool_(std::move(tool)) {
+bool StagedOutputFolder::Ours(const fs::path& dir) const {
+  return IsOurOutputFolder(dir) || (also_ours_ && also_ours_(dir));
+}
+
+StagedOutputFolder::StagedOutputFolder(fs::path out, bool replace, std::string tool,
+                                       std::function<bool(const fs::path&)> also_ours)
+    : out_(std::move(out)), tool_(std::move(tool)), also_ours_(std::move(also_ours)) {
   CheckOutputFolder(out_, "the output folder");
   std::error_code ec;
   if (fs::exists(out_, ec) && !IsEmptyFolder(out_)) {
-    if (!IsOurOutputFolder(out_)) {
+    if (!Ours(out_)) {
       ThrowInputError(out_.string(), "the output folder exists and holds files this program did not write",
                       "Choose another folder (nothing in it was changed)");
     }
@@ -199,7 +204,7 @@ void StagedOutputFolder::Commit() {
     if (IsEmptyFolder(out_)) {
       fs::remove(out_, ec);
     } else {
-      LEGTRACK_CHECK(IsOurOutputFolder(out_)) << out_ << " changed while the run wrote its outputs";
+      LEGTRACK_CHECK(Ours(out_)) << out_ << " changed while the run wrote its outputs";
       replaced = out_;
       replaced += ".replaced." + std::to_string(::getpid());
       fs::rename(out_, replaced, ec);

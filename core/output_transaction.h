@@ -21,6 +21,7 @@
 #pragma once
 
 #include <filesystem>
+#include <functional>
 #include <mutex>
 #include <string>
 #include <utility>
@@ -64,7 +65,10 @@ class StagedOutputFolder {
   // before anything is written, when `out` is a file, a non-empty folder not made by this program, a
   // folder of ours without `replace`, or cannot be written; a staging folder left by a killed run of
   // this program is removed, any other "<out>.partial" is an error.
-  StagedOutputFolder(std::filesystem::path out, bool replace, std::string tool);
+  // `also_ours` (optional): tells a folder this program wrote before it marked its folders (an
+  // earlier version's), which is then treated as ours too.
+  StagedOutputFolder(std::filesystem::path out, bool replace, std::string tool,
+                     std::function<bool(const std::filesystem::path&)> also_ours = {});
   ~StagedOutputFolder();
   StagedOutputFolder(const StagedOutputFolder&) = delete;
   StagedOutputFolder& operator=(const StagedOutputFolder&) = delete;
@@ -79,7 +83,10 @@ class StagedOutputFolder {
   std::filesystem::path out_;
   std::filesystem::path staging_;
   std::string tool_;
+  std::function<bool(const std::filesystem::path&)> also_ours_;
   bool committed_ = false;
+
+  bool Ours(const std::filesystem::path& dir) const;
 };
 
 // True when `dir` is a folder this program made (it holds kOutputFolderMarker).

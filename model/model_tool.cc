@@ -142,10 +142,7 @@ std::vector<std::filesystem::path> WritePoseFolder(const LegModel& model, const 
   CheckPoseFolderFits(model, motion, out_dir, options.meshes);
   // Staged as a whole: a failed or killed run leaves no frames under out_dir, and a rerun replaces an
   // earlier run's folder instead of leaving its stale frames beside the new ones.
-  if (!IsOurOutputFolder(out_dir) && IsPoseFolderOfAnEarlierVersion(out_dir)) {
-    WriteFileAtomically(out_dir / kOutputFolderMarker, "written by legtrack-model (an earlier version)\n");
-  }
-  StagedOutputFolder staged(out_dir, /*replace=*/true, "legtrack-model");
+  StagedOutputFolder staged(out_dir, /*replace=*/true, "legtrack-model", IsPoseFolderOfAnEarlierVersion);
   const std::filesystem::path& dir = staged.staging();
   if (options.write_motion) {
     WriteMotionCsv(dir / "angles.csv", motion);

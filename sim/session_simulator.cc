@@ -575,13 +575,10 @@ SimulationSummary SimulateSession(const ScenarioOptions& scenario, const std::fi
   summary.num_frames = scene.scenario().num_frames;
   summary.num_cameras = static_cast<int>(scene.rig().cameras.size());
   summary.warnings = scene.warnings();
-  if (run.overwrite && !IsOurOutputFolder(out_dir) && IsSessionOfAnEarlierVersion(out_dir)) {
-    // Adopt an earlier version's session (see IsSessionOfAnEarlierVersion), so that it is replaced.
-    WriteFileAtomically(out_dir / kOutputFolderMarker, std::string("written by ") + kTool + " (an earlier version)\n");
-  }
   // "<out>.partial", renamed to <out> when complete; removed on failure. An existing <out> is replaced
   // only when it is a session this program wrote (and --overwrite allows it).
-  StagedOutputFolder staged(out_dir, run.overwrite, kTool);
+  // An earlier version's session (see IsSessionOfAnEarlierVersion) counts as ours.
+  StagedOutputFolder staged(out_dir, run.overwrite, kTool, IsSessionOfAnEarlierVersion);
   WriteSessionFiles(scene, staged.staging(), run, &summary);
   staged.Commit();
   return summary;
