@@ -1668,10 +1668,7 @@ TEST(Scaling, LateralMarkerAndWidthCentresAreMedialOnBothSides) {
 
 TEST(ConvertBadInput, StaticTrialWithoutAHipMarkerNamesIt) {
   const LegModel model = GenerateLegModel({});
-  Motion motion = NoiseFreeMotion(MotionKind::kWalking, model);
-  motion.poses.resize(5);
-  motion.times.resize(5);
-  MarkerRecording rec = SimulateMarkers(model, motion);
+  MarkerRecording rec = test::ShortWalkingMarkers(model);
   for (int f = 0; f < rec.NumFrames(); ++f) rec.SetMissing(f, rec.MarkerIndex("RASI"));
   const std::string error = ErrorOf([&] { ScaleSubject(rec, BuiltinMarkerSet("plug_in_gait")); });
   EXPECT_NE(error.find("RASI"), std::string::npos) << error;
@@ -3322,10 +3319,7 @@ TEST(ConvertBadInput, NoFrameSolvedFailsWithTheCauseNotAReferenceRange) {
 // away makes the cost overflow in one frame.
 TEST(InverseKinematics, SolverFailureIsOneLineInOurWords) {
   const LegModel model = GenerateLegModel({});
-  Motion motion = NoiseFreeMotion(MotionKind::kWalking, model);
-  motion.poses.resize(5);
-  motion.times.resize(5);
-  MarkerRecording rec = SimulateMarkers(model, motion);
+  MarkerRecording rec = test::ShortWalkingMarkers(model);
   rec.SetPosition(2, rec.MarkerIndex("RTOE"), Eigen::Vector3d(1e300, 0, 0));
   InverseKinematicsOptions options;
   options.filter.cutoff_hz = 0.0;

@@ -38,6 +38,14 @@ inline MarkerRecording SimulateMarkers(const LegModel& model, const Motion& moti
   return rec;
 }
 
+// The first `frames` frames of a noise-free simulated walk on `model`, as markers.
+inline MarkerRecording ShortWalkingMarkers(const LegModel& model, int frames = 5) {
+  Motion motion = NoiseFreeMotion(MotionKind::kWalking, model);
+  motion.poses.resize(frames);
+  motion.times.resize(frames);
+  return SimulateMarkers(model, motion);
+}
+
 // Moves marker `name` of `rec` by `shift` (world, m) in every frame: a marker off its model place.
 inline void ShiftMarker(MarkerRecording* rec, const std::string& name, const Eigen::Vector3d& shift) {
   const int m = rec->MarkerIndex(name);
