@@ -17,7 +17,13 @@ legtrack_add_test(capture_io_test
 # Marker sets, scaling, inverse kinematics and conversion.
 legtrack_add_test(convert_test
   SOURCES
-    convert_test.cc
+    convert_marker_set_test.cc
+    convert_ik_test.cc
+    convert_reference_test.cc
+    convert_tier_a_test.cc
+    convert_addbio_test.cc
+    convert_outputs_test.cc
+    convert_bad_input_test.cc
     flag_reasons_test.cc
     marker_outliers_test.cc
   DEPS legtrack::convert
