@@ -21,6 +21,7 @@ legtrack_add_library(core
     rigid.cc
     text.cc
     yaml_io.cc
+    option_yaml.cc
   PUBLIC_DEPS Eigen3::Eigen yaml-cpp Threads::Threads
   PRIVATE_DEPS OpenSSL::Crypto TBB::tbb
 )

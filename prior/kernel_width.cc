@@ -92,6 +92,12 @@ constexpr EnumName<SigmaRule> kSigmaRuleNames[] = {
 
 std::string SigmaRuleToString(SigmaRule rule) { return EnumToName(kSigmaRuleNames, rule); }
 
+std::vector<std::string> SigmaRuleNames() {
+  std::vector<std::string> names;
+  for (const EnumName<SigmaRule>& entry : kSigmaRuleNames) names.emplace_back(entry.name);
+  return names;
+}
+
 SigmaRule StringToSigmaRule(const std::string& text, const std::string& where) {
   return EnumFromName(kSigmaRuleNames, text, where, "sigma rule");
 }

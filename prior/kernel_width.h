@@ -35,6 +35,8 @@ enum class SigmaRule {
 std::string SigmaRuleToString(SigmaRule rule);  // "max_nearest_neighbor", "silverman", ...
 // InputError naming `where`, the text and the accepted names when `text` names no rule.
 SigmaRule StringToSigmaRule(const std::string& text, const std::string& where = "sigma_rule");
+// The rules' names, in the order of the enum.
+std::vector<std::string> SigmaRuleNames();
 
 struct NearestNeighborStatistics {
   int num_samples = 0;

@@ -7,6 +7,7 @@
 #include "core/cli.h"
 #include "core/error.h"
 #include "core/log.h"
+#include "core/option_cli.h"
 #include "prior/prior_tool.h"
 #include "core/text.h"
 
@@ -24,26 +25,11 @@ int Run(int argc, char** argv) {
 
   legtrack::BuildPriorOptions build;
   std::vector<std::string> inputs;
-  std::string out, rule = "max_nearest_neighbor";
+  std::string out;
   CLI::App* build_cmd = app.add_subcommand("build", "Angle files (.csv, .mot, .sto) -> PRIOR.yaml + samples CSV");
   build_cmd->add_option("files", inputs, "Angle files, one trial each")->required();
   build_cmd->add_option("--out", out, "Prior file to write (YAML)")->required();
-  build_cmd->add_option("--rate", build.training.sample_rate, "Sample rate every input is resampled to, Hz")
-      ->capture_default_str();
-  build_cmd->add_option("--csv-rate", build.training.csv_rate,
-                        "Rate of CSV inputs without a time column, Hz (0: the rate in legtrack's own header line, e.g. training.csv's, else already at --rate)")
-      ->capture_default_str();
-  build_cmd->add_option("--joints", build.training.joints, "Joints of the prior (default: all common, free ones)")
-      ->delimiter(',');
-  build_cmd->add_option("--source-model", build.training.source_model,
-                        "Model of .mot/.sto inputs for the knee sign: auto (legtrack's own files by their header, "
-                        "others by the median knee angle), gait2354, gait2392, hamner, rajagopal, lai_uhlrich, "
-                        "addbiomechanics, legtrack")
-      ->capture_default_str();
-  build_cmd->add_option("--sigma-rule", rule,
-                        "max_nearest_neighbor (paper), silverman, scott, leave_one_trial_out, fixed")
-      ->capture_default_str();
-  build_cmd->add_option("--sigma", build.fixed_sigma, "Kernel width in radians (with --sigma-rule fixed)");
+  legtrack::OptionFlags build_flags(build_cmd, build);
 
   std::string prior_path;
   bool no_loto = false;
@@ -79,9 +65,9 @@ int Run(int argc, char** argv) {
   legtrack::SetLogQuiet(quiet);
 
   if (*build_cmd) {
+    build_flags.ApplyTo(&build);
     for (const auto& f : inputs) build.inputs.emplace_back(f);
     build.out = out;
-    build.sigma_rule = legtrack::StringToSigmaRule(rule, "--sigma-rule");
     const legtrack::BuildPriorSummary summary = legtrack::BuildPrior(build);
     legtrack::LogInfo(summary.BriefReport() + "; wrote " + out);
   } else if (*info_cmd) {

@@ -10,6 +10,7 @@
 #include "core/error.h"
 #include "core/joint_plausibility.h"
 #include "core/log.h"
+#include "core/option_fields.h"
 #include "core/output_transaction.h"
 #include "core/text.h"
 #include "prior/prior_file.h"
@@ -70,6 +71,13 @@ void CheckPlausibleSigma(double sigma, const BuildPriorOptions& options) {
 }
 
 }  // namespace
+
+void VisitFields(BuildPriorOptions& o, OptionVisitor& v) {
+  v.Section({"training", "The training set", "--"}, [&] { VisitFields(o.training, v); });
+  VisitChoice(v, {"sigma_rule", "Kernel-width rule (max_nearest_neighbor: the paper's)"},
+              &o.sigma_rule, SigmaRuleToString, StringToSigmaRule, SigmaRuleNames());
+  v.Field({"fixed_sigma", "Kernel width in radians (with the fixed sigma rule)", "--sigma"}, &o.fixed_sigma);
+}
 
 void BuildPriorOptions::Validate() const {
   training.Validate();

@@ -24,6 +24,10 @@ struct BuildPriorOptions {
   void Validate() const;
 };
 
+// The options of BuildPriorOptions as declared fields (core/option_fields.h); inputs and out are the
+// command's arguments, not options.
+void VisitFields(BuildPriorOptions& options, OptionVisitor& visit);
+
 struct BuildPriorSummary {
   int num_samples = 0;
   int dimension = 0;

@@ -1,5 +1,7 @@
 #include "prior/training_set.h"
 
+#include "core/option_fields.h"
+
 #include <algorithm>
 #include <cmath>
 #include <map>
@@ -252,6 +254,21 @@ const std::vector<SourceModel>& SourceModelTable() {
       {"legtrack", false, "this project's own .mot exports: DESIGN.md signs"},
   };
   return table;
+}
+
+void VisitFields(TrainingSetOptions& o, OptionVisitor& v) {
+  v.Field({"sample_rate", "Sample rate every input is resampled to, Hz", "--rate"}, &o.sample_rate);
+  v.Field({"csv_rate",
+           "Rate of CSV inputs without a time column, Hz (0: the rate in legtrack's own header line, e.g. "
+           "training.csv's, else already at the sample rate)"},
+          &o.csv_rate);
+  v.Field({"joints", "Joints of the prior (default: all common, free ones)"}, &o.joints);
+  v.Field({"source_model",
+           "Model of .mot/.sto inputs for the knee sign: auto (legtrack's own files by their header, others by "
+           "the median knee angle), gait2354, gait2392, hamner, rajagopal, lai_uhlrich, addbiomechanics, legtrack"},
+          &o.source_model);
+  v.Field({"locked_range", "A column whose range is below this is reported as locked, radians", kNoFlag},
+          &o.locked_range);
 }
 
 void TrainingSetOptions::Validate() const {

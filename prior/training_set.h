@@ -103,6 +103,10 @@ struct TrainingSetOptions {
   void Validate() const;
 };
 
+// TrainingSetOptions as declared fields (core/option_fields.h).
+class OptionVisitor;
+void VisitFields(TrainingSetOptions& options, OptionVisitor& visit);
+
 // A recording's angles before resampling: time in seconds (empty for CSV without time), all 12
 // joints in our names and signs (radians); `present[j]` says whether joint j was in the file.
 struct AngleRecording {

@@ -3,11 +3,9 @@
 #include <yaml-cpp/yaml.h>
 
 #include <cmath>
-#include <concepts>
 #include <map>
 #include <optional>
 #include <set>
-#include <type_traits>
 
 #include "core/atomic_file.h"
 #include "core/cli.h"
@@ -15,6 +13,8 @@
 #include "core/enum_names.h"
 #include "core/error.h"
 #include "core/text.h"
+#include "core/option_fields.h"
+#include "core/option_yaml.h"
 #include "core/yaml_io.h"
 #include "core/yaml_kind.h"
 
@@ -56,15 +56,6 @@ void Read(const YamlMap& map, const char* key, std::array<int, 3>* rgb) {
   if (v.size() != 3) map.Fail(key, "expected three values [r, g, b]");
   for (int i = 0; i < 3; ++i) (*rgb)[i] = v[i];
 }
-void Read(const YamlMap& map, const char* key, Eigen::Vector2d* v) {
-  if (map.Has(key)) *v = Eigen::Map<const Eigen::Vector2d>(map.GetVector(key, 2).data());
-}
-void Read(const YamlMap& map, const char* key, Eigen::Vector3d* v) {
-  if (map.Has(key)) *v = Eigen::Map<const Eigen::Vector3d>(map.GetVector(key, 3).data());
-}
-void Read(const YamlMap& map, const char* key, Distortion* distortion) {
-  if (map.Has(key)) *distortion = Distortion::FromVector(Eigen::Map<const Vector5d>(map.GetVector(key, 5).data()));
-}
 void ReadSeed(const YamlMap& map, const char* key, std::uint64_t* seed) {
   if (!map.Has(key)) return;
   const double v = map.Get<double>(key);
@@ -82,173 +73,155 @@ void PutBool(YAML::Emitter& out, const char* key, bool value) { out << YAML::Key
 void PutString(YAML::Emitter& out, const char* key, const std::string& value) {
   out << YAML::Key << key << YAML::Value << YAML::DoubleQuoted << value;
 }
-void PutList(YAML::Emitter& out, const char* key, const std::vector<double>& values) {
-  out << YAML::Key << key << YAML::Value;
-  EmitNumberList(out, values);
-}
 void PutRgb(YAML::Emitter& out, const char* key, const std::array<int, 3>& rgb) {
   out << YAML::Key << key << YAML::Value << YAML::Flow << YAML::BeginSeq << rgb[0] << rgb[1] << rgb[2] << YAML::EndSeq;
 }
 
-// One overload per field type of the sections below.
-void PutField(YAML::Emitter& out, const char* key, double value) { Put(out, key, value); }
-void PutField(YAML::Emitter& out, const char* key, int value) { PutInt(out, key, value); }
-void PutField(YAML::Emitter& out, const char* key, bool value) { PutBool(out, key, value); }
-void PutField(YAML::Emitter& out, const char* key, const std::vector<std::string>& names) {
-  out << YAML::Key << key << YAML::Value << YAML::Flow << names;
-}
-void PutField(YAML::Emitter& out, const char* key, const Eigen::Vector2d& v) { PutList(out, key, {v.x(), v.y()}); }
-void PutField(YAML::Emitter& out, const char* key, const Eigen::Vector3d& v) { PutList(out, key, {v.x(), v.y(), v.z()}); }
-void PutField(YAML::Emitter& out, const char* key, const Distortion& d) {
-  PutList(out, key, {d.k1, d.k2, d.p1, d.p2, d.k3});
-}
+}  // namespace
 
 // ---- sections of plain fields -------------------------------------------------------------------
 // The keys and members of the options structs whose fields are all plain values, in the order
-// ScenarioToYaml writes them: one list serves ReadSection and WriteSection. `T` is the struct, const
-// or not; `field(key, member)` is called once per field.
+// ScenarioToYaml writes them (core/option_fields.h): one list serves ReadSection and WriteSection.
 
-template <typename T, typename Options>
-concept OptionsOf = std::same_as<std::remove_const_t<T>, Options>;
+void VisitFields(RingRigOptions& r, OptionVisitor& v) {
+  v.Field({"num_cameras"}, &r.num_cameras);
+  v.Field({"radius"}, &r.radius);
+  v.Field({"height"}, &r.height);
+  v.Field({"ring_centre"}, r.ring_centre.data(), 2);
+  v.Field({"target"}, r.target.data(), 3);
+  v.Field({"first_azimuth"}, &r.first_azimuth);
+  v.Field({"vertical_fov"}, &r.vertical_fov);
+  {
+    Vector5d d = r.distortion.ToVector();
+    v.Field({"distortion"}, d.data(), 5);
+    r.distortion = Distortion::FromVector(d);
+  }
+  v.Field({"position_sigma"}, &r.position_sigma);
+  v.Field({"angle_sigma"}, &r.angle_sigma);
+  v.Field({"focal_sigma"}, &r.focal_sigma);
+  v.Field({"principal_point_sigma"}, &r.principal_point_sigma);
+  v.Field({"distortion_sigma"}, &r.distortion_sigma);
+  v.Field({"perturbation_limit"}, &r.perturbation_limit);
+  v.Field({"camera_names"}, &r.camera_names);
+}
+void VisitFields(AnthropometricMeasures& m, OptionVisitor& v) {
+  v.Field({"height"}, &m.height);
+  v.Field({"mass"}, &m.mass);
+  v.Field({"thigh_length"}, &m.thigh_length);
+  v.Field({"shank_length"}, &m.shank_length);
+  v.Field({"ankle_height"}, &m.ankle_height);
+  v.Field({"foot_length"}, &m.foot_length);
+  v.Field({"foot_breadth"}, &m.foot_breadth);
+  v.Field({"hip_width"}, &m.hip_width);
+  v.Field({"pelvis_girth"}, &m.pelvis_girth);
+  v.Field({"thigh_girth"}, &m.thigh_girth);
+  v.Field({"shank_girth"}, &m.shank_girth);
+}
+void VisitFields(MeshGeneratorOptions& m, OptionVisitor& v) {
+  v.Field({"points_around"}, &m.points_around);
+  v.Field({"pelvis_rings"}, &m.pelvis_rings);
+  v.Field({"thigh_rings"}, &m.thigh_rings);
+  v.Field({"shank_rings"}, &m.shank_rings);
+  v.Field({"foot_rings"}, &m.foot_rings);
+}
+void VisitFields(WalkingOptions& w, OptionVisitor& v) {
+  v.Field({"speed"}, &w.speed);
+  v.Field({"cadence"}, &w.cadence);
+  v.Field({"stride_length"}, &w.stride_length);
+  v.Field({"treadmill"}, &w.treadmill);
+  v.Field({"vertical_excursion"}, &w.vertical_excursion);
+  v.Field({"lateral_excursion"}, &w.lateral_excursion);
+  v.Field({"stride_time_cv"}, &w.stride_time_cv);
+  v.Field({"amplitude_cv"}, &w.amplitude_cv);
+  v.Field({"offset_sd"}, &w.offset_sd);
+}
+void VisitFields(JumpingJackOptions& j, OptionVisitor& v) {
+  v.Field({"jump_rate"}, &j.jump_rate);
+  v.Field({"jump_height"}, &j.jump_height);
+  v.Field({"hip_abduction"}, &j.hip_abduction);
+  v.Field({"hip_external_rotation"}, &j.hip_external_rotation);
+  v.Field({"knee_flexion"}, &j.knee_flexion);
+  v.Field({"flight_knee_flexion"}, &j.flight_knee_flexion);
+  v.Field({"flight_hip_flexion"}, &j.flight_hip_flexion);
+  v.Field({"ankle_plantarflexion"}, &j.ankle_plantarflexion);
+  v.Field({"ankle_share"}, &j.ankle_share);
+  v.Field({"amplitude_cv"}, &j.amplitude_cv);
+}
+void VisitFields(PixelNoiseOptions& o, OptionVisitor& v) {
+  v.Field({"fraction"}, &o.fraction);
+  v.Field({"per_channel"}, &o.per_channel);
+}
+void VisitFields(BoxOcclusionOptions& o, OptionVisitor& v) {
+  v.Field({"count"}, &o.count);
+  v.Field({"min_size"}, &o.min_size);
+  v.Field({"max_size"}, &o.max_size);
+  v.Field({"min_gray"}, &o.min_gray);
+  v.Field({"max_gray"}, &o.max_gray);
+}
+void VisitFields(BarOcclusionOptions& o, OptionVisitor& v) {
+  v.Field({"count"}, &o.count);
+  v.Field({"thickness"}, &o.thickness);
+  v.Field({"min_row"}, &o.min_row);
+  v.Field({"max_row"}, &o.max_row);
+  v.Field({"min_gray"}, &o.min_gray);
+  v.Field({"max_gray"}, &o.max_gray);
+}
+void VisitFields(DropoutOptions& o, OptionVisitor& v) {
+  v.Field({"cameras"}, &o.cameras);
+  v.Field({"begin_fraction"}, &o.begin_fraction);
+  v.Field({"end_fraction"}, &o.end_fraction);
+}
+void VisitFields(MotionBlurOptions& o, OptionVisitor& v) {
+  v.Field({"length_px"}, &o.length_px);
+  v.Field({"direction"}, &o.direction);
+}
+void VisitFields(SensorNoiseOptions& o, OptionVisitor& v) { v.Field({"sigma"}, &o.sigma); }
+void VisitFields(SceneOptions& o, OptionVisitor& v) {
+  v.Field({"supersample"}, &o.supersample);
+  v.Field({"lighting_amplitude"}, &o.lighting_amplitude);
+  v.Field({"lighting_period"}, &o.lighting_period);
+}
+void VisitFields(SimMarkerOptions& o, OptionVisitor& v) {
+  v.Field({"frame_rate"}, &o.frame_rate);
+  v.Field({"static_duration"}, &o.static_duration);
+  v.Field({"soft_tissue_sd"}, &o.soft_tissue_sd);
+  v.Field({"soft_tissue_gain_sd"}, &o.soft_tissue_gain_sd);
+  v.Field({"noise_sd"}, &o.noise_sd);
+}
+void VisitFields(ScanOptions& o, OptionVisitor& v) {
+  v.Field({"num_points"}, &o.num_points);
+  v.Field({"noise_sd"}, &o.noise_sd);
+}
+void VisitFields(CalibrationViewOptions& o, OptionVisitor& v) {
+  v.Field({"num_views"}, &o.num_views);
+  v.Field({"volume_half_width"}, &o.volume_half_width);
+  v.Field({"min_height"}, &o.min_height);
+  v.Field({"max_height"}, &o.max_height);
+  v.Field({"edge_length"}, &o.edge_length);
+  v.Field({"tags_per_face"}, &o.tags_per_face);
+  v.Field({"face_dpi"}, &o.face_dpi);
+  v.Field({"samples_per_axis"}, &o.samples_per_axis);
+}
+void VisitFields(OutputOptions& o, OptionVisitor& v) {
+  v.Field({"images"}, &o.images);
+  v.Field({"truth_buffers"}, &o.truth_buffers);
+  v.Field({"markers"}, &o.markers);
+  v.Field({"scan"}, &o.scan);
+  v.Field({"calibration"}, &o.calibration);
+  v.Field({"preview"}, &o.preview);
+}
 
-void Fields(OptionsOf<RingRigOptions> auto& r, auto&& field) {
-  field("num_cameras", r.num_cameras);
-  field("radius", r.radius);
-  field("height", r.height);
-  field("ring_centre", r.ring_centre);
-  field("target", r.target);
-  field("first_azimuth", r.first_azimuth);
-  field("vertical_fov", r.vertical_fov);
-  field("distortion", r.distortion);
-  field("position_sigma", r.position_sigma);
-  field("angle_sigma", r.angle_sigma);
-  field("focal_sigma", r.focal_sigma);
-  field("principal_point_sigma", r.principal_point_sigma);
-  field("distortion_sigma", r.distortion_sigma);
-  field("perturbation_limit", r.perturbation_limit);
-  field("camera_names", r.camera_names);
-}
-void Fields(OptionsOf<AnthropometricMeasures> auto& m, auto&& field) {
-  field("height", m.height);
-  field("mass", m.mass);
-  field("thigh_length", m.thigh_length);
-  field("shank_length", m.shank_length);
-  field("ankle_height", m.ankle_height);
-  field("foot_length", m.foot_length);
-  field("foot_breadth", m.foot_breadth);
-  field("hip_width", m.hip_width);
-  field("pelvis_girth", m.pelvis_girth);
-  field("thigh_girth", m.thigh_girth);
-  field("shank_girth", m.shank_girth);
-}
-void Fields(OptionsOf<MeshGeneratorOptions> auto& m, auto&& field) {
-  field("points_around", m.points_around);
-  field("pelvis_rings", m.pelvis_rings);
-  field("thigh_rings", m.thigh_rings);
-  field("shank_rings", m.shank_rings);
-  field("foot_rings", m.foot_rings);
-}
-void Fields(OptionsOf<WalkingOptions> auto& w, auto&& field) {
-  field("speed", w.speed);
-  field("cadence", w.cadence);
-  field("stride_length", w.stride_length);
-  field("treadmill", w.treadmill);
-  field("vertical_excursion", w.vertical_excursion);
-  field("lateral_excursion", w.lateral_excursion);
-  field("stride_time_cv", w.stride_time_cv);
-  field("amplitude_cv", w.amplitude_cv);
-  field("offset_sd", w.offset_sd);
-}
-void Fields(OptionsOf<JumpingJackOptions> auto& j, auto&& field) {
-  field("jump_rate", j.jump_rate);
-  field("jump_height", j.jump_height);
-  field("hip_abduction", j.hip_abduction);
-  field("hip_external_rotation", j.hip_external_rotation);
-  field("knee_flexion", j.knee_flexion);
-  field("flight_knee_flexion", j.flight_knee_flexion);
-  field("flight_hip_flexion", j.flight_hip_flexion);
-  field("ankle_plantarflexion", j.ankle_plantarflexion);
-  field("ankle_share", j.ankle_share);
-  field("amplitude_cv", j.amplitude_cv);
-}
-void Fields(OptionsOf<PixelNoiseOptions> auto& o, auto&& field) {
-  field("fraction", o.fraction);
-  field("per_channel", o.per_channel);
-}
-void Fields(OptionsOf<BoxOcclusionOptions> auto& o, auto&& field) {
-  field("count", o.count);
-  field("min_size", o.min_size);
-  field("max_size", o.max_size);
-  field("min_gray", o.min_gray);
-  field("max_gray", o.max_gray);
-}
-void Fields(OptionsOf<BarOcclusionOptions> auto& o, auto&& field) {
-  field("count", o.count);
-  field("thickness", o.thickness);
-  field("min_row", o.min_row);
-  field("max_row", o.max_row);
-  field("min_gray", o.min_gray);
-  field("max_gray", o.max_gray);
-}
-void Fields(OptionsOf<DropoutOptions> auto& o, auto&& field) {
-  field("cameras", o.cameras);
-  field("begin_fraction", o.begin_fraction);
-  field("end_fraction", o.end_fraction);
-}
-void Fields(OptionsOf<MotionBlurOptions> auto& o, auto&& field) {
-  field("length_px", o.length_px);
-  field("direction", o.direction);
-}
-void Fields(OptionsOf<SensorNoiseOptions> auto& o, auto&& field) { field("sigma", o.sigma); }
-void Fields(OptionsOf<SceneOptions> auto& o, auto&& field) {
-  field("supersample", o.supersample);
-  field("lighting_amplitude", o.lighting_amplitude);
-  field("lighting_period", o.lighting_period);
-}
-void Fields(OptionsOf<SimMarkerOptions> auto& o, auto&& field) {
-  field("frame_rate", o.frame_rate);
-  field("static_duration", o.static_duration);
-  field("soft_tissue_sd", o.soft_tissue_sd);
-  field("soft_tissue_gain_sd", o.soft_tissue_gain_sd);
-  field("noise_sd", o.noise_sd);
-}
-void Fields(OptionsOf<ScanOptions> auto& o, auto&& field) {
-  field("num_points", o.num_points);
-  field("noise_sd", o.noise_sd);
-}
-void Fields(OptionsOf<CalibrationViewOptions> auto& o, auto&& field) {
-  field("num_views", o.num_views);
-  field("volume_half_width", o.volume_half_width);
-  field("min_height", o.min_height);
-  field("max_height", o.max_height);
-  field("edge_length", o.edge_length);
-  field("tags_per_face", o.tags_per_face);
-  field("face_dpi", o.face_dpi);
-  field("samples_per_axis", o.samples_per_axis);
-}
-void Fields(OptionsOf<OutputOptions> auto& o, auto&& field) {
-  field("images", o.images);
-  field("truth_buffers", o.truth_buffers);
-  field("markers", o.markers);
-  field("scan", o.scan);
-  field("calibration", o.calibration);
-  field("preview", o.preview);
-}
-
-// The sections read so far by their dotted names ("" the root), for FailAtField.
-using Sections = std::map<std::string, YamlMap>;
+namespace {
 
 // Reads the section `key` of `parent`, when present, into `value`: its fields, then Finish (unknown
 // keys are errors). `path` is its dotted name. The section, for checks of the values read; nullopt
 // when it is absent.
 template <typename T>
 std::optional<YamlMap> ReadSection(const YamlMap& parent, const char* key, const std::string& path,
-                                   Sections* sections, T* value) {
+                                   OptionSections* sections, T* value) {
   if (!parent.Has(key)) return std::nullopt;
   const YamlMap m = parent.Map(key);
-  sections->emplace(path, m);
-  Fields(*value, [&](const char* field, auto& member) { Read(m, field, &member); });
-  m.Finish();
+  ReadOptions(m, value, sections, path);
   return m;
 }
 
@@ -258,31 +231,8 @@ void WriteSection(YAML::Emitter& out, const char* key, const T& value, bool flow
   out << YAML::Key << key << YAML::Value;
   if (flow) out << YAML::Flow;
   out << YAML::BeginMap;
-  Fields(value, [&](const char* field, const auto& member) { PutField(out, field, member); });
+  EmitOptions(out, value);
   out << YAML::EndMap;
-}
-
-// The YAML section that holds a dotted field, and the key inside it, for errors with positions.
-void FailAtField(const Sections& sections, const std::string& message) {
-  std::string field;
-  const size_t open = message.find('\'');
-  if (open != std::string::npos) {
-    const size_t close = message.find('\'', open + 1);
-    if (close != std::string::npos) field = message.substr(open + 1, close - open - 1);
-  }
-  std::string section = field, key;
-  while (true) {
-    const size_t dot = section.rfind('.');
-    key = dot == std::string::npos ? section : section.substr(dot + 1);
-    section = dot == std::string::npos ? "" : section.substr(0, dot);
-    auto it = sections.find(section);
-    if (it != sections.end()) {
-      if (it->second.Has(key)) it->second.Fail(key, message);
-      it->second.Fail("", message);
-    }
-    if (section.empty()) break;
-  }
-  sections.at("").Fail("", message);
 }
 
 }  // namespace
@@ -484,8 +434,8 @@ ScenarioOptions ParseScenario(const std::string& text, const std::string& name, 
   RejectOtherLegtrackKind(file, "a scenario file",
                           "Give a scenario YAML (sim/scenario.h; legtrack-simulate writes the one it used as scenario.yaml)");
   const YamlMap root = file.RootMap();
-  Sections sections;
-  sections.emplace("", root);
+  OptionSections sections;
+  sections.Add("", root);
   ScenarioOptions s;
   if (root.Has("preset")) s = ScenarioForPreset(StringToScenarioPreset(root.Get<std::string>("preset"), root.Where("preset")));
   Read(root, "name", &s.name);
@@ -510,7 +460,7 @@ ScenarioOptions ParseScenario(const std::string& text, const std::string& name, 
 
   if (root.Has("rig")) {
     const YamlMap rig = root.Map("rig");
-    sections.emplace("rig", rig);
+    sections.Add("rig", rig);
     if (rig.Has("file")) {
       const std::filesystem::path p = rig.Get<std::string>("file");
       s.rig_file = p.empty() || p.is_absolute() ? p : base_dir / p;
@@ -524,7 +474,7 @@ ScenarioOptions ParseScenario(const std::string& text, const std::string& name, 
 
   if (root.Has("subject")) {
     const YamlMap subject = root.Map("subject");
-    sections.emplace("subject", subject);
+    sections.Add("subject", subject);
     SubjectOptions& o = s.subject;
     Read(subject, "name", &o.name);
     std::string e;
@@ -547,7 +497,7 @@ ScenarioOptions ParseScenario(const std::string& text, const std::string& name, 
 
   if (root.Has("motion")) {
     const YamlMap motion = root.Map("motion");
-    sections.emplace("motion", motion);
+    sections.Add("motion", motion);
     ScenarioMotionOptions& o = s.motion;
     if (motion.Has("source")) o.source = StringToMotionSource(motion.Get<std::string>("source"), motion.Where("source"));
     if (motion.Has("file")) {
@@ -568,7 +518,7 @@ ScenarioOptions ParseScenario(const std::string& text, const std::string& name, 
 
   if (root.Has("disturbances")) {
     const YamlMap d = root.Map("disturbances");
-    sections.emplace("disturbances", d);
+    sections.Add("disturbances", d);
     if (d.Has("preset")) {
       s.disturbance_preset = StringToDisturbancePreset(d.Get<std::string>("preset"), d.Where("preset"));
       s.disturbances = ScenarioOptions::DefaultDisturbances(s.disturbance_preset);
@@ -587,18 +537,18 @@ ScenarioOptions ParseScenario(const std::string& text, const std::string& name, 
 
   if (root.Has("timing")) {
     const YamlMap m = root.Map("timing");
-    sections.emplace("timing", m);
+    sections.Add("timing", m);
     Read(m, "time_offset_sd", &s.timing.time_offset_sd);
     Read(m, "drop_probability", &s.timing.drop_probability);
     if (m.Has("time_offsets")) {
       const YamlMap offsets = m.Map("time_offsets");
-      sections.emplace("timing.time_offsets", offsets);
+      sections.Add("timing.time_offsets", offsets);
       for (const std::string& camera : offsets.Keys()) s.timing.time_offsets[camera] = offsets.Get<double>(camera);
       offsets.Finish();
     }
     if (m.Has("dropped_frames")) {
       const YamlMap dropped = m.Map("dropped_frames");
-      sections.emplace("timing.dropped_frames", dropped);
+      sections.Add("timing.dropped_frames", dropped);
       for (const std::string& camera : dropped.Keys())
         s.timing.dropped_frames[camera] = dropped.Get<std::vector<int>>(camera);
       dropped.Finish();
@@ -614,7 +564,7 @@ ScenarioOptions ParseScenario(const std::string& text, const std::string& name, 
   root.Finish();
 
   const std::string problem = s.Validate();
-  if (!problem.empty()) FailAtField(sections, problem);
+  if (!problem.empty()) sections.FailAtField(problem);
   return s;
 }
 

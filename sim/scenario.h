@@ -282,6 +282,26 @@ ScenarioOptions ReadScenario(const std::filesystem::path& path);
 ScenarioOptions ParseScenario(const std::string& text, const std::string& name,
                               const std::filesystem::path& base_dir = {});
 // Command-line overrides of a scenario (legtrack-simulate). Unset fields leave the scenario alone.
+// The plain-valued sections of a scenario as declared fields (core/option_fields.h), in the order
+// ScenarioToYaml writes them.
+class OptionVisitor;
+void VisitFields(RingRigOptions& options, OptionVisitor& visit);
+void VisitFields(AnthropometricMeasures& options, OptionVisitor& visit);
+void VisitFields(MeshGeneratorOptions& options, OptionVisitor& visit);
+void VisitFields(WalkingOptions& options, OptionVisitor& visit);
+void VisitFields(JumpingJackOptions& options, OptionVisitor& visit);
+void VisitFields(PixelNoiseOptions& options, OptionVisitor& visit);
+void VisitFields(BoxOcclusionOptions& options, OptionVisitor& visit);
+void VisitFields(BarOcclusionOptions& options, OptionVisitor& visit);
+void VisitFields(DropoutOptions& options, OptionVisitor& visit);
+void VisitFields(MotionBlurOptions& options, OptionVisitor& visit);
+void VisitFields(SensorNoiseOptions& options, OptionVisitor& visit);
+void VisitFields(SceneOptions& options, OptionVisitor& visit);
+void VisitFields(SimMarkerOptions& options, OptionVisitor& visit);
+void VisitFields(ScanOptions& options, OptionVisitor& visit);
+void VisitFields(CalibrationViewOptions& options, OptionVisitor& visit);
+void VisitFields(OutputOptions& options, OptionVisitor& visit);
+
 struct ScenarioOverrides {
   std::optional<int> num_frames;   // frames, in [1, kMaxSessionFrames]
   std::string image_size;          // "WxH", e.g. "640x480": the generated ring's image size

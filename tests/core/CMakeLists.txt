@@ -5,6 +5,7 @@ legtrack_add_test(core_test
     image_test.cc
     io_test.cc
     opensim_storage_test.cc
+    option_fields_test.cc
     output_transaction_test.cc
     parallel_test.cc
     progress_test.cc
@@ -12,7 +13,7 @@ legtrack_add_test(core_test
     rigid_test.cc
     text_test.cc
   # OpenCV is the reference for the camera model here only; core itself is Eigen-only.
-  DEPS legtrack::core opencv_core opencv_calib3d
+  DEPS legtrack::core opencv_core opencv_calib3d CLI11::CLI11
   REAL_DATA "OpenSimStorage.TextReaderGivesWhatTheFileReaderGivesOnSharedFiles:OpenSimStorage.ReadsTheSharedReferenceFiles"
 )
 

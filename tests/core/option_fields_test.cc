@@ -1,0 +1,197 @@
+// Declared option fields: one list serves the YAML reader, the YAML writer and the command line.
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+
+#include "core/option_cli.h"
+#include "core/option_fields.h"
+#include "core/option_yaml.h"
+#include "core/yaml_io.h"
+#include "tests/test_util.h"
+
+namespace legtrack {
+namespace {
+
+using ::legtrack::test::ErrorOf;
+using ::testing::HasSubstr;
+
+enum class Shape { kRound, kSquare };
+constexpr EnumName<Shape> kShapeNames[] = {{Shape::kRound, "round"}, {Shape::kSquare, "square"}};
+
+struct FilterOptions {
+  double cutoff_hz = 6.0;
+  std::vector<std::string> joints = {"knee"};
+};
+struct ToyOptions {
+  int count = 3;
+  double scale = 0.5;
+  bool verbose = false;
+  bool pictures = true;
+  std::string label = "walk";
+  std::uint64_t seed = 7;
+  Shape shape = Shape::kRound;
+  double centre[3] = {0.0, 0.0, 1.0};
+  FilterOptions filter;
+  int hidden = 1;
+};
+
+void VisitFields(FilterOptions& o, OptionVisitor& v) {
+  v.Field({"cutoff_hz", "Low-pass cut-off, Hz"}, &o.cutoff_hz);
+  v.Field({"joints", "Joints filtered"}, &o.joints);
+}
+void VisitFields(ToyOptions& o, OptionVisitor& v) {
+  v.Field({"count", "How many"}, &o.count);
+  v.Field({"scale", "Scale factor", "--factor"}, &o.scale);
+  v.Field({"verbose", "Talk more"}, &o.verbose);
+  v.Field({"pictures", "Write pictures", "!--no-pictures"}, &o.pictures);
+  v.Field({"label", "A name"}, &o.label);
+  v.Field({"seed", "Random seed"}, &o.seed);
+  VisitChoice(v, {"shape", "The shape"}, &o.shape, kShapeNames, "shape");
+  v.Field({"centre", "Centre, m"}, o.centre, 3);
+  v.Section({"filter", "The filter"}, [&] { VisitFields(o.filter, v); });
+  v.Field({"hidden", "Only in YAML", kNoFlag}, &o.hidden);
+}
+
+std::string ToYaml(const ToyOptions& o) {
+  YAML::Emitter out;
+  out << YAML::BeginMap;
+  EmitOptions(out, o);
+  out << YAML::EndMap;
+  return out.c_str();
+}
+
+ToyOptions FromYaml(const std::string& text, ToyOptions o = {}) {
+  const YamlFile file = YamlFile::Parse(text, "toy.yaml");
+  ReadOptions(file.RootMap(), &o);
+  return o;
+}
+
+// Parses a command line over `base` the way a tool's main does.
+ToyOptions FromArgs(std::vector<std::string> args, ToyOptions base = {}) {
+  CLI::App app{"toy"};
+  OptionFlags flags(&app, base);
+  std::reverse(args.begin(), args.end());
+  app.parse(args);
+  flags.ApplyTo(&base);
+  return base;
+}
+
+TEST(OptionFields, YamlRoundTripGivesTheSameOptions) {
+  ToyOptions o;
+  o.count = 11;
+  o.scale = 0.1;
+  o.verbose = true;
+  o.pictures = false;
+  o.label = "run: 2";
+  o.seed = 123456789012345;
+  o.shape = Shape::kSquare;
+  o.centre[1] = -2.5;
+  o.filter.cutoff_hz = 1.0 / 3.0;
+  o.filter.joints = {"hip", "ankle"};
+  o.hidden = 9;
+  const std::string text = ToYaml(o);
+  const ToyOptions back = FromYaml(text);
+  EXPECT_EQ(ToYaml(back), text);
+  EXPECT_EQ(back.filter.cutoff_hz, 1.0 / 3.0);
+  EXPECT_EQ(back.seed, 123456789012345u);
+  EXPECT_EQ(back.shape, Shape::kSquare);
+  EXPECT_THAT(text, HasSubstr("shape: square"));
+  EXPECT_THAT(text, HasSubstr("filter:\n  cutoff_hz:"));
+}
+
+TEST(OptionFields, AbsentKeysKeepTheirValues) {
+  const ToyOptions o = FromYaml("count: 4\nfilter:\n  joints: [hip]\n");
+  EXPECT_EQ(o.count, 4);
+  EXPECT_EQ(o.scale, 0.5);
+  EXPECT_EQ(o.filter.cutoff_hz, 6.0);
+  EXPECT_EQ(o.filter.joints, std::vector<std::string>{"hip"});
+}
+
+TEST(OptionFields, YamlErrorsNameTheFilePositionAndKey) {
+  const std::string unknown = ErrorOf([] { FromYaml("count: 4\nfilter:\n  cutof_hz: 3\n"); });
+  EXPECT_THAT(unknown, HasSubstr("toy.yaml:3:3"));
+  EXPECT_THAT(unknown, HasSubstr("filter.cutof_hz"));
+  EXPECT_THAT(unknown, HasSubstr("cutoff_hz"));  // the known keys are listed
+  const std::string type = ErrorOf([] { FromYaml("count: many\n"); });
+  EXPECT_THAT(type, HasSubstr("toy.yaml:1:1"));
+  EXPECT_THAT(type, HasSubstr("'count'"));
+  const std::string choice = ErrorOf([] { FromYaml("shape: oval\n"); });
+  EXPECT_THAT(choice, HasSubstr("unknown shape 'oval'"));
+  EXPECT_THAT(choice, HasSubstr("round, square"));
+  const std::string size = ErrorOf([] { FromYaml("centre: [1, 2]\n"); });
+  EXPECT_THAT(size, HasSubstr("expected 3 numbers"));
+  const std::string seed = ErrorOf([] { FromYaml("seed: -1\n"); });
+  EXPECT_THAT(seed, HasSubstr("whole number"));
+}
+
+TEST(OptionFields, FlagsAreNamedFromTheKeysAndApplyOverTheBase) {
+  ToyOptions base = FromYaml("count: 4\nlabel: from_yaml\n");
+  const ToyOptions o = FromArgs({"--count", "12", "--factor", "2.5", "--verbose", "--no-pictures", "--shape",
+                                 "square", "--centre", "1,2,3", "--filter-cutoff-hz", "8", "--filter-joints",
+                                 "hip,knee", "--filter-joints", "ankle", "--seed", "42"},
+                                base);
+  EXPECT_EQ(o.count, 12);
+  EXPECT_EQ(o.scale, 2.5);
+  EXPECT_TRUE(o.verbose);
+  EXPECT_FALSE(o.pictures);
+  EXPECT_EQ(o.label, "from_yaml");  // not given: the YAML's value stays
+  EXPECT_EQ(o.shape, Shape::kSquare);
+  EXPECT_EQ(o.centre[2], 3.0);
+  EXPECT_EQ(o.filter.cutoff_hz, 8.0);
+  EXPECT_EQ(o.filter.joints, (std::vector<std::string>{"hip", "knee", "ankle"}));
+  EXPECT_EQ(o.seed, 42u);
+  EXPECT_EQ(o.hidden, 1);
+}
+
+TEST(OptionFields, AFlagValueIsCheckedAsTheYamlKeyIsAndTheErrorNamesTheFlag) {
+  const std::string type = ErrorOf([] { FromArgs({"--count", "many"}); });
+  EXPECT_THAT(type, HasSubstr("--count"));
+  EXPECT_THAT(type, HasSubstr("expected an integer"));
+  const std::string nested = ErrorOf([] { FromArgs({"--filter-cutoff-hz", "fast"}); });
+  EXPECT_THAT(nested, HasSubstr("--filter-cutoff-hz"));
+  EXPECT_THAT(nested, HasSubstr("filter.cutoff_hz"));
+  const std::string choice = ErrorOf([] { FromArgs({"--shape", "oval"}); });
+  EXPECT_THAT(choice, HasSubstr("--shape"));
+  EXPECT_THAT(choice, HasSubstr("round, square"));
+  EXPECT_THROW(FromArgs({"--hidden", "3"}), CLI::ParseError);  // a YAML-only field has no flag
+}
+
+TEST(OptionFields, HelpShowsEveryFlagWithItsHelpAndDefault) {
+  ToyOptions base;
+  CLI::App app{"toy"};
+  OptionFlags flags(&app, base);
+  const std::string help = app.help();
+  for (const char* flag : {"--count", "--factor", "--verbose", "--no-pictures", "--label", "--seed", "--shape",
+                           "--centre", "--filter-cutoff-hz", "--filter-joints"}) {
+    EXPECT_THAT(help, HasSubstr(flag));
+  }
+  EXPECT_THAT(help, HasSubstr("Low-pass cut-off, Hz"));
+  EXPECT_THAT(help, HasSubstr("{round,square}"));
+  EXPECT_THAT(help, HasSubstr("0.5"));  // the default of --factor
+  EXPECT_THAT(help, ::testing::Not(HasSubstr("--hidden")));
+}
+
+TEST(OptionFields, AConfigFileIsReadBeforeTheFlagsAndItsErrorsNameIt) {
+  const std::filesystem::path dir = test::TempDir("option_fields_config");
+  test::WriteBytes(dir / "toy.yaml", "count: 4\nlabel: from_file\nfilter:\n  cutoff_hz: 2\n");
+  const ToyOptions o = FromArgs({"--config", (dir / "toy.yaml").string(), "--count", "5"});
+  EXPECT_EQ(o.count, 5);  // the flag wins
+  EXPECT_EQ(o.label, "from_file");
+  EXPECT_EQ(o.filter.cutoff_hz, 2.0);
+  test::WriteBytes(dir / "bad.yaml", "count: 4\nlabl: x\n");
+  const std::string error = ErrorOf([&] { FromArgs({"--config", (dir / "bad.yaml").string()}); });
+  EXPECT_THAT(error, HasSubstr("bad.yaml:2:1"));
+  EXPECT_THAT(error, HasSubstr("unknown key 'labl'"));
+}
+
+TEST(OptionFields, WasGivenTellsWhichFlagsTheCommandLineHeld) {
+  ToyOptions base;
+  CLI::App app{"toy"};
+  OptionFlags flags(&app, base);
+  std::vector<std::string> args = {"2", "--count"};  // CLI11 takes them last first
+  app.parse(args);
+  EXPECT_TRUE(flags.WasGiven("--count"));
+  EXPECT_FALSE(flags.WasGiven("--factor"));
+}
+
+}  // namespace
+}  // namespace legtrack
