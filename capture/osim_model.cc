@@ -3,6 +3,7 @@
 #include <Eigen/Geometry>
 #include <Eigen/LU>
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
@@ -1149,52 +1150,34 @@ std::string OsimReadSummary::BriefReport() const {
 
 namespace {
 
-LegModelDefinition BuildOsim(const Document& doc, const OsimReadOptions& options, OsimReadSummary* summary_out,
-                             std::shared_ptr<OsimChainKinematics::Data>* chain_out) {
-  std::string error;
-  if (!options.IsValid(&error)) ThrowInputError("osim read options", error);
-  OsimModel m = ReadModel(doc);
-  const std::string& file = doc.file();
-  const Matrix3d A = OursFromOpenSim();
+// A welded body whose joint has an extra coordinate (OsimReadOptions::extra_coordinates), or hangs
+// from such a body: free in the exact chain.
+struct FreeWelded {
+  std::string body;
+  int segment = 0;
+  int parent_free = -1;  // index into free_welded of its parent, -1: fixed to the segment
+};
 
-  OsimReadSummary summary;
-  summary.file = file;
-  summary.model_name = m.name;
-  summary.document_version = m.version;
-  if (options.function_reading == OsimFunctionReading::kNimble) {
-    std::string changed;
-    for (auto& [child, joint] : m.joints_by_child) {
-      int n = 0;
-      for (TransformAxis& a : joint.axes) n += ToNimbleReading(&a.function);
-      if (n > 0) changed += (changed.empty() ? "" : ", ") + joint.name + " (" + std::to_string(n) + ")";
-    }
-    summary.notes.push_back("Nimble's function reading: PolynomialFunction coefficients taken lowest power first" +
-                            (changed.empty() ? std::string(" (no polynomial in the file)") : " on " + changed));
-  }
+// Joint centres and foot points of one side at the zero pose (our pelvis frame): the surface's measures.
+struct SurfaceSide {
+  Vector3d hip, knee, ankle, heel, toes;
+};
 
-  // Segments and their bodies.
-  const int num_segments = static_cast<int>(options.segments.size());
-  std::vector<SegmentBuild> segs(num_segments);
-  std::map<std::string, int> segment_of_body;  // body (main or welded) -> segment
-  auto segment_index = [&](const std::string& name) {
+// What BuildOsim's steps share: the model as read, the options, and what the steps build from them.
+struct OsimBuild {
+  OsimBuild(const Document& doc, const OsimReadOptions& read_options)
+      : options(read_options), m(ReadModel(doc)), file(doc.file()), A(OursFromOpenSim()),
+        num_segments(static_cast<int>(read_options.segments.size())), segs(num_segments), reports(kNumJoints) {}
+
+  // Index of our segment `name` in OsimReadOptions::segments, -1 if absent.
+  int SegmentIndex(const std::string& name) const {
     for (int k = 0; k < num_segments; ++k) {
       if (options.segments[k].segment == name) return k;
     }
     return -1;
-  };
-  for (int k = 0; k < num_segments; ++k) {
-    const OsimSegmentMapping& sm = options.segments[k];
-    if (!m.HasBody(sm.body)) {
-      ThrowInputError(file, "missing body '" + sm.body + "' (for segment " + sm.segment + ")",
-                      "Give the body names in OsimReadOptions::segments");
-    }
-    segs[k].name = sm.segment;
-    segs[k].body = sm.body;
-    segs[k].parent = segment_index(sm.parent);
-    segment_of_body[sm.body] = k;
-    summary.bodies_read.push_back(sm.body);
   }
-  auto joint_to = [&](const std::string& body) -> const Joint& {
+  // The read joint that has `body` as its child (InputError if none, or of a type not read).
+  const Joint& JointTo(const std::string& body) const {
     const auto it = m.joints_by_child.find(body);
     if (it == m.joints_by_child.end()) ThrowInputError(file, "body '" + body + "' has no joint to a parent");
     if (!it->second.read) {
@@ -1202,588 +1185,746 @@ LegModelDefinition BuildOsim(const Document& doc, const OsimReadOptions& options
                       "Supported joint types: CustomJoint, PinJoint, WeldJoint");
     }
     return it->second;
-  };
-  // Welded bodies (on the segment's body or on a body welded to it before): body_from_welded at zero
-  // coordinates. Those whose joint has an extra coordinate (OsimReadOptions::extra_coordinates), and
-  // those hanging from such a body, stay free in the exact chain.
-  struct FreeWelded {
-    std::string body;
-    int segment = 0;
-    int parent_free = -1;  // index into free_welded of its parent, -1: fixed to the segment
-  };
+  }
+
+  const OsimReadOptions& options;
+  OsimModel m;
+  std::string file;
+  Matrix3d A;  // ours from OpenSim's axes
+  int num_segments = 0;
+  OsimReadSummary summary;
+  std::vector<SegmentBuild> segs;
+  std::map<std::string, int> segment_of_body;        // body (main or welded) -> segment
   std::vector<FreeWelded> free_welded;
+  std::map<std::string, int> mapping_of_coordinate;  // coordinate -> index into options.joints
+  LegModelDefinition def;
+  std::vector<OsimJointReport> reports;              // per joint of ours
+  std::set<std::string> used_coordinates;            // the mapped coordinates met on our segments' joints
+  std::vector<OsimChainKinematics::Data::MarkerOnBody> chain_markers;
+  SurfaceSide sides[2];
+};
+
+// Nimble's function reading: PolynomialFunction coefficients taken lowest power first, noted.
+void ApplyNimbleReading(OsimBuild& b) {
+  std::string changed;
+  for (auto& [child, joint] : b.m.joints_by_child) {
+    int n = 0;
+    for (TransformAxis& a : joint.axes) n += ToNimbleReading(&a.function);
+    if (n > 0) changed += (changed.empty() ? "" : ", ") + joint.name + " (" + std::to_string(n) + ")";
+  }
+  b.summary.notes.push_back("Nimble's function reading: PolynomialFunction coefficients taken lowest power first" +
+                            (changed.empty() ? std::string(" (no polynomial in the file)") : " on " + changed));
+}
+
+// The segments and their main bodies.
+void ReadSegmentBodies(OsimBuild& b) {
+  for (int k = 0; k < b.num_segments; ++k) {
+    const OsimSegmentMapping& sm = b.options.segments[k];
+    if (!b.m.HasBody(sm.body)) {
+      ThrowInputError(b.file, "missing body '" + sm.body + "' (for segment " + sm.segment + ")",
+                      "Give the body names in OsimReadOptions::segments");
+    }
+    b.segs[k].name = sm.segment;
+    b.segs[k].body = sm.body;
+    b.segs[k].parent = b.SegmentIndex(sm.parent);
+    b.segment_of_body[sm.body] = k;
+    b.summary.bodies_read.push_back(sm.body);
+  }
+}
+
+// Welded body `w` of segment k (on the segment's body or on a body welded to it before):
+// body_from_welded at zero coordinates; free in the exact chain when its joint has an extra
+// coordinate or it hangs from a free one. Records the extra coordinates found.
+void WeldBody(OsimBuild& b, int k, const std::string& w, std::set<std::string>* extra_found) {
+  SegmentBuild& seg = b.segs[k];
+  const Joint& j = b.JointTo(w);
+  const bool on_segment_body = j.parent_body == seg.body;
+  if (!on_segment_body && !seg.body_from_welded.count(j.parent_body)) {
+    ThrowInputError(j.where, "body '" + w + "' hangs from '" + j.parent_body + "', expected '" + seg.body +
+                                 "' or a body welded to it before");
+  }
+  seg.body_from_welded[w] =
+      (on_segment_body ? Rigid3d() : seg.body_from_welded.at(j.parent_body)) * ParentFromChild(j, {});
+  b.segment_of_body[w] = k;
+  b.summary.bodies_read.push_back(w);
+  int parent_free = -1;
+  for (size_t f = 0; f < b.free_welded.size(); ++f) {
+    if (b.free_welded[f].body == j.parent_body) parent_free = static_cast<int>(f);
+  }
+  bool is_free = parent_free >= 0;
+  const std::vector<std::string>& extra = b.options.extra_coordinates;
+  for (const std::string& c : j.coordinates) {
+    if (std::find(extra.begin(), extra.end(), c) != extra.end()) {
+      is_free = true;
+      extra_found->insert(c);
+      b.summary.notes.push_back(w + " welded to " + seg.name + " at " + c + " = 0 in the leg model, " + c +
+                                " free in the exact chain (joint " + j.name + ")");
+      continue;
+    }
+    b.summary.coordinates_held.push_back(c);
+    b.summary.notes.push_back(w + " welded to " + seg.name + " at " + c + " = 0 (joint " + j.name + ")");
+  }
+  if (is_free) b.free_welded.push_back({w, k, parent_free});
+}
+
+// Every segment's welded bodies; each extra coordinate must be one of theirs; the bodies not kept.
+void ReadWeldedBodies(OsimBuild& b) {
   std::set<std::string> extra_found;
-  for (int k = 0; k < num_segments; ++k) {
-    for (const std::string& w : options.segments[k].welded_bodies) {
-      if (!m.HasBody(w)) {
-        summary.notes.push_back("no body '" + w + "' to weld to " + segs[k].name);
+  for (int k = 0; k < b.num_segments; ++k) {
+    for (const std::string& w : b.options.segments[k].welded_bodies) {
+      if (!b.m.HasBody(w)) {
+        b.summary.notes.push_back("no body '" + w + "' to weld to " + b.segs[k].name);
         continue;
       }
-      const Joint& j = joint_to(w);
-      const bool on_segment_body = j.parent_body == segs[k].body;
-      if (!on_segment_body && !segs[k].body_from_welded.count(j.parent_body)) {
-        ThrowInputError(j.where, "body '" + w + "' hangs from '" + j.parent_body + "', expected '" + segs[k].body +
-                                     "' or a body welded to it before");
-      }
-      segs[k].body_from_welded[w] =
-          (on_segment_body ? Rigid3d() : segs[k].body_from_welded.at(j.parent_body)) * ParentFromChild(j, {});
-      segment_of_body[w] = k;
-      summary.bodies_read.push_back(w);
-      int parent_free = -1;
-      for (size_t f = 0; f < free_welded.size(); ++f) {
-        if (free_welded[f].body == j.parent_body) parent_free = static_cast<int>(f);
-      }
-      bool is_free = parent_free >= 0;
-      for (const std::string& c : j.coordinates) {
-        if (std::find(options.extra_coordinates.begin(), options.extra_coordinates.end(), c) != options.extra_coordinates.end()) {
-          is_free = true;
-          extra_found.insert(c);
-          summary.notes.push_back(w + " welded to " + segs[k].name + " at " + c + " = 0 in the leg model, " + c +
-                                  " free in the exact chain (joint " + j.name + ")");
-          continue;
-        }
-        summary.coordinates_held.push_back(c);
-        summary.notes.push_back(w + " welded to " + segs[k].name + " at " + c + " = 0 (joint " + j.name + ")");
-      }
-      if (is_free) free_welded.push_back({w, k, parent_free});
+      WeldBody(b, k, w, &extra_found);
     }
   }
-  for (const std::string& c : options.extra_coordinates) {
+  for (const std::string& c : b.options.extra_coordinates) {
     if (!extra_found.count(c)) {
-      ThrowInputError(file, "extra coordinate '" + c + "' is not a coordinate of a welded body's joint",
+      ThrowInputError(b.file, "extra coordinate '" + c + "' is not a coordinate of a welded body's joint",
                       "Weld the body it moves to a segment (OsimReadOptions::segments welded_bodies), or leave it out");
     }
   }
-  summary.extra_coordinates = options.extra_coordinates;
-  for (const std::string& b : m.body_order) {
-    if (!segment_of_body.count(b)) summary.bodies_dropped.push_back(b);
+  b.summary.extra_coordinates = b.options.extra_coordinates;
+  for (const std::string& body : b.m.body_order) {
+    if (!b.segment_of_body.count(body)) b.summary.bodies_dropped.push_back(body);
   }
+}
 
-  // Joint mapping: coordinate -> (our joint).
-  std::map<std::string, int> mapping_of_coordinate;  // coordinate -> index into options.joints
-  for (size_t i = 0; i < options.joints.size(); ++i) {
-    const OsimJointMapping& jm = options.joints[i];
-    const auto it = m.coordinates.find(jm.coordinate);
-    if (it == m.coordinates.end()) {
-      ThrowInputError(file, "missing coordinate '" + jm.coordinate + "' (for joint " + jm.joint + ")",
+// Joint mapping: coordinate -> (our joint).
+void MapCoordinates(OsimBuild& b) {
+  for (size_t i = 0; i < b.options.joints.size(); ++i) {
+    const OsimJointMapping& jm = b.options.joints[i];
+    const auto it = b.m.coordinates.find(jm.coordinate);
+    if (it == b.m.coordinates.end()) {
+      ThrowInputError(b.file, "missing coordinate '" + jm.coordinate + "' (for joint " + jm.joint + ")",
                       "Map our joints to this model's coordinates in OsimReadOptions::joints");
     }
-    if (mapping_of_coordinate.count(jm.coordinate)) {
+    if (b.mapping_of_coordinate.count(jm.coordinate)) {
       ThrowInputError("osim read options", "coordinate '" + jm.coordinate + "' drives two joints");
     }
-    mapping_of_coordinate[jm.coordinate] = static_cast<int>(i);
+    b.mapping_of_coordinate[jm.coordinate] = static_cast<int>(i);
   }
+}
 
-  // Pelvis: frame origin midway between the centres of the joints of its children.
+// Pelvis: frame origin midway between the centres of the joints of its children.
+void PlacePelvisOrigin(OsimBuild& b) {
   const int root = 0;
-  {
-    Vector3d sum = Vector3d::Zero();
-    int count = 0;
-    for (int k = 1; k < num_segments; ++k) {
-      if (segs[k].parent != root) continue;
-      const Joint& j = joint_to(segs[k].body);
-      sum += (j.parent_offset * JointMotion(j, {})).translation;
-      ++count;
-    }
-    segs[root].origin_in_body = count > 0 ? Vector3d(sum / count) : Vector3d::Zero();
-    summary.pelvis_from_opensim_pelvis = Rigid3d(A, -(A * segs[root].origin_in_body));
+  Vector3d sum = Vector3d::Zero();
+  int count = 0;
+  for (int k = 1; k < b.num_segments; ++k) {
+    if (b.segs[k].parent != root) continue;
+    const Joint& j = b.JointTo(b.segs[k].body);
+    sum += (j.parent_offset * JointMotion(j, {})).translation;
+    ++count;
   }
+  b.segs[root].origin_in_body = count > 0 ? Vector3d(sum / count) : Vector3d::Zero();
+  b.summary.pelvis_from_opensim_pelvis = Rigid3d(b.A, -(b.A * b.segs[root].origin_in_body));
+}
 
-  LegModelDefinition def;
-  def.name = m.name.empty() ? "osim" : m.name;
-  {
-    SegmentDefinition pelvis;
-    pelvis.name = segs[root].name;
-    def.segments.push_back(pelvis);
-  }
-  std::vector<OsimJointReport> reports(kNumJoints);
-  const auto literature = LiteratureJointLimits();
-  std::set<std::string> used_coordinates;
+// A segment's joint at zero coordinates, in OpenSim axes.
+struct JointFrame {
+  Matrix3d r0;                                         // S_p from S_k at zero
+  Vector3d origin;                                     // joint centre in S_p
+  Vector3d origin_in_body;                             // S_k's origin in its body
+  std::vector<std::pair<std::string, Vector3d>> axes;  // coordinate, axis in S_k (sign +1)
+  std::optional<OsimAxisApproximation> approximation;
+};
 
-  for (int k = 1; k < num_segments; ++k) {
-    SegmentBuild& s = segs[k];
-    const SegmentBuild& p = segs[s.parent];
-    const Joint& j = joint_to(s.body);
-    if (j.parent_body != p.body) {
-      ThrowInputError(j.where, "joint '" + j.name + "' connects '" + s.body + "' to '" + j.parent_body + "', expected '" +
-                                   p.body + "' (segment " + p.name + ")");
+// Our joints on OpenSim joint j, in the order of its transform axes; its other coordinates are held.
+std::vector<std::string> MappedCoordinates(OsimBuild& b, const Joint& j) {
+  std::vector<std::string> mapped;
+  for (const TransformAxis& a : j.axes) {
+    if (!a.coordinate.empty() && b.mapping_of_coordinate.count(a.coordinate) &&
+        std::find(mapped.begin(), mapped.end(), a.coordinate) == mapped.end()) {
+      mapped.push_back(a.coordinate);
     }
-    // Our joints on this OpenSim joint, in the order of their transform axes.
-    std::vector<std::string> mapped;
-    for (const TransformAxis& a : j.axes) {
-      if (!a.coordinate.empty() && mapping_of_coordinate.count(a.coordinate) &&
-          std::find(mapped.begin(), mapped.end(), a.coordinate) == mapped.end()) {
-        mapped.push_back(a.coordinate);
-      }
-    }
-    for (const std::string& c : j.coordinates) {
-      if (!mapping_of_coordinate.count(c)) summary.coordinates_held.push_back(c);
-    }
-    if (static_cast<int>(mapped.size()) > LegModel::kMaxJointsPerSegment) {
-      ThrowInputError(j.where, "joint '" + j.name + "' has more than 3 of our coordinates");
-    }
-    // Exact: translations constant at their (held) values; rotations constant or of slope +-1 in one
-    // mapped coordinate, each mapped coordinate in one rotation.
-    bool exact = true;
-    std::string why;
-    std::map<std::string, int> uses;
-    for (const TransformAxis& a : j.axes) {
-      const bool driven = !a.coordinate.empty() && mapping_of_coordinate.count(a.coordinate);
-      if (!driven) continue;
-      double slope = 0, intercept = 0;
-      if (!a.rotation) {
-        exact = false;
-        why = "a translation depends on " + a.coordinate;
-      } else if (!a.function.Affine(&slope, &intercept) || std::abs(std::abs(slope) - 1.0) > 1e-12) {
-        exact = false;
-        why = "a rotation is a nonlinear function of " + a.coordinate;
-      } else if (++uses[a.coordinate] > 1) {
-        exact = false;
-        why = a.coordinate + " drives two rotations";
-      }
-    }
-    const Rigid3d parent_from_body = Rigid3d(Matrix3d::Identity(), -p.origin_in_body);  // S_p from B_p
+  }
+  for (const std::string& c : j.coordinates) {
+    if (!b.mapping_of_coordinate.count(c)) b.summary.coordinates_held.push_back(c);
+  }
+  if (static_cast<int>(mapped.size()) > LegModel::kMaxJointsPerSegment) {
+    ThrowInputError(j.where, "joint '" + j.name + "' has more than 3 of our coordinates");
+  }
+  return mapped;
+}
 
-    SegmentDefinition seg;
-    seg.name = s.name;
-    seg.parent = p.name;
-    Matrix3d r0;        // S_p from S_k at zero (OpenSim axes)
-    Vector3d origin;    // joint centre in S_p (OpenSim axes)
-    std::vector<std::pair<std::string, Vector3d>> joint_axes;  // coordinate, axis in S_k (OpenSim axes, sign +1)
-    std::optional<OsimAxisApproximation> approximation;
-    if (exact) {
-      // R(q) = K1 J1 K2 J2 K3 J3 = (K1 K2 K3) J1' J2' J3', J_i' about (K_i+1 .. K_3)^T a_i.
-      const CoordinateValues zero;
-      Matrix3d k_right = Matrix3d::Identity();
-      std::vector<std::pair<std::string, Vector3d>> reversed;
-      Vector3d t0 = Vector3d::Zero();
-      for (int i = static_cast<int>(j.axes.size()) - 1; i >= 0; --i) {
-        const TransformAxis& a = j.axes[i];
-        const bool driven = !a.coordinate.empty() && mapping_of_coordinate.count(a.coordinate);
-        if (!a.rotation) {
-          t0 += a.function.Value(0.0) * a.axis;  // driven translations make the joint inexact
-          continue;
-        }
-        double slope = 0, intercept = a.function.Value(0.0);
-        if (driven) a.function.Affine(&slope, &intercept);
-        if (driven) reversed.emplace_back(a.coordinate, Vector3d(k_right.transpose() * (slope * a.axis)));
-        k_right = AxisAngle(a.axis, intercept) * k_right;
-      }
-      joint_axes.assign(reversed.rbegin(), reversed.rend());
-      const Matrix3d rco = j.child_offset.rotation;
-      for (auto& ja : joint_axes) ja.second = rco * ja.second;
-      r0 = j.parent_offset.rotation * k_right * rco.transpose();
-      origin = parent_from_body * (j.parent_offset * t0);
-      s.origin_in_body = j.child_offset.translation;
-    } else {
-      if (mapped.size() != 1) {
-        ThrowInputError(j.where, "joint '" + j.name + "' is not a revolute joint about a fixed axis (" + why +
-                                     ") and has " + std::to_string(mapped.size()) + " of our coordinates",
-                        "Only one-coordinate joints are approximated by a fixed axis");
-      }
-      const OsimJointMapping& jm = options.joints[mapping_of_coordinate.at(mapped[0])];
-      if (!(jm.fit_lower < jm.fit_upper)) {
-        ThrowInputError(j.where, "joint '" + j.name + "' is not a revolute joint about a fixed axis (" + why + ")",
-                        "Give a fit range for " + jm.joint + " in OsimReadOptions::joints to approximate it");
-      }
-      auto motion = [&](double q) { return parent_from_body * ParentFromChild(j, {{mapped[0], q}}); };
-      const Rigid3d x0 = motion(0.0);
-      // Instantaneous axis at 0 for the sign.
-      constexpr double kDelta = 1e-5;
-      const Vector3d omega = LogSO3(motion(kDelta).rotation * motion(-kDelta).rotation.transpose()) / (2 * kDelta);
-      if (!(omega.norm() > 1e-3)) ThrowInputError(j.where, "joint '" + j.name + "' does not rotate with " + mapped[0]);
-      int sign = jm.sign;
-      const Vector3d expected = AnatomicalDirection(jm.joint);
-      const Vector3d omega_pelvis = p.pelvis_from_segment_rotation * (A * omega.normalized());
-      if (sign == 0) sign = omega_pelvis.dot(expected) >= 0 ? 1 : -1;
-      // Fit range in OpenSim's coordinate, clipped to its range.
-      const Coordinate& coord = m.coordinates.at(mapped[0]);
-      double lo = jm.fit_lower, hi = jm.fit_upper;
-      if (coord.upper > coord.lower) {
-        const double clo = sign > 0 ? coord.lower : -coord.upper, chi = sign > 0 ? coord.upper : -coord.lower;
-        lo = std::max(lo, std::min(clo, 0.0));
-        hi = std::min(hi, std::max(chi, 0.0));
-      }
-      std::vector<double> q_samples;
-      std::vector<Rigid3d> targets;
-      q_samples.push_back(0.0);
-      targets.push_back(x0);
-      const int steps = std::max(1, static_cast<int>(std::ceil((hi - lo) / options.fit_step)));
-      for (int i = 0; i <= steps; ++i) {
-        const double theta = lo + (hi - lo) * i / steps;
-        if (theta == 0.0) continue;
-        q_samples.push_back(sign * theta);
-        targets.push_back(motion(sign * theta));
-      }
-      // Points on the child: its joint frame origin and the centre of the joint to its child segment.
-      // Then the points further down the chain at their zero pose (the joint centres and welded
-      // body origins of the first child, its first child, ...: the subtalar centre and the toes), so
-      // that the fit weighs the tibia's rotation about its long axis as the foot sees it.
-      std::vector<Vector3d> points = {j.child_offset.translation};
-      {
-        Rigid3d body_from_descendant;
-        for (int parent = k, c = k + 1; c < num_segments; ++c) {
-          if (segs[c].parent != parent) continue;
-          const Joint& jc = joint_to(segs[c].body);
-          points.push_back(body_from_descendant * (jc.parent_offset * JointMotion(jc, {})).translation);
-          body_from_descendant = body_from_descendant * ParentFromChild(jc, {});
-          for (const auto& [w, x] : segs[c].body_from_welded) points.push_back(body_from_descendant * x.translation);
-          parent = c;
-        }
-      }
-      const Vector3d centre0 = (parent_from_body * j.parent_offset * JointMotion(j, {})).translation;
-      const AxisFit fit = FitFixedAxis(q_samples, targets, points, omega.normalized(), centre0);
-      r0 = x0.rotation;
-      origin = fit.centre;
-      s.origin_in_body = x0.Inverse() * fit.centre;
-      joint_axes = {{mapped[0], Vector3d(r0.transpose() * fit.axis)}};
-      OsimAxisApproximation ap;
-      ap.joint = jm.joint;
-      ap.osim_joint = j.name;
-      ap.fit_lower = lo;
-      ap.fit_upper = hi;
-      ap.samples = static_cast<int>(q_samples.size());
-      ap.max_proximal_deviation = MaxOf(fit.proximal_deviation);
-      ap.rms_proximal_deviation = RmsOf(fit.proximal_deviation);
-      ap.max_distal_deviation = MaxOf(fit.distal_deviation);
-      ap.rms_distal_deviation = RmsOf(fit.distal_deviation);
-      ap.max_further_deviation = MaxOf(fit.further_deviation);
-      ap.axis_tilt = std::acos(std::clamp(fit.axis.dot(omega.normalized()), -1.0, 1.0));
-      approximation = ap;
-    }
-    // Into our axes.
-    seg.origin_in_parent = A * origin;
-    const Matrix3d r0_ours = A * r0 * A.transpose();
-    seg.rotation_in_parent = LogSO3(r0_ours);
-    s.pelvis_from_segment_rotation = p.pelvis_from_segment_rotation * r0_ours;
-    s.origin_in_pelvis = p.origin_in_pelvis + p.pelvis_from_segment_rotation * seg.origin_in_parent;
-    for (const auto& [coordinate, axis_osim] : joint_axes) {
-      const OsimJointMapping& jm = options.joints[mapping_of_coordinate.at(coordinate)];
-      const Coordinate& coord = m.coordinates.at(coordinate);
-      used_coordinates.insert(coordinate);
-      const Vector3d axis = A * axis_osim;
-      const Vector3d in_pelvis = s.pelvis_from_segment_rotation * axis;
-      const Vector3d expected = AnatomicalDirection(jm.joint);
-      int sign = jm.sign;
-      if (sign == 0) {
-        const double cosine = in_pelvis.normalized().dot(expected);
-        if (std::abs(cosine) < 0.5) {
-          std::ostringstream msg;
-          msg << "the axis of " << coordinate << " (joint " << j.name << ") points along (" << in_pelvis.transpose()
-              << ") in the pelvis frame, more than 60 degrees off the anatomical direction (" << expected.transpose()
-              << ") of " << jm.joint;
-          ThrowInputError(j.where, msg.str(), "Give its sign in OsimReadOptions::joints");
-        }
-        sign = cosine > 0 ? 1 : -1;
-      }
-      JointDefinition jd;
-      jd.name = jm.joint;
-      jd.axis = sign * axis;
-      if (options.limits_from_file && coord.upper >= coord.lower && (coord.upper > coord.lower || coord.locked)) {
-        jd.limit = sign > 0 ? JointLimit{coord.lower, coord.upper} : JointLimit{-coord.upper, -coord.lower};
-      } else {
-        jd.limit = literature[JointIndexFromName(jm.joint)];
-      }
-      if (coord.locked && options.honour_locked) {
-        jd.limit = JointLimit{sign * coord.default_value, sign * coord.default_value};
-      }
-      seg.joints.push_back(jd);
-      OsimJointReport& rep = reports[JointIndexFromName(jm.joint)];
-      rep.joint = jm.joint;
-      rep.coordinate = coordinate;
-      rep.osim_joint = j.name;
-      rep.sign = sign;
-      rep.sign_from_axis = jm.sign == 0;
-      rep.exact = exact;
-      rep.locked = coord.locked;
-      rep.limit = jd.limit;
-    }
-    if (approximation) summary.approximations.push_back(*approximation);
-    def.segments.push_back(seg);
-  }
-  for (const auto& jm : options.joints) {
-    if (!used_coordinates.count(jm.coordinate)) {
-      const Coordinate& c = m.coordinates.at(jm.coordinate);
-      ThrowInputError(file, "coordinate '" + jm.coordinate + "' (for " + jm.joint + ") belongs to joint '" + c.joint +
-                                "', which is not between the segments of OsimReadOptions::segments");
+// Exact: translations constant at their (held) values; rotations constant or of slope +-1 in one
+// mapped coordinate, each mapped coordinate in one rotation. Else `why` says what is not.
+bool IsExactJoint(const OsimBuild& b, const Joint& j, std::string* why) {
+  bool exact = true;
+  std::map<std::string, int> uses;
+  for (const TransformAxis& a : j.axes) {
+    const bool driven = !a.coordinate.empty() && b.mapping_of_coordinate.count(a.coordinate);
+    if (!driven) continue;
+    double slope = 0, intercept = 0;
+    if (!a.rotation) {
+      exact = false;
+      *why = "a translation depends on " + a.coordinate;
+    } else if (!a.function.Affine(&slope, &intercept) || std::abs(std::abs(slope) - 1.0) > 1e-12) {
+      exact = false;
+      *why = "a rotation is a nonlinear function of " + a.coordinate;
+    } else if (++uses[a.coordinate] > 1) {
+      exact = false;
+      *why = a.coordinate + " drives two rotations";
     }
   }
-  summary.joints = reports;
-  for (const std::string& child : m.joint_order) {
-    const Joint& j = m.joints_by_child.at(child);
-    if (!segment_of_body.count(j.child_body)) {
-      summary.ignored_joints.push_back(j.name + " (" + j.type + ")");
-      summary.ignored_coordinates.insert(summary.ignored_coordinates.end(), j.coordinates.begin(), j.coordinates.end());
-    }
-  }
-  if (m.has_constraints) {
-    summary.notes.push_back("constraints ignored (e.g. the patella's CoordinateCouplerConstraint of knee_angle_beta)");
-  }
-  summary.notes.push_back("the root joint is replaced by world_from_pelvis (pelvis_from_opensim_pelvis relates the frames)");
+  return exact;
+}
 
-  // Markers.
-  std::vector<OsimChainKinematics::Data::MarkerOnBody> chain_markers;
-  std::set<std::string> wanted(options.marker_names.begin(), options.marker_names.end());
-  std::set<std::string> found;
-  for (const Marker& mk : m.markers) {
-    const auto it = segment_of_body.find(mk.body);
-    if (!wanted.empty() && !wanted.count(mk.name)) continue;
-    found.insert(mk.name);
-    if (it == segment_of_body.end()) {
-      if (!wanted.empty()) {
-        ThrowInputError(file, "marker '" + mk.name + "' is on body '" + mk.body + "', which is not kept");
-      }
-      summary.markers_dropped.emplace_back(mk.name, mk.body);
+// An exact joint's frame: R(q) = K1 J1 K2 J2 K3 J3 = (K1 K2 K3) J1' J2' J3', J_i' about
+// (K_i+1 .. K_3)^T a_i.
+JointFrame ExactJointFrame(const OsimBuild& b, const Joint& j, const Rigid3d& parent_from_body) {
+  JointFrame frame;
+  Matrix3d k_right = Matrix3d::Identity();
+  std::vector<std::pair<std::string, Vector3d>> reversed;
+  Vector3d t0 = Vector3d::Zero();
+  for (int i = static_cast<int>(j.axes.size()) - 1; i >= 0; --i) {
+    const TransformAxis& a = j.axes[i];
+    const bool driven = !a.coordinate.empty() && b.mapping_of_coordinate.count(a.coordinate);
+    if (!a.rotation) {
+      t0 += a.function.Value(0.0) * a.axis;  // driven translations make the joint inexact
       continue;
     }
-    const SegmentBuild& s = segs[it->second];
+    double slope = 0, intercept = a.function.Value(0.0);
+    if (driven) a.function.Affine(&slope, &intercept);
+    if (driven) reversed.emplace_back(a.coordinate, Vector3d(k_right.transpose() * (slope * a.axis)));
+    k_right = AxisAngle(a.axis, intercept) * k_right;
+  }
+  frame.axes.assign(reversed.rbegin(), reversed.rend());
+  const Matrix3d rco = j.child_offset.rotation;
+  for (auto& ja : frame.axes) ja.second = rco * ja.second;
+  frame.r0 = j.parent_offset.rotation * k_right * rco.transpose();
+  frame.origin = parent_from_body * (j.parent_offset * t0);
+  frame.origin_in_body = j.child_offset.translation;
+  return frame;
+}
+
+// Points on segment k's body for the fixed-axis fit: its joint frame origin and the centre of the
+// joint to its child segment, then the points further down the chain at their zero pose (the joint
+// centres and welded body origins of the first child, its first child, ...: the subtalar centre and
+// the toes), so that the fit weighs the tibia's rotation about its long axis as the foot sees it.
+std::vector<Vector3d> PointsDownTheChain(const OsimBuild& b, int k, const Joint& j) {
+  std::vector<Vector3d> points = {j.child_offset.translation};
+  Rigid3d body_from_descendant;
+  for (int parent = k, c = k + 1; c < b.num_segments; ++c) {
+    if (b.segs[c].parent != parent) continue;
+    const Joint& jc = b.JointTo(b.segs[c].body);
+    points.push_back(body_from_descendant * (jc.parent_offset * JointMotion(jc, {})).translation);
+    body_from_descendant = body_from_descendant * ParentFromChild(jc, {});
+    for (const auto& [w, x] : b.segs[c].body_from_welded) points.push_back(body_from_descendant * x.translation);
+    parent = c;
+  }
+  return points;
+}
+
+// The fit range of a fixed-axis joint in OpenSim's coordinate: the mapping's, clipped to the
+// coordinate's range (which keeps 0).
+void ClipFitRange(const Coordinate& coord, int sign, double* lo, double* hi) {
+  if (coord.upper > coord.lower) {
+    const double clo = sign > 0 ? coord.lower : -coord.upper, chi = sign > 0 ? coord.upper : -coord.lower;
+    *lo = std::max(*lo, std::min(clo, 0.0));
+    *hi = std::min(*hi, std::max(chi, 0.0));
+  }
+}
+
+// A one-coordinate joint that is not exact (segment k, joint j, its coordinate mapped[0]): the
+// least-squares fixed axis over the fit range, and how far it deviates.
+JointFrame FixedAxisJointFrame(const OsimBuild& b, int k, const Joint& j, const std::vector<std::string>& mapped,
+                               const std::string& why, const Rigid3d& parent_from_body) {
+  if (mapped.size() != 1) {
+    ThrowInputError(j.where, "joint '" + j.name + "' is not a revolute joint about a fixed axis (" + why + ") and has " +
+                                 std::to_string(mapped.size()) + " of our coordinates",
+                    "Only one-coordinate joints are approximated by a fixed axis");
+  }
+  const OsimJointMapping& jm = b.options.joints[b.mapping_of_coordinate.at(mapped[0])];
+  if (!(jm.fit_lower < jm.fit_upper)) {
+    ThrowInputError(j.where, "joint '" + j.name + "' is not a revolute joint about a fixed axis (" + why + ")",
+                    "Give a fit range for " + jm.joint + " in OsimReadOptions::joints to approximate it");
+  }
+  auto motion = [&](double q) { return parent_from_body * ParentFromChild(j, {{mapped[0], q}}); };
+  const Rigid3d x0 = motion(0.0);
+  // Instantaneous axis at 0 for the sign.
+  constexpr double kDelta = 1e-5;
+  const Vector3d omega = LogSO3(motion(kDelta).rotation * motion(-kDelta).rotation.transpose()) / (2 * kDelta);
+  if (!(omega.norm() > 1e-3)) ThrowInputError(j.where, "joint '" + j.name + "' does not rotate with " + mapped[0]);
+  int sign = jm.sign;
+  const Vector3d expected = AnatomicalDirection(jm.joint);
+  const Vector3d omega_pelvis = b.segs[b.segs[k].parent].pelvis_from_segment_rotation * (b.A * omega.normalized());
+  if (sign == 0) sign = omega_pelvis.dot(expected) >= 0 ? 1 : -1;
+  double lo = jm.fit_lower, hi = jm.fit_upper;
+  ClipFitRange(b.m.coordinates.at(mapped[0]), sign, &lo, &hi);
+  std::vector<double> q_samples;
+  std::vector<Rigid3d> targets;
+  q_samples.push_back(0.0);
+  targets.push_back(x0);
+  const int steps = std::max(1, static_cast<int>(std::ceil((hi - lo) / b.options.fit_step)));
+  for (int i = 0; i <= steps; ++i) {
+    const double theta = lo + (hi - lo) * i / steps;
+    if (theta == 0.0) continue;
+    q_samples.push_back(sign * theta);
+    targets.push_back(motion(sign * theta));
+  }
+  const std::vector<Vector3d> points = PointsDownTheChain(b, k, j);
+  const Vector3d centre0 = (parent_from_body * j.parent_offset * JointMotion(j, {})).translation;
+  const AxisFit fit = FitFixedAxis(q_samples, targets, points, omega.normalized(), centre0);
+  JointFrame frame;
+  frame.r0 = x0.rotation;
+  frame.origin = fit.centre;
+  frame.origin_in_body = x0.Inverse() * fit.centre;
+  frame.axes = {{mapped[0], Vector3d(frame.r0.transpose() * fit.axis)}};
+  OsimAxisApproximation ap;
+  ap.joint = jm.joint;
+  ap.osim_joint = j.name;
+  ap.fit_lower = lo;
+  ap.fit_upper = hi;
+  ap.samples = static_cast<int>(q_samples.size());
+  ap.max_proximal_deviation = MaxOf(fit.proximal_deviation);
+  ap.rms_proximal_deviation = RmsOf(fit.proximal_deviation);
+  ap.max_distal_deviation = MaxOf(fit.distal_deviation);
+  ap.rms_distal_deviation = RmsOf(fit.distal_deviation);
+  ap.max_further_deviation = MaxOf(fit.further_deviation);
+  ap.axis_tilt = std::acos(std::clamp(fit.axis.dot(omega.normalized()), -1.0, 1.0));
+  frame.approximation = ap;
+  return frame;
+}
+
+// The sign of our joint on `coordinate`: the mapping's, or from the axis against the anatomical
+// direction (InputError when over 60 degrees off it).
+int JointSign(const OsimJointMapping& jm, const std::string& coordinate, const Joint& j, const Vector3d& in_pelvis) {
+  const Vector3d expected = AnatomicalDirection(jm.joint);
+  int sign = jm.sign;
+  if (sign == 0) {
+    const double cosine = in_pelvis.normalized().dot(expected);
+    if (std::abs(cosine) < 0.5) {
+      std::ostringstream msg;
+      msg << "the axis of " << coordinate << " (joint " << j.name << ") points along (" << in_pelvis.transpose()
+          << ") in the pelvis frame, more than 60 degrees off the anatomical direction (" << expected.transpose()
+          << ") of " << jm.joint;
+      ThrowInputError(j.where, msg.str(), "Give its sign in OsimReadOptions::joints");
+    }
+    sign = cosine > 0 ? 1 : -1;
+  }
+  return sign;
+}
+
+// Our joints of segment k (its frame `frame`, OpenSim joint j) with their signs and limits, and their
+// reports.
+void AddSegmentJoints(OsimBuild& b, int k, const Joint& j, const JointFrame& frame, bool exact,
+                      const std::array<JointLimit, kNumJoints>& literature, SegmentDefinition* seg) {
+  const SegmentBuild& s = b.segs[k];
+  for (const auto& [coordinate, axis_osim] : frame.axes) {
+    const OsimJointMapping& jm = b.options.joints[b.mapping_of_coordinate.at(coordinate)];
+    const Coordinate& coord = b.m.coordinates.at(coordinate);
+    b.used_coordinates.insert(coordinate);
+    const Vector3d axis = b.A * axis_osim;
+    const int sign = JointSign(jm, coordinate, j, s.pelvis_from_segment_rotation * axis);
+    JointDefinition jd;
+    jd.name = jm.joint;
+    jd.axis = sign * axis;
+    if (b.options.limits_from_file && coord.upper >= coord.lower && (coord.upper > coord.lower || coord.locked)) {
+      jd.limit = sign > 0 ? JointLimit{coord.lower, coord.upper} : JointLimit{-coord.upper, -coord.lower};
+    } else {
+      jd.limit = literature[JointIndexFromName(jm.joint)];
+    }
+    if (coord.locked && b.options.honour_locked) {
+      jd.limit = JointLimit{sign * coord.default_value, sign * coord.default_value};
+    }
+    seg->joints.push_back(jd);
+    OsimJointReport& rep = b.reports[JointIndexFromName(jm.joint)];
+    rep.joint = jm.joint;
+    rep.coordinate = coordinate;
+    rep.osim_joint = j.name;
+    rep.sign = sign;
+    rep.sign_from_axis = jm.sign == 0;
+    rep.exact = exact;
+    rep.locked = coord.locked;
+    rep.limit = jd.limit;
+  }
+}
+
+// Segment k > 0 from its joint to its parent segment, exact or approximated by a fixed axis.
+void BuildSegment(OsimBuild& b, int k, const std::array<JointLimit, kNumJoints>& literature) {
+  SegmentBuild& s = b.segs[k];
+  const SegmentBuild& p = b.segs[s.parent];
+  const Joint& j = b.JointTo(s.body);
+  if (j.parent_body != p.body) {
+    ThrowInputError(j.where, "joint '" + j.name + "' connects '" + s.body + "' to '" + j.parent_body + "', expected '" +
+                                 p.body + "' (segment " + p.name + ")");
+  }
+  const std::vector<std::string> mapped = MappedCoordinates(b, j);
+  std::string why;
+  const bool exact = IsExactJoint(b, j, &why);
+  const Rigid3d parent_from_body = Rigid3d(Matrix3d::Identity(), -p.origin_in_body);  // S_p from B_p
+  const JointFrame frame =
+      exact ? ExactJointFrame(b, j, parent_from_body) : FixedAxisJointFrame(b, k, j, mapped, why, parent_from_body);
+  s.origin_in_body = frame.origin_in_body;
+  SegmentDefinition seg;
+  seg.name = s.name;
+  seg.parent = p.name;
+  // Into our axes.
+  seg.origin_in_parent = b.A * frame.origin;
+  const Matrix3d r0_ours = b.A * frame.r0 * b.A.transpose();
+  seg.rotation_in_parent = LogSO3(r0_ours);
+  s.pelvis_from_segment_rotation = p.pelvis_from_segment_rotation * r0_ours;
+  s.origin_in_pelvis = p.origin_in_pelvis + p.pelvis_from_segment_rotation * seg.origin_in_parent;
+  AddSegmentJoints(b, k, j, frame, exact, literature, &seg);
+  if (frame.approximation) b.summary.approximations.push_back(*frame.approximation);
+  b.def.segments.push_back(seg);
+}
+
+// Every mapped coordinate must be met on our segments' joints; the joints and coordinates left out,
+// and the notes on what is not read.
+void SummarizeJoints(OsimBuild& b) {
+  for (const auto& jm : b.options.joints) {
+    if (!b.used_coordinates.count(jm.coordinate)) {
+      const Coordinate& c = b.m.coordinates.at(jm.coordinate);
+      ThrowInputError(b.file, "coordinate '" + jm.coordinate + "' (for " + jm.joint + ") belongs to joint '" + c.joint +
+                                  "', which is not between the segments of OsimReadOptions::segments");
+    }
+  }
+  b.summary.joints = b.reports;
+  for (const std::string& child : b.m.joint_order) {
+    const Joint& j = b.m.joints_by_child.at(child);
+    if (!b.segment_of_body.count(j.child_body)) {
+      b.summary.ignored_joints.push_back(j.name + " (" + j.type + ")");
+      b.summary.ignored_coordinates.insert(b.summary.ignored_coordinates.end(), j.coordinates.begin(), j.coordinates.end());
+    }
+  }
+  if (b.m.has_constraints) {
+    b.summary.notes.push_back("constraints ignored (e.g. the patella's CoordinateCouplerConstraint of knee_angle_beta)");
+  }
+  b.summary.notes.push_back("the root joint is replaced by world_from_pelvis (pelvis_from_opensim_pelvis relates the frames)");
+}
+
+// The markers (all, or OsimReadOptions::marker_names): those on kept bodies as ours and as the exact
+// chain's (on their free welded body, if any), the others dropped.
+void ReadMarkers(OsimBuild& b) {
+  std::set<std::string> wanted(b.options.marker_names.begin(), b.options.marker_names.end());
+  std::set<std::string> found;
+  for (const Marker& mk : b.m.markers) {
+    const auto it = b.segment_of_body.find(mk.body);
+    if (!wanted.empty() && !wanted.count(mk.name)) continue;
+    found.insert(mk.name);
+    if (it == b.segment_of_body.end()) {
+      if (!wanted.empty()) {
+        ThrowInputError(b.file, "marker '" + mk.name + "' is on body '" + mk.body + "', which is not kept");
+      }
+      b.summary.markers_dropped.emplace_back(mk.name, mk.body);
+      continue;
+    }
+    const SegmentBuild& s = b.segs[it->second];
     Vector3d in_body = mk.location;
     if (mk.body != s.body) in_body = s.body_from_welded.at(mk.body) * in_body;
     MarkerDefinition md;
     md.name = mk.name;
     md.segment = s.name;
-    md.offset = A * (in_body - s.origin_in_body);
-    def.markers.push_back(md);
+    md.offset = b.A * (in_body - s.origin_in_body);
+    b.def.markers.push_back(md);
     int free_body = -1;  // index among free_welded
-    for (size_t f = 0; f < free_welded.size(); ++f) {
-      if (free_welded[f].body == mk.body) free_body = static_cast<int>(f);
+    for (size_t f = 0; f < b.free_welded.size(); ++f) {
+      if (b.free_welded[f].body == mk.body) free_body = static_cast<int>(f);
     }
     if (free_body >= 0) {
-      chain_markers.push_back({num_segments + free_body, mk.location});
-      summary.markers_on_extra_bodies.push_back(mk.name);
+      b.chain_markers.push_back({b.num_segments + free_body, mk.location});
+      b.summary.markers_on_extra_bodies.push_back(mk.name);
     } else {
-      chain_markers.push_back({it->second, in_body});
+      b.chain_markers.push_back({it->second, in_body});
     }
-    summary.markers_kept.push_back(mk.name);
-    if (!mk.fixed) summary.markers_not_fixed.push_back(mk.name);
+    b.summary.markers_kept.push_back(mk.name);
+    if (!mk.fixed) b.summary.markers_not_fixed.push_back(mk.name);
   }
   for (const std::string& w : wanted) {
-    if (!found.count(w)) ThrowInputError(file, "marker '" + w + "' (OsimReadOptions::marker_names) is not in the MarkerSet");
+    if (!found.count(w)) ThrowInputError(b.file, "marker '" + w + "' (OsimReadOptions::marker_names) is not in the MarkerSet");
   }
+}
 
-  // Measures for the surface, from the joint centres at the zero pose (our pelvis frame).
+// A point of segment `segment`'s body (OpenSim coordinates) in our pelvis frame at the zero pose.
+Vector3d PointOfBody(const OsimBuild& b, const std::string& segment, const Vector3d& in_body) {
+  const SegmentBuild& s = b.segs[b.SegmentIndex(segment)];
+  return Vector3d(s.origin_in_pelvis + s.pelvis_from_segment_rotation * (b.A * (in_body - s.origin_in_body)));
+}
+
+// Measures for the surface, from the joint centres at the zero pose (our pelvis frame); fills b.sides.
+AnthropometricMeasures SurfaceMeasures(OsimBuild& b) {
   auto centre_of = [&](const std::string& segment) {
-    const int k = segment_index(segment);
+    const int k = b.SegmentIndex(segment);
     LEGTRACK_CHECK(k >= 0) << segment;
-    return segs[k].origin_in_pelvis;
+    return b.segs[k].origin_in_pelvis;
   };
-  auto point_of_body = [&](const std::string& segment, const Vector3d& in_body) {
-    const SegmentBuild& s = segs[segment_index(segment)];
-    return Vector3d(s.origin_in_pelvis + s.pelvis_from_segment_rotation * (A * (in_body - s.origin_in_body)));
-  };
-  struct Side {
-    Vector3d hip, knee, ankle, heel, toes;
-  };
-  Side sides[2];
-  const bool standard = segment_index("thigh_r") > 0 && segment_index("thigh_l") > 0 && segment_index("shank_r") > 0 &&
-                        segment_index("shank_l") > 0 && segment_index("talus_r") > 0 && segment_index("talus_l") > 0 &&
-                        segment_index("foot_r") > 0 && segment_index("foot_l") > 0;
+  bool standard = true;
+  for (const char* name : {"thigh_r", "thigh_l", "shank_r", "shank_l", "talus_r", "talus_l", "foot_r", "foot_l"}) {
+    standard = standard && b.SegmentIndex(name) > 0;
+  }
   if (!standard) {
     ThrowInputError("osim read options", "the segments must be named as the generator's (thigh_r, shank_r, talus_r, foot_r and _l)",
                     "The surface is generated per segment name");
   }
   AnthropometricMeasures measures;
-  {
-    double thigh = 0, shank = 0, ankle_height = 0, foot = 0;
-    for (int side = 0; side < 2; ++side) {
-      const std::string sx = side ? "_l" : "_r";
-      Side& sd = sides[side];
-      sd.hip = centre_of("thigh" + sx);
-      sd.knee = centre_of("shank" + sx);
-      sd.ankle = centre_of("talus" + sx);
-      const SegmentBuild& f = segs[segment_index("foot" + sx)];
-      sd.heel = point_of_body("foot" + sx, Vector3d::Zero());
-      sd.toes = sd.heel + Vector3d(0.2, 0, 0);
-      if (!f.body_from_welded.empty()) sd.toes = point_of_body("foot" + sx, f.body_from_welded.begin()->second.translation);
-      thigh += 0.5 * (sd.knee - sd.hip).norm();
-      shank += 0.5 * (sd.ankle - sd.knee).norm();
-      ankle_height += 0.5 * (sd.ankle.z() - std::min(sd.heel.z(), sd.toes.z()));
-      foot += 0.5 * 1.45 * (sd.toes - sd.heel).norm();
-    }
-    measures.thigh_length = thigh;
-    measures.shank_length = shank;
-    measures.ankle_height = ankle_height;
-    measures.foot_length = foot;
-    measures.hip_width = (sides[0].hip - sides[1].hip).norm();
-    measures.height = (thigh + shank + ankle_height) / 0.53;
-    double mass = 0;
-    for (const auto& [b, kg] : m.body_mass) mass += kg;
-    if (mass > 10.0 && mass < 300.0) {
-      measures.mass = mass;
+  double thigh = 0, shank = 0, ankle_height = 0, foot = 0;
+  for (int side = 0; side < 2; ++side) {
+    const std::string sx = side ? "_l" : "_r";
+    SurfaceSide& sd = b.sides[side];
+    sd.hip = centre_of("thigh" + sx);
+    sd.knee = centre_of("shank" + sx);
+    sd.ankle = centre_of("talus" + sx);
+    const SegmentBuild& f = b.segs[b.SegmentIndex("foot" + sx)];
+    sd.heel = PointOfBody(b, "foot" + sx, Vector3d::Zero());
+    sd.toes = sd.heel + Vector3d(0.2, 0, 0);
+    if (!f.body_from_welded.empty()) sd.toes = PointOfBody(b, "foot" + sx, f.body_from_welded.begin()->second.translation);
+    thigh += 0.5 * (sd.knee - sd.hip).norm();
+    shank += 0.5 * (sd.ankle - sd.knee).norm();
+    ankle_height += 0.5 * (sd.ankle.z() - std::min(sd.heel.z(), sd.toes.z()));
+    foot += 0.5 * 1.45 * (sd.toes - sd.heel).norm();
+  }
+  measures.thigh_length = thigh;
+  measures.shank_length = shank;
+  measures.ankle_height = ankle_height;
+  measures.foot_length = foot;
+  measures.hip_width = (b.sides[0].hip - b.sides[1].hip).norm();
+  measures.height = (thigh + shank + ankle_height) / 0.53;
+  double mass = 0;
+  for (const auto& [body, kg] : b.m.body_mass) mass += kg;
+  if (mass > 10.0 && mass < 300.0) {
+    measures.mass = mass;
+  } else {
+    b.summary.notes.push_back("body masses missing or implausible: the surface uses 70 kg");
+  }
+  std::string why_not;
+  if (!measures.IsValid(&why_not)) ThrowInputError(b.file, "segment lengths give invalid measures for the surface: " + why_not);
+  return measures;
+}
+
+// Index of segment `name` in the generated model, -1 if absent.
+int GeneratedIndex(const LegModelDefinition& generated, const std::string& name) {
+  for (size_t k = 0; k < generated.segments.size(); ++k) {
+    if (generated.segments[k].name == name) return static_cast<int>(k);
+  }
+  return -1;
+}
+
+// Where each generated segment's surface goes on ours: the thigh and shank along our bones, the foot
+// turned to our foot's forward direction (the other segments stay).
+std::vector<Rigid3d> GeneratedPlacement(const OsimBuild& b, const LegModelDefinition& generated) {
+  std::vector<Rigid3d> placement(generated.segments.size());
+  auto g_index = [&](const std::string& name) { return GeneratedIndex(generated, name); };
+  for (int side = 0; side < 2; ++side) {
+    const std::string sx = side ? "_l" : "_r";
+    const SurfaceSide& sd = b.sides[side];
+    const Vector3d g_hip = generated.segments[g_index("thigh" + sx)].origin_in_parent;
+    const Vector3d g_knee = g_hip + generated.segments[g_index("shank" + sx)].origin_in_parent;
+    const Vector3d g_ankle = g_knee + generated.segments[g_index("talus" + sx)].origin_in_parent;
+    auto place = [](const Vector3d& from_origin, const Vector3d& from_dir, const Vector3d& to_origin,
+                    const Vector3d& to_dir) {
+      const Matrix3d r = Eigen::Quaterniond::FromTwoVectors(from_dir, to_dir).toRotationMatrix();
+      return Rigid3d(r, to_origin - r * from_origin);
+    };
+    placement[g_index("thigh" + sx)] = place(g_hip, g_knee - g_hip, sd.hip, sd.knee - sd.hip);
+    placement[g_index("shank" + sx)] = place(g_knee, g_ankle - g_knee, sd.knee, sd.ankle - sd.knee);
+    Vector3d forward = sd.toes - sd.heel;
+    forward.z() = 0;
+    if (forward.norm() < 1e-6) forward = Vector3d::UnitX();
+    placement[g_index("foot" + sx)] = place(g_ankle, Vector3d::UnitX(), sd.ankle, forward);
+  }
+  return placement;
+}
+
+// The generated surface on our segments (vertices placed, floats as the mesh keeps them), and the
+// standing height from its lowest foot vertex.
+void AddGeneratedMesh(OsimBuild& b, const LegModelDefinition& generated, const std::vector<int>& ours_of_generated,
+                      const std::vector<Rigid3d>& placement) {
+  const auto& gm = generated.mesh;
+  double lowest = 0;
+  for (size_t i = 0; i < gm.vertices.size(); ++i) {
+    const int g = gm.vertex_segment[i];
+    const int ours = ours_of_generated[g];
+    LEGTRACK_CHECK(ours >= 0) << generated.segments[g].name;
+    const Vector3d v = placement[g] * gm.vertices[i];
+    b.def.mesh.vertices.push_back(v.cast<float>().cast<double>());
+    b.def.mesh.vertex_segment.push_back(ours);
+    if (generated.segments[g].name.rfind("foot", 0) == 0) lowest = std::min(lowest, v.z());
+  }
+  b.def.mesh.triangles = gm.triangles;
+  b.def.standing_height = -lowest;
+}
+
+// Shape parameters: reference lengths from the osim, girths from the generated surface.
+void AddShapeParameters(OsimBuild& b, const LegModelDefinition& generated, const std::vector<int>& ours_of_generated) {
+  for (size_t g = 0; g < generated.segments.size(); ++g) {
+    const int ours = ours_of_generated[g];
+    if (!generated.segments[g].scaling || ours < 0) continue;
+    SegmentScaling sc = *generated.segments[g].scaling;
+    const SegmentBuild& s = b.segs[ours];
+    const std::string& name = s.name;
+    const Matrix3d to_segment = s.pelvis_from_segment_rotation.transpose();
+    const int side = name.size() > 2 && name.substr(name.size() - 2) == "_l" ? 1 : 0;
+    const SurfaceSide& sd = b.sides[side];
+    Vector3d axis;
+    if (name == "pelvis") {
+      axis = b.sides[1].hip - b.sides[0].hip;
+    } else if (name.rfind("thigh", 0) == 0) {
+      axis = sd.knee - sd.hip;
+    } else if (name.rfind("shank", 0) == 0) {
+      axis = sd.ankle - sd.knee;
     } else {
-      summary.notes.push_back("body masses missing or implausible: the surface uses 70 kg");
+      axis = sd.toes - sd.heel;
     }
-    std::string why_not;
-    if (!measures.IsValid(&why_not)) ThrowInputError(file, "segment lengths give invalid measures for the surface: " + why_not);
+    sc.length = name.rfind("foot", 0) == 0 ? 1.45 * axis.norm() : axis.norm();
+    sc.length_axis = (to_segment * axis).normalized();
+    b.def.segments[ours].scaling = sc;
   }
-  summary.measures = measures.Resolved();
-  const LegModelDefinition generated = GenerateLegModelDefinition(measures, options.mesh);
+}
+
+// The surface of the generator for the osim's measures, placed on our segments, with its shape parameters.
+void AddSurface(OsimBuild& b) {
+  const AnthropometricMeasures measures = SurfaceMeasures(b);
+  b.summary.measures = measures.Resolved();
+  const LegModelDefinition generated = GenerateLegModelDefinition(measures, b.options.mesh);
+  std::vector<int> ours_of_generated(generated.segments.size(), -1);
+  for (size_t g = 0; g < generated.segments.size(); ++g) ours_of_generated[g] = b.SegmentIndex(generated.segments[g].name);
+  AddGeneratedMesh(b, generated, ours_of_generated, GeneratedPlacement(b, generated));
+  AddShapeParameters(b, generated, ours_of_generated);
+  b.summary.notes.push_back("surface generated from the osim's segment lengths (model/model_generator.h), not bone geometry");
+}
+
+// A joint's transform axis in the chain, driven by no coordinate yet (held at its value at 0).
+OsimChainKinematics::Data::Axis ChainAxis(const TransformAxis& a) {
+  OsimChainKinematics::Data::Axis axis;
+  axis.rotation = a.rotation;
+  axis.axis = a.axis;
+  axis.function = a.function;
+  axis.constant = a.function.Value(0.0);
+  return axis;
+}
+
+// The pelvis's own joint to ground, if the file has one (its axes driven by its own coordinates).
+void AddChainRootJoint(const OsimBuild& b, OsimChainKinematics::Data* chain) {
+  const auto root_joint = b.m.joints_by_child.find(b.segs[0].body);
+  if (root_joint == b.m.joints_by_child.end() || !root_joint->second.read || root_joint->second.parent_body != "ground") {
+    return;
+  }
+  const Joint& j = root_joint->second;
+  chain->has_root_joint = true;
+  chain->root_parent_offset = j.parent_offset;
+  chain->root_child_offset_inverse = j.child_offset.Inverse();
+  for (const TransformAxis& a : j.axes) chain->root_axes.emplace_back(a.coordinate, ChainAxis(a));
+}
+
+// The chain's bodies of our segments after the pelvis, their axes driven by our joints.
+void AddChainSegmentBodies(const OsimBuild& b, OsimChainKinematics::Data* chain) {
+  for (int k = 1; k < b.num_segments; ++k) {
+    const Joint& j = b.JointTo(b.segs[k].body);
+    OsimChainKinematics::Data::Body& body = chain->bodies[k];
+    body.name = b.segs[k].body;
+    body.parent = b.segs[k].parent;
+    body.parent_offset = j.parent_offset;
+    body.child_offset_inverse = j.child_offset.Inverse();
+    for (const TransformAxis& a : j.axes) {
+      OsimChainKinematics::Data::Axis axis = ChainAxis(a);
+      const auto it = a.coordinate.empty() ? b.mapping_of_coordinate.end() : b.mapping_of_coordinate.find(a.coordinate);
+      if (it != b.mapping_of_coordinate.end()) {
+        axis.constant = 0.0;
+        axis.joint = JointIndexFromName(b.options.joints[it->second].joint);
+        axis.sign = b.reports[axis.joint].sign;
+        if (std::find(body.own_joints.begin(), body.own_joints.end(), axis.joint) == body.own_joints.end()) {
+          body.own_joints.push_back(axis.joint);
+        }
+      }
+      body.axes.push_back(std::move(axis));
+    }
+    body.chain_joints = chain->bodies[body.parent].chain_joints;
+    for (int joint : body.own_joints) body.chain_joints.push_back(joint);
+  }
+}
+
+// The free welded bodies, driven by the extra coordinates.
+void AddChainFreeWeldedBodies(const OsimBuild& b, OsimChainKinematics::Data* chain) {
+  const std::vector<std::string>& extra = b.options.extra_coordinates;
+  chain->extra_names = extra;
+  for (const std::string& c : extra) {
+    const Coordinate& coord = b.m.coordinates.at(c);
+    chain->extra_limits.push_back(coord.upper > coord.lower ? JointLimit{coord.lower, coord.upper} : JointLimit{-M_PI, M_PI});
+  }
+  for (const FreeWelded& fw : b.free_welded) {
+    const Joint& j = b.JointTo(fw.body);
+    OsimChainKinematics::Data::Body body;
+    body.name = fw.body;
+    if (fw.parent_free >= 0) {
+      body.parent = b.num_segments + fw.parent_free;
+      body.parent_offset = j.parent_offset;
+    } else {
+      body.parent = fw.segment;
+      body.parent_offset = j.parent_body == b.segs[fw.segment].body
+                               ? j.parent_offset
+                               : b.segs[fw.segment].body_from_welded.at(j.parent_body) * j.parent_offset;
+    }
+    body.child_offset_inverse = j.child_offset.Inverse();
+    for (const TransformAxis& a : j.axes) {
+      OsimChainKinematics::Data::Axis axis = ChainAxis(a);
+      const auto e = std::find(extra.begin(), extra.end(), a.coordinate);
+      if (!a.coordinate.empty() && e != extra.end()) {
+        axis.constant = 0.0;
+        axis.extra = static_cast<int>(e - extra.begin());
+        if (std::find(body.own_extra.begin(), body.own_extra.end(), axis.extra) == body.own_extra.end()) {
+          body.own_extra.push_back(axis.extra);
+        }
+      }
+      body.axes.push_back(std::move(axis));
+    }
+    body.chain_joints = chain->bodies[body.parent].chain_joints;
+    body.chain_extra = chain->bodies[body.parent].chain_extra;
+    for (int e : body.own_extra) body.chain_extra.push_back(e);
+    chain->bodies.push_back(std::move(body));
+  }
+}
+
+// The exact OpenSim kinematics of what was read (OsimChainKinematics).
+std::shared_ptr<OsimChainKinematics::Data> BuildChain(const OsimBuild& b, const Document& doc) {
+  auto chain = std::make_shared<OsimChainKinematics::Data>();
+  chain->file = b.file;
+  chain->sha256 = Sha256OfBytes(doc.text());
+  chain->reading = b.options.function_reading;
+  chain->pelvis_from_opensim_pelvis = b.summary.pelvis_from_opensim_pelvis;
+  chain->markers = b.chain_markers;
+  chain->bodies.resize(b.num_segments);
+  chain->bodies[0].name = b.segs[0].body;
+  for (int joint = 0; joint < kNumJoints; ++joint) {
+    chain->coordinate_of_joint[joint] = b.reports[joint].coordinate;
+    chain->sign_of_joint[joint] = b.reports[joint].sign;
+  }
+  AddChainRootJoint(b, chain.get());
+  AddChainSegmentBodies(b, chain.get());
+  AddChainFreeWeldedBodies(b, chain.get());
+  return chain;
+}
+
+LegModelDefinition BuildOsim(const Document& doc, const OsimReadOptions& options, OsimReadSummary* summary_out,
+                             std::shared_ptr<OsimChainKinematics::Data>* chain_out) {
+  std::string error;
+  if (!options.IsValid(&error)) ThrowInputError("osim read options", error);
+  OsimBuild b(doc, options);
+  b.summary.file = b.file;
+  b.summary.model_name = b.m.name;
+  b.summary.document_version = b.m.version;
+  if (options.function_reading == OsimFunctionReading::kNimble) ApplyNimbleReading(b);
+  ReadSegmentBodies(b);
+  ReadWeldedBodies(b);
+  MapCoordinates(b);
+  PlacePelvisOrigin(b);
+  b.def.name = b.m.name.empty() ? "osim" : b.m.name;
   {
-    auto g_index = [&](const std::string& name) {
-      for (size_t k = 0; k < generated.segments.size(); ++k) {
-        if (generated.segments[k].name == name) return static_cast<int>(k);
-      }
-      return -1;
-    };
-    std::vector<int> ours_of_generated(generated.segments.size(), -1);
-    std::vector<Rigid3d> placement(generated.segments.size());
-    for (size_t g = 0; g < generated.segments.size(); ++g) ours_of_generated[g] = segment_index(generated.segments[g].name);
-    for (int side = 0; side < 2; ++side) {
-      const std::string sx = side ? "_l" : "_r";
-      const Side& sd = sides[side];
-      const Vector3d g_hip = generated.segments[g_index("thigh" + sx)].origin_in_parent;
-      const Vector3d g_knee = g_hip + generated.segments[g_index("shank" + sx)].origin_in_parent;
-      const Vector3d g_ankle = g_knee + generated.segments[g_index("talus" + sx)].origin_in_parent;
-      auto place = [](const Vector3d& from_origin, const Vector3d& from_dir, const Vector3d& to_origin,
-                      const Vector3d& to_dir) {
-        const Matrix3d r = Eigen::Quaterniond::FromTwoVectors(from_dir, to_dir).toRotationMatrix();
-        return Rigid3d(r, to_origin - r * from_origin);
-      };
-      placement[g_index("thigh" + sx)] = place(g_hip, g_knee - g_hip, sd.hip, sd.knee - sd.hip);
-      placement[g_index("shank" + sx)] = place(g_knee, g_ankle - g_knee, sd.knee, sd.ankle - sd.knee);
-      Vector3d forward = sd.toes - sd.heel;
-      forward.z() = 0;
-      if (forward.norm() < 1e-6) forward = Vector3d::UnitX();
-      placement[g_index("foot" + sx)] = place(g_ankle, Vector3d::UnitX(), sd.ankle, forward);
-    }
-    const auto& gm = generated.mesh;
-    double lowest = 0;
-    for (size_t i = 0; i < gm.vertices.size(); ++i) {
-      const int g = gm.vertex_segment[i];
-      const int ours = ours_of_generated[g];
-      LEGTRACK_CHECK(ours >= 0) << generated.segments[g].name;
-      const Vector3d v = placement[g] * gm.vertices[i];
-      def.mesh.vertices.push_back(v.cast<float>().cast<double>());
-      def.mesh.vertex_segment.push_back(ours);
-      if (generated.segments[g].name.rfind("foot", 0) == 0) lowest = std::min(lowest, v.z());
-    }
-    def.mesh.triangles = gm.triangles;
-    def.standing_height = -lowest;
-    // Shape parameters: reference lengths from the osim, girths from the generated surface.
-    for (size_t g = 0; g < generated.segments.size(); ++g) {
-      const int ours = ours_of_generated[g];
-      if (!generated.segments[g].scaling || ours < 0) continue;
-      SegmentScaling sc = *generated.segments[g].scaling;
-      const SegmentBuild& s = segs[ours];
-      const std::string& name = s.name;
-      const Matrix3d to_segment = s.pelvis_from_segment_rotation.transpose();
-      const int side = name.size() > 2 && name.substr(name.size() - 2) == "_l" ? 1 : 0;
-      const Side& sd = sides[side];
-      Vector3d axis;
-      if (name == "pelvis") {
-        axis = sides[1].hip - sides[0].hip;
-      } else if (name.rfind("thigh", 0) == 0) {
-        axis = sd.knee - sd.hip;
-      } else if (name.rfind("shank", 0) == 0) {
-        axis = sd.ankle - sd.knee;
-      } else {
-        axis = sd.toes - sd.heel;
-      }
-      sc.length = name.rfind("foot", 0) == 0 ? 1.45 * axis.norm() : axis.norm();
-      sc.length_axis = (to_segment * axis).normalized();
-      def.segments[ours].scaling = sc;
-    }
+    SegmentDefinition pelvis;
+    pelvis.name = b.segs[0].name;
+    b.def.segments.push_back(pelvis);
   }
-  summary.notes.push_back("surface generated from the osim's segment lengths (model/model_generator.h), not bone geometry");
-  if (chain_out) {
-    auto chain = std::make_shared<OsimChainKinematics::Data>();
-    chain->file = file;
-    chain->sha256 = Sha256OfBytes(doc.text());
-    chain->reading = options.function_reading;
-    chain->pelvis_from_opensim_pelvis = summary.pelvis_from_opensim_pelvis;
-    chain->markers = chain_markers;
-    chain->bodies.resize(num_segments);
-    chain->bodies[0].name = segs[0].body;
-    for (int joint = 0; joint < kNumJoints; ++joint) {
-      chain->coordinate_of_joint[joint] = reports[joint].coordinate;
-      chain->sign_of_joint[joint] = reports[joint].sign;
-    }
-    if (const auto root_joint = m.joints_by_child.find(segs[0].body);
-        root_joint != m.joints_by_child.end() && root_joint->second.read && root_joint->second.parent_body == "ground") {
-      const Joint& j = root_joint->second;
-      chain->has_root_joint = true;
-      chain->root_parent_offset = j.parent_offset;
-      chain->root_child_offset_inverse = j.child_offset.Inverse();
-      for (const TransformAxis& a : j.axes) {
-        OsimChainKinematics::Data::Axis axis;
-        axis.rotation = a.rotation;
-        axis.axis = a.axis;
-        axis.function = a.function;
-        axis.constant = a.function.Value(0.0);
-        chain->root_axes.emplace_back(a.coordinate, std::move(axis));
-      }
-    }
-    // A joint's transform axis in the chain, driven by no coordinate yet (held at its value at 0).
-    auto chain_axis = [](const TransformAxis& a) {
-      OsimChainKinematics::Data::Axis axis;
-      axis.rotation = a.rotation;
-      axis.axis = a.axis;
-      axis.function = a.function;
-      axis.constant = a.function.Value(0.0);
-      return axis;
-    };
-    for (int k = 1; k < num_segments; ++k) {
-      const Joint& j = joint_to(segs[k].body);
-      OsimChainKinematics::Data::Body& b = chain->bodies[k];
-      b.name = segs[k].body;
-      b.parent = segs[k].parent;
-      b.parent_offset = j.parent_offset;
-      b.child_offset_inverse = j.child_offset.Inverse();
-      for (const TransformAxis& a : j.axes) {
-        OsimChainKinematics::Data::Axis axis = chain_axis(a);
-        const auto it = a.coordinate.empty() ? mapping_of_coordinate.end() : mapping_of_coordinate.find(a.coordinate);
-        if (it != mapping_of_coordinate.end()) {
-          axis.constant = 0.0;
-          axis.joint = JointIndexFromName(options.joints[it->second].joint);
-          axis.sign = reports[axis.joint].sign;
-          if (std::find(b.own_joints.begin(), b.own_joints.end(), axis.joint) == b.own_joints.end()) {
-            b.own_joints.push_back(axis.joint);
-          }
-        }
-        b.axes.push_back(std::move(axis));
-      }
-      b.chain_joints = chain->bodies[b.parent].chain_joints;
-      for (int joint : b.own_joints) b.chain_joints.push_back(joint);
-    }
-    // The free welded bodies, driven by the extra coordinates.
-    chain->extra_names = options.extra_coordinates;
-    for (const std::string& c : options.extra_coordinates) {
-      const Coordinate& coord = m.coordinates.at(c);
-      chain->extra_limits.push_back(coord.upper > coord.lower ? JointLimit{coord.lower, coord.upper} : JointLimit{-M_PI, M_PI});
-    }
-    for (const FreeWelded& fw : free_welded) {
-      const Joint& j = joint_to(fw.body);
-      OsimChainKinematics::Data::Body b;
-      b.name = fw.body;
-      if (fw.parent_free >= 0) {
-        b.parent = num_segments + fw.parent_free;
-        b.parent_offset = j.parent_offset;
-      } else {
-        b.parent = fw.segment;
-        b.parent_offset = j.parent_body == segs[fw.segment].body
-                              ? j.parent_offset
-                              : segs[fw.segment].body_from_welded.at(j.parent_body) * j.parent_offset;
-      }
-      b.child_offset_inverse = j.child_offset.Inverse();
-      for (const TransformAxis& a : j.axes) {
-        OsimChainKinematics::Data::Axis axis = chain_axis(a);
-        const auto e = std::find(options.extra_coordinates.begin(), options.extra_coordinates.end(), a.coordinate);
-        if (!a.coordinate.empty() && e != options.extra_coordinates.end()) {
-          axis.constant = 0.0;
-          axis.extra = static_cast<int>(e - options.extra_coordinates.begin());
-          if (std::find(b.own_extra.begin(), b.own_extra.end(), axis.extra) == b.own_extra.end()) b.own_extra.push_back(axis.extra);
-        }
-        b.axes.push_back(std::move(axis));
-      }
-      b.chain_joints = chain->bodies[b.parent].chain_joints;
-      b.chain_extra = chain->bodies[b.parent].chain_extra;
-      for (int e : b.own_extra) b.chain_extra.push_back(e);
-      chain->bodies.push_back(std::move(b));
-    }
-    *chain_out = std::move(chain);
-  }
-  if (summary_out) *summary_out = summary;
-  return def;
+  const auto literature = LiteratureJointLimits();
+  for (int k = 1; k < b.num_segments; ++k) BuildSegment(b, k, literature);
+  SummarizeJoints(b);
+  ReadMarkers(b);
+  AddSurface(b);
+  if (chain_out) *chain_out = BuildChain(b, doc);
+  if (summary_out) *summary_out = b.summary;
+  return b.def;
 }
 
 }  // namespace
