@@ -325,15 +325,14 @@ MarkerRecording ReadC3d(const std::filesystem::path& path, const C3dReadOptions&
   return ParseC3d(bytes, path, options);
 }
 
-MarkerRecording ParseC3d(std::string_view bytes, const std::filesystem::path& source, const C3dReadOptions& options) {
-  ByteReader reader(bytes, source.string());
-  const std::string& name = reader.source();
-  if (bytes.size() < kBlockBytes) {
-    ThrowInputError(name, "too short for a C3D file (" + std::to_string(bytes.size()) +
-                              " bytes; the header alone is 512)",
-                    "The file is probably cut short; copy it again from its source");
-  }
+namespace {
 
+// Where the parameter section lies (checked against the header and the file size); sets the
+// reader's byte order from its processor byte.
+struct ParameterBounds {
+  size_t start = 0, end = 0;
+};
+ParameterBounds LocateParameters(ByteReader& reader, std::string_view bytes) {
   // Header bytes 1-2 do not depend on the byte order.
   const uint8_t parameter_block = reader.U8(0, "the parameter block pointer");
   const uint8_t key = reader.U8(1, "the header key");
@@ -367,46 +366,77 @@ MarkerRecording ParseC3d(std::string_view bytes, const std::filesystem::path& so
                   "The file is probably cut short; copy it again from its source");
     }
   }
-  const ParameterSection parameters(reader, parameter_start + 4, parameter_end);
+  return {parameter_start + 4, parameter_end};
+}
 
-  // Header words (1-based word n at byte 2 (n - 1)).
-  const long header_points = reader.U16(2, "the header point count");
-  const long header_analog_words = reader.U16(4, "the header analog word count");
-  const long header_first_frame = reader.U16(6, "the header first frame");
-  const long header_last_frame = reader.U16(8, "the header last frame");
-  const double header_scale = reader.F32(12, "the header scale factor");
-  const long header_data_start = reader.U16(16, "the header data start block");
-  const long header_analog_samples = reader.U16(18, "the header analog samples per frame");
-  const double header_rate = reader.F32(20, "the header frame rate");
+// The header words the reader uses (1-based word n at byte 2 (n - 1)).
+struct C3dHeader {
+  long points = 0, analog_words = 0, first_frame = 0, last_frame = 0, data_start = 0, analog_samples = 0;
+  double scale = 0.0, rate = 0.0;
+};
+C3dHeader ReadHeader(const ByteReader& reader) {
+  C3dHeader h;
+  h.points = reader.U16(2, "the header point count");
+  h.analog_words = reader.U16(4, "the header analog word count");
+  h.first_frame = reader.U16(6, "the header first frame");
+  h.last_frame = reader.U16(8, "the header last frame");
+  h.scale = reader.F32(12, "the header scale factor");
+  h.data_start = reader.U16(16, "the header data start block");
+  h.analog_samples = reader.U16(18, "the header analog samples per frame");
+  h.rate = reader.F32(20, "the header frame rate");
+  return h;
+}
 
-  const long num_points = parameters.FirstUnsigned("POINT", "USED").value_or(header_points);
-  if (num_points != header_points) {
-    ThrowInputError(name, "POINT:USED is " + std::to_string(num_points) + " but the header says " +
-                              CountOf(header_points, "point") + " per frame",
+// How the data section is laid out: points, storage, rate, frames and the analog words between them.
+struct DataLayout {
+  long num_points = 0;
+  double scale = 0.0;
+  bool is_float = false;
+  double rate = 0.0;
+  size_t data_offset = 0;
+  long first_frame = 0, num_frames = 0;
+  std::optional<long> analog_used;
+  std::optional<double> analog_rate;
+  long analog_words = 0;
+  size_t word_bytes = 0, point_bytes = 0, frame_bytes = 0;
+};
+
+// POINT:USED, SCALE, RATE and DATA_START (the header's where absent), each checked.
+void ReadPointFormat(const std::string& name, const ParameterSection& parameters, const C3dHeader& header,
+                     DataLayout* layout) {
+  layout->num_points = parameters.FirstUnsigned("POINT", "USED").value_or(header.points);
+  if (layout->num_points != header.points) {
+    ThrowInputError(name, "POINT:USED is " + std::to_string(layout->num_points) + " but the header says " +
+                              CountOf(header.points, "point") + " per frame",
                     "The file is inconsistent; re-export it");
   }
-  const double scale = parameters.FirstFloat("POINT", "SCALE").value_or(header_scale);
-  const bool is_float = scale < 0;
+  const double scale = parameters.FirstFloat("POINT", "SCALE").value_or(header.scale);
+  layout->scale = scale;
+  layout->is_float = scale < 0;
   if (!std::isfinite(scale) || scale == 0) {
     ThrowInputError(name, "POINT:SCALE is " + FormatDouble(scale) + "; integer data cannot be scaled",
                     "The file is corrupt");
   }
-  const double rate = parameters.FirstFloat("POINT", "RATE").value_or(header_rate);
+  const double rate = parameters.FirstFloat("POINT", "RATE").value_or(header.rate);
+  layout->rate = rate;
   if (!std::isfinite(rate) || !(rate > 0)) {
     ThrowInputError(name, "the frame rate (POINT:RATE / header) is " + FormatDouble(rate) + " Hz",
                     "The frame rate must be positive");
   }
-  const long data_start = parameters.FirstUnsigned("POINT", "DATA_START").value_or(header_data_start);
+  const long data_start = parameters.FirstUnsigned("POINT", "DATA_START").value_or(header.data_start);
   if (data_start < 2) {
     ThrowInputError(name, "the data section starts at block " + std::to_string(data_start) +
                               " (POINT:DATA_START / header word 9; must be 2 or more)",
                     "The file is corrupt");
   }
-  const size_t data_offset = (static_cast<size_t>(data_start) - 1) * kBlockBytes;
+  layout->data_offset = (static_cast<size_t>(data_start) - 1) * kBlockBytes;
+}
 
-  // Frame count and first frame number.
-  long first_frame = header_first_frame;
-  long num_frames = header_last_frame >= header_first_frame ? header_last_frame - header_first_frame + 1 : 0;
+// Frame count and first frame number: TRIAL:ACTUAL_START/END_FIELD, else POINT:LONG_FRAMES or
+// POINT:FRAMES for the count, else the header's.
+void ReadFrameRange(const ParameterSection& parameters, const C3dHeader& header, DataLayout* layout) {
+  long first_frame = header.first_frame;
+  long num_frames = header.last_frame >= header.first_frame ? header.last_frame - header.first_frame + 1 : 0;
   const Parameter* start_field = parameters.Find("TRIAL", "ACTUAL_START_FIELD");
   const Parameter* end_field = parameters.Find("TRIAL", "ACTUAL_END_FIELD");
   const std::optional<double> long_frames = parameters.FirstFloat("POINT", "LONG_FRAMES");
@@ -426,44 +456,57 @@ MarkerRecording ParseC3d(std::string_view bytes, const std::filesystem::path& so
   } else if (point_frames) {
     num_frames = *point_frames;
   }
+  layout->first_frame = first_frame;
+  layout->num_frames = num_frames;
+}
 
-  // Analog words per frame (skipped).
-  const std::optional<long> analog_used = parameters.FirstUnsigned("ANALOG", "USED");
-  const std::optional<double> analog_rate = parameters.FirstFloat("ANALOG", "RATE");
-  long analog_samples = header_analog_samples;
+// Analog words per frame (skipped), checked against the header.
+void ReadAnalogWords(const std::string& name, const ParameterSection& parameters, const C3dHeader& header,
+                     DataLayout* layout) {
+  layout->analog_used = parameters.FirstUnsigned("ANALOG", "USED");
+  layout->analog_rate = parameters.FirstFloat("ANALOG", "RATE");
+  const std::optional<long>& analog_used = layout->analog_used;
+  const std::optional<double>& analog_rate = layout->analog_rate;
+  long analog_samples = header.analog_samples;
   if (analog_samples == 0 && analog_rate && std::isfinite(*analog_rate) && *analog_rate > 0) {
-    const double ratio = *analog_rate / rate;
+    const double ratio = *analog_rate / layout->rate;
     if (!(ratio < 65536)) {
       ThrowInputError(name, "ANALOG:RATE " + FormatDouble(*analog_rate) + " Hz over the frame rate " +
-                                FormatDouble(rate) + " Hz is not a number of samples per frame",
+                                FormatDouble(layout->rate) + " Hz is not a number of samples per frame",
                       "The file is corrupt");
     }
     analog_samples = std::lround(ratio);
   }
-  long analog_words = header_analog_words;
+  layout->analog_words = header.analog_words;
   if (analog_used) {
-    analog_words = *analog_used * analog_samples;
-    if (analog_words != header_analog_words) {
+    layout->analog_words = *analog_used * analog_samples;
+    if (layout->analog_words != header.analog_words) {
       ThrowInputError(name, "ANALOG:USED " + std::to_string(*analog_used) + " x " + CountOf(analog_samples, "sample") +
-                                " per frame = " + CountOf(analog_words, "analog word") +
+                                " per frame = " + CountOf(layout->analog_words, "analog word") +
                                 " per frame, but the header says " +
-                                std::to_string(header_analog_words),
+                                std::to_string(header.analog_words),
                       "The file is inconsistent; re-export it");
     }
   }
+}
 
+// A plausible frame count, and a data section that holds every frame; sets the frame's byte sizes.
+void CheckDataSection(const ByteReader& reader, std::string_view bytes, DataLayout* layout) {
+  const std::string& name = reader.source();
+  const long num_frames = layout->num_frames;
   // A recording holds at most 2^28 frames (over 12 days at 250 Hz); more means a corrupt frame count.
   constexpr long kMaxFrames = 1L << 28;
   if (num_frames > kMaxFrames) {
     ThrowInputError(name, "the file claims " + std::to_string(num_frames) + " frames (first " +
-                              std::to_string(first_frame) + ")",
+                              std::to_string(layout->first_frame) + ")",
                     "The frame numbers in the header or TRIAL parameters are corrupt");
   }
-
-  // The data section must hold every frame.
-  const size_t word_bytes = is_float ? 4 : 2;
-  const size_t point_bytes = 4 * word_bytes;
-  const size_t frame_bytes = (4 * static_cast<size_t>(num_points) + static_cast<size_t>(analog_words)) * word_bytes;
+  layout->word_bytes = layout->is_float ? 4 : 2;
+  layout->point_bytes = 4 * layout->word_bytes;
+  const size_t frame_bytes =
+      (4 * static_cast<size_t>(layout->num_points) + static_cast<size_t>(layout->analog_words)) * layout->word_bytes;
+  layout->frame_bytes = frame_bytes;
+  const size_t data_offset = layout->data_offset;
   if (num_frames > 0 && frame_bytes > 0) {
     const size_t available = data_offset <= bytes.size() ? bytes.size() - data_offset : 0;
     const size_t complete = available / frame_bytes;
@@ -477,14 +520,24 @@ MarkerRecording ParseC3d(std::string_view bytes, const std::filesystem::path& so
                   "The file is probably cut short; copy it again from its source");
     }
   }
+}
 
-  // Units and axes.
-  const std::string units_text = parameters.String("POINT", "UNITS");
+// The points' length unit and up axis (POINT:UNITS, POINT:Y_SCREEN or the option) and what they make
+// of a file point in the world.
+struct PointAxes {
+  std::string units_text;
   LengthUnit units = LengthUnit::kMillimetre;
-  if (units_text.empty()) {
+  UpAxis up = UpAxis::kZ;
+  Eigen::Matrix3d world_from_file;
+  double metres_per_unit = 1.0;
+};
+PointAxes ReadUnitsAndAxes(const std::string& name, const ParameterSection& parameters, const C3dReadOptions& options) {
+  PointAxes axes;
+  axes.units_text = parameters.String("POINT", "UNITS");
+  if (axes.units_text.empty()) {
     LogWarning(name + ": POINT:UNITS is empty or absent; reading the points as mm");
   } else {
-    units = StringToLengthUnit(units_text, name + " (POINT:UNITS)");
+    axes.units = StringToLengthUnit(axes.units_text, name + " (POINT:UNITS)");
   }
   UpAxis up = options.up_axis;
   if (up == UpAxis::kAuto) {
@@ -499,10 +552,14 @@ MarkerRecording ParseC3d(std::string_view bytes, const std::filesystem::path& so
       }
     }
   }
-  const Eigen::Matrix3d world_from_file = WorldFromFileAxes(up);
-  const double metres_per_unit = MetresPerUnit(units);
+  axes.up = up;
+  axes.world_from_file = WorldFromFileAxes(up);
+  axes.metres_per_unit = MetresPerUnit(axes.units);
+  return axes;
+}
 
-  // Labels: LABELS, LABELS2, LABELS3, ...
+// Labels: LABELS, LABELS2, LABELS3, ...; a point without one is named POINT<n> (1-based).
+std::vector<std::string> ReadPointLabels(const std::string& name, const ParameterSection& parameters, long num_points) {
   std::vector<std::string> labels = parameters.StringList("POINT", "LABELS");
   for (int k = 2; static_cast<long>(labels.size()) < num_points; ++k) {
     const Parameter* more = parameters.Find("POINT", "LABELS" + std::to_string(k));
@@ -520,21 +577,22 @@ MarkerRecording ParseC3d(std::string_view bytes, const std::filesystem::path& so
   if (unnamed > 0) {
     LogWarning(name + ": " + CountOf(unnamed, "point has", "points have") + " no label; named POINT<n> (1-based)");
   }
+  return labels;
+}
 
-  // Which points are not markers.
+// Which points are not markers: label -> kind, units (the POINT type lists, those of TYPE_GROUPS too).
+std::map<std::string, std::pair<PointKind, std::string>> NonMarkerLabels(const ParameterSection& parameters) {
   std::vector<TypeList> type_lists = {
       {"ANGLES", "ANGLE", PointKind::kAngle},       {"FORCES", "FORCE", PointKind::kForce},
       {"MOMENTS", "MOMENT", PointKind::kMoment},    {"POWERS", "POWER", PointKind::kPower},
       {"SCALARS", "SCALAR", PointKind::kScalar},    {"REACTIONS", "REACTION", PointKind::kReaction},
       {"MODELED", "MODELED", PointKind::kModeled}, {"MODELLED", "MODELLED", PointKind::kModeled}};
-  {
-    const auto pairs = parameters.StringList("POINT", "TYPE_GROUPS");
-    for (size_t i = 0; i + 1 < pairs.size(); i += 2) {
-      const std::string list = Upper(pairs[i]);
-      const bool known = std::any_of(type_lists.begin(), type_lists.end(),
-                                     [&](const TypeList& t) { return t.list == list; });
-      if (!known && !list.empty()) type_lists.push_back({list, Upper(pairs[i + 1]), PointKind::kScalar});
-    }
+  const auto pairs = parameters.StringList("POINT", "TYPE_GROUPS");
+  for (size_t i = 0; i + 1 < pairs.size(); i += 2) {
+    const std::string list = Upper(pairs[i]);
+    const bool known = std::any_of(type_lists.begin(), type_lists.end(),
+                                   [&](const TypeList& t) { return t.list == list; });
+    if (!known && !list.empty()) type_lists.push_back({list, Upper(pairs[i + 1]), PointKind::kScalar});
   }
   std::map<std::string, std::pair<PointKind, std::string>> non_marker;  // label -> kind, units
   for (const auto& t : type_lists) {
@@ -544,108 +602,106 @@ MarkerRecording ParseC3d(std::string_view bytes, const std::filesystem::path& so
       if (!label.empty()) non_marker.emplace(label, std::make_pair(t.kind, list_units));
     }
   }
+  return non_marker;
+}
 
-  // Assign every point to a marker or a non-marker slot.
+// Every point assigned to a marker or a non-marker slot (-1: not read).
+struct PointSlots {
   std::vector<std::string> marker_names;
-  std::vector<int> marker_slot(num_points, -1);
-  std::vector<int> other_slot(num_points, -1);
+  std::vector<int> marker_slot, other_slot;
   std::vector<NonMarkerPoint> others;
-  for (long i = 0; i < num_points; ++i) {
+};
+PointSlots AssignPoints(const ParameterSection& parameters, const std::vector<std::string>& labels,
+                        const DataLayout& layout, bool keep_non_marker_points) {
+  const auto non_marker = NonMarkerLabels(parameters);
+  PointSlots slots;
+  slots.marker_slot.assign(layout.num_points, -1);
+  slots.other_slot.assign(layout.num_points, -1);
+  for (long i = 0; i < layout.num_points; ++i) {
     const auto it = non_marker.find(labels[i]);
     if (it == non_marker.end()) {
-      marker_slot[i] = static_cast<int>(marker_names.size());
-      marker_names.push_back(labels[i]);
-    } else if (options.keep_non_marker_points) {
-      other_slot[i] = static_cast<int>(others.size());
+      slots.marker_slot[i] = static_cast<int>(slots.marker_names.size());
+      slots.marker_names.push_back(labels[i]);
+    } else if (keep_non_marker_points) {
+      slots.other_slot[i] = static_cast<int>(slots.others.size());
       NonMarkerPoint point;
       point.name = labels[i];
       point.kind = it->second.first;
       point.units = it->second.second;
-      point.values.assign(num_frames, Eigen::Vector3d::Constant(kNaN));
-      others.push_back(std::move(point));
+      point.values.assign(layout.num_frames, Eigen::Vector3d::Constant(kNaN));
+      slots.others.push_back(std::move(point));
     }
   }
+  return slots;
+}
 
-  MarkerRecording recording(marker_names, rate, static_cast<int>(num_frames), source);
-  for (long f = 0; f < num_frames; ++f) recording.SetFrameNumber(static_cast<int>(f), static_cast<int>(first_frame + f));
+// The point samples of every frame into the recording (markers in the world, metres) and the kept
+// non-marker points; a sample marked valid with a non-finite coordinate is a gap, with a warning.
+void ReadPointData(const ByteReader& reader, const DataLayout& layout, const PointAxes& axes,
+                   const std::vector<std::string>& labels, PointSlots* slots, MarkerRecording* recording) {
+  const std::vector<int>& marker_slot = slots->marker_slot;
+  const std::vector<int>& other_slot = slots->other_slot;
   long non_finite = 0;  // samples whose residual says valid but whose coordinates are not finite
   std::string first_non_finite;
-  for (long f = 0; f < num_frames; ++f) {
-    const size_t frame_offset = data_offset + static_cast<size_t>(f) * frame_bytes;
-    for (long i = 0; i < num_points; ++i) {
+  for (long f = 0; f < layout.num_frames; ++f) {
+    const size_t frame_offset = layout.data_offset + static_cast<size_t>(f) * layout.frame_bytes;
+    for (long i = 0; i < layout.num_points; ++i) {
       if (marker_slot[i] < 0 && other_slot[i] < 0) continue;
-      const size_t o = frame_offset + static_cast<size_t>(i) * point_bytes;
+      const size_t o = frame_offset + static_cast<size_t>(i) * layout.point_bytes;
       Eigen::Vector3d p;
       bool valid;
-      if (is_float) {
+      if (layout.is_float) {
         p = Eigen::Vector3d(reader.F32Unchecked(o), reader.F32Unchecked(o + 4), reader.F32Unchecked(o + 8));
         const double residual = reader.F32Unchecked(o + 12);
         valid = residual >= 0;  // false for NaN too
       } else {
-        p = Eigen::Vector3d(reader.I16Unchecked(o), reader.I16Unchecked(o + 2), reader.I16Unchecked(o + 4)) * scale;
+        p = Eigen::Vector3d(reader.I16Unchecked(o), reader.I16Unchecked(o + 2), reader.I16Unchecked(o + 4)) * layout.scale;
         valid = reader.I16Unchecked(o + 6) >= 0;
       }
       if (valid && !p.allFinite()) {
         // A residual that says "valid" with an infinite or NaN coordinate: a broken sample, not a gap.
-        if (non_finite == 0) first_non_finite = labels[i] + " in frame " + std::to_string(first_frame + f);
+        if (non_finite == 0) first_non_finite = labels[i] + " in frame " + std::to_string(layout.first_frame + f);
         ++non_finite;
         valid = false;
       }
       if (marker_slot[i] >= 0) {
-        if (valid) recording.SetPosition(static_cast<int>(f), marker_slot[i], world_from_file * (p * metres_per_unit));
+        if (valid) recording->SetPosition(static_cast<int>(f), marker_slot[i], axes.world_from_file * (p * axes.metres_per_unit));
       } else {
-        NonMarkerPoint& other = others[other_slot[i]];
-        if (valid) other.values[f] = other.kind == PointKind::kModeled ? Eigen::Vector3d(world_from_file * (p * metres_per_unit)) : p;
+        NonMarkerPoint& other = slots->others[other_slot[i]];
+        if (valid) other.values[f] = other.kind == PointKind::kModeled ? Eigen::Vector3d(axes.world_from_file * (p * axes.metres_per_unit)) : p;
       }
     }
   }
-  recording.mutable_non_marker_points() = std::move(others);
+  recording->mutable_non_marker_points() = std::move(slots->others);
   if (non_finite > 0) {
-    LogWarning(name + ": " + CountOf(non_finite, "point sample") + " marked valid with an infinite or NaN coordinate (first: " +
+    LogWarning(reader.source() + ": " + CountOf(non_finite, "point sample") + " marked valid with an infinite or NaN coordinate (first: " +
                first_non_finite + ") read as gaps: the file is damaged there");
   }
+}
 
-  // Events on the recording's clock.
-  {
-    const Parameter* times_parameter = parameters.Find("EVENT", "TIMES");
-    const long used = parameters.FirstUnsigned("EVENT", "USED").value_or(0);
-    if (times_parameter != nullptr && used > 0) {
-      const auto times = parameters.Floats(*times_parameter);
-      const auto event_labels = parameters.StringList("EVENT", "LABELS");
-      const auto contexts = parameters.StringList("EVENT", "CONTEXTS");
-      const double clock_offset = static_cast<double>(first_frame - 1) / rate;
-      for (long e = 0; e < used && static_cast<size_t>(2 * e + 1) < times.size(); ++e) {
-        RecordingEvent event;
-        event.time = 60.0 * times[2 * e] + times[2 * e + 1] - clock_offset;
-        if (static_cast<size_t>(e) < event_labels.size()) event.label = event_labels[e];
-        if (static_cast<size_t>(e) < contexts.size()) event.context = contexts[e];
-        recording.mutable_events().push_back(std::move(event));
-      }
-    }
+// Events on the recording's clock (EVENT:TIMES, LABELS, CONTEXTS).
+void ReadEvents(const ParameterSection& parameters, const DataLayout& layout, MarkerRecording* recording) {
+  const Parameter* times_parameter = parameters.Find("EVENT", "TIMES");
+  const long used = parameters.FirstUnsigned("EVENT", "USED").value_or(0);
+  if (times_parameter == nullptr || used <= 0) return;
+  const auto times = parameters.Floats(*times_parameter);
+  const auto event_labels = parameters.StringList("EVENT", "LABELS");
+  const auto contexts = parameters.StringList("EVENT", "CONTEXTS");
+  const double clock_offset = static_cast<double>(layout.first_frame - 1) / layout.rate;
+  for (long e = 0; e < used && static_cast<size_t>(2 * e + 1) < times.size(); ++e) {
+    RecordingEvent event;
+    event.time = 60.0 * times[2 * e] + times[2 * e + 1] - clock_offset;
+    if (static_cast<size_t>(e) < event_labels.size()) event.label = event_labels[e];
+    if (static_cast<size_t>(e) < contexts.size()) event.context = contexts[e];
+    recording->mutable_events().push_back(std::move(event));
   }
+}
 
-  recording.set_source_format(RecordingFormat::kC3d);
-  recording.set_source_units(units);
-  recording.set_source_up_axis(up);
-  recording.set_skipped_analog(analog_used ? static_cast<int>(*analog_used) : 0,
-                               analog_rate && std::isfinite(*analog_rate) ? *analog_rate : 0.0);
-  auto& metadata = recording.mutable_metadata();
-  metadata["c3d.processor"] = C3dProcessorToString(reader.processor());
-  metadata["c3d.storage"] = is_float ? "float" : "integer";
-  metadata["c3d.point_scale"] = FormatDouble(scale);
-  metadata["c3d.first_frame"] = std::to_string(first_frame);
-  metadata["c3d.points"] = std::to_string(num_points);
-  metadata["c3d.units"] = units_text;
-  metadata["c3d.y_screen"] = parameters.String("POINT", "Y_SCREEN");
-  std::string manufacturer = parameters.String("MANUFACTURER", "COMPANY");
-  for (const char* field : {"SOFTWARE", "VERSION_LABEL"}) {
-    const std::string s = parameters.String("MANUFACTURER", field);
-    if (!s.empty()) manufacturer += (manufacturer.empty() ? "" : " ") + s;
-  }
-  if (!manufacturer.empty()) metadata["manufacturer"] = manufacturer;
-  // The subject's knee and ankle widths as Plug-in Gait keeps them (PROCESSING group, millimetres).
-  // Nexus writes 0 for a width the operator did not enter; values outside 20-300 mm are not widths
-  // of an adult or child joint and are left out with a note.
+// The subject's knee and ankle widths as Plug-in Gait keeps them (PROCESSING group, millimetres).
+// Nexus writes 0 for a width the operator did not enter; values outside 20-300 mm are not widths
+// of an adult or child joint and are left out with a note.
+void ReadSubjectWidths(const ParameterSection& parameters, MarkerRecording* recording) {
+  auto& metadata = recording->mutable_metadata();
   const struct {
     const char* parameter;
     const char* name;
@@ -655,13 +711,69 @@ MarkerRecording ParseC3d(std::string_view bytes, const std::filesystem::path& so
     const std::optional<double> mm = parameters.FirstFloat("PROCESSING", w.parameter);
     if (!mm || *mm == 0.0) continue;
     if (std::isfinite(*mm) && *mm >= 20.0 && *mm <= 300.0) {
-      recording.set_subject_measurement(w.name, *mm / 1000.0);
+      recording->set_subject_measurement(w.name, *mm / 1000.0);
     } else {
       metadata[std::string("c3d.ignored.PROCESSING:") + w.parameter] = FormatDouble(*mm) + " (not a width in mm)";
     }
   }
+}
+
+// What the file says about itself: source format, units, axes, skipped analog data, the C3D storage
+// and the manufacturer, the subject's widths and names.
+void SetSourceDescription(const ByteReader& reader, const ParameterSection& parameters, const DataLayout& layout,
+                          const PointAxes& axes, MarkerRecording* recording) {
+  recording->set_source_format(RecordingFormat::kC3d);
+  recording->set_source_units(axes.units);
+  recording->set_source_up_axis(axes.up);
+  recording->set_skipped_analog(layout.analog_used ? static_cast<int>(*layout.analog_used) : 0,
+                                layout.analog_rate && std::isfinite(*layout.analog_rate) ? *layout.analog_rate : 0.0);
+  auto& metadata = recording->mutable_metadata();
+  metadata["c3d.processor"] = C3dProcessorToString(reader.processor());
+  metadata["c3d.storage"] = layout.is_float ? "float" : "integer";
+  metadata["c3d.point_scale"] = FormatDouble(layout.scale);
+  metadata["c3d.first_frame"] = std::to_string(layout.first_frame);
+  metadata["c3d.points"] = std::to_string(layout.num_points);
+  metadata["c3d.units"] = axes.units_text;
+  metadata["c3d.y_screen"] = parameters.String("POINT", "Y_SCREEN");
+  std::string manufacturer = parameters.String("MANUFACTURER", "COMPANY");
+  for (const char* field : {"SOFTWARE", "VERSION_LABEL"}) {
+    const std::string s = parameters.String("MANUFACTURER", field);
+    if (!s.empty()) manufacturer += (manufacturer.empty() ? "" : " ") + s;
+  }
+  if (!manufacturer.empty()) metadata["manufacturer"] = manufacturer;
+  ReadSubjectWidths(parameters, recording);
   const std::string subjects = parameters.String("SUBJECTS", "NAMES");
   if (!subjects.empty()) metadata["subjects"] = subjects;
+}
+
+}  // namespace
+
+MarkerRecording ParseC3d(std::string_view bytes, const std::filesystem::path& source, const C3dReadOptions& options) {
+  ByteReader reader(bytes, source.string());
+  const std::string& name = reader.source();
+  if (bytes.size() < kBlockBytes) {
+    ThrowInputError(name, "too short for a C3D file (" + std::to_string(bytes.size()) +
+                              " bytes; the header alone is 512)",
+                    "The file is probably cut short; copy it again from its source");
+  }
+  const ParameterBounds bounds = LocateParameters(reader, bytes);
+  const ParameterSection parameters(reader, bounds.start, bounds.end);
+  const C3dHeader header = ReadHeader(reader);
+  DataLayout layout;
+  ReadPointFormat(name, parameters, header, &layout);
+  ReadFrameRange(parameters, header, &layout);
+  ReadAnalogWords(name, parameters, header, &layout);
+  CheckDataSection(reader, bytes, &layout);
+  const PointAxes axes = ReadUnitsAndAxes(name, parameters, options);
+  const std::vector<std::string> labels = ReadPointLabels(name, parameters, layout.num_points);
+  PointSlots slots = AssignPoints(parameters, labels, layout, options.keep_non_marker_points);
+  MarkerRecording recording(slots.marker_names, layout.rate, static_cast<int>(layout.num_frames), source);
+  for (long f = 0; f < layout.num_frames; ++f) {
+    recording.SetFrameNumber(static_cast<int>(f), static_cast<int>(layout.first_frame + f));
+  }
+  ReadPointData(reader, layout, axes, labels, &slots, &recording);
+  ReadEvents(parameters, layout, &recording);
+  SetSourceDescription(reader, parameters, layout, axes, &recording);
   return recording;
 }
 
