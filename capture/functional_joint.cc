@@ -17,9 +17,9 @@
 namespace legtrack {
 
 void FunctionalJointOptions::Validate() const {
-  if (min_frames < 3) ThrowInputError("functional_joint.min_frames", "must be >= 3, got " + std::to_string(min_frames));
+  if (min_frames < 3) ThrowInputError("functional_joint.min_frames = " + std::to_string(min_frames), "must be >= 3");
   if (!(min_conditioning > 0.0) || !std::isfinite(min_conditioning)) {
-    ThrowInputError("functional_joint.min_conditioning", "must be a finite number > 0, got " + FormatDouble(min_conditioning));
+    ThrowInputError("functional_joint.min_conditioning = " + FormatDouble(min_conditioning), "must be a finite number > 0");
   }
 }
 

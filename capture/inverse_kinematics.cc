@@ -23,15 +23,19 @@
 namespace legtrack {
 
 void InverseKinematicsOptions::Validate() const {
-  auto fail = [](const std::string& field, const std::string& rule) { ThrowInputError("ik." + field, rule); };
-  if (max_iterations < 1) fail("max_iterations", "must be >= 1, got " + std::to_string(max_iterations));
-  if (!(function_tolerance > 0)) fail("function_tolerance", "must be > 0");
-  if (!(parameter_tolerance > 0)) fail("parameter_tolerance", "must be > 0");
-  if (!(gradient_tolerance > 0)) fail("gradient_tolerance", "must be > 0");
-  if (min_markers_pelvis < 3) fail("min_markers_pelvis", "must be >= 3 (a rigid body needs 3 points)");
-  if (min_markers_per_segment < 1) fail("min_markers_per_segment", "must be >= 1");
+  auto fail = [](const std::string& field, const std::string& value, const std::string& rule) {
+    ThrowInputError("ik." + field + " = " + value, rule);
+  };
+  if (max_iterations < 1) fail("max_iterations", std::to_string(max_iterations), "must be >= 1");
+  if (!(function_tolerance > 0)) fail("function_tolerance", FormatDouble(function_tolerance), "must be > 0");
+  if (!(parameter_tolerance > 0)) fail("parameter_tolerance", FormatDouble(parameter_tolerance), "must be > 0");
+  if (!(gradient_tolerance > 0)) fail("gradient_tolerance", FormatDouble(gradient_tolerance), "must be > 0");
+  if (min_markers_pelvis < 3) {
+    fail("min_markers_pelvis", std::to_string(min_markers_pelvis), "must be >= 3 (a rigid body needs 3 points)");
+  }
+  if (min_markers_per_segment < 1) fail("min_markers_per_segment", std::to_string(min_markers_per_segment), "must be >= 1");
   for (const std::string& name : locked_joints) {
-    if (JointIndexFromName(name) < 0) fail("locked_joints", "unknown joint '" + name + "'");
+    if (JointIndexFromName(name) < 0) fail("locked_joints", "'" + name + "'", "unknown joint");
   }
   filter.Validate();
   gap_outliers.Validate();
@@ -65,14 +69,16 @@ JointTargetEstimator StringToJointTargetEstimator(const std::string& name, const
 }
 
 void FunctionalJointTargetOptions::Validate() const {
-  auto fail = [](const std::string& field, const std::string& rule) { ThrowInputError("ik.joint_targets." + field, rule); };
+  auto fail = [](const std::string& field, double value, const std::string& rule) {
+    ThrowInputError("ik.joint_targets." + field + " = " + FormatDouble(value), rule);
+  };
   for (const auto& [name, w] : {std::pair<const char*, double>{"hip_centre_weight", hip_centre_weight},
                                 {"knee_axis_weight", knee_axis_weight},
                                 {"ankle_centre_weight", ankle_centre_weight}}) {
-    if (!(w >= 0.0) || !std::isfinite(w)) fail(name, "must be a finite number >= 0, got " + FormatDouble(w));
+    if (!(w >= 0.0) || !std::isfinite(w)) fail(name, w, "must be a finite number >= 0");
   }
-  if (!(min_knee_rotation_range > 0.0)) fail("min_knee_rotation_range", "must be > 0");
-  if (!(prior_weight >= 0.0) || !std::isfinite(prior_weight)) fail("prior_weight", "must be a finite number >= 0");
+  if (!(min_knee_rotation_range > 0.0)) fail("min_knee_rotation_range", min_knee_rotation_range, "must be > 0");
+  if (!(prior_weight >= 0.0) || !std::isfinite(prior_weight)) fail("prior_weight", prior_weight, "must be a finite number >= 0");
   estimate.Validate();
   fit.Validate();
 }

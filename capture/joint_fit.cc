@@ -13,20 +13,22 @@
 namespace legtrack {
 
 void SphereCylinderFitOptions::Validate() const {
-  auto fail = [](const std::string& field, const std::string& rule) { ThrowInputError("joint_fit." + field, rule); };
-  if (iterations < 1) fail("iterations", "must be >= 1, got " + std::to_string(iterations));
+  auto fail = [](const std::string& field, const std::string& value, const std::string& rule) {
+    ThrowInputError("joint_fit." + field + " = " + value, rule);
+  };
+  if (iterations < 1) fail("iterations", std::to_string(iterations), "must be >= 1");
   for (const auto& [name, v] : {std::pair<const char*, double>{"sphere_smoothing", sphere_smoothing},
                                 {"cylinder_keep_centre", cylinder_keep_centre},
                                 {"cylinder_axis_smoothing", cylinder_axis_smoothing},
                                 {"cylinder_point_smoothing", cylinder_point_smoothing},
                                 {"min_variability", min_variability}}) {
-    if (!(v >= 0.0) || !std::isfinite(v)) fail(name, "must be a finite number >= 0, got " + FormatDouble(v));
+    if (!(v >= 0.0) || !std::isfinite(v)) fail(name, FormatDouble(v), "must be a finite number >= 0");
   }
   for (const auto& [name, v] : {std::pair<const char*, double>{"sphere_score", sphere_score},
                                 {"cylinder_score", cylinder_score},
                                 {"max_sphere_weight", max_sphere_weight},
                                 {"max_cylinder_weight", max_cylinder_weight}}) {
-    if (!(v > 0.0) || !std::isfinite(v)) fail(name, "must be a finite number > 0, got " + FormatDouble(v));
+    if (!(v > 0.0) || !std::isfinite(v)) fail(name, FormatDouble(v), "must be a finite number > 0");
   }
 }
 

@@ -11,10 +11,10 @@ namespace legtrack {
 
 void MarkerFilterOptions::Validate() const {
   if (!(cutoff_hz >= 0.0) || !std::isfinite(cutoff_hz)) {
-    ThrowInputError("filter.cutoff_hz", "must be a finite number >= 0 (0 = off), got " + FormatDouble(cutoff_hz));
+    ThrowInputError("filter.cutoff_hz = " + FormatDouble(cutoff_hz), "must be a finite number >= 0 (0 = off)");
   }
   if (min_run_frames < 4) {
-    ThrowInputError("filter.min_run_frames", "must be >= 4, got " + std::to_string(min_run_frames));
+    ThrowInputError("filter.min_run_frames = " + std::to_string(min_run_frames), "must be >= 4");
   }
 }
 

@@ -11,10 +11,10 @@ namespace legtrack {
 
 void GapOutlierOptions::Validate() const {
   if (!(threshold > 0.0) || !std::isfinite(threshold)) {
-    ThrowInputError("ik.gap_outliers.threshold", "must be a finite distance > 0 m, got " + FormatDouble(threshold));
+    ThrowInputError("ik.gap_outliers.threshold = " + FormatDouble(threshold), "must be a finite distance > 0 m");
   }
   if (window_frames < 3) {
-    ThrowInputError("ik.gap_outliers.window_frames", "must be >= 3, got " + std::to_string(window_frames));
+    ThrowInputError("ik.gap_outliers.window_frames = " + std::to_string(window_frames), "must be >= 3");
   }
 }
 

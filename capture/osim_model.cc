@@ -16,11 +16,13 @@
 #include <sstream>
 
 #include "core/atomic_file.h"
+#include "core/csv.h"
 #include "capture/marker_set.h"
 #include "core/enum_names.h"
 #include "core/error.h"
 #include "core/hash.h"
 #include "core/joints.h"
+#include "core/text.h"
 
 namespace legtrack {
 namespace {
@@ -1077,33 +1079,38 @@ OsimFunctionReading StringToOsimFunctionReading(const std::string& name, const s
   return EnumFromName(kOsimFunctionReadingNames, name, where, "function reading");
 }
 
-bool OsimReadOptions::IsValid(std::string* error) const {
-  auto fail = [&](const std::string& message) {
-    if (error) *error = message;
-    return false;
+void OsimReadOptions::Validate() const {
+  auto fail = [](const std::string& field, const std::string& value, const std::string& rule) {
+    ThrowInputError("osim." + field + " = " + value, rule);
   };
   if (joints.size() != static_cast<size_t>(kNumJoints)) {
-    return fail("joints: expected " + std::to_string(kNumJoints) + " entries, found " + std::to_string(joints.size()));
+    fail("joints", CountOf(joints.size(), "entry", "entries"), "expected " + std::to_string(kNumJoints) + " entries");
   }
   std::set<std::string> seen;
   for (const auto& j : joints) {
-    if (JointIndexFromName(j.joint) < 0) return fail("joints: unknown joint '" + j.joint + "'");
-    if (!seen.insert(j.joint).second) return fail("joints: '" + j.joint + "' listed twice");
-    if (j.coordinate.empty()) return fail("joints['" + j.joint + "'].coordinate: empty");
-    if (j.sign < -1 || j.sign > 1) return fail("joints['" + j.joint + "'].sign: must be -1, 0 or +1");
-    if (!std::isfinite(j.fit_lower) || !std::isfinite(j.fit_upper)) return fail("joints['" + j.joint + "'].fit range: not finite");
+    if (JointIndexFromName(j.joint) < 0) fail("joints[].joint", "'" + j.joint + "'", "unknown joint");
+    if (!seen.insert(j.joint).second) fail("joints[].joint", "'" + j.joint + "'", "listed twice");
+    const std::string field = "joints['" + j.joint + "']";
+    if (j.coordinate.empty()) fail(field + ".coordinate", "''", "must name a coordinate");
+    if (j.sign < -1 || j.sign > 1) fail(field + ".sign", std::to_string(j.sign), "must be -1, 0 or +1");
+    if (!std::isfinite(j.fit_lower)) fail(field + ".fit_lower", FormatDouble(j.fit_lower), "must be finite");
+    if (!std::isfinite(j.fit_upper)) fail(field + ".fit_upper", FormatDouble(j.fit_upper), "must be finite");
   }
-  if (segments.empty() || !segments[0].parent.empty()) return fail("segments: the first must be the root (no parent)");
+  if (segments.empty()) fail("segments", "[]", "must list the root segment first");
+  if (!segments[0].parent.empty()) {
+    fail("segments['" + segments[0].segment + "'].parent", "'" + segments[0].parent + "'",
+         "the first segment must be the root (no parent)");
+  }
   std::set<std::string> names;
   for (const auto& s : segments) {
-    if (s.segment.empty() || s.body.empty()) return fail("segments: empty segment or body name");
+    if (s.segment.empty()) fail("segments[].segment", "''", "must name a segment");
+    if (s.body.empty()) fail("segments['" + s.segment + "'].body", "''", "must name a body");
     if (!s.parent.empty() && !names.count(s.parent)) {
-      return fail("segments['" + s.segment + "'].parent: '" + s.parent + "' is not listed before it");
+      fail("segments['" + s.segment + "'].parent", "'" + s.parent + "'", "is not listed before it");
     }
-    if (!names.insert(s.segment).second) return fail("segments: '" + s.segment + "' listed twice");
+    if (!names.insert(s.segment).second) fail("segments[].segment", "'" + s.segment + "'", "listed twice");
   }
-  if (!(fit_step > 0.0 && fit_step <= 5.0 * kDeg)) return fail("fit_step: must be in (0, 5 deg]");
-  return true;
+  if (!(fit_step > 0.0 && fit_step <= 5.0 * kDeg)) fail("fit_step", FormatDouble(fit_step), "must be in (0, 5 deg]");
 }
 
 std::string OsimReadSummary::BriefReport() const {
@@ -1900,8 +1907,7 @@ std::shared_ptr<OsimChainKinematics::Data> BuildChain(const OsimBuild& b, const 
 
 LegModelDefinition BuildOsim(const Document& doc, const OsimReadOptions& options, OsimReadSummary* summary_out,
                              std::shared_ptr<OsimChainKinematics::Data>* chain_out) {
-  std::string error;
-  if (!options.IsValid(&error)) ThrowInputError("osim read options", error);
+  options.Validate();
   OsimBuild b(doc, options);
   b.summary.file = b.file;
   b.summary.model_name = b.m.name;

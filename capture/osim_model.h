@@ -215,9 +215,9 @@ struct OsimReadOptions {
   // no welded body's joint has is an InputError. Default: none.
   std::vector<std::string> extra_coordinates;
 
-  // False with a message naming the field when an option is out of range or the tables are
-  // inconsistent (unknown or repeated joint, a segment before its parent, ...).
-  bool IsValid(std::string* error) const;
+  // InputError naming the field when an option is out of range or the tables are inconsistent
+  // (unknown or repeated joint, a segment before its parent, ...).
+  void Validate() const;
 };
 
 // `options` with the trunk (body `torso`) welded to the pelvis and the lumbar coordinates

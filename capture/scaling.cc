@@ -32,16 +32,23 @@ HipCentreMethod StringToHipCentreMethod(const std::string& text, const std::stri
 }
 
 void ScalingOptions::Validate() const {
-  auto fail = [](const std::string& field, const std::string& rule) { ThrowInputError("scaling." + field, rule); };
-  if (!(knee_width > 0) || knee_width > 0.3) fail("knee_width", "must be in (0, 0.3] m");
-  if (!(ankle_width > 0) || ankle_width > 0.3) fail("ankle_width", "must be in (0, 0.3] m");
-  if (!(marker_radius >= 0) || marker_radius > 0.05) fail("marker_radius", "must be in [0, 0.05] m");
-  if (!(joint_limit_margin >= 0) || joint_limit_margin > M_PI) fail("joint_limit_margin", "must be in [0, pi] rad");
-  if (!(knee_axis_min_range > 0) || knee_axis_min_range > M_PI) fail("knee_axis_min_range", "must be in (0, pi] rad");
-  if (!(body_mass > 10) || body_mass > 300) fail("body_mass", "must be in (10, 300] kg");
-  if (!std::isfinite(start_time) || !std::isfinite(end_time)) fail("start_time", "times must be finite");
+  auto fail = [](const std::string& field, double value, const std::string& rule) {
+    ThrowInputError("scaling." + field + " = " + FormatDouble(value), rule);
+  };
+  if (!(knee_width > 0) || knee_width > 0.3) fail("knee_width", knee_width, "must be in (0, 0.3] m");
+  if (!(ankle_width > 0) || ankle_width > 0.3) fail("ankle_width", ankle_width, "must be in (0, 0.3] m");
+  if (!(marker_radius >= 0) || marker_radius > 0.05) fail("marker_radius", marker_radius, "must be in [0, 0.05] m");
+  if (!(joint_limit_margin >= 0) || joint_limit_margin > M_PI) {
+    fail("joint_limit_margin", joint_limit_margin, "must be in [0, pi] rad");
+  }
+  if (!(knee_axis_min_range > 0) || knee_axis_min_range > M_PI) {
+    fail("knee_axis_min_range", knee_axis_min_range, "must be in (0, pi] rad");
+  }
+  if (!(body_mass > 10) || body_mass > 300) fail("body_mass", body_mass, "must be in (10, 300] kg");
+  if (!std::isfinite(start_time)) fail("start_time", start_time, "must be finite");
+  if (!std::isfinite(end_time)) fail("end_time", end_time, "must be finite");
   std::string error;
-  if (!mesh.IsValid(&error)) fail("mesh", error);
+  if (!mesh.IsValid(&error)) ThrowInputError("scaling.mesh", error);
   functional.Validate();
   static_ik.Validate();
 }

@@ -26,6 +26,7 @@ legtrack_add_test(convert_test
     convert_bad_input_test.cc
     flag_reasons_test.cc
     marker_outliers_test.cc
+    options_validate_test.cc
   DEPS legtrack::convert
   E2E "ConvertBadInput.*"
   REAL_DATA "ConvertReal.*:FlagReasonsReal.*:InverseKinematics.ExactOpenSimChainRecoversSimulatedWalking:InverseKinematics.JointTermsOnSimulatedMarkersOfTheExactChain:GapOutliers.AddBiomechanicsWalkingGapEdges"

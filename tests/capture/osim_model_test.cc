@@ -1195,19 +1195,22 @@ TEST(OsimIkSetup, BadInputNamesTheFileAndLine) {
 }
 
 TEST(OsimReadOptions, DefaultsValidateAndBadTablesDoNot) {
-  std::string error;
-  EXPECT_TRUE(OsimReadOptions{}.IsValid(&error)) << error;
+  std::string error = ErrorOf([] { OsimReadOptions{}.Validate(); });
+  EXPECT_EQ(error, "(no error)");
   OsimReadOptions options;
   options.joints[3].joint = "hip_flexion_r";
-  EXPECT_FALSE(options.IsValid(&error));
+  error = ErrorOf([&] { options.Validate(); });
+  EXPECT_NE(error, "(no error)");
   EXPECT_NE(error.find("listed twice"), std::string::npos) << error;
   options = OsimReadOptions{};
   options.fit_step = 0;
-  EXPECT_FALSE(options.IsValid(&error));
+  error = ErrorOf([&] { options.Validate(); });
+  EXPECT_NE(error, "(no error)");
   EXPECT_NE(error.find("fit_step"), std::string::npos);
   options = OsimReadOptions{};
   std::swap(options.segments[1], options.segments[2]);
-  EXPECT_FALSE(options.IsValid(&error));
+  error = ErrorOf([&] { options.Validate(); });
+  EXPECT_NE(error, "(no error)");
   EXPECT_NE(error.find("not listed before"), std::string::npos) << error;
 }
 
