@@ -411,144 +411,184 @@ std::vector<IkMarker> JointFitMarkers(const LegModel& model, const MarkerSet& se
   return out;
 }
 
+// The first IK pass the joint terms are estimated from: the model, the recording, the pass and the
+// kinematics it ran on.
+struct FirstPass {
+  const LegModel& model;
+  const MarkerRecording& recording;
+  const IkTrialResult& result;
+  MarkerKinematics* kinematics;
+};
+
+// The model's joint centre of `segment` in every frame of the first pass (NaN where flagged).
+std::vector<Eigen::Vector3d> FirstPassJointCentres(const FirstPass& pass, int segment) {
+  const MarkerRecording& recording = pass.recording;
+  std::vector<Eigen::Vector3d> c(recording.NumFrames(), Eigen::Vector3d::Constant(std::numeric_limits<double>::quiet_NaN()));
+  const int seg[1] = {segment};
+  for (int f = 0; f < recording.NumFrames(); ++f) {
+    if (pass.result.frames[f].flagged) continue;
+    pass.kinematics->LinearizeJointCentres(pass.result.frames[f].pose.ToParameters(), seg, std::span<Eigen::Vector3d>(&c[f], 1), {});
+  }
+  return c;
+}
+
+// The rotation of `segment` by the joint above it at `pose`, and the frame its axis is in (world, or
+// with `parent_coordinates` the parent body's coordinates read as OpenSim ground ones; see
+// FirstPassJointAxes). `posed` and `rest` are scratch states of the model.
+Eigen::AngleAxisd JointTurn(const FirstPass& pass, int segment, LegPose pose, bool parent_coordinates,
+                            LegState* posed, LegState* rest, Eigen::Matrix3d* world_from_axis_coordinates) {
+  const LegModel& model = pass.model;
+  const int parent = model.segment_parent(segment);
+  OsimChainKinematics* const chain = dynamic_cast<OsimChainKinematics*>(pass.kinematics);
+  // The parent-coordinates axis as a direction in our world: OpenSim body coordinates are ground
+  // coordinates to AddBiomechanics, world_from_ground turns them into ours; the leg model's
+  // segment frames carry OpenSim's body axes already relabelled as ours (x, -z, y), so its
+  // parent-segment coordinates are that direction as they are.
+  *world_from_axis_coordinates = Eigen::Matrix3d::Identity();
+  if (parent_coordinates && chain != nullptr) {
+    const PoseParameters q = pose.ToParameters();
+    *world_from_axis_coordinates = WorldFromFileAxes(UpAxis::kY);
+    return Eigen::AngleAxisd(chain->WorldFromBody(q, parent).rotation.transpose() * chain->WorldFromBody(q, segment).rotation);
+  }
+  if (parent_coordinates) {
+    UpdateKinematics(model, pose, posed);
+    return Eigen::AngleAxisd(posed->world_from_segment(parent).rotation.transpose() * posed->world_from_segment(segment).rotation);
+  }
+  UpdateKinematics(model, pose, posed);
+  for (int j = 0; j < kNumJoints; ++j) {
+    if (model.joint_segment(j) == segment) pose.angles[j] = 0.0;
+  }
+  UpdateKinematics(model, pose, rest);
+  return Eigen::AngleAxisd(posed->world_from_segment(segment).rotation * rest->world_from_segment(segment).rotation.transpose());
+}
+
+// The rotation axis of the joint above `segment` in every frame of the first pass, in the world: the
+// axis of the rotation its own angles give the segment (the segment posed against the same pose with
+// those angles at 0; on the leg model, whose rotations approximate an .osim chain's). Below 0.1 rad
+// (AddBiomechanics' threshold) the previous frame's axis, and before the first such frame the
+// first one's; signs kept continuous. NaN where flagged or where no frame has one.
+// With CylinderStartAxis::kParentCoordinates, AddBiomechanics' direction instead: the axis of the
+// child body's rotation relative to its parent body, its parent-body coordinates read as OpenSim
+// ground coordinates (see the enum), OpenSim's x axis before the first usable frame.
+std::vector<Eigen::Vector3d> FirstPassJointAxes(const FirstPass& pass, int segment, bool parent_coordinates) {
+  const int num_frames = pass.recording.NumFrames();
+  const Eigen::Matrix3d world_from_ground = WorldFromFileAxes(UpAxis::kY);
+  const Eigen::Vector3d nan = Eigen::Vector3d::Constant(std::numeric_limits<double>::quiet_NaN());
+  std::vector<Eigen::Vector3d> axes(num_frames, nan);
+  LegState posed(pass.model), rest(pass.model);
+  Eigen::Vector3d previous = parent_coordinates ? Eigen::Vector3d(world_from_ground * Eigen::Vector3d::UnitX()) : nan;
+  std::vector<int> waiting;  // frames before the first usable axis
+  bool any_frame = false;
+  for (int f = 0; f < num_frames; ++f) {
+    if (pass.result.frames[f].flagged) continue;
+    Eigen::Matrix3d world_from_axis_coordinates;
+    const Eigen::AngleAxisd turn =
+        JointTurn(pass, segment, pass.result.frames[f].pose, parent_coordinates, &posed, &rest, &world_from_axis_coordinates);
+    Eigen::Vector3d axis = previous;
+    if (turn.angle() >= 0.1) {
+      axis = parent_coordinates ? Eigen::Vector3d(world_from_axis_coordinates * turn.axis()) : turn.axis();
+      // (AddBiomechanics keeps the first frame's sign as it comes, x axis or not.)
+      if (previous.allFinite() && (!parent_coordinates || any_frame) && axis.dot(previous) < 0) axis = -axis;
+    }
+    any_frame = true;
+    if (!axis.allFinite()) {
+      waiting.push_back(f);
+      continue;
+    }
+    if (!previous.allFinite()) {
+      for (int w : waiting) axes[w] = axis;
+      waiting.clear();
+    }
+    axes[f] = previous = axis;
+  }
+  return axes;
+}
+
+// Clusters: the recording columns of the estimator's markers on each segment (the IK markers for
+// ours, every marker the model and recording share for the sphere / cylinder fits), not those the
+// extra coordinates move: the trunk is no part of the pelvis' rigid cluster and keeps no distance
+// to the hip centre.
+std::vector<std::vector<int>> EstimatorClusters(const LegModel& model, const std::vector<IkMarker>& markers,
+                                                MarkerKinematics* kinematics) {
+  std::vector<std::vector<int>> cluster(model.num_segments());
+  for (const IkMarker& m : markers) {
+    if (m.recording_marker < 0 || kinematics->MarkerMovesWithExtra(m.model_marker)) continue;
+    cluster[model.marker_segment(m.model_marker)].push_back(m.recording_marker);
+  }
+  return cluster;
+}
+
+// Our functional term of `joint` (child segment `child`, between the clusters of `proximal` and
+// `distal`): a hinge axis (`axis`) or a SCoRE centre with the first pass' centres as its prior, at
+// `weight`; a line of the report either way.
+void AddFunctionalTarget(const FirstPass& pass, const std::vector<std::vector<int>>& cluster,
+                         const FunctionalJointTargetOptions& options, const std::string& joint, const std::string& child,
+                         int proximal, int distal, double weight, bool axis, TrialJointTargets* out) {
+  const LegModel& model = pass.model;
+  const MarkerRecording& recording = pass.recording;
+  if (!(weight > 0)) return;
+  const int seg = model.SegmentIndex(child);
+  if (seg <= 0 || proximal < 0 || distal < 0) {
+    out->report.push_back(joint + ": none (the model has no segment " + child + ")");
+    return;
+  }
+  if (cluster[proximal].size() < 3 || cluster[distal].size() < 3) {
+    out->report.push_back(joint + ": none (" + model.segment_name(proximal) + " has " + CountOf(cluster[proximal].size(), "marker") +
+                          ", " + model.segment_name(distal) + " " + CountOf(cluster[distal].size(), "marker") + "; 3 each needed)");
+    return;
+  }
+  std::vector<JointCentreTarget> targets(recording.NumFrames());
+  try {
+    if (axis) {
+      const FunctionalHingeAxis a = EstimateFunctionalHingeAxis(recording, cluster[proximal], cluster[distal],
+                                                                options.min_knee_rotation_range, options.estimate);
+      for (int f = 0; f < recording.NumFrames(); ++f) {
+        if (!a.point_in_world[f].allFinite()) continue;
+        targets[f] = JointCentreTarget{a.point_in_world[f], a.axis_in_world[f], weight};
+      }
+      std::ostringstream line;
+      line.setf(std::ios::fixed);
+      line.precision(1);
+      line << joint << " axis: " << a.BriefReport() << ", axis point residual RMS " << 1000 * a.point_rms_residual << " mm";
+      out->report.push_back(line.str());
+    } else {
+      FunctionalJointPrior prior;
+      prior.centre_in_world = FirstPassJointCentres(pass, seg);
+      prior.weight = options.prior_weight;
+      const FunctionalJointCentre c =
+          EstimateFunctionalJointCentre(recording, cluster[proximal], cluster[distal], options.estimate, &prior);
+      for (int f = 0; f < recording.NumFrames(); ++f) {
+        if (!c.centre_in_world[f].allFinite()) continue;
+        targets[f] = JointCentreTarget{c.centre_in_world[f], Eigen::Vector3d::Zero(), weight};
+      }
+      out->report.push_back(joint + " centre: " + c.BriefReport());
+    }
+  } catch (const InputError& e) {
+    out->report.push_back(joint + ": none (" + e.what() + ")");
+    return;
+  }
+  out->segments.push_back(seg);
+  out->names.push_back(joint);
+  for (int f = 0; f < recording.NumFrames(); ++f) {
+    if (out->per_frame.size() < static_cast<size_t>(recording.NumFrames())) out->per_frame.resize(recording.NumFrames());
+    out->per_frame[f].push_back(targets[f]);
+  }
+}
+
 TrialJointTargets EstimateTrialJointTargets(const LegModel& model, const std::vector<IkMarker>& markers,
                                             const std::vector<IkMarker>& joint_fit_markers,
                                             const MarkerRecording& recording, const FunctionalJointTargetOptions& options,
                                             const IkTrialResult& first_pass, MarkerKinematics* kinematics) {
   TrialJointTargets out;
-  // The model's joint centre of `segment` in every frame of the first pass (NaN where flagged).
-  auto model_centres = [&](int segment) {
-    std::vector<Eigen::Vector3d> c(recording.NumFrames(), Eigen::Vector3d::Constant(std::numeric_limits<double>::quiet_NaN()));
-    const int seg[1] = {segment};
-    for (int f = 0; f < recording.NumFrames(); ++f) {
-      if (first_pass.frames[f].flagged) continue;
-      kinematics->LinearizeJointCentres(first_pass.frames[f].pose.ToParameters(), seg, std::span<Eigen::Vector3d>(&c[f], 1), {});
-    }
-    return c;
-  };
-  // The rotation axis of the joint above `segment` in every frame of the first pass, in the world: the
-  // axis of the rotation its own angles give the segment (the segment posed against the same pose with
-  // those angles at 0; on the leg model, whose rotations approximate an .osim chain's). Below 0.1 rad
-  // (AddBiomechanics' threshold) the previous frame's axis, and before the first such frame the
-  // first one's; signs kept continuous. NaN where flagged or where no frame has one.
-  // With CylinderStartAxis::kParentCoordinates, AddBiomechanics' direction instead: the axis of the
-  // child body's rotation relative to its parent body, its parent-body coordinates read as OpenSim
-  // ground coordinates (see the enum), OpenSim's x axis before the first usable frame.
-  const bool parent_coordinates = options.cylinder_start == CylinderStartAxis::kParentCoordinates;
-  OsimChainKinematics* const chain = dynamic_cast<OsimChainKinematics*>(kinematics);
-  const Eigen::Matrix3d world_from_ground = WorldFromFileAxes(UpAxis::kY);
-  auto model_axes = [&](int segment) {
-    const Eigen::Vector3d nan = Eigen::Vector3d::Constant(std::numeric_limits<double>::quiet_NaN());
-    std::vector<Eigen::Vector3d> axes(recording.NumFrames(), nan);
-    LegState posed(model), rest(model);
-    Eigen::Vector3d previous = parent_coordinates ? Eigen::Vector3d(world_from_ground * Eigen::Vector3d::UnitX()) : nan;
-    std::vector<int> waiting;  // frames before the first usable axis
-    bool any_frame = false;
-    const int parent = model.segment_parent(segment);
-    for (int f = 0; f < recording.NumFrames(); ++f) {
-      if (first_pass.frames[f].flagged) continue;
-      LegPose pose = first_pass.frames[f].pose;
-      Eigen::AngleAxisd turn;
-      // The parent-coordinates axis as a direction in our world: OpenSim body coordinates are ground
-      // coordinates to AddBiomechanics, world_from_ground turns them into ours; the leg model's
-      // segment frames carry OpenSim's body axes already relabelled as ours (x, -z, y), so its
-      // parent-segment coordinates are that direction as they are.
-      Eigen::Matrix3d world_from_parent_coordinates = Eigen::Matrix3d::Identity();
-      if (parent_coordinates && chain != nullptr) {
-        const PoseParameters q = pose.ToParameters();
-        world_from_parent_coordinates = world_from_ground;
-        turn = Eigen::AngleAxisd(chain->WorldFromBody(q, parent).rotation.transpose() * chain->WorldFromBody(q, segment).rotation);
-      } else if (parent_coordinates) {
-        UpdateKinematics(model, pose, &posed);
-        turn = Eigen::AngleAxisd(posed.world_from_segment(parent).rotation.transpose() * posed.world_from_segment(segment).rotation);
-      } else {
-        UpdateKinematics(model, pose, &posed);
-        for (int j = 0; j < kNumJoints; ++j) {
-          if (model.joint_segment(j) == segment) pose.angles[j] = 0.0;
-        }
-        UpdateKinematics(model, pose, &rest);
-        turn = Eigen::AngleAxisd(posed.world_from_segment(segment).rotation * rest.world_from_segment(segment).rotation.transpose());
-      }
-      Eigen::Vector3d axis = previous;
-      if (turn.angle() >= 0.1) {
-        axis = parent_coordinates ? Eigen::Vector3d(world_from_parent_coordinates * turn.axis()) : turn.axis();
-        // (AddBiomechanics keeps the first frame's sign as it comes, x axis or not.)
-        if (previous.allFinite() && (!parent_coordinates || any_frame) && axis.dot(previous) < 0) axis = -axis;
-      }
-      any_frame = true;
-      if (!axis.allFinite()) {
-        waiting.push_back(f);
-        continue;
-      }
-      if (!previous.allFinite()) {
-        for (int w : waiting) axes[w] = axis;
-        waiting.clear();
-      }
-      axes[f] = previous = axis;
-    }
-    return axes;
-  };
-  // Clusters: the recording columns of the estimator's markers on each segment (the IK markers for
-  // ours, every marker the model and recording share for the sphere / cylinder fits), not those the
-  // extra coordinates move: the trunk is no part of the pelvis' rigid cluster and keeps no distance
-  // to the hip centre.
-  std::vector<std::vector<int>> cluster(model.num_segments());
+  const FirstPass pass{model, recording, first_pass, kinematics};
   const bool sphere_cylinder = options.estimator == JointTargetEstimator::kSphereCylinder;
-  for (const IkMarker& m : sphere_cylinder ? joint_fit_markers : markers) {
-    if (m.recording_marker < 0 || kinematics->MarkerMovesWithExtra(m.model_marker)) continue;
-    cluster[model.marker_segment(m.model_marker)].push_back(m.recording_marker);
-  }
+  const std::vector<std::vector<int>> cluster =
+      EstimatorClusters(model, sphere_cylinder ? joint_fit_markers : markers, kinematics);
   const int pelvis = 0;
-  auto add = [&](const std::string& joint, const std::string& child, int proximal, int distal, double weight, bool axis) {
-    if (!(weight > 0)) return;
-    const int seg = model.SegmentIndex(child);
-    if (seg <= 0 || proximal < 0 || distal < 0) {
-      out.report.push_back(joint + ": none (the model has no segment " + child + ")");
-      return;
-    }
-    if (cluster[proximal].size() < 3 || cluster[distal].size() < 3) {
-      out.report.push_back(joint + ": none (" + model.segment_name(proximal) + " has " + CountOf(cluster[proximal].size(), "marker") +
-                           ", " + model.segment_name(distal) + " " + CountOf(cluster[distal].size(), "marker") + "; 3 each needed)");
-      return;
-    }
-    std::vector<JointCentreTarget> targets(recording.NumFrames());
-    try {
-      if (axis) {
-        const FunctionalHingeAxis a = EstimateFunctionalHingeAxis(recording, cluster[proximal], cluster[distal],
-                                                                  options.min_knee_rotation_range, options.estimate);
-        for (int f = 0; f < recording.NumFrames(); ++f) {
-          if (!a.point_in_world[f].allFinite()) continue;
-          targets[f] = JointCentreTarget{a.point_in_world[f], a.axis_in_world[f], weight};
-        }
-        std::ostringstream line;
-        line.setf(std::ios::fixed);
-        line.precision(1);
-        line << joint << " axis: " << a.BriefReport() << ", axis point residual RMS " << 1000 * a.point_rms_residual << " mm";
-        out.report.push_back(line.str());
-      } else {
-        FunctionalJointPrior prior;
-        prior.centre_in_world = model_centres(seg);
-        prior.weight = options.prior_weight;
-        const FunctionalJointCentre c =
-            EstimateFunctionalJointCentre(recording, cluster[proximal], cluster[distal], options.estimate, &prior);
-        for (int f = 0; f < recording.NumFrames(); ++f) {
-          if (!c.centre_in_world[f].allFinite()) continue;
-          targets[f] = JointCentreTarget{c.centre_in_world[f], Eigen::Vector3d::Zero(), weight};
-        }
-        out.report.push_back(joint + " centre: " + c.BriefReport());
-      }
-    } catch (const InputError& e) {
-      out.report.push_back(joint + ": none (" + e.what() + ")");
-      return;
-    }
-    out.segments.push_back(seg);
-    out.names.push_back(joint);
-    for (int f = 0; f < recording.NumFrames(); ++f) {
-      if (out.per_frame.size() < static_cast<size_t>(recording.NumFrames())) out.per_frame.resize(recording.NumFrames());
-      out.per_frame[f].push_back(targets[f]);
-    }
-  };
   if (sphere_cylinder) {
+    const bool parent_coordinates = options.cylinder_start == CylinderStartAxis::kParentCoordinates;
+    const auto model_centres = [&](int segment) { return FirstPassJointCentres(pass, segment); };
+    const auto model_axes = [&](int segment) { return FirstPassJointAxes(pass, segment, parent_coordinates); };
     for (const char* side : {"_r", "_l"}) {
       const std::string s(side);
       const int thigh = model.SegmentIndex("thigh" + s), shank = model.SegmentIndex("shank" + s);
@@ -563,9 +603,9 @@ TrialJointTargets EstimateTrialJointTargets(const LegModel& model, const std::ve
   for (const char* side : {"_r", "_l"}) {
     const std::string s(side);
     const int thigh = model.SegmentIndex("thigh" + s), shank = model.SegmentIndex("shank" + s), foot = model.SegmentIndex("foot" + s);
-    add("hip" + s, "thigh" + s, pelvis, thigh, options.hip_centre_weight, false);
-    add("knee" + s, "shank" + s, thigh, shank, options.knee_axis_weight, true);
-    add("ankle" + s, "talus" + s, shank, foot, options.ankle_centre_weight, false);
+    AddFunctionalTarget(pass, cluster, options, "hip" + s, "thigh" + s, pelvis, thigh, options.hip_centre_weight, false, &out);
+    AddFunctionalTarget(pass, cluster, options, "knee" + s, "shank" + s, thigh, shank, options.knee_axis_weight, true, &out);
+    AddFunctionalTarget(pass, cluster, options, "ankle" + s, "talus" + s, shank, foot, options.ankle_centre_weight, false, &out);
   }
   return out;
 }
@@ -619,90 +659,239 @@ struct InverseKinematics::Impl {
 
   Impl(const LegModel& m, std::vector<IkMarker> mk, const InverseKinematicsOptions& o)
       : model(m), markers(std::move(mk)), options(o) {}
+
+  // The fitted markers' model ids (the excluded ones' into excluded_ids), each marker's row.
+  std::vector<int> SplitExcludedMarkers();
+  // The Ceres problem: the marker cost (with the extra coordinates' block and bounds), the pelvis
+  // held, the joint centre terms of `segments`.
+  void BuildProblem(const std::vector<int>& ids, const MarkerKinematics* kinematics, std::vector<int> segments);
+  // Held joints: those named in locked_joints, and those the model locks (a limit with equal bounds,
+  // e.g. a coordinate locked in an .osim), held at that value; the others' bounds.
+  void HoldLockedJoints();
+  // The solver's settings from the options.
+  void SetSolverOptions();
+  // Per IK marker the segment it counts for, and per segment how many are defined and required.
+  void CountMarkersPerSegment(const MarkerKinematics* kinematics);
+
+  // A frame's measurements into the marker cost (gaps at weight 0) and its joint centre targets;
+  // the valid markers per segment. Returns the number of valid markers.
+  int SetMeasurements(std::span<const Eigen::Vector3d> measured, const LegPose& initial,
+                      std::span<const JointCentreTarget> targets);
+  // Whether a segment has fewer valid markers than it needs.
+  bool SomeSegmentShort() const;
+  // The start: the pelvis reference, the angles (clamped, the model's locked joints at their value)
+  // and the extra coordinates.
+  void SetStart(const LegPose& initial, std::span<const double> initial_extra);
+  // Ceres on the problem with 3 valid markers or more: iterations, convergence, a solver cause.
+  void Solve(int num_valid, IkFrameResult* result);
+  // The markers at the solution: the fitted ones in the cost, the excluded ones posed.
+  void PoseMarkersAtSolution();
+  // The fitted markers' (k = 0) and the excluded ones' (k = 1) errors against `measured`, apart.
+  void MarkerErrors(std::span<const Eigen::Vector3d> measured, IkFrameResult* result) const;
 };
 
-InverseKinematics::InverseKinematics(const LegModel& model, std::vector<IkMarker> markers,
-                                     const InverseKinematicsOptions& options, const MarkerKinematics* kinematics,
-                                     std::vector<int> target_segments)
-    : impl_(std::make_unique<Impl>(model, std::move(markers), options)) {
-  options.Validate();
-  Impl& d = *impl_;
-  d.excluded.assign(d.markers.size(), false);
-  for (size_t i = 0; i < d.markers.size(); ++i) {
+int InverseKinematics::Impl::SetMeasurements(std::span<const Eigen::Vector3d> measured, const LegPose& initial,
+                                             std::span<const JointCentreTarget> targets) {
+  const int n = static_cast<int>(markers.size());
+  LEGTRACK_CHECK(static_cast<int>(measured.size()) == n);
+  LEGTRACK_CHECK(targets.empty() || targets.size() == target_segments.size())
+      << targets.size() << " joint targets for " << target_segments.size() << " target segments";
+  if (centre_cost != nullptr) {
+    for (size_t k = 0; k < target_segments.size(); ++k) {
+      centre_cost->SetTarget(static_cast<int>(k), targets.empty() ? JointCentreTarget{} : targets[k]);
+    }
+    centre_cost->SetReference(initial.world_from_pelvis);
+  }
+  std::fill(valid_per_segment.begin(), valid_per_segment.end(), 0);
+  int num_valid = 0;
+  for (int i = 0; i < n; ++i) {
+    const bool valid = measured[i].allFinite();
+    if (!excluded[i]) {
+      cost->SetMeasured(cost_row[i], valid ? measured[i] : Eigen::Vector3d::Zero(), valid ? std::sqrt(markers[i].weight) : 0.0);
+    }
+    if (valid) {
+      ++num_valid;
+      if (marker_count_segment[i] >= 0) ++valid_per_segment[marker_count_segment[i]];
+    }
+  }
+  return num_valid;
+}
+
+bool InverseKinematics::Impl::SomeSegmentShort() const {
+  for (int s = 0; s < model.num_segments(); ++s) {
+    if (valid_per_segment[s] < required_per_segment[s]) return true;
+  }
+  return false;
+}
+
+void InverseKinematics::Impl::SetStart(const LegPose& initial, std::span<const double> initial_extra) {
+  cost->SetReference(initial.world_from_pelvis);
+  std::fill(root, root + 6, 0.0);
+  const JointAngles start = options.use_joint_limits ? model.ClampToLimits(initial.angles) : initial.angles;
+  for (int j = 0; j < kNumJoints; ++j) angles[j] = model_locked[j] ? model.joint_limits()[j].lower : start[j];
+  LEGTRACK_CHECK(initial_extra.empty() || initial_extra.size() == extra.size())
+      << initial_extra.size() << " extra coordinates for " << extra.size();
+  for (size_t e = 0; e < extra.size(); ++e) {
+    const double v = initial_extra.empty() ? 0.0 : initial_extra[e];
+    extra[e] = options.use_joint_limits ? std::clamp(v, extra_limits[e].lower, extra_limits[e].upper) : v;
+  }
+}
+
+void InverseKinematics::Impl::Solve(int num_valid, IkFrameResult* result) {
+  if (num_valid < 3) {
+    result->iterations = 0;
+    result->converged = false;
+    return;
+  }
+  ceres::Solve(solver_options, problem.get(), &solver_summary);
+  result->iterations = static_cast<int>(solver_summary.iterations.size()) - 1;
+  result->converged = solver_summary.termination_type == ceres::CONVERGENCE;
+  if (!solver_summary.IsSolutionUsable()) {
+    IkFlagCause cause;
+    cause.kind = IkFlagCause::Kind::kSolver;
+    cause.solver_message = SolverFailureReason(solver_summary);
+    result->flag_causes.push_back(cause);
+  }
+}
+
+void InverseKinematics::Impl::PoseMarkersAtSolution() {
+  // Marker positions at the solution (one more evaluation; cheap next to the solve).
+  const double* params[3] = {root, angles, extra.data()};
+  cost->Evaluate(params, residuals.data(), nullptr);
+  if (centre_cost != nullptr) {
+    centre_residuals.resize(3 * target_segments.size());
+    centre_cost->Evaluate(params, centre_residuals.data(), nullptr);
+  }
+  if (!excluded_ids.empty()) {
+    // The marker cost's kinematics was just posed at this point (the chain poses itself once).
+    MarkerKinematics& k = *cost->kinematics();
+    const PoseParameters q = StoredParameters(cost->reference(), params, nullptr);
+    if (extra.empty()) {
+      k.LinearizeMarkers(q, excluded_ids, excluded_points, {});
+    } else {
+      k.LinearizeMarkersWithExtra(q, extra, excluded_ids, excluded_points, {}, {});
+    }
+  }
+}
+
+void InverseKinematics::Impl::MarkerErrors(std::span<const Eigen::Vector3d> measured, IkFrameResult* result) const {
+  const int n = static_cast<int>(markers.size());
+  result->marker_errors.resize(n);
+  constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+  double sum_sq[2] = {0, 0}, max_error[2] = {0, 0};
+  int max_marker[2] = {-1, -1}, count[2] = {0, 0};
+  for (int i = 0; i < n; ++i) {
+    if (!measured[i].allFinite()) {
+      result->marker_errors[i] = kNaN;
+      continue;
+    }
+    const Eigen::Vector3d& posed = excluded[i] ? excluded_points[cost_row[i]] : cost->points()[cost_row[i]];
+    const double e = (posed - measured[i]).norm();
+    result->marker_errors[i] = e;
+    const int k = excluded[i] ? 1 : 0;
+    sum_sq[k] += e * e;
+    ++count[k];
+    if (e > max_error[k]) {
+      max_error[k] = e;
+      max_marker[k] = i;
+    }
+  }
+  result->num_markers = count[0];
+  result->rms_error = count[0] ? std::sqrt(sum_sq[0] / count[0]) : kNaN;
+  result->max_error = max_error[0];
+  result->max_error_marker = max_marker[0];
+  result->num_excluded_markers = count[1];
+  result->excluded_rms_error = count[1] ? std::sqrt(sum_sq[1] / count[1]) : kNaN;
+  result->excluded_max_error = count[1] ? max_error[1] : kNaN;
+  result->excluded_max_error_marker = max_marker[1];
+}
+
+std::vector<int> InverseKinematics::Impl::SplitExcludedMarkers() {
+  excluded.assign(markers.size(), false);
+  for (size_t i = 0; i < markers.size(); ++i) {
     for (const std::string& name : options.excluded_markers) {
-      if (d.markers[i].name == name) d.excluded[i] = true;
+      if (markers[i].name == name) excluded[i] = true;
     }
   }
   std::vector<int> ids;
-  for (size_t i = 0; i < d.markers.size(); ++i) {
-    const IkMarker& m = d.markers[i];
+  for (size_t i = 0; i < markers.size(); ++i) {
+    const IkMarker& m = markers[i];
     LEGTRACK_CHECK(m.model_marker >= 0 && m.model_marker < model.num_markers()) << "IK marker " << m.name;
     LEGTRACK_CHECK(m.weight > 0) << "IK marker " << m.name;
-    std::vector<int>& list = d.excluded[i] ? d.excluded_ids : ids;
-    d.cost_row.push_back(static_cast<int>(list.size()));
+    std::vector<int>& list = excluded[i] ? excluded_ids : ids;
+    cost_row.push_back(static_cast<int>(list.size()));
     list.push_back(m.model_marker);
   }
   LEGTRACK_CHECK(!ids.empty()) << "every IK marker is excluded from the fit";
+  return ids;
+}
+
+void InverseKinematics::Impl::BuildProblem(const std::vector<int>& ids, const MarkerKinematics* kinematics,
+                                           std::vector<int> segments) {
   ceres::Problem::Options problem_options;
   problem_options.cost_function_ownership = ceres::TAKE_OWNERSHIP;
-  d.problem = std::make_unique<ceres::Problem>(problem_options);
+  problem = std::make_unique<ceres::Problem>(problem_options);
   if (kinematics != nullptr) {
     LEGTRACK_CHECK(kinematics->num_markers() == model.num_markers())
         << kinematics->Describe() << " has " << kinematics->num_markers() << " markers, the model " << model.num_markers();
   }
-  d.cost = new MarkerCost(kinematics ? kinematics->Clone() : std::make_unique<LegModelMarkerKinematics>(model), ids);
-  if (d.cost->num_extra() > 0) {
+  cost = new MarkerCost(kinematics ? kinematics->Clone() : std::make_unique<LegModelMarkerKinematics>(model), ids);
+  if (cost->num_extra() > 0) {
     const MarkerKinematics& k = *kinematics;  // only an explicit kinematics has extra coordinates
-    d.extra.assign(d.cost->num_extra(), 0.0);
-    d.extra_limits = k.extra_coordinate_limits();
-    LEGTRACK_CHECK(d.extra_limits.size() == d.extra.size());
-    d.problem->AddResidualBlock(d.cost, nullptr, d.root, d.angles, d.extra.data());
+    extra.assign(cost->num_extra(), 0.0);
+    extra_limits = k.extra_coordinate_limits();
+    LEGTRACK_CHECK(extra_limits.size() == extra.size());
+    problem->AddResidualBlock(cost, nullptr, root, angles, extra.data());
     if (options.use_joint_limits) {
-      for (size_t e = 0; e < d.extra.size(); ++e) {
-        d.problem->SetParameterLowerBound(d.extra.data(), static_cast<int>(e), d.extra_limits[e].lower);
-        d.problem->SetParameterUpperBound(d.extra.data(), static_cast<int>(e), d.extra_limits[e].upper);
+      for (size_t e = 0; e < extra.size(); ++e) {
+        problem->SetParameterLowerBound(extra.data(), static_cast<int>(e), extra_limits[e].lower);
+        problem->SetParameterUpperBound(extra.data(), static_cast<int>(e), extra_limits[e].upper);
       }
     }
   } else {
-    d.problem->AddResidualBlock(d.cost, nullptr, d.root, d.angles);
+    problem->AddResidualBlock(cost, nullptr, root, angles);
   }
-  if (options.lock_pelvis) d.problem->SetParameterBlockConstant(d.root);
-  d.target_segments = std::move(target_segments);
-  if (!d.target_segments.empty()) {
-    for (int seg : d.target_segments) LEGTRACK_CHECK(seg > 0 && seg < model.num_segments()) << "target segment " << seg;
-    d.centre_cost = new JointCentreCost(d.cost->kinematics(), d.target_segments);
-    d.problem->AddResidualBlock(d.centre_cost, nullptr, d.root, d.angles);
+  if (options.lock_pelvis) problem->SetParameterBlockConstant(root);
+  target_segments = std::move(segments);
+  if (!target_segments.empty()) {
+    for (int seg : target_segments) LEGTRACK_CHECK(seg > 0 && seg < model.num_segments()) << "target segment " << seg;
+    centre_cost = new JointCentreCost(cost->kinematics(), target_segments);
+    problem->AddResidualBlock(centre_cost, nullptr, root, angles);
   }
-  d.excluded_points.resize(d.excluded_ids.size());
-  // Held joints: those named in locked_joints, and those the model locks (a limit with equal bounds,
-  // e.g. a coordinate locked in an .osim), held at that value. A held joint gets no bounds: Ceres
-  // takes equal bounds as an infeasible problem.
-  d.locked.assign(kNumJoints, false);
-  d.model_locked.assign(kNumJoints, false);
-  for (const std::string& name : options.locked_joints) d.locked[JointIndexFromName(name)] = true;
+  excluded_points.resize(excluded_ids.size());
+}
+
+// A held joint gets no bounds: Ceres takes equal bounds as an infeasible problem.
+void InverseKinematics::Impl::HoldLockedJoints() {
+  locked.assign(kNumJoints, false);
+  model_locked.assign(kNumJoints, false);
+  for (const std::string& name : options.locked_joints) locked[JointIndexFromName(name)] = true;
   for (int j = 0; j < kNumJoints; ++j) {
     const JointLimit& limit = model.joint_limits()[j];
     LEGTRACK_CHECK(limit.lower <= limit.upper)
         << model.name() << ": " << kJointNames[j] << " limits [" << limit.lower << ", " << limit.upper << "]";
-    if (limit.lower == limit.upper) d.locked[j] = d.model_locked[j] = true;
+    if (limit.lower == limit.upper) locked[j] = model_locked[j] = true;
   }
   std::vector<int> locked_indices;
   for (int j = 0; j < kNumJoints; ++j) {
-    if (d.locked[j]) locked_indices.push_back(j);
+    if (locked[j]) locked_indices.push_back(j);
   }
   if (static_cast<int>(locked_indices.size()) == kNumJoints) {
-    d.problem->SetParameterBlockConstant(d.angles);
+    problem->SetParameterBlockConstant(angles);
   } else if (!locked_indices.empty()) {
-    d.problem->SetManifold(d.angles, new ceres::SubsetManifold(kNumJoints, locked_indices));
+    problem->SetManifold(angles, new ceres::SubsetManifold(kNumJoints, locked_indices));
   }
   if (options.use_joint_limits) {
     for (int j = 0; j < kNumJoints; ++j) {
-      if (d.locked[j]) continue;
-      d.problem->SetParameterLowerBound(d.angles, j, model.joint_limits()[j].lower);
-      d.problem->SetParameterUpperBound(d.angles, j, model.joint_limits()[j].upper);
+      if (locked[j]) continue;
+      problem->SetParameterLowerBound(angles, j, model.joint_limits()[j].lower);
+      problem->SetParameterUpperBound(angles, j, model.joint_limits()[j].upper);
     }
   }
-  ceres::Solver::Options& so = d.solver_options;
+}
+
+void InverseKinematics::Impl::SetSolverOptions() {
+  ceres::Solver::Options& so = solver_options;
   so.minimizer_type = ceres::TRUST_REGION;
   so.trust_region_strategy_type = ceres::LEVENBERG_MARQUARDT;
   // The normal equations by dense Cholesky (the ~24-27 parameters against 3 rows per marker): in
@@ -717,24 +906,39 @@ InverseKinematics::InverseKinematics(const LegModel& model, std::vector<IkMarker
   so.num_threads = 1;
   so.logging_type = ceres::SILENT;
   so.minimizer_progress_to_stdout = false;
+}
 
-  d.marker_count_segment.resize(d.markers.size());
-  d.defined_per_segment.assign(model.num_segments(), 0);
-  for (size_t i = 0; i < d.markers.size(); ++i) {
+void InverseKinematics::Impl::CountMarkersPerSegment(const MarkerKinematics* kinematics) {
+  marker_count_segment.resize(markers.size());
+  defined_per_segment.assign(model.num_segments(), 0);
+  for (size_t i = 0; i < markers.size(); ++i) {
     // A marker moved by the kinematics' extra coordinates (trunk, arms) counts for no segment.
-    if (kinematics != nullptr && kinematics->MarkerMovesWithExtra(d.markers[i].model_marker)) {
-      d.marker_count_segment[i] = -1;
+    if (kinematics != nullptr && kinematics->MarkerMovesWithExtra(markers[i].model_marker)) {
+      marker_count_segment[i] = -1;
       continue;
     }
-    d.marker_count_segment[i] = CountingSegment(model, model.marker_segment(d.markers[i].model_marker));
-    ++d.defined_per_segment[d.marker_count_segment[i]];
+    marker_count_segment[i] = CountingSegment(model, model.marker_segment(markers[i].model_marker));
+    ++defined_per_segment[marker_count_segment[i]];
   }
-  d.required_per_segment.assign(model.num_segments(), 0);
+  required_per_segment.assign(model.num_segments(), 0);
   for (int s = 0; s < model.num_segments(); ++s) {
     const int want = s == 0 ? options.min_markers_pelvis : options.min_markers_per_segment;
-    d.required_per_segment[s] = std::min(want, d.defined_per_segment[s]);
+    required_per_segment[s] = std::min(want, defined_per_segment[s]);
   }
-  d.valid_per_segment.assign(model.num_segments(), 0);
+  valid_per_segment.assign(model.num_segments(), 0);
+}
+
+InverseKinematics::InverseKinematics(const LegModel& model, std::vector<IkMarker> markers,
+                                     const InverseKinematicsOptions& options, const MarkerKinematics* kinematics,
+                                     std::vector<int> target_segments)
+    : impl_(std::make_unique<Impl>(model, std::move(markers), options)) {
+  options.Validate();
+  Impl& d = *impl_;
+  const std::vector<int> ids = d.SplitExcludedMarkers();
+  d.BuildProblem(ids, kinematics, std::move(target_segments));
+  d.HoldLockedJoints();
+  d.SetSolverOptions();
+  d.CountMarkersPerSegment(kinematics);
   d.residuals.resize(3 * ids.size());
 }
 
@@ -782,108 +986,16 @@ void InverseKinematics::SolveFrame(std::span<const Eigen::Vector3d> measured, co
                                    IkFrameResult* result, std::span<const JointCentreTarget> targets,
                                    std::span<const double> initial_extra) {
   Impl& d = *impl_;
-  const int n = static_cast<int>(d.markers.size());
-  LEGTRACK_CHECK(static_cast<int>(measured.size()) == n);
-  LEGTRACK_CHECK(targets.empty() || targets.size() == d.target_segments.size())
-      << targets.size() << " joint targets for " << d.target_segments.size() << " target segments";
-  if (d.centre_cost != nullptr) {
-    for (size_t k = 0; k < d.target_segments.size(); ++k) {
-      d.centre_cost->SetTarget(static_cast<int>(k), targets.empty() ? JointCentreTarget{} : targets[k]);
-    }
-    d.centre_cost->SetReference(initial.world_from_pelvis);
-  }
-  std::fill(d.valid_per_segment.begin(), d.valid_per_segment.end(), 0);
-  int num_valid = 0;
-  for (int i = 0; i < n; ++i) {
-    const bool valid = measured[i].allFinite();
-    if (!d.excluded[i]) {
-      d.cost->SetMeasured(d.cost_row[i], valid ? measured[i] : Eigen::Vector3d::Zero(), valid ? std::sqrt(d.markers[i].weight) : 0.0);
-    }
-    if (valid) {
-      ++num_valid;
-      if (d.marker_count_segment[i] >= 0) ++d.valid_per_segment[d.marker_count_segment[i]];
-    }
-  }
+  const int num_valid = d.SetMeasurements(measured, initial, targets);
   result->flag_causes.clear();
-  for (int s = 0; s < d.model.num_segments(); ++s) {
-    if (d.valid_per_segment[s] < d.required_per_segment[s]) {
-      result->flag_causes = MarkerShortfalls(measured);  // allocates: a flagged frame only
-      break;
-    }
-  }
-  d.cost->SetReference(initial.world_from_pelvis);
-  std::fill(d.root, d.root + 6, 0.0);
-  const JointAngles start = d.options.use_joint_limits ? d.model.ClampToLimits(initial.angles) : initial.angles;
-  for (int j = 0; j < kNumJoints; ++j) d.angles[j] = d.model_locked[j] ? d.model.joint_limits()[j].lower : start[j];
-  LEGTRACK_CHECK(initial_extra.empty() || initial_extra.size() == d.extra.size())
-      << initial_extra.size() << " extra coordinates for " << d.extra.size();
-  for (size_t e = 0; e < d.extra.size(); ++e) {
-    const double v = initial_extra.empty() ? 0.0 : initial_extra[e];
-    d.extra[e] = d.options.use_joint_limits ? std::clamp(v, d.extra_limits[e].lower, d.extra_limits[e].upper) : v;
-  }
-  if (num_valid >= 3) {
-    ceres::Solve(d.solver_options, d.problem.get(), &d.solver_summary);
-    result->iterations = static_cast<int>(d.solver_summary.iterations.size()) - 1;
-    result->converged = d.solver_summary.termination_type == ceres::CONVERGENCE;
-    if (!d.solver_summary.IsSolutionUsable()) {
-      IkFlagCause cause;
-      cause.kind = IkFlagCause::Kind::kSolver;
-      cause.solver_message = SolverFailureReason(d.solver_summary);
-      result->flag_causes.push_back(cause);
-    }
-  } else {
-    result->iterations = 0;
-    result->converged = false;
-  }
+  if (d.SomeSegmentShort()) result->flag_causes = MarkerShortfalls(measured);  // allocates: a flagged frame only
+  d.SetStart(initial, initial_extra);
+  d.Solve(num_valid, result);
   result->flagged = !result->flag_causes.empty();
   result->pose = d.cost->PoseOf(d.root, d.angles);
   result->extra_coordinates = d.extra;
-  // Marker positions at the solution (one more evaluation; cheap next to the solve).
-  const double* params[3] = {d.root, d.angles, d.extra.data()};
-  d.cost->Evaluate(params, d.residuals.data(), nullptr);
-  if (d.centre_cost != nullptr) {
-    d.centre_residuals.resize(3 * d.target_segments.size());
-    d.centre_cost->Evaluate(params, d.centre_residuals.data(), nullptr);
-  }
-  if (!d.excluded_ids.empty()) {
-    // The marker cost's kinematics was just posed at this point (the chain poses itself once).
-    MarkerKinematics& k = *d.cost->kinematics();
-    const PoseParameters q = StoredParameters(d.cost->reference(), params, nullptr);
-    if (d.extra.empty()) {
-      k.LinearizeMarkers(q, d.excluded_ids, d.excluded_points, {});
-    } else {
-      k.LinearizeMarkersWithExtra(q, d.extra, d.excluded_ids, d.excluded_points, {}, {});
-    }
-  }
-  // The errors: the fitted markers' (k = 0) and the excluded ones' (k = 1) apart.
-  result->marker_errors.resize(n);
-  constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
-  double sum_sq[2] = {0, 0}, max_error[2] = {0, 0};
-  int max_marker[2] = {-1, -1}, count[2] = {0, 0};
-  for (int i = 0; i < n; ++i) {
-    if (!measured[i].allFinite()) {
-      result->marker_errors[i] = kNaN;
-      continue;
-    }
-    const Eigen::Vector3d& posed = d.excluded[i] ? d.excluded_points[d.cost_row[i]] : d.cost->points()[d.cost_row[i]];
-    const double e = (posed - measured[i]).norm();
-    result->marker_errors[i] = e;
-    const int k = d.excluded[i] ? 1 : 0;
-    sum_sq[k] += e * e;
-    ++count[k];
-    if (e > max_error[k]) {
-      max_error[k] = e;
-      max_marker[k] = i;
-    }
-  }
-  result->num_markers = count[0];
-  result->rms_error = count[0] ? std::sqrt(sum_sq[0] / count[0]) : kNaN;
-  result->max_error = max_error[0];
-  result->max_error_marker = max_marker[0];
-  result->num_excluded_markers = count[1];
-  result->excluded_rms_error = count[1] ? std::sqrt(sum_sq[1] / count[1]) : kNaN;
-  result->excluded_max_error = count[1] ? max_error[1] : kNaN;
-  result->excluded_max_error_marker = max_marker[1];
+  d.PoseMarkersAtSolution();
+  d.MarkerErrors(measured, result);
 }
 
 std::vector<IkMarker> IkMarkersForRecording(const LegModel& model, const MarkerSet& set,
@@ -926,66 +1038,134 @@ namespace {
 // Relative cost change and step at which the first pass of SolveTrial with joint targets stops.
 constexpr double kFirstPassFunctionTolerance = 1e-4;
 
+// The IK markers' positions in frame f of `recording` (NaN for a marker it lacks).
+void FrameMarkers(const MarkerRecording& recording, const std::vector<IkMarker>& markers, int f,
+                  std::vector<Eigen::Vector3d>* measured) {
+  for (size_t i = 0; i < markers.size(); ++i) {
+    (*measured)[i] = markers[i].recording_marker >= 0 ? recording.Position(f, markers[i].recording_marker)
+                                                      : Eigen::Vector3d::Constant(std::numeric_limits<double>::quiet_NaN());
+  }
+}
+
+// The pelvis markers proper: those the extra coordinates move (the trunk's) left out.
+std::vector<Eigen::Vector3d> PelvisMeasured(const std::vector<IkMarker>& markers, const MarkerKinematics* kinematics,
+                                            const std::vector<Eigen::Vector3d>& measured) {
+  std::vector<Eigen::Vector3d> pelvis_measured = measured;
+  for (size_t i = 0; i < markers.size(); ++i) {
+    if (kinematics != nullptr && kinematics->MarkerMovesWithExtra(markers[i].model_marker)) {
+      pelvis_measured[i] = Eigen::Vector3d::Constant(std::numeric_limits<double>::quiet_NaN());
+    }
+  }
+  return pelvis_measured;
+}
+
+// A frame flagged for want of a start (InitialPoseFromPelvis failed): the gap flags as SolveFrame
+// would set them, and the start itself unless the pelvis is short already.
+void FlagFrameWithoutStart(const LegModel& model, const std::vector<IkMarker>& markers, const MarkerKinematics* kinematics,
+                           const InverseKinematics& ik, const std::vector<Eigen::Vector3d>& measured,
+                           const std::vector<Eigen::Vector3d>& pelvis_measured, IkFrameResult* r) {
+  r->flagged = true;
+  r->flag_causes = ik.MarkerShortfalls(measured);
+  if (!r->LacksPelvis(model.segment_name(0))) {
+    IkFlagCause start;
+    start.kind = IkFlagCause::Kind::kPelvisStart;
+    start.segment = model.segment_name(0);
+    start.num_needed = 3;
+    for (size_t i = 0; i < markers.size(); ++i) {
+      if (model.marker_segment(markers[i].model_marker) != 0) continue;
+      if (kinematics != nullptr && kinematics->MarkerMovesWithExtra(markers[i].model_marker)) continue;
+      if (pelvis_measured[i].allFinite()) {
+        ++start.num_seen;
+      } else {
+        start.missing.push_back(markers[i].name);
+      }
+    }
+    r->flag_causes.insert(r->flag_causes.begin(), std::move(start));
+  }
+  r->marker_errors.assign(markers.size(), std::numeric_limits<double>::quiet_NaN());
+  r->rms_error = r->max_error = std::numeric_limits<double>::quiet_NaN();
+}
+
+// What SolveFramesInOrder sums over the unflagged frames for the trial's summary.
+struct TrialSums {
+  double rms = 0, iterations = 0, excluded_rms = 0;
+  int unflagged = 0, excluded_frames = 0;
+  std::vector<double> target_sum_sq;  // per joint target: squared distance of the model's centre (or axis)
+  std::vector<int> target_count;
+};
+
+// The distance of the model's joint centres from this frame's targets (for an axis target, from its line).
+void AddJointTargetDistances(const InverseKinematics& ik, std::span<const JointCentreTarget> frame_targets, TrialSums* sums) {
+  for (size_t k = 0; k < frame_targets.size(); ++k) {
+    if (!(frame_targets[k].weight > 0)) continue;
+    Eigen::Vector3d d = ik.joint_centres()[k] - frame_targets[k].point;
+    if (frame_targets[k].axis.squaredNorm() > 0) d -= d.dot(frame_targets[k].axis) * frame_targets[k].axis;
+    sums->target_sum_sq[k] += d.squaredNorm();
+    ++sums->target_count[k];
+  }
+}
+
+// An unflagged frame's marker errors into the sums and the summary's maxima (at time t).
+void AddSolvedFrame(const IkFrameResult& r, const std::vector<IkMarker>& markers, double t, TrialSums* sums, IkSummary* s) {
+  ++sums->unflagged;
+  sums->rms += r.rms_error;
+  s->max_rms_error = std::max(s->max_rms_error, r.rms_error);
+  if (r.max_error > s->max_error) {
+    s->max_error = r.max_error;
+    s->max_error_marker = markers[r.max_error_marker].name + " @ t=" + FormatDouble(t);
+  }
+  if (r.num_excluded_markers > 0) {
+    sums->excluded_rms += r.excluded_rms_error;
+    ++sums->excluded_frames;
+    if (r.excluded_max_error > s->excluded_max_error) {
+      s->excluded_max_error = r.excluded_max_error;
+      s->excluded_max_error_marker = markers[r.excluded_max_error_marker].name + " @ t=" + FormatDouble(t);
+    }
+  }
+}
+
+// The trial's means and the joint targets' RMS distances into the summary.
+void FinishTrialSummary(const TrialSums& sums, int num_frames, const TrialJointTargets& targets, IkSummary* s) {
+  s->excluded_mean_rms_error = sums.excluded_frames ? sums.excluded_rms / sums.excluded_frames : 0.0;
+  s->num_frames = num_frames;
+  s->mean_rms_error = sums.unflagged ? sums.rms / sums.unflagged : 0.0;
+  s->mean_iterations = s->num_frames ? sums.iterations / s->num_frames : 0.0;
+  s->joint_target_names = targets.names;
+  s->joint_target_rms.clear();
+  for (size_t k = 0; k < sums.target_sum_sq.size(); ++k) {
+    s->joint_target_rms.push_back(sums.target_count[k] ? std::sqrt(sums.target_sum_sq[k] / sums.target_count[k]) : 0.0);
+  }
+}
+
 void SolveFramesInOrder(const LegModel& model, const std::vector<IkMarker>& markers, const MarkerRecording& filtered,
                         const InverseKinematicsOptions& options, const MarkerKinematics* kinematics,
                         const TrialJointTargets& targets, const std::vector<std::vector<int>>& rejected_in_frame,
                         IkTrialResult* result, const IkTrialResult* start = nullptr) {
   InverseKinematics ik(model, markers, options, kinematics, targets.segments);
-  std::vector<double> target_sum_sq(targets.segments.size(), 0.0);
-  std::vector<int> target_count(targets.segments.size(), 0);
+  TrialSums sums;
+  sums.target_sum_sq.assign(targets.segments.size(), 0.0);
+  sums.target_count.assign(targets.segments.size(), 0);
   std::vector<Eigen::Vector3d> measured(markers.size());
   result->frames.assign(filtered.NumFrames(), IkFrameResult{});
   LegPose warm;
   std::vector<double> warm_extra(ik.num_extra_coordinates(), 0.0);
   bool have_warm = false;
   const auto t0 = std::chrono::steady_clock::now();
-  double sum_rms = 0, sum_iterations = 0, sum_excluded_rms = 0;
-  int unflagged = 0, excluded_frames = 0;
   IkSummary& s = result->summary;
   for (int f = 0; f < filtered.NumFrames(); ++f) {
-    for (size_t i = 0; i < markers.size(); ++i) {
-      measured[i] = markers[i].recording_marker >= 0 ? filtered.Position(f, markers[i].recording_marker)
-                                                     : Eigen::Vector3d::Constant(std::numeric_limits<double>::quiet_NaN());
-    }
+    FrameMarkers(filtered, markers, f, &measured);
+    IkFrameResult& r = result->frames[f];
     if (!have_warm) {
       std::fill(warm_extra.begin(), warm_extra.end(), 0.0);
-      // The pelvis markers proper: those the extra coordinates move (the trunk's) left out.
-      std::vector<Eigen::Vector3d> pelvis_measured = measured;
-      for (size_t i = 0; i < markers.size(); ++i) {
-        if (kinematics != nullptr && kinematics->MarkerMovesWithExtra(markers[i].model_marker)) {
-          pelvis_measured[i] = Eigen::Vector3d::Constant(std::numeric_limits<double>::quiet_NaN());
-        }
-      }
+      const std::vector<Eigen::Vector3d> pelvis_measured = PelvisMeasured(markers, kinematics, measured);
       if (!InitialPoseFromPelvis(model, markers, pelvis_measured, &warm)) {
-        IkFrameResult& r = result->frames[f];
-        r.flagged = true;
-        // Why: the gap flags as SolveFrame would set them, and the start itself unless the pelvis is short already.
-        r.flag_causes = ik.MarkerShortfalls(measured);
-        if (!r.LacksPelvis(model.segment_name(0))) {
-          IkFlagCause start;
-          start.kind = IkFlagCause::Kind::kPelvisStart;
-          start.segment = model.segment_name(0);
-          start.num_needed = 3;
-          for (size_t i = 0; i < markers.size(); ++i) {
-            if (model.marker_segment(markers[i].model_marker) != 0) continue;
-            if (kinematics != nullptr && kinematics->MarkerMovesWithExtra(markers[i].model_marker)) continue;
-            if (pelvis_measured[i].allFinite()) {
-              ++start.num_seen;
-            } else {
-              start.missing.push_back(markers[i].name);
-            }
-          }
-          r.flag_causes.insert(r.flag_causes.begin(), std::move(start));
-        }
-        r.marker_errors.assign(markers.size(), std::numeric_limits<double>::quiet_NaN());
-        r.rms_error = r.max_error = std::numeric_limits<double>::quiet_NaN();
+        FlagFrameWithoutStart(model, markers, kinematics, ik, measured, pelvis_measured, &r);
         r.rejected_markers = rejected_in_frame[f];
         s.num_rejected_samples += static_cast<int>(r.rejected_markers.size());
         ++s.num_flagged;
         continue;
       }
     }
-    IkFrameResult& r = result->frames[f];
     const std::span<const JointCentreTarget> frame_targets =
         targets.segments.empty() ? std::span<const JointCentreTarget>() : std::span<const JointCentreTarget>(targets.per_frame[f]);
     // A first pass's unflagged pose is a closer start than the last frame's.
@@ -995,7 +1175,7 @@ void SolveFramesInOrder(const LegModel& model, const std::vector<IkMarker>& mark
                   extra_from_start ? start->frames[f].extra_coordinates : warm_extra);
     r.rejected_markers = rejected_in_frame[f];
     s.num_rejected_samples += static_cast<int>(r.rejected_markers.size());
-    sum_iterations += r.iterations;
+    sums.iterations += r.iterations;
     if (!r.converged) ++s.num_not_converged;
     if (r.flagged) {
       ++s.num_flagged;
@@ -1003,74 +1183,35 @@ void SolveFramesInOrder(const LegModel& model, const std::vector<IkMarker>& mark
       if (r.LacksPelvis(model.segment_name(0))) have_warm = false;
       continue;
     }
-    for (size_t k = 0; k < frame_targets.size(); ++k) {
-      if (!(frame_targets[k].weight > 0)) continue;
-      Eigen::Vector3d d = ik.joint_centres()[k] - frame_targets[k].point;
-      if (frame_targets[k].axis.squaredNorm() > 0) d -= d.dot(frame_targets[k].axis) * frame_targets[k].axis;
-      target_sum_sq[k] += d.squaredNorm();
-      ++target_count[k];
-    }
+    AddJointTargetDistances(ik, frame_targets, &sums);
     warm = r.pose;
     warm_extra = r.extra_coordinates;
     have_warm = true;
-    ++unflagged;
-    sum_rms += r.rms_error;
-    s.max_rms_error = std::max(s.max_rms_error, r.rms_error);
-    if (r.max_error > s.max_error) {
-      s.max_error = r.max_error;
-      s.max_error_marker = markers[r.max_error_marker].name + " @ t=" + FormatDouble(result->times[f]);
-    }
-    if (r.num_excluded_markers > 0) {
-      sum_excluded_rms += r.excluded_rms_error;
-      ++excluded_frames;
-      if (r.excluded_max_error > s.excluded_max_error) {
-        s.excluded_max_error = r.excluded_max_error;
-        s.excluded_max_error_marker = markers[r.excluded_max_error_marker].name + " @ t=" + FormatDouble(result->times[f]);
-      }
-    }
+    AddSolvedFrame(r, markers, result->times[f], &sums, &s);
   }
-  s.excluded_mean_rms_error = excluded_frames ? sum_excluded_rms / excluded_frames : 0.0;
   s.solve_seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-  s.num_frames = filtered.NumFrames();
-  s.mean_rms_error = unflagged ? sum_rms / unflagged : 0.0;
-  s.mean_iterations = s.num_frames ? sum_iterations / s.num_frames : 0.0;
-  s.joint_target_names = targets.names;
-  s.joint_target_rms.clear();
-  for (size_t k = 0; k < target_sum_sq.size(); ++k) {
-    s.joint_target_rms.push_back(target_count[k] ? std::sqrt(target_sum_sq[k] / target_count[k]) : 0.0);
-  }
+  FinishTrialSummary(sums, filtered.NumFrames(), targets, &s);
 }
 
 }  // namespace
 
-IkTrialResult SolveTrial(const LegModel& model, const MarkerSet& set, const MarkerRecording& recording,
-                         const InverseKinematicsOptions& options, const MarkerKinematics* kinematics,
-                         const std::vector<LegPose>* start_poses) {
-  options.Validate();
-  IkTrialResult given_start;  // start_poses as a pass' result
-  if (start_poses != nullptr) {
-    LEGTRACK_CHECK(static_cast<int>(start_poses->size()) == recording.NumFrames())
-        << start_poses->size() << " start poses for " << recording.NumFrames() << " frames";
-    given_start.frames.resize(start_poses->size());
-    for (size_t f = 0; f < start_poses->size(); ++f) given_start.frames[f].pose = (*start_poses)[f];
-  }
-  const IkTrialResult* start = start_poses != nullptr ? &given_start : nullptr;
-  std::vector<IkMarker> markers = IkMarkersForRecording(model, set, recording);
-  std::vector<int> columns;  // the IK markers' columns: only those are tested
-  for (const IkMarker& m : markers) {
-    if (m.recording_marker >= 0) columns.push_back(m.recording_marker);
-  }
-  // Copies of the recording only for the steps that change it.
-  GapOutlierResult outliers;
-  const MarkerRecording* cleaned = &recording;
-  if (options.gap_outliers.enabled && !columns.empty()) {
-    outliers = RejectGapOutliers(recording, options.gap_outliers, columns);
-    cleaned = &outliers.cleaned;
-  }
-  MarkerRecording filtered_copy;
-  if (options.filter.cutoff_hz > 0.0) filtered_copy = LowPassFilterMarkers(*cleaned, options.filter);
-  const MarkerRecording& filtered = options.filter.cutoff_hz > 0.0 ? filtered_copy : *cleaned;
-  // Markers the recording lacks stay in the list (always missing) so outputs have fixed columns.
+namespace {
+
+// `start_poses` (one per frame of `num_frames`) as a pass' result.
+IkTrialResult GivenStart(const std::vector<LegPose>& start_poses, int num_frames) {
+  IkTrialResult given_start;
+  LEGTRACK_CHECK(static_cast<int>(start_poses.size()) == num_frames)
+      << start_poses.size() << " start poses for " << num_frames << " frames";
+  given_start.frames.resize(start_poses.size());
+  for (size_t f = 0; f < start_poses.size(); ++f) given_start.frames[f].pose = start_poses[f];
+  return given_start;
+}
+
+// A trial's result before any frame is solved: the markers (those the recording lacks too, so that
+// outputs have fixed columns), which are excluded, their valid spans in `filtered`, the times.
+IkTrialResult UnsolvedTrial(const std::vector<IkMarker>& markers, const MarkerRecording& recording,
+                            const MarkerRecording& filtered, const InverseKinematicsOptions& options,
+                            const MarkerKinematics* kinematics) {
   IkTrialResult result;
   for (const IkMarker& m : markers) {
     result.marker_names.push_back(m.name);
@@ -1090,11 +1231,17 @@ IkTrialResult SolveTrial(const LegModel& model, const MarkerSet& set, const Mark
     }
     result.marker_valid_span.push_back(span);
   }
+  return result;
+}
+
+// Some IK marker, and 3 pelvis markers in both the model and the recording: every frame starts from
+// the pelvis markers (InitialPoseFromPelvis needs 3); with fewer, e.g. a model of another marker set,
+// every frame would be flagged.
+void CheckMarkersForIk(const LegModel& model, const MarkerSet& set, const MarkerRecording& recording,
+                       const std::vector<IkMarker>& markers, const MarkerKinematics* kinematics) {
   if (markers.empty()) {
     ThrowInputError(recording.source().string(), "no marker of set '" + set.name + "' is both in the model and usable in IK");
   }
-  // Every frame starts from the pelvis markers (InitialPoseFromPelvis needs 3): with fewer in both the
-  // model and the recording, e.g. a model of another marker set, every frame would be flagged.
   std::vector<std::string> pelvis_markers;
   for (const IkMarker& m : markers) {
     if (m.recording_marker < 0 || model.marker_segment(m.model_marker) != 0) continue;
@@ -1109,12 +1256,46 @@ IkTrialResult SolveTrial(const LegModel& model, const MarkerSet& set, const Mark
                     "Give a model (--model) whose markers carry this recording's marker names, or scale one from the "
                     "subject's static trial (--static) instead");
   }
-  std::vector<std::vector<int>> rejected_in_frame(filtered.NumFrames());
+}
+
+// Per frame the IK markers (indices into `markers`) whose samples the gap-edge test rejected.
+std::vector<std::vector<int>> RejectedInFrame(const GapOutlierResult& outliers, const std::vector<IkMarker>& markers,
+                                              int num_frames) {
+  std::vector<std::vector<int>> rejected_in_frame(num_frames);
   for (const RejectedSample& r : outliers.rejected) {
     for (size_t i = 0; i < markers.size(); ++i) {
       if (markers[i].recording_marker == r.marker) rejected_in_frame[r.frame].push_back(static_cast<int>(i));
     }
   }
+  return rejected_in_frame;
+}
+
+}  // namespace
+
+IkTrialResult SolveTrial(const LegModel& model, const MarkerSet& set, const MarkerRecording& recording,
+                         const InverseKinematicsOptions& options, const MarkerKinematics* kinematics,
+                         const std::vector<LegPose>* start_poses) {
+  options.Validate();
+  const IkTrialResult given_start = start_poses != nullptr ? GivenStart(*start_poses, recording.NumFrames()) : IkTrialResult{};
+  const IkTrialResult* start = start_poses != nullptr ? &given_start : nullptr;
+  std::vector<IkMarker> markers = IkMarkersForRecording(model, set, recording);
+  std::vector<int> columns;  // the IK markers' columns: only those are tested
+  for (const IkMarker& m : markers) {
+    if (m.recording_marker >= 0) columns.push_back(m.recording_marker);
+  }
+  // Copies of the recording only for the steps that change it.
+  GapOutlierResult outliers;
+  const MarkerRecording* cleaned = &recording;
+  if (options.gap_outliers.enabled && !columns.empty()) {
+    outliers = RejectGapOutliers(recording, options.gap_outliers, columns);
+    cleaned = &outliers.cleaned;
+  }
+  MarkerRecording filtered_copy;
+  if (options.filter.cutoff_hz > 0.0) filtered_copy = LowPassFilterMarkers(*cleaned, options.filter);
+  const MarkerRecording& filtered = options.filter.cutoff_hz > 0.0 ? filtered_copy : *cleaned;
+  IkTrialResult result = UnsolvedTrial(markers, recording, filtered, options, kinematics);
+  CheckMarkersForIk(model, set, recording, markers, kinematics);
+  const std::vector<std::vector<int>> rejected_in_frame = RejectedInFrame(outliers, markers, filtered.NumFrames());
   if (!options.joint_targets.enabled) {
     SolveFramesInOrder(model, markers, filtered, options, kinematics, {}, rejected_in_frame, &result, start);
     return result;
