@@ -167,94 +167,126 @@ std::string FlagReasonSummary::BriefReport(int max_groups) const {
   return s.str();
 }
 
-FlagReasonSummary SummarizeFlagReasons(const IkTrialResult& ik) {
+namespace {
+
+// The flagged frames grouped by cause while SummarizeFlagReasons reads them.
+struct FlagGrouping {
+  explicit FlagGrouping(const IkTrialResult& trial) : ik(trial) {
+    for (size_t i = 0; i < ik.marker_names.size(); ++i) marker_order.emplace(ik.marker_names[i], i);
+  }
+  // A marker's valid span ({-1, -1}: never recorded, or not known).
+  std::pair<int, int> SpanOf(const std::string& marker) const {
+    const auto order = marker_order.find(marker);
+    if (order == marker_order.end() || order->second >= ik.marker_valid_span.size()) return std::make_pair(-1, -1);
+    return ik.marker_valid_span[order->second];
+  }
+  // A marker's place in the IK marker order, for ties (after every IK marker if not one).
+  size_t Order(const std::string& name) const {
+    const auto it = marker_order.find(name);
+    return it == marker_order.end() ? marker_order.size() : it->second;
+  }
+
+  const IkTrialResult& ik;
   FlagReasonSummary out;
-  out.trial = ik.summary.trial;
-  out.num_frames = static_cast<int>(ik.frames.size());
   // Group key: kind, segment, seen, needed, solver message.
   using Key = std::tuple<int, std::string, int, int, std::string>;
   std::map<Key, size_t> index;  // into out.groups
   std::vector<std::map<std::string, std::pair<int, int>>> missing_counts;  // per group: frames, gap frames
   std::map<std::string, size_t> marker_order;  // IK marker order, for ties
-  for (size_t i = 0; i < ik.marker_names.size(); ++i) marker_order.emplace(ik.marker_names[i], i);
-  // A marker's valid span ({-1, -1}: never recorded, or not known).
-  auto span_of = [&](const std::string& marker) {
-    const auto order = marker_order.find(marker);
-    if (order == marker_order.end() || order->second >= ik.marker_valid_span.size()) return std::make_pair(-1, -1);
-    return ik.marker_valid_span[order->second];
-  };
-  const IkFlagCause kNoCause = [] {
-    IkFlagCause c;
-    c.kind = IkFlagCause::Kind::kSolver;
-    c.solver_message = "no cause recorded";
-    return c;
-  }();
-  const std::vector<IkFlagCause> none = {kNoCause};
-  for (size_t f = 0; f < ik.frames.size(); ++f) {
-    const IkFrameResult& frame = ik.frames[f];
-    if (!frame.flagged) continue;
-    ++out.num_flagged;
-    const int frame_index = static_cast<int>(f);
-    const std::vector<IkFlagCause>& causes = frame.flag_causes.empty() ? none : frame.flag_causes;
-    const bool no_markers = std::any_of(causes.begin(), causes.end(),
-                                        [](const IkFlagCause& c) { return c.kind == IkFlagCause::Kind::kNoMarkers; });
-    bool all_out_of_view = true;  // every cause a shortfall whose missing markers are all out of their spans
-    for (const IkFlagCause& c : causes) {
-      const Key key{static_cast<int>(c.kind), c.segment, c.num_seen, c.num_needed, c.solver_message};
-      auto [it, added] = index.emplace(key, out.groups.size());
-      if (added) {
-        FlagReasonGroup g;
-        g.cause = c;
-        g.cause.missing.clear();
-        out.groups.push_back(std::move(g));
-        missing_counts.emplace_back();
-      }
-      FlagReasonGroup& g = out.groups[it->second];
-      ++g.num_frames;
-      AddFrame(frame_index, &g.runs);
-      const bool shortfall = c.kind == IkFlagCause::Kind::kSegmentMarkers ||
-                             (c.kind == IkFlagCause::Kind::kPelvisStart && c.num_seen < c.num_needed);
-      if (!shortfall || c.missing.empty()) all_out_of_view = false;
-      for (const std::string& m : c.missing) {
-        std::pair<int, int>& counts = missing_counts[it->second][m];  // frames, gap frames
-        ++counts.first;
-        const auto [first, last] = span_of(m);
-        const bool gap = first >= 0 && frame_index > first && frame_index < last;
-        counts.second += gap;
-        if (gap || first < 0) all_out_of_view = false;
-      }
-    }
-    if (no_markers) {
-      ++out.num_no_markers;
-    } else if (all_out_of_view) {
-      ++out.num_partly_in_view;
-    } else {
-      ++out.num_other;
-    }
-    if (no_markers || all_out_of_view) AddFrame(frame_index, &out.out_of_view);
+};
+
+// Cause `c` of flagged frame `frame_index` into its group, with its missing markers; false unless it
+// is a shortfall whose missing markers are all out of their valid spans.
+bool AddCause(const IkFlagCause& c, int frame_index, FlagGrouping* grouping) {
+  const FlagGrouping::Key key{static_cast<int>(c.kind), c.segment, c.num_seen, c.num_needed, c.solver_message};
+  auto [it, added] = grouping->index.emplace(key, grouping->out.groups.size());
+  if (added) {
+    FlagReasonGroup g;
+    g.cause = c;
+    g.cause.missing.clear();
+    grouping->out.groups.push_back(std::move(g));
+    grouping->missing_counts.emplace_back();
   }
+  FlagReasonGroup& g = grouping->out.groups[it->second];
+  ++g.num_frames;
+  AddFrame(frame_index, &g.runs);
+  const bool shortfall = c.kind == IkFlagCause::Kind::kSegmentMarkers ||
+                         (c.kind == IkFlagCause::Kind::kPelvisStart && c.num_seen < c.num_needed);
+  bool out_of_view = shortfall && !c.missing.empty();
+  for (const std::string& m : c.missing) {
+    std::pair<int, int>& counts = grouping->missing_counts[it->second][m];  // frames, gap frames
+    ++counts.first;
+    const auto [first, last] = grouping->SpanOf(m);
+    const bool gap = first >= 0 && frame_index > first && frame_index < last;
+    counts.second += gap;
+    if (gap || first < 0) out_of_view = false;
+  }
+  return out_of_view;
+}
+
+// Flagged frame f: its causes into their groups, the frame counted as without markers, partly in
+// view (every cause a shortfall of markers out of their spans) or other.
+void AddFlaggedFrame(size_t f, const std::vector<IkFlagCause>& none, FlagGrouping* grouping) {
+  const IkFrameResult& frame = grouping->ik.frames[f];
+  FlagReasonSummary& out = grouping->out;
+  ++out.num_flagged;
+  const int frame_index = static_cast<int>(f);
+  const std::vector<IkFlagCause>& causes = frame.flag_causes.empty() ? none : frame.flag_causes;
+  const bool no_markers = std::any_of(causes.begin(), causes.end(),
+                                      [](const IkFlagCause& c) { return c.kind == IkFlagCause::Kind::kNoMarkers; });
+  bool all_out_of_view = true;  // every cause a shortfall whose missing markers are all out of their spans
+  for (const IkFlagCause& c : causes) {
+    if (!AddCause(c, frame_index, grouping)) all_out_of_view = false;
+  }
+  if (no_markers) {
+    ++out.num_no_markers;
+  } else if (all_out_of_view) {
+    ++out.num_partly_in_view;
+  } else {
+    ++out.num_other;
+  }
+  if (no_markers || all_out_of_view) AddFrame(frame_index, &out.out_of_view);
+}
+
+// The runs' times, each group's missing markers (most frames first, then in IK order), and the
+// groups by frames (then first frame).
+void FinishGroups(FlagGrouping* grouping) {
+  FlagReasonSummary& out = grouping->out;
+  const IkTrialResult& ik = grouping->ik;
   const bool timed = ik.times.size() == ik.frames.size();
   if (timed) AddTimes(ik.times, &out.out_of_view);
   for (size_t g = 0; g < out.groups.size(); ++g) {
     if (timed) AddTimes(ik.times, &out.groups[g].runs);
     auto& missing = out.groups[g].missing;
-    for (const auto& [name, counts] : missing_counts[g]) {
-      missing.push_back({name, counts.first, counts.second, span_of(name).first >= 0});
+    for (const auto& [name, counts] : grouping->missing_counts[g]) {
+      missing.push_back({name, counts.first, counts.second, grouping->SpanOf(name).first >= 0});
     }
-    auto order = [&](const std::string& name) {
-      const auto it = marker_order.find(name);
-      return it == marker_order.end() ? marker_order.size() : it->second;
-    };
     std::sort(missing.begin(), missing.end(), [&](const FlagReasonGroup::Marker& a, const FlagReasonGroup::Marker& b) {
       if (a.frames != b.frames) return a.frames > b.frames;
-      return order(a.name) < order(b.name);
+      return grouping->Order(a.name) < grouping->Order(b.name);
     });
   }
   std::stable_sort(out.groups.begin(), out.groups.end(), [](const FlagReasonGroup& a, const FlagReasonGroup& b) {
     if (a.num_frames != b.num_frames) return a.num_frames > b.num_frames;
     return a.runs.frames.front().first < b.runs.frames.front().first;
   });
-  return out;
+}
+
+}  // namespace
+
+FlagReasonSummary SummarizeFlagReasons(const IkTrialResult& ik) {
+  FlagGrouping grouping(ik);
+  grouping.out.trial = ik.summary.trial;
+  grouping.out.num_frames = static_cast<int>(ik.frames.size());
+  IkFlagCause no_cause;
+  no_cause.kind = IkFlagCause::Kind::kSolver;
+  no_cause.solver_message = "no cause recorded";
+  const std::vector<IkFlagCause> none = {no_cause};
+  for (size_t f = 0; f < ik.frames.size(); ++f) {
+    if (ik.frames[f].flagged) AddFlaggedFrame(f, none, &grouping);
+  }
+  FinishGroups(&grouping);
+  return std::move(grouping.out);
 }
 
 }  // namespace legtrack
