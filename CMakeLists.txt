@@ -46,3 +46,6 @@ endif()
 if(LEGTRACK_BUILD_BENCH)
   add_subdirectory(bench)
 endif()
+
+# The libraries and executables with their links, for the architecture check (tests/CMakeLists.txt).
+legtrack_write_target_list()

@@ -36,6 +36,7 @@ target_link_libraries(legtrack_pcl INTERFACE ${PCL_LIBRARIES})
 if(LEGTRACK_BUILD_TESTS)
   find_package(GTest REQUIRED)
   include(GoogleTest)
+  find_package(Python3 REQUIRED COMPONENTS Interpreter)  # scripts/check_architecture.py
 endif()
 if(LEGTRACK_BUILD_BENCH)
   find_package(benchmark REQUIRED)

@@ -52,12 +52,39 @@ function(legtrack_add_library name)
   target_link_libraries(legtrack_${name} PUBLIC ${ARG_PUBLIC_DEPS} PRIVATE ${ARG_PRIVATE_DEPS})
   set_target_properties(legtrack_${name} PROPERTIES POSITION_INDEPENDENT_CODE ON)
   _legtrack_use_pch(legtrack_${name} library)
+  set_property(GLOBAL APPEND PROPERTY LEGTRACK_TARGETS legtrack_${name})
 endfunction()
 
 function(legtrack_add_executable name)
   cmake_parse_arguments(ARG "" "" "SOURCES;DEPS" ${ARGN})
   add_executable(${name} ${ARG_SOURCES})
   target_link_libraries(${name} PRIVATE ${ARG_DEPS})
+  set_property(GLOBAL APPEND PROPERTY LEGTRACK_TARGETS ${name})
+endfunction()
+
+# Writes ${CMAKE_BINARY_DIR}/targets.txt at generate time, for scripts/check_architecture.py: one line
+# per library and executable made by the helpers above, tab separated:
+#   library|executable  <name: legtrack::<x> for a library>  <folder>  <direct link dependencies>
+# (the dependencies, public and private, space separated, as given to target_link_libraries).
+# Call it once, after every folder is added.
+function(legtrack_write_target_list)
+  get_property(targets GLOBAL PROPERTY LEGTRACK_TARGETS)
+  set(content "")
+  foreach(target IN LISTS targets)
+    get_target_property(type ${target} TYPE)
+    get_target_property(dir ${target} SOURCE_DIR)
+    file(RELATIVE_PATH folder "${PROJECT_SOURCE_DIR}" "${dir}")
+    if(type STREQUAL "EXECUTABLE")
+      set(kind executable)
+      set(shown ${target})
+    else()
+      set(kind library)
+      string(REGEX REPLACE "^legtrack_" "legtrack::" shown ${target})
+    endif()
+    string(APPEND content
+      "${kind}\t${shown}\t${folder}\t$<JOIN:$<TARGET_PROPERTY:${target},LINK_LIBRARIES>, >\n")
+  endforeach()
+  file(GENERATE OUTPUT "${CMAKE_BINARY_DIR}/targets.txt" CONTENT "${content}")
 endfunction()
 
 # Every test case carries one ctest label, and a timeout from it (a hang fails, it never blocks CI):
