@@ -1,17 +1,12 @@
-// The library side of `legtrack-convert`: marker recordings -> marker set -> subject scaling (static
-// trial) -> inverse kinematics -> joint angles, the training set and the Parzen prior.
+// The library side of the convert stage (legtrack-convert): marker recordings -> marker set ->
+// subject scaling (static trial) -> inverse kinematics -> joint angles, the training set and the
+// Parzen prior.
 //
-//   legtrack-convert --out DIR [--marker-set NAME|FILE] [--static FILE]... [--model FILE]
-//                    [--ik-setup FILE.xml] [--osim-reading opensim|nimble]
-//                    [--addbio-ik [--joint-targets functional|sphere_cylinder] [--lock-lumbar]]
-//                    [--free-lumbar]
-//                    [--reference FILE.mot]... [--reference-model auto|NAME] [--no-pictures] TRIAL...
-//
-// writes, only after every input has been read and solved (bad input: InputError, nothing written;
-// a trial none of whose frames could be solved, or whose markers are far too small or large for a
-// person in its file's stated unit, is bad input), all through one OutputTransaction
-// (core/output_transaction.h: a failure midway, e.g. a full disk, changes no file; --out is checked
-// with CheckOutputFolder before anything is read):
+// RunConvert writes into DIR = ConvertOptions::out_dir, only after every input has been read and
+// solved (bad input: InputError, nothing written; a trial none of whose frames could be solved, or
+// whose markers are far too small or large for a person in its file's stated unit, is bad input),
+// all through one OutputTransaction (core/output_transaction.h: a failure midway, e.g. a full disk,
+// changes no file; out_dir is checked with CheckOutputFolder before anything is read):
 //   DIR/<trial stem>.mot          OpenSim motion of the unflagged frames (degrees, OUR names and signs:
 //                                 knee flexion positive; the pelvis in OpenSim's Y-up ground)
 //   DIR/<trial stem>_markers.csv  per frame: frame, time, flagged, num_markers, rms_error, max_error
@@ -107,10 +102,11 @@ struct ConvertTrial {
 
 // Whether IK frees the lumbar joint of an .osim model (its coordinates extra coordinates of the exact
 // chain, capture/osim_model.h WithFreeLumbar, the torso's markers fitted through them) and why: what
-// legtrack-convert chose from --addbio-ik, --free-lumbar and --lock-lumbar (ChooseAddBioLumbar).
+// the convert stage chose from AddBiomechanics' IK and an explicit free or locked lumbar joint
+// (ChooseAddBioLumbar).
 struct LumbarChoice {
   bool free = false;
-  std::string reason;  // one line: the flag, or what the model and the trials have
+  std::string reason;  // one line: the explicit choice, or what the model and the trials have
   // "lumbar joint free: <reason>" or "lumbar joint locked: <reason>", for the terminal.
   std::string BriefReport() const;
 };
@@ -127,7 +123,7 @@ struct ConvertOptions {
   std::filesystem::path ik_setup;
   // Model markers (by name) added to the marker set, on the segment the given model carries them,
   // optional, before the setup's weights apply: e.g. an .osim's trunk markers with a free lumbar
-  // joint (OsimReadSummary::markers_on_extra_bodies, legtrack-convert --free-lumbar). Needs a given
+  // joint (OsimReadSummary::markers_on_extra_bodies, with the lumbar joint free). Needs a given
   // model; a name the model lacks is an InputError. Default: none.
   std::vector<std::string> added_set_markers;
   // The lumbar joint of the given .osim chain as its caller chose it, for the run record
@@ -139,11 +135,11 @@ struct ConvertOptions {
   InverseKinematicsOptions ik;
   // Leave the marker set's tracking markers (MarkerSetEntry::tracking: the thigh and shank clusters)
   // out of the fit, added to ik.excluded_markers for each trial's set: AddBiomechanics' IK on our own
-  // scaling (legtrack-convert --addbio-ik without --model, which also turns ik.joint_targets on). A
+  // scaling (AddBiomechanics' IK without a given model, which also turns ik.joint_targets on). A
   // set that marks no tracking marker is an InputError naming it. Default false. On the
   // AddBiomechanics walking trials, with the joint terms and the functional knee axis, it brings tier
   // (b) against AddBiomechanics' IK within 3 deg on every joint but one right ankle (3.05 deg;
-  // README, tests/capture/convert_test.cc AddBiomechanicsWalkingAgainstItsIk).
+  // docs/VALIDATION.md, tests/capture/convert_test.cc AddBiomechanicsWalkingAgainstItsIk).
   bool exclude_tracking_markers = false;
   // Rate (default 60 Hz, the paper's camera rate) and joints of the training set; see
   // prior/training_set.h. `source_model` and `csv_rate` are unused here.
@@ -264,10 +260,10 @@ ConvertSummary RunConvert(const std::vector<ConvertTrialInput>& trials, const Co
 ConvertSummary RunConvert(const std::vector<ConvertTrial>& trials, const ConvertOptions& options,
                           const LegModel* model = nullptr, const MarkerKinematics* kinematics = nullptr);
 
-// ---- The lumbar joint with --addbio-ik -----------------------------------------------------------
+// ---- The lumbar joint of AddBiomechanics' IK -----------------------------------------------------
 
-// legtrack-convert --addbio-ik's default for the lumbar joint (--free-lumbar and --lock-lumbar
-// override it). AddBiomechanics' IK fits the whole body, the trunk through a free lumbar joint, so
+// The convert stage's default for the lumbar joint with AddBiomechanics' IK (an explicit free or
+// locked lumbar joint overrides it). AddBiomechanics' IK fits the whole body, the trunk through a free lumbar joint, so
 // the lumbar joint is free when the model has one to free (HasFreeableLumbar of `summary`, the model
 // read WITHOUT WithFreeLumbar) and every trial records at least `kMinTorsoMarkers` of the model's
 // torso markers (TorsoMarkers; recorded: a column of that name with a valid sample), else locked; the
@@ -276,7 +272,7 @@ ConvertSummary RunConvert(const std::vector<ConvertTrial>& trials, const Convert
 inline constexpr int kMinTorsoMarkers = 2;  // 3 lumbar rotations about its centre: 2 points off it, as a thigh's
 LumbarChoice ChooseAddBioLumbar(const OsimReadSummary& summary, const std::vector<ConvertTrialInput>& trials);
 
-// ---- Comparison with a reference (convert's --reference, the tests and the report) --------------
+// ---- Comparison with a reference (ConvertTrial::reference, the tests and the report) ------------
 
 // The comparison as `<stem>_vs_reference.csv` text: a header, then per joint joint, num_rows, rmse,
 // rmse_offset_removed, offset, max_abs_difference (radians).

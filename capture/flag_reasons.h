@@ -47,8 +47,8 @@ struct FlagReasonGroup {
   // markers "gap-fill LCAL, LMT1" (the markers with gap frames, most first; "(the others not in view
   // yet or any more)" when it also has those), "not in view yet or any more: nothing to fix" (no gap
   // frames), or for markers the trial never records "RTH2 never recorded: give a marker set with the
-  // recording's markers on thigh_r (--marker-set FILE)"; "put a pelvis marker off the line of the
-  // others"; "report the trial" for the solver.
+  // recording's markers on thigh_r" and the tool's marker-set option; "put a pelvis marker off the
+  // line of the others"; "report the trial" for the solver.
   std::string Remedy() const;
 };
 

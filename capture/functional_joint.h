@@ -3,24 +3,9 @@
 // formal methods for determining the centre of rotation of ball joints", J Biomech 39:2798-2809,
 // 2006). For a marker set without the pelvis markers of a hip regression, or as an alternative to it.
 //
-// Each segment's marker cluster gives per frame a rigid transform from the cluster's reference shape
-// (its positions in the first frame where every cluster marker is valid) to the frame: a least-squares
-// (Kabsch) fit of the valid markers, at least 3 and not on one line (RigidFitSummary). A ball joint's centre is one point fixed in both
-// clusters: c_a in cluster A's reference, c_b in cluster B's, with
-//   R_a(f) c_a + t_a(f) = R_b(f) c_b + t_b(f)   for every frame f.
-// SCoRE solves these 3F linear equations in the 6 unknowns (c_a, c_b) by least squares (SVD). The
-// centre in the world at frame f is the midpoint of the two sides; their distance is the residual.
-// The problem is well posed only when the joint rotates about at least two different axes: the smallest
-// singular value of the 3F x 6 system relative to the largest measures that (`conditioning`), and
-// below `min_conditioning` the result is an InputError (a hinge-like or too small motion).
-//
-// Functional hinge axes (EstimateFunctionalHingeAxis) by the rotational counterpart of SCoRE: a hinge's
-// axis is one direction fixed in both clusters, n_a in A's reference and n_b in B's, with
-//   R_a(f) n_a = R_b(f) n_b   for every frame f,
-// the homogeneous 3F x 6 system [R_a(f) -R_b(f)] [n_a; n_b] = 0, solved by its smallest right singular
-// vector (the symmetrical axis estimation of Ehrig, Taylor, Duda, Heller, "A survey of formal methods
-// for determining functional joint axes", J Biomech 40:2150-2157, 2007, in its rotation-only form).
-// Frames far from the reference pose weigh most: ||(R - I) n|| grows with the rotation angle.
+// SCoRE and its rotational counterpart for hinge axes, as least-squares problems over the clusters'
+// per-frame rigid fits, and when they are well posed (`conditioning` against `min_conditioning`):
+// docs/METHODS.md, "capture: functional joint centres and axes".
 //
 // Units: metres, radians. Frames: the recording's world.
 #pragma once

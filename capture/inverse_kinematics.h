@@ -121,7 +121,7 @@ class MarkerKinematics;
 //   reference.
 // Tier (a) against AddBiomechanics' IK, walking (RMSE over trials and sides): ankle 0.3-0.9 deg and
 // hip rotation 0.4-1.0 with kSphereCylinder (0.4-0.9 and 0.6-1.9 with the cylinders started in the
-// world, CylinderStartAxis::kWorld), 0.7-1.8 and 1.0-3.5 with kFunctional; the rest in the README.
+// world, CylinderStartAxis::kWorld), 0.7-1.8 and 1.0-3.5 with kFunctional; the rest in docs/VALIDATION.md.
 // What else AddBiomechanics does that we do not (nimblephysics MarkerFitter.cpp as read): with more
 // trials than it fits together (5 of subject 4's 24) it fits the five with the most marker motion as
 // one scaling problem and each other trial alone; in the older version its first IK, and so the
@@ -200,7 +200,7 @@ struct FunctionalJointTargetOptions {
   // a second one whose frames start from the first pass' poses, plus the estimates: 3,550 frames/s
   // on one core with kFunctional, 2,570 with kSphereCylinder (its 8 fits of 500 steps a trial),
   // against 6,000 without the option (1.7x / 2.3x the time), bench/convert_bench.cc
-  // OsimModel/[234] (README speed table). kFunctional only. >= 0; 0: plain SCoRE.
+  // OsimModel/[234] (docs/VALIDATION.md speed table). kFunctional only. >= 0; 0: plain SCoRE.
   double prior_weight = 0.01;
   // Frames and conditioning the estimates need (capture/functional_joint.h).
   FunctionalJointOptions estimate;

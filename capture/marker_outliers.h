@@ -1,12 +1,6 @@
 // Rejection of marker samples next to gaps that disagree with the marker's own trajectory, before
 // filtering and inverse kinematics.
 //
-// Why: marker systems often write a stale or mislabelled sample on the frame just before or after a
-// gap. In the AddBiomechanics walking trials (addbio_opencap_subject4) the first sample of r_thigh3
-// after its gap repeats the position from before the gap (5.5-5.7 cm off the trajectory), L_thigh2
-// and L_thigh4 of walkingTO1 are 11 cm off on a gap edge; inside the IK such a sample drags its
-// segment for a frame, and the low-pass filter smears it into the neighbouring samples.
-//
 // Test: every valid sample with a missing neighbour (frame f-1 or f+1 missing; the first and last
 // frames of the recording do not count as gaps) is predicted from "support" samples of the same
 // marker that are valid and have both neighbours valid, at most `window_frames` away:
@@ -17,10 +11,7 @@
 // The sample is rejected when it lies more than `threshold` from the prediction. Rejected samples
 // become gaps (the IK treats them as missing) and are reported per frame and marker.
 //
-// Default threshold 3 cm: on the shared recordings (addbio_opencap_subject4, Rajagopal walking and
-// running, OpenSim subject01) the largest third difference of any marker trajectory away from gaps,
-// i.e. the quadratic extrapolation error of genuine motion, is 2.3 cm (a toe marker at running foot
-// strike, 100 Hz), while the gap-edge artefacts above are 5.4 cm and more.
+// Why gap edges, and why 3 cm by default: docs/METHODS.md, "capture: gap-edge outliers".
 #pragma once
 
 #include <string>

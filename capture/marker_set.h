@@ -25,8 +25,8 @@
 //       optional: false             # true: a recording may lack it and still match the set
 //       tracking: false             # true: a tracking-cluster marker (thigh / shank plates on soft
 //                                   #   tissue), not an anatomical landmark; fitted like any other
-//                                   #   unless ConvertOptions::exclude_tracking_markers (legtrack-convert
-//                                   #   --addbio-ik without --model) leaves it out of the fit, as
+//                                   #   unless ConvertOptions::exclude_tracking_markers (AddBiomechanics'
+//                                   #   IK on our own scaling) leaves it out of the fit, as
 //                                   #   AddBiomechanics leaves its model file's <fixed>false</fixed> ones
 //
 // Matching a recording (MatchMarkerSet): every marker that is not optional, static_only or virtual

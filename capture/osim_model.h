@@ -5,93 +5,13 @@
 // the walker knee's coupled rotations and translations included) for IK that is compared with
 // OpenSim's or AddBiomechanics' IK. Two kinematics of one file, then: the LegModel (pure revolute
 // twists, the knee on a fitted fixed axis; what the tracker uses) and the exact chain (what
-// ReadOsimLegModelAndChain and legtrack-convert --model FILE.osim hand to the IK). They share the
+// ReadOsimLegModelAndChain hands to the IK, as the convert stage does with an .osim model). They share the
 // pelvis frame, the angle signs and the marker indices, and agree to < 1e-9 m with the knees
 // straight (tests/capture/osim_model_test.cc ExactChainMatchesOpenSimAtAnyKneeAngle).
 //
-// What is read (pugixml). Both layouts of the files in ../shared/data/mocap and of OpenSim 3.3:
-// - 4.x (`<OpenSimDocument Version="40000">`): BodySet bodies; a JointSet whose joints name their
-//   frames by socket_parent_frame / socket_child_frame, usually PhysicalOffsetFrames owned by the
-//   joint (translation, orientation) on a body (`/bodyset/femur_r`), or a body or ground directly.
-// - 3.x (`Version="30000"`): each Body holds `<Joint><CustomJoint ...>` with parent_body,
-//   location_in_parent / orientation_in_parent (the parent frame in the parent body) and location /
-//   orientation (the child frame in the child body), coordinates in CoordinateSet.
-// Orientations are body-fixed X-Y-Z Euler angles (R = Rx(a) Ry(b) Rz(c)), OpenSim's convention.
-// Joint types read: CustomJoint (SpatialTransform rotation1..3, translation1..3), PinJoint (rotation
-// about the joint frame's z axis), WeldJoint. A CustomJoint moves its child as
-//   parent_frame_from_child_frame(q) = [R(a1, f1) R(a2, f2) R(a3, f3) | f4 a4 + f5 a5 + f6 a6]
-// (Simbody's FunctionBased mobilizer: rotations a body-fixed sequence about the unit axes, the
-// translation in the parent frame). Functions: Constant, LinearFunction (slope, intercept),
-// PolynomialFunction (highest power first; OsimReadOptions::function_reading kNimble takes them
-// lowest first, as AddBiomechanics' engine does), SimmSpline and NaturalCubicSpline (both OpenSim's cubic
-// spline, see OsimSpline), MultiplierFunction (scale x inner function). A joint of another type, or a
-// function of another type, on the bodies we keep: InputError naming the joint (or function), its
-// type and file:line. Joints and bodies off the lower body (torso, arms, patellae) are not read
-// beyond their names and are listed in the summary, unless welded to a segment (OsimSegmentMapping::
-// welded_bodies; with OsimReadOptions::extra_coordinates, free in the exact chain: WithFreeLumbar); constraints (CoordinateCouplerConstraint of the
-// patella, knee_angle_beta) are ignored, with a note.
-//
-// What is built (model/leg_model.h conventions): segments pelvis, thigh_r/l (femur), shank_r/l
-// (tibia), talus_r/l (talus), foot_r/l (calcn, with toes welded at mtp = 0), the generator's names,
-// so marker sets and tools written for generated models apply. OpenSim's other coordinates (mtp,
-// lumbar, patella, arms) are held at 0 (in the exact chain, free where OsimReadOptions::
-// extra_coordinates says so).
-// - Frames: ours are OpenSim's with axes (x, -z, y): x forward, y left, z up (the rotation of
-//   capture/marker_recording.h WorldFromFileAxes(kY) and model/motion_io.h OpenSimFromWorld()^T).
-//   Each segment frame is parallel to its OpenSim body frame (so at the zero pose the frames are as
-//   in OpenSim's default pose, not all parallel to the pelvis) with its origin at the joint centre.
-//   The pelvis frame sits midway between the two hip joint centres: OsimReadSummary::
-//   pelvis_from_opensim_pelvis relates it to OpenSim's pelvis body frame.
-// - Zero pose: all 12 of our angles 0 is OpenSim's pose with every coordinate 0 (exact, including
-//   the knee: the approximation below is exact at 0).
-// - Joints and signs (the OsimJointMapping table): each of our joints is one OpenSim coordinate
-//   (hip_flexion_r -> hip_flexion_r, ...), and our angle = sign x OpenSim's. The sign is given in the
-//   table or (sign 0, the default) found from the model: the joint's rotation axis at the zero pose
-//   (for an approximated joint, its fitted axis) must point along the anatomical direction that
-//   makes core/joints.h's signs hold (right side, pelvis frame: hip flexion -y, adduction +x,
-//   rotation +z, knee +y, ankle -y, subtalar +x; left side -M a). An axis more than 60 degrees off is
-//   an InputError asking for an explicit sign. gait2354 thus gets knee sign -1 (its knee_angle is
-//   negative in flexion), Rajagopal / Lai-Arnold +1.
-// - Exact joints: constant translations and rotations, each rotation either constant or of slope +-1
-//   in one mapped coordinate (LinearFunction), at most 3 per segment: the hips, ankles and subtalar
-//   joints of gait2354 and Rajagopal / Lai-Arnold are exact. Constant rotations between moving ones
-//   are moved into the segment's rest rotation (R K = K (K^T R K)).
-// - In the LegModel, the knee (OpenSim: translations, and in Rajagopal / Lai-Arnold also ab/adduction
-//   and rotation, as splines or polynomials of knee_angle) is approximated by a fixed axis, because
-//   our joints are pure revolute twists (the exact chain does not approximate it): the axis direction and point that minimise the squared deviation of tibia-
-//   fixed points from their spline-driven paths (the knee frame origin, the ankle centre, and the
-//   subtalar centre and toes origin carried at their zero pose), sampled every `fit_step` over the
-//   joint's fit range (default knee flexion 0-70 deg), with the rotation angle equal to the
-//   coordinate (so the angles stay OpenSim's) and exact at 0. Measured max deviation over 0-70 deg
-//   (summary `approximations`; tests/capture/osim_model_test.cc prints them), knee / ankle / foot:
-//     gait2354 subject01_simbody (planar knee: a translation only)   0.96 / 0.96 / 0.96 mm
-//     Lai-Arnold optimized_scale_and_markers (walker knee)           5.5 / 6.8 / 12.2 mm
-//     Lai-Arnold manually_scaled (walker knee)                       6.2 / 6.9 / 11.6 mm
-//   The walker knee turns the tibia about its long axis by about 14 deg over 0-70 deg of flexion
-//   (its rotation3 polynomial); no fixed axis follows that, and the fitted axis is tilted about 12
-//   deg from the flexion axis to share the error. Marker positions then differ from OpenSim's by up
-//   to 0.9 mm (gait2354) and 12 mm (Lai-Arnold) with the knee in 0-70 deg, and by < 1e-9 m with the
-//   knee straight (every other joint is exact). What that costs IK, on markers simulated from known
-//   walking angles with the walker knee (tests/capture/convert_test.cc): 3.1 deg worst angle error
-//   on the fixed-axis LegModel, 4e-6 deg on the exact chain. Against AddBiomechanics' IK of the real
-//   walking trials, though, the exact chain changes the per-joint RMSE by -0.9..+1.2 deg and by
-//   nothing on average: that reference's own knee is not OpenSim's reading of the file but Nimble's
-//   (OsimFunctionReading::kNimble; convert_test.cc TierAReferencePosesOnTheExactChain).
-// - Markers: every MarkerSet marker on a kept body becomes a model marker (offset in its segment
-//   frame; toes markers move to the foot at mtp = 0); markers on other bodies are listed in
-//   OsimReadSummary::markers_dropped with their body.
-// - Surface: .vtp bone geometry is not available, so the surface is model/model_generator.h's,
-//   generated from measures taken from the osim (hip width = hip centre distance, thigh = hip-knee
-//   and shank = knee-ankle centre distances, ankle height = ankle centre above the lower of the
-//   calcaneus and toes origins, foot length = 1.45 x calcaneus-to-toes origin distance (gait2354:
-//   0.179 m heel-to-MTP in a 0.26 m foot), height from the hip height as 0.53 H, mass = the sum of
-//   the body masses) and placed rigidly on our segments (thigh and shank turned onto the hip-knee /
-//   knee-ankle lines, foot turned about the vertical onto the heel-toe line and put at our ankle).
-//   It is a stand-in, not the subject's bone or skin geometry. standing_height = the pelvis height
-//   above the lowest foot vertex at the zero pose.
-// - Limits: the coordinates' ranges from the file (with the sign), or LiteratureJointLimits();
-//   locked coordinates get [value, value] (their default_value), and IK holds a joint with equal
-//   limits at that value (capture/inverse_kinematics.h), as OpenSim does a locked coordinate.
+// What is read (both file layouts, the joint and function types), what is built (segments, frames,
+// zero pose, joints and signs, the fixed-axis knee of the LegModel and what it costs, markers, the
+// stand-in surface, limits): docs/METHODS.md, "capture: OpenSim models".
 #pragma once
 
 #include <Eigen/Core>
@@ -133,7 +53,7 @@ struct OsimJointMapping {
   std::string joint;       // one of kJointNames
   std::string coordinate;  // the OpenSim coordinate name
   // Our angle = sign x the coordinate: +1, -1, or 0 to take the sign from the anatomical direction
-  // of the axis (see the file comment).
+  // of the axis (docs/METHODS.md).
   int sign = 0;
   // Range (radians, our sign convention) over which a joint that is not an exact revolute joint is
   // approximated by a fixed axis; empty (lower >= upper) means the joint must be exact (InputError
@@ -225,14 +145,14 @@ struct OsimReadOptions {
 // Lai-Arnold names) as extra coordinates: the LegModel is unchanged but for the trunk markers
 // (pelvis markers there, at lumbar 0), the exact chain moves the trunk with them, so IK can fit the
 // trunk markers through a free lumbar joint, as AddBiomechanics' whole-body IK does
-// (legtrack-convert --free-lumbar).
+// (the convert stage's free lumbar choice, convert.h LumbarChoice).
 OsimReadOptions WithFreeLumbar(OsimReadOptions options);
 // The lumbar coordinates WithFreeLumbar frees, in its (the extra coordinates') order.
 inline constexpr const char* kLumbarCoordinateNames[3] = {"lumbar_extension", "lumbar_bending", "lumbar_rotation"};
 // WithFreeLumbar and the arms: humerus, ulna and radius of each side welded (to the torso, in the
 // LegModel at 0) and free in the exact chain through arm_flex, arm_add, arm_rot, elbow_flex and
 // pro_sup (Rajagopal / Lai-Arnold names; a model without them is an InputError), so the elbow and
-// wrist markers are fitted too (legtrack-convert --free-arms).
+// wrist markers are fitted too (the convert stage's free-arms choice).
 OsimReadOptions WithFreeArms(OsimReadOptions options);
 
 // How one of our joints was made.

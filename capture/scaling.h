@@ -3,52 +3,9 @@
 // stored with model/model_io.h WriteLegModel) that the inverse kinematics (capture/inverse_kinematics.h)
 // runs on.
 //
-// Steps (positions are per-marker means over the static frames in the time window):
-// 1. Pelvis frame from the ASIS and PSIS (or sacrum) markers: origin mid-ASIS, y from right to left
-//    ASIS, x towards mid-ASIS from mid-PSIS made perpendicular to y, z = x cross y (up).
-// 2. Hip joint centres (HipCentreMethod):
-//    - kHarrington2007 (default): Harrington, Zavatsky, Lawson, Yuan, Theologis, "Prediction of the hip
-//      joint centre in adults, children, and patients with cerebral palsy based on magnetic resonance
-//      imaging", J Biomech 40:595-602 (2007), the regression on pelvis width PW (inter-ASIS distance)
-//      and depth PD (mid-ASIS to mid-PSIS), in mm in the ISB pelvis frame (x anterior, y superior,
-//      z lateral):  x = -0.24 PD - 9.9,  y = -0.30 PW - 10.9,  z = 0.33 PW + 7.3.
-//    - kVirtualMarkers: the lab's own hip centres, the set's r_/l_hip_centre landmarks (virtual points
-//      such as L_HJC/R_HJC in the AddBiomechanics files, RHJC in static_run.trc). InputError when the
-//      static trial lacks them.
-//    - kFunctional: SCoRE (capture/functional_joint.h) between the set's pelvis markers and each
-//      thigh's IK markers (3 or more each) over a motion trial passed to ScaleSubject, mapped into the
-//      static trial by the pelvis markers (rigid fit). Needs no pelvis landmark beyond the markers;
-//      on skin markers its accuracy depends on the hip's range of motion in that trial.
-// 3. Knee and ankle centres: the midpoint of the lateral and medial epicondyle (malleolus) markers when
-//    both are in the static trial. Otherwise, when `use_virtual_joint_centres` is on and the set names
-//    r_/l_knee_centre (ankle_centre) present in the trial, those points; otherwise the lateral marker
-//    moved medially by half the knee (ankle) width plus the marker radius, perpendicular to the thigh
-//    (shank) axis, the Plug-in Gait construction, with the subject's widths from the static trial
-//    where it carries them (a C3D's PROCESSING:RKneeWidth etc., widths_from_static_trial) and the
-//    default widths otherwise (options below). With both
-//    malleoli the ankle axis is the inter-malleolar line (ankle_axis_from_malleoli). With
-//    knee_axis_from_motion the knee axis is the functional hinge axis of the motion trial.
-// 4. Segment frames of the static pose: thigh z from knee to hip centre, y along the knee axis (lateral
-//    to medial epicondyle for the right leg, medial to lateral for the left; without a medial marker the
-//    pelvis y axis, i.e. no hip rotation in the static pose); shank z from ankle to knee centre with the
-//    thigh's knee axis (our knee is a hinge); foot x along heel-to-toe projected on the floor with z up
-//    (the foot stands flat in a static trial). These define the zero of every angle.
-// 5. The subject model: the generated model (model/model_generator.h) with the measured hip width and
-//    per-side thigh and shank lengths (the mesh keeps the mean of both sides), ankle height from the
-//    ankle centres, foot length from heel-to-toe; its static pose fitted to the frames of step 4 by a
-//    weighted point fit (frame axes 0.1 m long and the joint centres). The fit is hierarchical: the
-//    pelvis, thigh and shank frames carry weight 1, the foot frame 1e-4, so the foot frame only sets
-//    the ankle and subtalar angles. Why: the foot hangs off the shank by two hinges (oblique ankle,
-//    subtalar), which cannot reach every measured foot orientation; with equal weights the flat-foot
-//    target pulled the shank 12 degrees forward and bent the knee 11 degrees on the AddBiomechanics
-//    static trial, which put the model's ankle 8.7 cm behind the malleoli, every shank and foot marker
-//    offset on that wrong skeleton, and halved the ankle's range of motion in walking (ankle RMSE
-//    4.3-6.5 deg against AddBiomechanics; 2.1-4.0 deg with the hierarchical fit).
-// 6. Markers: every marker of the set found in the static trial is placed at its mean static position,
-//    expressed in its segment frame at the static pose (an explicit offset in the set wins). Virtual and
-//    static-only markers are kept in the model (IK skips them).
-// 7. Report: IK on every static frame with the final model gives the static marker RMS and max error
-//    (OpenSim's scaling guideline: RMS < 1 cm, max < 2 cm).
+// The seven steps (pelvis frame, hip centres by HipCentreMethod, knee and ankle centres, segment
+// frames of the static pose, the subject model and its hierarchical fit, markers, the report):
+// docs/METHODS.md, "capture: subject scaling".
 #pragma once
 
 #include <cmath>
@@ -73,7 +30,7 @@ std::string HipCentreMethodToString(HipCentreMethod method);
 HipCentreMethod StringToHipCentreMethod(const std::string& text, const std::string& where = "hip_centre");
 
 struct ScalingOptions {
-  // How the hip joint centres are found (see the file comment). Default: the Harrington et al. 2007
+  // How the hip joint centres are found (docs/METHODS.md). Default: the Harrington et al. 2007
   // regression, which every set with ASIS and PSIS/sacrum markers supports.
   HipCentreMethod hip_centre = HipCentreMethod::kHarrington2007;
   // SCoRE settings for HipCentreMethod::kFunctional.

@@ -1,6 +1,6 @@
 // Image sessions (DESIGN.md "File contracts: Image sessions" and "Time"): session.yaml, the
 // frame-name pattern, and an index of the frames each camera has on disk, matched across cameras by
-// time. This target (legtrack::capture) only lists folders; loading pixels and decoding video is in
+// time. This target (legtrack::session) only lists folders; loading pixels and decoding video is in
 // capture/session_io.h (legtrack::capture_io), which links OpenCV's imgcodecs (through
 // core/image_file.h) and videoio, so that tests of the index do not load their ~200 shared libraries.
 //

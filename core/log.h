@@ -1,5 +1,5 @@
 // Minimal logging to stderr: one line per message with a level prefix. Quiet() silences info lines
-// (the tools' --quiet flag); warnings and errors always print.
+// (the tools' quiet option); warnings and errors always print.
 #pragma once
 
 #include <string>

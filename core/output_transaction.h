@@ -94,7 +94,7 @@ bool IsOurOutputFolder(const std::filesystem::path& dir);
 
 // Checks, without writing anything, that a file can be written at `path`: it is not a folder, its
 // nearest existing ancestor is a folder (not a file) and writable (not on a read-only file system).
-// Throws InputError naming `path` (and `what`, e.g. "--out") otherwise.
+// Throws InputError naming `path` (and `what`, e.g. the option that gave it) otherwise.
 void CheckOutputFile(const std::filesystem::path& path, const std::string& what = "");
 // The same for a folder that will be created or written into: not a file, writable.
 void CheckOutputFolder(const std::filesystem::path& path, const std::string& what = "");

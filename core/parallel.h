@@ -47,7 +47,7 @@ struct ParallelOptions {
 };
 
 // The LEGTRACK_THREADS environment variable when it holds a positive integer, else the number of
-// cores. Every tool's default; its `--threads` option overrides it.
+// cores. Every tool's default; a thread count the caller sets overrides it.
 int DefaultThreadCount();
 
 // Runs body(i) for every i in [begin, end). The first exception a body throws is rethrown here once

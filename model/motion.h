@@ -7,65 +7,15 @@
 // kJointNames order with the anatomical signs of core/joints.h (knee flexion positive, left side
 // mirrored). The pelvis pose is world_from_pelvis; this file assumes the pelvis frame of the leg model
 // is x anterior, y left, z superior with its origin at the level of the hip-joint centres, so the
-// identity rotation is a subject standing upright facing world +x. Pelvis angles used below:
+// identity rotation is a subject standing upright facing world +x. Pelvis angles of the options:
 //   tilt      rotation about the pelvis y axis, + anterior tilt (top of the pelvis forward),
 //   obliquity rotation about the pelvis x axis, + left side up,
 //   rotation  rotation about the world z axis,  + towards the left (right side forward),
 // composed as R = Rz(heading + rotation) * Ry(tilt) * Rx(obliquity).
 //
-// ---------------------------------------------------------------------------------------------------
-// Walking. Gait cycle phase p in [0, 1) starts at right initial contact (heel strike); the left leg
-// follows the same curves half a cycle later: angle_l(p) = angle_r(p + 0.5). Each joint curve is a
-// periodic cubic spline (C2: value, velocity and acceleration continuous, also across the cycle
-// seam) through key points of the published mean curves of healthy adults at free speed; the key
-// points and their sources sit next to the numbers in motion.cc. Cycle-to-cycle variation (seeded):
-// per stride a stride-time factor, and per joint and side an amplitude factor (about the curve's
-// mean) and an offset; they are interpolated between stride centres with the C1 smoothstep, so the
-// motion stays smooth while no two strides are equal.
-//   angle_j(t) = mean_j + a_j(p) * g_j * (curve_j(p) - mean_j) + o_j(p),  dp/dt = 1 / (T0 * f(p)),
-// with g_j the joint-group amplitude option, T0 = 120 / cadence the nominal stride time, f the
-// stride-time factor. Pelvis: forward progression x = stride_length * p (0 on a treadmill); lateral
-// sway towards the stance leg once per stride; vertical oscillation twice per stride, low in double
-// support and high in mid stance; the mean height is lowered below the standing height by the mean
-// shortening of the stance leg computed from the curves with a planar thigh-shank leg (segment
-// ratios of Drillis & Contini 1966 as tabulated in Winter, "Biomechanics and Motor Control of Human
-// Movement", 4th ed. 2009, Fig. 4.1: hip-joint height 0.530 H, thigh 0.245 H, shank 0.246 H, ankle
-// height 0.039 H for body height H), so that the feet stay near the floor. The exact foot-floor
-// contact needs the leg model and is not attempted here.
-//
-// ---------------------------------------------------------------------------------------------------
-// Jumping jack (no normative curves exist; this is our parametric model). One cycle of duration
-// T = 120 / jump_rate holds two jumps: contact with the feet together [0, t_c), flight opening the
-// legs [t_c, T/2), contact with the feet apart [T/2, T/2 + t_c), flight closing the legs [T/2 + t_c, T).
-// The flight time follows from the jump height h, t_f = sqrt(8 h / g) (apex of a flight between equal
-// take-off and landing heights), and t_c = T/2 - t_f. With s the time since the start of a phase:
-//   abduction  b(t) = alpha * S(s / t_f) in the opening flight, alpha * (1 - S(s / t_f)) in the
-//              closing flight, alpha apart and 0 together; S(u) = 3u^2 - 2u^3 (C1 smoothstep).
-//              hip_adduction = -b (both sides), hip_rotation = -rho * b / alpha (external).
-//   contact    q(t) = q_flight + (q_peak - q_flight) * sin^2(pi s / t_c) for hip flexion, knee
-//              flexion and ankle angle (C1 with the constant flight value); in flight knee = k_f,
-//              hip flexion = h_f, ankle = -P (plantarflexed, toes pointed).
-//   pelvis z   contact k (k = together, apart): z = z_k - A_k sin(pi s / t_c) (half-sine dip of a
-//              spring-mass stance); flight from contact k to m: z = z_k + v_km s - g s^2 / 2 with
-//              v_km = (z_m - z_k) / t_f + g t_f / 2 (ballistic, lands at z_m after t_f). The take-off
-//              and landing speeds of a contact are equal and opposite (the two flights mirror each
-//              other), so A_k = v_k t_c / pi, v_k the take-off speed of contact k, makes z C1
-//              across every touchdown and take-off. The opening flight must rise (v > 0):
-//              Validate() rejects a jump_height too low for hip_abduction.
-//   z_k        planar leg at touchdown: cos(b_k) (l_t cos h_f + l_s cos(k_f - h_f)) + h_a cos P +
-//              l_f sin P, landing on the ball of the foot (l_f = forefoot lever, 0.75 of the foot
-//              length 0.152 H, Drillis & Contini via Winter Fig. 4.1; the 0.75 is our estimate).
-//   q_peak     knee K_k, hip flexion (1 - r) K_k and ankle dorsiflexion r K_k (r = ankle_share;
-//              thigh and shank tilt (1 - r) K_k and r K_k from vertical, foot flat). K_k is by
-//              default derived so that the foot is flat on the floor at mid contact:
-//              cos(b_k) (l_t cos((1 - r) K_k) + l_s cos(r K_k)) + h_a = z_k - A_k (solved by
-//              bisection). An explicit knee_flexion overrides it (the feet then leave or enter the
-//              floor at mid contact).
-// The pelvis stays on the spot (x, y fixed; no pelvis rotation other than the heading). With
-// amplitude_cv > 0 the amplitudes of b, hip rotation, knee, hip flexion and ankle get per-cycle,
-// per-side factors (interpolated like the walking factors); timing and pelvis heights keep their
-// nominal values, so the feet are then only approximately on the floor.
-// ---------------------------------------------------------------------------------------------------
+// How the walking cycle (normative curves, stride-to-stride variation, pelvis) and the jumping
+// jacks (contact and flight phases, ballistic pelvis) are built: docs/METHODS.md, "model:
+// procedural motion".
 #pragma once
 
 #include <array>
@@ -158,7 +108,7 @@ struct JumpingJackOptions {
   // External hip rotation with the feet apart (toes out), radians (default 5 deg).
   double hip_external_rotation = 0.08726646259971647;
   // Peak knee flexion in contact, radians. 0 (default): derived so that the foot is flat on the
-  // floor at mid contact (see the model above); typically 40-60 deg.
+  // floor at mid contact (docs/METHODS.md, "model: procedural motion"); typically 40-60 deg.
   double knee_flexion = 0.0;
   // Knee and hip flexion in flight, radians (default 5 and 3 deg).
   double flight_knee_flexion = 0.08726646259971647;

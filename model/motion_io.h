@@ -12,7 +12,7 @@
 // negative, so flip knee_angle_* before feeding such a model). The pelvis is converted to OpenSim's
 // Y-up ground (see OpenSimPelvisFromWorld). The header's free text starts with the line
 // "Written by legtrack." (core/opensim_storage.h kLegtrackMotionMarker), by which legtrack-prior and
-// legtrack-convert --reference read the file with our signs instead of guessing the knee sign. The
+// the convert stage's reference comparison read the file with our signs instead of guessing the knee sign. The
 // table is written and read by core/ (opensim_storage).
 #pragma once
 

@@ -13,36 +13,10 @@
 // hold dimension() values in joint_names() order; JointAngles overloads take the full 12-vector
 // (kJointNames order) and use the prior's joints only (uniform over the others and over the root).
 //
-// Speed and exactness (the block sums are in kernel_sum.h):
-//   - kBruteForce: every sample, in blocks of 64 stored relative to the block centre (squared
-//     distances as |y|^2 - 2 y.(x - c) + |x - c|^2, rounding ~1e-16 (r + |x - c|)^2), vectorised
-//     over samples (AVX2 + FMA where the CPU has it, chosen at run time; else the portable build),
-//     no allocation per query. Terms below exp(-700) of the largest are counted as exp(-700).
-//   - kTruncated: FLANN KDTreeSingleIndex radius search; the kernels are summed as the tree reports
-//     them (a custom result set, no result lists). Bound: with n_in samples inside radius r and the
-//     nearest at distance d_min, the omitted weight relative to the kept weight is at most
-//     B = (N - n_in) exp(-(r^2 - d_min^2) / (2 sigma^2)), and |log p_truncated - log p| <= B. The
-//     search starts at r^2 = sigma^2 (radius_margin^2 + 2 ln(N / tol)); if B > tol (or the ball is
-//     empty, far from the data) it falls back to the nearest sample (1-NN search) and repeats the
-//     radius search with r^2 = d_min^2 + 2 sigma^2 ln(N / tol), which guarantees B <= tol. The
-//     gradient error is then at most B (D + r) / sigma^2, D the largest sample distance from theta.
-//     FLANN allocates a 12-double scratch vector per search.
-//   - kBlockCulled: the same blocks, ordered by a median-split partition (near blocks near in
-//     memory), each with a bounding ball. Per query: every ball gives an upper bound E_b on its
-//     block's kernel exponents; the block the query is deepest in is summed first, the others are
-//     binned by E_b (bins one unit of exponent wide) and summed nearest bin first, and the sum stops
-//     as soon as the bound on everything left, R = sum of count_b exp(E_b) over the blocks not yet
-//     summed, is at most tol x the kernel sum so far (a dual bound: it uses the actual sum, not the
-//     largest term, and the actual block bounds, not N). The skipped weight is then at most tol x
-//     the kept weight: |log p_culled - log p| <= log(1 + tol) <= tol, and the gradient error is at
-//     most tol (D + |m - theta|) / sigma^2, D the largest distance of a skipped sample. No tree
-//     search, no allocation per query (~72 KB of stack scratch).
-//   - kAuto: brute force up to auto_brute_force_max_samples, block culling above. Measured here
-//     (bench/prior_bench, bench/prior_peer_sklearn.py, 12-D walking-like data) block culling beats
-//     FLANN's radius search at every N: a ball of 8 sigma holds ~15% of 100,000 walking samples,
-//     and FLANN visits them one virtual call at a time; kTruncated stays for comparison and for data
-//     where the ball is small. On those data the culled sum visits ~23% of the samples at
-//     N = 10,000 and 100,000 (the exact sum needs ~12%; the rest is the looseness of the balls).
+// Search methods (DensitySearch): kBruteForce sums every sample in vectorised blocks; kTruncated
+// sums the samples of a FLANN radius search, with a bound on the weight left out; kBlockCulled sums
+// blocks nearest first and stops once the bound on the rest is at most tol x the sum so far; kAuto
+// picks by N. Their bounds and measured speeds: docs/METHODS.md, "prior: the Parzen prior's sums".
 // All query methods are const and thread-safe: one prior serves many tracker threads.
 #pragma once
 
@@ -64,7 +38,7 @@ std::string DensitySearchToString(DensitySearch search);
 DensitySearch StringToDensitySearch(const std::string& text, const std::string& where = "search");
 
 struct ParzenPriorOptions {
-  // How queries visit the samples (see the header comment). kAuto picks by N.
+  // How queries visit the samples (the header comment; docs/METHODS.md). kAuto picks by N.
   DensitySearch search = DensitySearch::kAuto;
   // kAuto uses brute force up to this many samples (>= 1), block culling above: up to 4 blocks of
   // 64 samples, where there is little to cull.

@@ -116,7 +116,7 @@ struct DisturbanceOptions {
   std::string Validate() const;
 };
 
-// The paper's scenarios (issue 4). The motion preset `jumping` is not one of these: it chooses the
+// The paper's scenarios (its section 4). The motion preset `jumping` is not one of these: it chooses the
 // motion, and its images use noise25.
 enum class DisturbancePreset {
   kClean,    // "clean": no disturbance

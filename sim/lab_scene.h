@@ -1,27 +1,9 @@
 // The pictures of a synthetic session: a procedural lab seen through a calibrated, distorted camera
 // (core/camera.h), with the subject drawn into it by the project's rasteriser.
 //
-// The lab (world frame, z up, floor z = 0, metres): a room of 8 m x 8 m x 3 m centred on the world
-// origin. The floor has 0.5 m tiles of slightly different gray (per-tile tone from a hash of the
-// tile and the seed), 8 mm dark grout lines and a fine mottled texture (value noise at 3 cm); the
-// walls have 1.2 m panels of alternating tone, a dark skirting board, a rail at 1 m and a few seeded
-// rectangles per wall (doors, posters, cupboards), brighter towards the ceiling; the ceiling is light
-// gray with light panels. Nothing in it is as dark as the suit everywhere, but the skirting, the
-// grout and some rectangles are: the background is not separable by a threshold.
-// The lab is ray-cast per sample (PixelToRay: the exact distorted camera) with supersample^2
-// samples per pixel, once per camera: it does not move.
-//
-// The subject: its vertices are projected through the same camera (Camera::ProjectPointInCam) and
-// rasterised at supersample x the resolution; a sample (i, j) of pixel (x, y) sits at
-// (x + (i + 0.5) / s - 0.5, y + (j + 0.5) / s - 0.5), the rasteriser's pixel centres at the fine
-// resolution. A pixel's colour is the mean of its samples (body shade or lab), so edges are
-// anti-aliased. With an odd s the middle sample is the pixel centre itself: the id buffers and masks
-// are those of the middle sample, i.e. of the pixel centre (DESIGN.md pixel convention, the
-// rasteriser's coverage rule).
-//
-// Lighting: the lab is shaded at render time (fixed lights); the body by Lambert + ambient with the
-// light above the camera (render::ShadingOptions, ambient 0.55, diffuse 0.45: a dark suit with slight
-// shading). A global gain (ScenarioOptions::scene) multiplies everything per frame.
+// The id buffers and masks are those of the pixel centre (an odd supersample puts a sample there).
+// The lab (room, floor tiles, walls), how the subject is sampled and anti-aliased, and the lighting:
+// docs/METHODS.md, "sim: the lab and the subject's pictures".
 #pragma once
 
 #include <Eigen/Core>

@@ -1,4 +1,4 @@
-// The default synthetic camera rig (issue 4): N cameras on a horizontal ring around the capture
+// The default synthetic camera rig: N cameras on a horizontal ring around the capture
 // volume, all looking at the volume centre, with realistic machine-vision intrinsics, mild lens
 // distortion and small seeded perturbations, like a real lab's rig after mounting. And a check that
 // names cameras which see nothing of the subject.
@@ -38,7 +38,7 @@ struct RingRigOptions {
   // diagonals, so none has a pure side view of a walk along x (one leg hides the other) or a pure
   // frontal one (knee flexion is hard to see).
   double first_azimuth = 0.7853981633974483;
-  // Image size in pixels, each side in [16, 8192]. The issue's sizes are 640x480 (default) and 1280x1024.
+  // Image size in pixels, each side in [16, 8192]. The usual sizes are 640x480 (default) and 1280x1024.
   int image_width = 640;
   int image_height = 480;
   // Vertical field of view, radians, in (0, 2.6) (0.6981 = 40 degrees). fy = fx = (image_height / 2)
@@ -94,8 +94,8 @@ Rig GenerateRingRig(const RingRigOptions& options = {});
 bool CameraSeesBox(const Camera& camera, const Eigen::AlignedBox3d& box);
 
 // Names of the rig's cameras that see nothing of `box` (e.g. the subject's bounding box), in rig
-// order: the issue's "a rig with a camera that sees nothing of the subject (warned, with the camera
-// named)". Empty when every camera sees some of it.
+// order, for the warning that names a camera seeing nothing of the subject. Empty when every camera
+// sees some of it.
 std::vector<std::string> CamerasNotSeeing(const Rig& rig, const Eigen::AlignedBox3d& box);
 
 }  // namespace legtrack

@@ -289,8 +289,8 @@ struct ScenarioOverrides {
   std::uint64_t random_seed = 0;
   std::optional<int> num_threads;  // num_threads, in [0, 1024]
 };
-// Applies the overrides and validates the result. InputError naming the flag (--frames, --size,
-// --threads) for a value out of range (--frames 0 included), and --size with a rig file.
+// Applies the overrides and validates the result. InputError naming the override by its
+// command-line name for a value out of range (0 frames included), and an image size with a rig file.
 void ApplyOverrides(const ScenarioOverrides& overrides, ScenarioOptions* scenario);
 
 // The resolved scenario as YAML (every field, in the layout above; no preset key: it is resolved),

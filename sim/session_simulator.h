@@ -35,7 +35,7 @@
 // before anything is written; the session is written into "<out>.partial" (core/output_transaction.h
 // StagedOutputFolder) and renamed to <out> when complete, so a failure never leaves a half-written
 // session under the asked name (the partial folder is removed). An existing <out> is replaced only
-// with --overwrite and only when it is a session this program wrote (its .legtrack-output marker, or a
+// with SimulateRunOptions::overwrite and only when it is a session this program wrote (its .legtrack-output marker, or a
 // session of an earlier version: simulation.yaml and only the simulator's files); a folder holding a
 // user's files, or a file, is never deleted.
 //
