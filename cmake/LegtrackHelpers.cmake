@@ -118,6 +118,14 @@ function(_legtrack_discover name label filter)
     DISCOVERY_TIMEOUT 60)
 endfunction()
 
+# A check written in Python (stdlib only) as one ctest case, labelled `unit`, with the unit timeout:
+#   legtrack_add_script_test(<Suite.Case> <script> [args...])
+function(legtrack_add_script_test name script)
+  math(EXPR timeout "${_legtrack_timeout_unit} * ${LEGTRACK_TEST_TIMEOUT_SCALE}")
+  add_test(NAME ${name} COMMAND "${Python3_EXECUTABLE}" "${script}" ${ARGN})
+  set_tests_properties(${name} PROPERTIES LABELS unit TIMEOUT ${timeout})
+endfunction()
+
 function(legtrack_add_test name)
   cmake_parse_arguments(ARG "" "LABEL;E2E;REAL_DATA" "SOURCES;DEPS" ${ARGN})
   add_executable(${name} ${ARG_SOURCES})

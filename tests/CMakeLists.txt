@@ -10,9 +10,10 @@ add_subdirectory(bad_input)
 
 # docs/ARCHITECTURE.md's layer table against the targets CMake builds (the list written by
 # legtrack_write_target_list): every target named exists, every library is named, none links upward.
-add_test(NAME Architecture.LayerTableMatchesTheBuiltTargets
-  COMMAND "${Python3_EXECUTABLE}" "${PROJECT_SOURCE_DIR}/scripts/check_architecture.py"
-          "${PROJECT_SOURCE_DIR}/docs/ARCHITECTURE.md" "${CMAKE_BINARY_DIR}/targets.txt")
-math(EXPR _architecture_timeout "${_legtrack_timeout_unit} * ${LEGTRACK_TEST_TIMEOUT_SCALE}")
-set_tests_properties(Architecture.LayerTableMatchesTheBuiltTargets PROPERTIES
-  LABELS unit TIMEOUT ${_architecture_timeout})
+legtrack_add_script_test(Architecture.LayerTableMatchesTheBuiltTargets
+  "${PROJECT_SOURCE_DIR}/scripts/check_architecture.py"
+  "${PROJECT_SOURCE_DIR}/docs/ARCHITECTURE.md" "${CMAKE_BINARY_DIR}/targets.txt")
+# scripts/compare_outputs.py (two demo runs compared) on trees the test makes itself.
+legtrack_add_script_test(CompareOutputs.FindsExactlyTheDifferencesBetweenTwoRuns
+  "${CMAKE_CURRENT_SOURCE_DIR}/scripts/compare_outputs_test.py" "${PROJECT_SOURCE_DIR}/scripts"
+  "${CMAKE_BINARY_DIR}/test-tmp/compare_outputs_test")
