@@ -1,22 +1,30 @@
 #!/usr/bin/env python3
 """Compares two output trees file by file, e.g. two runs of the demo (scripts/demo.sh).
 
-Usage: compare_outputs.py A B [--show N]
+Usage: compare_outputs.py A B [--show N] [--tolerance GLOB=REL]...
 
 The trees must hold the same files. A file is the same when its bytes are equal, or else
   - text (UTF-8 without NUL bytes): when equal line by line after normalising what legitimately
     differs between two runs: each tree's own root path (as given and resolved) becomes <OUT>, the
     program version in "legtrack X.Y.Z" becomes <version>, date-times become <time>, this machine's
-    host name becomes <host>, and the values of duration fields (YAML keys `seconds`, `duration_s`,
-    `elapsed`, `wall_time`, `runtime`) become <duration>;
+    host name becomes <host>, the values of duration fields (YAML keys `seconds`, `duration_s`,
+    `elapsed`, `wall_time`, `runtime`) become <duration>, and measured rates ("18735 frames/s")
+    become <rate>; in files matching a tolerance's glob (relative path) numbers then count as equal
+    within that relative tolerance (or 1e-12 absolute), the rest of the line exactly;
   - PNG: when the decoded pixels (size, bit depth, colour type, palette and pixel rows) are equal,
     whatever the compression, filters or ancillary chunks (8- and 16-bit, not interlaced; an
     interlaced PNG is compared by its bytes only).
+Default tolerance: the camera calibration's outputs (calibration/*.yaml: rig, report, comparison)
+within 1e-8. Two runs of the same build differ there by up to 4e-9 (the initial RMS) and 1e-10
+(the calibrated values): the calibration's parallel sums add in thread order. Every other file of
+the demo is byte-identical from run to run. --tolerance replaces the default (GLOB=0: exact).
+
 Prints each difference (the first differing line of a text file) and a summary; exits 0 when the
 trees are the same, 1 when they differ, 2 on bad arguments.
 """
 
 import argparse
+import fnmatch
 import os
 import re
 import socket
@@ -28,6 +36,10 @@ TIME = re.compile(r"\d{4}-\d\d-\d\d[T ]\d\d:\d\d(:\d\d(\.\d+)?)?(Z|[+-]\d\d:?\d\
 VERSION = re.compile(r"\blegtrack \d+\.\d+\.\d+\S*")
 # A YAML key whose value is a measured run time: the whole value (scalar or flow mapping) goes.
 DURATION = re.compile(r"^(\s*(- )?(seconds|duration_s|elapsed|elapsed_s|wall_time|runtime)\s*:).*$")
+RATE = re.compile(r"\b\d+(\.\d+)? (frames|samples|iterations|images)/s\b")
+NUMBER = re.compile(r"[-+]?(?:\d+\.\d*|\.\d+|\d+)(?:[eE][-+]?\d+)?")
+ABSOLUTE_TOLERANCE = 1e-12
+DEFAULT_TOLERANCES = [("calibration/*.yaml", 1e-8)]
 PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
 
 
@@ -67,6 +79,7 @@ def normaliser(root):
                 line = line.replace(r, "<OUT>")
         line = VERSION.sub("legtrack <version>", line)
         line = TIME.sub("<time>", line)
+        line = RATE.sub(r"<rate> \2/s", line)
         if host and len(host) > 2:
             line = line.replace(host, "<host>")
         return DURATION.sub(r"\1 <duration>", line)
@@ -74,12 +87,23 @@ def normaliser(root):
     return normalise
 
 
-def compare_text(text_a, text_b, norm_a, norm_b):
+def numbers_close(line_a, line_b, tolerance):
+    """Whether two lines differ only in numbers, each pair within `tolerance` (relative)."""
+    if tolerance <= 0 or NUMBER.sub("#", line_a) != NUMBER.sub("#", line_b):
+        return False
+    for a, b in zip(NUMBER.findall(line_a), NUMBER.findall(line_b)):
+        x, y = float(a), float(b)
+        if abs(x - y) > max(ABSOLUTE_TOLERANCE, tolerance * max(abs(x), abs(y))):
+            return False
+    return True
+
+
+def compare_text(text_a, text_b, norm_a, norm_b, tolerance=0.0):
     """None when equal after normalising, else a description of the first differing line."""
     lines_a = [norm_a(l) for l in text_a.splitlines()]
     lines_b = [norm_b(l) for l in text_b.splitlines()]
     for number, (a, b) in enumerate(zip(lines_a, lines_b), 1):
-        if a != b:
+        if a != b and not numbers_close(a, b, tolerance):
             return f"line {number}:\n      A: {a[:200]}\n      B: {b[:200]}"
     if len(lines_a) != len(lines_b):
         return f"{len(lines_a)} lines in A, {len(lines_b)} in B"
@@ -174,7 +198,14 @@ def compare_png(data_a, data_b):
     return "same"
 
 
-def compare_file(path_a, path_b, norm_a, norm_b):
+def tolerance_of(relative, tolerances):
+    for pattern, tolerance in tolerances:
+        if fnmatch.fnmatch(relative, pattern):
+            return tolerance
+    return 0.0
+
+
+def compare_file(path_a, path_b, norm_a, norm_b, tolerance=0.0):
     """(result, detail): result is 'same', 'normalised' (same after normalising) or 'differs'."""
     data_a, data_b = read(path_a), read(path_b)
     if data_a == data_b:
@@ -185,7 +216,7 @@ def compare_file(path_a, path_b, norm_a, norm_b):
     text_a, text_b = as_text(data_a), as_text(data_b)
     if text_a is None or text_b is None:
         return "differs", f"differs (binary, {len(data_a)} bytes in A, {len(data_b)} in B)"
-    detail = compare_text(text_a, text_b, norm_a, norm_b)
+    detail = compare_text(text_a, text_b, norm_a, norm_b, tolerance)
     return ("normalised", None) if detail is None else ("differs", "differs (text) at " + detail)
 
 
@@ -194,7 +225,17 @@ def main(argv):
     parser.add_argument("a", help="the first output tree")
     parser.add_argument("b", help="the second output tree")
     parser.add_argument("--show", type=int, default=20, help="differences printed at most (default 20)")
+    parser.add_argument("--tolerance", action="append", default=None, metavar="GLOB=REL",
+                        help="relative tolerance of the numbers in text files matching GLOB "
+                             "(replaces the default calibration/*.yaml=1e-8; repeatable)")
     args = parser.parse_args(argv[1:])
+    try:
+        tolerances = DEFAULT_TOLERANCES if args.tolerance is None else [
+            (t.rsplit("=", 1)[0], float(t.rsplit("=", 1)[1])) for t in args.tolerance]
+    except (ValueError, IndexError):
+        print(f"compare_outputs: --tolerance takes GLOB=REL, e.g. 'calibration/*.yaml=1e-8', "
+              f"not {args.tolerance}", file=sys.stderr)
+        return 2
     for root in (args.a, args.b):
         if not os.path.isdir(root):
             print(f"compare_outputs: {root} is not a folder", file=sys.stderr)
@@ -208,7 +249,7 @@ def main(argv):
     problems = [f"only in A: {p}" for p in only_a] + [f"only in B: {p}" for p in only_b]
     for relative in common:
         result, detail = compare_file(os.path.join(args.a, relative), os.path.join(args.b, relative),
-                                      norm_a, norm_b)
+                                      norm_a, norm_b, tolerance_of(relative, tolerances))
         counts[result] += 1
         if result == "differs":
             problems.append(f"{relative}: {detail}")
@@ -217,7 +258,7 @@ def main(argv):
     if len(problems) > args.show:
         print(f"... and {len(problems) - args.show} more")
     print(f"compared {len(common)} files: {counts['same']} byte-identical, {counts['normalised']} the same "
-          f"after normalising (paths, versions, times, durations, PNG encoding), {counts['differs']} "
+          f"after normalising (paths, versions, times, durations, rates, PNG encoding, tolerances), {counts['differs']} "
           f"differ; {len(only_a)} only in A ({args.a}), {len(only_b)} only in B ({args.b})")
     same = not problems
     print("the trees are the same" if same else "the trees differ")

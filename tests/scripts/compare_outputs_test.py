@@ -48,12 +48,15 @@ def make_tree(root, variant):
           % (("0.9", "1.4") if b else ("0.1", "0.2")))
     write(root, "log.txt", f"started {'2026-12-24T21:00:05Z' if b else '2026-12-24T20:11:00Z'}\n")
     write(root, "angles.csv", "frame,time,knee\n0,0,0.5\n1,0.01,0.25\n")
+    write(root, "convert/convert.yaml", f"ik: \"59 frames, 0 flagged; {'1339' if b else '18735'} frames/s\"\n")
+    # The calibration's run-to-run jitter: within the default tolerance of calibration/*.yaml.
+    write(root, "calibration/rig.yaml", "K: [%s, 656.18]\nk1: -5e-15\n" % ("656.2341592138109" if b else "656.2341592138106"))
     write(root, "picture.png", png(9, 6, pixels, 1 if b else 0, 9 if b else 1,
                                    chunk(b"tIME", b"\x07\xea\x0c\x18\x15\x00\x05") if b else b""))
 
 
-def run(script, a, b):
-    result = subprocess.run([sys.executable, script, a, b], capture_output=True, text=True)
+def run(script, a, b, *options):
+    result = subprocess.run([sys.executable, script, a, b, *options], capture_output=True, text=True)
     return result.returncode, result.stdout + result.stderr
 
 
@@ -73,7 +76,8 @@ def main(argv):
 
     code, out = run(script, a, b)
     check(code == 0 and "the trees are the same" in out,
-          "two runs differing only in root path, version, times, durations and PNG encoding are the same", out)
+          "two runs differing only in root path, version, times, durations, rates, the calibration's "
+          "jitter and PNG encoding are the same", out)
 
     write(b, "angles.csv", "frame,time,knee\n0,0,0.5\n1,0.01,0.26\n")
     code, out = run(script, a, b)
@@ -85,6 +89,16 @@ def main(argv):
     check(code == 1 and "report.yaml: differs (text) at line 1" in out,
           "a changed value beside a duration is a difference", out)
     make_tree(b, "B")
+
+    write(b, "calibration/rig.yaml", "K: [656.2341, 656.18]\nk1: -5e-15\n")
+    code, out = run(script, a, b)
+    check(code == 1 and "rig.yaml: differs (text) at line 1" in out,
+          "a calibrated value changed beyond the run-to-run jitter is a difference", out)
+    code, out = run(script, a, b, "--tolerance", "calibration/*.yaml=1e-3")
+    check(code == 0, "a tolerance given replaces the default", out)
+    make_tree(b, "B")
+    code, out = run(script, a, b, "--tolerance", "calibration/*.yaml=0")
+    check(code == 1 and "rig.yaml: differs" in out, "tolerance 0 compares the calibration exactly", out)
 
     pixels = bytearray((x * 7 + y * 3) % 256 for y in range(6) for x in range(9))
     pixels[20] ^= 1
