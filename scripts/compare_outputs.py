@@ -17,8 +17,8 @@ The trees must hold the same files. A file is the same when its bytes are equal,
 Default tolerance: the camera calibration's outputs (calibration/*.yaml: rig, report, comparison)
 within 1e-8. Two runs of the same build differ there by up to 4e-9 (the initial RMS) and 1e-10
 (the calibrated values): the calibration solves on every core, and its sums add in thread order
-(with one thread two runs are byte-identical). Every other file of
-the demo is byte-identical from run to run. --tolerance replaces the default (GLOB=0: exact).
+(with one thread two runs are byte-identical). Every other file of the demo is byte-identical
+from run to run. --tolerance replaces the default (GLOB=0: exact).
 
 Prints each difference (the first differing line of a text file) and a summary; exits 0 when the
 trees are the same, 1 when they differ, 2 on bad arguments.
