@@ -263,12 +263,13 @@ ConvertSummary RunConvert(const std::vector<ConvertTrial>& trials, const Convert
 // ---- The lumbar joint of AddBiomechanics' IK -----------------------------------------------------
 
 // The convert stage's default for the lumbar joint with AddBiomechanics' IK (an explicit free or
-// locked lumbar joint overrides it). AddBiomechanics' IK fits the whole body, the trunk through a free lumbar joint, so
-// the lumbar joint is free when the model has one to free (HasFreeableLumbar of `summary`, the model
-// read WITHOUT WithFreeLumbar) and every trial records at least `kMinTorsoMarkers` of the model's
-// torso markers (TorsoMarkers; recorded: a column of that name with a valid sample), else locked; the
-// reason names the markers or what is missing (the model's lumbar joint, or the first trial short of
-// torso markers and the ones it has). `trials`: as read for RunConvert (ReadConvertTrials).
+// locked lumbar joint overrides it). AddBiomechanics' IK fits the whole body, the trunk through a
+// free lumbar joint, so the lumbar joint is free when the model has one to free (HasFreeableLumbar
+// of `summary`, the model read WITHOUT WithFreeLumbar) and every trial records at least
+// `kMinTorsoMarkers` of the model's torso markers (TorsoMarkers; recorded: a column of that name
+// with a valid sample), else locked; the reason names the markers or what is missing (the model's
+// lumbar joint, or the first trial short of torso markers and the ones it has). `trials`: as read
+// for RunConvert (ReadConvertTrials).
 inline constexpr int kMinTorsoMarkers = 2;  // 3 lumbar rotations about its centre: 2 points off it, as a thigh's
 LumbarChoice ChooseAddBioLumbar(const OsimReadSummary& summary, const std::vector<ConvertTrialInput>& trials);
 

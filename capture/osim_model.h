@@ -5,8 +5,8 @@
 // the walker knee's coupled rotations and translations included) for IK that is compared with
 // OpenSim's or AddBiomechanics' IK. Two kinematics of one file, then: the LegModel (pure revolute
 // twists, the knee on a fitted fixed axis; what the tracker uses) and the exact chain (what
-// ReadOsimLegModelAndChain hands to the IK, as the convert stage does with an .osim model). They share the
-// pelvis frame, the angle signs and the marker indices, and agree to < 1e-9 m with the knees
+// ReadOsimLegModelAndChain hands to the IK, as the convert stage does with an .osim model). They
+// share the pelvis frame, the angle signs and the marker indices, and agree to < 1e-9 m with the knees
 // straight (tests/capture/osim_model_test.cc ExactChainMatchesOpenSimAtAnyKneeAngle).
 //
 // What is read (both file layouts, the joint and function types), what is built (segments, frames,

@@ -10,10 +10,10 @@
 // pelvis_list, pelvis_rotation (degrees), pelvis_tx, pelvis_ty, pelvis_tz (metres), then the 12 joint
 // angles in degrees with OUR names and OUR signs (knee flexion positive; gait2354 and Hamner store it
 // negative, so flip knee_angle_* before feeding such a model). The pelvis is converted to OpenSim's
-// Y-up ground (see OpenSimPelvisFromWorld). The header's free text starts with the line
-// "Written by legtrack." (core/opensim_storage.h kLegtrackMotionMarker), by which legtrack-prior and
-// the convert stage's reference comparison read the file with our signs instead of guessing the knee sign. The
-// table is written and read by core/ (opensim_storage).
+// Y-up ground (see OpenSimPelvisFromWorld). The header's free text starts with the line "Written by
+// legtrack." (core/opensim_storage.h kLegtrackMotionMarker), by which legtrack-prior and the
+// convert stage's reference comparison read the file with our signs instead of guessing the knee
+// sign. The table is written and read by core/ (opensim_storage).
 #pragma once
 
 #include <filesystem>

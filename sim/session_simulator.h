@@ -32,12 +32,13 @@
 // frames are rendered for nothing: their files are absent, as session.yaml says.
 //
 // Atomicity: everything is validated (scenario, rig, motion file, camera names, the output folder)
-// before anything is written; the session is written into "<out>.partial" (core/output_transaction.h
-// StagedOutputFolder) and renamed to <out> when complete, so a failure never leaves a half-written
-// session under the asked name (the partial folder is removed). An existing <out> is replaced only
-// with SimulateRunOptions::overwrite and only when it is a session this program wrote (its .legtrack-output marker, or a
-// session of an earlier version: simulation.yaml and only the simulator's files); a folder holding a
-// user's files, or a file, is never deleted.
+// before anything is written; the session is written into "<out>.partial"
+// (core/output_transaction.h StagedOutputFolder) and renamed to <out> when complete, so a failure
+// never leaves a half-written session under the asked name (the partial folder is removed). An
+// existing <out> is replaced only with SimulateRunOptions::overwrite and only when it is a session
+// this program wrote (its .legtrack-output marker, or a session of an earlier version:
+// simulation.yaml and only the simulator's files); a folder holding a user's files, or a file, is
+// never deleted.
 //
 // Threads and determinism: frames x cameras are rendered by num_threads workers; each view's random
 // draws come from generators seeded by (random_seed, camera, frame), so the files are byte-identical
