@@ -7,3 +7,13 @@ add_subdirectory(prior)
 add_subdirectory(capture)
 add_subdirectory(sim)
 add_subdirectory(bad_input)
+
+# docs/ARCHITECTURE.md's layer table against the targets CMake builds (the list written by
+# legtrack_write_target_list): every target named exists, every library is named, none links upward.
+legtrack_add_script_test(Architecture.LayerTableMatchesTheBuiltTargets
+  "${PROJECT_SOURCE_DIR}/scripts/check_architecture.py"
+  "${PROJECT_SOURCE_DIR}/docs/ARCHITECTURE.md" "${CMAKE_BINARY_DIR}/targets.txt")
+# scripts/compare_outputs.py (two demo runs compared) on trees the test makes itself.
+legtrack_add_script_test(CompareOutputs.FindsExactlyTheDifferencesBetweenTwoRuns
+  "${CMAKE_CURRENT_SOURCE_DIR}/scripts/compare_outputs_test.py" "${PROJECT_SOURCE_DIR}/scripts"
+  "${CMAKE_BINARY_DIR}/test-tmp/compare_outputs_test")
