@@ -13,7 +13,7 @@
 #include "render/mesh.h"
 #include "render/rasterizer.h"
 
-namespace legtrack::render {
+namespace legtrack {
 namespace {
 
 // An icosphere with 5,120 triangles in front of a pinhole, sized so that its silhouette covers 10% of
@@ -128,6 +128,6 @@ BENCHMARK(BM_AllBuffersShaded) LEGTRACK_SIZES;
 BENCHMARK(BM_SilhouetteIdsThreads)->Args({1280, 1024, 2})->Unit(benchmark::kMicrosecond)->UseRealTime();
 
 }  // namespace
-}  // namespace legtrack::render
+}  // namespace legtrack
 
 BENCHMARK_MAIN();

@@ -12,7 +12,7 @@
 
 #include "render/textured_scene.h"
 
-namespace legtrack::render {
+namespace legtrack {
 namespace {
 
 // A 0.5 m cube 3.5 m from a camera with realistic intrinsics for its size and mild distortion.
@@ -39,8 +39,8 @@ struct CubeView {
 
     const double edge = 0.5, margin = 0.04, gap = 0.04;
     const double tag = 0.5 * (edge - 2 * margin - gap);
-    const std::vector<TargetFace> faces = AxisAlignedCubeFaces(Eigen::Vector3d::Constant(-0.5 * edge), edge);
-    std::vector<TargetTag> tags;
+    const std::vector<TexturedFace> faces = AxisAlignedCubeFaces(Eigen::Vector3d::Constant(-0.5 * edge), edge);
+    std::vector<TexturedTag> tags;
     std::vector<TagBitImage> images;
     std::mt19937 random(1);
     for (size_t f = 0; f < faces.size(); ++f) {
@@ -117,6 +117,6 @@ BENCHMARK(BM_CubeUncached) LEGTRACK_ARGS;
 BENCHMARK(BM_RayTable) LEGTRACK_ARGS;
 
 }  // namespace
-}  // namespace legtrack::render
+}  // namespace legtrack
 
 BENCHMARK_MAIN();

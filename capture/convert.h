@@ -161,7 +161,7 @@ struct ConvertOptions {
   std::string reference_model = "auto";
   // Encodes a chart as PNG bytes, for the per-trial pictures; empty (default) = no pictures. The
   // library does not link OpenCV: legtrack-convert passes render/chart.h LineChartPng.
-  std::function<std::string(const render::LineChart&)> chart_png;
+  std::function<std::string(const LineChart&)> chart_png;
   // Throws InputError naming the first invalid field.
   void Validate() const;
 };

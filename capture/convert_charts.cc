@@ -27,8 +27,8 @@ constexpr JointKind kJointKinds[] = {
     {"subtalar inversion", kSubtalarAngleR, kSubtalarAngleL},
 };
 
-render::ChartSeries Series(const std::string& label, const Bgr8& colour, bool dashed) {
-  render::ChartSeries s;
+ChartSeries Series(const std::string& label, const Bgr8& colour, bool dashed) {
+  ChartSeries s;
   s.label = label;
   s.colour = colour;
   s.dashed = dashed;
@@ -36,8 +36,8 @@ render::ChartSeries Series(const std::string& label, const Bgr8& colour, bool da
 }
 
 // Our angle j in degrees per frame, NaN where flagged.
-render::ChartSeries OurAngle(const IkTrialResult& ik, int joint, const std::string& label, const Bgr8& colour) {
-  render::ChartSeries s = Series(label, colour, false);
+ChartSeries OurAngle(const IkTrialResult& ik, int joint, const std::string& label, const Bgr8& colour) {
+  ChartSeries s = Series(label, colour, false);
   for (size_t f = 0; f < ik.frames.size(); ++f) {
     s.x.push_back(ik.times[f]);
     s.y.push_back(ik.frames[f].flagged ? kNaN : ik.frames[f].pose.angles[joint] * kToDegrees);
@@ -68,7 +68,7 @@ std::string HeldText(double value) {
 
 }  // namespace
 
-std::vector<render::ChartShadedRange> FlaggedFrameRanges(const IkTrialResult& ik) {
+std::vector<ChartShadedRange> FlaggedFrameRanges(const IkTrialResult& ik) {
   std::vector<double> intervals;
   for (size_t f = 1; f < ik.times.size(); ++f) intervals.push_back(ik.times[f] - ik.times[f - 1]);
   double dt = 0.0;
@@ -76,7 +76,7 @@ std::vector<render::ChartShadedRange> FlaggedFrameRanges(const IkTrialResult& ik
     std::nth_element(intervals.begin(), intervals.begin() + intervals.size() / 2, intervals.end());
     dt = intervals[intervals.size() / 2];
   }
-  std::vector<render::ChartShadedRange> ranges;
+  std::vector<ChartShadedRange> ranges;
   for (size_t f = 0; f < ik.frames.size();) {
     if (!ik.frames[f].flagged) {
       ++f;
@@ -90,14 +90,14 @@ std::vector<render::ChartShadedRange> FlaggedFrameRanges(const IkTrialResult& ik
   return ranges;
 }
 
-render::LineChart TrialAnglesChart(const ConvertedTrial& trial) {
-  render::LineChart chart;
+LineChart TrialAnglesChart(const ConvertedTrial& trial) {
+  LineChart chart;
   chart.title = trial.input.trial.filename().string() + ": joint angles (deg)";
   if (trial.reference) chart.title += " vs " + trial.reference->source.filename().string() + " (dashed)";
   chart.x_label = "time (s)";
   chart.columns = 2;
   chart.shaded_label = "flagged frames";
-  const std::vector<render::ChartShadedRange> flagged = FlaggedFrameRanges(trial.ik);
+  const std::vector<ChartShadedRange> flagged = FlaggedFrameRanges(trial.ik);
   int time_column = -1;
   double to_degrees = 1.0;
   if (trial.reference) {
@@ -105,7 +105,7 @@ render::LineChart TrialAnglesChart(const ConvertedTrial& trial) {
     to_degrees = trial.reference->in_degrees ? 1.0 : kToDegrees;
   }
   for (const JointKind& kind : kJointKinds) {
-    render::ChartPanel panel;
+    ChartPanel panel;
     panel.title = kind.title;
     // A flat line at 0 reads as a failed fit unless the title says the joint was held there.
     double right_value = 0.0, left_value = 0.0;
@@ -130,7 +130,7 @@ render::LineChart TrialAnglesChart(const ConvertedTrial& trial) {
         if (column < 0) continue;
         const bool knee = joint == kKneeAngleR || joint == kKneeAngleL;
         const double sign = knee && trial.reference_knee_flexion_negative ? -1.0 : 1.0;
-        render::ChartSeries s = Series(label, colour, true);
+        ChartSeries s = Series(label, colour, true);
         for (const auto& row : trial.reference->rows) {
           s.x.push_back(row[time_column]);
           s.y.push_back(sign * to_degrees * row[column]);
@@ -143,22 +143,22 @@ render::LineChart TrialAnglesChart(const ConvertedTrial& trial) {
   return chart;
 }
 
-render::LineChart TrialMarkerErrorChart(const ConvertedTrial& trial) {
+LineChart TrialMarkerErrorChart(const ConvertedTrial& trial) {
   const bool any_excluded = trial.ik.summary.num_excluded_markers > 0;
-  render::LineChart chart;
+  LineChart chart;
   chart.title = trial.input.trial.filename().string() + ": marker errors (mm)" + (any_excluded ? "" : ", markers fitted by IK");
   chart.x_label = "time (s)";
   chart.shaded_label = "flagged frames";
   // One panel of a frame's RMS and max: the fitted markers' (excluded = false) or the excluded ones'.
   auto error_panel = [&](bool excluded) {
-    render::ChartPanel panel;
+    ChartPanel panel;
     panel.y_label = "mm";
     panel.y_include = {0.0};
     panel.shaded = FlaggedFrameRanges(trial.ik);
     if (any_excluded) {
       panel.title = excluded ? "markers excluded from the fit (seen, not fitted)" : "markers fitted";
     }
-    render::ChartSeries rms = Series("RMS", kLeftColour, false), max = Series("max", kRightColour, false);
+    ChartSeries rms = Series("RMS", kLeftColour, false), max = Series("max", kRightColour, false);
     for (size_t f = 0; f < trial.ik.frames.size(); ++f) {
       const IkFrameResult& r = trial.ik.frames[f];
       rms.x.push_back(trial.ik.times[f]);
@@ -169,7 +169,7 @@ render::LineChart TrialMarkerErrorChart(const ConvertedTrial& trial) {
     panel.series = {rms, max};
     return panel;
   };
-  render::ChartPanel fitted = error_panel(false);
+  ChartPanel fitted = error_panel(false);
   // OpenSim's IK guidelines (OpenSim documentation, "Getting Started with Inverse Kinematics").
   fitted.horizontal_lines.push_back({20.0, "RMS guideline 2 cm", kLeftColour, true, 1});
   fitted.horizontal_lines.push_back({40.0, "max guideline 4 cm", kRightColour, true, 1});

@@ -172,7 +172,7 @@ int Run(int argc, char** argv) {
   options.scaling.hip_centre = legtrack::StringToHipCentreMethod(hip);
   options.write_prior = !no_prior;
   if (!no_pictures) {
-    options.chart_png = [](const legtrack::render::LineChart& chart) { return legtrack::render::LineChartPng(chart); };
+    options.chart_png = [](const legtrack::LineChart& chart) { return legtrack::LineChartPng(chart); };
   }
   std::vector<legtrack::ConvertTrial> inputs;
   for (size_t i = 0; i < trials.size(); ++i) {

@@ -193,8 +193,8 @@ bool PosePictureOptions::IsValid(std::string* error) const {
 namespace {
 
 // The posed model as a render mesh (world frame), one segment id per triangle.
-render::TriMesh PosedTriMesh(const LegModel& model, const LegState& state) {
-  render::TriMesh mesh;
+TriMesh PosedTriMesh(const LegModel& model, const LegState& state) {
+  TriMesh mesh;
   mesh.vertices.assign(state.vertices_in_world().begin(), state.vertices_in_world().end());
   mesh.triangles.reserve(model.triangles().size());
   mesh.segment_ids.reserve(model.triangles().size());
@@ -241,9 +241,9 @@ void WritePosePicture(const LegModel& model, const Motion& motion, const std::fi
   if (motion.NumFrames() == 0) ThrowInputError(png_path.string(), "no frames to draw");
   const int n = std::min<int>(options.num_poses, static_cast<int>(motion.NumFrames()));
   LegState state(model);
-  std::vector<render::TriMesh> posed;            // world frame
+  std::vector<TriMesh> posed;            // world frame
   std::vector<Eigen::Vector3d> floor_offsets;     // pelvis position on the floor plane
-  render::TriMesh all_centred;                    // every pose moved to the same floor position
+  TriMesh all_centred;                    // every pose moved to the same floor position
   for (int k = 0; k < n; ++k) {
     const size_t frame = n == 1 ? 0 : (motion.NumFrames() - 1) * k / (n - 1);
     UpdateKinematics(model, motion.poses[frame], &state);
@@ -252,11 +252,11 @@ void WritePosePicture(const LegModel& model, const Motion& motion, const std::fi
     Eigen::Vector3d offset = motion.poses[frame].world_from_pelvis.translation;
     offset.z() = 0.0;
     floor_offsets.push_back(offset);
-    render::TriMesh centred = posed.back();
+    TriMesh centred = posed.back();
     for (auto& v : centred.vertices) v -= offset;
     all_centred.Append(centred);
   }
-  render::PictureOptions picture;
+  PictureOptions picture;
   picture.supersample = options.supersample;
   const std::vector<int> side = SegmentSides(model);
   bool drawn[3] = {false, false, false};  // left, body, right: whether the mesh has triangles there
@@ -269,34 +269,34 @@ void WritePosePicture(const LegModel& model, const Motion& motion, const std::fi
   std::vector<ImageU8> panels;
   // Side view from the subject's right (looking along +y), then the front view (looking along -x).
   for (const Eigen::Vector3d& direction : {Eigen::Vector3d(0, 1, 0), Eigen::Vector3d(-1, 0, 0)}) {
-    const render::LookAtView base =
-        render::FramingView({all_centred}, direction, options.panel_width, options.panel_height, 0.95);
+    const LookAtView base =
+        FramingView({all_centred}, direction, options.panel_width, options.panel_height, 0.95);
     for (int k = 0; k < n; ++k) {
-      render::LookAtView view = base;
+      LookAtView view = base;
       view.eye += floor_offsets[k];
       view.target += floor_offsets[k];
-      panels.push_back(render::RenderPicture({posed[k]}, view, picture));
+      panels.push_back(RenderPicture({posed[k]}, view, picture));
     }
   }
   const Bgr8 gap_colour = Bgr8::FromRgb(255, 255, 255);
-  ImageU8 image = render::TileImages(panels, n, 4, gap_colour);
+  ImageU8 image = TileImages(panels, n, 4, gap_colour);
   if (options.legend) {
-    std::vector<render::LegendItem> items;
+    std::vector<LegendItem> items;
     if (drawn[2]) items.push_back({"right leg", kPoseRightLegColour});
     if (drawn[0]) items.push_back({"left leg", kPoseLeftLegColour});
     if (drawn[1]) items.push_back({"pelvis", kPoseBodyColour});
     for (const char* note : {"top row: from the right", "bottom row: from the front"}) {
-      render::LegendItem item;
+      LegendItem item;
       item.label = note;
       item.swatch = false;
       items.push_back(item);
     }
-    render::LegendStripOptions legend;
+    LegendStripOptions legend;
     // Labels in proportion to the panels (0.5 at the default 240 x 360 px), readable at the smallest.
     legend.font_scale =
         std::clamp(0.5 * std::min(options.panel_height / 360.0, options.panel_width / 240.0), 0.35, 2.0);
     legend.background = gap_colour;
-    image = StackUnder(image, render::DrawLegendStrip(items, image.width, legend), gap_colour);
+    image = StackUnder(image, DrawLegendStrip(items, image.width, legend), gap_colour);
   }
   WritePng(png_path, image);
 }

@@ -63,7 +63,7 @@ struct PosePictureOptions {
   // and front view. Range [16, 4096].
   int panel_width = 240;
   int panel_height = 360;
-  // Supersampling of the renderer (anti-aliasing), see render::PictureOptions. Range [1, 8].
+  // Supersampling of the renderer (anti-aliasing), see render/picture.h PictureOptions. Range [1, 8].
   int supersample = 2;
   // A legend strip under the panels (default on): which colour is the right leg, the left leg and the
   // pelvis, and which row is which view; widened to the legend at sizes narrower than it.

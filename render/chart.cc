@@ -12,7 +12,7 @@
 #include "core/error.h"
 #include "core/image_file.h"
 
-namespace legtrack::render {
+namespace legtrack {
 namespace {
 
 constexpr int kFont = cv::FONT_HERSHEY_SIMPLEX;
@@ -624,4 +624,4 @@ ImageU8 DrawLegendStrip(const std::vector<LegendItem>& items, int width, const L
   return out;
 }
 
-}  // namespace legtrack::render
+}  // namespace legtrack

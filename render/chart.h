@@ -20,7 +20,7 @@
 
 #include "core/image.h"
 
-namespace legtrack::render {
+namespace legtrack {
 
 // One polyline. Points with a non-finite x or y are skipped and break the line (no segment is drawn
 // across them): NaN marks "no value" (a flagged frame, a missing marker).
@@ -162,4 +162,4 @@ struct LegendStripOptions {
 // fits its rows. 3 channels (BGR). No item: a 0 x 0 image. InputError for width < 1 or bad options.
 ImageU8 DrawLegendStrip(const std::vector<LegendItem>& items, int width, const LegendStripOptions& options = {});
 
-}  // namespace legtrack::render
+}  // namespace legtrack

@@ -8,7 +8,7 @@
 
 #include "core/error.h"
 
-namespace legtrack::render {
+namespace legtrack {
 
 void TriMesh::Append(const TriMesh& other, int32_t segment) {
   const int offset = static_cast<int>(vertices.size());
@@ -124,4 +124,4 @@ void ComputeVertexNormals(std::span<const Eigen::Vector3d> vertices, std::span<c
   }
 }
 
-}  // namespace legtrack::render
+}  // namespace legtrack

@@ -10,7 +10,7 @@
 #include <span>
 #include <vector>
 
-namespace legtrack::render {
+namespace legtrack {
 
 struct TriMesh {
   std::vector<Eigen::Vector3d> vertices;  // metres, in the frame the mesh is given in
@@ -41,4 +41,4 @@ TriMesh MakeCapsule(const Eigen::Vector3d& base, double radius, double length, i
 void ComputeVertexNormals(std::span<const Eigen::Vector3d> vertices, std::span<const Eigen::Vector3i> triangles,
                           std::vector<Eigen::Vector3d>* normals);
 
-}  // namespace legtrack::render
+}  // namespace legtrack

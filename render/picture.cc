@@ -5,7 +5,7 @@
 
 #include "core/error.h"
 
-namespace legtrack::render {
+namespace legtrack {
 
 Rigid3d LookAtView::CamFromWorld() const {
   const Eigen::Vector3d forward = target - eye;
@@ -171,4 +171,4 @@ ImageU8 TileImages(const std::vector<ImageU8>& pictures, int columns, int gap, B
   return out;
 }
 
-}  // namespace legtrack::render
+}  // namespace legtrack

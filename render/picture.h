@@ -15,7 +15,7 @@
 #include "render/mesh.h"
 #include "render/rasterizer.h"
 
-namespace legtrack::render {
+namespace legtrack {
 
 struct LookAtView {
   Eigen::Vector3d eye{3.0, -3.0, 1.5};    // camera centre, world, metres
@@ -62,4 +62,4 @@ ImageU8 RenderPicture(const std::vector<TriMesh>& meshes, const LookAtView& view
 ImageU8 TileImages(const std::vector<ImageU8>& pictures, int columns, int gap = 4,
                    Bgr8 gap_colour = Bgr8::FromRgb(255, 255, 255));
 
-}  // namespace legtrack::render
+}  // namespace legtrack

@@ -10,7 +10,7 @@
 #include "core/error.h"
 #include "core/parallel.h"
 
-namespace legtrack::render {
+namespace legtrack {
 namespace {
 
 constexpr int64_t kOne = int64_t{1} << kSubpixelBits;  // one pixel in fixed-point units
@@ -824,4 +824,4 @@ void Rasterizer::Shade(const RasterMesh& mesh, const ImageU8* background) {
   }
 }
 
-}  // namespace legtrack::render
+}  // namespace legtrack

@@ -56,7 +56,7 @@
 
 #include "core/image.h"
 
-namespace legtrack::render {
+namespace legtrack {
 
 inline constexpr int kSubpixelBits = 8;  // coverage uses vertices snapped to 1/256 px
 // Vertices must lie within +-kGuardBandPixels of the image origin (keeps the integer edge functions
@@ -350,4 +350,4 @@ bool PerspectiveBarycentric(const Eigen::Vector2d& pa, const Eigen::Vector2d& pb
                             double za, double zb, double zc, const Eigen::Vector2d& pixel,
                             Eigen::Vector3d* barycentric);
 
-}  // namespace legtrack::render
+}  // namespace legtrack

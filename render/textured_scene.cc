@@ -11,7 +11,7 @@
 #include "core/error.h"
 #include "core/parallel.h"
 
-namespace legtrack::render {
+namespace legtrack {
 
 // Direct access to the ray table's arrays for the inner loop (declared a friend in the header).
 struct TexturedSceneInternals {
@@ -912,7 +912,7 @@ ImageU8 MakeCheckerTexture(uint8_t dark, uint8_t light) {
 // ---------------------------------------------------------------------------------------------------
 // Tag targets.
 
-std::vector<TargetFace> AxisAlignedCubeFaces(const Eigen::Vector3d& min_corner, double edge_length, uint8_t gray) {
+std::vector<TexturedFace> AxisAlignedCubeFaces(const Eigen::Vector3d& min_corner, double edge_length, uint8_t gray) {
   if (!(edge_length > 0.0) || !std::isfinite(edge_length) || !min_corner.allFinite()) {
     ThrowInputError("cube faces", "edge_length = " + std::to_string(edge_length) + ": must be finite and > 0");
   }
@@ -928,7 +928,7 @@ std::vector<TargetFace> AxisAlignedCubeFaces(const Eigen::Vector3d& min_corner, 
   };
 }
 
-std::vector<TexturedQuad> MakeTagTargetQuads(std::span<const TargetFace> faces, std::span<const TargetTag> tags,
+std::vector<TexturedQuad> MakeTagTargetQuads(std::span<const TexturedFace> faces, std::span<const TexturedTag> tags,
                                              std::span<const TagBitImage> images, const Rigid3d& world_from_target) {
   if (tags.size() != images.size()) {
     ThrowInputError("tag target", std::to_string(tags.size()) + " tags but " + std::to_string(images.size()) +
@@ -936,14 +936,14 @@ std::vector<TexturedQuad> MakeTagTargetQuads(std::span<const TargetFace> faces, 
   }
   std::vector<TexturedQuad> quads;
   quads.reserve(faces.size() + tags.size());
-  for (const TargetFace& face : faces) {
+  for (const TexturedFace& face : faces) {
     TexturedQuad quad;
     for (int k = 0; k < 4; ++k) quad.corners_in_world[k] = world_from_target * face.corners_in_target[k];
     quad.texture = ImageU8(1, 1, 1, face.gray);
     quads.push_back(std::move(quad));
   }
   for (size_t t = 0; t < tags.size(); ++t) {
-    const TargetTag& tag = tags[t];
+    const TexturedTag& tag = tags[t];
     const TagBitImage& bits = images[t];
     const std::string where = "tag target, tag " + std::to_string(t) + " (id " + std::to_string(tag.id) + ")";
     const int total = bits.texels.width;
@@ -985,4 +985,4 @@ std::vector<TexturedQuad> MakeTagTargetQuads(std::span<const TargetFace> faces, 
   return quads;
 }
 
-}  // namespace legtrack::render
+}  // namespace legtrack

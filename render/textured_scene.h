@@ -59,7 +59,7 @@
 #include "core/rigid.h"
 #include "core/image.h"
 
-namespace legtrack::render {
+namespace legtrack {
 
 inline constexpr int kDefaultSamplesPerAxis = 4;
 // Footprints touching more texels than this (in their bounding box) are not integrated exactly (see
@@ -245,14 +245,14 @@ ImageU8 MakeCheckerTexture(uint8_t dark, uint8_t light);
 // bit image's columns, y along its rows, both in [-1, 1] over the black border's outer edge) these are
 // (-1, +1), (+1, +1), (+1, -1), (-1, -1): bottom-left, bottom-right, top-right, top-left of the
 // printed bit image (row 0 at the top), counter-clockwise as seen in an image (y down).
-struct TargetTag {
+struct TexturedTag {
   int id = 0;
   std::array<Eigen::Vector3d, 4> corners_in_target;
 };
 
 // The printed bits of one tag: a square image of total_width x total_width texels, 0 black and 255
 // white, row 0 at the top as printed (as the AprilTag library's apriltag_to_image draws it). The
-// corners of TargetTag span the centred sub-square of width_at_border texels (the outer edge of the
+// corners of TexturedTag span the centred sub-square of width_at_border texels (the outer edge of the
 // black border, the library's family->width_at_border); texels outside it (the white ring of
 // tag36h11, the outer data bits of tagStandard41h12) extend the tag's quad beyond its corners.
 struct TagBitImage {
@@ -261,14 +261,14 @@ struct TagBitImage {
 };
 
 // A face of a target in the target frame (4 corners, convex, planar, any winding) painted `gray`.
-struct TargetFace {
+struct TexturedFace {
   std::array<Eigen::Vector3d, 4> corners_in_target;
   uint8_t gray = 255;
 };
 
 // The 6 faces of the cube [min_corner, min_corner + edge_length]^3 (target frame, metres), each
 // wound counter-clockwise when seen from outside. edge_length > 0.
-std::vector<TargetFace> AxisAlignedCubeFaces(const Eigen::Vector3d& min_corner, double edge_length,
+std::vector<TexturedFace> AxisAlignedCubeFaces(const Eigen::Vector3d& min_corner, double edge_length,
                                              uint8_t gray = 255);
 
 // The quads of a tag target posed at world_from_target: first one quad per face (a 1 x 1 texture of
@@ -279,8 +279,8 @@ std::vector<TargetFace> AxisAlignedCubeFaces(const Eigen::Vector3d& min_corner, 
 // index and id) when the sizes of tags and images differ, a bit image is empty or not square,
 // width_at_border is outside [1, total_width] or has a parity different from total_width (the border
 // square must be centred on texel edges), or a tag's corners are degenerate.
-std::vector<TexturedQuad> MakeTagTargetQuads(std::span<const TargetFace> faces, std::span<const TargetTag> tags,
+std::vector<TexturedQuad> MakeTagTargetQuads(std::span<const TexturedFace> faces, std::span<const TexturedTag> tags,
                                              std::span<const TagBitImage> images,
                                              const Rigid3d& world_from_target);
 
-}  // namespace legtrack::render
+}  // namespace legtrack

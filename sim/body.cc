@@ -95,7 +95,7 @@ SubjectBody::SubjectBody(const LegModel& model, const SubjectOptions& options) :
   shoulder_r_ = Eigen::Vector3d(0.0, -(trunk_half_width + arm_radius + 0.004 * h), shoulder_z - 0.035 * h);
 
   const int first_upper_segment = model.num_segments();
-  auto add = [&](UpperBodyPart part, render::TriMesh mesh) {
+  auto add = [&](UpperBodyPart part, TriMesh mesh) {
     Part p{part, static_cast<int>(upper_vertices_.size()), static_cast<int>(mesh.vertices.size())};
     const int offset = model.num_vertices() + p.first_vertex;
     for (const auto& t : mesh.triangles) {
@@ -108,7 +108,7 @@ SubjectBody::SubjectBody(const LegModel& model, const SubjectOptions& options) :
   // Trunk: an elliptic capsule from below the pelvis top to the shoulders (its cap rounds them).
   {
     const double length = std::max(0.05, shoulder_z - trunk_half_width * 0.6 - trunk_bottom);
-    render::TriMesh trunk = render::MakeCapsule(Eigen::Vector3d(0, 0, trunk_bottom), trunk_half_width, length, 32, 6, 10);
+    TriMesh trunk = MakeCapsule(Eigen::Vector3d(0, 0, trunk_bottom), trunk_half_width, length, 32, 6, 10);
     for (auto& v : trunk.vertices) {
       v.x() *= trunk_half_depth / trunk_half_width;
       // Flatten the caps so the shoulders are broad and the waist closes over the pelvis.
@@ -117,10 +117,10 @@ SubjectBody::SubjectBody(const LegModel& model, const SubjectOptions& options) :
     }
     add(UpperBodyPart::kTrunk, trunk);
   }
-  add(UpperBodyPart::kNeck, render::MakeCapsule(Eigen::Vector3d(0, 0, shoulder_z - 0.03 * h), 0.028 * h,
+  add(UpperBodyPart::kNeck, MakeCapsule(Eigen::Vector3d(0, 0, shoulder_z - 0.03 * h), 0.028 * h,
                                                 0.87 * h - pelvis_height - (shoulder_z - 0.03 * h), 16, 3, 3));
   const double head_radius = 0.062 * h;
-  render::TriMesh head = render::MakeIcosphere(Eigen::Vector3d(0.01 * h, 0, h - pelvis_height - head_radius * 1.05),
+  TriMesh head = MakeIcosphere(Eigen::Vector3d(0.01 * h, 0, h - pelvis_height - head_radius * 1.05),
                                                head_radius, 3);
   for (auto& v : head.vertices) v.z() = (h - pelvis_height - head_radius * 1.05) + 1.1 * (v.z() - (h - pelvis_height - head_radius * 1.05));
   add(UpperBodyPart::kHead, head);
@@ -128,11 +128,11 @@ SubjectBody::SubjectBody(const LegModel& model, const SubjectOptions& options) :
   for (int side = 0; side < 2; ++side) {
     const int base = side == 0 ? static_cast<int>(UpperBodyPart::kUpperArmR) : static_cast<int>(UpperBodyPart::kUpperArmL);
     add(static_cast<UpperBodyPart>(base),
-        render::MakeCapsule(Eigen::Vector3d(0, 0, -upper_arm_length_), arm_radius, upper_arm_length_, 20, 4, 6));
+        MakeCapsule(Eigen::Vector3d(0, 0, -upper_arm_length_), arm_radius, upper_arm_length_, 20, 4, 6));
     add(static_cast<UpperBodyPart>(base + 1),
-        render::MakeCapsule(Eigen::Vector3d(0, 0, -forearm_length_), 0.02 * h, forearm_length_, 20, 4, 6));
+        MakeCapsule(Eigen::Vector3d(0, 0, -forearm_length_), 0.02 * h, forearm_length_, 20, 4, 6));
     add(static_cast<UpperBodyPart>(base + 2),
-        render::MakeCapsule(Eigen::Vector3d(0, 0, -0.07 * h), 0.017 * h, 0.07 * h, 12, 3, 2));
+        MakeCapsule(Eigen::Vector3d(0, 0, -0.07 * h), 0.017 * h, 0.07 * h, 12, 3, 2));
   }
 }
 

@@ -182,13 +182,13 @@ ImageF RenderLabBackground(const Camera& camera, int supersample, std::uint64_t 
 
 ViewRenderer::ViewRenderer(const SubjectBody& body, int supersample) : body_(body), supersample_(supersample) {
   LEGTRACK_CHECK(supersample >= 1 && supersample % 2 == 1) << "supersample must be odd, got " << supersample;
-  render::RasterOptions options;
+  RasterOptions options;
   options.triangle_ids = true;
   options.segment_ids = true;
   options.mask = true;
   options.shading = true;
   options.near = 0.05;
-  options.cull = render::CullMode::kBack;
+  options.cull = CullMode::kBack;
   options.shading_options.ambient = 0.55;
   options.shading_options.diffuse = 0.45;
   options.shading_options.background = Bgr8::FromRgb(0, 0, 0);
@@ -208,7 +208,7 @@ void ViewRenderer::Render(const Camera& camera, const std::vector<Eigen::Vector3
   pixels_.resize(n);
   depths_.resize(n);
   normals_cam_.resize(n);
-  render::ComputeVertexNormals(vertices, body_.triangles(), &normals_world_);
+  ComputeVertexNormals(vertices, body_.triangles(), &normals_world_);
   const Eigen::Matrix3d& R = camera.cam_from_world.rotation;
   for (size_t v = 0; v < n; ++v) {
     const Eigen::Vector3d p_cam = camera.cam_from_world * vertices[v];
@@ -222,13 +222,13 @@ void ViewRenderer::Render(const Camera& camera, const std::vector<Eigen::Vector3
     }
     normals_cam_[v] = R * normals_world_[v];
   }
-  render::RasterMesh mesh;
+  RasterMesh mesh;
   mesh.pixels = pixels_;
   mesh.depths = depths_;
   mesh.triangles = body_.triangles();
   mesh.segment_ids = body_.triangle_segments();
   mesh.normals_in_cam = normals_cam_;
-  const render::RasterStats& stats = rasterizer_.Render(mesh, w * s, h * s);
+  const RasterStats& stats = rasterizer_.Render(mesh, w * s, h * s);
   const ImageU8& fine_mask = rasterizer_.mask();
   const ImageU8& shaded = rasterizer_.shaded();
   const ImageI32& fine_triangles = rasterizer_.triangle_ids();

@@ -20,7 +20,7 @@
 // rasteriser's coverage rule).
 //
 // Lighting: the lab is shaded at render time (fixed lights); the body by Lambert + ambient with the
-// light above the camera (render::ShadingOptions, ambient 0.55, diffuse 0.45: a dark suit with slight
+// light above the camera (render/rasterizer.h ShadingOptions, ambient 0.55, diffuse 0.45: a dark suit with slight
 // shading). A global gain (ScenarioOptions::scene) multiplies everything per frame.
 #pragma once
 
@@ -66,7 +66,7 @@ class ViewRenderer {
  private:
   const SubjectBody& body_;
   int supersample_;
-  render::Rasterizer rasterizer_;
+  Rasterizer rasterizer_;
   std::vector<Eigen::Vector2d> pixels_;
   std::vector<double> depths_;
   std::vector<Eigen::Vector3d> normals_world_, normals_cam_;

@@ -115,13 +115,13 @@ std::vector<Rigid3d> CubePoses(const ScenarioOptions& s) {
 // whole dots at its DPI (0.38 mm more at 40 dpi), and the part beyond the cube's edge is trimmed; a
 // texture stretched over size_m would move the texel grid off the code cells (0.07 px at the far
 // tags' edges at 1280x1024).
-std::vector<render::TexturedQuad> CubeQuads(const calib::Target& target, const Rigid3d& world_from_cube,
+std::vector<TexturedQuad> CubeQuads(const calib::Target& target, const Rigid3d& world_from_cube,
                                             int texels_across, double edge_length) {
   constexpr uint8_t kBlack = 25, kWhite = 225;  // printed black and white under the lab's light
-  std::vector<render::TexturedQuad> quads;
+  std::vector<TexturedQuad> quads;
   for (const calib::TargetFace& face : target.faces) {
     const calib::FacePattern pattern(target, face);
-    render::TexturedQuad quad;
+    TexturedQuad quad;
     quad.texture.Resize(texels_across, texels_across, 1);
     const double texel = edge_length / texels_across;
     for (int j = 0; j < texels_across; ++j) {
@@ -404,20 +404,20 @@ void WriteSessionFiles(const SessionScene& scene, const std::filesystem::path& d
         num_cameras, scene.num_threads(), [] { return 0; },
         [&](int c, int&) {
           const Camera& camera = rig.cameras[c];
-          const render::CameraRayTable rays(camera, s.calibration.samples_per_axis);
+          const CameraRayTable rays(camera, s.calibration.samples_per_axis);
           for (size_t k = 0; k < poses.size(); ++k) {
-            render::TexturedScene cube_scene;
+            TexturedScene cube_scene;
             cube_scene.quads = CubeQuads(target, poses[k], 20 * s.calibration.tags_per_face, s.calibration.edge_length);
             cube_scene.floor.checker_dark = 95;
             cube_scene.floor.checker_light = 140;
-            render::TexturedRenderOptions options;
+            TexturedRenderOptions options;
             options.samples_per_axis = rays.samples_per_axis();
             options.noise_sigma = s.disturbances.sensor_noise.sigma;
             options.random_seed = DeriveSeed(s.random_seed, camera.name, static_cast<std::int64_t>(k), kStreamCube + 1);
             char name[32];
             std::snprintf(name, sizeof name, "view_%03zu.png", k);
             WritePng(dir / "calibration" / camera.name / name,
-                             render::RenderTexturedScene(rays, camera.cam_from_world, cube_scene, options));
+                             RenderTexturedScene(rays, camera.cam_from_world, cube_scene, options));
           }
         });
     YAML::Emitter out;
@@ -484,7 +484,7 @@ void WriteSessionFiles(const SessionScene& scene, const std::filesystem::path& d
   summary->seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   summary->views_per_second = summary->seconds > 0 ? num_views / summary->seconds : 0.0;
   summary->images_written = written.load();
-  if (s.outputs.preview) WritePng(dir / "preview.png", render::TileImages(preview, num_cameras >= 4 ? 2 : num_cameras));
+  if (s.outputs.preview) WritePng(dir / "preview.png", TileImages(preview, num_cameras >= 4 ? 2 : num_cameras));
 
   int dropped = 0;
   for (const SessionCamera& c : scene.session().cameras) dropped += static_cast<int>(c.dropped_frames.size());

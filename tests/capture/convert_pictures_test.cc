@@ -43,14 +43,14 @@ TEST(ConvertPictures, BothPicturesAreWrittenAndShowTheTrial) {
   ConvertOptions options;
   options.out_dir = dir / "out";
   options.write_prior = false;
-  options.chart_png = [](const render::LineChart& chart) { return render::LineChartPng(chart); };
+  options.chart_png = [](const LineChart& chart) { return LineChartPng(chart); };
   const ConvertTrial trial(dir / "walk.trc", {}, dir / "truth.mot");
   const ConvertSummary summary = RunConvert({trial}, options);
   ASSERT_EQ(summary.trials[0].ik.num_flagged, 6);
 
   // What the pictures show, from the same conversion in memory.
   const ConvertedTrial c = ConvertOneTrial(trial, options);
-  const render::LineChart angles = TrialAnglesChart(c);
+  const LineChart angles = TrialAnglesChart(c);
   ASSERT_EQ(angles.panels.size(), 6u);
   EXPECT_NE(angles.title.find("walk.trc"), std::string::npos);
   EXPECT_NE(angles.title.find("truth.mot"), std::string::npos);
@@ -58,7 +58,7 @@ TEST(ConvertPictures, BothPicturesAreWrittenAndShowTheTrial) {
                                            "knee flexion", "ankle dorsiflexion", "subtalar"};
   const double dt = c.ik.times[1] - c.ik.times[0];
   for (size_t p = 0; p < 6; ++p) {
-    const render::ChartPanel& panel = angles.panels[p];
+    const ChartPanel& panel = angles.panels[p];
     EXPECT_EQ(panel.title.rfind(titles[p], 0), 0u) << panel.title;
     ASSERT_EQ(panel.series.size(), 4u);  // right, left, and the reference's two, dashed
     EXPECT_FALSE(panel.series[0].dashed);
@@ -73,7 +73,7 @@ TEST(ConvertPictures, BothPicturesAreWrittenAndShowTheTrial) {
   // Degrees: the knee panel's right series at frame 40 is the IK angle in degrees.
   EXPECT_NEAR(angles.panels[3].series[0].y[40], c.ik.frames[40].pose.angles[kKneeAngleR] * 180 / M_PI, 1e-9);
   EXPECT_NEAR(angles.panels[3].series[2].y[40], motion.poses[40].angles[kKneeAngleR] * 180 / M_PI, 1e-6);
-  const render::LineChart errors = TrialMarkerErrorChart(c);
+  const LineChart errors = TrialMarkerErrorChart(c);
   ASSERT_EQ(errors.panels.size(), 1u);
   ASSERT_EQ(errors.panels[0].horizontal_lines.size(), 2u);
   EXPECT_EQ(errors.panels[0].horizontal_lines[0].y, 20.0);  // OpenSim: RMS < 2 cm
@@ -84,17 +84,17 @@ TEST(ConvertPictures, BothPicturesAreWrittenAndShowTheTrial) {
   // The files: decodable PNGs of the charts' size, exactly the charts drawn.
   const ImageU8 angles_png = ReadStoredImageU8(dir / "out" / "walk_angles.png", 3);
   const ImageU8 errors_png = ReadStoredImageU8(dir / "out" / "walk_marker_errors.png", 3);
-  const render::ChartLayout layout = render::LayOutChart(angles);
+  const ChartLayout layout = LayOutChart(angles);
   EXPECT_EQ(angles_png.width, 1200);
   EXPECT_EQ(angles_png.width, layout.width);
   EXPECT_EQ(angles_png.height, layout.height);
   EXPECT_EQ(errors_png.width, 1200);
-  EXPECT_EQ(errors_png.height, render::LayOutChart(errors).height);
-  EXPECT_EQ(angles_png, render::DrawLineChart(angles));
-  EXPECT_EQ(errors_png, render::DrawLineChart(errors));
+  EXPECT_EQ(errors_png.height, LayOutChart(errors).height);
+  EXPECT_EQ(angles_png, DrawLineChart(angles));
+  EXPECT_EQ(errors_png, DrawLineChart(errors));
   // The flagged frames are shaded across the plot area, other times are not.
-  const render::ChartOptions defaults;
-  auto shaded_fraction = [&](const ImageU8& image, const render::ChartPanelLayout& p, double t) {
+  const ChartOptions defaults;
+  auto shaded_fraction = [&](const ImageU8& image, const ChartPanelLayout& p, double t) {
     const int x = static_cast<int>(std::lround(p.XToPixel(t)));
     int shaded = 0;
     for (int y = p.plot_top + 1; y < p.plot_bottom; ++y) shaded += image.Bgr(x, y) == defaults.shade_colour;
@@ -104,7 +104,7 @@ TEST(ConvertPictures, BothPicturesAreWrittenAndShowTheTrial) {
     EXPECT_GT(shaded_fraction(angles_png, layout.panels[p], c.ik.times[22] + 0.3 * dt), 0.7) << p;
     EXPECT_EQ(shaded_fraction(angles_png, layout.panels[p], c.ik.times[60] + 0.3 * dt), 0.0) << p;
   }
-  const render::ChartPanelLayout errors_panel = render::LayOutChart(errors).panels[0];
+  const ChartPanelLayout errors_panel = LayOutChart(errors).panels[0];
   EXPECT_GT(shaded_fraction(errors_png, errors_panel, c.ik.times[22]), 0.7);
   EXPECT_DOUBLE_EQ(errors_panel.y_min, 0.0);
   EXPECT_GT(errors_panel.y_max, 40.0);  // the max guideline inside the frame, not on it
@@ -123,7 +123,7 @@ TEST(ConvertPictures, ExcludedMarkersHaveTheirOwnPanel) {
   options.marker_set = "plug_in_gait";
   options.ik.excluded_markers = {"LPSI"};
   const ConvertedTrial c = ConvertOneTrial({dir / "walk.trc", {}}, options, &model);
-  const render::LineChart errors = TrialMarkerErrorChart(c);
+  const LineChart errors = TrialMarkerErrorChart(c);
   ASSERT_EQ(errors.panels.size(), 2u);
   EXPECT_EQ(errors.panels[0].title, "markers fitted");
   EXPECT_EQ(errors.panels[1].title.rfind("markers excluded from the fit", 0), 0u) << errors.panels[1].title;
@@ -133,7 +133,7 @@ TEST(ConvertPictures, ExcludedMarkersHaveTheirOwnPanel) {
     EXPECT_LT(errors.panels[0].series[s].y[40], 0.01);
     EXPECT_NEAR(errors.panels[1].series[s].y[40], 20.0, 0.01);
   }
-  EXPECT_EQ(render::LayOutChart(errors).panels.size(), 2u);  // it lays out
+  EXPECT_EQ(LayOutChart(errors).panels.size(), 2u);  // it lays out
 }
 
 // A joint held at 0 (--lock) is a flat line: its panel's title says it was held, a free joint's does not.
@@ -145,7 +145,7 @@ TEST(ConvertPictures, LockedJointsAreNamedHeldInTheirPanelTitle) {
   options.marker_set = "plug_in_gait";
   options.ik.locked_joints = {"subtalar_angle_r", "subtalar_angle_l", "hip_rotation_l"};
   const ConvertedTrial c = ConvertOneTrial({dir / "walk.trc", {}}, options, &model);
-  const render::LineChart angles = TrialAnglesChart(c);
+  const LineChart angles = TrialAnglesChart(c);
   ASSERT_EQ(angles.panels.size(), 6u);
   EXPECT_EQ(angles.panels[0].title, "hip flexion");
   EXPECT_EQ(angles.panels[2].title, "hip rotation (internal +) (left held at 0)");

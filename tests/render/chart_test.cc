@@ -11,7 +11,7 @@
 #include "core/image_file.h"
 #include "tests/test_util.h"
 
-namespace legtrack::render {
+namespace legtrack {
 namespace {
 
 using test::ErrorOf;
@@ -361,4 +361,4 @@ TEST(LegendStrip, ItemsWrapIntoRowsAndTheStripWidensForTheWidestItem) {
 }
 
 }  // namespace
-}  // namespace legtrack::render
+}  // namespace legtrack

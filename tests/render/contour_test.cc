@@ -26,7 +26,7 @@
 #include "render/picture.h"
 #include "render/rasterizer.h"
 
-namespace legtrack::render {
+namespace legtrack {
 namespace {
 
 constexpr int kSupersample = 16;
@@ -433,4 +433,4 @@ TEST(RenderSubpixelContour, PosedLegModelWithCrossingLegsMatchesOpenCvProjection
 }
 
 }  // namespace
-}  // namespace legtrack::render
+}  // namespace legtrack

@@ -6,7 +6,7 @@
 
 #include <cmath>
 
-namespace legtrack::render {
+namespace legtrack {
 namespace {
 
 // Signed volume by the divergence theorem: positive for an outward-oriented closed mesh.
@@ -69,4 +69,4 @@ TEST(RenderMesh, AppendShiftsIndicesAndKeepsSegments) {
 }
 
 }  // namespace
-}  // namespace legtrack::render
+}  // namespace legtrack

@@ -4,7 +4,7 @@
 
 #include "core/error.h"
 
-namespace legtrack::render {
+namespace legtrack {
 namespace {
 
 TEST(RenderPicture, LookAtPutsTheTargetAtTheImageCentreWithUpUp) {
@@ -62,4 +62,4 @@ TEST(RenderPicture, TilesAreLaidOutRowByRow) {
 }
 
 }  // namespace
-}  // namespace legtrack::render
+}  // namespace legtrack

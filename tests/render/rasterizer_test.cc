@@ -11,12 +11,12 @@
 #include "render/mesh.h"
 #include "tests/render/test_scene.h"
 
-namespace legtrack::render {
+namespace legtrack {
 namespace {
 
-using testing::Hit;
-using testing::Pinhole;
-using testing::Projected;
+using test::Hit;
+using test::Pinhole;
+using test::Projected;
 
 RasterOptions AllBuffers() {
   RasterOptions o;
@@ -56,12 +56,12 @@ Reference CastPixel(const Projected& scene, const Pinhole& camera, int x, int y,
   for (size_t t = 0; t < tris.size(); ++t) {
     const Eigen::Vector3i& f = tris[t];
     const Eigen::Vector2d &a = scene.pixels[f[0]], &b = scene.pixels[f[1]], &c = scene.pixels[f[2]];
-    if (testing::SegmentDistance(centre, a, b) < edge_eps || testing::SegmentDistance(centre, b, c) < edge_eps ||
-        testing::SegmentDistance(centre, c, a) < edge_eps) {
+    if (test::SegmentDistance(centre, a, b) < edge_eps || test::SegmentDistance(centre, b, c) < edge_eps ||
+        test::SegmentDistance(centre, c, a) < edge_eps) {
       ref.ambiguous = true;
     }
     Hit hit;
-    if (testing::IntersectRayTriangle(Eigen::Vector3d::Zero(), dir, scene.mesh.vertices[f[0]],
+    if (test::IntersectRayTriangle(Eigen::Vector3d::Zero(), dir, scene.mesh.vertices[f[0]],
                                       scene.mesh.vertices[f[1]], scene.mesh.vertices[f[2]], &hit)) {
       hit.triangle = static_cast<int>(t);
       if (hit.t < ref.nearest.t) {
@@ -99,7 +99,7 @@ TEST(RenderRasterizer, CullModeNamesRoundTrip) {
 
 TEST(RenderRasterizer, IdsDepthAndBarycentricsMatchBruteForceRayCasting) {
   const Pinhole camera{170.0, 160.0, 79.3, 60.6};
-  const Projected scene(testing::MakeOcclusionScene(150, 7), camera);
+  const Projected scene(test::MakeOcclusionScene(150, 7), camera);
   const int w = 160, h = 120;
   Rasterizer rasterizer(AllBuffers());
   RasterMesh mesh = scene.View();
@@ -358,7 +358,7 @@ TEST(RenderContour, TessellatedSphereSilhouetteMatchesTheAnalyticEllipse) {
 
 TEST(RenderRasterizer, MaskOnlyPathEqualsTheZBufferedMask) {
   const Pinhole camera;
-  const Projected scene(testing::MakeOcclusionScene(100, 3), camera);
+  const Projected scene(test::MakeOcclusionScene(100, 3), camera);
   RasterOptions mask_only;
   mask_only.depth = mask_only.triangle_ids = false;
   Rasterizer a(mask_only), b;
@@ -371,7 +371,7 @@ TEST(RenderRasterizer, MaskOnlyPathEqualsTheZBufferedMask) {
 
 TEST(RenderRasterizer, ThreadsGiveIdenticalBuffers) {
   const Pinhole camera;
-  const Projected scene(testing::MakeOcclusionScene(300, 11), camera);
+  const Projected scene(test::MakeOcclusionScene(300, 11), camera);
   RasterOptions o = AllBuffers();
   Rasterizer one(o);
   o.num_threads = 3;
@@ -396,7 +396,7 @@ TEST(RenderRasterizer, ThreadsGiveIdenticalBuffers) {
 TEST(RenderRasterizer, ReusedBuffersEqualAFreshRender) {
   // Big scene, then a small one: the dirty-rectangle clearing must leave nothing of the first.
   const Pinhole camera;
-  const Projected big(testing::MakeOcclusionScene(200, 5), camera);
+  const Projected big(test::MakeOcclusionScene(200, 5), camera);
   const Projected small(MakeIcosphere(Eigen::Vector3d(0.1, 0.0, 3.0), 0.2, 3), camera);
   ImageU8 background = MakeBgrImage(640, 480, Bgr8::FromRgb(1, 2, 3));
   Rasterizer reused(AllBuffers()), fresh(AllBuffers());
@@ -461,7 +461,7 @@ TEST(RenderContour, SubpixelPointsLieOnTheEdgesAroundAHoleOfSkippedTriangles) {
   EXPECT_EQ(static_cast<int>(rasterizer.subpixel_contour().size()), stats.num_boundary_pairs);
   int on_hole = 0;  // the outer border is 50 px from the hole vertex, the hole's edges about 12 px
   for (const ContourPoint& p : rasterizer.subpixel_contour()) {
-    EXPECT_LT(testing::SegmentDistance(p.pixel, pixels[p.vertex_a], pixels[p.vertex_b]), 1e-9);
+    EXPECT_LT(test::SegmentDistance(p.pixel, pixels[p.vertex_a], pixels[p.vertex_b]), 1e-9);
     on_hole += (p.pixel - pixels[hole_vertex]).norm() < 25.0 ? 1 : 0;
     // The 3-D parameter is the perspective-correct one of the image point: 1/z linear along the chord.
     const Eigen::Vector2d chord = pixels[p.vertex_b] - pixels[p.vertex_a];
@@ -555,7 +555,7 @@ TEST(RenderContour, SubpixelContourAroundAnEdgeSharedByThreeTriangles) {
   EXPECT_EQ(static_cast<int>(rasterizer.subpixel_contour().size()), stats.num_boundary_pairs);
   EXPECT_GT(stats.num_boundary_pairs, 200);
   for (const ContourPoint& p : rasterizer.subpixel_contour()) {
-    EXPECT_LT(testing::SegmentDistance(p.pixel, pixels[p.vertex_a], pixels[p.vertex_b]), 1e-9);
+    EXPECT_LT(test::SegmentDistance(p.pixel, pixels[p.vertex_a], pixels[p.vertex_b]), 1e-9);
     EXPECT_FALSE(p.vertex_a == 0 && p.vertex_b == 1) << "the shared edge is inside the outline";
   }
 }
@@ -588,4 +588,4 @@ TEST(RenderRasterizer, LambertShadingOfAQuadFacingTheLight) {
 }
 
 }  // namespace
-}  // namespace legtrack::render
+}  // namespace legtrack

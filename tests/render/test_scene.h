@@ -11,7 +11,7 @@
 #include "render/mesh.h"
 #include "render/rasterizer.h"
 
-namespace legtrack::render::testing {
+namespace legtrack::test {
 
 // Undistorted pinhole in the camera frame (x right, y down, z forward), pixel centres at integers.
 struct Pinhole {
@@ -101,4 +101,4 @@ inline TriMesh MakeOcclusionScene(int num_soup_triangles, uint32_t seed) {
   return scene;
 }
 
-}  // namespace legtrack::render::testing
+}  // namespace legtrack::test

@@ -13,7 +13,7 @@
 #include "core/error.h"
 #include "tests/test_util.h"
 
-namespace legtrack::render {
+namespace legtrack {
 namespace {
 
 using ::legtrack::test::ErrorOf;
@@ -412,8 +412,8 @@ TEST(TexturedScene, TextureFollowsTheCornerConventionAndThePlaneHomography) {
 
 TexturedScene CubeScene() {
   TexturedScene scene;
-  std::vector<TargetFace> faces = AxisAlignedCubeFaces(Eigen::Vector3d(-0.25, -0.25, -0.25), 0.5);
-  std::vector<TargetTag> tags;
+  std::vector<TexturedFace> faces = AxisAlignedCubeFaces(Eigen::Vector3d(-0.25, -0.25, -0.25), 0.5);
+  std::vector<TexturedTag> tags;
   std::vector<TagBitImage> images;
   for (int f = 0; f < 6; ++f) {
     const auto& c = faces[f].corners_in_target;
@@ -490,7 +490,7 @@ TEST(TexturedScene, TagQuadsFollowTheAprilTagCornerOrder) {
   // A tag facing the camera: the printed image appears upright, row 0 at the top (camera y down).
   const double s = 0.16;  // border square side, metres
   const double z = 1.5;
-  TargetTag tag;
+  TexturedTag tag;
   tag.id = 3;
   tag.corners_in_target = {Eigen::Vector3d(-s / 2, s / 2, z), Eigen::Vector3d(s / 2, s / 2, z),
                            Eigen::Vector3d(s / 2, -s / 2, z), Eigen::Vector3d(-s / 2, -s / 2, z)};
@@ -500,7 +500,7 @@ TEST(TexturedScene, TagQuadsFollowTheAprilTagCornerOrder) {
     for (int i = 1; i < 9; ++i) bits.texels.At(i, j) = 0;
   bits.texels.At(2, 2) = 255;  // one white bit: top-left of the data area
   bits.width_at_border = 8;
-  const std::vector<TargetFace> no_faces;
+  const std::vector<TexturedFace> no_faces;
   const std::vector<TexturedQuad> quads =
       MakeTagTargetQuads(no_faces, std::span(&tag, 1), std::span(&bits, 1), Rigid3d::Identity());
   ASSERT_EQ(quads.size(), 1u);
@@ -530,10 +530,10 @@ TEST(TexturedScene, TagQuadsFollowTheAprilTagCornerOrder) {
 }
 
 TEST(TexturedScene, CubeFacesAreWoundCounterClockwiseFromOutside) {
-  const std::vector<TargetFace> faces = AxisAlignedCubeFaces(Eigen::Vector3d(1, 2, 3), 0.5);
+  const std::vector<TexturedFace> faces = AxisAlignedCubeFaces(Eigen::Vector3d(1, 2, 3), 0.5);
   ASSERT_EQ(faces.size(), 6u);
   const Eigen::Vector3d centre(1.25, 2.25, 3.25);
-  for (const TargetFace& f : faces) {
+  for (const TexturedFace& f : faces) {
     const auto& c = f.corners_in_target;
     const Eigen::Vector3d normal = (c[1] - c[0]).cross(c[2] - c[0]);
     EXPECT_GT(normal.dot(c[0] - centre), 0.0);
@@ -602,7 +602,7 @@ TEST(TexturedScene, BadInputIsAnInputErrorNamingTheQuadAndTheProblem) {
   message = ErrorOf([&] { RenderTexturedScene(rays, camera.cam_from_world, EmptyScene(1.0), options); });
   EXPECT_NE(message.find("ray table"), std::string::npos) << message;
 
-  TargetTag tag;
+  TexturedTag tag;
   TagBitImage bits;
   bits.texels = ImageU8(10, 8, 1, 0);
   tag.id = 17;
@@ -636,4 +636,4 @@ TEST(CameraRayTable, SubSamplesAreTheExactUndistortionOfTheirPositions) {
 }
 
 }  // namespace
-}  // namespace legtrack::render
+}  // namespace legtrack
