@@ -14,15 +14,22 @@ namespace {
 
 namespace fs = std::filesystem;
 
-// A decoded video frame (8 bits, 1 or 3 channels: the ffmpeg backend gives BGR) in `mode`.
-ImageU8 FromFrame(const cv::Mat& frame, ColorMode mode, const std::string& what) {
+// A decoded video frame (8 bits, 1 or 3 channels: the ffmpeg backend gives BGR) into *image in `mode`
+// (its buffer reused when the shape matches; a conversion goes through *scratch).
+// An error names the video and the frame's decode index.
+void FrameInto(const cv::Mat& frame, ColorMode mode, const fs::path& video, int index, ImageU8* scratch,
+               ImageU8* image) {
   if (frame.type() != CV_8UC3 && frame.type() != CV_8UC1) {
-    ThrowInputError(what, "unsupported decoded frame (OpenCV type " + std::to_string(frame.type()) + ")",
+    ThrowInputError(video.string() + " frame " + std::to_string(index),
+                    "unsupported decoded frame (OpenCV type " + std::to_string(frame.type()) + ")",
                     "Store frames as 8-bit gray or colour video, or as image files");
   }
-  ImageU8 image(frame.cols, frame.rows, frame.channels());
-  for (int y = 0; y < frame.rows; ++y) std::memcpy(image.Row(y), frame.ptr<std::uint8_t>(y), image.Stride());
-  return ConvertColor(std::move(image), mode);
+  const bool convert = (mode == ColorMode::kGray && frame.channels() != 1) ||
+                       (mode == ColorMode::kBgr && frame.channels() != 3);
+  ImageU8* const pixels = convert ? scratch : image;
+  pixels->Reshape(frame.cols, frame.rows, frame.channels());
+  for (int y = 0; y < frame.rows; ++y) std::memcpy(pixels->Row(y), frame.ptr<std::uint8_t>(y), pixels->Stride());
+  if (convert) ConvertColorInto(*scratch, mode, image);
 }
 
 }  // namespace
@@ -33,6 +40,7 @@ ImageU8 FromFrame(const cv::Mat& frame, ColorMode mode, const std::string& what)
 struct VideoReader::Impl {
   cv::VideoCapture capture;
   cv::Mat frame;
+  ImageU8 scratch;  // the frame before a colour conversion
 };
 
 VideoReader::VideoReader(const std::filesystem::path& path, ColorMode mode) : path_(path), mode_(mode) { Open(); }
@@ -53,7 +61,7 @@ void VideoReader::Open() {
 
 bool VideoReader::Read(ImageU8* image) {
   if (!impl_->capture.read(impl_->frame) || impl_->frame.empty()) return false;
-  *image = FromFrame(impl_->frame, mode_, path_.string() + " frame " + std::to_string(position_));
+  FrameInto(impl_->frame, mode_, path_, position_, &impl_->scratch, image);
   ++position_;
   return true;
 }
@@ -91,6 +99,13 @@ SessionFrameLoader::SessionFrameLoader(const ImageSession& session, ColorMode mo
 SessionFrameLoader::~SessionFrameLoader() = default;
 
 ImageU8 SessionFrameLoader::Load(const std::string& camera_name, int frame) {
+  ImageU8 image;
+  LoadInto(camera_name, frame, &image);
+  return image;
+}
+
+void SessionFrameLoader::LoadInto(const std::string& camera_name, int frame, ImageU8* image) {
+  LEGTRACK_CHECK(image != nullptr);
   const CameraFrames& frames = session_.camera(camera_name);
   const std::string what = "camera '" + camera_name + "' frame " + std::to_string(frame);
   if (!frames.HasFrame(frame)) {
@@ -103,18 +118,17 @@ ImageU8 SessionFrameLoader::Load(const std::string& camera_name, int frame) {
     ThrowInputError(frames.location.string(), what + " does not exist: " + why,
                     "Load only frames listed in the session index (ImageSession::matches)");
   }
-  ImageU8 image;
   std::string source;
   if (frames.source == FrameSourceKind::kImages) {
     const fs::path path = session_.FramePath(camera_name, frame);
     source = path.string();
-    image = ReadImageU8(path, mode_);
+    ReadImageU8Into(path, mode_, image);
   } else {
     std::unique_ptr<VideoReader>& reader = videos_[camera_name];
     if (!reader) reader = std::make_unique<VideoReader>(frames.location, mode_);
     const int index = frame - session_.config().first_frame;
     source = frames.location.string() + " (decoded frame " + std::to_string(index) + ")";
-    if (!reader->SeekTo(index) || !reader->Read(&image)) {
+    if (!reader->SeekTo(index) || !reader->Read(image)) {
       ThrowInputError(source, what + ": the video ended early", "Was the file changed after the session was indexed?");
     }
   }
@@ -123,15 +137,14 @@ ImageU8 SessionFrameLoader::Load(const std::string& camera_name, int frame) {
     if (camera == nullptr) {
       ThrowInputError(source, "camera '" + camera_name + "' is not in the rig");
     }
-    if (camera->width != image.width || camera->height != image.height) {
+    if (camera->width != image->width || camera->height != image->height) {
       ThrowInputError(source,
-                      "image is " + std::to_string(image.width) + "x" + std::to_string(image.height) +
+                      "image is " + std::to_string(image->width) + "x" + std::to_string(image->height) +
                           " but the rig's camera '" + camera_name + "' has image_size [" +
                           std::to_string(camera->width) + ", " + std::to_string(camera->height) + "]",
                       "Use the rig calibrated for these images");
     }
   }
-  return image;
 }
 
 }  // namespace legtrack

@@ -30,7 +30,8 @@ class VideoReader {
   VideoReader(const VideoReader&) = delete;
   VideoReader& operator=(const VideoReader&) = delete;
 
-  // Decodes the next frame into *image; false at the end of the video.
+  // Decodes the next frame into *image (its buffer reused when the frame has its shape); false at the
+  // end of the video.
   bool Read(ImageU8* image);
   // Decodes and drops frames until the next Read returns frame `index` (0-based decode order);
   // reopens the file when `index` is behind the current position. False if the video is shorter.
@@ -72,6 +73,9 @@ class SessionFrameLoader {
   // core/image_file.h ReadImageU8. InputError when the camera has no such frame (naming the camera,
   // the frame and why: dropped, missing, outside the range) or the file cannot be read.
   ImageU8 Load(const std::string& camera, int frame);
+  // The same pixels into *image, its buffer reused when the frame has its size and channels (no
+  // allocation per frame: keep one image per camera). On an InputError the contents are unspecified.
+  void LoadInto(const std::string& camera, int frame, ImageU8* image);
 
  private:
   const ImageSession& session_;

@@ -85,6 +85,13 @@ struct Image {
   template <typename U>
     requires(!std::is_same_v<U, int>)
   void Resize(int, int, U) = delete;
+  // The shape for pixels about to be overwritten: nothing changes when the image already has it (the
+  // buffer and its values are kept), else Resize (allocating only when the buffer must grow).
+  void Reshape(int width_px, int height_px, int num_channels = 1) {
+    if (width_px != width || height_px != height || num_channels != channels || !IsValid()) {
+      Resize(width_px, height_px, num_channels);
+    }
+  }
   // Every value `fill`; the shape stays.
   void Fill(const T& fill) { data.assign(data.size(), fill); }
 

@@ -51,26 +51,76 @@ std::string DescribeMat(const cv::Mat& mat) {
   return CountOf(mat.channels(), "channel") + " of " + std::to_string(8 * mat.elemSize1()) + " bits";
 }
 
-// The file's decoded pixels with imdecode `flags`; InputError naming the path when the file is missing
-// or is not a complete image.
-cv::Mat DecodeFile(const fs::path& path, int flags) {
+// The file's decoded pixels with imdecode `flags` into *mat: into its own buffer when it already has
+// the decoded size and type (a header over a caller's image), else reallocated. InputError naming the
+// path when the file is missing or is not a complete image.
+void DecodeFileInto(const fs::path& path, int flags, cv::Mat* mat) {
   std::error_code ec;
   if (!fs::is_regular_file(path, ec)) ThrowInputError(path.string(), "no such image file", "Check the path");
   const std::string bytes = ReadFileToString(path);  // throws InputError naming the path
-  cv::Mat mat;
+  bool decoded = false;
   if (!bytes.empty()) {
     const cv::Mat raw(1, static_cast<int>(bytes.size()), CV_8UC1, const_cast<char*>(bytes.data()));
     try {
-      mat = cv::imdecode(raw, flags);
+      cv::imdecode(raw, flags, mat);
+      decoded = !mat->empty();
     } catch (const cv::Exception&) {
-      mat.release();
     }
   }
-  if (mat.empty()) {
+  if (!decoded) {
+    mat->release();
     ThrowInputError(path.string(), "cannot decode the image (not an image file, or truncated)",
                     "Is it a complete PNG, JPEG, PGM/PPM, BMP or TIFF file? Replace or regenerate it");
   }
+}
+
+cv::Mat DecodeFile(const fs::path& path, int flags) {
+  cv::Mat mat;
+  DecodeFileInto(path, flags, &mat);
   return mat;
+}
+
+// The imdecode flags of ReadImageU8: gray through the codec (a JPEG's luma as stored, not rounded
+// through RGB); the EXIF orientation is never applied (IMREAD_UNCHANGED does not either): the pixels
+// are the sensor's.
+int ReadFlags(ColorMode mode) {
+  return mode == ColorMode::kGray ? cv::IMREAD_GRAYSCALE | cv::IMREAD_ANYDEPTH | cv::IMREAD_IGNORE_ORIENTATION
+                                  : cv::IMREAD_UNCHANGED;
+}
+
+// Channels of an image of `channels` channels in `mode`.
+int WantedChannels(ColorMode mode, int channels) {
+  return mode == ColorMode::kGray ? 1 : mode == ColorMode::kBgr ? 3 : channels;
+}
+
+// Decoded pixels as 8 bits of 1 or 3 channels: 16-bit scaled (value / 257, rounded), alpha dropped;
+// InputError naming the path for other depths and gray with alpha.
+void ToEightBitGrayOrBgr(const fs::path& path, ColorMode mode, cv::Mat& mat) {
+  if (mat.depth() == CV_16U) {
+    mat.convertTo(mat, CV_8U, 1.0 / 257.0);
+  } else if (mat.depth() != CV_8U) {
+    ThrowInputError(path.string(), "unsupported pixel depth (" + DescribeMat(mat) + ")",
+                    "Store images as 8-bit (or 16-bit) gray or colour files");
+  }
+  if (mat.channels() == 4) {
+    cv::cvtColor(mat, mat, mode == ColorMode::kGray ? cv::COLOR_BGRA2GRAY : cv::COLOR_BGRA2BGR);
+  } else if (mat.channels() == 2) {
+    ThrowInputError(path.string(), "the image has " + DescribeMat(mat) + " (gray with alpha)",
+                    "Store images as gray or colour files");
+  }
+}
+
+// 8-bit pixels of 1 or 3 channels into *image in `mode` (its buffer reused when the shape matches;
+// `mat` must not be a view of it).
+void AssignInMode(const cv::Mat& mat, ColorMode mode, ImageU8* image) {
+  const int wanted = WantedChannels(mode, mat.channels());
+  image->Reshape(mat.cols, mat.rows, wanted);
+  cv::Mat header = CvView(*image);
+  if (wanted == mat.channels()) {
+    mat.copyTo(header);  // same size and type: into image->data
+  } else {
+    cv::cvtColor(mat, header, wanted == 1 ? cv::COLOR_BGR2GRAY : cv::COLOR_GRAY2BGR);
+  }
 }
 
 template <typename T>
@@ -146,24 +196,24 @@ ColorMode StringToColorMode(const std::string& name, const std::string& where) {
 // Reading
 
 ImageU8 ReadImageU8(const fs::path& path, ColorMode mode) {
-  // Gray through the codec (a JPEG's luma as stored, not rounded through RGB); the EXIF orientation
-  // is never applied (IMREAD_UNCHANGED does not either): the pixels are the sensor's.
-  const int flags = mode == ColorMode::kGray ? cv::IMREAD_GRAYSCALE | cv::IMREAD_ANYDEPTH | cv::IMREAD_IGNORE_ORIENTATION
-                                             : cv::IMREAD_UNCHANGED;
-  cv::Mat mat = DecodeFile(path, flags);
-  if (mat.depth() == CV_16U) {
-    mat.convertTo(mat, CV_8U, 1.0 / 257.0);
-  } else if (mat.depth() != CV_8U) {
-    ThrowInputError(path.string(), "unsupported pixel depth (" + DescribeMat(mat) + ")",
-                    "Store images as 8-bit (or 16-bit) gray or colour files");
+  ImageU8 image;
+  ReadImageU8Into(path, mode, &image);
+  return image;
+}
+
+void ReadImageU8Into(const fs::path& path, ColorMode mode, ImageU8* image) {
+  LEGTRACK_CHECK(image != nullptr);
+  cv::Mat mat;
+  if (!image->empty() && image->IsValid()) mat = CvView(*image);
+  const uchar* const buffer = mat.data;
+  DecodeFileInto(path, ReadFlags(mode), &mat);
+  if (buffer != nullptr && mat.data == buffer) {
+    // Decoded into the image: 8 bits of its channels, done unless `mode` wants the other count.
+    if (WantedChannels(mode, mat.channels()) == mat.channels()) return;
+    mat = mat.clone();
   }
-  if (mat.channels() == 4) {
-    cv::cvtColor(mat, mat, mode == ColorMode::kGray ? cv::COLOR_BGRA2GRAY : cv::COLOR_BGRA2BGR);
-  } else if (mat.channels() == 2) {
-    ThrowInputError(path.string(), "the image has " + DescribeMat(mat) + " (gray with alpha)",
-                    "Store images as gray or colour files");
-  }
-  return ConvertColor(ImageOfMat<std::uint8_t>(mat), mode);
+  ToEightBitGrayOrBgr(path, mode, mat);
+  AssignInMode(mat, mode, image);
 }
 
 ImageU8 ReadStoredImageU8(const fs::path& path, int channels) { return ReadStored<std::uint8_t>(path, channels); }
@@ -239,6 +289,12 @@ ImageU8 ConvertColor(ImageU8 image, ColorMode mode) {
   cv::Mat header = CvView(converted);
   cv::cvtColor(CvView(image), header, wanted == 1 ? cv::COLOR_BGR2GRAY : cv::COLOR_GRAY2BGR);
   return converted;
+}
+
+void ConvertColorInto(const ImageU8& image, ColorMode mode, ImageU8* out) {
+  LEGTRACK_CHECK(image.IsValid()) << "converting an invalid image";
+  LEGTRACK_CHECK(out != &image) << "converting an image into itself";
+  AssignInMode(CvView(image), mode, out);
 }
 
 }  // namespace legtrack

@@ -35,6 +35,10 @@ ColorMode StringToColorMode(const std::string& name, const std::string& where = 
 // Reads an image file as 8 bits in `mode`; 16-bit files are scaled to 8 bits (value / 257, rounded).
 // InputError naming the path when the file is missing or cannot be decoded (not an image, truncated).
 ImageU8 ReadImageU8(const std::filesystem::path& path, ColorMode mode = ColorMode::kAsStored);
+// The same pixels into a caller's image: decoded straight into its buffer when it already has the
+// file's size and channels (no allocation: reuse one image across the frames of a sequence), else
+// reshaped. On an InputError the image's contents are unspecified.
+void ReadImageU8Into(const std::filesystem::path& path, ColorMode mode, ImageU8* image);
 
 // Reads an image file exactly as stored, with no conversion: InputError naming the path, what the file
 // holds and what was expected unless it holds `channels` (1 or 3) channels of 8 bits (U8) or 16 bits
@@ -88,5 +92,7 @@ void WriteImage(const std::filesystem::path& path, const ImageU8& image);
 // OpenCV's cvtColor weights (0.114 B + 0.587 G + 0.299 R); unchanged when it already has the channels.
 // For pixels that do not come from an image file (decoded video frames).
 ImageU8 ConvertColor(ImageU8 image, ColorMode mode);
+// The same into *out (reshaped, its buffer reused when the size matches); `out` is not `&image`.
+void ConvertColorInto(const ImageU8& image, ColorMode mode, ImageU8* out);
 
 }  // namespace legtrack

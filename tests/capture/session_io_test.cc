@@ -131,5 +131,44 @@ TEST(SessionIo, LoaderServesImagesAndVideoFramesOfOneSession) {
               HasSubstr("image is 96x64 but the rig's camera 'cam1' has image_size [640, 64]"));
 }
 
+TEST(SessionIo, LoadIntoReusesTheCallersImageAndGivesLoadsPixels) {
+  const fs::path dir = TempDir("load_into");
+  SessionConfig config;
+  config.frame_pattern = "{frame:04d}.png";
+  config.first_frame = 1;
+  config.cameras = {{"cam1", 0.0, {}, "", ""}, {"cam2", 0.0, {}, "", ""}};
+  WriteSessionConfig(dir / "session.yaml", config);
+  const FramePattern pattern = FramePattern::Parse(config.frame_pattern);
+  for (int frame = 1; frame <= 3; ++frame) {
+    WriteImage(dir / "cam1" / pattern.Format(frame), TexturedFrame(96, 64, 10 + frame));
+  }
+  ASSERT_TRUE(WriteVideo(dir / "cam2.mkv", "FFV1", 96, 64, 3));
+  const ImageSession session = OpenImageSession(dir);
+
+  // Image files decode straight into the buffer, video frames are copied into it; in gray both
+  // convert (the PNG through the codec, the video frame through ConvertColor).
+  for (const ColorMode mode : {ColorMode::kAsStored, ColorMode::kGray, ColorMode::kBgr}) {
+    for (const char* camera : {"cam1", "cam2"}) {
+      SCOPED_TRACE(std::string(camera) + " " + ColorModeToString(mode));
+      SessionFrameLoader loader(session, mode);
+      SessionFrameLoader reference(session, mode);
+      ImageU8 image;
+      loader.LoadInto(camera, 1, &image);
+      EXPECT_EQ(image, reference.Load(camera, 1));
+      const std::uint8_t* const buffer = image.data.data();
+      for (int frame : {2, 3}) {
+        loader.LoadInto(camera, frame, &image);
+        EXPECT_EQ(image.data.data(), buffer) << "frame " << frame << " reallocated the image";
+        EXPECT_EQ(image, reference.Load(camera, frame)) << "frame " << frame;
+      }
+    }
+  }
+  // An image of another shape is reshaped to the frame's.
+  SessionFrameLoader loader(session, ColorMode::kGray);
+  ImageU8 image(7, 5, 3);
+  loader.LoadInto("cam1", 2, &image);
+  EXPECT_EQ(image, ReadImageU8(dir / "cam1" / pattern.Format(2), ColorMode::kGray));
+}
+
 }  // namespace
 }  // namespace legtrack

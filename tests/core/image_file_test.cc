@@ -162,6 +162,45 @@ TEST(ImageFile, ColourModesConvertGrayAndColour) {
   fs::remove_all(dir);
 }
 
+TEST(ImageFile, ReadIntoGivesReadImageU8sPixelsAndReusesAMatchingBuffer) {
+  const fs::path dir = TempDir("read_into");
+  WriteImage(dir / "c.png", TexturedFrame(64, 48, 3));
+  WriteImage(dir / "c2.png", TexturedFrame(64, 48, 4));
+  ImageU8 gray(64, 48, 1);
+  for (size_t i = 0; i < gray.data.size(); ++i) gray.data[i] = static_cast<std::uint8_t>(i * 7);
+  WriteImage(dir / "g.png", gray);
+  ImageU16 deep(3, 1, 1);
+  deep.data = {0, 257 * 100 + 128, 65535};
+  WritePng(dir / "deep.png", deep);
+  ASSERT_TRUE(cv::imwrite((dir / "alpha.png").string(), cv::Mat(2, 2, CV_8UC4, cv::Scalar(10, 20, 30, 128))));
+  for (const ColorMode mode : {ColorMode::kAsStored, ColorMode::kGray, ColorMode::kBgr}) {
+    for (const char* name : {"c.png", "g.png", "deep.png", "alpha.png"}) {
+      SCOPED_TRACE(std::string(name) + " " + ColorModeToString(mode));
+      const ImageU8 expected = ReadImageU8(dir / name, mode);
+      for (const ImageU8& start : {ImageU8(), ImageU8(5, 3, 1), ImageU8(64, 48, 1), ImageU8(64, 48, 3)}) {
+        ImageU8 image = start;
+        ReadImageU8Into(dir / name, mode, &image);
+        EXPECT_EQ(image, expected);
+      }
+    }
+  }
+  // A second file of the same shape decodes into the same buffer.
+  ImageU8 image;
+  ReadImageU8Into(dir / "c.png", ColorMode::kAsStored, &image);
+  const std::uint8_t* const buffer = image.data.data();
+  ReadImageU8Into(dir / "c2.png", ColorMode::kAsStored, &image);
+  EXPECT_EQ(image.data.data(), buffer);
+  EXPECT_EQ(image, TexturedFrame(64, 48, 4));
+  ImageU8 converted(64, 48, 1);
+  const std::uint8_t* const converted_buffer = converted.data.data();
+  ConvertColorInto(TexturedFrame(64, 48, 4), ColorMode::kGray, &converted);
+  EXPECT_EQ(converted.data.data(), converted_buffer);
+  EXPECT_EQ(converted, ConvertColor(TexturedFrame(64, 48, 4), ColorMode::kGray));
+  EXPECT_THAT(ErrorOf([&] { ReadImageU8Into(dir / "absent.png", ColorMode::kGray, &image); }),
+              HasSubstr("absent.png: no such image file"));
+  fs::remove_all(dir);
+}
+
 TEST(ImageFile, JpegIsWrittenAtQuality95AndReadInEveryMode) {
   const fs::path dir = TempDir("jpeg");
   const ImageU8 colour = TexturedFrame(64, 48, 5);
