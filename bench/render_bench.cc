@@ -81,8 +81,8 @@ void BM_SilhouetteIdsSubpixelContour(benchmark::State& state) {
 void BM_SubpixelContourNewTriangleList(benchmark::State& state) {
   const int width = static_cast<int>(state.range(0)), height = static_cast<int>(state.range(1));
   const Scene scene(width, height);
-  std::vector<Eigen::Vector3i> flipped = scene.mesh.triangles;
-  for (Eigen::Vector3i& t : flipped) std::swap(t[1], t[2]);
+  std::vector<MeshTriangle> flipped = scene.mesh.triangles;
+  for (MeshTriangle& t : flipped) std::swap(t[1], t[2]);
   RasterOptions o;
   o.subpixel_contour = true;
   Rasterizer rasterizer(o);

@@ -183,11 +183,22 @@ void UpdateKinematics(const LegModel& model, const LegPose& pose, const Eigen::V
   UpdateKinematics(model, pose.ToParameters(), shape, state);
 }
 
-void PoseVertices(const LegModel& model, LegState* state) {
-  CheckState(model, *state);
+void PoseVertices(const LegModel& model, const LegState& state, std::span<Eigen::Vector3d> vertices_in_world) {
+  CheckState(model, state);
+  LEGTRACK_CHECK(static_cast<int>(vertices_in_world.size()) == model.num_vertices())
+      << vertices_in_world.size() << " posed vertices for a model of " << model.num_vertices();
   const auto& seg = model.vertex_segment();
   const auto& p0 = model.vertices_in_segment();
-  for (int i = 0; i < model.num_vertices(); ++i) state->vertices_in_world_[i] = PosePoint(*state, seg[i], p0[i]);
+  for (int i = 0; i < model.num_vertices(); ++i) vertices_in_world[i] = PosePoint(state, seg[i], p0[i]);
+}
+
+void PoseVertices(const LegModel& model, LegState* state) { PoseVertices(model, *state, state->vertices_in_world_); }
+
+void PoseMeshInto(const LegModel& model, const LegState& state, TriMesh* mesh) {
+  const std::vector<MeshTriangle>& triangles = model.triangles();
+  if (mesh->triangles != triangles) mesh->triangles.assign(triangles.begin(), triangles.end());
+  mesh->vertices.resize(model.num_vertices());
+  PoseVertices(model, state, mesh->vertices);
 }
 
 Eigen::Vector3d SegmentPointInWorld(const LegModel& model, const LegState& state, int segment,

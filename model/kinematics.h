@@ -32,6 +32,7 @@
 
 #include "core/joints.h"
 #include "core/rigid.h"
+#include "core/tri_mesh.h"
 #include "model/leg_model.h"
 
 namespace legtrack {
@@ -106,6 +107,12 @@ void UpdateKinematics(const LegModel& model, const LegPose& pose, const Eigen::V
 
 // Posed position of all vertices into state->vertices_in_world() (world frame, m).
 void PoseVertices(const LegModel& model, LegState* state);
+// The same into the caller's buffer (one entry per model vertex).
+void PoseVertices(const LegModel& model, const LegState& state, std::span<Eigen::Vector3d> vertices_in_world);
+// The posed surface mesh into *mesh (world frame, m): the posed vertices and the model's triangles,
+// with their segments, ready for the rasteriser. Reuse one mesh per thread: after the first call for
+// a model nothing is allocated and the triangles are not copied again (only compared).
+void PoseMeshInto(const LegModel& model, const LegState& state, TriMesh* mesh);
 
 // A point given in a segment's frame at the reference shape, posed into the world (m).
 Eigen::Vector3d SegmentPointInWorld(const LegModel& model, const LegState& state, int segment,

@@ -11,6 +11,68 @@ namespace {
 
 std::string Prefix(const std::string& where) { return where.empty() ? "leg model" : where; }
 
+// ThrowInputError for `field` of the model named `at`.
+[[noreturn]] void Fail(const std::string& at, const std::string& field, const std::string& problem,
+                       const std::string& hint = "") {
+  ThrowInputError(at + " (" + field + ")", problem, hint);
+}
+
+// The mesh step of LegModel::FromDefinition: every vertex has a segment in range and a finite position,
+// every triangle vertex indices in range, all of one segment, which becomes its `segment`. The vertices
+// in their segments' frames (reference shape) into *vertices_in_segment.
+void BindMesh(const std::string& at, const LegModel& model, SurfaceMesh* mesh,
+              std::vector<Eigen::Vector3d>* vertices_in_segment) {
+  if (mesh->vertex_segment.size() != mesh->vertices.size()) {
+    Fail(at, "mesh", "every vertex needs a segment id (" + std::to_string(mesh->vertices.size()) + " vertices, " +
+                         std::to_string(mesh->vertex_segment.size()) + " segment ids)");
+  }
+  const int num_segments = model.num_segments();
+  vertices_in_segment->resize(mesh->vertices.size());
+  for (size_t i = 0; i < mesh->vertices.size(); ++i) {
+    const int s = mesh->vertex_segment[i];
+    if (s < 0 || s >= num_segments) {
+      Fail(at, "mesh vertex " + std::to_string(i),
+           "segment id " + std::to_string(s) + " out of range [0, " + std::to_string(num_segments) + ")");
+    }
+    if (!mesh->vertices[i].allFinite()) Fail(at, "mesh vertex " + std::to_string(i), "non-finite position");
+    (*vertices_in_segment)[i] = model.segment_data(s).pelvis_from_segment_zero.Inverse() * mesh->vertices[i];
+  }
+  for (size_t t = 0; t < mesh->triangles.size(); ++t) {
+    MeshTriangle& tri = mesh->triangles[t];
+    for (int c = 0; c < 3; ++c) {
+      if (tri[c] < 0 || tri[c] >= static_cast<int>(mesh->vertices.size())) {
+        Fail(at, "mesh triangle " + std::to_string(t), "vertex index " + std::to_string(tri[c]) + " out of range");
+      }
+    }
+    const int s = mesh->vertex_segment[tri[0]];
+    if (mesh->vertex_segment[tri[1]] != s || mesh->vertex_segment[tri[2]] != s) {
+      Fail(at, "mesh triangle " + std::to_string(t), "its vertices belong to different segments",
+           "Each segment's surface must be a separate closed mesh");
+    }
+    tri.segment = s;
+  }
+}
+
+// The marker step of LegModel::FromDefinition: each marker's segment index (names checked).
+std::vector<int> MarkerSegments(const std::string& at, const LegModelDefinition& definition) {
+  const auto& segs = definition.segments;
+  std::vector<int> marker_segment;
+  for (size_t m = 0; m < definition.markers.size(); ++m) {
+    const MarkerDefinition& mk = definition.markers[m];
+    int s = -1;
+    for (size_t k = 0; k < segs.size(); ++k) {
+      if (segs[k].name == mk.segment) s = static_cast<int>(k);
+    }
+    if (s < 0) Fail(at, "marker '" + mk.name + "'.segment", "unknown segment '" + mk.segment + "'");
+    for (size_t n = 0; n < m; ++n) {
+      if (definition.markers[n].name == mk.name) Fail(at, "marker '" + mk.name + "'", "marker name used twice");
+    }
+    if (!mk.offset.allFinite()) Fail(at, "marker '" + mk.name + "'.offset", "non-finite offset");
+    marker_segment.push_back(s);
+  }
+  return marker_segment;
+}
+
 }  // namespace
 
 LegModel LegModel::FromDefinition(LegModelDefinition definition, const std::string& where) {
@@ -115,52 +177,9 @@ LegModel LegModel::FromDefinition(LegModelDefinition definition, const std::stri
     }
   }
 
-  // Mesh.
-  const SurfaceMesh& mesh = definition.mesh;
-  if (mesh.vertex_segment.size() != mesh.vertices.size()) {
-    fail("mesh", "every vertex needs a segment id (" + std::to_string(mesh.vertices.size()) + " vertices, " +
-                     std::to_string(mesh.vertex_segment.size()) + " segment ids)");
-  }
-  const int num_segments = static_cast<int>(segs.size());
-  model.vertex_segment_ = mesh.vertex_segment;
-  model.vertices_in_segment_.resize(mesh.vertices.size());
-  for (size_t i = 0; i < mesh.vertices.size(); ++i) {
-    const int s = mesh.vertex_segment[i];
-    if (s < 0 || s >= num_segments) {
-      fail("mesh vertex " + std::to_string(i), "segment id " + std::to_string(s) + " out of range [0, " +
-                                                   std::to_string(num_segments) + ")");
-    }
-    if (!mesh.vertices[i].allFinite()) fail("mesh vertex " + std::to_string(i), "non-finite position");
-    model.vertices_in_segment_[i] = model.segments_[s].pelvis_from_segment_zero.Inverse() * mesh.vertices[i];
-  }
-  for (size_t t = 0; t < mesh.triangles.size(); ++t) {
-    const auto& tri = mesh.triangles[t];
-    for (int c = 0; c < 3; ++c) {
-      if (tri[c] < 0 || tri[c] >= static_cast<int>(mesh.vertices.size())) {
-        fail("mesh triangle " + std::to_string(t), "vertex index " + std::to_string(tri[c]) + " out of range");
-      }
-    }
-    const int s = mesh.vertex_segment[tri[0]];
-    if (mesh.vertex_segment[tri[1]] != s || mesh.vertex_segment[tri[2]] != s) {
-      fail("mesh triangle " + std::to_string(t), "its vertices belong to different segments",
-           "Each segment's surface must be a separate closed mesh");
-    }
-  }
-
-  // Markers.
-  for (size_t m = 0; m < definition.markers.size(); ++m) {
-    const MarkerDefinition& mk = definition.markers[m];
-    int s = -1;
-    for (int k = 0; k < num_segments; ++k) {
-      if (segs[k].name == mk.segment) s = k;
-    }
-    if (s < 0) fail("marker '" + mk.name + "'.segment", "unknown segment '" + mk.segment + "'");
-    for (size_t n = 0; n < m; ++n) {
-      if (definition.markers[n].name == mk.name) fail("marker '" + mk.name + "'", "marker name used twice");
-    }
-    if (!mk.offset.allFinite()) fail("marker '" + mk.name + "'.offset", "non-finite offset");
-    model.marker_segment_.push_back(s);
-  }
+  BindMesh(at, model, &definition.mesh, &model.vertices_in_segment_);
+  model.vertex_segment_ = definition.mesh.vertex_segment;
+  model.marker_segment_ = MarkerSegments(at, definition);
   if (!(definition.standing_height >= 0.0) || !std::isfinite(definition.standing_height)) {
     fail("standing_height", "must be zero or positive");
   }

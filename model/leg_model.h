@@ -39,6 +39,7 @@
 
 #include "core/joints.h"
 #include "core/rigid.h"
+#include "core/tri_mesh.h"
 #include "model/anthropometry.h"
 
 namespace legtrack {
@@ -86,15 +87,15 @@ struct MarkerDefinition {
   friend bool operator==(const MarkerDefinition&, const MarkerDefinition&) = default;
 };
 
-// Triangle mesh of the whole model, one closed surface per segment.
-struct SurfaceMesh {
-  // Vertex positions in the pelvis frame at the zero pose and reference shape, m.
-  std::vector<Eigen::Vector3d> vertices;
+// Triangle mesh of the whole model, one closed surface per segment: a core/tri_mesh.h mesh, so the
+// rasteriser and the PLY writer take it as it is, with each vertex bound to a segment.
+//   vertices:  positions in the pelvis frame at the zero pose and reference shape, m.
+//   triangles: vertex indices, counter-clockwise seen from outside (normals point out). All three
+//              vertices of a triangle belong to one segment, its `segment`; LegModel::FromDefinition
+//              sets that from vertex_segment (a reader need not).
+struct SurfaceMesh : TriMesh {
   // Segment index (into LegModelDefinition::segments) of each vertex.
   std::vector<int> vertex_segment;
-  // Vertex indices, counter-clockwise seen from outside (normals point out). All three vertices of
-  // a triangle belong to one segment.
-  std::vector<std::array<int, 3>> triangles;
 
   friend bool operator==(const SurfaceMesh&, const SurfaceMesh&) = default;
 };
@@ -135,7 +136,8 @@ class LegModel {
 
   int num_vertices() const { return static_cast<int>(vertex_segment_.size()); }
   int num_triangles() const { return static_cast<int>(definition_.mesh.triangles.size()); }
-  const std::vector<std::array<int, 3>>& triangles() const { return definition_.mesh.triangles; }
+  // Triangles with their segment (MeshTriangle::segment, the segment of their vertices).
+  const std::vector<MeshTriangle>& triangles() const { return definition_.mesh.triangles; }
   const std::vector<int>& vertex_segment() const { return vertex_segment_; }
   // Vertex in its segment's frame at the reference shape (m).
   const std::vector<Eigen::Vector3d>& vertices_in_segment() const { return vertices_in_segment_; }

@@ -147,7 +147,7 @@ size_t PlyMeshBinaryBytes(size_t num_vertices, size_t num_triangles, bool segmen
 }
 
 void WritePlyMesh(const std::filesystem::path& path, std::span<const Eigen::Vector3d> vertices,
-                  std::span<const std::array<int, 3>> triangles, std::span<const int> vertex_segment,
+                  std::span<const MeshTriangle> triangles, std::span<const int> vertex_segment,
                   PlyEncoding encoding) {
   LEGTRACK_CHECK(vertex_segment.empty() || vertex_segment.size() == vertices.size());
   LEGTRACK_CHECK(!vertices.empty()) << "cannot write an empty mesh to " << path;
@@ -255,6 +255,7 @@ PlyMesh ReadPlyMesh(const std::filesystem::path& path) {
       if (poly[c] < 0 || static_cast<size_t>(poly[c]) >= n) ThrowInputError(where, "face " + std::to_string(t) + " uses vertex " + std::to_string(poly[c]) + " of " + std::to_string(n));
       out.triangles[t][c] = static_cast<int>(poly[c]);
     }
+    if (!out.vertex_segment.empty()) out.triangles[t].segment = out.vertex_segment[out.triangles[t][0]];
   }
   return out;
 }

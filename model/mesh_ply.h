@@ -14,6 +14,8 @@
 #include <string>
 #include <vector>
 
+#include "core/tri_mesh.h"
+
 namespace legtrack {
 
 enum class PlyEncoding { kBinary, kAscii };
@@ -21,9 +23,8 @@ std::string PlyEncodingToString(PlyEncoding value);
 // InputError naming `where`, the value and the accepted names.
 PlyEncoding StringToPlyEncoding(const std::string& value, const std::string& where = "");
 
-struct PlyMesh {
-  std::vector<Eigen::Vector3d> vertices;
-  std::vector<std::array<int, 3>> triangles;
+// A mesh as read: each triangle's segment is its first vertex's segment id (0 without ids).
+struct PlyMesh : TriMesh {
   // Per-vertex segment id; empty when the file has neither segment colours nor a segment property.
   std::vector<int> vertex_segment;
 };
@@ -31,11 +32,11 @@ struct PlyMesh {
 // Distinct colour of segment id `segment` (0..63): the palette the writer uses.
 std::array<unsigned char, 3> SegmentColour(int segment);
 
-// Writes atomically. `vertex_segment` is empty or one id in [0, 64) per vertex (empty: all grey,
+// Writes atomically (the triangles' vertex indices; their segments are the vertices'). `vertex_segment` is empty or one id in [0, 64) per vertex (empty: all grey,
 // read back as no ids). Throws InputError naming `path` when the file cannot be written whole (a
 // full disk included): then no file is left at `path` (nor its temporary).
 void WritePlyMesh(const std::filesystem::path& path, std::span<const Eigen::Vector3d> vertices,
-                  std::span<const std::array<int, 3>> triangles, std::span<const int> vertex_segment,
+                  std::span<const MeshTriangle> triangles, std::span<const int> vertex_segment,
                   PlyEncoding encoding = PlyEncoding::kBinary);
 
 // The size in bytes of the binary file WritePlyMesh writes (the ASCII one is at most about 3 times it).

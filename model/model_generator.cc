@@ -74,14 +74,14 @@ void AddTube(const Tube& tube, int rings, int around, int segment, SurfaceMesh* 
   add(tube.centre(1.0));
   auto ring = [&](int r, int k) { return base + 1 + r * around + (k % around); };
   const int apex_end = base + 1 + rings * around;
-  for (int k = 0; k < around; ++k) mesh->triangles.push_back({base, ring(0, k + 1), ring(0, k)});
+  for (int k = 0; k < around; ++k) mesh->triangles.push_back({base, ring(0, k + 1), ring(0, k), segment});
   for (int r = 0; r + 1 < rings; ++r) {
     for (int k = 0; k < around; ++k) {
-      mesh->triangles.push_back({ring(r, k), ring(r, k + 1), ring(r + 1, k + 1)});
-      mesh->triangles.push_back({ring(r, k), ring(r + 1, k + 1), ring(r + 1, k)});
+      mesh->triangles.push_back({ring(r, k), ring(r, k + 1), ring(r + 1, k + 1), segment});
+      mesh->triangles.push_back({ring(r, k), ring(r + 1, k + 1), ring(r + 1, k), segment});
     }
   }
-  for (int k = 0; k < around; ++k) mesh->triangles.push_back({apex_end, ring(rings - 1, k), ring(rings - 1, k + 1)});
+  for (int k = 0; k < around; ++k) mesh->triangles.push_back({apex_end, ring(rings - 1, k), ring(rings - 1, k + 1), segment});
 }
 
 Vector3d Mirror(const Vector3d& p) { return Vector3d(p.x(), -p.y(), p.z()); }

@@ -192,19 +192,6 @@ bool PosePictureOptions::IsValid(std::string* error) const {
 
 namespace {
 
-// The posed model as a render mesh (world frame), one segment id per triangle.
-TriMesh PosedTriMesh(const LegModel& model, const LegState& state) {
-  TriMesh mesh;
-  mesh.vertices.assign(state.vertices_in_world().begin(), state.vertices_in_world().end());
-  mesh.triangles.reserve(model.triangles().size());
-  mesh.segment_ids.reserve(model.triangles().size());
-  for (const auto& t : model.triangles()) {
-    mesh.triangles.emplace_back(t[0], t[1], t[2]);
-    mesh.segment_ids.push_back(model.vertex_segment()[t[0]]);
-  }
-  return mesh;
-}
-
 // Per segment: +1 on the right leg (the right hip's segment and its descendants), -1 on the left, 0 else.
 std::vector<int> SegmentSides(const LegModel& model) {
   const int right_hip = model.joint_segment(kHipFlexionR), left_hip = model.joint_segment(kHipFlexionL);
@@ -247,8 +234,7 @@ void WritePosePicture(const LegModel& model, const Motion& motion, const std::fi
   for (int k = 0; k < n; ++k) {
     const size_t frame = n == 1 ? 0 : (motion.NumFrames() - 1) * k / (n - 1);
     UpdateKinematics(model, motion.poses[frame], &state);
-    PoseVertices(model, &state);
-    posed.push_back(PosedTriMesh(model, state));
+    PoseMeshInto(model, state, &posed.emplace_back());
     Eigen::Vector3d offset = motion.poses[frame].world_from_pelvis.translation;
     offset.z() = 0.0;
     floor_offsets.push_back(offset);
@@ -265,7 +251,7 @@ void WritePosePicture(const LegModel& model, const Motion& motion, const std::fi
                                               : side[s] < 0 ? kPoseLeftLegColour
                                                             : kPoseBodyColour);
   }
-  for (const auto& t : model.triangles()) drawn[side[model.vertex_segment()[t[0]]] + 1] = true;
+  for (const MeshTriangle& t : model.triangles()) drawn[side[t.segment] + 1] = true;
   std::vector<ImageU8> panels;
   // Side view from the subject's right (looking along +y), then the front view (looking along -x).
   for (const Eigen::Vector3d& direction : {Eigen::Vector3d(0, 1, 0), Eigen::Vector3d(-1, 0, 0)}) {

@@ -10,17 +10,6 @@
 
 namespace legtrack {
 
-void TriMesh::Append(const TriMesh& other, int32_t segment) {
-  const int offset = static_cast<int>(vertices.size());
-  const size_t old_triangles = triangles.size();
-  if (segment_ids.empty() && old_triangles > 0) segment_ids.assign(old_triangles, 0);
-  vertices.insert(vertices.end(), other.vertices.begin(), other.vertices.end());
-  for (size_t t = 0; t < other.triangles.size(); ++t) {
-    triangles.push_back(other.triangles[t] + Eigen::Vector3i::Constant(offset));
-    segment_ids.push_back(other.segment_ids.empty() ? segment : other.segment_ids[t]);
-  }
-}
-
 TriMesh MakeIcosphere(const Eigen::Vector3d& centre, double radius, int subdivisions) {
   LEGTRACK_CHECK(subdivisions >= 0 && subdivisions <= 8) << "subdivisions " << subdivisions;
   const double p = (1.0 + std::sqrt(5.0)) / 2.0;
@@ -55,7 +44,8 @@ TriMesh MakeIcosphere(const Eigen::Vector3d& centre, double radius, int subdivis
   TriMesh mesh;
   mesh.vertices.reserve(v.size());
   for (const Eigen::Vector3d& x : v) mesh.vertices.push_back(centre + radius * x);
-  mesh.triangles = std::move(f);
+  mesh.triangles.reserve(f.size());
+  for (const Eigen::Vector3i& t : f) mesh.triangles.emplace_back(t[0], t[1], t[2]);
   return mesh;
 }
 
@@ -110,10 +100,10 @@ TriMesh MakeCapsule(const Eigen::Vector3d& base, double radius, double length, i
   return mesh;
 }
 
-void ComputeVertexNormals(std::span<const Eigen::Vector3d> vertices, std::span<const Eigen::Vector3i> triangles,
+void ComputeVertexNormals(std::span<const Eigen::Vector3d> vertices, std::span<const MeshTriangle> triangles,
                           std::vector<Eigen::Vector3d>* normals) {
   normals->assign(vertices.size(), Eigen::Vector3d::Zero());
-  for (const Eigen::Vector3i& t : triangles) {
+  for (const MeshTriangle& t : triangles) {
     // The cross product's length is twice the area: area weighting for free.
     const Eigen::Vector3d n = (vertices[t[1]] - vertices[t[0]]).cross(vertices[t[2]] - vertices[t[0]]);
     for (int k = 0; k < 3; ++k) (*normals)[t[k]] += n;

@@ -1,5 +1,5 @@
-// A plain triangle mesh for the renderer's users that have no mesh type of their own (pictures, tests,
-// benchmarks), closed primitives to build scenes from, and per-vertex normals for shading.
+// Closed primitives to build scenes from (core/tri_mesh.h meshes, every triangle in segment 0) and
+// per-vertex normals for shading.
 //
 // Orientation: every primitive is outward-oriented, i.e. for a triangle (a, b, c) the normal
 // (b - a) x (c - a) points out of the solid (see render/rasterizer.h for what that means on screen).
@@ -10,17 +10,9 @@
 #include <span>
 #include <vector>
 
+#include "core/tri_mesh.h"
+
 namespace legtrack {
-
-struct TriMesh {
-  std::vector<Eigen::Vector3d> vertices;  // metres, in the frame the mesh is given in
-  std::vector<Eigen::Vector3i> triangles;  // vertex indices
-  std::vector<int32_t> segment_ids;        // one per triangle (>= 0), or empty (all 0)
-
-  // Appends `other` (indices shifted; its segment ids, or `segment` for all of its triangles when
-  // other.segment_ids is empty).
-  void Append(const TriMesh& other, int32_t segment = 0);
-};
 
 // Icosphere: an icosahedron subdivided `subdivisions` times (20 * 4^s triangles: s = 4 gives 5,120),
 // vertices on the sphere. Nearly uniform triangles, so silhouettes approach the true outline evenly.
@@ -38,7 +30,7 @@ TriMesh MakeCapsule(const Eigen::Vector3d& base, double radius, double length, i
 // Area-weighted unit vertex normals of an outward-oriented mesh, in the frame of `vertices`. Writes
 // into *normals (resized; reuse the vector across frames to avoid allocation). Vertices of no or only
 // degenerate triangles get (0, 0, 0).
-void ComputeVertexNormals(std::span<const Eigen::Vector3d> vertices, std::span<const Eigen::Vector3i> triangles,
+void ComputeVertexNormals(std::span<const Eigen::Vector3d> vertices, std::span<const MeshTriangle> triangles,
                           std::vector<Eigen::Vector3d>* normals);
 
 }  // namespace legtrack

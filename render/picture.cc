@@ -71,8 +71,7 @@ ImageU8 RenderPicture(const std::vector<TriMesh>& meshes, const LookAtView& view
   // Flatten all meshes into one (flat shading: unshared vertices so each triangle has its own normal).
   std::vector<Eigen::Vector2d> pixels;
   std::vector<double> depths;
-  std::vector<Eigen::Vector3i> triangles;
-  std::vector<int32_t> segments;
+  std::vector<MeshTriangle> triangles;
   std::vector<Eigen::Vector3d> normals_in_cam;
   std::vector<Eigen::Vector3d> mesh_normals;
   auto add_vertex = [&](const Eigen::Vector3d& point_in_world, const Eigen::Vector3d& normal_in_world) {
@@ -83,11 +82,7 @@ ImageU8 RenderPicture(const std::vector<TriMesh>& meshes, const LookAtView& view
     return static_cast<int>(depths.size()) - 1;
   };
   for (const TriMesh& mesh : meshes) {
-    if (!mesh.segment_ids.empty() && mesh.segment_ids.size() != mesh.triangles.size()) {
-      ThrowInputError("TriMesh", "segment_ids has " + std::to_string(mesh.segment_ids.size()) + " entries for " +
-                                     std::to_string(mesh.triangles.size()) + " triangles");
-    }
-    for (const Eigen::Vector3i& t : mesh.triangles) {
+    for (const MeshTriangle& t : mesh.triangles) {
       for (int k = 0; k < 3; ++k) {
         if (t[k] < 0 || static_cast<size_t>(t[k]) >= mesh.vertices.size()) {
           ThrowInputError("TriMesh", "vertex index " + std::to_string(t[k]) + " out of range");
@@ -98,19 +93,18 @@ ImageU8 RenderPicture(const std::vector<TriMesh>& meshes, const LookAtView& view
       ComputeVertexNormals(mesh.vertices, mesh.triangles, &mesh_normals);
       const int offset = static_cast<int>(depths.size());
       for (size_t v = 0; v < mesh.vertices.size(); ++v) add_vertex(mesh.vertices[v], mesh_normals[v]);
-      for (const Eigen::Vector3i& t : mesh.triangles) triangles.push_back(t + Eigen::Vector3i::Constant(offset));
+      for (const MeshTriangle& t : mesh.triangles) {
+        triangles.emplace_back(t[0] + offset, t[1] + offset, t[2] + offset, t.segment);
+      }
     } else {
-      for (const Eigen::Vector3i& t : mesh.triangles) {
+      for (const MeshTriangle& t : mesh.triangles) {
         const Eigen::Vector3d& a = mesh.vertices[t[0]];
         const Eigen::Vector3d& b = mesh.vertices[t[1]];
         const Eigen::Vector3d& c = mesh.vertices[t[2]];
         const Eigen::Vector3d n = (b - a).cross(c - a).normalized();
         const int i = add_vertex(a, n), j = add_vertex(b, n), k = add_vertex(c, n);
-        triangles.emplace_back(i, j, k);
+        triangles.emplace_back(i, j, k, t.segment);
       }
-    }
-    for (size_t t = 0; t < mesh.triangles.size(); ++t) {
-      segments.push_back(mesh.segment_ids.empty() ? 0 : mesh.segment_ids[t]);
     }
   }
   // Points behind the eye project to garbage; the near test below skips their triangles.
@@ -127,7 +121,6 @@ ImageU8 RenderPicture(const std::vector<TriMesh>& meshes, const LookAtView& view
   rm.pixels = pixels;
   rm.depths = depths;
   rm.triangles = triangles;
-  rm.segment_ids = segments;
   rm.normals_in_cam = normals_in_cam;
   rasterizer.Render(rm, w, h);
   const ImageU8& big = rasterizer.shaded();

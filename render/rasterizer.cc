@@ -233,11 +233,6 @@ const RasterStats& Rasterizer::Render(const RasterMesh& mesh, int width, int hei
     ThrowInputError("RasterMesh", "depths has " + std::to_string(mesh.depths.size()) + " entries for " +
                                       std::to_string(num_vertices) + " vertices");
   }
-  if (!mesh.segment_ids.empty() && mesh.segment_ids.size() != mesh.triangles.size()) {
-    ThrowInputError("RasterMesh", "segment_ids has " + std::to_string(mesh.segment_ids.size()) +
-                                      " entries for " + std::to_string(mesh.triangles.size()) + " triangles",
-                    "Give one segment id per triangle, or none.");
-  }
   if ((options_.contour || options_.subpixel_contour) && mesh.positions.size() != num_vertices) {
     ThrowInputError("RasterMesh", "positions has " + std::to_string(mesh.positions.size()) + " entries for " +
                                       std::to_string(num_vertices) + " vertices",
@@ -251,7 +246,7 @@ const RasterStats& Rasterizer::Render(const RasterMesh& mesh, int width, int hei
     ThrowInputError("RasterMesh", "too many triangles for int32 ids");
   }
   for (size_t t = 0; t < mesh.triangles.size(); ++t) {
-    const Eigen::Vector3i& tri = mesh.triangles[t];
+    const MeshTriangle& tri = mesh.triangles[t];
     for (int k = 0; k < 3; ++k) {
       if (tri[k] < 0 || static_cast<size_t>(tri[k]) >= num_vertices) {
         ThrowInputError("RasterMesh triangle " + std::to_string(t),
@@ -259,9 +254,9 @@ const RasterStats& Rasterizer::Render(const RasterMesh& mesh, int width, int hei
                             std::to_string(num_vertices) + ")");
       }
     }
-    if (!mesh.segment_ids.empty() && mesh.segment_ids[t] < 0) {
+    if (tri.segment < 0) {
       ThrowInputError("RasterMesh triangle " + std::to_string(t),
-                      "segment id " + std::to_string(mesh.segment_ids[t]) + " is negative");
+                      "segment id " + std::to_string(tri.segment) + " is negative");
     }
   }
   if (background != nullptr &&
@@ -360,7 +355,6 @@ void Rasterizer::RasterizeBand(const RasterMesh& mesh, int band_y0, int band_y1,
   int dirty_x0 = width, dirty_y0 = band_y1, dirty_x1 = 0, dirty_y1 = band_y0;
   const bool multi_band = !band->drawn.empty();
   const int num_triangles = static_cast<int>(mesh.triangles.size());
-  const bool has_segments = !mesh.segment_ids.empty();
   // Flags and raw pointers in locals: the uint8 stores below may alias anything, which would make
   // the compiler reload members on every fragment.
   const bool write_depth = options_.depth, write_ids = needs_ids_, write_segments = needs_segments_;
@@ -379,7 +373,7 @@ void Rasterizer::RasterizeBand(const RasterMesh& mesh, int band_y0, int band_y1,
   uint8_t* const drawn_flags = count_stats && options_.subpixel_contour ? triangle_drawn_.data() : nullptr;
 
   for (int t = 0; t < num_triangles; ++t) {
-    const Eigen::Vector3i& tri = mesh.triangles[t];
+    const MeshTriangle& tri = mesh.triangles[t];
     int v[3] = {tri[0], tri[1], tri[2]};
     const uint8_t status = vertex_ok_[v[0]] | vertex_ok_[v[1]] | vertex_ok_[v[2]];
     if (status != kVertexOk) {
@@ -445,7 +439,7 @@ void Rasterizer::RasterizeBand(const RasterMesh& mesh, int band_y0, int band_y1,
                    Eigen::Vector2d(X[2] * s, Y[2] * s), iz0, iz1, iz2);
       }
     }
-    const int32_t segment = has_segments ? mesh.segment_ids[t] : 0;
+    const int32_t segment = tri.segment;
 
     int64_t fragments = 0;
     int covered_new = 0;
@@ -534,9 +528,9 @@ void Rasterizer::ExtractContour(const RasterMesh& mesh) {
       c.x = x;
       c.y = y;
       c.triangle = t;
-      c.segment = mesh.segment_ids.empty() ? 0 : mesh.segment_ids[t];
+      const MeshTriangle& tri = mesh.triangles[t];
+      c.segment = tri.segment;
       c.outside_neighbours = bits;
-      const Eigen::Vector3i& tri = mesh.triangles[t];
       if (needs_bary_) {
         c.barycentric = Eigen::Map<const Eigen::Vector3f>(barycentrics_.Pixel(x, y)).cast<double>();
       } else if (!PerspectiveBarycentric(mesh.pixels[tri[0]], mesh.pixels[tri[1]], mesh.pixels[tri[2]],
@@ -552,10 +546,10 @@ void Rasterizer::ExtractContour(const RasterMesh& mesh) {
 }
 
 void Rasterizer::UpdateEdgeTable(const RasterMesh& mesh) {
-  const std::span<const Eigen::Vector3i> triangles = mesh.triangles;
+  const std::span<const MeshTriangle> triangles = mesh.triangles;
   if (edge_table_triangles_.size() == triangles.size() &&
       (triangles.empty() || std::memcmp(edge_table_triangles_.data(), triangles.data(),
-                                        triangles.size() * sizeof(Eigen::Vector3i)) == 0)) {
+                                        triangles.size() * sizeof(MeshTriangle)) == 0)) {
     return;  // the same triangle list as last time
   }
   edge_table_triangles_.assign(triangles.begin(), triangles.end());
@@ -567,9 +561,9 @@ void Rasterizer::UpdateEdgeTable(const RasterMesh& mesh) {
     int32_t opposite;  // the triangle's third vertex
   };
   int32_t num_vertices = 0;
-  for (const Eigen::Vector3i& tri : triangles) num_vertices = std::max(num_vertices, tri.maxCoeff() + 1);
+  for (const MeshTriangle& tri : triangles) num_vertices = std::max({num_vertices, tri[0] + 1, tri[1] + 1, tri[2] + 1});
   std::vector<int32_t> start(static_cast<size_t>(num_vertices) + 1, 0);
-  for (const Eigen::Vector3i& tri : triangles) {
+  for (const MeshTriangle& tri : triangles) {
     for (int k = 0; k < 3; ++k) {
       const int32_t a = tri[k], b = tri[(k + 1) % 3];
       if (a != b) ++start[std::min(a, b) + 1];  // a repeated vertex: degenerate, never drawn
@@ -579,7 +573,7 @@ void Rasterizer::UpdateEdgeTable(const RasterMesh& mesh) {
   std::vector<HalfEdge> half_edges(start[num_vertices]);
   std::vector<int32_t> fill(start.begin(), start.end() - 1);
   for (size_t t = 0; t < triangles.size(); ++t) {
-    const Eigen::Vector3i& tri = triangles[t];
+    const MeshTriangle& tri = triangles[t];
     for (int k = 0; k < 3; ++k) {
       const int32_t a = tri[k], b = tri[(k + 1) % 3];
       if (a == b) continue;
@@ -710,7 +704,6 @@ void Rasterizer::ExtractSubpixelContour(const RasterMesh& mesh) {
   });
 
   // One point per pair: the crossing nearest to the uncovered centre.
-  const bool has_segments = !mesh.segment_ids.empty();
   for (size_t i = 0; i < crossings_.size(); ++i) {
     if (i > 0 && crossings_[i].key == crossings_[i - 1].key) continue;
     const Crossing& crossing = crossings_[i];
@@ -742,8 +735,8 @@ void Rasterizer::ExtractSubpixelContour(const RasterMesh& mesh) {
       if (chosen < 0 || (drawn == 2 && triangle_drawn_[chosen] != 2)) chosen = tri;
     }
     point.triangle = chosen;
-    point.segment = has_segments ? mesh.segment_ids[chosen] : 0;
-    const Eigen::Vector3i& tri = mesh.triangles[chosen];
+    const MeshTriangle& tri = mesh.triangles[chosen];
+    point.segment = tri.segment;
     for (int k = 0; k < 3; ++k) {
       point.barycentric[k] = tri[k] == edge.a ? 1.0 - t : (tri[k] == edge.b ? t : 0.0);
     }
@@ -799,11 +792,11 @@ void Rasterizer::Shade(const RasterMesh& mesh, const ImageU8* background) {
     for (int x = s.dirty_x0; x < s.dirty_x1; ++x) {
       const int32_t t = ids[x];
       if (t < 0) continue;
-      const int32_t segment = mesh.segment_ids.empty() ? 0 : mesh.segment_ids[t];
+      const int32_t segment = mesh.triangles[t].segment;
       const Bgr8 albedo = palette[static_cast<size_t>(segment) % palette.size()];
       double intensity = so.ambient + so.diffuse;
       if (has_normals) {
-        const Eigen::Vector3i& tri = mesh.triangles[t];
+        const MeshTriangle& tri = mesh.triangles[t];
         const float* b = barycentrics_.Pixel(x, y);
         Eigen::Vector3d n = b[0] * mesh.normals_in_cam[tri[0]] + b[1] * mesh.normals_in_cam[tri[1]] +
                             b[2] * mesh.normals_in_cam[tri[2]];

@@ -55,6 +55,7 @@
 #include <vector>
 
 #include "core/image.h"
+#include "core/tri_mesh.h"
 
 namespace legtrack {
 
@@ -68,8 +69,9 @@ inline constexpr double kGuardBandPixels = 1 << 19;
 struct RasterMesh {
   std::span<const Eigen::Vector2d> pixels;      // per vertex: projected position, pixels (see above)
   std::span<const double> depths;               // per vertex: camera-frame z, same units as `near`
-  std::span<const Eigen::Vector3i> triangles;   // vertex indices (a, b, c)
-  std::span<const int32_t> segment_ids;         // per triangle, >= 0; empty: every triangle is 0
+  // Vertex indices (a, b, c) and segment id (>= 0) per triangle: a core/tri_mesh.h mesh's triangles
+  // (the model's, a posed mesh's) as they are.
+  std::span<const MeshTriangle> triangles;
   // Per vertex, in any frame (world, camera, segment): contour points are reported as the
   // barycentric combination of these. Required when RasterOptions::contour is on, else unused.
   std::span<const Eigen::Vector3d> positions;
@@ -328,7 +330,7 @@ class Rasterizer {
     int32_t opposite[2] = {-1, -1};  // the third vertex of each of those triangles
     int32_t count = 0;               // triangles sharing the edge
   };
-  std::vector<Eigen::Vector3i> edge_table_triangles_;
+  std::vector<MeshTriangle> edge_table_triangles_;
   std::vector<MeshEdge> edges_;
   // Per triangle: 0 not drawn (vertex, area or cull test failed), 1 / 2 drawn with positive /
   // negative signed area (front-facing).

@@ -62,10 +62,7 @@ LegPose PoseAtTime(const Motion& motion, double t) {
 }
 
 SubjectBody::SubjectBody(const LegModel& model, const SubjectOptions& options) : model_(model), options_(options) {
-  for (const auto& t : model.triangles()) {
-    triangles_.emplace_back(t[0], t[1], t[2]);
-    triangle_segments_.push_back(model.vertex_segment()[t[0]]);
-  }
+  triangles_ = model.triangles();
   for (int s = 0; s < model.num_segments(); ++s) {
     segment_names_.push_back(model.segment_name(s));
     albedo_.push_back(options.suit_rgb);
@@ -98,9 +95,8 @@ SubjectBody::SubjectBody(const LegModel& model, const SubjectOptions& options) :
   auto add = [&](UpperBodyPart part, TriMesh mesh) {
     Part p{part, static_cast<int>(upper_vertices_.size()), static_cast<int>(mesh.vertices.size())};
     const int offset = model.num_vertices() + p.first_vertex;
-    for (const auto& t : mesh.triangles) {
-      triangles_.emplace_back(t + Eigen::Vector3i::Constant(offset));
-      triangle_segments_.push_back(first_upper_segment + static_cast<int>(part));
+    for (const MeshTriangle& t : mesh.triangles) {
+      triangles_.emplace_back(t[0] + offset, t[1] + offset, t[2] + offset, first_upper_segment + static_cast<int>(part));
     }
     upper_vertices_.insert(upper_vertices_.end(), mesh.vertices.begin(), mesh.vertices.end());
     parts_.push_back(p);
@@ -138,9 +134,8 @@ SubjectBody::SubjectBody(const LegModel& model, const SubjectOptions& options) :
 
 void SubjectBody::Pose(const LegPose& pose, LegState* state, std::vector<Eigen::Vector3d>* out) const {
   UpdateKinematics(model_, pose, state);
-  PoseVertices(model_, state);
   out->resize(num_vertices());
-  std::copy(state->vertices_in_world().begin(), state->vertices_in_world().end(), out->begin());
+  PoseVertices(model_, *state, std::span(*out).first(model_.num_vertices()));
   if (parts_.empty()) return;
   ArmPose arm[2];
   ArmPoseFromLegs(options_, pose.angles, &arm[0], &arm[1]);

@@ -21,6 +21,7 @@
 #include <vector>
 
 #include "core/joints.h"
+#include "core/tri_mesh.h"
 #include "model/kinematics.h"
 #include "model/leg_model.h"
 #include "model/motion.h"
@@ -67,10 +68,9 @@ class SubjectBody {
   int num_leg_triangles() const { return model_.num_triangles(); }
   int num_triangles() const { return static_cast<int>(triangles_.size()); }
   int num_vertices() const { return static_cast<int>(model_.num_vertices() + upper_vertices_.size()); }
-  // Vertex indices of every drawn triangle (leg model first), outward-oriented.
-  const std::vector<Eigen::Vector3i>& triangles() const { return triangles_; }
-  // Segment id per triangle (see the file comment).
-  const std::vector<int32_t>& triangle_segments() const { return triangle_segments_; }
+  // Every drawn triangle (leg model first), outward-oriented, with its segment id (see the file
+  // comment).
+  const std::vector<MeshTriangle>& triangles() const { return triangles_; }
   // Names by segment id: the leg model's segments, then the upper-body parts.
   const std::vector<std::string>& segment_names() const { return segment_names_; }
   // Whether a segment id belongs to the leg model.
@@ -89,8 +89,7 @@ class SubjectBody {
   };
   const LegModel& model_;
   SubjectOptions options_;
-  std::vector<Eigen::Vector3i> triangles_;
-  std::vector<int32_t> triangle_segments_;
+  std::vector<MeshTriangle> triangles_;
   std::vector<std::string> segment_names_;
   std::vector<std::array<int, 3>> albedo_;
   // Upper-body vertices in their part frames (trunk, neck, head: the pelvis frame; arm parts: the

@@ -226,7 +226,6 @@ void ViewRenderer::Render(const Camera& camera, const std::vector<Eigen::Vector3
   mesh.pixels = pixels_;
   mesh.depths = depths_;
   mesh.triangles = body_.triangles();
-  mesh.segment_ids = body_.triangle_segments();
   mesh.normals_in_cam = normals_cam_;
   const RasterStats& stats = rasterizer_.Render(mesh, w * s, h * s);
   const ImageU8& fine_mask = rasterizer_.mask();

@@ -44,7 +44,7 @@ std::vector<ScanPoint> SimulateSurfaceScan(const LegModel& model, const Rigid3d&
     const Eigen::Vector3d& p2 = v[triangles[t][2]];
     ScanPoint point;
     point.normal = (p1 - p0).cross(p2 - p0).normalized();
-    point.segment = model.vertex_segment()[triangles[t][0]];
+    point.segment = triangles[t].segment;
     point.position = p0 + a * (p1 - p0) + b * (p2 - p0);
     for (int axis = 0; axis < 3; ++axis) point.position[axis] += random.Normal(0.0, options.noise_sd);
     if (point.normal.z() < -cos_limit) continue;

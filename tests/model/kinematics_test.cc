@@ -214,6 +214,36 @@ TEST(Kinematics, ZeroPosePutsJointCentresWhereTheModelFileSays) {
   EXPECT_NEAR(centre["thigh_l"].y(), w / 2, 1e-15);
 }
 
+TEST(Kinematics, PoseMeshIntoGivesThePosedVerticesAndTheModelsTrianglesWithoutReallocating) {
+  const LegModel& model = Model();
+  LegState state(model);
+  LegPose pose = model.StandingPose();
+  pose.angles[kKneeAngleR] = 0.7;
+  UpdateKinematics(model, pose, &state);
+  PoseVertices(model, &state);
+  TriMesh mesh;
+  PoseMeshInto(model, state, &mesh);
+  EXPECT_EQ(mesh.vertices, state.vertices_in_world());
+  EXPECT_EQ(mesh.triangles, model.triangles());
+  for (const MeshTriangle& t : mesh.triangles) {
+    for (int k = 0; k < 3; ++k) ASSERT_EQ(t.segment, model.vertex_segment()[t[k]]);
+  }
+  // Another pose into the same mesh: the same buffers, the new positions.
+  const Eigen::Vector3d* const vertices = mesh.vertices.data();
+  const MeshTriangle* const triangles = mesh.triangles.data();
+  pose.angles[kKneeAngleR] = 0.2;
+  UpdateKinematics(model, pose, &state);
+  PoseVertices(model, &state);
+  PoseMeshInto(model, state, &mesh);
+  EXPECT_EQ(mesh.vertices.data(), vertices);
+  EXPECT_EQ(mesh.triangles.data(), triangles);
+  EXPECT_EQ(mesh.vertices, state.vertices_in_world());
+  // A mesh holding other triangles gets the model's.
+  mesh.triangles.resize(3);
+  PoseMeshInto(model, state, &mesh);
+  EXPECT_EQ(mesh.triangles, model.triangles());
+}
+
 TEST(Kinematics, StandingPosePutsTheSolesOnTheFloor) {
   const LegModel& model = Model();
   LegState state(model);

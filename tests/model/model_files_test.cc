@@ -242,7 +242,11 @@ TEST(MeshPly, BinaryAndAsciiRereadEqualToWritten) {
   WritePlyMesh(dir / "plain.ply", mesh.vertices, mesh.triangles, {}, PlyEncoding::kBinary);
   const PlyMesh plain = ReadPlyMesh(dir / "plain.ply");
   EXPECT_TRUE(plain.vertex_segment.empty());
-  EXPECT_EQ(plain.triangles, mesh.triangles);
+  ASSERT_EQ(plain.triangles.size(), mesh.triangles.size());
+  for (size_t t = 0; t < mesh.triangles.size(); ++t) {
+    ASSERT_EQ(plain.triangles[t].vertices, mesh.triangles[t].vertices) << "triangle " << t;
+    ASSERT_EQ(plain.triangles[t].segment, 0) << "triangle " << t << ": no segment ids in the file";
+  }
 }
 
 TEST(MeshPly, ReadsASegmentPropertyAndRejectsQuadsAndMissingFiles) {

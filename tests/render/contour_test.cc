@@ -71,9 +71,9 @@ std::vector<cv::Point2d> ProjectWithOpenCv(const Camera& camera, const std::vect
 class ReferenceOutline {
  public:
   ReferenceOutline(const Camera& camera, const std::vector<Eigen::Vector3d>& vertices_in_world,
-                   const std::vector<Eigen::Vector3i>& triangles, int pieces) {
+                   const std::vector<MeshTriangle>& triangles, int pieces) {
     std::vector<Eigen::Vector3d> points;  // per triangle, 3 * pieces boundary points in order
-    for (const Eigen::Vector3i& tri : triangles) {
+    for (const MeshTriangle& tri : triangles) {
       for (int k = 0; k < 3; ++k) {
         const Eigen::Vector3d& a = vertices_in_world[tri[k]];
         const Eigen::Vector3d& b = vertices_in_world[tri[(k + 1) % 3]];
@@ -179,14 +179,12 @@ DistanceSummary Summarise(const std::vector<double>& distances) {
 struct View {
   Camera camera;
   std::vector<Eigen::Vector3d> vertices_in_world;
-  std::vector<Eigen::Vector3i> triangles;
-  std::vector<int32_t> segment_ids;
+  std::vector<MeshTriangle> triangles;
   std::vector<Eigen::Vector2d> pixels;
   std::vector<double> depths;
 
-  View(const Camera& c, std::vector<Eigen::Vector3d> vertices, std::vector<Eigen::Vector3i> tris,
-       std::vector<int32_t> segments = {})
-      : camera(c), vertices_in_world(std::move(vertices)), triangles(std::move(tris)), segment_ids(std::move(segments)) {
+  View(const Camera& c, std::vector<Eigen::Vector3d> vertices, std::vector<MeshTriangle> tris)
+      : camera(c), vertices_in_world(std::move(vertices)), triangles(std::move(tris)) {
     for (const Eigen::Vector3d& v : vertices_in_world) {
       const Eigen::Vector3d p = camera.cam_from_world * v;
       Eigen::Vector2d pixel;
@@ -200,7 +198,6 @@ struct View {
     m.pixels = pixels;
     m.depths = depths;
     m.triangles = triangles;
-    m.segment_ids = segment_ids;
     m.positions = vertices_in_world;
     return m;
   }
@@ -258,9 +255,9 @@ ContourCheck CheckContour(const View& view, const ReferenceOutline& reference, C
     EXPECT_NEAR(p.normal.norm(), 1.0, 1e-12);
     EXPECT_GE(p.normal.x() * kOutX[p.outside_neighbour] + p.normal.y() * kOutY[p.outside_neighbour], 0.0);
     // The triangle holds the edge; barycentrics and point agree.
-    const Eigen::Vector3i& tri = view.triangles[p.triangle];
-    EXPECT_TRUE((tri.array() == p.vertex_a).any() && (tri.array() == p.vertex_b).any());
-    EXPECT_EQ(p.segment, view.segment_ids.empty() ? 0 : view.segment_ids[p.triangle]);
+    const MeshTriangle& tri = view.triangles[p.triangle];
+    EXPECT_TRUE(std::ranges::count(tri.vertices, p.vertex_a) > 0 && std::ranges::count(tri.vertices, p.vertex_b) > 0);
+    EXPECT_EQ(p.segment, tri.segment);
     EXPECT_GE(p.barycentric.minCoeff(), 0.0);
     EXPECT_NEAR(p.barycentric.sum(), 1.0, 1e-12);
     const Eigen::Vector3d from_bary = p.barycentric[0] * view.vertices_in_world[tri[0]] +
@@ -297,7 +294,7 @@ TEST(RenderSubpixelContour, ReferenceOutlineOfOneTriangleLiesOnItsEdges) {
   Camera camera = DistortedCamera();
   camera.distortion = Distortion();
   const std::vector<Eigen::Vector3d> vertices = {{-0.3, -0.2, 2.0}, {0.35, -0.05, 2.0}, {0.0, 0.3, 2.0}};
-  const std::vector<Eigen::Vector3i> triangles = {{0, 1, 2}};
+  const std::vector<MeshTriangle> triangles = {{0, 1, 2}};
   const ReferenceOutline reference(camera, vertices, triangles, 1);
   EXPECT_EQ(reference.num_contours(), 1);
   const View view(camera, vertices, triangles);
@@ -344,7 +341,7 @@ TEST(RenderSubpixelContour, RandomTriangleSoupMatchesOpenCvProjection) {
     std::mt19937 rng(seed);
     std::uniform_real_distribution<double> ux(-0.5, 0.5), uy(-0.35, 0.35), uz(1.8, 3.0), ud(-0.2, 0.2);
     std::vector<Eigen::Vector3d> vertices;
-    std::vector<Eigen::Vector3i> triangles;
+    std::vector<MeshTriangle> triangles;
     for (int i = 0; i < 150; ++i) {
       const Eigen::Vector3d c(ux(rng), uy(rng), uz(rng));
       const int base = static_cast<int>(vertices.size());
@@ -384,29 +381,24 @@ TEST(RenderSubpixelContour, PosedLegModelWithCrossingLegsMatchesOpenCvProjection
   pose.angles[kHipRotationL] = 0.2;
   ASSERT_TRUE(model.WithinLimits(pose.angles));
   UpdateKinematics(model, pose, &state);
-  PoseVertices(model, &state);
-  std::vector<Eigen::Vector3i> triangles;
-  std::vector<int32_t> segments;
-  for (const std::array<int, 3>& t : model.triangles()) {
-    triangles.emplace_back(t[0], t[1], t[2]);
-    segments.push_back(model.vertex_segment()[t[0]]);
-  }
+  TriMesh posed;
+  PoseMeshInto(model, state, &posed);
+  const std::vector<MeshTriangle>& triangles = posed.triangles;
   // From the subject's right side, slightly in front and above the knees, 2.1 m away.
   LookAtView look;
   look.eye = Eigen::Vector3d(0.45, -2.05, 0.75);
   look.target = Eigen::Vector3d(0.05, 0.0, 0.52);
-  const View view(DistortedCamera(look.CamFromWorld()), state.vertices_in_world(), triangles, segments);
+  const View view(DistortedCamera(look.CamFromWorld()), posed.vertices, triangles);
 
   // The legs do cross: the right leg's and the left leg's silhouettes, each rendered alone, overlap.
   auto leg_mask = [&](const std::string& side) {
-    std::vector<Eigen::Vector3i> leg;
+    std::vector<MeshTriangle> leg;
     for (size_t t = 0; t < triangles.size(); ++t) {
-      const std::string& name = model.segment_name(segments[t]);
+      const std::string& name = model.segment_name(triangles[t].segment);
       if (name != "pelvis" && name.substr(name.size() - 2) == side) leg.push_back(triangles[t]);
     }
     RasterMesh mesh = view.Mesh();
     mesh.triangles = leg;
-    mesh.segment_ids = {};
     Rasterizer rasterizer;
     rasterizer.Render(mesh, 640, 480);
     return rasterizer.mask();

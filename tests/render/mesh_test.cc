@@ -2,6 +2,8 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
+
 #include <Eigen/Geometry>
 
 #include <cmath>
@@ -12,7 +14,7 @@ namespace {
 // Signed volume by the divergence theorem: positive for an outward-oriented closed mesh.
 double SignedVolume(const TriMesh& mesh) {
   double v = 0.0;
-  for (const Eigen::Vector3i& t : mesh.triangles) {
+  for (const MeshTriangle& t : mesh.triangles) {
     v += mesh.vertices[t[0]].dot(mesh.vertices[t[1]].cross(mesh.vertices[t[2]])) / 6.0;
   }
   return v;
@@ -20,7 +22,7 @@ double SignedVolume(const TriMesh& mesh) {
 
 // Every triangle's normal points away from `inside` (true for convex meshes around it).
 bool AllOutward(const TriMesh& mesh, const Eigen::Vector3d& inside) {
-  for (const Eigen::Vector3i& t : mesh.triangles) {
+  for (const MeshTriangle& t : mesh.triangles) {
     const Eigen::Vector3d &a = mesh.vertices[t[0]], &b = mesh.vertices[t[1]], &c = mesh.vertices[t[2]];
     if ((b - a).cross(c - a).dot((a + b + c) / 3.0 - inside) <= 0.0) return false;
   }
@@ -62,10 +64,17 @@ TEST(RenderMesh, VertexNormalsOfASphereAreRadial) {
 TEST(RenderMesh, AppendShiftsIndicesAndKeepsSegments) {
   TriMesh a = MakeBox(Eigen::Vector3d::Zero(), Eigen::Vector3d::Ones());
   a.Append(MakeBox(Eigen::Vector3d::Ones(), 2 * Eigen::Vector3d::Ones()), 4);
-  ASSERT_EQ(a.segment_ids.size(), 24u);
-  EXPECT_EQ(a.segment_ids[0], 0);
-  EXPECT_EQ(a.segment_ids[12], 4);
-  EXPECT_EQ(a.triangles[12].minCoeff(), 8);
+  ASSERT_EQ(a.triangles.size(), 24u);
+  EXPECT_EQ(a.triangles[0].segment, 0);
+  EXPECT_EQ(a.triangles[12].segment, 4);
+  EXPECT_EQ(std::ranges::min(a.triangles[12].vertices), 8);
+  // Without a segment, the appended triangles keep theirs.
+  TriMesh b;
+  b.Append(a);
+  EXPECT_EQ(b, a);
+  b.Append(a);
+  EXPECT_EQ(b.triangles[36].segment, 4);
+  EXPECT_EQ(b.triangles[36][0], a.triangles[12][0] + 16);
 }
 
 }  // namespace

@@ -54,7 +54,7 @@ Reference CastPixel(const Projected& scene, const Pinhole& camera, int x, int y,
   double second = std::numeric_limits<double>::infinity();
   const auto& tris = scene.mesh.triangles;
   for (size_t t = 0; t < tris.size(); ++t) {
-    const Eigen::Vector3i& f = tris[t];
+    const MeshTriangle& f = tris[t];
     const Eigen::Vector2d &a = scene.pixels[f[0]], &b = scene.pixels[f[1]], &c = scene.pixels[f[2]];
     if (test::SegmentDistance(centre, a, b) < edge_eps || test::SegmentDistance(centre, b, c) < edge_eps ||
         test::SegmentDistance(centre, c, a) < edge_eps) {
@@ -124,9 +124,9 @@ TEST(RenderRasterizer, IdsDepthAndBarycentricsMatchBruteForceRayCasting) {
       occluded_hits += rasterizer.coverage_count().At(x, y) > 1 ? 1 : 0;
       const double z = rasterizer.depth().At(x, y);
       EXPECT_LT(std::abs(z - ref.nearest.t) / ref.nearest.t, 1e-5) << "pixel " << x << ", " << y;
-      EXPECT_EQ(rasterizer.segment_ids().At(x, y), scene.mesh.segment_ids[id]);
+      EXPECT_EQ(rasterizer.segment_ids().At(x, y), scene.mesh.triangles[id].segment);
       // The barycentrics reconstruct the ray's hit point.
-      const Eigen::Vector3i& f = scene.mesh.triangles[id];
+      const MeshTriangle& f = scene.mesh.triangles[id];
       const Eigen::Vector3f b = Eigen::Map<const Eigen::Vector3f>(rasterizer.barycentrics().Pixel(x, y));
       EXPECT_NEAR(b.sum(), 1.0f, 1e-5f);
       const Eigen::Vector3d point = b[0] * scene.mesh.vertices[f[0]] + b[1] * scene.mesh.vertices[f[1]] +
@@ -232,7 +232,7 @@ TEST(RenderRasterizer, FanAroundAPixelCentreCoversItOnce) {
   RasterOptions o;
   o.coverage_count = true;
   Rasterizer rasterizer(o);
-  RasterMesh mesh{pixels, depths, fan.triangles, {}, {}, {}};
+  RasterMesh mesh{pixels, depths, fan.triangles, {}, {}};
   rasterizer.Render(mesh, 100, 100);
   EXPECT_EQ(rasterizer.coverage_count().At(50, 50), 1);
   for (int d = 1; d < 20; ++d) {  // along the spokes at 0 and 90 degrees too
@@ -274,7 +274,7 @@ TEST(RenderContour, ContourPixelsAreTheMaskBoundaryAndProjectBack) {
   for (const ContourPixel& c : rasterizer.contour()) {
     got.emplace(c.x, c.y);
     EXPECT_EQ(c.triangle, rasterizer.triangle_ids().At(c.x, c.y));
-    EXPECT_EQ(c.segment, scene.segment_ids[c.triangle]);
+    EXPECT_EQ(c.segment, scene.triangles[c.triangle].segment);
     EXPECT_GE(c.barycentric.minCoeff(), 0.0);
     EXPECT_NEAR(c.barycentric.sum(), 1.0, 1e-12);
     max_reprojection = std::max(max_reprojection, (camera.Project(c.point) - Eigen::Vector2d(c.x, c.y)).norm());
@@ -421,7 +421,7 @@ TEST(RenderRasterizer, ReusedBuffersEqualAFreshRender) {
   TriMesh renumbered = small.mesh;
   const int n = static_cast<int>(renumbered.vertices.size());
   for (int v = 0; v < n; ++v) renumbered.vertices[(v * 7 + 3) % n] = small.mesh.vertices[v];  // n = 642, 7 coprime
-  for (Eigen::Vector3i& t : renumbered.triangles) {
+  for (MeshTriangle& t : renumbered.triangles) {
     for (int k = 0; k < 3; ++k) t[k] = (t[k] * 7 + 3) % n;
   }
   const Projected other(renumbered, camera);
@@ -509,9 +509,9 @@ TEST(RenderRasterizer, BackFaceCullingKeepsTheVisibleSurfaceOfAClosedMesh) {
 TEST(RenderRasterizer, NearAndGuardBandTrianglesAreSkippedAndCounted) {
   std::vector<Eigen::Vector2d> pixels = {{10, 10}, {50, 10}, {10, 50}, {60, 60}, {2e6, 60}, {60, 90}};
   std::vector<double> depths = {1.0, 1.0, 1e-4, 1.0, 1.0, 1.0};
-  std::vector<Eigen::Vector3i> triangles = {{0, 1, 2}, {3, 4, 5}, {0, 1, 3}, {0, 0, 1}};
+  std::vector<MeshTriangle> triangles = {{0, 1, 2}, {3, 4, 5}, {0, 1, 3}, {0, 0, 1}};
   Rasterizer rasterizer;
-  const RasterStats& s = rasterizer.Render(RasterMesh{pixels, depths, triangles, {}, {}, {}}, 100, 100);
+  const RasterStats& s = rasterizer.Render(RasterMesh{pixels, depths, triangles, {}, {}}, 100, 100);
   EXPECT_EQ(s.num_skipped_near, 1);
   EXPECT_EQ(s.num_skipped_guard_band, 1);
   EXPECT_EQ(s.num_degenerate, 1);
@@ -524,19 +524,19 @@ TEST(RenderRasterizer, BadMeshesGiveInputErrors) {
   std::vector<Eigen::Vector2d> pixels = {{10, 10}, {50, 10}, {10, 50}};
   std::vector<double> depths = {1.0, 1.0, 1.0};
   std::vector<double> short_depths = {1.0, 1.0};
-  std::vector<Eigen::Vector3i> bad = {{0, 1, 3}};
-  std::vector<Eigen::Vector3i> good = {{0, 1, 2}};
-  std::vector<int32_t> negative = {-2};
+  std::vector<MeshTriangle> bad = {{0, 1, 3}};
+  std::vector<MeshTriangle> good = {{0, 1, 2}};
+  std::vector<MeshTriangle> negative = {{0, 1, 2, -2}};
   Rasterizer rasterizer;
-  EXPECT_THROW(rasterizer.Render(RasterMesh{pixels, depths, bad, {}, {}, {}}, 64, 64), InputError);
-  EXPECT_THROW(rasterizer.Render(RasterMesh{pixels, short_depths, good, {}, {}, {}}, 64, 64), InputError);
-  EXPECT_THROW(rasterizer.Render(RasterMesh{pixels, depths, good, negative, {}, {}}, 64, 64), InputError);
+  EXPECT_THROW(rasterizer.Render(RasterMesh{pixels, depths, bad, {}, {}}, 64, 64), InputError);
+  EXPECT_THROW(rasterizer.Render(RasterMesh{pixels, short_depths, good, {}, {}}, 64, 64), InputError);
+  EXPECT_THROW(rasterizer.Render(RasterMesh{pixels, depths, negative, {}, {}}, 64, 64), InputError);
   RasterOptions o;
   o.contour = true;
   Rasterizer with_contour(o);
-  EXPECT_THROW(with_contour.Render(RasterMesh{pixels, depths, good, {}, {}, {}}, 64, 64), InputError);
+  EXPECT_THROW(with_contour.Render(RasterMesh{pixels, depths, good, {}, {}}, 64, 64), InputError);
   ImageU8 wrong_size(10, 10, 3);
-  EXPECT_THROW(rasterizer.Render(RasterMesh{pixels, depths, good, {}, {}, {}}, 64, 64, &wrong_size), InputError);
+  EXPECT_THROW(rasterizer.Render(RasterMesh{pixels, depths, good, {}, {}}, 64, 64, &wrong_size), InputError);
 }
 
 TEST(RenderContour, SubpixelContourAroundAnEdgeSharedByThreeTriangles) {
@@ -546,11 +546,11 @@ TEST(RenderContour, SubpixelContourAroundAnEdgeSharedByThreeTriangles) {
   std::vector<Eigen::Vector3d> positions;
   for (const Eigen::Vector2d& p : pixels) positions.emplace_back(p.x(), p.y(), 0.0);
   std::vector<double> depths(pixels.size(), 2.0);
-  std::vector<Eigen::Vector3i> triangles = {{0, 1, 2}, {0, 3, 1}, {0, 4, 1}};
+  std::vector<MeshTriangle> triangles = {{0, 1, 2}, {0, 3, 1}, {0, 4, 1}};
   RasterOptions o;
   o.subpixel_contour = true;
   Rasterizer rasterizer(o);
-  const RasterStats& stats = rasterizer.Render(RasterMesh{pixels, depths, triangles, {}, positions, {}}, 128, 128);
+  const RasterStats& stats = rasterizer.Render(RasterMesh{pixels, depths, triangles, positions, {}}, 128, 128);
   EXPECT_EQ(stats.num_unresolved_pairs, 0);
   EXPECT_EQ(static_cast<int>(rasterizer.subpixel_contour().size()), stats.num_boundary_pairs);
   EXPECT_GT(stats.num_boundary_pairs, 200);
@@ -564,8 +564,7 @@ TEST(RenderRasterizer, LambertShadingOfAQuadFacingTheLight) {
   // A quad at z = 2 with normals towards the camera, lit head-on: albedo * (ambient + diffuse).
   std::vector<Eigen::Vector2d> pixels = {{10, 10}, {50, 10}, {50, 50}, {10, 50}};
   std::vector<double> depths(4, 2.0);
-  std::vector<Eigen::Vector3i> triangles = {{0, 1, 2}, {0, 2, 3}};
-  std::vector<int32_t> segments = {0, 1};
+  std::vector<MeshTriangle> triangles = {{0, 1, 2, 0}, {0, 2, 3, 1}};
   std::vector<Eigen::Vector3d> normals(4, Eigen::Vector3d(0, 0, -1));
   RasterOptions o;
   o.shading = true;
@@ -575,14 +574,14 @@ TEST(RenderRasterizer, LambertShadingOfAQuadFacingTheLight) {
   o.shading_options.segment_colours = {Bgr8::FromRgb(200, 100, 50), Bgr8::FromRgb(10, 20, 250)};
   o.shading_options.background = Bgr8::FromRgb(7, 8, 9);
   Rasterizer rasterizer(o);
-  rasterizer.Render(RasterMesh{pixels, depths, triangles, segments, {}, normals}, 64, 64);
+  rasterizer.Render(RasterMesh{pixels, depths, triangles, {}, normals}, 64, 64);
   EXPECT_EQ(rasterizer.shaded().Bgr(40, 20), (Bgr8::FromRgb(160, 80, 40)));
   EXPECT_EQ(rasterizer.shaded().Bgr(20, 40), (Bgr8::FromRgb(8, 16, 200)));
   EXPECT_EQ(rasterizer.shaded().Bgr(60, 60), (Bgr8::FromRgb(7, 8, 9)));
   // Tilted normals 60 degrees away from the light: half the diffuse part.
   std::vector<Eigen::Vector3d> tilted(4, Eigen::Vector3d(std::sin(M_PI / 3), 0, -std::cos(M_PI / 3)));
   ImageU8 background = MakeBgrImage(64, 64, Bgr8::FromRgb(1, 1, 1));
-  rasterizer.Render(RasterMesh{pixels, depths, triangles, segments, {}, tilted}, 64, 64, &background);
+  rasterizer.Render(RasterMesh{pixels, depths, triangles, {}, tilted}, 64, 64, &background);
   EXPECT_EQ(rasterizer.shaded().Bgr(40, 20), (Bgr8::FromRgb(100, 50, 25)));
   EXPECT_EQ(rasterizer.shaded().Bgr(60, 60), (Bgr8::FromRgb(1, 1, 1)));
 }

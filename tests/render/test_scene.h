@@ -42,7 +42,6 @@ struct Projected {
     r.pixels = pixels;
     r.depths = depths;
     r.triangles = mesh.triangles;
-    r.segment_ids = mesh.segment_ids;
     r.positions = mesh.vertices;
     r.normals_in_cam = normals;
     return r;
