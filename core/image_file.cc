@@ -51,9 +51,38 @@ std::string DescribeMat(const cv::Mat& mat) {
   return CountOf(mat.channels(), "channel") + " of " + std::to_string(8 * mat.elemSize1()) + " bits";
 }
 
-// The file's decoded pixels with imdecode `flags` into *mat: into its own buffer when it already has
-// the decoded size and type (a header over a caller's image), else reallocated. InputError naming the
-// path when the file is missing or is not a complete image.
+// Gives a Mat the caller's pixels when it asks for exactly their shape and type (imdecode then
+// decodes into them), else ordinary memory. Unlike a Mat header over the pixels, a Mat using it stays
+// empty when the decoder gives up before the pixels (not an image, a truncated header). Must outlive
+// the Mats it allocated for.
+class PixelsAllocator : public cv::MatAllocator {
+ public:
+  PixelsAllocator(std::uint8_t* pixels, int rows, int cols, int type)
+      : pixels_(pixels), rows_(rows), cols_(cols), type_(type) {}
+
+  cv::UMatData* allocate(int dims, const int* sizes, int type, void* data, size_t* step, cv::AccessFlag flags,
+                         cv::UMatUsageFlags usage) const override {
+    if (pixels_ == nullptr || data != nullptr || step == nullptr || dims != 2 || sizes[0] != rows_ ||
+        sizes[1] != cols_ || type != type_) {
+      return cv::Mat::getStdAllocator()->allocate(dims, sizes, type, data, step, flags, usage);
+    }
+    step[1] = CV_ELEM_SIZE(type);
+    step[0] = step[1] * static_cast<size_t>(cols_);
+    cv::UMatData* u = new cv::UMatData(this);
+    u->data = u->origdata = pixels_;
+    u->size = step[0] * static_cast<size_t>(rows_);
+    return u;
+  }
+  bool allocate(cv::UMatData* u, cv::AccessFlag, cv::UMatUsageFlags) const override { return u != nullptr; }
+  void deallocate(cv::UMatData* u) const override { delete u; }  // the pixels stay the caller's
+
+ private:
+  std::uint8_t* pixels_;
+  int rows_, cols_, type_;
+};
+
+// The file's decoded pixels with imdecode `flags` into *mat (its allocator decides where). InputError
+// naming the path when the file is missing or is not a complete image.
 void DecodeFileInto(const fs::path& path, int flags, cv::Mat* mat) {
   std::error_code ec;
   if (!fs::is_regular_file(path, ec)) ThrowInputError(path.string(), "no such image file", "Check the path");
@@ -203,10 +232,12 @@ ImageU8 ReadImageU8(const fs::path& path, ColorMode mode) {
 
 void ReadImageU8Into(const fs::path& path, ColorMode mode, ImageU8* image) {
   LEGTRACK_CHECK(image != nullptr);
+  std::uint8_t* const buffer = !image->empty() && image->IsValid() ? image->data.data() : nullptr;
+  const PixelsAllocator allocator(buffer, image->height, image->width, CV_8UC(image->channels));
   cv::Mat mat;
-  if (!image->empty() && image->IsValid()) mat = CvView(*image);
-  const uchar* const buffer = mat.data;
+  mat.allocator = const_cast<PixelsAllocator*>(&allocator);
   DecodeFileInto(path, ReadFlags(mode), &mat);
+  mat.allocator = nullptr;  // conversions below allocate their own memory
   if (buffer != nullptr && mat.data == buffer) {
     // Decoded into the image: 8 bits of its channels, done unless `mode` wants the other count.
     if (WantedChannels(mode, mat.channels()) == mat.channels()) return;

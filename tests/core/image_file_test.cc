@@ -198,6 +198,14 @@ TEST(ImageFile, ReadIntoGivesReadImageU8sPixelsAndReusesAMatchingBuffer) {
   EXPECT_EQ(converted, ConvertColor(TexturedFrame(64, 48, 4), ColorMode::kGray));
   EXPECT_THAT(ErrorOf([&] { ReadImageU8Into(dir / "absent.png", ColorMode::kGray, &image); }),
               HasSubstr("absent.png: no such image file"));
+  // A file the decoder gives up on before the pixels is an error, not the previous frame again.
+  WriteBytes(dir / "text.png", "not an image");
+  WriteBytes(dir / "head.png", ReadBytes(dir / "c.png").substr(0, 20));
+  for (const char* name : {"text.png", "head.png"}) {
+    ImageU8 reused = TexturedFrame(64, 48, 4);
+    EXPECT_THAT(ErrorOf([&] { ReadImageU8Into(dir / name, ColorMode::kAsStored, &reused); }),
+                HasSubstr(std::string(name) + ": cannot decode the image")) << name;
+  }
   fs::remove_all(dir);
 }
 
