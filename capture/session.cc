@@ -310,11 +310,11 @@ int MatchedFrame::NumCameras() const {
   return static_cast<int>(std::count_if(frames.begin(), frames.end(), [](int f) { return f >= 0; }));
 }
 
-std::string SessionIndexOptions::Validate() const {
+void SessionIndexOptions::Validate() const {
   if (!(match_tolerance > 0.0 && match_tolerance <= 0.5)) {
-    return "match_tolerance must be in (0, 0.5] frame intervals, got " + YamlNumber(match_tolerance);
+    ThrowInputError("SessionIndexOptions.match_tolerance = " + YamlNumber(match_tolerance),
+                    "must be in (0, 0.5] frame intervals");
   }
-  return "";
 }
 
 std::string FormatFrameRanges(const std::vector<int>& frames, int max_items) {
@@ -406,8 +406,7 @@ ImageSession ImageSession::Index(const std::filesystem::path& folder, SessionCon
                                  const SessionIndexOptions& options) {
   const std::string config_problem = config.Validate();
   if (!config_problem.empty()) ThrowInputError((folder / "session.yaml").string(), config_problem);
-  const std::string options_problem = options.Validate();
-  if (!options_problem.empty()) ThrowInputError("session index options", options_problem);
+  options.Validate();
 
   ImageSession session;
   session.folder_ = folder;

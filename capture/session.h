@@ -184,7 +184,8 @@ struct SessionIndexOptions {
   // camera is an InputError; capture/session_io.h's OpenImageSession sets it.
   std::function<int(const std::filesystem::path&)> count_video_frames;
 
-  std::string Validate() const;  // empty when usable
+  // Throws InputError naming the bad field: "SessionIndexOptions.<field> = <value>: <rule>".
+  void Validate() const;
 };
 
 struct SessionCameraSummary {

@@ -167,12 +167,15 @@ int HeaderHeight(const LineChart& chart, const ChartOptions& options) {
 }  // namespace
 
 void ChartOptions::Validate() const {
-  if (width < 200) ThrowInputError("chart options width", std::to_string(width) + " px, expected >= 200");
-  if (panel_height < 100)
-    ThrowInputError("chart options panel_height", std::to_string(panel_height) + " px, expected >= 100");
-  if (max_ticks < 2) ThrowInputError("chart options max_ticks", std::to_string(max_ticks) + ", expected >= 2");
-  if (!(font_scale > 0) || !std::isfinite(font_scale)) ThrowInputError("chart options font_scale", "expected > 0");
-  if (dash_length < 1 || dash_gap < 1) ThrowInputError("chart options dash_length / dash_gap", "expected >= 1 px");
+  auto fail = [](const std::string& field, const std::string& value, const std::string& rule) {
+    ThrowInputError("ChartOptions." + field + " = " + value, rule);
+  };
+  if (width < 200) fail("width", std::to_string(width), "expected >= 200 px");
+  if (panel_height < 100) fail("panel_height", std::to_string(panel_height), "expected >= 100 px");
+  if (max_ticks < 2) fail("max_ticks", std::to_string(max_ticks), "expected >= 2");
+  if (!(font_scale > 0) || !std::isfinite(font_scale)) fail("font_scale", FormatDouble(font_scale), "expected > 0");
+  if (dash_length < 1) fail("dash_length", std::to_string(dash_length), "expected >= 1 px");
+  if (dash_gap < 1) fail("dash_gap", std::to_string(dash_gap), "expected >= 1 px");
 }
 
 double NiceTickStep(double lo, double hi, int max_ticks) {
@@ -567,7 +570,7 @@ std::string LineChartPng(const LineChart& chart, const ChartOptions& options) {
 
 void LegendStripOptions::Validate() const {
   if (!(font_scale > 0) || !std::isfinite(font_scale)) {
-    ThrowInputError("legend.font_scale", "= " + FormatDouble(font_scale) + ", expected a finite number > 0");
+    ThrowInputError("LegendStripOptions.font_scale = " + FormatDouble(font_scale), "expected a finite number > 0");
   }
 }
 

@@ -142,21 +142,20 @@ CullMode StringToCullMode(const std::string& name, const std::string& where) {
   return EnumFromName(kCullModeNames, name, where, "cull mode");
 }
 
-std::string RasterOptions::Validate() const {
-  std::ostringstream out;
-  if (!(near > 0.0) || !std::isfinite(near)) {
-    out << "near = " << near << ": must be a finite depth > 0";
-  } else if (num_threads < 1) {
-    out << "num_threads = " << num_threads << ": must be >= 1";
-  } else if (!(shading_options.ambient >= 0.0 && shading_options.ambient <= 1.0)) {
-    out << "shading_options.ambient = " << shading_options.ambient << ": must be in [0, 1]";
-  } else if (!(shading_options.diffuse >= 0.0 && shading_options.diffuse <= 1.0)) {
-    out << "shading_options.diffuse = " << shading_options.diffuse << ": must be in [0, 1]";
-  } else if (!shading_options.light_direction_in_cam.allFinite() ||
-             shading_options.light_direction_in_cam.norm() == 0.0) {
-    out << "shading_options.light_direction_in_cam: must be finite and non-zero";
+void RasterOptions::Validate() const {
+  auto fail = [](const char* field, const auto& value, const char* rule) {
+    std::ostringstream where;
+    where << "RasterOptions." << field << " = " << value;
+    ThrowInputError(where.str(), rule);
+  };
+  if (!(near > 0.0) || !std::isfinite(near)) fail("near", near, "must be a finite depth > 0");
+  if (num_threads < 1) fail("num_threads", num_threads, "must be >= 1");
+  const ShadingOptions& s = shading_options;
+  if (!(s.ambient >= 0.0 && s.ambient <= 1.0)) fail("shading_options.ambient", s.ambient, "must be in [0, 1]");
+  if (!(s.diffuse >= 0.0 && s.diffuse <= 1.0)) fail("shading_options.diffuse", s.diffuse, "must be in [0, 1]");
+  if (!s.light_direction_in_cam.allFinite() || s.light_direction_in_cam.norm() == 0.0) {
+    fail("shading_options.light_direction_in_cam", s.light_direction_in_cam.transpose(), "must be finite and non-zero");
   }
-  return out.str();
 }
 
 bool PerspectiveBarycentric(const Eigen::Vector2d& pa, const Eigen::Vector2d& pb, const Eigen::Vector2d& pc,
@@ -173,8 +172,7 @@ bool PerspectiveBarycentric(const Eigen::Vector2d& pa, const Eigen::Vector2d& pb
 Rasterizer::Rasterizer(const RasterOptions& options) { SetOptions(options); }
 
 void Rasterizer::SetOptions(const RasterOptions& options) {
-  const std::string problem = options.Validate();
-  if (!problem.empty()) ThrowInputError("RasterOptions", problem);
+  options.Validate();
   options_ = options;
   needs_ids_ = options.triangle_ids || options.contour || options.subpixel_contour || options.shading;
   needs_bary_ = options.barycentrics || options.shading;

@@ -141,8 +141,8 @@ struct RasterOptions {
   int num_threads = 1;
   ShadingOptions shading_options;
 
-  // Empty when usable, else the first problem (field, value, rule).
-  std::string Validate() const;
+  // Throws InputError naming the first bad field: "RasterOptions.<field> = <value>: <rule>".
+  void Validate() const;
 };
 
 // A pixel of the occluding contour: covered, with at least one 4-neighbour uncovered. Its surface
@@ -248,7 +248,7 @@ struct RasterStats {
 
 class Rasterizer {
  public:
-  // Throws InputError (listing the problem) when options.Validate() is not empty.
+  // Throws InputError (options.Validate()) for bad options.
   explicit Rasterizer(const RasterOptions& options = {});
 
   // Changes the options; the next Render clears every buffer in full.

@@ -221,7 +221,7 @@ TEST(ImageSession, FramesAreMatchedByTimeNotPosition) {
                         "session clock, more than match_tolerance 0.25: it is left out of every tick"));
   SessionIndexOptions bad;
   bad.match_tolerance = 0.7;
-  EXPECT_THAT(ErrorOf([&] { ImageSession::Index(dir, config, bad); }), HasSubstr("match_tolerance must be in (0, 0.5]"));
+  EXPECT_THAT(ErrorOf([&] { ImageSession::Index(dir, config, bad); }), HasSubstr("SessionIndexOptions.match_tolerance = 0.7: must be in (0, 0.5]"));
 }
 
 TEST(ImageSession, PatternMismatchAndExtraFilesGetActionableWarnings) {

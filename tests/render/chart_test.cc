@@ -356,7 +356,7 @@ TEST(LegendStrip, ItemsWrapIntoRowsAndTheStripWidensForTheWidestItem) {
   EXPECT_GT(DrawLegendStrip(items, 1000, big).height, 2 * wide.height);
   EXPECT_EQ(DrawLegendStrip({}, 100).width, 0);
   big.font_scale = 0;
-  EXPECT_NE(ErrorOf([&] { DrawLegendStrip(items, 100, big); }).find("legend.font_scale"), std::string::npos);
+  EXPECT_NE(ErrorOf([&] { DrawLegendStrip(items, 100, big); }).find("LegendStripOptions.font_scale = "), std::string::npos);
   EXPECT_NE(ErrorOf([&] { DrawLegendStrip(items, 0); }).find("legend width"), std::string::npos);
 }
 

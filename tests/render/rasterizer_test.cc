@@ -1,5 +1,6 @@
 #include "render/rasterizer.h"
 
+#include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -10,6 +11,7 @@
 #include "core/error.h"
 #include "render/mesh.h"
 #include "tests/render/test_scene.h"
+#include "tests/test_util.h"
 
 namespace legtrack {
 namespace {
@@ -17,6 +19,7 @@ namespace {
 using test::Hit;
 using test::Pinhole;
 using test::Projected;
+using ::testing::HasSubstr;
 
 RasterOptions AllBuffers() {
   RasterOptions o;
@@ -77,17 +80,17 @@ Reference CastPixel(const Projected& scene, const Pinhole& camera, int x, int y,
 }
 
 TEST(RenderRasterizer, DefaultOptionsValidate) {
-  EXPECT_EQ(RasterOptions().Validate(), "");
+  EXPECT_NO_THROW(RasterOptions().Validate());
   RasterOptions o;
   o.near = 0.0;
-  EXPECT_NE(o.Validate().find("near"), std::string::npos);
+  EXPECT_THAT(test::ErrorOf([&] { o.Validate(); }), HasSubstr("RasterOptions.near = 0: must be a finite depth > 0"));
   EXPECT_THROW(Rasterizer{o}, InputError);
   o = RasterOptions();
   o.num_threads = 0;
-  EXPECT_NE(o.Validate().find("num_threads"), std::string::npos);
+  EXPECT_THAT(test::ErrorOf([&] { o.Validate(); }), HasSubstr("RasterOptions.num_threads = 0: must be >= 1"));
   o = RasterOptions();
   o.shading_options.light_direction_in_cam.setZero();
-  EXPECT_NE(o.Validate(), "");
+  EXPECT_THAT(test::ErrorOf([&] { o.Validate(); }), HasSubstr("RasterOptions.shading_options.light_direction_in_cam"));
 }
 
 TEST(RenderRasterizer, CullModeNamesRoundTrip) {
