@@ -22,7 +22,8 @@
 // Points inside a triangle: every triangle lies on one segment and posing is affine per segment, so
 // the barycentric combination of its vertices' points and Jacobians is exact.
 //
-// No function here allocates after LegState's construction. Units: metres, radians.
+// No function here allocates after LegState's construction (PoseMeshInto: after its first call for a mesh). Units:
+// metres, radians.
 #pragma once
 
 #include <Eigen/Core>
