@@ -13,7 +13,7 @@
 #include "render/mesh.h"
 #include "render/rasterizer.h"
 
-namespace legtrack::render {
+namespace legtrack {
 namespace {
 
 // An icosphere with 5,120 triangles in front of a pinhole, sized so that its silhouette covers 10% of
@@ -81,8 +81,8 @@ void BM_SilhouetteIdsSubpixelContour(benchmark::State& state) {
 void BM_SubpixelContourNewTriangleList(benchmark::State& state) {
   const int width = static_cast<int>(state.range(0)), height = static_cast<int>(state.range(1));
   const Scene scene(width, height);
-  std::vector<Eigen::Vector3i> flipped = scene.mesh.triangles;
-  for (Eigen::Vector3i& t : flipped) std::swap(t[1], t[2]);
+  std::vector<MeshTriangle> flipped = scene.mesh.triangles;
+  for (MeshTriangle& t : flipped) std::swap(t[1], t[2]);
   RasterOptions o;
   o.subpixel_contour = true;
   Rasterizer rasterizer(o);
@@ -128,6 +128,6 @@ BENCHMARK(BM_AllBuffersShaded) LEGTRACK_SIZES;
 BENCHMARK(BM_SilhouetteIdsThreads)->Args({1280, 1024, 2})->Unit(benchmark::kMicrosecond)->UseRealTime();
 
 }  // namespace
-}  // namespace legtrack::render
+}  // namespace legtrack
 
 BENCHMARK_MAIN();

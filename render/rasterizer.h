@@ -55,8 +55,9 @@
 #include <vector>
 
 #include "core/image.h"
+#include "core/tri_mesh.h"
 
-namespace legtrack::render {
+namespace legtrack {
 
 inline constexpr int kSubpixelBits = 8;  // coverage uses vertices snapped to 1/256 px
 // Vertices must lie within +-kGuardBandPixels of the image origin (keeps the integer edge functions
@@ -68,8 +69,9 @@ inline constexpr double kGuardBandPixels = 1 << 19;
 struct RasterMesh {
   std::span<const Eigen::Vector2d> pixels;      // per vertex: projected position, pixels (see above)
   std::span<const double> depths;               // per vertex: camera-frame z, same units as `near`
-  std::span<const Eigen::Vector3i> triangles;   // vertex indices (a, b, c)
-  std::span<const int32_t> segment_ids;         // per triangle, >= 0; empty: every triangle is 0
+  // Vertex indices (a, b, c) and segment id (>= 0) per triangle: a core/tri_mesh.h mesh's triangles
+  // (the model's, a posed mesh's) as they are.
+  std::span<const MeshTriangle> triangles;
   // Per vertex, in any frame (world, camera, segment): contour points are reported as the
   // barycentric combination of these. Required when RasterOptions::contour is on, else unused.
   std::span<const Eigen::Vector3d> positions;
@@ -139,8 +141,8 @@ struct RasterOptions {
   int num_threads = 1;
   ShadingOptions shading_options;
 
-  // Empty when usable, else the first problem (field, value, rule).
-  std::string Validate() const;
+  // Throws InputError naming the first bad field: "RasterOptions.<field> = <value>: <rule>".
+  void Validate() const;
 };
 
 // A pixel of the occluding contour: covered, with at least one 4-neighbour uncovered. Its surface
@@ -246,7 +248,7 @@ struct RasterStats {
 
 class Rasterizer {
  public:
-  // Throws InputError (listing the problem) when options.Validate() is not empty.
+  // Throws InputError (options.Validate()) for bad options.
   explicit Rasterizer(const RasterOptions& options = {});
 
   // Changes the options; the next Render clears every buffer in full.
@@ -328,7 +330,7 @@ class Rasterizer {
     int32_t opposite[2] = {-1, -1};  // the third vertex of each of those triangles
     int32_t count = 0;               // triangles sharing the edge
   };
-  std::vector<Eigen::Vector3i> edge_table_triangles_;
+  std::vector<MeshTriangle> edge_table_triangles_;
   std::vector<MeshEdge> edges_;
   // Per triangle: 0 not drawn (vertex, area or cull test failed), 1 / 2 drawn with positive /
   // negative signed area (front-facing).
@@ -350,4 +352,4 @@ bool PerspectiveBarycentric(const Eigen::Vector2d& pa, const Eigen::Vector2d& pb
                             double za, double zb, double zc, const Eigen::Vector2d& pixel,
                             Eigen::Vector3d* barycentric);
 
-}  // namespace legtrack::render
+}  // namespace legtrack

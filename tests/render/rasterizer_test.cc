@@ -1,5 +1,6 @@
 #include "render/rasterizer.h"
 
+#include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -10,13 +11,15 @@
 #include "core/error.h"
 #include "render/mesh.h"
 #include "tests/render/test_scene.h"
+#include "tests/test_util.h"
 
-namespace legtrack::render {
+namespace legtrack {
 namespace {
 
-using testing::Hit;
-using testing::Pinhole;
-using testing::Projected;
+using test::Hit;
+using test::Pinhole;
+using test::Projected;
+using ::testing::HasSubstr;
 
 RasterOptions AllBuffers() {
   RasterOptions o;
@@ -54,14 +57,14 @@ Reference CastPixel(const Projected& scene, const Pinhole& camera, int x, int y,
   double second = std::numeric_limits<double>::infinity();
   const auto& tris = scene.mesh.triangles;
   for (size_t t = 0; t < tris.size(); ++t) {
-    const Eigen::Vector3i& f = tris[t];
+    const MeshTriangle& f = tris[t];
     const Eigen::Vector2d &a = scene.pixels[f[0]], &b = scene.pixels[f[1]], &c = scene.pixels[f[2]];
-    if (testing::SegmentDistance(centre, a, b) < edge_eps || testing::SegmentDistance(centre, b, c) < edge_eps ||
-        testing::SegmentDistance(centre, c, a) < edge_eps) {
+    if (test::SegmentDistance(centre, a, b) < edge_eps || test::SegmentDistance(centre, b, c) < edge_eps ||
+        test::SegmentDistance(centre, c, a) < edge_eps) {
       ref.ambiguous = true;
     }
     Hit hit;
-    if (testing::IntersectRayTriangle(Eigen::Vector3d::Zero(), dir, scene.mesh.vertices[f[0]],
+    if (test::IntersectRayTriangle(Eigen::Vector3d::Zero(), dir, scene.mesh.vertices[f[0]],
                                       scene.mesh.vertices[f[1]], scene.mesh.vertices[f[2]], &hit)) {
       hit.triangle = static_cast<int>(t);
       if (hit.t < ref.nearest.t) {
@@ -77,17 +80,17 @@ Reference CastPixel(const Projected& scene, const Pinhole& camera, int x, int y,
 }
 
 TEST(RenderRasterizer, DefaultOptionsValidate) {
-  EXPECT_EQ(RasterOptions().Validate(), "");
+  EXPECT_NO_THROW(RasterOptions().Validate());
   RasterOptions o;
   o.near = 0.0;
-  EXPECT_NE(o.Validate().find("near"), std::string::npos);
+  EXPECT_THAT(test::ErrorOf([&] { o.Validate(); }), HasSubstr("RasterOptions.near = 0: must be a finite depth > 0"));
   EXPECT_THROW(Rasterizer{o}, InputError);
   o = RasterOptions();
   o.num_threads = 0;
-  EXPECT_NE(o.Validate().find("num_threads"), std::string::npos);
+  EXPECT_THAT(test::ErrorOf([&] { o.Validate(); }), HasSubstr("RasterOptions.num_threads = 0: must be >= 1"));
   o = RasterOptions();
   o.shading_options.light_direction_in_cam.setZero();
-  EXPECT_NE(o.Validate(), "");
+  EXPECT_THAT(test::ErrorOf([&] { o.Validate(); }), HasSubstr("RasterOptions.shading_options.light_direction_in_cam"));
 }
 
 TEST(RenderRasterizer, CullModeNamesRoundTrip) {
@@ -99,7 +102,7 @@ TEST(RenderRasterizer, CullModeNamesRoundTrip) {
 
 TEST(RenderRasterizer, IdsDepthAndBarycentricsMatchBruteForceRayCasting) {
   const Pinhole camera{170.0, 160.0, 79.3, 60.6};
-  const Projected scene(testing::MakeOcclusionScene(150, 7), camera);
+  const Projected scene(test::MakeOcclusionScene(150, 7), camera);
   const int w = 160, h = 120;
   Rasterizer rasterizer(AllBuffers());
   RasterMesh mesh = scene.View();
@@ -124,9 +127,9 @@ TEST(RenderRasterizer, IdsDepthAndBarycentricsMatchBruteForceRayCasting) {
       occluded_hits += rasterizer.coverage_count().At(x, y) > 1 ? 1 : 0;
       const double z = rasterizer.depth().At(x, y);
       EXPECT_LT(std::abs(z - ref.nearest.t) / ref.nearest.t, 1e-5) << "pixel " << x << ", " << y;
-      EXPECT_EQ(rasterizer.segment_ids().At(x, y), scene.mesh.segment_ids[id]);
+      EXPECT_EQ(rasterizer.segment_ids().At(x, y), scene.mesh.triangles[id].segment);
       // The barycentrics reconstruct the ray's hit point.
-      const Eigen::Vector3i& f = scene.mesh.triangles[id];
+      const MeshTriangle& f = scene.mesh.triangles[id];
       const Eigen::Vector3f b = Eigen::Map<const Eigen::Vector3f>(rasterizer.barycentrics().Pixel(x, y));
       EXPECT_NEAR(b.sum(), 1.0f, 1e-5f);
       const Eigen::Vector3d point = b[0] * scene.mesh.vertices[f[0]] + b[1] * scene.mesh.vertices[f[1]] +
@@ -232,7 +235,7 @@ TEST(RenderRasterizer, FanAroundAPixelCentreCoversItOnce) {
   RasterOptions o;
   o.coverage_count = true;
   Rasterizer rasterizer(o);
-  RasterMesh mesh{pixels, depths, fan.triangles, {}, {}, {}};
+  RasterMesh mesh{pixels, depths, fan.triangles, {}, {}};
   rasterizer.Render(mesh, 100, 100);
   EXPECT_EQ(rasterizer.coverage_count().At(50, 50), 1);
   for (int d = 1; d < 20; ++d) {  // along the spokes at 0 and 90 degrees too
@@ -274,7 +277,7 @@ TEST(RenderContour, ContourPixelsAreTheMaskBoundaryAndProjectBack) {
   for (const ContourPixel& c : rasterizer.contour()) {
     got.emplace(c.x, c.y);
     EXPECT_EQ(c.triangle, rasterizer.triangle_ids().At(c.x, c.y));
-    EXPECT_EQ(c.segment, scene.segment_ids[c.triangle]);
+    EXPECT_EQ(c.segment, scene.triangles[c.triangle].segment);
     EXPECT_GE(c.barycentric.minCoeff(), 0.0);
     EXPECT_NEAR(c.barycentric.sum(), 1.0, 1e-12);
     max_reprojection = std::max(max_reprojection, (camera.Project(c.point) - Eigen::Vector2d(c.x, c.y)).norm());
@@ -358,7 +361,7 @@ TEST(RenderContour, TessellatedSphereSilhouetteMatchesTheAnalyticEllipse) {
 
 TEST(RenderRasterizer, MaskOnlyPathEqualsTheZBufferedMask) {
   const Pinhole camera;
-  const Projected scene(testing::MakeOcclusionScene(100, 3), camera);
+  const Projected scene(test::MakeOcclusionScene(100, 3), camera);
   RasterOptions mask_only;
   mask_only.depth = mask_only.triangle_ids = false;
   Rasterizer a(mask_only), b;
@@ -371,7 +374,7 @@ TEST(RenderRasterizer, MaskOnlyPathEqualsTheZBufferedMask) {
 
 TEST(RenderRasterizer, ThreadsGiveIdenticalBuffers) {
   const Pinhole camera;
-  const Projected scene(testing::MakeOcclusionScene(300, 11), camera);
+  const Projected scene(test::MakeOcclusionScene(300, 11), camera);
   RasterOptions o = AllBuffers();
   Rasterizer one(o);
   o.num_threads = 3;
@@ -396,7 +399,7 @@ TEST(RenderRasterizer, ThreadsGiveIdenticalBuffers) {
 TEST(RenderRasterizer, ReusedBuffersEqualAFreshRender) {
   // Big scene, then a small one: the dirty-rectangle clearing must leave nothing of the first.
   const Pinhole camera;
-  const Projected big(testing::MakeOcclusionScene(200, 5), camera);
+  const Projected big(test::MakeOcclusionScene(200, 5), camera);
   const Projected small(MakeIcosphere(Eigen::Vector3d(0.1, 0.0, 3.0), 0.2, 3), camera);
   ImageU8 background = MakeBgrImage(640, 480, Bgr8::FromRgb(1, 2, 3));
   Rasterizer reused(AllBuffers()), fresh(AllBuffers());
@@ -421,7 +424,7 @@ TEST(RenderRasterizer, ReusedBuffersEqualAFreshRender) {
   TriMesh renumbered = small.mesh;
   const int n = static_cast<int>(renumbered.vertices.size());
   for (int v = 0; v < n; ++v) renumbered.vertices[(v * 7 + 3) % n] = small.mesh.vertices[v];  // n = 642, 7 coprime
-  for (Eigen::Vector3i& t : renumbered.triangles) {
+  for (MeshTriangle& t : renumbered.triangles) {
     for (int k = 0; k < 3; ++k) t[k] = (t[k] * 7 + 3) % n;
   }
   const Projected other(renumbered, camera);
@@ -461,7 +464,7 @@ TEST(RenderContour, SubpixelPointsLieOnTheEdgesAroundAHoleOfSkippedTriangles) {
   EXPECT_EQ(static_cast<int>(rasterizer.subpixel_contour().size()), stats.num_boundary_pairs);
   int on_hole = 0;  // the outer border is 50 px from the hole vertex, the hole's edges about 12 px
   for (const ContourPoint& p : rasterizer.subpixel_contour()) {
-    EXPECT_LT(testing::SegmentDistance(p.pixel, pixels[p.vertex_a], pixels[p.vertex_b]), 1e-9);
+    EXPECT_LT(test::SegmentDistance(p.pixel, pixels[p.vertex_a], pixels[p.vertex_b]), 1e-9);
     on_hole += (p.pixel - pixels[hole_vertex]).norm() < 25.0 ? 1 : 0;
     // The 3-D parameter is the perspective-correct one of the image point: 1/z linear along the chord.
     const Eigen::Vector2d chord = pixels[p.vertex_b] - pixels[p.vertex_a];
@@ -509,9 +512,9 @@ TEST(RenderRasterizer, BackFaceCullingKeepsTheVisibleSurfaceOfAClosedMesh) {
 TEST(RenderRasterizer, NearAndGuardBandTrianglesAreSkippedAndCounted) {
   std::vector<Eigen::Vector2d> pixels = {{10, 10}, {50, 10}, {10, 50}, {60, 60}, {2e6, 60}, {60, 90}};
   std::vector<double> depths = {1.0, 1.0, 1e-4, 1.0, 1.0, 1.0};
-  std::vector<Eigen::Vector3i> triangles = {{0, 1, 2}, {3, 4, 5}, {0, 1, 3}, {0, 0, 1}};
+  std::vector<MeshTriangle> triangles = {{0, 1, 2}, {3, 4, 5}, {0, 1, 3}, {0, 0, 1}};
   Rasterizer rasterizer;
-  const RasterStats& s = rasterizer.Render(RasterMesh{pixels, depths, triangles, {}, {}, {}}, 100, 100);
+  const RasterStats& s = rasterizer.Render(RasterMesh{pixels, depths, triangles, {}, {}}, 100, 100);
   EXPECT_EQ(s.num_skipped_near, 1);
   EXPECT_EQ(s.num_skipped_guard_band, 1);
   EXPECT_EQ(s.num_degenerate, 1);
@@ -524,19 +527,19 @@ TEST(RenderRasterizer, BadMeshesGiveInputErrors) {
   std::vector<Eigen::Vector2d> pixels = {{10, 10}, {50, 10}, {10, 50}};
   std::vector<double> depths = {1.0, 1.0, 1.0};
   std::vector<double> short_depths = {1.0, 1.0};
-  std::vector<Eigen::Vector3i> bad = {{0, 1, 3}};
-  std::vector<Eigen::Vector3i> good = {{0, 1, 2}};
-  std::vector<int32_t> negative = {-2};
+  std::vector<MeshTriangle> bad = {{0, 1, 3}};
+  std::vector<MeshTriangle> good = {{0, 1, 2}};
+  std::vector<MeshTriangle> negative = {{0, 1, 2, -2}};
   Rasterizer rasterizer;
-  EXPECT_THROW(rasterizer.Render(RasterMesh{pixels, depths, bad, {}, {}, {}}, 64, 64), InputError);
-  EXPECT_THROW(rasterizer.Render(RasterMesh{pixels, short_depths, good, {}, {}, {}}, 64, 64), InputError);
-  EXPECT_THROW(rasterizer.Render(RasterMesh{pixels, depths, good, negative, {}, {}}, 64, 64), InputError);
+  EXPECT_THROW(rasterizer.Render(RasterMesh{pixels, depths, bad, {}, {}}, 64, 64), InputError);
+  EXPECT_THROW(rasterizer.Render(RasterMesh{pixels, short_depths, good, {}, {}}, 64, 64), InputError);
+  EXPECT_THROW(rasterizer.Render(RasterMesh{pixels, depths, negative, {}, {}}, 64, 64), InputError);
   RasterOptions o;
   o.contour = true;
   Rasterizer with_contour(o);
-  EXPECT_THROW(with_contour.Render(RasterMesh{pixels, depths, good, {}, {}, {}}, 64, 64), InputError);
+  EXPECT_THROW(with_contour.Render(RasterMesh{pixels, depths, good, {}, {}}, 64, 64), InputError);
   ImageU8 wrong_size(10, 10, 3);
-  EXPECT_THROW(rasterizer.Render(RasterMesh{pixels, depths, good, {}, {}, {}}, 64, 64, &wrong_size), InputError);
+  EXPECT_THROW(rasterizer.Render(RasterMesh{pixels, depths, good, {}, {}}, 64, 64, &wrong_size), InputError);
 }
 
 TEST(RenderContour, SubpixelContourAroundAnEdgeSharedByThreeTriangles) {
@@ -546,16 +549,16 @@ TEST(RenderContour, SubpixelContourAroundAnEdgeSharedByThreeTriangles) {
   std::vector<Eigen::Vector3d> positions;
   for (const Eigen::Vector2d& p : pixels) positions.emplace_back(p.x(), p.y(), 0.0);
   std::vector<double> depths(pixels.size(), 2.0);
-  std::vector<Eigen::Vector3i> triangles = {{0, 1, 2}, {0, 3, 1}, {0, 4, 1}};
+  std::vector<MeshTriangle> triangles = {{0, 1, 2}, {0, 3, 1}, {0, 4, 1}};
   RasterOptions o;
   o.subpixel_contour = true;
   Rasterizer rasterizer(o);
-  const RasterStats& stats = rasterizer.Render(RasterMesh{pixels, depths, triangles, {}, positions, {}}, 128, 128);
+  const RasterStats& stats = rasterizer.Render(RasterMesh{pixels, depths, triangles, positions, {}}, 128, 128);
   EXPECT_EQ(stats.num_unresolved_pairs, 0);
   EXPECT_EQ(static_cast<int>(rasterizer.subpixel_contour().size()), stats.num_boundary_pairs);
   EXPECT_GT(stats.num_boundary_pairs, 200);
   for (const ContourPoint& p : rasterizer.subpixel_contour()) {
-    EXPECT_LT(testing::SegmentDistance(p.pixel, pixels[p.vertex_a], pixels[p.vertex_b]), 1e-9);
+    EXPECT_LT(test::SegmentDistance(p.pixel, pixels[p.vertex_a], pixels[p.vertex_b]), 1e-9);
     EXPECT_FALSE(p.vertex_a == 0 && p.vertex_b == 1) << "the shared edge is inside the outline";
   }
 }
@@ -564,8 +567,7 @@ TEST(RenderRasterizer, LambertShadingOfAQuadFacingTheLight) {
   // A quad at z = 2 with normals towards the camera, lit head-on: albedo * (ambient + diffuse).
   std::vector<Eigen::Vector2d> pixels = {{10, 10}, {50, 10}, {50, 50}, {10, 50}};
   std::vector<double> depths(4, 2.0);
-  std::vector<Eigen::Vector3i> triangles = {{0, 1, 2}, {0, 2, 3}};
-  std::vector<int32_t> segments = {0, 1};
+  std::vector<MeshTriangle> triangles = {{0, 1, 2, 0}, {0, 2, 3, 1}};
   std::vector<Eigen::Vector3d> normals(4, Eigen::Vector3d(0, 0, -1));
   RasterOptions o;
   o.shading = true;
@@ -575,17 +577,17 @@ TEST(RenderRasterizer, LambertShadingOfAQuadFacingTheLight) {
   o.shading_options.segment_colours = {Bgr8::FromRgb(200, 100, 50), Bgr8::FromRgb(10, 20, 250)};
   o.shading_options.background = Bgr8::FromRgb(7, 8, 9);
   Rasterizer rasterizer(o);
-  rasterizer.Render(RasterMesh{pixels, depths, triangles, segments, {}, normals}, 64, 64);
+  rasterizer.Render(RasterMesh{pixels, depths, triangles, {}, normals}, 64, 64);
   EXPECT_EQ(rasterizer.shaded().Bgr(40, 20), (Bgr8::FromRgb(160, 80, 40)));
   EXPECT_EQ(rasterizer.shaded().Bgr(20, 40), (Bgr8::FromRgb(8, 16, 200)));
   EXPECT_EQ(rasterizer.shaded().Bgr(60, 60), (Bgr8::FromRgb(7, 8, 9)));
   // Tilted normals 60 degrees away from the light: half the diffuse part.
   std::vector<Eigen::Vector3d> tilted(4, Eigen::Vector3d(std::sin(M_PI / 3), 0, -std::cos(M_PI / 3)));
   ImageU8 background = MakeBgrImage(64, 64, Bgr8::FromRgb(1, 1, 1));
-  rasterizer.Render(RasterMesh{pixels, depths, triangles, segments, {}, tilted}, 64, 64, &background);
+  rasterizer.Render(RasterMesh{pixels, depths, triangles, {}, tilted}, 64, 64, &background);
   EXPECT_EQ(rasterizer.shaded().Bgr(40, 20), (Bgr8::FromRgb(100, 50, 25)));
   EXPECT_EQ(rasterizer.shaded().Bgr(60, 60), (Bgr8::FromRgb(1, 1, 1)));
 }
 
 }  // namespace
-}  // namespace legtrack::render
+}  // namespace legtrack
