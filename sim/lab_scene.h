@@ -48,7 +48,7 @@ class ViewRenderer {
  private:
   const SubjectBody& body_;
   int supersample_;
-  render::Rasterizer rasterizer_;
+  Rasterizer rasterizer_;
   std::vector<Eigen::Vector2d> pixels_;
   std::vector<double> depths_;
   std::vector<Eigen::Vector3d> normals_world_, normals_cam_;
