@@ -11,8 +11,7 @@
 
 namespace {
 
-using namespace legtrack::calib;  // NOLINT
-using legtrack::ImageU8;
+using namespace legtrack;  // NOLINT: a benchmark file
 
 const ImageU8& CubeView() {
   static const ImageU8 image = [] {

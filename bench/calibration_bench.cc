@@ -13,8 +13,7 @@
 
 namespace {
 
-using namespace legtrack;         // NOLINT: a benchmark file
-using namespace legtrack::calib;  // NOLINT
+using namespace legtrack;  // NOLINT: a benchmark file
 
 struct Setup {
   Target target = MakeCubeTarget(CubeTargetOptions{});

@@ -11,7 +11,7 @@ extern "C" {
 
 #include "calib/tag_family.h"
 
-namespace legtrack::calib::internal {
+namespace legtrack::internal {
 
 // Owns one apriltag_family_t. The library keeps per-detector decoding tables in family->impl, so a
 // family instance must serve exactly one detector: create one handle per detector.
@@ -37,4 +37,4 @@ class AprilTagFamilyHandle {
   std::vector<char> derived_name_;
 };
 
-}  // namespace legtrack::calib::internal
+}  // namespace legtrack::internal

@@ -25,7 +25,7 @@
 #include "core/parallel.h"
 #include "core/text.h"
 
-namespace legtrack::calib {
+namespace legtrack {
 namespace {
 
 constexpr double kRadToDeg = 180.0 / M_PI;
@@ -61,7 +61,7 @@ std::vector<TargetPointInfo> TargetPoints(const Target& target) {
   const TargetPlanes planes = FindTargetPlanes(target);
   std::vector<TargetPointInfo> points;
   for (size_t i = 0; i < target.tags.size(); ++i) {
-    const TargetTag& tag = target.tags[i];
+    const PrintedTag& tag = target.tags[i];
     for (int k = 0; k < 4; ++k) points.push_back({tag.corners[k], tag.face, tag.id, k, planes.plane_of_tag[i]});
   }
   for (const TargetPoint& point : target.points) points.push_back({point.position, point.face, point.id, -1, 0});
@@ -1411,4 +1411,4 @@ CalibrationResult Calibrate(const Target& target, const Detections& detections, 
   return result;
 }
 
-}  // namespace legtrack::calib
+}  // namespace legtrack

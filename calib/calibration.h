@@ -52,7 +52,7 @@
 #include "calib/target.h"
 #include "core/rig.h"
 
-namespace legtrack::calib {
+namespace legtrack {
 
 // Which intrinsics the bundle adjustment estimates. A fixed parameter keeps its initial value (the
 // OpenCV initialisation, or the --fixed-intrinsics rig).
@@ -375,4 +375,4 @@ std::vector<std::string> TimeInstants(const Detections& detections);
 bool TriangulatePoint(const std::vector<const Camera*>& cameras, const std::vector<Eigen::Vector2d>& pixels,
                       Eigen::Vector3d* point_in_world);
 
-}  // namespace legtrack::calib
+}  // namespace legtrack

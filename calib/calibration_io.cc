@@ -17,7 +17,7 @@
 #include "core/rig_io.h"
 #include "core/yaml_io.h"
 
-namespace legtrack::calib {
+namespace legtrack {
 namespace {
 
 namespace fs = std::filesystem;
@@ -504,4 +504,4 @@ CalibrationResult RunCalibration(const CalibrationRunInputs& inputs, const Calib
   return result;
 }
 
-}  // namespace legtrack::calib
+}  // namespace legtrack

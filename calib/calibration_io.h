@@ -34,7 +34,7 @@
 #include "calib/calibration.h"
 #include "calib/detection_run.h"
 
-namespace legtrack::calib {
+namespace legtrack {
 
 struct CalibrationRunInputs {
   std::filesystem::path target;            // target YAML (required)
@@ -61,4 +61,4 @@ void WriteCalibrationOutputs(const CalibrationResult& result, const CalibrationO
 CalibrationResult RunCalibration(const CalibrationRunInputs& inputs, const CalibrationOptions& options,
                                  const DetectionRunOptions& detection_options = {});
 
-}  // namespace legtrack::calib
+}  // namespace legtrack

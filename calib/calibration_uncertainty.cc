@@ -12,7 +12,7 @@
 #include "core/error.h"
 #include "core/csv.h"
 
-namespace legtrack::calib {
+namespace legtrack {
 namespace {
 
 std::string Px(double x, double digits = 1000) { return FormatDouble(std::round(x * digits) / digits); }
@@ -178,4 +178,4 @@ std::string PixelUncertaintyWarning(const CameraPixelUncertainty& u, const Pixel
   return s.str();
 }
 
-}  // namespace legtrack::calib
+}  // namespace legtrack

@@ -30,7 +30,7 @@
 
 #include "core/camera.h"
 
-namespace legtrack::calib {
+namespace legtrack {
 
 using Matrix9d = Eigen::Matrix<double, 9, 9>;
 
@@ -131,4 +131,4 @@ std::string PixelUncertaintyWarning(const CameraPixelUncertainty& u, const Pixel
 // (thirds of the width and height).
 std::string ImageRegionName(const Eigen::Vector2d& pixel, int width, int height);
 
-}  // namespace legtrack::calib
+}  // namespace legtrack

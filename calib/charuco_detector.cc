@@ -13,7 +13,7 @@
 #include "core/error.h"
 #include "core/text.h"
 
-namespace legtrack::calib {
+namespace legtrack {
 namespace {
 
 const std::vector<std::pair<std::string, cv::aruco::PREDEFINED_DICTIONARY_NAME>>& Dictionaries() {
@@ -160,4 +160,4 @@ std::vector<PointDetection> DetectCharuco(const CharucoState& state, const Point
 }
 
 }  // namespace internal
-}  // namespace legtrack::calib
+}  // namespace legtrack

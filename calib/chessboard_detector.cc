@@ -10,7 +10,7 @@
 
 #include "calib/point_detector.h"
 
-namespace legtrack::calib::internal {
+namespace legtrack::internal {
 namespace {
 
 // Mean grey value in a 3 x 3 neighbourhood of a sub-pixel position; -1 outside the image.
@@ -85,4 +85,4 @@ std::vector<PointDetection> DetectChessboard(const PointBoard& board, const Poin
   return points;
 }
 
-}  // namespace legtrack::calib::internal
+}  // namespace legtrack::internal

@@ -11,7 +11,7 @@
 #include "core/parallel.h"
 #include "core/text.h"
 
-namespace legtrack::calib {
+namespace legtrack {
 namespace {
 
 bool IsImageFile(const std::filesystem::path& path) {
@@ -234,4 +234,4 @@ Detections RunDetection(const Target& target, const std::filesystem::path& image
   return detections;
 }
 
-}  // namespace legtrack::calib
+}  // namespace legtrack

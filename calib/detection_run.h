@@ -17,7 +17,7 @@
 #include "calib/target.h"
 #include "core/progress.h"
 
-namespace legtrack::calib {
+namespace legtrack {
 
 struct DetectionRunOptions {
   DetectorOptions detector;           // tag targets
@@ -61,4 +61,4 @@ Detections RunDetection(const Target& target, const std::filesystem::path& image
                         const std::filesystem::path& out_folder, const DetectionRunOptions& options,
                         DetectionRunSummary* summary = nullptr);
 
-}  // namespace legtrack::calib
+}  // namespace legtrack

@@ -10,7 +10,7 @@
 #include "core/yaml_io.h"
 #include "core/yaml_kind.h"
 
-namespace legtrack::calib {
+namespace legtrack {
 namespace {
 
 constexpr char kFormat[] = "legtrack-detections-1";
@@ -240,4 +240,4 @@ bool ReadCachedImage(const std::filesystem::path& path, CachedImage* cached) {
 }
 
 }  // namespace internal
-}  // namespace legtrack::calib
+}  // namespace legtrack

@@ -37,7 +37,7 @@
 #include "calib/point_detector.h"
 #include "calib/tag_family.h"
 
-namespace legtrack::calib {
+namespace legtrack {
 
 struct FrameDetections {
   std::string frame;   // image file stem: frames are matched across cameras by this name
@@ -88,4 +88,4 @@ void WriteCachedImage(const std::filesystem::path& path, const CachedImage& cach
 bool ReadCachedImage(const std::filesystem::path& path, CachedImage* cached);
 }  // namespace internal
 
-}  // namespace legtrack::calib
+}  // namespace legtrack

@@ -11,7 +11,7 @@
 #include "core/enum_names.h"
 #include "core/error.h"
 
-namespace legtrack::calib {
+namespace legtrack {
 namespace {
 
 // Library pixel centres are at (0.5, 0.5); OpenCV's at (0, 0).
@@ -405,4 +405,4 @@ std::vector<TagDetection> TagDetector::Detect(const ImageU8& image) const {
   return detections;
 }
 
-}  // namespace legtrack::calib
+}  // namespace legtrack

@@ -17,7 +17,7 @@
 #include "calib/image.h"
 #include "calib/tag_family.h"
 
-namespace legtrack::calib {
+namespace legtrack {
 
 enum class CornerRefinement {
   kNone,       // the library's corners (quad fit, edge refinement if refine_edges)
@@ -112,4 +112,4 @@ double EdgeProfileValue(double x, double sigma, double w1, double w2, double* sl
 double NormalCdf(double z, double* pdf);
 }  // namespace internal
 
-}  // namespace legtrack::calib
+}  // namespace legtrack

@@ -10,7 +10,7 @@
 #include "core/image.h"
 #include "core/image_file.h"
 
-namespace legtrack::calib {
+namespace legtrack {
 
 enum class JpegDecoder {
   // The AprilTag library's own baseline decoder (pjpeg, luma channel), as the upstream reference
@@ -49,4 +49,4 @@ struct JpegStructure {
 JpegStructure CheckJpegStructure(const std::string& bytes);
 }  // namespace internal
 
-}  // namespace legtrack::calib
+}  // namespace legtrack

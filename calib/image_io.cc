@@ -17,7 +17,7 @@ extern "C" {
 #include <common/pjpeg.h>
 }
 
-namespace legtrack::calib {
+namespace legtrack {
 namespace {
 
 constexpr EnumName<JpegDecoder> kJpegDecoderNames[] = {
@@ -228,4 +228,4 @@ ImageU8 ReadGrayImage(const std::filesystem::path& path, JpegDecoder jpeg_decode
   return ReadImageU8(path, ColorMode::kGray);  // InputError naming the path when missing or undecodable
 }
 
-}  // namespace legtrack::calib
+}  // namespace legtrack

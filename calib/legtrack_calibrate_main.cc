@@ -29,8 +29,7 @@
 
 namespace {
 
-using namespace legtrack;         // NOLINT: a main file, names from two project namespaces
-using namespace legtrack::calib;  // NOLINT
+using namespace legtrack;  // NOLINT: a main file
 
 // The detector options, defined once for the `detect` subcommand and the one-step calibration from
 // images (the default command), which detect the same way.
@@ -265,7 +264,7 @@ int Run(int argc, char** argv) {
       LogInfo("wrote " + out_yaml + " (" + CountOf(written.tags.size(), "tag") + " of " +
               TagFamilyToString(written.family) + ")");
     }
-    for (const TargetFace& face : written.faces) {
+    for (const PrintedFace& face : written.faces) {
       // The printed size to 0.1 mm (a ruler's reading; the YAML keeps the exact figure).
       LogInfo("  face " + face.name + ": " + face.image + ", print at " + FormatDouble(face.dpi) + " dpi = " +
               FormatDouble(std::round(face.size_m.x() * 1e4) / 10) + " x " +

@@ -10,7 +10,7 @@
 #include "core/enum_names.h"
 #include "core/error.h"
 
-namespace legtrack::calib {
+namespace legtrack {
 
 namespace {
 
@@ -86,4 +86,4 @@ int SubPixHalfWindow(double spacing_px, const PointDetectorOptions& options) {
 }
 
 }  // namespace internal
-}  // namespace legtrack::calib
+}  // namespace legtrack

@@ -18,7 +18,7 @@
 #include "calib/image.h"
 #include "calib/target.h"
 
-namespace legtrack::calib {
+namespace legtrack {
 
 // One identified point in an image (a chessboard or ChArUco corner).
 struct PointDetection {
@@ -91,4 +91,4 @@ std::vector<PointDetection> DetectCharuco(const CharucoState& state, const Point
 int SubPixHalfWindow(double spacing_px, const PointDetectorOptions& options);
 }  // namespace internal
 
-}  // namespace legtrack::calib
+}  // namespace legtrack

@@ -16,7 +16,7 @@
 #include "core/yaml_io.h"
 #include "core/text.h"
 
-namespace legtrack::calib {
+namespace legtrack {
 namespace {
 
 constexpr char kFaceName[] = "front";
@@ -34,7 +34,7 @@ Target MakeBoardTarget(const PointBoard& board, double margin, double dpi) {
   target.kind = PointBoardKindToString(board.kind);
   target.board = board;
   FillBoardPoints(board, kFaceName, &target);
-  TargetFace face;
+  PrintedFace face;
   face.name = kFaceName;
   face.image = "front.png";
   face.dpi = dpi;
@@ -213,4 +213,4 @@ void CheckListedPoints(const YamlMap& root, const Target& target) {
 }
 
 }  // namespace internal
-}  // namespace legtrack::calib
+}  // namespace legtrack

@@ -46,10 +46,10 @@ namespace YAML {
 class Emitter;
 }
 
-namespace legtrack::calib {
+namespace legtrack {
 
 struct Target;
-struct TargetFace;
+struct PrintedFace;
 
 enum class PointBoardKind { kChessboard, kCharuco };
 std::string PointBoardKindToString(PointBoardKind kind);  // "chessboard", "charuco"
@@ -122,4 +122,4 @@ void CheckListedPoints(const YamlMap& root, const Target& target);
 void EmitPoints(YAML::Emitter& out, const Target& target);
 }  // namespace internal
 
-}  // namespace legtrack::calib
+}  // namespace legtrack

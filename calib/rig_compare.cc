@@ -12,7 +12,7 @@
 #include "core/text.h"
 #include "core/yaml_io.h"
 
-namespace legtrack::calib {
+namespace legtrack {
 namespace {
 
 // |distortion displacement difference| at a reference pixel, in pixels of the reference focal
@@ -288,4 +288,4 @@ void WriteRigComparison(const std::filesystem::path& path, const RigComparison& 
   WriteYamlAtomically(path, out);
 }
 
-}  // namespace legtrack::calib
+}  // namespace legtrack

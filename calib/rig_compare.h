@@ -35,7 +35,7 @@
 #include "core/rig.h"
 #include "core/rigid.h"
 
-namespace legtrack::calib {
+namespace legtrack {
 
 struct Detections;  // calib/detections.h
 
@@ -96,4 +96,4 @@ RigComparison CompareRigs(const Rig& reference, const Rig& estimate, const RigCo
 // The comparison as YAML (written atomically): the alignment, per camera every figure, the maxima.
 void WriteRigComparison(const std::filesystem::path& path, const RigComparison& comparison);
 
-}  // namespace legtrack::calib
+}  // namespace legtrack

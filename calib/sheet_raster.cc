@@ -4,7 +4,7 @@
 #include <cmath>
 #include <cstdint>
 
-namespace legtrack::calib {
+namespace legtrack {
 
 ImageU8 RasterizeBlackRects(std::vector<SheetRect> rects, int width, int height) {
   std::sort(rects.begin(), rects.end(), [](const SheetRect& a, const SheetRect& b) { return a.y0 < b.y0; });
@@ -30,4 +30,4 @@ ImageU8 RasterizeBlackRects(std::vector<SheetRect> rects, int width, int height)
   return image;
 }
 
-}  // namespace legtrack::calib
+}  // namespace legtrack

@@ -7,7 +7,7 @@
 
 #include "calib/image.h"
 
-namespace legtrack::calib {
+namespace legtrack {
 
 // A black rectangle in pixel-edge coordinates of the sheet ([0, width] x [0, height]).
 struct SheetRect {
@@ -18,4 +18,4 @@ struct SheetRect {
 // The rectangles must not overlap (their areas add).
 ImageU8 RasterizeBlackRects(std::vector<SheetRect> rects, int width, int height);
 
-}  // namespace legtrack::calib
+}  // namespace legtrack

@@ -7,7 +7,7 @@
 
 #include "core/error.h"
 
-namespace legtrack::calib {
+namespace legtrack {
 
 Detections MakeSyntheticDetections(const Target& target, const Rig& rig, const std::vector<std::string>& frames,
                                    const std::vector<Rigid3d>& world_from_target,
@@ -31,7 +31,7 @@ Detections MakeSyntheticDetections(const Target& target, const Rig& rig, const s
       FrameDetections fd;
       fd.frame = frames[i];
       fd.image = camera->name + "/" + frames[i] + ".png";
-      for (const TargetTag& tag : target.tags) {
+      for (const PrintedTag& tag : target.tags) {
         const Eigen::Vector3d bl = world_from_target[i] * tag.corners[0];
         const Eigen::Vector3d br = world_from_target[i] * tag.corners[1];
         const Eigen::Vector3d tl = world_from_target[i] * tag.corners[3];
@@ -86,4 +86,4 @@ std::vector<Rigid3d> RandomTargetPoses(const RandomPosesOptions& options) {
   return poses;
 }
 
-}  // namespace legtrack::calib
+}  // namespace legtrack

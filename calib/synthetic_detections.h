@@ -14,7 +14,7 @@
 #include "core/rig.h"
 #include "core/rigid.h"
 
-namespace legtrack::calib {
+namespace legtrack {
 
 struct SyntheticDetectionOptions {
   // Standard deviation of the Gaussian noise added to each corner coordinate, pixels (>= 0). 0.1 px
@@ -52,4 +52,4 @@ struct RandomPosesOptions {
 // Random positions in the box and uniformly random orientations (random unit quaternions).
 std::vector<Rigid3d> RandomTargetPoses(const RandomPosesOptions& options = {});
 
-}  // namespace legtrack::calib
+}  // namespace legtrack

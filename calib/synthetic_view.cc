@@ -8,7 +8,7 @@
 #include "calib/target_generator.h"
 #include "core/error.h"
 
-namespace legtrack::calib {
+namespace legtrack {
 
 Eigen::Vector2d ProjectToView(const PinholeView& view, const Eigen::Vector3d& point_in_target) {
   const Eigen::Vector3d p = view.cam_from_target * point_in_target;
@@ -29,7 +29,7 @@ ImageU8 RenderTargetView(const Target& target, const PinholeView& view, const Sy
     int x0, y0, x1, y1;  // pixel bounding box
   };
   std::vector<VisibleFace> faces;
-  for (const TargetFace& face : target.faces) {
+  for (const PrintedFace& face : target.faces) {
     const Eigen::Vector3d into_face = face.x_axis.cross(face.y_axis);
     if ((camera_in_target - face.origin).dot(into_face) >= 0) continue;  // seen from behind
     const double w = face.size_m.x(), h = face.size_m.y();
@@ -84,4 +84,4 @@ ImageU8 RenderTargetView(const Target& target, const PinholeView& view, const Sy
   return image;
 }
 
-}  // namespace legtrack::calib
+}  // namespace legtrack

@@ -10,7 +10,7 @@
 #include "calib/target.h"
 #include "core/rigid.h"
 
-namespace legtrack::calib {
+namespace legtrack {
 
 struct PinholeView {
   int width = 1280;
@@ -37,4 +37,4 @@ ImageU8 RenderTargetView(const Target& target, const PinholeView& view, const Sy
 // Pixel (OpenCV convention) of a target-frame point.
 Eigen::Vector2d ProjectToView(const PinholeView& view, const Eigen::Vector3d& point_in_target);
 
-}  // namespace legtrack::calib
+}  // namespace legtrack

@@ -13,7 +13,7 @@ extern "C" {
 #include <tagStandard41h12.h>
 }
 
-namespace legtrack::calib {
+namespace legtrack {
 namespace {
 
 constexpr EnumName<TagFamily> kTagFamilyNames[] = {
@@ -133,4 +133,4 @@ std::vector<uint8_t> TagCells(TagFamily family, int id) {
   return cells;
 }
 
-}  // namespace legtrack::calib
+}  // namespace legtrack

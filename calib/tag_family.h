@@ -24,7 +24,7 @@
 #include <string>
 #include <vector>
 
-namespace legtrack::calib {
+namespace legtrack {
 
 enum class TagFamily {
   kTag36h11,
@@ -56,4 +56,4 @@ TagFamilyLayout GetTagFamilyLayout(TagFamily family);
 // apriltag_to_image does. Aborts on an id outside the family (callers validate ids first).
 std::vector<uint8_t> TagCells(TagFamily family, int id);
 
-}  // namespace legtrack::calib
+}  // namespace legtrack

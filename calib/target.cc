@@ -12,7 +12,7 @@
 #include "core/yaml_kind.h"
 #include "core/text.h"
 
-namespace legtrack::calib {
+namespace legtrack {
 namespace {
 
 Eigen::Vector3d ToVector3(const std::vector<double>& v) { return Eigen::Vector3d(v[0], v[1], v[2]); }
@@ -22,7 +22,7 @@ void EmitVector3(YAML::Emitter& out, const Eigen::Vector3d& v) {
 }
 
 // Checks one tag's geometry; returns an empty string when fine, else the problem.
-std::string CheckTagGeometry(const TargetTag& tag, const TargetValidationOptions& options) {
+std::string CheckTagGeometry(const PrintedTag& tag, const TargetValidationOptions& options) {
   const auto& c = tag.corners;
   double edges[4];
   double mean_edge = 0;
@@ -61,13 +61,13 @@ std::string CheckTagGeometry(const TargetTag& tag, const TargetValidationOptions
 }
 
 // The `tags:` list of a tag target: ids within the family, unique, four coplanar square corners each.
-std::vector<TargetTag> ReadTags(const YamlMap& root, TagFamily family) {
+std::vector<PrintedTag> ReadTags(const YamlMap& root, TagFamily family) {
   const TagFamilyLayout layout = GetTagFamilyLayout(family);
   const std::string family_name = TagFamilyToString(family);
-  std::vector<TargetTag> tags;
+  std::vector<PrintedTag> tags;
   std::map<int, std::string> seen;  // id -> where it was first defined
   for (const YamlMap& tag_map : root.MapList("tags")) {
-    TargetTag tag;
+    PrintedTag tag;
     tag.id = tag_map.Get<int>("id");
     if (tag.id < 0 || tag.id >= layout.num_codes) {
       tag_map.Fail("id", "id " + std::to_string(tag.id) + " outside the family " + family_name,
@@ -106,11 +106,11 @@ std::vector<TargetTag> ReadTags(const YamlMap& root, TagFamily family) {
 }
 
 // The optional `faces:` list (the printed sheets).
-std::vector<TargetFace> ReadFaces(const YamlMap& root) {
-  std::vector<TargetFace> faces;
+std::vector<PrintedFace> ReadFaces(const YamlMap& root) {
+  std::vector<PrintedFace> faces;
   if (!root.Has("faces")) return faces;
   for (const YamlMap& face_map : root.MapList("faces")) {
-    TargetFace face;
+    PrintedFace face;
     face.name = face_map.Get<std::string>("name");
     face.image = face_map.Get<std::string>("image");
     face.dpi = face_map.Get<double>("dpi");
@@ -143,7 +143,7 @@ void CheckDpi(double dpi) {
 }
 }  // namespace internal
 
-void TargetFace::FitPrintSize(double width_m, double height_m) {
+void PrintedFace::FitPrintSize(double width_m, double height_m) {
   const double pixel = PixelSize();
   // Far beyond any printable sheet (CheckPrintCost states the cost); here only no integer overflow.
   if (!(width_m / pixel < 1e9 && height_m / pixel < 1e9)) {
@@ -176,7 +176,7 @@ TargetPlanes FindTargetPlanes(const Target& target, const TargetValidationOption
     }
   };
   std::vector<Plane> groups;
-  for (const TargetTag& tag : target.tags) {
+  for (const PrintedTag& tag : target.tags) {
     double edge = 0;
     for (int k = 0; k < 4; ++k) edge += (tag.corners[(k + 1) % 4] - tag.corners[k]).norm() / 4;
     const double tolerance = options.coplanar_tolerance * edge;
@@ -225,7 +225,7 @@ void ValidateTarget(const Target& target, const std::string& where,
   if (target.tags.empty()) ThrowInputError(where, "the target has no tags", "List them under 'tags:'");
   std::map<int, size_t> seen;
   for (size_t i = 0; i < target.tags.size(); ++i) {
-    const TargetTag& tag = target.tags[i];
+    const PrintedTag& tag = target.tags[i];
     const std::string what = where + " (tags[" + std::to_string(i) + "], id " + std::to_string(tag.id) + ")";
     if (tag.id < 0 || tag.id >= layout.num_codes) {
       ThrowInputError(what, "id outside the family " + TagFamilyToString(target.family),
@@ -245,19 +245,19 @@ void ValidateTarget(const Target& target, const std::string& where,
   std::map<std::string, size_t> first_of_face;  // face name -> its first tag
   std::map<int, size_t> named_of_plane;          // plane -> its first named tag
   for (size_t i = 0; i < target.tags.size(); ++i) {
-    const TargetTag& tag = target.tags[i];
+    const PrintedTag& tag = target.tags[i];
     if (tag.face.empty()) continue;
     const int plane = planes.plane_of_tag[i];
     const auto [face_it, new_face] = first_of_face.emplace(tag.face, i);
     if (!new_face && planes.plane_of_tag[face_it->second] != plane) {
-      const TargetTag& other = target.tags[face_it->second];
+      const PrintedTag& other = target.tags[face_it->second];
       ThrowInputError(where, "face '" + tag.face + "' is not flat: its tags " + std::to_string(other.id) + " and " +
                                  std::to_string(tag.id) + " lie in different planes",
                       "A face is one flat sheet: check these tags' corners, or give tags on different planes "
                       "different face names (or none: tags are grouped by their geometry)");
     }
     const auto [plane_it, new_plane] = named_of_plane.emplace(plane, i);
-    const TargetTag& first = target.tags[plane_it->second];
+    const PrintedTag& first = target.tags[plane_it->second];
     if (!new_plane && first.face != tag.face) {
       ThrowInputError(where, "faces '" + first.face + "' and '" + tag.face + "' lie in one plane (tags " +
                                  std::to_string(first.id) + " and " + std::to_string(tag.id) + ")",
@@ -307,7 +307,7 @@ void WriteTarget(const std::filesystem::path& path, const Target& target) {
     out << YAML::Key << "family" << YAML::Value << TagFamilyToString(target.family);
     out << YAML::Key << "kind" << YAML::Value << target.kind;
     out << YAML::Key << "tags" << YAML::Value << YAML::BeginSeq;
-    for (const TargetTag& tag : target.tags) {
+    for (const PrintedTag& tag : target.tags) {
       out << YAML::BeginMap;
       out << YAML::Key << "id" << YAML::Value << tag.id;
       if (!tag.face.empty()) out << YAML::Key << "face" << YAML::Value << YAML::DoubleQuoted << tag.face;
@@ -320,7 +320,7 @@ void WriteTarget(const std::filesystem::path& path, const Target& target) {
   }
   if (!target.faces.empty()) {
     out << YAML::Key << "faces" << YAML::Value << YAML::BeginSeq;
-    for (const TargetFace& face : target.faces) {
+    for (const PrintedFace& face : target.faces) {
       out << YAML::BeginMap;
       out << YAML::Key << "name" << YAML::Value << YAML::DoubleQuoted << face.name;
       out << YAML::Key << "image" << YAML::Value << face.image;
@@ -346,4 +346,4 @@ void WriteTarget(const std::filesystem::path& path, const Target& target) {
   WriteYamlAtomically(path, out);
 }
 
-}  // namespace legtrack::calib
+}  // namespace legtrack

@@ -39,9 +39,9 @@
 #include "calib/point_target.h"
 #include "calib/tag_family.h"
 
-namespace legtrack::calib {
+namespace legtrack {
 
-struct TargetTag {
+struct PrintedTag {
   int id = 0;
   // Corners in the target frame, metres, library order (bottom-left, bottom-right, top-right,
   // top-left of the upright tag).
@@ -49,7 +49,7 @@ struct TargetTag {
   // The face (printed sheet) the tag is on; empty if unknown.
   std::string face;
 
-  bool operator==(const TargetTag& other) const = default;
+  bool operator==(const PrintedTag& other) const = default;
 };
 
 // One identified point of a point target (chessboard / ChArUco corner; calib/point_target.h).
@@ -64,7 +64,7 @@ struct TargetPoint {
 // One printed sheet: an image whose pixel (column u, row v) (OpenCV convention, centres at integers)
 // covers the target-frame point origin + (u + 0.5) * pixel_size * x_axis + (v + 0.5) * pixel_size *
 // y_axis, pixel_size = kMetresPerInch / dpi metres (PixelSize()).
-struct TargetFace {
+struct PrintedFace {
   std::string name;
   std::string image;        // file name, relative to the target YAML's folder
   double dpi = 0;
@@ -81,14 +81,14 @@ struct TargetFace {
   // Sets size_px to the whole dots (at `dpi`) that cover width_m x height_m, and size_m to exactly
   // their size (the stated size is the image's).
   void FitPrintSize(double width_m, double height_m);
-  bool operator==(const TargetFace& other) const = default;
+  bool operator==(const PrintedFace& other) const = default;
 };
 
 struct Target {
   TagFamily family = TagFamily::kTag36h11;  // tag targets only
   std::string kind = "custom";  // cube | board | aprilgrid | custom | chessboard | charuco
-  std::vector<TargetTag> tags;
-  std::vector<TargetFace> faces;
+  std::vector<PrintedTag> tags;
+  std::vector<PrintedFace> faces;
   // Point targets (kind chessboard / charuco): the board and its points (no tags).
   std::optional<PointBoard> board;
   std::vector<TargetPoint> points;
@@ -147,4 +147,4 @@ namespace internal {
 void CheckDpi(double dpi);
 }  // namespace internal
 
-}  // namespace legtrack::calib
+}  // namespace legtrack

@@ -12,7 +12,7 @@
 #include "core/csv.h"
 #include "core/error.h"
 
-namespace legtrack::calib {
+namespace legtrack {
 namespace {
 
 // Cells of quiet zone (classic families) or outer data ring (reversed border) outside the quad.
@@ -29,10 +29,10 @@ void CheckIds(TagFamily family, int first_id, int count, const std::string& fiel
   }
 }
 
-TargetFace MakeFace(const std::string& name, const std::string& image, double dpi, double width_m,
+PrintedFace MakeFace(const std::string& name, const std::string& image, double dpi, double width_m,
                     double height_m, const Eigen::Vector3d& origin, const Eigen::Vector3d& x_axis,
                     const Eigen::Vector3d& y_axis) {
-  TargetFace face;
+  PrintedFace face;
   face.name = name;
   face.image = image;
   face.dpi = dpi;
@@ -44,9 +44,9 @@ TargetFace MakeFace(const std::string& name, const std::string& image, double dp
 }
 
 // A tag whose quad's top-left corner is at sheet position (x, y) (metres), edge `size`.
-TargetTag PlaceTag(int id, const TargetFace& face, double x, double y, double size) {
+PrintedTag PlaceTag(int id, const PrintedFace& face, double x, double y, double size) {
   auto at = [&](double u, double v) -> Eigen::Vector3d { return face.origin + u * face.x_axis + v * face.y_axis; };
-  TargetTag tag;
+  PrintedTag tag;
   tag.id = id;
   tag.face = face.name;
   tag.corners = {at(x, y + size), at(x + size, y + size), at(x + size, y), at(x, y)};
@@ -63,7 +63,7 @@ Target MakePlanarGrid(TagFamily family, int rows, int cols, double tag_size, dou
   const double grid_h = rows * tag_size + (rows - 1) * gap;
   const double border = margin + corner_square;
   // Board frame: x right, y up, z towards the viewer; the sheet's rows run down (-y).
-  TargetFace face = MakeFace("front", "front.png", dpi, grid_w + 2 * border, grid_h + 2 * border,
+  PrintedFace face = MakeFace("front", "front.png", dpi, grid_w + 2 * border, grid_h + 2 * border,
                              Eigen::Vector3d(-border, grid_h + border, 0), Eigen::Vector3d::UnitX(),
                              -Eigen::Vector3d::UnitY());
   face.corner_square_m = corner_square;
@@ -160,7 +160,7 @@ Target MakeCubeTarget(const CubeTargetOptions& o, double dpi) {
     // Seen from outside: right = up x outward normal; sheet rows run down (-up).
     const Eigen::Vector3d right = d.up.cross(d.normal);
     const Eigen::Vector3d origin = d.normal * (e / 2) - right * (e / 2) + d.up * (e / 2);
-    TargetFace face = MakeFace(d.name, d.image, dpi, e, e, origin, right, -d.up);
+    PrintedFace face = MakeFace(d.name, d.image, dpi, e, e, origin, right, -d.up);
     for (int row = 0; row < n; ++row) {
       for (int col = 0; col < n; ++col) {
         const int id = o.first_id + f * n * n + row * n + col;
@@ -185,7 +185,7 @@ Target MakeAprilGridTarget(const AprilGridTargetOptions& o, double dpi) {
   return MakePlanarGrid(o.family, o.rows, o.cols, o.tag_size, gap, o.margin, gap, o.first_id, dpi, "aprilgrid");
 }
 
-FacePattern::FacePattern(const Target& target, const TargetFace& face) : face_(face) {
+FacePattern::FacePattern(const Target& target, const PrintedFace& face) : face_(face) {
   if (target.IsPointTarget()) {
     board_ = target.board;
     if (board_->kind == PointBoardKind::kCharuco) markers_ = ArucoMarkerCells(board_->dictionary, board_->NumMarkers());
@@ -193,7 +193,7 @@ FacePattern::FacePattern(const Target& target, const TargetFace& face) : face_(f
   }
   const TagFamilyLayout layout = GetTagFamilyLayout(target.family);
   std::set<std::tuple<long, long>> square_keys;
-  for (const TargetTag& tag : target.tags) {
+  for (const PrintedTag& tag : target.tags) {
     if (tag.face != face.name) continue;
     // The quad's top-left corner is p[3]; p[3] -> p[2] runs along the sheet's x axis.
     const Eigen::Vector3d tl = tag.corners[3] - face.origin;
@@ -305,8 +305,8 @@ std::vector<SheetRect> FacePattern::BlackRects() const {
   return rects;
 }
 
-ImageU8 RenderFaceImage(const Target& target, const TargetFace& face) {
+ImageU8 RenderFaceImage(const Target& target, const PrintedFace& face) {
   return RasterizeBlackRects(FacePattern(target, face).BlackRects(), face.size_px.x(), face.size_px.y());
 }
 
-}  // namespace legtrack::calib
+}  // namespace legtrack

@@ -23,7 +23,7 @@
 #include "calib/sheet_raster.h"
 #include "calib/target.h"
 
-namespace legtrack::calib {
+namespace legtrack {
 
 struct CubeTargetOptions {
   // Cube edge length, metres (> 0). The reference cube: 0.5 m.
@@ -68,20 +68,20 @@ Target MakeBoardTarget(const BoardTargetOptions& options, double dpi = 300);
 Target MakeAprilGridTarget(const AprilGridTargetOptions& options, double dpi = 300);
 
 // The printed image of one face, drawn from the target's tags on that face with exact area-weighted
-// anti-aliasing (0 black, 255 white). Pixel (u, v) covers the sheet square of TargetFace's comment.
-ImageU8 RenderFaceImage(const Target& target, const TargetFace& face);
+// anti-aliasing (0 black, 255 white). Pixel (u, v) covers the sheet square of PrintedFace's comment.
+ImageU8 RenderFaceImage(const Target& target, const PrintedFace& face);
 
 // A face's printed pattern (tag targets and point targets): the black cells of its tags, corner
 // squares, chessboard squares and ArUco markers. Used by RenderFaceImage and the synthetic renderers.
 class FacePattern {
  public:
-  FacePattern(const Target& target, const TargetFace& face);
+  FacePattern(const Target& target, const PrintedFace& face);
   // Point sample at sheet coordinates (metres from the sheet's top-left, x right, y down): true for
   // black.
   bool IsBlack(double x, double y) const;
   // The black cells as rectangles in the face image's pixel-edge coordinates ([0, size_px]).
   std::vector<SheetRect> BlackRects() const;
-  const TargetFace& face() const { return face_; }
+  const PrintedFace& face() const { return face_; }
 
  private:
   struct Placement {
@@ -90,7 +90,7 @@ class FacePattern {
     int cells_across;
     std::vector<uint8_t> cells;
   };
-  TargetFace face_;
+  PrintedFace face_;
   std::vector<Placement> tags_;
   std::vector<Eigen::Vector3d> squares_;  // corner squares: x0, y0, size
   // Point targets (chessboard, ChArUco): the board and its markers' cells, looked up directly.
@@ -111,4 +111,4 @@ void CheckPrintCost(const Target& target);
 // first. Returns the target as written.
 Target WriteTargetAndImages(const std::filesystem::path& yaml_path, const Target& target);
 
-}  // namespace legtrack::calib
+}  // namespace legtrack

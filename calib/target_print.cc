@@ -11,17 +11,17 @@
 #include "core/output_transaction.h"
 #include "core/text.h"
 
-namespace legtrack::calib {
+namespace legtrack {
 
 void CheckPrintCost(const Target& target) {
   double pixels = 0;
   double largest_dpi = 0;
-  for (const TargetFace& face : target.faces) {
+  for (const PrintedFace& face : target.faces) {
     pixels += static_cast<double>(face.size_px.x()) * face.size_px.y();
     largest_dpi = std::max(largest_dpi, face.dpi);
   }
   if (pixels <= kMaxPrintPixels) return;
-  const TargetFace& first = target.faces.front();
+  const PrintedFace& first = target.faces.front();
   std::ostringstream problem, hint;
   problem << "printing at " << FormatDouble(largest_dpi) << " dpi would draw " << CountOf(target.faces.size(), "face image")
           << " of " << first.size_px.x() << " x " << first.size_px.y() << " pixels"
@@ -41,7 +41,7 @@ Target WriteTargetAndImages(const std::filesystem::path& yaml_path, const Target
   Target written = target;
   const std::string stem = yaml_path.stem().string();
   const std::filesystem::path folder = yaml_path.parent_path();
-  for (TargetFace& face : written.faces) {
+  for (PrintedFace& face : written.faces) {
     face.image = stem + "_" + target.faces[&face - written.faces.data()].image;
     WritePng(folder / face.image, RenderFaceImage(written, face), {.compression = kPngOpenCvDefault, .dpi = face.dpi});
   }
@@ -50,4 +50,4 @@ Target WriteTargetAndImages(const std::filesystem::path& yaml_path, const Target
   return written;
 }
 
-}  // namespace legtrack::calib
+}  // namespace legtrack

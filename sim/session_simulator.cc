@@ -115,12 +115,12 @@ std::vector<Rigid3d> CubePoses(const ScenarioOptions& s) {
 // whole dots at its DPI (0.38 mm more at 40 dpi), and the part beyond the cube's edge is trimmed; a
 // texture stretched over size_m would move the texel grid off the code cells (0.07 px at the far
 // tags' edges at 1280x1024).
-std::vector<render::TexturedQuad> CubeQuads(const calib::Target& target, const Rigid3d& world_from_cube,
+std::vector<render::TexturedQuad> CubeQuads(const Target& target, const Rigid3d& world_from_cube,
                                             int texels_across, double edge_length) {
   constexpr uint8_t kBlack = 25, kWhite = 225;  // printed black and white under the lab's light
   std::vector<render::TexturedQuad> quads;
-  for (const calib::TargetFace& face : target.faces) {
-    const calib::FacePattern pattern(target, face);
+  for (const PrintedFace& face : target.faces) {
+    const FacePattern pattern(target, face);
     render::TexturedQuad quad;
     quad.texture.Resize(texels_across, texels_across, 1);
     const double texel = edge_length / texels_across;
@@ -390,13 +390,13 @@ void WriteSessionFiles(const SessionScene& scene, const std::filesystem::path& d
              SimulateMarkerTrial(subject, scene.motion(), scene.motion_time_zero(), samples, s.markers, s.random_seed, "motion"));
   }
   if (s.outputs.calibration) {
-    calib::CubeTargetOptions cube;
+    CubeTargetOptions cube;
     cube.edge_length = s.calibration.edge_length;
     cube.tags_per_face = s.calibration.tags_per_face;
     // A tenth of a cell: exactly the tag36h11 quiet zone (one code cell of the 8-cell quad).
     cube.margin = 0.1 * s.calibration.edge_length / s.calibration.tags_per_face;
-    const calib::Target target =
-        calib::WriteTargetAndImages(dir / "calibration" / "cube.yaml", calib::MakeCubeTarget(cube, s.calibration.face_dpi));
+    const Target target =
+        WriteTargetAndImages(dir / "calibration" / "cube.yaml", MakeCubeTarget(cube, s.calibration.face_dpi));
     const std::vector<Rigid3d> poses = CubePoses(s);
     // The views: every camera sees every cube pose (one pose per image, the cube carried through the
     // volume), gray 8-bit, exact area sampling through the distorted camera, sensor noise.

@@ -22,7 +22,7 @@
 #include "tests/cli_help.h"
 #include "tests/test_util.h"
 
-namespace legtrack::calib {
+namespace legtrack {
 namespace {
 
 using ::legtrack::test::ErrorOf;
@@ -504,4 +504,4 @@ TEST(CalibrationIo, CommandLineMistakesExitWithTwoAndQuietMayFollowASubcommand) 
 }
 
 }  // namespace
-}  // namespace legtrack::calib
+}  // namespace legtrack

@@ -23,7 +23,7 @@
 #include "tests/calib/rig_expectations.h"
 #include "tests/test_util.h"
 
-namespace legtrack::calib {
+namespace legtrack {
 namespace {
 
 bool HasWarning(const CalibrationResult& r, const std::string& camera, const std::string& text);
@@ -303,7 +303,7 @@ TEST(Calibration, FramesSeenByOneCameraAreReportedNotDropped) {
 TEST(Calibration, ACubeWithoutFaceNamesCalibratesToTheSameFigures) {
   const Scene s = MakeScene(20);
   Target unnamed = s.target;
-  for (TargetTag& tag : unnamed.tags) tag.face.clear();
+  for (PrintedTag& tag : unnamed.tags) tag.face.clear();
   unnamed.faces.clear();
   const TargetPlanes planes = FindTargetPlanes(unnamed);
   EXPECT_EQ(planes.num_planes, 6);
@@ -630,4 +630,4 @@ TEST(Calibration, TerminationNamesRoundTrip) {
 }
 
 }  // namespace
-}  // namespace legtrack::calib
+}  // namespace legtrack

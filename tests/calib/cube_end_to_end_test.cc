@@ -23,7 +23,7 @@
 #include "tests/calib/rig_expectations.h"
 #include "tests/test_util.h"
 
-namespace legtrack::calib {
+namespace legtrack {
 namespace {
 
 namespace fs = std::filesystem;
@@ -140,4 +140,4 @@ TEST(CubeEndToEnd, RenderedViewsCalibrateToTheNoiseLimitedOptimumAndBeatOpenCv) 
 }
 
 }  // namespace
-}  // namespace legtrack::calib
+}  // namespace legtrack

@@ -13,7 +13,7 @@
 #include "tests/jacobian_check.h"
 #include "tests/test_util.h"
 
-namespace legtrack::calib {
+namespace legtrack {
 namespace {
 
 using ::legtrack::test::ExpectJacobianNear;
@@ -239,4 +239,4 @@ TEST(Detections, FilesRoundTripExactly) {
 }
 
 }  // namespace
-}  // namespace legtrack::calib
+}  // namespace legtrack

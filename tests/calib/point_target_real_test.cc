@@ -16,7 +16,7 @@
 #include "core/error.h"
 #include "tests/test_util.h"
 
-namespace legtrack::calib {
+namespace legtrack {
 namespace {
 
 using ::legtrack::test::ErrorOf;
@@ -313,4 +313,4 @@ TEST(RealPointTargets, BoardNotFoundIsReportedByName) {
 }
 
 }  // namespace
-}  // namespace legtrack::calib
+}  // namespace legtrack

@@ -19,7 +19,7 @@
 #include "core/error.h"
 #include "tests/test_util.h"
 
-namespace legtrack::calib {
+namespace legtrack {
 namespace {
 
 using ::legtrack::test::ErrorOf;
@@ -27,7 +27,7 @@ using ::legtrack::test::TempDir;
 
 // Pixel (OpenCV convention) of a board point in its own printed face image: pixel u covers the
 // sheet's [u, u + 1) * pixel_size, so its centre is at (u + 0.5) * pixel_size.
-Eigen::Vector2d FacePixel(const TargetFace& face, const Eigen::Vector3d& point) {
+Eigen::Vector2d FacePixel(const PrintedFace& face, const Eigen::Vector3d& point) {
   const double pixel = 0.0254 / face.dpi;
   const Eigen::Vector3d d = point - face.origin;
   return Eigen::Vector2d(d.dot(face.x_axis) / pixel - 0.5, d.dot(face.y_axis) / pixel - 0.5);
@@ -341,4 +341,4 @@ TEST(PointCalibration, DuplicatePointInOneImageIsAnInputError) {
 }
 
 }  // namespace
-}  // namespace legtrack::calib
+}  // namespace legtrack

@@ -24,7 +24,7 @@
 #include "core/yaml_io.h"
 #include "tests/test_util.h"
 
-namespace legtrack::calib {
+namespace legtrack {
 namespace {
 
 using ::legtrack::test::ErrorOf;
@@ -610,4 +610,4 @@ TEST(DetectionRun, UnreadableImageIsNamedAndNothingHalfWritten) {
 }
 
 }  // namespace
-}  // namespace legtrack::calib
+}  // namespace legtrack

@@ -16,7 +16,7 @@
 #include "sim/rig_generator.h"
 #include "tests/test_util.h"
 
-namespace legtrack::calib {
+namespace legtrack {
 namespace {
 
 namespace fs = std::filesystem;
@@ -334,4 +334,4 @@ TEST(CompareRigs, ExecutableWritesTheReport) {
 }
 
 }  // namespace
-}  // namespace legtrack::calib
+}  // namespace legtrack

@@ -12,8 +12,8 @@ namespace legtrack::test {
 // Within 1.5x of the optimum (small absolute floors: both land in the same minimum), the issue's
 // expectations (focal near 0.03 %, centres within a few mm, RMS per point <= 0.3 px) and a clear margin
 // over OpenCV.
-inline void ExpectNearNoiseLimitedOptimum(const calib::RigComparison& ours, const calib::RigComparison& optimum,
-                                          const calib::RigComparison& opencv, double rms_px) {
+inline void ExpectNearNoiseLimitedOptimum(const RigComparison& ours, const RigComparison& optimum,
+                                          const RigComparison& opencv, double rms_px) {
   EXPECT_LE(ours.max_focal_rel, 1.5 * optimum.max_focal_rel + 2e-5);
   EXPECT_LE(ours.max_principal_px, 1.5 * optimum.max_principal_px + 0.02);
   EXPECT_LE(ours.max_centre_mm, 1.5 * optimum.max_centre_mm + 0.1);

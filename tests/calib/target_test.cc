@@ -11,7 +11,7 @@
 #include "core/error.h"
 #include "tests/test_util.h"
 
-namespace legtrack::calib {
+namespace legtrack {
 namespace {
 
 using ::legtrack::test::ErrorOf;
@@ -61,21 +61,21 @@ TEST(TargetGenerator, CubeHasUniqueIdsSquareTagsAndDocumentedFrame) {
   ASSERT_EQ(cube.tags.size(), 24u);
   ASSERT_EQ(cube.faces.size(), 6u);
   EXPECT_NO_THROW(ValidateTarget(cube, "cube"));
-  for (const TargetTag& tag : cube.tags) {
+  for (const PrintedTag& tag : cube.tags) {
     EXPECT_NEAR((tag.corners[1] - tag.corners[0]).norm(), 0.2, 1e-12);
   }
   // Tag 0 is the top-left tag of "+x": its corners lie on x = +0.25, its top edge above its bottom.
-  const TargetTag& t0 = cube.tags[cube.FindTag(0)];
+  const PrintedTag& t0 = cube.tags[cube.FindTag(0)];
   EXPECT_EQ(t0.face, "+x");
   for (const auto& c : t0.corners) EXPECT_NEAR(c.x(), 0.25, 1e-12);
   EXPECT_GT(t0.corners[3].z(), t0.corners[0].z());  // p3 top-left above p0 bottom-left
   EXPECT_LT(t0.corners[0].y(), t0.corners[1].y());  // seen from +x, right is +y
   // The bottom face (-z) faces down.
-  const TargetTag& bottom = cube.tags[cube.FindTag(20)];
+  const PrintedTag& bottom = cube.tags[cube.FindTag(20)];
   EXPECT_EQ(bottom.face, "-z");
   for (const auto& c : bottom.corners) EXPECT_NEAR(c.z(), -0.25, 1e-12);
   // Corners run counter-clockwise seen from outside: (p1-p0) x (p3-p0) along the outward normal.
-  for (const TargetTag& tag : cube.tags) {
+  for (const PrintedTag& tag : cube.tags) {
     const Eigen::Vector3d n = (tag.corners[1] - tag.corners[0]).cross(tag.corners[3] - tag.corners[0]);
     const Eigen::Vector3d centre = (tag.corners[0] + tag.corners[2]) / 2;
     EXPECT_GT(n.dot(centre), 0) << "tag " << tag.id;
@@ -126,12 +126,12 @@ void ExpectPrintMatchesYaml(const Target& target, double decimation, double tole
   options.decimation = decimation;
   options.refinement = refinement;
   TagDetector detector(target.family, options);
-  for (const TargetFace& face : target.faces) {
+  for (const PrintedFace& face : target.faces) {
     const ImageU8 image = blur ? Blur(RenderFaceImage(target, face)) : RenderFaceImage(target, face);
     const double pixel = 0.0254 / face.dpi;
     const auto found = detector.Detect(image);
     int expected = 0;
-    for (const TargetTag& tag : target.tags) expected += tag.face == face.name;
+    for (const PrintedTag& tag : target.tags) expected += tag.face == face.name;
     std::string ids;
     for (const auto& d : found) ids += std::to_string(d.id) + " ";
     std::cout << "face " << face.name << ": found ids " << ids << "of " << expected << " tags\n";
@@ -287,4 +287,4 @@ TEST(TargetYaml, WriteRefusesAnInvalidTargetAndLeavesNoFile) {
 }
 
 }  // namespace
-}  // namespace legtrack::calib
+}  // namespace legtrack

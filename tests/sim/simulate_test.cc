@@ -673,14 +673,14 @@ CubeCornerErrors MeasureCubeCorners(int width, int height, int num_views, const 
   const fs::path dir = OutputPath(name);
   SimulateSession(s, dir, Quiet());
   const Rig rig = ReadRig(dir / "rig.yaml");
-  const calib::Target target = calib::ReadTarget(dir / "calibration" / "cube.yaml");
+  const Target target = ReadTarget(dir / "calibration" / "cube.yaml");
   const YAML::Node poses = YAML::LoadFile((dir / "calibration" / "cube_poses.yaml").string());
   EXPECT_EQ(poses["views"].size(), static_cast<size_t>(num_views));
   EXPECT_TRUE(poses["views"][num_views - 1]["on_floor"].as<bool>());
-  calib::DetectorOptions options;
+  DetectorOptions options;
   options.decimation = 1;
-  options.refinement = calib::CornerRefinement::kEdgeLines;
-  const calib::TagDetector detector(target.family, options);
+  options.refinement = CornerRefinement::kEdgeLines;
+  const TagDetector detector(target.family, options);
   CubeCornerErrors e;
   double sum = 0;
   for (const Camera& cam : rig.cameras) {
@@ -693,10 +693,10 @@ CubeCornerErrors MeasureCubeCorners(int width, int height, int num_views, const 
       world_from_cube.translation << t[0], t[1], t[2];
       char file[32];
       std::snprintf(file, sizeof file, "view_%03zu.png", k);
-      const ImageU8 image = calib::ReadGrayImage(dir / "calibration" / cam.name / file);
+      const ImageU8 image = ReadGrayImage(dir / "calibration" / cam.name / file);
       const auto detections = detector.Detect(image);
       EXPECT_GE(detections.size(), 1u) << cam.name << " " << file;
-      for (const calib::TagDetection& d : detections) {
+      for (const TagDetection& d : detections) {
         const int index = target.FindTag(d.id);
         EXPECT_GE(index, 0) << "unknown id " << d.id;
         if (index < 0) continue;
