@@ -20,6 +20,7 @@
 #include <sstream>
 
 #include "core/csv.h"
+#include "core/distortion.h"
 #include "core/enum_names.h"
 #include "core/error.h"
 #include "core/parallel.h"
@@ -370,10 +371,11 @@ int ApplyWorldFrame(const Prepared& p, const CalibrationOptions& options,
 // Bundle adjustment.
 
 // Reprojection of a target-frame corner: target pose (angle-axis, t) -> world, camera pose
-// (angle-axis, t) -> camera, then core/camera.h's pinhole + OpenCV distortion. Residual: projected
-// minus observed, pixels. Automatic derivatives: the functor is the formula itself, so its
-// Jacobian cannot drift from it (Ceres' own bundle adjustment examples do the same); it costs
-// ~2 us per corner and iteration, far inside the 10 s budget (bench/calibration_bench.cc).
+// (angle-axis, t) -> camera, then core/camera.h's pinhole + OpenCV distortion (core/distortion.h,
+// the camera model's own formula). Residual: projected minus observed, pixels. Automatic
+// derivatives: the functor is the formula itself, so its Jacobian cannot drift from it (Ceres' own
+// bundle adjustment examples do the same); it costs ~2 us per corner and iteration, far inside the
+// 10 s budget (bench/calibration_bench.cc).
 struct ReprojectionError {
   ReprojectionError(const Eigen::Vector3d& point_in_target, const Eigen::Vector2d& observed)
       : point_in_target_(point_in_target), observed_(observed) {}
@@ -387,15 +389,8 @@ struct ReprojectionError {
     ceres::AngleAxisRotatePoint(cam_from_world, x_world, x_cam);
     for (int i = 0; i < 3; ++i) x_cam[i] += cam_from_world[3 + i];
     const T x = x_cam[0] / x_cam[2], y = x_cam[1] / x_cam[2];
-    const T& k1 = intrinsics[4];
-    const T& k2 = intrinsics[5];
-    const T& p1 = intrinsics[6];
-    const T& p2 = intrinsics[7];
-    const T& k3 = intrinsics[8];
-    const T r2 = x * x + y * y;
-    const T radial = T(1.0) + r2 * (k1 + r2 * (k2 + r2 * k3));
-    const T xd = x * radial + T(2.0) * p1 * x * y + p2 * (r2 + T(2.0) * x * x);
-    const T yd = y * radial + p1 * (r2 + T(2.0) * y * y) + T(2.0) * p2 * x * y;
+    T xd, yd;
+    DistortNormalized(intrinsics + 4, x, y, &xd, &yd);  // (k1, k2, p1, p2, k3): IntrinsicsVector's order
     residual[0] = intrinsics[0] * xd + intrinsics[2] - T(observed_.x());
     residual[1] = intrinsics[1] * yd + intrinsics[3] - T(observed_.y());
     return true;

@@ -27,6 +27,7 @@
 #include <limits>
 #include <string>
 
+#include "core/distortion.h"
 #include "core/rigid.h"
 
 namespace legtrack {
@@ -51,15 +52,19 @@ struct Distortion {
   static Distortion FromVector(const Vector5d& v) { return {v(0), v(1), v(2), v(3), v(4)}; }
 };
 
-// Applies the distortion to a normalised point (x, y) (formula in the file comment) and returns the
-// distorted normalised point. J_distorted_normalized (2x2, optional) is d(x_d, y_d)/d(x, y).
+// Applies the distortion to a normalised point (x, y) (formula in the file comment, evaluated by
+// core/distortion.h's DistortNormalized) and returns the distorted normalised point.
+// J_distorted_normalized (2x2, optional) is d(x_d, y_d)/d(x, y).
 inline Eigen::Vector2d Distort(const Distortion& d, const Eigen::Vector2d& normalized,
                                Eigen::Matrix2d* J_distorted_normalized = nullptr) {
   const double x = normalized.x(), y = normalized.y();
-  const double x2 = x * x, y2 = y * y, xy = x * y;
-  const double r2 = x2 + y2;
-  const double radial = 1.0 + r2 * (d.k1 + r2 * (d.k2 + r2 * d.k3));
+  const double k[5] = {d.k1, d.k2, d.p1, d.p2, d.k3};
+  Eigen::Vector2d distorted;
+  DistortNormalized(k, x, y, &distorted.x(), &distorted.y());
   if (J_distorted_normalized != nullptr) {
+    const double x2 = x * x, y2 = y * y, xy = x * y;
+    const double r2 = x2 + y2;
+    const double radial = 1.0 + r2 * (d.k1 + r2 * (d.k2 + r2 * d.k3));
     // d(radial)/d(r^2); d(r^2)/dx = 2x.
     const double radial_r2 = d.k1 + r2 * (2.0 * d.k2 + 3.0 * r2 * d.k3);
     Eigen::Matrix2d& J = *J_distorted_normalized;
@@ -68,8 +73,7 @@ inline Eigen::Vector2d Distort(const Distortion& d, const Eigen::Vector2d& norma
     J(1, 0) = J(0, 1);  // the tangential and radial terms give a symmetric Jacobian
     J(1, 1) = radial + 2.0 * y2 * radial_r2 + 6.0 * d.p1 * y + 2.0 * d.p2 * x;
   }
-  return Eigen::Vector2d(x * radial + 2.0 * d.p1 * xy + d.p2 * (r2 + 2.0 * x2),
-                         y * radial + d.p1 * (r2 + 2.0 * y2) + 2.0 * d.p2 * xy);
+  return distorted;
 }
 
 // Options of the undistortion (inverse of Distort).

@@ -20,6 +20,7 @@
 #include "calib/target_generator.h"
 #include "core/atomic_file.h"
 #include "core/data_dir.h"
+#include "core/distortion.h"
 #include "core/error.h"
 #include "core/yaml_io.h"
 #include "tests/test_util.h"
@@ -220,10 +221,9 @@ RectificationFit FitRectification(const std::vector<Eigen::Vector2d>& boundary, 
   const auto distances = [&](const Vec9& q) {
     Eigen::VectorXd d(boundary.size());
     for (size_t i = 0; i < boundary.size(); ++i) {
-      const double x = (boundary[i].x() - q[7]) / q[5], y = (boundary[i].y() - q[8]) / q[6], r2 = x * x + y * y;
-      const double radial = 1 + q[0] * r2 + q[1] * r2 * r2 + q[4] * r2 * r2 * r2;
-      const double xd = x * radial + 2 * q[2] * x * y + q[3] * (r2 + 2 * x * x);
-      const double yd = y * radial + q[2] * (r2 + 2 * y * y) + 2 * q[3] * x * y;
+      const double x = (boundary[i].x() - q[7]) / q[5], y = (boundary[i].y() - q[8]) / q[6];
+      double xd, yd;
+      DistortNormalized(q.data(), x, y, &xd, &yd);
       const double u = K(0, 0) * xd + K(0, 2), v = K(1, 1) * yd + K(1, 2);
       d[i] = std::min(
           {std::abs(u + 0.5), std::abs(u - (width - 0.5)), std::abs(v + 0.5), std::abs(v - (height - 0.5))});

@@ -11,8 +11,9 @@ legtrack_add_test(core_test
     rig_io_test.cc
     rigid_test.cc
     text_test.cc
-  # OpenCV is the reference for the camera model here only; core itself is Eigen-only.
-  DEPS legtrack::core opencv_core opencv_calib3d
+  # OpenCV is the reference for the camera model here only; core itself is Eigen-only. Ceres for its
+  # Jets (the templated distortion as the calibration's cost evaluates it).
+  DEPS legtrack::core opencv_core opencv_calib3d Ceres::ceres
   REAL_DATA "OpenSimStorage.TextReaderGivesWhatTheFileReaderGivesOnSharedFiles:OpenSimStorage.ReadsTheSharedReferenceFiles"
 )
 

@@ -6,12 +6,14 @@
 #include <random>
 #include <vector>
 
+#include <ceres/jet.h>
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 #include <opencv2/calib3d.hpp>
 #include <opencv2/core.hpp>
 
 #include "core/camera_io.h"
+#include "core/distortion.h"
 #include "core/error.h"
 #include "core/yaml_io.h"
 #include "tests/jacobian_check.h"
@@ -271,6 +273,44 @@ TEST(Camera, DistortionJacobianMatchesFiniteDifferences) {
       Distort(d, x, &J);
       const auto f = [&](const Eigen::VectorXd& p) -> Eigen::VectorXd { return Distort(d, p.head<2>()); };
       ExpectJacobianNear(J, NumericJacobian(f, x, Eigen::Vector2d::Constant(1e-6)), "J_distorted_normalized");
+    }
+  }
+}
+
+// core/distortion.h's templated formula in ceres::Jet (as the calibration's cost evaluates it):
+// the camera's value, and derivatives equal to its analytic Jacobians in the point
+// (J_distorted_normalized) and in the coefficients (J_pixel_intrinsics' distortion columns / f).
+TEST(Camera, TemplatedDistortionInJetsGivesTheCamerasValueAndAnalyticJacobians) {
+  using Jet = ceres::Jet<double, 7>;  // derivatives in x, y, k1, k2, p1, p2, k3
+  std::mt19937 rng(15);
+  std::uniform_real_distribution<double> u(-1.2, 1.2);
+  for (const Distortion& d : {MildDistortion(), StrongDistortion(), Distortion{0.2, -0.1, 0.01, -0.02, 0.05}}) {
+    const Camera camera = MakeCamera(d);
+    for (int i = 0; i < 50; ++i) {
+      const Eigen::Vector2d x(u(rng), u(rng));
+      const Vector5d k = d.ToVector();
+      const Jet jx(x.x(), 0), jy(x.y(), 1);
+      const Jet jk[5] = {Jet(k(0), 2), Jet(k(1), 3), Jet(k(2), 4), Jet(k(3), 5), Jet(k(4), 6)};
+      Jet xd, yd;
+      DistortNormalized(jk, jx, jy, &xd, &yd);
+
+      Eigen::Matrix2d J_distorted_normalized;
+      const Eigen::Vector2d distorted = Distort(d, x, &J_distorted_normalized);
+      EXPECT_EQ(xd.a, distorted.x());
+      EXPECT_EQ(yd.a, distorted.y());
+      Eigen::Matrix<double, 2, 7> J_jet;
+      J_jet.row(0) = xd.v.transpose();
+      J_jet.row(1) = yd.v.transpose();
+      ExpectJacobianNear(J_distorted_normalized, J_jet.leftCols<2>(), "d distorted / d normalized", 1e-12);
+
+      Eigen::Vector2d pixel;
+      Matrix29d J_pixel_intrinsics;
+      ASSERT_TRUE(camera.ProjectPointInCam(Eigen::Vector3d(x.x(), x.y(), 1.0), &pixel, nullptr, &J_pixel_intrinsics));
+      Eigen::Matrix<double, 2, 5> J_distorted_coefficients;
+      J_distorted_coefficients.row(0) = J_pixel_intrinsics.row(0).tail<5>() / camera.fx;
+      J_distorted_coefficients.row(1) = J_pixel_intrinsics.row(1).tail<5>() / camera.fy;
+      ExpectJacobianNear(J_distorted_coefficients, J_jet.rightCols<5>(), "d distorted / d (k1, k2, p1, p2, k3)",
+                         1e-12);
     }
   }
 }
