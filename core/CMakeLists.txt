@@ -6,6 +6,7 @@ legtrack_add_library(core
     output_transaction.cc
     parallel.cc
     camera.cc
+    camera_rays.cc
     camera_io.cc
     cli.cc
     csv.cc

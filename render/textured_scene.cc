@@ -13,15 +13,6 @@
 
 namespace legtrack::render {
 
-// Direct access to the ray table's arrays for the inner loop (declared a friend in the header).
-struct TexturedSceneInternals {
-  static const double* Centre(const CameraRayTable& t, size_t pixel) { return t.centres_.data() + 2 * pixel; }
-  static const float* Jacobian(const CameraRayTable& t, size_t pixel) { return t.jacobians_.data() + 4 * pixel; }
-  static const float* Offsets(const CameraRayTable& t, size_t pixel) {
-    return t.offsets_.data() + static_cast<size_t>(2 * t.n_ * t.n_) * pixel;
-  }
-};
-
 namespace {
 
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
@@ -459,7 +450,7 @@ void RenderRow(const RenderContext& ctx, int y, RowScratch* scratch, float* out,
   };
   for (int x = 0; x < width; ++x) {
     const size_t pixel = static_cast<size_t>(y) * width + x;
-    const double* centre = TexturedSceneInternals::Centre(rays, pixel);
+    const double* centre = rays.CentreOf(pixel);
     if (std::isnan(centre[0])) {
       counters->invalid += samples;
       out[x] = 0.0f;
@@ -471,9 +462,9 @@ void RenderRow(const RenderContext& ctx, int y, RowScratch* scratch, float* out,
     for (int p : row_planes) {
       if (x >= ctx.planes[p].x0 && x <= ctx.planes[p].x1) pixel_planes->push_back(p);
     }
-    const float* J = TexturedSceneInternals::Jacobian(rays, pixel);
+    const float* J = rays.JacobianOf(pixel);
     const double j00 = J[0], j01 = J[1], j10 = J[2], j11 = J[3];
-    const float* offsets = TexturedSceneInternals::Offsets(rays, pixel);
+    const float* offsets = rays.OffsetsOf(pixel);
     bool done = false;
     if (ctx.options.pixel_fast_path && !pixel_planes->empty()) {
       bool all_valid = true;
@@ -668,105 +659,6 @@ std::string TexturedRenderOptions::Validate() const {
   return s.str();
 }
 
-CameraRayTable::CameraRayTable(const Camera& camera, int samples_per_axis, int num_threads)
-    : camera_(camera), n_(samples_per_axis) {
-  const std::string problem = camera.Validate();
-  if (!problem.empty()) ThrowInputError("camera '" + camera.name + "'", problem);
-  if (samples_per_axis < 1 || samples_per_axis > 16) {
-    ThrowInputError("ray table of camera '" + camera.name + "'",
-                    "samples_per_axis = " + std::to_string(samples_per_axis) + ": must be in [1, 16]");
-  }
-  if (num_threads < 1) ThrowInputError("ray table", "num_threads must be >= 1");
-  const int w = camera.width, h = camera.height, samples = n_ * n_;
-  const size_t pixels = static_cast<size_t>(w) * h;
-  centres_.resize(2 * pixels);
-  jacobians_.resize(4 * pixels);
-  offsets_.resize(2 * samples * pixels);
-  std::vector<int64_t> row_invalid(h, 0);
-  std::vector<double> row_radius(h, 0.0);
-  // Each undistortion starts from a nearby solution moved by the local Jacobian (the pixel centre from
-  // its left neighbour's, the sub-samples from their centre's): the same Newton iteration and
-  // stopping rule as a start at the distorted point, in fewer iterations (1-2 instead of 3-6). Where
-  // such a start fails, the usual start is tried too, so no ray is lost to it.
-  auto undistort = [&camera](const Eigen::Vector2d& pixel, const Eigen::Vector2d& start) {
-    const Eigen::Vector2d distorted = camera.PixelToDistortedNormalized(pixel);
-    if (start.allFinite()) {
-      const UndistortResult warm = Undistort(camera.distortion, distorted, start);
-      if (warm.IsUsable()) return warm;
-    }
-    return Undistort(camera.distortion, distorted);
-  };
-  ParallelRows(h, num_threads, [&](int, int y) {
-    Eigen::Vector2d next_centre_start(kNaN, kNaN);  // from the left neighbour; none at the row start
-    for (int x = 0; x < w; ++x) {
-      const size_t pixel = static_cast<size_t>(y) * w + x;
-      double* centre = centres_.data() + 2 * pixel;
-      float* jac = jacobians_.data() + 4 * pixel;
-      float* off = offsets_.data() + 2 * samples * pixel;
-      const UndistortResult c = undistort(Eigen::Vector2d(x, y), next_centre_start);
-      if (!c.IsUsable()) {
-        centre[0] = centre[1] = kNaN;
-        std::fill(jac, jac + 4, 0.0f);
-        std::fill(off, off + 2 * samples, std::numeric_limits<float>::quiet_NaN());
-        row_invalid[y] += samples;
-        next_centre_start = Eigen::Vector2d(kNaN, kNaN);
-        continue;
-      }
-      centre[0] = c.normalized.x();
-      centre[1] = c.normalized.y();
-      // d(x_n, y_n)/d(u, v) = (d Distort / d x_n)^-1 diag(1 / fx, 1 / fy).
-      Eigen::Matrix2d J_distorted_normalized;
-      Distort(camera.distortion, c.normalized, &J_distorted_normalized);
-      const Eigen::Matrix2d J =
-          J_distorted_normalized.inverse() * Eigen::Vector2d(1.0 / camera.fx, 1.0 / camera.fy).asDiagonal();
-      jac[0] = static_cast<float>(J(0, 0));
-      jac[1] = static_cast<float>(J(0, 1));
-      jac[2] = static_cast<float>(J(1, 0));
-      jac[3] = static_cast<float>(J(1, 1));
-      next_centre_start = c.normalized + J.col(0);
-      for (int j = 0; j < n_; ++j) {
-        for (int i = 0; i < n_; ++i) {
-          const int s = j * n_ + i;
-          const Eigen::Vector2d p(x - 0.5 + (i + 0.5) / n_, y - 0.5 + (j + 0.5) / n_);
-          const UndistortResult u = undistort(p, c.normalized + J * (p - Eigen::Vector2d(x, y)));
-          if (!u.IsUsable()) {
-            off[2 * s] = off[2 * s + 1] = std::numeric_limits<float>::quiet_NaN();
-            ++row_invalid[y];
-            continue;
-          }
-          off[2 * s] = static_cast<float>(u.normalized.x() - c.normalized.x());
-          off[2 * s + 1] = static_cast<float>(u.normalized.y() - c.normalized.y());
-          row_radius[y] = std::max(row_radius[y], u.normalized.norm());
-        }
-      }
-    }
-  });
-  for (int y = 0; y < h; ++y) {
-    num_invalid_ += row_invalid[y];
-    max_radius_ = std::max(max_radius_, row_radius[y]);
-  }
-}
-
-bool CameraRayTable::Matches(const Camera& camera) const {
-  return camera.width == camera_.width && camera.height == camera_.height && camera.fx == camera_.fx &&
-         camera.fy == camera_.fy && camera.cx == camera_.cx && camera.cy == camera_.cy &&
-         camera.distortion.ToVector() == camera_.distortion.ToVector();
-}
-
-Eigen::Vector2d CameraRayTable::SamplePixel(int x, int y, int s) const {
-  return Eigen::Vector2d(x - 0.5 + (s % n_ + 0.5) / n_, y - 0.5 + (s / n_ + 0.5) / n_);
-}
-
-Eigen::Vector2d CameraRayTable::SampleNormalized(int x, int y, int s) const {
-  const size_t pixel = static_cast<size_t>(y) * width() + x;
-  const double* c = centres_.data() + 2 * pixel;
-  const float* o = offsets_.data() + 2 * n_ * n_ * pixel;
-  return Eigen::Vector2d(c[0] + o[2 * s], c[1] + o[2 * s + 1]);
-}
-
-size_t CameraRayTable::MemoryBytes() const {
-  return centres_.size() * sizeof(double) + (jacobians_.size() + offsets_.size()) * sizeof(float);
-}
 
 void ValidateTexturedScene(const TexturedScene& scene, const TexturedRenderOptions& options) {
   for (size_t q = 0; q < scene.quads.size(); ++q) {

@@ -22,7 +22,7 @@
 //  1. Sampling: an N x N stratified grid (N = TexturedRenderOptions::samples_per_axis, default 4) of
 //     sub-pixel positions x - 0.5 + (i + 0.5) / N, y - 0.5 + (j + 0.5) / N. Each sub-sample owns the
 //     sub-cell of side 1/N around it; its ray is the camera's exact undistortion of its position
-//     (cached in a CameraRayTable).
+//     (cached in a CameraRayTable, core/camera_rays.h).
 //  2. Texture filtering: the texture is a piecewise-constant print (nearest-texel, no bilinear blur:
 //     a tag is a binary print and must keep sharp edges). Each sub-sample integrates that print
 //     EXACTLY over its sub-cell's footprint on the plane: the sub-cell is mapped into texture space
@@ -56,12 +56,12 @@
 #include <vector>
 
 #include "core/camera.h"
+#include "core/camera_rays.h"
 #include "core/rigid.h"
 #include "core/image.h"
 
 namespace legtrack::render {
 
-inline constexpr int kDefaultSamplesPerAxis = 4;
 // Footprints touching more texels than this (in their bounding box) are not integrated exactly (see
 // the file comment, step 2). 16 texels (4 x 4) is far beyond the footprint of a sub-sample on any tag
 // in a calibration view (there a texel spans several pixels); beyond it the texture is minified by
@@ -158,56 +158,6 @@ struct TexturedRenderStats {
   int64_t num_fallback_footprints = 0;  // footprints beyond kMaxFootprintTexels
   int num_quads_visible = 0;        // quads whose image bounding box meets the image
   int64_t num_uniform_pixels = 0;   // pixels taken by the uniform-pixel shortcut (pixel_fast_path)
-};
-
-// The per-camera cache of sub-sample rays: the undistortion of every sub-sample position of an
-// image, the expensive part of rendering (a Newton solve per ray). Depends on the intrinsics (image
-// size, fx, fy, cx, cy, distortion) and N only, not on cam_from_world or the scene: build it once per
-// camera and render any number of scenes and poses with it. Immutable after construction, so one
-// table may serve many threads.
-//
-// Storage per pixel: the undistorted normalised point of the pixel centre (2 doubles), the 2x2
-// Jacobian d(x, y)/d(u, v) there (4 floats; used for the footprints only) and each sub-sample's
-// offset from the centre's point (2 N^2 floats; the offsets are < 1 px / f, so float keeps them to
-// ~1e-11 normalised units, ~1e-8 px). 160 bytes per pixel at N = 4: 49 MB at 640x480, 210 MB at
-// 1280x1024. A sub-sample whose undistortion does not converge (beyond the lens model's fold) has
-// no ray; it is left out of its pixel's mean (a pixel with no valid sub-sample is 0).
-class CameraRayTable {
- public:
-  // Throws InputError when camera.Validate() fails or samples_per_axis is outside [1, 16].
-  // cam_from_world and name are ignored (kept for the error messages only).
-  explicit CameraRayTable(const Camera& camera, int samples_per_axis = kDefaultSamplesPerAxis,
-                          int num_threads = 1);
-
-  int width() const { return camera_.width; }
-  int height() const { return camera_.height; }
-  int samples_per_axis() const { return n_; }
-  int samples_per_pixel() const { return n_ * n_; }
-  // The camera the table was built for (its cam_from_world as given).
-  const Camera& camera() const { return camera_; }
-  // Whether `camera` has exactly the intrinsics and image size this table was built with.
-  bool Matches(const Camera& camera) const;
-
-  // Sub-sample s (row-major in the N x N grid: s = j N + i) of pixel (x, y): its image position and
-  // the undistorted normalised point (x_n, y_n), the camera-frame ray (x_n, y_n, 1). NaN when the
-  // undistortion failed.
-  Eigen::Vector2d SamplePixel(int x, int y, int s) const;
-  Eigen::Vector2d SampleNormalized(int x, int y, int s) const;
-
-  int64_t num_invalid_samples() const { return num_invalid_; }
-  // Largest normalised radius |(x_n, y_n)| over the valid sub-samples (the field of view's edge).
-  double max_normalized_radius() const { return max_radius_; }
-  size_t MemoryBytes() const;
-
- private:
-  friend struct TexturedSceneInternals;  // the renderer's inner loop reads the arrays directly
-  Camera camera_;
-  int n_ = kDefaultSamplesPerAxis;
-  int64_t num_invalid_ = 0;
-  double max_radius_ = 0.0;
-  std::vector<double> centres_;   // 2 per pixel; NaN when the centre's undistortion failed
-  std::vector<float> jacobians_;  // 4 per pixel, row-major d(x_n, y_n)/d(u, v)
-  std::vector<float> offsets_;    // 2 N^2 per pixel; NaN for failed sub-samples
 };
 
 // Throws InputError naming the quad index and the problem for: a corner that is not finite; an

@@ -404,7 +404,7 @@ void WriteSessionFiles(const SessionScene& scene, const std::filesystem::path& d
         num_cameras, scene.num_threads(), [] { return 0; },
         [&](int c, int&) {
           const Camera& camera = rig.cameras[c];
-          const render::CameraRayTable rays(camera, s.calibration.samples_per_axis);
+          const CameraRayTable rays(camera, s.calibration.samples_per_axis);
           for (size_t k = 0; k < poses.size(); ++k) {
             render::TexturedScene cube_scene;
             cube_scene.quads = CubeQuads(target, poses[k], 20 * s.calibration.tags_per_face, s.calibration.edge_length);

@@ -1,5 +1,6 @@
 legtrack_add_test(core_test
   SOURCES
+    camera_rays_test.cc
     camera_test.cc
     enum_names_test.cc
     image_test.cc

@@ -612,28 +612,5 @@ TEST(TexturedScene, BadInputIsAnInputErrorNamingTheQuadAndTheProblem) {
   EXPECT_NE(message.find("not square"), std::string::npos) << message;
 }
 
-TEST(CameraRayTable, SubSamplesAreTheExactUndistortionOfTheirPositions) {
-  const Camera camera = MakeCamera(2);
-  const CameraRayTable rays(camera, 3);
-  EXPECT_TRUE(rays.Matches(camera));
-  Camera other = camera;
-  other.distortion.k1 += 1e-9;
-  EXPECT_FALSE(rays.Matches(other));
-  for (int y : {0, 100, 479}) {
-    for (int x : {0, 321, 639}) {
-      for (int s = 0; s < 9; ++s) {
-        const Eigen::Vector2d pixel = rays.SamplePixel(x, y, s);
-        EXPECT_NEAR(pixel.x(), x - 0.5 + (s % 3 + 0.5) / 3.0, 1e-12);
-        EXPECT_NEAR(pixel.y(), y - 0.5 + (s / 3 + 0.5) / 3.0, 1e-12);
-        const Eigen::Vector2d normalized = rays.SampleNormalized(x, y, s);
-        Eigen::Vector2d reprojected;
-        ASSERT_TRUE(camera.ProjectPointInCam(normalized.homogeneous(), &reprojected));
-        EXPECT_LT((reprojected - pixel).norm(), 1e-6) << x << " " << y << " " << s;
-      }
-    }
-  }
-  EXPECT_EQ(rays.MemoryBytes(), 640u * 480u * (16 + 16 + 8 * 9));
-}
-
 }  // namespace
 }  // namespace legtrack::render
