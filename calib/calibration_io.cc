@@ -10,6 +10,7 @@
 
 #include "core/atomic_file.h"
 #include "core/cli.h"
+#include "core/cv_view.h"
 #include "core/error.h"
 #include "core/image_file.h"
 #include "core/log.h"
@@ -37,7 +38,7 @@ cv::Scalar Colour(double t) {
 
 void WriteCoverage(const fs::path& path, const Camera& camera, const CalibrationResult& result) {
   ImageU8 picture = MakeBgrImage(camera.width, camera.height, Bgr8::Gray(40));
-  cv::Mat image(picture.height, picture.width, CV_8UC3, picture.data.data());  // drawn into `picture`
+  cv::Mat image = CvView(picture);  // drawn into `picture`
   std::vector<double> norms;
   for (const auto& o : result.observations)
     if (o.camera == camera.name && !o.outlier) norms.push_back(o.Norm());
@@ -139,7 +140,7 @@ void WriteUncertaintyMap(const fs::path& path, const Camera& camera, const Camer
     return b;
   };
   ImageU8 picture(w, h, 3);
-  cv::Mat image(h, w, CV_8UC3, picture.data.data());  // drawn into `picture`
+  cv::Mat image = CvView(picture);  // drawn into `picture`
   cv::Mat bands(h, w, CV_32S);
   for (int y = 0; y < h; ++y) {
     for (int x = 0; x < w; ++x) {

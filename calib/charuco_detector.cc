@@ -10,6 +10,7 @@
 
 #include "calib/point_detector.h"
 #include "calib/point_target.h"
+#include "core/cv_view.h"
 #include "core/error.h"
 #include "core/text.h"
 
@@ -124,7 +125,7 @@ std::shared_ptr<const CharucoState> MakeCharucoState(const Target& target) {
 
 std::vector<PointDetection> DetectCharuco(const CharucoState& state, const PointDetectorOptions& options,
                                           const ImageU8& image) {
-  const cv::Mat gray(image.height, image.width, CV_8UC1, const_cast<uint8_t*>(image.data.data()));
+  const cv::Mat gray = CvView(image);  // gray: checked by PointDetector::Detect
   std::vector<std::vector<cv::Point2f>> marker_corners, rejected;
   std::vector<int> marker_ids;
   const cv::Ptr<cv::aruco::DetectorParameters> params = cv::aruco::DetectorParameters::create();

@@ -9,6 +9,7 @@
 #include <limits>
 
 #include "calib/point_detector.h"
+#include "core/cv_view.h"
 
 namespace legtrack::internal {
 namespace {
@@ -51,7 +52,7 @@ void CanonicalOrder(const cv::Mat& gray, const cv::Size& pattern, std::vector<cv
 
 std::vector<PointDetection> DetectChessboard(const PointBoard& board, const PointDetectorOptions& options,
                                              const ImageU8& image) {
-  const cv::Mat gray(image.height, image.width, CV_8UC1, const_cast<uint8_t*>(image.data.data()));
+  const cv::Mat gray = CvView(image);  // gray: checked by PointDetector::Detect
   const cv::Size pattern(board.InnerCornersX(), board.InnerCornersY());
   std::vector<cv::Point2f> corners;
   bool found = false;

@@ -7,6 +7,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include "core/csv.h"
+#include "core/cv_view.h"
 #include "core/enum_names.h"
 #include "core/error.h"
 
@@ -25,10 +26,6 @@ std::string Bad(const std::string& option, double value, const std::string& rang
 }
 
 bool InRange(double value, double low, double high) { return value >= low && value <= high; }
-
-cv::Mat AsMat(ImageU8* image) {
-  return cv::Mat(image->height, image->width, CV_8UC(image->channels), image->data.data());
-}
 
 ImageU8 EmptyMask(const ImageU8& image) { return ImageU8(image.width, image.height, 1, 0); }
 
@@ -257,7 +254,7 @@ void ApplyMotionBlur(const MotionBlurOptions& options, ImageU8* image) {
   std::vector<float> kernel = MotionBlurKernel(options.length_px, options.direction, &size);
   if (size == 1) return;
   const cv::Mat kernel_mat(size, size, CV_32F, kernel.data());
-  cv::Mat mat = AsMat(image);
+  cv::Mat mat = CvView(*image);
   cv::Mat blurred;
   cv::filter2D(mat, blurred, -1, kernel_mat, cv::Point(-1, -1), 0.0, cv::BORDER_REFLECT_101);
   blurred.copyTo(mat);

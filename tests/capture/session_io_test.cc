@@ -9,6 +9,7 @@
 #include <opencv2/core.hpp>
 #include <opencv2/videoio.hpp>
 
+#include "core/cv_view.h"
 #include "core/error.h"
 #include "core/image_file.h"
 #include "tests/test_images.h"
@@ -24,9 +25,7 @@ using ::legtrack::test::ErrorOf;
 using ::testing::HasSubstr;
 namespace fs = std::filesystem;
 
-cv::Mat AsMat(const ImageU8& image) {
-  return cv::Mat(image.height, image.width, CV_8UC(image.channels), const_cast<std::uint8_t*>(image.data.data()));
-}
+cv::Mat AsMat(const ImageU8& image) { return CvView(image); }
 
 // Writes `count` frames with cv::VideoWriter (ffmpeg backend); false if this OpenCV cannot encode it.
 bool WriteVideo(const fs::path& path, const char* fourcc, int width, int height, int count) {

@@ -11,6 +11,7 @@
 #include <string>
 #include <vector>
 
+#include "core/cv_view.h"
 #include "core/error.h"
 #include "tests/test_images.h"
 #include "tests/test_util.h"
@@ -41,9 +42,7 @@ std::string OpenCvPng(const cv::Mat& mat, const std::vector<int>& params) {
   return std::string(bytes.begin(), bytes.end());
 }
 
-cv::Mat AsMat(const ImageU8& image) {
-  return cv::Mat(image.height, image.width, CV_8UC(image.channels), const_cast<std::uint8_t*>(image.data.data()));
-}
+cv::Mat AsMat(const ImageU8& image) { return CvView(image); }
 
 // Files left in `dir` (no temporary files of failed atomic writes).
 int NumFiles(const fs::path& dir) {

@@ -3,6 +3,8 @@
 #include <gtest/gtest.h>
 #include <opencv2/core.hpp>
 
+#include "core/cv_view.h"
+
 namespace legtrack {
 namespace {
 
@@ -28,8 +30,10 @@ TEST(Image, BgrPixelsAreOpenCvsLayout) {
   EXPECT_EQ(image.At(3, 2, 2), 10);
   EXPECT_EQ(image.Bgr(3, 2), Bgr8::FromRgb(10, 20, 30));
   EXPECT_EQ(image.Bgr(0, 0), Bgr8::Gray(9));
-  // A cv::Mat header over the data, no copy: row y, column x, B G R.
-  cv::Mat mat(image.height, image.width, CV_8UC(image.channels), image.data.data());
+  // A cv::Mat header over the data (core/cv_view.h), no copy: row y, column x, B G R.
+  cv::Mat mat = CvView(image);
+  EXPECT_EQ(mat.type(), CV_8UC3);
+  EXPECT_EQ(mat.data, image.data.data());
   EXPECT_EQ(mat.at<cv::Vec3b>(2, 3), cv::Vec3b(30, 20, 10));
   mat.at<cv::Vec3b>(1, 4) = cv::Vec3b(1, 2, 3);
   EXPECT_EQ(image.Bgr(4, 1), Bgr8::FromRgb(3, 2, 1));
