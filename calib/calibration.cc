@@ -910,7 +910,8 @@ std::string CalibrationSummary::BriefReport() const {
   return s.str();
 }
 
-void ValidateCalibrationOptions(const CalibrationOptions& o) {
+void CalibrationOptions::Validate() const {
+  const CalibrationOptions& o = *this;
   auto fail = [](const std::string& field, const std::string& rule) {
     ThrowInputError("calibration option '" + field + "'", rule);
   };
@@ -942,7 +943,7 @@ void ValidateCalibrationOptions(const CalibrationOptions& o) {
   if (o.plausibility.check_cols < 2 || o.plausibility.check_rows < 2) {
     fail("plausibility.check_cols/check_rows", "must be >= 2");
   }
-  ValidatePixelUncertaintyOptions(o.pixel_uncertainty);
+  o.pixel_uncertainty.Validate();
 }
 
 void CheckTargetPlanes(const Target& target, const std::string& where, int min_face_tags) {
@@ -1012,7 +1013,7 @@ bool TriangulatePoint(const std::vector<const Camera*>& cameras, const std::vect
 CalibrationState InitializeCalibration(const Target& target, const Detections& detections,
                                        const CalibrationOptions& options, const Rig* fixed_intrinsics,
                                        std::vector<std::string>* warnings) {
-  ValidateCalibrationOptions(options);
+  options.Validate();
   const Prepared p = Prepare(target, detections, warnings);
   const int num_cameras = static_cast<int>(detections.cameras.size());
   const int num_instants = static_cast<int>(p.frames.size());
@@ -1166,7 +1167,7 @@ CalibrationState InitializeCalibration(const Target& target, const Detections& d
 CalibrationResult CalibrateFrom(const Target& target, const Detections& detections, const CalibrationOptions& options,
                                 const CalibrationState& initial, const Rig* fixed_intrinsics) {
   const auto start = std::chrono::steady_clock::now();
-  ValidateCalibrationOptions(options);
+  options.Validate();
   CalibrationResult result;
   const Prepared p = Prepare(target, detections, &result.warnings);
   const int num_cameras = static_cast<int>(detections.cameras.size());

@@ -187,9 +187,10 @@ struct CalibrationOptions {
   // The projected pixel's standard deviation from the intrinsics' covariance, over the image, and
   // its warning (calib/calibration_uncertainty.h). Needs compute_covariance.
   PixelUncertaintyOptions pixel_uncertainty;
+
+  // InputError naming the field and the rule for a bad option.
+  void Validate() const;
 };
-// InputError naming the field and the rule for a bad option.
-void ValidateCalibrationOptions(const CalibrationOptions& options);
 
 // The state the bundle adjustment estimates (also its starting point: CalibrateFrom).
 struct CalibrationState {

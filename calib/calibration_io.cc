@@ -461,7 +461,7 @@ void WriteCalibrationOutputs(const CalibrationResult& result, const CalibrationO
 
 CalibrationResult RunCalibration(const CalibrationRunInputs& inputs, const CalibrationOptions& options,
                                  const DetectionRunOptions& detection_options) {
-  ValidateCalibrationOptions(options);
+  options.Validate();
   if (inputs.out.empty()) ThrowInputError("--out", "no output rig file given");
   if (inputs.images.empty() && inputs.detections.empty()) {
     ThrowInputError("--images/--detections", "neither given", "Give the images folder, a detections folder, or both");

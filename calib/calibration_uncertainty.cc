@@ -31,7 +31,8 @@ struct Maximum {
 
 }  // namespace
 
-void ValidatePixelUncertaintyOptions(const PixelUncertaintyOptions& o) {
+void PixelUncertaintyOptions::Validate() const {
+  const PixelUncertaintyOptions& o = *this;
   if (o.grid_cols < 2) ThrowInputError("pixel uncertainty option 'grid_cols'", "must be >= 2");
   if (o.grid_rows < 2) ThrowInputError("pixel uncertainty option 'grid_rows'", "must be >= 2");
   if (!(o.max_extrapolation_ratio > 1)) ThrowInputError("pixel uncertainty option 'max_extrapolation_ratio'", "must be > 1");
@@ -71,7 +72,7 @@ std::string ImageRegionName(const Eigen::Vector2d& pixel, int width, int height)
 CameraPixelUncertainty ComputePixelUncertainty(const Camera& camera, const Matrix9d& intrinsics_covariance,
                                                const std::vector<Eigen::Vector2d>& observed_pixels,
                                                const PixelUncertaintyOptions& options) {
-  ValidatePixelUncertaintyOptions(options);
+  options.Validate();
   CameraPixelUncertainty u;
   u.camera = camera.name;
   u.width = camera.width;

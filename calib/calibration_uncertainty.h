@@ -71,9 +71,10 @@ struct PixelUncertaintyOptions {
   double min_extrapolation_px = 0.25;
   // No warning at all (the figures are still computed and reported).
   bool warn = true;
+
+  // InputError naming the field and the rule.
+  void Validate() const;
 };
-// InputError naming the field and the rule.
-void ValidatePixelUncertaintyOptions(const PixelUncertaintyOptions& options);
 
 // One camera's sigma_px (file comment) over the whole image and over the region it saw the target in.
 struct CameraPixelUncertainty {

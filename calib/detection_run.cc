@@ -31,9 +31,10 @@ struct Job {
 
 }  // namespace
 
-void ValidateDetectionRunOptions(const DetectionRunOptions& options) {
-  ValidateDetectorOptions(options.detector);
-  ValidatePointDetectorOptions(options.points);
+void DetectionRunOptions::Validate() const {
+  const DetectionRunOptions& options = *this;
+  options.detector.Validate();
+  options.points.Validate();
   if (options.num_threads < 0) ThrowInputError("num_threads", "must be >= 0 (0 = all cores)");
 }
 
@@ -53,7 +54,7 @@ std::string DetectionRunSummary::BriefReport() const {
 Detections RunDetection(const Target& target, const std::filesystem::path& images_folder,
                         const std::filesystem::path& out_folder, const DetectionRunOptions& options,
                         DetectionRunSummary* summary_out) {
-  ValidateDetectionRunOptions(options);
+  options.Validate();
   std::error_code ec;
   if (!std::filesystem::is_directory(images_folder, ec)) {
     ThrowInputError(images_folder.string(), "images folder not found",

@@ -35,8 +35,10 @@ struct DetectionRunOptions {
   // they are counted in the summary and dropped.
   bool keep_unknown_ids = false;
   ProgressOptions progress;
+
+  // Throws InputError naming the field when an option is out of range.
+  void Validate() const;
 };
-void ValidateDetectionRunOptions(const DetectionRunOptions& options);
 
 struct DetectionRunSummary {
   int num_cameras = 0;

@@ -318,7 +318,8 @@ CornerRefinement StringToCornerRefinement(const std::string& name, const std::st
   return EnumFromName(kCornerRefinementNames, name, where, "corner refinement");
 }
 
-void ValidateDetectorOptions(const DetectorOptions& o) {
+void DetectorOptions::Validate() const {
+  const DetectorOptions& o = *this;
   if (!(o.decimation >= 1) || !std::isfinite(o.decimation)) {
     ThrowInputError("detector.decimation", "must be >= 1, got " + FormatDouble(o.decimation));
   }
@@ -356,7 +357,7 @@ struct TagDetector::Impl {
 
 TagDetector::TagDetector(TagFamily family, const DetectorOptions& options)
     : family_(family), options_(options), impl_(std::make_unique<Impl>(family)) {
-  ValidateDetectorOptions(options);
+  options.Validate();
   impl_->detector = apriltag_detector_create();
   LEGTRACK_CHECK(impl_->detector != nullptr) << "apriltag_detector_create failed";
   apriltag_detector_add_family_bits(impl_->detector, impl_->family.get(), options.max_hamming);

@@ -61,9 +61,10 @@ struct DetectorOptions {
   // limited to a code cell less 0.8 px (at least 0.4 of a cell) so the band never reaches the data
   // bits or a neighbouring tag. Tags whose band would be under 0.8 px (~13 px wide) are not refined.
   double edge_search_px = 2.5;
+
+  // InputError naming the field and the rule it breaks.
+  void Validate() const;
 };
-// InputError naming the field and the rule it breaks.
-void ValidateDetectorOptions(const DetectorOptions& options);
 // Canonical one-line text of every option (the detection cache key includes it).
 std::string DetectorOptionsKey(TagFamily family, const DetectorOptions& options);
 

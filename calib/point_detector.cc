@@ -27,7 +27,8 @@ ChessboardMethod StringToChessboardMethod(const std::string& name, const std::st
   return EnumFromName(kChessboardMethodNames, name, where, "chessboard method");
 }
 
-void ValidatePointDetectorOptions(const PointDetectorOptions& o) {
+void PointDetectorOptions::Validate() const {
+  const PointDetectorOptions& o = *this;
   if (o.max_subpix_half_window < 1) ThrowInputError("max_subpix_half_window", "must be >= 1 pixel");
   if (o.min_charuco_corners < 4) ThrowInputError("min_charuco_corners", "must be >= 4");
 }
@@ -58,7 +59,7 @@ struct PointDetector::Impl {
 PointDetector::PointDetector(const Target& target, const PointDetectorOptions& options)
     : impl_(std::make_unique<Impl>()) {
   LEGTRACK_CHECK(target.IsPointTarget()) << "PointDetector needs a chessboard or ChArUco target";
-  ValidatePointDetectorOptions(options);
+  options.Validate();
   impl_->board = *target.board;
   impl_->options = options;
   if (impl_->board.kind == PointBoardKind::kCharuco) impl_->charuco = internal::MakeCharucoState(target);

@@ -54,9 +54,10 @@ struct PointDetectorOptions {
   // ChArUco: an image counts as showing the board with at least this many corners (>= 4; fewer give
   // no usable homography for the intrinsics' initialisation).
   int min_charuco_corners = 6;
+
+  // InputError naming the field.
+  void Validate() const;
 };
-// InputError naming the field.
-void ValidatePointDetectorOptions(const PointDetectorOptions& options);
 // Canonical one-line text of the board and the options (the detection cache key includes it).
 std::string PointDetectorOptionsKey(const Target& target, const PointDetectorOptions& options);
 

@@ -81,7 +81,8 @@ Target MakePlanarGrid(TagFamily family, int rows, int cols, double tag_size, dou
 
 }  // namespace
 
-void ValidateCubeTargetOptions(const CubeTargetOptions& o) {
+void CubeTargetOptions::Validate() const {
+  const CubeTargetOptions& o = *this;
   if (!(o.edge_length > 0)) ThrowInputError("edge_length", "must be positive");
   // A cube is carried through the capture volume by hand: an edge beyond 3 m is a slip of the unit.
   if (!(o.edge_length <= 3.0)) {
@@ -104,7 +105,8 @@ void ValidateCubeTargetOptions(const CubeTargetOptions& o) {
   CheckIds(o.family, o.first_id, 6 * o.tags_per_face * o.tags_per_face, "first_id");
 }
 
-void ValidateBoardTargetOptions(const BoardTargetOptions& o) {
+void BoardTargetOptions::Validate() const {
+  const BoardTargetOptions& o = *this;
   if (o.rows < 1 || o.cols < 1) ThrowInputError("rows/cols", "must be at least 1");
   if (!(o.tag_size > 0)) ThrowInputError("tag_size", "must be positive");
   if (o.margin < 0) ThrowInputError("margin", "must not be negative");
@@ -119,7 +121,8 @@ void ValidateBoardTargetOptions(const BoardTargetOptions& o) {
   CheckIds(o.family, o.first_id, o.rows * o.cols, "first_id");
 }
 
-void ValidateAprilGridTargetOptions(const AprilGridTargetOptions& o) {
+void AprilGridTargetOptions::Validate() const {
+  const AprilGridTargetOptions& o = *this;
   if (o.rows < 1 || o.cols < 1) ThrowInputError("rows/cols", "must be at least 1");
   if (!(o.tag_size > 0)) ThrowInputError("tag_size", "must be positive");
   if (!(o.spacing_ratio > 0 && o.spacing_ratio <= 1)) ThrowInputError("spacing_ratio", "must be in (0, 1]");
@@ -132,7 +135,7 @@ void ValidateAprilGridTargetOptions(const AprilGridTargetOptions& o) {
 }
 
 Target MakeCubeTarget(const CubeTargetOptions& o, double dpi) {
-  ValidateCubeTargetOptions(o);
+  o.Validate();
   internal::CheckDpi(dpi);
   Target target;
   target.family = o.family;
@@ -173,13 +176,13 @@ Target MakeCubeTarget(const CubeTargetOptions& o, double dpi) {
 }
 
 Target MakeBoardTarget(const BoardTargetOptions& o, double dpi) {
-  ValidateBoardTargetOptions(o);
+  o.Validate();
   internal::CheckDpi(dpi);
   return MakePlanarGrid(o.family, o.rows, o.cols, o.tag_size, o.spacing, o.margin, 0.0, o.first_id, dpi, "board");
 }
 
 Target MakeAprilGridTarget(const AprilGridTargetOptions& o, double dpi) {
-  ValidateAprilGridTargetOptions(o);
+  o.Validate();
   internal::CheckDpi(dpi);
   const double gap = o.spacing_ratio * o.tag_size;
   return MakePlanarGrid(o.family, o.rows, o.cols, o.tag_size, gap, o.margin, gap, o.first_id, dpi, "aprilgrid");

@@ -36,8 +36,10 @@ struct CubeTargetOptions {
   TagFamily family = TagFamily::kTag36h11;
   // Id of the first tag (+x face, top-left); ids then run without gaps.
   int first_id = 0;
+
+  // Throws InputError naming the field when an option is out of range.
+  void Validate() const;
 };
-void ValidateCubeTargetOptions(const CubeTargetOptions& options);  // InputError naming the field
 
 struct BoardTargetOptions {
   int rows = 4;              // tag rows, >= 1
@@ -47,8 +49,10 @@ struct BoardTargetOptions {
   double margin = 0.01;      // white margin of the sheet around the outer tags' quads, metres
   TagFamily family = TagFamily::kTag36h11;
   int first_id = 0;
+
+  // Throws InputError naming the field when an option is out of range.
+  void Validate() const;
 };
-void ValidateBoardTargetOptions(const BoardTargetOptions& options);
 
 struct AprilGridTargetOptions {
   int rows = 6;                // Kalibr tagRows
@@ -58,8 +62,10 @@ struct AprilGridTargetOptions {
   double margin = 0.01;        // white margin outside the corner squares, metres
   TagFamily family = TagFamily::kTag36h11Border2;  // Kalibr grids have a 2-cell black border
   int first_id = 0;
+
+  // Throws InputError naming the field when an option is out of range.
+  void Validate() const;
 };
-void ValidateAprilGridTargetOptions(const AprilGridTargetOptions& options);
 
 // The targets, with `faces` filled for printing at `dpi` (dots per inch, > 0) and face image names
 // "<face>.png" (WriteTargetAndImages prefixes them with the YAML's stem).

@@ -277,8 +277,8 @@ TEST(Calibration, BadInputIsNamed) {
   // Bad options.
   CalibrationOptions bad = options;
   bad.huber_scale_px = 0;
-  EXPECT_THROW(ValidateCalibrationOptions(bad), InputError);
-  EXPECT_NO_THROW(ValidateCalibrationOptions(CalibrationOptions{}));
+  EXPECT_THROW(bad.Validate(), InputError);
+  EXPECT_NO_THROW(CalibrationOptions{}.Validate());
 }
 
 TEST(Calibration, FramesSeenByOneCameraAreReportedNotDropped) {
@@ -598,10 +598,10 @@ TEST(PixelUncertainty, RegionNamesAndBadOptions) {
   EXPECT_EQ(ImageRegionName(Eigen::Vector2d(639, 0), 640, 480), "top-right corner");
   CalibrationOptions bad;
   bad.pixel_uncertainty.grid_cols = 1;
-  EXPECT_NE(::legtrack::test::ErrorOf([&] { ValidateCalibrationOptions(bad); }).find("grid_cols"), std::string::npos);
+  EXPECT_NE(::legtrack::test::ErrorOf([&] { bad.Validate(); }).find("grid_cols"), std::string::npos);
   bad = CalibrationOptions{};
   bad.pixel_uncertainty.max_extrapolation_ratio = 1.0;
-  EXPECT_NE(::legtrack::test::ErrorOf([&] { ValidateCalibrationOptions(bad); }).find("max_extrapolation_ratio"), std::string::npos);
+  EXPECT_NE(::legtrack::test::ErrorOf([&] { bad.Validate(); }).find("max_extrapolation_ratio"), std::string::npos);
   // A covariance of the principal point alone: the same sigma everywhere, sqrt(var_cx + var_cy).
   Camera camera;
   camera.name = "c";

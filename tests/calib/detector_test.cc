@@ -195,18 +195,18 @@ TEST(TagDetector, TabulatedNormalMatchesLongDoubleToRounding) {
 }
 
 TEST(DetectorOptions, DefaultsValidateAndBadValuesNameTheField) {
-  EXPECT_NO_THROW(ValidateDetectorOptions(DetectorOptions{}));
+  EXPECT_NO_THROW(DetectorOptions{}.Validate());
   DetectorOptions o;
   o.decimation = 0.5;
   try {
-    ValidateDetectorOptions(o);
+    o.Validate();
     FAIL();
   } catch (const InputError& e) {
     EXPECT_NE(std::string(e.what()).find("decimation"), std::string::npos);
   }
   o = DetectorOptions{};
   o.max_hamming = 3;
-  EXPECT_THROW(ValidateDetectorOptions(o), InputError);
+  EXPECT_THROW(o.Validate(), InputError);
   EXPECT_NE(DetectorOptionsKey(TagFamily::kTag36h11, DetectorOptions{}),
             DetectorOptionsKey(TagFamily::kTag36h11, o));
 }
