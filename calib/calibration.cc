@@ -20,12 +20,13 @@
 #include <sstream>
 
 #include "core/csv.h"
+#include "core/distortion.h"
 #include "core/enum_names.h"
 #include "core/error.h"
 #include "core/parallel.h"
 #include "core/text.h"
 
-namespace legtrack::calib {
+namespace legtrack {
 namespace {
 
 constexpr double kRadToDeg = 180.0 / M_PI;
@@ -61,7 +62,7 @@ std::vector<TargetPointInfo> TargetPoints(const Target& target) {
   const TargetPlanes planes = FindTargetPlanes(target);
   std::vector<TargetPointInfo> points;
   for (size_t i = 0; i < target.tags.size(); ++i) {
-    const TargetTag& tag = target.tags[i];
+    const PrintedTag& tag = target.tags[i];
     for (int k = 0; k < 4; ++k) points.push_back({tag.corners[k], tag.face, tag.id, k, planes.plane_of_tag[i]});
   }
   for (const TargetPoint& point : target.points) points.push_back({point.position, point.face, point.id, -1, 0});
@@ -370,10 +371,11 @@ int ApplyWorldFrame(const Prepared& p, const CalibrationOptions& options,
 // Bundle adjustment.
 
 // Reprojection of a target-frame corner: target pose (angle-axis, t) -> world, camera pose
-// (angle-axis, t) -> camera, then core/camera.h's pinhole + OpenCV distortion. Residual: projected
-// minus observed, pixels. Automatic derivatives: the functor is the formula itself, so its
-// Jacobian cannot drift from it (Ceres' own bundle adjustment examples do the same); it costs
-// ~2 us per corner and iteration, far inside the 10 s budget (bench/calibration_bench.cc).
+// (angle-axis, t) -> camera, then core/camera.h's pinhole + OpenCV distortion (core/distortion.h,
+// the camera model's own formula). Residual: projected minus observed, pixels. Automatic
+// derivatives: the functor is the formula itself, so its Jacobian cannot drift from it (Ceres' own
+// bundle adjustment examples do the same); it costs ~2 us per corner and iteration, far inside the
+// 10 s budget (bench/calibration_bench.cc).
 struct ReprojectionError {
   ReprojectionError(const Eigen::Vector3d& point_in_target, const Eigen::Vector2d& observed)
       : point_in_target_(point_in_target), observed_(observed) {}
@@ -387,15 +389,8 @@ struct ReprojectionError {
     ceres::AngleAxisRotatePoint(cam_from_world, x_world, x_cam);
     for (int i = 0; i < 3; ++i) x_cam[i] += cam_from_world[3 + i];
     const T x = x_cam[0] / x_cam[2], y = x_cam[1] / x_cam[2];
-    const T& k1 = intrinsics[4];
-    const T& k2 = intrinsics[5];
-    const T& p1 = intrinsics[6];
-    const T& p2 = intrinsics[7];
-    const T& k3 = intrinsics[8];
-    const T r2 = x * x + y * y;
-    const T radial = T(1.0) + r2 * (k1 + r2 * (k2 + r2 * k3));
-    const T xd = x * radial + T(2.0) * p1 * x * y + p2 * (r2 + T(2.0) * x * x);
-    const T yd = y * radial + p1 * (r2 + T(2.0) * y * y) + T(2.0) * p2 * x * y;
+    T xd, yd;
+    DistortNormalized(intrinsics + 4, x, y, &xd, &yd);  // (k1, k2, p1, p2, k3): IntrinsicsVector's order
     residual[0] = intrinsics[0] * xd + intrinsics[2] - T(observed_.x());
     residual[1] = intrinsics[1] * yd + intrinsics[3] - T(observed_.y());
     return true;
@@ -915,7 +910,8 @@ std::string CalibrationSummary::BriefReport() const {
   return s.str();
 }
 
-void ValidateCalibrationOptions(const CalibrationOptions& o) {
+void CalibrationOptions::Validate() const {
+  const CalibrationOptions& o = *this;
   auto fail = [](const std::string& field, const std::string& rule) {
     ThrowInputError("calibration option '" + field + "'", rule);
   };
@@ -947,7 +943,7 @@ void ValidateCalibrationOptions(const CalibrationOptions& o) {
   if (o.plausibility.check_cols < 2 || o.plausibility.check_rows < 2) {
     fail("plausibility.check_cols/check_rows", "must be >= 2");
   }
-  ValidatePixelUncertaintyOptions(o.pixel_uncertainty);
+  o.pixel_uncertainty.Validate();
 }
 
 void CheckTargetPlanes(const Target& target, const std::string& where, int min_face_tags) {
@@ -1017,7 +1013,7 @@ bool TriangulatePoint(const std::vector<const Camera*>& cameras, const std::vect
 CalibrationState InitializeCalibration(const Target& target, const Detections& detections,
                                        const CalibrationOptions& options, const Rig* fixed_intrinsics,
                                        std::vector<std::string>* warnings) {
-  ValidateCalibrationOptions(options);
+  options.Validate();
   const Prepared p = Prepare(target, detections, warnings);
   const int num_cameras = static_cast<int>(detections.cameras.size());
   const int num_instants = static_cast<int>(p.frames.size());
@@ -1171,7 +1167,7 @@ CalibrationState InitializeCalibration(const Target& target, const Detections& d
 CalibrationResult CalibrateFrom(const Target& target, const Detections& detections, const CalibrationOptions& options,
                                 const CalibrationState& initial, const Rig* fixed_intrinsics) {
   const auto start = std::chrono::steady_clock::now();
-  ValidateCalibrationOptions(options);
+  options.Validate();
   CalibrationResult result;
   const Prepared p = Prepare(target, detections, &result.warnings);
   const int num_cameras = static_cast<int>(detections.cameras.size());
@@ -1411,4 +1407,4 @@ CalibrationResult Calibrate(const Target& target, const Detections& detections, 
   return result;
 }
 
-}  // namespace legtrack::calib
+}  // namespace legtrack

@@ -52,7 +52,7 @@
 #include "calib/target.h"
 #include "core/rig.h"
 
-namespace legtrack::calib {
+namespace legtrack {
 
 // Which intrinsics the bundle adjustment estimates. A fixed parameter keeps its initial value (the
 // OpenCV initialisation, or the --fixed-intrinsics rig).
@@ -187,9 +187,10 @@ struct CalibrationOptions {
   // The projected pixel's standard deviation from the intrinsics' covariance, over the image, and
   // its warning (calib/calibration_uncertainty.h). Needs compute_covariance.
   PixelUncertaintyOptions pixel_uncertainty;
+
+  // InputError naming the field and the rule for a bad option.
+  void Validate() const;
 };
-// InputError naming the field and the rule for a bad option.
-void ValidateCalibrationOptions(const CalibrationOptions& options);
 
 // The state the bundle adjustment estimates (also its starting point: CalibrateFrom).
 struct CalibrationState {
@@ -375,4 +376,4 @@ std::vector<std::string> TimeInstants(const Detections& detections);
 bool TriangulatePoint(const std::vector<const Camera*>& cameras, const std::vector<Eigen::Vector2d>& pixels,
                       Eigen::Vector3d* point_in_world);
 
-}  // namespace legtrack::calib
+}  // namespace legtrack

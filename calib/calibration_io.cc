@@ -10,6 +10,7 @@
 
 #include "core/atomic_file.h"
 #include "core/cli.h"
+#include "core/cv_view.h"
 #include "core/error.h"
 #include "core/image_file.h"
 #include "core/log.h"
@@ -17,7 +18,7 @@
 #include "core/rig_io.h"
 #include "core/yaml_io.h"
 
-namespace legtrack::calib {
+namespace legtrack {
 namespace {
 
 namespace fs = std::filesystem;
@@ -37,7 +38,7 @@ cv::Scalar Colour(double t) {
 
 void WriteCoverage(const fs::path& path, const Camera& camera, const CalibrationResult& result) {
   ImageU8 picture = MakeBgrImage(camera.width, camera.height, Bgr8::Gray(40));
-  cv::Mat image(picture.height, picture.width, CV_8UC3, picture.data.data());  // drawn into `picture`
+  cv::Mat image = CvView(picture);  // drawn into `picture`
   std::vector<double> norms;
   for (const auto& o : result.observations)
     if (o.camera == camera.name && !o.outlier) norms.push_back(o.Norm());
@@ -139,7 +140,7 @@ void WriteUncertaintyMap(const fs::path& path, const Camera& camera, const Camer
     return b;
   };
   ImageU8 picture(w, h, 3);
-  cv::Mat image(h, w, CV_8UC3, picture.data.data());  // drawn into `picture`
+  cv::Mat image = CvView(picture);  // drawn into `picture`
   cv::Mat bands(h, w, CV_32S);
   for (int y = 0; y < h; ++y) {
     for (int x = 0; x < w; ++x) {
@@ -460,7 +461,7 @@ void WriteCalibrationOutputs(const CalibrationResult& result, const CalibrationO
 
 CalibrationResult RunCalibration(const CalibrationRunInputs& inputs, const CalibrationOptions& options,
                                  const DetectionRunOptions& detection_options) {
-  ValidateCalibrationOptions(options);
+  options.Validate();
   if (inputs.out.empty()) ThrowInputError("--out", "no output rig file given");
   if (inputs.images.empty() && inputs.detections.empty()) {
     ThrowInputError("--images/--detections", "neither given", "Give the images folder, a detections folder, or both");
@@ -504,4 +505,4 @@ CalibrationResult RunCalibration(const CalibrationRunInputs& inputs, const Calib
   return result;
 }
 
-}  // namespace legtrack::calib
+}  // namespace legtrack

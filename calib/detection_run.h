@@ -17,7 +17,7 @@
 #include "calib/target.h"
 #include "core/progress.h"
 
-namespace legtrack::calib {
+namespace legtrack {
 
 struct DetectionRunOptions {
   DetectorOptions detector;           // tag targets
@@ -35,8 +35,10 @@ struct DetectionRunOptions {
   // they are counted in the summary and dropped.
   bool keep_unknown_ids = false;
   ProgressOptions progress;
+
+  // Throws InputError naming the field when an option is out of range.
+  void Validate() const;
 };
-void ValidateDetectionRunOptions(const DetectionRunOptions& options);
 
 struct DetectionRunSummary {
   int num_cameras = 0;
@@ -61,4 +63,4 @@ Detections RunDetection(const Target& target, const std::filesystem::path& image
                         const std::filesystem::path& out_folder, const DetectionRunOptions& options,
                         DetectionRunSummary* summary = nullptr);
 
-}  // namespace legtrack::calib
+}  // namespace legtrack

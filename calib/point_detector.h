@@ -18,7 +18,7 @@
 #include "calib/image.h"
 #include "calib/target.h"
 
-namespace legtrack::calib {
+namespace legtrack {
 
 // One identified point in an image (a chessboard or ChArUco corner).
 struct PointDetection {
@@ -54,9 +54,10 @@ struct PointDetectorOptions {
   // ChArUco: an image counts as showing the board with at least this many corners (>= 4; fewer give
   // no usable homography for the intrinsics' initialisation).
   int min_charuco_corners = 6;
+
+  // InputError naming the field.
+  void Validate() const;
 };
-// InputError naming the field.
-void ValidatePointDetectorOptions(const PointDetectorOptions& options);
 // Canonical one-line text of the board and the options (the detection cache key includes it).
 std::string PointDetectorOptionsKey(const Target& target, const PointDetectorOptions& options);
 
@@ -91,4 +92,4 @@ std::vector<PointDetection> DetectCharuco(const CharucoState& state, const Point
 int SubPixHalfWindow(double spacing_px, const PointDetectorOptions& options);
 }  // namespace internal
 
-}  // namespace legtrack::calib
+}  // namespace legtrack

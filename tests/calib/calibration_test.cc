@@ -23,7 +23,7 @@
 #include "tests/calib/rig_expectations.h"
 #include "tests/test_util.h"
 
-namespace legtrack::calib {
+namespace legtrack {
 namespace {
 
 bool HasWarning(const CalibrationResult& r, const std::string& camera, const std::string& text);
@@ -277,8 +277,8 @@ TEST(Calibration, BadInputIsNamed) {
   // Bad options.
   CalibrationOptions bad = options;
   bad.huber_scale_px = 0;
-  EXPECT_THROW(ValidateCalibrationOptions(bad), InputError);
-  EXPECT_NO_THROW(ValidateCalibrationOptions(CalibrationOptions{}));
+  EXPECT_THROW(bad.Validate(), InputError);
+  EXPECT_NO_THROW(CalibrationOptions{}.Validate());
 }
 
 TEST(Calibration, FramesSeenByOneCameraAreReportedNotDropped) {
@@ -303,7 +303,7 @@ TEST(Calibration, FramesSeenByOneCameraAreReportedNotDropped) {
 TEST(Calibration, ACubeWithoutFaceNamesCalibratesToTheSameFigures) {
   const Scene s = MakeScene(20);
   Target unnamed = s.target;
-  for (TargetTag& tag : unnamed.tags) tag.face.clear();
+  for (PrintedTag& tag : unnamed.tags) tag.face.clear();
   unnamed.faces.clear();
   const TargetPlanes planes = FindTargetPlanes(unnamed);
   EXPECT_EQ(planes.num_planes, 6);
@@ -598,10 +598,10 @@ TEST(PixelUncertainty, RegionNamesAndBadOptions) {
   EXPECT_EQ(ImageRegionName(Eigen::Vector2d(639, 0), 640, 480), "top-right corner");
   CalibrationOptions bad;
   bad.pixel_uncertainty.grid_cols = 1;
-  EXPECT_NE(::legtrack::test::ErrorOf([&] { ValidateCalibrationOptions(bad); }).find("grid_cols"), std::string::npos);
+  EXPECT_NE(::legtrack::test::ErrorOf([&] { bad.Validate(); }).find("grid_cols"), std::string::npos);
   bad = CalibrationOptions{};
   bad.pixel_uncertainty.max_extrapolation_ratio = 1.0;
-  EXPECT_NE(::legtrack::test::ErrorOf([&] { ValidateCalibrationOptions(bad); }).find("max_extrapolation_ratio"), std::string::npos);
+  EXPECT_NE(::legtrack::test::ErrorOf([&] { bad.Validate(); }).find("max_extrapolation_ratio"), std::string::npos);
   // A covariance of the principal point alone: the same sigma everywhere, sqrt(var_cx + var_cy).
   Camera camera;
   camera.name = "c";
@@ -630,4 +630,4 @@ TEST(Calibration, TerminationNamesRoundTrip) {
 }
 
 }  // namespace
-}  // namespace legtrack::calib
+}  // namespace legtrack

@@ -1,5 +1,6 @@
 legtrack_add_test(core_test
   SOURCES
+    camera_rays_test.cc
     camera_test.cc
     enum_names_test.cc
     image_test.cc
@@ -12,8 +13,9 @@ legtrack_add_test(core_test
     rig_io_test.cc
     rigid_test.cc
     text_test.cc
-  # OpenCV is the reference for the camera model here only; core itself is Eigen-only.
-  DEPS legtrack::core opencv_core opencv_calib3d CLI11::CLI11
+  # OpenCV is the reference for the camera model here only; core itself is Eigen-only. Ceres for its
+  # Jets (the templated distortion as the calibration's cost evaluates it).
+  DEPS legtrack::core opencv_core opencv_calib3d Ceres::ceres CLI11::CLI11
   REAL_DATA "OpenSimStorage.TextReaderGivesWhatTheFileReaderGivesOnSharedFiles:OpenSimStorage.ReadsTheSharedReferenceFiles"
 )
 
