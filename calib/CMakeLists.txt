@@ -2,6 +2,7 @@ legtrack_add_library(calib
   SOURCES
     calibration.cc
     calibration_uncertainty.cc
+    calibrate_tool.cc
     calibration_io.cc
     charuco_detector.cc
     chessboard_detector.cc

@@ -30,7 +30,7 @@ namespace legtrack {
 // name = that prefix, kNoFlag = none of them has a flag.
 struct FieldSpec {
   const char* key;
-  const char* help = "";
+  std::string help;
   const char* flag = nullptr;
 };
 
