@@ -16,6 +16,7 @@
 #include "core/csv.h"
 #include "core/enum_names.h"
 #include "core/error.h"
+#include "core/option_fields.h"
 #include "core/rigid.h"
 #include "core/text.h"
 #include "model/kinematics.h"
@@ -1131,6 +1132,53 @@ IkTrialResult SolveTrial(const LegModel& model, const MarkerSet& set, const Mark
   result.summary.joint_targets = targets.report;
   SolveFramesInOrder(model, markers, filtered, options, kinematics, targets, rejected_in_frame, &result, &first);
   return result;
+}
+
+void VisitFields(FunctionalJointTargetOptions& o, OptionVisitor& v) {
+  v.Field({"enabled", "Functional joint centre and axis terms in the fit", kNoFlag}, &o.enabled);
+  VisitChoice(v,
+              {"estimator",
+               "With --addbio-ik, where the joint terms come from: functional (SCoRE hip centres, hinge knee axes, "
+               "fixed weights) or sphere_cylinder (AddBiomechanics' sphere and cylinder fits from a first IK, weights "
+               "from their losses; capture/joint_fit.h)",
+               "--joint-targets"},
+              &o.estimator, kJointTargetEstimatorNames, "joint target estimator");
+  VisitChoice(v, {"cylinder_start", "Initial directions of the cylinder fits: world or parent_coordinates", kNoFlag},
+              &o.cylinder_start, kCylinderStartAxisNames, "cylinder start axis");
+  v.Section({"fit", "The sphere and cylinder fits", kNoFlag}, [&] { VisitFields(o.fit, v); });
+  v.Field({"hip_centre_weight", "Weight of the hip centre terms", kNoFlag}, &o.hip_centre_weight);
+  v.Field({"knee_axis_weight", "Weight of the knee axis terms", kNoFlag}, &o.knee_axis_weight);
+  v.Field({"ankle_centre_weight", "Weight of the ankle centre terms", kNoFlag}, &o.ankle_centre_weight);
+  v.Field({"min_knee_rotation_range", "Smallest knee flexion range for its axis to be used, radians", kNoFlag},
+          &o.min_knee_rotation_range);
+  v.Field({"prior_weight", "Weight of the prior of the centre estimates", kNoFlag}, &o.prior_weight);
+  v.Field({"estimate_min_frames", "Frames the estimates need", kNoFlag}, &o.estimate.min_frames);
+  v.Field({"estimate_min_conditioning", "Smallest conditioning of the estimates' SCoRE system", kNoFlag},
+          &o.estimate.min_conditioning);
+}
+
+void VisitFields(InverseKinematicsOptions& o, OptionVisitor& v) {
+  v.Field({"max_iterations", "Levenberg-Marquardt iterations per frame", kNoFlag}, &o.max_iterations);
+  v.Field({"function_tolerance", "Relative cost-change tolerance", kNoFlag}, &o.function_tolerance);
+  v.Field({"parameter_tolerance", "Relative step tolerance", kNoFlag}, &o.parameter_tolerance);
+  v.Field({"gradient_tolerance", "Gradient tolerance", kNoFlag}, &o.gradient_tolerance);
+  v.Field({"min_markers_pelvis", "Valid pelvis markers a frame needs not to be flagged", kNoFlag},
+          &o.min_markers_pelvis);
+  v.Field({"min_markers_per_segment", "Valid markers each thigh, shank and foot needs", kNoFlag},
+          &o.min_markers_per_segment);
+  v.Field({"use_joint_limits", "Keep the joint angles within the model's limits", kNoFlag}, &o.use_joint_limits);
+  v.Field({"locked_joints",
+           "Joints held at 0 in IK, comma-separated, e.g. subtalar_angle_r,subtalar_angle_l (names: hip_flexion, "
+           "hip_adduction, hip_rotation, knee_angle, ankle_angle, subtalar_angle with _r / _l)",
+           "--lock"},
+          &o.locked_joints);
+  v.Field({"excluded_markers", "Markers seen but not fitted", kNoFlag}, &o.excluded_markers);
+  v.Section({"joint_targets", "Functional joint centre and axis terms", "--"}, [&] { VisitFields(o.joint_targets, v); });
+  v.Field({"filter_cutoff_hz", "Marker low-pass cut-off (zero-lag), Hz (0 = off; 10-15 for running and jumps)", "--cutoff"},
+          &o.filter.cutoff_hz);
+  v.Field({"filter_min_run_frames", "Runs of valid samples shorter than this are not filtered", kNoFlag},
+          &o.filter.min_run_frames);
+  v.Section({"gap_outliers", "Rejection of gap-edge outliers", kNoFlag}, [&] { VisitFields(o.gap_outliers, v); });
 }
 
 }  // namespace legtrack

@@ -252,6 +252,14 @@ struct InverseKinematicsOptions {
   void Validate() const;
 };
 
+// The IK options as declared fields (core/option_fields.h), the filter's and the estimates' fields
+// flat (filter_cutoff_hz, filter_min_run_frames; estimate_min_frames, estimate_min_conditioning);
+// only the low-pass cut-off, the locked joints and the joint target estimator have command-line names.
+// lock_pelvis (a library caller's conditional fits) is not among them.
+class OptionVisitor;
+void VisitFields(FunctionalJointTargetOptions& options, OptionVisitor& visit);
+void VisitFields(InverseKinematicsOptions& options, OptionVisitor& visit);
+
 // A target for a model joint centre in one frame (see FunctionalJointTargetOptions): the residual
 // sqrt(weight) P (centre(pose) - point), P = I for a point target, I - a a^T for an axis target (the
 // centre's distance from the line through `point` along the unit `axis`).

@@ -8,6 +8,7 @@
 
 #include "core/csv.h"
 #include "core/error.h"
+#include "core/option_fields.h"
 #include "core/text.h"
 
 namespace legtrack {
@@ -575,6 +576,21 @@ JointFitWeights JointFitWeightsFromLosses(double sphere_loss, double cylinder_lo
     w.sphere = std::min(options.max_sphere_weight, ratio(options.sphere_score, sphere_loss));
   }
   return w;
+}
+
+void VisitFields(SphereCylinderFitOptions& o, OptionVisitor& v) {
+  v.Field({"iterations", "Adaptive gradient steps per fit"}, &o.iterations);
+  v.Field({"sphere_smoothing", "Sphere fit: smoothing of the centre over frames (s_c)"}, &o.sphere_smoothing);
+  v.Field({"cylinder_keep_centre", "Cylinder fit: pull towards the sphere fit's centre (k)"}, &o.cylinder_keep_centre);
+  v.Field({"cylinder_axis_smoothing", "Cylinder fit: smoothing of the axis over frames (s_a)"},
+          &o.cylinder_axis_smoothing);
+  v.Field({"cylinder_point_smoothing", "Cylinder fit: smoothing of the axis point over frames (s_p)"},
+          &o.cylinder_point_smoothing);
+  v.Field({"sphere_score", "Loss scale of a sphere fit's weight"}, &o.sphere_score);
+  v.Field({"cylinder_score", "Loss scale of a cylinder fit's weight"}, &o.cylinder_score);
+  v.Field({"max_sphere_weight", "Largest weight of a joint centre term"}, &o.max_sphere_weight);
+  v.Field({"max_cylinder_weight", "Largest weight of a joint axis term"}, &o.max_cylinder_weight);
+  v.Field({"min_variability", "Smallest marker motion variability for a fit to be used"}, &o.min_variability);
 }
 
 }  // namespace legtrack

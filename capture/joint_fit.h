@@ -71,6 +71,10 @@ struct SphereCylinderFitOptions {
   void Validate() const;
 };
 
+// SphereCylinderFitOptions as declared fields (core/option_fields.h).
+class OptionVisitor;
+void VisitFields(SphereCylinderFitOptions& options, OptionVisitor& visit);
+
 struct SphereFit {
   std::vector<Eigen::Vector3d> centre_in_world;  // per recording frame, NaN in frames not used
   std::vector<double> radii;                     // per marker given (NaN: never observed)

@@ -6,6 +6,7 @@
 
 #include "core/csv.h"
 #include "core/error.h"
+#include "core/option_fields.h"
 
 namespace legtrack {
 
@@ -110,6 +111,12 @@ GapOutlierResult RejectGapOutliers(const MarkerRecording& recording, const GapOu
     result.rejected.insert(result.rejected.end(), rejected_here.begin(), rejected_here.end());
   }
   return result;
+}
+
+void VisitFields(GapOutlierOptions& o, OptionVisitor& v) {
+  v.Field({"enabled", "Reject gap-edge marker samples that disagree with the marker's trajectory"}, &o.enabled);
+  v.Field({"threshold", "Largest distance of a gap-edge sample from its prediction, m"}, &o.threshold);
+  v.Field({"window_frames", "How far support samples may lie from the tested sample, frames"}, &o.window_frames);
 }
 
 }  // namespace legtrack

@@ -42,6 +42,10 @@ struct GapOutlierOptions {
   void Validate() const;
 };
 
+// GapOutlierOptions as declared fields (core/option_fields.h).
+class OptionVisitor;
+void VisitFields(GapOutlierOptions& options, OptionVisitor& visit);
+
 struct RejectedSample {
   int frame = 0;
   int marker = 0;           // column of the recording

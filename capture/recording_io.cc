@@ -2,10 +2,12 @@
 
 #include <string>
 #include <system_error>
+#include <vector>
 
 #include "core/atomic_file.h"
 #include "core/error.h"
 #include "core/hash.h"
+#include "core/option_fields.h"
 #include "core/text.h"
 
 namespace legtrack {
@@ -66,6 +68,18 @@ MarkerRecording ReadMarkerRecording(const std::filesystem::path& path, const Rec
 MarkerRecording ParseMarkerRecording(std::string_view bytes, const std::filesystem::path& source,
                                      const RecordingReadOptions& options) {
   return Parse(KindOfRecordingFile(source), bytes, source, options);
+}
+
+void VisitFields(RecordingReadOptions& o, OptionVisitor& v) {
+  const std::vector<std::string> axes = {"auto", "y", "z"};
+  VisitChoice(v, {"trc_up_axis", "Vertical axis of TRC files: auto (Y, OpenSim's convention), y or z"}, &o.trc.up_axis,
+              UpAxisToString, StringToUpAxis, axes);
+  v.Field({"trc_allow_short_rows", "Read a TRC row that stops at a marker boundary with the markers left out missing"},
+          &o.trc.allow_short_rows);
+  v.Field({"trc_require_header_frame_count", "A TRC file's data rows must number its header's NumFrames"},
+          &o.trc.require_header_frame_count);
+  VisitChoice(v, {"c3d_up_axis", "Vertical axis of C3D files: auto (POINT:Y_SCREEN, else Z), y or z"}, &o.c3d.up_axis,
+              UpAxisToString, StringToUpAxis, axes);
 }
 
 }  // namespace legtrack

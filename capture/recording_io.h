@@ -16,6 +16,11 @@ struct RecordingReadOptions {
   C3dReadOptions c3d;
 };
 
+// RecordingReadOptions as declared fields (core/option_fields.h): trc_up_axis, trc_allow_short_rows,
+// trc_require_header_frame_count, c3d_up_axis (keep_non_marker_points is a library caller's choice).
+class OptionVisitor;
+void VisitFields(RecordingReadOptions& options, OptionVisitor& visit);
+
 // ReadTrc or ReadC3d by extension; any other extension (or a folder) is an InputError naming the file,
 // before anything is read. The file is read once; `sha256`, when given, receives the SHA-256 of the bytes
 // parsed (core/hash.h), so a run record's hash describes what was read even if the file changes after.

@@ -9,6 +9,7 @@
 #include "core/csv.h"
 #include "core/enum_names.h"
 #include "core/error.h"
+#include "core/option_fields.h"
 #include "core/rigid.h"
 #include "core/text.h"
 #include "model/kinematics.h"
@@ -499,6 +500,47 @@ SubjectScaling ScaleSubject(const MarkerRecording& static_trial, const MarkerSet
   }
   result.summary.static_rms_error = n ? sum_rms / n : kNaN;
   return result;
+}
+
+void VisitFields(ScalingOptions& o, OptionVisitor& v) {
+  VisitChoice(v,
+              {"hip_centre",
+               "Hip joint centre: harrington2007 (regression on the pelvis markers), virtual_markers (the lab's "
+               "hip-centre markers in the static trial, e.g. R_HJC / L_HJC) or functional (SCoRE over the trial)"},
+              &o.hip_centre, kHipCentreMethodNames, "hip centre method");
+  v.Field({"functional_min_frames", "SCoRE: frames needed", kNoFlag}, &o.functional.min_frames);
+  v.Field({"functional_min_conditioning", "SCoRE: smallest conditioning of its system", kNoFlag},
+          &o.functional.min_conditioning);
+  v.Field({"use_virtual_joint_centres", "Use the set's virtual knee / ankle centres without medial markers", kNoFlag},
+          &o.use_virtual_joint_centres);
+  v.Field({"start_time", "Static frames from this time, s", kNoFlag}, &o.start_time);
+  v.Field({"end_time", "Static frames up to this time, s (<= start_time: to the end)", kNoFlag}, &o.end_time);
+  v.Field({"knee_width",
+           "Knee width for sets without medial markers, m, where the static trial does not carry the subject's (a "
+           "C3D's PROCESSING:RKneeWidth / LKneeWidth)"},
+          &o.knee_width);
+  v.Field({"ankle_width",
+           "Ankle width for sets without medial markers, m, where the static trial does not carry the subject's "
+           "(PROCESSING:RAnkleWidth / LAnkleWidth)"},
+          &o.ankle_width);
+  v.Field({"widths_from_static_trial",
+           "Use --knee-width / --ankle-width even where the static trial carries measured widths",
+           "!--ignore-measured-widths"},
+          &o.widths_from_static_trial);
+  v.Field({"marker_radius", "Marker radius, m", kNoFlag}, &o.marker_radius);
+  v.Field({"ankle_axis_from_malleoli", "Ankle axis through the malleoli when the static trial has both", kNoFlag},
+          &o.ankle_axis_from_malleoli);
+  v.Field({"knee_axis_from_motion",
+           "Knee axis from each trial's thigh and shank markers (functional hinge axis) instead of the epicondyle "
+           "line (needs 3 IK markers on each thigh and shank)",
+           "--functional-knee-axis"},
+          &o.knee_axis_from_motion);
+  v.Field({"knee_axis_min_range", "Smallest knee rotation range for the functional knee axis, radians", kNoFlag},
+          &o.knee_axis_min_range);
+  v.Field({"joint_limit_margin", "Widening of the generated model's joint limits on both sides, radians", kNoFlag},
+          &o.joint_limit_margin);
+  v.Field({"body_mass", "Body mass for the generated model's girths, kg", kNoFlag}, &o.body_mass);
+  v.Section({"static_ik", "IK of the static pose report", kNoFlag}, [&] { VisitFields(o.static_ik, v); });
 }
 
 }  // namespace legtrack

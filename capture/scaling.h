@@ -141,6 +141,12 @@ struct ScalingOptions {
   void Validate() const;
 };
 
+// ScalingOptions as declared fields (core/option_fields.h), the SCoRE settings flat
+// (functional_min_frames, functional_min_conditioning); the mesh resolution is not among them (it
+// changes the subject's surface only).
+class OptionVisitor;
+void VisitFields(ScalingOptions& options, OptionVisitor& visit);
+
 struct ScalingSummary {
   std::string static_trial;
   std::string marker_set;

@@ -12,6 +12,7 @@
 #include "core/csv.h"
 #include "core/enum_names.h"
 #include "core/error.h"
+#include "core/option_fields.h"
 #include "prior/training_set.h"
 #include "core/text.h"
 
@@ -283,6 +284,18 @@ KernelWidthReport ComputeKernelWidthReport(const Eigen::MatrixXd& samples, const
     report.isolated_sample_warning = w.str();
   }
   return report;
+}
+
+void VisitFields(KernelWidthOptions& o, OptionVisitor& v) {
+  v.Field({"leave_one_trial_out", "Compute the leave-one-trial-out kernel width too"}, &o.leave_one_trial_out);
+  v.Field({"max_evaluation_samples", "Leave-one-trial-out: held-out points per candidate sigma (0: all)"},
+          &o.leave_one_trial_out_options.max_evaluation_samples);
+  v.Field({"random_seed", "Leave-one-trial-out: seed of the draw of held-out points"},
+          &o.leave_one_trial_out_options.random_seed);
+  v.Field({"relative_tolerance", "Leave-one-trial-out: relative width at which the search in sigma stops"},
+          &o.leave_one_trial_out_options.relative_tolerance);
+  v.Field({"isolated_ratio_threshold", "Warn when the largest nearest-neighbour distance exceeds the 99th percentile by this factor"},
+          &o.isolated_ratio_threshold);
 }
 
 }  // namespace legtrack

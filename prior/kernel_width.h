@@ -110,6 +110,11 @@ struct KernelWidthOptions {
   void Validate() const;
 };
 
+// KernelWidthOptions as declared fields (core/option_fields.h), the leave-one-trial-out options flat
+// beside leave_one_trial_out: max_evaluation_samples, random_seed, relative_tolerance.
+class OptionVisitor;
+void VisitFields(KernelWidthOptions& options, OptionVisitor& visit);
+
 // `trial` may be empty (leave-one-trial-out then reports itself unusable).
 KernelWidthReport ComputeKernelWidthReport(const Eigen::MatrixXd& samples, const std::vector<int>& trial,
                                            const KernelWidthOptions& options = {});
