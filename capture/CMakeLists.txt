@@ -74,6 +74,7 @@ legtrack_add_library(convert
   SOURCES
     convert.cc
     convert_charts.cc
+    convert_command.cc
   PUBLIC_DEPS legtrack::ik legtrack::prior legtrack::render
 )
 

@@ -4,6 +4,7 @@
 #include <yaml-cpp/yaml.h>
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <iomanip>
 #include <limits>
@@ -21,6 +22,8 @@
 #include "core/error.h"
 #include "core/hash.h"
 #include "core/log.h"
+#include "core/option_fields.h"
+#include "core/option_yaml.h"
 #include "core/output_transaction.h"
 #include "core/text.h"
 #include "core/yaml_io.h"
@@ -49,6 +52,42 @@ void ConvertOptions::Validate() const {
                     "Known: " + Join(known));
   }
   if (sigma_rule == SigmaRule::kFixed) ThrowInputError("convert.sigma_rule", "fixed sigma is not offered here", "Use legtrack-prior build --sigma-rule fixed on training.csv");
+}
+
+void VisitFields(ConvertOptions& o, OptionVisitor& v) {
+  // The marker set's name or file, "auto" for none (found from each recording's marker names).
+  VisitChoice(v,
+              {"marker_set",
+               "Shipped marker set name (--list-marker-sets prints them) or YAML file (default: found from the "
+               "trial's marker names)"},
+              &o.marker_set, [](const std::string& set) { return set.empty() ? std::string("auto") : set; },
+              [](const std::string& name, const std::string&) { return name == "auto" ? std::string() : name; });
+  v.Field({"ik_setup",
+           "OpenSim IK setup (.xml) whose marker task weights replace the marker set's (to compare with the IK it "
+           "ran)"},
+          &o.ik_setup);
+  v.Section({"read", "How the marker files are read", kNoFlag}, [&] { VisitFields(o.read, v); });
+  v.Section({"scaling", "Scaling from the static trial", "--"}, [&] { VisitFields(o.scaling, v); });
+  v.Section({"ik", "Inverse kinematics of the trials", "--"}, [&] { VisitFields(o.ik, v); });
+  v.Field({"exclude_tracking_markers", "Leave the marker set's tracking markers out of the fit", kNoFlag},
+          &o.exclude_tracking_markers);
+  v.Field({"training_sample_rate",
+           "Sample rate of training.csv and the prior: every trial is resampled to it, Hz", "--rate"},
+          &o.training.sample_rate);
+  v.Field({"training_joints", "Joints of the training set (default: all)", kNoFlag}, &o.training.joints);
+  v.Field({"training_locked_range", "A joint whose range is below this is reported as locked, radians", kNoFlag},
+          &o.training.locked_range);
+  VisitChoice(v, {"sigma_rule", "Kernel-width rule of the prior", kNoFlag}, &o.sigma_rule, SigmaRuleToString,
+              StringToSigmaRule, SigmaRuleNames());
+  v.Section({"kernel_width", "The prior's kernel width", kNoFlag}, [&] { VisitFields(o.kernel_width, v); });
+  v.Field({"write_prior", "Write angles and marker errors only (no training.csv / prior.yaml)", "!--no-prior"},
+          &o.write_prior);
+  v.Field({"reference_model",
+           "Knee sign of the references: auto (legtrack's own .mot by its header, otherwise negative in flexion when "
+           "the median knee angle is below -5 deg), or the model: gait2354, gait2392, hamner (negative), rajagopal, "
+           "lai_uhlrich, addbiomechanics, legtrack (positive)"},
+          &o.reference_model);
+  v.Field({"added_set_markers", "Model markers added to the marker set", kNoFlag}, &o.added_set_markers);
 }
 
 namespace {
@@ -288,12 +327,140 @@ ReferenceKneeSign ResolveReferenceKneeSign(const OpenSimStorage& reference, cons
   return out;
 }
 
-// ConvertOneTrial with the IK setup and ConvertOptions::marker_set read once by the caller (`setup`,
-// `given_set`: null when none is given); `logged` holds the marker sets whose unmatched setup tasks
-// were already logged.
-ConvertedTrial ConvertTrialWithSetup(const ConvertTrialInput& input, const ConvertOptions& options,
-                                     const OsimIkSetup* setup, const MarkerSet* given_set, std::set<std::string>* logged,
-                                     const LegModel* model, const MarkerKinematics* kinematics) {
+// The trial's marker set: the one given (ConvertOptions::marker_set, read once by the caller; null
+// when none is named), which must match the recording, else the shipped set the recording matches.
+MarkerSet MarkerSetOfTrial(const MarkerRecording& recording, const MarkerSet* given_set) {
+  if (given_set == nullptr) return SelectMarkerSet(BuiltinMarkerSets(), recording, TrialKind::kDynamic);
+  const MarkerSetMatch match = MatchMarkerSet(*given_set, recording, TrialKind::kDynamic);
+  if (!match.complete()) SelectMarkerSet({*given_set}, recording, TrialKind::kDynamic);  // throws, listing
+  return *given_set;
+}
+
+// The recordings' size against a person's in their stated unit, and a note when the trial looks static.
+void CheckTrialRecordings(const ConvertTrialInput& input, const MarkerSet& set) {
+  const MarkerRecording& recording = input.recording;
+  CheckBodySize(recording, set);  // before the static-looking note: a wrong unit looks static
+  if (input.static_recording) CheckBodySize(*input.static_recording, set);
+  if (recording.NumFrames() <= 1) return;
+  const double extent = LargestMarkerExtent(recording, set);
+  if (extent < kStaticLookingExtent) {
+    LogWarning(input.files.trial.string() + ": none of its markers moves more than " + Millimetres(extent) +
+               " mm over its " + CountOf(recording.NumFrames(), "frame") +
+               ": it looks like a static (standing) trial. A static trial belongs to --static; converted as a trial "
+               "it teaches the prior the standing pose only");
+  }
+}
+
+// ConvertOptions::added_set_markers added to the set, on the segment the given model carries each.
+void AddModelMarkersToSet(const std::vector<std::string>& names, const LegModel* model, MarkerSet* set) {
+  if (names.empty()) return;
+  if (model == nullptr) ThrowInputError("added_set_markers", "need a given model (--model) to place them");
+  for (const std::string& name : names) {
+    const int m = model->MarkerIndex(name);
+    if (m < 0) ThrowInputError("added_set_markers", "the model has no marker '" + name + "'");
+    if (set->EntryIndex(name) >= 0) continue;
+    MarkerSetEntry e;
+    e.name = name;
+    e.segment = model->segment_name(model->marker_segment(m));
+    e.optional = true;
+    set->markers.push_back(e);
+  }
+}
+
+// The IK setup's weights on the set; its tasks on markers the set lacks logged once per set (`logged`).
+void ApplyIkSetup(const OsimIkSetup& setup, const std::filesystem::path& setup_file, std::set<std::string>* logged,
+                  MarkerSet* set) {
+  std::vector<std::string> unmatched;
+  *set = WithOsimIkWeights(*set, setup, &unmatched);
+  if (!unmatched.empty() && logged->insert(set->name).second) {
+    LogInfo(setup_file.string() + ": tasks on markers not in set '" + set->name + "' (not fitted): " + Join(unmatched));
+  }
+}
+
+// The subject scaled from the static trial, or without one from the trial's first complete frame.
+SubjectScaling ScaleForTrial(const ConvertTrialInput& input, const MarkerSet& set, const ScalingOptions& options) {
+  const MarkerRecording& recording = input.recording;
+  if (input.static_recording) {
+    return ScaleSubject(*input.static_recording, set, options, &recording);  // functional: SCoRE over the trial
+  }
+  const MarkerRecording frame = FirstCompleteFrame(recording, set);
+  SubjectScaling scaling = ScaleSubject(frame, set, options, &recording);
+  scaling.summary.warnings.push_back("no static trial: scaled from one frame of the trial itself");
+  return scaling;
+}
+
+// The trial's IK options: with exclude_tracking_markers, the set's tracking markers left out of the fit.
+InverseKinematicsOptions IkOptionsForSet(const ConvertOptions& options, const MarkerSet& set) {
+  InverseKinematicsOptions ik = options.ik;
+  if (!options.exclude_tracking_markers) return ik;
+  const size_t before = ik.excluded_markers.size();
+  for (const MarkerSetEntry& e : set.markers) {
+    if (e.tracking) ik.excluded_markers.push_back(e.name);
+  }
+  if (ik.excluded_markers.size() == before) {
+    ThrowInputError("marker set '" + set.name + "' (" + set.source.string() + ")",
+                    "marks no tracking marker, so there is nothing to leave out of the fit "
+                    "(exclude_tracking_markers, legtrack-convert --addbio-ik without --model)",
+                    "Mark the cluster markers `tracking: true` in the set's YAML (capture/marker_set.h), or "
+                    "give --model FILE.osim, whose <fixed>false</fixed> markers are the tracking ones");
+  }
+  return ik;
+}
+
+// InputError when no frame of the trial could be solved: nothing to write for it, said here rather
+// than by a run that exits 0 (or as a reference's fault).
+void CheckSomeFrameSolved(const IkTrialResult& ik, const std::filesystem::path& trial) {
+  if (ik.summary.num_frames == 0 || ik.summary.num_flagged != ik.summary.num_frames) return;
+  FlagReasonSummary why = SummarizeFlagReasons(ik);
+  why.trial = trial.filename().string();
+  ThrowInputError(trial.string(), "no frame could be solved (" + why.BriefReport(2) + ")",
+                  "Nothing was written. Remove the cause named and run again");
+}
+
+// The comparison with the trial's reference; InputError when no reference row falls within an
+// unflagged frame.
+void CompareWithReference(ConvertedTrial* out) {
+  const ConvertTrial& trial = out->input;
+  out->reference_comparison = CompareWithStorage(out->ik, *out->reference, out->reference_knee_flexion_negative);
+  if (std::any_of(out->reference_comparison.begin(), out->reference_comparison.end(),
+                  [](const JointComparison& c) { return c.num_samples > 0; })) {
+    return;
+  }
+  const int time_column = out->reference->ColumnIndex("time");
+  const auto& rows = out->reference->rows;
+  const IkTrialResult& ik = out->ik;
+  ThrowInputError(trial.reference.string(),
+                  "no row's time (" + FormatDouble(rows.front()[time_column]) + "-" +
+                      FormatDouble(rows.back()[time_column]) + " s) falls within an unflagged frame of " +
+                      trial.trial.string() + " (" + FormatDouble(ik.times.front()) + "-" +
+                      FormatDouble(ik.times.back()) + " s" +
+                      (ik.summary.num_flagged > 0 ? ", " + std::to_string(ik.summary.num_flagged) + " of its " +
+                                                        CountOf(ik.summary.num_frames, "frame") + " flagged"
+                                                  : std::string()) +
+                      ")",
+                  "Give the reference of this trial, in the trial's time (OpenSim IK keeps the marker file's "
+                  "time column)");
+}
+
+// What every trial of a run shares, read once: the IK setup and the marker set named (each empty
+// when not named), and the marker sets whose unmatched setup tasks were logged.
+struct SharedTrialInputs {
+  std::optional<OsimIkSetup> setup;
+  std::optional<MarkerSet> given_set;
+  std::set<std::string> logged;
+};
+
+SharedTrialInputs ReadSharedTrialInputs(const ConvertOptions& options) {
+  SharedTrialInputs shared;
+  if (!options.ik_setup.empty()) shared.setup = ReadOsimIkSetup(options.ik_setup);
+  if (!options.marker_set.empty()) shared.given_set = LoadMarkerSet(options.marker_set);
+  return shared;
+}
+
+// ConvertOneTrial with what the trials share read once by the caller.
+ConvertedTrial ConvertTrialWithShared(const ConvertTrialInput& input, const ConvertOptions& options,
+                                      SharedTrialInputs* shared, const LegModel* model,
+                                      const MarkerKinematics* kinematics) {
   LEGTRACK_CHECK(kinematics == nullptr || model != nullptr) << "marker kinematics need the model they belong to";
   const ConvertTrial& trial = input.files;
   LEGTRACK_CHECK(trial.reference.empty() == !input.reference && trial.static_trial.empty() == !input.static_recording)
@@ -306,102 +473,21 @@ ConvertedTrial ConvertTrialWithSetup(const ConvertTrialInput& input, const Conve
     out.reference_knee_flexion_negative = sign.negative;
     out.reference = *input.reference;
   }
-  const MarkerRecording& recording = input.recording;
-  LEGTRACK_CHECK(options.marker_set.empty() == (given_set == nullptr)) << "the marker set named is not the one given";
-  if (given_set == nullptr) {
-    out.marker_set = SelectMarkerSet(BuiltinMarkerSets(), recording, TrialKind::kDynamic);
-  } else {
-    out.marker_set = *given_set;
-    const MarkerSetMatch match = MatchMarkerSet(out.marker_set, recording, TrialKind::kDynamic);
-    if (!match.complete()) SelectMarkerSet({out.marker_set}, recording, TrialKind::kDynamic);  // throws, listing
-  }
-  CheckBodySize(recording, out.marker_set);  // before the static-looking note: a wrong unit looks static
-  if (input.static_recording) CheckBodySize(*input.static_recording, out.marker_set);
-  if (recording.NumFrames() > 1) {
-    const double extent = LargestMarkerExtent(recording, out.marker_set);
-    if (extent < kStaticLookingExtent) {
-      LogWarning(trial.trial.string() + ": none of its markers moves more than " + Millimetres(extent) + " mm over its " +
-                 CountOf(recording.NumFrames(), "frame") + ": it looks like a static (standing) trial. A static trial "
-                 "belongs to --static; converted as a trial it teaches the prior the standing pose only");
-    }
-  }
-  if (!options.added_set_markers.empty()) {
-    if (model == nullptr) ThrowInputError("added_set_markers", "need a given model (--model) to place them");
-    for (const std::string& name : options.added_set_markers) {
-      const int m = model->MarkerIndex(name);
-      if (m < 0) ThrowInputError("added_set_markers", "the model has no marker '" + name + "'");
-      if (out.marker_set.EntryIndex(name) >= 0) continue;
-      MarkerSetEntry e;
-      e.name = name;
-      e.segment = model->segment_name(model->marker_segment(m));
-      e.optional = true;
-      out.marker_set.markers.push_back(e);
-    }
-  }
-  if (setup != nullptr) {
-    std::vector<std::string> unmatched;
-    out.marker_set = WithOsimIkWeights(out.marker_set, *setup, &unmatched);
-    if (!unmatched.empty() && logged->insert(out.marker_set.name).second) {
-      LogInfo(options.ik_setup.string() + ": tasks on markers not in set '" + out.marker_set.name +
-              "' (not fitted): " + Join(unmatched));
-    }
-  }
+  out.marker_set = MarkerSetOfTrial(input.recording, shared->given_set ? &*shared->given_set : nullptr);
+  CheckTrialRecordings(input, out.marker_set);
+  AddModelMarkersToSet(options.added_set_markers, model, &out.marker_set);
+  if (shared->setup) ApplyIkSetup(*shared->setup, options.ik_setup, &shared->logged, &out.marker_set);
   const LegModel* ik_model = model;
   if (ik_model == nullptr) {
-    if (input.static_recording) {
-      out.scaling = ScaleSubject(*input.static_recording, out.marker_set, options.scaling, &recording);  // functional: SCoRE over the trial
-    } else {
-      MarkerRecording frame = FirstCompleteFrame(recording, out.marker_set);
-      out.scaling = ScaleSubject(frame, out.marker_set, options.scaling, &recording);
-      out.scaling->summary.warnings.push_back("no static trial: scaled from one frame of the trial itself");
-    }
+    out.scaling = ScaleForTrial(input, out.marker_set, options.scaling);
     ik_model = &out.scaling->model;
   }
-  InverseKinematicsOptions ik_options = options.ik;
-  if (options.exclude_tracking_markers) {
-    const size_t before = ik_options.excluded_markers.size();
-    for (const MarkerSetEntry& e : out.marker_set.markers) {
-      if (e.tracking) ik_options.excluded_markers.push_back(e.name);
-    }
-    if (ik_options.excluded_markers.size() == before) {
-      ThrowInputError("marker set '" + out.marker_set.name + "' (" + out.marker_set.source.string() + ")",
-                      "marks no tracking marker, so there is nothing to leave out of the fit "
-                      "(exclude_tracking_markers, legtrack-convert --addbio-ik without --model)",
-                      "Mark the cluster markers `tracking: true` in the set's YAML (capture/marker_set.h), or "
-                      "give --model FILE.osim, whose <fixed>false</fixed> markers are the tracking ones");
-    }
-  }
-  out.ik = SolveTrial(*ik_model, out.marker_set, recording, ik_options, kinematics);
-  if (out.ik.summary.num_frames > 0 && out.ik.summary.num_flagged == out.ik.summary.num_frames) {
-    // Nothing to write for it: say why here, not with a run that exits 0 (nor as a reference's fault).
-    FlagReasonSummary why = SummarizeFlagReasons(out.ik);
-    why.trial = trial.trial.filename().string();
-    ThrowInputError(trial.trial.string(), "no frame could be solved (" + why.BriefReport(2) + ")",
-                    "Nothing was written. Remove the cause named and run again");
-  }
-  if (out.reference) {
-    out.reference_comparison = CompareWithStorage(out.ik, *out.reference, out.reference_knee_flexion_negative);
-    if (std::none_of(out.reference_comparison.begin(), out.reference_comparison.end(),
-                     [](const JointComparison& c) { return c.num_samples > 0; })) {
-      const int time_column = out.reference->ColumnIndex("time");
-      const auto& rows = out.reference->rows;
-      ThrowInputError(trial.reference.string(),
-                      "no row's time (" + FormatDouble(rows.front()[time_column]) + "-" +
-                          FormatDouble(rows.back()[time_column]) + " s) falls within an unflagged frame of " +
-                          trial.trial.string() + " (" + FormatDouble(out.ik.times.front()) + "-" +
-                          FormatDouble(out.ik.times.back()) + " s" +
-                          (out.ik.summary.num_flagged > 0
-                               ? ", " + std::to_string(out.ik.summary.num_flagged) + " of its " +
-                                     CountOf(out.ik.summary.num_frames, "frame") + " flagged"
-                               : std::string()) +
-                          ")",
-                      "Give the reference of this trial, in the trial's time (OpenSim IK keeps the marker file's "
-                      "time column)");
-    }
-  }
+  const InverseKinematicsOptions ik_options = IkOptionsForSet(options, out.marker_set);
+  out.ik = SolveTrial(*ik_model, out.marker_set, input.recording, ik_options, kinematics);
+  CheckSomeFrameSolved(out.ik, trial.trial);
+  if (out.reference) CompareWithReference(&out);
   return out;
 }
-
 
 // Runs of frames as two keys of the current map: frame_ranges and time_ranges, [first, last] each.
 void EmitFrameRuns(const FrameRuns& runs, YAML::Emitter* out) {
@@ -414,110 +500,17 @@ void EmitFrameRuns(const FrameRuns& runs, YAML::Emitter* out) {
   y << YAML::EndSeq;
 }
 
-// The IK options as a YAML map (convert.yaml; the dynamic trials' and the static trial's alike).
-void EmitIkOptions(const InverseKinematicsOptions& ik, YAML::Emitter* out) {
-  YAML::Emitter& y = *out;
-  y << YAML::BeginMap;
-  y << YAML::Key << "max_iterations" << YAML::Value << ik.max_iterations;
-  y << YAML::Key << "function_tolerance" << YAML::Value << YamlNumber(ik.function_tolerance);
-  y << YAML::Key << "parameter_tolerance" << YAML::Value << YamlNumber(ik.parameter_tolerance);
-  y << YAML::Key << "gradient_tolerance" << YAML::Value << YamlNumber(ik.gradient_tolerance);
-  y << YAML::Key << "min_markers_pelvis" << YAML::Value << ik.min_markers_pelvis;
-  y << YAML::Key << "min_markers_per_segment" << YAML::Value << ik.min_markers_per_segment;
-  y << YAML::Key << "use_joint_limits" << YAML::Value << ik.use_joint_limits;
-  y << YAML::Key << "locked_joints" << YAML::Value << YAML::Flow << ik.locked_joints;
-  y << YAML::Key << "excluded_markers" << YAML::Value << YAML::Flow << ik.excluded_markers;
-  const FunctionalJointTargetOptions& t = ik.joint_targets;
-  y << YAML::Key << "joint_targets" << YAML::Value << YAML::BeginMap;
-  y << YAML::Key << "enabled" << YAML::Value << t.enabled;
-  y << YAML::Key << "estimator" << YAML::Value << JointTargetEstimatorToString(t.estimator);
-  y << YAML::Key << "cylinder_start" << YAML::Value << CylinderStartAxisToString(t.cylinder_start);
-  y << YAML::Key << "fit" << YAML::Value << YAML::BeginMap;
-  y << YAML::Key << "iterations" << YAML::Value << t.fit.iterations;
-  y << YAML::Key << "sphere_smoothing" << YAML::Value << YamlNumber(t.fit.sphere_smoothing);
-  y << YAML::Key << "cylinder_keep_centre" << YAML::Value << YamlNumber(t.fit.cylinder_keep_centre);
-  y << YAML::Key << "cylinder_axis_smoothing" << YAML::Value << YamlNumber(t.fit.cylinder_axis_smoothing);
-  y << YAML::Key << "cylinder_point_smoothing" << YAML::Value << YamlNumber(t.fit.cylinder_point_smoothing);
-  y << YAML::Key << "sphere_score" << YAML::Value << YamlNumber(t.fit.sphere_score);
-  y << YAML::Key << "cylinder_score" << YAML::Value << YamlNumber(t.fit.cylinder_score);
-  y << YAML::Key << "max_sphere_weight" << YAML::Value << YamlNumber(t.fit.max_sphere_weight);
-  y << YAML::Key << "max_cylinder_weight" << YAML::Value << YamlNumber(t.fit.max_cylinder_weight);
-  y << YAML::Key << "min_variability" << YAML::Value << YamlNumber(t.fit.min_variability);
-  y << YAML::EndMap;
-  y << YAML::Key << "hip_centre_weight" << YAML::Value << YamlNumber(t.hip_centre_weight);
-  y << YAML::Key << "knee_axis_weight" << YAML::Value << YamlNumber(t.knee_axis_weight);
-  y << YAML::Key << "ankle_centre_weight" << YAML::Value << YamlNumber(t.ankle_centre_weight);
-  y << YAML::Key << "min_knee_rotation_range" << YAML::Value << YamlNumber(t.min_knee_rotation_range);
-  y << YAML::Key << "prior_weight" << YAML::Value << YamlNumber(t.prior_weight);
-  y << YAML::Key << "estimate_min_frames" << YAML::Value << t.estimate.min_frames;
-  y << YAML::Key << "estimate_min_conditioning" << YAML::Value << YamlNumber(t.estimate.min_conditioning);
-  y << YAML::EndMap;
-  y << YAML::Key << "filter_cutoff_hz" << YAML::Value << YamlNumber(ik.filter.cutoff_hz);
-  y << YAML::Key << "filter_min_run_frames" << YAML::Value << ik.filter.min_run_frames;
-  y << YAML::Key << "gap_outliers" << YAML::Value << YAML::BeginMap;
-  y << YAML::Key << "enabled" << YAML::Value << ik.gap_outliers.enabled;
-  y << YAML::Key << "threshold" << YAML::Value << YamlNumber(ik.gap_outliers.threshold);
-  y << YAML::Key << "window_frames" << YAML::Value << ik.gap_outliers.window_frames;
-  y << YAML::EndMap;
-  y << YAML::EndMap;
-}
-
-// The resolved options of a RunConvert as the `options` map of convert.yaml: every option that
-// changes the angles, the training set or the prior (not the subject mesh's resolution, which
-// changes only the .ply), and the model and IK kinematics given.
+// The resolved options of a RunConvert as the `options` map of convert.yaml: the declared options
+// (VisitFields: every option that changes the angles, the training set or the prior; not the subject
+// mesh's resolution, which changes only the .ply), then what the run was given: the IK setup's hash,
+// whether pictures were drawn, the model and IK kinematics, an .osim chain's file, and the lumbar choice.
 void EmitConvertOptions(const ConvertOptions& options, const OsimIkSetup* setup, const LegModel* model,
                         const MarkerKinematics* kinematics, YAML::Emitter* out) {
   YAML::Emitter& y = *out;
   y << YAML::BeginMap;
-  y << YAML::Key << "marker_set" << YAML::Value << (options.marker_set.empty() ? "auto" : options.marker_set);
-  y << YAML::Key << "ik_setup" << YAML::Value << options.ik_setup.string();
+  EmitOptions(y, options);
   if (setup != nullptr) y << YAML::Key << "ik_setup_sha256" << YAML::Value << setup->sha256;
-  y << YAML::Key << "read" << YAML::Value << YAML::BeginMap;
-  y << YAML::Key << "trc_up_axis" << YAML::Value << UpAxisToString(options.read.trc.up_axis);
-  y << YAML::Key << "trc_allow_short_rows" << YAML::Value << options.read.trc.allow_short_rows;
-  y << YAML::Key << "trc_require_header_frame_count" << YAML::Value << options.read.trc.require_header_frame_count;
-  y << YAML::Key << "c3d_up_axis" << YAML::Value << UpAxisToString(options.read.c3d.up_axis);
-  y << YAML::EndMap;
-  const ScalingOptions& sc = options.scaling;
-  y << YAML::Key << "scaling" << YAML::Value << YAML::BeginMap;
-  y << YAML::Key << "hip_centre" << YAML::Value << HipCentreMethodToString(sc.hip_centre);
-  y << YAML::Key << "functional_min_frames" << YAML::Value << sc.functional.min_frames;
-  y << YAML::Key << "functional_min_conditioning" << YAML::Value << YamlNumber(sc.functional.min_conditioning);
-  y << YAML::Key << "use_virtual_joint_centres" << YAML::Value << sc.use_virtual_joint_centres;
-  y << YAML::Key << "start_time" << YAML::Value << YamlNumber(sc.start_time);
-  y << YAML::Key << "end_time" << YAML::Value << YamlNumber(sc.end_time);
-  y << YAML::Key << "knee_width" << YAML::Value << YamlNumber(sc.knee_width);
-  y << YAML::Key << "ankle_width" << YAML::Value << YamlNumber(sc.ankle_width);
-  y << YAML::Key << "widths_from_static_trial" << YAML::Value << sc.widths_from_static_trial;
-  y << YAML::Key << "marker_radius" << YAML::Value << YamlNumber(sc.marker_radius);
-  y << YAML::Key << "ankle_axis_from_malleoli" << YAML::Value << sc.ankle_axis_from_malleoli;
-  y << YAML::Key << "knee_axis_from_motion" << YAML::Value << sc.knee_axis_from_motion;
-  y << YAML::Key << "knee_axis_min_range" << YAML::Value << YamlNumber(sc.knee_axis_min_range);
-  y << YAML::Key << "joint_limit_margin" << YAML::Value << YamlNumber(sc.joint_limit_margin);
-  y << YAML::Key << "body_mass" << YAML::Value << YamlNumber(sc.body_mass);
-  y << YAML::Key << "static_ik" << YAML::Value;
-  EmitIkOptions(sc.static_ik, &y);
-  y << YAML::EndMap;
-  y << YAML::Key << "ik" << YAML::Value;
-  EmitIkOptions(options.ik, &y);
-  y << YAML::Key << "exclude_tracking_markers" << YAML::Value << options.exclude_tracking_markers;
-  y << YAML::Key << "training_sample_rate" << YAML::Value << YamlNumber(options.training.sample_rate);
-  y << YAML::Key << "training_joints" << YAML::Value << YAML::Flow << options.training.joints;
-  y << YAML::Key << "training_locked_range" << YAML::Value << YamlNumber(options.training.locked_range);
-  y << YAML::Key << "sigma_rule" << YAML::Value << SigmaRuleToString(options.sigma_rule);
-  y << YAML::Key << "kernel_width" << YAML::Value << YAML::BeginMap;
-  y << YAML::Key << "leave_one_trial_out" << YAML::Value << options.kernel_width.leave_one_trial_out;
-  y << YAML::Key << "max_evaluation_samples" << YAML::Value
-    << options.kernel_width.leave_one_trial_out_options.max_evaluation_samples;
-  y << YAML::Key << "random_seed" << YAML::Value << options.kernel_width.leave_one_trial_out_options.random_seed;
-  y << YAML::Key << "relative_tolerance" << YAML::Value
-    << YamlNumber(options.kernel_width.leave_one_trial_out_options.relative_tolerance);
-  y << YAML::Key << "isolated_ratio_threshold" << YAML::Value << YamlNumber(options.kernel_width.isolated_ratio_threshold);
-  y << YAML::EndMap;
-  y << YAML::Key << "write_prior" << YAML::Value << options.write_prior;
-  y << YAML::Key << "reference_model" << YAML::Value << options.reference_model;
   y << YAML::Key << "pictures" << YAML::Value << static_cast<bool>(options.chart_png);
-  y << YAML::Key << "added_set_markers" << YAML::Value << YAML::Flow << options.added_set_markers;
   y << YAML::Key << "model" << YAML::Value << (model ? model->name() : std::string("scaled from static trials"));
   y << YAML::Key << "ik_kinematics" << YAML::Value
     << (kinematics ? kinematics->Describe() : std::string("leg model twist chain"));
@@ -575,13 +568,8 @@ std::vector<ConvertTrialInput> ReadConvertTrials(const std::vector<ConvertTrial>
 
 ConvertedTrial ConvertOneTrial(const ConvertTrialInput& trial, const ConvertOptions& options, const LegModel* model,
                                const MarkerKinematics* kinematics) {
-  std::optional<OsimIkSetup> setup;
-  if (!options.ik_setup.empty()) setup = ReadOsimIkSetup(options.ik_setup);
-  std::optional<MarkerSet> given_set;
-  if (!options.marker_set.empty()) given_set = LoadMarkerSet(options.marker_set);
-  std::set<std::string> logged;
-  return ConvertTrialWithSetup(trial, options, setup ? &*setup : nullptr, given_set ? &*given_set : nullptr, &logged,
-                               model, kinematics);
+  SharedTrialInputs shared = ReadSharedTrialInputs(options);
+  return ConvertTrialWithShared(trial, options, &shared, model, kinematics);
 }
 
 ConvertedTrial ConvertOneTrial(const ConvertTrial& trial, const ConvertOptions& options, const LegModel* model,
@@ -722,20 +710,11 @@ void CheckConvertRun(const std::vector<ConvertTrial>& trials, const ConvertOptio
   }
 }
 
-}  // namespace
-
-ConvertSummary RunConvert(const std::vector<ConvertTrial>& trials, const ConvertOptions& options, const LegModel* model,
-                          const MarkerKinematics* kinematics) {
-  CheckConvertRun(trials, options);  // before reading
-  return RunConvert(ReadConvertTrials(trials, options.read), options, model, kinematics);
-}
-
-ConvertSummary RunConvert(const std::vector<ConvertTrialInput>& inputs, const ConvertOptions& options,
-                          const LegModel* model, const MarkerKinematics* kinematics) {
-  std::vector<ConvertTrial> trials;
-  for (const ConvertTrialInput& in : inputs) trials.push_back(in.files);
-  CheckConvertRun(trials, options);
-  for (const ConvertTrialInput& t : inputs) {  // the low-pass cut-off against each trial's rate, before any IK
+// The checks of the trials read against the options, before any IK: the low-pass cut-off against
+// each trial's rate, and the recorded lumbar choice against the kinematics' extra coordinates.
+void CheckTrialsRead(const std::vector<ConvertTrialInput>& inputs, const ConvertOptions& options,
+                     const MarkerKinematics* kinematics) {
+  for (const ConvertTrialInput& t : inputs) {
     const double rate = t.recording.frame_rate();
     if (options.ik.filter.cutoff_hz > 0.0 && !(options.ik.filter.cutoff_hz < 0.5 * rate)) {
       ThrowInputError(t.files.trial.string(),
@@ -753,110 +732,289 @@ ConvertSummary RunConvert(const std::vector<ConvertTrialInput>& inputs, const Co
         << "ConvertOptions::lumbar says " << options.lumbar->BriefReport() << ", the IK kinematics' extra coordinates are ["
         << Join(extra) << "]";
   }
-  // Everything is computed before anything is written. The IK setup and the marker set are read once.
-  std::optional<OsimIkSetup> setup;
-  if (!options.ik_setup.empty()) setup = ReadOsimIkSetup(options.ik_setup);
-  std::optional<MarkerSet> given_set;
-  if (!options.marker_set.empty()) given_set = LoadMarkerSet(options.marker_set);
-  std::set<std::string> logged;
-  std::vector<ConvertedTrial> converted;
-  for (const ConvertTrialInput& t : inputs) {
-    LogInfo("converting " + t.files.trial.string());
-    converted.push_back(ConvertTrialWithSetup(t, options, setup ? &*setup : nullptr, given_set ? &*given_set : nullptr,
-                                              &logged, model, kinematics));
-  }
+}
 
-  ConvertSummary summary;
+ConvertTrialSummary TrialSummaryOf(const ConvertedTrial& c) {
+  ConvertTrialSummary ts;
+  ts.trial = c.input.trial.filename().string();
+  ts.static_trial = c.input.static_trial.empty() ? "" : c.input.static_trial.filename().string();
+  ts.marker_set = c.marker_set.name;
+  if (c.scaling) ts.scaling = c.scaling->summary;
+  ts.ik = c.ik.summary;
+  ts.flag_reasons = SummarizeFlagReasons(c.ik);
+  ts.flag_reasons.trial = ts.trial;
+  if (c.reference) {
+    ts.reference = c.input.reference.filename().string();
+    ts.reference_model = c.reference_model;
+    ts.reference_comparison = c.reference_comparison;
+  }
+  return ts;
+}
+
+// Frames per second of the trial's IK frames (`fallback` with fewer than 2).
+double TrialRate(const IkTrialResult& ik, double fallback) {
+  return ik.summary.num_frames > 1 ? (ik.times.size() - 1) / (ik.times.back() - ik.times.front()) : fallback;
+}
+
+// The training set's columns as it is built: the joints (indices into kJointNames) and the samples.
+struct TrainingColumns {
+  std::vector<int> joints;
+  std::vector<Eigen::VectorXd> samples;
+};
+
+// Adds the trial's runs of consecutive unflagged frames to the set, each resampled on its own (no
+// interpolation across gaps), one recording per run; returns the samples added.
+int AddTrainingRuns(const ConvertedTrial& c, const std::string& sha256, TrainingColumns* columns, TrainingSet* set) {
+  int added = 0, run = 0;
+  for (size_t f = 0; f < c.ik.frames.size();) {
+    if (c.ik.frames[f].flagged) {
+      ++f;
+      continue;
+    }
+    std::vector<double> times;
+    std::vector<std::array<double, 12>> values;
+    for (; f < c.ik.frames.size() && !c.ik.frames[f].flagged; ++f) {
+      times.push_back(c.ik.times[f]);
+      std::array<double, 12> a;
+      for (int j = 0; j < kNumJoints; ++j) a[j] = c.ik.frames[f].pose.angles[j];
+      values.push_back(a);
+    }
+    if (times.size() < 2) continue;
+    const auto resampled = ResampleLinear(times, values, set->sample_rate);
+    RecordingInfo info;
+    info.path = c.input.trial.string() + (run > 0 ? "#run=" + std::to_string(run) : "");
+    info.sha256 = sha256;
+    info.format = c.input.trial.extension().string().substr(1);
+    info.source_model = "legtrack";
+    info.source_rate = TrialRate(c.ik, 0.0);
+    info.num_source_rows = static_cast<int>(times.size());
+    info.num_samples = static_cast<int>(resampled.size());
+    set->recordings.push_back(info);
+    for (const auto& r : resampled) {
+      Eigen::VectorXd v(columns->joints.size());
+      for (size_t k = 0; k < columns->joints.size(); ++k) v[k] = r[columns->joints[k]];
+      columns->samples.push_back(v);
+      set->trial.push_back(static_cast<int>(set->recordings.size()) - 1);
+    }
+    added += static_cast<int>(resampled.size());
+    ++run;
+  }
+  return added;
+}
+
+// The training set of every trial's unflagged frames at the training rate; `summary` receives each
+// trial's summary and the sample counts.
+TrainingSet BuildConvertTrainingSet(const std::vector<ConvertedTrial>& converted,
+                                    const std::vector<ConvertTrialInput>& inputs, const ConvertOptions& options,
+                                    ConvertSummary* summary) {
   TrainingSet set;
   set.sample_rate = options.training.sample_rate;
-  std::vector<int> joints;
+  TrainingColumns columns;
   if (options.training.joints.empty()) {
-    for (int j = 0; j < kNumJoints; ++j) joints.push_back(j);
+    for (int j = 0; j < kNumJoints; ++j) columns.joints.push_back(j);
   } else {
-    for (const std::string& name : options.training.joints) joints.push_back(JointIndexFromName(name));
+    for (const std::string& name : options.training.joints) columns.joints.push_back(JointIndexFromName(name));
   }
-  for (int j : joints) set.joint_names.emplace_back(kJointNames[j]);
-  std::vector<Eigen::VectorXd> columns;
+  for (int j : columns.joints) set.joint_names.emplace_back(kJointNames[j]);
   for (size_t i = 0; i < converted.size(); ++i) {
-    const ConvertedTrial& c = converted[i];
-    ConvertTrialSummary ts;
-    ts.trial = c.input.trial.filename().string();
-    ts.static_trial = c.input.static_trial.empty() ? "" : c.input.static_trial.filename().string();
-    ts.marker_set = c.marker_set.name;
-    if (c.scaling) ts.scaling = c.scaling->summary;
-    ts.ik = c.ik.summary;
-    ts.flag_reasons = SummarizeFlagReasons(c.ik);
-    ts.flag_reasons.trial = ts.trial;
-    if (c.reference) {
-      ts.reference = c.input.reference.filename().string();
-      ts.reference_model = c.reference_model;
-      ts.reference_comparison = c.reference_comparison;
-    }
-    // Runs of consecutive unflagged frames, each resampled on its own (no interpolation across gaps).
-    const std::string& sha = inputs[i].sha256;
-    int run = 0;
-    for (size_t f = 0; f < c.ik.frames.size();) {
-      if (c.ik.frames[f].flagged) {
-        ++f;
-        continue;
-      }
-      size_t end = f;
-      std::vector<double> times;
-      std::vector<std::array<double, 12>> values;
-      while (end < c.ik.frames.size() && !c.ik.frames[end].flagged) {
-        times.push_back(c.ik.times[end]);
-        std::array<double, 12> a;
-        for (int j = 0; j < kNumJoints; ++j) a[j] = c.ik.frames[end].pose.angles[j];
-        values.push_back(a);
-        ++end;
-      }
-      f = end;
-      if (times.size() < 2) continue;
-      const auto resampled = ResampleLinear(times, values, set.sample_rate);
-      RecordingInfo info;
-      info.path = c.input.trial.string() + (run > 0 ? "#run=" + std::to_string(run) : "");
-      info.sha256 = sha;
-      info.format = c.input.trial.extension().string().substr(1);
-      info.source_model = "legtrack";
-      info.source_rate = c.ik.summary.num_frames > 1 ? (c.ik.times.size() - 1) / (c.ik.times.back() - c.ik.times.front()) : 0.0;
-      info.num_source_rows = static_cast<int>(times.size());
-      info.num_samples = static_cast<int>(resampled.size());
-      set.recordings.push_back(info);
-      for (const auto& r : resampled) {
-        Eigen::VectorXd v(joints.size());
-        for (size_t k = 0; k < joints.size(); ++k) v[k] = r[joints[k]];
-        columns.push_back(v);
-        set.trial.push_back(static_cast<int>(set.recordings.size()) - 1);
-      }
-      ts.num_training_samples += static_cast<int>(resampled.size());
-      ++run;
-    }
-    summary.trials.push_back(ts);
+    ConvertTrialSummary ts = TrialSummaryOf(converted[i]);
+    ts.num_training_samples = AddTrainingRuns(converted[i], inputs[i].sha256, &columns, &set);
+    summary->trials.push_back(ts);
   }
-  set.samples.resize(static_cast<Eigen::Index>(joints.size()), static_cast<Eigen::Index>(columns.size()));
-  for (size_t i = 0; i < columns.size(); ++i) set.samples.col(static_cast<Eigen::Index>(i)) = columns[i];
-  summary.num_training_samples = set.num_samples();
-  summary.prior_written = options.write_prior;
-  if (options.write_prior) {
-    CheckTrainingSamples(set.samples, "training set of " + CountOf(trials.size(), "trial"));
-    const KernelWidthReport report = ComputeKernelWidthReport(set.samples, set.trial, options.kernel_width);
-    summary.sigma = report.SigmaOf(options.sigma_rule);
-    if (!report.isolated_sample_warning.empty()) LogWarning(report.isolated_sample_warning);
-  }
+  set.samples.resize(static_cast<Eigen::Index>(columns.joints.size()), static_cast<Eigen::Index>(columns.samples.size()));
+  for (size_t i = 0; i < columns.samples.size(); ++i) set.samples.col(static_cast<Eigen::Index>(i)) = columns.samples[i];
+  summary->num_training_samples = set.num_samples();
+  summary->prior_written = options.write_prior;
+  return set;
+}
 
-  // The pictures, drawn before anything is written.
-  std::vector<std::pair<std::string, std::string>> pictures;  // file name, PNG bytes
-  if (options.chart_png) {
-    for (const ConvertedTrial& c : converted) {
-      const std::string stem = Stem(c.input.trial);
-      pictures.emplace_back(stem + "_angles.png", options.chart_png(TrialAnglesChart(c)));
-      pictures.emplace_back(stem + "_marker_errors.png", options.chart_png(TrialMarkerErrorChart(c)));
-    }
+// The per-trial pictures (file name, PNG bytes), drawn before anything is written; none without
+// ConvertOptions::chart_png.
+std::vector<std::pair<std::string, std::string>> DrawTrialPictures(const std::vector<ConvertedTrial>& converted,
+                                                                   const ConvertOptions& options) {
+  std::vector<std::pair<std::string, std::string>> pictures;
+  if (!options.chart_png) return pictures;
+  for (const ConvertedTrial& c : converted) {
+    const std::string stem = Stem(c.input.trial);
+    pictures.emplace_back(stem + "_angles.png", options.chart_png(TrialAnglesChart(c)));
+    pictures.emplace_back(stem + "_marker_errors.png", options.chart_png(TrialMarkerErrorChart(c)));
   }
+  return pictures;
+}
 
-  // Write: every file through one transaction, renamed into place together at its Commit() (none on a
-  // failure, e.g. a full disk or a folder where a file goes); a folder made here is removed again then
-  // when it is left empty.
+// <stem>_markers.csv: per frame the numeric columns, then `rejected`: the IK markers whose sample was
+// rejected as a gap-edge outlier in that frame, separated by ';' (empty when none).
+void WriteMarkersCsv(const IkTrialResult& ik, const std::filesystem::path& path) {
+  AtomicFileWriter csv(path);
+  csv.stream() << "frame,time,flagged,num_markers,rms_error,max_error,excluded_rms_error,excluded_max_error";
+  for (size_t i = 0; i < ik.marker_names.size(); ++i) {
+    const bool excluded = i < ik.marker_excluded.size() && ik.marker_excluded[i];
+    csv.stream() << ',' << ik.marker_names[i] << (excluded ? "_excluded_error" : "_error");
+  }
+  csv.stream() << ",rejected\n";
+  for (size_t f = 0; f < ik.frames.size(); ++f) {
+    const IkFrameResult& r = ik.frames[f];
+    std::vector<double> row = {static_cast<double>(f), ik.times[f], r.flagged ? 1.0 : 0.0,
+                               static_cast<double>(r.num_markers), r.flagged ? kNaN : r.rms_error,
+                               r.flagged ? kNaN : r.max_error, r.flagged ? kNaN : r.excluded_rms_error,
+                               r.flagged ? kNaN : r.excluded_max_error};
+    for (size_t i = 0; i < ik.marker_names.size(); ++i) row.push_back(i < r.marker_errors.size() ? r.marker_errors[i] : kNaN);
+    for (size_t i = 0; i < row.size(); ++i) csv.stream() << (i ? "," : "") << FormatDouble(row[i]);
+    csv.stream() << ',';
+    for (size_t i = 0; i < r.rejected_markers.size(); ++i) {
+      csv.stream() << (i ? ";" : "") << ik.marker_names[r.rejected_markers[i]];
+    }
+    csv.stream() << '\n';
+  }
+  csv.Commit();
+}
+
+// <stem>.mot: the unflagged frames' angles and extra coordinates (none written when every frame is flagged).
+void WriteTrialMotion(const IkTrialResult& ik, const std::filesystem::path& path, const std::string& stem) {
+  Motion motion;
+  std::vector<std::vector<double>> extra;  // the extra coordinates of the unflagged frames
+  motion.sample_rate = TrialRate(ik, 60.0);
+  for (size_t f = 0; f < ik.frames.size(); ++f) {
+    if (ik.frames[f].flagged) continue;
+    motion.times.push_back(ik.times[f]);
+    motion.poses.push_back(ik.frames[f].pose);
+    extra.push_back(ik.frames[f].extra_coordinates);
+  }
+  if (!motion.poses.empty()) WriteMotionMot(path, motion, stem, ik.extra_coordinate_names, extra);
+}
+
+// A trial's files: markers CSV, .mot, comparison with its reference, and its subject model (one per
+// static trial, except when the hip centres or knee axes come from each trial; `models_written`
+// holds the model stems written).
+void WriteTrialFiles(const ConvertedTrial& c, const ConvertOptions& options, std::set<std::string>* models_written) {
+  const std::string stem = Stem(c.input.trial);
+  WriteMarkersCsv(c.ik, options.out_dir / (stem + "_markers.csv"));
+  WriteTrialMotion(c.ik, options.out_dir / (stem + ".mot"), stem);
+  if (c.reference) {
+    WriteFileAtomically(options.out_dir / (stem + "_vs_reference.csv"), JointComparisonCsv(c.reference_comparison));
+  }
+  if (!c.scaling) return;
+  const bool per_trial = c.input.static_trial.empty() || options.scaling.hip_centre == HipCentreMethod::kFunctional ||
+                         options.scaling.knee_axis_from_motion;
+  const std::string model_stem = per_trial ? stem : Stem(c.input.static_trial);
+  if (models_written->insert(model_stem).second) {
+    WriteLegModel(options.out_dir / (model_stem + "_model.yaml"), c.scaling->model);
+  }
+}
+
+// A trial's `flagged` counts (convert.yaml).
+void EmitFlaggedCounts(const FlagReasonSummary& why, YAML::Emitter* out) {
+  YAML::Emitter& y = *out;
+  y << YAML::Key << "flagged" << YAML::Value << YAML::BeginMap;
+  y << YAML::Key << "frames" << YAML::Value << why.num_flagged;
+  y << YAML::Key << "no_marker_seen" << YAML::Value << why.num_no_markers;
+  y << YAML::Key << "partly_in_view" << YAML::Value << why.num_partly_in_view;
+  y << YAML::Key << "other" << YAML::Value << why.num_other;
+  y << YAML::Key << "out_of_view" << YAML::Value << YAML::BeginMap;
+  EmitFrameRuns(why.out_of_view, &y);
+  y << YAML::EndMap;
+  y << YAML::EndMap;
+}
+
+// A trial's `flag_reasons` list (convert.yaml).
+void EmitFlagReasons(const FlagReasonSummary& why, YAML::Emitter* out) {
+  YAML::Emitter& y = *out;
+  y << YAML::Key << "flag_reasons" << YAML::Value << YAML::BeginSeq;
+  for (const FlagReasonGroup& g : why.groups) {
+    y << YAML::BeginMap;
+    y << YAML::Key << "reason" << YAML::Value << g.Reason();
+    y << YAML::Key << "kind" << YAML::Value << IkFlagCauseKindToString(g.cause.kind);
+    if (!g.cause.segment.empty()) {
+      y << YAML::Key << "segment" << YAML::Value << g.cause.segment;
+      y << YAML::Key << "markers_seen" << YAML::Value << g.cause.num_seen;
+      y << YAML::Key << "markers_needed" << YAML::Value << g.cause.num_needed;
+    }
+    if (!g.cause.solver_message.empty()) y << YAML::Key << "solver_message" << YAML::Value << g.cause.solver_message;
+    y << YAML::Key << "frames" << YAML::Value << g.num_frames;
+    y << YAML::Key << "missing" << YAML::Value << YAML::BeginSeq;
+    for (const FlagReasonGroup::Marker& m : g.missing) {
+      y << YAML::Flow << YAML::BeginMap << YAML::Key << "marker" << YAML::Value << m.name << YAML::Key << "frames"
+        << YAML::Value << m.frames << YAML::Key << "gap_frames" << YAML::Value << m.gap_frames << YAML::EndMap;
+    }
+    y << YAML::EndSeq;
+    EmitFrameRuns(g.runs, &y);
+    y << YAML::Key << "remedy" << YAML::Value << g.Remedy();
+    y << YAML::EndMap;
+  }
+  y << YAML::EndSeq;
+}
+
+// A trial's `reference` map (convert.yaml): the file, its hash, its knee sign and the comparison.
+void EmitReferenceRecord(const ConvertedTrial& c, const std::string& sha256, YAML::Emitter* out) {
+  YAML::Emitter& y = *out;
+  y << YAML::Key << "reference" << YAML::Value << YAML::BeginMap;
+  y << YAML::Key << "file" << YAML::Value << c.input.reference.string();
+  y << YAML::Key << "sha256" << YAML::Value << sha256;
+  y << YAML::Key << "knee_sign_of" << YAML::Value << c.reference_model;
+  y << YAML::Key << "comparison" << YAML::Value << YAML::BeginSeq;
+  for (const JointComparison& j : c.reference_comparison) {
+    y << YAML::Flow << YAML::BeginMap << YAML::Key << "joint" << YAML::Value << j.joint << YAML::Key << "num_rows"
+      << YAML::Value << j.num_samples << YAML::Key << "rmse" << YAML::Value << YamlNumber(j.rmse) << YAML::Key
+      << "rmse_offset_removed" << YAML::Value << YamlNumber(j.rmse_offset_removed) << YAML::Key << "offset"
+      << YAML::Value << YamlNumber(j.offset) << YAML::Key << "max_abs_difference" << YAML::Value
+      << YamlNumber(j.max_abs_difference) << YAML::EndMap;
+  }
+  y << YAML::EndSeq << YAML::EndMap;
+}
+
+// One entry of convert.yaml's `trials`: the files and their hashes, the set, the summaries, why
+// frames were flagged, the training samples and the reference.
+void EmitTrialRecord(const ConvertedTrial& c, const ConvertTrialSummary& t, const ConvertTrialInput& input,
+                     YAML::Emitter* out) {
+  YAML::Emitter& y = *out;
+  y << YAML::BeginMap;
+  y << YAML::Key << "trial" << YAML::Value << c.input.trial.string();
+  y << YAML::Key << "sha256" << YAML::Value << input.sha256;
+  y << YAML::Key << "static_trial" << YAML::Value << c.input.static_trial.string();
+  y << YAML::Key << "static_sha256" << YAML::Value << input.static_sha256;
+  y << YAML::Key << "marker_set" << YAML::Value << c.marker_set.name;
+  y << YAML::Key << "marker_set_source" << YAML::Value << c.marker_set.source.string();
+  y << YAML::Key << "ik" << YAML::Value << t.ik.BriefReport();
+  if (t.scaling) y << YAML::Key << "scaling" << YAML::Value << t.scaling->BriefReport();
+  EmitFlaggedCounts(t.flag_reasons, &y);
+  EmitFlagReasons(t.flag_reasons, &y);
+  y << YAML::Key << "training_samples" << YAML::Value << t.num_training_samples;
+  if (c.reference) EmitReferenceRecord(c, input.reference_sha256, &y);
+  y << YAML::EndMap;
+}
+
+// What a run computed, for writing its outputs.
+struct ConvertResults {
+  const std::vector<ConvertTrialInput>& inputs;
+  const std::vector<ConvertedTrial>& converted;
+  const TrainingSet& set;
+  const ConvertSummary& summary;
+  const OsimIkSetup* setup;
+  const LegModel* model;
+  const MarkerKinematics* kinematics;
+};
+
+// convert.yaml: the program, the resolved configuration and the summaries.
+void WriteRunRecord(const ConvertResults& r, const ConvertOptions& options) {
+  YAML::Emitter y;
+  y << YAML::BeginMap;
+  y << YAML::Key << "program" << YAML::Value << VersionString();
+  y << YAML::Key << "options" << YAML::Value;
+  EmitConvertOptions(options, r.setup, r.model, r.kinematics, &y);
+  y << YAML::Key << "trials" << YAML::Value << YAML::BeginSeq;
+  for (size_t i = 0; i < r.converted.size(); ++i) EmitTrialRecord(r.converted[i], r.summary.trials[i], r.inputs[i], &y);
+  y << YAML::EndSeq;
+  y << YAML::Key << "training_samples" << YAML::Value << r.summary.num_training_samples;
+  y << YAML::Key << "sigma" << YAML::Value << YamlNumber(r.summary.sigma);
+  y << YAML::EndMap;
+  WriteYamlAtomically(options.out_dir / "convert.yaml", y);
+}
+
+// Writes every output through one transaction, renamed into place together at its Commit() (none on
+// a failure, e.g. a full disk or a folder where a file goes); a folder made here is removed again
+// then when it is left empty.
+void WriteConvertOutputs(const ConvertResults& r, const ConvertOptions& options,
+                         const std::vector<std::pair<std::string, std::string>>& pictures) {
   std::error_code ec;
   const bool out_existed = std::filesystem::exists(options.out_dir, ec);
   struct RemoveIfMadeAndEmpty {
@@ -872,138 +1030,48 @@ ConvertSummary RunConvert(const std::vector<ConvertTrialInput>& inputs, const Co
   OutputTransaction transaction;  // destroyed before made_folder: the temporaries go first
   for (const auto& [name, png] : pictures) WriteFileAtomically(options.out_dir / name, png);
   std::set<std::string> models_written;
-  for (const ConvertedTrial& c : converted) {
-    const std::string stem = Stem(c.input.trial);
-    Motion motion;
-    std::vector<std::vector<double>> extra;  // the extra coordinates of the unflagged frames
-    motion.sample_rate = c.ik.summary.num_frames > 1 ? (c.ik.times.size() - 1) / (c.ik.times.back() - c.ik.times.front()) : 60.0;
-    // The numeric columns, then `rejected`: the IK markers whose sample was rejected as a gap-edge
-    // outlier in that frame, separated by ';' (empty when none).
-    AtomicFileWriter csv(options.out_dir / (stem + "_markers.csv"));
-    csv.stream() << "frame,time,flagged,num_markers,rms_error,max_error,excluded_rms_error,excluded_max_error";
-    for (size_t i = 0; i < c.ik.marker_names.size(); ++i) {
-      const bool excluded = i < c.ik.marker_excluded.size() && c.ik.marker_excluded[i];
-      csv.stream() << ',' << c.ik.marker_names[i] << (excluded ? "_excluded_error" : "_error");
-    }
-    csv.stream() << ",rejected\n";
-    for (size_t f = 0; f < c.ik.frames.size(); ++f) {
-      const IkFrameResult& r = c.ik.frames[f];
-      if (!r.flagged) {
-        motion.times.push_back(c.ik.times[f]);
-        motion.poses.push_back(r.pose);
-        extra.push_back(r.extra_coordinates);
-      }
-      std::vector<double> row = {static_cast<double>(f), c.ik.times[f], r.flagged ? 1.0 : 0.0,
-                                 static_cast<double>(r.num_markers), r.flagged ? kNaN : r.rms_error,
-                                 r.flagged ? kNaN : r.max_error, r.flagged ? kNaN : r.excluded_rms_error,
-                                 r.flagged ? kNaN : r.excluded_max_error};
-      for (size_t i = 0; i < c.ik.marker_names.size(); ++i) row.push_back(i < r.marker_errors.size() ? r.marker_errors[i] : kNaN);
-      for (size_t i = 0; i < row.size(); ++i) csv.stream() << (i ? "," : "") << FormatDouble(row[i]);
-      csv.stream() << ',';
-      for (size_t i = 0; i < r.rejected_markers.size(); ++i) {
-        csv.stream() << (i ? ";" : "") << c.ik.marker_names[r.rejected_markers[i]];
-      }
-      csv.stream() << '\n';
-    }
-    csv.Commit();
-    if (!motion.poses.empty()) {
-      WriteMotionMot(options.out_dir / (stem + ".mot"), motion, stem, c.ik.extra_coordinate_names, extra);
-    }
-    if (c.reference) {
-      WriteFileAtomically(options.out_dir / (stem + "_vs_reference.csv"), JointComparisonCsv(c.reference_comparison));
-    }
-    if (c.scaling) {
-      // One model per static trial, except when the hip centres or knee axes come from each trial (functional).
-      const bool per_trial = c.input.static_trial.empty() || options.scaling.hip_centre == HipCentreMethod::kFunctional ||
-                             options.scaling.knee_axis_from_motion;
-      const std::string model_stem = per_trial ? stem : Stem(c.input.static_trial);
-      if (models_written.insert(model_stem).second) {
-        WriteLegModel(options.out_dir / (model_stem + "_model.yaml"), c.scaling->model);
-      }
-    }
-  }
+  for (const ConvertedTrial& c : r.converted) WriteTrialFiles(c, options, &models_written);
   if (options.write_prior) {
-    WriteTrainingSetCsv(options.out_dir / "training.csv", set);
-    WritePrior(options.out_dir / "prior.yaml", set, summary.sigma, options.sigma_rule, options.training);
+    WriteTrainingSetCsv(options.out_dir / "training.csv", r.set);
+    WritePrior(options.out_dir / "prior.yaml", r.set, r.summary.sigma, options.sigma_rule, options.training);
   }
-
-  // The resolved configuration and the summaries.
-  YAML::Emitter y;
-  y << YAML::BeginMap;
-  y << YAML::Key << "program" << YAML::Value << VersionString();
-  y << YAML::Key << "options" << YAML::Value;
-  EmitConvertOptions(options, setup ? &*setup : nullptr, model, kinematics, &y);
-  y << YAML::Key << "trials" << YAML::Value << YAML::BeginSeq;
-  for (size_t i = 0; i < converted.size(); ++i) {
-    const ConvertedTrial& c = converted[i];
-    const ConvertTrialSummary& t = summary.trials[i];
-    y << YAML::BeginMap;
-    y << YAML::Key << "trial" << YAML::Value << c.input.trial.string();
-    y << YAML::Key << "sha256" << YAML::Value << inputs[i].sha256;
-    y << YAML::Key << "static_trial" << YAML::Value << c.input.static_trial.string();
-    y << YAML::Key << "static_sha256" << YAML::Value << inputs[i].static_sha256;
-    y << YAML::Key << "marker_set" << YAML::Value << c.marker_set.name;
-    y << YAML::Key << "marker_set_source" << YAML::Value << c.marker_set.source.string();
-    y << YAML::Key << "ik" << YAML::Value << t.ik.BriefReport();
-    if (t.scaling) y << YAML::Key << "scaling" << YAML::Value << t.scaling->BriefReport();
-    const FlagReasonSummary& why = t.flag_reasons;
-    y << YAML::Key << "flagged" << YAML::Value << YAML::BeginMap;
-    y << YAML::Key << "frames" << YAML::Value << why.num_flagged;
-    y << YAML::Key << "no_marker_seen" << YAML::Value << why.num_no_markers;
-    y << YAML::Key << "partly_in_view" << YAML::Value << why.num_partly_in_view;
-    y << YAML::Key << "other" << YAML::Value << why.num_other;
-    y << YAML::Key << "out_of_view" << YAML::Value << YAML::BeginMap;
-    EmitFrameRuns(why.out_of_view, &y);
-    y << YAML::EndMap;
-    y << YAML::EndMap;
-    y << YAML::Key << "flag_reasons" << YAML::Value << YAML::BeginSeq;
-    for (const FlagReasonGroup& g : t.flag_reasons.groups) {
-      y << YAML::BeginMap;
-      y << YAML::Key << "reason" << YAML::Value << g.Reason();
-      y << YAML::Key << "kind" << YAML::Value << IkFlagCauseKindToString(g.cause.kind);
-      if (!g.cause.segment.empty()) {
-        y << YAML::Key << "segment" << YAML::Value << g.cause.segment;
-        y << YAML::Key << "markers_seen" << YAML::Value << g.cause.num_seen;
-        y << YAML::Key << "markers_needed" << YAML::Value << g.cause.num_needed;
-      }
-      if (!g.cause.solver_message.empty()) y << YAML::Key << "solver_message" << YAML::Value << g.cause.solver_message;
-      y << YAML::Key << "frames" << YAML::Value << g.num_frames;
-      y << YAML::Key << "missing" << YAML::Value << YAML::BeginSeq;
-      for (const FlagReasonGroup::Marker& m : g.missing) {
-        y << YAML::Flow << YAML::BeginMap << YAML::Key << "marker" << YAML::Value << m.name << YAML::Key << "frames"
-          << YAML::Value << m.frames << YAML::Key << "gap_frames" << YAML::Value << m.gap_frames << YAML::EndMap;
-      }
-      y << YAML::EndSeq;
-      EmitFrameRuns(g.runs, &y);
-      y << YAML::Key << "remedy" << YAML::Value << g.Remedy();
-      y << YAML::EndMap;
-    }
-    y << YAML::EndSeq;
-    y << YAML::Key << "training_samples" << YAML::Value << t.num_training_samples;
-    if (c.reference) {
-      y << YAML::Key << "reference" << YAML::Value << YAML::BeginMap;
-      y << YAML::Key << "file" << YAML::Value << c.input.reference.string();
-      y << YAML::Key << "sha256" << YAML::Value << inputs[i].reference_sha256;
-      y << YAML::Key << "knee_sign_of" << YAML::Value << c.reference_model;
-      y << YAML::Key << "comparison" << YAML::Value << YAML::BeginSeq;
-      for (const JointComparison& j : c.reference_comparison) {
-        y << YAML::Flow << YAML::BeginMap << YAML::Key << "joint" << YAML::Value << j.joint << YAML::Key << "num_rows"
-          << YAML::Value << j.num_samples << YAML::Key << "rmse" << YAML::Value << YamlNumber(j.rmse) << YAML::Key
-          << "rmse_offset_removed" << YAML::Value << YamlNumber(j.rmse_offset_removed) << YAML::Key << "offset"
-          << YAML::Value << YamlNumber(j.offset) << YAML::Key << "max_abs_difference" << YAML::Value
-          << YamlNumber(j.max_abs_difference) << YAML::EndMap;
-      }
-      y << YAML::EndSeq << YAML::EndMap;
-    }
-    y << YAML::EndMap;
-  }
-  y << YAML::EndSeq;
-  y << YAML::Key << "training_samples" << YAML::Value << summary.num_training_samples;
-  y << YAML::Key << "sigma" << YAML::Value << YamlNumber(summary.sigma);
-  y << YAML::EndMap;
-  WriteYamlAtomically(options.out_dir / "convert.yaml", y);
+  WriteRunRecord(r, options);
   transaction.Commit();
   made_folder.done = true;
+}
+
+}  // namespace
+
+ConvertSummary RunConvert(const std::vector<ConvertTrial>& trials, const ConvertOptions& options, const LegModel* model,
+                          const MarkerKinematics* kinematics) {
+  CheckConvertRun(trials, options);  // before reading
+  return RunConvert(ReadConvertTrials(trials, options.read), options, model, kinematics);
+}
+
+ConvertSummary RunConvert(const std::vector<ConvertTrialInput>& inputs, const ConvertOptions& options,
+                          const LegModel* model, const MarkerKinematics* kinematics) {
+  std::vector<ConvertTrial> trials;
+  for (const ConvertTrialInput& in : inputs) trials.push_back(in.files);
+  CheckConvertRun(trials, options);
+  CheckTrialsRead(inputs, options, kinematics);
+  // Everything is computed before anything is written. The IK setup and the marker set are read once.
+  SharedTrialInputs shared = ReadSharedTrialInputs(options);
+  std::vector<ConvertedTrial> converted;
+  for (const ConvertTrialInput& t : inputs) {
+    LogInfo("converting " + t.files.trial.string());
+    converted.push_back(ConvertTrialWithShared(t, options, &shared, model, kinematics));
+  }
+  ConvertSummary summary;
+  const TrainingSet set = BuildConvertTrainingSet(converted, inputs, options, &summary);
+  if (options.write_prior) {
+    CheckTrainingSamples(set.samples, "training set of " + CountOf(trials.size(), "trial"));
+    const KernelWidthReport report = ComputeKernelWidthReport(set.samples, set.trial, options.kernel_width);
+    summary.sigma = report.SigmaOf(options.sigma_rule);
+    if (!report.isolated_sample_warning.empty()) LogWarning(report.isolated_sample_warning);
+  }
+  const std::vector<std::pair<std::string, std::string>> pictures = DrawTrialPictures(converted, options);
+  const ConvertResults results{inputs, converted, set, summary, shared.setup ? &*shared.setup : nullptr, model, kinematics};
+  WriteConvertOutputs(results, options, pictures);
   return summary;
 }
 

@@ -1,17 +1,12 @@
 // The library side of `legtrack-convert`: marker recordings -> marker set -> subject scaling (static
-// trial) -> inverse kinematics -> joint angles, the training set and the Parzen prior.
+// trial) -> inverse kinematics -> joint angles, the training set and the Parzen prior. The command's
+// run as one call (its files, model and choices over ConvertOptions): capture/convert_command.h.
 //
-//   legtrack-convert --out DIR [--marker-set NAME|FILE] [--static FILE]... [--model FILE]
-//                    [--ik-setup FILE.xml] [--osim-reading opensim|nimble]
-//                    [--addbio-ik [--joint-targets functional|sphere_cylinder] [--lock-lumbar]]
-//                    [--free-lumbar]
-//                    [--reference FILE.mot]... [--reference-model auto|NAME] [--no-pictures] TRIAL...
-//
-// writes, only after every input has been read and solved (bad input: InputError, nothing written;
+// RunConvert writes, only after every input has been read and solved (bad input: InputError, nothing written;
 // a trial none of whose frames could be solved, or whose markers are far too small or large for a
 // person in its file's stated unit, is bad input), all through one OutputTransaction
-// (core/output_transaction.h: a failure midway, e.g. a full disk, changes no file; --out is checked
-// with CheckOutputFolder before anything is read):
+// (core/output_transaction.h: a failure midway, e.g. a full disk, changes no file; the output folder
+// is checked with CheckOutputFolder before anything is read):
 //   DIR/<trial stem>.mot          OpenSim motion of the unflagged frames (degrees, OUR names and signs:
 //                                 knee flexion positive; the pelvis in OpenSim's Y-up ground)
 //   DIR/<trial stem>_markers.csv  per frame: frame, time, flagged, num_markers, rms_error, max_error
@@ -107,7 +102,8 @@ struct ConvertTrial {
 
 // Whether IK frees the lumbar joint of an .osim model (its coordinates extra coordinates of the exact
 // chain, capture/osim_model.h WithFreeLumbar, the torso's markers fitted through them) and why: what
-// legtrack-convert chose from --addbio-ik, --free-lumbar and --lock-lumbar (ChooseAddBioLumbar).
+// the caller chose (capture/convert_command.h: AddBiomechanics' IK's default, ChooseAddBioLumbar, or
+// the lumbar joint asked free or locked).
 struct LumbarChoice {
   bool free = false;
   std::string reason;  // one line: the flag, or what the model and the trials have
@@ -127,7 +123,7 @@ struct ConvertOptions {
   std::filesystem::path ik_setup;
   // Model markers (by name) added to the marker set, on the segment the given model carries them,
   // optional, before the setup's weights apply: e.g. an .osim's trunk markers with a free lumbar
-  // joint (OsimReadSummary::markers_on_extra_bodies, legtrack-convert --free-lumbar). Needs a given
+  // joint (OsimReadSummary::markers_on_extra_bodies, with the lumbar joint free). Needs a given
   // model; a name the model lacks is an InputError. Default: none.
   std::vector<std::string> added_set_markers;
   // The lumbar joint of the given .osim chain as its caller chose it, for the run record
@@ -139,7 +135,7 @@ struct ConvertOptions {
   InverseKinematicsOptions ik;
   // Leave the marker set's tracking markers (MarkerSetEntry::tracking: the thigh and shank clusters)
   // out of the fit, added to ik.excluded_markers for each trial's set: AddBiomechanics' IK on our own
-  // scaling (legtrack-convert --addbio-ik without --model, which also turns ik.joint_targets on). A
+  // scaling (ConvertRequest::addbio_ik without a model, which also turns ik.joint_targets on). A
   // set that marks no tracking marker is an InputError naming it. Default false. On the
   // AddBiomechanics walking trials, with the joint terms and the functional knee axis, it brings tier
   // (b) against AddBiomechanics' IK within 3 deg on every joint but one right ankle (3.05 deg;
@@ -165,6 +161,14 @@ struct ConvertOptions {
   // Throws InputError naming the first invalid field.
   void Validate() const;
 };
+
+// ConvertOptions as declared fields (core/option_fields.h), in the order and with the keys of the
+// `options` map of convert.yaml: marker_set ("auto" for empty), ik_setup, read, scaling, ik,
+// exclude_tracking_markers, training_sample_rate, training_joints, training_locked_range, sigma_rule,
+// kernel_width, write_prior, reference_model, added_set_markers. Not among them: out_dir, lumbar
+// and chart_png (what a run is given, not how it converts).
+class OptionVisitor;
+void VisitFields(ConvertOptions& options, OptionVisitor& visit);
 
 // Per-joint agreement of our angles with a reference, over the reference's rows inside
 // [start_time, end_time] that fall within unflagged frames of ours (ours interpolated linearly).
@@ -264,10 +268,10 @@ ConvertSummary RunConvert(const std::vector<ConvertTrialInput>& trials, const Co
 ConvertSummary RunConvert(const std::vector<ConvertTrial>& trials, const ConvertOptions& options,
                           const LegModel* model = nullptr, const MarkerKinematics* kinematics = nullptr);
 
-// ---- The lumbar joint with --addbio-ik -----------------------------------------------------------
+// ---- The lumbar joint of AddBiomechanics' IK -----------------------------------------------------
 
-// legtrack-convert --addbio-ik's default for the lumbar joint (--free-lumbar and --lock-lumbar
-// override it). AddBiomechanics' IK fits the whole body, the trunk through a free lumbar joint, so
+// AddBiomechanics' IK's default for the lumbar joint (ConvertRequest::addbio_ik; free_lumbar and
+// lock_lumbar override it). AddBiomechanics' IK fits the whole body, the trunk through a free lumbar joint, so
 // the lumbar joint is free when the model has one to free (HasFreeableLumbar of `summary`, the model
 // read WITHOUT WithFreeLumbar) and every trial records at least `kMinTorsoMarkers` of the model's
 // torso markers (TorsoMarkers; recorded: a column of that name with a valid sample), else locked; the
@@ -276,7 +280,7 @@ ConvertSummary RunConvert(const std::vector<ConvertTrial>& trials, const Convert
 inline constexpr int kMinTorsoMarkers = 2;  // 3 lumbar rotations about its centre: 2 points off it, as a thigh's
 LumbarChoice ChooseAddBioLumbar(const OsimReadSummary& summary, const std::vector<ConvertTrialInput>& trials);
 
-// ---- Comparison with a reference (convert's --reference, the tests and the report) --------------
+// ---- Comparison with a reference (a trial's reference, the tests and the report) ----------------
 
 // The comparison as `<stem>_vs_reference.csv` text: a header, then per joint joint, num_rows, rmse,
 // rmse_offset_removed, offset, max_abs_difference (radians).

@@ -24,9 +24,10 @@ legtrack_add_test(convert_test
     convert_addbio_test.cc
     convert_outputs_test.cc
     convert_bad_input_test.cc
+    convert_command_test.cc
     flag_reasons_test.cc
     marker_outliers_test.cc
-  DEPS legtrack::convert
+  DEPS legtrack::convert CLI11::CLI11
   E2E "ConvertBadInput.*"
   REAL_DATA "ConvertReal.*:FlagReasonsReal.*:InverseKinematics.ExactOpenSimChainRecoversSimulatedWalking:InverseKinematics.JointTermsOnSimulatedMarkersOfTheExactChain:GapOutliers.AddBiomechanicsWalkingGapEdges"
 )
