@@ -89,9 +89,11 @@ class YamlFieldWriter final : public OptionVisitor {
     Key(spec) << static_cast<unsigned long long>(*value);
   }
   void Field(const FieldSpec& spec, double* value) override { Key(spec) << YamlNumber(*value); }
-  void Field(const FieldSpec& spec, std::string* value) override { Key(spec) << YAML::DoubleQuoted << *value; }
+  // Strings and paths plain where YAML reads them back as the same string (yaml-cpp quotes them
+  // where it would not: "", "yes", "1.5", ": ").
+  void Field(const FieldSpec& spec, std::string* value) override { Key(spec) << *value; }
   void Field(const FieldSpec& spec, std::filesystem::path* value) override {
-    Key(spec) << YAML::DoubleQuoted << value->string();
+    Key(spec) << value->string();
   }
   void Field(const FieldSpec& spec, std::vector<std::string>* value) override {
     Key(spec) << YAML::Flow << *value;

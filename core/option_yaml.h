@@ -34,7 +34,7 @@ void ReadOptionFields(const YamlMap& map, const std::function<void(OptionVisitor
                       OptionSections* sections = nullptr, const std::string& path = "");
 
 // Emits the fields as `key: value` entries into the emitter's open mapping: numbers at full
-// precision (YamlNumber), strings and paths double-quoted, lists in flow style, enums by name,
+// precision (YamlNumber), strings and paths plain where that reads back the same (quoted otherwise), lists in flow style, enums by name,
 // sections as nested block mappings.
 void EmitOptionFields(YAML::Emitter& out, const std::function<void(OptionVisitor&)>& fields);
 
