@@ -89,8 +89,9 @@ class YamlFieldWriter final : public OptionVisitor {
     Key(spec) << static_cast<unsigned long long>(*value);
   }
   void Field(const FieldSpec& spec, double* value) override { Key(spec) << YamlNumber(*value); }
-  // Strings and paths plain where YAML reads them back as the same string (yaml-cpp quotes them
-  // where it would not: "", "yes", "1.5", ": ").
+  // Strings and paths plain; yaml-cpp quotes the ones a plain scalar would not give back (empty,
+  // "null"/"~", a leading special character, ": " or " #" inside). The readers take strings as
+  // strings, so "true" or "1.5" come back unchanged either way.
   void Field(const FieldSpec& spec, std::string* value) override { Key(spec) << *value; }
   void Field(const FieldSpec& spec, std::filesystem::path* value) override {
     Key(spec) << value->string();
