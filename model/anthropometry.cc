@@ -3,6 +3,8 @@
 #include <cmath>
 #include <cstdio>
 
+#include "core/option_fields.h"
+
 namespace legtrack {
 namespace {
 
@@ -128,6 +130,20 @@ AnthropometricMeasures AnthropometricMeasures::Resolved() const {
   fill(r.thigh_girth, kThighGirth * girth_scale);
   fill(r.shank_girth, kShankGirth * girth_scale);
   return r;
+}
+
+void VisitFields(AnthropometricMeasures& m, OptionVisitor& v) {
+  v.Field({"height", "Standing height, m"}, &m.height);
+  v.Field({"mass", "Body mass, kg"}, &m.mass);
+  v.Field({"thigh_length", "Hip to knee joint centre, m (0: 0.245 x height)"}, &m.thigh_length);
+  v.Field({"shank_length", "Knee to ankle joint centre, m (0: 0.246 x height)"}, &m.shank_length);
+  v.Field({"ankle_height", "Ankle centre above the sole, m (0: 0.039 x height)"}, &m.ankle_height);
+  v.Field({"foot_length", "Heel to toe tip, m (0: 0.152 x height)"}, &m.foot_length);
+  v.Field({"foot_breadth", "Foot breadth, m (0: 0.055 x height)"}, &m.foot_breadth);
+  v.Field({"hip_width", "Distance between hip joint centres, m (0: 0.52 x 0.191 x height)"}, &m.hip_width);
+  v.Field({"pelvis_girth", "Hip circumference, m (0: from height and mass)"}, &m.pelvis_girth);
+  v.Field({"thigh_girth", "Mid-thigh circumference, m (0: from height and mass)"}, &m.thigh_girth);
+  v.Field({"shank_girth", "Calf circumference, m (0: from height and mass)"}, &m.shank_girth);
 }
 
 }  // namespace legtrack

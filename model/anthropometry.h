@@ -72,4 +72,8 @@ struct AnthropometricMeasures {
   friend bool operator==(const AnthropometricMeasures&, const AnthropometricMeasures&) = default;
 };
 
+class OptionVisitor;
+// The fields of AnthropometricMeasures as declared options (core/option_fields.h).
+void VisitFields(AnthropometricMeasures& options, OptionVisitor& visit);
+
 }  // namespace legtrack

@@ -6,6 +6,7 @@
 #include <vector>
 
 #include "core/error.h"
+#include "core/option_fields.h"
 
 namespace legtrack {
 namespace {
@@ -122,6 +123,14 @@ bool MeshGeneratorOptions::IsValid(std::string* error) const {
     if (value < 3 || value > 200) return fail(std::string(name) + " must be in [3, 200]");
   }
   return true;
+}
+
+void VisitFields(MeshGeneratorOptions& m, OptionVisitor& v) {
+  v.Field({"points_around", "Vertices per cross-section"}, &m.points_around);
+  v.Field({"pelvis_rings", "Cross-sections of the pelvis"}, &m.pelvis_rings);
+  v.Field({"thigh_rings", "Cross-sections per thigh"}, &m.thigh_rings);
+  v.Field({"shank_rings", "Cross-sections per shank"}, &m.shank_rings);
+  v.Field({"foot_rings", "Cross-sections per foot"}, &m.foot_rings);
 }
 
 LegModelDefinition GenerateLegModelDefinition(const AnthropometricMeasures& input,

@@ -51,6 +51,10 @@ struct MeshGeneratorOptions {
   bool IsValid(std::string* error) const;
 };
 
+class OptionVisitor;
+// The fields of MeshGeneratorOptions as declared options (core/option_fields.h).
+void VisitFields(MeshGeneratorOptions& options, OptionVisitor& visit);
+
 // The model definition for `measures` (resolved; see AnthropometricMeasures::Resolved), with joint
 // limits from LiteratureJointLimits(). InputError naming the field for invalid measures or options.
 LegModelDefinition GenerateLegModelDefinition(const AnthropometricMeasures& measures,

@@ -10,6 +10,7 @@
 #include "core/csv.h"
 #include "core/enum_names.h"
 #include "core/error.h"
+#include "core/option_fields.h"
 #include "core/text.h"
 #include "model/anthropometry.h"
 
@@ -438,6 +439,53 @@ std::string JointLimitPolicyToString(JointLimitPolicy policy) { return EnumToNam
 
 JointLimitPolicy StringToJointLimitPolicy(const std::string& text, const std::string& where) {
   return EnumFromName(kJointLimitPolicyNames, text, where, "joint limit policy");
+}
+
+// ---- Declared fields ------------------------------------------------------------------------------
+// Flags only for the fields legtrack-model pose has always had (speed, rate, cycles, seed); the
+// others are read from YAML.
+
+void VisitFields(WalkingOptions& w, OptionVisitor& v) {
+  v.Field({"speed", "Generated walking: speed, m/s"}, &w.speed);
+  v.Field({"cadence", "Steps per minute (0: from the stride length)", kNoFlag}, &w.cadence);
+  v.Field({"stride_length", "Stride length, m (0: from the cadence)", kNoFlag}, &w.stride_length);
+  v.Field({"treadmill", "Walk on the spot", kNoFlag}, &w.treadmill);
+  v.Field({"vertical_excursion", "Peak-to-peak vertical pelvis excursion, m", kNoFlag}, &w.vertical_excursion);
+  v.Field({"lateral_excursion", "Peak-to-peak lateral pelvis excursion, m", kNoFlag}, &w.lateral_excursion);
+  v.Field({"stride_time_cv", "Stride-time coefficient of variation", kNoFlag}, &w.stride_time_cv);
+  v.Field({"amplitude_cv", "Relative SD of each joint's amplitude per stride", kNoFlag}, &w.amplitude_cv);
+  v.Field({"offset_sd", "SD of each joint's offset per stride, rad", kNoFlag}, &w.offset_sd);
+}
+
+void VisitFields(JumpingJackOptions& j, OptionVisitor& v) {
+  v.Field({"jump_rate", "Jumps per minute", kNoFlag}, &j.jump_rate);
+  v.Field({"jump_height", "Apex height of a flight, m", kNoFlag}, &j.jump_height);
+  v.Field({"hip_abduction", "Hip abduction with the feet apart, rad", kNoFlag}, &j.hip_abduction);
+  v.Field({"hip_external_rotation", "External hip rotation with the feet apart, rad", kNoFlag},
+          &j.hip_external_rotation);
+  v.Field({"knee_flexion", "Peak knee flexion in contact, rad (0: derived)", kNoFlag}, &j.knee_flexion);
+  v.Field({"flight_knee_flexion", "Knee flexion in flight, rad", kNoFlag}, &j.flight_knee_flexion);
+  v.Field({"flight_hip_flexion", "Hip flexion in flight, rad", kNoFlag}, &j.flight_hip_flexion);
+  v.Field({"ankle_plantarflexion", "Ankle plantarflexion in flight, rad", kNoFlag}, &j.ankle_plantarflexion);
+  v.Field({"ankle_share", "Fraction of the contact knee flexion taken up by the ankle", kNoFlag}, &j.ankle_share);
+  v.Field({"amplitude_cv", "Relative SD of the angle amplitudes per cycle", kNoFlag}, &j.amplitude_cv);
+}
+
+void VisitFields(MotionOptions& o, OptionVisitor& v) {
+  VisitChoice(v, {"kind", "walking or jumping_jack", kNoFlag}, &o.kind, kMotionKindNames, "motion kind");
+  v.Field({"sample_rate", "Generated motion: frame rate, Hz", "--rate"}, &o.sample_rate);
+  v.Field({"num_cycles", "Generated motion: number of cycles", "--cycles"}, &o.num_cycles);
+  v.Field({"random_seed", "Generated motion: seed of the cycle-to-cycle variation", "--seed"}, &o.random_seed);
+  v.Field({"body_height", "Body height for the default pelvis height, m", kNoFlag}, &o.body_height);
+  v.Field({"pelvis_height", "Standing height of the pelvis origin, m (0: from the body height)", kNoFlag},
+          &o.pelvis_height);
+  v.Field({"start_x", "Start of the pelvis, world x, m", kNoFlag}, &o.start_x);
+  v.Field({"start_y", "Start of the pelvis, world y, m", kNoFlag}, &o.start_y);
+  v.Field({"heading", "Direction of progression about world z from +x, rad", kNoFlag}, &o.heading);
+  VisitChoice(v, {"limit_policy", "An angle beyond its joint limit: reject or clamp", kNoFlag}, &o.limit_policy,
+              kJointLimitPolicyNames, "joint limit policy");
+  v.Section({"walking", "Generated walking", "--"}, [&] { VisitFields(o.walking, v); });
+  v.Section({"jumping_jack", "Generated jumping jack", kNoFlag}, [&] { VisitFields(o.jumping_jack, v); });
 }
 
 // ---- Motion ---------------------------------------------------------------------------------------

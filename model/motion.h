@@ -214,6 +214,13 @@ struct MotionOptions {
   double ResolvedPelvisHeight() const;
 };
 
+class OptionVisitor;
+// The fields of the motion options as declared options (core/option_fields.h). MotionOptions's
+// joint_limits are not among them (a model file gives them).
+void VisitFields(WalkingOptions& options, OptionVisitor& visit);
+void VisitFields(JumpingJackOptions& options, OptionVisitor& visit);
+void VisitFields(MotionOptions& options, OptionVisitor& visit);
+
 // The most frames GenerateMotion makes (about 200 MB of poses).
 inline constexpr double kMaxGeneratedFrames = 1e6;
 

@@ -104,49 +104,6 @@ void VisitFields(RingRigOptions& r, OptionVisitor& v) {
   v.Field({"perturbation_limit"}, &r.perturbation_limit);
   v.Field({"camera_names"}, &r.camera_names);
 }
-void VisitFields(AnthropometricMeasures& m, OptionVisitor& v) {
-  v.Field({"height"}, &m.height);
-  v.Field({"mass"}, &m.mass);
-  v.Field({"thigh_length"}, &m.thigh_length);
-  v.Field({"shank_length"}, &m.shank_length);
-  v.Field({"ankle_height"}, &m.ankle_height);
-  v.Field({"foot_length"}, &m.foot_length);
-  v.Field({"foot_breadth"}, &m.foot_breadth);
-  v.Field({"hip_width"}, &m.hip_width);
-  v.Field({"pelvis_girth"}, &m.pelvis_girth);
-  v.Field({"thigh_girth"}, &m.thigh_girth);
-  v.Field({"shank_girth"}, &m.shank_girth);
-}
-void VisitFields(MeshGeneratorOptions& m, OptionVisitor& v) {
-  v.Field({"points_around"}, &m.points_around);
-  v.Field({"pelvis_rings"}, &m.pelvis_rings);
-  v.Field({"thigh_rings"}, &m.thigh_rings);
-  v.Field({"shank_rings"}, &m.shank_rings);
-  v.Field({"foot_rings"}, &m.foot_rings);
-}
-void VisitFields(WalkingOptions& w, OptionVisitor& v) {
-  v.Field({"speed"}, &w.speed);
-  v.Field({"cadence"}, &w.cadence);
-  v.Field({"stride_length"}, &w.stride_length);
-  v.Field({"treadmill"}, &w.treadmill);
-  v.Field({"vertical_excursion"}, &w.vertical_excursion);
-  v.Field({"lateral_excursion"}, &w.lateral_excursion);
-  v.Field({"stride_time_cv"}, &w.stride_time_cv);
-  v.Field({"amplitude_cv"}, &w.amplitude_cv);
-  v.Field({"offset_sd"}, &w.offset_sd);
-}
-void VisitFields(JumpingJackOptions& j, OptionVisitor& v) {
-  v.Field({"jump_rate"}, &j.jump_rate);
-  v.Field({"jump_height"}, &j.jump_height);
-  v.Field({"hip_abduction"}, &j.hip_abduction);
-  v.Field({"hip_external_rotation"}, &j.hip_external_rotation);
-  v.Field({"knee_flexion"}, &j.knee_flexion);
-  v.Field({"flight_knee_flexion"}, &j.flight_knee_flexion);
-  v.Field({"flight_hip_flexion"}, &j.flight_hip_flexion);
-  v.Field({"ankle_plantarflexion"}, &j.ankle_plantarflexion);
-  v.Field({"ankle_share"}, &j.ankle_share);
-  v.Field({"amplitude_cv"}, &j.amplitude_cv);
-}
 void VisitFields(PixelNoiseOptions& o, OptionVisitor& v) {
   v.Field({"fraction"}, &o.fraction);
   v.Field({"per_channel"}, &o.per_channel);

@@ -281,15 +281,11 @@ ScenarioOptions ReadScenario(const std::filesystem::path& path);
 // The same from text; `name` stands for the file in messages, `base_dir` resolves relative paths.
 ScenarioOptions ParseScenario(const std::string& text, const std::string& name,
                               const std::filesystem::path& base_dir = {});
-// Command-line overrides of a scenario (legtrack-simulate). Unset fields leave the scenario alone.
 // The plain-valued sections of a scenario as declared fields (core/option_fields.h), in the order
-// ScenarioToYaml writes them.
+// ScenarioToYaml writes them (the subject's measures and mesh, the walking and jumping jack: their
+// lists are beside them in model/).
 class OptionVisitor;
 void VisitFields(RingRigOptions& options, OptionVisitor& visit);
-void VisitFields(AnthropometricMeasures& options, OptionVisitor& visit);
-void VisitFields(MeshGeneratorOptions& options, OptionVisitor& visit);
-void VisitFields(WalkingOptions& options, OptionVisitor& visit);
-void VisitFields(JumpingJackOptions& options, OptionVisitor& visit);
 void VisitFields(PixelNoiseOptions& options, OptionVisitor& visit);
 void VisitFields(BoxOcclusionOptions& options, OptionVisitor& visit);
 void VisitFields(BarOcclusionOptions& options, OptionVisitor& visit);
@@ -302,6 +298,7 @@ void VisitFields(ScanOptions& options, OptionVisitor& visit);
 void VisitFields(CalibrationViewOptions& options, OptionVisitor& visit);
 void VisitFields(OutputOptions& options, OptionVisitor& visit);
 
+// Overrides of a scenario given on a command line. Unset fields leave the scenario alone.
 struct ScenarioOverrides {
   std::optional<int> num_frames;   // frames, in [1, kMaxSessionFrames]
   std::string image_size;          // "WxH", e.g. "640x480": the generated ring's image size
@@ -309,8 +306,8 @@ struct ScenarioOverrides {
   std::uint64_t random_seed = 0;
   std::optional<int> num_threads;  // num_threads, in [0, 1024]
 };
-// Applies the overrides and validates the result. InputError naming the flag (--frames, --size,
-// --threads) for a value out of range (--frames 0 included), and --size with a rig file.
+// Applies the overrides and validates the result. InputError naming the command-line option (frames,
+// size, threads) for a value out of range (0 frames included), and for a size with a rig file.
 void ApplyOverrides(const ScenarioOverrides& overrides, ScenarioOptions* scenario);
 
 // The resolved scenario as YAML (every field, in the layout above; no preset key: it is resolved),
