@@ -32,30 +32,24 @@ int Run(int argc, char** argv) {
   legtrack::OptionFlags build_flags(build_cmd, build);
 
   std::string prior_path;
-  bool no_loto = false;
+  legtrack::PriorInfoOptions info;
   CLI::App* info_cmd = app.add_subcommand("info", "Print N, rate, sigma by each rule, NN statistics, ranges");
   info_cmd->add_option("prior", prior_path, "Prior file (YAML)")->required();
-  info_cmd->add_flag("--no-leave-one-trial-out", no_loto, "Skip the (slower) leave-one-trial-out rule");
+  legtrack::OptionFlags info_flags(info_cmd, info);
 
-  std::string queries, search = "auto";
-  int threads = 1;
-  double tolerance = legtrack::ParzenPriorOptions{}.log_density_tolerance;
+  std::string queries;
+  legtrack::EvalPriorOptions eval;
   CLI::App* eval_cmd = app.add_subcommand("eval", "Query CSV -> log_density and d_<joint> CSV");
   eval_cmd->add_option("prior", prior_path, "Prior file (YAML)")->required();
   eval_cmd->add_option("queries", queries, "CSV with the prior's joint columns (radians)")->required();
   eval_cmd->add_option("--out", out, "Result CSV")->required();
-  eval_cmd->add_option("--search", search, "auto, brute_force, truncated or block_culled")->capture_default_str();
-  eval_cmd->add_option("--tolerance", tolerance, "Truncated search: bound on the log-density error")
-      ->capture_default_str();
-  eval_cmd->add_option("--threads", threads, "Threads for the queries")->capture_default_str();
+  legtrack::OptionFlags eval_flags(eval_cmd, eval);
 
-  int count = 100;
-  uint64_t seed = 1;
+  legtrack::SamplePriorOptions sample;
   CLI::App* sample_cmd = app.add_subcommand("sample", "Draw poses from the density");
   sample_cmd->add_option("prior", prior_path, "Prior file (YAML)")->required();
-  sample_cmd->add_option("--count", count, "Number of poses")->capture_default_str();
-  sample_cmd->add_option("--seed", seed, "Random seed")->capture_default_str();
   sample_cmd->add_option("--out", out, "CSV to write (the prior's joint columns, radians)")->required();
+  legtrack::OptionFlags sample_flags(sample_cmd, sample);
 
   try {
     app.parse(argc, argv);
@@ -71,16 +65,16 @@ int Run(int argc, char** argv) {
     const legtrack::BuildPriorSummary summary = legtrack::BuildPrior(build);
     legtrack::LogInfo(summary.BriefReport() + "; wrote " + out);
   } else if (*info_cmd) {
-    std::cout << legtrack::PriorInfoReport(prior_path, !no_loto);
+    info_flags.ApplyTo(&info);
+    std::cout << legtrack::PriorInfoReport(prior_path, info);
   } else if (*eval_cmd) {
-    legtrack::ParzenPriorOptions options;
-    options.search = legtrack::StringToDensitySearch(search, "--search");
-    options.log_density_tolerance = tolerance;
-    const int n = legtrack::EvaluatePriorCsv(prior_path, queries, out, options, threads);
+    eval_flags.ApplyTo(&eval);
+    const int n = legtrack::EvaluatePriorCsv(prior_path, queries, out, eval);
     legtrack::LogInfo("evaluated " + legtrack::CountOf(n, "query", "queries") + "; wrote " + out);
   } else if (*sample_cmd) {
-    legtrack::SamplePriorCsv(prior_path, count, seed, out);
-    legtrack::LogInfo("drew " + legtrack::CountOf(count, "pose") + "; wrote " + out);
+    sample_flags.ApplyTo(&sample);
+    legtrack::SamplePriorCsv(prior_path, sample, out);
+    legtrack::LogInfo("drew " + legtrack::CountOf(sample.count, "pose") + "; wrote " + out);
   }
   return 0;
 }

@@ -13,6 +13,7 @@
 #include "core/csv.h"
 #include "core/enum_names.h"
 #include "core/error.h"
+#include "core/option_fields.h"
 #include "core/parallel.h"
 #include "prior/kernel_sum.h"
 #include "core/text.h"
@@ -89,6 +90,15 @@ std::string DensitySearchToString(DensitySearch search) { return EnumToName(kDen
 
 DensitySearch StringToDensitySearch(const std::string& text, const std::string& where) {
   return EnumFromName(kDensitySearchNames, text, where, "density search");
+}
+
+void VisitFields(ParzenPriorOptions& o, OptionVisitor& v) {
+  VisitChoice(v, {"search", "How queries visit the samples"}, &o.search, kDensitySearchNames, "density search");
+  v.Field({"auto_brute_force_max_samples", "Automatic search: brute force up to this many samples", kNoFlag},
+          &o.auto_brute_force_max_samples);
+  v.Field({"log_density_tolerance", "Truncated search: bound on the log-density error", "--tolerance"},
+          &o.log_density_tolerance);
+  v.Field({"radius_margin", "Truncated search: first radius margin, sigmas", kNoFlag}, &o.radius_margin);
 }
 
 void ParzenPriorOptions::Validate() const {

@@ -80,6 +80,10 @@ struct ParzenPriorOptions {
   void Validate() const;
 };
 
+class OptionVisitor;
+// The fields of ParzenPriorOptions as declared options (core/option_fields.h).
+void VisitFields(ParzenPriorOptions& options, OptionVisitor& visit);
+
 // The solver rows of the prior (DESIGN.md "Prior in the solver"). With tau = step * sigma^2 in
 // theta_j <- theta_j + tau * d_t theta_j (eq. 10), the 1/sigma^2 cancels and row k reads, in
 // increments like the image rows:  weight[k] * delta_theta_{joint[k]} = rhs[k],

@@ -136,11 +136,26 @@ BuildPriorSummary BuildPrior(const BuildPriorOptions& options) {
   return summary;
 }
 
-std::string PriorInfoReport(const std::filesystem::path& prior_path, bool leave_one_trial_out) {
+void VisitFields(PriorInfoOptions& o, OptionVisitor& v) {
+  v.Field({"leave_one_trial_out", "Skip the (slower) leave-one-trial-out rule", "!--no-leave-one-trial-out"},
+          &o.leave_one_trial_out);
+}
+
+void VisitFields(EvalPriorOptions& o, OptionVisitor& v) {
+  v.Section({"density", "The density's search", "--"}, [&] { VisitFields(o.density, v); });
+  v.Field({"num_threads", "Threads for the queries", "--threads"}, &o.num_threads);
+}
+
+void VisitFields(SamplePriorOptions& o, OptionVisitor& v) {
+  v.Field({"count", "Number of poses"}, &o.count);
+  v.Field({"seed", "Random seed"}, &o.seed);
+}
+
+std::string PriorInfoReport(const std::filesystem::path& prior_path, const PriorInfoOptions& options) {
   const LoadedPrior prior = LoadPrior(prior_path);
   const TrainingSet& set = prior.training_set;
   KernelWidthOptions kernel_options;
-  kernel_options.leave_one_trial_out = leave_one_trial_out;
+  kernel_options.leave_one_trial_out = options.leave_one_trial_out;
   const KernelWidthReport report = ComputeKernelWidthReport(set.samples, set.trial, kernel_options);
   std::ostringstream out;
   out << "prior: " << prior_path.string() << "\n";
@@ -187,7 +202,8 @@ std::string PriorInfoReport(const std::filesystem::path& prior_path, bool leave_
 }
 
 int EvaluatePriorCsv(const std::filesystem::path& prior_path, const std::filesystem::path& queries_csv,
-                     const std::filesystem::path& out_csv, const ParzenPriorOptions& options, int num_threads) {
+                     const std::filesystem::path& out_csv, const EvalPriorOptions& options) {
+  const int num_threads = options.num_threads;
   if (num_threads < 1 || num_threads > 1024) ThrowInputError("--threads", std::to_string(num_threads) + " is out of range", "Give 1 to 1024 threads");
   const std::string extension = Lower(queries_csv.extension().string());
   if (extension == ".mot" || extension == ".sto") {
@@ -216,7 +232,7 @@ int EvaluatePriorCsv(const std::filesystem::path& prior_path, const std::filesys
       queries(k, static_cast<int>(i)) = v;
     }
   }
-  const ParzenPrior prior = MakeParzenPrior(loaded, options);
+  const ParzenPrior prior = MakeParzenPrior(loaded, options.density);
   Eigen::VectorXd log_density;
   Eigen::MatrixXd gradient;
   prior.EvaluateBatch(queries, &log_density, &gradient, num_threads);
@@ -231,8 +247,9 @@ int EvaluatePriorCsv(const std::filesystem::path& prior_path, const std::filesys
   return static_cast<int>(queries.cols());
 }
 
-void SamplePriorCsv(const std::filesystem::path& prior_path, int count, uint64_t seed,
+void SamplePriorCsv(const std::filesystem::path& prior_path, const SamplePriorOptions& options,
                     const std::filesystem::path& out_csv) {
+  const int count = options.count;
   if (count < 1) ThrowInputError("--count", "must be >= 1");
   const LoadedPrior loaded = LoadPrior(prior_path);
   if (count > kMaxSampledPoses) {
@@ -248,7 +265,7 @@ void SamplePriorCsv(const std::filesystem::path& prior_path, int count, uint64_t
   }
   CheckOutputFile(out_csv, "--out");
   const ParzenPrior prior = MakeParzenPrior(loaded);
-  const Eigen::MatrixXd poses = prior.Sample(count, seed);
+  const Eigen::MatrixXd poses = prior.Sample(count, options.seed);
   std::vector<std::vector<double>> rows(count);
   for (int c = 0; c < count; ++c) rows[c].assign(poses.col(c).data(), poses.col(c).data() + poses.rows());
   WriteNumericCsv(out_csv, loaded.training_set.joint_names, rows);

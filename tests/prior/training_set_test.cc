@@ -3,12 +3,15 @@
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <filesystem>
 #include <numbers>
 
 #include "core/cli.h"
 #include "core/csv.h"
 #include "core/data_dir.h"
+#include "core/option_cli.h"
+#include "core/option_yaml.h"
 #include "core/error.h"
 #include "core/hash.h"
 #include "core/joints.h"
@@ -502,7 +505,7 @@ TEST(PriorTool, EvalOfAnglesInDegreesAndAHugeSampleCountAreRefused) {
               HasSubstr("q.csv line 3, column 'hip_flexion_r': hip_flexion_r reaches 25: that is 1,432 degrees"));
   EXPECT_FALSE(fs::exists(dir / "r.csv"));
   // 2e9 poses ended in bad_alloc; refused at once with what they would cost.
-  const std::string message = ErrorOf([&] { SamplePriorCsv(dir / "prior.yaml", 2000000000, 1, dir / "s.csv"); });
+  const std::string message = ErrorOf([&] { SamplePriorCsv(dir / "prior.yaml", {2000000000, 1}, dir / "s.csv"); });
   EXPECT_THAT(message, HasSubstr("--count 2000000000: 2000000000 poses of 2 joints would take about "));
   EXPECT_THAT(message, HasSubstr("GB of memory and 88.0 GB of CSV; at most 1000000 poses are drawn in one run"));
   EXPECT_FALSE(fs::exists(dir / "s.csv"));
@@ -533,7 +536,7 @@ TEST(PriorTool, BuildInfoEvalAndSampleWorkTogether) {
   EXPECT_THAT(info, HasSubstr("knee_angle_r"));
   EXPECT_THAT(info, HasSubstr("; 100 Hz, "));  // the recording's rate, not 99.99999999999999
 
-  SamplePriorCsv(dir / "prior.yaml", 25, 3, dir / "queries.csv");
+  SamplePriorCsv(dir / "prior.yaml", {25, 3}, dir / "queries.csv");
   EXPECT_EQ(EvaluatePriorCsv(dir / "prior.yaml", dir / "queries.csv", dir / "result.csv"), 25);
   const CsvTable result = ReadNumericCsv(dir / "result.csv");
   ASSERT_EQ(result.header.size(), 13u);
@@ -591,6 +594,43 @@ TEST(PriorTool, HelpDescribesEveryOption) {
     ASSERT_THAT(help, HasSubstr("--help")) << command;
     EXPECT_EQ(::legtrack::test::OptionsWithoutDescription(help), std::vector<std::string>{}) << command << ":\n" << help;
   }
+}
+
+// Parses `args` over `options` as legtrack-prior's main does (flags applied over the options).
+template <typename Options>
+Options FromFlags(std::vector<std::string> args, Options options = {}) {
+  CLI::App app{"legtrack-prior"};
+  OptionFlags flags(&app, options);
+  std::reverse(args.begin(), args.end());  // CLI11 takes them last first
+  app.parse(args);
+  flags.ApplyTo(&options);
+  return options;
+}
+
+// info, eval and sample take declared options: their flags keep their names and the fields read
+// from YAML alike.
+TEST(PriorTool, CommandOptionsKeepTheirFlagsAndReadFromYaml) {
+  EXPECT_TRUE(FromFlags<PriorInfoOptions>({}).leave_one_trial_out);
+  EXPECT_FALSE(FromFlags<PriorInfoOptions>({"--no-leave-one-trial-out"}).leave_one_trial_out);
+  const EvalPriorOptions eval = FromFlags<EvalPriorOptions>({"--search", "truncated", "--tolerance", "1e-6", "--threads", "3"});
+  EXPECT_EQ(eval.density.search, DensitySearch::kTruncated);
+  EXPECT_EQ(eval.density.log_density_tolerance, 1e-6);
+  EXPECT_EQ(eval.num_threads, 3);
+  EXPECT_EQ(FromFlags<EvalPriorOptions>({}).density.search, DensitySearch::kAuto);
+  EXPECT_THAT(ErrorOf([] { FromFlags<EvalPriorOptions>({"--search", "fastest"}); }),
+              HasSubstr("unknown density search 'fastest'. Use one of: auto, brute_force, truncated, block_culled"));
+  EXPECT_THROW(FromFlags<EvalPriorOptions>({"--radius-margin", "2"}), CLI::ParseError);
+  const SamplePriorOptions sample = FromFlags<SamplePriorOptions>({"--count", "7", "--seed", "12"});
+  EXPECT_EQ(sample.count, 7);
+  EXPECT_EQ(sample.seed, 12u);
+  EXPECT_EQ(FromFlags<SamplePriorOptions>({}).count, 100);
+  EXPECT_THAT(ErrorOf([] { FromFlags<SamplePriorOptions>({"--count", "many"}); }), HasSubstr("--count"));
+  EvalPriorOptions yaml;
+  ReadOptions(YamlFile::Parse("density:\n  search: block_culled\n  radius_margin: 2\nnum_threads: 2\n", "eval.yaml").RootMap(),
+              &yaml);
+  EXPECT_EQ(yaml.density.search, DensitySearch::kBlockCulled);
+  EXPECT_EQ(yaml.density.radius_margin, 2.0);
+  EXPECT_EQ(yaml.num_threads, 2);
 }
 
 // legtrack-convert writes a .mot beside the training.csv; eval takes the CSV and says so for the .mot.
