@@ -12,6 +12,7 @@
 #include "core/error.h"
 #include "core/image_file.h"
 #include "core/log.h"
+#include "core/option_fields.h"
 #include "core/output_transaction.h"
 #include "core/progress.h"
 #include "core/text.h"
@@ -176,6 +177,87 @@ Motion GenerateMotionForModel(const LegModel& model, MotionOptions options) {
   options.pelvis_height = model.StandingPose().world_from_pelvis.translation.z();
   options.joint_limits = model.joint_limits();
   return GenerateMotion(options);
+}
+
+// ---- Declared fields ------------------------------------------------------------------------------
+
+namespace {
+
+void VisitEncoding(OptionVisitor& v, PlyEncoding* encoding) {
+  VisitChoice(v, {"encoding", "PLY encoding: binary or ascii", kNoFlag}, encoding, PlyEncodingToString,
+              StringToPlyEncoding, {"binary", "ascii"});
+}
+
+}  // namespace
+
+void VisitFields(PosedMeshOptions& o, OptionVisitor& v) {
+  v.Field({"every", "Write every N-th frame"}, &o.every);
+  VisitEncoding(v, &o.encoding);
+}
+
+void VisitFields(PosePictureOptions& o, OptionVisitor& v) {
+  v.Field({"num_poses", "Poses drawn in DIR/poses.png", "--picture-poses"}, &o.num_poses);
+  v.Field({"panel_width", "Width of one panel, px", kNoFlag}, &o.panel_width);
+  v.Field({"panel_height", "Height of one panel, px", kNoFlag}, &o.panel_height);
+  v.Field({"supersample", "Supersampling of the renderer", kNoFlag}, &o.supersample);
+  v.Field({"legend", "A legend strip under the panels", kNoFlag}, &o.legend);
+}
+
+void VisitFields(PoseFolderOptions& o, OptionVisitor& v) {
+  v.Section({"meshes", "The posed meshes", "--"}, [&] { VisitFields(o.meshes, v); });
+  v.Field({"write_motion", "Also write the motion as angles.csv and angles.mot", kNoFlag}, &o.write_motion);
+  v.Field({"motion_name", "Name of the motion in angles.mot", kNoFlag}, &o.motion_name);
+  v.Field({"picture", "Do not draw DIR/poses.png", "!--no-picture"}, &o.picture);
+  v.Section({"picture_options", "The picture poses.png", "--"}, [&] { VisitFields(o.picture_options, v); });
+}
+
+void VisitFields(ModelFileOptions& o, OptionVisitor& v) {
+  v.Field({"name", "Model name written into the file"}, &o.name);
+  v.Section({"mesh", "The generated mesh", "--"}, [&] { VisitFields(o.mesh, v); });
+  VisitEncoding(v, &o.encoding);
+}
+
+void VisitFields(MeasuredModelOptions& o, OptionVisitor& v) {
+  v.Section({"measures", "The subject's measures", "--"}, [&] { VisitFields(o.measures, v); });
+  VisitFields(o.file, v);
+}
+
+void VisitFields(PoseCommandOptions& o, OptionVisitor& v) {
+  v.Field({"motion",
+           "Generate the motion instead: walking or jumping_jack (also writes angles.csv and angles.mot into the "
+           "output folder)"},
+          &o.motion);
+  v.Section({"generator", "The generated motion", "--"}, [&] { VisitFields(o.generator, v); });
+  v.Section({"folder", "The folder written", "--"}, [&] { VisitFields(o.folder, v); });
+}
+
+std::vector<std::filesystem::path> PoseModel(const std::filesystem::path& model_path,
+                                             const std::filesystem::path& pose_csv,
+                                             const std::filesystem::path& out_dir,
+                                             const PoseCommandOptions& options) {
+  // Every option validated before anything is read or written.
+  PoseFolderOptions folder = options.folder;
+  std::string error;
+  if (folder.picture && !folder.picture_options.IsValid(&error)) ThrowInputError("--picture-poses", error);
+  if (!folder.IsValid(&error)) ThrowInputError("legtrack-model pose", error);
+  MotionOptions generator = options.generator;
+  if (!options.motion.empty()) {
+    if (!pose_csv.empty()) ThrowInputError("legtrack-model pose", "give the motion with --pose-csv FILE or --motion, not both");
+    generator.kind = StringToMotionKind(options.motion, "--motion");
+  } else if (pose_csv.empty()) {
+    ThrowInputError("legtrack-model pose", "give the motion with --pose-csv FILE or --motion walking|jumping_jack");
+  }
+  CheckOutputFolder(out_dir, "--out");
+  const LegModel model = ReadLegModel(model_path);
+  Motion motion;
+  if (!options.motion.empty()) {
+    motion = GenerateMotionForModel(model, generator);
+    folder.write_motion = true;
+    folder.motion_name = MotionKindToString(generator.kind);
+  } else {
+    motion = ReadMotionCsv(pose_csv);
+  }
+  return WritePoseFolder(model, motion, out_dir, folder);
 }
 
 bool PosePictureOptions::IsValid(std::string* error) const {

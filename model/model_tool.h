@@ -15,6 +15,8 @@
 
 namespace legtrack {
 
+class OptionVisitor;
+
 struct PosedMeshOptions {
   // Write every N-th frame of the motion (1: all). Range >= 1.
   int every = 1;
@@ -23,6 +25,7 @@ struct PosedMeshOptions {
 
   bool IsValid(std::string* error) const;
 };
+void VisitFields(PosedMeshOptions& options, OptionVisitor& visit);
 
 // Writes <out_dir>/frame_<frame, 6 digits>.ply (world frame, segment colours) for every selected
 // frame, and <out_dir>/pose_meshes.yaml with the resolved options and the program version: a
@@ -51,6 +54,22 @@ std::filesystem::path WriteGeneratedModel(const std::filesystem::path& yaml_path
                                           const MeshGeneratorOptions& mesh_options = {},
                                           PlyEncoding encoding = PlyEncoding::kBinary);
 
+// The options of a generated model file (`legtrack-model generic`: the generic measures).
+struct ModelFileOptions {
+  // Model name written into the file.
+  std::string name = "generic";
+  MeshGeneratorOptions mesh;
+  PlyEncoding encoding = PlyEncoding::kBinary;
+};
+void VisitFields(ModelFileOptions& options, OptionVisitor& visit);
+
+// The options of a model for a subject's measures (`legtrack-model measured`).
+struct MeasuredModelOptions {
+  AnthropometricMeasures measures;
+  ModelFileOptions file{"measured"};
+};
+void VisitFields(MeasuredModelOptions& options, OptionVisitor& visit);
+
 // GenerateMotion for this model: the pelvis height comes from the model's standing pose (so the
 // feet of the generated motion reach the model's floor), the joint limits from the model file.
 // Other fields of `options` are used as given.
@@ -71,6 +90,7 @@ struct PosePictureOptions {
 
   bool IsValid(std::string* error) const;
 };
+void VisitFields(PosePictureOptions& options, OptionVisitor& visit);
 
 struct PoseFolderOptions {
   PosedMeshOptions meshes;
@@ -83,6 +103,27 @@ struct PoseFolderOptions {
 
   bool IsValid(std::string* error) const;
 };
+void VisitFields(PoseFolderOptions& options, OptionVisitor& visit);
+
+// The options of `legtrack-model pose`: the motion, read or generated, and the folder written.
+struct PoseCommandOptions {
+  // The motion generated for the model when no angles file is given: "walking" or "jumping_jack"
+  // ("": none).
+  std::string motion;
+  // Its options (the kind comes from `motion`; the pelvis height and joint limits from the model).
+  MotionOptions generator;
+  // The folder; a generated motion sets write_motion and motion_name.
+  PoseFolderOptions folder;
+};
+void VisitFields(PoseCommandOptions& options, OptionVisitor& visit);
+
+// Poses the model of `model_path` through the angles CSV `pose_csv` or, with pose_csv empty, through
+// options.motion generated for it, into the folder `out_dir` (WritePoseFolder). Every option and the
+// output folder are checked before anything is read or written. Returns the meshes' final paths.
+std::vector<std::filesystem::path> PoseModel(const std::filesystem::path& model_path,
+                                             const std::filesystem::path& pose_csv,
+                                             const std::filesystem::path& out_dir,
+                                             const PoseCommandOptions& options);
 
 inline constexpr Bgr8 kPoseRightLegColour = Bgr8::FromRgb(214, 39, 40);   // red
 inline constexpr Bgr8 kPoseLeftLegColour = Bgr8::FromRgb(31, 119, 180);   // blue

@@ -11,7 +11,7 @@ legtrack_add_test(model_test
 legtrack_add_test(model_tool_test
   SOURCES
     model_tool_test.cc
-  DEPS legtrack::model_tool legtrack::core_io
+  DEPS legtrack::model_tool legtrack::core_io CLI11::CLI11
   E2E "ModelTool.CommandLineWritesModelsAndMeshesAndRejectsBadInput:ModelTool.HelpDescribesEveryOptionAndToolFlagsMayFollowTheSubcommand:ModelTool.TheToolValidatesBeforeWritingAndAFullDiskLeavesNothing"
 )
 add_dependencies(model_tool_test legtrack-model)

@@ -1,5 +1,6 @@
 // The legtrack-model tool: posed meshes from a motion, pictures, and the executable itself. A test
 // executable of its own because the picture path links OpenCV's imgcodecs.
+#include <algorithm>
 #include <filesystem>
 
 #include <gmock/gmock.h>
@@ -10,6 +11,8 @@
 #include "core/csv.h"
 #include "core/error.h"
 #include "core/image_file.h"
+#include "core/option_cli.h"
+#include "core/option_yaml.h"
 #include "core/output_transaction.h"
 #include "model/kinematics.h"
 #include "model/mesh_ply.h"
@@ -49,6 +52,114 @@ TEST(ModelTool, DefaultOptionsValidateAndBadOnesAreNamed) {
   bad.num_poses = 0;
   EXPECT_FALSE(bad.IsValid(&error));
   EXPECT_THAT(error, HasSubstr("num_poses"));
+}
+
+// Parses `args` over `options` as legtrack-model's main does (flags applied over the options).
+template <typename Options>
+Options FromFlags(std::vector<std::string> args, Options options = {}) {
+  CLI::App app{"legtrack-model"};
+  OptionFlags flags(&app, options);
+  std::reverse(args.begin(), args.end());  // CLI11 takes them last first
+  app.parse(args);
+  flags.ApplyTo(&options);
+  return options;
+}
+
+template <typename Options>
+Options FromYaml(const std::string& text) {
+  Options options;
+  ReadOptions(YamlFile::Parse(text, "options.yaml").RootMap(), &options);
+  return options;
+}
+
+// The subcommands' options are declared fields: every flag they had keeps its name and sets the same
+// field, no field gained a flag, and the same fields read from YAML.
+TEST(ModelTool, CommandOptionsKeepTheirFlagsAndReadFromYaml) {
+  const MeasuredModelOptions measured = FromFlags<MeasuredModelOptions>(
+      {"--height", "1.72", "--mass", "65", "--thigh-length", "0.42", "--shank-length", "0.41", "--ankle-height",
+       "0.07", "--foot-length", "0.26", "--foot-breadth", "0.1", "--hip-width", "0.17", "--pelvis-girth", "0.9",
+       "--thigh-girth", "0.5", "--shank-girth", "0.36", "--name", "s1", "--points-around", "16", "--pelvis-rings",
+       "5", "--thigh-rings", "6", "--shank-rings", "7", "--foot-rings", "8"});
+  const AnthropometricMeasures& m = measured.measures;
+  EXPECT_EQ(m.height, 1.72);
+  EXPECT_EQ(m.mass, 65);
+  EXPECT_EQ(m.thigh_length, 0.42);
+  EXPECT_EQ(m.shank_length, 0.41);
+  EXPECT_EQ(m.ankle_height, 0.07);
+  EXPECT_EQ(m.foot_length, 0.26);
+  EXPECT_EQ(m.foot_breadth, 0.1);
+  EXPECT_EQ(m.hip_width, 0.17);
+  EXPECT_EQ(m.pelvis_girth, 0.9);
+  EXPECT_EQ(m.thigh_girth, 0.5);
+  EXPECT_EQ(m.shank_girth, 0.36);
+  EXPECT_EQ(measured.file.name, "s1");
+  const MeshGeneratorOptions& mesh = measured.file.mesh;
+  EXPECT_EQ(mesh.points_around, 16);
+  EXPECT_EQ(mesh.pelvis_rings, 5);
+  EXPECT_EQ(mesh.thigh_rings, 6);
+  EXPECT_EQ(mesh.shank_rings, 7);
+  EXPECT_EQ(mesh.foot_rings, 8);
+  EXPECT_EQ(FromFlags<ModelFileOptions>({}).name, "generic");
+  EXPECT_EQ(FromFlags<MeasuredModelOptions>({}).file.name, "measured");
+  EXPECT_EQ(FromFlags<ModelFileOptions>({"--foot-rings", "4"}).mesh.foot_rings, 4);
+
+  const PoseCommandOptions pose =
+      FromFlags<PoseCommandOptions>({"--motion", "jumping_jack", "--cycles", "2", "--rate", "50", "--speed", "1.1",
+                                     "--seed", "9", "--every", "3", "--picture-poses", "4", "--no-picture"});
+  EXPECT_EQ(pose.motion, "jumping_jack");
+  EXPECT_EQ(pose.generator.num_cycles, 2);
+  EXPECT_EQ(pose.generator.sample_rate, 50);
+  EXPECT_EQ(pose.generator.walking.speed, 1.1);
+  EXPECT_EQ(pose.generator.random_seed, 9u);
+  EXPECT_EQ(pose.folder.meshes.every, 3);
+  EXPECT_EQ(pose.folder.picture_options.num_poses, 4);
+  EXPECT_FALSE(pose.folder.picture);
+  EXPECT_TRUE(FromFlags<PoseCommandOptions>({}).folder.picture);
+  for (const char* flag : {"--cadence", "--num-cycles", "--kind", "--encoding", "--write-motion", "--legend"}) {
+    EXPECT_THROW(FromFlags<PoseCommandOptions>({flag, "1"}), CLI::ParseError) << flag;
+  }
+  EXPECT_THAT(ErrorOf([] { FromFlags<MeasuredModelOptions>({"--height", "tall"}); }), HasSubstr("--height"));
+
+  const PoseCommandOptions yaml = FromYaml<PoseCommandOptions>(
+      "motion: walking\ngenerator:\n  num_cycles: 3\n  walking:\n    cadence: 100\nfolder:\n  meshes:\n"
+      "    every: 5\n    encoding: ascii\n  picture: false\n");
+  EXPECT_EQ(yaml.motion, "walking");
+  EXPECT_EQ(yaml.generator.num_cycles, 3);
+  EXPECT_EQ(yaml.generator.walking.cadence, 100);
+  EXPECT_EQ(yaml.folder.meshes.every, 5);
+  EXPECT_EQ(yaml.folder.meshes.encoding, PlyEncoding::kAscii);
+  EXPECT_FALSE(yaml.folder.picture);
+  YAML::Emitter out;
+  out << YAML::BeginMap;
+  EmitOptions(out, yaml);
+  out << YAML::EndMap;
+  YAML::Emitter again;
+  again << YAML::BeginMap;
+  EmitOptions(again, FromYaml<PoseCommandOptions>(out.c_str()));
+  again << YAML::EndMap;
+  EXPECT_EQ(std::string(again.c_str()), std::string(out.c_str()));
+  EXPECT_EQ(FromYaml<MeasuredModelOptions>("measures:\n  height: 1.6\nname: x\nmesh:\n  thigh_rings: 9\n").measures.height,
+            1.6);
+}
+
+// The pose command's checks, in the library: the motion and the options before the model is read.
+TEST(ModelTool, PoseModelChecksTheMotionAndOptionsBeforeReadingAnything) {
+  const fs::path dir = TempDir("pose_model");
+  PoseCommandOptions options;
+  auto pose = [&](const fs::path& csv) { return ErrorOf([&] { PoseModel(dir / "none.yaml", csv, dir / "out", options); }); };
+  EXPECT_THAT(pose({}), HasSubstr("give the motion with --pose-csv FILE or --motion walking|jumping_jack"));
+  options.motion = "running";
+  EXPECT_THAT(pose({}), HasSubstr("--motion: unknown motion kind 'running'. Use one of: walking, jumping_jack"));
+  options.motion = "walking";
+  EXPECT_THAT(pose(dir / "a.csv"), HasSubstr("not both"));
+  options.folder.picture_options.num_poses = 0;
+  EXPECT_THAT(pose({}), HasSubstr("--picture-poses: num_poses must be in [1, 64]"));
+  options.folder.picture_options.num_poses = 8;
+  options.folder.meshes.every = 0;
+  EXPECT_THAT(pose({}), HasSubstr("every must be at least 1"));
+  options.folder.meshes.every = 1;
+  EXPECT_THAT(pose({}), HasSubstr((dir / "none.yaml").string()));  // all checked: the model is read
+  EXPECT_FALSE(fs::exists(dir / "out"));
 }
 
 TEST(ModelTool, PosedMeshesFollowTheAnglesCsv) {
