@@ -66,7 +66,7 @@ void VisitFields(ModelFileOptions& options, OptionVisitor& visit);
 // The options of a model for a subject's measures (`legtrack-model measured`).
 struct MeasuredModelOptions {
   AnthropometricMeasures measures;
-  ModelFileOptions file{"measured"};
+  ModelFileOptions file{"measured", {}, PlyEncoding::kBinary};
 };
 void VisitFields(MeasuredModelOptions& options, OptionVisitor& visit);
 
