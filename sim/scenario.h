@@ -281,15 +281,11 @@ ScenarioOptions ReadScenario(const std::filesystem::path& path);
 // The same from text; `name` stands for the file in messages, `base_dir` resolves relative paths.
 ScenarioOptions ParseScenario(const std::string& text, const std::string& name,
                               const std::filesystem::path& base_dir = {});
-// Command-line overrides of a scenario (legtrack-simulate). Unset fields leave the scenario alone.
 // The plain-valued sections of a scenario as declared fields (core/option_fields.h), in the order
-// ScenarioToYaml writes them.
+// ScenarioToYaml writes them (the subject's measures and mesh, the walking and jumping jack: their
+// lists are beside them in model/).
 class OptionVisitor;
 void VisitFields(RingRigOptions& options, OptionVisitor& visit);
-void VisitFields(AnthropometricMeasures& options, OptionVisitor& visit);
-void VisitFields(MeshGeneratorOptions& options, OptionVisitor& visit);
-void VisitFields(WalkingOptions& options, OptionVisitor& visit);
-void VisitFields(JumpingJackOptions& options, OptionVisitor& visit);
 void VisitFields(PixelNoiseOptions& options, OptionVisitor& visit);
 void VisitFields(BoxOcclusionOptions& options, OptionVisitor& visit);
 void VisitFields(BarOcclusionOptions& options, OptionVisitor& visit);
@@ -302,6 +298,7 @@ void VisitFields(ScanOptions& options, OptionVisitor& visit);
 void VisitFields(CalibrationViewOptions& options, OptionVisitor& visit);
 void VisitFields(OutputOptions& options, OptionVisitor& visit);
 
+// Overrides of a scenario given on a command line. Unset fields leave the scenario alone.
 struct ScenarioOverrides {
   std::optional<int> num_frames;   // frames, in [1, kMaxSessionFrames]
   std::string image_size;          // "WxH", e.g. "640x480": the generated ring's image size
