@@ -118,8 +118,8 @@ void VisitFields(CalibrationOptions& o, OptionVisitor& v) {
 
 void VisitFields(CalibrateCommandOptions& o, OptionVisitor& v) {
   VisitFields(o.calibration, v);
-  v.Section({"detection", "Detection from images, as `detect` does", "--"},
-            [&] { VisitDetectionFields(o.detection, v, /*threads=*/false); });
+  // The detection's fields at the top, as `detect` has them, so both name a field alike.
+  VisitDetectionFields(o.detection, v, /*threads=*/false);
 }
 
 DetectionRunOptions CalibrateCommandOptions::ResolvedDetection() const {

@@ -95,6 +95,10 @@ class OptionFlags {
       const std::string raw = FlagText(spec);
       if (raw.empty()) return;
       const bool negated = raw[0] == '!';
+      if (!negated && *value) {  // on by default: a flag could only say so again, so it takes a value
+        Value(spec, "true", "BOOL");
+        return;
+      }
       const std::string name = negated ? raw.substr(1) : raw;
       const size_t index = Add(spec, name, false);
       auto given = given_;
@@ -103,7 +107,7 @@ class OptionFlags {
                 (*given)[index].values = {negated ? "false" : "true"};
                 ++(*given)[index].count;
               },
-              Help(spec, negated ? "" : (*value ? " (on by default)" : "")))
+              Help(spec, ""))
           ->group(group_);
     }
     void Field(const FieldSpec& spec, int* value) override { Value(spec, std::to_string(*value), "INT"); }

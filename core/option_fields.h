@@ -27,7 +27,9 @@ namespace legtrack {
 // name: nullptr (default) = "--" + the key with '_' as '-', after the section's prefix; a name
 // starting with "--" is taken as written; kNoFlag = read from YAML only. Of a section: nullptr = its
 // fields' flags start with its key and '-' ("--filter-cutoff-hz"), "--" = they have no prefix, another
-// name = that prefix, kNoFlag = none of them has a flag.
+// name = that prefix, kNoFlag = none of them has a flag. A bool's flag takes no value and sets it
+// true, or false when its name starts with '!' ("!--no-pictures"); a bool on by default without '!'
+// takes a value ("--refine-edges false").
 struct FieldSpec {
   const char* key;
   std::string help;

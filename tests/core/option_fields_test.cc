@@ -32,6 +32,7 @@ struct ToyOptions {
   double centre[3] = {0.0, 0.0, 1.0};
   FilterOptions filter;
   int hidden = 1;
+  bool snap = true;
 };
 
 void VisitFields(FilterOptions& o, OptionVisitor& v) {
@@ -49,6 +50,7 @@ void VisitFields(ToyOptions& o, OptionVisitor& v) {
   v.Field({"centre", "Centre, m"}, o.centre, 3);
   v.Section({"filter", "The filter"}, [&] { VisitFields(o.filter, v); });
   v.Field({"hidden", "Only in YAML", kNoFlag}, &o.hidden);
+  v.Field({"snap", "On by default, so its flag takes a value"}, &o.snap);
 }
 
 std::string ToYaml(const ToyOptions& o) {
@@ -140,6 +142,9 @@ TEST(OptionFields, FlagsAreNamedFromTheKeysAndApplyOverTheBase) {
   EXPECT_EQ(o.filter.joints, (std::vector<std::string>{"hip", "knee", "ankle"}));
   EXPECT_EQ(o.seed, 42u);
   EXPECT_EQ(o.hidden, 1);
+  EXPECT_FALSE(FromArgs({"--snap", "false"}).snap);
+  EXPECT_TRUE(FromArgs({"--snap", "true"}).snap);
+  EXPECT_THAT(ErrorOf([] { FromArgs({"--snap", "maybe"}); }), HasSubstr("--snap"));
 }
 
 TEST(OptionFields, AFlagValueIsCheckedAsTheYamlKeyIsAndTheErrorNamesTheFlag) {
