@@ -13,6 +13,7 @@
 #include "core/option_cli.h"
 #include "core/option_yaml.h"
 #include "core/yaml_io.h"
+#include "tests/option_flags.h"
 #include "tests/test_util.h"
 
 namespace legtrack {
@@ -30,15 +31,7 @@ std::string OptionsYaml(const ConvertOptions& options) {
 }
 
 // A command line parsed as legtrack-convert's main parses it.
-ConvertRequest FromArgs(std::vector<std::string> args) {
-  CLI::App app{"convert"};
-  ConvertRequest request;
-  const OptionFlags flags(&app, request);
-  std::reverse(args.begin(), args.end());
-  app.parse(args);
-  flags.ApplyTo(&request);
-  return request;
-}
+ConvertRequest FromArgs(std::vector<std::string> args) { return test::ParseOptionFlags<ConvertRequest>(std::move(args)); }
 
 // Every declared option written and read back gives the same options, under convert.yaml's keys.
 TEST(ConvertCommand, OptionsReadBackFromTheirYamlAsWritten) {

@@ -6,6 +6,7 @@
 #include "core/option_fields.h"
 #include "core/option_yaml.h"
 #include "core/yaml_io.h"
+#include "tests/option_flags.h"
 #include "tests/test_util.h"
 
 namespace legtrack {
@@ -69,12 +70,7 @@ ToyOptions FromYaml(const std::string& text, ToyOptions o = {}) {
 
 // Parses a command line over `base` the way a tool's main does.
 ToyOptions FromArgs(std::vector<std::string> args, ToyOptions base = {}) {
-  CLI::App app{"toy"};
-  OptionFlags flags(&app, base);
-  std::reverse(args.begin(), args.end());
-  app.parse(args);
-  flags.ApplyTo(&base);
-  return base;
+  return test::ParseOptionFlags(std::move(args), base);
 }
 
 TEST(OptionFields, YamlRoundTripGivesTheSameOptions) {

@@ -21,6 +21,7 @@
 #include "model/model_tool.h"
 #include "model/motion_io.h"
 #include "tests/cli_help.h"
+#include "tests/option_flags.h"
 #include "tests/test_util.h"
 
 namespace legtrack {
@@ -54,15 +55,10 @@ TEST(ModelTool, DefaultOptionsValidateAndBadOnesAreNamed) {
   EXPECT_THAT(error, HasSubstr("num_poses"));
 }
 
-// Parses `args` over `options` as legtrack-model's main does (flags applied over the options).
+// Parses `args` over `options` as the tool's main does (tests/option_flags.h).
 template <typename Options>
 Options FromFlags(std::vector<std::string> args, Options options = {}) {
-  CLI::App app{"legtrack-model"};
-  OptionFlags flags(&app, options);
-  std::reverse(args.begin(), args.end());  // CLI11 takes them last first
-  app.parse(args);
-  flags.ApplyTo(&options);
-  return options;
+  return test::ParseOptionFlags(std::move(args), std::move(options));
 }
 
 template <typename Options>

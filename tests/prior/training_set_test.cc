@@ -23,6 +23,7 @@
 #include "prior/prior_tool.h"
 #include "prior/synthetic.h"
 #include "tests/cli_help.h"
+#include "tests/option_flags.h"
 #include "tests/test_util.h"
 
 namespace legtrack {
@@ -596,15 +597,10 @@ TEST(PriorTool, HelpDescribesEveryOption) {
   }
 }
 
-// Parses `args` over `options` as legtrack-prior's main does (flags applied over the options).
+// Parses `args` over `options` as the tool's main does (tests/option_flags.h).
 template <typename Options>
 Options FromFlags(std::vector<std::string> args, Options options = {}) {
-  CLI::App app{"legtrack-prior"};
-  OptionFlags flags(&app, options);
-  std::reverse(args.begin(), args.end());  // CLI11 takes them last first
-  app.parse(args);
-  flags.ApplyTo(&options);
-  return options;
+  return test::ParseOptionFlags(std::move(args), std::move(options));
 }
 
 // info, eval and sample take declared options: their flags keep their names and the fields read
