@@ -398,7 +398,7 @@ TEST(Trc, ImplausibleCoordinateIsNamed) {
 
 // NumFrames that disagrees with the rows names what the user can do, not a reader option the tools do
 // not offer.
-TEST(Trc, HeaderThatContradictsTheRowsSaysWhatToDo) {
+TEST(Trc, HeaderThatContradictsTheRowsNamesTheCorrection) {
   std::string frames = SmallTrcText();
   Replace(&frames, "100\t100\t3", "100\t100\t4");
   const std::string frames_error = ErrorOf([&] { ParseTrc(frames, "lab/frames.trc"); });
