@@ -1,0 +1,135 @@
+// The prior-constrained multi-view leg tracker, frame by frame (sections 2 and 3 of the paper). Per
+// frame, starting from the previous frame's pose (optionally extrapolated at constant velocity):
+//
+//   repeat (the alternation of contour evolution and pose update, until both settle):
+//     per camera, in parallel (core/parallel.h):
+//       draw the posed model (track/model_view.h): silhouette, ROI, occluding contour points
+//       Phi0 = signed distance of the silhouette; evolve the view's Phi by eq. (6) toward it
+//         (track/segmentation.h), starting in the frame's first round from Phi0
+//       match the model contour to Phi's zero level along the normals (track/contour_matching.h)
+//     solve the pose from every camera's correspondences and the prior rows (track/pose_solver.h)
+//   until the pose changed by less than settle_angle / settle_translation, or max_rounds.
+//
+// Stopping rules, stated: a round whose pose update is below settle_angle (largest joint or pelvis
+// rotation change, rad) and settle_translation (pelvis, m) ends the frame ("settled"); otherwise the
+// frame ends after max_rounds rounds ("not settled", counted in the diagnostics). The segmentation
+// runs SegmentationOptions::iterations steps per round, so Phi settles with the pose.
+//
+// A camera without an image this frame, or whose view gives fewer than min_matches correspondences,
+// is left out of the frame's solve and named in the frame's result; the run goes on.
+//
+// Confidence (per camera and overall): the share of the model's contour points matched within
+// MatchingOptions::fit_tolerance at the final pose. Loss of track: a frame whose overall confidence
+// is below lost_confidence (or with no usable camera) is flagged as lost. Left/right swap: each frame
+// the fit of the pose with the two legs' angles exchanged is scored against the segmentation; a swap
+// that fits clearly better (swap_margin) is flagged.
+//
+// Memory: every buffer is sized by the first frames; tracking a frame then allocates nothing but the
+// frame result's per-camera vectors.
+#pragma once
+
+#include <memory>
+#include <span>
+#include <string>
+#include <vector>
+
+#include "core/image.h"
+#include "core/joints.h"
+#include "core/rig.h"
+#include "model/leg_model.h"
+#include "track/contour_matching.h"
+#include "track/model_view.h"
+#include "track/pose_solver.h"
+#include "track/segmentation.h"
+
+namespace legtrack {
+
+class OptionVisitor;
+class ParzenPrior;
+
+struct TrackerOptions {
+  SegmentationOptions segmentation;
+  ModelViewOptions model_view;
+  MatchingOptions matching;
+  PoseSolverOptions solver;
+  // Use the prior's rows (false: the paper's failure case, image rows only).
+  bool use_prior = true;
+  // Start each frame from the last pose extrapolated at constant velocity (false: from the last pose).
+  bool constant_velocity = true;
+  // Alternations of segmentation and pose update per frame (>= 1), and the settle thresholds.
+  int max_rounds = 6;
+  double settle_angle = 0.002;        // rad
+  double settle_translation = 0.0005;  // m
+  // A camera with fewer correspondences than this is left out of the frame (>= 1).
+  int min_matches = 30;
+  // Overall confidence below this flags the frame as lost, in [0, 1].
+  double lost_confidence = 0.3;
+  // Check for swapped legs every frame; a swapped pose whose confidence is higher by swap_margin is
+  // flagged (not applied).
+  bool check_swap = true;
+  double swap_margin = 0.1;
+  // Threads over the cameras (0: core/parallel.h DefaultThreadCount()).
+  int num_threads = 0;
+  void Validate() const;
+};
+void VisitFields(TrackerOptions& options, OptionVisitor& visit);
+
+// What happened in one camera in one frame.
+struct CameraFrameResult {
+  bool has_image = false;
+  bool used = false;           // contributed to the final solve
+  MatchingSummary matching;    // of the last round
+  double confidence = 0.0;     // at the final pose (see the header)
+  double segmentation_energy = 0.0;
+  double segmentation_update = 0.0;  // mean |dPhi| per step of the last round, px
+  std::string note;            // why it was left out, empty when used
+};
+
+struct FrameTiming {  // seconds, summed over the frame's rounds (wall time of the parallel parts)
+  double render = 0.0, segmentation = 0.0, matching = 0.0, solve = 0.0, total = 0.0;
+};
+
+struct FrameResult {
+  LegPose pose;
+  int rounds = 0;
+  bool settled = false;
+  int solver_iterations = 0;
+  int correspondences = 0;
+  int cameras_used = 0;
+  double confidence = 0.0;  // over all cameras with an image, at the final pose
+  bool lost = false;
+  bool swap_suspected = false;
+  double swap_confidence = 0.0;  // confidence of the swapped pose (when checked)
+  PoseSolveSummary solve;        // of the last round
+  std::vector<CameraFrameResult> cameras;  // rig order
+  FrameTiming timing;
+};
+
+class Tracker {
+ public:
+  // `rig`: the cameras to track with (their order is the images' order). `prior` may be null
+  // (then use_prior must be false). The model, rig and prior must outlive the tracker.
+  // InputError for bad options or a prior-less tracker asked to use a prior.
+  Tracker(const LegModel& model, const Rig& rig, const ParzenPrior* prior, const TrackerOptions& options);
+  ~Tracker();
+
+  // Starts a sequence at `pose` (no velocity).
+  void Reset(const LegPose& pose);
+  // Tracks one frame. images[c] is camera c's image (the camera's size, 1 or 3 channels) or null
+  // when the camera has none this frame.
+  FrameResult Track(std::span<const ImageU8* const> images);
+
+  // Per camera, after Track: the last model view and Phi (overlays).
+  const ModelView& view(int camera) const;
+  const ImageF& phi(int camera) const;
+  const std::vector<Eigen::Vector2d>& matched_pixels(int camera) const;
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+// The pose with the right and left legs' joint angles exchanged (same pelvis).
+LegPose SwapLegs(const LegPose& pose);
+
+}  // namespace legtrack
