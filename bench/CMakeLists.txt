@@ -10,3 +10,4 @@ legtrack_add_executable(simulate_bench SOURCES simulate_bench.cc DEPS legtrack::
 legtrack_add_executable(textured_scene_bench SOURCES textured_scene_bench.cc DEPS legtrack::render benchmark::benchmark)
 legtrack_add_executable(convert_bench SOURCES convert_bench.cc DEPS legtrack::ik benchmark::benchmark)
 legtrack_add_executable(calibration_bench SOURCES calibration_bench.cc DEPS legtrack::calib legtrack::sim benchmark::benchmark)
+legtrack_add_executable(track_bench SOURCES track_bench.cc DEPS legtrack::track legtrack::sim benchmark::benchmark)
