@@ -3,7 +3,9 @@
 // 25% of the pixels replaced by uniform noise as in the paper), default options (10 steps per call,
 // densities twice per call, band 8 px). Phi starts 3 px outside the truth, Phi0 is the truth, and
 // every iteration restarts from that Phi, so each call does the same work.
-// Counters: steps per second; band pixels. Measured figures: docs/METHODS.md, "track: segmentation".
+// Counters: steps per second; band pixels. Measured (Release, one thread, the machine shared): 10 steps
+// 5.1 ms per call, 1 step 2.9 ms (per call ~2.7 ms: image sums, reinitialisation, densities; per step
+// ~0.24 ms), ShapeFromMask 1.1 ms. docs/METHODS.md, "track: segmentation".
 #include <benchmark/benchmark.h>
 
 #include <algorithm>

@@ -60,8 +60,10 @@ struct SegmentationOptions {
   // that Gaussian is narrowed so that the whole window keeps the variance window_sigma^2
   // (docs/METHODS.md). 1 = an exact Gaussian window at every pixel; 4 costs about 1/16 of that.
   double statistics_cell = 4.0;
-  // Explicit steps of eq. (6) per Evolve call (>= 1). 10: the contour moves up to ~8 px per call at
-  // the default step, about what a pose update changes, and a call costs a few ms (METHODS.md).
+  // Explicit steps of eq. (6) per Evolve call (>= 1). 10: the data term moves the contour up to 4 px
+  // per call at the default step (0.4 px per step), about what a pose update changes between calls,
+  // and a call at a 200x400 roi costs ~5 ms (docs/METHODS.md); the tracker alternates calls and
+  // pose updates.
   int iterations = 10;
   // The step as a fraction of the stability limit StableTimeStep (in (0, 1]): 0.8 leaves a margin.
   // Beyond 1 an explicit step can grow instead of decay (the curvature term's diffusion), so Validate
@@ -77,7 +79,7 @@ struct SegmentationOptions {
   // (min_standard_deviation / 255)^2 are raised to it, so a flat window gives a finite density.
   double min_standard_deviation = 2.0;
   // p1 and p2 are recomputed every this many steps (>= 1), always on the first step of a call.
-  // 5: twice per call of 10 steps; in between the contour moves at most ~4 px.
+  // 5: twice per call of 10 steps; in between the contour moves at most ~2 px.
   int statistics_interval = 5;
   // Half-width of the narrow band, px (>= 3): each step updates the pixels of the ROI with
   // |Phi| < band at the last reinitialisation; outside the band Phi keeps its signed distance.
@@ -126,7 +128,7 @@ struct SegmentationSummary {
   double shape_energy = 0.0;
   int band_pixels = 0;             // pixels in the band at the end of the call
   double mean_abs_update = 0.0;    // mean |Phi change| over the band in the last step, px per step
-  double max_abs_update = 0.0;     // the largest, px per step (a stable step stays below ~1)
+  double max_abs_update = 0.0;     // the largest, px per step (below 0.6 in the tests: stable)
   double time_step = 0.0;          // the step taken (time_step x StableTimeStep)
   int statistics_updates = 0;      // recomputations of p1, p2
   int reinitialisations = 0;       // including the one of the first step

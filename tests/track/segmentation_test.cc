@@ -8,6 +8,8 @@
 #include <gtest/gtest.h>
 
 #include "core/error.h"
+#include "core/option_yaml.h"
+#include "core/yaml_io.h"
 #include "core/text.h"
 #include "sim/random.h"
 #include "sim/scenario.h"
@@ -430,6 +432,23 @@ TEST(Segmentation, AnRoiWithoutContourStaysAsItIs) {
     EXPECT_EQ(s.band_pixels, 0);
     EXPECT_EQ(s.inside_pixels, value ? static_cast<int>(kSceneRoi.area()) : 0);
   }
+}
+
+TEST(Segmentation, OptionsReadFromYamlByTheirDeclaredFields) {
+  SegmentationOptions options;
+  ReadOptions(YamlFile::Parse("nu: 2\nlambda: 0.1\nband: 6\niterations: 4\nrecord_energy: true\n", "seg.yaml").RootMap(),
+              &options);
+  EXPECT_EQ(options.nu, 2.0);
+  EXPECT_EQ(options.lambda, 0.1);
+  EXPECT_EQ(options.band, 6.0);
+  EXPECT_EQ(options.iterations, 4);
+  EXPECT_TRUE(options.record_energy);
+  EXPECT_EQ(options.window_sigma, 10.0);  // absent: the default
+  EXPECT_THAT(ErrorOf([] {
+                SegmentationOptions o;
+                ReadOptions(YamlFile::Parse("kappa: 1\n", "seg.yaml").RootMap(), &o);
+              }),
+              HasSubstr("kappa"));
 }
 
 // A simulated frame (the small preset's coarse subject, with trunk and arms, drawn at 640x480 in one
