@@ -366,15 +366,15 @@ void LevelSetSegmenter::Step(const ImageF& phi0, const PixelRect& roi, ImageF* p
 
 void LevelSetSegmenter::ComputeEnergy(const ImageF& phi0, const PixelRect& roi, const ImageF& phi) {
   const Band& band = *band_;
-  const double eps = options_.heaviside_epsilon;
+  const float eps = static_cast<float>(options_.heaviside_epsilon), inverse_eps = 1.0f / eps;
   double data = 0.0, length = 0.0, shape = 0.0;
   std::size_t k = 0;
   for (const Band::Run& run : band.runs) {
     const float* target = phi0.Row(run.y);
     for (int x = run.x0; x < run.x1; ++x, ++k) {
       const Stencil s = Neighbourhood(phi, roi, x, run.y);
-      data -= internal::Heaviside(s.c, eps) * band.data_term[k];
-      length += internal::HeavisideDerivative(s.c, static_cast<float>(eps)) * GradientNorm(s);
+      data -= internal::HeavisideFast(s.c, inverse_eps) * band.data_term[k];
+      length += internal::HeavisideDerivative(s.c, eps) * GradientNorm(s);
       const double e = s.c - target[x];
       shape += e * e;
     }

@@ -434,6 +434,26 @@ TEST(Segmentation, AnRoiWithoutContourStaysAsItIs) {
   }
 }
 
+TEST(Segmentation, GrayImagesAndTinyRoisWork) {
+  const SyntheticScene scene = DrawScene(0.25, 8.0, 9);
+  ImageU8 gray(kWidth, kHeight, 1);
+  for (std::size_t i = 0; i < gray.NumPixels(); ++i) gray.data[i] = scene.image.data[3 * i + 1];
+  LevelSetSegmenter segmenter;
+  ImageF phi0;
+  segmenter.ShapeFromMask(scene.object, PixelRect::Whole(kWidth, kHeight), &phi0);
+  ImageF phi = phi0;
+  for (float& v : phi.data) v += 4.0f;
+  for (int call = 0; call < 6; ++call) segmenter.Evolve(gray, phi0, kSceneRoi, &phi);
+  EXPECT_GE(IoU(phi, scene.object, kSceneRoi), 0.95);
+  // Rois of a pixel or a few, across the contour (the disc's left edge at x = 120).
+  for (const PixelRect roi : {PixelRect{120, 250, 121, 251}, PixelRect{118, 248, 123, 252}, PixelRect{100, 250, 140, 251}}) {
+    ImageF small = phi0;
+    const SegmentationSummary& s = segmenter.Evolve(scene.image, phi0, roi, &small);
+    EXPECT_TRUE(s.finite);
+    for (float v : small.data) ASSERT_TRUE(std::isfinite(v));
+  }
+}
+
 TEST(Segmentation, OptionsReadFromYamlByTheirDeclaredFields) {
   SegmentationOptions options;
   ReadOptions(YamlFile::Parse("nu: 2\nlambda: 0.1\nband: 6\niterations: 4\nrecord_energy: true\n", "seg.yaml").RootMap(),
