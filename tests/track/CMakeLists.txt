@@ -1,6 +1,8 @@
 legtrack_add_test(track_test
   SOURCES
     pose_solver_test.cc
-  # sim: the generated ring rig the tests' cameras come from.
+    segmentation_test.cc
+  # sim: the generated ring rig the solver tests' cameras come from, and the frame the segmentation's
+  # real-image case draws in-process (no files, no tool).
   DEPS legtrack::track legtrack::sim
 )
