@@ -152,7 +152,7 @@ bool StagedOutputFolder::Ours(const fs::path& dir) const {
 }
 
 StagedOutputFolder::StagedOutputFolder(fs::path out, bool replace, std::string tool,
-                                       std::function<bool(const fs::path&)> also_ours)
+                                       std::function<bool(const fs::path&)> also_ours, bool resume)
     : out_(std::move(out)), tool_(std::move(tool)), also_ours_(std::move(also_ours)) {
   CheckOutputFolder(out_, "the output folder");
   std::error_code ec;
@@ -173,6 +173,10 @@ StagedOutputFolder::StagedOutputFolder(fs::path out, bool replace, std::string t
       ThrowInputError(staging_.string(), "exists and was not made by this program",
                       "Move it away: it is where the outputs are staged until they are complete");
     }
+    if (resume) {
+      resumed_ = true;
+      return;
+    }
     fs::remove_all(staging_, ec);  // a killed run's staging folder
     if (ec) ThrowInputError(staging_.string(), "cannot remove an earlier run's staging folder (" + ec.message() + ")");
   }
@@ -184,7 +188,7 @@ StagedOutputFolder::StagedOutputFolder(fs::path out, bool replace, std::string t
 }
 
 StagedOutputFolder::~StagedOutputFolder() {
-  if (committed_) return;
+  if (committed_ || left_) return;
   std::error_code ec;
   fs::remove_all(staging_, ec);
 }

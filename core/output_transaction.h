@@ -67,8 +67,10 @@ class StagedOutputFolder {
   // this program is removed, any other "<out>.partial" is an error.
   // `also_ours` (optional): tells a folder this program wrote before it marked its folders (an
   // earlier version's), which is then treated as ours too.
+  // `resume`: a staging folder left by a killed run of this program is kept as it is (resumed()
+  // then says so) instead of being removed, for a stage that continues from what it holds.
   StagedOutputFolder(std::filesystem::path out, bool replace, std::string tool,
-                     std::function<bool(const std::filesystem::path&)> also_ours = {});
+                     std::function<bool(const std::filesystem::path&)> also_ours = {}, bool resume = false);
   ~StagedOutputFolder();
   StagedOutputFolder(const StagedOutputFolder&) = delete;
   StagedOutputFolder& operator=(const StagedOutputFolder&) = delete;
@@ -76,6 +78,10 @@ class StagedOutputFolder {
   // Where to write: "<out>.partial", created.
   const std::filesystem::path& staging() const { return staging_; }
   const std::filesystem::path& out() const { return out_; }
+  // The staging folder is a killed run's, kept (constructed with resume).
+  bool resumed() const { return resumed_; }
+  // Leaves the staging folder as it is (not committed, not removed), for a later run with resume.
+  void LeaveForResume() { left_ = true; }
   // Writes the marker, replaces <out> (when allowed) and renames the staging folder to <out>.
   void Commit();
 
@@ -85,6 +91,8 @@ class StagedOutputFolder {
   std::string tool_;
   std::function<bool(const std::filesystem::path&)> also_ours_;
   bool committed_ = false;
+  bool resumed_ = false;
+  bool left_ = false;
 
   bool Ours(const std::filesystem::path& dir) const;
 };

@@ -10,6 +10,7 @@
 #include "core/joint_plausibility.h"
 #include "core/opensim_storage.h"
 #include "core/text.h"
+#include "core/yaml_io.h"
 
 namespace legtrack {
 namespace {
@@ -188,6 +189,49 @@ void WriteMotionMot(const std::filesystem::path& path, const Motion& motion, con
                          " Angles in degrees, translations in metres. Joint angles use legtrack's\n"
                      "anatomical signs (knee flexion positive). Pelvis in OpenSim's Y-up ground, rotations\n"
                      "Z (pelvis_tilt), X (pelvis_list), Y (pelvis_rotation), body-fixed.\n");
+}
+
+PoseFile ReadPoseYaml(const std::filesystem::path& path) {
+  const YamlFile file = YamlFile::Load(path);
+  const YamlMap root = file.RootMap();
+  const YamlMap map = root.Map("pose");
+  PoseParameters p;
+  for (int i = 0; i < kNumRootParameters; ++i) p(i) = map.Get<double>(std::string(kRootParameterNames[i]));
+  for (int j = 0; j < kNumJoints; ++j) {
+    const std::string name(kJointNames[j]);
+    p(kNumRootParameters + j) = map.Get<double>(name);
+    if (!std::isfinite(p(kNumRootParameters + j))) map.Fail(name, "is not a finite number");
+    CheckPlausibleJointAngle(map.Where(name), name, p(kNumRootParameters + j));
+  }
+  if (!p.allFinite()) root.Fail("pose", "holds a value that is not a finite number");
+  map.Finish();
+  PoseFile out;
+  out.pose = LegPose::FromParameters(p);
+  out.frame = root.GetOr<int>("frame", -1);
+  if (root.Has("time")) {
+    out.time = root.Get<double>("time");
+    out.has_time = true;
+  }
+  root.Finish();
+  return out;
+}
+
+void WritePoseYaml(const std::filesystem::path& path, const PoseFile& pose) {
+  YAML::Emitter out;
+  out << YAML::BeginMap;
+  out << YAML::Key << "pose" << YAML::Value << YAML::BeginMap;
+  const PoseParameters p = pose.pose.ToParameters();
+  for (int i = 0; i < kNumRootParameters; ++i) {
+    out << YAML::Key << std::string(kRootParameterNames[i]) << YAML::Value << YamlNumber(p(i));
+  }
+  for (int j = 0; j < kNumJoints; ++j) {
+    out << YAML::Key << std::string(kJointNames[j]) << YAML::Value << YamlNumber(p(kNumRootParameters + j));
+  }
+  out << YAML::EndMap;
+  if (pose.frame >= 0) out << YAML::Key << "frame" << YAML::Value << pose.frame;
+  if (pose.has_time) out << YAML::Key << "time" << YAML::Value << YamlNumber(pose.time);
+  out << YAML::EndMap;
+  WriteYamlAtomically(path, out);
 }
 
 }  // namespace legtrack

@@ -60,4 +60,24 @@ void WriteMotionMot(const std::filesystem::path& path, const Motion& motion, con
                     const std::vector<std::string>& extra_names = {},
                     const std::vector<std::vector<double>>& extra_values = {});
 
+// One pose as YAML (the first frame's pose for the tracker, written by a fit):
+//
+//   pose:                  # radians and metres; keys as the angles CSV's columns, every one required
+//     pelvis_tx: 0.0  pelvis_ty: 0.0  pelvis_tz: 0.93  pelvis_rx: 0  pelvis_ry: 0  pelvis_rz: 0
+//     hip_flexion_r: 0.1 ... subtalar_angle_l: 0
+//   frame: 0               # optional: the session frame the pose belongs to
+//   time: 0.0              # optional: its time, seconds
+//
+// Reading: InputError naming file:line:column for a missing or unknown key, a value that is not a
+// number, or an implausible angle (core/joint_plausibility.h: a file in degrees).
+struct PoseFile {
+  LegPose pose;
+  int frame = -1;          // -1: not given
+  double time = 0.0;
+  bool has_time = false;
+};
+PoseFile ReadPoseYaml(const std::filesystem::path& path);
+// Writes the pose YAML atomically (frame and time when frame >= 0 / has_time).
+void WritePoseYaml(const std::filesystem::path& path, const PoseFile& pose);
+
 }  // namespace legtrack

@@ -85,7 +85,7 @@ struct ModelView::Impl {
   void ComputeRoi(int width, int height) {
     const RasterStats& s = rasterizer.stats();
     if (s.num_covered_pixels == 0) {
-      roi = PixelBox{};
+      roi = PixelRect{};
       return;
     }
     // The dirty rectangle bounds the drawn triangles; tighten it to the covered pixels.
@@ -102,7 +102,7 @@ struct ModelView::Impl {
       }
     }
     const int margin = options.roi_margin;
-    roi = PixelBox{std::max(0, x0 - margin), std::max(0, y0 - margin), std::min(width, x1 + margin),
+    roi = PixelRect{std::max(0, x0 - margin), std::max(0, y0 - margin), std::min(width, x1 + margin),
                    std::min(height, y1 + margin)};
   }
 
@@ -111,7 +111,7 @@ struct ModelView::Impl {
   std::vector<Eigen::Vector2d> pixels;
   std::vector<double> depths;
   std::vector<ModelContourPoint> contour;
-  PixelBox roi;
+  PixelRect roi;
   int num_waist = 0;
 };
 
@@ -143,7 +143,7 @@ void ModelView::Render(const LegModel& model, const TriMesh& posed_mesh, const R
 }
 
 const ImageU8& ModelView::mask() const { return impl_->rasterizer.mask(); }
-const PixelBox& ModelView::roi() const { return impl_->roi; }
+const PixelRect& ModelView::roi() const { return impl_->roi; }
 const std::vector<ModelContourPoint>& ModelView::contour() const { return impl_->contour; }
 int ModelView::num_covered_pixels() const { return impl_->rasterizer.stats().num_covered_pixels; }
 int ModelView::num_waist_points() const { return impl_->num_waist; }

@@ -20,18 +20,11 @@
 #include "core/image.h"
 #include "core/tri_mesh.h"
 #include "model/leg_model.h"
+#include "track/pixel_rect.h"
 
 namespace legtrack {
 
 class OptionVisitor;
-
-// A rectangle of pixels [x0, x1) x [y0, y1).
-struct PixelBox {
-  int x0 = 0, y0 = 0, x1 = 0, y1 = 0;
-  bool empty() const { return x0 >= x1 || y0 >= y1; }
-  int width() const { return x1 - x0; }
-  int height() const { return y1 - y0; }
-};
 
 struct ModelViewOptions {
   // Contour points on the pelvis segment higher than this above the pelvis origin (pelvis frame z, m)
@@ -72,7 +65,7 @@ class ModelView {
   // Of the last Render: 255 where the model covers the pixel centre, else 0 (camera size).
   const ImageU8& mask() const;
   // The silhouette's bounding box grown by roi_margin, clipped to the image; empty if nothing is seen.
-  const PixelBox& roi() const;
+  const PixelRect& roi() const;
   const std::vector<ModelContourPoint>& contour() const;
   int num_covered_pixels() const;
   // Contour points dropped as the waist cut.

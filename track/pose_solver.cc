@@ -36,16 +36,15 @@ using Vector18d = Eigen::Matrix<double, kCols, 1>;
 // The upper-triangular factor [R | c] of the system rows seen so far.
 class TriangularAccumulator {
  public:
+  TriangularAccumulator() : stack_(kStackRows, kCols + 1) {}
   void Reset() {
-    stack_.resize(kCols, kCols + 1);
-    stack_.setZero();
+    stack_.topRows<kCols>().setZero();
     pending_ = 0;
   }
   // Appends one row (a . delta = b).
   void AddRow(const Eigen::Matrix<double, 1, kCols>& a, double b) {
     if (pending_ == kBlockRows) Fold();
     const int row = kCols + pending_;
-    if (stack_.rows() <= row) stack_.conservativeResize(row + 1, Eigen::NoChange);
     stack_.row(row).head<kCols>() = a;
     stack_(row, kCols) = b;
     ++pending_;
@@ -60,14 +59,12 @@ class TriangularAccumulator {
  private:
   void Fold() {
     if (pending_ == 0) return;
-    stack_.conservativeResize(kCols + pending_, Eigen::NoChange);
-    qr_.compute(stack_);
+    qr_.compute(stack_.topRows(kCols + pending_));
     stack_.topRows<kCols>() = qr_.matrixQR().topRows<kCols>().triangularView<Eigen::Upper>();
-    stack_.conservativeResize(kCols, Eigen::NoChange);
     pending_ = 0;
   }
-  StackMatrix stack_;
-  Eigen::HouseholderQR<StackMatrix> qr_;
+  StackMatrix stack_;  // kStackRows rows always: the first 18 hold [R | c], then the pending rows
+  Eigen::HouseholderQR<StackMatrix> qr_{kStackRows, kCols + 1};
   int pending_ = 0;
 };
 
@@ -125,7 +122,9 @@ std::string PoseSolveSummary::BriefReport() const {
 
 LegPose ApplyPoseStep(const LegPose& pose, const PoseParameters& delta) {
   LegPose out;
-  out.world_from_pelvis = ExpSE3(delta.head<6>()) * pose.world_from_pelvis;
+  const Rigid3d moved = ExpSE3(delta.head<6>()) * pose.world_from_pelvis;
+  // Back through the rotation vector: the stored rotation stays exactly a rotation.
+  out.world_from_pelvis = Rigid3d::FromRotationVector(LogSO3(moved.rotation), moved.translation);
   out.angles = pose.angles + delta.tail<kNumJoints>();
   return out;
 }

@@ -58,8 +58,9 @@ struct Correspondence {
 };
 
 struct PoseSolverOptions {
-  // Fixed-point iterations (re-linearisations) per call, >= 1.
-  int max_iterations = 8;
+  // Fixed-point iterations (re-linearisations) per call, >= 1. The tracker calls the solver once per
+  // round of matching, so a few suffice: the next round re-matches at the new pose anyway.
+  int max_iterations = 4;
   // Stop when the update's largest joint angle change is below this (rad) and its root translation
   // change below translation_tolerance (m). > 0.
   double angle_tolerance = 1e-4;

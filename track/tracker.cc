@@ -18,7 +18,7 @@ using Clock = std::chrono::steady_clock;
 double Seconds(Clock::time_point a, Clock::time_point b) { return std::chrono::duration<double>(b - a).count(); }
 
 // Copies phi0 into phi over the pixels of `roi` outside `valid` (the part of Phi not evolved yet).
-void FillNewRoi(const ImageF& phi0, const PixelBox& roi, const PixelBox& valid, ImageF* phi) {
+void FillNewRoi(const ImageF& phi0, const PixelRect& roi, const PixelRect& valid, ImageF* phi) {
   for (int y = roi.y0; y < roi.y1; ++y) {
     const float* src = phi0.Pixel(0, y);
     float* dst = phi->Pixel(0, y);
@@ -28,15 +28,6 @@ void FillNewRoi(const ImageF& phi0, const PixelBox& roi, const PixelBox& valid, 
       dst[x] = src[x];
     }
   }
-}
-
-PixelRect ToRect(const PixelBox& b) {
-  PixelRect r;
-  r.x0 = b.x0;
-  r.y0 = b.y0;
-  r.x1 = b.x1;
-  r.y1 = b.y1;
-  return r;
 }
 
 // The rotation and translation change between two poses (rad, m).
@@ -104,7 +95,7 @@ struct Tracker::Impl {
     ContourMatcher matcher;
     ContourMatcher check_matcher;  // the final-pose and swap checks (keeps matcher's overlay points)
     ImageF phi0, phi;
-    PixelBox valid;  // where phi has been evolved this frame
+    PixelRect valid;  // where phi has been evolved this frame
     std::vector<Correspondence> correspondences;
     std::vector<Correspondence> scratch;
     CameraFrameResult result;
@@ -129,14 +120,14 @@ struct Tracker::Impl {
       const Camera& camera = rig.cameras[c];
       const auto a = Clock::now();
       cam.view.Render(model, posed_mesh, state.world_from_segment(0), camera);
-      const PixelBox& roi = cam.view.roi();
+      const PixelRect& roi = cam.view.roi();
       if (roi.empty()) return;
-      cam.segmenter.ShapeFromMask(cam.view.mask(), ToRect(roi), &cam.phi0);
+      cam.segmenter.ShapeFromMask(cam.view.mask(), roi, &cam.phi0);
       cam.phi.Reshape(camera.width, camera.height, 1);
       const auto b = Clock::now();
-      FillNewRoi(cam.phi0, roi, first_round ? PixelBox{} : cam.valid, &cam.phi);
+      FillNewRoi(cam.phi0, roi, first_round ? PixelRect{} : cam.valid, &cam.phi);
       cam.valid = roi;
-      const SegmentationSummary& seg = cam.segmenter.Evolve(*images[c], cam.phi0, ToRect(roi), &cam.phi);
+      const SegmentationSummary& seg = cam.segmenter.Evolve(*images[c], cam.phi0, roi, &cam.phi);
       cam.result.segmentation_energy = seg.energy;
       cam.result.segmentation_update = seg.mean_abs_update;
       const auto d = Clock::now();
@@ -223,7 +214,7 @@ struct Tracker::Impl {
     const Rigid3d step = last.world_from_pelvis * previous.world_from_pelvis.Inverse();
     p.world_from_pelvis = step * last.world_from_pelvis;
     p.angles = model.ClampToLimits(2.0 * last.angles - previous.angles);
-    return p;
+return p;
   }
 
   FrameResult Track(std::span<const ImageU8* const> images);
@@ -302,6 +293,12 @@ void Tracker::Reset(const LegPose& pose) {
   impl_->last = pose;
   impl_->previous = pose;
   impl_->has_previous = false;
+}
+
+void Tracker::Continue(const LegPose& previous, const LegPose& last) {
+  impl_->previous = previous;
+  impl_->last = last;
+  impl_->has_previous = true;
 }
 
 FrameResult Tracker::Track(std::span<const ImageU8* const> images) {

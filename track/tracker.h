@@ -115,6 +115,8 @@ class Tracker {
 
   // Starts a sequence at `pose` (no velocity).
   void Reset(const LegPose& pose);
+  // Goes on after the frames `previous` and `last` (their difference is the velocity).
+  void Continue(const LegPose& previous, const LegPose& last);
   // Tracks one frame. images[c] is camera c's image (the camera's size, 1 or 3 channels) or null
   // when the camera has none this frame.
   FrameResult Track(std::span<const ImageU8* const> images);

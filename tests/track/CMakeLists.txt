@@ -6,3 +6,10 @@ legtrack_add_test(track_test
   # real-image case draws in-process (no files, no tool).
   DEPS legtrack::track legtrack::sim
 )
+
+# The track stage on a small session the test simulates itself (library calls, no tool run).
+legtrack_add_test(track_stage_test
+  SOURCES
+    track_stage_test.cc
+  DEPS legtrack::track_tool legtrack::sim legtrack::core_io
+)

@@ -157,7 +157,9 @@ TEST(PoseSolver, AFootNoCameraSeesStaysFiniteWithoutThePriorAndFollowsThePriorWi
   start.angles(kAnkleAngleR) += 10 * kDeg;
   start.angles(kSubtalarAngleR) -= 8 * kDeg;
 
-  PoseSolver solver(model);
+  PoseSolverOptions options;
+  options.max_iterations = 20;
+  PoseSolver solver(model, options);
   LegPose no_prior = start;
   const PoseSolveSummary s = solver.Solve(corr, nullptr, &no_prior);
   EXPECT_TRUE(no_prior.angles.allFinite());
@@ -184,7 +186,9 @@ TEST(PoseSolver, JointLimitsHoldInsideTheSolveWhileTheOtherJointsFit) {
   const std::vector<Correspondence> corr = ExactCorrespondences(truth, 7);
   LegPose pose = Perturbed(truth, 0.3);
   pose.angles(kKneeAngleL) = knee.lower + 5 * kDeg;
-  PoseSolver solver(model);
+  PoseSolverOptions options;
+  options.max_iterations = 20;
+  PoseSolver solver(model, options);
   const PoseSolveSummary s = solver.Solve(corr, nullptr, &pose);
   EXPECT_GE(pose.angles(kKneeAngleL), knee.lower - 1e-12);
   EXPECT_NEAR(pose.angles(kKneeAngleL), knee.lower, 1e-9) << "held at its limit";
@@ -195,7 +199,7 @@ TEST(PoseSolver, JointLimitsHoldInsideTheSolveWhileTheOtherJointsFit) {
   EXPECT_NEAR(pose.angles(kKneeAngleR), truth.angles(kKneeAngleR), 0.2 * kDeg);
   EXPECT_NEAR(pose.angles(kHipFlexionR), truth.angles(kHipFlexionR), 1.0 * kDeg);
 
-  PoseSolverOptions free_options;
+  PoseSolverOptions free_options = options;
   free_options.enforce_joint_limits = false;
   PoseSolver free_solver(model, free_options);
   LegPose free_pose = Perturbed(truth, 0.3);

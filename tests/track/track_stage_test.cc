@@ -1,0 +1,250 @@
+// The track stage on a small simulated session (the `small` preset: 4 cameras at 320x240, a coarse
+// subject): accuracy against the session's truth, the outputs, resuming an interrupted run, and every
+// bad input refused before anything is written.
+#include "track/track_stage.h"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+
+#include "core/atomic_file.h"
+#include "core/csv.h"
+#include "core/image_file.h"
+#include "core/rig_io.h"
+#include "model/model_io.h"
+#include "model/motion_io.h"
+#include "prior/kernel_width.h"
+#include "prior/prior_file.h"
+#include "prior/training_set.h"
+#include "model/motion.h"
+#include "sim/scenario.h"
+#include "sim/session_simulator.h"
+#include "tests/test_util.h"
+
+namespace legtrack {
+namespace {
+
+namespace fs = std::filesystem;
+constexpr double kDeg = M_PI / 180.0;
+constexpr int kFrames = 8;
+
+// The session and the prior, made once per test executable.
+struct SmallLab {
+  fs::path session;
+  fs::path prior;
+};
+
+const SmallLab& Lab() {
+  static const SmallLab lab = [] {
+    const fs::path root = test::TestTmpRoot() / "TrackStage_small_lab";
+    fs::remove_all(root);
+    fs::create_directories(root);
+    SmallLab l;
+    l.session = root / "session";
+    ScenarioOptions s = ScenarioForPreset(ScenarioPreset::kSmall);
+    s.num_frames = kFrames;
+    s.outputs.calibration = false;
+    s.outputs.markers = false;
+    s.outputs.scan = false;
+    s.outputs.preview = false;
+    s.outputs.truth_buffers = false;
+    SimulateRunOptions run;
+    run.progress.mode = ProgressOptions::Mode::kNever;
+    SimulateSession(s, l.session, run);
+    // A walking prior from two other walks of the motion generator (other seeds, slower), never the
+    // tracked one.
+    std::vector<fs::path> trials;
+    for (uint64_t seed : {11, 12}) {
+      MotionOptions m;
+      m.random_seed = seed;
+      m.walking.speed = 1.2;
+      trials.push_back(root / ("walk" + std::to_string(seed) + ".csv"));
+      WriteMotionCsv(trials.back(), GenerateMotion(m));
+    }
+    const TrainingSet set = BuildTrainingSet(trials, TrainingSetOptions{});
+    l.prior = root / "prior.yaml";
+    WritePrior(l.prior, set, ComputeNearestNeighborStatistics(set.samples).max, SigmaRule::kMaxNearestNeighbor, {});
+    return l;
+  }();
+  return lab;
+}
+
+TrackRequest Request(const fs::path& out) {
+  const SmallLab& lab = Lab();
+  TrackRequest r;
+  r.session = lab.session;
+  r.rig = lab.session / "rig.yaml";
+  r.model = lab.session / "truth" / "subject.yaml";
+  r.prior = lab.prior;
+  r.init = lab.session / "truth" / "angles.csv";
+  r.out = out;
+  r.overlay_every = 4;
+  r.progress.mode = ProgressOptions::Mode::kNever;
+  r.tracker.num_threads = 2;
+  return r;
+}
+
+// Per-joint RMSE (degrees) and the pelvis position RMSE (m) of a tracked motion against the truth.
+void Errors(const Motion& tracked, const Motion& truth, JointAngles* rmse, double* pelvis) {
+  *rmse = JointAngles::Zero();
+  *pelvis = 0.0;
+  ASSERT_EQ(tracked.NumFrames(), truth.NumFrames());
+  for (size_t i = 0; i < tracked.NumFrames(); ++i) {
+    *rmse += (tracked.poses[i].angles - truth.poses[i].angles).cwiseAbs2();
+    *pelvis += (tracked.poses[i].world_from_pelvis.translation - truth.poses[i].world_from_pelvis.translation).squaredNorm();
+  }
+  *rmse = (*rmse / tracked.NumFrames()).cwiseSqrt() / kDeg;
+  *pelvis = std::sqrt(*pelvis / tracked.NumFrames());
+}
+
+TEST(TrackStage, TracksACleanSessionWithinTheCleanFiguresAndWritesEveryOutput) {
+  const fs::path out = test::OutputPath("clean");
+  const TrackSummary s = RunTrack(Request(out));
+  EXPECT_EQ(s.frames, kFrames);
+  EXPECT_EQ(s.lost_frames, 0) << s.BriefReport();
+  const Motion tracked = ReadMotionCsv(out / "angles.csv");
+  const Motion truth = ReadMotionCsv(Lab().session / "truth" / "angles.csv");
+  JointAngles rmse;
+  double pelvis = 0.0;
+  Errors(tracked, truth, &rmse, &pelvis);
+  // The clean figures (hip flexion, knee, ankle 2 degrees; hip adduction 3; hip rotation and
+  // subtalar 5; pelvis 1 cm), here at 320x240 on a coarse subject.
+  for (int side = 0; side < 2; ++side) {
+    const int o = 6 * side;
+    EXPECT_LT(rmse(o + kHipFlexionR), 2.0) << "side " << side;
+    EXPECT_LT(rmse(o + kKneeAngleR), 2.0) << "side " << side;
+    EXPECT_LT(rmse(o + kAnkleAngleR), 2.0) << "side " << side;
+    EXPECT_LT(rmse(o + kHipAdductionR), 3.0) << "side " << side;
+    EXPECT_LT(rmse(o + kHipRotationR), 5.0) << "side " << side;
+    EXPECT_LT(rmse(o + kSubtalarAngleR), 5.0) << "side " << side;
+  }
+  EXPECT_LT(pelvis, 0.01);
+  for (const char* f : {"angles.mot", "diagnostics.csv", "warnings.txt", "track.yaml", "overlays/cam1/000000.png",
+                        "overlays/cam1/000004.png", "overlays/cam4.mp4"}) {
+    EXPECT_TRUE(fs::exists(out / f)) << f;
+  }
+  EXPECT_FALSE(fs::exists(out / "journal.csv"));
+  const CsvTable diagnostics = ReadNumericCsv(out / "diagnostics.csv");
+  ASSERT_EQ(diagnostics.NumRows(), static_cast<size_t>(kFrames));
+  for (const std::string& column : {"cam1_matched", "cam1_outliers", "prior_weight", "prior_pull", "confidence"}) {
+    EXPECT_GE(diagnostics.ColumnIndex(column), 0) << column;
+  }
+  for (double m : diagnostics.Column("correspondences")) EXPECT_GT(m, 200);
+  EXPECT_NE(test::ReadBytes(out / "track.yaml").find("program: legtrack"), std::string::npos);
+}
+
+TEST(TrackStage, AStoppedRunResumesToTheSameResultAsAnUninterruptedOne) {
+  const fs::path whole = test::OutputPath("whole"), parts = test::OutputPath("parts");
+  TrackRequest r = Request(whole);
+  r.overlay_video = false;
+  RunTrack(r);
+  r.out = parts;
+  r.stop_after = 3;
+  const TrackSummary first = RunTrack(r);
+  EXPECT_TRUE(first.stopped);
+  EXPECT_FALSE(fs::exists(parts)) << "a stopped run commits nothing";
+  EXPECT_TRUE(fs::exists(fs::path(parts.string() + ".partial") / "journal.csv"));
+  r.stop_after = 0;
+  r.resume = true;
+  const TrackSummary second = RunTrack(r);
+  EXPECT_EQ(second.resumed_frames, 3);
+  EXPECT_EQ(second.frames, kFrames);
+  const Motion a = ReadMotionCsv(whole / "angles.csv"), b = ReadMotionCsv(parts / "angles.csv");
+  ASSERT_EQ(a.NumFrames(), b.NumFrames());
+  for (size_t i = 0; i < a.NumFrames(); ++i) {
+    EXPECT_LT((a.poses[i].angles - b.poses[i].angles).cwiseAbs().maxCoeff(), 1e-6) << "frame " << i;
+  }
+  EXPECT_FALSE(fs::exists(fs::path(parts.string() + ".partial")));
+}
+
+TEST(TrackStage, AFrameMissingInOneCameraLeavesThatCameraOutOfThatFrameWithAWarning) {
+  const fs::path session = test::TempDir("session") / "session";
+  fs::copy(Lab().session, session, fs::copy_options::recursive);
+  fs::remove(session / "cam2" / "000003.png");
+  TrackRequest r = Request(test::OutputPath("missing"));
+  r.session = session;
+  r.rig = session / "rig.yaml";
+  const TrackSummary s = RunTrack(r);
+  EXPECT_EQ(s.frames, kFrames);
+  const std::string warnings = test::ReadBytes(r.out / "warnings.txt");
+  EXPECT_NE(warnings.find("frame 3: cam2 left out (no image this frame)"), std::string::npos) << warnings;
+  const CsvTable d = ReadNumericCsv(r.out / "diagnostics.csv");
+  EXPECT_EQ(d.Column("cam2_used")[3], 0.0);
+  EXPECT_EQ(d.Column("cam2_used")[2], 1.0);
+  EXPECT_EQ(d.Column("cameras_used")[3], 3.0);
+}
+
+// Runs `request` expecting an InputError containing `expected`, and nothing written at its output.
+void ExpectRefused(const TrackRequest& request, const std::string& expected) {
+  const std::string error = test::ErrorOf([&] { RunTrack(request); });
+  EXPECT_NE(error.find(expected), std::string::npos) << error;
+  EXPECT_FALSE(fs::exists(request.out)) << expected;
+  EXPECT_FALSE(fs::exists(fs::path(request.out.string() + ".partial"))) << expected;
+}
+
+TEST(TrackStage, BadInputIsRefusedBeforeAnyFrameAndNothingIsWritten) {
+  const fs::path dir = test::TempDir("bad");
+  // A rig without the session's cam3.
+  Rig rig = ReadRig(Lab().session / "rig.yaml");
+  rig.cameras.erase(rig.cameras.begin() + 2);
+  rig.summary.clear();
+  WriteRig(dir / "rig_without_cam3.yaml", rig);
+  TrackRequest r = Request(dir / "out1");
+  r.rig = dir / "rig_without_cam3.yaml";
+  ExpectRefused(r, "cam3");
+
+  // A camera's images of another size than the rig's.
+  const fs::path session = dir / "session";
+  fs::copy(Lab().session, session, fs::copy_options::recursive);
+  WritePng(session / "cam1" / "000000.png", ImageU8(300, 200, 3));
+  r = Request(dir / "out2");
+  r.session = session;
+  ExpectRefused(r, "000000.png");
+
+  // A prior over a joint the model does not have.
+  const fs::path prior = dir / "bad_prior.yaml";
+  for (const fs::path& from : {Lab().prior, DefaultSamplesPath(Lab().prior)}) {
+    std::string text = test::ReadBytes(from);
+    for (size_t at; (at = text.find("subtalar_angle_l")) != std::string::npos;) text.replace(at, 16, "lumbar_extension");
+    WriteFileAtomically(from == Lab().prior ? prior : DefaultSamplesPath(prior), text);
+  }
+  r = Request(dir / "out3");
+  r.prior = prior;
+  ExpectRefused(r, "lumbar_extension");
+
+  // A subject model without a surface (its mesh file holds vertices and no triangles).
+  LegModelDefinition definition = ReadLegModel(Lab().session / "truth" / "subject.yaml").definition();
+  definition.mesh.triangles.clear();
+  WriteLegModel(dir / "no_mesh.yaml", LegModel::FromDefinition(definition));
+  r = Request(dir / "out4");
+  r.model = dir / "no_mesh.yaml";
+  ExpectRefused(r, "no surface mesh");
+
+  // A first pose outside the joint limits.
+  PoseFile pose;
+  pose.pose = ReadMotionCsv(Lab().session / "truth" / "angles.csv").poses[0];
+  pose.pose.angles(kKneeAngleL) = -40 * kDeg;
+  WritePoseYaml(dir / "bad_pose.yaml", pose);
+  r = Request(dir / "out5");
+  r.init = dir / "bad_pose.yaml";
+  ExpectRefused(r, "knee_angle_l = -40 degrees is outside the model's limits");
+
+  // A session with no frames.
+  const fs::path empty = dir / "empty";
+  fs::create_directories(empty);
+  fs::copy_file(Lab().session / "session.yaml", empty / "session.yaml");
+  for (const char* c : {"cam1", "cam2", "cam3", "cam4"}) fs::create_directories(empty / c);
+  r = Request(dir / "out6");
+  r.session = empty;
+  ExpectRefused(r, "no frames");
+
+  // No prior given while the prior is on.
+  r = Request(dir / "out7");
+  r.prior.clear();
+  ExpectRefused(r, "--no-prior");
+}
+
+}  // namespace
+}  // namespace legtrack
