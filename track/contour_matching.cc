@@ -63,6 +63,8 @@ MatchingSummary ContourMatcher::Match(const std::vector<ModelContourPoint>& cont
   candidates_.clear();
   scratch_.clear();
   matched_pixels_.clear();
+  matched_normals_.clear();
+  matched_distances_.clear();
   for (int i = 0; i < s.model_points; ++i) {
     const ModelContourPoint& p = contour[i];
     double t = 0.0;
@@ -99,6 +101,8 @@ MatchingSummary ContourMatcher::Match(const std::vector<ModelContourPoint>& cont
     corr.camera = camera_index;
     out->push_back(corr);
     matched_pixels_.push_back(q);
+    matched_normals_.push_back(p.normal);
+    matched_distances_.push_back(c.distance);
     ++s.matched;
     if (std::abs(c.distance) <= options_.fit_tolerance) ++s.within_tolerance;
   }

@@ -48,8 +48,14 @@ struct MatchingSummary {
   double threshold = 0.0;    // the robust threshold used, px
   double median_distance = 0.0;  // median |distance| of the candidates, px
   int within_tolerance = 0;  // matched with |distance| <= fit_tolerance
-  // Share of the model contour points that fit (within_tolerance / model_points); 0 without points.
-  double confidence() const { return model_points > 0 ? double(within_tolerance) / model_points : 0.0; }
+  // Set by the caller from the image (track/tracker.h): matches whose edge the image's data term
+  // supports (object-like inside, background-like outside), and of those, the ones within tolerance.
+  int supported = 0;
+  int supported_within_tolerance = 0;
+  // Share of the model contour points that fit and that the image supports; 0 without points.
+  double confidence() const { return model_points > 0 ? double(supported_within_tolerance) / model_points : 0.0; }
+  // Share of the matches the image supports.
+  double support() const { return matched > 0 ? double(supported) / matched : 0.0; }
   int rejected() const { return no_crossing + wrong_direction + outliers; }
 };
 
@@ -63,8 +69,11 @@ class ContourMatcher {
   MatchingSummary Match(const std::vector<ModelContourPoint>& contour, const ImageF& phi, const Camera& camera,
                         int camera_index, std::vector<Correspondence>* out);
 
-  // The image points of the last Match's accepted correspondences (for overlays), px.
+  // The last Match's accepted correspondences, in order: their image points (px), the model contour's
+  // normals there and the signed distances along them (px).
   const std::vector<Eigen::Vector2d>& matched_pixels() const { return matched_pixels_; }
+  const std::vector<Eigen::Vector2d>& matched_normals() const { return matched_normals_; }
+  const std::vector<double>& matched_distances() const { return matched_distances_; }
 
  private:
   struct Candidate {
@@ -75,6 +84,8 @@ class ContourMatcher {
   std::vector<Candidate> candidates_;
   std::vector<double> scratch_;
   std::vector<Eigen::Vector2d> matched_pixels_;
+  std::vector<Eigen::Vector2d> matched_normals_;
+  std::vector<double> matched_distances_;
 };
 
 }  // namespace legtrack

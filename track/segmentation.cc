@@ -285,12 +285,33 @@ void LevelSetSegmenter::Reinitialise(const PixelRect& roi, ImageF* phi) {
   ++summary_.reinitialisations;
 }
 
-void LevelSetSegmenter::UpdateDensities(const ImageU8& image, const ImageF& phi, const PixelRect& /*roi*/) {
+namespace {
+// clamp(log p1/p2) at one pixel from its region moments (intensities / 255), summed over the
+// channels; a window without one of the regions gives the other's side of the clamp.
+float ClampedLogRatio(const internal::RegionMoments& m, const std::uint8_t* pixel, int channels, float floor,
+                      float clamp) {
+  // A window without one of the regions: the other wins (a relative weight below 1e-4).
+  const float total = m.weight_object + m.weight_background;
+  if (!(m.weight_object > 1e-4f * total)) return -clamp;
+  if (!(m.weight_background > 1e-4f * total)) return clamp;
+  float ratio = 1.0f, quadratic = 0.0f;
+  for (int c = 0; c < channels; ++c) {
+    const float v1 = std::max(m.var_object[c], floor), v2 = std::max(m.var_background[c], floor);
+    const float i = pixel[c] * (1.0f / 255.0f);
+    const float e1 = i - m.mean_object[c], e2 = i - m.mean_background[c];
+    ratio *= v2 / v1;
+    quadratic += e2 * e2 / (2.0f * v2) - e1 * e1 / (2.0f * v1);
+  }
+  return std::clamp(0.5f * std::log(ratio) + quadratic, -clamp, clamp);
+}
+}  // namespace
+
+void LevelSetSegmenter::UpdateDensities(const ImageU8& image, const ImageF& phi, const PixelRect& roi) {
   statistics_->SetRegion(phi, options_.heaviside_epsilon);
+  last_roi_ = roi;
   const int channels = image.channels;
   const float floor = static_cast<float>(std::pow(options_.min_standard_deviation / 255.0, 2));
   const float clamp = static_cast<float>(options_.log_ratio_clamp);
-  const float scale = 1.0f / 255.0f;
   Band& band = *band_;
   internal::RegionMoments m;
   std::size_t k = 0;
@@ -298,28 +319,19 @@ void LevelSetSegmenter::UpdateDensities(const ImageU8& image, const ImageF& phi,
     const std::uint8_t* pixel = image.Row(run.y) + static_cast<std::size_t>(run.x0) * channels;
     for (int x = run.x0; x < run.x1; ++x, pixel += channels, ++k) {
       statistics_->At(x, run.y, &m);
-      // A window without one of the regions: the other wins (a relative weight below 1e-4).
-      const float total = m.weight_object + m.weight_background;
-      if (!(m.weight_object > 1e-4f * total)) {
-        band.data_term[k] = -clamp;
-        continue;
-      }
-      if (!(m.weight_background > 1e-4f * total)) {
-        band.data_term[k] = clamp;
-        continue;
-      }
-      float ratio = 1.0f, quadratic = 0.0f;
-      for (int c = 0; c < channels; ++c) {
-        const float v1 = std::max(m.var_object[c], floor), v2 = std::max(m.var_background[c], floor);
-        const float i = pixel[c] * scale;
-        const float e1 = i - m.mean_object[c], e2 = i - m.mean_background[c];
-        ratio *= v2 / v1;
-        quadratic += e2 * e2 / (2.0f * v2) - e1 * e1 / (2.0f * v1);
-      }
-      band.data_term[k] = std::clamp(0.5f * std::log(ratio) + quadratic, -clamp, clamp);
+      band.data_term[k] = ClampedLogRatio(m, pixel, channels, floor, clamp);
     }
   }
   ++summary_.statistics_updates;
+}
+
+float LevelSetSegmenter::DataTermAt(const ImageU8& image, int x, int y) const {
+  if (!last_roi_.Contains(x, y)) return 0.0f;
+  internal::RegionMoments m;
+  statistics_->At(x, y, &m);
+  return ClampedLogRatio(m, image.Pixel(x, y), image.channels,
+                         static_cast<float>(std::pow(options_.min_standard_deviation / 255.0, 2)),
+                         static_cast<float>(options_.log_ratio_clamp));
 }
 
 // One explicit step of eq. (6) over the band (Jacobi: every update from the old values).

@@ -163,6 +163,12 @@ class LevelSetSegmenter {
 
   const SegmentationSummary& summary() const { return summary_; }
 
+  // The data term clamp(log p1/p2) at pixel (x, y) of `image` (the image of the last Evolve) with the
+  // densities of that call's last recomputation: > 0 where the pixel looks like the object, < 0 like
+  // the background, near 0 where the two regions look alike (for example where nothing of the person
+  // is in the image). 0 outside the last call's roi.
+  float DataTermAt(const ImageU8& image, int x, int y) const;
+
   // The data pointers of every internal buffer (for tests: calls that allocate nothing keep them).
   std::vector<const void*> BufferAddresses() const;
 
@@ -184,6 +190,7 @@ class LevelSetSegmenter {
   std::vector<float> distance_out_;   // roi-sized scratch of the distance transform
   std::vector<std::uint8_t> mask_complement_;  // roi-sized: Phi <= 0
   bool needs_reinitialisation_ = true;  // the zero level reached the band's rim
+  PixelRect last_roi_;                  // the roi of the last density update
 };
 
 // The sub-pixel zero crossing of phi along a ray: from `start` (image point, px) in the unit

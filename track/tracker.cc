@@ -37,6 +37,32 @@ void PoseChange(const LegPose& a, const LegPose& b, double* angle, double* trans
   *translation = (b.world_from_pelvis.translation - a.world_from_pelvis.translation).norm();
 }
 
+// Counts the matches of `matcher`'s last Match that the image supports (TrackerOptions).
+void ScoreSupport(const LevelSetSegmenter& segmenter, const ImageU8& image, const ContourMatcher& matcher,
+                  double tolerance, const TrackerOptions& o, MatchingSummary* s) {
+  s->supported = 0;
+  s->supported_within_tolerance = 0;
+  const auto& pixels = matcher.matched_pixels();
+  const auto& normals = matcher.matched_normals();
+  const auto& distances = matcher.matched_distances();
+  const float threshold = static_cast<float>(o.support_threshold);
+  auto at = [&](const Eigen::Vector2d& p) {
+    const int x = static_cast<int>(std::lround(p.x())), y = static_cast<int>(std::lround(p.y()));
+    if (x < 0 || y < 0 || x >= image.width || y >= image.height) return 0.0f;
+    return segmenter.DataTermAt(image, x, y);
+  };
+  for (size_t i = 0; i < pixels.size(); ++i) {
+    // Two samples a side (at the offset and 1.5 px beyond), averaged: one noisy pixel does not decide.
+    const Eigen::Vector2d& n = normals[i];
+    const float inside = 0.5f * (at(pixels[i] - o.support_offset * n) + at(pixels[i] - (o.support_offset + 1.5) * n));
+    const float outside = 0.5f * (at(pixels[i] + o.support_offset * n) + at(pixels[i] + (o.support_offset + 1.5) * n));
+    if (inside > threshold && outside < -threshold) {
+      ++s->supported;
+      if (std::abs(distances[i]) <= tolerance) ++s->supported_within_tolerance;
+    }
+  }
+}
+
 }  // namespace
 
 LegPose SwapLegs(const LegPose& pose) {
@@ -64,6 +90,11 @@ void TrackerOptions::Validate() const {
   if (min_matches < 1) fail("min_matches", min_matches, "must be >= 1");
   if (!(lost_confidence >= 0.0 && lost_confidence <= 1.0)) fail("lost_confidence", lost_confidence, "must be in [0, 1]");
   if (!(swap_margin >= 0.0 && swap_margin <= 1.0)) fail("swap_margin", swap_margin, "must be in [0, 1]");
+  if (!(support_threshold > 0.0) || !std::isfinite(support_threshold)) {
+    fail("support_threshold", support_threshold, "must be a finite number > 0");
+  }
+  if (!(support_offset > 0.0) || !std::isfinite(support_offset)) fail("support_offset", support_offset, "must be > 0 (px)");
+  if (!(min_support >= 0.0 && min_support <= 1.0)) fail("min_support", min_support, "must be in [0, 1]");
   if (num_threads < 0) fail("num_threads", num_threads, "must be >= 0 (0: all cores)");
 }
 
@@ -76,6 +107,10 @@ void VisitFields(TrackerOptions& o, OptionVisitor& v) {
           &o.settle_angle);
   v.Field({"settle_translation", "... and the pelvis by less than this, m", kNoFlag}, &o.settle_translation);
   v.Field({"min_matches", "A camera with fewer correspondences is left out of the frame", kNoFlag}, &o.min_matches);
+  v.Field({"support_threshold", "Data term a match's edge needs inside (and minus outside)", kNoFlag},
+          &o.support_threshold);
+  v.Field({"support_offset", "Distance of those samples from the edge, px", kNoFlag}, &o.support_offset);
+  v.Field({"min_support", "Share of supported matches below which a camera is left out", kNoFlag}, &o.min_support);
   v.Field({"lost_confidence", "Overall confidence below this flags the frame as lost", kNoFlag}, &o.lost_confidence);
   v.Field({"check_swap", "Check every frame whether the legs may have swapped", kNoFlag}, &o.check_swap);
   v.Field({"swap_margin", "Confidence a swapped pose must gain to be flagged", kNoFlag}, &o.swap_margin);
@@ -133,6 +168,8 @@ struct Tracker::Impl {
       const auto d = Clock::now();
       cam.result.matching = cam.matcher.Match(cam.view.contour(), cam.phi, camera, static_cast<int>(c),
                                               &cam.correspondences);
+      ScoreSupport(cam.segmenter, *images[c], cam.matcher, options.matching.fit_tolerance, options,
+                   &cam.result.matching);
       seconds[3 * c] = Seconds(a, b);
       seconds[3 * c + 1] = Seconds(b, d);
       seconds[3 * c + 2] = Seconds(d, Clock::now());
@@ -168,6 +205,13 @@ struct Tracker::Impl {
         r.note = "the model is outside the image";
         continue;
       }
+      if (r.matching.support() < options.min_support) {
+        r.note = "the image does not support its contour (" +
+                 std::to_string(static_cast<int>(std::lround(100 * r.matching.support()))) +
+                 "% of the matches, fewer than " + std::to_string(static_cast<int>(std::lround(100 * options.min_support))) +
+                 "%)";
+        continue;
+      }
       if (static_cast<int>(cam.correspondences.size()) < options.min_matches) {
         r.note = "only " + std::to_string(cam.correspondences.size()) + " correspondences (fewer than " +
                  std::to_string(options.min_matches) + ")";
@@ -193,8 +237,9 @@ struct Tracker::Impl {
       if (images[c] == nullptr) return;
       cam.view.Render(model, posed_mesh, state.world_from_segment(0), rig.cameras[c]);
       cam.scratch.clear();
-      const MatchingSummary s = cam.check_matcher.Match(cam.view.contour(), cam.phi, rig.cameras[c],
-                                                        static_cast<int>(c), &cam.scratch);
+      MatchingSummary s = cam.check_matcher.Match(cam.view.contour(), cam.phi, rig.cameras[c],
+                                                  static_cast<int>(c), &cam.scratch);
+      ScoreSupport(cam.segmenter, *images[c], cam.check_matcher, options.matching.fit_tolerance, options, &s);
       check_confidence[c] = s.confidence();
       check_points[c] = s.model_points;
     }, parallel);
@@ -202,6 +247,7 @@ struct Tracker::Impl {
     double fit = 0.0;
     int points = 0;
     for (size_t c = 0; c < cameras.size(); ++c) {
+      if (!cameras[c]->result.used) continue;  // the overall figure is over the cameras trusted
       fit += check_confidence[c] * check_points[c];
       points += check_points[c];
     }

@@ -19,7 +19,9 @@
 // is left out of the frame's solve and named in the frame's result; the run goes on.
 //
 // Confidence (per camera and overall): the share of the model's contour points matched within
-// MatchingOptions::fit_tolerance at the final pose. Loss of track: a frame whose overall confidence
+// MatchingOptions::fit_tolerance at the final pose, at an edge the image supports (the segmentation's
+// data term says object inside and background outside; the contour alone proves nothing, since the
+// shape term pulls it to the model); overall over the cameras used. Loss of track: a frame whose overall confidence
 // is below lost_confidence (or with no usable camera) is flagged as lost. Left/right swap: each frame
 // the fit of the pose with the two legs' angles exchanged is scored against the segmentation; a swap
 // that fits clearly better (swap_margin) is flagged.
@@ -62,6 +64,14 @@ struct TrackerOptions {
   double settle_translation = 0.0005;  // m
   // A camera with fewer correspondences than this is left out of the frame (>= 1).
   int min_matches = 30;
+  // Image support of a match: the segmentation's data term clamp(log p1/p2) must exceed
+  // support_threshold support_offset px inside the matched edge and fall below -support_threshold as
+  // far outside (> 0, px > 0). A camera whose matches the image supports less than min_support of the
+  // time is left out of the frame: its contour is the shape term's, not the image's (for example
+  // when the person is not in that camera's image). In [0, 1].
+  double support_threshold = 0.5;
+  double support_offset = 2.0;
+  double min_support = 0.3;
   // Overall confidence below this flags the frame as lost, in [0, 1].
   double lost_confidence = 0.3;
   // Check for swapped legs every frame; a swapped pose whose confidence is higher by swap_margin is
@@ -96,7 +106,7 @@ struct FrameResult {
   int solver_iterations = 0;
   int correspondences = 0;
   int cameras_used = 0;
-  double confidence = 0.0;  // over all cameras with an image, at the final pose
+  double confidence = 0.0;  // over the cameras used, at the final pose
   bool lost = false;
   bool swap_suspected = false;
   double swap_confidence = 0.0;  // confidence of the swapped pose (when checked)
