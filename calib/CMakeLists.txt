@@ -13,6 +13,7 @@ legtrack_add_library(calib
     point_detector.cc
     point_target.cc
     rig_compare.cc
+    rig_import.cc
     sheet_raster.cc
     synthetic_detections.cc
     synthetic_view.cc
@@ -22,6 +23,7 @@ legtrack_add_library(calib
     target_print.cc
   PUBLIC_DEPS legtrack::core legtrack::core_io  # calib/image.h includes core/image_file.h
   PRIVATE_DEPS Ceres::ceres apriltag::apriltag apriltag::apriltag-utils opencv_core opencv_imgproc opencv_calib3d opencv_aruco
+    pugixml::pugixml tomlplusplus::tomlplusplus  # rig_import.cc
 )
 
 legtrack_add_executable(legtrack-calibrate

@@ -268,4 +268,20 @@ void DetectCommand(const std::filesystem::path& target, const std::filesystem::p
   LogInfo(summary.BriefReport());
 }
 
+void ImportCommand(const std::filesystem::path& from, const std::filesystem::path& out,
+                   const RigImportOptions& options) {
+  CheckOutputFile(out, "--out");
+  const Rig rig = ImportRig(from, options);
+  OutputTransaction transaction;
+  WriteRig(out, rig);
+  transaction.Commit();
+  LogInfo("imported " + CountOf(rig.cameras.size(), "camera") + " (" + Join(rig.CameraNames()) + ") from " +
+          from.string() + "; wrote " + out.string());
+  for (const Camera& c : rig.cameras) {
+    LogInfo("  " + c.name + ": " + std::to_string(c.width) + "x" + std::to_string(c.height) + " px, f = " +
+            Rounded(c.fx, 10) + " px, centre at " + Rounded(c.CentreInWorld().x(), 1000) + ", " +
+            Rounded(c.CentreInWorld().y(), 1000) + ", " + Rounded(c.CentreInWorld().z(), 1000) + " m");
+  }
+}
+
 }  // namespace legtrack

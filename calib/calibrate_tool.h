@@ -9,6 +9,7 @@
 #include "calib/calibration_io.h"
 #include "calib/detection_run.h"
 #include "calib/point_target.h"
+#include "calib/rig_import.h"
 #include "calib/target_generator.h"
 
 namespace legtrack {
@@ -56,5 +57,10 @@ void CompareCommand(const CompareCommandInputs& inputs);
 // Detects the target in images/<camera>/* into out_dir (RunDetection) and logs the summary.
 void DetectCommand(const std::filesystem::path& target, const std::filesystem::path& images,
                    const std::filesystem::path& out_dir, const DetectionRunOptions& options);
+
+// Imports another tool's rig file (ImportRig: Anipose / Pose2Sim TOML, Qualisys .qca.txt) and writes it
+// as rig.yaml; the file is read and validated, and `out` checked, before anything is written.
+void ImportCommand(const std::filesystem::path& from, const std::filesystem::path& out,
+                   const RigImportOptions& options);
 
 }  // namespace legtrack

@@ -7,6 +7,7 @@
 //   legtrack-calibrate detect --target TARGET.yaml --images DIR --out DETECTIONS_DIR
 //   legtrack-calibrate compare REFERENCE_RIG.yaml RIG.yaml [--out REPORT.yaml] [--no-align]
 //                              [--detections DIR]
+//   legtrack-calibrate import --from FILE [--format auto|pose2sim_toml|qualisys_qca] --out RIG.yaml
 #include <CLI/CLI.hpp>
 
 #include <iostream>
@@ -25,7 +26,7 @@ int Run(int argc, char** argv) {
   CLI::App app{"legtrack-calibrate: multi-camera calibration from views of a target (AprilTag cube, board or grid, "
                "chessboard, ChArUco). Default command: --target TARGET.yaml --images DIR --out rig.yaml; "
                "subcommands: make-target (describe and print a target), detect (detections only), compare (a rig "
-               "against a reference)"};
+               "against a reference), import (another tool's rig file as rig.yaml)"};
   app.require_subcommand(0, 1);
   // The calibration (no subcommand).
   std::string calib_target, calib_images, calib_detections, calib_fixed, calib_out;
@@ -94,9 +95,18 @@ int Run(int argc, char** argv) {
                       "next to rig.yaml as rig_detections): also compare the distortion over the region the "
                       "cameras saw the target in");
 
+  // import
+  CLI::App* import = app.add_subcommand(
+      "import", "Another tool's calibration (Anipose / Pose2Sim TOML, Qualisys .qca.txt) as rig.yaml (calib/rig_import.h)");
+  std::string import_from, import_out;
+  import->add_option("--from", import_from, "The rig file to import")->required();
+  import->add_option("--out", import_out, "rig.yaml to write")->required();
+  RigImportOptions import_options;
+  const OptionFlags import_flags(import, import_options);
+
   // --quiet also after a subcommand, where a user types it last (the calibration's other options stay
   // the default command's: a subcommand given one of them says so).
-  for (CLI::App* sub : {cube_cmd, board_cmd, grid_cmd, chess_cmd, charuco_cmd, detect, compare}) {
+  for (CLI::App* sub : {cube_cmd, board_cmd, grid_cmd, chess_cmd, charuco_cmd, detect, compare, import}) {
     sub->add_flag("--quiet", quiet, "Only warnings and errors");
   }
 
@@ -140,6 +150,11 @@ int Run(int argc, char** argv) {
     CompareCommand(compared);
     return 0;
   }
+  if (import->parsed()) {
+    import_flags.ApplyTo(&import_options);
+    ImportCommand(import_from, import_out, import_options);
+    return 0;
+  }
   if (detect->parsed()) {
     detect_flags.ApplyTo(&detect_options);
     DetectCommand(target_path, images_dir, out_dir, detect_options);
@@ -148,7 +163,7 @@ int Run(int argc, char** argv) {
   if (calib_target.empty() || calib_out.empty() || (calib_images.empty() && calib_detections.empty())) {
     ThrowInputError("command line", "the calibration needs --target, --out and --images or --detections",
                     "legtrack-calibrate --target T.yaml --images DIR --out rig.yaml (or a subcommand: "
-                    "make-target, detect, compare; see --help)");
+                    "make-target, detect, compare, import; see --help)");
   }
   calib_flags.ApplyTo(&calib);
   return CalibrateCommand({calib_target, calib_images, calib_detections, calib_fixed, calib_out}, calib);

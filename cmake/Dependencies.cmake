@@ -1,5 +1,5 @@
 # Every third-party lookup of the project, in one place. Targets used downstream:
-#   Eigen3::Eigen  pugixml::pugixml  ZLIB::ZLIB  TBB::tbb  Ceres::ceres  flann::flann_cpp  CLI11::CLI11  yaml-cpp  apriltag::apriltag apriltag::apriltag-utils
+#   Eigen3::Eigen  pugixml::pugixml  tomlplusplus::tomlplusplus  ZLIB::ZLIB  TBB::tbb  Ceres::ceres  flann::flann_cpp  CLI11::CLI11  yaml-cpp  apriltag::apriltag apriltag::apriltag-utils
 #   opencv_core opencv_imgproc opencv_calib3d opencv_imgcodecs opencv_videoio opencv_aruco ...  GTest::gtest_main  benchmark::benchmark
 #   legtrack_pcl (an interface target with PCL's include dirs, definitions and libraries)
 
@@ -10,7 +10,8 @@ find_package(flann CONFIG REQUIRED)
 find_package(CLI11 CONFIG REQUIRED)  # command lines of the legtrack-* tools
 find_package(Threads REQUIRED)
 find_package(apriltag CONFIG REQUIRED)
-find_package(pugixml CONFIG REQUIRED)  # OpenSim .osim models (capture/osim_model.cc)
+find_package(pugixml CONFIG REQUIRED)  # OpenSim .osim models (capture/osim_model.cc), Qualisys rigs (calib/rig_import.cc)
+find_package(tomlplusplus CONFIG REQUIRED)  # Anipose / Pose2Sim rigs (calib/rig_import.cc); Debian builds it as a shared library
 find_package(ZLIB REQUIRED)  # the PNG pHYs chunk's CRC-32 (core/image_file.cc)
 find_package(TBB CONFIG REQUIRED)  # the one parallel loop (core/parallel.cc)
 

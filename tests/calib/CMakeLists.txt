@@ -50,3 +50,13 @@ legtrack_add_test(cube_end_to_end_test
   DEPS legtrack::calib legtrack::sim legtrack::render_io yaml-cpp
   LABEL heavy
 )
+
+# Rigs of other tools (calib/rig_import.h): conventions and errors on texts the tests write; the shared
+# Pose2Sim demo's Qualisys and TOML calibrations and its reference keypoints (REAL_DATA); the tool (E2E).
+legtrack_add_test(rig_import_test
+  SOURCES rig_import_test.cc
+  DEPS legtrack::calib legtrack::markers
+  E2E "RigImport.ToolWritesNothingOnBadInputAndKeepsAnExistingRig"
+  REAL_DATA "RigImportReal.*"
+)
+add_dependencies(rig_import_test legtrack-calibrate)
