@@ -6,8 +6,10 @@
 #include <Eigen/Geometry>
 
 #include "calib/detector.h"
-#include "calib/synthetic_view.h"
 #include "calib/target_generator.h"
+#include "calib/target_quads.h"
+#include "core/camera.h"
+#include "render/textured_scene.h"
 
 namespace {
 
@@ -15,16 +17,29 @@ using namespace legtrack;  // NOLINT: a benchmark file
 
 const ImageU8& CubeView() {
   static const ImageU8 image = [] {
-    const Target cube = MakeCubeTarget(CubeTargetOptions{}, 50);
-    PinholeView view;  // 1280x1024, f 1400 px
+    const CubeTargetOptions cube_options;
+    const Target cube = MakeCubeTarget(cube_options, 50);
+    Camera view;  // 1280x1024, f 1400 px, no distortion
+    view.name = "view";
+    view.width = 1280;
+    view.height = 1024;
+    view.fx = view.fy = 1400;
+    view.cx = 639.5;
+    view.cy = 511.5;
     const Eigen::Vector3d eye(1.0, -1.1, 0.8), up(0, 0, 1);
     const Eigen::Vector3d z = (-eye).normalized(), x = z.cross(up).normalized(), y = z.cross(x);
     Eigen::Matrix3d cam_from_cube;
     cam_from_cube << x.transpose(), y.transpose(), z.transpose();
-    view.cam_from_target = legtrack::Rigid3d(cam_from_cube, -cam_from_cube * eye);
-    SyntheticViewOptions options;
-    options.supersampling = 4;
-    return RenderTargetView(cube, view, options);
+    view.cam_from_world = legtrack::Rigid3d(cam_from_cube, -cam_from_cube * eye);  // the cube's frame
+    TargetQuadOptions print;  // black 20, white 230 on a background of 110
+    print.black = 20;
+    print.white = 230;
+    print.face_edge_m = cube_options.edge_length;
+    TexturedScene scene;
+    scene.quads = TargetQuads(cube, legtrack::Rigid3d(), print);
+    scene.floor.enabled = false;
+    scene.background = {110 / 255.0, 110 / 255.0, 110 / 255.0};
+    return RenderTexturedScene(view, scene);
   }();
   return image;
 }

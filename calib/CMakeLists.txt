@@ -16,12 +16,12 @@ legtrack_add_library(calib
     rig_import.cc
     sheet_raster.cc
     synthetic_detections.cc
-    synthetic_view.cc
     tag_family.cc
     target.cc
     target_generator.cc
+    target_quads.cc
     target_print.cc
-  PUBLIC_DEPS legtrack::core legtrack::core_io  # calib/image.h includes core/image_file.h
+  PUBLIC_DEPS legtrack::core legtrack::core_io legtrack::render  # calib/image.h includes core/image_file.h, target_quads.h render/textured_scene.h
   PRIVATE_DEPS Ceres::ceres apriltag::apriltag apriltag::apriltag-utils opencv_core opencv_imgproc opencv_calib3d opencv_aruco
     pugixml::pugixml tomlplusplus::tomlplusplus  # rig_import.cc
 )

@@ -11,6 +11,7 @@
 #include <sstream>
 
 #include "calib/target_generator.h"
+#include "calib/target_quads.h"
 #include "capture/trc.h"
 #include "core/atomic_file.h"
 #include "core/cli.h"
@@ -105,36 +106,6 @@ std::vector<Rigid3d> CubePoses(const ScenarioOptions& s) {
   const double yaw = random.Uniform(0.0, 2.0 * M_PI);
   poses.emplace_back(ExpSO3(Eigen::Vector3d(0, 0, yaw)), centre + Eigen::Vector3d(0, 0, s.calibration.edge_length / 2));
   return poses;
-}
-
-// The cube's faces as textures for render/textured_scene.h. The generator's layout puts every tag and
-// its quiet zone on a grid of code cells (margin = a tenth of a tag cell = one code cell of tag36h11:
-// a face is tags_per_face x 10 code cells across), so a texture of two texels per code cell, sampled
-// at texel centres from the face pattern, is the printed sheet exactly (a binary print, no blur).
-// Each face is drawn edge_length x edge_length, the cube's face: the sheet's size_m is rounded up to
-// whole dots at its DPI (0.38 mm more at 40 dpi), and the part beyond the cube's edge is trimmed; a
-// texture stretched over size_m would move the texel grid off the code cells (0.07 px at the far
-// tags' edges at 1280x1024).
-std::vector<TexturedQuad> CubeQuads(const Target& target, const Rigid3d& world_from_cube, int texels_across,
-                                    double edge_length) {
-  constexpr uint8_t kBlack = 25, kWhite = 225;  // printed black and white under the lab's light
-  std::vector<TexturedQuad> quads;
-  for (const PrintedFace& face : target.faces) {
-    const FacePattern pattern(target, face);
-    TexturedQuad quad;
-    quad.texture.Resize(texels_across, texels_across, 1);
-    const double texel = edge_length / texels_across;
-    for (int j = 0; j < texels_across; ++j) {
-      for (int i = 0; i < texels_across; ++i) {
-        quad.texture.At(i, j) = pattern.IsBlack((i + 0.5) * texel, (j + 0.5) * texel) ? kBlack : kWhite;
-      }
-    }
-    const Eigen::Vector3d x = edge_length * face.x_axis, y = edge_length * face.y_axis;
-    quad.corners_in_world = {world_from_cube * face.origin, world_from_cube * (face.origin + x),
-                             world_from_cube * (face.origin + x + y), world_from_cube * (face.origin + y)};
-    quads.push_back(std::move(quad));
-  }
-  return quads;
 }
 
 }  // namespace
@@ -398,6 +369,15 @@ void WriteSessionFiles(const SessionScene& scene, const std::filesystem::path& d
     const Target target =
         WriteTargetAndImages(dir / "calibration" / "cube.yaml", MakeCubeTarget(cube, s.calibration.face_dpi));
     const std::vector<Rigid3d> poses = CubePoses(s);
+    // The faces as textures (calib/target_quads.h): the layout puts every tag and its quiet zone on a
+    // grid of code cells (a face is tags_per_face x 10 code cells across), so two texels per code cell
+    // are the printed sheet exactly; each face is drawn edge_length x edge_length, the cube's face (the
+    // sheet's size_m is rounded up to whole dots at its DPI, 0.38 mm more at 40 dpi; a texture
+    // stretched over size_m would move the texel grid off the code cells, 0.07 px at the far tags'
+    // edges at 1280x1024).
+    TargetQuadOptions faces;  // printed black and white under the lab's light (the defaults)
+    faces.face_edge_m = s.calibration.edge_length;
+    faces.texel_m = s.calibration.edge_length / (20 * s.calibration.tags_per_face);
     // The views: every camera sees every cube pose (one pose per image, the cube carried through the
     // volume), gray 8-bit, exact area sampling through the distorted camera, sensor noise.
     ParallelFor(
@@ -407,7 +387,7 @@ void WriteSessionFiles(const SessionScene& scene, const std::filesystem::path& d
           const CameraRayTable rays(camera, s.calibration.samples_per_axis);
           for (size_t k = 0; k < poses.size(); ++k) {
             TexturedScene cube_scene;
-            cube_scene.quads = CubeQuads(target, poses[k], 20 * s.calibration.tags_per_face, s.calibration.edge_length);
+            cube_scene.quads = TargetQuads(target, poses[k], faces);
             cube_scene.floor.checker_dark = 95;
             cube_scene.floor.checker_light = 140;
             TexturedRenderOptions options;

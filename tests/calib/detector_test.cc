@@ -7,8 +7,10 @@
 
 #include "calib/detections.h"
 #include "calib/detector.h"
-#include "calib/synthetic_view.h"
 #include "calib/target_generator.h"
+#include "calib/target_quads.h"
+#include "core/camera.h"
+#include "render/textured_scene.h"
 #include "core/error.h"
 #include "tests/jacobian_check.h"
 #include "tests/test_util.h"
@@ -32,8 +34,21 @@ struct CornerErrors {
   int missed = 0;
 };
 
+// A view of `target` (its frame as the world) through `camera` (no distortion): printed black 20, white
+// 230, a background of 110, exact area sampling (render/textured_scene.h).
+ImageU8 RenderBoardView(const Target& target, const Camera& camera) {
+  TargetQuadOptions print;
+  print.black = 20;
+  print.white = 230;
+  TexturedScene scene;
+  scene.quads = TargetQuads(target, Rigid3d(), print);
+  scene.floor.enabled = false;
+  scene.background = {110 / 255.0, 110 / 255.0, 110 / 255.0};
+  return RenderTexturedScene(camera, scene);
+}
+
 // A 2 x 2 board of tag36h11 tags seen from several poses (tilted up to ~35 degrees, rotated in
-// plane, tags about 80 px wide, sub-pixel offsets), rendered with 8x8 supersampling.
+// plane, tags about 80 px wide, sub-pixel offsets), rendered by exact pixel-area sampling.
 CornerErrors MeasureCornerErrors(const DetectorOptions& options) {
   BoardTargetOptions bo;
   bo.rows = 2;
@@ -44,13 +59,12 @@ CornerErrors MeasureCornerErrors(const DetectorOptions& options) {
   TagDetector detector(board.family, options);
   CornerErrors errors;
   double sum_sq = 0;
-  SyntheticViewOptions render;
-  render.supersampling = 8;
   int pose = 0;
   for (double tilt : {0.0, 0.35, -0.6}) {
     for (double spin : {0.1, 0.9, 2.3, -1.7}) {
       for (double distance : {0.5}) {
-        PinholeView view;
+        Camera view;
+        view.name = "view";
         view.width = 480;
         view.height = 400;
         view.fx = view.fy = 800;
@@ -60,16 +74,18 @@ CornerErrors MeasureCornerErrors(const DetectorOptions& options) {
         // Board centre (0.06, 0.06) on the optical axis; board z (towards the viewer) to camera -z.
         const Eigen::Matrix3d cam_from_board =
             Rotation(M_PI + tilt, 0.5 * tilt, spin);
-        view.cam_from_target = Rigid3d(cam_from_board, Eigen::Vector3d(0, 0, distance) -
-                                                           cam_from_board * Eigen::Vector3d(0.06, 0.06, 0));
-        const ImageU8 image = RenderTargetView(board, view, render);
+        view.cam_from_world = Rigid3d(cam_from_board, Eigen::Vector3d(0, 0, distance) -
+                                                          cam_from_board * Eigen::Vector3d(0.06, 0.06, 0));
+        const ImageU8 image = RenderBoardView(board, view);
         const auto found = detector.Detect(image);
         errors.missed += 4 - static_cast<int>(found.size());
         for (const TagDetection& d : found) {
           const int index = board.FindTag(d.id);
           if (index < 0) continue;
           for (int k = 0; k < 4; ++k) {
-            const Eigen::Vector2d e = d.corners[k] - ProjectToView(view, board.tags[index].corners[k]);
+            Eigen::Vector2d truth;
+            EXPECT_TRUE(view.Project(board.tags[index].corners[k], &truth));
+            const Eigen::Vector2d e = d.corners[k] - truth;
             errors.mean += e;
             sum_sq += e.squaredNorm();
             ++errors.corners;
@@ -127,7 +143,8 @@ TEST(TagDetector, EdgeLineRefinementDoesNotMakeCornersWorse) {
               << " px with edge-line refinement; bias " << b.mean.norm() << " px\n";
     EXPECT_LE(b.rms, a.rms * 1.05 + 0.005);
     EXPECT_LT(b.mean.norm(), 0.1);
-    // The pixel-area + Gaussian edge model fits these sharp renders: measured 0.0033 px rms.
+    // The pixel-area + Gaussian edge model fits these exact pixel-area renders: measured 0.0009 px rms
+    // (0.0033 px on the earlier 8 x 8 point-sampled pinhole renders).
     EXPECT_LT(b.rms, 0.02);
   }
 }

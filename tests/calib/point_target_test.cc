@@ -13,9 +13,11 @@
 #include "calib/detections.h"
 #include "calib/point_detector.h"
 #include "calib/point_target.h"
-#include "calib/synthetic_view.h"
 #include "calib/target.h"
 #include "calib/target_generator.h"
+#include "calib/target_quads.h"
+#include "core/camera.h"
+#include "render/textured_scene.h"
 #include "core/error.h"
 #include "tests/test_util.h"
 
@@ -184,11 +186,12 @@ TEST(PointDetector, CharucoCornersOnThePrintAtThePixelConvention) {
   EXPECT_LT(e.bias.cwiseAbs().maxCoeff(), 0.01) << e.bias.transpose();
 }
 
-// Oblique views through an ideal pinhole (calib/synthetic_view.h, which samples the same printed
-// pattern): the detected corners land where the camera projects the target's points.
+// Oblique views through an ideal pinhole (render/textured_scene.h on the printed pattern,
+// calib/target_quads.h): the detected corners land where the camera projects the target's points.
 TEST(PointDetector, ObliqueSyntheticViewsMatchTheProjectedPoints) {
   for (const Target& t : {MakeChessboardTarget({}, 100), MakeCharucoTarget({}, 100)}) {
-    PinholeView view;
+    Camera view;
+    view.name = "view";
     view.width = 800;
     view.height = 600;
     view.fx = view.fy = 800;
@@ -198,15 +201,22 @@ TEST(PointDetector, ObliqueSyntheticViewsMatchTheProjectedPoints) {
     const Eigen::Matrix3d r = (Eigen::AngleAxisd(0.5, Eigen::Vector3d(1, 0.4, 0).normalized()) *
                                Eigen::AngleAxisd(0.3, Eigen::Vector3d::UnitZ()))
                                   .toRotationMatrix();
-    view.cam_from_target = Rigid3d(r, Eigen::Vector3d(0.02, -0.01, 0.55) - r * centre);
-    SyntheticViewOptions so;
-    so.supersampling = 4;
-    const ImageU8 image = Blur(RenderTargetView(t, view, so));
+    view.cam_from_world = Rigid3d(r, Eigen::Vector3d(0.02, -0.01, 0.55) - r * centre);  // the target's frame
+    TargetQuadOptions print;  // black 20, white 230 on a background of 110
+    print.black = 20;
+    print.white = 230;
+    TexturedScene scene;
+    scene.quads = TargetQuads(t, Rigid3d(), print);
+    scene.floor.enabled = false;
+    scene.background = {110 / 255.0, 110 / 255.0, 110 / 255.0};
+    const ImageU8 image = Blur(RenderTexturedScene(view, scene));
     const std::vector<PointDetection> points = PointDetector(t, {}).Detect(image);
     ASSERT_EQ(points.size(), t.points.size()) << t.kind;
     double worst = 0;
     for (const PointDetection& p : points) {
-      worst = std::max(worst, (p.pixel - ProjectToView(view, t.points[p.id].position)).norm());
+      Eigen::Vector2d truth;
+      ASSERT_TRUE(view.Project(t.points[p.id].position, &truth));
+      worst = std::max(worst, (p.pixel - truth).norm());
     }
     EXPECT_LT(worst, 0.1) << t.kind;
   }

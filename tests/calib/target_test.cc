@@ -7,6 +7,8 @@
 #include "calib/detector.h"
 #include "calib/target.h"
 #include "calib/target_generator.h"
+#include "calib/target_quads.h"
+#include "calib/point_target.h"
 #include "core/atomic_file.h"
 #include "core/error.h"
 #include "tests/test_util.h"
@@ -284,6 +286,58 @@ TEST(TargetYaml, WriteRefusesAnInvalidTargetAndLeavesNoFile) {
   EXPECT_THROW(WriteTarget(dir / "t.yaml", target), InputError);
   EXPECT_FALSE(std::filesystem::exists(dir / "t.yaml"));
   std::filesystem::remove_all(dir);
+}
+
+// Targets as textured quads (calib/target_quads.h): the texel grid runs through every edge of the
+// print, so every texel is one colour of the sheet: its value equals the pattern anywhere inside it.
+TEST(TargetQuads, TexturesAreThePrintExactlyOnAGridThroughEveryEdge) {
+  BoardTargetOptions board;
+  board.rows = 2;
+  board.cols = 2;
+  board.tag_size = 0.05;
+  board.spacing = 0.02;
+  for (const Target& t : {MakeBoardTarget(board, 300), MakeCubeTarget({}, 50), MakeAprilGridTarget({}, 100),
+                          MakeChessboardTarget({}, 100), MakeCharucoTarget({}, 100)}) {
+    const Rigid3d pose(Eigen::AngleAxisd(0.3, Eigen::Vector3d::UnitZ()).toRotationMatrix(), Eigen::Vector3d(1, 2, 3));
+    const std::vector<TexturedQuad> quads = TargetQuads(t, pose);
+    ASSERT_EQ(quads.size(), t.faces.size()) << t.kind;
+    for (size_t f = 0; f < quads.size(); ++f) {
+      const PrintedFace& face = t.faces[f];
+      const FacePattern pattern(t, face);
+      const double texel = PrintTexelSize(t, face);
+      const ImageU8& tex = quads[f].texture;
+      EXPECT_GE(tex.width * texel, face.size_m.x() - 1e-9) << t.kind;
+      EXPECT_LT((tex.width - 1) * texel, face.size_m.x()) << t.kind;
+      EXPECT_LT((quads[f].corners_in_world[0] - pose * face.origin).norm(), 1e-12);
+      EXPECT_LT((quads[f].corners_in_world[1] - pose * (face.origin + tex.width * texel * face.x_axis)).norm(), 1e-12);
+      int black = 0;
+      for (int j = 0; j < tex.height; ++j) {
+        for (int i = 0; i < tex.width; ++i) {
+          const uint8_t value = tex.At(i, j);
+          black += value == 25;
+          EXPECT_TRUE(value == 25 || value == 225);
+          for (const auto& [du, dv] : {std::pair{0.02, 0.03}, std::pair{0.97, 0.5}, std::pair{0.4, 0.98}}) {
+            ASSERT_EQ(pattern.IsBlack((i + du) * texel, (j + dv) * texel), value == 25)
+                << t.kind << " face " << face.name << " texel " << i << ", " << j;
+          }
+        }
+      }
+      EXPECT_GT(black, 0) << t.kind;
+    }
+  }
+  // The 2 x 2 board: tags of 8 code cells of 6.25 mm, 20 mm apart: texels of a fifth of a code cell.
+  const Target b = MakeBoardTarget(board, 300);
+  EXPECT_NEAR(PrintTexelSize(b, b.faces[0]), 0.05 / 8 / 5, 1e-15);
+  TargetQuadOptions o;
+  o.face_edge_m = -1;
+  EXPECT_NE(ErrorOf([&] { TargetQuads(b, Rigid3d(), o); }).find("TargetQuadOptions.face_edge_m = -1"), std::string::npos);
+  o = TargetQuadOptions();
+  o.black = 230;
+  EXPECT_NE(ErrorOf([&] { TargetQuads(b, Rigid3d(), o); }).find("TargetQuadOptions.black = 230: must be darker"),
+            std::string::npos);
+  o = TargetQuadOptions();
+  o.texel_m = 1e-6;
+  EXPECT_NE(ErrorOf([&] { TargetQuads(b, Rigid3d(), o); }).find("at most 4096"), std::string::npos);
 }
 
 }  // namespace
