@@ -39,6 +39,7 @@ add_subdirectory(model)
 add_subdirectory(prior)
 add_subdirectory(capture)
 add_subdirectory(sim)
+add_subdirectory(track)
 
 if(LEGTRACK_BUILD_TESTS)
   add_subdirectory(tests)

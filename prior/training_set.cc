@@ -301,7 +301,12 @@ AngleRecording ReadAngleRecording(const std::filesystem::path& path, const Train
                     "Give a training-set .csv or an OpenSim .mot/.sto file");
   }
   // The file read once: the recorded SHA-256 is of the bytes parsed.
-  const std::string text = ReadFileToString(path);
+  return ParseAngleRecording(ReadFileToString(path), path, options);
+}
+
+AngleRecording ParseAngleRecording(std::string_view text, const std::filesystem::path& path,
+                                   const TrainingSetOptions& options) {
+  const bool csv = Lower(path.extension().string()) == ".csv";
   AngleRecording recording = csv ? ReadCsvRecording(text, path, options) : ReadOpenSimRecording(text, path, options);
   recording.info.path = path.string();
   recording.info.sha256 = Sha256OfBytes(text);

@@ -123,6 +123,11 @@ struct AngleRecording {
 // as radians, or a value such as 1e300: CheckPlausibleJointAngle), unknown source model,
 // non-increasing time.
 AngleRecording ReadAngleRecording(const std::filesystem::path& path, const TrainingSetOptions& options);
+// The same for the file's text already read (e.g. a reader that also looks at other columns of the
+// .mot parses the bytes once); the format from `path`'s extension (.csv, else OpenSim), messages name
+// `path`.
+AngleRecording ParseAngleRecording(std::string_view text, const std::filesystem::path& path,
+                                   const TrainingSetOptions& options);
 
 // Linear interpolation of a sampled signal (times strictly increasing) onto t0 + k / rate for every
 // k with t0 + k / rate <= t_last (t0 = times.front()). Returns the values at the new times.

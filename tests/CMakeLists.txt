@@ -6,6 +6,7 @@ add_subdirectory(model)
 add_subdirectory(prior)
 add_subdirectory(capture)
 add_subdirectory(sim)
+add_subdirectory(track)
 add_subdirectory(bad_input)
 
 # docs/ARCHITECTURE.md's layer table against the targets CMake builds (the list written by
