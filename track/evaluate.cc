@@ -193,8 +193,8 @@ void AppendPelvisTable(const RunEvaluation& run, std::ostringstream& md) {
 void AppendRun(const EvaluationSummary& summary, size_t r, std::ostringstream& md) {
   const RunEvaluation& run = summary.runs[r];
   md << "## " << run.label << "\n\n";
-  md << "- tracked: `" << run.source.string() << "` (" << run.format << "), " << CountOf(run.tracked_frames, "frame")
-     << "; compared: " << CountOf(run.compared_frames, "frame") << "\n";
+  md << "- tracked: `" << run.source.string() << "`, " << run.format << "; " << CountOf(run.tracked_frames, "frame")
+     << ", compared: " << CountOf(run.compared_frames, "frame") << "\n";
   md << "- aligned " << AlignmentText(run.alignment) << "\n";
   md << "- loss of track: " << LossText(run) << "\n";
   if (!run.missing_in_tracked.empty()) md << "- not in the tracked run: " << Join(run.missing_in_tracked) << "\n";
@@ -490,7 +490,7 @@ TrackerDiagnostics ReadTrackerDiagnostics(const fs::path& path) {
 std::string EvaluationMarkdown(const EvaluationSummary& summary) {
   std::ostringstream md;
   md << "# Evaluation\n\n";
-  md << "Reference: `" << summary.reference.string() << "` (" << summary.reference_format << ")";
+  md << "Reference: `" << summary.reference.string() << "`, " << summary.reference_format;
   if (!summary.reference_missing.empty()) md << "; it lacks " << Join(summary.reference_missing);
   md << ". Errors are tracked - reference; offset-removed RMSE is the error's standard deviation. Written by "
      << VersionString() << ".\n\n";

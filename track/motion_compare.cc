@@ -198,8 +198,11 @@ Alignment CrossCorrelate(const ComparedMotion& tracked, const ComparedMotion& re
   alignment.method = TimeAlignment::kXcorr;
   alignment.lag = (static_cast<double>(first + best) + offset) * step;
   alignment.correlation = KneeCorrelationAt(tracked, reference, knees, alignment.lag, options.min_overlap);
-  if (std::isnan(alignment.correlation)) {  // the refined lag lost an end frame: keep the whole frame
-    alignment.lag = static_cast<double>(first + best) * step;
+  const double whole = static_cast<double>(first + best) * step;
+  if (std::isnan(alignment.correlation) ||
+      OverlapShare(tracked, reference, alignment.lag) < OverlapShare(tracked, reference, whole)) {
+    // The refinement would lose an end frame: keep the whole frame.
+    alignment.lag = whole;
     alignment.correlation = score[best];
   }
   return alignment;
@@ -375,7 +378,7 @@ Alignment AlignInTime(const ComparedMotion& tracked, const ComparedMotion& refer
   alignment.lag_frames = alignment.lag * tracked.sample_rate;
   const std::string share = FormatDouble(std::round(1000.0 * overlap) / 10.0) + "% of the tracked frames";
   if (options.align != TimeAlignment::kAuto) {
-    alignment.reason = "asked (--align " + TimeAlignmentToString(options.align) + ")";
+    alignment.reason = "asked with --align " + TimeAlignmentToString(options.align);
   } else {
     alignment.reason = "auto: the timestamps overlap on " + share + (xcorr ? ", below " : ", at least ") +
                        FormatDouble(100.0 * options.min_overlap) + "%";

@@ -81,7 +81,7 @@ struct Alignment {
   double correlation = 0.0;
   // The share of tracked frames at lag 0 inside the reference's time range.
   double overlap_at_zero_lag = 0.0;
-  std::string reason;  // why this method ("asked", "the clocks overlap on 30% of the tracked frames")
+  std::string reason;  // why this method ("asked with --align xcorr", "auto: the timestamps overlap on ...")
 };
 
 // The alignment of `tracked` to `reference`. InputError (naming both files) for: a max_lag not

@@ -134,6 +134,10 @@ TEST(MotionCompare, AKnownTimeShiftIsFoundByCrossCorrelationWithinAFrame) {
   EXPECT_EQ(b.method, TimeAlignment::kXcorr);
   EXPECT_NEAR(b.lag, shift - 1000.0, 1.0 / 60.0);
   EXPECT_THAT(b.reason, HasSubstr("overlap on 0%"));
+  // The same clock: the lag is 0 and no end frame is lost to the sub-frame refinement.
+  const Alignment same = AlignInTime(Compared(reference, "t"), Compared(reference, "r"), options);
+  EXPECT_NEAR(same.lag, 0.0, 1e-9);
+  EXPECT_EQ(EvaluateRun("run", Compared(reference, "t"), Compared(reference, "r"), same, 15.0).compared_frames, 361);
   // Within a lag range that holds it, the same lag.
   options.max_lag = 2.0;
   EXPECT_NEAR(AlignInTime(Compared(tracked, "t"), Compared(reference, "r"), options).lag, shift, 1.0 / 60.0);
