@@ -14,6 +14,7 @@
 #include "core/opensim_storage.h"
 #include "core/output_transaction.h"
 #include "model/motion_io.h"
+#include "tests/cli_help.h"
 #include "tests/test_util.h"
 #include "track/evaluate.h"
 #include "track/evaluate_charts.h"
@@ -402,7 +403,48 @@ TEST(Evaluate, DiagnosticsWithAMalformedNeededCellAreAnInputErrorNamingTheLine) 
   EXPECT_FALSE(d.has_confidence);
 }
 
+TEST(Evaluate, AFullDiskLeavesNoOutputFolder) {
+  const fs::path in = TempDir("in");
+  WriteMotionCsv(in / "truth.csv", MakeMotion(3000));
+  // Errors at full precision: errors_<label>.csv alone is over 600 KB.
+  WriteMotionCsv(in / "tracked.csv", MakeMotion(3000, 60.0, 0.0, [](int j, double t) { return Angle(j, t + 0.01); }));
+  const fs::path dir = TempDir("full");
+  const int code = test::RunWithSmallFilesystem(dir, 256 * 1024, /*read_only=*/false, [&] {
+    const std::string error = ErrorOf([&] { Evaluate(RequestFor(in / "tracked.csv", in / "truth.csv", dir / "eval")); });
+    if (error == "(no error)") return 1;
+    return fs::is_empty(dir) ? 0 : 2;
+  });
+  if (code == test::kNoMount) GTEST_SKIP() << "this machine does not let the test mount a small file system";
+  EXPECT_EQ(code, 0) << "1: no error, 2: something was left";
+}
+
 // ---- The tool ---------------------------------------------------------------------------------------
+
+TEST(EvaluateTool, HelpDescribesEveryOption) {
+  const fs::path dir = TempDir("help");
+  const std::string help = test::ToolStdout("legtrack-evaluate", "--help", dir);
+  ASSERT_THAT(help, HasSubstr("--tracked"));
+  for (const char* flag : {"--reference", "--out", "--align", "--max-lag", "--min-overlap", "--loss-threshold",
+                           "--source-model", "--config", "--no-pictures"}) {
+    EXPECT_THAT(help, HasSubstr(flag));
+  }
+  EXPECT_EQ(test::OptionsWithoutDescription(help), std::vector<std::string>{}) << help;
+}
+
+TEST(EvaluateTool, OptionsComeFromAConfigFileAndTheFlagsOverrideIt) {
+  const fs::path dir = TempDir("config");
+  WriteMotionCsv(dir / "truth.csv", MakeMotion(120));
+  test::WriteBytes(dir / "options.yaml", "options:\n  loss_threshold: 3\n  align: xcorr\n");
+  const fs::path out = OutputPath("eval");
+  const std::string args = "--config " + (dir / "options.yaml").string() + " --align time --tracked " +
+                           (dir / "truth.csv").string() + " --reference " + (dir / "truth.csv").string() + " --out " +
+                           out.string() + " --no-pictures --quiet";
+  ASSERT_EQ(test::RunTool("legtrack-evaluate", args, dir / "stderr.txt"), 0) << test::ReadBytes(dir / "stderr.txt");
+  const std::string yaml = test::ReadBytes(out / "evaluation.yaml");
+  EXPECT_THAT(yaml, HasSubstr("loss_threshold: 3"));
+  EXPECT_THAT(yaml, HasSubstr("align: time"));
+  EXPECT_FALSE(fs::exists(out / "knees.png"));
+}
 
 TEST(EvaluateTool, RunsAndWritesTheReportTablesAndPictures) {
   const fs::path dir = TempDir("tool");
