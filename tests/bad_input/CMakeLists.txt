@@ -1,4 +1,4 @@
-# The bad-input suite (issue 16): the five tools run on bad input, full and read-only disks, and
+# The bad-input suite (issue 16): the tools run on bad input, full and read-only disks, and
 # killed midway. Links only legtrack::core (no OpenCV: ctest starts one process per case). Every case
 # runs a tool (e2e); those on modified copies of the shared data are real_data.
 legtrack_add_test(bad_input_test
@@ -15,4 +15,5 @@ legtrack_add_test(bad_input_test
   LABEL e2e
   REAL_DATA "Calibrate/BadInput.FailsCleanly/jpg_truncated:Convert/BadInput.FailsCleanly/c3d_truncated:Convert/BadInput.FailsCleanly/c3d_zero_frames"
 )
-add_dependencies(bad_input_test legtrack-calibrate legtrack-convert legtrack-model legtrack-prior legtrack-simulate)
+add_dependencies(bad_input_test legtrack-calibrate legtrack-convert legtrack-evaluate legtrack-model legtrack-prior
+  legtrack-simulate)

@@ -139,6 +139,10 @@ std::vector<Command> MakeCommands() {
                {Copy("in/static.trc", "session/markers/static.trc"), Copy("in/motion.trc", "session/markers/motion.trc"),
                 Copy("in/reference.mot", "session/truth/angles.mot")},
                {{"in/reference.mot", "mot"}}, true, "", "", true});
+  c.push_back({"evaluate", "legtrack-evaluate",
+               "--quiet --no-pictures --tracked {d}/in/tracked.csv --reference {d}/in/reference.mot --out {o}",
+               {Copy("in/tracked.csv", "session/truth/angles.csv"), Copy("in/reference.mot", "session/truth/angles.mot")},
+               {{"in/tracked.csv", "csv"}, {"in/reference.mot", "mot"}}, true});
   c.push_back({"simulate_preset", "legtrack-simulate", "--quiet --preset small --frames 2 --out {o}", {}, {}, true});
   c.push_back({"simulate_scenario", "legtrack-simulate", "--quiet --scenario {d}/in/scenario.yaml --out {o}",
                {Write("in/scenario.yaml", "preset: small\nframes: 2\noutputs: {truth_buffers: false, scan: false, "
