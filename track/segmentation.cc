@@ -51,15 +51,46 @@ inline float GradientNorm(const Stencil& s) {
   return std::sqrt(px * px + py * py);
 }
 
-// div(grad phi / |grad phi|), clamped to +-kMaxCurvature.
+// div(grad phi / |grad phi|), clamped to +-kMaxCurvature; 0 where the gradient vanishes. Branch-free,
+// so the step's loop vectorises.
 inline float Curvature(const Stencil& s) {
   const float px = 0.5f * (s.r - s.l), py = 0.5f * (s.d - s.u);
   const float pxx = s.r - 2.0f * s.c + s.l, pyy = s.d - 2.0f * s.c + s.u;
   const float pxy = 0.25f * (s.dr - s.dl - s.ur + s.ul);
   const float g2 = px * px + py * py;
-  if (g2 < 1e-8f) return 0.0f;
-  const float k = (pxx * py * py - 2.0f * px * py * pxy + pyy * px * px) / (g2 * std::sqrt(g2));
-  return std::clamp(k, -kMaxCurvature, kMaxCurvature);
+  const float safe = std::max(g2, 1e-8f);
+  const float k = (pxx * py * py - 2.0f * px * py * pxy + pyy * px * px) / (safe * std::sqrt(safe));
+  return g2 < 1e-8f ? 0.0f : std::min(std::max(k, -kMaxCurvature), kMaxCurvature);
+}
+
+struct StepConstants {
+  float dt, eps, nu, two_lambda;
+};
+
+// Phi after one explicit step of eq. (6) at a pixel.
+inline float UpdatedValue(const Stencil& s, float data_term, float target, const StepConstants& c) {
+  const float h_prime = c.eps / (static_cast<float>(M_PI) * (c.eps * c.eps + s.c * s.c));
+  return s.c + c.dt * (h_prime * (data_term + c.nu * Curvature(s)) + c.two_lambda * (target - s.c));
+}
+
+// UpdatedValue over the pixels [x0, x1) of a band run in row `mid` (rows `up`, `down` clamped to the
+// roi already), into out[0, x1 - x0): neighbours clamped to the roi's columns at its edges, a plain
+// stencil (vectorised) between them.
+void UpdateRun(const float* up, const float* mid, const float* down, const float* target, const float* data_term,
+               int x0, int x1, const PixelRect& roi, const StepConstants& c, float* out) {
+  auto clamped = [&](int x) {
+    const int xl = x > roi.x0 ? x - 1 : x, xr = x + 1 < roi.x1 ? x + 1 : x;
+    const Stencil s{mid[x], mid[xl], mid[xr], up[x], down[x], up[xl], up[xr], down[xl], down[xr]};
+    out[x - x0] = UpdatedValue(s, data_term[x - x0], target[x], c);
+  };
+  int x = x0;
+  for (; x < x1 && x == roi.x0; ++x) clamped(x);
+  const int end = std::min(x1, roi.x1 - 1);
+  for (; x < end; ++x) {
+    const Stencil s{mid[x], mid[x - 1], mid[x + 1], up[x], down[x], up[x - 1], up[x + 1], down[x - 1], down[x + 1]};
+    out[x - x0] = UpdatedValue(s, data_term[x - x0], target[x], c);
+  }
+  for (; x < x1; ++x) clamped(x);
 }
 
 void CheckRoi(const PixelRect& roi, int width, int height, const char* where) {
@@ -325,39 +356,33 @@ void LevelSetSegmenter::UpdateDensities(const ImageU8& image, const ImageF& phi,
 // One explicit step of eq. (6) over the band (Jacobi: every update from the old values).
 void LevelSetSegmenter::Step(const ImageF& phi0, const PixelRect& roi, ImageF* phi) {
   Band& band = *band_;
-  const float dt = static_cast<float>(summary_.time_step);
-  const float eps = static_cast<float>(options_.heaviside_epsilon);
-  const float nu = static_cast<float>(options_.nu), two_lambda = static_cast<float>(2.0 * options_.lambda);
+  const StepConstants constants{static_cast<float>(summary_.time_step), static_cast<float>(options_.heaviside_epsilon),
+                                static_cast<float>(options_.nu), static_cast<float>(2.0 * options_.lambda)};
+  std::size_t k = 0;
+  for (const Band::Run& run : band.runs) {
+    UpdateRun(phi->Row(std::max(run.y - 1, roi.y0)), phi->Row(run.y), phi->Row(std::min(run.y + 1, roi.y1 - 1)),
+              phi0.Row(run.y), band.data_term.data() + k, run.x0, run.x1, roi, constants, band.next.data() + k);
+    k += run.x1 - run.x0;
+  }
+  // Write back, with the step's statistics and the band's rim watched.
   const float rim = static_cast<float>(options_.band) - kBandRim;
   double sum_abs = 0.0, max_abs = 0.0;
   bool drift = false;
-  std::size_t k = 0;
-  for (const Band::Run& run : band.runs) {
-    const float* target = phi0.Row(run.y);
-    const float* up = phi->Row(std::max(run.y - 1, roi.y0));
-    const float* mid = phi->Row(run.y);
-    const float* down = phi->Row(std::min(run.y + 1, roi.y1 - 1));
-    for (int x = run.x0; x < run.x1; ++x, ++k) {
-      const int xl = x > roi.x0 ? x - 1 : x, xr = x + 1 < roi.x1 ? x + 1 : x;
-      const Stencil s{mid[x], mid[xl], mid[xr], up[x], down[x], up[xl], up[xr], down[xl], down[xr]};
-      const float speed = internal::HeavisideDerivative(s.c, eps) * (band.data_term[k] + nu * Curvature(s)) +
-                          two_lambda * (target[x] - s.c);
-      float next = s.c + dt * speed;
-      if (!std::isfinite(next)) {
-        summary_.finite = false;
-        next = s.c;
-      }
-      const float change = std::fabs(next - s.c);
-      sum_abs += change;
-      max_abs = std::max<double>(max_abs, change);
-      drift |= band.distance[k] >= rim && ((next > 0.0f) != (s.c > 0.0f));
-      band.next[k] = next;
-    }
-  }
   k = 0;
   for (const Band::Run& run : band.runs) {
     float* row = phi->Row(run.y);
-    for (int x = run.x0; x < run.x1; ++x) row[x] = band.next[k++];
+    for (int x = run.x0; x < run.x1; ++x, ++k) {
+      float next = band.next[k];
+      if (!std::isfinite(next)) {
+        summary_.finite = false;
+        next = row[x];
+      }
+      const float change = std::fabs(next - row[x]);
+      sum_abs += change;
+      max_abs = std::max<double>(max_abs, change);
+      drift |= band.distance[k] >= rim && ((next > 0.0f) != (row[x] > 0.0f));
+      row[x] = next;
+    }
   }
   summary_.mean_abs_update = band.size ? sum_abs / band.size : 0.0;
   summary_.max_abs_update = max_abs;
