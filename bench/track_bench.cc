@@ -1,11 +1,12 @@
 // The tracker's segmentation (track/segmentation.h) at the tracker's size: a 640x480 BGR frame, a
 // roi of 200x400 px around a person (two legs, a trunk and arms drawn dark on a textured background,
 // 25% of the pixels replaced by uniform noise as in the paper), default options (10 steps per call,
-// densities twice per call, band 8 px). Phi starts 3 px outside the truth, Phi0 is the truth, and
+// densities once per call, band 8 px). Phi starts 3 px outside the truth, Phi0 is the truth, and
 // every iteration restarts from that Phi, so each call does the same work.
-// Counters: steps per second; band pixels. Measured (Release, one thread, the machine shared): 10 steps
-// 5.1 ms per call, 1 step 2.9 ms (per call ~2.7 ms: image sums, reinitialisation, densities; per step
-// ~0.24 ms), ShapeFromMask 1.1 ms. docs/METHODS.md, "track: segmentation".
+// Counters: steps per second; band pixels. Measured (Release, one thread, CPU time, the machine shared
+// with builds): 10 steps 3.1 ms per call, 1 step 2.6 ms (per call ~2.6 ms: image sums,
+// reinitialisation, densities; per step ~0.06 ms), ShapeFromMask 1.1 ms. docs/METHODS.md,
+// "track: segmentation".
 #include <benchmark/benchmark.h>
 
 #include <algorithm>

@@ -62,7 +62,7 @@ struct SegmentationOptions {
   double statistics_cell = 4.0;
   // Explicit steps of eq. (6) per Evolve call (>= 1). 10: the data term moves the contour up to 4 px
   // per call at the default step (0.4 px per step), about what a pose update changes between calls,
-  // and a call at a 200x400 roi costs ~5 ms (docs/METHODS.md); the tracker alternates calls and
+  // and a call at a 200x400 roi costs ~3 ms (docs/METHODS.md); the tracker alternates calls and
   // pose updates.
   int iterations = 10;
   // The step as a fraction of the stability limit StableTimeStep (in (0, 1]): 0.8 leaves a margin.
@@ -78,9 +78,10 @@ struct SegmentationOptions {
   // Floor of the local standard deviations, gray levels of 0..255 (> 0): variances below
   // (min_standard_deviation / 255)^2 are raised to it, so a flat window gives a finite density.
   double min_standard_deviation = 2.0;
-  // p1 and p2 are recomputed every this many steps (>= 1), always on the first step of a call.
-  // 5: twice per call of 10 steps; in between the contour moves at most ~2 px.
-  int statistics_interval = 5;
+  // p1 and p2 are recomputed every this many steps (>= 1), always on the first step of a call and
+  // after a reinitialisation. 10: once per call of 10 steps (the contour moves at most ~4 px in a
+  // call; every 5 steps gave the same IoU in the tests within 0.002 and costs ~25% more).
+  int statistics_interval = 10;
   // Half-width of the narrow band, px (>= 3): each step updates the pixels of the ROI with
   // |Phi| < band at the last reinitialisation; outside the band Phi keeps its signed distance.
   double band = 8.0;
