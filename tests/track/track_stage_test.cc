@@ -30,7 +30,8 @@ namespace fs = std::filesystem;
 constexpr double kDeg = M_PI / 180.0;
 constexpr int kFrames = 8;
 
-// The session and the prior, made once per test executable.
+// The session and the prior, made once per test case (ctest runs every case in its own process, in
+// parallel, so each makes its own in its own folder).
 struct SmallLab {
   fs::path session;
   fs::path prior;
@@ -38,9 +39,7 @@ struct SmallLab {
 
 const SmallLab& Lab() {
   static const SmallLab lab = [] {
-    const fs::path root = test::TestTmpRoot() / "TrackStage_small_lab";
-    fs::remove_all(root);
-    fs::create_directories(root);
+    const fs::path root = test::TempDir("lab");
     SmallLab l;
     l.session = root / "session";
     ScenarioOptions s = ScenarioForPreset(ScenarioPreset::kSmall);
