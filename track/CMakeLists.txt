@@ -21,7 +21,7 @@ legtrack_add_library(track_tool
     track_inputs.cc
     track_stage.cc
   PUBLIC_DEPS legtrack::track legtrack::session
-  PRIVATE_DEPS legtrack::capture_io legtrack::core_io opencv_core opencv_imgproc opencv_videoio
+  PRIVATE_DEPS legtrack::evaluate legtrack::capture_io legtrack::core_io opencv_core opencv_imgproc opencv_videoio
 )
 
 legtrack_add_executable(legtrack-track

@@ -11,6 +11,7 @@
 #include "model/model_io.h"
 #include "model/motion_io.h"
 #include "prior/prior_file.h"
+#include "track/motion_compare.h"
 #include "track/track_stage.h"
 
 namespace legtrack {
@@ -144,6 +145,43 @@ void InitialPoseFromCsv(const TrackRequest& request, int first_tick, TrackInputs
   in->initial_pose_source = request.init.string() + " frame " + std::to_string(motion.first_frame + row);
 }
 
+// The row of an OpenSim .mot / .sto (legtrack's own or a foreign IK's, read as the evaluation reads
+// references): by init_frame (row index from 0), init_time, or the time of the first tracked frame.
+void InitialPoseFromMot(const TrackRequest& request, double first_time, TrackInputs* in) {
+  const ComparedMotion motion = ReadComparedMotion(request.init);
+  if (!motion.HasPelvis()) {
+    ThrowInputError(request.init.string(), "has no pelvis columns (pelvis_tilt/list/rotation/tx/ty/tz)",
+                    "The first pose needs the pelvis: give a .mot with it, an angles CSV or a pose YAML");
+  }
+  int row = 0;
+  if (request.init_frame >= 0) {
+    row = request.init_frame;
+    if (row >= static_cast<int>(motion.NumFrames())) {
+      ThrowInputError("--init-frame " + std::to_string(row), request.init.string() + " has " +
+                                                                  CountOf(motion.NumFrames(), "row"));
+    }
+  } else {
+    const double t = request.init_time >= 0.0 ? request.init_time : first_time;
+    double best = 1e300;
+    for (size_t i = 0; i < motion.NumFrames(); ++i) {
+      const double d = std::abs(motion.times[i] - t);
+      if (d < best) best = d, row = static_cast<int>(i);
+    }
+  }
+  in->initial_pose.world_from_pelvis = motion.world_from_pelvis[row];
+  in->initial_pose.angles = motion.angles[row];
+  std::vector<std::string> missing;
+  for (int j = 0; j < kNumJoints; ++j) {
+    if (!motion.present[j]) missing.emplace_back(kJointNames[j]);
+  }
+  if (!missing.empty()) {
+    in->initial_pose.angles = in->model->ClampToLimits(in->initial_pose.angles);
+    in->warnings.push_back(request.init.string() + " has no " + Join(missing) + ": the first pose starts them at 0");
+  }
+  in->initial_pose_source = request.init.string() + " row " + std::to_string(row) + " (time " +
+                            FormatDouble(motion.times[row]) + " s)";
+}
+
 void CheckInitialPose(const TrackRequest& request, const TrackInputs& in) {
   const auto& limits = in.model->joint_limits();
   for (int j = 0; j < kNumJoints; ++j) {
@@ -201,7 +239,9 @@ TrackInputs ReadTrackInputs(const TrackRequest& request) {
   ReadModelAndPrior(request, &in);
   const int first_tick = in.ticks.front();
   const std::string ext = request.init.extension().string();
-  if (ext == ".yaml" || ext == ".yml") {
+  if (ext == ".mot" || ext == ".sto") {
+    InitialPoseFromMot(request, in.Match(0).time, &in);
+  } else if (ext == ".yaml" || ext == ".yml") {
     const PoseFile pose = ReadPoseYaml(request.init);
     in.initial_pose = pose.pose;
     in.initial_pose_source = request.init.string();

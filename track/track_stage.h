@@ -40,7 +40,10 @@ struct TrackRequest {
   std::filesystem::path model;    // subject model YAML (with its mesh)
   std::filesystem::path prior;    // prior YAML; empty only with tracker.use_prior off
   // The first frame's pose: an angles CSV (the row of the first tracked frame, else init_frame /
-  // init_time, else the first row) or a pose YAML (model/motion_io.h ReadPoseYaml).
+  // init_time, else the first row), an OpenSim .mot / .sto with the pelvis (legtrack-convert's, or
+  // another IK's: the row nearest the first tracked frame's time, else init_frame as a row index /
+  // init_time; joints it lacks start at 0, with a warning) or a pose YAML (model/motion_io.h
+  // ReadPoseYaml).
   std::filesystem::path init;
   int init_frame = -1;       // angles CSV row by frame number (-1: the first tracked frame's, if present)
   double init_time = -1.0;   // ... or by time, seconds (< 0: unused)

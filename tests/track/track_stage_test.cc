@@ -175,6 +175,22 @@ TEST(TrackStage, AFrameMissingInOneCameraLeavesThatCameraOutOfThatFrameWithAWarn
   EXPECT_EQ(d.Column("cameras_used")[3], 3.0);
 }
 
+TEST(TrackStage, TheFirstPoseComesFromTheMotRowAtTheFirstTrackedFramesTime) {
+  TrackRequest r = Request(test::OutputPath("from_mot"));
+  r.init = Lab().session / "truth" / "angles.mot";
+  r.frames = "2:4";
+  r.overlay_every = 0;
+  r.overlay_video = false;
+  const TrackSummary s = RunTrack(r);
+  EXPECT_EQ(s.frames, 3);
+  const std::string yaml = test::ReadBytes(r.out / "track.yaml");
+  EXPECT_NE(yaml.find("angles.mot row 2 (time 0.0333"), std::string::npos) << yaml;
+  const Motion tracked = ReadMotionCsv(r.out / "angles.csv");
+  EXPECT_EQ(tracked.first_frame, 2);
+  const Motion truth = ReadMotionCsv(Lab().session / "truth" / "angles.csv");
+  EXPECT_LT((tracked.poses[0].angles - truth.poses[2].angles).cwiseAbs().maxCoeff(), 3 * kDeg);
+}
+
 // Runs `request` expecting an InputError containing `expected`, and nothing written at its output.
 void ExpectRefused(const TrackRequest& request, const std::string& expected) {
   const std::string error = test::ErrorOf([&] { RunTrack(request); });
