@@ -11,8 +11,11 @@
 #   7. the session's cameras calibrated from its cube views (legtrack-calibrate) and compared with
 #      the true rig (legtrack-calibrate compare),
 #   8. the session's marker trials converted to joint angles and a prior (legtrack-convert), compared
-#      with the session's true angles (--reference), with pictures of the angles and marker errors.
-# Until the tracking and pipeline stages land, this is what `make demo` runs.
+#      with the session's true angles (--reference), with pictures of the angles and marker errors,
+#   9. the legs tracked through the session's images (legtrack-track) with the calibrated rig and the
+#      walking prior of step 3, and without the prior, from the true first pose (until the fit stage
+#      finds it), both evaluated against the true angles (legtrack-evaluate: the paper's figure 5).
+# Until the pipeline runner lands, this is what `make demo` runs.
 # Usage: scripts/demo.sh [BIN_DIR] [OUT_DIR]
 set -euo pipefail
 bin=${1:-build/bin}
@@ -72,9 +75,21 @@ step "convert the session's marker trials to joint angles and a prior, against t
 "$bin/legtrack-convert" --out "$work/convert" --static "$work/session/markers/static.trc" \
   --reference "$work/session/truth/angles.mot" --reference-model legtrack "$work/session/markers/motion.trc"
 
+step "track the legs through the session's images, with the walking prior and without it"
+for run in prior no_prior; do
+  flag=(--prior "$work/prior/prior.yaml"); [ "$run" = no_prior ] && flag=(--no-prior)
+  "$bin/legtrack-track" --session "$work/session" --rig "$work/calibration/rig.yaml" \
+    --model "$work/session/truth/subject.yaml" "${flag[@]}" --init "$work/session/truth/angles.csv" \
+    --out "$work/track_$run"
+done
+"$bin/legtrack-evaluate" --tracked prior="$work/track_prior" --tracked no_prior="$work/track_no_prior" \
+  --reference "$work/session/truth/angles.csv" --out "$work/evaluation"
+
 step "done: results in $out"
 echo "  pictures: $out/walking/poses.png $out/jumping_jack/poses.png $out/session/preview.png"
 echo "            $out/convert/motion_angles.png $out/convert/motion_marker_errors.png"
 echo "  calibration: $out/calibration/rig.yaml (truth: $out/session/rig.yaml, comparison: $out/calibration/compare.yaml)"
 echo "  joint angles for OpenSim: $out/convert/motion.mot (degrees; files otherwise in metres and radians)"
+echo "  tracking: $out/track_prior/angles.csv, overlays in $out/track_prior/overlays/, evaluation $out/evaluation/evaluation.md"
+echo "            the knees against the truth with and without the prior: $out/evaluation/knees.png"
 echo "  next, your own data: docs/USER_GUIDE.md, section \"Your own data, step by step\""

@@ -24,3 +24,11 @@ legtrack_add_test(evaluate_test
 )
 # The end-to-end cases run the executable.
 add_dependencies(evaluate_test legtrack-evaluate)
+
+# The paper's figure-5 experiment on a 48-frame clip at 640x480 (about a minute in Release): heavy,
+# so the sanitizer run leaves it out; the 300-frame runs are bench/track_validation.sh's.
+legtrack_add_test(track_heavy_test
+  SOURCES track_heavy_test.cc
+  DEPS legtrack::track_tool legtrack::sim
+  LABEL heavy
+)
