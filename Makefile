@@ -32,7 +32,9 @@ test-fast: build
 	cd $(BUILD_DIR) && ctest --output-on-failure -j $(JOBS) -L '^unit$$'
 
 # The same tests under AddressSanitizer + UndefinedBehaviorSanitizer (no benchmarks), except those
-# labelled `heavy` (legtrack_add_test LABEL): the end-to-end cube calibration renders and detects 200
+# labelled `real_data` (the shared recordings, images and videos: about 30% of the sanitized test
+# time, 81 cases, through the same parsers and solvers that the unit cases on data the tests make
+# keep sanitized; `make test` runs them) and those labelled `heavy` (legtrack_add_test LABEL): the end-to-end cube calibration renders and detects 200
 # images at 1280x1024, about a minute in Release and several times that under the sanitizers; `make
 # test` runs it. Run it sanitized on its own with `cd $(ASAN_DIR) && ctest -L heavy`.
 # Also left out: single test cases of executables that are otherwise quick (ASAN_SKIP, joined into
@@ -82,7 +84,7 @@ ASAN_EXCLUDE ?= ^($(subst $(space),|,$(subst .,\.,$(strip $(ASAN_SKIP)))))$$|$(s
 test-asan: deps
 	cmake -S . -B $(ASAN_DIR) -G Ninja -DCMAKE_BUILD_TYPE=Release -DLEGTRACK_SANITIZE=ON -DLEGTRACK_BUILD_BENCH=OFF
 	cmake --build $(ASAN_DIR) -j $(JOBS)
-	cd $(ASAN_DIR) && ASAN_OPTIONS=detect_leaks=1 UBSAN_OPTIONS=print_stacktrace=1 ctest --output-on-failure -j $(JOBS) -LE heavy -E '$(ASAN_EXCLUDE)'
+	cd $(ASAN_DIR) && ASAN_OPTIONS=detect_leaks=1 UBSAN_OPTIONS=print_stacktrace=1 ctest --output-on-failure -j $(JOBS) -LE '^(heavy|real_data)$$' -E '$(ASAN_EXCLUDE)'
 
 demo: build
 	./scripts/demo.sh $(BUILD_DIR)/bin $(OUT)
