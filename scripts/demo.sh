@@ -12,9 +12,11 @@
 #      the true rig (legtrack-calibrate compare),
 #   8. the session's marker trials converted to joint angles and a prior (legtrack-convert), compared
 #      with the session's true angles (--reference), with pictures of the angles and marker errors,
-#   9. the legs tracked through the session's images (legtrack-track) with the calibrated rig and the
-#      walking prior of step 3, and without the prior, from the true first pose (until the fit stage
-#      finds it), both evaluated against the true angles (legtrack-evaluate: the paper's figure 5).
+#   9. the legs tracked through the session's images (legtrack-track) with the walking prior of step 3,
+#      and without the prior, both evaluated against the true angles (legtrack-evaluate: the paper's
+#      figure 5). Until the fit stage finds the first pose from the images, the tracker starts from the
+#      true first pose, so it tracks in the true rig's world frame (the calibrated rig's world is the
+#      cube's frame in its first view).
 # Until the pipeline runner lands, this is what `make demo` runs.
 # Usage: scripts/demo.sh [BIN_DIR] [OUT_DIR]
 set -euo pipefail
@@ -78,7 +80,7 @@ step "convert the session's marker trials to joint angles and a prior, against t
 step "track the legs through the session's images, with the walking prior and without it"
 for run in prior no_prior; do
   flag=(--prior "$work/prior/prior.yaml"); [ "$run" = no_prior ] && flag=(--no-prior)
-  "$bin/legtrack-track" --session "$work/session" --rig "$work/calibration/rig.yaml" \
+  "$bin/legtrack-track" --session "$work/session" --rig "$work/session/rig.yaml" \
     --model "$work/session/truth/subject.yaml" "${flag[@]}" --init "$work/session/truth/angles.csv" \
     --out "$work/track_$run"
 done
