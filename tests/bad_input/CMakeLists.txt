@@ -15,5 +15,5 @@ legtrack_add_test(bad_input_test
   LABEL e2e
   REAL_DATA "Calibrate/BadInput.FailsCleanly/jpg_truncated:Convert/BadInput.FailsCleanly/c3d_truncated:Convert/BadInput.FailsCleanly/c3d_zero_frames"
 )
-add_dependencies(bad_input_test legtrack-calibrate legtrack-convert legtrack-evaluate legtrack-model legtrack-prior
+add_dependencies(bad_input_test legtrack-calibrate legtrack-convert legtrack-evaluate legtrack-model legtrack-prior legtrack-track
   legtrack-simulate)

@@ -1,4 +1,4 @@
-// The bad-input suite (issue 16): the five tools given what a new user gives them by mistake. Every
+// The bad-input suite (issue 16): the tools given what a new user gives them by mistake. Every
 // case asserts the exit code (2: the user's error; never 1, an abort or a signal, never a hang), that
 // the message names the file and the place, and that nothing was left at the output location.
 //

@@ -143,6 +143,15 @@ std::vector<Command> MakeCommands() {
                "--quiet --no-pictures --tracked {d}/in/tracked.csv --reference {d}/in/reference.mot --out {o}",
                {Copy("in/tracked.csv", "session/truth/angles.csv"), Copy("in/reference.mot", "session/truth/angles.mot")},
                {{"in/tracked.csv", "csv"}, {"in/reference.mot", "mot"}}, true});
+  c.push_back({"track", "legtrack-track",
+               "--quiet --session {d}/in/s --rig {d}/in/s/rig.yaml --model {d}/in/s/truth/subject.yaml --no-prior "
+               "--init {d}/in/s/truth/angles.csv --overlay-video false --out {o}",
+               {Copy("in/s", "track_session")},
+               {{"in/s/rig.yaml", "yaml", "rig"},
+                {"in/s/truth/subject.yaml", "yaml", "model"},
+                {"in/s/truth/angles.csv", "csv"},
+                {"in/s/cam2/000001.png", "png"}},
+               true});
   c.push_back({"simulate_preset", "legtrack-simulate", "--quiet --preset small --frames 2 --out {o}", {}, {}, true});
   c.push_back({"simulate_scenario", "legtrack-simulate", "--quiet --scenario {d}/in/scenario.yaml --out {o}",
                {Write("in/scenario.yaml", "preset: small\nframes: 2\noutputs: {truth_buffers: false, scan: false, "

@@ -73,8 +73,13 @@ std::string BuildFixtures(const fs::path& root) {
   WriteBytesTo(root / "scenario.yaml",
                "preset: small\ncalibration: {num_views: 10}\n"
                "outputs: {images: false, truth_buffers: false, scan: false, preview: false}\n");
+  // The tracker's session: 3 frames of images of the small preset (the session above has none).
+  WriteBytesTo(root / "track_scenario.yaml",
+               "preset: small\nframes: 3\n"
+               "outputs: {truth_buffers: false, markers: false, scan: false, calibration: false, preview: false}\n");
   const std::pair<const char*, const char*> steps[] = {
       {"legtrack-simulate", "--scenario {d}/scenario.yaml --out {d}/session --quiet"},
+      {"legtrack-simulate", "--scenario {d}/track_scenario.yaml --out {d}/track_session --quiet"},
       {"legtrack-model", "--quiet generic --out {d}/model/model.yaml"},
       {"legtrack-model", "--quiet pose --model {d}/model/model.yaml --motion walking --cycles 1 --every 1000 "
                          "--no-picture --out {d}/pose"},
