@@ -77,7 +77,7 @@ class FrameTable {
  public:
   explicit FrameTable(const std::vector<std::string>& cameras) {
     header_ = {"frame", "time", "rounds", "settled", "solver_iterations", "correspondences", "cameras_used",
-               "confidence", "lost", "swap_suspected", "swap_confidence", "prior_weight", "prior_pull",
+               "confidence", "lost", "swap_suspected", "edge_support", "swap_edge_support", "prior_weight", "prior_pull",
                "prior_log_density", "rms_mm", "joints_at_limits", "seconds_render", "seconds_segmentation",
                "seconds_matching", "seconds_solve", "seconds_total"};
     for (const std::string& c : cameras) {
@@ -91,7 +91,7 @@ class FrameTable {
   std::vector<double> Row(int frame, double time, const FrameResult& r) const {
     std::vector<double> row = {double(frame), time, double(r.rounds), double(r.settled),
                                double(r.solver_iterations), double(r.correspondences), double(r.cameras_used),
-                               r.confidence, double(r.lost), double(r.swap_suspected), r.swap_confidence,
+                               r.confidence, double(r.lost), double(r.swap_suspected), r.edge_support, r.swap_edge_support,
                                r.solve.prior_weight, r.solve.prior_pull, r.solve.prior_log_density,
                                r.solve.rms_distance * 1000.0, double(r.solve.joints_held_at_limits),
                                r.timing.render, r.timing.segmentation, r.timing.matching, r.timing.solve,
@@ -193,9 +193,9 @@ void FrameWarnings(int frame, const FrameResult& r, const std::vector<std::strin
                         FormatDouble(std::round(r.confidence * 100) / 100) + ")");
   }
   if (r.swap_suspected) {
-    warnings->push_back("frame " + std::to_string(frame) + ": the legs may have swapped (swapped pose fits with " +
-                        FormatDouble(std::round(r.swap_confidence * 100) / 100) + " against " +
-                        FormatDouble(std::round(r.confidence * 100) / 100) + ")");
+    warnings->push_back("frame " + std::to_string(frame) + ": the legs may have swapped (the image supports " +
+                        FormatDouble(std::round(r.swap_edge_support * 100)) + "% of the swapped pose's edges, " +
+                        FormatDouble(std::round(r.edge_support * 100)) + "% of the tracked pose's)");
   }
 }
 

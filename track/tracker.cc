@@ -37,6 +37,23 @@ void PoseChange(const LegPose& a, const LegPose& b, double* angle, double* trans
   *translation = (b.world_from_pelvis.translation - a.world_from_pelvis.translation).norm();
 }
 
+// Whether the image's data term supports an edge at `pixel` with outward normal `normal`: two samples a
+// side (at support_offset and 1.5 px beyond, averaged: one noisy pixel does not decide), above
+// support_threshold inside and below minus it outside.
+bool EdgeSupported(const LevelSetSegmenter& segmenter, const ImageU8& image, const Eigen::Vector2d& pixel,
+                   const Eigen::Vector2d& normal, const TrackerOptions& o) {
+  auto at = [&](const Eigen::Vector2d& p) {
+    const int x = static_cast<int>(std::lround(p.x())), y = static_cast<int>(std::lround(p.y()));
+    if (x < 0 || y < 0 || x >= image.width || y >= image.height) return 0.0f;
+    return segmenter.DataTermAt(image, x, y);
+  };
+  const double a = o.support_offset, b = o.support_offset + 1.5;
+  const float inside = 0.5f * (at(pixel - a * normal) + at(pixel - b * normal));
+  const float outside = 0.5f * (at(pixel + a * normal) + at(pixel + b * normal));
+  const float threshold = static_cast<float>(o.support_threshold);
+  return inside > threshold && outside < -threshold;
+}
+
 // Counts the matches of `matcher`'s last Match that the image supports (TrackerOptions).
 void ScoreSupport(const LevelSetSegmenter& segmenter, const ImageU8& image, const ContourMatcher& matcher,
                   double tolerance, const TrackerOptions& o, MatchingSummary* s) {
@@ -45,21 +62,10 @@ void ScoreSupport(const LevelSetSegmenter& segmenter, const ImageU8& image, cons
   const auto& pixels = matcher.matched_pixels();
   const auto& normals = matcher.matched_normals();
   const auto& distances = matcher.matched_distances();
-  const float threshold = static_cast<float>(o.support_threshold);
-  auto at = [&](const Eigen::Vector2d& p) {
-    const int x = static_cast<int>(std::lround(p.x())), y = static_cast<int>(std::lround(p.y()));
-    if (x < 0 || y < 0 || x >= image.width || y >= image.height) return 0.0f;
-    return segmenter.DataTermAt(image, x, y);
-  };
   for (size_t i = 0; i < pixels.size(); ++i) {
-    // Two samples a side (at the offset and 1.5 px beyond), averaged: one noisy pixel does not decide.
-    const Eigen::Vector2d& n = normals[i];
-    const float inside = 0.5f * (at(pixels[i] - o.support_offset * n) + at(pixels[i] - (o.support_offset + 1.5) * n));
-    const float outside = 0.5f * (at(pixels[i] + o.support_offset * n) + at(pixels[i] + (o.support_offset + 1.5) * n));
-    if (inside > threshold && outside < -threshold) {
-      ++s->supported;
-      if (std::abs(distances[i]) <= tolerance) ++s->supported_within_tolerance;
-    }
+    if (!EdgeSupported(segmenter, image, pixels[i], normals[i], o)) continue;
+    ++s->supported;
+    if (std::abs(distances[i]) <= tolerance) ++s->supported_within_tolerance;
   }
 }
 
@@ -113,7 +119,7 @@ void VisitFields(TrackerOptions& o, OptionVisitor& v) {
   v.Field({"min_support", "Share of supported matches below which a camera is left out", kNoFlag}, &o.min_support);
   v.Field({"lost_confidence", "Overall confidence below this flags the frame as lost", kNoFlag}, &o.lost_confidence);
   v.Field({"check_swap", "Check every frame whether the legs may have swapped", kNoFlag}, &o.check_swap);
-  v.Field({"swap_margin", "Confidence a swapped pose must gain to be flagged", kNoFlag}, &o.swap_margin);
+  v.Field({"swap_margin", "Edge support a swapped pose must gain to be flagged", kNoFlag}, &o.swap_margin);
   v.Field({"num_threads", "Threads over the cameras (0: all cores)", "--threads"}, &o.num_threads);
   v.Section({"segmentation", "Level-set segmentation (section 2.2)", kNoFlag}, [&] { VisitFields(o.segmentation, v); });
   v.Section({"model_view", "The projected model", kNoFlag}, [&] { VisitFields(o.model_view, v); });
@@ -227,11 +233,16 @@ struct Tracker::Impl {
 
   // Confidence of `pose` against the current Phi of every camera with an image (per camera into
   // *per_camera when given). Draws the model at `pose`.
-  double Confidence(const LegPose& pose, std::span<const ImageU8* const> images, std::vector<double>* per_camera) {
+  // Also the pose's edge support into *edge_support when given: the share of the model's contour
+  // points (every camera with an image) whose edge the image's data term supports at the model's own
+  // contour, not at Phi's (Phi follows the model, so only the image can tell two poses apart).
+  double Confidence(const LegPose& pose, std::span<const ImageU8* const> images, std::vector<double>* per_camera,
+                    double* edge_support = nullptr) {
     UpdateKinematics(model, pose, &state);
     PoseMeshInto(model, state, &posed_mesh);
     check_confidence.assign(cameras.size(), 0.0);
     check_points.assign(cameras.size(), 0);
+    check_supported.assign(cameras.size(), 0);
     ParallelFor(0, static_cast<int64_t>(cameras.size()), [&](int64_t c) {
       CameraState& cam = *cameras[c];
       if (images[c] == nullptr) return;
@@ -242,7 +253,16 @@ struct Tracker::Impl {
       ScoreSupport(cam.segmenter, *images[c], cam.check_matcher, options.matching.fit_tolerance, options, &s);
       check_confidence[c] = s.confidence();
       check_points[c] = s.model_points;
+      if (edge_support != nullptr) check_supported[c] = CountEdgeSupport(cam, *images[c]);
     }, parallel);
+    if (edge_support != nullptr) {
+      int supported = 0, offered = 0;
+      for (size_t c = 0; c < cameras.size(); ++c) {
+        supported += check_supported[c];
+        if (images[c] != nullptr) offered += check_points[c];
+      }
+      *edge_support = offered > 0 ? double(supported) / offered : 0.0;
+    }
     if (per_camera != nullptr) *per_camera = check_confidence;
     double fit = 0.0;
     int points = 0;
@@ -252,6 +272,15 @@ struct Tracker::Impl {
       points += check_points[c];
     }
     return points > 0 ? fit / points : 0.0;
+  }
+
+  // Model contour points of the camera's current view whose edge the data term supports.
+  int CountEdgeSupport(const CameraState& cam, const ImageU8& image) const {
+    int supported = 0;
+    for (const ModelContourPoint& p : cam.view.contour()) {
+      if (EdgeSupported(cam.segmenter, image, p.pixel, p.normal, options)) ++supported;
+    }
+    return supported;
   }
 
   LegPose Predict() const {
@@ -276,7 +305,7 @@ return p;
   std::vector<std::unique_ptr<CameraState>> cameras;
   std::vector<Correspondence> all_correspondences;
   std::vector<double> view_seconds, check_confidence, confidences;
-  std::vector<int> check_points;
+  std::vector<int> check_points, check_supported;
   LegPose last, previous;
   bool has_previous = false;
 };
@@ -307,12 +336,10 @@ FrameResult Tracker::Impl::Track(std::span<const ImageU8* const> images) {
   }
   result.pose = pose;
   const auto r = Clock::now();
-  result.confidence = Confidence(pose, images, &confidences);
-  if (options.check_swap) {
-    result.swap_confidence = Confidence(SwapLegs(pose), images, nullptr);
-    result.swap_suspected = result.swap_confidence > result.confidence + options.swap_margin;
-    Confidence(pose, images, nullptr);  // leave the views at the result's pose (overlays)
-  }
+  if (options.check_swap) Confidence(SwapLegs(pose), images, nullptr, &result.swap_edge_support);
+  // Last at the result's pose: the views stay there (overlays).
+  result.confidence = Confidence(pose, images, &confidences, &result.edge_support);
+  result.swap_suspected = options.check_swap && result.swap_edge_support > result.edge_support + options.swap_margin;
   result.timing.render += Seconds(r, Clock::now());
   result.lost = result.cameras_used == 0 || result.confidence < options.lost_confidence;
   for (size_t c = 0; c < cameras.size(); ++c) {

@@ -23,8 +23,10 @@
 // data term says object inside and background outside; the contour alone proves nothing, since the
 // shape term pulls it to the model); overall over the cameras used. Loss of track: a frame whose overall confidence
 // is below lost_confidence (or with no usable camera) is flagged as lost. Left/right swap: each frame
-// the fit of the pose with the two legs' angles exchanged is scored against the segmentation; a swap
-// that fits clearly better (swap_margin) is flagged.
+// the pose and the pose with the two legs' angles exchanged are scored by their edge support (the
+// share of their model contour points whose edge the image's data term supports, at the model's own
+// contour: Phi follows the current pose, so only the image can tell the two apart); a swapped pose
+// supported clearly better (swap_margin) is flagged.
 //
 // Memory: every buffer is sized by the first frames; tracking a frame then allocates nothing but the
 // frame result's per-camera vectors.
@@ -74,8 +76,8 @@ struct TrackerOptions {
   double min_support = 0.3;
   // Overall confidence below this flags the frame as lost, in [0, 1].
   double lost_confidence = 0.3;
-  // Check for swapped legs every frame; a swapped pose whose confidence is higher by swap_margin is
-  // flagged (not applied).
+  // Check for swapped legs every frame; a swapped pose whose edge support is higher by swap_margin
+  // is flagged (not applied).
   bool check_swap = true;
   double swap_margin = 0.1;
   // Threads over the cameras (0: core/parallel.h DefaultThreadCount()).
@@ -109,7 +111,8 @@ struct FrameResult {
   double confidence = 0.0;  // over the cameras used, at the final pose
   bool lost = false;
   bool swap_suspected = false;
-  double swap_confidence = 0.0;  // confidence of the swapped pose (when checked)
+  double edge_support = 0.0;       // the pose's edge support (see the header), over cameras with an image
+  double swap_edge_support = 0.0;  // the same for the legs exchanged (when checked)
   PoseSolveSummary solve;        // of the last round
   std::vector<CameraFrameResult> cameras;  // rig order
   FrameTiming timing;

@@ -131,6 +131,14 @@ TEST(TrackStage, TracksACleanSessionWithinTheCleanFiguresAndWritesEveryOutput) {
     EXPECT_GE(diagnostics.ColumnIndex(column), 0) << column;
   }
   for (double m : diagnostics.Column("correspondences")) EXPECT_GT(m, 200);
+  // The leg-swap check tells the tracked pose from its mirror: the image supports the tracked pose's
+  // edges far better than those of the pose with the legs exchanged, and no frame is flagged.
+  const std::vector<double> support = diagnostics.Column("edge_support");
+  const std::vector<double> swapped = diagnostics.Column("swap_edge_support");
+  for (size_t i = 0; i < support.size(); ++i) {
+    EXPECT_GT(support[i], swapped[i] + 0.3) << "frame " << i << ": " << support[i] << " vs " << swapped[i];
+  }
+  EXPECT_EQ(s.swap_frames, 0);
   EXPECT_NE(test::ReadBytes(out / "track.yaml").find("program: legtrack"), std::string::npos);
 }
 
