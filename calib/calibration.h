@@ -55,7 +55,7 @@
 namespace legtrack {
 
 // Which intrinsics the bundle adjustment estimates. A fixed parameter keeps its initial value (the
-// OpenCV initialisation, or the --fixed-intrinsics rig).
+// OpenCV initialisation, or a rig whose intrinsics are held fixed).
 struct IntrinsicsModelOptions {
   // Estimate k3. Off by default: over the ~50 degree fields of view of the lab's lenses, r^6 hardly
   // differs from a mix of r^2 and r^4 over the image, so k3 correlates strongly with k1, k2 and

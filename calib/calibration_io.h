@@ -1,6 +1,6 @@
 // Files of a calibration run: rig.yaml (core/rig_io.h), a report, per-camera coverage pictures and
-// the resolved options, and the run itself (detection or detection files in, files out) that
-// `legtrack-calibrate --target T --images DIR --out RIG.yaml` calls.
+// the resolved options, and the run itself (detection or detection files in, files out): the
+// calibrate stage's library entry point.
 //
 // Beside RIG.yaml (stem S = the file name without .yaml):
 //   S_report.yaml          summary, per camera / image / tag RMS, worst observations, rejected
@@ -23,7 +23,7 @@
 //                          corners as grey
 //                          dots with their convex hull in cyan; the largest value over the image
 //                          circled in magenta, over the hull marked by a cyan cross
-//   S_detections/          detections.yaml/.csv and cache (when run on images without --detections)
+//   S_detections/          detections.yaml/.csv and cache (when run on images rather than on detection files)
 // The files are written together (core/output_transaction.h): a run that fails (a folder at one of
 // the paths, a full disk) leaves none of them, and earlier files of the same names as they were.
 #pragma once

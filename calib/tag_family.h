@@ -37,7 +37,7 @@ enum class TagFamily {
 std::string TagFamilyToString(TagFamily family);
 // Inverse of TagFamilyToString; InputError naming `where`, the name and the known families otherwise.
 TagFamily StringToTagFamily(const std::string& name, const std::string& where = "family");
-// All names, comma separated (for error messages and --help).
+// All names, comma separated (for error messages and help texts).
 std::string KnownTagFamilies();
 
 // Cell layout of a family (no library types).

@@ -106,7 +106,7 @@ class FacePattern {
 
 // The most pixels the face images of one target may have in all: 1e9 (1 GB of 8-bit pixels, about
 // a minute of drawing), i.e. a 0.5 m cube at up to ~600 dpi, an A0 sheet at ~1200 dpi. The usual
-// cause of more is a slip in --dpi (3000 for 300).
+// cause of more is a slip in the print resolution (3000 dpi for 300).
 inline constexpr double kMaxPrintPixels = 1e9;
 // InputError "dpi" saying what printing the target's faces would cost (pixels, memory) when it is more
 // than kMaxPrintPixels.

@@ -73,8 +73,8 @@ struct EvaluateRequest {
   std::function<std::string(const LineChart&)> chart_png;
 };
 
-// The request's fields (core/option_fields.h): out_dir ("--out"), reference ("--reference") and the
-// options (flags without a prefix); the tracked runs are the caller's.
+// The request's fields (core/option_fields.h): out_dir, reference and the options (their keys
+// without a section prefix); the tracked runs are the caller's.
 void VisitFields(EvaluateRequest& request, OptionVisitor& visit);
 
 // What diagnostics.csv of a tracked folder said (only its frame and confidence columns).
