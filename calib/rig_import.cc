@@ -3,6 +3,7 @@
 #include <pugixml.hpp>
 #include <toml++/toml.h>
 
+#include <algorithm>
 #include <cerrno>
 #include <cmath>
 #include <cstdlib>
@@ -325,6 +326,77 @@ std::string WorldDescription(const std::string& name, RigFileFormat format, cons
   return s.str();
 }
 
+// One entry of RigImportOptions::resize_cameras.
+struct CameraResize {
+  std::string camera;
+  int width = 0, height = 0;
+};
+
+CameraResize ParseCameraResize(const std::string& spec) {
+  const std::string where = "RigImportOptions.resize_cameras = \"" + spec + "\"";
+  const std::string hint = "write NAME=WIDTHxHEIGHT:letterbox, e.g. cam01=1080x1920:letterbox";
+  const size_t eq = spec.find('='), x = spec.find('x', eq == std::string::npos ? 0 : eq), colon = spec.find(':');
+  if (eq == std::string::npos || eq == 0 || x == std::string::npos || colon == std::string::npos || colon < x) {
+    ThrowInputError(where, "not NAME=WIDTHxHEIGHT:MODE", hint);
+  }
+  const std::string mode = spec.substr(colon + 1);
+  if (mode != "letterbox") {
+    ThrowInputError(where, "unknown resize mode '" + mode + "' (known: letterbox)", hint);
+  }
+  CameraResize r;
+  r.camera = spec.substr(0, eq);
+  auto size = [&](const std::string& text, const char* what) {
+    char* end = nullptr;
+    const long value = std::strtol(text.c_str(), &end, 10);
+    if (text.empty() || *end != '\0' || value <= 0 || value > 100000) {
+      ThrowInputError(where, std::string("the ") + what + " '" + text + "' is not a positive whole number of pixels", hint);
+    }
+    return static_cast<int>(value);
+  };
+  r.width = size(spec.substr(eq + 1, x - eq - 1), "width");
+  r.height = size(spec.substr(x + 1, colon - x - 1), "height");
+  return r;
+}
+
+// Applies RigImportOptions::resize_cameras (rig_import.h's file comment) to the cameras read, and
+// returns the description of what it did ("" when nothing).
+std::string ResizeCameras(const RigImportOptions& options, const std::string& name, std::vector<Camera>* cameras) {
+  std::string description;
+  std::set<std::string> done;
+  for (const std::string& spec : options.resize_cameras) {
+    const CameraResize r = ParseCameraResize(spec);
+    auto it = std::find_if(cameras->begin(), cameras->end(), [&](const Camera& c) { return c.name == r.camera; });
+    std::vector<std::string> names;
+    for (const Camera& c : *cameras) names.push_back(c.name);
+    if (it == cameras->end()) {
+      ThrowInputError("RigImportOptions.resize_cameras = \"" + spec + "\"",
+                      "no camera '" + r.camera + "' in " + name + " (its cameras: " + Join(names) + ")",
+                      "name one of the file's cameras");
+    }
+    if (!done.insert(r.camera).second) {
+      ThrowInputError("RigImportOptions.resize_cameras = \"" + spec + "\"", "camera '" + r.camera + "' resized twice",
+                      "give each camera once");
+    }
+    Camera& c = *it;
+    const double s = std::min(static_cast<double>(r.width) / c.width, static_cast<double>(r.height) / c.height);
+    const int pad_left = (r.width - static_cast<int>(std::lround(s * c.width))) / 2;
+    const int pad_top = (r.height - static_cast<int>(std::lround(s * c.height))) / 2;
+    std::ostringstream what;
+    what << c.name << " letterboxed from " << c.width << "x" << c.height << " to " << r.width << "x" << r.height
+         << " (scale " << Num(s) << ", padding " << pad_left << " px left and right, " << pad_top
+         << " px top and bottom)";
+    c.fx *= s;
+    c.fy *= s;
+    c.cx = s * (c.cx + 0.5) - 0.5 + pad_left;
+    c.cy = s * (c.cy + 0.5) - 0.5 + pad_top;
+    c.width = r.width;
+    c.height = r.height;
+    LogInfo(name + ": " + what.str());
+    description += "; " + what.str();
+  }
+  return description;
+}
+
 }  // namespace
 
 const char* RigFileFormatToString(RigFileFormat format) { return EnumToName(kRigFileFormatNames, format); }
@@ -340,6 +412,7 @@ void RigImportOptions::Validate() const {
   if (!(rotation_tolerance > 0.0) || !(rotation_tolerance <= 0.1)) {
     ThrowInputError("RigImportOptions.rotation_tolerance = " + Num(rotation_tolerance), "must be in (0, 0.1]");
   }
+  for (const std::string& spec : resize_cameras) ParseCameraResize(spec);
 }
 
 void VisitFields(RigImportOptions& o, OptionVisitor& v) {
@@ -356,6 +429,10 @@ void VisitFields(RigImportOptions& o, OptionVisitor& v) {
               {"floor", "target", "camera"});
   v.Field({"rotation_tolerance", "Largest |R^T R - I| entry of a file's rotation (made exact within it)", kNoFlag},
           &o.rotation_tolerance);
+  v.Field({"resize_cameras",
+           "A camera's videos letterboxed to another size: NAME=WIDTHxHEIGHT:letterbox (uniform scale, equal "
+           "borders; calib/rig_import.h), once per camera", "--resize-camera"},
+          &o.resize_cameras);
 }
 
 RigFileFormat DetectRigFileFormat(const std::string& name, const std::string& text) {
@@ -388,7 +465,7 @@ Rig ParseImportedRig(const std::string& text, const std::string& name, const Rig
     }
   }
   rig.world.kind = options.world_frame;
-  rig.world.description = WorldDescription(name, format, options);
+  rig.world.description = WorldDescription(name, format, options) + ResizeCameras(options, name, &rig.cameras);
   const std::string problem = rig.Validate();
   if (!problem.empty()) ThrowInputError(name, problem);
   return rig;

@@ -22,10 +22,20 @@
 //   tangentalDistortion2, radialDistortion3), the values of the file as they are by default (see
 //   RigImportOptions::qca_distortion_as_pose2sim).
 //   The world frame is QTM's lab frame: z up, origin and floor where the lab's L-frame was.
+//
+// Videos of another size than the calibration (RigImportOptions::resize_cameras, `--resize-camera
+// NAME=WxH:letterbox`): the calibrated w x h image was scaled uniformly by s = min(W / w, H / h) to
+// round(s w) x round(s h) pixels and padded with equal borders (left / top: half the difference,
+// rounded down) to W x H, as a letterboxing encoder does. With pixel centres at integers the pixel
+// u becomes s (u + 0.5) - 0.5 + pad_left (v likewise with pad_top): fx and fy times s, cx and cy
+// mapped as pixels, the distortion unchanged (it acts on normalised coordinates). Each resize is
+// logged and written into world.description; no other size change is made: the tracker still
+// refuses images whose size differs from the rig's.
 #pragma once
 
 #include <filesystem>
 #include <string>
+#include <vector>
 
 #include "core/rig.h"
 
@@ -59,6 +69,9 @@ struct RigImportOptions {
   // Largest |R^T R - I| entry (and |det R - 1|) of a rotation read from the file; within it the matrix
   // is replaced by the nearest rotation, beyond it the camera is an error. In (0, 0.1].
   double rotation_tolerance = 1e-5;
+  // Cameras whose images were letterboxed to another size (see the file comment), each
+  // "NAME=WIDTHxHEIGHT:letterbox" with NAME a camera of the file, at most once. Default: none.
+  std::vector<std::string> resize_cameras;
 
   void Validate() const;
 };

@@ -304,6 +304,65 @@ TEST(RigImport, QualisysErrorsNameTheLineTheCameraAndTheAttribute) {
             std::string::npos);
 }
 
+TEST(RigImport, LetterboxedCameraProjectsWhereTheScaledAndPaddedImageHasThePoint) {
+  TomlCam cam;
+  cam.size = "[ 1088.0, 1920.0]";
+  cam.matrix = "[ [ 1670.0, 0.0, 560.5], [ 0.0, 1668.0, 930.25], [ 0.0, 0.0, 1.0]]";
+  const Rig original = ParseImportedRig(cam.Text(), "calib.toml");
+  RigImportOptions options;
+  options.resize_cameras = {"left=1080x1920:letterbox"};
+  const Rig rig = ParseImportedRig(cam.Text(), "calib.toml", options);
+  const Camera& a = original.cameras.at(0);
+  const Camera& c = rig.cameras.at(0);
+  EXPECT_EQ(c.width, 1080);
+  EXPECT_EQ(c.height, 1920);
+  // 1088x1920 scaled by 1080/1088 is 1080x1905.9, 1906 rows: 7 black rows above and below.
+  const double s = 1080.0 / 1088.0;
+  EXPECT_DOUBLE_EQ(c.fx, 1670.0 * s);
+  EXPECT_DOUBLE_EQ(c.fy, 1668.0 * s);
+  EXPECT_DOUBLE_EQ(c.cx, s * (560.5 + 0.5) - 0.5);
+  EXPECT_DOUBLE_EQ(c.cy, s * (930.25 + 0.5) - 0.5 + 7);
+  EXPECT_EQ(c.distortion.ToVector(), a.distortion.ToVector());
+  EXPECT_EQ(c.cam_from_world.rotation, a.cam_from_world.rotation);
+  // Every point lands where scaling the original image (pixel edges at -0.5) and padding puts it;
+  // the image's corners go to the corners of the picture inside the borders.
+  for (const Eigen::Vector3d& X : {Eigen::Vector3d(0.2, 0.1, 0.5), Eigen::Vector3d(-0.6, 0.4, -0.3)}) {
+    const Eigen::Vector2d p = Projected(a, X);
+    const Eigen::Vector2d expected(s * (p.x() + 0.5) - 0.5, s * (p.y() + 0.5) - 0.5 + 7);
+    EXPECT_LT((Projected(c, X) - expected).norm(), 1e-9);
+  }
+  EXPECT_NE(rig.world.description.find("left letterboxed from 1088x1920 to 1080x1920 (scale 0.99264"), std::string::npos)
+      << rig.world.description;
+  EXPECT_NE(rig.world.description.find("7 px top and bottom"), std::string::npos) << rig.world.description;
+  // A wider target pads left and right instead.
+  options.resize_cameras = {"left=1200x1920:letterbox"};
+  const Camera wide = ParseImportedRig(cam.Text(), "calib.toml", options).cameras.at(0);
+  EXPECT_DOUBLE_EQ(wide.fx, 1670.0);
+  EXPECT_DOUBLE_EQ(wide.cx, 560.5 + 56);
+  EXPECT_DOUBLE_EQ(wide.cy, 930.25);
+}
+
+TEST(RigImport, ResizeErrorsNameTheEntryAndTheCameras) {
+  RigImportOptions o;
+  auto error = [&](const std::string& spec) {
+    o.resize_cameras = {spec};
+    return ErrorOf([&] { ParseImportedRig(TomlCam().Text(), "c.toml", o); });
+  };
+  EXPECT_NE(error("right=640x480:letterbox").find("RigImportOptions.resize_cameras = \"right=640x480:letterbox\": no camera "
+                                                  "'right' in c.toml (its cameras: left)"),
+            std::string::npos)
+      << error("right=640x480:letterbox");
+  EXPECT_NE(error("left=640x480").find("not NAME=WIDTHxHEIGHT:MODE"), std::string::npos);
+  EXPECT_NE(error("left=640x480:stretch").find("unknown resize mode 'stretch' (known: letterbox)"), std::string::npos);
+  EXPECT_NE(error("left=0x480:letterbox").find("the width '0' is not a positive whole number"), std::string::npos);
+  EXPECT_NE(error("left=640xabc:letterbox").find("the height 'abc'"), std::string::npos);
+  o.resize_cameras = {"left=640x480:letterbox", "left=320x240:letterbox"};
+  EXPECT_NE(ErrorOf([&] { ParseImportedRig(TomlCam().Text(), "c.toml", o); }).find("camera 'left' resized twice"),
+            std::string::npos);
+  o.resize_cameras = {"bad"};
+  EXPECT_NE(ErrorOf([&] { o.Validate(); }).find("resize_cameras = \"bad\""), std::string::npos);
+}
+
 TEST(RigImport, OptionsAreValidatedAndAMissingFileIsNamed) {
   RigImportOptions o;
   o.toml_length_unit_m = 0;
@@ -483,6 +542,41 @@ TEST(RigImportReal, ToolImportsPose2SimsTomlAndTheRigReadsBack) {
   }
   EXPECT_EQ(back.world.kind, WorldFrameKind::kFloor);
   EXPECT_NE(back.world.description.find("Calib_qualisys.toml"), std::string::npos);
+}
+
+TEST(RigImportReal, ToolLetterboxesTheNarrowVideosOfTheSceneCalibration) {
+  LEGTRACK_REQUIRE_DEMO_DIR(demo);
+  // cam01 and cam02 are 1080x1920 videos of the 1088x1920 calibrated image (SOURCES.md): scaled by
+  // 1080/1088 and padded with 7 rows above and below.
+  const std::filesystem::path out = test::OutputPath("rig.yaml");
+  const std::filesystem::path from = demo / "calibration/Calib_scene.toml";
+  const std::filesystem::path err = out.parent_path() / "err.txt";
+  ASSERT_EQ(test::RunTool("legtrack-calibrate", "import --from " + from.string() + " --out " + out.string() +
+                                                    " --resize-camera int_cam01_img=1080x1920:letterbox"
+                                                    " --resize-camera int_cam02_img=1080x1920:letterbox",
+                          err),
+            0)
+      << test::ReadBytes(err);
+  const Rig back = ReadRig(out);
+  const Rig direct = ImportRig(from);
+  ASSERT_EQ(back.cameras.size(), 4u);
+  const double s = 1080.0 / 1088.0;
+  for (size_t i = 0; i < 4; ++i) {
+    const Camera& a = direct.cameras[i];
+    const Camera& b = back.cameras[i];
+    SCOPED_TRACE(b.name);
+    const bool resized = i < 2;
+    EXPECT_EQ(b.width, resized ? 1080 : 1088);
+    EXPECT_EQ(b.height, 1920);
+    EXPECT_DOUBLE_EQ(b.fx, resized ? s * a.fx : a.fx);
+    EXPECT_DOUBLE_EQ(b.fy, resized ? s * a.fy : a.fy);
+    EXPECT_DOUBLE_EQ(b.cx, resized ? s * (a.cx + 0.5) - 0.5 : a.cx);
+    EXPECT_DOUBLE_EQ(b.cy, resized ? s * (a.cy + 0.5) - 0.5 + 7 : a.cy);
+    EXPECT_EQ(b.distortion.ToVector(), a.distortion.ToVector());
+  }
+  EXPECT_NE(back.world.description.find("int_cam02_img letterboxed from 1088x1920 to 1080x1920"), std::string::npos)
+      << back.world.description;
+  EXPECT_NE(test::ReadBytes(err).find("int_cam01_img letterboxed"), std::string::npos) << test::ReadBytes(err);
 }
 
 }  // namespace
