@@ -99,7 +99,8 @@ void TrackerOptions::Validate() const {
 }
 
 void VisitFields(TrackerOptions& o, OptionVisitor& v) {
-  v.Field({"use_prior", "Use the pose prior's rows in the solve", "!--no-prior"}, &o.use_prior);
+  v.Field({"use_prior", "Leave the pose prior's rows out of the solve (the paper's failure case)", "!--no-prior"},
+          &o.use_prior);
   v.Field({"constant_velocity", "Start each frame from the constant-velocity prediction", kNoFlag},
           &o.constant_velocity);
   v.Field({"max_rounds", "Segmentation / pose alternations per frame", kNoFlag}, &o.max_rounds);
