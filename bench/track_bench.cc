@@ -12,8 +12,18 @@
 #include <algorithm>
 #include <cmath>
 
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "core/joints.h"
+#include "model/motion.h"
+#include "prior/kernel_width.h"
+#include "prior/parzen_prior.h"
 #include "sim/random.h"
+#include "sim/session_simulator.h"
 #include "track/segmentation.h"
+#include "track/tracker.h"
 
 namespace legtrack {
 namespace {
@@ -87,6 +97,93 @@ void BM_SegmentationShapeFromMask(benchmark::State& state) {
   }
 }
 
+// The whole frame: the clean preset's session (4 cameras, 640x480, the default subject with trunk and
+// arms) rendered in memory, a walking prior from two other walks of the motion generator (seeds
+// 11 and 12, speed 1.2, never the tracked walk), and Tracker::Track per frame from the truth's first pose,
+// default options, all cores (LEGTRACK_THREADS). Each iteration tracks the next frame; after the
+// last frame the tracker restarts at the first (outside the timing). Counters: frames per second and
+// the mean milliseconds per frame of each stage (FrameResult::timing: wall time of the parallel
+// parts), the rounds per frame and the share of settled frames.
+struct TrackScene {
+  std::unique_ptr<SessionScene> scene;
+  std::unique_ptr<ParzenPrior> prior;
+  Motion truth;
+  std::vector<std::vector<ImageU8>> images;  // [frame][camera]
+};
+
+const TrackScene& Scene() {
+  static const TrackScene scene = [] {
+    constexpr int kFrames = 30;
+    TrackScene t;
+    ScenarioOptions scenario = ScenarioForPreset(ScenarioPreset::kClean);
+    scenario.num_frames = kFrames;
+    scenario.outputs.calibration = false;
+    t.scene = std::make_unique<SessionScene>(scenario);
+    t.truth = t.scene->TruthMotion();
+    auto workspace = t.scene->NewWorkspace();
+    RenderedView view;
+    DisturbanceReport report;
+    const int cameras = static_cast<int>(t.scene->rig().cameras.size());
+    t.images.assign(kFrames, std::vector<ImageU8>(cameras));
+    for (int f = 0; f < kFrames; ++f) {
+      for (int c = 0; c < cameras; ++c) t.scene->RenderView(c, f, workspace.get(), &view, &t.images[f][c], &report);
+    }
+    std::vector<Eigen::VectorXd> columns;
+    for (uint64_t seed : {11, 12}) {
+      MotionOptions m;
+      m.random_seed = seed;
+      m.walking.speed = 1.2;
+      for (const LegPose& p : GenerateMotion(m).poses) columns.push_back(p.angles);
+    }
+    Eigen::MatrixXd samples(kNumJoints, static_cast<Eigen::Index>(columns.size()));
+    for (size_t i = 0; i < columns.size(); ++i) samples.col(static_cast<Eigen::Index>(i)) = columns[i];
+    std::vector<std::string> names(kJointNames.begin(), kJointNames.end());
+    const double sigma = ComputeNearestNeighborStatistics(samples).max;
+    t.prior = std::make_unique<ParzenPrior>(names, samples, sigma);
+    return t;
+  }();
+  return scene;
+}
+
+void BM_TrackFrame(benchmark::State& state) {
+  const TrackScene& t = Scene();
+  Tracker tracker(t.scene->subject(), t.scene->rig(), t.prior.get(), TrackerOptions{});
+  tracker.Reset(t.truth.poses[0]);
+  std::vector<const ImageU8*> images;
+  FrameTiming sum;
+  double rounds = 0, settled = 0;
+  int frame = 0;
+  for (auto _ : state) {
+    if (frame == static_cast<int>(t.images.size())) {
+      state.PauseTiming();
+      frame = 0;
+      tracker.Reset(t.truth.poses[0]);
+      state.ResumeTiming();
+    }
+    images.clear();
+    for (const ImageU8& image : t.images[frame]) images.push_back(&image);
+    const FrameResult r = tracker.Track(images);
+    ++frame;
+    sum.render += r.timing.render;
+    sum.segmentation += r.timing.segmentation;
+    sum.matching += r.timing.matching;
+    sum.solve += r.timing.solve;
+    sum.total += r.timing.total;
+    rounds += r.rounds;
+    settled += r.settled ? 1 : 0;
+  }
+  const double n = static_cast<double>(state.iterations());
+  state.counters["frames_per_s"] = benchmark::Counter(n, benchmark::Counter::kIsRate);
+  state.counters["render_ms"] = 1e3 * sum.render / n;
+  state.counters["segmentation_ms"] = 1e3 * sum.segmentation / n;
+  state.counters["matching_ms"] = 1e3 * sum.matching / n;
+  state.counters["solve_ms"] = 1e3 * sum.solve / n;
+  state.counters["total_ms"] = 1e3 * sum.total / n;
+  state.counters["rounds"] = rounds / n;
+  state.counters["settled"] = settled / n;
+}
+
+BENCHMARK(BM_TrackFrame)->Unit(benchmark::kMillisecond)->UseRealTime()->MeasureProcessCPUTime()->MinTime(2.0);
 BENCHMARK(BM_SegmentationEvolve)->Arg(1)->Arg(10)->Arg(20)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_SegmentationShapeFromMask)->Unit(benchmark::kMillisecond);
 
