@@ -307,14 +307,14 @@ FrameResult Tracker::Impl::Track(std::span<const ImageU8* const> images) {
   }
   result.pose = pose;
   const auto r = Clock::now();
+  // The swapped pose first, so that the result's pose is drawn last and the views stay at it
+  // (overlays) without a third drawing.
+  if (options.check_swap) result.swap_confidence = Confidence(SwapLegs(pose), images, nullptr);
   result.confidence = Confidence(pose, images, &confidences);
-  if (options.check_swap) {
-    result.swap_confidence = Confidence(SwapLegs(pose), images, nullptr);
-    result.swap_suspected = result.swap_confidence > result.confidence + options.swap_margin;
-    Confidence(pose, images, nullptr);  // leave the views at the result's pose (overlays)
-  }
+  result.swap_suspected = options.check_swap && result.swap_confidence > result.confidence + options.swap_margin;
   result.timing.render += Seconds(r, Clock::now());
   result.lost = result.cameras_used == 0 || result.confidence < options.lost_confidence;
+  result.cameras.reserve(cameras.size());  // the frame's one allocation
   for (size_t c = 0; c < cameras.size(); ++c) {
     cameras[c]->result.confidence = confidences[c];
     result.cameras.push_back(cameras[c]->result);
