@@ -1,7 +1,5 @@
 #include "track/local_statistics.h"
 
-#include <opencv2/core.hpp>
-#include <opencv2/imgproc.hpp>
 
 #include <algorithm>
 #include <cmath>
@@ -97,14 +95,38 @@ void LocalStatistics::SetRegion(const ImageF& phi, double heaviside_epsilon) {
 // A Gaussian of grid_sigma_ cells over the grid, zero beyond it (the window stops at the roi's edge;
 // the means divide by the window's weight there, so nothing outside counts).
 void LocalStatistics::Smooth(std::vector<float>* sums, int channels) {
+  // Separable, on the preallocated scratch (cv::GaussianBlur allocates its filter engine per call):
+  // the normalised kernel of cv::getGaussianKernel, rows into scratch_, then columns back.
   const int radius = std::max(1, static_cast<int>(std::ceil(3.0 * grid_sigma_)));
-  cv::Mat src(grid_h_, grid_w_, CV_32FC(channels), sums->data());
-  cv::Mat dst(grid_h_, grid_w_, CV_32FC(channels), scratch_.data());
-  cv::GaussianBlur(src, dst, cv::Size(2 * radius + 1, 2 * radius + 1), grid_sigma_, grid_sigma_,
-                   cv::BORDER_CONSTANT | cv::BORDER_ISOLATED);
-  LEGTRACK_CHECK(dst.data == reinterpret_cast<uchar*>(scratch_.data())) << "GaussianBlur reallocated";
-  std::copy(scratch_.begin(), scratch_.begin() + static_cast<std::ptrdiff_t>(grid_w_) * grid_h_ * channels,
-            sums->begin());
+  kernel_.resize(2 * radius + 1);  // no allocation after the first call at this size
+  double total = 0.0;
+  for (int i = -radius; i <= radius; ++i) total += kernel_[i + radius] = std::exp(-0.5 * i * i / (grid_sigma_ * grid_sigma_));
+  for (double& k : kernel_) k /= total;
+  const int w = grid_w_, h = grid_h_, c = channels;
+  float* in = sums->data();
+  float* mid = scratch_.data();
+  for (int y = 0; y < h; ++y) {
+    for (int x = 0; x < w; ++x) {
+      for (int ch = 0; ch < c; ++ch) {
+        double acc = 0.0;
+        for (int i = std::max(-radius, -x); i <= std::min(radius, w - 1 - x); ++i) {
+          acc += kernel_[i + radius] * in[(static_cast<std::size_t>(y) * w + x + i) * c + ch];
+        }
+        mid[(static_cast<std::size_t>(y) * w + x) * c + ch] = static_cast<float>(acc);
+      }
+    }
+  }
+  for (int y = 0; y < h; ++y) {
+    for (int x = 0; x < w; ++x) {
+      for (int ch = 0; ch < c; ++ch) {
+        double acc = 0.0;
+        for (int i = std::max(-radius, -y); i <= std::min(radius, h - 1 - y); ++i) {
+          acc += kernel_[i + radius] * mid[(static_cast<std::size_t>(y + i) * w + x) * c + ch];
+        }
+        in[(static_cast<std::size_t>(y) * w + x) * c + ch] = static_cast<float>(acc);
+      }
+    }
+  }
 }
 
 void LocalStatistics::At(int x, int y, RegionMoments* m) const {

@@ -72,6 +72,7 @@ class LocalStatistics {
   std::vector<float> image_sums_;   // grid, 1 + 2C interleaved: count, I_c, I_c^2
   std::vector<float> region_sums_;  // grid, 1 + 2C interleaved: H, H I_c, H I_c^2
   std::vector<float> scratch_;      // smoothing output
+  std::vector<double> kernel_;      // the smoothing's Gaussian taps
   std::vector<float> weights_;      // roi row of H values
 };
 

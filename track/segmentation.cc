@@ -197,7 +197,75 @@ struct LevelSetSegmenter::Band {
   std::vector<float> next;       // the step's new values
   std::vector<float> distance;   // |Phi| at the reinitialisation
   std::vector<std::pair<int, float>> interface;  // roi index, sub-pixel distance
+  // Scratch of the distance transform (DistanceToPixels).
+  std::vector<float> columns;   // per pixel: squared distance to the nearest target of its column
+  std::vector<int> sites;       // a row's parabolas of the lower envelope
+  std::vector<double> bounds;   // and where each one starts
 };
+
+namespace {
+
+constexpr float kNoTarget = std::numeric_limits<float>::infinity();
+
+// out[i] := exact Euclidean distance (px) from pixel i of the w x h grid to the nearest pixel whose
+// mask value is nonzero (target_nonzero) or zero (else), +infinity where there is none; what
+// cv::distanceTransform(DIST_L2, DIST_MASK_PRECISE) gives, without its per-call allocations: the
+// separable exact transform (Felzenszwalb & Huttenlocher 2012), a pass over the columns, then the
+// lower envelope of parabolas in every row.
+void DistanceToPixels(const std::uint8_t* mask, bool target_nonzero, int w, int h, float* out,
+                      std::vector<float>* columns, std::vector<int>* sites, std::vector<double>* bounds) {
+  if (columns->size() < static_cast<std::size_t>(w) * h) columns->resize(static_cast<std::size_t>(w) * h);
+  if (sites->size() < static_cast<std::size_t>(w)) sites->resize(w);
+  if (bounds->size() < static_cast<std::size_t>(w) + 1) bounds->resize(w + 1);
+  float* g = columns->data();
+  auto is_target = [&](std::size_t i) { return (mask[i] != 0) == target_nonzero; };
+  for (int x = 0; x < w; ++x) {
+    int last = -1;  // the last target above, or none
+    for (int y = 0; y < h; ++y) {
+      const std::size_t i = static_cast<std::size_t>(y) * w + x;
+      if (is_target(i)) last = y;
+      g[i] = last < 0 ? kNoTarget : static_cast<float>(y - last) * static_cast<float>(y - last);
+    }
+    last = -1;  // the next target below
+    for (int y = h - 1; y >= 0; --y) {
+      const std::size_t i = static_cast<std::size_t>(y) * w + x;
+      if (is_target(i)) last = y;
+      if (last >= 0) g[i] = std::min(g[i], static_cast<float>(last - y) * static_cast<float>(last - y));
+    }
+  }
+  int* v = sites->data();
+  double* z = bounds->data();
+  for (int y = 0; y < h; ++y) {
+    const float* row = g + static_cast<std::size_t>(y) * w;
+    float* dst = out + static_cast<std::size_t>(y) * w;
+    int k = -1;
+    for (int q = 0; q < w; ++q) {
+      if (row[q] == kNoTarget) continue;
+      const double fq = row[q] + static_cast<double>(q) * q;
+      double s = -std::numeric_limits<double>::infinity();
+      while (k >= 0) {
+        s = (fq - (row[v[k]] + static_cast<double>(v[k]) * v[k])) / (2.0 * (q - v[k]));
+        if (s > z[k]) break;
+        --k;
+      }
+      ++k;
+      v[k] = q;
+      z[k] = k == 0 ? -std::numeric_limits<double>::infinity() : s;
+      z[k + 1] = std::numeric_limits<double>::infinity();
+    }
+    if (k < 0) {
+      std::fill_n(dst, w, kNoTarget);
+      continue;
+    }
+    for (int q = 0, j = 0; q < w; ++q) {
+      while (z[j + 1] < q) ++j;
+      const double d = q - v[j];
+      dst[q] = static_cast<float>(std::sqrt(d * d + row[v[j]]));
+    }
+  }
+}
+
+}  // namespace
 
 LevelSetSegmenter::LevelSetSegmenter(const SegmentationOptions& options)
     : options_(options), statistics_(std::make_unique<internal::LocalStatistics>()), band_(std::make_unique<Band>()) {
@@ -211,17 +279,11 @@ LevelSetSegmenter& LevelSetSegmenter::operator=(LevelSetSegmenter&&) noexcept = 
 void LevelSetSegmenter::SignedDistance(const PixelRect& roi, float clamp) {
   const int w = roi.width(), h = roi.height();
   const std::size_t n = roi.area();
-  EnsureSize(&mask_complement_, n);
   EnsureSize(&distance_, n);
   EnsureSize(&distance_out_, n);
-  for (std::size_t i = 0; i < n; ++i) mask_complement_[i] = mask_[i] ? 0 : 255;
-  cv::Mat inside(h, w, CV_8U, mask_.data()), outside(h, w, CV_8U, mask_complement_.data());
-  cv::Mat d_in(h, w, CV_32F, distance_.data()), d_out(h, w, CV_32F, distance_out_.data());
-  cv::distanceTransform(inside, d_in, cv::DIST_L2, cv::DIST_MASK_PRECISE, CV_32F);
-  cv::distanceTransform(outside, d_out, cv::DIST_L2, cv::DIST_MASK_PRECISE, CV_32F);
-  LEGTRACK_CHECK(d_in.data == reinterpret_cast<uchar*>(distance_.data()) &&
-                 d_out.data == reinterpret_cast<uchar*>(distance_out_.data()))
-      << "distanceTransform reallocated";
+  // Inside: the distance to the nearest outside pixel; outside: to the nearest inside one.
+  DistanceToPixels(mask_.data(), false, w, h, distance_.data(), &band_->columns, &band_->sites, &band_->bounds);
+  DistanceToPixels(mask_.data(), true, w, h, distance_out_.data(), &band_->columns, &band_->sites, &band_->bounds);
   for (std::size_t i = 0; i < n; ++i) {
     const float d = mask_[i] ? distance_[i] - 0.5f : 0.5f - distance_out_[i];
     distance_[i] = std::clamp(d, -clamp, clamp);
@@ -259,6 +321,9 @@ void LevelSetSegmenter::ReserveBuffers(const PixelRect& roi) {
   for (auto* buffer : {&distance_, &distance_out_, &band.data_term, &band.next, &band.distance}) EnsureSize(buffer, n);
   band.runs.reserve(static_cast<std::size_t>(roi.height()) * (roi.width() / 2 + 1));
   band.interface.reserve(n);
+  EnsureSize(&band.columns, n);
+  EnsureSize(&band.sites, static_cast<std::size_t>(roi.width()));
+  EnsureSize(&band.bounds, static_cast<std::size_t>(roi.width()) + 1);
 }
 
 void LevelSetSegmenter::Reinitialise(const PixelRect& roi, ImageF* phi) {
