@@ -26,8 +26,9 @@
 // the fit of the pose with the two legs' angles exchanged is scored against the segmentation; a swap
 // that fits clearly better (swap_margin) is flagged.
 //
-// Memory: every buffer is sized by the first frames; tracking a frame then allocates nothing but the
-// frame result's per-camera vectors.
+// Memory: every buffer is sized by the first frames; tracking a frame then allocates the frame
+// result's per-camera vector and a few times more (tests/track/tracker_allocation_test.cc counts
+// them: 4-6 per frame; OpenCV calls in the loop allocate per call, so the segmentation uses none).
 #pragma once
 
 #include <memory>

@@ -24,3 +24,10 @@ legtrack_add_test(evaluate_test
 )
 # The end-to-end cases run the executable.
 add_dependencies(evaluate_test legtrack-evaluate)
+
+# The tracker's per-frame loop allocates nothing (every allocation of the binary counted, so a case of
+# its own executable).
+legtrack_add_test(tracker_allocation_test
+  SOURCES tracker_allocation_test.cc
+  DEPS legtrack::track legtrack::sim
+)
