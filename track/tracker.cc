@@ -343,6 +343,7 @@ FrameResult Tracker::Impl::Track(std::span<const ImageU8* const> images) {
   result.swap_suspected = options.check_swap && result.swap_edge_support > result.edge_support + options.swap_margin;
   result.timing.render += Seconds(r, Clock::now());
   result.lost = result.cameras_used == 0 || result.confidence < options.lost_confidence;
+  result.cameras.reserve(cameras.size());  // the frame's one allocation
   for (size_t c = 0; c < cameras.size(); ++c) {
     cameras[c]->result.confidence = confidences[c];
     result.cameras.push_back(cameras[c]->result);

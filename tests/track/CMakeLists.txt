@@ -32,3 +32,10 @@ legtrack_add_test(track_heavy_test
   DEPS legtrack::track_tool legtrack::sim
   LABEL heavy
 )
+
+# The tracker's per-frame loop allocates nothing (every allocation of the binary counted, so a case of
+# its own executable).
+legtrack_add_test(tracker_allocation_test
+  SOURCES tracker_allocation_test.cc
+  DEPS legtrack::track legtrack::sim
+)
