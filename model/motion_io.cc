@@ -158,6 +158,54 @@ Rigid3d WorldFromPelvisFromOpenSim(const OpenSimPelvis& p) {
   return Rigid3d(c.transpose() * r * c, c.transpose() * Eigen::Vector3d(p.tx, p.ty, p.tz));
 }
 
+Motion ReadMotionMot(const std::filesystem::path& path) {
+  const OpenSimStorage storage = ReadOpenSimStorage(path);
+  const std::string file = path.string();
+  if (!storage.WrittenByLegtrack()) {
+    ThrowInputError(file, "is not a .mot legtrack wrote (no header line '" + std::string(kLegtrackMotionMarker) +
+                              "'), so its joint names and knee sign are not known",
+                    "Convert the recording with legtrack-convert, or give an angles CSV");
+  }
+  std::vector<std::string> names = {"time",      "pelvis_tilt", "pelvis_list", "pelvis_rotation",
+                                    "pelvis_tx", "pelvis_ty",   "pelvis_tz"};
+  for (const auto& joint : kJointNames) names.emplace_back(joint);
+  std::vector<int> columns;
+  std::vector<std::string> missing;
+  for (const std::string& name : names) {
+    columns.push_back(storage.ColumnIndex(name));
+    if (columns.back() < 0) missing.push_back(name);
+  }
+  if (!missing.empty()) {
+    ThrowInputError(file, "has no column " + Join(missing, ", "), "Give a .mot written by legtrack-convert or legtrack-track");
+  }
+  if (storage.NumRows() == 0) ThrowInputError(file, "has no rows", "Give a motion with at least one frame");
+  const double angle_unit = storage.in_degrees ? 1.0 / kRadToDeg : 1.0;
+  Motion motion;
+  for (size_t i = 0; i < storage.NumRows(); ++i) {
+    const std::vector<double>& row = storage.rows[i];
+    const std::string where = file + ":" + std::to_string(storage.line_numbers[i]);
+    const double t = row[columns[0]];
+    if (!motion.times.empty() && !(t > motion.times.back())) {
+      ThrowInputError(where, "time " + FormatDouble(t) + " s does not increase (previous " +
+                                 FormatDouble(motion.times.back()) + " s)", "Give rows in time order, each time once");
+    }
+    const OpenSimPelvis p{row[columns[1]] * angle_unit, row[columns[2]] * angle_unit, row[columns[3]] * angle_unit,
+                          row[columns[4]], row[columns[5]], row[columns[6]]};
+    LegPose pose;
+    pose.world_from_pelvis = WorldFromPelvisFromOpenSim(p);
+    for (int j = 0; j < kNumJoints; ++j) {
+      pose.angles[j] = row[columns[7 + j]] * angle_unit;
+      CheckPlausibleJointAngle(where, kJointNames[j], pose.angles[j]);
+    }
+    motion.times.push_back(t);
+    motion.poses.push_back(pose);
+  }
+  if (motion.NumFrames() > 1) {
+    motion.sample_rate = (motion.NumFrames() - 1) / (motion.times.back() - motion.times.front());
+  }
+  return motion;
+}
+
 void WriteMotionMot(const std::filesystem::path& path, const Motion& motion, const std::string& name,
                     const std::vector<std::string>& extra_names, const std::vector<std::vector<double>>& extra_values) {
   LEGTRACK_CHECK(motion.times.size() == motion.poses.size())

@@ -35,6 +35,15 @@ void WriteMotionCsv(const std::filesystem::path& path, const Motion& motion);
 // ((last frame - first frame) / (last time - first time); 60 Hz for a single frame).
 Motion ReadMotionCsv(const std::filesystem::path& path);
 
+// Reads a .mot legtrack wrote (WriteMotionMot: the header line kLegtrackMotionMarker, our joint names
+// and signs, the pelvis in OpenSim's Y-up ground), e.g. legtrack-convert's, back into a Motion: the
+// inverse of WriteMotionMot (extra columns ignored; radians when the header says inDegrees=no).
+// Frames numbered from 0; sample_rate from the times. InputError naming the file (and line) for: a
+// .mot another program wrote (its knee sign and names are not known here: convert it with
+// legtrack-convert, or compare it with legtrack-evaluate), a missing time, pelvis or joint column
+// (all listed), an implausible angle, times that do not increase strictly, a file without rows.
+Motion ReadMotionMot(const std::filesystem::path& path);
+
 // The OpenSim ground frame is Y up: opensim_from_world maps world (x, y, z) to OpenSim
 // (X, Y, Z) = (x, z, -y), so world +x (the default walking direction) is OpenSim's +X, up is +Y and
 // world -y (the subject's right with the default heading) is +Z. Our pelvis frame (x anterior, y

@@ -461,6 +461,7 @@ ScenarioOptions ParseScenario(const std::string& text, const std::string& name, 
       const std::filesystem::path p = motion.Get<std::string>("file");
       o.file = p.empty() || p.is_absolute() ? p : base_dir / p;
     }
+    Read(motion, "loop", &o.loop);
     Read(motion, "start_time", &o.start_time);
     Read(motion, "heading", &o.generator.heading);
     Read(motion, "start_x", &o.generator.start_x);
@@ -609,6 +610,7 @@ std::string ScenarioToYaml(const ScenarioOptions& s) {
   out << YAML::Key << "motion" << YAML::Value << YAML::BeginMap;
   PutString(out, "source", MotionSourceToString(m.source));
   PutString(out, "file", m.file.string());
+  PutBool(out, "loop", m.loop);
   Put(out, "start_time", m.start_time);
   Put(out, "heading", m.generator.heading);
   Put(out, "start_x", m.generator.start_x);

@@ -28,7 +28,8 @@
 //     arm_swing_gain: 0.8  arm_raise_gain: 7.5  arm_rest_abduction: 0.12  elbow_flexion: 0.35
 //   motion:
 //     source: walking                 # walking | jumping_jack | file
-//     file: ""                        # angles CSV (model/motion_io.h layout) for source: file
+//     file: ""                        # angles CSV (model/motion_io.h layout) or legtrack's .mot, source: file
+//     loop: false                     # source: file: repeat the recording in place (ScenarioMotionOptions)
 //     start_time: 0.5                 # seconds into the motion at session frame 0
 //     walking: {speed: 1.37, cadence: 113, treadmill: true, stride_time_cv: 0.02, amplitude_cv: 0.05}
 //     jumping_jack: {jump_rate: 120, jump_height: 0.08, hip_abduction: 0.349, amplitude_cv: 0.05}
@@ -132,7 +133,14 @@ struct SubjectOptions {
 struct ScenarioMotionOptions {
   MotionSource source = MotionSource::kWalking;
   // Angles CSV for source kFile, relative to the scenario file's folder (or absolute).
+  // A .mot must be one legtrack wrote (legtrack-convert's, model/motion_io.h ReadMotionMot).
   std::filesystem::path file;
+  // source kFile only: repeat the recording to cover the session, in place, as on a treadmill. The
+  // loop ends at the frame (at least 0.6 s after the first) whose joint angles over 3 frames are
+  // closest to the first 3 frames'; within a loop the pelvis's horizontal displacement over the loop
+  // is removed linearly (its mean velocity) and its mean horizontal position put at (start_x,
+  // start_y). The terminal and the warnings say the loop's length. false (default): the file as it is.
+  bool loop = false;
   // Time into the motion shown at session frame 0, seconds, >= 0. 0.5 s skips the generator's start
   // and leaves room for negative camera time offsets.
   double start_time = 0.5;

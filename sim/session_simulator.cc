@@ -108,6 +108,59 @@ std::vector<Rigid3d> CubePoses(const ScenarioOptions& s) {
   return poses;
 }
 
+// The end of a loop through a recorded motion: the frame, at least 0.6 s after the first, whose joint
+// angles over 3 frames are closest (sum of squares) to the first 3 frames'. -1 when the motion is
+// too short for one.
+int LoopEnd(const Motion& m) {
+  const int n = static_cast<int>(m.NumFrames());
+  int best = -1;
+  double best_cost = 0.0;
+  for (int k = 1; k + 2 < n; ++k) {
+    if (m.times[k] - m.times[0] < 0.6) continue;
+    double cost = 0.0;
+    for (int d = 0; d < 3; ++d) cost += (m.poses[k + d].angles - m.poses[d].angles).squaredNorm();
+    if (best < 0 || cost < best_cost) {
+      best = k;
+      best_cost = cost;
+    }
+  }
+  return best;
+}
+
+// ScenarioMotionOptions::loop: the recording's frames [0, end) repeated until `duration` seconds
+// after its first time, the pelvis's horizontal displacement over a loop removed linearly and its
+// mean horizontal position put at `centre`.
+Motion LoopInPlace(const Motion& m, double duration, const Eigen::Vector2d& centre, const std::string& file,
+                   double* period_out) {
+  const int end = LoopEnd(m);
+  if (end < 0) {
+    ThrowInputError(file, "lasts " + FormatDouble(m.times.back() - m.times.front()) + " s, too short to loop (motion.loop)",
+                    "Give a recording of at least one stride (1 s), or set motion.loop: false");
+  }
+  const double period = m.times[end] - m.times[0];
+  *period_out = period;
+  const Eigen::Vector2d drift = m.poses[end].world_from_pelvis.translation.head<2>() -
+                                m.poses[0].world_from_pelvis.translation.head<2>();
+  std::vector<LegPose> loop(m.poses.begin(), m.poses.begin() + end);
+  Eigen::Vector2d mean = Eigen::Vector2d::Zero();
+  for (int i = 0; i < end; ++i) {
+    Eigen::Vector3d t = loop[i].world_from_pelvis.translation;
+    t.head<2>() -= drift * (m.times[i] - m.times[0]) / period;
+    loop[i].world_from_pelvis.translation = t;
+    mean += t.head<2>() / end;
+  }
+  Motion out;
+  out.sample_rate = m.sample_rate;
+  for (int r = 0; out.times.empty() || out.times.back() - m.times[0] < duration; ++r) {
+    for (int i = 0; i < end; ++i) {
+      out.times.push_back(m.times[i] + r * period);
+      out.poses.push_back(loop[i]);
+      out.poses.back().world_from_pelvis.translation.head<2>() += centre - mean;
+    }
+  }
+  return out;
+}
+
 }  // namespace
 
 // ---- SessionScene -------------------------------------------------------------------------------
@@ -211,7 +264,16 @@ SessionScene::SessionScene(const ScenarioOptions& scenario) : scenario_(scenario
   const double session_duration = (s.num_frames - 1) / s.frame_rate + max_offset;
   const double marker_duration = (s.num_frames - 1) / s.frame_rate;
   if (s.motion.source == MotionSource::kFile) {
-    motion_ = ReadMotionCsv(s.motion.file);
+    motion_ = s.motion.file.extension() == ".mot" ? ReadMotionMot(s.motion.file) : ReadMotionCsv(s.motion.file);
+    if (s.motion.loop) {
+      const double recorded = motion_.times.back() - motion_.times.front();
+      double period = 0.0;
+      motion_ = LoopInPlace(motion_, s.motion.start_time + session_duration + 0.1,
+                            Eigen::Vector2d(s.motion.generator.start_x, s.motion.generator.start_y), s.motion.file.string(),
+                            &period);
+      warnings_.push_back("the motion file " + s.motion.file.string() + " (" + FormatDouble(recorded) +
+                          " s) is looped in place every " + FormatDouble(period) + " s (motion.loop)");
+    }
     motion_time_zero_ = motion_.times.front() + s.motion.start_time;
     const double needed = motion_time_zero_ + session_duration;
     if (needed > motion_.times.back() + 1e-9) {

@@ -17,6 +17,7 @@
 #include "core/atomic_file.h"
 #include "core/data_dir.h"
 #include "core/error.h"
+#include "core/opensim_storage.h"
 #include "core/text.h"
 #include "model/motion_io.h"
 #include "tests/jacobian_check.h"
@@ -30,6 +31,7 @@ using ::legtrack::test::ErrorOf;
 using ::legtrack::test::ExpectJacobianNear;
 using ::legtrack::test::NumericJacobian;
 
+using ::testing::AllOf;
 using ::testing::HasSubstr;
 namespace fs = std::filesystem;
 
@@ -718,6 +720,39 @@ TEST(MotionMot, WrittenInDegreesAndRereadWithThePelvisReconstructed) {
     max_knee = std::max(max_knee, v[7 + kKneeAngleR]);
   }
   EXPECT_GT(max_knee, 50.0);
+}
+
+TEST(MotionMot, ReadMotionMotIsTheInverseOfWriteMotionMot) {
+  const fs::path dir = TempDir("mot_read");
+  MotionOptions options;
+  options.num_cycles = 1;
+  options.heading = 0.7;
+  const Motion motion = GenerateMotion(options);
+  WriteMotionMot(dir / "walk.mot", motion, "walk", {"lumbar_extension"},
+                 std::vector<std::vector<double>>(motion.NumFrames(), std::vector<double>{0.1}));
+  const Motion back = ReadMotionMot(dir / "walk.mot");
+  ASSERT_EQ(back.NumFrames(), motion.NumFrames());
+  EXPECT_NEAR(back.sample_rate, motion.sample_rate, 1e-6);
+  for (size_t i = 0; i < motion.NumFrames(); ++i) {
+    ASSERT_NEAR(back.times[i], motion.times[i], 1e-12);
+    ASSERT_LT((back.poses[i].angles - motion.poses[i].angles).cwiseAbs().maxCoeff(), 1e-12);
+    ASSERT_LT((back.poses[i].world_from_pelvis.rotation - motion.poses[i].world_from_pelvis.rotation).cwiseAbs().maxCoeff(),
+              1e-12);
+    ASSERT_LT((back.poses[i].world_from_pelvis.translation - motion.poses[i].world_from_pelvis.translation).norm(), 1e-12);
+  }
+}
+
+TEST(MotionMot, ReadMotionMotRefusesAnotherProgramsMotAndNamesMissingColumns) {
+  const fs::path dir = TempDir("mot_refused");
+  const std::string table = "time\tpelvis_tilt\thip_flexion_r\n0\t1\t2\n0.01\t1\t2\n";
+  WriteFileAtomically(dir / "opensim.mot", "Coordinates\nversion=1\nnRows=2\nnColumns=3\ninDegrees=yes\nendheader\n" + table);
+  EXPECT_THAT(ErrorOf([&] { ReadMotionMot(dir / "opensim.mot"); }),
+              AllOf(HasSubstr((dir / "opensim.mot").string()), HasSubstr("is not a .mot legtrack wrote"),
+                    HasSubstr("legtrack-convert")));
+  WriteFileAtomically(dir / "ours.mot", "legtrack\nversion=1\nnRows=2\nnColumns=3\ninDegrees=yes\n" +
+                                            std::string(kLegtrackMotionMarker) + "\nendheader\n" + table);
+  EXPECT_THAT(ErrorOf([&] { ReadMotionMot(dir / "ours.mot"); }),
+              AllOf(HasSubstr("has no column pelvis_list, pelvis_rotation"), HasSubstr("knee_angle_r")));
 }
 
 }  // namespace

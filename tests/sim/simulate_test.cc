@@ -372,6 +372,34 @@ TEST(Simulate, EveryDisturbancePresetChangesTheFractionItPromises) {
   }
 }
 
+// A recorded walk shorter than the session, from legtrack's .mot, with motion.loop: repeated in place
+// (the pelvis held near the ring centre), never its last pose held.
+TEST(Simulate, MotFileIsLoopedInPlaceToCoverTheSession) {
+  const fs::path dir = OutputPath("looped");
+  MotionOptions walk;
+  walk.num_cycles = 1;  // about 1.06 s, walking 1.4 m over ground
+  const Motion recorded = GenerateMotion(walk);
+  WriteMotionMot(dir.parent_path() / "walk.mot", recorded, "walk");
+  ScenarioOptions s = TinyScenario(12);
+  s.frame_rate = 4.0;  // 2.75 s: more than two loops
+  s.outputs.images = false;
+  s.outputs.truth_buffers = false;
+  s.outputs.markers = false;
+  s.outputs.scan = false;
+  s.motion.source = MotionSource::kFile;
+  s.motion.file = dir.parent_path() / "walk.mot";
+  s.motion.start_time = 0.0;
+  s.motion.loop = true;
+  SimulateSession(s, dir, Quiet());
+  const Motion truth = ReadMotionCsv(dir / "truth" / "angles.csv");
+  ASSERT_EQ(truth.NumFrames(), 12u);
+  for (size_t i = 0; i < truth.NumFrames(); ++i) {
+    EXPECT_LT(truth.poses[i].world_from_pelvis.translation.head<2>().norm(), 0.3) << "frame " << i;
+  }
+  EXPECT_GT((truth.poses[11].angles - truth.poses[10].angles).norm(), 0.05) << "the last pose is not held";
+  EXPECT_THAT(ReadFileToString(dir / "scenario.yaml"), ::testing::HasSubstr("loop: true"));
+}
+
 TEST(Simulate, AnglesFileWithWrongJointsIsNamedAndNothingIsWritten) {
   const fs::path dir = OutputPath("bad_angles");
   const fs::path csv = dir.parent_path() / "bad_angles.csv";
