@@ -94,8 +94,21 @@ for name in "${SCENARIOS[@]}"; do
         --init "$S/truth/angles.csv" --overlay-every 50 --overlay-video false "${flags[@]}" \
         --out "$OUT/$name/$mode" --overwrite
   done
-  run "$BIN/legtrack-evaluate" --tracked "prior=$OUT/$name/prior" --tracked "no_prior=$OUT/$name/no_prior" \
-    --reference "$S/truth/angles.csv" --out "$OUT/$name/eval"
+  # A run whose pelvis ran away after losing track (to NaN: the constant-velocity prediction compounded
+  # over frames with no camera, docs/VALIDATION.md) is evaluated up to its last frame with the pelvis
+  # within 100 m; say so.
+  tracked=()
+  for mode in prior no_prior; do
+    local_end=$(awk -F, 'NR > 1 && (/nan/ || $3 * $3 + $4 * $4 + $5 * $5 > 1e4) { print $1; exit }' "$OUT/$name/$mode/angles.csv")
+    if [[ -n $local_end ]]; then
+      awk -F, -v end="$local_end" 'NR > 1 && $1 == end { exit } { print }' "$OUT/$name/$mode/angles.csv" > "$OUT/$name/${mode}_finite.csv"
+      echo "note: $name/$mode/angles.csv: the pelvis is beyond 100 m or NaN from frame $local_end: evaluated up to there" >&2
+      tracked+=(--tracked "$mode=$OUT/$name/${mode}_finite.csv")
+    else
+      tracked+=(--tracked "$mode=$OUT/$name/$mode")
+    fi
+  done
+  run "$BIN/legtrack-evaluate" "${tracked[@]}" --reference "$S/truth/angles.csv" --out "$OUT/$name/eval"
 done
 
 # Where the prior held the pose back: diagnostics.csv's prior_pull (rad, |0.125 (m - theta)| over the
