@@ -142,5 +142,5 @@ prior_pull_summary() {  # prior_pull_summary DIAGNOSTICS_CSV
       [[ $mode == prior ]] && echo && echo "prior: $(prior_pull_summary "$OUT/$name/$mode/diagnostics.csv")"
     done
   done
-} > "$OUT/track_validation_${SCENARIOS[*]// /_}.md"
-echo "wrote $OUT/track_validation_${SCENARIOS[*]// /_}.md" >&2
+} > "$OUT/track_validation_$(IFS=_; echo "${SCENARIOS[*]}").md"
+echo "wrote $OUT/track_validation_$(IFS=_; echo "${SCENARIOS[*]}").md" >&2
