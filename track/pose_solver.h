@@ -69,7 +69,12 @@ struct PoseSolverOptions {
   // PriorRowOptions::prior_weight): w = prior_weight * sqrt(correspondences). The image rows measure
   // distances to rays in metres, so at 1 a radian of pull weighs like a metre of image residual
   // summed over the correspondences' square root. >= 0.
-  double prior_weight = 0.05;
+  // 0.01: measured on 300-frame simulated sessions of a real walk with a prior from three other
+  // subjects (docs/VALIDATION.md, "Tracking"): clean images, mean RMSE over the 12 joints 1.45 deg at
+  // 0.01 against 3.53 at 0.05 (the prior's pull biases hip rotation and subtalar), 25% noise and 50
+  // boxes 2.21 against 3.96, no loss of track at either; on the real footage 0.05 loses the person
+  // within 5 frames and 0.01 keeps it.
+  double prior_weight = 0.01;
   // tau / sigma^2 of the paper's prior step (0.125), in (0, 1].
   double prior_step = 0.125;
   // Enforce the model's joint limits inside the solve (the active set in the file comment).

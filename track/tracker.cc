@@ -348,8 +348,10 @@ FrameResult Tracker::Impl::Track(std::span<const ImageU8* const> images) {
     cameras[c]->result.confidence = confidences[c];
     result.cameras.push_back(cameras[c]->result);
   }
+  // A frame that used no camera holds the pose: extrapolating a guess from a guess runs away (the
+  // pelvis without bound once every camera is out for a while).
   previous = last;
-  has_previous = true;
+  has_previous = result.cameras_used > 0;
   last = pose;
   result.timing.total = Seconds(start, Clock::now());
   return result;
