@@ -9,7 +9,8 @@
 #   4. the first pose fitted to frame 0's keypoints (pose2sim_keypoints init -> pose YAML);
 #   5. a walking prior from a shared walking trial (legtrack-convert on OpenSim's subject01_walk1.trc,
 #      never this trial);
-#   6. legtrack-track on all 100 frames without the prior, with it, and with it at weight 0.01;
+#   6. legtrack-track on all 100 frames without the prior, with it (default weight 0.01), and with it at
+#      the first default weight 0.05;
 #   7. knee and ankle centres against Pose2Sim's triangulated keypoints (pose2sim_keypoints distances);
 #   8. legtrack-evaluate against both of Pose2Sim's OpenSim results (LSTM and body25b keypoint models).
 # Every command is printed before it runs. Figures in docs/VALIDATION.md ("Tracking real footage").
@@ -71,12 +72,13 @@ common=(--config "$here/bench/track_pose2sim.yaml" --session "$out/session" --ri
         --model "$out/model/subject.yaml" --init "$out/init.yaml" --overlay-every 10 --overwrite)
 run "$bin/legtrack-track" "${common[@]}" --no-prior --out "$out/track_no_prior"
 run "$bin/legtrack-track" "${common[@]}" --prior "$out/walk_prior/prior.yaml" --out "$out/track_prior"
-# The same prior at a fifth of the default weight (0.05): this pose is far from every walking sample.
-run "$bin/legtrack-track" "${common[@]}" --prior "$out/walk_prior/prior.yaml" --prior-weight 0.01 \
-  --out "$out/track_prior_w0.01"
+# The same prior at the first default weight, 0.05 (five times today's): this pose is far from every
+# walking sample, and at 0.05 the prior pulls the legs off the person.
+run "$bin/legtrack-track" "${common[@]}" --prior "$out/walk_prior/prior.yaml" --prior-weight 0.05 \
+  --out "$out/track_prior_w0.05"
 
 # 7. Knee and ankle centres against the keypoints.
-for r in track_no_prior track_prior track_prior_w0.01; do
+for r in track_no_prior track_prior track_prior_w0.05; do
   run "$bin/pose2sim_keypoints" distances --trc "$trc" --model "$out/model/subject.yaml" \
     --angles "$out/$r/angles.csv" --out "$out/$r/keypoint_distances.csv"
 done
@@ -84,7 +86,7 @@ done
 # 8. Joint angles against both OpenSim results.
 for ref in LSTM body25b; do
   run "$bin/legtrack-evaluate" --tracked no_prior="$out/track_no_prior" --tracked prior="$out/track_prior" \
-    --tracked prior_w0.01="$out/track_prior_w0.01" \
+    --tracked prior_w0.05="$out/track_prior_w0.05" \
     --reference "$demo/reference/opensim/S00_P00_T01_BalancingTrial_filt_butterworth_0-100_$ref.mot" \
     --out "$out/eval_$ref"
 done
