@@ -40,6 +40,10 @@ void PoseChange(const LegPose& a, const LegPose& b, double* angle, double* trans
 // Whether the image's data term supports an edge at `pixel` with outward normal `normal`: two samples a
 // side (at support_offset and 1.5 px beyond, averaged: one noisy pixel does not decide), above
 // support_threshold inside and below minus it outside.
+// The support test's distances are in pixels at 480 image rows; larger images scale them with their
+// height (as the segmentation's window is), smaller ones keep them (a pixel there is coarse already).
+double SupportScale(const ImageU8& image) { return std::max(1.0, image.height / 480.0); }
+
 bool EdgeSupported(const LevelSetSegmenter& segmenter, const ImageU8& image, const Eigen::Vector2d& pixel,
                    const Eigen::Vector2d& normal, const TrackerOptions& o) {
   auto at = [&](const Eigen::Vector2d& p) {
@@ -47,7 +51,8 @@ bool EdgeSupported(const LevelSetSegmenter& segmenter, const ImageU8& image, con
     if (x < 0 || y < 0 || x >= image.width || y >= image.height) return 0.0f;
     return segmenter.DataTermAt(image, x, y);
   };
-  const double a = o.support_offset, b = o.support_offset + 1.5;
+  const double scale = SupportScale(image);
+  const double a = o.support_offset * scale, b = (o.support_offset + 1.5) * scale;
   const float inside = 0.5f * (at(pixel - a * normal) + at(pixel - b * normal));
   const float outside = 0.5f * (at(pixel + a * normal) + at(pixel + b * normal));
   const float threshold = static_cast<float>(o.support_threshold);
@@ -62,6 +67,7 @@ void ScoreSupport(const LevelSetSegmenter& segmenter, const ImageU8& image, cons
   const auto& pixels = matcher.matched_pixels();
   const auto& normals = matcher.matched_normals();
   const auto& distances = matcher.matched_distances();
+  tolerance *= SupportScale(image);
   for (size_t i = 0; i < pixels.size(); ++i) {
     if (!EdgeSupported(segmenter, image, pixels[i], normals[i], o)) continue;
     ++s->supported;

@@ -69,7 +69,9 @@ struct TrackerOptions {
   int min_matches = 30;
   // Image support of a match: the segmentation's data term clamp(log p1/p2) must exceed
   // support_threshold support_offset px inside the matched edge and fall below -support_threshold as
-  // far outside (> 0, px > 0). A camera whose matches the image supports less than min_support of the
+  // far outside (> 0, px > 0). The offset and the confidence's MatchingOptions::fit_tolerance are px
+  // at 480 image rows: images with more rows scale both by rows / 480 (at 1080x1920 the unscaled
+  // 2 px left every camera of the real footage unsupported; scaled, all four are used). A camera whose matches the image supports less than min_support of the
   // time is left out of the frame: its contour is the shape term's, not the image's (for example
   // when the person is not in that camera's image). In [0, 1].
   double support_threshold = 0.5;
