@@ -14,19 +14,6 @@ constexpr double kToDegrees = 180.0 / M_PI;
 const Bgr8 kRightColour = Bgr8::FromRgb(214, 39, 40);  // red
 const Bgr8 kLeftColour = Bgr8::FromRgb(31, 119, 180);  // blue
 
-struct JointKind {
-  const char* title;
-  int right, left;
-};
-constexpr JointKind kJointKinds[] = {
-    {"hip flexion", kHipFlexionR, kHipFlexionL},
-    {"hip adduction", kHipAdductionR, kHipAdductionL},
-    {"hip rotation (internal +)", kHipRotationR, kHipRotationL},
-    {"knee flexion", kKneeAngleR, kKneeAngleL},
-    {"ankle dorsiflexion", kAnkleAngleR, kAnkleAngleL},
-    {"subtalar inversion", kSubtalarAngleR, kSubtalarAngleL},
-};
-
 ChartSeries Series(const std::string& label, const Bgr8& colour, bool dashed) {
   ChartSeries s;
   s.label = label;

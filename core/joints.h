@@ -42,6 +42,20 @@ int JointIndexFromName(std::string_view name);
 using JointAngles = Eigen::Matrix<double, kNumJoints, 1>;         // radians, kJointNames order
 using PoseParameters = Eigen::Matrix<double, kNumPoseParameters, 1>;  // root (6) then joints (12)
 
+// The six joints of a leg as pairs of the two sides (JointIndex), with a title for pictures and tables.
+struct JointKind {
+  const char* title;
+  int right, left;
+};
+inline constexpr std::array<JointKind, kNumJoints / 2> kJointKinds = {{
+    {"hip flexion", kHipFlexionR, kHipFlexionL},
+    {"hip adduction", kHipAdductionR, kHipAdductionL},
+    {"hip rotation (internal +)", kHipRotationR, kHipRotationL},
+    {"knee flexion", kKneeAngleR, kKneeAngleL},
+    {"ankle dorsiflexion", kAnkleAngleR, kAnkleAngleL},
+    {"subtalar inversion", kSubtalarAngleR, kSubtalarAngleL},
+}};
+
 // A full pose: the pelvis in the world and the 12 joint angles.
 struct LegPose {
   Rigid3d world_from_pelvis;

@@ -11,14 +11,12 @@
 namespace legtrack {
 namespace {
 
-// Bilinear Phi at an image point (px), clamped to the image.
+// Phi at an image point (px), the point clamped into the image.
 double SamplePhi(const ImageF& phi, const Eigen::Vector2d& p) {
-  const double x = std::clamp(p.x(), 0.0, phi.width - 1.0), y = std::clamp(p.y(), 0.0, phi.height - 1.0);
-  const int x0 = std::min(static_cast<int>(x), phi.width - 2), y0 = std::min(static_cast<int>(y), phi.height - 2);
-  const double fx = x - x0, fy = y - y0;
-  const float* r0 = phi.Pixel(x0, y0);
-  const float* r1 = phi.Pixel(x0, y0 + 1);
-  return (1 - fy) * ((1 - fx) * r0[0] + fx * r0[1]) + fy * ((1 - fx) * r1[0] + fx * r1[1]);
+  const Eigen::Vector2d inside(std::clamp(p.x(), 0.0, phi.width - 1.0), std::clamp(p.y(), 0.0, phi.height - 1.0));
+  double value = 0.0;
+  BilinearPhi(phi, inside, &value);
+  return value;
 }
 
 double Median(std::vector<double>* values) {

@@ -24,19 +24,6 @@ Bgr8 RunColour(size_t index) {
   return palette[index % std::size(palette)];
 }
 
-struct JointPair {
-  const char* title;
-  int right, left;
-};
-constexpr JointPair kJointPairs[] = {
-    {"hip flexion", kHipFlexionR, kHipFlexionL},
-    {"hip adduction", kHipAdductionR, kHipAdductionL},
-    {"hip rotation (internal +)", kHipRotationR, kHipRotationL},
-    {"knee flexion", kKneeAngleR, kKneeAngleL},
-    {"ankle dorsiflexion", kAnkleAngleR, kAnkleAngleL},
-    {"subtalar inversion", kSubtalarAngleR, kSubtalarAngleL},
-};
-
 ChartSeries Series(const std::string& label, const Bgr8& colour, int thickness = 2) {
   ChartSeries s;
   s.label = label;
@@ -164,7 +151,7 @@ LineChart JointErrorChart(const RunEvaluation& run) {
   chart.x_label = "tracked time (s)";
   chart.columns = 2;
   chart.shaded_label = run.loss.lost ? "knee off by more than " + FormatDouble(run.loss_threshold) + " deg" : "";
-  for (const JointPair& pair : kJointPairs) {
+  for (const JointKind& pair : kJointKinds) {
     const bool right = Compared(run, pair.right), left = Compared(run, pair.left);
     if (!right && !left) continue;
     // Both cells of the row, so that the right side stays in the left column.

@@ -551,10 +551,7 @@ std::vector<const void*> LevelSetSegmenter::BufferAddresses() const {
   return out;
 }
 
-namespace {
-
-// Bilinear phi at image point p; false outside [0, w-1] x [0, h-1].
-bool Bilinear(const ImageF& phi, const Eigen::Vector2d& p, double* value) {
+bool BilinearPhi(const ImageF& phi, const Eigen::Vector2d& p, double* value) {
   if (!(p.x() >= 0.0 && p.y() >= 0.0 && p.x() <= phi.width - 1 && p.y() <= phi.height - 1)) return false;
   const int x0 = std::min(static_cast<int>(p.x()), std::max(phi.width - 2, 0));
   const int y0 = std::min(static_cast<int>(p.y()), std::max(phi.height - 2, 0));
@@ -565,13 +562,11 @@ bool Bilinear(const ImageF& phi, const Eigen::Vector2d& p, double* value) {
   return true;
 }
 
-}  // namespace
-
 bool FindZeroCrossing(const ImageF& phi, const Eigen::Vector2d& start, const Eigen::Vector2d& dir,
                       double max_distance, double* t) {
   constexpr double kSpacing = 0.5;
   double v0;
-  if (!Bilinear(phi, start, &v0) || !std::isfinite(v0)) return false;
+  if (!BilinearPhi(phi, start, &v0) || !std::isfinite(v0)) return false;
   if (v0 == 0.0) {
     *t = 0.0;
     return true;
@@ -585,7 +580,7 @@ bool FindZeroCrossing(const ImageF& phi, const Eigen::Vector2d& start, const Eig
       if (!alive[side]) continue;
       const double s = (side == 0 ? 1.0 : -1.0) * i * kSpacing;
       double v;
-      if (!Bilinear(phi, start + s * dir, &v) || !std::isfinite(v)) {
+      if (!BilinearPhi(phi, start + s * dir, &v) || !std::isfinite(v)) {
         alive[side] = false;
         continue;
       }

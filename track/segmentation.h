@@ -194,6 +194,9 @@ class LevelSetSegmenter {
   PixelRect last_roi_;                  // the roi of the last density update
 };
 
+// Phi at an image point (px) by bilinear interpolation; false outside [0, w-1] x [0, h-1].
+bool BilinearPhi(const ImageF& phi, const Eigen::Vector2d& p, double* value);
+
 // The sub-pixel zero crossing of phi along a ray: from `start` (image point, px) in the unit
 // direction `dir`, the crossing nearest to t = 0 with t in [-max_distance, max_distance] (phi
 // sampled bilinearly every 0.5 px from t = 0 outwards both ways, the crossing interpolated linearly

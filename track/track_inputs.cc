@@ -30,6 +30,17 @@ bool ParseInt(const std::string& text, int* value) {
   return used == text.size();
 }
 
+// The index of the time nearest `t` and its distance (s).
+int NearestTime(const std::vector<double>& times, double t, double* distance) {
+  int row = 0;
+  *distance = 1e300;
+  for (size_t i = 0; i < times.size(); ++i) {
+    const double d = std::abs(times[i] - t);
+    if (d < *distance) *distance = d, row = static_cast<int>(i);
+  }
+  return row;
+}
+
 // The tracked cameras: the request's names (or every session camera), each in the session and the rig.
 void SelectCameras(const TrackRequest& request, const Rig& full_rig, TrackInputs* in) {
   const SessionConfig& config = in->session->config();
@@ -128,11 +139,8 @@ void InitialPoseFromCsv(const TrackRequest& request, int first_tick, TrackInputs
                           std::to_string(motion.first_frame + static_cast<int>(motion.NumFrames()) - 1));
     }
   } else if (request.init_time >= 0.0) {
-    double best = 1e300;
-    for (size_t i = 0; i < motion.NumFrames(); ++i) {
-      const double d = std::abs(motion.times[i] - request.init_time);
-      if (d < best) best = d, row = static_cast<int>(i);
-    }
+    double best = 0.0;
+    row = NearestTime(motion.times, request.init_time, &best);
     if (best > 0.5 / motion.sample_rate) {
       ThrowInputError("--init-time " + FormatDouble(request.init_time), "no row of " + request.init.string() +
                                                                             " lies within half a frame of it");
@@ -161,12 +169,8 @@ void InitialPoseFromMot(const TrackRequest& request, double first_time, TrackInp
                                                                   CountOf(motion.NumFrames(), "row"));
     }
   } else {
-    const double t = request.init_time >= 0.0 ? request.init_time : first_time;
-    double best = 1e300;
-    for (size_t i = 0; i < motion.NumFrames(); ++i) {
-      const double d = std::abs(motion.times[i] - t);
-      if (d < best) best = d, row = static_cast<int>(i);
-    }
+    double distance = 0.0;
+    row = NearestTime(motion.times, request.init_time >= 0.0 ? request.init_time : first_time, &distance);
   }
   in->initial_pose.world_from_pelvis = motion.world_from_pelvis[row];
   in->initial_pose.angles = motion.angles[row];

@@ -2,6 +2,7 @@
 
 #include <yaml-cpp/yaml.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -87,6 +88,12 @@ class FrameTable {
     }
   }
   const std::vector<std::string>& header() const { return header_; }
+  // The index of a column of header().
+  size_t Column(const std::string& name) const {
+    const auto it = std::find(header_.begin(), header_.end(), name);
+    LEGTRACK_CHECK(it != header_.end()) << "no diagnostics column " << name;
+    return static_cast<size_t>(it - header_.begin());
+  }
 
   std::vector<double> Row(int frame, double time, const FrameResult& r) const {
     std::vector<double> row = {double(frame), time, double(r.rounds), double(r.settled),
@@ -321,7 +328,8 @@ class TrackRun {
     TrackSummary s;
     s.frames = static_cast<int>(state_.motion.NumFrames());
     s.resumed_frames = state_.resumed;
-    const int confidence = 7, lost = 8, swap = 9, settled = 3;
+    const size_t confidence = table_.Column("confidence"), lost = table_.Column("lost"),
+                 swap = table_.Column("swap_suspected"), settled = table_.Column("settled");
     for (const auto& row : state_.diagnostics) {
       s.mean_confidence += row[confidence] / std::max(1, s.frames);
       s.lost_frames += row[lost] > 0;

@@ -10,14 +10,11 @@
 #include <filesystem>
 
 #include "core/csv.h"
-#include "model/motion.h"
 #include "model/motion_io.h"
-#include "prior/kernel_width.h"
-#include "prior/prior_file.h"
-#include "prior/training_set.h"
 #include "sim/scenario.h"
 #include "sim/session_simulator.h"
 #include "tests/test_util.h"
+#include "tests/track/walking_prior.h"
 #include "track/track_stage.h"
 
 namespace legtrack {
@@ -37,32 +34,20 @@ TEST(TrackHeavy, BarsNoiseAndADroppedCameraAreTrackedWithThePriorAndNotWithout) 
   const fs::path root = test::TempDir("fig5");
   ScenarioOptions s = ScenarioForPreset(ScenarioPreset::kBars3);
   s.num_frames = kFrames;
-  s.disturbances.dropout.cameras = {kFirstCameraPlaceholder};
-  s.disturbances.dropout.begin_fraction = 0.75;
-  s.disturbances.dropout.end_fraction = 1.0;
+  // The dropout preset's: the rig's first camera, the last quarter.
+  s.disturbances.dropout = ScenarioOptions::DefaultDisturbances(DisturbancePreset::kDropout).dropout;
   s.outputs.calibration = s.outputs.markers = s.outputs.scan = s.outputs.preview = s.outputs.truth_buffers = false;
   SimulateRunOptions run;
   run.progress.mode = ProgressOptions::Mode::kNever;
   const fs::path session = root / "session";
   SimulateSession(s, session, run);
 
-  std::vector<fs::path> trials;
-  for (uint64_t seed : {11, 12}) {
-    MotionOptions m;
-    m.random_seed = seed;
-    m.walking.speed = 1.2;
-    trials.push_back(root / ("walk" + std::to_string(seed) + ".csv"));
-    WriteMotionCsv(trials.back(), GenerateMotion(m));
-  }
-  const TrainingSet set = BuildTrainingSet(trials, TrainingSetOptions{});
-  WritePrior(root / "prior.yaml", set, ComputeNearestNeighborStatistics(set.samples).max,
-             SigmaRule::kMaxNearestNeighbor, {});
 
   TrackRequest r;
   r.session = session;
   r.rig = session / "rig.yaml";
   r.model = session / "truth" / "subject.yaml";
-  r.prior = root / "prior.yaml";
+  r.prior = test::WriteWalkingPrior(root);
   r.init = session / "truth" / "angles.csv";
   r.overlay_every = 0;
   r.overlay_video = false;

@@ -15,13 +15,11 @@
 #include "core/rig_io.h"
 #include "model/model_io.h"
 #include "model/motion_io.h"
-#include "prior/kernel_width.h"
 #include "prior/prior_file.h"
-#include "prior/training_set.h"
-#include "model/motion.h"
 #include "sim/scenario.h"
 #include "sim/session_simulator.h"
 #include "tests/test_util.h"
+#include "tests/track/walking_prior.h"
 
 namespace legtrack {
 namespace {
@@ -52,19 +50,7 @@ const SmallLab& Lab() {
     SimulateRunOptions run;
     run.progress.mode = ProgressOptions::Mode::kNever;
     SimulateSession(s, l.session, run);
-    // A walking prior from two other walks of the motion generator (other seeds, slower), never the
-    // tracked one.
-    std::vector<fs::path> trials;
-    for (uint64_t seed : {11, 12}) {
-      MotionOptions m;
-      m.random_seed = seed;
-      m.walking.speed = 1.2;
-      trials.push_back(root / ("walk" + std::to_string(seed) + ".csv"));
-      WriteMotionCsv(trials.back(), GenerateMotion(m));
-    }
-    const TrainingSet set = BuildTrainingSet(trials, TrainingSetOptions{});
-    l.prior = root / "prior.yaml";
-    WritePrior(l.prior, set, ComputeNearestNeighborStatistics(set.samples).max, SigmaRule::kMaxNearestNeighbor, {});
+    l.prior = test::WriteWalkingPrior(root);
     return l;
   }();
   return lab;
