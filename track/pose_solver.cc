@@ -79,6 +79,8 @@ void VisitFields(PoseSolverOptions& o, OptionVisitor& v) {
   v.Field({"prior_weight", "Prior rows' weight against the image rows, m/rad (times sqrt(correspondences))"},
           &o.prior_weight);
   v.Field({"prior_step", "tau / sigma^2 of the prior step (the paper's 0.125)", kNoFlag}, &o.prior_step);
+  v.Field({"pelvis_weight", "Weight of the rows holding the pelvis tilt and list to the first pose's, m/rad", kNoFlag},
+          &o.pelvis_weight);
   v.Field({"enforce_joint_limits", "Hold joints at the model's limits inside the solve", kNoFlag},
           &o.enforce_joint_limits);
   v.Field({"rank_threshold", "Relative QR pivot below which a direction is unobserved (minimum norm)", kNoFlag},
@@ -103,6 +105,9 @@ void PoseSolverOptions::Validate() const {
     fail("prior_weight", prior_weight, "must be a finite number >= 0 (m/rad)");
   }
   if (!(prior_step > 0.0 && prior_step <= 1.0)) fail("prior_step", prior_step, "must be in (0, 1]");
+  if (!(pelvis_weight >= 0.0) || !std::isfinite(pelvis_weight)) {
+    fail("pelvis_weight", pelvis_weight, "must be a finite number >= 0 (m/rad)");
+  }
   if (!(rank_threshold > 0.0 && rank_threshold < 1.0)) fail("rank_threshold", rank_threshold, "must be in (0, 1)");
   if (!positive(max_angle_step)) fail("max_angle_step", max_angle_step, "must be a finite number > 0 (rad)");
   if (!positive(max_translation_step)) {
@@ -130,10 +135,53 @@ LegPose ApplyPoseStep(const LegPose& pose, const PoseParameters& delta) {
 }
 
 namespace {
+// Horizontal unit forward and left axes of a pelvis orientation, its up axis, and the length of its
+// forward axis' horizontal part.
+double PelvisAxes(const Eigen::Matrix3d& R, Eigen::Vector3d* forward, Eigen::Vector3d* left, Eigen::Vector3d* up) {
+  const Eigen::Vector3d z = Eigen::Vector3d::UnitZ();
+  Eigen::Vector3d f = R.col(0) - R.col(0).dot(z) * z;
+  const double length = f.norm();
+  *forward = length > 1e-9 ? Eigen::Vector3d(f / length) : Eigen::Vector3d::UnitX();  // lying flat: any heading
+  *left = z.cross(*forward);
+  *up = R.col(2);
+  return std::max(length, 1e-9);
+}
+
+// Gradients by the world rotation omega (R' = Exp(omega) R) of the tilt and the list, atan2(u . a,
+// u . z) with a the horizontal forward / left axis: u' = u + omega x u, and a turns with the heading,
+// da = (P - a_f a_f^T)(omega x f) / |P f| for the forward axis (P the horizontal projection, f = R e_x),
+// z x that for the left one. Rows 0 (tilt) and 1 (list).
+Eigen::Matrix<double, 2, 3> LeanGradients(const Eigen::Matrix3d& R) {
+  const Eigen::Vector3d z = Eigen::Vector3d::UnitZ();
+  Eigen::Vector3d fh, lh, u;
+  const double length = PelvisAxes(R, &fh, &lh, &u);
+  const Eigen::Vector3d f = R.col(0);
+  // M = P - fh fh^T (symmetric): v . da_forward = omega . (f x M v) / |P f|.
+  auto turn = [&](const Eigen::Vector3d& v) {
+    Eigen::Vector3d mv = v - v.dot(z) * z - v.dot(fh) * fh;
+    return Eigen::Vector3d(f.cross(mv) / length);
+  };
+  const Eigen::Vector3d d_uz = u.cross(z);
+  const Eigen::Vector3d d_uf = u.cross(fh) + turn(u);
+  const Eigen::Vector3d d_ul = u.cross(lh) + turn(u.cross(z));  // u . (z x da) = da . (u x z)
+  Eigen::Matrix<double, 2, 3> g;
+  const double uz = u.dot(z);
+  const double uf = u.dot(fh), ul = u.dot(lh);
+  g.row(0) = ((uz * d_uf - uf * d_uz) / std::max(1e-12, uf * uf + uz * uz)).transpose();
+  g.row(1) = ((uz * d_ul - ul * d_uz) / std::max(1e-12, ul * ul + uz * uz)).transpose();
+  return g;
+}
+
 double PelvisDisplacement(const Eigen::Vector3d& pelvis, const PoseParameters& x) {
   return (x.segment<3>(3) + x.segment<3>(0).cross(pelvis)).norm();
 }
 }  // namespace
+
+Eigen::Vector2d PelvisTiltList(const Eigen::Matrix3d& R) {
+  Eigen::Vector3d f, l, u;
+  PelvisAxes(R, &f, &l, &u);
+  return Eigen::Vector2d(std::atan2(u.dot(f), u.z()), std::atan2(u.dot(l), u.z()));
+}
 
 struct PoseSolver::Impl {
   Impl(const LegModel& m, const PoseSolverOptions& o) : model(m), options(o), state(m) {}
@@ -192,8 +240,25 @@ struct PoseSolver::Impl {
         a(kNumRootParameters + rows.joint[k]) = rows.weight[k];
         accumulator.AddRow(a, rows.rhs[k]);
       }
+      Eigen::Matrix<double, 2, kCols> A;
+      Eigen::Vector2d b;
+      if (PelvisRows(static_cast<int>(correspondences.size()), &A, &b)) {
+        accumulator.AddRow(A.row(0), b(0));
+        accumulator.AddRow(A.row(1), b(1));
+      }
     }
     return rows;
+  }
+
+  // The two pelvis rows at the current linearisation (the header); false when there are none.
+  bool PelvisRows(int num_correspondences, Eigen::Matrix<double, 2, kCols>* A, Eigen::Vector2d* b) const {
+    if (!has_reference || !(options.pelvis_weight > 0.0)) return false;
+    const double w = options.pelvis_weight * std::sqrt(static_cast<double>(std::max(1, num_correspondences)));
+    const Eigen::Matrix3d R = state.world_from_segment(0).rotation;
+    A->setZero();
+    A->leftCols<3>() = w * LeanGradients(R);
+    *b = w * (reference_lean - PelvisTiltList(R));
+    return true;
   }
 
   // Minimum-norm least-squares step of |R x - c| with the joints in `held` fixed to held_step.
@@ -263,6 +328,8 @@ struct PoseSolver::Impl {
   std::vector<PointPoseJacobian> point_jacobians;
   TriangularAccumulator accumulator;
   Eigen::CompleteOrthogonalDecomposition<Matrix18d> cod;
+  bool has_reference = false;
+  Eigen::Vector2d reference_lean = Eigen::Vector2d::Zero();  // (tilt, list) of the reference, rad
 };
 
 PoseSolver::PoseSolver(const LegModel& model, const PoseSolverOptions& options) {
@@ -274,6 +341,12 @@ PoseSolver::PoseSolver(PoseSolver&&) noexcept = default;
 PoseSolver& PoseSolver::operator=(PoseSolver&&) noexcept = default;
 
 const PoseSolverOptions& PoseSolver::options() const { return impl_->options; }
+
+void PoseSolver::SetPelvisReference(const Rigid3d& world_from_pelvis) {
+  impl_->has_reference = true;
+  impl_->reference_lean = PelvisTiltList(world_from_pelvis.rotation);
+}
+void PoseSolver::ClearPelvisReference() { impl_->has_reference = false; }
 
 PoseSolveSummary PoseSolver::Solve(std::span<const Correspondence> correspondences, const ParzenPrior* prior,
                                    LegPose* pose) {
@@ -315,6 +388,11 @@ PoseSolveSummary PoseSolver::Solve(std::span<const Correspondence> correspondenc
       if (rows.weight[k] > 0.0) pull += std::pow(rows.rhs[k] / rows.weight[k], 2);
     }
     summary.prior_pull = std::sqrt(pull);
+    if (m.has_reference && m.options.pelvis_weight > 0.0) {
+      const Eigen::Vector2d offset = PelvisTiltList(pose->world_from_pelvis.rotation) - m.reference_lean;
+      summary.pelvis_tilt_offset = offset(0);
+      summary.pelvis_list_offset = offset(1);
+    }
   }
   return summary;
 }
@@ -332,8 +410,11 @@ void PoseSolver::BuildSystem(std::span<const Correspondence> correspondences, co
     row_options.step = m.options.prior_step;
     rows = prior->ComputePriorRows(pose.angles, n, row_options);
   }
-  A->setZero(3 * n + rows.num_rows, kCols);
-  b->setZero(3 * n + rows.num_rows);
+  Eigen::Matrix<double, 2, kCols> A_pelvis;
+  Eigen::Vector2d b_pelvis;
+  const int pelvis_rows = prior != nullptr && m.PelvisRows(n, &A_pelvis, &b_pelvis) ? 2 : 0;
+  A->setZero(3 * n + rows.num_rows + pelvis_rows, kCols);
+  b->setZero(3 * n + rows.num_rows + pelvis_rows);
   for (int i = 0; i < n; ++i) {
     const Correspondence& c = correspondences[i];
     const double t = c.edge_parameter;
@@ -345,6 +426,10 @@ void PoseSolver::BuildSystem(std::span<const Correspondence> correspondences, co
   for (int k = 0; k < rows.num_rows; ++k) {
     (*A)(3 * n + k, kNumRootParameters + rows.joint[k]) = rows.weight[k];
     (*b)(3 * n + k) = rows.rhs[k];
+  }
+  if (pelvis_rows > 0) {
+    A->bottomRows<2>() = A_pelvis;
+    b->tail<2>() = b_pelvis;
   }
 }
 

@@ -13,6 +13,19 @@
 //
 //   w delta_theta_j = w * step * (m_j - theta_j),      w = prior_weight * sqrt(number of correspondences)
 //
+// and, with the prior and a pelvis reference (SetPelvisReference), two rows holding the pelvis's
+// tilt and list (the forward and sideways lean of its up axis against the world's, about its own
+// heading) to the reference's, a Gaussian term of its own:
+//
+//   w_p (a_tilt . omega) = w_p (tilt_ref - tilt),   the same for the list,   w_p = pelvis_weight * sqrt(n)
+//
+// a_tilt the derivative of the tilt by the world twist's rotation omega. Why: the joint prior pulls the
+// hips toward the training subjects' flexion and the silhouettes hardly tell a tilted pelvis with
+// flexed hips from an upright one (the thighs stay where the image has them), so without these rows
+// the pelvis absorbs the pull as a tilt (docs/VALIDATION.md "Tracking": +1.9 deg of tilt bias on clean
+// walking, the hip flexion error); a person's pelvis tilts little about its mean in walking and
+// standing (METHODS.md "track: the tracker").
+//
 // The stacked system is solved in the least-squares sense by column-pivoted Householder QR with a
 // complete orthogonal decomposition (Eigen::CompleteOrthogonalDecomposition), which gives the
 // minimum-norm solution when the system is rank deficient (a foot no camera sees, without the prior):
@@ -77,6 +90,11 @@ struct PoseSolverOptions {
   double prior_weight = 0.01;
   // tau / sigma^2 of the paper's prior step (0.125), in (0, 1].
   double prior_step = 0.125;
+  // Weight of the pelvis tilt / list rows (file comment), metres per radian times sqrt(correspondences),
+  // >= 0 (0: off). Used with the prior and a pelvis reference only. 0.01: on 300 frames of clean
+  // simulated walking (prior weight 0.01) hip flexion RMSE 1.3 / 1.4 deg and pelvis tilt 1.3 against
+  // 2.4 / 2.5 and 2.4 without the rows (docs/VALIDATION.md "Tracking").
+  double pelvis_weight = 0.01;
   // Enforce the model's joint limits inside the solve (the active set in the file comment).
   bool enforce_joint_limits = true;
   // Relative threshold on the QR's diagonal below which a direction counts as unobserved (minimum
@@ -102,6 +120,9 @@ struct PoseSolveSummary {
   double prior_log_density = 0.0;  // log p(theta) at the end (0 without the prior)
   // The prior's pull at the end: |step * (m - theta)| over the prior's joints, rad.
   double prior_pull = 0.0;
+  // The pelvis's tilt and list against the reference at the end, rad (0 without the rows).
+  double pelvis_tilt_offset = 0.0;
+  double pelvis_list_offset = 0.0;
   int joints_held_at_limits = 0;   // in the last iteration's active set
   double last_angle_step = 0.0;    // rad, largest |dtheta| of the last update
   double last_translation_step = 0.0;  // m
@@ -118,6 +139,11 @@ class PoseSolver {
 
   const PoseSolverOptions& options() const;
 
+  // The pelvis orientation whose tilt and list the pelvis rows hold (file comment); until set, and
+  // after ClearPelvisReference, there are no pelvis rows.
+  void SetPelvisReference(const Rigid3d& world_from_pelvis);
+  void ClearPelvisReference();
+
   // Iterates the fixed-point scheme from *pose, writing the result back. `prior` may be null (no
   // prior rows). The correspondences' vertices must be model vertices.
   PoseSolveSummary Solve(std::span<const Correspondence> correspondences, const ParzenPrior* prior,
@@ -133,6 +159,10 @@ class PoseSolver {
   struct Impl;
   std::unique_ptr<Impl> impl_;
 };
+
+// The pelvis's tilt (its up axis leaning toward its forward axis) and list (toward its left axis)
+// against the world's up axis (z), about the pelvis's own heading, rad: (tilt, list).
+Eigen::Vector2d PelvisTiltList(const Eigen::Matrix3d& world_from_pelvis_rotation);
 
 // Applies a solver step to a pose: world_from_pelvis <- ExpSE3(delta.head<6>()) world_from_pelvis
 // (a world-frame twist (omega, v)), angles += delta.tail<12>().

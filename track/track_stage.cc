@@ -259,6 +259,7 @@ class TrackRun {
     } else {
       tracker_.Reset(poses.back());
     }
+    tracker_.SetPelvisReference(in_.initial_pose);  // as in the run that was interrupted
   }
 
   void OpenJournal(const fs::path& journal) {

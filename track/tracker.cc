@@ -372,7 +372,10 @@ Tracker::Tracker(const LegModel& model, const Rig& rig, const ParzenPrior* prior
 }
 Tracker::~Tracker() = default;
 
+void Tracker::SetPelvisReference(const LegPose& pose) { impl_->solver.SetPelvisReference(pose.world_from_pelvis); }
+
 void Tracker::Reset(const LegPose& pose) {
+  SetPelvisReference(pose);
   impl_->last = pose;
   impl_->previous = pose;
   impl_->has_previous = false;

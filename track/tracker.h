@@ -129,8 +129,10 @@ class Tracker {
   Tracker(const LegModel& model, const Rig& rig, const ParzenPrior* prior, const TrackerOptions& options);
   ~Tracker();
 
-  // Starts a sequence at `pose` (no velocity).
+  // Starts a sequence at `pose` (no velocity); its pelvis becomes the pelvis reference.
   void Reset(const LegPose& pose);
+  // The pose whose pelvis tilt and list the solver's pelvis rows hold (track/pose_solver.h).
+  void SetPelvisReference(const LegPose& pose);
   // Goes on after the frames `previous` and `last` (their difference is the velocity).
   void Continue(const LegPose& previous, const LegPose& last);
   // Tracks one frame. images[c] is camera c's image (the camera's size, 1 or 3 channels) or null

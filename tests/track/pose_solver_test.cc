@@ -207,6 +207,74 @@ TEST(PoseSolver, JointLimitsHoldInsideTheSolveWhileTheOtherJointsFit) {
   EXPECT_LT(free_pose.angles(kKneeAngleL), knee.lower - 7 * kDeg) << "without limits the images win";
 }
 
+TEST(PoseSolver, PelvisRowsAreTheFiniteDifferenceJacobianOfTheTiltAndList) {
+  const LegPose truth = TruePose();
+  const std::vector<Correspondence> corr = ExactCorrespondences(truth, 97);
+  const ParzenPrior prior = WalkingPrior(truth.angles);
+  LegPose at = Perturbed(truth, 1.0);  // tilted, listed and turned: the heading's turn matters
+  PoseSolver solver(Model());
+  solver.SetPelvisReference(truth.world_from_pelvis);
+  Eigen::MatrixXd A;
+  Eigen::VectorXd b;
+  solver.BuildSystem(corr, &prior, at, &A, &b);
+  const int n = static_cast<int>(corr.size());
+  ASSERT_EQ(A.rows(), 3 * n + kNumJoints + 2) << "image rows, prior rows, then tilt and list";
+  const double w = solver.options().pelvis_weight * std::sqrt(double(n));
+  auto lean = [&](const Eigen::VectorXd& delta) {
+    return Eigen::VectorXd(w * PelvisTiltList(ApplyPoseStep(at, delta).world_from_pelvis.rotation));
+  };
+  const Eigen::VectorXd zero = Eigen::VectorXd::Zero(kNumPoseParameters);
+  const Eigen::MatrixXd numeric =
+      test::NumericJacobian(lean, zero, Eigen::VectorXd::Constant(kNumPoseParameters, 1e-6));
+  test::ExpectJacobianNear(A.bottomRows(2), numeric, "d(tilt, list)/d(pose step)", 1e-7);
+  const Eigen::Vector2d reference = PelvisTiltList(truth.world_from_pelvis.rotation);
+  EXPECT_LT((b.tail<2>() - (w * reference - lean(zero))).norm(), 1e-12);
+  // Without the prior there are no pelvis rows (the paper's image-only failure case stays so).
+  solver.BuildSystem(corr, nullptr, at, &A, &b);
+  EXPECT_EQ(A.rows(), 3 * n);
+}
+
+TEST(PoseSolver, TiltAndListAreTheUpAxisLeanAboutThePelvisHeading) {
+  const Eigen::Matrix3d heading = ExpSO3(Eigen::Vector3d(0, 0, 1.2));
+  // Leaning forward by 0.1 rad: about the pelvis's own left axis.
+  const Eigen::Vector2d tilt = PelvisTiltList(heading * ExpSO3(Eigen::Vector3d(0, 0.1, 0)));
+  EXPECT_NEAR(tilt(0), 0.1, 1e-12);
+  EXPECT_NEAR(tilt(1), 0.0, 1e-12);
+  // Leaning to the left: about its backward axis.
+  const Eigen::Vector2d list = PelvisTiltList(heading * ExpSO3(Eigen::Vector3d(-0.1, 0, 0)));
+  EXPECT_NEAR(list(0), 0.0, 1e-12);
+  EXPECT_NEAR(list(1), 0.1, 1e-12);
+}
+
+TEST(PoseSolver, PelvisRowsKeepThePriorsPullOnTheHipsFromTiltingAPelvisTheImageDoesNotSee) {
+  // No correspondence on the pelvis: its rotation against both hips is unobserved, so a prior that
+  // wants more hip flexion than the images show tilts the pelvis (the thighs stay where the image has
+  // them) unless the pelvis rows hold it.
+  const LegModel& model = Model();
+  const LegPose truth = TruePose();
+  const std::vector<Correspondence> corr = ExactCorrespondences(truth, 5, {model.SegmentIndex("pelvis")});
+  JointAngles centre = truth.angles;
+  centre(kHipFlexionR) += 8 * kDeg;
+  centre(kHipFlexionL) += 8 * kDeg;
+  const ParzenPrior prior = WalkingPrior(centre);
+  auto tilt_after = [&](double pelvis_weight) {
+    PoseSolverOptions options;
+    options.max_iterations = 10;
+    options.pelvis_weight = pelvis_weight;
+    PoseSolver solver(model, options);
+    solver.SetPelvisReference(truth.world_from_pelvis);
+    LegPose pose = truth;
+    for (int k = 0; k < 30; ++k) solver.Solve(corr, &prior, &pose);
+    return PelvisTiltList(pose.world_from_pelvis.rotation)(0) - PelvisTiltList(truth.world_from_pelvis.rotation)(0);
+  };
+  const double free_tilt = tilt_after(0.0), held_tilt = tilt_after(0.01);
+  // Free, the pelvis tilts by most of the prior's 8 degrees; held, the rows (weight 0.01, as the prior's)
+  // balance the prior's step (0.125 of its pull per solve) at 0.5 (8 - x) = 2 x, x = 1.6 degrees.
+  EXPECT_GT(std::abs(free_tilt), 5 * kDeg) << "the prior's pull goes into the tilt";
+  EXPECT_LT(std::abs(held_tilt), 1.7 * kDeg) << "held by the pelvis rows";
+  EXPECT_LT(std::abs(held_tilt), 0.3 * std::abs(free_tilt));
+}
+
 TEST(PoseSolver, BadOptionsNameTheField) {
   PoseSolverOptions options;
   options.prior_step = 0.0;
