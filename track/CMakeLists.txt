@@ -29,6 +29,23 @@ legtrack_add_executable(legtrack-track
   DEPS legtrack::track_tool CLI11::CLI11
 )
 
+# The fit stage's library side: today the first pose of a session found from one frame's images
+# (the floor search's summed-area tables, the candidates' silhouettes, the tracker's rounds), its
+# inputs and outputs (pose.yaml, fit.yaml, the overlays of track_tool).
+legtrack_add_library(fit
+  SOURCES
+    first_pose.cc
+    fit_stage.cc
+    region_score.cc
+  PUBLIC_DEPS legtrack::track legtrack::session
+  PRIVATE_DEPS legtrack::track_tool legtrack::capture_io legtrack::core_io
+)
+
+legtrack_add_executable(legtrack-fit
+  SOURCES legtrack_fit_main.cc
+  DEPS legtrack::fit CLI11::CLI11
+)
+
 # The evaluate stage: tracked runs against a reference motion (no tracker, no OpenCV: the pictures are
 # chart specs, drawn by the program through render_io).
 #   evaluate   reading motions (model's angles CSV, prior's .mot reader with its model table), time

@@ -42,22 +42,23 @@ int NearestTime(const std::vector<double>& times, double t, double* distance) {
 }
 
 // The tracked cameras: the request's names (or every session camera), each in the session and the rig.
-void SelectCameras(const TrackRequest& request, const Rig& full_rig, TrackInputs* in) {
+void SelectCameras(const std::filesystem::path& session, const std::filesystem::path& rig,
+                   const std::vector<std::string>& cameras, const Rig& full_rig, TrackInputs* in) {
   const SessionConfig& config = in->session->config();
-  for (const std::string& w : CheckSessionCameras(config, full_rig, request.rig.string())) in->warnings.push_back(w);
-  std::vector<std::string> names = request.cameras;
+  for (const std::string& w : CheckSessionCameras(config, full_rig, rig.string())) in->warnings.push_back(w);
+  std::vector<std::string> names = cameras;
   if (names.empty()) {
     for (const SessionCamera& c : config.cameras) names.push_back(c.name);
   }
   for (const std::string& name : names) {
     const int s = in->session->CameraIndex(name);
     if (s < 0) {
-      ThrowInputError("--cameras " + name, "the session " + request.session.string() + " has no camera '" + name + "'",
+      ThrowInputError("--cameras " + name, "the session " + session.string() + " has no camera '" + name + "'",
                       "Its cameras: " + Join(full_rig.CameraNames()));
     }
     const Camera* camera = full_rig.Find(name);
     if (camera == nullptr) {
-      ThrowInputError(request.rig.string(), "has no camera '" + name + "' (the session has it)",
+      ThrowInputError(rig.string(), "has no camera '" + name + "' (the session has it)",
                       "Its cameras: " + Join(full_rig.CameraNames()) + "; calibrate it or leave it out with --cameras");
     }
     if (std::find(in->camera_names.begin(), in->camera_names.end(), name) != in->camera_names.end()) {
@@ -70,7 +71,8 @@ void SelectCameras(const TrackRequest& request, const Rig& full_rig, TrackInputs
   in->rig.world = full_rig.world;
 }
 
-// Every tracked camera's first frame has its rig size (SessionFrameLoader checks the size).
+}  // namespace
+
 void CheckImageSizes(const TrackInputs& in) {
   SessionFrameLoader loader(*in.session, ColorMode::kBgr, &in.rig);
   for (size_t c = 0; c < in.camera_names.size(); ++c) {
@@ -80,6 +82,8 @@ void CheckImageSizes(const TrackInputs& in) {
     loader.LoadInto(in.camera_names[c], frames.present.front(), &image);
   }
 }
+
+namespace {
 
 void SelectTicks(const TrackRequest& request, TrackInputs* in) {
   const std::vector<MatchedFrame>& matches = in->session->matches();
@@ -113,12 +117,7 @@ void SelectTicks(const TrackRequest& request, TrackInputs* in) {
 }
 
 void ReadModelAndPrior(const TrackRequest& request, TrackInputs* in) {
-  in->model.emplace(ReadLegModel(request.model));
-  if (in->model->num_triangles() == 0) {
-    ThrowInputError(request.model.string(), "the subject model has no surface mesh",
-                    "The tracker matches the model's silhouette: give a model with its mesh (legtrack-model, "
-                    "or simulate's truth/subject.yaml)");
-  }
+  in->model.emplace(ReadSubjectModelWithMesh(request.model));
   if (!request.tracker.use_prior) return;
   if (request.prior.empty()) {
     ThrowInputError("--prior", "no prior given", "Give a prior YAML (legtrack-convert or legtrack-prior), or --no-prior");
@@ -231,13 +230,28 @@ void ParseFrameRange(const std::string& text, const std::string& where, int* fir
   if (*last < *first) ThrowInputError(where + " " + text, "ends before it starts", "Write A:B with A <= B");
 }
 
+LegModel ReadSubjectModelWithMesh(const std::filesystem::path& path) {
+  LegModel model = ReadLegModel(path);
+  if (model.num_triangles() == 0) {
+    ThrowInputError(path.string(), "the subject model has no surface mesh",
+                    "The tracker matches the model's silhouette: give a model with its mesh (legtrack-model, "
+                    "or simulate's truth/subject.yaml)");
+  }
+  return model;
+}
+
+void OpenSessionCameras(const std::filesystem::path& session, const std::filesystem::path& rig,
+                        const std::vector<std::string>& cameras, TrackInputs* in) {
+  const Rig full_rig = ReadRig(rig);
+  in->session = std::make_unique<ImageSession>(OpenImageSession(session));
+  for (const std::string& w : in->session->summary().warnings) in->warnings.push_back(w);
+  SelectCameras(session, rig, cameras, full_rig, in);
+}
+
 TrackInputs ReadTrackInputs(const TrackRequest& request) {
   request.Validate();
   TrackInputs in;
-  const Rig full_rig = ReadRig(request.rig);
-  in.session = std::make_unique<ImageSession>(OpenImageSession(request.session));
-  for (const std::string& w : in.session->summary().warnings) in.warnings.push_back(w);
-  SelectCameras(request, full_rig, &in);
+  OpenSessionCameras(request.session, request.rig, request.cameras, &in);
   SelectTicks(request, &in);
   CheckImageSizes(in);
   ReadModelAndPrior(request, &in);

@@ -36,6 +36,16 @@ struct TrackInputs {
 // Reads and checks every input of `request` (InputError naming the file and what to do).
 TrackInputs ReadTrackInputs(const TrackRequest& request);
 
+// The steps of ReadTrackInputs that another stage reading a session with a rig shares (legtrack-fit):
+// the rig and the session opened into *in, the cameras selected (`cameras`: names; empty: every
+// session camera), each in the session and the rig (InputError naming the camera and the file);
+// every selected camera's first image checked against its rig size; the subject model read with its
+// mesh (InputError when it has none).
+void OpenSessionCameras(const std::filesystem::path& session, const std::filesystem::path& rig,
+                        const std::vector<std::string>& cameras, TrackInputs* in);
+void CheckImageSizes(const TrackInputs& in);
+LegModel ReadSubjectModelWithMesh(const std::filesystem::path& path);
+
 // "A:B" (inclusive), "A:", ":B" or "" into [first, last] session frame numbers (InputError naming
 // `where` otherwise). Missing ends stay at the given defaults.
 void ParseFrameRange(const std::string& text, const std::string& where, int* first, int* last);

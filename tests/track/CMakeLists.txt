@@ -39,3 +39,12 @@ legtrack_add_test(tracker_allocation_test
   SOURCES tracker_allocation_test.cc
   DEPS legtrack::track legtrack::sim
 )
+
+# The fit stage's first pose on small sessions the tests simulate themselves (library calls; the
+# tool's case runs the executable).
+legtrack_add_test(fit_test
+  SOURCES fit_test.cc
+  DEPS legtrack::fit legtrack::track_tool legtrack::sim
+  E2E "FirstPoseTool.*"
+)
+add_dependencies(fit_test legtrack-fit)

@@ -1,0 +1,473 @@
+#include "track/first_pose.h"
+
+#include <algorithm>
+#include <cmath>
+#include <numeric>
+#include <sstream>
+
+#include "core/csv.h"
+#include "core/enum_names.h"
+#include "core/error.h"
+#include "core/option_fields.h"
+#include "core/parallel.h"
+#include "core/text.h"
+#include "model/kinematics.h"
+#include "model/motion.h"
+#include "track/model_view.h"
+#include "track/region_score.h"
+
+namespace legtrack {
+namespace {
+
+using internal::IntegralImage;
+using internal::RegionContrast;
+using internal::RegionSums;
+
+constexpr EnumName<Posture> kPostureNames[] = {
+    {Posture::kStanding, "standing"},
+    {Posture::kWalking, "walking"},
+};
+
+constexpr double kRadToDeg = 180.0 / M_PI;
+
+Eigen::Matrix3d RotationZ(double angle) {
+  return Eigen::AngleAxisd(angle, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+}
+
+// A posture's template: the joint angles and the pelvis height that puts its lowest point on the floor.
+struct PoseTemplate {
+  std::string name;
+  JointAngles angles = JointAngles::Zero();
+  double pelvis_height = 0.0;
+};
+
+std::string Rounded(double value, double step) { return FormatDouble(std::round(value / step) * step); }
+
+// The lowest posed vertex (world z) of the model at `angles` with the pelvis upright at the origin.
+double LowestPoint(const LegModel& model, const JointAngles& angles) {
+  LegState state(model);
+  LegPose pose;
+  pose.angles = angles;
+  UpdateKinematics(model, pose, &state);
+  PoseVertices(model, &state);
+  double lowest = 0.0;
+  for (const Eigen::Vector3d& v : state.vertices_in_world()) lowest = std::min(lowest, v.z());
+  return lowest;
+}
+
+std::vector<PoseTemplate> PostureTemplates(const LegModel& model, const FirstPoseOptions& o) {
+  std::vector<PoseTemplate> templates;
+  if (o.posture == Posture::kStanding) {
+    templates.push_back({"standing", JointAngles::Zero(), 0.0});
+  } else {
+    for (int k = 0; k < o.walking_phases; ++k) {
+      const double phase = static_cast<double>(k) / o.walking_phases;
+      templates.push_back({"walking phase " + Rounded(phase, 0.001), model.ClampToLimits(NormativeWalkingAngles(phase)), 0.0});
+    }
+  }
+  for (PoseTemplate& t : templates) t.pelvis_height = -LowestPoint(model, t.angles);
+  return templates;
+}
+
+// The standing model's size: its height from the floor to the hip centres and its cylinder radius.
+struct PersonSize {
+  double hip_height = 0.0;
+  double radius = 0.0;
+};
+
+PersonSize SizeOf(const LegModel& model, const FirstPoseOptions& o) {
+  PersonSize size;
+  size.hip_height = -LowestPoint(model, JointAngles::Zero());
+  if (o.cylinder_radius > 0.0) {
+    size.radius = o.cylinder_radius;
+    return size;
+  }
+  Eigen::Vector3d lo = Eigen::Vector3d::Constant(1e9), hi = -lo;
+  for (const Eigen::Vector3d& v : model.definition().mesh.vertices) lo = lo.cwiseMin(v), hi = hi.cwiseMax(v);
+  size.radius = 0.25 * ((hi.x() - lo.x()) + (hi.y() - lo.y()));
+  return size;
+}
+
+// The box a vertical cylinder (floor to hip height at floor point `p`) covers in `camera`, with the
+// bands of its width beside it. False when it is not wholly inside the image.
+bool CylinderBoxes(const Camera& camera, const Eigen::Vector2d& p, const PersonSize& size, PixelRect* box,
+                   PixelRect* left, PixelRect* right, PixelRect* below) {
+  const Eigen::Vector3d bottom(p.x(), p.y(), 0.0), top(p.x(), p.y(), size.hip_height);
+  Eigen::Vector2d b, t;
+  if (!camera.Project(bottom, &b) || !camera.Project(top, &t)) return false;
+  const Eigen::Vector3d mid_in_cam = camera.cam_from_world * (0.5 * (bottom + top));
+  if (mid_in_cam.z() <= 0.0) return false;
+  const double w = camera.fx * size.radius / mid_in_cam.z();
+  const double x0 = std::min(b.x(), t.x()) - w, x1 = std::max(b.x(), t.x()) + w;
+  const double y0 = std::min(b.y(), t.y()), y1 = std::max(b.y(), t.y());
+  const double band = std::max(2.0, w);
+  if (x0 - band < 0.0 || x1 + band > camera.width || y0 < 0.0 || y1 + band > camera.height || y1 - y0 < 4.0) {
+    return false;
+  }
+  auto px = [](double v) { return static_cast<int>(std::lround(v)); };
+  *box = {px(x0), px(y0), px(x1), px(y1)};
+  *left = {px(x0 - band), px(y0), px(x0), px(y1)};
+  *right = {px(x1), px(y0), px(x1 + band), px(y1)};
+  *below = {px(x0 - band), px(y1), px(x1 + band), px(y1 + band)};
+  return true;
+}
+
+// Step 1's score of a floor point: the mean over the cameras with an image of the cylinder box's
+// contrast with the bands beside it; -1 when a camera does not see the whole cylinder.
+double FloorScore(const Rig& rig, const std::vector<IntegralImage>& integrals, std::span<const ImageU8* const> images,
+                  const Eigen::Vector2d& p, const PersonSize& size) {
+  double score = 0.0;
+  int cameras = 0;
+  for (size_t c = 0; c < rig.cameras.size(); ++c) {
+    if (images[c] == nullptr) continue;
+    PixelRect box, left, right, below;
+    if (!CylinderBoxes(rig.cameras[c], p, size, &box, &left, &right, &below)) return -1.0;
+    RegionSums outside = integrals[c].Sums(left);
+    outside.Add(integrals[c].Sums(right));
+    outside.Add(integrals[c].Sums(below));
+    score += RegionContrast(integrals[c].Sums(box), outside, integrals[c].channels());
+    ++cameras;
+  }
+  return cameras > 0 ? score / cameras : -1.0;
+}
+
+struct FloorResult {
+  Eigen::Vector2d position = Eigen::Vector2d::Zero();
+  double score = -1.0;
+  int points = 0;
+};
+
+// The best point of a square grid (centre, half side, step), scored in parallel.
+FloorResult SearchGrid(const Rig& rig, const std::vector<IntegralImage>& integrals, std::span<const ImageU8* const> images,
+                       const PersonSize& size, const Eigen::Vector2d& centre, double half, double step,
+                       const ParallelOptions& parallel) {
+  const int n = 2 * static_cast<int>(std::ceil(half / step)) + 1;
+  std::vector<double> scores(static_cast<size_t>(n) * n, -1.0);
+  ParallelForRanges(0, static_cast<int64_t>(scores.size()), [&](int64_t b, int64_t e) {
+    for (int64_t i = b; i < e; ++i) {
+      const Eigen::Vector2d p = centre + step * Eigen::Vector2d(i % n - n / 2, i / n - n / 2);
+      scores[i] = FloorScore(rig, integrals, images, p, size);
+    }
+  }, {.num_threads = parallel.num_threads, .grain = 256});
+  FloorResult r;
+  for (size_t i = 0; i < scores.size(); ++i) {
+    if (scores[i] < 0.0) continue;
+    ++r.points;
+    if (scores[i] > r.score) {
+      r.score = scores[i];
+      r.position = centre + step * Eigen::Vector2d(static_cast<int>(i % n) - n / 2, static_cast<int>(i / n) - n / 2);
+    }
+  }
+  return r;
+}
+
+// Hip angles (flexion, adduction, rotation of one side, from `first`) that give the thigh the world
+// rotation `target` under the pelvis of `pose`: Gauss-Newton on the rotation's log with a numeric
+// Jacobian (a few kinematics updates), within the joint limits.
+void FitHipToThigh(const LegModel& model, int first, const Eigen::Matrix3d& target, LegPose* pose, LegState* state) {
+  const int thigh = model.joint_segment(first);
+  auto residual = [&](const LegPose& p) {
+    UpdateKinematics(model, p, state);
+    return Eigen::Vector3d(LogSO3(target.transpose() * state->world_from_segment(thigh).rotation));
+  };
+  constexpr double kStep = 1e-6;
+  for (int iteration = 0; iteration < 6; ++iteration) {
+    const Eigen::Vector3d r = residual(*pose);
+    if (r.norm() < 1e-7) break;
+    Eigen::Matrix3d J;
+    for (int k = 0; k < 3; ++k) {
+      LegPose q = *pose;
+      q.angles(first + k) += kStep;
+      J.col(k) = (residual(q) - r) / kStep;
+    }
+    pose->angles.segment<3>(first) -= J.colPivHouseholderQr().solve(r);
+    pose->angles = model.ClampToLimits(pose->angles);
+  }
+}
+
+// The pose with the pelvis upright (its tilt and obliquity removed, its heading kept, about its
+// origin) and both thighs where they were: the silhouette barely tells the pelvis's tilt from both
+// hips' flexion (docs/METHODS.md), so each refinement pass starts from it levelled.
+LegPose LevelPelvis(const LegModel& model, const LegPose& pose) {
+  LegState state(model);
+  UpdateKinematics(model, pose, &state);
+  const Eigen::Matrix3d thigh_r = state.world_from_segment(model.joint_segment(kHipFlexionR)).rotation;
+  const Eigen::Matrix3d thigh_l = state.world_from_segment(model.joint_segment(kHipFlexionL)).rotation;
+  const Eigen::Matrix3d& R = pose.world_from_pelvis.rotation;
+  LegPose level = pose;
+  level.world_from_pelvis.rotation = RotationZ(std::atan2(R(1, 0), R(0, 0)));
+  FitHipToThigh(model, kHipFlexionR, thigh_r, &level, &state);
+  FitHipToThigh(model, kHipFlexionL, thigh_l, &level, &state);
+  return level;
+}
+
+}  // namespace
+
+const char* PostureToString(Posture posture) { return EnumToName(kPostureNames, posture); }
+Posture StringToPosture(const std::string& name, const std::string& where) {
+  return EnumFromName(kPostureNames, name, where, "posture");
+}
+
+TrackerOptions FirstPoseOptions::DefaultTrackerOptions() {
+  TrackerOptions t;
+  t.max_rounds = 10;
+  t.use_prior = false;
+  return t;
+}
+
+void FirstPoseOptions::Validate() const {
+  auto fail = [](const char* field, const auto& value, const char* rule) {
+    std::ostringstream where;
+    where << "FirstPoseOptions." << field << " = " << value;
+    ThrowInputError(where.str(), rule);
+  };
+  auto positive = [](double v) { return v > 0.0 && std::isfinite(v); };
+  if (!positive(grid_step)) fail("grid_step", grid_step, "must be > 0 (m)");
+  if (!positive(fine_step) || fine_step > grid_step) fail("fine_step", fine_step, "must be > 0 and at most grid_step (m)");
+  if (!(search_margin >= 0.0) || !std::isfinite(search_margin)) fail("search_margin", search_margin, "must be >= 0 (m)");
+  if (!(cylinder_radius >= 0.0) || !std::isfinite(cylinder_radius)) {
+    fail("cylinder_radius", cylinder_radius, "must be >= 0 (m; 0: from the model)");
+  }
+  if (headings < 2) fail("headings", headings, "must be >= 2");
+  if (walking_phases < 1) fail("walking_phases", walking_phases, "must be >= 1");
+  if (refine_candidates < 1) fail("refine_candidates", refine_candidates, "must be >= 1");
+  if (refine_passes < 1) fail("refine_passes", refine_passes, "must be >= 1");
+  if (num_threads < 0) fail("num_threads", num_threads, "must be >= 0 (0: all cores)");
+  tracker.Validate();
+}
+
+void VisitFields(FirstPoseOptions& o, OptionVisitor& v) {
+  VisitChoice(v, {"posture", "The subject's posture in the frame: standing or walking"}, &o.posture, kPostureNames,
+              "posture");
+  v.Field({"grid_step", "Floor grid of the position search, m", kNoFlag}, &o.grid_step);
+  v.Field({"fine_step", "The finer grid around its best point, m", kNoFlag}, &o.fine_step);
+  v.Field({"search_margin", "Search this far beyond the farthest camera from the cameras' centroid, m", kNoFlag},
+          &o.search_margin);
+  v.Field({"cylinder_radius", "The person's cylinder radius in the position search, m (0: from the model)", kNoFlag},
+          &o.cylinder_radius);
+  v.Field({"headings", "Orientations tried per full turn"}, &o.headings);
+  v.Field({"walking_phases", "Gait phases tried for walking", kNoFlag}, &o.walking_phases);
+  v.Field({"refine_candidates", "Candidates refined by the tracker"}, &o.refine_candidates);
+  v.Field({"refine_passes", "Tracker calls per refined candidate", kNoFlag}, &o.refine_passes);
+  v.Field({"level_pelvis", "Level the pelvis after each tracker call (tilt and obliquity 0, thighs kept)", kNoFlag},
+          &o.level_pelvis);
+  v.Field({"num_threads", "Threads (0: all cores)", "--threads"}, &o.num_threads);
+  v.Section({"tracker", "The refinement's tracker options (track/tracker.h)", kNoFlag}, [&] { VisitFields(o.tracker, v); });
+}
+
+std::string FirstPoseSummary::BriefReport() const {
+  std::ostringstream s;
+  const Eigen::Vector3d& t = pose.world_from_pelvis.translation;
+  s << "first pose: pelvis at (" << Rounded(t.x(), 0.001) << ", " << Rounded(t.y(), 0.001) << ", "
+    << Rounded(t.z(), 0.001) << ") m";
+  if (best >= 0) {
+    s << ", from " << candidates[best].posture << " at heading "
+      << Rounded(candidates[best].heading * kRadToDeg, 1.0) << " deg";
+  }
+  s << ", fit score " << Rounded(fit_score, 0.001) << " (" << CountOf(candidates.size(), "candidate") << " tried)";
+  return s.str();
+}
+
+struct FirstPoseFinder::Impl {
+  struct Worker {
+    explicit Worker(const LegModel& m, const Rig& rig, const ModelViewOptions& o) : state(m) {
+      for (size_t c = 0; c < rig.cameras.size(); ++c) views.emplace_back(o);
+    }
+    LegState state;
+    TriMesh mesh;
+    std::vector<ModelView> views;
+  };
+
+  Impl(const LegModel& m, const Rig& r, const ParzenPrior* p, const FirstPoseOptions& o)
+      : model(m), rig(r), options(o), tracker(m, r, p, o.tracker) {
+    parallel.num_threads = o.num_threads;
+    for (int w = 0; w < MaxWorkers(parallel); ++w) workers.push_back(std::make_unique<Worker>(m, r, o.tracker.model_view));
+  }
+
+  FloorResult FindPosition(std::span<const ImageU8* const> images, const PersonSize& size);
+  double RegionScore(const LegPose& pose, std::span<const ImageU8* const> images, Worker* worker,
+                     std::vector<double>* per_camera = nullptr) const;
+  std::vector<FirstPoseCandidate> Candidates(const Eigen::Vector2d& position, std::span<const ImageU8* const> images);
+  FrameResult Refine(const LegPose& start, std::span<const ImageU8* const> images, FirstPoseCandidate* candidate);
+  void Describe(std::span<const ImageU8* const> images, FirstPoseSummary* summary);
+
+  const LegModel& model;
+  const Rig& rig;
+  FirstPoseOptions options;
+  Tracker tracker;
+  ParallelOptions parallel;
+  std::vector<std::unique_ptr<Worker>> workers;
+};
+
+FloorResult FirstPoseFinder::Impl::FindPosition(std::span<const ImageU8* const> images, const PersonSize& size) {
+  std::vector<IntegralImage> integrals(rig.cameras.size());
+  ParallelFor(0, static_cast<int64_t>(rig.cameras.size()), [&](int64_t c) {
+    if (images[c] != nullptr) integrals[c].Set(*images[c]);
+  }, parallel);
+  Eigen::Vector2d centroid = Eigen::Vector2d::Zero();
+  for (const Camera& camera : rig.cameras) centroid += camera.CentreInWorld().head<2>();
+  centroid /= static_cast<double>(rig.cameras.size());
+  double reach = 0.0;
+  for (const Camera& camera : rig.cameras) reach = std::max(reach, (camera.CentreInWorld().head<2>() - centroid).norm());
+  FloorResult coarse = SearchGrid(rig, integrals, images, size, centroid, reach + options.search_margin,
+                                  options.grid_step, parallel);
+  if (coarse.points == 0) return coarse;
+  const FloorResult fine = SearchGrid(rig, integrals, images, size, coarse.position, options.grid_step,
+                                      options.fine_step, parallel);
+  if (fine.score > coarse.score) coarse.position = fine.position, coarse.score = fine.score;
+  return coarse;
+}
+
+double FirstPoseFinder::Impl::RegionScore(const LegPose& pose, std::span<const ImageU8* const> images, Worker* w,
+                                          std::vector<double>* per_camera) const {
+  UpdateKinematics(model, pose, &w->state);
+  PoseMeshInto(model, w->state, &w->mesh);
+  if (per_camera != nullptr) per_camera->assign(rig.cameras.size(), 0.0);
+  double score = 0.0;
+  int cameras = 0;
+  for (size_t c = 0; c < rig.cameras.size(); ++c) {
+    if (images[c] == nullptr) continue;
+    ModelView& view = w->views[c];
+    view.Render(model, w->mesh, w->state.world_from_segment(0), rig.cameras[c]);
+    RegionSums inside, outside;
+    if (!view.roi().empty()) internal::MaskRegionSums(*images[c], view.mask(), view.roi(), &inside, &outside);
+    const double s = RegionContrast(inside, outside, images[c]->channels);
+    if (per_camera != nullptr) (*per_camera)[c] = s;
+    score += s;
+    ++cameras;
+  }
+  return cameras > 0 ? score / cameras : 0.0;
+}
+
+std::vector<FirstPoseCandidate> FirstPoseFinder::Impl::Candidates(const Eigen::Vector2d& position,
+                                                                  std::span<const ImageU8* const> images) {
+  std::vector<FirstPoseCandidate> candidates;
+  for (const PoseTemplate& t : PostureTemplates(model, options)) {
+    for (int h = 0; h < options.headings; ++h) {
+      FirstPoseCandidate c;
+      c.posture = t.name;
+      c.heading = 2.0 * M_PI * h / options.headings;
+      c.start.angles = t.angles;
+      c.start.world_from_pelvis = Rigid3d(RotationZ(c.heading), Eigen::Vector3d(position.x(), position.y(), t.pelvis_height));
+      c.pose = c.start;
+      candidates.push_back(c);
+    }
+  }
+  ParallelFor(0, static_cast<int64_t>(candidates.size()), [&](int64_t i) {
+    candidates[i].region_score = RegionScore(candidates[i].start, images, workers[WorkerIndex()].get());
+  }, parallel);
+  return candidates;
+}
+
+FrameResult FirstPoseFinder::Impl::Refine(const LegPose& start, std::span<const ImageU8* const> images,
+                                          FirstPoseCandidate* candidate) {
+  tracker.Reset(start);
+  FrameResult r;
+  for (int pass = 0; pass < options.refine_passes; ++pass) {
+    r = tracker.Track(images);
+    if (options.level_pelvis) r.pose = LevelPelvis(model, r.pose);
+    tracker.Reset(r.pose);
+  }
+  double fit = 0.0;
+  int cameras = 0;
+  for (const CameraFrameResult& c : r.cameras) {
+    if (!c.has_image) continue;
+    fit += c.confidence;
+    ++cameras;
+  }
+  candidate->refined = true;
+  candidate->pose = r.pose;
+  candidate->fit_score = cameras > 0 ? fit / cameras : 0.0;
+  candidate->edge_support = r.edge_support;
+  return r;
+}
+
+// Per camera at the found pose: the tracker's figures, the region score and the silhouette's IoU
+// with the segmentation's {Phi > 0} inside the view's region of interest.
+void FirstPoseFinder::Impl::Describe(std::span<const ImageU8* const> images, FirstPoseSummary* summary) {
+  std::vector<double> region;
+  RegionScore(summary->pose, images, workers[0].get(), &region);
+  summary->cameras.assign(rig.cameras.size(), FirstPoseCamera{});
+  for (size_t c = 0; c < rig.cameras.size(); ++c) {
+    FirstPoseCamera& cam = summary->cameras[c];
+    const CameraFrameResult& r = summary->refinement.cameras[c];
+    cam.has_image = r.has_image;
+    cam.used = r.used;
+    cam.confidence = r.confidence;
+    cam.note = r.note;
+    cam.region_score = region[c];
+    if (!r.has_image) continue;
+    const ModelView& view = workers[0]->views[c];
+    const ImageF& phi = tracker.phi(static_cast<int>(c));
+    const PixelRect& roi = view.roi();
+    int both = 0, either = 0;
+    for (int y = roi.y0; y < roi.y1; ++y) {
+      const std::uint8_t* m = view.mask().Pixel(0, y);
+      const float* p = phi.Pixel(0, y);
+      for (int x = roi.x0; x < roi.x1; ++x) {
+        const bool a = m[x] != 0, b = p[x] > 0.0f;
+        both += a && b;
+        either += a || b;
+      }
+    }
+    cam.iou = either > 0 ? double(both) / either : 0.0;
+    if (cam.confidence < options.tracker.min_support) {
+      summary->warnings.push_back(rig.cameras[c].name + ": the image supports little of the found pose's contour "
+                                  "(confidence " + Rounded(cam.confidence, 0.01) + "): is the person in its view?");
+    }
+  }
+}
+
+FirstPoseFinder::FirstPoseFinder(const LegModel& model, const Rig& rig, const ParzenPrior* prior,
+                                 const FirstPoseOptions& options) {
+  options.Validate();
+  impl_ = std::make_unique<Impl>(model, rig, prior, options);
+}
+FirstPoseFinder::~FirstPoseFinder() = default;
+
+const Tracker& FirstPoseFinder::tracker() const { return impl_->tracker; }
+const ModelView& FirstPoseFinder::view(int camera) const { return impl_->workers[0]->views[camera]; }
+
+FirstPoseSummary FirstPoseFinder::Find(std::span<const ImageU8* const> images) {
+  Impl& m = *impl_;
+  if (images.size() != m.rig.cameras.size()) {
+    ThrowInputError("FirstPoseFinder::Find", "got " + std::to_string(images.size()) + " images for " +
+                                                 std::to_string(m.rig.cameras.size()) + " cameras");
+  }
+  const int with_image = static_cast<int>(std::count_if(images.begin(), images.end(), [](auto* i) { return i != nullptr; }));
+  if (with_image < 2) {
+    ThrowInputError("the frame searched", "has images of " + CountOf(with_image, "camera"),
+                    "The first pose needs at least two cameras' images of one frame");
+  }
+  FirstPoseSummary summary;
+  const PersonSize size = SizeOf(m.model, m.options);
+  const FloorResult floor = m.FindPosition(images, size);
+  if (floor.points == 0) {
+    ThrowInputError("the rig's cameras", "no floor point of the search area is seen whole by every camera",
+                    "Check the rig's floor frame (world z up, floor z = 0, metres) and that the cameras view a "
+                    "common volume");
+  }
+  summary.floor_position = floor.position;
+  summary.floor_score = floor.score;
+  summary.floor_points = floor.points;
+  summary.candidates = m.Candidates(floor.position, images);
+  std::vector<int> order(summary.candidates.size());
+  std::iota(order.begin(), order.end(), 0);
+  std::stable_sort(order.begin(), order.end(), [&](int a, int b) {
+    return summary.candidates[a].region_score > summary.candidates[b].region_score;
+  });
+  order.resize(std::min<size_t>(order.size(), m.options.refine_candidates));
+  for (int i : order) {
+    FirstPoseCandidate& c = summary.candidates[i];
+    m.Refine(c.start, images, &c);
+    if (summary.best < 0 || c.fit_score > summary.candidates[summary.best].fit_score) summary.best = i;
+  }
+  // The tracker is left at the best candidate's result (its views and Phi for the pictures).
+  summary.refinement = m.Refine(summary.candidates[summary.best].start, images, &summary.candidates[summary.best]);
+  summary.pose = summary.candidates[summary.best].pose;
+  summary.fit_score = summary.candidates[summary.best].fit_score;
+  m.Describe(images, &summary);
+  return summary;
+}
+
+}  // namespace legtrack
