@@ -2,10 +2,10 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <numeric>
 #include <sstream>
 
-#include "core/csv.h"
 #include "core/enum_names.h"
 #include "core/error.h"
 #include "core/option_fields.h"
@@ -19,9 +19,9 @@
 namespace legtrack {
 namespace {
 
-using internal::IntegralImage;
+using internal::IntegralHistogram;
 using internal::RegionContrast;
-using internal::RegionSums;
+using internal::RegionHistogram;
 
 constexpr EnumName<Posture> kPostureNames[] = {
     {Posture::kStanding, "standing"},
@@ -41,7 +41,13 @@ struct PoseTemplate {
   double pelvis_height = 0.0;
 };
 
-std::string Rounded(double value, double step) { return FormatDouble(std::round(value / step) * step); }
+// `value` to the decimals of `step` (0.001: three).
+std::string Rounded(double value, double step) {
+  const int decimals = std::max(0, static_cast<int>(std::lround(-std::log10(step))));
+  char text[64];
+  std::snprintf(text, sizeof text, "%.*f", decimals, value);
+  return text;
+}
 
 // The lowest posed vertex (world z) of the model at `angles` with the pelvis upright at the origin.
 double LowestPoint(const LegModel& model, const JointAngles& angles) {
@@ -114,7 +120,7 @@ bool CylinderBoxes(const Camera& camera, const Eigen::Vector2d& p, const PersonS
 
 // Step 1's score of a floor point: the mean over the cameras with an image of the cylinder box's
 // contrast with the bands beside it; -1 when a camera does not see the whole cylinder.
-double FloorScore(const Rig& rig, const std::vector<IntegralImage>& integrals, std::span<const ImageU8* const> images,
+double FloorScore(const Rig& rig, const std::vector<IntegralHistogram>& integrals, std::span<const ImageU8* const> images,
                   const Eigen::Vector2d& p, const PersonSize& size) {
   double score = 0.0;
   int cameras = 0;
@@ -122,10 +128,10 @@ double FloorScore(const Rig& rig, const std::vector<IntegralImage>& integrals, s
     if (images[c] == nullptr) continue;
     PixelRect box, left, right, below;
     if (!CylinderBoxes(rig.cameras[c], p, size, &box, &left, &right, &below)) return -1.0;
-    RegionSums outside = integrals[c].Sums(left);
-    outside.Add(integrals[c].Sums(right));
-    outside.Add(integrals[c].Sums(below));
-    score += RegionContrast(integrals[c].Sums(box), outside, integrals[c].channels());
+    RegionHistogram outside = integrals[c].Histogram(left);
+    outside.Add(integrals[c].Histogram(right));
+    outside.Add(integrals[c].Histogram(below));
+    score += RegionContrast(integrals[c].Histogram(box), outside);
     ++cameras;
   }
   return cameras > 0 ? score / cameras : -1.0;
@@ -138,7 +144,7 @@ struct FloorResult {
 };
 
 // The best point of a square grid (centre, half side, step), scored in parallel.
-FloorResult SearchGrid(const Rig& rig, const std::vector<IntegralImage>& integrals, std::span<const ImageU8* const> images,
+FloorResult SearchGrid(const Rig& rig, const std::vector<IntegralHistogram>& integrals, std::span<const ImageU8* const> images,
                        const PersonSize& size, const Eigen::Vector2d& centre, double half, double step,
                        const ParallelOptions& parallel) {
   const int n = 2 * static_cast<int>(std::ceil(half / step)) + 1;
@@ -300,7 +306,7 @@ struct FirstPoseFinder::Impl {
 };
 
 FloorResult FirstPoseFinder::Impl::FindPosition(std::span<const ImageU8* const> images, const PersonSize& size) {
-  std::vector<IntegralImage> integrals(rig.cameras.size());
+  std::vector<IntegralHistogram> integrals(rig.cameras.size());
   ParallelFor(0, static_cast<int64_t>(rig.cameras.size()), [&](int64_t c) {
     if (images[c] != nullptr) integrals[c].Set(*images[c]);
   }, parallel);
@@ -329,9 +335,9 @@ double FirstPoseFinder::Impl::RegionScore(const LegPose& pose, std::span<const I
     if (images[c] == nullptr) continue;
     ModelView& view = w->views[c];
     view.Render(model, w->mesh, w->state.world_from_segment(0), rig.cameras[c]);
-    RegionSums inside, outside;
-    if (!view.roi().empty()) internal::MaskRegionSums(*images[c], view.mask(), view.roi(), &inside, &outside);
-    const double s = RegionContrast(inside, outside, images[c]->channels);
+    RegionHistogram inside, outside;
+    if (!view.roi().empty()) internal::MaskRegionHistograms(*images[c], view.mask(), view.roi(), &inside, &outside);
+    const double s = RegionContrast(inside, outside);
     if (per_camera != nullptr) (*per_camera)[c] = s;
     score += s;
     ++cameras;

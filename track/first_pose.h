@@ -6,9 +6,9 @@
 //   1. Where the person stands: candidate pelvis positions on a floor grid over the part of the
 //      floor every camera sees (the rig's floor frame: world z up, metres), each scored by how much
 //      the box a standing person of the model's size would cover in every camera (the projected
-//      vertical cylinder from the floor to the hips) stands out from the pixels beside it
-//      (track/region_score.h, summed-area tables: constant time per box); the best grid point is
-//      refined on a finer grid around it.
+//      vertical cylinder from the floor to the hips) stands out from the pixels beside and below
+//      it (track/region_score.h: colour histograms from summed-area tables, constant time per
+//      box); the best grid point is refined on a finer grid around it.
 //   2. Which way the person faces and how the legs are placed: the posture's templates (standing:
 //      the zero pose; walking: the normative gait at several phases of the cycle, both legs forward
 //      among them) at `headings` orientations about the vertical (both facing directions), each
@@ -89,7 +89,7 @@ struct FirstPoseCandidate {
   std::string posture;             // "standing", "walking phase 0.375"
   double heading = 0.0;            // rad, about world z from +x
   LegPose start;                   // on the floor at the found position
-  double region_score = 0.0;       // the silhouette's two-region score, mean over the cameras, [0, 1)
+  double region_score = 0.0;       // the silhouette's two-region score, mean over the cameras, [0, 1]
   bool refined = false;
   LegPose pose;                    // refined (else the start)
   double fit_score = 0.0;          // refined: mean over the cameras with an image of their confidence
@@ -110,7 +110,7 @@ struct FirstPoseSummary {
   LegPose pose;                    // the first pose
   int best = -1;                   // its index in candidates
   Eigen::Vector2d floor_position = Eigen::Vector2d::Zero();  // step 1's result (world x, y), m
-  double floor_score = 0.0;        // its score, [0, 1)
+  double floor_score = 0.0;        // its score, [0, 1]
   int floor_points = 0;            // grid points every camera sees
   std::vector<FirstPoseCandidate> candidates;
   std::vector<FirstPoseCamera> cameras;  // rig order

@@ -1,12 +1,16 @@
-// Two-region colour scores of the first-pose search (track/first_pose.h): how well a region of an
-// image stands out from the pixels around it, with nothing known about either but the image. Each
-// region is summarised by its mean and variance per channel (intensity / 255), and the two by
-//   s = sum over channels of (mean_in - mean_out)^2 / (var_in + var_out + floor^2),
-// a Fisher discriminant, reported bounded as s / (1 + s) in [0, 1): 0 when the two regions look
-// alike (a region on the background, or where nothing of the person is), near 1 for the person's
-// suit against the lab. The method and why this score: docs/METHODS.md, "track: the first pose".
+// Two-region colour scores of the first-pose search (track/first_pose.h): how much a region of an
+// image differs from the pixels around it, with nothing known about either but the image. Each
+// region is summarised by its colour histogram (3 levels per channel of a BGR image: 27 bins; 8 of a
+// gray one), and two regions by the Bhattacharyya distance of their normalised histograms,
+//   d = 1 - sum_b sqrt(p_b q_b)  in [0, 1]:
+// 0 when the two look alike (a region on the background, or where nothing of the person is), near 1
+// when they share no colour. Histograms, not means and variances: a person's legs are several
+// colours at once (skin and black shorts, a suit and the floor between the feet), and a mean of them
+// can match the surroundings' mean. The method and why: docs/METHODS.md, "track: the first pose".
 #pragma once
 
+#include <array>
+#include <cstdint>
 #include <vector>
 
 #include "core/image.h"
@@ -14,37 +18,45 @@
 
 namespace legtrack::internal {
 
-// Sums of the pixels of a region: count, and per channel sum and sum of squares (intensity / 255).
-struct RegionSums {
+inline constexpr int kMaxHistogramBins = 27;
+
+// The pixel counts of a region per colour bin.
+struct RegionHistogram {
   double count = 0.0;
-  double sum[3] = {0.0, 0.0, 0.0};
-  double squares[3] = {0.0, 0.0, 0.0};
-  void Add(const RegionSums& other);
+  std::array<double, kMaxHistogramBins> bins{};
+  void Add(const RegionHistogram& other);
 };
 
-// The bounded Fisher score of two regions (file comment) over `channels` channels; 0 when either
-// region has fewer than `min_pixels` pixels. `floor` is the standard deviation floor (intensity / 255).
-double RegionContrast(const RegionSums& inside, const RegionSums& outside, int channels, double floor = 2.0 / 255.0,
-                      double min_pixels = 16.0);
+// The bin of a pixel's channel values (`channels` 1 or 3).
+inline int ColourBin(const std::uint8_t* pixel, int channels) {
+  if (channels == 1) return pixel[0] >> 5;  // 8 levels
+  auto level = [](std::uint8_t v) { return v < 85 ? 0 : v < 170 ? 1 : 2; };
+  return level(pixel[0]) * 9 + level(pixel[1]) * 3 + level(pixel[2]);
+}
+inline int NumColourBins(int channels) { return channels == 1 ? 8 : 27; }
 
-// Summed-area tables of an image (per channel, of the values and their squares): the sums of any
-// axis-aligned rectangle in constant time. Keeps its buffers between images of one size.
-class IntegralImage {
+// The Bhattacharyya distance of two regions' histograms (file comment); 0 when either has fewer than
+// `min_pixels` pixels.
+double RegionContrast(const RegionHistogram& a, const RegionHistogram& b, double min_pixels = 16.0);
+
+// Summed-area tables of the colour bins of an image, at 1 / scale of its size (scale: the smallest
+// whole number that brings its height to 480 rows or fewer), so any axis-aligned rectangle's
+// histogram costs one lookup per bin and corner. Keeps its buffers between images of one size.
+class IntegralHistogram {
  public:
   void Set(const ImageU8& image);
-  int width() const { return width_; }
-  int height() const { return height_; }
-  int channels() const { return channels_; }
-  // The sums over `rect` clipped to the image (an empty rectangle gives zeros).
-  RegionSums Sums(PixelRect rect) const;
+  int scale() const { return scale_; }
+  // The histogram over `rect` (full-size pixels, rounded to the table's cells, clipped to the image),
+  // counted in table cells.
+  RegionHistogram Histogram(PixelRect rect) const;
 
  private:
-  int width_ = 0, height_ = 0, channels_ = 1;
-  std::vector<double> table_;  // (width + 1) x (height + 1) x 2 channels
+  int width_ = 0, height_ = 0, bins_ = 27, scale_ = 1;
+  std::vector<std::uint32_t> table_;  // (width + 1) x (height + 1) x bins
 };
 
-// The sums of `image` inside (mask != 0) and outside (mask == 0) the mask, over the pixels of `roi`.
-void MaskRegionSums(const ImageU8& image, const ImageU8& mask, const PixelRect& roi, RegionSums* inside,
-                    RegionSums* outside);
+// The histograms of `image` inside (mask != 0) and outside (mask == 0) the mask over `roi`.
+void MaskRegionHistograms(const ImageU8& image, const ImageU8& mask, const PixelRect& roi, RegionHistogram* inside,
+                          RegionHistogram* outside);
 
 }  // namespace legtrack::internal

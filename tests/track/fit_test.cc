@@ -196,36 +196,44 @@ TEST(FirstPoseTool, WritesThePoseTheTrackerReadsAndExitsTwoOnBadInput) {
   EXPECT_FALSE(fs::exists(dir / "bad"));
 }
 
-TEST(RegionScore, TheSummedAreaTableGivesTheBoxSumsAndTheContrastSeparatesRegions) {
-  ImageU8 image(40, 30, 3, 200);
-  for (int y = 10; y < 20; ++y) {
-    for (int x = 10; x < 20; ++x) {
-      for (int c = 0; c < 3; ++c) image.Pixel(x, y)[c] = static_cast<std::uint8_t>(30 + c + (x + y) % 3);
+TEST(RegionScore, TheIntegralHistogramGivesTheBoxCountsAndTheDistanceSeparatesRegions) {
+  // Two colours beside each other: dark (the suit) in [10, 20)^2, light elsewhere, 640 x 480.
+  ImageU8 image(640, 480, 3, 200);
+  for (int y = 100; y < 200; ++y) {
+    for (int x = 100; x < 200; ++x) {
+      for (int c = 0; c < 3; ++c) image.Pixel(x, y)[c] = static_cast<std::uint8_t>(30 + (x + y) % 5);
     }
   }
-  internal::IntegralImage table;
+  internal::IntegralHistogram table;
   table.Set(image);
-  const internal::RegionSums inside = table.Sums({10, 10, 20, 20});
-  EXPECT_EQ(inside.count, 100.0);
-  double sum = 0.0;
-  for (int y = 10; y < 20; ++y) {
-    for (int x = 10; x < 20; ++x) sum += image.Pixel(x, y)[1] / 255.0;
+  EXPECT_EQ(table.scale(), 1);
+  const internal::RegionHistogram inside = table.Histogram({100, 100, 200, 200});
+  EXPECT_EQ(inside.count, 100.0 * 100.0);
+  EXPECT_EQ(inside.bins[0], 100.0 * 100.0);  // every channel below 85
+  EXPECT_EQ(table.Histogram({-5, -5, 700, 700}).count, 640.0 * 480.0);  // clipped to the image
+  const internal::RegionHistogram beside = table.Histogram({200, 100, 300, 200});
+  EXPECT_EQ(beside.bins[26], 100.0 * 100.0);
+  EXPECT_GT(internal::RegionContrast(inside, beside), 0.99);
+  EXPECT_LT(internal::RegionContrast(beside, table.Histogram({300, 100, 400, 200})), 0.01);
+  // A half-covered box lies between.
+  const double half = internal::RegionContrast(table.Histogram({150, 100, 250, 200}), beside);
+  EXPECT_GT(half, 0.2);
+  EXPECT_LT(half, 0.8);
+  // Taller images are tabled at a whole fraction of their size: 1920 rows at 1/4.
+  internal::IntegralHistogram big;
+  big.Set(ImageU8(1080, 1920, 3, 0));
+  EXPECT_EQ(big.scale(), 4);
+  EXPECT_EQ(big.Histogram({0, 0, 1080, 1920}).count, 270.0 * 480.0);
+  // The mask's histograms.
+  ImageU8 mask(640, 480, 1, 0);
+  for (int y = 100; y < 200; ++y) {
+    for (int x = 100; x < 200; ++x) mask.Pixel(x, y)[0] = 255;
   }
-  EXPECT_NEAR(inside.sum[1], sum, 1e-9);
-  EXPECT_EQ(table.Sums({-5, -5, 50, 50}).count, 40.0 * 30.0);  // clipped to the image
-  const internal::RegionSums beside = table.Sums({20, 10, 30, 20});
-  EXPECT_GT(internal::RegionContrast(inside, beside, 3), 0.99);
-  EXPECT_LT(internal::RegionContrast(beside, table.Sums({30, 10, 40, 20}), 3), 0.01);
-  // The mask's sums agree with the table's.
-  ImageU8 mask(40, 30, 1, 0);
-  for (int y = 10; y < 20; ++y) {
-    for (int x = 10; x < 20; ++x) mask.Pixel(x, y)[0] = 255;
-  }
-  internal::RegionSums in_mask, out_mask;
-  internal::MaskRegionSums(image, mask, {5, 5, 25, 25}, &in_mask, &out_mask);
-  EXPECT_EQ(in_mask.count, 100.0);
-  EXPECT_EQ(out_mask.count, 300.0);
-  EXPECT_NEAR(in_mask.squares[2], inside.squares[2], 1e-9);
+  internal::RegionHistogram in_mask, out_mask;
+  internal::MaskRegionHistograms(image, mask, {50, 50, 250, 250}, &in_mask, &out_mask);
+  EXPECT_EQ(in_mask.count, 100.0 * 100.0);
+  EXPECT_EQ(out_mask.count, 200.0 * 200.0 - 100.0 * 100.0);
+  EXPECT_GT(internal::RegionContrast(in_mask, out_mask), 0.99);
 }
 
 }  // namespace
