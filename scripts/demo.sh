@@ -12,11 +12,12 @@
 #      the true rig (legtrack-calibrate compare),
 #   8. the session's marker trials converted to joint angles and a prior (legtrack-convert), compared
 #      with the session's true angles (--reference), with pictures of the angles and marker errors,
-#   9. the legs tracked through the session's images (legtrack-track) with the walking prior of step 3,
-#      and without the prior, both evaluated against the true angles (legtrack-evaluate: the paper's
-#      figure 5). Until the fit stage finds the first pose from the images, the tracker starts from the
-#      true first pose, so it tracks in the true rig's world frame (the calibrated rig's world is the
-#      cube's frame in its first view).
+#   9. the first pose found from the session's first frame (legtrack-fit, no truth used),
+#  10. the legs tracked through the session's images from that pose (legtrack-track) with the walking
+#      prior of step 3, and without the prior, both evaluated against the true angles (legtrack-evaluate:
+#      the paper's figure 5). Tracking uses the true rig and the true subject model (the fit of the
+#      subject's shape is still to come), so the pelvis is compared in the true rig's world frame (the
+#      calibrated rig's world is the cube's frame in its first view).
 # Until the pipeline runner lands, this is what `make demo` runs.
 # Usage: scripts/demo.sh [BIN_DIR] [OUT_DIR]
 set -euo pipefail
@@ -77,11 +78,15 @@ step "convert the session's marker trials to joint angles and a prior, against t
 "$bin/legtrack-convert" --out "$work/convert" --static "$work/session/markers/static.trc" \
   --reference "$work/session/truth/angles.mot" --reference-model legtrack "$work/session/markers/motion.trc"
 
-step "track the legs through the session's images, with the walking prior and without it"
+step "find the subject's first pose from the first frame's images"
+"$bin/legtrack-fit" --session "$work/session" --rig "$work/session/rig.yaml" \
+  --model "$work/session/truth/subject.yaml" --posture walking --out "$work/fit"
+
+step "track the legs through the session's images from it, with the walking prior and without it"
 for run in prior no_prior; do
   flag=(--prior "$work/prior/prior.yaml"); [ "$run" = no_prior ] && flag=(--no-prior)
   "$bin/legtrack-track" --session "$work/session" --rig "$work/session/rig.yaml" \
-    --model "$work/session/truth/subject.yaml" "${flag[@]}" --init "$work/session/truth/angles.csv" \
+    --model "$work/session/truth/subject.yaml" "${flag[@]}" --init "$work/fit/pose.yaml" \
     --out "$work/track_$run"
 done
 "$bin/legtrack-evaluate" --tracked prior="$work/track_prior" --tracked no_prior="$work/track_no_prior" \

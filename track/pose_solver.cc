@@ -79,8 +79,10 @@ void VisitFields(PoseSolverOptions& o, OptionVisitor& v) {
   v.Field({"prior_weight", "Prior rows' weight against the image rows, m/rad (times sqrt(correspondences))"},
           &o.prior_weight);
   v.Field({"prior_step", "tau / sigma^2 of the prior step (the paper's 0.125)", kNoFlag}, &o.prior_step);
-  v.Field({"pelvis_weight", "Weight of the rows holding the pelvis tilt and list to the first pose's, m/rad", kNoFlag},
+  v.Field({"pelvis_weight", "Weight of the row holding the pelvis tilt to the reference's, m/rad", kNoFlag},
           &o.pelvis_weight);
+  v.Field({"pelvis_list_weight", "Weight of the row holding the pelvis list to the reference's, m/rad", kNoFlag},
+          &o.pelvis_list_weight);
   v.Field({"enforce_joint_limits", "Hold joints at the model's limits inside the solve", kNoFlag},
           &o.enforce_joint_limits);
   v.Field({"rank_threshold", "Relative QR pivot below which a direction is unobserved (minimum norm)", kNoFlag},
@@ -107,6 +109,9 @@ void PoseSolverOptions::Validate() const {
   if (!(prior_step > 0.0 && prior_step <= 1.0)) fail("prior_step", prior_step, "must be in (0, 1]");
   if (!(pelvis_weight >= 0.0) || !std::isfinite(pelvis_weight)) {
     fail("pelvis_weight", pelvis_weight, "must be a finite number >= 0 (m/rad)");
+  }
+  if (!(pelvis_list_weight >= 0.0) || !std::isfinite(pelvis_list_weight)) {
+    fail("pelvis_list_weight", pelvis_list_weight, "must be a finite number >= 0 (m/rad)");
   }
   if (!(rank_threshold > 0.0 && rank_threshold < 1.0)) fail("rank_threshold", rank_threshold, "must be in (0, 1)");
   if (!positive(max_angle_step)) fail("max_angle_step", max_angle_step, "must be a finite number > 0 (rad)");
@@ -252,8 +257,9 @@ struct PoseSolver::Impl {
 
   // The two pelvis rows at the current linearisation (the header); false when there are none.
   bool PelvisRows(int num_correspondences, Eigen::Matrix<double, 2, kCols>* A, Eigen::Vector2d* b) const {
-    if (!has_reference || !(options.pelvis_weight > 0.0)) return false;
-    const double w = options.pelvis_weight * std::sqrt(static_cast<double>(std::max(1, num_correspondences)));
+    if (!has_reference || !(options.pelvis_weight > 0.0 || options.pelvis_list_weight > 0.0)) return false;
+    const double n = std::sqrt(static_cast<double>(std::max(1, num_correspondences)));
+    const Eigen::DiagonalMatrix<double, 2> w(options.pelvis_weight * n, options.pelvis_list_weight * n);
     const Eigen::Matrix3d R = state.world_from_segment(0).rotation;
     A->setZero();
     A->leftCols<3>() = w * LeanGradients(R);
@@ -388,7 +394,7 @@ PoseSolveSummary PoseSolver::Solve(std::span<const Correspondence> correspondenc
       if (rows.weight[k] > 0.0) pull += std::pow(rows.rhs[k] / rows.weight[k], 2);
     }
     summary.prior_pull = std::sqrt(pull);
-    if (m.has_reference && m.options.pelvis_weight > 0.0) {
+    if (m.has_reference && (m.options.pelvis_weight > 0.0 || m.options.pelvis_list_weight > 0.0)) {
       const Eigen::Vector2d offset = PelvisTiltList(pose->world_from_pelvis.rotation) - m.reference_lean;
       summary.pelvis_tilt_offset = offset(0);
       summary.pelvis_list_offset = offset(1);

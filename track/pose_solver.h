@@ -17,7 +17,8 @@
 // tilt and list (the forward and sideways lean of its up axis against the world's, about its own
 // heading) to the reference's, a Gaussian term of its own:
 //
-//   w_p (a_tilt . omega) = w_p (tilt_ref - tilt),   the same for the list,   w_p = pelvis_weight * sqrt(n)
+//   w_t (a_tilt . omega) = w_t (tilt_ref - tilt),   w_t = pelvis_weight * sqrt(n),
+//   w_l (a_list . omega) = w_l (list_ref - list),   w_l = pelvis_list_weight * sqrt(n)
 //
 // a_tilt the derivative of the tilt by the world twist's rotation omega. Why: the joint prior pulls the
 // hips toward the training subjects' flexion and the silhouettes hardly tell a tilted pelvis with
@@ -95,6 +96,9 @@ struct PoseSolverOptions {
   // simulated walking (prior weight 0.01) hip flexion RMSE 1.3 / 1.4 deg and pelvis tilt 1.3 against
   // 2.4 / 2.5 and 2.4 without the rows (docs/VALIDATION.md "Tracking").
   double pelvis_weight = 0.01;
+  // The same for the list row (>= 0). 0: the list is left to the images, which see it across the
+  // pelvis's width (holding it level biased hip adduction by the subject's own mean list, -2.5 deg).
+  double pelvis_list_weight = 0.0;
   // Enforce the model's joint limits inside the solve (the active set in the file comment).
   bool enforce_joint_limits = true;
   // Relative threshold on the QR's diagonal below which a direction counts as unobserved (minimum

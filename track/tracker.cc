@@ -127,6 +127,9 @@ void VisitFields(TrackerOptions& o, OptionVisitor& v) {
   v.Field({"lost_confidence", "Overall confidence below this flags the frame as lost", kNoFlag}, &o.lost_confidence);
   v.Field({"check_swap", "Check every frame whether the legs may have swapped", kNoFlag}, &o.check_swap);
   v.Field({"swap_margin", "Edge support a swapped pose must gain to be flagged", kNoFlag}, &o.swap_margin);
+  v.Field({"pelvis_level", "The pelvis rows hold the pelvis level (false: at the first pose's tilt and list)",
+           kNoFlag},
+          &o.pelvis_level);
   v.Field({"num_threads", "Threads over the cameras (0: all cores)", "--threads"}, &o.num_threads);
   v.Section({"segmentation", "Level-set segmentation (section 2.2)", kNoFlag}, [&] { VisitFields(o.segmentation, v); });
   v.Section({"model_view", "The projected model", kNoFlag}, [&] { VisitFields(o.model_view, v); });
@@ -372,7 +375,10 @@ Tracker::Tracker(const LegModel& model, const Rig& rig, const ParzenPrior* prior
 }
 Tracker::~Tracker() = default;
 
-void Tracker::SetPelvisReference(const LegPose& pose) { impl_->solver.SetPelvisReference(pose.world_from_pelvis); }
+void Tracker::SetPelvisReference(const LegPose& pose) {
+  // Level: tilt and list 0 whatever the pose's heading (the identity's lean).
+  impl_->solver.SetPelvisReference(impl_->options.pelvis_level ? Rigid3d::Identity() : pose.world_from_pelvis);
+}
 
 void Tracker::Reset(const LegPose& pose) {
   SetPelvisReference(pose);

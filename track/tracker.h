@@ -83,6 +83,11 @@ struct TrackerOptions {
   // is flagged (not applied).
   bool check_swap = true;
   double swap_margin = 0.1;
+  // The solver's pelvis rows (track/pose_solver.h, with the prior) hold the pelvis level: tilt and
+  // list 0, the population's mean (the converted walking trials of the shared recordings: mean tilt
+  // -0.6 to 2.5 deg, list -2.5 to 0.1). false: at the first pose's tilt and list, which is only as
+  // good as that pose (a walk's first frame is up to 2 deg from its mean tilt).
+  bool pelvis_level = true;
   // Threads over the cameras (0: core/parallel.h DefaultThreadCount()).
   int num_threads = 0;
   void Validate() const;
@@ -129,9 +134,10 @@ class Tracker {
   Tracker(const LegModel& model, const Rig& rig, const ParzenPrior* prior, const TrackerOptions& options);
   ~Tracker();
 
-  // Starts a sequence at `pose` (no velocity); its pelvis becomes the pelvis reference.
+  // Starts a sequence at `pose` (no velocity) and sets the pelvis reference from it.
   void Reset(const LegPose& pose);
-  // The pose whose pelvis tilt and list the solver's pelvis rows hold (track/pose_solver.h).
+  // The pose whose pelvis tilt and list the solver's pelvis rows hold (track/pose_solver.h), unless
+  // options.pelvis_level (then level, whatever the pose).
   void SetPelvisReference(const LegPose& pose);
   // Goes on after the frames `previous` and `last` (their difference is the velocity).
   void Continue(const LegPose& previous, const LegPose& last);

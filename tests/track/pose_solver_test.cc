@@ -212,23 +212,25 @@ TEST(PoseSolver, PelvisRowsAreTheFiniteDifferenceJacobianOfTheTiltAndList) {
   const std::vector<Correspondence> corr = ExactCorrespondences(truth, 97);
   const ParzenPrior prior = WalkingPrior(truth.angles);
   LegPose at = Perturbed(truth, 1.0);  // tilted, listed and turned: the heading's turn matters
-  PoseSolver solver(Model());
+  PoseSolverOptions options;
+  options.pelvis_list_weight = 0.02;  // both rows, with different weights
+  PoseSolver solver(Model(), options);
   solver.SetPelvisReference(truth.world_from_pelvis);
   Eigen::MatrixXd A;
   Eigen::VectorXd b;
   solver.BuildSystem(corr, &prior, at, &A, &b);
   const int n = static_cast<int>(corr.size());
   ASSERT_EQ(A.rows(), 3 * n + kNumJoints + 2) << "image rows, prior rows, then tilt and list";
-  const double w = solver.options().pelvis_weight * std::sqrt(double(n));
+  const Eigen::Vector2d w = std::sqrt(double(n)) * Eigen::Vector2d(options.pelvis_weight, options.pelvis_list_weight);
   auto lean = [&](const Eigen::VectorXd& delta) {
-    return Eigen::VectorXd(w * PelvisTiltList(ApplyPoseStep(at, delta).world_from_pelvis.rotation));
+    return Eigen::VectorXd(w.cwiseProduct(PelvisTiltList(ApplyPoseStep(at, delta).world_from_pelvis.rotation)));
   };
   const Eigen::VectorXd zero = Eigen::VectorXd::Zero(kNumPoseParameters);
   const Eigen::MatrixXd numeric =
       test::NumericJacobian(lean, zero, Eigen::VectorXd::Constant(kNumPoseParameters, 1e-6));
   test::ExpectJacobianNear(A.bottomRows(2), numeric, "d(tilt, list)/d(pose step)", 1e-7);
   const Eigen::Vector2d reference = PelvisTiltList(truth.world_from_pelvis.rotation);
-  EXPECT_LT((b.tail<2>() - (w * reference - lean(zero))).norm(), 1e-12);
+  EXPECT_LT((b.tail<2>() - (w.cwiseProduct(reference) - lean(zero))).norm(), 1e-12);
   // Without the prior there are no pelvis rows (the paper's image-only failure case stays so).
   solver.BuildSystem(corr, nullptr, at, &A, &b);
   EXPECT_EQ(A.rows(), 3 * n);
