@@ -1697,8 +1697,7 @@ AnthropometricMeasures SurfaceMeasures(OsimBuild& b) {
   } else {
     b.summary.notes.push_back("body masses missing or implausible: the surface uses 70 kg");
   }
-  std::string why_not;
-  if (!measures.IsValid(&why_not)) ThrowInputError(b.file, "segment lengths give invalid measures for the surface: " + why_not);
+  measures.Validate(b.file + ": segment lengths give invalid measures for the surface");
   return measures;
 }
 

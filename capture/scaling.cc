@@ -48,8 +48,7 @@ void ScalingOptions::Validate() const {
   if (!(body_mass > 10) || body_mass > 300) fail("body_mass", body_mass, "must be in (10, 300] kg");
   if (!std::isfinite(start_time)) fail("start_time", start_time, "must be finite");
   if (!std::isfinite(end_time)) fail("end_time", end_time, "must be finite");
-  std::string error;
-  if (!mesh.IsValid(&error)) ThrowInputError("scaling.mesh", error);
+  mesh.Validate("scaling.mesh");
   functional.Validate();
   static_ik.Validate();
 }
@@ -413,11 +412,9 @@ LegModelDefinition SubjectDefinition(const ScalingInput& in, const StaticFrames&
   measures.height = std::clamp((measures.thigh_length + measures.shank_length + measures.ankle_height) / 0.530, 1.0, 2.3);
   measures.foot_length = std::clamp(foot, 0.5 * 0.152 * measures.height, 1.5 * 0.152 * measures.height);
   measures.mass = options.body_mass;
-  std::string measure_error;
-  if (!measures.IsValid(&measure_error)) {
-    ThrowInputError(in.trial_name, "the static trial gives implausible segment measures: " + measure_error,
-                    "Check the marker set's landmarks and the trial's units");
-  }
+  measures.Validate(in.trial_name +
+                    ": the static trial gives implausible segment measures (check the marker set's landmarks and "
+                    "the trial's units)");
   LegModelDefinition def = GenerateLegModelDefinition(measures, options.mesh);
   def.name = "subject:" + summary->static_trial;
   auto segment_def = [&](const std::string& name) -> SegmentDefinition& {

@@ -3,6 +3,7 @@
 #include <cmath>
 #include <cstdio>
 
+#include "core/error.h"
 #include "core/option_fields.h"
 
 namespace legtrack {
@@ -37,47 +38,68 @@ std::string Metres(double value) {
   return text;
 }
 
-// The likely slip behind a length above its bound.
-std::string SlipHint(double value, double low, double high) {
+// "It looks like centimetres/inches: give metres (...)" when `value` in cm or inches falls within
+// [low, high] m, else "".
+std::string UnitSlip(double value, double low, double high) {
   if (value / 100.0 >= low && value / 100.0 <= high) {
-    return "; it looks like centimetres: give metres (" + Metres(value / 100.0) + ")";
+    return "It looks like centimetres: give metres (" + Metres(value / 100.0) + ")";
   }
   if (value * 0.0254 >= low && value * 0.0254 <= high) {
-    return "; it looks like inches: give metres (" + Metres(value * 0.0254) + ")";
+    return "It looks like inches: give metres (" + Metres(value * 0.0254) + ")";
   }
-  return "; a value in cm or inches, or the wrong measure? Give metres, or leave it out (0) to derive it";
+  return "";
 }
 
-}  // namespace
+// The likely slip behind a length above its bound, as a hint.
+std::string SlipHint(double value, double low, double high) {
+  const std::string slip = UnitSlip(value, low, high);
+  return slip.empty() ? "A value in cm or inches, or the wrong measure? Give metres, or leave it out (0) to derive it"
+                      : slip;
+}
 
-bool AnthropometricMeasures::IsValid(std::string* error) const {
-  auto fail = [&](const std::string& message) {
-    if (error) *error = message;
-    return false;
-  };
-  if (!(height > 0.5 && height < 2.5)) return fail("height must be in (0.5, 2.5) m");
-  if (!(mass > 10.0 && mass < 300.0)) return fail("mass must be in (10, 300) kg");
+// InputError "<where>: AnthropometricMeasures.<field> = <value>: <rule>. <hint>".
+[[noreturn]] void Fail(const std::string& where, const std::string& field_and_value, const std::string& rule,
+                       const std::string& hint = "") {
+  ThrowInputError((where.empty() ? "" : where + ": ") + "AnthropometricMeasures." + field_and_value, rule, hint);
+}
+
+// Height and mass in range, the optional fields 0 or positive.
+void CheckRanges(const AnthropometricMeasures& m, const std::string& where) {
+  if (!(m.height > 0.5 && m.height < 2.5)) {
+    const std::string slip = m.height >= 2.5 ? UnitSlip(m.height, 0.5, 2.5) : "";
+    Fail(where, "height = " + Metres(m.height), "must be in (0.5, 2.5) m",
+         slip.empty() ? "Give the standing height in metres" : slip);
+  }
+  if (!(m.mass > 10.0 && m.mass < 300.0)) {
+    char value[32];
+    std::snprintf(value, sizeof value, "%.4g kg", m.mass);
+    Fail(where, std::string("mass = ") + value, "must be in (10, 300) kg", "Give the body mass in kilograms");
+  }
   const std::pair<const char*, double> optional[] = {
-      {"thigh_length", thigh_length}, {"shank_length", shank_length}, {"ankle_height", ankle_height},
-      {"foot_length", foot_length},   {"foot_breadth", foot_breadth}, {"hip_width", hip_width},
-      {"pelvis_girth", pelvis_girth}, {"thigh_girth", thigh_girth},   {"shank_girth", shank_girth},
+      {"thigh_length", m.thigh_length}, {"shank_length", m.shank_length}, {"ankle_height", m.ankle_height},
+      {"foot_length", m.foot_length},   {"foot_breadth", m.foot_breadth}, {"hip_width", m.hip_width},
+      {"pelvis_girth", m.pelvis_girth}, {"thigh_girth", m.thigh_girth},   {"shank_girth", m.shank_girth},
   };
   for (const auto& [name, value] : optional) {
-    // A length too long for the height gets the plausibility message below (cm or inches?).
+    // A length too long for the height gets the plausibility message of CheckAgainstHeight (cm or inches?).
     const bool girth = std::string(name).find("girth") != std::string::npos;
     if (!(value >= 0.0 && std::isfinite(value) && (value < 3.0 || !girth))) {
-      return fail(std::string(name) + " must be 0 (derived) or a positive length below 3 m");
+      Fail(where, std::string(name) + " = " + Metres(value), "must be 0 (derived) or a positive length below 3 m");
     }
   }
-  const double h = height;
+}
+
+// Each measured length within [0.5, 2] x its proportion of the height.
+void CheckAgainstHeight(const AnthropometricMeasures& m, const std::string& where) {
+  const double h = m.height;
   const struct {
     const char* name;
     double value;
     double proportion;
   } lengths[] = {
-      {"thigh_length", thigh_length, dc::kThighLength},   {"shank_length", shank_length, dc::kShankLength},
-      {"ankle_height", ankle_height, dc::kAnkleHeight},   {"foot_length", foot_length, dc::kFootLength},
-      {"foot_breadth", foot_breadth, dc::kFootBreadth},   {"hip_width", hip_width, kHipCentreFraction * dc::kHipBreadth},
+      {"thigh_length", m.thigh_length, dc::kThighLength}, {"shank_length", m.shank_length, dc::kShankLength},
+      {"ankle_height", m.ankle_height, dc::kAnkleHeight}, {"foot_length", m.foot_length, dc::kFootLength},
+      {"foot_breadth", m.foot_breadth, dc::kFootBreadth}, {"hip_width", m.hip_width, kHipCentreFraction * dc::kHipBreadth},
   };
   for (const auto& l : lengths) {
     if (l.value == 0.0) continue;
@@ -85,32 +107,48 @@ bool AnthropometricMeasures::IsValid(std::string* error) const {
     if (l.value < low || l.value > high) {
       char rule[160];
       std::snprintf(rule, sizeof rule, "[%g, %g] x %.4g x height %.4g m", kLowFactor, kHighFactor, l.proportion, h);
-      return fail(std::string(l.name) + " = " + Metres(l.value) + " is " + (l.value < low ? "below " : "above ") +
-                  Metres(l.value < low ? low : high) + ", implausible for the height (expected " + Metres(low) +
-                  " to " + Metres(high) + ": " + rule + ", Drillis & Contini proportions)" +
-                  (l.value > high ? SlipHint(l.value, low, high) : "; check the measure (metres)"));
+      Fail(where, std::string(l.name) + " = " + Metres(l.value),
+           std::string(l.value < low ? "below " : "above ") + Metres(l.value < low ? low : high) +
+               ", implausible for the height (expected " + Metres(low) + " to " + Metres(high) + ": " + rule +
+               ", Drillis & Contini proportions)",
+           l.value > high ? SlipHint(l.value, low, high) : "Check the measure (metres)");
     }
   }
-  {
-    const AnthropometricMeasures r = Resolved();
-    const double hip_height = r.thigh_length + r.shank_length + r.ankle_height;
-    const double low = kHipHeightLowFactor * dc::kHipHeight * h, high = kHipHeightHighFactor * dc::kHipHeight * h;
-    if (hip_height < low || hip_height > high) {
-      return fail("thigh_length + shank_length + ankle_height = " + Metres(hip_height) + " (the hip height; " +
-                  "derived ones at their proportion of the height) is " + (hip_height < low ? "below " : "above ") +
-                  Metres(hip_height < low ? low : high) + ", implausible for the height " + Metres(h) +
-                  " (expected " + Metres(low) + " to " + Metres(high) + ": [0.7, 1.3] x 0.530 x height)" +
-                  "; check the segment lengths, or the height");
-    }
-    if (r.foot_breadth >= r.foot_length) {
-      return fail("foot_breadth " + Metres(r.foot_breadth) + " is not below foot_length " + Metres(r.foot_length) +
-                  " (derived ones at their proportion of the height); were the two swapped?");
-    }
+}
+
+// The measures against each other (derived ones at their proportion of the height): the hip height
+// they add up to, the foot's breadth against its length, the girths.
+void CheckAgainstEachOther(const AnthropometricMeasures& m, const std::string& where) {
+  const AnthropometricMeasures r = m.Resolved();
+  const double h = m.height;
+  const double hip_height = r.thigh_length + r.shank_length + r.ankle_height;
+  const double low = kHipHeightLowFactor * dc::kHipHeight * h, high = kHipHeightHighFactor * dc::kHipHeight * h;
+  if (hip_height < low || hip_height > high) {
+    Fail(where, "thigh_length + shank_length + ankle_height = " + Metres(hip_height),
+         std::string("the hip height (derived ones at their proportion of the height) is ") +
+             (hip_height < low ? "below " : "above ") + Metres(hip_height < low ? low : high) +
+             ", implausible for the height " + Metres(h) + " (expected " + Metres(low) + " to " + Metres(high) +
+             ": [0.7, 1.3] x 0.530 x height)",
+         "Check the segment lengths, or the height");
   }
-  if (thigh_girth > 0 && pelvis_girth > 0 && thigh_girth >= pelvis_girth) {
-    return fail("thigh_girth must be smaller than pelvis_girth");
+  if (r.foot_breadth >= r.foot_length) {
+    Fail(where, "foot_breadth = " + Metres(r.foot_breadth),
+         "must be below foot_length: foot_breadth " + Metres(r.foot_breadth) + " is not below foot_length " +
+             Metres(r.foot_length) + " (derived ones at their proportion of the height)",
+         "Were the two swapped?");
   }
-  return true;
+  if (m.thigh_girth > 0 && m.pelvis_girth > 0 && m.thigh_girth >= m.pelvis_girth) {
+    Fail(where, "thigh_girth = " + Metres(m.thigh_girth),
+         "must be smaller than pelvis_girth (" + Metres(m.pelvis_girth) + ")");
+  }
+}
+
+}  // namespace
+
+void AnthropometricMeasures::Validate(const std::string& where) const {
+  CheckRanges(*this, where);
+  CheckAgainstHeight(*this, where);
+  CheckAgainstEachOther(*this, where);
 }
 
 AnthropometricMeasures AnthropometricMeasures::Resolved() const {

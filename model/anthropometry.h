@@ -61,12 +61,13 @@ struct AnthropometricMeasures {
   // Maximum calf circumference, m (0: 0.37 m scaled).
   double shank_girth = 0.0;
 
-  // False with a message naming the field and the rule when a value is out of range, including a
-  // measured length implausible for the height: each within [0.5, 2] x its Drillis & Contini
-  // proportion of the height, the hip height (thigh + shank + ankle height) within [0.7, 1.3] x
-  // 0.530 x height, foot breadth below foot length (see anthropometry.cc).
-  bool IsValid(std::string* error) const;
-  // Every derived field filled in (all positive). Requires IsValid().
+  // Throws InputError "<where>: AnthropometricMeasures.<field> = <value>: <rule>" (no "<where>: "
+  // when empty; e.g. a file:line:column) for the first value out of range, including a measured
+  // length implausible for the height: each within [0.5, 2] x its Drillis & Contini proportion of the
+  // height, the hip height (thigh + shank + ankle height) within [0.7, 1.3] x 0.530 x height, foot
+  // breadth below foot length (see anthropometry.cc). A length that reads as cm or inches says so.
+  void Validate(const std::string& where = "") const;
+  // Every derived field filled in (all positive). Requires valid measures (Validate()).
   AnthropometricMeasures Resolved() const;
 
   friend bool operator==(const AnthropometricMeasures&, const AnthropometricMeasures&) = default;

@@ -111,18 +111,17 @@ struct LegSide {
 
 }  // namespace
 
-bool MeshGeneratorOptions::IsValid(std::string* error) const {
-  auto fail = [&](const std::string& message) {
-    if (error) *error = message;
-    return false;
+void MeshGeneratorOptions::Validate(const std::string& where) const {
+  auto fail = [&](const std::string& field, int value, const std::string& rule) {
+    ThrowInputError((where.empty() ? "" : where + ": ") + "MeshGeneratorOptions." + field + " = " + std::to_string(value),
+                    rule);
   };
-  if (points_around < 6 || points_around > 256) return fail("points_around must be in [6, 256]");
+  if (points_around < 6 || points_around > 256) fail("points_around", points_around, "must be in [6, 256]");
   const std::pair<const char*, int> rings[] = {
       {"pelvis_rings", pelvis_rings}, {"thigh_rings", thigh_rings}, {"shank_rings", shank_rings}, {"foot_rings", foot_rings}};
   for (const auto& [name, value] : rings) {
-    if (value < 3 || value > 200) return fail(std::string(name) + " must be in [3, 200]");
+    if (value < 3 || value > 200) fail(name, value, "must be in [3, 200]");
   }
-  return true;
 }
 
 void VisitFields(MeshGeneratorOptions& m, OptionVisitor& v) {
@@ -135,9 +134,8 @@ void VisitFields(MeshGeneratorOptions& m, OptionVisitor& v) {
 
 LegModelDefinition GenerateLegModelDefinition(const AnthropometricMeasures& input,
                                               const MeshGeneratorOptions& options) {
-  std::string error;
-  if (!input.IsValid(&error)) ThrowInputError("anthropometric measures", error);
-  if (!options.IsValid(&error)) ThrowInputError("mesh generator options", error);
+  input.Validate();
+  options.Validate();
   const AnthropometricMeasures m = input.Resolved();
   const double h_scale = m.height / 1.75;  // for the few absolute offsets below
   const double w = m.hip_width, lt = m.thigh_length, ls = m.shank_length, ha = m.ankle_height;

@@ -47,8 +47,9 @@ struct MeshGeneratorOptions {
   int shank_rings = 12;
   int foot_rings = 10;
 
-  // False with a message naming the field when a value is out of range.
-  bool IsValid(std::string* error) const;
+  // Throws InputError "<where>: MeshGeneratorOptions.<field> = <value>: <rule>" (no "<where>: " when
+  // empty) for the first value out of range.
+  void Validate(const std::string& where = "") const;
 };
 
 class OptionVisitor;

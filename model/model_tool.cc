@@ -25,12 +25,8 @@
 
 namespace legtrack {
 
-bool PosedMeshOptions::IsValid(std::string* error) const {
-  if (every < 1) {
-    if (error) *error = "every must be at least 1";
-    return false;
-  }
-  return true;
+void PosedMeshOptions::Validate() const {
+  if (every < 1) ThrowInputError("PosedMeshOptions.every = " + std::to_string(every), "must be at least 1");
 }
 
 namespace {
@@ -128,17 +124,15 @@ bool IsPoseFolderOfAnEarlierVersion(const std::filesystem::path& dir) {
 
 }  // namespace
 
-bool PoseFolderOptions::IsValid(std::string* error) const {
-  if (!meshes.IsValid(error)) return false;
-  if (picture && !picture_options.IsValid(error)) return false;
-  return true;
+void PoseFolderOptions::Validate() const {
+  meshes.Validate();
+  if (picture) picture_options.Validate();
 }
 
 std::vector<std::filesystem::path> WritePoseFolder(const LegModel& model, const Motion& motion,
                                                    const std::filesystem::path& out_dir,
                                                    const PoseFolderOptions& options) {
-  std::string error;
-  if (!options.IsValid(&error)) ThrowInputError("pose options", error);
+  options.Validate();
   if (motion.NumFrames() == 0) ThrowInputError(out_dir.string(), "the motion has no frames to pose");
   CheckPoseFolderFits(model, motion, out_dir, options.meshes);
   // Staged as a whole: a failed or killed run leaves no frames under out_dir, and a rerun replaces an
@@ -237,9 +231,7 @@ std::vector<std::filesystem::path> PoseModel(const std::filesystem::path& model_
                                              const PoseCommandOptions& options) {
   // Every option validated before anything is read or written.
   PoseFolderOptions folder = options.folder;
-  std::string error;
-  if (folder.picture && !folder.picture_options.IsValid(&error)) ThrowInputError("--picture-poses", error);
-  if (!folder.IsValid(&error)) ThrowInputError("legtrack-model pose", error);
+  folder.Validate();
   MotionOptions generator = options.generator;
   if (!options.motion.empty()) {
     if (!pose_csv.empty()) ThrowInputError("legtrack-model pose", "give the motion with --pose-csv FILE or --motion, not both");
@@ -260,16 +252,14 @@ std::vector<std::filesystem::path> PoseModel(const std::filesystem::path& model_
   return WritePoseFolder(model, motion, out_dir, folder);
 }
 
-bool PosePictureOptions::IsValid(std::string* error) const {
-  auto fail = [&](const std::string& e) {
-    if (error) *error = e;
-    return false;
+void PosePictureOptions::Validate() const {
+  auto fail = [](const std::string& field, int value, const std::string& rule) {
+    ThrowInputError("PosePictureOptions." + field + " = " + std::to_string(value), rule);
   };
-  if (num_poses < 1 || num_poses > 64) return fail("num_poses must be in [1, 64]");
-  if (panel_width < 16 || panel_width > 4096 || panel_height < 16 || panel_height > 4096)
-    return fail("panel_width and panel_height must be in [16, 4096]");
-  if (supersample < 1 || supersample > 8) return fail("supersample must be in [1, 8]");
-  return true;
+  if (num_poses < 1 || num_poses > 64) fail("num_poses", num_poses, "must be in [1, 64] (the poses drawn in poses.png, --picture-poses)");
+  if (panel_width < 16 || panel_width > 4096) fail("panel_width", panel_width, "must be in [16, 4096] px");
+  if (panel_height < 16 || panel_height > 4096) fail("panel_height", panel_height, "must be in [16, 4096] px");
+  if (supersample < 1 || supersample > 8) fail("supersample", supersample, "must be in [1, 8]");
 }
 
 namespace {
@@ -305,8 +295,7 @@ ImageU8 StackUnder(const ImageU8& top, const ImageU8& bottom, Bgr8 background) {
 
 void WritePosePicture(const LegModel& model, const Motion& motion, const std::filesystem::path& png_path,
                       const PosePictureOptions& options) {
-  std::string error;
-  if (!options.IsValid(&error)) ThrowInputError("pose picture options", error);
+  options.Validate();
   if (motion.NumFrames() == 0) ThrowInputError(png_path.string(), "no frames to draw");
   const int n = std::min<int>(options.num_poses, static_cast<int>(motion.NumFrames()));
   LegState state(model);

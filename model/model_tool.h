@@ -23,7 +23,8 @@ struct PosedMeshOptions {
   // PLY encoding of the meshes. Binary is ~3x smaller and faster to write.
   PlyEncoding encoding = PlyEncoding::kBinary;
 
-  bool IsValid(std::string* error) const;
+  // Throws InputError "<Struct>.<field> = <value>: <rule>" for the first value out of range.
+  void Validate() const;
 };
 void VisitFields(PosedMeshOptions& options, OptionVisitor& visit);
 
@@ -88,7 +89,8 @@ struct PosePictureOptions {
   // pelvis, and which row is which view; widened to the legend at sizes narrower than it.
   bool legend = true;
 
-  bool IsValid(std::string* error) const;
+  // Throws InputError "<Struct>.<field> = <value>: <rule>" for the first value out of range.
+  void Validate() const;
 };
 void VisitFields(PosePictureOptions& options, OptionVisitor& visit);
 
@@ -101,7 +103,8 @@ struct PoseFolderOptions {
   bool picture = true;
   PosePictureOptions picture_options;
 
-  bool IsValid(std::string* error) const;
+  // meshes.Validate(), and picture_options.Validate() when picture (InputError naming the field).
+  void Validate() const;
 };
 void VisitFields(PoseFolderOptions& options, OptionVisitor& visit);
 

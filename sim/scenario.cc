@@ -43,6 +43,17 @@ std::string Bad(const std::string& field, int value, const std::string& rule) {
   return Bad(field, std::to_string(value), rule);
 }
 bool Finite(double v) { return std::isfinite(v); }
+// The message of a model options struct's Validate(where) (it throws), "" when valid: this
+// Validate reports its problems as text.
+template <typename Options>
+std::string ProblemOf(const Options& options, const std::string& where) {
+  try {
+    options.Validate(where);
+  } catch (const InputError& e) {
+    return e.what();
+  }
+  return "";
+}
 
 // ---- reading helpers --------------------------------------------------------------------------
 
@@ -272,9 +283,10 @@ std::string ScenarioOptions::Validate() const {
       return q == std::string::npos ? e : "scenario option 'rig.ring." + e.substr(q + 1);
     }
   }
-  std::string e;
-  if (!subject.measures.IsValid(&e)) return "scenario option 'subject.anthropometry': " + e;
-  if (!subject.mesh.IsValid(&e)) return "scenario option 'subject.mesh': " + e;
+  std::string e = ProblemOf(subject.measures, "scenario option 'subject.anthropometry'");
+  if (!e.empty()) return e;
+  e = ProblemOf(subject.mesh, "scenario option 'subject.mesh'");
+  if (!e.empty()) return e;
   for (const auto& [key, rgb] : {std::pair{"subject.suit_rgb", subject.suit_rgb}, std::pair{"subject.top_rgb", subject.top_rgb},
                                  std::pair{"subject.skin_rgb", subject.skin_rgb}}) {
     for (int c : rgb) {
@@ -434,13 +446,11 @@ ScenarioOptions ParseScenario(const std::string& text, const std::string& name, 
     sections.Add("subject", subject);
     SubjectOptions& o = s.subject;
     Read(subject, "name", &o.name);
-    std::string e;
+    // Validated at their mapping's position.
     if (const auto a = ReadSection(subject, "anthropometry", "subject.anthropometry", &sections, &o.measures)) {
-      if (!o.measures.IsValid(&e)) a->Fail("", e);
+      o.measures.Validate(a->Where());
     }
-    if (const auto mesh = ReadSection(subject, "mesh", "subject.mesh", &sections, &o.mesh)) {
-      if (!o.mesh.IsValid(&e)) mesh->Fail("", e);
-    }
+    if (const auto mesh = ReadSection(subject, "mesh", "subject.mesh", &sections, &o.mesh)) o.mesh.Validate(mesh->Where());
     Read(subject, "upper_body", &o.upper_body);
     Read(subject, "suit_rgb", &o.suit_rgb);
     Read(subject, "top_rgb", &o.top_rgb);

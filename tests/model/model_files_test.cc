@@ -105,9 +105,17 @@ TEST(ModelGenerator, InvalidMeasuresAndOptionsNameTheField) {
   MeshGeneratorOptions o;
   o.points_around = 2;
   EXPECT_THAT(ErrorOf([&] { GenerateLegModel(AnthropometricMeasures{}, o); }), HasSubstr("points_around"));
-  std::string error;
-  EXPECT_TRUE(MeshGeneratorOptions{}.IsValid(&error)) << error;
-  EXPECT_TRUE(AnthropometricMeasures{}.IsValid(&error)) << error;
+  EXPECT_EQ(ErrorOf([] { MeshGeneratorOptions{}.Validate(); }), "(no error)");
+  EXPECT_EQ(ErrorOf([] { AnthropometricMeasures{}.Validate(); }), "(no error)");
+  // The house format, "<Struct>.<field> = <value>: <rule>", after the caller's `where` when given.
+  EXPECT_EQ(ErrorOf([&] { o.Validate(); }), "MeshGeneratorOptions.points_around = 2: must be in [6, 256]");
+  EXPECT_EQ(ErrorOf([&] { o.Validate("model.yaml:4:3"); }),
+            "model.yaml:4:3: MeshGeneratorOptions.points_around = 2: must be in [6, 256]");
+  m.shank_length = 0;
+  m.height = 166;
+  EXPECT_EQ(ErrorOf([&] { m.Validate("s.yaml:2:9"); }),
+            "s.yaml:2:9: AnthropometricMeasures.height = 166 m: must be in (0.5, 2.5) m. It looks like centimetres: "
+            "give metres (1.66 m)");
 }
 
 // Each plausibility bound of a measured length against the height (anthropometry.cc): the error
@@ -118,8 +126,8 @@ TEST(Anthropometry, MeasuresImplausibleForTheHeightAreRejectedNamingFieldValueAn
     m.height = 1.7;
     m.mass = 65;
     change(m);
-    std::string error;
-    return m.IsValid(&error) ? std::string("valid") : error;
+    const std::string error = ErrorOf([&] { m.Validate(); });
+    return error == "(no error)" ? std::string("valid") : error;
   };
   using M = AnthropometricMeasures;
   // Upper bounds, 2 x the proportion (the four bad-input cases, then the others).

@@ -46,13 +46,23 @@ std::vector<std::string> AnglesHeader() {
 }
 
 TEST(ModelTool, DefaultOptionsValidateAndBadOnesAreNamed) {
-  std::string error;
-  EXPECT_TRUE(PosedMeshOptions{}.IsValid(&error)) << error;
-  EXPECT_TRUE(PosePictureOptions{}.IsValid(&error)) << error;
+  EXPECT_EQ(ErrorOf([] { PosedMeshOptions{}.Validate(); }), "(no error)");
+  EXPECT_EQ(ErrorOf([] { PosePictureOptions{}.Validate(); }), "(no error)");
+  EXPECT_EQ(ErrorOf([] { PoseFolderOptions{}.Validate(); }), "(no error)");
   PosePictureOptions bad;
   bad.num_poses = 0;
-  EXPECT_FALSE(bad.IsValid(&error));
+  const std::string error = ErrorOf([&] { bad.Validate(); });
+  EXPECT_NE(error, "(no error)");
   EXPECT_THAT(error, HasSubstr("num_poses"));
+  EXPECT_EQ(error, "PosePictureOptions.num_poses = 0: must be in [1, 64] (the poses drawn in poses.png, --picture-poses)");
+  // The folder's options check the picture's only when it is drawn.
+  PoseFolderOptions folder;
+  folder.picture_options = bad;
+  EXPECT_EQ(ErrorOf([&] { folder.Validate(); }), error);
+  folder.picture = false;
+  EXPECT_EQ(ErrorOf([&] { folder.Validate(); }), "(no error)");
+  folder.meshes.every = 0;
+  EXPECT_EQ(ErrorOf([&] { folder.Validate(); }), "PosedMeshOptions.every = 0: must be at least 1");
 }
 
 // Parses `args` over `options` as the tool's main does (tests/option_flags.h).
@@ -149,10 +159,11 @@ TEST(ModelTool, PoseModelChecksTheMotionAndOptionsBeforeReadingAnything) {
   options.motion = "walking";
   EXPECT_THAT(pose(dir / "a.csv"), HasSubstr("not both"));
   options.folder.picture_options.num_poses = 0;
-  EXPECT_THAT(pose({}), HasSubstr("--picture-poses: num_poses must be in [1, 64]"));
+  EXPECT_THAT(pose({}), HasSubstr("PosePictureOptions.num_poses = 0: must be in [1, 64]"));
+  EXPECT_THAT(pose({}), HasSubstr("--picture-poses"));
   options.folder.picture_options.num_poses = 8;
   options.folder.meshes.every = 0;
-  EXPECT_THAT(pose({}), HasSubstr("every must be at least 1"));
+  EXPECT_THAT(pose({}), HasSubstr("PosedMeshOptions.every = 0: must be at least 1"));
   options.folder.meshes.every = 1;
   EXPECT_THAT(pose({}), HasSubstr((dir / "none.yaml").string()));  // all checked: the model is read
   EXPECT_FALSE(fs::exists(dir / "out"));
@@ -455,7 +466,9 @@ TEST(ModelTool, TheToolValidatesBeforeWritingAndAFullDiskLeavesNothing) {
   EXPECT_EQ(run("pose --model " + (dir / "m.yaml").string() + " --motion walking --cycles 1 --picture-poses 0 --out " +
                 (dir / "p").string()),
             kExitInputError);
-  EXPECT_THAT(ReadFileToString(dir / "stderr.txt"), HasSubstr("--picture-poses: num_poses must be in [1, 64]"));
+  EXPECT_THAT(ReadFileToString(dir / "stderr.txt"),
+              HasSubstr("PosePictureOptions.num_poses = 0: must be in [1, 64] (the poses drawn in poses.png, "
+                        "--picture-poses)"));
   EXPECT_FALSE(fs::exists(dir / "p"));
   EXPECT_FALSE(fs::exists(dir / "p.partial"));
   // A model path ending in .ply aborted (a check failure); a folder at --out wrote the mesh first.

@@ -585,6 +585,26 @@ TEST(Simulate, ImpossibleDisturbanceFractionIsNamedWithItsLine) {
   EXPECT_NE(camera_error.find("cam1, cam2"), std::string::npos) << camera_error;
 }
 
+// The subject's measures and mesh options: named at their mapping's line and column, with the
+// struct's field, its value and the rule (model/anthropometry.h, model/model_generator.h Validate);
+// the same through ScenarioOptions::Validate, under the scenario's key.
+TEST(Simulate, BadSubjectMeasuresAndMeshAreNamedAtTheirLine) {
+  const std::string measures =
+      ErrorOf([&] { ParseScenario("preset: small\nsubject:\n  anthropometry: {height: 166, mass: 60}\n", "s.yaml"); });
+  EXPECT_EQ(measures.rfind("s.yaml:3:", 0), 0u) << measures;
+  EXPECT_THAT(measures, ::testing::HasSubstr("(key 'subject.anthropometry'): AnthropometricMeasures.height = 166 m: "
+                                             "must be in (0.5, 2.5) m. It looks like centimetres: give metres (1.66 m)"));
+  const std::string mesh = ErrorOf([&] { ParseScenario("preset: small\nsubject:\n\n  mesh: {points_around: 2}\n", "s.yaml"); });
+  EXPECT_EQ(mesh.rfind("s.yaml:4:", 0), 0u) << mesh;
+  EXPECT_THAT(mesh, ::testing::HasSubstr("(key 'subject.mesh'): MeshGeneratorOptions.points_around = 2: must be in [6, 256]"));
+  ScenarioOptions s = TinyScenario(2);
+  s.subject.mesh.thigh_rings = 1;
+  EXPECT_EQ(s.Validate(), "scenario option 'subject.mesh': MeshGeneratorOptions.thigh_rings = 1: must be in [3, 200]");
+  s = TinyScenario(2);
+  s.subject.measures.mass = 5;
+  EXPECT_THAT(s.Validate(), ::testing::HasSubstr("scenario option 'subject.anthropometry': AnthropometricMeasures.mass = 5 kg"));
+}
+
 TEST(Simulate, ScenarioYamlRoundTripsAndPresetsValidate) {
   for (const std::string& name : ScenarioPresetNames()) {
     const ScenarioOptions s = ScenarioForPreset(StringToScenarioPreset(name));
