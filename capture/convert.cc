@@ -38,20 +38,29 @@ std::string LumbarChoice::BriefReport() const {
 }
 
 void ConvertOptions::Validate() const {
-  if (out_dir.empty()) ThrowInputError("convert.out_dir", "an output folder is required (--out DIR)");
+  if (out_dir.empty()) {
+    ThrowInputError("convert.out_dir = \"\"", "an output folder is required",
+                    "Name the folder the angles, marker errors, pictures and prior go to (legtrack-convert --out DIR)");
+  }
   scaling.Validate();
   ik.Validate();
   training.Validate();
   kernel_width.Validate();
+  if (sigma_rule == SigmaRule::kFixed) {
+    ThrowInputError("convert.sigma_rule = " + SigmaRuleToString(sigma_rule), "a fixed sigma is not offered here",
+                    "Use legtrack-prior build --sigma-rule fixed on training.csv");
+  }
   if (reference_model != "auto" &&
       std::none_of(SourceModelTable().begin(), SourceModelTable().end(),
                    [&](const SourceModel& m) { return m.name == reference_model; })) {
     std::vector<std::string> known = {"auto"};
     for (const SourceModel& m : SourceModelTable()) known.push_back(m.name);
-    ThrowInputError("convert.reference_model (--reference-model)", "'" + reference_model + "' is unknown",
-                    "Known: " + Join(known));
+    ThrowInputError("convert.reference_model = '" + reference_model + "'",
+                    "unknown knee-sign model of the references (--reference-model)", "Known: " + Join(known));
   }
-  if (sigma_rule == SigmaRule::kFixed) ThrowInputError("convert.sigma_rule", "fixed sigma is not offered here", "Use legtrack-prior build --sigma-rule fixed on training.csv");
+  for (const std::string& name : added_set_markers) {
+    if (Trim(name).empty()) ThrowInputError("convert.added_set_markers = '" + name + "'", "a marker name is empty");
+  }
 }
 
 void VisitFields(ConvertOptions& o, OptionVisitor& v) {

@@ -158,7 +158,10 @@ struct ConvertOptions {
   // Encodes a chart as PNG bytes, for the per-trial pictures; empty (default) = no pictures. The
   // library does not link OpenCV: legtrack-convert passes render/chart.h LineChartPng.
   std::function<std::string(const LineChart&)> chart_png;
-  // Throws InputError naming the first invalid field.
+  // Throws InputError "convert.<field> = <value>: <rule>" for the first invalid field (out_dir empty,
+  // sigma_rule fixed, an unknown reference_model, an empty added_set_markers name), or its section's
+  // (scaling, ik, training, kernel_width: their own Validate). Called by RunConvert before anything is
+  // read.
   void Validate() const;
 };
 

@@ -5,6 +5,7 @@
 #include <limits>
 #include <string>
 
+#include "capture/convert.h"
 #include "capture/functional_joint.h"
 #include "capture/inverse_kinematics.h"
 #include "capture/joint_fit.h"
@@ -33,6 +34,9 @@ TEST(CaptureOptions, DefaultsValidate) {
   EXPECT_EQ(ErrorOfValidate(MarkerFilterOptions{}), "(no error)");
   EXPECT_EQ(ErrorOfValidate(GapOutlierOptions{}), "(no error)");
   EXPECT_EQ(ErrorOfValidate(OsimReadOptions{}), "(no error)");
+  ConvertOptions convert;
+  convert.out_dir = "out";
+  EXPECT_EQ(ErrorOfValidate(convert), "(no error)");
 }
 
 TEST(CaptureOptions, ValidateNamesTheFieldItsValueAndTheRule) {
@@ -69,6 +73,31 @@ TEST(CaptureOptions, ValidateNamesTheFieldItsValueAndTheRule) {
   osim = {};
   osim.joints[0].sign = 2;
   EXPECT_EQ(ErrorOfValidate(osim), "osim.joints['" + osim.joints[0].joint + "'].sign = 2: must be -1, 0 or +1");
+}
+
+// ConvertOptions: its own fields, then its sections' messages unchanged.
+TEST(CaptureOptions, ConvertValidateNamesTheFieldItsValueAndTheRule) {
+  ConvertOptions convert;
+  EXPECT_EQ(ErrorOfValidate(convert).rfind("convert.out_dir = \"\": an output folder is required. ", 0), 0u);
+  convert.out_dir = "out";
+  convert.reference_model = "gait9999";
+  const std::string reference = ErrorOfValidate(convert);
+  EXPECT_EQ(reference.rfind("convert.reference_model = 'gait9999': unknown knee-sign model of the references "
+                            "(--reference-model). Known: auto, gait2354",
+                            0),
+            0u)
+      << reference;
+  convert.reference_model = "auto";
+  convert.sigma_rule = SigmaRule::kFixed;
+  EXPECT_EQ(ErrorOfValidate(convert),
+            "convert.sigma_rule = fixed: a fixed sigma is not offered here. Use legtrack-prior build --sigma-rule fixed "
+            "on training.csv");
+  convert.sigma_rule = SigmaRule::kMaxNearestNeighbor;
+  convert.added_set_markers = {"C7", " "};
+  EXPECT_EQ(ErrorOfValidate(convert), "convert.added_set_markers = ' ': a marker name is empty");
+  convert.added_set_markers.clear();
+  convert.scaling.knee_width = 0.5;
+  EXPECT_EQ(ErrorOfValidate(convert), "scaling.knee_width = 0.5: must be in (0, 0.3] m");
 }
 
 }  // namespace
