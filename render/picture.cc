@@ -2,6 +2,8 @@
 
 #include <algorithm>
 #include <cmath>
+#include <sstream>
+#include <string>
 
 #include "core/error.h"
 
@@ -54,14 +56,23 @@ LookAtView FramingView(const std::vector<TriMesh>& meshes, const Eigen::Vector3d
   return view;
 }
 
+void PictureOptions::Validate() const {
+  if (supersample < 1 || supersample > 8) {
+    ThrowInputError("PictureOptions.supersample = " + std::to_string(supersample), "must be in [1, 8]");
+  }
+  if (!(near > 0.0) || !std::isfinite(near)) {
+    std::ostringstream where;
+    where << "PictureOptions.near = " << near;
+    ThrowInputError(where.str(), "must be a finite depth > 0 (metres)");
+  }
+}
+
 ImageU8 RenderPicture(const std::vector<TriMesh>& meshes, const LookAtView& view, const PictureOptions& options) {
   if (view.width <= 0 || view.height <= 0) ThrowInputError("LookAtView", "picture size must be positive");
   if (!(view.vertical_fov > 0.0 && view.vertical_fov < 3.14)) {
     ThrowInputError("LookAtView", "vertical_fov = " + std::to_string(view.vertical_fov) + " rad, expected (0, pi)");
   }
-  if (options.supersample < 1 || options.supersample > 8) {
-    ThrowInputError("PictureOptions", "supersample = " + std::to_string(options.supersample) + ", expected [1, 8]");
-  }
+  options.Validate();
   const int ss = options.supersample;
   const int w = view.width * ss, h = view.height * ss;
   const Rigid3d cam_from_world = view.CamFromWorld();

@@ -47,6 +47,10 @@ struct PictureOptions {
   // Smooth shading from area-weighted vertex normals (true) or flat shading per triangle (false).
   bool smooth_normals = true;
   double near = 0.01;  // metres; triangles closer to the eye are skipped (see render/rasterizer.h)
+
+  // Throws InputError "PictureOptions.<field> = <value>: <rule>" for supersample or near out of range
+  // (the shading: RasterOptions::Validate). RenderPicture calls it.
+  void Validate() const;
 };
 
 // Shaded picture of `meshes` (vertices in world, metres) seen from `view`; every mesh keeps its

@@ -613,9 +613,12 @@ double GaussianAt(uint64_t key, uint64_t index) {
   return std::sqrt(-2.0 * std::log(u1)) * std::cos(2.0 * std::numbers::pi * u2);
 }
 
-void CheckOptions(const TexturedRenderOptions& options) {
-  const std::string problem = options.Validate();
-  if (!problem.empty()) ThrowInputError("textured render options", problem);
+// InputError "<struct>.<field> = <value>: <rule>".
+template <typename Value>
+[[noreturn]] void FailField(const char* field, const Value& value, const std::string& rule) {
+  std::ostringstream where;
+  where << field << " = " << value;
+  ThrowInputError(where.str(), rule);
 }
 
 std::string Describe(const Eigen::Vector3d& p) {
@@ -633,32 +636,46 @@ double BackgroundOptions::Intensity(const Eigen::Vector3d& direction_in_world) c
   return s >= 0.0 ? horizon + (zenith - horizon) * s : horizon + (nadir - horizon) * (-s);
 }
 
-std::string TexturedRenderOptions::Validate() const {
-  std::ostringstream s;
+void TexturedRenderOptions::Validate() const {
   if (samples_per_axis < 1 || samples_per_axis > 16) {
-    s << "samples_per_axis = " << samples_per_axis << ": must be in [1, 16]";
-  } else if (!(near > 0.0) || !std::isfinite(near)) {
-    s << "near = " << near << ": must be finite and > 0";
-  } else if (!(coplanar_tolerance >= 0.0 && coplanar_tolerance <= 1e-3)) {
-    s << "coplanar_tolerance = " << coplanar_tolerance << ": must be in [0, 1e-3]";
-  } else if (!(planarity_tolerance >= 0.0 && planarity_tolerance <= 0.1)) {
-    s << "planarity_tolerance = " << planarity_tolerance << ": must be in [0, 0.1]";
-  } else if (!(blur_sigma >= 0.0 && blur_sigma <= 10.0)) {
-    s << "blur_sigma = " << blur_sigma << ": must be in [0, 10] pixels";
-  } else if (!(gain >= 0.0) || !std::isfinite(gain)) {
-    s << "gain = " << gain << ": must be finite and >= 0";
-  } else if (!std::isfinite(offset)) {
-    s << "offset = " << offset << ": must be finite";
-  } else if (!(gamma > 0.0 && gamma <= 10.0)) {
-    s << "gamma = " << gamma << ": must be in (0, 10]";
-  } else if (!(noise_sigma >= 0.0) || !std::isfinite(noise_sigma)) {
-    s << "noise_sigma = " << noise_sigma << ": must be finite and >= 0 (gray levels)";
-  } else if (num_threads < 1) {
-    s << "num_threads = " << num_threads << ": must be >= 1";
+    FailField("TexturedRenderOptions.samples_per_axis", samples_per_axis, "must be in [1, 16]");
   }
-  return s.str();
+  if (!(near > 0.0) || !std::isfinite(near)) FailField("TexturedRenderOptions.near", near, "must be finite and > 0");
+  if (!(coplanar_tolerance >= 0.0 && coplanar_tolerance <= 1e-3)) {
+    FailField("TexturedRenderOptions.coplanar_tolerance", coplanar_tolerance, "must be in [0, 1e-3]");
+  }
+  if (!(planarity_tolerance >= 0.0 && planarity_tolerance <= 0.1)) {
+    FailField("TexturedRenderOptions.planarity_tolerance", planarity_tolerance, "must be in [0, 0.1]");
+  }
+  if (!(blur_sigma >= 0.0 && blur_sigma <= 10.0)) {
+    FailField("TexturedRenderOptions.blur_sigma", blur_sigma, "must be in [0, 10] pixels");
+  }
+  if (!(gain >= 0.0) || !std::isfinite(gain)) FailField("TexturedRenderOptions.gain", gain, "must be finite and >= 0");
+  if (!std::isfinite(offset)) FailField("TexturedRenderOptions.offset", offset, "must be finite");
+  if (!(gamma > 0.0 && gamma <= 10.0)) FailField("TexturedRenderOptions.gamma", gamma, "must be in (0, 10]");
+  if (!(noise_sigma >= 0.0) || !std::isfinite(noise_sigma)) {
+    FailField("TexturedRenderOptions.noise_sigma", noise_sigma, "must be finite and >= 0 (gray levels)");
+  }
+  if (num_threads < 1) FailField("TexturedRenderOptions.num_threads", num_threads, "must be >= 1");
 }
 
+void FloorOptions::Validate() const {
+  if (!enabled) return;
+  if (!(texel_size > 0.0) || !std::isfinite(texel_size)) {
+    FailField("FloorOptions.texel_size", texel_size, "must be finite and > 0 (metres)");
+  }
+  if (!texture.empty() && texture.data.size() != static_cast<size_t>(texture.width) * texture.height) {
+    FailField("FloorOptions.texture", std::to_string(texture.width) + " x " + std::to_string(texture.height),
+              "its size does not match its data (" + std::to_string(texture.data.size()) + " texels)");
+  }
+}
+
+void BackgroundOptions::Validate() const {
+  for (const auto& [field, v] : {std::pair{"BackgroundOptions.zenith", zenith}, std::pair{"BackgroundOptions.horizon", horizon},
+                                 std::pair{"BackgroundOptions.nadir", nadir}}) {
+    if (!(v >= 0.0 && v <= 1.0)) FailField(field, v, "an intensity must be in [0, 1]");
+  }
+}
 
 void ValidateTexturedScene(const TexturedScene& scene, const TexturedRenderOptions& options) {
   for (size_t q = 0; q < scene.quads.size(); ++q) {
@@ -709,32 +726,17 @@ void ValidateTexturedScene(const TexturedScene& scene, const TexturedRenderOptio
                       "list the corners in order around the quad");
     }
   }
-  if (scene.floor.enabled) {
-    if (!(scene.floor.texel_size > 0.0) || !std::isfinite(scene.floor.texel_size)) {
-      ThrowInputError("textured scene, floor", "texel_size = " + std::to_string(scene.floor.texel_size) +
-                                                   ": must be finite and > 0 (metres)");
-    }
-    const ImageU8& t = scene.floor.texture;
-    if (!t.empty() && t.data.size() != static_cast<size_t>(t.width) * t.height) {
-      ThrowInputError("textured scene, floor", "texture size does not match its data");
-    }
-  }
-  const BackgroundOptions& b = scene.background;
-  for (double v : {b.zenith, b.horizon, b.nadir}) {
-    if (!(v >= 0.0 && v <= 1.0)) {
-      ThrowInputError("textured scene, background", "intensity " + std::to_string(v) + ": must be in [0, 1]");
-    }
-  }
+  scene.floor.Validate();
+  scene.background.Validate();
 }
 
 ImageF RenderTexturedSceneRadiance(const CameraRayTable& rays, const Rigid3d& cam_from_world,
                                    const TexturedScene& scene, const TexturedRenderOptions& options,
                                    TexturedRenderStats* stats) {
-  CheckOptions(options);
+  options.Validate();
   if (options.samples_per_axis != rays.samples_per_axis()) {
-    ThrowInputError("textured render options", "samples_per_axis = " + std::to_string(options.samples_per_axis) +
-                                                   " differs from the ray table's " +
-                                                   std::to_string(rays.samples_per_axis()),
+    ThrowInputError("TexturedRenderOptions.samples_per_axis = " + std::to_string(options.samples_per_axis),
+                    "differs from the ray table's " + std::to_string(rays.samples_per_axis()),
                     "build the CameraRayTable with the same samples_per_axis");
   }
   ValidateTexturedScene(scene, options);
@@ -788,7 +790,7 @@ ImageU8 RenderTexturedScene(const CameraRayTable& rays, const Rigid3d& cam_from_
 
 ImageU8 RenderTexturedScene(const Camera& camera, const TexturedScene& scene, const TexturedRenderOptions& options,
                             TexturedRenderStats* stats) {
-  CheckOptions(options);
+  options.Validate();
   ValidateTexturedScene(scene, options);  // before the (costly) table
   const CameraRayTable rays(camera, options.samples_per_axis, options.num_threads);
   return RenderTexturedScene(rays, camera.cam_from_world, scene, options, stats);

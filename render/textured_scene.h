@@ -87,6 +87,10 @@ struct FloorOptions {
   double texel_size = 0.5;  // metres per texel, > 0 (default: 0.5 m checker squares)
   uint8_t checker_dark = 70;
   uint8_t checker_light = 130;
+
+  // When enabled: throws InputError "FloorOptions.<field> = <value>: <rule>" for a texel_size that is
+  // not finite and > 0, or a texture whose size does not match its data.
+  void Validate() const;
 };
 
 // Rays that hit nothing: a vertical gradient over the world elevation of the ray (the sine of its
@@ -99,6 +103,8 @@ struct BackgroundOptions {
 
   // Intensity for a unit world direction.
   double Intensity(const Eigen::Vector3d& direction_in_world) const;
+  // Throws InputError "BackgroundOptions.<field> = <value>: <rule>" for an intensity outside [0, 1].
+  void Validate() const;
 };
 
 struct TexturedScene {
@@ -147,8 +153,9 @@ struct TexturedRenderOptions {
   // calling thread only; threads are started per call (~20-50 us each). >= 1.
   int num_threads = 1;
 
-  // Empty when usable, else the first problem (field, value, rule).
-  std::string Validate() const;
+  // Throws InputError "TexturedRenderOptions.<field> = <value>: <rule>" for the first invalid field.
+  // The render calls call it.
+  void Validate() const;
 };
 
 struct TexturedRenderStats {
@@ -162,8 +169,7 @@ struct TexturedRenderStats {
 
 // Throws InputError naming the quad index and the problem for: a corner that is not finite; an
 // empty texture; corners that are not planar (options.planarity_tolerance); a degenerate or
-// non-convex (or self-intersecting) quad. Also checks the floor (texel_size, texture) and the
-// background intensities (finite, in [0, 1]).
+// non-convex (or self-intersecting) quad. Also checks the floor and the background (their Validate).
 void ValidateTexturedScene(const TexturedScene& scene, const TexturedRenderOptions& options = {});
 
 // Renders `scene` seen by `camera` (its intrinsics and cam_from_world) into an 8-bit image of the

@@ -46,6 +46,23 @@ TEST(RenderPicture, FramedCapsuleFillsThePictureWithoutTouchingTheBorder) {
   EXPECT_GT(centre.r + centre.g + centre.b, 100);
 }
 
+TEST(RenderPicture, BadOptionsNameTheFieldItsValueAndTheRule) {
+  const std::vector<TriMesh> meshes = {MakeCapsule(Eigen::Vector3d(0, 0, 0.1), 0.1, 0.8, 8, 2, 2)};
+  const LookAtView view = FramingView(meshes, Eigen::Vector3d(1, 0, 0), 20, 20);
+  EXPECT_NO_THROW(PictureOptions().Validate());
+  PictureOptions options;
+  options.supersample = 9;
+  try {
+    RenderPicture(meshes, view, options);
+    ADD_FAILURE() << "no error";
+  } catch (const InputError& e) {
+    EXPECT_STREQ(e.what(), "PictureOptions.supersample = 9: must be in [1, 8]");
+  }
+  options = {};
+  options.near = 0;
+  EXPECT_THROW(options.Validate(), InputError);
+}
+
 TEST(RenderPicture, TilesAreLaidOutRowByRow) {
   const ImageU8 a = MakeBgrImage(10, 8, Bgr8::FromRgb(1, 0, 0)), b = MakeBgrImage(6, 4, Bgr8::FromRgb(0, 1, 0)),
                 c = MakeBgrImage(10, 8, Bgr8::FromRgb(0, 0, 1));

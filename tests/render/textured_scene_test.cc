@@ -562,7 +562,31 @@ TEST(TexturedScene, RenderedCubeShowsItsTagsAndTheFloor) {
 // ---------------------------------------------------------------------------------------------------
 // Contracts.
 
-TEST(TexturedScene, DefaultOptionsValidate) { EXPECT_EQ(TexturedRenderOptions().Validate(), ""); }
+TEST(TexturedScene, DefaultOptionsValidate) {
+  EXPECT_EQ(ErrorOf([] { TexturedRenderOptions().Validate(); }), "(no error)");
+  EXPECT_EQ(ErrorOf([] { FloorOptions().Validate(); }), "(no error)");
+  EXPECT_EQ(ErrorOf([] { BackgroundOptions().Validate(); }), "(no error)");
+}
+
+// "<Struct>.<field> = <value>: <rule>", from the options and through the render call.
+TEST(TexturedScene, BadOptionsNameTheFieldItsValueAndTheRule) {
+  TexturedRenderOptions options;
+  options.gamma = 0;
+  EXPECT_EQ(ErrorOf([&] { options.Validate(); }), "TexturedRenderOptions.gamma = 0: must be in (0, 10]");
+  options = {};
+  options.num_threads = 0;
+  EXPECT_EQ(ErrorOf([&] { RenderTexturedScene(MakeCamera(0), EmptyScene(1.0), options); }),
+            "TexturedRenderOptions.num_threads = 0: must be >= 1");
+  TexturedScene scene = EmptyScene(1.0);
+  scene.floor.enabled = true;
+  scene.floor.texel_size = -0.5;
+  EXPECT_EQ(ErrorOf([&] { RenderTexturedScene(MakeCamera(0), scene); }),
+            "FloorOptions.texel_size = -0.5: must be finite and > 0 (metres)");
+  scene = EmptyScene(1.0);
+  scene.background.nadir = 1.5;
+  EXPECT_EQ(ErrorOf([&] { RenderTexturedScene(MakeCamera(0), scene); }),
+            "BackgroundOptions.nadir = 1.5: an intensity must be in [0, 1]");
+}
 
 TEST(TexturedScene, BadInputIsAnInputErrorNamingTheQuadAndTheProblem) {
   const Camera camera = MakeCamera(0);
@@ -595,7 +619,7 @@ TEST(TexturedScene, BadInputIsAnInputErrorNamingTheQuadAndTheProblem) {
 
   TexturedRenderOptions options;
   options.samples_per_axis = 0;
-  EXPECT_NE(options.Validate().find("samples_per_axis"), std::string::npos);
+  EXPECT_NE(ErrorOf([&] { options.Validate(); }).find("samples_per_axis"), std::string::npos);
   EXPECT_THROW(RenderTexturedScene(camera, EmptyScene(1.0), options), InputError);
   options.samples_per_axis = 2;
   const CameraRayTable rays(camera, 4);
