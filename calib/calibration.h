@@ -1,6 +1,6 @@
 // Multi-camera calibration from tag detections: every camera's intrinsics (fx fy cx cy k1 k2 p1 p2 k3)
 // and extrinsics in one world frame, plus the target's pose at each time instant, by one bundle
-// adjustment (issue 5). File output (rig.yaml, report, coverage pictures) is in calib/calibration_io.h;
+// adjustment. File output (rig.yaml, report, coverage pictures) is in calib/calibration_io.h;
 // this header is the library entry point the tests and the command line call.
 //
 // Frames and units (DESIGN.md):
@@ -15,30 +15,14 @@
 // board (calib/point_target.h) contributes its inner corners, one face. Thresholds stated in tags
 // mean 4 x as many points for a point target (min_face_tags 2 = 8 corners of one face).
 //
-// Method (calib/calibration.cc):
-// 1. Intrinsics per camera from its planar views: every (frame, plane of the target) with >=
-//    min_face_tags tags of one plane is a planar view (planes found from the tags' corners, not their
-//    face names: calib/target.h FindTargetPlanes; a cube's faces are six planes), run through
-//    cv::calibrateCamera (Zhang's homography initialisation and OpenCV's own
-//    refinement). Cameras whose intrinsics are given (`fixed_intrinsics`) keep them.
-// 2. Per view (camera, frame) the target's pose by cv::solvePnP over all its corners.
-// 3. A camera graph: an edge between two cameras for every time instant both have a PnP pose at;
-//    the maximum spanning tree (most shared instants first, Kruskal) from the reference camera
-//    chains the relative poses (chordal rotation mean and mean translation over the shared
-//    instants). A graph that is not connected is an InputError naming the camera groups.
-// 4. The target's pose per instant from its best-seen view (most corners), expressed in the world
-//    frame (WorldFrameOptions).
-// 5. One bundle adjustment (Ceres, automatic derivatives of a templated OpenCV-distortion
-//    projection: the same formula as core/camera.h, checked against it in the tests) over all
-//    intrinsics, all camera poses and all target poses with a Huber loss; then outlier rejection
-//    (residual > outlier_sigmas x robust sigma per camera) and a final solve without the rejected
-//    corners. Gauge: the target pose of the world-defining instant is held constant (it *is* the
-//    world frame), so every camera, the reference one included, has an uncertainty in that frame.
-//    Scale comes from the target's known geometry.
-// 6. Diagnostics: covariance of every camera's parameters (ceres::Covariance) and, from its
-//    intrinsics' block, the standard deviation of the projected pixel over the image
-//    (calib/calibration_uncertainty.h), the known-distance ("wand") check, time-offset suspicion,
-//    coverage and warnings.
+// In steps (calib/calibration.cc): intrinsics per camera from its planar views (cv::calibrateCamera;
+// `fixed_intrinsics` kept), the target's pose per view (cv::solvePnP), the cameras chained over a
+// maximum spanning tree of the instants they share (a graph that is not connected is an InputError
+// naming the camera groups), the target's pose per instant in the world frame (WorldFrameOptions), one
+// Ceres bundle adjustment over everything with a Huber loss, outlier rejection and a final solve (the
+// world-defining instant's target pose held fixed; scale from the target's geometry), then the
+// diagnostics (covariances, pixel uncertainty, wand check, time offsets, coverage, warnings).
+// Method: docs/METHODS.md#calib-the-rig-calibration-calibcalibrationh
 #pragma once
 
 #include <Eigen/Core>

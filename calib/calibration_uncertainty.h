@@ -3,24 +3,11 @@
 // the residual variance; calib/calibration.h) propagated to a standard deviation of the projected
 // pixel, per pixel of a grid over the whole image (calib/calibration.cc calls this after the solve).
 //
-// Method, first order: the ray through pixel p of the estimated camera has the undistorted normalised
-// coordinates (x, y) = Undistort((p - c) / f) (core/camera.h); with the ray (equivalently, a point
-// on it at any fixed depth: intrinsics do not see depth) held fixed, its pixel as a function of the
-// intrinsics theta is u(theta) = f * Distort((x, y); k, p) + c, with the 2x9 Jacobian J =
-// du/dtheta (Camera::ProjectPointInCam's J_pixel_intrinsics). The pixel's covariance is
-// Sigma_u = J Sigma_theta J^T (2x2), and the figure reported is its RMS length,
-// sigma_px = sqrt(trace Sigma_u) = sqrt(E |u(theta) - u(theta_hat)|^2): the expected size of the
-// pixel error the intrinsics' uncertainty alone makes at p (comparable with
-// `legtrack-calibrate compare`'s distortion difference, which is the length of a displacement).
-// The tests check it against a Monte-Carlo of intrinsics drawn from Sigma_theta.
-//
-// What it shows: near the principal point sigma_px is the focal length's and principal point's
-// uncertainty; towards the image borders the distortion coefficients' grows with r^3 .. r^7 (k1 .. k3), and
-// where no corner was seen (the image corners, when the target stayed in the middle of the views)
-// the fitted polynomial is an extrapolation whose uncertainty the covariance states. The camera's
-// pose is left out: its uncertainty is common to all pixels and partly trades off against cx, cy
-// (a principal point shift against a small rotation), which is why the figure near the centre can
-// exceed what the world points' reprojections show.
+// The figure per pixel p: sigma_px = sqrt(trace(J Sigma_theta J^T)), J the 2x9 Jacobian of p's
+// pixel with respect to the intrinsics at a fixed ray (first order), the RMS length of the pixel
+// error the intrinsics' uncertainty alone makes at p; the camera's pose is left out. Largest towards
+// the borders, and where no corner was seen.
+// Method: docs/METHODS.md#calib-the-pixel-uncertainty-of-the-intrinsics-calibcalibration_uncertaintyh
 #pragma once
 
 #include <Eigen/Core>

@@ -161,9 +161,9 @@ Motion IkTrialResult::ToMotion() const {
 
 namespace {
 
-// The root parameterisation shared by the costs (see the file comment of the header): the stored
-// pose parameters for the parameter blocks (root delta dt, dr; the 12 angles) about the warm start
-// `ref`, and with `dr_map` (when not null) d(stored r)/d(dr): Exp(r) = Exp(dr) R_ref, so
+// The root parameterisation shared by the costs (docs/METHODS.md, "capture: inverse kinematics"):
+// the stored pose parameters for the parameter blocks (root delta dt, dr; the 12 angles) about the
+// warm start `ref`, and with `dr_map` (when not null) d(stored r)/d(dr): Exp(r) = Exp(dr) R_ref, so
 // J_l(r) d(r) = J_l(dr) d(dr).
 PoseParameters StoredParameters(const Rigid3d& ref, double const* const* parameters, Eigen::Matrix3d* dr_map) {
   const Eigen::Map<const Eigen::Vector3d> dt(parameters[0]), dr(parameters[0] + 3);

@@ -5,7 +5,8 @@
 // solved by Ceres (Levenberg-Marquardt, dense normal-equation Cholesky) with analytic marker Jacobians from a
 // capture/marker_kinematics.h MarkerKinematics: the model's twist chain (model/kinematics.h
 // LinearizeMarkers) by default, or e.g. the exact OpenSim chain of an .osim (capture/osim_model.h).
-// Each frame starts from the previous frame's solution.
+// Each frame starts from the previous frame's solution; the root unknowns are a small rotation and
+// translation about that warm start (no rotation-vector singularity near |r| = pi).
 //
 // Extra coordinates: when the kinematics has them (MarkerKinematics::num_extra_coordinates, e.g. the
 // lumbar joint of an .osim read with capture/osim_model.h WithFreeLumbar), they are solved with the
@@ -13,18 +14,12 @@
 // the previous frame) and reported per frame (IkFrameResult::extra_coordinates). Markers they move
 // (MarkerMovesWithExtra) count for no segment's gap flag and not for the starting pelvis fit.
 //
-// Root parameterisation: per frame the pelvis is world_from_pelvis = [Exp(dr) R_ref | t_ref + dt] with
-// (R_ref, t_ref) the warm start and (dt, dr) the 6 root unknowns. The rotation unknown stays small, so
-// there is no singularity of a stored rotation vector near |r| = pi whatever the walking direction.
-//
 // Gaps: a missing marker simply drops out of the frame's sum. A frame is FLAGGED (its angles are
 // reported but must not be used: the convert stage leaves flagged frames out of every output that
 // feeds the prior) when a segment carries fewer valid markers than `min_markers_pelvis` (pelvis) or
 // `min_markers_per_segment` (thighs, shanks, feet; the talus has no markers and counts with its foot),
-// capped by the number of IK markers the set puts on that segment. Why these numbers: the pelvis has 6
-// free parameters and 3 non-collinear points fix a rigid body; a thigh (3 rotations about a known hip
-// centre) needs 2 points off the hip centre; a shank (1 DOF) and a foot (2 DOF) need fewer, but one
-// marker leaves the axial rotation of the chain below unobserved, so 2 is required there too.
+// capped by the number of IK markers the set puts on that segment. Why these numbers, and the root
+// parameterisation: docs/METHODS.md#capture-inverse-kinematics-captureinverse_kinematicsh.
 // A flagged frame says why (IkFrameResult::flag_causes: which segment, how many markers it had and
 // needed, which were missing; or that no marker was seen, or that the pelvis could not be placed);
 // capture/flag_reasons.h groups them per trial for people.
@@ -55,7 +50,7 @@ namespace legtrack {
 struct MarkerSet;
 class MarkerKinematics;
 
-// Functional joint targets (opt-in; the joint terms of AddBiomechanics' IK, see below): SolveTrial
+// Functional joint targets (opt-in; the joint terms of AddBiomechanics' IK): SolveTrial
 // runs a first IK pass without them, estimates joint centres and axes from the trial's own markers
 // and that pass, and fits again with, per frame, residuals that pull the model's joint centres
 // (MarkerKinematics::LinearizeJointCentres) onto them: sqrt(weight) P (centre(pose) - target), P = I
@@ -63,85 +58,9 @@ class MarkerKinematics;
 // like the markers', so a weight of 1 counts a joint centre like a marker of weight 1. Two estimators
 // (`estimator`); a joint that gets no term is listed with the reason in IkSummary::joint_targets.
 //
-// What AddBiomechanics does (keenon/nimblephysics dart/biomechanics/MarkerFitter.cpp; read, not
-// copied): (1) an initial IK on the anatomical markers only (the model file's <fixed>true</fixed>
-// markers; the tracking clusters are left out); (2) for every joint that is not welded and not the
-// root, with markers on its parent and child bodies (through welded joints), at least one on each
-// and 3 in all, a sphere fit and a cylinder fit of ALL those markers (tracking ones too) in the
-// world, one centre / line per frame, started at the model's joint centre at the initial IK's
-// poses (SphereFitJointCenterProblem, CylinderFitJointAxisProblem; the losses, smoothing terms and
-// the 500 fixed adaptive-gradient steps are in capture/joint_fit.h); on this model that is the hips
-// and knees (and lumbar, arms), not the ankle or subtalar: the talus carries no marker;
-// (3) computeJointConfidences: per joint ONE term, the cylinder's when its loss per frame is below 5x
-// the sphere's, with weight min(0.5, 0.001 / loss), else the sphere's, min(1, 0.01 / loss); these
-// weights multiply the residual (ours: weight = w^2); (4) the final IK (fitTrajectory) on the
-// anatomical markers plus those terms, frame by frame from the previous frame's pose, by damped least
-// squares (J^T J + 0.01 I, a step length grown 1.1x while the loss falls and halved when it rises,
-// joint limits by clamping) that stops when the loss (squared metres, markers and joint terms)
-// falls by less than 1e-6 in a step, then tightens with gradient steps, 500 steps at most; no term
-// pulls a frame towards the previous one (computeJointIKDiff, math::solveIK).
-//
-// Ours:
-// - kSphereCylinder (default): steps (1)-(3) as above for the hips, knees, ankles and subtalar
-//   joints of the leg model (the ankles and subtalar get none where the talus has no markers),
-//   from our first pass (the IK markers less `excluded_markers`, which takes the tracking markers
-//   out as AddBiomechanics does; stopped at a relative cost change of 1e-4), with
-//   capture/joint_fit.h's fits over every marker the model and the recording share on the two
-//   segments (the set's markers kept out of IK too, e.g. the lab's hip centres, which the model
-//   file places on the femur); the cylinder starts, as AddBiomechanics', on the axis of the
-//   child body's rotation relative to its parent body at the first pass, its parent-body
-//   coordinates read as ground coordinates (below 0.1 rad the previous frame's axis, OpenSim's x
-//   axis at the start; `cylinder_start`, CylinderStartAxis below, the body frames the exact .osim
-//   chain's). Differences: the final fit is our Ceres IK (Levenberg-Marquardt to the
-//   tolerances of InverseKinematicsOptions), not its damped least squares and stop: stopping ours
-//   earlier (relative cost change 1e-4, 1e-3, 1e-2) moved no angle closer to its poses
-//   (tests/capture/convert_test.cc TierAWithAddBiomechanicsJointTerms). On its walking trials and
-//   drop jumps every hip takes the centre term at the cap, 1, the knees the axis (0.5) on 11 of
-//   20 trial sides, else the centre (1). Starting the cylinders on the clusters' rotational hinge
-//   axes (EstimateFunctionalHingeAxis) instead made every joint take the axis and moved tier (a)
-//   by up to 1.7 deg (closer on the walking knee, further on hip rotation, ankle, subtalar).
-// - kFunctional: our own estimates with fixed weights:
-//   hip:  sqrt(w_hip) (hip_centre(pose) - c_hip(f)),  c_hip the SCoRE centre of the pelvis and thigh
-//         clusters (capture/functional_joint.h EstimateFunctionalJointCentre) in frame f, with the
-//         model's hip centre at the first pass as its prior (`prior_weight`): walking leaves plain
-//         SCoRE's centre free along the flexion axis, where it lands 4-6 cm from the model's on these
-//         trials;
-//   knee: sqrt(w_knee) (I - a a^T)(knee_centre(pose) - p_knee(f)), the knee centre's distance from the
-//         functional hinge axis of the thigh and shank clusters (EstimateFunctionalHingeAxis: its
-//         direction a(f) and a point p_knee(f) on it, both carried by the clusters);
-//   ankle: sqrt(w_ankle) (ankle_centre(pose) - c_ankle(f)), the SCoRE centre of the shank and foot
-//         clusters (the talocrural and subtalar axes together; off by default).
-//   Clusters: the IK markers the model puts on each segment, but those extra coordinates move
-//   (MarkerKinematics::MarkerMovesWithExtra: the trunk) (>= 3 needed). Per frame a term exists where
-//   both clusters fit (>= 3 valid markers each). Weights (defaults 0.3, 0.3, 0; unused by
-//   kSphereCylinder): AddBiomechanics caps its own at 1, but its targets start from its own IK and
-//   stay there where the motion does not determine them, ours do not; among 0.03 / 0.1 / 0.3 / 1
-//   (hip and knee) on its walking trials and drop jumps 0.3 came closest to its poses overall, 1
-//   moved them away; an ankle term (0.1) changed nothing. These weights were chosen against that
-//   reference.
-// Tier (a) against AddBiomechanics' IK, walking (RMSE over trials and sides): ankle 0.3-0.9 deg and
-// hip rotation 0.4-1.0 with kSphereCylinder (0.4-0.9 and 0.6-1.9 with the cylinders started in the
-// world, CylinderStartAxis::kWorld), 0.7-1.8 and 1.0-3.5 with kFunctional; the rest in docs/VALIDATION.md.
-// What else AddBiomechanics does that we do not (nimblephysics MarkerFitter.cpp as read): with more
-// trials than it fits together (5 of subject 4's 24) it fits the five with the most marker motion as
-// one scaling problem and each other trial alone; in the older version its first IK, and so the
-// fits' starts, ran on its first scaling estimate, and the joint terms' kinds and weights came from
-// the merged trials for every trial; in the newer one each other trial's first IK runs on the final
-// model, as ours. Forcing every knee to the axis term, or every knee to the centre term, moved walking
-// hip rotation to 2.8 / 5.0 deg (free lumbar): the per-trial choice is the closer. Fitting the
-// spheres / cylinders over all six walking trials at once (their kinds and weights with them) moved
-// walking subtalar to 3.2 deg and hip rotation to 2.5 (each trial alone: 1.6 / 0.9;
-// tests/capture/convert_test.cc TierAJointFitsOverAllWalkingTrialsAtOnceAreFurther); a first pass
-// over every marker (the tracking ones too) to 7.2 / 4.7; leaving the first frame out of the
-// cylinder's keep-centre term, as AddBiomechanics does, changed no figure by 0.1 deg. The newer
-// source's last step (MarkerFitter::smoothOutIK) discards its AccelerationSmoother's result, so it
-// does not smooth the poses, and indeed ours shifted or averaged over frames come no closer to them
-// (TierASubtalarDifferenceIsTheShanksAxialTurn). What the walking subtalar shortfall is: the shank's
-// turn about its long axis (ours against AddBiomechanics' follows the subtalar difference with
-// correlation 1.00, in stance), which the anatomical markers hardly see; both feet are
-// least-squares fits of the foot markers given their shank (same test). The knee terms set that
-// turn: the three short sides' knees take the axis term, and the centre term instead moves them to
-// 5.3-7.7 deg; other caps than AddBiomechanics' (0.5 axis, 1 centre) bring no side-wide gain.
+// How AddBiomechanics computes its joint terms, how ours follow it (kSphereCylinder) or not
+// (kFunctional), the weights chosen and what they bring against its IK:
+// docs/METHODS.md#capture-inverse-kinematics-captureinverse_kinematicsh.
 //
 // Which estimates give the joint targets (FunctionalJointTargetOptions::estimator).
 enum class JointTargetEstimator {

@@ -1,50 +1,27 @@
 // The project's one z-buffered triangle rasteriser: every picture of a mesh (tracker silhouettes,
 // simulated camera images, pictures for people) goes through Rasterizer::Render.
 //
-// Camera-agnostic: the caller projects each vertex with its own camera (core/camera.h's distorted
-// pinhole for the tracker and the simulator) and passes per-vertex pixel positions and camera-frame
-// depths. Triangles are drawn with straight edges between the projected vertices; under lens
-// distortion an edge's true image is slightly curved, which is below a pixel for the project's mesh
-// resolutions (edges of a few pixels) and mild distortion.
-//
-// Pixel convention (DESIGN.md, OpenCV): pixel (x, y) has its centre at the image-plane point (x, y).
-// A pixel is covered by a triangle when its centre is inside the triangle. Centres exactly on an edge
-// follow the top-left fill rule (covered when the edge is a top edge, i.e. horizontal with the
-// triangle below it in the y-down image, or a left edge), so that the pixels along an edge shared by
-// two triangles are drawn exactly once: a mesh tiling a region covers every pixel in it once.
-// Coverage is decided exactly in integer arithmetic on vertices snapped to 1/256 pixel
-// (kSubpixelBits); depth and barycentrics are interpolated from the unsnapped vertices in double.
-//
-// Depth: perspective-correct, i.e. 1/z is interpolated linearly in the image, which is exact for a
-// pinhole projection (planar triangles project to planar 1/z); the stored depth is the camera-frame z
-// (not the distance along the ray) of the surface point seen through the pixel centre.
-//
-// Near plane: a triangle with any vertex at depth <= near (or a non-finite vertex, or a vertex beyond
-// the guard band of +-kGuardBandPixels) is skipped, not clipped: the rasteriser never sees 3-D
-// geometry and cannot project a clipped vertex through the caller's camera. Callers that need
-// geometry crossing the near plane clip in 3-D before projecting. Skipped triangles are counted in
-// RasterStats.
-//
-// Orientation: with positive focal lengths, a triangle whose vertices (a, b, c) wind so that
-// (b - a) x (c - a) points towards the camera (an outward normal of a closed, outward-oriented mesh
-// facing the camera) has a negative signed area in pixel coordinates (y down). Culling (off by default)
-// uses that sign.
-//
-// Threads: one Rasterizer is not thread-safe; separate instances are independent (one per camera on
-// its own thread is the simplest way to render several views at once). Within one call, num_threads
-// > 1 splits the image into horizontal bands rendered in parallel (identical results).
-//
-// Occluding contour: two forms. ContourPixel lists the covered pixels on the silhouette boundary
-// (pixel accuracy: up to ~0.5 px from the true outline); ContourPoint (RasterOptions::
-// subpixel_contour) gives the exact boundary crossings between pixel centres with their surface
-// points, for matching to image edges (mean 0.016 px from an independent OpenCV projection and fill
-// of the mesh, tests/render/contour_test.cc).
-//
-// Memory: the buffers are owned by the Rasterizer and reused across calls; after the first call at a
-// given size and options no call allocates (the contour vectors keep their capacity; the sub-pixel
-// contour's edge table is rebuilt, allocating, when the triangle list changes; num_threads > 1
-// starts threads per call, which allocates their stacks), and only the rectangle touched by the
-// previous call is cleared back to the background.
+// Camera-agnostic: the caller projects each vertex with its own camera (core/camera.h) and passes
+// per-vertex pixel positions and camera-frame depths; edges are straight between the projected
+// vertices.
+// - Pixels (DESIGN.md, OpenCV): pixel (x, y) has its centre at (x, y) and is covered when its centre
+//   is inside the triangle; centres on an edge follow the top-left fill rule, so a mesh tiling a
+//   region covers every pixel in it once.
+// - Depth: the camera-frame z (not the distance along the ray) of the surface point seen through the
+//   pixel centre, perspective-correct.
+// - Near plane: a triangle with any vertex at depth <= near, a non-finite vertex or one beyond the
+//   guard band of +-kGuardBandPixels is skipped, not clipped (counted in RasterStats); callers clip in
+//   3-D before projecting geometry that crosses the near plane.
+// - Orientation: a triangle whose outward normal faces the camera has a negative signed area in
+//   pixel coordinates (y down, positive focal lengths); culling (off by default) uses that sign.
+// - Threads: one Rasterizer is not thread-safe, separate instances are independent; num_threads > 1
+//   splits one call into horizontal bands (identical results).
+// - Occluding contour: ContourPixel (covered pixels on the boundary, ~0.5 px) or ContourPoint
+//   (RasterOptions::subpixel_contour: exact crossings between pixel centres, with surface points).
+// - Memory: the buffers are owned and reused; after the first call at a given size and options no
+//   call allocates (but for the sub-pixel contour's edge table when the triangle list changes, and
+//   the threads of num_threads > 1), and only the previous call's rectangle is cleared.
+// Method: docs/METHODS.md#render-the-rasteriser-renderrasterizerh
 #pragma once
 
 #include <Eigen/Core>
@@ -165,37 +142,9 @@ struct ContourPixel {
 // A point of the sub-pixel occluding contour: where the silhouette boundary crosses the segment
 // between the centres of a covered pixel and its uncovered 4-neighbour (both inside the image).
 //
-// Method. The silhouette is the union of the drawn triangles' projections (straight edges between
-// the projected vertices, as the coverage test uses), so its boundary lies on mesh edges that are
-// not interior to that union: edges with one drawn triangle (mesh borders, or a neighbour skipped at
-// the near plane, degenerate or culled), or with two drawn triangles on the same side of the edge in
-// the image (occluding edges, where the surface folds away from the camera), or with more than two.
-// Each such candidate edge is intersected with the rows and columns of pixel centres; at every pair
-// of neighbouring centres that the id buffer says is covered / uncovered, among the candidates
-// whose drawn triangles lie on the covered side, the crossing nearest to the uncovered centre is
-// the boundary point (between it and the uncovered centre nothing is covered, so it is on the
-// outline and visible). Crossings up to the snapping tolerance beyond the pair's segment count
-// (clamped onto it). Self-occlusion contours inside the silhouette (one leg in front of the other)
-// and hidden occluding edges give no points; holes in the silhouette do.
-// Every point is exact for the straight-edge triangles to double precision (up to the 1/512 px of
-// vertex snapping that decides which centres are covered), one point per boundary pixel pair (about
-// one per pixel of contour length), and agrees with the mask by construction.
-//
-// Why not a polyline of the occluding edges clipped to visibility by the depth buffer: an occluding
-// edge has exactly the depth of the surface it bounds, so the depth test is a tie along the whole
-// silhouette, and clipping at a pixel-resolution buffer puts the ends back at pixel accuracy where
-// one part occludes another; hidden occluding edges also outnumber the visible ones on a posed
-// body. Testing against the id buffer at the pixel-centre pairs needs no depth and no tie-breaking.
-//
-// Straight-edge approximation: under lens distortion the image of a 3-D edge is slightly curved;
-// the contour (like the mask) uses the chord between the projected vertices. The chord's sagitta is
-// about L^2 / 8 times the curvature of the distorted line. tests/render/contour_test.cc measures it
-// as the distance from `pixel` to the true projection of `point` through the camera (640x480, about
-// 30 px of distortion at the corners): at most 0.003 px on a 5,120-triangle sphere (edges ~5 px),
-// 0.006 px on the generated leg model, 0.04 px on a 320-triangle sphere (edges ~20 px), but 0.6-1.6
-// px for random triangles with edges up to ~100 px: the approximation needs the short edges of a
-// tessellated surface. Against OpenCV's fill of the mesh with curved edges the mean distance is
-// unchanged (0.016 px).
+// The method (candidate edges, crossings with the pixel-centre pairs, why not a depth-clipped
+// polyline, the straight-edge approximation under distortion and its measured error):
+// docs/METHODS.md#render-the-rasteriser-renderrasterizerh.
 //
 // Image border: pairs need both centres inside the image, so a silhouette cut by the border has no
 // points along it (whatever RasterOptions::image_border_is_outside says).

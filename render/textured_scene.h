@@ -18,31 +18,13 @@
 //   takes the texture rectangle to the quad (so texels are where a printed rectangle seen under that
 //   projective map would put them). Texture values are intensities, 0 black .. 255 white.
 //
-// Image formation, per output pixel:
-//  1. Sampling: an N x N stratified grid (N = TexturedRenderOptions::samples_per_axis, default 4) of
-//     sub-pixel positions x - 0.5 + (i + 0.5) / N, y - 0.5 + (j + 0.5) / N. Each sub-sample owns the
-//     sub-cell of side 1/N around it; its ray is the camera's exact undistortion of its position
-//     (cached in a CameraRayTable, core/camera_rays.h).
-//  2. Texture filtering: the texture is a piecewise-constant print (nearest-texel, no bilinear blur:
-//     a tag is a binary print and must keep sharp edges). Each sub-sample integrates that print
-//     EXACTLY over its sub-cell's footprint on the plane: the sub-cell is mapped into texture space
-//     by the local Jacobian of the ray -> plane -> texture map (a parallelogram; the map's curvature
-//     within 1/N px is negligible), clipped against every texel it touches and against the texture
-//     rectangle, and the clipped areas weight the texel values. The result is an area-weighted value
-//     plus a coverage alpha (the fraction of the footprint inside the quad), so both the texel edges
-//     inside a texture and the quad's outline are anti-aliased by exact area, not quantised to the
-//     1/N^2 steps of point sampling (which would shift a straight edge by up to 1/(2N) px). Footprints
-//     spanning more than kMaxFootprintTexels texels (strong minification, e.g. the floor near the
-//     horizon) fall back to the nearest texel at the sub-sample (quads) or the texture's mean (the
-//     tiled floor); the N x N grid then does the filtering.
-//  3. Visibility: every quad and the floor hit in front of the camera (camera z > near) is a layer;
-//     layers are composited front to back with their alpha ("over"), nearest first, and what is left
-//     goes to the background. Two hits whose depths agree within coplanar_tolerance (relative) are
-//     coplanar, and then the later quad in TexturedScene::quads is in front (a decal: a tag on a cube
-//     face), and every quad is in front of the floor (a board lying on the floor).
-//  4. The pixel's radiance is the mean of its sub-samples (range [0, 1] = texture value / 255).
-//     Then, in this order and each optional: a Gaussian blur (optics PSF), lighting I = gain L + offset,
-//     gamma encoding I^(1/gamma), Gaussian sensor noise in gray levels, and rounding to 8 bits.
+// Image formation, per output pixel: N x N stratified sub-samples (samples_per_axis), each ray from
+// the camera's exact undistortion (a CameraRayTable, core/camera_rays.h); each sub-sample integrates
+// the piecewise-constant print exactly over its footprint (area-weighted, so texel edges and quad
+// outlines are anti-aliased), the quads and the floor are composited front to back (coplanar: the
+// later quad in front, every quad in front of the floor) over the background; then optional blur,
+// lighting, gamma, noise and rounding to 8 bits (TexturedRenderOptions).
+// Method: docs/METHODS.md#render-textured-planes-rendertextured_sceneh
 //
 // Threads: rows in parallel (num_threads); the output does not depend on the thread count (every row,
 // and every pixel's noise, is computed the same way by whichever thread takes it).
@@ -63,7 +45,7 @@
 namespace legtrack {
 
 // Footprints touching more texels than this (in their bounding box) are not integrated exactly (see
-// the file comment, step 2). 16 texels (4 x 4) is far beyond the footprint of a sub-sample on any tag
+// the image formation's step 2, docs/METHODS.md). 16 texels (4 x 4) is far beyond the footprint of a sub-sample on any tag
 // in a calibration view (there a texel spans several pixels); beyond it the texture is minified by
 // more than 4 N per pixel, where the image is aliased whatever the filter, and exact clipping
 // against every texel would only cost time (the floor near the horizon).
@@ -114,7 +96,7 @@ struct TexturedScene {
 };
 
 struct TexturedRenderOptions {
-  // N: the N x N stratified sub-samples per pixel (file comment, step 1). Range [1, 16]. The exact
+  // N: the N x N stratified sub-samples per pixel (image formation, step 1). Range [1, 16]. The exact
   // footprint filtering makes straight edges exact already at N = 1; N handles what a per-sub-sample
   // parallelogram cannot: occlusion boundaries between non-coplanar surfaces, the horizon, strongly
   // minified texture. Cost and ray-table memory grow as N^2.
@@ -122,7 +104,7 @@ struct TexturedRenderOptions {
   // Hits with camera depth z <= near (metres) are ignored. > 0.
   double near = 1e-3;
   // Two hits along one ray are coplanar when |z_a - z_b| <= coplanar_tolerance * max(z_a, z_b)
-  // (file comment, step 3). Range [0, 1e-3]; 1e-9 is far above rounding (1e-15) and far below a
+  // (image formation, step 3). Range [0, 1e-3]; 1e-9 is far above rounding (1e-15) and far below a
   // printed sheet's thickness at lab distances.
   double coplanar_tolerance = 1e-9;
   // A quad is rejected as non-planar when a corner lies farther than planarity_tolerance times its

@@ -18,3 +18,7 @@ legtrack_add_script_test(Architecture.LayerTableMatchesTheBuiltTargets
 legtrack_add_script_test(CompareOutputs.FindsExactlyTheDifferencesBetweenTwoRuns
   "${CMAKE_CURRENT_SOURCE_DIR}/scripts/compare_outputs_test.py" "${PROJECT_SOURCE_DIR}/scripts"
   "${CMAKE_BINARY_DIR}/test-tmp/compare_outputs_test")
+# Every link to a section of a page (the headers' "Method: docs/METHODS.md#<anchor>" pointers, the
+# pages' [text](PAGE.md#anchor) links) names a heading that exists.
+legtrack_add_script_test(Docs.SectionLinksNameExistingHeadings
+  "${PROJECT_SOURCE_DIR}/scripts/check_doc_links.py" "${PROJECT_SOURCE_DIR}")

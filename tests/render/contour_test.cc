@@ -359,7 +359,8 @@ TEST(RenderSubpixelContour, RandomTriangleSoupMatchesOpenCvProjection) {
     // 1/16 px reference is itself coarse.
     EXPECT_LT(check.subpixel.max, 0.25);
     // Edges up to ~100 px long here: the straight-edge approximation is no longer small (measured
-    // 0.65-1.6 px), which is why the file comment of render/rasterizer.h asks for short edges.
+    // 0.65-1.6 px), which is why render/rasterizer.h's ContourPoint (docs/METHODS.md) asks for short
+    // edges.
     EXPECT_GT(check.max_reprojection, 0.1);
   }
 }
