@@ -13,19 +13,19 @@
 //
 //   w delta_theta_j = w * step * (m_j - theta_j),      w = prior_weight * sqrt(number of correspondences)
 //
-// and, with the prior and a pelvis reference (SetPelvisReference), two rows holding the pelvis's
-// tilt and list (the forward and sideways lean of its up axis against the world's, about its own
-// heading) to the reference's, a Gaussian term of its own:
+// and, with the prior and a pelvis reference (SetPelvisReference), a row holding the pelvis's tilt
+// (the forward lean of its up axis against the world's, about its own heading) to the reference's,
+// and optionally one for its list (the sideways lean), Gaussian terms of their own:
 //
 //   w_t (a_tilt . omega) = w_t (tilt_ref - tilt),   w_t = pelvis_weight * sqrt(n),
 //   w_l (a_list . omega) = w_l (list_ref - list),   w_l = pelvis_list_weight * sqrt(n)
 //
-// a_tilt the derivative of the tilt by the world twist's rotation omega. Why: the joint prior pulls the
-// hips toward the training subjects' flexion and the silhouettes hardly tell a tilted pelvis with
-// flexed hips from an upright one (the thighs stay where the image has them), so without these rows
-// the pelvis absorbs the pull as a tilt (docs/VALIDATION.md "Tracking": +1.9 deg of tilt bias on clean
-// walking, the hip flexion error); a person's pelvis tilts little about its mean in walking and
-// standing (METHODS.md "track: the tracker").
+// a the exact derivative by the world twist's rotation omega. Why: the joint prior pulls the hips
+// toward the training subjects' flexion and the silhouettes hardly tell a tilted pelvis with flexed
+// hips from an upright one (the thighs stay where the image has them), so without the tilt row the
+// pelvis absorbs the pull as a tilt (docs/VALIDATION.md "Tracking": +1.9 deg of tilt bias on clean
+// walking, the hip flexion error); a person's pelvis tilts little about its mean in walking
+// (docs/METHODS.md#track-the-tracker-tracktrackerh).
 //
 // The stacked system is solved in the least-squares sense by column-pivoted Householder QR with a
 // complete orthogonal decomposition (Eigen::CompleteOrthogonalDecomposition), which gives the
