@@ -74,6 +74,10 @@ ASAN_SKIP += Simulate.SameSeedGivesByteIdenticalSessionsWhateverTheThreadCount
 #   check, covariance), Calibration.NoiseFreeTruthHasZeroResidual (started at the truth) and
 #   Calibration.RejectsAndReportsOutliers.
 ASAN_SKIP += Calibration.SyntheticCubeMatchesTheNoiseLimitedOptimumAndBeatsOpenCv
+# - 28 s: legtrack-fit run as a tool on a simulated session (the search, the candidates, the
+#   tracker's rounds); covered by FirstPose.FoundWithoutHelpOnACleanSessionNearTheTruthAndTrackingStartsFromIt
+#   (the same library call, its outputs read back) and FirstPose.BadInputIsRefusedBeforeAnythingIsWritten.
+ASAN_SKIP += FirstPoseTool.WritesThePoseTheTrackerReadsAndExitsTwoOnBadInput
 empty :=
 space := $(empty) $(empty)
 # - The bad-input suite (tests/bad_input, 625 tool runs on bad input, small disks and killed runs;
