@@ -39,11 +39,7 @@ int Run(int argc, char** argv) {
   const legtrack::OptionFlags flags(&app, request);
   app.add_flag("--list-marker-sets", list_sets, "Print the shipped marker sets and exit");
   app.add_flag("--quiet", quiet, "Print warnings and errors only");
-  try {
-    app.parse(argc, argv);
-  } catch (const CLI::ParseError& e) {
-    return app.exit(e) == 0 ? 0 : legtrack::kExitInputError;
-  }
+  if (const auto code = legtrack::ParseCommandLine(app, argc, argv)) return *code;
   legtrack::SetLogQuiet(quiet);
   if (list_sets) {
     for (const legtrack::MarkerSet& s : legtrack::BuiltinMarkerSets()) std::cout << s.name << ": " << s.description << "\n";

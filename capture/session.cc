@@ -24,14 +24,6 @@ constexpr const char* kVideoExtensions[] = {".mp4", ".avi", ".mkv"};
 
 std::string Quote(const std::string& text) { return "'" + text + "'"; }
 
-std::string FormatFixed(double value, int digits) {
-  std::ostringstream out;
-  out.setf(std::ios::fixed);
-  out.precision(digits);
-  out << value;
-  return out.str();
-}
-
 std::string CheckCameraName(const std::string& name) {
   if (name.empty()) return "a camera name is empty";
   if (name.find('/') != std::string::npos || name.find('\\') != std::string::npos) {

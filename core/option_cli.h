@@ -14,15 +14,29 @@
 #include <yaml-cpp/yaml.h>
 
 #include <memory>
+#include <optional>
 #include <string>
 #include <vector>
 
+#include "core/cli.h"
 #include "core/option_fields.h"
 #include "core/option_yaml.h"
 #include "core/csv.h"
 #include "core/text.h"
 
 namespace legtrack {
+
+// Parses the command line into `app`. Returns the exit code when parsing ends the run (0 after
+// --help or --version, kExitInputError after a mistake, CLI11's message printed), else nullopt:
+//   if (const auto code = ParseCommandLine(app, argc, argv)) return *code;
+inline std::optional<int> ParseCommandLine(CLI::App& app, int argc, char** argv) {
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    return app.exit(e) == 0 ? 0 : kExitInputError;
+  }
+  return std::nullopt;
+}
 
 class OptionFlags {
  public:

@@ -1,5 +1,7 @@
 #include "core/text.h"
 
+#include <cstdio>
+
 #include <cctype>
 #include <utility>
 
@@ -14,6 +16,12 @@ std::string_view TrimView(std::string_view s) {
 std::string Lower(std::string s) {
   for (char& c : s) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
   return s;
+}
+
+std::string FormatFixed(double value, int decimals) {
+  char text[64];
+  std::snprintf(text, sizeof text, "%.*f", decimals < 0 ? 0 : decimals, value);
+  return text;
 }
 
 std::vector<std::string> SplitTrimmed(std::string_view line, char delimiter) {

@@ -22,6 +22,9 @@ inline std::string Trim(std::string_view s) { return std::string(TrimView(s)); }
 // ASCII lower case.
 std::string Lower(std::string s);
 
+// `value` with `decimals` digits after the point (printf's "%.*f"; decimals < 0 count as 0).
+std::string FormatFixed(double value, int decimals);
+
 // Splits at `delimiter`, trimming each field; a trailing delimiter gives a last empty field.
 std::vector<std::string> SplitTrimmed(std::string_view line, char delimiter);
 

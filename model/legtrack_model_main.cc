@@ -52,11 +52,7 @@ int Run(int argc, char** argv) {
   for (const char* name : {"--cycles", "--rate", "--speed", "--seed"}) pose->get_option(name)->excludes(csv_option);
   pose->get_option("--every")->check(CLI::Range(1, 1000000));
 
-  try {
-    app.parse(argc, argv);
-  } catch (const CLI::ParseError& e) {
-    return app.exit(e) == 0 ? 0 : kExitInputError;
-  }
+  if (const auto code = ParseCommandLine(app, argc, argv)) return *code;
   SetLogQuiet(quiet);
 
   if (generic->parsed()) {

@@ -264,11 +264,9 @@ PoseFile ReadPoseYaml(const std::filesystem::path& path) {
   return out;
 }
 
-void WritePoseYaml(const std::filesystem::path& path, const PoseFile& pose) {
-  YAML::Emitter out;
+void EmitPoseMap(YAML::Emitter& out, const LegPose& pose) {
+  const PoseParameters p = pose.ToParameters();
   out << YAML::BeginMap;
-  out << YAML::Key << "pose" << YAML::Value << YAML::BeginMap;
-  const PoseParameters p = pose.pose.ToParameters();
   for (int i = 0; i < kNumRootParameters; ++i) {
     out << YAML::Key << std::string(kRootParameterNames[i]) << YAML::Value << YamlNumber(p(i));
   }
@@ -276,6 +274,13 @@ void WritePoseYaml(const std::filesystem::path& path, const PoseFile& pose) {
     out << YAML::Key << std::string(kJointNames[j]) << YAML::Value << YamlNumber(p(kNumRootParameters + j));
   }
   out << YAML::EndMap;
+}
+
+void WritePoseYaml(const std::filesystem::path& path, const PoseFile& pose) {
+  YAML::Emitter out;
+  out << YAML::BeginMap;
+  out << YAML::Key << "pose" << YAML::Value;
+  EmitPoseMap(out, pose.pose);
   if (pose.frame >= 0) out << YAML::Key << "frame" << YAML::Value << pose.frame;
   if (pose.has_time) out << YAML::Key << "time" << YAML::Value << YamlNumber(pose.time);
   out << YAML::EndMap;

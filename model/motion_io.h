@@ -21,6 +21,10 @@
 
 #include "model/motion.h"
 
+namespace YAML {
+class Emitter;
+}
+
 namespace legtrack {
 
 // Writes angles.csv atomically (core/csv.h WriteNumericCsv). Frame numbers first_frame + i.
@@ -88,5 +92,8 @@ struct PoseFile {
 PoseFile ReadPoseYaml(const std::filesystem::path& path);
 // Writes the pose YAML atomically (frame and time when frame >= 0 / has_time).
 void WritePoseYaml(const std::filesystem::path& path, const PoseFile& pose);
+// The pose as the YAML map under pose.yaml's `pose` key (root parameters, then the joints), into a
+// caller's emitter (other stages' summaries write poses the same way).
+void EmitPoseMap(YAML::Emitter& out, const LegPose& pose);
 
 }  // namespace legtrack

@@ -51,11 +51,7 @@ int Run(int argc, char** argv) {
   sample_cmd->add_option("--out", out, "CSV to write (the prior's joint columns, radians)")->required();
   legtrack::OptionFlags sample_flags(sample_cmd, sample);
 
-  try {
-    app.parse(argc, argv);
-  } catch (const CLI::ParseError& e) {
-    return app.exit(e) == 0 ? 0 : legtrack::kExitInputError;
-  }
+  if (const auto code = legtrack::ParseCommandLine(app, argc, argv)) return *code;
   legtrack::SetLogQuiet(quiet);
 
   if (*build_cmd) {

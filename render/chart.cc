@@ -11,6 +11,7 @@
 #include "core/cv_view.h"
 #include "core/error.h"
 #include "core/image_file.h"
+#include "core/text.h"
 
 namespace legtrack {
 namespace {
@@ -206,9 +207,7 @@ std::vector<double> NiceTicks(double lo, double hi, int max_ticks) {
 std::string FormatChartTick(double value, double step) {
   const int decimals = step >= 1.0 ? 0 : static_cast<int>(std::ceil(-std::log10(step) - 1e-9));
   if (std::abs(value) < 0.5 * step) value = 0.0;  // no "-0"
-  char text[64];
-  std::snprintf(text, sizeof(text), "%.*f", std::max(0, decimals), value);
-  return text;
+  return FormatFixed(value, decimals);
 }
 
 double ChartPanelLayout::XToPixel(double x) const {

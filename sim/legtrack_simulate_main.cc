@@ -5,6 +5,7 @@
 #include <CLI/CLI.hpp>
 
 #include "core/cli.h"
+#include "core/option_cli.h"
 #include "core/log.h"
 #include "core/text.h"
 #include "sim/scenario.h"
@@ -32,11 +33,7 @@ int Run(int argc, char** argv) {
   app.add_option("--out", out, "Session folder to write")->required();
   app.add_flag("--overwrite", overwrite, "Replace an existing session folder");
   app.add_flag("--quiet", quiet, "Only warnings and errors");
-  try {
-    app.parse(argc, argv);
-  } catch (const CLI::ParseError& e) {
-    return app.exit(e) == 0 ? 0 : kExitInputError;
-  }
+  if (const auto code = ParseCommandLine(app, argc, argv)) return *code;
   SetLogQuiet(quiet);
   if (scenario_path.empty() && preset.empty()) ThrowInputError("command line", "give --scenario FILE or --preset NAME");
   ScenarioOptions scenario = scenario_path.empty() ? ScenarioForPreset(StringToScenarioPreset(preset, "--preset"))

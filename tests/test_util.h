@@ -196,6 +196,16 @@ std::string ErrorOf(F&& f) {
   return "(no error)";
 }
 
+// Expects run() to throw an InputError containing `expected` and to leave nothing at `out`, neither
+// the folder nor its staging folder "<out>.partial" (core/output_transaction.h StagedOutputFolder).
+template <typename F>
+void ExpectRefusedLeavingNothing(F&& run, const std::filesystem::path& out, const std::string& expected) {
+  const std::string error = ErrorOf(run);
+  EXPECT_NE(error.find(expected), std::string::npos) << error;
+  EXPECT_FALSE(std::filesystem::exists(out)) << expected;
+  EXPECT_FALSE(std::filesystem::exists(std::filesystem::path(out.string() + ".partial"))) << expected;
+}
+
 // An enum's pair of string converters (core/enum_names.h): every value's name parses back to it, the
 // names differ, and an unknown name is an InputError naming `where` and listing every valid name.
 template <typename Enum, typename ToString, typename FromString>

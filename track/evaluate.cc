@@ -129,10 +129,7 @@ void CheckRequest(const EvaluateRequest& request) {
 }
 
 std::string Fixed(double value, int decimals) {
-  if (!std::isfinite(value)) return "-";
-  char text[64];
-  std::snprintf(text, sizeof(text), "%.*f", decimals, value);
-  return text;
+  return std::isfinite(value) ? FormatFixed(value, decimals) : "-";
 }
 
 std::string RangesText(const LossOfTrack& loss) {

@@ -44,9 +44,7 @@ struct PoseTemplate {
 // `value` to the decimals of `step` (0.001: three).
 std::string Rounded(double value, double step) {
   const int decimals = std::max(0, static_cast<int>(std::lround(-std::log10(step))));
-  char text[64];
-  std::snprintf(text, sizeof text, "%.*f", decimals, value);
-  return text;
+  return FormatFixed(value, decimals);
 }
 
 // The lowest posed vertex (world z) of the model at `angles` with the pelvis upright at the origin.

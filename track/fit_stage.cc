@@ -56,12 +56,6 @@ std::string FitSummary::BriefReport() const {
 
 namespace {
 
-std::string Fixed(double value, int digits) {
-  char text[64];
-  std::snprintf(text, sizeof text, "%.*f", digits, value);
-  return text;
-}
-
 // What the stage reads: the session's cameras and rig, the frame, its images, the model, the prior.
 struct FitInputs {
   TrackInputs session;  // rig, session, cameras (track/track_inputs.h)
@@ -133,16 +127,6 @@ FitInputs ReadFitInputs(const FitRequest& request) {
   return in;
 }
 
-void EmitPose(YAML::Emitter& y, const LegPose& pose) {
-  const PoseParameters p = pose.ToParameters();
-  y << YAML::BeginMap;
-  for (int i = 0; i < kNumRootParameters; ++i) y << YAML::Key << std::string(kRootParameterNames[i]) << YAML::Value << YamlNumber(p(i));
-  for (int j = 0; j < kNumJoints; ++j) {
-    y << YAML::Key << std::string(kJointNames[j]) << YAML::Value << YamlNumber(p(kNumRootParameters + j));
-  }
-  y << YAML::EndMap;
-}
-
 void EmitCandidates(YAML::Emitter& y, const FirstPoseSummary& s) {
   y << YAML::Key << "candidates" << YAML::Value << YAML::BeginSeq;
   for (size_t i = 0; i < s.candidates.size(); ++i) {
@@ -156,7 +140,7 @@ void EmitCandidates(YAML::Emitter& y, const FirstPoseSummary& s) {
       y << YAML::Key << "fit_score" << YAML::Value << YamlNumber(c.fit_score);
       y << YAML::Key << "edge_support" << YAML::Value << YamlNumber(c.edge_support);
       y << YAML::Key << "pose" << YAML::Value << YAML::Flow;
-      EmitPose(y, c.pose);
+      EmitPoseMap(y, c.pose);
     }
     if (static_cast<int>(i) == s.best) y << YAML::Key << "chosen" << YAML::Value << true;
     y << YAML::EndMap;
@@ -181,7 +165,7 @@ void EmitSummary(const FitRequest& request, const FitInputs& in, const FitSummar
   y << YAML::Key << "grid_points" << YAML::Value << f.floor_points;
   y << YAML::EndMap;
   y << YAML::Key << "pose" << YAML::Value << YAML::Flow;
-  EmitPose(y, f.pose);
+  EmitPoseMap(y, f.pose);
   y << YAML::Key << "fit_score" << YAML::Value << YamlNumber(f.fit_score);
   y << YAML::Key << "cameras" << YAML::Value << YAML::BeginMap;
   for (size_t c = 0; c < f.cameras.size(); ++c) {
@@ -206,7 +190,7 @@ void WriteOverlays(const FitInputs& in, const FirstPoseFinder& finder, const Fit
     if (in.pointers[c] == nullptr) continue;
     const FirstPoseCamera& cam = s.first_pose.cameras[c];
     const std::string caption = in.session.camera_names[c] + " frame " + std::to_string(s.frame) + "  conf " +
-                                Fixed(cam.confidence, 2) + "  IoU " + Fixed(cam.iou, 2) + (cam.used ? "" : "  (left out)");
+                                FormatFixed(cam.confidence, 2) + "  IoU " + FormatFixed(cam.iou, 2) + (cam.used ? "" : "  (left out)");
     const Tracker& t = finder.tracker();
     DrawOverlay(*in.pointers[c], finder.view(static_cast<int>(c)), t.phi(static_cast<int>(c)),
                 t.matched_pixels(static_cast<int>(c)), caption, cam.confidence, &overlay);

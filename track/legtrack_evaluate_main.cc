@@ -33,11 +33,7 @@ int Run(int argc, char** argv) {
   const legtrack::OptionFlags flags(&app, request);
   app.add_flag("--no-pictures", no_pictures, "Write no PNG pictures");
   app.add_flag("--quiet", quiet, "Print warnings and errors only");
-  try {
-    app.parse(argc, argv);
-  } catch (const CLI::ParseError& e) {
-    return app.exit(e) == 0 ? 0 : legtrack::kExitInputError;
-  }
+  if (const auto code = legtrack::ParseCommandLine(app, argc, argv)) return *code;
   legtrack::SetLogQuiet(quiet);
   flags.ApplyTo(&request);
   for (const std::string& t : tracked) request.tracked.push_back(legtrack::ParseTrackedRun(t));

@@ -19,11 +19,7 @@ int Run(int argc, char** argv) {
   app.add_flag("--quiet", quiet, "Only warnings and errors");
   FitRequest request;
   OptionFlags flags(&app, request);
-  try {
-    app.parse(argc, argv);
-  } catch (const CLI::ParseError& e) {
-    return app.exit(e) == 0 ? 0 : kExitInputError;
-  }
+  if (const auto code = ParseCommandLine(app, argc, argv)) return *code;
   SetLogQuiet(quiet);
   flags.ApplyTo(&request);
   const FitSummary summary = RunFit(request);

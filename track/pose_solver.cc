@@ -15,14 +15,6 @@
 namespace legtrack {
 namespace {
 
-std::string FormatFixed(double value, int digits) {
-  std::ostringstream out;
-  out.setf(std::ios::fixed);
-  out.precision(digits);
-  out << value;
-  return out.str();
-}
-
 constexpr int kCols = kNumPoseParameters;  // 18
 // Rows folded into the triangular factor per Householder QR: the factor's 18 rows plus this many
 // new ones, in a fixed-size matrix so that no call allocates (a blocked, sequential QR: the result is

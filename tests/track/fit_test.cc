@@ -142,10 +142,7 @@ TEST(FirstPose, FoundWithoutHelpOnANoisySessionNearTheTruth) {
 
 // Runs `request` expecting an InputError containing `expected`, and nothing written at its output.
 void ExpectRefused(const FitRequest& request, const std::string& expected) {
-  const std::string error = test::ErrorOf([&] { RunFit(request); });
-  EXPECT_NE(error.find(expected), std::string::npos) << error;
-  EXPECT_FALSE(fs::exists(request.out)) << expected;
-  EXPECT_FALSE(fs::exists(fs::path(request.out.string() + ".partial"))) << expected;
+  test::ExpectRefusedLeavingNothing([&] { RunFit(request); }, request.out, expected);
 }
 
 TEST(FirstPose, BadInputIsRefusedBeforeAnythingIsWritten) {

@@ -187,10 +187,7 @@ TEST(TrackStage, TheFirstPoseComesFromTheMotRowAtTheFirstTrackedFramesTime) {
 
 // Runs `request` expecting an InputError containing `expected`, and nothing written at its output.
 void ExpectRefused(const TrackRequest& request, const std::string& expected) {
-  const std::string error = test::ErrorOf([&] { RunTrack(request); });
-  EXPECT_NE(error.find(expected), std::string::npos) << error;
-  EXPECT_FALSE(fs::exists(request.out)) << expected;
-  EXPECT_FALSE(fs::exists(fs::path(request.out.string() + ".partial"))) << expected;
+  test::ExpectRefusedLeavingNothing([&] { RunTrack(request); }, request.out, expected);
 }
 
 TEST(TrackStage, BadInputIsRefusedBeforeAnyFrameAndNothingIsWritten) {
