@@ -187,6 +187,15 @@ void AppendPelvisTable(const RunEvaluation& run, std::ostringstream& md) {
   md << "| orientation (deg) | " << Fixed(o.rmse, 2) << " | " << Fixed(o.max_abs, 2) << " | | |\n\n";
 }
 
+std::string DetectorText(const DetectorAgreement& a) {
+  std::string text = "flagged " + CountOf(a.flagged, "frame") + " of " + std::to_string(a.compared);
+  if (a.first_flagged >= 0) text += " (first " + std::to_string(a.first_flagged) + ")";
+  text += "; of the " + CountOf(a.reference_lost, "frame") + " lost against the reference";
+  if (a.first_lost >= 0) text += " (first " + std::to_string(a.first_lost) + ")";
+  return text + " " + std::to_string(a.hits) + " flagged, " + std::to_string(a.misses) + " missed; " +
+         CountOf(a.false_alarms, "false alarm");
+}
+
 void AppendRun(const EvaluationSummary& summary, size_t r, std::ostringstream& md) {
   const RunEvaluation& run = summary.runs[r];
   md << "## " << run.label << "\n\n";
@@ -203,6 +212,9 @@ void AppendRun(const EvaluationSummary& summary, size_t r, std::ostringstream& m
          << " at frame " << d->min_confidence_frame << ")";
     }
     md << "\n";
+  }
+  if (r < summary.detector.size() && summary.detector[r]) {
+    md << "- the tracker's loss detector: " << DetectorText(*summary.detector[r]) << "\n";
   }
   md << "\n";
   AppendJointTable(run, md);
@@ -286,7 +298,8 @@ void EmitStatistics(YAML::Emitter& y, const char* key, const ErrorStatistics& s)
     << "offset_removed_rmse" << YAML::Value << YamlNumber(s.offset_removed_rmse) << YAML::EndMap;
 }
 
-void EmitRun(YAML::Emitter& y, const RunEvaluation& run, const std::string& sha256) {
+void EmitRun(YAML::Emitter& y, const RunEvaluation& run, const std::optional<DetectorAgreement>& detector,
+             const std::string& sha256) {
   y << YAML::BeginMap;
   y << YAML::Key << "label" << YAML::Value << run.label << YAML::Key << "source" << YAML::Value << run.source.string();
   y << YAML::Key << "sha256" << YAML::Value << sha256 << YAML::Key << "format" << YAML::Value << run.format;
@@ -310,6 +323,15 @@ void EmitRun(YAML::Emitter& y, const RunEvaluation& run, const std::string& sha2
   }
   y << YAML::Key << "frames_over" << YAML::Value << run.loss.frames_over;
   y << YAML::Key << "ranges" << YAML::Value << RangesText(run.loss) << YAML::EndMap;
+  if (detector) {
+    y << YAML::Key << "loss_detector" << YAML::Value << YAML::BeginMap;
+    y << YAML::Key << "flagged" << YAML::Value << detector->flagged;
+    y << YAML::Key << "first_flagged" << YAML::Value << detector->first_flagged;
+    y << YAML::Key << "reference_lost" << YAML::Value << detector->reference_lost;
+    y << YAML::Key << "hits" << YAML::Value << detector->hits;
+    y << YAML::Key << "misses" << YAML::Value << detector->misses;
+    y << YAML::Key << "false_alarms" << YAML::Value << detector->false_alarms << YAML::EndMap;
+  }
   y << YAML::Key << "joints_deg" << YAML::Value << YAML::BeginMap;
   for (const JointEvaluation& je : run.joints) EmitStatistics(y, std::string(kJointNames[je.joint]).c_str(), je.degrees);
   y << YAML::EndMap;
@@ -334,7 +356,7 @@ void WriteRunRecord(const EvaluateRequest& request, const EvaluationSummary& sum
     << sha256.back() << YAML::Key << "format" << YAML::Value << summary.reference_format;
   y << YAML::Key << "missing" << YAML::Value << YAML::Flow << summary.reference_missing << YAML::EndMap;
   y << YAML::Key << "runs" << YAML::Value << YAML::BeginSeq;
-  for (size_t r = 0; r < summary.runs.size(); ++r) EmitRun(y, summary.runs[r], sha256[r]);
+  for (size_t r = 0; r < summary.runs.size(); ++r) EmitRun(y, summary.runs[r], summary.detector[r], sha256[r]);
   y << YAML::EndSeq << YAML::EndMap;
   WriteYamlAtomically(path, y);
 }
@@ -448,9 +470,10 @@ TrackerDiagnostics ReadTrackerDiagnostics(const fs::path& path) {
     }
     return -1;
   };
-  const int frame_column = column("frame"), confidence_column = column("confidence");
+  const int frame_column = column("frame"), confidence_column = column("confidence"), lost_column = column("lost");
   TrackerDiagnostics d;
   d.has_confidence = confidence_column >= 0;
+  d.has_lost = lost_column >= 0;
   double sum = 0.0;
   while (std::getline(in, line)) {
     ++number;
@@ -477,11 +500,32 @@ TrackerDiagnostics ReadTrackerDiagnostics(const fs::path& path) {
         d.min_confidence_frame = frame;
       }
     }
+    if (d.has_lost && number_at(lost_column) > 0.0) d.lost_frames.push_back(frame);
     ++d.rows;
   }
   if (d.rows > 0) d.mean_confidence = sum / d.rows;
   d.has_confidence = d.has_confidence && d.rows > 0;
   return d;
+}
+
+DetectorAgreement CompareDetector(const RunEvaluation& run, const TrackerDiagnostics& diagnostics) {
+  const std::set<int> flagged(diagnostics.lost_frames.begin(), diagnostics.lost_frames.end());
+  DetectorAgreement a;
+  for (size_t i = 0; i < run.frame.size(); ++i) {
+    const JointAngles& e = run.joint_error[i];
+    // NaN (a knee not compared) is never over.
+    const bool lost = std::abs(e(kKneeAngleR)) > run.loss_threshold || std::abs(e(kKneeAngleL)) > run.loss_threshold;
+    const bool flag = flagged.count(run.frame[i]) > 0;
+    ++a.compared;
+    a.flagged += flag;
+    a.reference_lost += lost;
+    a.hits += flag && lost;
+    a.misses += lost && !flag;
+    a.false_alarms += flag && !lost;
+    if (flag && a.first_flagged < 0) a.first_flagged = run.frame[i];
+    if (lost && a.first_lost < 0) a.first_lost = run.frame[i];
+  }
+  return a;
 }
 
 std::string EvaluationMarkdown(const EvaluationSummary& summary) {
@@ -498,7 +542,8 @@ std::string EvaluationMarkdown(const EvaluationSummary& summary) {
 
 std::string EvaluationSummary::Table() const {
   std::ostringstream out;
-  for (const RunEvaluation& run : runs) {
+  for (size_t r = 0; r < runs.size(); ++r) {
+    const RunEvaluation& run = runs[r];
     out << run.label << ": " << CountOf(run.compared_frames, "frame") << " compared, aligned " << AlignmentText(run.alignment)
         << "\n  RMSE (deg):";
     for (const JointEvaluation& je : run.joints) out << " " << kJointNames[je.joint] << " " << Fixed(je.degrees.rmse, 2);
@@ -508,6 +553,7 @@ std::string EvaluationSummary::Table() const {
           << Fixed(run.pelvis_orientation.rmse, 2) << " deg";
     }
     out << "\n  loss of track: " << LossText(run) << "\n";
+    if (r < detector.size() && detector[r]) out << "  the tracker's loss detector: " << DetectorText(*detector[r]) << "\n";
   }
   out << "wrote " << Join(files) << " into " << out_dir.string();
   return out.str();
@@ -540,6 +586,10 @@ EvaluationSummary Evaluate(const EvaluateRequest& request) {
     LogInfo(request.tracked[r].label + ": aligned " + AlignmentText(alignment));
     summary.runs.push_back(EvaluateRun(request.tracked[r].label, tracked, reference, alignment, request.options.loss_threshold));
     summary.diagnostics.push_back(inputs[r].diagnostics);
+    summary.detector.emplace_back();
+    if (inputs[r].diagnostics && inputs[r].diagnostics->has_lost) {
+      summary.detector.back() = CompareDetector(summary.runs.back(), *inputs[r].diagnostics);
+    }
   }
   WriteOutputs(request, &summary, reference, inputs, sha256);
   return summary;

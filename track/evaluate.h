@@ -1,7 +1,7 @@
 // The evaluate stage (`legtrack-evaluate`): one or more tracked runs against one reference motion.
 //
 // Inputs: a tracked run is the tracker's output folder (its angles.csv, model/motion_io.h layout, and
-// diagnostics.csv when there is one: its frame and confidence columns, others ignored) or a motion
+// diagnostics.csv when there is one: its frame, confidence and lost columns, others ignored) or a motion
 // file (an angles CSV or a .mot, e.g. another system's result); the reference is simulate's true
 // angles (<session>/truth/angles.csv), legtrack's own .mot (legtrack-convert from markers recorded
 // alongside) or a foreign OpenSim IK .mot (names and knee sign through prior/training_set.h's table).
@@ -11,6 +11,7 @@
 // not at all; an earlier evaluation's folder is replaced, any other folder with files refused):
 //   evaluation.md       per run a Markdown table: per joint RMSE, maximum, bias, offset-removed RMSE
 //                       (degrees), the mean over the joints, pelvis errors, the lag, the loss of track
+//                       and how the tracker's own loss detector agrees with it
 //   evaluation.csv      one row per run x quantity (the joints in degrees, the pelvis in metres/degrees)
 //   errors_<label>.csv  per compared frame: frame, time, reference time, each joint's error (deg),
 //                       the pelvis distance (m) and orientation error (deg)
@@ -77,17 +78,33 @@ struct EvaluateRequest {
 // without a section prefix); the tracked runs are the caller's.
 void VisitFields(EvaluateRequest& request, OptionVisitor& visit);
 
-// What diagnostics.csv of a tracked folder said (only its frame and confidence columns).
+// What diagnostics.csv of a tracked folder said (only its frame, confidence and lost columns).
 struct TrackerDiagnostics {
   int rows = 0;
   bool has_confidence = false;
   double mean_confidence = 0.0;
   double min_confidence = 0.0;
   int min_confidence_frame = -1;
+  bool has_lost = false;
+  std::vector<int> lost_frames;  // the frames the tracker flagged as lost (track/tracker.h)
 };
 
+// The tracker's own loss detector (diagnostics.csv's `lost`) against the loss the reference shows (a
+// knee off by more than the loss threshold), over the compared frames.
+struct DetectorAgreement {
+  int compared = 0;
+  int flagged = 0;         // frames the tracker flagged
+  int reference_lost = 0;  // frames lost against the reference
+  int hits = 0;            // both
+  int misses = 0;          // lost, not flagged
+  int false_alarms = 0;    // flagged, not lost
+  int first_flagged = -1;  // frame number, -1: none
+  int first_lost = -1;
+};
+DetectorAgreement CompareDetector(const RunEvaluation& run, const TrackerDiagnostics& diagnostics);
+
 // Reads diagnostics.csv: the header names the columns (any order, extra ones ignored, quoted cells
-// allowed); `frame` and `confidence` are read where present. InputError naming the file, line and
+// allowed); `frame`, `confidence` and `lost` are read where present. InputError naming the file, line and
 // column for a cell of those that is not a number, or a row of another number of cells.
 TrackerDiagnostics ReadTrackerDiagnostics(const std::filesystem::path& path);
 
@@ -98,6 +115,7 @@ struct EvaluationSummary {
   std::vector<std::string> reference_missing;  // joints the reference lacks or locks
   std::vector<RunEvaluation> runs;
   std::vector<std::optional<TrackerDiagnostics>> diagnostics;  // per run, when its folder has diagnostics.csv
+  std::vector<std::optional<DetectorAgreement>> detector;      // per run, when its diagnostics have `lost`
   std::vector<std::string> files;                              // written into out_dir, by name
 
   // The terminal's table: per run the alignment, the RMSE per joint, the mean, the pelvis, the loss.

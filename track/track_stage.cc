@@ -65,8 +65,9 @@ std::string TrackSummary::BriefReport() const {
   std::ostringstream s;
   s << CountOf(frames, "frame") << " tracked";
   if (resumed_frames > 0) s << " (" << resumed_frames << " taken over from the interrupted run)";
-  s << ", " << CountOf(lost_frames, "lost frame") << ", " << CountOf(swap_frames, "suspected leg swap")
-    << ", mean confidence " << FormatDouble(std::round(mean_confidence * 1000.0) / 1000.0) << ", "
+  s << ", " << CountOf(lost_frames, "lost frame") << ", " << CountOf(swap_frames, "suspected leg swap");
+  if (swap_corrections > 0) s << " (" << swap_corrections << " corrected)";
+  s    << ", mean confidence " << FormatDouble(std::round(mean_confidence * 1000.0) / 1000.0) << ", "
     << FormatDouble(std::round(frames_per_second * 100.0) / 100.0) << " frames/s";
   return s.str();
 }
@@ -78,11 +79,12 @@ class FrameTable {
  public:
   explicit FrameTable(const std::vector<std::string>& cameras) {
     header_ = {"frame", "time", "rounds", "settled", "solver_iterations", "correspondences", "cameras_used",
-               "confidence", "lost", "swap_suspected", "edge_support", "swap_edge_support", "prior_weight", "prior_pull",
+               "confidence", "lost", "distrusted_cameras", "swap_suspected", "swap_rechecked", "swap_corrected", "edge_support", "swap_edge_support", "prior_weight", "prior_pull",
                "prior_log_density", "rms_mm", "joints_at_limits", "seconds_render", "seconds_segmentation",
                "seconds_matching", "seconds_solve", "seconds_total"};
     for (const std::string& c : cameras) {
-      for (const char* k : {"_used", "_matched", "_outliers", "_no_crossing", "_confidence", "_energy"}) {
+      for (const char* k : {"_used", "_matched", "_outliers", "_no_crossing", "_confidence", "_energy", "_distrusted",
+                            "_energy_ratio"}) {
         header_.push_back(c + k);
       }
     }
@@ -98,14 +100,16 @@ class FrameTable {
   std::vector<double> Row(int frame, double time, const FrameResult& r) const {
     std::vector<double> row = {double(frame), time, double(r.rounds), double(r.settled),
                                double(r.solver_iterations), double(r.correspondences), double(r.cameras_used),
-                               r.confidence, double(r.lost), double(r.swap_suspected), r.edge_support, r.swap_edge_support,
+                               r.confidence, double(r.lost), double(r.distrusted_cameras), double(r.swap_suspected),
+                               double(r.swap_rechecked), double(r.swap_corrected), r.edge_support, r.swap_edge_support,
                                r.solve.prior_weight, r.solve.prior_pull, r.solve.prior_log_density,
                                r.solve.rms_distance * 1000.0, double(r.solve.joints_held_at_limits),
                                r.timing.render, r.timing.segmentation, r.timing.matching, r.timing.solve,
                                r.timing.total};
     for (const CameraFrameResult& c : r.cameras) {
       row.insert(row.end(), {double(c.used), double(c.matching.matched), double(c.matching.outliers + c.matching.wrong_direction),
-                             double(c.matching.no_crossing), c.confidence, c.segmentation_energy});
+                             double(c.matching.no_crossing), c.confidence, c.segmentation_energy, double(c.distrusted),
+                             c.energy_ratio});
     }
     return row;
   }
@@ -114,11 +118,14 @@ class FrameTable {
   std::vector<std::string> header_;
 };
 
-std::vector<std::string> JournalHeader(const FrameTable& table) {
+// The journal's columns: the 18 pose parameters, diagnostics.csv's, then the tracker's check state
+// (Tracker::CheckState, "state_" before each name).
+std::vector<std::string> JournalHeader(const FrameTable& table, const std::vector<std::string>& state_names) {
   std::vector<std::string> h;
   for (const auto& n : kRootParameterNames) h.emplace_back(n);
   for (const auto& n : kJointNames) h.emplace_back(n);
   h.insert(h.end(), table.header().begin(), table.header().end());
+  for (const std::string& n : state_names) h.push_back("state_" + n);
   return h;
 }
 
@@ -136,19 +143,21 @@ struct RunState {
   Motion motion;
   std::vector<std::vector<double>> diagnostics;
   std::vector<std::string> warnings;
+  std::vector<double> check_state;  // the tracker's, after the last frame
   int resumed = 0;
 };
 
 // Restores `state` from an interrupted run's journal (complete lines only). Returns the number of
 // frames restored.
-int RestoreJournal(const fs::path& journal, const FrameTable& table, RunState* state) {
+int RestoreJournal(const fs::path& journal, const FrameTable& table, const std::vector<std::string>& state_names,
+                   RunState* state) {
   std::error_code ec;
   if (!fs::exists(journal, ec)) return 0;
   std::string text = ReadFileToString(journal);
   const size_t end = text.rfind('\n');
   text.resize(end == std::string::npos ? 0 : end + 1);  // a line cut by the kill is dropped
   const CsvTable t = ParseNumericCsv(text, journal);
-  if (t.header != JournalHeader(table)) {
+  if (t.header != JournalHeader(table, state_names)) {
     ThrowInputError(journal.string(), "the interrupted run tracked other cameras or an older layout",
                     "Run without --resume (the interrupted run is then discarded)");
   }
@@ -157,7 +166,9 @@ int RestoreJournal(const fs::path& journal, const FrameTable& table, RunState* s
     for (int i = 0; i < kNumPoseParameters; ++i) p(i) = row[i];
     state->motion.poses.push_back(LegPose::FromParameters(p));
     state->motion.times.push_back(row[kNumPoseParameters + 1]);
-    state->diagnostics.emplace_back(row.begin() + kNumPoseParameters, row.end());
+    const auto state_begin = row.begin() + kNumPoseParameters + table.header().size();
+    state->diagnostics.emplace_back(row.begin() + kNumPoseParameters, state_begin);
+    state->check_state.assign(state_begin, row.end());
   }
   return static_cast<int>(t.rows.size());
 }
@@ -177,6 +188,7 @@ void EmitSummary(const TrackRequest& request, const TrackInputs& in, const Track
   y << YAML::Key << "resumed_frames" << YAML::Value << s.resumed_frames;
   y << YAML::Key << "lost_frames" << YAML::Value << s.lost_frames;
   y << YAML::Key << "suspected_swaps" << YAML::Value << s.swap_frames;
+  y << YAML::Key << "corrected_swaps" << YAML::Value << s.swap_corrections;
   y << YAML::Key << "settled_frames" << YAML::Value << s.settled_frames;
   y << YAML::Key << "mean_confidence" << YAML::Value << YamlNumber(s.mean_confidence);
   y << YAML::Key << "frames_per_second" << YAML::Value << YamlNumber(s.frames_per_second);
@@ -193,13 +205,24 @@ void EmitSummary(const TrackRequest& request, const TrackInputs& in, const Track
 void FrameWarnings(int frame, const FrameResult& r, const std::vector<std::string>& cameras,
                    std::vector<std::string>* warnings) {
   for (size_t c = 0; c < r.cameras.size(); ++c) {
-    if (!r.cameras[c].used) warnings->push_back("frame " + std::to_string(frame) + ": " + cameras[c] + " left out (" + r.cameras[c].note + ")");
+    const CameraFrameResult& cam = r.cameras[c];
+    if (!cam.used) {
+      warnings->push_back("frame " + std::to_string(frame) + ": " + cameras[c] + " left out (" + cam.note + ")");
+    } else if (cam.distrusted) {
+      warnings->push_back("frame " + std::to_string(frame) + ": " + cameras[c] + " distrusted (" + cam.note + ")");
+    }
   }
   if (r.lost) {
     warnings->push_back("frame " + std::to_string(frame) + ": track may be lost (confidence " +
-                        FormatDouble(std::round(r.confidence * 100) / 100) + ")");
+                        FormatDouble(std::round(r.confidence * 100) / 100) + ", " +
+                        CountOf(r.distrusted_cameras, "camera") + " distrusted, " + CountOf(r.cameras_used, "camera") +
+                        " used)");
   }
-  if (r.swap_suspected) {
+  if (r.swap_corrected) {
+    warnings->push_back("frame " + std::to_string(frame) + ": the legs had swapped and were exchanged back (the image supports " +
+                        FormatDouble(std::round(r.edge_support * 100)) + "% of the exchanged pose's edges, " +
+                        FormatDouble(std::round(r.swap_edge_support * 100)) + "% of the swapped one's)");
+  } else if (r.swap_suspected) {
     warnings->push_back("frame " + std::to_string(frame) + ": the legs may have swapped (the image supports " +
                         FormatDouble(std::round(r.swap_edge_support * 100)) + "% of the swapped pose's edges, " +
                         FormatDouble(std::round(r.edge_support * 100)) + "% of the tracked pose's)");
@@ -218,7 +241,7 @@ class TrackRun {
     const fs::path journal = staging_ / "journal.csv";
     state_.motion.sample_rate = in_.session->config().frame_rate;
     state_.motion.first_frame = in_.ticks.front();
-    state_.resumed = request_.resume ? RestoreJournal(journal, table_, &state_) : 0;
+    state_.resumed = request_.resume ? RestoreJournal(journal, table_, tracker_.CheckStateNames(), &state_) : 0;
     StartTracker();
     OpenJournal(journal);
     if (request_.overlay_every > 0 || request_.overlay_video) fs::create_directories(staging_ / "overlays");
@@ -260,6 +283,11 @@ class TrackRun {
       tracker_.Reset(poses.back());
     }
     tracker_.SetPelvisReference(in_.initial_pose);  // as in the run that was interrupted
+    // The checks' running levels after the last restored frame, and no velocity across a corrected
+    // swap, as the uninterrupted run had them.
+    const std::vector<double>& last_row = state_.diagnostics.back();
+    if (last_row[table_.Column("swap_corrected")] > 0.0) tracker_.Continue(poses.back(), poses.back());
+    tracker_.RestoreCheckState(state_.check_state);
   }
 
   void OpenJournal(const fs::path& journal) {
@@ -268,7 +296,7 @@ class TrackRun {
     if (!journal_) ThrowInputError(journal.string(), "cannot be written", "Check the disk space and permissions");
     if (fresh) {
       std::string header;
-      for (const std::string& h : JournalHeader(table_)) header += (header.empty() ? "" : ",") + h;
+      for (const std::string& h : JournalHeader(table_, tracker_.CheckStateNames())) header += (header.empty() ? "" : ",") + h;
       journal_ << header << "\n";
     }
   }
@@ -292,6 +320,7 @@ class TrackRun {
     const PoseParameters p = r.pose.ToParameters();
     std::vector<double> journal_row(p.data(), p.data() + kNumPoseParameters);
     journal_row.insert(journal_row.end(), row.begin(), row.end());
+    for (double v : tracker_.CheckState()) journal_row.push_back(v);
     journal_ << CsvLine(journal_row) << std::flush;
     if (!journal_) ThrowInputError((staging_ / "journal.csv").string(), "cannot be written (disk full?)");
     return r;
@@ -305,7 +334,8 @@ class TrackRun {
       const CameraFrameResult& cam = r.cameras[c];
       char caption[160];
       std::snprintf(caption, sizeof caption, "%s frame %d  conf %.2f  %d matched, %d rejected%s", in_.camera_names[c].c_str(),
-                    match.tick, cam.confidence, cam.matching.matched, cam.matching.rejected(), cam.used ? "" : "  (left out)");
+                    match.tick, cam.confidence, cam.matching.matched, cam.matching.rejected(),
+                    !cam.used ? "  (left out)" : cam.distrusted ? "  (distrusted)" : "");
       DrawOverlay(images_[c], tracker_.view(static_cast<int>(c)), tracker_.phi(static_cast<int>(c)),
                   tracker_.matched_pixels(static_cast<int>(c)), caption, cam.confidence, &overlay_);
       if (picture) {
@@ -330,11 +360,13 @@ class TrackRun {
     s.frames = static_cast<int>(state_.motion.NumFrames());
     s.resumed_frames = state_.resumed;
     const size_t confidence = table_.Column("confidence"), lost = table_.Column("lost"),
-                 swap = table_.Column("swap_suspected"), settled = table_.Column("settled");
+                 swap = table_.Column("swap_suspected"), corrected = table_.Column("swap_corrected"),
+                 settled = table_.Column("settled");
     for (const auto& row : state_.diagnostics) {
       s.mean_confidence += row[confidence] / std::max(1, s.frames);
       s.lost_frames += row[lost] > 0;
       s.swap_frames += row[swap] > 0;
+      s.swap_corrections += row[corrected] > 0;
       s.settled_frames += row[settled] > 0;
     }
     const int tracked = s.frames - s.resumed_frames;

@@ -4,14 +4,17 @@
 // Output folder (written whole or not at all: "<out>.partial" renamed at the end):
 //   angles.csv, angles.mot     the tracked motion (model/motion_io.h), one row per tracked frame
 //   diagnostics.csv            per frame: rounds, solver iterations, correspondences and outliers per
-//                              camera, confidence per camera and overall, segmentation energy, prior
-//                              weight and pull, cameras used, lost / swap flags, seconds per stage
+//                              camera, confidence per camera and overall, segmentation energy and its
+//                              ratio to the camera's running level, distrusted cameras, prior weight
+//                              and pull, cameras used, lost / swap / swap-corrected flags, seconds per
+//                              stage (track/tracker.h says what each flag means)
 //   overlays/<camera>/<frame>.png  every overlay_every-th frame: the image with the projected model's
 //                              contour (green), the extracted contour (magenta) and a strip below with
 //                              the confidence and counts
 //   overlays/<camera>.mp4      every frame's overlay as a video (OpenCV VideoWriter, mp4v)
 //   warnings.txt               what was left out and why (cameras without a frame or usable contour,
-//                              lost frames, suspected leg swaps), one line each
+//                              distrusted cameras, lost frames, suspected and corrected leg swaps),
+//                              one line each
 //   track.yaml                 the resolved request and options, the program version and a summary
 //
 // Every input is read and checked before the first frame: the rig and the session's cameras, every
@@ -20,7 +23,7 @@
 //
 // Resume: each tracked frame is appended to "<out>.partial/journal.csv" (flushed); a run with
 // `resume` on an interrupted run's staging folder reloads the frames it holds, restarts from the last
-// one (pose and velocity) and goes on. Its videos then hold the frames tracked after resuming.
+// one (pose, velocity and the cameras' running energy levels) and goes on. Its videos then hold the frames tracked after resuming.
 #pragma once
 
 #include <filesystem>
@@ -69,7 +72,8 @@ struct TrackSummary {
   int resumed_frames = 0;    // taken over from an interrupted run
   bool stopped = false;      // stopped by stop_after: nothing written but the resumable staging folder
   int lost_frames = 0;
-  int swap_frames = 0;
+  int swap_frames = 0;       // flagged as swapped (corrected or not)
+  int swap_corrections = 0;  // of those, tracked again from the exchanged legs and that kept
   int settled_frames = 0;
   double mean_confidence = 0.0;
   double seconds = 0.0;      // wall time of this run's tracking

@@ -8,6 +8,7 @@
 #include "core/error.h"
 #include "core/option_fields.h"
 #include "core/parallel.h"
+#include "core/text.h"
 #include "model/kinematics.h"
 #include "prior/parzen_prior.h"
 
@@ -59,6 +60,17 @@ bool EdgeSupported(const LevelSetSegmenter& segmenter, const ImageU8& image, con
   return inside > threshold && outside < -threshold;
 }
 
+// A running level: the mean of the first `window` values, then an exponential average over `window`.
+void UpdateLevel(double value, int window, double* level, int* frames) {
+  *level += (value - *level) / std::min(*frames + 1, window);
+  ++*frames;
+}
+
+FrameTiming Add(const FrameTiming& a, const FrameTiming& b) {
+  return {a.render + b.render, a.segmentation + b.segmentation, a.matching + b.matching, a.solve + b.solve,
+          a.total + b.total};
+}
+
 // Counts the matches of `matcher`'s last Match that the image supports (TrackerOptions).
 void ScoreSupport(const LevelSetSegmenter& segmenter, const ImageU8& image, const ContourMatcher& matcher,
                   double tolerance, const TrackerOptions& o, MatchingSummary* s) {
@@ -102,6 +114,13 @@ void TrackerOptions::Validate() const {
   if (min_matches < 1) fail("min_matches", min_matches, "must be >= 1");
   if (!(lost_confidence >= 0.0 && lost_confidence <= 1.0)) fail("lost_confidence", lost_confidence, "must be in [0, 1]");
   if (!(swap_margin >= 0.0 && swap_margin <= 1.0)) fail("swap_margin", swap_margin, "must be in [0, 1]");
+  if (!(energy_drop >= 0.0 && energy_drop < 1.0)) fail("energy_drop", energy_drop, "must be in [0, 1) (0: off)");
+  if (energy_window < 2) fail("energy_window", energy_window, "must be >= 2 (frames)");
+  if (lost_cameras < 1) fail("lost_cameras", lost_cameras, "must be >= 1");
+  if (swap_recheck_every < 0) fail("swap_recheck_every", swap_recheck_every, "must be >= 0 (0: no periodic re-track)");
+  if (!(swap_support_drop >= 0.0 && swap_support_drop <= 1.0)) {
+    fail("swap_support_drop", swap_support_drop, "must be in [0, 1]");
+  }
   if (!(support_threshold > 0.0) || !std::isfinite(support_threshold)) {
     fail("support_threshold", support_threshold, "must be a finite number > 0");
   }
@@ -127,6 +146,17 @@ void VisitFields(TrackerOptions& o, OptionVisitor& v) {
   v.Field({"lost_confidence", "Overall confidence below this flags the frame as lost", kNoFlag}, &o.lost_confidence);
   v.Field({"check_swap", "Check every frame whether the legs may have swapped", kNoFlag}, &o.check_swap);
   v.Field({"swap_margin", "Edge support a swapped pose must gain to be flagged", kNoFlag}, &o.swap_margin);
+  v.Field({"correct_swap", "Track frames again from the legs exchanged and keep the better supported result", kNoFlag},
+          &o.correct_swap);
+  v.Field({"swap_recheck_every", "Frames between two such re-tracks (0: at the start and on a drop only)", kNoFlag},
+          &o.swap_recheck_every);
+  v.Field({"swap_support_drop", "Edge support below this share of its running level asks for a re-track", kNoFlag},
+          &o.swap_support_drop);
+  v.Field({"energy_drop", "A camera whose segmentation energy falls below this share of its running level is distrusted (0: off)",
+           kNoFlag},
+          &o.energy_drop);
+  v.Field({"energy_window", "Frames in a camera's running energy level", kNoFlag}, &o.energy_window);
+  v.Field({"lost_cameras", "A frame with this many distrusted cameras is lost", kNoFlag}, &o.lost_cameras);
   v.Field({"pelvis_level", "The pelvis rows hold the pelvis level (false: at the first pose's tilt and list)",
            kNoFlag},
           &o.pelvis_level);
@@ -150,6 +180,8 @@ struct Tracker::Impl {
     std::vector<Correspondence> correspondences;
     std::vector<Correspondence> scratch;
     CameraFrameResult result;
+    double energy_level = 0.0;  // running level of the energy per band pixel (see the header)
+    int level_frames = 0;
   };
 
   Impl(const LegModel& m, const Rig& r, const ParzenPrior* p, const TrackerOptions& o)
@@ -181,6 +213,7 @@ struct Tracker::Impl {
       const SegmentationSummary& seg = cam.segmenter.Evolve(*images[c], cam.phi0, roi, &cam.phi);
       cam.result.segmentation_energy = seg.energy;
       cam.result.segmentation_update = seg.mean_abs_update;
+      cam.result.band_pixels = seg.band_pixels;
       const auto d = Clock::now();
       cam.result.matching = cam.matcher.Match(cam.view.contour(), cam.phi, camera, static_cast<int>(c),
                                               &cam.correspondences);
@@ -299,7 +332,63 @@ struct Tracker::Impl {
     const Rigid3d step = last.world_from_pelvis * previous.world_from_pelvis.Inverse();
     p.world_from_pelvis = step * last.world_from_pelvis;
     p.angles = model.ClampToLimits(2.0 * last.angles - previous.angles);
-return p;
+    return p;
+  }
+
+  // The alternation of segmentation and pose update from `pose` (the header), into *result's pose,
+  // rounds, settle, solve and timing; the cameras' results are those of the last round.
+  void RunRounds(LegPose pose, std::span<const ImageU8* const> images, FrameResult* result) {
+    for (auto& cam : cameras) cam->result = CameraFrameResult{};
+    for (int round = 0; round < options.max_rounds; ++round) {
+      UpdateKinematics(model, pose, &state);
+      RunViews(images, round == 0, &result->timing);
+      result->cameras_used = GatherCorrespondences(images);
+      result->rounds = round + 1;
+      if (result->cameras_used == 0) break;
+      const auto s = Clock::now();
+      const LegPose before = pose;
+      result->solve = solver.Solve(all_correspondences, options.use_prior ? prior : nullptr, &pose);
+      result->timing.solve += Seconds(s, Clock::now());
+      result->solver_iterations += result->solve.iterations;
+      result->correspondences = result->solve.num_correspondences;
+      double angle = 0.0, translation = 0.0;
+      PoseChange(before, pose, &angle, &translation);
+      if (angle < options.settle_angle && translation < options.settle_translation) {
+        result->settled = true;
+        break;
+      }
+    }
+    result->pose = pose;
+  }
+
+  // The cameras' energy against their running levels (the header): marks the distrusted cameras,
+  // updates the levels from the trusted ones, returns how many were distrusted.
+  int CheckEnergyLevels() {
+    int distrusted = 0;
+    const int check_from = std::max(2, options.energy_window / 2);
+    for (auto& cam_ptr : cameras) {
+      CameraState& cam = *cam_ptr;
+      CameraFrameResult& r = cam.result;
+      if (!r.has_image) continue;
+      const double energy = r.band_pixels > 0 ? r.segmentation_energy / r.band_pixels : 0.0;
+      r.energy_ratio = 1.0;
+      if (options.energy_drop > 0.0 && cam.level_frames >= check_from && cam.energy_level < 0.0 &&
+          std::isfinite(energy)) {
+        r.energy_ratio = energy / cam.energy_level;
+      }
+      if (!r.used) {
+        r.distrusted = true;
+      } else if (r.energy_ratio < options.energy_drop) {
+        r.distrusted = true;
+        r.note = "its segmentation energy is at " + std::to_string(static_cast<int>(std::lround(100 * r.energy_ratio))) +
+                 "% of its running level (under " +
+                 std::to_string(static_cast<int>(std::lround(100 * options.energy_drop))) + "%)";
+      } else if (std::isfinite(energy)) {
+        UpdateLevel(energy, options.energy_window, &cam.energy_level, &cam.level_frames);
+      }
+      distrusted += r.distrusted;
+    }
+    return distrusted;
   }
 
   FrameResult Track(std::span<const ImageU8* const> images);
@@ -318,50 +407,85 @@ return p;
   std::vector<int> check_points, check_supported;
   LegPose last, previous;
   bool has_previous = false;
+  // The checks' state (Tracker::CheckState): frames since the last swap re-track (-1: none yet),
+  // the edge support's running level.
+  int frames_since_recheck = -1;
+  double support_level = 0.0;
+  int support_frames = 0;
 };
 
 FrameResult Tracker::Impl::Track(std::span<const ImageU8* const> images) {
   const auto start = Clock::now();
   FrameResult result;
-  for (auto& cam : cameras) cam->result = CameraFrameResult{};
-  LegPose pose = Predict();
-  for (int round = 0; round < options.max_rounds; ++round) {
-    UpdateKinematics(model, pose, &state);
-    RunViews(images, round == 0, &result.timing);
-    result.cameras_used = GatherCorrespondences(images);
-    result.rounds = round + 1;
-    if (result.cameras_used == 0) break;
-    const auto s = Clock::now();
-    const LegPose before = pose;
-    result.solve = solver.Solve(all_correspondences, options.use_prior ? prior : nullptr, &pose);
-    result.timing.solve += Seconds(s, Clock::now());
-    result.solver_iterations += result.solve.iterations;
-    result.correspondences = result.solve.num_correspondences;
-    double angle = 0.0, translation = 0.0;
-    PoseChange(before, pose, &angle, &translation);
-    if (angle < options.settle_angle && translation < options.settle_translation) {
-      result.settled = true;
-      break;
-    }
-  }
-  result.pose = pose;
+  const LegPose predicted = Predict();
+  RunRounds(predicted, images, &result);
   const auto r = Clock::now();
-  if (options.check_swap) Confidence(SwapLegs(pose), images, nullptr, &result.swap_edge_support);
+  if (options.check_swap) Confidence(SwapLegs(result.pose), images, nullptr, &result.swap_edge_support);
   // Last at the result's pose: the views stay there (overlays).
-  result.confidence = Confidence(pose, images, &confidences, &result.edge_support);
+  result.confidence = Confidence(result.pose, images, &confidences, &result.edge_support);
   result.swap_suspected = options.check_swap && result.swap_edge_support > result.edge_support + options.swap_margin;
   result.timing.render += Seconds(r, Clock::now());
-  result.lost = result.cameras_used == 0 || result.confidence < options.lost_confidence;
-  result.cameras.reserve(cameras.size());  // the frame's one allocation
-  for (size_t c = 0; c < cameras.size(); ++c) {
-    cameras[c]->result.confidence = confidences[c];
-    result.cameras.push_back(cameras[c]->result);
+  const int check_from = std::max(2, options.energy_window / 2);
+  const bool recheck =
+      options.check_swap &&
+      (result.swap_suspected || frames_since_recheck < 0 ||
+       (options.swap_recheck_every > 0 && frames_since_recheck + 1 >= options.swap_recheck_every) ||
+       (support_frames >= check_from && frames_since_recheck + 1 >= check_from &&
+        result.edge_support < options.swap_support_drop * support_level));
+  ++frames_since_recheck;
+  if (recheck) {
+    frames_since_recheck = 0;
+    result.swap_rechecked = true;
+    // Tracked again from the legs exchanged; kept when the image supports it better (the header).
+    // (A few frames of a run: the copies below allocate.)
+    std::vector<CameraFrameResult> kept_cameras;
+    for (const auto& cam : cameras) kept_cameras.push_back(cam->result);
+    FrameResult swapped;
+    // From the prediction with the legs exchanged: a swap carried in from earlier frames is undone
+    // there, before this frame's rounds turned the pelvis to make the wrong legs fit.
+    RunRounds(SwapLegs(predicted), images, &swapped);
+    const auto q = Clock::now();
+    std::vector<double> swapped_confidences;
+    swapped.confidence = Confidence(swapped.pose, images, &swapped_confidences, &swapped.edge_support);
+    swapped.timing.render += Seconds(q, Clock::now());
+    const double margin = result.swap_suspected ? 0.0 : options.swap_margin;
+    const bool better = swapped.cameras_used > 0 && swapped.edge_support > result.edge_support + margin;
+    if (better && options.correct_swap) {
+      swapped.swap_suspected = true;
+      swapped.swap_rechecked = true;
+      swapped.swap_corrected = true;
+      swapped.swap_edge_support = result.edge_support;
+      swapped.timing = Add(result.timing, swapped.timing);
+      result = std::move(swapped);
+      confidences = std::move(swapped_confidences);
+    } else {
+      if (better) {  // flagged, left (correct_swap off)
+        result.swap_suspected = true;
+        result.swap_edge_support = swapped.edge_support;
+      }
+      // The views, Phi and matches back at the kept pose (one round, no solve), its results kept.
+      result.timing = Add(result.timing, swapped.timing);
+      UpdateKinematics(model, result.pose, &state);
+      RunViews(images, true, &result.timing);
+      for (size_t c = 0; c < cameras.size(); ++c) cameras[c]->result = kept_cameras[c];
+      result.confidence = Confidence(result.pose, images, &confidences, nullptr);
+    }
   }
+  if (result.cameras_used > 0) UpdateLevel(result.edge_support, options.energy_window, &support_level, &support_frames);
+  for (size_t c = 0; c < cameras.size(); ++c) cameras[c]->result.confidence = confidences[c];
+  result.distrusted_cameras = CheckEnergyLevels();
+  int with_image = 0;
+  for (const auto& cam : cameras) with_image += cam->result.has_image;
+  result.lost = result.cameras_used == 0 || result.confidence < options.lost_confidence ||
+                (with_image > 0 && result.distrusted_cameras >= std::min(options.lost_cameras, with_image));
+  result.cameras.reserve(cameras.size());  // the frame's one allocation
+  for (size_t c = 0; c < cameras.size(); ++c) result.cameras.push_back(cameras[c]->result);
   // A frame that used no camera holds the pose: extrapolating a guess from a guess runs away (the
-  // pelvis without bound once every camera is out for a while).
+  // pelvis without bound once every camera is out for a while). Nor is a velocity taken across a
+  // corrected swap.
   previous = last;
-  has_previous = result.cameras_used > 0;
-  last = pose;
+  has_previous = result.cameras_used > 0 && !result.swap_corrected;
+  last = result.pose;
   result.timing.total = Seconds(start, Clock::now());
   return result;
 }
@@ -382,9 +506,46 @@ void Tracker::SetPelvisReference(const LegPose& pose) {
 
 void Tracker::Reset(const LegPose& pose) {
   SetPelvisReference(pose);
+  impl_->frames_since_recheck = -1;
+  impl_->support_level = 0.0;
+  impl_->support_frames = 0;
+  for (auto& cam : impl_->cameras) {
+    cam->energy_level = 0.0;
+    cam->level_frames = 0;
+  }
   impl_->last = pose;
   impl_->previous = pose;
   impl_->has_previous = false;
+}
+
+std::vector<double> Tracker::CheckState() const {
+  std::vector<double> out = {double(impl_->frames_since_recheck), impl_->support_level, double(impl_->support_frames)};
+  for (const auto& cam : impl_->cameras) out.insert(out.end(), {cam->energy_level, double(cam->level_frames)});
+  return out;
+}
+
+std::vector<std::string> Tracker::CheckStateNames() const {
+  std::vector<std::string> out = {"frames_since_swap_recheck", "edge_support_level", "edge_support_frames"};
+  for (size_t c = 0; c < impl_->cameras.size(); ++c) {
+    out.push_back("camera" + std::to_string(c) + "_energy_level");
+    out.push_back("camera" + std::to_string(c) + "_energy_frames");
+  }
+  return out;
+}
+
+void Tracker::RestoreCheckState(std::span<const double> state) {
+  const size_t expected = 3 + 2 * impl_->cameras.size();
+  if (state.size() != expected) {
+    ThrowInputError("Tracker::RestoreCheckState", "got " + CountOf(static_cast<int>(state.size()), "value") +
+                                                      ", expected " + std::to_string(expected));
+  }
+  impl_->frames_since_recheck = static_cast<int>(state[0]);
+  impl_->support_level = state[1];
+  impl_->support_frames = static_cast<int>(state[2]);
+  for (size_t c = 0; c < impl_->cameras.size(); ++c) {
+    impl_->cameras[c]->energy_level = state[3 + 2 * c];
+    impl_->cameras[c]->level_frames = static_cast<int>(state[4 + 2 * c]);
+  }
 }
 
 void Tracker::Continue(const LegPose& previous, const LegPose& last) {

@@ -26,7 +26,24 @@
 // the pose and the pose with the two legs' angles exchanged are scored by their edge support (the
 // share of their model contour points whose edge the image's data term supports, at the model's own
 // contour: Phi follows the current pose, so only the image can tell the two apart); a swapped pose
-// supported clearly better (swap_margin) is flagged.
+// supported clearly better (swap_margin) is flagged. That check alone misses a swap the pelvis has
+// made up for (started with the legs exchanged, the tracker turns and tilts the pelvis until the
+// wrong legs fit as well as they can, and the same pelvis with the legs exchanged back fits worse
+// still), so the frame is also tracked again from the prediction with the legs exchanged, and (with
+// correct_swap; else flagged only) the better supported result kept (the re-tracked one only when
+// better by swap_margin, unless the first check flagged the frame): in the first frame after Reset, every swap_recheck_every frames,
+// in a flagged frame, and in a frame whose edge support falls below swap_support_drop of its running
+// level (the mean over the last energy_window frames; at most every energy_window / 2 frames, so that
+// a lost track does not double every frame's work).
+//
+// Which cameras to distrust: a camera with an image is distrusted in a frame when it was left out of
+// the solve, or when its segmentation energy per band pixel (SegmentationSummary: data + length +
+// shape, negative where the contour separates object from background) is less than energy_drop of
+// its running level, the mean over its trusted frames (the first energy_window of them, then an
+// exponential average over energy_window frames). A contour on the person keeps its level; one that
+// slid onto the background, or whose inside the image no longer tells from its outside, loses most
+// of it. The level is checked from energy_window / 2 trusted frames on. A frame with at least
+// lost_cameras distrusted cameras (or all of its cameras with an image, when fewer) is lost too.
 //
 // Memory: every buffer is sized by the first frames; tracking a frame then allocates the frame
 // result's per-camera vector and a few times more (tests/track/tracker_allocation_test.cc counts
@@ -83,6 +100,24 @@ struct TrackerOptions {
   // is flagged (not applied).
   bool check_swap = true;
   double swap_margin = 0.1;
+  // Keep the re-tracked result from the legs exchanged when the image supports it better (the header
+  // says which frames are re-tracked). false: flag only.
+  bool correct_swap = true;
+  // Frames between two such re-tracks (>= 0; 0: only in the frames the header names), and the drop
+  // of the edge support below its running level that asks for one (in [0, 1]).
+  int swap_recheck_every = 30;
+  double swap_support_drop = 0.8;
+  // A camera whose energy per band pixel is less than this share of its running level is distrusted
+  // (in [0, 1); 0: the energy check is off). Default 0.5: on the 300-frame boxes50 session without the
+  // prior it finds the loss at frame 90 (the knee first more than 15 deg off at 82, the confidence
+  // alone at 119) and flags no frame of the runs with the prior (docs/VALIDATION.md).
+  double energy_drop = 0.5;
+  // Frames in the running level (>= 2; see the header).
+  int energy_window = 10;
+  // A frame with at least this many distrusted cameras is lost (>= 1; all of them when fewer have an
+  // image). Default 2 of the 4: one camera may lose the person (occluded, out of view) and the others
+  // carry the frame.
+  int lost_cameras = 2;
   // The solver's pelvis rows (track/pose_solver.h, with the prior) hold the pelvis level: tilt and
   // list 0, the population's mean (the converted walking trials of the shared recordings: mean tilt
   // -0.6 to 2.5 deg, list -2.5 to 0.1). false: at the first pose's tilt and list, which is only as
@@ -102,7 +137,12 @@ struct CameraFrameResult {
   double confidence = 0.0;     // at the final pose (see the header)
   double segmentation_energy = 0.0;
   double segmentation_update = 0.0;  // mean |dPhi| per step of the last round, px
-  std::string note;            // why it was left out, empty when used
+  int band_pixels = 0;               // of the last round's segmentation
+  // The energy per band pixel over the camera's running level before this frame (the header; 1 until
+  // the level is checked).
+  double energy_ratio = 1.0;
+  bool distrusted = false;     // left out, or its energy well below its level (the header)
+  std::string note;            // why it was left out or is distrusted, empty otherwise
 };
 
 struct FrameTiming {  // seconds, summed over the frame's rounds (wall time of the parallel parts)
@@ -118,7 +158,10 @@ struct FrameResult {
   int cameras_used = 0;
   double confidence = 0.0;  // over the cameras used, at the final pose
   bool lost = false;
+  int distrusted_cameras = 0;      // of those with an image (the header)
   bool swap_suspected = false;
+  bool swap_rechecked = false;     // the frame was tracked again from the legs exchanged (the header)
+  bool swap_corrected = false;     // ... and that result kept
   double edge_support = 0.0;       // the pose's edge support (see the header), over cameras with an image
   double swap_edge_support = 0.0;  // the same for the legs exchanged (when checked)
   PoseSolveSummary solve;        // of the last round
@@ -141,6 +184,13 @@ class Tracker {
   void SetPelvisReference(const LegPose& pose);
   // Goes on after the frames `previous` and `last` (their difference is the velocity).
   void Continue(const LegPose& previous, const LegPose& last);
+  // The state the failure checks carry from frame to frame (the running levels, the frames since the
+  // last swap re-track), as numbers with their names, so that a run stopped after a frame resumes
+  // exactly as if it had gone on: after Continue, RestoreCheckState(the CheckState() after that
+  // frame). Reset clears it. InputError for a state of another size.
+  std::vector<double> CheckState() const;
+  std::vector<std::string> CheckStateNames() const;
+  void RestoreCheckState(std::span<const double> state);
   // Tracks one frame. images[c] is camera c's image (the camera's size, 1 or 3 channels) or null
   // when the camera has none this frame.
   FrameResult Track(std::span<const ImageU8* const> images);

@@ -249,6 +249,43 @@ EvaluateRequest RequestFor(const fs::path& tracked_dir, const fs::path& referenc
   return request;
 }
 
+// The tracker's loss detector against the reference: a run whose right knee is 20 deg off from frame
+// 100 on, flagged lost by its diagnostics from frame 105 on and at frames 10-11 (false alarms).
+TEST(Evaluate, TheTrackersLossDetectorIsScoredAgainstTheLossTheReferenceShows) {
+  const fs::path dir = TempDir("detector");
+  const Motion truth = MakeMotion(180);
+  WriteMotionMot(dir / "truth.mot", truth);
+  Motion tracked = truth;
+  for (size_t i = 100; i < tracked.NumFrames(); ++i) tracked.poses[i].angles(kKneeAngleR) += 20.0 * kDeg;
+  fs::create_directories(dir / "track");
+  WriteMotionCsv(dir / "track/angles.csv", tracked);
+  std::string diagnostics = "frame,confidence,lost\n";
+  for (int i = 0; i < 180; ++i) {
+    diagnostics += std::to_string(i) + ",0.5," + ((i >= 105 || i == 10 || i == 11) ? "1" : "0") + "\n";
+  }
+  test::WriteBytes(dir / "track/diagnostics.csv", diagnostics);
+  const fs::path out = OutputPath("eval");
+  const EvaluationSummary summary = Evaluate(RequestFor(dir / "track", dir / "truth.mot", out));
+  ASSERT_EQ(summary.detector.size(), 1u);
+  ASSERT_TRUE(summary.detector[0]);
+  const DetectorAgreement& d = *summary.detector[0];
+  EXPECT_EQ(d.compared, 180);
+  EXPECT_EQ(d.reference_lost, 80);
+  EXPECT_EQ(d.flagged, 77);
+  EXPECT_EQ(d.hits, 75);
+  EXPECT_EQ(d.misses, 5);
+  EXPECT_EQ(d.false_alarms, 2);
+  EXPECT_EQ(d.first_flagged, 10);
+  EXPECT_EQ(d.first_lost, 100);
+  EXPECT_THAT(test::ReadBytes(out / "evaluation.md"),
+              HasSubstr("the tracker's loss detector: flagged 77 frames of 180 (first 10); of the 80 frames lost "
+                        "against the reference (first 100) 75 flagged, 5 missed; 2 false alarms"));
+  EXPECT_THAT(test::ReadBytes(out / "evaluation.yaml"), HasSubstr("false_alarms: 2"));
+  // Without a `lost` column there is nothing to score.
+  test::WriteBytes(dir / "track/diagnostics.csv", "frame,confidence\n0,0.5\n");
+  EXPECT_FALSE(Evaluate(RequestFor(dir / "track", dir / "truth.mot", OutputPath("eval2"))).detector[0]);
+}
+
 TEST(Evaluate, RoundTripThroughTheFilesOfTheTrackerAndLegtracksMot) {
   const fs::path dir = TempDir("files");
   const Motion truth = MakeMotion(180);

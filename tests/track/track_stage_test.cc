@@ -19,6 +19,7 @@
 #include "sim/scenario.h"
 #include "sim/session_simulator.h"
 #include "tests/test_util.h"
+#include "track/tracker.h"
 #include "tests/track/walking_prior.h"
 
 namespace legtrack {
@@ -113,7 +114,7 @@ TEST(TrackStage, TracksACleanSessionWithinTheCleanFiguresAndWritesEveryOutput) {
   EXPECT_FALSE(fs::exists(out / "journal.csv"));
   const CsvTable diagnostics = ReadNumericCsv(out / "diagnostics.csv");
   ASSERT_EQ(diagnostics.NumRows(), static_cast<size_t>(kFrames));
-  for (const std::string& column : {"cam1_matched", "cam1_outliers", "prior_weight", "prior_pull", "confidence"}) {
+  for (const char* column : {"cam1_matched", "cam1_outliers", "prior_weight", "prior_pull", "confidence"}) {
     EXPECT_GE(diagnostics.ColumnIndex(column), 0) << column;
   }
   for (double m : diagnostics.Column("correspondences")) EXPECT_GT(m, 200);
@@ -183,6 +184,45 @@ TEST(TrackStage, TheFirstPoseComesFromTheMotRowAtTheFirstTrackedFramesTime) {
   EXPECT_EQ(tracked.first_frame, 2);
   const Motion truth = ReadMotionCsv(Lab().session / "truth" / "angles.csv");
   EXPECT_LT((tracked.poses[0].angles - truth.poses[2].angles).cwiseAbs().maxCoeff(), 3 * kDeg);
+}
+
+// Started with the legs exchanged (the right leg's angles on the left; at frame 0 the hips are 39 deg
+// apart in flexion), the tracker flags the first frame as swapped, tracks it again from the legs
+// exchanged back and keeps that; the run then meets the clean figures. With correct_swap off the
+// swap is flagged and left.
+TEST(TrackStage, LegsSwappedAtTheStartAreFlaggedAndExchangedBack) {
+  const fs::path dir = test::TempDir("swap");
+  const Motion truth = ReadMotionCsv(Lab().session / "truth" / "angles.csv");
+  PoseFile start;
+  start.pose = SwapLegs(truth.poses[0]);
+  start.frame = 0;
+  WritePoseYaml(dir / "swapped.yaml", start);
+  TrackRequest r = Request(dir / "corrected");
+  r.init = dir / "swapped.yaml";
+  r.overlay_every = 0;
+  r.overlay_video = false;
+  const TrackSummary s = RunTrack(r);
+  EXPECT_GE(s.swap_corrections, 1) << s.BriefReport();
+  const CsvTable d = ReadNumericCsv(r.out / "diagnostics.csv");
+  EXPECT_EQ(d.Column("swap_corrected")[0], 1.0);
+  const std::vector<double> corrected = d.Column("swap_corrected");
+  for (size_t i = 1; i < corrected.size(); ++i) EXPECT_EQ(corrected[i], 0.0) << "frame " << i;
+  EXPECT_NE(test::ReadBytes(r.out / "warnings.txt").find("frame 0: the legs had swapped and were exchanged back"),
+            std::string::npos);
+  JointAngles rmse;
+  double pelvis = 0.0;
+  Errors(ReadMotionCsv(r.out / "angles.csv"), truth, &rmse, &pelvis);
+  for (int side = 0; side < 2; ++side) {
+    EXPECT_LT(rmse(6 * side + kHipFlexionR), 2.0) << "side " << side;
+    EXPECT_LT(rmse(6 * side + kKneeAngleR), 2.0) << "side " << side;
+  }
+
+  r.out = dir / "flagged";
+  r.tracker.correct_swap = false;
+  const TrackSummary flagged = RunTrack(r);
+  EXPECT_EQ(flagged.swap_corrections, 0);
+  EXPECT_GE(flagged.swap_frames, 1) << flagged.BriefReport();
+  EXPECT_EQ(ReadNumericCsv(r.out / "diagnostics.csv").Column("swap_suspected")[0], 1.0);
 }
 
 // Runs `request` expecting an InputError containing `expected`, and nothing written at its output.
