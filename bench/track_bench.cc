@@ -151,7 +151,7 @@ void BM_TrackFrame(benchmark::State& state) {
   tracker.Reset(t.truth.poses[0]);
   std::vector<const ImageU8*> images;
   FrameTiming sum;
-  double rounds = 0, settled = 0;
+  double rounds = 0, settled = 0, rechecked = 0;
   int frame = 0;
   for (auto _ : state) {
     if (frame == static_cast<int>(t.images.size())) {
@@ -171,6 +171,7 @@ void BM_TrackFrame(benchmark::State& state) {
     sum.total += r.timing.total;
     rounds += r.rounds;
     settled += r.settled ? 1 : 0;
+    rechecked += r.swap_rechecked ? 1 : 0;  // the swap re-track (track/tracker.h): one more set of rounds
   }
   const double n = static_cast<double>(state.iterations());
   state.counters["frames_per_s"] = benchmark::Counter(n, benchmark::Counter::kIsRate);
@@ -181,6 +182,7 @@ void BM_TrackFrame(benchmark::State& state) {
   state.counters["total_ms"] = 1e3 * sum.total / n;
   state.counters["rounds"] = rounds / n;
   state.counters["settled"] = settled / n;
+  state.counters["swap_rechecked"] = rechecked / n;
 }
 
 BENCHMARK(BM_TrackFrame)->Unit(benchmark::kMillisecond)->UseRealTime()->MeasureProcessCPUTime()->MinTime(2.0);

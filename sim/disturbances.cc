@@ -31,7 +31,12 @@ ImageU8 EmptyMask(const ImageU8& image) { return ImageU8(image.width, image.heig
 
 }  // namespace
 
-std::string DisturbanceOptions::Validate() const {
+void DisturbanceOptions::Validate(const std::string& where) const {
+  const std::string problem = Problem();
+  if (!problem.empty()) ThrowInputError(where, problem, "Correct the disturbance options (sim/disturbances.h names each range)");
+}
+
+std::string DisturbanceOptions::Problem() const {
   if (!InRange(pixel_noise.fraction, 0.0, 1.0)) return Bad("pixel_noise.fraction", pixel_noise.fraction, "[0, 1]");
 
   if (boxes.count < 0) return Bad("boxes.count", boxes.count, ">= 0");
@@ -273,8 +278,7 @@ void AddSensorNoise(const SensorNoiseOptions& options, SeededRandom* random, Ima
 
 DisturbanceReport ApplyDisturbances(const DisturbanceOptions& options, const DisturbanceFrame& frame,
                                     ImageU8* image) {
-  const std::string problem = options.Validate();
-  if (!problem.empty()) ThrowInputError("", problem);
+  options.Validate("ApplyDisturbances");
   LEGTRACK_CHECK(image != nullptr && image->IsValid()) << "invalid image";
   LEGTRACK_CHECK(frame.num_frames >= 1 && frame.frame >= 0) << "frame " << frame.frame << " of " << frame.num_frames;
   const auto stream = [&](std::uint64_t id, bool every_frame) {

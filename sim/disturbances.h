@@ -110,10 +110,13 @@ struct DisturbanceOptions {
   // gives byte-identical images; change it for another realisation of the same scenario.
   std::uint64_t random_seed = 0;
 
+  // Throws InputError (prefixed by `where`) with Problem()'s message on bad options.
+  void Validate(const std::string& where = "DisturbanceOptions") const;
   // Empty when usable, else "disturbance option '<field>' = <value>: allowed range <range>" for the
   // first bad field: a fraction outside [0, 1], a negative count, a bar thicker than the image
-  // (thickness > 1), min above max, a gray value outside 0..255, a negative length or sigma.
-  std::string Validate() const;
+  // (thickness > 1), min above max, a gray value outside 0..255, a negative length or sigma. (The
+  // scenario reader places this text at the field's line in its file.)
+  std::string Problem() const;
 };
 
 // The paper's scenarios (its section 4). The motion preset `jumping` is not one of these: it chooses the
@@ -165,7 +168,7 @@ struct DisturbanceReport {
 };
 
 // Applies every enabled disturbance of `options` to `image` (gray or BGR) in the documented order.
-// InputError with Validate()'s message on bad options, and on a dropout frame without a person mask
+// InputError with Problem()'s message on bad options, and on a dropout frame without a person mask
 // and background of the image's size (naming the camera and frame).
 DisturbanceReport ApplyDisturbances(const DisturbanceOptions& options, const DisturbanceFrame& frame,
                                     ImageU8* image);

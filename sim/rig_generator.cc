@@ -70,7 +70,12 @@ bool RayHitsBox(const Ray3d& ray, const Eigen::AlignedBox3d& box) {
 
 }  // namespace
 
-std::string RingRigOptions::Validate() const {
+void RingRigOptions::Validate(const std::string& where) const {
+  const std::string problem = Problem();
+  if (!problem.empty()) ThrowInputError(where, problem, "Correct the ring rig options (sim/rig_generator.h names each rule)");
+}
+
+std::string RingRigOptions::Problem() const {
   if (num_cameras < 1) return Bad("num_cameras", num_cameras, "must be >= 1");
   if (num_cameras > 64) return Bad("num_cameras", num_cameras, "must be at most 64");
   if (!(radius > 0.0) || !std::isfinite(radius)) return Bad("radius", radius, "must be a finite distance > 0 m");
@@ -141,8 +146,7 @@ std::string RingRigOptions::Validate() const {
 }
 
 Rig GenerateRingRig(const RingRigOptions& options) {
-  const std::string problem = options.Validate();
-  if (!problem.empty()) ThrowInputError("", problem);
+  options.Validate("GenerateRingRig");
 
   Rig rig;
   rig.world.kind = WorldFrameKind::kFloor;

@@ -77,11 +77,14 @@ struct RingRigOptions {
   // Camera names; empty: "cam1" .. "camN". Otherwise num_cameras unique folder names.
   std::vector<std::string> camera_names;
 
-  // Empty when usable, else "ring rig option '<name>' = <value>: <rule>" for the first bad field.
-  std::string Validate() const;
+  // Throws InputError (prefixed by `where`) with Problem()'s message on bad options.
+  void Validate(const std::string& where = "RingRigOptions") const;
+  // Empty when usable, else "ring rig option '<name>' = <value>: <rule>" for the first bad field
+  // (the scenario reader places this text at the field's line in its file).
+  std::string Problem() const;
 };
 
-// The ring rig of `options`. InputError with Validate()'s message on bad options.
+// The ring rig of `options`. InputError with Problem()'s message on bad options.
 Rig GenerateRingRig(const RingRigOptions& options = {});
 
 // Whether any part of `box` (world frame, metres) is in the camera's image: a point of the box

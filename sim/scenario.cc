@@ -43,8 +43,8 @@ std::string Bad(const std::string& field, int value, const std::string& rule) {
   return Bad(field, std::to_string(value), rule);
 }
 bool Finite(double v) { return std::isfinite(v); }
-// The message of a model options struct's Validate(where) (it throws), "" when valid: this
-// Validate reports its problems as text.
+// The message of a model options struct's Validate(where) (it throws), "" when valid: Problem()
+// reports its problems as text.
 template <typename Options>
 std::string ProblemOf(const Options& options, const std::string& where) {
   try {
@@ -256,7 +256,12 @@ DisturbanceOptions ScenarioOptions::DefaultDisturbances(DisturbancePreset preset
   return d;
 }
 
-std::string ScenarioOptions::Validate() const {
+void ScenarioOptions::Validate(const std::string& where) const {
+  const std::string problem = Problem();
+  if (!problem.empty()) ThrowInputError(where, problem, "Correct the scenario (sim/scenario.h lists its keys and ranges)");
+}
+
+std::string ScenarioOptions::Problem() const {
   if (num_threads < 0 || num_threads > 1024) return Bad("num_threads", num_threads, "must be in [0, 1024] (0: all cores)");
   if (num_frames < 1) return Bad("frames", num_frames, "must be >= 1");
   if (!(frame_rate > 0) || !Finite(frame_rate)) return Bad("frame_rate", frame_rate, "must be a finite rate > 0 Hz");
@@ -276,7 +281,7 @@ std::string ScenarioOptions::Validate() const {
                    " s at this rate; at most " + FormatDouble(kMaxSessionSeconds) + " s are simulated");
   }
   if (rig_file.empty()) {
-    std::string e = ring.Validate();
+    std::string e = ring.Problem();
     if (!e.empty()) {
       // "ring rig option 'radius' = ..." -> name the scenario key.
       const size_t q = e.find('\'');
@@ -305,7 +310,7 @@ std::string ScenarioOptions::Validate() const {
     return Bad("motion.file", "\"\"", "motion.source is 'file': name the angles CSV");
   if (!(motion.start_time >= 0) || !(motion.start_time <= kMaxSessionSeconds))
     return Bad("motion.start_time", motion.start_time, "must be in [0, " + FormatDouble(kMaxSessionSeconds) + "] s");
-  e = disturbances.Validate();
+  e = disturbances.Problem();
   if (!e.empty()) {
     const size_t q = e.find('\'');
     return q == std::string::npos ? e : "scenario option 'disturbances." + e.substr(q + 1);
@@ -531,7 +536,7 @@ ScenarioOptions ParseScenario(const std::string& text, const std::string& name, 
   if (root.Has("program")) root.Get<std::string>("program");  // written by ScenarioToYaml; informative
   root.Finish();
 
-  const std::string problem = s.Validate();
+  const std::string problem = s.Problem();
   if (!problem.empty()) sections.FailAtField(problem);
   return s;
 }
@@ -574,8 +579,7 @@ void ApplyOverrides(const ScenarioOverrides& o, ScenarioOptions* s) {
     }
     s->num_threads = *o.num_threads;
   }
-  const std::string problem = s->Validate();
-  if (!problem.empty()) ThrowInputError("scenario '" + s->name + "' with the command-line overrides", problem);
+  s->Validate("scenario '" + s->name + "' with the command-line overrides");
 }
 
 // ---- writing ------------------------------------------------------------------------------------

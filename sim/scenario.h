@@ -1,6 +1,6 @@
 // The scenario of a synthetic lab session (legtrack-simulate): which rig, which subject, which
 // motion, which disturbances and which outputs. Plain data with a documented default on every field,
-// Validate(), the built-in presets of the paper's experiments, and the YAML reader and writer.
+// Validate() and Problem(), the built-in presets of the paper's experiments, and the YAML reader and writer.
 //
 // Scenario YAML (every key optional; `preset` first fills every field, the other keys override it;
 // unknown keys are errors naming file:line:column):
@@ -271,9 +271,11 @@ struct ScenarioOptions {
   CalibrationViewOptions calibration;
   OutputOptions outputs;
 
+  // Throws InputError (prefixed by `where`) with Problem()'s message on bad options.
+  void Validate(const std::string& where) const;
   // Empty when usable, else "scenario option '<field>' = <value>: <rule>" for the first bad field
-  // (disturbances: DisturbanceOptions::Validate's message).
-  std::string Validate() const;
+  // (disturbances: DisturbanceOptions::Problem's message). The reader places it at the field's line.
+  std::string Problem() const;
   // The preset's disturbances plus the simulator's physical defaults (sensor noise sigma 2).
   static DisturbanceOptions DefaultDisturbances(DisturbancePreset preset);
 };
@@ -283,7 +285,7 @@ ScenarioOptions ScenarioForPreset(ScenarioPreset preset);
 
 // Reads a scenario YAML (layout in the file comment). InputError naming file:line:column and the key
 // for a syntax error, an unknown key, a wrong type, an unknown preset or source, and every rule of
-// Validate (e.g. "disturbances.pixel_noise.fraction = 1.5: allowed range [0, 1]" at its line).
+// Problem() (e.g. "disturbances.pixel_noise.fraction = 1.5: allowed range [0, 1]" at its line).
 // Relative paths are resolved against the file's folder.
 ScenarioOptions ReadScenario(const std::filesystem::path& path);
 // The same from text; `name` stands for the file in messages, `base_dir` resolves relative paths.

@@ -168,8 +168,7 @@ Motion LoopInPlace(const Motion& m, double duration, const Eigen::Vector2d& cent
 SessionScene::~SessionScene() = default;
 
 SessionScene::SessionScene(const ScenarioOptions& scenario) : scenario_(scenario) {
-  const std::string problem = scenario_.Validate();
-  if (!problem.empty()) ThrowInputError("scenario '" + scenario_.name + "'", problem);
+  scenario_.Validate("scenario '" + scenario_.name + "'");
   ScenarioOptions& s = scenario_;
   num_threads_ = ResolveThreads(s.num_threads);
   s.disturbances.random_seed = s.random_seed;

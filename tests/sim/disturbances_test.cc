@@ -357,7 +357,7 @@ TEST(Disturbances, PresetsMatchThePaperAndTheirNamesRoundTrip) {
   for (DisturbancePreset preset : {DisturbancePreset::kClean, DisturbancePreset::kNoise25, DisturbancePreset::kBoxes50,
                                    DisturbancePreset::kBars3, DisturbancePreset::kDropout}) {
     EXPECT_EQ(StringToDisturbancePreset(DisturbancePresetToString(preset)), preset);
-    EXPECT_EQ(DisturbancesForPreset(preset).Validate(), "");
+    EXPECT_EQ(DisturbancesForPreset(preset).Problem(), "");
   }
   const DisturbanceOptions clean = DisturbancesForPreset(DisturbancePreset::kClean);
   ImageU8 image = MakeScene(64, 48, 3).image;
@@ -398,7 +398,7 @@ TEST(Disturbances, ImpossibleOptionsNameTheOptionAndTheAllowedRange) {
               HasSubstr("'dropout.begin_fraction' = 1.5"));
   EXPECT_THAT(message([](DisturbanceOptions& o) { o.sensor_noise.sigma = -1; }), HasSubstr("'sensor_noise.sigma' = -1"));
   EXPECT_THAT(message([](DisturbanceOptions& o) { o.motion_blur.length_px = -2; }), HasSubstr("'motion_blur.length_px' = -2"));
-  EXPECT_EQ(DisturbanceOptions().Validate(), "");
+  EXPECT_EQ(DisturbanceOptions().Problem(), "");
 }
 
 }  // namespace

@@ -7,6 +7,8 @@
 
 #include "core/error.h"
 #include "core/rig_io.h"
+#include "sim/disturbances.h"
+#include "sim/scenario.h"
 #include "tests/test_util.h"
 
 namespace legtrack {
@@ -22,9 +24,30 @@ Eigen::Vector2d ImageCentre(const Camera& camera) {
   return Eigen::Vector2d(0.5 * (camera.width - 1), 0.5 * (camera.height - 1));
 }
 
+// The sim options structs validate in the house style: Validate(where) throws an InputError that names
+// the caller's place and the field; Problem() gives the same text for readers that place it at the
+// field's line (the scenario reader).
+TEST(RingRig, SimOptionsValidateByThrowingAndProblemGivesTheSameText) {
+  RingRigOptions ring;
+  ring.image_width = 100000;
+  EXPECT_THAT(ring.Problem(), HasSubstr("image_width' = 100000"));
+  EXPECT_THAT(ErrorOf([&] { ring.Validate("rig.yaml ring"); }), HasSubstr("rig.yaml ring"));
+  EXPECT_THAT(ErrorOf([&] { ring.Validate("rig.yaml ring"); }), HasSubstr(ring.Problem()));
+  EXPECT_THAT(ErrorOf([&] { GenerateRingRig(ring); }), HasSubstr("image_width' = 100000"));
+  DisturbanceOptions disturbances;
+  disturbances.pixel_noise.fraction = 1.5;
+  EXPECT_THAT(ErrorOf([&] { disturbances.Validate(); }), HasSubstr("pixel_noise.fraction' = 1.5"));
+  ScenarioOptions scenario;
+  scenario.num_frames = 0;
+  EXPECT_THAT(ErrorOf([&] { scenario.Validate("scenario 'x'"); }), HasSubstr("scenario 'x'"));
+  EXPECT_THAT(ErrorOf([&] { scenario.Validate("scenario 'x'"); }), HasSubstr("'frames' = 0"));
+  RingRigOptions fine;
+  fine.Validate();  // does not throw
+}
+
 TEST(RingRig, DefaultOptionsValidateAndGiveFourNamedCameras) {
   const RingRigOptions options;
-  EXPECT_EQ(options.Validate(), "");
+  EXPECT_EQ(options.Problem(), "");
   const Rig rig = GenerateRingRig(options);
   EXPECT_EQ(rig.Validate(), "");
   EXPECT_THAT(rig.CameraNames(), ElementsAre("cam1", "cam2", "cam3", "cam4"));

@@ -497,16 +497,16 @@ TEST(Simulate, HugeRequestsAreRefusedWithTheirCost) {
   EXPECT_THAT(ErrorOf([&] { ApplyOverrides(overrides, &s); }),
               ::testing::HasSubstr("--frames: 2000000000 is out of range. Give a number of frames in [1, 100000]"));
   s.num_frames = 2000000000;
-  EXPECT_THAT(s.Validate(), ::testing::HasSubstr("scenario option 'frames' = 2000000000: at most 100000 frames are simulated "
+  EXPECT_THAT(s.Problem(), ::testing::HasSubstr("scenario option 'frames' = 2000000000: at most 100000 frames are simulated "
                                                  "(the request is 9259.26 hours at 60 Hz, about "));
   EXPECT_THAT(ErrorOf([&] { ParseScenario("preset: small\nframes: 2000000000\n", "big.yaml"); }),
               ::testing::HasSubstr("big.yaml:2:"));
   s = TinyScenario(2);
   s.ring.image_width = 100000;
-  EXPECT_THAT(s.Validate(), ::testing::HasSubstr("image_width' = 100000: must be in [16, 8192] px"));
+  EXPECT_THAT(s.Problem(), ::testing::HasSubstr("image_width' = 100000: must be in [16, 8192] px"));
   s = TinyScenario(2);
   s.scan.num_points = 2000000000;
-  EXPECT_THAT(s.Validate(), ::testing::HasSubstr("scan.num_points"));
+  EXPECT_THAT(s.Problem(), ::testing::HasSubstr("scan.num_points"));
   s = TinyScenario(100000);
   s.frame_rate = 100;
   s.ring.num_cameras = 64;
@@ -599,16 +599,16 @@ TEST(Simulate, BadSubjectMeasuresAndMeshAreNamedAtTheirLine) {
   EXPECT_THAT(mesh, ::testing::HasSubstr("(key 'subject.mesh'): MeshGeneratorOptions.points_around = 2: must be in [6, 256]"));
   ScenarioOptions s = TinyScenario(2);
   s.subject.mesh.thigh_rings = 1;
-  EXPECT_EQ(s.Validate(), "scenario option 'subject.mesh': MeshGeneratorOptions.thigh_rings = 1: must be in [3, 200]");
+  EXPECT_EQ(s.Problem(), "scenario option 'subject.mesh': MeshGeneratorOptions.thigh_rings = 1: must be in [3, 200]");
   s = TinyScenario(2);
   s.subject.measures.mass = 5;
-  EXPECT_THAT(s.Validate(), ::testing::HasSubstr("scenario option 'subject.anthropometry': AnthropometricMeasures.mass = 5 kg"));
+  EXPECT_THAT(s.Problem(), ::testing::HasSubstr("scenario option 'subject.anthropometry': AnthropometricMeasures.mass = 5 kg"));
 }
 
 TEST(Simulate, ScenarioYamlRoundTripsAndPresetsValidate) {
   for (const std::string& name : ScenarioPresetNames()) {
     const ScenarioOptions s = ScenarioForPreset(StringToScenarioPreset(name));
-    EXPECT_EQ(s.Validate(), "") << name;
+    EXPECT_EQ(s.Problem(), "") << name;
     const std::string yaml = ScenarioToYaml(s);
     EXPECT_EQ(ScenarioToYaml(ParseScenario(yaml, name + ".yaml")), yaml) << name;
   }
