@@ -5,8 +5,8 @@
 // every iteration restarts from that Phi, so each call does the same work.
 // Counters: steps per second; band pixels. Measured (Release, one thread, CPU time, the machine shared
 // with builds): 10 steps 3.1 ms per call, 1 step 2.6 ms (per call ~2.6 ms: image sums,
-// reinitialisation, densities; per step ~0.06 ms), ShapeFromMask 1.1 ms. docs/METHODS.md,
-// "track: segmentation".
+// reinitialisation, densities; per step ~0.06 ms), ShapeFromMask 1.1 ms.
+// docs/METHODS.md#track-segmentation-tracksegmentationh.
 #include <benchmark/benchmark.h>
 
 #include <algorithm>

@@ -5,7 +5,7 @@
 //
 // SCoRE and its rotational counterpart for hinge axes, as least-squares problems over the clusters'
 // per-frame rigid fits, and when they are well posed (`conditioning` against `min_conditioning`):
-// docs/METHODS.md, "capture: functional joint centres and axes".
+// docs/METHODS.md#capture-functional-joint-centres-and-axes-capturefunctional_jointh.
 //
 // Units: metres, radians. Frames: the recording's world.
 #pragma once

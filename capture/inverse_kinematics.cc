@@ -161,7 +161,7 @@ Motion IkTrialResult::ToMotion() const {
 
 namespace {
 
-// The root parameterisation shared by the costs (docs/METHODS.md, "capture: inverse kinematics"):
+// The root parameterisation shared by the costs (docs/METHODS.md#capture-inverse-kinematics-captureinverse_kinematicsh):
 // the stored pose parameters for the parameter blocks (root delta dt, dr; the 12 angles) about the
 // warm start `ref`, and with `dr_map` (when not null) d(stored r)/d(dr): Exp(r) = Exp(dr) R_ref, so
 // J_l(r) d(r) = J_l(dr) d(dr).

@@ -5,7 +5,7 @@
 //
 // The sphere and cylinder losses, their adaptive gradient steps, the weights from the losses, the
 // cylinder's starting direction and the differences from AddBiomechanics on purpose:
-// docs/METHODS.md, "capture: AddBiomechanics' joint fits".
+// docs/METHODS.md#capture-addbiomechanics-joint-fits-capturejoint_fith.
 //
 // Units: metres. Frames: the recording's world.
 #pragma once

@@ -11,7 +11,7 @@
 // The sample is rejected when it lies more than `threshold` from the prediction. Rejected samples
 // become gaps (the IK treats them as missing) and are reported per frame and marker.
 //
-// Why gap edges, and why 3 cm by default: docs/METHODS.md, "capture: gap-edge outliers".
+// Why gap edges, and why 3 cm by default: docs/METHODS.md#capture-gap-edge-outliers-capturemarker_outliersh.
 #pragma once
 
 #include <string>

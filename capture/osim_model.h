@@ -11,7 +11,7 @@
 //
 // What is read (both file layouts, the joint and function types), what is built (segments, frames,
 // zero pose, joints and signs, the fixed-axis knee of the LegModel and what it costs, markers, the
-// stand-in surface, limits): docs/METHODS.md, "capture: OpenSim models".
+// stand-in surface, limits): docs/METHODS.md#capture-opensim-models-captureosim_modelh.
 #pragma once
 
 #include <Eigen/Core>

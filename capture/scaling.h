@@ -5,7 +5,7 @@
 //
 // The seven steps (pelvis frame, hip centres by HipCentreMethod, knee and ankle centres, segment
 // frames of the static pose, the subject model and its hierarchical fit, markers, the report):
-// docs/METHODS.md, "capture: subject scaling".
+// docs/METHODS.md#capture-subject-scaling-capturescalingh.
 #pragma once
 
 #include <cmath>

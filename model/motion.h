@@ -14,8 +14,8 @@
 // composed as R = Rz(heading + rotation) * Ry(tilt) * Rx(obliquity).
 //
 // How the walking cycle (normative curves, stride-to-stride variation, pelvis) and the jumping
-// jacks (contact and flight phases, ballistic pelvis) are built: docs/METHODS.md, "model:
-// procedural motion".
+// jacks (contact and flight phases, ballistic pelvis) are built:
+// docs/METHODS.md#model-procedural-motion-modelmotionh.
 #pragma once
 
 #include <array>
@@ -108,7 +108,7 @@ struct JumpingJackOptions {
   // External hip rotation with the feet apart (toes out), radians (default 5 deg).
   double hip_external_rotation = 0.08726646259971647;
   // Peak knee flexion in contact, radians. 0 (default): derived so that the foot is flat on the
-  // floor at mid contact (docs/METHODS.md, "model: procedural motion"); typically 40-60 deg.
+  // floor at mid contact (docs/METHODS.md#model-procedural-motion-modelmotionh); typically 40-60 deg.
   double knee_flexion = 0.0;
   // Knee and hip flexion in flight, radians (default 5 and 3 deg).
   double flight_knee_flexion = 0.08726646259971647;

@@ -16,7 +16,7 @@
 // Search methods (DensitySearch): kBruteForce sums every sample in vectorised blocks; kTruncated
 // sums the samples of a FLANN radius search, with a bound on the weight left out; kBlockCulled sums
 // blocks nearest first and stops once the bound on the rest is at most tol x the sum so far; kAuto
-// picks by N. Their bounds and measured speeds: docs/METHODS.md, "prior: the Parzen prior's sums".
+// picks by N. Their bounds and measured speeds: docs/METHODS.md#prior-the-parzen-priors-sums-priorparzen_priorh.
 // All query methods are const and thread-safe: one prior serves many tracker threads.
 #pragma once
 

@@ -3,7 +3,7 @@
 //
 // The id buffers and masks are those of the pixel centre (an odd supersample puts a sample there).
 // The lab (room, floor tiles, walls), how the subject is sampled and anti-aliased, and the lighting:
-// docs/METHODS.md, "sim: the lab and the subject's pictures".
+// docs/METHODS.md#sim-the-lab-and-the-subjects-pictures-simlab_sceneh.
 #pragma once
 
 #include <Eigen/Core>

@@ -3,7 +3,7 @@
 //
 // The marker model (skin motion coupled to the adjacent joints plus a smooth wobble, white
 // measurement noise, every coefficient from the seed, so the same seed gives the same recording):
-// docs/METHODS.md, "sim: simulated markers".
+// docs/METHODS.md#sim-simulated-markers-simmarkersh.
 #pragma once
 
 #include <cstdint>

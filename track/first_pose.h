@@ -1,7 +1,6 @@
 // The first pose of a session, found from one frame's images with no pose given, so that tracking
-// can start from the images alone (issue 19, "the first pose"). Three steps, each scored on the
-// images only (the method, its figures and why these choices: docs/METHODS.md, "track: the first
-// pose"):
+// can start from the images alone. Three steps, each scored on the images only (the method, its
+// figures and why these choices: docs/METHODS.md#track-the-first-pose-trackfirst_poseh-trackregion_scoreh):
 //
 //   1. Where the person stands: candidate pelvis positions on a floor grid over the part of the
 //      floor every camera sees (the rig's floor frame: world z up, metres), each scored by how much
@@ -69,7 +68,7 @@ struct FirstPoseOptions {
   int refine_passes = 3;
   // After each tracker call, level the pelvis: its tilt and obliquity set to 0 (heading and origin
   // kept) and the hips turned so that both thighs stay where they were. The silhouette barely tells
-  // the pelvis's tilt from both hips' flexion (docs/METHODS.md, "track: the first pose": the same
+  // the pelvis's tilt from both hips' flexion (docs/METHODS.md#track-the-first-pose-trackfirst_poseh-trackregion_scoreh: the same
   // score at the truth and 12 degrees of tilt), so the first pose takes the pelvis upright.
   bool level_pelvis = true;
   // The refinement's tracker: its defaults but max_rounds 10 (a start off by a few centimetres and

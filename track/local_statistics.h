@@ -1,7 +1,7 @@
 // The local Gaussian densities of the segmentation (track/segmentation.h): per pixel the weighted
 // means and variances, per channel, of the object region (weights H(Phi)) and of the background
 // (weights 1 - H(Phi)) in a Gaussian window that stops at the roi's edge. Internal to the track
-// library; the method and its window: docs/METHODS.md, "track: segmentation".
+// library; the method and its window: docs/METHODS.md#track-segmentation-tracksegmentationh.
 #pragma once
 
 #include <cmath>

@@ -6,7 +6,7 @@
 // 0 when the two look alike (a region on the background, or where nothing of the person is), near 1
 // when they share no colour. Histograms, not means and variances: a person's legs are several
 // colours at once (skin and black shorts, a suit and the floor between the feet), and a mean of them
-// can match the surroundings' mean. The method and why: docs/METHODS.md, "track: the first pose".
+// can match the surroundings' mean. The method and why: docs/METHODS.md#track-the-first-pose-trackfirst_poseh-trackregion_scoreh.
 #pragma once
 
 #include <array>

@@ -13,8 +13,8 @@
 // Images are 8-bit, 1 channel (gray) or 3 (BGR); intensities enter the densities scaled to [0, 1]
 // (value / 255). Everything happens inside a PixelRect `roi` (the projected model's box with a
 // margin): outside it nothing is read from phi and nothing is written. The method (stability limit,
-// statistics grid, narrow band and reinitialisation, measured figures): docs/METHODS.md,
-// "track: segmentation".
+// statistics grid, narrow band and reinitialisation, measured figures):
+// docs/METHODS.md#track-segmentation-tracksegmentationh.
 #pragma once
 
 #include <Eigen/Core>
