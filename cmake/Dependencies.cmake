@@ -1,11 +1,11 @@
 # Every third-party lookup of the project, in one place. Targets used downstream:
 #   Eigen3::Eigen  pugixml::pugixml  tomlplusplus::tomlplusplus  ZLIB::ZLIB  TBB::tbb  Ceres::ceres  flann::flann_cpp  CLI11::CLI11  yaml-cpp  apriltag::apriltag apriltag::apriltag-utils
-#   opencv_core opencv_imgproc opencv_calib3d opencv_imgcodecs opencv_videoio opencv_aruco ...  GTest::gtest_main  benchmark::benchmark
+#   opencv_core opencv_imgproc opencv_calib3d opencv_imgcodecs opencv_videoio opencv_aruco opencv_objdetect ...  GTest::gtest_main  benchmark::benchmark
 #   legtrack_pcl (an interface target with PCL's include dirs, definitions and libraries)
 
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)
 find_package(yaml-cpp REQUIRED)
-find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc calib3d imgcodecs videoio aruco)
+find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc calib3d imgcodecs videoio aruco objdetect)
 find_package(flann CONFIG REQUIRED)
 find_package(CLI11 CONFIG REQUIRED)  # command lines of the legtrack-* tools
 find_package(Threads REQUIRED)

@@ -30,15 +30,17 @@ legtrack_add_executable(legtrack-track
 )
 
 # The fit stage's library side: today the first pose of a session found from one frame's images
-# (the floor search's summed-area tables, the candidates' silhouettes, the tracker's rounds), its
+# (the floor search's summed-area tables and OpenCV's HOG person detector, objdetect, private; the
+# candidates' silhouettes, the tracker's rounds), its
 # inputs and outputs (pose.yaml, fit.yaml, the overlays of track_tool).
 legtrack_add_library(fit
   SOURCES
     first_pose.cc
     fit_stage.cc
+    person_detector.cc
     region_score.cc
   PUBLIC_DEPS legtrack::track legtrack::session
-  PRIVATE_DEPS legtrack::track_tool legtrack::capture_io legtrack::core_io
+  PRIVATE_DEPS legtrack::track_tool legtrack::capture_io legtrack::core_io opencv_core opencv_imgproc opencv_objdetect
 )
 
 legtrack_add_executable(legtrack-fit

@@ -11,6 +11,7 @@
 #include "core/option_fields.h"
 #include "core/parallel.h"
 #include "core/text.h"
+#include "model/anthropometry.h"
 #include "model/kinematics.h"
 #include "model/motion.h"
 #include "track/model_view.h"
@@ -76,12 +77,14 @@ std::vector<PoseTemplate> PostureTemplates(const LegModel& model, const FirstPos
 // The standing model's size: its height from the floor to the hip centres and its cylinder radius.
 struct PersonSize {
   double hip_height = 0.0;
+  double body_height = 0.0;  // hip height / 0.530 (model/anthropometry.h drillis_contini::kHipHeight)
   double radius = 0.0;
 };
 
 PersonSize SizeOf(const LegModel& model, const FirstPoseOptions& o) {
   PersonSize size;
   size.hip_height = -LowestPoint(model, JointAngles::Zero());
+  size.body_height = size.hip_height / drillis_contini::kHipHeight;
   if (o.cylinder_radius > 0.0) {
     size.radius = o.cylinder_radius;
     return size;
@@ -116,10 +119,46 @@ bool CylinderBoxes(const Camera& camera, const Eigen::Vector2d& p, const PersonS
   return true;
 }
 
+// The box OpenCV's person detector would give a person of the model's height standing at floor point
+// `p` in `camera`: its window holds the person (96 of its 128 rows) with 16 rows above and below and
+// is half as wide as high. False when the point or the head is behind the camera.
+bool PersonWindow(const Camera& camera, const Eigen::Vector2d& p, const PersonSize& size, PersonBox* box) {
+  Eigen::Vector2d b, t;
+  if (!camera.Project(Eigen::Vector3d(p.x(), p.y(), 0.0), &b) ||
+      !camera.Project(Eigen::Vector3d(p.x(), p.y(), size.body_height), &t)) {
+    return false;
+  }
+  const double h = std::abs(b.y() - t.y()), margin = h / 6.0, cx = 0.5 * (b.x() + t.x());
+  const double height = h + 2.0 * margin;
+  *box = {cx - 0.25 * height, std::min(b.y(), t.y()) - margin, cx + 0.25 * height, std::max(b.y(), t.y()) + margin, 0.0};
+  return true;
+}
+
+// The detector's agreement with a person at `p`: over the cameras with a detected person, the mean of
+// the best box's IoU with PersonWindow; 0 without detections.
+double DetectionScore(const Rig& rig, const std::vector<std::vector<PersonBox>>& people, const Eigen::Vector2d& p,
+                      const PersonSize& size, std::vector<double>* per_camera = nullptr) {
+  double sum = 0.0;
+  int cameras = 0;
+  for (size_t c = 0; c < rig.cameras.size(); ++c) {
+    if (people[c].empty()) continue;
+    ++cameras;
+    PersonBox window;
+    if (!PersonWindow(rig.cameras[c], p, size, &window)) continue;
+    double best = 0.0;
+    for (const PersonBox& box : people[c]) best = std::max(best, BoxIoU(window, box));
+    sum += best;
+    if (per_camera != nullptr) (*per_camera)[c] = best;
+  }
+  return cameras > 0 ? sum / cameras : 0.0;
+}
+
 // Step 1's score of a floor point: the mean over the cameras with an image of the cylinder box's
-// contrast with the bands beside it; -1 when a camera does not see the whole cylinder.
+// contrast with the bands beside it (-1 when a camera does not see the whole cylinder), plus the
+// detection score times `detector_weight`.
 double FloorScore(const Rig& rig, const std::vector<IntegralHistogram>& integrals, std::span<const ImageU8* const> images,
-                  const Eigen::Vector2d& p, const PersonSize& size) {
+                  const std::vector<std::vector<PersonBox>>& people, double detector_weight, const Eigen::Vector2d& p,
+                  const PersonSize& size) {
   double score = 0.0;
   int cameras = 0;
   for (size_t c = 0; c < rig.cameras.size(); ++c) {
@@ -132,7 +171,8 @@ double FloorScore(const Rig& rig, const std::vector<IntegralHistogram>& integral
     score += RegionContrast(integrals[c].Histogram(box), outside);
     ++cameras;
   }
-  return cameras > 0 ? score / cameras : -1.0;
+  if (cameras == 0) return -1.0;
+  return score / cameras + (detector_weight > 0.0 ? detector_weight * DetectionScore(rig, people, p, size) : 0.0);
 }
 
 struct FloorResult {
@@ -143,6 +183,7 @@ struct FloorResult {
 
 // The best point of a square grid (centre, half side, step), scored in parallel.
 FloorResult SearchGrid(const Rig& rig, const std::vector<IntegralHistogram>& integrals, std::span<const ImageU8* const> images,
+                       const std::vector<std::vector<PersonBox>>& people, double detector_weight,
                        const PersonSize& size, const Eigen::Vector2d& centre, double half, double step,
                        const ParallelOptions& parallel) {
   const int n = 2 * static_cast<int>(std::ceil(half / step)) + 1;
@@ -150,7 +191,7 @@ FloorResult SearchGrid(const Rig& rig, const std::vector<IntegralHistogram>& int
   ParallelForRanges(0, static_cast<int64_t>(scores.size()), [&](int64_t b, int64_t e) {
     for (int64_t i = b; i < e; ++i) {
       const Eigen::Vector2d p = centre + step * Eigen::Vector2d(i % n - n / 2, i / n - n / 2);
-      scores[i] = FloorScore(rig, integrals, images, p, size);
+      scores[i] = FloorScore(rig, integrals, images, people, detector_weight, p, size);
     }
   }, {.num_threads = parallel.num_threads, .grain = 256});
   FloorResult r;
@@ -232,6 +273,10 @@ void FirstPoseOptions::Validate() const {
   if (!(cylinder_radius >= 0.0) || !std::isfinite(cylinder_radius)) {
     fail("cylinder_radius", cylinder_radius, "must be >= 0 (m; 0: from the model)");
   }
+  if (!(detector_weight >= 0.0) || !std::isfinite(detector_weight)) {
+    fail("detector_weight", detector_weight, "must be >= 0 (0: contrast only)");
+  }
+  detector.Validate();
   if (headings < 2) fail("headings", headings, "must be >= 2");
   if (walking_phases < 1) fail("walking_phases", walking_phases, "must be >= 1");
   if (refine_candidates < 1) fail("refine_candidates", refine_candidates, "must be >= 1");
@@ -249,6 +294,9 @@ void VisitFields(FirstPoseOptions& o, OptionVisitor& v) {
           &o.search_margin);
   v.Field({"cylinder_radius", "The person's cylinder radius in the position search, m (0: from the model)", kNoFlag},
           &o.cylinder_radius);
+  v.Field({"detector_weight", "Weight of the person detector's boxes in the position search (0: off)", kNoFlag},
+          &o.detector_weight);
+  v.Section({"detector", "The person detector (track/person_detector.h)", kNoFlag}, [&] { VisitFields(o.detector, v); });
   v.Field({"headings", "Orientations tried per full turn"}, &o.headings);
   v.Field({"walking_phases", "Gait phases tried for walking", kNoFlag}, &o.walking_phases);
   v.Field({"refine_candidates", "Candidates refined by the tracker"}, &o.refine_candidates);
@@ -301,22 +349,27 @@ struct FirstPoseFinder::Impl {
   Tracker tracker;
   ParallelOptions parallel;
   std::vector<std::unique_ptr<Worker>> workers;
+  std::vector<std::vector<PersonBox>> people;  // per camera, the person detector's boxes of the frame
 };
 
 FloorResult FirstPoseFinder::Impl::FindPosition(std::span<const ImageU8* const> images, const PersonSize& size) {
   std::vector<IntegralHistogram> integrals(rig.cameras.size());
+  people.assign(rig.cameras.size(), {});
   ParallelFor(0, static_cast<int64_t>(rig.cameras.size()), [&](int64_t c) {
-    if (images[c] != nullptr) integrals[c].Set(*images[c]);
+    if (images[c] == nullptr) return;
+    integrals[c].Set(*images[c]);
+    if (options.detector_weight > 0.0) people[c] = DetectPeople(*images[c], options.detector);
   }, parallel);
   Eigen::Vector2d centroid = Eigen::Vector2d::Zero();
   for (const Camera& camera : rig.cameras) centroid += camera.CentreInWorld().head<2>();
   centroid /= static_cast<double>(rig.cameras.size());
   double reach = 0.0;
   for (const Camera& camera : rig.cameras) reach = std::max(reach, (camera.CentreInWorld().head<2>() - centroid).norm());
-  FloorResult coarse = SearchGrid(rig, integrals, images, size, centroid, reach + options.search_margin,
+  const double w = options.detector_weight;
+  FloorResult coarse = SearchGrid(rig, integrals, images, people, w, size, centroid, reach + options.search_margin,
                                   options.grid_step, parallel);
   if (coarse.points == 0) return coarse;
-  const FloorResult fine = SearchGrid(rig, integrals, images, size, coarse.position, options.grid_step,
+  const FloorResult fine = SearchGrid(rig, integrals, images, people, w, size, coarse.position, options.grid_step,
                                       options.fine_step, parallel);
   if (fine.score > coarse.score) coarse.position = fine.position, coarse.score = fine.score;
   return coarse;
@@ -392,6 +445,8 @@ void FirstPoseFinder::Impl::Describe(std::span<const ImageU8* const> images, Fir
   std::vector<double> region;
   RegionScore(summary->pose, images, workers[0].get(), &region);
   summary->cameras.assign(rig.cameras.size(), FirstPoseCamera{});
+  std::vector<double> person_iou(rig.cameras.size(), 0.0);
+  DetectionScore(rig, people, summary->floor_position, SizeOf(model, options), &person_iou);
   for (size_t c = 0; c < rig.cameras.size(); ++c) {
     FirstPoseCamera& cam = summary->cameras[c];
     const CameraFrameResult& r = summary->refinement.cameras[c];
@@ -400,6 +455,8 @@ void FirstPoseFinder::Impl::Describe(std::span<const ImageU8* const> images, Fir
     cam.confidence = r.confidence;
     cam.note = r.note;
     cam.region_score = region[c];
+    cam.people = static_cast<int>(people[c].size());
+    cam.person_iou = person_iou[c];
     if (!r.has_image) continue;
     const ModelView& view = workers[0]->views[c];
     const ImageF& phi = tracker.phi(static_cast<int>(c));

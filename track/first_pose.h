@@ -7,7 +7,10 @@
 //      the box a standing person of the model's size would cover in every camera (the projected
 //      vertical cylinder from the floor to the hips) stands out from the pixels beside and below
 //      it (track/region_score.h: colour histograms from summed-area tables, constant time per
-//      box); the best grid point is refined on a finer grid around it.
+//      box), plus detector_weight times how well the box a standing person of that size would fill
+//      agrees with the people OpenCV's HOG detector finds in each camera (track/person_detector.h;
+//      the mean over the cameras with a detection of the best box's IoU); the best grid point is
+//      refined on a finer grid around it.
 //   2. Which way the person faces and how the legs are placed: the posture's templates (standing:
 //      the zero pose; walking: the normative gait at several phases of the cycle, both legs forward
 //      among them) at `headings` orientations about the vertical (both facing directions), each
@@ -30,6 +33,7 @@
 #include "core/joints.h"
 #include "core/rig.h"
 #include "model/leg_model.h"
+#include "track/person_detector.h"
 #include "track/tracker.h"
 
 namespace legtrack {
@@ -58,6 +62,11 @@ struct FirstPoseOptions {
   // Radius of the person's cylinder (m, > 0; 0: from the model's standing mesh, the mean of its
   // half width and half depth).
   double cylinder_radius = 0.0;
+  // The person detector of the position search, and its weight against the contrast score (>= 0;
+  // 0: contrast only). The IoU is in [0, 1], the contrast 0.02-0.3 where it finds a person: at 1 a
+  // detection seen by two cameras decides the position, and without detections the contrast does.
+  PersonDetectorOptions detector;
+  double detector_weight = 1.0;
   // Orientations about the vertical tried per full turn (>= 2: 12 = every 30 degrees).
   int headings = 12;
   // Phases of the gait cycle tried for walking (>= 1; 8 = every eighth of a stride).
@@ -102,6 +111,8 @@ struct FirstPoseCamera {
   double confidence = 0.0;         // the tracker's (track/tracker.h)
   double region_score = 0.0;       // the silhouette's two-region score
   double iou = 0.0;                // the model's silhouette against the segmentation's {Phi > 0}, in its ROI
+  int people = 0;                  // boxes the person detector found in this camera
+  double person_iou = 0.0;         // the best of them against the box of a person standing at floor_position
   std::string note;                // why it was left out, empty when used
 };
 

@@ -40,10 +40,10 @@ legtrack_add_test(tracker_allocation_test
   DEPS legtrack::track legtrack::sim
 )
 
-# The fit stage's first pose on small sessions the tests simulate themselves (library calls; the
-# tool's case runs the executable).
+# The fit stage's first pose and its person detector on small sessions the tests simulate themselves
+# (library calls; the tool's case runs the executable).
 legtrack_add_test(fit_test
-  SOURCES fit_test.cc
+  SOURCES fit_test.cc person_detector_test.cc
   DEPS legtrack::fit legtrack::track_tool legtrack::sim
   E2E "FirstPoseTool.*"
 )

@@ -1,0 +1,84 @@
+// The person detector of the first pose's floor search (track/person_detector.h): on a clean
+// simulated frame the test makes itself it finds the subject where the truth projects, on images
+// without a person it finds nobody; the box overlap and the options' checks.
+#include "track/person_detector.h"
+
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+
+#include <random>
+
+#include "core/image_file.h"
+#include "core/rig_io.h"
+#include "model/motion_io.h"
+#include "sim/scenario.h"
+#include "sim/session_simulator.h"
+#include "tests/test_util.h"
+
+namespace legtrack {
+namespace {
+
+namespace fs = std::filesystem;
+
+TEST(PersonDetector, FindsTheSimulatedSubjectWhereTheTruthProjectsAndNobodyInAnEmptyImage) {
+  const fs::path session = test::TempDir("detector") / "session";
+  ScenarioOptions s = ScenarioForPreset(ScenarioPreset::kSmall);
+  s.num_frames = 1;
+  s.ring.image_width = 640;
+  s.ring.image_height = 480;
+  s.outputs.calibration = false;
+  s.outputs.markers = false;
+  s.outputs.scan = false;
+  s.outputs.preview = false;
+  s.outputs.truth_buffers = false;
+  SimulateRunOptions run;
+  run.progress.mode = ProgressOptions::Mode::kNever;
+  SimulateSession(s, session, run);
+  const Rig rig = ReadRig(session / "rig.yaml");
+  const LegPose truth = ReadMotionCsv(session / "truth" / "angles.csv").poses[0];
+  const Eigen::Vector3d pelvis = truth.world_from_pelvis.translation;
+  for (const Camera& camera : rig.cameras) {
+    const ImageU8 image = ReadImageU8(session / camera.name / "000000.png", ColorMode::kBgr);
+    const std::vector<PersonBox> people = DetectPeople(image);
+    ASSERT_FALSE(people.empty()) << camera.name;
+    const PersonBox& best = people.front();
+    EXPECT_GT(best.score, 0.3) << camera.name;
+    // The subject's pelvis and feet (the floor under the pelvis) inside the best box; the box about as
+    // high as the person (the window holds the person in 96 of its 128 rows).
+    Eigen::Vector2d p, floor, head;
+    ASSERT_TRUE(camera.Project(pelvis, &p));
+    ASSERT_TRUE(camera.Project(Eigen::Vector3d(pelvis.x(), pelvis.y(), 0.0), &floor));
+    ASSERT_TRUE(camera.Project(Eigen::Vector3d(pelvis.x(), pelvis.y(), 1.75), &head));
+    EXPECT_TRUE(p.x() > best.x0 && p.x() < best.x1 && p.y() > best.y0 && p.y() < best.y1) << camera.name;
+    const double person = std::abs(floor.y() - head.y()), box = best.y1 - best.y0;
+    EXPECT_GT(box, 0.9 * person) << camera.name;
+    EXPECT_LT(box, 1.8 * person) << camera.name;
+  }
+  // No person: a flat gray image and one of noise.
+  ImageU8 flat(640, 480, 3);
+  for (std::size_t i = 0; i < flat.data.size(); ++i) flat.data[i] = 128;
+  EXPECT_TRUE(DetectPeople(flat).empty());
+  std::mt19937 random(3);
+  ImageU8 noise(640, 480, 3);
+  for (std::uint8_t& v : noise.data) v = static_cast<std::uint8_t>(random() & 0xff);
+  EXPECT_TRUE(DetectPeople(noise).empty());
+  PersonDetectorOptions off;
+  off.enabled = false;
+  EXPECT_TRUE(DetectPeople(ReadImageU8(session / "cam1" / "000000.png", ColorMode::kBgr), off).empty());
+}
+
+TEST(PersonDetector, BoxOverlapAndOptions) {
+  const PersonBox a{0, 0, 10, 10, 1.0}, b{5, 0, 15, 10, 1.0}, c{20, 20, 30, 30, 1.0};
+  EXPECT_DOUBLE_EQ(BoxIoU(a, a), 1.0);
+  EXPECT_DOUBLE_EQ(BoxIoU(a, b), 50.0 / 150.0);
+  EXPECT_DOUBLE_EQ(BoxIoU(a, c), 0.0);
+  PersonDetectorOptions o;
+  o.rows = 100;
+  EXPECT_THAT(test::ErrorOf([&] { o.Validate(); }), ::testing::HasSubstr("PersonDetectorOptions.rows = 100"));
+  o = {};
+  o.min_score = -1;
+  EXPECT_THAT(test::ErrorOf([&] { o.Validate(); }), ::testing::HasSubstr("min_score"));
+}
+
+}  // namespace
+}  // namespace legtrack
