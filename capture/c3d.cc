@@ -697,7 +697,8 @@ void ReadEvents(const ParameterSection& parameters, const DataLayout& layout, Ma
   }
 }
 
-// The subject's knee and ankle widths as Plug-in Gait keeps them (PROCESSING group, millimetres).
+// The subject's knee and ankle widths as Plug-in Gait keeps them (PROCESSING group, millimetres), and
+// its body mass.
 // Nexus writes 0 for a width the operator did not enter; values outside 20-300 mm are not widths
 // of an adult or child joint and are left out with a note.
 void ReadSubjectWidths(const ParameterSection& parameters, MarkerRecording* recording) {
@@ -714,6 +715,15 @@ void ReadSubjectWidths(const ParameterSection& parameters, MarkerRecording* reco
       recording->set_subject_measurement(w.name, *mm / 1000.0);
     } else {
       metadata[std::string("c3d.ignored.PROCESSING:") + w.parameter] = FormatDouble(*mm) + " (not a width in mm)";
+    }
+  }
+  // The body mass Plug-in Gait keeps beside them (PROCESSING:Bodymass, kg; 0 = not entered).
+  const std::optional<double> kg = parameters.FirstFloat("PROCESSING", "BODYMASS");
+  if (kg && *kg != 0.0) {
+    if (std::isfinite(*kg) && *kg >= 10.0 && *kg <= 300.0) {
+      recording->set_subject_measurement("body_mass", *kg);
+    } else {
+      metadata["c3d.ignored.PROCESSING:BODYMASS"] = FormatDouble(*kg) + " (not a body mass in kg)";
     }
   }
 }

@@ -166,8 +166,9 @@ class MarkerRecording {
   }
 
   // The subject's measurements the file carries, metres, by our names: "knee_width_r",
-  // "knee_width_l", "ankle_width_r", "ankle_width_l" (from a C3D's PROCESSING group, where Plug-in Gait
-  // keeps the operator's measured widths). Empty when the file has none.
+  // "knee_width_l", "ankle_width_r", "ankle_width_l", and "body_mass" in kg (from a C3D's PROCESSING
+  // group, where Plug-in Gait keeps the operator's measured widths and the mass). Empty when the file
+  // has none.
   const std::map<std::string, double>& subject_measurements() const { return subject_measurements_; }
   void set_subject_measurement(const std::string& name, double metres) { subject_measurements_[name] = metres; }
 

@@ -29,15 +29,18 @@ legtrack_add_executable(legtrack-track
   DEPS legtrack::track_tool CLI11::CLI11
 )
 
-# The fit stage's library side: today the first pose of a session found from one frame's images
-# (the floor search's summed-area tables, the candidates' silhouettes, the tracker's rounds), its
-# inputs and outputs (pose.yaml, fit.yaml, the overlays of track_tool).
+# The fit stage's library side: the subject model by its route (a given file, a static marker
+# trial through the capture's scaling, the generated model for a height), and with a session the
+# first pose found from one frame's images (the floor search's summed-area tables, the candidates'
+# silhouettes, the tracker's rounds), its inputs and outputs (subject.yaml, pose.yaml, fit.yaml, the
+# overlays of track_tool).
 legtrack_add_library(fit
   SOURCES
     first_pose.cc
+    fit_model.cc
     fit_stage.cc
     region_score.cc
-  PUBLIC_DEPS legtrack::track legtrack::session
+  PUBLIC_DEPS legtrack::track legtrack::session legtrack::ik legtrack::markers
   PRIVATE_DEPS legtrack::track_tool legtrack::capture_io legtrack::core_io
 )
 

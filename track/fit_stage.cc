@@ -18,6 +18,8 @@
 #include "core/output_transaction.h"
 #include "core/text.h"
 #include "core/yaml_io.h"
+#include "core/csv.h"
+#include "model/model_io.h"
 #include "model/motion_io.h"
 #include "prior/prior_file.h"
 #include "track/overlay.h"
@@ -26,43 +28,125 @@
 namespace legtrack {
 namespace fs = std::filesystem;
 
+namespace {
+
+std::string Quoted(const fs::path& p) { return "\"" + p.string() + "\""; }
+
+// The route's fields: one route, and no field of another route.
+void ValidateRoute(const FitRequest& r) {
+  auto fail = [](const std::string& field, const std::string& value, const std::string& rule) {
+    ThrowInputError("FitRequest." + field + " = " + value, rule);
+  };
+  if (!r.scan.empty()) {
+    fail("scan", Quoted(r.scan), "the scan route (--scan) is not yet available: give --static or --model");
+  }
+  if (!r.model.empty() && !r.static_trial.empty()) {
+    fail("model", Quoted(r.model),
+         "give one subject model, not both --model and --static (" + r.static_trial.string() +
+             "): drop --model to fit the model from the static trial, or drop --static to use the given model");
+  }
+  if (r.height != 0.0 && !(r.height > 0.5 && r.height < 2.5)) {
+    fail("height", FormatDouble(r.height),
+         std::string("must be a standing height in (0.5, 2.5) m") +
+             (r.height >= 50 && r.height < 250 ? " (it reads as centimetres: give " + FormatDouble(r.height / 100) + ")" : ""));
+  }
+  if (r.mass != 0.0 && !(r.mass > 10 && r.mass <= 300)) fail("mass", FormatDouble(r.mass), "must be in (10, 300] kg");
+  if (r.height != 0.0 && !r.model.empty()) {
+    fail("height", FormatDouble(r.height), "the given model (--model) has its own size: drop --height");
+  }
+  if (r.height != 0.0 && !r.static_trial.empty()) {
+    fail("height", FormatDouble(r.height), "the static trial (--static) gives the segment lengths: drop --height");
+  }
+  if (r.mass != 0.0 && !r.model.empty()) {
+    fail("mass", FormatDouble(r.mass), "the given model (--model) has its own girths: drop --mass");
+  }
+  if (!r.marker_set.empty() && r.static_trial.empty()) {
+    fail("marker_set", "\"" + r.marker_set + "\"", "a marker set is for a static trial (--static): drop --marker-set");
+  }
+  if (r.model.empty() && r.static_trial.empty() && r.height == 0.0) {
+    fail("model", "\"\"",
+         "no subject model: give --static TRIAL (a static marker trial), --model SUBJECT.yaml (with --session), or "
+         "--session with --height H (the generated model for that height)");
+  }
+  if (r.session.empty() && !r.model.empty()) {
+    fail("session", "\"\"",
+         "a given model (--model) without a session leaves nothing to fit: give --session and --rig to find its "
+         "first pose");
+  }
+  if (r.session.empty() && r.height != 0.0) {
+    fail("session", "\"\"",
+         "--height sizes the generated model for a session: give --session and --rig (or write the model with "
+         "legtrack-model measured)");
+  }
+}
+
+}  // namespace
+
 void FitRequest::Validate() const {
   auto fail = [](const char* field, const std::string& value, const char* rule) {
     ThrowInputError(std::string("FitRequest.") + field + " = " + value, rule);
   };
-  if (session.empty()) fail("session", "\"\"", "give the session folder (--session)");
-  if (rig.empty()) fail("rig", "\"\"", "give the rig (--rig)");
-  if (model.empty()) fail("model", "\"\"", "give the subject model (--model)");
   if (out.empty()) fail("out", "\"\"", "give the output folder (--out)");
+  ValidateRoute(*this);
+  if (!session.empty() && rig.empty()) fail("rig", "\"\"", "give the session's rig (--rig)");
+  if (session.empty() && !rig.empty()) fail("session", "\"\"", "a rig (--rig) is for a session: give --session");
+  if (session.empty() && !prior.empty()) fail("prior", Quoted(prior), "a prior is for a session's first pose: drop --prior");
   if (frame < -1) fail("frame", std::to_string(frame), "must be a session frame number, or -1 for the first");
-  first_pose.Validate();
+  if (!static_trial.empty()) {
+    scaling.Validate();
+    static_checks.Validate();
+  }
+  if (!session.empty()) first_pose.Validate();
+}
+
+ModelRoute FitRequest::Route() const {
+  if (!static_trial.empty()) return ModelRoute::kStatic;
+  if (!model.empty()) return ModelRoute::kGiven;
+  return ModelRoute::kGeneric;
 }
 
 void VisitFields(FitRequest& r, OptionVisitor& v) {
-  v.Field({"session", "Session folder (session.yaml, one folder or video per camera)"}, &r.session);
+  v.Field({"model", "Subject model YAML with its mesh (the given-model route)"}, &r.model);
+  v.Field({"static_trial", "Static marker trial, .c3d or .trc (the static route)", "--static"}, &r.static_trial);
+  v.Field({"scan", "Surface scan, PLY or PCD (the scan route: not yet available)", kNoFlag}, &r.scan);
+  v.Field({"marker_set", "Marker set of the static trial: a shipped name or a YAML file (empty: found)"}, &r.marker_set);
+  v.Field({"height", "Standing height, m, of the generated model for a session (0: none)"}, &r.height);
+  v.Field({"mass", "Body mass, kg, for the girths (0: the static trial's, else 70 kg)"}, &r.mass);
+  v.Field({"session", "Session folder (session.yaml, one folder or video per camera); empty: the model only"},
+          &r.session);
   v.Field({"rig", "Rig YAML (legtrack-calibrate; world: the floor frame)"}, &r.rig);
-  v.Field({"model", "Subject model YAML with its mesh"}, &r.model);
   v.Field({"prior", "Pose prior YAML for the refinement (empty: none)"}, &r.prior);
   v.Field({"out", "Output folder"}, &r.out);
   v.Field({"frame", "Session frame to search (-1: the first frame every camera has)"}, &r.frame);
   v.Field({"cameras", "Cameras to use (names); empty: all of the session's"}, &r.cameras);
   v.Field({"overwrite", "Replace an earlier run's output folder"}, &r.overwrite);
+  v.Section({"read", "How the static trial is read", kNoFlag}, [&] { VisitFields(r.read, v); });
+  v.Section({"scaling", "Scaling from the static trial", "--"}, [&] { VisitFields(r.scaling, v); });
+  v.Section({"static_checks", "The static trial's standing check", kNoFlag}, [&] { VisitFields(r.static_checks, v); });
   v.Section({"first_pose", "The first pose's search", "--"}, [&] { VisitFields(r.first_pose, v); });
 }
 
 std::string FitSummary::BriefReport() const {
-  return "frame " + std::to_string(frame) + ": " + first_pose.BriefReport();
+  const SegmentLengths& l = lengths;
+  std::string s = std::string("model (") + ModelRouteToString(route) + "): thigh " + FormatFixed(l.thigh_r, 3) + " / " +
+                  FormatFixed(l.thigh_l, 3) + " m, shank " + FormatFixed(l.shank_r, 3) + " / " + FormatFixed(l.shank_l, 3) +
+                  " m, hip width " + FormatFixed(l.hip_width, 3) + " m";
+  if (scaling) s += "; " + scaling->BriefReport();
+  if (has_pose) s += "\nframe " + std::to_string(frame) + ": " + first_pose.BriefReport();
+  return s;
 }
 
 namespace {
 
-// What the stage reads: the session's cameras and rig, the frame, its images, the model, the prior.
+// What the stage reads: the subject model by its route; with a session its cameras and rig, the
+// frame, its images and the prior.
 struct FitInputs {
+  FittedModel fitted;
+  bool has_session = false;
   TrackInputs session;  // rig, session, cameras (track/track_inputs.h)
   MatchedFrame match;
   std::vector<ImageU8> images;
   std::vector<const ImageU8*> pointers;
-  std::optional<LegModel> model;
   std::optional<ParzenPrior> prior;
 };
 
@@ -115,15 +199,41 @@ void LoadImages(FitInputs* in) {
   }
 }
 
+// The place a route makes the model: one function per route (track/fit_model.h).
+FittedModel SubjectModel(const FitRequest& request) {
+  switch (request.Route()) {
+    case ModelRoute::kGiven:
+      return ModelFromFile(request.model);
+    case ModelRoute::kStatic: {
+      StaticTrialRequest s;
+      s.trial = request.static_trial;
+      s.marker_set = request.marker_set;
+      s.mass = request.mass;
+      s.read = request.read;
+      s.scaling = request.scaling;
+      s.checks = request.static_checks;
+      return ModelFromStaticTrial(s);
+    }
+    case ModelRoute::kGeneric:
+      return GenericModelForHeight(request.height, request.mass);
+  }
+  LEGTRACK_CHECK(false) << "unknown route";
+  return {};
+}
+
+// The session's cameras, frame and prior first (quick to check), then the model, then the images.
 FitInputs ReadFitInputs(const FitRequest& request) {
   request.Validate();
   FitInputs in;
-  OpenSessionCameras(request.session, request.rig, request.cameras, &in.session);
-  in.match = SelectFrame(request, in.session);
-  CheckImageSizes(in.session);
-  in.model.emplace(ReadSubjectModelWithMesh(request.model));
-  if (!request.prior.empty()) in.prior.emplace(MakeParzenPrior(LoadPrior(request.prior)));
-  LoadImages(&in);
+  in.has_session = !request.session.empty();
+  if (in.has_session) {
+    OpenSessionCameras(request.session, request.rig, request.cameras, &in.session);
+    in.match = SelectFrame(request, in.session);
+    CheckImageSizes(in.session);
+    if (!request.prior.empty()) in.prior.emplace(MakeParzenPrior(LoadPrior(request.prior)));
+  }
+  in.fitted = SubjectModel(request);
+  if (in.has_session) LoadImages(&in);
   return in;
 }
 
@@ -148,14 +258,65 @@ void EmitCandidates(YAML::Emitter& y, const FirstPoseSummary& s) {
   y << YAML::EndSeq;
 }
 
-void EmitSummary(const FitRequest& request, const FitInputs& in, const FitSummary& s, YAML::Emitter* out) {
+void EmitLengths(YAML::Emitter& y, const SegmentLengths& l) {
+  y << YAML::Key << "lengths" << YAML::Value << YAML::Flow << YAML::BeginMap;
+  const std::pair<const char*, double> rows[] = {{"thigh_r", l.thigh_r}, {"thigh_l", l.thigh_l}, {"shank_r", l.shank_r},
+                                                 {"shank_l", l.shank_l}, {"foot_r", l.foot_r},   {"foot_l", l.foot_l},
+                                                 {"hip_width", l.hip_width}};
+  for (const auto& [key, value] : rows) y << YAML::Key << key << YAML::Value << YamlNumber(value);
+  y << YAML::EndMap;
+}
+
+void EmitScaling(YAML::Emitter& y, const ScalingSummary& s, const StandingCheck& c) {
+  y << YAML::Key << "static_trial" << YAML::Value << YAML::BeginMap;
+  y << YAML::Key << "marker_set" << YAML::Value << s.marker_set;
+  y << YAML::Key << "frames" << YAML::Value << s.num_static_frames;
+  y << YAML::Key << "hip_centre_method" << YAML::Value << s.hip_centre_method;
+  y << YAML::Key << "knee_centre_method" << YAML::Value << s.knee_centre_method;
+  y << YAML::Key << "ankle_centre_method" << YAML::Value << s.ankle_centre_method;
+  y << YAML::Key << "static_rms_error" << YAML::Value << YamlNumber(s.static_rms_error);
+  y << YAML::Key << "static_max_error" << YAML::Value << YamlNumber(s.static_max_error);
+  y << YAML::Key << "static_max_error_marker" << YAML::Value << s.static_max_error_marker;
+  y << YAML::Key << "landmark_rms_error" << YAML::Value << YamlNumber(s.landmark_rms_error);
+  y << YAML::Key << "meets_guideline" << YAML::Value << s.MeetsGuideline();
+  y << YAML::Key << "standing" << YAML::Value << YAML::Flow << YAML::BeginMap;
+  y << YAML::Key << "median_marker_travel" << YAML::Value << YamlNumber(c.median_travel);
+  y << YAML::Key << "largest_marker_travel" << YAML::Value << YamlNumber(c.largest_travel);
+  y << YAML::Key << "largest_travel_marker" << YAML::Value << c.largest_travel_marker;
+  y << YAML::Key << "leg_straightness_r" << YAML::Value << YamlNumber(c.leg_straightness_r);
+  y << YAML::Key << "leg_straightness_l" << YAML::Value << YamlNumber(c.leg_straightness_l);
+  y << YAML::EndMap;
+  y << YAML::EndMap;
+}
+
+// The model's route, source, size and shape, and for the static route the scaling's residuals.
+void EmitModel(YAML::Emitter& y, const FittedModel& f, const FitSummary& s) {
+  y << YAML::Key << "model" << YAML::Value << YAML::BeginMap;
+  y << YAML::Key << "route" << YAML::Value << ModelRouteToString(f.route);
+  y << YAML::Key << "source" << YAML::Value << f.source;
+  y << YAML::Key << "file" << YAML::Value << "subject.yaml";
+  if (f.height > 0) y << YAML::Key << "height" << YAML::Value << YamlNumber(f.height);
+  if (f.mass > 0) {
+    y << YAML::Key << "mass" << YAML::Value << YamlNumber(f.mass);
+    y << YAML::Key << "mass_source" << YAML::Value << f.mass_source;
+  }
+  EmitLengths(y, s.lengths);
+  y << YAML::Key << "segments" << YAML::Value << YAML::BeginMap;
+  for (const SegmentDefinition& seg : f.model->definition().segments) {
+    if (!seg.scaling) continue;
+    y << YAML::Key << seg.name << YAML::Value << YAML::Flow << YAML::BeginMap;
+    y << YAML::Key << "length" << YAML::Value << YamlNumber(seg.scaling->length);
+    y << YAML::Key << "girth" << YAML::Value << YamlNumber(seg.scaling->girth);
+    y << YAML::EndMap;
+  }
+  y << YAML::EndMap;
+  if (f.scaling) EmitScaling(y, *f.scaling, *f.standing);
+  y << YAML::EndMap;
+}
+
+void EmitFirstPose(const FitRequest& request, const FitInputs& in, const FitSummary& s, YAML::Emitter* out) {
   YAML::Emitter& y = *out;
   const FirstPoseSummary& f = s.first_pose;
-  y << YAML::BeginMap;
-  y << YAML::Key << "program" << YAML::Value << VersionString();
-  y << YAML::Key << "request" << YAML::Value << YAML::BeginMap;
-  EmitOptions(y, request);
-  y << YAML::EndMap;
   y << YAML::Key << "frame" << YAML::Value << s.frame;
   y << YAML::Key << "time" << YAML::Value << YamlNumber(in.match.time);
   y << YAML::Key << "prior" << YAML::Value << (in.prior ? request.prior.string() : std::string("none"));
@@ -181,6 +342,17 @@ void EmitSummary(const FitRequest& request, const FitInputs& in, const FitSummar
   }
   y << YAML::EndMap;
   EmitCandidates(y, f);
+}
+
+void EmitSummary(const FitRequest& request, const FitInputs& in, const FitSummary& s, YAML::Emitter* out) {
+  YAML::Emitter& y = *out;
+  y << YAML::BeginMap;
+  y << YAML::Key << "program" << YAML::Value << VersionString();
+  y << YAML::Key << "request" << YAML::Value << YAML::BeginMap;
+  EmitOptions(y, request);
+  y << YAML::EndMap;
+  EmitModel(y, in.fitted, s);
+  if (s.has_pose) EmitFirstPose(request, in, s, out);
   y << YAML::EndMap;
 }
 
@@ -198,16 +370,19 @@ void WriteOverlays(const FitInputs& in, const FirstPoseFinder& finder, const Fit
   }
 }
 
-void WriteResults(const FitRequest& request, const FitInputs& in, const FirstPoseFinder& finder, const FitSummary& s,
+void WriteResults(const FitRequest& request, const FitInputs& in, const FirstPoseFinder* finder, const FitSummary& s,
                   const fs::path& staging) {
-  PoseFile pose;
-  pose.pose = s.first_pose.pose;
-  pose.frame = s.frame;
-  pose.time = in.match.time;
-  pose.has_time = true;
-  WritePoseYaml(staging / "pose.yaml", pose);
-  fs::create_directories(staging / "overlays");
-  WriteOverlays(in, finder, s, staging / "overlays");
+  WriteLegModel(staging / "subject.yaml", *in.fitted.model);
+  if (s.has_pose) {
+    PoseFile pose;
+    pose.pose = s.first_pose.pose;
+    pose.frame = s.frame;
+    pose.time = in.match.time;
+    pose.has_time = true;
+    WritePoseYaml(staging / "pose.yaml", pose);
+    fs::create_directories(staging / "overlays");
+    WriteOverlays(in, *finder, s, staging / "overlays");
+  }
   std::string warnings;
   for (const std::string& w : s.warnings) warnings += w + "\n";
   WriteFileAtomically(staging / "warnings.txt", warnings);
@@ -221,19 +396,28 @@ void WriteResults(const FitRequest& request, const FitInputs& in, const FirstPos
 FitSummary RunFit(const FitRequest& request) {
   FitInputs in = ReadFitInputs(request);
   for (const std::string& w : in.session.warnings) LogWarning(w);
-  FirstPoseOptions options = request.first_pose;
-  options.tracker.use_prior = in.prior.has_value();
   StagedOutputFolder folder(request.out, request.overwrite, "legtrack-fit");
-  FirstPoseFinder finder(*in.model, in.session.rig, in.prior ? &*in.prior : nullptr, options);
   FitSummary summary;
-  summary.frame = in.match.tick;
-  summary.first_pose = finder.Find(in.pointers);
+  summary.route = in.fitted.route;
+  summary.lengths = SegmentLengthsOf(*in.fitted.model);
+  summary.scaling = in.fitted.scaling;
   summary.out = request.out;
-  summary.warnings = in.session.warnings;
-  summary.warnings.insert(summary.warnings.end(), summary.first_pose.warnings.begin(), summary.first_pose.warnings.end());
+  summary.warnings = in.fitted.warnings;
+  summary.warnings.insert(summary.warnings.end(), in.session.warnings.begin(), in.session.warnings.end());
+  std::optional<FirstPoseFinder> finder;
+  if (in.has_session) {
+    FirstPoseOptions options = request.first_pose;
+    options.tracker.use_prior = in.prior.has_value();
+    finder.emplace(*in.fitted.model, in.session.rig, in.prior ? &*in.prior : nullptr, options);
+    summary.has_pose = true;
+    summary.frame = in.match.tick;
+    summary.first_pose = finder->Find(in.pointers);
+    summary.warnings.insert(summary.warnings.end(), summary.first_pose.warnings.begin(),
+                            summary.first_pose.warnings.end());
+  }
   {
     OutputTransaction transaction;
-    WriteResults(request, in, finder, summary, folder.staging());
+    WriteResults(request, in, finder ? &*finder : nullptr, summary, folder.staging());
     transaction.Commit();
   }
   folder.Commit();

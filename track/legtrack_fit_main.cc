@@ -1,7 +1,9 @@
-// legtrack-fit: fit the subject to a session; today the first pose, found from one frame's images
-// (track/fit_stage.h).
-//   legtrack-fit --session DIR --rig RIG.yaml --model SUBJECT.yaml --out DIR [--frame N]
-//                [--posture standing|walking] [--prior PRIOR.yaml] [--cameras cam1 ...] [--config OPTIONS.yaml]
+// legtrack-fit: the subject model by one route, and with a session the first pose found for it from
+// one frame's images (track/fit_stage.h).
+//   legtrack-fit (--static TRIAL.c3d|.trc [--marker-set SET] [--mass KG] | --model SUBJECT.yaml |
+//                 --height H [--mass KG]) [--session DIR --rig RIG.yaml [--frame N]
+//                [--posture standing|walking] [--prior PRIOR.yaml] [--cameras cam1 ...]] --out DIR
+//                [--config OPTIONS.yaml]
 #include <CLI/CLI.hpp>
 
 #include "core/cli.h"
@@ -13,7 +15,7 @@ namespace legtrack {
 namespace {
 
 int Run(int argc, char** argv) {
-  CLI::App app{"legtrack-fit: the subject's first pose from a session's images"};
+  CLI::App app{"legtrack-fit: the subject model (from a static trial, a model file or a height) and its first pose in a session"};
   app.set_version_flag("--version", VersionString());
   bool quiet = false;
   app.add_flag("--quiet", quiet, "Only warnings and errors");
@@ -25,8 +27,10 @@ int Run(int argc, char** argv) {
   const FitSummary summary = RunFit(request);
   for (const std::string& w : summary.warnings) LogWarning(w);
   LogInfo(summary.BriefReport());
-  LogInfo("wrote " + request.out.string() + " (pose.yaml: legtrack-track --init " +
-          (request.out / "pose.yaml").string() + ")");
+  const std::string model = "--model " + (request.out / "subject.yaml").string();
+  LogInfo("wrote " + request.out.string() +
+          (summary.has_pose ? " (legtrack-track " + model + " --init " + (request.out / "pose.yaml").string() + ")"
+                            : " (subject.yaml: legtrack-track " + model + ")"));
   return 0;
 }
 

@@ -40,11 +40,19 @@ legtrack_add_test(tracker_allocation_test
   DEPS legtrack::track legtrack::sim
 )
 
-# The fit stage's first pose on small sessions the tests simulate themselves (library calls; the
-# tool's case runs the executable).
+# The fit stage's first pose and model routes on small sessions the tests simulate themselves
+# (library calls; the tools' cases run the executable).
 legtrack_add_test(fit_test
   SOURCES fit_test.cc
   DEPS legtrack::fit legtrack::track_tool legtrack::sim
-  E2E "FirstPoseTool.*"
+  E2E "FirstPoseTool.*:FitTool.*"
 )
 add_dependencies(fit_test legtrack-fit)
+
+# The static route on the shared static trials, the lengths against the scaled models shipped beside
+# them (OpenSim .osim) and Plug-in Gait's own joint centres.
+legtrack_add_test(fit_real_data_test
+  SOURCES fit_real_data_test.cc
+  DEPS legtrack::fit legtrack::osim
+  LABEL real_data
+)

@@ -1,7 +1,10 @@
-// The fit stage's first pose (track/first_pose.h, track/fit_stage.h) on small simulated sessions the
-// test makes itself (the `small` preset: 4 cameras at 320x240, a coarse subject, walking): the pose
-// found with no help against the session's truth, clean and with 25% noise; the outputs; tracking
-// started from the found pose; and bad input refused before anything is written.
+// The fit stage (track/fit_stage.h) on small simulated sessions the test makes itself (the `small`
+// preset: 4 cameras at 320x240, a coarse subject, walking): the first pose (track/first_pose.h) found
+// with no help against the session's truth, clean and with 25% noise; the outputs; tracking started
+// from the found pose; the model's routes (track/fit_model.h: the session's simulated static marker
+// trial against the truth model, the tracker reading the written model; the generated model for a
+// height); and bad input (bad routes, static trials that move, sit, stand on one leg or lack a
+// marker) refused before anything is written.
 #include "track/fit_stage.h"
 
 #include <gtest/gtest.h>
@@ -9,11 +12,15 @@
 #include <cmath>
 #include <filesystem>
 
+#include "capture/trc.h"
 #include "core/rig_io.h"
 #include "core/yaml_io.h"
+#include "model/kinematics.h"
+#include "model/model_io.h"
 #include "model/motion_io.h"
 #include "sim/scenario.h"
 #include "sim/session_simulator.h"
+#include "tests/capture/simulated_trials.h"
 #include "tests/test_util.h"
 #include "track/region_score.h"
 #include "track/track_stage.h"
@@ -24,13 +31,13 @@ namespace {
 namespace fs = std::filesystem;
 constexpr double kDeg = M_PI / 180.0;
 
-fs::path SimulateSmall(const std::string& name, DisturbancePreset disturbance, int frames) {
+fs::path SimulateSmall(const std::string& name, DisturbancePreset disturbance, int frames, bool markers = false) {
   const fs::path session = test::TempDir(name) / "session";
   ScenarioOptions s = ScenarioForPreset(ScenarioPreset::kSmall);
   s.num_frames = frames;
   s.disturbances = ScenarioOptions::DefaultDisturbances(disturbance);
   s.outputs.calibration = false;
-  s.outputs.markers = false;
+  s.outputs.markers = markers;
   s.outputs.scan = false;
   s.outputs.preview = false;
   s.outputs.truth_buffers = false;
@@ -191,6 +198,223 @@ TEST(FirstPoseTool, WritesThePoseTheTrackerReadsAndExitsTwoOnBadInput) {
   EXPECT_EQ(test::RunTool("legtrack-fit", base + " --posture sitting --out " + (dir / "bad").string(), dir / "e1.txt"), 2);
   EXPECT_NE(test::ReadBytes(dir / "e1.txt").find("sitting"), std::string::npos) << test::ReadBytes(dir / "e1.txt");
   EXPECT_FALSE(fs::exists(dir / "bad"));
+}
+
+// The static route's request: the session's simulated static trial (markers/static.trc, Plug-in Gait
+// names), with or without the session.
+FitRequest StaticRequest(const fs::path& session, const fs::path& out, bool with_session) {
+  FitRequest r = Request(session, out);
+  r.model.clear();
+  r.static_trial = session / "markers" / "static.trc";
+  if (!with_session) {
+    r.session.clear();
+    r.rig.clear();
+  }
+  return r;
+}
+
+TEST(FitModel, FromTheStaticTrialNearTheTruthWithItsResidualsAndTheTrackerReadsIt) {
+  const fs::path session = SimulateSmall("static", DisturbancePreset::kClean, 2, /*markers=*/true);
+  const fs::path out = test::OutputPath("fit_static");
+  const FitSummary s = RunFit(StaticRequest(session, out, /*with_session=*/true));
+  std::cout << s.BriefReport() << "\n";
+  EXPECT_EQ(s.route, ModelRoute::kStatic);
+  // The scaling's lengths against the truth model (the markers sit on its skin, with soft-tissue
+  // noise; knee and ankle widths default, as the TRC carries none). Harrington's hip centre sits
+  // about 1.5 cm above the generated pelvis's (thigh +1.4-1.5 cm here); the foot is the heel to toe
+  // marker distance (the scaling's foot length: the toe marker sits at three quarters of the foot).
+  const LegModel truth_model = ReadLegModel(session / "truth" / "subject.yaml");
+  const SegmentLengths truth = SegmentLengthsOf(truth_model);
+  std::cout << "  truth: thigh " << truth.thigh_r << " / " << truth.thigh_l << ", shank " << truth.shank_r << " / "
+            << truth.shank_l << ", hip width " << truth.hip_width << "\n";
+  EXPECT_NEAR(s.lengths.thigh_r, truth.thigh_r, 0.02);
+  EXPECT_NEAR(s.lengths.thigh_l, truth.thigh_l, 0.02);
+  EXPECT_NEAR(s.lengths.shank_r, truth.shank_r, 0.01);
+  EXPECT_NEAR(s.lengths.shank_l, truth.shank_l, 0.01);
+  EXPECT_NEAR(s.lengths.hip_width, truth.hip_width, 0.02);
+  {
+    LegState state(truth_model);
+    UpdateKinematics(truth_model, truth_model.StandingPose(), &state);
+    const Eigen::Vector3d heel = MarkerInWorld(truth_model, state, truth_model.MarkerIndex("RHEE"));
+    const Eigen::Vector3d toe = MarkerInWorld(truth_model, state, truth_model.MarkerIndex("RTOE"));
+    EXPECT_NEAR(s.lengths.foot_r, (toe - heel).head<2>().norm(), 0.005);
+  }
+  ASSERT_TRUE(s.scaling.has_value());
+  EXPECT_LT(s.scaling->static_rms_error, 0.01);
+  EXPECT_EQ(s.scaling->marker_set, "plug_in_gait");
+  // The outputs: the model (YAML + PLY), fit.yaml with the route, lengths and residuals, the pose, and
+  // the warning that the girths are for the default mass.
+  EXPECT_TRUE(fs::exists(out / "subject.ply"));
+  const LegModel written = ReadLegModel(out / "subject.yaml");
+  EXPECT_NEAR(SegmentLengthsOf(written).thigh_r, s.lengths.thigh_r, 1e-6);
+  const std::string yaml = test::ReadBytes(out / "fit.yaml");
+  for (const char* key : {"route: static", "lengths:", "static_rms_error:", "static_max_error:", "landmark_rms_error:",
+                          "hip_centre_method: harrington2007", "mass_source: default", "leg_straightness_r:",
+                          "girth:", "candidates:"}) {
+    EXPECT_NE(yaml.find(key), std::string::npos) << key;
+  }
+  EXPECT_NE(test::ReadBytes(out / "warnings.txt").find("no body mass"), std::string::npos);
+  ASSERT_TRUE(fs::exists(out / "pose.yaml"));
+  // legtrack-track takes the written model and pose as they are.
+  TrackRequest track;
+  track.session = session;
+  track.rig = session / "rig.yaml";
+  track.model = out / "subject.yaml";
+  track.init = out / "pose.yaml";
+  track.out = test::OutputPath("track_static");
+  track.tracker.use_prior = false;
+  track.tracker.num_threads = 2;
+  track.overlay_every = 0;
+  track.overlay_video = false;
+  track.progress.mode = ProgressOptions::Mode::kNever;
+  const TrackSummary t = RunTrack(track);
+  EXPECT_EQ(t.frames, 2);
+  EXPECT_EQ(t.lost_frames, 0) << t.BriefReport();
+  // Without the session only the model: no pose, no overlays.
+  const fs::path model_only = test::OutputPath("fit_model_only");
+  const FitSummary m = RunFit(StaticRequest(session, model_only, /*with_session=*/false));
+  EXPECT_FALSE(m.has_pose);
+  EXPECT_NEAR(m.lengths.shank_l, s.lengths.shank_l, 1e-9);
+  EXPECT_TRUE(fs::exists(model_only / "subject.yaml"));
+  EXPECT_TRUE(fs::exists(model_only / "fit.yaml"));
+  EXPECT_FALSE(fs::exists(model_only / "pose.yaml"));
+  EXPECT_FALSE(fs::exists(model_only / "overlays"));
+  EXPECT_EQ(test::ReadBytes(model_only / "fit.yaml").find("\ncandidates:"), std::string::npos);
+}
+
+TEST(FitModel, TheGeneratedModelIsSizedByTheHeightAndItsGirthsByTheMass) {
+  const FittedModel light = GenericModelForHeight(1.80, 60.0);
+  const FittedModel heavy = GenericModelForHeight(1.80, 90.0);
+  const SegmentLengths l = SegmentLengthsOf(*light.model);
+  EXPECT_NEAR(l.thigh_r, 0.245 * 1.80, 1e-9);  // Drillis & Contini (model/anthropometry.h)
+  EXPECT_NEAR(l.shank_l, 0.246 * 1.80, 1e-9);
+  EXPECT_NEAR(l.hip_width, 0.52 * 0.191 * 1.80, 1e-9);
+  const int thigh = light.model->SegmentIndex("thigh_r");
+  EXPECT_NEAR(heavy.model->definition().segments[thigh].scaling->girth / light.model->definition().segments[thigh].scaling->girth,
+              std::sqrt(90.0 / 60.0), 1e-9);
+  EXPECT_EQ(light.mass_source, "--mass");
+  EXPECT_TRUE(light.warnings.empty());
+  const FittedModel unknown_mass = GenericModelForHeight(1.80, 0.0);
+  EXPECT_EQ(unknown_mass.mass, 70.0);
+  ASSERT_EQ(unknown_mass.warnings.size(), 1u);
+  EXPECT_NE(unknown_mass.warnings[0].find("no body mass"), std::string::npos);
+}
+
+// `recording` with every frame at one pose of `model` (a static trial in that pose), or walking.
+MarkerRecording StaticTrialInPose(const LegModel& model, const JointAngles& angles) {
+  Motion motion;
+  motion.sample_rate = 60;
+  for (int f = 0; f < 60; ++f) {
+    LegPose pose = model.StandingPose();
+    pose.angles = angles;
+    motion.poses.push_back(pose);
+    motion.times.push_back(f / 60.0);
+  }
+  return test::SimulateMarkers(model, motion, "posed.trc");
+}
+
+// The recording without one marker.
+MarkerRecording WithoutMarker(const MarkerRecording& rec, const std::string& name) {
+  std::vector<std::string> names;
+  for (const std::string& n : rec.marker_names()) {
+    if (n != name) names.push_back(n);
+  }
+  MarkerRecording out(names, rec.frame_rate(), rec.NumFrames(), rec.source());
+  for (int f = 0; f < rec.NumFrames(); ++f) {
+    out.SetTime(f, rec.Time(f));
+    for (size_t m = 0; m < names.size(); ++m) out.SetPosition(f, static_cast<int>(m), rec.Position(f, rec.MarkerIndex(names[m])));
+  }
+  return out;
+}
+
+TEST(FitModel, BadRoutesAndBadStaticTrialsAreRefusedBeforeAnythingIsWritten) {
+  const fs::path session = SimulateSmall("bad_static", DisturbancePreset::kClean, 1, /*markers=*/true);
+  const fs::path dir = test::TempDir("static_inputs");
+  const LegModel truth = ReadLegModel(session / "truth" / "subject.yaml");
+  // Both --model and --static: which to drop.
+  FitRequest r = StaticRequest(session, dir / "o1", true);
+  r.model = session / "truth" / "subject.yaml";
+  ExpectRefused(r, "drop --model to fit the model from the static trial, or drop --static");
+  // No route at all.
+  r = StaticRequest(session, dir / "o2", true);
+  r.static_trial.clear();
+  ExpectRefused(r, "no subject model");
+  // A height out of range (centimetres), and a height beside the static trial.
+  r = Request(session, dir / "o3");
+  r.model.clear();
+  r.height = 175;
+  ExpectRefused(r, "FitRequest.height = 175: must be a standing height in (0.5, 2.5) m (it reads as centimetres");
+  r = StaticRequest(session, dir / "o4", false);
+  r.height = 1.75;
+  ExpectRefused(r, "drop --height");
+  // The scan route is not there yet; a given model without a session has nothing to fit.
+  r = StaticRequest(session, dir / "o5", false);
+  r.static_trial.clear();
+  r.scan = dir / "scan.ply";
+  ExpectRefused(r, "not yet available");
+  r = Request(session, dir / "o6");
+  r.session.clear();
+  r.rig.clear();
+  ExpectRefused(r, "leaves nothing to fit");
+  // A walking trial given as the static one.
+  Motion walk = test::NoiseFreeMotion(MotionKind::kWalking, truth);
+  WriteTrc(dir / "walk.trc", test::SimulateMarkers(truth, walk, "walk.trc"));
+  r = StaticRequest(session, dir / "o7", false);
+  r.static_trial = dir / "walk.trc";
+  ExpectRefused(r, "walk.trc: is not a static trial: its markers travel");
+  // Sitting (hips and knees at 90 degrees) and standing on the left leg (right hip 45, knee 90).
+  JointAngles sitting = JointAngles::Zero();
+  sitting(kHipFlexionR) = sitting(kHipFlexionL) = 90 * kDeg;
+  sitting(kKneeAngleR) = sitting(kKneeAngleL) = 90 * kDeg;
+  WriteTrc(dir / "sitting.trc", StaticTrialInPose(truth, sitting));
+  r.static_trial = dir / "sitting.trc";
+  ExpectRefused(r, "sitting.trc: is not a standing trial");
+  JointAngles one_leg = JointAngles::Zero();
+  one_leg(kHipFlexionR) = 45 * kDeg;
+  one_leg(kKneeAngleR) = 90 * kDeg;
+  WriteTrc(dir / "one_leg.trc", StaticTrialInPose(truth, one_leg));
+  r.static_trial = dir / "one_leg.trc";
+  ExpectRefused(r, "one_leg.trc: is not a standing trial: the right ASIS");
+  // The static trial without a marker the set needs (the right lateral knee).
+  WriteTrc(dir / "no_rkne.trc", WithoutMarker(ReadTrc(session / "markers" / "static.trc"), "RKNE"));
+  r.static_trial = dir / "no_rkne.trc";
+  ExpectRefused(r, "RKNE");
+  // A named marker set the trial does not match.
+  r = StaticRequest(session, dir / "o8", false);
+  r.marker_set = "gait2354";
+  ExpectRefused(r, "gait2354");
+}
+
+TEST(FitTool, TheStaticRouteWritesTheModelAloneAndBadRoutesExitTwoWritingNothing) {
+  const fs::path session = SimulateSmall("static_tool", DisturbancePreset::kClean, 1, /*markers=*/true);
+  const fs::path dir = test::TempDir("static_run");
+  const std::string trial = (session / "markers" / "static.trc").string();
+  ASSERT_EQ(test::RunTool("legtrack-fit", "--static " + trial + " --mass 72 --quiet --out " + (dir / "fit").string(),
+                          dir / "stderr.txt"),
+            0)
+      << test::ReadBytes(dir / "stderr.txt");
+  EXPECT_TRUE(fs::exists(dir / "fit" / "subject.yaml"));
+  EXPECT_TRUE(fs::exists(dir / "fit" / "subject.ply"));
+  EXPECT_FALSE(fs::exists(dir / "fit" / "pose.yaml"));
+  const std::string yaml = test::ReadBytes(dir / "fit" / "fit.yaml");
+  EXPECT_NE(yaml.find("mass_source: --mass"), std::string::npos) << yaml;
+  EXPECT_NE(yaml.find("route: static"), std::string::npos);
+  const std::string model = " --model " + (session / "truth" / "subject.yaml").string();
+  const struct {
+    std::string args, expected;
+  } bad[] = {
+      {"--static " + trial + model, "drop --model"},
+      {"--session " + session.string() + " --rig " + (session / "rig.yaml").string(), "no subject model"},
+      {"--session " + session.string() + " --rig " + (session / "rig.yaml").string() + " --height 0.3", "FitRequest.height = 0.3"},
+      {"--static " + trial + " --mass 700", "FitRequest.mass = 700"},
+  };
+  for (size_t i = 0; i < std::size(bad); ++i) {
+    const fs::path out = dir / ("bad" + std::to_string(i));
+    const fs::path err = dir / ("e" + std::to_string(i) + ".txt");
+    EXPECT_EQ(test::RunTool("legtrack-fit", bad[i].args + " --quiet --out " + out.string(), err), 2) << bad[i].args;
+    EXPECT_NE(test::ReadBytes(err).find(bad[i].expected), std::string::npos) << test::ReadBytes(err);
+    EXPECT_FALSE(fs::exists(out));
+  }
 }
 
 TEST(RegionScore, TheIntegralHistogramGivesTheBoxCountsAndTheDistanceSeparatesRegions) {
