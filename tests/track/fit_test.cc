@@ -300,6 +300,20 @@ TEST(FitModel, TheGeneratedModelIsSizedByTheHeightAndItsGirthsByTheMass) {
   EXPECT_NE(unknown_mass.warnings[0].find("no body mass"), std::string::npos);
 }
 
+// A full disk while the model is written: the error names the file, and nothing is left (no
+// "<out>.partial" either).
+TEST(FitModel, AFullDiskLeavesNothingOfTheStaticRoutesOutput) {
+  const fs::path session = SimulateSmall("full_disk", DisturbancePreset::kClean, 1, /*markers=*/true);
+  const fs::path dir = test::TempDir("full");
+  const int code = test::RunWithSmallFilesystem(dir, 64 * 1024, /*read_only=*/false, [&] {
+    const std::string error = test::ErrorOf([&] { RunFit(StaticRequest(session, dir / "fit", false)); });
+    if (error.find("subject.ply: writing failed") == std::string::npos) return 1;
+    return fs::is_empty(dir) ? 0 : 2;
+  });
+  if (code == test::kNoMount) GTEST_SKIP() << "this machine does not let the test mount a small file system";
+  EXPECT_EQ(code, 0) << "1: the message, 2: a file was left";
+}
+
 // `recording` with every frame at one pose of `model` (a static trial in that pose), or walking.
 MarkerRecording StaticTrialInPose(const LegModel& model, const JointAngles& angles) {
   Motion motion;
