@@ -165,8 +165,10 @@ void FitModelOptions::Validate() const {
 }
 
 void VisitFields(FitModelOptions& o, OptionVisitor& v) {
-  v.Field({"max_static_marker_travel", "Largest travel of a static trial's marker, m"}, &o.max_static_marker_travel);
-  v.Field({"min_leg_straightness", "Smallest hip-above-ankle height over leg length of a standing static trial"},
+  v.Field({"max_static_marker_travel", "Largest median travel of a static trial's markers, m"},
+          &o.max_static_marker_travel);
+  v.Field({"min_leg_straightness",
+           "Smallest ASIS height above the lateral ankle marker over the ASIS - knee - ankle marker path, per side"},
           &o.min_leg_straightness);
 }
 
