@@ -399,7 +399,7 @@ TEST(FitModel, BadRoutesAndBadStaticTrialsAreRefusedBeforeAnythingIsWritten) {
   ExpectRefused(r, "gait2354");
 }
 
-TEST(FitTool, TheStaticRouteWritesTheModelAloneAndBadRoutesExitTwoWritingNothing) {
+TEST(FitTool, TheStaticAndHeightRoutesWriteTheModelAndBadRoutesExitTwoWritingNothing) {
   const fs::path session = SimulateSmall("static_tool", DisturbancePreset::kClean, 1, /*markers=*/true);
   const fs::path dir = test::TempDir("static_run");
   const std::string trial = (session / "markers" / "static.trc").string();
@@ -413,6 +413,15 @@ TEST(FitTool, TheStaticRouteWritesTheModelAloneAndBadRoutesExitTwoWritingNothing
   const std::string yaml = test::ReadBytes(dir / "fit" / "fit.yaml");
   EXPECT_NE(yaml.find("mass_source: --mass"), std::string::npos) << yaml;
   EXPECT_NE(yaml.find("route: static"), std::string::npos);
+  // The generated model for a height, and its first pose in the session.
+  const std::string with_session = "--session " + session.string() + " --rig " + (session / "rig.yaml").string();
+  ASSERT_EQ(test::RunTool("legtrack-fit", with_session + " --height 1.75 --mass 70 --quiet --out " + (dir / "generic").string(),
+                          dir / "stderr_generic.txt"),
+            0)
+      << test::ReadBytes(dir / "stderr_generic.txt");
+  EXPECT_NE(test::ReadBytes(dir / "generic" / "fit.yaml").find("route: generic"), std::string::npos);
+  EXPECT_NEAR(SegmentLengthsOf(ReadLegModel(dir / "generic" / "subject.yaml")).thigh_r, 0.245 * 1.75, 1e-9);
+  EXPECT_TRUE(fs::exists(dir / "generic" / "pose.yaml"));
   const std::string model = " --model " + (session / "truth" / "subject.yaml").string();
   const struct {
     std::string args, expected;
