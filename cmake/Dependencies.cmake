@@ -1,7 +1,8 @@
 # Every third-party lookup of the project, in one place. Targets used downstream:
 #   Eigen3::Eigen  pugixml::pugixml  tomlplusplus::tomlplusplus  ZLIB::ZLIB  TBB::tbb  Ceres::ceres  flann::flann_cpp  CLI11::CLI11  yaml-cpp  apriltag::apriltag apriltag::apriltag-utils
 #   opencv_core opencv_imgproc opencv_calib3d opencv_imgcodecs opencv_videoio opencv_aruco ...  GTest::gtest_main  benchmark::benchmark
-#   legtrack_pcl (an interface target with PCL's include dirs, definitions and libraries)
+#   legtrack_pcl (an interface target with PCL's include dirs, definitions and libraries; legtrack_pcl_scan adds
+#   the k-d tree, features and segmentation)
 
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)
 find_package(yaml-cpp REQUIRED)
@@ -33,6 +34,10 @@ add_library(legtrack_pcl INTERFACE)
 target_include_directories(legtrack_pcl SYSTEM INTERFACE ${PCL_INCLUDE_DIRS})
 target_compile_definitions(legtrack_pcl INTERFACE ${PCL_DEFINITIONS})
 target_link_libraries(legtrack_pcl INTERFACE ${PCL_LIBRARIES})
+# The scan fit (model/scan_fit*.cc) also uses PCL's k-d tree, normals and plane segmentation.
+find_package(PCL 1.12 REQUIRED COMPONENTS common io kdtree search features sample_consensus segmentation)
+add_library(legtrack_pcl_scan INTERFACE)
+target_link_libraries(legtrack_pcl_scan INTERFACE legtrack_pcl ${PCL_LIBRARIES})
 
 if(LEGTRACK_BUILD_TESTS)
   find_package(GTest REQUIRED)

@@ -12,6 +12,7 @@ legtrack_add_library(model
     model_io.cc
     motion.cc
     motion_io.cc
+    shaped_model.cc
   PUBLIC_DEPS legtrack::core
   PRIVATE_DEPS legtrack_pcl
 )
@@ -23,6 +24,21 @@ legtrack_add_library(model_tool
   SOURCES model_tool.cc
   PUBLIC_DEPS legtrack::model
   PRIVATE_DEPS legtrack::render legtrack::render_io legtrack::core_io
+)
+
+# The subject fit from a surface scan (issue 19's scan route): the scan read, the articulated ICP,
+# its outputs and picture. PCL and Ceres PRIVATE: no PCL or Ceres type in its headers.
+legtrack_add_library(scan_fit
+  SOURCES
+    scan_cloud.cc
+    scan_fit.cc
+    scan_fit_match.cc
+    scan_fit_outputs.cc
+    scan_fit_picture.cc
+    scan_fit_prepare.cc
+    scan_fit_solve.cc
+  PUBLIC_DEPS legtrack::model
+  PRIVATE_DEPS legtrack::render legtrack::render_io legtrack::core_io legtrack_pcl_scan Ceres::ceres
 )
 
 legtrack_add_executable(legtrack-model

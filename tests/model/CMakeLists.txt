@@ -15,3 +15,10 @@ legtrack_add_test(model_tool_test
   E2E "ModelTool.CommandLineWritesModelsAndMeshesAndRejectsBadInput:ModelTool.HelpDescribesEveryOptionAndToolFlagsMayFollowTheSubcommand:ModelTool.TheToolValidatesBeforeWritingAndAFullDiskLeavesNothing"
 )
 add_dependencies(model_tool_test legtrack-model)
+
+# The subject fit from a surface scan, on scans the tests simulate (sim/scan.h).
+legtrack_add_test(scan_fit_test
+  SOURCES
+    scan_fit_test.cc
+  DEPS legtrack::scan_fit legtrack::sim
+)
