@@ -20,5 +20,5 @@ add_dependencies(model_tool_test legtrack-model)
 legtrack_add_test(scan_fit_test
   SOURCES
     scan_fit_test.cc
-  DEPS legtrack::scan_fit legtrack::sim
+  DEPS legtrack::scan_fit legtrack::sim legtrack::core_io
 )

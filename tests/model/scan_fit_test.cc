@@ -12,6 +12,10 @@
 #include "core/error.h"
 #include "model/kinematics.h"
 #include "model/mesh_ply.h"
+#include "model/model_io.h"
+#include "model/motion_io.h"
+#include "model/scan_fit_outputs.h"
+#include "core/image_file.h"
 #include "model/model_generator.h"
 #include "model/scan_cloud.h"
 #include "model/scan_fit.h"
@@ -361,6 +365,54 @@ TEST(ShapedModel, TheDefinitionWithAShapeIsTheModelPosedAtThatShape) {
   }
   shape[0] = -1.0;
   EXPECT_THAT(ErrorOf([&] { DefinitionWithShape(Generic(), shape); }), HasSubstr("pelvis.length"));
+}
+
+TEST(ScanFitOutputs, TheRouteWritesTheSubjectPoseSummaryAndPictureOrNothing) {
+  const fs::path dir = TempDir("scan_fit_route");
+  WriteLegModel(dir / "generic.yaml", Generic());
+  WriteScanPly(dir / "scan.ply", SmallScan());
+  ScanFitRequest request;
+  request.scan = dir / "scan.ply";
+  request.model = dir / "generic.yaml";
+  request.out = dir / "out";
+  request.fit = Quick();
+  const ScanFitSummary summary = RunScanFit(request);
+  EXPECT_EQ(summary.scan, (dir / "scan.ply").string());
+  for (const char* name : {"subject.yaml", "subject.ply", "scan_pose.yaml", "scan_fit.yaml", "scan_fit.png"}) {
+    EXPECT_TRUE(fs::is_regular_file(dir / "out" / name)) << name;
+  }
+  // The written subject and pose put the joint centres where the fit found them.
+  const LegModel subject = ReadLegModel(dir / "out" / "subject.yaml");
+  const PoseFile pose = ReadPoseYaml(dir / "out" / "scan_pose.yaml");
+  LegState fitted(subject), truth(Subject());
+  UpdateKinematics(subject, pose.pose, &fitted);
+  UpdateKinematics(Subject(), SubjectPose(), &truth);
+  for (const char* name : {"thigh_r", "shank_r", "talus_l"}) {
+    EXPECT_LT((fitted.joint_centre_in_world(subject.SegmentIndex(name)) -
+               truth.joint_centre_in_world(Subject().SegmentIndex(name))).norm(), 0.015) << name;
+  }
+  const std::string yaml = test::ReadBytes(dir / "out" / "scan_fit.yaml");
+  EXPECT_THAT(yaml, HasSubstr("floor_points: 0"));
+  EXPECT_THAT(yaml, HasSubstr("conversion: none"));
+  const ImageU8 picture = ReadImageU8(dir / "out" / "scan_fit.png");
+  EXPECT_EQ(picture.width, 2 * 400 + 3 * 4);
+  EXPECT_GT(picture.height, 600);
+
+  // Refused inputs leave nothing: a scan in millimetres, a missing model, an earlier folder kept.
+  std::vector<ScanPoint> scaled = SmallScan();
+  for (auto& p : scaled) p.position *= 1000.0;
+  WriteScanPly(dir / "scan_mm.ply", scaled);
+  request.scan = dir / "scan_mm.ply";
+  request.out = dir / "out_mm";
+  test::ExpectRefusedLeavingNothing([&] { RunScanFit(request); }, request.out, "Set scan_units: mm");
+  request.scan = dir / "scan.ply";
+  request.model = dir / "missing.yaml";
+  test::ExpectRefusedLeavingNothing([&] { RunScanFit(request); }, request.out, "missing.yaml");
+  request.model = dir / "generic.yaml";
+  request.out = dir / "out";
+  const std::string before = test::ReadBytes(dir / "out" / "scan_fit.yaml");
+  EXPECT_THAT(ErrorOf([&] { RunScanFit(request); }), HasSubstr("out"));
+  EXPECT_EQ(test::ReadBytes(dir / "out" / "scan_fit.yaml"), before);
 }
 
 }  // namespace
