@@ -323,6 +323,9 @@ void ScanFitOptions::Validate(const std::string& where) const {
   if (!(std::isfinite(start_weight) && start_weight >= 0.0)) {
     fail("start_weight", FormatDouble(start_weight), "must be a finite number >= 0 (m)");
   }
+  if (!(std::isfinite(pose_weight) && pose_weight >= 0.0)) {
+    fail("pose_weight", FormatDouble(pose_weight), "must be a finite number >= 0 (m/rad)");
+  }
   if (!(min_near_fraction > 0.0 && min_near_fraction <= 1.0)) {
     fail("min_near_fraction", FormatDouble(min_near_fraction), "must be in (0, 1]");
   }
@@ -353,6 +356,7 @@ void VisitFields(ScanFitOptions& o, OptionVisitor& v) {
           &o.min_floor_points);
   v.Field({"symmetry_weight", "Left/right shape prior, m per relative difference", kNoFlag}, &o.symmetry_weight);
   v.Field({"start_weight", "Pull of the shape to its start, m per relative change", kNoFlag}, &o.start_weight);
+  v.Field({"pose_weight", "Pull of the joint angles to the standing pose, m per rad", kNoFlag}, &o.pose_weight);
   v.Field({"min_near_fraction", "Fraction of points near the model after the start alignment", kNoFlag},
           &o.min_near_fraction);
   v.Field({"min_leg_points", "Matched scan points each leg needs", kNoFlag}, &o.min_leg_points);

@@ -1,6 +1,6 @@
 // The subject's model from a 3-D surface scan (issue 19's scan route): pose and shape of the leg
-// model fitted together to a point cloud, as an articulated ICP solved with Ceres. Method, residual,
-// loss, schedule and defaults: docs/METHODS.md#model-the-subject-fit-from-a-surface-scan-modelscan_fith
+// model fitted together to a point cloud, as an articulated ICP solved with Ceres.
+// Method (residuals, loss, schedule, defaults): docs/METHODS.md#model-the-subject-fit-from-a-surface-scan-modelscan_fith
 //
 //   ScanCloud scan = ReadScanCloud("scan.ply");              // model/scan_cloud.h
 //   ScanFitResult fit = FitModelToScan(model, scan, options); // no file written
@@ -91,6 +91,9 @@ struct ScanFitOptions {
   // parameter pulled towards its start value (weakly: it only matters where the scan sees little).
   double symmetry_weight = 0.002;
   double start_weight = 0.0001;
+  // The joint angles pulled towards the standing pose (all zero), metres of residual per point per
+  // radian (>= 0): holds a joint the scan does not constrain (a foot missing from the scan).
+  double pose_weight = 0.001;
 
   // Refusals (InputError): after the start alignment at least this fraction (in (0, 1]) of the
   // kept points must lie within outlier_gate of the model; and each leg (thigh, shank and foot of a

@@ -92,10 +92,10 @@ class PointToPlaneCost : public ceres::CostFunction {
   Eigen::Vector3d q_, n_, s_;
 };
 
-// Linear residuals A x - b on the shape block: the symmetry and start priors.
-class LinearShapeCost : public ceres::CostFunction {
+// Linear residuals A x - b on one parameter block: the shape priors, the joint angles' pull.
+class LinearCost : public ceres::CostFunction {
  public:
-  LinearShapeCost(Eigen::MatrixXd A, Eigen::VectorXd b) : A_(std::move(A)), b_(std::move(b)) {
+  LinearCost(Eigen::MatrixXd A, Eigen::VectorXd b) : A_(std::move(A)), b_(std::move(b)) {
     set_num_residuals(static_cast<int>(A_.rows()));
     mutable_parameter_block_sizes()->push_back(static_cast<int>(A_.cols()));
   }
@@ -150,7 +150,13 @@ ceres::CostFunction* ShapePriors(const LegModel& model, const FitState& fit, con
     A(pairs.size() + j, j) = w;
     b[pairs.size() + j] = w * fit.start_shape[j];
   }
-  return new LinearShapeCost(std::move(A), std::move(b));
+  return new LinearCost(std::move(A), std::move(b));
+}
+
+// The joint angles pulled towards the standing pose (zero), weight options.pose_weight m/rad per point.
+ceres::CostFunction* PosePrior(const ScanFitOptions& options, int num_points) {
+  const double w = std::sqrt(static_cast<double>(std::max(1, num_points))) * options.pose_weight;
+  return new LinearCost(w * Eigen::MatrixXd::Identity(kNumJoints, kNumJoints), Eigen::VectorXd::Zero(kNumJoints));
 }
 
 void SetBounds(const LegModel& model, SharedKinematics* shared, ceres::Problem* problem) {
@@ -189,6 +195,9 @@ RoundOutcome SolveRound(const LegModel& model, const PreparedScan& scan, const s
   }
   problem.AddResidualBlock(ShapePriors(model, *fit, options, static_cast<int>(matches.size())), nullptr,
                            shared.shape());
+  if (options.pose_weight > 0.0) {
+    problem.AddResidualBlock(PosePrior(options, static_cast<int>(matches.size())), nullptr, shared.joints());
+  }
   SetBounds(model, &shared, &problem);
   if (stage == FitStage::kRigid) problem.SetParameterBlockConstant(shared.joints());
   if (stage != FitStage::kShape) problem.SetParameterBlockConstant(shared.shape());

@@ -241,6 +241,26 @@ TEST(ScanFit, FloorAndClutterAreCroppedCountedAndLeaveTheFitAccurate) {
   EXPECT_LT(fit.summary.mean_residual, 0.002);
 }
 
+TEST(ScanFit, HolesInTheScanLeaveTheFitAccurate) {
+  // The front of the right thigh and the whole left foot missing (a scanner's shadow, a sock).
+  const Rigid3d pelvis_from_world = SubjectPose().world_from_pelvis.Inverse();
+  std::vector<ScanPoint> holed;
+  for (const auto& p : SmallScan()) {
+    const std::string& name = Subject().segment_name(p.segment);
+    if (name == "foot_l") continue;
+    if (name == "thigh_r" && (pelvis_from_world * p.position).x() > 0.0) continue;
+    holed.push_back(p);
+  }
+  const ScanFitResult fit = FitModelToScan(Generic(), ScanOf(holed), Quick());
+  std::cout << fit.summary.BriefReport();
+  EXPECT_LT(MaxJointCentreError(fit), 0.01);
+  EXPECT_LT(MaxLengthError(fit, "thigh"), 0.01);
+  // The left foot's shape rests on the priors (symmetry; the ankle held by the pull to standing):
+  // the summary says so.
+  EXPECT_THAT(fit.summary.BriefReport(), HasSubstr("warning: foot_l: "));
+  EXPECT_THAT(fit.summary.BriefReport(), HasSubstr("its shape rests on the priors"));
+}
+
 TEST(ScanFit, AScanOfOneLegIsRefusedNamingTheMissingLeg) {
   std::vector<ScanPoint> one_leg;
   for (const auto& p : SmallScan()) {
