@@ -260,6 +260,43 @@ void AddWarnings(const LegModel& model, const ScanFitResult& result, const ScanF
   }
 }
 
+// Heading candidates: rigid rounds from each, the lowest robust cost wins (heading and cost into
+// the summary).
+FitState ChooseStart(const LegModel& model, const ScanFrame& frame, double scale, const std::vector<int>& coarse,
+                     const ScanFitOptions& options, FitRunner* runner, ScanFitSummary* s) {
+  FitState best;
+  double best_score = std::numeric_limits<double>::infinity();
+  const double rigid_gate = kRigidGateFactor * options.outlier_gate;
+  for (int h = 0; h < options.heading_candidates; ++h) {
+    const double heading = frame.principal_angle - M_PI / 2 + 2.0 * M_PI * h / options.heading_candidates;
+    FitState fit = StartState(model, frame, scale, heading);
+    const double score = runner->Stage(&fit, coarse, FitStage::kRigid, rigid_gate, options.rigid_rounds);
+    if (score < best_score) {
+      best_score = score;
+      best = fit;
+      s->heading = std::remainder(heading, 2.0 * M_PI);
+    }
+  }
+  s->start_cost = best_score;
+  return best;
+}
+
+// The refusal of a scan that is not near the model after the start alignment.
+void CheckNearModel(const FitState& start, const std::vector<int>& coarse, const ScanCloud& scan,
+                    const ScanFitOptions& options, FitRunner* runner) {
+  std::vector<SurfaceMatch> matches;
+  MatchCounts counts;
+  runner->Score(start, coarse, options.outlier_gate, &matches, &counts);
+  const double near = static_cast<double>(matches.size() + counts.unmatched) / coarse.size();
+  if (near >= options.min_near_fraction) return;
+  ThrowInputError(scan.source,
+                  "after the start alignment only " + FormatFixed(100.0 * near, 1) + "% of the scan's points lie within " +
+                      FormatFixed(options.outlier_gate, 3) + " m of the model; at least " +
+                      FormatFixed(100.0 * options.min_near_fraction, 0) + "% are needed (min_near_fraction)",
+                  "Check that the scan shows the subject standing (legs apart, feet on the floor) in the units and "
+                  "axes declared (scan_units, scan_up_axis), and that the model is a lower-body model");
+}
+
 }  // namespace
 
 std::string ScanUnitsToString(ScanUnits value) { return EnumToName(kScanUnitsNames, value); }
@@ -400,43 +437,20 @@ ScanFitResult FitModelToScan(const LegModel& model, const ScanCloud& scan, const
   s.start_scale = scale;
   s.headings_tried = options.heading_candidates;
 
-  // Heading candidates: rigid rounds from each, the lowest robust cost wins.
-  FitState best;
-  double best_score = std::numeric_limits<double>::infinity();
-  const double rigid_gate = kRigidGateFactor * options.outlier_gate;
-  for (int h = 0; h < options.heading_candidates; ++h) {
-    const double heading = frame.principal_angle - M_PI / 2 + 2.0 * M_PI * h / options.heading_candidates;
-    FitState fit = StartState(model, frame, scale, heading);
-    const double score = runner.Stage(&fit, coarse, FitStage::kRigid, rigid_gate, options.rigid_rounds);
-    if (score < best_score) {
-      best_score = score;
-      best = fit;
-      s.heading = std::remainder(heading, 2.0 * M_PI);
-    }
-  }
-  s.start_cost = best_score;
-  std::vector<SurfaceMatch> matches;
-  MatchCounts counts;
-  runner.Score(best, coarse, options.outlier_gate, &matches, &counts);
-  const double near = static_cast<double>(matches.size() + counts.unmatched) / coarse.size();
-  if (near < options.min_near_fraction) {
-    ThrowInputError(scan.source,
-                    "after the start alignment only " + FormatFixed(100.0 * near, 1) + "% of the scan's points lie within " +
-                        FormatFixed(options.outlier_gate, 3) + " m of the model; at least " +
-                        FormatFixed(100.0 * options.min_near_fraction, 0) + "% are needed (min_near_fraction)",
-                    "Check that the scan shows the subject standing (legs apart, feet on the floor) and is in metres "
-                    "with z up, and that the model is a lower-body model");
-  }
+  FitState best = ChooseStart(model, frame, scale, coarse, options, &runner, &s);
+  CheckNearModel(best, coarse, scan, options, &runner);
 
   runner.Stage(&best, coarse, FitStage::kPose, kPoseGateFactor * options.outlier_gate, options.pose_rounds);
   runner.Stage(&best, coarse, FitStage::kShape, options.outlier_gate, options.shape_rounds);
   runner.Stage(&best, full, FitStage::kShape, options.outlier_gate, options.full_rounds);
 
+  std::vector<SurfaceMatch> matches;
+  MatchCounts counts;
   s.final_cost = runner.Score(best, prepared.kept, options.outlier_gate, &matches, &counts);
   CheckLegCoverage(model, matches, scan, options);
   s.outlier_points = counts.far;
   s.unmatched_points = counts.unmatched;
-  s.fitted_points = static_cast<int>(std::min(full.size(), matches.size()));
+  s.fitted_points = static_cast<int>(matches.size());
   s.rounds = runner.rounds();
   s.solver_iterations = runner.iterations();
   result.shape = best.shape;

@@ -124,7 +124,7 @@ struct ScanFitSummary {
   int floor_points = 0;      // cropped as floor (plane and below)
   int outlier_points = 0;    // farther than outlier_gate from the fitted model
   int unmatched_points = 0;  // within the gate but without a triangle of compatible normal
-  int fitted_points = 0;     // used in the last round
+  int fitted_points = 0;     // matched to the surface at the end (the residuals' points)
   // Conversion done ("" when none): e.g. "mm to m (x 0.001); y up to z up".
   std::string conversion;
   std::string normals;  // where the scan's normals came from: "file", "faces", "estimated"
