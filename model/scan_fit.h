@@ -127,7 +127,7 @@ struct ScanFitSummary {
   int fitted_points = 0;     // matched to the surface at the end (the residuals' points)
   // Conversion done ("" when none): e.g. "mm to m (x 0.001); y up to z up".
   std::string conversion;
-  std::string normals;  // where the scan's normals came from: "file", "faces", "estimated"
+  std::string normals;  // where the scan's normals came from: "file", "faces", "estimated", "none"
   double start_scale = 1.0;  // the start shape's scale: scan height / model height
   double heading = 0.0;      // chosen start heading about the vertical, rad
   int headings_tried = 0;

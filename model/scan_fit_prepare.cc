@@ -177,6 +177,12 @@ PreparedScan PrepareScan(const LegModel& model, const ScanCloud& scan, const Sca
     ThrowInputError(scan.source, "has " + CountOf(scan.normals.size(), "normal") + " for " +
                                      CountOf(scan.points.size(), "point"));
   }
+  for (size_t i = 0; i < scan.points.size(); ++i) {
+    if (!scan.points[i].allFinite()) {
+      ThrowInputError(scan.source, "point " + std::to_string(i) + " has a coordinate that is not finite",
+                      "Remove the invalid points and save the scan again");
+    }
+  }
   const double height = ModelHeight(model);
   const ScanUnits units = DetectUnits(Extents(scan.points), height, scan, options);
   const double scale = MetresPerUnit(units);

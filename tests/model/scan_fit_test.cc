@@ -7,6 +7,7 @@
 #include <fstream>
 #include <filesystem>
 #include <iostream>
+#include <limits>
 #include <random>
 
 #include "core/error.h"
@@ -21,6 +22,8 @@
 #include "model/scan_fit.h"
 #include "model/shaped_model.h"
 #include "sim/scan.h"
+#include "sim/scenario.h"
+#include "sim/session_simulator.h"
 #include "tests/test_util.h"
 
 namespace legtrack {
@@ -81,14 +84,15 @@ const std::vector<ScanPoint>& SubjectScan() {
 }
 
 // The largest joint centre error (m) of the fitted pose and shape against the subject's truth.
-double MaxJointCentreError(const ScanFitResult& fit) {
-  LegState fitted(Generic()), truth(Subject());
+double MaxJointCentreError(const ScanFitResult& fit, const LegModel& truth_model = Subject(),
+                           const LegPose& truth_pose = SubjectPose()) {
+  LegState fitted(Generic()), truth(truth_model);
   UpdateKinematics(Generic(), fit.pose, fit.shape, &fitted);
-  UpdateKinematics(Subject(), SubjectPose(), &truth);
+  UpdateKinematics(truth_model, truth_pose, &truth);
   double worst = 0.0;
   for (const char* name : {"thigh_r", "shank_r", "talus_r", "foot_r", "thigh_l", "shank_l", "talus_l", "foot_l"}) {
     const int k = Generic().SegmentIndex(name);
-    const double e = (fitted.joint_centre_in_world(k) - truth.joint_centre_in_world(Subject().SegmentIndex(name))).norm();
+    const double e = (fitted.joint_centre_in_world(k) - truth.joint_centre_in_world(truth_model.SegmentIndex(name))).norm();
     std::cout << "  joint centre " << name << ": " << 1000.0 * e << " mm\n";
     worst = std::max(worst, e);
   }
@@ -158,6 +162,45 @@ TEST(ScanFit, RecoversAShapeTheModelCanTakeExactly) {
   EXPECT_LT(MaxLengthError(fit, "", subject), 0.005);
   for (int i = 0; i < shape.size(); ++i) EXPECT_NEAR(fit.shape[i] / shape[i], 1.0, 0.01) << names[i];
   EXPECT_LT(fit.summary.mean_residual, 0.0012);
+}
+
+TEST(ScanFit, ASimulatedSessionsTruthScanGivesItsSubject) {
+  // legtrack-simulate's truth/scan.ply (40,000 points asked, 1 mm noise) of its default subject
+  // (1.66 m, 60 kg, fuller thighs, slimmer calves, a finer mesh than the generic model's), read from
+  // the file as the fit stage reads it.
+  ScenarioOptions scenario = ScenarioForPreset(ScenarioPreset::kClean);
+  scenario.num_frames = 1;
+  scenario.num_threads = 1;
+  scenario.outputs = {};
+  scenario.outputs.images = scenario.outputs.truth_buffers = scenario.outputs.markers = false;
+  scenario.outputs.calibration = scenario.outputs.preview = false;
+  SimulateRunOptions run;
+  run.progress.mode = ProgressOptions::Mode::kNever;
+  const fs::path dir = test::OutputPath("session");
+  SimulateSession(scenario, dir, run);
+  const LegModel truth = ReadLegModel(dir / "truth" / "subject.yaml");
+  LegPose pose = truth.StandingPose();
+  pose.world_from_pelvis.translation.head<2>() += scenario.ring.ring_centre.head<2>();
+  const ScanFitResult fit = FitScanFile(dir / "truth" / "scan.ply", Generic());
+  std::cout << fit.summary.BriefReport();
+  for (const auto& seg : fit.summary.segments) {
+    std::cout << "  " << seg.segment << ": " << seg.points << " points, mean " << 1000.0 * seg.mean << " mm, max "
+              << 1000.0 * seg.max << " mm\n";
+  }
+  EXPECT_LT(MaxJointCentreError(fit, truth, pose), 0.01);
+  EXPECT_LT(MaxLengthError(fit, "thigh", truth), 0.01);
+  EXPECT_LT(MaxLengthError(fit, "shank", truth), 0.01);
+  // Not within 1%: the hip width and the foot. This subject's pelvis is wider for its hip width
+  // than the generic model's (the generator draws the pelvis's width from the hip girth, while the
+  // model's shape scales it with the hip width, model/leg_model.h), so no shape of the generic model
+  // has this pelvis and the fit widens the hips by about 2% to cover it; the foot as in the first
+  // test. The shanks and feet, whose shape the model can take, fit to the noise.
+  EXPECT_LT(MaxLengthError(fit, "pelvis", truth), 0.025);
+  EXPECT_LT(MaxLengthError(fit, "foot", truth), 0.02);
+  for (const auto& seg : fit.summary.segments) {
+    if (seg.segment.rfind("shank", 0) == 0 || seg.segment.rfind("foot", 0) == 0) EXPECT_LT(seg.mean, 0.0012) << seg.segment;
+  }
+  EXPECT_LT(fit.summary.mean_residual, 0.003);
 }
 
 // A smaller scan for the refusals and conversions (fewer points: quicker).
@@ -329,6 +372,8 @@ TEST(ScanCloud, ReadsPlyCloudsMeshesAndPcdAndRefusesBadFiles) {
   int close = 0;
   for (int i = 0; i < 2000; ++i) close += std::abs(pcd.normals[i].dot(SmallScan()[i * 3].normal)) > 0.8;
   EXPECT_GT(close, 1600);
+  // The fit runs on estimated normals (their sign is not used).
+  EXPECT_LT(MaxJointCentreError(FitModelToScan(Generic(), pcd, Quick())), 0.015);
 
   EXPECT_THAT(ErrorOf([&] { ReadScanCloud(dir / "missing.ply"); }), HasSubstr("missing.ply: no such scan file"));
   test::WriteBytes(dir / "garbage.ply", "this is not a ply file\n");
@@ -344,6 +389,10 @@ TEST(ScanCloud, ReadsPlyCloudsMeshesAndPcdAndRefusesBadFiles) {
   WriteScanPly(dir / "nan.ply", with_nan);
   EXPECT_THAT(ErrorOf([&] { ReadScanCloud(dir / "nan.ply"); }),
               HasSubstr("nan.ply: point 1 has a coordinate that is not finite"));
+  ScanCloud in_memory = ScanOf(SmallScan(), "caller's cloud");
+  in_memory.points[17].z() = std::numeric_limits<double>::infinity();
+  EXPECT_THAT(ErrorOf([&] { FitModelToScan(Generic(), in_memory, Quick()); }),
+              HasSubstr("caller's cloud: point 17 has a coordinate that is not finite"));
 }
 
 TEST(ScanFitOptions, ValidateNamesTheField) {
