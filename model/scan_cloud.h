@@ -1,4 +1,4 @@
-// A 3-D surface scan as a point cloud, read through PCL (PCL stays inside scan_cloud.cc).
+// A 3-D surface scan as a point cloud, read through PCL (PCL stays inside the .cc files).
 //
 // Accepted files: PLY (a point cloud, or a mesh: its vertices are the points) and PCD, ASCII or
 // binary, with float or double x, y, z and optional normal_x, normal_y, normal_z. Normals come from
