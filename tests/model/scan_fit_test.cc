@@ -198,7 +198,9 @@ TEST(ScanFit, ASimulatedSessionsTruthScanGivesItsSubject) {
   EXPECT_LT(MaxLengthError(fit, "pelvis", truth), 0.025);
   EXPECT_LT(MaxLengthError(fit, "foot", truth), 0.02);
   for (const auto& seg : fit.summary.segments) {
-    if (seg.segment.rfind("shank", 0) == 0 || seg.segment.rfind("foot", 0) == 0) EXPECT_LT(seg.mean, 0.0012) << seg.segment;
+    if (seg.segment.rfind("shank", 0) == 0 || seg.segment.rfind("foot", 0) == 0) {
+      EXPECT_LT(seg.mean, 0.0012) << seg.segment;
+    }
   }
   EXPECT_LT(fit.summary.mean_residual, 0.003);
 }
