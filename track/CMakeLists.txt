@@ -30,7 +30,8 @@ legtrack_add_executable(legtrack-track
 )
 
 # The fit stage's library side: the subject model by its route (a given file, a static marker
-# trial through the capture's scaling, the generated model for a height), and with a session the
+# trial through the capture's scaling, the generated model for a height, a surface scan through
+# model's scan_fit), and with a session the
 # first pose found from one frame's images (the floor search's summed-area tables and OpenCV's HOG
 # person detector, objdetect, private; the candidates' silhouettes, the tracker's rounds), its inputs
 # and outputs (subject.yaml, pose.yaml, fit.yaml, the overlays of track_tool).
@@ -41,7 +42,7 @@ legtrack_add_library(fit
     fit_stage.cc
     person_detector.cc
     region_score.cc
-  PUBLIC_DEPS legtrack::track legtrack::session legtrack::ik legtrack::markers
+  PUBLIC_DEPS legtrack::track legtrack::session legtrack::ik legtrack::markers legtrack::scan_fit
   PRIVATE_DEPS legtrack::track_tool legtrack::capture_io legtrack::core_io opencv_core opencv_imgproc opencv_objdetect
 )
 

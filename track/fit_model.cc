@@ -19,7 +19,8 @@ namespace fs = std::filesystem;
 namespace {
 
 constexpr EnumName<ModelRoute> kModelRouteNames[] = {
-    {ModelRoute::kGiven, "model"}, {ModelRoute::kStatic, "static"}, {ModelRoute::kGeneric, "generic"}};
+    {ModelRoute::kGiven, "model"}, {ModelRoute::kStatic, "static"}, {ModelRoute::kGeneric, "generic"},
+    {ModelRoute::kScan, "scan"}};
 
 double OriginDistance(const LegModel& model, const std::string& segment) {
   const int s = model.SegmentIndex(segment);
@@ -236,6 +237,22 @@ FittedModel GenericModelForHeight(double height, double mass) {
   LegModelDefinition def = GenerateLegModelDefinition(measures);
   def.name = "generic";
   f.model.emplace(LegModel::FromDefinition(std::move(def), "the generated model"));
+  return f;
+}
+
+FittedModel ModelFromScan(const std::filesystem::path& scan, FittedModel start, const ScanFitOptions& options) {
+  ScanFitResult fit = FitScanFile(scan, *start.model, options);
+  FittedModel f;
+  f.route = ModelRoute::kScan;
+  f.source = scan.string() + " (from " + start.source + ")";
+  f.mass = start.mass;
+  f.mass_source = start.mass_source;
+  f.warnings = start.warnings;
+  f.warnings.insert(f.warnings.end(), fit.summary.warnings.begin(), fit.summary.warnings.end());
+  LegModelDefinition subject = fit.subject;
+  subject.name = "scan";
+  f.model.emplace(LegModel::FromDefinition(std::move(subject), scan.string() + "'s fitted model"));
+  f.scan = std::move(fit);
   return f;
 }
 

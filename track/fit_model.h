@@ -7,7 +7,9 @@
 //              trial's, or the default), checked to be a standing trial first;
 //   - generic: the generated model (model/model_generator.h, as `legtrack-model measured`) for a
 //              standing height and body mass, for a session with no scan and no markers;
-//   - scan:    (to come) a surface scan registered to the model.
+//   - scan:    a surface scan (PLY or PCD) with the model registered to it, pose and shape together
+//              (model/scan_fit.h: articulated ICP), starting from a given model or the generated
+//              one for a height (default 1.75 m; the fit rescales it to the scan's height first).
 // Each returns a FittedModel: the model and what it came from, for fit.yaml.
 #pragma once
 
@@ -19,13 +21,14 @@
 #include "capture/recording_io.h"
 #include "capture/scaling.h"
 #include "model/leg_model.h"
+#include "model/scan_fit.h"
 
 namespace legtrack {
 
 class OptionVisitor;
 
-enum class ModelRoute { kGiven, kStatic, kGeneric };
-const char* ModelRouteToString(ModelRoute route);  // "model", "static", "generic"
+enum class ModelRoute { kGiven, kStatic, kGeneric, kScan };
+const char* ModelRouteToString(ModelRoute route);  // "model", "static", "generic", "scan"
 
 // Segment lengths of a model at its reference shape, m: hip centre to knee centre (thigh), knee to
 // ankle centre (shank), the foot segment's length (heel to toe tip; 0 for a foot without scaling),
@@ -78,6 +81,8 @@ struct FittedModel {
   std::optional<ScalingSummary> scaling;
   std::optional<StandingCheck> standing;
   std::vector<std::string> warnings;
+  // Scan route: the fit (its summary, and the points with their residuals for the picture).
+  std::optional<ScanFitResult> scan;
 };
 
 // The inputs of the static route.
@@ -98,5 +103,9 @@ FittedModel ModelFromFile(const std::filesystem::path& model);
 FittedModel ModelFromStaticTrial(const StaticTrialRequest& request);
 // The generated model for `height` (m) and `mass` (kg; 0: the default, with a warning).
 FittedModel GenericModelForHeight(double height, double mass);
+// The scan route: `start` (ModelFromFile or GenericModelForHeight) registered to the scan
+// (model/scan_fit.h FitScanFile); InputError naming the scan for one that cannot be read, in other
+// units or axes than `options` say, with too few points near the model, or missing a leg.
+FittedModel ModelFromScan(const std::filesystem::path& scan, FittedModel start, const ScanFitOptions& options);
 
 }  // namespace legtrack

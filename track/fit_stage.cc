@@ -37,8 +37,10 @@ void ValidateRoute(const FitRequest& r) {
   auto fail = [](const std::string& field, const std::string& value, const std::string& rule) {
     ThrowInputError("FitRequest." + field + " = " + value, rule);
   };
-  if (!r.scan.empty()) {
-    fail("scan", Quoted(r.scan), "the scan route (--scan) is not yet available: give --static or --model");
+  if (!r.scan.empty() && !r.static_trial.empty()) {
+    fail("scan", Quoted(r.scan),
+         "give one subject model route, not both --scan and --static (" + r.static_trial.string() +
+             "): drop one (the scan gives the surface and the joint centres, the static trial the joint centres)");
   }
   if (!r.model.empty() && !r.static_trial.empty()) {
     fail("model", Quoted(r.model),
@@ -52,7 +54,9 @@ void ValidateRoute(const FitRequest& r) {
   }
   if (r.mass != 0.0 && !(r.mass > 10 && r.mass <= 300)) fail("mass", FormatDouble(r.mass), "must be in (10, 300] kg");
   if (r.height != 0.0 && !r.model.empty()) {
-    fail("height", FormatDouble(r.height), "the given model (--model) has its own size: drop --height");
+    fail("height", FormatDouble(r.height),
+         r.scan.empty() ? "the given model (--model) has its own size: drop --height"
+                        : "the scan fit starts from the given model (--model), which has its own size: drop --height");
   }
   if (r.height != 0.0 && !r.static_trial.empty()) {
     fail("height", FormatDouble(r.height), "the static trial (--static) gives the segment lengths: drop --height");
@@ -63,17 +67,17 @@ void ValidateRoute(const FitRequest& r) {
   if (!r.marker_set.empty() && r.static_trial.empty()) {
     fail("marker_set", "\"" + r.marker_set + "\"", "a marker set is for a static trial (--static): drop --marker-set");
   }
-  if (r.model.empty() && r.static_trial.empty() && r.height == 0.0) {
+  if (r.model.empty() && r.static_trial.empty() && r.height == 0.0 && r.scan.empty()) {
     fail("model", "\"\"",
-         "no subject model: give --static TRIAL (a static marker trial), --model SUBJECT.yaml (with --session), or "
-         "--session with --height H (the generated model for that height)");
+         "no subject model: give --scan SCAN (a surface scan), --static TRIAL (a static marker trial), --model "
+         "SUBJECT.yaml (with --session), or --session with --height H (the generated model for that height)");
   }
-  if (r.session.empty() && !r.model.empty()) {
+  if (r.session.empty() && !r.model.empty() && r.scan.empty()) {
     fail("session", "\"\"",
          "a given model (--model) without a session leaves nothing to fit: give --session and --rig to find its "
          "first pose");
   }
-  if (r.session.empty() && r.height != 0.0) {
+  if (r.session.empty() && r.height != 0.0 && r.scan.empty()) {
     fail("session", "\"\"",
          "--height sizes the generated model for a session: give --session and --rig (or write the model with "
          "legtrack-model measured)");
@@ -96,10 +100,15 @@ void FitRequest::Validate() const {
     scaling.Validate();
     static_checks.Validate();
   }
+  if (!scan.empty()) {
+    scan_fit.Validate("scan_fit");
+    scan_picture.Validate();
+  }
   if (!session.empty()) first_pose.Validate();
 }
 
 ModelRoute FitRequest::Route() const {
+  if (!scan.empty()) return ModelRoute::kScan;
   if (!static_trial.empty()) return ModelRoute::kStatic;
   if (!model.empty()) return ModelRoute::kGiven;
   return ModelRoute::kGeneric;
@@ -108,7 +117,8 @@ ModelRoute FitRequest::Route() const {
 void VisitFields(FitRequest& r, OptionVisitor& v) {
   v.Field({"model", "Subject model YAML with its mesh (the given-model route)"}, &r.model);
   v.Field({"static_trial", "Static marker trial, .c3d or .trc (the static route)", "--static"}, &r.static_trial);
-  v.Field({"scan", "Surface scan, PLY or PCD (the scan route: not yet available)", kNoFlag}, &r.scan);
+  v.Field({"scan", "Surface scan, PLY or PCD (the scan route; start: --model, or the generated model for --height)"},
+          &r.scan);
   v.Field({"marker_set", "Marker set of the static trial: a shipped name or a YAML file (empty: found)"}, &r.marker_set);
   v.Field({"height", "Standing height, m, of the generated model for a session (0: none)"}, &r.height);
   v.Field({"mass", "Body mass, kg, for the girths (0: the static trial's, else 70 kg)"}, &r.mass);
@@ -123,6 +133,8 @@ void VisitFields(FitRequest& r, OptionVisitor& v) {
   v.Section({"read", "How the static trial is read", kNoFlag}, [&] { VisitFields(r.read, v); });
   v.Section({"scaling", "Scaling from the static trial", "--"}, [&] { VisitFields(r.scaling, v); });
   v.Section({"static_checks", "The static trial's standing check", kNoFlag}, [&] { VisitFields(r.static_checks, v); });
+  v.Section({"scan_fit", "The fit to a surface scan (model/scan_fit.h)", "--"}, [&] { VisitFields(r.scan_fit, v); });
+  v.Section({"scan_picture", "The scan fit's picture", kNoFlag}, [&] { VisitFields(r.scan_picture, v); });
   v.Section({"first_pose", "The first pose's search", "--"}, [&] { VisitFields(r.first_pose, v); });
 }
 
@@ -216,6 +228,12 @@ FittedModel SubjectModel(const FitRequest& request) {
     }
     case ModelRoute::kGeneric:
       return GenericModelForHeight(request.height, request.mass);
+    case ModelRoute::kScan: {
+      // The fit rescales its start to the scan's height; 1.75 m only sets the generated girths' build.
+      FittedModel start = !request.model.empty() ? ModelFromFile(request.model)
+                                                 : GenericModelForHeight(request.height > 0 ? request.height : 1.75, request.mass);
+      return ModelFromScan(request.scan, std::move(start), request.scan_fit);
+    }
   }
   LEGTRACK_CHECK(false) << "unknown route";
   return {};
@@ -311,6 +329,11 @@ void EmitModel(YAML::Emitter& y, const FittedModel& f, const FitSummary& s) {
   }
   y << YAML::EndMap;
   if (f.scaling) EmitScaling(y, *f.scaling, *f.standing);
+  if (f.scan) {
+    y << YAML::Key << "scan" << YAML::Value;
+    EmitScanFitSummary(y, f.scan->summary);
+    y << YAML::Key << "picture" << YAML::Value << "scan_fit.png";
+  }
   y << YAML::EndMap;
 }
 
@@ -375,6 +398,7 @@ void WriteOverlays(const FitInputs& in, const FirstPoseFinder& finder, const Fit
 void WriteResults(const FitRequest& request, const FitInputs& in, const FirstPoseFinder* finder, const FitSummary& s,
                   const fs::path& staging) {
   WriteLegModel(staging / "subject.yaml", *in.fitted.model);
+  if (in.fitted.scan) WriteScanFitPicture(*in.fitted.scan, staging / "scan_fit.png", request.scan_picture);
   if (s.has_pose) {
     PoseFile pose;
     pose.pose = s.first_pose.pose;

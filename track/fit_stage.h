@@ -10,7 +10,9 @@
 //                          trial's PROCESSING:Bodymass, else the default, with a warning); checked to be
 //                          a standing static trial (FitModelOptions)
 //   --height H             with a session only: the generated model for that height (and --mass)
-//   (--scan SCAN)          to come: refused as not yet available
+//   --scan SCAN            a surface scan (PLY or PCD, model/scan_fit.h), the model registered to it
+//                          from --model or the generated model for --height (default 1.75 m); its
+//                          units and up axis checked (--scan-units, --scan-up-axis to convert)
 // With --session and --rig the first pose is then found for the model; without, only the model is fitted.
 //
 // Output folder (written whole or not at all: "<out>.partial" renamed at the end):
@@ -23,6 +25,9 @@
 //                             first pose, per camera the tracker's confidence, the silhouette's region
 //                             score and its IoU with the segmentation, the people the person detector
 //                             found and the best one's overlap, and every candidate tried
+//   scan_fit.png              (scan route) the fitted mesh over the scan, front and side, the points
+//                             coloured by their distance to it (model/scan_fit_outputs.h); fit.yaml's
+//                             model section holds the scan fit's summary under `scan`
 //   pose.yaml                 (with a session) the first pose (model/motion_io.h WritePoseYaml), with
 //                             the frame and time
 //   overlays/<camera>.png     (with a session) the frame with the found pose's model contour (green),
@@ -41,6 +46,7 @@
 
 #include "capture/scaling.h"
 #include "track/first_pose.h"
+#include "model/scan_fit_outputs.h"
 #include "track/fit_model.h"
 
 namespace legtrack {
@@ -48,10 +54,11 @@ namespace legtrack {
 class OptionVisitor;
 
 struct FitRequest {
-  // The subject model's route: exactly one of `model`, `static_trial` and (with a session) `height`.
+  // The subject model's route: exactly one of `scan` (with `model` or `height` as its start),
+  // `static_trial`, `model` and (with a session) `height`.
   std::filesystem::path model;         // subject model YAML with its mesh; empty: none
   std::filesystem::path static_trial;  // static marker trial (.c3d or .trc); empty: none
-  // Surface scan (PLY or PCD): the scan route, not yet available (InputError); empty (default).
+  // Surface scan (PLY or PCD): the scan route; empty (default): none.
   std::filesystem::path scan;
   // Static route: a shipped marker set's name or a YAML file; empty (default): the shipped set the
   // trial matches (as legtrack-convert).
@@ -73,6 +80,8 @@ struct FitRequest {
   RecordingReadOptions read;         // how the static trial is read (up axis and units from the file)
   ScalingOptions scaling;            // the static route's scaling (legtrack-convert's flags)
   FitModelOptions static_checks;     // the static route's standing check
+  ScanFitOptions scan_fit;           // the scan route's fit (model/scan_fit.h)
+  ScanFitPictureOptions scan_picture;  // its picture, scan_fit.png
   FirstPoseOptions first_pose;
   // InputError "FitRequest.<field> = <value>: <rule>": no route or two, a field out of range, a field
   // its route does not use, a session without a rig; then the used sections' own Validate.

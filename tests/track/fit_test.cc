@@ -18,11 +18,14 @@
 #include "model/kinematics.h"
 #include "model/model_io.h"
 #include "model/motion_io.h"
+#include "model/model_generator.h"
+#include "sim/scan.h"
 #include "sim/scenario.h"
 #include "sim/session_simulator.h"
 #include "tests/capture/simulated_trials.h"
 #include "tests/test_util.h"
 #include "track/region_score.h"
+#include "track/track_inputs.h"
 #include "track/track_stage.h"
 
 namespace legtrack {
@@ -361,11 +364,12 @@ TEST(FitModel, BadRoutesAndBadStaticTrialsAreRefusedBeforeAnythingIsWritten) {
   r = StaticRequest(session, dir / "o4", false);
   r.height = 1.75;
   ExpectRefused(r, "drop --height");
-  // The scan route is not there yet; a given model without a session has nothing to fit.
+  // A scan that is not there (the route's own refusals: FitModel.TheScanRouteWritesTheScannedSubjectsModelAndItsPicture);
+  // a given model without a session has nothing to fit.
   r = StaticRequest(session, dir / "o5", false);
   r.static_trial.clear();
   r.scan = dir / "scan.ply";
-  ExpectRefused(r, "not yet available");
+  ExpectRefused(r, "scan.ply: no such scan file");
   r = Request(session, dir / "o6");
   r.session.clear();
   r.rig.clear();
@@ -397,6 +401,59 @@ TEST(FitModel, BadRoutesAndBadStaticTrialsAreRefusedBeforeAnythingIsWritten) {
   r = StaticRequest(session, dir / "o8", false);
   r.marker_set = "gait2354";
   ExpectRefused(r, "gait2354");
+}
+
+// The scan route through the stage: a simulated scan of a 1.66 m subject (long thigh, short shank),
+// fitted from the generated model; the written model is the subject's within 1% in thigh and shank
+// and the track stage reads it; the picture and the fit's summary are written; a scan in millimetres
+// is refused naming the option, with nothing written; --scan with --static is refused.
+TEST(FitModel, TheScanRouteWritesTheScannedSubjectsModelAndItsPicture) {
+  AnthropometricMeasures m;
+  m.height = 1.66;
+  m.mass = 58.0;
+  m.thigh_length = 0.43;
+  m.shank_length = 0.39;
+  const LegModel subject = GenerateLegModel(m);
+  LegPose standing = subject.StandingPose();
+  standing.world_from_pelvis.rotation = ExpSO3(Eigen::Vector3d(0.0, 0.0, 0.5));
+  ScanOptions scan_options;
+  scan_options.num_points = 12000;
+  const std::vector<ScanPoint> points = SimulateSurfaceScan(subject, standing.world_from_pelvis, scan_options, 5);
+  const fs::path dir = test::TempDir("scan_route");
+  WriteScanPly(dir / "scan.ply", points);
+  FitRequest r;
+  r.scan = dir / "scan.ply";
+  r.out = dir / "fit";
+  r.scan_fit.coarse_points = 2000;
+  const FitSummary s = RunFit(r);
+  EXPECT_EQ(s.route, ModelRoute::kScan);
+  const SegmentLengths truth = SegmentLengthsOf(subject);
+  for (const auto& [fitted, expected, name] :
+       {std::tuple{s.lengths.thigh_r, truth.thigh_r, "thigh_r"}, std::tuple{s.lengths.thigh_l, truth.thigh_l, "thigh_l"},
+        std::tuple{s.lengths.shank_r, truth.shank_r, "shank_r"}, std::tuple{s.lengths.shank_l, truth.shank_l, "shank_l"}}) {
+    EXPECT_NEAR(fitted / expected, 1.0, 0.01) << name << ": " << fitted << " against " << expected;
+  }
+  EXPECT_TRUE(fs::exists(r.out / "scan_fit.png"));
+  EXPECT_FALSE(fs::exists(r.out / "pose.yaml"));  // no session
+  const std::string yaml = test::ReadBytes(r.out / "fit.yaml");
+  for (const char* key : {"route: scan", "scan:", "residual_m:", "picture: scan_fit.png"}) {
+    EXPECT_NE(yaml.find(key), std::string::npos) << key;
+  }
+  const LegModel written = ReadSubjectModelWithMesh(r.out / "subject.yaml");  // what legtrack-track --model reads
+  EXPECT_NEAR(SegmentLengthsOf(written).thigh_r, s.lengths.thigh_r, 1e-9);
+
+  // A scan in millimetres: refused before anything is written, naming the option that converts it.
+  std::vector<ScanPoint> mm = points;
+  for (ScanPoint& p : mm) p.position *= 1000.0;
+  WriteScanPly(dir / "scan_mm.ply", mm);
+  FitRequest bad = r;
+  bad.scan = dir / "scan_mm.ply";
+  bad.out = dir / "fit_mm";
+  test::ExpectRefusedLeavingNothing([&] { RunFit(bad); }, bad.out, "scan_units");
+  bad = r;
+  bad.out = dir / "fit_both";
+  bad.static_trial = dir / "static.trc";
+  test::ExpectRefusedLeavingNothing([&] { RunFit(bad); }, bad.out, "not both --scan and --static");
 }
 
 TEST(FitTool, TheStaticAndHeightRoutesWriteTheModelAndBadRoutesExitTwoWritingNothing) {
