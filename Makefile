@@ -78,6 +78,14 @@ ASAN_SKIP += Calibration.SyntheticCubeMatchesTheNoiseLimitedOptimumAndBeatsOpenC
 #   tracker's rounds); covered by FirstPose.FoundWithoutHelpOnACleanSessionNearTheTruthAndTrackingStartsFromIt
 #   (the same library call, its outputs read back) and FirstPose.BadInputIsRefusedBeforeAnythingIsWritten.
 ASAN_SKIP += FirstPoseTool.WritesThePoseTheTrackerReadsAndExitsTwoOnBadInput
+# - 22 s in Release: legtrack-fit run as a tool on the static and height routes (a scaling, a
+#   first-pose search); covered by FitModel.FromTheStaticTrialNearTheTruthWithItsResidualsAndTheTrackerReadsIt
+#   and FitModel.BadRoutesAndBadStaticTrialsAreRefusedBeforeAnythingIsWritten (the same library calls).
+ASAN_SKIP += FitTool.TheStaticAndHeightRoutesWriteTheModelAndBadRoutesExitTwoWritingNothing
+# - 10 s in Release: the scan fit of a simulated session's 35k-point truth scan read from its file;
+#   covered by ScanFit.RecoversTheSubjectsJointCentresAndLengthsFromTheGenericModel (the same fit on
+#   20k points) and ScanCloud.ReadsPlyCloudsMeshesAndPcdAndRefusesBadFiles (the file).
+ASAN_SKIP += ScanFit.ASimulatedSessionsTruthScanGivesItsSubject
 empty :=
 space := $(empty) $(empty)
 # - The bad-input suite (tests/bad_input, 625 tool runs on bad input, small disks and killed runs;

@@ -323,7 +323,7 @@ TEST(ConvertBadInput, NoFrameSolvedFailsWithTheCauseNotAReferenceRange) {
   WriteMotionMot(dir / "truth.mot", motion);
   WriteLegModel(dir / "model.yaml", model);
   const std::string frames = std::to_string(rec.NumFrames());
-  for (const std::string reference : {std::string(), " --reference " + (dir / "truth.mot").string()}) {
+  for (const std::string& reference : {std::string(), " --reference " + (dir / "truth.mot").string()}) {
     const int code = test::RunTool("legtrack-convert",
                                    "--quiet --no-pictures --marker-set plug_in_gait --model " + (dir / "model.yaml").string() +
                                        " --out " + (dir / "out").string() + reference + " " + (dir / "walk.trc").string(),

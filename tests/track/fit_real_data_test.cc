@@ -72,8 +72,12 @@ void ExpectAgreement(const SegmentLengths& ours, const SegmentLengths& ref, cons
   EXPECT_NEAR(ours.thigh_r + ours.shank_r, ref.thigh_r + ref.shank_r, t.leg);
   EXPECT_NEAR(ours.thigh_l + ours.shank_l, ref.thigh_l + ref.shank_l, t.leg);
   EXPECT_NEAR(ours.hip_width, ref.hip_width, t.hip_width);
-  if (ref.foot_r > 0) EXPECT_NEAR(ours.foot_r, ref.foot_r, t.foot);
-  if (ref.foot_l > 0) EXPECT_NEAR(ours.foot_l, ref.foot_l, t.foot);
+  if (ref.foot_r > 0) {
+    EXPECT_NEAR(ours.foot_r, ref.foot_r, t.foot);
+  }
+  if (ref.foot_l > 0) {
+    EXPECT_NEAR(ours.foot_l, ref.foot_l, t.foot);
+  }
 }
 
 SegmentLengths OsimLengths(const fs::path& osim, const std::string& heel_r, const std::string& toe_r,
