@@ -26,7 +26,7 @@
 namespace legtrack {
 
 struct CubeTargetOptions {
-  // Cube edge length, metres (> 0). The reference cube: 0.5 m.
+  // Cube edge length, metres (> 0). The reference cube of the demo and the tests: 0.5 m.
   double edge_length = 0.5;
   // Tags per face along each side (n x n tags per face), >= 1.
   int tags_per_face = 2;

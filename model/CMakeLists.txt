@@ -26,7 +26,7 @@ legtrack_add_library(model_tool
   PRIVATE_DEPS legtrack::render legtrack::render_io legtrack::core_io
 )
 
-# The subject fit from a surface scan (issue 19's scan route): the scan read, the articulated ICP,
+# The subject fit from a surface scan (legtrack-fit --scan): the scan read, the articulated ICP,
 # its outputs and picture. PCL and Ceres PRIVATE: no PCL or Ceres type in its headers.
 legtrack_add_library(scan_fit
   SOURCES

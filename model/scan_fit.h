@@ -1,5 +1,6 @@
-// The subject's model from a 3-D surface scan (issue 19's scan route): pose and shape of the leg
-// model fitted together to a point cloud, as an articulated ICP solved with Ceres.
+// The subject's model from a 3-D surface scan (the fit stage's scan route, legtrack-fit --scan):
+// pose and shape of the leg model fitted together to a point cloud, as an articulated ICP solved
+// with Ceres.
 // Method (residuals, loss, schedule, defaults): docs/METHODS.md#model-the-subject-fit-from-a-surface-scan-modelscan_fith
 //
 //   ScanCloud scan = ReadScanCloud("scan.ply");              // model/scan_cloud.h

@@ -41,7 +41,8 @@ struct EvaluateOptions {
   double max_lag = 0.0;
   // The share of tracked frames that must overlap the reference, in (0, 1]. Default 0.5.
   double min_overlap = 0.5;
-  // A knee error beyond this, degrees (> 0, <= 180), is a loss of track. Default 15, the issue's.
+  // A knee error beyond this, degrees (> 0, <= 180), is a loss of track. Default 15, the threshold
+  // the validation figures use (docs/VALIDATION.md).
   double loss_threshold = 15.0;
   // The model of .mot inputs for the knee sign (prior/training_set.h SourceModelTable()): auto
   // (default: legtrack's own files by their header, others by the median knee angle) or a name.
