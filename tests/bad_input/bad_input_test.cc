@@ -233,33 +233,46 @@ TEST_P(KilledRun, LeavesNothingARerunTrusts) {
 
   const fs::path run = d / "run";
   const fs::path out = run / "out";
-  fs::create_directories(run);
-  if (kc.over_existing) {
-    const Outcome first = Execute(kc.tool, Arguments(kc.rerun_args, d, out), log / "first.txt", 120);
-    ASSERT_EQ(first.exit_code, 0) << first.stderr_text;
-  }
-  const Listing before = Snapshot(run);
-  const pid_t pid = Start(kc.tool, Arguments(kc.args, d, out), log / "killed.txt");
-  const auto start = std::chrono::steady_clock::now();
+  // Killed at kc.fraction of the clean run's time; a machine under changing load can run the job
+  // faster than the clean run was, so a job that ends before its kill is run again (from the same
+  // start) with half the delay, up to three times.
+  Listing before;
   bool active = false, exited = false;
   int status = 0;
-  while (true) {
-    if (waitpid(pid, &status, WNOHANG) == pid) {
-      exited = true;
+  double fraction = kc.fraction;
+  for (int attempt = 0; attempt < 3; ++attempt, fraction *= 0.5) {
+    fs::remove_all(run);
+    fs::create_directories(run);
+    if (kc.over_existing) {
+      const Outcome first = Execute(kc.tool, Arguments(kc.rerun_args, d, out), log / "first.txt", 120);
+      ASSERT_EQ(first.exit_code, 0) << first.stderr_text;
+    }
+    before = Snapshot(run);
+    const pid_t pid = Start(kc.tool, Arguments(kc.args, d, out), log / "killed.txt");
+    const auto start = std::chrono::steady_clock::now();
+    active = false;
+    exited = false;
+    while (true) {
+      if (waitpid(pid, &status, WNOHANG) == pid) {
+        exited = true;
+        break;
+      }
+      const double t = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+      if (!active) active = Snapshot(run) != before;
+      if (kc.at_first_output ? active : t >= fraction * clean.seconds) break;
+      if (t > 3 * clean.seconds + 5) break;
+      std::this_thread::sleep_for(std::chrono::milliseconds(5));
+    }
+    if (!exited) {
+      kill(pid, SIGKILL);
+      waitpid(pid, &status, 0);
+      if (!active) std::cout << "(no output had appeared when the job was killed)\n";
       break;
     }
-    const double t = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-    if (!active) active = Snapshot(run) != before;
-    if (kc.at_first_output ? active : t >= kc.fraction * clean.seconds) break;
-    if (t > 3 * clean.seconds + 5) break;
-    std::this_thread::sleep_for(std::chrono::milliseconds(5));
+    std::cout << "(the job ended before its kill at " << fraction << " of the clean run's time: again)\n";
   }
   if (exited) {
-    problems.push_back("the job ended (status " + std::to_string(status) + ") before it could be killed: make it longer");
-  } else {
-    kill(pid, SIGKILL);
-    waitpid(pid, &status, 0);
-    if (!active) std::cout << "(no output had appeared when the job was killed)\n";
+    problems.push_back("the job ended (status " + std::to_string(status) + ") before it could be killed, three times: make it longer");
   }
   const Listing after_kill = Snapshot(run);
   for (const auto& change : Changes(before, after_kill, kc.allow)) {
