@@ -33,7 +33,8 @@ legtrack_add_executable(legtrack-track
 # trial through the capture's scaling, the generated model for a height), and with a session the
 # first pose found from one frame's images (the floor search's summed-area tables and OpenCV's HOG
 # person detector, objdetect, private; the candidates' silhouettes, the tracker's rounds), its inputs
-# and outputs (subject.yaml, pose.yaml, fit.yaml, the overlays of track_tool).
+# and outputs (subject.yaml, pose.yaml, fit.yaml, the overlays of track_tool); the shape fit from the
+# images (the tracker's rounds over the shape parameters too).
 legtrack_add_library(fit
   SOURCES
     first_pose.cc
@@ -41,6 +42,7 @@ legtrack_add_library(fit
     fit_stage.cc
     person_detector.cc
     region_score.cc
+    shape_fit.cc
   PUBLIC_DEPS legtrack::track legtrack::session legtrack::ik legtrack::markers
   PRIVATE_DEPS legtrack::track_tool legtrack::capture_io legtrack::core_io opencv_core opencv_imgproc opencv_objdetect
 )

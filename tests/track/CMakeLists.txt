@@ -43,7 +43,7 @@ legtrack_add_test(tracker_allocation_test
 # The fit stage's first pose, its person detector and the model routes on small sessions the tests
 # simulate themselves (library calls; the tools' cases run the executable).
 legtrack_add_test(fit_test
-  SOURCES fit_test.cc person_detector_test.cc
+  SOURCES fit_test.cc person_detector_test.cc shape_fit_test.cc
   DEPS legtrack::fit legtrack::track_tool legtrack::sim
   E2E "FirstPoseTool.*:FitTool.*"
 )
