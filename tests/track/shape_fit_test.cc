@@ -171,6 +171,33 @@ TEST(ShapeFit, KeepsARightModel) {
   for (double iou : SilhouetteIoU(s, fitted, r.poses[0])) EXPECT_GT(iou, 0.97);
 }
 
+// The frames' start poses off by about what the first pose search leaves (pelvis 2 cm, every joint 3
+// degrees): the poses are fitted with the shape.
+TEST(ShapeFit, FitsThePosesToo) {
+  const Session& s = SharedSession();
+  const LegModel& truth = s.scene.subject();
+  auto frames = s.Frames(3);
+  for (auto& f : frames) {
+    f.pose.world_from_pelvis.translation += Eigen::Vector3d(0.015, -0.01, 0.008);
+    f.pose.angles.array() += 3.0 * M_PI / 180.0;
+  }
+  const LegModel start = Rescaled(truth, 1.06, 0.93);
+  const ShapeFitSummary r = FitShapeToImages(start, s.scene.rig(), frames, Options());
+  const ShapeErrors e = Errors(truth, r.shape);
+  const LegModel fitted = LegModel::FromDefinition(DefinitionWithShape(start, r.shape));
+  std::cout << r.BriefReport() << "\nlengths mean " << e.mean_length << " max " << e.max_length << " girths mean "
+            << e.mean_girth << " max " << e.max_girth << "\nIoU vs truth:";
+  const std::vector<double> iou = SilhouetteIoU(s, fitted, r.poses[0]);
+  for (double x : iou) std::cout << " " << x;
+  std::cout << "\n";
+  // Measured: lengths 0.5% mean (0.8% max), girths 0.6% (0.8%), IoU 0.988-0.989.
+  EXPECT_LT(e.max_length, 0.015);
+  EXPECT_LT(e.max_girth, 0.015);
+  for (double x : iou) EXPECT_GT(x, 0.97);
+  const LegPose& truth_pose = s.truth.poses[0];
+  EXPECT_LT((r.poses[0].world_from_pelvis.translation - truth_pose.world_from_pelvis.translation).norm(), 0.01);
+}
+
 TEST(ShapeFit, RefusesBadInput) {
   const Session& s = SharedSession();
   const LegModel& truth = s.scene.subject();
