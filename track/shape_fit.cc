@@ -44,6 +44,29 @@ void FillNewRoi(const ImageF& phi0, const PixelRect& roi, const PixelRect& valid
   }
 }
 
+// The share of the matcher's last matches whose edge the image's data term supports (the tracker's
+// test: two samples a side, support_offset px and 1.5 px beyond, scaled by rows / 480 above 480 rows).
+double Support(const View& v, const ImageU8& image, const ShapeFitOptions& o) {
+  const auto& pixels = v.matcher.matched_pixels();
+  const auto& normals = v.matcher.matched_normals();
+  if (pixels.empty()) return 0.0;
+  auto at = [&](const Eigen::Vector2d& p) {
+    const int x = static_cast<int>(std::lround(p.x())), y = static_cast<int>(std::lround(p.y()));
+    if (x < 0 || y < 0 || x >= image.width || y >= image.height) return 0.0f;
+    return v.segmenter.DataTermAt(image, x, y);
+  };
+  const double scale = std::max(1.0, image.height / 480.0);
+  const double a = o.support_offset * scale, b = (o.support_offset + 1.5) * scale;
+  const float threshold = static_cast<float>(o.support_threshold);
+  int supported = 0;
+  for (size_t i = 0; i < pixels.size(); ++i) {
+    const float inside = 0.5f * (at(pixels[i] - a * normals[i]) + at(pixels[i] - b * normals[i]));
+    const float outside = 0.5f * (at(pixels[i] + a * normals[i]) + at(pixels[i] + b * normals[i]));
+    supported += inside > threshold && outside < -threshold;
+  }
+  return double(supported) / static_cast<double>(pixels.size());
+}
+
 // The model silhouette against {Phi > 0} in the view's roi.
 double ViewIoU(const View& v) {
   const PixelRect& r = v.view.roi();
@@ -120,7 +143,8 @@ class ShapeFitter {
       v.evolved = true;
       v.segmenter.Evolve(*image, v.phi0, roi, &v.phi);
       v.matcher.Match(v.view.contour(), v.phi, camera, c, &v.correspondences);
-      v.used = static_cast<int>(v.correspondences.size()) >= o_.min_matches;
+      v.used = static_cast<int>(v.correspondences.size()) >= o_.min_matches &&
+               Support(v, *image, o_) >= o_.min_support;
     }, parallel_);
     int n = 0;
     for (const auto& v : views_) n += v->used ? static_cast<int>(v->correspondences.size()) : 0;
@@ -280,6 +304,18 @@ ShapeFitSummary ShapeFitter::Run() {
   for (int c = 0; c < num_cameras_; ++c) s.iou_after.push_back(ViewIoU(view(0, c)));
   s.shape = shape_;
   s.poses = poses_;
+  s.frames_left_out.assign(num_cameras_, 0);
+  for (int c = 0; c < num_cameras_; ++c) {
+    for (int f = 0; f < num_frames(); ++f) {
+      if (frames_[f].images[c] != nullptr && !view(f, c).used) ++s.frames_left_out[c];
+    }
+    if (s.frames_left_out[c] > 0) {
+      s.warnings.push_back("camera '" + rig_.cameras[c].name + "': " + CountOf(s.frames_left_out[c], "frame") +
+                           " of " + std::to_string(num_frames()) +
+                           " left out (too few contour matches, or the image does not support them: is the "
+                           "person in its view?)");
+    }
+  }
   for (int i = 0; i < num_shape_; ++i) {
     const double rel = std::abs(shape_[i] / start_[i] - 1.0);
     if (rel > o_.max_relative_change * (1.0 - 1e-9)) ++s.parameters_at_bounds;
@@ -342,6 +378,11 @@ void VisitFields(ShapeFitOptions& o, OptionVisitor& v) {
   v.Field({"max_angle_step", "Largest pose rotation change per iteration, rad", kNoFlag}, &o.max_angle_step);
   v.Field({"max_translation_step", "Largest pelvis translation per iteration, m", kNoFlag}, &o.max_translation_step);
   v.Field({"min_matches", "Fewest correspondences for a camera view to count", kNoFlag}, &o.min_matches);
+  v.Field({"min_support", "Least share of a view's matches the image must support for it to count", kNoFlag},
+          &o.min_support);
+  v.Field({"support_threshold", "Data term a supported edge must exceed each side", kNoFlag}, &o.support_threshold);
+  v.Field({"support_offset", "Distance of the support samples from the edge, px at 480 rows", kNoFlag},
+          &o.support_offset);
   v.Field({"num_threads", "Threads over the views (0: all cores)", kNoFlag}, &o.num_threads);
   v.Section({"segmentation", "Level-set segmentation (section 2.2)", kNoFlag}, [&] { VisitFields(o.segmentation, v); });
   v.Section({"model_view", "The projected model", kNoFlag}, [&] { VisitFields(o.model_view, v); });
@@ -379,6 +420,9 @@ void ShapeFitOptions::Validate() const {
     fail("max_translation_step", max_translation_step, "must be a finite number > 0 (m)");
   }
   if (min_matches < 1) fail("min_matches", min_matches, "must be >= 1");
+  if (!(min_support >= 0.0 && min_support <= 1.0)) fail("min_support", min_support, "must be in [0, 1]");
+  if (!positive(support_threshold)) fail("support_threshold", support_threshold, "must be a finite number > 0");
+  if (!positive(support_offset)) fail("support_offset", support_offset, "must be a finite number > 0 (px)");
   if (num_threads < 0) fail("num_threads", num_threads, "must be >= 0 (0: all cores)");
 }
 

@@ -84,6 +84,14 @@ struct ShapeFitOptions {
   double max_translation_step = 0.05;
   // A camera view with fewer correspondences than this is left out of the round (>= 1).
   int min_matches = 30;
+  // A camera view whose matches the image supports less than min_support of the time is left out of
+  // the round (in [0, 1]): its contour is the shape term's, not the image's (the person is not in
+  // that camera's image). Support as the tracker's (track/tracker.h TrackerOptions: the data term
+  // above support_threshold support_offset px inside the matched edge and below minus it outside;
+  // > 0, px at 480 rows > 0).
+  double min_support = 0.3;
+  double support_threshold = 0.5;
+  double support_offset = 2.0;
   // Threads over the views (0: core/parallel.h DefaultThreadCount()).
   int num_threads = 0;
   // Throws InputError naming the field ("ShapeFitOptions.<field> = <value>: <rule>").
@@ -114,6 +122,9 @@ struct ShapeFitSummary {
   // round's segmentation, and at the end (0 for a camera without an image).
   std::vector<double> iou_before, iou_after;
   int parameters_at_bounds = 0;  // shape parameters held at max_relative_change at the end
+  // Per camera (rig order): the frames whose view was left out of the last round (too few matches,
+  // or the image does not support them); named in warnings too.
+  std::vector<int> frames_left_out;
   std::vector<std::string> warnings;
   // "shape fit: 24 rounds (settled), rms 3.1 -> 1.2 mm, IoU min 0.91 -> 0.96, largest change
   // thigh_r.length +6.2%".

@@ -8,6 +8,7 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <iostream>
 
@@ -196,6 +197,31 @@ TEST(ShapeFit, FitsThePosesToo) {
   for (double x : iou) EXPECT_GT(x, 0.97);
   const LegPose& truth_pose = s.truth.poses[0];
   EXPECT_LT((r.poses[0].world_from_pelvis.translation - truth_pose.world_from_pelvis.translation).norm(), 0.01);
+}
+
+// A camera whose image has no person (a flat grey picture): left out and named; the other three fit
+// the shape.
+TEST(ShapeFit, LeavesOutACameraWithoutThePerson) {
+  const Session& s = SharedSession();
+  const LegModel& truth = s.scene.subject();
+  auto frames = s.Frames(1);
+  ImageU8 background = s.images[0][0];
+  std::fill(background.data.begin(), background.data.end(), 128);
+  frames[0].images[0] = &background;
+  const LegModel start = Rescaled(truth, 1.06, 0.93);
+  const ShapeFitSummary r = FitShapeToImages(start, s.scene.rig(), frames, Options());
+  const ShapeErrors e = Errors(truth, r.shape);
+  std::cout << r.BriefReport() << "\nlengths mean " << e.mean_length << " max " << e.max_length << " girths mean "
+            << e.mean_girth << " max " << e.max_girth << "\n";
+  for (const std::string& w : r.warnings) std::cout << w << "\n";
+  ASSERT_EQ(r.frames_left_out.size(), 4u);
+  EXPECT_EQ(r.frames_left_out[0], 1);
+  EXPECT_EQ(r.frames_left_out[1] + r.frames_left_out[2] + r.frames_left_out[3], 0);
+  bool named = false;
+  for (const std::string& w : r.warnings) named |= w.find("camera '" + s.scene.rig().cameras[0].name + "'") == 0;
+  EXPECT_TRUE(named);
+  EXPECT_LT(e.max_length, 0.02);
+  EXPECT_LT(e.max_girth, 0.02);
 }
 
 TEST(ShapeFit, RefusesBadInput) {
