@@ -12,6 +12,8 @@
 #include <cmath>
 #include <iostream>
 
+#include "core/option_yaml.h"
+#include "core/yaml_io.h"
 #include "model/kinematics.h"
 #include "model/shaped_model.h"
 #include "sim/session_simulator.h"
@@ -222,6 +224,28 @@ TEST(ShapeFit, LeavesOutACameraWithoutThePerson) {
   EXPECT_TRUE(named);
   EXPECT_LT(e.max_length, 0.02);
   EXPECT_LT(e.max_girth, 0.02);
+}
+
+// The options read from and written to YAML through one field list, and refused by field name.
+TEST(ShapeFit, OptionsRoundTripThroughYaml) {
+  ShapeFitOptions o;
+  o.max_rounds = 12;
+  o.proportion_weight = 0.01;
+  o.segmentation.iterations = 7;
+  YAML::Emitter out;
+  out << YAML::BeginMap;
+  EmitOptions(out, o);
+  out << YAML::EndMap;
+  ShapeFitOptions back;
+  ReadOptions(YamlFile::Parse(out.c_str(), "shape_fit.yaml").RootMap(), &back);
+  EXPECT_EQ(back.max_rounds, 12);
+  EXPECT_EQ(back.proportion_weight, 0.01);
+  EXPECT_EQ(back.segmentation.iterations, 7);
+  EXPECT_EQ(back.start_weight, ShapeFitOptions{}.start_weight);
+  ShapeFitOptions bad;
+  bad.min_support = -1;
+  const std::string error = test::ErrorOf([&] { bad.Validate(); });
+  EXPECT_NE(error.find("ShapeFitOptions.min_support = -1"), std::string::npos) << error;
 }
 
 TEST(ShapeFit, RefusesBadInput) {
