@@ -10,14 +10,17 @@
 //   solve one least-squares system over every frame's 18 pose parameters and the one shared shape:
 //     the point-to-ray rows of track/pose_solver.h, with shape columns from the shape Jacobians of
 //     the contour point (the two mesh-edge vertices' Jacobians interpolated, model/kinematics.h),
-//     plus rows holding each shape parameter to its start (relative change, start_weight) and
-//     each right/left pair equal (symmetry_weight), both times sqrt(correspondences)
+//     plus rows holding each shape parameter to its start (relative change, start_weight), the
+//     lengths' and the girths' proportions to the start's (proportion_weight) and each right/left
+//     pair equal (symmetry_weight), all times sqrt(correspondences)
+//   (a view the image does not support, or with too few matches, is left out of the round)
 //   the step limited (max_shape_step, the pose solver's angle and translation steps), the shape kept
 //   within max_relative_change of the start, the joint angles within the model's limits
 //   until the shape and poses settle or max_rounds.
 //
-// What the images do not see (the pelvis's height under the waist cut, a foot's length seen end on)
-// stays near the start through the start rows. The method, its figures and why these weights:
+// What the images do not see (the pelvis under the waist cut and beside the arms, where along the
+// leg the knee is) stays near the start through those rows: the fit takes the start's proportions
+// and fits the size unless proportion_weight is lowered. The method, its figures and why these weights:
 // docs/METHODS.md#track-the-shape-from-the-images-trackshape_fith.
 //
 // Use: the fitted model is DefinitionWithShape(model, summary.shape) (model/shaped_model.h), and the
