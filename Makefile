@@ -86,6 +86,9 @@ ASAN_SKIP += FitTool.TheStaticAndHeightRoutesWriteTheModelAndBadRoutesExitTwoWri
 #   covered by ScanFit.RecoversTheSubjectsJointCentresAndLengthsFromTheGenericModel (the same fit on
 #   20k points) and ScanCloud.ReadsPlyCloudsMeshesAndPcdAndRefusesBadFiles (the file).
 ASAN_SKIP += ScanFit.ASimulatedSessionsTruthScanGivesItsSubject
+# - 7 s in Release: the fit stage with --refine-shape (two first-pose searches and the shape fit);
+#   covered by ShapeFit.RecoversLengthsAndGirthsFromAWrongStart (the shape fit) and the FirstPose cases.
+ASAN_SKIP += FitModel.RefineShapeBringsAModelSixPercentLongNearerTheSubject
 empty :=
 space := $(empty) $(empty)
 # - The bad-input suite (tests/bad_input, 625 tool runs on bad input, small disks and killed runs;

@@ -20,6 +20,7 @@
 #include "core/yaml_io.h"
 #include "core/csv.h"
 #include "model/model_io.h"
+#include "model/shaped_model.h"
 #include "model/motion_io.h"
 #include "prior/prior_file.h"
 #include "track/overlay.h"
@@ -91,6 +92,9 @@ void FitRequest::Validate() const {
     ThrowInputError(std::string("FitRequest.") + field + " = " + value, rule);
   };
   if (out.empty()) fail("out", "\"\"", "give the output folder (--out)");
+  if (refine_shape && session.empty()) {
+    fail("refine_shape", "true", "the shape is refined from a session's images: give --session and --rig");
+  }
   ValidateRoute(*this);
   if (!session.empty() && rig.empty()) fail("rig", "\"\"", "give the session's rig (--rig)");
   if (session.empty() && !rig.empty()) fail("session", "\"\"", "a rig (--rig) is for a session: give --session");
@@ -105,6 +109,7 @@ void FitRequest::Validate() const {
     scan_picture.Validate();
   }
   if (!session.empty()) first_pose.Validate();
+  if (refine_shape) shape_fit.Validate();
 }
 
 ModelRoute FitRequest::Route() const {
@@ -136,6 +141,8 @@ void VisitFields(FitRequest& r, OptionVisitor& v) {
   v.Section({"scan_fit", "The fit to a surface scan (model/scan_fit.h)", "--"}, [&] { VisitFields(r.scan_fit, v); });
   v.Section({"scan_picture", "The scan fit's picture", kNoFlag}, [&] { VisitFields(r.scan_picture, v); });
   v.Section({"first_pose", "The first pose's search", "--"}, [&] { VisitFields(r.first_pose, v); });
+  v.Field({"refine_shape", "Refine the model's lengths and girths from the session frame's images"}, &r.refine_shape);
+  v.Section({"shape_fit", "The shape from the images (track/shape_fit.h)", kNoFlag}, [&] { VisitFields(r.shape_fit, v); });
 }
 
 std::string FitSummary::BriefReport() const {
@@ -144,6 +151,7 @@ std::string FitSummary::BriefReport() const {
                   FormatFixed(l.thigh_l, 3) + " m, shank " + FormatFixed(l.shank_r, 3) + " / " + FormatFixed(l.shank_l, 3) +
                   " m, hip width " + FormatFixed(l.hip_width, 3) + " m";
   if (scaling) s += "; " + scaling->BriefReport();
+  if (shape) s += "\n" + shape->BriefReport();
   if (has_pose) s += "\nframe " + std::to_string(frame) + ": " + first_pose.BriefReport();
   return s;
 }
@@ -329,6 +337,24 @@ void EmitModel(YAML::Emitter& y, const FittedModel& f, const FitSummary& s) {
   }
   y << YAML::EndMap;
   if (f.scaling) EmitScaling(y, *f.scaling, *f.standing);
+  if (s.shape) {
+    const ShapeFitSummary& sh = *s.shape;
+    y << YAML::Key << "shape_from_images" << YAML::Value << YAML::BeginMap;
+    y << YAML::Key << "rounds" << YAML::Value << sh.rounds;
+    y << YAML::Key << "settled" << YAML::Value << sh.settled;
+    y << YAML::Key << "parameters_at_bounds" << YAML::Value << sh.parameters_at_bounds;
+    y << YAML::Key << "iou_before" << YAML::Value << YAML::Flow << sh.iou_before;
+    y << YAML::Key << "iou_after" << YAML::Value << YAML::Flow << sh.iou_after;
+    y << YAML::Key << "parameters" << YAML::Value << YAML::BeginMap;
+    for (size_t i = 0; i < sh.parameter_names.size(); ++i) {
+      y << YAML::Key << sh.parameter_names[i] << YAML::Value << YAML::Flow << YAML::BeginMap;
+      y << YAML::Key << "start" << YAML::Value << YamlNumber(sh.start_shape(i));
+      y << YAML::Key << "fitted" << YAML::Value << YamlNumber(sh.shape(i));
+      y << YAML::EndMap;
+    }
+    y << YAML::EndMap;
+    y << YAML::EndMap;
+  }
   if (f.scan) {
     y << YAML::Key << "scan" << YAML::Value;
     EmitScanFitSummary(y, f.scan->summary);
@@ -438,6 +464,26 @@ FitSummary RunFit(const FitRequest& request) {
     summary.has_pose = true;
     summary.frame = in.match.tick;
     summary.first_pose = finder->Find(in.pointers);
+    if (request.refine_shape) {
+      // The shape from the frame's images, from the found pose; then the first pose again for the
+      // refined model (levelled, with the prior when given), which the overlays show.
+      ShapeFitOptions so = request.shape_fit;
+      so.num_threads = request.first_pose.num_threads;
+      so.segmentation = options.tracker.segmentation;
+      so.model_view = options.tracker.model_view;
+      so.matching = options.tracker.matching;
+      const ShapeFitFrame frame{summary.first_pose.pose, in.pointers};
+      summary.shape = FitShapeToImages(*in.fitted.model, in.session.rig, std::span<const ShapeFitFrame>(&frame, 1), so);
+      summary.warnings.insert(summary.warnings.end(), summary.shape->warnings.begin(), summary.shape->warnings.end());
+      finder.reset();  // it refers to the model replaced below
+      in.fitted.model.emplace(
+          LegModel::FromDefinition(DefinitionWithShape(*in.fitted.model, summary.shape->shape, "shape fit"),
+                                   "the model refined from the images"));
+      in.fitted.source += ", shape refined from frame " + std::to_string(in.match.tick) + "'s images";
+      summary.lengths = SegmentLengthsOf(*in.fitted.model);
+      finder.emplace(*in.fitted.model, in.session.rig, in.prior ? &*in.prior : nullptr, options);
+      summary.first_pose = finder->Find(in.pointers);
+    }
     summary.warnings.insert(summary.warnings.end(), summary.first_pose.warnings.begin(),
                             summary.first_pose.warnings.end());
   }

@@ -14,6 +14,8 @@
 //                          from --model or the generated model for --height (default 1.75 m); its
 //                          units and up axis checked (--scan-units, --scan-up-axis to convert)
 // With --session and --rig the first pose is then found for the model; without, only the model is fitted.
+// With a session and --refine-shape the model's lengths and girths are then refined from that frame's
+// images (track/shape_fit.h, from the found pose) and the first pose found again for the refined model.
 //
 // Output folder (written whole or not at all: "<out>.partial" renamed at the end):
 //   subject.yaml, subject.ply the subject model (model/model_io.h; what `legtrack-track --model` reads)
@@ -46,6 +48,7 @@
 
 #include "capture/scaling.h"
 #include "track/first_pose.h"
+#include "track/shape_fit.h"
 #include "model/scan_fit_outputs.h"
 #include "track/fit_model.h"
 
@@ -82,6 +85,11 @@ struct FitRequest {
   FitModelOptions static_checks;     // the static route's standing check
   ScanFitOptions scan_fit;           // the scan route's fit (model/scan_fit.h)
   ScanFitPictureOptions scan_picture;  // its picture, scan_fit.png
+  // With a session: refine the model's shape from the searched frame's images after its first pose
+  // (track/shape_fit.h), then find the first pose again for the refined model. Default false: the
+  // route's model as it is (the images refine sizes well, proportions only from the start's).
+  bool refine_shape = false;
+  ShapeFitOptions shape_fit;
   FirstPoseOptions first_pose;
   // InputError "FitRequest.<field> = <value>: <rule>": no route or two, a field out of range, a field
   // its route does not use, a session without a rig; then the used sections' own Validate.
@@ -97,6 +105,7 @@ struct FitSummary {
   bool has_pose = false;                 // a session was given: frame and first_pose are set
   int frame = 0;
   FirstPoseSummary first_pose;
+  std::optional<ShapeFitSummary> shape;  // with refine_shape
   std::vector<std::string> warnings;
   std::filesystem::path out;
   std::string BriefReport() const;

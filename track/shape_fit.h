@@ -1,5 +1,5 @@
-// The subject's segment lengths and girths refined from the images alone (issue 19, "From the
-// images"): the tracker's silhouette energy, now over the shape parameters too. From a model that is
+// The subject's segment lengths and girths refined from the images alone (legtrack-fit
+// --refine-shape): the tracker's silhouette energy, now over the shape parameters too. From a model that is
 // roughly right (the generated model for a height, or the static route's) and a pose per frame (the
 // first pose search's, track/first_pose.h), per round:
 //

@@ -18,6 +18,7 @@
 #include "model/kinematics.h"
 #include "model/model_io.h"
 #include "model/motion_io.h"
+#include "model/shaped_model.h"
 #include "model/model_generator.h"
 #include "sim/scan.h"
 #include "sim/scenario.h"
@@ -283,6 +284,44 @@ TEST(FitModel, FromTheStaticTrialNearTheTruthWithItsResidualsAndTheTrackerReadsI
   EXPECT_FALSE(fs::exists(model_only / "pose.yaml"));
   EXPECT_FALSE(fs::exists(model_only / "overlays"));
   EXPECT_EQ(test::ReadBytes(model_only / "fit.yaml").find("\ncandidates:"), std::string::npos);
+}
+
+// --refine-shape through the stage: a given model with every length 6% long, refined from frame 0's
+// images of the session; the written model's thigh and shank are nearer the truth, fit.yaml holds the
+// shape fit, the first pose is found again for the refined model; without a session it is refused.
+TEST(FitModel, RefineShapeBringsAModelSixPercentLongNearerTheSubject) {
+  const fs::path session = SimulateSmall("refine_shape", DisturbancePreset::kClean, 1);
+  const LegModel truth = ReadLegModel(session / "truth" / "subject.yaml");
+  Eigen::VectorXd shape = truth.reference_shape();
+  for (int i = 0; i < shape.size(); i += 2) shape(i) *= 1.06;  // [length, girth] per segment
+  const fs::path dir = test::TempDir("refine");
+  WriteLegModel(dir / "long.yaml", LegModel::FromDefinition(DefinitionWithShape(truth, shape, "long")));
+  FitRequest r = Request(session, dir / "fit");
+  r.model = dir / "long.yaml";
+  r.refine_shape = true;
+  const FitSummary s = RunFit(r);
+  ASSERT_TRUE(s.shape.has_value());
+  const SegmentLengths t = SegmentLengthsOf(truth);
+  const SegmentLengths start = SegmentLengthsOf(ReadLegModel(dir / "long.yaml"));
+  const SegmentLengths fitted = SegmentLengthsOf(ReadLegModel(r.out / "subject.yaml"));
+  for (const auto& [f, b, truth_value, name] :
+       {std::tuple{fitted.thigh_r, start.thigh_r, t.thigh_r, "thigh_r"}, std::tuple{fitted.shank_r, start.shank_r, t.shank_r, "shank_r"},
+        std::tuple{fitted.thigh_l, start.thigh_l, t.thigh_l, "thigh_l"}, std::tuple{fitted.shank_l, start.shank_l, t.shank_l, "shank_l"}}) {
+    const double before = std::abs(b / truth_value - 1.0), after = std::abs(f / truth_value - 1.0);
+    std::cout << name << ": start " << 100 * before << "%, refined " << 100 * after << "% off\n";
+    EXPECT_LT(after, 0.5 * before) << name;
+  }
+  EXPECT_NEAR(fitted.thigh_r, s.lengths.thigh_r, 1e-9);
+  const std::string yaml = test::ReadBytes(r.out / "fit.yaml");
+  for (const char* key : {"shape_from_images:", "iou_after:", "thigh_r.length:", "shape refined from frame 0"}) {
+    EXPECT_NE(yaml.find(key), std::string::npos) << key;
+  }
+  EXPECT_TRUE(fs::exists(r.out / "pose.yaml"));
+  FitRequest bad = r;
+  bad.session.clear();
+  bad.rig.clear();
+  bad.out = dir / "no_session";
+  test::ExpectRefusedLeavingNothing([&] { RunFit(bad); }, bad.out, "refine_shape");
 }
 
 TEST(FitModel, TheGeneratedModelIsSizedByTheHeightAndItsGirthsByTheMass) {
