@@ -110,6 +110,9 @@ void FitRequest::Validate() const {
   }
   if (!session.empty()) first_pose.Validate();
   if (refine_shape) shape_fit.Validate();
+  if (!(shape_fit_max_iou_drop >= 0.0 && shape_fit_max_iou_drop <= 1.0)) {
+    fail("shape_fit_max_iou_drop", FormatDouble(shape_fit_max_iou_drop), "must be in [0, 1]");
+  }
 }
 
 ModelRoute FitRequest::Route() const {
@@ -142,6 +145,8 @@ void VisitFields(FitRequest& r, OptionVisitor& v) {
   v.Section({"scan_picture", "The scan fit's picture", kNoFlag}, [&] { VisitFields(r.scan_picture, v); });
   v.Section({"first_pose", "The first pose's search", "--"}, [&] { VisitFields(r.first_pose, v); });
   v.Field({"refine_shape", "Refine the model's lengths and girths from the session frame's images"}, &r.refine_shape);
+  v.Field({"shape_fit_max_iou_drop", "A shape fit lowering the mean silhouette IoU by more than this is not kept", kNoFlag},
+          &r.shape_fit_max_iou_drop);
   v.Section({"shape_fit", "The shape from the images (track/shape_fit.h)", kNoFlag}, [&] { VisitFields(r.shape_fit, v); });
 }
 
@@ -217,6 +222,18 @@ void LoadImages(FitInputs* in) {
                     "has images of " + CountOf(present, "camera") + " (" + Join(s.camera_names) + " selected)",
                     "The first pose needs two cameras or more: choose another frame with --frame");
   }
+}
+
+double MeanOf(const std::vector<double>& values) {
+  double sum = 0.0;
+  for (double v : values) sum += v;
+  return values.empty() ? 0.0 : sum / values.size();
+}
+
+// The shape fit is kept unless the model's silhouette overlaps the segmentation less after it than
+// before, on average over the cameras, by more than `max_drop`.
+bool ShapeFitAccepted(const ShapeFitSummary& s, double max_drop) {
+  return MeanOf(s.iou_after) >= MeanOf(s.iou_before) - max_drop;
 }
 
 // The place a route makes the model: one function per route (track/fit_model.h).
@@ -342,6 +359,7 @@ void EmitModel(YAML::Emitter& y, const FittedModel& f, const FitSummary& s) {
     y << YAML::Key << "shape_from_images" << YAML::Value << YAML::BeginMap;
     y << YAML::Key << "rounds" << YAML::Value << sh.rounds;
     y << YAML::Key << "settled" << YAML::Value << sh.settled;
+    y << YAML::Key << "kept" << YAML::Value << s.shape_kept;
     y << YAML::Key << "parameters_at_bounds" << YAML::Value << sh.parameters_at_bounds;
     y << YAML::Key << "iou_before" << YAML::Value << YAML::Flow << sh.iou_before;
     y << YAML::Key << "iou_after" << YAML::Value << YAML::Flow << sh.iou_after;
@@ -475,6 +493,16 @@ FitSummary RunFit(const FitRequest& request) {
       const ShapeFitFrame frame{summary.first_pose.pose, in.pointers};
       summary.shape = FitShapeToImages(*in.fitted.model, in.session.rig, std::span<const ShapeFitFrame>(&frame, 1), so);
       summary.warnings.insert(summary.warnings.end(), summary.shape->warnings.begin(), summary.shape->warnings.end());
+    }
+    if (summary.shape && !ShapeFitAccepted(*summary.shape, request.shape_fit_max_iou_drop)) {
+      summary.shape_kept = false;
+      summary.warnings.push_back(
+          "the shape fitted to the images was not kept: the model's silhouette overlaps the segmentation less after it "
+          "(mean IoU " + FormatFixed(MeanOf(summary.shape->iou_before), 3) + " before, " +
+          FormatFixed(MeanOf(summary.shape->iou_after), 3) + " after): the images do not tell this subject's shape "
+          "(trunk, arms or background inside the segmentation); the route's model is written");
+    } else if (summary.shape) {
+      summary.shape_kept = true;
       finder.reset();  // it refers to the model replaced below
       in.fitted.model.emplace(
           LegModel::FromDefinition(DefinitionWithShape(*in.fitted.model, summary.shape->shape, "shape fit"),

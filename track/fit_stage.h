@@ -90,6 +90,12 @@ struct FitRequest {
   // route's model as it is (the images refine sizes well, proportions only from the start's).
   bool refine_shape = false;
   ShapeFitOptions shape_fit;
+  // The refined shape is kept unless the model's silhouette overlaps the segmentation less after the
+  // fit than before, on average over the cameras, by more than this (in [0, 1]); then the route's
+  // model is written, with a warning. Default 0.02: on the simulated sessions the overlap stays
+  // within 0.01 (the segmentation also takes in the arms), on the real footage's black shorts the
+  // fit ran to 5% larger girths and the overlap fell from 0.96 to 0.90.
+  double shape_fit_max_iou_drop = 0.02;
   FirstPoseOptions first_pose;
   // InputError "FitRequest.<field> = <value>: <rule>": no route or two, a field out of range, a field
   // its route does not use, a session without a rig; then the used sections' own Validate.
@@ -106,6 +112,7 @@ struct FitSummary {
   int frame = 0;
   FirstPoseSummary first_pose;
   std::optional<ShapeFitSummary> shape;  // with refine_shape
+  bool shape_kept = false;               // the refined shape was kept (see shape_fit_max_iou_drop)
   std::vector<std::string> warnings;
   std::filesystem::path out;
   std::string BriefReport() const;

@@ -301,6 +301,7 @@ TEST(FitModel, RefineShapeBringsAModelSixPercentLongNearerTheSubject) {
   r.refine_shape = true;
   const FitSummary s = RunFit(r);
   ASSERT_TRUE(s.shape.has_value());
+  EXPECT_TRUE(s.shape_kept);  // the overlap with the segmentation did not fall (shape_fit_max_iou_drop)
   const SegmentLengths t = SegmentLengthsOf(truth);
   const SegmentLengths start = SegmentLengthsOf(ReadLegModel(dir / "long.yaml"));
   const SegmentLengths fitted = SegmentLengthsOf(ReadLegModel(r.out / "subject.yaml"));
@@ -313,7 +314,7 @@ TEST(FitModel, RefineShapeBringsAModelSixPercentLongNearerTheSubject) {
   }
   EXPECT_NEAR(fitted.thigh_r, s.lengths.thigh_r, 1e-9);
   const std::string yaml = test::ReadBytes(r.out / "fit.yaml");
-  for (const char* key : {"shape_from_images:", "iou_after:", "thigh_r.length:", "shape refined from frame 0"}) {
+  for (const char* key : {"shape_from_images:", "kept: true", "iou_after:", "thigh_r.length:", "shape refined from frame 0"}) {
     EXPECT_NE(yaml.find(key), std::string::npos) << key;
   }
   EXPECT_TRUE(fs::exists(r.out / "pose.yaml"));
