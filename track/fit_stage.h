@@ -92,10 +92,12 @@ struct FitRequest {
   ShapeFitOptions shape_fit;
   // The refined shape is kept unless the model's silhouette overlaps the segmentation less after the
   // fit than before, on average over the cameras, by more than this (in [0, 1]); then the route's
-  // model is written, with a warning. Default 0.02: on the simulated sessions the overlap stays
-  // within 0.01 (the segmentation also takes in the arms), on the real footage's black shorts the
-  // fit ran to 5% larger girths and the overlap fell from 0.96 to 0.90.
-  double shape_fit_max_iou_drop = 0.02;
+  // model is written, with a warning. Default 0.1: a fit that ran away. On the simulated sessions
+  // the overlap stays within 0.01 (the segmentation also takes in the arms); on the real footage the
+  // girths grew 5% and the overlap fell from 0.96 to 0.90, and tracking from that model was as good
+  // as from the keypoint-sized one (docs/VALIDATION.md "Shape from the images"), so a fall that
+  // size is kept.
+  double shape_fit_max_iou_drop = 0.1;
   FirstPoseOptions first_pose;
   // InputError "FitRequest.<field> = <value>: <rule>": no route or two, a field out of range, a field
   // its route does not use, a session without a rig; then the used sections' own Validate.
