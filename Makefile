@@ -89,6 +89,12 @@ ASAN_SKIP += ScanFit.ASimulatedSessionsTruthScanGivesItsSubject
 # - 7 s in Release: the fit stage with --refine-shape (two first-pose searches and the shape fit);
 #   covered by ShapeFit.RecoversLengthsAndGirthsFromAWrongStart (the shape fit) and the FirstPose cases.
 ASAN_SKIP += FitModel.RefineShapeBringsAModelSixPercentLongNearerTheSubject
+# - 70, 71 and 42 s (the fresh-clone CI run): the shape fit from the images, 50 rounds over three
+#   frames of four 640x480 views each; the same fit path stays sanitized in
+#   ShapeFit.LeavesOutACameraWithoutThePerson (29 s) and ShapeFit.RefusesBadInput.
+ASAN_SKIP += ShapeFit.RecoversLengthsAndGirthsFromAWrongStart
+ASAN_SKIP += ShapeFit.FitsThePosesToo
+ASAN_SKIP += ShapeFit.KeepsARightModel
 empty :=
 space := $(empty) $(empty)
 # - The bad-input suite (tests/bad_input, 625 tool runs on bad input, small disks and killed runs;
