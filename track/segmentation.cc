@@ -596,4 +596,33 @@ bool FindZeroCrossing(const ImageF& phi, const Eigen::Vector2d& start, const Eig
   return false;
 }
 
+void FillNewRoi(const ImageF& phi0, const PixelRect& roi, const PixelRect& valid, ImageF* phi) {
+  for (int y = roi.y0; y < roi.y1; ++y) {
+    const float* src = phi0.Pixel(0, y);
+    float* dst = phi->Pixel(0, y);
+    const bool row_valid = y >= valid.y0 && y < valid.y1;
+    for (int x = roi.x0; x < roi.x1; ++x) {
+      if (row_valid && x >= valid.x0 && x < valid.x1) continue;
+      dst[x] = src[x];
+    }
+  }
+}
+
+double SupportScale(const ImageU8& image) { return std::max(1.0, image.height / 480.0); }
+
+bool EdgeSupported(const LevelSetSegmenter& segmenter, const ImageU8& image, const Eigen::Vector2d& pixel,
+                   const Eigen::Vector2d& normal, double threshold, double offset) {
+  auto at = [&](const Eigen::Vector2d& p) {
+    const int x = static_cast<int>(std::lround(p.x())), y = static_cast<int>(std::lround(p.y()));
+    if (x < 0 || y < 0 || x >= image.width || y >= image.height) return 0.0f;
+    return segmenter.DataTermAt(image, x, y);
+  };
+  const double scale = SupportScale(image);
+  const double a = offset * scale, b = (offset + 1.5) * scale;
+  const float inside = 0.5f * (at(pixel - a * normal) + at(pixel - b * normal));
+  const float outside = 0.5f * (at(pixel + a * normal) + at(pixel + b * normal));
+  const float t = static_cast<float>(threshold);
+  return inside > t && outside < -t;
+}
+
 }  // namespace legtrack

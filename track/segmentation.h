@@ -206,4 +206,19 @@ bool BilinearPhi(const ImageF& phi, const Eigen::Vector2d& p, double* value);
 bool FindZeroCrossing(const ImageF& phi, const Eigen::Vector2d& start, const Eigen::Vector2d& dir,
                       double max_distance, double* t);
 
+// Copies phi0 into phi over the pixels of `roi` outside `valid` (the part of Phi not evolved yet):
+// a view's Phi starts from the shape term's signed distance where the region of interest grew.
+void FillNewRoi(const ImageF& phi0, const PixelRect& roi, const PixelRect& valid, ImageF* phi);
+
+// The support test's distances are pixels at 480 image rows; larger images scale them with their
+// height (as the segmentation's window is), smaller ones keep them (a pixel there is coarse already).
+double SupportScale(const ImageU8& image);
+
+// Whether the image's data term (segmenter.DataTermAt, the densities of its last Evolve on `image`)
+// supports an edge at `pixel` with outward unit `normal`: two samples a side (at `offset` px and 1.5
+// px beyond, both times SupportScale, averaged: one noisy pixel does not decide), above `threshold`
+// inside and below minus it outside.
+bool EdgeSupported(const LevelSetSegmenter& segmenter, const ImageU8& image, const Eigen::Vector2d& pixel,
+                   const Eigen::Vector2d& normal, double threshold, double offset);
+
 }  // namespace legtrack

@@ -31,38 +31,15 @@ struct View {
   bool used = false;
 };
 
-// Phi0's values where the new roi leaves the part already evolved (the tracker's rule).
-void FillNewRoi(const ImageF& phi0, const PixelRect& roi, const PixelRect& valid, ImageF* phi) {
-  for (int y = roi.y0; y < roi.y1; ++y) {
-    const float* src = phi0.Pixel(0, y);
-    float* dst = phi->Pixel(0, y);
-    const bool row_valid = y >= valid.y0 && y < valid.y1;
-    for (int x = roi.x0; x < roi.x1; ++x) {
-      if (row_valid && x >= valid.x0 && x < valid.x1) continue;
-      dst[x] = src[x];
-    }
-  }
-}
-
 // The share of the matcher's last matches whose edge the image's data term supports (the tracker's
-// test: two samples a side, support_offset px and 1.5 px beyond, scaled by rows / 480 above 480 rows).
+// test, track/segmentation.h EdgeSupported).
 double Support(const View& v, const ImageU8& image, const ShapeFitOptions& o) {
   const auto& pixels = v.matcher.matched_pixels();
   const auto& normals = v.matcher.matched_normals();
   if (pixels.empty()) return 0.0;
-  auto at = [&](const Eigen::Vector2d& p) {
-    const int x = static_cast<int>(std::lround(p.x())), y = static_cast<int>(std::lround(p.y()));
-    if (x < 0 || y < 0 || x >= image.width || y >= image.height) return 0.0f;
-    return v.segmenter.DataTermAt(image, x, y);
-  };
-  const double scale = std::max(1.0, image.height / 480.0);
-  const double a = o.support_offset * scale, b = (o.support_offset + 1.5) * scale;
-  const float threshold = static_cast<float>(o.support_threshold);
   int supported = 0;
   for (size_t i = 0; i < pixels.size(); ++i) {
-    const float inside = 0.5f * (at(pixels[i] - a * normals[i]) + at(pixels[i] - b * normals[i]));
-    const float outside = 0.5f * (at(pixels[i] + a * normals[i]) + at(pixels[i] + b * normals[i]));
-    supported += inside > threshold && outside < -threshold;
+    supported += EdgeSupported(v.segmenter, image, pixels[i], normals[i], o.support_threshold, o.support_offset);
   }
   return double(supported) / static_cast<double>(pixels.size());
 }

@@ -18,19 +18,6 @@ namespace {
 using Clock = std::chrono::steady_clock;
 double Seconds(Clock::time_point a, Clock::time_point b) { return std::chrono::duration<double>(b - a).count(); }
 
-// Copies phi0 into phi over the pixels of `roi` outside `valid` (the part of Phi not evolved yet).
-void FillNewRoi(const ImageF& phi0, const PixelRect& roi, const PixelRect& valid, ImageF* phi) {
-  for (int y = roi.y0; y < roi.y1; ++y) {
-    const float* src = phi0.Pixel(0, y);
-    float* dst = phi->Pixel(0, y);
-    const bool row_valid = y >= valid.y0 && y < valid.y1;
-    for (int x = roi.x0; x < roi.x1; ++x) {
-      if (row_valid && x >= valid.x0 && x < valid.x1) continue;
-      dst[x] = src[x];
-    }
-  }
-}
-
 // The rotation and translation change between two poses (rad, m).
 void PoseChange(const LegPose& a, const LegPose& b, double* angle, double* translation) {
   const double root = LogSO3(b.world_from_pelvis.rotation * a.world_from_pelvis.rotation.transpose()).norm();
@@ -38,26 +25,10 @@ void PoseChange(const LegPose& a, const LegPose& b, double* angle, double* trans
   *translation = (b.world_from_pelvis.translation - a.world_from_pelvis.translation).norm();
 }
 
-// Whether the image's data term supports an edge at `pixel` with outward normal `normal`: two samples a
-// side (at support_offset and 1.5 px beyond, averaged: one noisy pixel does not decide), above
-// support_threshold inside and below minus it outside.
-// The support test's distances are in pixels at 480 image rows; larger images scale them with their
-// height (as the segmentation's window is), smaller ones keep them (a pixel there is coarse already).
-double SupportScale(const ImageU8& image) { return std::max(1.0, image.height / 480.0); }
-
+// The tracker's edge test (track/segmentation.h EdgeSupported) at its options' threshold and offset.
 bool EdgeSupported(const LevelSetSegmenter& segmenter, const ImageU8& image, const Eigen::Vector2d& pixel,
                    const Eigen::Vector2d& normal, const TrackerOptions& o) {
-  auto at = [&](const Eigen::Vector2d& p) {
-    const int x = static_cast<int>(std::lround(p.x())), y = static_cast<int>(std::lround(p.y()));
-    if (x < 0 || y < 0 || x >= image.width || y >= image.height) return 0.0f;
-    return segmenter.DataTermAt(image, x, y);
-  };
-  const double scale = SupportScale(image);
-  const double a = o.support_offset * scale, b = (o.support_offset + 1.5) * scale;
-  const float inside = 0.5f * (at(pixel - a * normal) + at(pixel - b * normal));
-  const float outside = 0.5f * (at(pixel + a * normal) + at(pixel + b * normal));
-  const float threshold = static_cast<float>(o.support_threshold);
-  return inside > threshold && outside < -threshold;
+  return EdgeSupported(segmenter, image, pixel, normal, o.support_threshold, o.support_offset);
 }
 
 // A running level: the mean of the first `window` values, then an exponential average over `window`.
@@ -361,11 +332,14 @@ struct Tracker::Impl {
     result->pose = pose;
   }
 
+  // Trusted frames a running level needs before it is checked (the header).
+  int LevelCheckedFrom() const { return std::max(2, options.energy_window / 2); }
+
   // The cameras' energy against their running levels (the header): marks the distrusted cameras,
   // updates the levels from the trusted ones, returns how many were distrusted.
   int CheckEnergyLevels() {
     int distrusted = 0;
-    const int check_from = std::max(2, options.energy_window / 2);
+    const int check_from = LevelCheckedFrom();
     for (auto& cam_ptr : cameras) {
       CameraState& cam = *cam_ptr;
       CameraFrameResult& r = cam.result;
@@ -425,7 +399,7 @@ FrameResult Tracker::Impl::Track(std::span<const ImageU8* const> images) {
   result.confidence = Confidence(result.pose, images, &confidences, &result.edge_support);
   result.swap_suspected = options.check_swap && result.swap_edge_support > result.edge_support + options.swap_margin;
   result.timing.render += Seconds(r, Clock::now());
-  const int check_from = std::max(2, options.energy_window / 2);
+  const int check_from = LevelCheckedFrom();
   const bool recheck =
       options.check_swap &&
       (result.swap_suspected || frames_since_recheck < 0 ||
