@@ -94,6 +94,7 @@ int Run(int argc, char** argv) {
                       "The calibration's detection folder (or its detections.yaml; a calibration writes it "
                       "next to rig.yaml as rig_detections): also compare the distortion over the region the "
                       "cameras saw the target in");
+  AddOptionSchemaFlag(compare);
 
   // import
   CLI::App* import = app.add_subcommand(

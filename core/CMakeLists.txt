@@ -23,6 +23,7 @@ legtrack_add_library(core
     text.cc
     yaml_io.cc
     option_yaml.cc
+    option_schema.cc
   PUBLIC_DEPS Eigen3::Eigen yaml-cpp Threads::Threads
   PRIVATE_DEPS OpenSSL::Crypto TBB::tbb
 )

@@ -13,6 +13,7 @@
 #include <CLI/CLI.hpp>
 #include <yaml-cpp/yaml.h>
 
+#include <iostream>
 #include <memory>
 #include <optional>
 #include <string>
@@ -20,6 +21,7 @@
 
 #include "core/cli.h"
 #include "core/option_fields.h"
+#include "core/option_schema.h"
 #include "core/option_yaml.h"
 #include "core/csv.h"
 #include "core/text.h"
@@ -38,6 +40,12 @@ inline std::optional<int> ParseCommandLine(CLI::App& app, int argc, char** argv)
   return std::nullopt;
 }
 
+class OptionFlags;
+
+// `--options-schema` for a command with no option fields (its flags only); OptionFlags adds it
+// itself.
+inline void AddOptionSchemaFlag(CLI::App* app, const std::string& group = "Options");
+
 class OptionFlags {
  public:
   // Adds the flags of every field of `defaults` that has one to `app`, under `group` in --help, and
@@ -55,6 +63,45 @@ class OptionFlags {
     }
     Adder adder(app, group, given_);
     VisitFields(const_cast<Options&>(defaults), adder);
+    const Options* shown = &defaults;
+    app->add_flag_callback(
+           "--options-schema",
+           [app, shown] {
+             PrintOptionSchema(*app, [shown](OptionVisitor& visit) { VisitFields(const_cast<Options&>(*shown), visit); });
+             throw CLI::Success();
+           },
+           "Print this command's options (every --config key with its type and default) and its "
+           "command-line flags as YAML, and exit (read by legtrack-run)")
+        ->trigger_on_parse()
+        ->group(group);
+  }
+
+  // The document `--options-schema` prints (core/option_schema.h): the option fields, then every
+  // command-line option of `app` by name with the number of values it takes (-1: any number).
+  static void PrintOptionSchema(const CLI::App& app, const std::function<void(OptionVisitor&)>& fields) {
+    YAML::Emitter out;
+    out << YAML::BeginMap << YAML::Key << "legtrack_options_schema" << YAML::Value << 1;
+    out << YAML::Key << "options" << YAML::Value;
+    EmitOptionSchema(out, fields);
+    out << YAML::Key << "flags" << YAML::Value << YAML::BeginSeq;
+    for (const CLI::Option* option : app.get_options()) {
+      std::string name;
+      if (option->get_positional()) {
+        name = option->get_name();
+      } else if (!option->get_lnames().empty()) {
+        name = "--" + option->get_lnames().front();
+      } else if (!option->get_snames().empty()) {
+        name = "-" + option->get_snames().front();
+      }
+      if (name.empty() || name == "--help" || name == "--options-schema") continue;
+      const int most = option->get_items_expected_max();
+      out << YAML::Flow << YAML::BeginMap << YAML::Key << "name" << YAML::Value << name;
+      out << YAML::Key << "values" << YAML::Value << (most >= CLI::detail::expected_max_vector_size ? -1 : most);
+      if (option->get_positional()) out << YAML::Key << "positional" << YAML::Value << true;
+      out << YAML::EndMap;
+    }
+    out << YAML::EndSeq << YAML::EndMap;
+    std::cout << out.c_str() << std::endl;
   }
 
   // Whether the flag `name` ("--cutoff") was given.
@@ -214,5 +261,17 @@ class OptionFlags {
   std::shared_ptr<std::vector<GivenValue>> given_;
   std::shared_ptr<std::string> config_;
 };
+
+inline void AddOptionSchemaFlag(CLI::App* app, const std::string& group) {
+  app->add_flag_callback(
+         "--options-schema",
+         [app] {
+           OptionFlags::PrintOptionSchema(*app, [](OptionVisitor&) {});
+           throw CLI::Success();
+         },
+         "Print this command's command-line flags as YAML, and exit (read by legtrack-run)")
+      ->trigger_on_parse()
+      ->group(group);
+}
 
 }  // namespace legtrack

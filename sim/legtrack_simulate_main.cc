@@ -33,6 +33,7 @@ int Run(int argc, char** argv) {
   app.add_option("--out", out, "Session folder to write")->required();
   app.add_flag("--overwrite", overwrite, "Replace an existing session folder");
   app.add_flag("--quiet", quiet, "Only warnings and errors");
+  AddOptionSchemaFlag(&app);
   if (const auto code = ParseCommandLine(app, argc, argv)) return *code;
   SetLogQuiet(quiet);
   if (scenario_path.empty() && preset.empty()) ThrowInputError("command line", "give --scenario FILE or --preset NAME");

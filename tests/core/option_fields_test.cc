@@ -1,9 +1,11 @@
 // Declared option fields: one list serves the YAML reader, the YAML writer and the command line.
 #include <gmock/gmock.h>
+#include <map>
 #include <gtest/gtest.h>
 
 #include "core/option_cli.h"
 #include "core/option_fields.h"
+#include "core/option_schema.h"
 #include "core/option_yaml.h"
 #include "core/yaml_io.h"
 #include "tests/option_flags.h"
@@ -192,6 +194,83 @@ TEST(OptionFields, WasGivenTellsWhichFlagsTheCommandLineHeld) {
   app.parse(args);
   EXPECT_TRUE(flags.WasGiven("--count"));
   EXPECT_FALSE(flags.WasGiven("--factor"));
+}
+
+// The schema a tool prints with --options-schema stands in for its options struct: read through the
+// same reader, a document gives the same values (written back the same) and the same errors.
+SchemaOptions ToySchema() {
+  ToyOptions defaults;
+  YAML::Emitter out;
+  EmitOptionSchema(out, [&](OptionVisitor& visit) { VisitFields(defaults, visit); });
+  return SchemaOptions::FromSchema(YAML::Load(out.c_str()), "toy --options-schema");
+}
+
+std::string SchemaToYaml(SchemaOptions& schema) {
+  YAML::Emitter out;
+  out << YAML::BeginMap;
+  EmitOptionFields(out, [&](OptionVisitor& visit) { schema.Visit(visit); });
+  out << YAML::EndMap;
+  return out.c_str();
+}
+
+std::string SchemaErrorOf(const std::string& text) {
+  SchemaOptions schema = ToySchema();
+  return ErrorOf([&] {
+    ReadOptionFields(YamlFile::Parse(text, "toy.yaml").RootMap(), [&](OptionVisitor& visit) { schema.Visit(visit); });
+  });
+}
+
+TEST(OptionSchema, StandsInForTheOptionsStructInReadingAndWriting) {
+  SchemaOptions defaults = ToySchema();
+  EXPECT_EQ(SchemaToYaml(defaults), ToYaml(ToyOptions{}));
+  const std::string text =
+      "count: 11\nscale: 0.1\nverbose: true\nlabel: \"run: 2\"\nseed: 123456789012345\nshape: square\n"
+      "centre: [0, -2.5, 1]\nfilter:\n  joints: [hip, ankle]\nhidden: 9\n";
+  SchemaOptions schema = ToySchema();
+  ReadOptionFields(YamlFile::Parse(text, "toy.yaml").RootMap(), [&](OptionVisitor& visit) { schema.Visit(visit); });
+  EXPECT_EQ(SchemaToYaml(schema), ToYaml(FromYaml(text)));
+  EXPECT_EQ(ToySchema().PathKeys(), std::vector<std::string>{});
+}
+
+TEST(OptionSchema, GivesTheStructsErrorsAtTheSamePlaces) {
+  for (const std::string text : {"count: 4\nfilter:\n  cutof_hz: 3\n", "count: many\n", "centre: [1, 2]\n",
+                                 "seed: -1\n", "verbose: perhaps\n"}) {
+    EXPECT_EQ(SchemaErrorOf(text), ErrorOf([&] { FromYaml(text); })) << text;
+  }
+  const std::string choice = SchemaErrorOf("count: 2\nshape: oval\n");
+  EXPECT_EQ(choice, ErrorOf([] { FromYaml("count: 2\nshape: oval\n"); }));
+  EXPECT_THAT(choice, HasSubstr("toy.yaml:2:1 (key 'shape')"));
+  EXPECT_THAT(choice, HasSubstr("unknown shape 'oval'"));
+  EXPECT_THAT(choice, HasSubstr("round, square"));
+}
+
+TEST(OptionSchema, TheFlagPrintsTheFieldsAndEveryCommandLineOption) {
+  ToyOptions base;
+  CLI::App app{"toy"};
+  std::vector<std::string> inputs;
+  app.add_option("inputs", inputs, "Input files");
+  app.add_option("--session", inputs, "A folder");
+  OptionFlags flags(&app, base);
+  testing::internal::CaptureStdout();
+  const std::vector<std::string> args = {"--options-schema"};
+  try {
+    std::vector<std::string> reversed(args.rbegin(), args.rend());
+    app.parse(reversed);
+    ADD_FAILURE() << "--options-schema did not end the parse";
+  } catch (const CLI::Success&) {
+  }
+  const YAML::Node doc = YAML::Load(testing::internal::GetCapturedStdout());
+  EXPECT_EQ(doc["legtrack_options_schema"].as<int>(), 1);
+  SchemaOptions schema = SchemaOptions::FromSchema(doc["options"], "toy");
+  EXPECT_EQ(SchemaToYaml(schema), ToYaml(base));
+  std::map<std::string, int> values;
+  for (const YAML::Node& f : doc["flags"]) values[f["name"].as<std::string>()] = f["values"].as<int>();
+  EXPECT_EQ(values.at("inputs"), -1);
+  EXPECT_EQ(values.at("--session"), -1);
+  EXPECT_EQ(values.at("--count"), 1);
+  EXPECT_EQ(values.at("--verbose"), 0);
+  EXPECT_EQ(values.at("--config"), 1);
+  EXPECT_EQ(values.count("--options-schema"), 0u);
 }
 
 }  // namespace

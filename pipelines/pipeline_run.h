@@ -1,0 +1,60 @@
+// Running a planned pipeline (pipelines/pipeline.h) in a run folder: each stage instance in its own
+// folder RUN/<stage>/, skipped when its hash (the program's version, its command line, its resolved
+// options and its inputs' contents, a stage's output by that stage's hash) equals the one its
+// folder's stamp (stage.yaml, written last, only on success) records; otherwise rerun, and with it
+// everything downstream. A stage folder without a stamp (a failed or killed run) is never trusted:
+// the next run replaces it. RUN/run.yaml says what the last invocation did.
+#pragma once
+
+#include <filesystem>
+#include <string>
+#include <vector>
+
+#include "pipelines/pipeline.h"
+
+namespace legtrack {
+
+struct RunOptions {
+  std::filesystem::path run_dir;   // required
+  std::filesystem::path bin;       // the stage programs (and legtrack-report)
+  int jobs = 1;                    // stages run at once (each program's threads are split among them)
+  std::vector<std::string> only;   // run just these stages (forced); those they read must have run
+  std::vector<std::string> from;   // run these and everything downstream (forced), keep the rest
+  bool force = false;              // rerun every selected stage even when unchanged
+  bool dry_run = false;            // say what would run and why, run nothing
+  bool report = true;              // write RUN/report/index.html at the end (legtrack-report)
+  bool progress = true;            // a status line on a terminal (never in a log)
+};
+
+struct StageOutcome {
+  std::string stage;
+  std::string tool;
+  std::string status;  // "ran", "skipped", "failed", "not run", "would run", "would skip"
+  std::string reason;
+  double seconds = 0;
+};
+
+struct RunSummary {
+  std::vector<StageOutcome> stages;
+  bool failed = false;
+  std::string failure;           // the failed stage's message
+  std::filesystem::path report;  // empty when none was written
+  double seconds = 0;
+
+  int Count(const std::string& status) const;
+  std::string Table() const;
+  std::string BriefReport() const;
+};
+
+// The stage's hash and the reason it would run ("" when unchanged), against its folder's stamp.
+struct StageDecision {
+  std::string hash;
+  std::string reason;
+};
+
+// Runs (or with dry_run, plans) the pipeline. InputError before anything runs for a run folder that
+// is not one, a selection naming no stage, or a stage whose inputs have not been made; a stage that
+// fails ends the run (the others running finish) with RunSummary::failed.
+RunSummary RunPipeline(const Pipeline& pipeline, const RunOptions& options);
+
+}  // namespace legtrack

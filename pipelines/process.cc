@@ -1,0 +1,170 @@
+#include "pipelines/process.h"
+
+#include <fcntl.h>
+#include <signal.h>
+#include <spawn.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <cerrno>
+#include <cstring>
+#include <atomic>
+#include <csignal>
+
+#include "core/atomic_file.h"
+#include "core/error.h"
+
+extern char** environ;
+
+namespace legtrack {
+
+namespace {
+
+// The children StartProcess started and nobody waited for yet; lock-free, for the signal handler.
+constexpr int kMaxChildren = 64;
+std::atomic<pid_t> children[kMaxChildren];
+
+void Remember(pid_t pid) {
+  for (auto& slot : children) {
+    pid_t empty = 0;
+    if (slot.compare_exchange_strong(empty, pid)) return;
+  }
+}
+
+void Forget(pid_t pid) {
+  for (auto& slot : children) {
+    pid_t expected = pid;
+    if (slot.compare_exchange_strong(expected, 0)) return;
+  }
+}
+
+extern "C" void PassOn(int signal) {
+  for (auto& slot : children) {
+    const pid_t pid = slot.load();
+    if (pid > 0) kill(pid, signal);
+  }
+  std::signal(signal, SIG_DFL);
+  raise(signal);
+}
+
+// The environment of this process with `env` set over it.
+std::vector<std::string> Environment(const std::map<std::string, std::string>& env) {
+  std::vector<std::string> out;
+  for (char** e = environ; *e != nullptr; ++e) {
+    const std::string entry(*e);
+    const std::string key = entry.substr(0, entry.find('='));
+    if (env.count(key) == 0) out.push_back(entry);
+  }
+  for (const auto& [key, value] : env) out.push_back(key + "=" + value);
+  return out;
+}
+
+std::vector<char*> Pointers(std::vector<std::string>& strings) {
+  std::vector<char*> out;
+  for (std::string& s : strings) out.push_back(s.data());
+  out.push_back(nullptr);
+  return out;
+}
+
+pid_t Spawn(const std::vector<std::string>& argv, posix_spawn_file_actions_t* actions,
+            const std::map<std::string, std::string>& env) {
+  std::vector<std::string> args = argv;
+  std::vector<std::string> environment = Environment(env);
+  std::vector<char*> arg_pointers = Pointers(args);
+  std::vector<char*> env_pointers = Pointers(environment);
+  pid_t pid = -1;
+  const int rc = posix_spawn(&pid, argv.at(0).c_str(), actions, nullptr, arg_pointers.data(), env_pointers.data());
+  if (rc != 0) {
+    ThrowInputError(argv.at(0), std::string("cannot start the program: ") + std::strerror(rc),
+                    "Build the project (make build), or give the programs' folder with --bin");
+  }
+  return pid;
+}
+
+int ExitCodeOf(int status) {
+  if (WIFEXITED(status)) return WEXITSTATUS(status);
+  if (WIFSIGNALED(status)) return 128 + WTERMSIG(status);
+  return 1;
+}
+
+}  // namespace
+
+ChildProcess StartProcess(const std::vector<std::string>& argv, const std::filesystem::path& log,
+                          const std::map<std::string, std::string>& env) {
+  posix_spawn_file_actions_t actions;
+  posix_spawn_file_actions_init(&actions);
+  posix_spawn_file_actions_addopen(&actions, STDIN_FILENO, "/dev/null", O_RDONLY, 0);
+  posix_spawn_file_actions_addopen(&actions, STDOUT_FILENO, log.c_str(), O_WRONLY | O_CREAT | O_APPEND, 0644);
+  posix_spawn_file_actions_adddup2(&actions, STDOUT_FILENO, STDERR_FILENO);
+  ChildProcess child;
+  try {
+    child.pid = Spawn(argv, &actions, env);
+  } catch (...) {
+    posix_spawn_file_actions_destroy(&actions);
+    throw;
+  }
+  posix_spawn_file_actions_destroy(&actions);
+  Remember(child.pid);
+  return child;
+}
+
+pid_t WaitForAnyChild(int* exit_code) {
+  int status = 0;
+  pid_t pid;
+  do {
+    pid = waitpid(-1, &status, 0);
+  } while (pid < 0 && errno == EINTR);
+  if (pid < 0) return -1;
+  *exit_code = ExitCodeOf(status);
+  Forget(pid);
+  return pid;
+}
+
+std::string RunAndCapture(const std::vector<std::string>& argv, int* exit_code, std::string* stderr_text) {
+  char out_template[] = "/tmp/legtrack-run-out-XXXXXX";
+  char err_template[] = "/tmp/legtrack-run-err-XXXXXX";
+  const int out_fd = mkstemp(out_template);
+  const int err_fd = mkstemp(err_template);
+  LEGTRACK_CHECK(out_fd >= 0 && err_fd >= 0) << "cannot make a temporary file in /tmp";
+  posix_spawn_file_actions_t actions;
+  posix_spawn_file_actions_init(&actions);
+  posix_spawn_file_actions_addopen(&actions, STDIN_FILENO, "/dev/null", O_RDONLY, 0);
+  posix_spawn_file_actions_adddup2(&actions, out_fd, STDOUT_FILENO);
+  posix_spawn_file_actions_adddup2(&actions, err_fd, STDERR_FILENO);
+  pid_t pid = -1;
+  try {
+    pid = Spawn(argv, &actions, {});
+  } catch (...) {
+    posix_spawn_file_actions_destroy(&actions);
+    close(out_fd);
+    close(err_fd);
+    unlink(out_template);
+    unlink(err_template);
+    throw;
+  }
+  posix_spawn_file_actions_destroy(&actions);
+  int status = 0;
+  while (waitpid(pid, &status, 0) < 0 && errno == EINTR) {
+  }
+  *exit_code = ExitCodeOf(status);
+  close(out_fd);
+  close(err_fd);
+  std::string out = ReadFileToString(out_template);
+  if (stderr_text != nullptr) *stderr_text = ReadFileToString(err_template);
+  unlink(out_template);
+  unlink(err_template);
+  return out;
+}
+
+bool AChildHasEnded() {
+  siginfo_t info{};
+  if (waitid(P_ALL, 0, &info, WEXITED | WNOHANG | WNOWAIT) != 0) return true;  // none left: do not wait
+  return info.si_pid != 0;
+}
+
+void ForwardTerminationToChildren() {
+  std::signal(SIGINT, PassOn);
+  std::signal(SIGTERM, PassOn);
+}
+
+}  // namespace legtrack

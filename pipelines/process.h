@@ -1,0 +1,39 @@
+// Child processes for the pipeline runner: a stage executable started with its output going to a
+// log file, waited for, or run to completion with its output captured. POSIX (posix_spawn): no
+// Debian library the project uses (Boost.Process is not among them) does this more simply.
+#pragma once
+
+#include <sys/types.h>
+
+#include <filesystem>
+#include <map>
+#include <string>
+#include <vector>
+
+namespace legtrack {
+
+struct ChildProcess {
+  pid_t pid = -1;
+};
+
+// Starts argv[0] (a path) with `argv`, stdin from /dev/null, stdout and stderr appended to `log`,
+// `env` added to this process's environment. InputError naming the program if it cannot start.
+ChildProcess StartProcess(const std::vector<std::string>& argv, const std::filesystem::path& log,
+                          const std::map<std::string, std::string>& env = {});
+
+// Waits for any started child; returns its pid and sets `exit_code` (128 + the signal for a child
+// killed by one). -1 when there are no children.
+pid_t WaitForAnyChild(int* exit_code);
+
+// Runs argv to completion and returns its standard output; `exit_code` set (stderr discarded into
+// `stderr_text` when given).
+std::string RunAndCapture(const std::vector<std::string>& argv, int* exit_code, std::string* stderr_text = nullptr);
+
+// Whether a started child has ended (WaitForAnyChild then returns at once).
+bool AChildHasEnded();
+
+// SIGINT and SIGTERM sent to this process are passed on to the children StartProcess started, and
+// then end this process as they would have.
+void ForwardTerminationToChildren();
+
+}  // namespace legtrack
