@@ -107,8 +107,9 @@ test-asan: deps
 	cmake --build $(ASAN_DIR) -j $(JOBS)
 	cd $(ASAN_DIR) && ASAN_OPTIONS=detect_leaks=1 UBSAN_OPTIONS=print_stacktrace=1 ctest --output-on-failure -j $(JOBS) -LE '^(heavy|real_data)$$' -E '$(ASAN_EXCLUDE)'
 
+# The demo pipeline (pipelines/demo.yaml) into $(OUT); run again, it reruns only what changed.
 demo: build
-	./scripts/demo.sh $(BUILD_DIR)/bin $(OUT)
+	$(BUILD_DIR)/bin/legtrack-run pipelines/demo.yaml --out $(OUT)
 
 bench: build
 	./scripts/bench.sh $(BUILD_DIR)/bin

@@ -1,7 +1,9 @@
 # The demo pipeline (`make demo`, or `legtrack-run pipelines/demo.yaml --out out/demo`): a simulated
 # lab session made from the built-in motions, no external files, from calibration to the report.
 #
-#   subject ─► training.walk1..3 ─► prior ─► prior_info, prior_eval
+#   subject ─► motion.walking, motion.jumping_jack (the subject posed; pictures)
+#           ─► training.walk1..3 ─► prior ─► prior_info, prior_eval.walking, prior_eval.jumping_jack
+#   generic (a generic model), target (a printable calibration cube)
 #   session (simulate) ─► calibration ─► calibration_compare
 #                      ─► convert (its marker trials: angles, a prior of the session's own walk)
 #                      ─► fit (the first pose from the first frame's images; the model from the
@@ -21,6 +23,10 @@ sets:
     walk1: {seed: 11, speed: 1.2}
     walk2: {seed: 12, speed: 1.3}
     walk3: {seed: 13, speed: 1.4}
+  # Two built-in motions: the subject posed through them, and the walking prior's density of each.
+  motions:
+    walking: {cycles: 2}
+    jumping_jack: {cycles: 2}
   # The two tracked runs, with the walking prior and without it (the paper's failure case).
   runs:
     prior: {}
@@ -30,6 +36,15 @@ stages:
   subject:
     tool: model measured
     flags: {height: 1.68, mass: 61}
+
+  generic:
+    tool: model generic
+
+  motion:
+    tool: model pose
+    foreach: motions
+    inputs: {model: "${subject}/subject.yaml"}
+    flags: {motion: "${item}", cycles: "${item.cycles}", every: 4}
 
   training:
     tool: model pose
@@ -47,7 +62,12 @@ stages:
 
   prior_eval:
     tool: prior eval
-    inputs: {args: ["${prior}/prior.yaml", "${session}/truth/angles.csv"]}
+    foreach: motions
+    inputs: {args: ["${prior}/prior.yaml", "${motion}/angles.csv"]}
+
+  target:
+    tool: calibrate make-target cube
+    flags: {edge: 0.5, tags-per-face: 2}
 
   session:
     tool: simulate

@@ -11,6 +11,7 @@
 #include "core/cli.h"
 #include "core/log.h"
 #include "core/option_cli.h"
+#include "core/text.h"
 #include "pipelines/pipeline.h"
 #include "pipelines/pipeline_run.h"
 #include "pipelines/process.h"
@@ -56,6 +57,12 @@ int Run(int argc, char** argv) {
   options.run_dir = out.empty() ? std::filesystem::path("runs") / pipeline.name : std::filesystem::path(out);
   ForwardTerminationToChildren();
   const RunSummary summary = RunPipeline(pipeline, options);
+  for (const StageOutcome& o : summary.stages) {
+    if (!o.command.empty()) std::cout << o.stage << ": " << o.command << "\n";
+  }
+  if (!summary.stale.empty()) {
+    LogWarning("stage folders of stages the pipeline no longer has, left as they are: " + Join(summary.stale, ", "));
+  }
   std::cout << "\n" << summary.Table();
   std::cout << pipeline.name << ": " << summary.BriefReport() << "\n";
   if (summary.failed) {

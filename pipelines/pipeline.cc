@@ -120,6 +120,10 @@ class PipelineReader {
     const YamlMap root = doc.RootMap();
     name_ = std::make_shared<const std::string>(file_.string());
     pipeline_.file = file_;
+    // Unknown keys first, before a required one is missed: a misspelt "stage:" says so.
+    for (const char* key : {"legtrack_pipeline", "name", "description", "sets", "stages"}) root.Has(key);
+    problems_.Try([&] { root.Finish(); });
+    problems_.ThrowIfAny(file_.string());
     ReadHeader(root);
     ReadSets(root);
     ReadStages(root);

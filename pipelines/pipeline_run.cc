@@ -166,6 +166,7 @@ class Runner {
     Select();
     Decide();
     RunSummary summary;
+    summary.stale = StaleFolders();
     if (options_.dry_run) {
       for (const PlannedStage& s : pipeline_.stages) summary.stages.push_back(DryOutcome(s));
       return summary;
@@ -194,6 +195,18 @@ class Runner {
       ThrowInputError(run_dir_.string(), "the folder holds files legtrack-run did not make",
                       "Give an empty or new folder with --out (legtrack-run never deletes what it did not make)");
     }
+  }
+
+  // Stage folders (with a stamp) of stages the pipeline no longer has: kept, and named.
+  std::vector<std::string> StaleFolders() const {
+    std::vector<std::string> stale;
+    if (!fs::is_directory(run_dir_)) return stale;
+    for (const auto& e : fs::directory_iterator(run_dir_)) {
+      const std::string name = e.path().filename().string();
+      if (e.is_directory() && fs::exists(e.path() / "stage.yaml") && pipeline_.Find(name) == nullptr) stale.push_back(name);
+    }
+    std::sort(stale.begin(), stale.end());
+    return stale;
   }
 
   void Lock() {
@@ -312,6 +325,9 @@ class Runner {
     } else {
       o.status = "would run";
       o.reason = reason_.at(s.name);
+      for (const std::string& a : Command(s, run_dir_ / kWorkFolder / s.name)) {
+        o.command += (o.command.empty() ? "" : " ") + (a.find(' ') == std::string::npos ? a : "'" + a + "'");
+      }
     }
     return o;
   }

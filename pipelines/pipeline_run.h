@@ -32,6 +32,7 @@ struct StageOutcome {
   std::string status;  // "ran", "skipped", "failed", "not run", "would run", "would skip"
   std::string reason;
   double seconds = 0;
+  std::string command;  // with dry_run, of a stage that would run: its command line
 };
 
 struct RunSummary {
@@ -40,6 +41,7 @@ struct RunSummary {
   std::string failure;           // the failed stage's message
   std::filesystem::path report;  // empty when none was written
   double seconds = 0;
+  std::vector<std::string> stale;  // stage folders in the run folder no stage of the pipeline names
 
   int Count(const std::string& status) const;
   std::string Table() const;

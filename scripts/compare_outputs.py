@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""Compares two output trees file by file, e.g. two runs of the demo (scripts/demo.sh).
+"""Compares two output trees file by file, e.g. two runs of the demo (legtrack-run pipelines/demo.yaml).
 
 Usage: compare_outputs.py A B [--show N] [--tolerance GLOB=REL]...
 
@@ -14,11 +14,15 @@ The trees must hold the same files. A file is the same when its bytes are equal,
   - PNG: when the decoded pixels (size, bit depth, colour type, palette and pixel rows) are equal,
     whatever the compression, filters or ancillary chunks (8- and 16-bit, not interlaced; an
     interlaced PNG is compared by its bytes only).
-Default tolerance: the camera calibration's outputs (calibration/*.yaml: rig, report, comparison)
+Default tolerance: the camera calibration's outputs (calibration/*.yaml: rig, report; calibration_compare/*.yaml)
 within 1e-8. Two runs of the same build differ there by up to 4e-9 (the initial RMS) and 1e-10
 (the calibrated values): the calibration solves on every core, and its sums add in thread order
 (with one thread two runs are byte-identical). Every other file of the demo is byte-identical
 from run to run. --tolerance replaces the default (GLOB=0: exact).
+
+A pipeline run folder's bookkeeping (a tree holding .legtrack-run) is left out: its runner's own folder (.legtrack-run: locks and
+cached hashes), run.yaml (what the last invocation did, and when), the report (report/) and the stage
+logs (log.txt: timings); each stage's stamp (stage.yaml) is compared like any file.
 
 Prints each difference (the first differing line of a text file) and a summary; exits 0 when the
 trees are the same, 1 when they differ, 2 on bad arguments.
@@ -40,16 +44,23 @@ DURATION = re.compile(r"^(\s*(- )?(seconds|duration_s|elapsed|elapsed_s|wall_tim
 RATE = re.compile(r"\b\d+(\.\d+)? (frames|samples|iterations|images)/s\b")
 NUMBER = re.compile(r"[-+]?(?:\d+\.\d*|\.\d+|\d+)(?:[eE][-+]?\d+)?")
 ABSOLUTE_TOLERANCE = 1e-12
-DEFAULT_TOLERANCES = [("calibration/*.yaml", 1e-8)]
+DEFAULT_TOLERANCES = [("calibration/*.yaml", 1e-8), ("calibration_compare/*.yaml", 1e-8)]
 PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
 
 
 def list_files(root):
     """Relative paths of every file below root, sorted."""
     found = []
+    run_folder = os.path.isdir(os.path.join(root, ".legtrack-run"))
     for folder, dirs, files in os.walk(root):
+        top = os.path.normpath(folder) == os.path.normpath(root)
+        if run_folder and top:
+            dirs[:] = [d for d in dirs if d not in (".legtrack-run", "report")]
         dirs.sort()
+        stage_folder = run_folder and "stage.yaml" in files
         for name in files:
+            if (stage_folder and name == "log.txt") or (run_folder and top and name == "run.yaml"):
+                continue
             found.append(os.path.relpath(os.path.join(folder, name), root))
     return sorted(found)
 

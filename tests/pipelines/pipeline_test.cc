@@ -1,0 +1,309 @@
+// legtrack-run on small pipelines of the quick stage programs (models, posed motions, a prior): what
+// reruns after a change and why, an untouched rerun, a killed run resumed, a failed stage, the
+// selection flags, and every malformed-file case with its place in the file.
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+#include <signal.h>
+#include <sys/wait.h>
+#include <yaml-cpp/yaml.h>
+
+#include <chrono>
+#include <filesystem>
+#include <map>
+#include <string>
+#include <thread>
+
+#include "tests/test_util.h"
+
+namespace legtrack {
+namespace {
+
+namespace fs = std::filesystem;
+using ::testing::HasSubstr;
+
+// The stages: a subject and a generic model, one posed walk per item of `walks`, a prior from both
+// walks, and the prior's density of walk a and of a file from outside the run.
+std::string SmallPipeline(const std::string& sigma_rule = "max_nearest_neighbor", int seed_b = 2) {
+  return "legtrack_pipeline: 1\n"
+         "name: small\n"
+         "sets:\n"
+         "  walks:\n"
+         "    a: {seed: 1}\n"
+         "    b: {seed: " + std::to_string(seed_b) + "}\n"
+         "stages:\n"
+         "  subject: {tool: model measured, flags: {height: 1.7, mass: 65}}\n"
+         "  generic: {tool: model generic}\n"
+         "  walk:\n"
+         "    tool: model pose\n"
+         "    foreach: walks\n"
+         "    inputs: {model: \"${subject}/subject.yaml\"}\n"
+         "    flags: {motion: walking, cycles: 1, seed: \"${item.seed}\", every: 1000, no-picture: true}\n"
+         "  prior:\n"
+         "    tool: prior build\n"
+         "    inputs: {args: [\"${walk}/angles.csv\"]}\n"
+         "    options: {sigma_rule: " + sigma_rule + "}\n"
+         "  score:\n"
+         "    tool: prior eval\n"
+         "    inputs: {args: [\"${prior}/prior.yaml\", \"${walk.a}/angles.csv\"]}\n"
+         "  score_outside:\n"
+         "    tool: prior eval\n"
+         "    inputs: {args: [\"${prior}/prior.yaml\", outside.csv]}\n";
+}
+
+struct RunResult {
+  int exit_code = 0;
+  std::string stderr_text;
+  std::string stdout_text;
+  std::map<std::string, std::pair<std::string, std::string>> stages;  // status, reason (run.yaml)
+};
+
+class PipelineRun : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    dir_ = test::TempDir("pipeline");
+    run_ = dir_ / "run";
+    Write(SmallPipeline());
+  }
+
+  void Write(const std::string& text) { test::WriteBytes(dir_ / "p.yaml", text); }
+
+  static std::string Bin() {
+    const char* bin = std::getenv("LEGTRACK_BIN");
+    return fs::absolute(bin ? fs::path(bin) : fs::path("bin")).string();
+  }
+
+  RunResult Run(const std::string& flags = "") {
+    RunResult r;
+    const fs::path err = dir_ / "stderr.txt", out = dir_ / "stdout.txt";
+    r.exit_code = test::RunTool("legtrack-run", (dir_ / "p.yaml").string() + " --out " + run_.string() +
+                                                    " --no-report --bin " + Bin() + " " + flags + " >" + out.string(),
+                                err);
+    r.stderr_text = test::ReadBytes(err);
+    r.stdout_text = test::ReadBytes(out);
+    if (fs::exists(run_ / "run.yaml") && r.stdout_text.find("would run") == std::string::npos) {
+      for (const YAML::Node& s : YAML::LoadFile((run_ / "run.yaml").string())["stages"]) {
+        r.stages[s["stage"].as<std::string>()] = {s["status"].as<std::string>(), s["reason"].as<std::string>()};
+      }
+    }
+    return r;
+  }
+
+  // The stages with `status` in the last run.yaml.
+  static std::vector<std::string> With(const RunResult& r, const std::string& status) {
+    std::vector<std::string> out;
+    for (const auto& [name, s] : r.stages) {
+      if (s.first == status) out.push_back(name);
+    }
+    return out;
+  }
+
+  fs::path dir_, run_;
+};
+
+using Names = std::vector<std::string>;
+
+// The line of `text` that starts with `start`.
+std::string LineOf(const std::string& text, const std::string& start) {
+  const size_t at = text.find("\n" + start);
+  if (at == std::string::npos) return "";
+  return text.substr(at + 1, text.find('\n', at + 1) - at - 1);
+}
+
+TEST_F(PipelineRun, AnUntouchedRerunRunsNothingAndAChangeRerunsExactlyWhatDependsOnIt) {
+  test::WriteBytes(dir_ / "outside.csv", "");
+  // A walk's angles as the outside file (its columns are what the prior reads).
+  RunResult first = Run();
+  ASSERT_EQ(first.exit_code, 1) << first.stderr_text;  // outside.csv is empty: that stage fails
+  EXPECT_THAT(first.stderr_text, HasSubstr("stage score_outside (legtrack-prior eval) failed"));
+  EXPECT_EQ(first.stages.at("score_outside").first, "failed");
+  fs::copy_file(run_ / "walk.a" / "angles.csv", dir_ / "outside.csv", fs::copy_options::overwrite_existing);
+
+  // Fixed: only the failed stage runs again.
+  RunResult fixed = Run();
+  ASSERT_EQ(fixed.exit_code, 0) << fixed.stderr_text;
+  EXPECT_EQ(With(fixed, "ran"), Names{"score_outside"});
+  EXPECT_EQ(fixed.stages.at("score_outside").second, "no earlier run");
+  for (const std::string s : {"subject", "generic", "walk.a", "walk.b", "prior", "score", "score_outside"}) {
+    const YAML::Node stamp = YAML::LoadFile((run_ / s / "stage.yaml").string());
+    EXPECT_EQ(stamp["stage"].as<std::string>(), s);
+    EXPECT_EQ(stamp["hash"].as<std::string>().size(), 64u);
+    EXPECT_TRUE(fs::exists(run_ / s / "log.txt")) << s;
+  }
+  EXPECT_TRUE(fs::exists(run_ / "prior" / "prior.yaml"));
+  EXPECT_TRUE(fs::exists(run_ / "score" / "eval.csv"));
+
+  // Untouched: nothing runs.
+  RunResult again = Run();
+  ASSERT_EQ(again.exit_code, 0) << again.stderr_text;
+  EXPECT_EQ(With(again, "ran"), Names{});
+  EXPECT_EQ(With(again, "skipped").size(), 7u);
+
+  // An option of the prior: the prior and the two scores rerun, and say why.
+  Write(SmallPipeline("silverman"));
+  RunResult options = Run();
+  ASSERT_EQ(options.exit_code, 0) << options.stderr_text;
+  EXPECT_EQ(With(options, "ran"), (Names{"prior", "score", "score_outside"}));
+  EXPECT_EQ(options.stages.at("prior").second, "its options changed");
+  EXPECT_EQ(options.stages.at("score").second, "its input from prior changed");
+  EXPECT_THAT(test::ReadBytes(run_ / "prior" / "options.yaml"), HasSubstr("sigma_rule: silverman"));
+
+  // A flag of one item: that walk, the prior and the scores; walk a is kept.
+  Write(SmallPipeline("silverman", 3));
+  RunResult item = Run();
+  ASSERT_EQ(item.exit_code, 0) << item.stderr_text;
+  EXPECT_EQ(With(item, "ran"), (Names{"prior", "score", "score_outside", "walk.b"}));
+  EXPECT_EQ(item.stages.at("walk.b").second, "its command line changed");
+
+  // A file from outside the run, changed: only the stage reading it.
+  test::WriteBytes(dir_ / "outside.csv", test::ReadBytes(run_ / "walk.b" / "angles.csv"));
+  RunResult outside = Run();
+  ASSERT_EQ(outside.exit_code, 0) << outside.stderr_text;
+  EXPECT_EQ(With(outside, "ran"), Names{"score_outside"});
+  EXPECT_THAT(outside.stages.at("score_outside").second, HasSubstr("outside.csv changed"));
+
+  // --dry-run says the same without running; --only and --from force their stages.
+  test::WriteBytes(dir_ / "outside.csv", test::ReadBytes(run_ / "walk.a" / "angles.csv"));
+  RunResult dry = Run("--dry-run");
+  ASSERT_EQ(dry.exit_code, 0) << dry.stderr_text;
+  EXPECT_THAT(LineOf(dry.stdout_text, "score_outside "), HasSubstr("would run"));
+  EXPECT_THAT(LineOf(dry.stdout_text, "score_outside "), HasSubstr("outside.csv changed"));
+  EXPECT_THAT(LineOf(dry.stdout_text, "prior "), HasSubstr("would skip"));
+  EXPECT_EQ(test::ReadBytes(run_ / "walk.a" / "angles.csv"), test::ReadBytes(dir_ / "outside.csv"));
+  RunResult only = Run("--only walk");
+  ASSERT_EQ(only.exit_code, 0) << only.stderr_text;
+  EXPECT_EQ(With(only, "ran"), (Names{"walk.a", "walk.b"}));
+  EXPECT_EQ(only.stages.at("walk.a").second, "--only");
+  EXPECT_EQ(only.stages.at("score_outside").first, "not run");  // changed, but not selected
+  RunResult from = Run("--from prior");
+  ASSERT_EQ(from.exit_code, 0) << from.stderr_text;
+  EXPECT_EQ(With(from, "ran"), (Names{"prior", "score", "score_outside"}));
+  EXPECT_EQ(With(from, "not run"), (Names{"generic", "subject", "walk.a", "walk.b"}));
+}
+
+TEST_F(PipelineRun, ParallelStagesGiveWhatOneAtATimeGives) {
+  test::WriteBytes(dir_ / "outside.csv", "");
+  Write(SmallPipeline().substr(0, SmallPipeline().find("  score_outside:")));
+  ASSERT_EQ(Run("--jobs 2").exit_code, 0);
+  std::map<std::string, std::string> parallel;
+  for (const std::string s : {"subject", "generic", "walk.a", "walk.b", "prior", "score"}) {
+    parallel[s] = YAML::LoadFile((run_ / s / "stage.yaml").string())["hash"].as<std::string>();
+  }
+  const std::string parallel_eval = test::ReadBytes(run_ / "score" / "eval.csv");
+  fs::remove_all(run_);
+  ASSERT_EQ(Run("--jobs 1").exit_code, 0);
+  for (const auto& [s, hash] : parallel) {
+    EXPECT_EQ(YAML::LoadFile((run_ / s / "stage.yaml").string())["hash"].as<std::string>(), hash) << s;
+  }
+  EXPECT_EQ(test::ReadBytes(run_ / "score" / "eval.csv"), parallel_eval);
+}
+
+// The runner and its stage killed together (SIGKILL to the process group) while a long stage runs:
+// that stage's folder has no stamp, and the next run reruns it (and what follows), keeps the rest.
+TEST_F(PipelineRun, AKilledRunResumesWithTheStageItWasIn) {
+  Write("legtrack_pipeline: 1\nname: long\nstages:\n"
+        "  subject: {tool: model measured, flags: {height: 1.7, mass: 65}}\n"
+        "  long_walk:\n"
+        "    tool: model pose\n"
+        "    inputs: {model: \"${subject}/subject.yaml\"}\n"
+        "    flags: {motion: walking, cycles: 25, every: 1, no-picture: true}\n"
+        "  prior:\n"
+        "    tool: prior build\n"
+        "    inputs: {args: [\"${long_walk}/angles.csv\"]}\n");
+  const fs::path pid_file = dir_ / "pid";
+  const std::string command = "setsid " + Bin() + "/legtrack-run " + (dir_ / "p.yaml").string() + " --out " +
+                              run_.string() + " --no-report --bin " + Bin() + " >" + (dir_ / "killed.txt").string() +
+                              " 2>&1 & echo $! >" + pid_file.string();
+  test::ExpectLabel({"e2e"}, "runs a tool");
+  ASSERT_EQ(std::system(command.c_str()), 0);
+  std::this_thread::sleep_for(std::chrono::milliseconds(50));
+  const pid_t pid = std::stoi(test::ReadBytes(pid_file));
+  const auto start = std::chrono::steady_clock::now();
+  // The runner's log of the stage appears when it starts (the program writes into long_walk.partial).
+  while (!fs::exists(run_ / ".legtrack-run" / "long_walk" / "log.txt") &&
+         std::chrono::steady_clock::now() - start < std::chrono::seconds(30)) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(2));
+  }
+  std::this_thread::sleep_for(std::chrono::milliseconds(100));
+  ASSERT_EQ(kill(-pid, SIGKILL), 0) << "the run ended before it could be killed";
+  std::this_thread::sleep_for(std::chrono::milliseconds(300));
+  EXPECT_TRUE(fs::exists(run_ / "subject" / "stage.yaml"));
+  EXPECT_FALSE(fs::exists(run_ / "long_walk" / "stage.yaml"));
+  EXPECT_FALSE(fs::exists(run_ / "prior"));
+
+  const RunResult resumed = Run();
+  ASSERT_EQ(resumed.exit_code, 0) << resumed.stderr_text;
+  EXPECT_EQ(resumed.stages.at("subject").first, "skipped");
+  EXPECT_EQ(resumed.stages.at("long_walk").first, "ran");
+  EXPECT_EQ(resumed.stages.at("long_walk").second, "no earlier run");
+  EXPECT_EQ(resumed.stages.at("prior").first, "ran");
+  EXPECT_TRUE(fs::exists(run_ / "prior" / "prior.yaml"));
+  EXPECT_FALSE(fs::exists(run_ / "long_walk.partial"));
+}
+
+TEST_F(PipelineRun, AFolderItDidNotMakeIsNeverUsedOrDeleted) {
+  test::WriteBytes(dir_ / "outside.csv", "");
+  fs::create_directories(run_);
+  test::WriteBytes(run_ / "mine.txt", "a user's file");
+  const RunResult r = Run();
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_THAT(r.stderr_text, HasSubstr("holds files legtrack-run did not make"));
+  EXPECT_EQ(test::ReadBytes(run_ / "mine.txt"), "a user's file");
+}
+
+// Every kind of mistake in a pipeline file: reported with its place before anything runs, all of a
+// file's problems at once.
+TEST_F(PipelineRun, MalformedPipelinesAreReportedWithTheirPlaceAndNothingRuns) {
+  struct Case {
+    std::string name, text, expected_place, expected;
+  };
+  const std::string head = "legtrack_pipeline: 1\nname: bad\n";
+  const std::string subject = "  subject: {tool: model measured, flags: {height: 1.7, mass: 65}}\n";
+  const std::vector<Case> cases = {
+      {"unknown top key", head + "stage:\n" + subject, "p.yaml:3:1", "unknown key 'stage'"},
+      {"unknown stage key", head + "stages:\n  subject: {tool: model measured, flag: {height: 1.7}}\n", "p.yaml:4:35",
+       "unknown key 'stages.subject.flag'"},
+      {"unknown tool", head + "stages:\n  s: {tool: model fit}\n", "p.yaml:4:7", "unknown tool 'model fit'"},
+      {"wrong type", head + "stages:\n" + subject + "  prior:\n    tool: prior build\n    inputs: {args: [\"${subject}/subject.yaml\"]}\n    options: {fixed_sigma: wide}\n",
+       "p.yaml:8:15", "fixed_sigma"},
+      {"unknown option", head + "stages:\n" + subject + "  prior:\n    tool: prior build\n    options: {sigma: 0.1}\n",
+       "p.yaml:7:15", "unknown key 'stages.prior.options.sigma'"},
+      {"unknown choice", head + "stages:\n" + subject + "  prior:\n    tool: prior build\n    options: {sigma_rule: widest}\n",
+       "p.yaml:7:15", "unknown sigma_rule 'widest'"},
+      {"unknown flag", head + "stages:\n  subject: {tool: model measured, flags: {hieght: 1.7}}\n", "p.yaml:4:43",
+       "legtrack-model measured has no flag --hieght"},
+      {"missing input", head + "stages:\n  prior: {tool: prior build, inputs: {args: [nowhere.csv]}}\n", "p.yaml:4:39",
+       "nowhere.csv (args) does not exist"},
+      {"no such stage", head + "stages:\n  prior: {tool: prior build, inputs: {args: [\"${walks}/angles.csv\"]}}\n",
+       "p.yaml:4:39", "no stage named 'walks' produces it"},
+      {"output no stage writes", head + "stages:\n" + subject + "  prior: {tool: prior build, inputs: {args: [\"${subject}/angles.csv\"]}}\n",
+       "p.yaml:5:39", "stage 'subject' (legtrack-model measured) does not write 'angles.csv'"},
+      {"unknown set", head + "stages:\n  subject: {tool: model measured, foreach: people}\n", "p.yaml:4:35", "no set named 'people'"},
+      {"item without foreach", head + "stages:\n  subject: {tool: model measured, flags: {name: \"${item}\"}}\n", "p.yaml:4:3",
+       "uses ${item} in a stage without `foreach`"},
+      {"the output set by hand", head + "stages:\n" + subject + "  fit: {tool: fit, options: {model: \"${subject}/subject.yaml\", out: x}}\n",
+       "p.yaml:5:64", "legtrack-run sets the output itself"},
+      {"a switch with a value", head + "stages:\n  walk: {tool: model pose, flags: {no-picture: often}}\n", "p.yaml:4:36",
+       "--no-picture is a switch"},
+      {"a cycle", head + "stages:\n  a: {tool: model measured, after: [b]}\n  b: {tool: model measured, after: [a]}\n", "p.yaml:4:3",
+       "wait for each other in a cycle"},
+      {"not a pipeline", "name: x\nstages: {}\n", "p.yaml", "legtrack_pipeline"},
+  };
+  for (const Case& c : cases) {
+    SCOPED_TRACE(c.name);
+    Write(c.text);
+    const RunResult r = Run();
+    EXPECT_EQ(r.exit_code, 2) << r.stderr_text;
+    EXPECT_THAT(r.stderr_text, HasSubstr(c.expected_place));
+    EXPECT_THAT(r.stderr_text, HasSubstr(c.expected));
+    EXPECT_FALSE(fs::exists(run_)) << "the run folder was made";
+  }
+  // Several problems: all of them at once.
+  Write(head + "stages:\n  a: {tool: model measured, flags: {hieght: 1}}\n  b: {tool: prior build, inputs: {args: [no.csv]}}\n");
+  const RunResult both = Run();
+  EXPECT_THAT(both.stderr_text, HasSubstr("2 problems in"));
+  EXPECT_THAT(both.stderr_text, HasSubstr("--hieght"));
+  EXPECT_THAT(both.stderr_text, HasSubstr("no.csv"));
+}
+
+}  // namespace
+}  // namespace legtrack
