@@ -100,6 +100,15 @@ space := $(empty) $(empty)
 # - The bad-input suite (tests/bad_input, 625 tool runs on bad input, small disks and killed runs;
 #   about 3 minutes in Release): not yet timed under the sanitizers, where every tool start costs
 #   more; left out until it is, so that the CI run stays under 30 minutes (`make test` runs it).
+# - The pipeline runner's reruns and parallel runs: each starts the (sanitized) stage programs a dozen
+#   times over; the runner's own code (reading, planning, hashing, stamps, a killed run, every
+#   malformed file) stays sanitized in PipelineRun.MalformedPipelinesAreReportedWithTheirPlaceAndNothingRuns,
+#   PipelineRun.AKilledRunResumesWithTheStageItWasIn and PipelineRun.AFolderItDidNotMakeIsNeverUsedOrDeleted.
+ASAN_SKIP += PipelineRun.AnUntouchedRerunRunsNothingAndAChangeRerunsExactlyWhatDependsOnIt
+ASAN_SKIP += PipelineRun.ParallelStagesGiveWhatOneAtATimeGives
+# - 24 s in Release, mostly Snakemake's own start-up per rule: the --stage path it calls is the runner's
+#   one-stage selection, whose planning and stamps the cases above keep sanitized.
+ASAN_SKIP += PipelineRun.TheSnakemakeExportRunsTheSameStagesWithTheSameHashes
 ASAN_SKIP_PATTERNS += ^(All|Calibrate|Convert|Model|Prior|Simulate)/
 ASAN_EXCLUDE ?= ^($(subst $(space),|,$(subst .,\.,$(strip $(ASAN_SKIP)))))$$|$(subst $(space),|,$(strip $(ASAN_SKIP_PATTERNS)))
 test-asan: deps

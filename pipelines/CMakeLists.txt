@@ -5,6 +5,7 @@ legtrack_add_library(pipeline
     pipeline.cc
     pipeline_run.cc
     process.cc
+    snakemake_export.cc
     stage_tools.cc
   PUBLIC_DEPS legtrack::core
 )

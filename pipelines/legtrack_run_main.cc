@@ -15,6 +15,9 @@
 #include "pipelines/pipeline.h"
 #include "pipelines/pipeline_run.h"
 #include "pipelines/process.h"
+#include "pipelines/snakemake_export.h"
+#include "core/atomic_file.h"
+#include "core/error.h"
 
 namespace legtrack {
 namespace {
@@ -50,11 +53,29 @@ int Run(int argc, char** argv) {
   app.add_flag("--dry-run,-n", options.dry_run, "Print what would run and why; run nothing");
   app.add_flag("--no-report", no_report, "Do not write the report");
   app.add_option("--bin", bin, "Folder of the legtrack programs (default: this program's)");
+  app.add_option("--stage", options.stage,
+                 "Run just this stage instance when it changed (how an exported workflow's rules call legtrack-run)");
+  std::string export_format;
+  app.add_option("--export", export_format,
+                 "Write the pipeline as a workflow for another runner instead of running it: snakemake "
+                 "(RUN_DIR/Snakefile; then snakemake --snakefile RUN_DIR/Snakefile --cores N)")
+      ->check(CLI::IsMember({"snakemake"}));
   if (const auto code = ParseCommandLine(app, argc, argv)) return *code;
   options.report = !no_report;
   options.bin = bin.empty() ? OwnFolder() : std::filesystem::path(bin);
   const Pipeline pipeline = LoadPipeline(pipeline_file, options.bin);
   options.run_dir = out.empty() ? std::filesystem::path("runs") / pipeline.name : std::filesystem::path(out);
+  if (!export_format.empty()) {
+    const std::filesystem::path run = std::filesystem::absolute(options.run_dir).lexically_normal();
+    if (std::filesystem::exists(run) && !std::filesystem::is_empty(run) && !std::filesystem::exists(run / ".legtrack-run")) {
+      ThrowInputError(run.string(), "the folder holds files legtrack-run did not make", "Give an empty or new folder with --out");
+    }
+    std::filesystem::create_directories(run / kSnakemakeDoneFolder);
+    WriteFileAtomically(run / kSnakefileName, SnakemakeWorkflow(pipeline, run, options.bin, OwnFolder() / "legtrack-run"));
+    std::cout << "wrote " << (run / kSnakefileName).string() << ": run it with snakemake --snakefile "
+              << (run / kSnakefileName).string() << " --cores N\n";
+    return 0;
+  }
   ForwardTerminationToChildren();
   const RunSummary summary = RunPipeline(pipeline, options);
   for (const StageOutcome& o : summary.stages) {
@@ -70,7 +91,7 @@ int Run(int argc, char** argv) {
     LogError("fix it and run the same command again: finished stages are kept, the failed one reruns");
     return kExitFailure;
   }
-  if (!options.dry_run) {
+  if (!options.dry_run && options.stage.empty()) {
     std::cout << "run folder: " << std::filesystem::absolute(options.run_dir).lexically_normal().string() << "\n";
     if (!summary.report.empty()) std::cout << "report: " << summary.report.string() << "\n";
   }

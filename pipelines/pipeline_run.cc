@@ -173,8 +173,13 @@ class Runner {
     }
     fs::create_directories(run_dir_ / kWorkFolder);
     Lock();
-    WriteFileAtomically(run_dir_ / "pipeline.yaml", ReadFileToString(pipeline_.file));
     const std::string started = UtcNow();
+    if (!options_.stage.empty()) {
+      Execute(&summary);
+      hashes_.Save();
+      return summary;
+    }
+    WriteFileAtomically(run_dir_ / "pipeline.yaml", ReadFileToString(pipeline_.file));
     Execute(&summary);
     hashes_.Save();
     summary.seconds = std::chrono::duration<double>(Clock::now() - start).count();
@@ -209,17 +214,33 @@ class Runner {
     return stale;
   }
 
+  // The run folder's lock: exclusive for a whole run; shared for a one-stage run (--stage), which also
+  // holds its stage's own lock, so that a workflow's rules run side by side but never beside a whole
+  // run or the same stage twice.
   void Lock() {
-    const fs::path lock = run_dir_ / kWorkFolder / "lock";
-    lock_fd_ = ::open(lock.c_str(), O_RDWR | O_CREAT, 0644);
-    if (lock_fd_ < 0 || ::flock(lock_fd_, LOCK_EX | LOCK_NB) != 0) {
-      ThrowInputError(run_dir_.string(), "another legtrack-run is using this run folder", "Wait for it to end, or give another --out");
-    }
+    const bool one_stage = !options_.stage.empty();
+    auto take = [&](const fs::path& file, int mode, int* fd) {
+      *fd = ::open(file.c_str(), O_RDWR | O_CREAT, 0644);
+      if (*fd < 0 || ::flock(*fd, mode | LOCK_NB) != 0) {
+        ThrowInputError(run_dir_.string(), "another legtrack-run is using this run folder" +
+                                               (one_stage ? std::string(" (or stage ") + options_.stage + ")" : std::string()),
+                        "Wait for it to end, or give another --out");
+      }
+    };
+    take(run_dir_ / kWorkFolder / "lock", one_stage ? LOCK_SH : LOCK_EX, &lock_fd_);
+    if (one_stage) take(run_dir_ / kWorkFolder / (options_.stage + ".lock"), LOCK_EX, &stage_lock_fd_);
   }
 
   // Which stages this invocation may run: all, or --only's, or --from's and their downstream.
   void Select() {
-    for (const PlannedStage& s : pipeline_.stages) selected_[s.name] = options_.only.empty() && options_.from.empty();
+    const bool all = options_.only.empty() && options_.from.empty() && options_.stage.empty();
+    for (const PlannedStage& s : pipeline_.stages) selected_[s.name] = all;
+    if (!options_.stage.empty()) {
+      if (pipeline_.Find(options_.stage) == nullptr) {
+        ThrowInputError("--stage " + options_.stage, "no stage instance of " + pipeline_.file.filename().string() + " is named so");
+      }
+      selected_[options_.stage] = true;
+    }
     auto names = [&](const std::string& name, const char* flag) {
       const std::vector<std::string> found = pipeline_.Match(name);
       if (found.empty()) {
@@ -302,7 +323,7 @@ class Runner {
       for (const StageInput& in : s.inputs) {
         if (!in.producer.empty() && !selected_[in.producer] && planned_hash_[in.producer] == "(not run)") {
           ThrowInputError(in.where, "stage " + s.name + " reads " + in.producer + ", which has not run in " + run_dir_.string(),
-                          "Run the pipeline without --only / --from first");
+                          "Run the pipeline without --only / --from / --stage first");
         }
       }
       const HashParts parts = Parts(s);
@@ -594,7 +615,7 @@ class Runner {
   std::map<std::string, bool> selected_, forced_;
   std::map<std::string, std::string> planned_hash_, reason_;
   std::map<std::string, HashParts> parts_;
-  int lock_fd_ = -1;
+  int lock_fd_ = -1, stage_lock_fd_ = -1;
   bool status_shown_ = false;
 };
 

@@ -20,6 +20,9 @@ struct RunOptions {
   int jobs = 1;                    // stages run at once (each program's threads are split among them)
   std::vector<std::string> only;   // run just these stages (forced); those they read must have run
   std::vector<std::string> from;   // run these and everything downstream (forced), keep the rest
+  // Run just this stage instance when it changed (skip it otherwise), locking only it and leaving
+  // run.yaml and the report alone: how an exported workflow's rules call the runner, several at once.
+  std::string stage;
   bool force = false;              // rerun every selected stage even when unchanged
   bool dry_run = false;            // say what would run and why, run nothing
   bool report = true;              // write RUN/report/index.html at the end (legtrack-report)

@@ -20,8 +20,8 @@ within 1e-8. Two runs of the same build differ there by up to 4e-9 (the initial 
 (with one thread two runs are byte-identical). Every other file of the demo is byte-identical
 from run to run. --tolerance replaces the default (GLOB=0: exact).
 
-A pipeline run folder's bookkeeping (a tree holding .legtrack-run) is left out: its runner's own folder (.legtrack-run: locks and
-cached hashes), run.yaml (what the last invocation did, and when), the report (report/) and the stage
+A pipeline run folder's bookkeeping (a tree holding .legtrack-run) is left out: its runner's own
+folder (.legtrack-run: locks and cached hashes), Snakemake's (.snakemake, Snakefile), run.yaml (what the last invocation did, and when), the report (report/) and the stage
 logs (log.txt: timings); each stage's stamp (stage.yaml) is compared like any file.
 
 Prints each difference (the first differing line of a text file) and a summary; exits 0 when the
@@ -55,11 +55,11 @@ def list_files(root):
     for folder, dirs, files in os.walk(root):
         top = os.path.normpath(folder) == os.path.normpath(root)
         if run_folder and top:
-            dirs[:] = [d for d in dirs if d not in (".legtrack-run", "report")]
+            dirs[:] = [d for d in dirs if d not in (".legtrack-run", ".snakemake", "report")]
         dirs.sort()
         stage_folder = run_folder and "stage.yaml" in files
         for name in files:
-            if (stage_folder and name == "log.txt") or (run_folder and top and name == "run.yaml"):
+            if (stage_folder and name == "log.txt") or (run_folder and top and name in ("run.yaml", "Snakefile")):
                 continue
             found.append(os.path.relpath(os.path.join(folder, name), root))
     return sorted(found)

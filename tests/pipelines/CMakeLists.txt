@@ -5,3 +5,12 @@ legtrack_add_test(pipeline_test
   DEPS legtrack::core yaml-cpp
   LABEL e2e
 )
+
+# The demo pipeline through Snakemake (heavy: about two minutes in Release).
+legtrack_add_test(demo_pipeline_test
+  SOURCES
+    demo_pipeline_test.cc
+  DEPS legtrack::core yaml-cpp
+  LABEL heavy
+)
+target_compile_definitions(demo_pipeline_test PRIVATE LEGTRACK_SOURCE_DIR="${PROJECT_SOURCE_DIR}")

@@ -305,5 +305,59 @@ TEST_F(PipelineRun, MalformedPipelinesAreReportedWithTheirPlaceAndNothingRuns) {
   EXPECT_THAT(both.stderr_text, HasSubstr("no.csv"));
 }
 
+// The same stages through Snakemake: the exported workflow runs every stage with the same programs,
+// options and hashes (legtrack-run then finds nothing to do), its outputs equal a runner's run; after
+// a change of options Snakemake starts every rule and only the changed stage runs again.
+TEST_F(PipelineRun, TheSnakemakeExportRunsTheSameStagesWithTheSameHashes) {
+  test::ExpectLabel({"e2e"}, "runs a tool");
+  ASSERT_EQ(std::system("command -v snakemake >/dev/null"), 0) << "snakemake is missing: run scripts/install-deps.sh";
+  test::WriteBytes(dir_ / "outside.csv", "");
+  auto small = [](const std::string& rule) {
+    const std::string text = SmallPipeline(rule);
+    return text.substr(0, text.find("  score_outside:"));
+  };
+  Write(small("max_nearest_neighbor"));
+  const fs::path reference = dir_ / "by_runner";
+  const fs::path err = dir_ / "err.txt";
+  ASSERT_EQ(test::RunTool("legtrack-run", (dir_ / "p.yaml").string() + " --no-report --out " + reference.string() +
+                                              " --bin " + Bin() + " >/dev/null", err), 0) << test::ReadBytes(err);
+  ASSERT_EQ(test::RunTool("legtrack-run", (dir_ / "p.yaml").string() + " --export snakemake --out " + run_.string() +
+                                              " --bin " + Bin() + " >/dev/null", err), 0) << test::ReadBytes(err);
+  const std::string snakemake = "snakemake --snakefile " + (run_ / "Snakefile").string() + " --cores 2 --quiet >" +
+                                (dir_ / "snakemake.txt").string() + " 2>&1";
+  ASSERT_EQ(std::system(snakemake.c_str()), 0) << test::ReadBytes(dir_ / "snakemake.txt");
+  const std::vector<std::string> stages = {"subject", "generic", "walk.a", "walk.b", "prior", "score"};
+  std::map<std::string, std::string> started, hash;
+  for (const std::string& s : stages) {
+    const YAML::Node stamp = YAML::LoadFile((run_ / s / "stage.yaml").string());
+    hash[s] = stamp["hash"].as<std::string>();
+    EXPECT_EQ(hash[s], YAML::LoadFile((reference / s / "stage.yaml").string())["hash"].as<std::string>()) << s;
+    started[s] = stamp["started"].as<std::string>();
+  }
+  // The same bytes, but for the run folder's name (the prior records where its recordings were).
+  std::string prior = test::ReadBytes(run_ / "prior" / "prior.yaml");
+  for (size_t at = prior.find(run_.string()); at != std::string::npos; at = prior.find(run_.string(), at)) {
+    prior.replace(at, run_.string().size(), reference.string());
+  }
+  EXPECT_EQ(prior, test::ReadBytes(reference / "prior" / "prior.yaml"));
+  EXPECT_EQ(test::ReadBytes(run_ / "score" / "eval.csv"), test::ReadBytes(reference / "score" / "eval.csv"));
+  const RunResult after = Run("--dry-run");
+  EXPECT_THAT(after.stdout_text, HasSubstr("0 stages would run, 6 unchanged")) << after.stdout_text;
+
+  std::this_thread::sleep_for(std::chrono::milliseconds(1100));  // a later modification time for Snakemake
+  Write(small("silverman"));
+  ASSERT_EQ(std::system(snakemake.c_str()), 0) << test::ReadBytes(dir_ / "snakemake.txt");
+  for (const std::string& s : stages) {
+    const YAML::Node stamp = YAML::LoadFile((run_ / s / "stage.yaml").string());
+    if (s == "prior" || s == "score") {
+      EXPECT_NE(stamp["hash"].as<std::string>(), hash[s]) << s << " did not run again";
+    } else {
+      EXPECT_EQ(stamp["hash"].as<std::string>(), hash[s]) << s;
+      EXPECT_EQ(stamp["started"].as<std::string>(), started[s]) << s << " ran again";
+    }
+  }
+  EXPECT_THAT(test::ReadBytes(run_ / "prior" / "options.yaml"), HasSubstr("sigma_rule: silverman"));
+}
+
 }  // namespace
 }  // namespace legtrack
