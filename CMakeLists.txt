@@ -40,6 +40,7 @@ add_subdirectory(prior)
 add_subdirectory(capture)
 add_subdirectory(sim)
 add_subdirectory(track)
+add_subdirectory(pipelines)
 
 if(LEGTRACK_BUILD_TESTS)
   add_subdirectory(tests)

@@ -7,7 +7,7 @@ packages=(
   build-essential cmake ninja-build pkg-config ccache lld
   libeigen3-dev libceres-dev libopencv-dev libapriltag-dev libpcl-dev libflann-dev
   libyaml-cpp-dev libcli11-dev libssl-dev libgtest-dev libgmock-dev libbenchmark-dev libpugixml-dev libtomlplusplus-dev zlib1g-dev libtbb-dev
-  python3-numpy python3-sklearn
+  python3-numpy python3-sklearn python3-yaml python3-matplotlib python3-pil chromium
 )
 
 missing=()

@@ -1,0 +1,9 @@
+# legtrack-report (scripts/legtrack_report.py, python3 with Debian's matplotlib, yaml, numpy and PIL):
+# copied into bin/ at build time and made executable, so `make build` provides it beside the tools.
+set(_legtrack_report "${CMAKE_RUNTIME_OUTPUT_DIRECTORY}/legtrack-report")
+add_custom_command(OUTPUT "${_legtrack_report}"
+  COMMAND "${CMAKE_COMMAND}" -E copy "${PROJECT_SOURCE_DIR}/scripts/legtrack_report.py" "${_legtrack_report}"
+  COMMAND chmod 755 "${_legtrack_report}"
+  DEPENDS "${PROJECT_SOURCE_DIR}/scripts/legtrack_report.py"
+  COMMENT "Copying legtrack-report into bin/")
+add_custom_target(legtrack_report_script ALL DEPENDS "${_legtrack_report}")
