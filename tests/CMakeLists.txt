@@ -8,6 +8,7 @@ add_subdirectory(capture)
 add_subdirectory(sim)
 add_subdirectory(track)
 add_subdirectory(bad_input)
+add_subdirectory(pipelines)
 
 # docs/ARCHITECTURE.md's layer table against the targets CMake builds (the list written by
 # legtrack_write_target_list): every target named exists, every library is named, none links upward.
