@@ -454,7 +454,7 @@ def guarded(stage, render, *args):
 
 
 def prior_section(stages):
-    priors = stages_of(stages, "prior build", "prior info", "convert")
+    priors = [s for s in stages if s.tool in ("prior build", "prior info") or (s.tool == "convert" and built_prior(s))]
     body = unusable_notes(priors)
     if not priors:
         body += absent_note("prior build", "prior info", "convert")
@@ -475,6 +475,11 @@ def prior_section(stages):
         body += table(["stage", "from", "samples N", "dimensions", "sigma (rad)", "sigma (deg)", "rule"], rows,
                       ' class="prior"')
     return section("prior", "Prior", body + "".join(note(p) for p in problems))
+
+
+def built_prior(convert):
+    """Whether a convert stage belongs in the prior's section: it built a prior (or its outputs are missing)."""
+    return not convert.usable() or os.path.isfile(os.path.join(convert.folder, "prior.yaml"))
 
 
 def prior_from_yaml(stage, path):
