@@ -208,7 +208,11 @@ def read_run_yaml(run_dir):
     expect(is_number(doc.get("seconds", 0)), path, doc, "seconds", doc.get("seconds"), "expected a number", hint)
     stages = doc.get("stages")
     expect(isinstance(stages, list), path, doc, "stages", stages, "expected a list of stages", hint)
-    return doc, [read_run_entry(path, stages, i, run_dir, hint) for i in range(len(stages))]
+    entries = [read_run_entry(path, stages, i, run_dir, hint) for i in range(len(stages))]
+    names = [e.name for e in entries]
+    for i, name in enumerate(names):
+        expect(name not in names[:i], path, stages[i], "stage", name, f"stages[{i}]: listed twice", hint)
+    return doc, entries
 
 
 def read_run_entry(path, stages, i, run_dir, hint):

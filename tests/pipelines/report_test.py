@@ -340,6 +340,8 @@ def case_broken_stamps(work):
     expect_refused(root, run_yaml + ":1", ["legtrack_run = 'one'"], before)
     write(run_yaml, good_run.replace("stages:\n", "stages: 3\nsteps:\n"))
     expect_refused(root, run_yaml + ":6", ["stages = 3", "expected a list"], before)
+    write(run_yaml, good_run + "  - {stage: prior, tool: fit, status: ran}\n")
+    expect_refused(root, run_yaml + ":8", ["stage = 'prior'", "stages[1]: listed twice"], before)
     write(run_yaml, good_run + "  - {stage: x, tool: fit, status: ran\n")
     expect_refused(root, run_yaml + ":", ["not valid YAML"], before)
     write(run_yaml, good_run)
