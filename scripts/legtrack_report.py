@@ -704,38 +704,41 @@ def draw_panels(joints, reference, curves):
 
 
 def error_tables(stage, doc):
+    """Per joint the RMSE of every run, their mean, the pelvis, the loss of track, frames and alignment."""
     runs = [r for r in doc["runs"] if isinstance(r, dict)]
-    labels = [str(r.get("label", "?")) for r in runs]
     joints = list((runs[0].get("joints_deg") or {}).keys())
-    header = ["quantity"] + labels
-    rows = []
-    for joint in joints:
-        rows.append([cell(joint)] + [tagged(number(((r.get("joints_deg") or {}).get(joint) or {}).get("rmse")),
-                                            r, joint) for r in runs])
-    rows.append([cell("mean")] + [tagged(number(r.get("mean_rmse_deg")), r, "mean") for r in runs])
-    rows.append([cell("pelvis position (mm)")] +
-                [tagged(number(scaled((r.get("pelvis_distance_m") or {}).get("rmse"), 1000.0), 1), r, "pelvis_mm")
-                 for r in runs])
-    rows.append([cell("pelvis orientation (deg)")] +
-                [tagged(number((r.get("pelvis_orientation_deg") or {}).get("rmse")), r, "pelvis_deg") for r in runs])
+
+    def rmse(r, key):
+        return (r.get(key) or {}).get("rmse")
+
+    rows = [metric_row(j, runs, j, lambda r, j=j: ((r.get("joints_deg") or {}).get(j) or {}).get("rmse"))
+            for j in joints]
+    rows.append(metric_row("mean", runs, "mean", lambda r: r.get("mean_rmse_deg")))
+    rows.append(metric_row("pelvis position (mm)", runs, "pelvis_mm",
+                           lambda r: scaled(rmse(r, "pelvis_distance_m"), 1000.0), 1))
+    rows.append(metric_row("pelvis orientation (deg)", runs, "pelvis_deg", lambda r: rmse(r, "pelvis_orientation_deg")))
     rows.append([cell("loss of track")] + [cell(loss_text(r)) for r in runs])
-    rows.append([cell("frames compared")] + [cell(f"{r.get('compared_frames', '?')} of {r.get('tracked_frames', '?')}")
-                                            for r in runs])
-    rows.append([cell("alignment")] + [cell(f"{r.get('alignment', '?')}, lag {round_or(r.get('lag_s'), 4)} s")
-                                      for r in runs])
+    rows.append([cell("frames compared")] +
+                [cell(f"{r.get('compared_frames', '?')} of {r.get('tracked_frames', '?')}") for r in runs])
+    rows.append([cell("alignment")] +
+                [cell(f"{r.get('alignment', '?')}, lag {round_or(r.get('lag_s'), 4)} s") for r in runs])
     caption = (f"<h3>{esc(stage.name)}</h3><p>RMSE per joint, degrees (tracked - reference); the pelvis "
                f"position in mm, its orientation in degrees; loss of track: a knee off by more than "
                f"{esc((doc.get('options') or {}).get('loss_threshold', '?'))} deg.</p>")
+    header = ["quantity"] + [str(r.get("label", "?")) for r in runs]
     return caption + table(header, rows, f' class="errors" data-stage="{esc(stage.name)}"')
+
+
+def metric_row(title, runs, quantity, value_of, digits=2):
+    """A row of number cells, each carrying its run and quantity (data-run, data-quantity) for readers."""
+    return [cell(title)] + [
+        number(value_of(r), digits).replace(
+            "<td", f'<td data-run="{esc(r.get("label", "?"))}" data-quantity="{esc(quantity)}"', 1)
+        for r in runs]
 
 
 def scaled(value, factor):
     return value * factor if is_number(value) else value
-
-
-def tagged(td, run, quantity):
-    """The cell with the run and quantity it holds, for readers of the page (tests)."""
-    return td.replace("<td", f'<td data-run="{esc(run.get("label", "?"))}" data-quantity="{esc(quantity)}"', 1)
 
 
 def loss_text(run):
