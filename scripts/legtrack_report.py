@@ -764,14 +764,16 @@ def overlays_of(stage):
     overlays = os.path.join(stage.folder, "overlays")
     cameras = sorted(c for c in os.listdir(overlays) if os.path.isdir(os.path.join(overlays, c))) \
         if os.path.isdir(overlays) else []
-    pictures = []
+    rows = []
     for camera in cameras:
-        for f in pick_evenly(sorted_files(os.path.join(overlays, camera), ".png"), FRAMES_PER_CAMERA):
-            pictures.append(figure(thumbnail_tag(os.path.join(overlays, camera, f), f"{stage.name} {camera} {f}"),
-                                   f"{camera} frame {os.path.splitext(f)[0]}"))
-    if not pictures:
+        pictures = [figure(thumbnail_tag(os.path.join(overlays, camera, f), f"{stage.name} {camera} {f}"),
+                           f"{camera} frame {os.path.splitext(f)[0]}")
+                    for f in pick_evenly(sorted_files(os.path.join(overlays, camera), ".png"), FRAMES_PER_CAMERA)]
+        if pictures:  # one row per camera
+            rows.append(f'<div class="pictures">{"".join(pictures)}</div>')
+    if not rows:
         return note(f"stage {stage.name}: no overlay pictures in {overlays} (legtrack-track --overlay-every 0?)")
-    return f'<div class="pictures">{"".join(pictures)}</div>'
+    return "".join(rows)
 
 
 def pick_evenly(items, count):
