@@ -338,7 +338,7 @@ class Runner {
   StageOutcome DryOutcome(const PlannedStage& s) const {
     StageOutcome o{s.name, s.tool->name, "", "", 0};
     if (!selected_.at(s.name)) {
-      o.status = "not run";
+      o.status = "not_run";
       o.reason = "not selected";
     } else if (reason_.at(s.name).empty()) {
       o.status = "would skip";
@@ -415,8 +415,15 @@ class Runner {
     out << YAML::Key << "legtrack_stage" << YAML::Value << 1;
     out << YAML::Key << "stage" << YAML::Value << s.name;
     out << YAML::Key << "tool" << YAML::Value << s.tool->name;
-    out << YAML::Key << "command" << YAML::Value << YAML::Flow << argv;
-    out << YAML::Key << "command_template" << YAML::Value << YAML::Flow << s.args;
+    auto words = [&](const std::vector<std::string>& list) {  // quoted: "1.7" stays text when read back
+      out << YAML::Flow << YAML::BeginSeq;
+      for (const std::string& w : list) out << YAML::DoubleQuoted << w;
+      out << YAML::EndSeq;
+    };
+    out << YAML::Key << "command" << YAML::Value;
+    words(argv);
+    out << YAML::Key << "command_template" << YAML::Value;
+    words(s.args);
     out << YAML::Key << "version" << YAML::Value << parts.version;
     out << YAML::Key << "hash" << YAML::Value << parts.hash;
     out << YAML::Key << "options_sha256" << YAML::Value << parts.options_sha;
@@ -487,7 +494,7 @@ class Runner {
     size_t to_run = 0;
     for (const PlannedStage& s : pipeline_.stages) {
       if (!selected_[s.name]) {
-        outcome[s.name] = {s.name, s.tool->name, "not run", "not selected", 0};
+        outcome[s.name] = {s.name, s.tool->name, "not_run", "not selected", 0};
         finished.insert(s.name);
       } else if (reason_[s.name].empty()) {
         outcome[s.name] = {s.name, s.tool->name, "skipped", "unchanged", 0};
@@ -566,7 +573,7 @@ class Runner {
       start_ready();
     }
     ClearStatus();
-    for (const PlannedStage* s : pending) outcome[s->name] = {s->name, s->tool->name, "not run", "an earlier stage failed", 0};
+    for (const PlannedStage* s : pending) outcome[s->name] = {s->name, s->tool->name, "not_run", "an earlier stage failed", 0};
     for (const PlannedStage& s : pipeline_.stages) summary->stages.push_back(outcome.at(s.name));
   }
 
@@ -643,7 +650,7 @@ std::string RunSummary::BriefReport() const {
   if (Count("would run") + Count("would skip") > 0) {
     text = CountOf(Count("would run"), "stage") + " would run, " + std::to_string(Count("would skip")) + " unchanged";
   }
-  if (Count("not run") > 0) text += ", " + std::to_string(Count("not run")) + " not run";
+  if (Count("not_run") > 0) text += ", " + std::to_string(Count("not_run")) + " not run";
   if (seconds > 0) text += ", in " + FormatFixed(seconds, 1) + " s";
   return text;
 }

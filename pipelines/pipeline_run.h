@@ -32,7 +32,7 @@ struct RunOptions {
 struct StageOutcome {
   std::string stage;
   std::string tool;
-  std::string status;  // "ran", "skipped", "failed", "not run", "would run", "would skip"
+  std::string status;  // "ran", "skipped", "failed", "not_run", "would run", "would skip"
   std::string reason;
   double seconds = 0;
   std::string command;  // with dry_run, of a stage that would run: its command line

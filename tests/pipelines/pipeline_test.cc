@@ -173,11 +173,11 @@ TEST_F(PipelineRun, AnUntouchedRerunRunsNothingAndAChangeRerunsExactlyWhatDepend
   ASSERT_EQ(only.exit_code, 0) << only.stderr_text;
   EXPECT_EQ(With(only, "ran"), (Names{"walk.a", "walk.b"}));
   EXPECT_EQ(only.stages.at("walk.a").second, "--only");
-  EXPECT_EQ(only.stages.at("score_outside").first, "not run");  // changed, but not selected
+  EXPECT_EQ(only.stages.at("score_outside").first, "not_run");  // changed, but not selected
   RunResult from = Run("--from prior");
   ASSERT_EQ(from.exit_code, 0) << from.stderr_text;
   EXPECT_EQ(With(from, "ran"), (Names{"prior", "score", "score_outside"}));
-  EXPECT_EQ(With(from, "not run"), (Names{"generic", "subject", "walk.a", "walk.b"}));
+  EXPECT_EQ(With(from, "not_run"), (Names{"generic", "subject", "walk.a", "walk.b"}));
 }
 
 TEST_F(PipelineRun, ParallelStagesGiveWhatOneAtATimeGives) {
