@@ -109,6 +109,9 @@ ASAN_SKIP += PipelineRun.ParallelStagesGiveWhatOneAtATimeGives
 # - 24 s in Release, mostly Snakemake's own start-up per rule: the --stage path it calls is the runner's
 #   one-stage selection, whose planning and stamps the cases above keep sanitized.
 ASAN_SKIP += PipelineRun.TheSnakemakeExportRunsTheSameStagesWithTheSameHashes
+# - 27 s in Release: the three shipped pipelines planned (each stage program asked for its options);
+#   the same planning stays sanitized in the malformed-file case above.
+ASAN_SKIP += PipelineRun.TheShippedPipelinesAreValid
 ASAN_SKIP_PATTERNS += ^(All|Calibrate|Convert|Model|Prior|Simulate)/
 ASAN_EXCLUDE ?= ^($(subst $(space),|,$(subst .,\.,$(strip $(ASAN_SKIP)))))$$|$(subst $(space),|,$(strip $(ASAN_SKIP_PATTERNS)))
 test-asan: deps

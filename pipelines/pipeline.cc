@@ -42,7 +42,9 @@ struct SetItem {
 // The problems found so far; every one is reported together.
 class Problems {
  public:
-  void Add(const std::string& message) { messages_.push_back(message); }
+  void Add(const std::string& message) {  // once: the items of one stage repeat its problems
+    if (std::find(messages_.begin(), messages_.end(), message) == messages_.end()) messages_.push_back(message);
+  }
   // Runs `step`, keeping its InputError as a problem; false when it failed.
   bool Try(const std::function<void()>& step) {
     try {

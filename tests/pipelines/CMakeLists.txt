@@ -5,6 +5,7 @@ legtrack_add_test(pipeline_test
   DEPS legtrack::core yaml-cpp
   LABEL e2e
 )
+target_compile_definitions(pipeline_test PRIVATE LEGTRACK_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 
 # The demo pipeline through Snakemake (heavy: about two minutes in Release).
 legtrack_add_test(demo_pipeline_test

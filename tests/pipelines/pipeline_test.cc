@@ -359,5 +359,39 @@ TEST_F(PipelineRun, TheSnakemakeExportRunsTheSameStagesWithTheSameHashes) {
   EXPECT_THAT(test::ReadBytes(run_ / "prior" / "options.yaml"), HasSubstr("sigma_rule: silverman"));
 }
 
+// The pipelines the project ships plan without a problem: the demo and the paper's experiments as they
+// are, the lab template over the data layout it documents (empty files standing in for a lab's).
+TEST_F(PipelineRun, TheShippedPipelinesAreValid) {
+  const fs::path pipelines = fs::path(LEGTRACK_SOURCE_DIR) / "pipelines";
+  const fs::path err = dir_ / "err.txt", out = dir_ / "out.txt";
+  auto dry = [&](const fs::path& file) {
+    const int code = test::RunTool("legtrack-run", file.string() + " --dry-run --out " + (dir_ / "never").string() +
+                                                       " --bin " + Bin() + " >" + out.string(), err);
+    EXPECT_EQ(code, 0) << file << ": " << test::ReadBytes(err);
+    EXPECT_FALSE(fs::exists(dir_ / "never"));
+    return test::ReadBytes(out);
+  };
+  EXPECT_THAT(dry(pipelines / "demo.yaml"), HasSubstr("demo: 20 stages would run, 0 unchanged"));
+  EXPECT_THAT(dry(pipelines / "paper.yaml"), HasSubstr("paper: 35 stages would run, 0 unchanged"));
+
+  // The lab template where its documented files are missing: only those, each once, are the problems.
+  const fs::path lab = dir_ / "lab";
+  fs::create_directories(lab);
+  fs::copy_file(pipelines / "lab.yaml", lab / "lab.yaml");
+  ASSERT_EQ(test::RunTool("legtrack-run", (lab / "lab.yaml").string() + " --dry-run --bin " + Bin(), err), 2);
+  const std::string missing = test::ReadBytes(err);
+  EXPECT_THAT(missing, HasSubstr("5 problems in"));  // both sessions' folders
+  for (const std::string f : {"calibration/target.yaml", "markers/walk1.c3d", "markers/static.c3d", "sessions/walk_01"}) {
+    EXPECT_THAT(missing, HasSubstr((lab / f).string() + " (")) << f;
+  }
+  for (const std::string f : {"calibration/target.yaml", "markers/static.c3d", "markers/walk1.c3d", "markers/walk2.c3d",
+                              "sessions/walk_01/session.yaml", "sessions/walk_02/session.yaml"}) {
+    fs::create_directories((lab / f).parent_path());
+    test::WriteBytes(lab / f, "");
+  }
+  fs::create_directories(lab / "calibration" / "images" / "cam1");
+  EXPECT_THAT(dry(lab / "lab.yaml"), HasSubstr("lab: 8 stages would run, 0 unchanged"));
+}
+
 }  // namespace
 }  // namespace legtrack
