@@ -6,10 +6,13 @@
 #   generic (a generic model), target (a printable calibration cube)
 #   session (simulate) ─► calibration ─► calibration_compare
 #                      ─► convert (its marker trials: angles, a prior of the session's own walk)
-#                      ─► fit (the first pose from the first frame's images; the model from the
-#                             session's surface scan)
+#                      ─► fit (the subject model fitted to the session's surface scan, and the
+#                             first pose found from the first frame's images)
 #                      ─► track.prior, track.no_prior ─► evaluate ─► the report
 #
+# Nothing the tracker uses comes from the session's truth but the rig: the model and the first pose
+# are the fit's. (The calibrated rig is compared with the true one; tracking uses the true rig so
+# that the pelvis is evaluated in the truth's world frame: the calibration's world is the cube's.)
 # The tracker's prior is learned from three other walks (other seeds and speeds), never from the
 # motion it tracks. Each stage writes into its own folder of the run folder; `legtrack-run` reruns a
 # stage only when its inputs, options or the program changed (docs/USER_GUIDE.md "Pipelines").
@@ -98,7 +101,7 @@ stages:
     options:
       session: "${session}"
       rig: "${session}/rig.yaml"
-      model: "${session}/truth/subject.yaml"
+      scan: "${session}/truth/scan.ply"
       first_pose: {posture: walking}
 
   track:
@@ -107,7 +110,7 @@ stages:
     options:
       session: "${session}"
       rig: "${session}/rig.yaml"
-      model: "${session}/truth/subject.yaml"
+      model: "${fit}/subject.yaml"
       prior: "${prior}/prior.yaml"
       init: "${fit}/pose.yaml"
 

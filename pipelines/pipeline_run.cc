@@ -123,7 +123,7 @@ struct Stamp {
   bool valid = false;
   std::string hash, version, options_sha;
   std::vector<std::string> args;
-  std::vector<std::pair<std::string, std::string>> inputs;  // path, hash
+  std::vector<std::pair<std::string, std::string>> inputs;  // key (HashParts::Input), hash
 };
 
 Stamp ReadStamp(const fs::path& folder) {
@@ -138,7 +138,7 @@ Stamp ReadStamp(const fs::path& folder) {
     stamp.options_sha = doc["options_sha256"].as<std::string>();
     stamp.args = doc["command_template"].as<std::vector<std::string>>();
     for (const YAML::Node& in : doc["inputs"]) {
-      stamp.inputs.emplace_back(in["path"].as<std::string>(), in["sha256"].as<std::string>());
+      stamp.inputs.emplace_back(in["key"].as<std::string>(), in["sha256"].as<std::string>());
     }
     stamp.valid = true;
   } catch (const YAML::Exception&) {
@@ -150,8 +150,13 @@ Stamp ReadStamp(const fs::path& folder) {
 // The parts a stage's hash is made of.
 struct HashParts {
   std::string version, options_sha, hash;
-  std::vector<std::string> args;
-  std::vector<std::pair<std::string, std::string>> inputs;  // path (planned), hash
+  std::vector<std::string> args;  // a file from outside as ${inputN}
+  struct Input {
+    std::string key;   // ${inputN} for a file from outside, else its planned path
+    std::string path;  // as planned
+    std::string hash;
+  };
+  std::vector<Input> inputs;
 };
 
 class Runner {
@@ -265,47 +270,65 @@ class Runner {
     }
   }
 
+  // The hash covers what a stage is made from, not where: a file from outside counts by its content,
+  // its path written as ${inputN} in the command line and the options (a moved data folder reruns
+  // nothing); a stage's output counts by its producer's hash.
   HashParts Parts(const PlannedStage& s) {
     HashParts parts;
     parts.version = s.schema->version;
-    parts.args = s.args;
-    parts.options_sha = Sha256OfBytes(s.options_yaml);
-    std::string text = "legtrack-run stage 1\ntool " + s.tool->name + "\nversion " + parts.version + "\n";
-    for (const std::string& a : s.args) text += "arg " + a + "\n";
-    text += "options " + parts.options_sha + "\n";
+    std::vector<std::pair<std::string, std::string>> outside;  // path, its placeholder
     for (const StageInput& in : s.inputs) {
+      std::string key = in.path;
       std::string h;
       if (!in.producer.empty()) {
         h = "stage " + planned_hash_.at(in.producer);
       } else {
-        const size_t eq = in.path.find('=');
-        const std::string path = eq != std::string::npos && !fs::exists(in.path) ? in.path.substr(eq + 1) : in.path;
+        const std::string path = InputPath(in);
+        key = "${input" + std::to_string(outside.size() + 1) + "}";
+        outside.emplace_back(path, key);
         h = hashes_.Of(path);
       }
-      parts.inputs.emplace_back(in.path, h);
-      text += "input " + in.name + " " + in.path + " " + h + "\n";
+      parts.inputs.push_back({key, in.path, h});
+    }
+    std::sort(outside.begin(), outside.end(), [](const auto& a, const auto& b) { return a.first.size() > b.first.size(); });
+    auto normal = [&](std::string text) {
+      for (const auto& [path, key] : outside) text = Replace(text, path, key);
+      return text;
+    };
+    for (const std::string& a : s.args) parts.args.push_back(normal(a));
+    parts.options_sha = Sha256OfBytes(normal(s.options_yaml));
+    std::string text = "legtrack-run stage 1\ntool " + s.tool->name + "\nversion " + parts.version + "\n";
+    for (const std::string& a : parts.args) text += "arg " + a + "\n";
+    text += "options " + parts.options_sha + "\n";
+    for (size_t i = 0; i < s.inputs.size(); ++i) {
+      text += "input " + s.inputs[i].name + " " + parts.inputs[i].key + " " + parts.inputs[i].hash + "\n";
     }
     parts.hash = Sha256OfBytes(text);
     return parts;
   }
 
-  static std::string Why(const HashParts& now, const Stamp& before, const Pipeline& pipeline) {
+  // An input's file or folder: its path without a `LABEL=` in front.
+  static std::string InputPath(const StageInput& in) {
+    const size_t eq = in.path.find('=');
+    return eq != std::string::npos && !fs::exists(in.path) ? in.path.substr(eq + 1) : in.path;
+  }
+
+  static std::string Why(const HashParts& now, const Stamp& before) {
     if (!before.valid) return "no earlier run";
     if (now.version != before.version) return "the program changed (" + before.version + " -> " + now.version + ")";
     if (now.args != before.args) return "its command line changed";
     if (now.options_sha != before.options_sha) return "its options changed";
     std::map<std::string, std::string> old(before.inputs.begin(), before.inputs.end());
-    for (const auto& [path, hash] : now.inputs) {
-      const auto it = old.find(path);
-      if (it == old.end()) return "a new input: " + path;
-      if (it->second == hash) continue;
-      if (hash.rfind("stage ", 0) == 0) {
-        const std::string rel = path.substr(std::string(kRunDirVariable).size() + 1);
-        const std::string producer = rel.substr(0, rel.find('/'));
-        (void)pipeline;
-        return "its input from " + producer + " changed";
+    for (const HashParts::Input& in : now.inputs) {
+      const auto it = old.find(in.key);
+      if (it == old.end()) return "a new input: " + in.path;
+      if (it->second == in.hash) continue;
+      if (in.hash.rfind("stage ", 0) == 0) {
+        const size_t at = in.path.find(kRunDirVariable);
+        const std::string rel = in.path.substr(at + std::string(kRunDirVariable).size() + 1);
+        return "its input from " + rel.substr(0, rel.find('/')) + " changed";
       }
-      return "its input " + path + " changed";
+      return "its input " + in.path + " changed";
     }
     if (now.inputs.size() != before.inputs.size()) return "an input was removed";
     return "changed";
@@ -329,7 +352,7 @@ class Runner {
       const HashParts parts = Parts(s);
       parts_[s.name] = parts;
       planned_hash_[s.name] = parts.hash;
-      std::string why = parts.hash == stamp.hash && stamp.valid ? "" : Why(parts, stamp, pipeline_);
+      std::string why = parts.hash == stamp.hash && stamp.valid ? "" : Why(parts, stamp);
       if (why.empty() && forced_[s.name]) why = options_.force ? "--force" : (options_.only.empty() ? "--from" : "--only");
       reason_[s.name] = why;
     }
@@ -387,9 +410,8 @@ class Runner {
       fs::remove_all(dir);
     }
     for (const StageInput& in : s.inputs) {
-      const size_t eq = in.path.find('=');
-      std::string path = Replace(in.path, kRunDirVariable, run_dir_.string());
-      if (!fs::exists(path) && eq != std::string::npos) path = path.substr(path.find('=') + 1);
+      std::string path = Replace(InputPath(in), kRunDirVariable, run_dir_.string());
+      if (!fs::exists(path) && path.find('=') != std::string::npos) path = path.substr(path.find('=') + 1);
       if (!fs::exists(path)) {
         ThrowInputError(in.where, "stage " + s.name + "'s input " + path + " was not made by " +
                                       (in.producer.empty() ? std::string("anyone") : in.producer),
@@ -423,7 +445,7 @@ class Runner {
     out << YAML::Key << "command" << YAML::Value;
     words(argv);
     out << YAML::Key << "command_template" << YAML::Value;
-    words(s.args);
+    words(parts.args);
     out << YAML::Key << "version" << YAML::Value << parts.version;
     out << YAML::Key << "hash" << YAML::Value << parts.hash;
     out << YAML::Key << "options_sha256" << YAML::Value << parts.options_sha;
@@ -436,8 +458,8 @@ class Runner {
     out << YAML::Key << "inputs" << YAML::Value << YAML::BeginSeq;
     for (size_t i = 0; i < s.inputs.size(); ++i) {
       out << YAML::Flow << YAML::BeginMap << YAML::Key << "name" << YAML::Value << s.inputs[i].name << YAML::Key
-          << "path" << YAML::Value << s.inputs[i].path << YAML::Key << "sha256" << YAML::Value
-          << parts.inputs[i].second << YAML::EndMap;
+          << "path" << YAML::Value << s.inputs[i].path << YAML::Key << "key" << YAML::Value << parts.inputs[i].key
+          << YAML::Key << "sha256" << YAML::Value << parts.inputs[i].hash << YAML::EndMap;
     }
     out << YAML::EndSeq;
     out << YAML::Key << "started" << YAML::Value << started;
