@@ -56,3 +56,16 @@ legtrack_add_test(fit_real_data_test
   DEPS legtrack::fit legtrack::osim
   LABEL real_data
 )
+
+# Pose2Sim's reference pose against the tracker's, scored in the real footage's images: the tools
+# make the rig, model and a short track from the shared files, bench/pose2sim_reference_support
+# scores them (docs/VALIDATION.md "Tracking real footage").
+legtrack_add_test(reference_support_test
+  SOURCES reference_support_test.cc
+  DEPS legtrack::core
+  LABEL real_data
+)
+add_dependencies(reference_support_test legtrack-calibrate legtrack-model legtrack-track)
+if(LEGTRACK_BUILD_BENCH)
+  add_dependencies(reference_support_test pose2sim_keypoints pose2sim_reference_support)
+endif()
