@@ -12,7 +12,9 @@
 #   6. legtrack-track on all 100 frames without the prior, with it (default weight 0.01), and with it at
 #      the first default weight 0.05;
 #   7. knee and ankle centres against Pose2Sim's triangulated keypoints (pose2sim_keypoints distances);
-#   8. legtrack-evaluate against both of Pose2Sim's OpenSim results (LSTM and body25b keypoint models).
+#   8. legtrack-evaluate against both of Pose2Sim's OpenSim results (LSTM and body25b keypoint models);
+#   9. the reference's pose against the tracked one in the images (pose2sim_reference_support, every
+#      5th frame against LSTM, every 10th against body25b; about a minute a frame on a busy machine).
 # Every command is printed before it runs. Figures in docs/VALIDATION.md ("Tracking real footage").
 #
 # Usage: bench/track_pose2sim.sh [OUT_DIR]   (default build/bench/pose2sim; LEGTRACK_DATA overrides the
@@ -28,7 +30,8 @@ trc="$demo/reference/pose-3d/S00_P00_T01_BalancingTrial_0-100_filt_butterworth.t
 for f in "$demo/calibration/Calib_scene.toml" "$trc" "$mocap/subject01_walk1.trc"; do
   [[ -f "$f" ]] || { echo "error: $f not found (set LEGTRACK_DATA to the shared data folder)" >&2; exit 2; }
 done
-for tool in legtrack-calibrate legtrack-model legtrack-convert legtrack-track legtrack-evaluate pose2sim_keypoints; do
+for tool in legtrack-calibrate legtrack-model legtrack-convert legtrack-track legtrack-evaluate pose2sim_keypoints \
+            pose2sim_reference_support; do
   [[ -x "$bin/$tool" ]] || { echo "error: $bin/$tool not built (make build)" >&2; exit 2; }
 done
 run() { echo "+ $*" >&2; "$@"; }
@@ -89,5 +92,16 @@ for ref in LSTM body25b; do
     --tracked prior_w0.05="$out/track_prior_w0.05" \
     --reference "$demo/reference/opensim/S00_P00_T01_BalancingTrial_filt_butterworth_0-100_$ref.mot" \
     --out "$out/eval_$ref"
+done
+# 9. Which pose the images support, the reference's or the tracked one.
+every=(5 10)
+i=0
+for ref in LSTM body25b; do
+  run "$bin/pose2sim_reference_support" --session "$out/session" --rig "$out/rig.yaml" \
+    --model "$out/model/subject.yaml" --tracked "$out/track_prior/angles.csv" \
+    --reference "$demo/reference/opensim/S00_P00_T01_BalancingTrial_filt_butterworth_0-100_$ref.mot" --trc "$trc" \
+    --prior "$out/walk_prior/prior.yaml" --every "${every[$i]}" \
+    --out "$out/reference_support_$ref.csv" --summary "$out/reference_support_$ref.md"
+  i=$((i + 1))
 done
 echo "done: $out" >&2
