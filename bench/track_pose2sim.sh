@@ -46,6 +46,9 @@ run "$bin/legtrack-calibrate" import --from "$demo/calibration/Calib_scene.toml"
 mkdir -p "$out/session"
 {
   echo "frame_rate: 60"
+  # Pose2Sim's TRC and .mot rows (video frames 0..99) are timed from 1/60 s: so are ours, so that
+  # legtrack-evaluate's alignment by timestamps compares the same frames.
+  echo "start_time: 0.016666666666666666"
   echo "frame_pattern: \"{frame:06d}.png\""  # required by the format; unused with videos
   echo "num_frames: 100"
   echo "cameras:"
