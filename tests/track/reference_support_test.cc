@@ -6,6 +6,7 @@
 // whole run's comparison, every 5th frame of the 100, is in the docs).
 #include <gtest/gtest.h>
 
+#include <cstdio>
 #include <filesystem>
 #include <fstream>
 #include <map>
