@@ -102,6 +102,7 @@ stages:
       session: "${session}"
       rig: "${session}/rig.yaml"
       scan: "${session}/truth/scan.ply"
+      mass: 60                             # kg, the subject's (the girths start from its regression)
       first_pose: {posture: walking}
 
   track:
