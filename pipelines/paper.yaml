@@ -1,12 +1,12 @@
 # The paper's experiments in one run (Brox et al., section 4): the leg tracker on simulated sessions
 # with each of its disturbances, with the walking prior and without it, each evaluated against the
-# truth. `legtrack-run pipelines/paper.yaml --out runs/paper` (about 20 minutes on 2 cores: six
+# truth. `legtrack-run pipelines/paper.yaml --out runs/paper` (about 10 minutes on 2 cores: six
 # sessions of 60 frames at 640x480, twelve tracked runs); the presets are docs/SIMULATION.md's.
 #
 # The prior is learned from three walks of other seeds and speeds than the sessions'; the jumping-
-# jack session tests a motion the prior does not know. Every session's first pose is found from its
-# first frame (legtrack-fit), no truth used; the model is the session's true subject model, so the
-# figures are the tracker's alone.
+# jack session tests a motion the prior does not know. As in the paper, tracking starts from a known
+# first pose (the session's true first frame) with the session's true subject model, so the figures
+# are the tracker's alone (the demo finds its first pose and fits its model instead).
 legtrack_pipeline: 1
 name: paper
 description: "The paper's disturbances, tracked with and without the walking prior"
@@ -17,12 +17,12 @@ sets:
     walk2: {seed: 12, speed: 1.3}
     walk3: {seed: 13, speed: 1.4}
   presets:                                 # legtrack-simulate --preset NAME (sim/scenario.h)
-    clean: {posture: walking}              # no disturbance
-    noise25: {posture: walking}            # 25% of the pixels replaced by noise (the paper's figure 5)
-    boxes50: {posture: walking}            # moving boxes hiding up to half of the legs
-    bars3: {posture: walking}              # three bars across the images
-    dropout: {posture: walking}            # a camera lost for part of the sequence
-    jumping: {posture: standing}           # jumping jacks: a motion the walking prior does not know
+    clean: {}                              # no disturbance
+    noise25: {}                            # 25% of the pixels replaced by noise (the paper's figure 5)
+    boxes50: {}                            # moving boxes hiding up to half of the legs
+    bars3: {}                              # three bars across the images
+    dropout: {}                            # a camera lost for part of the sequence
+    jumping: {}                            # jumping jacks: a motion the walking prior does not know
   runs:                                    # every preset with the prior and without it
     clean_prior: {preset: clean}
     clean_no_prior: {preset: clean, flags: {no-prior: true}}
@@ -57,15 +57,6 @@ stages:
     foreach: presets
     flags: {preset: "${item}", frames: 60}
 
-  fit:
-    tool: fit
-    foreach: presets
-    options:
-      session: "${session}"
-      rig: "${session}/rig.yaml"
-      model: "${session}/truth/subject.yaml"
-      first_pose: {posture: "${item.posture}"}
-
   track:
     tool: track
     foreach: runs
@@ -74,7 +65,7 @@ stages:
       rig: "${session.${item.preset}}/rig.yaml"
       model: "${session.${item.preset}}/truth/subject.yaml"
       prior: "${prior}/prior.yaml"
-      init: "${fit.${item.preset}}/pose.yaml"
+      init: "${session.${item.preset}}/truth/angles.csv"   # its first row: the true first frame
 
   evaluate:
     tool: evaluate

@@ -372,7 +372,7 @@ TEST_F(PipelineRun, TheShippedPipelinesAreValid) {
     return test::ReadBytes(out);
   };
   EXPECT_THAT(dry(pipelines / "demo.yaml"), HasSubstr("demo: 20 stages would run, 0 unchanged"));
-  EXPECT_THAT(dry(pipelines / "paper.yaml"), HasSubstr("paper: 35 stages would run, 0 unchanged"));
+  EXPECT_THAT(dry(pipelines / "paper.yaml"), HasSubstr("paper: 29 stages would run, 0 unchanged"));
 
   // The lab template where its documented files are missing: only those, each once, are the problems.
   const fs::path lab = dir_ / "lab";
