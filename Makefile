@@ -112,6 +112,10 @@ ASAN_SKIP += PipelineRun.TheSnakemakeExportRunsTheSameStagesWithTheSameHashes
 # - 27 s in Release: the three shipped pipelines planned (each stage program asked for its options);
 #   the same planning stays sanitized in the malformed-file case above.
 ASAN_SKIP += PipelineRun.TheShippedPipelinesAreValid
+# - The run report's tests (tests/pipelines/report_test.py): Python over a run folder that the
+#   (sanitized) stage programs make, a session simulated, calibrated, fitted and tracked; the programs
+#   are sanitized by their own tests and the report has no C++ (`make test` runs them).
+ASAN_SKIP_PATTERNS += ^Report\.
 ASAN_SKIP_PATTERNS += ^(All|Calibrate|Convert|Model|Prior|Simulate)/
 ASAN_EXCLUDE ?= ^($(subst $(space),|,$(subst .,\.,$(strip $(ASAN_SKIP)))))$$|$(subst $(space),|,$(strip $(ASAN_SKIP_PATTERNS)))
 test-asan: deps
