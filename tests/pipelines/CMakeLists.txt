@@ -4,6 +4,7 @@ legtrack_add_test(pipeline_test
     pipeline_test.cc
   DEPS legtrack::core yaml-cpp
   LABEL e2e
+  REAL_DATA "PipelineRun.ANewMarkerRecordingRebuildsThePriorAndKeepsTheRest"
 )
 target_compile_definitions(pipeline_test PRIVATE LEGTRACK_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 

@@ -393,5 +393,37 @@ TEST_F(PipelineRun, TheShippedPipelinesAreValid) {
   EXPECT_THAT(dry(lab / "lab.yaml"), HasSubstr("lab: 8 stages would run, 0 unchanged"));
 }
 
+// One of the three ways labs use a pipeline: the prior rebuilt from new marker recordings. Adding a
+// recording (shared Plug-in Gait trials) to the convert stage reruns convert and what reads its prior;
+// the rest (here the subject model, standing for the calibration and the fit) is kept.
+TEST_F(PipelineRun, ANewMarkerRecordingRebuildsThePriorAndKeepsTheRest) {
+  LEGTRACK_REQUIRE_MOCAP_DIR(mocap);
+  const std::string first = (mocap / "vicon_pig_flatFoot" / "PiG_Motion3_FF.c3d").string();
+  const std::string first_static = (mocap / "vicon_pig_flatFoot" / "PiG_Calibration3_FF.c3d").string();
+  const std::string second = (mocap / "vicon_pig_BELT_C" / "PiG_Motion-FlatFoot-Full.c3d").string();
+  const std::string second_static = (mocap / "vicon_pig_BELT_C" / "PiG_Calibration-FlatFoot-Full.c3d").string();
+  auto pipeline = [](const std::string& trials, const std::string& statics) {
+    return "legtrack_pipeline: 1\nname: reprior\nstages:\n"
+           "  subject: {tool: model measured, flags: {height: 1.7, mass: 65}}\n"
+           "  convert:\n    tool: convert\n    inputs: {args: [" + trials + "], static: [" + statics + "]}\n"
+           "    options: {pictures: false}\n"
+           "  score:\n    tool: prior eval\n    inputs: {args: [\"${convert}/prior.yaml\", \"${convert}/training.csv\"]}\n";
+  };
+  Write(pipeline(first, first_static));
+  const RunResult one = Run();
+  ASSERT_EQ(one.exit_code, 0) << one.stderr_text;
+  const int samples_one = YAML::LoadFile((run_ / "convert" / "prior.yaml").string())["num_samples"].as<int>();
+
+  Write(pipeline(first + ", " + second, first_static + ", " + second_static));
+  const RunResult two = Run();
+  ASSERT_EQ(two.exit_code, 0) << two.stderr_text;
+  EXPECT_EQ(With(two, "ran"), (Names{"convert", "score"}));
+  EXPECT_EQ(With(two, "skipped"), Names{"subject"});
+  EXPECT_EQ(two.stages.at("score").second, "its input from convert changed");
+  const YAML::Node prior = YAML::LoadFile((run_ / "convert" / "prior.yaml").string());
+  EXPECT_EQ(prior["recordings"].size(), 2u);
+  EXPECT_GT(prior["num_samples"].as<int>(), samples_one);
+}
+
 }  // namespace
 }  // namespace legtrack
