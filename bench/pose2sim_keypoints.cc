@@ -25,6 +25,7 @@
 #include <string>
 #include <vector>
 
+#include "bench/pose2sim_keypoints.h"
 #include "capture/trc.h"
 #include "core/cli.h"
 #include "core/csv.h"
@@ -37,21 +38,6 @@
 
 namespace legtrack {
 namespace {
-
-// The keypoints in the world frame (z up), per frame.
-struct Keypoints {
-  MarkerRecording recording;
-  Eigen::Vector3d At(int frame, const std::string& name) const {
-    const Eigen::Vector3d& p = recording.Position(frame, recording.RequireMarker(name));
-    return Eigen::Vector3d(p.z(), p.x(), p.y());
-  }
-};
-
-Keypoints ReadKeypoints(const std::string& path) {
-  TrcReadOptions options;
-  options.up_axis = UpAxis::kZ;  // read unrotated; At() applies Pose2Sim's axes
-  return Keypoints{ReadTrc(path, options)};
-}
 
 double Median(std::vector<double> v) {
   std::sort(v.begin(), v.end());
@@ -77,37 +63,6 @@ int Measure(const std::string& trc) {
   return 0;
 }
 
-// One fitted point: a point in a segment's frame against a keypoint, with a weight.
-struct Target {
-  int segment;
-  Eigen::Vector3d point_in_segment;
-  std::string keypoint;
-  double weight;
-};
-
-std::vector<Target> Targets(const LegModel& model) {
-  std::vector<Target> targets;
-  for (const char side : {'r', 'l'}) {
-    const std::string s(1, side), up(1, static_cast<char>(std::toupper(side)));
-    auto seg = [&](const std::string& name) {
-      const int i = model.SegmentIndex(name + "_" + s);
-      if (i < 0) ThrowInputError(model.name(), "no segment " + name + "_" + s, "use a legtrack-model model");
-      return i;
-    };
-    auto marker = [&](const std::string& name) {
-      const int i = model.MarkerIndex(up + name);
-      if (i < 0) ThrowInputError(model.name(), "no marker " + up + name, "use a legtrack-model model");
-      return model.marker(i).offset;
-    };
-    targets.push_back({seg("thigh"), Eigen::Vector3d::Zero(), up + "Hip", 0.3});
-    targets.push_back({seg("shank"), Eigen::Vector3d::Zero(), up + "Knee", 1.0});
-    targets.push_back({seg("talus"), Eigen::Vector3d::Zero(), up + "Ankle", 1.0});
-    targets.push_back({seg("foot"), marker("HEE"), up + "Heel", 0.5});
-    targets.push_back({seg("foot"), marker("TOE"), up + "BigToe", 0.5});
-  }
-  return targets;
-}
-
 // The pelvis placed between the hip keypoints, x forward (perpendicular to the hips' line, level),
 // y to the left, z up.
 LegPose StartPose(const Keypoints& k, int frame) {
@@ -126,7 +81,7 @@ LegPose StartPose(const Keypoints& k, int frame) {
 
 // Damped Gauss-Newton on the 18 stored pose parameters; the angles kept inside the joint limits.
 LegPose FitPose(const LegModel& model, const Keypoints& k, int frame, double* rms) {
-  const std::vector<Target> targets = Targets(model);
+  const std::vector<KeypointTarget> targets = KeypointTargets(model);
   PoseParameters p = StartPose(k, frame).ToParameters();
   LegState state(model);
   const int n = static_cast<int>(targets.size());

@@ -57,6 +57,7 @@
 #include "capture/session_io.h"
 #include "capture/trc.h"
 #include "core/atomic_file.h"
+#include "bench/pose2sim_keypoints.h"
 #include "core/cli.h"
 #include "core/csv.h"
 #include "core/error.h"
@@ -117,51 +118,12 @@ struct SupportOptions {
   }
 };
 
-// The keypoints in the rig's world frame (z up): world (X, Y, Z) = TRC (Z, X, Y) (SOURCES.md).
-struct Keypoints {
-  MarkerRecording recording;
-  Eigen::Vector3d At(int frame, const std::string& name) const {
-    const Eigen::Vector3d& p = recording.Position(frame, recording.RequireMarker(name));
-    return Eigen::Vector3d(p.z(), p.x(), p.y());
-  }
-};
-
 // OpenSim's ground as ReadComparedMotion maps it (model/motion_io.h: world = (X, -Z, Y)) to the TRC's
 // axes (world = (Z, X, Y)): a quarter turn about z.
 Eigen::Matrix3d TrcFromStandardWorld() {
   Eigen::Matrix3d r;
   r << 0, -1, 0, 1, 0, 0, 0, 0, 1;
   return r;
-}
-
-// One fitted point of the model against a keypoint (bench/pose2sim_keypoints.cc's targets and weights).
-struct Target {
-  int segment;
-  Eigen::Vector3d point_in_segment;
-  std::string keypoint;
-  double weight;
-};
-std::vector<Target> Targets(const LegModel& model) {
-  std::vector<Target> targets;
-  for (const char side : {'r', 'l'}) {
-    const std::string s(1, side), up(1, static_cast<char>(std::toupper(side)));
-    auto seg = [&](const std::string& name) {
-      const int i = model.SegmentIndex(name + "_" + s);
-      if (i < 0) ThrowInputError(model.name(), "no segment " + name + "_" + s, "use a legtrack-model model");
-      return i;
-    };
-    auto marker = [&](const std::string& name) {
-      const int i = model.MarkerIndex(up + name);
-      if (i < 0) ThrowInputError(model.name(), "no marker " + up + name, "use a legtrack-model model");
-      return model.marker(i).offset;
-    };
-    targets.push_back({seg("thigh"), Eigen::Vector3d::Zero(), up + "Hip", 0.3});
-    targets.push_back({seg("shank"), Eigen::Vector3d::Zero(), up + "Knee", 1.0});
-    targets.push_back({seg("talus"), Eigen::Vector3d::Zero(), up + "Ankle", 1.0});
-    targets.push_back({seg("foot"), marker("HEE"), up + "Heel", 0.5});
-    targets.push_back({seg("foot"), marker("TOE"), up + "BigToe", 0.5});
-  }
-  return targets;
 }
 
 struct Inputs {
@@ -184,9 +146,7 @@ Inputs ReadInputs(const Paths& p, const SupportOptions& options) {
   if (!p.tracked.empty()) in.tracked.emplace(ReadMotionCsv(p.tracked));
   OpenSessionCameras(p.session, p.rig, {}, &in.session);
   CheckImageSizes(in.session);
-  TrcReadOptions trc;
-  trc.up_axis = UpAxis::kZ;  // read unrotated; Keypoints::At applies Pose2Sim's axes
-  in.keypoints.recording = ReadTrc(p.trc, trc);
+  in.keypoints = ReadKeypoints(p.trc);
   if (!p.prior.empty()) in.prior.emplace(MakeParzenPrior(LoadPrior(p.prior)));
   if (!in.reference.HasPelvis()) {
     ThrowInputError(p.reference, "no pelvis coordinates (pelvis_tilt/list/rotation/tx/ty/tz)",
@@ -218,7 +178,7 @@ LegPose ReferencePose(const Inputs& in, int frame, Eigen::Vector3d* origin_shift
   UpdateKinematics(in.model, pose, &state);
   Eigen::Vector3d sum = Eigen::Vector3d::Zero();
   double weights = 0.0;
-  for (const Target& t : Targets(in.model)) {
+  for (const KeypointTarget& t : KeypointTargets(in.model)) {
     const Eigen::Vector3d point = state.world_from_segment(t.segment) * t.point_in_segment;
     sum += t.weight * (in.keypoints.At(frame, t.keypoint) - point);
     weights += t.weight;
@@ -600,14 +560,6 @@ void AddRows(const FrameScores& f, std::vector<std::vector<double>>* rows) {
   }
 }
 
-std::string Fixed(double value, int digits) {
-  std::ostringstream s;
-  s.setf(std::ios::fixed);
-  s.precision(digits);
-  s << value;
-  return s.str();
-}
-
 // Per variant the means over the frames (Markdown table).
 std::string VariantTable(const std::vector<FrameScores>& frames) {
   std::ostringstream s;
@@ -630,9 +582,9 @@ std::string VariantTable(const std::vector<FrameScores>& frames) {
     double pelvis = 0.0;
     for (const FrameScores& f : frames) pelvis += f.scored[v] ? PelvisAngleToReference(f, v) / n : 0.0;
     for (double& x : m) x /= n;
-    s << "| " << kVariantNames[v] << " | " << Fixed(m[0], 3) << " | " << Fixed(m[1], 3) << " | " << Fixed(m[2], 2)
-      << " | " << Fixed(m[3], 3) << " | " << Fixed(m[4], 3) << " | " << Fixed(m[5], 1) << " | " << Fixed(m[6], 1)
-      << " / " << Fixed(m[7], 1) << ", " << Fixed(m[8], 1) << " | " << Fixed(pelvis, 1) << " |\n";
+    s << "| " << kVariantNames[v] << " | " << FormatFixed(m[0], 3) << " | " << FormatFixed(m[1], 3) << " | " << FormatFixed(m[2], 2)
+      << " | " << FormatFixed(m[3], 3) << " | " << FormatFixed(m[4], 3) << " | " << FormatFixed(m[5], 1) << " | " << FormatFixed(m[6], 1)
+      << " / " << FormatFixed(m[7], 1) << ", " << FormatFixed(m[8], 1) << " | " << FormatFixed(pelvis, 1) << " |\n";
   }
   return s.str();
 }
@@ -650,8 +602,8 @@ std::string CameraTable(const std::vector<FrameScores>& frames, const Rig& rig) 
       m[2] += f.cameras[kTracked][c].iou_own / frames.size();
       m[3] += f.cameras[kReference][c].iou_own / frames.size();
     }
-    s << "| " << rig.cameras[c].name << " | " << Fixed(m[0], 3) << " | " << Fixed(m[1], 3) << " | " << Fixed(m[2], 3)
-      << " | " << Fixed(m[3], 3) << " |\n";
+    s << "| " << rig.cameras[c].name << " | " << FormatFixed(m[0], 3) << " | " << FormatFixed(m[1], 3) << " | " << FormatFixed(m[2], 3)
+      << " | " << FormatFixed(m[3], 3) << " |\n";
   }
   return s.str();
 }
@@ -675,7 +627,7 @@ std::string GroupTable(const std::vector<FrameScores>& frames) {
     }
     if (pooled.group_points[kThighR] == 0) continue;
     t << "| " << kVariantNames[v] << " |";
-    for (int g = 0; g < kNumGroups; ++g) t << " " << Fixed(GroupSupport(pooled, g), 3) << " |";
+    for (int g = 0; g < kNumGroups; ++g) t << " " << FormatFixed(GroupSupport(pooled, g), 3) << " |";
     t << "\n";
   }
   return t.str();
@@ -705,12 +657,12 @@ std::string Decomposition(const std::vector<FrameScores>& frames) {
     }
   }
   std::ostringstream s;
-  s << "Hip flexion, tracked minus reference, offset-removed RMSE over these frames (deg): right " << Fixed(Spread(e[0]), 1)
-    << " = pelvis part " << Fixed(Spread(e[1]), 1) << " with thigh part " << Fixed(Spread(e[2]), 1) << "; left "
-    << Fixed(Spread(e[3]), 1) << " = pelvis part " << Fixed(Spread(e[4]), 1) << " with thigh part "
-    << Fixed(Spread(e[5]), 1) << " (pelvis part: the reference's thighs on the tracked pelvis, minus the "
-    << "reference). Mean angle between the tracked and the reference long axes (deg): thigh " << Fixed(axes[0], 1)
-    << " / " << Fixed(axes[1], 1) << ", shank " << Fixed(axes[2], 1) << " / " << Fixed(axes[3], 1)
+  s << "Hip flexion, tracked minus reference, offset-removed RMSE over these frames (deg): right " << FormatFixed(Spread(e[0]), 1)
+    << " = pelvis part " << FormatFixed(Spread(e[1]), 1) << " with thigh part " << FormatFixed(Spread(e[2]), 1) << "; left "
+    << FormatFixed(Spread(e[3]), 1) << " = pelvis part " << FormatFixed(Spread(e[4]), 1) << " with thigh part "
+    << FormatFixed(Spread(e[5]), 1) << " (pelvis part: the reference's thighs on the tracked pelvis, minus the "
+    << "reference). Mean angle between the tracked and the reference long axes (deg): thigh " << FormatFixed(axes[0], 1)
+    << " / " << FormatFixed(axes[1], 1) << ", shank " << FormatFixed(axes[2], 1) << " / " << FormatFixed(axes[3], 1)
     << " (right / left).\n";
   return s.str();
 }
@@ -741,10 +693,10 @@ std::string Summary(const std::vector<FrameScores>& frames, const Inputs& in) {
     << "Frames where the reference's own edge support exceeds the tracked pose's: "
     << (reference_better.empty() ? std::string("none") : FormatFrameRanges(reference_better)) << " ("
     << reference_better.size() << " of " << frames.size() << ").\n\n"
-    << "Axes check: the reference pelvis origin, fitted to the keypoints, lies (" << Fixed(100 * shift.x(), 1) << ", "
-    << Fixed(100 * shift.y(), 1) << ", " << Fixed(100 * shift.z(), 1)
-    << ") cm from OpenSim's (pelvis frame: forward, left, up); the pelvis's left axis is " << Fixed(line_reference, 1)
-    << " deg (reference) and " << Fixed(line_tracked, 1) << " deg (tracked) from the keypoints' hip line.\n";
+    << "Axes check: the reference pelvis origin, fitted to the keypoints, lies (" << FormatFixed(100 * shift.x(), 1) << ", "
+    << FormatFixed(100 * shift.y(), 1) << ", " << FormatFixed(100 * shift.z(), 1)
+    << ") cm from OpenSim's (pelvis frame: forward, left, up); the pelvis's left axis is " << FormatFixed(line_reference, 1)
+    << " deg (reference) and " << FormatFixed(line_tracked, 1) << " deg (tracked) from the keypoints' hip line.\n";
   return s.str();
 }
 
@@ -764,8 +716,8 @@ int Run(const Paths& paths, const SupportOptions& options) {
     frames.push_back(ScoreFrame(in, frame, pointers, &trackers, options));
     AddRows(frames.back(), &rows);
     const FrameScores& f = frames.back();
-    LogInfo("frame " + std::to_string(frame) + ": edge support tracked " + Fixed(f.pooled[kTracked].edge_own, 3) +
-            ", reference " + Fixed(f.pooled[kReference].edge_own, 3));
+    LogInfo("frame " + std::to_string(frame) + ": edge support tracked " + FormatFixed(f.pooled[kTracked].edge_own, 3) +
+            ", reference " + FormatFixed(f.pooled[kReference].edge_own, 3));
   }
   const std::string summary = Summary(frames, in);
   std::vector<std::string> comments = {"pose2sim_reference_support: variant 0, 1, ... = "};

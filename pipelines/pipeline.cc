@@ -30,7 +30,6 @@ struct StageSpec {
   std::string tool;
   std::string foreach;  // a set's name, or ""
   YAML::Node inputs, flags, options;
-  YAML::Node inputs_key, flags_key, options_key;  // their keys (for positions)
   std::vector<std::string> after;
 };
 
@@ -203,16 +202,8 @@ class PipelineReader {
     }
     map.GetOr<std::string>("description", "");
     if (map.Has("after")) spec.after = map.Get<std::vector<std::string>>("after");
-    for (const char* key : {"inputs", "flags", "options"}) {
-      if (!map.Has(key)) continue;
-      const YamlMap section = map.Map(key);  // checks it is a mapping
-      YAML::Node& target = std::string(key) == "inputs" ? spec.inputs : std::string(key) == "flags" ? spec.flags : spec.options;
-      target.reset(section.node());
-      for (const auto& kv : map.node()) {
-        if (kv.first.Scalar() == key) {
-          (std::string(key) == "inputs" ? spec.inputs_key : std::string(key) == "flags" ? spec.flags_key : spec.options_key).reset(kv.first);
-        }
-      }
+    for (auto [key, section] : {std::pair{"inputs", &spec.inputs}, {"flags", &spec.flags}, {"options", &spec.options}}) {
+      if (map.Has(key)) section->reset(map.Map(key).node());  // Map() checks it is a mapping
     }
     map.Finish();
     return spec;
@@ -340,7 +331,7 @@ class PipelineReader {
         ThrowInputError(where, "the input " + path.string() + " (" + name + ") does not exist",
                         "Correct the path (relative paths are relative to the pipeline file), or name a stage's output as ${stage}/path");
       }
-      return {{name, label + path.string(), "", where}};
+      return {{name, path.string(), "", where, label}};
     }
     const std::string stage_name = m[1].str();
     const std::string sub = m[4].str();
@@ -384,7 +375,7 @@ class PipelineReader {
     }
     std::vector<StageInput> out;
     for (const std::string& instance : instances) {
-      out.push_back({name, label + kRunDirVariable + "/" + instance + sub, instance, where});
+      out.push_back({name, kRunDirVariable + ("/" + instance) + sub, instance, where, label});
     }
     return out;
   }
@@ -417,7 +408,7 @@ class PipelineReader {
         for (const std::string& t : texts) {
           for (const StageInput& in : ResolvePath(t, "args", where, *stage, true)) {
             stage->inputs.push_back(in);
-            positional.push_back(in.path);
+            positional.push_back(in.label + in.path);
           }
         }
         continue;
@@ -428,7 +419,7 @@ class PipelineReader {
         for (const StageInput& in : ResolvePath(t, flag, where, *stage, list || schema.flags.at(flag) < 0)) {
           stage->inputs.push_back(in);
           stage->args.push_back(flag);
-          stage->args.push_back(in.path);
+          stage->args.push_back(in.label + in.path);
         }
       }
     }
@@ -483,7 +474,7 @@ class PipelineReader {
     const std::string tool = "legtrack-" + stage->tool->name;
     const std::string path = "stages." + spec.name + ".options";
     if (schema.flags.count("--config") == 0) {
-      ThrowInputError(Position(*name_, spec.options_key.Mark()), tool + " reads no options file", "Give its values under `flags`");
+      ThrowInputError(spec.where + " (" + path + ")", tool + " reads no options file", "Give its values under `flags`");
     }
     SchemaOptions fields = SchemaOptions::FromSchema(schema.options, tool);
     for (const std::string& dotted : fields.PathKeys()) {

@@ -37,6 +37,7 @@ struct StageInput {
   std::string path;      // absolute, or "${run}/<producer>[/...]"
   std::string producer;  // the stage instance writing it, "" for a file from outside
   std::string where;     // its place in the pipeline file
+  std::string label;     // "prior=" when written "prior=${track.prior}": on the command line before the path
 };
 
 struct PlannedStage {

@@ -152,8 +152,9 @@ struct HashParts {
   std::string version, options_sha, hash;
   std::vector<std::string> args;  // a file from outside as ${inputN}
   struct Input {
-    std::string key;   // ${inputN} for a file from outside, else its planned path
-    std::string path;  // as planned
+    std::string key;       // ${inputN} for a file from outside, else its planned path
+    std::string path;      // as planned
+    std::string producer;  // StageInput::producer
     std::string hash;
   };
   std::vector<Input> inputs;
@@ -276,19 +277,18 @@ class Runner {
   HashParts Parts(const PlannedStage& s) {
     HashParts parts;
     parts.version = s.schema->version;
-    std::vector<std::pair<std::string, std::string>> outside;  // path, its placeholder
+    std::vector<std::pair<std::string, std::string>> outside;  // a file's path, the ${inputN} written for it
     for (const StageInput& in : s.inputs) {
       std::string key = in.path;
       std::string h;
       if (!in.producer.empty()) {
         h = "stage " + planned_hash_.at(in.producer);
       } else {
-        const std::string path = InputPath(in);
         key = "${input" + std::to_string(outside.size() + 1) + "}";
-        outside.emplace_back(path, key);
-        h = hashes_.Of(path);
+        outside.emplace_back(in.path, key);
+        h = hashes_.Of(in.path);
       }
-      parts.inputs.push_back({key, in.path, h});
+      parts.inputs.push_back({key, in.path, in.producer, h});
     }
     std::sort(outside.begin(), outside.end(), [](const auto& a, const auto& b) { return a.first.size() > b.first.size(); });
     auto normal = [&](std::string text) {
@@ -307,12 +307,6 @@ class Runner {
     return parts;
   }
 
-  // An input's file or folder: its path without a `LABEL=` in front.
-  static std::string InputPath(const StageInput& in) {
-    const size_t eq = in.path.find('=');
-    return eq != std::string::npos && !fs::exists(in.path) ? in.path.substr(eq + 1) : in.path;
-  }
-
   static std::string Why(const HashParts& now, const Stamp& before) {
     if (!before.valid) return "no earlier run";
     if (now.version != before.version) return "the program changed (" + before.version + " -> " + now.version + ")";
@@ -323,11 +317,7 @@ class Runner {
       const auto it = old.find(in.key);
       if (it == old.end()) return "a new input: " + in.path;
       if (it->second == in.hash) continue;
-      if (in.hash.rfind("stage ", 0) == 0) {
-        const size_t at = in.path.find(kRunDirVariable);
-        const std::string rel = in.path.substr(at + std::string(kRunDirVariable).size() + 1);
-        return "its input from " + rel.substr(0, rel.find('/')) + " changed";
-      }
+      if (!in.producer.empty()) return "its input from " + in.producer + " changed";
       return "its input " + in.path + " changed";
     }
     if (now.inputs.size() != before.inputs.size()) return "an input was removed";
@@ -410,8 +400,7 @@ class Runner {
       fs::remove_all(dir);
     }
     for (const StageInput& in : s.inputs) {
-      std::string path = Replace(InputPath(in), kRunDirVariable, run_dir_.string());
-      if (!fs::exists(path) && path.find('=') != std::string::npos) path = path.substr(path.find('=') + 1);
+      const std::string path = Replace(in.path, kRunDirVariable, run_dir_.string());
       if (!fs::exists(path)) {
         ThrowInputError(in.where, "stage " + s.name + "'s input " + path + " was not made by " +
                                       (in.producer.empty() ? std::string("anyone") : in.producer),

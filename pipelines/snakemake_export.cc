@@ -71,9 +71,7 @@ std::string SnakemakeWorkflow(const Pipeline& pipeline, const fs::path& run_dir,
     out << "rule " << RuleName(s.name) << ":\n    input:\n        " << Quoted(pipeline.file.string()) << ",\n";
     std::set<std::string> outside;
     for (const StageInput& in : s.inputs) {
-      if (!in.producer.empty()) continue;
-      const size_t eq = in.path.find('=');
-      outside.insert(eq != std::string::npos && !fs::exists(in.path) ? in.path.substr(eq + 1) : in.path);
+      if (in.producer.empty()) outside.insert(in.path);
     }
     for (const std::string& path : outside) out << "        " << Quoted(path) << ",\n";
     for (const std::string& w : s.waits_for) out << "        " << Quoted(DoneFile(w)) << ",\n";
