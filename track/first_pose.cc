@@ -63,7 +63,14 @@ double LowestPoint(const LegModel& model, const JointAngles& angles) {
 std::vector<PoseTemplate> PostureTemplates(const LegModel& model, const FirstPoseOptions& o) {
   std::vector<PoseTemplate> templates;
   if (o.posture == Posture::kStanding) {
-    templates.push_back({"standing", JointAngles::Zero(), 0.0});
+    for (int k = 0; k < o.standing_stances; ++k) {
+      JointAngles angles = JointAngles::Zero();
+      const double abduction = k * o.stance_step;
+      angles[kHipAdductionR] = angles[kHipAdductionL] = -abduction;  // adduction < 0: abduction
+      templates.push_back({k == 0 ? std::string("standing") : "standing, each hip abducted " +
+                               Rounded(abduction * kRadToDeg, 1.0) + " deg",
+                           model.ClampToLimits(angles), 0.0});
+    }
   } else {
     for (int k = 0; k < o.walking_phases; ++k) {
       const double phase = static_cast<double>(k) / o.walking_phases;
@@ -137,9 +144,9 @@ bool PersonWindow(const Camera& camera, const Eigen::Vector2d& p, const PersonSi
 // The detector's agreement with a person at `p`: over the cameras with a detected person, the mean of
 // the best box's IoU with PersonWindow; 0 without detections.
 double DetectionScore(const Rig& rig, const std::vector<std::vector<PersonBox>>& people, const Eigen::Vector2d& p,
-                      const PersonSize& size, std::vector<double>* per_camera = nullptr) {
+                      const PersonSize& size, double min_iou, std::vector<double>* per_camera = nullptr) {
   double sum = 0.0;
-  int cameras = 0;
+  int cameras = 0, agreeing = 0;
   for (size_t c = 0; c < rig.cameras.size(); ++c) {
     if (people[c].empty()) continue;
     ++cameras;
@@ -148,17 +155,23 @@ double DetectionScore(const Rig& rig, const std::vector<std::vector<PersonBox>>&
     double best = 0.0;
     for (const PersonBox& box : people[c]) best = std::max(best, BoxIoU(window, box));
     sum += best;
+    agreeing += best >= min_iou;
     if (per_camera != nullptr) (*per_camera)[c] = best;
   }
-  return cameras > 0 ? sum / cameras : 0.0;
+  // A box in one camera fixes a ray, not a point: without a second camera's box agreeing, a false
+  // box (a poster, a person-like patch of noise) would pull the search along its ray, as it did on
+  // the simulated jumping sessions, where the detector misses the person with raised arms and finds
+  // false boxes in one or two cameras. Then the contrast alone decides.
+  if (agreeing < 2) return 0.0;
+  return sum / cameras;
 }
 
 // Step 1's score of a floor point: the mean over the cameras with an image of the cylinder box's
 // contrast with the bands beside it (-1 when a camera does not see the whole cylinder), plus the
 // detection score times `detector_weight`.
 double FloorScore(const Rig& rig, const std::vector<IntegralHistogram>& integrals, std::span<const ImageU8* const> images,
-                  const std::vector<std::vector<PersonBox>>& people, double detector_weight, const Eigen::Vector2d& p,
-                  const PersonSize& size) {
+                  const std::vector<std::vector<PersonBox>>& people, const FirstPoseOptions& options,
+                  const Eigen::Vector2d& p, const PersonSize& size) {
   double score = 0.0;
   int cameras = 0;
   for (size_t c = 0; c < rig.cameras.size(); ++c) {
@@ -172,7 +185,8 @@ double FloorScore(const Rig& rig, const std::vector<IntegralHistogram>& integral
     ++cameras;
   }
   if (cameras == 0) return -1.0;
-  return score / cameras + (detector_weight > 0.0 ? detector_weight * DetectionScore(rig, people, p, size) : 0.0);
+  const double w = options.detector_weight;
+  return score / cameras + (w > 0.0 ? w * DetectionScore(rig, people, p, size, options.detector_min_iou) : 0.0);
 }
 
 struct FloorResult {
@@ -183,7 +197,7 @@ struct FloorResult {
 
 // The best point of a square grid (centre, half side, step), scored in parallel.
 FloorResult SearchGrid(const Rig& rig, const std::vector<IntegralHistogram>& integrals, std::span<const ImageU8* const> images,
-                       const std::vector<std::vector<PersonBox>>& people, double detector_weight,
+                       const std::vector<std::vector<PersonBox>>& people, const FirstPoseOptions& options,
                        const PersonSize& size, const Eigen::Vector2d& centre, double half, double step,
                        const ParallelOptions& parallel) {
   const int n = 2 * static_cast<int>(std::ceil(half / step)) + 1;
@@ -191,7 +205,7 @@ FloorResult SearchGrid(const Rig& rig, const std::vector<IntegralHistogram>& int
   ParallelForRanges(0, static_cast<int64_t>(scores.size()), [&](int64_t b, int64_t e) {
     for (int64_t i = b; i < e; ++i) {
       const Eigen::Vector2d p = centre + step * Eigen::Vector2d(i % n - n / 2, i / n - n / 2);
-      scores[i] = FloorScore(rig, integrals, images, people, detector_weight, p, size);
+      scores[i] = FloorScore(rig, integrals, images, people, options, p, size);
     }
   }, {.num_threads = parallel.num_threads, .grain = 256});
   FloorResult r;
@@ -276,11 +290,17 @@ void FirstPoseOptions::Validate() const {
   if (!(detector_weight >= 0.0) || !std::isfinite(detector_weight)) {
     fail("detector_weight", detector_weight, "must be >= 0 (0: contrast only)");
   }
+  if (!(detector_min_iou >= 0.0 && detector_min_iou <= 1.0)) fail("detector_min_iou", detector_min_iou, "must be in [0, 1]");
   detector.Validate();
   if (headings < 2) fail("headings", headings, "must be >= 2");
   if (walking_phases < 1) fail("walking_phases", walking_phases, "must be >= 1");
+  if (standing_stances < 1) fail("standing_stances", standing_stances, "must be >= 1");
+  if (!(stance_step > 0.0 && stance_step <= 0.5)) fail("stance_step", stance_step, "must be in (0, 0.5] (rad)");
   if (refine_candidates < 1) fail("refine_candidates", refine_candidates, "must be >= 1");
   if (refine_passes < 1) fail("refine_passes", refine_passes, "must be >= 1");
+  if (polish_passes < 0) fail("polish_passes", polish_passes, "must be >= 0");
+  if (!positive(polish_settle_translation)) fail("polish_settle_translation", polish_settle_translation, "must be > 0 (m)");
+  if (!positive(polish_settle_angle)) fail("polish_settle_angle", polish_settle_angle, "must be > 0 (rad)");
   if (num_threads < 0) fail("num_threads", num_threads, "must be >= 0 (0: all cores)");
   tracker.Validate();
 }
@@ -296,11 +316,20 @@ void VisitFields(FirstPoseOptions& o, OptionVisitor& v) {
           &o.cylinder_radius);
   v.Field({"detector_weight", "Weight of the person detector's boxes in the position search (0: off)", kNoFlag},
           &o.detector_weight);
+  v.Field({"detector_min_iou", "A camera's box agrees with a floor point from this IoU on", kNoFlag}, &o.detector_min_iou);
   v.Section({"detector", "The person detector (track/person_detector.h)", kNoFlag}, [&] { VisitFields(o.detector, v); });
   v.Field({"headings", "Orientations tried per full turn"}, &o.headings);
   v.Field({"walking_phases", "Gait phases tried for walking", kNoFlag}, &o.walking_phases);
+  v.Field({"standing_stances", "Stance widths tried for standing (hips abducted 0, 1, ... steps)", kNoFlag},
+          &o.standing_stances);
+  v.Field({"stance_step", "Hip abduction between the standing stances, rad", kNoFlag}, &o.stance_step);
   v.Field({"refine_candidates", "Candidates refined by the tracker"}, &o.refine_candidates);
   v.Field({"refine_passes", "Tracker calls per refined candidate", kNoFlag}, &o.refine_passes);
+  v.Field({"polish_passes", "Further tracker calls on the chosen candidate, until it settles", kNoFlag},
+          &o.polish_passes);
+  v.Field({"polish_settle_translation", "The polish stops when a call moves the pelvis less than this, m", kNoFlag},
+          &o.polish_settle_translation);
+  v.Field({"polish_settle_angle", "... and every angle less than this, rad", kNoFlag}, &o.polish_settle_angle);
   v.Field({"level_pelvis", "Level the pelvis after each tracker call (tilt and obliquity 0, thighs kept)", kNoFlag},
           &o.level_pelvis);
   v.Field({"num_threads", "Threads (0: all cores)", "--threads"}, &o.num_threads);
@@ -316,7 +345,11 @@ std::string FirstPoseSummary::BriefReport() const {
     s << ", from " << candidates[best].posture << " at heading "
       << Rounded(candidates[best].heading * kRadToDeg, 1.0) << " deg";
   }
-  s << ", fit score " << Rounded(fit_score, 0.001) << " (" << CountOf(candidates.size(), "candidate") << " tried)";
+  s << ", fit score " << Rounded(fit_score, 0.001) << " (" << CountOf(candidates.size(), "candidate") << " tried";
+  if (polish_passes > 0) {
+    s << "; polished in " << CountOf(polish_passes, "tracker call") << (polish_settled ? "" : ", not settled");
+  }
+  s << ")";
   return s.str();
 }
 
@@ -341,6 +374,7 @@ struct FirstPoseFinder::Impl {
                      std::vector<double>* per_camera = nullptr) const;
   std::vector<FirstPoseCandidate> Candidates(const Eigen::Vector2d& position, std::span<const ImageU8* const> images);
   FrameResult Refine(const LegPose& start, std::span<const ImageU8* const> images, FirstPoseCandidate* candidate);
+  FrameResult Polish(std::span<const ImageU8* const> images, FirstPoseCandidate* candidate, FirstPoseSummary* summary);
   void Describe(std::span<const ImageU8* const> images, FirstPoseSummary* summary);
 
   const LegModel& model;
@@ -365,11 +399,10 @@ FloorResult FirstPoseFinder::Impl::FindPosition(std::span<const ImageU8* const> 
   centroid /= static_cast<double>(rig.cameras.size());
   double reach = 0.0;
   for (const Camera& camera : rig.cameras) reach = std::max(reach, (camera.CentreInWorld().head<2>() - centroid).norm());
-  const double w = options.detector_weight;
-  FloorResult coarse = SearchGrid(rig, integrals, images, people, w, size, centroid, reach + options.search_margin,
+  FloorResult coarse = SearchGrid(rig, integrals, images, people, options, size, centroid, reach + options.search_margin,
                                   options.grid_step, parallel);
   if (coarse.points == 0) return coarse;
-  const FloorResult fine = SearchGrid(rig, integrals, images, people, w, size, coarse.position, options.grid_step,
+  const FloorResult fine = SearchGrid(rig, integrals, images, people, options, size, coarse.position, options.grid_step,
                                       options.fine_step, parallel);
   if (fine.score > coarse.score) coarse.position = fine.position, coarse.score = fine.score;
   return coarse;
@@ -416,15 +449,10 @@ std::vector<FirstPoseCandidate> FirstPoseFinder::Impl::Candidates(const Eigen::V
   return candidates;
 }
 
-FrameResult FirstPoseFinder::Impl::Refine(const LegPose& start, std::span<const ImageU8* const> images,
-                                          FirstPoseCandidate* candidate) {
-  tracker.Reset(start);
-  FrameResult r;
-  for (int pass = 0; pass < options.refine_passes; ++pass) {
-    r = tracker.Track(images);
-    if (options.level_pelvis) r.pose = LevelPelvis(model, r.pose);
-    tracker.Reset(r.pose);
-  }
+namespace {
+
+// A refined candidate's figures from the tracker's last call.
+void ScoreRefined(const FrameResult& r, FirstPoseCandidate* candidate) {
   double fit = 0.0;
   int cameras = 0;
   for (const CameraFrameResult& c : r.cameras) {
@@ -436,7 +464,60 @@ FrameResult FirstPoseFinder::Impl::Refine(const LegPose& start, std::span<const 
   candidate->pose = r.pose;
   candidate->fit_score = cameras > 0 ? fit / cameras : 0.0;
   candidate->edge_support = r.edge_support;
+}
+
+}  // namespace
+
+FrameResult FirstPoseFinder::Impl::Refine(const LegPose& start, std::span<const ImageU8* const> images,
+                                          FirstPoseCandidate* candidate) {
+  tracker.Reset(start);
+  FrameResult r;
+  for (int pass = 0; pass < options.refine_passes; ++pass) {
+    r = tracker.Track(images);
+    if (options.level_pelvis) r.pose = LevelPelvis(model, r.pose);
+    tracker.Reset(r.pose);
+  }
+  ScoreRefined(r, candidate);
   return r;
+}
+
+// Step 4: tracker calls from the chosen candidate's refined pose until a call hardly moves it. The
+// best-supported pose of the calls (by the fit score, the refined pose included) is kept: on small
+// noisy images the calls can drift a few degrees from a better start. The tracker's Phi is then the
+// last call's (the pictures' segmentation; the views are drawn at the kept pose by Describe).
+FrameResult FirstPoseFinder::Impl::Polish(std::span<const ImageU8* const> images, FirstPoseCandidate* candidate,
+                                          FirstPoseSummary* summary) {
+  tracker.Reset(candidate->pose);
+  FrameResult r, best;
+  FirstPoseCandidate scored = *candidate;
+  LegPose last = candidate->pose;
+  for (int pass = 0; pass < options.polish_passes; ++pass) {
+    r = tracker.Track(images);
+    if (options.level_pelvis) r.pose = LevelPelvis(model, r.pose);
+    tracker.Reset(r.pose);
+    ++summary->polish_passes;
+    ScoreRefined(r, &scored);
+    if (pass == 0 || scored.fit_score > candidate->fit_score) {
+      // The first call's result stands in for the refined pose's figures (the candidate's own call
+      // left the tracker long ago); later ones replace it when better supported.
+      if (pass == 0 && scored.fit_score <= candidate->fit_score) {
+        best = r;
+        best.pose = candidate->pose;
+      } else {
+        best = r;
+        *candidate = scored;
+      }
+    }
+    const double moved = (r.pose.world_from_pelvis.translation - last.world_from_pelvis.translation).norm();
+    double turned = LogSO3(last.world_from_pelvis.rotation.transpose() * r.pose.world_from_pelvis.rotation).norm();
+    for (int j = 0; j < kNumJoints; ++j) turned = std::max(turned, std::abs(r.pose.angles[j] - last.angles[j]));
+    last = r.pose;
+    if (moved < options.polish_settle_translation && turned < options.polish_settle_angle) {
+      summary->polish_settled = true;
+      break;
+    }
+  }
+  return best;
 }
 
 // Per camera at the found pose: the tracker's figures, the region score and the silhouette's IoU
@@ -446,7 +527,7 @@ void FirstPoseFinder::Impl::Describe(std::span<const ImageU8* const> images, Fir
   RegionScore(summary->pose, images, workers[0].get(), &region);
   summary->cameras.assign(rig.cameras.size(), FirstPoseCamera{});
   std::vector<double> person_iou(rig.cameras.size(), 0.0);
-  DetectionScore(rig, people, summary->floor_position, SizeOf(model, options), &person_iou);
+  DetectionScore(rig, people, summary->floor_position, SizeOf(model, options), options.detector_min_iou, &person_iou);
   for (size_t c = 0; c < rig.cameras.size(); ++c) {
     FirstPoseCamera& cam = summary->cameras[c];
     const CameraFrameResult& r = summary->refinement.cameras[c];
@@ -524,7 +605,8 @@ FirstPoseSummary FirstPoseFinder::Find(std::span<const ImageU8* const> images) {
     if (summary.best < 0 || c.fit_score > summary.candidates[summary.best].fit_score) summary.best = i;
   }
   // The tracker is left at the best candidate's result (its views and Phi for the pictures).
-  summary.refinement = m.Refine(summary.candidates[summary.best].start, images, &summary.candidates[summary.best]);
+  FirstPoseCandidate& best = summary.candidates[summary.best];
+  summary.refinement = m.options.polish_passes > 0 ? m.Polish(images, &best, &summary) : m.Refine(best.start, images, &best);
   summary.pose = summary.candidates[summary.best].pose;
   summary.fit_score = summary.candidates[summary.best].fit_score;
   m.Describe(images, &summary);

@@ -43,7 +43,7 @@ class ParzenPrior;
 
 // The posture the subject holds in the frame searched (the templates tried).
 enum class Posture {
-  kStanding,  // "standing": upright, legs straight (the zero pose)
+  kStanding,  // "standing": upright, legs straight, feet together to a wide stance (standing_stances)
   kWalking,   // "walking": anywhere in the gait cycle
 };
 const char* PostureToString(Posture posture);
@@ -67,14 +67,33 @@ struct FirstPoseOptions {
   // detection seen by two cameras decides the position, and without detections the contrast does.
   PersonDetectorOptions detector;
   double detector_weight = 1.0;
+  // A camera's best box agrees with a floor point when its IoU with the point's person box is at
+  // least this ([0, 1]); the detection score counts at a point only where at least two cameras'
+  // boxes agree (one camera's box fixes a ray, not a point). Default 0.3.
+  double detector_min_iou = 0.3;
   // Orientations about the vertical tried per full turn (>= 2: 12 = every 30 degrees).
   int headings = 12;
   // Phases of the gait cycle tried for walking (>= 1; 8 = every eighth of a stride).
   int walking_phases = 8;
+  // Stance widths tried for standing (>= 1): both hips abducted by 0, 1, ..., standing_stances - 1
+  // times `stance_step` (rad, in (0, 0.5]): feet together to a wide stance (the jumping jack's start,
+  // legs spread 21 degrees each, which the feet-together template met turned by 60 degrees, the
+  // spread legs taken for a stride). Defaults 3 and 0.2 (11.5 degrees: 0, 11.5, 23).
+  int standing_stances = 3;
+  double stance_step = 0.2;
   // Candidates (by the silhouette's region score) refined by the tracker (>= 1), and the tracker
   // calls per candidate (>= 1; each runs up to tracker.max_rounds rounds from the last result).
   int refine_candidates = 8;
   int refine_passes = 3;
+  // The chosen candidate is then polished: further tracker calls from its refined pose (>= 0) until
+  // one moves it by less than `polish_settle_translation` (m, > 0) and every angle and the pelvis's
+  // rotation by less than `polish_settle_angle` (rad, > 0). In noise the candidates' short
+  // refinement leaves the best one centimetres and degrees short (boxes50 at 640x480: 5.8 cm and 14
+  // degrees after 3 calls, 0.4 cm and 2.9 degrees once polished, in 10 calls). Defaults 16, 2 mm,
+  // 0.5 degrees (successive calls on noisy images move the subtalar angles by tenths of a degree).
+  int polish_passes = 16;
+  double polish_settle_translation = 0.002;
+  double polish_settle_angle = 0.0087266462599716478;
   // After each tracker call, level the pelvis: its tilt and obliquity set to 0 (heading and origin
   // kept) and the hips turned so that both thighs stay where they were. The silhouette barely tells
   // the pelvis's tilt from both hips' flexion (docs/METHODS.md#track-the-first-pose-trackfirst_poseh-trackregion_scoreh: the same
@@ -124,7 +143,9 @@ struct FirstPoseSummary {
   int floor_points = 0;            // grid points every camera sees
   std::vector<FirstPoseCandidate> candidates;
   std::vector<FirstPoseCamera> cameras;  // rig order
-  double fit_score = 0.0;          // the best candidate's
+  double fit_score = 0.0;          // the best candidate's (after polishing)
+  int polish_passes = 0;           // tracker calls the polish made
+  bool polish_settled = false;     // its last call moved the pose less than the settle limits
   FrameResult refinement;          // the tracker's last call (from which the found pose is levelled)
   std::vector<std::string> warnings;
   std::string BriefReport() const;

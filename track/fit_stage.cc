@@ -395,6 +395,9 @@ void EmitFirstPose(const FitRequest& request, const FitInputs& in, const FitSumm
   y << YAML::Key << "pose" << YAML::Value << YAML::Flow;
   EmitPoseMap(y, f.pose);
   y << YAML::Key << "fit_score" << YAML::Value << YamlNumber(f.fit_score);
+  y << YAML::Key << "polish" << YAML::Value << YAML::Flow << YAML::BeginMap;
+  y << YAML::Key << "tracker_calls" << YAML::Value << f.polish_passes;
+  y << YAML::Key << "settled" << YAML::Value << f.polish_settled << YAML::EndMap;
   y << YAML::Key << "cameras" << YAML::Value << YAML::BeginMap;
   for (size_t c = 0; c < f.cameras.size(); ++c) {
     const FirstPoseCamera& cam = f.cameras[c];

@@ -19,12 +19,16 @@ void PersonDetectorOptions::Validate() const {
   };
   if (rows < 128 || rows > 4096) fail("rows", rows, "must be in [128, 4096] (the detector's window is 128 rows)");
   if (!(min_score >= 0.0 && min_score <= 10.0)) fail("min_score", min_score, "must be in [0, 10]");
+  if (!(median_aperture == 0 || median_aperture == 1 || median_aperture == 3 || median_aperture == 5)) {
+    fail("median_aperture", median_aperture, "must be 0 or 1 (no filter), 3 or 5");
+  }
 }
 
 void VisitFields(PersonDetectorOptions& o, OptionVisitor& v) {
   v.Field({"enabled", "Find people with OpenCV's HOG person detector for the floor search", kNoFlag}, &o.enabled);
   v.Field({"rows", "Rows the image is scaled to before detection", kNoFlag}, &o.rows);
   v.Field({"min_score", "Boxes with a lower detector score are dropped", kNoFlag}, &o.min_score);
+  v.Field({"median_aperture", "Median filter aperture before detection (0: none; 3 or 5)", kNoFlag}, &o.median_aperture);
 }
 
 std::vector<PersonBox> DetectPeople(const ImageU8& image, const PersonDetectorOptions& options) {
@@ -37,6 +41,11 @@ std::vector<PersonBox> DetectPeople(const ImageU8& image, const PersonDetectorOp
     cv::cvtColor(view, gray, cv::COLOR_BGR2GRAY);
   } else {
     gray = view;
+  }
+  if (options.median_aperture > 1) {
+    cv::Mat filtered;
+    cv::medianBlur(gray, filtered, options.median_aperture);
+    gray = filtered;
   }
   const double scale = std::min(1.0, static_cast<double>(options.rows) / image.height);
   cv::Mat scaled;

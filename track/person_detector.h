@@ -23,6 +23,11 @@ struct PersonDetectorOptions {
   // Boxes whose SVM score is below this are dropped (the score's scale: about 0-3; OpenCV's own
   // example keeps every box above 0). Default 0.3.
   double min_score = 0.3;
+  // Aperture of the median filter run on the grey image before detection, pixels (odd, 3 or 5 as
+  // OpenCV's medianBlur takes them on 8-bit images; 0 or 1: none). Impulse noise (pixels replaced by
+  // random values, as in the paper's noisy sessions) breaks the gradients the detector's histograms
+  // are made of; the median removes it and keeps the person's outline. Default 3.
+  int median_aperture = 3;
   void Validate() const;
 };
 void VisitFields(PersonDetectorOptions& options, OptionVisitor& visit);

@@ -49,6 +49,13 @@ legtrack_add_test(fit_test
 )
 add_dependencies(fit_test legtrack-fit)
 
+# The first pose on the paper's disturbed sessions at 640x480 (about 10 s a case in Release): heavy.
+legtrack_add_test(first_pose_heavy_test
+  SOURCES first_pose_heavy_test.cc
+  DEPS legtrack::fit legtrack::sim
+  LABEL heavy
+)
+
 # The static route on the shared static trials, the lengths against the scaled models shipped beside
 # them (OpenSim .osim) and Plug-in Gait's own joint centres.
 legtrack_add_test(fit_real_data_test

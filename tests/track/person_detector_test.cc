@@ -6,6 +6,7 @@
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
+#include <iostream>
 #include <random>
 
 #include "core/image_file.h"
@@ -20,10 +21,12 @@ namespace {
 
 namespace fs = std::filesystem;
 
-TEST(PersonDetector, FindsTheSimulatedSubjectWhereTheTruthProjectsAndNobodyInAnEmptyImage) {
-  const fs::path session = test::TempDir("detector") / "session";
+// One frame of the small preset at 640x480 with `disturbance`.
+fs::path SimulateFrame(const std::string& name, DisturbancePreset disturbance) {
+  const fs::path session = test::TempDir(name) / "session";
   ScenarioOptions s = ScenarioForPreset(ScenarioPreset::kSmall);
   s.num_frames = 1;
+  s.disturbances = ScenarioOptions::DefaultDisturbances(disturbance);
   s.ring.image_width = 640;
   s.ring.image_height = 480;
   s.outputs.calibration = false;
@@ -34,26 +37,37 @@ TEST(PersonDetector, FindsTheSimulatedSubjectWhereTheTruthProjectsAndNobodyInAnE
   SimulateRunOptions run;
   run.progress.mode = ProgressOptions::Mode::kNever;
   SimulateSession(s, session, run);
+  return session;
+}
+
+// The cameras of `session` whose best box holds the subject: its pelvis and feet (the floor under the
+// pelvis) inside the box, the box about as high as the person (the window holds the person in 96 of
+// its 128 rows).
+int CamerasFindingTheSubject(const fs::path& session, const PersonDetectorOptions& options = {}) {
   const Rig rig = ReadRig(session / "rig.yaml");
   const LegPose truth = ReadMotionCsv(session / "truth" / "angles.csv").poses[0];
   const Eigen::Vector3d pelvis = truth.world_from_pelvis.translation;
+  int found = 0;
   for (const Camera& camera : rig.cameras) {
     const ImageU8 image = ReadImageU8(session / camera.name / "000000.png", ColorMode::kBgr);
-    const std::vector<PersonBox> people = DetectPeople(image);
-    ASSERT_FALSE(people.empty()) << camera.name;
+    const std::vector<PersonBox> people = DetectPeople(image, options);
+    if (people.empty()) continue;
     const PersonBox& best = people.front();
-    EXPECT_GT(best.score, 0.3) << camera.name;
-    // The subject's pelvis and feet (the floor under the pelvis) inside the best box; the box about as
-    // high as the person (the window holds the person in 96 of its 128 rows).
     Eigen::Vector2d p, floor, head;
-    ASSERT_TRUE(camera.Project(pelvis, &p));
-    ASSERT_TRUE(camera.Project(Eigen::Vector3d(pelvis.x(), pelvis.y(), 0.0), &floor));
-    ASSERT_TRUE(camera.Project(Eigen::Vector3d(pelvis.x(), pelvis.y(), 1.75), &head));
-    EXPECT_TRUE(p.x() > best.x0 && p.x() < best.x1 && p.y() > best.y0 && p.y() < best.y1) << camera.name;
+    if (!camera.Project(pelvis, &p) || !camera.Project(Eigen::Vector3d(pelvis.x(), pelvis.y(), 0.0), &floor) ||
+        !camera.Project(Eigen::Vector3d(pelvis.x(), pelvis.y(), 1.75), &head)) {
+      continue;
+    }
     const double person = std::abs(floor.y() - head.y()), box = best.y1 - best.y0;
-    EXPECT_GT(box, 0.9 * person) << camera.name;
-    EXPECT_LT(box, 1.8 * person) << camera.name;
+    found += best.score > options.min_score && p.x() > best.x0 && p.x() < best.x1 && p.y() > best.y0 &&
+             p.y() < best.y1 && box > 0.9 * person && box < 1.8 * person;
   }
+  return found;
+}
+
+TEST(PersonDetector, FindsTheSimulatedSubjectWhereTheTruthProjectsAndNobodyInAnEmptyImage) {
+  const fs::path session = SimulateFrame("detector", DisturbancePreset::kClean);
+  EXPECT_EQ(CamerasFindingTheSubject(session), 4);
   // No person: a flat gray image and one of noise.
   ImageU8 flat(640, 480, 3);
   for (std::size_t i = 0; i < flat.data.size(); ++i) flat.data[i] = 128;
@@ -67,6 +81,20 @@ TEST(PersonDetector, FindsTheSimulatedSubjectWhereTheTruthProjectsAndNobodyInAnE
   EXPECT_TRUE(DetectPeople(ReadImageU8(session / "cam1" / "000000.png", ColorMode::kBgr), off).empty());
 }
 
+// 25% of the pixels replaced by noise (the paper's noisy sessions): the median filter run before the
+// detector lets it find the subject again (without it the noise breaks the gradients of its
+// histograms).
+TEST(PersonDetector, FindsTheSubjectInImpulseNoiseThroughTheMedianFilter) {
+  const fs::path session = SimulateFrame("detector_noise", DisturbancePreset::kNoise25);
+  PersonDetectorOptions unfiltered;
+  unfiltered.median_aperture = 0;
+  const int with = CamerasFindingTheSubject(session), without = CamerasFindingTheSubject(session, unfiltered);
+  std::cout << "cameras finding the subject in 25% noise: " << with << " with the median filter, " << without
+            << " without\n";
+  EXPECT_GE(with, 3);
+  EXPECT_GT(with, without);
+}
+
 TEST(PersonDetector, BoxOverlapAndOptions) {
   const PersonBox a{0, 0, 10, 10, 1.0}, b{5, 0, 15, 10, 1.0}, c{20, 20, 30, 30, 1.0};
   EXPECT_DOUBLE_EQ(BoxIoU(a, a), 1.0);
@@ -78,6 +106,9 @@ TEST(PersonDetector, BoxOverlapAndOptions) {
   o = {};
   o.min_score = -1;
   EXPECT_THAT(test::ErrorOf([&] { o.Validate(); }), ::testing::HasSubstr("min_score"));
+  o = {};
+  o.median_aperture = 4;
+  EXPECT_THAT(test::ErrorOf([&] { o.Validate(); }), ::testing::HasSubstr("PersonDetectorOptions.median_aperture = 4"));
 }
 
 }  // namespace
