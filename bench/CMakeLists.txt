@@ -12,7 +12,7 @@ legtrack_add_executable(convert_bench SOURCES convert_bench.cc DEPS legtrack::ik
 legtrack_add_executable(calibration_bench SOURCES calibration_bench.cc DEPS legtrack::calib legtrack::sim benchmark::benchmark)
 legtrack_add_executable(track_bench SOURCES track_bench.cc DEPS legtrack::track legtrack::sim benchmark::benchmark)
 # Not a benchmark: the keypoint helper of bench/track_pose2sim.sh (the real-footage run of docs/VALIDATION.md).
-legtrack_add_executable(pose2sim_keypoints SOURCES pose2sim_keypoints.cc DEPS legtrack::model legtrack::markers CLI11::CLI11)
+legtrack_add_executable(pose2sim_keypoints SOURCES pose2sim_keypoints.cc DEPS legtrack::model legtrack::markers legtrack::calib CLI11::CLI11)
 legtrack_add_executable(scan_fit_bench SOURCES scan_fit_bench.cc DEPS legtrack::scan_fit legtrack::sim benchmark::benchmark)
 # Not a benchmark: Pose2Sim's reference pose against the tracked one, scored in the images (the
 # decisive check of docs/VALIDATION.md "Tracking real footage").

@@ -11,7 +11,11 @@
 //       pose YAML for `legtrack-track --init`.
 //   pose2sim_keypoints distances --trc KEYPOINTS.trc --model SUBJECT.yaml --angles angles.csv --out DIST.csv
 //       per tracked frame the distance of the model's knee and ankle joint centres (the model's own
-//       kinematics at the tracked pose) to the keypoints of the same frame number, and their means.
+//       kinematics at the tracked pose) to the keypoints of the same frame number, their means, and
+//       the mean offset (model minus keypoint, world frame). With `--keypoints-rig A.yaml --rig B.yaml`
+//       the keypoints are first moved from calibration A's world into B's: projected through A's
+//       cameras (as the images held them when A triangulated them) and triangulated again through B's
+//       (calib/calibration.h TriangulatePoint), so that a run tracked with B is compared in B's world.
 //
 // The TRC is Y up: world (X, Y, Z) = TRC (Z, X, Y) (the rig's world frame, z up; SOURCES.md of the data).
 // Pose2Sim's hip keypoints are not anatomical hip joint centres: the fit weighs them low.
@@ -26,8 +30,11 @@
 #include <vector>
 
 #include "bench/pose2sim_keypoints.h"
+#include "calib/calibration.h"
 #include "capture/trc.h"
 #include "core/cli.h"
+#include "core/rig_io.h"
+#include "core/text.h"
 #include "core/csv.h"
 #include "core/error.h"
 #include "core/log.h"
@@ -132,17 +139,51 @@ int Init(const std::string& trc, const std::string& model_path, int frame, const
   return 0;
 }
 
+// The keypoint `name` of `frame`, moved into rig `to`'s world when `from` is given (see the header).
+Eigen::Vector3d KeypointIn(const Keypoints& k, int frame, const std::string& name, const Rig* from, const Rig* to) {
+  const Eigen::Vector3d p = k.At(frame, name);
+  if (from == nullptr) return p;
+  std::vector<const Camera*> cameras;
+  std::vector<Eigen::Vector2d> pixels;
+  for (size_t c = 0; c < from->cameras.size(); ++c) {
+    Eigen::Vector2d px;
+    if (!from->cameras[c].Project(p, &px)) continue;
+    cameras.push_back(&to->cameras[c]);
+    pixels.push_back(px);
+  }
+  Eigen::Vector3d q;
+  if (cameras.size() < 2 || !TriangulatePoint(cameras, pixels, &q)) {
+    ThrowInputError(name + " of frame " + std::to_string(frame), "could not be triangulated through --rig",
+                    "give two rigs of the same cameras");
+  }
+  return q;
+}
+
 int Distances(const std::string& trc, const std::string& model_path, const std::string& angles,
-              const std::string& out) {
+              const std::string& keypoints_rig, const std::string& rig_path, const std::string& out) {
   CheckOutputFile(out, "--out");
+  if (keypoints_rig.empty() != rig_path.empty()) {
+    ThrowInputError("--keypoints-rig / --rig", "only one of them given", "give both or neither");
+  }
   const Keypoints k = ReadKeypoints(trc);
   const LegModel model = ReadLegModel(model_path);
   const Motion motion = ReadMotionCsv(angles);
+  Rig from, to;
+  if (!keypoints_rig.empty()) {
+    from = ReadRig(keypoints_rig);
+    to = ReadRig(rig_path);
+    if (from.cameras.size() != to.cameras.size()) {
+      ThrowInputError(rig_path, "has " + CountOf(to.cameras.size(), "camera") + ", " + keypoints_rig + " " +
+                                    std::to_string(from.cameras.size()), "give two rigs of the same cameras");
+    }
+  }
   LegState state(model);
   const std::array<std::pair<const char*, const char*>, 4> joints = {
       {{"shank_r", "RKnee"}, {"talus_r", "RAnkle"}, {"shank_l", "LKnee"}, {"talus_l", "LAnkle"}}};
   std::vector<std::vector<double>> rows;
   std::array<double, 4> sum{};
+  std::array<Eigen::Vector3d, 4> offset;
+  offset.fill(Eigen::Vector3d::Zero());
   for (size_t i = 0; i < motion.NumFrames(); ++i) {
     const int frame = motion.first_frame + static_cast<int>(i);
     if (frame < 0 || frame >= k.recording.NumFrames()) continue;
@@ -150,9 +191,10 @@ int Distances(const std::string& trc, const std::string& model_path, const std::
     std::vector<double> row = {static_cast<double>(frame)};
     for (size_t j = 0; j < joints.size(); ++j) {
       const Eigen::Vector3d centre = state.world_from_segment(model.SegmentIndex(joints[j].first)).translation;
-      const double d = (centre - k.At(frame, joints[j].second)).norm();
-      row.push_back(d);
-      sum[j] += d;
+      const Eigen::Vector3d d = centre - KeypointIn(k, frame, joints[j].second, keypoints_rig.empty() ? nullptr : &from, &to);
+      row.push_back(d.norm());
+      sum[j] += d.norm();
+      offset[j] += d;
     }
     rows.push_back(row);
   }
@@ -160,11 +202,18 @@ int Distances(const std::string& trc, const std::string& model_path, const std::
   OutputTransaction transaction;
   WriteNumericCsv(out, {"frame", "knee_r_m", "ankle_r_m", "knee_l_m", "ankle_l_m"}, rows);
   transaction.Commit();
+  const double n = static_cast<double>(rows.size());
   std::ostringstream s;
   s.precision(3);
-  s << "mean distance to the keypoints over " << rows.size() << " frames, cm: knee_r " << 100 * sum[0] / rows.size()
-    << ", ankle_r " << 100 * sum[1] / rows.size() << ", knee_l " << 100 * sum[2] / rows.size() << ", ankle_l "
-    << 100 * sum[3] / rows.size() << "; wrote " << out;
+  s << "mean distance to the keypoints over " << rows.size() << " frames, cm: knee_r " << 100 * sum[0] / n
+    << ", ankle_r " << 100 * sum[1] / n << ", knee_l " << 100 * sum[2] / n << ", ankle_l " << 100 * sum[3] / n
+    << "\nmean offset, model minus keypoint (world x, y, z), cm:";
+  const char* names[] = {"knee_r", "ankle_r", "knee_l", "ankle_l"};
+  for (size_t j = 0; j < joints.size(); ++j) {
+    const Eigen::Vector3d m = 100.0 * offset[j] / n;
+    s << " " << names[j] << " (" << m.x() << ", " << m.y() << ", " << m.z() << ")";
+  }
+  s << "\nwrote " << out;
   std::cout << s.str() << "\n";
   return 0;
 }
@@ -172,7 +221,7 @@ int Distances(const std::string& trc, const std::string& model_path, const std::
 int Run(int argc, char** argv) {
   CLI::App app{"Pose2Sim keypoints against the leg model (bench/track_pose2sim.sh)"};
   app.require_subcommand(1);
-  std::string trc, model, angles, out;
+  std::string trc, model, angles, keypoints_rig, rig, out;
   int frame = 0;
   CLI::App* measure = app.add_subcommand("measure", "legtrack-model measured flags from the keypoints");
   CLI::App* init = app.add_subcommand("init", "The model's pose fitted to one frame's keypoints (pose YAML)");
@@ -184,10 +233,12 @@ int Run(int argc, char** argv) {
   }
   init->add_option("--frame", frame, "Frame (0-based row of the TRC)");
   distances->add_option("--angles", angles, "angles.csv of legtrack-track")->required();
+  distances->add_option("--keypoints-rig", keypoints_rig, "The rig the keypoints were triangulated with (with --rig)");
+  distances->add_option("--rig", rig, "The tracked run's rig: the keypoints are moved into its world");
   CLI11_PARSE(app, argc, argv);
   if (measure->parsed()) return Measure(trc);
   if (init->parsed()) return Init(trc, model, frame, out);
-  return Distances(trc, model, angles, out);
+  return Distances(trc, model, angles, keypoints_rig, rig, out);
 }
 
 }  // namespace

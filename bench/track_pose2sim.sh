@@ -11,7 +11,8 @@
 #      never this trial);
 #   6. legtrack-track on all 100 frames without the prior, with it (default weight 0.01), and with it at
 #      the first default weight 0.05;
-#   7. knee and ankle centres against Pose2Sim's triangulated keypoints (pose2sim_keypoints distances);
+#   7. knee and ankle centres against Pose2Sim's triangulated keypoints (pose2sim_keypoints distances),
+#      as the TRC has them and moved into the tracked run's calibration's world;
 #   8. legtrack-evaluate against both of Pose2Sim's OpenSim results (LSTM and body25b keypoint models);
 #   9. the reference's pose against the tracked one in the images (pose2sim_reference_support, every
 #      5th frame against LSTM, every 10th against body25b; about a minute a frame on a busy machine).
@@ -40,6 +41,10 @@ mkdir -p "$out"
 # 1. The rig.
 run "$bin/legtrack-calibrate" import --from "$demo/calibration/Calib_scene.toml" --out "$out/rig.yaml" \
   --resize-camera int_cam01_img=1080x1920:letterbox --resize-camera int_cam02_img=1080x1920:letterbox
+# The calibration Pose2Sim triangulated its keypoints with (its demo converts the Qualisys file), for
+# step 7: the keypoints moved into the tracked run's world.
+run "$bin/legtrack-calibrate" import --from "$demo/calibration/Calib_qualisys.toml" --out "$out/rig_qualisys.yaml" \
+  --resize-camera cam_01=1080x1920:letterbox --resize-camera cam_02=1080x1920:letterbox
 
 # 2. The session: the shared videos by absolute path (session.yaml's `video` is relative to the
 #    session folder; an absolute one is taken as it is).
@@ -83,10 +88,15 @@ run "$bin/legtrack-track" "${common[@]}" --prior "$out/walk_prior/prior.yaml" --
 run "$bin/legtrack-track" "${common[@]}" --prior "$out/walk_prior/prior.yaml" --prior-weight 0.05 \
   --out "$out/track_prior_w0.05"
 
-# 7. Knee and ankle centres against the keypoints.
+# 7. Knee and ankle centres against the keypoints: as the TRC has them (Calib_qualisys.toml's world),
+#    and moved into the tracked run's world (Calib_scene.toml's: projected through the first,
+#    triangulated through the second; the two worlds differ by 3-4 cm at the legs).
 for r in track_no_prior track_prior track_prior_w0.05; do
   run "$bin/pose2sim_keypoints" distances --trc "$trc" --model "$out/model/subject.yaml" \
     --angles "$out/$r/angles.csv" --out "$out/$r/keypoint_distances.csv"
+  run "$bin/pose2sim_keypoints" distances --trc "$trc" --model "$out/model/subject.yaml" \
+    --angles "$out/$r/angles.csv" --keypoints-rig "$out/rig_qualisys.yaml" --rig "$out/rig.yaml" \
+    --out "$out/$r/keypoint_distances_in_rig.csv"
 done
 
 # 8. Joint angles against both OpenSim results.

@@ -9,7 +9,9 @@
 #include <cmath>
 #include <cstdio>
 #include <string>
+#include <vector>
 
+#include "calib/calibration.h"
 #include "capture/trc.h"
 #include "core/data_dir.h"
 #include "core/rig_io.h"
@@ -522,6 +524,55 @@ TEST(RigImportReal, ReferenceKeypointsProjectInsideEveryImageInEveryFrame) {
     }
     EXPECT_EQ(inside, 0) << c.name;
   }
+}
+
+// Pose2Sim's demo triangulates its keypoints with the Qualisys calibration (its Config.toml:
+// calibration_type 'convert', convert_from 'qualisys'), while bench/track_pose2sim.sh tracks with
+// Calib_scene.toml (it reprojects the keypoints better). The two put the same image points 3-4.5 cm
+// apart at the subject's legs: the keypoints projected through Calib_qualisys.toml and triangulated
+// again through Calib_scene.toml (the points the tracked run's world would give them) move by that
+// much, in one direction for all of them. That is the tracked run's mean offset from the raw
+// keypoints (docs/VALIDATION.md, "Tracking real footage": knee and ankle centres 4.4-5.2 cm from the
+// raw keypoints, 3.2-4.7 cm from the moved ones).
+TEST(RigImportReal, TheReferenceKeypointsMoveCentimetresBetweenTheTwoCalibrationsWorlds) {
+  LEGTRACK_REQUIRE_DEMO_DIR(demo);
+  TrcReadOptions read;
+  read.up_axis = UpAxis::kZ;
+  const MarkerRecording trc =
+      ReadTrc(demo / "reference/pose-3d/S00_P00_T01_BalancingTrial_0-100_filt_butterworth.trc", read);
+  const Rig qualisys = ImportRig(demo / "calibration/Calib_qualisys.toml");
+  const Rig scene = ImportRig(demo / "calibration/Calib_scene.toml");
+  ASSERT_EQ(qualisys.cameras.size(), scene.cameras.size());
+  Eigen::Vector3d sum = Eigen::Vector3d::Zero();
+  int n = 0;
+  for (int f = 0; f < trc.NumFrames(); f += 10) {
+    for (const char* name : {"RKnee", "RAnkle", "LKnee", "LAnkle"}) {
+      const Eigen::Vector3d p = trc.Position(f, trc.RequireMarker(name));
+      const Eigen::Vector3d world(p.z(), p.x(), p.y());
+      std::vector<const Camera*> cameras;
+      std::vector<Eigen::Vector2d> pixels;
+      for (size_t c = 0; c < qualisys.cameras.size(); ++c) {
+        Eigen::Vector2d pixel;
+        ASSERT_TRUE(qualisys.cameras[c].Project(world, &pixel));
+        cameras.push_back(&scene.cameras[c]);
+        pixels.push_back(pixel);
+      }
+      Eigen::Vector3d moved;
+      ASSERT_TRUE(TriangulatePoint(cameras, pixels, &moved));
+      const Eigen::Vector3d d = moved - world;
+      SCOPED_TRACE(std::string(name) + " frame " + std::to_string(f));
+      EXPECT_GT(d.norm(), 0.025);
+      EXPECT_LT(d.norm(), 0.05);
+      sum += d;
+      ++n;
+    }
+  }
+  const Eigen::Vector3d mean = sum / n;
+  std::printf("keypoints moved from Calib_qualisys's world to Calib_scene's: mean (%.1f, %.1f, %.1f) cm\n",
+              100 * mean.x(), 100 * mean.y(), 100 * mean.z());
+  // One direction for all: the mean is nearly as long as the typical move (a frame difference, not
+  // scatter).
+  EXPECT_GT(mean.norm(), 0.025);
 }
 
 TEST(RigImportReal, ToolImportsPose2SimsTomlAndTheRigReadsBack) {
