@@ -16,6 +16,7 @@ legtrack_add_library(core
     joints.cc
     log.cc
     opensim_storage.cc
+    process.cc
     progress.cc
     rig.cc
     rig_io.cc

@@ -4,7 +4,6 @@ legtrack_add_library(pipeline
   SOURCES
     pipeline.cc
     pipeline_run.cc
-    process.cc
     snakemake_export.cc
     stage_tools.cc
   PUBLIC_DEPS legtrack::core

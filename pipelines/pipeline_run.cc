@@ -23,9 +23,9 @@
 #include "core/error.h"
 #include "core/hash.h"
 #include "core/log.h"
+#include "core/process.h"
 #include "core/text.h"
 #include "core/yaml_io.h"
-#include "pipelines/process.h"
 
 namespace legtrack {
 

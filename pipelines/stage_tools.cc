@@ -5,8 +5,8 @@
 #include <sstream>
 
 #include "core/error.h"
+#include "core/process.h"
 #include "core/text.h"
-#include "pipelines/process.h"
 
 namespace legtrack {
 

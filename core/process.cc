@@ -1,4 +1,4 @@
-#include "pipelines/process.h"
+#include "core/process.h"
 
 #include <fcntl.h>
 #include <signal.h>
@@ -10,6 +10,7 @@
 #include <cstring>
 #include <atomic>
 #include <csignal>
+#include <utility>
 
 #include "core/atomic_file.h"
 #include "core/error.h"
@@ -66,18 +67,26 @@ std::vector<char*> Pointers(std::vector<std::string>& strings) {
   return out;
 }
 
-pid_t Spawn(const std::vector<std::string>& argv, posix_spawn_file_actions_t* actions,
-            const std::map<std::string, std::string>& env) {
+// posix_spawn's error number (0: started, `pid` set).
+int TrySpawn(const std::vector<std::string>& argv, posix_spawn_file_actions_t* actions,
+             const std::map<std::string, std::string>& env, pid_t* pid) {
   std::vector<std::string> args = argv;
   std::vector<std::string> environment = Environment(env);
   std::vector<char*> arg_pointers = Pointers(args);
   std::vector<char*> env_pointers = Pointers(environment);
+  return posix_spawn(pid, argv.at(0).c_str(), actions, nullptr, arg_pointers.data(), env_pointers.data());
+}
+
+[[noreturn]] void ThrowCannotStart(const std::string& program, const std::string& error) {
+  ThrowInputError(program, "cannot start the program: " + error,
+                  "Build the project (make build), or give the programs' folder with --bin");
+}
+
+pid_t Spawn(const std::vector<std::string>& argv, posix_spawn_file_actions_t* actions,
+            const std::map<std::string, std::string>& env) {
   pid_t pid = -1;
-  const int rc = posix_spawn(&pid, argv.at(0).c_str(), actions, nullptr, arg_pointers.data(), env_pointers.data());
-  if (rc != 0) {
-    ThrowInputError(argv.at(0), std::string("cannot start the program: ") + std::strerror(rc),
-                    "Build the project (make build), or give the programs' folder with --bin");
-  }
+  const int rc = TrySpawn(argv, actions, env, &pid);
+  if (rc != 0) ThrowCannotStart(argv.at(0), std::strerror(rc));
   return pid;
 }
 
@@ -120,9 +129,9 @@ pid_t WaitForAnyChild(int* exit_code) {
   return pid;
 }
 
-std::string RunAndCapture(const std::vector<std::string>& argv, int* exit_code, std::string* stderr_text) {
-  char out_template[] = "/tmp/legtrack-run-out-XXXXXX";
-  char err_template[] = "/tmp/legtrack-run-err-XXXXXX";
+ProcessResult RunProcess(const std::vector<std::string>& argv) {
+  char out_template[] = "/tmp/legtrack-child-out-XXXXXX";
+  char err_template[] = "/tmp/legtrack-child-err-XXXXXX";
   const int out_fd = mkstemp(out_template);
   const int err_fd = mkstemp(err_template);
   LEGTRACK_CHECK(out_fd >= 0 && err_fd >= 0) << "cannot make a temporary file in /tmp";
@@ -131,29 +140,36 @@ std::string RunAndCapture(const std::vector<std::string>& argv, int* exit_code, 
   posix_spawn_file_actions_addopen(&actions, STDIN_FILENO, "/dev/null", O_RDONLY, 0);
   posix_spawn_file_actions_adddup2(&actions, out_fd, STDOUT_FILENO);
   posix_spawn_file_actions_adddup2(&actions, err_fd, STDERR_FILENO);
+  ProcessResult result;
   pid_t pid = -1;
-  try {
-    pid = Spawn(argv, &actions, {});
-  } catch (...) {
-    posix_spawn_file_actions_destroy(&actions);
-    close(out_fd);
-    close(err_fd);
-    unlink(out_template);
-    unlink(err_template);
-    throw;
-  }
+  const int rc = TrySpawn(argv, &actions, {}, &pid);
   posix_spawn_file_actions_destroy(&actions);
-  int status = 0;
-  while (waitpid(pid, &status, 0) < 0 && errno == EINTR) {
+  if (rc == 0) {
+    result.started = true;
+    int status = 0;
+    while (waitpid(pid, &status, 0) < 0 && errno == EINTR) {
+    }
+    result.exit_code = ExitCodeOf(status);
+  } else {
+    result.start_error = std::strerror(rc);
   }
-  *exit_code = ExitCodeOf(status);
   close(out_fd);
   close(err_fd);
-  std::string out = ReadFileToString(out_template);
-  if (stderr_text != nullptr) *stderr_text = ReadFileToString(err_template);
+  if (result.started) {
+    result.out = ReadFileToString(out_template);
+    result.err = ReadFileToString(err_template);
+  }
   unlink(out_template);
   unlink(err_template);
-  return out;
+  return result;
+}
+
+std::string RunAndCapture(const std::vector<std::string>& argv, int* exit_code, std::string* stderr_text) {
+  ProcessResult result = RunProcess(argv);
+  if (!result.started) ThrowCannotStart(argv.at(0), result.start_error);
+  *exit_code = result.exit_code;
+  if (stderr_text != nullptr) *stderr_text = std::move(result.err);
+  return std::move(result.out);
 }
 
 bool AChildHasEnded() {
