@@ -94,7 +94,7 @@ legtrack_add_library(capture_io
   PRIVATE_DEPS opencv_core opencv_videoio
 )
 
-# The program draws the pictures (render_io's LineChartPng, passed to RunConvert).
+# The program draws the pictures (render_io's PlotLineCharts, legtrack-plot, passed to RunConvert).
 legtrack_add_executable(legtrack-convert
   SOURCES legtrack_convert_main.cc
   DEPS legtrack::convert legtrack::render_io CLI11::CLI11

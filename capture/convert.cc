@@ -519,7 +519,7 @@ void EmitConvertOptions(const ConvertOptions& options, const OsimIkSetup* setup,
   y << YAML::BeginMap;
   EmitOptions(y, options);
   if (setup != nullptr) y << YAML::Key << "ik_setup_sha256" << YAML::Value << setup->sha256;
-  y << YAML::Key << "pictures" << YAML::Value << static_cast<bool>(options.chart_png);
+  y << YAML::Key << "pictures" << YAML::Value << static_cast<bool>(options.draw_charts);
   y << YAML::Key << "model" << YAML::Value << (model ? model->name() : std::string("scaled from static trials"));
   y << YAML::Key << "ik_kinematics" << YAML::Value
     << (kinematics ? kinematics->Describe() : std::string("leg model twist chain"));
@@ -837,17 +837,17 @@ TrainingSet BuildConvertTrainingSet(const std::vector<ConvertedTrial>& converted
   return set;
 }
 
-// The per-trial pictures (file name, PNG bytes), drawn before anything is written; none without
-// ConvertOptions::chart_png.
-std::vector<std::pair<std::string, std::string>> DrawTrialPictures(const std::vector<ConvertedTrial>& converted,
-                                                                   const ConvertOptions& options) {
-  std::vector<std::pair<std::string, std::string>> pictures;
-  if (!options.chart_png) return pictures;
+// The per-trial pictures (chart and file), checked before anything is written; none without
+// ConvertOptions::draw_charts.
+std::vector<ChartPicture> TrialPictures(const std::vector<ConvertedTrial>& converted, const ConvertOptions& options) {
+  std::vector<ChartPicture> pictures;
+  if (!options.draw_charts) return pictures;
   for (const ConvertedTrial& c : converted) {
     const std::string stem = Stem(c.input.trial);
-    pictures.emplace_back(stem + "_angles.png", options.chart_png(TrialAnglesChart(c)));
-    pictures.emplace_back(stem + "_marker_errors.png", options.chart_png(TrialMarkerErrorChart(c)));
+    pictures.push_back({TrialAnglesChart(c), options.out_dir / (stem + "_angles.png")});
+    pictures.push_back({TrialMarkerErrorChart(c), options.out_dir / (stem + "_marker_errors.png")});
   }
+  for (const ChartPicture& p : pictures) ValidateLineChart(p.chart);
   return pictures;
 }
 
@@ -1023,7 +1023,7 @@ void WriteRunRecord(const ConvertResults& r, const ConvertOptions& options) {
 // a failure, e.g. a full disk or a folder where a file goes); a folder made here is removed again
 // then when it is left empty.
 void WriteConvertOutputs(const ConvertResults& r, const ConvertOptions& options,
-                         const std::vector<std::pair<std::string, std::string>>& pictures) {
+                         const std::vector<ChartPicture>& pictures) {
   std::error_code ec;
   const bool out_existed = std::filesystem::exists(options.out_dir, ec);
   struct RemoveIfMadeAndEmpty {
@@ -1037,7 +1037,7 @@ void WriteConvertOutputs(const ConvertResults& r, const ConvertOptions& options,
   } made_folder{options.out_dir, !out_existed};
   std::filesystem::create_directories(options.out_dir);
   OutputTransaction transaction;  // destroyed before made_folder: the temporaries go first
-  for (const auto& [name, png] : pictures) WriteFileAtomically(options.out_dir / name, png);
+  if (!pictures.empty()) options.draw_charts(pictures);
   std::set<std::string> models_written;
   for (const ConvertedTrial& c : r.converted) WriteTrialFiles(c, options, &models_written);
   if (options.write_prior) {
@@ -1078,7 +1078,7 @@ ConvertSummary RunConvert(const std::vector<ConvertTrialInput>& inputs, const Co
     summary.sigma = report.SigmaOf(options.sigma_rule);
     if (!report.isolated_sample_warning.empty()) LogWarning(report.isolated_sample_warning);
   }
-  const std::vector<std::pair<std::string, std::string>> pictures = DrawTrialPictures(converted, options);
+  const std::vector<ChartPicture> pictures = TrialPictures(converted, options);
   const ConvertResults results{inputs, converted, set, summary, shared.setup ? &*shared.setup : nullptr, model, kinematics};
   WriteConvertOutputs(results, options, pictures);
   return summary;

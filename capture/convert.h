@@ -26,13 +26,15 @@
 //                                 enter it
 //   DIR/prior.yaml                the prior (prior/prior_file.h) with its sigma (FLANN rule by default)
 //                                 and samples in DIR/prior.samples.csv
-//   DIR/<trial stem>_angles.png   (with ConvertOptions::chart_png) the 12 angles in degrees against
+//   DIR/<trial stem>_angles.png   (with ConvertOptions::draw_charts) the 12 angles in degrees against
 //                                 time, a panel per joint kind, right and left in two colours, the
 //                                 reference dashed, flagged frames shaded (capture/convert_charts.h)
 //   DIR/<trial stem>_marker_errors.png  per-frame RMS and max marker error (mm) of the fitted markers
 //                                 with OpenSim's IK guidelines (RMS 2 cm, max 4 cm) dashed, flagged
 //                                 frames shaded; with excluded markers their RMS and max in a second
 //                                 panel
+//   DIR/<picture stem>.chart.yaml beside each picture, the chart it draws (render/chart.h spec: the
+//                                 data behind the picture; legtrack-plot redraws it)
 //   DIR/<trial stem>_vs_reference.csv  (with a reference) per joint: joint, num_rows, rmse,
 //                                 rmse_offset_removed, offset, max_abs_difference (radians; see
 //                                 JointComparison)
@@ -155,9 +157,10 @@ struct ConvertOptions {
   // rajagopal, legtrack, ...) or "auto" (default): legtrack's own .mot by its header, otherwise
   // negative in flexion when the file's median knee angle is below -5 degrees (ResolveSourceModel).
   std::string reference_model = "auto";
-  // Encodes a chart as PNG bytes, for the per-trial pictures; empty (default) = no pictures. The
-  // library does not link OpenCV: legtrack-convert passes render/chart.h LineChartPng.
-  std::function<std::string(const LineChart&)> chart_png;
+  // Draws charts into their PNG files and keeps each chart's spec beside (inside the run's
+  // OutputTransaction), for the per-trial pictures; returns whether they were drawn. Empty (default)
+  // = no pictures. legtrack-convert passes render/chart_plot.h PlotLineCharts (legtrack-plot).
+  std::function<bool(const std::vector<ChartPicture>&)> draw_charts;
   // Throws InputError "convert.<field> = <value>: <rule>" for the first invalid field (out_dir empty,
   // sigma_rule fixed, an unknown reference_model, an empty added_set_markers name), or its section's
   // (scaling, ik, training, kernel_width: their own Validate). Called by RunConvert before anything is
@@ -169,7 +172,7 @@ struct ConvertOptions {
 // `options` map of convert.yaml: marker_set ("auto" for empty), ik_setup, read, scaling, ik,
 // exclude_tracking_markers, training_sample_rate, training_joints, training_locked_range, sigma_rule,
 // kernel_width, write_prior, reference_model, added_set_markers. Not among them: out_dir, lumbar
-// and chart_png (what a run is given, not how it converts).
+// and draw_charts (what a run is given, not how it converts).
 class OptionVisitor;
 void VisitFields(ConvertOptions& options, OptionVisitor& visit);
 

@@ -106,7 +106,7 @@ ConvertOptions ResolvedOptions(const ConvertRequest& r) {
     // without a model the marker set's tracking ones.
     options.exclude_tracking_markers = r.model.empty();
   }
-  if (!r.pictures) options.chart_png = nullptr;
+  if (!r.pictures) options.draw_charts = nullptr;
   return options;
 }
 

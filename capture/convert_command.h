@@ -35,7 +35,7 @@ struct ConvertRequest {
   // addbio_ik, locked (legs-only IK). Not both. Default: neither (locked without addbio_ik).
   bool free_lumbar = false;
   bool lock_lumbar = false;
-  // Draw the per-trial pictures with options.chart_png (default true).
+  // Draw the per-trial pictures with options.draw_charts (default true).
   bool pictures = true;
   // The options; options.out_dir is required. lumbar and added_set_markers are set from the model.
   ConvertOptions options;

@@ -1,6 +1,6 @@
 // legtrack-convert: marker recordings (TRC, C3D) -> joint angles (.mot), per-frame marker errors, their
 // pictures, a comparison with reference angles, the training set and the Parzen prior. Thin: the work
-// is in capture/convert_command.h; the pictures are drawn by render/chart.h (render_io).
+// is in capture/convert_command.h; the pictures are drawn by render/chart_plot.h (legtrack-plot).
 #include <CLI/CLI.hpp>
 
 #include <iostream>
@@ -9,7 +9,7 @@
 #include "core/cli.h"
 #include "core/log.h"
 #include "core/option_cli.h"
-#include "render/chart.h"
+#include "render/chart_plot.h"
 
 namespace {
 
@@ -19,7 +19,7 @@ int Run(int argc, char** argv) {
   app.footer(
       "Writes into --out, per trial: <trial>.mot (joint angles in degrees for OpenSim, knee flexion positive as in "
       "Rajagopal-family models), <trial>_markers.csv (per-frame marker errors, metres), <trial>_angles.png and "
-      "<trial>_marker_errors.png, with --reference <trial>_vs_reference.csv (radians); the scaled subject "
+      "<trial>_marker_errors.png (drawn by legtrack-plot; the data behind each beside it as .chart.yaml), with --reference <trial>_vs_reference.csv (radians); the scaled subject "
       "<static or trial>_model.yaml / .ply (none with --model); for all trials training.csv (joint angles, radians, "
       "at --rate), prior.yaml and convert.yaml (the options as resolved). Example: legtrack-convert --out out/s1 "
       "--static s1_static.trc s1_walk1.trc s1_walk2.trc");
@@ -49,7 +49,7 @@ int Run(int argc, char** argv) {
   request.trials.assign(trials.begin(), trials.end());
   request.static_trials.assign(statics.begin(), statics.end());
   request.references.assign(references.begin(), references.end());
-  request.options.chart_png = [](const legtrack::LineChart& chart) { return legtrack::LineChartPng(chart); };
+  request.options.draw_charts = legtrack::PlotLineCharts;
   std::cout << legtrack::RunConvertRequest(request).Table() << std::endl;
   return 0;
 }

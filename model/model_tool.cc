@@ -20,7 +20,7 @@
 #include "model/kinematics.h"
 #include "model/model_io.h"
 #include "model/motion_io.h"
-#include "render/chart.h"
+#include "render/legend_strip.h"
 #include "render/picture.h"
 
 namespace legtrack {

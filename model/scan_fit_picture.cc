@@ -10,7 +10,7 @@
 #include "core/text.h"
 #include "model/kinematics.h"
 #include "model/scan_fit_outputs.h"
-#include "render/chart.h"
+#include "render/legend_strip.h"
 #include "render/picture.h"
 
 namespace legtrack {

@@ -54,7 +54,8 @@ const std::vector<StageTool>& StageTools() {
         "*.avi"},
        "the legs tracked through a session"},
       {"evaluate", Out::kFolder, "",
-       {"evaluation.md", "evaluation.yaml", "evaluation.csv", "errors_*.csv", "errors_*.png", "knees.png", "*.png"},
+       {"evaluation.md", "evaluation.yaml", "evaluation.csv", "errors_*.csv", "errors_*.png", "knees.png", "*.png",
+        "*.chart.yaml"},
        "tracked motions against a reference"},
   };
   return tools;

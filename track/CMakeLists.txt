@@ -65,7 +65,7 @@ legtrack_add_library(evaluate
   PUBLIC_DEPS legtrack::model legtrack::prior legtrack::render
 )
 
-# The program draws the pictures (render_io's LineChartPng, passed to Evaluate).
+# The program draws the pictures (render_io's PlotLineCharts, legtrack-plot, passed to Evaluate).
 legtrack_add_executable(legtrack-evaluate
   SOURCES legtrack_evaluate_main.cc
   DEPS legtrack::evaluate legtrack::render_io CLI11::CLI11

@@ -350,7 +350,7 @@ void WriteRunRecord(const EvaluateRequest& request, const EvaluationSummary& sum
   y << YAML::Key << "options" << YAML::Value << YAML::BeginMap;
   EmitOptions(y, request.options);
   y << YAML::EndMap;
-  y << YAML::Key << "pictures" << YAML::Value << static_cast<bool>(request.chart_png);
+  y << YAML::Key << "pictures" << YAML::Value << static_cast<bool>(request.draw_charts);
   y << YAML::Key << "reference" << YAML::Value << YAML::BeginMap;
   y << YAML::Key << "path" << YAML::Value << summary.reference.string() << YAML::Key << "sha256" << YAML::Value
     << sha256.back() << YAML::Key << "format" << YAML::Value << summary.reference_format;
@@ -364,15 +364,14 @@ void WriteRunRecord(const EvaluateRequest& request, const EvaluationSummary& sum
 // Every output into the staged folder, renamed into place together.
 void WriteOutputs(const EvaluateRequest& request, EvaluationSummary* summary, const ComparedMotion& reference,
                   const std::vector<TrackedInput>& inputs, const std::vector<std::string>& sha256) {
-  // Pictures first: a chart the drawer refuses fails before the folder is staged.
-  std::vector<std::pair<std::string, std::string>> pictures;
-  if (request.chart_png) {
+  // The pictures' charts first: a bad chart fails before the folder is staged.
+  std::vector<std::pair<std::string, LineChart>> charts;  // file name, chart
+  if (request.draw_charts) {
     std::vector<const ComparedMotion*> tracked;
     for (const TrackedInput& in : inputs) tracked.push_back(&in.motion);
-    pictures.emplace_back("knees.png", request.chart_png(KneeAnglesChart(reference, tracked, summary->runs)));
-    for (const RunEvaluation& run : summary->runs) {
-      pictures.emplace_back("errors_" + run.label + ".png", request.chart_png(JointErrorChart(run)));
-    }
+    charts.emplace_back("knees.png", KneeAnglesChart(reference, tracked, summary->runs));
+    for (const RunEvaluation& run : summary->runs) charts.emplace_back("errors_" + run.label + ".png", JointErrorChart(run));
+    for (const auto& [name, chart] : charts) ValidateLineChart(chart);
   }
   StagedOutputFolder staged(request.out_dir, /*replace=*/true, kTool);
   const fs::path& dir = staged.staging();
@@ -385,9 +384,14 @@ void WriteOutputs(const EvaluateRequest& request, EvaluationSummary* summary, co
     WriteErrorCurves(run, dir / ("errors_" + run.label + ".csv"));
     note("errors_" + run.label + ".csv");
   }
-  for (const auto& [name, png] : pictures) {
-    WriteFileAtomically(dir / name, png);
-    note(name);
+  if (!charts.empty()) {
+    std::vector<ChartPicture> pictures;
+    for (const auto& [name, chart] : charts) pictures.push_back({chart, dir / name});
+    const bool drawn = request.draw_charts(pictures);
+    for (const ChartPicture& p : pictures) {
+      if (drawn) note(p.png.filename().string());
+      note(ChartSpecPath(p.png).filename().string());
+    }
   }
   WriteRunRecord(request, *summary, sha256, dir / "evaluation.yaml");
   note("evaluation.yaml");

@@ -17,8 +17,10 @@
 //                       the pelvis distance (m) and orientation error (deg)
 //   knees.png           the paper's figure 5: both knees over time, the reference and every run
 //   errors_<label>.png  the per-joint error curves, the frames lost shaded
+//   <picture>.chart.yaml  beside each picture, the chart it draws (render/chart.h spec: the data
+//                       behind it; legtrack-plot redraws it)
 //   evaluation.yaml     the program version, the resolved options, the inputs and each run's figures
-// (the pictures only with EvaluateRequest::chart_png).
+// (the pictures and their specs only with EvaluateRequest::draw_charts).
 #pragma once
 
 #include <filesystem>
@@ -70,9 +72,10 @@ struct EvaluateRequest {
   std::filesystem::path reference;  // the reference motion file
   std::filesystem::path out_dir;    // the output folder (required)
   EvaluateOptions options;
-  // Draws a chart as a PNG file's bytes (legtrack-evaluate passes render_io's LineChartPng); empty:
-  // no pictures.
-  std::function<std::string(const LineChart&)> chart_png;
+  // Draws charts into their PNG files and keeps each chart's spec beside; returns whether they were
+  // drawn (legtrack-evaluate passes render/chart_plot.h PlotLineCharts, legtrack-plot). Empty: no
+  // pictures.
+  std::function<bool(const std::vector<ChartPicture>&)> draw_charts;
 };
 
 // The request's fields (core/option_fields.h): out_dir, reference and the options (their keys

@@ -16,8 +16,7 @@ constexpr double kDegPerRad = 180.0 / std::numbers::pi;
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 const Bgr8 kReferenceColour = Bgr8::FromRgb(0, 0, 0);
 
-// The runs' colours (render/chart.h's ChartColour is render_io's, which this library does not link:
-// the first Tableau colours, then around again).
+// The runs' colours: the first six Tableau colours (render/chart.h's ChartColour), then around again.
 Bgr8 RunColour(size_t index) {
   static const Bgr8 palette[] = {Bgr8::FromRgb(31, 119, 180), Bgr8::FromRgb(214, 39, 40), Bgr8::FromRgb(44, 160, 44),
                                  Bgr8::FromRgb(255, 127, 14), Bgr8::FromRgb(148, 103, 189), Bgr8::FromRgb(140, 86, 75)};

@@ -1,5 +1,5 @@
 // The evaluation's pictures as chart specs (render/chart.h, plain data; the caller draws them, e.g.
-// with render_io's LineChartPng).
+// with render_io's PlotLineCharts).
 #pragma once
 
 #include <vector>

@@ -1,6 +1,6 @@
 // legtrack-evaluate: tracked runs against a reference motion (per-joint errors, pelvis errors, the
 // lag, the loss of track, the paper's figure 5). Thin: the work is in track/evaluate.h; the pictures
-// are drawn by render/chart.h (render_io).
+// are drawn by render/chart_plot.h (legtrack-plot).
 #include <CLI/CLI.hpp>
 
 #include <iostream>
@@ -8,7 +8,7 @@
 #include "core/cli.h"
 #include "core/log.h"
 #include "core/option_cli.h"
-#include "render/chart.h"
+#include "render/chart_plot.h"
 #include "track/evaluate.h"
 
 namespace {
@@ -20,7 +20,7 @@ int Run(int argc, char** argv) {
       "Writes into --out: evaluation.md (a table per run: per joint RMSE, max, bias, offset-removed RMSE in degrees, "
       "the mean, pelvis errors, the lag, the loss of track), evaluation.csv (one row per run x joint), "
       "errors_<label>.csv (per-frame errors), knees.png (both knees, the reference against every run), "
-      "errors_<label>.png and evaluation.yaml (program version, options, inputs, figures). Example: "
+      "errors_<label>.png (drawn by legtrack-plot; the data behind each beside it as .chart.yaml) and evaluation.yaml (program version, options, inputs, figures). Example: "
       "legtrack-evaluate --tracked prior=out/track --tracked no_prior=out/track_np --reference "
       "session/truth/angles.csv --out out/eval");
   std::vector<std::string> tracked;
@@ -37,9 +37,7 @@ int Run(int argc, char** argv) {
   legtrack::SetLogQuiet(quiet);
   flags.ApplyTo(&request);
   for (const std::string& t : tracked) request.tracked.push_back(legtrack::ParseTrackedRun(t));
-  if (!no_pictures) {
-    request.chart_png = [](const legtrack::LineChart& chart) { return legtrack::LineChartPng(chart); };
-  }
+  if (!no_pictures) request.draw_charts = legtrack::PlotLineCharts;
   const legtrack::EvaluationSummary summary = legtrack::Evaluate(request);
   if (!quiet) std::cout << summary.Table() << std::endl;
   return 0;

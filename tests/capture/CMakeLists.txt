@@ -56,10 +56,11 @@ legtrack_add_test(joint_fit_test
   DEPS legtrack::ik legtrack::model
 )
 
-# convert's pictures (render_io draws them, core_io reads them back: imgcodecs, so apart from
+# convert's pictures (render_io runs legtrack-plot, core_io reads them back: imgcodecs, so apart from
 # convert_test).
 legtrack_add_test(convert_io_test
   SOURCES
     convert_pictures_test.cc
   DEPS legtrack::convert legtrack::render_io legtrack::core_io
+  E2E "ConvertPictures.BothPicturesAreWrittenAndShowTheTrial"
 )

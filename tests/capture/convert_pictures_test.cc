@@ -1,9 +1,11 @@
-// legtrack-convert's pictures (capture/convert_charts.h drawn by render/chart.h): both PNGs written
-// and decodable for a simulated trial with flagged frames and a reference, what they show (the chart
-// specs), and the shading of the flagged frames in the picture itself.
+// legtrack-convert's pictures (capture/convert_charts.h drawn by legtrack-plot): both PNGs and their
+// chart specs written for a simulated trial with flagged frames and a reference, what they show (the
+// chart specs), the pictures decodable at the charts' width with the flagged frames shaded.
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdlib>
+#include <utility>
 
 #include "capture/convert.h"
 #include "capture/convert_charts.h"
@@ -14,12 +16,14 @@
 #include "model/motion.h"
 #include "model/motion_io.h"
 #include "render/chart.h"
+#include "render/chart_plot.h"
 #include "tests/capture/simulated_trials.h"
 #include "tests/test_util.h"
 
 namespace legtrack {
 namespace {
 
+namespace fs = std::filesystem;
 using test::TempDir;
 
 // Simulated walking markers of the generated model, with the pelvis markers missing in frames 20-25
@@ -43,7 +47,11 @@ TEST(ConvertPictures, BothPicturesAreWrittenAndShowTheTrial) {
   ConvertOptions options;
   options.out_dir = dir / "out";
   options.write_prior = false;
-  options.chart_png = [](const LineChart& chart) { return LineChartPng(chart); };
+  // legtrack-plot of this build (ctest's LEGTRACK_BIN) draws the pictures.
+  test::ExpectLabel({"e2e"}, "runs legtrack-plot");
+  const char* bin = std::getenv("LEGTRACK_BIN");
+  setenv("LEGTRACK_PLOT", (fs::absolute(bin ? fs::path(bin) : fs::path("bin")) / "legtrack-plot").c_str(), 1);
+  options.draw_charts = PlotLineCharts;
   const ConvertTrial trial(dir / "walk.trc", {}, dir / "truth.mot");
   const ConvertSummary summary = RunConvert({trial}, options);
   ASSERT_EQ(summary.trials[0].ik.num_flagged, 6);
@@ -81,33 +89,49 @@ TEST(ConvertPictures, BothPicturesAreWrittenAndShowTheTrial) {
   EXPECT_TRUE(errors.panels[0].horizontal_lines[0].dashed);
   EXPECT_NEAR(errors.panels[0].series[1].y[40], 1000 * c.ik.frames[40].max_error, 1e-9);
 
-  // The files: decodable PNGs of the charts' size, exactly the charts drawn.
-  const ImageU8 angles_png = ReadStoredImageU8(dir / "out" / "walk_angles.png", 3);
-  const ImageU8 errors_png = ReadStoredImageU8(dir / "out" / "walk_marker_errors.png", 3);
-  const ChartLayout layout = LayOutChart(angles);
-  EXPECT_EQ(angles_png.width, 1200);
-  EXPECT_EQ(angles_png.width, layout.width);
-  EXPECT_EQ(angles_png.height, layout.height);
-  EXPECT_EQ(errors_png.width, 1200);
-  EXPECT_EQ(errors_png.height, LayOutChart(errors).height);
-  EXPECT_EQ(angles_png, DrawLineChart(angles));
-  EXPECT_EQ(errors_png, DrawLineChart(errors));
-  // The flagged frames are shaded across the plot area, other times are not.
-  const ChartOptions defaults;
-  auto shaded_fraction = [&](const ImageU8& image, const ChartPanelLayout& p, double t) {
-    const int x = static_cast<int>(std::lround(p.XToPixel(t)));
-    int shaded = 0;
-    for (int y = p.plot_top + 1; y < p.plot_bottom; ++y) shaded += image.Bgr(x, y) == defaults.shade_colour;
-    return static_cast<double>(shaded) / (p.plot_bottom - p.plot_top - 1);
-  };
-  for (size_t p = 0; p < 6; ++p) {
-    EXPECT_GT(shaded_fraction(angles_png, layout.panels[p], c.ik.times[22] + 0.3 * dt), 0.7) << p;
-    EXPECT_EQ(shaded_fraction(angles_png, layout.panels[p], c.ik.times[60] + 0.3 * dt), 0.0) << p;
+  // The files: the specs beside the pictures hold exactly these charts, the pictures decode at the
+  // charts' width, and the angles' picture shows the flagged frames' shading.
+  for (const auto& [name, chart] : {std::pair{"walk_angles", &angles}, std::pair{"walk_marker_errors", &errors}}) {
+    const LineChart kept = ReadLineChartYaml(dir / "out" / (std::string(name) + ".chart.yaml"));
+    EXPECT_EQ(kept.title, chart->title);
+    ASSERT_EQ(kept.panels.size(), chart->panels.size()) << name;
+    for (size_t p = 0; p < kept.panels.size(); ++p) {
+      EXPECT_EQ(kept.panels[p].title, chart->panels[p].title);
+      ASSERT_EQ(kept.panels[p].series.size(), chart->panels[p].series.size()) << name << " " << p;
+      ASSERT_EQ(kept.panels[p].shaded.size(), chart->panels[p].shaded.size());
+      if (!kept.panels[p].shaded.empty()) {
+        EXPECT_EQ(kept.panels[p].shaded[0].x_begin, chart->panels[p].shaded[0].x_begin);
+      }
+      for (size_t i = 0; i < kept.panels[p].series.size(); ++i) {
+        const ChartSeries& a = kept.panels[p].series[i];
+        const ChartSeries& b = chart->panels[p].series[i];
+        EXPECT_EQ(a.label, b.label);
+        EXPECT_EQ(a.colour, b.colour);
+        EXPECT_EQ(a.dashed, b.dashed);
+        ASSERT_EQ(a.y.size(), b.y.size());
+        for (size_t k = 0; k < a.y.size(); ++k) {
+          if (std::isnan(b.y[k])) {
+            EXPECT_TRUE(std::isnan(a.y[k])) << name << " " << p << " " << i << " " << k;
+          } else {
+            EXPECT_EQ(a.y[k], b.y[k]) << name << " " << p << " " << i << " " << k;
+          }
+        }
+      }
+    }
   }
-  const ChartPanelLayout errors_panel = LayOutChart(errors).panels[0];
-  EXPECT_GT(shaded_fraction(errors_png, errors_panel, c.ik.times[22]), 0.7);
-  EXPECT_DOUBLE_EQ(errors_panel.y_min, 0.0);
-  EXPECT_GT(errors_panel.y_max, 40.0);  // the max guideline inside the frame, not on it
+  const ImageU8 angles_png = ReadImageU8(dir / "out" / "walk_angles.png", ColorMode::kBgr);
+  const ImageU8 errors_png = ReadImageU8(dir / "out" / "walk_marker_errors.png", ColorMode::kBgr);
+  EXPECT_EQ(angles_png.width, 1200);
+  EXPECT_GT(angles_png.height, 3 * 300);  // three rows of panels under the title and legend
+  EXPECT_LT(angles_png.height, 3 * 300 + 200);
+  EXPECT_EQ(errors_png.width, 1200);
+  EXPECT_GT(errors_png.height, 300);
+  EXPECT_LT(errors_png.height, 300 + 200);
+  int shaded = 0;  // legtrack-plot's shade colour: frames 20-25 of 120 in every panel
+  for (int y = 0; y < angles_png.height; ++y) {
+    for (int x = 0; x < angles_png.width; ++x) shaded += angles_png.Bgr(x, y) == Bgr8::FromRgb(215, 215, 215);
+  }
+  EXPECT_GT(shaded, 6 * 1000);
 }
 
 // With a marker excluded from the fit the marker error picture has a second panel, the excluded
@@ -133,7 +157,7 @@ TEST(ConvertPictures, ExcludedMarkersHaveTheirOwnPanel) {
     EXPECT_LT(errors.panels[0].series[s].y[40], 0.01);
     EXPECT_NEAR(errors.panels[1].series[s].y[40], 20.0, 0.01);
   }
-  EXPECT_EQ(LayOutChart(errors).panels.size(), 2u);  // it lays out
+  EXPECT_NO_THROW(ValidateLineChart(errors));
 }
 
 // A joint held at 0 (--lock) is a flat line: its panel's title says it was held, a free joint's does not.

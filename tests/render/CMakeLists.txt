@@ -6,12 +6,13 @@ legtrack_add_test(render_test
   DEPS legtrack::render
 )
 
-# Line charts need imgcodecs (drawn, encoded, read back through core_io): a separate executable, so
-# render_test stays light to start.
+# Line charts and legend strips: the pictures are read back through core_io (imgcodecs), so a separate
+# executable and render_test stays light to start. The ChartPlot cases run legtrack-plot.
 legtrack_add_test(render_io_test
   SOURCES
     chart_test.cc
   DEPS legtrack::render_io legtrack::core_io
+  E2E "ChartPlot.*"
 )
 
 # The textured-plane ray caster; OpenCV (core, imgproc) only as an independent reference in the test.

@@ -1,34 +1,34 @@
-// Line charts (render/chart.h): nice ticks, the axis mapping against the drawn pixels, shaded ranges,
-// dashed lines, NaN gaps, the legend, PNG bytes, and clear errors for bad specs.
+// Line charts (render/chart.h, render/chart_plot.h): the spec file's round trip and its clear errors,
+// legtrack-plot's pictures, ranges and bad-spec errors, what a failed or impossible drawing leaves,
+// and the legend strips (render/legend_strip.h).
 #include "render/chart.h"
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
+#include <cstdlib>
 #include <limits>
+#include <sstream>
 
 #include "core/atomic_file.h"
 #include "core/image_file.h"
+#include "core/output_transaction.h"
+#include "render/chart_plot.h"
+#include "render/legend_strip.h"
 #include "tests/test_util.h"
 
 namespace legtrack {
 namespace {
 
+namespace fs = std::filesystem;
 using test::ErrorOf;
 
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 const Bgr8 kRed = Bgr8::FromRgb(220, 0, 0);
 const Bgr8 kBlue = Bgr8::FromRgb(0, 0, 220);
 const Bgr8 kWhite = Bgr8::FromRgb(255, 255, 255);
-
-int ColourDistance(const Bgr8& a, const Bgr8& b) {
-  return std::abs(a.r - b.r) + std::abs(a.g - b.g) + std::abs(a.b - b.b);
-}
-bool Near(const Bgr8& a, const Bgr8& b, int tolerance = 60) { return ColourDistance(a, b) <= tolerance; }
-
-Bgr8 PixelAt(const ImageU8& image, double x, double y) {
-  return image.Bgr(static_cast<int>(std::lround(x)), static_cast<int>(std::lround(y)));
-}
+const Bgr8 kShade = Bgr8::FromRgb(215, 215, 215);  // legtrack-plot's shaded ranges
 
 ChartSeries Line(const std::vector<double>& x, const std::vector<double>& y, const Bgr8& colour, bool dashed = false,
                  const std::string& label = "") {
@@ -41,7 +41,7 @@ ChartSeries Line(const std::vector<double>& x, const std::vector<double>& y, con
   return s;
 }
 
-// One panel over [0, 10] x [0, 10], no grid: every non-background pixel inside is data.
+// One panel over [0, 10] x [0, 10].
 LineChart FixedChart() {
   LineChart chart;
   chart.title = "test";
@@ -57,270 +57,344 @@ LineChart FixedChart() {
   return chart;
 }
 
-ChartOptions NoGrid() {
-  ChartOptions options;
-  options.grid = false;
-  return options;
-}
-
-TEST(Chart, NiceTicksUseOneTwoFiveSteps) {
-  EXPECT_DOUBLE_EQ(NiceTickStep(0, 1.37, 8), 0.2);
-  const std::vector<double> ticks = NiceTicks(0, 1.37, 8);
-  ASSERT_EQ(ticks.size(), 7u);
-  for (size_t i = 0; i < ticks.size(); ++i) EXPECT_NEAR(ticks[i], 0.2 * i, 1e-12);
-  EXPECT_EQ(NiceTicks(-23.4, 31.2, 8), (std::vector<double>{-20, -10, 0, 10, 20, 30}));
-  EXPECT_EQ(NiceTicks(0, 100, 6), (std::vector<double>{0, 20, 40, 60, 80, 100}));
-  EXPECT_DOUBLE_EQ(NiceTickStep(0, 100, 5), 50.0);  // 20 would give 6 ticks
-  EXPECT_DOUBLE_EQ(NiceTickStep(0.001, 0.0093, 5), 0.002);
-  EXPECT_DOUBLE_EQ(NiceTickStep(0, 2.5, 8), 0.5);
-  for (double lo : {-7.3, 0.0, 12.5}) {
-    for (double span : {0.013, 1.0, 47.0, 1234.0}) {
-      const double step = NiceTickStep(lo, lo + span, 8);
-      const double mantissa = step / std::pow(10.0, std::floor(std::log10(step) + 1e-12));
-      EXPECT_TRUE(std::abs(mantissa - 1) < 1e-9 || std::abs(mantissa - 2) < 1e-9 || std::abs(mantissa - 5) < 1e-9)
-          << step;
-      const std::vector<double> t = NiceTicks(lo, lo + span, 8);
-      EXPECT_GE(t.size(), 2u);
-      EXPECT_LE(t.size(), 8u);
-    }
-  }
-  EXPECT_EQ(FormatChartTick(0.25, 0.05), "0.25");
-  EXPECT_EQ(FormatChartTick(20, 10), "20");
-  EXPECT_EQ(FormatChartTick(-1e-17, 10), "0");
-  EXPECT_EQ(FormatChartTick(1.5, 0.5), "1.5");
-}
-
-TEST(Chart, AutomaticRangesCoverTheDataOnNiceTicks) {
+// Every field set, NaN and infinities in the data.
+LineChart FullChart() {
   LineChart chart;
-  ChartPanel panel;
-  panel.series.push_back(Line({0.5, 1.0, 2.7}, {-13.0, kNaN, 41.0}, kRed));
-  panel.horizontal_lines.push_back({50.0, "limit"});
-  chart.panels.push_back(panel);
-  const ChartLayout layout = LayOutChart(chart);
-  ASSERT_EQ(layout.panels.size(), 1u);
-  const ChartPanelLayout& p = layout.panels[0];
-  EXPECT_DOUBLE_EQ(p.x_min, 0.5);  // x: the data's range exactly
-  EXPECT_DOUBLE_EQ(p.x_max, 2.7);
-  EXPECT_DOUBLE_EQ(p.y_min, -20.0);  // y: widened to ticks, the horizontal line included and not on
-  EXPECT_DOUBLE_EQ(p.y_max, 60.0);   // the frame (50 would hide it)
-  EXPECT_DOUBLE_EQ(p.y_ticks.front(), -20.0);
-  EXPECT_DOUBLE_EQ(p.y_ticks.back(), 60.0);
-  // y_include and min_y_span.
-  LineChart errors;
-  errors.panels.resize(1);
-  errors.panels[0].series.push_back(Line({0, 1}, {7.2, 13.9}, kRed));
-  errors.panels[0].y_include = {0.0};
-  EXPECT_DOUBLE_EQ(LayOutChart(errors).panels[0].y_min, 0.0);
-  EXPECT_DOUBLE_EQ(LayOutChart(errors).panels[0].y_max, 14.0);
-  LineChart still;
-  still.panels.resize(1);
-  still.panels[0].series.push_back(Line({0, 1, 2}, {1e-7, -2e-7, 3e-7}, kRed));
-  still.panels[0].min_y_span = 10.0;
-  const ChartPanelLayout wide = LayOutChart(still).panels[0];
-  EXPECT_DOUBLE_EQ(wide.y_min, -6.0);  // [-5, 5] about the middle, on ticks of 2
-  EXPECT_DOUBLE_EQ(wide.y_max, 6.0);
-  // No finite value at all: a unit range, not an error.
-  LineChart empty;
-  empty.panels.resize(1);
-  empty.panels[0].series.push_back(Line({0, 1}, {kNaN, kNaN}, kRed));
-  const ChartLayout e = LayOutChart(empty);
-  EXPECT_DOUBLE_EQ(e.panels[0].y_min, 0.0);
-  EXPECT_DOUBLE_EQ(e.panels[0].y_max, 1.0);
-}
-
-TEST(Chart, SeriesPixelsLandWhereTheAxisMappingSays) {
-  LineChart chart = FixedChart();
-  chart.panels[0].series.push_back(Line({0, 10}, {5, 5}, kRed));
-  chart.panels[0].series.push_back(Line({0, 2, 4, 6, 8, 10}, {0, 2, 4, 6, 8, 10}, kBlue));
-  const ChartOptions options = NoGrid();
-  const ChartLayout layout = LayOutChart(chart, options);
-  const ImageU8 image = DrawLineChart(chart, options);
-  ASSERT_EQ(image.width, layout.width);
-  ASSERT_EQ(image.height, layout.height);
-  EXPECT_EQ(image.width, options.width);
-  const ChartPanelLayout& p = layout.panels[0];
-  EXPECT_DOUBLE_EQ(p.XToPixel(0), p.plot_left);
-  EXPECT_DOUBLE_EQ(p.XToPixel(10), p.plot_right);
-  EXPECT_DOUBLE_EQ(p.YToPixel(0), p.plot_bottom);
-  EXPECT_DOUBLE_EQ(p.YToPixel(10), p.plot_top);
-  for (double x : {1.3, 2.5, 7.1, 9.0}) {
-    EXPECT_TRUE(Near(PixelAt(image, p.XToPixel(x), p.YToPixel(5)), kRed)) << "red at x = " << x;
-    EXPECT_EQ(PixelAt(image, p.XToPixel(x), p.YToPixel(5) - 6), kWhite) << "above red at x = " << x;
-    EXPECT_EQ(PixelAt(image, p.XToPixel(x), p.YToPixel(5) + 6), kWhite) << "below red at x = " << x;
-    if (std::abs(x - 5) > 1) {
-      EXPECT_TRUE(Near(PixelAt(image, p.XToPixel(x), p.YToPixel(x)), kBlue)) << "blue at x = " << x;
-      EXPECT_EQ(PixelAt(image, p.XToPixel(x), p.YToPixel(x) - 8), kWhite) << "above blue at x = " << x;
-    }
-  }
-  // Clipped to the plot area: nothing of the data outside the frame.
-  LineChart outside = FixedChart();
-  outside.panels[0].series.push_back(Line({-5, 15}, {12, 12}, kRed));  // above the y range
-  const ImageU8 clipped = DrawLineChart(outside, options);
-  const int row = static_cast<int>(std::lround(p.YToPixel(12)));
-  for (int x = 0; x < clipped.width; ++x) EXPECT_FALSE(Near(clipped.Bgr(x, row), kRed, 100)) << x;
-}
-
-TEST(Chart, ShadedRangesFillTheirXIntervalBehindTheData) {
-  LineChart chart = FixedChart();
-  chart.panels[0].shaded.push_back({2.0, 4.0});
-  chart.panels[0].shaded.push_back({7.5, 7.5});  // a point: still one pixel column
-  chart.shaded_label = "flagged";
-  chart.panels[0].series.push_back(Line({0, 10}, {5, 5}, kRed));
-  ChartOptions options = NoGrid();
-  const ChartLayout layout = LayOutChart(chart, options);
-  const ImageU8 image = DrawLineChart(chart, options);
-  const ChartPanelLayout& p = layout.panels[0];
-  for (double y : {1.0, 8.0, 9.5}) {
-    EXPECT_EQ(PixelAt(image, p.XToPixel(3.0), p.YToPixel(y)), options.shade_colour) << y;
-    EXPECT_EQ(PixelAt(image, p.XToPixel(2.1), p.YToPixel(y)), options.shade_colour) << y;
-    EXPECT_EQ(PixelAt(image, p.XToPixel(1.8), p.YToPixel(y)), kWhite) << y;
-    EXPECT_EQ(PixelAt(image, p.XToPixel(4.2), p.YToPixel(y)), kWhite) << y;
-    EXPECT_EQ(PixelAt(image, p.XToPixel(7.5), p.YToPixel(y)), options.shade_colour) << y;
-  }
-  EXPECT_TRUE(Near(PixelAt(image, p.XToPixel(3.0), p.YToPixel(5)), kRed));  // the data stays on top
-  // The legend lists the shaded ranges: the shade colour appears in the legend strip.
-  ASSERT_GT(layout.legend_height, 0);
-  int shade_pixels = 0;
-  for (int y = layout.legend_top; y < layout.legend_top + layout.legend_height; ++y) {
-    for (int x = 0; x < image.width; ++x) shade_pixels += image.Bgr(x, y) == options.shade_colour;
-  }
-  EXPECT_GT(shade_pixels, 100);
-}
-
-// Runs of pixels along a row of the plot area: (coloured, length) pairs.
-std::vector<std::pair<bool, int>> Runs(const ImageU8& image, int row, int x0, int x1, const Bgr8& colour) {
-  std::vector<std::pair<bool, int>> runs;
-  for (int x = x0; x <= x1; ++x) {
-    const bool on = Near(image.Bgr(x, row), colour, 150);
-    if (runs.empty() || runs.back().first != on) runs.push_back({on, 0});
-    ++runs.back().second;
-  }
-  return runs;
-}
-
-TEST(Chart, DashedLinesAlternateDashesAndGaps) {
-  ChartOptions options = NoGrid();
-  LineChart solid = FixedChart(), dashed = FixedChart();
-  solid.panels[0].series.push_back(Line({0, 10}, {5, 5}, kRed));
-  dashed.panels[0].series.push_back(Line({0, 10}, {5, 5}, kRed, true));
-  dashed.panels[0].horizontal_lines.push_back({2.0, "", kBlue, true, 1});
-  const ChartPanelLayout p = LayOutChart(dashed, options).panels[0];
-  const int row = static_cast<int>(std::lround(p.YToPixel(5)));
-  const int x0 = p.plot_left + 3, x1 = p.plot_right - 3;
-  const auto solid_runs = Runs(DrawLineChart(solid, options), row, x0, x1, kRed);
-  ASSERT_EQ(solid_runs.size(), 1u);
-  EXPECT_TRUE(solid_runs[0].first);
-  const ImageU8 image = DrawLineChart(dashed, options);
-  const auto runs = Runs(image, row, x0, x1, kRed);
-  const double period = options.dash_length + options.dash_gap;
-  const int expected_dashes = static_cast<int>((x1 - x0) / period);
-  int dashes = 0;
-  for (size_t i = 1; i + 1 < runs.size(); ++i) {  // inner runs: whole dashes and gaps
-    if (runs[i].first) {
-      ++dashes;
-      // A dash of dash_length, widened by the round caps of a 2-pixel line.
-      EXPECT_NEAR(runs[i].second, options.dash_length + 2, 2) << i;
-    } else {
-      EXPECT_NEAR(runs[i].second, options.dash_gap - 2, 2) << i;
-    }
-  }
-  EXPECT_NEAR(dashes, expected_dashes, 2);
-  // The dashed horizontal line, one pixel thick.
-  const auto line_runs = Runs(image, static_cast<int>(std::lround(p.YToPixel(2))), x0, x1, kBlue);
-  EXPECT_NEAR(static_cast<int>(line_runs.size()), 2 * expected_dashes, 4);
-}
-
-TEST(Chart, NonFiniteValuesBreakTheLine) {
-  LineChart chart = FixedChart();
-  chart.panels[0].series.push_back(Line({0, 2, 4, 6, 8, 10}, {5, 5, 5, kNaN, 5, 5}, kRed));
-  chart.panels[0].series.push_back(Line({}, {}, kBlue));                   // empty: nothing drawn, no error
-  chart.panels[0].series.push_back(Line({1, kNaN, 3}, {8, 8, 8}, kBlue));  // a NaN x breaks it too
-  const ChartOptions options = NoGrid();
-  const ChartPanelLayout p = LayOutChart(chart, options).panels[0];
-  const ImageU8 image = DrawLineChart(chart, options);
-  EXPECT_TRUE(Near(PixelAt(image, p.XToPixel(1), p.YToPixel(5)), kRed));
-  EXPECT_TRUE(Near(PixelAt(image, p.XToPixel(3), p.YToPixel(5)), kRed));
-  EXPECT_TRUE(Near(PixelAt(image, p.XToPixel(9), p.YToPixel(5)), kRed));
-  for (double x : {4.5, 5.0, 6.0, 7.5}) EXPECT_EQ(PixelAt(image, p.XToPixel(x), p.YToPixel(5)), kWhite) << x;
-  EXPECT_EQ(PixelAt(image, p.XToPixel(2), p.YToPixel(8)), kWhite);
-  EXPECT_TRUE(Near(PixelAt(image, p.XToPixel(1), p.YToPixel(8)), kBlue, 200));  // the lone points are dots
-}
-
-TEST(Chart, GridOfPanelsTitleLegendAndPng) {
-  LineChart chart;
-  chart.title = "six panels";
+  chart.title = "walk.trc: joint angles (deg)";
   chart.x_label = "time (s)";
+  chart.shaded_label = "flagged frames";
   chart.columns = 2;
-  for (int i = 0; i < 6; ++i) {
-    ChartPanel panel;
-    panel.title = "panel " + std::to_string(i);
-    panel.y_label = "deg";
-    panel.series.push_back(Line({0, 1, 2}, {0, 10.0 * i, 5}, ChartColour(0), false, "right"));
-    panel.series.push_back(Line({0, 1, 2}, {1, 2, 3}, ChartColour(1), true, "left, reference"));
-    chart.panels.push_back(panel);
-  }
-  const ChartOptions options;
-  const ChartLayout layout = LayOutChart(chart, options);
-  ASSERT_EQ(layout.panels.size(), 6u);
-  EXPECT_EQ(layout.height, layout.legend_top + layout.legend_height + 3 * options.panel_height + 4);
-  EXPECT_LT(layout.panels[0].plot_right, layout.panels[1].plot_left);  // columns side by side
-  EXPECT_LT(layout.panels[1].plot_bottom, layout.panels[3].plot_top);  // rows one below the other
-  EXPECT_EQ(layout.panels[2].plot_left, layout.panels[0].plot_left);
-  EXPECT_DOUBLE_EQ(layout.panels[5].y_max, 50.0);  // each panel its own y range
-  EXPECT_DOUBLE_EQ(layout.panels[0].y_max, 5.0);
-  const ImageU8 image = DrawLineChart(chart, options);
-  // Two legend entries (one per distinct label), both colours in the strip.
-  int colour_pixels[2] = {0, 0};
-  for (int y = layout.legend_top; y < layout.legend_top + layout.legend_height; ++y) {
-    for (int x = 0; x < image.width; ++x) {
-      for (int c = 0; c < 2; ++c) colour_pixels[c] += Near(image.Bgr(x, y), ChartColour(c), 30);
+  chart.width = 900;
+  chart.panel_height = 250;
+  chart.x_min = -0.5;
+  chart.x_max = 3.25;
+  ChartPanel a;
+  a.title = "knee flexion (held at 0)";
+  a.y_label = "deg";
+  a.series.push_back(Line({0, 0.1, 0.2, 0.3}, {1.5, kNaN, -2.25e-7, 1e20}, kRed, false, "right"));
+  a.series.push_back(Line({0, 1}, {std::numeric_limits<double>::infinity(), 3}, kBlue, true, "right, reference"));
+  a.series.back().thickness = 3;
+  a.horizontal_lines.push_back({20.0, "RMS guideline 2 cm", kBlue, true, 1});
+  a.shaded = {{0.05, 0.15}, {2.0, 2.5}};
+  a.y_include = {0.0, -1.0};
+  a.min_y_span = 10.0;
+  ChartPanel b;
+  b.title = "fixed";
+  b.y_min = -3;
+  b.y_max = 7.5;
+  chart.panels = {a, b, ChartPanel{}};
+  return chart;
+}
+
+void ExpectSameNumbers(const std::vector<double>& a, const std::vector<double>& b) {
+  ASSERT_EQ(a.size(), b.size());
+  for (size_t i = 0; i < a.size(); ++i) {
+    if (std::isnan(a[i])) {
+      EXPECT_TRUE(std::isnan(b[i])) << i;
+    } else {
+      EXPECT_EQ(a[i], b[i]) << i;  // exactly: shortest round-trip text
     }
   }
-  EXPECT_GT(colour_pixels[0], 20);
-  EXPECT_GT(colour_pixels[1], 10);
-  // Text: dark pixels in the title row.
-  int dark = 0;
-  for (int y = 0; y < layout.legend_top; ++y) {
-    for (int x = 0; x < image.width; ++x) dark += image.Bgr(x, y).r < 100;
+}
+
+TEST(Chart, TheSpecFileRoundTripsEveryField) {
+  const LineChart chart = FullChart();
+  const fs::path path = test::TempDir("spec") / "angles.chart.yaml";
+  WriteLineChartYaml(path, chart);
+  const std::string text = test::ReadBytes(path);
+  EXPECT_NE(text.find("format: legtrack-line-chart 1"), std::string::npos) << text;
+  EXPECT_NE(text.find(".nan"), std::string::npos);
+  EXPECT_NE(text.find("\"#dc0000\""), std::string::npos);  // kRed as #rrggbb
+  const LineChart back = ReadLineChartYaml(path);
+  EXPECT_EQ(back.title, chart.title);
+  EXPECT_EQ(back.x_label, chart.x_label);
+  EXPECT_EQ(back.shaded_label, chart.shaded_label);
+  EXPECT_EQ(back.columns, 2);
+  EXPECT_EQ(back.width, 900);
+  EXPECT_EQ(back.panel_height, 250);
+  EXPECT_EQ(back.x_min, -0.5);
+  EXPECT_EQ(back.x_max, 3.25);
+  ASSERT_EQ(back.panels.size(), 3u);
+  const ChartPanel& a = back.panels[0];
+  EXPECT_EQ(a.title, "knee flexion (held at 0)");
+  EXPECT_EQ(a.y_label, "deg");
+  EXPECT_TRUE(std::isnan(a.y_min) && std::isnan(a.y_max));
+  EXPECT_EQ(a.y_include, (std::vector<double>{0.0, -1.0}));
+  EXPECT_EQ(a.min_y_span, 10.0);
+  ASSERT_EQ(a.series.size(), 2u);
+  for (size_t s = 0; s < 2; ++s) {
+    EXPECT_EQ(a.series[s].label, chart.panels[0].series[s].label);
+    EXPECT_EQ(a.series[s].colour, chart.panels[0].series[s].colour);
+    EXPECT_EQ(a.series[s].dashed, chart.panels[0].series[s].dashed);
+    EXPECT_EQ(a.series[s].thickness, chart.panels[0].series[s].thickness);
+    ExpectSameNumbers(a.series[s].x, chart.panels[0].series[s].x);
+    ExpectSameNumbers(a.series[s].y, chart.panels[0].series[s].y);
   }
-  EXPECT_GT(dark, 50);
-  // PNG bytes decode to the same picture.
-  const auto dir = test::TempDir("chart_png");
-  WriteFileAtomically(dir / "chart.png", LineChartPng(chart, options));
-  EXPECT_EQ(ReadStoredImageU8(dir / "chart.png", 3), image);
+  ASSERT_EQ(a.horizontal_lines.size(), 1u);
+  EXPECT_EQ(a.horizontal_lines[0].y, 20.0);
+  EXPECT_EQ(a.horizontal_lines[0].label, "RMS guideline 2 cm");
+  EXPECT_EQ(a.horizontal_lines[0].colour, kBlue);
+  EXPECT_TRUE(a.horizontal_lines[0].dashed);
+  ASSERT_EQ(a.shaded.size(), 2u);
+  EXPECT_EQ(a.shaded[1].x_begin, 2.0);
+  EXPECT_EQ(a.shaded[1].x_end, 2.5);
+  EXPECT_EQ(back.panels[1].y_min, -3.0);
+  EXPECT_EQ(back.panels[1].y_max, 7.5);
+  EXPECT_TRUE(back.panels[2].series.empty());
+  EXPECT_EQ(ChartSpecPath("out/knees.png"), fs::path("out/knees.chart.yaml"));
 }
 
 TEST(Chart, BadSpecsAreClearErrors) {
   LineChart none;
   none.title = "angles";
-  EXPECT_NE(ErrorOf([&] { LayOutChart(none); }).find("chart 'angles': no panel"), std::string::npos);
+  EXPECT_NE(ErrorOf([&] { ValidateLineChart(none); }).find("chart 'angles': no panel"), std::string::npos);
   LineChart mismatch = FixedChart();
   mismatch.panels[0].series.push_back(Line({0, 1, 2}, {0, 1}, kRed, false, "knee"));
-  const std::string e1 = ErrorOf([&] { DrawLineChart(mismatch); });
+  const std::string e1 = ErrorOf([&] { LineChartYaml(mismatch); });
   EXPECT_NE(e1.find("panel 1 'panel', series 'knee'"), std::string::npos) << e1;
   EXPECT_NE(e1.find("x has 3 values and y 2"), std::string::npos) << e1;
   LineChart half = FixedChart();
   half.panels[0].y_max = kNaN;
-  EXPECT_NE(ErrorOf([&] { LayOutChart(half); }).find("only one of y_min and y_max"), std::string::npos);
+  EXPECT_NE(ErrorOf([&] { ValidateLineChart(half); }).find("only one of y_min and y_max"), std::string::npos);
   LineChart reversed = FixedChart();
   reversed.x_min = 3;
   reversed.x_max = 1;
-  EXPECT_NE(ErrorOf([&] { LayOutChart(reversed); }).find("x_min < x_max"), std::string::npos);
+  EXPECT_NE(ErrorOf([&] { ValidateLineChart(reversed); }).find("x_min < x_max"), std::string::npos);
   LineChart shade = FixedChart();
   shade.panels[0].shaded.push_back({4, 2});
-  EXPECT_NE(ErrorOf([&] { LayOutChart(shade); }).find("x_begin <= x_end"), std::string::npos);
+  EXPECT_NE(ErrorOf([&] { ValidateLineChart(shade); }).find("x_begin <= x_end"), std::string::npos);
   LineChart columns = FixedChart();
   columns.columns = 0;
-  EXPECT_NE(ErrorOf([&] { LayOutChart(columns); }).find("columns = 0"), std::string::npos);
-  ChartOptions tiny;
+  EXPECT_NE(ErrorOf([&] { ValidateLineChart(columns); }).find("columns = 0"), std::string::npos);
+  LineChart tiny = FixedChart();
   tiny.width = 50;
-  EXPECT_NE(ErrorOf([&] { LayOutChart(FixedChart(), tiny); }).find("width"), std::string::npos);
+  EXPECT_NE(ErrorOf([&] { ValidateLineChart(tiny); }).find("width"), std::string::npos);
   LineChart crowded = FixedChart();
-  crowded.columns = 12;
-  crowded.panels.resize(12, crowded.panels[0]);
-  const std::string e2 = ErrorOf([&] { LayOutChart(crowded); });
+  crowded.columns = 13;
+  crowded.panels.resize(13, crowded.panels[0]);
+  const std::string e2 = ErrorOf([&] { ValidateLineChart(crowded); });
   EXPECT_NE(e2.find("too small"), std::string::npos) << e2;
   EXPECT_NE(e2.find("fewer columns"), std::string::npos) << e2;
+  LineChart thin = FixedChart();
+  thin.panels[0].series.push_back(Line({0}, {0}, kRed, false, "knee"));
+  thin.panels[0].series[0].thickness = 0;
+  EXPECT_NE(ErrorOf([&] { ValidateLineChart(thin); }).find("thickness 0, expected >= 1"), std::string::npos);
+}
+
+TEST(Chart, AMalformedSpecFileIsAnErrorNamingTheLineAndKey) {
+  const fs::path dir = test::TempDir("bad_spec");
+  WriteLineChartYaml(dir / "good.chart.yaml", FixedChart());
+  std::string text = test::ReadBytes(dir / "good.chart.yaml");
+  const size_t at = text.find("columns: 1");
+  ASSERT_NE(at, std::string::npos) << text;
+  text.replace(at, 10, "columns: two");
+  test::WriteBytes(dir / "bad.chart.yaml", text);
+  const int line = 1 + static_cast<int>(std::count(text.begin(), text.begin() + at, '\n'));
+  const std::string e = ErrorOf([&] { ReadLineChartYaml(dir / "bad.chart.yaml"); });
+  EXPECT_NE(e.find("bad.chart.yaml:" + std::to_string(line)), std::string::npos) << e;
+  EXPECT_NE(e.find("columns"), std::string::npos) << e;
+  // A series with a colour that is not one.
+  LineChart coloured = FixedChart();
+  coloured.panels[0].series.push_back(Line({0, 1}, {1, 2}, kRed));
+  WriteLineChartYaml(dir / "colour.chart.yaml", coloured);
+  text = test::ReadBytes(dir / "colour.chart.yaml");
+  text.replace(text.find("\"#dc0000\""), 9, "red");
+  test::WriteBytes(dir / "colour.chart.yaml", text);
+  const std::string e2 = ErrorOf([&] { ReadLineChartYaml(dir / "colour.chart.yaml"); });
+  EXPECT_NE(e2.find("colour.chart.yaml:"), std::string::npos) << e2;
+  EXPECT_NE(e2.find("'red' is not a colour"), std::string::npos) << e2;
+}
+
+// ---- legtrack-plot (runs the built script: E2E) ---------------------------------------------------
+
+// The legtrack-plot of this build (ctest's LEGTRACK_BIN) for PlotLineCharts.
+void UseTheBuiltPlotter() {
+  test::ExpectLabel({"e2e"}, "runs legtrack-plot");
+  const char* bin = std::getenv("LEGTRACK_BIN");
+  setenv("LEGTRACK_PLOT", (fs::absolute(bin ? fs::path(bin) : fs::path("bin")) / "legtrack-plot").c_str(), 1);
+}
+
+int CountNear(const ImageU8& image, const Bgr8& colour, int tolerance) {
+  int n = 0;
+  for (int y = 0; y < image.height; ++y) {
+    for (int x = 0; x < image.width; ++x) {
+      const Bgr8 c = image.Bgr(x, y);
+      n += std::abs(c.r - colour.r) + std::abs(c.g - colour.g) + std::abs(c.b - colour.b) <= tolerance;
+    }
+  }
+  return n;
+}
+
+std::vector<std::string> FilesIn(const fs::path& dir) {
+  std::vector<std::string> names;
+  for (const auto& entry : fs::directory_iterator(dir)) names.push_back(entry.path().filename().string());
+  std::sort(names.begin(), names.end());
+  return names;
+}
+
+TEST(ChartPlot, PicturesOfTheChartsWidthWithTheirDataShadingAndSpecBeside) {
+  UseTheBuiltPlotter();
+  const fs::path dir = test::TempDir("plot");
+  LineChart chart = FixedChart();
+  chart.panels[0].series.push_back(Line({0, 10}, {5, 5}, kRed, false, "flat"));
+  chart.panels[0].shaded.push_back({2, 4});
+  LineChart two = FullChart();
+  ASSERT_TRUE(PlotLineCharts({{chart, dir / "one.png"}, {two, dir / "two.png"}}));
+  EXPECT_EQ(FilesIn(dir), (std::vector<std::string>{"one.chart.yaml", "one.png", "two.chart.yaml", "two.png"}));
+  const ImageU8 one = ReadImageU8(dir / "one.png", ColorMode::kBgr);
+  EXPECT_EQ(one.width, 1200);
+  EXPECT_GT(one.height, 300);
+  EXPECT_LT(one.height, 450);
+  EXPECT_GT(CountNear(one, kRed, 60), 1000);    // the line, 2 px over most of 1100 px
+  EXPECT_GT(CountNear(one, kShade, 6), 10000);  // a fifth of the plot area shaded
+  const ImageU8 picture_two = ReadImageU8(dir / "two.png", ColorMode::kBgr);
+  EXPECT_EQ(picture_two.width, 900);
+  EXPECT_GT(picture_two.height, 2 * 250);  // two rows of 250 px and the header
+  EXPECT_EQ(ReadLineChartYaml(dir / "two.chart.yaml").panels.size(), 3u);
+}
+
+TEST(ChartPlot, AutomaticRangesCoverTheDataOnNiceTicks) {
+  UseTheBuiltPlotter();
+  const fs::path dir = test::TempDir("ranges");
+  // Each panel's x_min x_max y_min y_max as legtrack-plot computes them.
+  auto ranges = [&](const LineChart& chart) {
+    WriteLineChartYaml(dir / "chart.yaml", chart);
+    const int code = test::RunTool("legtrack-plot", "--ranges " + (dir / "chart.yaml").string() + " > " +
+                                                        (dir / "ranges.txt").string(),
+                                   dir / "stderr.txt");
+    EXPECT_EQ(code, 0) << test::ReadBytes(dir / "stderr.txt");
+    std::istringstream in(test::ReadBytes(dir / "ranges.txt"));
+    std::vector<double> values;
+    for (double v; in >> v;) values.push_back(v);
+    return values;
+  };
+  LineChart chart;
+  ChartPanel panel;
+  panel.series.push_back(Line({0.5, 1.0, 2.7}, {-13.0, kNaN, 41.0}, kRed));
+  panel.horizontal_lines.push_back({50.0, "limit"});
+  chart.panels.push_back(panel);
+  // x: the data's range exactly; y: widened to ticks, the horizontal line included and not on the
+  // frame (50 would hide it).
+  EXPECT_EQ(ranges(chart), (std::vector<double>{0.5, 2.7, -20.0, 60.0}));
+  // y_include and min_y_span.
+  LineChart errors;
+  errors.panels.resize(1);
+  errors.panels[0].series.push_back(Line({0, 1}, {7.2, 13.9}, kRed));
+  errors.panels[0].y_include = {0.0};
+  EXPECT_EQ(ranges(errors), (std::vector<double>{0.0, 1.0, 0.0, 14.0}));
+  LineChart still;
+  still.panels.resize(1);
+  still.panels[0].series.push_back(Line({0, 1, 2}, {1e-7, -2e-7, 3e-7}, kRed));
+  still.panels[0].min_y_span = 10.0;
+  const std::vector<double> wide = ranges(still);
+  ASSERT_EQ(wide.size(), 4u);
+  EXPECT_DOUBLE_EQ(wide[2], -6.0);  // [-5, 5] about the middle, on ticks of 2
+  EXPECT_DOUBLE_EQ(wide[3], 6.0);
+  // No finite value at all: a unit range, not an error.
+  LineChart empty;
+  empty.panels.resize(1);
+  empty.panels[0].series.push_back(Line({0, 1}, {kNaN, kNaN}, kRed));
+  EXPECT_EQ(ranges(empty), (std::vector<double>{0.0, 1.0, 0.0, 1.0}));
+}
+
+TEST(ChartPlot, ABadSpecExitsWithTwoNamingTheFileLineAndFieldAndWritesNothing) {
+  test::ExpectLabel({"e2e"}, "runs legtrack-plot");
+  const fs::path dir = test::TempDir("plot_bad");
+  LineChart chart = FixedChart();
+  chart.panels[0].series.push_back(Line({0, 1, 2}, {0, 1, 2}, kRed, false, "knee"));
+  WriteLineChartYaml(dir / "good.chart.yaml", chart);
+  std::string text = test::ReadBytes(dir / "good.chart.yaml");
+  const size_t at = text.find("y: [0, 1, 2]");
+  ASSERT_NE(at, std::string::npos) << text;
+  text.replace(at, 12, "y: [0, 1]");
+  test::WriteBytes(dir / "bad.chart.yaml", text);
+  const int line = 1 + static_cast<int>(std::count(text.begin(), text.begin() + at, '\n'));
+  // Two pairs: the good one is not drawn either (every spec is checked first).
+  const std::string args = (dir / "good.chart.yaml").string() + " " + (dir / "good.png").string() + " " +
+                           (dir / "bad.chart.yaml").string() + " " + (dir / "bad.png").string();
+  EXPECT_EQ(test::RunTool("legtrack-plot", args, dir / "stderr.txt"), 2);
+  const std::string e = test::ReadBytes(dir / "stderr.txt");
+  EXPECT_NE(e.find((dir / "bad.chart.yaml").string() + ":" + std::to_string(line)), std::string::npos) << e;
+  EXPECT_NE(e.find("field 'panels[0].series[0].y'"), std::string::npos) << e;
+  EXPECT_NE(e.find("x has 3 values and y 2"), std::string::npos) << e;
+  EXPECT_EQ(FilesIn(dir), (std::vector<std::string>{"bad.chart.yaml", "good.chart.yaml", "stderr.txt"}));
+  // An unknown field, a wrong format line, a colour that is not one.
+  test::WriteBytes(dir / "bad.chart.yaml", test::ReadBytes(dir / "good.chart.yaml") + "colour_scheme: dark\n");
+  EXPECT_EQ(test::RunTool("legtrack-plot", (dir / "bad.chart.yaml").string() + " " + (dir / "bad.png").string(),
+                          dir / "stderr.txt"),
+            2);
+  EXPECT_NE(test::ReadBytes(dir / "stderr.txt").find("field 'colour_scheme': unknown field"), std::string::npos)
+      << test::ReadBytes(dir / "stderr.txt");
+  text = test::ReadBytes(dir / "good.chart.yaml");
+  text.replace(text.find("\"#dc0000\""), 9, "\"red\"");
+  test::WriteBytes(dir / "bad.chart.yaml", text);
+  EXPECT_EQ(test::RunTool("legtrack-plot", (dir / "bad.chart.yaml").string() + " " + (dir / "bad.png").string(),
+                          dir / "stderr.txt"),
+            2);
+  EXPECT_NE(test::ReadBytes(dir / "stderr.txt").find("field 'panels[0].series[0].colour': 'red' is not a colour"),
+            std::string::npos)
+      << test::ReadBytes(dir / "stderr.txt");
+  EXPECT_FALSE(fs::exists(dir / "bad.png"));
+}
+
+// Pictures are secondary: without a plotter that runs, the specs are written and the result says the
+// pictures are not; a plotter that fails otherwise is an error, and inside a transaction nothing is
+// left.
+TEST(ChartPlot, WithoutAWorkingPlotterTheSpecsStayAndAFailureLeavesNothing) {
+  test::ExpectLabel({"e2e"}, "runs a plotter");
+  const fs::path dir = test::TempDir("plot_missing");
+  const LineChart chart = FixedChart();
+  setenv("LEGTRACK_PLOT", (dir / "no-such-plotter").c_str(), 1);
+  EXPECT_FALSE(PlotLineCharts({{chart, dir / "a.png"}}));
+  EXPECT_EQ(FilesIn(dir), (std::vector<std::string>{"a.chart.yaml"}));
+  fs::remove(dir / "a.chart.yaml");
+  // A plotter without matplotlib (exit 3).
+  test::WriteBytes(dir / "plot3.sh", "#!/bin/sh\necho 'error: needs python3-matplotlib' >&2\nexit 3\n");
+  fs::permissions(dir / "plot3.sh", fs::perms::owner_all);
+  setenv("LEGTRACK_PLOT", (dir / "plot3.sh").c_str(), 1);
+  EXPECT_FALSE(PlotLineCharts({{chart, dir / "b.png"}}));
+  EXPECT_TRUE(fs::is_regular_file(dir / "b.chart.yaml"));
+  EXPECT_FALSE(fs::exists(dir / "b.png"));
+  fs::remove(dir / "b.chart.yaml");
+  // A plotter that fails: an error naming the picture, and the transaction keeps nothing.
+  test::WriteBytes(dir / "plot1.sh", "#!/bin/sh\necho 'Traceback: something broke' >&2\nexit 1\n");
+  fs::permissions(dir / "plot1.sh", fs::perms::owner_all);
+  setenv("LEGTRACK_PLOT", (dir / "plot1.sh").c_str(), 1);
+  {
+    OutputTransaction transaction;
+    const std::string e = ErrorOf([&] { PlotLineCharts({{chart, dir / "c.png"}}); });
+    EXPECT_NE(e.find((dir / "c.png").string()), std::string::npos) << e;
+    EXPECT_NE(e.find("exit code 1"), std::string::npos) << e;
+    EXPECT_NE(e.find("something broke"), std::string::npos) << e;
+  }
+  EXPECT_EQ(FilesIn(dir), (std::vector<std::string>{"plot1.sh", "plot3.sh"}));
+  // A bad chart: an error before anything is written.
+  LineChart bad = FixedChart();
+  bad.columns = 0;
+  EXPECT_NE(ErrorOf([&] { PlotLineCharts({{chart, dir / "d.png"}, {bad, dir / "e.png"}}); }).find("columns = 0"),
+            std::string::npos);
+  EXPECT_EQ(FilesIn(dir), (std::vector<std::string>{"plot1.sh", "plot3.sh"}));
+}
+
+TEST(ChartPlot, InsideAnUncommittedTransactionTheDrawnPictureIsNotLeft) {
+  UseTheBuiltPlotter();
+  const fs::path dir = test::TempDir("plot_transaction");
+  test::WriteBytes(dir / "knees.png", "an earlier picture");
+  {
+    OutputTransaction transaction;
+    ASSERT_TRUE(PlotLineCharts({{FixedChart(), dir / "knees.png"}}));
+    EXPECT_EQ(transaction.num_pending(), 2u);                          // the spec and the picture
+    EXPECT_EQ(test::ReadBytes(dir / "knees.png"), "an earlier picture");  // not yet
+  }
+  EXPECT_EQ(FilesIn(dir), (std::vector<std::string>{"knees.png"}));
+  EXPECT_EQ(test::ReadBytes(dir / "knees.png"), "an earlier picture");
+  {
+    OutputTransaction transaction;
+    ASSERT_TRUE(PlotLineCharts({{FixedChart(), dir / "knees.png"}}));
+    transaction.Commit();
+  }
+  EXPECT_EQ(FilesIn(dir), (std::vector<std::string>{"knees.chart.yaml", "knees.png"}));
+  EXPECT_EQ(ReadImageU8(dir / "knees.png", ColorMode::kBgr).width, 1200);
 }
 
 // ---- Legend strips --------------------------------------------------------------------------------

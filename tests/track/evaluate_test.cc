@@ -351,16 +351,21 @@ TEST(Evaluate, SeveralLabelledRunsAreComparedWithOneReferenceAndDrawn) {
   EvaluateRequest request = RequestFor(dir / "a", dir / "truth.csv", OutputPath("eval"));
   request.tracked.push_back(ParseTrackedRun("no_prior=" + (dir / "b").string()));
   std::vector<LineChart> charts;
-  request.chart_png = [&](const LineChart& chart) {
-    charts.push_back(chart);
-    return std::string("png");
+  request.draw_charts = [&](const std::vector<ChartPicture>& pictures) {  // a stand-in for legtrack-plot
+    for (const ChartPicture& p : pictures) {
+      charts.push_back(p.chart);
+      WriteLineChartYaml(ChartSpecPath(p.png), p.chart);
+      test::WriteBytes(p.png, "png");
+    }
+    return true;
   };
   const EvaluationSummary summary = Evaluate(request);
   ASSERT_EQ(summary.runs.size(), 2u);
   EXPECT_FALSE(summary.runs[0].loss.lost);
   EXPECT_EQ(summary.runs[1].loss.first_frame, 60);
   EXPECT_THAT(summary.files, ::testing::IsSupersetOf({"knees.png", "errors_prior.png", "errors_no_prior.png",
-                                                       "errors_no_prior.csv"}));
+                                                       "errors_no_prior.csv", "knees.chart.yaml",
+                                                       "errors_prior.chart.yaml", "errors_no_prior.chart.yaml"}));
   ASSERT_EQ(charts.size(), 3u);
   // Figure 5: both knees, the reference and each run with its legend label.
   ASSERT_EQ(charts[0].panels.size(), 2u);
@@ -372,6 +377,11 @@ TEST(Evaluate, SeveralLabelledRunsAreComparedWithOneReferenceAndDrawn) {
   // The lost run's error chart shades its lost frames; 12 joints and the pelvis' two panels.
   EXPECT_EQ(charts[2].panels.size(), 14u);
   EXPECT_EQ(charts[2].panels[6].shaded.size(), 1u);
+  // Beside each picture its chart's spec, the same chart.
+  const LineChart kept = ReadLineChartYaml(request.out_dir / "errors_no_prior.chart.yaml");
+  ASSERT_EQ(kept.panels.size(), 14u);
+  EXPECT_EQ(kept.panels[6].shaded.size(), 1u);
+  EXPECT_EQ(kept.panels[6].series[0].y, charts[2].panels[6].series[0].y);
   const std::string md = test::ReadBytes(request.out_dir / "evaluation.md");
   EXPECT_THAT(md, HasSubstr("## All runs: RMSE (deg)"));
   EXPECT_THAT(md, HasSubstr("| **mean** |"));
@@ -500,7 +510,30 @@ TEST(EvaluateTool, RunsAndWritesTheReportTablesAndPictures) {
                            "errors_prior.png", "errors_truth.png", "evaluation.yaml"}) {
     EXPECT_TRUE(fs::is_regular_file(out / name)) << name;
   }
-  EXPECT_EQ(test::ReadBytes(out / "knees.png").substr(1, 3), "PNG");
+  // The pictures legtrack-plot drew (a PNG of the chart's width: its IHDR chunk), and beside each the
+  // chart it draws.
+  const std::string png = test::ReadBytes(out / "knees.png");
+  ASSERT_GT(png.size(), 1000u);
+  EXPECT_EQ(png.substr(0, 8), "\x89PNG\r\n\x1a\n");
+  EXPECT_EQ(png.substr(12, 4), "IHDR");
+  auto big_endian = [&](size_t at) {
+    return (static_cast<unsigned char>(png[at]) << 24) | (static_cast<unsigned char>(png[at + 1]) << 16) |
+           (static_cast<unsigned char>(png[at + 2]) << 8) | static_cast<unsigned char>(png[at + 3]);
+  };
+  EXPECT_EQ(big_endian(16), 1200);  // width
+  EXPECT_GT(big_endian(20), 2 * 300);  // height: two panels of 300 px, the title and the legend
+  EXPECT_EQ(png.substr(png.size() - 8, 4), "IEND");
+  const LineChart knees = ReadLineChartYaml(out / "knees.chart.yaml");
+  ASSERT_EQ(knees.panels.size(), 2u);
+  ASSERT_EQ(knees.panels[1].series.size(), 3u);
+  EXPECT_EQ(knees.panels[1].series[0].label, "reference");
+  EXPECT_EQ(knees.panels[1].series[1].label, "prior");
+  EXPECT_EQ(knees.panels[1].series[2].label, "truth");
+  ASSERT_EQ(knees.panels[1].series[1].y.size(), 120u);
+  EXPECT_NEAR(knees.panels[1].series[1].y[50] - knees.panels[1].series[2].y[50], 2.0, 1e-9);  // the 2 deg offset
+  for (const char* name : {"knees.chart.yaml", "errors_prior.chart.yaml", "errors_truth.chart.yaml"}) {
+    EXPECT_TRUE(fs::is_regular_file(out / name)) << name;
+  }
   EXPECT_THAT(test::ReadBytes(out / "evaluation.md"), HasSubstr("| knee_angle_l | 2.00 | 2.00 | 2.00 | 0.00 |"));
   EXPECT_THAT(test::ReadBytes(out / "evaluation.yaml"), HasSubstr("align: time"));
 }
