@@ -44,7 +44,7 @@ MIN_CELL_WIDTH = 100  # pixels per column, as render/chart.h's ValidateLineChart
 SHADE = "#d7d7d7"
 GRID = "#e1e1e1"
 # Pixels around a panel's plot area inside its grid cell, and above the grid.
-CELL_LEFT, CELL_RIGHT, CELL_TOP, CELL_BOTTOM = 78, 22, 26, 58
+CELL_LEFT, CELL_RIGHT, CELL_TOP, CELL_BOTTOM = 78, 28, 26, 58
 TITLE_HEIGHT, LEGEND_ROW = 36, 24
 
 

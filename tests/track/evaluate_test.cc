@@ -538,6 +538,31 @@ TEST(EvaluateTool, RunsAndWritesTheReportTablesAndPictures) {
   EXPECT_THAT(test::ReadBytes(out / "evaluation.yaml"), HasSubstr("align: time"));
 }
 
+// Pictures are secondary outputs: without a plotter that runs the evaluation still succeeds, writes
+// every chart's spec where its picture would be, and warns once what to install.
+TEST(EvaluateTool, WithoutAPlotterTheSpecsAreWrittenAndOneWarningSaysWhatToInstall) {
+  const fs::path dir = TempDir("tool_no_plotter");
+  const Motion truth = MakeMotion(60);
+  WriteMotionCsv(dir / "truth.csv", truth);
+  const fs::path out = OutputPath("eval");
+  setenv("LEGTRACK_PLOT", (dir / "no-such-legtrack-plot").c_str(), 1);
+  const std::string args = "--tracked a=" + (dir / "truth.csv").string() + " --tracked b=" +
+                           (dir / "truth.csv").string() + " --reference " + (dir / "truth.csv").string() +
+                           " --align time --out " + out.string() + " --quiet";
+  const int code = test::RunTool("legtrack-evaluate", args, dir / "stderr.txt");
+  unsetenv("LEGTRACK_PLOT");
+  const std::string err = test::ReadBytes(dir / "stderr.txt");
+  ASSERT_EQ(code, 0) << err;
+  for (const char* name : {"knees.chart.yaml", "errors_a.chart.yaml", "errors_b.chart.yaml", "evaluation.md"}) {
+    EXPECT_TRUE(fs::is_regular_file(out / name)) << name;
+  }
+  for (const char* name : {"knees.png", "errors_a.png", "errors_b.png"}) EXPECT_FALSE(fs::exists(out / name)) << name;
+  EXPECT_THAT(err, HasSubstr("the pictures are not drawn"));
+  EXPECT_THAT(err, HasSubstr("python3-matplotlib"));
+  EXPECT_EQ(err.find("the pictures are not drawn"), err.rfind("the pictures are not drawn"));  // once
+  EXPECT_EQ(ReadLineChartYaml(out / "knees.chart.yaml").panels.size(), 2u);
+}
+
 TEST(EvaluateTool, BadInputExitsWithTwoAndWritesNothing) {
   const fs::path dir = TempDir("tool_bad");
   WriteMotionCsv(dir / "truth.csv", MakeMotion(60));
