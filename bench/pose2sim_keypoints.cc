@@ -11,7 +11,8 @@
 //       pose YAML for `legtrack-track --init`.
 //   pose2sim_keypoints distances --trc KEYPOINTS.trc --model SUBJECT.yaml --angles angles.csv --out DIST.csv
 //       per tracked frame the distance of the model's knee and ankle joint centres (the model's own
-//       kinematics at the tracked pose) to the keypoints of the same frame number, their means, and
+//       kinematics at the tracked pose) to the keypoints of the same frame number, and of its hip
+//       centres' midpoint to the hip keypoints' midpoint, their means, and
 //       the mean offset (model minus keypoint, world frame). With `--keypoints-rig A.yaml --rig B.yaml`
 //       the keypoints are first moved from calibration A's world into B's: projected through A's
 //       cameras (as the images held them when A triangulated them) and triangulated again through B's
@@ -178,20 +179,33 @@ int Distances(const std::string& trc, const std::string& model_path, const std::
     }
   }
   LegState state(model);
+  // Knee and ankle centres against their keypoints, and the hip centres' midpoint (the pelvis frame's
+  // origin) against the hip keypoints' (Pose2Sim's hip keypoints are not joint centres, and lie wider
+  // apart than them: their midpoint is the fair comparison).
   const std::array<std::pair<const char*, const char*>, 4> joints = {
       {{"shank_r", "RKnee"}, {"talus_r", "RAnkle"}, {"shank_l", "LKnee"}, {"talus_l", "LAnkle"}}};
+  const char* names[] = {"knee_r", "ankle_r", "knee_l", "ankle_l", "hip_mid"};
+  constexpr size_t kPoints = 5;
+  const Rig* moved_from = keypoints_rig.empty() ? nullptr : &from;
   std::vector<std::vector<double>> rows;
-  std::array<double, 4> sum{};
-  std::array<Eigen::Vector3d, 4> offset;
+  std::array<double, kPoints> sum{};
+  std::array<Eigen::Vector3d, kPoints> offset;
   offset.fill(Eigen::Vector3d::Zero());
   for (size_t i = 0; i < motion.NumFrames(); ++i) {
     const int frame = motion.first_frame + static_cast<int>(i);
     if (frame < 0 || frame >= k.recording.NumFrames()) continue;
     UpdateKinematics(model, motion.poses[i], &state);
     std::vector<double> row = {static_cast<double>(frame)};
-    for (size_t j = 0; j < joints.size(); ++j) {
-      const Eigen::Vector3d centre = state.world_from_segment(model.SegmentIndex(joints[j].first)).translation;
-      const Eigen::Vector3d d = centre - KeypointIn(k, frame, joints[j].second, keypoints_rig.empty() ? nullptr : &from, &to);
+    for (size_t j = 0; j < kPoints; ++j) {
+      Eigen::Vector3d centre, keypoint;
+      if (j < joints.size()) {
+        centre = state.world_from_segment(model.SegmentIndex(joints[j].first)).translation;
+        keypoint = KeypointIn(k, frame, joints[j].second, moved_from, &to);
+      } else {
+        centre = motion.poses[i].world_from_pelvis.translation;
+        keypoint = 0.5 * (KeypointIn(k, frame, "RHip", moved_from, &to) + KeypointIn(k, frame, "LHip", moved_from, &to));
+      }
+      const Eigen::Vector3d d = centre - keypoint;
       row.push_back(d.norm());
       sum[j] += d.norm();
       offset[j] += d;
@@ -200,16 +214,15 @@ int Distances(const std::string& trc, const std::string& model_path, const std::
   }
   if (rows.empty()) ThrowInputError(angles, "no tracked frame is a frame of " + trc, "track frames 0..99");
   OutputTransaction transaction;
-  WriteNumericCsv(out, {"frame", "knee_r_m", "ankle_r_m", "knee_l_m", "ankle_l_m"}, rows);
+  WriteNumericCsv(out, {"frame", "knee_r_m", "ankle_r_m", "knee_l_m", "ankle_l_m", "hip_mid_m"}, rows);
   transaction.Commit();
   const double n = static_cast<double>(rows.size());
   std::ostringstream s;
   s.precision(3);
-  s << "mean distance to the keypoints over " << rows.size() << " frames, cm: knee_r " << 100 * sum[0] / n
-    << ", ankle_r " << 100 * sum[1] / n << ", knee_l " << 100 * sum[2] / n << ", ankle_l " << 100 * sum[3] / n
-    << "\nmean offset, model minus keypoint (world x, y, z), cm:";
-  const char* names[] = {"knee_r", "ankle_r", "knee_l", "ankle_l"};
-  for (size_t j = 0; j < joints.size(); ++j) {
+  s << "mean distance to the keypoints over " << rows.size() << " frames, cm:";
+  for (size_t j = 0; j < kPoints; ++j) s << (j ? ", " : " ") << names[j] << " " << 100 * sum[j] / n;
+  s << "\nmean offset, model minus keypoint (world x, y, z), cm:";
+  for (size_t j = 0; j < kPoints; ++j) {
     const Eigen::Vector3d m = 100.0 * offset[j] / n;
     s << " " << names[j] << " (" << m.x() << ", " << m.y() << ", " << m.z() << ")";
   }
