@@ -11,6 +11,8 @@
 
 #include <cmath>
 #include <filesystem>
+#include <string>
+#include <vector>
 
 #include "capture/trc.h"
 #include "core/rig_io.h"
@@ -35,11 +37,17 @@ namespace {
 namespace fs = std::filesystem;
 constexpr double kDeg = M_PI / 180.0;
 
-fs::path SimulateSmall(const std::string& name, DisturbancePreset disturbance, int frames, bool markers = false) {
+fs::path SimulateSmall(const std::string& name, DisturbancePreset disturbance, int frames, bool markers = false,
+                       const std::vector<std::string>& person_hidden_from = {}) {
   const fs::path session = test::TempDir(name) / "session";
   ScenarioOptions s = ScenarioForPreset(ScenarioPreset::kSmall);
   s.num_frames = frames;
   s.disturbances = ScenarioOptions::DefaultDisturbances(disturbance);
+  if (!person_hidden_from.empty()) {
+    s.disturbances.dropout.cameras = person_hidden_from;
+    s.disturbances.dropout.begin_fraction = 0.0;
+    s.disturbances.dropout.end_fraction = 1.0;
+  }
   s.outputs.calibration = false;
   s.outputs.markers = markers;
   s.outputs.scan = false;
@@ -149,6 +157,25 @@ TEST(FirstPose, FoundWithoutHelpOnANoisySessionNearTheTruth) {
   const fs::path session = SimulateSmall("noisy", DisturbancePreset::kNoise25, 1);
   const FitSummary s = RunFit(Request(session, test::OutputPath("fit")));
   ExpectNearTruth(session, s);
+}
+
+// The person invisible to one camera in the searched frame (the scene without the subject there): the
+// first pose is still found from the other three, and the fit names that camera in a warning (in the
+// summary and warnings.txt) instead of failing or trusting it.
+TEST(FirstPose, NoPersonInOneCameraIsNamedInAWarningAndThePoseFoundFromTheOthers) {
+  const fs::path session = SimulateSmall("no_person", DisturbancePreset::kClean, 1, false, {"cam2"});
+  const fs::path out = test::OutputPath("fit_no_person");
+  const FitSummary s = RunFit(Request(session, out));
+  ExpectNearTruth(session, s);
+  ASSERT_EQ(s.first_pose.cameras.size(), 4u);
+  EXPECT_LT(s.first_pose.cameras[1].confidence, 0.3);
+  for (int c : {0, 2, 3}) EXPECT_GT(s.first_pose.cameras[c].confidence, 0.6) << c;
+  bool named = false;
+  for (const std::string& w : s.first_pose.warnings) named = named || w.rfind("cam2:", 0) == 0;
+  EXPECT_TRUE(named) << "no warning names cam2";
+  const std::string warnings = test::ReadBytes(out / "warnings.txt");
+  EXPECT_NE(warnings.find("cam2: the image supports little of the found pose's contour"), std::string::npos) << warnings;
+  EXPECT_EQ(warnings.find("cam1:"), std::string::npos) << warnings;
 }
 
 // Runs `request` expecting an InputError containing `expected`, and nothing written at its output.
