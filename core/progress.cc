@@ -4,6 +4,9 @@
 
 #include <cstdio>
 #include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <system_error>
 
 namespace legtrack {
 
@@ -14,7 +17,9 @@ Progress::Progress(std::string label, int64_t total, ProgressOptions options)
     case ProgressOptions::Mode::kNever: drawing_ = false; break;
     case ProgressOptions::Mode::kAuto: drawing_ = ::isatty(2) && std::getenv("CI") == nullptr; break;
   }
-  start_ = last_draw_ = std::chrono::steady_clock::now();
+  if (const char* file = std::getenv(kProgressFileVariable); file != nullptr) file_ = file;
+  start_ = last_draw_ = last_file_ = std::chrono::steady_clock::now();
+  if (!file_.empty()) WriteFile();
 }
 
 Progress::~Progress() {
@@ -23,11 +28,15 @@ Progress::~Progress() {
 
 void Progress::Advance(int64_t count) {
   done_ += count;
-  if (!drawing_) return;
+  if (!drawing_ && file_.empty()) return;
   const auto now = std::chrono::steady_clock::now();
   std::unique_lock<std::mutex> lock(mutex_, std::try_to_lock);
   if (!lock.owns_lock()) return;
-  if (std::chrono::duration<double>(now - last_draw_).count() < options_.redraw_interval) return;
+  if (!file_.empty() && std::chrono::duration<double>(now - last_file_).count() >= options_.file_interval) {
+    last_file_ = now;
+    WriteFile();
+  }
+  if (!drawing_ || std::chrono::duration<double>(now - last_draw_).count() < options_.redraw_interval) return;
   last_draw_ = now;
   Draw(false);
 }
@@ -35,10 +44,23 @@ void Progress::Advance(int64_t count) {
 void Progress::Finish() {
   if (finished_) return;
   finished_ = true;
-  if (drawing_) {
-    std::lock_guard<std::mutex> lock(mutex_);
-    Draw(true);
+  std::lock_guard<std::mutex> lock(mutex_);
+  if (!file_.empty()) WriteFile();
+  if (drawing_) Draw(true);
+}
+
+// Best effort, never an error: the file only feeds a status line. Written whole to a temporary file
+// and renamed over the last one, so a reader never sees half a line.
+void Progress::WriteFile() {
+  const std::string temporary = file_ + ".tmp";
+  {
+    std::ofstream out(temporary, std::ios::trunc);
+    if (!out) return;
+    out << StatusLine() << "\n";
+    if (!out) return;
   }
+  std::error_code ec;
+  std::filesystem::rename(temporary, file_, ec);
 }
 
 std::string Progress::StatusLine() const {

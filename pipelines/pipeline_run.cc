@@ -24,6 +24,7 @@
 #include "core/hash.h"
 #include "core/log.h"
 #include "core/process.h"
+#include "core/progress.h"
 #include "core/text.h"
 #include "core/yaml_io.h"
 
@@ -31,11 +32,24 @@ namespace legtrack {
 
 namespace fs = std::filesystem;
 
+namespace internal {
+
+std::string RunningStageStatus(const std::string& stage, double seconds, const fs::path& progress_file) {
+  std::string line = stage + " " + FormatFixed(seconds, 0) + " s";
+  std::ifstream in(progress_file);
+  std::string progress;
+  if (in && std::getline(in, progress) && !Trim(progress).empty()) line += " (" + Trim(progress) + ")";
+  return line;
+}
+
+}  // namespace internal
+
 namespace {
 
 using Clock = std::chrono::steady_clock;
 
 constexpr const char* kWorkFolder = ".legtrack-run";      // RUN/.legtrack-run: the runner's own files
+constexpr const char* kProgressFile = "progress.txt";      // a running stage's LEGTRACK_PROGRESS_FILE, in its work folder
 constexpr const char* kStageMarker = ".legtrack-run-stage";  // in a stage folder the runner made
 constexpr const char* kToolMarker = ".legtrack-output";     // core/output_transaction.h's marker
 
@@ -488,28 +502,39 @@ class Runner {
     }
   }
 
+  // Whether the status line is drawn: on a terminal, outside CI, unless turned off.
+  bool StatusShown() const { return options_.progress && isatty(2) && std::getenv("CI") == nullptr; }
+
   void ShowStatus(const std::map<pid_t, Running>& running, size_t done, size_t total) {
-    if (!options_.progress || !isatty(2) || std::getenv("CI") != nullptr) return;
+    if (!StatusShown()) return;
     std::string line = "[" + std::to_string(done) + "/" + std::to_string(total) + "]";
     for (const auto& [pid, r] : running) {
-      line += " " + r.stage->name + " " + FormatFixed(std::chrono::duration<double>(Clock::now() - r.start).count(), 0) + " s";
+      line += " " + internal::RunningStageStatus(r.stage->name, std::chrono::duration<double>(Clock::now() - r.start).count(),
+                                                 r.work / kProgressFile);
     }
     std::cerr << "\r\033[K" << line << std::flush;
     status_shown_ = true;
   }
 
-  void Execute(RunSummary* summary) {
+  // The bookkeeping of one execution: what each stage came to, and the stages whose folders can be read
+  // (done or skipped).
+  struct Execution {
     std::map<std::string, StageOutcome> outcome;
-    std::set<std::string> finished;  // done or skipped: its folder can be read
+    std::set<std::string> finished;
+    size_t done = 0;
+  };
+
+  void Execute(RunSummary* summary) {
+    Execution p;
     std::vector<const PlannedStage*> pending;
     size_t to_run = 0;
     for (const PlannedStage& s : pipeline_.stages) {
       if (!selected_[s.name]) {
-        outcome[s.name] = {s.name, s.tool->name, "not_run", "not selected", 0};
-        finished.insert(s.name);
+        p.outcome[s.name] = {s.name, s.tool->name, "not_run", "not selected", 0};
+        p.finished.insert(s.name);
       } else if (reason_[s.name].empty()) {
-        outcome[s.name] = {s.name, s.tool->name, "skipped", "unchanged", 0};
-        finished.insert(s.name);
+        p.outcome[s.name] = {s.name, s.tool->name, "skipped", "unchanged", 0};
+        p.finished.insert(s.name);
       } else {
         pending.push_back(&s);
         ++to_run;
@@ -521,11 +546,10 @@ class Runner {
       env["LEGTRACK_THREADS"] = std::to_string(std::max(1u, std::thread::hardware_concurrency() / jobs));
     }
     std::map<pid_t, Running> running;
-    size_t done = 0;
     auto start_ready = [&] {
       for (auto it = pending.begin(); it != pending.end() && static_cast<int>(running.size()) < jobs && !summary->failed;) {
         const PlannedStage& s = **it;
-        if (!std::all_of(s.waits_for.begin(), s.waits_for.end(), [&](const std::string& w) { return finished.count(w) > 0; })) {
+        if (!std::all_of(s.waits_for.begin(), s.waits_for.end(), [&](const std::string& w) { return p.finished.count(w) > 0; })) {
           ++it;
           continue;
         }
@@ -533,14 +557,17 @@ class Runner {
         try {
           Prepare(s, r.work);
           r.argv = Command(s, r.work);
-          const pid_t pid = StartProcess(r.argv, r.work / "log.txt", env).pid;
+          // The program's own progress (frames, rate, time left) for the status line (core/progress.h).
+          std::map<std::string, std::string> stage_env = env;
+          if (StatusShown()) stage_env[kProgressFileVariable] = (r.work / kProgressFile).string();
+          const pid_t pid = StartProcess(r.argv, r.work / "log.txt", stage_env).pid;
           running[pid] = r;
-          Say("[" + std::to_string(done + running.size()) + "/" + std::to_string(to_run) + "] " + s.name +
+          Say("[" + std::to_string(p.done + running.size()) + "/" + std::to_string(to_run) + "] " + s.name +
               " (legtrack-" + s.tool->name + "): " + reason_[s.name]);
         } catch (const InputError& e) {
           summary->failed = true;
           summary->failure = std::string("stage ") + s.name + ": " + e.what();
-          outcome[s.name] = {s.name, s.tool->name, "failed", e.what(), 0};
+          p.outcome[s.name] = {s.name, s.tool->name, "failed", e.what(), 0};
         }
         it = pending.erase(it);
       }
@@ -549,43 +576,50 @@ class Runner {
     while (!running.empty()) {
       int code = 0;
       while (!AChildHasEnded()) {
-        ShowStatus(running, done, to_run);
+        ShowStatus(running, p.done, to_run);
         std::this_thread::sleep_for(std::chrono::milliseconds(200));
       }
       const pid_t pid = WaitForAnyChild(&code);
       if (pid < 0 || running.count(pid) == 0) continue;
-      Running r = running.at(pid);
+      const Running r = running.at(pid);
       running.erase(pid);
-      ++done;
-      const PlannedStage& s = *r.stage;
-      const double seconds = std::chrono::duration<double>(Clock::now() - r.start).count();
-      if (code == 0 && !fs::is_directory(StageDir(s.name))) code = -1;  // it wrote nothing
-      if (code == 0) {
-        const fs::path dir = StageDir(s.name);
-        fs::copy_file(r.work / "log.txt", dir / "log.txt", fs::copy_options::overwrite_existing);
-        std::vector<std::string> argv = r.argv;
-        if (!s.options_yaml.empty()) {  // the options beside the outputs, and the command naming them there
-          fs::copy_file(r.work / "options.yaml", dir / "options.yaml", fs::copy_options::overwrite_existing);
-          std::replace(argv.begin(), argv.end(), (r.work / "options.yaml").string(), (dir / "options.yaml").string());
-        }
-        WriteStamp(s, argv, r.started, seconds);
-        fs::remove_all(r.work);
-        finished.insert(s.name);
-        outcome[s.name] = {s.name, s.tool->name, "ran", reason_[s.name], seconds};
-        Say("      " + s.name + " done in " + FormatFixed(seconds, 1) + " s");
-      } else {
-        summary->failed = true;
-        const fs::path log = r.work / "log.txt";
-        summary->failure = "stage " + s.name + " (legtrack-" + s.tool->name + ") failed with exit code " +
-                           std::to_string(code) + "; the end of its log, " + log.string() + ":\n" + LogTail(log, 15);
-        outcome[s.name] = {s.name, s.tool->name, "failed", "exit code " + std::to_string(code), seconds};
-        Say("      " + s.name + " FAILED (exit code " + std::to_string(code) + ")");
-      }
+      ++p.done;
+      StageEnded(r, code, summary, &p);
       start_ready();
     }
     ClearStatus();
-    for (const PlannedStage* s : pending) outcome[s->name] = {s->name, s->tool->name, "not_run", "an earlier stage failed", 0};
-    for (const PlannedStage& s : pipeline_.stages) summary->stages.push_back(outcome.at(s.name));
+    for (const PlannedStage* s : pending) p.outcome[s->name] = {s->name, s->tool->name, "not_run", "an earlier stage failed", 0};
+    for (const PlannedStage& s : pipeline_.stages) summary->stages.push_back(p.outcome.at(s.name));
+  }
+
+  // A stage's program has ended with `code`: on success its log and options go beside its outputs,
+  // its stamp is written last and its work folder removed; on failure the run stops with the end of
+  // its log.
+  void StageEnded(const Running& r, int code, RunSummary* summary, Execution* p) {
+    const PlannedStage& s = *r.stage;
+    const double seconds = std::chrono::duration<double>(Clock::now() - r.start).count();
+    if (code == 0 && !fs::is_directory(StageDir(s.name))) code = -1;  // it wrote nothing
+    if (code != 0) {
+      summary->failed = true;
+      const fs::path log = r.work / "log.txt";
+      summary->failure = "stage " + s.name + " (legtrack-" + s.tool->name + ") failed with exit code " +
+                         std::to_string(code) + "; the end of its log, " + log.string() + ":\n" + LogTail(log, 15);
+      p->outcome[s.name] = {s.name, s.tool->name, "failed", "exit code " + std::to_string(code), seconds};
+      Say("      " + s.name + " FAILED (exit code " + std::to_string(code) + ")");
+      return;
+    }
+    const fs::path dir = StageDir(s.name);
+    fs::copy_file(r.work / "log.txt", dir / "log.txt", fs::copy_options::overwrite_existing);
+    std::vector<std::string> argv = r.argv;
+    if (!s.options_yaml.empty()) {  // the options beside the outputs, and the command naming them there
+      fs::copy_file(r.work / "options.yaml", dir / "options.yaml", fs::copy_options::overwrite_existing);
+      std::replace(argv.begin(), argv.end(), (r.work / "options.yaml").string(), (dir / "options.yaml").string());
+    }
+    WriteStamp(s, argv, r.started, seconds);
+    fs::remove_all(r.work);
+    p->finished.insert(s.name);
+    p->outcome[s.name] = {s.name, s.tool->name, "ran", reason_[s.name], seconds};
+    Say("      " + s.name + " done in " + FormatFixed(seconds, 1) + " s");
   }
 
   void WriteReport(RunSummary* summary, const std::string& started) {

@@ -62,4 +62,11 @@ struct StageDecision {
 // fails ends the run (the others running finish) with RunSummary::failed.
 RunSummary RunPipeline(const Pipeline& pipeline, const RunOptions& options);
 
+namespace internal {
+// A running stage in the runner's status line: "track.prior 12 s", with the program's own progress
+// when it reports one through `progress_file` (core/progress.h, LEGTRACK_PROGRESS_FILE):
+// "track.prior 12 s (frames 120/300 (40%) 9.8/s, 18.4 s left)".
+std::string RunningStageStatus(const std::string& stage, double seconds, const std::filesystem::path& progress_file);
+}  // namespace internal
+
 }  // namespace legtrack

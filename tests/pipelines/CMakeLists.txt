@@ -2,7 +2,7 @@
 legtrack_add_test(pipeline_test
   SOURCES
     pipeline_test.cc
-  DEPS legtrack::core yaml-cpp
+  DEPS legtrack::pipeline legtrack::core yaml-cpp
   LABEL e2e
   REAL_DATA "PipelineRun.ANewMarkerRecordingRebuildsThePriorAndKeepsTheRest"
 )

@@ -13,6 +13,7 @@
 #include <string>
 #include <thread>
 
+#include "pipelines/pipeline_run.h"
 #include "tests/test_util.h"
 
 namespace legtrack {
@@ -423,6 +424,18 @@ TEST_F(PipelineRun, ANewMarkerRecordingRebuildsThePriorAndKeepsTheRest) {
   const YAML::Node prior = YAML::LoadFile((run_ / "convert" / "prior.yaml").string());
   EXPECT_EQ(prior["recordings"].size(), 2u);
   EXPECT_GT(prior["num_samples"].as<int>(), samples_one);
+}
+
+// The status line's entry for a running stage: its time, and the program's own progress once it has
+// written its progress file (core/progress.h; Progress.WritesItsStatusToTheProgressFileWithoutATerminal).
+TEST(RunnerStatus, ShowsAStagesOwnProgressBesideItsTime) {
+  const fs::path file = test::OutputPath("progress.txt");
+  EXPECT_EQ(internal::RunningStageStatus("track.prior", 12.4, file), "track.prior 12 s");
+  test::WriteBytes(file, "frames 120/300 (40%) 9.8/s, 18.4 s left\n");
+  EXPECT_EQ(internal::RunningStageStatus("track.prior", 12.4, file),
+            "track.prior 12 s (frames 120/300 (40%) 9.8/s, 18.4 s left)");
+  test::WriteBytes(file, "");
+  EXPECT_EQ(internal::RunningStageStatus("track.prior", 12.4, file), "track.prior 12 s");
 }
 
 }  // namespace
