@@ -358,8 +358,31 @@ class Runner {
       planned_hash_[s.name] = parts.hash;
       std::string why = parts.hash == stamp.hash && stamp.valid ? "" : Why(parts, stamp);
       if (why.empty() && forced_[s.name]) why = options_.force ? "--force" : (options_.only.empty() ? "--from" : "--only");
+      resume_[s.name] = !why.empty() && Resumable(s, parts.hash);
+      if (resume_[s.name]) why += "; resumes its interrupted run";
       reason_[s.name] = why;
     }
+  }
+
+  // An interrupted run of the stage's program can be continued: its program can resume, its staging
+  // folder holds a journal, and the run was started with the very hash the stage has now (the
+  // attempt file the runner writes when it starts a stage; --force starts afresh).
+  bool Resumable(const PlannedStage& s, const std::string& hash) const {
+    const auto forced = forced_.find(s.name);
+    if (s.tool->resume_flag.empty() || (forced != forced_.end() && forced->second)) return false;
+    if (!fs::exists(StageDir(s.name).string() + ".partial/journal.csv")) return false;
+    std::ifstream in(AttemptFile(s.name));
+    std::string attempt;
+    return std::getline(in, attempt) && attempt == hash;
+  }
+  fs::path AttemptFile(const std::string& stage) const { return run_dir_ / kWorkFolder / "attempts" / stage; }
+
+  // The command that runs the stage: its stamp's, with the resume flag when it continues an
+  // interrupted run (the stamp keeps the command without it).
+  std::vector<std::string> RunCommand(const PlannedStage& s, const std::vector<std::string>& argv) const {
+    std::vector<std::string> run = argv;
+    if (resume_.count(s.name) > 0 && resume_.at(s.name)) run.push_back(s.tool->resume_flag);
+    return run;
   }
 
   StageOutcome DryOutcome(const PlannedStage& s) const {
@@ -373,7 +396,7 @@ class Runner {
     } else {
       o.status = "would run";
       o.reason = reason_.at(s.name);
-      for (const std::string& a : Command(s, run_dir_ / kWorkFolder / s.name)) {
+      for (const std::string& a : RunCommand(s, Command(s, run_dir_ / kWorkFolder / s.name))) {
         o.command += (o.command.empty() ? "" : " ") + (a.find(' ') == std::string::npos ? a : "'" + a + "'");
       }
     }
@@ -560,7 +583,9 @@ class Runner {
           // The program's own progress (frames, rate, time left) for the status line (core/progress.h).
           std::map<std::string, std::string> stage_env = env;
           if (StatusShown()) stage_env[kProgressFileVariable] = (r.work / kProgressFile).string();
-          const pid_t pid = StartProcess(r.argv, r.work / "log.txt", stage_env).pid;
+          fs::create_directories(AttemptFile(s.name).parent_path());
+          WriteFileAtomically(AttemptFile(s.name), parts_.at(s.name).hash + "\n");
+          const pid_t pid = StartProcess(RunCommand(s, r.argv), r.work / "log.txt", stage_env).pid;
           running[pid] = r;
           Say("[" + std::to_string(p.done + running.size()) + "/" + std::to_string(to_run) + "] " + s.name +
               " (legtrack-" + s.tool->name + "): " + reason_[s.name]);
@@ -616,6 +641,7 @@ class Runner {
       std::replace(argv.begin(), argv.end(), (r.work / "options.yaml").string(), (dir / "options.yaml").string());
     }
     WriteStamp(s, argv, r.started, seconds);
+    fs::remove(AttemptFile(s.name));
     fs::remove_all(r.work);
     p->finished.insert(s.name);
     p->outcome[s.name] = {s.name, s.tool->name, "ran", reason_[s.name], seconds};
@@ -664,7 +690,7 @@ class Runner {
   RunOptions options_;
   fs::path run_dir_;
   HashCache hashes_;
-  std::map<std::string, bool> selected_, forced_;
+  std::map<std::string, bool> selected_, forced_, resume_;
   std::map<std::string, std::string> planned_hash_, reason_;
   std::map<std::string, HashParts> parts_;
   int lock_fd_ = -1, stage_lock_fd_ = -1;

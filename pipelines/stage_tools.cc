@@ -52,7 +52,7 @@ const std::vector<StageTool>& StageTools() {
       {"track", Out::kFolder, "",
        {"angles.csv", "angles.mot", "diagnostics.csv", "overlays", "track.yaml", "warnings.txt", "*.mp4",
         "*.avi"},
-       "the legs tracked through a session"},
+       "the legs tracked through a session", "--resume"},
       {"evaluate", Out::kFolder, "",
        {"evaluation.md", "evaluation.yaml", "evaluation.csv", "errors_*.csv", "errors_*.png", "knees.png", "*.png",
         "*.chart.yaml"},

@@ -21,6 +21,9 @@ struct StageTool {
   // ${stage}/NAME[/...] must match one. Empty: not checked before the run.
   std::vector<std::string> writes;
   std::string summary;             // one line for listings
+  // The flag that continues the program's interrupted run from its staging folder "<out>.partial"
+  // (legtrack-track --resume: from its journal's last frame); empty: the program cannot resume.
+  std::string resume_flag;
 };
 
 // Every stage program, in the order `legtrack-run --list-tools` shows them.

@@ -9,6 +9,7 @@
 
 #include <chrono>
 #include <filesystem>
+#include <fstream>
 #include <map>
 #include <string>
 #include <thread>
@@ -239,6 +240,68 @@ TEST_F(PipelineRun, AKilledRunResumesWithTheStageItWasIn) {
   EXPECT_EQ(resumed.stages.at("prior").first, "ran");
   EXPECT_TRUE(fs::exists(run_ / "prior" / "prior.yaml"));
   EXPECT_FALSE(fs::exists(run_ / "long_walk.partial"));
+}
+
+// A tracking stage killed mid-session (the runner and the tracker together) is continued, not
+// restarted: the rerun passes legtrack-track --resume (its journal in track.partial), so the frames
+// tracked before the kill are taken over, and the stamp's command stays the plain one.
+TEST_F(PipelineRun, AKilledTrackingStageResumesFromItsLastFrame) {
+  Write("legtrack_pipeline: 1\nname: resume\nstages:\n"
+        "  session: {tool: simulate, flags: {preset: small, frames: 60}}\n"
+        "  track:\n"
+        "    tool: track\n"
+        "    options:\n"
+        "      session: \"${session}\"\n"
+        "      rig: \"${session}/rig.yaml\"\n"
+        "      model: \"${session}/truth/subject.yaml\"\n"
+        "      init: \"${session}/truth/angles.csv\"\n"
+        "      overlay_every: 0\n"
+        "      overlay_video: false\n"
+        "    flags: {no-prior: true}\n");
+  const fs::path pid_file = dir_ / "pid";
+  const std::string command = "setsid " + Bin() + "/legtrack-run " + (dir_ / "p.yaml").string() + " --out " +
+                              run_.string() + " --no-report --bin " + Bin() + " >" + (dir_ / "killed.txt").string() +
+                              " 2>&1 & echo $! >" + pid_file.string();
+  test::ExpectLabel({"e2e"}, "runs a tool");
+  ASSERT_EQ(std::system(command.c_str()), 0);
+  std::this_thread::sleep_for(std::chrono::milliseconds(50));
+  const pid_t pid = std::stoi(test::ReadBytes(pid_file));
+  // Killed once the journal holds 10 frames.
+  const fs::path journal = run_ / "track.partial" / "journal.csv";
+  auto journal_lines = [&] {
+    std::ifstream in(journal);
+    int n = 0;
+    for (std::string line; std::getline(in, line);) ++n;
+    return n;
+  };
+  const auto start = std::chrono::steady_clock::now();
+  while (journal_lines() < 11 && std::chrono::steady_clock::now() - start < std::chrono::seconds(120)) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(5));
+  }
+  ASSERT_EQ(kill(-pid, SIGKILL), 0) << "the run ended before it could be killed";
+  std::this_thread::sleep_for(std::chrono::milliseconds(300));
+  ASSERT_FALSE(fs::exists(run_ / "track" / "stage.yaml"));
+  const int journaled = journal_lines() - 1;  // its header
+  ASSERT_GE(journaled, 10);
+  ASSERT_LT(journaled, 60) << "the tracker finished before the kill";
+
+  const RunResult dry = Run("--dry-run");
+  EXPECT_THAT(LineOf(dry.stdout_text, "track "), HasSubstr("would run"));
+  EXPECT_THAT(LineOf(dry.stdout_text, "track "), HasSubstr("resumes its interrupted run"));
+  EXPECT_THAT(dry.stdout_text, HasSubstr(" --resume")) << "the command it would run";
+  const RunResult resumed = Run();
+  ASSERT_EQ(resumed.exit_code, 0) << resumed.stderr_text;
+  EXPECT_EQ(resumed.stages.at("session").first, "skipped");
+  EXPECT_EQ(resumed.stages.at("track").first, "ran");
+  EXPECT_THAT(resumed.stages.at("track").second, HasSubstr("resumes its interrupted run"));
+  const YAML::Node track = YAML::LoadFile((run_ / "track" / "track.yaml").string());
+  EXPECT_EQ(track["summary"]["frames"].as<int>(), 60);
+  EXPECT_GE(track["summary"]["resumed_frames"].as<int>(), journaled - 1);
+  const std::string stamp = test::ReadBytes(run_ / "track" / "stage.yaml");
+  EXPECT_EQ(stamp.find("--resume"), std::string::npos) << stamp;
+  EXPECT_FALSE(fs::exists(run_ / "track.partial"));
+  // Done: an untouched rerun runs nothing, and a forced one starts afresh.
+  EXPECT_EQ(Run().stages.at("track").first, "skipped");
 }
 
 TEST_F(PipelineRun, AFolderItDidNotMakeIsNeverUsedOrDeleted) {
