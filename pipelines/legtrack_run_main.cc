@@ -1,7 +1,7 @@
 // legtrack-run: a YAML pipeline from calibration to results, rerunning only what changed
 // (pipelines/pipeline.h for the file, pipelines/pipeline_run.h for the reruns).
 //   legtrack-run PIPELINE.yaml [--out RUN_DIR] [--jobs N] [--only STAGE]... [--from STAGE]... [--force]
-//                [--dry-run] [--no-report] [--bin DIR]
+//                [--dry-run] [--no-report] [--prune] [--bin DIR]
 #include <unistd.h>
 
 #include <CLI/CLI.hpp>
@@ -52,6 +52,8 @@ int Run(int argc, char** argv) {
   app.add_flag("--force", options.force, "Rerun every stage, changed or not");
   app.add_flag("--dry-run,-n", options.dry_run, "Print what would run and why; run nothing");
   app.add_flag("--no-report", no_report, "Do not write the report");
+  app.add_flag("--prune", options.prune,
+               "Remove the stage folders of stages the pipeline no longer has (left, with a warning, without it)");
   app.add_option("--bin", bin, "Folder of the legtrack programs (default: this program's)");
   app.add_option("--stage", options.stage,
                  "Run just this stage instance when it changed (how an exported workflow's rules call legtrack-run)");
@@ -81,8 +83,11 @@ int Run(int argc, char** argv) {
   for (const StageOutcome& o : summary.stages) {
     if (!o.command.empty()) std::cout << o.stage << ": " << o.command << "\n";
   }
-  if (!summary.stale.empty()) {
-    LogWarning("stage folders of stages the pipeline no longer has, left as they are: " + Join(summary.stale, ", "));
+  if (summary.pruned) {
+    std::cout << "removed the stage folders of stages the pipeline no longer has: " << Join(summary.stale, ", ") << "\n";
+  } else if (!summary.stale.empty()) {
+    LogWarning("stage folders of stages the pipeline no longer has, left as they are (--prune removes them): " +
+               Join(summary.stale, ", "));
   }
   std::cout << "\n" << summary.Table();
   std::cout << pipeline.name << ": " << summary.BriefReport() << "\n";

@@ -193,6 +193,13 @@ class Runner {
     }
     fs::create_directories(run_dir_ / kWorkFolder);
     Lock();
+    if (options_.prune && options_.stage.empty()) {
+      for (const std::string& name : summary.stale) {
+        fs::remove_all(StageDir(name));
+        fs::remove(AttemptFile(name));
+      }
+      summary.pruned = !summary.stale.empty();
+    }
     const std::string started = UtcNow();
     if (!options_.stage.empty()) {
       Execute(&summary);

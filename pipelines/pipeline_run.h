@@ -27,6 +27,10 @@ struct RunOptions {
   bool dry_run = false;            // say what would run and why, run nothing
   bool report = true;              // write RUN/report/index.html at the end (legtrack-report)
   bool progress = true;            // a status line on a terminal (never in a log)
+  // Remove the stage folders of stages the pipeline no longer has (renamed or deleted stages: their
+  // stamps say legtrack-run made them), so that the report shows only this pipeline's stages.
+  // Default false: they are left as they are, with a warning.
+  bool prune = false;
 };
 
 struct StageOutcome {
@@ -45,6 +49,7 @@ struct RunSummary {
   std::filesystem::path report;  // empty when none was written
   double seconds = 0;
   std::vector<std::string> stale;  // stage folders in the run folder no stage of the pipeline names
+  bool pruned = false;             // and they were removed (RunOptions::prune)
 
   int Count(const std::string& status) const;
   std::string Table() const;

@@ -304,6 +304,31 @@ TEST_F(PipelineRun, AKilledTrackingStageResumesFromItsLastFrame) {
   EXPECT_EQ(Run().stages.at("track").first, "skipped");
 }
 
+// A stage dropped from the pipeline leaves its folder, with a warning that names it; --prune removes
+// it (its stamp says the runner made it), and never a folder without a stamp.
+TEST_F(PipelineRun, AStageDroppedFromThePipelineIsWarnedOfAndPrunedOnRequest) {
+  Write("legtrack_pipeline: 1\nname: prune\nstages:\n"
+        "  subject: {tool: model measured, flags: {height: 1.7, mass: 65}}\n"
+        "  generic: {tool: model generic}\n");
+  ASSERT_EQ(Run().exit_code, 0);
+  ASSERT_TRUE(fs::exists(run_ / "generic" / "stage.yaml"));
+  fs::create_directories(run_ / "notes");
+  test::WriteBytes(run_ / "notes" / "mine.txt", "the lab's own notes\n");
+  Write("legtrack_pipeline: 1\nname: prune\nstages:\n"
+        "  subject: {tool: model measured, flags: {height: 1.7, mass: 65}}\n");
+  const RunResult kept = Run();
+  ASSERT_EQ(kept.exit_code, 0) << kept.stderr_text;
+  EXPECT_THAT(kept.stderr_text, HasSubstr("no longer has, left as they are (--prune removes them): generic"));
+  EXPECT_TRUE(fs::exists(run_ / "generic" / "stage.yaml"));
+  const RunResult pruned = Run("--prune");
+  ASSERT_EQ(pruned.exit_code, 0) << pruned.stderr_text;
+  EXPECT_THAT(pruned.stdout_text, HasSubstr("removed the stage folders of stages the pipeline no longer has: generic"));
+  EXPECT_FALSE(fs::exists(run_ / "generic"));
+  EXPECT_EQ(pruned.stages.at("subject").first, "skipped");
+  EXPECT_EQ(test::ReadBytes(run_ / "notes" / "mine.txt"), "the lab's own notes\n");
+  EXPECT_EQ(Run("--prune").stderr_text.find("no longer has"), std::string::npos);
+}
+
 TEST_F(PipelineRun, AFolderItDidNotMakeIsNeverUsedOrDeleted) {
   test::WriteBytes(dir_ / "outside.csv", "");
   fs::create_directories(run_);
