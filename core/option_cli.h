@@ -76,11 +76,13 @@ class OptionFlags {
         ->group(group);
   }
 
-  // The document `--options-schema` prints (core/option_schema.h): the option fields, then every
-  // command-line option of `app` by name with the number of values it takes (-1: any number).
+  // The document `--options-schema` prints (core/option_schema.h): the program's version, the option
+  // fields, then every command-line option of `app` by name with the number of values it takes (-1:
+  // any number).
   static void PrintOptionSchema(const CLI::App& app, const std::function<void(OptionVisitor&)>& fields) {
     YAML::Emitter out;
     out << YAML::BeginMap << YAML::Key << "legtrack_options_schema" << YAML::Value << 1;
+    out << YAML::Key << "version" << YAML::Value << VersionString();  // what --version prints
     out << YAML::Key << "options" << YAML::Value;
     EmitOptionSchema(out, fields);
     out << YAML::Key << "flags" << YAML::Value << YAML::BeginSeq;

@@ -1,6 +1,7 @@
 #include "pipelines/pipeline.h"
 
 #include <algorithm>
+#include <future>
 #include <functional>
 #include <memory>
 #include <regex>
@@ -209,10 +210,21 @@ class PipelineReader {
     return spec;
   }
 
+  // Every program asked for its schema at once (each a child process that mostly waits on loading
+  // its libraries), then the answers taken in the file's order, problems reported there.
   void LoadSchemas() {
+    std::vector<std::string> tools;
     for (const StageSpec& spec : specs_) {
-      if (pipeline_.schemas.count(spec.tool)) continue;
-      problems_.Try([&] { pipeline_.schemas.emplace(spec.tool, LoadToolSchema(bin_, *FindStageTool(spec.tool))); });
+      if (pipeline_.schemas.count(spec.tool) == 0 && std::find(tools.begin(), tools.end(), spec.tool) == tools.end()) {
+        tools.push_back(spec.tool);
+      }
+    }
+    std::vector<std::future<ToolSchema>> answers;
+    for (const std::string& tool : tools) {
+      answers.push_back(std::async(std::launch::async, [this, tool] { return LoadToolSchema(bin_, *FindStageTool(tool)); }));
+    }
+    for (size_t i = 0; i < tools.size(); ++i) {
+      problems_.Try([&] { pipeline_.schemas.emplace(tools[i], answers[i].get()); });
     }
   }
 

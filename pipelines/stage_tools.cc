@@ -110,8 +110,12 @@ ToolSchema LoadToolSchema(const std::filesystem::path& bin, const StageTool& too
     schema.flags[name] = f["values"].as<int>();
     if (f["positional"] && f["positional"].as<bool>()) schema.positionals.push_back(name);
   }
-  std::vector<std::string> version_argv = {schema.program.string(), "--version"};
-  schema.version = Trim(RunAndCapture(version_argv, &code));
+  if (doc["version"]) {  // one run of the program for both
+    schema.version = doc["version"].as<std::string>();
+  } else {
+    std::vector<std::string> version_argv = {schema.program.string(), "--version"};
+    schema.version = Trim(RunAndCapture(version_argv, &code));
+  }
   return schema;
 }
 
