@@ -18,6 +18,7 @@
 #include "model/shaped_model.h"
 #include "sim/session_simulator.h"
 #include "tests/test_util.h"
+#include "tests/track/silhouette_iou.h"
 
 namespace legtrack {
 namespace {
@@ -98,27 +99,7 @@ ShapeErrors Errors(const LegModel& truth, const Eigen::VectorXd& shape) {
 
 // Per camera, the IoU of `model` at `pose` against the truth model at the truth pose (full image).
 std::vector<double> SilhouetteIoU(const Session& s, const LegModel& model, const LegPose& pose) {
-  std::vector<double> iou;
-  const LegModel& truth = s.scene.subject();
-  LegState a(model), b(truth);
-  UpdateKinematics(model, pose, &a);
-  UpdateKinematics(truth, s.truth.poses[0], &b);
-  TriMesh ma, mb;
-  PoseMeshInto(model, a, &ma);
-  PoseMeshInto(truth, b, &mb);
-  for (const Camera& camera : s.scene.rig().cameras) {
-    ModelView va, vb;
-    va.Render(model, ma, a.world_from_segment(0), camera);
-    vb.Render(truth, mb, b.world_from_segment(0), camera);
-    int both = 0, either = 0;
-    for (size_t i = 0; i < va.mask().data.size(); ++i) {
-      const bool x = va.mask().data[i] != 0, y = vb.mask().data[i] != 0;
-      both += x && y;
-      either += x || y;
-    }
-    iou.push_back(either > 0 ? double(both) / either : 0.0);
-  }
-  return iou;
+  return test::SilhouetteIoU(s.scene.rig(), model, pose, s.scene.subject(), s.truth.poses[0]);
 }
 
 ShapeFitOptions Options() {
