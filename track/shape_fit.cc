@@ -190,7 +190,9 @@ double ShapeFitter::Step(int n, double* shape_change, double* angle_change, doub
     b(row) = w * (start_[i] - shape_[i]);
   }
   for (int i = 0; i < num_shape_; ++i, ++row) {
-    const double w = o_.proportion_weight * scale;
+    // The pelvis's girth follows the others' at the lengths' weight: its silhouette is not its own.
+    const bool pelvis = model_.shape_parameter_names()[i].rfind("pelvis.", 0) == 0;
+    const double w = (is_length_[i] || pelvis ? o_.proportion_weight : o_.girth_proportion_weight) * scale;
     const std::vector<int>& group = is_length_[i] ? lengths_ : girths_;
     double mean = 0.0;
     for (int j : group) mean += shape_[j] / start_[j] - 1.0;
@@ -345,8 +347,9 @@ void VisitFields(ShapeFitOptions& o, OptionVisitor& v) {
   v.Field({"start_weight", "Weight holding each shape parameter to its start, m per relative change"},
           &o.start_weight);
   v.Field({"pelvis_start_weight", "The same for the pelvis's parameters", kNoFlag}, &o.pelvis_start_weight);
-  v.Field({"proportion_weight", "Weight holding the lengths' and the girths' proportions to the start's"},
-          &o.proportion_weight);
+  v.Field({"proportion_weight", "Weight holding the lengths' (and the pelvis girth's) proportions to the start's"}, &o.proportion_weight);
+  v.Field({"girth_proportion_weight", "Weight holding the leg girths' proportions to the start's"},
+          &o.girth_proportion_weight);
   v.Field({"symmetry_weight", "Weight holding right and left parameters equal, m per relative difference"},
           &o.symmetry_weight);
   v.Field({"max_relative_change", "Largest relative change of a shape parameter from its start"},
@@ -387,6 +390,9 @@ void ShapeFitOptions::Validate() const {
     fail("pelvis_start_weight", pelvis_start_weight, "must be a finite number >= 0");
   }
   if (!non_negative(proportion_weight)) fail("proportion_weight", proportion_weight, "must be a finite number >= 0");
+  if (!non_negative(girth_proportion_weight)) {
+    fail("girth_proportion_weight", girth_proportion_weight, "must be a finite number >= 0");
+  }
   if (!non_negative(symmetry_weight)) fail("symmetry_weight", symmetry_weight, "must be a finite number >= 0");
   if (!(max_relative_change > 0.0 && max_relative_change < 1.0)) {
     fail("max_relative_change", max_relative_change, "must be in (0, 1)");

@@ -11,16 +11,17 @@
 //     the point-to-ray rows of track/pose_solver.h, with shape columns from the shape Jacobians of
 //     the contour point (the two mesh-edge vertices' Jacobians interpolated, model/kinematics.h),
 //     plus rows holding each shape parameter to its start (relative change, start_weight), the
-//     lengths' and the girths' proportions to the start's (proportion_weight) and each right/left
-//     pair equal (symmetry_weight), all times sqrt(correspondences)
+//     lengths' and the girths' proportions to the start's (proportion_weight, girth_proportion_weight)
+//     and each right/left pair equal (symmetry_weight), all times sqrt(correspondences)
 //   (a view the image does not support, or with too few matches, is left out of the round)
 //   the step limited (max_shape_step, the pose solver's angle and translation steps), the shape kept
 //   within max_relative_change of the start, the joint angles within the model's limits
 //   until the shape and poses settle or max_rounds.
 //
 // What the images do not see (the pelvis under the waist cut and beside the arms, where along the
-// leg the knee is) stays near the start through those rows: the fit takes the start's proportions
-// and fits the size unless proportion_weight is lowered. The method, its figures and why these weights:
+// leg the knee is) stays near the start through those rows: the fit takes the start's length
+// proportions and fits the size unless proportion_weight is lowered; the girths, which the
+// silhouettes' widths show, are held less. The method, its figures and why these weights:
 // docs/METHODS.md#track-the-shape-from-the-images-trackshape_fith.
 //
 // Use: the fitted model is DefinitionWithShape(model, summary.shape) (model/shaped_model.h), and the
@@ -68,16 +69,25 @@ struct ShapeFitOptions {
   // goes on as the trunk) and the arms beside it, so the images say little about it that can be
   // trusted.
   double pelvis_start_weight = 0.02;
-  // Weight of the rows holding the proportions (>= 0): each length's relative change to the mean
-  // relative change of the lengths, each girth's to the girths' mean (the pelvis's included), so
-  // that what the images tell apart least (where along the leg the knee is) keeps the start's
-  // proportions while the overall size follows the images.
-  // 0.1: from a start scaled 6% long and 7% thin, the lengths end 0.1% and the girths 0.8% (mean)
-  // from the truth's, against 0.9% and 1.3% at 0.03 (docs/VALIDATION.md).
+  // Weight of the rows holding the lengths' proportions (>= 0): each length's relative change to the
+  // mean relative change of the lengths, so that what the images tell apart least (where along the
+  // leg the knee is) keeps the start's proportions while the overall size follows the images.
+  // 0.1: from a start scaled 6% long and 7% thin, the lengths end 0.1% (mean) from the truth's,
+  // against 0.9% at 0.03 (docs/VALIDATION.md).
   double proportion_weight = 0.1;
+  // The same for the leg's girths (>= 0): each girth's relative change to the girths' mean. The
+  // silhouettes show each segment's width, so their proportions need less holding: 0.02. (The
+  // pelvis's girth, whose silhouette is the trunk's and the arms', keeps proportion_weight.) At 0.1
+  // the generated model for the simulated subject's height and mass (thighs 10% and pelvis 9% thin,
+  // shanks right) kept its proportions, every girth grew by 5% and the silhouette's IoU against the
+  // truth stayed at 0.94 in two cameras; at 0.02 it reaches 0.96 in every camera, and the starts
+  // below (6% long and 7% thin, the truth) stay within their figures (docs/VALIDATION.md "Silhouette
+  // overlap after each route").
+  double girth_proportion_weight = 0.02;
   // Weight of the rows holding a right parameter equal to its left one (relative difference, same
-  // units, >= 0; 0: each side on its own).
-  double symmetry_weight = 0.01;
+  // units, >= 0; 0: each side on its own). 0.1: with the girths held less by their proportions, at
+  // 0.01 a right model's left thigh grew 1.2% and its right one 0.6%.
+  double symmetry_weight = 0.1;
   // Largest relative change of a parameter from its start (in (0, 1)): the fit's bounds.
   double max_relative_change = 0.25;
   // Largest change of any shape parameter per iteration, m (> 0), and of the poses (the pose

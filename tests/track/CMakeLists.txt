@@ -76,3 +76,11 @@ add_dependencies(reference_support_test legtrack-calibrate legtrack-model legtra
 if(LEGTRACK_BUILD_BENCH)
   add_dependencies(reference_support_test pose2sim_keypoints pose2sim_reference_support)
 endif()
+
+# After every route of the fit stage, the fitted model's silhouette at the found first pose against
+# the truth's, per camera, on a session at 640x480 (about 10-40 s a case in Release): heavy.
+legtrack_add_test(fit_routes_iou_test
+  SOURCES fit_routes_iou_test.cc
+  DEPS legtrack::fit legtrack::sim
+  LABEL heavy
+)
