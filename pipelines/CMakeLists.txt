@@ -23,3 +23,4 @@ add_custom_command(OUTPUT "${_legtrack_report}"
   DEPENDS "${PROJECT_SOURCE_DIR}/scripts/legtrack_report.py"
   COMMENT "Copying legtrack-report into bin/")
 add_custom_target(legtrack_report_script ALL DEPENDS "${_legtrack_report}")
+add_dependencies(legtrack_report_script legtrack_python_modules)  # its legtrack_io.py (render/)

@@ -31,5 +31,13 @@ add_custom_command(OUTPUT "${_legtrack_plot}"
   COMMAND chmod 755 "${_legtrack_plot}"
   DEPENDS "${PROJECT_SOURCE_DIR}/scripts/legtrack_plot.py"
   COMMENT "Copying legtrack-plot into bin/")
+# legtrack_io.py (YAML with line numbers, atomic writes), imported by legtrack-plot and legtrack-report from bin/.
+set(_legtrack_io_module "${CMAKE_RUNTIME_OUTPUT_DIRECTORY}/legtrack_io.py")
+add_custom_command(OUTPUT "${_legtrack_io_module}"
+  COMMAND "${CMAKE_COMMAND}" -E copy "${PROJECT_SOURCE_DIR}/scripts/legtrack_io.py" "${_legtrack_io_module}"
+  DEPENDS "${PROJECT_SOURCE_DIR}/scripts/legtrack_io.py"
+  COMMENT "Copying legtrack_io.py into bin/")
+add_custom_target(legtrack_python_modules ALL DEPENDS "${_legtrack_io_module}")
 add_custom_target(legtrack_plot_script ALL DEPENDS "${_legtrack_plot}")
+add_dependencies(legtrack_plot_script legtrack_python_modules)
 add_dependencies(legtrack_render_io legtrack_plot_script)

@@ -21,7 +21,6 @@ then keep the spec and warn). It runs on Debian's interpreter (/usr/bin/python3)
 import math
 import os
 import sys
-import tempfile
 
 try:
     import matplotlib
@@ -30,7 +29,10 @@ try:
     import matplotlib.transforms as transforms
     from matplotlib.lines import Line2D
     from matplotlib.patches import Patch
-    import yaml
+    import yaml  # noqa: F401 (checked here; legtrack_io reads with it)
+    sys.path.insert(0, os.path.dirname(os.path.realpath(__file__)))
+    import legtrack_io
+    from legtrack_io import LineDict
 except ImportError as missing:
     print(f"error: legtrack-plot needs Debian's python3-matplotlib and python3-yaml ({missing}). "
           f"Install them: apt-get install python3-matplotlib python3-yaml (or scripts/install-deps.sh)",
@@ -52,45 +54,11 @@ class SpecError(Exception):
     """A bad spec or argument: the message names the file, the line and the field."""
 
 
-# ---------------------------------------------------------------------------------------------------
-# YAML with line numbers
-
-class LineDict(dict):
-    line = 0
-
-    def __init__(self):
-        super().__init__()
-        self.lines = {}
-
-
-class _Loader(yaml.SafeLoader):
-    pass
-
-
-def _construct_map(loader, node):
-    loader.flatten_mapping(node)
-    result = LineDict()
-    result.line = node.start_mark.line + 1
-    for key_node, value_node in node.value:
-        key = loader.construct_object(key_node, deep=True)
-        result[key] = loader.construct_object(value_node, deep=True)
-        result.lines[key] = key_node.start_mark.line + 1
-    return result
-
-
-_Loader.add_constructor(yaml.resolver.BaseResolver.DEFAULT_MAPPING_TAG, _construct_map)
-
-
 def load_yaml(path):
     try:
-        with open(path, encoding="utf-8") as f:
-            return yaml.load(f, Loader=_Loader)
-    except yaml.MarkedYAMLError as error:
-        mark = error.problem_mark or error.context_mark
-        where = f"{path}:{mark.line + 1}:{mark.column + 1}" if mark else str(path)
-        raise SpecError(f"{where}: not valid YAML ({error.problem or error.context})") from None
-    except (OSError, UnicodeDecodeError) as error:
-        raise SpecError(f"{path}: cannot be read ({error})") from None
+        return legtrack_io.load(path)
+    except legtrack_io.YamlReadError as error:
+        raise SpecError(str(error)) from None
 
 
 # ---------------------------------------------------------------------------------------------------
@@ -104,7 +72,7 @@ class Fields:
         self.read = set()
 
     def where(self, key=None):
-        line = self.node.lines.get(key, self.node.line) if key is not None else self.node.line
+        line = self.node.line_of(key) if key is not None else self.node.line
         name = f"{self.field}.{key}" if self.field and key is not None else (key or self.field or "the chart")
         return f"{self.path}:{line}: field '{name}'"
 
@@ -420,21 +388,10 @@ def draw(chart, out):
 
 
 def save(fig, out):
-    folder = os.path.dirname(os.path.abspath(out))
     try:
-        handle, temporary = tempfile.mkstemp(prefix="." + os.path.basename(out) + ".", suffix=".tmp", dir=folder)
-    except OSError as error:
-        raise SpecError(f"{out}: cannot be written ({error.strerror})") from None
-    try:
-        with os.fdopen(handle, "wb") as f:
-            fig.savefig(f, format="png", dpi=DPI)
-            f.flush()
-            os.fsync(f.fileno())
-        os.chmod(temporary, 0o644)
-        os.replace(temporary, out)
-    except OSError as error:
-        os.unlink(temporary)
-        raise SpecError(f"{out}: cannot be written ({error.strerror})") from None
+        legtrack_io.write_atomically(out, lambda f: fig.savefig(f, format="png", dpi=DPI), binary=True)
+    except legtrack_io.WriteError as error:
+        raise SpecError(str(error)) from None
 
 
 def check_output(path):

@@ -34,7 +34,6 @@ import io
 import math
 import os
 import sys
-import tempfile
 
 try:
     import matplotlib
@@ -42,6 +41,8 @@ try:
     import matplotlib.pyplot as plt
     import yaml
     from PIL import Image
+    sys.path.insert(0, os.path.dirname(os.path.realpath(__file__)))
+    import legtrack_io
 except ImportError as missing:
     sys.exit(f"error: legtrack-report needs Debian's python3-matplotlib, python3-yaml and python3-pil "
              f"({missing}). Run scripts/install-deps.sh")
@@ -63,70 +64,12 @@ def input_error(where, problem, hint=""):
     return ReportError(message)
 
 
-# ---------------------------------------------------------------------------------------------------
-# YAML with line numbers
-
-class LineDict(dict):
-    line = 0
-
-    def __init__(self):
-        super().__init__()
-        self.lines = {}
-
-    def line_of(self, key):
-        return self.lines.get(key, self.line)
-
-
-class LineList(list):
-    line = 0
-
-    def __init__(self):
-        super().__init__()
-        self.lines = []
-
-    def line_of(self, index):
-        return self.lines[index] if index < len(self.lines) else self.line
-
-
-class _Loader(yaml.SafeLoader):
-    pass
-
-
-def _construct_map(loader, node):
-    loader.flatten_mapping(node)
-    result = LineDict()
-    result.line = node.start_mark.line + 1
-    for key_node, value_node in node.value:
-        key = loader.construct_object(key_node, deep=True)
-        result[key] = loader.construct_object(value_node, deep=True)
-        result.lines[key] = key_node.start_mark.line + 1
-    return result
-
-
-def _construct_seq(loader, node):
-    result = LineList()
-    result.line = node.start_mark.line + 1
-    for item in node.value:
-        result.append(loader.construct_object(item, deep=True))
-        result.lines.append(item.start_mark.line + 1)
-    return result
-
-
-_Loader.add_constructor(yaml.resolver.BaseResolver.DEFAULT_MAPPING_TAG, _construct_map)
-_Loader.add_constructor(yaml.resolver.BaseResolver.DEFAULT_SEQUENCE_TAG, _construct_seq)
-
-
 def load_yaml(path, hint):
-    """The document of a YAML file, its mappings and lists carrying line numbers."""
+    """The document of a YAML file, its mappings and lists carrying line numbers (legtrack_io)."""
     try:
-        with open(path, encoding="utf-8") as f:
-            return yaml.load(f, Loader=_Loader)
-    except yaml.MarkedYAMLError as error:
-        mark = error.problem_mark or error.context_mark
-        where = f"{path}:{mark.line + 1}:{mark.column + 1}" if mark else str(path)
-        raise input_error(where, f"not valid YAML ({error.problem or error.context})", hint) from None
-    except (OSError, UnicodeDecodeError) as error:
-        raise input_error(str(path), f"cannot be read ({error})", hint) from None
+        return legtrack_io.load(path)
+    except legtrack_io.YamlReadError as error:
+        raise input_error(error.where, error.problem, hint) from None
 
 
 def read_tool_yaml(path):
@@ -847,24 +790,12 @@ def check_output(path):
 
 
 def write_atomically(path, text):
-    folder = os.path.dirname(os.path.abspath(path))
     try:
-        os.makedirs(folder, exist_ok=True)
-        handle, temporary = tempfile.mkstemp(prefix="." + os.path.basename(path) + ".", suffix=".tmp", dir=folder)
-    except OSError as error:
-        raise input_error(path, f"cannot be written ({error.strerror})",
-                          "Check the path, its permissions and the free space") from None
-    try:
-        with os.fdopen(handle, "w", encoding="utf-8") as f:
-            f.write(text)
-            f.flush()
-            os.fsync(f.fileno())
-        os.chmod(temporary, 0o644)
-        os.replace(temporary, path)
-    except OSError as error:
-        os.unlink(temporary)
-        raise input_error(path, f"cannot be written ({error.strerror})",
-                          "Check the free space and the permissions") from None
+        legtrack_io.write_atomically(path, lambda f: f.write(text), make_folder=True)
+    except legtrack_io.WriteError as error:
+        hint = "Check the path, its permissions and the free space" if error.opening else \
+            "Check the free space and the permissions"
+        raise input_error(path, f"cannot be written ({error.strerror})", hint) from None
 
 
 def main(argv):

@@ -497,16 +497,13 @@ FrameResult FirstPoseFinder::Impl::Polish(std::span<const ImageU8* const> images
     tracker.Reset(r.pose);
     ++summary->polish_passes;
     ScoreRefined(r, &scored);
-    if (pass == 0 || scored.fit_score > candidate->fit_score) {
-      // The first call's result stands in for the refined pose's figures (the candidate's own call
-      // left the tracker long ago); later ones replace it when better supported.
-      if (pass == 0 && scored.fit_score <= candidate->fit_score) {
-        best = r;
-        best.pose = candidate->pose;
-      } else {
-        best = r;
-        *candidate = scored;
-      }
+    // A better-supported pose replaces the candidate's; the first call's figures stand in for the
+    // refined pose's until then (the candidate's own call left the tracker long ago).
+    const bool better = scored.fit_score > candidate->fit_score;
+    if (better) *candidate = scored;
+    if (better || pass == 0) {
+      best = r;
+      best.pose = candidate->pose;
     }
     const double moved = (r.pose.world_from_pelvis.translation - last.world_from_pelvis.translation).norm();
     double turned = LogSO3(last.world_from_pelvis.rotation.transpose() * r.pose.world_from_pelvis.rotation).norm();

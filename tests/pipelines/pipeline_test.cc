@@ -99,6 +99,19 @@ class PipelineRun : public ::testing::Test {
     return out;
   }
 
+  // The pipeline run in the background in a process group of its own (setsid), so that a test can
+  // kill the runner and its stage programs together; the group's id (the runner's pid).
+  pid_t StartInItsOwnProcessGroup() {
+    const fs::path pid_file = dir_ / "pid";
+    const std::string command = "setsid " + Bin() + "/legtrack-run " + (dir_ / "p.yaml").string() + " --out " +
+                                run_.string() + " --no-report --bin " + Bin() + " >" + (dir_ / "killed.txt").string() +
+                                " 2>&1 & echo $! >" + pid_file.string();
+    test::ExpectLabel({"e2e"}, "runs a tool");
+    EXPECT_EQ(std::system(command.c_str()), 0);
+    std::this_thread::sleep_for(std::chrono::milliseconds(50));
+    return std::stoi(test::ReadBytes(pid_file));
+  }
+
   fs::path dir_, run_;
 };
 
@@ -211,14 +224,7 @@ TEST_F(PipelineRun, AKilledRunResumesWithTheStageItWasIn) {
         "  prior:\n"
         "    tool: prior build\n"
         "    inputs: {args: [\"${long_walk}/angles.csv\"]}\n");
-  const fs::path pid_file = dir_ / "pid";
-  const std::string command = "setsid " + Bin() + "/legtrack-run " + (dir_ / "p.yaml").string() + " --out " +
-                              run_.string() + " --no-report --bin " + Bin() + " >" + (dir_ / "killed.txt").string() +
-                              " 2>&1 & echo $! >" + pid_file.string();
-  test::ExpectLabel({"e2e"}, "runs a tool");
-  ASSERT_EQ(std::system(command.c_str()), 0);
-  std::this_thread::sleep_for(std::chrono::milliseconds(50));
-  const pid_t pid = std::stoi(test::ReadBytes(pid_file));
+  const pid_t pid = StartInItsOwnProcessGroup();
   const auto start = std::chrono::steady_clock::now();
   // The runner's log of the stage appears when it starts (the program writes into long_walk.partial).
   while (!fs::exists(run_ / ".legtrack-run" / "long_walk" / "log.txt") &&
@@ -258,14 +264,7 @@ TEST_F(PipelineRun, AKilledTrackingStageResumesFromItsLastFrame) {
         "      overlay_every: 0\n"
         "      overlay_video: false\n"
         "    flags: {no-prior: true}\n");
-  const fs::path pid_file = dir_ / "pid";
-  const std::string command = "setsid " + Bin() + "/legtrack-run " + (dir_ / "p.yaml").string() + " --out " +
-                              run_.string() + " --no-report --bin " + Bin() + " >" + (dir_ / "killed.txt").string() +
-                              " 2>&1 & echo $! >" + pid_file.string();
-  test::ExpectLabel({"e2e"}, "runs a tool");
-  ASSERT_EQ(std::system(command.c_str()), 0);
-  std::this_thread::sleep_for(std::chrono::milliseconds(50));
-  const pid_t pid = std::stoi(test::ReadBytes(pid_file));
+  const pid_t pid = StartInItsOwnProcessGroup();
   // Killed once the journal holds 10 frames.
   const fs::path journal = run_ / "track.partial" / "journal.csv";
   auto journal_lines = [&] {

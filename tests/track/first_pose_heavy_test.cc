@@ -14,6 +14,7 @@
 #include "sim/scenario.h"
 #include "sim/session_simulator.h"
 #include "tests/test_util.h"
+#include "tests/track/simulated_sessions.h"
 #include "track/fit_stage.h"
 
 namespace legtrack {
@@ -26,14 +27,8 @@ fs::path SimulateFirstFrame(ScenarioPreset preset) {
   const fs::path session = test::TempDir(ScenarioPresetToString(preset)) / "session";
   ScenarioOptions s = ScenarioForPreset(preset);
   s.num_frames = 1;
-  s.outputs.calibration = false;
-  s.outputs.markers = false;
-  s.outputs.scan = false;
-  s.outputs.preview = false;
-  s.outputs.truth_buffers = false;
-  SimulateRunOptions run;
-  run.progress.mode = ProgressOptions::Mode::kNever;
-  SimulateSession(s, session, run);
+  test::KeepImagesAndTruthOnly(&s);
+  test::SimulateQuietly(s, session);
   return session;
 }
 

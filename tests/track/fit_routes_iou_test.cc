@@ -24,6 +24,7 @@
 #include "sim/scenario.h"
 #include "sim/session_simulator.h"
 #include "tests/test_util.h"
+#include "tests/track/simulated_sessions.h"
 #include "tests/track/silhouette_iou.h"
 #include "track/fit_stage.h"
 #include "track/track_inputs.h"
@@ -38,19 +39,15 @@ ScenarioOptions Scenario() {
   s.num_frames = 1;
   s.ring.image_width = 640;  // at 320x240 the segmentation's sub-pixel bias grows a right model 1-2%
   s.ring.image_height = 480;
-  s.outputs.calibration = false;
+  test::KeepImagesAndTruthOnly(&s);
   s.outputs.markers = true;
   s.outputs.scan = true;
-  s.outputs.preview = false;
-  s.outputs.truth_buffers = false;
   return s;
 }
 
 fs::path Simulate(const std::string& name) {
   const fs::path session = test::TempDir(name) / "session";
-  SimulateRunOptions run;
-  run.progress.mode = ProgressOptions::Mode::kNever;
-  SimulateSession(Scenario(), session, run);
+  test::SimulateQuietly(Scenario(), session);
   return session;
 }
 
@@ -69,16 +66,13 @@ FitRequest SessionRequest(const fs::path& session, const std::string& name) {
 // has more (+: the fitted model's, -: the truth's). Says which segment a low IoU comes from.
 void PrintSegmentMismatch(const Rig& rig, const LegModel& model, const LegPose& pose, const LegModel& truth,
                           const LegPose& truth_pose) {
-  LegState a(model), b(truth);
-  UpdateKinematics(model, pose, &a);
-  UpdateKinematics(truth, truth_pose, &b);
-  TriMesh ma, mb;
-  PoseMeshInto(model, a, &ma);
-  PoseMeshInto(truth, b, &mb);
+  const test::PosedModel a(model, pose), b(truth, truth_pose);
+  const TriMesh& ma = a.mesh;
+  const TriMesh& mb = b.mesh;
   for (const Camera& camera : rig.cameras) {
     ModelView whole_a, whole_b;
-    whole_a.Render(model, ma, a.world_from_segment(0), camera);
-    whole_b.Render(truth, mb, b.world_from_segment(0), camera);
+    whole_a.Render(model, ma, a.state.world_from_segment(0), camera);
+    whole_b.Render(truth, mb, b.state.world_from_segment(0), camera);
     int either = 0;
     for (size_t i = 0; i < whole_a.mask().data.size(); ++i) either += whole_a.mask().data[i] || whole_b.mask().data[i];
     std::cout << "    " << camera.name << " mismatch by segment (% of the union, fitted-only - truth-only):";
@@ -88,8 +82,8 @@ void PrintSegmentMismatch(const Rig& rig, const LegModel& model, const LegPose& 
       sa.triangles.erase(std::remove_if(sa.triangles.begin(), sa.triangles.end(), other), sa.triangles.end());
       sb.triangles.erase(std::remove_if(sb.triangles.begin(), sb.triangles.end(), other), sb.triangles.end());
       ModelView va, vb;
-      va.Render(model, sa, a.world_from_segment(0), camera);
-      vb.Render(truth, sb, b.world_from_segment(0), camera);
+      va.Render(model, sa, a.state.world_from_segment(0), camera);
+      vb.Render(truth, sb, b.state.world_from_segment(0), camera);
       int only_a = 0, only_b = 0;
       for (size_t i = 0; i < va.mask().data.size(); ++i) {
         only_a += va.mask().data[i] && !vb.mask().data[i];

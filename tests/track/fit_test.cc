@@ -27,6 +27,7 @@
 #include "sim/session_simulator.h"
 #include "tests/capture/simulated_trials.h"
 #include "tests/test_util.h"
+#include "tests/track/simulated_sessions.h"
 #include "track/region_score.h"
 #include "track/track_inputs.h"
 #include "track/track_stage.h"
@@ -48,14 +49,9 @@ fs::path SimulateSmall(const std::string& name, DisturbancePreset disturbance, i
     s.disturbances.dropout.begin_fraction = 0.0;
     s.disturbances.dropout.end_fraction = 1.0;
   }
-  s.outputs.calibration = false;
+  test::KeepImagesAndTruthOnly(&s);
   s.outputs.markers = markers;
-  s.outputs.scan = false;
-  s.outputs.preview = false;
-  s.outputs.truth_buffers = false;
-  SimulateRunOptions run;
-  run.progress.mode = ProgressOptions::Mode::kNever;
-  SimulateSession(s, session, run);
+  test::SimulateQuietly(s, session);
   return session;
 }
 

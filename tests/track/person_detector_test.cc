@@ -15,6 +15,7 @@
 #include "sim/scenario.h"
 #include "sim/session_simulator.h"
 #include "tests/test_util.h"
+#include "tests/track/simulated_sessions.h"
 
 namespace legtrack {
 namespace {
@@ -29,14 +30,8 @@ fs::path SimulateFrame(const std::string& name, DisturbancePreset disturbance) {
   s.disturbances = ScenarioOptions::DefaultDisturbances(disturbance);
   s.ring.image_width = 640;
   s.ring.image_height = 480;
-  s.outputs.calibration = false;
-  s.outputs.markers = false;
-  s.outputs.scan = false;
-  s.outputs.preview = false;
-  s.outputs.truth_buffers = false;
-  SimulateRunOptions run;
-  run.progress.mode = ProgressOptions::Mode::kNever;
-  SimulateSession(s, session, run);
+  test::KeepImagesAndTruthOnly(&s);
+  test::SimulateQuietly(s, session);
   return session;
 }
 

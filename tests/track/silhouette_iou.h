@@ -14,21 +14,26 @@
 
 namespace legtrack::test {
 
+// `model` at `pose`: its kinematics and its posed mesh, ready for ModelView::Render.
+struct PosedModel {
+  PosedModel(const LegModel& model, const LegPose& pose) : state(model) {
+    UpdateKinematics(model, pose, &state);
+    PoseMeshInto(model, state, &mesh);
+  }
+  LegState state;
+  TriMesh mesh;
+};
+
 // Per camera of `rig` (rig order): the IoU of `model` at `pose` against `truth` at `truth_pose`
 // (0 for a camera that sees neither).
 inline std::vector<double> SilhouetteIoU(const Rig& rig, const LegModel& model, const LegPose& pose,
                                          const LegModel& truth, const LegPose& truth_pose) {
   std::vector<double> iou;
-  LegState a(model), b(truth);
-  UpdateKinematics(model, pose, &a);
-  UpdateKinematics(truth, truth_pose, &b);
-  TriMesh ma, mb;
-  PoseMeshInto(model, a, &ma);
-  PoseMeshInto(truth, b, &mb);
+  const PosedModel a(model, pose), b(truth, truth_pose);
   for (const Camera& camera : rig.cameras) {
     ModelView va, vb;
-    va.Render(model, ma, a.world_from_segment(0), camera);
-    vb.Render(truth, mb, b.world_from_segment(0), camera);
+    va.Render(model, a.mesh, a.state.world_from_segment(0), camera);
+    vb.Render(truth, b.mesh, b.state.world_from_segment(0), camera);
     int both = 0, either = 0;
     for (size_t i = 0; i < va.mask().data.size(); ++i) {
       const bool x = va.mask().data[i] != 0, y = vb.mask().data[i] != 0;

@@ -14,6 +14,7 @@
 #include "sim/scenario.h"
 #include "sim/session_simulator.h"
 #include "tests/test_util.h"
+#include "tests/track/simulated_sessions.h"
 #include "tests/track/walking_prior.h"
 #include "track/track_stage.h"
 
@@ -36,11 +37,9 @@ TEST(TrackHeavy, BarsNoiseAndADroppedCameraAreTrackedWithThePriorAndNotWithout) 
   s.num_frames = kFrames;
   // The dropout preset's: the rig's first camera, the last quarter.
   s.disturbances.dropout = ScenarioOptions::DefaultDisturbances(DisturbancePreset::kDropout).dropout;
-  s.outputs.calibration = s.outputs.markers = s.outputs.scan = s.outputs.preview = s.outputs.truth_buffers = false;
-  SimulateRunOptions run;
-  run.progress.mode = ProgressOptions::Mode::kNever;
+  test::KeepImagesAndTruthOnly(&s);
   const fs::path session = root / "session";
-  SimulateSession(s, session, run);
+  test::SimulateQuietly(s, session);
 
 
   TrackRequest r;

@@ -19,6 +19,7 @@
 #include "sim/scenario.h"
 #include "sim/session_simulator.h"
 #include "tests/test_util.h"
+#include "tests/track/simulated_sessions.h"
 #include "track/tracker.h"
 #include "tests/track/walking_prior.h"
 
@@ -43,14 +44,8 @@ const SmallLab& Lab() {
     l.session = root / "session";
     ScenarioOptions s = ScenarioForPreset(ScenarioPreset::kSmall);
     s.num_frames = kFrames;
-    s.outputs.calibration = false;
-    s.outputs.markers = false;
-    s.outputs.scan = false;
-    s.outputs.preview = false;
-    s.outputs.truth_buffers = false;
-    SimulateRunOptions run;
-    run.progress.mode = ProgressOptions::Mode::kNever;
-    SimulateSession(s, l.session, run);
+    test::KeepImagesAndTruthOnly(&s);
+    test::SimulateQuietly(s, l.session);
     l.prior = test::WriteWalkingPrior(root);
     return l;
   }();
